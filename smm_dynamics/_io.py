@@ -1,0 +1,88 @@
+"""Atomic file output.
+
+Every file the toolkit writes goes through these helpers: the content is
+written to a temporary file in the destination folder, flushed, and renamed
+over the destination, so an interrupted run never leaves a half-written file.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import tempfile
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+
+__all__ = ["atomic_write", "write_bytes", "write_json", "write_npz", "write_text", "save_figure"]
+
+
+def atomic_write(path: str | os.PathLike[str], writer: Callable[[IO[bytes]], None]) -> Path:
+    """Write a file atomically.
+
+    Args:
+        path: Destination path; its parent folder is created if missing.
+        writer: Called with a binary file object open on a temporary file in the
+            destination folder; it writes the whole content.
+
+    Returns:
+        The destination path.
+    """
+    dest = Path(path)
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            writer(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, dest)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+    return dest
+
+
+def write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
+    """Atomically write ``data`` to ``path``."""
+    return atomic_write(path, lambda fh: fh.write(data))
+
+
+def write_text(path: str | os.PathLike[str], text: str) -> Path:
+    """Atomically write UTF-8 ``text`` to ``path``."""
+    return write_bytes(path, text.encode("utf-8"))
+
+
+def _json_default(obj: Any) -> Any:
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, Path):
+        return str(obj)
+    raise TypeError(f"object of type {type(obj).__name__} is not JSON serialisable")
+
+
+def write_json(path: str | os.PathLike[str], obj: Any, *, indent: int = 2) -> Path:
+    """Atomically write ``obj`` as JSON (numpy arrays and scalars are converted)."""
+    return write_text(path, json.dumps(obj, indent=indent, default=_json_default, sort_keys=False) + "\n")
+
+
+def write_npz(path: str | os.PathLike[str], arrays: Mapping[str, Any], *, compressed: bool = True) -> Path:
+    """Atomically write a NumPy ``.npz`` archive of ``arrays``."""
+    buf = io.BytesIO()
+    (np.savez_compressed if compressed else np.savez)(buf, **{k: np.asarray(v) for k, v in arrays.items()})
+    return write_bytes(path, buf.getvalue())
+
+
+def save_figure(fig: Any, path: str | os.PathLike[str], **kwargs: Any) -> Path:
+    """Atomically save a matplotlib figure; the format is taken from the suffix of ``path``."""
+    dest = Path(path)
+    fmt = kwargs.pop("format", dest.suffix.lstrip(".") or "png")
+    return atomic_write(dest, lambda fh: fig.savefig(fh, format=fmt, **kwargs))
