@@ -1,0 +1,190 @@
+import math
+
+import numpy as np
+import pytest
+
+from smm_dynamics.cmg import Cluster
+from smm_dynamics.exceptions import InvalidCluster, ShapeError
+
+BETA = math.acos(0.6)
+
+
+def test_pyramid_matches_eqs_54_55_exactly():
+    c = Cluster.pyramid()
+    sb, cb = math.sin(BETA), math.cos(BETA)
+    G = np.array([[sb, 0, -sb, 0], [0, sb, 0, -sb], [cb, cb, cb, cb]])
+    H0 = np.array([[0, -1, 0, 1], [1, 0, -1, 0], [0, 0, 0, 0]], dtype=float)
+    assert np.array_equal(c.gimbal_axes, G)
+    assert np.array_equal(c.spin_axes0, H0)
+    assert np.allclose(c.torque_axes0, np.cross(G.T, H0.T).T)
+    assert c.n == 4 and c.m == 3
+
+
+@pytest.mark.parametrize("h", [1.0, 10.0])
+def test_pyramid_singular_along_x_with_momentum_1p2h(h):
+    c = Cluster.pyramid(h=h)
+    gamma = np.array([-np.pi / 2, 0.0, np.pi / 2, 0.0])
+    assert np.allclose(c.momentum(gamma), [1.2 * h, 0.0, 0.0], atol=1e-12)
+    J = c.jacobian(gamma)
+    U, S, _ = np.linalg.svd(J)
+    assert S[-1] < 1e-12
+    assert abs(abs(U[0, -1]) - 1.0) < 1e-12
+    assert np.allclose(J[0], 0.0, atol=1e-15)  # no gimbal produces a moment along x
+
+
+def test_pyramid_saturation_in_x():
+    c = Cluster.pyramid()
+    gamma = np.array([-np.pi / 2, np.pi, np.pi / 2, 0.0])
+    # every rotor maximally projected on x: 0.6 + 1 + 0.6 + 1
+    assert np.allclose(c.momentum(gamma), [3.2, 0, 0], atol=1e-12)
+    assert np.allclose(c.jacobian(gamma)[0], 0.0, atol=1e-15)
+
+
+def test_orthogonal_triad_is_eq_271_272():
+    h = 2.5
+    c = Cluster.orthogonal_triad(h)
+    rng = np.random.default_rng(0)
+    for p in rng.uniform(-np.pi, np.pi, (5, 3)):
+        p1, p2, p3 = p
+        hc = h * np.array(
+            [math.cos(p1) + math.sin(p3), math.sin(p1) + math.cos(p2), math.cos(p3) + math.sin(p2)]
+        )
+        D = h * np.array(
+            [
+                [-math.sin(p1), 0, math.cos(p3)],
+                [math.cos(p1), -math.sin(p2), 0],
+                [0, math.cos(p2), -math.sin(p3)],
+            ]
+        )
+        assert np.allclose(c.momentum(p), hc, atol=1e-14)
+        assert np.allclose(c.jacobian(p), D, atol=1e-14)
+    # seed 002: phi1 = pi/2, phi2 = 0, phi3 arbitrary is singular
+    assert abs(np.linalg.det(c.jacobian([np.pi / 2, 0.0, 0.7]))) < 1e-14
+
+
+def test_parallel_planar_moments():
+    c = Cluster.parallel(2, h=3.0)
+    assert c.m == 2
+    g = np.array([0.3, 1.9])
+    assert np.allclose(
+        c.momentum(g), 3.0 * np.array([np.cos(0.3) + np.cos(1.9), np.sin(0.3) + np.sin(1.9), 0])
+    )
+    assert np.allclose(c.jacobian(g)[2], 0.0)
+    assert np.allclose(c.output_basis, [[1, 0], [0, 1], [0, 0]])
+    # custom axis: momenta stay in the plane normal to it
+    a = np.array([1.0, 2.0, 2.0]) / 3.0
+    c2 = Cluster.parallel(3, axis=a)
+    hm = c2.momentum(np.array([0.1, 2.0, -1.0]))
+    assert abs(hm @ a) < 1e-14
+    assert c2.m == 2 and np.allclose(c2.output_basis.T @ a, 0.0)
+
+
+def _random_custom(rng, n):
+    G = rng.normal(size=(3, n))
+    G /= np.linalg.norm(G, axis=0)
+    S = np.cross(G.T, rng.normal(size=(n, 3))).T
+    S /= np.linalg.norm(S, axis=0)
+    return Cluster(G, S, rng.uniform(0.5, 2.0, n))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_jacobian_matches_finite_differences(seed):
+    rng = np.random.default_rng(seed)
+    for c in (
+        Cluster.pyramid(h=rng.uniform(0.5, 3.0, 4)),
+        _random_custom(rng, 5),
+        Cluster.orthogonal_triad(1.3),
+    ):
+        g = rng.uniform(-np.pi, np.pi, c.n)
+        eps = 1e-6
+        Jfd = np.column_stack(
+            [(c.momentum(g + eps * e) - c.momentum(g - eps * e)) / (2 * eps) for e in np.eye(c.n)]
+        )
+        assert np.allclose(c.jacobian(g), Jfd, atol=1e-9)
+        # d s_i / d gamma_i = t_i = g_i x s_i
+        assert np.allclose(c.torque_axes(g), np.cross(c.gimbal_axes.T, c.spin_axes(g).T).T, atol=1e-14)
+
+
+def test_batch_shapes():
+    c = Cluster.pyramid()
+    g = np.random.default_rng(3).uniform(-3, 3, (7, 4))
+    assert c.spin_axes(g).shape == (7, 3, 4)
+    assert c.jacobian(g).shape == (7, 3, 4)
+    assert c.momentum(g).shape == (7, 3)
+    assert np.allclose(c.momentum(g)[4], c.momentum(g[4]))
+    gd = np.ones((7, 4))
+    w = np.ones((7, 3))
+    assert np.allclose(c.wrench_on_base(g, gd, w)[2], c.wrench_on_base(g[2], gd[2], w[2]))
+
+
+def test_wrench_on_base_eq_254():
+    rng = np.random.default_rng(4)
+    c = Cluster.pyramid(h=10.0)
+    g, gd, w = rng.normal(size=4), rng.normal(size=4), rng.normal(size=3)
+    # -d/dt(h_cmg) by finite differences along gamma + gd t, minus omega x h_cmg
+    dt = 1e-6
+    hdot = (c.momentum(g + gd * dt) - c.momentum(g - gd * dt)) / (2 * dt)
+    expected = -hdot - np.cross(w, c.momentum(g))
+    assert np.allclose(c.wrench_on_base(g, gd, w), expected, atol=1e-7)
+    # reference_from_base_torque inverts it
+    tau_ref = c.reference_from_base_torque(g, expected, w)
+    assert np.allclose(tau_ref, hdot, atol=1e-7)
+
+
+def test_spec_round_trip():
+    for c in (
+        Cluster.pyramid(4, 0.9, 2.0),
+        Cluster.pyramid(6, h=[1, 2, 3, 4, 5, 6]),
+        Cluster.orthogonal_triad(3.0),
+        Cluster.parallel(2, 1.5, axis=(0, 1, 0)),
+    ):
+        spec = c.to_spec()
+        c2 = Cluster.from_spec(spec)
+        assert c2 == c and c2.kind == c.kind
+    custom = Cluster.from_spec(
+        {
+            "type": "custom",
+            "gimbal_axes": [[0, 0, 1], [1, 0, 0]],
+            "spin_axes0": [[1, 0, 0], [0, 1, 0]],
+            "h": [1, 2],
+            "position": [0.1, 0.2, 0.3],
+        }
+    )
+    assert custom.n == 2 and np.allclose(custom.position, [0.1, 0.2, 0.3])
+    assert Cluster.from_spec(custom.to_spec()) == custom
+    assert Cluster.from_spec({"type": "pyramid"}) == Cluster.pyramid()
+
+
+@pytest.mark.parametrize(
+    ("spec", "key"),
+    [
+        ({}, "type"),
+        ({"type": "hexagon"}, "type"),
+        ({"type": "pyramid", "n": 2}, "n"),
+        ({"type": "pyramid", "n": 4.5}, "n"),
+        ({"type": "pyramid", "skew": "big"}, "skew"),
+        ({"type": "pyramid", "h": -1.0}, "h"),
+        ({"type": "pyramid", "h": [1, 2]}, "h"),
+        ({"type": "pyramid", "axis": [0, 0, 1]}, "axis"),
+        ({"type": "parallel", "axis": [0, 0, 0]}, "axis"),
+        ({"type": "custom", "gimbal_axes": [[0, 0, 1]]}, "spin_axes0"),
+        ({"type": "custom", "gimbal_axes": [[0, 0, 2]], "spin_axes0": [[1, 0, 0]]}, "gimbal_axes"),
+        ({"type": "custom", "gimbal_axes": [[0, 0, 1]], "spin_axes0": [[0.6, 0, 0.8]]}, "spin_axes0"),
+        ({"type": "pyramid", "position": [0, 0]}, "position"),
+        ({"type": "pyramid", "h": float("nan")}, "h"),
+    ],
+)
+def test_bad_specs_name_the_key(spec, key):
+    with pytest.raises(InvalidCluster, match=key):
+        Cluster.from_spec(spec)
+
+
+def test_bad_inputs():
+    c = Cluster.pyramid()
+    with pytest.raises(ShapeError):
+        c.momentum(np.zeros(3))
+    with pytest.raises(ShapeError):
+        c.wrench_on_base(np.zeros(4), np.zeros(4), np.zeros(2))
+    with pytest.raises(InvalidCluster):
+        Cluster(np.eye(3), np.eye(3), 1.0)  # spin axis parallel to gimbal axis
+    assert not c.gimbal_axes.flags.writeable
