@@ -1,0 +1,90 @@
+"""Argument checks and the batch loop shared by the state functions (private)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from smm_dynamics.exceptions import InvalidParameter, ShapeError
+
+__all__ = ["as_vector", "check_q", "is_batch", "stack"]
+
+#: Tolerance on the norm of the base attitude quaternion (or cos/sin pair).
+UNIT_TOL = 1e-6
+
+
+def check_q(robot: Any, q: Any, name: str = "q") -> np.ndarray:
+    """Return ``q`` as a float array (nq,) after checking shape, finiteness and the unit attitude."""
+    q = np.asarray(q, dtype=float)
+    nq = robot.model.nq
+    if q.shape != (nq,):
+        raise ShapeError(name, f"({nq},) for model {robot.name!r}", q.shape)
+    vals = q.tolist()
+    if not math.isfinite(math.fsum(vals)) or not all(map(math.isfinite, vals)):
+        raise InvalidParameter(name, vals, "must be finite")
+    quat = vals[2:4] if robot.planar else vals[3:7]
+    n2 = math.fsum(x * x for x in quat)
+    if abs(n2 - 1.0) > 2 * UNIT_TOL:
+        what = "cos/sin pair q[2:4]" if robot.planar else "quaternion q[3:7]"
+        raise InvalidParameter(name, vals, f"base attitude {what} has norm {math.sqrt(n2):.9g}, not 1")
+    return q
+
+
+def as_vector(x: Any, n: int, name: str) -> np.ndarray:
+    """Return ``x`` as a finite float array of shape (n,)."""
+    x = np.asarray(x, dtype=float)
+    if x.shape != (n,):
+        raise ShapeError(name, f"({n},)", x.shape)
+    if not np.isfinite(x).all():
+        raise InvalidParameter(name, x.tolist(), "must be finite")
+    return x
+
+
+def is_batch(robot: Any, q: Any) -> bool:
+    """True if ``q`` is a stack of configurations (N, nq)."""
+    return np.ndim(q) == 2
+
+
+def stack(
+    robot: Any,
+    fn: Callable[..., Any],
+    q: Any,
+    others: Sequence[tuple[Any, int, str]] = (),
+    **kwargs: Any,
+) -> Any:
+    """Apply ``fn(robot, q_i, *others_i, data=data, **kwargs)`` over a batch and stack the results.
+
+    Args:
+        robot: The SpaceManipulator.
+        fn: Single-configuration function.
+        q: Configurations, shape (N, nq).
+        others: ``(array, width, name)`` per extra per-configuration argument of
+            shape (N, width) (or None, passed through).
+        **kwargs: Passed to ``fn``.
+
+    Returns:
+        Stacked results (arrays get a leading N axis; tuples are stacked element-wise).
+    """
+    Q = np.asarray(q, dtype=float)
+    if Q.ndim != 2 or Q.shape[1] != robot.model.nq:
+        raise ShapeError("q", f"(N, {robot.model.nq})", Q.shape)
+    N = Q.shape[0]
+    arrays = []
+    for x, width, name in others:
+        if x is None:
+            arrays.append(None)
+            continue
+        X = np.asarray(x, dtype=float)
+        if X.shape == (width,):
+            X = np.broadcast_to(X, (N, width))
+        if X.shape != (N, width):
+            raise ShapeError(name, f"({N}, {width}) to go with q of shape {Q.shape}", X.shape)
+        arrays.append(X)
+    data = robot.create_data()
+    out = [fn(robot, Q[i], *(None if X is None else X[i] for X in arrays), data=data, **kwargs) for i in range(N)]
+    if out and isinstance(out[0], tuple):
+        return type(out[0])(*(np.stack(parts) for parts in zip(*out, strict=True)))
+    return np.stack(out) if out else np.empty((0,))

@@ -1,0 +1,147 @@
+"""Velocity layouts of the literature and Pinocchio's.
+
+Pinocchio (the toolkit's one convention), free-flyer:
+``v = [v_B (3), omega_B (3), theta_dot (n)]``: linear velocity of the base
+frame origin and angular velocity of the base, **both in base axes**.
+Planar: ``v = [vx_B, vy_B, phi_dot, theta_dot]`` (base axes).
+
+Seed 002 (Titus 1998, Eqs. 95-111), free-flyer:
+``u = [v_0 (3), omega_0 (3), theta_dot]``: velocity of the *base centre of
+mass* in **inertial** axes, base angular velocity in base axes.
+Planar: ``u = [x_dot, y_dot, phi_dot, theta_dot]`` with ``(x, y)`` the base
+CoM in inertial axes (Appendix C).
+
+SPART, free-flyer: ``u = [omega_B (3), v_I (3), theta_dot]``: base angular
+velocity in base axes first, then the linear velocity of the base frame
+origin in **inertial** axes. (SPART puts the base frame at the base CoM, as
+our bundled models do.) Planar analogue: ``[phi_dot, x_dot, y_dot, theta_dot]``
+of the base frame origin.
+
+Each layout is a linear map ``u = T(q) v``; mass matrices transform as
+``M_u = T^{-T} M T^{-1}`` (kinetic energy is invariant) and accelerations as
+``u_dot = T a + T_dot v``. See ``docs/conventions.md`` for a worked example.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from smm_dynamics._checks import as_vector, check_q
+from smm_dynamics.exceptions import InvalidParameter
+
+__all__ = [
+    "LAYOUTS",
+    "from_layout_acceleration",
+    "from_layout_velocity",
+    "layout_mass_matrix",
+    "pinocchio_mass_matrix",
+    "to_layout_acceleration",
+    "to_layout_velocity",
+    "transform",
+]
+
+#: Names of the supported layouts.
+LAYOUTS = ("seed", "spart")
+
+
+def _skew(w: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+
+
+def _base_com(robot: Any) -> np.ndarray:
+    """Base body centre of mass in base axes [m], shape (3,)."""
+    return np.asarray(robot.base_inertia.lever, dtype=float)
+
+
+def transform(robot: Any, q: Any, layout: str, v: Any = None) -> tuple[np.ndarray, np.ndarray | None]:
+    """The map ``u = T(q) v`` of a layout, and ``T_dot v`` if ``v`` is given.
+
+    Args:
+        robot: The SpaceManipulator.
+        q: Configuration (nq,).
+        layout: ``"seed"`` or ``"spart"``.
+        v: Optional Pinocchio velocity (nv,), for the acceleration term.
+
+    Returns:
+        ``T`` (nv, nv) and ``T_dot v`` (nv,) or None.
+    """
+    if layout not in LAYOUTS:
+        raise InvalidParameter("layout", layout, f"expected one of {LAYOUTS}")
+    q = check_q(robot, q)
+    nv = robot.model.nv
+    R = robot.base_rotation(q)
+    T = np.eye(nv)
+    Tdv = None if v is None else np.zeros(nv)
+    if v is not None:
+        v = as_vector(v, nv, "v")
+    c = _base_com(robot) if layout == "seed" else np.zeros(3)
+    if robot.planar:
+        R2 = R[:2, :2]
+        S = np.array([[0.0, -1.0], [1.0, 0.0]])
+        lin = np.zeros((2, 3))
+        lin[:, :2] = R2
+        lin[:, 2] = R2 @ np.array([-c[1], c[0]])  # phi_dot z x c
+        rows = [0, 1] if layout == "seed" else [1, 2]
+        T[:] = 0.0
+        T[rows, :3] = lin
+        T[2 if layout == "seed" else 0, 2] = 1.0
+        T[3:, 3:] = np.eye(nv - 3)
+        if v is not None:
+            phid = v[2]
+            vc = v[:2] + phid * np.array([-c[1], c[0]])
+            Tdv[rows] = phid * (R2 @ S @ vc)
+        return T, Tdv
+    lin = np.hstack([R, -R @ _skew(c)])  # v_point_I = R (v_B + omega x c)
+    T[:] = 0.0
+    T[6:, 6:] = np.eye(nv - 6)
+    if layout == "seed":
+        T[0:3, 0:6] = lin
+        T[3:6, 3:6] = np.eye(3)
+        lin_rows = slice(0, 3)
+    else:
+        T[0:3, 3:6] = np.eye(3)
+        T[3:6, 0:6] = lin
+        lin_rows = slice(3, 6)
+    if v is not None:
+        w = v[3:6]
+        Tdv[lin_rows] = R @ _skew(w) @ (v[:3] + np.cross(w, c))
+    return T, Tdv
+
+
+def to_layout_velocity(robot: Any, q: Any, v: Any, layout: str = "seed") -> np.ndarray:
+    """Pinocchio velocity ``v`` (nv,) to the layout's ``u`` (nv,)."""
+    T, _ = transform(robot, q, layout)
+    return T @ as_vector(v, robot.model.nv, "v")
+
+
+def from_layout_velocity(robot: Any, q: Any, u: Any, layout: str = "seed") -> np.ndarray:
+    """The layout's velocity ``u`` (nv,) to Pinocchio's ``v`` (nv,)."""
+    T, _ = transform(robot, q, layout)
+    return np.linalg.solve(T, as_vector(u, robot.model.nv, "u"))
+
+
+def layout_mass_matrix(robot: Any, q: Any, M: Any, layout: str = "seed") -> np.ndarray:
+    """Pinocchio mass matrix ``M`` (nv, nv) to the layout's: ``T^{-T} M T^{-1}``."""
+    T, _ = transform(robot, q, layout)
+    Ti = np.linalg.inv(T)
+    return Ti.T @ np.asarray(M, dtype=float) @ Ti
+
+
+def pinocchio_mass_matrix(robot: Any, q: Any, M_u: Any, layout: str = "seed") -> np.ndarray:
+    """The layout's mass matrix (nv, nv) back to Pinocchio's: ``T^T M_u T``."""
+    T, _ = transform(robot, q, layout)
+    return T.T @ np.asarray(M_u, dtype=float) @ T
+
+
+def to_layout_acceleration(robot: Any, q: Any, v: Any, a: Any, layout: str = "seed") -> np.ndarray:
+    """Pinocchio acceleration ``a`` (nv,) at velocity ``v`` to the layout's ``u_dot = T a + T_dot v``."""
+    T, Tdv = transform(robot, q, layout, v)
+    return T @ as_vector(a, robot.model.nv, "a") + Tdv
+
+
+def from_layout_acceleration(robot: Any, q: Any, v: Any, u_dot: Any, layout: str = "seed") -> np.ndarray:
+    """The layout's acceleration ``u_dot`` (nv,) to Pinocchio's ``a``, at Pinocchio velocity ``v``."""
+    T, Tdv = transform(robot, q, layout, v)
+    return np.linalg.solve(T, as_vector(u_dot, robot.model.nv, "u_dot") - Tdv)

@@ -1,0 +1,84 @@
+"""Sidecar metadata ``NAME.smm.toml`` next to a URDF (or alone, for mounted arms).
+
+Schema (every table and key optional unless stated)::
+
+    [model]
+    root = "planar"            # or "free-flyer" (default)
+    base_link = "base"         # must be the URDF's root link, if given
+    ee_frame = "ee"            # end-effector frame (a link or joint name)
+    keep_off_chain_joints = false
+    description = "..."
+    reference = "Titus 1998, Table 1"
+
+    [mount]                    # a bundled model made by smm.mount_arm (no URDF)
+    arm = "ur5"                # example-robot-data robot name or URDF path
+    base_mass = 500.0          # [kg]
+    base_size = 1.0            # [m], edge of a cube or [a, b, c]
+    base_inertia = [[...]]     # [kg m^2], optional: default a uniform box
+    mount_position = [0, 0, 0.5]
+    mount_rpy = [0, 0, 0]
+    ee_frame = "tool0"
+
+    [cmg]                      # CMG cluster on the base; see smm_dynamics.cmg.Cluster.from_spec
+    type = "orthogonal_triad"
+    h = 15.71
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Any
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+from smm_dynamics.exceptions import InvalidModel
+
+__all__ = ["SIDECAR_SUFFIX", "read_sidecar", "sidecar_path"]
+
+SIDECAR_SUFFIX = ".smm.toml"
+_KEYS = {
+    "model": {"root", "base_link", "ee_frame", "keep_off_chain_joints", "description", "reference", "name"},
+    "mount": {"arm", "base_mass", "base_size", "base_inertia", "mount_position", "mount_rpy", "ee_frame"},
+    "cmg": None,  # validated by the cluster itself
+}
+
+
+def sidecar_path(urdf_path: Path) -> Path:
+    """Path of the sidecar of ``urdf_path`` (``robot.urdf`` -> ``robot.smm.toml``)."""
+    return urdf_path.with_name(urdf_path.stem + SIDECAR_SUFFIX)
+
+
+def read_sidecar(path: Path) -> dict[str, Any]:
+    """Read and check a sidecar file.
+
+    Args:
+        path: The ``.smm.toml`` file.
+
+    Returns:
+        Its tables as nested dicts (``model``, ``mount``, ``cmg``).
+
+    Raises:
+        InvalidModel: TOML syntax error, unknown table or key, or a wrong root type.
+    """
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise InvalidModel(f"sidecar {path}: TOML error: {exc}") from None
+    for table, value in data.items():
+        if table not in _KEYS:
+            raise InvalidModel(f"sidecar {path}: unknown table [{table}]; expected one of {sorted(_KEYS)}")
+        if not isinstance(value, dict):
+            raise InvalidModel(f"sidecar {path}: [{table}] must be a table")
+        allowed = _KEYS[table]
+        if allowed is not None:
+            unknown = sorted(set(value) - allowed)
+            if unknown:
+                raise InvalidModel(f"sidecar {path}: unknown key(s) {unknown} in [{table}]; allowed: {sorted(allowed)}")
+    root = data.get("model", {}).get("root")
+    if root is not None and root not in ("free-flyer", "planar"):
+        raise InvalidModel(f"sidecar {path}: [model] root = {root!r}; expected 'free-flyer' or 'planar'")
+    return data

@@ -1,0 +1,245 @@
+"""The :class:`SpaceManipulator` description: an immutable view of an SMM model.
+
+State convention (see ``docs/conventions.md``): ``q``, ``v``, ``a``, ``tau`` are
+exactly Pinocchio's vectors of :attr:`SpaceManipulator.model`.
+
+* Free-flyer root: ``q = [x, y, z, qx, qy, qz, qw, theta...]`` (base frame origin
+  in world [m], unit quaternion of the base attitude), ``v = [v_B (3), omega_B (3),
+  theta_dot...]``: linear velocity of the base frame origin and angular velocity
+  of the base, both in base axes.
+* Planar root: ``q = [x, y, cos(phi), sin(phi), theta...]``,
+  ``v = [vx_B, vy_B, phi_dot, theta_dot...]``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from smm_dynamics.exceptions import InvalidParameter, ShapeError
+
+__all__ = ["ArmJoint", "SpaceManipulator"]
+
+
+@dataclass(frozen=True)
+class ArmJoint:
+    """One arm joint of the model.
+
+    Attributes:
+        name: Joint name.
+        type: ``"revolute"`` or ``"prismatic"``.
+        joint_id: Pinocchio joint index.
+        idx_q: Index of its coordinate in ``q``.
+        idx_v: Index of its coordinate in ``v``.
+        lower: Lower limit [rad or m], ``-inf`` if unlimited.
+        upper: Upper limit [rad or m], ``inf`` if unlimited.
+    """
+
+    name: str
+    type: str
+    joint_id: int
+    idx_q: int
+    idx_v: int
+    lower: float
+    upper: float
+
+
+@dataclass(frozen=True, eq=False)
+class SpaceManipulator:
+    """A satellite-mounted manipulator: Pinocchio model plus the indices and frames of space robotics.
+
+    Instances are immutable descriptions; scratch buffers (``pin.Data``) come
+    from :meth:`create_data` and are passed to functions that need them.
+
+    Attributes:
+        name: Model name.
+        model: The Pinocchio model, root joint first, zero gravity.
+        planar: True for a planar root joint (motion in the world x-y plane).
+        root: ``"free-flyer"`` or ``"planar"``.
+        base_frame: Name of the base body frame (the root link).
+        ee_frame: Name of the end-effector frame.
+        arm_joints: The arm joints in model order.
+        cmg: The CMG cluster on the base (a ``smm_dynamics.cmg.Cluster``), or None.
+        source: Path or label the model came from.
+        urdf: The URDF text the model was built from (for viewers).
+        metadata: Sidecar metadata (free-form, read-only by convention).
+    """
+
+    name: str
+    model: pin.Model
+    planar: bool
+    root: str
+    base_frame: str
+    ee_frame: str
+    arm_joints: tuple[ArmJoint, ...]
+    cmg: Any = None
+    source: str = ""
+    urdf: str = field(default="", repr=False)
+    metadata: dict[str, Any] = field(default_factory=dict, repr=False)
+
+    # ------------------------------------------------------------------ sizes and indices
+    @property
+    def nq(self) -> int:
+        """Size of ``q``."""
+        return self.model.nq
+
+    @property
+    def nv(self) -> int:
+        """Size of ``v``."""
+        return self.model.nv
+
+    @property
+    def n_base_q(self) -> int:
+        """Number of base coordinates in ``q`` (7 free-flyer, 4 planar)."""
+        return 4 if self.planar else 7
+
+    @property
+    def n_base_v(self) -> int:
+        """Number of base coordinates in ``v`` (6 free-flyer, 3 planar)."""
+        return 3 if self.planar else 6
+
+    @property
+    def n_arm(self) -> int:
+        """Number of arm velocity coordinates."""
+        return self.model.nv - self.n_base_v
+
+    @property
+    def arm_joint_names(self) -> list[str]:
+        """Names of the arm joints, in model order."""
+        return [j.name for j in self.arm_joints]
+
+    @property
+    def ee_frame_id(self) -> int:
+        """Pinocchio frame index of the end effector."""
+        return self.model.getFrameId(self.ee_frame)
+
+    @property
+    def base_frame_id(self) -> int:
+        """Pinocchio frame index of the base."""
+        return self.model.getFrameId(self.base_frame)
+
+    @property
+    def total_mass(self) -> float:
+        """Total mass of the system [kg]."""
+        return float(sum(inertia.mass for inertia in self.model.inertias))
+
+    @property
+    def base_inertia(self) -> pin.Inertia:
+        """Spatial inertia of the base body (with merged fixed children), in base axes at the base frame origin."""
+        return self.model.inertias[1]
+
+    @property
+    def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper limits of the arm coordinates [rad or m], each shape (n_arm,)."""
+        lo = np.array([j.lower for j in self.arm_joints])
+        hi = np.array([j.upper for j in self.arm_joints])
+        return lo, hi
+
+    # ------------------------------------------------------------------ buffers and states
+    def create_data(self) -> pin.Data:
+        """A fresh Pinocchio work buffer for :attr:`model`."""
+        return self.model.createData()
+
+    def neutral(self) -> np.ndarray:
+        """Neutral configuration, shape (nq,).
+
+        The base is at the world origin with identity attitude; each arm joint is
+        at 0, or at the nearest limit when 0 lies outside its limits.
+        """
+        q = pin.neutral(self.model)
+        lo, hi = self.joint_limits
+        q[self.n_base_q :] = np.clip(q[self.n_base_q :], lo, hi)
+        return q
+
+    def configuration(
+        self,
+        base_position: Sequence[float] | np.ndarray | None = None,
+        base_orientation: Sequence[float] | np.ndarray | float | None = None,
+        arm: Sequence[float] | np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Assemble a configuration vector ``q``.
+
+        Args:
+            base_position: Base frame origin in world [m]: shape (3,) spatial, (2,) planar.
+                Default: origin.
+            base_orientation: Base attitude. Spatial: a unit quaternion ``[qx, qy, qz, qw]``
+                or a rotation matrix (3, 3), base-to-world. Planar: the angle ``phi`` [rad].
+                Default: identity.
+            arm: Arm joint positions [rad or m], shape (n_arm,). Default: zeros.
+
+        Returns:
+            ``q``, shape (nq,).
+
+        Raises:
+            ShapeError: An argument has the wrong shape.
+            InvalidParameter: A quaternion that is not of unit norm (to 1e-6), a
+                matrix that is not a rotation, or non-finite values.
+        """
+        q = self.neutral()
+        if base_position is not None:
+            p = np.asarray(base_position, dtype=float)
+            want = 2 if self.planar else 3
+            if p.shape != (want,):
+                raise ShapeError("base_position", f"({want},)", p.shape)
+            _finite("base_position", p)
+            q[:want] = p
+        if base_orientation is not None:
+            if self.planar:
+                phi = np.asarray(base_orientation, dtype=float)
+                if phi.shape != ():
+                    raise ShapeError("base_orientation", "() (an angle) for a planar model", phi.shape)
+                _finite("base_orientation", phi)
+                q[2:4] = np.cos(phi), np.sin(phi)
+            else:
+                q[3:7] = _quaternion(base_orientation)
+        if arm is not None:
+            th = np.asarray(arm, dtype=float)
+            if th.shape != (self.n_arm,):
+                raise ShapeError("arm", f"({self.n_arm},)", th.shape)
+            _finite("arm", th)
+            q[self.n_base_q :] = th
+        return q
+
+    def arm_angles(self, q: np.ndarray) -> np.ndarray:
+        """Arm joint positions [rad or m] of ``q`` (nq,) or (N, nq); returns (n_arm,) or (N, n_arm)."""
+        q = np.asarray(q, dtype=float)
+        if q.shape[-1] != self.nq:
+            raise ShapeError("q", f"(..., {self.nq})", q.shape)
+        return q[..., self.n_base_q :].copy()
+
+    def base_rotation(self, q: np.ndarray) -> np.ndarray:
+        """Rotation matrix base-to-world of configuration ``q`` (nq,), shape (3, 3)."""
+        if self.planar:
+            c, s = q[2], q[3]
+            return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        return pin.Quaternion(np.asarray(q[3:7], dtype=float)).toRotationMatrix()
+
+    def __repr__(self) -> str:
+        return (
+            f"SpaceManipulator(name={self.name!r}, root={self.root!r}, n_arm={self.n_arm}, "
+            f"ee_frame={self.ee_frame!r}, total_mass={self.total_mass:.4g} kg)"
+        )
+
+
+def _finite(name: str, x: np.ndarray) -> None:
+    if not np.all(np.isfinite(x)):
+        raise InvalidParameter(name, x.tolist(), "must be finite")
+
+
+def _quaternion(orientation: Any) -> np.ndarray:
+    o = np.asarray(orientation, dtype=float)
+    _finite("base_orientation", o)
+    if o.shape == (4,):
+        n = float(np.linalg.norm(o))
+        if abs(n - 1.0) > 1e-6:
+            raise InvalidParameter("base_orientation", o.tolist(), f"quaternion norm is {n:.9g}, not 1")
+        return o
+    if o.shape == (3, 3):
+        if np.abs(o.T @ o - np.eye(3)).max() > 1e-6 or np.linalg.det(o) < 0:
+            raise InvalidParameter("base_orientation", o.tolist(), "not a rotation matrix")
+        return pin.Quaternion(o).normalized().coeffs().copy()
+    raise ShapeError("base_orientation", "(4,) quaternion [qx, qy, qz, qw] or (3, 3) rotation", o.shape)

@@ -1,0 +1,452 @@
+"""Safe URDF parsing and validation into a plain kinematic-tree description.
+
+The parser reads URDF text with the standard library's expat-based
+ElementTree after refusing any document type declaration, so entity expansion
+("billion laughs") and external entities can never be triggered: a URDF has no
+use for a DTD. Only the URDF text itself is read here; mesh files named by
+``<mesh filename=...>`` are opened later, by the viewer, and only those.
+
+Validation follows urdfdom's rules. Deviations that are *unambiguous* are
+accepted with a warning naming every element concerned (``strict=False``), or
+rejected (``strict=True``):
+
+* a ``revolute`` or ``prismatic`` joint without ``<limit>``, or whose
+  ``<limit>`` has neither ``lower`` nor ``upper``: loaded as an unlimited joint;
+* a ``<limit>`` without ``effort`` or ``velocity``: those default to 0 (unknown).
+
+Everything else that is wrong raises a specific :class:`~smm_dynamics.exceptions.SMMError`.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import warnings
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from smm_dynamics.exceptions import (
+    InvalidInertia,
+    InvalidMass,
+    InvalidTree,
+    MalformedURDF,
+    NonFiniteValue,
+    StrictModeViolation,
+)
+
+__all__ = [
+    "MAX_URDF_BYTES",
+    "InertialSpec",
+    "JointSpec",
+    "LinkSpec",
+    "URDFDeviationWarning",
+    "URDFTree",
+    "parse_urdf",
+    "rpy_to_matrix",
+]
+
+#: Largest URDF text accepted [bytes]; a robot description is far smaller.
+MAX_URDF_BYTES = 64 * 1024 * 1024
+
+_MOVABLE = ("revolute", "continuous", "prismatic")
+_KNOWN_TYPES = (*_MOVABLE, "fixed", "floating", "planar")
+_DTD = re.compile(rb"<!\s*(DOCTYPE|ENTITY)", re.IGNORECASE)
+#: Relative tolerance of the inertia checks (rounded table values sit on the bound).
+INERTIA_RTOL = 1e-6
+
+
+class URDFDeviationWarning(UserWarning):
+    """A URDF deviates from urdfdom's rules in an unambiguous way and was loaded anyway."""
+
+
+@dataclass(frozen=True)
+class InertialSpec:
+    """Mass properties of a link, as written in its ``<inertial>`` element.
+
+    Attributes:
+        mass: Mass [kg].
+        com: Centre of mass in link axes, from the link frame origin [m], shape (3,).
+        inertia: Rotational inertia about the centre of mass, in *link* axes
+            (the ``<origin rpy>`` of the inertial already applied) [kg m^2], shape (3, 3).
+    """
+
+    mass: float
+    com: np.ndarray
+    inertia: np.ndarray
+
+
+@dataclass(frozen=True)
+class LinkSpec:
+    """A URDF link.
+
+    Attributes:
+        name: Link name.
+        inertial: Mass properties, or ``None`` for a massless link.
+    """
+
+    name: str
+    inertial: InertialSpec | None
+
+
+@dataclass(frozen=True)
+class JointSpec:
+    """A URDF joint.
+
+    Attributes:
+        name: Joint name.
+        type: One of ``revolute``, ``continuous``, ``prismatic``, ``fixed``,
+            ``floating``, ``planar``.
+        parent: Parent link name.
+        child: Child link name.
+        rotation: Rotation of the joint frame in parent-link axes, shape (3, 3).
+        translation: Joint frame origin in parent-link axes [m], shape (3,).
+        axis: Unit joint axis in joint axes, shape (3,).
+        lower: Lower position limit [rad or m]; ``-inf`` if unlimited.
+        upper: Upper position limit [rad or m]; ``inf`` if unlimited.
+        effort: Effort limit [N m or N]; 0 if not given.
+        velocity: Velocity limit [rad/s or m/s]; 0 if not given.
+        mimic: Name of the joint this one mimics, if any.
+    """
+
+    name: str
+    type: str
+    parent: str
+    child: str
+    rotation: np.ndarray
+    translation: np.ndarray
+    axis: np.ndarray
+    lower: float
+    upper: float
+    effort: float
+    velocity: float
+    mimic: str | None = None
+
+    @property
+    def movable(self) -> bool:
+        """True for joints with a degree of freedom (revolute, continuous, prismatic)."""
+        return self.type in _MOVABLE
+
+
+@dataclass
+class URDFTree:
+    """A validated kinematic tree.
+
+    Attributes:
+        name: Robot name.
+        links: Links by name, in document order.
+        joints: Joints by name, in document order.
+        root: Name of the root link.
+        child_joints: For each link, the names of the joints whose parent it is.
+        parent_joint: For each non-root link, the name of the joint whose child it is.
+        source: Path or label of the URDF, for messages.
+        deviations: Human-readable list of accepted deviations from urdfdom's rules.
+        xml: The URDF text.
+    """
+
+    name: str
+    links: dict[str, LinkSpec]
+    joints: dict[str, JointSpec]
+    root: str
+    child_joints: dict[str, list[str]]
+    parent_joint: dict[str, str]
+    source: str
+    deviations: list[str] = field(default_factory=list)
+    xml: str = ""
+
+    def path_to(self, link: str) -> list[str]:
+        """Joint names from the root link to ``link``, root first."""
+        path = []
+        while link != self.root:
+            j = self.parent_joint[link]
+            path.append(j)
+            link = self.joints[j].parent
+        return path[::-1]
+
+    def subtree_links(self, link: str) -> list[str]:
+        """``link`` and every link below it, depth first."""
+        out, stack = [], [link]
+        while stack:
+            ln = stack.pop()
+            out.append(ln)
+            stack.extend(self.joints[j].child for j in reversed(self.child_joints[ln]))
+        return out
+
+
+def rpy_to_matrix(rpy: np.ndarray) -> np.ndarray:
+    """Rotation matrix of URDF roll-pitch-yaw angles, ``Rz(yaw) Ry(pitch) Rx(roll)``.
+
+    Args:
+        rpy: Roll, pitch, yaw [rad], shape (3,).
+
+    Returns:
+        Rotation matrix, shape (3, 3).
+    """
+    r, p, y = (float(a) for a in rpy)
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+# --------------------------------------------------------------------------- number parsing
+
+
+def _floats(text: str | None, n: int, where: str, default: tuple[float, ...] | None = None) -> np.ndarray:
+    if text is None:
+        if default is None:
+            raise MalformedURDF(where.split(" <")[0], f"missing attribute in {where}")
+        return np.array(default, dtype=float)
+    parts = text.split()
+    if len(parts) != n:
+        raise NonFiniteValue(where, text) if not parts else MalformedURDF("", f"{where}: expected {n} numbers, got {text!r}")
+    try:
+        vals = np.array([float(p) for p in parts])
+    except ValueError:
+        raise NonFiniteValue(where, text) from None
+    if not np.all(np.isfinite(vals)):
+        raise NonFiniteValue(where, text)
+    return vals
+
+
+def _float(text: str | None, where: str, default: float | None = None) -> float:
+    if text is None:
+        if default is None:
+            raise MalformedURDF("", f"missing attribute {where}")
+        return default
+    try:
+        val = float(text)
+    except ValueError:
+        raise NonFiniteValue(where, text) from None
+    if not math.isfinite(val):
+        raise NonFiniteValue(where, text)
+    return val
+
+
+def _origin(elem: ET.Element | None, where: str) -> tuple[np.ndarray, np.ndarray]:
+    if elem is None:
+        return np.eye(3), np.zeros(3)
+    xyz = _floats(elem.get("xyz"), 3, f"{where} <origin xyz>", (0.0, 0.0, 0.0))
+    rpy = _floats(elem.get("rpy"), 3, f"{where} <origin rpy>", (0.0, 0.0, 0.0))
+    return rpy_to_matrix(rpy), xyz
+
+
+# --------------------------------------------------------------------------- elements
+
+
+def _parse_inertial(link: str, elem: ET.Element | None) -> InertialSpec | None:
+    if elem is None:
+        return None
+    where = f"link {link!r}"
+    R, com = _origin(elem.find("origin"), f"{where} <inertial>")
+    mass_el = elem.find("mass")
+    if mass_el is None:
+        raise MalformedURDF("", f"{where}: <inertial> without <mass>")
+    mass = _float(mass_el.get("value"), f"{where} <mass value>")
+    in_el = elem.find("inertia")
+    if in_el is None:
+        raise MalformedURDF("", f"{where}: <inertial> without <inertia>")
+    names = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+    v = {k: _float(in_el.get(k), f"{where} <inertia {k}>", 0.0) for k in names}
+    I_in = np.array(
+        [[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]], [v["ixz"], v["iyz"], v["izz"]]]
+    )
+    inertia = R @ I_in @ R.T
+    _check_mass_properties(link, mass, inertia)
+    if mass == 0.0:
+        return None
+    return InertialSpec(mass=mass, com=com, inertia=inertia)
+
+
+def _check_mass_properties(link: str, mass: float, inertia: np.ndarray) -> None:
+    """Reject non-physical mass properties (see module docstring for the rules)."""
+    eig = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
+    massless = mass == 0.0 and not np.any(inertia)
+    if massless:
+        return
+    if mass <= 0.0:
+        raise InvalidMass(link, mass)
+    scale = max(float(np.max(np.abs(eig))), 1e-300)
+    if np.min(eig) <= 0.0:
+        raise InvalidInertia(link, eig, "not positive definite")
+    s = float(np.sum(eig))
+    for e in eig:
+        if e > s - e + INERTIA_RTOL * scale:
+            raise InvalidInertia(
+                link, eig, "violates the triangle inequality (a principal moment exceeds the sum of the other two)"
+            )
+
+
+def _parse_joint(elem: ET.Element, source: str, deviations: list[str]) -> JointSpec:
+    name = elem.get("name")
+    if not name:
+        raise MalformedURDF(source, "a <joint> has no name")
+    jtype = elem.get("type")
+    if jtype not in _KNOWN_TYPES:
+        raise MalformedURDF(source, f"joint {name!r} has unknown type {jtype!r}")
+    where = f"joint {name!r}"
+    parent_el, child_el = elem.find("parent"), elem.find("child")
+    if parent_el is None or not parent_el.get("link"):
+        raise MalformedURDF(source, f"{where} has no <parent link=...>")
+    if child_el is None or not child_el.get("link"):
+        raise MalformedURDF(source, f"{where} has no <child link=...>")
+    R, p = _origin(elem.find("origin"), where)
+    axis_el = elem.find("axis")
+    axis = _floats(None if axis_el is None else axis_el.get("xyz"), 3, f"{where} <axis xyz>", (1.0, 0.0, 0.0))
+    lower, upper, effort, velocity = -math.inf, math.inf, 0.0, 0.0
+    if jtype in _MOVABLE:
+        nrm = float(np.linalg.norm(axis))
+        if nrm < 1e-12:
+            raise MalformedURDF(source, f"{where} has a zero <axis>")
+        axis = axis / nrm
+        lim = elem.find("limit")
+        if jtype in ("revolute", "prismatic"):
+            if lim is None:
+                deviations.append(f"{where} ({jtype}) has no <limit>: treated as unlimited")
+            elif lim.get("lower") is None and lim.get("upper") is None:
+                deviations.append(f"{where} ({jtype}) <limit> has no lower/upper: treated as unlimited")
+            else:
+                lower = _float(lim.get("lower"), f"{where} <limit lower>", 0.0)
+                upper = _float(lim.get("upper"), f"{where} <limit upper>", 0.0)
+                if lower > upper:
+                    raise MalformedURDF(source, f"{where} has lower limit {lower} > upper limit {upper}")
+        if lim is not None:
+            for key in ("effort", "velocity"):
+                if lim.get(key) is None:
+                    deviations.append(f"{where} <limit> has no {key}: taken as 0 (unknown)")
+            effort = _float(lim.get("effort"), f"{where} <limit effort>", 0.0)
+            velocity = _float(lim.get("velocity"), f"{where} <limit velocity>", 0.0)
+    mimic_el = elem.find("mimic")
+    mimic = None if mimic_el is None else mimic_el.get("joint")
+    return JointSpec(
+        name=name,
+        type=jtype,
+        parent=parent_el.get("link"),
+        child=child_el.get("link"),
+        rotation=R,
+        translation=p,
+        axis=axis,
+        lower=lower,
+        upper=upper,
+        effort=effort,
+        velocity=velocity,
+        mimic=mimic,
+    )
+
+
+# --------------------------------------------------------------------------- document
+
+
+def _parse_xml(data: bytes, source: str) -> ET.Element:
+    if len(data) > MAX_URDF_BYTES:
+        raise MalformedURDF(source, f"file is {len(data)} bytes, larger than the {MAX_URDF_BYTES} accepted")
+    if _DTD.search(data):
+        raise MalformedURDF(source, "document type or entity declarations are not allowed in a URDF")
+    try:
+        root = ET.fromstring(data)
+    except ET.ParseError as exc:
+        raise MalformedURDF(source, f"XML error: {exc}") from None
+    if root.tag != "robot":
+        raise MalformedURDF(source, f"root element is <{root.tag}>, expected <robot>")
+    return root
+
+
+def parse_urdf(text: str | bytes, *, source: str = "<string>", strict: bool = False) -> URDFTree:
+    """Parse and validate URDF text into a :class:`URDFTree`.
+
+    Args:
+        text: The URDF document.
+        source: Path or label used in messages.
+        strict: If True, deviations from urdfdom's rules raise
+            :class:`~smm_dynamics.exceptions.StrictModeViolation`; otherwise
+            they are accepted with one :class:`URDFDeviationWarning` naming them all.
+
+    Returns:
+        The validated tree.
+
+    Raises:
+        MalformedURDF: XML errors, missing elements, DTDs, bad limits.
+        NonFiniteValue: A NaN, infinite or non-numeric number.
+        InvalidMass: A link with inertia but non-positive mass.
+        InvalidInertia: An inertia that is not positive definite or breaks the triangle inequality.
+        InvalidTree: Dangling joint references, several parents, several roots or a cycle.
+    """
+    data = text.encode("utf-8") if isinstance(text, str) else bytes(text)
+    root_el = _parse_xml(data, source)
+    try:
+        return _build_tree(root_el, source, strict, data)
+    except (MalformedURDF, NonFiniteValue, InvalidMass, InvalidInertia) as exc:
+        if isinstance(exc, MalformedURDF) and not exc.source:
+            raise MalformedURDF(source, exc.reason) from None
+        raise
+
+
+def _build_tree(root_el: ET.Element, source: str, strict: bool, data: bytes) -> URDFTree:
+    deviations: list[str] = []
+    links: dict[str, LinkSpec] = {}
+    for el in root_el.findall("link"):
+        name = el.get("name")
+        if not name:
+            raise MalformedURDF(source, "a <link> has no name")
+        if name in links:
+            raise MalformedURDF(source, f"link name {name!r} is used twice")
+        links[name] = LinkSpec(name=name, inertial=_parse_inertial(name, el.find("inertial")))
+    if not links:
+        raise MalformedURDF(source, "no <link> element")
+    joints: dict[str, JointSpec] = {}
+    for el in root_el.findall("joint"):
+        js = _parse_joint(el, source, deviations)
+        if js.name in joints:
+            raise MalformedURDF(source, f"joint name {js.name!r} is used twice")
+        joints[js.name] = js
+    child_joints: dict[str, list[str]] = {ln: [] for ln in links}
+    parent_joint: dict[str, str] = {}
+    for js in joints.values():
+        for role, ln in (("parent", js.parent), ("child", js.child)):
+            if ln not in links:
+                raise InvalidTree(source, f"joint {js.name!r} names unknown {role} link {ln!r}")
+        if js.child in parent_joint:
+            raise InvalidTree(
+                source, f"link {js.child!r} is the child of two joints: {parent_joint[js.child]!r} and {js.name!r}"
+            )
+        if js.parent == js.child:
+            raise InvalidTree(source, f"joint {js.name!r} connects link {js.parent!r} to itself")
+        parent_joint[js.child] = js.name
+        child_joints[js.parent].append(js.name)
+    roots = [ln for ln in links if ln not in parent_joint]
+    if not roots:
+        raise InvalidTree(source, "every link has a parent: the joints form a cycle")
+    if len(roots) > 1:
+        raise InvalidTree(source, f"the links do not form one tree; several roots: {', '.join(roots)}")
+    tree = URDFTree(
+        name=root_el.get("name", "robot"),
+        links=links,
+        joints=joints,
+        root=roots[0],
+        child_joints=child_joints,
+        parent_joint=parent_joint,
+        source=source,
+        deviations=deviations,
+        xml=data.decode("utf-8", errors="replace"),
+    )
+    reached = set(tree.subtree_links(tree.root))
+    if len(reached) != len(links):
+        lost = [ln for ln in links if ln not in reached]
+        raise InvalidTree(source, f"links {', '.join(lost)} are not connected to root {tree.root!r} (cycle)")
+    for js in joints.values():
+        if js.mimic is not None and js.mimic not in joints:
+            raise MalformedURDF(source, f"joint {js.name!r} mimics unknown joint {js.mimic!r}")
+    if deviations:
+        if strict:
+            raise StrictModeViolation(source, deviations)
+        warnings.warn(
+            f"{source}: loaded despite deviations from urdfdom's rules: " + "; ".join(deviations),
+            URDFDeviationWarning,
+            stacklevel=3,
+        )
+    return tree
