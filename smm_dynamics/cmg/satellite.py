@@ -1,0 +1,436 @@
+"""Rigid satellite with an array of single-gimbal CMGs: full equations of motion (seed 000).
+
+State (all body-axes quantities in the body frame B, angles in radians):
+
+- ``rho`` (3): MRPs of B w.r.t. the inertial frame N (shadow switch at ``|rho| > 1``),
+- ``omega`` (3): angular velocity of B w.r.t. N, in B axes [rad/s],
+- ``gamma`` (n): gimbal angles [rad], ``gamma_dot`` (n) [rad/s],
+- ``Omega`` (n): flywheel spin rates relative to their gimbal frames [rad/s].
+
+Equations of motion (seed 000 Eqs. 6-10, after Schaub et al.). The PDF text of Eq. (6) reads
+``acc = Phi^-1 [M_ext; M_g; M_h] + [-M_omega - omega x J_S omega; M_gamma; M_Omega]``; the reading
+consistent with Eq. (11) and with a direct Newton-Euler derivation (we re-derived it; see
+``docs/scenarios.md``) is that *both* brackets sit inside ``Phi^-1``::
+
+    Phi [omega_dot; gamma_ddot; Omega_dot]
+        = [M_ext - M_omega - omega x (J_S omega);  M_g + M_gamma;  M_h + M_Omega]
+
+    Phi = [[J_S,        J_Tg G,   J_Wh H ],
+           [J_Tg G^T,   J_Tg I,   0      ],
+           [J_Wh H^T,   0,        J_Wh I ]]
+
+with ``J_S = J_B + J_Tf F F^T + J_Tg G G^T + J_Th H H^T`` and M_omega, M_gamma, M_Omega of
+Eqs. (8)-(10). ``Phi`` is solved exactly through its Schur complement: the 3x3 system
+``(J_S - J_Tg G G^T - J_Wh H H^T) omega_dot = b_w - G b_g - H b_h`` followed by back-substitution.
+
+The motor torques come from the continuous-time gimbal-rate servo of Eqs. (56)-(58), which imposes
+``gamma_ddot = k_gd (gamma_dot_c - gamma_dot)`` (Eq. 16) and ``Omega_dot = k_W (Omega_c - Omega)``.
+The steering law runs at ``1 / control_period`` (100 Hz) with a zero-order hold on
+``gamma_dot_c``; the state is integrated by fixed-step RK4 (1 ms).
+
+The internal moment is ``M_int = M_omega + J_Tg G gamma_ddot + J_Wh H Omega_dot`` (Eq. 11): the
+moment acting on the array, so the body feels ``M_ext - M_int``. The steering reference is
+``tau_ref = M_int,ref - M_d`` (Eq. 15) with ``M_d = (F diag(J_Wh Omega) G^T - G diag(J_Wh Omega)
+F^T) omega`` (Eq. 14 with the measured wheel momenta in place of the constant ``mu``).
+
+The right-hand side is written with plain Python floats: for n = 4 it is several times faster than
+small numpy operations, which matters for the < 1 s goal of the 6 s scenario.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Protocol
+
+import numpy as np
+
+from smm_dynamics.cmg.attitude import mrp_to_matrix, reference_moment
+from smm_dynamics.cmg.cluster import Cluster
+from smm_dynamics.cmg.servo import CompiledDynamics, LoopDynamics
+from smm_dynamics.exceptions import InvalidParameter, ShapeError
+
+if TYPE_CHECKING:
+    from smm_dynamics.scenarios.result import Result
+
+__all__ = [
+    "SatelliteParameters",
+    "StationKeeping",
+    "initial_body_rate",
+    "simulate",
+    "total_momentum_inertial",
+]
+
+
+class SteeringLaw(Protocol):
+    """What the simulator needs from a steering law (see :mod:`smm_dynamics.cmg.steering`)."""
+
+    def command(self, cluster: Cluster, gamma: np.ndarray, tau_ref: np.ndarray, t: float) -> np.ndarray: ...
+
+    def reset(self) -> None: ...
+
+
+@dataclass(frozen=True)
+class SatelliteParameters:
+    """Physical and servo parameters of the satellite with identical gimbal assemblies.
+
+    Defaults are seed 000 Table 2 with the two corrections the published figures need: body
+    z inertia 500 kg m^2 (the table prints 50) and massless gimbal frames (``J_T = J_W``).
+
+    Attributes:
+        body_inertia: ``J_B`` in body axes, including the gimbal-assembly masses [kg m^2],
+            shape ``(3, 3)`` (a ``(3,)`` diagonal is accepted).
+        J_Tf, J_Tg, J_Th: Gimbal-assembly (gimbal + wheel) inertia about the f, g, h axes [kg m^2].
+        J_Wh: Flywheel inertia about its spin axis [kg m^2].
+        wheel_speed: Commanded flywheel rate ``Omega_c`` [rad/s].
+        k_gimbal: Gimbal-rate servo gain ``k_gd`` of Eq. (16) [1/s].
+        k_wheel: Flywheel-speed servo gain ``k_Omega`` of Eq. (57) [1/s].
+    """
+
+    body_inertia: np.ndarray = field(default_factory=lambda: np.diag([214.0, 201.0, 500.0]))
+    J_Tf: float = 0.01
+    J_Tg: float = 0.01
+    J_Th: float = 0.02
+    J_Wh: float = 0.02
+    wheel_speed: float = 500.0
+    k_gimbal: float = 40.0
+    k_wheel: float = 1e-5
+
+    def __post_init__(self) -> None:
+        j = np.asarray(self.body_inertia, dtype=float)
+        if j.shape == (3,):
+            j = np.diag(j)
+        if j.shape != (3, 3):
+            raise ShapeError("body_inertia", "(3, 3) or (3,)", j.shape)
+        if not np.allclose(j, j.T, atol=1e-12) or np.linalg.eigvalsh(j).min() <= 0.0:
+            raise InvalidParameter("body_inertia", j.tolist(), "must be symmetric positive definite")
+        object.__setattr__(self, "body_inertia", j)
+        for name in ("J_Tf", "J_Th"):
+            v = float(getattr(self, name))
+            if not (math.isfinite(v) and v >= 0.0):
+                raise InvalidParameter(name, v, "must be finite and >= 0 kg m^2")
+        for name in ("J_Tg", "J_Wh", "k_gimbal"):
+            v = float(getattr(self, name))
+            if not (math.isfinite(v) and v > 0.0):
+                raise InvalidParameter(name, v, "must be finite and > 0 (Phi must be invertible)")
+        if self.J_Th < self.J_Wh:
+            raise InvalidParameter(
+                "J_Th", self.J_Th, f"the assembly spin inertia must be >= J_Wh = {self.J_Wh}"
+            )
+        for name in ("wheel_speed", "k_wheel"):
+            v = float(getattr(self, name))
+            if not (math.isfinite(v) and v >= 0.0):
+                raise InvalidParameter(name, v, "must be finite and >= 0")
+
+    @property
+    def rotor_momentum(self) -> float:
+        """Nominal rotor momentum ``mu = J_Wh Omega_c`` [N m s]."""
+        return self.J_Wh * self.wheel_speed
+
+
+@dataclass(frozen=True)
+class StationKeeping:
+    """Attitude-hold reference generator of seed 000 Eq. (64).
+
+    ``M_int,ref = J_B (k_p rho + k_v omega) + M_ext,known``.
+
+    Attributes:
+        k_p: Proportional gain [1/s^2].
+        k_v: Damping gain [1/s].
+        known_disturbance: The disturbance the generator feeds forward, body axes [N m], shape
+            ``(3,)``; ``None`` uses the simulated external moment (the paper's "known" M_ext).
+    """
+
+    k_p: float = 7.0
+    k_v: float = 3.0
+    known_disturbance: np.ndarray | None = None
+
+
+Reference = np.ndarray | StationKeeping | Callable[[float, np.ndarray, np.ndarray], np.ndarray]
+
+
+def _body_inertia_total(params: SatelliteParameters, cluster: Cluster, gamma: np.ndarray) -> np.ndarray:
+    """``J_S`` of seed 000 (below Eq. 2), body axes [kg m^2], shape ``(3, 3)``."""
+    F = cluster.torque_axes(gamma)
+    G = cluster.gimbal_axes
+    H = cluster.spin_axes(gamma)
+    return params.body_inertia + params.J_Tf * F @ F.T + params.J_Tg * G @ G.T + params.J_Th * H @ H.T
+
+
+def initial_body_rate(
+    params: SatelliteParameters,
+    cluster: Cluster,
+    gamma0: np.ndarray,
+    wheel_speed: np.ndarray | None = None,
+) -> np.ndarray:
+    """Body rate that makes the total angular momentum zero with gimbals at rest (Eq. 59).
+
+    ``omega(t0) = -J_S^-1(t0) J_Wh H(t0) Omega(t0)`` (the PDF prints ``-mu J_S^-1 H Omega``; with
+    ``mu = J_Wh Omega_c`` that would count the wheel speed twice, so we take the momentum balance
+    ``J_S omega + J_Wh H Omega = 0``, which is what "overall momentum equals 0" requires).
+
+    Args:
+        params: Satellite parameters.
+        cluster: The CMG array (gimbal and zero-angle spin axes in body axes).
+        gamma0: Initial gimbal angles [rad], shape ``(n,)``.
+        wheel_speed: Flywheel rates [rad/s], shape ``(n,)``; default ``Omega_c`` for all.
+
+    Returns:
+        ``omega(t0)`` in body axes [rad/s], shape ``(3,)``.
+    """
+    g = cluster.check_angles(gamma0, "gamma0")
+    om = np.full(cluster.n, params.wheel_speed) if wheel_speed is None else np.asarray(wheel_speed, float)
+    js = _body_inertia_total(params, cluster, g)
+    return -np.linalg.solve(js, params.J_Wh * cluster.spin_axes(g) @ om)
+
+
+def total_momentum_inertial(
+    params: SatelliteParameters,
+    cluster: Cluster,
+    rho: np.ndarray,
+    omega: np.ndarray,
+    gamma: np.ndarray,
+    gamma_dot: np.ndarray,
+    wheel_speed: np.ndarray,
+) -> np.ndarray:
+    """Total angular momentum of satellite and array about the system centre of mass.
+
+    ``h_N = C_NB (J_S omega + J_Tg G gamma_dot + J_Wh H Omega)`` (first row of ``Phi`` times the
+    velocities).
+
+    Args:
+        params: Satellite parameters.
+        cluster: The CMG array.
+        rho: MRPs of the body, shape ``(3,)`` or ``(T, 3)``.
+        omega: Body rate, body axes [rad/s], shape ``(3,)`` or ``(T, 3)``.
+        gamma: Gimbal angles [rad], shape ``(n,)`` or ``(T, n)``.
+        gamma_dot: Gimbal rates [rad/s], same shape as ``gamma``.
+        wheel_speed: Flywheel rates [rad/s], same shape as ``gamma``.
+
+    Returns:
+        Momentum in inertial axes [N m s], shape ``(3,)`` or ``(T, 3)``.
+    """
+    rho_a = np.atleast_2d(np.asarray(rho, float))
+    w_a = np.atleast_2d(np.asarray(omega, float))
+    g_a = np.atleast_2d(np.asarray(gamma, float))
+    gd_a = np.atleast_2d(np.asarray(gamma_dot, float))
+    om_a = np.atleast_2d(np.asarray(wheel_speed, float))
+    G = cluster.gimbal_axes
+    out = np.empty((rho_a.shape[0], 3))
+    for k in range(rho_a.shape[0]):
+        js = _body_inertia_total(params, cluster, g_a[k])
+        hb = js @ w_a[k] + params.J_Tg * G @ gd_a[k] + params.J_Wh * cluster.spin_axes(g_a[k]) @ om_a[k]
+        out[k] = mrp_to_matrix(rho_a[k]) @ hb
+    return out[0] if np.ndim(rho) == 1 else out
+
+
+def _as_vec(name: str, x: Any, n: int) -> np.ndarray:
+    a = np.asarray(x, dtype=float)
+    if a.shape != (n,):
+        raise ShapeError(name, f"({n},)", a.shape)
+    if not np.all(np.isfinite(a)):
+        raise InvalidParameter(name, a.tolist(), "must be finite")
+    return a
+
+
+def simulate(
+    cluster: Cluster,
+    law: SteeringLaw,
+    reference: Reference,
+    *,
+    duration: float,
+    params: SatelliteParameters | None = None,
+    gamma0: Sequence[float] | np.ndarray | None = None,
+    omega0: Sequence[float] | np.ndarray | None = None,
+    rho0: Sequence[float] | np.ndarray | None = None,
+    external_moment: Sequence[float] | np.ndarray | None = None,
+    dt: float = 1e-3,
+    control_period: float = 0.01,
+    measures: Callable[[Cluster, np.ndarray, np.ndarray], dict[str, float]] | None = None,
+    name: str = "",
+    compiled: bool = True,
+) -> Result:
+    """Simulate the satellite with the full SGCMG equations of motion under a steering law.
+
+    Args:
+        cluster: The CMG array, axes in body axes. Its rotor momentum should equal
+            ``params.rotor_momentum`` (the law uses the cluster's; the plant uses ``J_Wh Omega``).
+        law: Steering law with ``command(cluster, gamma, tau_ref, t) -> gamma_dot_c`` and
+            ``reset()``; called every ``control_period`` (zero-order hold in between).
+        reference: The internal reference moment ``M_int,ref``: a constant body-axes vector [N m]
+            of shape ``(3,)``, a :class:`StationKeeping` (Eq. 64), or a callable
+            ``(t, rho, omega) -> (3,)``.
+        duration: Simulated time [s].
+        params: Satellite parameters (default: seed 000 Table 2 with the corrections).
+        gamma0: Initial gimbal angles [rad], shape ``(n,)``; default zeros. Gimbals start at rest.
+        omega0: Initial body rate, body axes [rad/s]; default Eq. (59) (zero total momentum).
+        rho0: Initial MRPs, default zeros.
+        external_moment: Constant external moment on the body, body axes [N m], shape ``(3,)``.
+        dt: RK4 step [s]; ``control_period`` must be an integer multiple of it.
+        control_period: Steering-law sample period [s].
+        measures: Optional ``(cluster, gamma, tau_ref) -> {name: value}`` evaluated at each control
+            sample and recorded (zero-order hold) as arrays.
+        name: Name stored in the result.
+        compiled: Use the unrolled right-hand side (:class:`~smm_dynamics.cmg.servo.CompiledDynamics`);
+            ``False`` uses the loop reference (same results to rounding, slower).
+
+    Returns:
+        A :class:`~smm_dynamics.scenarios.result.Result` sampled every ``dt`` with arrays
+        ``gamma, gamma_dot, gamma_dot_c, wheel_speed (T, n)``, ``omega, M_int, M_ref, tau_ref,
+        attitude_mrp (T, 3)``, ``gimbal_torque (T, n)`` and one ``(T,)`` array per measure.
+        Controller signals (``gamma_dot_c``, ``M_ref``, ``tau_ref``, measures) hold their value
+        over each control period.
+
+    Raises:
+        InvalidParameter: non-positive duration or step, or a control period that is not a
+            multiple of ``dt``.
+        ShapeError: wrongly shaped vectors.
+    """
+    p = params if params is not None else SatelliteParameters()
+    n = cluster.n
+    if not (math.isfinite(duration) and duration > 0.0):
+        raise InvalidParameter("duration", duration, "must be finite and > 0 s")
+    if not (math.isfinite(dt) and dt > 0.0):
+        raise InvalidParameter("dt", dt, "must be finite and > 0 s")
+    ratio = control_period / dt
+    steps_per_control = round(ratio)
+    if steps_per_control < 1 or abs(ratio - steps_per_control) > 1e-9 * max(1.0, ratio):
+        raise InvalidParameter("control_period", control_period, f"must be a positive multiple of dt = {dt}")
+    if not np.allclose(cluster.h, p.rotor_momentum, rtol=1e-9):
+        warnings.warn(
+            f"cluster rotor momentum {cluster.h.tolist()} differs from J_Wh * Omega_c = {p.rotor_momentum}; "
+            "the steering law and the plant disagree",
+            stacklevel=2,
+        )
+    g0 = np.zeros(n) if gamma0 is None else _as_vec("gamma0", gamma0, n)
+    m_ext = np.zeros(3) if external_moment is None else _as_vec("external_moment", external_moment, 3)
+    r0 = np.zeros(3) if rho0 is None else _as_vec("rho0", rho0, 3)
+    w0 = initial_body_rate(p, cluster, g0) if omega0 is None else _as_vec("omega0", omega0, 3)
+
+    if isinstance(reference, StationKeeping):
+        sk = reference
+        known = (
+            m_ext if sk.known_disturbance is None else _as_vec("known_disturbance", sk.known_disturbance, 3)
+        )
+
+        def ref_fn(t: float, rho: np.ndarray, omega: np.ndarray) -> np.ndarray:
+            return reference_moment(p.body_inertia, rho, omega, sk.k_p, sk.k_v, known)
+
+    elif callable(reference):
+        ref_fn = reference  # type: ignore[assignment]
+    else:
+        m_const = _as_vec("reference", reference, 3)
+
+        def ref_fn(t: float, rho: np.ndarray, omega: np.ndarray) -> np.ndarray:
+            return m_const
+
+    dyn = CompiledDynamics(p, cluster, m_ext) if compiled else LoopDynamics(p, cluster, m_ext)
+    rhs = dyn.rhs
+    n_control = math.ceil(duration / control_period - 1e-9)
+    n_steps = n_control * steps_per_control
+    T = n_steps + 1
+    rec_x: list[list[float]] = []
+    rec_mi: list[tuple[float, float, float]] = []
+    rec_mg: list[list[float]] = []
+    GDC = np.empty((T, n))
+    MREF = np.empty((T, 3))
+    TAU = np.empty((T, 3))
+    meas: dict[str, np.ndarray] = {}
+
+    x = [*r0.tolist(), *w0.tolist(), *g0.tolist(), *([0.0] * n), *([float(p.wheel_speed)] * n)]
+    law.reset()
+    h = dt
+    h2 = 0.5 * dt
+    h6 = dt / 6.0
+    k = 0
+    gdc: list[float] = [0.0] * n
+    for c in range(n_control):
+        t_c = c * control_period
+        xa = np.array(x)
+        m_ref = np.asarray(ref_fn(t_c, xa[0:3], xa[3:6]), dtype=float)
+        md = dyn.disturbance_moment(x)
+        tau_ref = np.array([m_ref[0] - md[0], m_ref[1] - md[1], m_ref[2] - md[2]])
+        gamma = xa[6 : 6 + n]
+        gdc_a = np.asarray(law.command(cluster, gamma, tau_ref, t_c), dtype=float)
+        if gdc_a.shape != (n,) or not np.all(np.isfinite(gdc_a)):
+            raise InvalidParameter("gamma_dot_c", gdc_a, f"the steering law must return {n} finite rates")
+        gdc = gdc_a.tolist()
+        k_end = k + steps_per_control
+        GDC[k:k_end] = gdc_a
+        MREF[k:k_end] = m_ref
+        TAU[k:k_end] = tau_ref
+        if measures is not None:
+            for key, val in measures(cluster, gamma, tau_ref).items():
+                if key not in meas:
+                    meas[key] = np.full(T, np.nan)
+                meas[key][k:k_end] = val
+        for _ in range(steps_per_control):
+            k1, extra = rhs(x, gdc, True)
+            rec_x.append(x)
+            rec_mi.append(extra[0:3])
+            rec_mg.append(extra[3])
+            k2 = rhs([a + h2 * b for a, b in zip(x, k1, strict=True)], gdc)[0]
+            k3 = rhs([a + h2 * b for a, b in zip(x, k2, strict=True)], gdc)[0]
+            k4 = rhs([a + h * b for a, b in zip(x, k3, strict=True)], gdc)[0]
+            x = [
+                a + h6 * (b + 2.0 * (c2 + c3) + d) for a, b, c2, c3, d in zip(x, k1, k2, k3, k4, strict=True)
+            ]
+            # Shadow-set switch keeps |rho| <= 1.
+            s = x[0] * x[0] + x[1] * x[1] + x[2] * x[2]
+            if s > 1.0:
+                x[0], x[1], x[2] = -x[0] / s, -x[1] / s, -x[2] / s
+        k = k_end
+    # Last sample: the command of the last interval is held.
+    _, extra = rhs(x, gdc, True)
+    rec_x.append(x)
+    rec_mi.append(extra[0:3])
+    rec_mg.append(extra[3])
+    GDC[k] = GDC[k - 1]
+    MREF[k] = MREF[k - 1]
+    TAU[k] = TAU[k - 1]
+    for arr in meas.values():
+        arr[k] = arr[k - 1]
+    X = np.array(rec_x)
+    MI = np.array(rec_mi)
+    MG = np.array(rec_mg)
+
+    # Result lives in scenarios/ (the API contract); imported here lazily to keep cmg/ importable
+    # without the scenarios package.
+    from smm_dynamics.scenarios.result import Result
+
+    t = np.arange(T) * dt
+    arrays: dict[str, np.ndarray] = {
+        "gamma": X[:, 6 : 6 + n],
+        "gamma_dot": X[:, 6 + n : 6 + 2 * n],
+        "gamma_dot_c": GDC,
+        "wheel_speed": X[:, 6 + 2 * n :],
+        "omega": X[:, 3:6],
+        "M_int": MI,
+        "M_ref": MREF,
+        "tau_ref": TAU,
+        "attitude_mrp": X[:, 0:3],
+        "gimbal_torque": MG,
+        **meas,
+    }
+    return Result(
+        t,
+        arrays,
+        name=name,
+        kind="cmg_satellite",
+        parameters={
+            "duration": float(duration),
+            "dt": float(dt),
+            "control_period": float(control_period),
+            "gamma0": g0.tolist(),
+            "omega0": w0.tolist(),
+            "external_moment": m_ext.tolist(),
+            "body_inertia": p.body_inertia.tolist(),
+            "J_T": [p.J_Tf, p.J_Tg, p.J_Th],
+            "J_Wh": p.J_Wh,
+            "wheel_speed": p.wheel_speed,
+            "k_gimbal": p.k_gimbal,
+            "k_wheel": p.k_wheel,
+        },
+    )

@@ -1,0 +1,416 @@
+"""Closed-loop right-hand side of the SGCMG satellite: plant and gimbal-rate servo.
+
+The plant is seed 000 Eqs. 6-11; the servo is Eqs. 16 and 56-58.
+
+Two implementations of the same function, checked against each other in the tests:
+
+- :class:`LoopDynamics`: readable loops over the gimbals (the reference).
+- :class:`CompiledDynamics`: the same arithmetic unrolled for a given cluster and parameter set,
+  with every constant folded in, generated as Python source once per simulation. For n = 4 it is
+  about twice as fast as the loop version, which is what brings the 6 s scenario under 1 s.
+
+Both take the state ``x`` as a flat list ``[rho (3), omega (3), gamma (n), gamma_dot (n),
+Omega (n)]`` and the held command ``gdc`` (n) and return ``(x_dot, extra)`` where ``extra`` is
+``None`` or ``(M_int_x, M_int_y, M_int_z, [M_g_1..M_g_n])`` (internal moment on the array in body
+axes [N m], Eq. 11, and gimbal motor torques [N m], Eq. 56).
+
+Equation reading (the PDF text of Eq. 6 lost its brackets): ``Phi acc = [M_ext - M_omega - omega x
+J_S omega; M_g + M_gamma; M_h + M_Omega]``, consistent with Eq. (11) and with our Newton-Euler
+derivation. ``Phi`` is solved exactly via its Schur complement
+``J_S - J_Tg G G^T - J_Wh H H^T = J_B + J_Tf F F^T + (J_Th - J_Wh) H H^T`` (3x3).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from smm_dynamics.cmg.cluster import Cluster
+    from smm_dynamics.cmg.satellite import SatelliteParameters
+
+__all__ = ["CompiledDynamics", "LoopDynamics"]
+
+RHS = Callable[[list[float], list[float], bool], tuple[list[float], Any]]
+
+
+def _solve_sym3(
+    a00: float, a01: float, a02: float, a11: float, a12: float, a22: float, b0: float, b1: float, b2: float
+) -> tuple[float, float, float]:
+    """Solve a symmetric 3x3 system by cofactors (plain floats)."""
+    c00 = a11 * a22 - a12 * a12
+    c01 = a02 * a12 - a01 * a22
+    c02 = a01 * a12 - a02 * a11
+    c11 = a00 * a22 - a02 * a02
+    c12 = a01 * a02 - a00 * a12
+    c22 = a00 * a11 - a01 * a01
+    det = a00 * c00 + a01 * c01 + a02 * c02
+    inv = 1.0 / det
+    return (
+        (c00 * b0 + c01 * b1 + c02 * b2) * inv,
+        (c01 * b0 + c11 * b1 + c12 * b2) * inv,
+        (c02 * b0 + c12 * b1 + c22 * b2) * inv,
+    )
+
+
+class LoopDynamics:
+    """Reference (loop) implementation of the closed-loop right-hand side.
+
+    Args:
+        params: Satellite parameters.
+        cluster: The CMG array (axes in body axes).
+        external_moment: Constant external moment on the body, body axes [N m], shape ``(3,)``.
+    """
+
+    def __init__(self, params: SatelliteParameters, cluster: Cluster, external_moment: np.ndarray) -> None:
+        self.n = n = cluster.n
+        G = cluster.gimbal_axes
+        H0 = cluster.spin_axes0
+        F0 = cluster.torque_axes0
+        self.g = [tuple(float(v) for v in G[:, i]) for i in range(n)]
+        self.h0 = [tuple(float(v) for v in H0[:, i]) for i in range(n)]
+        self.f0 = [tuple(float(v) for v in F0[:, i]) for i in range(n)]
+        jb = params.body_inertia
+        ggt = G @ G.T
+        jbg = jb + params.J_Tg * ggt
+        self.jb = tuple(float(jb[a, b]) for a, b in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)))
+        self.jbg = tuple(float(jbg[a, b]) for a, b in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)))
+        self.Jtf = float(params.J_Tf)
+        self.Jtg = float(params.J_Tg)
+        self.Jth = float(params.J_Th)
+        self.Jwh = float(params.J_Wh)
+        self.kg = float(params.k_gimbal)
+        self.kw = float(params.k_wheel)
+        self.Oc = float(params.wheel_speed)
+        self.mext = tuple(float(v) for v in external_moment)
+
+    def rhs(self, x: list[float], gdc: list[float], want_extra: bool = False) -> tuple[list[float], Any]:
+        """``(x_dot, extra)`` of the closed loop; see the module docstring."""
+        n = self.n
+        r0, r1, r2, w0, w1, w2 = x[0], x[1], x[2], x[3], x[4], x[5]
+        Jtf, Jtg, Jth, Jwh, kg, kw, Oc = self.Jtf, self.Jtg, self.Jth, self.Jwh, self.kg, self.kw, self.Oc
+        c_hf = Jth - Jtf
+        c_p = c_hf + Jtg
+        c_m = c_hf - Jtg
+        # Sums over the gimbals.
+        ff00 = ff01 = ff02 = ff11 = ff12 = ff22 = 0.0
+        hh00 = hh01 = hh02 = hh11 = hh12 = hh22 = 0.0
+        mw0 = mw1 = mw2 = 0.0
+        sg0 = sg1 = sg2 = 0.0  # sum g_i k_gd (gdc_i - gd_i)
+        sh0 = sh1 = sh2 = 0.0  # sum h_i k_W (Oc - Om_i)
+        hs: list[tuple[float, float, float]] = []
+        eg: list[float] = []
+        eh: list[float] = []
+        mgam: list[float] = []
+        mom: list[float] = []
+        for i in range(n):
+            gam = x[6 + i]
+            gd = x[6 + n + i]
+            om = x[6 + 2 * n + i]
+            c = math.cos(gam)
+            s = math.sin(gam)
+            a0, a1, a2 = self.h0[i]
+            b0, b1, b2 = self.f0[i]
+            g0, g1, g2 = self.g[i]
+            h0 = a0 * c + b0 * s
+            h1 = a1 * c + b1 * s
+            h2 = a2 * c + b2 * s
+            f0 = b0 * c - a0 * s
+            f1 = b1 * c - a1 * s
+            f2 = b2 * c - a2 * s
+            hs.append((h0, h1, h2, f0, f1, f2))
+            wf = f0 * w0 + f1 * w1 + f2 * w2
+            wg = g0 * w0 + g1 * w1 + g2 * w2
+            wh = h0 * w0 + h1 * w1 + h2 * w2
+            ff00 += f0 * f0
+            ff01 += f0 * f1
+            ff02 += f0 * f2
+            ff11 += f1 * f1
+            ff12 += f1 * f2
+            ff22 += f2 * f2
+            hh00 += h0 * h0
+            hh01 += h0 * h1
+            hh02 += h0 * h2
+            hh11 += h1 * h1
+            hh12 += h1 * h2
+            hh22 += h2 * h2
+            jo = Jwh * om
+            # Eq. (8): M_omega = sum_i [ (J_Wh Om (gd + wg) + (Jth-Jtf-Jtg) wh gd) f
+            #                           - J_Wh Om wf g + (Jth-Jtf+Jtg) wf gd h ]
+            cf = jo * (gd + wg) + c_m * wh * gd
+            cgg = -jo * wf
+            ch = c_p * wf * gd
+            mw0 += cf * f0 + cgg * g0 + ch * h0
+            mw1 += cf * f1 + cgg * g1 + ch * h1
+            mw2 += cf * f2 + cgg * g2 + ch * h2
+            mgam.append(wf * (c_hf * wh + jo))  # Eq. (9)
+            mom.append(-Jwh * wf * gd)  # Eq. (10)
+            e_g = kg * (gdc[i] - gd)
+            e_h = kw * (Oc - om)
+            eg.append(e_g)
+            eh.append(e_h)
+            sg0 += g0 * e_g
+            sg1 += g1 * e_g
+            sg2 += g2 * e_g
+            sh0 += h0 * e_h
+            sh1 += h1 * e_h
+            sh2 += h2 * e_h
+        # J_S = J_B + J_Tg G G^T + J_Tf F F^T + J_Th H H^T
+        q = self.jbg
+        s00 = q[0] + Jtf * ff00 + Jth * hh00
+        s01 = q[1] + Jtf * ff01 + Jth * hh01
+        s02 = q[2] + Jtf * ff02 + Jth * hh02
+        s11 = q[3] + Jtf * ff11 + Jth * hh11
+        s12 = q[4] + Jtf * ff12 + Jth * hh12
+        s22 = q[5] + Jtf * ff22 + Jth * hh22
+        p0 = s00 * w0 + s01 * w1 + s02 * w2
+        p1 = s01 * w0 + s11 * w1 + s12 * w2
+        p2 = s02 * w0 + s12 * w1 + s22 * w2
+        me0, me1, me2 = self.mext
+        bw0 = me0 - mw0 - (w1 * p2 - w2 * p1)
+        bw1 = me1 - mw1 - (w2 * p0 - w0 * p2)
+        bw2 = me2 - mw2 - (w0 * p1 - w1 * p0)
+        # Servo, Eq. (58): omega_dot_c = J_S^-1 (b_w - J_Tg G k(gdc - gd) - J_Wh H k_W (Oc - Om)).
+        wc0, wc1, wc2 = _solve_sym3(
+            s00, s01, s02, s11, s12, s22,
+            bw0 - Jtg * sg0 - Jwh * sh0,
+            bw1 - Jtg * sg1 - Jwh * sh1,
+            bw2 - Jtg * sg2 - Jwh * sh2,
+        )  # fmt: skip
+        # Motor torques, Eqs. (56)-(57); then the right-hand sides of the gimbal and wheel rows.
+        r_0 = bw0
+        r_1 = bw1
+        r_2 = bw2
+        bg: list[float] = []
+        bh: list[float] = []
+        mg_list: list[float] = []
+        for i in range(n):
+            g0, g1, g2 = self.g[i]
+            h0, h1, h2 = hs[i][0], hs[i][1], hs[i][2]
+            m_g = Jtg * eg[i] + Jtg * (g0 * wc0 + g1 * wc1 + g2 * wc2) - mgam[i]
+            m_h = Jwh * eh[i] + Jwh * (h0 * wc0 + h1 * wc1 + h2 * wc2) - mom[i]
+            mg_list.append(m_g)
+            b_g = m_g + mgam[i]
+            b_h = m_h + mom[i]
+            bg.append(b_g)
+            bh.append(b_h)
+            r_0 -= g0 * b_g + h0 * b_h
+            r_1 -= g1 * b_g + h1 * b_h
+            r_2 -= g2 * b_g + h2 * b_h
+        # Schur complement of Phi: J_S - J_Tg G G^T - J_Wh H H^T = J_B + J_Tf F F^T + (J_Th - J_Wh) H H^T
+        q = self.jb
+        dh = Jth - Jwh
+        wd0, wd1, wd2 = _solve_sym3(
+            q[0] + Jtf * ff00 + dh * hh00,
+            q[1] + Jtf * ff01 + dh * hh01,
+            q[2] + Jtf * ff02 + dh * hh02,
+            q[3] + Jtf * ff11 + dh * hh11,
+            q[4] + Jtf * ff12 + dh * hh12,
+            q[5] + Jtf * ff22 + dh * hh22,
+            r_0, r_1, r_2,
+        )  # fmt: skip
+        # MRP kinematics: rho_dot = 1/4 [(1 - r.r) w + 2 r x w + 2 r (r.w)]
+        rr = r0 * r0 + r1 * r1 + r2 * r2
+        rw = r0 * w0 + r1 * w1 + r2 * w2
+        a = 1.0 - rr
+        dx = [
+            0.25 * (a * w0 + 2.0 * (r1 * w2 - r2 * w1) + 2.0 * r0 * rw),
+            0.25 * (a * w1 + 2.0 * (r2 * w0 - r0 * w2) + 2.0 * r1 * rw),
+            0.25 * (a * w2 + 2.0 * (r0 * w1 - r1 * w0) + 2.0 * r2 * rw),
+            wd0,
+            wd1,
+            wd2,
+        ]
+        dx.extend(x[6 + n : 6 + 2 * n])
+        gdd = [0.0] * n
+        omd = [0.0] * n
+        for i in range(n):
+            g0, g1, g2 = self.g[i]
+            h0, h1, h2 = hs[i][0], hs[i][1], hs[i][2]
+            gdd[i] = bg[i] / Jtg - (g0 * wd0 + g1 * wd1 + g2 * wd2)
+            omd[i] = bh[i] / Jwh - (h0 * wd0 + h1 * wd1 + h2 * wd2)
+        dx.extend(gdd)
+        dx.extend(omd)
+        if not want_extra:
+            return dx, None
+        # Internal moment, Eq. (11): M_int = M_omega + J_Tg G gamma_ddot + J_Wh H Omega_dot.
+        mi0, mi1, mi2 = mw0, mw1, mw2
+        for i in range(n):
+            g0, g1, g2 = self.g[i]
+            h0, h1, h2 = hs[i][0], hs[i][1], hs[i][2]
+            a_g = Jtg * gdd[i]
+            a_h = Jwh * omd[i]
+            mi0 += g0 * a_g + h0 * a_h
+            mi1 += g1 * a_g + h1 * a_h
+            mi2 += g2 * a_g + h2 * a_h
+        return dx, (mi0, mi1, mi2, mg_list)
+
+    def disturbance_moment(self, x: list[float]) -> tuple[float, float, float]:
+        """``M_d`` of Eq. (14) with the measured wheel momenta, body axes [N m]."""
+        n = self.n
+        w0, w1, w2 = x[3], x[4], x[5]
+        m0 = m1 = m2 = 0.0
+        for i in range(n):
+            gam = x[6 + i]
+            jo = self.Jwh * x[6 + 2 * n + i]
+            c = math.cos(gam)
+            s = math.sin(gam)
+            a0, a1, a2 = self.h0[i]
+            b0, b1, b2 = self.f0[i]
+            g0, g1, g2 = self.g[i]
+            f0 = b0 * c - a0 * s
+            f1 = b1 * c - a1 * s
+            f2 = b2 * c - a2 * s
+            wg = g0 * w0 + g1 * w1 + g2 * w2
+            wf = f0 * w0 + f1 * w1 + f2 * w2
+            m0 += jo * (f0 * wg - g0 * wf)
+            m1 += jo * (f1 * wg - g1 * wf)
+            m2 += jo * (f2 * wg - g2 * wf)
+        return m0, m1, m2
+
+
+def _r(v: float) -> str:
+    """Exact literal of a float (repr round-trips)."""
+    return repr(float(v))
+
+
+def _lin(terms: list[tuple[float, str]]) -> str:
+    """Source of ``sum(c * v)`` with the exact-zero constants dropped (``"0.0"`` if none left)."""
+    kept = [f"{_r(c)} * {v}" for c, v in terms if c != 0.0]
+    return " + ".join(kept) if kept else "0.0"
+
+
+class CompiledDynamics(LoopDynamics):
+    """The closed-loop right-hand side unrolled for one cluster and parameter set.
+
+    Same arithmetic as :meth:`LoopDynamics.rhs` in the same order of operations, with every
+    constant folded into generated Python source (compiled once). Products with exact zeros
+    are kept, so the result matches the loop version to rounding.
+
+    Args:
+        params: Satellite parameters.
+        cluster: The CMG array (axes in body axes).
+        external_moment: Constant external moment on the body, body axes [N m], shape ``(3,)``.
+    """
+
+    def __init__(self, params: SatelliteParameters, cluster: Cluster, external_moment: np.ndarray) -> None:
+        super().__init__(params, cluster, external_moment)
+        self.source = self._generate()
+        namespace: dict[str, Any] = {"cos": math.cos, "sin": math.sin}
+        exec(compile(self.source, f"<smm_dynamics.cmg.servo rhs n={self.n}>", "exec"), namespace)
+        self.rhs = namespace["rhs"]  # type: ignore[method-assign]
+
+    def _generate(self) -> str:
+        n = self.n
+        Jtf, Jtg, Jth, Jwh = self.Jtf, self.Jtg, self.Jth, self.Jwh
+        c_hf, c_p, c_m = Jth - Jtf, Jth - Jtf + Jtg, Jth - Jtf - Jtg
+        L: list[str] = ["def rhs(x, gdc, want_extra=False):"]
+        e = L.append
+        e("    r0, r1, r2, w0, w1, w2 = x[0], x[1], x[2], x[3], x[4], x[5]")
+        for i in range(n):
+            A, B, Gi = self.h0[i], self.f0[i], self.g[i]
+            e(f"    gam = x[{6 + i}]; gd{i} = x[{6 + n + i}]; om{i} = x[{6 + 2 * n + i}]")
+            e("    c = cos(gam); s = sin(gam)")
+            for a in range(3):
+                e(f"    h{i}_{a} = {_lin([(A[a], 'c'), (B[a], 's')])}")
+                e(f"    f{i}_{a} = {_lin([(B[a], 'c'), (-A[a], 's')])}")
+            e(f"    wf{i} = f{i}_0 * w0 + f{i}_1 * w1 + f{i}_2 * w2")
+            e(f"    wg = {_lin([(Gi[0], 'w0'), (Gi[1], 'w1'), (Gi[2], 'w2')])}")
+            e(f"    wh{i} = h{i}_0 * w0 + h{i}_1 * w1 + h{i}_2 * w2")
+            e(f"    jo = {_r(Jwh)} * om{i}")
+            e(f"    cf = jo * (gd{i} + wg) + {_r(c_m)} * wh{i} * gd{i}")
+            e(f"    cg = -jo * wf{i}")
+            e(f"    ch = {_r(c_p)} * wf{i} * gd{i}")
+            op = "=" if i == 0 else "+="
+            for a in range(3):
+                cgt = f" + cg * {_r(Gi[a])}" if Gi[a] != 0.0 else ""
+                e(f"    mw{a} {op} cf * f{i}_{a}{cgt} + ch * h{i}_{a}")
+            e(f"    mgam{i} = wf{i} * ({_r(c_hf)} * wh{i} + jo)")
+            e(f"    mom{i} = -{_r(Jwh)} * wf{i} * gd{i}")
+            e(f"    eg{i} = {_r(self.kg)} * (gdc[{i}] - gd{i})")
+            e(f"    eh{i} = {_r(self.kw)} * ({_r(self.Oc)} - om{i})")
+        pairs = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
+
+        def ssum(vec: str, a: int, b: int) -> str:
+            return " + ".join(f"{vec}{i}_{a} * {vec}{i}_{b}" for i in range(n))
+
+        for k, (a, b) in enumerate(pairs):
+            e(f"    ff{a}{b} = {ssum('f', a, b)}")
+            e(f"    hh{a}{b} = {ssum('h', a, b)}")
+            e(f"    s{a}{b} = {_r(self.jbg[k])} + {_r(Jtf)} * ff{a}{b} + {_r(Jth)} * hh{a}{b}")
+        for a in range(3):
+            sg = _lin([(self.g[i][a], f"eg{i}") for i in range(n)])
+            sh = " + ".join(f"h{i}_{a} * eh{i}" for i in range(n))
+            e(f"    sg{a} = {sg}")
+            e(f"    sh{a} = {sh}")
+        e("    p0 = s00 * w0 + s01 * w1 + s02 * w2")
+        e("    p1 = s01 * w0 + s11 * w1 + s12 * w2")
+        e("    p2 = s02 * w0 + s12 * w1 + s22 * w2")
+        m0, m1, m2 = (_r(v) for v in self.mext)
+        e(f"    bw0 = {m0} - mw0 - (w1 * p2 - w2 * p1)")
+        e(f"    bw1 = {m1} - mw1 - (w2 * p0 - w0 * p2)")
+        e(f"    bw2 = {m2} - mw2 - (w0 * p1 - w1 * p0)")
+
+        def solve(prefix: str, a: tuple[str, ...], b: tuple[str, str, str]) -> None:
+            a00, a01, a02, a11, a12, a22 = a
+            e(f"    c00 = {a11} * {a22} - {a12} * {a12}")
+            e(f"    c01 = {a02} * {a12} - {a01} * {a22}")
+            e(f"    c02 = {a01} * {a12} - {a02} * {a11}")
+            e(f"    c11 = {a00} * {a22} - {a02} * {a02}")
+            e(f"    c12 = {a01} * {a02} - {a00} * {a12}")
+            e(f"    c22 = {a00} * {a11} - {a01} * {a01}")
+            e(f"    inv = 1.0 / ({a00} * c00 + {a01} * c01 + {a02} * c02)")
+            e(f"    {prefix}0 = (c00 * {b[0]} + c01 * {b[1]} + c02 * {b[2]}) * inv")
+            e(f"    {prefix}1 = (c01 * {b[0]} + c11 * {b[1]} + c12 * {b[2]}) * inv")
+            e(f"    {prefix}2 = (c02 * {b[0]} + c12 * {b[1]} + c22 * {b[2]}) * inv")
+
+        e(f"    q0 = bw0 - {_r(Jtg)} * sg0 - {_r(Jwh)} * sh0")
+        e(f"    q1 = bw1 - {_r(Jtg)} * sg1 - {_r(Jwh)} * sh1")
+        e(f"    q2 = bw2 - {_r(Jtg)} * sg2 - {_r(Jwh)} * sh2")
+        solve("wc", ("s00", "s01", "s02", "s11", "s12", "s22"), ("q0", "q1", "q2"))
+        e("    r_0 = bw0; r_1 = bw1; r_2 = bw2")
+        for i in range(n):
+            gwc = _lin([(self.g[i][0], "wc0"), (self.g[i][1], "wc1"), (self.g[i][2], "wc2")])
+            e(f"    mg{i} = {_r(Jtg)} * eg{i} + {_r(Jtg)} * ({gwc}) - mgam{i}")
+            hwc = f"h{i}_0 * wc0 + h{i}_1 * wc1 + h{i}_2 * wc2"
+            e(f"    mh = {_r(Jwh)} * eh{i} + {_r(Jwh)} * ({hwc}) - mom{i}")
+            e(f"    bg{i} = mg{i} + mgam{i}")
+            e(f"    bh{i} = mh + mom{i}")
+            for a in range(3):
+                gb = f"{_r(self.g[i][a])} * bg{i} + " if self.g[i][a] != 0.0 else ""
+                e(f"    r_{a} -= {gb}h{i}_{a} * bh{i}")
+        dh = Jth - Jwh
+        for k, (a, b) in enumerate(pairs):
+            e(f"    t{a}{b} = {_r(self.jb[k])} + {_r(Jtf)} * ff{a}{b} + {_r(dh)} * hh{a}{b}")
+        solve("wd", ("t00", "t01", "t02", "t11", "t12", "t22"), ("r_0", "r_1", "r_2"))
+        e("    rr = r0 * r0 + r1 * r1 + r2 * r2")
+        e("    rw = r0 * w0 + r1 * w1 + r2 * w2")
+        e("    a = 1.0 - rr")
+        for i in range(n):
+            gwd = _lin([(self.g[i][0], "wd0"), (self.g[i][1], "wd1"), (self.g[i][2], "wd2")])
+            e(f"    gdd{i} = bg{i} / {_r(Jtg)} - ({gwd})")
+            e(f"    omd{i} = bh{i} / {_r(Jwh)} - (h{i}_0 * wd0 + h{i}_1 * wd1 + h{i}_2 * wd2)")
+        gds = ", ".join(f"gd{i}" for i in range(n))
+        gdds = ", ".join(f"gdd{i}" for i in range(n))
+        omds = ", ".join(f"omd{i}" for i in range(n))
+        e("    dx = [")
+        e("        0.25 * (a * w0 + 2.0 * (r1 * w2 - r2 * w1) + 2.0 * r0 * rw),")
+        e("        0.25 * (a * w1 + 2.0 * (r2 * w0 - r0 * w2) + 2.0 * r1 * rw),")
+        e("        0.25 * (a * w2 + 2.0 * (r0 * w1 - r1 * w0) + 2.0 * r2 * rw),")
+        e(f"        wd0, wd1, wd2, {gds}, {gdds}, {omds},")
+        e("    ]")
+        e("    if not want_extra:")
+        e("        return dx, None")
+        for a in range(3):
+            terms = " + ".join(
+                (f"{_r(self.g[i][a])} * ({_r(Jtg)} * gdd{i}) + " if self.g[i][a] != 0.0 else "")
+                + f"h{i}_{a} * ({_r(Jwh)} * omd{i})"
+                for i in range(n)
+            )
+            e(f"    mi{a} = mw{a} + {terms}")
+        mgs = ", ".join(f"mg{i}" for i in range(n))
+        e(f"    return dx, (mi0, mi1, mi2, [{mgs}])")
+        return "\n".join(L) + "\n"
