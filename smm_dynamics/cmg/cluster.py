@@ -87,10 +87,12 @@ class Cluster:
         "_h",
         "_kind",
         "_m",
+        "_mu",
         "_n",
         "_output_basis",
         "_params",
         "_position",
+        "_uniform",
     )
 
     def __init__(
@@ -146,6 +148,8 @@ class Cluster:
         for A in (G, H0, F0, hv):
             A.setflags(write=False)
         self._G, self._H0, self._F0, self._h = G, H0, F0, hv
+        self._mu = float(np.mean(hv))
+        self._uniform = bool(np.all(hv == hv[0]))
         self._n = n
         self._position = pos
         self._kind = str(kind)
@@ -378,7 +382,12 @@ class Cluster:
     @property
     def h_nominal(self) -> float:
         """Mean rotor momentum ``mu`` [N m s]; the scale that normalises ``J`` into ``F``."""
-        return float(np.mean(self._h))
+        return self._mu
+
+    @property
+    def uniform_h(self) -> bool:
+        """True when every rotor has the same momentum (then ``J = mu F`` exactly)."""
+        return self._uniform
 
     @property
     def position(self) -> np.ndarray | None:

@@ -28,7 +28,13 @@ import numpy as np
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 
-__all__ = ["SteeringLaw", "check_positive", "normalized_problem", "validate_command_inputs"]
+__all__ = [
+    "SteeringLaw",
+    "check_positive",
+    "normalized_problem",
+    "solve_small",
+    "validate_command_inputs",
+]
 
 
 def validate_command_inputs(
@@ -61,9 +67,14 @@ def validate_command_inputs(
         tf = float(t)
     except (TypeError, ValueError) as exc:
         raise InvalidParameter("t", t, "must be a real number of seconds") from exc
-    if not (math.isfinite(tf) and math.isfinite(float(g.sum())) and math.isfinite(float(tau.sum()))):
-        bad = "t" if not math.isfinite(tf) else ("gamma" if not np.all(np.isfinite(g)) else "tau_ref")
-        raise InvalidParameter(bad, {"t": t, "gamma": g, "tau_ref": tau}[bad], "must be finite")
+    # Sums are non-finite iff an entry is (barring overflow of absurd ~1e308 values): cheaper than
+    # np.isfinite(...).all() in this hot path.
+    if not math.isfinite(tf):
+        raise InvalidParameter("t", t, "must be finite")
+    if not math.isfinite(g.sum()):
+        raise InvalidParameter("gamma", g, "must be finite")
+    if not math.isfinite(tau.sum()):
+        raise InvalidParameter("tau_ref", tau, "must be finite")
     return g, tau, tf
 
 
@@ -102,13 +113,51 @@ def normalized_problem(
     s = np.sin(gamma)
     F = cluster.torque_axes0 * c
     F -= cluster.spin_axes0 * s
-    h = cluster.h
-    if not (h[0] == mu and np.all(h == mu)):
-        F *= h / mu
+    if not cluster.uniform_h:
+        F *= cluster.h / mu
     if cluster.m == 3:
         return F, tau_ref, mu
     B = cluster.output_basis
     return B.T @ F, B.T @ tau_ref, mu
+
+
+def solve_small(M: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
+    """Solve ``M x = b`` for a 2x2 or 3x3 matrix by Cramer's rule (no LAPACK call overhead).
+
+    Args:
+        M: Matrix, shape ``(m, m)`` with ``m`` in ``{2, 3}`` (other sizes use LAPACK).
+        b: Right-hand side, shape ``(m,)``.
+
+    Returns:
+        ``(x, det)``: the solution (NaN/inf when ``det == 0``) and ``det(M)``.
+    """
+    m = M.shape[0]
+    if m == 3:
+        a, b_, c, d, e, f, g, h, i = M.ravel().tolist()
+        r0, r1, r2 = b.tolist()
+        A0 = e * i - f * h
+        A1 = f * g - d * i
+        A2 = d * h - e * g
+        det = a * A0 + b_ * A1 + c * A2
+        if det == 0.0:
+            return np.full(3, np.nan), 0.0
+        inv = 1.0 / det
+        x0 = (A0 * r0 + (c * h - b_ * i) * r1 + (b_ * f - c * e) * r2) * inv
+        x1 = (A1 * r0 + (a * i - c * g) * r1 + (c * d - a * f) * r2) * inv
+        x2 = (A2 * r0 + (b_ * g - a * h) * r1 + (a * e - b_ * d) * r2) * inv
+        return np.array([x0, x1, x2]), det
+    if m == 2:
+        a, b_, c, d = M.ravel().tolist()
+        r0, r1 = b.tolist()
+        det = a * d - b_ * c
+        if det == 0.0:
+            return np.full(2, np.nan), 0.0
+        inv = 1.0 / det
+        return np.array([(d * r0 - b_ * r1) * inv, (a * r1 - c * r0) * inv]), det
+    det = float(np.linalg.det(M))
+    if det == 0.0:
+        return np.full(m, np.nan), 0.0
+    return np.linalg.solve(M, b), det
 
 
 class SteeringLaw(abc.ABC):

@@ -1,0 +1,89 @@
+"""Singular direction avoidance (SDA) steering of Ford and Hall (seed 000 Eqs. 23, 38-40).
+
+``gamma_dot_c = (1/mu) F^T (F F^T + alpha u_m u_m^T)^-1 tau_ref``: only the component along the
+smallest singular direction ``u_m`` is damped (``z_j = 1`` for ``j < m``, ``z_m = sigma_m^2 /
+(sigma_m^2 + alpha)``), so the tracking error lies along ``u_m`` alone.
+
+Damping: by default the smooth schedule of seed 000 Eq. 40, ``alpha = sigma_min^2 exp(eta
+(sigma_min^2 - sigma_m^2))`` (Table 3: ``sigma_min = 0.25``, ``eta = 10``), which makes SDA exactly
+the DSEA law with zero secondary rates (seed 000 Sec. IV.B). Reading taken: Eq. 40 is applied as
+printed at every ``sigma_m`` (it is tiny, not zero, far from singularities: ``alpha ~ 4e-7`` at
+``sigma_m = 1.15``). ``damping=lambda`` replaces the schedule by a constant ``alpha = lambda``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from smm_dynamics.cmg.cluster import Cluster
+from smm_dynamics.cmg.steering.base import (
+    SteeringLaw,
+    check_positive,
+    normalized_problem,
+    validate_command_inputs,
+)
+
+__all__ = ["SingularDirectionAvoidance", "filtered_pseudoinverse", "sda_damping"]
+
+
+def sda_damping(sigma_m: float, sigma_min: float, eta: float) -> float:
+    """Damping ``alpha`` of seed 000 Eq. 40 for the smallest singular value ``sigma_m`` of ``F``."""
+    s2 = sigma_min * sigma_min
+    return s2 * math.exp(eta * (s2 - sigma_m * sigma_m))
+
+
+def filtered_pseudoinverse(
+    F: np.ndarray, alpha: float | None, sigma_min: float, eta: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """Filtered right pseudoinverse ``F° = F^T (F F^T + alpha u_m u_m^T)^-1`` (seed 000 Eq. 39).
+
+    Args:
+        F: Normalised Jacobian, shape ``(m, n)``.
+        alpha: Constant damping, or None for the schedule of Eq. 40.
+        sigma_min: Eq. 40 threshold.
+        eta: Eq. 40 steepness.
+
+    Returns:
+        ``(F_filtered (n, m), U (m, m), sigma (m,), alpha)`` with ``U`` the left singular vectors
+        and ``sigma`` the singular values of ``F`` in descending order (``U[:, -1] = u_m``).
+    """
+    w, V = np.linalg.eigh(F @ F.T)  # ascending eigenvalues of F F^T = sigma^2
+    w = np.maximum(w[::-1], 0.0)
+    U = V[:, ::-1]
+    sigma = np.sqrt(w)
+    a = sda_damping(float(sigma[-1]), sigma_min, eta) if alpha is None else alpha
+    d = w.copy()
+    d[-1] += a
+    # (F F^T + a u_m u_m^T)^-1 = U diag(1 / (sigma^2 + a e_m)) U^T; sigma_j > 0 for j < m on the
+    # cluster types considered (rank F >= m - 1, seed 000 Sec. II.E).
+    Fo = F.T @ ((U / d) @ U.T)
+    return Fo, U, sigma, a
+
+
+class SingularDirectionAvoidance(SteeringLaw):
+    """SDA steering law (stateless).
+
+    Args:
+        sigma_min: Singular value below which damping grows (Eq. 40), dimensionless, > 0.
+        eta: Steepness of the Eq. 40 schedule, > 0.
+        damping: Constant ``alpha`` >= 0 instead of the schedule (None: use Eq. 40).
+    """
+
+    name = "sda"
+
+    def __init__(self, sigma_min: float = 0.25, eta: float = 10.0, damping: float | None = None) -> None:
+        self.sigma_min = check_positive("sigma_min", sigma_min)
+        self.eta = check_positive("eta", eta)
+        self.damping = None if damping is None else check_positive("damping", damping, allow_zero=True)
+        #: Damping used at the last call (diagnostic).
+        self.last_alpha = float("nan")
+
+    def command(self, cluster: Cluster, gamma: np.ndarray, tau_ref: np.ndarray, t: float) -> np.ndarray:
+        """Commanded gimbal rates [rad/s], shape ``(n,)``; see :meth:`SteeringLaw.command`."""
+        g, tau, _ = validate_command_inputs(cluster, gamma, tau_ref, t)
+        F, tau_m, mu = normalized_problem(cluster, g, tau)
+        Fo, _, _, a = filtered_pseudoinverse(F, self.damping, self.sigma_min, self.eta)
+        self.last_alpha = a
+        return (Fo @ tau_m) / mu
