@@ -1,0 +1,286 @@
+"""End-effector Jacobian split and the momentum-constrained Jacobians (seed 002 Sections 4.1, 4.6).
+
+Conventions (``docs/jacobians.md``):
+
+* ``q``, ``v`` are Pinocchio's vectors of ``robot.model``. Free-flyer
+  ``v = [v_B (3), omega_B (3), theta_dot]`` (base axes); planar
+  ``v = [vx_B, vy_B, phi_dot, theta_dot]``.
+* Task velocities are in world axes at the end-effector frame origin
+  (``pin.LOCAL_WORLD_ALIGNED``). ``task="position"``: linear velocity, rows
+  ``x, y, z`` (``x, y`` planar). ``task="pose"``: linear over angular velocity,
+  rows ``x, y, z, wx, wy, wz`` (``x, y, phi`` planar).
+* In Pinocchio's layout the first ``n_base_v`` rows of ``M v`` are the total
+  spatial momentum of the system expressed at the base frame (base axes), so
+  zero momentum is ``M_bb v_b + M_bm theta_dot = 0``. This is seed 002's
+  Eq. 112-118 (``H_b`` = base block, ``H_bm`` = coupling block) written in
+  Pinocchio's coordinates; the GJM is the coordinate-free object and does not
+  depend on that choice (Eq. 119-122):
+
+      J* = J_m - J_b M_bb^{-1} M_bm .
+
+Batch path: Pinocchio is called per configuration and its results are copied
+into stacked arrays; all linear algebra then runs once on the stack
+(``np.linalg.solve`` / ``matmul`` with a leading N axis).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from smm_dynamics._checks import UNIT_TOL
+from smm_dynamics.exceptions import InvalidParameter, ShapeError, SingularConfiguration
+
+__all__ = [
+    "TASKS",
+    "attitude_controlled_jacobian",
+    "base_controlled_jacobian",
+    "check_configurations",
+    "collect",
+    "generalized_jacobian",
+    "task_rows",
+]
+
+#: Supported task names.
+TASKS = ("position", "pose")
+
+_ROWS = {
+    (False, "position"): (0, 1, 2),
+    (False, "pose"): (0, 1, 2, 3, 4, 5),
+    (True, "position"): (0, 1),
+    (True, "pose"): (0, 1, 5),
+}
+
+
+def task_rows(robot: Any, task: str) -> list[int]:
+    """Rows of the 6-row ``LOCAL_WORLD_ALIGNED`` frame Jacobian that make up ``task``.
+
+    Args:
+        robot: The SpaceManipulator.
+        task: ``"position"`` or ``"pose"``.
+
+    Returns:
+        Row indices (3 or 6 spatial; 2 or 3 planar).
+
+    Raises:
+        InvalidParameter: Unknown task.
+    """
+    key = (bool(robot.planar), task)
+    if key not in _ROWS:
+        raise InvalidParameter("task", task, f"expected one of {TASKS}")
+    return list(_ROWS[key])
+
+
+def check_configurations(robot: Any, q: Any, name: str = "q") -> tuple[np.ndarray, bool]:
+    """Validate one configuration (nq,) or a stack (N, nq), vectorised.
+
+    Args:
+        robot: The SpaceManipulator.
+        q: Configuration(s) in Pinocchio's layout.
+        name: Argument name for error messages.
+
+    Returns:
+        ``(Q, batch)``: ``Q`` of shape (N, nq) (N = 1 for a single configuration),
+        and whether the input was a batch.
+
+    Raises:
+        ShapeError: Wrong shape.
+        InvalidParameter: Non-finite values, or a base attitude (quaternion or
+            cos/sin pair) whose norm differs from 1 by more than 1e-6.
+    """
+    Q = np.asarray(q, dtype=float)
+    nq = robot.model.nq
+    batch = Q.ndim == 2
+    if Q.ndim == 1:
+        Q = Q[None, :]
+    if Q.ndim != 2 or Q.shape[1] != nq:
+        raise ShapeError(name, f"({nq},) or (N, {nq}) for model {robot.name!r}", np.shape(q))
+    if not np.isfinite(Q).all():
+        bad = int(np.argwhere(~np.isfinite(Q).all(axis=1))[0, 0])
+        raise InvalidParameter(name, Q[bad].tolist(), "must be finite")
+    att = Q[:, 2:4] if robot.planar else Q[:, 3:7]
+    n2 = np.einsum("ij,ij->i", att, att)
+    off = np.abs(n2 - 1.0) > 2 * UNIT_TOL
+    if off.any():
+        bad = int(np.argmax(off))
+        what = "cos/sin pair q[2:4]" if robot.planar else "quaternion q[3:7]"
+        raise InvalidParameter(
+            name, Q[bad].tolist(), f"base attitude {what} has norm {np.sqrt(n2[bad]):.9g}, not 1"
+        )
+    return Q, batch
+
+
+def check_rates(x: Any, n: int, N: int, batch: bool, name: str) -> np.ndarray:
+    """Validate per-configuration vectors: (n,) single, or (N, n) / (n,) broadcast for a batch.
+
+    Returns:
+        Array of shape (N, n).
+    """
+    X = np.asarray(x, dtype=float)
+    if batch and X.shape == (n,):
+        X = np.broadcast_to(X, (N, n))
+    elif not batch and X.shape == (n,):
+        X = X[None, :]
+    if X.shape != (N, n):
+        want = f"({N}, {n}) or ({n},)" if batch else f"({n},)"
+        raise ShapeError(name, want, np.shape(x))
+    if not np.isfinite(X).all():
+        raise InvalidParameter(name, np.asarray(x).tolist(), "must be finite")
+    return X
+
+
+def collect(
+    robot: Any,
+    Q: np.ndarray,
+    rows: list[int] | None,
+    *,
+    data: pin.Data | None = None,
+    full_mass: bool = False,
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """Run Pinocchio per configuration and stack mass-matrix rows and the task Jacobian.
+
+    Args:
+        robot: The SpaceManipulator.
+        Q: Checked configurations, shape (N, nq).
+        rows: Task rows of the ``LOCAL_WORLD_ALIGNED`` end-effector Jacobian
+            (see :func:`task_rows`), or None to skip the Jacobian.
+        data: Optional work buffer.
+        full_mass: Return the full mass matrix instead of its base rows.
+
+    Returns:
+        ``(M, J)``: ``M`` of shape (N, nb, nv) (base rows: the spatial momentum
+        map at the base frame) or (N, nv, nv) with ``full_mass``; ``J`` of shape
+        (N, m, nv) or None.
+    """
+    model = robot.model
+    data = data if data is not None else robot.create_data()
+    N = Q.shape[0]
+    nb = model.nv if full_mass else robot.n_base_v
+    crba = pin.crba
+    Ms = np.empty((N, nb, model.nv))
+    if rows is None:
+        for i in range(N):
+            Ms[i] = crba(model, data, Q[i])[:nb]
+        return Ms, None
+    fid = robot.ee_frame_id
+    frame_jac = pin.computeFrameJacobian
+    lwa = pin.LOCAL_WORLD_ALIGNED
+    Js = np.empty((N, len(rows), model.nv))
+    r0, r1 = rows[0], rows[-1] + 1
+    contiguous = list(range(r0, r1)) == list(rows)
+    for i in range(N):
+        qi = Q[i]
+        Ms[i] = crba(model, data, qi)[:nb]
+        J = frame_jac(model, data, qi, fid, lwa)
+        Js[i] = J[r0:r1] if contiguous else J[rows]
+    return Ms, Js
+
+
+def _solve(A: np.ndarray, B: np.ndarray, Q: np.ndarray, what: str) -> np.ndarray:
+    """Batched ``A^{-1} B`` with a SingularConfiguration naming the first bad configuration."""
+    try:
+        X = np.linalg.solve(A, B)
+    except np.linalg.LinAlgError:
+        X = None
+    if X is None or not np.isfinite(X).all():
+        s = np.linalg.svd(A, compute_uv=False)
+        i = int(np.argmin(s[:, -1]))
+        raise SingularConfiguration(Q[i], float(s[i, -1]), what)
+    return X
+
+
+def _finish(out: np.ndarray, batch: bool) -> np.ndarray:
+    return out if batch else out[0]
+
+
+def generalized_jacobian(
+    robot: Any, q: Any, *, task: str = "position", data: pin.Data | None = None
+) -> np.ndarray:
+    """Generalized Jacobian Matrix (GJM) of a free-floating SMM with zero momentum.
+
+    Seed 002 Eqs. 112-122: the base velocity is eliminated by conservation of the
+    total linear and angular momentum (both zero), ``v_b = -M_bb^{-1} M_bm theta_dot``,
+    so that ``x_dot = J* theta_dot`` with ``J* = J_m - J_b M_bb^{-1} M_bm``.
+
+    Args:
+        robot: The SpaceManipulator.
+        q: Configuration(s), Pinocchio layout, shape (nq,) or (N, nq).
+        task: ``"position"`` (linear velocity of the end-effector frame origin,
+            world axes, [m/s]) or ``"pose"`` (linear over angular velocity, world
+            axes, [m/s, rad/s]); planar models keep rows ``x, y`` (and ``phi``).
+        data: Optional work buffer from ``robot.create_data()``.
+
+    Returns:
+        ``J*``, shape (m, n_arm) or (N, m, n_arm): end-effector velocity per arm
+        joint rate [m/s per rad/s or m/s per m/s].
+
+    Raises:
+        ShapeError, InvalidParameter: Bad ``q`` or ``task``.
+        SingularConfiguration: The base block of the mass matrix is singular
+            (never for a valid model).
+    """
+    rows = task_rows(robot, task)
+    Q, batch = check_configurations(robot, q)
+    Mb, J = collect(robot, Q, rows, data=data)
+    nb = robot.n_base_v
+    X = _solve(Mb[:, :, :nb], Mb[:, :, nb:], Q, "base block of the mass matrix")
+    return _finish(J[:, :, nb:] - J[:, :, :nb] @ X, batch)
+
+
+def attitude_controlled_jacobian(
+    robot: Any, q: Any, *, task: str = "position", data: pin.Data | None = None
+) -> np.ndarray:
+    """Jacobian of an SMM whose base attitude is actuated and whose linear momentum is zero.
+
+    Seed 002 Section 4.6.2 (Eqs. 139-142; ``J1`` of Eq. 233): no external force
+    acts on the system, so the linear momentum (zero) eliminates the base
+    translation, ``v_B = -(1/m) M_lin,rest [omega_B; theta_dot]``, while the base
+    angular velocity stays an input (actuated by CMGs or reaction wheels).
+
+    Args:
+        robot: The SpaceManipulator.
+        q: Configuration(s), shape (nq,) or (N, nq).
+        task: ``"position"`` or ``"pose"`` (see :func:`generalized_jacobian`).
+        data: Optional work buffer.
+
+    Returns:
+        Shape (m, k + n_arm) or (N, m, k + n_arm) with columns
+        ``[omega_B, theta_dot]``: base angular velocity in base axes [rad/s]
+        (``k = 3``; planar ``k = 1``: ``phi_dot``), then the arm joint rates.
+    """
+    rows = task_rows(robot, task)
+    Q, batch = check_configurations(robot, q)
+    Mb, J = collect(robot, Q, rows, data=data)
+    k = 1 if robot.planar else 3
+    nl = robot.n_base_v - k  # linear base coordinates: 3 spatial, 2 planar
+    X = _solve(Mb[:, :nl, :nl], Mb[:, :nl, nl:], Q, "linear block of the mass matrix")
+    return _finish(J[:, :, nl:] - J[:, :, :nl] @ X, batch)
+
+
+def base_controlled_jacobian(
+    robot: Any, q: Any, *, task: str = "position", data: pin.Data | None = None
+) -> np.ndarray:
+    """End-effector Jacobian without momentum constraint (fully controlled base, seed 002 Eq. 134).
+
+    Args:
+        robot: The SpaceManipulator.
+        q: Configuration(s), shape (nq,) or (N, nq).
+        task: ``"position"`` or ``"pose"`` (see :func:`generalized_jacobian`).
+        data: Optional work buffer.
+
+    Returns:
+        ``[J_b, J_m]``, shape (m, nv) or (N, m, nv): maps Pinocchio's full ``v``
+        (base velocity in base axes, then joint rates) to the end-effector
+        velocity in world axes.
+    """
+    rows = task_rows(robot, task)
+    Q, batch = check_configurations(robot, q)
+    model = robot.model
+    data = data if data is not None else robot.create_data()
+    fid = robot.ee_frame_id
+    out = np.empty((Q.shape[0], len(rows), model.nv))
+    for i in range(Q.shape[0]):
+        out[i] = pin.computeFrameJacobian(model, data, Q[i], fid, pin.LOCAL_WORLD_ALIGNED)[rows]
+    return _finish(out, batch)
