@@ -16,17 +16,30 @@ __all__ = ["as_vector", "check_q", "is_batch", "stack"]
 UNIT_TOL = 1e-6
 
 
+def _finite_sum(vals: list[float]) -> bool:
+    # sum() of floats is NaN or inf iff an element is (or, harmlessly, on overflow past 1e308)
+    return math.isfinite(sum(vals))
+
+
 def check_q(robot: Any, q: Any, name: str = "q") -> np.ndarray:
-    """Return ``q`` as a float array (nq,) after checking shape, finiteness and the unit attitude."""
+    """Return ``q`` as a float array (nq,) after checking shape, finiteness and the unit attitude.
+
+    The attitude part (quaternion ``q[3:7]``, or ``cos/sin`` pair ``q[2:4]`` of a
+    planar root) must have unit norm to ``1e-6``; it is never renormalised silently.
+    """
     q = np.asarray(q, dtype=float)
     nq = robot.model.nq
     if q.shape != (nq,):
         raise ShapeError(name, f"({nq},) for model {robot.name!r}", q.shape)
     vals = q.tolist()
-    if not math.isfinite(math.fsum(vals)) or not all(map(math.isfinite, vals)):
+    if not _finite_sum(vals):
         raise InvalidParameter(name, vals, "must be finite")
-    quat = vals[2:4] if robot.planar else vals[3:7]
-    n2 = math.fsum(x * x for x in quat)
+    if robot.planar:
+        c, s_ = vals[2], vals[3]
+        n2 = c * c + s_ * s_
+    else:
+        x, y, z, w = vals[3:7]
+        n2 = x * x + y * y + z * z + w * w
     if abs(n2 - 1.0) > 2 * UNIT_TOL:
         what = "cos/sin pair q[2:4]" if robot.planar else "quaternion q[3:7]"
         raise InvalidParameter(name, vals, f"base attitude {what} has norm {math.sqrt(n2):.9g}, not 1")
@@ -38,7 +51,7 @@ def as_vector(x: Any, n: int, name: str) -> np.ndarray:
     x = np.asarray(x, dtype=float)
     if x.shape != (n,):
         raise ShapeError(name, f"({n},)", x.shape)
-    if not np.isfinite(x).all():
+    if not _finite_sum(x.tolist()):
         raise InvalidParameter(name, x.tolist(), "must be finite")
     return x
 

@@ -47,8 +47,8 @@ def momentum(robot: Any, q: Any, v: Any, *, data: pin.Data | None = None) -> Mom
     q = check_q(robot, q)
     v = as_vector(v, robot.model.nv, "v")
     data = data if data is not None else robot.create_data()
-    h = pin.computeCentroidalMomentum(robot.model, data, q, v)
-    return Momentum(h.linear.copy(), h.angular.copy())
+    h = pin.computeCentroidalMomentum(robot.model, data, q, v).vector
+    return Momentum(h[:3], h[3:])
 
 
 def com(robot: Any, q: Any, *, data: pin.Data | None = None) -> np.ndarray:

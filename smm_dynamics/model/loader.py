@@ -18,7 +18,7 @@ from smm_dynamics.model.sidecar import SIDECAR_SUFFIX, read_sidecar, sidecar_pat
 from smm_dynamics.model.space_manipulator import ArmJoint, SpaceManipulator
 from smm_dynamics.model.urdf import URDFTree, parse_urdf
 
-__all__ = ["assemble", "load", "names"]
+__all__ = ["assemble", "load", "load_string", "names"]
 
 
 def names() -> list[str]:
@@ -223,3 +223,24 @@ def _make_cluster(spec: Mapping[str, Any], source: str) -> Any:
     except ImportError:  # pragma: no cover - the cmg package is part of smm_dynamics
         return dict(spec)
     return Cluster.from_spec(dict(spec))
+
+
+def load_string(
+    text: str | bytes,
+    *,
+    root: str = "free-flyer",
+    ee_frame: str | None = None,
+    strict: bool = False,
+    keep_off_chain_joints: bool = False,
+    name: str | None = None,
+) -> SpaceManipulator:
+    """Load an SMM from URDF text (no sidecar). Arguments as for :func:`load`."""
+    tree = parse_urdf(text, source=name or "<string>", strict=strict)
+    return assemble(
+        tree,
+        name=name or tree.name,
+        root=root,
+        ee_frame=ee_frame,
+        keep_off_chain_joints=keep_off_chain_joints,
+        source=name or "<string>",
+    )

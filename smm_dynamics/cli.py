@@ -1,0 +1,192 @@
+"""The ``smm`` command: ``info``, ``map``, ``scenario``, ``bench``.
+
+Each subcommand prints a short human summary; ``--json`` prints machine-readable
+output instead. Errors of the toolkit (``SMMError``) are reported on stderr
+with exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from smm_dynamics.exceptions import SMMError
+
+__all__ = ["info_dict", "main"]
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {k: _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, (np.floating, float)):
+        v = float(x)
+        return v if np.isfinite(v) else (None if np.isnan(v) else ("inf" if v > 0 else "-inf"))
+    if isinstance(x, np.integer):
+        return int(x)
+    return x
+
+
+def info_dict(robot: Any) -> dict[str, Any]:
+    """Description of a model as a JSON-ready dict (what ``smm info`` prints)."""
+    model = robot.model
+    bodies = []
+    for jid in range(1, model.njoints):
+        bodies.append({"joint": model.names[jid], "mass": model.inertias[jid].mass})
+    base = robot.base_inertia
+    cmg = robot.cmg
+    if cmg is not None and hasattr(cmg, "to_spec"):
+        cmg = cmg.to_spec()
+    return _jsonable(
+        {
+            "name": robot.name,
+            "source": robot.source,
+            "root_joint": robot.root,
+            "nq": robot.nq,
+            "nv": robot.nv,
+            "n_arm": robot.n_arm,
+            "arm_joints": [{"name": j.name, "type": j.type, "lower": j.lower, "upper": j.upper} for j in robot.arm_joints],
+            "bodies": bodies,
+            "total_mass": robot.total_mass,
+            "base_frame": robot.base_frame,
+            "base_mass": base.mass,
+            "base_com": np.asarray(base.lever),
+            "base_inertia_about_com": np.asarray(base.inertia),
+            "ee_frame": robot.ee_frame,
+            "cmg": cmg,
+        }
+    )
+
+
+def _fmt_limit(x: Any) -> str:
+    return x if isinstance(x, str) else f"{x:.4g}"
+
+
+def _print_info(d: dict[str, Any]) -> None:
+    print(f"model        {d['name']}  ({d['source']})")
+    print(f"root joint   {d['root_joint']}   nq = {d['nq']}, nv = {d['nv']}, arm DOFs = {d['n_arm']}")
+    print("arm joints")
+    for j in d["arm_joints"]:
+        print(f"  {j['name']:<24s} {j['type']:<10s} [{_fmt_limit(j['lower'])}, {_fmt_limit(j['upper'])}]")
+    print("bodies (mass per moving body, fixed children merged)")
+    for b in d["bodies"]:
+        print(f"  {b['joint']:<24s} {b['mass']:.6g} kg")
+    print(f"total mass   {d['total_mass']:.6g} kg")
+    I = np.asarray(d["base_inertia_about_com"])
+    print(f"base         {d['base_frame']}: {d['base_mass']:.6g} kg, CoM {np.round(d['base_com'], 6).tolist()} m")
+    print(f"             inertia about CoM (base axes) diag {np.round(np.diag(I), 6).tolist()} kg m^2")
+    print(f"end effector {d['ee_frame']}")
+    cmg = d["cmg"]
+    if cmg:
+        print(f"CMG cluster  {cmg}")
+    else:
+        print("CMG cluster  none")
+
+
+def _cmd_info(args: argparse.Namespace) -> int:
+    import smm_dynamics as smm
+
+    robot = smm.load(args.model)
+    d = info_dict(robot)
+    if args.json:
+        print(json.dumps(d, indent=2))
+    else:
+        _print_info(d)
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from smm_dynamics._io import write_json
+    from smm_dynamics.bench import bench_dynamics
+
+    res = bench_dynamics(args.model, repeat=args.repeat)
+    if args.out:
+        write_json(args.out, res)
+    if args.json:
+        print(json.dumps(res, indent=2))
+    else:
+        print(f"dynamics benchmark on {res['model']} (µs per call, median / min)")
+        for name, r in res["results"].items():
+            tw, tb, tf = r["toolkit_with_data"], r["bare_pinocchio"], r["toolkit_fresh_data"]
+            print(
+                f"  {name:<17s} toolkit {tw['median_us']:7.2f} / {tw['min_us']:7.2f}   bare pin {tb['median_us']:7.2f} / "
+                f"{tb['min_us']:7.2f}   ratio {r['overhead_ratio']:.2f}x   (fresh data: {tf['median_us']:.2f} µs)"
+            )
+        if args.out:
+            print(f"written to {args.out}")
+    return 0
+
+
+def _cmd_scenario(args: argparse.Namespace) -> int:
+    from smm_dynamics import scenarios
+
+    if args.list:
+        for n in scenarios.names():
+            print(n)
+        return 0
+    if not args.name:
+        raise SystemExit("smm scenario: give a scenario NAME or --list")
+    result = scenarios.run(args.name)
+    written = []
+    if args.out:
+        written += list(result.save(args.out) or [])
+        written += list(result.plot(args.out) or [])
+    if args.json:
+        print(json.dumps(_jsonable(result.metrics), indent=2))
+    else:
+        print(result.summary())
+        for p in written:
+            print(f"wrote {p}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``smm``."""
+    p = argparse.ArgumentParser(prog="smm", description="Satellite-mounted manipulator toolkit")
+    sub = p.add_subparsers(dest="command", required=True)
+    pi = sub.add_parser("info", help="describe a model (bundled name or URDF path)")
+    pi.add_argument("model")
+    pi.add_argument("--json", action="store_true", help="machine-readable output")
+    pi.set_defaults(func=_cmd_info)
+    pb = sub.add_parser("bench", help="time the dynamics hot paths against bare Pinocchio")
+    pb.add_argument("--model", default="ur5_on_satellite")
+    pb.add_argument("--repeat", type=int, default=7)
+    pb.add_argument("--out", help="write the results as JSON to this file")
+    pb.add_argument("--json", action="store_true")
+    pb.set_defaults(func=_cmd_bench)
+    ps = sub.add_parser("scenario", help="run a named literature scenario")
+    ps.add_argument("name", nargs="?")
+    ps.add_argument("--out", help="folder for arrays, metrics and plots")
+    ps.add_argument("--list", action="store_true", help="list scenario names")
+    ps.add_argument("--json", action="store_true")
+    ps.set_defaults(func=_cmd_scenario)
+    try:
+        from smm_dynamics.workspace_cli import add_map_parser
+    except ImportError:
+        pass
+    else:
+        add_map_parser(sub)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``smm`` console script; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except SMMError as exc:
+        print(f"smm {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,286 @@
+"""Loading, validation and the bundled models' parameters (issue 2, seed 002 Tables 1-3, 10)."""
+
+from __future__ import annotations
+
+import time
+import warnings
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import smm_dynamics as smm
+from smm_dynamics.exceptions import (
+    InvalidInertia,
+    InvalidMass,
+    InvalidModel,
+    InvalidParameter,
+    InvalidTree,
+    MalformedURDF,
+    NoActuatedJoint,
+    NonFiniteValue,
+    SMMError,
+    StrictModeViolation,
+    UnknownFrame,
+    UnknownModel,
+)
+from smm_dynamics.model import URDFDeviationWarning, load_string, parse_urdf
+from smm_dynamics.model.resources import erd_robots_dir
+
+INERTIAL = '<inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial>'
+
+
+def urdf(joint_extra: str = "", link_c: str = INERTIAL, jtype: str = "revolute", extra: str = "") -> str:
+    limit = '<limit lower="-1" upper="1" effort="1" velocity="1"/>' if jtype in ("revolute", "prismatic") else ""
+    return (
+        f'<robot name="t"><link name="b">{INERTIAL}</link>'
+        f'<joint name="j" type="{jtype}"><parent link="b"/><child link="c"/><axis xyz="0 0 1"/>'
+        f"{joint_extra or limit}</joint><link name=\"c\">{link_c}</link>{extra}</robot>"
+    )
+
+
+def test_registry_names():
+    assert smm.models.names() == sorted(
+        ["titus_rr", "titus_rrr", "titus_rp", "titus_rrp", "titus_elbow", "ur5_on_satellite", "panda_on_satellite"]
+    )
+
+
+def _body(robot, joint_name):
+    return robot.model.inertias[robot.model.getJointId(joint_name)]
+
+
+def test_titus_rr_parameters(models):
+    r = models["titus_rr"]
+    assert r.planar and r.n_arm == 2 and r.nq == 6 and r.nv == 5
+    assert r.total_mass == pytest.approx(140.0)
+    base = r.base_inertia
+    assert base.mass == 100.0 and base.inertia[2, 2] == pytest.approx(16.67)
+    np.testing.assert_allclose(base.lever, 0.0)
+    for j in ("joint1", "joint2"):
+        b = _body(r, j)
+        assert b.mass == 20.0 and b.inertia[2, 2] == pytest.approx(1.733)
+        np.testing.assert_allclose(b.lever, [0.5, 0, 0])
+    np.testing.assert_allclose(r.model.jointPlacements[2].translation, [0.5, 0, 0])
+    np.testing.assert_allclose(r.model.jointPlacements[3].translation, [1.0, 0, 0])
+    np.testing.assert_allclose(smm.ee_pose(r, r.neutral()).translation, [2.5, 0, 0], atol=1e-12)
+
+
+def test_titus_rrr_parameters(models):
+    r = models["titus_rrr"]
+    assert r.n_arm == 3 and r.total_mass == pytest.approx(100 + 3 * 13.33)
+    for j in ("joint1", "joint2", "joint3"):
+        b = _body(r, j)
+        assert b.mass == 13.33 and b.inertia[2, 2] == pytest.approx(0.5383)
+    np.testing.assert_allclose(smm.ee_pose(r, r.neutral()).translation, [0.5 + 3 * 0.6667, 0, 0], atol=1e-12)
+
+
+def test_titus_rp_geometry(models):
+    r = models["titus_rp"]
+    assert [j.type for j in r.arm_joints] == ["revolute", "prismatic"]
+    assert (r.arm_joints[1].lower, r.arm_joints[1].upper) == (0.0, 2.0)
+    rod = _body(r, "joint2")
+    assert rod.mass == 40.0 and rod.inertia[2, 2] == pytest.approx(13.467)
+    for th1, ell in [(0.0, 0.5), (0.7, 1.8), (-2.0, 1.2)]:
+        q = r.configuration(arm=[th1, ell])
+        d = np.array([np.cos(th1), np.sin(th1), 0])
+        np.testing.assert_allclose(smm.ee_pose(r, q).translation, [0.5, 0, 0] + ell * d, atol=1e-12)
+        # rod CoM at l - 1.0 m from joint 1 along the link
+        data = r.create_data()
+        pin.forwardKinematics(r.model, data, q)
+        com = data.oMi[r.model.getJointId("joint2")].act(rod.lever)
+        np.testing.assert_allclose(com, [0.5, 0, 0] + (ell - 1.0) * d, atol=1e-12)
+
+
+def test_titus_rrp_geometry(models):
+    r = models["titus_rrp"]
+    assert [j.type for j in r.arm_joints] == ["revolute", "revolute", "prismatic"]
+    assert (r.arm_joints[2].lower, r.arm_joints[2].upper) == (0.6667, 1.3333)
+    q = r.neutral()
+    assert q[-1] == pytest.approx(0.6667)  # neutral clipped into the prismatic limits
+    q = r.configuration(arm=[0.3, -0.4, 1.1])
+    p1 = np.array([0.5, 0, 0]) + 0.6667 * np.array([np.cos(0.3), np.sin(0.3), 0])
+    p2 = p1 + 1.1 * np.array([np.cos(-0.1), np.sin(-0.1), 0])
+    np.testing.assert_allclose(smm.ee_pose(r, q).translation, p2, atol=1e-12)
+    assert r.total_mass == pytest.approx(100 + 3 * 13.33)
+
+
+def test_titus_elbow_parameters(models):
+    r = models["titus_elbow"]
+    assert not r.planar and r.n_arm == 3 and r.nq == 10
+    np.testing.assert_allclose(np.diag(r.base_inertia.inertia), [166.67] * 3)
+    assert r.base_inertia.mass == 1000.0
+    b1, b2, b3 = (_body(r, j) for j in ("joint1", "joint2", "joint3"))
+    assert b1.mass == 15.71 and b2.mass == b3.mass == 31.42
+    np.testing.assert_allclose(np.diag(b1.inertia), [0.3665, 0.3665, 0.0785])
+    np.testing.assert_allclose(np.diag(b2.inertia), [0.1571, 2.6965, 2.6965])
+    np.testing.assert_allclose(smm.ee_pose(r, r.neutral()).translation, [2.0, 0, 1.0], atol=1e-12)
+    # joint 1 about base z, joints 2 and 3 about y
+    q = r.configuration(arm=[np.pi / 2, 0, 0])
+    np.testing.assert_allclose(smm.ee_pose(r, q).translation, [0, 2.0, 1.0], atol=1e-12)
+    q = r.configuration(arm=[0, 0, -np.pi / 2])  # rotation about y by -90 deg lifts link 3
+    np.testing.assert_allclose(smm.ee_pose(r, q).translation, [1.0, 0, 2.0], atol=1e-12)
+    assert r.cmg is not None
+    spec = r.cmg.to_spec() if hasattr(r.cmg, "to_spec") else r.cmg
+    assert spec["type"] == "orthogonal_triad" and np.allclose(spec["h"], 15.71)
+
+
+@pytest.mark.skipif(erd_robots_dir() is None, reason="example-robot-data not installed")
+def test_mounted_models(models):
+    ur5, panda = models["ur5_on_satellite"], models["panda_on_satellite"]
+    for r, arm_base_mass in ((ur5, 4.0), (panda, 0.629769)):
+        sat = parse_urdf(r.urdf).links["satellite_base"].inertial
+        assert sat.mass == 500.0
+        np.testing.assert_allclose(np.diag(sat.inertia), [500 / 6] * 3)
+        # the arm's root link is rigidly attached: it is part of the base body
+        assert r.base_inertia.mass == pytest.approx(500.0 + arm_base_mass)
+        placement = r.model.frames[r.model.getFrameId("satellite_mount")].placement
+        np.testing.assert_allclose(placement.translation, [0, 0, 0.5])
+    assert ur5.n_arm == 6 and ur5.ee_frame == "tool0"
+    assert panda.n_arm == 7 and panda.ee_frame == "panda_hand_tcp"
+    assert "panda_finger_joint1" not in panda.arm_joint_names
+    assert panda.total_mass == pytest.approx(500 + 17.5, abs=0.1)
+    kept = smm.mount_arm("panda", base_mass=500, base_size=1.0, mount_position=(0, 0, 0.5), keep_off_chain_joints=True, ee_frame="panda_hand_tcp")
+    assert kept.n_arm == 9 and "panda_finger_joint1" in kept.arm_joint_names
+    # the locked fingers' mass stays in the model
+    assert kept.total_mass == pytest.approx(panda.total_mass)
+    # meshes resolved to absolute paths
+    assert "package://" not in ur5.urdf
+    assert ".dae" in ur5.urdf
+
+
+def test_mount_arm_parameters_and_errors():
+    r = smm.mount_arm("ur5", base_mass=200.0, base_size=(2.0, 1.0, 0.5), mount_position=(0.1, 0.2, 0.25), mount_rpy=(0, 0, np.pi / 2))
+    sat = parse_urdf(r.urdf).links["satellite_base"].inertial
+    np.testing.assert_allclose(np.diag(sat.inertia), 200 / 12 * np.array([1.25, 4.25, 5.0]))
+    with pytest.raises(InvalidParameter, match="base_mass"):
+        smm.mount_arm("ur5", base_mass=-1.0)
+    with pytest.raises(InvalidParameter, match="base_size"):
+        smm.mount_arm("ur5", base_mass=1.0, base_size=0.0)
+    with pytest.raises(UnknownModel, match="no_such_robot"):
+        smm.mount_arm("no_such_robot", base_mass=1.0)
+    with pytest.raises(UnknownFrame, match="nope"):
+        smm.mount_arm("ur5", base_mass=1.0, ee_frame="nope")
+
+
+def test_load_from_path_reads_sidecar(tmp_path, models):
+    src = smm.model.loader.bundled_dir()
+    (tmp_path / "x.urdf").write_text((src / "titus_rr.urdf").read_text())
+    (tmp_path / "x.smm.toml").write_text('[model]\nroot = "planar"\nee_frame = "link2"\n')
+    r = smm.load(tmp_path / "x.urdf")
+    assert r.planar and r.ee_frame == "link2"
+    r = smm.load(tmp_path / "x.urdf", root="free-flyer", ee_frame="ee")
+    assert not r.planar and r.nq == 9
+    (tmp_path / "x.smm.toml").write_text('[model]\nroot = "sideways"\n')
+    with pytest.raises(InvalidModel, match="sideways"):
+        smm.load(tmp_path / "x.urdf")
+    (tmp_path / "x.smm.toml").write_text("[model]\ncolour = 3\n")
+    with pytest.raises(InvalidModel, match="colour"):
+        smm.load(tmp_path / "x.urdf")
+
+
+def test_unknown_model():
+    with pytest.raises(UnknownModel, match="titus_rr"):
+        smm.load("no_such_model")
+
+
+# --------------------------------------------------------------------------- validation
+
+
+@pytest.mark.parametrize(
+    ("text", "error", "match"),
+    [
+        (urdf(link_c='<inertial><mass value="-2"/><inertia ixx="1" iyy="1" izz="1"/></inertial>'), InvalidMass, "'c'"),
+        (urdf(link_c='<inertial><mass value="0"/><inertia ixx="1" iyy="1" izz="1"/></inertial>'), InvalidMass, "'c'"),
+        (urdf(link_c='<inertial><mass value="1"/><inertia ixx="1" iyy="-1" izz="1"/></inertial>'), InvalidInertia, "positive definite"),
+        (urdf(link_c='<inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="3"/></inertial>'), InvalidInertia, "triangle"),
+        (urdf(link_c='<inertial><mass value="nan"/><inertia ixx="1" iyy="1" izz="1"/></inertial>'), NonFiniteValue, "mass"),
+        (urdf(link_c='<inertial><mass value="1"/><inertia ixx="inf" iyy="1" izz="1"/></inertial>'), NonFiniteValue, "ixx"),
+        (urdf(joint_extra='<origin xyz="0 nan 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/>'), NonFiniteValue, "'j'"),
+        (urdf(joint_extra='<origin xyz="0 zero 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/>'), NonFiniteValue, "zero"),
+        ("<robot name='t'><link name='b'>", MalformedURDF, "XML"),
+        ("<robut/>", MalformedURDF, "robot"),
+        (urdf(extra='<joint name="k" type="fixed"><parent link="c"/><child link="b"/></joint>'), InvalidTree, "cycle|two joints"),
+        (urdf(extra=f'<link name="lonely">{INERTIAL}</link>'), InvalidTree, "lonely"),
+        (urdf(extra='<joint name="k" type="fixed"><parent link="c"/><child link="ghost"/></joint>'), InvalidTree, "ghost"),
+        (urdf(jtype="spherical"), MalformedURDF, "spherical"),
+        (urdf(joint_extra='<limit lower="1" upper="-1" effort="1" velocity="1"/>'), MalformedURDF, "lower limit"),
+        (urdf(jtype="fixed"), NoActuatedJoint, "no actuated"),
+    ],
+)
+def test_bad_urdf_raises(text, error, match):
+    with pytest.raises(error, match=match):
+        load_string(text, ee_frame="c")
+
+
+def test_error_hierarchy():
+    for err in (InvalidMass, InvalidInertia, NonFiniteValue, MalformedURDF, InvalidTree, UnknownFrame, NoActuatedJoint):
+        assert issubclass(err, SMMError)
+
+
+def test_invalid_inertia_carries_data():
+    with pytest.raises(InvalidInertia) as info:
+        load_string(urdf(link_c='<inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="3"/></inertial>'), ee_frame="c")
+    assert info.value.link == "c"
+    np.testing.assert_allclose(sorted(info.value.eigenvalues), [1, 1, 3])
+
+
+def test_unknown_ee_frame():
+    with pytest.raises(UnknownFrame, match="'hand'.*available"):
+        load_string(urdf(), ee_frame="hand")
+
+
+def test_revolute_without_limit_warns_and_strict_raises():
+    text = urdf(joint_extra=" ")
+    with pytest.warns(URDFDeviationWarning, match="joint 'j'.*no <limit>"):
+        r = load_string(text, ee_frame="c")
+    assert r.arm_joints[0].lower == -np.inf and r.arm_joints[0].upper == np.inf
+    with pytest.raises(StrictModeViolation, match="joint 'j'"):
+        load_string(text, ee_frame="c", strict=True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        load_string(urdf(), ee_frame="c", strict=True)  # a conforming file loads silently
+
+
+def test_billion_laughs_fails_fast():
+    lol = "<?xml version='1.0'?><!DOCTYPE lolz [<!ENTITY lol 'lol'>"
+    for i in range(1, 10):
+        lol += f"<!ENTITY lol{i} '" + f"&lol{i - 1};" * 10 + "'>"
+    lol = lol.replace("&lol0;", "&lol;") + f"]><robot name='&lol9;'><link name='b'>{INERTIAL}</link></robot>"
+    t0 = time.perf_counter()
+    with pytest.raises(MalformedURDF, match="entity|document type"):
+        load_string(lol, ee_frame="b")
+    assert time.perf_counter() - t0 < 1.0
+
+
+def test_external_entity_refused(tmp_path):
+    secret = tmp_path / "secret.txt"
+    secret.write_text("top secret")
+    text = f"<?xml version='1.0'?><!DOCTYPE r [<!ENTITY x SYSTEM 'file://{secret}'>]><robot name='&x;'/>"
+    with pytest.raises(MalformedURDF, match="document type"):
+        load_string(text)
+
+
+def test_planar_root_rejects_out_of_plane_joint():
+    text = urdf().replace('<axis xyz="0 0 1"/>', '<axis xyz="1 0 0"/>')
+    with pytest.raises(InvalidModel, match="x-y plane"):
+        load_string(text, root="planar", ee_frame="c")
+
+
+def test_continuous_joint_is_one_coordinate():
+    r = load_string(urdf(jtype="continuous"), ee_frame="c")
+    assert r.nq == 8 and r.nv == 7 and r.arm_joints[0].upper == np.inf
+
+
+def test_configuration_helpers(models):
+    r = models["titus_elbow"]
+    R = pin.rpy.rpyToMatrix(0.1, -0.2, 0.3)
+    q = r.configuration([1, 2, 3], R, [0.1, 0.2, 0.3])
+    np.testing.assert_allclose(r.base_rotation(q), R, atol=1e-12)
+    np.testing.assert_allclose(r.arm_angles(q), [0.1, 0.2, 0.3])
+    np.testing.assert_allclose(r.arm_angles(np.stack([q, q])), [[0.1, 0.2, 0.3]] * 2)
+    with pytest.raises(InvalidParameter, match="norm"):
+        r.configuration(base_orientation=[0, 0, 0, 2.0])
+    with pytest.raises(InvalidParameter, match="rotation"):
+        r.configuration(base_orientation=2 * np.eye(3))
+    p = models["titus_rr"].configuration([1.0, 2.0], 0.5, [0.1, 0.2])
+    np.testing.assert_allclose(p, [1, 2, np.cos(0.5), np.sin(0.5), 0.1, 0.2])
