@@ -47,6 +47,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
+from smm_dynamics.cmg import measures as ms
 from smm_dynamics.cmg.attitude import mrp_to_matrix, reference_moment
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.servo import CompiledDynamics, LoopDynamics
@@ -251,6 +252,7 @@ def simulate(
     measures: Callable[[Cluster, np.ndarray, np.ndarray], dict[str, float]] | None = None,
     name: str = "",
     compiled: bool = True,
+    with_measures: bool = True,
 ) -> Result:
     """Simulate the satellite with the full SGCMG equations of motion under a steering law.
 
@@ -275,6 +277,11 @@ def simulate(
         name: Name stored in the result.
         compiled: Use the unrolled right-hand side (:class:`~smm_dynamics.cmg.servo.CompiledDynamics`);
             ``False`` uses the loop reference (same results to rounding, slower).
+        with_measures: Add the singularity measures of :mod:`smm_dynamics.cmg.measures` over time
+            (evaluated at every sample on ``gamma(t)`` and the held ``tau_ref``):
+            ``manipulability`` (Eq. 22), ``tracking_index`` (Eqs. 24-26, Table 3 defaults),
+            ``total_gimbal_potential`` (Eq. 34), each ``(T,)``, and ``gimbal_potential (T, n)``
+            (Eq. 33).
 
     Returns:
         A :class:`~smm_dynamics.scenarios.result.Result` sampled every ``dt`` with arrays
@@ -414,6 +421,12 @@ def simulate(
         "gimbal_torque": MG,
         **meas,
     }
+    if with_measures:
+        g_t = arrays["gamma"]
+        arrays["manipulability"] = np.asarray(ms.manipulability(cluster, g_t))
+        arrays["tracking_index"] = np.asarray(ms.tracking_index(cluster, g_t, TAU))
+        arrays["gimbal_potential"] = np.asarray(ms.gimbal_potential(cluster, g_t, TAU))
+        arrays["total_gimbal_potential"] = np.asarray(ms.total_gimbal_potential(cluster, g_t, TAU))
     return Result(
         t,
         arrays,

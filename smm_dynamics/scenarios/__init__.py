@@ -1,0 +1,104 @@
+"""Named, reproducible literature scenarios.
+
+``names()`` lists them; ``run(name, **overrides)`` runs one and returns a
+:class:`~smm_dynamics.scenarios.result.Result`. Every scenario's parameters live in one dict in its
+paper's module (``valk2018.py``, ``berry2016.py``); ``parameters(name)`` returns a copy, and
+``run`` accepts exactly those keys as overrides.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from smm_dynamics.exceptions import InvalidParameter, UnknownScenario
+from smm_dynamics.scenarios.result import Result
+
+__all__ = ["Result", "Scenario", "describe", "names", "parameters", "run"]
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A registered scenario.
+
+    Attributes:
+        name: Registry name, e.g. ``"valk2018-fig5-dsea"``.
+        description: One line: what it reproduces.
+        source: Seed document and section/figure.
+        defaults: The scenario's parameters (the only accepted override keys).
+        runner: ``runner(params, name) -> Result``.
+    """
+
+    name: str
+    description: str
+    source: str
+    defaults: dict[str, Any]
+    runner: Callable[[dict[str, Any], str], Result]
+
+
+def _registry() -> dict[str, Scenario]:
+    from smm_dynamics.scenarios import berry2016, valk2018
+
+    out: dict[str, Scenario] = {}
+    for mod in (valk2018, berry2016):
+        for sc in mod.scenarios():
+            out[sc.name] = sc
+    return out
+
+
+def names() -> list[str]:
+    """Names of all registered scenarios, sorted."""
+    return sorted(_registry())
+
+
+def _get(name: str) -> Scenario:
+    reg = _registry()
+    if name not in reg:
+        raise UnknownScenario(name, sorted(reg))
+    return reg[name]
+
+
+def describe(name: str) -> str:
+    """One-line description and source of a scenario.
+
+    Raises:
+        UnknownScenario: no scenario of that name.
+    """
+    sc = _get(name)
+    return f"{sc.name}: {sc.description} ({sc.source})"
+
+
+def parameters(name: str) -> dict[str, Any]:
+    """A deep copy of the default parameters of a scenario.
+
+    Raises:
+        UnknownScenario: no scenario of that name.
+    """
+    return copy.deepcopy(_get(name).defaults)
+
+
+def run(name: str, **overrides: Any) -> Result:
+    """Run a scenario.
+
+    Args:
+        name: One of :func:`names`.
+        **overrides: Replacements for entries of :func:`parameters` (same keys).
+
+    Returns:
+        The run's :class:`Result` (arrays, metrics, ``plot``, ``save``, ``summary``).
+
+    Raises:
+        UnknownScenario: no scenario of that name.
+        InvalidParameter: an override key the scenario does not have.
+    """
+    sc = _get(name)
+    params = copy.deepcopy(sc.defaults)
+    for key, value in overrides.items():
+        if key not in params:
+            raise InvalidParameter(
+                key, value, f"not a parameter of {name}; known: {', '.join(sorted(params))}"
+            )
+        params[key] = value
+    return sc.runner(params, name)

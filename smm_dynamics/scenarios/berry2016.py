@@ -1,0 +1,340 @@
+"""Berry et al. 2016 (seed 001), Sec. V-A: fall prevention with two parallel CMGs.
+
+A person falls rigidly about a fixed point under one foot: an inverted pendulum with three
+rotational degrees of freedom and inertia ``J_H = diag(J_Hu, J_Hv, J_Hw)`` about the pivot (Table I),
+centre of mass at height ``h_H`` on the longitudinal body axis ``w``. Body axes ``(u, v, w) =
+(x, y, z)``: anterior, left, longitudinal. Two CMGs with gimbal axes along ``w`` begin in the
+anti-saturation singularity (both rotor momenta along ``-v``) while the reference moment on the
+array ramps at 2800 N m/s to 100 N m along ``+v`` (the person feels ``-M``, which opposes the forward
+fall), until the array saturates.
+
+Plant (seed 001 Sec. II, device mass lumped into the person): ``J_H omega_dot + omega x J_H omega =
+tau_gravity - M`` with ``M = A gamma_dot + B gamma_ddot + d`` (Eqs. 1-2), the gimbal servo
+``gamma_ddot = k_gd (gamma_dot_ref - gamma_dot)`` (Eq. 9), constant rotor speeds, and the gimbal motor
+torque ``u`` of Eq. (3) and power ``p = gamma_dot u`` as outputs. Attitude is integrated in MRPs (the
+Euler 3-2-3 angles of the paper are singular at the upright pose) and reported as Euler 3-2-3
+angles. The controller runs at 500 Hz with zero-order hold; RK4 at 0.2 ms stands in for ``ode45``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from smm_dynamics.cmg.attitude import mrp_derivative, mrp_from_quaternion, mrp_shadow, mrp_to_matrix
+from smm_dynamics.cmg.cluster import Cluster
+from smm_dynamics.cmg.measures import delta_sat, delta_uns
+from smm_dynamics.cmg.steering.dsr import DSR, GimbalInertia, StaticWeight
+from smm_dynamics.scenarios.result import Result
+
+__all__ = ["DEFAULTS", "euler323_from_matrix", "run_fall", "scenarios", "simulate_fall"]
+
+GRAVITY = 9.81
+
+#: Seed 001 Table I (simulation column) and Sec. V-A.
+DEFAULTS: dict[str, Any] = {
+    "n": 2,
+    "rotor_speed": 1650.0,  # Omega [rad/s]
+    "theta0_deg": [0.0, 5.0, 0.0],  # Euler 3-2-3 [deg]
+    "omega0": [0.0, 0.0, 0.0],
+    "J_Ws": 3.60e-3,
+    "J_Ts": 3.60e-3,
+    "J_Tt": 1.80e-3,
+    "J_Tg": 1.8e-3,
+    "u_max": 10.0,
+    "p_max": 80.0,
+    "J_H": [69.0, 69.0, 3.15],
+    "m_H": 70.0,
+    "h_H": 0.85,
+    "k_gimbal": 500.0,
+    "w_M": 100.0,
+    "w_u": 10.0,
+    "w_p": 1.0,
+    "k_sat1": 1.0,
+    "k_sat2": 2.0,
+    "alpha": [-1.0, 1.0],
+    "k_uns_tau": 5.0,
+    "k_uns_delta": 1e4,
+    "k_uns_gamma": 0.0,
+    "sw_omega_eps": 2.0 * math.pi * 100.0,  # "omega_c = 100 Hz"
+    "sw_eps_scale": 1e4,  # eps0 = exp(-1e4 delta_uns)
+    "ramp_rate": 2800.0,  # [N m / s]
+    "moment_max": 100.0,  # [N m]
+    "gamma0": [-math.pi / 2, -math.pi / 2],  # anti-saturation w.r.t. +v (spin axes along -v)
+    "duration": 0.6,
+    "control_rate": 500.0,
+    "dt": 2e-4,
+}
+
+
+def euler323_from_matrix(C: np.ndarray) -> np.ndarray:
+    """Euler 3-2-3 angles ``[theta1, theta2, theta3]`` [rad] of ``C_NB = Rz(t1) Ry(t2) Rz(t3)``.
+
+    Args:
+        C: Rotation matrix body -> inertial, shape ``(3, 3)``.
+
+    Returns:
+        Angles [rad], shape ``(3,)``, with ``theta2`` in ``[0, pi]``.
+    """
+    t2 = math.acos(max(-1.0, min(1.0, float(C[2, 2]))))
+    if abs(math.sin(t2)) < 1e-12:
+        return np.array([math.atan2(float(C[1, 0]), float(C[0, 0])), t2, 0.0])
+    t1 = math.atan2(float(C[1, 2]), float(C[0, 2]))
+    t3 = math.atan2(float(C[2, 1]), -float(C[2, 0]))
+    return np.array([t1, t2, t3])
+
+
+def _matrix_from_euler323(t: np.ndarray) -> np.ndarray:
+    def rz(a: float) -> np.ndarray:
+        return np.array([[math.cos(a), -math.sin(a), 0.0], [math.sin(a), math.cos(a), 0.0], [0.0, 0.0, 1.0]])
+
+    def ry(a: float) -> np.ndarray:
+        return np.array([[math.cos(a), 0.0, math.sin(a)], [0.0, 1.0, 0.0], [-math.sin(a), 0.0, math.cos(a)]])
+
+    return rz(t[0]) @ ry(t[1]) @ rz(t[2])
+
+
+def _quat_from_matrix(C: np.ndarray) -> np.ndarray:
+    w = math.sqrt(max(0.0, 1.0 + C[0, 0] + C[1, 1] + C[2, 2])) / 2.0
+    if w > 1e-6:
+        return np.array(
+            [(C[2, 1] - C[1, 2]) / (4 * w), (C[0, 2] - C[2, 0]) / (4 * w), (C[1, 0] - C[0, 1]) / (4 * w), w]
+        )
+    # Near 180 deg (not reached here): fall back on the largest diagonal element.
+    i = int(np.argmax(np.diag(C)))
+    j, k = (i + 1) % 3, (i + 2) % 3
+    r = math.sqrt(max(0.0, 1.0 + C[i, i] - C[j, j] - C[k, k]))
+    q = np.zeros(4)
+    q[i] = r / 2
+    q[j] = (C[j, i] + C[i, j]) / (2 * r)
+    q[k] = (C[k, i] + C[i, k]) / (2 * r)
+    q[3] = (C[k, j] - C[j, k]) / (2 * r)
+    return q
+
+
+class _FallPlant:
+    """Person (inverted pendulum) plus the CMG array; gamma_ddot from the servo of Eq. (9)."""
+
+    def __init__(self, p: dict[str, Any], cluster: Cluster) -> None:
+        self.cluster = cluster
+        self.J = np.diag(np.asarray(p["J_H"], dtype=float))
+        self.J_inv = np.linalg.inv(self.J)
+        self.mgh = float(p["m_H"]) * GRAVITY * float(p["h_H"])
+        self.k = float(p["k_gimbal"])
+        self.I = GimbalInertia(p["J_Ws"], p["J_Ts"], p["J_Tt"], p["J_Tg"])
+        self.Om = cluster.h / self.I.J_Ws
+        self.n = cluster.n
+
+    def forces(self, x: np.ndarray, gdr: np.ndarray) -> dict[str, np.ndarray]:
+        n = self.n
+        rho, w = x[0:3], x[3:6]
+        g, gd = x[6 : 6 + n], x[6 + n : 6 + 2 * n]
+        I = self.I
+        S = self.cluster.spin_axes(g)
+        T = self.cluster.torque_axes(g)
+        G = self.cluster.gimbal_axes
+        w_s, w_t, w_g = w @ S, w @ T, w @ G
+        gdd = self.k * (gdr - gd)
+        A = S * ((I.J_Ts - I.J_Tt + I.J_Tg) * w_t) + T * ((I.J_Ts - I.J_Tt - I.J_Tg) * w_s + I.J_Ws * self.Om)
+        d = I.J_Ws * (T @ (self.Om * w_g) - G @ (self.Om * w_t))
+        M = A @ gd + I.J_Tg * (G @ gdd) + d
+        # Gravity about the pivot: r_com = h_H w_hat, gravity along -z inertial.
+        up_B = mrp_to_matrix(rho)[2, :]  # inertial z in body axes (row of C_NB)
+        tau_g = self.mgh * np.cross(np.array([0.0, 0.0, 1.0]), -up_B)
+        wd = self.J_inv @ (tau_g - M - np.cross(w, self.J @ w))
+        u = I.J_Tg * (wd @ G + gdd) - (I.J_Ts - I.J_Tt) * w_s * w_t - I.J_Ws * self.Om * w_t  # Eq. (3)
+        return {"M": M, "d": d, "wd": wd, "gdd": gdd, "u": u, "p": gd * u}
+
+    def rhs(self, x: np.ndarray, gdr: np.ndarray) -> np.ndarray:
+        n = self.n
+        f = self.forces(x, gdr)
+        return np.concatenate([mrp_derivative(x[0:3], x[3:6]), f["wd"], x[6 + n : 6 + 2 * n], f["gdd"]])
+
+
+def simulate_fall(law: DSR | StaticWeight, p: dict[str, Any], *, name: str = "") -> Result:
+    """Run the fall scenario of seed 001 Sec. V-A with a given allocation law.
+
+    Args:
+        law: :class:`~smm_dynamics.cmg.steering.dsr.DSR` or ``StaticWeight``.
+        p: Parameters (see :data:`DEFAULTS`).
+        name: Name stored in the result.
+
+    Returns:
+        Result with ``theta (T, 3)`` Euler 3-2-3 [rad], ``omega (T, 3)`` [rad/s], ``gamma``,
+        ``gamma_dot``, ``gamma_dot_c`` (the held ``gamma_dot_ref``), ``u`` [N m], ``p`` [W] (each
+        ``(T, N)``, plant values), ``u_pred``, ``p_pred`` (the law's prediction at each sample),
+        ``M``, ``M_ref``, ``tau_ref`` ``(T, 3)`` [N m], ``delta_sat``, ``delta_uns`` ``(T,)``.
+    """
+    n = int(p["n"])
+    J_Ws = float(p["J_Ws"])
+    cluster = Cluster.parallel(n, h=J_Ws * float(p["rotor_speed"]), axis=(0.0, 0.0, 1.0))
+    plant = _FallPlant(p, cluster)
+    dt = float(p["dt"])
+    Tc = 1.0 / float(p["control_rate"])
+    steps = round(Tc / dt)
+    n_control = math.ceil(float(p["duration"]) / Tc - 1e-9)
+    C0 = _matrix_from_euler323(np.radians(np.asarray(p["theta0_deg"], dtype=float)))
+    x = np.concatenate(
+        [
+            mrp_from_quaternion(_quat_from_matrix(C0)),
+            np.asarray(p["omega0"], dtype=float),
+            np.asarray(p["gamma0"], dtype=float),
+            np.zeros(n),
+        ]
+    )
+    T = n_control * steps + 1
+    rec: dict[str, np.ndarray] = {
+        "theta": np.empty((T, 3)),
+        "omega": np.empty((T, 3)),
+        "gamma": np.empty((T, n)),
+        "gamma_dot": np.empty((T, n)),
+        "gamma_dot_c": np.empty((T, n)),
+        "u": np.empty((T, n)),
+        "p": np.empty((T, n)),
+        "u_pred": np.empty((T, n)),
+        "p_pred": np.empty((T, n)),
+        "M": np.empty((T, 3)),
+        "M_ref": np.empty((T, 3)),
+        "tau_ref": np.empty((T, 3)),
+        "delta_sat": np.empty(T),
+        "delta_uns": np.empty(T),
+    }
+    law.reset()
+    v_hat = np.array([0.0, 1.0, 0.0])
+    k = 0
+    gdr = np.zeros(n)
+    ctrl: dict[str, Any] = {}
+
+    def record(k: int, x: np.ndarray, gdr: np.ndarray) -> None:
+        f = plant.forces(x, gdr)
+        rec["theta"][k] = euler323_from_matrix(mrp_to_matrix(x[0:3]))
+        rec["omega"][k] = x[3:6]
+        rec["gamma"][k] = x[6 : 6 + n]
+        rec["gamma_dot"][k] = x[6 + n :]
+        rec["gamma_dot_c"][k] = gdr
+        rec["u"][k] = f["u"]
+        rec["p"][k] = f["p"]
+        rec["M"][k] = f["M"]
+        for key in ("M_ref", "tau_ref", "u_pred", "p_pred", "delta_sat", "delta_uns"):
+            rec[key][k] = ctrl[key]
+
+    for c in range(n_control):
+        t = c * Tc
+        m_ref = min(float(p["ramp_rate"]) * t, float(p["moment_max"])) * v_hat
+        f = plant.forces(x, gdr)  # measured parasitic moment and body acceleration (held command)
+        tau_ref = m_ref - f["d"]
+        g = x[6 : 6 + n]
+        gdr = law.command(cluster, g, tau_ref, t, gamma_dot=x[6 + n :], omega=x[3:6], omega_dot=f["wd"])
+        ctrl = {
+            "M_ref": m_ref,
+            "tau_ref": tau_ref,
+            "u_pred": law.last["u"],
+            "p_pred": law.last["p"],
+            "delta_sat": float(delta_sat(cluster, g, tau_ref)),
+            "delta_uns": float(delta_uns(cluster, g, tau_ref)),
+        }
+        for _ in range(steps):
+            record(k, x, gdr)
+            k1 = plant.rhs(x, gdr)
+            k2 = plant.rhs(x + 0.5 * dt * k1, gdr)
+            k3 = plant.rhs(x + 0.5 * dt * k2, gdr)
+            k4 = plant.rhs(x + dt * k3, gdr)
+            x = x + dt / 6.0 * (k1 + 2.0 * (k2 + k3) + k4)
+            x[0:3] = mrp_shadow(x[0:3])
+            k += 1
+    record(k, x, gdr)
+    t_arr = np.arange(T) * dt
+    return Result(
+        t_arr,
+        rec,
+        _fall_metrics(t_arr, rec, p),
+        name=name,
+        kind="cmg_fall",
+        parameters=dict(p),
+    )
+
+
+def _fall_metrics(t: np.ndarray, rec: dict[str, np.ndarray], p: dict[str, Any]) -> dict[str, Any]:
+    """Escape delay, tracking error, motor peaks and lean angle of one fall run."""
+    m_v = rec["M"][:, 1]
+    ref_v = rec["M_ref"][:, 1]
+    # Escape delay: first time the produced fall-axis moment reaches half the reference.
+    ok = np.flatnonzero((ref_v > 0) & (m_v >= 0.5 * ref_v))
+    delay = float(t[ok[0]]) if ok.size else float("nan")
+    err = np.linalg.norm(rec["M"] - rec["M_ref"], axis=1)
+    sat = np.flatnonzero(rec["delta_sat"] < 1e-2)
+    t_sat = float(t[sat[0]]) if sat.size else float("nan")
+    theta2 = np.degrees(rec["theta"][:, 1])
+    return {
+        "escape_delay_s": delay,
+        "moment_error_integral_Nms": float(np.trapezoid(err, t)),
+        "peak_motor_torque_Nm": float(np.max(np.abs(rec["u"]))),
+        "peak_motor_power_W": float(np.max(np.abs(rec["p"]))),
+        "peak_predicted_torque_Nm": float(np.max(np.abs(rec["u_pred"]))),
+        "peak_predicted_power_W": float(np.max(np.abs(rec["p_pred"]))),
+        "u_max_Nm": float(p["u_max"]),
+        "p_max_W": float(p["p_max"]),
+        "peak_gimbal_rate_rad_s": float(np.max(np.abs(rec["gamma_dot"]))),
+        "time_saturation_s": t_sat,
+        "peak_lean_deg": float(np.max(theta2)),
+        "final_lean_deg": float(theta2[-1]),
+    }
+
+
+def run_fall(law_name: str, p: dict[str, Any], *, name: str = "") -> Result:
+    """Build the DSR (``"dsr"``) or static-weight (``"sw"``) law from ``p`` and run the scenario."""
+    inertia = GimbalInertia(p["J_Ws"], p["J_Ts"], p["J_Tt"], p["J_Tg"])
+    common = {
+        "k_gimbal": p["k_gimbal"],
+        "w_M": p["w_M"],
+        "w_u": p["w_u"],
+        "w_p": p["w_p"],
+        "u_max": p["u_max"],
+        "p_max": p["p_max"],
+    }
+    law: DSR | StaticWeight
+    if law_name == "dsr":
+        law = DSR(
+            inertia,
+            **common,
+            k_sat1=p["k_sat1"],
+            k_sat2=p["k_sat2"],
+            alpha=p["alpha"],
+            k_uns_tau=p["k_uns_tau"],
+            k_uns_delta=p["k_uns_delta"],
+            k_uns_gamma=p["k_uns_gamma"],
+        )
+    else:
+        law = StaticWeight(inertia, **common, omega_eps=p["sw_omega_eps"], eps_scale=p["sw_eps_scale"])
+    return simulate_fall(law, p, name=name)
+
+
+def _runner(law_name: str) -> Any:
+    def runner(p: dict[str, Any], name: str) -> Result:
+        return run_fall(law_name, p, name=name)
+
+    return runner
+
+
+def scenarios() -> list[Any]:
+    """The registry entries of this paper."""
+    from smm_dynamics.scenarios import Scenario
+
+    return [
+        Scenario(
+            name="berry2016-fall-dsr",
+            description="fall prevention, two parallel CMGs from anti-saturation; DSR allocation",
+            source="seed 001 (Berry et al. 2016) Sec. V-A, Table I, Fig. 5",
+            defaults=dict(DEFAULTS),
+            runner=_runner("dsr"),
+        ),
+        Scenario(
+            name="berry2016-fall-sw",
+            description="the same fall, static-weight allocation with Wie's weight modulation (Eq. 20)",
+            source="seed 001 (Berry et al. 2016) Sec. V-A, Table I, Fig. 5",
+            defaults=dict(DEFAULTS),
+            runner=_runner("sw"),
+        ),
+    ]
