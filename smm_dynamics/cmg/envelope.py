@@ -184,8 +184,10 @@ def classify_singularity(cluster: Cluster, gamma: np.ndarray, *, tol: float = 1e
     """Classify a configuration: ``"nonsingular"``, ``"external"`` or ``"internal"``.
 
     Singular when the smallest singular value of ``F = B^T J / mu`` is below ``tol``; then, with
-    ``u`` the singular direction, external if every rotor momentum has the same sign of projection
-    on ``u`` (all maximally projected on ``u`` or on ``-u``), internal otherwise.
+    ``u`` the singular direction, external if every rotor momentum that can project on ``u`` at
+    all has the same sign of projection (all maximally projected on ``u`` or on ``-u``), internal
+    otherwise. Rotors whose gimbal axis is parallel to ``u`` (projection identically zero) do not
+    count.
 
     Args:
         cluster: The cluster.
@@ -204,6 +206,7 @@ def classify_singularity(cluster: Cluster, gamma: np.ndarray, *, tol: float = 1e
         return "nonsingular"
     u = cluster.output_basis @ U[:, -1]
     proj = u @ cluster.spin_axes(g)
+    proj = proj[np.abs(u @ cluster.gimbal_axes) < 1.0 - 1e-9]
     if np.all(proj > 0) or np.all(proj < 0):
         return "external"
     return "internal"

@@ -1,0 +1,137 @@
+"""Weighted-pseudoinverse steering of a VSCMG cluster, seed 003 Eqs. 51-60 (RW, CMG, VSCMG modes).
+
+With ``x = [gamma_dot; Omega_dot]`` and ``G = [C D]`` from :meth:`VSCMGCluster.control_matrices`
+(Eqs. 51-53), the cluster's torque on the spacecraft is ``tau_wh = -G x - tau_gy`` (Eq. 54). Seed
+003 solves ``x = -G^+ (tau_c + tau_gy)`` (Eq. 57) with the weighted pseudoinverse
+``G^+ = W G^T (G W G^T)^-1`` (Eq. 58), ``W = diag(alpha 1_n, beta 1_n)`` (Eq. 59); ``alpha = 0``
+is RW mode and ``beta = 0`` CMG mode (Eq. 60).
+
+Sign convention (common to all laws): ``tau_ref`` is the moment acting on the array, here
+``G x = -(tau_wh + tau_gy)``; at zero body rate it is the rate of change of the device momentum
+``d/dt (A_s I_ws Omega)``, which reduces to ``J gamma_dot`` in CMG mode. So ``x = G^+ tau_ref``,
+and seed 003's ``tau_c`` corresponds to ``tau_ref = -tau_c - tau_gy``
+(:meth:`VSCMGCluster.reference_from_base_torque`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from smm_dynamics.cmg.cluster import Cluster
+from smm_dynamics.cmg.steering.base import (
+    SteeringLaw,
+    check_positive,
+    solve_small,
+    validate_command_inputs,
+)
+from smm_dynamics.cmg.vscmg import VSCMGCluster
+from smm_dynamics.exceptions import InvalidParameter, ShapeError
+
+__all__ = ["MODES", "WeightedVSCMG"]
+
+#: Operating modes: name -> (alpha, beta) of Eq. 60 (``"vscmg"`` uses the given weights).
+MODES = {"rw": (0.0, 1.0), "cmg": (1.0, 0.0), "vscmg": None}
+
+
+class WeightedVSCMG(SteeringLaw):
+    """Weighted pseudoinverse VSCMG steering (stateless apart from diagnostics).
+
+    Args:
+        mode: ``"vscmg"`` (weights ``alpha``, ``beta``), ``"cmg"`` (``W_CMG``) or ``"rw"``
+            (``W_RW``), Eq. 60.
+        alpha: Gimbal-rate weight (VSCMG mode), >= 0.
+        beta: Wheel-acceleration weight (VSCMG mode), >= 0; ``alpha + beta > 0``.
+        damping: Optional Tikhonov term ``delta`` added to ``G W G^T`` [(N m s)^2] (0: Eq. 58
+            exactly).
+    """
+
+    name = "weighted_vscmg"
+
+    def __init__(
+        self, mode: str = "vscmg", alpha: float = 1.0, beta: float = 1.0, damping: float = 0.0
+    ) -> None:
+        if mode not in MODES:
+            raise InvalidParameter("mode", mode, f"must be one of {', '.join(MODES)}")
+        self.mode = mode
+        a = check_positive("alpha", alpha, allow_zero=True)
+        b = check_positive("beta", beta, allow_zero=True)
+        if mode == "vscmg" and a + b == 0.0:
+            raise InvalidParameter("alpha", alpha, "alpha and beta cannot both be zero")
+        self.alpha, self.beta = (a, b) if MODES[mode] is None else MODES[mode]
+        self.damping = check_positive("damping", damping, allow_zero=True)
+        #: Wheel accelerations of the last call [rad/s^2], ``(n,)`` (diagnostic).
+        self.last_wheel_acceleration: np.ndarray | None = None
+
+    def command_rates(
+        self,
+        cluster: Cluster,
+        gamma: np.ndarray,
+        tau_ref: np.ndarray,
+        t: float,
+        *,
+        wheel_speed: np.ndarray | None = None,
+        omega_B: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Gimbal rates and wheel accelerations, ``x = G^+ tau_ref`` (Eqs. 57-58).
+
+        Args:
+            cluster: A :class:`~smm_dynamics.cmg.vscmg.VSCMGCluster`.
+            gamma: Gimbal angles [rad], ``(n,)``.
+            tau_ref: Moment reference on the array [N m], base axes, ``(3,)``.
+            t: Time [s] (unused).
+            wheel_speed: Current wheel speeds [rad/s], ``(n,)``; default the nominal speeds.
+            omega_B: Base angular velocity w.r.t. inertial, base axes [rad/s], ``(3,)``;
+                default 0.
+
+        Returns:
+            ``(gamma_dot_c [rad/s] (n,), wheel_acceleration_c [rad/s^2] (n,))``.
+        """
+        g, tau, _ = validate_command_inputs(cluster, gamma, tau_ref, t)
+        if not isinstance(cluster, VSCMGCluster):
+            raise InvalidParameter("cluster", type(cluster).__name__, "WeightedVSCMG needs a VSCMGCluster")
+        n = cluster.n
+        Om = cluster.wheel_speed if wheel_speed is None else np.asarray(wheel_speed, dtype=float)
+        if Om.shape != (n,):
+            raise ShapeError("wheel_speed", f"({n},)", Om.shape)
+        if not math.isfinite(Om.sum()):
+            raise InvalidParameter("wheel_speed", Om, "must be finite")
+        if omega_B is not None:
+            w = np.asarray(omega_B, dtype=float)
+            if w.shape != (3,):
+                raise ShapeError("omega_B", "(3,)", w.shape)
+            if not math.isfinite(w.sum()):
+                raise InvalidParameter("omega_B", w, "must be finite")
+        else:
+            w = None
+        C, D, _ = cluster.control_matrices(g, Om, w)
+        aC = self.alpha * C
+        bD = self.beta * D
+        M = C @ aC.T + D @ bD.T  # G W G^T
+        if self.damping:
+            M.flat[::4] += self.damping
+        y, det = solve_small(M, tau)
+        if det == 0.0:
+            y = np.linalg.lstsq(M, tau, rcond=None)[0]
+        gd = aC.T @ y
+        od = bD.T @ y
+        self.last_wheel_acceleration = od
+        return gd, od
+
+    def command(
+        self,
+        cluster: Cluster,
+        gamma: np.ndarray,
+        tau_ref: np.ndarray,
+        t: float,
+        *,
+        wheel_speed: np.ndarray | None = None,
+        omega_B: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Commanded gimbal rates [rad/s], ``(n,)``.
+
+        The wheel accelerations are left in :attr:`last_wheel_acceleration`; use
+        :meth:`command_rates` to get both.
+        """
+        return self.command_rates(cluster, gamma, tau_ref, t, wheel_speed=wheel_speed, omega_B=omega_B)[0]

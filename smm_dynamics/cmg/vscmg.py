@@ -1,0 +1,341 @@
+"""Variable-speed CMG (VSCMG) clusters: seed 003 Eqs. 40-43 and 51-53.
+
+A :class:`VSCMGCluster` is a :class:`~smm_dynamics.cmg.cluster.Cluster` (same gimbal geometry;
+its constant-speed momentum ``h = I_ws Omega_0`` uses the nominal wheel speeds) plus the wheel and
+gimbal inertias, so that the wheel speeds ``Omega`` become state. Notation of seed 003 (all vectors
+in base axes, ``[x]^d`` the diagonal matrix of ``x``):
+
+* ``A_s``, ``A_t``, ``A_g``: spin, torque and gimbal unit axes, ``(3, n)``
+  (:meth:`Cluster.spin_axes`, :meth:`Cluster.torque_axes`, :attr:`Cluster.gimbal_axes`);
+* ``I_ws``: wheel spin inertia; ``I_c* = I_g* + I_w*`` gimbal-plus-wheel inertias about the spin
+  (s), torque (t) and gimbal (g) axes, diagonal ``(n, n)``; ``I_cst = I_cs - I_ct``.
+
+Equation of motion of the satellite with the cluster (Eq. 40)::
+
+    (A_t [gd]^d I_cst A_s^T + A_s [gd]^d I_cst A_t^T) w + J w_dot + A_g I_cg gdd
+      + A_t I_ws [Omega]^d gd + A_s I_ws Omega_dot
+      + w x (J w + A_g I_cg gd + A_s I_ws Omega) = M_ext,
+    J = I_B + A_s I_cs A_s^T + A_t I_ct A_t^T + A_g I_cg A_g^T                       (41)
+
+It is exactly ``d/dt|_B H + w x H = M_ext`` for the body-frame momentum
+``H = J w + A_g I_cg gd + A_s I_ws Omega`` (the first term is ``J_dot w``); CMG mode (Eq. 42) is
+``Omega_dot = 0`` and RW mode (Eq. 43) ``gd = gdd = 0``.
+
+Torque of the wheels on the satellite, neglecting the gimbal acceleration term as seed 003 does
+(Eqs. 51-53)::
+
+    tau_wh = -C gd - D Omega_dot - tau_gy
+    C = A_t I_cst [A_s^T w]^d + A_s I_cst [A_t^T w]^d + A_t I_ws [Omega]^d + [w x] A_g I_cg
+    D = A_s I_ws,   tau_gy = w x A_s I_ws Omega
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from smm_dynamics.cmg.cluster import Cluster
+from smm_dynamics.exceptions import InvalidCluster, InvalidParameter, ShapeError
+
+__all__ = ["VSCMGCluster"]
+
+_Vec = float | Sequence[float] | np.ndarray
+
+
+def _per_wheel(value: _Vec, n: int, key: str, *, positive: bool) -> np.ndarray:
+    try:
+        v = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidCluster(f"key {key!r}: not numeric ({value!r})") from exc
+    if v.ndim == 0:
+        v = np.full(n, float(v))
+    if v.shape != (n,):
+        raise InvalidCluster(f"key {key!r}: expected a scalar or shape ({n},), got {v.shape}")
+    if not np.all(np.isfinite(v)) or (np.any(v <= 0) if positive else np.any(v < 0)):
+        raise InvalidCluster(
+            f"key {key!r}: must be finite and {'> 0' if positive else '>= 0'}, got {v.tolist()}"
+        )
+    v.setflags(write=False)
+    return v
+
+
+def _vec(x: Any, shape: tuple[int, ...], name: str) -> np.ndarray:
+    a = np.asarray(x, dtype=float)
+    if a.shape != shape:
+        raise ShapeError(name, str(shape), a.shape)
+    if not np.all(np.isfinite(a)):
+        raise InvalidParameter(name, a, "must be finite")
+    return a
+
+
+class VSCMGCluster(Cluster):
+    """A cluster of ``n`` variable-speed single-gimbal CMGs.
+
+    Args:
+        gimbal_axes: Unit gimbal axes, base axes, ``(3, n)``.
+        spin_axes0: Unit spin axes at zero gimbal angle, base axes, ``(3, n)``.
+        wheel_speed: Nominal wheel speeds ``Omega_0`` [rad/s], > 0, scalar or ``(n,)``; sets the
+            constant-speed momentum ``h = I_ws Omega_0`` of the underlying :class:`Cluster`.
+        wheel_inertia: ``(I_ws, I_wt, I_wg)`` wheel inertias about spin, torque and gimbal axes
+            [kg m^2], each a scalar or ``(n,)``; ``I_ws > 0``.
+        gimbal_inertia: ``(I_gs, I_gt, I_gg)`` gimbal-frame inertias [kg m^2], each >= 0.
+        position: Optional cluster location in the base frame [m], informational.
+    """
+
+    __slots__ = ("_Icg", "_Ics", "_Ict", "_Iws", "_Omega0")
+
+    def __init__(
+        self,
+        gimbal_axes: np.ndarray,
+        spin_axes0: np.ndarray,
+        wheel_speed: _Vec,
+        wheel_inertia: tuple[_Vec, _Vec, _Vec],
+        gimbal_inertia: tuple[_Vec, _Vec, _Vec] = (0.0, 0.0, 0.0),
+        *,
+        position: Sequence[float] | np.ndarray | None = None,
+    ) -> None:
+        n = np.asarray(gimbal_axes).shape[-1] if np.ndim(gimbal_axes) == 2 else 0
+        if len(wheel_inertia) != 3 or len(gimbal_inertia) != 3:
+            raise InvalidCluster(
+                "keys 'wheel_inertia'/'gimbal_inertia': expected (spin, torque, gimbal) triples"
+            )
+        Iws = _per_wheel(wheel_inertia[0], n, "wheel_inertia[spin]", positive=True)
+        Iwt = _per_wheel(wheel_inertia[1], n, "wheel_inertia[torque]", positive=False)
+        Iwg = _per_wheel(wheel_inertia[2], n, "wheel_inertia[gimbal]", positive=False)
+        Igs, Igt, Igg = (
+            _per_wheel(v, n, f"gimbal_inertia[{k}]", positive=False)
+            for v, k in zip(gimbal_inertia, ("spin", "torque", "gimbal"), strict=True)
+        )
+        Omega0 = _per_wheel(wheel_speed, n, "wheel_speed", positive=True)
+        super().__init__(gimbal_axes, spin_axes0, Iws * Omega0, position=position, kind="custom")
+        self._Iws = Iws
+        self._Ics = Igs + Iws
+        self._Ict = Igt + Iwt
+        self._Icg = Igg + Iwg
+        self._Omega0 = Omega0
+        for a in (self._Ics, self._Ict, self._Icg):
+            a.setflags(write=False)
+
+    @classmethod
+    def from_cluster(
+        cls,
+        cluster: Cluster,
+        wheel_speed: _Vec,
+        wheel_inertia: tuple[_Vec, _Vec, _Vec],
+        gimbal_inertia: tuple[_Vec, _Vec, _Vec] = (0.0, 0.0, 0.0),
+    ) -> VSCMGCluster:
+        """A VSCMG cluster with the gimbal geometry of ``cluster`` (its ``h`` is replaced)."""
+        return cls(
+            cluster.gimbal_axes,
+            cluster.spin_axes0,
+            wheel_speed,
+            wheel_inertia,
+            gimbal_inertia,
+            position=cluster.position,
+        )
+
+    # ------------------------------------------------------------------ properties
+
+    @property
+    def wheel_spin_inertia(self) -> np.ndarray:
+        """``I_ws`` [kg m^2], ``(n,)``."""
+        return self._Iws
+
+    @property
+    def assembly_inertia(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(I_cs, I_ct, I_cg)`` gimbal-plus-wheel inertias [kg m^2], each ``(n,)``."""
+        return self._Ics, self._Ict, self._Icg
+
+    @property
+    def wheel_speed(self) -> np.ndarray:
+        """Nominal wheel speeds ``Omega_0`` [rad/s], ``(n,)``."""
+        return self._Omega0
+
+    def __repr__(self) -> str:
+        return f"VSCMGCluster(n={self.n}, I_ws={self._Iws.tolist()}, Omega0={self._Omega0.tolist()})"
+
+    # ------------------------------------------------------------------ model
+
+    def _axes(self, gamma: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        g = _vec(gamma, (self.n,), "gamma")
+        c, s = np.cos(g), np.sin(g)
+        As = self.spin_axes0 * c + self.torque_axes0 * s
+        At = self.torque_axes0 * c - self.spin_axes0 * s
+        return As, At, self.gimbal_axes
+
+    def inertia(self, gamma: np.ndarray) -> np.ndarray:
+        """Cluster contribution to the spacecraft inertia, Eq. 41 without ``I_B`` [kg m^2], (3, 3).
+
+        Args:
+            gamma: Gimbal angles [rad], ``(n,)``.
+        """
+        As, At, Ag = self._axes(gamma)
+        return (As * self._Ics) @ As.T + (At * self._Ict) @ At.T + (Ag * self._Icg) @ Ag.T
+
+    def device_momentum(
+        self, gamma: np.ndarray, gamma_dot: np.ndarray, wheel_speed: np.ndarray
+    ) -> np.ndarray:
+        """Momentum of gimbals and wheels relative to the base, ``A_g I_cg gd + A_s I_ws Omega``.
+
+        Args:
+            gamma: Gimbal angles [rad], ``(n,)``.
+            gamma_dot: Gimbal rates [rad/s], ``(n,)``.
+            wheel_speed: Wheel speeds relative to the gimbals [rad/s], ``(n,)``.
+
+        Returns:
+            [N m s], base axes, ``(3,)``.
+        """
+        As, _, Ag = self._axes(gamma)
+        gd = _vec(gamma_dot, (self.n,), "gamma_dot")
+        Om = _vec(wheel_speed, (self.n,), "wheel_speed")
+        return Ag @ (self._Icg * gd) + As @ (self._Iws * Om)
+
+    def total_momentum(
+        self,
+        body_inertia: np.ndarray,
+        gamma: np.ndarray,
+        gamma_dot: np.ndarray,
+        wheel_speed: np.ndarray,
+        omega_B: np.ndarray,
+    ) -> np.ndarray:
+        """Angular momentum of spacecraft plus cluster, ``J w + A_g I_cg gd + A_s I_ws Omega``.
+
+        Args:
+            body_inertia: ``I_B`` [kg m^2], ``(3, 3)``, base axes, about the system centre of mass.
+            gamma: Gimbal angles [rad], ``(n,)``.
+            gamma_dot: Gimbal rates [rad/s], ``(n,)``.
+            wheel_speed: Wheel speeds [rad/s], ``(n,)``.
+            omega_B: Base angular velocity w.r.t. inertial, base axes [rad/s], ``(3,)``.
+
+        Returns:
+            [N m s], base axes, ``(3,)``.
+        """
+        IB = _vec(body_inertia, (3, 3), "body_inertia")
+        w = _vec(omega_B, (3,), "omega_B")
+        return (IB + self.inertia(gamma)) @ w + self.device_momentum(gamma, gamma_dot, wheel_speed)
+
+    def control_matrices(
+        self, gamma: np.ndarray, wheel_speed: np.ndarray, omega_B: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(C, D, tau_gy)`` of seed 003 Eqs. 51-53.
+
+        Args:
+            gamma: Gimbal angles [rad], ``(n,)``.
+            wheel_speed: Wheel speeds [rad/s], ``(n,)``.
+            omega_B: Base angular velocity w.r.t. inertial, base axes [rad/s], ``(3,)``; default 0.
+
+        Returns:
+            ``C`` [N m s], ``(3, n)``; ``D = A_s I_ws`` [kg m^2], ``(3, n)``; ``tau_gy`` [N m],
+            ``(3,)``.
+        """
+        As, At, Ag = self._axes(gamma)
+        Om = _vec(wheel_speed, (self.n,), "wheel_speed")
+        Iws = self._Iws
+        C = At * (Iws * Om)
+        D = As * Iws
+        if omega_B is None:
+            return C, D, np.zeros(3)
+        w = _vec(omega_B, (3,), "omega_B")
+        Icst = self._Ics - self._Ict
+        C = C + At * (Icst * (w @ As)) + As * (Icst * (w @ At)) + np.cross(w, (Ag * self._Icg).T).T
+        tau_gy = np.cross(w, As @ (Iws * Om))
+        return C, D, tau_gy
+
+    def torque_on_base(
+        self,
+        gamma: np.ndarray,
+        gamma_dot: np.ndarray,
+        wheel_speed: np.ndarray,
+        wheel_acceleration: np.ndarray,
+        omega_B: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Torque of the cluster on the spacecraft, seed 003 Eq. 52: ``-C gd - D Omega_dot - tau_gy``.
+
+        Neglects the gimbal-acceleration term ``A_g I_cg gdd`` (as seed 003 does).
+
+        Args:
+            gamma: Gimbal angles [rad], ``(n,)``.
+            gamma_dot: Gimbal rates [rad/s], ``(n,)``.
+            wheel_speed: Wheel speeds [rad/s], ``(n,)``.
+            wheel_acceleration: Wheel accelerations [rad/s^2], ``(n,)``.
+            omega_B: Base angular velocity, base axes [rad/s], ``(3,)``; default 0.
+
+        Returns:
+            [N m], base axes, ``(3,)``.
+        """
+        C, D, tau_gy = self.control_matrices(gamma, wheel_speed, omega_B)
+        gd = _vec(gamma_dot, (self.n,), "gamma_dot")
+        Od = _vec(wheel_acceleration, (self.n,), "wheel_acceleration")
+        return -C @ gd - D @ Od - tau_gy
+
+    def reference_from_base_torque(  # type: ignore[override]
+        self,
+        gamma: np.ndarray,
+        torque_on_base: np.ndarray,
+        omega_B: np.ndarray,
+        wheel_speed: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Steering reference ``tau_ref = -torque_on_base - tau_gy`` (so that ``G x = tau_ref``).
+
+        The VSCMG analogue of :meth:`Cluster.reference_from_base_torque` (seed 003 Eq. 57 reads
+        ``x = -G^+ (tau_c + tau_gy) = G^+ tau_ref``).
+
+        Args:
+            gamma: Gimbal angles [rad], ``(n,)``.
+            torque_on_base: Desired torque on the spacecraft ``tau_c`` [N m], base axes, ``(3,)``.
+            omega_B: Base angular velocity, base axes [rad/s], ``(3,)``.
+            wheel_speed: Wheel speeds [rad/s], ``(n,)``; default the nominal speeds.
+        """
+        Om = self._Omega0 if wheel_speed is None else wheel_speed
+        _, _, tau_gy = self.control_matrices(gamma, Om, omega_B)
+        return -_vec(torque_on_base, (3,), "torque_on_base") - tau_gy
+
+    def angular_acceleration(
+        self,
+        body_inertia: np.ndarray,
+        gamma: np.ndarray,
+        gamma_dot: np.ndarray,
+        gamma_ddot: np.ndarray,
+        wheel_speed: np.ndarray,
+        wheel_acceleration: np.ndarray,
+        omega_B: np.ndarray,
+        external_moment: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Spacecraft angular acceleration from Eq. 40 (Eqs. 42-43 are its special cases).
+
+        Args:
+            body_inertia: ``I_B`` [kg m^2], ``(3, 3)``, base axes.
+            gamma: Gimbal angles [rad], ``(n,)``.
+            gamma_dot: Gimbal rates [rad/s], ``(n,)``.
+            gamma_ddot: Gimbal accelerations [rad/s^2], ``(n,)``.
+            wheel_speed: Wheel speeds [rad/s], ``(n,)``.
+            wheel_acceleration: Wheel accelerations [rad/s^2], ``(n,)``.
+            omega_B: Base angular velocity w.r.t. inertial, base axes [rad/s], ``(3,)``.
+            external_moment: ``M_ext`` on the whole spacecraft [N m], base axes, ``(3,)``.
+
+        Returns:
+            ``w_dot`` [rad/s^2], base axes, ``(3,)``.
+        """
+        IB = _vec(body_inertia, (3, 3), "body_inertia")
+        As, At, Ag = self._axes(gamma)
+        gd = _vec(gamma_dot, (self.n,), "gamma_dot")
+        gdd = _vec(gamma_ddot, (self.n,), "gamma_ddot")
+        Om = _vec(wheel_speed, (self.n,), "wheel_speed")
+        Od = _vec(wheel_acceleration, (self.n,), "wheel_acceleration")
+        w = _vec(omega_B, (3,), "omega_B")
+        M = np.zeros(3) if external_moment is None else _vec(external_moment, (3,), "external_moment")
+        J = IB + (As * self._Ics) @ As.T + (At * self._Ict) @ At.T + (Ag * self._Icg) @ Ag.T
+        k = gd * (self._Ics - self._Ict)
+        Jdot_w = At @ (k * (As.T @ w)) + As @ (k * (At.T @ w))
+        H = J @ w + Ag @ (self._Icg * gd) + As @ (self._Iws * Om)
+        rhs = (
+            M
+            - Jdot_w
+            - Ag @ (self._Icg * gdd)
+            - At @ (self._Iws * Om * gd)
+            - As @ (self._Iws * Od)
+            - np.cross(w, H)
+        )
+        return np.linalg.solve(J, rhs)
