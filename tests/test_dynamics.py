@@ -17,9 +17,23 @@ PLANAR = ["titus_rr", "titus_rrr", "titus_rp", "titus_rrp"]
 
 
 @pytest.fixture(scope="module")
-def chains():
+def chains(tmp_path_factory):
+    """Random serial chains as free-flyers, and one mounted on a box base at a random pose."""
     rng = np.random.default_rng(42)
-    return [load_string(random_chain_urdf(rng, n), ee_frame="ee") for n in (1, 3, 5, 6)]
+    out = [load_string(random_chain_urdf(rng, n), ee_frame="ee") for n in (1, 3, 5, 6)]
+    path = tmp_path_factory.mktemp("chains") / "arm.urdf"
+    path.write_text(random_chain_urdf(rng, 4))
+    out.append(
+        smm.mount_arm(
+            path,
+            base_mass=300.0,
+            base_size=(1.2, 0.8, 0.6),
+            mount_position=rng.uniform(-0.5, 0.5, 3),
+            mount_rpy=rng.uniform(-np.pi, np.pi, 3),
+            ee_frame="ee",
+        )
+    )
+    return out
 
 
 def all_robots(models, chains):
