@@ -17,7 +17,7 @@ from typing import IO, Any
 
 import numpy as np
 
-__all__ = ["atomic_write", "write_bytes", "write_json", "write_npz", "write_text", "save_figure"]
+__all__ = ["atomic_write", "save_figure", "write_bytes", "write_json", "write_npz", "write_text"]
 
 
 def atomic_write(path: str | os.PathLike[str], writer: Callable[[IO[bytes]], None]) -> Path:

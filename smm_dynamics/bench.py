@@ -18,7 +18,9 @@ import numpy as np
 __all__ = ["bench_dynamics", "machine_info", "time_call"]
 
 
-def time_call(fn: Callable[[], Any], *, repeat: int = 7, number: int | None = None, warmup: int = 3) -> dict[str, float]:
+def time_call(
+    fn: Callable[[], Any], *, repeat: int = 7, number: int | None = None, warmup: int = 3
+) -> dict[str, float]:
     """Time ``fn()``.
 
     Args:
@@ -43,7 +45,12 @@ def time_call(fn: Callable[[], Any], *, repeat: int = 7, number: int | None = No
         for _ in range(number):
             fn()
         samples.append((time.perf_counter() - t0) / number * 1e6)
-    return {"median_us": statistics.median(samples), "min_us": min(samples), "number": number, "repeat": repeat}
+    return {
+        "median_us": statistics.median(samples),
+        "min_us": min(samples),
+        "number": number,
+        "repeat": repeat,
+    }
 
 
 def machine_info() -> dict[str, Any]:
@@ -82,7 +89,11 @@ def bench_dynamics(model: str = "ur5_on_satellite", *, repeat: int = 7, seed: in
     robot = smm.load(model)
     rng = np.random.default_rng(seed)
     quat = rng.normal(size=4)
-    q = robot.configuration(rng.normal(size=2 if robot.planar else 3), quat / np.linalg.norm(quat) if not robot.planar else 0.3, rng.uniform(-1, 1, robot.n_arm))
+    q = robot.configuration(
+        rng.normal(size=2 if robot.planar else 3),
+        quat / np.linalg.norm(quat) if not robot.planar else 0.3,
+        rng.uniform(-1, 1, robot.n_arm),
+    )
     v = rng.normal(size=robot.nv)
     tau = rng.normal(size=robot.nv)
     m, d = robot.model, robot.create_data()

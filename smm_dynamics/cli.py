@@ -53,7 +53,9 @@ def info_dict(robot: Any) -> dict[str, Any]:
             "nq": robot.nq,
             "nv": robot.nv,
             "n_arm": robot.n_arm,
-            "arm_joints": [{"name": j.name, "type": j.type, "lower": j.lower, "upper": j.upper} for j in robot.arm_joints],
+            "arm_joints": [
+                {"name": j.name, "type": j.type, "lower": j.lower, "upper": j.upper} for j in robot.arm_joints
+            ],
             "bodies": bodies,
             "total_mass": robot.total_mass,
             "base_frame": robot.base_frame,
@@ -117,8 +119,9 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         for name, r in res["results"].items():
             tw, tb, tf = r["toolkit_with_data"], r["bare_pinocchio"], r["toolkit_fresh_data"]
             print(
-                f"  {name:<17s} toolkit {tw['median_us']:7.2f} / {tw['min_us']:7.2f}   bare pin {tb['median_us']:7.2f} / "
-                f"{tb['min_us']:7.2f}   ratio {r['overhead_ratio']:.2f}x   (fresh data: {tf['median_us']:.2f} µs)"
+                f"  {name:<17s} toolkit {tw['median_us']:7.2f} / {tw['min_us']:7.2f}"
+                f"   bare pin {tb['median_us']:7.2f} / {tb['min_us']:7.2f}   ratio {r['overhead_ratio']:.2f}x"
+                f"   (fresh data: {tf['median_us']:.2f} µs)"
             )
         if args.out:
             print(f"written to {args.out}")

@@ -168,9 +168,7 @@ class InvalidInertia(InvalidModel):
         self.link = link
         self.eigenvalues = np.asarray(eigenvalues, dtype=float)
         self.reason = reason
-        super().__init__(
-            f"link {link!r} has invalid inertia (principal moments {self.eigenvalues.tolist()}): {reason}"
-        )
+        super().__init__(f"link {link!r} has invalid inertia (principal moments {self.eigenvalues.tolist()}): {reason}")
 
 
 class NonFiniteValue(InvalidModel):

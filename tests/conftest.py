@@ -9,7 +9,7 @@ import pytest
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
-import smm_dynamics as smm  # noqa: E402
+import smm_dynamics as smm
 
 
 @pytest.fixture(scope="session")

@@ -40,6 +40,8 @@ def test_bench_writes_json(tmp_path, capsys):
     d = json.loads(out.read_text())
     assert set(d["results"]) == {"mass_matrix", "forward_dynamics", "momentum"}
     for r in d["results"].values():
-        assert r["overhead_ratio"] == pytest.approx(r["toolkit_with_data"]["median_us"] / r["bare_pinocchio"]["median_us"])
+        assert r["overhead_ratio"] == pytest.approx(
+            r["toolkit_with_data"]["median_us"] / r["bare_pinocchio"]["median_us"]
+        )
         assert r["bare_pinocchio"]["min_us"] <= r["bare_pinocchio"]["median_us"]
     assert not list(tmp_path.glob(".*.tmp"))  # atomic write left no temporary file

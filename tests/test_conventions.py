@@ -23,7 +23,8 @@ OFFSET_COM = """<robot name="off"><link name="b"><inertial><origin xyz="0.2 -0.1
 <inertia ixx="5" iyy="6" izz="7" ixy="0" ixz="0" iyz="0"/></inertial></link>
 <joint name="j" type="revolute"><parent link="b"/><child link="c"/><origin xyz="0.5 0 0"/><axis xyz="0 0 1"/>
 <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
-<link name="c"><inertial><origin xyz="0.5 0 0"/><mass value="5"/><inertia ixx="0.1" iyy="0.4" izz="0.4" ixy="0" ixz="0" iyz="0"/></inertial></link></robot>"""
+<link name="c"><inertial><origin xyz="0.5 0 0"/><mass value="5"/>
+<inertia ixx="0.1" iyy="0.4" izz="0.4" ixy="0" ixz="0" iyz="0"/></inertial></link></robot>"""
 
 
 @pytest.fixture(scope="module")
@@ -61,7 +62,9 @@ def test_seed_velocity_is_base_com_velocity_in_world(models, offset_robots):
             p = np.r_[qq[:2], 0.0] if robot.planar else qq[:3]
             return p + R @ robot.base_inertia.lever
 
-        dc = (base_com(pin.integrate(robot.model, q, v * h)) - base_com(pin.integrate(robot.model, q, -v * h))) / (2 * h)
+        dc = (base_com(pin.integrate(robot.model, q, v * h)) - base_com(pin.integrate(robot.model, q, -v * h))) / (
+            2 * h
+        )
         u = to_layout_velocity(robot, q, v, "seed")
         if robot.planar:
             np.testing.assert_allclose(u[:2], dc[:2], atol=1e-7)

@@ -310,12 +310,15 @@ def test_batch_equals_single(models):
     tau = rng.normal(size=(4, robot.nv))
     np.testing.assert_allclose(smm.mass_matrix(robot, Q), [smm.mass_matrix(robot, q) for q in Q])
     np.testing.assert_allclose(
-        smm.forward_dynamics(robot, Q, V, tau), [smm.forward_dynamics(robot, q, v, t) for q, v, t in zip(Q, V, tau)]
+        smm.forward_dynamics(robot, Q, V, tau),
+        [smm.forward_dynamics(robot, q, v, t) for q, v, t in zip(Q, V, tau, strict=True)],
     )
     mom = smm.momentum(robot, Q, V)
     assert mom.linear.shape == (4, 3)
     np.testing.assert_allclose(mom.angular[2], smm.momentum(robot, Q[2], V[2]).angular)
-    np.testing.assert_allclose(smm.kinetic_energy(robot, Q, V), [smm.kinetic_energy(robot, q, v) for q, v in zip(Q, V)])
+    np.testing.assert_allclose(
+        smm.kinetic_energy(robot, Q, V), [smm.kinetic_energy(robot, q, v) for q, v in zip(Q, V, strict=True)]
+    )
     assert smm.ee_pose(robot, Q).shape == (4, 4, 4)
     np.testing.assert_allclose(smm.ee_pose(robot, Q)[1], smm.ee_pose(robot, Q[1]).homogeneous)
 

@@ -35,13 +35,21 @@ def urdf(joint_extra: str = "", link_c: str = INERTIAL, jtype: str = "revolute",
     return (
         f'<robot name="t"><link name="b">{INERTIAL}</link>'
         f'<joint name="j" type="{jtype}"><parent link="b"/><child link="c"/><axis xyz="0 0 1"/>'
-        f"{joint_extra or limit}</joint><link name=\"c\">{link_c}</link>{extra}</robot>"
+        f'{joint_extra or limit}</joint><link name="c">{link_c}</link>{extra}</robot>'
     )
 
 
 def test_registry_names():
     assert smm.models.names() == sorted(
-        ["titus_rr", "titus_rrr", "titus_rp", "titus_rrp", "titus_elbow", "ur5_on_satellite", "panda_on_satellite"]
+        [
+            "titus_rr",
+            "titus_rrr",
+            "titus_rp",
+            "titus_rrp",
+            "titus_elbow",
+            "ur5_on_satellite",
+            "panda_on_satellite",
+        ]
     )
 
 
@@ -139,7 +147,14 @@ def test_mounted_models(models):
     assert panda.n_arm == 7 and panda.ee_frame == "panda_hand_tcp"
     assert "panda_finger_joint1" not in panda.arm_joint_names
     assert panda.total_mass == pytest.approx(500 + 17.5, abs=0.1)
-    kept = smm.mount_arm("panda", base_mass=500, base_size=1.0, mount_position=(0, 0, 0.5), keep_off_chain_joints=True, ee_frame="panda_hand_tcp")
+    kept = smm.mount_arm(
+        "panda",
+        base_mass=500,
+        base_size=1.0,
+        mount_position=(0, 0, 0.5),
+        keep_off_chain_joints=True,
+        ee_frame="panda_hand_tcp",
+    )
     assert kept.n_arm == 9 and "panda_finger_joint1" in kept.arm_joint_names
     # the locked fingers' mass stays in the model
     assert kept.total_mass == pytest.approx(panda.total_mass)
@@ -149,7 +164,13 @@ def test_mounted_models(models):
 
 
 def test_mount_arm_parameters_and_errors():
-    r = smm.mount_arm("ur5", base_mass=200.0, base_size=(2.0, 1.0, 0.5), mount_position=(0.1, 0.2, 0.25), mount_rpy=(0, 0, np.pi / 2))
+    r = smm.mount_arm(
+        "ur5",
+        base_mass=200.0,
+        base_size=(2.0, 1.0, 0.5),
+        mount_position=(0.1, 0.2, 0.25),
+        mount_rpy=(0, 0, np.pi / 2),
+    )
     sat = parse_urdf(r.urdf).links["satellite_base"].inertial
     np.testing.assert_allclose(np.diag(sat.inertia), 200 / 12 * np.array([1.25, 4.25, 5.0]))
     with pytest.raises(InvalidParameter, match="base_mass"):
@@ -189,21 +210,65 @@ def test_unknown_model():
 @pytest.mark.parametrize(
     ("text", "error", "match"),
     [
-        (urdf(link_c='<inertial><mass value="-2"/><inertia ixx="1" iyy="1" izz="1"/></inertial>'), InvalidMass, "'c'"),
-        (urdf(link_c='<inertial><mass value="0"/><inertia ixx="1" iyy="1" izz="1"/></inertial>'), InvalidMass, "'c'"),
-        (urdf(link_c='<inertial><mass value="1"/><inertia ixx="1" iyy="-1" izz="1"/></inertial>'), InvalidInertia, "positive definite"),
-        (urdf(link_c='<inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="3"/></inertial>'), InvalidInertia, "triangle"),
-        (urdf(link_c='<inertial><mass value="nan"/><inertia ixx="1" iyy="1" izz="1"/></inertial>'), NonFiniteValue, "mass"),
-        (urdf(link_c='<inertial><mass value="1"/><inertia ixx="inf" iyy="1" izz="1"/></inertial>'), NonFiniteValue, "ixx"),
-        (urdf(joint_extra='<origin xyz="0 nan 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/>'), NonFiniteValue, "'j'"),
-        (urdf(joint_extra='<origin xyz="0 zero 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/>'), NonFiniteValue, "zero"),
+        (
+            urdf(link_c='<inertial><mass value="-2"/><inertia ixx="1" iyy="1" izz="1"/></inertial>'),
+            InvalidMass,
+            "'c'",
+        ),
+        (
+            urdf(link_c='<inertial><mass value="0"/><inertia ixx="1" iyy="1" izz="1"/></inertial>'),
+            InvalidMass,
+            "'c'",
+        ),
+        (
+            urdf(link_c='<inertial><mass value="1"/><inertia ixx="1" iyy="-1" izz="1"/></inertial>'),
+            InvalidInertia,
+            "positive definite",
+        ),
+        (
+            urdf(link_c='<inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="3"/></inertial>'),
+            InvalidInertia,
+            "triangle",
+        ),
+        (
+            urdf(link_c='<inertial><mass value="nan"/><inertia ixx="1" iyy="1" izz="1"/></inertial>'),
+            NonFiniteValue,
+            "mass",
+        ),
+        (
+            urdf(link_c='<inertial><mass value="1"/><inertia ixx="inf" iyy="1" izz="1"/></inertial>'),
+            NonFiniteValue,
+            "ixx",
+        ),
+        (
+            urdf(joint_extra='<origin xyz="0 nan 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/>'),
+            NonFiniteValue,
+            "'j'",
+        ),
+        (
+            urdf(joint_extra='<origin xyz="0 zero 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/>'),
+            NonFiniteValue,
+            "zero",
+        ),
         ("<robot name='t'><link name='b'>", MalformedURDF, "XML"),
         ("<robut/>", MalformedURDF, "robot"),
-        (urdf(extra='<joint name="k" type="fixed"><parent link="c"/><child link="b"/></joint>'), InvalidTree, "cycle|two joints"),
+        (
+            urdf(extra='<joint name="k" type="fixed"><parent link="c"/><child link="b"/></joint>'),
+            InvalidTree,
+            "cycle|two joints",
+        ),
         (urdf(extra=f'<link name="lonely">{INERTIAL}</link>'), InvalidTree, "lonely"),
-        (urdf(extra='<joint name="k" type="fixed"><parent link="c"/><child link="ghost"/></joint>'), InvalidTree, "ghost"),
+        (
+            urdf(extra='<joint name="k" type="fixed"><parent link="c"/><child link="ghost"/></joint>'),
+            InvalidTree,
+            "ghost",
+        ),
         (urdf(jtype="spherical"), MalformedURDF, "spherical"),
-        (urdf(joint_extra='<limit lower="1" upper="-1" effort="1" velocity="1"/>'), MalformedURDF, "lower limit"),
+        (
+            urdf(joint_extra='<limit lower="1" upper="-1" effort="1" velocity="1"/>'),
+            MalformedURDF,
+            "lower limit",
+        ),
         (urdf(jtype="fixed"), NoActuatedJoint, "no actuated"),
     ],
 )
@@ -213,19 +278,30 @@ def test_bad_urdf_raises(text, error, match):
 
 
 def test_error_hierarchy():
-    for err in (InvalidMass, InvalidInertia, NonFiniteValue, MalformedURDF, InvalidTree, UnknownFrame, NoActuatedJoint):
+    for err in (
+        InvalidMass,
+        InvalidInertia,
+        NonFiniteValue,
+        MalformedURDF,
+        InvalidTree,
+        UnknownFrame,
+        NoActuatedJoint,
+    ):
         assert issubclass(err, SMMError)
 
 
 def test_invalid_inertia_carries_data():
     with pytest.raises(InvalidInertia) as info:
-        load_string(urdf(link_c='<inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="3"/></inertial>'), ee_frame="c")
+        load_string(
+            urdf(link_c='<inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="3"/></inertial>'),
+            ee_frame="c",
+        )
     assert info.value.link == "c"
     np.testing.assert_allclose(sorted(info.value.eigenvalues), [1, 1, 3])
 
 
 def test_unknown_ee_frame():
-    with pytest.raises(UnknownFrame, match="'hand'.*available"):
+    with pytest.raises(UnknownFrame, match=r"'hand'.*available"):
         load_string(urdf(), ee_frame="hand")
 
 
@@ -247,7 +323,7 @@ def test_billion_laughs_fails_fast():
         lol += f"<!ENTITY lol{i} '" + f"&lol{i - 1};" * 10 + "'>"
     lol = lol.replace("&lol0;", "&lol;") + f"]><robot name='&lol9;'><link name='b'>{INERTIAL}</link></robot>"
     t0 = time.perf_counter()
-    with pytest.raises(MalformedURDF, match="entity|document type"):
+    with pytest.raises(MalformedURDF, match=r"entity|document type"):
         load_string(lol, ee_frame="b")
     assert time.perf_counter() - t0 < 1.0
 

@@ -104,12 +104,21 @@ def titus_elbow() -> str:
     s = '<?xml version="1.0"?>\n<robot name="titus_elbow">\n'
     s += link("base", inertial(1000.0, (0, 0, 0), 166.67, 166.67, 166.67) + box_visual((1.0, 1.0, 1.0)))
     s += joint("joint1", "continuous", "base", "link1", (0.0, 0.0, 0.5), axis=(0, 0, 1))
-    s += link("link1", inertial(15.71, (0, 0, 0.25), 0.3665, 0.3665, 0.0785) + cyl_visual(0.5, 0.1, (0, 0, 0.25), (0, 0, 0)))
+    s += link(
+        "link1",
+        inertial(15.71, (0, 0, 0.25), 0.3665, 0.3665, 0.0785) + cyl_visual(0.5, 0.1, (0, 0, 0.25), (0, 0, 0)),
+    )
     s += joint("joint2", "continuous", "link1", "link2", (0.0, 0.0, 0.5), axis=(0, 1, 0))
     cyl_x = (0.0, 1.5707963267948966, 0.0)
-    s += link("link2", inertial(31.42, (0.5, 0, 0), 0.1571, 2.6965, 2.6965) + cyl_visual(1.0, 0.1, (0.5, 0, 0), cyl_x))
+    s += link(
+        "link2",
+        inertial(31.42, (0.5, 0, 0), 0.1571, 2.6965, 2.6965) + cyl_visual(1.0, 0.1, (0.5, 0, 0), cyl_x),
+    )
     s += joint("joint3", "continuous", "link2", "link3", (1.0, 0.0, 0.0), axis=(0, 1, 0))
-    s += link("link3", inertial(31.42, (0.5, 0, 0), 0.1571, 2.6965, 2.6965) + cyl_visual(1.0, 0.1, (0.5, 0, 0), cyl_x))
+    s += link(
+        "link3",
+        inertial(31.42, (0.5, 0, 0), 0.1571, 2.6965, 2.6965) + cyl_visual(1.0, 0.1, (0.5, 0, 0), cyl_x),
+    )
     s += joint("ee_joint", "fixed", "link3", "ee", (1.0, 0.0, 0.0)) + link("ee")
     return s + "</robot>\n"
 
@@ -136,7 +145,11 @@ MODELS = {
     ),
     "titus_rrp": (
         titus_rrp(),
-        sidecar("planar", "Titus 1998, Fig. 12 with Table 2 parameters", "two revolute links and a prismatic extension"),
+        sidecar(
+            "planar",
+            "Titus 1998, Fig. 12 with Table 2 parameters",
+            "two revolute links and a prismatic extension",
+        ),
     ),
     "titus_elbow": (
         titus_elbow(),

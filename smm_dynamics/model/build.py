@@ -124,9 +124,7 @@ def build_model(
                     raise MalformedURDF(tree.source, f"joint {jname!r} of type {js.type!r} is not supported in an arm")
                 if jname in locked:
                     placement = placement * _locked_motion(js, locked[jname])
-                fframe = model.addFrame(
-                    pin.Frame(jname, parent_jid, link_frame, placement, pin.FrameType.FIXED_JOINT)
-                )
+                fframe = model.addFrame(pin.Frame(jname, parent_jid, link_frame, placement, pin.FrameType.FIXED_JOINT))
                 model.appendBodyToJoint(parent_jid, _inertia(tree, js.child), placement)
                 cframe = model.addBodyFrame(js.child, parent_jid, placement, fframe)
                 pending.append((js.child, parent_jid, placement, cframe))

@@ -105,7 +105,8 @@ def _resolve_ee_link(tree: URDFTree, ee_frame: str | None) -> tuple[str, str]:
         deepest = [ln for ln in leaves if depth[ln] == best]
         if len(deepest) != 1:
             raise UnknownFrame(
-                "(none given)", [f"several candidate end effectors, pass ee_frame= one of: {', '.join(deepest)}"]
+                "(none given)",
+                [f"several candidate end effectors, pass ee_frame= one of: {', '.join(deepest)}"],
             )
         return deepest[0], deepest[0]
     if ee_frame in tree.links:
@@ -161,7 +162,9 @@ def assemble(
             mimics.append(js.name)
     if mimics:
         warnings.warn(
-            f"{source}: mimic joints {', '.join(mimics)} are kept as independent joints", UserWarning, stacklevel=3
+            f"{source}: mimic joints {', '.join(mimics)} are kept as independent joints",
+            UserWarning,
+            stacklevel=3,
         )
     model = build_model(tree, root, locked=locked)
     arm = []

@@ -204,7 +204,11 @@ def _floats(text: str | None, n: int, where: str, default: tuple[float, ...] | N
         return np.array(default, dtype=float)
     parts = text.split()
     if len(parts) != n:
-        raise NonFiniteValue(where, text) if not parts else MalformedURDF("", f"{where}: expected {n} numbers, got {text!r}")
+        raise (
+            NonFiniteValue(where, text)
+            if not parts
+            else MalformedURDF("", f"{where}: expected {n} numbers, got {text!r}")
+        )
     try:
         vals = np.array([float(p) for p in parts])
     except ValueError:
@@ -253,9 +257,7 @@ def _parse_inertial(link: str, elem: ET.Element | None) -> InertialSpec | None:
         raise MalformedURDF("", f"{where}: <inertial> without <inertia>")
     names = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
     v = {k: _float(in_el.get(k), f"{where} <inertia {k}>", 0.0) for k in names}
-    I_in = np.array(
-        [[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]], [v["ixz"], v["iyz"], v["izz"]]]
-    )
+    I_in = np.array([[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]], [v["ixz"], v["iyz"], v["izz"]]])
     inertia = R @ I_in @ R.T
     _check_mass_properties(link, mass, inertia)
     if mass == 0.0:
@@ -278,7 +280,9 @@ def _check_mass_properties(link: str, mass: float, inertia: np.ndarray) -> None:
     for e in eig:
         if e > s - e + INERTIA_RTOL * scale:
             raise InvalidInertia(
-                link, eig, "violates the triangle inequality (a principal moment exceeds the sum of the other two)"
+                link,
+                eig,
+                "violates the triangle inequality (a principal moment exceeds the sum of the other two)",
             )
 
 
@@ -412,7 +416,8 @@ def _build_tree(root_el: ET.Element, source: str, strict: bool, data: bytes) -> 
                 raise InvalidTree(source, f"joint {js.name!r} names unknown {role} link {ln!r}")
         if js.child in parent_joint:
             raise InvalidTree(
-                source, f"link {js.child!r} is the child of two joints: {parent_joint[js.child]!r} and {js.name!r}"
+                source,
+                f"link {js.child!r} is the child of two joints: {parent_joint[js.child]!r} and {js.name!r}",
             )
         if js.parent == js.child:
             raise InvalidTree(source, f"joint {js.name!r} connects link {js.parent!r} to itself")
