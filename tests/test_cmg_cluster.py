@@ -46,9 +46,7 @@ def test_orthogonal_triad_is_eq_271_272():
     rng = np.random.default_rng(0)
     for p in rng.uniform(-np.pi, np.pi, (5, 3)):
         p1, p2, p3 = p
-        hc = h * np.array(
-            [math.cos(p1) + math.sin(p3), math.sin(p1) + math.cos(p2), math.cos(p3) + math.sin(p2)]
-        )
+        hc = h * np.array([math.cos(p1) + math.sin(p3), math.sin(p1) + math.cos(p2), math.cos(p3) + math.sin(p2)])
         D = h * np.array(
             [
                 [-math.sin(p1), 0, math.cos(p3)],
@@ -66,9 +64,7 @@ def test_parallel_planar_moments():
     c = Cluster.parallel(2, h=3.0)
     assert c.m == 2
     g = np.array([0.3, 1.9])
-    assert np.allclose(
-        c.momentum(g), 3.0 * np.array([np.cos(0.3) + np.cos(1.9), np.sin(0.3) + np.sin(1.9), 0])
-    )
+    assert np.allclose(c.momentum(g), 3.0 * np.array([np.cos(0.3) + np.cos(1.9), np.sin(0.3) + np.sin(1.9), 0]))
     assert np.allclose(c.jacobian(g)[2], 0.0)
     assert np.allclose(c.output_basis, [[1, 0], [0, 1], [0, 0]])
     # custom axis: momenta stay in the plane normal to it
@@ -97,9 +93,7 @@ def test_jacobian_matches_finite_differences(seed):
     ):
         g = rng.uniform(-np.pi, np.pi, c.n)
         eps = 1e-6
-        Jfd = np.column_stack(
-            [(c.momentum(g + eps * e) - c.momentum(g - eps * e)) / (2 * eps) for e in np.eye(c.n)]
-        )
+        Jfd = np.column_stack([(c.momentum(g + eps * e) - c.momentum(g - eps * e)) / (2 * eps) for e in np.eye(c.n)])
         assert np.allclose(c.jacobian(g), Jfd, atol=1e-9)
         # d s_i / d gamma_i = t_i = g_i x s_i
         assert np.allclose(c.torque_axes(g), np.cross(c.gimbal_axes.T, c.spin_axes(g).T).T, atol=1e-14)
@@ -188,3 +182,72 @@ def test_bad_inputs():
     with pytest.raises(InvalidCluster):
         Cluster(np.eye(3), np.eye(3), 1.0)  # spin axis parallel to gimbal axis
     assert not c.gimbal_axes.flags.writeable
+
+
+# ----------------------------------------------------------------------------- VSCMG (seed 003)
+
+from smm_dynamics.cmg import VSCMGCluster  # noqa: E402
+
+
+def _vscmg():
+    base = Cluster.pyramid(skew=math.radians(54))
+    return VSCMGCluster.from_cluster(base, 261.8, (0.042, 0.024, 0.024), (0.093, 0.054, 0.054))
+
+
+def test_vscmg_properties():
+    c = _vscmg()
+    assert np.allclose(c.h, 0.042 * 261.8)
+    Ics, Ict, Icg = c.assembly_inertia
+    assert np.allclose(Ics, 0.135) and np.allclose(Ict, 0.078) and np.allclose(Icg, 0.078)
+    g = np.array([0.3, -0.2, 1.0, 2.0])
+    As, At, Ag = c.spin_axes(g), c.torque_axes(g), c.gimbal_axes
+    J = As @ np.diag(Ics) @ As.T + At @ np.diag(Ict) @ At.T + Ag @ np.diag(Icg) @ Ag.T  # Eq. 41 - I_B
+    assert np.allclose(c.inertia(g), J)
+    with pytest.raises(InvalidCluster, match="wheel_inertia"):
+        VSCMGCluster.from_cluster(Cluster.pyramid(), 100.0, (0.0, 0.1, 0.1))
+    with pytest.raises(InvalidCluster, match="wheel_speed"):
+        VSCMGCluster.from_cluster(Cluster.pyramid(), [1.0, 2.0], (0.1, 0.1, 0.1))
+
+
+def test_vscmg_eq_40_is_momentum_balance():
+    """Eq. 40 == d/dt|_B H + w x H = M_ext, checked by finite differences along a trajectory."""
+    c = _vscmg()
+    rng = np.random.default_rng(7)
+    IB = np.diag([12.2, 13.0, 16.3])
+    a = rng.normal(size=(3, 4))  # gamma(t) = a0 + a1 t + a2 t^2
+    o = rng.normal(size=(3, 4)) * [[250.0], [20.0], [5.0]]  # Omega(t)
+    w = rng.normal(size=(3, 3)) * 0.1  # omega(t)
+
+    def state(t):
+        tt = np.array([1.0, t, t * t])
+        dt_ = np.array([0.0, 1.0, 2 * t])
+        ddt = np.array([0.0, 0.0, 2.0])
+        return tt @ a, dt_ @ a, ddt @ a, tt @ o, dt_ @ o, tt @ w, dt_ @ w
+
+    for t0 in (0.0, 0.37):
+        h = 1e-5
+        Hp = c.total_momentum(IB, *[state(t0 + h)[k] for k in (0, 1, 3, 5)])
+        Hm = c.total_momentum(IB, *[state(t0 - h)[k] for k in (0, 1, 3, 5)])
+        g, gd, gdd, Om, Od, om, omd = state(t0)
+        H = c.total_momentum(IB, g, gd, Om, om)
+        M_ext = (Hp - Hm) / (2 * h) + np.cross(om, H)
+        wdot = c.angular_acceleration(IB, g, gd, gdd, Om, Od, om, M_ext)
+        assert np.allclose(wdot, omd, atol=1e-6)
+        # Eq. 51: J_dot w = W gamma_dot
+        Jdot = (c.inertia(state(t0 + h)[0]) - c.inertia(state(t0 - h)[0])) / (2 * h)
+        C0, _, _ = c.control_matrices(g, Om, None)
+        Cw, D, tau_gy = c.control_matrices(g, Om, om)
+        Ag_term = np.cross(om, c.gimbal_axes.T * (c.assembly_inertia[2])[:, None]).T
+        assert np.allclose((Cw - C0 - Ag_term) @ gd, Jdot @ om, atol=1e-6)
+        assert np.allclose(D, c.spin_axes(g) * 0.042)
+        assert np.allclose(tau_gy, np.cross(om, c.spin_axes(g) @ (0.042 * Om)))
+        # Eq. 52: with gdd = 0 the body equation is J w_dot + w x J w = M_ext + tau_wh
+        wdot0 = c.angular_acceleration(IB, g, gd, np.zeros(4), Om, Od, om, M_ext)
+        J = IB + c.inertia(g)
+        tau_wh = c.torque_on_base(g, gd, Om, Od, om)
+        assert np.allclose(J @ wdot0 + np.cross(om, J @ om), M_ext + tau_wh, atol=1e-9)
+        # CMG mode (Eq. 42) and RW mode (Eq. 43) are special cases; RW: gd = gdd = 0
+        z = np.zeros(4)
+        rw = c.angular_acceleration(IB, g, z, z, Om, Od, om, M_ext)
+        Hrw = J @ om + c.spin_axes(g) @ (0.042 * Om)
+        assert np.allclose(J @ rw + c.spin_axes(g) @ (0.042 * Od) + np.cross(om, Hrw), M_ext)

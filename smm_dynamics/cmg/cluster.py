@@ -111,9 +111,7 @@ class Cluster:
             raise InvalidCluster(f"key 'gimbal_axes': expected shape (3, n) with n >= 1, got {G.shape}")
         n = G.shape[1]
         if H0.shape != (3, n):
-            raise InvalidCluster(
-                f"key 'spin_axes0': expected shape (3, {n}) like gimbal_axes, got {H0.shape}"
-            )
+            raise InvalidCluster(f"key 'spin_axes0': expected shape (3, {n}) like gimbal_axes, got {H0.shape}")
         for name, A in (("gimbal_axes", G), ("spin_axes0", H0)):
             norms = np.linalg.norm(A, axis=0)
             bad = np.flatnonzero(np.abs(norms - 1.0) > _UNIT_TOL)
@@ -125,8 +123,7 @@ class Cluster:
         bad = np.flatnonzero(np.abs(dots) > _UNIT_TOL)
         if bad.size:
             raise InvalidCluster(
-                f"keys 'gimbal_axes'/'spin_axes0': column {int(bad[0])} not orthogonal "
-                f"(dot product {dots[bad[0]]:.3e})"
+                f"keys 'gimbal_axes'/'spin_axes0': column {int(bad[0])} not orthogonal (dot product {dots[bad[0]]:.3e})"
             )
         hv = _as_float_array(h, "h")
         if hv.ndim == 0:

@@ -107,9 +107,7 @@ def singular_configuration(
     ok = bn > 1e-9
     with np.errstate(invalid="ignore", divide="ignore"):
         S = np.where(ok[:, None, :], eps * b / np.where(ok, bn, 1.0)[:, None, :], np.nan)
-    gamma = np.arctan2(
-        np.einsum("kin,in->kn", S, cluster.torque_axes0), np.einsum("kin,in->kn", S, cluster.spin_axes0)
-    )
+    gamma = np.arctan2(np.einsum("kin,in->kn", S, cluster.torque_axes0), np.einsum("kin,in->kn", S, cluster.spin_axes0))
     H = S @ cluster.h
     if single:
         return gamma[0], H[0]
@@ -152,9 +150,7 @@ def momentum_envelope(cluster: Cluster, count: int = 2000) -> SingularSurface:
     return SingularSurface(eps, True, u, gamma, H)
 
 
-def singular_surfaces(
-    cluster: Cluster, count: int = 2000, *, include_external: bool = True
-) -> list[SingularSurface]:
+def singular_surfaces(cluster: Cluster, count: int = 2000, *, include_external: bool = True) -> list[SingularSurface]:
     """All singular surfaces, one per sign pattern up to a global sign flip.
 
     ``eps`` and ``-eps`` give the same surface (``H(-u, -eps) = H(u, eps)``), so only patterns with

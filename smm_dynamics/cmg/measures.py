@@ -55,9 +55,7 @@ def _tau(tau_ref: Any, gamma: np.ndarray) -> np.ndarray:
         raise InvalidParameter("tau_ref", None, "this measure depends on the moment reference")
     tau = np.asarray(tau_ref, dtype=float)
     if tau.shape != (3,) and tau.shape != (*gamma.shape[:-1], 3):
-        raise ShapeError(
-            "tau_ref", "(3,)" + ("" if gamma.ndim == 1 else f" or ({gamma.shape[0]}, 3)"), tau.shape
-        )
+        raise ShapeError("tau_ref", "(3,)" + ("" if gamma.ndim == 1 else f" or ({gamma.shape[0]}, 3)"), tau.shape)
     if not np.all(np.isfinite(tau)):
         raise InvalidParameter("tau_ref", tau, "must be finite")
     return tau
@@ -93,9 +91,7 @@ def _sdecomp(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 # --------------------------------------------------------------------------- configuration measures
 
 
-def manipulability(
-    cluster: Cluster, gamma: np.ndarray, tau_ref: np.ndarray | None = None
-) -> np.ndarray | float:
+def manipulability(cluster: Cluster, gamma: np.ndarray, tau_ref: np.ndarray | None = None) -> np.ndarray | float:
     """Normalised manipulability, seed 000 Eq. 22: ``(m/n)^(m/2) sqrt(det(F F^T))``.
 
     Equals 1 when all singular values of ``F`` are equal (``sqrt(n/m)``) and 0 at a singularity.
@@ -431,7 +427,5 @@ def nearest_reference_aligned_singularity(
     with np.errstate(invalid="ignore", divide="ignore"):
         Fra = np.where(defined, sign * cross / np.where(defined, cn, 1.0), np.nan)
     Hra = np.cross(Fra.T, G.T).T
-    gra = np.arctan2(
-        np.einsum("kn,kn->n", Hra, cluster.torque_axes0), np.einsum("kn,kn->n", Hra, cluster.spin_axes0)
-    )
+    gra = np.arctan2(np.einsum("kn,kn->n", Hra, cluster.torque_axes0), np.einsum("kn,kn->n", Hra, cluster.spin_axes0))
     return ReferenceAlignedSingularity(Fra, Hra, gra, hproj > 0)

@@ -54,9 +54,7 @@ def _per_wheel(value: _Vec, n: int, key: str, *, positive: bool) -> np.ndarray:
     if v.shape != (n,):
         raise InvalidCluster(f"key {key!r}: expected a scalar or shape ({n},), got {v.shape}")
     if not np.all(np.isfinite(v)) or (np.any(v <= 0) if positive else np.any(v < 0)):
-        raise InvalidCluster(
-            f"key {key!r}: must be finite and {'> 0' if positive else '>= 0'}, got {v.tolist()}"
-        )
+        raise InvalidCluster(f"key {key!r}: must be finite and {'> 0' if positive else '>= 0'}, got {v.tolist()}")
     v.setflags(write=False)
     return v
 
@@ -98,9 +96,7 @@ class VSCMGCluster(Cluster):
     ) -> None:
         n = np.asarray(gimbal_axes).shape[-1] if np.ndim(gimbal_axes) == 2 else 0
         if len(wheel_inertia) != 3 or len(gimbal_inertia) != 3:
-            raise InvalidCluster(
-                "keys 'wheel_inertia'/'gimbal_inertia': expected (spin, torque, gimbal) triples"
-            )
+            raise InvalidCluster("keys 'wheel_inertia'/'gimbal_inertia': expected (spin, torque, gimbal) triples")
         Iws = _per_wheel(wheel_inertia[0], n, "wheel_inertia[spin]", positive=True)
         Iwt = _per_wheel(wheel_inertia[1], n, "wheel_inertia[torque]", positive=False)
         Iwg = _per_wheel(wheel_inertia[2], n, "wheel_inertia[gimbal]", positive=False)
@@ -174,9 +170,7 @@ class VSCMGCluster(Cluster):
         As, At, Ag = self._axes(gamma)
         return (As * self._Ics) @ As.T + (At * self._Ict) @ At.T + (Ag * self._Icg) @ Ag.T
 
-    def device_momentum(
-        self, gamma: np.ndarray, gamma_dot: np.ndarray, wheel_speed: np.ndarray
-    ) -> np.ndarray:
+    def device_momentum(self, gamma: np.ndarray, gamma_dot: np.ndarray, wheel_speed: np.ndarray) -> np.ndarray:
         """Momentum of gimbals and wheels relative to the base, ``A_g I_cg gd + A_s I_ws Omega``.
 
         Args:
@@ -330,12 +324,5 @@ class VSCMGCluster(Cluster):
         k = gd * (self._Ics - self._Ict)
         Jdot_w = At @ (k * (As.T @ w)) + As @ (k * (At.T @ w))
         H = J @ w + Ag @ (self._Icg * gd) + As @ (self._Iws * Om)
-        rhs = (
-            M
-            - Jdot_w
-            - Ag @ (self._Icg * gdd)
-            - At @ (self._Iws * Om * gd)
-            - As @ (self._Iws * Od)
-            - np.cross(w, H)
-        )
+        rhs = M - Jdot_w - Ag @ (self._Icg * gdd) - At @ (self._Iws * Om * gd) - As @ (self._Iws * Od) - np.cross(w, H)
         return np.linalg.solve(J, rhs)

@@ -37,9 +37,7 @@ __all__ = [
 ]
 
 
-def validate_command_inputs(
-    cluster: Any, gamma: Any, tau_ref: Any, t: Any
-) -> tuple[np.ndarray, np.ndarray, float]:
+def validate_command_inputs(cluster: Any, gamma: Any, tau_ref: Any, t: Any) -> tuple[np.ndarray, np.ndarray, float]:
     """Check the arguments of :meth:`SteeringLaw.command`.
 
     Args:

@@ -49,9 +49,7 @@ class WeightedVSCMG(SteeringLaw):
 
     name = "weighted_vscmg"
 
-    def __init__(
-        self, mode: str = "vscmg", alpha: float = 1.0, beta: float = 1.0, damping: float = 0.0
-    ) -> None:
+    def __init__(self, mode: str = "vscmg", alpha: float = 1.0, beta: float = 1.0, damping: float = 0.0) -> None:
         if mode not in MODES:
             raise InvalidParameter("mode", mode, f"must be one of {', '.join(MODES)}")
         self.mode = mode
