@@ -28,7 +28,7 @@ def check_q(robot: Any, q: Any, name: str = "q") -> np.ndarray:
     planar root) must have unit norm to ``1e-6``; it is never renormalised silently.
     """
     q = np.asarray(q, dtype=float)
-    nq = robot.model.nq
+    nq = robot._nq
     if q.shape != (nq,):
         raise ShapeError(name, f"({nq},) for model {robot.name!r}", q.shape)
     vals = q.tolist()
@@ -58,6 +58,8 @@ def as_vector(x: Any, n: int, name: str) -> np.ndarray:
 
 def is_batch(robot: Any, q: Any) -> bool:
     """True if ``q`` is a stack of configurations (N, nq)."""
+    if type(q) is np.ndarray:
+        return q.ndim == 2
     return np.ndim(q) == 2
 
 

@@ -82,9 +82,9 @@ def nonlinear_effects(robot: Any, q: Any, v: Any, *, data: pin.Data | None = Non
         ``c``, shape (nv,) or (N, nv).
     """
     if is_batch(robot, q):
-        return stack(robot, nonlinear_effects, q, [(v, robot.model.nv, "v")])
+        return stack(robot, nonlinear_effects, q, [(v, robot._nv, "v")])
     q = check_q(robot, q)
-    v = as_vector(v, robot.model.nv, "v")
+    v = as_vector(v, robot._nv, "v")
     data = data if data is not None else robot.create_data()
     return pin.nonLinearEffects(robot.model, data, q, v).copy()
 
@@ -107,7 +107,7 @@ def forward_dynamics(
     Returns:
         ``a``, shape (nv,) or (N, nv).
     """
-    nv = robot.model.nv
+    nv = robot._nv
     if is_batch(robot, q):
         return stack(robot, forward_dynamics, q, [(v, nv, "v"), (tau, nv, "tau"), (base_wrench, 6, "base_wrench")])
     q = check_q(robot, q)
@@ -136,7 +136,7 @@ def inverse_dynamics(
         ``tau``, shape (nv,) or (N, nv). For a free-floating SMM (no base
         actuation) the base rows must vanish for ``a`` to be feasible.
     """
-    nv = robot.model.nv
+    nv = robot._nv
     if is_batch(robot, q):
         return stack(robot, inverse_dynamics, q, [(v, nv, "v"), (a, nv, "a"), (base_wrench, 6, "base_wrench")])
     q = check_q(robot, q)
@@ -151,8 +151,8 @@ def inverse_dynamics(
 def kinetic_energy(robot: Any, q: Any, v: Any, *, data: pin.Data | None = None) -> float | np.ndarray:
     """Kinetic energy ``1/2 v^T M v`` [J]: a float, or shape (N,) for a batch."""
     if is_batch(robot, q):
-        return stack(robot, kinetic_energy, q, [(v, robot.model.nv, "v")])
+        return stack(robot, kinetic_energy, q, [(v, robot._nv, "v")])
     q = check_q(robot, q)
-    v = as_vector(v, robot.model.nv, "v")
+    v = as_vector(v, robot._nv, "v")
     data = data if data is not None else robot.create_data()
     return float(pin.computeKineticEnergy(robot.model, data, q, v))

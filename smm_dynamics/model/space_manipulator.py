@@ -80,17 +80,24 @@ class SpaceManipulator:
     source: str = ""
     urdf: str = field(default="", repr=False)
     metadata: dict[str, Any] = field(default_factory=dict, repr=False)
+    _nq: int = field(init=False, repr=False, default=0)
+    _nv: int = field(init=False, repr=False, default=0)
+
+    def __post_init__(self) -> None:
+        # plain-int copies of the model sizes: the argument checks read them on every call
+        object.__setattr__(self, "_nq", int(self.model.nq))
+        object.__setattr__(self, "_nv", int(self.model.nv))
 
     # ------------------------------------------------------------------ sizes and indices
     @property
     def nq(self) -> int:
         """Size of ``q``."""
-        return self.model.nq
+        return self._nq
 
     @property
     def nv(self) -> int:
         """Size of ``v``."""
-        return self.model.nv
+        return self._nv
 
     @property
     def n_base_q(self) -> int:
