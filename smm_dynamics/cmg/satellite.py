@@ -117,9 +117,7 @@ class SatelliteParameters:
             if not (math.isfinite(v) and v > 0.0):
                 raise InvalidParameter(name, v, "must be finite and > 0 (Phi must be invertible)")
         if self.J_Th < self.J_Wh:
-            raise InvalidParameter(
-                "J_Th", self.J_Th, f"the assembly spin inertia must be >= J_Wh = {self.J_Wh}"
-            )
+            raise InvalidParameter("J_Th", self.J_Th, f"the assembly spin inertia must be >= J_Wh = {self.J_Wh}")
         for name in ("wheel_speed", "k_wheel"):
             v = float(getattr(self, name))
             if not (math.isfinite(v) and v >= 0.0):
@@ -286,7 +284,8 @@ def simulate(
     Returns:
         A :class:`~smm_dynamics.scenarios.result.Result` sampled every ``dt`` with arrays
         ``gamma, gamma_dot, gamma_dot_c, wheel_speed (T, n)``, ``omega, M_int, M_ref, tau_ref,
-        attitude_mrp (T, 3)``, ``gimbal_torque (T, n)`` and one ``(T,)`` array per measure.
+        attitude_mrp (T, 3)``, ``gimbal_torque, wheel_torque (T, n)`` (motor torques [N m],
+        Eqs. 56-57), the measures (``with_measures``) and one ``(T,)`` array per ``measures`` key.
         Controller signals (``gamma_dot_c``, ``M_ref``, ``tau_ref``, measures) hold their value
         over each control period.
 
@@ -318,9 +317,7 @@ def simulate(
 
     if isinstance(reference, StationKeeping):
         sk = reference
-        known = (
-            m_ext if sk.known_disturbance is None else _as_vec("known_disturbance", sk.known_disturbance, 3)
-        )
+        known = m_ext if sk.known_disturbance is None else _as_vec("known_disturbance", sk.known_disturbance, 3)
 
         def ref_fn(t: float, rho: np.ndarray, omega: np.ndarray) -> np.ndarray:
             return reference_moment(p.body_inertia, rho, omega, sk.k_p, sk.k_v, known)
@@ -341,6 +338,7 @@ def simulate(
     rec_x: list[list[float]] = []
     rec_mi: list[tuple[float, float, float]] = []
     rec_mg: list[list[float]] = []
+    rec_mh: list[list[float]] = []
     GDC = np.empty((T, n))
     MREF = np.empty((T, 3))
     TAU = np.empty((T, 3))
@@ -378,12 +376,11 @@ def simulate(
             rec_x.append(x)
             rec_mi.append(extra[0:3])
             rec_mg.append(extra[3])
+            rec_mh.append(extra[4])
             k2 = rhs([a + h2 * b for a, b in zip(x, k1, strict=True)], gdc)[0]
             k3 = rhs([a + h2 * b for a, b in zip(x, k2, strict=True)], gdc)[0]
             k4 = rhs([a + h * b for a, b in zip(x, k3, strict=True)], gdc)[0]
-            x = [
-                a + h6 * (b + 2.0 * (c2 + c3) + d) for a, b, c2, c3, d in zip(x, k1, k2, k3, k4, strict=True)
-            ]
+            x = [a + h6 * (b + 2.0 * (c2 + c3) + d) for a, b, c2, c3, d in zip(x, k1, k2, k3, k4, strict=True)]
             # Shadow-set switch keeps |rho| <= 1.
             s = x[0] * x[0] + x[1] * x[1] + x[2] * x[2]
             if s > 1.0:
@@ -394,6 +391,7 @@ def simulate(
     rec_x.append(x)
     rec_mi.append(extra[0:3])
     rec_mg.append(extra[3])
+    rec_mh.append(extra[4])
     GDC[k] = GDC[k - 1]
     MREF[k] = MREF[k - 1]
     TAU[k] = TAU[k - 1]
@@ -402,6 +400,7 @@ def simulate(
     X = np.array(rec_x)
     MI = np.array(rec_mi)
     MG = np.array(rec_mg)
+    MH = np.array(rec_mh)
 
     # Result lives in scenarios/ (the API contract); imported here lazily to keep cmg/ importable
     # without the scenarios package.
@@ -419,6 +418,7 @@ def simulate(
         "tau_ref": TAU,
         "attitude_mrp": X[:, 0:3],
         "gimbal_torque": MG,
+        "wheel_torque": MH,
         **meas,
     }
     if with_measures:

@@ -11,8 +11,8 @@ Two implementations of the same function, checked against each other in the test
 
 Both take the state ``x`` as a flat list ``[rho (3), omega (3), gamma (n), gamma_dot (n),
 Omega (n)]`` and the held command ``gdc`` (n) and return ``(x_dot, extra)`` where ``extra`` is
-``None`` or ``(M_int_x, M_int_y, M_int_z, [M_g_1..M_g_n])`` (internal moment on the array in body
-axes [N m], Eq. 11, and gimbal motor torques [N m], Eq. 56).
+``None`` or ``(M_int_x, M_int_y, M_int_z, [M_g_1..M_g_n], [M_h_1..M_h_n])`` (internal moment on
+the array in body axes [N m], Eq. 11, and the gimbal and flywheel motor torques [N m], Eqs. 56-57).
 
 Equation reading (the PDF text of Eq. 6 lost its brackets): ``Phi acc = [M_ext - M_omega - omega x
 J_S omega; M_g + M_gamma; M_h + M_Omega]``, consistent with Eq. (11) and with our Newton-Euler
@@ -187,12 +187,14 @@ class LoopDynamics:
         bg: list[float] = []
         bh: list[float] = []
         mg_list: list[float] = []
+        mh_list: list[float] = []
         for i in range(n):
             g0, g1, g2 = self.g[i]
             h0, h1, h2 = hs[i][0], hs[i][1], hs[i][2]
             m_g = Jtg * eg[i] + Jtg * (g0 * wc0 + g1 * wc1 + g2 * wc2) - mgam[i]
             m_h = Jwh * eh[i] + Jwh * (h0 * wc0 + h1 * wc1 + h2 * wc2) - mom[i]
             mg_list.append(m_g)
+            mh_list.append(m_h)
             b_g = m_g + mgam[i]
             b_h = m_h + mom[i]
             bg.append(b_g)
@@ -246,7 +248,7 @@ class LoopDynamics:
             mi0 += g0 * a_g + h0 * a_h
             mi1 += g1 * a_g + h1 * a_h
             mi2 += g2 * a_g + h2 * a_h
-        return dx, (mi0, mi1, mi2, mg_list)
+        return dx, (mi0, mi1, mi2, mg_list, mh_list)
 
     def disturbance_moment(self, x: list[float]) -> tuple[float, float, float]:
         """``M_d`` of Eq. (14) with the measured wheel momenta, body axes [N m]."""
@@ -376,9 +378,9 @@ class CompiledDynamics(LoopDynamics):
             gwc = _lin([(self.g[i][0], "wc0"), (self.g[i][1], "wc1"), (self.g[i][2], "wc2")])
             e(f"    mg{i} = {_r(Jtg)} * eg{i} + {_r(Jtg)} * ({gwc}) - mgam{i}")
             hwc = f"h{i}_0 * wc0 + h{i}_1 * wc1 + h{i}_2 * wc2"
-            e(f"    mh = {_r(Jwh)} * eh{i} + {_r(Jwh)} * ({hwc}) - mom{i}")
+            e(f"    mh{i} = {_r(Jwh)} * eh{i} + {_r(Jwh)} * ({hwc}) - mom{i}")
             e(f"    bg{i} = mg{i} + mgam{i}")
-            e(f"    bh{i} = mh + mom{i}")
+            e(f"    bh{i} = mh{i} + mom{i}")
             for a in range(3):
                 gb = f"{_r(self.g[i][a])} * bg{i} + " if self.g[i][a] != 0.0 else ""
                 e(f"    r_{a} -= {gb}h{i}_{a} * bh{i}")
@@ -412,5 +414,6 @@ class CompiledDynamics(LoopDynamics):
             )
             e(f"    mi{a} = mw{a} + {terms}")
         mgs = ", ".join(f"mg{i}" for i in range(n))
-        e(f"    return dx, (mi0, mi1, mi2, [{mgs}])")
+        mhs = ", ".join(f"mh{i}" for i in range(n))
+        e(f"    return dx, (mi0, mi1, mi2, [{mgs}], [{mhs}])")
         return "\n".join(L) + "\n"
