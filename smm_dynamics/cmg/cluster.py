@@ -521,6 +521,10 @@ class Cluster:
         T = self._F0 * c - self._H0 * s
         hdot = np.einsum("...ij,...j->...i", T, self._h * gd)
         hc = S @ self._h
+        if g.ndim == 1:  # np.cross costs ~10 us on single 3-vectors; this path is hot in simulators
+            w0, w1, w2 = w.tolist()
+            h0, h1, h2 = hc.tolist()
+            return -hdot - np.array([w1 * h2 - w2 * h1, w2 * h0 - w0 * h2, w0 * h1 - w1 * h0])
         return -hdot - np.cross(w, hc)
 
     def reference_from_base_torque(

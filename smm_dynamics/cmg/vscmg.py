@@ -68,6 +68,12 @@ def _vec(x: Any, shape: tuple[int, ...], name: str) -> np.ndarray:
     return a
 
 
+def _skew(w: np.ndarray) -> np.ndarray:
+    """``[w x]``, the cross-product matrix of a 3-vector (cheaper than ``np.cross`` per call)."""
+    w0, w1, w2 = w.tolist()
+    return np.array([[0.0, -w2, w1], [w2, 0.0, -w0], [-w1, w0, 0.0]])
+
+
 class VSCMGCluster(Cluster):
     """A cluster of ``n`` variable-speed single-gimbal CMGs.
 
@@ -233,8 +239,9 @@ class VSCMGCluster(Cluster):
             return C, D, np.zeros(3)
         w = _vec(omega_B, (3,), "omega_B")
         Icst = self._Ics - self._Ict
-        C = C + At * (Icst * (w @ As)) + As * (Icst * (w @ At)) + np.cross(w, (Ag * self._Icg).T).T
-        tau_gy = np.cross(w, As @ (Iws * Om))
+        W = _skew(w)
+        C = C + At * (Icst * (w @ As)) + As * (Icst * (w @ At)) + W @ (Ag * self._Icg)
+        tau_gy = W @ (As @ (Iws * Om))
         return C, D, tau_gy
 
     def torque_on_base(
@@ -324,5 +331,5 @@ class VSCMGCluster(Cluster):
         k = gd * (self._Ics - self._Ict)
         Jdot_w = At @ (k * (As.T @ w)) + As @ (k * (At.T @ w))
         H = J @ w + Ag @ (self._Icg * gd) + As @ (self._Iws * Om)
-        rhs = M - Jdot_w - Ag @ (self._Icg * gdd) - At @ (self._Iws * Om * gd) - As @ (self._Iws * Od) - np.cross(w, H)
+        rhs = M - Jdot_w - Ag @ (self._Icg * gdd) - At @ (self._Iws * Om * gd) - As @ (self._Iws * Od) - _skew(w) @ H
         return np.linalg.solve(J, rhs)
