@@ -10,7 +10,7 @@ not spanned.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -19,9 +19,17 @@ from smm_dynamics.exceptions import InvalidParameter, ShapeError
 from smm_dynamics.jacobians._core import (
     attitude_controlled_jacobian,
     generalized_jacobian,
+    joint_box,
 )
 
-__all__ = ["MODES", "dynamic_singularity_measure", "jacobian_for_mode", "measures"]
+__all__ = [
+    "MODES",
+    "DynamicSingularities",
+    "dynamic_singularity_measure",
+    "find_dynamic_singularities",
+    "jacobian_for_mode",
+    "measures",
+]
 
 #: Base-control modes for the dynamic-singularity measure.
 MODES = ("free-floating", "attitude-controlled")
@@ -130,3 +138,156 @@ def dynamic_singularity_measure(
     J = jacobian_for_mode(robot, q, mode=mode, task=task, data=data)
     s = np.linalg.svd(J, compute_uv=False)[..., -1]
     return float(s) if s.ndim == 0 else s
+
+
+class DynamicSingularities(NamedTuple):
+    """Singular configurations found by :func:`find_dynamic_singularities`.
+
+    Attributes:
+        configurations: ``(K, nq)``: base at the neutral pose (world origin,
+            identity attitude), arm at the singular joint values.
+        directions: ``(K, m)``: unit task-space direction (world axes = base axes
+            at the neutral pose) in which the end effector cannot move: the left
+            singular vector of the smallest singular value. Sign is arbitrary.
+        sigma_min: ``(K,)``: smallest singular value at each configuration (< tol).
+    """
+
+    configurations: np.ndarray
+    directions: np.ndarray
+    sigma_min: np.ndarray
+
+
+def _svd_min(J: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    U, s, Vt = np.linalg.svd(J, full_matrices=False)
+    return s[:, -1], U[:, :, -1], Vt[:, -1, :]
+
+
+def find_dynamic_singularities(
+    robot: Any,
+    *,
+    samples: int = 2000,
+    joint_limits: tuple[Any, Any] | None = None,
+    seed: int = 0,
+    mode: str = "free-floating",
+    task: str = "position",
+    candidates: int = 32,
+    tol: float = 1e-9,
+    max_iter: int = 60,
+) -> DynamicSingularities:
+    """Scan the arm joint space for dynamic singularities and refine each to ``sigma_min < tol``.
+
+    1. Scan: ``samples`` seeded uniform arm configurations in the joint box
+       (see :func:`smm_dynamics.jacobians._core.joint_box`), base at the neutral
+       pose (the singularities do not depend on the base pose, seed 002 Eq. 125).
+    2. Refine the ``candidates`` samples of smallest ``sigma_min`` by root
+       finding on the rank-deficiency equations ``J(theta)^T u = 0``,
+       ``|u|^2 = 1`` (unknowns ``theta`` (n) and the task direction ``u`` (m),
+       started at the left singular vector of the smallest singular value):
+       Gauss-Newton with minimum-norm steps (the system is underdetermined: the
+       singular set is a manifold), ``dJ/dtheta`` by central differences,
+       backtracking on the residual, and ``theta`` clipped to the joint limits.
+       This works unchanged for a wide (redundant) Jacobian, whose smallest
+       singular value is ``sqrt(lambda_min(J J^T))``; at a root
+       ``sigma_min <= |J^T u| / |u|``.
+    3. Keep the refined configurations with ``sigma_min < tol`` inside the
+       limits, without duplicates (1e-6 rad apart, modulo 2 pi for unlimited
+       revolute joints).
+
+    Args:
+        robot: The SpaceManipulator.
+        samples: Number of scan samples.
+        joint_limits: ``(lower, upper)`` arm limits, each (n_arm,); default the model's.
+        seed: Seed of the scan.
+        mode: ``"free-floating"`` (GJM) or ``"attitude-controlled"`` (see
+            :func:`jacobian_for_mode`).
+        task: ``"position"`` or ``"pose"``.
+        candidates: Number of scan samples to refine.
+        tol: Acceptance threshold on ``sigma_min``.
+        max_iter: Gauss-Newton iterations.
+
+    Returns:
+        :class:`DynamicSingularities` (K may be 0: no singularity found, e.g. a
+        singularity-free design such as ``titus_rrp`` within its limits).
+    """
+    if int(samples) < 1 or int(candidates) < 1:
+        raise InvalidParameter("samples/candidates", (samples, candidates), "must be >= 1")
+    lo, hi = joint_box(robot, joint_limits)
+    n, nbq = robot.n_arm, robot.n_base_q
+    rng = np.random.default_rng(seed)
+    TH = rng.uniform(lo, hi, size=(int(samples), n))
+    q0 = robot.neutral()
+    data = robot.create_data()
+
+    def jac(thetas: np.ndarray) -> np.ndarray:
+        Q = np.tile(q0, (thetas.shape[0], 1))
+        Q[:, nbq:] = thetas
+        return jacobian_for_mode(robot, Q, mode=mode, task=task, data=data)
+
+    s0 = np.linalg.svd(jac(TH), compute_uv=False)[:, -1]
+    order = np.argsort(s0)[: int(candidates)]
+    X = TH[order].copy()
+    s, Ul, _ = _svd_min(jac(X))
+    Uv = Ul.copy()  # left singular vector estimate, unknown of the root finding
+    m = Uv.shape[1]
+    h = 1e-6
+    E = np.eye(n) * h
+
+    def residual(Xs: np.ndarray, Us: np.ndarray, Js: np.ndarray) -> np.ndarray:
+        return np.concatenate([np.einsum("kij,ki->kj", Js, Us), 0.5 * (np.einsum("ki,ki->k", Us, Us) - 1)[:, None]], 1)
+
+    for _ in range(int(max_iter)):
+        J = jac(X)
+        active = np.linalg.svd(J, compute_uv=False)[:, -1] >= 1e-3 * tol  # polish below tol
+        if not active.any():
+            break
+        Xa, Ua, Ja = X[active], Uv[active], J[active]
+        Ka = Xa.shape[0]
+        stencil = np.concatenate([(Xa[:, None, :] + E[None]), (Xa[:, None, :] - E[None])], 1).reshape(-1, n)
+        Js = jac(stencil).reshape(Ka, 2 * n, m, n)
+        dJ = (Js[:, :n] - Js[:, n:]) / (2 * h)  # (Ka, n_k, m, n)
+        A = np.zeros((Ka, n + 1, n + m))
+        A[:, :n, :n] = np.einsum("kpij,ki->kjp", dJ, Ua)
+        A[:, :n, n:] = np.swapaxes(Ja, 1, 2)
+        A[:, n, n:] = Ua
+        r0 = residual(Xa, Ua, Ja)
+        dx = -(np.linalg.pinv(A) @ r0[:, :, None])[:, :, 0]
+        f0 = np.einsum("ki,ki->k", r0, r0)
+        t = np.ones(Ka)
+        newX, newU = Xa.copy(), Ua.copy()
+        pending = np.ones(Ka, dtype=bool)
+        for _halving in range(10):
+            Xt = np.clip(Xa + t[:, None] * dx[:, :n], lo, hi)
+            Ut = Ua + t[:, None] * dx[:, n:]
+            rt = residual(Xt, Ut, jac(Xt))
+            ok = pending & (np.einsum("ki,ki->k", rt, rt) < f0)
+            newX[ok], newU[ok] = Xt[ok], Ut[ok]
+            pending &= ~ok
+            if not pending.any():
+                break
+            t[pending] *= 0.5
+        X[active], Uv[active] = newX, newU
+    J = jac(X)
+    s, u, _ = _svd_min(J)
+    keep = s < tol
+    X, s, u = X[keep], s[keep], u[keep]
+    # duplicates, modulo 2 pi on unlimited revolute joints
+    lim_lo, lim_hi = robot.joint_limits if joint_limits is None else joint_limits
+    periodic = np.array(
+        [
+            j.type == "revolute" and not (np.isfinite(a) and np.isfinite(b))
+            for j, a, b in zip(robot.arm_joints, lim_lo, lim_hi, strict=True)
+        ]
+    )
+    Xc = X.copy()
+    Xc[:, periodic] = (Xc[:, periodic] + np.pi) % (2 * np.pi) - np.pi
+    chosen: list[int] = []
+    for i in np.argsort(s):
+        d = Xc[chosen] - Xc[i] if chosen else np.empty((0, n))
+        if chosen:
+            d[:, periodic] = (d[:, periodic] + np.pi) % (2 * np.pi) - np.pi
+        if not chosen or np.abs(d).max(axis=1).min() > 1e-6:
+            chosen.append(int(i))
+    chosen.sort()
+    Q = np.tile(q0, (len(chosen), 1))
+    Q[:, nbq:] = X[chosen]
+    return DynamicSingularities(Q, u[chosen], s[chosen])

@@ -13,11 +13,33 @@ from smm_dynamics.jacobians._core import (
     generalized_jacobian,
     task_rows,
 )
+from smm_dynamics.jacobians.reduced import (
+    ReducedDynamics,
+    attitude_controlled_reduced_dynamics,
+    reduced_dynamics,
+)
+from smm_dynamics.jacobians.task_priority import (
+    TaskPriority,
+    TaskPriorityRates,
+    task_priority,
+    task_priority_normaliser,
+    task_priority_rates,
+)
+from smm_dynamics.momentum import free_floating_velocity
 
 __all__ = [
     "TASKS",
+    "ReducedDynamics",
+    "TaskPriority",
+    "TaskPriorityRates",
     "attitude_controlled_jacobian",
+    "attitude_controlled_reduced_dynamics",
     "base_controlled_jacobian",
+    "free_floating_velocity",
     "generalized_jacobian",
+    "reduced_dynamics",
+    "task_priority",
+    "task_priority_normaliser",
+    "task_priority_rates",
     "task_rows",
 ]

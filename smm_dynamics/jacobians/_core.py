@@ -40,6 +40,8 @@ __all__ = [
     "check_configurations",
     "collect",
     "generalized_jacobian",
+    "joint_box",
+    "solve_batched",
     "task_rows",
 ]
 
@@ -106,9 +108,7 @@ def check_configurations(robot: Any, q: Any, name: str = "q") -> tuple[np.ndarra
     if off.any():
         bad = int(np.argmax(off))
         what = "cos/sin pair q[2:4]" if robot.planar else "quaternion q[3:7]"
-        raise InvalidParameter(
-            name, Q[bad].tolist(), f"base attitude {what} has norm {np.sqrt(n2[bad]):.9g}, not 1"
-        )
+        raise InvalidParameter(name, Q[bad].tolist(), f"base attitude {what} has norm {np.sqrt(n2[bad]):.9g}, not 1")
     return Q, batch
 
 
@@ -178,7 +178,40 @@ def collect(
     return Ms, Js
 
 
-def _solve(A: np.ndarray, B: np.ndarray, Q: np.ndarray, what: str) -> np.ndarray:
+def joint_box(robot: Any, joint_limits: tuple[Any, Any] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Finite box of the arm joint space to sample.
+
+    Args:
+        robot: The SpaceManipulator.
+        joint_limits: ``(lower, upper)``, each (n_arm,) [rad or m]; default the
+            model's limits. Revolute ranges are intersected with ``[-pi, pi]``
+            (one period; infinite limits become ``[-pi, pi]``).
+
+    Returns:
+        ``(lo, hi)``, each (n_arm,), finite with ``lo < hi``.
+
+    Raises:
+        ShapeError: Wrong shapes.
+        InvalidParameter: Infinite limits of a prismatic joint, or ``lo >= hi``.
+    """
+    lo, hi = robot.joint_limits if joint_limits is None else joint_limits
+    lo = np.array(lo, dtype=float)
+    hi = np.array(hi, dtype=float)
+    n = robot.n_arm
+    if lo.shape != (n,) or hi.shape != (n,):
+        raise ShapeError("joint_limits", f"two arrays of shape ({n},)", (lo.shape, hi.shape))
+    for i, j in enumerate(robot.arm_joints):
+        if j.type == "revolute":
+            lo[i] = max(lo[i], -np.pi) if np.isfinite(lo[i]) else -np.pi
+            hi[i] = min(hi[i], np.pi) if np.isfinite(hi[i]) else np.pi
+    if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
+        raise InvalidParameter("joint_limits", (lo.tolist(), hi.tolist()), "prismatic joints need finite limits")
+    if (hi <= lo).any():
+        raise InvalidParameter("joint_limits", (lo.tolist(), hi.tolist()), "need lower < upper")
+    return lo, hi
+
+
+def solve_batched(A: np.ndarray, B: np.ndarray, Q: np.ndarray, what: str) -> np.ndarray:
     """Batched ``A^{-1} B`` with a SingularConfiguration naming the first bad configuration."""
     try:
         X = np.linalg.solve(A, B)
@@ -195,9 +228,7 @@ def _finish(out: np.ndarray, batch: bool) -> np.ndarray:
     return out if batch else out[0]
 
 
-def generalized_jacobian(
-    robot: Any, q: Any, *, task: str = "position", data: pin.Data | None = None
-) -> np.ndarray:
+def generalized_jacobian(robot: Any, q: Any, *, task: str = "position", data: pin.Data | None = None) -> np.ndarray:
     """Generalized Jacobian Matrix (GJM) of a free-floating SMM with zero momentum.
 
     Seed 002 Eqs. 112-122: the base velocity is eliminated by conservation of the
@@ -225,7 +256,7 @@ def generalized_jacobian(
     Q, batch = check_configurations(robot, q)
     Mb, J = collect(robot, Q, rows, data=data)
     nb = robot.n_base_v
-    X = _solve(Mb[:, :, :nb], Mb[:, :, nb:], Q, "base block of the mass matrix")
+    X = solve_batched(Mb[:, :, :nb], Mb[:, :, nb:], Q, "base block of the mass matrix")
     return _finish(J[:, :, nb:] - J[:, :, :nb] @ X, batch)
 
 
@@ -255,13 +286,11 @@ def attitude_controlled_jacobian(
     Mb, J = collect(robot, Q, rows, data=data)
     k = 1 if robot.planar else 3
     nl = robot.n_base_v - k  # linear base coordinates: 3 spatial, 2 planar
-    X = _solve(Mb[:, :nl, :nl], Mb[:, :nl, nl:], Q, "linear block of the mass matrix")
+    X = solve_batched(Mb[:, :nl, :nl], Mb[:, :nl, nl:], Q, "linear block of the mass matrix")
     return _finish(J[:, :, nl:] - J[:, :, :nl] @ X, batch)
 
 
-def base_controlled_jacobian(
-    robot: Any, q: Any, *, task: str = "position", data: pin.Data | None = None
-) -> np.ndarray:
+def base_controlled_jacobian(robot: Any, q: Any, *, task: str = "position", data: pin.Data | None = None) -> np.ndarray:
     """End-effector Jacobian without momentum constraint (fully controlled base, seed 002 Eq. 134).
 
     Args:

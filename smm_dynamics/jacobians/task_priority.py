@@ -1,0 +1,197 @@
+"""Task-priority matrices of Reduced Base Torque Control (seed 002 Section 5.3.2, Eqs. 231-249).
+
+Inputs ``q_dot = [omega_B, theta_dot]`` (Eq. 231): base angular velocity in base
+axes [rad/s] (3 spatial, 1 planar) and the arm joint rates.
+
+* ``J1`` (Eq. 233): end-effector velocity with zero linear momentum, i.e. the
+  attitude-controlled Jacobian, task rows in world axes.
+* ``J2`` (Eq. 235): total angular momentum with zero linear momentum, so that
+  ``h = J2 q_dot``. Reading taken: seed 002 writes ``h`` in base-frame components;
+  here ``J2`` gives it in **world axes** (the convention of
+  :func:`smm_dynamics.momentum`), i.e. ``R_I^0`` times the seed's matrix. With
+  zero linear momentum the angular momentum is the same about every point
+  (Eq. 106). Planar models: one row, the z component.
+* ``J2_hat = J2 (U - J1^# J1)`` (Eq. 236).
+* Eq. 236: ``q_dot_1 = J1^# r_dot``, ``q_dot_2 = -J2_hat^# J2 q_dot_1``.
+* Eq. 238 as printed reads ``J1^# - k J2_hat^# J2 J1``; the derivation that
+  follows (Eq. 239) uses ``J2 J1^#``, which is the reading taken:
+  ``q_dot = q_dot_1 + k q_dot_2``.
+* Eq. 249: ``k = sigma_min(J2_hat(theta)) / max_theta sigma_min(J2_hat(theta))``.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from smm_dynamics.exceptions import InvalidParameter, ShapeError
+from smm_dynamics.jacobians._core import (
+    check_configurations,
+    collect,
+    joint_box,
+    solve_batched,
+    task_rows,
+)
+
+__all__ = ["TaskPriority", "TaskPriorityRates", "task_priority", "task_priority_normaliser", "task_priority_rates"]
+
+
+class TaskPriority(NamedTuple):
+    """Task-priority matrices at one configuration (or a stack, leading N axis).
+
+    Attributes:
+        J1: ``(m, k + n_arm)``: end-effector velocity (world axes) per ``[omega_B, theta_dot]``.
+        J2: ``(a, k + n_arm)``: angular momentum (world axes, [N m s]) per
+            ``[omega_B, theta_dot]``; ``a = 3`` spatial, 1 planar.
+        J2_hat: ``(a, k + n_arm)``: ``J2 (U - J1^# J1)``.
+        sigma_min_J2_hat: Smallest singular value of ``J2_hat``, float or (N,).
+        k: Scale factor of Eq. 249 in ``[0, 1]``, float or (N,).
+    """
+
+    J1: np.ndarray
+    J2: np.ndarray
+    J2_hat: np.ndarray
+    sigma_min_J2_hat: Any
+    k: Any
+
+
+class TaskPriorityRates(NamedTuple):
+    """Input rates of Eqs. 236-238, each ``(k + n_arm,)`` or ``(N, k + n_arm)``.
+
+    Attributes:
+        q_dot_1: ``J1^# r_dot`` (task one).
+        q_dot_2: ``-J2_hat^# J2 q_dot_1`` (task two, in the null space of ``J1``).
+        q_dot: ``q_dot_1 + k q_dot_2``.
+    """
+
+    q_dot_1: np.ndarray
+    q_dot_2: np.ndarray
+    q_dot: np.ndarray
+
+
+def _matrices(robot: Any, Q: np.ndarray, task: str, data: pin.Data | None) -> tuple[np.ndarray, ...]:
+    rows = task_rows(robot, task)
+    Mb, J = collect(robot, Q, rows, data=data)
+    k = 1 if robot.planar else 3
+    nl = robot.n_base_v - k
+    X = solve_batched(Mb[:, :nl, :nl], Mb[:, :nl, nl:], Q, "linear block of the mass matrix")
+    J1 = J[:, :, nl:] - J[:, :, :nl] @ X
+    J2_B = Mb[:, nl:, nl:] - Mb[:, nl:, :nl] @ X  # angular momentum at the base origin, base axes
+    if robot.planar:
+        J2 = J2_B
+    else:
+        q_xyzw = Q[:, 3:7]
+        R = np.stack([pin.Quaternion(qq).toRotationMatrix() for qq in q_xyzw])
+        J2 = R @ J2_B
+    P = np.eye(J1.shape[-1]) - np.linalg.pinv(J1) @ J1
+    J2_hat = J2 @ P
+    return J1, J2, J2_hat
+
+
+def task_priority(
+    robot: Any,
+    q: Any,
+    *,
+    task: str = "position",
+    normaliser: float | None = None,
+    data: pin.Data | None = None,
+) -> TaskPriority:
+    """``J1``, ``J2``, ``J2_hat`` of Eqs. 233-236 and the scale factor ``k`` of Eq. 249.
+
+    Args:
+        robot: The SpaceManipulator.
+        q: Configuration(s), (nq,) or (N, nq).
+        task: ``"position"`` or ``"pose"`` (rows of ``J1``).
+        normaliser: ``max_theta sigma_min(J2_hat)`` of Eq. 249 (a constant of the
+            SMM and task). Default: computed by :func:`task_priority_normaliser`
+            with its defaults (a joint-space scan, tens of milliseconds), so pass
+            it in loops.
+        data: Optional work buffer.
+
+    Returns:
+        :class:`TaskPriority`; ``k = min(1, sigma_min(J2_hat) / normaliser)``.
+    """
+    Q, batch = check_configurations(robot, q)
+    J1, J2, J2_hat = _matrices(robot, Q, task, data)
+    s = np.linalg.svd(J2_hat, compute_uv=False)[:, -1]
+    if normaliser is None:
+        normaliser = task_priority_normaliser(robot, task=task)
+    normaliser = float(normaliser)
+    if not np.isfinite(normaliser) or normaliser <= 0:
+        raise InvalidParameter("normaliser", normaliser, "must be finite and > 0")
+    k = np.clip(s / normaliser, 0.0, 1.0)
+    if batch:
+        return TaskPriority(J1, J2, J2_hat, s, k)
+    return TaskPriority(J1[0], J2[0], J2_hat[0], float(s[0]), float(k[0]))
+
+
+def task_priority_normaliser(
+    robot: Any,
+    *,
+    task: str = "position",
+    samples: int = 512,
+    joint_limits: tuple[Any, Any] | None = None,
+    seed: int = 0,
+) -> float:
+    """``max_theta sigma_min(J2_hat(theta))``, the denominator of Eq. 249.
+
+    A seeded uniform scan of the arm joint space (revolute joints without limits
+    over ``[-pi, pi]``), followed by a bounded local maximisation from the best
+    sample (``scipy.optimize.minimize``, L-BFGS-B). ``J2_hat`` does not depend on
+    the base pose up to a rotation, so the base is kept at the neutral pose.
+
+    Args:
+        robot: The SpaceManipulator.
+        task: ``"position"`` or ``"pose"``.
+        samples: Number of scan samples.
+        joint_limits: ``(lower, upper)`` arm limits, each (n_arm,); default the model's.
+        seed: Seed of the scan.
+
+    Returns:
+        The maximum found (a lower bound of the true maximum).
+    """
+    from scipy.optimize import minimize
+
+    lo, hi = joint_box(robot, joint_limits)
+    rng = np.random.default_rng(seed)
+    TH = rng.uniform(lo, hi, size=(int(samples), robot.n_arm))
+    Q = np.tile(robot.neutral(), (TH.shape[0], 1))
+    Q[:, robot.n_base_q :] = TH
+    data = robot.create_data()
+    s = np.linalg.svd(_matrices(robot, Q, task, data)[2], compute_uv=False)[:, -1]
+    best = int(np.argmax(s))
+    q0 = robot.neutral()
+
+    def neg(theta: np.ndarray) -> float:
+        q = q0.copy()
+        q[robot.n_base_q :] = theta
+        J2h = _matrices(robot, q[None], task, data)[2][0]
+        return -float(np.linalg.svd(J2h, compute_uv=False)[-1])
+
+    res = minimize(neg, TH[best], method="L-BFGS-B", bounds=list(zip(lo, hi, strict=True)))
+    return max(float(s[best]), -float(res.fun))
+
+
+def task_priority_rates(tp: TaskPriority, r_dot: Any, k: Any = None) -> TaskPriorityRates:
+    """Inputs of Eqs. 236-238 for a commanded end-effector velocity.
+
+    Args:
+        tp: Matrices from :func:`task_priority` (single or stacked).
+        r_dot: Commanded end-effector velocity, world axes, (m,) or (N, m).
+        k: Scale factor in ``[0, 1]``; default ``tp.k`` (Eq. 249).
+
+    Returns:
+        :class:`TaskPriorityRates`.
+    """
+    J1, J2, J2h = (np.asarray(a) for a in (tp.J1, tp.J2, tp.J2_hat))
+    r = np.asarray(r_dot, dtype=float)
+    if r.shape[-1:] != J1.shape[-2:-1] or r.ndim != J1.ndim - 1:
+        raise ShapeError("r_dot", f"{J1.shape[:-1]}", r.shape)
+    kk = np.asarray(tp.k if k is None else k, dtype=float)
+    if not np.isfinite(kk).all() or (kk < 0).any() or (kk > 1).any():
+        raise InvalidParameter("k", kk.tolist(), "must lie in [0, 1]")
+    qd1 = (np.linalg.pinv(J1) @ r[..., None])[..., 0]
+    qd2 = -(np.linalg.pinv(J2h) @ (J2 @ qd1[..., None]))[..., 0]
+    return TaskPriorityRates(qd1, qd2, qd1 + kk[..., None] * qd2 if kk.ndim else qd1 + float(kk) * qd2)
