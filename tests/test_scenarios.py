@@ -1,0 +1,161 @@
+"""Scenario registry, Result persistence and plots, and the qualitative claims of seed 000 Sec. VI
+in our runs of the Valk 2018 scenarios."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import smm_dynamics.scenarios as scenarios
+from smm_dynamics.exceptions import InvalidParameter, UnknownScenario
+from smm_dynamics.scenarios.result import Result
+
+EXPECTED = [
+    "berry2016-fall-dsr",
+    "berry2016-fall-sw",
+    "valk2018-fig4-dsea",
+    "valk2018-fig5-dsea",
+    "valk2018-fig5-odsr",
+    "valk2018-fig6-dsea",
+    "valk2018-fig6-odsr",
+    "valk2018-fig7-dsea",
+    "valk2018-fig7-odsr",
+]
+
+
+@pytest.fixture(scope="module")
+def runs():
+    """Each Valk 2018 scenario once (about 8 s in total)."""
+    return {name: scenarios.run(name) for name in EXPECTED if name.startswith("valk2018")}
+
+
+# --------------------------------------------------------------------------- registry
+
+
+def test_names_and_parameters():
+    assert scenarios.names() == EXPECTED
+    p = scenarios.parameters("valk2018-fig5-odsr")
+    assert p["law"] == "odsr"
+    assert p["law_parameters"] == {"weights": [1e-3, 0.1, 0.1, 0.1]}
+    assert scenarios.parameters("valk2018-fig6-odsr")["law_parameters"] == {"weights": [1.0, 1.0, 1.0, 1.0]}
+    assert p["body_inertia"] == [214.0, 201.0, 500.0]  # Table 2 prints 50 for z
+    assert p["J_T"] == [0.01, 0.01, 0.02]  # massless gimbal frames: J_T = J_W
+    fig7 = scenarios.parameters("valk2018-fig7-dsea")
+    assert fig7["M_ref"] is None and fig7["external_moment"] == [0.5, 0.0, 0.0]
+    assert (fig7["k_p"], fig7["k_v"], fig7["duration"]) == (7.0, 3.0, 40.0)
+    assert scenarios.parameters("valk2018-fig6-dsea")["gamma0"] == pytest.approx([-np.pi / 2, np.pi, np.pi / 2, 0.0])
+    b = scenarios.parameters("berry2016-fall-dsr")
+    assert (b["n"], b["rotor_speed"], b["u_max"], b["p_max"], b["k_gimbal"]) == (2, 1650.0, 10.0, 80.0, 500.0)
+    # parameters() is a copy
+    p["duration"] = -1.0
+    assert scenarios.parameters("valk2018-fig5-odsr")["duration"] == 6.0
+    assert "Fig. 5" in scenarios.describe("valk2018-fig5-dsea")
+
+
+def test_unknown_name_and_override():
+    with pytest.raises(UnknownScenario) as exc:
+        scenarios.run("valk2018-fig9")
+    assert "valk2018-fig5-dsea" in exc.value.available
+    with pytest.raises(InvalidParameter) as exc2:
+        scenarios.run("valk2018-fig5-dsea", durration=1.0)
+    assert exc2.value.name == "durration"
+    with pytest.raises(InvalidParameter):
+        scenarios.run("valk2018-fig5-dsea", law="magic", duration=0.05)
+
+
+def test_override_and_result_roundtrip_and_plots(tmp_path):
+    r = scenarios.run("valk2018-fig5-dsea", duration=0.5)
+    assert r.t[-1] == pytest.approx(0.5)
+    assert r.gamma.shape == (501, 4) and r["gamma"] is r.gamma
+    for key in ("gamma_dot", "gamma_dot_c"):
+        assert r[key].shape == (501, 4)
+    for key in ("omega", "M_int", "M_ref", "attitude_mrp"):
+        assert r[key].shape == (501, 3)
+    assert r.manipulability.shape == (501,)
+    np.testing.assert_allclose(r.M_ref, np.tile([10.0, 0.0, 0.0], (501, 1)))
+    with pytest.raises(AttributeError):
+        _ = r.not_an_array
+    paths = r.save(tmp_path / "out")
+    assert sorted(p.name for p in paths) == ["arrays.npz", "metrics.json"]
+    doc = json.loads((tmp_path / "out" / "metrics.json").read_text())
+    assert doc["name"] == "valk2018-fig5-dsea"
+    assert doc["metrics"]["peak_gimbal_rate_rad_s"] == pytest.approx(r.metrics["peak_gimbal_rate_rad_s"])
+    back = Result.load(tmp_path / "out")
+    np.testing.assert_array_equal(back.gamma, r.gamma)
+    np.testing.assert_array_equal(back.t, r.t)
+    assert back.metrics["moment_error_integral_Nms"] == pytest.approx(r.metrics["moment_error_integral_Nms"])
+    pngs = r.plot(tmp_path / "png")
+    assert len(pngs) == 4
+    for p in pngs:
+        assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    s = r.summary()
+    assert s.splitlines()[0].startswith("valk2018-fig5-dsea") and "peak_gimbal_rate_rad_s" in s
+    fall = scenarios.run("berry2016-fall-dsr", duration=0.02)
+    assert len(fall.plot(tmp_path / "fall")) == 4
+
+
+# --------------------------------------------------------------------------- seed 000 Sec. VI claims
+
+
+def test_fig4_unaligned_singularity_is_passed_while_tracking(runs):
+    """Fig. 4: a singularity near t = 1.6 s with delta_track ~ 1 (reference tracked, no escape
+    needed), then the saturation singularity beyond t = 3 s."""
+    r = runs["valk2018-fig4-dsea"]
+    m = r.metrics
+    assert m["ra_singularities"] == []
+    (ep,) = m["unaligned_singularities"]
+    assert 1.4 < ep["t_enter_s"] < 1.8 and ep["min_manipulability"] < 0.01
+    k = (r.t > ep["t_enter_s"]) & (r.t < ep["t_exit_s"])
+    assert r.tracking_index[k].min() > 0.95
+    err = np.linalg.norm(r.M_int[k] - r.M_ref[k], axis=1)
+    assert err.max() < 0.05 * np.linalg.norm([7.07, 7.07, 0.0])
+    assert 3.0 < m["time_saturation_s"] < 3.6
+
+
+def test_fig5_dsea_escapes_with_lower_peak_rate_and_no_oscillation(runs):
+    dsea, odsr = runs["valk2018-fig5-dsea"], runs["valk2018-fig5-odsr"]
+    (ep,) = dsea.metrics["ra_singularities"]
+    assert ep["escaped"] and 0.8 < ep["t_enter_s"] < 1.1 and ep["escape_time_s"] < 1.0
+    assert odsr.metrics["ra_singularities"] and all(e["escaped"] for e in odsr.metrics["ra_singularities"])
+    assert dsea.metrics["peak_gimbal_rate_rad_s"] < 0.6 * odsr.metrics["peak_gimbal_rate_rad_s"]
+    # o-DSR: gimbals 2 and 4 reverse early (seed 000: "suddenly reverse at t = 0.4 s").
+    early = odsr.t < 0.8
+    for i in (1, 3):
+        assert np.ptp(np.sign(odsr.gamma_dot_c[early & (np.abs(odsr.gamma_dot_c[:, i]) > 0.05), i])) == 2
+    # DSEA after saturation: the rates die out without reversals (no sustained oscillation).
+    t_sat = dsea.metrics["time_saturation_s"]
+    assert 3.5 < t_sat < 4.2
+    assert dsea.metrics["post_saturation_rate_reversals"] <= 4
+    late = dsea.t > t_sat + 1.0
+    assert np.abs(dsea.gamma_dot[late]).max() < 0.05
+    assert np.abs(np.diff(dsea.gamma_dot_c[late][::10], axis=0)).max() < 1e-3
+
+
+def test_fig6_escape_from_saturation_and_avoidance(runs):
+    dsea, odsr = runs["valk2018-fig6-dsea"], runs["valk2018-fig6-odsr"]
+    d_eps, o_eps = dsea.metrics["ra_singularities"], odsr.metrics["ra_singularities"]
+    # Both start in the reference-aligned singularity; DSEA leaves it sooner.
+    assert d_eps[0]["t_enter_s"] == 0.0 and o_eps[0]["t_enter_s"] == 0.0
+    assert d_eps[0]["escape_time_s"] < 0.6 * o_eps[0]["escape_time_s"]
+    # DSEA avoids the internal RA singularity that o-DSR runs into near t = 4.3 s.
+    assert len(d_eps) == 1
+    assert any(3.8 < e["t_enter_s"] < 4.6 for e in o_eps[1:])
+    # o-DSR oscillates while settling in the final saturation singularity; DSEA does not.
+    assert odsr.metrics["post_saturation_rate_reversals"] > 5 * max(1, dsea.metrics["post_saturation_rate_reversals"])
+    assert dsea.metrics["peak_gimbal_rate_rad_s"] < odsr.metrics["peak_gimbal_rate_rad_s"]
+
+
+def test_fig7_station_keeping_attitude_error_ratio(runs):
+    """Fig. 7: o-DSR's attitude error is more than 50 times DSEA's in the paper; we require >= 10."""
+    dsea, odsr = runs["valk2018-fig7-dsea"], runs["valk2018-fig7-odsr"]
+    e_d = dsea.metrics["peak_attitude_error_deg"]
+    e_o = odsr.metrics["peak_attitude_error_deg"]
+    assert e_o >= 10.0 * e_d
+    assert e_d < 0.1
+    # Both meet the slowly approached singularity; o-DSR stays in it far longer.
+    (ep_d,) = dsea.metrics["ra_singularities"]
+    ep_o = max(odsr.metrics["ra_singularities"], key=lambda e: e["escape_time_s"])
+    assert ep_o["escape_time_s"] > 5.0 * ep_d["escape_time_s"]
+    assert odsr.metrics["peak_gimbal_rate_rad_s"] > dsea.metrics["peak_gimbal_rate_rad_s"]
