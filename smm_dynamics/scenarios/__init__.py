@@ -97,8 +97,6 @@ def run(name: str, **overrides: Any) -> Result:
     params = copy.deepcopy(sc.defaults)
     for key, value in overrides.items():
         if key not in params:
-            raise InvalidParameter(
-                key, value, f"not a parameter of {name}; known: {', '.join(sorted(params))}"
-            )
+            raise InvalidParameter(key, value, f"not a parameter of {name}; known: {', '.join(sorted(params))}")
         params[key] = value
     return sc.runner(params, name)
