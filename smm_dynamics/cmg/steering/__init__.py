@@ -7,16 +7,16 @@ gyroscopic moment acting on the array (``J gamma_dot``), base axes [N m]; see
 
 from smm_dynamics.cmg.steering.base import SteeringLaw
 from smm_dynamics.cmg.steering.dsea import DSEA
+from smm_dynamics.cmg.steering.dsr import DSR
 from smm_dynamics.cmg.steering.gsr import GeneralizedSingularityRobust
 from smm_dynamics.cmg.steering.pseudoinverse import Pseudoinverse
 from smm_dynamics.cmg.steering.sda import SingularDirectionAvoidance
 from smm_dynamics.cmg.steering.singularity_robust import SingularityRobust
 from smm_dynamics.cmg.steering.weighted_vscmg import WeightedVSCMG
 
-# The DSR law (seed 001) lives in dsr.py, owned separately; it is added here with one import line.
-
 __all__ = [
     "DSEA",
+    "DSR",
     "GeneralizedSingularityRobust",
     "Pseudoinverse",
     "SingularDirectionAvoidance",
