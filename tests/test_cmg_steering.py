@@ -432,3 +432,17 @@ def test_law_parameter_errors():
         WeightedVSCMG().command(c, np.zeros(4), np.ones(3), 0.0, wheel_speed=np.ones(3))
     with pytest.raises(ShapeError):
         WeightedVSCMG().command(c, np.zeros(4), np.ones(3), 0.0, omega_B=np.ones(2))
+
+
+def test_dsea_escapes_antisaturation_of_parallel_pair():
+    # seed 001 Fig. 2b: both rotors anti-aligned with the reference; seed 000 Sec. V.E (m = 2)
+    c = Cluster.parallel(2, h=10.0)
+    tau = np.array([10.0, 0.0, 0.0])
+    g0 = np.array([np.pi, np.pi])
+    g_sda, _, _ = _kinematic_run(SingularDirectionAvoidance(), c, g0, tau, steps=400)
+    assert np.allclose(c.momentum(g_sda), [-20.0, 0, 0])  # SDA never leaves the unstable equilibrium
+    law = DSEA()
+    law.command(c, g0, tau, 0.0)
+    assert np.allclose(np.abs(law.last_theta), 1.0) and law.last_theta[0] == -law.last_theta[1]  # opposite pushes
+    g, _, _ = _kinematic_run(DSEA(), c, g0, tau, steps=400)
+    assert c.momentum(g)[0] > 19.5 and total_gimbal_potential(c, g, tau) < 0.01  # reached saturation
