@@ -1,0 +1,13 @@
+"""Workspace maps of satellite-mounted manipulators: reachable workspace, PDW and PIW (seed 002, Sec. 4).
+
+``smm.workspace_map(robot, ...)`` returns a :class:`WorkspaceMap`; see
+``docs/workspace.md``. Submodules: ``core`` (the map), ``kinematics``
+(vectorised momentum-constrained Jacobians), ``sampling`` (grids, Sobol),
+``refine`` (singular-set location), ``intervals`` (sets of radii), ``parallel``
+(chunks on processes or Dask), ``result`` (the record).
+"""
+
+from smm_dynamics.workspace.core import MODES, workspace_map
+from smm_dynamics.workspace.result import WorkspaceMap
+
+__all__ = ["MODES", "WorkspaceMap", "workspace_map"]

@@ -1,0 +1,379 @@
+"""``workspace_map``: reachable workspace, PDW and PIW of a satellite-mounted manipulator (seed 002, Sec. 4).
+
+A dynamically singular arm configuration ``theta_s`` of a free-floating SMM
+(``sigma_min`` of the GJM is zero) maps, as the base attitude ranges over all
+values, to a circle (planar) or sphere (spatial) of end-effector positions about
+the system centre of mass, of radius ``|r_ee - r_com|(theta_s)``: the CoM does
+not move when the linear momentum is zero, and the base attitude only rotates
+the whole system about it (seed 002, Sec. 4.1 and Eq. 125). The union of these
+circles over the singular set is the Path Dependent Workspace (PDW), the rest
+of the reachable workspace the Path Independent Workspace (PIW). Both, and the
+reachable workspace, are therefore unions of annuli/shells about the CoM,
+described here by intervals of that radius.
+
+Algorithm:
+
+1. sample the arm joint box (full grid up to three coordinates, scrambled
+   Sobol beyond) and evaluate ``sigma_min`` (and ``det`` for square
+   Jacobians) and the radius, in fixed chunks on local processes or Dask;
+2. locate the singular set: roots of ``det`` along grid edges with a sign
+   change (square Jacobians), Gauss-Newton on the bordered minors from slice
+   minima of ``sigma_min`` or the lowest Sobol samples (wide Jacobians), each
+   accepted only at ``sigma_min < 1e-9``;
+3. connect the singular configurations (neighbours within two grid cells),
+   take the radius range of each connected piece and polish its ends by SLSQP on
+   the singular set; the reachable range likewise over the box;
+4. PDW = union of the pieces' ranges; PIW = reachable minus PDW.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from smm_dynamics.exceptions import InvalidParameter
+from smm_dynamics.workspace import intervals as iv
+from smm_dynamics.workspace.kinematics import Chain, chain_from_robot, evaluate, sigma_min
+from smm_dynamics.workspace.parallel import Progress, evaluate_samples
+from smm_dynamics.workspace.refine import (
+    SIGMA_TOL,
+    edge_roots,
+    newton,
+    polish_extreme,
+    slice_minima,
+)
+from smm_dynamics.workspace.result import WorkspaceMap
+from smm_dynamics.workspace.sampling import TWO_PI, Design, make_design, points, resolve_limits
+
+__all__ = ["MODES", "workspace_map"]
+
+MODES = ("free-floating", "attitude-controlled")
+#: Default grid resolution (points per axis).
+DEFAULT_RESOLUTION = 181
+#: Most seeds refined by Newton (the lowest-sigma ones are kept).
+MAX_SEEDS = 40000
+
+
+def _check_inputs(robot: Any, mode: str, workers: Any, scheduler: Any) -> Any:
+    if isinstance(robot, str):
+        from smm_dynamics.model import load
+
+        robot = load(robot)
+    if mode not in MODES:
+        raise InvalidParameter("mode", mode, f"must be one of {', '.join(MODES)}")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int | np.integer) or workers < 1):
+        raise InvalidParameter("workers", workers, "must be a positive integer (or None for all cores)")
+    if scheduler is not None and not isinstance(scheduler, str) and not hasattr(scheduler, "submit"):
+        raise InvalidParameter("scheduler", scheduler, "must be a Dask scheduler address or a dask.distributed.Client")
+    return robot
+
+
+def workspace_map(
+    robot: Any,
+    *,
+    resolution: int = DEFAULT_RESOLUTION,
+    mode: str = "free-floating",
+    joint_limits: Mapping[str, Any] | None = None,
+    workers: int | None = None,
+    scheduler: Any = None,
+    progress: bool = True,
+    samples: int | None = None,
+) -> WorkspaceMap:
+    """Map the reachable workspace, PDW and PIW of an SMM over its arm joint space.
+
+    Args:
+        robot: A SpaceManipulator, or a bundled model name / URDF path for ``smm.load``.
+        resolution: Grid points per arm coordinate (models with up to three arm
+            coordinates); beyond, the scrambled Sobol set has ``resolution ** 3`` samples.
+        mode: ``"free-floating"``: singularities of the Generalized Jacobian
+            (both momenta zero); ``"attitude-controlled"``: of the
+            attitude-controlled Jacobian ``[omega_B, theta_dot]`` (linear momentum
+            zero), whose singular set is isolated configurations (no 2-D PDW).
+        joint_limits: ``{joint name: (lower, upper)}`` [rad or m] restricting
+            arm joints; others keep the model's limits (unlimited revolute joints:
+            a full turn; prismatic joints: their URDF limits).
+        workers: Local worker processes; None = all cores, 1 = this process.
+        scheduler: A Dask scheduler address or ``dask.distributed.Client``; the
+            same chunks then run on that cluster.
+        progress: Show a progress bar on stderr for runs longer than 2 s.
+        samples: Force a Sobol design with this many samples.
+
+    Returns:
+        The :class:`WorkspaceMap`. Identical for any ``workers``/``scheduler``.
+
+    Raises:
+        UnknownModel: ``robot`` names no model.
+        NoActuatedJoint: The model has no arm joint.
+        UnknownJoint: A limit names a joint that is not an arm joint.
+        InvalidParameter: Bad mode, resolution, samples, workers, scheduler or limits
+            (all checked before any work starts).
+    """
+    t0 = time.perf_counter()
+    robot = _check_inputs(robot, mode, workers, scheduler)
+    lower, upper = resolve_limits(robot, joint_limits)
+    design = make_design(robot, lower, upper, resolution, samples)
+    chain = chain_from_robot(robot)
+    periodic = np.array(design.periodic)
+    lo, hi = np.array(design.lower), np.array(design.upper)
+
+    pts = points(design, 0, design.size) if design.kind == "sobol" else None
+    bar = Progress(design.size, label=f"{robot.name} map", enabled=progress)
+    try:
+        sig, rad, det = evaluate_samples(
+            chain, design, mode, pts=pts, workers=workers, scheduler=scheduler, progress=bar
+        )
+    finally:
+        bar.close()
+    t_eval = time.perf_counter() - t0
+
+    m = chain.task_dim
+    k = chain.n + (chain.base_dim if mode == "attitude-controlled" else 0)
+    codim = k - m + 1
+    if design.kind == "grid":
+        sig_g, det_g = sig.reshape(design.shape), det.reshape(design.shape)
+        sing, seeds = _singular_on_grid(chain, mode, design, sig_g, det_g, codim, lo, hi, periodic)
+    else:
+        sing, seeds = _singular_from_samples(chain, mode, pts, sig, lo, hi, periodic)
+    sing = _canonical(sing, lo, periodic)
+    J, rho = evaluate(chain, sing, mode) if len(sing) else (None, np.zeros((0, 3)))
+    s_sig = sigma_min(J) if len(sing) else np.zeros(0)
+    s_rad = np.linalg.norm(rho, axis=1)
+    comp = _components(sing, design)
+
+    # radius ranges of the connected pieces, with polished ends
+    bands, band_cfg = [], []
+    for c in np.unique(comp):
+        idx = np.flatnonzero(comp == c)
+        i_lo, i_hi = idx[np.argmin(s_rad[idx])], idx[np.argmax(s_rad[idx])]
+        r_lo, r_hi = float(s_rad[i_lo]), float(s_rad[i_hi])
+        th_lo, th_hi = sing[i_lo], sing[i_hi]
+        if r_hi - r_lo > 1e-7:
+            for sign in (-1.0, 1.0):
+                start = th_lo if sign < 0 else th_hi
+                res = polish_extreme(chain, mode, start, sign, lo, hi, periodic, singular=True)
+                if res is not None:
+                    if sign < 0 and res[1] < r_lo:
+                        th_lo, r_lo = res
+                    elif sign > 0 and res[1] > r_hi:
+                        th_hi, r_hi = res
+        else:
+            r_lo = r_hi = float(np.mean(s_rad[idx]))
+        bands.append((r_lo, r_hi))
+        band_cfg.append((th_lo, th_hi))
+
+    # reachable radii over the joint box
+    r_min, r_max = float(rad.min()), float(rad.max())
+    th_min, th_max = _sample(design, pts, int(np.argmin(rad))), _sample(design, pts, int(np.argmax(rad)))
+    for sign, start in ((-1.0, th_min), (1.0, th_max)):
+        res = polish_extreme(chain, mode, start, sign, lo, hi, periodic, singular=False)
+        if res is not None:
+            if sign < 0:
+                r_min = min(r_min, res[1])
+            else:
+                r_max = max(r_max, res[1])
+    if len(s_rad):
+        r_min, r_max = (
+            min(r_min, float(s_rad.min()), *(b[0] for b in bands)),
+            max(r_max, float(s_rad.max()), *(b[1] for b in bands)),
+        )
+    reachable = [(r_min, r_max)]
+    if k < m:  # fewer inputs than task rows: every configuration is singular
+        bands, band_cfg = [(r_min, r_max)], [(th_min, th_max)]
+    pdw = iv.intersect(iv.union(bands), reachable)
+    pdw += [b for b in iv.union(bands) if b[1] == b[0] and not any(a <= b[0] <= c for a, c in pdw)]
+    pdw = sorted(pdw)
+    piw = iv.subtract(reachable, pdw)
+    dim = 2 if chain.planar else 3
+    frac = iv.fraction([b for b in pdw if b[1] > b[0]], reachable, dim)
+    order = np.argsort([b[0] for b in bands]) if bands else np.zeros(0, dtype=int)
+    bc = np.array([np.stack(band_cfg[i]) for i in order]) if bands else np.zeros((0, 2, chain.n))
+    info = {
+        "resolution": int(resolution),
+        "n_samples": int(design.size),
+        "workers": workers,
+        "scheduler": None if scheduler is None else str(scheduler if isinstance(scheduler, str) else "client"),
+        "jacobian_columns": int(k),
+        "singular_set_codimension": int(max(codim, 0)),
+        "n_seeds": int(seeds),
+        "n_components": len(np.unique(comp)),
+        "evaluation_seconds": t_eval,
+        "total_seconds": time.perf_counter() - t0,
+        "configurations_per_second": design.size / t_eval if t_eval > 0 else None,
+    }
+    return WorkspaceMap(
+        model=robot.name,
+        mode=mode,
+        planar=bool(chain.planar),
+        joint_names=[j.name for j in robot.arm_joints],
+        joint_types=[j.type for j in robot.arm_joints],
+        lower=lo,
+        upper=hi,
+        periodic=periodic,
+        kind=design.kind,
+        axes=design.axes() if design.kind == "grid" else [],
+        sobol_samples=pts,
+        sigma_min=sig.reshape(design.shape) if design.kind == "grid" else sig,
+        radius=rad.reshape(design.shape) if design.kind == "grid" else rad,
+        singular=sing,
+        singular_sigma=s_sig,
+        singular_radius=s_rad,
+        singular_component=comp,
+        reachable=reachable,
+        pdw=pdw,
+        piw=piw,
+        pdw_fraction=float(frac),
+        band_configurations=bc,
+        info=info,
+    )
+
+
+def _step_threshold(sig: np.ndarray, periodic: np.ndarray) -> float:
+    """Largest change of ``sig`` between grid neighbours (a Lipschitz bound times the step)."""
+    out = 0.0
+    for a in range(sig.ndim):
+        if sig.shape[a] < 2:
+            continue
+        d = np.abs(np.diff(sig, axis=a))
+        out = max(out, float(d.max()))
+        if periodic[a]:
+            out = max(out, float(np.abs(np.take(sig, 0, axis=a) - np.take(sig, -1, axis=a)).max()))
+    return out
+
+
+def _singular_on_grid(
+    chain: Chain,
+    mode: str,
+    design: Design,
+    sig: np.ndarray,
+    det: np.ndarray,
+    codim: int,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    periodic: np.ndarray,
+) -> tuple[np.ndarray, int]:
+    axes = design.axes()
+    h = design.spacing()
+    n = sig.ndim
+    found = []
+    seeds = 0
+    if codim == 1:
+        for a in range(n):
+            if periodic[a]:
+                nxt = np.roll(det, -1, axis=a)
+                base = det
+            else:
+                sl_a = [slice(None)] * n
+                sl_b = [slice(None)] * n
+                sl_a[a], sl_b[a] = slice(0, -1), slice(1, None)
+                base, nxt = det[tuple(sl_a)], det[tuple(sl_b)]
+            idx = np.argwhere(base * nxt < 0)
+            if not len(idx):
+                continue
+            th_a = np.stack([axes[i][idx[:, i]] for i in range(n)], axis=1)
+            th_b = th_a.copy()
+            th_b[:, a] += h[a]
+            f_a, f_b = base[tuple(idx.T)], nxt[tuple(idx.T)]
+            seeds += len(idx)
+            found.append(edge_roots(chain, mode, th_a, th_b, f_a, f_b))
+        zero = np.argwhere(det == 0)
+        if len(zero):
+            found.append(np.stack([axes[i][zero[:, i]] for i in range(n)], axis=1))
+        th = np.concatenate(found) if found else np.zeros((0, n))
+        if len(th):
+            J, _ = evaluate(chain, th, mode)
+            bad = ~(sigma_min(J) < SIGMA_TOL)
+            if bad.any():
+                th[bad], _ = newton(chain, mode, th[bad], lo, hi, periodic)
+        return _accept(chain, mode, th, lo, hi, periodic), seeds
+    if codim <= 0:  # k < m: the Jacobian never has full row rank; nothing to locate
+        return np.zeros((0, n)), 0
+    c = min(codim, n)
+    thr = math.sqrt(c) * _step_threshold(sig, periodic)
+
+    for slice_axes in itertools.combinations(range(n), c):
+        mask = slice_minima(sig, tuple(bool(p) for p in periodic), slice_axes, thr)
+        idx = np.argwhere(mask)
+        if len(idx) > MAX_SEEDS:
+            idx = idx[np.argsort(sig[tuple(idx.T)], kind="stable")[:MAX_SEEDS]]
+        if not len(idx):
+            continue
+        seeds += len(idx)
+        th0 = np.stack([axes[i][idx[:, i]] for i in range(n)], axis=1)
+        frozen = np.zeros_like(th0, dtype=bool)
+        frozen[:, [i for i in range(n) if i not in slice_axes]] = True
+        th, _ = newton(chain, mode, th0, lo, hi, periodic, frozen=frozen)
+        found.append(th)
+        if c == n:
+            break
+    th = np.concatenate(found) if found else np.zeros((0, n))
+    return _accept(chain, mode, th, lo, hi, periodic), seeds
+
+
+def _singular_from_samples(
+    chain: Chain,
+    mode: str,
+    pts: np.ndarray,
+    sig: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    periodic: np.ndarray,
+) -> tuple[np.ndarray, int]:
+    K = int(min(max(64, len(sig) // 200), 5000, len(sig)))
+    idx = np.argsort(sig, kind="stable")[:K]
+    th, _ = newton(chain, mode, pts[idx], lo, hi, periodic)
+    return _accept(chain, mode, th, lo, hi, periodic), K
+
+
+def _sample(design: Design, pts: np.ndarray | None, i: int) -> np.ndarray:
+    """Sample ``i`` of the design, (n,)."""
+    return np.array(pts[i]) if pts is not None else points(design, i, i + 1)[0]
+
+
+def _accept(
+    chain: Chain, mode: str, th: np.ndarray, lo: np.ndarray, hi: np.ndarray, periodic: np.ndarray
+) -> np.ndarray:
+    if not len(th):
+        return th
+    J, _ = evaluate(chain, th, mode)
+    ok = sigma_min(J) < SIGMA_TOL
+    inside = np.all(periodic | ((th >= lo - 1e-12) & (th <= hi + 1e-12)), axis=1)
+    return th[ok & inside & np.all(np.isfinite(th), axis=1)]
+
+
+def _canonical(th: np.ndarray, lo: np.ndarray, periodic: np.ndarray) -> np.ndarray:
+    """Wrap periodic coordinates into ``[lo, lo + 2 pi)`` and drop duplicates (to 1e-9)."""
+    if not len(th):
+        return th.reshape(0, len(lo))
+    th = th.copy()
+    th[:, periodic] = lo[periodic] + np.mod(th[:, periodic] - lo[periodic], TWO_PI)
+    key = np.round(th / 1e-9).astype(np.int64)
+    _, first = np.unique(key, axis=0, return_index=True)
+    return th[np.sort(first)]
+
+
+def _components(th: np.ndarray, design: Design) -> np.ndarray:
+    """Connected pieces: configurations within two grid steps (per axis scaled) are linked."""
+    if not len(th):
+        return np.zeros(0, dtype=int)
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    h = design.spacing()
+    lo = np.array(design.lower)
+    span = np.array(design.upper) - lo
+    per = np.array(design.periodic)
+    x = (th - lo) / h
+    box = np.where(per, span / h, 4.0 * span / h + 8.0)
+    x = np.where(per, np.mod(x, box), x + 2.0)  # non-periodic: shift inside a box too large to wrap
+    x = np.minimum(x, np.nextafter(box, 0))
+    tree = cKDTree(x, boxsize=box)
+    pairs = tree.query_pairs(r=2.0 * math.sqrt(design.n), output_type="ndarray")
+    g = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(th), len(th)))
+    _, labels = connected_components(g, directed=False)
+    return labels.astype(int)

@@ -1,0 +1,296 @@
+"""Locating the singular set precisely: root finding, Newton on minors, band-edge polishing (private).
+
+The map's samples only bracket the singular set; this module turns brackets
+into configurations with ``sigma_min < 1e-9``:
+
+* **square Jacobians** (as many arm coordinates as task rows, e.g. the GJM of a
+  planar 2-DOF or spatial 3-DOF arm): ``det J`` changes sign across the
+  singular surface, so every grid edge whose end samples have opposite signs
+  holds a root, found by a vectorised Illinois (regula falsi) iteration on
+  ``det J`` along the edge;
+* **wide Jacobians** (redundant arms, attitude-controlled mode): the singular
+  set ``rank J < m`` has codimension ``c = k - m + 1`` (``k`` columns) and
+  ``sigma_min`` only touches zero there. Seeds are local minima of
+  ``sigma_min`` within ``c``-dimensional grid slices (or the lowest Sobol
+  samples), refined by Gauss-Newton on the ``c`` bordered ``m x m`` minors that
+  vanish exactly on the set (the ``(m-1) x (m-1)`` block with the largest
+  determinant is bordered by each remaining column).
+
+Band edges (extremes of the end-effector radius over a connected piece of the
+singular set) are polished with SLSQP under the same minor constraints.
+"""
+
+from __future__ import annotations
+
+import itertools
+import warnings
+from typing import Any
+
+import numpy as np
+
+from smm_dynamics.workspace.kinematics import Chain, evaluate, sigma_min
+
+__all__ = ["SIGMA_TOL", "edge_roots", "minors", "newton", "polish_extreme", "slice_minima"]
+
+#: A configuration is singular when the smallest singular value of its Jacobian is below this.
+SIGMA_TOL = 1e-9
+_FD = 1e-7
+
+
+def minors(J: np.ndarray, selection: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, Any]:
+    """Bordered minors that vanish exactly where ``rank J < m``.
+
+    Args:
+        J: Stack of Jacobians (K, m, k), m <= k.
+        selection: ``(rows, cols)`` of the ``(m-1) x (m-1)`` pivot block per
+            matrix ((K, m-1) each), or None to choose the block of largest |det|.
+
+    Returns:
+        ``(F, selection)``: ``F`` (K, k - m + 1), each minor divided by the pivot
+        block's determinant (so F is dimensionless in the pivot), and the selection used.
+    """
+    K, m, k = J.shape
+    if m == k:
+        d = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0] if m == 2 else np.linalg.det(J)
+        return d[:, None], selection
+    if selection is None:
+        best = np.full(K, -1.0)
+        rows = np.zeros((K, m - 1), dtype=int)
+        cols = np.zeros((K, m - 1), dtype=int)
+        for r in itertools.combinations(range(m), m - 1):
+            for cset in itertools.combinations(range(k), m - 1):
+                sub = J[:, list(r)][:, :, list(cset)]
+                d = np.abs(sub[:, 0, 0] if m == 2 else np.linalg.det(sub))
+                better = d > best
+                best = np.where(better, d, best)
+                rows[better] = r
+                cols[better] = cset
+        selection = (rows, cols)
+    rows, cols = selection
+    others = np.array([[c for c in range(k) if c not in set(cs)] for cs in cols.tolist()])  # (K, k-m+1)
+    idx = np.arange(K)
+    piv = J[idx[:, None, None], rows[:, :, None], cols[:, None, :]]
+    pdet = piv[:, 0, 0] if m == 2 else np.linalg.det(piv)
+    out = np.empty((K, others.shape[1]))
+    for t in range(others.shape[1]):
+        cc = np.concatenate((cols, others[:, t : t + 1]), axis=1)
+        sub = J[idx[:, None, None], np.arange(m)[None, :, None], cc[:, None, :]]
+        d = sub[:, 0, 0] * sub[:, 1, 1] - sub[:, 0, 1] * sub[:, 1, 0] if m == 2 else np.linalg.det(sub)
+        out[:, t] = d
+    scale = np.where(np.abs(pdet) > 0, pdet, 1.0)
+    return out / scale[:, None], selection
+
+
+def _F(chain: Chain, mode: str, theta: np.ndarray, selection: Any) -> tuple[np.ndarray, Any]:
+    J, _ = evaluate(chain, theta, mode)
+    return minors(J, selection)
+
+
+def newton(
+    chain: Chain,
+    mode: str,
+    theta0: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    periodic: np.ndarray,
+    frozen: np.ndarray | None = None,
+    iterations: int = 40,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Newton (minimum-norm steps) from each seed onto the singular set, inside the joint box.
+
+    Coordinates marked ``frozen`` (and non-periodic coordinates that reach a
+    limit) are held fixed; each step solves the linearised minor equations in
+    the least-squares, minimum-norm sense over the free coordinates.
+
+    Args:
+        chain: Model parameters.
+        mode: Jacobian kind.
+        theta0: Seeds (K, n) [rad or m].
+        lower: Lower limits (n,).
+        upper: Upper limits (n,).
+        periodic: Periodic axes (n,) (not clipped).
+        frozen: Coordinates to hold per seed (K, n) bool, or None.
+        iterations: Maximum Gauss-Newton iterations.
+
+    Returns:
+        ``(theta, sigma)``: final configurations (K, n) and sigma_min there (K,).
+    """
+    th = np.array(theta0, dtype=float)
+    K, n = th.shape
+    fro = np.zeros((K, n), dtype=bool) if frozen is None else np.array(frozen, dtype=bool)
+    lo = np.where(periodic, -np.inf, lower)
+    hi = np.where(periodic, np.inf, upper)
+    active = np.ones(K, dtype=bool)
+    sel = None
+    for it in range(iterations):
+        if not active.any():
+            break
+        a = np.flatnonzero(active)
+        ta = th[a]
+        J, _ = evaluate(chain, ta, mode)
+        s = sigma_min(J)
+        done = s < 0.01 * SIGMA_TOL
+        if it == iterations - 1:
+            break
+        F, sel_a = minors(J, None)
+        # forward differences of F with the pivot selection held fixed
+        D = np.empty((len(a), F.shape[1], n))
+        pert = np.repeat(ta[None], n, axis=0)  # (n, Ka, n)
+        for i in range(n):
+            pert[i, :, i] += _FD
+        Fp, _ = _F(chain, mode, pert.reshape(-1, n), tuple(np.tile(x, (n, 1)) for x in sel_a) if sel_a else None)
+        Fp = Fp.reshape(n, len(a), -1)
+        for i in range(n):
+            D[:, :, i] = (Fp[i] - F) / _FD
+        at_bound = fro[a] | (ta <= lo + 1e-13) | (ta >= hi - 1e-13)
+        D[np.broadcast_to(at_bound[:, None, :], D.shape)] = 0.0
+        step = np.einsum("kij,kj->ki", np.linalg.pinv(D, rcond=1e-10), F)
+        # limit step length to one radian-or-metre to stay local
+        norm = np.linalg.norm(step, axis=1)
+        step *= np.minimum(1.0, 0.5 / np.maximum(norm, 1e-300))[:, None]
+        new = np.clip(ta - step, lo, hi)
+        th[a] = np.where(done[:, None], ta, new)
+        active[a[done]] = False
+        sel = sel_a
+    del sel
+    J, _ = evaluate(chain, th, mode)
+    return th, sigma_min(J)
+
+
+def edge_roots(
+    chain: Chain,
+    mode: str,
+    theta_a: np.ndarray,
+    theta_b: np.ndarray,
+    f_a: np.ndarray,
+    f_b: np.ndarray,
+    iterations: int = 80,
+) -> np.ndarray:
+    """Roots of ``det J`` on the segments ``theta_a -> theta_b`` (sign change between the ends).
+
+    Vectorised Illinois iteration; stops when ``|det| < 1e-15`` or the bracket is
+    below 1e-15 of the segment.
+
+    Args:
+        chain: Model parameters.
+        mode: Jacobian kind (must give square Jacobians).
+        theta_a: Segment starts (K, n).
+        theta_b: Segment ends (K, n).
+        f_a: ``det J`` at the starts (K,).
+        f_b: ``det J`` at the ends (K,), of opposite sign.
+        iterations: Maximum iterations.
+
+    Returns:
+        Roots (K, n).
+    """
+    a = np.zeros(len(f_a))
+    b = np.ones(len(f_a))
+    fa, fb = np.array(f_a, dtype=float), np.array(f_b, dtype=float)
+    side = np.zeros(len(f_a), dtype=int)
+    d = theta_b - theta_a
+    best_t = np.where(np.abs(fa) <= np.abs(fb), 0.0, 1.0)
+    best_f = np.minimum(np.abs(fa), np.abs(fb))
+    for _ in range(iterations):
+        with np.errstate(invalid="ignore", divide="ignore"):
+            t = np.where(fb != fa, (a * fb - b * fa) / (fb - fa), 0.5 * (a + b))
+        t = np.where((t > a) & (t < b), t, 0.5 * (a + b))
+        J, _ = evaluate(chain, theta_a + t[:, None] * d, mode)
+        ft = minors(J)[0][:, 0]
+        better = np.abs(ft) < best_f
+        best_t = np.where(better, t, best_t)
+        best_f = np.where(better, np.abs(ft), best_f)
+        if np.all((best_f < 1e-15) | (b - a < 1e-15)):
+            break
+        left = np.sign(ft) == np.sign(fa)
+        # Illinois: halve the retained end's value when the same end is replaced twice in a row
+        fb = np.where(left, np.where(side == 1, 0.5 * fb, fb), ft)
+        fa = np.where(left, ft, np.where(side == -1, 0.5 * fa, fa))
+        a = np.where(left, t, a)
+        b = np.where(left, b, t)
+        side = np.where(left, 1, -1)
+    return theta_a + best_t[:, None] * d
+
+
+def slice_minima(
+    sigma: np.ndarray, periodic: tuple[bool, ...], slice_axes: tuple[int, ...], threshold: float
+) -> np.ndarray:
+    """Grid samples that are local minima of ``sigma`` within the axis-aligned slices spanned by ``slice_axes``.
+
+    On a ``c``-dimensional slice through a singular set of codimension ``c``
+    the set is (generically) isolated points, where ``sigma_min`` has a conical
+    minimum; the nearest grid sample is a local minimum of the slice.
+
+    Args:
+        sigma: Smallest singular values on the grid (shape = grid shape).
+        periodic: Whether each axis wraps.
+        slice_axes: The axes spanning the slices (the others are held fixed).
+        threshold: Only minima with ``sigma <= threshold`` are kept.
+
+    Returns:
+        Boolean mask of the grid, True at the seeds.
+    """
+    from scipy.ndimage import minimum_filter
+
+    size = [3 if i in slice_axes else 1 for i in range(sigma.ndim)]
+    modes = ["wrap" if p else "nearest" for p in periodic]
+    return (sigma <= threshold) & (sigma <= minimum_filter(sigma, size=size, mode=modes))
+
+
+def polish_extreme(
+    chain: Chain,
+    mode: str,
+    theta: np.ndarray,
+    sign: float,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    periodic: np.ndarray,
+    singular: bool,
+) -> tuple[np.ndarray, float] | None:
+    """Maximise ``sign * |rho|`` from ``theta``, on the singular set (``singular``) or over the box.
+
+    Args:
+        chain: Model parameters.
+        mode: Jacobian kind.
+        theta: Start (n,) (on the singular set when ``singular``).
+        sign: +1 to maximise the radius, -1 to minimise it.
+        lower: Lower limits (n,).
+        upper: Upper limits (n,).
+        periodic: Periodic axes (n,) (unbounded).
+        singular: Constrain to the singular set (bordered minors = 0).
+
+    Returns:
+        ``(theta*, radius)`` if the optimum is feasible (``sigma_min < 1e-9`` when
+        ``singular``) and improves on the start, else None.
+    """
+    from scipy.optimize import minimize
+
+    th0 = np.asarray(theta, dtype=float)
+    J0, rho0 = evaluate(chain, th0[None], mode)
+    r0 = float(np.linalg.norm(rho0[0]))
+    sel = minors(J0)[1] if singular else None
+
+    def obj(x: np.ndarray) -> float:
+        _, rho = evaluate(chain, x[None], mode)
+        return -sign * float(rho[0] @ rho[0])
+
+    cons = []
+    if singular:
+        cons = [{"type": "eq", "fun": lambda x: _F(chain, mode, x[None], sel)[0][0]}]
+    bounds = [(None, None) if p else (lo, hi) for lo, hi, p in zip(lower, upper, periodic, strict=True)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = minimize(
+            obj, th0, method="SLSQP", bounds=bounds, constraints=cons, options={"maxiter": 200, "ftol": 1e-14}
+        )
+    x = np.asarray(res.x, dtype=float)
+    if singular:
+        x, s = newton(chain, mode, x[None], lower, upper, periodic, iterations=20)
+        x = x[0]
+        if not s[0] < SIGMA_TOL:
+            return None
+    x = np.where(periodic, x, np.clip(x, lower, upper))
+    _, rho = evaluate(chain, x[None], mode)
+    r = float(np.linalg.norm(rho[0]))
+    if sign * (r - r0) <= 0:
+        return None
+    return x, r
