@@ -446,3 +446,15 @@ def test_dsea_escapes_antisaturation_of_parallel_pair():
     assert np.allclose(np.abs(law.last_theta), 1.0) and law.last_theta[0] == -law.last_theta[1]  # opposite pushes
     g, _, _ = _kinematic_run(DSEA(), c, g0, tau, steps=400)
     assert c.momentum(g)[0] > 19.5 and total_gimbal_potential(c, g, tau) < 0.01  # reached saturation
+
+
+def test_sda_and_dsea_finite_when_rank_drops_by_two():
+    # custom array outside the seed's assumptions: two gimbals with the same axis and momentum
+    G = np.array([[0.0, 0, 1], [0, 0, 1], [1, 0, 0]]).T
+    S = np.array([[1.0, 0, 0], [1, 0, 0], [0, 1, 0]]).T
+    c = Cluster(G, S, 1.0)
+    g = np.array([0.0, 0.0, np.pi / 2])  # t = (y, y, -y): rank 1
+    assert np.linalg.matrix_rank(c.jacobian(g)) == 1
+    for law in (SingularDirectionAvoidance(), DSEA()):
+        out = law.command(c, g, np.array([1.0, 2.0, 3.0]), 0.0)
+        assert np.all(np.isfinite(out)) and np.linalg.norm(out) < 1e3

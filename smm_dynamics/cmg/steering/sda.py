@@ -56,8 +56,12 @@ def filtered_pseudoinverse(
     a = sda_damping(float(sigma[-1]), sigma_min, eta) if alpha is None else alpha
     d = w.copy()
     d[-1] += a
-    # (F F^T + a u_m u_m^T)^-1 = U diag(1 / (sigma^2 + a e_m)) U^T; sigma_j > 0 for j < m on the
-    # cluster types considered (rank F >= m - 1, seed 000 Sec. II.E).
+    # (F F^T + a u_m u_m^T)^-1 = U diag(1 / (sigma^2 + a e_m)) U^T. sigma_j > 0 for j < m on the
+    # cluster types the seed considers (rank F >= m - 1, seed 000 Sec. II.E); outside them (a
+    # custom array whose rank drops by two) the other vanishing directions get the same damping
+    # instead of an infinite gain.
+    if d[:-1].min() < 1e-12:
+        d[:-1] = np.where(d[:-1] < 1e-12, d[:-1] + a, d[:-1])
     Fo = F.T @ ((U / d) @ U.T)
     return Fo, U, sigma, a
 
