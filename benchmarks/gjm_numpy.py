@@ -95,9 +95,9 @@ class NumpyGJM:
             elif name.startswith("JointModelP") and len(name) == 12:
                 axis, prism = np.eye(3)["XYZ".index(name[-1])], True
             elif name == "JointModelRevoluteUnaligned":
-                axis, prism = np.array(jm.axis, dtype=float), False
+                axis, prism = np.array(jm.extract().axis, dtype=float), False
             elif name == "JointModelPrismaticUnaligned":
-                axis, prism = np.array(jm.axis, dtype=float), True
+                axis, prism = np.array(jm.extract().axis, dtype=float), True
             else:
                 raise ValueError(f"joint {model.names[jid]!r} of type {name} is not supported")
             pl = model.jointPlacements[jid]

@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+import importlib.util
+import re
+import sys
+from pathlib import Path
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -11,8 +16,30 @@ from smm_dynamics.exceptions import InvalidParameter, ShapeError, SMMError
 from smm_dynamics.jacobians import (
     attitude_controlled_jacobian,
     base_controlled_jacobian,
+    free_floating_velocity,
     generalized_jacobian,
+    task_priority,
+    task_priority_normaliser,
+    task_priority_rates,
 )
+from smm_dynamics.model.loader import load_string
+from smm_dynamics.singularity import find_dynamic_singularities
+from smm_dynamics.momentum import Momentum
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _load_oracle():
+    if "smm_bench_gjm_numpy" in sys.modules:
+        return sys.modules["smm_bench_gjm_numpy"].NumpyGJM
+    spec = importlib.util.spec_from_file_location("smm_bench_gjm_numpy", ROOT / "benchmarks" / "gjm_numpy.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod
+    spec.loader.exec_module(mod)
+    return mod.NumpyGJM
+
+
+NumpyGJM = _load_oracle()
 
 SPATIAL = ["ur5_on_satellite", "panda_on_satellite", "titus_elbow"]
 PLANAR = ["titus_rr", "titus_rrr", "titus_rp", "titus_rrp"]
@@ -133,3 +160,343 @@ def test_bad_input_raises(robots):
     qp[2:4] = [2.0, 0.0]
     with pytest.raises(InvalidParameter):
         generalized_jacobian(planar, qp)
+
+
+# --------------------------------------------------------------------------- closed forms
+
+
+def test_titus_rr_attitude_controlled_jacobian_matches_eqs_168_169(robots):
+    """Eq. 168 with theta_1 = base angle phi, theta_2, theta_3 = arm joints (Eqs. 153-155)."""
+    robot = robots["titus_rr"]
+    m0, m1, m2 = 100.0, 20.0, 20.0  # Table 1
+    mT = m0 + m1 + m2
+    b0, a1, b1, a2, b2 = 0.5, 0.5, 0.5, 0.5, 0.5  # urdf/titus_rr.urdf: joint 1 at 0.5 m, CoMs mid-link
+    k1 = m0 * b0 / mT
+    k2 = (m0 * a1 + (m0 + m1) * b1) / mT
+    k3 = (mT * (a2 + b2) - m2 * a2) / mT
+    rng = np.random.default_rng(11)
+    for _ in range(10):
+        phi, t2, t3 = rng.uniform(-np.pi, np.pi, 3)
+        q = robot.configuration(rng.normal(size=2) * 3, phi, [t2, t3])
+        s1, s12, s123 = np.sin(phi), np.sin(phi + t2), np.sin(phi + t2 + t3)
+        c1, c12, c123 = np.cos(phi), np.cos(phi + t2), np.cos(phi + t2 + t3)
+        expected = np.array(
+            [
+                [-k1 * s1 - k2 * s12 - k3 * s123, -k2 * s12 - k3 * s123, -k3 * s123],
+                [k1 * c1 + k2 * c12 + k3 * c123, k2 * c12 + k3 * c123, k3 * c123],
+            ]
+        )
+        np.testing.assert_allclose(attitude_controlled_jacobian(robot, q), expected, atol=1e-13)
+
+
+def test_base_controlled_jacobian_is_the_kinematic_jacobian(robots):
+    """Eqs. 134-138: J_B v gives the end-effector velocity for any v; planar [J_v J_omega] of Eq. 138."""
+    rng = np.random.default_rng(12)
+    for name in ("ur5_on_satellite", "titus_rrr"):
+        robot = robots[name]
+        q = random_q(robot, rng)
+        v = rng.normal(size=robot.nv)
+        for task in ("position", "pose"):
+            J = base_controlled_jacobian(robot, q, task=task)
+            np.testing.assert_allclose(J @ v, ee_velocity(robot, q, v, task), atol=1e-12)
+    robot = robots["titus_rrr"]
+    q = random_q(robot, rng)
+    J = base_controlled_jacobian(robot, q, task="pose")
+    R2 = robot.base_rotation(q)[:2, :2]
+    r_e = smm.ee_pose(robot, q).translation[:2] - q[:2]  # base origin = base CoM
+    Jb = J[:, :3].copy()
+    Jb[:2, :2] = Jb[:2, :2] @ R2.T  # base velocity in world axes, as in Eq. 138
+    np.testing.assert_allclose(Jb, [[1, 0, -r_e[1]], [0, 1, r_e[0]], [0, 0, 1]], atol=1e-12)
+    assert np.linalg.matrix_rank(J) == 3
+
+
+# --------------------------------------------------------------------------- oracle
+
+
+@pytest.mark.parametrize("name", ["ur5_on_satellite", "panda_on_satellite", "titus_elbow", "titus_rrp", "titus_rp"])
+def test_gjm_matches_numpy_per_link_oracle(robots, name):
+    robot = robots[name]
+    oracle = NumpyGJM(robot)
+    rng = np.random.default_rng(13)
+    Q = random_q(robot, rng, 6)
+    for task in ("position", "pose"):
+        G = generalized_jacobian(robot, Q, task=task)
+        ref = oracle.gjm_batch(Q, task)
+        np.testing.assert_allclose(G, ref, atol=1e-12 * max(1.0, np.abs(ref).max()))
+
+
+def random_chain_urdf(rng: np.random.Generator, n: int) -> str:
+    """A random serial chain on a box base: revolute and prismatic joints, arbitrary axes and inertias."""
+
+    def inertial(mass):
+        dims = rng.uniform(0.1, 1.0, 3)  # a box: principal moments satisfy the triangle inequality
+        moments = (
+            mass
+            / 12
+            * np.array([dims[1] ** 2 + dims[2] ** 2, dims[0] ** 2 + dims[2] ** 2, dims[0] ** 2 + dims[1] ** 2])
+        )
+        R = pin.rpy.rpyToMatrix(*rng.uniform(-np.pi, np.pi, 3))
+        Ic = R @ np.diag(moments) @ R.T
+        com = rng.normal(scale=0.2, size=3)
+        return (
+            f'<inertial><origin xyz="{com[0]} {com[1]} {com[2]}" rpy="0 0 0"/><mass value="{mass}"/>'
+            f'<inertia ixx="{Ic[0, 0]}" ixy="{Ic[0, 1]}" ixz="{Ic[0, 2]}" iyy="{Ic[1, 1]}" '
+            f'iyz="{Ic[1, 2]}" izz="{Ic[2, 2]}"/></inertial>'
+        )
+
+    parts = [f'<robot name="chain"><link name="base">{inertial(rng.uniform(20, 200))}</link>']
+    parent = "base"
+    for i in range(n):
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        if i % 3 == 2:
+            axis = np.eye(3)[rng.integers(3)]  # some axis-aligned joints too
+        xyz = rng.normal(scale=0.5, size=3)
+        rpy = rng.uniform(-np.pi, np.pi, 3)
+        kind = "prismatic" if rng.random() < 0.35 else "revolute"
+        limit = '<limit lower="-0.5" upper="1.5" effort="10" velocity="1"/>' if kind == "prismatic" else ""
+        if kind == "revolute":
+            limit = '<limit lower="-3.0" upper="3.0" effort="10" velocity="1"/>'
+        parts.append(
+            f'<joint name="j{i}" type="{kind}"><parent link="{parent}"/><child link="l{i}"/>'
+            f'<origin xyz="{xyz[0]} {xyz[1]} {xyz[2]}" rpy="{rpy[0]} {rpy[1]} {rpy[2]}"/>'
+            f'<axis xyz="{axis[0]} {axis[1]} {axis[2]}"/>{limit}</joint>'
+            f'<link name="l{i}">{inertial(rng.uniform(1, 20))}</link>'
+        )
+        parent = f"l{i}"
+    parts.append(
+        f'<joint name="tool" type="fixed"><parent link="{parent}"/><child link="ee"/>'
+        '<origin xyz="0.3 -0.1 0.2" rpy="0.3 0.2 0.1"/></joint><link name="ee"/></robot>'
+    )
+    return "".join(parts)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_gjm_matches_oracle_on_random_serial_chains(seed):
+    rng = np.random.default_rng(100 + seed)
+    robot = load_string(random_chain_urdf(rng, int(rng.integers(2, 8))), ee_frame="ee", name=f"chain{seed}")
+    assert {j.type for j in robot.arm_joints} <= {"revolute", "prismatic"}
+    oracle = NumpyGJM(robot)
+    Q = random_q(robot, rng, 4)
+    for task in ("position", "pose"):
+        np.testing.assert_allclose(generalized_jacobian(robot, Q, task=task), oracle.gjm_batch(Q, task), atol=1e-11)
+    # and the defining property: zero momentum motion reproduces it
+    th = rng.normal(size=robot.n_arm)
+    v = free_floating_velocity(robot, Q[0], th)
+    np.testing.assert_allclose(
+        generalized_jacobian(robot, Q[0], task="pose") @ th, ee_velocity(robot, Q[0], v, "pose"), atol=1e-11
+    )
+
+
+# --------------------------------------------------------------------------- heavy-base limit
+
+
+def _scaled_titus_rr(factor: float):
+    text = (ROOT / "urdf" / "titus_rr.urdf").read_text()
+    base, rest = text.split('<joint name="joint1"', 1)
+    base = re.sub(r'mass value="([0-9.]+)"', lambda m: f'mass value="{float(m.group(1)) * factor!r}"', base)
+    for key in ("ixx", "iyy", "izz"):
+        base = re.sub(rf'{key}="([0-9.]+)"', lambda m, k=key: f'{k}="{float(m.group(1)) * factor!r}"', base)
+    return load_string(base + '<joint name="joint1"' + rest, root="planar", ee_frame="ee", name=f"titus_rr_x{factor:g}")
+
+
+def test_gjm_tends_to_fixed_base_jacobian_as_base_grows():
+    rng = np.random.default_rng(14)
+    arm = rng.uniform(-np.pi, np.pi, 2)
+    errs = []
+    for factor in (1.0, 1e2, 1e4, 1e6):
+        robot = _scaled_titus_rr(factor)
+        q = robot.configuration([0.3, -0.2], 0.4, arm)
+        J_fixed = base_controlled_jacobian(robot, q)[:, 3:]
+        errs.append(np.abs(generalized_jacobian(robot, q) - J_fixed).max())
+    errs = np.array(errs)
+    assert errs[0] > 0.05  # the free-floating base matters for the nominal 100 kg base
+    # O(1/m0): once the base dominates, each factor 100 on the base shrinks the difference by 100
+    assert errs[1] < 0.1 * errs[0]
+    np.testing.assert_allclose(errs[2:] / errs[1:-1], 0.01, rtol=0.05)
+    assert errs[-1] < 1e-5
+
+
+def test_gjm_tends_to_fixed_base_jacobian_spatial():
+    rng = np.random.default_rng(15)
+    arm = rng.uniform(-2, 2, 6)
+    errs = []
+    for mass in (500.0, 5e4, 5e6):
+        robot = smm.mount_arm("ur5", base_mass=mass, base_size=1.0, mount_position=(0, 0, 0.5))
+        q = robot.configuration([1.0, 2.0, -1.0], random_quaternion(rng), arm)
+        J_fixed = base_controlled_jacobian(robot, q, task="pose")[:, 6:]
+        errs.append(np.abs(generalized_jacobian(robot, q, task="pose") - J_fixed).max())
+    assert errs[0] > 1e-3
+    assert errs[1] < errs[0] / 30 and errs[2] < errs[1] / 30 and errs[2] < 1e-5
+
+
+# --------------------------------------------------------------------------- free-floating velocity
+
+
+def random_quaternion(rng):
+    x = rng.normal(size=4)
+    return x / np.linalg.norm(x)
+
+
+@pytest.mark.parametrize("name", ["ur5_on_satellite", "panda_on_satellite", "titus_rr", "titus_rrp"])
+def test_free_floating_velocity_momentum_and_ee_velocity(robots, name):
+    robot = robots[name]
+    rng = np.random.default_rng(16)
+    Q = random_q(robot, rng, 4)
+    TH = rng.normal(size=(4, robot.n_arm))
+    V = free_floating_velocity(robot, Q, TH)
+    np.testing.assert_array_equal(V[:, robot.n_base_v :], TH)
+    for q, th, v in zip(Q, TH, V, strict=True):
+        h = smm.momentum(robot, q, v)
+        assert np.abs(h.linear).max() < 1e-11 and np.abs(h.angular).max() < 1e-11
+        np.testing.assert_allclose(
+            ee_velocity(robot, q, v, "pose"), generalized_jacobian(robot, q, task="pose") @ th, atol=1e-11
+        )
+        np.testing.assert_allclose(free_floating_velocity(robot, q, th), v, atol=1e-14)
+    # requested non-zero momentum
+    for q, th in zip(Q, TH, strict=True):
+        lin = rng.normal(size=3) * 10
+        ang = rng.normal(size=3) * 10
+        if robot.planar:
+            lin[2] = 0.0
+            ang[:2] = 0.0
+        v = free_floating_velocity(robot, q, th, momentum=Momentum(lin, ang))
+        h = smm.momentum(robot, q, v)
+        np.testing.assert_allclose(h.linear, lin, atol=1e-10)
+        np.testing.assert_allclose(h.angular, ang, atol=1e-10)
+        np.testing.assert_array_equal(v[robot.n_base_v :], th)
+
+
+def test_free_floating_velocity_planar_warns_on_unimposable_components(robots):
+    robot = robots["titus_rr"]
+    with pytest.warns(UserWarning, match="cannot be imposed"):
+        free_floating_velocity(
+            robot, robot.neutral(), [0.1, 0.2], momentum=Momentum(np.array([0, 0, 1.0]), np.zeros(3))
+        )
+
+
+def _rk4_step(robot, q, v, tau, dt):
+    model = robot.model
+
+    def f(qq, vv):
+        return smm.forward_dynamics(robot, qq, vv, tau)
+
+    k1v, k1a = v, f(q, v)
+    q2 = pin.integrate(model, q, 0.5 * dt * k1v)
+    k2v, k2a = v + 0.5 * dt * k1a, None
+    k2a = f(q2, k2v)
+    q3 = pin.integrate(model, q, 0.5 * dt * k2v)
+    k3v = v + 0.5 * dt * k2a
+    k3a = f(q3, k3v)
+    q4 = pin.integrate(model, q, dt * k3v)
+    k4v = v + dt * k3a
+    k4a = f(q4, k4v)
+    q_next = pin.integrate(model, q, dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v))
+    return q_next, v + dt / 6 * (k1a + 2 * k2a + 2 * k3a + k4a)
+
+
+@pytest.mark.parametrize("name", ["titus_rr", "ur5_on_satellite"])
+def test_simulated_free_floating_motion_matches_gjm_to_first_order(robots, name):
+    """Zero-momentum start, constant joint torques, no base actuation: x(T) - x(0) = J*(q0) (theta(T) - theta(0)) + O(T^2)."""
+    robot = robots[name]
+    rng = np.random.default_rng(17)
+    q0 = random_q(robot, rng)
+    th0 = rng.normal(size=robot.n_arm) * 0.5
+    tau = np.zeros(robot.nv)
+    tau[robot.n_base_v :] = rng.normal(size=robot.n_arm) * 5
+    v0 = free_floating_velocity(robot, q0, th0)
+    G = generalized_jacobian(robot, q0)
+    x0 = smm.ee_pose(robot, q0).translation
+    errs, disps = [], []
+    for T in (0.04, 0.02, 0.01):
+        q, v = q0.copy(), v0.copy()
+        steps = 8
+        for _ in range(steps):
+            q, v = _rk4_step(robot, q, v, tau, T / steps)
+        h = smm.momentum(robot, q, v)
+        assert np.abs(h.linear).max() < 1e-7 and np.abs(h.angular).max() < 1e-7  # conserved (integrator error)
+        dx = (smm.ee_pose(robot, q).translation - x0)[: 2 if robot.planar else 3]
+        dth = q[robot.n_base_q :] - q0[robot.n_base_q :]
+        errs.append(np.linalg.norm(dx - G @ dth))
+        disps.append(np.linalg.norm(dx))
+    errs, disps = np.array(errs), np.array(disps)
+    assert (errs / disps < 0.05).all()
+    # the error is second order: halving T divides it by about 4
+    np.testing.assert_allclose(errs[1:] / errs[:-1], 0.25, rtol=0.15)
+
+
+# --------------------------------------------------------------------------- task priority
+
+
+@pytest.mark.parametrize("name", ["titus_rr", "titus_rrr", "ur5_on_satellite"])
+def test_task_priority_eq_236(robots, name):
+    robot = robots[name]
+    rng = np.random.default_rng(18)
+    nrm = task_priority_normaliser(robot, samples=128)
+    Q = random_q(robot, rng, 4)
+    tp = task_priority(robot, Q, normaliser=nrm)
+    k = 1 if robot.planar else 3
+    for i, q in enumerate(Q):
+        single = task_priority(robot, q, normaliser=nrm)
+        for a, b in zip(single[:3], (tp.J1[i], tp.J2[i], tp.J2_hat[i]), strict=True):
+            np.testing.assert_allclose(a, b, atol=1e-12)
+        assert 0.0 <= single.k <= 1.0 and single.k == pytest.approx(min(1.0, single.sigma_min_J2_hat / nrm))
+        assert single.sigma_min_J2_hat > 1e-3  # away from dynamic singularities
+        r_dot = rng.normal(size=single.J1.shape[0])
+        rates = task_priority_rates(single, r_dot, k=1.0)
+        np.testing.assert_allclose(single.J1 @ rates.q_dot, r_dot, atol=1e-10)
+        np.testing.assert_allclose(single.J2 @ rates.q_dot, 0.0, atol=1e-9)
+        np.testing.assert_allclose(single.J1 @ rates.q_dot_2, 0.0, atol=1e-10)  # null space of J1
+        # J2 q_dot is the system angular momentum (world axes) with zero linear momentum
+        qd = rng.normal(size=k + robot.n_arm)
+        M = smm.mass_matrix(robot, q)
+        nl = robot.n_base_v - k
+        v = np.concatenate([-np.linalg.solve(M[:nl, :nl], M[:nl, nl:] @ qd), qd])
+        h = smm.momentum(robot, q, v)
+        np.testing.assert_allclose(h.linear, 0.0, atol=1e-10)
+        np.testing.assert_allclose(single.J2 @ qd, h.angular[2:] if robot.planar else h.angular, atol=1e-10)
+        np.testing.assert_allclose(single.J1 @ qd, ee_velocity(robot, q, v, "position"), atol=1e-10)
+
+
+def test_scale_factor_reduces_momentum_monotonically(robots):
+    """Eqs. 239-248: |h(k)|^2 = |(U - A^#A) x|^2 + (1 - k)^2 |A^#A x|^2, decreasing on [0, 1]."""
+    robot = robots["ur5_on_satellite"]
+    rng = np.random.default_rng(19)
+    for q in random_q(robot, rng, 3):
+        tp = task_priority(robot, q, normaliser=1.0)
+        r_dot = rng.normal(size=3)
+        ks = np.linspace(0, 1, 11)
+        hs = np.array([np.linalg.norm(tp.J2 @ task_priority_rates(tp, r_dot, k=k).q_dot) for k in ks])
+        assert (np.diff(hs) < 0).all()
+        assert hs[-1] < 1e-9 * hs[0]
+        x = tp.J2 @ np.linalg.pinv(tp.J1) @ r_dot
+        np.testing.assert_allclose(hs, (1 - ks) * np.linalg.norm(x), rtol=1e-9, atol=1e-9)  # A^#A = U: full rank J2_hat
+        for k in ks:
+            rates = task_priority_rates(tp, r_dot, k=k)
+            np.testing.assert_allclose(tp.J1 @ rates.q_dot, r_dot, atol=1e-10)  # task one unaffected
+
+
+def test_scale_factor_with_rank_deficient_j2_hat(robots):
+    """Planar titus_rr near a dynamic singularity: k small, and |h| still non-increasing in k."""
+    robot = robots["titus_rr"]
+    nrm = task_priority_normaliser(robot, samples=256)
+    q_sing = find_dynamic_singularities(robot, samples=200, candidates=1).configurations[0]
+    tp = task_priority(robot, q_sing, normaliser=nrm)
+    assert tp.sigma_min_J2_hat < 1e-6 and tp.k < 1e-6
+    q = robot.configuration(None, None, [0.3, 1.5])
+    tp = task_priority(robot, q, normaliser=nrm)
+    assert 0.1 < tp.k <= 1.0
+    with pytest.raises(InvalidParameter):
+        task_priority_rates(tp, [1.0, 0.0], k=1.5)
+    with pytest.raises(ShapeError):
+        task_priority_rates(tp, [1.0, 0.0, 0.0])
+
+
+def test_free_floating_velocity_bad_input(robots):
+    robot = robots["titus_rr"]
+    with pytest.raises(ShapeError):
+        free_floating_velocity(robot, robot.neutral(), [1.0, 2.0, 3.0])
+    with pytest.raises(InvalidParameter):
+        free_floating_velocity(robot, robot.neutral(), [1.0, np.inf])
+    with pytest.raises(ShapeError):
+        free_floating_velocity(robot, np.zeros((3, robot.nq + 1)), [1.0, 2.0])
