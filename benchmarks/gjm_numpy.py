@@ -212,7 +212,7 @@ class NumpyGJM:
         W = np.linalg.solve(Ht_omega, Ht_theta)  # H~_omega^-1 H~_theta (Eq. 120)
         # end-effector point and Jacobians relative to the base (Eq. 11)
         if self.ee_parent < 0:
-            pe, Re = self.ee_p, self.ee_R
+            pe = self.ee_p
             Jpe, Jae = np.zeros((3, n)), np.zeros((3, n))
         else:
             k = self.ee_parent

@@ -23,8 +23,8 @@ from smm_dynamics.jacobians import (
     task_priority_rates,
 )
 from smm_dynamics.model.loader import load_string
-from smm_dynamics.singularity import find_dynamic_singularities
 from smm_dynamics.momentum import Momentum
+from smm_dynamics.singularity import find_dynamic_singularities
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -397,7 +397,7 @@ def _rk4_step(robot, q, v, tau, dt):
 
 @pytest.mark.parametrize("name", ["titus_rr", "ur5_on_satellite"])
 def test_simulated_free_floating_motion_matches_gjm_to_first_order(robots, name):
-    """Zero-momentum start, constant joint torques, no base actuation: x(T) - x(0) = J*(q0) (theta(T) - theta(0)) + O(T^2)."""
+    """Zero momentum, constant joint torques, no base actuation: x(T) - x(0) = J*(q0) (theta(T) - theta(0)) + O(T^2)."""
     robot = robots[name]
     rng = np.random.default_rng(17)
     q0 = random_q(robot, rng)
