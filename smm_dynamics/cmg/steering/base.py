@@ -186,5 +186,7 @@ class SteeringLaw(abc.ABC):
         """Forget any internal state (no-op for stateless laws)."""
 
     def __repr__(self) -> str:
-        params = ", ".join(f"{k}={v!r}" for k, v in vars(self).items() if not k.startswith("_"))
+        params = ", ".join(
+            f"{k}={v!r}" for k, v in vars(self).items() if not (k.startswith("_") or k.startswith("last_"))
+        )
         return f"{type(self).__name__}({params})"
