@@ -48,14 +48,13 @@ import math
 import numpy as np
 
 from smm_dynamics.cmg.cluster import Cluster
-from smm_dynamics.cmg.measures import tracking_weights
 from smm_dynamics.cmg.steering.base import (
     SteeringLaw,
     check_positive,
     normalized_problem,
     validate_command_inputs,
 )
-from smm_dynamics.cmg.steering.sda import filtered_pseudoinverse
+from smm_dynamics.cmg.steering.sda import sda_core
 
 __all__ = ["DSEA"]
 
@@ -129,8 +128,8 @@ class DSEA(SteeringLaw):
         cluster: Cluster,
         gamma: np.ndarray,
         tau_m: np.ndarray,
-        U: np.ndarray,
-        sigma: np.ndarray,
+        V: np.ndarray,
+        w: list[float],
         mu: float,
     ) -> np.ndarray:
         # Per-gimbal work is done on Python floats: for n <= ~8 this is several times faster
@@ -148,11 +147,16 @@ class DSEA(SteeringLaw):
         if not idx:
             return self._no_escape(n)
         scale = self.d0 * (tn / self.tau_max) ** self.zeta / (tn**3 + self.tau_min**3)
-        # Eq. 46: sqrt(sum_j (1 - z_j)^2 (u_j^T tau)^2) = ||tau|| (1 - delta_track)
-        r = tracking_weights(sigma, self.sigma_acp, self.eta) * (tau_m @ U)
-        resid = math.sqrt(float(r @ r))
+        # Eq. 46: sqrt(sum_j (1 - z_j)^2 (u_j^T tau)^2) = ||tau|| (1 - delta_track), with
+        # 1 - z_j = kappa_j / (sigma_j^2 + kappa_j) (Eqs. 25-26; measures.tracking_weights)
+        a2 = self.sigma_acp * self.sigma_acp
+        r2 = 0.0
+        for wj, pj in zip(w, (tau_m @ V).tolist(), strict=True):
+            kappa = a2 * math.exp(self.eta * (a2 - wj))
+            r2 += (kappa / (wj + kappa) * pj) ** 2
+        resid = math.sqrt(r2)
         mag = [0.0] * n
-        V = []  # columns mu RA f_i RA|gamma_dot_s,i| of Eq. 53
+        cols = []  # columns mu RA f_i RA|gamma_dot_s,i| of Eq. 53
         G = cluster.gimbal_axes.T.tolist()
         for i in idx:
             mag[i] = scale * hp[i] * hp[i] * resid
@@ -162,14 +166,14 @@ class DSEA(SteeringLaw):
             c0, c1, c2 = g1 * t2 - g2 * t1, g2 * t0 - g0 * t2, g0 * t1 - g1 * t0  # g_i x tau
             cn = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
             if cn <= 1e-12 * tn:  # RA f_i undefined only when g_i || tau, where ra_mag ~ 0
-                V.append((0.0, 0.0, 0.0))
+                cols.append((0.0, 0.0, 0.0))
                 continue
             k = -mu * ra_mag / cn  # Eq. 31 with the anti-saturated sign
-            V.append((k * c0, k * c1, k * c2))
+            cols.append((k * c0, k * c1, k * c2))
         best, best_norm = None, math.inf
         for pat in _sign_patterns(len(idx)):
             x = y = z = 0.0
-            for p, v in zip(pat, V, strict=True):
+            for p, v in zip(pat, cols, strict=True):
                 x += p * v[0]
                 y += p * v[1]
                 z += p * v[2]
@@ -179,7 +183,7 @@ class DSEA(SteeringLaw):
         theta_t = [0.0] * n
         for i, p in zip(idx, best, strict=True):
             theta_t[i] = p
-        theta = self._prevent_chattering(idx, theta_t, best_norm, V, mag)
+        theta = self._prevent_chattering(idx, theta_t, best_norm, cols, mag)
         rates = [th * mg for th, mg in zip(theta, mag, strict=True)]
         self._prev_set = idx
         self._prev_theta = theta
@@ -238,11 +242,11 @@ class DSEA(SteeringLaw):
         """
         g, tau, _ = validate_command_inputs(cluster, gamma, tau_ref, t)
         F, tau_m, mu = normalized_problem(cluster, g, tau)
-        Fo, U, sigma, alpha = filtered_pseudoinverse(F, None, self.sigma_min, self.eta)
+        Minv, V, w, alpha = sda_core(F, None, self.sigma_min, self.eta)  # Eqs. 39-40
         self.last_alpha = alpha
-        gs = self._secondary_rates(cluster, g, tau_m, U, sigma, mu)
+        gs = self._secondary_rates(cluster, g, tau_m, V, w, mu)
         self.last_secondary_rates = gs
-        out = (Fo @ tau_m) / mu
+        out = F.T @ (Minv @ tau_m) / mu
         if gs.any():
-            out += gs - Fo @ (F @ gs)  # Eq. 38
+            out += gs - F.T @ (Minv @ (F @ gs))  # Eq. 38
         return out

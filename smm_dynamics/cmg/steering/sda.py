@@ -25,13 +25,44 @@ from smm_dynamics.cmg.steering.base import (
     validate_command_inputs,
 )
 
-__all__ = ["SingularDirectionAvoidance", "filtered_pseudoinverse", "sda_damping"]
+__all__ = ["SingularDirectionAvoidance", "filtered_pseudoinverse", "sda_core", "sda_damping"]
 
 
 def sda_damping(sigma_m: float, sigma_min: float, eta: float) -> float:
     """Damping ``alpha`` of seed 000 Eq. 40 for the smallest singular value ``sigma_m`` of ``F``."""
     s2 = sigma_min * sigma_min
     return s2 * math.exp(eta * (s2 - sigma_m * sigma_m))
+
+
+def sda_core(
+    F: np.ndarray, alpha: float | None, sigma_min: float, eta: float
+) -> tuple[np.ndarray, np.ndarray, list[float], float]:
+    """Eigen-decomposition of ``F F^T`` and the inverse of Eq. 39's filtered matrix.
+
+    Args:
+        F: Normalised Jacobian, shape ``(m, n)``.
+        alpha: Constant damping, or None for the schedule of Eq. 40.
+        sigma_min: Eq. 40 threshold.
+        eta: Eq. 40 steepness.
+
+    Returns:
+        ``(Minv, V, w, alpha)``: ``Minv = (F F^T + alpha u_m u_m^T)^-1`` shape ``(m, m)``; ``V`` the
+        left singular vectors of ``F`` in *ascending* order of singular value (``V[:, 0] = u_m``);
+        ``w`` the squared singular values, ascending, as floats; and the damping used.
+    """
+    wv, V = np.linalg.eigh(F @ F.T)  # ascending eigenvalues of F F^T = sigma^2
+    w = [x if x > 0.0 else 0.0 for x in wv.tolist()]
+    a = sda_damping(math.sqrt(w[0]), sigma_min, eta) if alpha is None else alpha
+    d = [w[0] + a, *w[1:]]
+    # (F F^T + a u_m u_m^T)^-1 = U diag(1 / (sigma^2 + a e_m)) U^T. sigma_j > 0 for j < m on the
+    # cluster types the seed considers (rank F >= m - 1, seed 000 Sec. II.E); outside them (a
+    # custom array whose rank drops by two) the other vanishing directions get the same damping
+    # instead of an infinite gain.
+    for j in range(1, len(d)):
+        if d[j] < 1e-12:
+            d[j] += a
+    Minv = (V / np.array(d)) @ V.T
+    return Minv, V, w, a
 
 
 def filtered_pseudoinverse(
@@ -49,21 +80,8 @@ def filtered_pseudoinverse(
         ``(F_filtered (n, m), U (m, m), sigma (m,), alpha)`` with ``U`` the left singular vectors
         and ``sigma`` the singular values of ``F`` in descending order (``U[:, -1] = u_m``).
     """
-    w, V = np.linalg.eigh(F @ F.T)  # ascending eigenvalues of F F^T = sigma^2
-    w = np.maximum(w[::-1], 0.0)
-    U = V[:, ::-1]
-    sigma = np.sqrt(w)
-    a = sda_damping(float(sigma[-1]), sigma_min, eta) if alpha is None else alpha
-    d = w.copy()
-    d[-1] += a
-    # (F F^T + a u_m u_m^T)^-1 = U diag(1 / (sigma^2 + a e_m)) U^T. sigma_j > 0 for j < m on the
-    # cluster types the seed considers (rank F >= m - 1, seed 000 Sec. II.E); outside them (a
-    # custom array whose rank drops by two) the other vanishing directions get the same damping
-    # instead of an infinite gain.
-    if d[:-1].min() < 1e-12:
-        d[:-1] = np.where(d[:-1] < 1e-12, d[:-1] + a, d[:-1])
-    Fo = F.T @ ((U / d) @ U.T)
-    return Fo, U, sigma, a
+    Minv, V, w, a = sda_core(F, alpha, sigma_min, eta)
+    return F.T @ Minv, V[:, ::-1], np.sqrt(np.array(w[::-1])), a
 
 
 class SingularDirectionAvoidance(SteeringLaw):
@@ -88,6 +106,6 @@ class SingularDirectionAvoidance(SteeringLaw):
         """Commanded gimbal rates [rad/s], shape ``(n,)``; see :meth:`SteeringLaw.command`."""
         g, tau, _ = validate_command_inputs(cluster, gamma, tau_ref, t)
         F, tau_m, mu = normalized_problem(cluster, g, tau)
-        Fo, _, _, a = filtered_pseudoinverse(F, self.damping, self.sigma_min, self.eta)
+        Minv, _, _, a = sda_core(F, self.damping, self.sigma_min, self.eta)
         self.last_alpha = a
-        return (Fo @ tau_m) / mu
+        return (F.T @ (Minv @ tau_m)) / mu
