@@ -2,13 +2,33 @@
 
 from __future__ import annotations
 
+import importlib.util
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
+from scipy.optimize import brentq
 
 import smm_dynamics as smm
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
-from smm_dynamics.jacobians import generalized_jacobian
-from smm_dynamics.singularity import dynamic_singularity_measure, measures
+from smm_dynamics.jacobians import attitude_controlled_jacobian, generalized_jacobian
+from smm_dynamics.model.loader import load_string
+from smm_dynamics.singularity import dynamic_singularity_measure, find_dynamic_singularities, measures
+
+
+def _load_oracle():
+    if "smm_bench_gjm_numpy" in sys.modules:
+        return sys.modules["smm_bench_gjm_numpy"].NumpyGJM
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "gjm_numpy.py"
+    spec = importlib.util.spec_from_file_location("smm_bench_gjm_numpy", path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod
+    spec.loader.exec_module(mod)
+    return mod.NumpyGJM
+
+
+NumpyGJM = _load_oracle()
 
 
 def test_measures_known_matrix():
@@ -37,11 +57,165 @@ def test_measures_known_matrix():
 def test_dynamic_singularity_measure_is_gjm_sigma_min():
     robot = smm.load("titus_rrr")
     rng = np.random.default_rng(5)
-    Q = np.stack(
-        [robot.configuration(rng.normal(size=2), rng.uniform(-3, 3), rng.uniform(-3, 3, 3)) for _ in range(6)]
-    )
+    Q = np.stack([robot.configuration(rng.normal(size=2), rng.uniform(-3, 3), rng.uniform(-3, 3, 3)) for _ in range(6)])
     s = dynamic_singularity_measure(robot, Q)
     G = generalized_jacobian(robot, Q)
     expected = [np.sqrt(np.linalg.eigvalsh(g @ g.T)[0]) for g in G]
     np.testing.assert_allclose(s, expected, rtol=1e-10)
     assert dynamic_singularity_measure(robot, Q[0]) == pytest.approx(expected[0], rel=1e-10)
+
+
+# --------------------------------------------------------------------------- seed 002 Fig. 15, Eq. 182
+
+TITUS_RR = Path(__file__).resolve().parents[1] / "urdf" / "titus_rr.urdf"
+OFFSET = 0.2  # lateral offset of the link-1 centre of mass from the joint line [m]
+
+
+def titus_rr_offset():
+    """titus_rr with the first link's CoM moved OFFSET off the line joining joints 1 and 2 (Fig. 15)."""
+    text = TITUS_RR.read_text()
+    head, tail = text.split('<link name="link1">', 1)
+    tail = tail.replace('<origin xyz="0.5 0 0" rpy="0 0 0"/>', f'<origin xyz="0.5 {OFFSET} 0" rpy="0 0 0"/>', 1)
+    return load_string(head + '<link name="link1">' + tail, root="planar", ee_frame="ee", name="titus_rr_fig15")
+
+
+def eq_182_roots(m0, m1, a1, b1):
+    """theta_2 where m0 a1 + (m0 + m1) b1 (link-1 axes) is collinear with link 2: Eq. 180-182."""
+    w = m0 * a1 + (m0 + m1) * b1
+    cos_abs = abs((a1 + b1) @ w) / (np.linalg.norm(a1 + b1) * np.linalg.norm(w))  # Eq. 182
+    t = np.arctan2(w[1], w[0])
+    assert abs(abs(np.cos(t)) - cos_abs) < 1e-12  # Eq. 182 holds at the roots
+    return np.sort(np.mod([t, t + np.pi], 2 * np.pi))
+
+
+def _arm_det(robot, phi, t1, t2):
+    q = robot.configuration([0.7, -0.4], phi, [t1, t2])
+    return np.linalg.det(attitude_controlled_jacobian(robot, q)[:, 1:])
+
+
+@pytest.mark.parametrize("offset_model", [True, False])
+def test_attitude_controlled_singularities_eq_182(offset_model):
+    robot = titus_rr_offset() if offset_model else smm.load("titus_rr")
+    m0, m1 = 100.0, 20.0
+    a1 = np.array([0.5, OFFSET if offset_model else 0.0])  # joint 1 -> CoM 1, link-1 axes
+    b1 = np.array([1.0, 0.0]) - a1  # CoM 1 -> joint 2
+    expected = eq_182_roots(m0, m1, a1, b1)
+    if not offset_model:
+        np.testing.assert_allclose(expected, [0.0, np.pi], atol=1e-15)
+    else:
+        assert np.abs(np.sin(expected)).min() > 0.01  # moved off the kinematic singularities
+    rng = np.random.default_rng(31)
+    grid = np.linspace(0.0, 2 * np.pi, 1441)
+    for phi, t1 in rng.uniform(-np.pi, np.pi, (4, 2)):
+        d = np.array([_arm_det(robot, phi, t1, t) for t in grid])
+        # shift the grid off exact roots so that sign changes are counted once
+        if (np.abs(d) < 1e-14).any():
+            grid2 = grid + 1e-3
+            d = np.array([_arm_det(robot, phi, t1, t) for t in grid2])
+        else:
+            grid2 = grid
+        idx = np.nonzero(np.sign(d[:-1]) != np.sign(d[1:]))[0]
+        assert len(idx) == 2  # exactly two singular values of theta_2, for any theta_1 and base angle
+        roots = np.sort(
+            [
+                np.mod(brentq(lambda t: _arm_det(robot, phi, t1, t), grid2[i], grid2[i + 1], xtol=1e-14), 2 * np.pi)
+                for i in idx
+            ]
+        )
+        dist = np.abs((roots - expected + np.pi) % (2 * np.pi) - np.pi)
+        assert dist.max() < 1e-9
+
+
+def test_full_bac_jacobian_singularities_are_points():
+    """With omega_B as an input, J_bac (2 x 3) is singular only at isolated points (u1 || u2 || u3)."""
+    robot = titus_rr_offset()
+    a1 = np.array([0.5, OFFSET])
+    t2 = eq_182_roots(100.0, 20.0, a1, np.array([1.0, 0.0]) - a1)[0]
+    t1_grid = np.linspace(-np.pi, np.pi, 721)
+    Q = np.stack([robot.configuration([0.1, 0.2], 0.3, [t1, t2]) for t1 in t1_grid])
+    s_full = measures(attitude_controlled_jacobian(robot, Q))["sigma_min"]
+    s_arm = measures(attitude_controlled_jacobian(robot, Q)[:, :, 1:])["sigma_min"]
+    assert s_arm.max() < 1e-9  # the arm columns are singular along the whole line theta_2 = theta_2*
+    assert (s_full < 0.05 * s_full.max()).mean() < 0.05  # ... the full Jacobian only near isolated theta_1
+    assert s_full.min() < 1e-2 * s_full.max()
+
+
+# --------------------------------------------------------------------------- free-floating singularities
+
+
+def test_titus_rr_free_floating_singularities_near_0_and_pi_on_curves():
+    robot = smm.load("titus_rr")
+    res = find_dynamic_singularities(robot, samples=3000, candidates=60, seed=3)
+    assert len(res.sigma_min) >= 40
+    assert (res.sigma_min < 1e-9).all()
+    arm = robot.arm_angles(res.configurations)
+    t2 = (arm[:, 1] + np.pi) % (2 * np.pi) - np.pi
+    near0 = np.abs(t2) < 0.5
+    nearpi = np.abs(np.abs(t2) - np.pi) < 0.5
+    assert (near0 | nearpi).all() and near0.sum() >= 5 and nearpi.sum() >= 5
+    # the oracle agrees that each is singular, and the directions are the null directions of J*^T
+    oracle = NumpyGJM(robot)
+    for q, u in zip(res.configurations, res.directions, strict=True):
+        G = oracle.gjm(q)
+        assert abs(np.linalg.det(G)) < 1e-8
+        assert np.linalg.norm(u) == pytest.approx(1.0) and np.abs(u @ G).max() < 1e-8
+    # curves, not points: theta_2 of the singular set changes with theta_1, and every theta_1 has one
+    for band in (near0, nearpi):
+        assert np.ptp(arm[band, 0] % (2 * np.pi)) > 2.0
+        assert np.std(np.where(t2[band] < 0, t2[band] + 2 * np.pi, t2[band]) if band is nearpi else t2[band]) > 0.05
+    for t1 in np.linspace(-np.pi, np.pi, 13):
+
+        def det(t, t1=t1):
+            return np.linalg.det(generalized_jacobian(robot, robot.configuration(None, None, [t1, t])))
+
+        assert np.sign(det(-0.6)) != np.sign(det(0.6))  # a root theta_2(theta_1) in the outer band
+        r = brentq(det, -0.6, 0.6, xtol=1e-14)
+        assert dynamic_singularity_measure(robot, robot.configuration(None, None, [t1, r])) < 1e-9
+
+
+def test_redundant_arm_singularities_wide_jacobian():
+    robot = smm.load("titus_rrr")
+    res = find_dynamic_singularities(robot, samples=1500, candidates=24, seed=1)
+    assert len(res.sigma_min) >= 10
+    oracle = NumpyGJM(robot)
+    for q in res.configurations:
+        G = oracle.gjm(q)
+        assert G.shape == (2, 3)
+        sv = np.linalg.svd(G, compute_uv=False)  # sqrt of the eigenvalues of G G^T, without squaring
+        assert sv[-1] < 1e-9 and sv[0] > 1e-2  # rank exactly 1
+
+
+def test_spatial_arm_singularities():
+    robot = smm.load("ur5_on_satellite")
+    res = find_dynamic_singularities(robot, samples=600, candidates=12, seed=2)
+    assert len(res.sigma_min) >= 3 and (res.sigma_min < 1e-9).all()
+    G = generalized_jacobian(robot, res.configurations)
+    assert (np.linalg.svd(G, compute_uv=False)[:, -1] < 1e-9).all()
+
+
+def test_joint_limits_and_singularity_free_design():
+    robot = smm.load("titus_rr")
+    limits = (np.array([-np.pi / 2, -np.pi]), np.array([np.pi / 2, np.pi]))  # Sec. 4.4
+    res = find_dynamic_singularities(robot, samples=1000, candidates=20, joint_limits=limits)
+    assert len(res.sigma_min) >= 10
+    arm = robot.arm_angles(res.configurations)
+    assert (arm[:, 0] >= -np.pi / 2).all() and (arm[:, 0] <= np.pi / 2).all()
+    # Sec. 4.5: the RRP design is free of dynamic singularities within its prismatic limits
+    rrp = smm.load("titus_rrp")
+    assert len(find_dynamic_singularities(rrp, samples=1000, candidates=16).sigma_min) == 0
+    rng = np.random.default_rng(4)
+    lo, hi = np.array([-np.pi, -np.pi, 0.6667]), np.array([np.pi, np.pi, 1.3333])
+    Q = np.tile(rrp.neutral(), (2000, 1))
+    Q[:, rrp.n_base_q :] = rng.uniform(lo, hi, (2000, 3))
+    assert dynamic_singularity_measure(rrp, Q).min() > 0.3
+    with pytest.raises(InvalidParameter):
+        find_dynamic_singularities(robot, joint_limits=(np.array([1.0, 0.0]), np.array([0.0, 1.0])))
+    with pytest.raises(InvalidParameter):
+        find_dynamic_singularities(robot, mode="thrusters")
+
+
+def test_attitude_controlled_mode_singularities_titus_rr():
+    robot = smm.load("titus_rr")
+    res = find_dynamic_singularities(robot, samples=500, candidates=10, mode="attitude-controlled")
+    assert len(res.sigma_min) >= 5
+    np.testing.assert_allclose(np.sin(robot.arm_angles(res.configurations)[:, 1]), 0.0, atol=1e-9)
