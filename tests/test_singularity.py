@@ -116,12 +116,11 @@ def test_attitude_controlled_singularities_eq_182(offset_model):
             grid2 = grid
         idx = np.nonzero(np.sign(d[:-1]) != np.sign(d[1:]))[0]
         assert len(idx) == 2  # exactly two singular values of theta_2, for any theta_1 and base angle
-        roots = np.sort(
-            [
-                np.mod(brentq(lambda t: _arm_det(robot, phi, t1, t), grid2[i], grid2[i + 1], xtol=1e-14), 2 * np.pi)
-                for i in idx
-            ]
-        )
+
+        def det(t, phi=phi, t1=t1):
+            return _arm_det(robot, phi, t1, t)
+
+        roots = np.sort([np.mod(brentq(det, grid2[i], grid2[i + 1], xtol=1e-14), 2 * np.pi) for i in idx])
         dist = np.abs((roots - expected + np.pi) % (2 * np.pi) - np.pi)
         assert dist.max() < 1e-9
 
