@@ -224,6 +224,21 @@ def test_zero_order_hold_of_the_command():
     np.testing.assert_allclose(res.gamma_dot_c[40:, 0], 0.04)
 
 
+def test_measures_hook_is_sampled_with_the_controller():
+    calls = []
+
+    def hook(cluster, gamma, tau_ref):
+        calls.append(gamma.copy())
+        return {"gamma1": float(gamma[0]), "tau_x": float(tau_ref[0])}
+
+    res = simulate(PYRAMID, ConstantRates([0.2, 0, 0, 0]), np.array([3.0, 0, 0]), duration=0.1, measures=hook)
+    assert len(calls) == 10
+    # Sampled at the control instants, held in between (and over the last sample).
+    np.testing.assert_allclose(res["gamma1"][:-1:10], res.gamma[:-1:10, 0])
+    np.testing.assert_allclose(res["gamma1"][10:20], res.gamma[10, 0])
+    np.testing.assert_allclose(res["tau_x"], res.tau_ref[:, 0])
+
+
 # --------------------------------------------------------------------------- attitude
 
 

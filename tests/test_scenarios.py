@@ -131,6 +131,8 @@ def test_fig5_dsea_escapes_with_lower_peak_rate_and_no_oscillation(runs):
     late = dsea.t > t_sat + 1.0
     assert np.abs(dsea.gamma_dot[late]).max() < 0.05
     assert np.abs(np.diff(dsea.gamma_dot_c[late][::10], axis=0)).max() < 1e-3
+    # o-DSR keeps perturbing the gimbals in the saturation singularity (seed 000 Sec. VI-F).
+    assert odsr.metrics["post_saturation_rate_reversals"] > 2 * dsea.metrics["post_saturation_rate_reversals"]
 
 
 def test_fig6_escape_from_saturation_and_avoidance(runs):
