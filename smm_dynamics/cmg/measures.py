@@ -17,6 +17,7 @@ Two Jacobians appear, as in the papers:
 
 from __future__ import annotations
 
+import math
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -56,7 +57,7 @@ def _tau(tau_ref: Any, gamma: np.ndarray) -> np.ndarray:
     tau = np.asarray(tau_ref, dtype=float)
     if tau.shape != (3,) and tau.shape != (*gamma.shape[:-1], 3):
         raise ShapeError("tau_ref", "(3,)" + ("" if gamma.ndim == 1 else f" or ({gamma.shape[0]}, 3)"), tau.shape)
-    if not np.all(np.isfinite(tau)):
+    if not math.isfinite(tau.sum()):  # non-finite iff an entry is (barring ~1e308 overflow)
         raise InvalidParameter("tau_ref", tau, "must be finite")
     return tau
 
@@ -68,7 +69,7 @@ def _output_jacobian(cluster: Cluster, gamma: np.ndarray, *, normalized: bool) -
         J = J / cluster.h_nominal
     if cluster.m == 3:
         return J
-    return np.einsum("km,...kn->...mn", cluster.output_basis, J)
+    return cluster.output_basis.T @ J
 
 
 def _output_vector(cluster: Cluster, v: np.ndarray) -> np.ndarray:
@@ -83,9 +84,12 @@ def _unit(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _sdecomp(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Left singular vectors ``U`` (..., m, m) and singular values (..., m), descending."""
-    U, S, _ = np.linalg.svd(F, full_matrices=False)
-    return U, S
+    """Left singular vectors ``U`` (..., m, m) and singular values (..., m) of ``F``.
+
+    From ``eigh(F F^T)`` (cheaper than an SVD of ``F``); ascending order.
+    """
+    w, U = np.linalg.eigh(F @ np.swapaxes(F, -1, -2))
+    return U, np.sqrt(np.maximum(w, 0.0))
 
 
 # --------------------------------------------------------------------------- configuration measures
@@ -180,26 +184,37 @@ def orthogonality_index(
         direction is requested, so none is blocked.
     """
     g = _gamma(cluster, gamma)
-    tau = _output_vector(cluster, _tau(tau_ref, g))
+    tau = _tau(tau_ref, g)
     if not (np.isfinite(k_o) and k_o >= 0):
         raise InvalidParameter("k_o", k_o, "must be finite and >= 0")
+    out = _orthogonality(cluster, g, tau, k_o, normalized)
+    return float(out) if np.ndim(out) == 0 else out
+
+
+def _orthogonality(cluster: Cluster, g: np.ndarray, tau: np.ndarray, k_o: float, normalized: bool) -> Any:
+    """Eq. 6 on validated inputs; float for one configuration, ``(N,)`` for a batch."""
     A = _output_jacobian(cluster, g, normalized=False)
-    At = np.einsum("...m,...mn->...n", tau, A)
-    num = np.einsum("...n,...n->...", At, At)
-    if normalized:
-        num = num / (cluster.n * cluster.h_nominal**2)
-    den = np.einsum("...m,...m->...", tau, tau) + k_o
-    den = np.broadcast_to(den, num.shape)
+    tau_m = _output_vector(cluster, tau)
+    scale = cluster.n * cluster.h_nominal**2 if normalized else 1.0
+    if g.ndim == 1:
+        At = tau_m @ A
+        num = float(At @ At) / scale
+        den = float(tau_m @ tau_m) + k_o
+        return num / den if den > 0 else 1.0
+    At = np.matmul(np.broadcast_to(tau_m, (g.shape[0], tau_m.shape[-1]))[:, None, :], A)[:, 0, :]
+    num = np.sum(At * At, axis=-1) / scale
+    den = np.broadcast_to(np.sum(tau_m * tau_m, axis=-1) + k_o, num.shape)
     with np.errstate(invalid="ignore", divide="ignore"):
-        out = np.where(den > 0, num / np.where(den > 0, den, 1.0), 1.0)
-    return float(out) if out.ndim == 0 else out
+        return np.where(den > 0, num / np.where(den > 0, den, 1.0), 1.0)
 
 
-def _saturation_flag(cluster: Cluster, g: np.ndarray, tau_ref: np.ndarray) -> np.ndarray:
-    """``p`` of seed 001 Eqs. 7-8: True where every ``h_i^T tau_ref >= 0``."""
-    tau = _tau(tau_ref, g)
-    proj = np.einsum("...k,...kn->...n", tau, cluster.spin_axes(g))
-    return np.all(proj >= 0.0, axis=-1)
+def _saturation_flag(cluster: Cluster, g: np.ndarray, tau: np.ndarray) -> Any:
+    """``p`` of seed 001 Eqs. 7-8 on validated inputs: 1.0 where every ``h_i^T tau_ref >= 0``."""
+    S = cluster.spin_axes(g)
+    if g.ndim == 1:
+        return 1.0 if bool(np.all(tau @ S >= 0.0)) else 0.0
+    proj = np.matmul(np.broadcast_to(tau, (g.shape[0], 3))[:, None, :], S)[:, 0, :]
+    return np.all(proj >= 0.0, axis=-1).astype(float)
 
 
 def delta_sat(
@@ -220,10 +235,12 @@ def delta_sat(
         In ``[0, 1]``; 0 at the saturation singularity. Scalar or ``(N,)``.
     """
     g = _gamma(cluster, gamma)
-    d_o = orthogonality_index(cluster, g, tau_ref, k_o=k_o)
-    p = _saturation_flag(cluster, g, tau_ref).astype(float)
-    out = 1.0 + p * (np.asarray(d_o) - 1.0)
-    return float(out) if np.ndim(out) == 0 else out
+    tau = _tau(tau_ref, g)
+    if not (np.isfinite(k_o) and k_o >= 0):
+        raise InvalidParameter("k_o", k_o, "must be finite and >= 0")
+    d_o = _orthogonality(cluster, g, tau, k_o, True)
+    p = _saturation_flag(cluster, g, tau)
+    return 1.0 + p * (d_o - 1.0)
 
 
 def delta_uns(
@@ -241,10 +258,12 @@ def delta_uns(
         In ``[0, 1]``; 0 at an internal or anti-saturation RA singularity. Scalar or ``(N,)``.
     """
     g = _gamma(cluster, gamma)
-    d_o = orthogonality_index(cluster, g, tau_ref, k_o=k_o)
-    p = _saturation_flag(cluster, g, tau_ref).astype(float)
-    out = 1.0 + (1.0 - p) * (np.asarray(d_o) - 1.0)
-    return float(out) if np.ndim(out) == 0 else out
+    tau = _tau(tau_ref, g)
+    if not (np.isfinite(k_o) and k_o >= 0):
+        raise InvalidParameter("k_o", k_o, "must be finite and >= 0")
+    d_o = _orthogonality(cluster, g, tau, k_o, True)
+    p = _saturation_flag(cluster, g, tau)
+    return 1.0 + (1.0 - p) * (d_o - 1.0)
 
 
 # --------------------------------------------------------------------------- task measures (seed 000)
@@ -298,19 +317,24 @@ def tracking_index(
         Sec. III.B).
     """
     g = _gamma(cluster, gamma)
-    if not (sigma_acp > 0 and np.isfinite(sigma_acp)):
+    if not (sigma_acp > 0 and math.isfinite(sigma_acp)):
         raise InvalidParameter("sigma_acp", sigma_acp, "must be finite and > 0")
-    if not (eta > 0 and np.isfinite(eta)):
+    if not (eta > 0 and math.isfinite(eta)):
         raise InvalidParameter("eta", eta, "must be finite and > 0")
     tau = _output_vector(cluster, _tau(tau_ref, g))
     F = _output_jacobian(cluster, g, normalized=True)
     U, S = _sdecomp(F)
+    w = tracking_weights(S, sigma_acp, eta)
+    if g.ndim == 1 and tau.ndim == 1:
+        tn = math.sqrt(float(tau @ tau))
+        if tn == 0.0:
+            return math.nan
+        r = w * (tau @ U) / tn
+        return 1.0 - math.sqrt(float(r @ r))
     that, norm = _unit(tau)
     proj = np.einsum("...km,...k->...m", U, that)
-    w = tracking_weights(S, sigma_acp, eta)
     out = 1.0 - np.sqrt(np.sum((w * proj) ** 2, axis=-1))
-    out = np.where(np.broadcast_to(norm, out.shape) > 0, out, np.nan)
-    return float(out) if out.ndim == 0 else out
+    return np.where(np.broadcast_to(norm, out.shape) > 0, out, np.nan)
 
 
 def _projections(cluster: Cluster, g: np.ndarray, tau_ref: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
