@@ -305,19 +305,22 @@ def evaluate(chain: Chain, theta: np.ndarray, mode: str = "free-floating") -> tu
 def sigma_min(J: np.ndarray) -> np.ndarray:
     """Smallest singular value of each matrix of a stack (N, m, k), m <= k; shape (N,).
 
-    For m = 2 the closed form ``|det(J J^T)|^(1/2) / sigma_max`` is used (accurate
-    near zero); otherwise ``numpy.linalg.svd``.
+    For m = 2 the closed form ``sigma_min = sqrt(det(J J^T)) / sigma_max`` is used,
+    with ``det(J J^T)`` summed from the squared 2 x 2 minors (Cauchy-Binet), which
+    keeps it accurate to machine precision near zero; otherwise ``numpy.linalg.svd``.
     """
     if J.shape[1] == 2:
         G = np.einsum("nik,njk->nij", J, J)
-        a, b, d = G[:, 0, 0], G[:, 0, 1], G[:, 1, 1]
-        det = a * d - b * b
-        if J.shape[2] == 2:  # exact determinant of J itself (no cancellation in det(G))
-            det = (J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0]) ** 2
+        a, d = G[:, 0, 0], G[:, 1, 1]
+        k = J.shape[2]
+        det = np.zeros(J.shape[0])
+        for i in range(k):
+            for j in range(i + 1, k):
+                det += (J[:, 0, i] * J[:, 1, j] - J[:, 0, j] * J[:, 1, i]) ** 2
         tr = a + d
         smax2 = 0.5 * (tr + np.sqrt(np.maximum(tr * tr - 4.0 * det, 0.0)))
         with np.errstate(invalid="ignore", divide="ignore"):
-            s = np.sqrt(np.maximum(det, 0.0) / smax2)
+            s = np.sqrt(det / smax2)
         return np.where(smax2 > 0, s, 0.0)
     return np.linalg.svd(J, compute_uv=False)[:, -1]
 

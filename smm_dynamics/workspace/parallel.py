@@ -30,6 +30,8 @@ __all__ = ["CHUNK", "Progress", "evaluate_chunk", "evaluate_samples"]
 
 #: Samples per chunk (fixed: results must not depend on the worker count).
 CHUNK = 1 << 15
+#: With ``workers=None``, maps of fewer chunks than this run in this process.
+AUTO_MIN_CHUNKS = 4
 #: Sub-block evaluated at once inside a chunk (keeps the work arrays in cache).
 BLOCK = 4096
 
@@ -175,7 +177,11 @@ def evaluate_samples(
         return sig, rad, det
     if workers is not None and (isinstance(workers, bool) or int(workers) != workers or workers < 1):
         raise InvalidParameter("workers", workers, "must be a positive integer")
-    nw = default_workers() if workers is None else int(workers)
+    if workers is None:
+        # all cores, but small maps are not worth starting processes for (same result either way)
+        nw = default_workers() if len(chunks) >= AUTO_MIN_CHUNKS else 1
+    else:
+        nw = int(workers)
     nw = min(nw, len(chunks))
     if nw <= 1:
         for a, b in chunks:

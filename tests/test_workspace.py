@@ -1,0 +1,373 @@
+"""Workspace maps (seed 002, Sec. 4): reachable workspace, PDW and PIW.
+
+Geometry used below (titus_rr, Table 1: base CoM at the origin, joint 1 at
+x = 0.5 m, two 1 m links of 20 kg with centred CoMs, base 100 kg). In a
+collinear configuration (theta_1, theta_2 in {0, pi}) every joint rate moves
+every body perpendicular to the line, so the end effector cannot move along it
+whatever the base does: these four configurations are singular for the GJM and
+for the attitude-controlled Jacobian alike. Their end-effector distances from
+the system CoM are
+
+* stretched, theta_1 = 0:  EE at 2.5, CoM at 60/140   -> r = 29/14 (the farthest reachable point),
+* stretched, theta_1 = pi: EE at -1.5, CoM at -1/7    -> r = 19/14,
+* folded,    theta_1 = 0:  EE at 0.5, CoM at 2/7      -> r = 3/14,
+* folded,    theta_1 = pi: EE at 0.5, CoM at 0        -> r = 1/2.
+
+The stretched (theta_2 = 0) and folded (theta_2 = pi) families are connected
+curves through these points, so the outer PDW band contains [19/14, 29/14] and
+the inner one [3/14, 1/2].
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import io
+import json
+import math
+
+import numpy as np
+import pytest
+
+import smm_dynamics as smm
+from smm_dynamics.exceptions import InvalidParameter, NoActuatedJoint, UnknownJoint, UnknownModel
+from smm_dynamics.momentum import ee_position
+from smm_dynamics.workspace import WorkspaceMap, workspace_map
+from smm_dynamics.workspace import intervals as iv
+from smm_dynamics.workspace.kinematics import chain_from_robot, evaluate, sigma_min
+from smm_dynamics.workspace.parallel import CHUNK, Progress
+from smm_dynamics.workspace.sampling import make_design, points, resolve_limits
+
+PI = math.pi
+R_STRETCH_0, R_STRETCH_PI = 29 / 14, 19 / 14
+R_FOLD_0, R_FOLD_PI = 3 / 14, 1 / 2
+
+
+@pytest.fixture(scope="module")
+def rr_map() -> WorkspaceMap:
+    return workspace_map("titus_rr", resolution=120, workers=1, progress=False)
+
+
+@pytest.fixture(scope="module")
+def rrr_map() -> WorkspaceMap:
+    return workspace_map("titus_rrr", resolution=36, workers=1, progress=False)
+
+
+@pytest.fixture(scope="module")
+def rp_map() -> WorkspaceMap:
+    return workspace_map("titus_rp", resolution=120, workers=1, progress=False)
+
+
+# --------------------------------------------------------------------------- fast evaluator
+
+
+@pytest.mark.parametrize("name", ["titus_rr", "titus_rrr", "titus_rp", "titus_rrp", "titus_elbow", "ur5_on_satellite"])
+def test_vectorised_jacobians_match_toolkit(models, name):
+    """The hot-loop evaluator equals generalized_jacobian / attitude_controlled_jacobian (Pinocchio path)."""
+    from smm_dynamics.jacobians import attitude_controlled_jacobian, generalized_jacobian
+
+    robot = models[name]
+    chain = chain_from_robot(robot)
+    rng = np.random.default_rng(7)
+    lo, hi = resolve_limits(robot, None)
+    th = rng.uniform(lo, np.minimum(hi, lo + 2 * PI), size=(6, robot.n_arm))
+    pos = rng.normal(size=(6, 2 if robot.planar else 3))
+    Q = np.stack([robot.configuration(base_position=p, arm=t) for p, t in zip(pos, th, strict=True)])
+    J, rho = evaluate(chain, th)
+    np.testing.assert_allclose(J, generalized_jacobian(robot, Q), atol=1e-12)
+    Jac, _ = evaluate(chain, th, "attitude-controlled")
+    np.testing.assert_allclose(Jac, attitude_controlled_jacobian(robot, Q), atol=1e-12)
+    r_ref = np.linalg.norm(ee_position(robot, Q) - smm.com(robot, Q), axis=1)
+    np.testing.assert_allclose(np.linalg.norm(rho, axis=1), r_ref, atol=1e-12)
+    # sigma_min (closed form for 2 rows) equals the SVD's, and is invariant under the base attitude
+    np.testing.assert_allclose(sigma_min(J), np.linalg.svd(J, compute_uv=False)[:, -1], atol=1e-13)
+    if robot.planar:
+        Qr = np.stack([robot.configuration(base_orientation=1.1, arm=t) for t in th])
+    else:
+        Qr = np.stack([robot.configuration(base_orientation=[0.2, -0.4, 0.1, math.sqrt(0.79)], arm=t) for t in th])
+    s_rot = np.linalg.svd(generalized_jacobian(robot, Qr), compute_uv=False)[:, -1]
+    np.testing.assert_allclose(sigma_min(J), s_rot, atol=1e-12)
+
+
+# --------------------------------------------------------------------------- seed 002 results
+
+
+def test_titus_rr_two_bands_stretched_and_folded(rr_map):
+    m = rr_map
+    assert m.kind == "grid" and m.sigma_min.shape == (120, 120)
+    assert len(m.pdw) == 2
+    (i0, i1), (o0, o1) = m.pdw
+    assert i1 < o0  # two separate bands with PIW between them
+    # the bands contain the collinear singular configurations' radii (module docstring)
+    assert i0 <= R_FOLD_0 + 1e-9 and i1 >= R_FOLD_PI - 1e-9
+    assert o0 <= R_STRETCH_PI + 1e-9 and o1 >= R_STRETCH_0 - 1e-9
+    # the outer band reaches the edge of the reachable workspace: the stretched arm at theta_1 = 0
+    assert m.reachable[0][1] == pytest.approx(R_STRETCH_0, abs=1e-9)
+    assert o1 == pytest.approx(R_STRETCH_0, abs=1e-9)
+    # family of each band: outer = stretched arm (theta_2 near 0), inner = folded arm (theta_2 near pi)
+    r, th2 = m.singular_radius, m.singular[:, 1]
+    assert np.all(np.cos(th2[r >= o0 - 1e-9]) > 0.5)
+    assert np.all(np.cos(th2[r <= i1 + 1e-9]) < -0.5)
+    # PIW is the complement
+    assert m.piw == iv.subtract(m.reachable, m.pdw)
+    assert 0 < m.pdw_fraction < 1
+    expected = ((i1**2 - i0**2) + (o1**2 - o0**2)) / (m.reachable[0][1] ** 2 - m.reachable[0][0] ** 2)
+    assert m.pdw_fraction == pytest.approx(expected, rel=1e-12)
+
+
+def test_singular_configurations_are_singular_to_1e9(models, rr_map, rrr_map):
+    """Refined singular configurations have sigma_min < 1e-9 by the toolkit's own Pinocchio-based measure."""
+    from smm_dynamics.singularity import dynamic_singularity_measure
+
+    for name, m in (("titus_rr", rr_map), ("titus_rrr", rrr_map)):
+        robot = models[name]
+        S = m.singular[:: max(len(m.singular) // 40, 1)]
+        Q = np.stack([robot.configuration(arm=t) for t in S])
+        assert len(S) > 10
+        assert np.all(dynamic_singularity_measure(robot, Q) < 1e-9)
+        assert np.all(m.singular_sigma < 1e-9)
+    # and they lie on the singular curves, not on a coarse threshold: more than one per grid column
+    assert len(rr_map.singular) >= 2 * 120
+
+
+def test_redundancy_prismatic_and_joint_limits(rr_map, rrr_map, rp_map):
+    # Sec. 4.2: the redundant three-link arm has the larger PDW (same reachable workspace size)
+    assert rrr_map.pdw_fraction > rr_map.pdw_fraction
+    # Sec. 4.3: the RP arm has no stretched-arm singularity family, hence a much smaller PDW
+    assert rp_map.pdw_fraction < 0.5 * rr_map.pdw_fraction
+    assert rp_map.reachable[0][1] == pytest.approx(R_STRETCH_0, abs=1e-6)  # same 2 m reach, Table 3
+
+
+def test_joint_limit_shrinks_pdw_not_reachable(rr_map):
+    lim = workspace_map(
+        "titus_rr", resolution=120, workers=1, progress=False, joint_limits={"joint1": (-PI / 2, PI / 2)}
+    )
+    assert lim.pdw_fraction < rr_map.pdw_fraction
+    # the base is free to rotate about the CoM: the reachable radii are unchanged (Fig. 11)
+    assert lim.reachable[0][0] == pytest.approx(rr_map.reachable[0][0], abs=1e-6)
+    assert lim.reachable[0][1] == pytest.approx(rr_map.reachable[0][1], abs=1e-9)
+    # the stretched arm with theta_1 = pi (r = 19/14) is excluded: the outer band starts further out
+    assert lim.pdw[-1][0] > R_STRETCH_PI + 0.1
+    assert np.all(np.abs(lim.singular[:, 0]) <= PI / 2 + 1e-12)
+
+
+def test_titus_rrp_has_empty_pdw_within_its_limits(models):
+    m = workspace_map("titus_rrp", resolution=32, workers=1, progress=False)
+    lo, hi = models["titus_rrp"].joint_limits
+    assert m.lower[2] == pytest.approx(lo[2]) and m.upper[2] == pytest.approx(hi[2])  # URDF prismatic limits
+    assert m.pdw == [] and m.pdw_fraction == 0.0 and len(m.singular) == 0
+    assert m.piw == m.reachable
+    assert m.sigma_min.min() > 1e-3  # not even close to singular anywhere in the box
+
+
+@pytest.mark.parametrize("name", ["titus_rr", "titus_rrr", "titus_rp", "titus_rrp"])
+def test_attitude_controlled_has_no_two_dimensional_pdw(name):
+    m = workspace_map(
+        name,
+        resolution=24 if name in ("titus_rrr", "titus_rrp") else 48,
+        workers=1,
+        progress=False,
+        mode="attitude-controlled",
+    )
+    assert m.pdw_fraction == 0.0
+    assert all(b == a for a, b in m.pdw)  # circles only
+    assert m.pdw_bands == []
+    assert m.piw == m.reachable
+    if name == "titus_rr":
+        # Eqs. 168-171: singular iff all generalized link vectors are collinear: the four collinear configurations
+        assert len(m.singular) == 4
+        assert sorted(np.round(np.cos(m.singular), 9).tolist()) == [[-1, -1], [-1, 1], [1, -1], [1, 1]]
+        np.testing.assert_allclose(
+            [a for a, _ in m.pdw], sorted([R_FOLD_0, R_FOLD_PI, R_STRETCH_PI, R_STRETCH_0]), atol=1e-9
+        )
+
+
+def test_titus_elbow_spatial_map(tmp_path):
+    m = workspace_map("titus_elbow", resolution=20, workers=1, progress=False)
+    assert not m.planar and m.dim == 3 and m.sigma_min.shape == (20, 20, 20)
+    assert len(m.singular) > 0 and np.all(m.singular_sigma < 1e-9)
+    # the elbow-stretched configurations (theta_3 = 0, theta_2 = 0) are singular, so the outermost radius is in the PDW
+    assert m.pdw[-1][1] == pytest.approx(m.reachable[0][1], abs=1e-9)
+    vol = iv.measure(m.pdw_bands, 3) / iv.measure(m.reachable, 3)
+    assert m.pdw_fraction == pytest.approx(vol, rel=1e-12)
+    files = m.plot(tmp_path)
+    assert sorted(p.name for p in files) == ["joint_space.png", "radial_profile.png", "workspace.png"]
+    assert all(p.stat().st_size > 1000 for p in files)
+
+
+def test_sobol_design_for_more_than_three_joints(models):
+    robot = models["ur5_on_satellite"]
+    lo, hi = resolve_limits(robot, None)
+    d = make_design(robot, lo, hi, 10)
+    assert d.kind == "sobol" and d.size == 1000
+    assert all(d.periodic)  # +-2 pi joints are sampled over one turn
+    # any block of the sequence is the same whatever the chunking
+    np.testing.assert_array_equal(points(d, 0, 100)[37:], points(d, 37, 100))
+    m = workspace_map(robot, samples=1024, workers=1, progress=False)
+    assert m.kind == "sobol" and m.samples.shape == (1024, 6)
+    assert np.all(m.singular_sigma < 1e-9)
+    assert m.reachable[0][1] >= float(np.max(m.radius)) - 1e-12
+
+
+# --------------------------------------------------------------------------- parallel, persistence
+
+
+def test_identical_for_any_worker_count():
+    from dask.distributed import Client, LocalCluster
+
+    kw = dict(resolution=256, progress=False)  # 65536 samples = 2 chunks
+    assert 256 * 256 > CHUNK
+    one = workspace_map("titus_rr", workers=1, **kw)
+    two = workspace_map("titus_rr", workers=2, **kw)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cl:
+        with Client(cl) as client:
+            dsk = workspace_map("titus_rr", scheduler=client, **kw)
+    for other in (two, dsk):
+        np.testing.assert_array_equal(one.sigma_min, other.sigma_min)
+        np.testing.assert_array_equal(one.radius, other.radius)
+        np.testing.assert_array_equal(one.singular, other.singular)
+        assert one.pdw == other.pdw and one.reachable == other.reachable and one.piw == other.piw
+
+
+def test_save_load_round_trip(rr_map, tmp_path):
+    p = rr_map.save(tmp_path / "map.npz")
+    back = WorkspaceMap.load(p)
+    for f in ("sigma_min", "radius", "singular", "singular_radius", "singular_component", "band_configurations"):
+        np.testing.assert_array_equal(getattr(back, f), getattr(rr_map, f))
+    assert back.pdw == rr_map.pdw and back.piw == rr_map.piw and back.reachable == rr_map.reachable
+    assert back.pdw_fraction == rr_map.pdw_fraction and back.joint_names == rr_map.joint_names
+    np.testing.assert_array_equal(back.samples, rr_map.samples)
+    np.savez(tmp_path / "other.npz", x=np.zeros(3))
+    with pytest.raises(InvalidParameter):
+        WorkspaceMap.load(tmp_path / "other.npz")
+    assert not list(tmp_path.glob(".*.tmp"))  # atomic write left no temporary file
+
+
+def test_progress_bar_plain_text():
+    buf = io.StringIO()
+    bar = Progress(10, label="x", delay=0.0, stream=buf)
+    bar.update(5)
+    bar.update(5)
+    bar.close()
+    assert "100.0%" in buf.getvalue() and buf.getvalue().endswith("\n")
+    quiet = io.StringIO()
+    Progress(10, delay=100.0, stream=quiet).update(10)
+    assert quiet.getvalue() == ""
+
+
+# --------------------------------------------------------------------------- bad input
+
+
+def test_bad_inputs_rejected_before_work(models):
+    with pytest.raises(UnknownModel):
+        workspace_map("no_such_model")
+    with pytest.raises(InvalidParameter):
+        workspace_map("titus_rr", resolution=1)
+    with pytest.raises(InvalidParameter):
+        workspace_map("titus_rr", resolution=2.5)
+    with pytest.raises(InvalidParameter, match="memory"):
+        workspace_map("titus_rrr", resolution=10**6)
+    with pytest.raises(InvalidParameter, match="below"):
+        workspace_map("titus_rr", joint_limits={"joint1": (1.0, -1.0)})
+    with pytest.raises(InvalidParameter, match="outside"):
+        workspace_map("titus_rp", joint_limits={"joint2": (0.0, 3.0)})  # URDF limit is [0, 2] m
+    with pytest.raises(InvalidParameter):
+        workspace_map("titus_rr", joint_limits={"joint1": (-math.inf, 0.0)})
+    with pytest.raises(UnknownJoint):
+        workspace_map("titus_rr", joint_limits={"joint7": (0.0, 1.0)})
+    with pytest.raises(InvalidParameter):
+        workspace_map("titus_rr", mode="thrusters")
+    with pytest.raises(InvalidParameter):
+        workspace_map("titus_rr", workers=0)
+    with pytest.raises(InvalidParameter):
+        workspace_map("titus_rr", scheduler=42)
+    armless = dataclasses.replace(models["titus_rr"], arm_joints=())
+    with pytest.raises(NoActuatedJoint):
+        workspace_map(armless)
+
+
+# --------------------------------------------------------------------------- intervals
+
+
+def test_interval_algebra():
+    assert iv.union([(2, 3), (0, 1), (0.5, 1.5)]) == [(0, 1.5), (2, 3)]
+    assert iv.subtract([(0, 3)], [(1, 2)]) == [(0, 1), (2, 3)]
+    assert iv.subtract([(0, 3)], [(1, 1)]) == [(0, 3)]  # a circle removes no area
+    assert iv.intersect([(0, 2)], [(1, 3)]) == [(1, 2)]
+    assert iv.measure([(1, 2)], 2) == pytest.approx(3 * PI)
+    assert iv.measure([(0, 1)], 3) == pytest.approx(4 * PI / 3)
+    assert iv.fraction([(0, 1)], [(0, 2)], 2) == pytest.approx(0.25)
+    assert iv.fraction([(0, 1)], [(0, 2)], 3) == pytest.approx(0.125)
+
+
+# --------------------------------------------------------------------------- command line
+
+
+def _parse(argv):
+    from smm_dynamics.workspace_cli import add_map_parser
+
+    p = argparse.ArgumentParser()
+    add_map_parser(p.add_subparsers(dest="command"))
+    return p.parse_args(argv)
+
+
+def test_cli_map_writes_reloadable_outputs(tmp_path, capsys):
+    from smm_dynamics.workspace_cli import run_map
+
+    out = tmp_path / "rr"
+    args = _parse(
+        [
+            "map",
+            "titus_rr",
+            "--resolution",
+            "64",
+            "--workers",
+            "1",
+            "--out",
+            str(out),
+            "--json",
+            "--limit",
+            "joint1=-pi/2:pi/2",
+        ]
+    )
+    assert run_map(args) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert sorted(p.name for p in out.iterdir()) == ["joint_space.png", "map.npz", "summary.json", "workspace.png"]
+    assert json.loads((out / "summary.json").read_text())["pdw"] == summary["pdw"]
+    back = WorkspaceMap.load(out / "map.npz")
+    assert [list(b) for b in back.pdw] == summary["pdw"] and len(back.pdw) == 2
+    assert back.lower[0] == pytest.approx(-PI / 2) and back.upper[0] == pytest.approx(PI / 2)
+    # human summary
+    assert (
+        run_map(
+            _parse(
+                ["map", "titus_rp", "--resolution", "32", "--workers", "1", "--out", str(tmp_path / "rp"), "--no-plots"]
+            )
+        )
+        == 0
+    )
+    text = capsys.readouterr().out
+    assert "PDW fraction" in text and "reachable" in text
+
+
+def test_cli_interrupt_writes_nothing(tmp_path, monkeypatch):
+    import smm_dynamics.workspace as ws
+    from smm_dynamics.workspace_cli import run_map
+
+    def boom(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(ws, "workspace_map", boom)
+    out = tmp_path / "never"
+    assert run_map(_parse(["map", "titus_rr", "--out", str(out)])) == 130
+    assert not out.exists()
+
+
+def test_cli_limit_parsing():
+    from smm_dynamics.workspace_cli import parse_limit
+
+    assert parse_limit("joint1=-pi/2:pi/2") == ("joint1", (-PI / 2, PI / 2))
+    assert parse_limit("j=0.5:3*pi/4") == ("j", (0.5, 3 * PI / 4))
+    for bad in ("joint1", "joint1=1", "joint1=a:b", "j=__import__('os'):1"):
+        with pytest.raises(InvalidParameter):
+            parse_limit(bad)
