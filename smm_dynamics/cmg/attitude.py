@@ -51,7 +51,8 @@ def mrp_derivative(rho: np.ndarray, omega: np.ndarray) -> np.ndarray:
     r = _vec3("rho", rho)
     w = _vec3("omega", omega)
     s = float(r @ r)
-    return 0.25 * ((1.0 - s) * w + 2.0 * np.cross(r, w) + 2.0 * r * float(r @ w))
+    rxw = np.array([r[1] * w[2] - r[2] * w[1], r[2] * w[0] - r[0] * w[2], r[0] * w[1] - r[1] * w[0]])
+    return 0.25 * ((1.0 - s) * w + 2.0 * rxw + 2.0 * r * float(r @ w))
 
 
 def mrp_shadow(rho: np.ndarray) -> np.ndarray:

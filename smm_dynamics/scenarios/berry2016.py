@@ -114,6 +114,11 @@ def _quat_from_matrix(C: np.ndarray) -> np.ndarray:
     return q
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a x b`` for 3-vectors (``np.cross`` is slow on single vectors)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 class _FallPlant:
     """Person (inverted pendulum) plus the CMG array; gamma_ddot from the servo of Eq. (9)."""
 
@@ -142,8 +147,8 @@ class _FallPlant:
         M = A @ gd + I.J_Tg * (G @ gdd) + d
         # Gravity about the pivot: r_com = h_H w_hat, gravity along -z inertial.
         up_B = mrp_to_matrix(rho)[2, :]  # inertial z in body axes (row of C_NB)
-        tau_g = self.mgh * np.cross(np.array([0.0, 0.0, 1.0]), -up_B)
-        wd = self.J_inv @ (tau_g - M - np.cross(w, self.J @ w))
+        tau_g = self.mgh * np.array([up_B[1], -up_B[0], 0.0])  # w_hat x (-up_B)
+        wd = self.J_inv @ (tau_g - M - _cross(w, self.J @ w))
         u = I.J_Tg * (wd @ G + gdd) - (I.J_Ts - I.J_Tt) * w_s * w_t - I.J_Ws * self.Om * w_t  # Eq. (3)
         return {"M": M, "d": d, "wd": wd, "gdd": gdd, "u": u, "p": gd * u}
 
