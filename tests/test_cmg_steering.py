@@ -232,7 +232,8 @@ def _dsea_secondary_expected(c, g, tau, p):
             best = (nrm, signs)
     theta = np.zeros(c.n)
     theta[anti] = best[1]
-    return theta * mag
+    # Algorithm 2 on a fresh state: previous rates are zero, ||gs - 0|| < ||gs + 0|| is false -> -theta~
+    return -theta * mag
 
 
 DSEA_P = {"sigma_acp": 0.75, "sigma_min": 0.25, "eta": 10.0, "d0": 3.0, "tau_min": 1e-3, "tau_max": 10.0, "zeta": 0.5}
@@ -312,10 +313,11 @@ def test_dsea_chattering_prevention_and_reset():
     assert law.last_secondary_rates is None and law._prev_theta is None
     law.command(c, g, tau, 0.0)
     assert np.allclose(law.last_secondary_rates, first)
-    # without chattering prevention theta~ is always used
+    # without chattering prevention theta~ (leading +1) is always used; a fresh Algorithm 2 takes -theta~
     raw = DSEA(prevent_chattering=False)
     raw.command(c, g, tau, 0.0)
-    assert np.allclose(raw.last_secondary_rates, first)
+    assert np.allclose(raw.last_secondary_rates, -first)
+    assert raw.last_theta[np.flatnonzero(raw.last_theta)[0]] == 1.0
 
 
 def _kinematic_run(law, c, g0, tau, steps=600, dt=0.01):

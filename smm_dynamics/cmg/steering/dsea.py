@@ -28,13 +28,15 @@ when ``I`` is empty or ``||tau_ref|| < tau_min``.
 Chattering prevention, Algorithm 2 (the printed listing is garbled; reconstructed from the text of
 Sec. V.D): with ``Delta = ||RA tau_s(theta~)|| - ||RA tau_s(theta*_{k-1})||`` (both evaluated at the
 current state), keep ``theta*_k = theta*_{k-1}`` if ``I_k = I_{k-1}`` and ``|Delta| < tau_min``;
-otherwise take ``theta~`` if ``||gamma_dot_s(theta~) - gamma_dot_s,k-1|| <=
-||gamma_dot_s(theta~) + gamma_dot_s,k-1||`` and ``-theta~`` if not. Readings taken: ties (for
-instance when there were no previous secondary rates) keep ``theta~``; the enumeration fixes the
-first anti-saturated gimbal's sign to +1 (``theta`` and ``-theta`` give the same norm, Sec. V.D),
-and the first minimiser in lexicographic order ``(+1, ..., +1), (+1, ..., -1), ...`` wins; whenever
-Algorithm 1 returns zero rates the chattering memory is cleared, so that a later escape starts
-from a fresh choice (otherwise a remembered ``theta* = 0`` would block escape).
+otherwise take ``theta~`` if ``||gamma_dot_s(theta~) - gamma_dot_s,k-1|| <
+||gamma_dot_s(theta~) + gamma_dot_s,k-1||`` (strict) and ``-theta~`` if not. Readings taken, all
+consistent with the MATLAB implementation the authors released with seed 000 (its footnote a):
+whenever Algorithm 1 returns zero rates the memory is cleared (previous ``theta*`` and rates set to
+zero, so ``I_{k-1}`` is empty and a later escape makes a fresh choice); on that fresh choice the
+previous rates are zero, the two norms tie and the strict comparison selects ``-theta~``; the
+enumeration visits ``theta`` in lexicographic order ``(+1, ..., +1), (+1, ..., -1), ...`` and keeps
+the first strict minimiser, so only the ``2^(k-1)`` patterns with a leading +1 need to be evaluated
+(``theta`` and ``-theta`` give the same norm, Sec. V.D).
 
 The law is stateful: call :meth:`DSEA.command` once per control sample (the seed runs it at
 100 Hz) and :meth:`DSEA.reset` before a new run.
@@ -223,13 +225,13 @@ class DSEA(SteeringLaw):
                 return prev_theta
         prev_rates = self._prev_rates
         if prev_rates is None:
-            return theta_t
+            prev_rates = [0.0] * len(theta_t)
         dm = dp = 0.0
         for th, mg, pr in zip(theta_t, mag, prev_rates, strict=True):
             c = th * mg
             dm += (c - pr) ** 2
             dp += (c + pr) ** 2
-        if dm <= dp:
+        if dm < dp:
             return theta_t
         return [-th for th in theta_t]
 
