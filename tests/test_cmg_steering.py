@@ -460,3 +460,13 @@ def test_sda_and_dsea_finite_when_rank_drops_by_two():
     for law in (SingularDirectionAvoidance(), DSEA()):
         out = law.command(c, g, np.array([1.0, 2.0, 3.0]), 0.0)
         assert np.all(np.isfinite(out)) and np.linalg.norm(out) < 1e3
+
+
+def test_dsea_state_survives_a_change_of_cluster():
+    law = DSEA()
+    pyr = Cluster.pyramid(h=10.0)
+    law.command(pyr, np.array([np.pi / 2 + 0.1, 0.2, np.pi / 2 - 0.1, 0.1]), np.array([10.0, 0, 0]), 0.0)
+    pair = Cluster.parallel(2, h=10.0)
+    out = law.command(pair, np.array([np.pi, np.pi]), np.array([10.0, 0, 0]), 0.01)
+    fresh = DSEA().command(pair, np.array([np.pi, np.pi]), np.array([10.0, 0, 0]), 0.0)
+    assert np.allclose(out, fresh)

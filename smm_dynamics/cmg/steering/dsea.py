@@ -213,7 +213,12 @@ class DSEA(SteeringLaw):
         if not self.prevent_chattering:
             return theta_t
         prev_theta = self._prev_theta
-        if self._prev_set is not None and idx == self._prev_set and prev_theta is not None:
+        if (
+            self._prev_set is not None
+            and idx == self._prev_set
+            and prev_theta is not None
+            and len(prev_theta) == len(theta_t)
+        ):
             x = y = z = 0.0
             for i, v in zip(idx, V, strict=True):
                 p = prev_theta[i]
@@ -224,7 +229,7 @@ class DSEA(SteeringLaw):
             if abs(delta) < self.tau_min:
                 return prev_theta
         prev_rates = self._prev_rates
-        if prev_rates is None:
+        if prev_rates is None or len(prev_rates) != len(theta_t):  # none yet, or another cluster
             prev_rates = [0.0] * len(theta_t)
         dm = dp = 0.0
         for th, mg, pr in zip(theta_t, mag, prev_rates, strict=True):
