@@ -13,6 +13,10 @@ Timed in the same process:
 The baseline's final gimbal angles are compared with ours (``baseline_max_abs_gamma_diff``) to show
 that both integrate the same model.
 
+Also recorded: µs per ``command`` call of the DSR and static-weight allocations (seed 001, two
+parallel CMGs, Table I parameters) on seeded random states, with the motor bounds of Table I (so the
+3^N active-set enumeration of Eq. 19 runs on a share of the calls).
+
 Usage: ``python benchmarks/bench_cmg_scenario.py [--out FILE] [--repeat R] [--baseline-repeat B]``.
 """
 
@@ -28,10 +32,11 @@ from typing import Any
 import numpy as np
 
 from smm_dynamics._io import write_json
-from smm_dynamics.bench import machine_info
+from smm_dynamics.bench import machine_info, time_call
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.satellite import SatelliteParameters, simulate
 from smm_dynamics.cmg.steering.dsea import DSEA
+from smm_dynamics.cmg.steering.dsr import DSR, GimbalInertia, StaticWeight
 from smm_dynamics.scenarios import run
 
 M_REF = np.array([10.0, 0.0, 0.0])
@@ -105,6 +110,36 @@ def baseline_numpy(duration: float = 6.0) -> np.ndarray:
     return x[6 : 6 + n]
 
 
+def allocation_us(repeat: int) -> dict[str, Any]:
+    """µs per ``command`` of DSR and StaticWeight on seeded random fall states."""
+    inertia = GimbalInertia(3.6e-3, 3.6e-3, 1.8e-3, 1.8e-3)
+    cluster = Cluster.parallel(2, h=3.6e-3 * 1650.0, axis=(0.0, 0.0, 1.0))
+    rng = np.random.default_rng(0)
+    states = [
+        (
+            rng.uniform(-np.pi, np.pi, 2),
+            np.array([*rng.normal(scale=50.0, size=2), 0.0]),
+            rng.normal(scale=5.0, size=2),
+            rng.normal(scale=0.3, size=3),
+            rng.normal(scale=1.0, size=3),
+        )
+        for _ in range(64)
+    ]
+    out: dict[str, Any] = {}
+    for name, law in (("dsr", DSR(inertia)), ("sw", StaticWeight(inertia))):
+        it = iter(range(10**9))
+        active = [0]
+
+        def call(law: Any = law, it: Any = it, active: list[int] = active) -> None:
+            g, tau, gd, w, wd = states[next(it) % len(states)]
+            law.command(cluster, g, tau, 0.002, gamma_dot=gd, omega=w, omega_dot=wd)
+            active[0] += int(any(law.last["active"]))
+
+        out[name] = time_call(call, repeat=repeat)
+        out[name]["share_constrained"] = active[0] / max(1, out[name]["number"] * repeat + 3)
+    return out
+
+
 def wall(fn: Callable[[], Any], repeat: int) -> tuple[dict[str, float], Any]:
     fn()  # warm-up (imports, code generation caches)
     samples, out = [], None
@@ -134,11 +169,14 @@ def main() -> None:
     res["ratio_baseline_over_simulate"] = res["baseline_numpy"]["median_s"] / res["simulate"]["median_s"]
     res["ratio_baseline_over_scenario"] = res["baseline_numpy"]["median_s"] / res["scenario_run"]["median_s"]
     res["goal_s"] = 1.0
+    res["allocation_command_us"] = allocation_us(args.repeat)
     res["machine"] = machine_info()
     write_json(args.out, res)
     print("valk2018-fig5-dsea (6 s, 6000 RK4 steps, 600 steering calls), wall time median / min [s]:")
     for key in ("scenario_run", "simulate", "simulate_loop", "baseline_numpy"):
         print(f"  {key:15s} {res[key]['median_s']:.3f} / {res[key]['min_s']:.3f}")
+    for name, v in res["allocation_command_us"].items():
+        print(f"  {name} command: {v['median_us']:.1f} / {v['min_us']:.1f} us per call (median / min)")
     print(
         f"  baseline / simulate = {res['ratio_baseline_over_simulate']:.1f}x; "
         f"final gamma agreement {res['baseline_max_abs_gamma_diff']:.1e} rad; written {args.out}"

@@ -364,6 +364,10 @@ def test_invalid_inputs():
         simulate(PYRAMID, DSEA(), np.zeros(3), duration=1.0, gamma0=[0.0, 0.0])
     with pytest.raises(ShapeError):
         simulate(PYRAMID, DSEA(), np.zeros(2), duration=1.0)
+    with pytest.raises(ShapeError):
+        simulate(PYRAMID, DSEA(), lambda t, rho, omega: np.zeros(2), duration=0.05)
+    with pytest.raises(InvalidParameter):
+        simulate(PYRAMID, ConstantRates(np.zeros(3)), np.zeros(3), duration=0.05)
     with pytest.raises(InvalidParameter):
         SatelliteParameters(J_Tg=0.0)
     with pytest.raises(InvalidParameter):

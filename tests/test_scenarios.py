@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import smm_dynamics.scenarios as scenarios
-from smm_dynamics.exceptions import InvalidParameter, UnknownScenario
+from smm_dynamics.exceptions import InvalidParameter, ShapeError, UnknownScenario
 from smm_dynamics.scenarios.result import Result
 
 EXPECTED = [
@@ -94,6 +94,20 @@ def test_override_and_result_roundtrip_and_plots(tmp_path):
     assert s.splitlines()[0].startswith("valk2018-fig5-dsea") and "peak_gimbal_rate_rad_s" in s
     fall = scenarios.run("berry2016-fall-dsr", duration=0.02)
     assert len(fall.plot(tmp_path / "fall")) == 4
+
+
+def test_result_checks_shapes():
+    t = np.linspace(0.0, 1.0, 5)
+    r = Result(t, {"a": np.zeros((5, 2))}, {"x": 1.5}, name="demo")
+    assert "a" in r and "t" in r and "b" not in r
+    assert r.names == ["a"] and r["t"] is r.t
+    assert r.summary().splitlines() == ["demo: 1 s, 5 samples", "  x: 1.5"]
+    with pytest.raises(ShapeError):
+        Result(t, {"a": np.zeros((4, 2))})
+    with pytest.raises(InvalidParameter):
+        Result(t, {"t": t})
+    with pytest.raises(KeyError):
+        _ = r["b"]
 
 
 # --------------------------------------------------------------------------- seed 000 Sec. VI claims

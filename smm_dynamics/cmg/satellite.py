@@ -355,6 +355,8 @@ def simulate(
         t_c = c * control_period
         xa = np.array(x)
         m_ref = np.asarray(ref_fn(t_c, xa[0:3], xa[3:6]), dtype=float)
+        if m_ref.shape != (3,) or not np.all(np.isfinite(m_ref)):
+            raise ShapeError("reference(t, rho, omega)", "(3,) finite", m_ref.shape)
         md = dyn.disturbance_moment(x)
         tau_ref = np.array([m_ref[0] - md[0], m_ref[1] - md[1], m_ref[2] - md[2]])
         gamma = xa[6 : 6 + n]
