@@ -425,7 +425,7 @@ class Cluster:
         g = np.asarray(gamma, dtype=float)
         if g.ndim not in (1, 2) or g.shape[-1] != self._n:
             raise ShapeError(name, f"({self._n},) or (N, {self._n})", g.shape)
-        if not math.isfinite(g.sum()):  # non-finite iff an entry is (barring ~1e308 overflow)
+        if not math.isfinite(g.sum()) and not np.all(np.isfinite(g)):  # cheap test first
             raise InvalidParameter(name, g, "must be finite")
         return g
 

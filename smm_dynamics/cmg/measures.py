@@ -57,7 +57,7 @@ def _tau(tau_ref: Any, gamma: np.ndarray) -> np.ndarray:
     tau = np.asarray(tau_ref, dtype=float)
     if tau.shape != (3,) and tau.shape != (*gamma.shape[:-1], 3):
         raise ShapeError("tau_ref", "(3,)" + ("" if gamma.ndim == 1 else f" or ({gamma.shape[0]}, 3)"), tau.shape)
-    if not math.isfinite(tau.sum()):  # non-finite iff an entry is (barring ~1e308 overflow)
+    if not math.isfinite(tau.sum()) and not np.all(np.isfinite(tau)):  # cheap test first
         raise InvalidParameter("tau_ref", tau, "must be finite")
     return tau
 

@@ -65,13 +65,13 @@ def validate_command_inputs(cluster: Any, gamma: Any, tau_ref: Any, t: Any) -> t
         tf = float(t)
     except (TypeError, ValueError) as exc:
         raise InvalidParameter("t", t, "must be a real number of seconds") from exc
-    # Sums are non-finite iff an entry is (barring overflow of absurd ~1e308 values): cheaper than
-    # np.isfinite(...).all() in this hot path.
+    # A sum is finite only if every entry is: a cheap first test for this hot path; the exact test
+    # runs only when the sum is not finite (an entry is, or huge finite entries overflowed).
     if not math.isfinite(tf):
         raise InvalidParameter("t", t, "must be finite")
-    if not math.isfinite(g.sum()):
+    if not math.isfinite(g.sum()) and not np.all(np.isfinite(g)):
         raise InvalidParameter("gamma", g, "must be finite")
-    if not math.isfinite(tau.sum()):
+    if not math.isfinite(tau.sum()) and not np.all(np.isfinite(tau)):
         raise InvalidParameter("tau_ref", tau, "must be finite")
     return g, tau, tf
 

@@ -93,13 +93,13 @@ class WeightedVSCMG(SteeringLaw):
         Om = cluster.wheel_speed if wheel_speed is None else np.asarray(wheel_speed, dtype=float)
         if Om.shape != (n,):
             raise ShapeError("wheel_speed", f"({n},)", Om.shape)
-        if not math.isfinite(Om.sum()):
+        if not math.isfinite(Om.sum()) and not np.all(np.isfinite(Om)):
             raise InvalidParameter("wheel_speed", Om, "must be finite")
         if omega_B is not None:
             w = np.asarray(omega_B, dtype=float)
             if w.shape != (3,):
                 raise ShapeError("omega_B", "(3,)", w.shape)
-            if not math.isfinite(w.sum()):
+            if not math.isfinite(w.sum()) and not np.all(np.isfinite(w)):
                 raise InvalidParameter("omega_B", w, "must be finite")
         else:
             w = None
