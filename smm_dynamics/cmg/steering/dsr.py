@@ -334,12 +334,20 @@ class StaticWeight(_AllocationBase):
     ``phi_i = i 2 pi / 3`` and ``eps0 = exp(-eps_scale delta_uns)`` (perturbation only near
     unsaturated aligned singularities), and the same motor bounds (Eq. 19).
 
+    With ``eps0`` up to 1 (the paper's choice) the bracket of Eq. (20) is indefinite when the
+    three ``e_i`` approach +-1 together (``det = 1 + 2 e1 e2 e3 - sum e_i^2``); then Eq. (18) is
+    applied as written (its stationary point) and the bounded candidate of Eq. (19) with the least
+    value of that (indefinite) cost is taken. In the fall scenario this happens at 3 of 300
+    samples, all in the first 10 ms. With the three-phase ``e_i``, ``eps_max < 0.7`` keeps ``W_M``
+    positive definite.
+
     Args:
         inertia: Gimbal-assembly inertias.
         k_gimbal, w_M, w_u, w_p, u_max, p_max: As for :class:`DSR`.
         omega_eps: Modulation frequency [rad/s] (Table: 100 Hz).
         phases: ``phi_1..3`` [rad].
-        eps_scale: ``eps0 = exp(-eps_scale delta_uns)``.
+        eps_scale: ``eps0 = eps_max exp(-eps_scale delta_uns)``.
+        eps_max: Amplitude of the modulation at the singularity (paper: 1).
         k_o: Regularisation of the orthogonality index [N^2 m^2].
     """
 
@@ -358,9 +366,11 @@ class StaticWeight(_AllocationBase):
         omega_eps: float = 2.0 * math.pi * 100.0,
         phases: Sequence[float] = (2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0, 2.0 * math.pi),
         eps_scale: float = 1e4,
+        eps_max: float = 1.0,
         k_o: float = 0.0,
     ) -> None:
         super().__init__(inertia, k_gimbal=k_gimbal, w_M=w_M, w_u=w_u, w_p=w_p, u_max=u_max, p_max=p_max)
+        self.eps_max = check_positive("eps_max", eps_max, allow_zero=True)
         self.omega_eps = check_positive("omega_eps", omega_eps, allow_zero=True)
         ph = np.asarray(phases, dtype=float)
         if ph.shape != (3,):
@@ -388,7 +398,7 @@ class StaticWeight(_AllocationBase):
         wd = _vec("omega_dot", omega_dot, 3)
         tm = self._terms(cluster, g, tau, gd, w, wd)
         d_uns = float(delta_uns(cluster, g, tau, k_o=self.k_o))
-        eps0 = math.exp(-self.eps_scale * d_uns)
+        eps0 = self.eps_max * math.exp(-self.eps_scale * d_uns)
         e1, e2, e3 = eps0 * np.sin(self.omega_eps * tf + self.phases)
         W_M = self.w_M * np.linalg.inv(np.array([[1.0, e3, e2], [e3, 1.0, e1], [e2, e1, 1.0]]))
         Q, r = self._normal_equations(tm, W_M)
