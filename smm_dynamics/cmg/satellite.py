@@ -65,8 +65,12 @@ __all__ = [
 ]
 
 
-class SteeringLaw(Protocol):
-    """What the simulator needs from a steering law (see :mod:`smm_dynamics.cmg.steering`)."""
+class _LawLike(Protocol):
+    """What the simulator needs from a steering law (duck-typed).
+
+    The interface of :class:`smm_dynamics.cmg.steering.SteeringLaw`; test doubles need not
+    subclass it.
+    """
 
     def command(self, cluster: Cluster, gamma: np.ndarray, tau_ref: np.ndarray, t: float) -> np.ndarray: ...
 
@@ -236,7 +240,7 @@ def _as_vec(name: str, x: Any, n: int) -> np.ndarray:
 
 def simulate(
     cluster: Cluster,
-    law: SteeringLaw,
+    law: _LawLike,
     reference: Reference,
     *,
     duration: float,
