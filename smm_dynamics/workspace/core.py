@@ -123,13 +123,14 @@ def workspace_map(
 
     pts = points(design, 0, design.size) if design.kind == "sobol" else None
     bar = Progress(design.size, label=f"{robot.name} map", enabled=progress)
+    t1 = time.perf_counter()
     try:
         sig, rad, det = evaluate_samples(
             chain, design, mode, pts=pts, workers=workers, scheduler=scheduler, progress=bar
         )
     finally:
         bar.close()
-    t_eval = time.perf_counter() - t0
+    t_eval = time.perf_counter() - t1
 
     m = chain.task_dim
     k = chain.n + (chain.base_dim if mode == "attitude-controlled" else 0)

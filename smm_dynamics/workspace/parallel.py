@@ -5,13 +5,15 @@ chunk boundaries do not depend on the number of workers and every chunk is
 evaluated by the same top-level function :func:`evaluate_chunk`, so the result
 is bit-for-bit identical for one worker, many workers or a Dask cluster.
 
-Local workers are a ``concurrent.futures.ProcessPoolExecutor`` with the
-``spawn`` start method (safe with threads, same on every platform); Dask is
-imported only when a scheduler is given.
+Local workers are a ``concurrent.futures.ProcessPoolExecutor`` started with
+``forkserver`` (POSIX; the server preloads this module, so a pool starts in
+milliseconds after the first map) or ``spawn`` elsewhere; neither inherits
+threads or state from the caller. Dask is imported only when a scheduler is given.
 """
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
 import sys
@@ -119,6 +121,35 @@ class Progress:
             self.stream.flush()
 
 
+def _context() -> Any:
+    """Process start method: ``forkserver`` where available, else ``spawn``.
+
+    The fork server is fast after the first map and passes on no threads; both
+    methods need only the picklable top-level :func:`evaluate_chunk`.
+    """
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        ctx = multiprocessing.get_context("forkserver")
+        ctx.set_forkserver_preload(["smm_dynamics.workspace.parallel"])
+        return ctx
+    return multiprocessing.get_context("spawn")
+
+
+@contextlib.contextmanager
+def _single_threaded_blas() -> Iterator[None]:
+    """One BLAS/OpenMP thread per worker process (the processes are the parallelism)."""
+    keys = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+    old = {k: os.environ.get(k) for k in keys}
+    os.environ.update({k: "1" for k in keys})
+    try:
+        yield
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
 def _chunks(size: int) -> Iterator[tuple[int, int]]:
     for a in range(0, size, CHUNK):
         yield a, min(a + CHUNK, size)
@@ -187,9 +218,10 @@ def evaluate_samples(
         for a, b in chunks:
             store(evaluate_chunk(chain, design, a, b, mode, arg(a, b)))
         return sig, rad, det
-    ctx = multiprocessing.get_context("spawn")
+    ctx = _context()
     with ProcessPoolExecutor(max_workers=nw, mp_context=ctx) as pool:
-        futs = [pool.submit(evaluate_chunk, chain, design, a, b, mode, arg(a, b)) for a, b in chunks]
+        with _single_threaded_blas():  # the worker processes inherit this environment
+            futs = [pool.submit(evaluate_chunk, chain, design, a, b, mode, arg(a, b)) for a, b in chunks]
         try:
             for f in as_completed(futs):
                 store(f.result())

@@ -265,22 +265,41 @@ def polish_extreme(
     from scipy.optimize import minimize
 
     th0 = np.asarray(theta, dtype=float)
+    n = th0.size
     J0, rho0 = evaluate(chain, th0[None], mode)
     r0 = float(np.linalg.norm(rho0[0]))
     sel = minors(J0)[1] if singular else None
+    cache: dict[bytes, tuple[np.ndarray, ...]] = {}
 
-    def obj(x: np.ndarray) -> float:
-        _, rho = evaluate(chain, x[None], mode)
-        return -sign * float(rho[0] @ rho[0])
+    def stencil(x: np.ndarray) -> tuple[np.ndarray, ...]:
+        # objective, constraints and their forward differences from one batched evaluation
+        key = x.tobytes()
+        if key not in cache:
+            X = np.repeat(x[None], n + 1, axis=0)
+            X[1:] += _FD * np.eye(n)
+            J, rho = evaluate(chain, X, mode)
+            f = -sign * np.einsum("ni,ni->n", rho, rho)
+            F = minors(J, tuple(np.repeat(s_, n + 1, axis=0) for s_ in sel) if sel else None)[0] if singular else None
+            g = (f[1:] - f[0]) / _FD
+            D = None if F is None else ((F[1:] - F[0]) / _FD).T
+            cache.clear()
+            cache[key] = (f[0], g, None if F is None else F[0], D)
+        return cache[key]
 
     cons = []
     if singular:
-        cons = [{"type": "eq", "fun": lambda x: _F(chain, mode, x[None], sel)[0][0]}]
+        cons = [{"type": "eq", "fun": lambda x: stencil(x)[2], "jac": lambda x: stencil(x)[3]}]
     bounds = [(None, None) if p else (lo, hi) for lo, hi, p in zip(lower, upper, periodic, strict=True)]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         res = minimize(
-            obj, th0, method="SLSQP", bounds=bounds, constraints=cons, options={"maxiter": 200, "ftol": 1e-14}
+            lambda x: stencil(x)[0],
+            th0,
+            jac=lambda x: stencil(x)[1],
+            method="SLSQP",
+            bounds=bounds,
+            constraints=cons,
+            options={"maxiter": 200, "ftol": 1e-14},
         )
     x = np.asarray(res.x, dtype=float)
     if singular:
