@@ -140,7 +140,7 @@ def _sda_expected(c, g, tau, sigma_min=0.25, eta=10.0):
     F, U, S, V, mu = _svd_parts(c, g)
     a = sigma_min**2 * math.exp(eta * (sigma_min**2 - S[-1] ** 2))  # Eq. 40
     m = len(S)
-    coef = U.T @ tau
+    coef = U.T @ (c.output_basis.T @ tau)
     out = sum(V[:, j] * coef[j] / S[j] for j in range(m - 1))
     out = out + V[:, m - 1] * S[-1] / (S[-1] ** 2 + a) * coef[-1]  # Eq. 43
     return out / mu, F, U, S, V, a, mu
@@ -470,3 +470,32 @@ def test_dsea_state_survives_a_change_of_cluster():
     out = law.command(pair, np.array([np.pi, np.pi]), np.array([10.0, 0, 0]), 0.01)
     fresh = DSEA().command(pair, np.array([np.pi, np.pi]), np.array([10.0, 0, 0]), 0.0)
     assert np.allclose(out, fresh)
+
+
+def test_planar_array_laws_match_formulas():
+    """m = 2 (common gimbal axis): laws act in the output plane; out-of-plane tau is ignored."""
+    rng = np.random.default_rng(17)
+    c = Cluster.parallel(3, h=2.0, axis=(0.0, 0.6, 0.8))
+    B = c.output_basis
+    for _ in range(4):
+        g = rng.uniform(-np.pi, np.pi, 3)
+        tau = rng.normal(size=3)
+        t = rng.uniform(0, 5)
+        F = B.T @ c.jacobian(g) / 2.0
+        tm = B.T @ tau
+        # SR
+        expected = F.T @ np.linalg.solve(F @ F.T + 0.01 * np.eye(2), tm) / 2.0
+        assert np.allclose(SingularityRobust().command(c, g, tau, t), expected)
+        # SDA
+        expected_sda, *_ = _sda_expected(c, g, tau)
+        assert np.allclose(SingularDirectionAvoidance().command(c, g, tau, t), expected_sda)
+        # o-DSR with the 2x2 P^-1 = lambda [[1, e1], [e1, 1]]
+        lam = 0.01 * math.exp(-10 * np.linalg.det(F @ F.T))
+        e1 = 0.01 * math.sin(math.pi / 2 * t)
+        Pinv = lam * np.array([[1, e1], [e1, 1]])
+        Qinv = np.full((3, 3), lam) + np.diag(np.ones(3) - lam)
+        expected = Qinv @ F.T @ np.linalg.solve(F @ Qinv @ F.T + Pinv, tm) / 2.0
+        assert np.allclose(GeneralizedSingularityRobust().command(c, g, tau, t), expected)
+        # adding an out-of-plane component changes nothing
+        tau_n = tau + 5.0 * c.gimbal_axes[:, 0]
+        assert np.allclose(Pseudoinverse().command(c, g, tau_n, t), Pseudoinverse().command(c, g, tau, t))
