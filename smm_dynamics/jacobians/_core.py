@@ -25,12 +25,13 @@ into stacked arrays; all linear algebra then runs once on the stack
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from smm_dynamics._checks import UNIT_TOL
+from smm_dynamics._checks import UNIT_TOL, check_q
 from smm_dynamics.exceptions import InvalidParameter, ShapeError, SingularConfiguration
 
 __all__ = [
@@ -39,7 +40,9 @@ __all__ = [
     "base_controlled_jacobian",
     "check_configurations",
     "collect",
+    "collect_centroidal",
     "generalized_jacobian",
+    "inverse_small",
     "joint_box",
     "solve_batched",
     "task_rows",
@@ -178,6 +181,105 @@ def collect(
     return Ms, Js
 
 
+def collect_centroidal(robot: Any, Q: np.ndarray, *, data: pin.Data | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Centroidal momentum map and 6-row end-effector Jacobian, stacked, from one kinematic pass each.
+
+    ``pin.computeCentroidalMap`` fills the joint Jacobians ``data.J`` on its way,
+    so ``pin.getFrameJacobian`` reads the end-effector Jacobian without another
+    forward pass.
+
+    Args:
+        robot: The SpaceManipulator.
+        Q: Checked configurations, shape (N, nq).
+        data: Optional work buffer.
+
+    Returns:
+        ``(A, J)``: ``A`` (N, nb, nv) maps ``v`` to ``[linear momentum, angular
+        momentum about the system CoM]``, world axes (planar: rows ``x, y, wz``);
+        ``J`` (N, 6, nv) the ``LOCAL_WORLD_ALIGNED`` end-effector Jacobian.
+    """
+    model = robot.model
+    data = data if data is not None else robot.create_data()
+    N, nv = Q.shape[0], model.nv
+    fid = robot.ee_frame_id
+    ccm = pin.computeCentroidalMap
+    gfj = pin.getFrameJacobian
+    lwa = pin.LOCAL_WORLD_ALIGNED
+    out: list[np.ndarray] = []
+    push = out.append
+    for qi in list(Q):
+        push(ccm(model, data, qi))
+        push(gfj(model, data, fid, lwa))
+    if not out:
+        return np.empty((0, 3 if robot.planar else 6, nv)), np.empty((0, 6, nv))
+    AJ = np.concatenate(out).reshape(N, 2, 6, nv)  # one copy for the whole stack
+    A, J = AJ[:, 0], AJ[:, 1]
+    if robot.planar:
+        A = A[:, [0, 1, 5]]
+    return A, J
+
+
+def _inverse_one(A: np.ndarray, q: np.ndarray, what: str) -> np.ndarray:
+    """Adjugate inverse of one 1x1, 2x2 or 3x3 matrix, in Python floats."""
+    k = A.shape[0]
+    x = A.ravel().tolist()
+    if k == 1:
+        det, adj = x[0], [1.0]
+    elif k == 2:
+        a, b, c, d = x
+        det, adj = a * d - b * c, [d, -b, -c, a]
+    else:
+        a, b, c, d, e, f, g, h, i = x
+        adj = [e * i - f * h, c * h - b * i, b * f - c * e, f * g - d * i, a * i - c * g, c * d - a * f,
+               d * h - e * g, b * g - a * h, a * e - b * d]  # fmt: skip
+        det = a * adj[0] + b * adj[3] + c * adj[6]
+    if not abs(det) > 1e-14 * max(abs(v) for v in x) ** k:
+        raise SingularConfiguration(q, float(np.linalg.svd(A, compute_uv=False)[-1]), what)
+    return np.array(adj).reshape(k, k) / det
+
+
+def inverse_small(A: np.ndarray, Q: np.ndarray, what: str) -> np.ndarray:
+    """Closed-form inverse of a stack of 1x1, 2x2 or 3x3 matrices (adjugate over determinant).
+
+    Raises:
+        SingularConfiguration: A matrix is singular to working precision; names the
+            first such configuration of ``Q``.
+    """
+    k = A.shape[-1]
+    if A.shape[0] == 1 and k <= 3:  # one configuration: plain floats beat ufuncs on 1-arrays
+        return _inverse_one(A[0], Q[0], what)[None]
+    if k == 1:
+        det = A[:, 0, 0]
+        adj = np.ones_like(A)
+    elif k == 2:
+        a, b, c, d = A[:, 0, 0], A[:, 0, 1], A[:, 1, 0], A[:, 1, 1]
+        det = a * d - b * c
+        adj = np.stack([np.stack([d, -b], -1), np.stack([-c, a], -1)], -2)
+    elif k == 3:
+        a, b, c = A[:, 0, 0], A[:, 0, 1], A[:, 0, 2]
+        d, e, f = A[:, 1, 0], A[:, 1, 1], A[:, 1, 2]
+        g, h, i = A[:, 2, 0], A[:, 2, 1], A[:, 2, 2]
+        adj = np.empty_like(A)
+        adj[:, 0, 0] = e * i - f * h
+        adj[:, 0, 1] = c * h - b * i
+        adj[:, 0, 2] = b * f - c * e
+        adj[:, 1, 0] = f * g - d * i
+        adj[:, 1, 1] = a * i - c * g
+        adj[:, 1, 2] = c * d - a * f
+        adj[:, 2, 0] = d * h - e * g
+        adj[:, 2, 1] = b * g - a * h
+        adj[:, 2, 2] = a * e - b * d
+        det = a * adj[:, 0, 0] + b * adj[:, 1, 0] + c * adj[:, 2, 0]
+    else:
+        return solve_batched(A, np.broadcast_to(np.eye(k), A.shape), Q, what)
+    scale = np.abs(A).reshape(A.shape[0], -1).max(axis=1) ** k
+    bad = ~(np.abs(det) > 1e-14 * scale)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise SingularConfiguration(Q[i], float(np.linalg.svd(A[i], compute_uv=False)[-1]), what)
+    return adj / det[:, None, None]
+
+
 def joint_box(robot: Any, joint_limits: tuple[Any, Any] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Finite box of the arm joint space to sample.
 
@@ -224,6 +326,41 @@ def solve_batched(A: np.ndarray, B: np.ndarray, Q: np.ndarray, what: str) -> np.
     return X
 
 
+def _total_mass(A: np.ndarray, nl: int, single: bool = False) -> Any:
+    """``m_T`` from the centroidal map: ``A_vv = m_T R``, so its first column has norm ``m_T``.
+
+    Returns a float for one configuration (``A`` 2-D), else shape (N, 1, 1).
+    """
+    if single:
+        return math.sqrt(sum(x * x for x in A[:nl, 0].tolist()))
+    a = A[:, :nl, 0]
+    return np.sqrt((a * a).sum(axis=1))[:, None, None]
+
+
+def _momentum_map_and_jacobian(
+    robot: Any, q: Any, rows: list[int], data: pin.Data | None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
+    """Checked ``q`` -> centroidal map rows and task Jacobian, 2-D for one configuration, 3-D for a stack."""
+    if np.ndim(q) == 1:
+        q = check_q(robot, q)
+        data = data if data is not None else robot.create_data()
+        A = pin.computeCentroidalMap(robot.model, data, q)
+        J6 = pin.getFrameJacobian(robot.model, data, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)
+        if robot.planar:
+            A = A[[0, 1, 5]]
+        return A, J6[rows], q, True
+    Q, _ = check_configurations(robot, q)
+    A, J6 = collect_centroidal(robot, Q, data=data)
+    return A, _select_rows(J6, rows), Q, False
+
+
+def _select_rows(J6: np.ndarray, rows: list[int]) -> np.ndarray:
+    """Task rows of stacked 6-row Jacobians (a view when the rows are contiguous)."""
+    if rows == list(range(rows[0], rows[-1] + 1)):
+        return J6[:, rows[0] : rows[-1] + 1]
+    return J6[:, rows]
+
+
 def _finish(out: np.ndarray, batch: bool) -> np.ndarray:
     return out if batch else out[0]
 
@@ -253,11 +390,27 @@ def generalized_jacobian(robot: Any, q: Any, *, task: str = "position", data: pi
             (never for a valid model).
     """
     rows = task_rows(robot, task)
-    Q, batch = check_configurations(robot, q)
-    Mb, J = collect(robot, Q, rows, data=data)
+    A, J, Q, single = _momentum_map_and_jacobian(robot, q, rows, data)
+    k = 1 if robot.planar else 3
+    nl = robot.n_base_v - k
     nb = robot.n_base_v
-    X = solve_batched(Mb[:, :, :nb], Mb[:, :, nb:], Q, "base block of the mass matrix")
-    return _finish(J[:, :, nb:] - J[:, :, :nb] @ X, batch)
+    # Centroidal map A: [P; L_G] = A v (world axes). Two exact identities of a rigid base
+    # translation make the elimination cheap:
+    # * L_G does not depend on the base linear velocity (A's angular rows vanish on v_B), so
+    #   zero momentum gives omega_B = -W theta_dot with W = A_ww^-1 A_wm (Eq. 120), then
+    #   v_B = -A_vv^-1 (A_vm - A_vw W) theta_dot (Eq. 115);
+    # * A_vv = m_T R and J_v = [R; 0] (the end effector translates with the base), so
+    #   J_v A_vv^-1 = [U / m_T; 0]: the 1/m_T J_v (P_omega ... - P_theta) terms of Eq. 121.
+    what = "locked inertia about the system CoM"
+    A_ww = A[..., nl:, nl:nb]
+    inv = _inverse_one(A_ww, Q, what) if single else inverse_small(A_ww, Q, what)
+    W = inv @ A[..., nl:, nb:]
+    mT = _total_mass(A, nl, single)
+    B = J[..., nl:nb].copy()
+    B[..., :nl, :] -= A[..., :nl, nl:nb] / mT
+    out = J[..., nb:] - B @ W
+    out[..., :nl, :] -= A[..., :nl, nb:] / mT
+    return out
 
 
 def attitude_controlled_jacobian(
@@ -282,12 +435,14 @@ def attitude_controlled_jacobian(
         (``k = 3``; planar ``k = 1``: ``phi_dot``), then the arm joint rates.
     """
     rows = task_rows(robot, task)
-    Q, batch = check_configurations(robot, q)
-    Mb, J = collect(robot, Q, rows, data=data)
+    A, J, _, single = _momentum_map_and_jacobian(robot, q, rows, data)
     k = 1 if robot.planar else 3
     nl = robot.n_base_v - k  # linear base coordinates: 3 spatial, 2 planar
-    X = solve_batched(Mb[:, :nl, :nl], Mb[:, :nl, nl:], Q, "linear block of the mass matrix")
-    return _finish(J[:, :, nl:] - J[:, :, :nl] @ X, batch)
+    # zero linear momentum: v_B = -A_vv^-1 A_v,rest [omega_B; theta_dot] and J_v A_vv^-1 = [U / m_T; 0]
+    # (see generalized_jacobian): Eq. 141 with P_v = m_T U.
+    out = J[..., nl:].copy()
+    out[..., :nl, :] -= A[..., :nl, nl:] / _total_mass(A, nl, single)
+    return out
 
 
 def base_controlled_jacobian(robot: Any, q: Any, *, task: str = "position", data: pin.Data | None = None) -> np.ndarray:

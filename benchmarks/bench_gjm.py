@@ -1,0 +1,161 @@
+"""µs per Generalized Jacobian Matrix: toolkit vs the numpy per-link oracle and the bare Pinocchio calls.
+
+Usage: ``python benchmarks/bench_gjm.py [--quick] [--n N] [--repeat R] [--out FILE]``.
+
+For each model (``titus_rr``, ``ur5_on_satellite``, ``panda_on_satellite``):
+
+* ``single``: one configuration per call, work buffer passed (``data=``);
+* ``batched``: ``generalized_jacobian(robot, Q)`` with ``Q`` of shape (N, nq), µs per configuration;
+
+against, in the same process,
+
+* (a) ``numpy``: ``benchmarks/gjm_numpy.py`` (seed 002 Eqs. 102, 110, 118-121 summed link by link),
+  timed on ``min(N, 1000)`` configurations (it is linear in N) and reported per configuration;
+* (b) ``bare_crba``: the loop of ``pin.crba`` + ``pin.computeFrameJacobian`` (the calls a GJM
+  built from the mass matrix needs), and ``bare_used``: the loop of ``pin.computeCentroidalMap`` +
+  ``pin.getFrameJacobian`` (the calls ``generalized_jacobian`` actually makes).
+
+Timings: ``time.perf_counter``, warm-up, median and minimum over repeats (see
+:func:`smm_dynamics.bench.time_call`). Ratios use the medians. Results go to ``--out`` as JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+import smm_dynamics as smm
+from smm_dynamics._io import write_json
+from smm_dynamics.bench import machine_info, time_call
+from smm_dynamics.jacobians import generalized_jacobian
+
+MODELS = ("titus_rr", "ur5_on_satellite", "panda_on_satellite")
+
+
+def _oracle_class() -> Any:
+    path = Path(__file__).resolve().parent / "gjm_numpy.py"
+    spec = importlib.util.spec_from_file_location("smm_bench_gjm_numpy", path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod
+    spec.loader.exec_module(mod)
+    return mod.NumpyGJM
+
+
+def _configurations(robot: Any, n: int, rng: np.random.Generator) -> np.ndarray:
+    lo, hi = robot.joint_limits
+    lo, hi = np.maximum(lo, -np.pi), np.minimum(hi, np.pi)
+    Q = np.empty((n, robot.nq))
+    for i in range(n):
+        if robot.planar:
+            Q[i] = robot.configuration(rng.normal(size=2), rng.uniform(-np.pi, np.pi), rng.uniform(lo, hi))
+        else:
+            quat = rng.normal(size=4)
+            Q[i] = robot.configuration(rng.normal(size=3), quat / np.linalg.norm(quat), rng.uniform(lo, hi))
+    return Q
+
+
+def bench_model(name: str, *, n: int, repeat: int, seed: int = 0) -> dict[str, Any]:
+    """Time one model; returns µs per GJM (median, min) and the ratios."""
+    robot = smm.load(name)
+    model, fid, lwa = robot.model, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED
+    data = robot.create_data()
+    rng = np.random.default_rng(seed)
+    Q = _configurations(robot, n, rng)
+    q = Q[0]
+    oracle = _oracle_class()(robot)
+    n_oracle = min(n, 1000)
+    err = float(np.abs(generalized_jacobian(robot, Q[:n_oracle], data=data) - oracle.gjm_batch(Q[:n_oracle])).max())
+
+    def bare_crba_single() -> None:
+        pin.crba(model, data, q)
+        pin.computeFrameJacobian(model, data, q, fid, lwa)
+
+    def bare_used_single() -> None:
+        pin.computeCentroidalMap(model, data, q)
+        pin.getFrameJacobian(model, data, fid, lwa)
+
+    def bare_crba_batch() -> None:
+        for qi in Q:
+            pin.crba(model, data, qi)
+            pin.computeFrameJacobian(model, data, qi, fid, lwa)
+
+    def bare_used_batch() -> None:
+        for qi in Q:
+            pin.computeCentroidalMap(model, data, qi)
+            pin.getFrameJacobian(model, data, fid, lwa)
+
+    Qo = Q[:n_oracle]
+
+    def per(t: dict[str, float], count: int) -> dict[str, float]:
+        return {"median_us": t["median_us"] / count, "min_us": t["min_us"] / count, "repeat": t["repeat"]}
+
+    single = {
+        "gjm": time_call(lambda: generalized_jacobian(robot, q, data=data), repeat=repeat),
+        "numpy": time_call(lambda: oracle.gjm(q), repeat=repeat),
+        "bare_crba": time_call(bare_crba_single, repeat=repeat),
+        "bare_used": time_call(bare_used_single, repeat=repeat),
+    }
+    batched = {
+        "gjm": per(time_call(lambda: generalized_jacobian(robot, Q, data=data), repeat=repeat, number=1, warmup=1), n),
+        "numpy": per(time_call(lambda: oracle.gjm_batch(Qo), repeat=max(3, repeat // 2), number=1, warmup=1), n_oracle),
+        "bare_crba": per(time_call(bare_crba_batch, repeat=repeat, number=1, warmup=1), n),
+        "bare_used": per(time_call(bare_used_batch, repeat=repeat, number=1, warmup=1), n),
+    }
+
+    def ratios(t: dict[str, dict[str, float]]) -> dict[str, float]:
+        g = t["gjm"]["median_us"]
+        return {
+            "speedup_vs_numpy": t["numpy"]["median_us"] / g,
+            "ratio_vs_bare_crba": g / t["bare_crba"]["median_us"],
+            "ratio_vs_bare_used": g / t["bare_used"]["median_us"],
+            "speedup_vs_numpy_min": t["numpy"]["min_us"] / t["gjm"]["min_us"],
+            "ratio_vs_bare_crba_min": t["gjm"]["min_us"] / t["bare_crba"]["min_us"],
+            "ratio_vs_bare_used_min": t["gjm"]["min_us"] / t["bare_used"]["min_us"],
+        }
+
+    return {
+        "model": name,
+        "n_arm": robot.n_arm,
+        "N": n,
+        "N_numpy": n_oracle,
+        "max_abs_diff_vs_numpy": err,
+        "single": single,
+        "batched": batched,
+        "ratios_single": ratios(single),
+        "ratios_batched": ratios(batched),
+    }
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--quick", action="store_true", help="N = 500 and 3 repeats")
+    p.add_argument("--n", type=int, default=None, help="batch size (default 10000)")
+    p.add_argument("--repeat", type=int, default=None)
+    p.add_argument("--models", nargs="*", default=list(MODELS))
+    p.add_argument("--out", default="benchmarks/results_gjm.json")
+    args = p.parse_args()
+    n = args.n or (500 if args.quick else 10_000)
+    repeat = args.repeat or (3 if args.quick else 7)
+    results = [bench_model(m, n=n, repeat=repeat) for m in args.models]
+    write_json(args.out, {"benchmark": "gjm", "machine": machine_info(), "results": results})
+    for r in results:
+        b, s, t = r["ratios_batched"], r["ratios_single"], r["batched"]
+        print(
+            f"{r['model']:>20}: batched {t['gjm']['median_us']:.2f} us/GJM (numpy {t['numpy']['median_us']:.1f}, "
+            f"bare crba+J {t['bare_crba']['median_us']:.2f}, bare used {t['bare_used']['median_us']:.2f}) "
+            f"-> x{b['speedup_vs_numpy']:.0f} vs numpy, {b['ratio_vs_bare_crba']:.2f} / "
+            f"{b['ratio_vs_bare_used']:.2f} of bare; single {r['single']['gjm']['median_us']:.1f} us "
+            f"(x{s['speedup_vs_numpy']:.1f} vs numpy, {s['ratio_vs_bare_crba']:.1f} of bare crba+J)"
+        )
+    print(json.dumps({"out": args.out}))
+
+
+if __name__ == "__main__":
+    main()
