@@ -1,10 +1,12 @@
 """smm_dynamics: satellite-mounted manipulators on Pinocchio.
 
 ``import smm_dynamics as smm``; the state convention is Pinocchio's (see
-:mod:`smm_dynamics.conventions` and ``docs/conventions.md``).
+:mod:`smm_dynamics.conventions` and ``docs/conventions.md``). Subpackages:
+``smm.models``, ``smm.conventions``, ``smm.jacobians``, ``smm.singularity``,
+``smm.cmg``, ``smm.scenarios``.
 """
 
-from smm_dynamics import conventions
+from smm_dynamics import cmg, conventions, jacobians, scenarios, singularity
 from smm_dynamics.dynamics import (
     forward_dynamics,
     inverse_dynamics,
@@ -13,9 +15,16 @@ from smm_dynamics.dynamics import (
     nonlinear_effects,
 )
 from smm_dynamics.exceptions import SMMError
+from smm_dynamics.jacobians import (
+    attitude_controlled_jacobian,
+    base_controlled_jacobian,
+    generalized_jacobian,
+    reduced_dynamics,
+)
 from smm_dynamics.model import SpaceManipulator, load, mount_arm
 from smm_dynamics.model import names as _model_names
-from smm_dynamics.momentum import Momentum, com, ee_pose, momentum
+from smm_dynamics.momentum import Momentum, com, ee_pose, free_floating_velocity, momentum
+from smm_dynamics.singularity import dynamic_singularity_measure, find_dynamic_singularities
 
 __version__ = "0.1.0"
 
@@ -36,11 +45,19 @@ __all__ = [
     "SMMError",
     "SpaceManipulator",
     "__version__",
+    "attitude_controlled_jacobian",
+    "base_controlled_jacobian",
+    "cmg",
     "com",
     "conventions",
+    "dynamic_singularity_measure",
     "ee_pose",
+    "find_dynamic_singularities",
     "forward_dynamics",
+    "free_floating_velocity",
+    "generalized_jacobian",
     "inverse_dynamics",
+    "jacobians",
     "kinetic_energy",
     "load",
     "mass_matrix",
@@ -48,4 +65,7 @@ __all__ = [
     "momentum",
     "mount_arm",
     "nonlinear_effects",
+    "reduced_dynamics",
+    "scenarios",
+    "singularity",
 ]

@@ -10,7 +10,7 @@ import pytest
 
 import smm_dynamics.scenarios as scenarios
 from smm_dynamics.exceptions import InvalidParameter, ShapeError, UnknownScenario
-from smm_dynamics.scenarios.result import Result
+from smm_dynamics.result import Result
 
 EXPECTED = [
     "berry2016-fall-dsr",

@@ -43,7 +43,7 @@ import math
 import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -52,9 +52,7 @@ from smm_dynamics.cmg.attitude import mrp_to_matrix, reference_moment
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.servo import CompiledDynamics, LoopDynamics
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
-
-if TYPE_CHECKING:
-    from smm_dynamics.scenarios.result import Result
+from smm_dynamics.result import Result
 
 __all__ = [
     "SatelliteParameters",
@@ -286,7 +284,7 @@ def simulate(
             (Eq. 33).
 
     Returns:
-        A :class:`~smm_dynamics.scenarios.result.Result` sampled every ``dt`` with arrays
+        A :class:`~smm_dynamics.result.Result` sampled every ``dt`` with arrays
         ``gamma, gamma_dot, gamma_dot_c, wheel_speed (T, n)``, ``omega, M_int, M_ref, tau_ref,
         attitude_mrp (T, 3)``, ``gimbal_torque, wheel_torque (T, n)`` (motor torques [N m],
         Eqs. 56-57), the measures (``with_measures``) and one ``(T,)`` array per ``measures`` key.
@@ -407,10 +405,6 @@ def simulate(
     MI = np.array(rec_mi)
     MG = np.array(rec_mg)
     MH = np.array(rec_mh)
-
-    # Result lives in scenarios/ (the API contract); imported here lazily to keep cmg/ importable
-    # without the scenarios package.
-    from smm_dynamics.scenarios.result import Result
 
     t = np.arange(T) * dt
     arrays: dict[str, np.ndarray] = {

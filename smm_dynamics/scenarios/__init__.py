@@ -1,7 +1,7 @@
 """Named, reproducible literature scenarios.
 
 ``names()`` lists them; ``run(name, **overrides)`` runs one and returns a
-:class:`~smm_dynamics.scenarios.result.Result`. Every scenario's parameters live in one dict in its
+:class:`~smm_dynamics.result.Result`. Every scenario's parameters live in one dict in its
 paper's module (``valk2018.py``, ``berry2016.py``); ``parameters(name)`` returns a copy, and
 ``run`` accepts exactly those keys as overrides.
 """
@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from smm_dynamics.exceptions import InvalidParameter, UnknownScenario
-from smm_dynamics.scenarios.result import Result
+from smm_dynamics.result import Result
 
 __all__ = ["Result", "Scenario", "describe", "names", "parameters", "run"]
 

@@ -27,7 +27,7 @@ from smm_dynamics.cmg.attitude import mrp_derivative, mrp_from_quaternion, mrp_s
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.measures import delta_sat, delta_uns
 from smm_dynamics.cmg.steering.dsr import DSR, GimbalInertia, StaticWeight
-from smm_dynamics.scenarios.result import Result
+from smm_dynamics.result import Result
 
 __all__ = ["DEFAULTS", "euler323_from_matrix", "run_fall", "scenarios", "simulate_fall"]
 

@@ -23,7 +23,7 @@ from smm_dynamics.cmg.steering.base import SteeringLaw
 from smm_dynamics.cmg.steering.dsea import DSEA
 from smm_dynamics.cmg.steering.gsr import GeneralizedSingularityRobust
 from smm_dynamics.exceptions import InvalidParameter
-from smm_dynamics.scenarios.result import Result
+from smm_dynamics.result import Result
 
 __all__ = ["BASE", "build_law", "metrics", "run_valk", "scenarios"]
 

@@ -23,7 +23,7 @@ from smm_dynamics import _io
 from smm_dynamics.exceptions import InvalidParameter
 
 if TYPE_CHECKING:
-    from smm_dynamics.scenarios.result import Result
+    from smm_dynamics.result import Result
 
 __all__ = ["plot_result"]
 

@@ -1,4 +1,8 @@
-"""The record of one scenario run: time series, metrics, plots and persistence."""
+"""The record of a simulation or scenario run: time series, metrics, plots and persistence.
+
+It sits at the bottom of the package (it imports only ``_io`` and ``exceptions``) so that
+every simulator (``cmg/``, ``sim/``) can return one; ``smm.scenarios.Result`` re-exports it.
+"""
 
 from __future__ import annotations
 
