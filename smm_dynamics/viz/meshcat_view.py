@@ -1,0 +1,118 @@
+"""Meshcat scenes of an SMM: show a configuration, play a trajectory, save a static HTML snapshot.
+
+meshcat is imported here only (``pip install meshcat``). The viewer talks to a
+meshcat server over ZeroMQ on the loopback interface; with ``zmq_url=None`` a
+server is started as a subprocess and its browser URL is printed by ``smm view``.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from smm_dynamics import _io
+from smm_dynamics._checks import check_q
+from smm_dynamics.exceptions import InvalidParameter, ShapeError
+
+__all__ = ["animate", "create_viewer", "save_html", "show", "visual_model"]
+
+
+def _import_meshcat() -> Any:
+    try:
+        import meshcat
+    except ImportError as exc:  # pragma: no cover - meshcat is a declared dependency
+        raise ImportError("the meshcat viewer needs the 'meshcat' package: pip install meshcat") from exc
+    return meshcat
+
+
+def visual_model(robot: Any) -> pin.GeometryModel:
+    """Visual geometry of ``robot`` (boxes, cylinders, spheres, meshes of its URDF).
+
+    Mesh paths must be absolute or ``package://`` URIs resolvable by Pinocchio;
+    ``smm.mount_arm`` already resolves example-robot-data meshes.
+
+    Returns:
+        A ``pin.GeometryModel`` attached to ``robot.model``'s frames.
+    """
+    dirs = [os.path.dirname(robot.source)] if robot.source and os.path.isfile(robot.source) else []
+    return pin.buildGeomFromUrdfString(robot.model, robot.urdf, pin.GeometryType.VISUAL, package_dirs=dirs)
+
+
+def create_viewer(robot: Any, *, zmq_url: str | None = None, viewer: Any = None) -> Any:
+    """A Pinocchio ``MeshcatVisualizer`` for ``robot`` with its scene loaded.
+
+    Args:
+        robot: The SpaceManipulator.
+        zmq_url: Address of a running meshcat server (``tcp://127.0.0.1:6000``);
+            None starts a new server subprocess on the loopback interface.
+        viewer: An existing ``meshcat.Visualizer`` to draw into (overrides ``zmq_url``).
+
+    Returns:
+        The visualizer; ``.viewer.url()`` is the page to open in a browser.
+    """
+    meshcat = _import_meshcat()
+    from pinocchio.visualize import MeshcatVisualizer
+
+    geom = visual_model(robot)
+    viz = MeshcatVisualizer(robot.model, geom, geom)
+    vis = viewer if viewer is not None else meshcat.Visualizer(zmq_url=zmq_url)
+    viz.initViewer(viewer=vis)
+    viz.loadViewerModel(rootNodeName=robot.name)
+    return viz
+
+
+def show(viz: Any, robot: Any, q: Any) -> None:
+    """Display configuration ``q`` (nq,) in the viewer."""
+    viz.display(check_q(robot, q))
+
+
+def animate(viz: Any, robot: Any, t: Any, Q: Any, *, speed: float = 1.0, fps: float = 30.0) -> int:
+    """Play a trajectory in real time (times ``speed``), resampled at ``fps`` frames per second.
+
+    Args:
+        viz: Visualizer from :func:`create_viewer`.
+        robot: The SpaceManipulator.
+        t: Sample times [s], increasing, shape (T,).
+        Q: Configurations, shape (T, nq).
+        speed: Playback speed factor (> 0).
+        fps: Frames per second shown (> 0).
+
+    Returns:
+        The number of frames shown.
+    """
+    t = np.asarray(t, dtype=float)
+    Q = np.asarray(Q, dtype=float)
+    if t.ndim != 1 or Q.shape != (t.size, robot.nq):
+        raise ShapeError("Q", f"({t.size}, {robot.nq}) to go with t of shape {t.shape}", Q.shape)
+    if t.size and np.any(np.diff(t) <= 0):
+        raise InvalidParameter("t", "...", "sample times must increase")
+    if speed <= 0 or fps <= 0:
+        raise InvalidParameter("speed/fps", (speed, fps), "must be > 0")
+    frames = frame_indices(t, fps / speed)
+    start = time.perf_counter()
+    for k, i in enumerate(frames):
+        viz.display(Q[i])
+        delay = start + k / fps - time.perf_counter()
+        if delay > 0:
+            time.sleep(delay)
+    return len(frames)
+
+
+def frame_indices(t: np.ndarray, rate: float) -> np.ndarray:
+    """Indices of the samples nearest to a uniform resampling of ``t`` at ``rate`` per second of ``t``."""
+    if t.size == 0:
+        return np.zeros(0, dtype=int)
+    grid = np.arange(t[0], t[-1] + 0.5 / rate, 1.0 / rate)
+    idx = np.searchsorted(t, grid).clip(0, t.size - 1)
+    prev = (idx - 1).clip(0)
+    nearer_prev = np.abs(t[prev] - grid) < np.abs(t[idx] - grid)
+    return np.where(nearer_prev, prev, idx)
+
+
+def save_html(viz: Any, path: str | os.PathLike[str]) -> Any:
+    """Write the current scene as a self-contained HTML page (atomic)."""
+    return _io.write_text(path, viz.viewer.static_html())
