@@ -135,6 +135,22 @@ def test_batch_equals_single(robots, name):
             np.testing.assert_allclose(B, S, rtol=0, atol=1e-13)
 
 
+def test_large_batch_chunks_equal_single(robots):
+    """Stacks longer than one chunk of the batch path (CHUNK configurations) give the per-configuration results."""
+    from smm_dynamics.jacobians._core import CHUNK
+
+    robot = robots["titus_rrr"]
+    rng = np.random.default_rng(30)
+    Q = random_q(robot, rng, CHUNK + 37)
+    data = robot.create_data()
+    for fn in (generalized_jacobian, attitude_controlled_jacobian):
+        B = fn(robot, Q, task="pose", data=data)
+        assert B.shape[0] == Q.shape[0]
+        S = np.stack([fn(robot, qi, task="pose", data=data) for qi in Q[CHUNK - 3 :]])
+        np.testing.assert_allclose(B[CHUNK - 3 :], S, atol=1e-13)
+    assert generalized_jacobian(robot, Q[:0]).shape == (0, 2, 3)
+
+
 def test_bad_input_raises(robots):
     robot = robots["ur5_on_satellite"]
     q = robot.neutral()

@@ -337,10 +337,13 @@ def _total_mass(A: np.ndarray, nl: int, single: bool = False) -> Any:
     return np.sqrt((a * a).sum(axis=1))[:, None, None]
 
 
-def _momentum_map_and_jacobian(
-    robot: Any, q: Any, rows: list[int], data: pin.Data | None
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
-    """Checked ``q`` -> centroidal map rows and task Jacobian, 2-D for one configuration, 3-D for a stack."""
+#: Configurations per chunk of the batch path (keeps the stacked work arrays in cache).
+CHUNK = 1024
+
+
+def _chunked(robot: Any, q: Any, task: str, data: pin.Data | None, fn: Any) -> np.ndarray:
+    """Apply ``fn(robot, A, J, Q, single)`` to one configuration, or chunk by chunk to a stack."""
+    rows = task_rows(robot, task)
     if np.ndim(q) == 1:
         q = check_q(robot, q)
         data = data if data is not None else robot.create_data()
@@ -348,10 +351,17 @@ def _momentum_map_and_jacobian(
         J6 = pin.getFrameJacobian(robot.model, data, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)
         if robot.planar:
             A = A[[0, 1, 5]]
-        return A, J6[rows], q, True
+        return fn(robot, A, J6[rows], q, True)
     Q, _ = check_configurations(robot, q)
-    A, J6 = collect_centroidal(robot, Q, data=data)
-    return A, _select_rows(J6, rows), Q, False
+    if Q.shape[0] == 0:
+        return np.empty((0, *_chunked(robot, robot.neutral(), task, data, fn).shape))
+    data = data if data is not None else robot.create_data()
+    parts = []
+    for s in range(0, Q.shape[0], CHUNK):
+        Qc = Q[s : s + CHUNK]
+        A, J6 = collect_centroidal(robot, Qc, data=data)
+        parts.append(fn(robot, A, _select_rows(J6, rows), Qc, False))
+    return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
 
 def _select_rows(J6: np.ndarray, rows: list[int]) -> np.ndarray:
@@ -389,8 +399,11 @@ def generalized_jacobian(robot: Any, q: Any, *, task: str = "position", data: pi
         SingularConfiguration: The base block of the mass matrix is singular
             (never for a valid model).
     """
-    rows = task_rows(robot, task)
-    A, J, Q, single = _momentum_map_and_jacobian(robot, q, rows, data)
+    return _chunked(robot, q, task, data, _gjm_from)
+
+
+def _gjm_from(robot: Any, A: np.ndarray, J: np.ndarray, Q: np.ndarray, single: bool) -> np.ndarray:
+    """GJM from the centroidal map rows ``A`` and task Jacobian ``J`` (2-D single, 3-D stacked)."""
     k = 1 if robot.planar else 3
     nl = robot.n_base_v - k
     nb = robot.n_base_v
@@ -434,12 +447,15 @@ def attitude_controlled_jacobian(
         ``[omega_B, theta_dot]``: base angular velocity in base axes [rad/s]
         (``k = 3``; planar ``k = 1``: ``phi_dot``), then the arm joint rates.
     """
-    rows = task_rows(robot, task)
-    A, J, _, single = _momentum_map_and_jacobian(robot, q, rows, data)
+    return _chunked(robot, q, task, data, _acj_from)
+
+
+def _acj_from(robot: Any, A: np.ndarray, J: np.ndarray, Q: np.ndarray, single: bool) -> np.ndarray:
+    """Attitude-controlled Jacobian from ``A`` and ``J`` (2-D single, 3-D stacked)."""
     k = 1 if robot.planar else 3
     nl = robot.n_base_v - k  # linear base coordinates: 3 spatial, 2 planar
     # zero linear momentum: v_B = -A_vv^-1 A_v,rest [omega_B; theta_dot] and J_v A_vv^-1 = [U / m_T; 0]
-    # (see generalized_jacobian): Eq. 141 with P_v = m_T U.
+    # (see _gjm_from): Eq. 141 with P_v = m_T U.
     out = J[..., nl:].copy()
     out[..., :nl, :] -= A[..., :nl, nl:] / _total_mass(A, nl, single)
     return out
