@@ -1,0 +1,36 @@
+"""Atomic output: complete files or nothing, ordinary permissions."""
+
+from __future__ import annotations
+
+import json
+import os
+import stat
+
+import numpy as np
+import pytest
+
+from smm_dynamics import _io
+
+
+def test_write_json_npz_and_permissions(tmp_path):
+    p = _io.write_json(tmp_path / "sub" / "a.json", {"x": np.arange(3), "y": np.float64(2.5)})
+    assert json.loads(p.read_text()) == {"x": [0, 1, 2], "y": 2.5}
+    mask = os.umask(0)
+    os.umask(mask)
+    assert stat.S_IMODE(p.stat().st_mode) == 0o666 & ~mask
+    z = _io.write_npz(tmp_path / "b.npz", {"a": np.eye(2)})
+    np.testing.assert_array_equal(np.load(z)["a"], np.eye(2))
+
+
+def test_interrupted_write_leaves_old_file_and_no_temporary(tmp_path):
+    dest = tmp_path / "out.txt"
+    _io.write_text(dest, "old")
+
+    def writer(fh):
+        fh.write(b"half")
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        _io.atomic_write(dest, writer)
+    assert dest.read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.txt"]
