@@ -184,13 +184,17 @@ def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def _mv_const(R: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """``R @ v`` for a stack R (N, 3, 3) and one vector v (3,); (N, 3) (one BLAS call)."""
-    return (R.reshape(-1, 3) @ v).reshape(R.shape[:-1])
+    """``R @ v`` for a stack R (N, 3, 3) and one vector v (3,); (N, 3).
+
+    Element-wise on purpose: a large BLAS GEMV here would start OpenBLAS threads,
+    which keep spinning and compete with worker processes.
+    """
+    return R[:, :, 0] * v[0] + R[:, :, 1] * v[1] + R[:, :, 2] * v[2]
 
 
 def _mm_const(R: np.ndarray, C: np.ndarray) -> np.ndarray:
-    """``R @ C`` for a stack R (N, 3, 3) and one matrix C (3, 3); (N, 3, 3) (one BLAS call)."""
-    return (R.reshape(-1, 3) @ C).reshape(R.shape)
+    """``R @ C`` for a stack R (N, 3, 3) and one matrix C (3, 3); (N, 3, 3) (element-wise, see above)."""
+    return R[:, :, 0, None] * C[0] + R[:, :, 1, None] * C[1] + R[:, :, 2, None] * C[2]
 
 
 def _mv(A: np.ndarray, v: np.ndarray) -> np.ndarray:
