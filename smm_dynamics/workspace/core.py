@@ -185,8 +185,9 @@ def workspace_map(
     reachable = [(r_min, r_max)]
     if k < m:  # fewer inputs than task rows: every configuration is singular
         bands, band_cfg = [(r_min, r_max)], [(th_min, th_max)]
-    pdw = iv.intersect(iv.union(bands), reachable)
-    pdw += [b for b in iv.union(bands) if b[1] == b[0] and not any(a <= b[0] <= c for a, c in pdw)]
+    merged = iv.union(bands, gap=1e-9)  # radii equal to 1e-9 m are the same circle
+    pdw = iv.intersect(merged, reachable)
+    pdw += [b for b in merged if b[1] == b[0] and not any(a <= b[0] <= c for a, c in pdw)]
     pdw = sorted(pdw)
     piw = iv.subtract(reachable, pdw)
     dim = 2 if chain.planar else 3

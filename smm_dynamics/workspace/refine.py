@@ -308,8 +308,34 @@ def polish_extreme(
         if not s[0] < SIGMA_TOL:
             return None
     x = np.where(periodic, x, np.clip(x, lower, upper))
+    if not singular and sign < 0:
+        x = _closest_to_com(chain, mode, x, lower, upper, periodic)
     _, rho = evaluate(chain, x[None], mode)
     r = float(np.linalg.norm(rho[0]))
     if sign * (r - r0) <= 0:
         return None
     return x, r
+
+
+def _closest_to_com(
+    chain: Chain, mode: str, x: np.ndarray, lower: np.ndarray, upper: np.ndarray, periodic: np.ndarray
+) -> np.ndarray:
+    """Gauss-Newton on the end-effector offset ``rho(theta) = 0`` (SLSQP on ``|rho|^2`` stalls near 0)."""
+    n = x.size
+    lo = np.where(periodic, -np.inf, lower)
+    hi = np.where(periodic, np.inf, upper)
+    best = x
+    _, rho = evaluate(chain, x[None], mode)
+    r_best = float(np.linalg.norm(rho[0]))
+    for _ in range(20):
+        X = np.repeat(best[None], n + 1, axis=0)
+        X[1:] += _FD * np.eye(n)
+        _, rho = evaluate(chain, X, mode)
+        D = ((rho[1:] - rho[0]) / _FD).T  # (3, n)
+        cand = np.clip(best - np.linalg.lstsq(D, rho[0], rcond=None)[0], lo, hi)
+        _, rc = evaluate(chain, cand[None], mode)
+        rn = float(np.linalg.norm(rc[0]))
+        if not rn < r_best:
+            break
+        best, r_best = cand, rn
+    return best
