@@ -24,7 +24,9 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import json
+import statistics
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -93,20 +95,36 @@ def bench_model(name: str, *, n: int, repeat: int, seed: int = 0) -> dict[str, A
 
     Qo = Q[:n_oracle]
 
-    def per(t: dict[str, float], count: int) -> dict[str, float]:
-        return {"median_us": t["median_us"] / count, "min_us": t["min_us"] / count, "repeat": t["repeat"]}
-
     single = {
         "gjm": time_call(lambda: generalized_jacobian(robot, q, data=data), repeat=repeat),
         "numpy": time_call(lambda: oracle.gjm(q), repeat=repeat),
         "bare_crba": time_call(bare_crba_single, repeat=repeat),
         "bare_used": time_call(bare_used_single, repeat=repeat),
     }
+    # batched: the variants are interleaved round by round, so that a change of machine load
+    # during the run affects all of them alike; per-round ratios are reported too.
+    variants = {
+        "gjm": (lambda: generalized_jacobian(robot, Q, data=data), n),
+        "numpy": (lambda: oracle.gjm_batch(Qo), n_oracle),
+        "bare_crba": (bare_crba_batch, n),
+        "bare_used": (bare_used_batch, n),
+    }
+    for fn, _ in variants.values():
+        fn()  # warm-up
+    rounds: dict[str, list[float]] = {k: [] for k in variants}
+    for _ in range(repeat):
+        for key, (fn, count) in variants.items():
+            t0 = time.perf_counter()
+            fn()
+            rounds[key].append((time.perf_counter() - t0) / count * 1e6)
     batched = {
-        "gjm": per(time_call(lambda: generalized_jacobian(robot, Q, data=data), repeat=repeat, number=1, warmup=1), n),
-        "numpy": per(time_call(lambda: oracle.gjm_batch(Qo), repeat=max(3, repeat // 2), number=1, warmup=1), n_oracle),
-        "bare_crba": per(time_call(bare_crba_batch, repeat=repeat, number=1, warmup=1), n),
-        "bare_used": per(time_call(bare_used_batch, repeat=repeat, number=1, warmup=1), n),
+        k: {"median_us": statistics.median(v), "min_us": min(v), "repeat": repeat, "rounds_us": v}
+        for k, v in rounds.items()
+    }
+    per_round = {
+        "speedup_vs_numpy": [a / g for a, g in zip(rounds["numpy"], rounds["gjm"], strict=True)],
+        "ratio_vs_bare_crba": [g / b for g, b in zip(rounds["gjm"], rounds["bare_crba"], strict=True)],
+        "ratio_vs_bare_used": [g / b for g, b in zip(rounds["gjm"], rounds["bare_used"], strict=True)],
     }
 
     def ratios(t: dict[str, dict[str, float]]) -> dict[str, float]:
@@ -130,6 +148,7 @@ def bench_model(name: str, *, n: int, repeat: int, seed: int = 0) -> dict[str, A
         "batched": batched,
         "ratios_single": ratios(single),
         "ratios_batched": ratios(batched),
+        "ratios_batched_per_round_median": {k: statistics.median(v) for k, v in per_round.items()},
     }
 
 

@@ -207,7 +207,7 @@ def collect_centroidal(robot: Any, Q: np.ndarray, *, data: pin.Data | None = Non
     lwa = pin.LOCAL_WORLD_ALIGNED
     out: list[np.ndarray] = []
     push = out.append
-    for qi in list(Q):
+    for qi in Q:
         push(ccm(model, data, qi))
         push(gfj(model, data, fid, lwa))
     if not out:
