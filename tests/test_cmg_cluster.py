@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from smm_dynamics.cmg import Cluster
-from smm_dynamics.exceptions import InvalidCluster, ShapeError
+from smm_dynamics.exceptions import InvalidCluster, InvalidParameter, ShapeError
 
 BETA = math.acos(0.6)
 
@@ -251,3 +251,111 @@ def test_vscmg_eq_40_is_momentum_balance():
         rw = c.angular_acceleration(IB, g, z, z, Om, Od, om, M_ext)
         Hrw = J @ om + c.spin_axes(g) @ (0.042 * Om)
         assert np.allclose(J @ rw + c.spin_axes(g) @ (0.042 * Od) + np.cross(om, Hrw), M_ext)
+
+
+# ----------------------------------------------------------------------------- sidecar declaration
+
+import smm_dynamics as smm  # noqa: E402
+from smm_dynamics.cmg.spec import cluster_from_spec  # noqa: E402
+
+URDF_DIR = __import__("pathlib").Path(__file__).resolve().parents[1] / "urdf"
+
+
+def test_bundled_titus_elbow_declares_the_orthogonal_triad():
+    cmg = smm.load("titus_elbow").cmg
+    assert type(cmg) is Cluster and cmg.kind == "orthogonal_triad"
+    assert cmg == Cluster.orthogonal_triad(15.71)
+    assert np.array_equal(cmg.h, [15.71, 15.71, 15.71])
+    assert cmg.to_spec() == {"type": "orthogonal_triad", "h": 15.71}
+
+
+def test_vscmg_spec_round_trip_keeps_wheel_and_gimbal_inertias():
+    c = _vscmg()
+    spec = c.to_spec()
+    assert spec == {
+        "type": "pyramid",
+        "n": 4,
+        "skew": math.radians(54),
+        "wheel_speed": 261.8,
+        "wheel_inertia": [0.042, 0.024, 0.024],
+        "gimbal_inertia": [0.093, 0.054, 0.054],
+    }
+    back = Cluster.from_spec(spec)
+    assert isinstance(back, VSCMGCluster) and back == c and back.kind == "pyramid"
+    assert np.array_equal(back.h, np.full(4, 0.042 * 261.8))
+    assert np.array_equal(back.assembly_inertia[0], np.full(4, 0.042 + 0.093))
+    # per-wheel values, a custom geometry and a position survive too
+    custom = VSCMGCluster(
+        np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]).T,
+        np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]).T,
+        [100.0, 200.0],
+        ([0.01, 0.02], 0.005, 0.005),
+        position=[0.0, 0.1, 0.2],
+    )
+    spec2 = custom.to_spec()
+    assert spec2["wheel_speed"] == [100.0, 200.0] and spec2["wheel_inertia"][0] == [0.01, 0.02]
+    assert spec2["gimbal_inertia"] == [0.0, 0.0, 0.0]
+    assert cluster_from_spec(spec2) == custom
+    # a constant-speed cluster of the same geometry and momentum is a different thing
+    assert Cluster.pyramid(skew=math.radians(54), h=0.042 * 261.8) != c
+
+
+@pytest.mark.parametrize(
+    ("extra", "key"),
+    [
+        ({"wheel_speed": 100.0}, "wheel_inertia"),
+        ({"wheel_inertia": [0.1, 0.1, 0.1]}, "wheel_speed"),
+        ({"wheel_speed": 100.0, "wheel_inertia": [0.1, 0.1, 0.1], "h": 10.0}, "h"),
+        ({"wheel_speed": 100.0, "wheel_inertia": [0.1, 0.1]}, "wheel_inertia"),
+        ({"wheel_speed": -1.0, "wheel_inertia": [0.1, 0.1, 0.1]}, "wheel_speed"),
+        ({"wheel_speed": 100.0, "wheel_inertia": [0.0, 0.1, 0.1]}, "wheel_inertia"),
+        ({"wheel_speed": 100.0, "wheel_inertia": [0.1, 0.1, 0.1], "gimbal_inertia": 1.0}, "gimbal_inertia"),
+        ({"wheel_speed": [1.0, 2.0], "wheel_inertia": [0.1, 0.1, 0.1]}, "wheel_speed"),
+    ],
+)
+def test_bad_vscmg_specs_name_the_key(extra, key):
+    with pytest.raises(InvalidCluster, match=key):
+        Cluster.from_spec({"type": "pyramid", **extra})
+
+
+def test_vscmg_declared_in_a_sidecar_is_loaded_into_robot_cmg(tmp_path):
+    urdf = tmp_path / "sat.urdf"
+    urdf.write_text((URDF_DIR / "titus_elbow.urdf").read_text())
+    (tmp_path / "sat.smm.toml").write_text(
+        (URDF_DIR / "titus_elbow.smm.toml").read_text().split("[cmg]")[0]
+        + "[cmg]\n"
+        + 'type = "pyramid"\n'
+        + "skew = 0.9424777960769379\n"
+        + "wheel_speed = 261.8\n"
+        + "wheel_inertia = [0.042, 0.024, 0.024]\n"
+        + "gimbal_inertia = [0.093, 0.054, 0.054]\n"
+        + "position = [0.0, 0.0, 0.25]\n"
+    )
+    cmg = smm.load(str(urdf)).cmg
+    assert isinstance(cmg, VSCMGCluster)
+    expected = VSCMGCluster.from_cluster(
+        Cluster.pyramid(skew=0.9424777960769379), 261.8, (0.042, 0.024, 0.024), (0.093, 0.054, 0.054)
+    )
+    assert cmg == expected and cmg.kind == "pyramid"
+    assert np.allclose(cmg.h, 0.042 * 261.8) and np.array_equal(cmg.position, [0.0, 0.0, 0.25])
+    np.testing.assert_array_equal(cmg.assembly_inertia[1], np.full(4, 0.078))
+    # the bad-key messages reach the user through smm.load
+    (tmp_path / "sat.smm.toml").write_text('[cmg]\ntype = "pyramid"\nwheel_speed = 261.8\n')
+    with pytest.raises(InvalidCluster, match="wheel_inertia"):
+        smm.load(str(urdf))
+
+
+def test_parallel_axis_normalisation_is_announced():
+    with pytest.warns(UserWarning, match="axis"):
+        c = Cluster.parallel(2, axis=(0.0, 0.0, 2.0))
+    assert np.array_equal(c.gimbal_axes[:, 0], [0.0, 0.0, 1.0])
+
+
+def test_non_finite_rates_and_torques_are_rejected():
+    c = Cluster.pyramid()
+    with pytest.raises(InvalidParameter, match="omega_B"):
+        c.wrench_on_base(np.zeros(4), np.zeros(4), [0.0, np.nan, 0.0])
+    with pytest.raises(InvalidParameter, match="gamma_dot"):
+        c.wrench_on_base(np.zeros(4), [0.0, np.inf, 0.0, 0.0], np.zeros(3))
+    with pytest.raises(InvalidParameter, match="torque_on_base"):
+        c.reference_from_base_torque(np.zeros(4), [np.nan, 0.0, 0.0], np.zeros(3))

@@ -27,38 +27,29 @@ from typing import Any
 
 import numpy as np
 
-from smm_dynamics.exceptions import InvalidCluster, ShapeError
+from smm_dynamics.cmg.geometry import (
+    UNIT_TOL,
+    as_float_array,
+    finite_array,
+    orthogonal_triad_geometry,
+    parallel_geometry,
+    pyramid_geometry,
+    unit_orthogonal_to,
+)
+from smm_dynamics.exceptions import InvalidCluster, InvalidParameter, ShapeError
 
 __all__ = ["CLUSTER_TYPES", "Cluster"]
 
 #: Values accepted by the ``type`` key of the ``[cmg]`` sidecar table.
 CLUSTER_TYPES = ("pyramid", "orthogonal_triad", "parallel", "custom")
 
-_UNIT_TOL = 1e-6
 
-
-def _unit_orthogonal_to(axis: np.ndarray) -> np.ndarray:
-    """A deterministic unit vector orthogonal to the unit vector ``axis``.
-
-    The base x axis projected onto the plane normal to ``axis``; the base y axis instead when
-    ``axis`` is (nearly) along x.
-    """
-    for ref in (np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])):
-        v = ref - axis * float(axis @ ref)
-        nv = float(np.linalg.norm(v))
-        if nv > 1e-3:
-            return v / nv
-    raise AssertionError("unreachable: x and y cannot both be parallel to a unit vector")
-
-
-def _as_float_array(value: Any, key: str) -> np.ndarray:
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidCluster(f"key {key!r}: not numeric ({value!r})") from exc
-    if not np.all(np.isfinite(arr)):
-        raise InvalidCluster(f"key {key!r}: non-finite value {value!r}")
-    return arr
+def _cos_sin(g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``cos(gamma)``, ``sin(gamma)`` shaped to scale the columns of ``(3, n)`` axes (or a batch)."""
+    c, s = np.cos(g), np.sin(g)
+    if g.ndim == 2:
+        return c[:, None, :], s[:, None, :]
+    return c, s
 
 
 class Cluster:
@@ -105,8 +96,8 @@ class Cluster:
         kind: str = "custom",
         _params: Mapping[str, Any] | None = None,
     ) -> None:
-        G = _as_float_array(gimbal_axes, "gimbal_axes")
-        H0 = _as_float_array(spin_axes0, "spin_axes0")
+        G = as_float_array(gimbal_axes, "gimbal_axes")
+        H0 = as_float_array(spin_axes0, "spin_axes0")
         if G.ndim != 2 or G.shape[0] != 3 or G.shape[1] < 1:
             raise InvalidCluster(f"key 'gimbal_axes': expected shape (3, n) with n >= 1, got {G.shape}")
         n = G.shape[1]
@@ -114,18 +105,18 @@ class Cluster:
             raise InvalidCluster(f"key 'spin_axes0': expected shape (3, {n}) like gimbal_axes, got {H0.shape}")
         for name, A in (("gimbal_axes", G), ("spin_axes0", H0)):
             norms = np.linalg.norm(A, axis=0)
-            bad = np.flatnonzero(np.abs(norms - 1.0) > _UNIT_TOL)
+            bad = np.flatnonzero(np.abs(norms - 1.0) > UNIT_TOL)
             if bad.size:
                 raise InvalidCluster(
                     f"key {name!r}: column {int(bad[0])} is not a unit vector (norm {norms[bad[0]]:.9g})"
                 )
         dots = np.einsum("ij,ij->j", G, H0)
-        bad = np.flatnonzero(np.abs(dots) > _UNIT_TOL)
+        bad = np.flatnonzero(np.abs(dots) > UNIT_TOL)
         if bad.size:
             raise InvalidCluster(
                 f"keys 'gimbal_axes'/'spin_axes0': column {int(bad[0])} not orthogonal (dot product {dots[bad[0]]:.3e})"
             )
-        hv = _as_float_array(h, "h")
+        hv = as_float_array(h, "h")
         if hv.ndim == 0:
             hv = np.full(n, float(hv))
         if hv.shape != (n,):
@@ -134,7 +125,7 @@ class Cluster:
             raise InvalidCluster(f"key 'h': rotor momenta must be > 0 N m s, got {hv.tolist()}")
         pos = None
         if position is not None:
-            pos = _as_float_array(position, "position")
+            pos = as_float_array(position, "position")
             if pos.shape != (3,):
                 raise InvalidCluster(f"key 'position': expected shape (3,), got {pos.shape}")
             pos.setflags(write=False)
@@ -153,9 +144,9 @@ class Cluster:
         self._params = dict(_params or {})
         # Output space: a plane when all gimbal axes are (anti)parallel (seed 000 Sec. II.A,
         # collinear configurations; seed 001), else all of R^3.
-        if np.all(np.abs(np.abs(G.T @ G[:, 0]) - 1.0) < _UNIT_TOL):
+        if np.all(np.abs(np.abs(G.T @ G[:, 0]) - 1.0) < UNIT_TOL):
             a = G[:, 0]
-            e1 = _unit_orthogonal_to(a)
+            e1 = unit_orthogonal_to(a)
             basis = np.column_stack([e1, np.cross(a, e1)])
             self._m = 2
         else:
@@ -180,21 +171,8 @@ class Cluster:
             skew: Skew angle beta between each gimbal axis and base z [rad], in ``(0, pi/2]``.
             h: Rotor momentum [N m s], scalar or ``(n,)``.
         """
-        if int(n) != n or n < 3:
-            raise InvalidCluster(f"key 'n': a pyramid needs an integer n >= 3, got {n!r}")
-        skew = float(skew)
-        if not (math.isfinite(skew) and 0.0 < skew <= math.pi / 2):
-            raise InvalidCluster(f"key 'skew': must be in (0, pi/2] rad, got {skew!r}")
-        n = int(n)
-        a = 2.0 * np.pi * np.arange(n) / n
-        ca, sa = np.cos(a), np.sin(a)
-        # Exact zeros/ones at multiples of pi/2 so that n = 4 reproduces Eqs. 54-55 bit for bit.
-        ca[np.abs(ca) < 1e-15] = 0.0
-        sa[np.abs(sa) < 1e-15] = 0.0
-        sb, cb = math.sin(skew), math.cos(skew)
-        G = np.vstack([sb * ca, sb * sa, np.full(n, cb)])
-        H0 = np.vstack([-sa, ca, np.zeros(n)])
-        return cls(G, H0, h, kind="pyramid", _params={"n": n, "skew": skew})
+        G, H0, params = pyramid_geometry(n, skew)
+        return cls(G, H0, h, kind="pyramid", _params=params)
 
     @classmethod
     def orthogonal_triad(cls, h: float | Sequence[float] = 1.0) -> Cluster:
@@ -206,9 +184,8 @@ class Cluster:
         Args:
             h: Rotor momentum ``h_r`` [N m s], scalar or ``(3,)``.
         """
-        G = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
-        H0 = np.eye(3)
-        return cls(G, H0, h, kind="orthogonal_triad")
+        G, H0, params = orthogonal_triad_geometry()
+        return cls(G, H0, h, kind="orthogonal_triad", _params=params)
 
     @classmethod
     def parallel(
@@ -227,19 +204,11 @@ class Cluster:
         Args:
             n: Number of gimbals, ``n >= 1``.
             h: Rotor momentum [N m s], scalar or ``(n,)``.
-            axis: Common gimbal axis, base axes, shape ``(3,)``; normalised.
+            axis: Common gimbal axis, base axes, shape ``(3,)``; a non-unit vector is normalised
+                with a warning that names the change.
         """
-        if int(n) != n or n < 1:
-            raise InvalidCluster(f"key 'n': a parallel array needs an integer n >= 1, got {n!r}")
-        n = int(n)
-        a = _as_float_array(axis, "axis")
-        if a.shape != (3,) or float(np.linalg.norm(a)) < 1e-12:
-            raise InvalidCluster(f"key 'axis': expected a non-zero 3-vector, got {np.asarray(axis).tolist()}")
-        a = a / np.linalg.norm(a)
-        e1 = _unit_orthogonal_to(a)
-        G = np.tile(a[:, None], (1, n))
-        H0 = np.tile(e1[:, None], (1, n))
-        return cls(G, H0, h, kind="parallel", _params={"n": n, "axis": a})
+        G, H0, params = parallel_geometry(n, axis)
+        return cls(G, H0, h, kind="parallel", _params=params)
 
     # ------------------------------------------------------------------ spec (TOML sidecar)
 
@@ -247,93 +216,25 @@ class Cluster:
     def from_spec(cls, spec: Mapping[str, Any]) -> Cluster:
         """Build a cluster from the ``[cmg]`` table of a ``NAME.smm.toml`` sidecar.
 
-        Keys: ``type`` (``"pyramid"``, ``"orthogonal_triad"``, ``"parallel"``, ``"custom"``),
-        ``h`` (scalar or list of n, [N m s], default 1.0), ``n`` (pyramid/parallel), ``skew``
-        (pyramid, [rad]), ``axis`` (parallel, 3-vector), ``gimbal_axes`` and ``spin_axes0``
-        (custom: lists of n 3-vectors in base axes), optional ``position`` (3-vector [m], base
-        frame, informational).
+        See :func:`smm_dynamics.cmg.spec.cluster_from_spec` for the keys; a table with
+        ``wheel_speed`` and ``wheel_inertia`` gives a :class:`~smm_dynamics.cmg.vscmg.VSCMGCluster`.
 
         Raises:
             InvalidCluster: unknown type or key, missing key, or invalid value; the message names
                 the key.
         """
-        if not isinstance(spec, Mapping):
-            raise InvalidCluster(f"the [cmg] table must be a mapping, got {type(spec).__name__}")
-        if "type" not in spec:
-            raise InvalidCluster(f"key 'type' is missing; expected one of {', '.join(CLUSTER_TYPES)}")
-        kind = spec["type"]
-        allowed = {
-            "pyramid": {"n", "skew", "h"},
-            "orthogonal_triad": {"h"},
-            "parallel": {"n", "axis", "h"},
-            "custom": {"gimbal_axes", "spin_axes0", "h"},
-        }
-        if kind not in allowed:
-            raise InvalidCluster(f"key 'type': {kind!r} is not one of {', '.join(CLUSTER_TYPES)}")
-        extra = sorted(set(spec) - allowed[kind] - {"type", "position"})
-        if extra:
-            raise InvalidCluster(f"key {extra[0]!r} is not allowed for type {kind!r}")
-        h = spec.get("h", 1.0)
-        _as_float_array(h, "h")
-        if kind == "pyramid":
-            n = spec.get("n", 4)
-            if isinstance(n, bool) or not isinstance(n, (int, np.integer)):
-                raise InvalidCluster(f"key 'n': must be an integer, got {n!r}")
-            skew = float(_as_float_array(spec.get("skew", math.acos(0.6)), "skew"))
-            c = cls.pyramid(int(n), skew, h)
-        elif kind == "orthogonal_triad":
-            c = cls.orthogonal_triad(h)
-        elif kind == "parallel":
-            n = spec.get("n", 2)
-            if isinstance(n, bool) or not isinstance(n, (int, np.integer)):
-                raise InvalidCluster(f"key 'n': must be an integer, got {n!r}")
-            c = cls.parallel(int(n), h, spec.get("axis", (0.0, 0.0, 1.0)))
-        else:
-            for key in ("gimbal_axes", "spin_axes0"):
-                if key not in spec:
-                    raise InvalidCluster(f"key {key!r} is missing for type 'custom'")
-            G = _as_float_array(spec["gimbal_axes"], "gimbal_axes")
-            H0 = _as_float_array(spec["spin_axes0"], "spin_axes0")
-            for key, A in (("gimbal_axes", G), ("spin_axes0", H0)):
-                if A.ndim != 2 or A.shape[1] != 3:
-                    raise InvalidCluster(f"key {key!r}: expected a list of n 3-vectors, got shape {A.shape}")
-            c = cls(G.T, H0.T, h)
-        if "position" in spec:
-            c = cls(c._G, c._H0, c._h, position=spec["position"], kind=c._kind, _params=c._params)
-        return c
+        from smm_dynamics.cmg.spec import cluster_from_spec
+
+        return cluster_from_spec(spec)
 
     def to_spec(self) -> dict[str, Any]:
         """The ``[cmg]`` sidecar table describing this cluster (inverse of :meth:`from_spec`).
 
         Values are plain Python floats, ints, strings and lists, ready for a TOML writer.
         """
-        h: float | list[float] = float(self._h[0]) if np.all(self._h == self._h[0]) else self._h.tolist()
-        if self._kind == "pyramid":
-            spec: dict[str, Any] = {
-                "type": "pyramid",
-                "n": int(self._params["n"]),
-                "skew": float(self._params["skew"]),
-                "h": h,
-            }
-        elif self._kind == "orthogonal_triad":
-            spec = {"type": "orthogonal_triad", "h": h}
-        elif self._kind == "parallel":
-            spec = {
-                "type": "parallel",
-                "n": int(self._params["n"]),
-                "axis": [float(x) for x in self._params["axis"]],
-                "h": h,
-            }
-        else:
-            spec = {
-                "type": "custom",
-                "gimbal_axes": self._G.T.tolist(),
-                "spin_axes0": self._H0.T.tolist(),
-                "h": h,
-            }
-        if self._position is not None:
-            spec["position"] = self._position.tolist()
-        return spec
+        from smm_dynamics.cmg.spec import cluster_to_spec
+
+        return cluster_to_spec(self)
 
     # ------------------------------------------------------------------ properties
 
@@ -399,15 +300,26 @@ class Cluster:
     def __repr__(self) -> str:
         return f"Cluster(kind={self._kind!r}, n={self._n}, h={self._h.tolist()})"
 
+    @property
+    def geometry_parameters(self) -> dict[str, Any]:
+        """Parameters of the constructor that built the geometry (``n``, ``skew``, ``axis``), a copy."""
+        return dict(self._params)
+
     def __eq__(self, other: object) -> bool:
-        if not isinstance(other, Cluster):
+        # Same class only: a VSCMGCluster is never equal to a constant-speed Cluster.
+        if not isinstance(other, Cluster) or type(other) is not type(self):
             return NotImplemented
         return (
             self._n == other._n
             and np.array_equal(self._G, other._G)
             and np.array_equal(self._H0, other._H0)
             and np.array_equal(self._h, other._h)
+            and self._same_extra(other)
         )
+
+    def _same_extra(self, other: Cluster) -> bool:
+        """Equality of what a subclass adds (nothing here)."""
+        return True
 
     __hash__ = None  # type: ignore[assignment]
 
@@ -420,8 +332,6 @@ class Cluster:
             ShapeError: wrong shape.
             InvalidParameter: non-finite entries.
         """
-        from smm_dynamics.exceptions import InvalidParameter
-
         g = np.asarray(gamma, dtype=float)
         if g.ndim not in (1, 2) or g.shape[-1] != self._n:
             raise ShapeError(name, f"({self._n},) or (N, {self._n})", g.shape)
@@ -438,10 +348,7 @@ class Cluster:
         Returns:
             Shape ``(3, n)``, or ``(N, 3, n)`` for a batch.
         """
-        g = self.check_angles(gamma)
-        c, s = np.cos(g), np.sin(g)
-        if g.ndim == 2:
-            c, s = c[:, None, :], s[:, None, :]
+        c, s = _cos_sin(self.check_angles(gamma))
         return self._H0 * c + self._F0 * s
 
     def torque_axes(self, gamma: np.ndarray) -> np.ndarray:
@@ -455,10 +362,7 @@ class Cluster:
         Returns:
             Shape ``(3, n)``, or ``(N, 3, n)`` for a batch.
         """
-        g = self.check_angles(gamma)
-        c, s = np.cos(g), np.sin(g)
-        if g.ndim == 2:
-            c, s = c[:, None, :], s[:, None, :]
+        c, s = _cos_sin(self.check_angles(gamma))
         return self._F0 * c - self._H0 * s
 
     def momentum(self, gamma: np.ndarray) -> np.ndarray:
@@ -510,13 +414,8 @@ class Cluster:
         gd = self.check_angles(gamma_dot, "gamma_dot")
         if gd.shape != g.shape:
             raise ShapeError("gamma_dot", str(g.shape), gd.shape)
-        w = np.asarray(omega_B, dtype=float)
-        wshape = (*g.shape[:-1], 3)
-        if w.shape != wshape:
-            raise ShapeError("omega_B", str(wshape), w.shape)
-        c, s = np.cos(g), np.sin(g)
-        if g.ndim == 2:
-            c, s = c[:, None, :], s[:, None, :]
+        w = finite_array("omega_B", omega_B, (*g.shape[:-1], 3))
+        c, s = _cos_sin(g)
         S = self._H0 * c + self._F0 * s
         T = self._F0 * c - self._H0 * s
         hdot = np.einsum("...ij,...j->...i", T, self._h * gd)
@@ -543,10 +442,6 @@ class Cluster:
         Returns:
             ``tau_ref`` [N m], base axes, shape ``(3,)``.
         """
-        tb = np.asarray(torque_on_base, dtype=float)
-        w = np.asarray(omega_B, dtype=float)
-        if tb.shape != (3,):
-            raise ShapeError("torque_on_base", "(3,)", tb.shape)
-        if w.shape != (3,):
-            raise ShapeError("omega_B", "(3,)", w.shape)
+        tb = finite_array("torque_on_base", torque_on_base, (3,))
+        w = finite_array("omega_B", omega_B, (3,))
         return -tb - np.cross(w, self.momentum(gamma))

@@ -31,13 +31,14 @@ Torque of the wheels on the satellite, neglecting the gimbal acceleration term a
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
 from smm_dynamics.cmg.cluster import Cluster
-from smm_dynamics.exceptions import InvalidCluster, InvalidParameter, ShapeError
+from smm_dynamics.cmg.geometry import finite_array
+from smm_dynamics.exceptions import InvalidCluster
 
 __all__ = ["VSCMGCluster"]
 
@@ -59,15 +60,6 @@ def _per_wheel(value: _Vec, n: int, key: str, *, positive: bool) -> np.ndarray:
     return v
 
 
-def _vec(x: Any, shape: tuple[int, ...], name: str) -> np.ndarray:
-    a = np.asarray(x, dtype=float)
-    if a.shape != shape:
-        raise ShapeError(name, str(shape), a.shape)
-    if not np.all(np.isfinite(a)):
-        raise InvalidParameter(name, a, "must be finite")
-    return a
-
-
 def _skew(w: np.ndarray) -> np.ndarray:
     """``[w x]``, the cross-product matrix of a 3-vector (cheaper than ``np.cross`` per call)."""
     w0, w1, w2 = w.tolist()
@@ -86,9 +78,15 @@ class VSCMGCluster(Cluster):
             [kg m^2], each a scalar or ``(n,)``; ``I_ws > 0``.
         gimbal_inertia: ``(I_gs, I_gt, I_gg)`` gimbal-frame inertias [kg m^2], each >= 0.
         position: Optional cluster location in the base frame [m], informational.
+        kind: Name of the geometry (``"pyramid"``, ``"parallel"``, ... or ``"custom"``), as for
+            :class:`Cluster`; :meth:`from_cluster` keeps that of the source cluster.
+
+    Raises:
+        InvalidCluster: invalid axes (as :class:`Cluster`), inertias or speeds; the message names
+            the key (``wheel_speed``, ``wheel_inertia[spin]``, ...).
     """
 
-    __slots__ = ("_Icg", "_Ics", "_Ict", "_Iws", "_Omega0")
+    __slots__ = ("_Icg", "_Ics", "_Ict", "_Iws", "_Omega0", "_gimbal_inertia", "_wheel_inertia")
 
     def __init__(
         self,
@@ -99,10 +97,13 @@ class VSCMGCluster(Cluster):
         gimbal_inertia: tuple[_Vec, _Vec, _Vec] = (0.0, 0.0, 0.0),
         *,
         position: Sequence[float] | np.ndarray | None = None,
+        kind: str = "custom",
+        _params: Mapping[str, Any] | None = None,
     ) -> None:
         n = np.asarray(gimbal_axes).shape[-1] if np.ndim(gimbal_axes) == 2 else 0
-        if len(wheel_inertia) != 3 or len(gimbal_inertia) != 3:
-            raise InvalidCluster("keys 'wheel_inertia'/'gimbal_inertia': expected (spin, torque, gimbal) triples")
+        for key, triple in (("wheel_inertia", wheel_inertia), ("gimbal_inertia", gimbal_inertia)):
+            if isinstance(triple, (str, bytes, Mapping)) or not hasattr(triple, "__len__") or len(triple) != 3:
+                raise InvalidCluster(f"key {key!r}: expected a (spin, torque, gimbal) triple, got {triple!r}")
         Iws = _per_wheel(wheel_inertia[0], n, "wheel_inertia[spin]", positive=True)
         Iwt = _per_wheel(wheel_inertia[1], n, "wheel_inertia[torque]", positive=False)
         Iwg = _per_wheel(wheel_inertia[2], n, "wheel_inertia[gimbal]", positive=False)
@@ -111,7 +112,9 @@ class VSCMGCluster(Cluster):
             for v, k in zip(gimbal_inertia, ("spin", "torque", "gimbal"), strict=True)
         )
         Omega0 = _per_wheel(wheel_speed, n, "wheel_speed", positive=True)
-        super().__init__(gimbal_axes, spin_axes0, Iws * Omega0, position=position, kind="custom")
+        super().__init__(gimbal_axes, spin_axes0, Iws * Omega0, position=position, kind=kind, _params=_params)
+        self._wheel_inertia = (Iws, Iwt, Iwg)
+        self._gimbal_inertia = (Igs, Igt, Igg)
         self._Iws = Iws
         self._Ics = Igs + Iws
         self._Ict = Igt + Iwt
@@ -136,6 +139,8 @@ class VSCMGCluster(Cluster):
             wheel_inertia,
             gimbal_inertia,
             position=cluster.position,
+            kind=cluster.kind,
+            _params=cluster.geometry_parameters,
         )
 
     # ------------------------------------------------------------------ properties
@@ -151,9 +156,29 @@ class VSCMGCluster(Cluster):
         return self._Ics, self._Ict, self._Icg
 
     @property
+    def wheel_inertia(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(I_ws, I_wt, I_wg)`` wheel inertias about spin, torque, gimbal axes [kg m^2], each ``(n,)``."""
+        return self._wheel_inertia
+
+    @property
+    def gimbal_inertia(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(I_gs, I_gt, I_gg)`` gimbal-frame inertias [kg m^2], each ``(n,)``."""
+        return self._gimbal_inertia
+
+    @property
     def wheel_speed(self) -> np.ndarray:
         """Nominal wheel speeds ``Omega_0`` [rad/s], ``(n,)``."""
         return self._Omega0
+
+    def _same_extra(self, other: Cluster) -> bool:
+        return isinstance(other, VSCMGCluster) and all(
+            np.array_equal(a, b)
+            for a, b in zip(
+                (self._Omega0, *self._wheel_inertia, *self._gimbal_inertia),
+                (other._Omega0, *other._wheel_inertia, *other._gimbal_inertia),
+                strict=True,
+            )
+        )
 
     def __repr__(self) -> str:
         return f"VSCMGCluster(n={self.n}, I_ws={self._Iws.tolist()}, Omega0={self._Omega0.tolist()})"
@@ -161,7 +186,7 @@ class VSCMGCluster(Cluster):
     # ------------------------------------------------------------------ model
 
     def _axes(self, gamma: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        g = _vec(gamma, (self.n,), "gamma")
+        g = finite_array("gamma", gamma, (self.n,))
         c, s = np.cos(g), np.sin(g)
         As = self.spin_axes0 * c + self.torque_axes0 * s
         At = self.torque_axes0 * c - self.spin_axes0 * s
@@ -188,8 +213,8 @@ class VSCMGCluster(Cluster):
             [N m s], base axes, ``(3,)``.
         """
         As, _, Ag = self._axes(gamma)
-        gd = _vec(gamma_dot, (self.n,), "gamma_dot")
-        Om = _vec(wheel_speed, (self.n,), "wheel_speed")
+        gd = finite_array("gamma_dot", gamma_dot, (self.n,))
+        Om = finite_array("wheel_speed", wheel_speed, (self.n,))
         return Ag @ (self._Icg * gd) + As @ (self._Iws * Om)
 
     def total_momentum(
@@ -212,8 +237,8 @@ class VSCMGCluster(Cluster):
         Returns:
             [N m s], base axes, ``(3,)``.
         """
-        IB = _vec(body_inertia, (3, 3), "body_inertia")
-        w = _vec(omega_B, (3,), "omega_B")
+        IB = finite_array("body_inertia", body_inertia, (3, 3))
+        w = finite_array("omega_B", omega_B, (3,))
         return (IB + self.inertia(gamma)) @ w + self.device_momentum(gamma, gamma_dot, wheel_speed)
 
     def control_matrices(
@@ -231,13 +256,13 @@ class VSCMGCluster(Cluster):
             ``(3,)``.
         """
         As, At, Ag = self._axes(gamma)
-        Om = _vec(wheel_speed, (self.n,), "wheel_speed")
+        Om = finite_array("wheel_speed", wheel_speed, (self.n,))
         Iws = self._Iws
         C = At * (Iws * Om)
         D = As * Iws
         if omega_B is None:
             return C, D, np.zeros(3)
-        w = _vec(omega_B, (3,), "omega_B")
+        w = finite_array("omega_B", omega_B, (3,))
         Icst = self._Ics - self._Ict
         W = _skew(w)
         C = C + At * (Icst * (w @ As)) + As * (Icst * (w @ At)) + W @ (Ag * self._Icg)
@@ -267,8 +292,8 @@ class VSCMGCluster(Cluster):
             [N m], base axes, ``(3,)``.
         """
         C, D, tau_gy = self.control_matrices(gamma, wheel_speed, omega_B)
-        gd = _vec(gamma_dot, (self.n,), "gamma_dot")
-        Od = _vec(wheel_acceleration, (self.n,), "wheel_acceleration")
+        gd = finite_array("gamma_dot", gamma_dot, (self.n,))
+        Od = finite_array("wheel_acceleration", wheel_acceleration, (self.n,))
         return -C @ gd - D @ Od - tau_gy
 
     def reference_from_base_torque(  # type: ignore[override]
@@ -291,7 +316,7 @@ class VSCMGCluster(Cluster):
         """
         Om = self._Omega0 if wheel_speed is None else wheel_speed
         _, _, tau_gy = self.control_matrices(gamma, Om, omega_B)
-        return -_vec(torque_on_base, (3,), "torque_on_base") - tau_gy
+        return -finite_array("torque_on_base", torque_on_base, (3,)) - tau_gy
 
     def angular_acceleration(
         self,
@@ -319,14 +344,14 @@ class VSCMGCluster(Cluster):
         Returns:
             ``w_dot`` [rad/s^2], base axes, ``(3,)``.
         """
-        IB = _vec(body_inertia, (3, 3), "body_inertia")
+        IB = finite_array("body_inertia", body_inertia, (3, 3))
         As, At, Ag = self._axes(gamma)
-        gd = _vec(gamma_dot, (self.n,), "gamma_dot")
-        gdd = _vec(gamma_ddot, (self.n,), "gamma_ddot")
-        Om = _vec(wheel_speed, (self.n,), "wheel_speed")
-        Od = _vec(wheel_acceleration, (self.n,), "wheel_acceleration")
-        w = _vec(omega_B, (3,), "omega_B")
-        M = np.zeros(3) if external_moment is None else _vec(external_moment, (3,), "external_moment")
+        gd = finite_array("gamma_dot", gamma_dot, (self.n,))
+        gdd = finite_array("gamma_ddot", gamma_ddot, (self.n,))
+        Om = finite_array("wheel_speed", wheel_speed, (self.n,))
+        Od = finite_array("wheel_acceleration", wheel_acceleration, (self.n,))
+        w = finite_array("omega_B", omega_B, (3,))
+        M = np.zeros(3) if external_moment is None else finite_array("external_moment", external_moment, (3,))
         J = IB + (As * self._Ics) @ As.T + (At * self._Ict) @ At.T + (Ag * self._Icg) @ Ag.T
         k = gd * (self._Ics - self._Ict)
         Jdot_w = At @ (k * (As.T @ w)) + As @ (k * (At.T @ w))
