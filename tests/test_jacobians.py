@@ -18,6 +18,7 @@ from smm_dynamics.jacobians import (
     base_controlled_jacobian,
     free_floating_velocity,
     generalized_jacobian,
+    sr_inverse,
     task_priority,
     task_priority_normaliser,
     task_priority_rates,
@@ -516,3 +517,33 @@ def test_free_floating_velocity_bad_input(robots):
         free_floating_velocity(robot, robot.neutral(), [1.0, np.inf])
     with pytest.raises(ShapeError):
         free_floating_velocity(robot, np.zeros((3, robot.nq + 1)), [1.0, 2.0])
+
+
+def test_sr_inverse_appendix_d1_example():
+    """Eqs. 331-339: the SR inverse of the singular two-link Jacobian maps r_dot = x to zero joint rates."""
+    J = np.array([[0.0, 0.0], [2.0, 1.0]])
+    Js = sr_inverse(J, 0.01)
+    np.testing.assert_allclose(Js @ np.array([1.0, 0.0]), [0.0, 0.0], atol=1e-15)  # Eq. 339
+    s = np.sqrt(5.0)
+    np.testing.assert_allclose(Js @ np.array([0.0, 1.0]), np.array([2.0, 1.0]) / s * (s / (5.0 + 0.01)), rtol=1e-12)
+    A = np.random.default_rng(40).normal(size=(3, 5))
+    np.testing.assert_allclose(sr_inverse(A, 0.0), np.linalg.pinv(A), atol=1e-12)
+    assert np.linalg.norm(sr_inverse(A, 0.01)) < np.linalg.norm(np.linalg.pinv(A))
+    np.testing.assert_allclose(sr_inverse(np.stack([A, 2 * A]), 0.0)[1], np.linalg.pinv(2 * A), atol=1e-12)
+    with pytest.raises(InvalidParameter):
+        sr_inverse(A, -1.0)
+
+
+def test_task_priority_sr_damping_bounds_rates_near_singularity(robots):
+    robot = robots["titus_rr"]
+    q = find_dynamic_singularities(robot, samples=200, candidates=1).configurations[0]
+    q[robot.n_base_q + 1] += 1e-4  # just off the singular curve
+    tp = task_priority(robot, q, normaliser=1.0)
+    r_dot = np.array([0.3, -0.2])
+    plain = task_priority_rates(tp, r_dot, k=1.0)
+    damped = task_priority_rates(tp, r_dot, k=1.0, damping=0.01)
+    sigma = tp.sigma_min_J2_hat  # J2_hat is 1 x 3 (planar): one singular value
+    ratio = np.linalg.norm(plain.q_dot_2) / np.linalg.norm(damped.q_dot_2)
+    assert ratio == pytest.approx((sigma**2 + 0.01) / sigma**2, rel=1e-9)  # Eq. 330 vs Eq. 328
+    assert ratio > 10 and np.linalg.norm(plain.q_dot_2) > 1e3
+    np.testing.assert_allclose(tp.J1 @ damped.q_dot, r_dot, atol=1e-9)  # task one still exact

@@ -218,3 +218,30 @@ def test_attitude_controlled_mode_singularities_titus_rr():
     res = find_dynamic_singularities(robot, samples=500, candidates=10, mode="attitude-controlled")
     assert len(res.sigma_min) >= 5
     np.testing.assert_allclose(np.sin(robot.arm_angles(res.configurations)[:, 1]), 0.0, atol=1e-9)
+
+
+def test_eq_280_normalised_product_and_bad_input():
+    from smm_dynamics.jacobians import task_priority, task_priority_normaliser
+
+    robot = smm.load("ur5_on_satellite")
+    nrm = task_priority_normaliser(robot, samples=64, statistic="product")
+    rng = np.random.default_rng(41)
+    Q = np.tile(robot.neutral(), (8, 1))
+    Q[:, robot.n_base_q :] = rng.uniform(-np.pi, np.pi, (8, robot.n_arm))
+    J2h = task_priority(robot, Q, normaliser=1.0).J2_hat
+    c = measures(J2h, normaliser=nrm)["normalised_product"]
+    np.testing.assert_allclose(c, np.prod(np.linalg.svd(J2h, compute_uv=False), axis=1) / nrm, rtol=1e-12)
+    assert (c > 0).all() and (c < 1.5).all()
+    with pytest.raises(InvalidParameter):
+        measures(np.array([[1.0, np.nan]]))
+    with pytest.raises(InvalidParameter):
+        task_priority_normaliser(robot, statistic="mean")
+
+
+def test_attitude_controlled_measure_is_arm_columns():
+    robot = smm.load("titus_rrr")
+    rng = np.random.default_rng(42)
+    Q = np.stack([robot.configuration(rng.normal(size=2), 0.3, rng.uniform(-3, 3, 3)) for _ in range(5)])
+    s = dynamic_singularity_measure(robot, Q, mode="attitude-controlled")
+    J = attitude_controlled_jacobian(robot, Q)[:, :, 1:]
+    np.testing.assert_allclose(s, np.linalg.svd(J, compute_uv=False)[:, -1], rtol=1e-12)

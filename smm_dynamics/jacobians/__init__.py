@@ -21,6 +21,7 @@ from smm_dynamics.jacobians.reduced import (
 from smm_dynamics.jacobians.task_priority import (
     TaskPriority,
     TaskPriorityRates,
+    sr_inverse,
     task_priority,
     task_priority_normaliser,
     task_priority_rates,
@@ -38,6 +39,7 @@ __all__ = [
     "free_floating_velocity",
     "generalized_jacobian",
     "reduced_dynamics",
+    "sr_inverse",
     "task_priority",
     "task_priority_normaliser",
     "task_priority_rates",

@@ -35,7 +35,14 @@ from smm_dynamics.jacobians._core import (
     task_rows,
 )
 
-__all__ = ["TaskPriority", "TaskPriorityRates", "task_priority", "task_priority_normaliser", "task_priority_rates"]
+__all__ = [
+    "TaskPriority",
+    "TaskPriorityRates",
+    "sr_inverse",
+    "task_priority",
+    "task_priority_normaliser",
+    "task_priority_rates",
+]
 
 
 class TaskPriority(NamedTuple):
@@ -134,8 +141,9 @@ def task_priority_normaliser(
     samples: int = 512,
     joint_limits: tuple[Any, Any] | None = None,
     seed: int = 0,
+    statistic: str = "sigma_min",
 ) -> float:
-    """``max_theta sigma_min(J2_hat(theta))``, the denominator of Eq. 249.
+    """``max_theta sigma_min(J2_hat(theta))``, the denominator of Eq. 249 (or of Eq. 280).
 
     A seeded uniform scan of the arm joint space (revolute joints without limits
     over ``[-pi, pi]``), followed by a bounded local maximisation from the best
@@ -148,11 +156,20 @@ def task_priority_normaliser(
         samples: Number of scan samples.
         joint_limits: ``(lower, upper)`` arm limits, each (n_arm,); default the model's.
         seed: Seed of the scan.
+        statistic: ``"sigma_min"`` (Eq. 249) or ``"product"``: the product of the
+            singular values of ``J2_hat``, the denominator of Eq. 280 (pass it as
+            ``normaliser`` to :func:`smm_dynamics.singularity.measures`).
 
     Returns:
         The maximum found (a lower bound of the true maximum).
     """
     from scipy.optimize import minimize
+
+    if statistic not in ("sigma_min", "product"):
+        raise InvalidParameter("statistic", statistic, "expected 'sigma_min' or 'product'")
+
+    def stat(sv: np.ndarray) -> np.ndarray:
+        return sv[..., -1] if statistic == "sigma_min" else np.prod(sv, axis=-1)
 
     lo, hi = joint_box(robot, joint_limits)
     rng = np.random.default_rng(seed)
@@ -160,7 +177,7 @@ def task_priority_normaliser(
     Q = np.tile(robot.neutral(), (TH.shape[0], 1))
     Q[:, robot.n_base_q :] = TH
     data = robot.create_data()
-    s = np.linalg.svd(_matrices(robot, Q, task, data)[2], compute_uv=False)[:, -1]
+    s = stat(np.linalg.svd(_matrices(robot, Q, task, data)[2], compute_uv=False))
     best = int(np.argmax(s))
     q0 = robot.neutral()
 
@@ -168,19 +185,43 @@ def task_priority_normaliser(
         q = q0.copy()
         q[robot.n_base_q :] = theta
         J2h = _matrices(robot, q[None], task, data)[2][0]
-        return -float(np.linalg.svd(J2h, compute_uv=False)[-1])
+        return -float(stat(np.linalg.svd(J2h, compute_uv=False)))
 
     res = minimize(neg, TH[best], method="L-BFGS-B", bounds=list(zip(lo, hi, strict=True)))
     return max(float(s[best]), -float(res.fun))
 
 
-def task_priority_rates(tp: TaskPriority, r_dot: Any, k: Any = None) -> TaskPriorityRates:
+def sr_inverse(J: Any, damping: float = 0.01) -> np.ndarray:
+    """Singularity-robust inverse ``J* = V Sigma* U^T``, ``Sigma*_i = sigma_i / (sigma_i^2 + k)`` (seed 002 App. D.1).
+
+    Args:
+        J: Matrix (m, n) or stack (N, m, n).
+        damping: ``k >= 0`` of Eq. 330 (seed 002 uses 0.01); ``k = 0`` gives the
+            pseudoinverse for full-rank ``J``.
+
+    Returns:
+        ``J*``, shape (n, m) or (N, n, m).
+    """
+    if not np.isfinite(damping) or damping < 0:
+        raise InvalidParameter("damping", damping, "must be finite and >= 0")
+    U, sv, Vt = np.linalg.svd(np.asarray(J, dtype=float), full_matrices=False)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = np.where(sv > 0, sv / (sv * sv + damping), 0.0)
+    return np.swapaxes(Vt, -1, -2) @ (inv[..., :, None] * np.swapaxes(U, -1, -2))
+
+
+def task_priority_rates(
+    tp: TaskPriority, r_dot: Any, k: Any = None, *, damping: float | None = None
+) -> TaskPriorityRates:
     """Inputs of Eqs. 236-238 for a commanded end-effector velocity.
 
     Args:
         tp: Matrices from :func:`task_priority` (single or stacked).
         r_dot: Commanded end-effector velocity, world axes, (m,) or (N, m).
         k: Scale factor in ``[0, 1]``; default ``tp.k`` (Eq. 249).
+        damping: If given, ``J2_hat`` is inverted with the singularity-robust
+            inverse of App. D.1 (:func:`sr_inverse`) instead of the pseudoinverse;
+            ``J1`` always uses the pseudoinverse (it has no dynamic singularities).
 
     Returns:
         :class:`TaskPriorityRates`.
@@ -193,5 +234,6 @@ def task_priority_rates(tp: TaskPriority, r_dot: Any, k: Any = None) -> TaskPrio
     if not np.isfinite(kk).all() or (kk < 0).any() or (kk > 1).any():
         raise InvalidParameter("k", kk.tolist(), "must lie in [0, 1]")
     qd1 = (np.linalg.pinv(J1) @ r[..., None])[..., 0]
-    qd2 = -(np.linalg.pinv(J2h) @ (J2 @ qd1[..., None]))[..., 0]
+    J2h_inv = np.linalg.pinv(J2h) if damping is None else sr_inverse(J2h, damping)
+    qd2 = -(J2h_inv @ (J2 @ qd1[..., None]))[..., 0]
     return TaskPriorityRates(qd1, qd2, qd1 + kk[..., None] * qd2 if kk.ndim else qd1 + float(kk) * qd2)
