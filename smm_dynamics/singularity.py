@@ -177,7 +177,7 @@ def find_dynamic_singularities(
     """Scan the arm joint space for dynamic singularities and refine each to ``sigma_min < tol``.
 
     1. Scan: ``samples`` seeded uniform arm configurations in the joint box
-       (see :func:`smm_dynamics.jacobians._core.joint_box`), base at the neutral
+       (see :func:`smm_dynamics.jacobians._batch.joint_box`), base at the neutral
        pose (the singularities do not depend on the base pose, seed 002 Eq. 125).
     2. Refine the ``candidates`` samples of smallest ``sigma_min`` by root
        finding on the rank-deficiency equations ``J(theta)^T u = 0``,

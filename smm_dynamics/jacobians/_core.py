@@ -18,23 +18,35 @@ Conventions (``docs/jacobians.md``):
 
       J* = J_m - J_b M_bb^{-1} M_bm .
 
-Batch path: Pinocchio is called per configuration and its results are copied
-into stacked arrays; all linear algebra then runs once on the stack
-(``np.linalg.solve`` / ``matmul`` with a leading N axis).
+Implementation: from the centroidal momentum map (``pin.computeCentroidalMap``),
+see :func:`generalized_jacobian`; batch machinery in :mod:`._batch`.
 """
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from smm_dynamics._checks import UNIT_TOL, check_q
-from smm_dynamics.exceptions import InvalidParameter, ShapeError, SingularConfiguration
+from smm_dynamics.jacobians._batch import (
+    CHUNK,
+    TASKS,
+    check_configurations,
+    chunked,
+    collect,
+    collect_centroidal,
+    finish,
+    inverse_one,
+    inverse_small,
+    joint_box,
+    solve_batched,
+    task_rows,
+    total_mass,
+)
 
 __all__ = [
+    "CHUNK",
     "TASKS",
     "attitude_controlled_jacobian",
     "base_controlled_jacobian",
@@ -47,332 +59,6 @@ __all__ = [
     "solve_batched",
     "task_rows",
 ]
-
-#: Supported task names.
-TASKS = ("position", "pose")
-
-_ROWS = {
-    (False, "position"): (0, 1, 2),
-    (False, "pose"): (0, 1, 2, 3, 4, 5),
-    (True, "position"): (0, 1),
-    (True, "pose"): (0, 1, 5),
-}
-
-
-def task_rows(robot: Any, task: str) -> list[int]:
-    """Rows of the 6-row ``LOCAL_WORLD_ALIGNED`` frame Jacobian that make up ``task``.
-
-    Args:
-        robot: The SpaceManipulator.
-        task: ``"position"`` or ``"pose"``.
-
-    Returns:
-        Row indices (3 or 6 spatial; 2 or 3 planar).
-
-    Raises:
-        InvalidParameter: Unknown task.
-    """
-    key = (bool(robot.planar), task)
-    if key not in _ROWS:
-        raise InvalidParameter("task", task, f"expected one of {TASKS}")
-    return list(_ROWS[key])
-
-
-def check_configurations(robot: Any, q: Any, name: str = "q") -> tuple[np.ndarray, bool]:
-    """Validate one configuration (nq,) or a stack (N, nq), vectorised.
-
-    Args:
-        robot: The SpaceManipulator.
-        q: Configuration(s) in Pinocchio's layout.
-        name: Argument name for error messages.
-
-    Returns:
-        ``(Q, batch)``: ``Q`` of shape (N, nq) (N = 1 for a single configuration),
-        and whether the input was a batch.
-
-    Raises:
-        ShapeError: Wrong shape.
-        InvalidParameter: Non-finite values, or a base attitude (quaternion or
-            cos/sin pair) whose norm differs from 1 by more than 1e-6.
-    """
-    Q = np.asarray(q, dtype=float)
-    nq = robot.model.nq
-    batch = Q.ndim == 2
-    if Q.ndim == 1:
-        Q = Q[None, :]
-    if Q.ndim != 2 or Q.shape[1] != nq:
-        raise ShapeError(name, f"({nq},) or (N, {nq}) for model {robot.name!r}", np.shape(q))
-    if not np.isfinite(Q).all():
-        bad = int(np.argwhere(~np.isfinite(Q).all(axis=1))[0, 0])
-        raise InvalidParameter(name, Q[bad].tolist(), "must be finite")
-    att = Q[:, 2:4] if robot.planar else Q[:, 3:7]
-    n2 = np.einsum("ij,ij->i", att, att)
-    off = np.abs(n2 - 1.0) > 2 * UNIT_TOL
-    if off.any():
-        bad = int(np.argmax(off))
-        what = "cos/sin pair q[2:4]" if robot.planar else "quaternion q[3:7]"
-        raise InvalidParameter(name, Q[bad].tolist(), f"base attitude {what} has norm {np.sqrt(n2[bad]):.9g}, not 1")
-    return Q, batch
-
-
-def check_rates(x: Any, n: int, N: int, batch: bool, name: str) -> np.ndarray:
-    """Validate per-configuration vectors: (n,) single, or (N, n) / (n,) broadcast for a batch.
-
-    Returns:
-        Array of shape (N, n).
-    """
-    X = np.asarray(x, dtype=float)
-    if batch and X.shape == (n,):
-        X = np.broadcast_to(X, (N, n))
-    elif not batch and X.shape == (n,):
-        X = X[None, :]
-    if X.shape != (N, n):
-        want = f"({N}, {n}) or ({n},)" if batch else f"({n},)"
-        raise ShapeError(name, want, np.shape(x))
-    if not np.isfinite(X).all():
-        raise InvalidParameter(name, np.asarray(x).tolist(), "must be finite")
-    return X
-
-
-def collect(
-    robot: Any,
-    Q: np.ndarray,
-    rows: list[int] | None,
-    *,
-    data: pin.Data | None = None,
-    full_mass: bool = False,
-) -> tuple[np.ndarray, np.ndarray | None]:
-    """Run Pinocchio per configuration and stack mass-matrix rows and the task Jacobian.
-
-    Args:
-        robot: The SpaceManipulator.
-        Q: Checked configurations, shape (N, nq).
-        rows: Task rows of the ``LOCAL_WORLD_ALIGNED`` end-effector Jacobian
-            (see :func:`task_rows`), or None to skip the Jacobian.
-        data: Optional work buffer.
-        full_mass: Return the full mass matrix instead of its base rows.
-
-    Returns:
-        ``(M, J)``: ``M`` of shape (N, nb, nv) (base rows: the spatial momentum
-        map at the base frame) or (N, nv, nv) with ``full_mass``; ``J`` of shape
-        (N, m, nv) or None.
-    """
-    model = robot.model
-    data = data if data is not None else robot.create_data()
-    N = Q.shape[0]
-    nb = model.nv if full_mass else robot.n_base_v
-    crba = pin.crba
-    Ms = np.empty((N, nb, model.nv))
-    if rows is None:
-        for i in range(N):
-            Ms[i] = crba(model, data, Q[i])[:nb]
-        return Ms, None
-    fid = robot.ee_frame_id
-    frame_jac = pin.computeFrameJacobian
-    lwa = pin.LOCAL_WORLD_ALIGNED
-    Js = np.empty((N, len(rows), model.nv))
-    r0, r1 = rows[0], rows[-1] + 1
-    contiguous = list(range(r0, r1)) == list(rows)
-    for i in range(N):
-        qi = Q[i]
-        Ms[i] = crba(model, data, qi)[:nb]
-        J = frame_jac(model, data, qi, fid, lwa)
-        Js[i] = J[r0:r1] if contiguous else J[rows]
-    return Ms, Js
-
-
-def collect_centroidal(robot: Any, Q: np.ndarray, *, data: pin.Data | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Centroidal momentum map and 6-row end-effector Jacobian, stacked, from one kinematic pass each.
-
-    ``pin.computeCentroidalMap`` fills the joint Jacobians ``data.J`` on its way,
-    so ``pin.getFrameJacobian`` reads the end-effector Jacobian without another
-    forward pass.
-
-    Args:
-        robot: The SpaceManipulator.
-        Q: Checked configurations, shape (N, nq).
-        data: Optional work buffer.
-
-    Returns:
-        ``(A, J)``: ``A`` (N, nb, nv) maps ``v`` to ``[linear momentum, angular
-        momentum about the system CoM]``, world axes (planar: rows ``x, y, wz``);
-        ``J`` (N, 6, nv) the ``LOCAL_WORLD_ALIGNED`` end-effector Jacobian.
-    """
-    model = robot.model
-    data = data if data is not None else robot.create_data()
-    N, nv = Q.shape[0], model.nv
-    fid = robot.ee_frame_id
-    ccm = pin.computeCentroidalMap
-    gfj = pin.getFrameJacobian
-    lwa = pin.LOCAL_WORLD_ALIGNED
-    out: list[np.ndarray] = []
-    push = out.append
-    for qi in Q:
-        push(ccm(model, data, qi))
-        push(gfj(model, data, fid, lwa))
-    if not out:
-        return np.empty((0, 3 if robot.planar else 6, nv)), np.empty((0, 6, nv))
-    AJ = np.concatenate(out).reshape(N, 2, 6, nv)  # one copy for the whole stack
-    A, J = AJ[:, 0], AJ[:, 1]
-    if robot.planar:
-        A = A[:, [0, 1, 5]]
-    return A, J
-
-
-def _inverse_one(A: np.ndarray, q: np.ndarray, what: str) -> np.ndarray:
-    """Adjugate inverse of one 1x1, 2x2 or 3x3 matrix, in Python floats."""
-    k = A.shape[0]
-    x = A.ravel().tolist()
-    if k == 1:
-        det, adj = x[0], [1.0]
-    elif k == 2:
-        a, b, c, d = x
-        det, adj = a * d - b * c, [d, -b, -c, a]
-    else:
-        a, b, c, d, e, f, g, h, i = x
-        adj = [e * i - f * h, c * h - b * i, b * f - c * e, f * g - d * i, a * i - c * g, c * d - a * f,
-               d * h - e * g, b * g - a * h, a * e - b * d]  # fmt: skip
-        det = a * adj[0] + b * adj[3] + c * adj[6]
-    if not abs(det) > 1e-14 * max(abs(v) for v in x) ** k:
-        raise SingularConfiguration(q, float(np.linalg.svd(A, compute_uv=False)[-1]), what)
-    return np.array(adj).reshape(k, k) / det
-
-
-def inverse_small(A: np.ndarray, Q: np.ndarray, what: str) -> np.ndarray:
-    """Closed-form inverse of a stack of 1x1, 2x2 or 3x3 matrices (adjugate over determinant).
-
-    Raises:
-        SingularConfiguration: A matrix is singular to working precision; names the
-            first such configuration of ``Q``.
-    """
-    k = A.shape[-1]
-    if A.shape[0] == 1 and k <= 3:  # one configuration: plain floats beat ufuncs on 1-arrays
-        return _inverse_one(A[0], Q[0], what)[None]
-    if k == 1:
-        det = A[:, 0, 0]
-        adj = np.ones_like(A)
-    elif k == 2:
-        a, b, c, d = A[:, 0, 0], A[:, 0, 1], A[:, 1, 0], A[:, 1, 1]
-        det = a * d - b * c
-        adj = np.stack([np.stack([d, -b], -1), np.stack([-c, a], -1)], -2)
-    elif k == 3:
-        a, b, c = A[:, 0, 0], A[:, 0, 1], A[:, 0, 2]
-        d, e, f = A[:, 1, 0], A[:, 1, 1], A[:, 1, 2]
-        g, h, i = A[:, 2, 0], A[:, 2, 1], A[:, 2, 2]
-        adj = np.empty_like(A)
-        adj[:, 0, 0] = e * i - f * h
-        adj[:, 0, 1] = c * h - b * i
-        adj[:, 0, 2] = b * f - c * e
-        adj[:, 1, 0] = f * g - d * i
-        adj[:, 1, 1] = a * i - c * g
-        adj[:, 1, 2] = c * d - a * f
-        adj[:, 2, 0] = d * h - e * g
-        adj[:, 2, 1] = b * g - a * h
-        adj[:, 2, 2] = a * e - b * d
-        det = a * adj[:, 0, 0] + b * adj[:, 1, 0] + c * adj[:, 2, 0]
-    else:
-        return solve_batched(A, np.broadcast_to(np.eye(k), A.shape), Q, what)
-    scale = np.abs(A).reshape(A.shape[0], -1).max(axis=1) ** k
-    bad = ~(np.abs(det) > 1e-14 * scale)
-    if bad.any():
-        i = int(np.argmax(bad))
-        raise SingularConfiguration(Q[i], float(np.linalg.svd(A[i], compute_uv=False)[-1]), what)
-    return adj / det[:, None, None]
-
-
-def joint_box(robot: Any, joint_limits: tuple[Any, Any] | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Finite box of the arm joint space to sample.
-
-    Args:
-        robot: The SpaceManipulator.
-        joint_limits: ``(lower, upper)``, each (n_arm,) [rad or m]; default the
-            model's limits. Revolute ranges are intersected with ``[-pi, pi]``
-            (one period; infinite limits become ``[-pi, pi]``).
-
-    Returns:
-        ``(lo, hi)``, each (n_arm,), finite with ``lo < hi``.
-
-    Raises:
-        ShapeError: Wrong shapes.
-        InvalidParameter: Infinite limits of a prismatic joint, or ``lo >= hi``.
-    """
-    lo, hi = robot.joint_limits if joint_limits is None else joint_limits
-    lo = np.array(lo, dtype=float)
-    hi = np.array(hi, dtype=float)
-    n = robot.n_arm
-    if lo.shape != (n,) or hi.shape != (n,):
-        raise ShapeError("joint_limits", f"two arrays of shape ({n},)", (lo.shape, hi.shape))
-    for i, j in enumerate(robot.arm_joints):
-        if j.type == "revolute":
-            lo[i] = max(lo[i], -np.pi) if np.isfinite(lo[i]) else -np.pi
-            hi[i] = min(hi[i], np.pi) if np.isfinite(hi[i]) else np.pi
-    if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
-        raise InvalidParameter("joint_limits", (lo.tolist(), hi.tolist()), "prismatic joints need finite limits")
-    if (hi <= lo).any():
-        raise InvalidParameter("joint_limits", (lo.tolist(), hi.tolist()), "need lower < upper")
-    return lo, hi
-
-
-def solve_batched(A: np.ndarray, B: np.ndarray, Q: np.ndarray, what: str) -> np.ndarray:
-    """Batched ``A^{-1} B`` with a SingularConfiguration naming the first bad configuration."""
-    try:
-        X = np.linalg.solve(A, B)
-    except np.linalg.LinAlgError:
-        X = None
-    if X is None or not np.isfinite(X).all():
-        s = np.linalg.svd(A, compute_uv=False)
-        i = int(np.argmin(s[:, -1]))
-        raise SingularConfiguration(Q[i], float(s[i, -1]), what)
-    return X
-
-
-def _total_mass(A: np.ndarray, nl: int, single: bool = False) -> Any:
-    """``m_T`` from the centroidal map: ``A_vv = m_T R``, so its first column has norm ``m_T``.
-
-    Returns a float for one configuration (``A`` 2-D), else shape (N, 1, 1).
-    """
-    if single:
-        return math.sqrt(sum(x * x for x in A[:nl, 0].tolist()))
-    a = A[:, :nl, 0]
-    return np.sqrt((a * a).sum(axis=1))[:, None, None]
-
-
-#: Configurations per chunk of the batch path (keeps the stacked work arrays in cache).
-CHUNK = 1024
-
-
-def _chunked(robot: Any, q: Any, task: str, data: pin.Data | None, fn: Any) -> np.ndarray:
-    """Apply ``fn(robot, A, J, Q, single)`` to one configuration, or chunk by chunk to a stack."""
-    rows = task_rows(robot, task)
-    if np.ndim(q) == 1:
-        q = check_q(robot, q)
-        data = data if data is not None else robot.create_data()
-        A = pin.computeCentroidalMap(robot.model, data, q)
-        J6 = pin.getFrameJacobian(robot.model, data, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)
-        if robot.planar:
-            A = A[[0, 1, 5]]
-        return fn(robot, A, J6[rows], q, True)
-    Q, _ = check_configurations(robot, q)
-    if Q.shape[0] == 0:
-        return np.empty((0, *_chunked(robot, robot.neutral(), task, data, fn).shape))
-    data = data if data is not None else robot.create_data()
-    parts = []
-    for s in range(0, Q.shape[0], CHUNK):
-        Qc = Q[s : s + CHUNK]
-        A, J6 = collect_centroidal(robot, Qc, data=data)
-        parts.append(fn(robot, A, _select_rows(J6, rows), Qc, False))
-    return parts[0] if len(parts) == 1 else np.concatenate(parts)
-
-
-def _select_rows(J6: np.ndarray, rows: list[int]) -> np.ndarray:
-    """Task rows of stacked 6-row Jacobians (a view when the rows are contiguous)."""
-    if rows == list(range(rows[0], rows[-1] + 1)):
-        return J6[:, rows[0] : rows[-1] + 1]
-    return J6[:, rows]
-
-
-def _finish(out: np.ndarray, batch: bool) -> np.ndarray:
-    return out if batch else out[0]
 
 
 def generalized_jacobian(robot: Any, q: Any, *, task: str = "position", data: pin.Data | None = None) -> np.ndarray:
@@ -399,7 +85,7 @@ def generalized_jacobian(robot: Any, q: Any, *, task: str = "position", data: pi
         SingularConfiguration: The base block of the mass matrix is singular
             (never for a valid model).
     """
-    return _chunked(robot, q, task, data, _gjm_from)
+    return chunked(robot, q, task, data, _gjm_from)
 
 
 def _gjm_from(robot: Any, A: np.ndarray, J: np.ndarray, Q: np.ndarray, single: bool) -> np.ndarray:
@@ -416,9 +102,9 @@ def _gjm_from(robot: Any, A: np.ndarray, J: np.ndarray, Q: np.ndarray, single: b
     #   J_v A_vv^-1 = [U / m_T; 0]: the 1/m_T J_v (P_omega ... - P_theta) terms of Eq. 121.
     what = "locked inertia about the system CoM"
     A_ww = A[..., nl:, nl:nb]
-    inv = _inverse_one(A_ww, Q, what) if single else inverse_small(A_ww, Q, what)
+    inv = inverse_one(A_ww, Q, what) if single else inverse_small(A_ww, Q, what)
     W = inv @ A[..., nl:, nb:]
-    mT = _total_mass(A, nl, single)
+    mT = total_mass(A, nl, single)
     B = J[..., nl:nb].copy()
     B[..., :nl, :] -= A[..., :nl, nl:nb] / mT
     out = J[..., nb:] - B @ W
@@ -447,7 +133,7 @@ def attitude_controlled_jacobian(
         ``[omega_B, theta_dot]``: base angular velocity in base axes [rad/s]
         (``k = 3``; planar ``k = 1``: ``phi_dot``), then the arm joint rates.
     """
-    return _chunked(robot, q, task, data, _acj_from)
+    return chunked(robot, q, task, data, _acj_from)
 
 
 def _acj_from(robot: Any, A: np.ndarray, J: np.ndarray, Q: np.ndarray, single: bool) -> np.ndarray:
@@ -457,7 +143,7 @@ def _acj_from(robot: Any, A: np.ndarray, J: np.ndarray, Q: np.ndarray, single: b
     # zero linear momentum: v_B = -A_vv^-1 A_v,rest [omega_B; theta_dot] and J_v A_vv^-1 = [U / m_T; 0]
     # (see _gjm_from): Eq. 141 with P_v = m_T U.
     out = J[..., nl:].copy()
-    out[..., :nl, :] -= A[..., :nl, nl:] / _total_mass(A, nl, single)
+    out[..., :nl, :] -= A[..., :nl, nl:] / total_mass(A, nl, single)
     return out
 
 
@@ -483,4 +169,4 @@ def base_controlled_jacobian(robot: Any, q: Any, *, task: str = "position", data
     out = np.empty((Q.shape[0], len(rows), model.nv))
     for i in range(Q.shape[0]):
         out[i] = pin.computeFrameJacobian(model, data, Q[i], fid, pin.LOCAL_WORLD_ALIGNED)[rows]
-    return _finish(out, batch)
+    return finish(out, batch)

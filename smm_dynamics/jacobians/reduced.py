@@ -28,7 +28,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from smm_dynamics.jacobians._core import check_configurations, check_rates, solve_batched
+from smm_dynamics.jacobians._batch import check_configurations, check_rates, solve_batched
 from smm_dynamics.momentum import Momentum, free_floating_velocity
 
 __all__ = ["ReducedDynamics", "attitude_controlled_reduced_dynamics", "reduced_dynamics"]

@@ -27,7 +27,7 @@ import numpy as np
 import pinocchio as pin
 
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
-from smm_dynamics.jacobians._core import (
+from smm_dynamics.jacobians._batch import (
     check_configurations,
     collect,
     joint_box,
