@@ -42,14 +42,15 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Protocol
 
 import numpy as np
 
 from smm_dynamics.cmg import measures as ms
-from smm_dynamics.cmg.attitude import mrp_to_matrix, reference_moment
+from smm_dynamics.cmg.attitude import reference_moment
 from smm_dynamics.cmg.cluster import Cluster
+from smm_dynamics.cmg.geometry import finite_array
+from smm_dynamics.cmg.plant import SatelliteParameters, StationKeeping, initial_body_rate, total_momentum_inertial
 from smm_dynamics.cmg.servo import CompiledDynamics, LoopDynamics
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 from smm_dynamics.result import Result
@@ -75,165 +76,7 @@ class _LawLike(Protocol):
     def reset(self) -> None: ...
 
 
-@dataclass(frozen=True)
-class SatelliteParameters:
-    """Physical and servo parameters of the satellite with identical gimbal assemblies.
-
-    Defaults are seed 000 Table 2 with the two corrections the published figures need: body
-    z inertia 500 kg m^2 (the table prints 50) and massless gimbal frames (``J_T = J_W``).
-
-    Attributes:
-        body_inertia: ``J_B`` in body axes, including the gimbal-assembly masses [kg m^2],
-            shape ``(3, 3)`` (a ``(3,)`` diagonal is accepted).
-        J_Tf, J_Tg, J_Th: Gimbal-assembly (gimbal + wheel) inertia about the f, g, h axes [kg m^2].
-        J_Wh: Flywheel inertia about its spin axis [kg m^2].
-        wheel_speed: Commanded flywheel rate ``Omega_c`` [rad/s].
-        k_gimbal: Gimbal-rate servo gain ``k_gd`` of Eq. (16) [1/s].
-        k_wheel: Flywheel-speed servo gain ``k_Omega`` of Eq. (57) [1/s].
-    """
-
-    body_inertia: np.ndarray = field(default_factory=lambda: np.diag([214.0, 201.0, 500.0]))
-    J_Tf: float = 0.01
-    J_Tg: float = 0.01
-    J_Th: float = 0.02
-    J_Wh: float = 0.02
-    wheel_speed: float = 500.0
-    k_gimbal: float = 40.0
-    k_wheel: float = 1e-5
-
-    def __post_init__(self) -> None:
-        j = np.asarray(self.body_inertia, dtype=float)
-        if j.shape == (3,):
-            j = np.diag(j)
-        if j.shape != (3, 3):
-            raise ShapeError("body_inertia", "(3, 3) or (3,)", j.shape)
-        if not np.allclose(j, j.T, atol=1e-12) or np.linalg.eigvalsh(j).min() <= 0.0:
-            raise InvalidParameter("body_inertia", j.tolist(), "must be symmetric positive definite")
-        object.__setattr__(self, "body_inertia", j)
-        for name in ("J_Tf", "J_Th"):
-            v = float(getattr(self, name))
-            if not (math.isfinite(v) and v >= 0.0):
-                raise InvalidParameter(name, v, "must be finite and >= 0 kg m^2")
-        for name in ("J_Tg", "J_Wh", "k_gimbal"):
-            v = float(getattr(self, name))
-            if not (math.isfinite(v) and v > 0.0):
-                raise InvalidParameter(name, v, "must be finite and > 0 (Phi must be invertible)")
-        if self.J_Th < self.J_Wh:
-            raise InvalidParameter("J_Th", self.J_Th, f"the assembly spin inertia must be >= J_Wh = {self.J_Wh}")
-        for name in ("wheel_speed", "k_wheel"):
-            v = float(getattr(self, name))
-            if not (math.isfinite(v) and v >= 0.0):
-                raise InvalidParameter(name, v, "must be finite and >= 0")
-
-    @property
-    def rotor_momentum(self) -> float:
-        """Nominal rotor momentum ``mu = J_Wh Omega_c`` [N m s]."""
-        return self.J_Wh * self.wheel_speed
-
-
-@dataclass(frozen=True)
-class StationKeeping:
-    """Attitude-hold reference generator of seed 000 Eq. (64).
-
-    ``M_int,ref = J_B (k_p rho + k_v omega) + M_ext,known``.
-
-    Attributes:
-        k_p: Proportional gain [1/s^2].
-        k_v: Damping gain [1/s].
-        known_disturbance: The disturbance the generator feeds forward, body axes [N m], shape
-            ``(3,)``; ``None`` uses the simulated external moment (the paper's "known" M_ext).
-    """
-
-    k_p: float = 7.0
-    k_v: float = 3.0
-    known_disturbance: np.ndarray | None = None
-
-
 Reference = np.ndarray | StationKeeping | Callable[[float, np.ndarray, np.ndarray], np.ndarray]
-
-
-def _body_inertia_total(params: SatelliteParameters, cluster: Cluster, gamma: np.ndarray) -> np.ndarray:
-    """``J_S`` of seed 000 (below Eq. 2), body axes [kg m^2], shape ``(3, 3)``."""
-    F = cluster.torque_axes(gamma)
-    G = cluster.gimbal_axes
-    H = cluster.spin_axes(gamma)
-    return params.body_inertia + params.J_Tf * F @ F.T + params.J_Tg * G @ G.T + params.J_Th * H @ H.T
-
-
-def initial_body_rate(
-    params: SatelliteParameters,
-    cluster: Cluster,
-    gamma0: np.ndarray,
-    wheel_speed: np.ndarray | None = None,
-) -> np.ndarray:
-    """Body rate that makes the total angular momentum zero with gimbals at rest (Eq. 59).
-
-    ``omega(t0) = -J_S^-1(t0) J_Wh H(t0) Omega(t0)`` (the PDF prints ``-mu J_S^-1 H Omega``; with
-    ``mu = J_Wh Omega_c`` that would count the wheel speed twice, so we take the momentum balance
-    ``J_S omega + J_Wh H Omega = 0``, which is what "overall momentum equals 0" requires).
-
-    Args:
-        params: Satellite parameters.
-        cluster: The CMG array (gimbal and zero-angle spin axes in body axes).
-        gamma0: Initial gimbal angles [rad], shape ``(n,)``.
-        wheel_speed: Flywheel rates [rad/s], shape ``(n,)``; default ``Omega_c`` for all.
-
-    Returns:
-        ``omega(t0)`` in body axes [rad/s], shape ``(3,)``.
-    """
-    g = cluster.check_angles(gamma0, "gamma0")
-    om = np.full(cluster.n, params.wheel_speed) if wheel_speed is None else np.asarray(wheel_speed, float)
-    js = _body_inertia_total(params, cluster, g)
-    return -np.linalg.solve(js, params.J_Wh * cluster.spin_axes(g) @ om)
-
-
-def total_momentum_inertial(
-    params: SatelliteParameters,
-    cluster: Cluster,
-    rho: np.ndarray,
-    omega: np.ndarray,
-    gamma: np.ndarray,
-    gamma_dot: np.ndarray,
-    wheel_speed: np.ndarray,
-) -> np.ndarray:
-    """Total angular momentum of satellite and array about the system centre of mass.
-
-    ``h_N = C_NB (J_S omega + J_Tg G gamma_dot + J_Wh H Omega)`` (first row of ``Phi`` times the
-    velocities).
-
-    Args:
-        params: Satellite parameters.
-        cluster: The CMG array.
-        rho: MRPs of the body, shape ``(3,)`` or ``(T, 3)``.
-        omega: Body rate, body axes [rad/s], shape ``(3,)`` or ``(T, 3)``.
-        gamma: Gimbal angles [rad], shape ``(n,)`` or ``(T, n)``.
-        gamma_dot: Gimbal rates [rad/s], same shape as ``gamma``.
-        wheel_speed: Flywheel rates [rad/s], same shape as ``gamma``.
-
-    Returns:
-        Momentum in inertial axes [N m s], shape ``(3,)`` or ``(T, 3)``.
-    """
-    rho_a = np.atleast_2d(np.asarray(rho, float))
-    w_a = np.atleast_2d(np.asarray(omega, float))
-    g_a = np.atleast_2d(np.asarray(gamma, float))
-    gd_a = np.atleast_2d(np.asarray(gamma_dot, float))
-    om_a = np.atleast_2d(np.asarray(wheel_speed, float))
-    G = cluster.gimbal_axes
-    out = np.empty((rho_a.shape[0], 3))
-    for k in range(rho_a.shape[0]):
-        js = _body_inertia_total(params, cluster, g_a[k])
-        hb = js @ w_a[k] + params.J_Tg * G @ gd_a[k] + params.J_Wh * cluster.spin_axes(g_a[k]) @ om_a[k]
-        out[k] = mrp_to_matrix(rho_a[k]) @ hb
-    return out[0] if np.ndim(rho) == 1 else out
-
-
-def _as_vec(name: str, x: Any, n: int) -> np.ndarray:
-    a = np.asarray(x, dtype=float)
-    if a.shape != (n,):
-        raise ShapeError(name, f"({n},)", a.shape)
-    if not np.all(np.isfinite(a)):
-        raise InvalidParameter(name, a.tolist(), "must be finite")
-    return a
 
 
 def simulate(
@@ -312,14 +155,14 @@ def simulate(
             "the steering law and the plant disagree",
             stacklevel=2,
         )
-    g0 = np.zeros(n) if gamma0 is None else _as_vec("gamma0", gamma0, n)
-    m_ext = np.zeros(3) if external_moment is None else _as_vec("external_moment", external_moment, 3)
-    r0 = np.zeros(3) if rho0 is None else _as_vec("rho0", rho0, 3)
-    w0 = initial_body_rate(p, cluster, g0) if omega0 is None else _as_vec("omega0", omega0, 3)
+    g0 = np.zeros(n) if gamma0 is None else finite_array("gamma0", gamma0, (n,))
+    m_ext = np.zeros(3) if external_moment is None else finite_array("external_moment", external_moment, (3,))
+    r0 = np.zeros(3) if rho0 is None else finite_array("rho0", rho0, (3,))
+    w0 = initial_body_rate(p, cluster, g0) if omega0 is None else finite_array("omega0", omega0, (3,))
 
     if isinstance(reference, StationKeeping):
         sk = reference
-        known = m_ext if sk.known_disturbance is None else _as_vec("known_disturbance", sk.known_disturbance, 3)
+        known = m_ext if sk.known_disturbance is None else finite_array("known_disturbance", sk.known_disturbance, (3,))
 
         def ref_fn(t: float, rho: np.ndarray, omega: np.ndarray) -> np.ndarray:
             return reference_moment(p.body_inertia, rho, omega, sk.k_p, sk.k_v, known)
@@ -327,7 +170,7 @@ def simulate(
     elif callable(reference):
         ref_fn = reference  # type: ignore[assignment]
     else:
-        m_const = _as_vec("reference", reference, 3)
+        m_const = finite_array("reference", reference, (3,))
 
         def ref_fn(t: float, rho: np.ndarray, omega: np.ndarray) -> np.ndarray:
             return m_const
