@@ -155,8 +155,12 @@ def free_floating_velocity(
         raise InvalidParameter("theta_dot", TH.tolist(), "must be finite")
     H = None
     if momentum is not None:
-        lin = np.broadcast_to(np.asarray(momentum.linear, dtype=float), (N, 3)) if N else np.zeros((0, 3))
-        ang = np.broadcast_to(np.asarray(momentum.angular, dtype=float), (N, 3)) if N else np.zeros((0, 3))
+        try:
+            lin = np.broadcast_to(np.asarray(momentum.linear, dtype=float), (N, 3))
+            ang = np.broadcast_to(np.asarray(momentum.angular, dtype=float), (N, 3))
+        except (ValueError, AttributeError) as exc:
+            got = np.shape(getattr(momentum, "linear", momentum))
+            raise ShapeError("momentum", f"Momentum with linear, angular of shape (3,) or ({N}, 3)", got) from exc
         if not (np.isfinite(lin).all() and np.isfinite(ang).all()):
             raise InvalidParameter("momentum", momentum, "must be finite")
         if robot.planar and (np.abs(lin[:, 2]).max(initial=0) > 0 or np.abs(ang[:, :2]).max(initial=0) > 0):

@@ -517,6 +517,16 @@ def test_free_floating_velocity_bad_input(robots):
         free_floating_velocity(robot, robot.neutral(), [1.0, np.inf])
     with pytest.raises(ShapeError):
         free_floating_velocity(robot, np.zeros((3, robot.nq + 1)), [1.0, 2.0])
+    with pytest.raises(ShapeError):
+        free_floating_velocity(robot, robot.neutral(), [1.0, 2.0], momentum=Momentum(np.zeros(2), np.zeros(3)))
+    # per-configuration momenta in a batch
+    Q = np.stack([robot.configuration(None, a, [0.3, 0.4]) for a in (0.1, 0.7)])
+    lin = np.array([[1.0, 2.0, 0.0], [-1.0, 0.5, 0.0]])
+    ang = np.array([[0.0, 0.0, 3.0], [0.0, 0.0, -2.0]])
+    V = free_floating_velocity(robot, Q, [[0.1, 0.2], [0.3, -0.1]], momentum=Momentum(lin, ang))
+    h = smm.momentum(robot, Q, V)
+    np.testing.assert_allclose(h.linear, lin, atol=1e-11)
+    np.testing.assert_allclose(h.angular, ang, atol=1e-11)
 
 
 def test_sr_inverse_appendix_d1_example():
