@@ -195,6 +195,14 @@ def test_titus_elbow_spatial_map(tmp_path):
     assert all(p.stat().st_size > 1000 for p in files)
 
 
+def test_sobol_tracing_agrees_with_grid(rr_map):
+    """Two independent methods: Sobol samples + tracing along the singular set vs grid edges + linked pieces."""
+    sob = workspace_map("titus_rr", samples=4096, workers=1, progress=False)
+    assert sob.kind == "sobol" and len(sob.pdw) == 2
+    np.testing.assert_allclose(np.array(sob.pdw), np.array(rr_map.pdw), atol=1e-6)
+    assert sob.pdw_fraction == pytest.approx(rr_map.pdw_fraction, abs=1e-5)
+
+
 def test_sobol_design_for_more_than_three_joints(models):
     robot = models["ur5_on_satellite"]
     lo, hi = resolve_limits(robot, None)

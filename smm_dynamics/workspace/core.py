@@ -46,6 +46,7 @@ from smm_dynamics.workspace.refine import (
     newton,
     polish_extreme,
     slice_minima,
+    trace_radius,
 )
 from smm_dynamics.workspace.result import WorkspaceMap
 from smm_dynamics.workspace.sampling import TWO_PI, Design, make_design, points, resolve_limits
@@ -55,6 +56,8 @@ __all__ = ["MODES", "workspace_map"]
 MODES = ("free-floating", "attitude-controlled")
 #: Default grid resolution (points per axis).
 DEFAULT_RESOLUTION = 181
+#: Seeds traced along the singular set per round (Sobol designs).
+TRACE_SEEDS = 48
 #: Most seeds refined by Newton (the lowest-sigma ones are kept).
 MAX_SEEDS = 40000
 
@@ -146,9 +149,11 @@ def workspace_map(
     s_rad = np.linalg.norm(rho, axis=1)
     comp = _components(sing, design)
 
-    # radius ranges of the connected pieces, with polished ends
+    # radius ranges of the connected pieces, with polished ends (grids), or traced along the set (Sobol)
     bands, band_cfg = [], []
-    for c in np.unique(comp):
+    if design.kind == "sobol":
+        bands, band_cfg = _traced_bands(chain, mode, sing, s_rad, lo, hi, periodic)
+    for c in np.unique(comp) if design.kind == "grid" else []:
         idx = np.flatnonzero(comp == c)
         i_lo, i_hi = idx[np.argmin(s_rad[idx])], idx[np.argmax(s_rad[idx])]
         r_lo, r_hi = float(s_rad[i_lo]), float(s_rad[i_hi])
@@ -232,6 +237,46 @@ def workspace_map(
         band_configurations=bc,
         info=info,
     )
+
+
+def _traced_bands(
+    chain: Chain,
+    mode: str,
+    sing: np.ndarray,
+    s_rad: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    periodic: np.ndarray,
+    per_round: int = TRACE_SEEDS,
+    rounds: int = 3,
+) -> tuple[list[tuple[float, float]], list[tuple[np.ndarray, np.ndarray]]]:
+    """Radius intervals traced along the singular set from seeds spread over the radii found.
+
+    Sparse samples of a high-dimensional singular set do not reveal its
+    connectivity, so instead of linking pieces each interval is a verified path
+    on the set (:func:`~smm_dynamics.workspace.refine.trace_radius`): an inner
+    estimate. Configurations not covered after ``rounds`` rounds count as circles.
+    """
+    bands: list[tuple[float, float]] = []
+    cfg: list[tuple[np.ndarray, np.ndarray]] = []
+    covered = np.zeros(len(sing), dtype=bool)
+    for _ in range(rounds):
+        idx = np.flatnonzero(~covered)
+        if not len(idx):
+            break
+        idx = idx[np.argsort(s_rad[idx], kind="stable")]
+        pick = np.unique(idx[np.linspace(0, len(idx) - 1, min(per_round, len(idx))).astype(int)])
+        up_th, up_r = trace_radius(chain, mode, sing[pick], 1.0, lo, hi, periodic)
+        dn_th, dn_r = trace_radius(chain, mode, sing[pick], -1.0, lo, hi, periodic)
+        for j in range(len(pick)):
+            bands.append((float(dn_r[j]), float(up_r[j])))
+            cfg.append((dn_th[j], up_th[j]))
+        merged = iv.union(bands, gap=1e-9)
+        covered = np.array([any(a - 1e-9 <= r <= b + 1e-9 for a, b in merged) for r in s_rad])
+    for i in np.flatnonzero(~covered):
+        bands.append((float(s_rad[i]), float(s_rad[i])))
+        cfg.append((sing[i], sing[i]))
+    return bands, cfg
 
 
 def _step_threshold(sig: np.ndarray, periodic: np.ndarray) -> float:

@@ -54,18 +54,15 @@ def minors(J: np.ndarray, selection: tuple[np.ndarray, np.ndarray] | None = None
         d = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0] if m == 2 else np.linalg.det(J)
         return d[:, None], selection
     if selection is None:
-        best = np.full(K, -1.0)
-        rows = np.zeros((K, m - 1), dtype=int)
-        cols = np.zeros((K, m - 1), dtype=int)
-        for r in itertools.combinations(range(m), m - 1):
-            for cset in itertools.combinations(range(k), m - 1):
-                sub = J[:, list(r)][:, :, list(cset)]
-                d = np.abs(sub[:, 0, 0] if m == 2 else np.linalg.det(sub))
-                better = d > best
-                best = np.where(better, d, best)
-                rows[better] = r
-                cols[better] = cset
-        selection = (rows, cols)
+        # all (m-1) x (m-1) sub-determinants at once; pick the largest per matrix
+        rsets = list(itertools.combinations(range(m), m - 1))
+        csets = list(itertools.combinations(range(k), m - 1))
+        R = np.array(rsets)  # (nr, m-1)
+        C = np.array(csets)  # (nc, m-1)
+        sub = J[:, R[:, None, :, None], C[None, :, None, :]]  # (K, nr, nc, m-1, m-1)
+        d = np.abs(sub[..., 0, 0] if m == 2 else sub[..., 0, 0] * sub[..., 1, 1] - sub[..., 0, 1] * sub[..., 1, 0])
+        best = d.reshape(K, -1).argmax(axis=1)
+        selection = (R[best // len(csets)], C[best % len(csets)])
     rows, cols = selection
     others = np.array([[c for c in range(k) if c not in set(cs)] for cs in cols.tolist()])  # (K, k-m+1)
     idx = np.arange(K)
@@ -144,7 +141,7 @@ def newton(
             D[:, :, i] = (Fp[i] - F) / _FD
         at_bound = fro[a] | (ta <= lo + 1e-13) | (ta >= hi - 1e-13)
         D[np.broadcast_to(at_bound[:, None, :], D.shape)] = 0.0
-        step = np.einsum("kij,kj->ki", np.linalg.pinv(D, rcond=1e-10), F)
+        step = np.einsum("kij,kj->ki", np.linalg.pinv(D, rcond=1e-8), F)
         # limit step length to one radian-or-metre to stay local
         norm = np.linalg.norm(step, axis=1)
         step *= np.minimum(1.0, 0.5 / np.maximum(norm, 1e-300))[:, None]
@@ -339,3 +336,79 @@ def _closest_to_com(
             break
         best, r_best = cand, rn
     return best
+
+
+def trace_radius(
+    chain: Chain,
+    mode: str,
+    theta: np.ndarray,
+    sign: float,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    periodic: np.ndarray,
+    step: float = 0.1,
+    max_steps: int = 80,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Follow the singular set from each seed in the direction that increases ``sign * |rho|``.
+
+    Projected-gradient continuation: each step moves along the projection of the
+    radius gradient onto the tangent space of the singular set (null space of the
+    minors' derivative), is pulled back onto the set by Gauss-Newton, and is
+    kept only if it stays on the set (``sigma_min < 1e-9``), within three step
+    lengths of the previous point and improves the radius; the step grows after
+    a success and halves after a failure. Every radius between the seed's and
+    the end point's is therefore attained along a chain of nearby verified
+    singular configurations.
+
+    Args:
+        chain: Model parameters.
+        mode: Jacobian kind.
+        theta: Singular seeds (P, n).
+        sign: +1 to trace outwards, -1 inwards.
+        lower: Lower limits (n,).
+        upper: Upper limits (n,).
+        periodic: Periodic axes (n,).
+        step: Initial step [rad or m].
+        max_steps: Maximum steps per seed.
+
+    Returns:
+        ``(theta_end, radius_end)``: (P, n) and (P,).
+    """
+    th = np.array(theta, dtype=float)
+    P, n = th.shape
+    lo = np.where(periodic, -np.inf, lower)
+    hi = np.where(periodic, np.inf, upper)
+    _, rho = evaluate(chain, th, mode)
+    r = np.linalg.norm(rho, axis=1)
+    alpha = np.full(P, float(step))
+    active = np.ones(P, dtype=bool)
+    for _ in range(max_steps):
+        a = np.flatnonzero(active)
+        if not len(a):
+            break
+        ta = th[a]
+        X = np.repeat(ta[:, None, :], n + 1, axis=1)
+        X[:, 1:, :] += _FD * np.eye(n)
+        J, rho = evaluate(chain, X.reshape(-1, n), mode)
+        J = J.reshape(len(a), n + 1, *J.shape[1:])
+        F0, sel = minors(J[:, 0])
+        Fs, _ = minors(
+            J[:, 1:].reshape(-1, *J.shape[2:]), tuple(np.repeat(s_, n, axis=0) for s_ in sel) if sel else None
+        )
+        D = np.swapaxes((Fs.reshape(len(a), n, -1) - F0[:, None, :]) / _FD, 1, 2)  # (Pa, c, n)
+        r2 = np.einsum("ni,ni->n", rho, rho).reshape(len(a), n + 1)
+        g = (r2[:, 1:] - r2[:, :1]) / _FD  # gradient of |rho|^2 (Pa, n)
+        t = g - np.einsum("kij,kj->ki", np.linalg.pinv(D, rcond=1e-10), np.einsum("kij,kj->ki", D, g))
+        t *= sign
+        t[((ta <= lo + 1e-12) & (t < 0)) | ((ta >= hi - 1e-12) & (t > 0))] = 0.0
+        norm = np.linalg.norm(t, axis=1)
+        still = norm > 1e-6 * np.maximum(np.linalg.norm(g, axis=1), 1e-12)  # not yet stationary on the set
+        cand = np.clip(ta + (alpha[a] / np.maximum(norm, 1e-300))[:, None] * t, lo, hi)
+        cand, s = newton(chain, mode, cand, lower, upper, periodic, iterations=6)
+        _, rc = evaluate(chain, cand, mode)
+        rn = np.linalg.norm(rc, axis=1)
+        ok = still & (s < SIGMA_TOL) & (sign * (rn - r[a]) > 0) & (np.linalg.norm(cand - ta, axis=1) < 3 * alpha[a])
+        th[a[ok]], r[a[ok]] = cand[ok], rn[ok]
+        alpha[a] = np.where(ok, np.minimum(1.5 * alpha[a], 3 * step), 0.5 * alpha[a])
+        active[a[~still | (alpha[a] < 1e-7)]] = False
+    return th, r
