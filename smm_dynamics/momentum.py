@@ -7,6 +7,7 @@ for zero linear momentum it equals the angular momentum about any point
 
 from __future__ import annotations
 
+import warnings
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -15,7 +16,7 @@ import pinocchio as pin
 from smm_dynamics._checks import as_vector, check_q, is_batch, stack
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 
-__all__ = ["Momentum", "com", "ee_pose", "ee_position", "free_floating_velocity", "momentum"]
+__all__ = ["Momentum", "base_rotations", "com", "ee_pose", "ee_position", "free_floating_velocity", "momentum"]
 
 
 class Momentum(NamedTuple):
@@ -84,27 +85,49 @@ def ee_position(robot: Any, q: Any, *, data: pin.Data | None = None) -> np.ndarr
     return ee_pose(robot, q, data=data).translation.copy()
 
 
-def _base_momentum(robot: Any, q: np.ndarray, h: Momentum, c: np.ndarray) -> np.ndarray:
-    """Requested momentum as the spatial momentum at the base frame, base axes: the base rows of ``M v``.
+def base_rotations(robot: Any, Q: np.ndarray) -> np.ndarray:
+    """Base-to-world rotation matrices of a stack of configurations (N, nq), vectorised: (N, 3, 3)."""
+    N = Q.shape[0]
+    R = np.zeros((N, 3, 3))
+    if robot.planar:
+        c, s_ = Q[:, 2], Q[:, 3]
+        R[:, 0, 0], R[:, 0, 1], R[:, 1, 0], R[:, 1, 1], R[:, 2, 2] = c, -s_, s_, c, 1.0
+        return R
+    x, y, z, w = Q[:, 3], Q[:, 4], Q[:, 5], Q[:, 6]
+    R[:, 0, 0] = 1 - 2 * (y * y + z * z)
+    R[:, 0, 1] = 2 * (x * y - z * w)
+    R[:, 0, 2] = 2 * (x * z + y * w)
+    R[:, 1, 0] = 2 * (x * y + z * w)
+    R[:, 1, 1] = 1 - 2 * (x * x + z * z)
+    R[:, 1, 2] = 2 * (y * z - x * w)
+    R[:, 2, 0] = 2 * (x * z - y * w)
+    R[:, 2, 1] = 2 * (y * z + x * w)
+    R[:, 2, 2] = 1 - 2 * (x * x + y * y)
+    return R
+
+
+def _base_momenta(robot: Any, Q: np.ndarray, lin: np.ndarray, ang: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Requested momenta as spatial momenta at the base frame, base axes: the base rows of ``M v``.
 
     Args:
         robot: The SpaceManipulator.
-        q: Configuration (nq,).
-        h: Linear momentum (world axes) and angular momentum about the system CoM
-            (world axes), each (3,).
-        c: System centre of mass in world [m], (3,).
+        Q: Configurations (N, nq).
+        lin: Linear momenta, world axes, (N, 3).
+        ang: Angular momenta about the system CoM, world axes, (N, 3).
+        c: System centres of mass in world [m], (N, 3).
 
     Returns:
-        ``[P_B (3), L_B (3)]`` (spatial) or ``[P_Bx, P_By, L_Bz]`` (planar), where
+        ``[P_B (3), L_B (3)]`` (spatial) or ``[P_Bx, P_By, L_Bz]`` (planar), shape (N, nb), where
         ``L_B = L_c + (c - o_B) x P`` is taken about the base frame origin ``o_B``.
     """
-    R = robot.base_rotation(q)
-    o = np.zeros(3)
-    o[: 2 if robot.planar else 3] = q[: 2 if robot.planar else 3]
-    P = np.asarray(h.linear, dtype=float)
-    L = np.asarray(h.angular, dtype=float) + np.cross(c - o, P)
-    hb = np.concatenate([R.T @ P, R.T @ L])
-    return hb[[0, 1, 5]] if robot.planar else hb
+    R = base_rotations(robot, Q)
+    o = np.zeros_like(c)
+    k = 2 if robot.planar else 3
+    o[:, :k] = Q[:, :k]
+    L = ang + np.cross(c - o, lin)
+    RT = np.swapaxes(R, 1, 2)
+    hb = np.concatenate([(RT @ lin[:, :, None])[:, :, 0], (RT @ L[:, :, None])[:, :, 0]], axis=1)
+    return hb[:, [0, 1, 5]] if robot.planar else hb
 
 
 def free_floating_velocity(
@@ -153,7 +176,6 @@ def free_floating_velocity(
         raise ShapeError("theta_dot", f"({n},)" + (f" or ({N}, {n})" if batch else ""), np.shape(theta_dot))
     if not np.isfinite(TH).all():
         raise InvalidParameter("theta_dot", TH.tolist(), "must be finite")
-    H = None
     if momentum is not None:
         try:
             lin = np.broadcast_to(np.asarray(momentum.linear, dtype=float), (N, 3))
@@ -164,28 +186,23 @@ def free_floating_velocity(
         if not (np.isfinite(lin).all() and np.isfinite(ang).all()):
             raise InvalidParameter("momentum", momentum, "must be finite")
         if robot.planar and (np.abs(lin[:, 2]).max(initial=0) > 0 or np.abs(ang[:, :2]).max(initial=0) > 0):
-            import warnings
-
             warnings.warn(
                 "free_floating_velocity: planar model, the components linear z and angular x, y of "
                 "the requested momentum cannot be imposed and are ignored",
                 stacklevel=2,
             )
-        H = np.empty((N, nb))
     data = data if data is not None else robot.create_data()
     model = robot.model
-    Mbb = np.empty((N, nb, nb))
-    Mbm = np.empty((N, nb, n))
+    Mb = np.empty((N, nb, model.nv))
+    C = np.empty((N, 3)) if momentum is not None else None
     for i in range(N):
-        M = pin.crba(model, data, Q[i])
-        Mbb[i] = M[:nb, :nb]
-        Mbm[i] = M[:nb, nb:]
-        if H is not None:
-            c = pin.centerOfMass(model, data, Q[i], False)
-            H[i] = _base_momentum(robot, Q[i], Momentum(lin[i], ang[i]), c)
-    rhs = -np.einsum("nij,nj->ni", Mbm, TH)
-    if H is not None:
-        rhs += H
+        Mb[i] = pin.crba(model, data, Q[i])[:nb]
+        if C is not None:
+            C[i] = pin.centerOfMass(model, data, Q[i], False)
+    Mbb, Mbm = Mb[:, :, :nb], Mb[:, :, nb:]
+    rhs = -(Mbm @ TH[:, :, None])[:, :, 0]
+    if C is not None:
+        rhs += _base_momenta(robot, Q, lin, ang, C)
     vb = np.linalg.solve(Mbb, rhs[..., None])[..., 0]
     V = np.concatenate([vb, TH], axis=1)
     return V if batch else V[0]

@@ -557,3 +557,13 @@ def test_task_priority_sr_damping_bounds_rates_near_singularity(robots):
     assert ratio == pytest.approx((sigma**2 + 0.01) / sigma**2, rel=1e-9)  # Eq. 330 vs Eq. 328
     assert ratio > 10 and np.linalg.norm(plain.q_dot_2) > 1e3
     np.testing.assert_allclose(tp.J1 @ damped.q_dot, r_dot, atol=1e-9)  # task one still exact
+
+
+def test_base_rotations_vectorised(robots):
+    from smm_dynamics.momentum import base_rotations
+
+    rng = np.random.default_rng(43)
+    for name in ("ur5_on_satellite", "titus_rr"):
+        robot = robots[name]
+        Q = random_q(robot, rng, 5)
+        np.testing.assert_allclose(base_rotations(robot, Q), [robot.base_rotation(q) for q in Q], atol=1e-15)

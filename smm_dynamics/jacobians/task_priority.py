@@ -34,6 +34,7 @@ from smm_dynamics.jacobians._batch import (
     solve_batched,
     task_rows,
 )
+from smm_dynamics.momentum import base_rotations
 
 __all__ = [
     "TaskPriority",
@@ -89,9 +90,7 @@ def _matrices(robot: Any, Q: np.ndarray, task: str, data: pin.Data | None) -> tu
     if robot.planar:
         J2 = J2_B
     else:
-        q_xyzw = Q[:, 3:7]
-        R = np.stack([pin.Quaternion(qq).toRotationMatrix() for qq in q_xyzw])
-        J2 = R @ J2_B
+        J2 = base_rotations(robot, Q) @ J2_B
     P = np.eye(J1.shape[-1]) - np.linalg.pinv(J1) @ J1
     J2_hat = J2 @ P
     return J1, J2, J2_hat
