@@ -5,6 +5,7 @@ gyroscopic moment acting on the array (``J gamma_dot``), base axes [N m]; see
 :mod:`smm_dynamics.cmg.steering.base`.
 """
 
+from smm_dynamics.cmg.steering.allocation import GimbalInertia
 from smm_dynamics.cmg.steering.base import SteeringLaw
 from smm_dynamics.cmg.steering.dsea import DSEA
 from smm_dynamics.cmg.steering.dsr import DSR
@@ -12,15 +13,18 @@ from smm_dynamics.cmg.steering.gsr import GeneralizedSingularityRobust
 from smm_dynamics.cmg.steering.pseudoinverse import Pseudoinverse
 from smm_dynamics.cmg.steering.sda import SingularDirectionAvoidance
 from smm_dynamics.cmg.steering.singularity_robust import SingularityRobust
+from smm_dynamics.cmg.steering.static_weight import StaticWeight
 from smm_dynamics.cmg.steering.weighted_vscmg import WeightedVSCMG
 
 __all__ = [
     "DSEA",
     "DSR",
     "GeneralizedSingularityRobust",
+    "GimbalInertia",
     "Pseudoinverse",
     "SingularDirectionAvoidance",
     "SingularityRobust",
+    "StaticWeight",
     "SteeringLaw",
     "WeightedVSCMG",
 ]

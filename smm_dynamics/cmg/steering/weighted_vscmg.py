@@ -15,11 +15,10 @@ and seed 003's ``tau_c`` corresponds to ``tau_ref = -tau_c - tau_gy``
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from smm_dynamics.cmg.cluster import Cluster
+from smm_dynamics.cmg.geometry import finite_array
 from smm_dynamics.cmg.steering.base import (
     SteeringLaw,
     check_positive,
@@ -27,7 +26,7 @@ from smm_dynamics.cmg.steering.base import (
     validate_command_inputs,
 )
 from smm_dynamics.cmg.vscmg import VSCMGCluster
-from smm_dynamics.exceptions import InvalidParameter, ShapeError
+from smm_dynamics.exceptions import InvalidParameter
 
 __all__ = ["MODES", "WeightedVSCMG"]
 
@@ -90,19 +89,8 @@ class WeightedVSCMG(SteeringLaw):
         if not isinstance(cluster, VSCMGCluster):
             raise InvalidParameter("cluster", type(cluster).__name__, "WeightedVSCMG needs a VSCMGCluster")
         n = cluster.n
-        Om = cluster.wheel_speed if wheel_speed is None else np.asarray(wheel_speed, dtype=float)
-        if Om.shape != (n,):
-            raise ShapeError("wheel_speed", f"({n},)", Om.shape)
-        if not math.isfinite(Om.sum()) and not np.all(np.isfinite(Om)):
-            raise InvalidParameter("wheel_speed", Om, "must be finite")
-        if omega_B is not None:
-            w = np.asarray(omega_B, dtype=float)
-            if w.shape != (3,):
-                raise ShapeError("omega_B", "(3,)", w.shape)
-            if not math.isfinite(w.sum()) and not np.all(np.isfinite(w)):
-                raise InvalidParameter("omega_B", w, "must be finite")
-        else:
-            w = None
+        Om = cluster.wheel_speed if wheel_speed is None else finite_array("wheel_speed", wheel_speed, (n,))
+        w = None if omega_B is None else finite_array("omega_B", omega_B, (3,))
         C, D, _ = cluster.control_matrices(g, Om, w)
         aC = self.alpha * C
         bD = self.beta * D

@@ -1,0 +1,100 @@
+"""Static-weight torque control allocation with Wie's weight modulation (seed 001 Eqs. 12, 18-20).
+
+The comparison law of seed 001 Sec. V-A, on the cost terms and motor bounds of
+:class:`~smm_dynamics.cmg.steering.allocation.AllocationLaw`. Table I gives ``omega_eps = 100 Hz``
+for Wie's modulation; we use ``2 pi 100 rad/s``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from smm_dynamics.cmg.cluster import Cluster
+from smm_dynamics.cmg.measures import delta_uns
+from smm_dynamics.cmg.steering.allocation import AllocationLaw, GimbalInertia
+from smm_dynamics.cmg.steering.base import check_positive
+from smm_dynamics.exceptions import ShapeError
+
+__all__ = ["StaticWeight"]
+
+
+class StaticWeight(AllocationLaw):
+    """Static-weight allocation with Wie's moment-weight modulation (seed 001 Eqs. 12, 18, 20).
+
+    The comparison law of seed 001 Sec. V-A: Eq. (18) with
+    ``W_M = w_M [[1, e3, e2], [e3, 1, e1], [e2, e1, 1]]^-1``, ``e_i = eps0 sin(omega_eps t + phi_i)``,
+    ``phi_i = i 2 pi / 3`` and ``eps0 = exp(-eps_scale delta_uns)`` (perturbation only near
+    unsaturated aligned singularities), and the same motor bounds (Eq. 19).
+
+    With ``eps0`` up to 1 (the paper's choice) the bracket of Eq. (20) is indefinite when the
+    three ``e_i`` approach +-1 together (``det = 1 + 2 e1 e2 e3 - sum e_i^2``); then Eq. (18) is
+    applied as written (its stationary point) and the bounded candidate of Eq. (19) with the least
+    value of that (indefinite) cost is taken. In the fall scenario this happens at 3 of 300
+    samples, all in the first 10 ms. With the three-phase ``e_i``, ``eps_max < 0.7`` keeps ``W_M``
+    positive definite.
+
+    Args:
+        inertia: Gimbal-assembly inertias.
+        k_gimbal, w_M, w_u, w_p, u_max, p_max: As for :class:`DSR`.
+        omega_eps: Modulation frequency [rad/s] (Table: 100 Hz).
+        phases: ``phi_1..3`` [rad].
+        eps_scale: ``eps0 = eps_max exp(-eps_scale delta_uns)``.
+        eps_max: Amplitude of the modulation at the singularity (paper: 1).
+        k_o: Regularisation of the orthogonality index [N^2 m^2].
+    """
+
+    name = "sw"
+
+    def __init__(
+        self,
+        inertia: GimbalInertia,
+        *,
+        k_gimbal: float = 500.0,
+        w_M: float = 100.0,
+        w_u: float = 10.0,
+        w_p: float = 1.0,
+        u_max: float = 10.0,
+        p_max: float = 80.0,
+        omega_eps: float = 2.0 * math.pi * 100.0,
+        phases: Sequence[float] = (2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0, 2.0 * math.pi),
+        eps_scale: float = 1e4,
+        eps_max: float = 1.0,
+        k_o: float = 0.0,
+    ) -> None:
+        super().__init__(inertia, k_gimbal=k_gimbal, w_M=w_M, w_u=w_u, w_p=w_p, u_max=u_max, p_max=p_max)
+        self.eps_max = check_positive("eps_max", eps_max, allow_zero=True)
+        self.omega_eps = check_positive("omega_eps", omega_eps, allow_zero=True)
+        ph = np.asarray(phases, dtype=float)
+        if ph.shape != (3,):
+            raise ShapeError("phases", "(3,)", ph.shape)
+        self.phases = ph
+        self.eps_scale = check_positive("eps_scale", eps_scale, allow_zero=True)
+        self.k_o = check_positive("k_o", k_o, allow_zero=True)
+
+    def command(
+        self,
+        cluster: Cluster,
+        gamma: np.ndarray,
+        tau_ref: np.ndarray,
+        t: float,
+        *,
+        gamma_dot: np.ndarray | None = None,
+        omega: np.ndarray | None = None,
+        omega_dot: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Reference gimbal rates [rad/s], shape ``(N,)``; arguments as :meth:`DSR.command`."""
+        g, tau, tf, _, tm = self._prepare(cluster, gamma, tau_ref, t, gamma_dot, omega, omega_dot)
+        d_uns = float(delta_uns(cluster, g, tau, k_o=self.k_o))
+        eps0 = self.eps_max * math.exp(-self.eps_scale * d_uns)
+        e1, e2, e3 = eps0 * np.sin(self.omega_eps * tf + self.phases)
+        W_M = self.w_M * np.linalg.inv(np.array([[1.0, e3, e2], [e3, 1.0, e1], [e2, e1, 1.0]]))
+        Q, r = self._normal_equations(tm, W_M)
+        Q_inv = np.linalg.inv(Q)
+        x_star = Q_inv @ r  # Eq. (18)
+        lo, hi = self._bounds(tm)
+        x, active = self._constrained(x_star, Q_inv, Q, lo, hi)
+        self._record(tm, x, active, x_star, delta_uns=d_uns, eps0=eps0)
+        return x
