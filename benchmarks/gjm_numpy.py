@@ -220,10 +220,27 @@ class NumpyGJM:
             Jpe, Jae = self._point_jacobians(k, pe, ps, zs)
         r_e = pe - self.c0
         J_omega = -R @ skew(r_e)
+        self._last = (R, P_omega, P_theta, J_omega, Jpe, Jae)  # for attitude_controlled
         lin = (P_omega @ W - P_theta) / self.mT - J_omega @ W + R @ Jpe  # Eq. 121
         ang = -R @ W + R @ Jae  # angular rows: J_v = 0, J_omega = R, J_theta = R J_ae
         if self.planar:
             return lin[:2] if task == "position" else np.vstack([lin[:2], ang[2:3]])
+        return lin if task == "position" else np.vstack([lin, ang])
+
+    def attitude_controlled(self, q: np.ndarray, task: str = "position") -> np.ndarray:
+        """Eq. 141: ``[J_omega - J_v P_v^-1 P_omega, J_theta - J_v P_v^-1 P_theta]`` with ``P_v = m_T U``.
+
+        Returns:
+            Shape (m, k + n), columns ``[omega (F_0 components), theta_dot]``; planar
+            models keep the ``omega_z`` column (``k = 1``).
+        """
+        self.gjm(q, task)
+        R, P_omega, P_theta, J_omega, Jpe, Jae = self._last
+        lin = np.hstack([J_omega - P_omega / self.mT, R @ Jpe - P_theta / self.mT])  # Eq. 141, J_v = U
+        ang = np.hstack([R, R @ Jae])  # angular rows: J_v = 0
+        if self.planar:
+            cols = [2, *range(3, 3 + self.n)]
+            return lin[:2, cols] if task == "position" else np.vstack([lin[:2, cols], ang[2:3, cols]])
         return lin if task == "position" else np.vstack([lin, ang])
 
     def gjm_batch(self, Q: np.ndarray, task: str = "position") -> np.ndarray:

@@ -240,6 +240,9 @@ def test_gjm_matches_numpy_per_link_oracle(robots, name):
         G = generalized_jacobian(robot, Q, task=task)
         ref = oracle.gjm_batch(Q, task)
         np.testing.assert_allclose(G, ref, atol=1e-12 * max(1.0, np.abs(ref).max()))
+        Jac = attitude_controlled_jacobian(robot, Q, task=task)
+        ref = np.stack([oracle.attitude_controlled(q, task) for q in Q])
+        np.testing.assert_allclose(Jac, ref, atol=1e-12 * max(1.0, np.abs(ref).max()))
 
 
 def random_chain_urdf(rng: np.random.Generator, n: int) -> str:
@@ -297,6 +300,8 @@ def test_gjm_matches_oracle_on_random_serial_chains(seed):
     Q = random_q(robot, rng, 4)
     for task in ("position", "pose"):
         np.testing.assert_allclose(generalized_jacobian(robot, Q, task=task), oracle.gjm_batch(Q, task), atol=1e-11)
+        ref = np.stack([oracle.attitude_controlled(q, task) for q in Q])
+        np.testing.assert_allclose(attitude_controlled_jacobian(robot, Q, task=task), ref, atol=1e-11)
     # and the defining property: zero momentum motion reproduces it
     th = rng.normal(size=robot.n_arm)
     v = free_floating_velocity(robot, Q[0], th)
