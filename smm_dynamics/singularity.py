@@ -173,6 +173,7 @@ def find_dynamic_singularities(
     candidates: int = 32,
     tol: float = 1e-9,
     max_iter: int = 60,
+    data: pin.Data | None = None,
 ) -> DynamicSingularities:
     """Scan the arm joint space for dynamic singularities and refine each to ``sigma_min < tol``.
 
@@ -204,6 +205,7 @@ def find_dynamic_singularities(
         candidates: Number of scan samples to refine.
         tol: Acceptance threshold on ``sigma_min``.
         max_iter: Gauss-Newton iterations.
+        data: Optional work buffer.
 
     Returns:
         :class:`DynamicSingularities` (K may be 0: no singularity found, e.g. a
@@ -216,7 +218,7 @@ def find_dynamic_singularities(
     rng = np.random.default_rng(seed)
     TH = rng.uniform(lo, hi, size=(int(samples), n))
     q0 = robot.neutral()
-    data = robot.create_data()
+    data = data if data is not None else robot.create_data()
 
     def jac(thetas: np.ndarray) -> np.ndarray:
         Q = np.tile(q0, (thetas.shape[0], 1))
