@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import smm_dynamics.scenarios as scenarios
-from smm_dynamics.exceptions import InvalidParameter, ShapeError, UnknownScenario
+from smm_dynamics.exceptions import InvalidParameter, ShapeError, SMMError, UnknownScenario
 from smm_dynamics.result import Result
 
 EXPECTED = [
@@ -63,6 +63,41 @@ def test_unknown_name_and_override():
     assert exc2.value.name == "durration"
     with pytest.raises(InvalidParameter):
         scenarios.run("valk2018-fig5-dsea", law="magic", duration=0.05)
+
+
+@pytest.mark.parametrize(
+    ("name", "overrides", "key", "exc"),
+    [
+        ("valk2018-fig5-dsea", {"duration": "6"}, "duration", InvalidParameter),
+        ("valk2018-fig5-dsea", {"duration": float("nan")}, "duration", InvalidParameter),
+        ("valk2018-fig5-dsea", {"duration": True}, "duration", InvalidParameter),
+        ("valk2018-fig5-dsea", {"gamma0": "zero"}, "gamma0", InvalidParameter),
+        ("valk2018-fig5-dsea", {"gamma0": [0.0, float("inf"), 0.0, 0.0]}, "gamma0", InvalidParameter),
+        ("valk2018-fig5-dsea", {"gamma0": [0.0, 0.0, 0.0], "duration": 0.05}, "gamma0", ShapeError),
+        ("valk2018-fig5-dsea", {"law_parameters": 3}, "law_parameters", InvalidParameter),
+        ("valk2018-fig5-dsea", {"law_parameters": {"d0": -1.0}, "duration": 0.05}, "d0", InvalidParameter),
+        ("valk2018-fig5-dsea", {"dt": None}, "dt", InvalidParameter),
+        ("valk2018-fig7-dsea", {"M_ref": [1.0, 2.0], "duration": 0.05}, "M_ref", ShapeError),
+        ("valk2018-fig7-dsea", {"M_ref": "big", "duration": 0.05}, "M_ref", InvalidParameter),
+        ("valk2018-fig5-dsea", {"dt": 3e-3, "duration": 0.05}, "control_period", InvalidParameter),
+        ("berry2016-fall-dsr", {"n": 2.5}, "n", InvalidParameter),
+        ("berry2016-fall-dsr", {"J_H": [69.0, 69.0], "duration": 0.01}, "J_H", ShapeError),
+        ("berry2016-fall-dsr", {"gamma0": [0.0, 0.0, 0.0], "duration": 0.01}, "gamma0", ShapeError),
+        ("berry2016-fall-sw", {"dt": 3e-4, "duration": 0.01}, "dt", InvalidParameter),
+        ("berry2016-fall-sw", {"duration": -1.0}, "duration", InvalidParameter),
+    ],
+)
+def test_bad_overrides_raise_errors_that_name_the_parameter(name, overrides, key, exc):
+    with pytest.raises(exc) as info:
+        scenarios.run(name, **overrides)
+    assert info.value.name == key
+    assert isinstance(info.value, SMMError)
+
+
+def test_nullable_reference_switches_to_station_keeping():
+    r = scenarios.run("valk2018-fig5-dsea", M_ref=None, duration=0.05)
+    # Eq. 64 at rest with no disturbance asks for zero moment
+    np.testing.assert_allclose(r.M_ref[0], 0.0, atol=1e-12)
 
 
 def test_override_and_result_roundtrip_and_plots(tmp_path):
@@ -175,3 +210,48 @@ def test_fig7_station_keeping_attitude_error_ratio(runs):
     ep_o = max(odsr.metrics["ra_singularities"], key=lambda e: e["escape_time_s"])
     assert ep_o["escape_time_s"] > 5.0 * ep_d["escape_time_s"]
     assert odsr.metrics["peak_gimbal_rate_rad_s"] > dsea.metrics["peak_gimbal_rate_rad_s"]
+
+
+# --------------------------------------------------------------------------- command line
+
+
+def test_cli_scenario_writes_arrays_metrics_and_plots(tmp_path, capsys):
+    """``smm scenario valk2018-fig4-dsea --out DIR --json`` end to end."""
+    from smm_dynamics.cli import main
+
+    out = tmp_path / "fig4"
+    assert main(["scenario", "valk2018-fig4-dsea", "--out", str(out), "--json"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert sorted(p.name for p in out.iterdir()) == [
+        "arrays.npz",
+        "attitude.png",
+        "gimbals.png",
+        "measures.png",
+        "metrics.json",
+        "moments.png",
+    ]
+    for png in out.glob("*.png"):
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    doc = json.loads((out / "metrics.json").read_text())
+    assert doc["name"] == "valk2018-fig4-dsea" and doc["samples"] == 5001
+    assert doc["duration_s"] == pytest.approx(5.0)
+    assert doc["parameters"]["scenario"]["M_ref"] == [7.07, 7.07, 0.0]
+    # what is printed is what is written
+    assert printed == doc["metrics"]
+    assert printed["ra_singularities"] == []
+    (ep,) = printed["unaligned_singularities"]
+    assert 1.4 < ep["t_enter_s"] < 1.8
+    assert 3.0 < printed["time_saturation_s"] < 3.6
+    assert 0.0 < printed["peak_gimbal_rate_rad_s"] < 3.0
+    back = Result.load(out)
+    assert back.gamma.shape == (5001, 4) and back.M_ref[0].tolist() == [7.07, 7.07, 0.0]
+    # no temporary files are left behind by the atomic writers
+    assert not [p for p in out.iterdir() if p.name.startswith(".")]
+
+
+def test_cli_scenario_reports_an_unknown_name(capsys):
+    from smm_dynamics.cli import main
+
+    assert main(["scenario", "valk2018-fig99"]) == 2
+    err = capsys.readouterr().err
+    assert "valk2018-fig99" in err and "valk2018-fig5-dsea" in err

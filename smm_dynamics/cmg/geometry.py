@@ -63,9 +63,12 @@ def finite_array(name: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
 
     Raises:
         ShapeError: another shape (the message names ``name``).
-        InvalidParameter: a NaN or infinite entry.
+        InvalidParameter: not numeric, or a NaN or infinite entry.
     """
-    a = np.asarray(value, dtype=float)
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidParameter(name, value, "must be numeric") from exc
     if a.shape != shape:
         raise ShapeError(name, str(shape), a.shape)
     if not math.isfinite(a.sum()) and not np.all(np.isfinite(a)):  # cheap test first

@@ -9,9 +9,12 @@ paper's module (``valk2018.py``, ``berry2016.py``); ``parameters(name)`` returns
 from __future__ import annotations
 
 import copy
-from collections.abc import Callable
+import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
+
+import numpy as np
 
 from smm_dynamics.exceptions import InvalidParameter, UnknownScenario
 from smm_dynamics.result import Result
@@ -29,6 +32,7 @@ class Scenario:
         source: Seed document and section/figure.
         defaults: The scenario's parameters (the only accepted override keys).
         runner: ``runner(params, name) -> Result``.
+        nullable: Parameters that also accept ``None`` (e.g. ``M_ref``: station keeping).
     """
 
     name: str
@@ -36,6 +40,7 @@ class Scenario:
     source: str
     defaults: dict[str, Any]
     runner: Callable[[dict[str, Any], str], Result]
+    nullable: frozenset[str] = frozenset()
 
 
 def _registry() -> dict[str, Scenario]:
@@ -98,5 +103,46 @@ def run(name: str, **overrides: Any) -> Result:
     for key, value in overrides.items():
         if key not in params:
             raise InvalidParameter(key, value, f"not a parameter of {name}; known: {', '.join(sorted(params))}")
+        _check_override(sc, key, value, params[key])
         params[key] = value
     return sc.runner(params, name)
+
+
+def _is_real(x: Any) -> bool:
+    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, (bool, np.bool_))
+
+
+def _check_override(sc: Scenario, key: str, value: Any, default: Any) -> None:
+    """Reject an override whose kind differs from the default's (the runner checks shapes and ranges).
+
+    Raises:
+        InvalidParameter: naming the scenario, the key and what was expected.
+    """
+    if value is None:
+        if default is None or key in sc.nullable:
+            return
+        raise InvalidParameter(key, value, f"{sc.name}: this parameter cannot be None")
+    if default is None:
+        return
+    if isinstance(default, bool):
+        ok, what = isinstance(value, (bool, np.bool_)), "a bool"
+    elif isinstance(default, int):
+        ok, what = _is_real(value) and float(value) == int(value), "an integer"
+    elif isinstance(default, float):
+        ok, what = _is_real(value) and math.isfinite(float(value)), "a finite number"
+    elif isinstance(default, str):
+        ok, what = isinstance(value, str), "a string"
+    elif isinstance(default, Mapping):
+        ok, what = isinstance(value, Mapping), "a table (dict) of parameters"
+    elif isinstance(default, (list, tuple)):
+        what = "a list of finite numbers"
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            ok = False
+        else:
+            ok = not isinstance(value, (str, bytes)) and arr.ndim >= 1 and bool(np.all(np.isfinite(arr)))
+    else:  # pragma: no cover - every default in the registry is one of the kinds above
+        return
+    if not ok:
+        raise InvalidParameter(key, value, f"{sc.name}: expected {what} like the default {default!r}")

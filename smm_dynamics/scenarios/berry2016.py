@@ -25,8 +25,10 @@ import numpy as np
 
 from smm_dynamics.cmg.attitude import mrp_derivative, mrp_from_quaternion, mrp_shadow, mrp_to_matrix
 from smm_dynamics.cmg.cluster import Cluster
+from smm_dynamics.cmg.geometry import finite_array
 from smm_dynamics.cmg.measures import delta_sat, delta_uns
 from smm_dynamics.cmg.steering.dsr import DSR, GimbalInertia, StaticWeight
+from smm_dynamics.exceptions import InvalidParameter
 from smm_dynamics.result import Result
 
 __all__ = ["DEFAULTS", "euler323_from_matrix", "run_fall", "scenarios", "simulate_fall"]
@@ -124,7 +126,10 @@ class _FallPlant:
 
     def __init__(self, p: dict[str, Any], cluster: Cluster) -> None:
         self.cluster = cluster
-        self.J = np.diag(np.asarray(p["J_H"], dtype=float))
+        J_H = finite_array("J_H", p["J_H"], (3,))
+        if np.any(J_H <= 0.0):
+            raise InvalidParameter("J_H", J_H.tolist(), "principal inertias must be > 0 kg m^2")
+        self.J = np.diag(J_H)
         self.J_inv = np.linalg.inv(self.J)
         self.mgh = float(p["m_H"]) * GRAVITY * float(p["h_H"])
         self.k = float(p["k_gimbal"])
@@ -176,16 +181,21 @@ def simulate_fall(law: DSR | StaticWeight, p: dict[str, Any], *, name: str = "")
     J_Ws = float(p["J_Ws"])
     cluster = Cluster.parallel(n, h=J_Ws * float(p["rotor_speed"]), axis=(0.0, 0.0, 1.0))
     plant = _FallPlant(p, cluster)
-    dt = float(p["dt"])
-    Tc = 1.0 / float(p["control_rate"])
+    dt, rate, duration = (float(p[k]) for k in ("dt", "control_rate", "duration"))
+    for key, v in (("dt", dt), ("control_rate", rate), ("duration", duration)):
+        if not (math.isfinite(v) and v > 0.0):
+            raise InvalidParameter(key, v, "must be finite and > 0")
+    Tc = 1.0 / rate
     steps = round(Tc / dt)
-    n_control = math.ceil(float(p["duration"]) / Tc - 1e-9)
-    C0 = _matrix_from_euler323(np.radians(np.asarray(p["theta0_deg"], dtype=float)))
+    if steps < 1 or abs(Tc / dt - steps) > 1e-9 * max(1.0, Tc / dt):
+        raise InvalidParameter("dt", dt, f"the control period 1/control_rate = {Tc} s must be a multiple of it")
+    n_control = math.ceil(duration / Tc - 1e-9)
+    C0 = _matrix_from_euler323(np.radians(finite_array("theta0_deg", p["theta0_deg"], (3,))))
     x = np.concatenate(
         [
             mrp_from_quaternion(_quat_from_matrix(C0)),
-            np.asarray(p["omega0"], dtype=float),
-            np.asarray(p["gamma0"], dtype=float),
+            finite_array("omega0", p["omega0"], (3,)),
+            finite_array("gamma0", p["gamma0"], (n,)),
             np.zeros(n),
         ]
     )

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from smm_dynamics.cmg.cluster import Cluster
+from smm_dynamics.cmg.geometry import finite_array
 from smm_dynamics.cmg.satellite import SatelliteParameters, StationKeeping, simulate
 from smm_dynamics.cmg.steering.base import SteeringLaw
 from smm_dynamics.cmg.steering.dsea import DSEA
@@ -214,7 +215,7 @@ def run_valk(p: dict[str, Any], name: str = "") -> Result:
     if p["M_ref"] is None:
         reference = StationKeeping(k_p=float(p["k_p"]), k_v=float(p["k_v"]))
     else:
-        reference = np.asarray(p["M_ref"], dtype=float)
+        reference = finite_array("M_ref", p["M_ref"], (3,))
     result = simulate(
         cluster,
         law,
@@ -251,6 +252,7 @@ def scenarios() -> list[Any]:
                     source=f"seed 000 (Valk et al. 2018) Sec. VI, Fig. {fig[3:]}, Tables 2-3",
                     defaults=d,
                     runner=run_valk,
+                    nullable=frozenset({"M_ref"}),
                 )
             )
     return out
