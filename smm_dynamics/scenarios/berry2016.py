@@ -326,6 +326,12 @@ def run_fall(law_name: str, p: dict[str, Any], *, name: str = "") -> Result:
     return simulate_fall(law, p, name=name)
 
 
+_LAWS = {
+    "dsr": "DSR allocation",
+    "sw": "static-weight allocation with Wie's weight modulation (Eq. 20)",
+}
+
+
 def _runner(law_name: str) -> Any:
     def runner(p: dict[str, Any], name: str) -> Result:
         return run_fall(law_name, p, name=name)
@@ -339,17 +345,11 @@ def scenarios() -> list[Any]:
 
     return [
         Scenario(
-            name="berry2016-fall-dsr",
-            description="fall prevention, two parallel CMGs from anti-saturation; DSR allocation",
+            name=f"berry2016-fall-{law}",
+            description=f"fall prevention, two parallel CMGs from anti-saturation; {what}",
             source="seed 001 (Berry et al. 2016) Sec. V-A, Table I, Fig. 5",
             defaults=dict(DEFAULTS),
-            runner=_runner("dsr"),
-        ),
-        Scenario(
-            name="berry2016-fall-sw",
-            description="the same fall, static-weight allocation with Wie's weight modulation (Eq. 20)",
-            source="seed 001 (Berry et al. 2016) Sec. V-A, Table I, Fig. 5",
-            defaults=dict(DEFAULTS),
-            runner=_runner("sw"),
-        ),
+            runner=_runner(law),
+        )
+        for law, what in _LAWS.items()
     ]

@@ -50,6 +50,26 @@ def _title(result: Result) -> str:
     return result.name or result.kind
 
 
+def _plot_gimbals(plt: Any, result: Result, d: Path, command_label: str) -> Path:
+    """``gimbals.png``: gimbal angles [deg] over gimbal rates [rad/s] with the commanded rates dotted."""
+    t = result.t
+    n = result["gamma"].shape[1]
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 5.4), sharex=True)
+    for i in range(n):
+        c = f"C{i}"
+        a1.plot(t, np.degrees(result["gamma"][:, i]), color=c, label=f"$\\gamma_{i + 1}$")
+        a2.plot(t, result["gamma_dot"][:, i], color=c, label=f"$\\dot\\gamma_{i + 1}$")
+        a2.plot(t, result["gamma_dot_c"][:, i], color=c, ls=":", lw=0.9)
+    a1.set_ylabel("gimbal angle [deg]")
+    a2.set_ylabel("gimbal rate [rad/s]")
+    a2.set_xlabel("t [s]")
+    a1.set_title(f"{_title(result)}: gimbals (dotted: {command_label})")
+    for a in (a1, a2):
+        a.legend(loc="best", fontsize=8, ncol=n)
+        a.grid(alpha=0.3)
+    return _save(plt, fig, d / "gimbals.png")
+
+
 def _plot_satellite(result: Result, d: Path) -> list[Path]:
     plt = _pyplot()
     t = result.t
@@ -68,21 +88,7 @@ def _plot_satellite(result: Result, d: Path) -> list[Path]:
     ax.grid(alpha=0.3)
     out.append(_save(plt, fig, d / "moments.png"))
 
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 5.4), sharex=True)
-    n = result["gamma"].shape[1]
-    for i in range(n):
-        c = f"C{i}"
-        a1.plot(t, np.degrees(result["gamma"][:, i]), color=c, label=f"$\\gamma_{i + 1}$")
-        a2.plot(t, result["gamma_dot"][:, i], color=c, label=f"$\\dot\\gamma_{i + 1}$")
-        a2.plot(t, result["gamma_dot_c"][:, i], color=c, ls=":", lw=0.9)
-    a1.set_ylabel("gimbal angle [deg]")
-    a2.set_ylabel("gimbal rate [rad/s]")
-    a2.set_xlabel("t [s]")
-    a1.set_title(f"{_title(result)}: gimbals (dotted: commanded rates)")
-    for a in (a1, a2):
-        a.legend(loc="best", fontsize=8, ncol=n)
-        a.grid(alpha=0.3)
-    out.append(_save(plt, fig, d / "gimbals.png"))
+    out.append(_plot_gimbals(plt, result, d, "commanded rates"))
 
     fig, ax = plt.subplots(figsize=(7, 3.6))
     for key, lbl in (
@@ -135,19 +141,7 @@ def _plot_fall(result: Result, d: Path) -> list[Path]:
         a.grid(alpha=0.3)
     out.append(_save(plt, fig, d / "moments.png"))
 
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 5.4), sharex=True)
-    for i in range(result["gamma"].shape[1]):
-        a1.plot(t, np.degrees(result["gamma"][:, i]), color=f"C{i}", label=f"$\\gamma_{i + 1}$")
-        a2.plot(t, result["gamma_dot"][:, i], color=f"C{i}", label=f"$\\dot\\gamma_{i + 1}$")
-        a2.plot(t, result["gamma_dot_c"][:, i], color=f"C{i}", ls=":", lw=0.9)
-    a1.set_ylabel("gimbal angle [deg]")
-    a2.set_ylabel("gimbal rate [rad/s]")
-    a2.set_xlabel("t [s]")
-    a1.set_title(f"{_title(result)}: gimbals (dotted: reference rates)")
-    for a in (a1, a2):
-        a.legend(loc="best", fontsize=8)
-        a.grid(alpha=0.3)
-    out.append(_save(plt, fig, d / "gimbals.png"))
+    out.append(_plot_gimbals(plt, result, d, "reference rates"))
 
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 5.4), sharex=True)
     u_max = float(result.metrics.get("u_max_Nm", np.nan))
