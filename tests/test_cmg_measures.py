@@ -253,3 +253,11 @@ def test_singular_surfaces_all_singular():
     inner = singular_surfaces(c, 16, include_external=False)
     assert len(inner) == 1 and np.allclose(inner[0].momentum, 0.0)
     assert np.allclose(sample_directions(c, 8)[:, 2], 0.0)
+
+
+def test_singular_configuration_names_the_bad_direction():
+    with pytest.raises(InvalidParameter, match="row 1") as info:
+        singular_configuration(PYR, [[1.0, 0.0, 0.0], [0.0, 0.0, 0.0]], np.ones(4))
+    assert info.value.value == [0.0, 0.0, 0.0]
+    with pytest.raises(InvalidParameter, match="epsilon"):
+        singular_configuration(PYR, EX, [1.0, 0.5, 1.0, 1.0])

@@ -374,3 +374,36 @@ def test_invalid_inputs():
         SatelliteParameters(body_inertia=np.diag([1.0, -1.0, 1.0]))
     with pytest.warns(UserWarning, match="rotor momentum"):
         simulate(Cluster.pyramid(4, h=1.0), ConstantRates(np.zeros(4)), np.zeros(3), duration=0.02)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name", "exc"),
+    [
+        ({"duration": "1 s"}, "duration", InvalidParameter),
+        ({"duration": 0.05, "dt": float("nan")}, "dt", InvalidParameter),
+        ({"duration": 0.05, "control_period": -0.01}, "control_period", InvalidParameter),
+        ({"duration": 0.05, "omega0": [0.0, float("nan"), 0.0]}, "omega0", InvalidParameter),
+        ({"duration": 0.05, "rho0": [0.0, 0.0]}, "rho0", ShapeError),
+        ({"duration": 0.05, "external_moment": "none"}, "external_moment", InvalidParameter),
+    ],
+)
+def test_simulator_errors_name_the_argument(kwargs, name, exc):
+    with pytest.raises(exc) as info:
+        simulate(PYRAMID, DSEA(), np.zeros(3), **kwargs)
+    assert info.value.name == name
+
+
+def test_momentum_and_attitude_helpers_check_their_inputs():
+    z4, z3 = np.zeros(4), np.zeros(3)
+    with pytest.raises(ShapeError) as info:
+        total_momentum_inertial(PARAMS, PYRAMID, np.zeros((5, 3)), np.zeros((5, 3)), np.zeros((4, 4)), z4, z4)
+    assert info.value.name == "gamma"
+    with pytest.raises(InvalidParameter) as info2:
+        total_momentum_inertial(PARAMS, PYRAMID, z3, [np.inf, 0, 0], z4, z4, z4)
+    assert info2.value.name == "omega"
+    with pytest.raises(ShapeError):
+        initial_body_rate(PARAMS, PYRAMID, z4, wheel_speed=[500.0, 500.0])
+    with pytest.raises(InvalidParameter):
+        mrp_derivative([np.nan, 0.0, 0.0], z3)
+    with pytest.raises(InvalidParameter):
+        mrp_to_matrix([0.0, np.inf, 0.0])

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from smm_dynamics.cmg.geometry import finite_array
 from smm_dynamics.exceptions import ShapeError
 
 __all__ = [
@@ -31,10 +32,7 @@ __all__ = [
 
 
 def _vec3(name: str, x: np.ndarray) -> np.ndarray:
-    a = np.asarray(x, dtype=float)
-    if a.shape != (3,):
-        raise ShapeError(name, "(3,)", a.shape)
-    return a
+    return finite_array(name, x, (3,))
 
 
 def mrp_derivative(rho: np.ndarray, omega: np.ndarray) -> np.ndarray:

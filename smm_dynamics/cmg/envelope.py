@@ -80,7 +80,8 @@ def _check_dirs(directions: Any) -> tuple[np.ndarray, bool]:
         raise ShapeError("directions", "(3,) or (K, 3)", np.asarray(directions).shape)
     norm = np.linalg.norm(u, axis=1)
     if not np.all(np.isfinite(u)) or np.any(norm == 0):
-        raise InvalidParameter("directions", "...", "must be finite and non-zero")
+        bad = int(np.flatnonzero(~np.isfinite(norm) | (norm == 0))[0])
+        raise InvalidParameter("directions", u[bad].tolist(), f"row {bad} must be finite and non-zero")
     return u / norm[:, None], single
 
 

@@ -52,6 +52,7 @@ from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.geometry import finite_array
 from smm_dynamics.cmg.plant import SatelliteParameters, StationKeeping, initial_body_rate, total_momentum_inertial
 from smm_dynamics.cmg.servo import CompiledDynamics, LoopDynamics
+from smm_dynamics.cmg.steering.base import check_positive
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 from smm_dynamics.result import Result
 
@@ -141,10 +142,9 @@ def simulate(
     """
     p = params if params is not None else SatelliteParameters()
     n = cluster.n
-    if not (math.isfinite(duration) and duration > 0.0):
-        raise InvalidParameter("duration", duration, "must be finite and > 0 s")
-    if not (math.isfinite(dt) and dt > 0.0):
-        raise InvalidParameter("dt", dt, "must be finite and > 0 s")
+    duration = check_positive("duration", duration)
+    dt = check_positive("dt", dt)
+    control_period = check_positive("control_period", control_period)
     ratio = control_period / dt
     steps_per_control = round(ratio)
     if steps_per_control < 1 or abs(ratio - steps_per_control) > 1e-9 * max(1.0, ratio):
