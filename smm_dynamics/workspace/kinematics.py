@@ -193,8 +193,11 @@ def _mv_const(R: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def _mm_const(R: np.ndarray, C: np.ndarray) -> np.ndarray:
-    """``R @ C`` for a stack R (N, 3, 3) and one matrix C (3, 3); (N, 3, 3) (element-wise, see above)."""
-    return R[:, :, 0, None] * C[0] + R[:, :, 1, None] * C[1] + R[:, :, 2, None] * C[2]
+    """``R @ C`` for a stack R (N, 3, 3) and one matrix C (3, 3); (N, 3, 3).
+
+    Stacked ``matmul`` works matrix by matrix (3 x 3 products never start BLAS threads).
+    """
+    return R @ C
 
 
 def _mv(A: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -204,9 +207,7 @@ def _mv(A: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 def _mm(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     """``A @ B`` for stacks A, B (N, 3, 3); (N, 3, 3)."""
-    return (
-        A[:, :, 0, None] * B[:, None, 0, :] + A[:, :, 1, None] * B[:, None, 1, :] + A[:, :, 2, None] * B[:, None, 2, :]
-    )
+    return A @ B
 
 
 def _outer(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -311,7 +312,9 @@ def sigma_min(J: np.ndarray) -> np.ndarray:
 
     For m = 2 the closed form ``sigma_min = sqrt(det(J J^T)) / sigma_max`` is used,
     with ``det(J J^T)`` summed from the squared 2 x 2 minors (Cauchy-Binet), which
-    keeps it accurate to machine precision near zero; otherwise ``numpy.linalg.svd``.
+    keeps it accurate to machine precision near zero; otherwise the smallest
+    eigenvalue of ``J J^T`` (``numpy.linalg.eigvalsh``), with ``numpy.linalg.svd``
+    for the near-singular matrices (``sigma_min < 1e-6 sigma_max``).
     """
     if J.shape[1] == 2:
         G = np.einsum("nik,njk->nij", J, J)
@@ -326,7 +329,14 @@ def sigma_min(J: np.ndarray) -> np.ndarray:
         with np.errstate(invalid="ignore", divide="ignore"):
             s = np.sqrt(det / smax2)
         return np.where(smax2 > 0, s, 0.0)
-    return np.linalg.svd(J, compute_uv=False)[:, -1]
+    G = np.einsum("nik,njk->nij", J, J)
+    w = np.linalg.eigvalsh(G)  # ascending eigenvalues of J J^T = squared singular values
+    s = np.sqrt(np.maximum(w[:, 0], 0.0))
+    # eigvalsh resolves sigma_min only to ~1e-8 sigma_max; near-singular matrices get the SVD
+    near = s < 1e-6 * np.sqrt(np.maximum(w[:, -1], 0.0))
+    if near.any():
+        s[near] = np.linalg.svd(J[near], compute_uv=False)[:, -1]
+    return s
 
 
 def signed_det(J: np.ndarray) -> np.ndarray | None:
