@@ -342,7 +342,7 @@ def chunked(robot: Any, q: Any, task: str, data: pin.Data | None, fn: Callable[.
         J6 = pin.getFrameJacobian(robot.model, data, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)
         if robot.planar:
             A = A[[0, 1, 5]]
-        return fn(robot, A, J6[rows], q, True)
+        return fn(robot, A, J6[rows[0] : rows[-1] + 1] if len(rows) == rows[-1] - rows[0] + 1 else J6[rows], q, True)
     Q, _ = check_configurations(robot, q)
     if Q.shape[0] == 0:
         return np.empty((0, *chunked(robot, robot.neutral(), task, data, fn).shape))

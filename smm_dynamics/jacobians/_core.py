@@ -82,8 +82,8 @@ def generalized_jacobian(robot: Any, q: Any, *, task: str = "position", data: pi
 
     Raises:
         ShapeError, InvalidParameter: Bad ``q`` or ``task``.
-        SingularConfiguration: The base block of the mass matrix is singular
-            (never for a valid model).
+        SingularConfiguration: The locked rotational inertia about the system
+            centre of mass is singular (never for a physically valid model).
     """
     return chunked(robot, q, task, data, _gjm_from)
 
