@@ -153,6 +153,11 @@ def workspace_map(
     bands, band_cfg = [], []
     if design.kind == "sobol":
         bands, band_cfg = _traced_bands(chain, mode, sing, s_rad, lo, hi, periodic)
+        # pieces of a sparsely sampled set: label each configuration by the traced interval holding it
+        merged = iv.union(bands, gap=1e-9)
+        comp = np.array(
+            [next(i for i, (a, b) in enumerate(merged) if a - 1e-9 <= r <= b + 1e-9) for r in s_rad], dtype=int
+        )
     for c in np.unique(comp) if design.kind == "grid" else []:
         idx = np.flatnonzero(comp == c)
         i_lo, i_hi = idx[np.argmin(s_rad[idx])], idx[np.argmax(s_rad[idx])]
