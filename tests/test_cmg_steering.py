@@ -499,3 +499,42 @@ def test_planar_array_laws_match_formulas():
         # adding an out-of-plane component changes nothing
         tau_n = tau + 5.0 * c.gimbal_axes[:, 0]
         assert np.allclose(Pseudoinverse().command(c, g, tau_n, t), Pseudoinverse().command(c, g, tau, t))
+
+
+def test_api_names_are_exported_and_laws_share_the_interface():
+    """The names of API.md under smm.cmg and smm.cmg.steering; every law tracks a moment."""
+    import smm_dynamics as smm
+    from smm_dynamics.cmg.steering import SteeringLaw
+
+    for name in ("Cluster", "manipulability", "tracking_index", "gimbal_potential", "escape_potential"):
+        assert name in smm.cmg.__all__ and callable(getattr(smm.cmg, name))
+    assert "orthogonality_index" in smm.cmg.__all__
+    c = smm.cmg.Cluster.pyramid(h=10.0)
+    g = np.array([0.3, -0.2, 0.5, 0.1])
+    tau = np.array([1.0, -2.0, 0.5])
+    vs = VSCMGCluster.from_cluster(c, 500.0, (0.02, 0.01, 0.01))
+    for name in (
+        "Pseudoinverse",
+        "SingularityRobust",
+        "SingularDirectionAvoidance",
+        "GeneralizedSingularityRobust",
+        "DSEA",
+        "DSR",
+        "WeightedVSCMG",
+    ):
+        assert name in smm.cmg.steering.__all__
+        cls = getattr(smm.cmg.steering, name)
+        assert issubclass(cls, SteeringLaw)
+        law = cls(smm.cmg.steering.GimbalInertia(0.02, 0.02, 0.01, 0.01)) if name == "DSR" else cls()
+        law.reset()
+        cluster = vs if name == "WeightedVSCMG" else c
+        gd = law.command(cluster, g, tau, 0.0)
+        assert gd.shape == (4,) and np.all(np.isfinite(gd))
+        produced = cluster.jacobian(g) @ gd
+        if name == "WeightedVSCMG":  # the wheels contribute D Omega_dot (seed 003 Eq. 54)
+            C, D, _ = vs.control_matrices(g, vs.wheel_speed)
+            produced = C @ gd + D @ law.last_wheel_acceleration
+        if name in ("Pseudoinverse", "GeneralizedSingularityRobust", "WeightedVSCMG"):
+            # far from singularities these reproduce tau_ref (o-DSR up to its small damping and dither)
+            tol = 0.05 if name == "GeneralizedSingularityRobust" else 1e-6
+            np.testing.assert_allclose(produced, tau, atol=tol * np.linalg.norm(tau))

@@ -255,3 +255,31 @@ def test_cli_scenario_reports_an_unknown_name(capsys):
     assert main(["scenario", "valk2018-fig99"]) == 2
     err = capsys.readouterr().err
     assert "valk2018-fig99" in err and "valk2018-fig5-dsea" in err
+
+
+def test_total_momentum_conserved_in_the_scenarios_without_external_moment(runs):
+    """Seed 000 Eqs. 6-10 conserve the inertial angular momentum: 1e-9 relative over each run."""
+    from smm_dynamics.cmg import Cluster
+    from smm_dynamics.cmg.plant import SatelliteParameters, total_momentum_inertial
+
+    for name in ("valk2018-fig4-dsea", "valk2018-fig5-dsea", "valk2018-fig5-odsr", "valk2018-fig6-dsea"):
+        r = runs[name]
+        p = r.parameters["scenario"]
+        assert p["external_moment"] == [0.0, 0.0, 0.0]
+        params = SatelliteParameters(
+            body_inertia=p["body_inertia"],
+            J_Tf=p["J_T"][0],
+            J_Tg=p["J_T"][1],
+            J_Th=p["J_T"][2],
+            J_Wh=p["J_Wh"],
+            wheel_speed=p["wheel_speed"],
+        )
+        cluster = Cluster.pyramid(4, p["skew"], h=params.rotor_momentum)
+        k = slice(None, None, 10)  # every 10 ms
+        h = total_momentum_inertial(
+            params, cluster, r.attitude_mrp[k], r.omega[k], r.gamma[k], r.gamma_dot[k], r.wheel_speed[k]
+        )
+        scale = 4 * params.rotor_momentum  # 40 N m s of rotor momentum exchanged with the body
+        assert np.linalg.norm(h[0]) < 1e-12 * scale  # Eq. 59: zero total momentum at t0
+        assert np.linalg.norm(h - h[0], axis=1).max() < 1e-9 * scale, name
+        assert np.abs(r.omega).max() > 0.02  # the body does take up momentum
