@@ -525,7 +525,10 @@ def test_api_names_are_exported_and_laws_share_the_interface():
         assert name in smm.cmg.steering.__all__
         cls = getattr(smm.cmg.steering, name)
         assert issubclass(cls, SteeringLaw)
-        law = cls(smm.cmg.steering.GimbalInertia(0.02, 0.02, 0.01, 0.01)) if name == "DSR" else cls()
+        if name == "DSR":  # escape directions alpha_i (Eq. 22) for each of the 4 gimbals
+            law = cls(smm.cmg.steering.GimbalInertia(0.02, 0.02, 0.01, 0.01), alpha=(-1, 1, -1, 1))
+        else:
+            law = cls()
         law.reset()
         cluster = vs if name == "WeightedVSCMG" else c
         gd = law.command(cluster, g, tau, 0.0)
