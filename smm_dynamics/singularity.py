@@ -10,7 +10,7 @@ not spanned.
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -140,21 +140,46 @@ def dynamic_singularity_measure(
     return float(s) if s.ndim == 0 else s
 
 
-class DynamicSingularities(NamedTuple):
+class DynamicSingularities(np.ndarray):
     """Singular configurations found by :func:`find_dynamic_singularities`.
 
+    The object *is* the ``(K, nq)`` array of configurations (API.md: "returns
+    ``(K, nq)``"): base at the neutral pose (world origin, identity attitude),
+    arm at the singular joint values. It also carries, for the same K rows:
+
     Attributes:
-        configurations: ``(K, nq)``: base at the neutral pose (world origin,
-            identity attitude), arm at the singular joint values.
+        configurations: ``(K, nq)`` plain ``np.ndarray`` view of the configurations.
         directions: ``(K, m)``: unit task-space direction (world axes = base axes
             at the neutral pose) in which the end effector cannot move: the left
             singular vector of the smallest singular value. Sign is arbitrary.
         sigma_min: ``(K,)``: smallest singular value at each configuration (< tol).
+
+    Indexing returns plain arrays (the per-row attributes are not sliced along).
     """
 
-    configurations: np.ndarray
     directions: np.ndarray
     sigma_min: np.ndarray
+
+    def __new__(cls, configurations: Any, directions: Any, sigma_min: Any) -> DynamicSingularities:  # noqa: D102
+        obj = np.asarray(configurations, dtype=float).view(cls)
+        obj.directions = np.asarray(directions, dtype=float)
+        obj.sigma_min = np.asarray(sigma_min, dtype=float)
+        return obj
+
+    def __array_finalize__(self, obj: Any) -> None:
+        self.directions = getattr(obj, "directions", None)
+        self.sigma_min = getattr(obj, "sigma_min", None)
+
+    def __getitem__(self, key: Any) -> Any:
+        return self.view(np.ndarray)[key]
+
+    def __reduce__(self) -> Any:
+        return (DynamicSingularities, (self.configurations.copy(), self.directions, self.sigma_min))
+
+    @property
+    def configurations(self) -> np.ndarray:
+        """The configurations as a plain array, shape (K, nq)."""
+        return self.view(np.ndarray)
 
 
 def _svd_min(J: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
