@@ -230,7 +230,8 @@ def test_identical_for_any_worker_count():
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cl:
         with Client(cl) as client:
             dsk = workspace_map("titus_rr", scheduler=client, **kw)
-    for other in (two, dsk):
+        addr = workspace_map("titus_rr", scheduler=cl.scheduler_address, **kw)  # the CLI's --scheduler path
+    for other in (two, dsk, addr):
         np.testing.assert_array_equal(one.sigma_min, other.sigma_min)
         np.testing.assert_array_equal(one.radius, other.radius)
         np.testing.assert_array_equal(one.singular, other.singular)
