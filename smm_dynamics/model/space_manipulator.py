@@ -82,11 +82,13 @@ class SpaceManipulator:
     metadata: dict[str, Any] = field(default_factory=dict, repr=False)
     _nq: int = field(init=False, repr=False, default=0)
     _nv: int = field(init=False, repr=False, default=0)
+    _total_mass: float = field(init=False, repr=False, default=0.0)
 
     def __post_init__(self) -> None:
         # plain-int copies of the model sizes: the argument checks read them on every call
         object.__setattr__(self, "_nq", int(self.model.nq))
         object.__setattr__(self, "_nv", int(self.model.nv))
+        object.__setattr__(self, "_total_mass", float(sum(inertia.mass for inertia in self.model.inertias)))
 
     # ------------------------------------------------------------------ sizes and indices
     @property
@@ -132,7 +134,7 @@ class SpaceManipulator:
     @property
     def total_mass(self) -> float:
         """Total mass of the system [kg]."""
-        return float(sum(inertia.mass for inertia in self.model.inertias))
+        return self._total_mass
 
     @property
     def base_inertia(self) -> pin.Inertia:
