@@ -39,7 +39,8 @@ class Result:
         parameters: The parameters the run used (JSON-serialisable), for the record.
 
     Raises:
-        ShapeError: an array's leading dimension differs from ``len(t)``.
+        ShapeError: ``t`` not 1-D, or an array's leading dimension differs from ``len(t)``.
+        InvalidParameter: ``t`` not finite or decreasing somewhere, or an array named ``"t"``.
     """
 
     def __init__(
@@ -55,6 +56,12 @@ class Result:
         tt = np.asarray(t, dtype=float)
         if tt.ndim != 1:
             raise ShapeError("t", "(T,)", tt.shape)
+        if not np.all(np.isfinite(tt)):
+            bad = int(np.flatnonzero(~np.isfinite(tt))[0])
+            raise InvalidParameter("t", f"t[{bad}] = {tt[bad]}", "must be finite")
+        if tt.size > 1 and np.any(np.diff(tt) < 0.0):
+            k = int(np.flatnonzero(np.diff(tt) < 0.0)[0])
+            raise InvalidParameter("t", f"t[{k}] = {tt[k]} > t[{k + 1}] = {tt[k + 1]}", "must be non-decreasing")
         data: dict[str, np.ndarray] = {}
         for key, value in arrays.items():
             if key == "t":

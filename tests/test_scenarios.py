@@ -143,6 +143,12 @@ def test_result_checks_shapes():
         Result(t, {"t": t})
     with pytest.raises(KeyError):
         _ = r["b"]
+    with pytest.raises(InvalidParameter, match=r"t\[2\]"):
+        Result(np.array([0.0, 0.1, 0.3, 0.2]), {})
+    with pytest.raises(InvalidParameter, match="finite"):
+        Result(np.array([0.0, np.nan]), {})
+    with pytest.raises(ShapeError):
+        Result(np.zeros((2, 2)), {})
 
 
 # --------------------------------------------------------------------------- seed 000 Sec. VI claims
