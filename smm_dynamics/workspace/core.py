@@ -402,7 +402,9 @@ def _canonical(th: np.ndarray, lo: np.ndarray, periodic: np.ndarray) -> np.ndarr
     if not len(th):
         return th.reshape(0, len(lo))
     th = th.copy()
-    th[:, periodic] = lo[periodic] + np.mod(th[:, periodic] - lo[periodic], TWO_PI)
+    w = np.mod(th[:, periodic] - lo[periodic], TWO_PI)
+    w[w > TWO_PI - 1e-9] = 0.0  # just below lo + 2 pi is lo
+    th[:, periodic] = lo[periodic] + w
     key = np.round(th / 1e-9).astype(np.int64)
     _, first = np.unique(key, axis=0, return_index=True)
     return th[np.sort(first)]
