@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import sys
 import time
 from collections.abc import Mapping
 from typing import Any
@@ -133,6 +134,10 @@ def workspace_map(
         )
     finally:
         bar.close()
+    note = _Notes(progress, t0)
+    note(
+        f"locating the singular set ({'grid edges and slices' if design.kind == 'grid' else 'Newton from Sobol seeds'})"
+    )
     t_eval = time.perf_counter() - t1
 
     m = chain.task_dim
@@ -148,6 +153,7 @@ def workspace_map(
     s_sig = sigma_min(J) if len(sing) else np.zeros(0)
     s_rad = np.linalg.norm(rho, axis=1)
     comp = _components(sing, design)
+    note(f"{len(sing)} singular configurations (sigma_min < {SIGMA_TOL:g}); radius intervals")
 
     # radius ranges of the connected pieces, with polished ends (grids), or traced along the set (Sobol)
     bands, band_cfg = [], []
@@ -177,6 +183,7 @@ def workspace_map(
         bands.append((r_lo, r_hi))
         band_cfg.append((th_lo, th_hi))
 
+    note("reachable radii")
     # reachable radii over the joint box
     r_min, r_max = float(rad.min()), float(rad.max())
     th_min, th_max = _sample(design, pts, int(np.argmin(rad))), _sample(design, pts, int(np.argmax(rad)))
@@ -242,6 +249,18 @@ def workspace_map(
         band_configurations=bc,
         info=info,
     )
+
+
+class _Notes:
+    """Stage messages on stderr for long runs (after ``delay`` seconds), matching the progress bar."""
+
+    def __init__(self, enabled: bool, t0: float, delay: float = 2.0) -> None:
+        self.enabled, self.t0, self.delay = enabled, t0, delay
+
+    def __call__(self, text: str) -> None:
+        el = time.perf_counter() - self.t0
+        if self.enabled and el >= self.delay:
+            print(f"  {el:7.1f} s  {text}", file=sys.stderr, flush=True)
 
 
 def _traced_bands(
