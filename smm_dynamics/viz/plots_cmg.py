@@ -70,6 +70,20 @@ def _plot_gimbals(plt: Any, result: Result, d: Path, command_label: str) -> Path
     return _save(plt, fig, d / "gimbals.png")
 
 
+def _plot_measures(plt: Any, result: Result, d: Path, items: tuple[tuple[str, str], ...]) -> Path:
+    """``measures.png``: the dimensionless singularity measures ``items`` (array key, label) on [0, 1]."""
+    fig, ax = plt.subplots(figsize=(7, 3.6))
+    for key, lbl in items:
+        if key in result:
+            ax.plot(result.t, result[key], label=lbl)
+    ax.set_ylim(-0.05, 1.05)
+    ax.set_xlabel("t [s]")
+    ax.set_title(f"{_title(result)}: singularity measures")
+    ax.legend(loc="best", fontsize=8)
+    ax.grid(alpha=0.3)
+    return _save(plt, fig, d / "measures.png")
+
+
 def _plot_satellite(result: Result, d: Path) -> list[Path]:
     plt = _pyplot()
     t = result.t
@@ -90,20 +104,12 @@ def _plot_satellite(result: Result, d: Path) -> list[Path]:
 
     out.append(_plot_gimbals(plt, result, d, "commanded rates"))
 
-    fig, ax = plt.subplots(figsize=(7, 3.6))
-    for key, lbl in (
+    measures = (
         ("manipulability", "$\\delta_{man}$"),
         ("tracking_index", "$\\delta_{track}$"),
         ("total_gimbal_potential", "$\\delta_{pot}$"),
-    ):
-        if key in result:
-            ax.plot(t, result[key], label=lbl)
-    ax.set_ylim(-0.05, 1.05)
-    ax.set_xlabel("t [s]")
-    ax.set_title(f"{_title(result)}: singularity measures")
-    ax.legend(loc="best", fontsize=8)
-    ax.grid(alpha=0.3)
-    out.append(_save(plt, fig, d / "measures.png"))
+    )
+    out.append(_plot_measures(plt, result, d, measures))
 
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 5.4), sharex=True)
     angle = np.degrees(4.0 * np.arctan(np.linalg.norm(result["attitude_mrp"], axis=1)))
@@ -161,15 +167,7 @@ def _plot_fall(result: Result, d: Path) -> list[Path]:
     a1.set_title(f"{_title(result)}: gimbal motors (dashed: bounds)")
     out.append(_save(plt, fig, d / "motors.png"))
 
-    fig, ax = plt.subplots(figsize=(7, 3.6))
-    ax.plot(t, result["delta_sat"], label="$\\delta_{sat}$")
-    ax.plot(t, result["delta_uns"], label="$\\delta_{uns}$")
-    ax.set_ylim(-0.05, 1.05)
-    ax.set_xlabel("t [s]")
-    ax.set_title(f"{_title(result)}: singularity measures")
-    ax.legend(loc="best", fontsize=8)
-    ax.grid(alpha=0.3)
-    out.append(_save(plt, fig, d / "measures.png"))
+    out.append(_plot_measures(plt, result, d, (("delta_sat", "$\\delta_{sat}$"), ("delta_uns", "$\\delta_{uns}$"))))
     return out
 
 
