@@ -217,6 +217,25 @@ def test_sobol_design_for_more_than_three_joints(models):
     assert m.reachable[0][1] >= float(np.max(m.radius)) - 1e-12
 
 
+def test_one_link_arm_is_always_singular_when_free_floating(models, tmp_path):
+    """A 2 x 1 GJM never has full row rank: the whole reachable annulus is PDW; with attitude control only
+    the two collinear configurations remain (r = 1.5 - 1/6 and 0.5 for a 0.5 m offset and a 1 m, 20 kg link)."""
+    import re
+
+    text = re.sub(
+        r'<joint name="joint2".*?</joint>\s*<link name="link2">.*?</link>', "", models["titus_rr"].urdf, flags=re.S
+    )
+    (tmp_path / "one_link.urdf").write_text(text.replace('<parent link="link2"/>', '<parent link="link1"/>'))
+    robot = smm.load(str(tmp_path / "one_link.urdf"), root="planar", ee_frame="ee")
+    assert robot.n_arm == 1
+    ff = workspace_map(robot, resolution=32, workers=1, progress=False)
+    np.testing.assert_allclose(ff.reachable, [(0.5, 1.5 - 1 / 6)], atol=1e-9)
+    assert ff.pdw == ff.reachable and ff.pdw_fraction == 1.0 and ff.piw == []
+    ac = workspace_map(robot, resolution=32, workers=1, progress=False, mode="attitude-controlled")
+    np.testing.assert_allclose(ac.pdw, [(0.5, 0.5), (4 / 3, 4 / 3)], atol=1e-9)
+    assert ac.pdw_fraction == 0.0
+
+
 # --------------------------------------------------------------------------- parallel, persistence
 
 

@@ -130,7 +130,7 @@ class WorkspaceMap:
         """Write the map to a NumPy ``.npz`` archive atomically (reload with :meth:`load`).
 
         Args:
-            path: Destination file (``.npz`` is appended by nothing: the name is used as given).
+            path: Destination file, used as given (no suffix is added).
 
         Returns:
             The path written.
