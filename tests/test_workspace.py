@@ -257,6 +257,15 @@ def test_identical_for_any_worker_count():
         assert one.pdw == other.pdw and one.reachable == other.reachable and one.piw == other.piw
 
 
+def test_sobol_refinement_identical_for_any_worker_count():
+    """The Newton and tracing stages of Sobol maps run as fixed tasks on the workers too."""
+    one = workspace_map("titus_rrr", samples=4096, workers=1, progress=False)
+    two = workspace_map("titus_rrr", samples=4096, workers=2, progress=False)
+    np.testing.assert_array_equal(one.singular, two.singular)
+    np.testing.assert_array_equal(one.band_configurations, two.band_configurations)
+    assert one.pdw == two.pdw and len(one.pdw) == 2
+
+
 def test_save_load_round_trip(rr_map, tmp_path):
     p = rr_map.save(tmp_path / "map.npz")
     back = WorkspaceMap.load(p)

@@ -40,7 +40,7 @@ import numpy as np
 from smm_dynamics.exceptions import InvalidParameter
 from smm_dynamics.workspace import intervals as iv
 from smm_dynamics.workspace.kinematics import Chain, chain_from_robot, evaluate, sigma_min
-from smm_dynamics.workspace.parallel import Progress, evaluate_samples
+from smm_dynamics.workspace.parallel import Progress, evaluate_samples, run_calls
 from smm_dynamics.workspace.refine import (
     SIGMA_TOL,
     edge_roots,
@@ -59,6 +59,10 @@ MODES = ("free-floating", "attitude-controlled")
 DEFAULT_RESOLUTION = 181
 #: Seeds traced along the singular set per round (Sobol designs).
 TRACE_SEEDS = 48
+#: Seeds per refinement task (fixed: results do not depend on the worker count).
+SEED_CHUNK = 512
+#: Seeds per tracing task.
+TRACE_CHUNK = 24
 #: Most seeds refined by Newton (the lowest-sigma ones are kept).
 MAX_SEEDS = 40000
 
@@ -147,7 +151,7 @@ def workspace_map(
         sig_g, det_g = sig.reshape(design.shape), det.reshape(design.shape)
         sing, seeds = _singular_on_grid(chain, mode, design, sig_g, det_g, codim, lo, hi, periodic)
     else:
-        sing, seeds = _singular_from_samples(chain, mode, pts, sig, lo, hi, periodic)
+        sing, seeds = _singular_from_samples(chain, mode, pts, sig, lo, hi, periodic, workers, scheduler)
     sing = _canonical(sing, lo, periodic)
     J, rho = evaluate(chain, sing, mode) if len(sing) else (None, np.zeros((0, 3)))
     s_sig = sigma_min(J) if len(sing) else np.zeros(0)
@@ -158,7 +162,7 @@ def workspace_map(
     # radius ranges of the connected pieces, with polished ends (grids), or traced along the set (Sobol)
     bands, band_cfg = [], []
     if design.kind == "sobol":
-        bands, band_cfg = _traced_bands(chain, mode, sing, s_rad, lo, hi, periodic)
+        bands, band_cfg = _traced_bands(chain, mode, sing, s_rad, lo, hi, periodic, workers, scheduler)
         # pieces of a sparsely sampled set: label each configuration by the traced interval holding it
         merged = iv.union(bands, gap=1e-9)
         comp = np.array(
@@ -271,6 +275,8 @@ def _traced_bands(
     lo: np.ndarray,
     hi: np.ndarray,
     periodic: np.ndarray,
+    workers: int | None = None,
+    scheduler: Any = None,
     per_round: int = TRACE_SEEDS,
     rounds: int = 3,
 ) -> tuple[list[tuple[float, float]], list[tuple[np.ndarray, np.ndarray]]]:
@@ -290,8 +296,13 @@ def _traced_bands(
             break
         idx = idx[np.argsort(s_rad[idx], kind="stable")]
         pick = np.unique(idx[np.linspace(0, len(idx) - 1, min(per_round, len(idx))).astype(int)])
-        up_th, up_r = trace_radius(chain, mode, sing[pick], 1.0, lo, hi, periodic)
-        dn_th, dn_r = trace_radius(chain, mode, sing[pick], -1.0, lo, hi, periodic)
+        chunks = [pick[a : a + TRACE_CHUNK] for a in range(0, len(pick), TRACE_CHUNK)]
+        calls = [(chain, mode, sing[c], sign, lo, hi, periodic) for sign in (1.0, -1.0) for c in chunks]
+        res = run_calls(trace_radius, calls, workers=workers, scheduler=scheduler)
+        up_th = np.concatenate([r[0] for r in res[: len(chunks)]])
+        up_r = np.concatenate([r[1] for r in res[: len(chunks)]])
+        dn_th = np.concatenate([r[0] for r in res[len(chunks) :]])
+        dn_r = np.concatenate([r[1] for r in res[len(chunks) :]])
         for j in range(len(pick)):
             bands.append((float(dn_r[j]), float(up_r[j])))
             cfg.append((dn_th[j], up_th[j]))
@@ -393,10 +404,13 @@ def _singular_from_samples(
     lo: np.ndarray,
     hi: np.ndarray,
     periodic: np.ndarray,
+    workers: int | None = None,
+    scheduler: Any = None,
 ) -> tuple[np.ndarray, int]:
     K = int(min(max(64, len(sig) // 200), 5000, len(sig)))
     idx = np.argsort(sig, kind="stable")[:K]
-    th, _ = newton(chain, mode, pts[idx], lo, hi, periodic)
+    calls = [(chain, mode, pts[idx[a : a + SEED_CHUNK]], lo, hi, periodic) for a in range(0, K, SEED_CHUNK)]
+    th = np.concatenate([r[0] for r in run_calls(newton, calls, workers=workers, scheduler=scheduler)])
     return _accept(chain, mode, th, lo, hi, periodic), K
 
 

@@ -263,3 +263,43 @@ def _run_dask(
     finally:
         if own:
             client.close()
+
+
+def run_calls(
+    fn: Callable[..., Any], calls: list[tuple[Any, ...]], *, workers: int | None = None, scheduler: Any = None
+) -> list[Any]:
+    """``[fn(*args) for args in calls]``, on local processes or a Dask cluster; results in call order.
+
+    Used for the refinement stages of Sobol maps (Newton from seed chunks,
+    tracing). The calls are fixed by the caller, independent of the number of
+    workers, so the results are too.
+
+    Args:
+        fn: A picklable top-level function.
+        calls: Argument tuples.
+        workers: Local processes; None = all cores (in process for a single call); 1 = this process.
+        scheduler: Dask scheduler address or client, or None.
+    """
+    if scheduler is not None:
+        from dask.distributed import Client
+
+        own = not isinstance(scheduler, Client)
+        client = Client(scheduler) if own else scheduler
+        try:
+            return client.gather([client.submit(fn, *a, pure=False) for a in calls])
+        finally:
+            if own:
+                client.close()
+    nw = (default_workers() if len(calls) > 1 else 1) if workers is None else int(workers)
+    nw = min(nw, len(calls))
+    if nw <= 1:
+        return [fn(*a) for a in calls]
+    with ProcessPoolExecutor(max_workers=nw, mp_context=_context()) as pool:
+        with _single_threaded_blas():
+            futs = [pool.submit(fn, *a) for a in calls]
+        try:
+            return [f.result() for f in futs]
+        except BaseException:
+            for f in futs:
+                f.cancel()
+            raise
