@@ -207,3 +207,28 @@ def test_dsr_avoids_gimbal_overshoot_at_saturation(falls):
     assert np.abs(falls["sw"]["gamma_dot"][late_sw]).max() > 5.0
     # The person is pushed back: the lean angle decreases from 5 deg.
     assert falls["dsr"].metrics["final_lean_deg"] < 5.0
+
+
+@pytest.mark.parametrize("law_cls", [DSR, StaticWeight])
+def test_unreachable_power_bound_is_reported_and_the_torque_bound_kept(law_cls):
+    """A body rate of 3 rad/s along gimbal 1's torque axis asks that gimbal motor for a gyroscopic
+    torque ``J_Ws Omega w_t ~ 17.8 N m`` (Eq. 3): within ``|u| <= 10 N m`` its rate must then exceed
+    ``(17.8 - 10) / (k J_Tg)``, where the power ``|f_u x|`` is above 80 W. The law keeps the torque
+    bound and names the gimbal in ``last``."""
+    law = law_cls(INERTIA)
+    g = np.array([0.3, 2.0])
+    omega = 3.0 * CLUSTER.torque_axes(g)[:, 0]
+    x = law.command(CLUSTER, g, np.array([20.0, 5.0, 0.0]), 0.0, omega=omega)
+    assert law.last["power_bound_relaxed"] == (0,)
+    assert np.all(np.abs(law.last["u"]) <= law.u_max * (1 + 1e-9))
+    assert abs(law.last["p"][1]) <= law.p_max * (1 + 1e-9)  # gimbal 2 meets both bounds
+    assert np.all(np.isfinite(x))
+    # a normal state relaxes nothing
+    law.command(CLUSTER, g, np.array([20.0, 5.0, 0.0]), 0.0)
+    assert law.last["power_bound_relaxed"] == ()
+
+
+def test_fall_duration_off_the_control_grid_warns():
+    with pytest.warns(UserWarning, match="not a multiple of the control period"):
+        r = scenarios.run("berry2016-fall-dsr", duration=0.0105)
+    assert r.t[-1] == pytest.approx(0.012)

@@ -407,3 +407,9 @@ def test_momentum_and_attitude_helpers_check_their_inputs():
         mrp_derivative([np.nan, 0.0, 0.0], z3)
     with pytest.raises(InvalidParameter):
         mrp_to_matrix([0.0, np.inf, 0.0])
+
+
+def test_duration_off_the_control_grid_is_announced():
+    with pytest.warns(UserWarning, match=r"simulating 6 periods = 0.06 s"):
+        r = simulate(PYRAMID, ConstantRates(np.zeros(4)), np.zeros(3), duration=0.055)
+    assert r.t[-1] == pytest.approx(0.06) and r.t.shape == (61,)

@@ -59,6 +59,7 @@ from smm_dynamics.result import Result
 __all__ = [
     "SatelliteParameters",
     "StationKeeping",
+    "control_samples",
     "initial_body_rate",
     "simulate",
     "total_momentum_inertial",
@@ -78,6 +79,30 @@ class _LawLike(Protocol):
 
 
 Reference = np.ndarray | StationKeeping | Callable[[float, np.ndarray, np.ndarray], np.ndarray]
+
+
+def control_samples(duration: float, control_period: float) -> int:
+    """Number of control periods that cover ``duration``, warning when that lengthens the run.
+
+    Args:
+        duration: Requested simulated time [s], > 0.
+        control_period: Control sample period [s], > 0.
+
+    Returns:
+        ``ceil(duration / control_period)`` (up to a relative 1e-9, so 6 s / 10 ms is 600).
+
+    Warns:
+        UserWarning: ``duration`` is not a whole number of control periods; the run ends at the
+            next sample, and the message says when.
+    """
+    n = math.ceil(duration / control_period - 1e-9)
+    if n * control_period - duration > 1e-9 * max(1.0, duration):
+        warnings.warn(
+            f"duration {duration} s is not a multiple of the control period {control_period} s; "
+            f"simulating {n} periods = {n * control_period:.12g} s",
+            stacklevel=3,
+        )
+    return n
 
 
 def simulate(
@@ -177,7 +202,7 @@ def simulate(
 
     dyn = CompiledDynamics(p, cluster, m_ext) if compiled else LoopDynamics(p, cluster, m_ext)
     rhs = dyn.rhs
-    n_control = math.ceil(duration / control_period - 1e-9)
+    n_control = control_samples(duration, control_period)
     n_steps = n_control * steps_per_control
     T = n_steps + 1
     rec_x: list[list[float]] = []

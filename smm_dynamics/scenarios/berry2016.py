@@ -27,6 +27,7 @@ from smm_dynamics.cmg.attitude import mrp_derivative, mrp_from_quaternion, mrp_s
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.geometry import finite_array
 from smm_dynamics.cmg.measures import delta_sat, delta_uns
+from smm_dynamics.cmg.satellite import control_samples
 from smm_dynamics.cmg.steering.dsr import DSR, GimbalInertia, StaticWeight
 from smm_dynamics.exceptions import InvalidParameter
 from smm_dynamics.result import Result
@@ -189,7 +190,7 @@ def simulate_fall(law: DSR | StaticWeight, p: dict[str, Any], *, name: str = "")
     steps = round(Tc / dt)
     if steps < 1 or abs(Tc / dt - steps) > 1e-9 * max(1.0, Tc / dt):
         raise InvalidParameter("dt", dt, f"the control period 1/control_rate = {Tc} s must be a multiple of it")
-    n_control = math.ceil(duration / Tc - 1e-9)
+    n_control = control_samples(duration, Tc)
     C0 = _matrix_from_euler323(np.radians(finite_array("theta0_deg", p["theta0_deg"], (3,))))
     x = np.concatenate(
         [

@@ -90,7 +90,8 @@ class AllocationLaw(SteeringLaw):
         self.u_max = check_positive("u_max", u_max)
         self.p_max = check_positive("p_max", p_max)
         #: Diagnostics of the last call: predicted torques ``u`` and powers ``p`` (linearised,
-        #: Eq. 16), the active set, and the singularity measures used.
+        #: Eq. 16), the active set, the gimbals whose power bound was unreachable
+        #: (``power_bound_relaxed``), and the singularity measures used.
         self.last: dict[str, Any] = {}
 
     def reset(self) -> None:
@@ -167,8 +168,14 @@ class AllocationLaw(SteeringLaw):
         r = E_M.T @ W_M @ f_M + self.w_u * tm["E_u"] * tm["f_u"] + self.w_p * tm["E_p"] * tm["f_p"]
         return Q, r
 
-    def _bounds(self, tm: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-        """Per-gimbal interval of ``gamma_dot_ref`` allowed by the torque and power bounds."""
+    def _bounds(self, tm: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, tuple[int, ...]]:
+        """Per-gimbal interval of ``gamma_dot_ref`` allowed by the torque and power bounds.
+
+        Returns:
+            ``(lo, hi, relaxed)``: the bounds, and the gimbals whose power bound cannot be met
+            within the torque bound (for them the torque bound is kept and the rate is pinned to
+            the point nearest the power interval; reported in :attr:`last`).
+        """
         E_u, f_u, E_p, f_p = tm["E_u"], tm["f_u"], tm["E_p"], tm["f_p"]
         lo = (f_u - self.u_max) / E_u
         hi = (f_u + self.u_max) / E_u
@@ -186,7 +193,7 @@ class AllocationLaw(SteeringLaw):
         # bound, which the motor physically enforces, and take the point nearest the power interval.
         lo2 = np.where(empty, np.clip(np.where(phi < lo, lo, hi), lo, hi), lo2)
         hi2 = np.where(empty, lo2, hi2)
-        return lo2, hi2
+        return lo2, hi2, tuple(int(i) for i in np.flatnonzero(empty))
 
     @staticmethod
     def _constrained(

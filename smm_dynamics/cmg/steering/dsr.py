@@ -121,8 +121,18 @@ class DSR(AllocationLaw):
         M0 = Q + w_uns * np.eye(n)
         Lam_s = np.linalg.inv(w_sharp * M0 + np.eye(n))  # Lambda / w#
         x_star = w_sharp * (Lam_s @ (r + w_uns * gd_uns))  # Eq. (26)
-        lo, hi = self._bounds(tm)
+        lo, hi, relaxed = self._bounds(tm)
         # Eq. (19) with Lambda in place of (E^T W E)^-1; the scale of Lambda cancels.
         x, active = self._constrained(x_star, Lam_s, w_sharp * M0 + np.eye(n), lo, hi)
-        self._record(tm, x, active, x_star, delta_sat=d_sat, delta_uns=d_uns, w_uns=w_uns, w_sat_inv=w_sharp)
+        self._record(
+            tm,
+            x,
+            active,
+            x_star,
+            power_bound_relaxed=relaxed,
+            delta_sat=d_sat,
+            delta_uns=d_uns,
+            w_uns=w_uns,
+            w_sat_inv=w_sharp,
+        )
         return x

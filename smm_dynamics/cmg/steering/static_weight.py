@@ -94,7 +94,7 @@ class StaticWeight(AllocationLaw):
         Q, r = self._normal_equations(tm, W_M)
         Q_inv = np.linalg.inv(Q)
         x_star = Q_inv @ r  # Eq. (18)
-        lo, hi = self._bounds(tm)
+        lo, hi, relaxed = self._bounds(tm)
         x, active = self._constrained(x_star, Q_inv, Q, lo, hi)
-        self._record(tm, x, active, x_star, delta_uns=d_uns, eps0=eps0)
+        self._record(tm, x, active, x_star, power_bound_relaxed=relaxed, delta_uns=d_uns, eps0=eps0)
         return x
