@@ -14,7 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from smm_dynamics._checks import as_vector, check_q, is_batch, stack
-from smm_dynamics.exceptions import InvalidParameter, ShapeError
+from smm_dynamics.exceptions import InvalidParameter, ShapeError, SingularConfiguration
 
 __all__ = ["Momentum", "base_rotations", "com", "ee_pose", "ee_position", "free_floating_velocity", "momentum"]
 
@@ -160,7 +160,11 @@ def free_floating_velocity(
         ``[vx_B, vy_B, phi_dot, theta_dot]``) with ``v[n_base_v:] == theta_dot``.
 
     Raises:
-        ShapeError, InvalidParameter: Bad shapes or non-finite values.
+        ShapeError: Bad shapes, or ``theta_dot`` / momenta stacks whose size
+            differs from that of ``q``.
+        InvalidParameter: Non-finite values or a non-unit base attitude.
+        SingularConfiguration: The base block of the mass matrix is singular
+            (impossible for a validated model).
     """
     batch = is_batch(robot, q)
     Q = np.atleast_2d(np.asarray(q, dtype=float))
@@ -173,9 +177,11 @@ def free_floating_velocity(
     if TH.shape == (n,):
         TH = np.broadcast_to(TH, (N, n))
     if TH.shape != (N, n):
-        raise ShapeError("theta_dot", f"({n},)" + (f" or ({N}, {n})" if batch else ""), np.shape(theta_dot))
+        want = f"({n},) or ({N}, {n}) to go with q of shape {Q.shape}" if batch else f"({n},)"
+        raise ShapeError("theta_dot", want, np.shape(theta_dot))
     if not np.isfinite(TH).all():
-        raise InvalidParameter("theta_dot", TH.tolist(), "must be finite")
+        bad = int(np.argwhere(~np.isfinite(TH).all(axis=1))[0, 0])
+        raise InvalidParameter(f"theta_dot[{bad}]" if batch else "theta_dot", TH[bad].tolist(), "must be finite")
     if momentum is not None:
         try:
             lin = np.broadcast_to(np.asarray(momentum.linear, dtype=float), (N, 3))
@@ -203,6 +209,13 @@ def free_floating_velocity(
     rhs = -(Mbm @ TH[:, :, None])[:, :, 0]
     if C is not None:
         rhs += _base_momenta(robot, Q, lin, ang, C)
-    vb = np.linalg.solve(Mbb, rhs[..., None])[..., 0]
+    try:
+        vb = np.linalg.solve(Mbb, rhs[..., None])[..., 0]
+    except np.linalg.LinAlgError:
+        vb = np.full_like(rhs, np.nan)
+    if not np.isfinite(vb).all():  # never for a valid model: M_bb is the locked inertia of the system
+        s = np.linalg.svd(Mbb, compute_uv=False)[:, -1]
+        i = int(np.argmin(s))
+        raise SingularConfiguration(Q[i], float(s[i]), "base block of the mass matrix (locked system inertia)")
     V = np.concatenate([vb, TH], axis=1)
     return V if batch else V[0]

@@ -16,11 +16,8 @@ import numpy as np
 import pinocchio as pin
 
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
-from smm_dynamics.jacobians._core import (
-    attitude_controlled_jacobian,
-    generalized_jacobian,
-    joint_box,
-)
+from smm_dynamics.jacobians._batch import joint_box
+from smm_dynamics.jacobians._core import attitude_controlled_jacobian, generalized_jacobian
 
 __all__ = [
     "MODES",

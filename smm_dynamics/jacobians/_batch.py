@@ -95,22 +95,40 @@ def check_configurations(robot: Any, q: Any, name: str = "q") -> tuple[np.ndarra
         raise ShapeError(name, f"({nq},) or (N, {nq}) for model {robot.name!r}", np.shape(q))
     if not np.isfinite(Q).all():
         bad = int(np.argwhere(~np.isfinite(Q).all(axis=1))[0, 0])
-        raise InvalidParameter(name, Q[bad].tolist(), "must be finite")
+        raise InvalidParameter(_row(name, bad, batch), Q[bad].tolist(), "must be finite")
     att = Q[:, 2:4] if robot.planar else Q[:, 3:7]
     n2 = np.einsum("ij,ij->i", att, att)
     off = np.abs(n2 - 1.0) > 2 * UNIT_TOL
     if off.any():
         bad = int(np.argmax(off))
         what = "cos/sin pair q[2:4]" if robot.planar else "quaternion q[3:7]"
-        raise InvalidParameter(name, Q[bad].tolist(), f"base attitude {what} has norm {np.sqrt(n2[bad]):.9g}, not 1")
+        raise InvalidParameter(
+            _row(name, bad, batch), Q[bad].tolist(), f"base attitude {what} has norm {np.sqrt(n2[bad]):.9g}, not 1"
+        )
     return Q, batch
+
+
+def _row(name: str, i: int, batch: bool) -> str:
+    """Argument name for an error, with the row of a stack: ``q[3]``."""
+    return f"{name}[{i}]" if batch else name
 
 
 def check_rates(x: Any, n: int, N: int, batch: bool, name: str) -> np.ndarray:
     """Validate per-configuration vectors: (n,) single, or (N, n) / (n,) broadcast for a batch.
 
+    Args:
+        x: The vectors (e.g. joint rates [rad/s or m/s]).
+        n: Their length.
+        N: Number of configurations they go with.
+        batch: Whether the configurations were a stack.
+        name: Argument name for error messages.
+
     Returns:
         Array of shape (N, n).
+
+    Raises:
+        ShapeError: Wrong length, or a stack whose size differs from ``N``.
+        InvalidParameter: Non-finite values (names the row of a stack).
     """
     X = np.asarray(x, dtype=float)
     if batch and X.shape == (n,):
@@ -121,55 +139,32 @@ def check_rates(x: Any, n: int, N: int, batch: bool, name: str) -> np.ndarray:
         want = f"({N}, {n}) or ({n},)" if batch else f"({n},)"
         raise ShapeError(name, want, np.shape(x))
     if not np.isfinite(X).all():
-        raise InvalidParameter(name, np.asarray(x).tolist(), "must be finite")
+        bad = int(np.argwhere(~np.isfinite(X).all(axis=1))[0, 0])
+        raise InvalidParameter(_row(name, bad, batch and np.ndim(x) == 2), X[bad].tolist(), "must be finite")
     return X
 
 
-def collect(
-    robot: Any,
-    Q: np.ndarray,
-    rows: list[int] | None,
-    *,
-    data: pin.Data | None = None,
-    full_mass: bool = False,
-) -> tuple[np.ndarray, np.ndarray | None]:
-    """Run Pinocchio per configuration and stack mass-matrix rows and the task Jacobian.
+def collect(robot: Any, Q: np.ndarray, *, data: pin.Data | None = None, n_rows: int | None = None) -> np.ndarray:
+    """Run ``pin.crba`` per configuration and stack the first rows of the mass matrix.
 
     Args:
         robot: The SpaceManipulator.
         Q: Checked configurations, shape (N, nq).
-        rows: Task rows of the ``LOCAL_WORLD_ALIGNED`` end-effector Jacobian
-            (see :func:`task_rows`), or None to skip the Jacobian.
         data: Optional work buffer.
-        full_mass: Return the full mass matrix instead of its base rows.
+        n_rows: How many rows to keep; default ``n_base_v`` (the base rows: the
+            spatial momentum map at the base frame, base axes); ``nv`` for the full matrix.
 
     Returns:
-        ``(M, J)``: ``M`` of shape (N, nb, nv) (base rows: the spatial momentum
-        map at the base frame) or (N, nv, nv) with ``full_mass``; ``J`` of shape
-        (N, m, nv) or None.
+        Shape (N, n_rows, nv).
     """
     model = robot.model
     data = data if data is not None else robot.create_data()
-    N = Q.shape[0]
-    nb = model.nv if full_mass else robot.n_base_v
+    nb = robot.n_base_v if n_rows is None else int(n_rows)
     crba = pin.crba
-    Ms = np.empty((N, nb, model.nv))
-    if rows is None:
-        for i in range(N):
-            Ms[i] = crba(model, data, Q[i])[:nb]
-        return Ms, None
-    fid = robot.ee_frame_id
-    frame_jac = pin.computeFrameJacobian
-    lwa = pin.LOCAL_WORLD_ALIGNED
-    Js = np.empty((N, len(rows), model.nv))
-    r0, r1 = rows[0], rows[-1] + 1
-    contiguous = list(range(r0, r1)) == list(rows)
-    for i in range(N):
-        qi = Q[i]
-        Ms[i] = crba(model, data, qi)[:nb]
-        J = frame_jac(model, data, qi, fid, lwa)
-        Js[i] = J[r0:r1] if contiguous else J[rows]
-    return Ms, Js
+    Ms = np.empty((Q.shape[0], nb, model.nv))
+    for i in range(Q.shape[0]):
+        Ms[i] = crba(model, data, Q[i])[:nb]
+    return Ms
 
 
 def collect_centroidal(robot: Any, Q: np.ndarray, *, data: pin.Data | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -284,23 +279,52 @@ def joint_box(robot: Any, joint_limits: tuple[Any, Any] | None = None) -> tuple[
         ``(lo, hi)``, each (n_arm,), finite with ``lo < hi``.
 
     Raises:
-        ShapeError: Wrong shapes.
-        InvalidParameter: Infinite limits of a prismatic joint, or ``lo >= hi``.
+        ShapeError: ``joint_limits`` is not a pair of arrays of shape (n_arm,).
+        InvalidParameter: Non-numeric or NaN limits, infinite limits of a prismatic
+            joint, or ``lo >= hi``; the message names the joint.
     """
-    lo, hi = robot.joint_limits if joint_limits is None else joint_limits
+    n = robot.n_arm
+    lo, hi = robot.joint_limits if joint_limits is None else _limit_pair(joint_limits, n)
     lo = np.array(lo, dtype=float)
     hi = np.array(hi, dtype=float)
-    n = robot.n_arm
-    if lo.shape != (n,) or hi.shape != (n,):
-        raise ShapeError("joint_limits", f"two arrays of shape ({n},)", (lo.shape, hi.shape))
+    if joint_limits is not None and (np.isnan(lo).any() or np.isnan(hi).any()):
+        i = int(np.argmax(np.isnan(lo) | np.isnan(hi)))
+        name = robot.arm_joint_names[i]
+        raise InvalidParameter("joint_limits", (lo.tolist(), hi.tolist()), f"NaN limit of joint {i} ({name!r})")
     for i, j in enumerate(robot.arm_joints):
         if j.type == "revolute":
             lo[i] = max(lo[i], -np.pi) if np.isfinite(lo[i]) else -np.pi
             hi[i] = min(hi[i], np.pi) if np.isfinite(hi[i]) else np.pi
     if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
-        raise InvalidParameter("joint_limits", (lo.tolist(), hi.tolist()), "prismatic joints need finite limits")
+        i = int(np.argmax(~(np.isfinite(lo) & np.isfinite(hi))))
+        name = robot.arm_joint_names[i]
+        raise InvalidParameter(
+            "joint_limits", (lo.tolist(), hi.tolist()), f"prismatic joint {i} ({name!r}) needs finite limits"
+        )
     if (hi <= lo).any():
-        raise InvalidParameter("joint_limits", (lo.tolist(), hi.tolist()), "need lower < upper")
+        i = int(np.argmax(hi <= lo))
+        name = robot.arm_joint_names[i]
+        raise InvalidParameter(
+            "joint_limits", (lo.tolist(), hi.tolist()), f"need lower < upper (joint {i}, {name!r}, within [-pi, pi])"
+        )
+    return lo, hi
+
+
+def _limit_pair(joint_limits: Any, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(lower, upper)`` as two float arrays of shape (n,), or ShapeError / InvalidParameter."""
+    want = f"a pair (lower, upper) of arrays of shape ({n},)"
+    try:
+        parts = list(joint_limits)
+    except TypeError:
+        raise ShapeError("joint_limits", want, np.shape(joint_limits)) from None
+    if len(parts) != 2:
+        raise ShapeError("joint_limits", want, np.shape(joint_limits) if np.ndim(joint_limits) else (len(parts),))
+    try:
+        lo, hi = (np.array(p, dtype=float) for p in parts)
+    except (TypeError, ValueError) as exc:
+        raise InvalidParameter("joint_limits", joint_limits, f"must be numeric ({exc})") from None
+    if lo.shape != (n,) or hi.shape != (n,):
+        raise ShapeError("joint_limits", want, (lo.shape, hi.shape))
     return lo, hi
 
 
@@ -342,7 +366,7 @@ def chunked(robot: Any, q: Any, task: str, data: pin.Data | None, fn: Callable[.
         J6 = pin.getFrameJacobian(robot.model, data, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)
         if robot.planar:
             A = A[[0, 1, 5]]
-        return fn(robot, A, J6[rows[0] : rows[-1] + 1] if len(rows) == rows[-1] - rows[0] + 1 else J6[rows], q, True)
+        return fn(robot, A, select_rows(J6, rows), q, True)
     Q, _ = check_configurations(robot, q)
     if Q.shape[0] == 0:
         return np.empty((0, *chunked(robot, robot.neutral(), task, data, fn).shape))
@@ -356,10 +380,10 @@ def chunked(robot: Any, q: Any, task: str, data: pin.Data | None, fn: Callable[.
 
 
 def select_rows(J6: np.ndarray, rows: list[int]) -> np.ndarray:
-    """Task rows of stacked 6-row Jacobians (a view when the rows are contiguous)."""
+    """Task rows of a 6-row Jacobian (6, nv) or of a stack (N, 6, nv); a view when the rows are contiguous."""
     if rows == list(range(rows[0], rows[-1] + 1)):
-        return J6[:, rows[0] : rows[-1] + 1]
-    return J6[:, rows]
+        return J6[..., rows[0] : rows[-1] + 1, :]
+    return J6[..., rows, :]
 
 
 def finish(out: np.ndarray, batch: bool) -> np.ndarray:

@@ -34,13 +34,9 @@ from smm_dynamics.jacobians._batch import (
     TASKS,
     check_configurations,
     chunked,
-    collect,
-    collect_centroidal,
     finish,
     inverse_one,
     inverse_small,
-    joint_box,
-    solve_batched,
     task_rows,
     total_mass,
 )
@@ -48,15 +44,11 @@ from smm_dynamics.jacobians._batch import (
 __all__ = [
     "CHUNK",
     "TASKS",
+    "attitude_controlled_from",
     "attitude_controlled_jacobian",
     "base_controlled_jacobian",
-    "check_configurations",
-    "collect",
-    "collect_centroidal",
+    "generalized_from",
     "generalized_jacobian",
-    "inverse_small",
-    "joint_box",
-    "solve_batched",
     "task_rows",
 ]
 
@@ -85,10 +77,10 @@ def generalized_jacobian(robot: Any, q: Any, *, task: str = "position", data: pi
         SingularConfiguration: The locked rotational inertia about the system
             centre of mass is singular (never for a physically valid model).
     """
-    return chunked(robot, q, task, data, _gjm_from)
+    return chunked(robot, q, task, data, generalized_from)
 
 
-def _gjm_from(robot: Any, A: np.ndarray, J: np.ndarray, Q: np.ndarray, single: bool) -> np.ndarray:
+def generalized_from(robot: Any, A: np.ndarray, J: np.ndarray, Q: np.ndarray, single: bool) -> np.ndarray:
     """GJM from the centroidal map rows ``A`` and task Jacobian ``J`` (2-D single, 3-D stacked)."""
     k = 1 if robot.planar else 3
     nl = robot.n_base_v - k
@@ -133,15 +125,15 @@ def attitude_controlled_jacobian(
         ``[omega_B, theta_dot]``: base angular velocity in base axes [rad/s]
         (``k = 3``; planar ``k = 1``: ``phi_dot``), then the arm joint rates.
     """
-    return chunked(robot, q, task, data, _acj_from)
+    return chunked(robot, q, task, data, attitude_controlled_from)
 
 
-def _acj_from(robot: Any, A: np.ndarray, J: np.ndarray, Q: np.ndarray, single: bool) -> np.ndarray:
+def attitude_controlled_from(robot: Any, A: np.ndarray, J: np.ndarray, Q: np.ndarray, single: bool) -> np.ndarray:
     """Attitude-controlled Jacobian from ``A`` and ``J`` (2-D single, 3-D stacked)."""
     k = 1 if robot.planar else 3
     nl = robot.n_base_v - k  # linear base coordinates: 3 spatial, 2 planar
     # zero linear momentum: v_B = -A_vv^-1 A_v,rest [omega_B; theta_dot] and J_v A_vv^-1 = [U / m_T; 0]
-    # (see _gjm_from): Eq. 141 with P_v = m_T U.
+    # (see generalized_from): Eq. 141 with P_v = m_T U.
     out = J[..., nl:].copy()
     out[..., :nl, :] -= A[..., :nl, nl:] / total_mass(A, nl, single)
     return out

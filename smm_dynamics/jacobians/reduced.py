@@ -28,7 +28,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from smm_dynamics.jacobians._batch import check_configurations, check_rates, solve_batched
+from smm_dynamics.jacobians._batch import check_configurations, check_rates, collect, solve_batched
 from smm_dynamics.momentum import Momentum, free_floating_velocity
 
 __all__ = ["ReducedDynamics", "attitude_controlled_reduced_dynamics", "reduced_dynamics"]
@@ -48,13 +48,23 @@ class ReducedDynamics(NamedTuple):
 
 
 def _reduce(robot: Any, Q: np.ndarray, V: np.ndarray, n1: int, data: pin.Data | None) -> tuple[np.ndarray, ...]:
+    """Eqs. 304-305 for stacks: the first ``n1`` velocity coordinates are unactuated (zero force).
+
+    Args:
+        robot: The SpaceManipulator.
+        Q: Checked configurations (N, nq).
+        V: Full velocities on the momentum manifold (N, nv).
+        n1: Number of unactuated coordinates.
+        data: Optional work buffer.
+
+    Returns:
+        ``(M_tilde (N, n2, n2), c_tilde (N, n2))`` with ``n2 = nv - n1``.
+    """
     model = robot.model
     data = data if data is not None else robot.create_data()
-    N, nv = Q.shape[0], model.nv
-    M = np.empty((N, nv, nv))
-    c = np.empty((N, nv))
-    for i in range(N):
-        M[i] = pin.crba(model, data, Q[i])
+    M = collect(robot, Q, data=data, n_rows=model.nv)
+    c = np.empty((Q.shape[0], model.nv))
+    for i in range(Q.shape[0]):  # assign at once: Pinocchio may return a view of its work buffer
         c[i] = pin.nonLinearEffects(model, data, Q[i], V[i])
     M11, M12, M21, M22 = M[:, :n1, :n1], M[:, :n1, n1:], M[:, n1:, :n1], M[:, n1:, n1:]
     rhs = np.concatenate([M12, c[:, :n1, None]], axis=2)
@@ -98,14 +108,20 @@ def reduced_dynamics(
 def attitude_controlled_velocity(
     robot: Any, Q: np.ndarray, rates: np.ndarray, data: pin.Data | None = None
 ) -> np.ndarray:
-    """Full velocity (N, nv) with zero linear momentum from ``rates = [omega_B, theta_dot]`` (N, k + n_arm)."""
-    model = robot.model
-    data = data if data is not None else robot.create_data()
+    """Full velocity with zero linear momentum from the attitude-controlled inputs.
+
+    Args:
+        robot: The SpaceManipulator.
+        Q: Checked configurations, shape (N, nq).
+        rates: ``[omega_B (base axes) [rad/s], theta_dot]``, shape (N, k + n_arm).
+        data: Optional work buffer.
+
+    Returns:
+        ``v`` (N, nv): the base linear velocity (base axes) [m/s] solved from the
+        linear-momentum rows of ``M v = 0`` (seed 002 Eq. 140 with ``p = 0``), then ``rates``.
+    """
     nl = robot.n_base_v - (1 if robot.planar else 3)
-    N = Q.shape[0]
-    Ml = np.empty((N, nl, model.nv))
-    for i in range(N):
-        Ml[i] = pin.crba(model, data, Q[i])[:nl]
+    Ml = collect(robot, Q, data=data, n_rows=nl)
     vl = solve_batched(Ml[:, :, :nl], -(Ml[:, :, nl:] @ rates[:, :, None]), Q, "linear block of the mass matrix")
     return np.concatenate([vl[:, :, 0], rates], axis=1)
 

@@ -29,14 +29,15 @@ import pinocchio as pin
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 from smm_dynamics.jacobians._batch import (
     check_configurations,
-    collect,
+    collect_centroidal,
     joint_box,
-    solve_batched,
+    select_rows,
     task_rows,
 )
-from smm_dynamics.momentum import base_rotations
+from smm_dynamics.jacobians._core import attitude_controlled_from
 
 __all__ = [
+    "RCOND",
     "TaskPriority",
     "TaskPriorityRates",
     "sr_inverse",
@@ -79,19 +80,39 @@ class TaskPriorityRates(NamedTuple):
     q_dot: np.ndarray
 
 
+#: Relative cutoff of the pseudoinverses: singular values below ``RCOND`` times the scale of the
+#: matrix (``J1``: its own largest singular value; ``J2_hat``: the largest of ``J2``) are treated
+#: as zero (seed 002 App. D.1: "some cutoff value must exist"). Without it a ``J2_hat`` that is zero
+#: up to rounding (no null space of ``J1`` left, e.g. a planar pose task of a 2-link arm) would be
+#: inverted as noise and wreck task one.
+RCOND = 1e-10
+
+
+def _pinv(A: np.ndarray, scale: np.ndarray | None = None) -> np.ndarray:
+    """Pseudoinverse of a matrix or stack, cutoff :data:`RCOND` times ``scale`` (default sigma_max(A))."""
+    U, sv, Vt = np.linalg.svd(A, full_matrices=False)
+    ref = sv[..., :1] if scale is None else np.asarray(scale, dtype=float)[..., None]
+    keep = sv > RCOND * ref
+    inv = np.where(keep, 1.0 / np.where(keep, sv, 1.0), 0.0)
+    return np.swapaxes(Vt, -1, -2) @ (inv[..., :, None] * np.swapaxes(U, -1, -2))
+
+
 def _matrices(robot: Any, Q: np.ndarray, task: str, data: pin.Data | None) -> tuple[np.ndarray, ...]:
+    """``J1``, ``J2``, ``J2_hat`` stacked (N, ., k + n_arm), from the centroidal momentum map.
+
+    ``J1`` is the attitude-controlled Jacobian (the same computation as
+    :func:`~smm_dynamics.jacobians.attitude_controlled_jacobian`). ``J2``: the angular rows of
+    the centroidal map ``A`` do not depend on the base linear velocity (``A_wv = 0``), so the
+    angular momentum about the system CoM (world axes) with the linear momentum eliminated is
+    ``A_w,rest [omega_B; theta_dot]``, i.e. Eq. 235 in world axes.
+    """
     rows = task_rows(robot, task)
-    Mb, J = collect(robot, Q, rows, data=data)
+    A, J6 = collect_centroidal(robot, Q, data=data)
     k = 1 if robot.planar else 3
     nl = robot.n_base_v - k
-    X = solve_batched(Mb[:, :nl, :nl], Mb[:, :nl, nl:], Q, "linear block of the mass matrix")
-    J1 = J[:, :, nl:] - J[:, :, :nl] @ X
-    J2_B = Mb[:, nl:, nl:] - Mb[:, nl:, :nl] @ X  # angular momentum at the base origin, base axes
-    if robot.planar:
-        J2 = J2_B
-    else:
-        J2 = base_rotations(robot, Q) @ J2_B
-    P = np.eye(J1.shape[-1]) - np.linalg.pinv(J1) @ J1
+    J1 = attitude_controlled_from(robot, A, select_rows(J6, rows), Q, False)
+    J2 = A[:, nl:, nl:]
+    P = np.eye(J1.shape[-1]) - _pinv(J1) @ J1
     J2_hat = J2 @ P
     return J1, J2, J2_hat
 
@@ -203,7 +224,10 @@ def sr_inverse(J: Any, damping: float = 0.01) -> np.ndarray:
     """
     if not np.isfinite(damping) or damping < 0:
         raise InvalidParameter("damping", damping, "must be finite and >= 0")
-    U, sv, Vt = np.linalg.svd(np.asarray(J, dtype=float), full_matrices=False)
+    A = np.asarray(J, dtype=float)
+    if A.ndim not in (2, 3) or min(A.shape[-2:]) == 0:
+        raise ShapeError("J", "(m, n) or (N, m, n) with m, n >= 1", A.shape)
+    U, sv, Vt = np.linalg.svd(A, full_matrices=False)
     with np.errstate(divide="ignore", invalid="ignore"):
         inv = np.where(sv > 0, sv / (sv * sv + damping), 0.0)
     return np.swapaxes(Vt, -1, -2) @ (inv[..., :, None] * np.swapaxes(U, -1, -2))
@@ -221,6 +245,9 @@ def task_priority_rates(
         damping: If given, ``J2_hat`` is inverted with the singularity-robust
             inverse of App. D.1 (:func:`sr_inverse`) instead of the pseudoinverse;
             ``J1`` always uses the pseudoinverse (it has no dynamic singularities).
+            Pseudoinverses drop singular values below :data:`RCOND` times the
+            scale (``sigma_max(J1)``; ``sigma_max(J2)`` for ``J2_hat``), so a
+            ``J2_hat`` that vanishes up to rounding gives ``q_dot_2 = 0``.
 
     Returns:
         :class:`TaskPriorityRates`.
@@ -229,10 +256,15 @@ def task_priority_rates(
     r = np.asarray(r_dot, dtype=float)
     if r.shape[-1:] != J1.shape[-2:-1] or r.ndim != J1.ndim - 1:
         raise ShapeError("r_dot", f"{J1.shape[:-1]}", r.shape)
+    if not np.isfinite(r).all():
+        raise InvalidParameter("r_dot", r.tolist(), "must be finite")
     kk = np.asarray(tp.k if k is None else k, dtype=float)
     if not np.isfinite(kk).all() or (kk < 0).any() or (kk > 1).any():
         raise InvalidParameter("k", kk.tolist(), "must lie in [0, 1]")
-    qd1 = (np.linalg.pinv(J1) @ r[..., None])[..., 0]
-    J2h_inv = np.linalg.pinv(J2h) if damping is None else sr_inverse(J2h, damping)
+    qd1 = (_pinv(J1) @ r[..., None])[..., 0]
+    if damping is None:
+        J2h_inv = _pinv(J2h, np.linalg.svd(J2, compute_uv=False)[..., 0])
+    else:
+        J2h_inv = sr_inverse(J2h, damping)
     qd2 = -(J2h_inv @ (J2 @ qd1[..., None]))[..., 0]
     return TaskPriorityRates(qd1, qd2, qd1 + kk[..., None] * qd2 if kk.ndim else qd1 + float(kk) * qd2)
