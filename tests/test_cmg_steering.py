@@ -1,5 +1,6 @@
 import numpy as np
 import pytest
+from test_cmg_cluster import _random_custom  # random unit axes, random rotor momenta
 
 from smm_dynamics.cmg import Cluster
 from smm_dynamics.cmg.steering.base import normalized_problem, validate_command_inputs
@@ -54,14 +55,6 @@ from smm_dynamics.cmg.steering import (  # noqa: E402
 )
 
 INT_X = np.array([-np.pi / 2, 0.0, np.pi / 2, 0.0])
-
-
-def _random_custom(rng, n):
-    G = rng.normal(size=(3, n))
-    G /= np.linalg.norm(G, axis=0)
-    S = np.cross(G.T, rng.normal(size=(n, 3))).T
-    S /= np.linalg.norm(S, axis=0)
-    return Cluster(G, S, rng.uniform(0.5, 2.0, n))
 
 
 def _clusters(rng):
