@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from smm_dynamics.cmg.geometry import (
+    CLUSTER_TYPES,
     UNIT_TOL,
     as_float_array,
     finite_array,
@@ -39,9 +40,6 @@ from smm_dynamics.cmg.geometry import (
 from smm_dynamics.exceptions import InvalidCluster, InvalidParameter, ShapeError
 
 __all__ = ["CLUSTER_TYPES", "Cluster"]
-
-#: Values accepted by the ``type`` key of the ``[cmg]`` sidecar table.
-CLUSTER_TYPES = ("pyramid", "orthogonal_triad", "parallel", "custom")
 
 
 def _cos_sin(g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

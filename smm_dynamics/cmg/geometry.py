@@ -16,6 +16,8 @@ import numpy as np
 from smm_dynamics.exceptions import InvalidCluster, InvalidParameter, ShapeError
 
 __all__ = [
+    "CLUSTER_TYPES",
+    "GEOMETRY_KEYS",
     "UNIT_TOL",
     "as_float_array",
     "finite_array",
@@ -27,6 +29,17 @@ __all__ = [
 
 #: Tolerance on unit norms and orthogonality of axes.
 UNIT_TOL = 1e-6
+
+#: The geometry kinds and the sidecar keys that describe each (besides ``type``, ``h``, ...).
+GEOMETRY_KEYS: dict[str, frozenset[str]] = {
+    "pyramid": frozenset({"n", "skew"}),
+    "orthogonal_triad": frozenset(),
+    "parallel": frozenset({"n", "axis"}),
+    "custom": frozenset({"gimbal_axes", "spin_axes0"}),
+}
+
+#: Values accepted by the ``type`` key of the ``[cmg]`` sidecar table (and :attr:`Cluster.kind`).
+CLUSTER_TYPES = tuple(GEOMETRY_KEYS)
 
 
 def unit_orthogonal_to(axis: np.ndarray) -> np.ndarray:

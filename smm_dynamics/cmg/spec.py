@@ -37,8 +37,10 @@ from typing import Any
 
 import numpy as np
 
-from smm_dynamics.cmg.cluster import CLUSTER_TYPES, Cluster
+from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.geometry import (
+    CLUSTER_TYPES,
+    GEOMETRY_KEYS,
     as_float_array,
     orthogonal_triad_geometry,
     parallel_geometry,
@@ -48,14 +50,6 @@ from smm_dynamics.cmg.vscmg import VSCMGCluster
 from smm_dynamics.exceptions import InvalidCluster
 
 __all__ = ["GEOMETRY_KEYS", "VSCMG_KEYS", "cluster_from_spec", "cluster_to_spec"]
-
-#: Geometry keys allowed for each ``type``.
-GEOMETRY_KEYS: dict[str, frozenset[str]] = {
-    "pyramid": frozenset({"n", "skew"}),
-    "orthogonal_triad": frozenset(),
-    "parallel": frozenset({"n", "axis"}),
-    "custom": frozenset({"gimbal_axes", "spin_axes0"}),
-}
 
 #: Keys that make the declaration a variable-speed (VSCMG) cluster.
 VSCMG_KEYS = frozenset({"wheel_speed", "wheel_inertia", "gimbal_inertia"})
