@@ -3,6 +3,11 @@
 ``tau_ref`` everywhere is the gyroscopic moment acting on the array, ``J(gamma) gamma_dot`` in base
 axes [N m] (``tau`` of Valk et al. 2018, Eqs. 13-15); the torque on the spacecraft is its opposite
 (:meth:`Cluster.wrench_on_base`).
+
+Modules: ``geometry`` (axes of the standard arrays), ``cluster`` (:class:`Cluster`), ``spec`` (the
+``[cmg]`` sidecar table, VSCMG included), ``vscmg`` (:class:`VSCMGCluster`), ``envelope``,
+``measures`` (seed 000 and seed 001 measures), ``steering`` (one law per module), ``attitude``,
+``plant``, ``servo`` and ``satellite`` (the rigid-satellite simulator). See ``docs/cmg.md``.
 """
 
 from smm_dynamics.cmg import steering
