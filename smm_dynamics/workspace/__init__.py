@@ -3,7 +3,8 @@
 ``smm.workspace_map(robot, ...)`` returns a :class:`WorkspaceMap`; see
 ``docs/workspace.md``. Submodules: ``core`` (the map), ``kinematics``
 (vectorised momentum-constrained Jacobians), ``sampling`` (grids, Sobol),
-``refine`` (singular-set location), ``intervals`` (sets of radii), ``parallel``
+``singular`` (singular set and radius intervals), ``refine`` (numerical kernels:
+root finding, Newton, polishing, tracing), ``intervals`` (sets of radii), ``parallel``
 (chunks on processes or Dask), ``result`` (the record).
 """
 

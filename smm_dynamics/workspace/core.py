@@ -28,8 +28,6 @@ Algorithm:
 
 from __future__ import annotations
 
-import itertools
-import math
 import sys
 import time
 from collections.abc import Mapping
@@ -39,32 +37,27 @@ import numpy as np
 
 from smm_dynamics.exceptions import InvalidParameter
 from smm_dynamics.workspace import intervals as iv
-from smm_dynamics.workspace.kinematics import Chain, chain_from_robot, evaluate, sigma_min
-from smm_dynamics.workspace.parallel import Progress, evaluate_samples, run_calls
+from smm_dynamics.workspace.kinematics import chain_from_robot, evaluate, sigma_min
+from smm_dynamics.workspace.parallel import Progress, evaluate_samples
 from smm_dynamics.workspace.refine import (
     SIGMA_TOL,
-    edge_roots,
-    newton,
     polish_extreme,
-    slice_minima,
-    trace_radius,
 )
 from smm_dynamics.workspace.result import WorkspaceMap
-from smm_dynamics.workspace.sampling import TWO_PI, Design, make_design, points, resolve_limits
+from smm_dynamics.workspace.sampling import Design, make_design, points, resolve_limits
+from smm_dynamics.workspace.singular import (
+    canonical,
+    components,
+    singular_from_samples,
+    singular_on_grid,
+    traced_bands,
+)
 
 __all__ = ["MODES", "workspace_map"]
 
 MODES = ("free-floating", "attitude-controlled")
 #: Default grid resolution (points per axis).
 DEFAULT_RESOLUTION = 181
-#: Seeds traced along the singular set per round (Sobol designs).
-TRACE_SEEDS = 48
-#: Seeds per refinement task (fixed: results do not depend on the worker count).
-SEED_CHUNK = 512
-#: Seeds per tracing task.
-TRACE_CHUNK = 24
-#: Most seeds refined by Newton (the lowest-sigma ones are kept).
-MAX_SEEDS = 40000
 
 
 def _check_inputs(robot: Any, mode: str, workers: Any, scheduler: Any) -> Any:
@@ -149,20 +142,20 @@ def workspace_map(
     codim = k - m + 1
     if design.kind == "grid":
         sig_g, det_g = sig.reshape(design.shape), det.reshape(design.shape)
-        sing, seeds = _singular_on_grid(chain, mode, design, sig_g, det_g, codim, lo, hi, periodic)
+        sing, seeds = singular_on_grid(chain, mode, design, sig_g, det_g, codim, lo, hi, periodic)
     else:
-        sing, seeds = _singular_from_samples(chain, mode, pts, sig, lo, hi, periodic, workers, scheduler)
-    sing = _canonical(sing, lo, periodic)
+        sing, seeds = singular_from_samples(chain, mode, pts, sig, lo, hi, periodic, workers, scheduler)
+    sing = canonical(sing, lo, periodic)
     J, rho = evaluate(chain, sing, mode) if len(sing) else (None, np.zeros((0, 3)))
     s_sig = sigma_min(J) if len(sing) else np.zeros(0)
     s_rad = np.linalg.norm(rho, axis=1)
-    comp = _components(sing, design)
+    comp = components(sing, design)
     note(f"{len(sing)} singular configurations (sigma_min < {SIGMA_TOL:g}); radius intervals")
 
     # radius ranges of the connected pieces, with polished ends (grids), or traced along the set (Sobol)
     bands, band_cfg = [], []
     if design.kind == "sobol":
-        bands, band_cfg = _traced_bands(chain, mode, sing, s_rad, lo, hi, periodic, workers, scheduler)
+        bands, band_cfg = traced_bands(chain, mode, sing, s_rad, lo, hi, periodic, workers, scheduler)
         # pieces of a sparsely sampled set: label each configuration by the traced interval holding it
         merged = iv.union(bands, gap=1e-9)
         comp = np.array(
@@ -267,200 +260,6 @@ class _Notes:
             print(f"  {el:7.1f} s  {text}", file=sys.stderr, flush=True)
 
 
-def _traced_bands(
-    chain: Chain,
-    mode: str,
-    sing: np.ndarray,
-    s_rad: np.ndarray,
-    lo: np.ndarray,
-    hi: np.ndarray,
-    periodic: np.ndarray,
-    workers: int | None = None,
-    scheduler: Any = None,
-    per_round: int = TRACE_SEEDS,
-    rounds: int = 3,
-) -> tuple[list[tuple[float, float]], list[tuple[np.ndarray, np.ndarray]]]:
-    """Radius intervals traced along the singular set from seeds spread over the radii found.
-
-    Sparse samples of a high-dimensional singular set do not reveal its
-    connectivity, so instead of linking pieces each interval is a verified path
-    on the set (:func:`~smm_dynamics.workspace.refine.trace_radius`): an inner
-    estimate. Configurations not covered after ``rounds`` rounds count as circles.
-    """
-    bands: list[tuple[float, float]] = []
-    cfg: list[tuple[np.ndarray, np.ndarray]] = []
-    covered = np.zeros(len(sing), dtype=bool)
-    for _ in range(rounds):
-        idx = np.flatnonzero(~covered)
-        if not len(idx):
-            break
-        idx = idx[np.argsort(s_rad[idx], kind="stable")]
-        pick = np.unique(idx[np.linspace(0, len(idx) - 1, min(per_round, len(idx))).astype(int)])
-        chunks = [pick[a : a + TRACE_CHUNK] for a in range(0, len(pick), TRACE_CHUNK)]
-        calls = [(chain, mode, sing[c], sign, lo, hi, periodic) for sign in (1.0, -1.0) for c in chunks]
-        res = run_calls(trace_radius, calls, workers=workers, scheduler=scheduler)
-        up_th = np.concatenate([r[0] for r in res[: len(chunks)]])
-        up_r = np.concatenate([r[1] for r in res[: len(chunks)]])
-        dn_th = np.concatenate([r[0] for r in res[len(chunks) :]])
-        dn_r = np.concatenate([r[1] for r in res[len(chunks) :]])
-        for j in range(len(pick)):
-            bands.append((float(dn_r[j]), float(up_r[j])))
-            cfg.append((dn_th[j], up_th[j]))
-        merged = iv.union(bands, gap=1e-9)
-        covered = np.array([any(a - 1e-9 <= r <= b + 1e-9 for a, b in merged) for r in s_rad])
-    for i in np.flatnonzero(~covered):
-        bands.append((float(s_rad[i]), float(s_rad[i])))
-        cfg.append((sing[i], sing[i]))
-    return bands, cfg
-
-
-def _step_threshold(sig: np.ndarray, periodic: np.ndarray) -> float:
-    """Largest change of ``sig`` between grid neighbours (a Lipschitz bound times the step)."""
-    out = 0.0
-    for a in range(sig.ndim):
-        if sig.shape[a] < 2:
-            continue
-        d = np.abs(np.diff(sig, axis=a))
-        out = max(out, float(d.max()))
-        if periodic[a]:
-            out = max(out, float(np.abs(np.take(sig, 0, axis=a) - np.take(sig, -1, axis=a)).max()))
-    return out
-
-
-def _singular_on_grid(
-    chain: Chain,
-    mode: str,
-    design: Design,
-    sig: np.ndarray,
-    det: np.ndarray,
-    codim: int,
-    lo: np.ndarray,
-    hi: np.ndarray,
-    periodic: np.ndarray,
-) -> tuple[np.ndarray, int]:
-    axes = design.axes()
-    h = design.spacing()
-    n = sig.ndim
-    found = []
-    seeds = 0
-    if codim == 1:
-        for a in range(n):
-            if periodic[a]:
-                nxt = np.roll(det, -1, axis=a)
-                base = det
-            else:
-                sl_a = [slice(None)] * n
-                sl_b = [slice(None)] * n
-                sl_a[a], sl_b[a] = slice(0, -1), slice(1, None)
-                base, nxt = det[tuple(sl_a)], det[tuple(sl_b)]
-            idx = np.argwhere(base * nxt < 0)
-            if not len(idx):
-                continue
-            th_a = np.stack([axes[i][idx[:, i]] for i in range(n)], axis=1)
-            th_b = th_a.copy()
-            th_b[:, a] += h[a]
-            f_a, f_b = base[tuple(idx.T)], nxt[tuple(idx.T)]
-            seeds += len(idx)
-            found.append(edge_roots(chain, mode, th_a, th_b, f_a, f_b))
-        zero = np.argwhere(det == 0)
-        if len(zero):
-            found.append(np.stack([axes[i][zero[:, i]] for i in range(n)], axis=1))
-        th = np.concatenate(found) if found else np.zeros((0, n))
-        if len(th):
-            J, _ = evaluate(chain, th, mode)
-            bad = ~(sigma_min(J) < SIGMA_TOL)
-            if bad.any():
-                th[bad], _ = newton(chain, mode, th[bad], lo, hi, periodic)
-        return _accept(chain, mode, th, lo, hi, periodic), seeds
-    if codim <= 0:  # k < m: the Jacobian never has full row rank; nothing to locate
-        return np.zeros((0, n)), 0
-    c = min(codim, n)
-    thr = math.sqrt(c) * _step_threshold(sig, periodic)
-
-    for slice_axes in itertools.combinations(range(n), c):
-        mask = slice_minima(sig, tuple(bool(p) for p in periodic), slice_axes, thr)
-        idx = np.argwhere(mask)
-        if len(idx) > MAX_SEEDS:
-            idx = idx[np.argsort(sig[tuple(idx.T)], kind="stable")[:MAX_SEEDS]]
-        if not len(idx):
-            continue
-        seeds += len(idx)
-        th0 = np.stack([axes[i][idx[:, i]] for i in range(n)], axis=1)
-        frozen = np.zeros_like(th0, dtype=bool)
-        frozen[:, [i for i in range(n) if i not in slice_axes]] = True
-        th, _ = newton(chain, mode, th0, lo, hi, periodic, frozen=frozen)
-        found.append(th)
-        if c == n:
-            break
-    th = np.concatenate(found) if found else np.zeros((0, n))
-    return _accept(chain, mode, th, lo, hi, periodic), seeds
-
-
-def _singular_from_samples(
-    chain: Chain,
-    mode: str,
-    pts: np.ndarray,
-    sig: np.ndarray,
-    lo: np.ndarray,
-    hi: np.ndarray,
-    periodic: np.ndarray,
-    workers: int | None = None,
-    scheduler: Any = None,
-) -> tuple[np.ndarray, int]:
-    K = int(min(max(64, len(sig) // 200), 5000, len(sig)))
-    idx = np.argsort(sig, kind="stable")[:K]
-    calls = [(chain, mode, pts[idx[a : a + SEED_CHUNK]], lo, hi, periodic) for a in range(0, K, SEED_CHUNK)]
-    th = np.concatenate([r[0] for r in run_calls(newton, calls, workers=workers, scheduler=scheduler)])
-    return _accept(chain, mode, th, lo, hi, periodic), K
-
-
 def _sample(design: Design, pts: np.ndarray | None, i: int) -> np.ndarray:
     """Sample ``i`` of the design, (n,)."""
     return np.array(pts[i]) if pts is not None else points(design, i, i + 1)[0]
-
-
-def _accept(
-    chain: Chain, mode: str, th: np.ndarray, lo: np.ndarray, hi: np.ndarray, periodic: np.ndarray
-) -> np.ndarray:
-    if not len(th):
-        return th
-    J, _ = evaluate(chain, th, mode)
-    ok = sigma_min(J) < SIGMA_TOL
-    inside = np.all(periodic | ((th >= lo - 1e-12) & (th <= hi + 1e-12)), axis=1)
-    return th[ok & inside & np.all(np.isfinite(th), axis=1)]
-
-
-def _canonical(th: np.ndarray, lo: np.ndarray, periodic: np.ndarray) -> np.ndarray:
-    """Wrap periodic coordinates into ``[lo, lo + 2 pi)`` and drop duplicates (to 1e-9)."""
-    if not len(th):
-        return th.reshape(0, len(lo))
-    th = th.copy()
-    w = np.mod(th[:, periodic] - lo[periodic], TWO_PI)
-    w[w > TWO_PI - 1e-9] = 0.0  # just below lo + 2 pi is lo
-    th[:, periodic] = lo[periodic] + w
-    key = np.round(th / 1e-9).astype(np.int64)
-    _, first = np.unique(key, axis=0, return_index=True)
-    return th[np.sort(first)]
-
-
-def _components(th: np.ndarray, design: Design) -> np.ndarray:
-    """Connected pieces: configurations within two grid steps (per axis scaled) are linked."""
-    if not len(th):
-        return np.zeros(0, dtype=int)
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-    from scipy.spatial import cKDTree
-
-    h = design.spacing()
-    lo = np.array(design.lower)
-    span = np.array(design.upper) - lo
-    per = np.array(design.periodic)
-    x = (th - lo) / h
-    box = np.where(per, span / h, 4.0 * span / h + 8.0)
-    x = np.where(per, np.mod(x, box), x + 2.0)  # non-periodic: shift inside a box too large to wrap
-    x = np.minimum(x, np.nextafter(box, 0))
-    tree = cKDTree(x, boxsize=box)
-    pairs = tree.query_pairs(r=2.0 * math.sqrt(design.n), output_type="ndarray")
-    g = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(th), len(th)))
-    _, labels = connected_components(g, directed=False)
-    return labels.astype(int)

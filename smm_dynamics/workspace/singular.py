@@ -1,0 +1,247 @@
+"""Locating the singular set of a workspace map and the radius intervals it covers (private).
+
+Grids: roots of ``det J`` on grid edges (square Jacobians) or Gauss-Newton from
+slice minima (wide Jacobians); the configurations found are linked into
+connected pieces (neighbours within two grid steps). Sobol designs: Gauss-Newton
+from the lowest samples, then radius intervals traced along the set. See
+:mod:`smm_dynamics.workspace.refine` for the numerical kernels.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from typing import Any
+
+import numpy as np
+
+from smm_dynamics.workspace import intervals as iv
+from smm_dynamics.workspace.kinematics import Chain, evaluate, sigma_min
+from smm_dynamics.workspace.parallel import run_calls
+from smm_dynamics.workspace.refine import SIGMA_TOL, edge_roots, newton, slice_minima, trace_radius
+from smm_dynamics.workspace.sampling import TWO_PI, Design
+
+__all__ = ["accept", "canonical", "components", "singular_from_samples", "singular_on_grid", "traced_bands"]
+
+#: Seeds traced along the singular set per round (Sobol designs).
+TRACE_SEEDS = 48
+#: Seeds per refinement task (fixed: results do not depend on the worker count).
+SEED_CHUNK = 512
+#: Seeds per tracing task.
+TRACE_CHUNK = 24
+#: Most seeds refined by Newton (the lowest-sigma ones are kept).
+MAX_SEEDS = 40000
+
+
+def traced_bands(
+    chain: Chain,
+    mode: str,
+    sing: np.ndarray,
+    s_rad: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    periodic: np.ndarray,
+    workers: int | None = None,
+    scheduler: Any = None,
+    per_round: int = TRACE_SEEDS,
+    rounds: int = 3,
+) -> tuple[list[tuple[float, float]], list[tuple[np.ndarray, np.ndarray]]]:
+    """Radius intervals traced along the singular set from seeds spread over the radii found.
+
+    Sparse samples of a high-dimensional singular set do not reveal its
+    connectivity, so instead of linking pieces each interval is a verified path
+    on the set (:func:`~smm_dynamics.workspace.refine.trace_radius`): an inner
+    estimate. Configurations not covered after ``rounds`` rounds count as circles.
+    """
+    bands: list[tuple[float, float]] = []
+    cfg: list[tuple[np.ndarray, np.ndarray]] = []
+    covered = np.zeros(len(sing), dtype=bool)
+    for _ in range(rounds):
+        idx = np.flatnonzero(~covered)
+        if not len(idx):
+            break
+        idx = idx[np.argsort(s_rad[idx], kind="stable")]
+        pick = np.unique(idx[np.linspace(0, len(idx) - 1, min(per_round, len(idx))).astype(int)])
+        chunks = [pick[a : a + TRACE_CHUNK] for a in range(0, len(pick), TRACE_CHUNK)]
+        calls = [(chain, mode, sing[c], sign, lo, hi, periodic) for sign in (1.0, -1.0) for c in chunks]
+        res = run_calls(trace_radius, calls, workers=workers, scheduler=scheduler)
+        up_th = np.concatenate([r[0] for r in res[: len(chunks)]])
+        up_r = np.concatenate([r[1] for r in res[: len(chunks)]])
+        dn_th = np.concatenate([r[0] for r in res[len(chunks) :]])
+        dn_r = np.concatenate([r[1] for r in res[len(chunks) :]])
+        for j in range(len(pick)):
+            bands.append((float(dn_r[j]), float(up_r[j])))
+            cfg.append((dn_th[j], up_th[j]))
+        merged = iv.union(bands, gap=1e-9)
+        covered = np.array([any(a - 1e-9 <= r <= b + 1e-9 for a, b in merged) for r in s_rad])
+    for i in np.flatnonzero(~covered):
+        bands.append((float(s_rad[i]), float(s_rad[i])))
+        cfg.append((sing[i], sing[i]))
+    return bands, cfg
+
+
+def _step_threshold(sig: np.ndarray, periodic: np.ndarray) -> float:
+    """Largest change of ``sig`` between grid neighbours (a Lipschitz bound times the step)."""
+    out = 0.0
+    for a in range(sig.ndim):
+        if sig.shape[a] < 2:
+            continue
+        d = np.abs(np.diff(sig, axis=a))
+        out = max(out, float(d.max()))
+        if periodic[a]:
+            out = max(out, float(np.abs(np.take(sig, 0, axis=a) - np.take(sig, -1, axis=a)).max()))
+    return out
+
+
+def singular_on_grid(
+    chain: Chain,
+    mode: str,
+    design: Design,
+    sig: np.ndarray,
+    det: np.ndarray,
+    codim: int,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    periodic: np.ndarray,
+) -> tuple[np.ndarray, int]:
+    """Singular configurations from a grid map (roots on edges, or Newton from slice minima).
+
+    Args:
+        chain: Model parameters.
+        mode: Jacobian kind.
+        design: The grid design.
+        sig: sigma_min on the grid (grid shape).
+        det: det J on the grid (NaN unless square).
+        codim: Codimension of the singular set (columns - rows + 1).
+        lo: Lower limits (n,).
+        hi: Upper limits (n,).
+        periodic: Periodic axes (n,).
+
+    Returns:
+        ``(configurations (K, n) with sigma_min < 1e-9, number of seeds)``.
+    """
+    axes = design.axes()
+    h = design.spacing()
+    n = sig.ndim
+    found = []
+    seeds = 0
+    if codim == 1:
+        for a in range(n):
+            if periodic[a]:
+                nxt = np.roll(det, -1, axis=a)
+                base = det
+            else:
+                sl_a = [slice(None)] * n
+                sl_b = [slice(None)] * n
+                sl_a[a], sl_b[a] = slice(0, -1), slice(1, None)
+                base, nxt = det[tuple(sl_a)], det[tuple(sl_b)]
+            idx = np.argwhere(base * nxt < 0)
+            if not len(idx):
+                continue
+            th_a = np.stack([axes[i][idx[:, i]] for i in range(n)], axis=1)
+            th_b = th_a.copy()
+            th_b[:, a] += h[a]
+            f_a, f_b = base[tuple(idx.T)], nxt[tuple(idx.T)]
+            seeds += len(idx)
+            found.append(edge_roots(chain, mode, th_a, th_b, f_a, f_b))
+        zero = np.argwhere(det == 0)
+        if len(zero):
+            found.append(np.stack([axes[i][zero[:, i]] for i in range(n)], axis=1))
+        th = np.concatenate(found) if found else np.zeros((0, n))
+        if len(th):
+            J, _ = evaluate(chain, th, mode)
+            bad = ~(sigma_min(J) < SIGMA_TOL)
+            if bad.any():
+                th[bad], _ = newton(chain, mode, th[bad], lo, hi, periodic)
+        return accept(chain, mode, th, lo, hi, periodic), seeds
+    if codim <= 0:  # k < m: the Jacobian never has full row rank; nothing to locate
+        return np.zeros((0, n)), 0
+    c = min(codim, n)
+    thr = math.sqrt(c) * _step_threshold(sig, periodic)
+
+    for slice_axes in itertools.combinations(range(n), c):
+        mask = slice_minima(sig, tuple(bool(p) for p in periodic), slice_axes, thr)
+        idx = np.argwhere(mask)
+        if len(idx) > MAX_SEEDS:
+            idx = idx[np.argsort(sig[tuple(idx.T)], kind="stable")[:MAX_SEEDS]]
+        if not len(idx):
+            continue
+        seeds += len(idx)
+        th0 = np.stack([axes[i][idx[:, i]] for i in range(n)], axis=1)
+        frozen = np.zeros_like(th0, dtype=bool)
+        frozen[:, [i for i in range(n) if i not in slice_axes]] = True
+        th, _ = newton(chain, mode, th0, lo, hi, periodic, frozen=frozen)
+        found.append(th)
+        if c == n:
+            break
+    th = np.concatenate(found) if found else np.zeros((0, n))
+    return accept(chain, mode, th, lo, hi, periodic), seeds
+
+
+def singular_from_samples(
+    chain: Chain,
+    mode: str,
+    pts: np.ndarray,
+    sig: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    periodic: np.ndarray,
+    workers: int | None = None,
+    scheduler: Any = None,
+) -> tuple[np.ndarray, int]:
+    """Singular configurations from a Sobol map: Gauss-Newton from the lowest-sigma 0.5 % of the samples.
+
+    Returns:
+        ``(configurations (K, n) with sigma_min < 1e-9, number of seeds)``.
+    """
+    K = int(min(max(64, len(sig) // 200), 5000, len(sig)))
+    idx = np.argsort(sig, kind="stable")[:K]
+    calls = [(chain, mode, pts[idx[a : a + SEED_CHUNK]], lo, hi, periodic) for a in range(0, K, SEED_CHUNK)]
+    th = np.concatenate([r[0] for r in run_calls(newton, calls, workers=workers, scheduler=scheduler)])
+    return accept(chain, mode, th, lo, hi, periodic), K
+
+
+def accept(chain: Chain, mode: str, th: np.ndarray, lo: np.ndarray, hi: np.ndarray, periodic: np.ndarray) -> np.ndarray:
+    """Keep the configurations with sigma_min < 1e-9, finite and inside the joint box."""
+    if not len(th):
+        return th
+    J, _ = evaluate(chain, th, mode)
+    ok = sigma_min(J) < SIGMA_TOL
+    inside = np.all(periodic | ((th >= lo - 1e-12) & (th <= hi + 1e-12)), axis=1)
+    return th[ok & inside & np.all(np.isfinite(th), axis=1)]
+
+
+def canonical(th: np.ndarray, lo: np.ndarray, periodic: np.ndarray) -> np.ndarray:
+    """Wrap periodic coordinates into ``[lo, lo + 2 pi)`` and drop duplicates (to 1e-9)."""
+    if not len(th):
+        return th.reshape(0, len(lo))
+    th = th.copy()
+    w = np.mod(th[:, periodic] - lo[periodic], TWO_PI)
+    w[w > TWO_PI - 1e-9] = 0.0  # just below lo + 2 pi is lo
+    th[:, periodic] = lo[periodic] + w
+    key = np.round(th / 1e-9).astype(np.int64)
+    _, first = np.unique(key, axis=0, return_index=True)
+    return th[np.sort(first)]
+
+
+def components(th: np.ndarray, design: Design) -> np.ndarray:
+    """Connected pieces: configurations within two grid steps (per axis scaled) are linked."""
+    if not len(th):
+        return np.zeros(0, dtype=int)
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    h = design.spacing()
+    lo = np.array(design.lower)
+    span = np.array(design.upper) - lo
+    per = np.array(design.periodic)
+    x = (th - lo) / h
+    box = np.where(per, span / h, 4.0 * span / h + 8.0)
+    x = np.where(per, np.mod(x, box), x + 2.0)  # non-periodic: shift inside a box too large to wrap
+    x = np.minimum(x, np.nextafter(box, 0))
+    tree = cKDTree(x, boxsize=box)
+    pairs = tree.query_pairs(r=2.0 * math.sqrt(design.n), output_type="ndarray")
+    g = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(th), len(th)))
+    _, labels = connected_components(g, directed=False)
+    return labels.astype(int)
