@@ -219,7 +219,8 @@ def find_dynamic_singularities(
     Args:
         robot: The SpaceManipulator.
         samples: Number of scan samples.
-        joint_limits: ``(lower, upper)`` arm limits, each (n_arm,); default the model's.
+        joint_limits: ``(lower, upper)`` arm limits, each (n_arm,) [rad or m];
+            default the model's.
         seed: Seed of the scan.
         mode: ``"free-floating"`` (GJM) or ``"attitude-controlled"`` (see
             :func:`jacobian_for_mode`).
@@ -232,9 +233,20 @@ def find_dynamic_singularities(
     Returns:
         :class:`DynamicSingularities` (K may be 0: no singularity found, e.g. a
         singularity-free design such as ``titus_rrp`` within its limits).
+
+    Raises:
+        InvalidParameter: Non-integer or too small ``samples``, ``candidates``,
+            ``max_iter``; non-positive ``tol``; unknown ``mode`` or ``task``;
+            malformed ``joint_limits`` (see :func:`~smm_dynamics.jacobians._batch.joint_box`).
+        ShapeError: ``joint_limits`` of the wrong shape.
     """
-    if int(samples) < 1 or int(candidates) < 1:
-        raise InvalidParameter("samples/candidates", (samples, candidates), "must be >= 1")
+    for name, value, low in (("samples", samples, 1), ("candidates", candidates, 1), ("max_iter", max_iter, 0)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+            raise InvalidParameter(name, value, f"must be an integer >= {low}")
+    if not (isinstance(tol, (int, float, np.floating)) and np.isfinite(tol) and tol > 0):
+        raise InvalidParameter("tol", tol, "must be a finite number > 0")
+    if mode not in MODES:
+        raise InvalidParameter("mode", mode, f"expected one of {MODES}")
     lo, hi = joint_box(robot, joint_limits)
     n, nbq = robot.n_arm, robot.n_base_q
     rng = np.random.default_rng(seed)

@@ -7,6 +7,7 @@ import re
 import sys
 from pathlib import Path
 
+import chains
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -175,35 +176,144 @@ def test_bad_input_raises(robots):
     planar = robots["titus_rr"]
     qp = planar.neutral()
     qp[2:4] = [2.0, 0.0]
-    with pytest.raises(InvalidParameter):
+    with pytest.raises(InvalidParameter, match=r"cos/sin pair q\[2:4\] has norm 2"):
         generalized_jacobian(planar, qp)
+    # errors in a stack name the offending row, and every error is an SMMError
+    with pytest.raises(InvalidParameter, match=r"invalid q\[1\]=.*quaternion q\[3:7\] has norm"):
+        generalized_jacobian(robot, Q)
+    with pytest.raises(InvalidParameter, match=r"invalid q\[2\]=.*must be finite"):
+        generalized_jacobian(robot, np.stack([q, q, nan]))
+    for fn in (generalized_jacobian, attitude_controlled_jacobian, base_controlled_jacobian):
+        with pytest.raises(InvalidParameter, match="task='wrench'") as info:
+            fn(robot, q, task="wrench")
+        assert isinstance(info.value, SMMError) and info.value.name == "task"
+        with pytest.raises(ShapeError, match=r"must have shape \(13,\)") as info:
+            fn(robot, np.zeros(5))
+        assert info.value.name == "q" and info.value.got == (5,)
+
+
+def test_singular_inverse_raises_singular_configuration():
+    """Where an inverse is needed, a singular matrix raises SingularConfiguration with q and sigma_min."""
+    from smm_dynamics.exceptions import SingularConfiguration
+    from smm_dynamics.jacobians._batch import inverse_one, inverse_small, solve_batched
+
+    rng = np.random.default_rng(44)
+    Q = rng.normal(size=(3, 5))
+    good = np.stack([np.eye(3) * 2.0] * 3)
+    bad = good.copy()
+    bad[1] = [[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.0, 0.0, 1.0]]  # rank 2
+    np.testing.assert_allclose(inverse_small(good, Q, "A"), np.stack([np.eye(3) / 2] * 3), atol=1e-15)
+    for fn, args in ((inverse_small, (bad, Q)), (solve_batched, (bad, good, Q)), (inverse_one, (bad[1], Q[1]))):
+        with pytest.raises(SingularConfiguration, match="locked inertia is singular") as info:
+            fn(*args, "locked inertia")
+        np.testing.assert_array_equal(info.value.q, Q[1])
+        assert info.value.sigma_min < 1e-12 and info.value.what == "locked inertia"
+    for k in (1, 2):
+        sing = np.zeros((2, k, k))
+        sing[0] = np.eye(k)
+        with pytest.raises(SingularConfiguration):
+            inverse_small(sing, Q[:2], "A")
 
 
 # --------------------------------------------------------------------------- closed forms
 
 
-def test_titus_rr_attitude_controlled_jacobian_matches_eqs_168_169(robots):
-    """Eq. 168 with theta_1 = base angle phi, theta_2, theta_3 = arm joints (Eqs. 153-155)."""
-    robot = robots["titus_rr"]
-    m0, m1, m2 = 100.0, 20.0, 20.0  # Table 1
+def two_link_urdf(b0, a1, b1, a2, b2, m0, m1, m2):
+    """A planar two-link SMM of Fig. 14 with its centres of mass on the joint lines."""
+
+    def link(name, m, a, length):
+        izz = m * length**2 / 12
+        return (
+            f'<link name="{name}"><inertial><origin xyz="{a} 0 0"/><mass value="{m}"/>'
+            f'<inertia ixx="{izz / 100}" ixy="0" ixz="0" iyy="{izz}" iyz="0" izz="{izz}"/></inertial></link>'
+        )
+
+    def joint(name, parent, child, x, kind="continuous"):
+        axis = '<axis xyz="0 0 1"/>' if kind != "fixed" else ""
+        return (
+            f'<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
+            f'<origin xyz="{x} 0 0"/>{axis}</joint>'
+        )
+
+    return (
+        '<robot name="two_link"><link name="base"><inertial><origin xyz="0 0 0"/>'
+        f'<mass value="{m0}"/><inertia ixx="8" ixy="0" ixz="0" iyy="8" iyz="0" izz="16"/></inertial></link>'
+        + joint("joint1", "base", "link1", b0)
+        + link("link1", m1, a1, a1 + b1)
+        + joint("joint2", "link1", "link2", a1 + b1)
+        + link("link2", m2, a2, a2 + b2)
+        + joint("ee_joint", "link2", "ee", a2 + b2, "fixed")
+        + '<link name="ee"/></robot>'
+    )
+
+
+def fig14_parameters(robot):
+    """b0, a1, b1, a2, b2 [m] and m0, m1, m2 [kg] of Fig. 14, read off the Pinocchio model parameters."""
+    model = robot.model
+    base, j1, j2 = 1, model.getJointId("joint1"), model.getJointId("joint2")
+    ee = model.frames[robot.ee_frame_id]
+    assert ee.parentJoint == j2
+    c0 = model.inertias[base].lever
+    p1 = model.jointPlacements[j1].translation
+    c1, p2 = model.inertias[j1].lever, model.jointPlacements[j2].translation
+    c2, pe = model.inertias[j2].lever, ee.placement.translation
+    # Eq. 168 assumes every centre of mass on the line of its joints (Fig. 14): check, then read lengths
+    for vec in (c0, p1 - c0, c1, p2, c2, pe):
+        np.testing.assert_allclose(vec[1:], 0.0, atol=1e-15)
+    b0 = p1[0] - c0[0]
+    a1, b1 = c1[0], p2[0] - c1[0]
+    a2, b2 = c2[0], pe[0] - c2[0]
+    masses = [model.inertias[i].mass for i in (base, j1, j2)]
+    return (b0, a1, b1, a2, b2), masses
+
+
+def eq_168(lengths, masses, phi, t2, t3):
+    """J_bac of Eqs. 168-169 (theta_1 = base angle, theta_2, theta_3 = arm joints, Eqs. 153-155)."""
+    b0, a1, b1, a2, b2 = lengths
+    m0, m1, m2 = masses
     mT = m0 + m1 + m2
-    b0, a1, b1, a2, b2 = 0.5, 0.5, 0.5, 0.5, 0.5  # urdf/titus_rr.urdf: joint 1 at 0.5 m, CoMs mid-link
     k1 = m0 * b0 / mT
     k2 = (m0 * a1 + (m0 + m1) * b1) / mT
     k3 = (mT * (a2 + b2) - m2 * a2) / mT
+    s1, s12, s123 = np.sin(phi), np.sin(phi + t2), np.sin(phi + t2 + t3)
+    c1, c12, c123 = np.cos(phi), np.cos(phi + t2), np.cos(phi + t2 + t3)
+    return np.array(
+        [
+            [-k1 * s1 - k2 * s12 - k3 * s123, -k2 * s12 - k3 * s123, -k3 * s123],
+            [k1 * c1 + k2 * c12 + k3 * c123, k2 * c12 + k3 * c123, k3 * c123],
+        ]
+    )
+
+
+@pytest.mark.parametrize("variant", ["titus_rr", "asymmetric"])
+def test_attitude_controlled_jacobian_matches_eqs_168_169(robots, variant):
+    """Eqs. 168-169 with the generalized link lengths k1, k2, k3 from the model's own parameters.
+
+    ``titus_rr`` is Table 1 (links of 1 m with mid-link centres of mass, 100/20/20 kg), where
+    a1 = b1 and a2 = b2; the asymmetric variant (different masses, centres of mass off mid-link,
+    base CoM-to-joint distance not half a link) tells apart the roles of a_i, b_i and m_i in Eq. 169.
+    """
+    if variant == "titus_rr":
+        robot = robots["titus_rr"]
+    else:
+        text = two_link_urdf(b0=0.35, a1=0.3, b1=0.9, a2=0.65, b2=0.15, m0=80.0, m1=12.0, m2=7.0)
+        robot = load_string(text, root="planar", ee_frame="ee", name="two_link_asymmetric")
+    lengths, masses = fig14_parameters(robot)
+    if variant == "titus_rr":
+        np.testing.assert_allclose(lengths, [0.5] * 5, atol=1e-15)  # Table 1: l_i = 1 m, base 1 m wide
+        np.testing.assert_allclose(masses, [100.0, 20.0, 20.0])
+    else:
+        np.testing.assert_allclose(lengths, [0.35, 0.3, 0.9, 0.65, 0.15], atol=1e-15)
     rng = np.random.default_rng(11)
     for _ in range(10):
         phi, t2, t3 = rng.uniform(-np.pi, np.pi, 3)
         q = robot.configuration(rng.normal(size=2) * 3, phi, [t2, t3])
-        s1, s12, s123 = np.sin(phi), np.sin(phi + t2), np.sin(phi + t2 + t3)
-        c1, c12, c123 = np.cos(phi), np.cos(phi + t2), np.cos(phi + t2 + t3)
-        expected = np.array(
-            [
-                [-k1 * s1 - k2 * s12 - k3 * s123, -k2 * s12 - k3 * s123, -k3 * s123],
-                [k1 * c1 + k2 * c12 + k3 * c123, k2 * c12 + k3 * c123, k3 * c123],
-            ]
-        )
-        np.testing.assert_allclose(attitude_controlled_jacobian(robot, q), expected, atol=1e-13)
+        expected = eq_168(lengths, masses, phi, t2, t3)
+        np.testing.assert_allclose(attitude_controlled_jacobian(robot, q), expected, rtol=0, atol=1e-13)
+        # Eqs. 170-171: with the base pinned (no translation) the link lengths replace k1, k2, k3
+        J3lk = eq_168(lengths, [1.0, 0.0, 0.0], phi, t2, t3)
+        J = base_controlled_jacobian(robot, q)
+        np.testing.assert_allclose(J[:, 2:], J3lk, rtol=0, atol=1e-13)
 
 
 def test_base_controlled_jacobian_is_the_kinematic_jacobian(robots):
@@ -340,16 +450,22 @@ def test_gjm_tends_to_fixed_base_jacobian_as_base_grows():
 
 
 def test_gjm_tends_to_fixed_base_jacobian_spatial():
+    """Base mass and inertia (a box of fixed size) scaled together: J* - J_theta = O(1/m0), first order."""
     rng = np.random.default_rng(15)
     arm = rng.uniform(-2, 2, 6)
+    quat = random_quaternion(rng)
     errs = []
-    for mass in (500.0, 5e4, 5e6):
+    for mass in (500.0, 5e3, 5e4, 5e5, 5e6):
         robot = smm.mount_arm("ur5", base_mass=mass, base_size=1.0, mount_position=(0, 0, 0.5))
-        q = robot.configuration([1.0, 2.0, -1.0], random_quaternion(rng), arm)
+        q = robot.configuration([1.0, 2.0, -1.0], quat, arm)
         J_fixed = base_controlled_jacobian(robot, q, task="pose")[:, 6:]
         errs.append(np.abs(generalized_jacobian(robot, q, task="pose") - J_fixed).max())
-    assert errs[0] > 1e-3
-    assert errs[1] < errs[0] / 30 and errs[2] < errs[1] / 30 and errs[2] < 1e-5
+    errs = np.array(errs)
+    assert errs[0] > 1e-2
+    # each factor 10 on the base divides the difference by 10 (order exactly one), ever more precisely
+    np.testing.assert_allclose(errs[1:] / errs[:-1], 0.1, rtol=0.03)
+    np.testing.assert_allclose(errs[-1] / errs[-2], 0.1, rtol=1e-3)
+    assert errs[-1] < 2e-6
 
 
 # --------------------------------------------------------------------------- free-floating velocity
@@ -498,13 +614,16 @@ def test_scale_factor_reduces_momentum_monotonically(robots):
             np.testing.assert_allclose(tp.J1 @ rates.q_dot, r_dot, atol=1e-10)  # task one unaffected
 
 
-def test_scale_factor_with_rank_deficient_j2_hat(robots):
-    """Planar titus_rr near a dynamic singularity: k small, and |h| still non-increasing in k."""
+def test_scale_factor_near_dynamic_singularity(robots):
+    """Planar titus_rr at a dynamic singularity: k (Eq. 249) vanishes, and |h(k)| is still non-increasing."""
     robot = robots["titus_rr"]
     nrm = task_priority_normaliser(robot, samples=256)
     q_sing = find_dynamic_singularities(robot, samples=200, candidates=1).configurations[0]
     tp = task_priority(robot, q_sing, normaliser=nrm)
     assert tp.sigma_min_J2_hat < 1e-6 and tp.k < 1e-6
+    r_dot = np.array([0.3, -0.2])
+    hs = [np.linalg.norm(tp.J2 @ task_priority_rates(tp, r_dot, k=k).q_dot) for k in np.linspace(0, 1, 6)]
+    assert (np.diff(hs) <= 1e-9 * hs[0]).all()
     q = robot.configuration(None, None, [0.3, 1.5])
     tp = task_priority(robot, q, normaliser=nrm)
     assert 0.1 < tp.k <= 1.0
@@ -512,6 +631,52 @@ def test_scale_factor_with_rank_deficient_j2_hat(robots):
         task_priority_rates(tp, [1.0, 0.0], k=1.5)
     with pytest.raises(ShapeError):
         task_priority_rates(tp, [1.0, 0.0, 0.0])
+    with pytest.raises(InvalidParameter, match="r_dot"):
+        task_priority_rates(tp, [1.0, np.nan])
+
+
+@pytest.mark.parametrize("case", ["chain4_pose", "titus_rr_pose"])
+def test_scale_factor_eqs_245_248_with_rank_deficient_j2_hat(robots, case):
+    """Eqs. 245-248 where J2_hat has lower rank than J2 (a pose task leaves J1 little or no null space).
+
+    ``h(k) = (U - A^# A) x + (1 - k) A^# A x`` with ``x = J2 J1^# r_dot`` and ``A^# A`` the projector
+    on the range of J2_hat: |h| decreases with k but not to zero. A random 4-joint chain with a pose
+    task has a one-dimensional null space of J1 (rank(J2_hat) = 1 of 3); planar titus_rr with a pose
+    task has none (J2_hat = 0 up to rounding, which must not be inverted: task one stays exact).
+    """
+    rng = np.random.default_rng(200)
+    if case == "chain4_pose":
+        robot = load_string(chains.random_chain_urdf(rng, 4), ee_frame="ee", name="chain4")
+        rank = 1
+    else:
+        robot = robots["titus_rr"]
+        rank = 0
+    nrm = task_priority_normaliser(robot, task="pose", samples=32) if rank else 1.0
+    for q in random_q(robot, rng, 3):
+        tp = task_priority(robot, q, task="pose", normaliser=nrm)
+        scale = np.linalg.svd(tp.J2, compute_uv=False)[0]
+        U, sv, _ = np.linalg.svd(tp.J2_hat)
+        assert (sv[:rank] > 1e-2 * scale).all() and (sv[rank:] < 1e-12 * scale).all()
+        Pi = U[:, :rank] @ U[:, :rank].T  # A^# A = J2_hat J2_hat^#, with A = J2_hat^# (Eq. 244)
+        r_dot = rng.normal(size=tp.J1.shape[0])
+        x = tp.J2 @ np.linalg.pinv(tp.J1) @ r_dot  # Eq. 243
+        if rank:
+            assert np.linalg.norm(Pi @ x) > 1e-2 * np.linalg.norm(x)
+            assert np.linalg.norm(x - Pi @ x) > 1e-2 * np.linalg.norm(x)
+        hs = []
+        for k in np.linspace(0.0, 1.0, 6):
+            rates = task_priority_rates(tp, r_dot, k=k)
+            h = tp.J2 @ rates.q_dot
+            np.testing.assert_allclose(h, x - k * Pi @ x, rtol=0, atol=1e-9 * np.linalg.norm(x))  # Eq. 245
+            expected = np.linalg.norm(x - Pi @ x) ** 2 + (1 - k) ** 2 * np.linalg.norm(Pi @ x) ** 2  # Eq. 248
+            assert np.linalg.norm(h) ** 2 == pytest.approx(expected, rel=1e-9)
+            np.testing.assert_allclose(tp.J1 @ rates.q_dot, r_dot, atol=1e-10)  # task one exact
+            assert np.linalg.norm(rates.q_dot_2) < 1e3 * np.linalg.norm(rates.q_dot_1)  # no inverted noise
+            hs.append(np.linalg.norm(h))
+        if rank:
+            assert (np.diff(hs) < 0).all() and hs[-1] > 1e-2 * hs[0]
+        else:
+            np.testing.assert_allclose(hs, hs[0], rtol=1e-12)  # nothing left to reduce the momentum with
 
 
 def test_free_floating_velocity_bad_input(robots):
@@ -524,6 +689,22 @@ def test_free_floating_velocity_bad_input(robots):
         free_floating_velocity(robot, np.zeros((3, robot.nq + 1)), [1.0, 2.0])
     with pytest.raises(ShapeError):
         free_floating_velocity(robot, robot.neutral(), [1.0, 2.0], momentum=Momentum(np.zeros(2), np.zeros(3)))
+    with pytest.raises(ShapeError, match="momentum"):
+        free_floating_velocity(robot, robot.neutral(), [1.0, 2.0], momentum=(np.zeros(3), np.zeros(3)))
+    with pytest.raises(InvalidParameter, match="momentum"):
+        free_floating_velocity(robot, robot.neutral(), [1.0, 2.0], momentum=Momentum(np.zeros(3), [0, 0, np.nan]))
+    # batch size mismatch: theta_dot, momenta
+    Q3 = np.tile(robot.neutral(), (3, 1))
+    with pytest.raises(ShapeError, match=r"theta_dot.*\(2,\) or \(3, 2\) to go with q of shape \(3, 6\)"):
+        free_floating_velocity(robot, Q3, np.zeros((2, 2)))
+    with pytest.raises(ShapeError, match="momentum"):
+        free_floating_velocity(robot, Q3, np.zeros((3, 2)), momentum=Momentum(np.zeros((2, 3)), np.zeros((2, 3))))
+    with pytest.raises(InvalidParameter, match=r"theta_dot\[1\]"):
+        free_floating_velocity(robot, Q3, [[0.0, 0.0], [0.0, np.nan], [0.0, 0.0]])
+    bad = robot.neutral()
+    bad[2:4] = [0.6, 0.6]
+    with pytest.raises(InvalidParameter, match="cos/sin pair"):
+        free_floating_velocity(robot, np.stack([robot.neutral(), bad]), [1.0, 2.0])
     # per-configuration momenta in a batch
     Q = np.stack([robot.configuration(None, a, [0.3, 0.4]) for a in (0.1, 0.7)])
     lin = np.array([[1.0, 2.0, 0.0], [-1.0, 0.5, 0.0]])
