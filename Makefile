@@ -16,7 +16,7 @@ install-dev: $(BIN)/python
 	$(BIN)/python -m pip install -e ".[dev]"
 
 demo: install
-	$(BIN)/smm info titus_elbow
+	$(BIN)/smm map titus_rr --out out/titus_rr
 
 test: install-dev
 	$(BIN)/python -m pytest -q

@@ -3,7 +3,7 @@
 ``import smm_dynamics as smm``; the state convention is Pinocchio's (see
 :mod:`smm_dynamics.conventions` and ``docs/conventions.md``). Subpackages:
 ``smm.models``, ``smm.conventions``, ``smm.jacobians``, ``smm.singularity``,
-``smm.cmg``, ``smm.scenarios``.
+``smm.cmg``, ``smm.scenarios``; ``smm.workspace_map`` for PDW maps.
 """
 
 from smm_dynamics import cmg, conventions, jacobians, scenarios, singularity
@@ -25,6 +25,7 @@ from smm_dynamics.model import SpaceManipulator, load, mount_arm
 from smm_dynamics.model import names as _model_names
 from smm_dynamics.momentum import Momentum, com, ee_pose, free_floating_velocity, momentum
 from smm_dynamics.singularity import dynamic_singularity_measure, find_dynamic_singularities
+from smm_dynamics.workspace import WorkspaceMap, workspace_map
 
 __version__ = "0.1.0"
 
@@ -44,6 +45,7 @@ __all__ = [
     "Momentum",
     "SMMError",
     "SpaceManipulator",
+    "WorkspaceMap",
     "__version__",
     "attitude_controlled_jacobian",
     "base_controlled_jacobian",
@@ -68,4 +70,5 @@ __all__ = [
     "reduced_dynamics",
     "scenarios",
     "singularity",
+    "workspace_map",
 ]
