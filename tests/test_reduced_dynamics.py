@@ -2,22 +2,30 @@
 
 from __future__ import annotations
 
+import chains
 import numpy as np
 import pinocchio as pin
 import pytest
 
 import smm_dynamics as smm
-from smm_dynamics.exceptions import InvalidParameter, ShapeError
+from smm_dynamics.exceptions import InvalidParameter, ShapeError, SMMError
 from smm_dynamics.jacobians import attitude_controlled_reduced_dynamics, free_floating_velocity, reduced_dynamics
 from smm_dynamics.jacobians.reduced import attitude_controlled_velocity
+from smm_dynamics.model.loader import load_string
 from smm_dynamics.momentum import Momentum
 
-NAMES = ["titus_rr", "titus_rrp", "titus_elbow", "ur5_on_satellite", "panda_on_satellite"]
+BUNDLED = ["titus_rr", "titus_rrp", "titus_elbow", "ur5_on_satellite", "panda_on_satellite"]
+CHAINS = ["chain3", "chain6"]  # random serial chains (revolute and prismatic joints, random axes and inertias)
+NAMES = BUNDLED + CHAINS
 
 
 @pytest.fixture(scope="module")
 def robots():
-    return {name: smm.load(name) for name in NAMES}
+    out = {name: smm.load(name) for name in BUNDLED}
+    for name, seed, n in (("chain3", 300, 3), ("chain6", 301, 6)):
+        text = chains.random_chain_urdf(np.random.default_rng(seed), n)
+        out[name] = load_string(text, ee_frame="ee", name=name)
+    return out
 
 
 def random_q(robot, rng):
@@ -104,11 +112,13 @@ def test_passivity_appendix_b3(robots, name):
         q = random_q(robot, rng)
         th = rng.normal(size=robot.n_arm)
         v = free_floating_velocity(robot, q, th)
-        Mdot = _mtilde_rate(robot, q, v, reduced_dynamics, th)
         _, ct = reduced_dynamics(robot, q, th)
-        lhs, rhs = th @ Mdot @ th, 2 * th @ ct
-        assert abs(lhs - rhs) < 1e-6 * max(1.0, abs(lhs))
+        rhs = 2 * th @ ct
         assert abs(rhs) > 1e-3  # non-trivial
+        # central differences: the mismatch is the O(h^2) truncation error, shrinking 100x per 10x in h
+        err = [abs(th @ _mtilde_rate(robot, q, v, reduced_dynamics, th, h=h) @ th - rhs) for h in (1e-3, 1e-4)]
+        assert err[1] < 1e-6 * abs(rhs)
+        assert err[1] < 0.012 * err[0] or err[0] < 1e-9 * abs(rhs)
 
 
 @pytest.mark.parametrize("name", ["titus_rr", "titus_elbow", "ur5_on_satellite"])
@@ -134,9 +144,12 @@ def test_attitude_controlled_reduction(robots, name):
         a = smm.forward_dynamics(robot, q, v, tau)
         np.testing.assert_allclose(Mt @ a[nl:] + ct, tau[nl:], atol=1e-10)
         # passivity for the attitude-controlled reduction as well
-        Mdot = _mtilde_rate(robot, q, v, attitude_controlled_reduced_dynamics, rates)
-        lhs, rhs = rates @ Mdot @ rates, 2 * rates @ ct
-        assert abs(lhs - rhs) < 1e-6 * max(1.0, abs(lhs))
+        rhs = 2 * rates @ ct
+        err = [
+            abs(rates @ _mtilde_rate(robot, q, v, attitude_controlled_reduced_dynamics, rates, h=h) @ rates - rhs)
+            for h in (1e-3, 1e-4)
+        ]
+        assert err[1] < 1e-6 * abs(rhs) and (err[1] < 0.012 * err[0] or err[0] < 1e-9 * abs(rhs))
 
 
 def test_batch_equals_single(robots):
@@ -172,3 +185,15 @@ def test_bad_input(robots):
     bad[2] = 0.5
     with pytest.raises(InvalidParameter):
         reduced_dynamics(robot, bad, [1.0, 2.0])
+    # stacks: batch size mismatch and non-finite rows are named
+    Q = np.tile(q, (3, 1))
+    with pytest.raises(ShapeError, match=r"theta_dot.*\(3, 2\) or \(2,\)"):
+        reduced_dynamics(robot, Q, np.zeros((2, 2)))
+    with pytest.raises(ShapeError, match="rates"):
+        attitude_controlled_reduced_dynamics(robot, Q, np.zeros((4, 3)))
+    with pytest.raises(InvalidParameter, match=r"theta_dot\[2\]"):
+        reduced_dynamics(robot, Q, [[0.0, 0.0], [0.0, 0.0], [np.inf, 0.0]])
+    with pytest.raises(InvalidParameter, match=r"q\[1\]"):
+        reduced_dynamics(robot, np.stack([q, bad]), [1.0, 2.0])
+    with pytest.raises(SMMError):
+        reduced_dynamics(robot, q, [1.0, 2.0], momentum=Momentum(np.zeros(3), np.full(3, np.nan)))

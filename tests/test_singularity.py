@@ -79,13 +79,43 @@ def titus_rr_offset():
     return load_string(head + '<link name="link1">' + tail, root="planar", ee_frame="ee", name="titus_rr_fig15")
 
 
-def eq_182_roots(m0, m1, a1, b1):
-    """theta_2 where m0 a1 + (m0 + m1) b1 (link-1 axes) is collinear with link 2: Eq. 180-182."""
+def fig15_parameters(robot):
+    """m0, m1 [kg] and the planar vectors a1 (joint 1 -> CoM 1), b1 (CoM 1 -> joint 2), link-1 axes [m].
+
+    Read off the Pinocchio model parameters; checks the assumptions of Eqs. 180-182: the base
+    CoM at the base frame origin, and the CoM of link 2 on the line from joint 2 to the end effector.
+    """
+    model = robot.model
+    j1, j2 = model.getJointId("joint1"), model.getJointId("joint2")
+    np.testing.assert_allclose(model.inertias[1].lever, 0.0, atol=1e-15)
+    a1 = np.array(model.inertias[j1].lever)[:2]
+    b1 = np.array(model.jointPlacements[j2].translation)[:2] - a1
+    c2 = np.array(model.inertias[j2].lever)[:2]
+    pe = np.array(model.frames[robot.ee_frame_id].placement.translation)[:2]
+    assert abs(c2[0] * pe[1] - c2[1] * pe[0]) < 1e-15 and c2 @ pe > 0  # a2 || a2 + b2 (Eq. 180)
+    return model.inertias[1].mass, model.inertias[j1].mass, a1, b1
+
+
+def eq_182_candidates(m0, m1, a1, b1):
+    """The four solutions of Eq. 182 in [0, 2 pi): +-cos(theta_2) = (a1 + b1).w / (|a1 + b1| |w|).
+
+    ``w = m0 a1 + (m0 + m1) b1``. With theta_2 measured counter-clockwise from ``a1 + b1`` (the
+    joint axis is +z), ``a2 + b2`` is collinear with ``w`` (Eq. 180) for the pair of solutions on
+    the side of ``w``: ``theta_2 = s alpha`` and ``s alpha + pi`` with ``alpha = arccos(rhs)`` and
+    ``s`` the sign of ``((a1 + b1) x w)_z``. Returns ``(singular pair, other pair)``.
+    """
     w = m0 * a1 + (m0 + m1) * b1
-    cos_abs = abs((a1 + b1) @ w) / (np.linalg.norm(a1 + b1) * np.linalg.norm(w))  # Eq. 182
-    t = np.arctan2(w[1], w[0])
-    assert abs(abs(np.cos(t)) - cos_abs) < 1e-12  # Eq. 182 holds at the roots
-    return np.sort(np.mod([t, t + np.pi], 2 * np.pi))
+    d = a1 + b1
+    rhs = (d @ w) / (np.linalg.norm(d) * np.linalg.norm(w))  # Eq. 182
+    alpha = np.arccos(rhs)
+    s = np.sign(d[0] * w[1] - d[1] * w[0]) or 1.0
+    wrap = lambda t: np.sort(np.mod(t, 2 * np.pi))  # noqa: E731
+    return wrap([s * alpha, s * alpha + np.pi]), wrap([-s * alpha, np.pi - s * alpha])
+
+
+def eq_182_roots(m0, m1, a1, b1):
+    """The two singular values of theta_2 of Eq. 182, in [0, 2 pi)."""
+    return eq_182_candidates(m0, m1, a1, b1)[0]
 
 
 def _arm_det(robot, phi, t1, t2):
@@ -95,15 +125,17 @@ def _arm_det(robot, phi, t1, t2):
 
 @pytest.mark.parametrize("offset_model", [True, False])
 def test_attitude_controlled_singularities_eq_182(offset_model):
+    """Fig. 15: exactly two singular theta_2, those of Eq. 182, for any theta_1 and base angle."""
     robot = titus_rr_offset() if offset_model else smm.load("titus_rr")
-    m0, m1 = 100.0, 20.0
-    a1 = np.array([0.5, OFFSET if offset_model else 0.0])  # joint 1 -> CoM 1, link-1 axes
-    b1 = np.array([1.0, 0.0]) - a1  # CoM 1 -> joint 2
-    expected = eq_182_roots(m0, m1, a1, b1)
+    m0, m1, a1, b1 = fig15_parameters(robot)
+    np.testing.assert_allclose(a1, [0.5, OFFSET if offset_model else 0.0], atol=1e-15)
+    assert (m0, m1) == (100.0, 20.0)
+    expected, others = eq_182_candidates(m0, m1, a1, b1)
     if not offset_model:
-        np.testing.assert_allclose(expected, [0.0, np.pi], atol=1e-15)
+        np.testing.assert_allclose(expected, [0.0, np.pi], atol=1e-15)  # the kinematic singularities
     else:
         assert np.abs(np.sin(expected)).min() > 0.01  # moved off the kinematic singularities
+        assert np.abs((others - expected + np.pi) % (2 * np.pi) - np.pi).min() > 0.1  # four distinct roots
     rng = np.random.default_rng(31)
     grid = np.linspace(0.0, 2 * np.pi, 1441)
     for phi, t1 in rng.uniform(-np.pi, np.pi, (4, 2)):
@@ -123,6 +155,15 @@ def test_attitude_controlled_singularities_eq_182(offset_model):
         roots = np.sort([np.mod(brentq(det, grid2[i], grid2[i + 1], xtol=1e-14), 2 * np.pi) for i in idx])
         dist = np.abs((roots - expected + np.pi) % (2 * np.pi) - np.pi)
         assert dist.max() < 1e-9
+        # det = K sin(theta_2 - theta_2*) (u3 turns with theta_2, u2 does not): the other two
+        # solutions of Eq. 182 (wrong side of w) are regular, exactly as far from singular as that says
+        scale = abs(det(np.pi / 2 + expected[0]))
+        ratios = [abs(det(t)) / scale for t in others]
+        np.testing.assert_allclose(ratios, np.abs(np.sin(others - expected[0])), rtol=1e-9, atol=1e-12)
+        # and at the roots the arm columns of J_bac lose rank exactly
+        for t in expected:
+            q = robot.configuration([0.7, -0.4], phi, [t1, t])
+            assert measures(attitude_controlled_jacobian(robot, q)[:, 1:])["sigma_min"] < 1e-12
 
 
 def test_full_bac_jacobian_singularities_are_points():
@@ -248,3 +289,49 @@ def test_attitude_controlled_measure_is_arm_columns():
     s = dynamic_singularity_measure(robot, Q, mode="attitude-controlled")
     J = attitude_controlled_jacobian(robot, Q)[:, :, 1:]
     np.testing.assert_allclose(s, np.linalg.svd(J, compute_uv=False)[:, -1], rtol=1e-12)
+
+
+def test_bad_input_names_the_argument():
+    robot = smm.load("titus_rr")
+    n = robot.n_arm
+    lo, hi = -np.ones(n), np.ones(n)
+    cases = [
+        (ShapeError, "joint_limits", (lo,)),  # not a pair
+        (ShapeError, "joint_limits", 3.0),
+        (ShapeError, "joint_limits", np.zeros((3, n))),
+        (ShapeError, "joint_limits", (lo[:1], hi)),
+        (InvalidParameter, "must be numeric", (["a", "b"], hi)),
+        (InvalidParameter, r"NaN limit of joint 1 \('joint2'\)", (lo, np.array([1.0, np.nan]))),
+        (InvalidParameter, r"lower < upper \(joint 0, 'joint1'", (np.array([1.0, -1.0]), np.array([0.5, 1.0]))),
+    ]
+    for exc, match, limits in cases:
+        with pytest.raises(exc, match=match) as info:
+            find_dynamic_singularities(robot, samples=10, candidates=2, joint_limits=limits)
+        assert info.value.name == "joint_limits"
+    rrp = smm.load("titus_rrp")
+    inf = (np.array([-1.0, -1.0, -np.inf]), np.array([1.0, 1.0, 2.0]))
+    with pytest.raises(InvalidParameter, match=r"prismatic joint 2 \('joint3'\) needs finite limits"):
+        find_dynamic_singularities(rrp, samples=10, candidates=2, joint_limits=inf)
+    for kwargs, name in (
+        ({"samples": 0}, "samples"),
+        ({"samples": 2.5}, "samples"),
+        ({"candidates": 0}, "candidates"),
+        ({"max_iter": -1}, "max_iter"),
+        ({"tol": 0.0}, "tol"),
+        ({"tol": np.nan}, "tol"),
+        ({"mode": "thrusters"}, "mode"),
+        ({"task": "orientation"}, "task"),
+    ):
+        with pytest.raises(InvalidParameter) as info:
+            find_dynamic_singularities(robot, **{"samples": 10, "candidates": 2, **kwargs})
+        assert info.value.name == name
+    for kwargs, name in (({"mode": "thrusters"}, "mode"), ({"task": "wrench"}, "task")):
+        with pytest.raises(InvalidParameter) as info:
+            dynamic_singularity_measure(robot, robot.neutral(), **kwargs)
+        assert info.value.name == name
+    with pytest.raises(ShapeError):
+        dynamic_singularity_measure(robot, np.zeros((2, robot.nq + 1)))
+    with pytest.raises(ShapeError):
+        measures(np.zeros((2, 0)))
+    with pytest.raises(ShapeError):
+        measures(np.zeros((2, 2, 2, 2)))
