@@ -17,6 +17,8 @@ from typing import IO, Any
 
 import numpy as np
 
+from smm_dynamics.exceptions import OutputError
+
 __all__ = ["atomic_write", "save_figure", "write_bytes", "write_json", "write_npz", "write_text"]
 
 
@@ -37,10 +39,19 @@ def atomic_write(path: str | os.PathLike[str], writer: Callable[[IO[bytes]], Non
 
     Returns:
         The destination path.
+
+    Raises:
+        OutputError: The folder cannot be created (e.g. a file is in the way) or the
+            destination is a directory.
     """
     dest = Path(path)
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent)
+    try:
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        if dest.is_dir():
+            raise IsADirectoryError(f"{dest} is a directory")
+        fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent)
+    except OSError as exc:
+        raise OutputError(str(dest), exc.strerror or str(exc)) from None
     try:
         with os.fdopen(fd, "wb") as fh:
             writer(fh)

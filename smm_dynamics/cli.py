@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from smm_dynamics.exceptions import SMMError
+from smm_dynamics.exceptions import InvalidParameter, SMMError
 
 __all__ = ["info_dict", "main"]
 
@@ -137,13 +137,22 @@ def _cmd_scenario(args: argparse.Namespace) -> int:
         return 0
     if not args.name:
         raise SystemExit("smm scenario: give a scenario NAME or --list")
-    result = scenarios.run(args.name)
+    overrides = {}
+    for item in args.set:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise InvalidParameter("--set", item, "expected KEY=VALUE, VALUE in JSON (e.g. duration=2.5)")
+        try:
+            overrides[key] = json.loads(value)
+        except json.JSONDecodeError:
+            raise InvalidParameter(f"--set {key}", value, "value is not valid JSON") from None
+    result = scenarios.run(args.name, **overrides)
     written = []
     if args.out:
         written += list(result.save(args.out) or [])
         written += list(result.plot(args.out) or [])
     if args.json:
-        print(json.dumps(_jsonable(result.metrics), indent=2))
+        print(json.dumps(result.to_json()["metrics"], indent=2))
     else:
         print(result.summary())
         for p in written:
@@ -192,6 +201,13 @@ def build_parser() -> argparse.ArgumentParser:
     ps.add_argument("name", nargs="?")
     ps.add_argument("--out", help="folder for arrays, metrics and plots")
     ps.add_argument("--list", action="store_true", help="list scenario names")
+    ps.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario parameter (VALUE in JSON), repeatable; see docs/scenarios.md",
+    )
     ps.add_argument("--json", action="store_true")
     ps.set_defaults(func=_cmd_scenario)
     pv = sub.add_parser("view", help="show a model in meshcat (browser)")

@@ -24,6 +24,7 @@ __all__ = [
     "MalformedURDF",
     "NoActuatedJoint",
     "NonFiniteValue",
+    "OutputError",
     "SMMError",
     "ShapeError",
     "SingularConfiguration",
@@ -275,3 +276,17 @@ class InvalidCluster(SMMError):
     def __init__(self, reason: str) -> None:
         self.reason = reason
         super().__init__(f"invalid CMG cluster: {reason}")
+
+
+class OutputError(SMMError, OSError):
+    """An output file or folder cannot be written.
+
+    Attributes:
+        path: The destination.
+        reason: What the operating system said.
+    """
+
+    def __init__(self, path: str, reason: str) -> None:
+        self.path = str(path)
+        self.reason = reason
+        super().__init__(f"cannot write {self.path}: {reason}")

@@ -45,3 +45,13 @@ def test_bench_writes_json(tmp_path, capsys):
         )
         assert r["bare_pinocchio"]["min_us"] <= r["bare_pinocchio"]["median_us"]
     assert not list(tmp_path.glob(".*.tmp"))  # atomic write left no temporary file
+
+
+def test_scenario_overrides_from_the_command_line(tmp_path, capsys):
+    assert main(["scenario", "valk2018-fig4-dsea", "--set", "duration=0.5", "--json"]) == 0
+    metrics = json.loads(capsys.readouterr().out)
+    assert isinstance(metrics, dict) and metrics
+    assert main(["scenario", "valk2018-fig4-dsea", "--set", "no_such_parameter=1"]) == 2
+    assert "no_such_parameter" in capsys.readouterr().err
+    assert main(["scenario", "valk2018-fig4-dsea", "--set", "duration"]) == 2
+    assert "KEY=VALUE" in capsys.readouterr().err

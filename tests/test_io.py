@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from smm_dynamics import _io
+from smm_dynamics.exceptions import OutputError
 
 
 def test_write_json_npz_and_permissions(tmp_path):
@@ -34,3 +35,12 @@ def test_interrupted_write_leaves_old_file_and_no_temporary(tmp_path):
         _io.atomic_write(dest, writer)
     assert dest.read_text() == "old"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out.txt"]
+
+
+def test_output_under_a_file_is_a_clear_error(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    with pytest.raises(OutputError, match="cannot write"):
+        _io.write_text(blocker / "out.json", "{}")
+    with pytest.raises(OutputError, match="directory"):
+        _io.write_text(tmp_path, "{}")

@@ -220,12 +220,14 @@ def _check_planar(model: pin.Model, arm: list[ArmJoint], source: str) -> None:
 
 
 def _make_cluster(spec: Mapping[str, Any], source: str) -> Any:
-    """The CMG cluster declared by a sidecar ``[cmg]`` table."""
+    """The CMG cluster declared by a sidecar ``[cmg]`` table (errors name the model file)."""
+    from smm_dynamics.cmg import Cluster
+    from smm_dynamics.exceptions import InvalidCluster
+
     try:
-        from smm_dynamics.cmg import Cluster
-    except ImportError:  # pragma: no cover - the cmg package is part of smm_dynamics
-        return dict(spec)
-    return Cluster.from_spec(dict(spec))
+        return Cluster.from_spec(dict(spec))
+    except InvalidCluster as exc:
+        raise InvalidCluster(f"sidecar of {source}: [cmg] table: {exc.reason}") from exc
 
 
 def load_string(
