@@ -131,6 +131,9 @@ def dynamic_singularity_measure(
     Returns:
         ``sigma_min`` [m/s per rad/s for revolute arms], a float or shape (N,);
         zero exactly at a dynamic singularity.
+
+    Raises:
+        ShapeError, InvalidParameter: Bad ``q``, unknown ``mode`` or ``task``.
     """
     J = jacobian_for_mode(robot, q, mode=mode, task=task, data=data)
     s = np.linalg.svd(J, compute_uv=False)[..., -1]

@@ -355,56 +355,11 @@ def test_gjm_matches_numpy_per_link_oracle(robots, name):
         np.testing.assert_allclose(Jac, ref, atol=1e-12 * max(1.0, np.abs(ref).max()))
 
 
-def random_chain_urdf(rng: np.random.Generator, n: int) -> str:
-    """A random serial chain on a box base: revolute and prismatic joints, arbitrary axes and inertias."""
-
-    def inertial(mass):
-        dims = rng.uniform(0.1, 1.0, 3)  # a box: principal moments satisfy the triangle inequality
-        moments = (
-            mass
-            / 12
-            * np.array([dims[1] ** 2 + dims[2] ** 2, dims[0] ** 2 + dims[2] ** 2, dims[0] ** 2 + dims[1] ** 2])
-        )
-        R = pin.rpy.rpyToMatrix(*rng.uniform(-np.pi, np.pi, 3))
-        Ic = R @ np.diag(moments) @ R.T
-        com = rng.normal(scale=0.2, size=3)
-        return (
-            f'<inertial><origin xyz="{com[0]} {com[1]} {com[2]}" rpy="0 0 0"/><mass value="{mass}"/>'
-            f'<inertia ixx="{Ic[0, 0]}" ixy="{Ic[0, 1]}" ixz="{Ic[0, 2]}" iyy="{Ic[1, 1]}" '
-            f'iyz="{Ic[1, 2]}" izz="{Ic[2, 2]}"/></inertial>'
-        )
-
-    parts = [f'<robot name="chain"><link name="base">{inertial(rng.uniform(20, 200))}</link>']
-    parent = "base"
-    for i in range(n):
-        axis = rng.normal(size=3)
-        axis /= np.linalg.norm(axis)
-        if i % 3 == 2:
-            axis = np.eye(3)[rng.integers(3)]  # some axis-aligned joints too
-        xyz = rng.normal(scale=0.5, size=3)
-        rpy = rng.uniform(-np.pi, np.pi, 3)
-        kind = "prismatic" if rng.random() < 0.35 else "revolute"
-        limit = '<limit lower="-0.5" upper="1.5" effort="10" velocity="1"/>' if kind == "prismatic" else ""
-        if kind == "revolute":
-            limit = '<limit lower="-3.0" upper="3.0" effort="10" velocity="1"/>'
-        parts.append(
-            f'<joint name="j{i}" type="{kind}"><parent link="{parent}"/><child link="l{i}"/>'
-            f'<origin xyz="{xyz[0]} {xyz[1]} {xyz[2]}" rpy="{rpy[0]} {rpy[1]} {rpy[2]}"/>'
-            f'<axis xyz="{axis[0]} {axis[1]} {axis[2]}"/>{limit}</joint>'
-            f'<link name="l{i}">{inertial(rng.uniform(1, 20))}</link>'
-        )
-        parent = f"l{i}"
-    parts.append(
-        f'<joint name="tool" type="fixed"><parent link="{parent}"/><child link="ee"/>'
-        '<origin xyz="0.3 -0.1 0.2" rpy="0.3 0.2 0.1"/></joint><link name="ee"/></robot>'
-    )
-    return "".join(parts)
-
-
 @pytest.mark.parametrize("seed", range(4))
 def test_gjm_matches_oracle_on_random_serial_chains(seed):
     rng = np.random.default_rng(100 + seed)
-    robot = load_string(random_chain_urdf(rng, int(rng.integers(2, 8))), ee_frame="ee", name=f"chain{seed}")
+    # random revolute / prismatic joints, axes, mounts and inertias; base CoM off the base frame origin
+    robot = load_string(chains.random_chain_urdf(rng, int(rng.integers(2, 8))), ee_frame="ee", name=f"chain{seed}")
     assert {j.type for j in robot.arm_joints} <= {"revolute", "prismatic"}
     oracle = NumpyGJM(robot)
     Q = random_q(robot, rng, 4)

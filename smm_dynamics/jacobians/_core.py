@@ -73,7 +73,8 @@ def generalized_jacobian(robot: Any, q: Any, *, task: str = "position", data: pi
         joint rate [m/s per rad/s or m/s per m/s].
 
     Raises:
-        ShapeError, InvalidParameter: Bad ``q`` or ``task``.
+        ShapeError, InvalidParameter: Bad ``q`` (shape, non-finite, non-unit
+            attitude; the row of a stack is named) or unknown ``task``.
         SingularConfiguration: The locked rotational inertia about the system
             centre of mass is singular (never for a physically valid model).
     """
@@ -123,7 +124,12 @@ def attitude_controlled_jacobian(
     Returns:
         Shape (m, k + n_arm) or (N, m, k + n_arm) with columns
         ``[omega_B, theta_dot]``: base angular velocity in base axes [rad/s]
-        (``k = 3``; planar ``k = 1``: ``phi_dot``), then the arm joint rates.
+        (``k = 3``; planar ``k = 1``: ``phi_dot``), then the arm joint rates;
+        entries [m/s per rad/s, m/s per m/s; rad/s per rad/s in the angular rows].
+
+    Raises:
+        ShapeError, InvalidParameter: Bad ``q`` (shape, non-finite, non-unit
+            attitude; the row of a stack is named) or unknown ``task``.
     """
     return chunked(robot, q, task, data, attitude_controlled_from)
 
@@ -151,7 +157,10 @@ def base_controlled_jacobian(robot: Any, q: Any, *, task: str = "position", data
     Returns:
         ``[J_b, J_m]``, shape (m, nv) or (N, m, nv): maps Pinocchio's full ``v``
         (base velocity in base axes, then joint rates) to the end-effector
-        velocity in world axes.
+        velocity in world axes at the end-effector frame origin.
+
+    Raises:
+        ShapeError, InvalidParameter: Bad ``q`` or unknown ``task``.
     """
     rows = task_rows(robot, task)
     Q, batch = check_configurations(robot, q)

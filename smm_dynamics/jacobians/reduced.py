@@ -96,7 +96,15 @@ def reduced_dynamics(
     Returns:
         :class:`ReducedDynamics` ``(M_tilde (n_arm, n_arm), c_tilde (n_arm,))``
         (leading N axis for a batch) with ``M_tilde theta_ddot + c_tilde = tau``
-        for joint efforts ``tau`` and no force or torque on the base.
+        for joint efforts ``tau`` [N m or N] and no force or torque on the base;
+        ``M_tilde`` [kg m^2, kg m or kg], symmetric positive definite.
+
+    Raises:
+        ShapeError: Bad shapes, or a ``theta_dot`` stack whose size differs from ``q``'s.
+        InvalidParameter: Non-finite values or a non-unit base attitude (the row
+            of a stack is named).
+        SingularConfiguration: The base block of the mass matrix is singular
+            (impossible for a validated model).
     """
     Q, batch = check_configurations(robot, q)
     TH = check_rates(theta_dot, robot.n_arm, Q.shape[0], batch, "theta_dot")
@@ -142,7 +150,11 @@ def attitude_controlled_reduced_dynamics(
     Returns:
         :class:`ReducedDynamics` with ``M_tilde`` (k + n_arm, k + n_arm) and
         ``c_tilde`` (k + n_arm,): ``M_tilde [omega_dot_B, theta_ddot] + c_tilde =
-        [torque on the base (base axes) [N m], joint efforts]``.
+        [torque on the base (base axes) [N m], joint efforts]``; leading N axis
+        for a batch.
+
+    Raises:
+        ShapeError, InvalidParameter, SingularConfiguration: As :func:`reduced_dynamics`.
     """
     Q, batch = check_configurations(robot, q)
     k = 1 if robot.planar else 3

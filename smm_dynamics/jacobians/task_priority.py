@@ -10,8 +10,13 @@ axes [rad/s] (3 spatial, 1 planar) and the arm joint rates.
   here ``J2`` gives it in **world axes** (the convention of
   :func:`smm_dynamics.momentum`), i.e. ``R_I^0`` times the seed's matrix. With
   zero linear momentum the angular momentum is the same about every point
-  (Eq. 106). Planar models: one row, the z component.
+  (Eq. 106). Planar models: one row, the z component. Computed as the angular rows of
+  Pinocchio's centroidal momentum map at the columns ``[omega_B, theta_dot]``: those rows do
+  not depend on the base linear velocity, so eliminating it (Eq. 235) changes nothing.
 * ``J2_hat = J2 (U - J1^# J1)`` (Eq. 236).
+* Pseudoinverses cut singular values below ``RCOND`` (1e-10) times the matrix scale
+  (App. D.1: "some cutoff value must exist"): a ``J2_hat`` that vanishes up to rounding
+  (no null space of ``J1`` left) gives ``q_dot_2 = 0`` instead of inverted noise.
 * Eq. 236: ``q_dot_1 = J1^# r_dot``, ``q_dot_2 = -J2_hat^# J2 q_dot_1``.
 * Eq. 238 as printed reads ``J1^# - k J2_hat^# J2 J1``; the derivation that
   follows (Eq. 239) uses ``J2 J1^#``, which is the reading taken:
