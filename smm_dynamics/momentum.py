@@ -167,13 +167,16 @@ def free_floating_velocity(
             (impossible for a validated model).
     """
     batch = is_batch(robot, q)
-    Q = np.atleast_2d(np.asarray(q, dtype=float))
+    try:
+        Q = np.atleast_2d(np.asarray(q, dtype=float))
+        TH = np.asarray(theta_dot, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidParameter("q/theta_dot", (q, theta_dot), f"must be numeric ({exc})") from None
     if Q.ndim != 2 or Q.shape[1] != robot.model.nq:
         raise ShapeError("q", f"({robot.model.nq},) or (N, {robot.model.nq})", np.shape(q))
     N = Q.shape[0]
     Q = np.stack([check_q(robot, qi) for qi in Q]) if N else Q
     n, nb = robot.n_arm, robot.n_base_v
-    TH = np.asarray(theta_dot, dtype=float)
     if TH.shape == (n,):
         TH = np.broadcast_to(TH, (N, n))
     if TH.shape != (N, n):

@@ -16,7 +16,7 @@ import numpy as np
 import pinocchio as pin
 
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
-from smm_dynamics.jacobians._batch import joint_box
+from smm_dynamics.jacobians._batch import as_float, joint_box
 from smm_dynamics.jacobians._core import attitude_controlled_jacobian, generalized_jacobian
 
 __all__ = [
@@ -60,7 +60,7 @@ def measures(J: Any, normaliser: Any = None) -> dict[str, Any]:
         ShapeError: ``J`` is not 2-D or 3-D.
         InvalidParameter: Non-finite entries, or a non-positive normaliser.
     """
-    A = np.asarray(J, dtype=float)
+    A = as_float(J, "J")
     if A.ndim not in (2, 3) or min(A.shape[-2:]) == 0:
         raise ShapeError("J", "(m, n) or (N, m, n) with m, n >= 1", A.shape)
     if not np.isfinite(A).all():

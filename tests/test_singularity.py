@@ -335,3 +335,5 @@ def test_bad_input_names_the_argument():
         measures(np.zeros((2, 0)))
     with pytest.raises(ShapeError):
         measures(np.zeros((2, 2, 2, 2)))
+    with pytest.raises(InvalidParameter, match="must be numeric"):
+        measures([["a", "b"]])

@@ -24,6 +24,7 @@ from smm_dynamics.exceptions import InvalidParameter, ShapeError, SingularConfig
 __all__ = [
     "CHUNK",
     "TASKS",
+    "as_float",
     "check_configurations",
     "check_rates",
     "chunked",
@@ -48,6 +49,14 @@ _ROWS = {
     (True, "position"): (0, 1),
     (True, "pose"): (0, 1, 5),
 }
+
+
+def as_float(x: Any, name: str) -> np.ndarray:
+    """``np.asarray(x, dtype=float)``, or InvalidParameter naming ``name`` if ``x`` is not numeric."""
+    try:
+        return np.asarray(x, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidParameter(name, x, f"must be numeric ({exc})") from None
 
 
 def task_rows(robot: Any, task: str) -> list[int]:
@@ -86,7 +95,7 @@ def check_configurations(robot: Any, q: Any, name: str = "q") -> tuple[np.ndarra
         InvalidParameter: Non-finite values, or a base attitude (quaternion or
             cos/sin pair) whose norm differs from 1 by more than 1e-6.
     """
-    Q = np.asarray(q, dtype=float)
+    Q = as_float(q, name)
     nq = robot.model.nq
     batch = Q.ndim == 2
     if Q.ndim == 1:
@@ -130,7 +139,7 @@ def check_rates(x: Any, n: int, N: int, batch: bool, name: str) -> np.ndarray:
         ShapeError: Wrong length, or a stack whose size differs from ``N``.
         InvalidParameter: Non-finite values (names the row of a stack).
     """
-    X = np.asarray(x, dtype=float)
+    X = as_float(x, name)
     if batch and X.shape == (n,):
         X = np.broadcast_to(X, (N, n))
     elif not batch and X.shape == (n,):
@@ -360,7 +369,7 @@ def chunked(robot: Any, q: Any, task: str, data: pin.Data | None, fn: Callable[.
     """Apply ``fn(robot, A, J, Q, single)`` to one configuration, or chunk by chunk to a stack."""
     rows = task_rows(robot, task)
     if np.ndim(q) == 1:
-        q = check_q(robot, q)
+        q = check_q(robot, q if type(q) is np.ndarray else as_float(q, "q"))
         data = data if data is not None else robot.create_data()
         A = pin.computeCentroidalMap(robot.model, data, q)
         J6 = pin.getFrameJacobian(robot.model, data, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)

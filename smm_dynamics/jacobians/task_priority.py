@@ -33,6 +33,7 @@ import pinocchio as pin
 
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 from smm_dynamics.jacobians._batch import (
+    as_float,
     check_configurations,
     collect_centroidal,
     joint_box,
@@ -196,6 +197,8 @@ def task_priority_normaliser(
     def stat(sv: np.ndarray) -> np.ndarray:
         return sv[..., -1] if statistic == "sigma_min" else np.prod(sv, axis=-1)
 
+    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 1:
+        raise InvalidParameter("samples", samples, "must be an integer >= 1")
     lo, hi = joint_box(robot, joint_limits)
     rng = np.random.default_rng(seed)
     TH = rng.uniform(lo, hi, size=(int(samples), robot.n_arm))
@@ -229,7 +232,7 @@ def sr_inverse(J: Any, damping: float = 0.01) -> np.ndarray:
     """
     if not np.isfinite(damping) or damping < 0:
         raise InvalidParameter("damping", damping, "must be finite and >= 0")
-    A = np.asarray(J, dtype=float)
+    A = as_float(J, "J")
     if A.ndim not in (2, 3) or min(A.shape[-2:]) == 0:
         raise ShapeError("J", "(m, n) or (N, m, n) with m, n >= 1", A.shape)
     U, sv, Vt = np.linalg.svd(A, full_matrices=False)
@@ -258,7 +261,7 @@ def task_priority_rates(
         :class:`TaskPriorityRates`.
     """
     J1, J2, J2h = (np.asarray(a) for a in (tp.J1, tp.J2, tp.J2_hat))
-    r = np.asarray(r_dot, dtype=float)
+    r = as_float(r_dot, "r_dot")
     if r.shape[-1:] != J1.shape[-2:-1] or r.ndim != J1.ndim - 1:
         raise ShapeError("r_dot", f"{J1.shape[:-1]}", r.shape)
     if not np.isfinite(r).all():
