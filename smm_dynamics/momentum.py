@@ -167,11 +167,16 @@ def free_floating_velocity(
             (impossible for a validated model).
     """
     batch = is_batch(robot, q)
-    try:
-        Q = np.atleast_2d(np.asarray(q, dtype=float))
-        TH = np.asarray(theta_dot, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidParameter("q/theta_dot", (q, theta_dot), f"must be numeric ({exc})") from None
+    arrays = []
+    for name, x in (("q", q), ("theta_dot", theta_dot)):
+        try:
+            a = np.asarray(x)
+        except (TypeError, ValueError) as exc:
+            raise InvalidParameter(name, x, f"not a numeric array ({exc})") from None
+        if a.dtype.kind not in "biuf":
+            raise InvalidParameter(name, x, f"must be real numbers, got dtype {a.dtype}")
+        arrays.append(a.astype(float))
+    Q, TH = np.atleast_2d(arrays[0]), arrays[1]
     if Q.ndim != 2 or Q.shape[1] != robot.model.nq:
         raise ShapeError("q", f"({robot.model.nq},) or (N, {robot.model.nq})", np.shape(q))
     N = Q.shape[0]

@@ -190,11 +190,11 @@ def test_bad_input_raises(robots):
         with pytest.raises(ShapeError, match=r"must have shape \(13,\)") as info:
             fn(robot, np.zeros(5))
         assert info.value.name == "q" and info.value.got == (5,)
-        with pytest.raises(InvalidParameter, match="must be numeric"):
+        with pytest.raises(InvalidParameter, match=r"real numbers|numeric array"):
             fn(robot, ["x"] * robot.nq)
-        with pytest.raises(InvalidParameter, match="must be numeric"):
+        with pytest.raises(InvalidParameter, match=r"real numbers|numeric array"):
             fn(robot, [["x"] * robot.nq] * 2)
-    with pytest.raises(InvalidParameter, match="must be numeric"):
+    with pytest.raises(InvalidParameter, match=r"real numbers|numeric array"):
         free_floating_velocity(robot, q, ["a"] * robot.n_arm)
     with pytest.raises(InvalidParameter, match="samples"):
         task_priority_normaliser(robot, samples=0)

@@ -300,7 +300,7 @@ def test_bad_input_names_the_argument():
         (ShapeError, "joint_limits", 3.0),
         (ShapeError, "joint_limits", np.zeros((3, n))),
         (ShapeError, "joint_limits", (lo[:1], hi)),
-        (InvalidParameter, "must be numeric", (["a", "b"], hi)),
+        (InvalidParameter, "real numbers", (["a", "b"], hi)),
         (InvalidParameter, r"NaN limit of joint 1 \('joint2'\)", (lo, np.array([1.0, np.nan]))),
         (InvalidParameter, r"lower < upper \(joint 0, 'joint1'", (np.array([1.0, -1.0]), np.array([0.5, 1.0]))),
     ]
@@ -335,5 +335,5 @@ def test_bad_input_names_the_argument():
         measures(np.zeros((2, 0)))
     with pytest.raises(ShapeError):
         measures(np.zeros((2, 2, 2, 2)))
-    with pytest.raises(InvalidParameter, match="must be numeric"):
+    with pytest.raises(InvalidParameter, match=r"real numbers|numeric array"):
         measures([["a", "b"]])

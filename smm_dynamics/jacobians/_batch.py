@@ -52,11 +52,16 @@ _ROWS = {
 
 
 def as_float(x: Any, name: str) -> np.ndarray:
-    """``np.asarray(x, dtype=float)``, or InvalidParameter naming ``name`` if ``x`` is not numeric."""
+    """``x`` as a float array; InvalidParameter naming ``name`` unless it holds real numbers (bool, int, float)."""
+    if type(x) is np.ndarray and x.dtype == np.float64:
+        return x
     try:
-        return np.asarray(x, dtype=float)
+        a = np.asarray(x)
     except (TypeError, ValueError) as exc:
-        raise InvalidParameter(name, x, f"must be numeric ({exc})") from None
+        raise InvalidParameter(name, x, f"not a numeric array ({exc})") from None
+    if a.dtype.kind not in "biuf":
+        raise InvalidParameter(name, x, f"must be real numbers, got dtype {a.dtype}")
+    return a.astype(float)
 
 
 def task_rows(robot: Any, task: str) -> list[int]:
@@ -328,10 +333,7 @@ def _limit_pair(joint_limits: Any, n: int) -> tuple[np.ndarray, np.ndarray]:
         raise ShapeError("joint_limits", want, np.shape(joint_limits)) from None
     if len(parts) != 2:
         raise ShapeError("joint_limits", want, np.shape(joint_limits) if np.ndim(joint_limits) else (len(parts),))
-    try:
-        lo, hi = (np.array(p, dtype=float) for p in parts)
-    except (TypeError, ValueError) as exc:
-        raise InvalidParameter("joint_limits", joint_limits, f"must be numeric ({exc})") from None
+    lo, hi = (as_float(p, "joint_limits") for p in parts)
     if lo.shape != (n,) or hi.shape != (n,):
         raise ShapeError("joint_limits", want, (lo.shape, hi.shape))
     return lo, hi
