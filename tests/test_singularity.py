@@ -206,14 +206,27 @@ def test_titus_rr_free_floating_singularities_near_0_and_pi_on_curves():
     for band in (near0, nearpi):
         assert np.ptp(arm[band, 0] % (2 * np.pi)) > 2.0
         assert np.std(np.where(t2[band] < 0, t2[band] + 2 * np.pi, t2[band]) if band is nearpi else t2[band]) > 0.05
-    for t1 in np.linspace(-np.pi, np.pi, 13):
 
-        def det(t, t1=t1):
-            return np.linalg.det(generalized_jacobian(robot, robot.configuration(None, None, [t1, t])))
+    def det(t1, t2):
+        return np.linalg.det(generalized_jacobian(robot, robot.configuration(None, None, [t1, t2])))
 
-        assert np.sign(det(-0.6)) != np.sign(det(0.6))  # a root theta_2(theta_1) in the outer band
-        r = brentq(det, -0.6, 0.6, xtol=1e-14)
-        assert dynamic_singularity_measure(robot, robot.configuration(None, None, [t1, r])) < 1e-9
+    def singular_theta_2(t1, centre):  # the root theta_2(theta_1) of the band around `centre`
+        assert np.sign(det(t1, centre - 0.6)) != np.sign(det(t1, centre + 0.6))
+        return brentq(lambda t: det(t1, t), centre - 0.6, centre + 0.6, xtol=1e-14)
+
+    t1s = np.linspace(-np.pi, np.pi, 13)
+    for centre in (0.0, np.pi):
+        roots = np.array([singular_theta_2(t1, centre) for t1 in t1s])  # one for every theta_1: a curve
+        assert np.ptp(roots) > 0.3  # ... that bends away from the kinematic line theta_2 = centre
+        # the arm is mirror-symmetric (CoMs on the joint lines): theta_2(-theta_1) = -theta_2(theta_1)
+        np.testing.assert_allclose(roots + roots[::-1], 2 * centre, atol=1e-10)
+        for t1, r in zip(t1s, roots, strict=True):
+            assert dynamic_singularity_measure(robot, robot.configuration(None, None, [t1, r])) < 1e-9
+    # every configuration found by the search lies on these curves
+    for (t1, t2), band0 in zip(arm, near0, strict=True):
+        centre = 0.0 if band0 else np.pi
+        r = singular_theta_2(t1, centre)
+        assert abs((t2 - r + np.pi) % (2 * np.pi) - np.pi) < 1e-7
 
 
 def test_redundant_arm_singularities_wide_jacobian():
