@@ -28,13 +28,14 @@ import math
 
 import numpy as np
 import pytest
+import workspace_oracle as oracle
 
 import smm_dynamics as smm
 from smm_dynamics.exceptions import InvalidParameter, NoActuatedJoint, UnknownJoint, UnknownModel
 from smm_dynamics.momentum import ee_position
 from smm_dynamics.workspace import WorkspaceMap, workspace_map
 from smm_dynamics.workspace import intervals as iv
-from smm_dynamics.workspace.kinematics import chain_from_robot, evaluate, sigma_min
+from smm_dynamics.workspace.kinematics import evaluate, sigma_min
 from smm_dynamics.workspace.parallel import CHUNK, Progress
 from smm_dynamics.workspace.sampling import make_design, points, resolve_limits
 
@@ -58,34 +59,35 @@ def rp_map() -> WorkspaceMap:
     return workspace_map("titus_rp", resolution=120, workers=1, progress=False)
 
 
-# --------------------------------------------------------------------------- fast evaluator
+# --------------------------------------------------------------------------- evaluator
 
 
 @pytest.mark.parametrize("name", ["titus_rr", "titus_rrr", "titus_rp", "titus_rrp", "titus_elbow", "ur5_on_satellite"])
-def test_vectorised_jacobians_match_toolkit(models, name):
-    """The hot-loop evaluator equals generalized_jacobian / attitude_controlled_jacobian (Pinocchio path)."""
-    from smm_dynamics.jacobians import attitude_controlled_jacobian, generalized_jacobian
-
+def test_evaluator_matches_independent_numpy_oracle(models, name):
+    """The map's evaluator (toolkit Jacobians on Pinocchio) equals a hand-derived NumPy GJM (tests/workspace_oracle)."""
     robot = models[name]
-    chain = chain_from_robot(robot)
+    chain = oracle.chain_from_robot(robot)
     rng = np.random.default_rng(7)
     lo, hi = resolve_limits(robot, None)
     th = rng.uniform(lo, np.minimum(hi, lo + 2 * PI), size=(6, robot.n_arm))
+    for mode in ("free-floating", "attitude-controlled"):
+        J, rho = evaluate(robot, th, mode)
+        J_ref, rho_ref = oracle.evaluate(chain, th, mode)
+        np.testing.assert_allclose(J, J_ref, atol=1e-12)
+        np.testing.assert_allclose(rho, rho_ref, atol=1e-12)
+    # |rho| is the distance of the end effector from the system CoM, whatever the base pose
     pos = rng.normal(size=(6, 2 if robot.planar else 3))
     Q = np.stack([robot.configuration(base_position=p, arm=t) for p, t in zip(pos, th, strict=True)])
-    J, rho = evaluate(chain, th)
-    np.testing.assert_allclose(J, generalized_jacobian(robot, Q), atol=1e-12)
-    Jac, _ = evaluate(chain, th, "attitude-controlled")
-    np.testing.assert_allclose(Jac, attitude_controlled_jacobian(robot, Q), atol=1e-12)
     r_ref = np.linalg.norm(ee_position(robot, Q) - smm.com(robot, Q), axis=1)
     np.testing.assert_allclose(np.linalg.norm(rho, axis=1), r_ref, atol=1e-12)
     # sigma_min (closed form for 2 rows) equals the SVD's, and is invariant under the base attitude
+    J, _ = evaluate(robot, th)
     np.testing.assert_allclose(sigma_min(J), np.linalg.svd(J, compute_uv=False)[:, -1], atol=1e-13)
     if robot.planar:
         Qr = np.stack([robot.configuration(base_orientation=1.1, arm=t) for t in th])
     else:
         Qr = np.stack([robot.configuration(base_orientation=[0.2, -0.4, 0.1, math.sqrt(0.79)], arm=t) for t in th])
-    s_rot = np.linalg.svd(generalized_jacobian(robot, Qr), compute_uv=False)[:, -1]
+    s_rot = np.linalg.svd(smm.generalized_jacobian(robot, Qr), compute_uv=False)[:, -1]
     np.testing.assert_allclose(sigma_min(J), s_rot, atol=1e-12)
 
 
@@ -225,7 +227,7 @@ def test_one_link_arm_is_always_singular_when_free_floating(models, tmp_path):
     text = re.sub(
         r'<joint name="joint2".*?</joint>\s*<link name="link2">.*?</link>', "", models["titus_rr"].urdf, flags=re.S
     )
-    (tmp_path / "one_link.urdf").write_text(text.replace('<parent link="link2"/>', '<parent link="link1"/>'))
+    (tmp_path / "one_link.urdf").write_text(re.sub(r'<parent link="link2"\s*/>', '<parent link="link1"/>', text))
     robot = smm.load(str(tmp_path / "one_link.urdf"), root="planar", ee_frame="ee")
     assert robot.n_arm == 1
     ff = workspace_map(robot, resolution=32, workers=1, progress=False)

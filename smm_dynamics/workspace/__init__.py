@@ -2,7 +2,7 @@
 
 ``smm.workspace_map(robot, ...)`` returns a :class:`WorkspaceMap`; see
 ``docs/workspace.md``. Submodules: ``core`` (the map), ``kinematics``
-(vectorised momentum-constrained Jacobians), ``sampling`` (grids, Sobol),
+(the toolkit's Pinocchio-based Jacobians and radii on stacks of arm samples), ``sampling`` (grids, Sobol),
 ``singular`` (singular set and radius intervals), ``refine`` (numerical kernels:
 root finding, Newton, polishing, tracing), ``intervals`` (sets of radii), ``parallel``
 (chunks on processes or Dask), ``result`` (the record).

@@ -37,7 +37,7 @@ import numpy as np
 
 from smm_dynamics.exceptions import InvalidParameter
 from smm_dynamics.workspace import intervals as iv
-from smm_dynamics.workspace.kinematics import chain_from_robot, evaluate, sigma_min
+from smm_dynamics.workspace.kinematics import base_dim, evaluate, sigma_min, task_dim
 from smm_dynamics.workspace.parallel import Progress, evaluate_samples
 from smm_dynamics.workspace.refine import (
     SIGMA_TOL,
@@ -118,7 +118,6 @@ def workspace_map(
     robot = _check_inputs(robot, mode, workers, scheduler)
     lower, upper = resolve_limits(robot, joint_limits)
     design = make_design(robot, lower, upper, resolution, samples)
-    chain = chain_from_robot(robot)
     periodic = np.array(design.periodic)
     lo, hi = np.array(design.lower), np.array(design.upper)
 
@@ -127,7 +126,7 @@ def workspace_map(
     t1 = time.perf_counter()
     try:
         sig, rad, det = evaluate_samples(
-            chain, design, mode, pts=pts, workers=workers, scheduler=scheduler, progress=bar
+            robot, design, mode, pts=pts, workers=workers, scheduler=scheduler, progress=bar
         )
     finally:
         bar.close()
@@ -137,16 +136,16 @@ def workspace_map(
     )
     t_eval = time.perf_counter() - t1
 
-    m = chain.task_dim
-    k = chain.n + (chain.base_dim if mode == "attitude-controlled" else 0)
+    m = task_dim(robot)
+    k = robot.n_arm + (base_dim(robot) if mode == "attitude-controlled" else 0)
     codim = k - m + 1
     if design.kind == "grid":
         sig_g, det_g = sig.reshape(design.shape), det.reshape(design.shape)
-        sing, seeds = singular_on_grid(chain, mode, design, sig_g, det_g, codim, lo, hi, periodic)
+        sing, seeds = singular_on_grid(robot, mode, design, sig_g, det_g, codim, lo, hi, periodic)
     else:
-        sing, seeds = singular_from_samples(chain, mode, pts, sig, lo, hi, periodic, workers, scheduler)
+        sing, seeds = singular_from_samples(robot, mode, pts, sig, lo, hi, periodic, workers, scheduler)
     sing = canonical(sing, lo, periodic)
-    J, rho = evaluate(chain, sing, mode) if len(sing) else (None, np.zeros((0, 3)))
+    J, rho = evaluate(robot, sing, mode) if len(sing) else (None, np.zeros((0, 3)))
     s_sig = sigma_min(J) if len(sing) else np.zeros(0)
     s_rad = np.linalg.norm(rho, axis=1)
     comp = components(sing, design)
@@ -155,7 +154,7 @@ def workspace_map(
     # radius ranges of the connected pieces, with polished ends (grids), or traced along the set (Sobol)
     bands, band_cfg = [], []
     if design.kind == "sobol":
-        bands, band_cfg = traced_bands(chain, mode, sing, s_rad, lo, hi, periodic, workers, scheduler)
+        bands, band_cfg = traced_bands(robot, mode, sing, s_rad, lo, hi, periodic, workers, scheduler)
         # pieces of a sparsely sampled set: label each configuration by the traced interval holding it
         merged = iv.union(bands, gap=1e-9)
         comp = np.array(
@@ -169,7 +168,7 @@ def workspace_map(
         if r_hi - r_lo > 1e-7:
             for sign in (-1.0, 1.0):
                 start = th_lo if sign < 0 else th_hi
-                res = polish_extreme(chain, mode, start, sign, lo, hi, periodic, singular=True)
+                res = polish_extreme(robot, mode, start, sign, lo, hi, periodic, singular=True)
                 if res is not None:
                     if sign < 0 and res[1] < r_lo:
                         th_lo, r_lo = res
@@ -185,7 +184,7 @@ def workspace_map(
     r_min, r_max = float(rad.min()), float(rad.max())
     th_min, th_max = _sample(design, pts, int(np.argmin(rad))), _sample(design, pts, int(np.argmax(rad)))
     for sign, start in ((-1.0, th_min), (1.0, th_max)):
-        res = polish_extreme(chain, mode, start, sign, lo, hi, periodic, singular=False)
+        res = polish_extreme(robot, mode, start, sign, lo, hi, periodic, singular=False)
         if res is not None:
             if sign < 0:
                 r_min = min(r_min, res[1])
@@ -204,10 +203,10 @@ def workspace_map(
     pdw += [b for b in merged if b[1] == b[0] and not any(a <= b[0] <= c for a, c in pdw)]
     pdw = sorted(pdw)
     piw = iv.subtract(reachable, pdw)
-    dim = 2 if chain.planar else 3
+    dim = 2 if robot.planar else 3
     frac = iv.fraction([b for b in pdw if b[1] > b[0]], reachable, dim)
     order = np.argsort([b[0] for b in bands]) if bands else np.zeros(0, dtype=int)
-    bc = np.array([np.stack(band_cfg[i]) for i in order]) if bands else np.zeros((0, 2, chain.n))
+    bc = np.array([np.stack(band_cfg[i]) for i in order]) if bands else np.zeros((0, 2, robot.n_arm))
     info = {
         "resolution": int(resolution),
         "n_samples": int(design.size),
@@ -224,7 +223,7 @@ def workspace_map(
     return WorkspaceMap(
         model=robot.name,
         mode=mode,
-        planar=bool(chain.planar),
+        planar=bool(robot.planar),
         joint_names=[j.name for j in robot.arm_joints],
         joint_types=[j.type for j in robot.arm_joints],
         lower=lo,

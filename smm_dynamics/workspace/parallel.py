@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from smm_dynamics.exceptions import InvalidParameter
-from smm_dynamics.workspace.kinematics import Chain, evaluate, sigma_min, signed_det
+from smm_dynamics.workspace.kinematics import evaluate, sigma_min, signed_det
 from smm_dynamics.workspace.sampling import Design, points
 
 __all__ = ["CHUNK", "Progress", "evaluate_chunk", "evaluate_samples"]
@@ -39,14 +39,14 @@ BLOCK = 4096
 
 
 def evaluate_chunk(
-    chain: Chain, design: Design, start: int, stop: int, mode: str, pts: np.ndarray | None = None
+    robot: Any, design: Design, start: int, stop: int, mode: str, pts: np.ndarray | None = None
 ) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
     """Evaluate samples ``start..stop-1``: smallest singular value, end-effector radius, determinant.
 
     Top-level and free of global state, so it can run in a spawned process or on a Dask worker.
 
     Args:
-        chain: Model parameters.
+        robot: The SpaceManipulator.
         design: The sample design.
         start: First sample index.
         stop: One past the last sample index.
@@ -66,7 +66,7 @@ def evaluate_chunk(
     det = np.full(n, np.nan)
     for a in range(0, n, BLOCK):
         b = min(a + BLOCK, n)
-        J, rho = evaluate(chain, theta[a:b], mode)
+        J, rho = evaluate(robot, theta[a:b], mode)
         sig[a:b] = sigma_min(J)
         rad[a:b] = np.sqrt(np.einsum("ni,ni->n", rho, rho))
         d = signed_det(J)
@@ -164,7 +164,7 @@ def default_workers() -> int:
 
 
 def evaluate_samples(
-    chain: Chain,
+    robot: Any,
     design: Design,
     mode: str,
     *,
@@ -176,7 +176,7 @@ def evaluate_samples(
     """Evaluate every sample of ``design``; see :func:`evaluate_chunk` for the outputs (each (size,)).
 
     Args:
-        chain: Model parameters.
+        robot: The SpaceManipulator.
         design: The sample design.
         mode: Jacobian kind.
         pts: All samples (size, n) when the design is not index-generated (Sobol).
@@ -204,7 +204,7 @@ def evaluate_samples(
         return None if pts is None else pts[a:b]
 
     if scheduler is not None:
-        _run_dask(scheduler, chain, design, mode, chunks, arg, store)
+        _run_dask(scheduler, robot, design, mode, chunks, arg, store)
         return sig, rad, det
     if workers is not None and (isinstance(workers, bool) or int(workers) != workers or workers < 1):
         raise InvalidParameter("workers", workers, "must be a positive integer")
@@ -216,12 +216,12 @@ def evaluate_samples(
     nw = min(nw, len(chunks))
     if nw <= 1:
         for a, b in chunks:
-            store(evaluate_chunk(chain, design, a, b, mode, arg(a, b)))
+            store(evaluate_chunk(robot, design, a, b, mode, arg(a, b)))
         return sig, rad, det
     ctx = _context()
     with ProcessPoolExecutor(max_workers=nw, mp_context=ctx) as pool:
         with _single_threaded_blas():  # the worker processes inherit this environment
-            futs = [pool.submit(evaluate_chunk, chain, design, a, b, mode, arg(a, b)) for a, b in chunks]
+            futs = [pool.submit(evaluate_chunk, robot, design, a, b, mode, arg(a, b)) for a, b in chunks]
         try:
             for f in as_completed(futs):
                 store(f.result())
@@ -234,7 +234,7 @@ def evaluate_samples(
 
 def _run_dask(
     scheduler: Any,
-    chain: Chain,
+    robot: Any,
     design: Design,
     mode: str,
     chunks: list[tuple[int, int]],
@@ -253,7 +253,7 @@ def _run_dask(
         raise InvalidParameter("scheduler", scheduler, "must be a Dask scheduler address or a dask.distributed.Client")
     client = Client(scheduler) if own else scheduler
     try:
-        futs = [client.submit(evaluate_chunk, chain, design, a, b, mode, arg(a, b), pure=False) for a, b in chunks]
+        futs = [client.submit(evaluate_chunk, robot, design, a, b, mode, arg(a, b), pure=False) for a, b in chunks]
         try:
             for f in dask_completed(futs):
                 store(f.result())

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from smm_dynamics.workspace.kinematics import Chain, evaluate, sigma_min
+from smm_dynamics.workspace.kinematics import evaluate, sigma_min
 
 __all__ = ["SIGMA_TOL", "edge_roots", "minors", "newton", "polish_extreme", "slice_minima"]
 
@@ -78,13 +78,13 @@ def minors(J: np.ndarray, selection: tuple[np.ndarray, np.ndarray] | None = None
     return out / scale[:, None], selection
 
 
-def _F(chain: Chain, mode: str, theta: np.ndarray, selection: Any) -> tuple[np.ndarray, Any]:
-    J, _ = evaluate(chain, theta, mode)
+def _F(robot: Any, mode: str, theta: np.ndarray, selection: Any) -> tuple[np.ndarray, Any]:
+    J, _ = evaluate(robot, theta, mode)
     return minors(J, selection)
 
 
 def newton(
-    chain: Chain,
+    robot: Any,
     mode: str,
     theta0: np.ndarray,
     lower: np.ndarray,
@@ -100,7 +100,7 @@ def newton(
     the least-squares, minimum-norm sense over the free coordinates.
 
     Args:
-        chain: Model parameters.
+        robot: The SpaceManipulator.
         mode: Jacobian kind.
         theta0: Seeds (K, n) [rad or m].
         lower: Lower limits (n,).
@@ -124,7 +124,7 @@ def newton(
             break
         a = np.flatnonzero(active)
         ta = th[a]
-        J, _ = evaluate(chain, ta, mode)
+        J, _ = evaluate(robot, ta, mode)
         s = sigma_min(J)
         done = s < 0.01 * SIGMA_TOL
         if it == iterations - 1:
@@ -135,7 +135,7 @@ def newton(
         pert = np.repeat(ta[None], n, axis=0)  # (n, Ka, n)
         for i in range(n):
             pert[i, :, i] += _FD
-        Fp, _ = _F(chain, mode, pert.reshape(-1, n), tuple(np.tile(x, (n, 1)) for x in sel_a) if sel_a else None)
+        Fp, _ = _F(robot, mode, pert.reshape(-1, n), tuple(np.tile(x, (n, 1)) for x in sel_a) if sel_a else None)
         Fp = Fp.reshape(n, len(a), -1)
         for i in range(n):
             D[:, :, i] = (Fp[i] - F) / _FD
@@ -150,12 +150,12 @@ def newton(
         active[a[done]] = False
         sel = sel_a
     del sel
-    J, _ = evaluate(chain, th, mode)
+    J, _ = evaluate(robot, th, mode)
     return th, sigma_min(J)
 
 
 def edge_roots(
-    chain: Chain,
+    robot: Any,
     mode: str,
     theta_a: np.ndarray,
     theta_b: np.ndarray,
@@ -169,7 +169,7 @@ def edge_roots(
     below 1e-15 of the segment.
 
     Args:
-        chain: Model parameters.
+        robot: The SpaceManipulator.
         mode: Jacobian kind (must give square Jacobians).
         theta_a: Segment starts (K, n).
         theta_b: Segment ends (K, n).
@@ -191,7 +191,7 @@ def edge_roots(
         with np.errstate(invalid="ignore", divide="ignore"):
             t = np.where(fb != fa, (a * fb - b * fa) / (fb - fa), 0.5 * (a + b))
         t = np.where((t > a) & (t < b), t, 0.5 * (a + b))
-        J, _ = evaluate(chain, theta_a + t[:, None] * d, mode)
+        J, _ = evaluate(robot, theta_a + t[:, None] * d, mode)
         ft = minors(J)[0][:, 0]
         better = np.abs(ft) < best_f
         best_t = np.where(better, t, best_t)
@@ -234,7 +234,7 @@ def slice_minima(
 
 
 def polish_extreme(
-    chain: Chain,
+    robot: Any,
     mode: str,
     theta: np.ndarray,
     sign: float,
@@ -246,7 +246,7 @@ def polish_extreme(
     """Maximise ``sign * |rho|`` from ``theta``, on the singular set (``singular``) or over the box.
 
     Args:
-        chain: Model parameters.
+        robot: The SpaceManipulator.
         mode: Jacobian kind.
         theta: Start (n,) (on the singular set when ``singular``).
         sign: +1 to maximise the radius, -1 to minimise it.
@@ -263,7 +263,7 @@ def polish_extreme(
 
     th0 = np.asarray(theta, dtype=float)
     n = th0.size
-    J0, rho0 = evaluate(chain, th0[None], mode)
+    J0, rho0 = evaluate(robot, th0[None], mode)
     r0 = float(np.linalg.norm(rho0[0]))
     sel = minors(J0)[1] if singular else None
     cache: dict[bytes, tuple[np.ndarray, ...]] = {}
@@ -274,7 +274,7 @@ def polish_extreme(
         if key not in cache:
             X = np.repeat(x[None], n + 1, axis=0)
             X[1:] += _FD * np.eye(n)
-            J, rho = evaluate(chain, X, mode)
+            J, rho = evaluate(robot, X, mode)
             f = -sign * np.einsum("ni,ni->n", rho, rho)
             F = minors(J, tuple(np.repeat(s_, n + 1, axis=0) for s_ in sel) if sel else None)[0] if singular else None
             g = (f[1:] - f[0]) / _FD
@@ -300,14 +300,14 @@ def polish_extreme(
         )
     x = np.asarray(res.x, dtype=float)
     if singular:
-        x, s = newton(chain, mode, x[None], lower, upper, periodic, iterations=20)
+        x, s = newton(robot, mode, x[None], lower, upper, periodic, iterations=20)
         x = x[0]
         if not s[0] < SIGMA_TOL:
             return None
     x = np.where(periodic, x, np.clip(x, lower, upper))
     if not singular and sign < 0:
-        x = _closest_to_com(chain, mode, x, lower, upper, periodic)
-    _, rho = evaluate(chain, x[None], mode)
+        x = _closest_to_com(robot, mode, x, lower, upper, periodic)
+    _, rho = evaluate(robot, x[None], mode)
     r = float(np.linalg.norm(rho[0]))
     if sign * (r - r0) <= 0:
         return None
@@ -315,22 +315,22 @@ def polish_extreme(
 
 
 def _closest_to_com(
-    chain: Chain, mode: str, x: np.ndarray, lower: np.ndarray, upper: np.ndarray, periodic: np.ndarray
+    robot: Any, mode: str, x: np.ndarray, lower: np.ndarray, upper: np.ndarray, periodic: np.ndarray
 ) -> np.ndarray:
     """Gauss-Newton on the end-effector offset ``rho(theta) = 0`` (SLSQP on ``|rho|^2`` stalls near 0)."""
     n = x.size
     lo = np.where(periodic, -np.inf, lower)
     hi = np.where(periodic, np.inf, upper)
     best = x
-    _, rho = evaluate(chain, x[None], mode)
+    _, rho = evaluate(robot, x[None], mode)
     r_best = float(np.linalg.norm(rho[0]))
     for _ in range(20):
         X = np.repeat(best[None], n + 1, axis=0)
         X[1:] += _FD * np.eye(n)
-        _, rho = evaluate(chain, X, mode)
+        _, rho = evaluate(robot, X, mode)
         D = ((rho[1:] - rho[0]) / _FD).T  # (3, n)
         cand = np.clip(best - np.linalg.lstsq(D, rho[0], rcond=None)[0], lo, hi)
-        _, rc = evaluate(chain, cand[None], mode)
+        _, rc = evaluate(robot, cand[None], mode)
         rn = float(np.linalg.norm(rc[0]))
         if not rn < r_best:
             break
@@ -339,7 +339,7 @@ def _closest_to_com(
 
 
 def trace_radius(
-    chain: Chain,
+    robot: Any,
     mode: str,
     theta: np.ndarray,
     sign: float,
@@ -357,11 +357,11 @@ def trace_radius(
     kept only if it stays on the set (``sigma_min < 1e-9``), within three step
     lengths of the previous point and improves the radius; the step grows after
     a success and halves after a failure. Every radius between the seed's and
-    the end point's is therefore attained along a chain of nearby verified
+    the end point's is therefore attained along a robot of nearby verified
     singular configurations.
 
     Args:
-        chain: Model parameters.
+        robot: The SpaceManipulator.
         mode: Jacobian kind.
         theta: Singular seeds (P, n).
         sign: +1 to trace outwards, -1 inwards.
@@ -378,7 +378,7 @@ def trace_radius(
     P, n = th.shape
     lo = np.where(periodic, -np.inf, lower)
     hi = np.where(periodic, np.inf, upper)
-    _, rho = evaluate(chain, th, mode)
+    _, rho = evaluate(robot, th, mode)
     r = np.linalg.norm(rho, axis=1)
     alpha = np.full(P, float(step))
     active = np.ones(P, dtype=bool)
@@ -389,7 +389,7 @@ def trace_radius(
         ta = th[a]
         X = np.repeat(ta[:, None, :], n + 1, axis=1)
         X[:, 1:, :] += _FD * np.eye(n)
-        J, rho = evaluate(chain, X.reshape(-1, n), mode)
+        J, rho = evaluate(robot, X.reshape(-1, n), mode)
         J = J.reshape(len(a), n + 1, *J.shape[1:])
         F0, sel = minors(J[:, 0])
         Fs, _ = minors(
@@ -404,8 +404,8 @@ def trace_radius(
         norm = np.linalg.norm(t, axis=1)
         still = norm > 1e-6 * np.maximum(np.linalg.norm(g, axis=1), 1e-12)  # not yet stationary on the set
         cand = np.clip(ta + (alpha[a] / np.maximum(norm, 1e-300))[:, None] * t, lo, hi)
-        cand, s = newton(chain, mode, cand, lower, upper, periodic, iterations=6)
-        _, rc = evaluate(chain, cand, mode)
+        cand, s = newton(robot, mode, cand, lower, upper, periodic, iterations=6)
+        _, rc = evaluate(robot, cand, mode)
         rn = np.linalg.norm(rc, axis=1)
         ok = still & (s < SIGMA_TOL) & (sign * (rn - r[a]) > 0) & (np.linalg.norm(cand - ta, axis=1) < 3 * alpha[a])
         th[a[ok]], r[a[ok]] = cand[ok], rn[ok]

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from smm_dynamics.workspace import intervals as iv
-from smm_dynamics.workspace.kinematics import Chain, evaluate, sigma_min
+from smm_dynamics.workspace.kinematics import evaluate, sigma_min
 from smm_dynamics.workspace.parallel import run_calls
 from smm_dynamics.workspace.refine import SIGMA_TOL, edge_roots, newton, slice_minima, trace_radius
 from smm_dynamics.workspace.sampling import TWO_PI, Design
@@ -34,7 +34,7 @@ MAX_SEEDS = 40000
 
 
 def traced_bands(
-    chain: Chain,
+    robot: Any,
     mode: str,
     sing: np.ndarray,
     s_rad: np.ndarray,
@@ -63,7 +63,7 @@ def traced_bands(
         idx = idx[np.argsort(s_rad[idx], kind="stable")]
         pick = np.unique(idx[np.linspace(0, len(idx) - 1, min(per_round, len(idx))).astype(int)])
         chunks = [pick[a : a + TRACE_CHUNK] for a in range(0, len(pick), TRACE_CHUNK)]
-        calls = [(chain, mode, sing[c], sign, lo, hi, periodic) for sign in (1.0, -1.0) for c in chunks]
+        calls = [(robot, mode, sing[c], sign, lo, hi, periodic) for sign in (1.0, -1.0) for c in chunks]
         res = run_calls(trace_radius, calls, workers=workers, scheduler=scheduler)
         up_th = np.concatenate([r[0] for r in res[: len(chunks)]])
         up_r = np.concatenate([r[1] for r in res[: len(chunks)]])
@@ -94,7 +94,7 @@ def _step_threshold(sig: np.ndarray, periodic: np.ndarray) -> float:
 
 
 def singular_on_grid(
-    chain: Chain,
+    robot: Any,
     mode: str,
     design: Design,
     sig: np.ndarray,
@@ -107,7 +107,7 @@ def singular_on_grid(
     """Singular configurations from a grid map (roots on edges, or Newton from slice minima).
 
     Args:
-        chain: Model parameters.
+        robot: The SpaceManipulator.
         mode: Jacobian kind.
         design: The grid design.
         sig: sigma_min on the grid (grid shape).
@@ -143,17 +143,17 @@ def singular_on_grid(
             th_b[:, a] += h[a]
             f_a, f_b = base[tuple(idx.T)], nxt[tuple(idx.T)]
             seeds += len(idx)
-            found.append(edge_roots(chain, mode, th_a, th_b, f_a, f_b))
+            found.append(edge_roots(robot, mode, th_a, th_b, f_a, f_b))
         zero = np.argwhere(det == 0)
         if len(zero):
             found.append(np.stack([axes[i][zero[:, i]] for i in range(n)], axis=1))
         th = np.concatenate(found) if found else np.zeros((0, n))
         if len(th):
-            J, _ = evaluate(chain, th, mode)
+            J, _ = evaluate(robot, th, mode)
             bad = ~(sigma_min(J) < SIGMA_TOL)
             if bad.any():
-                th[bad], _ = newton(chain, mode, th[bad], lo, hi, periodic)
-        return accept(chain, mode, th, lo, hi, periodic), seeds
+                th[bad], _ = newton(robot, mode, th[bad], lo, hi, periodic)
+        return accept(robot, mode, th, lo, hi, periodic), seeds
     if codim <= 0:  # k < m: the Jacobian never has full row rank; nothing to locate
         return np.zeros((0, n)), 0
     c = min(codim, n)
@@ -170,16 +170,16 @@ def singular_on_grid(
         th0 = np.stack([axes[i][idx[:, i]] for i in range(n)], axis=1)
         frozen = np.zeros_like(th0, dtype=bool)
         frozen[:, [i for i in range(n) if i not in slice_axes]] = True
-        th, _ = newton(chain, mode, th0, lo, hi, periodic, frozen=frozen)
+        th, _ = newton(robot, mode, th0, lo, hi, periodic, frozen=frozen)
         found.append(th)
         if c == n:
             break
     th = np.concatenate(found) if found else np.zeros((0, n))
-    return accept(chain, mode, th, lo, hi, periodic), seeds
+    return accept(robot, mode, th, lo, hi, periodic), seeds
 
 
 def singular_from_samples(
-    chain: Chain,
+    robot: Any,
     mode: str,
     pts: np.ndarray,
     sig: np.ndarray,
@@ -196,16 +196,16 @@ def singular_from_samples(
     """
     K = int(min(max(64, len(sig) // 200), 5000, len(sig)))
     idx = np.argsort(sig, kind="stable")[:K]
-    calls = [(chain, mode, pts[idx[a : a + SEED_CHUNK]], lo, hi, periodic) for a in range(0, K, SEED_CHUNK)]
+    calls = [(robot, mode, pts[idx[a : a + SEED_CHUNK]], lo, hi, periodic) for a in range(0, K, SEED_CHUNK)]
     th = np.concatenate([r[0] for r in run_calls(newton, calls, workers=workers, scheduler=scheduler)])
-    return accept(chain, mode, th, lo, hi, periodic), K
+    return accept(robot, mode, th, lo, hi, periodic), K
 
 
-def accept(chain: Chain, mode: str, th: np.ndarray, lo: np.ndarray, hi: np.ndarray, periodic: np.ndarray) -> np.ndarray:
+def accept(robot: Any, mode: str, th: np.ndarray, lo: np.ndarray, hi: np.ndarray, periodic: np.ndarray) -> np.ndarray:
     """Keep the configurations with sigma_min < 1e-9, finite and inside the joint box."""
     if not len(th):
         return th
-    J, _ = evaluate(chain, th, mode)
+    J, _ = evaluate(robot, th, mode)
     ok = sigma_min(J) < SIGMA_TOL
     inside = np.all(periodic | ((th >= lo - 1e-12) & (th <= hi + 1e-12)), axis=1)
     return th[ok & inside & np.all(np.isfinite(th), axis=1)]
