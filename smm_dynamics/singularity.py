@@ -16,7 +16,7 @@ import numpy as np
 import pinocchio as pin
 
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
-from smm_dynamics.jacobians._batch import as_float, joint_box
+from smm_dynamics.jacobians._args import as_float, joint_box
 from smm_dynamics.jacobians._core import attitude_controlled_jacobian, generalized_jacobian
 
 __all__ = [
@@ -203,7 +203,7 @@ def find_dynamic_singularities(
     """Scan the arm joint space for dynamic singularities and refine each to ``sigma_min < tol``.
 
     1. Scan: ``samples`` seeded uniform arm configurations in the joint box
-       (see :func:`smm_dynamics.jacobians._batch.joint_box`), base at the neutral
+       (see :func:`smm_dynamics.jacobians._args.joint_box`), base at the neutral
        pose (the singularities do not depend on the base pose, seed 002 Eq. 125).
     2. Refine the ``candidates`` samples of smallest ``sigma_min`` by root
        finding on the rank-deficiency equations ``J(theta)^T u = 0``,
@@ -240,7 +240,7 @@ def find_dynamic_singularities(
     Raises:
         InvalidParameter: Non-integer or too small ``samples``, ``candidates``,
             ``max_iter``; non-positive ``tol``; unknown ``mode`` or ``task``;
-            malformed ``joint_limits`` (see :func:`~smm_dynamics.jacobians._batch.joint_box`).
+            malformed ``joint_limits`` (see :func:`~smm_dynamics.jacobians._args.joint_box`).
         ShapeError: ``joint_limits`` of the wrong shape.
     """
     for name, value, low in (("samples", samples, 1), ("candidates", candidates, 1), ("max_iter", max_iter, 0)):

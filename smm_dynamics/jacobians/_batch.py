@@ -1,9 +1,10 @@
 """Batch machinery shared by the Jacobian, task-priority and reduced-dynamics modules (private).
 
-Task rows, vectorised argument checks, the per-configuration Pinocchio loops that
+Task rows, the per-configuration Pinocchio loops that
 stack their results (``collect``: mass-matrix rows; ``collect_centroidal``:
 centroidal momentum map and end-effector Jacobian), closed-form inverses of
-stacks of small matrices, and the chunked single/batch dispatcher.
+stacks of small matrices, and the chunked single/batch dispatcher. Argument
+checks live in :mod:`._args`.
 
 Batch path: Pinocchio is called per configuration and its results are stacked;
 all linear algebra then runs once on the stack (leading N axis).
@@ -18,22 +19,19 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from smm_dynamics._checks import UNIT_TOL, check_q
-from smm_dynamics.exceptions import InvalidParameter, ShapeError, SingularConfiguration
+from smm_dynamics._checks import check_q
+from smm_dynamics.exceptions import InvalidParameter, SingularConfiguration
+from smm_dynamics.jacobians._args import as_float, check_configurations
 
 __all__ = [
     "CHUNK",
     "TASKS",
-    "as_float",
-    "check_configurations",
-    "check_rates",
     "chunked",
     "collect",
     "collect_centroidal",
     "finish",
     "inverse_one",
     "inverse_small",
-    "joint_box",
     "select_rows",
     "solve_batched",
     "task_rows",
@@ -49,19 +47,6 @@ _ROWS = {
     (True, "position"): (0, 1),
     (True, "pose"): (0, 1, 5),
 }
-
-
-def as_float(x: Any, name: str) -> np.ndarray:
-    """``x`` as a float array; InvalidParameter naming ``name`` unless it holds real numbers (bool, int, float)."""
-    if type(x) is np.ndarray and x.dtype == np.float64:
-        return x
-    try:
-        a = np.asarray(x)
-    except (TypeError, ValueError) as exc:
-        raise InvalidParameter(name, x, f"not a numeric array ({exc})") from None
-    if a.dtype.kind not in "biuf":
-        raise InvalidParameter(name, x, f"must be real numbers, got dtype {a.dtype}")
-    return a.astype(float)
 
 
 def task_rows(robot: Any, task: str) -> list[int]:
@@ -81,81 +66,6 @@ def task_rows(robot: Any, task: str) -> list[int]:
     if key not in _ROWS:
         raise InvalidParameter("task", task, f"expected one of {TASKS}")
     return list(_ROWS[key])
-
-
-def check_configurations(robot: Any, q: Any, name: str = "q") -> tuple[np.ndarray, bool]:
-    """Validate one configuration (nq,) or a stack (N, nq), vectorised.
-
-    Args:
-        robot: The SpaceManipulator.
-        q: Configuration(s) in Pinocchio's layout.
-        name: Argument name for error messages.
-
-    Returns:
-        ``(Q, batch)``: ``Q`` of shape (N, nq) (N = 1 for a single configuration),
-        and whether the input was a batch.
-
-    Raises:
-        ShapeError: Wrong shape.
-        InvalidParameter: Non-finite values, or a base attitude (quaternion or
-            cos/sin pair) whose norm differs from 1 by more than 1e-6.
-    """
-    Q = as_float(q, name)
-    nq = robot.model.nq
-    batch = Q.ndim == 2
-    if Q.ndim == 1:
-        Q = Q[None, :]
-    if Q.ndim != 2 or Q.shape[1] != nq:
-        raise ShapeError(name, f"({nq},) or (N, {nq}) for model {robot.name!r}", np.shape(q))
-    if not np.isfinite(Q).all():
-        bad = int(np.argwhere(~np.isfinite(Q).all(axis=1))[0, 0])
-        raise InvalidParameter(_row(name, bad, batch), Q[bad].tolist(), "must be finite")
-    att = Q[:, 2:4] if robot.planar else Q[:, 3:7]
-    n2 = np.einsum("ij,ij->i", att, att)
-    off = np.abs(n2 - 1.0) > 2 * UNIT_TOL
-    if off.any():
-        bad = int(np.argmax(off))
-        what = "cos/sin pair q[2:4]" if robot.planar else "quaternion q[3:7]"
-        raise InvalidParameter(
-            _row(name, bad, batch), Q[bad].tolist(), f"base attitude {what} has norm {np.sqrt(n2[bad]):.9g}, not 1"
-        )
-    return Q, batch
-
-
-def _row(name: str, i: int, batch: bool) -> str:
-    """Argument name for an error, with the row of a stack: ``q[3]``."""
-    return f"{name}[{i}]" if batch else name
-
-
-def check_rates(x: Any, n: int, N: int, batch: bool, name: str) -> np.ndarray:
-    """Validate per-configuration vectors: (n,) single, or (N, n) / (n,) broadcast for a batch.
-
-    Args:
-        x: The vectors (e.g. joint rates [rad/s or m/s]).
-        n: Their length.
-        N: Number of configurations they go with.
-        batch: Whether the configurations were a stack.
-        name: Argument name for error messages.
-
-    Returns:
-        Array of shape (N, n).
-
-    Raises:
-        ShapeError: Wrong length, or a stack whose size differs from ``N``.
-        InvalidParameter: Non-finite values (names the row of a stack).
-    """
-    X = as_float(x, name)
-    if batch and X.shape == (n,):
-        X = np.broadcast_to(X, (N, n))
-    elif not batch and X.shape == (n,):
-        X = X[None, :]
-    if X.shape != (N, n):
-        want = f"({N}, {n}) or ({n},)" if batch else f"({n},)"
-        raise ShapeError(name, want, np.shape(x))
-    if not np.isfinite(X).all():
-        bad = int(np.argwhere(~np.isfinite(X).all(axis=1))[0, 0])
-        raise InvalidParameter(_row(name, bad, batch and np.ndim(x) == 2), X[bad].tolist(), "must be finite")
-    return X
 
 
 def collect(robot: Any, Q: np.ndarray, *, data: pin.Data | None = None, n_rows: int | None = None) -> np.ndarray:
@@ -278,65 +188,6 @@ def inverse_small(A: np.ndarray, Q: np.ndarray, what: str) -> np.ndarray:
         i = int(np.argmax(bad))
         raise SingularConfiguration(Q[i], float(np.linalg.svd(A[i], compute_uv=False)[-1]), what)
     return adj / det[:, None, None]
-
-
-def joint_box(robot: Any, joint_limits: tuple[Any, Any] | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Finite box of the arm joint space to sample.
-
-    Args:
-        robot: The SpaceManipulator.
-        joint_limits: ``(lower, upper)``, each (n_arm,) [rad or m]; default the
-            model's limits. Revolute ranges are intersected with ``[-pi, pi]``
-            (one period; infinite limits become ``[-pi, pi]``).
-
-    Returns:
-        ``(lo, hi)``, each (n_arm,), finite with ``lo < hi``.
-
-    Raises:
-        ShapeError: ``joint_limits`` is not a pair of arrays of shape (n_arm,).
-        InvalidParameter: Non-numeric or NaN limits, infinite limits of a prismatic
-            joint, or ``lo >= hi``; the message names the joint.
-    """
-    n = robot.n_arm
-    lo, hi = robot.joint_limits if joint_limits is None else _limit_pair(joint_limits, n)
-    lo = np.array(lo, dtype=float)
-    hi = np.array(hi, dtype=float)
-    if joint_limits is not None and (np.isnan(lo).any() or np.isnan(hi).any()):
-        i = int(np.argmax(np.isnan(lo) | np.isnan(hi)))
-        name = robot.arm_joint_names[i]
-        raise InvalidParameter("joint_limits", (lo.tolist(), hi.tolist()), f"NaN limit of joint {i} ({name!r})")
-    for i, j in enumerate(robot.arm_joints):
-        if j.type == "revolute":
-            lo[i] = max(lo[i], -np.pi) if np.isfinite(lo[i]) else -np.pi
-            hi[i] = min(hi[i], np.pi) if np.isfinite(hi[i]) else np.pi
-    if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
-        i = int(np.argmax(~(np.isfinite(lo) & np.isfinite(hi))))
-        name = robot.arm_joint_names[i]
-        raise InvalidParameter(
-            "joint_limits", (lo.tolist(), hi.tolist()), f"prismatic joint {i} ({name!r}) needs finite limits"
-        )
-    if (hi <= lo).any():
-        i = int(np.argmax(hi <= lo))
-        name = robot.arm_joint_names[i]
-        raise InvalidParameter(
-            "joint_limits", (lo.tolist(), hi.tolist()), f"need lower < upper (joint {i}, {name!r}, within [-pi, pi])"
-        )
-    return lo, hi
-
-
-def _limit_pair(joint_limits: Any, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """``(lower, upper)`` as two float arrays of shape (n,), or ShapeError / InvalidParameter."""
-    want = f"a pair (lower, upper) of arrays of shape ({n},)"
-    try:
-        parts = list(joint_limits)
-    except TypeError:
-        raise ShapeError("joint_limits", want, np.shape(joint_limits)) from None
-    if len(parts) != 2:
-        raise ShapeError("joint_limits", want, np.shape(joint_limits) if np.ndim(joint_limits) else (len(parts),))
-    lo, hi = (as_float(p, "joint_limits") for p in parts)
-    if lo.shape != (n,) or hi.shape != (n,):
-        raise ShapeError("joint_limits", want, (lo.shape, hi.shape))
-    return lo, hi
 
 
 def solve_batched(A: np.ndarray, B: np.ndarray, Q: np.ndarray, what: str) -> np.ndarray:

@@ -29,10 +29,10 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from smm_dynamics.jacobians._args import check_configurations
 from smm_dynamics.jacobians._batch import (
     CHUNK,
     TASKS,
-    check_configurations,
     chunked,
     finish,
     inverse_one,

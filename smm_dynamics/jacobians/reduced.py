@@ -28,7 +28,8 @@ from typing import Any, NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from smm_dynamics.jacobians._batch import check_configurations, check_rates, collect, solve_batched
+from smm_dynamics.jacobians._args import check_configurations, check_rates
+from smm_dynamics.jacobians._batch import collect, solve_batched
 from smm_dynamics.momentum import Momentum, free_floating_velocity
 
 __all__ = ["ReducedDynamics", "attitude_controlled_reduced_dynamics", "reduced_dynamics"]

@@ -32,14 +32,8 @@ import numpy as np
 import pinocchio as pin
 
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
-from smm_dynamics.jacobians._batch import (
-    as_float,
-    check_configurations,
-    collect_centroidal,
-    joint_box,
-    select_rows,
-    task_rows,
-)
+from smm_dynamics.jacobians._args import as_float, check_configurations, joint_box
+from smm_dynamics.jacobians._batch import collect_centroidal, select_rows, task_rows
 from smm_dynamics.jacobians._core import attitude_controlled_from
 
 __all__ = [
