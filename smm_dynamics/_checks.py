@@ -27,7 +27,8 @@ def check_q(robot: Any, q: Any, name: str = "q") -> np.ndarray:
     The attitude part (quaternion ``q[3:7]``, or ``cos/sin`` pair ``q[2:4]`` of a
     planar root) must have unit norm to ``1e-6``; it is never renormalised silently.
     """
-    q = np.asarray(q, dtype=float)
+    if type(q) is not np.ndarray or q.dtype != np.float64:
+        q = _real_array(q, name)
     nq = robot._nq
     if q.shape != (nq,):
         raise ShapeError(name, f"({nq},) for model {robot.name!r}", q.shape)
@@ -46,9 +47,20 @@ def check_q(robot: Any, q: Any, name: str = "q") -> np.ndarray:
     return q
 
 
+def _real_array(x: Any, name: str) -> np.ndarray:
+    try:
+        a = np.asarray(x)
+    except (TypeError, ValueError) as exc:
+        raise InvalidParameter(name, x, f"not a numeric array ({exc})") from None
+    if a.dtype.kind not in "biuf":
+        raise InvalidParameter(name, x, f"must be real numbers, got dtype {a.dtype}")
+    return a.astype(float)
+
+
 def as_vector(x: Any, n: int, name: str) -> np.ndarray:
     """Return ``x`` as a finite float array of shape (n,)."""
-    x = np.asarray(x, dtype=float)
+    if type(x) is not np.ndarray or x.dtype != np.float64:
+        x = _real_array(x, name)
     if x.shape != (n,):
         raise ShapeError(name, f"({n},)", x.shape)
     if not _finite_sum(x.tolist()):
@@ -100,6 +112,12 @@ def stack(
         arrays.append(X)
     data = robot.create_data()
     out = [fn(robot, Q[i], *(None if X is None else X[i] for X in arrays), data=data, **kwargs) for i in range(N)]
-    if out and isinstance(out[0], tuple):
+    if N == 0:  # evaluate once at the neutral configuration for the result's type and shapes
+        zeros = (None if X is None else np.zeros(width) for X, (_, width, _) in zip(arrays, others, strict=True))
+        probe = fn(robot, robot.neutral(), *zeros, data=data, **kwargs)
+        if isinstance(probe, tuple):
+            return type(probe)(*(np.empty((0, *np.shape(p))) for p in probe))
+        return np.empty((0, *np.shape(probe)))
+    if isinstance(out[0], tuple):
         return type(out[0])(*(np.stack(parts) for parts in zip(*out, strict=True)))
-    return np.stack(out) if out else np.empty((0,))
+    return np.stack(out)

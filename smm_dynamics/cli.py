@@ -235,6 +235,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SMMError as exc:
         print(f"smm {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # e.g. `smm info X --json | head`
+        sys.stderr.close()
+        return 0
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -12,10 +12,9 @@ Planar: ``u = [x_dot, y_dot, phi_dot, theta_dot]`` with ``(x, y)`` the base
 CoM in inertial axes (Appendix C).
 
 SPART, free-flyer: ``u = [omega_B (3), v_I (3), theta_dot]``: base angular
-velocity in base axes first, then the linear velocity of the base frame
-origin in **inertial** axes. (SPART puts the base frame at the base CoM, as
-our bundled models do.) Planar analogue: ``[phi_dot, x_dot, y_dot, theta_dot]``
-of the base frame origin.
+velocity in base axes first, then the linear velocity of the *base centre of
+mass* in **inertial** axes (SPART's ``u0``; its ``r0`` is the base-link CoM).
+Planar analogue: ``[phi_dot, x_dot, y_dot, theta_dot]`` of the base CoM.
 
 Each layout is a linear map ``u = T(q) v``; mass matrices transform as
 ``M_u = T^{-T} M T^{-1}`` (kinetic energy is invariant) and accelerations as
@@ -76,7 +75,7 @@ def transform(robot: Any, q: Any, layout: str, v: Any = None) -> tuple[np.ndarra
     Tdv = None if v is None else np.zeros(nv)
     if v is not None:
         v = as_vector(v, nv, "v")
-    c = _base_com(robot) if layout == "seed" else np.zeros(3)
+    c = _base_com(robot)  # both layouts describe the base CoM (SPART: r0, u0 of the base link CoM)
     if robot.planar:
         R2 = R[:2, :2]
         S = np.array([[0.0, -1.0], [1.0, 0.0]])

@@ -30,7 +30,9 @@ OFFSET_COM = """<robot name="off"><link name="b"><inertial><origin xyz="0.2 -0.1
 @pytest.fixture(scope="module")
 def offset_robots():
     """Models whose base frame is NOT at the base CoM (the seed layout then differs from a rotation)."""
-    return [load_string(OFFSET_COM, ee_frame="c"), load_string(OFFSET_COM, ee_frame="c", root="planar")]
+    with pytest.warns(UserWarning, match="out of the x-y plane"):  # base CoM 5 cm above the plane
+        planar = load_string(OFFSET_COM, ee_frame="c", root="planar")
+    return [load_string(OFFSET_COM, ee_frame="c"), planar]
 
 
 def _robots(models, offset_robots):
@@ -74,14 +76,15 @@ def test_seed_velocity_is_base_com_velocity_in_world(models, offset_robots):
             np.testing.assert_allclose(u[3:6], v[3:6])  # base axes angular velocity unchanged
 
 
-def test_spart_layout_order(models):
-    robot = models["titus_elbow"]
+def test_spart_layout_order(models, offset_robots):
     rng = np.random.default_rng(2)
-    q, v = random_state(robot, rng)
-    u = to_layout_velocity(robot, q, v, "spart")
-    np.testing.assert_allclose(u[:3], v[3:6])
-    np.testing.assert_allclose(u[3:6], robot.base_rotation(q) @ v[:3])
-    np.testing.assert_allclose(u[6:], v[6:])
+    for robot in (models["titus_elbow"], offset_robots[0]):
+        q, v = random_state(robot, rng)
+        u = to_layout_velocity(robot, q, v, "spart")
+        c = robot.base_inertia.lever  # SPART's u0 is the velocity of the base CoM
+        np.testing.assert_allclose(u[:3], v[3:6])
+        np.testing.assert_allclose(u[3:6], robot.base_rotation(q) @ (v[:3] + np.cross(v[3:6], c)))
+        np.testing.assert_allclose(u[6:], v[6:])
 
 
 @pytest.mark.parametrize("layout", ["seed", "spart"])

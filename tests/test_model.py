@@ -141,26 +141,44 @@ def test_mounted_models(models):
         np.testing.assert_allclose(np.diag(sat.inertia), [500 / 6] * 3)
         # the arm's root link is rigidly attached: it is part of the base body
         assert r.base_inertia.mass == pytest.approx(500.0 + arm_base_mass)
+        # base frame at the CoM of the base body (API.md); the box centre is offset by -c
+        np.testing.assert_allclose(r.base_inertia.lever, 0.0, atol=1e-15)
+        c = np.asarray(r.metadata["mount"]["base_frame_offset"])
+        np.testing.assert_allclose(sat.com, -c)
         placement = r.model.frames[r.model.getFrameId("satellite_mount")].placement
-        np.testing.assert_allclose(placement.translation, [0, 0, 0.5])
+        np.testing.assert_allclose(placement.translation, np.array([0, 0, 0.5]) - c)
+    # UR5: box (500 kg at the centre) and base_link (4 kg, CoM at its origin, 0.5 m up)
+    np.testing.assert_allclose(ur5.metadata["mount"]["base_frame_offset"], [0, 0, 4 * 0.5 / 504], atol=1e-15)
     assert ur5.n_arm == 6 and ur5.ee_frame == "tool0"
     assert panda.n_arm == 7 and panda.ee_frame == "panda_hand_tcp"
     assert "panda_finger_joint1" not in panda.arm_joint_names
     assert panda.total_mass == pytest.approx(500 + 17.5, abs=0.1)
-    kept = smm.mount_arm(
-        "panda",
-        base_mass=500,
-        base_size=1.0,
-        mount_position=(0, 0, 0.5),
-        keep_off_chain_joints=True,
-        ee_frame="panda_hand_tcp",
-    )
+    with pytest.warns(UserWarning, match="mimic joints panda_finger_joint2"):
+        kept = smm.mount_arm(
+            "panda",
+            base_mass=500,
+            base_size=1.0,
+            mount_position=(0, 0, 0.5),
+            keep_off_chain_joints=True,
+            ee_frame="panda_hand_tcp",
+        )
     assert kept.n_arm == 9 and "panda_finger_joint1" in kept.arm_joint_names
     # the locked fingers' mass stays in the model
     assert kept.total_mass == pytest.approx(panda.total_mass)
     # meshes resolved to absolute paths
     assert "package://" not in ur5.urdf
     assert ".dae" in ur5.urdf
+
+
+def test_mount_arm_bad_inertia_and_types():
+    with pytest.raises(InvalidParameter, match="symmetric"):
+        smm.mount_arm("ur5", base_mass=10.0, base_inertia=[[1, 0.5, 0], [0, 1, 0], [0, 0, 1]])
+    with pytest.raises(InvalidInertia, match="triangle"):
+        smm.mount_arm("ur5", base_mass=10.0, base_inertia=[1, 1, 5])
+    with pytest.raises(InvalidParameter, match="base_mass"):
+        smm.mount_arm("ur5", base_mass="heavy")
+    with pytest.raises(InvalidParameter, match="base_size"):
+        smm.mount_arm("ur5", base_mass=1.0, base_size="big")
 
 
 def test_mount_arm_parameters_and_errors():
@@ -360,3 +378,134 @@ def test_configuration_helpers(models):
         r.configuration(base_orientation=2 * np.eye(3))
     p = models["titus_rr"].configuration([1.0, 2.0], 0.5, [0.1, 0.2])
     np.testing.assert_allclose(p, [1, 2, np.cos(0.5), np.sin(0.5), 0.1, 0.2])
+
+
+# --------------------------------------------------------------------------- review findings
+
+
+def _two_links(body: str = INERTIAL, extra: str = "", jname: str = "j", cname: str = "c") -> str:
+    return (
+        f'<robot name="t"><link name="b">{INERTIAL}</link><joint name="{jname}" type="continuous">'
+        f'<parent link="b"/><child link="{cname}"/>{extra}</joint><link name="{cname}">{body}</link></robot>'
+    )
+
+
+def test_dtd_refused_in_any_encoding():
+    body = _two_links().replace('name="t"', "name='&x;'")
+    for enc in ("utf-16", "utf-8", "utf-32"):
+        text = f"<?xml version='1.0' encoding='{enc.upper()}'?><!DOCTYPE r [<!ENTITY x 'EXPANDED'>]>{body}"
+        with pytest.raises(MalformedURDF, match="document type|decode|XML error"):  # utf-32: expat cannot read it
+            load_string(text.encode(enc), ee_frame="c")
+    utf16 = ("<?xml version='1.0' encoding='UTF-16'?>" + _two_links()).encode("utf-16")
+    assert load_string(utf16, ee_frame="c").urdf.startswith("<robot")
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        (_two_links().replace('value="1"', 'value="1_0"', 1), "1_0"),
+        (_two_links(extra='<limit effort="-1" velocity="1"/>').replace("continuous", "revolute"), "negative"),
+        (_two_links(extra='<mimic joint="j"/>'), "mimics itself"),
+        (_two_links(extra="<mimic/>"), "without a joint"),
+        (_two_links(extra='<axis xyz="0 0 1"/><axis xyz="1 0 0"/>'), "2 <axis>"),
+        (_two_links(body=INERTIAL + INERTIAL), "2 <inertial>"),
+    ],
+)
+def test_more_malformed_urdfs(text, match):
+    with pytest.raises(SMMError, match=match):
+        load_string(text, ee_frame="c")
+
+
+def test_mimic_cycle():
+    text = (
+        f'<robot name="t"><link name="b">{INERTIAL}</link>'
+        f'<joint name="j1" type="continuous"><parent link="b"/><child link="c1"/><mimic joint="j2"/></joint>'
+        f'<link name="c1">{INERTIAL}</link>'
+        f'<joint name="j2" type="continuous"><parent link="c1"/><child link="c2"/><mimic joint="j1"/></joint>'
+        f'<link name="c2">{INERTIAL}</link></robot>'
+    )
+    with pytest.raises(MalformedURDF, match="mimic cycle"):
+        load_string(text, ee_frame="c2")
+
+
+def test_too_many_joints_fail_fast():
+    from smm_dynamics.model.urdf import MAX_JOINTS
+
+    n = MAX_JOINTS + 1
+    links = "".join(f'<link name="l{i}"/>' for i in range(n + 1))
+    joints = "".join(
+        f'<joint name="j{i}" type="fixed"><parent link="l{i}"/><child link="l{i + 1}"/></joint>' for i in range(n)
+    )
+    t0 = time.perf_counter()
+    with pytest.raises(MalformedURDF, match="joints, more than"):
+        load_string(f'<robot name="big">{links}{joints}</robot>')
+    assert time.perf_counter() - t0 < 2.0
+
+
+def test_link_and_joint_sharing_a_name(models):
+    robot = load_string(_two_links(jname="c"), ee_frame="c")
+    assert robot.model.frames[robot.ee_frame_id].type == pin.FrameType.BODY
+    np.testing.assert_allclose(smm.ee_pose(robot, robot.neutral()).translation, 0.0)
+    with pytest.raises(InvalidModel, match="reserved"):
+        load_string(_two_links(cname="root_joint"), ee_frame="root_joint")
+
+
+def test_singular_mass_matrix_is_rejected():
+    text = _two_links().replace(f'<link name="b">{INERTIAL}</link>', '<link name="b"/>')
+    with pytest.raises(InvalidModel, match="singular.*'?j'?"):
+        load_string(text, ee_frame="c")
+
+
+def test_world_floating_joint_becomes_the_root():
+    text = _two_links().replace(
+        f'<link name="b">{INERTIAL}</link>',
+        f'<link name="world"/><joint name="float" type="floating"><parent link="world"/><child link="b"/></joint>'
+        f'<link name="b">{INERTIAL}</link>',
+    )
+    robot = load_string(text, root=None, ee_frame="c")
+    assert robot.root == "free-flyer" and robot.base_frame == "b" and robot.n_arm == 1
+
+
+def test_mounted_model_options_pass_through():
+    with pytest.warns(UserWarning, match="mimic"):
+        assert smm.load("panda_on_satellite", keep_off_chain_joints=True).n_arm == 9
+    with pytest.raises(InvalidModel, match="free-flyer"):
+        smm.load("ur5_on_satellite", root="planar")
+
+
+def test_sidecar_types_are_checked(tmp_path):
+    (tmp_path / "x.urdf").write_text(_two_links())
+    (tmp_path / "x.smm.toml").write_text('[model]\nee_frame = "c"\nkeep_off_chain_joints = "false"\n')
+    with pytest.raises(InvalidModel, match="keep_off_chain_joints.*bool"):
+        smm.load(tmp_path / "x.urdf")
+
+
+def test_robot_names_are_not_patterns():
+    with pytest.raises(UnknownModel, match=r"'\*'"):
+        smm.mount_arm("*", base_mass=1.0)
+
+
+def test_planar_out_of_plane_mass_warns():
+    text = _two_links(extra='<axis xyz="0 0 1"/>').replace(
+        '<link name="c"><inertial>', '<link name="c"><inertial><origin xyz="0 0 0.3"/>'
+    )
+    with pytest.warns(UserWarning, match="out of the x-y plane"):
+        load_string(text, root="planar", ee_frame="c")
+
+
+def test_non_numeric_states(models):
+    robot = models["titus_elbow"]
+    for bad in ("abc", robot.neutral() + 0j, None):
+        with pytest.raises(InvalidParameter):
+            smm.mass_matrix(robot, bad)
+    with pytest.raises(InvalidParameter, match="arm"):
+        robot.configuration(arm="abc")
+
+
+def test_empty_batches_keep_their_types(models):
+    robot = models["titus_elbow"]
+    Q, V = np.zeros((0, robot.nq)), np.zeros((0, robot.nv))
+    mom = smm.momentum(robot, Q, V)
+    assert isinstance(mom, smm.Momentum) and mom.linear.shape == (0, 3)
+    assert smm.mass_matrix(robot, Q).shape == (0, robot.nv, robot.nv)
+    assert smm.ee_pose(robot, Q).shape == (0, 4, 4)

@@ -12,7 +12,7 @@ import numpy as np
 import pinocchio as pin
 
 from smm_dynamics.exceptions import InvalidModel, MalformedURDF, NoActuatedJoint, UnknownFrame, UnknownModel
-from smm_dynamics.model.build import build_model
+from smm_dynamics.model.build import ROOT_JOINT_NAME, build_model
 from smm_dynamics.model.resources import bundled_dir
 from smm_dynamics.model.sidecar import SIDECAR_SUFFIX, read_sidecar, sidecar_path
 from smm_dynamics.model.space_manipulator import ArmJoint, SpaceManipulator
@@ -40,7 +40,8 @@ def load(
         source: A bundled model name (see :func:`names`) or a path to a URDF file.
             A sidecar ``NAME.smm.toml`` next to ``NAME.urdf`` is read if present.
         root: ``"free-flyer"`` or ``"planar"``; ``None`` takes the sidecar's
-            choice, else free-flyer.
+            choice, else the type of a ``floating``/``planar`` joint between a massless
+            world link and the base (that joint and link are then dropped), else free-flyer.
         ee_frame: End-effector frame (a link or joint name); ``None`` takes the
             sidecar's, else the unique deepest leaf link.
         strict: If True, deviations from urdfdom's rules raise instead of warning.
@@ -64,7 +65,11 @@ def load(
         if "mount" in sidecar:
             from smm_dynamics.model.mount import mount_from_sidecar
 
-            return mount_from_sidecar(text, sidecar, ee_frame=ee_frame, strict=strict)
+            if root not in (None, "free-flyer"):
+                raise InvalidModel(f"bundled model {text!r} is a mounted arm with a free-flyer root, not {root!r}")
+            return mount_from_sidecar(
+                text, sidecar, ee_frame=ee_frame, strict=strict, keep_off_chain_joints=keep_off_chain_joints
+            )
         path = bundled_dir() / f"{text}.urdf"
     else:
         path = Path(text)
@@ -77,7 +82,7 @@ def load(
     return assemble(
         tree,
         name=meta.get("name", tree.name if text not in names() else text),
-        root=root or meta.get("root", "free-flyer"),
+        root=root or meta.get("root"),
         ee_frame=ee_frame or meta.get("ee_frame"),
         keep_off_chain_joints=bool(
             meta.get("keep_off_chain_joints", False) if keep_off_chain_joints is None else keep_off_chain_joints
@@ -124,7 +129,7 @@ def assemble(
     tree: URDFTree,
     *,
     name: str,
-    root: str = "free-flyer",
+    root: str | None = "free-flyer",
     ee_frame: str | None = None,
     keep_off_chain_joints: bool = False,
     base_link: str | None = None,
@@ -137,7 +142,7 @@ def assemble(
     Args:
         tree: The kinematic tree; its root link is the base.
         name: Model name.
-        root: ``"free-flyer"`` or ``"planar"``.
+        root: ``"free-flyer"``, ``"planar"`` or None (see :func:`load`).
         ee_frame: End-effector frame name, or None for the unique deepest leaf.
         keep_off_chain_joints: See :func:`load`.
         base_link: If given, must equal the tree's root link.
@@ -145,8 +150,16 @@ def assemble(
         metadata: Free-form metadata kept on the description.
         source: Where the model came from.
     """
+    tree, world_joint = _strip_world_joint(tree)
+    if root is None:
+        root = {"planar": "planar"}.get(world_joint or "", "free-flyer")
     if root not in ("free-flyer", "planar"):
         raise InvalidModel(f"{source}: unknown root {root!r}; expected 'free-flyer' or 'planar'")
+    clash = [n for n in (*tree.links, *tree.joints) if n == ROOT_JOINT_NAME]
+    if clash:
+        raise InvalidModel(
+            f"{source}: the name {ROOT_JOINT_NAME!r} is reserved for the root joint; rename that element"
+        )
     if base_link is not None and base_link != tree.root:
         raise InvalidModel(f"{source}: sidecar base_link {base_link!r} is not the URDF's root link {tree.root!r}")
     ee_name, ee_link = _resolve_ee_link(tree, ee_frame)
@@ -186,6 +199,7 @@ def assemble(
         raise NoActuatedJoint(source or name)
     if root == "planar":
         _check_planar(model, arm, source or name)
+    _check_mass_matrix(model, source or name)
     cmg = _make_cluster(cmg_spec, source) if cmg_spec else None
     return SpaceManipulator(
         name=name,
@@ -199,6 +213,59 @@ def assemble(
         source=source,
         urdf=tree.xml,
         metadata=dict(metadata or {}),
+    )
+
+
+def _strip_world_joint(tree: URDFTree) -> tuple[URDFTree, str | None]:
+    """Drop a massless world link joined to the base by a ``floating`` or ``planar`` joint.
+
+    Many URDFs of mobile robots start ``world --floating--> base``; the SMM's root
+    joint plays that role. Returns the tree rooted at the base and the joint type
+    (or the tree unchanged and None).
+    """
+    kids = tree.child_joints[tree.root]
+    if tree.links[tree.root].inertial is not None or len(kids) != 1:
+        return tree, None
+    js = tree.joints[kids[0]]
+    if js.type not in ("floating", "planar"):
+        return tree, None
+    links = {n: lk for n, lk in tree.links.items() if n != tree.root}
+    joints = {n: j for n, j in tree.joints.items() if n != js.name}
+    child_joints = {n: list(c) for n, c in tree.child_joints.items() if n != tree.root}
+    parent_joint = {n: j for n, j in tree.parent_joint.items() if n != js.child}
+    new = URDFTree(
+        name=tree.name,
+        links=links,
+        joints=joints,
+        root=js.child,
+        child_joints=child_joints,
+        parent_joint=parent_joint,
+        source=tree.source,
+        deviations=list(tree.deviations),
+        xml=tree.xml,
+    )
+    return new, js.type
+
+
+def _check_mass_matrix(model: pin.Model, source: str) -> None:
+    """Reject models whose mass matrix is singular (a degree of freedom that moves no inertia)."""
+    data = model.createData()
+    M = pin.crba(model, data, pin.neutral(model))
+    try:
+        np.linalg.cholesky(M)
+        return
+    except np.linalg.LinAlgError:
+        pass
+    w, V = np.linalg.eigh(M)
+    null = np.abs(V[:, 0])
+    names = []
+    for jid in range(1, model.njoints):
+        j = model.joints[jid]
+        if null[j.idx_v : j.idx_v + j.nv].max() > 1e-6:
+            names.append(model.names[jid])
+    raise InvalidModel(
+        f"{source}: the mass matrix is singular at the neutral configuration (smallest eigenvalue {w[0]:.3g}):"
+        f" the motion of {', '.join(names)} moves no mass; give the bodies it carries mass and inertia"
     )
 
 
@@ -217,6 +284,25 @@ def _check_planar(model: pin.Model, arm: list[ArmJoint], source: str) -> None:
             bad.append(f"{j.name} (prismatic axis {np.round(axis, 6).tolist()} leaves the x-y plane)")
     if bad:
         raise InvalidModel(f"{source}: a planar model needs joints in the x-y plane; offending: {'; '.join(bad)}")
+    off = []
+    z0 = data.oMi[1].act(model.inertias[1].lever)[2]
+    for jid in range(1, model.njoints):
+        inertia = model.inertias[jid]
+        if inertia.mass == 0.0:
+            continue
+        R = data.oMi[jid].rotation
+        I_w = R @ inertia.inertia @ R.T
+        dz = data.oMi[jid].act(inertia.lever)[2] - z0
+        if abs(I_w[0, 2]) + abs(I_w[1, 2]) > 1e-9 * max(np.abs(I_w).max(), 1e-300) or abs(dz) > 1e-9:
+            off.append(model.names[jid])
+    if off:
+        warnings.warn(
+            f"{source}: planar model with mass out of the x-y plane (CoM height or Ixz/Iyz) in the bodies of"
+            f" {', '.join(off)}: planar dynamics are exact, but the x and y components of the angular momentum"
+            " are then not zero",
+            UserWarning,
+            stacklevel=4,
+        )
 
 
 def _make_cluster(spec: Mapping[str, Any], source: str) -> Any:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import os
 import re
 import sys
+import sysconfig
 import warnings
 from functools import lru_cache
 from importlib import metadata
@@ -45,6 +46,12 @@ def bundled_dir() -> Path:
         Path(__file__).resolve().parents[2] / "urdf",
         Path(sys.prefix) / "share" / "smm_dynamics" / "urdf",
     ]
+    # data files of other install schemes (pip install --user, venvs with a different prefix)
+    for scheme in sysconfig.get_scheme_names():
+        try:
+            candidates.append(Path(sysconfig.get_path("data", scheme)) / "share" / "smm_dynamics" / "urdf")
+        except KeyError:
+            continue
     for c in candidates:
         if c.is_dir() and any(c.glob("*.smm.toml")):
             return c
@@ -91,6 +98,8 @@ def erd_robot(name: str) -> tuple[Path, str | None]:
     if name in ERD_ROBOTS:
         rel, ee = ERD_ROBOTS[name]
         return root / rel, ee
+    if not re.fullmatch(r"[A-Za-z0-9_.+-]+", name):  # a robot name, never a glob pattern or a path
+        raise UnknownModel(name, sorted({*ERD_ROBOTS, *(p.stem for p in root.glob("*/urdf/*.urdf"))}))
     hits = sorted(root.glob(f"*/urdf/{name}.urdf"))
     if hits:
         return hits[0], None

@@ -47,6 +47,24 @@ _KEYS = {
 }
 
 
+_TYPES = [
+    ("model", "root", (str,)),
+    ("model", "base_link", (str,)),
+    ("model", "ee_frame", (str,)),
+    ("model", "keep_off_chain_joints", (bool,)),
+    ("model", "description", (str,)),
+    ("model", "reference", (str,)),
+    ("model", "name", (str,)),
+    ("mount", "arm", (str,)),
+    ("mount", "base_mass", (int, float)),
+    ("mount", "base_size", (int, float, list)),
+    ("mount", "base_inertia", (list,)),
+    ("mount", "mount_position", (list,)),
+    ("mount", "mount_rpy", (list,)),
+    ("mount", "ee_frame", (str,)),
+]
+
+
 def sidecar_path(urdf_path: Path) -> Path:
     """Path of the sidecar of ``urdf_path`` (``robot.urdf`` -> ``robot.smm.toml``)."""
     return urdf_path.with_name(urdf_path.stem + SIDECAR_SUFFIX)
@@ -78,6 +96,11 @@ def read_sidecar(path: Path) -> dict[str, Any]:
             unknown = sorted(set(value) - allowed)
             if unknown:
                 raise InvalidModel(f"sidecar {path}: unknown key(s) {unknown} in [{table}]; allowed: {sorted(allowed)}")
+    for table, key, kinds in _TYPES:
+        value = data.get(table, {}).get(key)
+        if value is not None and not isinstance(value, kinds):
+            want = " or ".join(k.__name__ for k in kinds)
+            raise InvalidModel(f"sidecar {path}: [{table}] {key} = {value!r} must be {want}")
     root = data.get("model", {}).get("root")
     if root is not None and root not in ("free-flyer", "planar"):
         raise InvalidModel(f"sidecar {path}: [model] root = {root!r}; expected 'free-flyer' or 'planar'")

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from smm_dynamics.exceptions import InvalidParameter, ShapeError
+from smm_dynamics.exceptions import InvalidParameter, ShapeError, UnknownFrame
 
 __all__ = ["ArmJoint", "SpaceManipulator"]
 
@@ -83,12 +83,16 @@ class SpaceManipulator:
     _nq: int = field(init=False, repr=False, default=0)
     _nv: int = field(init=False, repr=False, default=0)
     _total_mass: float = field(init=False, repr=False, default=0.0)
+    _ee_frame_id: int = field(init=False, repr=False, default=-1)
+    _base_frame_id: int = field(init=False, repr=False, default=-1)
 
     def __post_init__(self) -> None:
         # plain-int copies of the model sizes: the argument checks read them on every call
         object.__setattr__(self, "_nq", int(self.model.nq))
         object.__setattr__(self, "_nv", int(self.model.nv))
         object.__setattr__(self, "_total_mass", float(sum(inertia.mass for inertia in self.model.inertias)))
+        object.__setattr__(self, "_ee_frame_id", frame_id(self.model, self.ee_frame))
+        object.__setattr__(self, "_base_frame_id", frame_id(self.model, self.base_frame))
 
     # ------------------------------------------------------------------ sizes and indices
     @property
@@ -124,12 +128,12 @@ class SpaceManipulator:
     @property
     def ee_frame_id(self) -> int:
         """Pinocchio frame index of the end effector."""
-        return self.model.getFrameId(self.ee_frame)
+        return self._ee_frame_id
 
     @property
     def base_frame_id(self) -> int:
         """Pinocchio frame index of the base."""
-        return self.model.getFrameId(self.base_frame)
+        return self._base_frame_id
 
     @property
     def total_mass(self) -> float:
@@ -190,7 +194,7 @@ class SpaceManipulator:
         """
         q = self.neutral()
         if base_position is not None:
-            p = np.asarray(base_position, dtype=float)
+            p = _array("base_position", base_position)
             want = 2 if self.planar else 3
             if p.shape != (want,):
                 raise ShapeError("base_position", f"({want},)", p.shape)
@@ -198,7 +202,7 @@ class SpaceManipulator:
             q[:want] = p
         if base_orientation is not None:
             if self.planar:
-                phi = np.asarray(base_orientation, dtype=float)
+                phi = _array("base_orientation", base_orientation)
                 if phi.shape != ():
                     raise ShapeError("base_orientation", "() (an angle) for a planar model", phi.shape)
                 _finite("base_orientation", phi)
@@ -206,7 +210,7 @@ class SpaceManipulator:
             else:
                 q[3:7] = _quaternion(base_orientation)
         if arm is not None:
-            th = np.asarray(arm, dtype=float)
+            th = _array("arm", arm)
             if th.shape != (self.n_arm,):
                 raise ShapeError("arm", f"({self.n_arm},)", th.shape)
             _finite("arm", th)
@@ -215,8 +219,8 @@ class SpaceManipulator:
 
     def arm_angles(self, q: np.ndarray) -> np.ndarray:
         """Arm joint positions [rad or m] of ``q`` (nq,) or (N, nq); returns (n_arm,) or (N, n_arm)."""
-        q = np.asarray(q, dtype=float)
-        if q.shape[-1] != self.nq:
+        q = _array("q", q)
+        if q.ndim not in (1, 2) or q.shape[-1] != self.nq:
             raise ShapeError("q", f"(..., {self.nq})", q.shape)
         return q[..., self.n_base_q :].copy()
 
@@ -234,13 +238,36 @@ class SpaceManipulator:
         )
 
 
+def frame_id(model: pin.Model, name: str) -> int:
+    """Index of frame ``name``; a link (``BODY`` frame) wins over a joint of the same name.
+
+    Raises:
+        UnknownFrame: No frame of that name.
+    """
+    ids = [i for i, f in enumerate(model.frames) if f.name == name]
+    if not ids:
+        raise UnknownFrame(name, [f.name for f in model.frames])
+    bodies = [i for i in ids if model.frames[i].type == pin.FrameType.BODY]
+    return (bodies or ids)[0]
+
+
+def _array(name: str, x: Any) -> np.ndarray:
+    try:
+        a = np.asarray(x)
+    except (TypeError, ValueError) as exc:
+        raise InvalidParameter(name, x, f"not a numeric array ({exc})") from None
+    if a.dtype.kind not in "biuf":
+        raise InvalidParameter(name, x, f"must be real numbers, got dtype {a.dtype}")
+    return a.astype(float, copy=False)
+
+
 def _finite(name: str, x: np.ndarray) -> None:
     if not np.all(np.isfinite(x)):
         raise InvalidParameter(name, x.tolist(), "must be finite")
 
 
 def _quaternion(orientation: Any) -> np.ndarray:
-    o = np.asarray(orientation, dtype=float)
+    o = _array("base_orientation", orientation)
     _finite("base_orientation", o)
     if o.shape == (4,):
         n = float(np.linalg.norm(o))

@@ -23,6 +23,7 @@ import math
 import re
 import warnings
 import xml.etree.ElementTree as ET
+from xml.parsers import expat as pyexpat
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -43,6 +44,7 @@ __all__ = [
     "LinkSpec",
     "URDFDeviationWarning",
     "URDFTree",
+    "check_mass_properties",
     "parse_urdf",
     "rpy_to_matrix",
 ]
@@ -52,7 +54,8 @@ MAX_URDF_BYTES = 64 * 1024 * 1024
 
 _MOVABLE = ("revolute", "continuous", "prismatic")
 _KNOWN_TYPES = (*_MOVABLE, "fixed", "floating", "planar")
-_DTD = re.compile(rb"<!\s*(DOCTYPE|ENTITY)", re.IGNORECASE)
+#: Most joints accepted in one URDF (model building time grows fast beyond; robots have tens).
+MAX_JOINTS = 2000
 #: Relative tolerance of the inertia checks (rounded table values sit on the bound).
 INERTIA_RTOL = 1e-6
 
@@ -197,25 +200,28 @@ def rpy_to_matrix(rpy: np.ndarray) -> np.ndarray:
 # --------------------------------------------------------------------------- number parsing
 
 
+# a decimal floating-point literal as C's strtod reads it (no Python-only "1_0", no "nan"/"inf")
+_NUMBER = re.compile(r"^[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?$")
+
+
+def _number(text: str, where: str) -> float:
+    if not _NUMBER.match(text):
+        raise NonFiniteValue(where, text)
+    val = float(text)
+    if not math.isfinite(val):
+        raise NonFiniteValue(where, text)
+    return val
+
+
 def _floats(text: str | None, n: int, where: str, default: tuple[float, ...] | None = None) -> np.ndarray:
     if text is None:
         if default is None:
-            raise MalformedURDF(where.split(" <")[0], f"missing attribute in {where}")
+            raise MalformedURDF("", f"missing attribute in {where}")
         return np.array(default, dtype=float)
     parts = text.split()
     if len(parts) != n:
-        raise (
-            NonFiniteValue(where, text)
-            if not parts
-            else MalformedURDF("", f"{where}: expected {n} numbers, got {text!r}")
-        )
-    try:
-        vals = np.array([float(p) for p in parts])
-    except ValueError:
-        raise NonFiniteValue(where, text) from None
-    if not np.all(np.isfinite(vals)):
-        raise NonFiniteValue(where, text)
-    return vals
+        raise MalformedURDF("", f"{where}: expected {n} numbers, got {text!r}")
+    return np.array([_number(p, where) for p in parts])
 
 
 def _float(text: str | None, where: str, default: float | None = None) -> float:
@@ -223,13 +229,15 @@ def _float(text: str | None, where: str, default: float | None = None) -> float:
         if default is None:
             raise MalformedURDF("", f"missing attribute {where}")
         return default
-    try:
-        val = float(text)
-    except ValueError:
-        raise NonFiniteValue(where, text) from None
-    if not math.isfinite(val):
-        raise NonFiniteValue(where, text)
-    return val
+    return _number(text.strip(), where)
+
+
+def _single(elem: ET.Element, tag: str, where: str) -> ET.Element | None:
+    """The one child ``tag`` of ``elem`` (None if absent); several are ambiguous."""
+    found = elem.findall(tag)
+    if len(found) > 1:
+        raise MalformedURDF("", f"{where} has {len(found)} <{tag}> elements; one is allowed")
+    return found[0] if found else None
 
 
 def _origin(elem: ET.Element | None, where: str) -> tuple[np.ndarray, np.ndarray]:
@@ -247,27 +255,37 @@ def _parse_inertial(link: str, elem: ET.Element | None) -> InertialSpec | None:
     if elem is None:
         return None
     where = f"link {link!r}"
-    R, com = _origin(elem.find("origin"), f"{where} <inertial>")
-    mass_el = elem.find("mass")
+    R, com = _origin(_single(elem, "origin", f"{where} <inertial>"), f"{where} <inertial>")
+    mass_el = _single(elem, "mass", f"{where} <inertial>")
     if mass_el is None:
         raise MalformedURDF("", f"{where}: <inertial> without <mass>")
     mass = _float(mass_el.get("value"), f"{where} <mass value>")
-    in_el = elem.find("inertia")
+    in_el = _single(elem, "inertia", f"{where} <inertial>")
     if in_el is None:
         raise MalformedURDF("", f"{where}: <inertial> without <inertia>")
     names = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
     v = {k: _float(in_el.get(k), f"{where} <inertia {k}>", 0.0) for k in names}
     I_in = np.array([[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]], [v["ixz"], v["iyz"], v["izz"]]])
     inertia = R @ I_in @ R.T
-    _check_mass_properties(link, mass, inertia)
+    check_mass_properties(link, mass, inertia)
     if mass == 0.0:
         return None
     return InertialSpec(mass=mass, com=com, inertia=inertia)
 
 
-def _check_mass_properties(link: str, mass: float, inertia: np.ndarray) -> None:
-    """Reject non-physical mass properties (see module docstring for the rules)."""
-    eig = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
+def check_mass_properties(link: str, mass: float, inertia: np.ndarray) -> None:
+    """Reject non-physical mass properties of ``link``: mass [kg], inertia about the CoM (3, 3) [kg m^2].
+
+    Raises:
+        InvalidMass: Inertia given with mass <= 0 (mass 0 with zero inertia is a massless link).
+        InvalidInertia: Not positive definite, or breaks the triangle inequality (rel. tol. 1e-6).
+    """
+    try:
+        eig = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
+    except np.linalg.LinAlgError:
+        raise InvalidInertia(link, [np.nan] * 3, "eigenvalues cannot be computed (overflow)") from None
+    if not np.all(np.isfinite(eig)) or not math.isfinite(mass * 1.0) or mass > 1e15:
+        raise InvalidMass(link, mass) if mass > 1e15 else InvalidInertia(link, eig, "not finite")
     massless = mass == 0.0 and not np.any(inertia)
     if massless:
         return
@@ -299,8 +317,8 @@ def _parse_joint(elem: ET.Element, source: str, deviations: list[str]) -> JointS
         raise MalformedURDF(source, f"{where} has no <parent link=...>")
     if child_el is None or not child_el.get("link"):
         raise MalformedURDF(source, f"{where} has no <child link=...>")
-    R, p = _origin(elem.find("origin"), where)
-    axis_el = elem.find("axis")
+    R, p = _origin(_single(elem, "origin", where), where)
+    axis_el = _single(elem, "axis", where)
     axis = _floats(None if axis_el is None else axis_el.get("xyz"), 3, f"{where} <axis xyz>", (1.0, 0.0, 0.0))
     lower, upper, effort, velocity = -math.inf, math.inf, 0.0, 0.0
     if jtype in _MOVABLE:
@@ -308,7 +326,7 @@ def _parse_joint(elem: ET.Element, source: str, deviations: list[str]) -> JointS
         if nrm < 1e-12:
             raise MalformedURDF(source, f"{where} has a zero <axis>")
         axis = axis / nrm
-        lim = elem.find("limit")
+        lim = _single(elem, "limit", where)
         if jtype in ("revolute", "prismatic"):
             if lim is None:
                 deviations.append(f"{where} ({jtype}) has no <limit>: treated as unlimited")
@@ -325,8 +343,14 @@ def _parse_joint(elem: ET.Element, source: str, deviations: list[str]) -> JointS
                     deviations.append(f"{where} <limit> has no {key}: taken as 0 (unknown)")
             effort = _float(lim.get("effort"), f"{where} <limit effort>", 0.0)
             velocity = _float(lim.get("velocity"), f"{where} <limit velocity>", 0.0)
-    mimic_el = elem.find("mimic")
+            if effort < 0 or velocity < 0:
+                raise MalformedURDF(source, f"{where} has a negative effort or velocity limit ({effort}, {velocity})")
+    mimic_el = _single(elem, "mimic", where)
     mimic = None if mimic_el is None else mimic_el.get("joint")
+    if mimic_el is not None and not mimic:
+        raise MalformedURDF(source, f"{where} has a <mimic> without a joint attribute")
+    if mimic == name:
+        raise MalformedURDF(source, f"{where} mimics itself")
     return JointSpec(
         name=name,
         type=jtype,
@@ -346,15 +370,47 @@ def _parse_joint(elem: ET.Element, source: str, deviations: list[str]) -> JointS
 # --------------------------------------------------------------------------- document
 
 
+class _DeclarationFound(Exception):
+    pass
+
+
+def _refuse_declarations(data: bytes, source: str) -> None:
+    """Raise if the document declares a DTD or an entity, whatever its encoding.
+
+    expat reports a ``<!DOCTYPE`` (internal or external subset) and every entity
+    declaration to these handlers before any entity is expanded, in UTF-8,
+    UTF-16 or any declared encoding, so nothing can be expanded or fetched.
+    """
+
+    def refuse(*_: object) -> None:
+        raise _DeclarationFound
+
+    parser = pyexpat.ParserCreate()
+    parser.StartDoctypeDeclHandler = refuse
+    parser.EntityDeclHandler = refuse
+    parser.UnparsedEntityDeclHandler = refuse
+    parser.ExternalEntityRefHandler = refuse
+    parser.SetParamEntityParsing(pyexpat.XML_PARAM_ENTITY_PARSING_NEVER)
+    try:
+        parser.Parse(data, True)
+    except _DeclarationFound:
+        raise MalformedURDF(source, "document type or entity declarations are not allowed in a URDF") from None
+    except pyexpat.ExpatError:
+        pass  # reported with its position by the real parse below
+    except ValueError as exc:  # e.g. "multi-byte encodings are not supported"
+        raise MalformedURDF(source, f"cannot decode the document: {exc}") from None
+
+
 def _parse_xml(data: bytes, source: str) -> ET.Element:
     if len(data) > MAX_URDF_BYTES:
         raise MalformedURDF(source, f"file is {len(data)} bytes, larger than the {MAX_URDF_BYTES} accepted")
-    if _DTD.search(data):
-        raise MalformedURDF(source, "document type or entity declarations are not allowed in a URDF")
+    _refuse_declarations(data, source)
     try:
         root = ET.fromstring(data)
     except ET.ParseError as exc:
         raise MalformedURDF(source, f"XML error: {exc}") from None
+    except ValueError as exc:
+        raise MalformedURDF(source, f"cannot decode the document: {exc}") from None
     if root.tag != "robot":
         raise MalformedURDF(source, f"root element is <{root.tag}>, expected <robot>")
     return root
@@ -399,11 +455,14 @@ def _build_tree(root_el: ET.Element, source: str, strict: bool, data: bytes) -> 
             raise MalformedURDF(source, "a <link> has no name")
         if name in links:
             raise MalformedURDF(source, f"link name {name!r} is used twice")
-        links[name] = LinkSpec(name=name, inertial=_parse_inertial(name, el.find("inertial")))
+        links[name] = LinkSpec(name=name, inertial=_parse_inertial(name, _single(el, "inertial", f"link {name!r}")))
     if not links:
         raise MalformedURDF(source, "no <link> element")
     joints: dict[str, JointSpec] = {}
-    for el in root_el.findall("joint"):
+    joint_elements = root_el.findall("joint")
+    if len(joint_elements) > MAX_JOINTS:
+        raise MalformedURDF(source, f"{len(joint_elements)} joints, more than the {MAX_JOINTS} accepted")
+    for el in joint_elements:
         js = _parse_joint(el, source, deviations)
         if js.name in joints:
             raise MalformedURDF(source, f"joint name {js.name!r} is used twice")
@@ -437,7 +496,7 @@ def _build_tree(root_el: ET.Element, source: str, strict: bool, data: bytes) -> 
         parent_joint=parent_joint,
         source=source,
         deviations=deviations,
-        xml=data.decode("utf-8", errors="replace"),
+        xml=ET.tostring(root_el, encoding="unicode"),
     )
     reached = set(tree.subtree_links(tree.root))
     if len(reached) != len(links):
@@ -446,6 +505,12 @@ def _build_tree(root_el: ET.Element, source: str, strict: bool, data: bytes) -> 
     for js in joints.values():
         if js.mimic is not None and js.mimic not in joints:
             raise MalformedURDF(source, f"joint {js.name!r} mimics unknown joint {js.mimic!r}")
+        seen, j = [js.name], js.mimic
+        while j is not None:
+            if j in seen:
+                raise MalformedURDF(source, f"mimic cycle: {' -> '.join([*seen, j])}")
+            seen.append(j)
+            j = joints[j].mimic
     if deviations:
         if strict:
             raise StrictModeViolation(source, deviations)
