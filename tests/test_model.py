@@ -394,7 +394,7 @@ def test_dtd_refused_in_any_encoding():
     body = _two_links().replace('name="t"', "name='&x;'")
     for enc in ("utf-16", "utf-8", "utf-32"):
         text = f"<?xml version='1.0' encoding='{enc.upper()}'?><!DOCTYPE r [<!ENTITY x 'EXPANDED'>]>{body}"
-        with pytest.raises(MalformedURDF, match="document type|decode|XML error"):  # utf-32: expat cannot read it
+        with pytest.raises(MalformedURDF, match=r"document type|decode|XML error"):  # utf-32: expat cannot read it
             load_string(text.encode(enc), ee_frame="c")
     utf16 = ("<?xml version='1.0' encoding='UTF-16'?>" + _two_links()).encode("utf-16")
     assert load_string(utf16, ee_frame="c").urdf.startswith("<robot")
@@ -452,7 +452,7 @@ def test_link_and_joint_sharing_a_name(models):
 
 def test_singular_mass_matrix_is_rejected():
     text = _two_links().replace(f'<link name="b">{INERTIAL}</link>', '<link name="b"/>')
-    with pytest.raises(InvalidModel, match="singular.*'?j'?"):
+    with pytest.raises(InvalidModel, match=r"singular.*moves no mass"):
         load_string(text, ee_frame="c")
 
 
@@ -476,7 +476,7 @@ def test_mounted_model_options_pass_through():
 def test_sidecar_types_are_checked(tmp_path):
     (tmp_path / "x.urdf").write_text(_two_links())
     (tmp_path / "x.smm.toml").write_text('[model]\nee_frame = "c"\nkeep_off_chain_joints = "false"\n')
-    with pytest.raises(InvalidModel, match="keep_off_chain_joints.*bool"):
+    with pytest.raises(InvalidModel, match=r"keep_off_chain_joints.*bool"):
         smm.load(tmp_path / "x.urdf")
 
 

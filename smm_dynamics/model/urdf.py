@@ -23,8 +23,8 @@ import math
 import re
 import warnings
 import xml.etree.ElementTree as ET
-from xml.parsers import expat as pyexpat
 from dataclasses import dataclass, field
+from xml.parsers import expat as pyexpat
 
 import numpy as np
 
