@@ -539,10 +539,14 @@ def test_task_priority_eq_236(robots, name):
     Q = random_q(robot, rng, 4)
     tp = task_priority(robot, Q, normaliser=nrm)
     k = 1 if robot.planar else 3
+    R_dot = rng.normal(size=(4, tp.J1.shape[1]))
+    stacked = task_priority_rates(tp, R_dot)  # batch: per-configuration k of Eq. 249
     for i, q in enumerate(Q):
         single = task_priority(robot, q, normaliser=nrm)
         for a, b in zip(single[:3], (tp.J1[i], tp.J2[i], tp.J2_hat[i]), strict=True):
             np.testing.assert_allclose(a, b, atol=1e-12)
+        for a, b in zip(task_priority_rates(single, R_dot[i]), stacked, strict=True):
+            np.testing.assert_allclose(a, b[i], atol=1e-12)
         assert 0.0 <= single.k <= 1.0 and single.k == pytest.approx(min(1.0, single.sigma_min_J2_hat / nrm))
         assert single.sigma_min_J2_hat > 1e-3  # away from dynamic singularities
         r_dot = rng.normal(size=single.J1.shape[0])
