@@ -69,8 +69,9 @@ def generalized_jacobian(robot: Any, q: Any, *, task: str = "position", data: pi
         data: Optional work buffer from ``robot.create_data()``.
 
     Returns:
-        ``J*``, shape (m, n_arm) or (N, m, n_arm): end-effector velocity per arm
-        joint rate [m/s per rad/s or m/s per m/s].
+        ``J*``, shape (m, n_arm) or (N, m, n_arm): end-effector velocity (world
+        axes, at the end-effector frame origin) per arm joint rate [m/s per rad/s
+        or m/s per m/s; angular rows rad/s per rad/s or rad/s per m/s].
 
     Raises:
         ShapeError, InvalidParameter: Bad ``q`` (shape, non-finite, non-unit
