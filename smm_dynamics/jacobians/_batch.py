@@ -12,7 +12,6 @@ all linear algebra then runs once on the stack (leading N axis).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from typing import Any
 
@@ -35,7 +34,6 @@ __all__ = [
     "select_rows",
     "solve_batched",
     "task_rows",
-    "total_mass",
 ]
 
 #: Supported task names.
@@ -201,17 +199,6 @@ def solve_batched(A: np.ndarray, B: np.ndarray, Q: np.ndarray, what: str) -> np.
         i = int(np.argmin(s[:, -1]))
         raise SingularConfiguration(Q[i], float(s[i, -1]), what)
     return X
-
-
-def total_mass(A: np.ndarray, nl: int, single: bool = False) -> Any:
-    """``m_T`` from the centroidal map: ``A_vv = m_T R``, so its first column has norm ``m_T``.
-
-    Returns a float for one configuration (``A`` 2-D), else shape (N, 1, 1).
-    """
-    if single:
-        return math.sqrt(sum(x * x for x in A[:nl, 0].tolist()))
-    a = A[:, :nl, 0]
-    return np.sqrt((a * a).sum(axis=1))[:, None, None]
 
 
 #: Configurations per chunk of the batch path (keeps the stacked work arrays in cache).

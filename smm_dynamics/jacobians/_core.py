@@ -38,7 +38,6 @@ from smm_dynamics.jacobians._batch import (
     inverse_one,
     inverse_small,
     task_rows,
-    total_mass,
 )
 
 __all__ = [
@@ -98,7 +97,7 @@ def generalized_from(robot: Any, A: np.ndarray, J: np.ndarray, Q: np.ndarray, si
     A_ww = A[..., nl:, nl:nb]
     inv = inverse_one(A_ww, Q, what) if single else inverse_small(A_ww, Q, what)
     W = inv @ A[..., nl:, nb:]
-    mT = total_mass(A, nl, single)
+    mT = robot.total_mass
     B = J[..., nl:nb].copy()
     B[..., :nl, :] -= A[..., :nl, nl:nb] / mT
     out = J[..., nb:] - B @ W
@@ -142,7 +141,7 @@ def attitude_controlled_from(robot: Any, A: np.ndarray, J: np.ndarray, Q: np.nda
     # zero linear momentum: v_B = -A_vv^-1 A_v,rest [omega_B; theta_dot] and J_v A_vv^-1 = [U / m_T; 0]
     # (see generalized_from): Eq. 141 with P_v = m_T U.
     out = J[..., nl:].copy()
-    out[..., :nl, :] -= A[..., :nl, nl:] / total_mass(A, nl, single)
+    out[..., :nl, :] -= A[..., :nl, nl:] / robot.total_mass
     return out
 
 
