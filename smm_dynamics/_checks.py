@@ -10,7 +10,7 @@ import numpy as np
 
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 
-__all__ = ["as_vector", "check_q", "is_batch", "stack"]
+__all__ = ["as_shaped", "as_vector", "check_q", "finite_result", "is_batch", "stack"]
 
 #: Tolerance on the norm of the base attitude quaternion (or cos/sin pair).
 UNIT_TOL = 1e-6
@@ -21,20 +21,24 @@ def _finite_sum(vals: list[float]) -> bool:
     return math.isfinite(sum(vals))
 
 
+_F64 = np.dtype(np.float64)
+
+
 def check_q(robot: Any, q: Any, name: str = "q") -> np.ndarray:
     """Return ``q`` as a float array (nq,) after checking shape, finiteness and the unit attitude.
 
     The attitude part (quaternion ``q[3:7]``, or ``cos/sin`` pair ``q[2:4]`` of a
     planar root) must have unit norm to ``1e-6``; it is never renormalised silently.
     """
-    if type(q) is not np.ndarray or q.dtype != np.float64:
+    if type(q) is not np.ndarray or q.dtype is not _F64:
         q = _real_array(q, name)
-    nq = robot._nq
-    if q.shape != (nq,):
-        raise ShapeError(name, f"({nq},) for model {robot.name!r}", q.shape)
+    if q.shape != (robot._nq,):
+        raise ShapeError(name, f"({robot._nq},) for model {robot.name!r}", q.shape)
     vals = q.tolist()
-    if not _finite_sum(vals):
-        raise InvalidParameter(name, vals, "must be finite")
+    total = sum(vals)
+    if total - total != 0.0:  # NaN or inf somewhere (or an overflowing sum)
+        if not all(map(math.isfinite, vals)):
+            raise InvalidParameter(name, vals, "must be finite")
     if robot.planar:
         c, s_ = vals[2], vals[3]
         n2 = c * c + s_ * s_
@@ -66,6 +70,31 @@ def as_vector(x: Any, n: int, name: str) -> np.ndarray:
     if not _finite_sum(x.tolist()):
         raise InvalidParameter(name, x.tolist(), "must be finite")
     return x
+
+
+def as_shaped(x: Any, n: int, name: str) -> np.ndarray:
+    """Return ``x`` as a float array of shape (n,), *without* the finiteness check.
+
+    For arguments whose non-finite values always propagate to the result (linear
+    terms such as ``v``, ``tau``): callers check the result with :func:`finite_result`,
+    which names the offending argument; this halves the per-call overhead.
+    """
+    if type(x) is not np.ndarray or x.dtype is not _F64:
+        x = _real_array(x, name)
+    if x.shape != (n,):
+        raise ShapeError(name, f"({n},)", x.shape)
+    return x
+
+
+def finite_result(out: np.ndarray, **inputs: np.ndarray) -> np.ndarray:
+    """Return ``out`` if finite; otherwise raise naming the first non-finite input."""
+    total = sum(out.tolist()) if out.ndim == 1 else float(out.sum())
+    if total - total == 0.0:
+        return out
+    for name, x in inputs.items():
+        if x is not None and not np.isfinite(x).all():
+            raise InvalidParameter(name, x.tolist(), "must be finite")
+    raise InvalidParameter("result", out.tolist(), "is not finite although the inputs are (overflow?)")
 
 
 def is_batch(robot: Any, q: Any) -> bool:

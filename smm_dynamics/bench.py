@@ -111,7 +111,7 @@ def bench_dynamics(model: str = "ur5_on_satellite", *, repeat: int = 7, seed: in
         "momentum": (
             lambda: smm.momentum(robot, q, v, data=d),
             lambda: smm.momentum(robot, q, v),
-            lambda: pin.computeCentroidalMomentum(m, d, q, v).copy(),
+            lambda: pin.computeCentroidalMomentum(m, d, q, v).vector.copy(),
         ),
     }
     out: dict[str, Any] = {"model": model, "machine": machine_info(), "results": {}}

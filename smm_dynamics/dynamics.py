@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from smm_dynamics._checks import as_vector, check_q, is_batch, stack
+from smm_dynamics._checks import as_shaped, as_vector, check_q, finite_result, is_batch, stack
 
 __all__ = [
     "base_wrench_forces",
@@ -84,9 +84,9 @@ def nonlinear_effects(robot: Any, q: Any, v: Any, *, data: pin.Data | None = Non
     if is_batch(robot, q):
         return stack(robot, nonlinear_effects, q, [(v, robot._nv, "v")])
     q = check_q(robot, q)
-    v = as_vector(v, robot._nv, "v")
+    v = as_shaped(v, robot._nv, "v")
     data = data if data is not None else robot.create_data()
-    return pin.nonLinearEffects(robot.model, data, q, v).copy()
+    return finite_result(pin.nonLinearEffects(robot.model, data, q, v).copy(), v=v)
 
 
 def forward_dynamics(
@@ -111,12 +111,13 @@ def forward_dynamics(
     if is_batch(robot, q):
         return stack(robot, forward_dynamics, q, [(v, nv, "v"), (tau, nv, "tau"), (base_wrench, 6, "base_wrench")])
     q = check_q(robot, q)
-    v = as_vector(v, nv, "v")
-    tau = as_vector(tau, nv, "tau")
+    v = as_shaped(v, nv, "v")
+    tau = as_shaped(tau, nv, "tau")
     data = data if data is not None else robot.create_data()
     if base_wrench is None:
-        return pin.aba(robot.model, data, q, v, tau).copy()
-    return pin.aba(robot.model, data, q, v, tau, base_wrench_forces(robot, base_wrench)).copy()
+        return finite_result(pin.aba(robot.model, data, q, v, tau).copy(), v=v, tau=tau)
+    a = pin.aba(robot.model, data, q, v, tau, base_wrench_forces(robot, base_wrench)).copy()
+    return finite_result(a, v=v, tau=tau)
 
 
 def inverse_dynamics(
@@ -140,12 +141,13 @@ def inverse_dynamics(
     if is_batch(robot, q):
         return stack(robot, inverse_dynamics, q, [(v, nv, "v"), (a, nv, "a"), (base_wrench, 6, "base_wrench")])
     q = check_q(robot, q)
-    v = as_vector(v, nv, "v")
-    a = as_vector(a, nv, "a")
+    v = as_shaped(v, nv, "v")
+    a = as_shaped(a, nv, "a")
     data = data if data is not None else robot.create_data()
     if base_wrench is None:
-        return pin.rnea(robot.model, data, q, v, a).copy()
-    return pin.rnea(robot.model, data, q, v, a, base_wrench_forces(robot, base_wrench)).copy()
+        return finite_result(pin.rnea(robot.model, data, q, v, a).copy(), v=v, a=a)
+    tau = pin.rnea(robot.model, data, q, v, a, base_wrench_forces(robot, base_wrench)).copy()
+    return finite_result(tau, v=v, a=a)
 
 
 def kinetic_energy(robot: Any, q: Any, v: Any, *, data: pin.Data | None = None) -> float | np.ndarray:

@@ -13,7 +13,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from smm_dynamics._checks import as_vector, check_q, is_batch, stack
+from smm_dynamics._checks import as_shaped, check_q, finite_result, is_batch, stack
 from smm_dynamics.exceptions import InvalidParameter, ShapeError, SingularConfiguration
 
 __all__ = ["Momentum", "base_rotations", "com", "ee_pose", "ee_position", "free_floating_velocity", "momentum"]
@@ -47,9 +47,9 @@ def momentum(robot: Any, q: Any, v: Any, *, data: pin.Data | None = None) -> Mom
     if is_batch(robot, q):
         return stack(robot, momentum, q, [(v, robot.model.nv, "v")])
     q = check_q(robot, q)
-    v = as_vector(v, robot.model.nv, "v")
+    v = as_shaped(v, robot._nv, "v")
     data = data if data is not None else robot.create_data()
-    h = pin.computeCentroidalMomentum(robot.model, data, q, v).vector
+    h = finite_result(pin.computeCentroidalMomentum(robot.model, data, q, v).vector, v=v)
     return Momentum(h[:3], h[3:])
 
 

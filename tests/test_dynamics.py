@@ -342,3 +342,16 @@ def test_bad_state_inputs(models):
         smm.forward_dynamics(robot, q, np.zeros(robot.nv), np.zeros(robot.nv), np.zeros(3))
     with pytest.raises(InvalidParameter, match="cos/sin"):
         smm.mass_matrix(models["titus_rr"], np.array([0, 0, 1.0, 1.0, 0, 0]))
+
+
+def test_non_finite_velocity_or_effort_is_named(models):
+    robot = models["ur5_on_satellite"]
+    q = robot.neutral()
+    v, tau = np.zeros(robot.nv), np.zeros(robot.nv)
+    for name, args in (("v", (np.r_[np.nan, v[1:]], tau)), ("tau", (v, np.r_[tau[:-1], np.inf]))):
+        with pytest.raises(InvalidParameter, match=f"invalid {name}="):
+            smm.forward_dynamics(robot, q, *args)
+    with pytest.raises(InvalidParameter, match="invalid a="):
+        smm.inverse_dynamics(robot, q, v, np.full(robot.nv, np.nan))
+    with pytest.raises(InvalidParameter, match="invalid v="):
+        smm.momentum(robot, q, np.full(robot.nv, np.inf))
