@@ -19,11 +19,11 @@ from smm_dynamics.model.space_manipulator import SpaceManipulator
 from smm_dynamics.model.urdf import (
     URDFDeviationWarning,
     URDFTree,
-    _parse_xml,
     check_mass_properties,
     parse_urdf,
     rpy_to_matrix,
 )
+from smm_dynamics.model.xml_safe import parse_xml
 
 __all__ = ["BASE_LINK", "MOUNT_JOINT", "box_inertia", "mount_arm", "mount_from_sidecar"]
 
@@ -179,7 +179,7 @@ def mount_arm(
 
     data = path.read_bytes()
     arm_tree = parse_urdf(data, source=str(path), strict=strict)  # warns once about deviations
-    root_el = _parse_xml(data, str(path))
+    root_el = parse_xml(data, str(path))
     for mesh in root_el.iter("mesh"):
         fn = mesh.get("filename")
         if fn:

@@ -20,11 +20,9 @@ Everything else that is wrong raises a specific :class:`~smm_dynamics.exceptions
 from __future__ import annotations
 
 import math
-import re
 import warnings
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
-from xml.parsers import expat as pyexpat
 
 import numpy as np
 
@@ -35,6 +33,15 @@ from smm_dynamics.exceptions import (
     MalformedURDF,
     NonFiniteValue,
     StrictModeViolation,
+)
+from smm_dynamics.model.xml_safe import (
+    MAX_URDF_BYTES,
+    _float,
+    _floats,
+    _origin,
+    _single,
+    parse_xml,
+    rpy_to_matrix,
 )
 
 __all__ = [
@@ -49,8 +56,6 @@ __all__ = [
     "rpy_to_matrix",
 ]
 
-#: Largest URDF text accepted [bytes]; a robot description is far smaller.
-MAX_URDF_BYTES = 64 * 1024 * 1024
 
 _MOVABLE = ("revolute", "continuous", "prismatic")
 _KNOWN_TYPES = (*_MOVABLE, "fixed", "floating", "planar")
@@ -177,78 +182,7 @@ class URDFTree:
         return out
 
 
-def rpy_to_matrix(rpy: np.ndarray) -> np.ndarray:
-    """Rotation matrix of URDF roll-pitch-yaw angles, ``Rz(yaw) Ry(pitch) Rx(roll)``.
-
-    Args:
-        rpy: Roll, pitch, yaw [rad], shape (3,).
-
-    Returns:
-        Rotation matrix, shape (3, 3).
-    """
-    r, p, y = (float(a) for a in rpy)
-    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
-    return np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
-
-
 # --------------------------------------------------------------------------- number parsing
-
-
-# a decimal floating-point literal as C's strtod reads it (no Python-only "1_0", no "nan"/"inf")
-_NUMBER = re.compile(r"^[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?$")
-
-
-def _number(text: str, where: str) -> float:
-    if not _NUMBER.match(text):
-        raise NonFiniteValue(where, text)
-    val = float(text)
-    if not math.isfinite(val):
-        raise NonFiniteValue(where, text)
-    return val
-
-
-def _floats(text: str | None, n: int, where: str, default: tuple[float, ...] | None = None) -> np.ndarray:
-    if text is None:
-        if default is None:
-            raise MalformedURDF("", f"missing attribute in {where}")
-        return np.array(default, dtype=float)
-    parts = text.split()
-    if len(parts) != n:
-        raise MalformedURDF("", f"{where}: expected {n} numbers, got {text!r}")
-    return np.array([_number(p, where) for p in parts])
-
-
-def _float(text: str | None, where: str, default: float | None = None) -> float:
-    if text is None:
-        if default is None:
-            raise MalformedURDF("", f"missing attribute {where}")
-        return default
-    return _number(text.strip(), where)
-
-
-def _single(elem: ET.Element, tag: str, where: str) -> ET.Element | None:
-    """The one child ``tag`` of ``elem`` (None if absent); several are ambiguous."""
-    found = elem.findall(tag)
-    if len(found) > 1:
-        raise MalformedURDF("", f"{where} has {len(found)} <{tag}> elements; one is allowed")
-    return found[0] if found else None
-
-
-def _origin(elem: ET.Element | None, where: str) -> tuple[np.ndarray, np.ndarray]:
-    if elem is None:
-        return np.eye(3), np.zeros(3)
-    xyz = _floats(elem.get("xyz"), 3, f"{where} <origin xyz>", (0.0, 0.0, 0.0))
-    rpy = _floats(elem.get("rpy"), 3, f"{where} <origin rpy>", (0.0, 0.0, 0.0))
-    return rpy_to_matrix(rpy), xyz
-
-
-# --------------------------------------------------------------------------- elements
 
 
 def _parse_inertial(link: str, elem: ET.Element | None) -> InertialSpec | None:
@@ -370,52 +304,6 @@ def _parse_joint(elem: ET.Element, source: str, deviations: list[str]) -> JointS
 # --------------------------------------------------------------------------- document
 
 
-class _DeclarationFound(Exception):
-    pass
-
-
-def _refuse_declarations(data: bytes, source: str) -> None:
-    """Raise if the document declares a DTD or an entity, whatever its encoding.
-
-    expat reports a ``<!DOCTYPE`` (internal or external subset) and every entity
-    declaration to these handlers before any entity is expanded, in UTF-8,
-    UTF-16 or any declared encoding, so nothing can be expanded or fetched.
-    """
-
-    def refuse(*_: object) -> None:
-        raise _DeclarationFound
-
-    parser = pyexpat.ParserCreate()
-    parser.StartDoctypeDeclHandler = refuse
-    parser.EntityDeclHandler = refuse
-    parser.UnparsedEntityDeclHandler = refuse
-    parser.ExternalEntityRefHandler = refuse
-    parser.SetParamEntityParsing(pyexpat.XML_PARAM_ENTITY_PARSING_NEVER)
-    try:
-        parser.Parse(data, True)
-    except _DeclarationFound:
-        raise MalformedURDF(source, "document type or entity declarations are not allowed in a URDF") from None
-    except pyexpat.ExpatError:
-        pass  # reported with its position by the real parse below
-    except ValueError as exc:  # e.g. "multi-byte encodings are not supported"
-        raise MalformedURDF(source, f"cannot decode the document: {exc}") from None
-
-
-def _parse_xml(data: bytes, source: str) -> ET.Element:
-    if len(data) > MAX_URDF_BYTES:
-        raise MalformedURDF(source, f"file is {len(data)} bytes, larger than the {MAX_URDF_BYTES} accepted")
-    _refuse_declarations(data, source)
-    try:
-        root = ET.fromstring(data)
-    except ET.ParseError as exc:
-        raise MalformedURDF(source, f"XML error: {exc}") from None
-    except ValueError as exc:
-        raise MalformedURDF(source, f"cannot decode the document: {exc}") from None
-    if root.tag != "robot":
-        raise MalformedURDF(source, f"root element is <{root.tag}>, expected <robot>")
-    return root
-
-
 def parse_urdf(text: str | bytes, *, source: str = "<string>", strict: bool = False) -> URDFTree:
     """Parse and validate URDF text into a :class:`URDFTree`.
 
@@ -437,7 +325,7 @@ def parse_urdf(text: str | bytes, *, source: str = "<string>", strict: bool = Fa
         InvalidTree: Dangling joint references, several parents, several roots or a cycle.
     """
     data = text.encode("utf-8") if isinstance(text, str) else bytes(text)
-    root_el = _parse_xml(data, source)
+    root_el = parse_xml(data, source)
     try:
         return _build_tree(root_el, source, strict, data)
     except (MalformedURDF, NonFiniteValue, InvalidMass, InvalidInertia) as exc:
