@@ -22,11 +22,19 @@ from smm_dynamics.exceptions import OutputError
 __all__ = ["atomic_write", "save_figure", "write_bytes", "write_json", "write_npz", "write_text"]
 
 
-def _default_mode() -> int:
-    """Permissions of a newly created file under the current umask (mkstemp would give 0600)."""
+def _read_umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
-    return 0o666 & ~mask
+    return mask
+
+
+# read once at import (setting the umask to read it is not thread-safe)
+_UMASK = _read_umask()
+
+
+def _default_mode() -> int:
+    """Permissions of a newly created file under the process umask (mkstemp would give 0600)."""
+    return 0o666 & ~_UMASK
 
 
 def atomic_write(path: str | os.PathLike[str], writer: Callable[[IO[bytes]], None]) -> Path:

@@ -29,7 +29,7 @@ def _jsonable(x: Any) -> Any:
         return _jsonable(x.tolist())
     if isinstance(x, (np.floating, float)):
         v = float(x)
-        return v if np.isfinite(v) else (None if np.isnan(v) else ("inf" if v > 0 else "-inf"))
+        return v if np.isfinite(v) else None  # JSON has no infinity: null (for limits: unlimited)
     if isinstance(x, np.integer):
         return int(x)
     return x
@@ -68,8 +68,8 @@ def info_dict(robot: Any) -> dict[str, Any]:
     )
 
 
-def _fmt_limit(x: Any) -> str:
-    return x if isinstance(x, str) else f"{x:.4g}"
+def _fmt_limit(x: Any, sign: str) -> str:
+    return f"{sign}inf" if x is None else f"{x:.4g}"
 
 
 def _print_info(d: dict[str, Any]) -> None:
@@ -77,14 +77,16 @@ def _print_info(d: dict[str, Any]) -> None:
     print(f"root joint   {d['root_joint']}   nq = {d['nq']}, nv = {d['nv']}, arm DOFs = {d['n_arm']}")
     print("arm joints")
     for j in d["arm_joints"]:
-        print(f"  {j['name']:<24s} {j['type']:<10s} [{_fmt_limit(j['lower'])}, {_fmt_limit(j['upper'])}]")
+        print(f"  {j['name']:<24s} {j['type']:<10s} [{_fmt_limit(j['lower'], '-')}, {_fmt_limit(j['upper'], '')}]")
     print("bodies (mass per moving body, fixed children merged)")
     for b in d["bodies"]:
         print(f"  {b['joint']:<24s} {b['mass']:.6g} kg")
     print(f"total mass   {d['total_mass']:.6g} kg")
     I = np.asarray(d["base_inertia_about_com"])
     print(f"base         {d['base_frame']}: {d['base_mass']:.6g} kg, CoM {np.round(d['base_com'], 6).tolist()} m")
-    print(f"             inertia about CoM (base axes) diag {np.round(np.diag(I), 6).tolist()} kg m^2")
+    print("             inertia about its CoM, base axes [kg m^2]:")
+    for row in I:
+        print("               " + "  ".join(f"{x:11.5g}" for x in row))
     print(f"end effector {d['ee_frame']}")
     cmg = d["cmg"]
     if cmg:

@@ -15,7 +15,7 @@ def test_info_json(capsys):
     d = json.loads(capsys.readouterr().out)
     assert d["root_joint"] == "free-flyer" and d["n_arm"] == 3 and d["nq"] == 10
     assert [j["name"] for j in d["arm_joints"]] == ["joint1", "joint2", "joint3"]
-    assert d["arm_joints"][0]["type"] == "revolute" and d["arm_joints"][0]["lower"] == "-inf"
+    assert d["arm_joints"][0]["type"] == "revolute" and d["arm_joints"][0]["lower"] is None
     assert d["total_mass"] == pytest.approx(1000 + 15.71 + 2 * 31.42)
     np.testing.assert_allclose(np.diag(d["base_inertia_about_com"]), [166.67] * 3)
     assert d["ee_frame"] == "ee"
@@ -26,6 +26,7 @@ def test_info_human(capsys):
     assert main(["info", "titus_rp"]) == 0
     out = capsys.readouterr().out
     assert "planar" in out and "prismatic" in out and "[0, 2]" in out and "140 kg" in out
+    assert "[-inf, inf]" in out  # the continuous joint 1
 
 
 def test_info_unknown_model_is_a_clear_error(capsys):
