@@ -23,12 +23,15 @@ Each layout is a linear map ``u = T(q) v``; mass matrices transform as
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from smm_dynamics._checks import as_vector, check_q
 from smm_dynamics.exceptions import InvalidParameter
+
+if TYPE_CHECKING:
+    from smm_dynamics.model.space_manipulator import SpaceManipulator
 
 __all__ = [
     "LAYOUTS",
@@ -49,12 +52,12 @@ def _skew(w: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
 
 
-def _base_com(robot: Any) -> np.ndarray:
+def _base_com(robot: SpaceManipulator) -> np.ndarray:
     """Base body centre of mass in base axes [m], shape (3,)."""
     return np.asarray(robot.base_inertia.lever, dtype=float)
 
 
-def transform(robot: Any, q: Any, layout: str, v: Any = None) -> tuple[np.ndarray, np.ndarray | None]:
+def transform(robot: SpaceManipulator, q: Any, layout: str, v: Any = None) -> tuple[np.ndarray, np.ndarray | None]:
     """The map ``u = T(q) v`` of a layout, and ``T_dot v`` if ``v`` is given.
 
     Args:
@@ -109,38 +112,38 @@ def transform(robot: Any, q: Any, layout: str, v: Any = None) -> tuple[np.ndarra
     return T, Tdv
 
 
-def to_layout_velocity(robot: Any, q: Any, v: Any, layout: str = "seed") -> np.ndarray:
+def to_layout_velocity(robot: SpaceManipulator, q: Any, v: Any, layout: str = "seed") -> np.ndarray:
     """Pinocchio velocity ``v`` (nv,) to the layout's ``u`` (nv,)."""
     T, _ = transform(robot, q, layout)
     return T @ as_vector(v, robot.model.nv, "v")
 
 
-def from_layout_velocity(robot: Any, q: Any, u: Any, layout: str = "seed") -> np.ndarray:
+def from_layout_velocity(robot: SpaceManipulator, q: Any, u: Any, layout: str = "seed") -> np.ndarray:
     """The layout's velocity ``u`` (nv,) to Pinocchio's ``v`` (nv,)."""
     T, _ = transform(robot, q, layout)
     return np.linalg.solve(T, as_vector(u, robot.model.nv, "u"))
 
 
-def layout_mass_matrix(robot: Any, q: Any, M: Any, layout: str = "seed") -> np.ndarray:
+def layout_mass_matrix(robot: SpaceManipulator, q: Any, M: Any, layout: str = "seed") -> np.ndarray:
     """Pinocchio mass matrix ``M`` (nv, nv) to the layout's: ``T^{-T} M T^{-1}``."""
     T, _ = transform(robot, q, layout)
     Ti = np.linalg.inv(T)
     return Ti.T @ np.asarray(M, dtype=float) @ Ti
 
 
-def pinocchio_mass_matrix(robot: Any, q: Any, M_u: Any, layout: str = "seed") -> np.ndarray:
+def pinocchio_mass_matrix(robot: SpaceManipulator, q: Any, M_u: Any, layout: str = "seed") -> np.ndarray:
     """The layout's mass matrix (nv, nv) back to Pinocchio's: ``T^T M_u T``."""
     T, _ = transform(robot, q, layout)
     return T.T @ np.asarray(M_u, dtype=float) @ T
 
 
-def to_layout_acceleration(robot: Any, q: Any, v: Any, a: Any, layout: str = "seed") -> np.ndarray:
+def to_layout_acceleration(robot: SpaceManipulator, q: Any, v: Any, a: Any, layout: str = "seed") -> np.ndarray:
     """Pinocchio acceleration ``a`` (nv,) at velocity ``v`` to the layout's ``u_dot = T a + T_dot v``."""
     T, Tdv = transform(robot, q, layout, v)
     return T @ as_vector(a, robot.model.nv, "a") + Tdv
 
 
-def from_layout_acceleration(robot: Any, q: Any, v: Any, u_dot: Any, layout: str = "seed") -> np.ndarray:
+def from_layout_acceleration(robot: SpaceManipulator, q: Any, v: Any, u_dot: Any, layout: str = "seed") -> np.ndarray:
     """The layout's acceleration ``u_dot`` (nv,) to Pinocchio's ``a``, at Pinocchio velocity ``v``."""
     T, Tdv = transform(robot, q, layout, v)
     return np.linalg.solve(T, as_vector(u_dot, robot.model.nv, "u_dot") - Tdv)

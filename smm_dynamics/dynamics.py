@@ -12,12 +12,15 @@ costs about 20 µs); results are always fresh arrays.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
 
 from smm_dynamics._checks import as_shaped, as_vector, check_q, finite_result, is_batch, stack
+
+if TYPE_CHECKING:
+    from smm_dynamics.model.space_manipulator import SpaceManipulator
 
 __all__ = [
     "base_wrench_forces",
@@ -29,7 +32,7 @@ __all__ = [
 ]
 
 
-def base_wrench_forces(robot: Any, base_wrench: Any) -> pin.StdVec_Force:
+def base_wrench_forces(robot: SpaceManipulator, base_wrench: Any) -> pin.StdVec_Force:
     """Pinocchio ``fext`` vector holding a wrench on the base.
 
     Args:
@@ -50,7 +53,7 @@ def base_wrench_forces(robot: Any, base_wrench: Any) -> pin.StdVec_Force:
     return fext
 
 
-def mass_matrix(robot: Any, q: Any, *, data: pin.Data | None = None) -> np.ndarray:
+def mass_matrix(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) -> np.ndarray:
     """Joint-space mass matrix ``M(q)``.
 
     Args:
@@ -69,7 +72,7 @@ def mass_matrix(robot: Any, q: Any, *, data: pin.Data | None = None) -> np.ndarr
     return pin.crba(robot.model, data, q).copy()
 
 
-def nonlinear_effects(robot: Any, q: Any, v: Any, *, data: pin.Data | None = None) -> np.ndarray:
+def nonlinear_effects(robot: SpaceManipulator, q: Any, v: Any, *, data: pin.Data | None = None) -> np.ndarray:
     """Coriolis and centrifugal generalized forces ``c(q, v)`` (gravity is zero).
 
     Args:
@@ -90,7 +93,7 @@ def nonlinear_effects(robot: Any, q: Any, v: Any, *, data: pin.Data | None = Non
 
 
 def forward_dynamics(
-    robot: Any, q: Any, v: Any, tau: Any, base_wrench: Any = None, *, data: pin.Data | None = None
+    robot: SpaceManipulator, q: Any, v: Any, tau: Any, base_wrench: Any = None, *, data: pin.Data | None = None
 ) -> np.ndarray:
     """Acceleration from efforts (ABA): solves ``M a + c = tau + J_B^T w_B``.
 
@@ -121,7 +124,7 @@ def forward_dynamics(
 
 
 def inverse_dynamics(
-    robot: Any, q: Any, v: Any, a: Any, base_wrench: Any = None, *, data: pin.Data | None = None
+    robot: SpaceManipulator, q: Any, v: Any, a: Any, base_wrench: Any = None, *, data: pin.Data | None = None
 ) -> np.ndarray:
     """Efforts from acceleration (RNEA): ``tau = M a + c - J_B^T w_B``.
 
@@ -150,7 +153,7 @@ def inverse_dynamics(
     return finite_result(tau, v=v, a=a)
 
 
-def kinetic_energy(robot: Any, q: Any, v: Any, *, data: pin.Data | None = None) -> float | np.ndarray:
+def kinetic_energy(robot: SpaceManipulator, q: Any, v: Any, *, data: pin.Data | None = None) -> float | np.ndarray:
     """Kinetic energy ``1/2 v^T M v`` [J]: a float, or shape (N,) for a batch."""
     if is_batch(robot, q):
         return stack(robot, kinetic_energy, q, [(v, robot._nv, "v")])
