@@ -19,16 +19,19 @@ Planar analogue: ``[phi_dot, x_dot, y_dot, theta_dot]`` of the base CoM.
 Each layout is a linear map ``u = T(q) v``; mass matrices transform as
 ``M_u = T^{-T} M T^{-1}`` (kinetic energy is invariant) and accelerations as
 ``u_dot = T a + T_dot v``. See ``docs/conventions.md`` for a worked example.
+Every converter also takes stacks: ``q`` (N, nq) with the other arrays (N, ...).
 """
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from smm_dynamics._checks import as_vector, check_q
-from smm_dynamics.exceptions import InvalidParameter
+from smm_dynamics.exceptions import InvalidParameter, ShapeError
 
 if TYPE_CHECKING:
     from smm_dynamics.model.space_manipulator import SpaceManipulator
@@ -112,18 +115,41 @@ def transform(robot: SpaceManipulator, q: Any, layout: str, v: Any = None) -> tu
     return T, Tdv
 
 
+def _batched(fn: Callable[..., np.ndarray]) -> Callable[..., np.ndarray]:
+    """Let ``fn(robot, q, *arrays, layout)`` take stacks: ``q`` (N, nq) and arrays with a leading N axis."""
+
+    @functools.wraps(fn)
+    def wrapper(robot: SpaceManipulator, q: Any, *args: Any, **kwargs: Any) -> np.ndarray:
+        if np.ndim(q) != 2:
+            return fn(robot, q, *args, **kwargs)
+        Q = np.asarray(q, dtype=float)
+        arrays = [a for a in args if not isinstance(a, str)]
+        options = [a for a in args if isinstance(a, str)]
+        stacks = [np.asarray(a, dtype=float) for a in arrays]
+        for a in stacks:
+            if a.shape[:1] != Q.shape[:1]:
+                raise ShapeError("arrays", f"({Q.shape[0]}, ...) to go with q of shape {Q.shape}", a.shape)
+        out = [fn(robot, Q[k], *(a[k] for a in stacks), *options, **kwargs) for k in range(Q.shape[0])]
+        return np.stack(out) if out else np.empty((0, robot.nv) if fn.__name__.endswith("velocity") else (0,))
+
+    return wrapper
+
+
+@_batched
 def to_layout_velocity(robot: SpaceManipulator, q: Any, v: Any, layout: str = "seed") -> np.ndarray:
     """Pinocchio velocity ``v`` (nv,) to the layout's ``u`` (nv,)."""
     T, _ = transform(robot, q, layout)
     return T @ as_vector(v, robot.model.nv, "v")
 
 
+@_batched
 def from_layout_velocity(robot: SpaceManipulator, q: Any, u: Any, layout: str = "seed") -> np.ndarray:
     """The layout's velocity ``u`` (nv,) to Pinocchio's ``v`` (nv,)."""
     T, _ = transform(robot, q, layout)
     return np.linalg.solve(T, as_vector(u, robot.model.nv, "u"))
 
 
+@_batched
 def layout_mass_matrix(robot: SpaceManipulator, q: Any, M: Any, layout: str = "seed") -> np.ndarray:
     """Pinocchio mass matrix ``M`` (nv, nv) to the layout's: ``T^{-T} M T^{-1}``."""
     T, _ = transform(robot, q, layout)
@@ -131,18 +157,21 @@ def layout_mass_matrix(robot: SpaceManipulator, q: Any, M: Any, layout: str = "s
     return Ti.T @ np.asarray(M, dtype=float) @ Ti
 
 
+@_batched
 def pinocchio_mass_matrix(robot: SpaceManipulator, q: Any, M_u: Any, layout: str = "seed") -> np.ndarray:
     """The layout's mass matrix (nv, nv) back to Pinocchio's: ``T^T M_u T``."""
     T, _ = transform(robot, q, layout)
     return T.T @ np.asarray(M_u, dtype=float) @ T
 
 
+@_batched
 def to_layout_acceleration(robot: SpaceManipulator, q: Any, v: Any, a: Any, layout: str = "seed") -> np.ndarray:
     """Pinocchio acceleration ``a`` (nv,) at velocity ``v`` to the layout's ``u_dot = T a + T_dot v``."""
     T, Tdv = transform(robot, q, layout, v)
     return T @ as_vector(a, robot.model.nv, "a") + Tdv
 
 
+@_batched
 def from_layout_acceleration(robot: SpaceManipulator, q: Any, v: Any, u_dot: Any, layout: str = "seed") -> np.ndarray:
     """The layout's acceleration ``u_dot`` (nv,) to Pinocchio's ``a``, at Pinocchio velocity ``v``."""
     T, Tdv = transform(robot, q, layout, v)

@@ -109,3 +109,16 @@ def test_unknown_layout(models):
     robot = models["titus_rr"]
     with pytest.raises(InvalidParameter, match="layout"):
         to_layout_velocity(robot, robot.neutral(), np.zeros(robot.nv), "spacedyn")
+
+
+def test_converters_take_batches(models):
+    robot = models["titus_elbow"]
+    rng = np.random.default_rng(5)
+    states = [random_state(robot, rng) for _ in range(3)]
+    Q = np.stack([s[0] for s in states])
+    V = np.stack([s[1] for s in states])
+    U = to_layout_velocity(robot, Q, V, "spart")
+    np.testing.assert_allclose(U[1], to_layout_velocity(robot, Q[1], V[1], "spart"))
+    np.testing.assert_allclose(from_layout_velocity(robot, Q, U, layout="spart"), V, atol=1e-12)
+    M = smm.mass_matrix(robot, Q)
+    np.testing.assert_allclose(layout_mass_matrix(robot, Q, M)[2], layout_mass_matrix(robot, Q[2], M[2]))
