@@ -13,7 +13,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from smm_dynamics._checks import as_shaped, check_q, finite_result, is_batch, stack
+from smm_dynamics._checks import _real_array, as_shaped, check_q, finite_result, is_batch, stack
 from smm_dynamics.exceptions import InvalidParameter, ShapeError, SingularConfiguration
 
 __all__ = ["Momentum", "base_rotations", "com", "ee_pose", "ee_position", "free_floating_velocity", "momentum"]
@@ -167,16 +167,7 @@ def free_floating_velocity(
             (impossible for a validated model).
     """
     batch = is_batch(robot, q)
-    arrays = []
-    for name, x in (("q", q), ("theta_dot", theta_dot)):
-        try:
-            a = np.asarray(x)
-        except (TypeError, ValueError) as exc:
-            raise InvalidParameter(name, x, f"not a numeric array ({exc})") from None
-        if a.dtype.kind not in "biuf":
-            raise InvalidParameter(name, x, f"must be real numbers, got dtype {a.dtype}")
-        arrays.append(a.astype(float))
-    Q, TH = np.atleast_2d(arrays[0]), arrays[1]
+    Q, TH = np.atleast_2d(_real_array(q, "q")), _real_array(theta_dot, "theta_dot")
     if Q.ndim != 2 or Q.shape[1] != robot.model.nq:
         raise ShapeError("q", f"({robot.model.nq},) or (N, {robot.model.nq})", np.shape(q))
     N = Q.shape[0]

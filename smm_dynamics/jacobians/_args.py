@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from smm_dynamics._checks import UNIT_TOL
+from smm_dynamics._checks import UNIT_TOL, _real_array
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 
 __all__ = ["as_float", "check_configurations", "check_rates", "joint_box"]
@@ -20,13 +20,7 @@ def as_float(x: Any, name: str) -> np.ndarray:
     """``x`` as a float array; InvalidParameter naming ``name`` unless it holds real numbers (bool, int, float)."""
     if type(x) is np.ndarray and x.dtype == np.float64:
         return x
-    try:
-        a = np.asarray(x)
-    except (TypeError, ValueError) as exc:
-        raise InvalidParameter(name, x, f"not a numeric array ({exc})") from None
-    if a.dtype.kind not in "biuf":
-        raise InvalidParameter(name, x, f"must be real numbers, got dtype {a.dtype}")
-    return a.astype(float)
+    return _real_array(x, name)
 
 
 def check_configurations(robot: Any, q: Any, name: str = "q") -> tuple[np.ndarray, bool]:

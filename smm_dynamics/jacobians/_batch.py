@@ -20,7 +20,7 @@ import pinocchio as pin
 
 from smm_dynamics._checks import check_q
 from smm_dynamics.exceptions import InvalidParameter, SingularConfiguration
-from smm_dynamics.jacobians._args import as_float, check_configurations
+from smm_dynamics.jacobians._args import check_configurations
 
 __all__ = [
     "CHUNK",
@@ -209,7 +209,7 @@ def chunked(robot: Any, q: Any, task: str, data: pin.Data | None, fn: Callable[.
     """Apply ``fn(robot, A, J, Q, single)`` to one configuration, or chunk by chunk to a stack."""
     rows = task_rows(robot, task)
     if np.ndim(q) == 1:
-        q = check_q(robot, q if type(q) is np.ndarray else as_float(q, "q"))
+        q = check_q(robot, q)
         data = data if data is not None else robot.create_data()
         A = pin.computeCentroidalMap(robot.model, data, q)
         J6 = pin.getFrameJacobian(robot.model, data, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)
