@@ -12,10 +12,16 @@ For each case and for 1 and 2 worker processes it times
 * ``full map``: the whole ``workspace_map`` call (evaluation plus singular-set
   location, band polishing, process start-up),
 
-and, as the baseline in the same process, the straightforward loop a
-researcher would write: per configuration ``generalized_jacobian`` (Pinocchio
-CRBA and frame Jacobian) followed by ``numpy.linalg.svd``, timed on a subset
-and reported as configurations per second. Timings use ``time.perf_counter``
+The evaluation runs on the toolkit's batched ``generalized_jacobian`` (Pinocchio
+centroidal map and frame Jacobian) plus ``pin.centerOfMass`` for the radius.
+Baselines in the same process, on a subset, in configurations per second:
+
+* ``per_configuration_loop``: the straightforward loop a researcher would
+  write, ``generalized_jacobian(robot, q)`` per configuration followed by
+  ``numpy.linalg.svd``;
+* ``numpy_rederivation``: the vectorised NumPy re-derivation of the GJM
+  (``tests/workspace_oracle.py``, the map's evaluator before it moved onto
+  Pinocchio) with the same sigma_min, one worker. Timings use ``time.perf_counter``
 after a warm-up; ``median`` and ``min`` over the repeats. Results go to
 ``--out`` (JSON, written atomically).
 
@@ -57,28 +63,44 @@ def _baseline(robot: Any, theta: np.ndarray) -> float:
     return len(qs) / (time.perf_counter() - t)
 
 
+def _numpy_rederivation(robot: Any, theta: np.ndarray, repeat: int) -> float:
+    """Configurations per second of the hand-derived vectorised NumPy GJM (tests/workspace_oracle.py)."""
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "tests"))
+    import workspace_oracle
+
+    from smm_dynamics.workspace.kinematics import sigma_min
+
+    chain = workspace_oracle.chain_from_robot(robot)
+
+    def run() -> None:
+        for a in range(0, len(theta), 4096):
+            J, rho = workspace_oracle.evaluate(chain, theta[a : a + 4096])
+            sigma_min(J), np.sqrt(np.einsum("ni,ni->n", rho, rho))
+
+    run()
+    return len(theta) / _timeit(run, repeat)["median_s"]
+
+
 def bench_case(name: str, *, resolution: int | None, samples: int | None, repeat: int, n_base: int) -> dict[str, Any]:
     """Time one model: evaluation and full map for 1 and 2 workers, and the per-configuration baseline."""
     import smm_dynamics as smm
     from smm_dynamics.workspace import workspace_map
-    from smm_dynamics.workspace.kinematics import chain_from_robot
     from smm_dynamics.workspace.parallel import evaluate_samples
     from smm_dynamics.workspace.sampling import make_design, points, resolve_limits
 
     robot = smm.load(name)
     lo, hi = resolve_limits(robot, None)
     design = make_design(robot, lo, hi, resolution or 2, samples)
-    chain = chain_from_robot(robot)
     pts = points(design, 0, design.size) if design.kind == "sobol" else None
     n = design.size
     out: dict[str, Any] = {"model": name, "design": design.kind, "n_configurations": n, "runs": {}}
     from smm_dynamics.workspace.kinematics import evaluate
 
-    evaluate(chain, points(design, 0, 4096) if pts is None else pts[:4096])  # warm-up
-    evaluate_samples(chain, design, "free-floating", pts=pts, workers=2)  # warm-up, starts the fork server
+    evaluate(robot, points(design, 0, 4096) if pts is None else pts[:4096])  # warm-up
+    evaluate_samples(robot, design, "free-floating", pts=pts, workers=2)  # warm-up, starts the fork server
     kw = {"resolution": resolution} if resolution else {"samples": samples}
     for w in (1, 2):
-        ev = _timeit(lambda w=w: evaluate_samples(chain, design, "free-floating", pts=pts, workers=w), repeat)
+        ev = _timeit(lambda w=w: evaluate_samples(robot, design, "free-floating", pts=pts, workers=w), repeat)
         t = time.perf_counter()
         m = workspace_map(robot, workers=w, progress=False, **kw)
         full = time.perf_counter() - t
@@ -102,12 +124,16 @@ def bench_case(name: str, *, resolution: int | None, samples: int | None, repeat
         th = points(design, 0, n)[np.linspace(0, n - 1, n_base).astype(int)]
     base = _baseline(robot, th)
     out["baseline_per_configuration_loop"] = {"configurations_per_second": base, "n_timed": n_base}
+    th_np = points(design, 0, min(n, 1 << 17)) if pts is None else pts[: 1 << 17]
+    numpy_rate = _numpy_rederivation(robot, th_np, repeat)
+    out["baseline_numpy_rederivation_1_worker"] = {"configurations_per_second": numpy_rate, "n_timed": len(th_np)}
     best = out["runs"]["workers=2"]["evaluation_configurations_per_second"]
     out["speedup_vs_loop_2_workers"] = best / base
     print(
         f"{name:18s} per-configuration loop (GJM + SVD): {base:12,.0f} conf/s; speed-up {best / base:.0f}x",
         file=sys.stderr,
     )
+    print(f"{name:18s} NumPy re-derivation, 1 worker: {numpy_rate:12,.0f} conf/s", file=sys.stderr)
     return out
 
 

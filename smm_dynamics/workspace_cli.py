@@ -93,6 +93,38 @@ def _fmt(iv: list[tuple[float, float]]) -> str:
     return ", ".join(f"[{a:.4f}, {b:.4f}]" if b > a else f"{{{a:.4f}}}" for a, b in iv)
 
 
+def _write_outputs(wmap: Any, out: Path, *, plots: bool) -> tuple[list[Path], dict[str, Any]]:
+    """Write ``map.npz``, the figures and ``summary.json`` into ``out``, all or nothing.
+
+    The files are first written into a staging folder next to ``out`` and only
+    moved into ``out`` (``os.replace``, each atomic) once all of them exist, with
+    ``summary.json`` last; on any error or interruption the staging folder is removed.
+    """
+    import os
+    import shutil
+    import tempfile
+
+    from smm_dynamics._io import write_json
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    try:
+        staged = [wmap.save(stage / "map.npz")]
+        if plots:
+            staged += wmap.plot(stage)
+        summary = wmap.summary()
+        summary["files"] = [str(out / p.name) for p in staged] + [str(out / "summary.json")]
+        staged.append(write_json(stage / "summary.json", summary))
+        out.mkdir(parents=True, exist_ok=True)
+        written = []
+        for p in staged:  # summary.json last: its presence marks a complete output folder
+            os.replace(p, out / p.name)
+            written.append(out / p.name)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+    return written, summary
+
+
 def run_map(args: argparse.Namespace) -> int:
     """Run ``smm map``; returns the exit status (0 ok, 130 interrupted). SMMErrors propagate."""
     from smm_dynamics.model import load
@@ -119,14 +151,11 @@ def run_map(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         print("smm map: interrupted; nothing was written", file=sys.stderr)
         return 130
-    written = [wmap.save(out / "map.npz")]
-    if not args.no_plots:
-        written += wmap.plot(out)
-    summary = wmap.summary()
-    summary["files"] = [str(p) for p in written] + [str(out / "summary.json")]
-    from smm_dynamics._io import write_json
-
-    written.append(write_json(out / "summary.json", summary))
+    try:
+        written, summary = _write_outputs(wmap, out, plots=not args.no_plots)
+    except KeyboardInterrupt:
+        print(f"smm map: interrupted while writing; nothing was written to {out}", file=sys.stderr)
+        return 130
     if args.json:
         print(json.dumps(summary, indent=2, default=str))
         return 0

@@ -3,10 +3,11 @@
 ``plot_workspace_map(wmap, directory)`` writes, atomically through
 :func:`smm_dynamics._io.save_figure`:
 
-- ``joint_space.png``: ``log10 sigma_min`` over the first two arm coordinates
-  (the minimum over any further coordinates, i.e. the projection of the
-  singular set) with the singular configurations found drawn over it, one
-  colour per connected piece;
+- ``joint_space.png``: ``log10 sigma_min`` over two arm coordinates (the
+  first two; the last two of three, minimum over the first, i.e. the
+  projection of the singular set; periodic axes closed over the full turn)
+  with the singular configurations found drawn over it, one colour and radius
+  range per connected piece (Sobol designs: the samples over the first two);
 - ``workspace.png``: the inertial workspace about the system CoM as in seed 002
   Figs. 6, 7, 10, 11: the reachable region outlined, the PDW bands shaded,
   isolated singular circles drawn as lines (a cross-section through the CoM for
@@ -42,38 +43,78 @@ def _label(wmap: Any, i: int) -> str:
     return f"{wmap.joint_names[i]} [{unit}]"
 
 
+def _grid_image(wmap: Any, pair: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``log10 sigma_min`` over the coordinates ``pair`` (minimum over the others), periodic axes closed.
+
+    The grid holds ``[lo, lo + 2 pi)`` of a periodic axis; its first line is
+    repeated at ``lo + 2 pi`` so that the image spans the whole turn.
+    """
+    s = np.asarray(wmap.sigma_min)
+    others = tuple(k for k in range(s.ndim) if k not in pair)
+    proj = s.min(axis=others) if others else s
+    with np.errstate(divide="ignore"):
+        img = np.log10(np.maximum(proj, 1e-12))
+    a0, a1 = np.asarray(wmap.axes[pair[0]]), np.asarray(wmap.axes[pair[1]])
+    if wmap.periodic[pair[0]]:
+        img, a0 = np.concatenate((img, img[:1]), axis=0), np.append(a0, wmap.upper[pair[0]])
+    if wmap.periodic[pair[1]]:
+        img, a1 = np.concatenate((img, img[:, :1]), axis=1), np.append(a1, wmap.upper[pair[1]])
+    return a0, a1, img
+
+
+def _singular_pieces(ax: Any, wmap: Any, pair: tuple[int, int]) -> None:
+    """Scatter the singular configurations over ``pair``, one colour and legend entry per connected piece."""
+    S = np.asarray(wmap.singular)
+    comp = np.asarray(wmap.singular_component)
+    r = np.asarray(wmap.singular_radius)
+    labels = np.unique(comp)
+    colours = ["tab:red", "tab:orange", "white", "tab:pink", "tab:cyan", "tab:olive", "tab:brown", "tab:gray"]
+    for k, c in enumerate(labels):
+        sel = comp == c
+        label = None
+        if len(labels) <= len(colours):
+            label = f"singular, r = {r[sel].min():.3f}-{r[sel].max():.3f} m" if sel.sum() > 1 else "singular"
+        ax.scatter(S[sel, pair[0]], S[sel, pair[1]], s=3, color=colours[k % len(colours)], label=label, lw=0)
+    if len(labels) > len(colours):
+        ax.scatter([], [], s=3, color="tab:red", label=f"singular ({len(labels)} pieces)")
+
+
 def _joint_space(wmap: Any, path: Path) -> Path:
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(6.4, 5.2))
+    fig, ax = plt.subplots(figsize=(6.6, 5.2))
     n = len(wmap.joint_names)
-    with np.errstate(divide="ignore"):
-        if wmap.kind == "grid" and n >= 2:
-            s = np.asarray(wmap.sigma_min)
-            proj = s.min(axis=tuple(range(2, n))) if n > 2 else s
-            img = np.log10(np.maximum(proj, 1e-12))
-            a0, a1 = wmap.axes[0], wmap.axes[1]
-            m = ax.pcolormesh(a0, a1, img.T, shading="nearest", cmap="viridis")
-            fig.colorbar(m, ax=ax, label=r"$\log_{10}\,\sigma_{min}$" + (" (min over other joints)" if n > 2 else ""))
-        elif wmap.kind == "grid":
-            ax.semilogy(wmap.axes[0], np.maximum(wmap.sigma_min, 1e-12), "k-")
-        else:
-            X = wmap.samples
-            k = min(len(X), 20000)
-            sel = np.linspace(0, len(X) - 1, k).astype(int)
+    # two coordinates shown: the first two, or for three the last two (min over the first, which
+    # for the bundled arms moves the singular set least)
+    pair = (0, 1) if n <= 2 else (n - 2, n - 1)
+    if wmap.kind == "grid" and n >= 2:
+        a0, a1, img = _grid_image(wmap, pair)
+        fin = img[np.isfinite(img)]
+        vmin = float(np.percentile(fin, 0.5)) if fin.size else -12.0  # contrast where the samples are
+        m = ax.pcolormesh(a0, a1, img.T, shading="nearest", cmap="viridis", vmin=vmin)
+        ax.set_xlim(wmap.lower[pair[0]], wmap.upper[pair[0]])
+        ax.set_ylim(wmap.lower[pair[1]], wmap.upper[pair[1]])
+        extra = f" (min over {', '.join(wmap.joint_names[k] for k in range(n) if k not in pair)})" if n > 2 else ""
+        fig.colorbar(m, ax=ax, label=r"$\log_{10}\,\sigma_{min}$" + extra, extend="min")
+    elif wmap.kind == "grid":
+        ax.semilogy(wmap.axes[0], np.maximum(wmap.sigma_min, 1e-12), "k-")
+    else:
+        X = wmap.samples
+        k = min(len(X), 20000)
+        sel = np.linspace(0, len(X) - 1, k).astype(int)
+        with np.errstate(divide="ignore"):
             col = np.log10(np.maximum(np.asarray(wmap.sigma_min)[sel], 1e-12))
-            m = ax.scatter(X[sel, 0], X[sel, 1] if n > 1 else col, c=col, s=2, cmap="viridis")
-            fig.colorbar(m, ax=ax, label=r"$\log_{10}\,\sigma_{min}$ (Sobol samples)")
-    S = np.asarray(wmap.singular)
-    if len(S):
+        m = ax.scatter(X[sel, 0], X[sel, 1] if n > 1 else col, c=col, s=2, cmap="viridis")
+        fig.colorbar(m, ax=ax, label=r"$\log_{10}\,\sigma_{min}$ (Sobol samples)")
+    if len(wmap.singular):
         if n >= 2:
-            ax.scatter(S[:, 0], S[:, 1], c=np.asarray(wmap.singular_component), cmap="tab10", s=4, label="singular")
+            _singular_pieces(ax, wmap, pair)
         else:
-            ax.plot(S[:, 0], np.full(len(S), 1e-12), "r|", label="singular")
-        ax.legend(loc="upper right", fontsize=8)
-    ax.set_xlabel(_label(wmap, 0))
+            ax.plot(np.asarray(wmap.singular)[:, 0], np.full(len(wmap.singular), 1e-12), "r|", label="singular")
+        ax.legend(loc="upper right", fontsize=7, framealpha=0.8)
+    ax.set_xlabel(_label(wmap, pair[0]))
     if n >= 2:
-        ax.set_ylabel(_label(wmap, 1))
-    ax.set_title(f"{wmap.model}: {wmap.mode} Jacobian, smallest singular value")
+        ax.set_ylabel(_label(wmap, pair[1]))
+    ax.set_title(f"{wmap.model}: {wmap.mode} Jacobian, smallest singular value", fontsize=10)
     fig.tight_layout()
     out = _io.save_figure(fig, path, dpi=120)
     plt.close(fig)
@@ -86,7 +127,19 @@ def _workspace(wmap: Any, path: Path) -> Path:
 
     fig, ax = plt.subplots(figsize=(6.0, 6.0))
     (r0, r1) = wmap.reachable[0]
-    ax.add_patch(Wedge((0, 0), r1, 0, 360, width=r1 - r0, facecolor="0.92", edgecolor="k", lw=1.0, label="reachable"))
+    ax.add_patch(
+        Wedge(
+            (0, 0),
+            r1,
+            0,
+            360,
+            width=r1 - r0,
+            facecolor="0.92",
+            edgecolor="k",
+            lw=1.0,
+            label="reachable (PIW where not shaded)",
+        )
+    )
     first = True
     for a, b in wmap.pdw:
         if b > a:

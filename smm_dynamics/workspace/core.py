@@ -56,6 +56,8 @@ from smm_dynamics.workspace.singular import (
 __all__ = ["MODES", "workspace_map"]
 
 MODES = ("free-floating", "attitude-controlled")
+#: Radii closer than this are the same circle or sphere [m].
+RADIUS_TOL = 1e-9
 #: Default grid resolution (points per axis).
 DEFAULT_RESOLUTION = 181
 
@@ -198,10 +200,12 @@ def workspace_map(
     reachable = [(r_min, r_max)]
     if k < m:  # fewer inputs than task rows: every configuration is singular
         bands, band_cfg = [(r_min, r_max)], [(th_min, th_max)]
-    merged = iv.union(bands, gap=1e-9)  # radii equal to 1e-9 m are the same circle
+    merged = iv.union(bands, gap=RADIUS_TOL)  # radii equal to 1e-9 m are the same circle
     pdw = iv.intersect(merged, reachable)
     pdw += [b for b in merged if b[1] == b[0] and not any(a <= b[0] <= c for a, c in pdw)]
     pdw = sorted(pdw)
+    # band ends within RADIUS_TOL of the reachable ends are those ends (no PIW slivers of rounding width)
+    pdw = [(r_min if a - r_min <= RADIUS_TOL else a, r_max if r_max - b <= RADIUS_TOL else b) for a, b in pdw]
     piw = iv.subtract(reachable, pdw)
     dim = 2 if robot.planar else 3
     frac = iv.fraction([b for b in pdw if b[1] > b[0]], reachable, dim)

@@ -10,7 +10,9 @@ and calls
   (seed 002 Eq. 141: linear momentum zero, columns ``[omega_B, theta_dot]``),
   both built on ``pin.computeCentroidalMap`` and the frame Jacobian;
 * ``pin.centerOfMass`` and ``pin.updateFramePlacement`` for the end-effector
-  offset from the system centre of mass, ``rho = p_ee - c`` (world axes).
+  offset from the system centre of mass, ``rho = p_ee - c`` (world axes); in
+  attitude-controlled mode ``rho`` is read off the Jacobian's base-rate columns
+  (``-[rho]x``), which saves that second kinematic pass.
 
 The singular values of these Jacobians and ``|rho|`` do not depend on the base
 pose (seed 002 Eq. 125), so the identity base pose loses nothing. Only the
@@ -29,7 +31,16 @@ import pinocchio as pin
 
 from smm_dynamics.jacobians import attitude_controlled_jacobian, generalized_jacobian
 
-__all__ = ["base_dim", "configurations", "ee_offsets", "evaluate", "sigma_min", "signed_det", "task_dim"]
+__all__ = [
+    "base_dim",
+    "configurations",
+    "ee_offsets",
+    "evaluate",
+    "offsets_from_attitude_columns",
+    "sigma_min",
+    "signed_det",
+    "task_dim",
+]
 
 
 def task_dim(robot: Any) -> int:
@@ -74,11 +85,38 @@ def ee_offsets(robot: Any, Q: np.ndarray, data: pin.Data | None = None) -> np.nd
     data = data if data is not None else robot.create_data()
     fid = robot.ee_frame_id
     com, ufp = pin.centerOfMass, pin.updateFramePlacement
-    out = np.empty((Q.shape[0], 3))
-    for i, q in enumerate(Q):
-        c = com(model, data, q, False)  # forward kinematics (positions) and the system CoM
-        out[i] = ufp(model, data, fid).translation - c
-    return out
+    out: list[np.ndarray] = []
+    push = out.append
+    for q in Q:
+        push(com(model, data, q, False))  # forward kinematics (positions) and the system CoM
+        push(ufp(model, data, fid).translation)
+    if not out:
+        return np.zeros((0, 3))
+    P = np.array(out).reshape(Q.shape[0], 2, 3)
+    return P[:, 1] - P[:, 0]
+
+
+def offsets_from_attitude_columns(robot: Any, J: np.ndarray) -> np.ndarray:
+    """``rho`` read off the base-rate columns of attitude-controlled Jacobians at identity base attitude.
+
+    With the system CoM fixed (zero linear momentum), a base angular velocity
+    ``omega`` (base axes = world axes here) moves the end effector by
+    ``omega x rho``: the first ``k`` columns of ``J`` are ``-[rho]x`` (spatial,
+    3 x 3) or ``z x rho = (-rho_y, rho_x)`` (planar), seed 002 Eq. 141.
+
+    Args:
+        robot: The SpaceManipulator.
+        J: Attitude-controlled position Jacobians at identity base attitude, (N, m, k + n_arm).
+
+    Returns:
+        ``rho`` [m], world axes, (N, 3).
+    """
+    rho = np.zeros((J.shape[0], 3))
+    if robot.planar:
+        rho[:, 0], rho[:, 1] = J[:, 1, 0], -J[:, 0, 0]
+    else:
+        rho[:, 0], rho[:, 1], rho[:, 2] = J[:, 1, 2], J[:, 2, 0], J[:, 0, 1]
+    return rho
 
 
 def evaluate(robot: Any, theta: np.ndarray, mode: str = "free-floating") -> tuple[np.ndarray, np.ndarray]:
@@ -99,8 +137,10 @@ def evaluate(robot: Any, theta: np.ndarray, mode: str = "free-floating") -> tupl
     """
     Q = configurations(robot, theta)
     data = robot.create_data()
-    fn = attitude_controlled_jacobian if mode == "attitude-controlled" else generalized_jacobian
-    return fn(robot, Q, data=data), ee_offsets(robot, Q, data)
+    if mode == "attitude-controlled":  # the base-rate columns hold rho: no second kinematic pass
+        J = attitude_controlled_jacobian(robot, Q, data=data)
+        return J, offsets_from_attitude_columns(robot, J)
+    return generalized_jacobian(robot, Q, data=data), ee_offsets(robot, Q, data)
 
 
 def sigma_min(J: np.ndarray) -> np.ndarray:

@@ -305,8 +305,8 @@ def polish_extreme(
         if not s[0] < SIGMA_TOL:
             return None
     x = np.where(periodic, x, np.clip(x, lower, upper))
-    if not singular and sign < 0:
-        x = _closest_to_com(robot, mode, x, lower, upper, periodic)
+    if sign < 0:
+        x = _closest_to_com(robot, mode, x, lower, upper, periodic, singular)
     _, rho = evaluate(robot, x[None], mode)
     r = float(np.linalg.norm(rho[0]))
     if sign * (r - r0) <= 0:
@@ -315,24 +315,35 @@ def polish_extreme(
 
 
 def _closest_to_com(
-    robot: Any, mode: str, x: np.ndarray, lower: np.ndarray, upper: np.ndarray, periodic: np.ndarray
+    robot: Any, mode: str, x: np.ndarray, lower: np.ndarray, upper: np.ndarray, periodic: np.ndarray, singular: bool
 ) -> np.ndarray:
-    """Gauss-Newton on the end-effector offset ``rho(theta) = 0`` (SLSQP on ``|rho|^2`` stalls near 0)."""
+    """Gauss-Newton on the end-effector offset ``rho(theta) = 0`` (SLSQP on ``|rho|^2`` stalls near 0).
+
+    ``|rho|^2`` is flat at its minimum, so SLSQP's tolerance on it leaves
+    ``|rho|`` at ~1e-8 m; Gauss-Newton on the vector ``rho`` (with the bordered
+    minors appended when ``singular``, so that the iterates stay on the
+    singular set) converges quadratically when the minimum is 0. A step is kept
+    only if it decreases ``|rho|`` (and keeps ``sigma_min < 1e-9`` when ``singular``).
+    """
     n = x.size
     lo = np.where(periodic, -np.inf, lower)
     hi = np.where(periodic, np.inf, upper)
-    best = x
-    _, rho = evaluate(robot, x[None], mode)
-    r_best = float(np.linalg.norm(rho[0]))
+    J0, rho = evaluate(robot, x[None], mode)
+    sel = minors(J0)[1] if singular else None
+    best, r_best = x, float(np.linalg.norm(rho[0]))
     for _ in range(20):
         X = np.repeat(best[None], n + 1, axis=0)
         X[1:] += _FD * np.eye(n)
-        _, rho = evaluate(robot, X, mode)
-        D = ((rho[1:] - rho[0]) / _FD).T  # (3, n)
-        cand = np.clip(best - np.linalg.lstsq(D, rho[0], rcond=None)[0], lo, hi)
-        _, rc = evaluate(robot, cand[None], mode)
+        J, rho = evaluate(robot, X, mode)
+        G = rho
+        if singular:
+            F = minors(J, tuple(np.repeat(s_, n + 1, axis=0) for s_ in sel) if sel else None)[0]
+            G = np.concatenate((rho, F), axis=1)
+        D = ((G[1:] - G[0]) / _FD).T  # (3 [+ c], n)
+        cand = np.clip(best - np.linalg.lstsq(D, G[0], rcond=None)[0], lo, hi)
+        Jc, rc = evaluate(robot, cand[None], mode)
         rn = float(np.linalg.norm(rc[0]))
-        if not rn < r_best:
+        if not rn < r_best or (singular and not sigma_min(Jc)[0] < SIGMA_TOL):
             break
         best, r_best = cand, rn
     return best
