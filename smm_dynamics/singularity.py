@@ -29,7 +29,7 @@ __all__ = [
 ]
 
 #: Base-control modes for the dynamic-singularity measure.
-MODES = ("free-floating", "attitude-controlled")
+MODES = ("free-floating", "attitude-controlled", "attitude-held")
 
 
 def measures(J: Any, normaliser: Any = None) -> dict[str, Any]:
@@ -96,11 +96,15 @@ def jacobian_for_mode(
     Args:
         robot: The SpaceManipulator.
         q: Configuration(s), shape (nq,) or (N, nq).
-        mode: ``"free-floating"``: the GJM (seed 002 Eq. 122).
-            ``"attitude-controlled"``: the arm columns of the attitude-controlled
-            Jacobian, i.e. the map from joint rates to end-effector velocity with
-            the base attitude held (``omega_B = 0``) and the linear momentum zero
-            (seed 002 Eqs. 168-169, 182).
+        mode: ``"free-floating"``: the GJM (seed 002 Eq. 122), (m, n_arm).
+            ``"attitude-controlled"``: the whole attitude-controlled Jacobian
+            ``[omega_B, theta_dot]`` (seed 002 Eqs. 141-142, 166), (m, k + n_arm): the
+            base attitude is a controlled input, as in Sec. 4.6.2, whose rank loss
+            happens at isolated arm configurations (for titus_rr all three
+            "generalized link" vectors collinear: four points, p. 4.6.2).
+            ``"attitude-held"``: its arm columns only, (m, n_arm): joint rates with
+            the base attitude held fixed (``omega_B = 0``); for a two-link arm its
+            singular set is the lines ``theta_2 = const`` of Eq. 182.
         task: ``"position"`` or ``"pose"``.
         data: Optional work buffer.
 
@@ -110,6 +114,8 @@ def jacobian_for_mode(
     if mode == "free-floating":
         return generalized_jacobian(robot, q, task=task, data=data)
     if mode == "attitude-controlled":
+        return attitude_controlled_jacobian(robot, q, task=task, data=data)
+    if mode == "attitude-held":
         k = 1 if robot.planar else 3
         return attitude_controlled_jacobian(robot, q, task=task, data=data)[..., k:]
     raise InvalidParameter("mode", mode, f"expected one of {MODES}")
@@ -282,12 +288,13 @@ def find_dynamic_singularities(
         Xa, Ua, Ja = X[active], Uv[active], J[active]
         Ka = Xa.shape[0]
         stencil = np.concatenate([(Xa[:, None, :] + E[None]), (Xa[:, None, :] - E[None])], 1).reshape(-1, n)
-        Js = jac(stencil).reshape(Ka, 2 * n, m, n)
-        dJ = (Js[:, :n] - Js[:, n:]) / (2 * h)  # (Ka, n_k, m, n)
-        A = np.zeros((Ka, n + 1, n + m))
-        A[:, :n, :n] = np.einsum("kpij,ki->kjp", dJ, Ua)
-        A[:, :n, n:] = np.swapaxes(Ja, 1, 2)
-        A[:, n, n:] = Ua
+        c = Ja.shape[-1]  # n_arm, or k + n_arm for the attitude-controlled Jacobian
+        Js = jac(stencil).reshape(Ka, 2 * n, m, c)
+        dJ = (Js[:, :n] - Js[:, n:]) / (2 * h)  # (Ka, n_k, m, c)
+        A = np.zeros((Ka, c + 1, n + m))
+        A[:, :c, :n] = np.einsum("kpij,ki->kjp", dJ, Ua)
+        A[:, :c, n:] = np.swapaxes(Ja, 1, 2)
+        A[:, c, n:] = Ua
         r0 = residual(Xa, Ua, Ja)
         dx = -(np.linalg.pinv(A) @ r0[:, :, None])[:, :, 0]
         f0 = np.einsum("ki,ki->k", r0, r0)

@@ -270,11 +270,27 @@ def test_joint_limits_and_singularity_free_design():
         find_dynamic_singularities(robot, mode="thrusters")
 
 
-def test_attitude_controlled_mode_singularities_titus_rr():
+def test_attitude_held_mode_singularities_titus_rr():
+    """Base attitude held: the arm columns lose rank on the lines sin(theta_2) = 0 (any theta_1)."""
     robot = smm.load("titus_rr")
-    res = find_dynamic_singularities(robot, samples=500, candidates=10, mode="attitude-controlled")
+    res = find_dynamic_singularities(robot, samples=500, candidates=10, mode="attitude-held")
     assert len(res.sigma_min) >= 5
-    np.testing.assert_allclose(np.sin(robot.arm_angles(res.configurations)[:, 1]), 0.0, atol=1e-9)
+    arm = robot.arm_angles(res.configurations)
+    np.testing.assert_allclose(np.sin(arm[:, 1]), 0.0, atol=1e-9)
+    assert np.ptp(np.mod(arm[:, 0], 2 * np.pi)) > 0.5  # spread along theta_1: lines, not points
+
+
+def test_attitude_controlled_mode_singularities_are_the_four_collinear_points():
+    """Seed 002 Sec. 4.6.2: with omega_B a controlled input the RR SMM is singular only where the
+    vectors from the system CoM to joint 1, joint 2 and the end effector are collinear: theta_1 and
+    theta_2 in {0, pi} (four points on the torus)."""
+    robot = smm.load("titus_rr")
+    res = find_dynamic_singularities(robot, samples=2000, candidates=40, mode="attitude-controlled")
+    assert len(res.sigma_min) >= 4
+    arm = robot.arm_angles(res.configurations)
+    np.testing.assert_allclose(np.sin(arm), 0.0, atol=1e-7)
+    corners = {(round(np.cos(a)), round(np.cos(b))) for a, b in arm}
+    assert corners <= {(1, 1), (1, -1), (-1, 1), (-1, -1)} and len(corners) >= 3
 
 
 def test_eq_280_normalised_product_and_bad_input():
@@ -295,13 +311,15 @@ def test_eq_280_normalised_product_and_bad_input():
         task_priority_normaliser(robot, statistic="mean")
 
 
-def test_attitude_controlled_measure_is_arm_columns():
+def test_attitude_measures_use_the_documented_columns():
     robot = smm.load("titus_rrr")
     rng = np.random.default_rng(42)
     Q = np.stack([robot.configuration(rng.normal(size=2), 0.3, rng.uniform(-3, 3, 3)) for _ in range(5)])
+    J = attitude_controlled_jacobian(robot, Q)
     s = dynamic_singularity_measure(robot, Q, mode="attitude-controlled")
-    J = attitude_controlled_jacobian(robot, Q)[:, :, 1:]
     np.testing.assert_allclose(s, np.linalg.svd(J, compute_uv=False)[:, -1], rtol=1e-12)
+    s = dynamic_singularity_measure(robot, Q, mode="attitude-held")
+    np.testing.assert_allclose(s, np.linalg.svd(J[:, :, 1:], compute_uv=False)[:, -1], rtol=1e-12)
 
 
 def test_bad_input_names_the_argument():
