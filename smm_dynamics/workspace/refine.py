@@ -17,7 +17,8 @@ into configurations with ``sigma_min < 1e-9``:
   determinant is bordered by each remaining column).
 
 Band edges (extremes of the end-effector radius over a connected piece of the
-singular set) are polished with SLSQP under the same minor constraints.
+singular set) are polished with SLSQP under the same minor constraints. Tracing
+along the set (Sobol designs) is in :mod:`smm_dynamics.workspace.singular`.
 """
 
 from __future__ import annotations
@@ -30,11 +31,12 @@ import numpy as np
 
 from smm_dynamics.workspace.kinematics import evaluate, sigma_min
 
-__all__ = ["SIGMA_TOL", "edge_roots", "minors", "newton", "polish_extreme", "slice_minima"]
+__all__ = ["FD_STEP", "SIGMA_TOL", "edge_roots", "fd_stencil", "minors", "newton", "polish_extreme", "slice_minima"]
 
 #: A configuration is singular when the smallest singular value of its Jacobian is below this.
 SIGMA_TOL = 1e-9
-_FD = 1e-7
+#: Forward-difference step in joint space [rad or m].
+FD_STEP = 1e-7
 
 
 def minors(J: np.ndarray, selection: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, Any]:
@@ -78,9 +80,39 @@ def minors(J: np.ndarray, selection: tuple[np.ndarray, np.ndarray] | None = None
     return out / scale[:, None], selection
 
 
-def _F(robot: Any, mode: str, theta: np.ndarray, selection: Any) -> tuple[np.ndarray, Any]:
-    J, _ = evaluate(robot, theta, mode)
-    return minors(J, selection)
+def fd_stencil(
+    robot: Any, mode: str, theta: np.ndarray, singular: bool = True, selection: Any = None
+) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray, np.ndarray]:
+    """One batched evaluation at each configuration and its ``n`` forward-difference neighbours.
+
+    Args:
+        robot: The SpaceManipulator.
+        mode: Jacobian kind.
+        theta: Configurations (K, n) [rad or m].
+        singular: Also return the bordered minors and their derivative.
+        selection: Pivot selection of :func:`minors` ((K, m-1) arrays), or None to
+            choose it at ``theta``; it is held fixed across the stencil.
+
+    Returns:
+        ``(F, D, rho, J0)``: minors at ``theta`` (K, c) and their forward
+        differences ``dF/dtheta`` (K, c, n) (both None unless ``singular``), the
+        end-effector offsets at the stencil points (K, n + 1, 3) [m] (index 0 at
+        ``theta``, ``1 + i`` with coordinate ``i`` advanced by the step), and the
+        Jacobians at ``theta`` (K, m, k).
+    """
+    K, n = theta.shape
+    X = np.repeat(theta[:, None, :], n + 1, axis=1)
+    X[:, 1:, :] += FD_STEP * np.eye(n)
+    J, rho = evaluate(robot, X.reshape(-1, n), mode)
+    rho = rho.reshape(K, n + 1, 3)
+    J = J.reshape(K, n + 1, *J.shape[1:])
+    if not singular:
+        return None, None, rho, J[:, 0]
+    if selection is None:
+        selection = minors(J[:, 0])[1]
+    rep = tuple(np.repeat(s_, n + 1, axis=0) for s_ in selection) if selection else None
+    F = minors(J.reshape(-1, *J.shape[2:]), rep)[0].reshape(K, n + 1, -1)
+    return F[:, 0], np.swapaxes((F[:, 1:] - F[:, :1]) / FD_STEP, 1, 2), rho, J[:, 0]
 
 
 def newton(
@@ -118,27 +150,15 @@ def newton(
     lo = np.where(periodic, -np.inf, lower)
     hi = np.where(periodic, np.inf, upper)
     active = np.ones(K, dtype=bool)
-    sel = None
     for it in range(iterations):
         if not active.any():
             break
         a = np.flatnonzero(active)
         ta = th[a]
-        J, _ = evaluate(robot, ta, mode)
-        s = sigma_min(J)
-        done = s < 0.01 * SIGMA_TOL
         if it == iterations - 1:
             break
-        F, sel_a = minors(J, None)
-        # forward differences of F with the pivot selection held fixed
-        D = np.empty((len(a), F.shape[1], n))
-        pert = np.repeat(ta[None], n, axis=0)  # (n, Ka, n)
-        for i in range(n):
-            pert[i, :, i] += _FD
-        Fp, _ = _F(robot, mode, pert.reshape(-1, n), tuple(np.tile(x, (n, 1)) for x in sel_a) if sel_a else None)
-        Fp = Fp.reshape(n, len(a), -1)
-        for i in range(n):
-            D[:, :, i] = (Fp[i] - F) / _FD
+        F, D, _, J = fd_stencil(robot, mode, ta)  # minors and their forward differences, pivots held fixed
+        done = sigma_min(J) < 0.01 * SIGMA_TOL
         at_bound = fro[a] | (ta <= lo + 1e-13) | (ta >= hi - 1e-13)
         D[np.broadcast_to(at_bound[:, None, :], D.shape)] = 0.0
         step = np.einsum("kij,kj->ki", np.linalg.pinv(D, rcond=1e-8), F)
@@ -148,8 +168,6 @@ def newton(
         new = np.clip(ta - step, lo, hi)
         th[a] = np.where(done[:, None], ta, new)
         active[a[done]] = False
-        sel = sel_a
-    del sel
     J, _ = evaluate(robot, th, mode)
     return th, sigma_min(J)
 
@@ -262,7 +280,6 @@ def polish_extreme(
     from scipy.optimize import minimize
 
     th0 = np.asarray(theta, dtype=float)
-    n = th0.size
     J0, rho0 = evaluate(robot, th0[None], mode)
     r0 = float(np.linalg.norm(rho0[0]))
     sel = minors(J0)[1] if singular else None
@@ -272,15 +289,11 @@ def polish_extreme(
         # objective, constraints and their forward differences from one batched evaluation
         key = x.tobytes()
         if key not in cache:
-            X = np.repeat(x[None], n + 1, axis=0)
-            X[1:] += _FD * np.eye(n)
-            J, rho = evaluate(robot, X, mode)
-            f = -sign * np.einsum("ni,ni->n", rho, rho)
-            F = minors(J, tuple(np.repeat(s_, n + 1, axis=0) for s_ in sel) if sel else None)[0] if singular else None
-            g = (f[1:] - f[0]) / _FD
-            D = None if F is None else ((F[1:] - F[0]) / _FD).T
+            F, D, rho, _ = fd_stencil(robot, mode, x[None], singular, sel)
+            f = -sign * np.einsum("ni,ni->n", rho[0], rho[0])
+            g = (f[1:] - f[0]) / FD_STEP
             cache.clear()
-            cache[key] = (f[0], g, None if F is None else F[0], D)
+            cache[key] = (f[0], g, None if F is None else F[0], None if D is None else D[0])
         return cache[key]
 
     cons = []
@@ -325,101 +338,20 @@ def _closest_to_com(
     singular set) converges quadratically when the minimum is 0. A step is kept
     only if it decreases ``|rho|`` (and keeps ``sigma_min < 1e-9`` when ``singular``).
     """
-    n = x.size
     lo = np.where(periodic, -np.inf, lower)
     hi = np.where(periodic, np.inf, upper)
     J0, rho = evaluate(robot, x[None], mode)
     sel = minors(J0)[1] if singular else None
     best, r_best = x, float(np.linalg.norm(rho[0]))
     for _ in range(20):
-        X = np.repeat(best[None], n + 1, axis=0)
-        X[1:] += _FD * np.eye(n)
-        J, rho = evaluate(robot, X, mode)
-        G = rho
+        F, D, rho, _ = fd_stencil(robot, mode, best[None], singular, sel)
+        G, DG = rho[0, 0], ((rho[0, 1:] - rho[0, :1]) / FD_STEP).T  # rho and d rho / d theta (3, n)
         if singular:
-            F = minors(J, tuple(np.repeat(s_, n + 1, axis=0) for s_ in sel) if sel else None)[0]
-            G = np.concatenate((rho, F), axis=1)
-        D = ((G[1:] - G[0]) / _FD).T  # (3 [+ c], n)
-        cand = np.clip(best - np.linalg.lstsq(D, G[0], rcond=None)[0], lo, hi)
+            G, DG = np.concatenate((G, F[0])), np.concatenate((DG, D[0]))
+        cand = np.clip(best - np.linalg.lstsq(DG, G, rcond=None)[0], lo, hi)
         Jc, rc = evaluate(robot, cand[None], mode)
         rn = float(np.linalg.norm(rc[0]))
         if not rn < r_best or (singular and not sigma_min(Jc)[0] < SIGMA_TOL):
             break
         best, r_best = cand, rn
     return best
-
-
-def trace_radius(
-    robot: Any,
-    mode: str,
-    theta: np.ndarray,
-    sign: float,
-    lower: np.ndarray,
-    upper: np.ndarray,
-    periodic: np.ndarray,
-    step: float = 0.1,
-    max_steps: int = 80,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Follow the singular set from each seed in the direction that increases ``sign * |rho|``.
-
-    Projected-gradient continuation: each step moves along the projection of the
-    radius gradient onto the tangent space of the singular set (null space of the
-    minors' derivative), is pulled back onto the set by Gauss-Newton, and is
-    kept only if it stays on the set (``sigma_min < 1e-9``), within three step
-    lengths of the previous point and improves the radius; the step grows after
-    a success and halves after a failure. Every radius between the seed's and
-    the end point's is therefore attained along a robot of nearby verified
-    singular configurations.
-
-    Args:
-        robot: The SpaceManipulator.
-        mode: Jacobian kind.
-        theta: Singular seeds (P, n).
-        sign: +1 to trace outwards, -1 inwards.
-        lower: Lower limits (n,).
-        upper: Upper limits (n,).
-        periodic: Periodic axes (n,).
-        step: Initial step [rad or m].
-        max_steps: Maximum steps per seed.
-
-    Returns:
-        ``(theta_end, radius_end)``: (P, n) and (P,).
-    """
-    th = np.array(theta, dtype=float)
-    P, n = th.shape
-    lo = np.where(periodic, -np.inf, lower)
-    hi = np.where(periodic, np.inf, upper)
-    _, rho = evaluate(robot, th, mode)
-    r = np.linalg.norm(rho, axis=1)
-    alpha = np.full(P, float(step))
-    active = np.ones(P, dtype=bool)
-    for _ in range(max_steps):
-        a = np.flatnonzero(active)
-        if not len(a):
-            break
-        ta = th[a]
-        X = np.repeat(ta[:, None, :], n + 1, axis=1)
-        X[:, 1:, :] += _FD * np.eye(n)
-        J, rho = evaluate(robot, X.reshape(-1, n), mode)
-        J = J.reshape(len(a), n + 1, *J.shape[1:])
-        F0, sel = minors(J[:, 0])
-        Fs, _ = minors(
-            J[:, 1:].reshape(-1, *J.shape[2:]), tuple(np.repeat(s_, n, axis=0) for s_ in sel) if sel else None
-        )
-        D = np.swapaxes((Fs.reshape(len(a), n, -1) - F0[:, None, :]) / _FD, 1, 2)  # (Pa, c, n)
-        r2 = np.einsum("ni,ni->n", rho, rho).reshape(len(a), n + 1)
-        g = (r2[:, 1:] - r2[:, :1]) / _FD  # gradient of |rho|^2 (Pa, n)
-        t = g - np.einsum("kij,kj->ki", np.linalg.pinv(D, rcond=1e-10), np.einsum("kij,kj->ki", D, g))
-        t *= sign
-        t[((ta <= lo + 1e-12) & (t < 0)) | ((ta >= hi - 1e-12) & (t > 0))] = 0.0
-        norm = np.linalg.norm(t, axis=1)
-        still = norm > 1e-6 * np.maximum(np.linalg.norm(g, axis=1), 1e-12)  # not yet stationary on the set
-        cand = np.clip(ta + (alpha[a] / np.maximum(norm, 1e-300))[:, None] * t, lo, hi)
-        cand, s = newton(robot, mode, cand, lower, upper, periodic, iterations=6)
-        _, rc = evaluate(robot, cand, mode)
-        rn = np.linalg.norm(rc, axis=1)
-        ok = still & (s < SIGMA_TOL) & (sign * (rn - r[a]) > 0) & (np.linalg.norm(cand - ta, axis=1) < 3 * alpha[a])
-        th[a[ok]], r[a[ok]] = cand[ok], rn[ok]
-        alpha[a] = np.where(ok, np.minimum(1.5 * alpha[a], 3 * step), 0.5 * alpha[a])
-        active[a[~still | (alpha[a] < 1e-7)]] = False
-    return th, r

@@ -18,10 +18,18 @@ import numpy as np
 from smm_dynamics.workspace import intervals as iv
 from smm_dynamics.workspace.kinematics import evaluate, sigma_min
 from smm_dynamics.workspace.parallel import run_calls
-from smm_dynamics.workspace.refine import SIGMA_TOL, edge_roots, newton, slice_minima, trace_radius
+from smm_dynamics.workspace.refine import FD_STEP, SIGMA_TOL, edge_roots, fd_stencil, newton, slice_minima
 from smm_dynamics.workspace.sampling import TWO_PI, Design
 
-__all__ = ["accept", "canonical", "components", "singular_from_samples", "singular_on_grid", "traced_bands"]
+__all__ = [
+    "accept",
+    "canonical",
+    "components",
+    "singular_from_samples",
+    "singular_on_grid",
+    "trace_radius",
+    "traced_bands",
+]
 
 #: Seeds traced along the singular set per round (Sobol designs).
 TRACE_SEEDS = 48
@@ -50,7 +58,7 @@ def traced_bands(
 
     Sparse samples of a high-dimensional singular set do not reveal its
     connectivity, so instead of linking pieces each interval is a verified path
-    on the set (:func:`~smm_dynamics.workspace.refine.trace_radius`): an inner
+    on the set (:func:`trace_radius`): an inner
     estimate. Configurations not covered after ``rounds`` rounds count as circles.
     """
     bands: list[tuple[float, float]] = []
@@ -245,3 +253,71 @@ def components(th: np.ndarray, design: Design) -> np.ndarray:
     g = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(th), len(th)))
     _, labels = connected_components(g, directed=False)
     return labels.astype(int)
+
+
+def trace_radius(
+    robot: Any,
+    mode: str,
+    theta: np.ndarray,
+    sign: float,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    periodic: np.ndarray,
+    step: float = 0.1,
+    max_steps: int = 80,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Follow the singular set from each seed in the direction that increases ``sign * |rho|``.
+
+    Projected-gradient continuation: each step moves along the projection of the
+    radius gradient onto the tangent space of the singular set (null space of the
+    minors' derivative), is pulled back onto the set by Gauss-Newton, and is
+    kept only if it stays on the set (``sigma_min < 1e-9``), within three step
+    lengths of the previous point and improves the radius; the step grows after
+    a success and halves after a failure. Every radius between the seed's and
+    the end point's is therefore attained along a robot of nearby verified
+    singular configurations.
+
+    Args:
+        robot: The SpaceManipulator.
+        mode: Jacobian kind.
+        theta: Singular seeds (P, n).
+        sign: +1 to trace outwards, -1 inwards.
+        lower: Lower limits (n,).
+        upper: Upper limits (n,).
+        periodic: Periodic axes (n,).
+        step: Initial step [rad or m].
+        max_steps: Maximum steps per seed.
+
+    Returns:
+        ``(theta_end, radius_end)``: (P, n) and (P,).
+    """
+    th = np.array(theta, dtype=float)
+    P = th.shape[0]
+    lo = np.where(periodic, -np.inf, lower)
+    hi = np.where(periodic, np.inf, upper)
+    _, rho = evaluate(robot, th, mode)
+    r = np.linalg.norm(rho, axis=1)
+    alpha = np.full(P, float(step))
+    active = np.ones(P, dtype=bool)
+    for _ in range(max_steps):
+        a = np.flatnonzero(active)
+        if not len(a):
+            break
+        ta = th[a]
+        _, D, rho, _ = fd_stencil(robot, mode, ta)  # D: (Pa, c, n)
+        r2 = np.einsum("kji,kji->kj", rho, rho)
+        g = (r2[:, 1:] - r2[:, :1]) / FD_STEP  # gradient of |rho|^2 (Pa, n)
+        t = g - np.einsum("kij,kj->ki", np.linalg.pinv(D, rcond=1e-10), np.einsum("kij,kj->ki", D, g))
+        t *= sign
+        t[((ta <= lo + 1e-12) & (t < 0)) | ((ta >= hi - 1e-12) & (t > 0))] = 0.0
+        norm = np.linalg.norm(t, axis=1)
+        still = norm > 1e-6 * np.maximum(np.linalg.norm(g, axis=1), 1e-12)  # not yet stationary on the set
+        cand = np.clip(ta + (alpha[a] / np.maximum(norm, 1e-300))[:, None] * t, lo, hi)
+        cand, s = newton(robot, mode, cand, lower, upper, periodic, iterations=6)
+        _, rc = evaluate(robot, cand, mode)
+        rn = np.linalg.norm(rc, axis=1)
+        ok = still & (s < SIGMA_TOL) & (sign * (rn - r[a]) > 0) & (np.linalg.norm(cand - ta, axis=1) < 3 * alpha[a])
+        th[a[ok]], r[a[ok]] = cand[ok], rn[ok]
+        alpha[a] = np.where(ok, np.minimum(1.5 * alpha[a], 3 * step), 0.5 * alpha[a])
+        active[a[~still | (alpha[a] < 1e-7)]] = False
+    return th, r
