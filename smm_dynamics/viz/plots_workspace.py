@@ -38,6 +38,14 @@ def _plt() -> Any:
     return plt
 
 
+def _save(plt: Any, fig: Any, path: Path) -> Path:
+    """Lay out, write atomically (120 dpi) and close ``fig``; returns ``path``."""
+    fig.tight_layout()
+    out = _io.save_figure(fig, path, dpi=120)
+    plt.close(fig)
+    return out
+
+
 def _label(wmap: Any, i: int) -> str:
     unit = "m" if wmap.joint_types[i] == "prismatic" else "rad"
     return f"{wmap.joint_names[i]} [{unit}]"
@@ -115,10 +123,7 @@ def _joint_space(wmap: Any, path: Path) -> Path:
     if n >= 2:
         ax.set_ylabel(_label(wmap, pair[1]))
     ax.set_title(f"{wmap.model}: {wmap.mode} Jacobian, smallest singular value", fontsize=10)
-    fig.tight_layout()
-    out = _io.save_figure(fig, path, dpi=120)
-    plt.close(fig)
-    return out
+    return _save(plt, fig, path)
 
 
 def _workspace(wmap: Any, path: Path) -> Path:
@@ -172,10 +177,7 @@ def _workspace(wmap: Any, path: Path) -> Path:
     what = "area" if wmap.planar else "volume"
     ax.set_title(f"{wmap.model}: inertial workspace, PDW {what} fraction {wmap.pdw_fraction:.3f}")
     ax.legend(loc="upper right", fontsize=8)
-    fig.tight_layout()
-    out = _io.save_figure(fig, path, dpi=120)
-    plt.close(fig)
-    return out
+    return _save(plt, fig, path)
 
 
 def _radial(wmap: Any, path: Path) -> Path:
@@ -196,10 +198,7 @@ def _radial(wmap: Any, path: Path) -> Path:
     ax.set_ylabel(r"$\sigma_{min}$")
     ax.set_title(f"{wmap.model}: radial profile")
     ax.legend(loc="lower right", fontsize=8)
-    fig.tight_layout()
-    out = _io.save_figure(fig, path, dpi=120)
-    plt.close(fig)
-    return out
+    return _save(plt, fig, path)
 
 
 def plot_workspace_map(wmap: Any, directory: str | os.PathLike[str]) -> list[Path]:
