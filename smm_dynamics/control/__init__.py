@@ -1,0 +1,16 @@
+"""Controllers of seed 002 Chapters 5-6.
+
+* :class:`RMRC`: the basic SMM controller (Eq. 187 outer loop, Eq. 195/200 inner loop) in its
+  free-floating (GJM), simple BAC and RBTC variants;
+* :class:`CMGController`: the SMM with a CMG cluster as base actuator (Eq. 270) with the basic,
+  CSA (Eq. 279) and SSA (Eqs. 280-285) rate laws;
+* references :class:`Step`, :class:`Ramp`, :class:`Arc`; :class:`ConstantRates` (inner loop alone).
+
+Controllers expose ``command(t, q, v, x) -> Command``; :func:`smm_dynamics.sim.closed_loop`
+turns one into dynamics for :func:`smm_dynamics.sim.simulate`. Readings of the seed: ``docs/control.md``.
+"""
+
+from smm_dynamics.control.references import Arc, Ramp, Step
+from smm_dynamics.control.rmrc import MODES, RMRC, Command, ConstantRates, rate_layout, reduced_terms
+
+__all__ = ["MODES", "RMRC", "Arc", "Command", "ConstantRates", "Ramp", "Step", "rate_layout", "reduced_terms"]
