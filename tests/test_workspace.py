@@ -94,6 +94,41 @@ def test_evaluator_matches_independent_numpy_oracle(models, name):
 # --------------------------------------------------------------------------- seed 002 results
 
 
+def _collinear_radius(robot, s1: float, s2: float) -> float:
+    """End-effector distance from the system CoM of a planar two-link arm lying along x, in closed form.
+
+    ``s1 = cos theta_1``, ``s2 = cos theta_1 cos theta_2`` (each +-1) are the link directions;
+    offsets, lengths, masses and CoM levers are read from the model (not from a table).
+    """
+    m = robot.model
+    j1, j2 = (j.joint_id for j in robot.arm_joints)
+    a = m.jointPlacements[j1].translation[0]  # joint 1 in the base frame (base CoM at the origin)
+    l1 = m.jointPlacements[j2].translation[0]  # link 1 length (joint 1 -> joint 2)
+    l2 = m.frames[robot.ee_frame_id].placement.translation[0]  # link 2 length (joint 2 -> end effector)
+    masses = [m.inertias[b].mass for b in (1, j1, j2)]
+    xs = [m.inertias[1].lever[0], a + s1 * m.inertias[j1].lever[0], a + s1 * l1 + s2 * m.inertias[j2].lever[0]]
+    c = sum(mi * xi for mi, xi in zip(masses, xs, strict=True)) / sum(masses)
+    return abs(a + s1 * l1 + s2 * l2 - c)
+
+
+def test_collinear_radii_from_the_model_parameters(models):
+    """The radii of the module docstring follow from the model itself (and match Table 1's 29/14, 19/14, 3/14, 1/2)."""
+    robot = models["titus_rr"]
+    got = {(s1, s2): _collinear_radius(robot, s1, s2) for s1 in (1, -1) for s2 in (1, -1)}
+    assert got[(1, 1)] == pytest.approx(R_STRETCH_0, abs=1e-12)  # stretched, theta_1 = 0
+    assert got[(-1, -1)] == pytest.approx(R_STRETCH_PI, abs=1e-12)  # stretched, theta_1 = pi
+    assert got[(1, -1)] == pytest.approx(R_FOLD_0, abs=1e-12)  # folded, theta_1 = 0
+    assert got[(-1, 1)] == pytest.approx(R_FOLD_PI, abs=1e-12)  # folded, theta_1 = pi
+    # and the evaluator (Pinocchio) agrees at these four configurations, where both Jacobians are singular
+    th = np.array([[0.0, 0.0], [PI, 0.0], [0.0, PI], [PI, PI]])
+    for mode in ("free-floating", "attitude-controlled"):
+        J, rho = evaluate(robot, th, mode)
+        np.testing.assert_allclose(
+            np.linalg.norm(rho, axis=1), [got[(1, 1)], got[(-1, -1)], got[(1, -1)], got[(-1, 1)]], atol=1e-12
+        )
+        assert np.all(sigma_min(J) < 1e-12)
+
+
 def test_titus_rr_two_bands_stretched_and_folded(rr_map):
     m = rr_map
     assert m.kind == "grid" and m.sigma_min.shape == (120, 120)
@@ -320,6 +355,10 @@ def test_bad_inputs_rejected_before_work(models):
         workspace_map("titus_rr", workers=0)
     with pytest.raises(InvalidParameter):
         workspace_map("titus_rr", scheduler=42)
+    from smm_dynamics.workspace.parallel import connect
+
+    with pytest.raises(InvalidParameter, match="cannot connect"):  # what workspace_map does first with an address
+        connect("tcp://127.0.0.1:1", timeout=0.5)
     armless = dataclasses.replace(models["titus_rr"], arm_joints=())
     with pytest.raises(NoActuatedJoint):
         workspace_map(armless)
@@ -400,6 +439,19 @@ def test_cli_interrupt_writes_nothing(tmp_path, monkeypatch):
     out = tmp_path / "never"
     assert run_map(_parse(["map", "titus_rr", "--out", str(out)])) == 130
     assert not out.exists()
+
+
+def test_cli_interrupt_while_writing_leaves_nothing(tmp_path, monkeypatch):
+    """Outputs are staged and moved in only when all exist: an interruption in the figures writes nothing."""
+    from smm_dynamics.workspace_cli import run_map
+
+    def boom(self, path):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(WorkspaceMap, "plot", boom)
+    out = tmp_path / "never"
+    assert run_map(_parse(["map", "titus_rr", "--resolution", "16", "--workers", "1", "--out", str(out)])) == 130
+    assert not out.exists() and list(tmp_path.iterdir()) == []  # no staging folder left either
 
 
 def test_cli_limit_parsing():

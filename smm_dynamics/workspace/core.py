@@ -38,7 +38,7 @@ import numpy as np
 from smm_dynamics.exceptions import InvalidParameter
 from smm_dynamics.workspace import intervals as iv
 from smm_dynamics.workspace.kinematics import base_dim, evaluate, sigma_min, task_dim
-from smm_dynamics.workspace.parallel import Progress, evaluate_samples
+from smm_dynamics.workspace.parallel import Progress, connect, evaluate_samples
 from smm_dynamics.workspace.refine import (
     SIGMA_TOL,
     polish_extreme,
@@ -113,13 +113,35 @@ def workspace_map(
         UnknownModel: ``robot`` names no model.
         NoActuatedJoint: The model has no arm joint.
         UnknownJoint: A limit names a joint that is not an arm joint.
-        InvalidParameter: Bad mode, resolution, samples, workers, scheduler or limits
-            (all checked before any work starts).
+        InvalidParameter: Bad mode, resolution, samples, workers, scheduler
+            (including an address no Dask scheduler answers at within 10 s) or
+            limits (all checked before any work starts).
     """
     t0 = time.perf_counter()
     robot = _check_inputs(robot, mode, workers, scheduler)
     lower, upper = resolve_limits(robot, joint_limits)
     design = make_design(robot, lower, upper, resolution, samples)
+    if not isinstance(scheduler, str):
+        return _compute(robot, design, mode, workers, scheduler, progress, t0, resolution)
+    client = connect(scheduler)  # once for all stages; an unreachable address fails here, before any work
+    try:
+        return _compute(robot, design, mode, workers, client, progress, t0, resolution, address=scheduler)
+    finally:
+        client.close()
+
+
+def _compute(
+    robot: Any,
+    design: Design,
+    mode: str,
+    workers: int | None,
+    scheduler: Any,
+    progress: bool,
+    t0: float,
+    resolution: int,
+    address: str | None = None,
+) -> WorkspaceMap:
+    """The map on a checked design (see :func:`workspace_map`); ``address``: the scheduler's, if given as one."""
     periodic = np.array(design.periodic)
     lo, hi = np.array(design.lower), np.array(design.upper)
 
@@ -215,7 +237,7 @@ def workspace_map(
         "resolution": int(resolution),
         "n_samples": int(design.size),
         "workers": workers,
-        "scheduler": None if scheduler is None else str(scheduler if isinstance(scheduler, str) else "client"),
+        "scheduler": address if address is not None else (None if scheduler is None else "client"),
         "jacobian_columns": int(k),
         "singular_set_codimension": int(max(codim, 0)),
         "n_seeds": int(seeds),

@@ -28,7 +28,7 @@ from smm_dynamics.exceptions import InvalidParameter
 from smm_dynamics.workspace.kinematics import evaluate, sigma_min, signed_det
 from smm_dynamics.workspace.sampling import Design, points
 
-__all__ = ["CHUNK", "Progress", "evaluate_chunk", "evaluate_samples"]
+__all__ = ["CHUNK", "Progress", "connect", "evaluate_chunk", "evaluate_samples", "run_calls"]
 
 #: Samples per chunk (fixed: results must not depend on the worker count).
 CHUNK = 1 << 15
@@ -232,6 +232,30 @@ def evaluate_samples(
     return sig, rad, det
 
 
+def _dask_client() -> Any:
+    """``dask.distributed.Client``, or an ImportError with the install hint."""
+    try:
+        from dask.distributed import Client
+    except ImportError as exc:  # pragma: no cover - depends on the environment
+        raise ImportError(
+            "the distributed workspace map needs dask.distributed: pip install 'dask[distributed]'"
+        ) from exc
+    return Client
+
+
+def connect(address: str, timeout: float = 10.0) -> Any:
+    """Connect to the Dask scheduler at ``address`` (e.g. ``"tcp://host:8786"``).
+
+    Raises:
+        InvalidParameter: No scheduler answers there within ``timeout`` [s].
+    """
+    Client = _dask_client()
+    try:
+        return Client(address, timeout=timeout)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise InvalidParameter("scheduler", address, f"cannot connect to a Dask scheduler there ({exc})") from None
+
+
 def _run_dask(
     scheduler: Any,
     robot: Any,
@@ -241,17 +265,13 @@ def _run_dask(
     arg: Callable[[int, int], np.ndarray | None],
     store: Callable[[Any], None],
 ) -> None:
-    try:
-        from dask.distributed import Client
-        from dask.distributed import as_completed as dask_completed
-    except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise ImportError(
-            "the distributed workspace map needs dask.distributed: pip install 'dask[distributed]'"
-        ) from exc
+    Client = _dask_client()
+    from dask.distributed import as_completed as dask_completed
+
     own = not isinstance(scheduler, Client)
     if own and not isinstance(scheduler, str):
         raise InvalidParameter("scheduler", scheduler, "must be a Dask scheduler address or a dask.distributed.Client")
-    client = Client(scheduler) if own else scheduler
+    client = connect(scheduler) if own else scheduler
     try:
         futs = [client.submit(evaluate_chunk, robot, design, a, b, mode, arg(a, b), pure=False) for a, b in chunks]
         try:
@@ -281,10 +301,8 @@ def run_calls(
         scheduler: Dask scheduler address or client, or None.
     """
     if scheduler is not None:
-        from dask.distributed import Client
-
-        own = not isinstance(scheduler, Client)
-        client = Client(scheduler) if own else scheduler
+        own = not isinstance(scheduler, _dask_client())
+        client = connect(scheduler) if own else scheduler
         try:
             return client.gather([client.submit(fn, *a, pure=False) for a in calls])
         finally:
