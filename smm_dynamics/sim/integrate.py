@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from smm_dynamics.exceptions import InvalidParameter, ShapeError
+from smm_dynamics.exceptions import InvalidParameter, ShapeError, SingularConfiguration
 from smm_dynamics.result import Result
 
 __all__ = ["Dynamics", "Trajectory", "closed_loop", "rk4_step", "simulate"]
@@ -52,10 +52,15 @@ def rk4_step(
 
     Returns:
         ``(q, v, x)`` at ``t + dt``.
+
+    Raises:
+        FloatingPointError: a stage state is non-finite (the step diverged).
     """
     ARG1 = pin.ArgumentPosition.ARG1
 
     def stage(u: np.ndarray, vs: np.ndarray, xs: np.ndarray, ts: float) -> tuple[np.ndarray, ...]:
+        if not (np.all(np.isfinite(u)) and np.all(np.isfinite(vs)) and np.all(np.isfinite(xs))):
+            raise FloatingPointError(f"RK4 stage at t = {ts:.6g} s has a non-finite state (the step diverged)")
         qs = pin.integrate(model, q, u)
         a, xd = f(ts, qs, vs, xs)
         if np.any(u):
@@ -138,6 +143,7 @@ def simulate(
     record_every: int = 1,
     observe: Observer | None = None,
     stop: StopRule | None = None,
+    stop_on: tuple[type[BaseException], ...] = (SingularConfiguration, np.linalg.LinAlgError, FloatingPointError),
 ) -> Trajectory:
     """Integrate ``f`` with fixed-step RK4 (:func:`rk4_step`) from ``t = 0`` to ``duration``.
 
@@ -152,6 +158,9 @@ def simulate(
         record_every: Keep every ``record_every``-th step (the first and last state are always kept).
         observe: Called at every kept sample; its arrays become :attr:`Trajectory.outputs`.
         stop: Called after every step; a non-``None`` reason ends the run (kept as the last sample).
+        stop_on: Exceptions raised inside a step (a singular matrix in the controller or a
+            diverging step) that end the run with the last good state and the error as
+            :attr:`Trajectory.stop_reason` instead of propagating.
 
     Returns:
         The :class:`Trajectory`.
@@ -178,25 +187,38 @@ def simulate(
     ts, qs, vs, xs = [0.0], [q], [v], [x]
     obs: dict[str, list[np.ndarray]] = {}
 
-    def record(tk: float, qk: np.ndarray, vk: np.ndarray, xk: np.ndarray) -> None:
-        if observe is None:
-            return
-        for key, val in observe(tk, qk, vk, xk).items():
+    def keep(sample: Mapping[str, Any] | None) -> None:
+        for key, val in (sample or {}).items():
             obs.setdefault(key, []).append(np.asarray(val, dtype=float))
+
+    def record(tk: float, qk: np.ndarray, vk: np.ndarray, xk: np.ndarray) -> None:
+        keep(None if observe is None else observe(tk, qk, vk, xk))
 
     record(0.0, q, v, x)
     reason: str | None = None
     for i in range(1, n + 1):
-        q_new, v_new, x_new = rk4_step(model, f, (i - 1) * h, q, v, x, h)
         tk = i * h
-        if not (np.all(np.isfinite(q_new)) and np.all(np.isfinite(v_new)) and np.all(np.isfinite(x_new))):
-            reason = f"non-finite state at t = {tk:.6g} s (last finite state kept)"
+        try:
+            q_new, v_new, x_new = rk4_step(model, f, (i - 1) * h, q, v, x, h)
+        except stop_on as exc:
+            q_new = v_new = x_new = np.full(1, np.nan)
+            failure = f"{type(exc).__name__} at t = {tk - h:.6g} s: {exc}"
+        else:
+            failure = None
+        if failure is not None or not (
+            np.all(np.isfinite(q_new)) and np.all(np.isfinite(v_new)) and np.all(np.isfinite(x_new))
+        ):
+            reason = failure or f"non-finite state at t = {tk:.6g} s (last finite state kept)"
             if ts[-1] != (i - 1) * h:
+                try:  # the observer may fail at the state where the controller failed
+                    sample = None if observe is None else observe((i - 1) * h, q, v, x)
+                except stop_on:
+                    break
                 ts.append((i - 1) * h)
                 qs.append(q)
                 vs.append(v)
                 xs.append(x)
-                record((i - 1) * h, q, v, x)
+                keep(sample)
             break
         q, v, x = q_new, v_new, x_new
         if stop is not None:
