@@ -197,15 +197,12 @@ def test_titus_rrp_has_empty_pdw_within_its_limits(models):
     assert m.sigma_min.min() > 1e-3  # not even close to singular anywhere in the box
 
 
-@pytest.mark.parametrize("name", ["titus_rr", "titus_rrr", "titus_rp", "titus_rrp"])
+@pytest.mark.parametrize("name", ["titus_rr", "titus_rrr", "titus_rp", "titus_rrp", "titus_elbow", "ur5_on_satellite"])
 def test_attitude_controlled_has_no_two_dimensional_pdw(name):
-    m = workspace_map(
-        name,
-        resolution=24 if name in ("titus_rrr", "titus_rrp") else 48,
-        workers=1,
-        progress=False,
-        mode="attitude-controlled",
-    )
+    size = {"titus_rrr": 24, "titus_rrp": 24, "titus_elbow": 16}.get(name, 48)
+    kw = {"samples": 1024} if name == "ur5_on_satellite" else {"resolution": size}
+    m = workspace_map(name, workers=1, progress=False, mode="attitude-controlled", **kw)
+    assert len(m.singular) > 0 or name in ("titus_rp", "titus_rrp")
     assert m.pdw_fraction == 0.0
     assert all(b == a for a, b in m.pdw)  # circles only
     assert m.pdw_bands == []

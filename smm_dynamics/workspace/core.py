@@ -222,12 +222,15 @@ def _compute(
     reachable = [(r_min, r_max)]
     if k < m:  # fewer inputs than task rows: every configuration is singular
         bands, band_cfg = [(r_min, r_max)], [(th_min, th_max)]
-    merged = iv.union(bands, gap=RADIUS_TOL)  # radii equal to 1e-9 m are the same circle
+    # radii within RADIUS_TOL are the same circle: merge them, and an interval no wider is one circle
+    merged = [(a, b) if b - a > RADIUS_TOL else ((a + b) / 2,) * 2 for a, b in iv.union(bands, gap=RADIUS_TOL)]
     pdw = iv.intersect(merged, reachable)
     pdw += [b for b in merged if b[1] == b[0] and not any(a <= b[0] <= c for a, c in pdw)]
-    pdw = sorted(pdw)
-    # band ends within RADIUS_TOL of the reachable ends are those ends (no PIW slivers of rounding width)
-    pdw = [(r_min if a - r_min <= RADIUS_TOL else a, r_max if r_max - b <= RADIUS_TOL else b) for a, b in pdw]
+
+    def snap(x: float) -> float:  # ends within RADIUS_TOL of the reachable ends are those ends (no PIW slivers)
+        return r_min if abs(x - r_min) <= RADIUS_TOL else r_max if abs(x - r_max) <= RADIUS_TOL else x
+
+    pdw = iv.union((snap(a), snap(b)) for a, b in pdw)
     piw = iv.subtract(reachable, pdw)
     dim = 2 if robot.planar else 3
     frac = iv.fraction([b for b in pdw if b[1] > b[0]], reachable, dim)
