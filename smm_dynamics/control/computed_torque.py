@@ -1,0 +1,307 @@
+"""Computed-torque arm control on the floating base, quaternion base attitude and station keeping.
+
+Seed 003 (Antonello, Valverde, Tsiotras), Sec. VI. State convention: Pinocchio's ``q``, ``v``
+of ``robot.model`` (free-flyer ``v = [v_B, omega_B, theta_dot]``, base axes).
+
+**Arm (Eqs. 44-48).** The seed's law ``tau = M (K_p e + K_d e_dot + theta_ddot_d) + C`` uses the arm
+equations with the base motion treated as known (recursive Newton-Euler with the base as a moving
+boundary, Eqs. 20-26). On the floating base the base acceleration is itself a result of ``tau``,
+so we solve the *coupled* equations exactly: with ``theta_ddot* = theta_ddot_d + K_d e_dot + K_p e``
+and the base wrench the actuators apply, the full model ``M a + c = [w_B; tau]``
+(:func:`smm_dynamics.inverse_dynamics`) is solved for the base acceleration and the joint torques
+(:func:`computed_torque`). The closed loop is then exactly ``e_ddot + K_d e_dot + K_p e = 0``
+(Eq. 48) whatever the base does.
+
+**Base reaction (Eqs. 25-26, 28-29).** :func:`base_reaction_wrench` is the wrench the arm exerts
+on the base, ``-(f_0, t_0)`` carried to the base frame origin: the negated spatial force that
+Pinocchio's RNEA transmits through the first arm joint(s).
+
+**Base (Eqs. 61-67).** :class:`BaseController` is the seed's feedback with arm feedforward,
+``f = -K11 P_B/D - K12 v_B/D - F_0``, ``t = -K21 qbar_B/D - K22 omega_B/D - T_0``, with the quaternion
+error ``q_B/D = q_D^* (x) q_B`` (Eq. 62). The feedforward ``(F_0, T_0)`` depends on the base
+acceleration, which depends on the command (an algebraic loop); we close it exactly by asking the
+base to move as the *isolated* rigid body under the feedback wrench ``w_fb`` (that is what the
+cancellation of ``(F_0, T_0)`` means) and solving the coupled equations for the wrench
+(:func:`coordinated_control`): ``w_cmd = w_fb - w_arm`` holds exactly. Then, for scalar gains,
+``m p_ddot + k12 p_dot + k11 (p - p_d) = 0`` in world axes and ``I_B omega_dot + omega x I_B omega
+= -k21 qbar - k22 omega``.
+
+The base blocks are separable because the bundled models put the base frame origin at the base
+centre of mass (block-diagonal base inertia); with an offset centre of mass and only one block
+controlled, the controlled block follows the isolated-body law only approximately.
+
+Blocks of the base wrench that no actuator provides (e.g. the force with wheels only) are set to
+``given_wrench`` (default zero) and the base is free in those directions.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pinocchio as pin
+
+from smm_dynamics._checks import as_shaped, check_q
+from smm_dynamics.dynamics import inverse_dynamics, mass_matrix
+from smm_dynamics.exceptions import InvalidParameter, ShapeError
+
+if TYPE_CHECKING:
+    from smm_dynamics.model.space_manipulator import SpaceManipulator
+
+__all__ = [
+    "BaseController",
+    "ControlOutput",
+    "base_reaction_wrench",
+    "computed_torque",
+    "coordinated_control",
+    "quaternion_error",
+    "quaternion_multiply",
+]
+
+
+def _gain(name: str, k: Any, n: int) -> np.ndarray:
+    """A positive gain as a (n, n) matrix (scalar, diagonal (n,), or symmetric positive definite)."""
+    K = np.asarray(k, dtype=float)
+    if K.ndim == 0:
+        K = np.eye(n) * float(K)
+    elif K.shape == (n,):
+        K = np.diag(K)
+    if K.shape != (n, n):
+        raise ShapeError(name, f"scalar, ({n},) or ({n}, {n})", K.shape)
+    if not np.all(np.isfinite(K)) or not np.allclose(K, K.T) or np.linalg.eigvalsh(K).min() <= 0:
+        raise InvalidParameter(name, k, "must be symmetric positive definite")
+    return K
+
+
+def _free_flyer(robot: SpaceManipulator) -> None:
+    if robot.planar:
+        raise InvalidParameter("robot", robot.name, "base control needs a free-flyer (spatial) root")
+
+
+def base_reaction_wrench(
+    robot: SpaceManipulator, q: Any, v: Any, a: Any, *, data: pin.Data | None = None
+) -> np.ndarray:
+    """Wrench the arm exerts on the base for the motion ``(q, v, a)`` (seed 003 ``-f_0, -t_0``).
+
+    Args:
+        robot: The SpaceManipulator.
+        q: Configuration (nq,).
+        v: Velocity (nv,).
+        a: Acceleration (nv,) (base spatial acceleration in base axes, joint accelerations).
+        data: Optional work buffer.
+
+    Returns:
+        ``[force (3), torque (3)]`` on the base, base axes, about the base frame origin [N, N m],
+        (6,). Planar models: the spatial wrench as well (only ``fx, fy, tz`` do work).
+    """
+    q = check_q(robot, q)
+    v = as_shaped(v, robot.nv, "v")
+    a = as_shaped(a, robot.nv, "a")
+    model = robot.model
+    data = data if data is not None else robot.create_data()
+    pin.rnea(model, data, q, v, a)
+    w = pin.Force.Zero()
+    for j in range(2, model.njoints):
+        if model.parents[j] == 1:  # a chain attached to the base
+            w -= data.liMi[j].act(data.f[j])
+    return w.vector.copy()
+
+
+def computed_torque(
+    robot: SpaceManipulator,
+    q: Any,
+    v: Any,
+    theta_ddot: Any,
+    *,
+    base_wrench: Any = None,
+    base_acceleration: Any = None,
+    data: pin.Data | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Joint torques that produce the joint accelerations ``theta_ddot`` on the floating base.
+
+    Args:
+        robot: The SpaceManipulator.
+        q: Configuration (nq,).
+        v: Velocity (nv,).
+        theta_ddot: Wanted joint accelerations ``theta_ddot*`` [rad/s^2], (n_arm,).
+        base_wrench: Wrench the actuators apply to the base, base axes, about the base frame origin
+            [N, N m], (6,); default zero (free-floating). Ignored if ``base_acceleration`` is given.
+        base_acceleration: If given, the base spatial acceleration (``a[:n_base_v]``) to assume
+            instead (the seed's reading, with a measured base acceleration).
+        data: Optional work buffer.
+
+    Returns:
+        ``(tau_arm (n_arm,), a (nv,))``: joint torques [N m] and the resulting acceleration.
+    """
+    q = check_q(robot, q)
+    v = as_shaped(v, robot.nv, "v")
+    th = as_shaped(theta_ddot, robot.n_arm, "theta_ddot")
+    nb = robot.n_base_v
+    data = data if data is not None else robot.create_data()
+    a = np.zeros(robot.nv)
+    a[nb:] = th
+    if base_acceleration is not None:
+        a[:nb] = as_shaped(base_acceleration, nb, "base_acceleration")
+        tau = inverse_dynamics(robot, q, v, a, data=data)
+    else:
+        w = np.zeros(6) if base_wrench is None else as_shaped(base_wrench, 6, "base_wrench")
+        # base rows of M a + c - J_B^T w at a_base = 0, then M_bb a_b = -(those rows)
+        r = inverse_dynamics(robot, q, v, a, w, data=data)[:nb]
+        M = mass_matrix(robot, q, data=data)
+        a[:nb] = np.linalg.solve(M[:nb, :nb], -r)
+        tau = inverse_dynamics(robot, q, v, a, w, data=data)
+    return tau[nb:].copy(), a
+
+
+def quaternion_multiply(p: Any, q: Any) -> np.ndarray:
+    """Hamilton product ``p (x) q`` of quaternions in Pinocchio's order ``[x, y, z, w]``, (4,)."""
+    p = np.asarray(p, dtype=float)
+    q = np.asarray(q, dtype=float)
+    pv, pw, qv, qw = p[:3], p[3], q[:3], q[3]
+    return np.concatenate([pw * qv + qw * pv + np.cross(pv, qv), [pw * qw - pv @ qv]])
+
+
+def quaternion_error(q_base: Any, q_desired: Any) -> np.ndarray:
+    """Attitude error ``q_B/D = q_D^* (x) q_B`` (seed 003 Eq. 62), ``[x, y, z, w]`` with ``w >= 0``.
+
+    Args:
+        q_base: Base attitude (base-to-world), ``[qx, qy, qz, qw]``.
+        q_desired: Desired attitude, same convention.
+
+    Returns:
+        The error quaternion (4,); its vector part is ``sin(phi/2) n`` of the rotation from the
+        desired to the actual base frame (axis ``n`` in either frame), sign fixed to the short way.
+    """
+    qd = np.asarray(q_desired, dtype=float)
+    e = quaternion_multiply(np.concatenate([-qd[:3], qd[3:]]), q_base)
+    return e if e[3] >= 0 else -e
+
+
+@dataclass(frozen=True)
+class BaseController:
+    """Seed 003 base feedback (Eqs. 61, 64-67): quaternion attitude law and station keeping.
+
+    Gains are scalars, diagonals (3,) or SPD (3, 3) matrices.
+
+    Attributes:
+        k_attitude: ``K21`` (``K1`` in Eq. 61) [N m].
+        k_rate: ``K22`` (``K2``) [N m s].
+        k_position: ``K11`` [N/m]; with ``k_velocity`` None or 0 disables station keeping.
+        k_velocity: ``K12`` [N s/m].
+        orientation: Desired attitude ``q_D`` ``[qx, qy, qz, qw]`` (base-to-world).
+        position: Desired base frame origin ``P_D`` in world [m], (3,).
+    """
+
+    k_attitude: Any = 1.0
+    k_rate: Any = 1.0
+    k_position: Any = None
+    k_velocity: Any = None
+    orientation: Any = (0.0, 0.0, 0.0, 1.0)
+    position: Any = (0.0, 0.0, 0.0)
+
+    @property
+    def station_keeping(self) -> bool:
+        """True if the position gains are set."""
+        return self.k_position is not None and self.k_velocity is not None
+
+    def feedback(self, robot: SpaceManipulator, q: Any, v: Any) -> np.ndarray:
+        """Feedback wrench without the arm feedforward, base axes, about the base origin, (6,).
+
+        ``[-K11 R^T (p - p_d) - K12 v_B ; -K21 qbar_B/D - K22 omega_B]`` (desired velocities zero:
+        station keeping and a stationary attitude reference, as in seed 003 Sec. VII); the force
+        part is zero without station keeping.
+        """
+        _free_flyer(robot)
+        q = check_q(robot, q)
+        v = as_shaped(v, robot.nv, "v")
+        qe = quaternion_error(q[3:7], np.asarray(self.orientation, dtype=float))
+        t = -_gain("k_attitude", self.k_attitude, 3) @ qe[:3] - _gain("k_rate", self.k_rate, 3) @ v[3:6]
+        f = np.zeros(3)
+        if self.station_keeping:
+            R = robot.base_rotation(q)
+            dp = R.T @ (q[:3] - np.asarray(self.position, dtype=float))
+            f = -_gain("k_position", self.k_position, 3) @ dp - _gain("k_velocity", self.k_velocity, 3) @ v[:3]
+        return np.concatenate([f, t])
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """Result of :func:`coordinated_control`.
+
+    Attributes:
+        tau_arm: Joint torques [N m], (n_arm,).
+        base_wrench: Wrench the base actuators must apply, base axes, about the base origin, (6,).
+        feedback: The feedback part ``w_fb`` (6,) (zero in uncontrolled blocks).
+        arm_reaction: The arm's wrench on the base ``(F_0, T_0)`` at the resulting motion, (6,).
+        acceleration: The resulting ``a`` (nv,).
+    """
+
+    tau_arm: np.ndarray
+    base_wrench: np.ndarray
+    feedback: np.ndarray
+    arm_reaction: np.ndarray
+    acceleration: np.ndarray
+
+
+def coordinated_control(
+    robot: SpaceManipulator,
+    q: Any,
+    v: Any,
+    theta_ddot: Any,
+    controller: BaseController | None,
+    *,
+    control_force: bool | None = None,
+    control_torque: bool = True,
+    given_wrench: Any = None,
+    data: pin.Data | None = None,
+) -> ControlOutput:
+    """Computed torque for the arm plus the seed-003 base law with exact arm feedforward.
+
+    In the controlled blocks the base moves as the isolated rigid base body under the feedback
+    wrench ``w_fb`` of ``controller``; the other blocks carry ``given_wrench`` (e.g. zero force
+    with wheels only, Sec. VI "Momentum exchange devices"). The joints get ``theta_ddot``.
+
+    Args:
+        robot: A free-flyer SpaceManipulator.
+        q: Configuration (nq,).
+        v: Velocity (nv,).
+        theta_ddot: Wanted joint accelerations [rad/s^2], (n_arm,).
+        controller: The :class:`BaseController`; None: free-floating (nothing controlled).
+        control_force: Actuate the base force (default: ``controller.station_keeping``).
+        control_torque: Actuate the base torque.
+        given_wrench: Wrench on the uncontrolled blocks [N, N m], (6,); default zero.
+        data: Optional work buffer.
+
+    Returns:
+        The :class:`ControlOutput`; ``base_wrench = feedback - arm_reaction`` on controlled blocks.
+    """
+    _free_flyer(robot)
+    q = check_q(robot, q)
+    v = as_shaped(v, robot.nv, "v")
+    th = as_shaped(theta_ddot, robot.n_arm, "theta_ddot")
+    data = data if data is not None else robot.create_data()
+    given = np.zeros(6) if given_wrench is None else as_shaped(given_wrench, 6, "given_wrench")
+    if controller is None:
+        ctrl = np.zeros(6, dtype=bool)
+        w_fb = np.zeros(6)
+    else:
+        force = controller.station_keeping if control_force is None else bool(control_force)
+        ctrl = np.array([force] * 3 + [bool(control_torque)] * 3)
+        w_fb = np.where(ctrl, controller.feedback(robot, q, v), 0.0)
+    # controlled blocks: isolated rigid base, I a + v x* I v = w_fb
+    Ib = robot.base_inertia
+    vb = pin.Motion(v[:6])
+    a_rigid = np.linalg.solve(Ib.matrix(), w_fb - vb.cross(Ib * vb).vector)
+    a = np.zeros(robot.nv)
+    a[6:] = th
+    a[:6] = np.where(ctrl, a_rigid, 0.0)
+    free = np.flatnonzero(~ctrl)
+    if free.size:
+        r = inverse_dynamics(robot, q, v, a, np.where(ctrl, 0.0, given), data=data)
+        M = mass_matrix(robot, q, data=data)
+        a[free] = np.linalg.solve(M[np.ix_(free, free)], -r[free])
+    tau = inverse_dynamics(robot, q, v, a, np.where(ctrl, 0.0, given), data=data)
+    wrench = np.where(ctrl, tau[:6], given)
+    reaction = base_reaction_wrench(robot, q, v, a, data=data)
+    return ControlOutput(tau[6:].copy(), wrench, w_fb, reaction, a)

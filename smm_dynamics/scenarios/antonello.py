@@ -1,0 +1,306 @@
+"""Antonello, Valverde, Tsiotras (seed 003), Sec. VII: lemniscate tracking with base actuation modes.
+
+Model ``antonello2019_smm`` (Tables 1-3; readings in ``docs/actuators.md``). The end effector
+tracks ``x = r (1 + cos(zeta t + th)) + x0, y = r sin(zeta t + th) + y0, z = z0`` (the curve as
+printed in the seed, a circle of radius ``r``; the seed calls it a lemniscate) with a constant
+orientation. The joint reference ``theta_d(t)`` is inverse kinematics (Eq. 45) for the nominal
+base pose on a 20 ms grid, differentiated by a cubic spline; the arm runs the computed-torque law
+(Eq. 47) on the coupled floating-base model (:mod:`smm_dynamics.control.computed_torque`).
+
+Base modes (Sec. VI): ``uncontrolled``; ``vscmg``, ``cmg``, ``rw`` (attitude by the VSCMG cluster,
+weighted pseudoinverse Eqs. 57-60, Table 2 limits, base free to translate); ``thrusters``
+(attitude and station keeping by the twelve jets, LP allocation Eqs. 36-39, PWM 50 ms / 15 ms /
+5 ms); ``vscmg-thrusters`` (wheels for the attitude, jets for the force with ``H_t sigma = 0``).
+
+Integration: RK4 on the configuration manifold at 5 ms (the PWM resolution) with all inputs held
+over the step; arm torques from the wrench the actuators actually apply in that step, so the
+joint error obeys Eq. 48 up to the hold. Wheel states are integrated with the held rates.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from scipy.interpolate import CubicSpline
+
+from smm_dynamics.actuators.thrusters import PulseWidthModulator, allocate, seed003_thrusters
+from smm_dynamics.cmg.steering.weighted_vscmg import WeightedVSCMG
+from smm_dynamics.cmg.vscmg import VSCMGCluster
+from smm_dynamics.control.computed_torque import (
+    BaseController,
+    computed_torque,
+    coordinated_control,
+    quaternion_error,
+)
+from smm_dynamics.dynamics import forward_dynamics
+from smm_dynamics.exceptions import InvalidParameter, SMMError
+from smm_dynamics.result import Result
+
+__all__ = ["BASE", "MODES", "inverse_kinematics", "lemniscate", "rk4_step", "run_antonello", "scenarios"]
+
+MODES = ("uncontrolled", "vscmg", "cmg", "rw", "thrusters", "vscmg-thrusters")
+
+#: Parameters shared by the seed-003 scenarios (Sec. VII, Table 2).
+BASE: dict[str, Any] = {
+    "mode": "thrusters",
+    "duration": 4 * math.pi,  # one loop at zeta = 0.5 rad/s [s]
+    "r": 0.25,  # [m]
+    "zeta": 0.5,  # [rad/s]
+    "theta_in": 0.1,  # [rad]
+    "origin": [1.25, 0.5, 2.25],  # P_0/F [m]
+    "theta0": [0.0, math.pi / 6, -math.pi / 3, 0.0, 0.0, 0.0],  # IK seed (and start if not on curve)
+    "start_on_curve": True,  # start at the IK solution of the first curve point
+    "base_position": [0.5, 0.5, 0.5],  # [m]
+    "arm_bandwidth": 4.0,  # omega of K_p = omega^2, K_d = 2 omega [rad/s]
+    "k_attitude": 50.0,  # K21 [N m]: k/2 = I omega_n^2, omega_n = 1.4 rad/s for I = 13 kg m^2
+    "k_rate": 30.0,  # K22 [N m s]: damping ratio 0.8 for I = 13 kg m^2
+    "k_position": 240.0,  # K11 [N/m]: m omega_n^2, omega_n = 1.41 rad/s for m = 120 kg
+    "k_velocity": 340.0,  # K12 [N s/m]: 2 m omega_n (critical damping)
+    "max_thrust": 5.0,  # [N]
+    "pwm_period": 0.05,  # [s]
+    "pwm_min_pulse": 0.015,  # [s]
+    "pwm_resolution": 0.005,  # [s]
+    "dt": 0.005,  # integration and control step [s]
+    "alpha": 1.0,  # VSCMG weights (Eq. 59)
+    "beta": 1.0,
+    "max_gimbal_rate": math.radians(25.0),  # [rad/s]
+    "max_wheel_speed": 4000 * math.pi / 30,  # [rad/s]
+    "max_wheel_acceleration": 700 * math.pi / 30,  # [rad/s^2]
+}
+
+
+def lemniscate(t: np.ndarray, p: dict[str, Any]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Desired end-effector position, velocity, acceleration (world) [m, m/s, m/s^2], each (T, 3)."""
+    t = np.asarray(t, dtype=float)
+    r, z, th = float(p["r"]), float(p["zeta"]), float(p["theta_in"])
+    o = np.asarray(p["origin"], dtype=float)
+    ph = z * t + th
+    c, s, zero = np.cos(ph), np.sin(ph), np.zeros_like(ph)
+    pos = np.column_stack([r * (1 + c), r * s, zero]) + o
+    vel = np.column_stack([-r * z * s, r * z * c, zero])
+    acc = np.column_stack([-r * z * z * c, -r * z * z * s, zero])
+    return pos, vel, acc
+
+
+def inverse_kinematics(
+    robot: Any, q: np.ndarray, position: np.ndarray, rotation: np.ndarray | None, *, tol: float = 1e-11
+) -> np.ndarray:
+    """Newton inverse kinematics of the end-effector frame for a fixed base (Eq. 45).
+
+    Args:
+        robot: The SpaceManipulator.
+        q: Start configuration (nq,); its base pose is kept.
+        position: Desired end-effector position, world [m], (3,).
+        rotation: Desired orientation (3, 3), world; None: position only.
+        tol: Stop when the error norm is below this [m, rad].
+
+    Returns:
+        The configuration (nq,).
+
+    Raises:
+        SMMError: no convergence in 100 iterations.
+    """
+    model, data, fid = robot.model, robot.create_data(), robot.ee_frame_id
+    q = q.copy()
+    for _ in range(100):
+        pin.framesForwardKinematics(model, data, q)
+        M = data.oMf[fid]
+        err = position - M.translation
+        if rotation is not None:
+            err = np.concatenate([err, pin.log3(rotation @ M.rotation.T)])
+        if np.linalg.norm(err) < tol:
+            return q
+        J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)[: err.size, 6:]
+        dth = np.linalg.lstsq(J, err, rcond=None)[0]
+        q[7:] += np.clip(dth, -0.3, 0.3)
+    raise SMMError(f"inverse kinematics did not converge (error {np.linalg.norm(err):.3g})")
+
+
+def _reference(robot: Any, q0: np.ndarray, p: dict[str, Any]) -> tuple[CubicSpline, np.ndarray]:
+    """Cubic spline of ``theta_d(t)`` over the run and the start configuration."""
+    grid = np.arange(0.0, float(p["duration"]) + 0.04 + 1e-9, 0.02)
+    pos, _, _ = lemniscate(grid, p)
+    q = inverse_kinematics(robot, q0, pos[0], None)  # from the seed's theta0: same elbow branch
+    data = robot.create_data()
+    pin.framesForwardKinematics(robot.model, data, q)
+    R0 = data.oMf[robot.ee_frame_id].rotation.copy()
+    thetas = []
+    for x in pos:
+        q = inverse_kinematics(robot, q, x, R0)
+        thetas.append(q[7:].copy())
+    spline = CubicSpline(grid, np.array(thetas), axis=0)
+    start = q0.copy()
+    if p["start_on_curve"]:
+        start[7:] = thetas[0]
+    return spline, start
+
+
+def rk4_step(robot: Any, q: np.ndarray, v: np.ndarray, tau: np.ndarray, wrench: np.ndarray, dt: float) -> tuple:
+    """One RK4 step of ``M a + c = tau + J_B^T w`` on the manifold (``pin.integrate``), inputs held.
+
+    Args:
+        robot: The SpaceManipulator.
+        q: Configuration (nq,).
+        v: Velocity (nv,).
+        tau: Generalized efforts (nv,).
+        wrench: Base wrench, base axes, about the base origin (6,).
+        dt: Step [s].
+
+    Returns:
+        ``(q, v)`` after the step.
+    """
+    m = robot.model
+
+    def f(qq: np.ndarray, vv: np.ndarray) -> np.ndarray:
+        return forward_dynamics(robot, qq, vv, tau, wrench)
+
+    a1 = f(q, v)
+    a2 = f(pin.integrate(m, q, v * dt / 2), v + a1 * dt / 2)
+    v2 = v + a1 * dt / 2
+    a3 = f(pin.integrate(m, q, v2 * dt / 2), v + a2 * dt / 2)
+    v3 = v + a2 * dt / 2
+    v4 = v + a3 * dt
+    a4 = f(pin.integrate(m, q, v3 * dt), v4)
+    q_new = pin.integrate(m, q, (v + 2 * v2 + 2 * v3 + v4) * dt / 6)
+    return q_new, v + (a1 + 2 * a2 + 2 * a3 + a4) * dt / 6
+
+
+def run_antonello(p: dict[str, Any], name: str = "") -> Result:
+    """Run one seed-003 scenario from its parameter dict (see :data:`BASE`)."""
+    from smm_dynamics.model.loader import load
+
+    mode = str(p["mode"])
+    if mode not in MODES:
+        raise InvalidParameter("mode", mode, f"must be one of {', '.join(MODES)}")
+    dt = float(p["dt"])
+    if not 0 < dt <= 0.01:
+        raise InvalidParameter("dt", dt, "must be in (0, 0.01] s")
+    robot = load("antonello2019_smm")
+    q0 = robot.configuration(base_position=p["base_position"], arm=p["theta0"])
+    spline, q = _reference(robot, q0, p)
+    v = np.zeros(robot.nv)
+    w_ = float(p["arm_bandwidth"])
+    kp, kd = w_ * w_, 2 * w_
+    wheels = mode in ("vscmg", "cmg", "rw", "vscmg-thrusters")
+    jets = mode in ("thrusters", "vscmg-thrusters")
+    ctrl = None
+    if mode != "uncontrolled":
+        ctrl = BaseController(
+            float(p["k_attitude"]),
+            float(p["k_rate"]),
+            float(p["k_position"]) if jets else None,
+            float(p["k_velocity"]) if jets else None,
+            orientation=q[3:7].copy(),
+            position=q[:3].copy(),
+        )
+    cluster: VSCMGCluster = robot.cmg
+    law = WeightedVSCMG(mode if mode in ("cmg", "rw") else "vscmg", float(p["alpha"]), float(p["beta"]))
+    gamma, Om = np.zeros(cluster.n), cluster.wheel_speed.copy()
+    T = seed003_thrusters(max_thrust=float(p["max_thrust"]))
+    pwm = PulseWidthModulator(
+        T.max_thrust, float(p["pwm_period"]), float(p["pwm_min_pulse"]), float(p["pwm_resolution"])
+    )
+    per_period = max(1, round(float(p["pwm_period"]) / dt))
+    steps = round(float(p["duration"]) / dt)
+    rec: dict[str, list[np.ndarray]] = {k: [] for k in _ARRAYS}
+    data = robot.create_data()
+    fid = robot.ee_frame_id
+    impulse = 0.0
+    for k in range(steps + 1):
+        t = k * dt
+        th_d, thd_d, thdd_d = spline(t), spline(t, 1), spline(t, 2)
+        e, ed = th_d - q[7:], thd_d - v[6:]
+        th_star = thdd_d + kd * ed + kp * e
+        out = coordinated_control(
+            robot, q, v, th_star, ctrl, control_force=jets, control_torque=ctrl is not None, data=data
+        )
+        w_cmd = out.base_wrench
+        wrench = np.zeros(6)
+        gd = od = np.zeros(cluster.n)
+        if wheels:
+            tau_ref = cluster.reference_from_base_torque(gamma, w_cmd[3:], v[3:6], Om)
+            gd, od = law.command_rates(cluster, gamma, tau_ref, t, wheel_speed=Om, omega_B=v[3:6])
+            gd = np.clip(gd, -p["max_gimbal_rate"], p["max_gimbal_rate"])
+            od = np.clip(od, -p["max_wheel_acceleration"], p["max_wheel_acceleration"])
+            od = np.where(np.abs(Om + od * dt) > p["max_wheel_speed"], 0.0, od)
+            wrench[3:] = cluster.torque_on_base(gamma, gd, Om, od, v[3:6])
+        if jets:
+            if k % per_period == 0:
+                w_jet = w_cmd.copy()
+                if wheels:
+                    w_jet[3:] = 0.0  # H_t sigma = 0: the wheels do the attitude
+                pwm.update(allocate(T, w_jet).sigma, t)
+            sigma = pwm.thrust(t)
+            impulse += float(sigma.sum()) * dt
+            wrench += T.wrench(sigma)
+        tau_arm, _ = computed_torque(robot, q, v, th_star, base_wrench=wrench, data=data)
+        pin.framesForwardKinematics(robot.model, data, q)
+        att = 2 * np.arcsin(min(1.0, float(np.linalg.norm(quaternion_error(q[3:7], q0[3:7])[:3]))))
+        x_d = lemniscate(np.array([t]), p)[0][0]
+        for key, val in (
+            ("q", q), ("v", v), ("theta_d", th_d), ("joint_error", e), ("tau_arm", tau_arm),
+            ("base_wrench", wrench), ("base_command", w_cmd), ("arm_reaction", out.arm_reaction),
+            ("ee_position", data.oMf[fid].translation.copy()), ("ee_desired", x_d),
+            ("base_position_error", q[:3] - q0[:3]), ("base_attitude_error", att),
+            ("gamma", gamma), ("gamma_dot", gd), ("wheel_speed", Om), ("wheel_acceleration", od),
+            ("thrust", pwm.thrust(t) if jets else np.zeros(T.n)),
+        ):  # fmt: skip
+            rec[key].append(np.array(val, dtype=float, copy=True))
+        if k == steps:
+            break
+        tau = np.concatenate([np.zeros(6), tau_arm])
+        q, v = rk4_step(robot, q, v, tau, wrench, dt)
+        gamma, Om = gamma + gd * dt, Om + od * dt
+    t_arr = np.arange(steps + 1) * dt
+    result = Result(
+        t_arr,
+        {k: np.array(x) for k, x in rec.items()},
+        name=name,
+        kind="antonello2019",
+        parameters={"scenario": dict(p)},
+    )
+    result.metrics.update(_metrics(result, impulse, w_))
+    return result
+
+
+_ARRAYS = (
+    "q", "v", "theta_d", "joint_error", "tau_arm", "base_wrench", "base_command", "arm_reaction", "ee_position",
+    "ee_desired", "base_position_error", "base_attitude_error", "gamma", "gamma_dot", "wheel_speed",
+    "wheel_acceleration", "thrust",
+)  # fmt: skip
+
+
+def _metrics(r: Result, impulse: float, omega: float) -> dict[str, Any]:
+    ee_err = np.linalg.norm(r["ee_position"] - r["ee_desired"], axis=1)
+    late = r.t >= 5.0 / omega  # after the CT transient (five time constants)
+    return {
+        "ee_error_max_m": float(ee_err.max()),
+        "ee_error_max_after_transient_m": float(ee_err[late].max()) if late.any() else float("nan"),
+        "ee_error_rms_m": float(np.sqrt(np.mean(ee_err**2))),
+        "joint_error_max_rad": float(np.abs(r["joint_error"]).max()),
+        "joint_error_max_after_transient_rad": float(np.abs(r["joint_error"][late]).max()) if late.any() else 0.0,
+        "base_position_error_max_m": float(np.linalg.norm(r["base_position_error"], axis=1).max()),
+        "base_attitude_error_max_deg": float(np.degrees(r["base_attitude_error"].max())),
+        "total_impulse_Ns": impulse,
+        "peak_gimbal_rate_rad_s": float(np.abs(r["gamma_dot"]).max()),
+        "wheel_speed_range_rad_s": [float(r["wheel_speed"].min()), float(r["wheel_speed"].max())],
+    }
+
+
+def scenarios() -> list[Any]:
+    """The registry entries of this paper: one per base mode."""
+    from smm_dynamics.scenarios import Scenario
+
+    return [
+        Scenario(
+            name=f"antonello2019-lemniscate-{mode}",
+            description=f"six-DOF arm on a 120 kg satellite tracks the seed-003 curve; base: {mode}",
+            source="seed 003 (Antonello, Valverde, Tsiotras) Sec. VII, Figs. 5-10, Tables 1-3",
+            defaults={**BASE, "mode": mode},
+            runner=run_antonello,
+        )
+        for mode in MODES
+    ]
