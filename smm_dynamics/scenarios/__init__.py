@@ -44,10 +44,10 @@ class Scenario:
 
 
 def _registry() -> dict[str, Scenario]:
-    from smm_dynamics.scenarios import antonello, berry2016, valk2018
+    from smm_dynamics.scenarios import antonello, berry2016, titus1998, valk2018
 
     out: dict[str, Scenario] = {}
-    for mod in (valk2018, berry2016, antonello):
+    for mod in (valk2018, berry2016, antonello, titus1998):
         for sc in mod.scenarios():
             out[sc.name] = sc
     return out
