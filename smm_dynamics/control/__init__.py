@@ -10,7 +10,31 @@ Controllers expose ``command(t, q, v, x) -> Command``; :func:`smm_dynamics.sim.c
 turns one into dynamics for :func:`smm_dynamics.sim.simulate`. Readings of the seed: ``docs/control.md``.
 """
 
+from smm_dynamics.control.cmg_smm import (
+    LAWS,
+    CMGController,
+    cluster_singularity,
+    scale_factors,
+    shaped,
+    total_angular_momentum,
+)
 from smm_dynamics.control.references import Arc, Ramp, Step
 from smm_dynamics.control.rmrc import MODES, RMRC, Command, ConstantRates, rate_layout, reduced_terms
 
-__all__ = ["MODES", "RMRC", "Arc", "Command", "ConstantRates", "Ramp", "Step", "rate_layout", "reduced_terms"]
+__all__ = [
+    "LAWS",
+    "MODES",
+    "RMRC",
+    "Arc",
+    "CMGController",
+    "Command",
+    "ConstantRates",
+    "Ramp",
+    "Step",
+    "cluster_singularity",
+    "rate_layout",
+    "reduced_terms",
+    "scale_factors",
+    "shaped",
+    "total_angular_momentum",
+]

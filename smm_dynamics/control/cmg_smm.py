@@ -37,7 +37,7 @@ from smm_dynamics.control.rmrc import Command, Reference, _gain, base_couple, re
 from smm_dynamics.exceptions import InvalidParameter, SingularConfiguration
 from smm_dynamics.jacobians import task_priority, task_priority_normaliser, task_priority_rates
 
-__all__ = ["LAWS", "CMGController", "cluster_singularity", "shaped", "total_angular_momentum"]
+__all__ = ["LAWS", "CMGController", "cluster_singularity", "scale_factors", "shaped", "total_angular_momentum"]
 
 LAWS = ("basic", "csa", "ssa")
 
@@ -46,6 +46,26 @@ def shaped(m: float, a: float = 50.0, eps: float = 1e-4) -> float:
     """``(m / (m + eps))^(a / (m + eps))`` (Eqs. 279, 282-283): ~1 far from a singularity, 0 at it."""
     m = max(float(m), 0.0)
     return float((m / (m + eps)) ** (a / (m + eps)))
+
+
+def scale_factors(law: str, c: float, d: float, a: float = 50.0, eps: float = 1e-4) -> tuple[float, float]:
+    """``(k1, k2)`` of ``s_c = k1 q_dot_1 + k2 q_dot_2`` for a rate law.
+
+    Args:
+        law: ``"basic"`` (1, 0), ``"csa"`` (1, Eq. 279) or ``"ssa"`` (Eqs. 282-285, ``k1`` capped at 1).
+        c: Dynamic-singularity measure of Eq. 280 in [0, 1] (used by SSA only).
+        d: CMG-singularity measure of Eq. 278 in [0, 1].
+        a: Shaping exponent constant.
+        eps: Shaping offset.
+    """
+    if law == "basic":
+        return 1.0, 0.0
+    if law == "csa":
+        return 1.0, 1.0 - shaped(d, a, eps)
+    if law == "ssa":
+        cs, ds = shaped(c, a, eps), shaped(d, a, eps)
+        return min(1.0, cs + ds), (1.0 - ds) * cs
+    raise InvalidParameter("law", law, f"expected one of {', '.join(LAWS)}")
 
 
 def cluster_singularity(cluster: Any, gamma: np.ndarray) -> float:
@@ -131,13 +151,7 @@ class CMGController:
         sv = np.linalg.svd(tp.J2_hat, compute_uv=False)
         c = float(np.prod(sv) / self.c_normaliser) if self.c_normaliser else float("nan")
         info["c"] = c
-        if self.law == "basic":
-            k1, k2 = 1.0, 0.0
-        elif self.law == "csa":
-            k1, k2 = 1.0, 1.0 - shaped(d, self.a, self.eps)
-        else:
-            cs, ds = shaped(c, self.a, self.eps), shaped(d, self.a, self.eps)
-            k1, k2 = min(1.0, cs + ds), (1.0 - ds) * cs
+        k1, k2 = scale_factors(self.law, c, d, self.a, self.eps)
         info.update(k1=k1, k2=k2)
         return k1 * rates.q_dot_1 + k2 * rates.q_dot_2, info
 
