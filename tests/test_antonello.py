@@ -1,0 +1,157 @@
+"""Seed 003 (Antonello, Valverde, Tsiotras): bundled model vs Tables 1-3 and the lemniscate scenarios."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import smm_dynamics as smm
+from smm_dynamics import scenarios
+from smm_dynamics.cmg.vscmg import VSCMGCluster
+from smm_dynamics.scenarios.antonello import MODES
+
+ROBOT = smm.load("antonello2019_smm")
+
+# Table 3: mass [kg], principal inertia [kg m^2], centre of mass in the link frame [m]
+TABLE3 = [
+    (16.89, (5.29, 4.99, 0.32), (0, 0, -0.9)),
+    (6.59, (0.03, 1.89, 1.87), (0.394, 0, 0)),
+    (2.71, (0.06, 0.78, 0.78), (0.413, 0, 0)),
+    (0.59, (11.5e-3, 4.07e-3, 7.54e-3), (0, 0.096, 0.049)),
+    (0.29, (1.41e-3, 1.31e-3, 1.67e-4), (0.0045, 0.153, 0.045)),
+    (0.17, (1.21e-3, 1.18e-3, 3.51e-5), (0, 0, 0.081)),
+]
+# Table 3 DH rows (a, d, alpha, theta_0), read as Craig's modified convention (a_{i-1}, d_i, alpha_{i-1})
+DH = [
+    (0, 0, 0, 0),
+    (0, 0, math.pi / 2, 0),
+    (0.842, 0, 0, 0),
+    (0.849, -0.163, -math.pi / 2, 0),
+    (0, 0, -math.pi / 2, -math.pi / 2),
+    (0, 0, -math.pi / 2, 0),
+]
+MOUNT = np.array([0.0, 0.0, 2.2])  # frame {0} above the base CoM: 0.4 m face + 1.8 m column of link 1
+
+
+def _rx(a: float) -> np.ndarray:
+    return pin.rpy.rpyToMatrix(a, 0, 0)
+
+
+def _rz(a: float) -> np.ndarray:
+    return pin.rpy.rpyToMatrix(0, 0, a)
+
+
+def test_model_matches_tables_1_and_3() -> None:
+    m = ROBOT.model
+    assert ROBOT.n_arm == 6 and ROBOT.root == "free-flyer"
+    base = ROBOT.base_inertia
+    assert base.mass == pytest.approx(120.0)
+    np.testing.assert_allclose(base.inertia, np.diag([12.2, 13.0, 16.3]), atol=1e-12)
+    np.testing.assert_allclose(base.lever, 0.0, atol=1e-15)  # base frame origin at the base CoM
+    assert ROBOT.total_mass == pytest.approx(120.0 + sum(r[0] for r in TABLE3))
+    for j, (mass, inertia, com) in enumerate(TABLE3, start=2):
+        assert m.inertias[j].mass == pytest.approx(mass)
+        np.testing.assert_allclose(m.inertias[j].lever, com, atol=1e-12)
+        np.testing.assert_allclose(m.inertias[j].inertia, np.diag(inertia), atol=1e-12)
+
+
+def test_joint_frames_follow_modified_dh() -> None:
+    rng = np.random.default_rng(0)
+    data = ROBOT.create_data()
+    for _ in range(3):
+        th = rng.uniform(-np.pi, np.pi, 6)
+        quat = rng.normal(size=4)
+        quat /= np.linalg.norm(quat)
+        q = ROBOT.configuration(base_position=rng.normal(size=3), base_orientation=quat, arm=th)
+        pin.forwardKinematics(ROBOT.model, data, q)
+        T = data.oMi[1].homogeneous @ np.block([[np.eye(3), MOUNT[:, None]], [np.zeros((1, 3)), 1]])
+        for i, (a, d, alpha, th0) in enumerate(DH):
+            A = np.eye(4)
+            A[:3, :3] = _rx(alpha) @ _rz(th[i] + th0)
+            A[:3, 3] = [a, 0, 0]
+            A[:3, 3] += _rx(alpha) @ np.array([0, 0, d])
+            T = T @ A
+            np.testing.assert_allclose(data.oMi[i + 2].homogeneous, T, atol=1e-12)
+
+
+def test_vscmg_cluster_of_table_2() -> None:
+    c = ROBOT.cmg
+    assert isinstance(c, VSCMGCluster) and c.n == 4
+    np.testing.assert_allclose(c.wheel_speed, 2500 * math.pi / 30)
+    np.testing.assert_allclose(c.wheel_spin_inertia, 0.042)
+    np.testing.assert_allclose(c.assembly_inertia[0], 0.042 + 0.093)
+    np.testing.assert_allclose(c.assembly_inertia[1], 0.024 + 0.054)
+    # spin axes at 54 deg from body z at gamma = 0 (Sec. VII)
+    np.testing.assert_allclose(np.degrees(np.arccos(c.spin_axes(np.zeros(4))[2])), 54.0, atol=1e-9)
+    assert np.linalg.matrix_rank(c.spin_axes(np.zeros(4))) == 3  # RW mode spans all three axes
+
+
+@pytest.fixture(scope="module")
+def runs() -> dict[str, scenarios.Result]:
+    """Three of the six modes over one full loop (12.6 s simulated, about 12 s of test time)."""
+    return {m: scenarios.run(f"antonello2019-lemniscate-{m}") for m in ("uncontrolled", "vscmg", "thrusters")}
+
+
+def test_registry_has_every_mode() -> None:
+    names = scenarios.names()
+    assert all(f"antonello2019-lemniscate-{m}" in names for m in MODES)
+    assert scenarios.parameters("antonello2019-lemniscate-rw")["mode"] == "rw"
+
+
+def test_joint_error_obeys_the_computed_torque_dynamics(runs: dict[str, scenarios.Result]) -> None:
+    """Start on the curve at rest: e(0) = 0, e_dot(0) = theta_d_dot(0): e(t) = e_dot0 t exp(-omega t).
+
+    The controls are held over each 5 ms step, a perturbation of relative size ~ omega dt = 0.02;
+    we allow twice that of the peak. The base actuation does not enter (exact coupled CT)."""
+    for mode, r in runs.items():
+        p = r.parameters["scenario"]
+        t, e, thd = r.t, r["joint_error"], r["theta_d"]
+        dt, w = t[1] - t[0], p["arm_bandwidth"]
+        ed0 = (-3 * thd[0] + 4 * thd[1] - thd[2]) / (2 * dt)
+        exact = ed0 * t[:, None] * np.exp(-w * t[:, None])
+        peak = np.abs(ed0) / (w * math.e)
+        assert np.all(np.abs(e - exact).max(axis=0) <= 2 * w * dt * peak + 1e-6), mode
+        assert r.metrics["joint_error_max_after_transient_rad"] < 1e-3
+
+
+def test_thrusters_keep_station_and_track(runs: dict[str, scenarios.Result]) -> None:
+    r = runs["thrusters"]
+    # seed Sec. VII: with PWM firing the base centre of mass stays within +-1 cm
+    assert r.metrics["base_position_error_max_m"] < 0.01
+    assert r.metrics["base_attitude_error_max_deg"] < 0.5
+    assert set(np.unique(r["thrust"]).tolist()) <= {0.0, 5.0}  # on/off jets at 5 N
+    # end-effector error bound: |dp_B| + 2 sin(phi_B / 2) |p_ee - p_B| + sigma_max(J_p) |e| (+ IK)
+    data = ROBOT.create_data()
+    for k in range(0, r.t.size, 25):
+        q = r["q"][k]
+        pin.computeJointJacobians(ROBOT.model, data, q)
+        pin.framesForwardKinematics(ROBOT.model, data, q)
+        J = pin.getFrameJacobian(ROBOT.model, data, ROBOT.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)[:3, 6:]
+        rho = np.linalg.norm(r["ee_position"][k] - q[:3])
+        phi = r["base_attitude_error"][k]
+        bound = (
+            np.linalg.norm(r["base_position_error"][k])
+            + 2 * math.sin(phi / 2) * rho
+            + np.linalg.norm(J, 2) * np.linalg.norm(r["joint_error"][k])
+        )
+        err = np.linalg.norm(r["ee_position"][k] - r["ee_desired"][k])
+        assert err <= 1.05 * bound + 1e-6
+    assert r.metrics["ee_error_max_after_transient_m"] < 0.01
+
+
+def test_modes_compare_as_in_the_seed(runs: dict[str, scenarios.Result]) -> None:
+    un, vs, th = runs["uncontrolled"], runs["vscmg"], runs["thrusters"]
+    # attitude control by the wheels: more than ten times less base rotation than free floating
+    assert vs.metrics["base_attitude_error_max_deg"] < 0.1 * un.metrics["base_attitude_error_max_deg"]
+    # the uncontrolled base loses the inertial tracking; thrusters restore it
+    assert un.metrics["ee_error_max_after_transient_m"] > 5 * th.metrics["ee_error_max_after_transient_m"]
+    # wheels give torque only: linear momentum, hence the system centre of mass, is conserved
+    com = np.array([smm.com(ROBOT, q) for q in vs["q"][::50]])
+    assert np.abs(com - com[0]).max() < 1e-6
+    # ... so the base translates (the seed's residual motion), unlike with thrusters
+    assert vs.metrics["base_position_error_max_m"] > 5 * th.metrics["base_position_error_max_m"]
+    # gimbal rates saturate at 25 deg/s at most
+    assert vs.metrics["peak_gimbal_rate_rad_s"] <= math.radians(25.0) + 1e-12
