@@ -1,0 +1,280 @@
+"""Controllers of seed 002 Ch. 5-6: inner-loop Lyapunov function, momentum, CMG conservation, scale factors."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import smm_dynamics as smm
+from smm_dynamics.control import (
+    RMRC,
+    Arc,
+    CMGController,
+    ConstantRates,
+    Ramp,
+    Step,
+    cluster_singularity,
+    reduced_terms,
+    scale_factors,
+    shaped,
+    total_angular_momentum,
+)
+from smm_dynamics.exceptions import InvalidParameter, ShapeError
+from smm_dynamics.sim import closed_loop, simulate
+
+
+@pytest.fixture(scope="module")
+def rr():
+    return smm.load("titus_rr")
+
+
+@pytest.fixture(scope="module")
+def elbow():
+    return smm.load("titus_elbow")
+
+
+def test_reduced_terms_match_reduced_dynamics(rr, elbow):
+    """M~ = S^T M S and C~ s = S^T C S s equal the toolkit's reduced dynamics (App. B.2)."""
+    for robot in (rr, elbow):
+        rng = np.random.default_rng(0)
+        q = robot.configuration(arm=rng.uniform(-2, 2, robot.n_arm))
+        th = rng.normal(size=robot.n_arm)
+        v = smm.free_floating_velocity(robot, q, th)
+        Mt, ct = reduced_terms(robot, robot.create_data(), q, v, robot.n_base_v, th)
+        ref = smm.reduced_dynamics(robot, q, th)
+        np.testing.assert_allclose(Mt, ref.M_tilde, atol=1e-10)
+        np.testing.assert_allclose(ct, ref.c_tilde, atol=1e-10)
+        # attitude-controlled: base translation eliminated
+        k = 1 if robot.planar else 3
+        rates = rng.normal(size=k + robot.n_arm)
+        from smm_dynamics.jacobians import attitude_controlled_reduced_dynamics
+        from smm_dynamics.jacobians.reduced import attitude_controlled_velocity
+
+        v = attitude_controlled_velocity(robot, q[None], rates[None])[0]
+        Mt, ct = reduced_terms(robot, robot.create_data(), q, v, robot.n_base_v - k, rates)
+        ref = attitude_controlled_reduced_dynamics(robot, q, rates)
+        np.testing.assert_allclose(Mt, ref.M_tilde, atol=1e-9)
+        np.testing.assert_allclose(ct, ref.c_tilde, atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("mode", "rates_c"), [("free-floating", [0.3, -0.2]), ("bac", [0.1, 0.3, -0.2]), ("free-floating", [0.0, 0.0])]
+)
+def test_inner_loop_lyapunov_eq196(rr, mode, rates_c):
+    """Constant command, Eq. 195: V = e2^T M~ e2 decreases monotonically, V_dot = -2 e2^T K2 e2 exactly."""
+    K2 = 50.0
+    q0 = rr.configuration(arm=[0.5, 1.2])
+    th0 = [0.4, -0.6]
+    v0 = smm.free_floating_velocity(rr, q0, th0)  # moving, zero momentum
+    ctl = ConstantRates(rr, rates_c, K2, mode=mode, feedforward=True)
+
+    f = closed_loop(rr, ctl)
+
+    def f_aug(t, q, v, x):  # the extra state integrates e2^T e2 with the same RK4
+        e = v[ctl.n1 :] - ctl.rates_c
+        return f(t, q, v, x)[0], np.array([e @ e])
+
+    tr = simulate(
+        rr.model, f_aug, q0, v0, x0=[0.0], duration=2.0, dt=0.002, observe=lambda t, q, v, x: {"V": ctl.lyapunov(q, v)}
+    )
+    V = tr.outputs["V"]
+    assert V[0] > 0.1
+    assert np.all(np.diff(V) < 1e-12)  # monotone
+    # V(t) - V(0) = -2 K2 int e2^T e2 dt (Eq. 196 with M~_dot - 2 C~ skew)
+    np.testing.assert_allclose(V - V[0], -2 * K2 * tr.x[:, 0], atol=1e-8 * V[0])
+    # exponential bound: V(T) <= V(0) exp(-2 K2 T / lambda_max(M~))
+    lam = max(
+        np.linalg.eigvalsh(reduced_terms(rr, rr.create_data(), q, v, ctl.n1)[0]).max()
+        for q, v in zip(tr.q, tr.v, strict=True)
+    )
+    assert V[-1] <= V[0] * math.exp(-2 * K2 * tr.t[-1] / lam) * 1.001
+    assert V[-1] < 0.2 * V[0]  # the rates approach the command (the BAC base is slow: 0.13)
+
+
+def test_inner_loop_eq200_braking_is_power_balance(rr):
+    """Eq. 200 with s_c = 0: V = 2 T_kin and V_dot = -2 K2 |theta_dot|^2 (no feedforward needed)."""
+    K2 = 20.0
+    q0 = rr.configuration(arm=[0.5, 1.2])
+    v0 = smm.free_floating_velocity(rr, q0, [0.5, -0.8])
+    ctl = ConstantRates(rr, [0.0, 0.0], K2, feedforward=False)
+
+    f = closed_loop(rr, ctl)
+
+    def observe(t, q, v, x):
+        return {"V": ctl.lyapunov(q, v), "E": smm.kinetic_energy(rr, q, v)}
+
+    tr = simulate(
+        rr.model,
+        lambda t, q, v, x: (f(t, q, v, x)[0], np.array([v[3:] @ v[3:]])),
+        q0,
+        v0,
+        x0=[0.0],
+        duration=1.0,
+        dt=0.002,
+        observe=observe,
+    )
+    o = tr.outputs
+    np.testing.assert_allclose(o["V"], 2 * o["E"], rtol=1e-9)
+    np.testing.assert_allclose(o["V"] - o["V"][0], -2 * K2 * tr.x[:, 0], atol=1e-8 * o["V"][0])
+    assert o["V"][-1] < 1e-4 * o["V"][0]
+
+
+def test_free_floating_controller_keeps_momentum_zero(rr):
+    q0 = rr.configuration(arm=[math.pi / 3, math.pi / 2])
+    ctl = RMRC(rr, Step([0.8, 1.1]), mode="free-floating", K1=0.75, K2=50.0)
+    drift = []
+    for dt in (0.01, 0.005):
+        tr = simulate(
+            rr.model,
+            closed_loop(rr, ctl),
+            q0,
+            np.zeros(rr.model.nv),
+            duration=3.0,
+            dt=dt,
+            observe=lambda t, q, v, x: dict(zip(("P", "L"), smm.momentum(rr, q, v), strict=True)),
+        )
+        drift.append(max(np.abs(tr.outputs["P"]).max(), np.abs(tr.outputs["L"]).max()))
+    # zero up to the RK4 error of the initial transient (measured 1.2e-5 at 10 ms), 4th order in dt
+    assert drift[0] < 5e-5
+    assert drift[1] < drift[0] / 8
+    # the base moved: the constraint is not satisfied trivially
+    assert abs(tr.v[:, 2]).max() > 0.05
+    assert np.linalg.norm(ctl.position(tr.q[-1]) - [0.8, 1.1]) < 0.15
+
+
+def test_bac_and_rbtc_commands_realise_r_dot_c(rr):
+    """Both variants produce rates that the attitude-controlled Jacobian maps onto r_dot_c exactly."""
+    q = rr.configuration(arm=[0.7, 1.4])
+    J1 = smm.attitude_controlled_jacobian(rr, q)
+    for mode in ("bac", "rbtc"):
+        ctl = RMRC(rr, Step([0.5, 1.5]), mode=mode, K1=0.6, K2=100.0)
+        s_c, info = ctl.rates_command(0.0, q)
+        np.testing.assert_allclose(J1 @ s_c, info["r_dot_c"], atol=1e-12)
+    # RBTC with k = 1 away from singularities: the free-floating (zero angular momentum) solution
+    tp = smm.jacobians.task_priority(rr, q, normaliser=1e-9)
+    assert tp.k == 1.0
+    ctl = RMRC(rr, Step([0.5, 1.5]), mode="rbtc", normaliser=1e-9)
+    s_c, _ = ctl.rates_command(0.0, q)
+    assert abs(tp.J2 @ s_c).max() < 1e-10
+
+
+def test_bac_couple_is_external_torque_only(rr):
+    q = rr.configuration(arm=[0.7, 1.4])
+    ctl = RMRC(rr, Step([0.5, 1.5]), mode="bac", K1=0.6, K2=100.0)
+    cmd = ctl.command(0.0, q, np.zeros(rr.model.nv), np.zeros(0))
+    assert np.all(cmd.tau[: rr.n_base_v] == 0.0)
+    assert np.all(cmd.base_wrench[:5] == 0.0) and cmd.base_wrench[5] != 0.0
+    s_c = cmd.info["rates_c"]
+    np.testing.assert_allclose(cmd.base_wrench[5], 100.0 * s_c[0])
+    np.testing.assert_allclose(cmd.tau[3:], 100.0 * s_c[1:])
+
+
+def test_references():
+    r, rd = Ramp([0.0, 0.0], [1.0, 2.0], 2.0)(1.0)
+    np.testing.assert_allclose(r, [0.5, 1.0])
+    np.testing.assert_allclose(rd, [0.5, 1.0])
+    np.testing.assert_allclose(Ramp([0.0, 0.0], [1.0, 2.0], 2.0)(3.0)[1], [0.0, 0.0])
+    arc = Arc([0.0, 0.0], 2.0, 0.0, math.pi, 10.0)
+    r, rd = arc(5.0)
+    np.testing.assert_allclose(r, [0.0, 2.0], atol=1e-15)
+    np.testing.assert_allclose(rd, [-2.0 * math.pi / 10.0, 0.0], atol=1e-15)
+    # r_dot_d is the derivative of r_d
+    h = 1e-6
+    np.testing.assert_allclose((arc(3.0 + h)[0] - arc(3.0 - h)[0]) / (2 * h), arc(3.0)[1], atol=1e-8)
+    with pytest.raises(ShapeError):
+        Step([1.0])
+    with pytest.raises(InvalidParameter):
+        Ramp([0, 0], [1, 1], 0.0)
+
+
+def test_bad_controller_arguments(rr, elbow):
+    with pytest.raises(InvalidParameter):
+        RMRC(rr, Step([0.5, 1.5]), mode="thrusters")
+    with pytest.raises(InvalidParameter):
+        RMRC(rr, Step([0.5, 1.5]), K1=-1.0)
+    with pytest.raises(InvalidParameter):
+        RMRC(rr, Step([0.5, 1.5]), inverse="qr")
+    with pytest.raises(InvalidParameter):
+        CMGController(rr, Step([0.5, 1.5]))
+    with pytest.raises(InvalidParameter):
+        CMGController(elbow, Step([1.0, 0.0, 1.5]), law="gsr")
+
+
+# --------------------------------------------------------------------------- CMG (Ch. 6)
+
+
+def test_shaping_eq279():
+    """k(d) of Eq. 279 with a = 50, eps = 1e-4 (Fig. 49): ~0 for a healthy cluster, ~1 near singular."""
+    k = [1.0 - shaped(d) for d in (1.0, 0.5, 0.1, 0.05, 0.01, 0.0)]
+    assert k[0] < 0.006 and k[1] < 0.021
+    assert abs(k[2] - (1 - (0.1 / 0.1001) ** (50 / 0.1001))) < 1e-12
+    assert 0.35 < k[2] < 0.45 and 0.8 < k[3] < 0.9 and k[4] > 0.99 and k[5] == 1.0
+    assert np.all(np.diff(k[:5]) > 0)  # increasing (k(0.01) = 1 - e^-49)
+
+
+def test_ssa_table11():
+    """Table 11: (dyn, cmg) near/far -> k1, k2 LOW/HIGH."""
+    near, far = 1e-4, 0.9
+    states = {
+        ("near", "near"): (near, near),
+        ("near", "far"): (near, far),
+        ("far", "near"): (far, near),
+        ("far", "far"): (far, far),
+    }
+    expect = {
+        ("near", "near"): ("LOW", "LOW"),
+        ("near", "far"): ("HIGH", "LOW"),
+        ("far", "near"): ("HIGH", "HIGH"),
+        ("far", "far"): ("HIGH", "LOW"),
+    }
+    for key, (c, d) in states.items():
+        k1, k2 = scale_factors("ssa", c, d)
+        level = (
+            "HIGH" if k1 > 0.9 else "LOW" if k1 < 0.1 else "MID",
+            "HIGH" if k2 > 0.9 else "LOW" if k2 < 0.1 else "MID",
+        )
+        assert level == expect[key], (key, k1, k2)
+    assert scale_factors("basic", 0.0, 0.0) == (1.0, 0.0)
+    assert scale_factors("csa", 1.0, 1.0)[1] < 0.006
+
+
+def test_cluster_measure(elbow):
+    assert abs(cluster_singularity(elbow.cmg, np.full(3, -math.pi / 4)) - math.sqrt(0.5)) < 1e-12
+    assert cluster_singularity(elbow.cmg, np.array([math.pi / 2, 0.0, 0.3])) < 1e-15  # seed 002 Sec. 6.2
+
+
+def test_cmg_smm_conserves_total_angular_momentum(elbow):
+    """No external wrench: L_SMM + R_B h_cmg is constant while the SMM's own momentum changes a lot."""
+    q0 = elbow.configuration(arm=[0.0, -math.pi / 4, math.pi / 2])
+    g0 = np.full(3, -math.pi / 4)
+    ctl = CMGController(elbow, Step([1.0, 0.0, 1.5]), law="basic", K1=0.12, K2=1000.0)
+
+    def observe(t, q, v, x):
+        cmd = ctl.command(t, q, v, x)
+        return {
+            "H": total_angular_momentum(elbow, q, v, x),
+            "L": smm.momentum(elbow, q, v).angular,
+            "P": smm.momentum(elbow, q, v).linear,
+            "applied": cmd.info["base_torque"],
+            "commanded": -1000.0 * (v[3:6] - cmd.info["rates_c"][:3]),
+        }
+
+    tr = simulate(
+        elbow.model,
+        closed_loop(elbow, ctl),
+        q0,
+        np.zeros(elbow.model.nv),
+        x0=g0,
+        duration=3.0,
+        dt=0.01,
+        observe=observe,
+    )
+    o = tr.outputs
+    assert np.abs(o["L"]).max() > 5.0  # the SMM (base + arm) took up momentum from the rotors
+    assert np.abs(o["H"] - o["H"][0]).max() < 1e-5  # measured 3e-6
+    assert np.abs(o["P"]).max() < 2e-5  # a couple: no linear momentum (measured 5e-6, first step)
+    # Eq. 270 realises the inner loop's effective torque (Eq. 254) exactly
+    np.testing.assert_allclose(o["applied"], o["commanded"], atol=1e-8)
+    assert tr.x.shape == (301, 3)
