@@ -49,6 +49,7 @@ def test_registry_names():
             "titus_elbow",
             "ur5_on_satellite",
             "panda_on_satellite",
+            "antonello2019_smm",
         ]
     )
 
