@@ -12,9 +12,10 @@ weighted pseudoinverse Eqs. 57-60, Table 2 limits, base free to translate); ``th
 (attitude and station keeping by the twelve jets, LP allocation Eqs. 36-39, PWM 50 ms / 15 ms /
 5 ms); ``vscmg-thrusters`` (wheels for the attitude, jets for the force with ``H_t sigma = 0``).
 
-Integration: RK4 on the configuration manifold at 5 ms (the PWM resolution) with all inputs held
-over the step; arm torques from the wrench the actuators actually apply in that step, so the
-joint error obeys Eq. 48 up to the hold. Wheel states are integrated with the held rates.
+Integration: RK4 (RKMK, :mod:`smm_dynamics.sim.integrate`) on the configuration manifold at 5 ms
+(the PWM resolution) with all inputs held over the step; arm torques from the wrench the actuators
+actually apply in that step, so the joint error obeys Eq. 48 up to the hold. Wheel states are
+integrated with the held rates.
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ from smm_dynamics.control.computed_torque import (
 from smm_dynamics.dynamics import forward_dynamics
 from smm_dynamics.exceptions import InvalidParameter, SMMError
 from smm_dynamics.result import Result
+from smm_dynamics.sim.integrate import rk4_step as _rk4
 
 __all__ = ["BASE", "MODES", "inverse_kinematics", "lemniscate", "rk4_step", "run_antonello", "scenarios"]
 
@@ -138,34 +140,31 @@ def _reference(robot: Any, q0: np.ndarray, p: dict[str, Any]) -> tuple[CubicSpli
     return spline, start
 
 
-def rk4_step(robot: Any, q: np.ndarray, v: np.ndarray, tau: np.ndarray, wrench: np.ndarray, dt: float) -> tuple:
-    """One RK4 step of ``M a + c = tau + J_B^T w`` on the manifold (``pin.integrate``), inputs held.
+def rk4_step(
+    robot: Any, q: np.ndarray, v: np.ndarray, tau: np.ndarray, wrench: np.ndarray, dt: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """One RK4 step (RKMK, :func:`smm_dynamics.sim.integrate.rk4_step`) of ``M a + c = tau + J_B^T w``.
 
     Args:
         robot: The SpaceManipulator.
         q: Configuration (nq,).
         v: Velocity (nv,).
-        tau: Generalized efforts (nv,).
-        wrench: Base wrench, base axes, about the base origin (6,).
+        tau: Generalized efforts (nv,), held over the step.
+        wrench: Base wrench, base axes, about the base origin (6,), held over the step.
         dt: Step [s].
 
     Returns:
         ``(q, v)`` after the step.
     """
-    m = robot.model
 
-    def f(qq: np.ndarray, vv: np.ndarray) -> np.ndarray:
-        return forward_dynamics(robot, qq, vv, tau, wrench)
+    def f(_t: float, qq: np.ndarray, vv: np.ndarray, _x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return forward_dynamics(robot, qq, vv, tau, wrench), _NO_STATE
 
-    a1 = f(q, v)
-    a2 = f(pin.integrate(m, q, v * dt / 2), v + a1 * dt / 2)
-    v2 = v + a1 * dt / 2
-    a3 = f(pin.integrate(m, q, v2 * dt / 2), v + a2 * dt / 2)
-    v3 = v + a2 * dt / 2
-    v4 = v + a3 * dt
-    a4 = f(pin.integrate(m, q, v3 * dt), v4)
-    q_new = pin.integrate(m, q, (v + 2 * v2 + 2 * v3 + v4) * dt / 6)
-    return q_new, v + (a1 + 2 * a2 + 2 * a3 + a4) * dt / 6
+    q_new, v_new, _ = _rk4(robot.model, f, 0.0, q, v, _NO_STATE, dt)
+    return q_new, v_new
+
+
+_NO_STATE = np.zeros(0)
 
 
 def run_antonello(p: dict[str, Any], name: str = "") -> Result:
