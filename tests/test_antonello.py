@@ -155,3 +155,20 @@ def test_modes_compare_as_in_the_seed(runs: dict[str, scenarios.Result]) -> None
     assert vs.metrics["base_position_error_max_m"] > 5 * th.metrics["base_position_error_max_m"]
     # gimbal rates saturate at 25 deg/s at most
     assert vs.metrics["peak_gimbal_rate_rad_s"] <= math.radians(25.0) + 1e-12
+
+
+def test_plots_and_parameter_checks(runs: dict[str, scenarios.Result], tmp_path) -> None:
+    from smm_dynamics.exceptions import InvalidParameter
+    from smm_dynamics.scenarios.antonello import plot_antonello
+
+    th = plot_antonello(runs["thrusters"], tmp_path / "th")
+    vs = plot_antonello(runs["vscmg"], tmp_path / "vs")
+    assert [p.name for p in th] == ["joints.png", "base.png", "tracking.png", "thrusters.png"]
+    assert len(vs) == 3  # no jets fired
+    assert all(p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in th + vs)
+    with pytest.raises(InvalidParameter):
+        scenarios.run("antonello2019-lemniscate-rw", origin=[1.0, 2.0])
+    with pytest.raises(InvalidParameter):
+        scenarios.run("antonello2019-lemniscate-rw", mode="jets")
+    with pytest.raises(InvalidParameter):
+        scenarios.run("antonello2019-lemniscate-rw", k_rate=-1.0)
