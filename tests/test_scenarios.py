@@ -35,7 +35,8 @@ def runs():
 
 
 def test_names_and_parameters():
-    assert scenarios.names() == EXPECTED
+    names = scenarios.names()
+    assert names == sorted(names) and set(EXPECTED) <= set(names)  # other papers register theirs too
     p = scenarios.parameters("valk2018-fig5-odsr")
     assert p["law"] == "odsr"
     assert p["law_parameters"] == {"weights": [1e-3, 0.1, 0.1, 0.1]}
