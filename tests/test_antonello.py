@@ -10,10 +10,12 @@ import pytest
 
 import smm_dynamics as smm
 from smm_dynamics import scenarios
+from smm_dynamics.actuators import seed003_thrusters
 from smm_dynamics.cmg.vscmg import VSCMGCluster
 from smm_dynamics.scenarios.antonello import MODES
 
 ROBOT = smm.load("antonello2019_smm")
+ROBOT_JETS = seed003_thrusters()
 
 # Table 3: mass [kg], principal inertia [kg m^2], centre of mass in the link frame [m]
 TABLE3 = [
@@ -172,3 +174,23 @@ def test_plots_and_parameter_checks(runs: dict[str, scenarios.Result], tmp_path)
         scenarios.run("antonello2019-lemniscate-rw", mode="jets")
     with pytest.raises(InvalidParameter):
         scenarios.run("antonello2019-lemniscate-rw", k_rate=-1.0)
+
+
+@pytest.mark.parametrize("mode", ["rw", "cmg", "vscmg-thrusters"])
+def test_wheel_modes_realise_the_commanded_torque(mode: str) -> None:
+    """Eq. 56: unsaturated steps apply exactly tau_c; RW mode never gimbals, CMG mode never spins up."""
+    r = scenarios.run(f"antonello2019-lemniscate-{mode}", duration=2.0)
+    p = r.parameters["scenario"]
+    gd, od = r["gamma_dot"], r["wheel_acceleration"]
+    free = (np.abs(gd).max(axis=1) < p["max_gimbal_rate"] - 1e-9) & (
+        np.abs(od).max(axis=1) < p["max_wheel_acceleration"] - 1e-9
+    )
+    assert free.mean() > 0.5
+    jets = np.array([ROBOT_JETS.wrench(s)[3:] for s in r["thrust"][free]])
+    np.testing.assert_allclose(r["base_wrench"][free, 3:] - jets, r["base_command"][free, 3:], atol=1e-9)
+    if mode == "rw":
+        assert np.all(gd == 0.0) and np.ptp(r["wheel_speed"]) > 1.0
+    if mode == "cmg":
+        assert np.all(od == 0.0) and np.ptp(r["wheel_speed"]) == 0.0
+    if mode == "vscmg-thrusters":
+        assert r.metrics["base_position_error_max_m"] < 0.01 and r.metrics["total_impulse_Ns"] > 0
