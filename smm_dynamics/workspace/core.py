@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from smm_dynamics.exceptions import InvalidParameter
+from smm_dynamics.exceptions import InvalidModel, InvalidParameter
 from smm_dynamics.workspace import intervals as iv
 from smm_dynamics.workspace.kinematics import base_dim, evaluate, sigma_min, task_dim
 from smm_dynamics.workspace.parallel import Progress, connect, evaluate_samples
@@ -67,6 +67,8 @@ def _check_inputs(robot: Any, mode: str, workers: Any, scheduler: Any) -> Any:
         from smm_dynamics.model import load
 
         robot = load(robot)
+    if robot.model.nq - robot.n_base_q != robot.n_arm:  # e.g. unbounded revolute joints (cos, sin)
+        raise InvalidModel(f"{robot.name}: workspace maps need arm joints of one coordinate (revolute, prismatic)")
     if mode not in MODES:
         raise InvalidParameter("mode", mode, f"must be one of {', '.join(MODES)}")
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int | np.integer) or workers < 1):
@@ -112,6 +114,7 @@ def workspace_map(
     Raises:
         UnknownModel: ``robot`` names no model.
         NoActuatedJoint: The model has no arm joint.
+        InvalidModel: An arm joint has more than one coordinate.
         UnknownJoint: A limit names a joint that is not an arm joint.
         InvalidParameter: Bad mode, resolution, samples, workers, scheduler
             (including an address no Dask scheduler answers at within 10 s) or
