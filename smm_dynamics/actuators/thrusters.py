@@ -103,7 +103,7 @@ def thruster_mapping(positions: Any, directions: Any) -> np.ndarray:
     return np.vstack([d.T, np.cross(r, d).T])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ThrusterSet:
     """A set of ``m`` fixed on/off thrusters on the base.
 
@@ -192,7 +192,7 @@ def seed003_thrusters(
     return ThrusterSet(np.array(pos), np.array(dirs), np.full(12, max_thrust), np.full(12, min_thrust))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Allocation:
     """Result of :func:`allocate`.
 
