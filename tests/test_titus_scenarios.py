@@ -190,3 +190,16 @@ def test_csa_avoids_the_cmg_singularity():
     assert csa.metrics["max_k2"] > 0.3  # the free-floating task was phased in
     err = np.linalg.norm(csa.r - np.asarray(csa.parameters["target"]), axis=1)
     assert err[-1] < 0.5 * err[0]  # and the end-effector keeps moving
+
+
+def test_ssa_scale_factors_follow_the_measures():
+    """SSA run: k1, k2 of Eqs. 282-285 from the recorded c (Eq. 280) and d (Eq. 278)."""
+    from smm_dynamics.control import scale_factors
+
+    res = scenarios.run("titus1998-cmg-ssa", duration=3.0)
+    assert res.metrics["stop_reason"] is None
+    assert np.all((res.c > 0.0) & (res.c <= 1.0 + 1e-9))
+    for c, d, k1, k2 in zip(res.c, res.d, res.k1, res.k2, strict=True):
+        assert (k1, k2) == pytest.approx(scale_factors("ssa", c, d), abs=1e-12)
+    assert res.k2.max() > 0.2  # the cluster got close enough to phase in the free-floating task
+    assert res.metrics["total_momentum_drift_N_m_s"] < 1e-4

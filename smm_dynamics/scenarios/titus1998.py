@@ -20,8 +20,13 @@ are those of Tables 4-6:
 CMG scenarios on ``titus_elbow`` (Table 10, orthogonal triad Eq. 271, ``h_r = 15.71``): the step
 ``r_i = (1.414, 0, 1.0)`` to ``r_f = (1.0, 0, 1.5)`` m (Sec. 6.2, Figs. 45-48) with the basic
 controller at ``K1 = 0.12``, the CSA controller at ``K1 = 0.24`` (Figs. 50-52) and the SSA
-controller on the large step to ``(1.5, 0, -1.0)`` (Sec. 6.3.2). The gimbals start at the
-zero-momentum state ``gamma = (-pi/4, -pi/4, -pi/4)``. The seed does not print ``K2`` for Chapter 6;
+controller on a large step to ``(1.5, 0, -0.5)`` m. The seed's second target ``(1.5, 0, -1.0)`` is
+2.5 m from our shoulder (``(0, 0, 1)``; arm reach 2 m): at ``K1 = 0.2`` both CSA and SSA reach
+``rate_limit`` there after 4.5 s while the dynamic-singularity measure ``c`` of Eq. 280 stays above
+0.29 (the cause is not a dynamic singularity; not investigated further). On ``(1.5, 0, -0.5)`` ``c``
+stays above 0.32, so SSA's dynamic-singularity shut-off is not exercised on this model either.
+The gimbals start at the zero-momentum state ``gamma = (-pi/4, -pi/4, -pi/4)``.
+The seed does not print ``K2`` for Chapter 6;
 ``K2 = 1000`` is ours (the inner loop must be fast, Sec. 5.1.5): with it the basic controller
 meets a CMG singularity for ``K1`` between 0.14 and 0.18 and for step sizes between 0.65 and
 0.81 m, close to the seed's 0.12 and 0.81 m.
@@ -314,8 +319,8 @@ def scenarios() -> list[Any]:
         "cmg-step": ({"law": "basic", "K1": 0.12}, "basic controller, position step (Figs. 45-48)"),
         "cmg-csa": ({"law": "csa", "K1": 0.24}, "CSA controller (Eq. 279), K1 = 0.24 (Figs. 50-52)"),
         "cmg-ssa": (
-            {"law": "ssa", "K1": 0.2, "target": [1.5, 0.0, -1.0], "duration": 40.0},
-            "SSA controller (Eqs. 280-285), large step through the PDW (Figs. 55-56)",
+            {"law": "ssa", "K1": 0.2, "target": [1.5, 0.0, -0.5], "duration": 30.0},
+            "SSA controller (Eqs. 280-285), large step (1.58 m) below the shoulder (Sec. 6.3.2)",
         ),
     }
     for key, (extra, text) in cmg.items():
