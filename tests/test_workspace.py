@@ -141,6 +141,12 @@ def test_titus_rr_two_bands_stretched_and_folded(rr_map):
     # the outer band reaches the edge of the reachable workspace: the stretched arm at theta_1 = 0
     assert m.reachable[0][1] == pytest.approx(R_STRETCH_0, abs=1e-9)
     assert o1 == pytest.approx(R_STRETCH_0, abs=1e-9)
+    # theta -> -theta mirrors the arm about the base axis: it maps the singular set onto itself and keeps
+    # the radius, so theta_1 in {0, pi} is stationary along each family; there the stretched family has
+    # both its extremes and the folded family its minimum, its maximum lies where its curve bulges
+    assert o0 == pytest.approx(R_STRETCH_PI, abs=1e-9)
+    assert i0 == pytest.approx(R_FOLD_0, abs=1e-9)
+    assert i1 > R_FOLD_PI + 0.05
     # family of each band: outer = stretched arm (theta_2 near 0), inner = folded arm (theta_2 near pi)
     r, th2 = m.singular_radius, m.singular[:, 1]
     assert np.all(np.cos(th2[r >= o0 - 1e-9]) > 0.5)
@@ -172,10 +178,25 @@ def test_redundancy_prismatic_and_joint_limits(rr_map, rrr_map, rp_map):
     assert rrr_map.pdw_fraction > rr_map.pdw_fraction
     # Sec. 4.3: the RP arm has no stretched-arm singularity family, hence a much smaller PDW
     assert rp_map.pdw_fraction < 0.5 * rr_map.pdw_fraction
+    # ... because extending the prismatic joint moves the end effector along the arm, so the outer edge
+    # of the workspace is not singular: the one band (the perturbed l = 0 singularity) stays well inside
+    assert len(rp_map.pdw) == 1 and rp_map.pdw[0][1] < rp_map.reachable[0][1] - 1.0
     assert rp_map.reachable[0][1] == pytest.approx(R_STRETCH_0, abs=1e-6)  # same 2 m reach, Table 3
 
 
-def test_joint_limit_shrinks_pdw_not_reachable(rr_map):
+def _stretched_radius_at(robot, theta_1: float) -> float:
+    """Radius of the stretched-arm singular configuration at ``theta_1``: the root of det GJM near theta_2 = 0."""
+    from scipy.optimize import brentq
+
+    def det(t2: float) -> float:
+        return float(np.linalg.det(smm.generalized_jacobian(robot, robot.configuration(arm=[theta_1, t2]))))
+
+    t2 = brentq(det, -0.6, 0.6, xtol=1e-15)  # the stretched curve stays within |theta_2| < 0.4 (figure)
+    q = robot.configuration(arm=[theta_1, t2])
+    return float(np.linalg.norm(ee_position(robot, q) - smm.com(robot, q)))
+
+
+def test_joint_limit_shrinks_pdw_not_reachable(models, rr_map):
     lim = workspace_map(
         "titus_rr", resolution=120, workers=1, progress=False, joint_limits={"joint1": (-PI / 2, PI / 2)}
     )
@@ -183,8 +204,14 @@ def test_joint_limit_shrinks_pdw_not_reachable(rr_map):
     # the base is free to rotate about the CoM: the reachable radii are unchanged (Fig. 11)
     assert lim.reachable[0][0] == pytest.approx(rr_map.reachable[0][0], abs=1e-6)
     assert lim.reachable[0][1] == pytest.approx(rr_map.reachable[0][1], abs=1e-9)
-    # the stretched arm with theta_1 = pi (r = 19/14) is excluded: the outer band starts further out
+    # the stretched arm with theta_1 = pi (r = 19/14) is excluded: the outer band now starts where the
+    # stretched curve meets the limit (its radius grows monotonically from theta_1 = pi to 0)
     assert lim.pdw[-1][0] > R_STRETCH_PI + 0.1
+    r_edge = _stretched_radius_at(models["titus_rr"], PI / 2)
+    assert lim.pdw[-1][0] == pytest.approx(r_edge, abs=1e-9)
+    assert _stretched_radius_at(models["titus_rr"], -PI / 2) == pytest.approx(r_edge, abs=1e-12)  # mirror image
+    # the folded family's extremes lie within the limits: the inner band is unchanged
+    assert lim.pdw[0] == pytest.approx(rr_map.pdw[0], abs=1e-9)
     assert np.all(np.abs(lim.singular[:, 0]) <= PI / 2 + 1e-12)
 
 
