@@ -25,6 +25,7 @@ import dataclasses
 import io
 import json
 import math
+import pickle
 
 import numpy as np
 import pytest
@@ -89,6 +90,10 @@ def test_evaluator_matches_independent_numpy_oracle(models, name):
         Qr = np.stack([robot.configuration(base_orientation=[0.2, -0.4, 0.1, math.sqrt(0.79)], arm=t) for t in th])
     s_rot = np.linalg.svd(smm.generalized_jacobian(robot, Qr), compute_uv=False)[:, -1]
     np.testing.assert_allclose(sigma_min(J), s_rot, atol=1e-12)
+    # workers receive the robot by pickle: the rebuilt pin.Model gives bit-identical results
+    J2, rho2 = evaluate(pickle.loads(pickle.dumps(robot)), th)
+    np.testing.assert_array_equal(J2, J)
+    np.testing.assert_array_equal(rho2, evaluate(robot, th)[1])
 
 
 # --------------------------------------------------------------------------- seed 002 results
