@@ -9,7 +9,7 @@ from __future__ import annotations
 import json
 import math
 import os
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -177,9 +177,31 @@ class Result:
         Returns:
             Paths of the PNG files written.
         """
-        from smm_dynamics.viz.plots_cmg import plot_result
+        plotter = _PLOTTERS.get(self.kind)
+        if plotter is None:
+            # the built-in plotters register themselves when their modules are imported
+            import smm_dynamics.scenarios
+            import smm_dynamics.viz.plots_cmg  # noqa: F401
 
-        return plot_result(self, directory)
+            plotter = _PLOTTERS.get(self.kind)
+        if plotter is None:
+            raise InvalidParameter("result.kind", self.kind, f"no plotter registered; known: {', '.join(_PLOTTERS)}")
+        return list(plotter(self, directory))
+
+
+#: Figure writers by result kind: ``fn(result, directory) -> list[Path]``.
+_PLOTTERS: dict[str, Callable[[Result, Any], list[Path]]] = {}
+
+
+def register_plotter(kind: str, plotter: Callable[[Result, Any], list[Path]]) -> None:
+    """Register the figure writer of results of ``kind`` (used by :meth:`Result.plot`).
+
+    Args:
+        kind: The ``Result.kind`` it draws, e.g. ``"cmg_satellite"``.
+        plotter: ``plotter(result, directory) -> list[Path]``; it should import
+            matplotlib lazily and write through :mod:`smm_dynamics._io`.
+    """
+    _PLOTTERS[kind] = plotter
 
 
 def _fmt(value: Any) -> str:

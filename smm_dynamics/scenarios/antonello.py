@@ -41,7 +41,7 @@ from smm_dynamics.control.computed_torque import (
 )
 from smm_dynamics.dynamics import forward_dynamics
 from smm_dynamics.exceptions import InvalidParameter, SMMError
-from smm_dynamics.result import Result
+from smm_dynamics.result import Result, register_plotter
 from smm_dynamics.sim.integrate import rk4_step as _rk4
 
 __all__ = [
@@ -379,3 +379,6 @@ def plot_antonello(result: Result, directory: str | os.PathLike[str]) -> list[Pa
         ax.set_yticklabels([str(i + 1) for i in range(on.shape[1])])
         save(fig, "thrusters.png")
     return out
+
+
+register_plotter("antonello2019", plot_antonello)

@@ -21,6 +21,7 @@ import numpy as np
 
 from smm_dynamics import _io
 from smm_dynamics.exceptions import InvalidParameter
+from smm_dynamics.result import register_plotter
 
 if TYPE_CHECKING:
     from smm_dynamics.result import Result
@@ -172,6 +173,8 @@ def _plot_fall(result: Result, d: Path) -> list[Path]:
 
 
 _PLOTTERS = {"cmg_satellite": _plot_satellite, "cmg_fall": _plot_fall}
+for _kind, _fn in _PLOTTERS.items():
+    register_plotter(_kind, _fn)
 
 
 def plot_result(result: Result, directory: str | os.PathLike[str]) -> list[Path]:
