@@ -203,3 +203,29 @@ def test_ssa_scale_factors_follow_the_measures():
         assert (k1, k2) == pytest.approx(scale_factors("ssa", c, d), abs=1e-12)
     assert res.k2.max() > 0.2  # the cluster got close enough to phase in the free-floating task
     assert res.metrics["total_momentum_drift_N_m_s"] < 1e-4
+
+
+def test_plots(runs, cmg_gain_sweep, tmp_path):
+    from smm_dynamics.exceptions import InvalidParameter
+    from smm_dynamics.scenarios.titus1998 import plot_result
+
+    paths = plot_result(runs["maneuver2-rbtc"], tmp_path / "m2")
+    assert sorted(p.name for p in paths) == ["error.png", "path.png", "torque.png"]
+    paths = plot_result(cmg_gain_sweep[0.12], tmp_path / "cmg")
+    assert sorted(p.name for p in paths) == ["det_D.png", "end_effector.png", "scale_factors.png"]
+    assert all(p.stat().st_size > 1000 for p in paths)
+    with pytest.raises(InvalidParameter):
+        plot_result(type(runs["maneuver1-ff"])(np.zeros(1), {}, kind="cmg_satellite"), tmp_path)
+
+
+def test_feedforward_eq195_tracks_like_eq200(runs):
+    """Eq. 195 (C~ feedforward) instead of Eq. 200: the step converges as well, momentum stays zero.
+
+    The path is not better: Eq. 195 drops M~ theta_ddot_c (footnote 9), which is large at the start
+    of a step; measured path metric 0.34 m s against 0.10 m s with Eq. 200.
+    """
+    ff = scenarios.run("titus1998-maneuver1-ff", feedforward=True)
+    assert ff.metrics["final_error_m"] < 1e-3
+    assert ff.metrics["max_angular_momentum_N_m_s"] < 5e-5
+    assert ff.metrics["max_path_deviation_m"] < 0.2
+    assert ff.metrics["path_metric_m_s"] > runs["maneuver1-ff"].metrics["path_metric_m_s"]
