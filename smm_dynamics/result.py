@@ -180,9 +180,10 @@ class Result:
         plotter = _PLOTTERS.get(self.kind)
         if plotter is None:
             # the built-in plotters register themselves when their modules are imported
-            import smm_dynamics.scenarios
             import smm_dynamics.viz.plots_cmg  # noqa: F401
+            from smm_dynamics import scenarios
 
+            scenarios.names()  # imports every scenario module
             plotter = _PLOTTERS.get(self.kind)
         if plotter is None:
             raise InvalidParameter("result.kind", self.kind, f"no plotter registered; known: {', '.join(_PLOTTERS)}")

@@ -297,5 +297,6 @@ def test_every_registered_scenario_kind_has_a_plotter():
     import smm_dynamics.viz.plots_cmg  # noqa: F401  (registers the CMG kinds)
     from smm_dynamics.result import _PLOTTERS
 
+    scenarios.names()  # imports every scenario module
     kinds = {"cmg_satellite", "cmg_fall", "titus_rmrc", "titus_cmg", "antonello2019"}
     assert kinds <= set(_PLOTTERS)
