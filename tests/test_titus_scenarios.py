@@ -31,7 +31,7 @@ def rr():
 
 def test_registered():
     names = [n for n in scenarios.names() if n.startswith("titus1998-")]
-    assert len(names) == 13
+    assert len(names) == 14
     assert "titus1998-cmg-step" in names and "titus1998-maneuver3-ff-sr" in names
     p = scenarios.parameters("titus1998-maneuver1-bac")
     assert (p["K1"], p["K2"]) == (0.6, 100.0)  # Table 6
@@ -192,17 +192,26 @@ def test_csa_avoids_the_cmg_singularity():
     assert err[-1] < 0.5 * err[0]  # and the end-effector keeps moving
 
 
-def test_ssa_scale_factors_follow_the_measures():
-    """SSA run: k1, k2 of Eqs. 282-285 from the recorded c (Eq. 280) and d (Eq. 278)."""
+def test_large_step_csa_meets_dynamic_singularity_ssa_passes():
+    """Sec. 6.3.2, Figs. 53-56: at K1 = 0.2 CSA drives c (Eq. 280) to ~0 and the joint rates explode;
+    SSA lowers k1 near the dynamic singularity and keeps going (the full 40 s run arrives, error 8e-4 m).
+    """
     from smm_dynamics.control import scale_factors
 
-    res = scenarios.run("titus1998-cmg-ssa", duration=3.0)
-    assert res.metrics["stop_reason"] is None
-    assert np.all((res.c > 0.0) & (res.c <= 1.0 + 1e-9))
-    for c, d, k1, k2 in zip(res.c, res.d, res.k1, res.k2, strict=True):
+    csa = scenarios.run("titus1998-cmg-csa-large", duration=7.0)
+    assert csa.metrics["stop_reason"].startswith("rate")  # measured at t = 5.9 s
+    assert 5.0 < csa.metrics["t_end_s"] < 7.0
+    assert csa.metrics["min_c"] < 0.03  # measured 0.013
+    ssa = scenarios.run("titus1998-cmg-ssa", duration=11.0)
+    assert ssa.metrics["stop_reason"] is None
+    assert ssa.metrics["min_c"] < 1e-3  # it passes the dynamic singularity ...
+    assert ssa.metrics["min_k1"] < 0.6  # ... slowed down (measured k1 = 0.49)
+    assert np.abs(ssa.v[:, 6:]).max() < 2.0  # with bounded joint rates
+    assert ssa.metrics["total_momentum_drift_N_m_s"] < 1e-4  # measured 3e-6
+    for c, d, k1, k2 in zip(ssa.c, ssa.d, ssa.k1, ssa.k2, strict=True):
         assert (k1, k2) == pytest.approx(scale_factors("ssa", c, d), abs=1e-12)
-    assert res.k2.max() > 0.2  # the cluster got close enough to phase in the free-floating task
-    assert res.metrics["total_momentum_drift_N_m_s"] < 1e-4
+    err = np.linalg.norm(ssa.r - np.asarray(ssa.parameters["target"]), axis=1)
+    assert err[-1] < 0.5 * err[0]
 
 
 def test_plots(runs, cmg_gain_sweep, tmp_path):

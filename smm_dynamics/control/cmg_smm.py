@@ -99,7 +99,8 @@ class CMGController:
         a: Shaping constant of Eqs. 279, 282-283 (seed: 50).
         eps: Shaping constant (seed: 1e-4).
         feedforward: Eq. 195 instead of Eq. 200.
-        c_normaliser: ``max_theta prod sigma_i(J2_hat)`` of Eq. 280 (SSA); default computed once.
+        c_normaliser: ``max_theta prod sigma_i(J2_hat)`` of Eq. 280 (used by SSA, recorded for CSA);
+            default computed once (about 0.5 s) for CSA and SSA; ``c`` is NaN for the basic law.
 
     The extra state ``x`` of the simulation is ``gamma`` (3,) [rad].
     """
@@ -130,7 +131,7 @@ class CMGController:
         self.a = _gain("a", a)
         self.eps = _gain("eps", eps)
         self.feedforward = bool(feedforward)
-        if law == "ssa" and c_normaliser is None:
+        if law in ("csa", "ssa") and c_normaliser is None:
             c_normaliser = task_priority_normaliser(robot, statistic="product")
         self.c_normaliser = c_normaliser
         self.data = robot.create_data()

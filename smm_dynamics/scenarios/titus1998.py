@@ -19,12 +19,13 @@ are those of Tables 4-6:
 
 CMG scenarios on ``titus_elbow`` (Table 10, orthogonal triad Eq. 271, ``h_r = 15.71``): the step
 ``r_i = (1.414, 0, 1.0)`` to ``r_f = (1.0, 0, 1.5)`` m (Sec. 6.2, Figs. 45-48) with the basic
-controller at ``K1 = 0.12``, the CSA controller at ``K1 = 0.24`` (Figs. 50-52) and the SSA
-controller on a large step to ``(1.5, 0, -0.5)`` m. The seed's second target ``(1.5, 0, -1.0)`` is
-2.5 m from our shoulder (``(0, 0, 1)``; arm reach 2 m): at ``K1 = 0.2`` both CSA and SSA reach
-``rate_limit`` there after 4.5 s while the dynamic-singularity measure ``c`` of Eq. 280 stays above
-0.29 (the cause is not a dynamic singularity; not investigated further). On ``(1.5, 0, -0.5)`` ``c``
-stays above 0.32, so SSA's dynamic-singularity shut-off is not exercised on this model either.
+controller at ``K1 = 0.12``, the CSA controller at ``K1 = 0.24`` (Figs. 50-52), and the large step
+to ``r_f = (1.5, 0, -1.0)`` of Sec. 6.3.2 with CSA and SSA at ``K1 = 0.2`` (Figs. 53-56): there the
+arm must stretch out (the target is 2.5 m from the shoulder, 2 m reach, so the base has to pitch),
+CSA meets a dynamic singularity (``c`` of Eq. 280 falls to 0.01 and the joint rates exceed
+``rate_limit`` at 5.9 s) while SSA lowers ``k1`` (to 0.49) and arrives. These runs use
+``dt = 4 ms``: with ``K2 = 1000`` the outstretched arm's inner-loop pole (``K2 / lambda_min(M~)``,
+about 475 1/s) is beyond RK4's stability limit at 10 ms.
 The gimbals start at the zero-momentum state ``gamma = (-pi/4, -pi/4, -pi/4)``.
 The seed does not print ``K2`` for Chapter 6;
 ``K2 = 1000`` is ours (the inner loop must be fast, Sec. 5.1.5): with it the basic controller
@@ -117,6 +118,10 @@ CMG_BASE: dict[str, Any] = {
     "d_stop": 1e-3,  # stop when |det D| (unit rotors) falls below it
     "rate_limit": 20.0,
 }
+
+
+#: The large step of Sec. 6.3.2 (to ``(1.5, 0, -1.0)``), 4 ms steps (see the module docstring).
+_LARGE: dict[str, Any] = {"K1": 0.2, "target": [1.5, 0.0, -1.0], "duration": 40.0, "dt": 0.004, "record_every": 5}
 
 
 def _reference(p: dict[str, Any], start: np.ndarray) -> tuple[Any, Any]:
@@ -293,6 +298,8 @@ def run_cmg(params: dict[str, Any], name: str) -> Result:
         "min_det_D": float(o["d"].min()),
         "t_min_det_D_s": float(tr.t[int(np.argmin(o["d"]))]),
         "max_k2": float(o["k2"].max()),
+        "min_k1": float(o["k1"].min()),
+        "min_c": float(np.nanmin(o["c"])) if np.any(np.isfinite(o["c"])) else None,
         "total_momentum_drift_N_m_s": float(np.abs(H - H[0]).max()),
         "peak_gimbal_rate_rad_s": float(np.abs(o["gamma_dot"]).max()),
     }
@@ -386,9 +393,13 @@ def scenarios() -> list[Any]:
     cmg = {
         "cmg-step": ({"law": "basic", "K1": 0.12}, "basic controller, position step (Figs. 45-48)"),
         "cmg-csa": ({"law": "csa", "K1": 0.24}, "CSA controller (Eq. 279), K1 = 0.24 (Figs. 50-52)"),
+        "cmg-csa-large": (
+            {**_LARGE, "law": "csa"},
+            "CSA controller on the large step through the PDW, K1 = 0.2: dynamic singularity (Figs. 53-54)",
+        ),
         "cmg-ssa": (
-            {"law": "ssa", "K1": 0.2, "target": [1.5, 0.0, -0.5], "duration": 30.0},
-            "SSA controller (Eqs. 280-285), large step (1.58 m) below the shoulder (Sec. 6.3.2)",
+            {**_LARGE, "law": "ssa"},
+            "SSA controller (Eqs. 280-285) on the large step, K1 = 0.2 (Figs. 55-56)",
         ),
     }
     for key, (extra, text) in cmg.items():
