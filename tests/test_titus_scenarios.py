@@ -201,7 +201,7 @@ def test_large_step_csa_meets_dynamic_singularity_ssa_passes():
     csa = scenarios.run("titus1998-cmg-csa-large", duration=7.0)
     assert csa.metrics["stop_reason"].startswith("rate")  # measured at t = 5.9 s
     assert 5.0 < csa.metrics["t_end_s"] < 7.0
-    assert csa.metrics["min_c"] < 0.03  # measured 0.013
+    assert csa.metrics["min_c"] < 0.03  # measured 0.006 (0.013 in the 7 s run)
     ssa = scenarios.run("titus1998-cmg-ssa", duration=11.0)
     assert ssa.metrics["stop_reason"] is None
     assert ssa.metrics["min_c"] < 1e-3  # it passes the dynamic singularity ...

@@ -22,7 +22,7 @@ CMG scenarios on ``titus_elbow`` (Table 10, orthogonal triad Eq. 271, ``h_r = 15
 controller at ``K1 = 0.12``, the CSA controller at ``K1 = 0.24`` (Figs. 50-52), and the large step
 to ``r_f = (1.5, 0, -1.0)`` of Sec. 6.3.2 with CSA and SSA at ``K1 = 0.2`` (Figs. 53-56): there the
 arm must stretch out (the target is 2.5 m from the shoulder, 2 m reach, so the base has to pitch),
-CSA meets a dynamic singularity (``c`` of Eq. 280 falls to 0.01 and the joint rates exceed
+CSA meets a dynamic singularity (``c`` of Eq. 280 falls below 0.01 and the joint rates exceed
 ``rate_limit`` at 5.9 s) while SSA lowers ``k1`` (to 0.49) and arrives. These runs use
 ``dt = 4 ms``: with ``K2 = 1000`` the outstretched arm's inner-loop pole (``K2 / lambda_min(M~)``,
 about 475 1/s) is beyond RK4's stability limit at 10 ms.
