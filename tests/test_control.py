@@ -278,3 +278,31 @@ def test_cmg_smm_conserves_total_angular_momentum(elbow):
     # Eq. 270 realises the inner loop's effective torque (Eq. 254) exactly
     np.testing.assert_allclose(o["applied"], o["commanded"], atol=1e-8)
     assert tr.x.shape == (301, 3)
+
+
+def test_cmg_feedforward_and_laws_conserve_momentum(elbow):
+    """Eq. 195 inside the CMG loop and the CSA law: total momentum still conserved, step progressing."""
+    q0 = elbow.configuration(arm=[0.0, -math.pi / 4, math.pi / 2])
+    g0 = np.full(3, -math.pi / 4)
+    target = np.array([1.0, 0.0, 1.5])
+    for law in ("basic", "csa"):
+        ctl = CMGController(elbow, Step(target), law=law, K1=0.12, K2=1000.0, feedforward=True)
+        tr = simulate(
+            elbow.model,
+            closed_loop(elbow, ctl),
+            q0,
+            np.zeros(elbow.model.nv),
+            x0=g0,
+            duration=2.0,
+            dt=0.01,
+            record_every=10,
+            observe=lambda t, q, v, x, ctl=ctl: {
+                "H": total_angular_momentum(elbow, q, v, x),
+                "r": ctl.rates_command(t, q, x)[1]["r"],
+            },
+        )
+        H = tr.outputs["H"]
+        assert tr.stop_reason is None
+        assert np.abs(H - H[0]).max() < 3e-5  # measured 1.0e-5 (RK4 error of the initial transient)
+        err = np.linalg.norm(tr.outputs["r"] - target, axis=1)
+        assert err[-1] < 0.85 * err[0]  # e^(-0.12 * 2) = 0.79 for the ideal outer loop
