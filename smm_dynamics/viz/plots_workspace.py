@@ -3,11 +3,12 @@
 ``plot_workspace_map(wmap, directory)`` writes, atomically through
 :func:`smm_dynamics._io.save_figure`:
 
-- ``joint_space.png``: ``log10 sigma_min`` over two arm coordinates (the
-  first two; the last two of three, minimum over the first, i.e. the
-  projection of the singular set; periodic axes closed over the full turn)
-  with the singular configurations found drawn over it, one colour and radius
-  range per connected piece (Sobol designs: the samples over the first two);
+- ``joint_space.png``: ``log10 sigma_min`` over two arm coordinates,
+  minimised over the others (the projection of the singular set; Sobol
+  samples: the minimum per cell of a binning), for the pair whose projection
+  varies most, periodic axes closed over the full turn, with the singular
+  configurations found drawn over it, one colour and radius range per
+  connected piece;
 - ``workspace.png``: the inertial workspace about the system CoM as in seed 002
   Figs. 6, 7, 10, 11: the reachable region outlined, the PDW bands shaded,
   isolated singular circles drawn as lines (a cross-section through the CoM for
@@ -18,6 +19,7 @@
 
 from __future__ import annotations
 
+import itertools
 import os
 from pathlib import Path
 from typing import Any
@@ -51,23 +53,62 @@ def _label(wmap: Any, i: int) -> str:
     return f"{wmap.joint_names[i]} [{unit}]"
 
 
-def _grid_image(wmap: Any, pair: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``log10 sigma_min`` over the coordinates ``pair`` (minimum over the others), periodic axes closed.
+def _projection(wmap: Any, pair: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``log10 sigma_min`` over the coordinates ``pair``, minimised over the others: the projected map.
 
-    The grid holds ``[lo, lo + 2 pi)`` of a periodic axis; its first line is
-    repeated at ``lo + 2 pi`` so that the image spans the whole turn.
+    Grids: the minimum over the other grid axes; a periodic axis holds
+    ``[lo, lo + 2 pi)``, so its first line is repeated at ``lo + 2 pi`` and the
+    image spans the whole turn. Sobol designs: the minimum over the samples in
+    each cell of a square binning of ``pair`` (about eight samples per cell,
+    8 to 120 cells per axis; empty cells are NaN).
+
+    Returns:
+        ``(x, y, image)``: cell centres along ``pair[0]`` (nx,) and ``pair[1]``
+        (ny,) [rad or m], and the image (nx, ny).
     """
-    s = np.asarray(wmap.sigma_min)
-    others = tuple(k for k in range(s.ndim) if k not in pair)
-    proj = s.min(axis=others) if others else s
-    with np.errstate(divide="ignore"):
-        img = np.log10(np.maximum(proj, 1e-12))
-    a0, a1 = np.asarray(wmap.axes[pair[0]]), np.asarray(wmap.axes[pair[1]])
-    if wmap.periodic[pair[0]]:
-        img, a0 = np.concatenate((img, img[:1]), axis=0), np.append(a0, wmap.upper[pair[0]])
-    if wmap.periodic[pair[1]]:
-        img, a1 = np.concatenate((img, img[:, :1]), axis=1), np.append(a1, wmap.upper[pair[1]])
-    return a0, a1, img
+    i, j = pair
+    if wmap.kind == "grid":
+        s = np.asarray(wmap.sigma_min)
+        others = tuple(k for k in range(s.ndim) if k not in pair)
+        proj = s.min(axis=others) if others else s
+        x, y = np.asarray(wmap.axes[i]), np.asarray(wmap.axes[j])
+        if wmap.periodic[i]:
+            proj, x = np.concatenate((proj, proj[:1]), axis=0), np.append(x, wmap.upper[i])
+        if wmap.periodic[j]:
+            proj, y = np.concatenate((proj, proj[:, :1]), axis=1), np.append(y, wmap.upper[j])
+    else:
+        X, sig = np.asarray(wmap.samples), np.asarray(wmap.sigma_min)
+        bins = int(np.clip(np.sqrt(len(sig) / 8.0), 8, 120))
+        lo, hi = np.asarray(wmap.lower)[[i, j]], np.asarray(wmap.upper)[[i, j]]
+        cell = np.clip(((X[:, [i, j]] - lo) / (hi - lo) * bins).astype(int), 0, bins - 1)
+        proj = np.full((bins, bins), np.inf)
+        np.minimum.at(proj, (cell[:, 0], cell[:, 1]), sig)
+        proj[np.isinf(proj)] = np.nan
+        x, y = (
+            lo[0] + (np.arange(bins) + 0.5) * (hi[0] - lo[0]) / bins,
+            lo[1] + (np.arange(bins) + 0.5) * (hi[1] - lo[1]) / bins,
+        )
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return x, y, np.log10(np.maximum(proj, 1e-12))
+
+
+def _pair(wmap: Any) -> tuple[int, int]:
+    """The two coordinates to show: the pair whose projected map is least dark (largest median of log10 sigma_min).
+
+    Minimising over a coordinate that sweeps the end effector through the
+    singular set from everywhere (e.g. an elbow) darkens the whole projection;
+    the pair that keeps the singular set thin (curves, not area) wins.
+    """
+    n = len(wmap.joint_names)
+    if n <= 2:
+        return (0, 1)
+    best, score = (0, 1), -np.inf
+    for pair in itertools.combinations(range(n), 2):
+        img = _projection(wmap, pair)[2]
+        med = float(np.median(img[np.isfinite(img)])) if np.isfinite(img).any() else -np.inf
+        if med > score:
+            best, score = pair, med
+    return best
 
 
 def _singular_pieces(ax: Any, wmap: Any, pair: tuple[int, int]) -> None:
@@ -91,28 +132,23 @@ def _joint_space(wmap: Any, path: Path) -> Path:
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6.6, 5.2))
     n = len(wmap.joint_names)
-    # two coordinates shown: the first two, or for three the last two (min over the first, which
-    # for the bundled arms moves the singular set least)
-    pair = (0, 1) if n <= 2 else (n - 2, n - 1)
-    if wmap.kind == "grid" and n >= 2:
-        a0, a1, img = _grid_image(wmap, pair)
+    pair = _pair(wmap)
+    if n >= 2:
+        x, y, img = _projection(wmap, pair)
         fin = img[np.isfinite(img)]
-        vmin = float(np.percentile(fin, 0.5)) if fin.size else -12.0  # contrast where the samples are
-        m = ax.pcolormesh(a0, a1, img.T, shading="nearest", cmap="viridis", vmin=vmin)
+        vmin = float(np.percentile(fin, 2.0)) if fin.size else -12.0  # contrast where most samples are
+        m = ax.pcolormesh(x, y, img.T, shading="nearest", cmap="viridis", vmin=vmin)
         ax.set_xlim(wmap.lower[pair[0]], wmap.upper[pair[0]])
         ax.set_ylim(wmap.lower[pair[1]], wmap.upper[pair[1]])
-        extra = f" (min over {', '.join(wmap.joint_names[k] for k in range(n) if k not in pair)})" if n > 2 else ""
-        fig.colorbar(m, ax=ax, label=r"$\log_{10}\,\sigma_{min}$" + extra, extend="min")
+        what = "Sobol, min per cell" if wmap.kind == "sobol" else ""
+        rest = [wmap.joint_names[k] for k in range(n) if k not in pair]
+        others = ", ".join(rest) if len(rest) <= 1 else f"the other {len(rest)} joints"
+        extra = "; ".join(t for t in (what, f"min over {others}" if others else "") if t)
+        fig.colorbar(m, ax=ax, label=r"$\log_{10}\,\sigma_{min}$" + (f" ({extra})" if extra else ""), extend="min")
     elif wmap.kind == "grid":
         ax.semilogy(wmap.axes[0], np.maximum(wmap.sigma_min, 1e-12), "k-")
     else:
-        X = wmap.samples
-        k = min(len(X), 20000)
-        sel = np.linspace(0, len(X) - 1, k).astype(int)
-        with np.errstate(divide="ignore"):
-            col = np.log10(np.maximum(np.asarray(wmap.sigma_min)[sel], 1e-12))
-        m = ax.scatter(X[sel, 0], X[sel, 1] if n > 1 else col, c=col, s=2, cmap="viridis")
-        fig.colorbar(m, ax=ax, label=r"$\log_{10}\,\sigma_{min}$ (Sobol samples)")
+        ax.semilogy(np.asarray(wmap.samples)[:, 0], np.maximum(wmap.sigma_min, 1e-12), "k.", ms=1)
     if len(wmap.singular):
         if n >= 2:
             _singular_pieces(ax, wmap, pair)
@@ -130,7 +166,7 @@ def _workspace(wmap: Any, path: Path) -> Path:
     plt = _plt()
     from matplotlib.patches import Circle, Wedge
 
-    fig, ax = plt.subplots(figsize=(6.0, 6.0))
+    fig, ax = plt.subplots(figsize=(6.0, 6.5))
     (r0, r1) = wmap.reachable[0]
     ax.add_patch(
         Wedge(
@@ -176,7 +212,7 @@ def _workspace(wmap: Any, path: Path) -> Path:
     ax.set_ylabel("y about the CoM [m]" if wmap.planar else "z about the CoM [m] (section through the CoM)")
     what = "area" if wmap.planar else "volume"
     ax.set_title(f"{wmap.model}: inertial workspace, PDW {what} fraction {wmap.pdw_fraction:.3f}")
-    ax.legend(loc="upper right", fontsize=8)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=4, fontsize=8, frameon=False)  # off the disk
     return _save(plt, fig, path)
 
 
