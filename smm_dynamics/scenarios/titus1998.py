@@ -39,8 +39,6 @@ A run stops early when a joint rate exceeds ``rate_limit`` (rad/s) or the CMG me
 from __future__ import annotations
 
 import math
-import os
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -51,9 +49,11 @@ from smm_dynamics.exceptions import InvalidParameter
 from smm_dynamics.model import load
 from smm_dynamics.momentum import momentum
 from smm_dynamics.result import Result, register_plotter
+from smm_dynamics.scenarios.titus1998_plots import plot_result
 from smm_dynamics.sim import closed_loop, integral_norm, path_metric, settling_time, simulate
 
 __all__ = ["CMG_BASE", "RMRC_BASE", "plot_result", "run_cmg", "run_rmrc", "scenarios"]
+
 
 #: Parameters shared by the Chapter 5 scenarios (``titus_rr``).
 RMRC_BASE: dict[str, Any] = {
@@ -304,72 +304,6 @@ def run_cmg(params: dict[str, Any], name: str) -> Result:
         "peak_gimbal_rate_rad_s": float(np.abs(o["gamma_dot"]).max()),
     }
     return tr.to_result(name=name, kind="titus_cmg", metrics=metrics, parameters=params, x_name="gamma")
-
-
-def plot_result(result: Result, directory: str | os.PathLike[str]) -> list[Path]:
-    """PNG figures of a ``titus_rmrc`` or ``titus_cmg`` result, written atomically through ``_io``.
-
-    ``titus_rmrc``: ``path.png`` (end-effector path in the plane, Figs. 22, 26, 28, 32),
-    ``error.png`` (distance to the reference, Fig. 20), ``torque.png`` (Figs. 21, 33-34).
-    ``titus_cmg``: ``det_D.png`` (Figs. 45, 47, 51), ``end_effector.png`` (Figs. 46, 48, 50),
-    ``scale_factors.png`` (``k1``, ``k2``, ``c``).
-
-    Raises:
-        InvalidParameter: another kind of result.
-    """
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    from smm_dynamics import _io
-
-    d = Path(directory)
-    t = result.t
-    figs: list[tuple[str, Any]] = []
-    if result.kind == "titus_rmrc":
-        fig, ax = plt.subplots(figsize=(5, 5))
-        ax.plot(result.r_d[:, 0], result.r_d[:, 1], "k--", label="reference")
-        ax.plot(result.r[:, 0], result.r[:, 1], label="end-effector")
-        ax.set(xlabel="x [m]", ylabel="y [m]", aspect="equal", title=result.name)
-        ax.legend()
-        figs.append(("path.png", fig))
-        fig, ax = plt.subplots(figsize=(7, 3.6))
-        ax.plot(t, np.linalg.norm(result.r - result.r_d, axis=1))
-        ax.set(xlabel="t [s]", ylabel="|r_d - r| [m]", title=result.name)
-        figs.append(("error.png", fig))
-        fig, ax = plt.subplots(figsize=(7, 3.6))
-        ax.plot(t, np.linalg.norm(np.concatenate([result.tau, result.base_torque], axis=1), axis=1), label="total")
-        ax.plot(t, np.linalg.norm(result.base_torque, axis=1), label="base")
-        ax.set(xlabel="t [s]", ylabel="torque magnitude [N m]", title=result.name)
-        ax.legend()
-        figs.append(("torque.png", fig))
-    elif result.kind == "titus_cmg":
-        fig, ax = plt.subplots(figsize=(7, 3.6))
-        ax.plot(t, result.d)
-        ax.set(xlabel="t [s]", ylabel="|det D(gamma)|", ylim=(0, 1.05), title=result.name)
-        figs.append(("det_D.png", fig))
-        fig, ax = plt.subplots(figsize=(7, 3.6))
-        for i, axis in enumerate("xyz"):
-            ax.plot(t, result.r[:, i], label=axis)
-            ax.plot(t, result.r_d[:, i], "k:", lw=0.8)
-        ax.set(xlabel="t [s]", ylabel="end-effector [m]", title=result.name)
-        ax.legend()
-        figs.append(("end_effector.png", fig))
-        fig, ax = plt.subplots(figsize=(7, 3.6))
-        for key in ("k1", "k2", "c"):
-            ax.plot(t, result[key], label=key)
-        ax.set(xlabel="t [s]", ylabel="scale factor / measure", title=result.name)
-        ax.legend()
-        figs.append(("scale_factors.png", fig))
-    else:
-        raise InvalidParameter("result.kind", result.kind, "expected 'titus_rmrc' or 'titus_cmg'")
-    out = []
-    for fname, fig in figs:
-        fig.tight_layout()
-        out.append(_io.save_figure(fig, d / fname, dpi=110))
-        plt.close(fig)
-    return out
 
 
 def scenarios() -> list[Any]:
