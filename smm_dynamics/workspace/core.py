@@ -170,7 +170,7 @@ def _compute(
         sig_g, det_g = sig.reshape(design.shape), det.reshape(design.shape)
         sing, seeds = singular_on_grid(robot, mode, design, sig_g, det_g, codim, lo, hi, periodic)
     else:
-        sing, seeds = singular_from_samples(robot, mode, pts, sig, lo, hi, periodic, workers, scheduler)
+        sing, seeds = singular_from_samples(robot, mode, pts, sig, lo, hi, periodic, workers, scheduler, progress)
     sing = canonical(sing, lo, periodic)
     J, rho = evaluate(robot, sing, mode) if len(sing) else (None, np.zeros((0, 3)))
     s_sig = sigma_min(J) if len(sing) else np.zeros(0)
@@ -181,7 +181,9 @@ def _compute(
     # radius ranges of the connected pieces, with polished ends (grids), or traced along the set (Sobol)
     bands, band_cfg = [], []
     if design.kind == "sobol":
-        bands, band_cfg = traced_bands(robot, mode, sing, s_rad, lo, hi, periodic, workers, scheduler)
+        bands, band_cfg = traced_bands(
+            robot, mode, sing, s_rad, lo, hi, periodic, workers, scheduler, progress=progress
+        )
         # pieces of a sparsely sampled set: label each configuration by the traced interval holding it
         merged = iv.union(bands, gap=1e-9)
         comp = np.array(

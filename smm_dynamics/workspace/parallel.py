@@ -286,7 +286,12 @@ def _run_dask(
 
 
 def run_calls(
-    fn: Callable[..., Any], calls: list[tuple[Any, ...]], *, workers: int | None = None, scheduler: Any = None
+    fn: Callable[..., Any],
+    calls: list[tuple[Any, ...]],
+    *,
+    workers: int | None = None,
+    scheduler: Any = None,
+    progress: Progress | None = None,
 ) -> list[Any]:
     """``[fn(*args) for args in calls]``, on local processes or a Dask cluster; results in call order.
 
@@ -299,25 +304,52 @@ def run_calls(
         calls: Argument tuples.
         workers: Local processes; None = all cores (in process for a single call); 1 = this process.
         scheduler: Dask scheduler address or client, or None.
+        progress: Advanced by one per finished call (closed at the end), or None.
     """
-    if scheduler is not None:
-        own = not isinstance(scheduler, _dask_client())
-        client = connect(scheduler) if own else scheduler
-        try:
-            return client.gather([client.submit(fn, *a, pure=False) for a in calls])
-        finally:
-            if own:
-                client.close()
-    nw = (default_workers() if len(calls) > 1 else 1) if workers is None else int(workers)
-    nw = min(nw, len(calls))
-    if nw <= 1:
-        return [fn(*a) for a in calls]
-    with ProcessPoolExecutor(max_workers=nw, mp_context=_context()) as pool:
-        with _single_threaded_blas():
-            futs = [pool.submit(fn, *a) for a in calls]
-        try:
-            return [f.result() for f in futs]
-        except BaseException:
-            for f in futs:
-                f.cancel()
-            raise
+    out: list[Any] = [None] * len(calls)
+    try:
+        if scheduler is not None:
+            own = not isinstance(scheduler, _dask_client())
+            client = connect(scheduler) if own else scheduler
+            from dask.distributed import as_completed as dask_completed
+
+            try:
+                futs = {client.submit(fn, *a, pure=False): i for i, a in enumerate(calls)}
+                try:
+                    for f in dask_completed(list(futs)):
+                        out[futs[f]] = f.result()
+                        _tick(progress)
+                except BaseException:
+                    client.cancel(list(futs))
+                    raise
+            finally:
+                if own:
+                    client.close()
+            return out
+        nw = (default_workers() if len(calls) > 1 else 1) if workers is None else int(workers)
+        nw = min(nw, len(calls))
+        if nw <= 1:
+            for i, a in enumerate(calls):
+                out[i] = fn(*a)
+                _tick(progress)
+            return out
+        with ProcessPoolExecutor(max_workers=nw, mp_context=_context()) as pool:
+            with _single_threaded_blas():
+                futs = {pool.submit(fn, *a): i for i, a in enumerate(calls)}
+            try:
+                for f in as_completed(futs):
+                    out[futs[f]] = f.result()
+                    _tick(progress)
+            except BaseException:
+                for f in futs:
+                    f.cancel()
+                raise
+        return out
+    finally:
+        if progress is not None:
+            progress.close()
+
+
+def _tick(progress: Progress | None) -> None:
+    if progress is not None:
+        progress.update(1)

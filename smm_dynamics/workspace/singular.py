@@ -17,7 +17,7 @@ import numpy as np
 
 from smm_dynamics.workspace import intervals as iv
 from smm_dynamics.workspace.kinematics import evaluate, sigma_min
-from smm_dynamics.workspace.parallel import run_calls
+from smm_dynamics.workspace.parallel import Progress, run_calls
 from smm_dynamics.workspace.refine import FD_STEP, SIGMA_TOL, edge_roots, fd_stencil, newton, slice_minima
 from smm_dynamics.workspace.sampling import TWO_PI, Design
 
@@ -53,6 +53,7 @@ def traced_bands(
     scheduler: Any = None,
     per_round: int = TRACE_SEEDS,
     rounds: int = 3,
+    progress: bool = False,
 ) -> tuple[list[tuple[float, float]], list[tuple[np.ndarray, np.ndarray]]]:
     """Radius intervals traced along the singular set from seeds spread over the radii found.
 
@@ -64,7 +65,7 @@ def traced_bands(
     bands: list[tuple[float, float]] = []
     cfg: list[tuple[np.ndarray, np.ndarray]] = []
     covered = np.zeros(len(sing), dtype=bool)
-    for _ in range(rounds):
+    for rnd in range(rounds):
         idx = np.flatnonzero(~covered)
         if not len(idx):
             break
@@ -72,7 +73,8 @@ def traced_bands(
         pick = np.unique(idx[np.linspace(0, len(idx) - 1, min(per_round, len(idx))).astype(int)])
         chunks = [pick[a : a + TRACE_CHUNK] for a in range(0, len(pick), TRACE_CHUNK)]
         calls = [(robot, mode, sing[c], sign, lo, hi, periodic) for sign in (1.0, -1.0) for c in chunks]
-        res = run_calls(trace_radius, calls, workers=workers, scheduler=scheduler)
+        bar = Progress(len(calls), label=f"tracing, round {rnd + 1}", enabled=progress)
+        res = run_calls(trace_radius, calls, workers=workers, scheduler=scheduler, progress=bar)
         up_th = np.concatenate([r[0] for r in res[: len(chunks)]])
         up_r = np.concatenate([r[1] for r in res[: len(chunks)]])
         dn_th = np.concatenate([r[0] for r in res[len(chunks) :]])
@@ -196,6 +198,7 @@ def singular_from_samples(
     periodic: np.ndarray,
     workers: int | None = None,
     scheduler: Any = None,
+    progress: bool = False,
 ) -> tuple[np.ndarray, int]:
     """Singular configurations from a Sobol map: Gauss-Newton from the lowest-sigma 0.5 % of the samples.
 
@@ -205,7 +208,8 @@ def singular_from_samples(
     K = int(min(max(64, len(sig) // 200), 5000, len(sig)))
     idx = np.argsort(sig, kind="stable")[:K]
     calls = [(robot, mode, pts[idx[a : a + SEED_CHUNK]], lo, hi, periodic) for a in range(0, K, SEED_CHUNK)]
-    th = np.concatenate([r[0] for r in run_calls(newton, calls, workers=workers, scheduler=scheduler)])
+    bar = Progress(len(calls), label="Newton from seeds", enabled=progress)
+    th = np.concatenate([r[0] for r in run_calls(newton, calls, workers=workers, scheduler=scheduler, progress=bar)])
     return accept(robot, mode, th, lo, hi, periodic), K
 
 
