@@ -187,7 +187,7 @@ class Result:
             plotter = _PLOTTERS.get(self.kind)
         if plotter is None:
             raise InvalidParameter("result.kind", self.kind, f"no plotter registered; known: {', '.join(_PLOTTERS)}")
-        return list(plotter(self, directory))
+        return list(plotter(self, Path(directory)))
 
 
 #: Figure writers by result kind: ``fn(result, directory) -> list[Path]``.
