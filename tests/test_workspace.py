@@ -244,6 +244,12 @@ def test_attitude_controlled_has_no_two_dimensional_pdw(name):
         np.testing.assert_allclose(
             [a for a, _ in m.pdw], sorted([R_FOLD_0, R_FOLD_PI, R_STRETCH_PI, R_STRETCH_0]), atol=1e-9
         )
+        # the toolkit's own measure of the same Jacobian agrees
+        from smm_dynamics.singularity import dynamic_singularity_measure
+
+        robot = smm.load(name)
+        Q = np.stack([robot.configuration(arm=t) for t in m.singular])
+        assert np.all(dynamic_singularity_measure(robot, Q, mode="attitude-controlled") < 1e-9)
 
 
 def test_titus_elbow_spatial_map(tmp_path):
