@@ -3,10 +3,11 @@
 ``import smm_dynamics as smm``; the state convention is Pinocchio's (see
 :mod:`smm_dynamics.conventions` and ``docs/conventions.md``). Subpackages:
 ``smm.models``, ``smm.conventions``, ``smm.jacobians``, ``smm.singularity``,
-``smm.cmg``, ``smm.scenarios``; ``smm.workspace_map`` for PDW maps.
+``smm.cmg``, ``smm.actuators``, ``smm.control``, ``smm.sim``, ``smm.scenarios``;
+``smm.workspace_map`` for PDW maps.
 """
 
-from smm_dynamics import cmg, conventions, jacobians, scenarios, singularity
+from smm_dynamics import cmg, control, conventions, jacobians, scenarios, sim, singularity
 from smm_dynamics.dynamics import (
     forward_dynamics,
     inverse_dynamics,
@@ -30,6 +31,15 @@ from smm_dynamics.workspace import WorkspaceMap, workspace_map
 __version__ = "0.1.0"
 
 
+def __getattr__(name: str) -> object:
+    # heavy subpackages load on first use (actuators pulls in scipy.optimize)
+    if name == "actuators":
+        import importlib
+
+        return importlib.import_module("smm_dynamics.actuators")
+    raise AttributeError(f"module 'smm_dynamics' has no attribute {name!r}")
+
+
 class _Models:
     """``smm.models``: the bundled-model registry."""
 
@@ -47,10 +57,12 @@ __all__ = [
     "SpaceManipulator",
     "WorkspaceMap",
     "__version__",
+    "actuators",
     "attitude_controlled_jacobian",
     "base_controlled_jacobian",
     "cmg",
     "com",
+    "control",
     "conventions",
     "dynamic_singularity_measure",
     "ee_pose",
@@ -69,6 +81,7 @@ __all__ = [
     "nonlinear_effects",
     "reduced_dynamics",
     "scenarios",
+    "sim",
     "singularity",
     "workspace_map",
 ]
