@@ -186,7 +186,20 @@ class NonFiniteValue(InvalidModel):
         super().__init__(f"non-finite or non-numeric value {value!r} in {where}")
 
 
-class UnknownFrame(InvalidModel, KeyError):
+class _UnknownName(KeyError):
+    """Mixin: a name that does not exist, with the names that do (``.available``)."""
+
+    what = "name"
+
+    def __init__(self, name: str, available: Sequence[str]) -> None:
+        self.available = list(available)
+        super().__init__(f"unknown {self.what} {name!r}; available: {', '.join(self.available)}")
+
+    def __str__(self) -> str:  # KeyError would quote the message otherwise
+        return str(self.args[0])
+
+
+class UnknownFrame(_UnknownName, InvalidModel):
     """A frame name does not exist in the model.
 
     Attributes:
@@ -194,16 +207,14 @@ class UnknownFrame(InvalidModel, KeyError):
         available: Names that exist.
     """
 
+    what = "frame"
+
     def __init__(self, frame: str, available: Sequence[str]) -> None:
         self.frame = frame
-        self.available = list(available)
-        super().__init__(f"unknown frame {frame!r}; available frames: {', '.join(self.available)}")
-
-    def __str__(self) -> str:  # KeyError would quote the message otherwise
-        return str(self.args[0])
+        super().__init__(frame, available)
 
 
-class UnknownJoint(InputError, KeyError):
+class UnknownJoint(_UnknownName, InputError):
     """A joint name does not exist in the model.
 
     Attributes:
@@ -211,13 +222,11 @@ class UnknownJoint(InputError, KeyError):
         available: Names that exist.
     """
 
+    what = "joint"
+
     def __init__(self, joint: str, available: Sequence[str]) -> None:
         self.joint = joint
-        self.available = list(available)
-        super().__init__(f"unknown joint {joint!r}; available joints: {', '.join(self.available)}")
-
-    def __str__(self) -> str:
-        return str(self.args[0])
+        super().__init__(joint, available)
 
 
 class NoActuatedJoint(InvalidModel):
@@ -232,7 +241,7 @@ class NoActuatedJoint(InvalidModel):
         super().__init__(f"model {self.source} has no actuated (non-fixed) arm joint")
 
 
-class UnknownModel(SMMError, KeyError):
+class UnknownModel(_UnknownName, SMMError):
     """A bundled model or example-robot-data robot of that name does not exist.
 
     Attributes:
@@ -240,16 +249,14 @@ class UnknownModel(SMMError, KeyError):
         available: Names that exist.
     """
 
+    what = "model"
+
     def __init__(self, name: str, available: Sequence[str]) -> None:
         self.name = name
-        self.available = list(available)
-        super().__init__(f"unknown model {name!r}; available: {', '.join(self.available)}")
-
-    def __str__(self) -> str:
-        return str(self.args[0])
+        super().__init__(name, available)
 
 
-class UnknownScenario(SMMError, KeyError):
+class UnknownScenario(_UnknownName, SMMError):
     """A scenario of that name does not exist.
 
     Attributes:
@@ -257,13 +264,11 @@ class UnknownScenario(SMMError, KeyError):
         available: Names that exist.
     """
 
+    what = "scenario"
+
     def __init__(self, name: str, available: Sequence[str]) -> None:
         self.name = name
-        self.available = list(available)
-        super().__init__(f"unknown scenario {name!r}; available: {', '.join(self.available)}")
-
-    def __str__(self) -> str:
-        return str(self.args[0])
+        super().__init__(name, available)
 
 
 class InvalidCluster(SMMError):

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from smm_dynamics._checks import _real_array
 from smm_dynamics.exceptions import InvalidParameter, ShapeError, UnknownFrame
 
 __all__ = ["ArmJoint", "SpaceManipulator"]
@@ -252,13 +253,7 @@ def frame_id(model: pin.Model, name: str) -> int:
 
 
 def _array(name: str, x: Any) -> np.ndarray:
-    try:
-        a = np.asarray(x)
-    except (TypeError, ValueError) as exc:
-        raise InvalidParameter(name, x, f"not a numeric array ({exc})") from None
-    if a.dtype.kind not in "biuf":
-        raise InvalidParameter(name, x, f"must be real numbers, got dtype {a.dtype}")
-    return a.astype(float, copy=False)
+    return _real_array(x, name)
 
 
 def _finite(name: str, x: np.ndarray) -> None:
