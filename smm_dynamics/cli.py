@@ -11,11 +11,14 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from smm_dynamics.exceptions import InvalidParameter, SMMError
+
+if TYPE_CHECKING:
+    from smm_dynamics.model.space_manipulator import SpaceManipulator
 
 __all__ = ["info_dict", "main"]
 
@@ -35,7 +38,7 @@ def _jsonable(x: Any) -> Any:
     return x
 
 
-def info_dict(robot: Any) -> dict[str, Any]:
+def info_dict(robot: SpaceManipulator) -> dict[str, Any]:
     """Description of a model as a JSON-ready dict (what ``smm info`` prints)."""
     model = robot.model
     bodies = []

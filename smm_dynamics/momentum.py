@@ -8,13 +8,16 @@ for zero linear momentum it equals the angular momentum about any point
 from __future__ import annotations
 
 import warnings
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
 from smm_dynamics._checks import _real_array, as_shaped, check_q, finite_result, is_batch, stack
 from smm_dynamics.exceptions import InvalidParameter, ShapeError, SingularConfiguration
+
+if TYPE_CHECKING:
+    from smm_dynamics.model.space_manipulator import SpaceManipulator
 
 __all__ = ["Momentum", "base_rotations", "com", "ee_pose", "ee_position", "free_floating_velocity", "momentum"]
 
@@ -32,7 +35,7 @@ class Momentum(NamedTuple):
     angular: np.ndarray
 
 
-def momentum(robot: Any, q: Any, v: Any, *, data: pin.Data | None = None) -> Momentum:
+def momentum(robot: SpaceManipulator, q: Any, v: Any, *, data: pin.Data | None = None) -> Momentum:
     """Linear and angular (about the system CoM) momentum, world axes.
 
     Args:
@@ -53,7 +56,7 @@ def momentum(robot: Any, q: Any, v: Any, *, data: pin.Data | None = None) -> Mom
     return Momentum(h[:3], h[3:])
 
 
-def com(robot: Any, q: Any, *, data: pin.Data | None = None) -> np.ndarray:
+def com(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) -> np.ndarray:
     """System centre of mass in world [m], shape (3,) or (N, 3)."""
     if is_batch(robot, q):
         return stack(robot, com, q)
@@ -62,7 +65,7 @@ def com(robot: Any, q: Any, *, data: pin.Data | None = None) -> np.ndarray:
     return pin.centerOfMass(robot.model, data, q, False).copy()
 
 
-def ee_pose(robot: Any, q: Any, *, data: pin.Data | None = None) -> pin.SE3 | np.ndarray:
+def ee_pose(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) -> pin.SE3 | np.ndarray:
     """Pose of the end-effector frame in world.
 
     Returns:
@@ -78,14 +81,14 @@ def ee_pose(robot: Any, q: Any, *, data: pin.Data | None = None) -> pin.SE3 | np
     return pin.updateFramePlacement(robot.model, data, fid).copy()
 
 
-def ee_position(robot: Any, q: Any, *, data: pin.Data | None = None) -> np.ndarray:
+def ee_position(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) -> np.ndarray:
     """End-effector frame origin in world [m], shape (3,) or (N, 3)."""
     if is_batch(robot, q):
         return stack(robot, ee_position, q)
     return ee_pose(robot, q, data=data).translation.copy()
 
 
-def base_rotations(robot: Any, Q: np.ndarray) -> np.ndarray:
+def base_rotations(robot: SpaceManipulator, Q: np.ndarray) -> np.ndarray:
     """Base-to-world rotation matrices of a stack of configurations (N, nq), vectorised: (N, 3, 3)."""
     N = Q.shape[0]
     R = np.zeros((N, 3, 3))
@@ -106,7 +109,9 @@ def base_rotations(robot: Any, Q: np.ndarray) -> np.ndarray:
     return R
 
 
-def _base_momenta(robot: Any, Q: np.ndarray, lin: np.ndarray, ang: np.ndarray, c: np.ndarray) -> np.ndarray:
+def _base_momenta(
+    robot: SpaceManipulator, Q: np.ndarray, lin: np.ndarray, ang: np.ndarray, c: np.ndarray
+) -> np.ndarray:
     """Requested momenta as spatial momenta at the base frame, base axes: the base rows of ``M v``.
 
     Args:
@@ -131,7 +136,7 @@ def _base_momenta(robot: Any, Q: np.ndarray, lin: np.ndarray, ang: np.ndarray, c
 
 
 def free_floating_velocity(
-    robot: Any,
+    robot: SpaceManipulator,
     q: Any,
     theta_dot: Any,
     *,

@@ -10,7 +10,7 @@ not spanned.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
@@ -18,6 +18,9 @@ import pinocchio as pin
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 from smm_dynamics.jacobians._args import as_float, joint_box
 from smm_dynamics.jacobians._core import attitude_controlled_jacobian, generalized_jacobian
+
+if TYPE_CHECKING:
+    from smm_dynamics.model.space_manipulator import SpaceManipulator
 
 __all__ = [
     "MODES",
@@ -89,7 +92,12 @@ def _scalar(x: np.ndarray) -> Any:
 
 
 def jacobian_for_mode(
-    robot: Any, q: Any, *, mode: str = "free-floating", task: str = "position", data: pin.Data | None = None
+    robot: SpaceManipulator,
+    q: Any,
+    *,
+    mode: str = "free-floating",
+    task: str = "position",
+    data: pin.Data | None = None,
 ) -> np.ndarray:
     """The arm Jacobian whose rank loss is a dynamic singularity in ``mode``.
 
@@ -122,7 +130,12 @@ def jacobian_for_mode(
 
 
 def dynamic_singularity_measure(
-    robot: Any, q: Any, *, mode: str = "free-floating", task: str = "position", data: pin.Data | None = None
+    robot: SpaceManipulator,
+    q: Any,
+    *,
+    mode: str = "free-floating",
+    task: str = "position",
+    data: pin.Data | None = None,
 ) -> float | np.ndarray:
     """Smallest singular value of the GJM (or of the attitude-controlled arm Jacobian).
 
@@ -194,7 +207,7 @@ def _svd_min(J: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def find_dynamic_singularities(
-    robot: Any,
+    robot: SpaceManipulator,
     *,
     samples: int = 2000,
     joint_limits: tuple[Any, Any] | None = None,

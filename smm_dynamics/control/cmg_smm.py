@@ -29,13 +29,16 @@ end-effector speed; the table it implements (Table 11) has only LOW/HIGH, so ``k
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from smm_dynamics.control.rmrc import Command, Reference, _gain, base_couple, reduced_terms
 from smm_dynamics.exceptions import InvalidParameter, SingularConfiguration
 from smm_dynamics.jacobians import task_priority, task_priority_normaliser, task_priority_rates
+
+if TYPE_CHECKING:
+    from smm_dynamics.model.space_manipulator import SpaceManipulator
 
 __all__ = ["LAWS", "CMGController", "cluster_singularity", "scale_factors", "shaped", "total_angular_momentum"]
 
@@ -79,7 +82,7 @@ def cluster_singularity(cluster: Any, gamma: np.ndarray) -> float:
     return float(abs(np.linalg.det(D)))
 
 
-def total_angular_momentum(robot: Any, q: np.ndarray, v: np.ndarray, gamma: np.ndarray) -> np.ndarray:
+def total_angular_momentum(robot: SpaceManipulator, q: np.ndarray, v: np.ndarray, gamma: np.ndarray) -> np.ndarray:
     """SMM angular momentum about the system CoM plus the rotors' ``R_B h_cmg``, world axes [N m s], (3,)."""
     from smm_dynamics.momentum import momentum
 
@@ -107,7 +110,7 @@ class CMGController:
 
     def __init__(
         self,
-        robot: Any,
+        robot: SpaceManipulator,
         reference: Reference,
         *,
         law: str = "basic",

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
@@ -48,6 +48,9 @@ from smm_dynamics.jacobians import (
     task_priority_normaliser,
     task_priority_rates,
 )
+
+if TYPE_CHECKING:
+    from smm_dynamics.model.space_manipulator import SpaceManipulator
 
 __all__ = ["MODES", "RMRC", "Command", "ConstantRates", "Reference", "rate_layout"]
 
@@ -77,7 +80,7 @@ class Command:
     info: dict[str, Any] = field(default_factory=dict)
 
 
-def rate_layout(robot: Any, mode: str) -> tuple[int, int]:
+def rate_layout(robot: SpaceManipulator, mode: str) -> tuple[int, int]:
     """``(n1, kb)``: number of eliminated velocity coordinates and of actuated base rates.
 
     ``"free-floating"``: the whole base is eliminated, ``(n_base_v, 0)``; ``"bac"``/``"rbtc"``:
@@ -89,7 +92,7 @@ def rate_layout(robot: Any, mode: str) -> tuple[int, int]:
     return (robot.n_base_v, 0) if mode == "free-floating" else (robot.n_base_v - k, k)
 
 
-def base_couple(robot: Any, torque: np.ndarray) -> np.ndarray:
+def base_couple(robot: SpaceManipulator, torque: np.ndarray) -> np.ndarray:
     """A pure torque on the base as the 6-vector ``base_wrench`` (planar: ``torque`` (1,) about z)."""
     w = np.zeros(6)
     if robot.planar:
@@ -100,7 +103,7 @@ def base_couple(robot: Any, torque: np.ndarray) -> np.ndarray:
 
 
 def reduced_terms(
-    robot: Any, data: pin.Data, q: np.ndarray, v: np.ndarray, n1: int, s_c: np.ndarray | None = None
+    robot: SpaceManipulator, data: pin.Data, q: np.ndarray, v: np.ndarray, n1: int, s_c: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray | None]:
     """``M~ = S^T M S`` and ``C~ s_c = S^T C(q, v) S s_c`` for the first ``n1`` coordinates eliminated.
 
@@ -137,7 +140,9 @@ class ConstantRates:
         feedforward: Eq. 195 (``True``) or Eq. 200.
     """
 
-    def __init__(self, robot: Any, rates_c: Any, K2: float, *, mode: str = "free-floating", feedforward: bool = True):
+    def __init__(
+        self, robot: SpaceManipulator, rates_c: Any, K2: float, *, mode: str = "free-floating", feedforward: bool = True
+    ):
         self.robot = robot
         self.mode = mode
         self.n1, self.kb = rate_layout(robot, mode)
@@ -171,7 +176,7 @@ def _gain(name: str, value: Any) -> float:
     return out
 
 
-def _split(robot: Any, tau2: np.ndarray, kb: int, info: dict[str, Any]) -> Command:
+def _split(robot: SpaceManipulator, tau2: np.ndarray, kb: int, info: dict[str, Any]) -> Command:
     tau = np.zeros(robot.model.nv)
     tau[robot.n_base_v :] = tau2[kb:]
     wrench = base_couple(robot, tau2[:kb]) if kb else None
@@ -197,7 +202,7 @@ class RMRC:
 
     def __init__(
         self,
-        robot: Any,
+        robot: SpaceManipulator,
         reference: Reference,
         *,
         mode: str = "free-floating",

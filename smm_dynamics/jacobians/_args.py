@@ -6,12 +6,15 @@ subclass naming the argument and, for a stack, the row (``q[3]``) or, for joint 
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from smm_dynamics._checks import UNIT_TOL, _real_array
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
+
+if TYPE_CHECKING:
+    from smm_dynamics.model.space_manipulator import SpaceManipulator
 
 __all__ = ["as_float", "check_configurations", "check_rates", "joint_box"]
 
@@ -23,7 +26,7 @@ def as_float(x: Any, name: str) -> np.ndarray:
     return _real_array(x, name)
 
 
-def check_configurations(robot: Any, q: Any, name: str = "q") -> tuple[np.ndarray, bool]:
+def check_configurations(robot: SpaceManipulator, q: Any, name: str = "q") -> tuple[np.ndarray, bool]:
     """Validate one configuration (nq,) or a stack (N, nq), vectorised.
 
     Args:
@@ -98,7 +101,7 @@ def check_rates(x: Any, n: int, N: int, batch: bool, name: str) -> np.ndarray:
     return X
 
 
-def joint_box(robot: Any, joint_limits: tuple[Any, Any] | None = None) -> tuple[np.ndarray, np.ndarray]:
+def joint_box(robot: SpaceManipulator, joint_limits: tuple[Any, Any] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Finite box of the arm joint space to sample.
 
     Args:

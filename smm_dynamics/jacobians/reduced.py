@@ -23,7 +23,7 @@ non-zero conserved momentum once ``v`` is the velocity with that momentum.
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -31,6 +31,9 @@ import pinocchio as pin
 from smm_dynamics.jacobians._args import check_configurations, check_rates
 from smm_dynamics.jacobians._batch import collect, solve_batched
 from smm_dynamics.momentum import Momentum, free_floating_velocity
+
+if TYPE_CHECKING:
+    from smm_dynamics.model.space_manipulator import SpaceManipulator
 
 __all__ = ["ReducedDynamics", "attitude_controlled_reduced_dynamics", "reduced_dynamics"]
 
@@ -48,7 +51,9 @@ class ReducedDynamics(NamedTuple):
     c_tilde: np.ndarray
 
 
-def _reduce(robot: Any, Q: np.ndarray, V: np.ndarray, n1: int, data: pin.Data | None) -> tuple[np.ndarray, ...]:
+def _reduce(
+    robot: SpaceManipulator, Q: np.ndarray, V: np.ndarray, n1: int, data: pin.Data | None
+) -> tuple[np.ndarray, ...]:
     """Eqs. 304-305 for stacks: the first ``n1`` velocity coordinates are unactuated (zero force).
 
     Args:
@@ -77,7 +82,7 @@ def _reduce(robot: Any, Q: np.ndarray, V: np.ndarray, n1: int, data: pin.Data | 
 
 
 def reduced_dynamics(
-    robot: Any,
+    robot: SpaceManipulator,
     q: Any,
     theta_dot: Any,
     *,
@@ -115,7 +120,7 @@ def reduced_dynamics(
 
 
 def attitude_controlled_velocity(
-    robot: Any, Q: np.ndarray, rates: np.ndarray, data: pin.Data | None = None
+    robot: SpaceManipulator, Q: np.ndarray, rates: np.ndarray, data: pin.Data | None = None
 ) -> np.ndarray:
     """Full velocity with zero linear momentum from the attitude-controlled inputs.
 
@@ -136,7 +141,7 @@ def attitude_controlled_velocity(
 
 
 def attitude_controlled_reduced_dynamics(
-    robot: Any, q: Any, rates: Any, *, data: pin.Data | None = None
+    robot: SpaceManipulator, q: Any, rates: Any, *, data: pin.Data | None = None
 ) -> ReducedDynamics:
     """Equations of motion with the base translation eliminated (zero linear momentum).
 

@@ -26,7 +26,7 @@ axes [rad/s] (3 spatial, 1 planar) and the arm joint rates.
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -35,6 +35,9 @@ from smm_dynamics.exceptions import InvalidParameter, ShapeError
 from smm_dynamics.jacobians._args import as_float, check_configurations, joint_box
 from smm_dynamics.jacobians._batch import collect_centroidal, select_rows, task_rows
 from smm_dynamics.jacobians._core import attitude_controlled_from
+
+if TYPE_CHECKING:
+    from smm_dynamics.model.space_manipulator import SpaceManipulator
 
 __all__ = [
     "RCOND",
@@ -97,7 +100,7 @@ def _pinv(A: np.ndarray, scale: np.ndarray | None = None) -> np.ndarray:
     return np.swapaxes(Vt, -1, -2) @ (inv[..., :, None] * np.swapaxes(U, -1, -2))
 
 
-def _matrices(robot: Any, Q: np.ndarray, task: str, data: pin.Data | None) -> tuple[np.ndarray, ...]:
+def _matrices(robot: SpaceManipulator, Q: np.ndarray, task: str, data: pin.Data | None) -> tuple[np.ndarray, ...]:
     """``J1``, ``J2``, ``J2_hat`` stacked (N, ., k + n_arm), from the centroidal momentum map.
 
     ``J1`` is the attitude-controlled Jacobian (the same computation as
@@ -118,7 +121,7 @@ def _matrices(robot: Any, Q: np.ndarray, task: str, data: pin.Data | None) -> tu
 
 
 def task_priority(
-    robot: Any,
+    robot: SpaceManipulator,
     q: Any,
     *,
     task: str = "position",
@@ -155,7 +158,7 @@ def task_priority(
 
 
 def task_priority_normaliser(
-    robot: Any,
+    robot: SpaceManipulator,
     *,
     task: str = "position",
     samples: int = 512,

@@ -18,13 +18,16 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
 
 from smm_dynamics.exceptions import InvalidParameter, ShapeError, SingularConfiguration
 from smm_dynamics.result import Result
+
+if TYPE_CHECKING:
+    from smm_dynamics.model.space_manipulator import SpaceManipulator
 
 __all__ = ["Dynamics", "Trajectory", "closed_loop", "rk4_step", "simulate"]
 
@@ -235,7 +238,7 @@ def simulate(
     return Trajectory(np.array(ts), np.array(qs), np.array(vs), np.array(xs).reshape(len(ts), -1), outputs, reason)
 
 
-def closed_loop(robot: Any, controller: Any) -> Dynamics:
+def closed_loop(robot: SpaceManipulator, controller: Any) -> Dynamics:
     """Dynamics of an SMM driven by a controller, for :func:`simulate`.
 
     Args:

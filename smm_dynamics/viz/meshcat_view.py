@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import os
 import time
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
@@ -17,6 +17,9 @@ import pinocchio as pin
 from smm_dynamics import _io
 from smm_dynamics._checks import check_q
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
+
+if TYPE_CHECKING:
+    from smm_dynamics.model.space_manipulator import SpaceManipulator
 
 __all__ = ["animate", "create_viewer", "save_html", "show", "visual_model"]
 
@@ -29,7 +32,7 @@ def _import_meshcat() -> Any:
     return meshcat
 
 
-def visual_model(robot: Any) -> pin.GeometryModel:
+def visual_model(robot: SpaceManipulator) -> pin.GeometryModel:
     """Visual geometry of ``robot`` (boxes, cylinders, spheres, meshes of its URDF).
 
     Mesh paths must be absolute or ``package://`` URIs resolvable by Pinocchio;
@@ -42,7 +45,7 @@ def visual_model(robot: Any) -> pin.GeometryModel:
     return pin.buildGeomFromUrdfString(robot.model, robot.urdf, pin.GeometryType.VISUAL, package_dirs=dirs)
 
 
-def create_viewer(robot: Any, *, zmq_url: str | None = None, viewer: Any = None) -> Any:
+def create_viewer(robot: SpaceManipulator, *, zmq_url: str | None = None, viewer: Any = None) -> Any:
     """A Pinocchio ``MeshcatVisualizer`` for ``robot`` with its scene loaded.
 
     Args:
@@ -65,12 +68,12 @@ def create_viewer(robot: Any, *, zmq_url: str | None = None, viewer: Any = None)
     return viz
 
 
-def show(viz: Any, robot: Any, q: Any) -> None:
+def show(viz: Any, robot: SpaceManipulator, q: Any) -> None:
     """Display configuration ``q`` (nq,) in the viewer."""
     viz.display(check_q(robot, q))
 
 
-def animate(viz: Any, robot: Any, t: Any, Q: Any, *, speed: float = 1.0, fps: float = 30.0) -> int:
+def animate(viz: Any, robot: SpaceManipulator, t: Any, Q: Any, *, speed: float = 1.0, fps: float = 30.0) -> int:
     """Play a trajectory in real time (times ``speed``), resampled at ``fps`` frames per second.
 
     Args:

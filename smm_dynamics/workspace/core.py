@@ -31,7 +31,7 @@ from __future__ import annotations
 import sys
 import time
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -53,6 +53,9 @@ from smm_dynamics.workspace.singular import (
     traced_bands,
 )
 
+if TYPE_CHECKING:
+    from smm_dynamics.model.space_manipulator import SpaceManipulator
+
 __all__ = ["MODES", "workspace_map"]
 
 MODES = ("free-floating", "attitude-controlled")
@@ -62,7 +65,7 @@ RADIUS_TOL = 1e-9
 DEFAULT_RESOLUTION = 181
 
 
-def _check_inputs(robot: Any, mode: str, workers: Any, scheduler: Any) -> Any:
+def _check_inputs(robot: SpaceManipulator, mode: str, workers: Any, scheduler: Any) -> Any:
     if isinstance(robot, str):
         from smm_dynamics.model import load
 
@@ -79,7 +82,7 @@ def _check_inputs(robot: Any, mode: str, workers: Any, scheduler: Any) -> Any:
 
 
 def workspace_map(
-    robot: Any,
+    robot: SpaceManipulator,
     *,
     resolution: int = DEFAULT_RESOLUTION,
     mode: str = "free-floating",
@@ -134,7 +137,7 @@ def workspace_map(
 
 
 def _compute(
-    robot: Any,
+    robot: SpaceManipulator,
     design: Design,
     mode: str,
     workers: int | None,

@@ -20,13 +20,16 @@ import sys
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from smm_dynamics.exceptions import InvalidParameter
 from smm_dynamics.workspace.kinematics import evaluate, sigma_min, signed_det
 from smm_dynamics.workspace.sampling import Design, points
+
+if TYPE_CHECKING:
+    from smm_dynamics.model.space_manipulator import SpaceManipulator
 
 __all__ = ["CHUNK", "Progress", "connect", "evaluate_chunk", "evaluate_samples", "run_calls"]
 
@@ -39,7 +42,7 @@ BLOCK = 4096
 
 
 def evaluate_chunk(
-    robot: Any, design: Design, start: int, stop: int, mode: str, pts: np.ndarray | None = None
+    robot: SpaceManipulator, design: Design, start: int, stop: int, mode: str, pts: np.ndarray | None = None
 ) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
     """Evaluate samples ``start..stop-1``: smallest singular value, end-effector radius, determinant.
 
@@ -164,7 +167,7 @@ def default_workers() -> int:
 
 
 def evaluate_samples(
-    robot: Any,
+    robot: SpaceManipulator,
     design: Design,
     mode: str,
     *,
@@ -258,7 +261,7 @@ def connect(address: str, timeout: float = 10.0) -> Any:
 
 def _run_dask(
     scheduler: Any,
-    robot: Any,
+    robot: SpaceManipulator,
     design: Design,
     mode: str,
     chunks: list[tuple[int, int]],

@@ -25,11 +25,14 @@ from __future__ import annotations
 
 import itertools
 import warnings
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from smm_dynamics.workspace.kinematics import evaluate, sigma_min
+
+if TYPE_CHECKING:
+    from smm_dynamics.model.space_manipulator import SpaceManipulator
 
 __all__ = ["FD_STEP", "SIGMA_TOL", "edge_roots", "fd_stencil", "minors", "newton", "polish_extreme", "slice_minima"]
 
@@ -81,7 +84,7 @@ def minors(J: np.ndarray, selection: tuple[np.ndarray, np.ndarray] | None = None
 
 
 def fd_stencil(
-    robot: Any, mode: str, theta: np.ndarray, singular: bool = True, selection: Any = None
+    robot: SpaceManipulator, mode: str, theta: np.ndarray, singular: bool = True, selection: Any = None
 ) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray, np.ndarray]:
     """One batched evaluation at each configuration and its ``n`` forward-difference neighbours.
 
@@ -116,7 +119,7 @@ def fd_stencil(
 
 
 def newton(
-    robot: Any,
+    robot: SpaceManipulator,
     mode: str,
     theta0: np.ndarray,
     lower: np.ndarray,
@@ -173,7 +176,7 @@ def newton(
 
 
 def edge_roots(
-    robot: Any,
+    robot: SpaceManipulator,
     mode: str,
     theta_a: np.ndarray,
     theta_b: np.ndarray,
@@ -252,7 +255,7 @@ def slice_minima(
 
 
 def polish_extreme(
-    robot: Any,
+    robot: SpaceManipulator,
     mode: str,
     theta: np.ndarray,
     sign: float,
@@ -328,7 +331,13 @@ def polish_extreme(
 
 
 def _closest_to_com(
-    robot: Any, mode: str, x: np.ndarray, lower: np.ndarray, upper: np.ndarray, periodic: np.ndarray, singular: bool
+    robot: SpaceManipulator,
+    mode: str,
+    x: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    periodic: np.ndarray,
+    singular: bool,
 ) -> np.ndarray:
     """Gauss-Newton on the end-effector offset ``rho(theta) = 0`` (SLSQP on ``|rho|^2`` stalls near 0).
 

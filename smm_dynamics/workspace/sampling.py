@@ -20,11 +20,14 @@ import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from smm_dynamics.exceptions import InvalidParameter, NoActuatedJoint, UnknownJoint
+
+if TYPE_CHECKING:
+    from smm_dynamics.model.space_manipulator import SpaceManipulator
 
 __all__ = ["Design", "make_design", "points", "resolve_limits"]
 
@@ -83,7 +86,7 @@ class Design:
         return np.where(self.periodic, (hi - lo) / k, (hi - lo) / np.maximum(k - 1, 1))
 
 
-def resolve_limits(robot: Any, joint_limits: Mapping[str, Any] | None) -> tuple[np.ndarray, np.ndarray]:
+def resolve_limits(robot: SpaceManipulator, joint_limits: Mapping[str, Any] | None) -> tuple[np.ndarray, np.ndarray]:
     """Effective sampled range of every arm coordinate.
 
     Args:
@@ -150,7 +153,7 @@ def _available_memory() -> int:
 
 
 def make_design(
-    robot: Any,
+    robot: SpaceManipulator,
     lower: np.ndarray,
     upper: np.ndarray,
     resolution: int,

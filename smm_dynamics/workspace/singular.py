@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -20,6 +20,9 @@ from smm_dynamics.workspace.kinematics import evaluate, sigma_min
 from smm_dynamics.workspace.parallel import Progress, run_calls
 from smm_dynamics.workspace.refine import FD_STEP, SIGMA_TOL, edge_roots, fd_stencil, newton, slice_minima
 from smm_dynamics.workspace.sampling import TWO_PI, Design
+
+if TYPE_CHECKING:
+    from smm_dynamics.model.space_manipulator import SpaceManipulator
 
 __all__ = [
     "accept",
@@ -42,7 +45,7 @@ MAX_SEEDS = 40000
 
 
 def traced_bands(
-    robot: Any,
+    robot: SpaceManipulator,
     mode: str,
     sing: np.ndarray,
     s_rad: np.ndarray,
@@ -104,7 +107,7 @@ def _step_threshold(sig: np.ndarray, periodic: np.ndarray) -> float:
 
 
 def singular_on_grid(
-    robot: Any,
+    robot: SpaceManipulator,
     mode: str,
     design: Design,
     sig: np.ndarray,
@@ -189,7 +192,7 @@ def singular_on_grid(
 
 
 def singular_from_samples(
-    robot: Any,
+    robot: SpaceManipulator,
     mode: str,
     pts: np.ndarray,
     sig: np.ndarray,
@@ -213,7 +216,9 @@ def singular_from_samples(
     return accept(robot, mode, th, lo, hi, periodic), K
 
 
-def accept(robot: Any, mode: str, th: np.ndarray, lo: np.ndarray, hi: np.ndarray, periodic: np.ndarray) -> np.ndarray:
+def accept(
+    robot: SpaceManipulator, mode: str, th: np.ndarray, lo: np.ndarray, hi: np.ndarray, periodic: np.ndarray
+) -> np.ndarray:
     """Keep the configurations with sigma_min < 1e-9, finite and inside the joint box."""
     if not len(th):
         return th
@@ -260,7 +265,7 @@ def components(th: np.ndarray, design: Design) -> np.ndarray:
 
 
 def trace_radius(
-    robot: Any,
+    robot: SpaceManipulator,
     mode: str,
     theta: np.ndarray,
     sign: float,
