@@ -569,3 +569,71 @@ def test_base_rotations_vectorised(robots):
         robot = robots[name]
         Q = random_q(robot, rng, 5)
         np.testing.assert_allclose(base_rotations(robot, Q), [robot.base_rotation(q) for q in Q], atol=1e-15)
+
+
+def _one_pass_cases():
+    rng = np.random.default_rng(2026)
+    for name in smm.models.names():
+        yield name, smm.load(name)
+    for seed in range(4):
+        urdf = chains.random_chain_urdf(rng, int(rng.integers(2, 8)))
+        yield f"chain{seed}", load_string(urdf, ee_frame="ee", name=f"chain{seed}")
+
+
+def test_centroidal_pass_leaves_com_and_ee_placement_in_data():
+    # what the one-pass rho relies on: after computeCentroidalMap + getFrameJacobian, data holds the
+    # system CoM and the end-effector placement that centerOfMass / updateFramePlacement compute
+    rng = np.random.default_rng(7)
+    for name, robot in _one_pass_cases():
+        model, fid = robot.model, robot.ee_frame_id
+        frame = model.frames[fid]
+        d1, d2 = robot.create_data(), robot.create_data()
+        for q in random_q(robot, rng, 20):
+            pin.computeCentroidalMap(model, d1, q)
+            pin.getFrameJacobian(model, d1, fid, pin.LOCAL_WORLD_ALIGNED)
+            c = pin.centerOfMass(model, d2, q, False)
+            p = pin.updateFramePlacement(model, d2, fid).translation
+            np.testing.assert_allclose(d1.com[0], c, atol=1e-13, rtol=0, err_msg=name)
+            np.testing.assert_allclose(d1.oMf[fid].translation, p, atol=1e-13, rtol=0, err_msg=name)
+            np.testing.assert_allclose((d1.oMi[frame.parentJoint] * frame.placement).translation, p, atol=1e-13)
+
+
+def test_one_pass_rho_equals_two_pass_rho():
+    from smm_dynamics.jacobians._core import CHUNK, generalized_jacobian_with_offsets
+    from smm_dynamics.workspace.kinematics import ee_offsets
+
+    rng = np.random.default_rng(11)
+    for name, robot in _one_pass_cases():
+        Q = random_q(robot, rng, 50)
+        for task in ("position", "pose"):
+            J, rho = generalized_jacobian_with_offsets(robot, Q, task=task)
+            np.testing.assert_array_equal(J, generalized_jacobian(robot, Q, task=task), err_msg=name)
+            np.testing.assert_allclose(rho, ee_offsets(robot, Q), atol=1e-12, rtol=0, err_msg=name)
+        # a single configuration is a stack of one; a shared work buffer changes nothing
+        J1, rho1 = generalized_jacobian_with_offsets(robot, Q[3], data=robot.create_data())
+        np.testing.assert_array_equal(J1, generalized_jacobian(robot, Q[3:4]))
+        np.testing.assert_allclose(rho1, ee_offsets(robot, Q[3:4]), atol=1e-12, rtol=0)
+    robot = smm.load("titus_rr")
+    Q = random_q(robot, rng, CHUNK + 7)  # crosses a chunk boundary
+    J, rho = generalized_jacobian_with_offsets(robot, Q)
+    np.testing.assert_array_equal(J, generalized_jacobian(robot, Q))
+    np.testing.assert_allclose(rho, ee_offsets(robot, Q), atol=1e-12, rtol=0)
+    J0, rho0 = generalized_jacobian_with_offsets(robot, Q[:0])
+    assert J0.shape == (0, 2, robot.n_arm) and rho0.shape == (0, 3)
+    with pytest.raises(ShapeError):
+        generalized_jacobian_with_offsets(robot, Q[:, :-1])
+
+
+def test_positions_without_live_views_read_per_configuration(monkeypatch):
+    # the fallback when the bindings return copies of data.com[0] / data.oMf[fid].translation
+    from smm_dynamics.jacobians import _batch
+
+    robot = smm.load("ur5_on_satellite")
+    Q = random_q(robot, np.random.default_rng(5), 30)
+    ref = _batch.collect_centroidal(robot, Q, with_positions=True)
+    monkeypatch.setattr(_batch, "_live_views", lambda data, fid: (None, None))
+    for a, b in zip(_batch.collect_centroidal(robot, Q, with_positions=True), ref, strict=True):
+        np.testing.assert_array_equal(a, b)
+    A, J = _batch.collect_centroidal(robot, Q)
+    np.testing.assert_array_equal(A, ref[0])
+    np.testing.assert_array_equal(J, ref[1])

@@ -94,6 +94,21 @@ def test_evaluator_matches_independent_numpy_oracle(models, name):
     np.testing.assert_array_equal(rho2, evaluate(robot, th)[1])
 
 
+def test_evaluator_one_pass_rho_equals_two_pass_rho():
+    """Free-floating ``evaluate`` takes rho from the GJM's Pinocchio pass: equal to the two-pass ``ee_offsets``."""
+    from smm_dynamics.workspace.kinematics import configurations, ee_offsets
+
+    rng = np.random.default_rng(19)
+    for name in smm.models.names():
+        robot = smm.load(name)
+        lo, hi = resolve_limits(robot, None)
+        th = rng.uniform(lo, np.minimum(hi, lo + 2 * PI), size=(40, robot.n_arm))
+        Q = configurations(robot, th)
+        J, rho = evaluate(robot, th)
+        np.testing.assert_array_equal(J, smm.generalized_jacobian(robot, Q), err_msg=name)
+        np.testing.assert_allclose(rho, ee_offsets(robot, Q), atol=1e-12, rtol=0, err_msg=name)
+
+
 # --------------------------------------------------------------------------- seed 002 results
 
 

@@ -26,6 +26,7 @@ __all__ = [
     "CHUNK",
     "TASKS",
     "chunked",
+    "chunked_with_positions",
     "collect",
     "collect_centroidal",
     "finish",
@@ -89,22 +90,31 @@ def collect(robot: Any, Q: np.ndarray, *, data: pin.Data | None = None, n_rows: 
     return Ms
 
 
-def collect_centroidal(robot: Any, Q: np.ndarray, *, data: pin.Data | None = None) -> tuple[np.ndarray, np.ndarray]:
+def collect_centroidal(
+    robot: Any, Q: np.ndarray, *, data: pin.Data | None = None, with_positions: bool = False
+) -> tuple[np.ndarray, ...]:
     """Centroidal momentum map and 6-row end-effector Jacobian, stacked, from one kinematic pass each.
 
     ``pin.computeCentroidalMap`` fills the joint Jacobians ``data.J`` on its way,
     so ``pin.getFrameJacobian`` reads the end-effector Jacobian without another
-    forward pass.
+    forward pass. The same two calls also leave the system CoM in
+    ``data.com[0]`` (``computeCentroidalMap``) and the end-effector placement in
+    ``data.oMf[fid]`` (``getFrameJacobian``), equal to ``pin.centerOfMass`` and
+    ``pin.updateFramePlacement`` to rounding (tests/test_jacobians.py), so
+    ``with_positions=True`` returns them from the same pass.
 
     Args:
         robot: The SpaceManipulator.
         Q: Checked configurations, shape (N, nq).
         data: Optional work buffer.
+        with_positions: Also return the system CoM and the end-effector frame origin.
 
     Returns:
         ``(A, J)``: ``A`` (N, nb, nv) maps ``v`` to ``[linear momentum, angular
         momentum about the system CoM]``, world axes (planar: rows ``x, y, wz``);
         ``J`` (N, 6, nv) the ``LOCAL_WORLD_ALIGNED`` end-effector Jacobian.
+        ``with_positions``: ``(A, J, c, p)`` with ``c`` the system CoM and ``p``
+        the end-effector frame origin, world frame [m], each (N, 3).
     """
     model = robot.model
     data = data if data is not None else robot.create_data()
@@ -115,16 +125,51 @@ def collect_centroidal(robot: Any, Q: np.ndarray, *, data: pin.Data | None = Non
     lwa = pin.LOCAL_WORLD_ALIGNED
     out: list[np.ndarray] = []
     push = out.append
-    for qi in Q:
-        push(ccm(model, data, qi))
-        push(gfj(model, data, fid, lwa))
+    if with_positions:
+        CP = np.empty((N, 2, 3))
+        com, p_ee = _live_views(data, fid)
+        if com is not None:  # eigenpy views onto data's own storage: 3 floats copied per configuration
+            for i, qi in enumerate(Q):
+                push(ccm(model, data, qi))
+                push(gfj(model, data, fid, lwa))
+                CP[i, 0] = com
+                CP[i, 1] = p_ee
+        else:  # the bindings returned copies: read the fields per configuration
+            for i, qi in enumerate(Q):
+                push(ccm(model, data, qi))
+                push(gfj(model, data, fid, lwa))
+                CP[i, 0] = data.com[0]
+                CP[i, 1] = data.oMf[fid].translation
+    else:
+        for qi in Q:
+            push(ccm(model, data, qi))
+            push(gfj(model, data, fid, lwa))
     if not out:
-        return np.empty((0, 3 if robot.planar else 6, nv)), np.empty((0, 6, nv))
-    AJ = np.concatenate(out).reshape(N, 2, 6, nv)  # one copy for the whole stack
-    A, J = AJ[:, 0], AJ[:, 1]
-    if robot.planar:
-        A = A[:, [0, 1, 5]]
+        A, J = np.empty((0, 3 if robot.planar else 6, nv)), np.empty((0, 6, nv))
+    else:
+        AJ = np.concatenate(out).reshape(N, 2, 6, nv)  # one copy for the whole stack
+        A, J = AJ[:, 0], AJ[:, 1]
+        if robot.planar:
+            A = A[:, [0, 1, 5]]
+    if with_positions:
+        return A, J, CP[:, 0], CP[:, 1]
     return A, J
+
+
+def _live_views(data: pin.Data, fid: int) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """``data.com[0]`` and ``data.oMf[fid].translation`` as arrays that alias ``data``, or ``(None, None)``.
+
+    eigenpy returns these fields as NumPy views onto the buffers of ``data``
+    (fixed-size ``std::vector`` entries, never reallocated by the kinematic
+    calls), so one read before the loop follows every later update. Two reads
+    that are alive together and share an address are such views (two copies
+    could not share one); otherwise the caller reads the fields per configuration.
+    """
+    c0, c1 = data.com[0], data.com[0]
+    p0, p1 = data.oMf[fid].translation, data.oMf[fid].translation
+    if c0.ctypes.data == c1.ctypes.data and p0.ctypes.data == p1.ctypes.data:
+        return c0, p0
+    return None, None
 
 
 def inverse_one(A: np.ndarray, q: np.ndarray, what: str) -> np.ndarray:
@@ -226,6 +271,32 @@ def chunked(robot: Any, q: Any, task: str, data: pin.Data | None, fn: Callable[.
         A, J6 = collect_centroidal(robot, Qc, data=data)
         parts.append(fn(robot, A, select_rows(J6, rows), Qc, False))
     return parts[0] if len(parts) == 1 else np.concatenate(parts)
+
+
+def chunked_with_positions(
+    robot: Any, Q: np.ndarray, task: str, data: pin.Data | None, fn: Callable[..., np.ndarray]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``fn(robot, A, J, Q, False)`` chunk by chunk over a checked stack, with the CoM and end-effector position.
+
+    Returns:
+        ``(out, c, p)``: the stacked ``fn`` results, the system CoM and the
+        end-effector frame origin [m], world frame, each (N, 3), from the same
+        Pinocchio pass as ``A`` and ``J``.
+    """
+    rows = task_rows(robot, task)
+    data = data if data is not None else robot.create_data()
+    if Q.shape[0] == 0:
+        return chunked(robot, Q, task, data, fn), np.empty((0, 3)), np.empty((0, 3))
+    parts, cs, ps = [], [], []
+    for s in range(0, Q.shape[0], CHUNK):
+        Qc = Q[s : s + CHUNK]
+        A, J6, c, p = collect_centroidal(robot, Qc, data=data, with_positions=True)
+        parts.append(fn(robot, A, select_rows(J6, rows), Qc, False))
+        cs.append(c)
+        ps.append(p)
+    if len(parts) == 1:
+        return parts[0], cs[0], ps[0]
+    return np.concatenate(parts), np.concatenate(cs), np.concatenate(ps)
 
 
 def select_rows(J6: np.ndarray, rows: list[int]) -> np.ndarray:

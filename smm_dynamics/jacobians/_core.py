@@ -34,6 +34,7 @@ from smm_dynamics.jacobians._batch import (
     CHUNK,
     TASKS,
     chunked,
+    chunked_with_positions,
     finish,
     inverse_one,
     inverse_small,
@@ -79,6 +80,35 @@ def generalized_jacobian(robot: Any, q: Any, *, task: str = "position", data: pi
             centre of mass is singular (never for a physically valid model).
     """
     return chunked(robot, q, task, data, generalized_from)
+
+
+def generalized_jacobian_with_offsets(
+    robot: Any, q: Any, *, task: str = "position", data: pin.Data | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """GJM of a stack together with the end-effector offset from the system CoM, from one Pinocchio pass (private).
+
+    Same GJM as :func:`generalized_jacobian` (same checks, same chunks); ``rho``
+    comes from the system CoM (``data.com[0]``) and the end-effector placement
+    (``data.oMf``) that ``pin.computeCentroidalMap`` and ``pin.getFrameJacobian``
+    leave in ``data``, instead of a second ``pin.centerOfMass`` /
+    ``pin.updateFramePlacement`` pass.
+
+    Args:
+        robot: The SpaceManipulator.
+        q: Configurations, shape (N, nq) (a single (nq,) is taken as N = 1).
+        task: ``"position"`` or ``"pose"``.
+        data: Optional work buffer.
+
+    Returns:
+        ``(J*, rho)``: ``J*`` of shape (N, m, n_arm) as :func:`generalized_jacobian`;
+        ``rho = p_ee - c`` [m], world axes, shape (N, 3) (z = 0 for planar models).
+
+    Raises:
+        As :func:`generalized_jacobian`.
+    """
+    Q, _ = check_configurations(robot, q)
+    J, c, p = chunked_with_positions(robot, Q, task, data, generalized_from)
+    return J, p - c
 
 
 def generalized_from(robot: Any, A: np.ndarray, J: np.ndarray, Q: np.ndarray, single: bool) -> np.ndarray:

@@ -5,14 +5,19 @@ band polishing) goes through :func:`evaluate`, which stacks the arm samples
 into Pinocchio configurations (base at the world origin, identity attitude)
 and calls
 
-* ``smm.generalized_jacobian(robot, Q)`` (free-floating: the GJM, seed 002
-  Eq. 121, both momenta zero) or ``smm.attitude_controlled_jacobian(robot, Q)``
-  (seed 002 Eq. 141: linear momentum zero, columns ``[omega_B, theta_dot]``),
-  both built on ``pin.computeCentroidalMap`` and the frame Jacobian;
-* ``pin.centerOfMass`` and ``pin.updateFramePlacement`` for the end-effector
-  offset from the system centre of mass, ``rho = p_ee - c`` (world axes); in
-  attitude-controlled mode ``rho`` is read off the Jacobian's base-rate columns
-  (``-[rho]x``), which saves that second kinematic pass.
+* the GJM of ``smm.generalized_jacobian`` (free-floating: seed 002 Eq. 121,
+  both momenta zero; through its private twin
+  ``jacobians._core.generalized_jacobian_with_offsets``) or
+  ``smm.attitude_controlled_jacobian(robot, Q)`` (seed 002 Eq. 141: linear
+  momentum zero, columns ``[omega_B, theta_dot]``), both built on
+  ``pin.computeCentroidalMap`` and the frame Jacobian;
+* for the end-effector offset from the system centre of mass,
+  ``rho = p_ee - c`` (world axes): in free-floating mode the CoM
+  (``data.com[0]``) and end-effector placement (``data.oMf``) that those two
+  Pinocchio calls leave in ``data``; in attitude-controlled mode the Jacobian's
+  base-rate columns (``-[rho]x``). Neither needs a second kinematic pass
+  (:func:`ee_offsets`, ``pin.centerOfMass`` and ``pin.updateFramePlacement``,
+  is kept as the reference).
 
 The singular values of these Jacobians and ``|rho|`` do not depend on the base
 pose (seed 002 Eq. 125), so the identity base pose loses nothing. Only the
@@ -29,7 +34,8 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from smm_dynamics.jacobians import attitude_controlled_jacobian, generalized_jacobian
+from smm_dynamics.jacobians import attitude_controlled_jacobian
+from smm_dynamics.jacobians._core import generalized_jacobian_with_offsets
 
 __all__ = [
     "base_dim",
@@ -140,7 +146,7 @@ def evaluate(robot: Any, theta: np.ndarray, mode: str = "free-floating") -> tupl
     if mode == "attitude-controlled":  # the base-rate columns hold rho: no second kinematic pass
         J = attitude_controlled_jacobian(robot, Q, data=data)
         return J, offsets_from_attitude_columns(robot, J)
-    return generalized_jacobian(robot, Q, data=data), ee_offsets(robot, Q, data)
+    return generalized_jacobian_with_offsets(robot, Q, data=data)  # rho from the same Pinocchio pass
 
 
 def sigma_min(J: np.ndarray) -> np.ndarray:
