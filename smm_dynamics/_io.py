@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import os
 import tempfile
 from collections.abc import Callable, Mapping
@@ -86,19 +87,30 @@ def write_text(path: str | os.PathLike[str], text: str) -> Path:
     return write_bytes(path, text.encode("utf-8"))
 
 
-def _json_default(obj: Any) -> Any:
+def to_jsonable(obj: Any) -> Any:
+    """Plain-JSON copy of ``obj``.
+
+    Numpy arrays and scalars become lists and numbers, paths strings, mapping keys
+    strings, and NaN or infinities ``None`` (JSON has neither).
+    """
+    if isinstance(obj, Mapping):
+        return {str(k): to_jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [to_jsonable(v) for v in obj]
     if isinstance(obj, np.ndarray):
-        return obj.tolist()
+        return to_jsonable(obj.tolist())
     if isinstance(obj, np.generic):
-        return obj.item()
+        return to_jsonable(obj.item())
     if isinstance(obj, Path):
         return str(obj)
-    raise TypeError(f"object of type {type(obj).__name__} is not JSON serialisable")
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
 
 
 def write_json(path: str | os.PathLike[str], obj: Any, *, indent: int = 2) -> Path:
-    """Atomically write ``obj`` as JSON (numpy arrays and scalars are converted)."""
-    return write_text(path, json.dumps(obj, indent=indent, default=_json_default, sort_keys=False) + "\n")
+    """Atomically write ``obj`` as strict JSON (converted by :func:`to_jsonable`)."""
+    return write_text(path, json.dumps(to_jsonable(obj), indent=indent, allow_nan=False) + "\n")
 
 
 def write_npz(path: str | os.PathLike[str], arrays: Mapping[str, Any], *, compressed: bool = True) -> Path:

@@ -15,27 +15,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from smm_dynamics._io import to_jsonable
 from smm_dynamics.exceptions import InvalidParameter, SMMError
 
 if TYPE_CHECKING:
     from smm_dynamics.model.space_manipulator import SpaceManipulator
 
 __all__ = ["info_dict", "main"]
-
-
-def _jsonable(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {k: _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    if isinstance(x, (np.floating, float)):
-        v = float(x)
-        return v if np.isfinite(v) else None  # JSON has no infinity: null (for limits: unlimited)
-    if isinstance(x, np.integer):
-        return int(x)
-    return x
 
 
 def info_dict(robot: SpaceManipulator) -> dict[str, Any]:
@@ -48,7 +34,7 @@ def info_dict(robot: SpaceManipulator) -> dict[str, Any]:
     cmg = robot.cmg
     if cmg is not None and hasattr(cmg, "to_spec"):
         cmg = cmg.to_spec()
-    return _jsonable(
+    return to_jsonable(  # unlimited joint limits become null
         {
             "name": robot.name,
             "source": robot.source,

@@ -7,7 +7,6 @@ every simulator (``cmg/``, ``sim/``) can return one; ``smm.scenarios.Result`` re
 from __future__ import annotations
 
 import json
-import math
 import os
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -129,8 +128,8 @@ class Result:
             "kind": self.kind,
             "duration_s": float(self.t[-1] - self.t[0]) if self.t.size else 0.0,
             "samples": int(self.t.shape[0]),
-            "parameters": _jsonable(self.parameters),
-            "metrics": _jsonable(self.metrics),
+            "parameters": _io.to_jsonable(self.parameters),
+            "metrics": _io.to_jsonable(self.metrics),
         }
 
     def save(self, directory: str | os.PathLike[str]) -> list[Path]:
@@ -213,18 +212,3 @@ def _fmt(value: Any) -> str:
     if isinstance(value, list):
         return "[" + ", ".join(_fmt(v) for v in value) + "]"
     return str(value)
-
-
-def _jsonable(obj: Any) -> Any:
-    """Convert numpy values and non-finite floats to plain JSON (NaN/inf become None)."""
-    if isinstance(obj, Mapping):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    if isinstance(obj, np.generic):
-        return _jsonable(obj.item())
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj

@@ -44,3 +44,10 @@ def test_output_under_a_file_is_a_clear_error(tmp_path):
         _io.write_text(blocker / "out.json", "{}")
     with pytest.raises(OutputError, match="directory"):
         _io.write_text(tmp_path, "{}")
+
+
+def test_json_is_strict_and_converts_numpy_paths_and_non_finite(tmp_path):
+    obj = {"a": np.array([1.0, np.inf]), "b": np.float32(np.nan), 3: tmp_path, "c": (np.int64(2), -np.inf)}
+    p = _io.write_json(tmp_path / "x.json", obj)
+    assert json.loads(p.read_text()) == {"a": [1.0, None], "b": None, "3": str(tmp_path), "c": [2, None]}
+    assert "NaN" not in p.read_text() and "Infinity" not in p.read_text()
