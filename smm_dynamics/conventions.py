@@ -129,8 +129,10 @@ def _batched(fn: Callable[..., np.ndarray]) -> Callable[..., np.ndarray]:
         for a in stacks:
             if a.shape[:1] != Q.shape[:1]:
                 raise ShapeError("arrays", f"({Q.shape[0]}, ...) to go with q of shape {Q.shape}", a.shape)
-        out = [fn(robot, Q[k], *(a[k] for a in stacks), *options, **kwargs) for k in range(Q.shape[0])]
-        return np.stack(out) if out else np.empty((0, robot.nv) if fn.__name__.endswith("velocity") else (0,))
+        if Q.shape[0] == 0:  # one evaluation at the neutral configuration gives the result's shape
+            probe = fn(robot, robot.neutral(), *(np.zeros(a.shape[1:]) for a in stacks), *options, **kwargs)
+            return np.empty((0, *probe.shape))
+        return np.stack([fn(robot, Q[k], *(a[k] for a in stacks), *options, **kwargs) for k in range(Q.shape[0])])
 
     return wrapper
 

@@ -53,6 +53,22 @@ def base_wrench_forces(robot: SpaceManipulator, base_wrench: Any) -> pin.StdVec_
     return fext
 
 
+def _with_wrench(
+    algorithm: Any,
+    robot: SpaceManipulator,
+    data: pin.Data | None,
+    q: np.ndarray,
+    v: np.ndarray,
+    x: np.ndarray,
+    wrench: Any,
+) -> np.ndarray:
+    """``algorithm(model, data, q, v, x[, fext])`` (ABA or RNEA) with the optional base wrench, result copied."""
+    data = data if data is not None else robot.create_data()
+    if wrench is None:
+        return algorithm(robot.model, data, q, v, x).copy()
+    return algorithm(robot.model, data, q, v, x, base_wrench_forces(robot, wrench)).copy()
+
+
 def mass_matrix(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) -> np.ndarray:
     """Joint-space mass matrix ``M(q)``.
 
@@ -116,11 +132,7 @@ def forward_dynamics(
     q = check_q(robot, q)
     v = as_shaped(v, nv, "v")
     tau = as_shaped(tau, nv, "tau")
-    data = data if data is not None else robot.create_data()
-    if base_wrench is None:
-        return finite_result(pin.aba(robot.model, data, q, v, tau).copy(), v=v, tau=tau)
-    a = pin.aba(robot.model, data, q, v, tau, base_wrench_forces(robot, base_wrench)).copy()
-    return finite_result(a, v=v, tau=tau)
+    return finite_result(_with_wrench(pin.aba, robot, data, q, v, tau, base_wrench), v=v, tau=tau)
 
 
 def inverse_dynamics(
@@ -146,11 +158,7 @@ def inverse_dynamics(
     q = check_q(robot, q)
     v = as_shaped(v, nv, "v")
     a = as_shaped(a, nv, "a")
-    data = data if data is not None else robot.create_data()
-    if base_wrench is None:
-        return finite_result(pin.rnea(robot.model, data, q, v, a).copy(), v=v, a=a)
-    tau = pin.rnea(robot.model, data, q, v, a, base_wrench_forces(robot, base_wrench)).copy()
-    return finite_result(tau, v=v, a=a)
+    return finite_result(_with_wrench(pin.rnea, robot, data, q, v, a, base_wrench), v=v, a=a)
 
 
 def kinetic_energy(robot: SpaceManipulator, q: Any, v: Any, *, data: pin.Data | None = None) -> float | np.ndarray:

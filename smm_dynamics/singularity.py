@@ -290,7 +290,7 @@ def find_dynamic_singularities(
     h = 1e-6
     E = np.eye(n) * h
 
-    def residual(Xs: np.ndarray, Us: np.ndarray, Js: np.ndarray) -> np.ndarray:
+    def residual(Us: np.ndarray, Js: np.ndarray) -> np.ndarray:
         return np.concatenate([np.einsum("kij,ki->kj", Js, Us), 0.5 * (np.einsum("ki,ki->k", Us, Us) - 1)[:, None]], 1)
 
     for _ in range(int(max_iter)):
@@ -308,7 +308,7 @@ def find_dynamic_singularities(
         A[:, :c, :n] = np.einsum("kpij,ki->kjp", dJ, Ua)
         A[:, :c, n:] = np.swapaxes(Ja, 1, 2)
         A[:, c, n:] = Ua
-        r0 = residual(Xa, Ua, Ja)
+        r0 = residual(Ua, Ja)
         dx = -(np.linalg.pinv(A) @ r0[:, :, None])[:, :, 0]
         f0 = np.einsum("ki,ki->k", r0, r0)
         t = np.ones(Ka)
@@ -317,7 +317,7 @@ def find_dynamic_singularities(
         for _halving in range(10):
             Xt = np.clip(Xa + t[:, None] * dx[:, :n], lo, hi)
             Ut = Ua + t[:, None] * dx[:, n:]
-            rt = residual(Xt, Ut, jac(Xt))
+            rt = residual(Ut, jac(Xt))
             ok = pending & (np.einsum("ki,ki->k", rt, rt) < f0)
             newX[ok], newU[ok] = Xt[ok], Ut[ok]
             pending &= ~ok

@@ -122,3 +122,11 @@ def test_converters_take_batches(models):
     np.testing.assert_allclose(from_layout_velocity(robot, Q, U, layout="spart"), V, atol=1e-12)
     M = smm.mass_matrix(robot, Q)
     np.testing.assert_allclose(layout_mass_matrix(robot, Q, M)[2], layout_mass_matrix(robot, Q[2], M[2]))
+
+
+def test_converters_on_empty_batches(models):
+    robot = models["titus_elbow"]
+    Q, V = np.zeros((0, robot.nq)), np.zeros((0, robot.nv))
+    assert to_layout_velocity(robot, Q, V).shape == (0, robot.nv)
+    assert layout_mass_matrix(robot, Q, np.zeros((0, robot.nv, robot.nv))).shape == (0, robot.nv, robot.nv)
+    assert to_layout_acceleration(robot, Q, V, V, "spart").shape == (0, robot.nv)

@@ -163,16 +163,3 @@ def reference_moment(
     if external_moment is not None:
         m = m + _vec3("external_moment", external_moment)
     return m
-
-
-def _mrp_step_shadow(r0: float, r1: float, r2: float) -> tuple[float, float, float]:
-    """Float version of :func:`mrp_shadow` for the integrator."""
-    s = r0 * r0 + r1 * r1 + r2 * r2
-    if s > 1.0:
-        return -r0 / s, -r1 / s, -r2 / s
-    return r0, r1, r2
-
-
-def _angle_deg(rho: np.ndarray) -> np.ndarray:
-    """Principal angle in degrees (for plots and metrics)."""
-    return np.degrees(mrp_principal_angle(rho))

@@ -59,7 +59,8 @@ def load(
         UnknownFrame, NoActuatedJoint, StrictModeViolation: see :mod:`smm_dynamics.model.urdf`.
     """
     text = os.fspath(source)
-    if text in names():
+    bundled = text in names()
+    if bundled:
         side_file = bundled_dir() / f"{text}{SIDECAR_SUFFIX}"
         sidecar = read_sidecar(side_file)
         if "mount" in sidecar:
@@ -81,7 +82,7 @@ def load(
     meta = sidecar.get("model", {})
     return assemble(
         tree,
-        name=meta.get("name", tree.name if text not in names() else text),
+        name=meta.get("name", text if bundled else tree.name),
         root=root or meta.get("root"),
         ee_frame=ee_frame or meta.get("ee_frame"),
         keep_off_chain_joints=bool(

@@ -195,7 +195,7 @@ class SpaceManipulator:
         """
         q = self.neutral()
         if base_position is not None:
-            p = _array("base_position", base_position)
+            p = _real_array(base_position, "base_position")
             want = 2 if self.planar else 3
             if p.shape != (want,):
                 raise ShapeError("base_position", f"({want},)", p.shape)
@@ -203,7 +203,7 @@ class SpaceManipulator:
             q[:want] = p
         if base_orientation is not None:
             if self.planar:
-                phi = _array("base_orientation", base_orientation)
+                phi = _real_array(base_orientation, "base_orientation")
                 if phi.shape != ():
                     raise ShapeError("base_orientation", "() (an angle) for a planar model", phi.shape)
                 _finite("base_orientation", phi)
@@ -211,7 +211,7 @@ class SpaceManipulator:
             else:
                 q[3:7] = _quaternion(base_orientation)
         if arm is not None:
-            th = _array("arm", arm)
+            th = _real_array(arm, "arm")
             if th.shape != (self.n_arm,):
                 raise ShapeError("arm", f"({self.n_arm},)", th.shape)
             _finite("arm", th)
@@ -220,7 +220,7 @@ class SpaceManipulator:
 
     def arm_angles(self, q: np.ndarray) -> np.ndarray:
         """Arm joint positions [rad or m] of ``q`` (nq,) or (N, nq); returns (n_arm,) or (N, n_arm)."""
-        q = _array("q", q)
+        q = _real_array(q, "q")
         if q.ndim not in (1, 2) or q.shape[-1] != self.nq:
             raise ShapeError("q", f"(..., {self.nq})", q.shape)
         return q[..., self.n_base_q :].copy()
@@ -252,17 +252,13 @@ def frame_id(model: pin.Model, name: str) -> int:
     return (bodies or ids)[0]
 
 
-def _array(name: str, x: Any) -> np.ndarray:
-    return _real_array(x, name)
-
-
 def _finite(name: str, x: np.ndarray) -> None:
     if not np.all(np.isfinite(x)):
         raise InvalidParameter(name, x.tolist(), "must be finite")
 
 
 def _quaternion(orientation: Any) -> np.ndarray:
-    o = _array("base_orientation", orientation)
+    o = _real_array(orientation, "base_orientation")
     _finite("base_orientation", o)
     if o.shape == (4,):
         n = float(np.linalg.norm(o))
