@@ -16,9 +16,10 @@ __all__ = ["as_shaped", "as_vector", "check_q", "finite_result", "is_batch", "st
 UNIT_TOL = 1e-6
 
 
-def _finite_sum(vals: list[float]) -> bool:
-    # sum() of floats is NaN or inf iff an element is (or, harmlessly, on overflow past 1e308)
-    return math.isfinite(sum(vals))
+def _all_finite(vals: list[float]) -> bool:
+    """True if every value is finite: one cheap sum, exact check only if the sum is not finite."""
+    total = sum(vals)  # NaN or inf iff an element is, or on overflow past 1e308
+    return total - total == 0.0 or all(map(math.isfinite, vals))
 
 
 _F64 = np.dtype(np.float64)
@@ -35,10 +36,8 @@ def check_q(robot: Any, q: Any, name: str = "q") -> np.ndarray:
     if q.shape != (robot._nq,):
         raise ShapeError(name, f"({robot._nq},) for model {robot.name!r}", q.shape)
     vals = q.tolist()
-    total = sum(vals)
-    if total - total != 0.0:  # NaN or inf somewhere (or an overflowing sum)
-        if not all(map(math.isfinite, vals)):
-            raise InvalidParameter(name, vals, "must be finite")
+    if not _all_finite(vals):
+        raise InvalidParameter(name, vals, "must be finite")
     if robot.planar:
         c, s_ = vals[2], vals[3]
         n2 = c * c + s_ * s_
@@ -67,7 +66,7 @@ def as_vector(x: Any, n: int, name: str) -> np.ndarray:
         x = _real_array(x, name)
     if x.shape != (n,):
         raise ShapeError(name, f"({n},)", x.shape)
-    if not _finite_sum(x.tolist()):
+    if not _all_finite(x.tolist()):
         raise InvalidParameter(name, x.tolist(), "must be finite")
     return x
 
@@ -88,8 +87,7 @@ def as_shaped(x: Any, n: int, name: str) -> np.ndarray:
 
 def finite_result(out: np.ndarray, **inputs: np.ndarray) -> np.ndarray:
     """Return ``out`` if finite; otherwise raise naming the first non-finite input."""
-    total = sum(out.tolist()) if out.ndim == 1 else float(out.sum())
-    if total - total == 0.0:
+    if _all_finite(out.ravel().tolist()):
         return out
     for name, x in inputs.items():
         if x is not None and not np.isfinite(x).all():
