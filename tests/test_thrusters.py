@@ -12,8 +12,8 @@ from smm_dynamics.actuators import (
     PulseWidthModulator,
     ThrusterSet,
     allocate,
+    antonello_thrusters,
     pwm_on_times,
-    seed003_thrusters,
     thruster_mapping,
 )
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
@@ -41,8 +41,8 @@ def test_mapping_columns_are_force_and_moment_by_hand() -> None:
     np.testing.assert_allclose(T.wrench(sigma), np.concatenate([f, t]), atol=1e-13)
 
 
-def test_seed003_layout_geometry_and_full_actuation() -> None:
-    T = seed003_thrusters()
+def test_antonello_layout_geometry_and_full_actuation() -> None:
+    T = antonello_thrusters()
     assert T.n == 12
     np.testing.assert_array_equal(T.max_thrust, np.full(12, 5.0))
     # jets sit on the cube faces (|coordinate along the push| = 0.4 m) with a 0.3 m lever arm
@@ -62,7 +62,7 @@ def test_seed003_layout_geometry_and_full_actuation() -> None:
 
 
 def test_allocation_is_exact_when_feasible_and_respects_bounds() -> None:
-    T = seed003_thrusters()
+    T = antonello_thrusters()
     for _ in range(20):
         w = RNG.uniform(-1, 1, 6) * np.array([4, 4, 4, 1, 1, 1])
         a = allocate(T, w, on_infeasible="raise")
@@ -73,7 +73,7 @@ def test_allocation_is_exact_when_feasible_and_respects_bounds() -> None:
     # decoupled layout: the minimum total thrust of a pure force f_x is |f_x| (two jets)
     a = allocate(T, [3.0, 0, 0, 0, 0, 0])
     assert a.cost == pytest.approx(3.0)
-    # torque-free force with rows selected: H_t sigma = 0 enforced (seed Sec. VI, thrusters + wheels)
+    # torque-free force with rows selected: H_t sigma = 0 enforced (Antonello et al. Sec. VI, thrusters + wheels)
     a = allocate(T, [1.0, -2.0, 0.5, 0, 0, 0], rows=range(6))
     np.testing.assert_allclose(a.wrench, [1.0, -2.0, 0.5, 0, 0, 0], atol=1e-9)
     # only forces enforced: torques free, cost can only drop
@@ -83,7 +83,7 @@ def test_allocation_is_exact_when_feasible_and_respects_bounds() -> None:
 
 
 def test_saturation_least_error_and_raise() -> None:
-    T = seed003_thrusters()
+    T = antonello_thrusters()
     w = np.array([12.0, 0, 0, 0, 0, 0])  # two +x jets at 5 N give at most 10 N
     a = allocate(T, w)
     assert not a.exact
@@ -183,6 +183,6 @@ def test_bad_inputs_raise() -> None:
     with pytest.raises(InvalidParameter):
         ThrusterSet(np.zeros((1, 3)), [[1.0, 0.0, 0.0]], [-1.0])
     with pytest.raises(InvalidParameter):
-        allocate(seed003_thrusters(), np.zeros(6), rows=[7])
+        allocate(antonello_thrusters(), np.zeros(6), rows=[7])
     with pytest.raises(InvalidParameter):
         pwm_on_times([1.0], 5.0, 0.05, 0.1)
