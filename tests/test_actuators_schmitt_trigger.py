@@ -135,3 +135,16 @@ def test_trigger_without_delays_settles_without_a_cycle() -> None:
     assert np.abs(w).max() < ALPHA * DT
     with_delay = _late_cycle(_attitude_hold(E_ON, 0.2, 0.2, duration=40.0))
     assert with_delay["rate"] > 50 * ALPHA * DT  # versus the sustained cycle with the delays
+
+
+def test_equal_delays_are_a_pure_transport_delay_of_the_requests() -> None:
+    rng = np.random.default_rng(4)
+    T, k = 0.01, 7  # delay = 7 periods
+    plain = SchmittTrigger([1.0, 0.5, 2.0], [0.3, 0.5, 0.0], period=T)
+    late = SchmittTrigger([1.0, 0.5, 2.0], [0.3, 0.5, 0.0], on_delay=k * T, off_delay=k * T, period=T)
+    signal = np.cumsum(rng.normal(scale=0.4, size=(400, 3)), axis=0) % 6.0 - 3.0  # wanders across the thresholds
+    ref = np.array([plain.update(s, i * T) for i, s in enumerate(signal)])
+    out = np.array([late.update(s, i * T) for i, s in enumerate(signal)])
+    assert np.count_nonzero(np.diff(ref, axis=0)) > 50  # many switchings on every channel
+    np.testing.assert_array_equal(out[k:], ref[:-k])
+    np.testing.assert_array_equal(out[:k], 0.0)

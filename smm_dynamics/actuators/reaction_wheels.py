@@ -120,8 +120,7 @@ class ReactionWheelArray:
             Friction torques about the spin axes [N m], (n,); each opposes its rotor's spin
             relative to the base (zero at zero speed, linear inside the stiction band).
         """
-        w = as_vector(speed, self.n, "speed")
-        return -self.viscous * w - self.coulomb * np.clip(w / self.stiction_band, -1.0, 1.0)
+        return self._friction(as_vector(speed, self.n, "speed"))
 
     def motor_torque(self, command: Any, speed: Any) -> np.ndarray:
         """Motor torque delivered for a commanded one [N m], (n,).
@@ -137,15 +136,19 @@ class ReactionWheelArray:
         Returns:
             Motor torques on the rotors about their spin axes [N m], (n,).
         """
-        u = np.clip(as_vector(command, self.n, "command"), -self.max_torque, self.max_torque)
         w = as_vector(speed, self.n, "speed")
-        hold = -self.friction_torque(w)  # motor torque with zero net torque
-        u = np.where(w >= self.max_speed, np.minimum(u, hold), u)
-        return np.where(w <= -self.max_speed, np.maximum(u, hold), u)
+        return self._motor(as_vector(command, self.n, "command"), w, self._friction(w))
 
     def axial_torque(self, command: Any, speed: Any) -> np.ndarray:
-        """Net spin-axis torque on each rotor ``u + f`` [N m], (n,): motor (limited) plus friction."""
-        return self.motor_torque(command, speed) + self.friction_torque(speed)
+        """Net spin-axis torque on each rotor ``u + f`` [N m], (n,): motor (limited) plus friction.
+
+        Args:
+            command: Commanded motor torques [N m], (n,).
+            speed: Rotor speeds relative to the base [rad/s], (n,).
+        """
+        w = as_vector(speed, self.n, "speed")
+        f = self._friction(w)
+        return self._motor(as_vector(command, self.n, "command"), w, f) + f
 
     def speed_dot(self, command: Any, speed: Any, omega_dot_B: Any) -> np.ndarray:
         """Wheel equation ``Omega_dot = (u + f) / I - A^T omega_dot_B`` [rad/s^2], (n,).
@@ -180,6 +183,9 @@ class ReactionWheelArray:
         """``A diag(I) Omega`` [N m s], base axes, (3,): the momentum relative to the base.
 
         It completes the momentum of a base whose rigid-body inertia includes the locked rotors.
+
+        Args:
+            speed: Rotor speeds relative to the base [rad/s], (n,).
         """
         return self.axes @ (self.inertia * as_vector(speed, self.n, "speed"))
 
@@ -197,8 +203,21 @@ class ReactionWheelArray:
             speed: Rotor speeds relative to the base [rad/s], (n,).
             omega_B: Angular velocity of the base w.r.t. the inertial frame, base axes [rad/s], (3,).
         """
+        w = as_vector(speed, self.n, "speed")
         om = as_vector(omega_B, 3, "omega_B")
-        return -self.axes @ self.axial_torque(command, speed) - np.cross(om, self.momentum(speed, om))
+        f = self._friction(w)
+        axial = self._motor(as_vector(command, self.n, "command"), w, f) + f
+        h = self.axes @ (self.inertia * (self.axes.T @ om + w))
+        return -self.axes @ axial - np.cross(om, h)
+
+    def _friction(self, w: np.ndarray) -> np.ndarray:
+        return -self.viscous * w - self.coulomb * np.clip(w / self.stiction_band, -1.0, 1.0)
+
+    def _motor(self, u: np.ndarray, w: np.ndarray, friction: np.ndarray) -> np.ndarray:
+        u = np.clip(u, -self.max_torque, self.max_torque)
+        hold = -friction  # the motor torque with zero net spin-axis torque
+        u = np.where(w >= self.max_speed, np.minimum(u, hold), u)
+        return np.where(w <= -self.max_speed, np.maximum(u, hold), u)
 
 
 def _finite(name: str, x: Any) -> np.ndarray:
