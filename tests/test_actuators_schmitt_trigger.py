@@ -60,16 +60,25 @@ def test_bad_arguments_raise() -> None:
         SchmittTrigger(1.0, 0.5, on_delay=-0.1, period=0.1)
     with pytest.raises(InvalidParameter, match="period"):
         SchmittTrigger(1.0, 0.5, period=0.0)
-    with pytest.raises(InvalidParameter, match="off_threshold"):
+    with pytest.raises(InvalidParameter, match="must be a scalar or"):
         SchmittTrigger([1.0, 1.0], [0.5, 0.5, 0.5], period=0.1)
+    with pytest.raises(InvalidParameter, match="must be a scalar"):
+        SchmittTrigger(1.0, 0.5, on_delay=[0.1, 0.2], period=0.1)
+    with pytest.raises(InvalidParameter, match="finite"):
+        SchmittTrigger(np.nan, 0.5, period=0.1)
     tr = SchmittTrigger(1.0, 0.5, period=0.1, n=2)
     with pytest.raises(ShapeError):
         tr.update([1.0], 0.0)
     tr.update([0.0, 0.0], 0.0)
     with pytest.raises(InvalidParameter, match="one period"):
         tr.update([0.0, 0.0], 0.05)
+    tr.update([0.0, 0.0], 0.1)
+    with pytest.raises(InvalidParameter, match="precede"):
+        tr.output(0.05)
     with pytest.raises(InvalidParameter, match="lead"):
         rigid_axis_limit_cycle(ALPHA, 0.1, E_ON, E_ON, 0.2, 0.2)
+    with pytest.raises(InvalidParameter, match="off_threshold"):
+        rigid_axis_limit_cycle(ALPHA, LEAD, E_ON, 2 * E_ON, 0.2, 0.2)
 
 
 def _attitude_hold(off: float, on_delay: float, off_delay: float, duration: float, w0: float = 0.0) -> Trajectory:

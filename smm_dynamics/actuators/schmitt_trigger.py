@@ -24,6 +24,7 @@ cycle for a rigid axis and the tests compare them with simulation.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -65,30 +66,10 @@ class SchmittTrigger:
         period: float,
         n: int | None = None,
     ) -> None:
-        e_on, e_off = (
-            np.atleast_1d(_real("on_threshold", on_threshold)),
-            np.atleast_1d(_real("off_threshold", off_threshold)),
-        )
-        size = n if n is not None else max(e_on.size, e_off.size)
-        if not isinstance(size, (int, np.integer)) or size < 1:
-            raise InvalidParameter("n", n, "must be an integer >= 1")
-        try:
-            e_on, e_off = np.broadcast_to(e_on, (size,)).copy(), np.broadcast_to(e_off, (size,)).copy()
-        except ValueError:
-            raise InvalidParameter(
-                "off_threshold", off_threshold, f"must be a scalar or ({size},) like on_threshold"
-            ) from None
-        if np.any(e_on <= 0):
-            raise InvalidParameter("on_threshold", e_on.tolist(), "must be > 0")
-        if np.any(e_off < 0) or np.any(e_off > e_on):
-            raise InvalidParameter("off_threshold", e_off.tolist(), "need 0 <= off_threshold <= on_threshold")
-        for name, value in (("on_delay", on_delay), ("off_delay", off_delay)):
-            if not float(_real(name, value)) >= 0:
-                raise InvalidParameter(name, value, "must be >= 0 [s]")
-        if not float(_real("period", period)) > 0:
-            raise InvalidParameter("period", period, "must be > 0 [s]")
-        self.on_threshold, self.off_threshold = e_on, e_off
-        self.on_delay, self.off_delay, self.period = float(on_delay), float(off_delay), float(period)
+        self.on_threshold, self.off_threshold = _thresholds(on_threshold, off_threshold, n)
+        self.on_delay = _scalar("on_delay", on_delay, "must be >= 0 [s]", lambda x: x >= 0)
+        self.off_delay = _scalar("off_delay", off_delay, "must be >= 0 [s]", lambda x: x >= 0)
+        self.period = _scalar("period", period, "must be > 0 [s]", lambda x: x > 0)
         self.reset()
 
     @property
@@ -134,7 +115,13 @@ class SchmittTrigger:
         return self.output(t)
 
     def output(self, t: float) -> np.ndarray:
-        """Valve output ``v_plus - v_minus`` in ``{-1, 0, 1}`` at time ``t`` >= the last sample, (n,)."""
+        """Valve output ``v_plus - v_minus`` in ``{-1, 0, 1}`` at time ``t`` >= the last sample, (n,).
+
+        Raises:
+            InvalidParameter: ``t`` before the last sample (its events are already committed).
+        """
+        if self._last is not None and t < self._last - self._tol:
+            raise InvalidParameter("t", t, f"must not precede the last sample at {self._last} s")
         v = self._valve.copy()
         for side in range(2):
             for i in range(self.n):
@@ -224,21 +211,13 @@ def rigid_axis_limit_cycle(
             exceed the mean delay, ``theta_1 > 0``, each firing outlasts the closing delay and each
             coast the opening delay).
     """
-    a, tau, e_on, e_off, d_on, d_off = (
-        float(_real(n, x))
-        for n, x in (
-            ("acceleration", acceleration),
-            ("lead", lead),
-            ("on_threshold", on_threshold),
-            ("off_threshold", off_threshold),
-            ("on_delay", on_delay),
-            ("off_delay", off_delay),
-        )
-    )
-    if not (a > 0 and tau > 0 and e_on > 0 and 0 <= e_off <= e_on and d_on >= 0 and d_off >= 0):
-        raise InvalidParameter(
-            "acceleration, lead, thresholds, delays", (a, tau, e_on, e_off, d_on, d_off), "out of range"
-        )
+    pos, nonneg = (lambda x: x > 0), (lambda x: x >= 0)
+    a = _scalar("acceleration", acceleration, "must be > 0 [rad/s^2]", pos)
+    tau = _scalar("lead", lead, "must be > 0 [s]", pos)
+    e_on = _scalar("on_threshold", on_threshold, "must be > 0 [rad]", pos)
+    e_off = _scalar("off_threshold", off_threshold, f"must be in [0, on_threshold = {e_on}]", lambda x: 0 <= x <= e_on)
+    d_on = _scalar("on_delay", on_delay, "must be >= 0 [s]", nonneg)
+    d_off = _scalar("off_delay", off_delay, "must be >= 0 [s]", nonneg)
     if not 2 * tau > d_on + d_off:
         raise InvalidParameter("lead", tau, f"must exceed the mean delay {(d_on + d_off) / 2} s for a bounded cycle")
     w1 = (e_on - e_off + a * d_off * (tau - d_off / 2)) / (2 * tau - d_on - d_off)
@@ -249,3 +228,27 @@ def rigid_axis_limit_cycle(
     if not (th1 > 0 and pulse >= d_off and 2 * th1 / w1 >= d_on):
         raise InvalidParameter("lead", tau, f"cycle assumptions fail (theta_1 = {th1:.3g} rad, pulse {pulse:.3g} s)")
     return LimitCycle(w1, th1, th1 + w1**2 / (2 * a), 4 * w1 / a + 4 * th1 / w1, pulse)
+
+
+def _scalar(name: str, x: Any, reason: str, ok: Callable[[float], bool]) -> float:
+    a = _real(name, x)
+    if a.ndim != 0 or not ok(float(a)):
+        raise InvalidParameter(name, x, reason if a.ndim == 0 else "must be a scalar")
+    return float(a)
+
+
+def _thresholds(on: Any, off: Any, n: int | None) -> tuple[np.ndarray, np.ndarray]:
+    """``e_on``, ``e_off`` as (n,) arrays with ``0 < e_on``, ``0 <= e_off <= e_on``."""
+    e_on, e_off = np.atleast_1d(_real("on_threshold", on)), np.atleast_1d(_real("off_threshold", off))
+    size = n if n is not None else max(e_on.size, e_off.size)
+    if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or size < 1:
+        raise InvalidParameter("n", n, "must be an integer >= 1")
+    for name, value, arr in (("on_threshold", on, e_on), ("off_threshold", off, e_off)):
+        if arr.ndim != 1 or arr.size not in (1, size):
+            raise InvalidParameter(name, value, f"must be a scalar or ({size},)")
+    e_on, e_off = np.broadcast_to(e_on, (size,)).copy(), np.broadcast_to(e_off, (size,)).copy()
+    if np.any(e_on <= 0):
+        raise InvalidParameter("on_threshold", e_on.tolist(), "must be > 0")
+    if np.any(e_off < 0) or np.any(e_off > e_on):
+        raise InvalidParameter("off_threshold", e_off.tolist(), "need 0 <= off_threshold <= on_threshold")
+    return e_on, e_off
