@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pinocchio as pin
 import pytest
 
 from smm_dynamics.actuators.schmitt_trigger import SchmittTrigger, rigid_axis_limit_cycle
+from smm_dynamics.actuators.thrusters import allocate, antonello_thrusters
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 from smm_dynamics.sim import Trajectory, simulate
 
@@ -106,7 +109,10 @@ def _attitude_hold(off: float, on_delay: float, off_delay: float, duration: floa
 
 def _late_cycle(traj: Trajectory, cycles: int = 3) -> dict[str, float]:
     """Amplitude, period, firing rate and pulse length over the last ``cycles`` periods."""
-    t, th, w, u = traj.t, traj.q[:, 0], traj.v[:, 0], traj.outputs["torque"]
+    return _cycle_of(traj.t, traj.q[:, 0], traj.v[:, 0], traj.outputs["torque"], cycles)
+
+
+def _cycle_of(t: np.ndarray, th: np.ndarray, w: np.ndarray, u: np.ndarray, cycles: int) -> dict[str, float]:
     starts = np.flatnonzero((u[1:] < 0) & (u[:-1] == 0)) + 1  # negative firings start (held from t)
     ends = np.flatnonzero((u[1:] == 0) & (u[:-1] < 0)) + 1
     starts = starts[-cycles - 1 :]
@@ -157,3 +163,45 @@ def test_equal_delays_are_a_pure_transport_delay_of_the_requests() -> None:
     assert np.count_nonzero(np.diff(ref, axis=0)) > 50  # many switchings on every channel
     np.testing.assert_array_equal(out[k:], ref[:-k])
     np.testing.assert_array_equal(out[:k], 0.0)
+
+
+def test_three_axis_hold_with_the_jet_layout_cycles_per_axis_as_the_closed_form() -> None:
+    """Free rigid base (Table 1 inertia), the twelve-jet layout at 1 N, one trigger channel per body
+    axis driving that axis's force-free couple; small rates, so the axes decouple."""
+    jets = antonello_thrusters(max_thrust=1.0)
+    inertia = np.array([12.2, 13.0, 16.3])
+    model = pin.Model()
+    model.gravity = pin.Motion.Zero()
+    joint = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "base")
+    model.appendBodyToJoint(joint, pin.Inertia(120.0, np.zeros(3), np.diag(inertia)), pin.SE3.Identity())
+    data = model.createData()
+    # the minimum-thrust pure torque +-t_l at full thrust: a couple of two jets of one quadruple
+    couple = {}
+    for axis, sign in itertools.product(range(3), (1, -1)):
+        w = np.zeros(6)
+        w[3 + axis] = sign * 2 * 0.3 * 1.0
+        couple[axis, sign] = allocate(jets, w, on_infeasible="raise").sigma
+    assert all(np.isin(np.round(c, 9), (0.0, 1.0)).all() and c.sum() == pytest.approx(2.0) for c in couple.values())
+    trigger = SchmittTrigger(E_ON, 0.008, on_delay=0.2, off_delay=0.2, period=DT, n=3)
+    held = {"wrench": np.zeros(6), "y": np.zeros(3)}
+
+    def sample(t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray) -> None:
+        quat = q[3:7] * np.sign(q[6])
+        y = trigger.update(2 * quat[:3] + LEAD * v[3:6], t)  # small-angle attitude error + lead rate
+        sigma = sum((couple[a, -int(y[a])] for a in range(3) if y[a]), np.zeros(jets.n))
+        held["wrench"], held["y"] = jets.wrench(sigma), y
+
+    def f(t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return pin.aba(model, data, q, v, held["wrench"]), np.zeros(0)
+
+    q0 = np.concatenate([np.zeros(3), pin.Quaternion(pin.exp3(np.array([0.03, -0.02, 0.04]))).coeffs()])
+    sample(0.0, q0, np.zeros(6), np.zeros(0))
+    traj = simulate(model, f, q0, np.zeros(6), duration=40.0, dt=DT, stop=sample, observe=lambda *_: {"y": held["y"]})
+    attitude = 2 * traj.q[:, 3:6] * np.sign(traj.q[:, 6:7])
+    for axis in range(3):
+        alpha = 2 * 0.3 * 1.0 / inertia[axis]
+        cycle = rigid_axis_limit_cycle(alpha, LEAD, E_ON, 0.008, 0.2, 0.2)
+        got = _cycle_of(traj.t, attitude[:, axis], traj.v[:, 3 + axis], -traj.outputs["y"][:, axis], 3)
+        assert got["amplitude"] == pytest.approx(cycle.amplitude, rel=0.06)
+        assert got["period"] == pytest.approx(cycle.period, rel=0.03)
+    assert np.abs(traj.v[:, :3]).max() < 1e-12  # the couples are force-free: the base does not translate
