@@ -33,6 +33,10 @@ __all__ = [
     "UnknownJoint",
     "UnknownModel",
     "UnknownScenario",
+    "UnsafeMeshPath",
+    "ViewerConnectionError",
+    "ViewerError",
+    "ViewerInputError",
 ]
 
 
@@ -295,3 +299,56 @@ class OutputError(SMMError, OSError):
         self.path = str(path)
         self.reason = reason
         super().__init__(f"cannot write {self.path}: {reason}")
+
+
+# --------------------------------------------------------------------------- viewer
+
+
+class ViewerError(SMMError):
+    """The meshcat viewer cannot do what was asked."""
+
+
+class UnsafeMeshPath(ViewerError):
+    """A mesh file named by a URDF lies outside the folders the viewer may read.
+
+    Attributes:
+        uri: The ``filename`` (or ``.dae`` ``<init_from>``) as written.
+        where: The URDF or ``.dae`` file that names it.
+        reason: Which rule it breaks.
+    """
+
+    def __init__(self, uri: str, where: str, reason: str) -> None:
+        self.uri = str(uri)
+        self.where = str(where)
+        self.reason = reason
+        super().__init__(f"mesh {self.uri!r} in {self.where} refused: {reason} (--allow-any-mesh-path overrides)")
+
+
+class ViewerConnectionError(ViewerError):
+    """The meshcat server did not start or did not answer in time.
+
+    Attributes:
+        url: The ZMQ address (or the server command) that failed.
+        timeout: Seconds waited.
+        reason: What happened.
+    """
+
+    def __init__(self, url: str, timeout: float, reason: str) -> None:
+        self.url = str(url)
+        self.timeout = float(timeout)
+        self.reason = reason
+        super().__init__(f"meshcat server {self.url}: {reason} (waited {self.timeout:g} s)")
+
+
+class ViewerInputError(ViewerError, InputError):
+    """A result or map handed to the viewer lacks what is needed to draw it.
+
+    Attributes:
+        what: The object (``Result 'titus1998-cmg-step'``, ``map folder X``).
+        reason: What is missing or wrong.
+    """
+
+    def __init__(self, what: str, reason: str) -> None:
+        self.what = str(what)
+        self.reason = reason
+        super().__init__(f"cannot view {self.what}: {reason}")

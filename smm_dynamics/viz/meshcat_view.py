@@ -1,8 +1,9 @@
 """Meshcat scenes of an SMM: show a configuration, play a trajectory, save a static HTML snapshot.
 
-meshcat is imported here only (``pip install meshcat``). The viewer talks to a
-meshcat server over ZeroMQ on the loopback interface; with ``zmq_url=None`` a
-server is started as a subprocess and its browser URL is printed by ``smm view``.
+meshcat is imported in ``smm_dynamics.viz`` only (``pip install meshcat``). The viewer talks to
+a meshcat server over ZeroMQ; with ``zmq_url=None`` a server bound to 127.0.0.1 is started as a
+subprocess (:mod:`smm_dynamics.viz.server`) and its browser URL is printed by ``smm view``.
+Mesh files are read only from the folders :mod:`smm_dynamics.viz.mesh_paths` allows.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import pinocchio as pin
 from smm_dynamics import _io
 from smm_dynamics._checks import check_q
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
+from smm_dynamics.viz.mesh_paths import MeshPolicy, safe_visual_urdf
 
 if TYPE_CHECKING:
     from smm_dynamics.model.space_manipulator import SpaceManipulator
@@ -32,20 +34,32 @@ def _import_meshcat() -> Any:
     return meshcat
 
 
-def visual_model(robot: SpaceManipulator) -> pin.GeometryModel:
+def visual_model(robot: SpaceManipulator, policy: MeshPolicy | None = None) -> pin.GeometryModel:
     """Visual geometry of ``robot`` (boxes, cylinders, spheres, meshes of its URDF).
 
-    Mesh paths must be absolute or ``package://`` URIs resolvable by Pinocchio;
-    ``smm.mount_arm`` already resolves example-robot-data meshes.
+    Args:
+        robot: The SpaceManipulator.
+        policy: Folders meshes may be read from (default: the URDF's own folder, and
+            example-robot-data for ``smm.mount_arm`` models); see :mod:`smm_dynamics.viz.mesh_paths`.
 
     Returns:
         A ``pin.GeometryModel`` attached to ``robot.model``'s frames.
+
+    Raises:
+        UnsafeMeshPath: A mesh lies outside the allowed folders.
     """
-    dirs = [os.path.dirname(robot.source)] if robot.source and os.path.isfile(robot.source) else []
-    return pin.buildGeomFromUrdfString(robot.model, robot.urdf, pin.GeometryType.VISUAL, package_dirs=dirs)
+    urdf = safe_visual_urdf(robot, policy)
+    return pin.buildGeomFromUrdfString(robot.model, urdf, pin.GeometryType.VISUAL, package_dirs=[])
 
 
-def create_viewer(robot: SpaceManipulator, *, zmq_url: str | None = None, viewer: Any = None) -> Any:
+def create_viewer(
+    robot: SpaceManipulator,
+    *,
+    zmq_url: str | None = None,
+    viewer: Any = None,
+    timeout: float = 10.0,
+    policy: MeshPolicy | None = None,
+) -> Any:
     """A Pinocchio ``MeshcatVisualizer`` for ``robot`` with its scene loaded.
 
     Args:
@@ -53,16 +67,20 @@ def create_viewer(robot: SpaceManipulator, *, zmq_url: str | None = None, viewer
         zmq_url: Address of a running meshcat server (``tcp://127.0.0.1:6000``);
             None starts a new server subprocess on the loopback interface.
         viewer: An existing ``meshcat.Visualizer`` to draw into (overrides ``zmq_url``).
+        timeout: Seconds a ZMQ request may take before ``ViewerConnectionError``.
+        policy: Folders meshes may be read from (see :func:`visual_model`).
 
     Returns:
         The visualizer; ``.viewer.url()`` is the page to open in a browser.
     """
-    meshcat = _import_meshcat()
+    _import_meshcat()
     from pinocchio.visualize import MeshcatVisualizer
 
-    geom = visual_model(robot)
+    from smm_dynamics.viz import server
+
+    geom = visual_model(robot, policy)
     viz = MeshcatVisualizer(robot.model, geom, geom)
-    vis = viewer if viewer is not None else meshcat.Visualizer(zmq_url=zmq_url)
+    vis = viewer if viewer is not None else server.connect(zmq_url, timeout=timeout)
     viz.initViewer(viewer=vis)
     viz.loadViewerModel(rootNodeName=robot.name)
     return viz
