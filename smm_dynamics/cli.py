@@ -151,29 +151,6 @@ def _cmd_scenario(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_view(args: argparse.Namespace) -> int:
-    import smm_dynamics as smm
-    from smm_dynamics.viz import meshcat_view
-
-    robot = smm.load(args.model)
-    q = robot.neutral() if args.arm is None else robot.configuration(arm=[float(x) for x in args.arm])
-    viz = meshcat_view.create_viewer(robot, zmq_url=args.zmq_url)
-    meshcat_view.show(viz, robot, q)
-    if args.html:
-        print(f"wrote {meshcat_view.save_html(viz, args.html)}")
-    print(f"meshcat scene of {robot.name}: {viz.viewer.url()}")
-    if args.hold:
-        print("press Ctrl-C to stop the viewer")
-        try:
-            while True:
-                import time
-
-                time.sleep(1.0)
-        except KeyboardInterrupt:
-            pass
-    return 0
-
-
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``smm``."""
     p = argparse.ArgumentParser(prog="smm", description="Satellite-mounted manipulator toolkit")
@@ -201,13 +178,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ps.add_argument("--json", action="store_true")
     ps.set_defaults(func=_cmd_scenario)
-    pv = sub.add_parser("view", help="show a model in meshcat (browser)")
-    pv.add_argument("model")
-    pv.add_argument("--arm", nargs="+", metavar="X", help="arm joint positions [rad or m]; default: neutral")
-    pv.add_argument("--zmq-url", help="address of a running meshcat server; default: start one on localhost")
-    pv.add_argument("--html", help="also save the scene as a self-contained HTML file")
-    pv.add_argument("--hold", action="store_true", help="keep the server running until Ctrl-C")
-    pv.set_defaults(func=_cmd_view)
+    from smm_dynamics.viz.view_cli import add_view_parser
+
+    add_view_parser(sub)
     try:
         from smm_dynamics.workspace_cli import add_map_parser
     except ImportError:

@@ -97,13 +97,17 @@ def _resolve(uri: str, where: str, urdf_dir: Path | None, roots: list[Path], pol
     else:
         bases = ([urdf_dir] if urdf_dir is not None else []) + [Path(d) for d in policy.mesh_dirs]
         candidates = [(b / uri, b) for b in bases]
+    def home(real: Path, root: Path) -> Path | None:
+        return next((r for r in [root, *roots] if _inside(real, _real(r))), None)
+
     for cand, root in candidates:
         real = _real(cand)
-        if _inside(real, _real(root)) and real.is_file():
-            return real, root
+        found = home(real, root)
+        if found is not None and real.is_file():
+            return real, found
     for cand, root in candidates:
-        if not _inside(_real(cand), _real(root)):
-            raise UnsafeMeshPath(uri, where, f"resolves to {_real(cand)}, outside the allowed folder {root}")
+        if home(_real(cand), root) is None:
+            raise UnsafeMeshPath(uri, where, f"resolves to {_real(cand)}, outside the allowed folders")
     raise UnsafeMeshPath(uri, where, "no such regular file in the allowed folders " + ", ".join(map(str, roots)))
 
 

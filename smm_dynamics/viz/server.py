@@ -19,6 +19,7 @@ import os
 import selectors
 import subprocess
 import sys
+import tempfile
 import time
 from dataclasses import dataclass, field
 
@@ -89,7 +90,8 @@ class Server:
                 stream.close()
 
 
-def _read_line(proc: subprocess.Popen[bytes], deadline: float, what: str) -> str:
+def _read_line(proc: subprocess.Popen[bytes], deadline: float, what: str, timeout: float) -> str:
+    """One non-empty line of the server's (unbuffered) stdout, waiting until ``deadline`` at most."""
     assert proc.stdout is not None
     sel = selectors.DefaultSelector()
     sel.register(proc.stdout, selectors.EVENT_READ)
@@ -97,12 +99,15 @@ def _read_line(proc: subprocess.Popen[bytes], deadline: float, what: str) -> str
         while True:
             left = deadline - time.monotonic()
             if left <= 0 or not sel.select(left):
-                raise ViewerConnectionError("server subprocess", DEFAULT_TIMEOUT, f"no {what} printed in time")
+                raise ViewerConnectionError("server subprocess", timeout, f"no {what} printed in time")
             line = proc.stdout.readline().decode("utf-8", "replace").strip()
             if line:
                 return line
             if proc.poll() is not None:
-                err = proc.stderr.read().decode("utf-8", "replace") if proc.stderr else ""
+                err = ""
+                if proc.stderr is not None and proc.stderr.seekable():
+                    proc.stderr.seek(0)
+                    err = proc.stderr.read().decode("utf-8", "replace")
                 raise ViewerConnectionError("server subprocess", 0.0, f"exited with {proc.returncode}: {err[-300:]}")
     finally:
         sel.close()
@@ -121,13 +126,17 @@ def start_server(timeout: float = DEFAULT_TIMEOUT) -> Server:
         ViewerConnectionError: The process exited or printed nothing within ``timeout``.
     """
     cmd = [sys.executable, "-u", "-m", "smm_dynamics.viz.server"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=dict(os.environ))
+    # bufsize=0: readline() must not pull the second line into a buffer the selector cannot see
+    # stderr to a file, not a pipe nobody reads (the server logs every browser connection there)
+    err = tempfile.TemporaryFile()
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=err, env=dict(os.environ), bufsize=0)
+    proc.stderr = err  # type: ignore[assignment]
     server = Server("", "", proc)
     atexit.register(server.stop)
     deadline = time.monotonic() + timeout
     try:
-        server.zmq_url = _read_line(proc, deadline, "zmq_url").removeprefix("zmq_url=")
-        server.web_url = _read_line(proc, deadline, "web_url").removeprefix("web_url=")
+        server.zmq_url = _read_line(proc, deadline, "zmq_url", timeout).removeprefix("zmq_url=")
+        server.web_url = _read_line(proc, deadline, "web_url", timeout).removeprefix("web_url=")
     except BaseException:
         server.stop()
         raise
@@ -209,7 +218,14 @@ def connect(
 
 
 def _main() -> None:  # pragma: no cover - run in the server subprocess
+    parent = os.getppid()
     bridge = _LoopbackBridge(host=LOOPBACK)
+
+    def orphaned() -> None:  # the process that started us is gone (even by SIGKILL): end too
+        if os.getppid() != parent:
+            bridge.ioloop.stop()
+
+    tornado.ioloop.PeriodicCallback(orphaned, 1000).start()
     print(f"zmq_url={bridge.zmq_url}")
     print(f"web_url={bridge.web_url}")
     try:
