@@ -100,7 +100,8 @@ def test_sigterm_ends_smm_view_and_its_server():
 
 # ------------------------------------------------------------------ mesh paths
 
-_STL = b"solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\nendloop\nendfacet\nendsolid t\n"
+_STL = b"solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\n"
+_STL += b"endloop\nendfacet\nendsolid t\n"
 
 
 def _urdf_with_mesh(folder: Path, filename: str) -> Path:

@@ -97,6 +97,7 @@ def _resolve(uri: str, where: str, urdf_dir: Path | None, roots: list[Path], pol
     else:
         bases = ([urdf_dir] if urdf_dir is not None else []) + [Path(d) for d in policy.mesh_dirs]
         candidates = [(b / uri, b) for b in bases]
+
     def home(real: Path, root: Path) -> Path | None:
         return next((r for r in [root, *roots] if _inside(real, _real(r))), None)
 
