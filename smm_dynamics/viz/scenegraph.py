@@ -47,6 +47,7 @@ __all__ = ["ROOT", "Scene", "frame_towards", "scene"]
 ROOT = "smm"
 _TINY = 1e-4  # scale of a zero-length arrow or plume (three.js needs a non-singular matrix)
 _COLORS = {"base": 0xD4AF37, "arm": 0x6F8FAF, "stick": 0x4A7BB7, "rotor": 0x2E8B57, "gimbal": 0x333333}
+_TRIADS = {"base": 0.9, "ee": 0.45, "com": 0.5}  # axis lengths per base radius
 _COLORS |= {"h": 0xFF8C00, "h_total": 0xC71585, "nozzle": 0x555555, "plume": 0xFF4500, "com": 0xFFD700}
 
 
@@ -209,7 +210,10 @@ class Scene:
     def points(self, q: np.ndarray) -> np.ndarray:
         """Points the camera must see at ``q``: joint origins, frames, base extent [m], world, (k, 3)."""
         pin.framesForwardKinematics(self.robot.model, self.data, check_q(self.robot, q))
-        pts = [M.translation for M in self.data.oMi[1:]] + [self.data.oMf[self.robot.ee_frame_id].translation]
+        ee = self.data.oMf[self.robot.ee_frame_id]
+        pts = [M.translation for M in self.data.oMi[1:]] + [
+            ee.act(_TRIADS["ee"] * self.base_radius * e) for e in np.eye(3)
+        ]
         base = self.data.oMf[self.robot.base_frame_id]
         pts += [base.act(s * self.base_radius * e) for s in (-1, 1) for e in np.eye(3)]
         return np.array(pts)
@@ -286,8 +290,8 @@ def _draw_markers(sc: Scene) -> None:
             v[path].set_object(mg.Sphere(1.6 * r), _material(_COLORS["gimbal"]))
         else:
             v[path].set_object(mg.Cylinder(length, r), _material(_COLORS["stick"]))
-    for name, scale in (("base", 0.5), ("ee", 0.25), ("com", 0.3)):
-        v[f"{ROOT}/frames/{name}"].set_object(mg.triad(scale * sc.size))
+    for name, scale in _TRIADS.items():
+        v[f"{ROOT}/frames/{name}"].set_object(mg.triad(scale * sc.base_radius))
     v[f"{ROOT}/frames/com/dot"].set_object(mg.Sphere(1.5 * r), _material(_COLORS["com"]))
 
 
@@ -317,20 +321,24 @@ def _draw_thrusters(sc: Scene) -> None:
         )
 
 
-def frame_camera(vis: meshcat.Visualizer, points: np.ndarray, *, planar: bool = False) -> None:
-    """Aim meshcat's default camera at the centre of ``points`` (k, 3) [m, world] from far enough to see them all.
+def frame_camera(vis: meshcat.Visualizer, points: np.ndarray, *, planar: bool = False) -> np.ndarray:
+    """Frame meshcat's default camera on ``points`` (k, 3) [m, world]; returns the centre used (3,).
 
-    The orbit target is the origin of ``/Cameras/default`` (moved to the centre); the camera sits
-    on a diagonal above it (looking down steeply for planar models, whose motion is in the x-y plane).
+    meshcat's orbit camera always looks at the origin, so the drawing (node ``smm``) is shifted by
+    ``-centre`` (the centre of the points' bounding box) and the grid put just below it; the camera
+    sits on a diagonal far enough for the bounding sphere to fit meshcat's 75 deg field of view
+    (steeply above for planar models, whose motion is in the x-y plane).
     """
     lo, hi = points.min(axis=0), points.max(axis=0)
     centre = (lo + hi) / 2
     radius = max(float(np.linalg.norm(hi - lo)) / 2, 1e-3)
-    d = 1.15 * radius / np.tan(np.radians(37.5))  # meshcat's vertical field of view is 75 deg; keep margin
-    direction = np.array([0.35, -0.45, 1.0]) if planar else np.array([1.0, -0.8, 0.7])
+    d = 1.15 * radius / np.tan(np.radians(37.5))
+    direction = np.array([0.35, -0.45, 1.0]) if planar else np.array([1.0, -0.8, 0.55])
     eye = direction / np.linalg.norm(direction) * d
-    vis["/Cameras/default"].set_transform(_pose(np.eye(3), centre))
+    vis[ROOT].set_transform(_pose(np.eye(3), -centre))
+    vis["/Grid"].set_transform(_pose(np.eye(3), np.array([0.0, 0.0, lo[2] - centre[2] - 0.05 * radius])))
     vis["/Cameras/default/rotated/<object>"].set_property("position", [eye[0], eye[2], -eye[1]])  # three.js Y up
+    return centre
 
 
 def scene(
