@@ -97,13 +97,13 @@ def test_rotors_and_momentum_arrows(models, rng):
         np.testing.assert_allclose(np.linalg.det(rotor[:3, :3]), 1.0, atol=1e-12)
         np.testing.assert_allclose(poses[f"{ROOT}/cmg/gimbal_{i}"][:3, 1], R @ c.gimbal_axes[:, i], atol=1e-12)
         shaft, head = poses[f"{ROOT}/cmg/h_{i}"], poses[f"{ROOT}/cmg/h_{i}_head"]
-        tip = head[:3, 3] + head[:3, 1] * 1.25 * sc.radius
-        np.testing.assert_allclose(tip - rotor[:3, 3], sc.h_scale * c.h[i] * R @ S[:, i], atol=1e-12)
-        assert np.linalg.norm(shaft[:3, 1]) == pytest.approx(sc.h_scale * c.h[i] - 2.5 * sc.radius)
+        tip = head[:3, 3] + head[:3, 1] * 1.25 * sc.cmg.radius
+        np.testing.assert_allclose(tip - rotor[:3, 3], sc.cmg.h_scale * c.h[i] * R @ S[:, i], atol=1e-12)
+        assert np.linalg.norm(shaft[:3, 1]) == pytest.approx(sc.cmg.h_scale * c.h[i] - 2.5 * sc.cmg.radius)
     head = poses[f"{ROOT}/cmg/h_total_head"]
     base = pin.SE3(R, q[:3])
-    tip = head[:3, 3] + head[:3, 1] * 1.25 * sc.radius - base.act(sc.cluster_point())
-    np.testing.assert_allclose(tip, sc.h_scale * R @ c.momentum(gamma), atol=1e-12)
+    tip = head[:3, 3] + head[:3, 1] * 1.25 * sc.cmg.radius - base.act(sc.cmg.point)
+    np.testing.assert_allclose(tip, sc.cmg.h_scale * R @ c.momentum(gamma), atol=1e-12)
 
 
 def test_vscmg_arrows_scale_with_wheel_speed(models):
@@ -111,11 +111,11 @@ def test_vscmg_arrows_scale_with_wheel_speed(models):
     sc = scenegraph.scene(robot)
     c = robot.cmg
     w = np.array([100.0, 200.0, 300.0, 400.0])
-    np.testing.assert_allclose(sc.rotor_momenta(w), np.asarray(c.wheel_spin_inertia) * w)
+    np.testing.assert_allclose(sc.cmg.momenta(w), np.asarray(c.wheel_spin_inertia) * w)
     poses = sc.poses(robot.neutral(), np.zeros(c.n), w)
     for i in range(c.n):
-        L = np.linalg.norm(poses[f"{ROOT}/cmg/h_{i}"][:3, 1]) + 2.5 * sc.radius
-        assert L == pytest.approx(sc.h_scale * c.wheel_spin_inertia[i] * w[i])
+        L = np.linalg.norm(poses[f"{ROOT}/cmg/h_{i}"][:3, 1]) + 2.5 * sc.cmg.radius
+        assert L == pytest.approx(sc.cmg.h_scale * c.wheel_spin_inertia[i] * w[i])
 
 
 def test_plumes_point_against_the_push_and_scale_with_thrust(models, rng):

@@ -181,7 +181,7 @@ def play(
     Q = _configurations(result, sc.robot)
     n = sc.cluster.n if sc.cluster is not None else 0
     gamma = _series(result, "gamma", n) if n else None
-    wheel = _series(result, "wheel_speed", n) if n and hasattr(sc.cluster, "wheel_spin_inertia") else None
+    wheel = _series(result, "wheel_speed", n) if n and sc.cmg.wheel_inertia is not None else None
     thrust = _series(result, "thrust", sc.thrusters.n) if sc.thrusters is not None else None
     idx, page_fps = _frame_grid(result, fps, speed, max_frames)
     animation = anim_mod.Animation(default_framerate=page_fps)
