@@ -265,3 +265,53 @@ def test_scene_rejects_a_bad_configuration(models):
     sc = scenegraph.scene(models["titus_rr"])
     with pytest.raises(ShapeError):
         sc.poses(np.zeros(3))
+
+
+# ------------------------------------------------------------------ CMG-only runs
+
+
+def test_cmg_satellite_run_turns_the_body_and_rotors():
+    """Valk 2018 pyramid: rotor axes = C_NB(rho_k) s_i(gamma_k); arrows h_i = J_Wh Omega_i."""
+    from smm_dynamics.cmg.attitude import mrp_to_matrix
+    from smm_dynamics.viz import body_playback
+
+    result = scenarios.run("valk2018-fig5-dsea", duration=1.0)
+    run = body_playback.body_run(result)
+    c, J = run.cmg.cluster, result.parameters["scenario"]["J_Wh"]
+    for k in (0, len(result.t) // 2, len(result.t) - 1):
+        poses = run.poses(k)
+        C = mrp_to_matrix(result.attitude_mrp[k])
+        np.testing.assert_allclose(poses[f"{ROOT}/body"][:3, :3], C, atol=1e-12)
+        S = c.spin_axes(result.gamma[k])
+        for i in range(c.n):
+            np.testing.assert_allclose(poses[f"{ROOT}/cmg/rotor_{i}"][:3, 1], C @ S[:, i], atol=1e-12)
+            L = np.linalg.norm(poses[f"{ROOT}/cmg/h_{i}"][:3, 1]) + 2.5 * run.cmg.radius
+            assert L == pytest.approx(run.cmg.h_scale * J * result.wheel_speed[k, i])
+    vis = recording.recording_visualizer()
+    pb = playback.play_body(vis, result, fps=10)
+    assert pb.ee is None and len(pb.times) == 11
+    assert ("set_animation", "") in _nodes(vis)
+
+
+def test_fall_run_attitude_is_the_recorded_euler_323():
+    from smm_dynamics.scenarios.berry2016 import _matrix_from_euler323
+    from smm_dynamics.viz import body_playback
+
+    result = scenarios.run("berry2016-fall-dsr", duration=0.2)
+    run = body_playback.body_run(result)
+    for k in (0, len(result.t) - 1):
+        np.testing.assert_allclose(run.attitude[k], _matrix_from_euler323(result.theta[k]), atol=1e-12)
+    assert run.cmg.cluster.n == result.parameters["n"]
+    with pytest.raises(ViewerInputError, match="not a CMG-only run"):
+        body_playback.body_run(Result(result.t, {}, kind="other"))
+    broken = Result(result.t, {"theta": result.theta}, kind="cmg_fall", parameters=result.parameters)
+    with pytest.raises(ViewerInputError, match="'gamma'"):
+        body_playback.body_run(broken)
+
+
+def test_cli_plays_a_cmg_only_scenario(tmp_path):
+    from smm_dynamics.cli import main
+
+    out = tmp_path / "v.html"
+    assert main(["view", "valk2018-fig4-dsea", "--set", "duration=0.5", "--html", str(out)]) == 0
+    assert "MeshCat.Viewer" in out.read_text()

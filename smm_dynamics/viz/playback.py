@@ -17,6 +17,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+import meshcat
 import meshcat.animation as anim_mod
 import meshcat.geometry as mg
 import numpy as np
@@ -28,11 +29,13 @@ from smm_dynamics.actuators.thrusters import ThrusterSet, seed003_thrusters
 from smm_dynamics.exceptions import ViewerInputError
 from smm_dynamics.model.space_manipulator import SpaceManipulator
 from smm_dynamics.result import Result
+from smm_dynamics.viz.body_playback import KINDS, body_run, draw_body
 from smm_dynamics.viz.mesh_paths import MeshPolicy
 from smm_dynamics.viz.meshcat_view import frame_indices
+from smm_dynamics.viz.recording import recording_visualizer
 from smm_dynamics.viz.scenegraph import ROOT, Scene, frame_camera, scene
 
-__all__ = ["Playback", "play", "robot_for", "save_animation", "thrusters_for"]
+__all__ = ["Playback", "play", "play_body", "robot_for", "save_animation", "thrusters_for"]
 
 #: Model of the runs whose parameters do not name one, by ``Result.kind``.
 _KIND_MODELS = {"antonello2019": "antonello2019_smm"}
@@ -46,16 +49,16 @@ class Playback:
     Attributes:
         times: Page time of each animation frame [s], (F,).
         samples: Index into ``result.t`` of each frame, (F,).
-        ee: End-effector trace, world [m], (T, 3).
+        ee: End-effector trace, world [m], (T, 3) (None for a CMG-only run).
         desired: Desired path, world [m], (T, 3), or None.
-        base_com: Base CoM trace, world [m], (T, 3).
+        base_com: Base CoM trace, world [m], (T, 3) (None for a CMG-only run).
     """
 
     times: np.ndarray
     samples: np.ndarray
-    ee: np.ndarray
+    ee: np.ndarray | None
     desired: np.ndarray | None
-    base_com: np.ndarray
+    base_com: np.ndarray | None
 
 
 def _label(result: Result) -> str:
@@ -184,16 +187,8 @@ def play(
     wheel = _series(result, "wheel_speed", n) if n and sc.cmg.wheel_inertia is not None else None
     thrust = _series(result, "thrust", sc.thrusters.n) if sc.thrusters is not None else None
     idx, page_fps = _frame_grid(result, fps, speed, max_frames)
-    animation = anim_mod.Animation(default_framerate=page_fps)
-    for k, i in enumerate(idx):
-        poses = sc.poses(Q[i], *(None if a is None else a[i] for a in (gamma, wheel, thrust)))
-        frame = animation.at_frame(sc.vis, k)
-        for path, T in poses.items():
-            pos, quat, scale = _decompose(T)
-            clip = frame[path]
-            clip.set_property("position", "vector3", pos)
-            clip.set_property("quaternion", "quaternion", quat)
-            clip.set_property("scale", "vector3", scale)
+    series = (gamma, wheel, thrust)
+    frames = [sc.poses(Q[i], *(None if a is None else a[i] for a in series)) for i in idx]
     ee, com = traces(sc, Q)
     desired = _desired(result, ee)
     for name, pts in (("ee", ee), ("desired", desired), ("base_com", com)):
@@ -202,8 +197,37 @@ def play(
     sc.show(Q[idx[0]], *(None if a is None else a[idx[0]] for a in (gamma, wheel, thrust)))
     views = [sc.points(Q[i]) for i in idx[:: max(1, len(idx) // 20)]]
     frame_camera(sc.vis, np.vstack([*views, ee, com]), planar=sc.robot.planar)
-    sc.vis.set_animation(animation, play=autoplay, repetitions=1)
+    _animate(sc.vis, frames, page_fps, autoplay)
     return Playback(np.arange(len(idx)) / page_fps, idx, ee, desired, com)
+
+
+def _animate(vis: meshcat.Visualizer, frames: list[dict[str, np.ndarray]], page_fps: float, autoplay: bool) -> None:
+    """Send the node poses of each frame (page time ``k / page_fps``) as one meshcat animation."""
+    animation = anim_mod.Animation(default_framerate=page_fps)
+    for k, poses in enumerate(frames):
+        frame = animation.at_frame(vis, k)
+        for path, T in poses.items():
+            pos, quat, scale = _decompose(T)
+            clip = frame[path]
+            clip.set_property("position", "vector3", pos)
+            clip.set_property("quaternion", "quaternion", quat)
+            clip.set_property("scale", "vector3", scale)
+    vis.set_animation(animation, play=autoplay, repetitions=1)
+
+
+def play_body(
+    vis: meshcat.Visualizer, result: Result, *, fps: float = 30.0, speed: float = 1.0, max_frames: int = 900
+) -> Playback:
+    """Draw and animate a CMG-only run (no manipulator; :mod:`smm_dynamics.viz.body_playback`) in ``vis``."""
+    run = body_run(result)
+    draw_body(vis, run)
+    idx, page_fps = _frame_grid(result, fps, speed, max_frames)
+    frames = [run.poses(i) for i in idx]
+    for path, T in frames[0].items():
+        vis[path].set_transform(T)
+    frame_camera(vis, run.points())
+    _animate(vis, frames, page_fps, True)
+    return Playback(np.arange(len(idx)) / page_fps, idx, None, None, None)
 
 
 def _h_max(result: Result, robot: SpaceManipulator) -> float | None:
@@ -247,6 +271,10 @@ def save_animation(
     Returns:
         The path written.
     """
+    if "q" not in result and result.kind in KINDS and model is None:
+        vis = recording_visualizer()
+        play_body(vis, result, fps=fps, speed=speed, max_frames=max_frames)
+        return _io.write_text(path, vis.static_html())
     sc = result_scene(result, model=model, policy=policy)
     play(sc, result, fps=fps, speed=speed, max_frames=max_frames)
     return _io.write_text(path, sc.vis.static_html())

@@ -244,7 +244,7 @@ def frame_camera(vis: meshcat.Visualizer, points: np.ndarray, *, planar: bool = 
     lo, hi = points.min(axis=0), points.max(axis=0)
     centre = (lo + hi) / 2
     radius = max(float(np.linalg.norm(hi - lo)) / 2, 1e-3)
-    d = 1.15 * radius / np.tan(np.radians(37.5))
+    d = 1.05 * radius / np.sin(np.radians(37.5))  # the bounding sphere fits the half field of view
     direction = np.array([0.35, -0.45, 1.0]) if planar else np.array([1.0, -0.8, 0.55])
     eye = direction / np.linalg.norm(direction) * d
     vis[ROOT].set_transform(_pose(np.eye(3), -centre))

@@ -89,6 +89,11 @@ def _draw(args: argparse.Namespace, vis: Any) -> str:
 
     policy = _policy(args)
     result = _load_result(args)
+    if result is not None and "q" not in result and result.kind in playback.KINDS and args.model is None:
+        if args.map:
+            raise InvalidParameter("--map", args.map, f"{result.name} has no manipulator to centre a map on")
+        pb = playback.play_body(vis, result, fps=args.fps, speed=args.speed)
+        return f"playback of {result.name or args.result} (rigid body and CMG cluster, {len(pb.times)} frames)"
     if result is not None:
         sc = playback.result_scene(result, vis, model=args.model, policy=policy)
         pb = playback.play(sc, result, fps=args.fps, speed=args.speed)
