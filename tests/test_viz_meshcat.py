@@ -41,15 +41,16 @@ def test_frame_indices_resample_uniformly():
 
 
 def test_html_snapshot_through_local_server(models, tmp_path):
-    meshcat = pytest.importorskip("meshcat")
+    from smm_dynamics.viz import server
+
     robot = models["titus_elbow"]
-    vis = meshcat.Visualizer()  # starts a server on 127.0.0.1
+    srv = server.start_server()  # loopback only (meshcat's own launcher binds every interface)
     try:
-        viz = meshcat_view.create_viewer(robot, viewer=vis)
+        viz = meshcat_view.create_viewer(robot, viewer=server.connect(server=srv))
         meshcat_view.show(viz, robot, robot.neutral())
         out = meshcat_view.save_html(viz, tmp_path / "scene.html")
         html = out.read_text()
         assert "<html>" in html and len(html) > 10_000
-        assert vis.url().startswith("http://127.0.0.1")
+        assert viz.viewer.url().startswith("http://127.0.0.1")
     finally:
-        vis.window.server_proc.kill() if getattr(vis.window, "server_proc", None) else None
+        srv.stop()

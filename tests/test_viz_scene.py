@@ -315,3 +315,31 @@ def test_cli_plays_a_cmg_only_scenario(tmp_path):
     out = tmp_path / "v.html"
     assert main(["view", "valk2018-fig4-dsea", "--set", "duration=0.5", "--html", str(out)]) == 0
     assert "MeshCat.Viewer" in out.read_text()
+
+
+def test_cli_result_folder_and_map(maneuver, rr_map, tmp_path):
+    from smm_dynamics.cli import main
+
+    maneuver.save(tmp_path / "run")
+    assert main(["view", "--result", str(tmp_path / "run"), "--html", str(tmp_path / "r.html"), "--fps", "5"]) == 0
+    assert (tmp_path / "r.html").stat().st_size > 100_000
+    rr_map.save(tmp_path / "map" / "map.npz")
+    args = ["view", "titus_rr", "--map", str(tmp_path / "map"), "--singular", "0", "--html", str(tmp_path / "m.html")]
+    assert main(args) == 0
+    assert main(["view", "--result", str(tmp_path / "nowhere"), "--html", str(tmp_path / "x.html")]) == 2
+    assert (
+        main(
+            [
+                "view",
+                "titus_rr",
+                "--map",
+                str(tmp_path / "map"),
+                "--singular",
+                "99999",
+                "--html",
+                str(tmp_path / "y.html"),
+            ]
+        )
+        == 2
+    )
+    assert not (tmp_path / "x.html").exists()

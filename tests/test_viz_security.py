@@ -73,7 +73,8 @@ def _children(pid: int) -> list[int]:
 
 
 @pytest.mark.skipif(not os.path.exists("/proc/self/task"), reason="needs Linux /proc")
-def test_sigterm_ends_smm_view_and_its_server():
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_signal_ends_smm_view_and_its_server(sig):
     env = dict(os.environ, PYTHONPATH=str(REPO))
     proc = subprocess.Popen(
         [sys.executable, "-m", "smm_dynamics.cli", "view", "titus_rr"], stdout=subprocess.PIPE, text=True, env=env
@@ -88,7 +89,7 @@ def test_sigterm_ends_smm_view_and_its_server():
         web_port = int(url.rsplit(":", 1)[1].split("/")[0])
         kids = _children(proc.pid)
         assert kids and _listening(web_port) == ["0100007F"]
-        proc.send_signal(signal.SIGTERM)
+        proc.send_signal(sig)
         assert proc.wait(timeout=10) == 0
         for k in kids:
             assert not os.path.exists(f"/proc/{k}") or "zombie" in open(f"/proc/{k}/status").read()

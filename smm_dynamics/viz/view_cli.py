@@ -116,7 +116,7 @@ def _draw(args: argparse.Namespace, vis: Any) -> str:
     return what
 
 
-def _on_sigterm(signum: int, frame: Any) -> None:
+def _on_signal(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt
 
 
@@ -129,7 +129,8 @@ def run(args: argparse.Namespace) -> int:
         raise InvalidParameter("--timeout", args.timeout, "must be > 0 seconds")
     live = not args.html or args.hold
     srv = None
-    previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    # SIGTERM, and SIGINT even where a launcher set it to "ignore" (background jobs), end the view
+    previous = {sig: signal.signal(sig, _on_signal) for sig in (signal.SIGTERM, signal.SIGINT)}
     try:
         live_vis = None
         if live:
@@ -150,7 +151,8 @@ def run(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         pass
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
         if srv is not None:
             srv.stop()
     return 0
