@@ -183,6 +183,13 @@ def test_playback_needs_q(maneuver):
         playback.result_scene(wide)
     with pytest.raises(ViewerInputError, match="no model recorded"):
         playback.robot_for(Result(maneuver.t, {}, kind="cmg_satellite"))
+    q = maneuver.q.copy()
+    q[7, 4] = np.nan
+    with pytest.raises(ViewerInputError, match="non-finite values at sample 7"):
+        playback.result_scene(Result(maneuver.t, {"q": q}, parameters={"model": "titus_rr"}))
+    empty = Result(np.zeros(0), {"q": np.zeros((0, 6))}, parameters={"model": "titus_rr"})
+    with pytest.raises(ViewerInputError, match="no samples"):
+        playback.play(playback.result_scene(empty), empty)
 
 
 def test_save_animation_is_self_contained(maneuver, tmp_path):

@@ -24,6 +24,7 @@ from smm_dynamics.cmg.geometry import unit_orthogonal_to
 
 __all__ = ["ClusterView", "arrow", "frame_towards", "material", "pose"]
 
+#: meshcat path of everything the toolkit draws.
 ROOT = "smm"
 TINY = 1e-4  # scale of a zero-length arrow or plume (three.js needs a non-singular matrix)
 _ROTOR, _GIMBAL, _H, _H_TOTAL = 0x2E8B57, 0x333333, 0xFF8C00, 0xC71585

@@ -97,6 +97,9 @@ def _series(result: Result, key: str, width: int) -> np.ndarray | None:
     a = np.asarray(result[key], dtype=float)
     if a.ndim != 2 or a.shape[1] != width:
         raise ViewerInputError(_label(result), f"array {key!r} has shape {a.shape}, expected (T, {width})")
+    if not np.all(np.isfinite(a)):
+        bad = int(np.argwhere(~np.isfinite(a))[0, 0])
+        raise ViewerInputError(_label(result), f"array {key!r} has non-finite values at sample {bad}")
     return a
 
 
@@ -107,10 +110,6 @@ def _configurations(result: Result, robot: SpaceManipulator) -> np.ndarray:
         )
     Q = _series(result, "q", robot.nq)
     assert Q is not None
-    if not np.all(np.isfinite(Q)):
-        raise ViewerInputError(
-            _label(result), f"'q' has non-finite values at sample {int(np.argwhere(~np.isfinite(Q))[0, 0])}"
-        )
     return Q
 
 
@@ -151,6 +150,8 @@ def _decompose(T: np.ndarray) -> tuple[list[float], list[float], list[float]]:
 
 def _frame_grid(result: Result, fps: float, speed: float, max_frames: int) -> tuple[np.ndarray, float]:
     t = result.t
+    if t.size == 0:
+        raise ViewerInputError(_label(result), "it has no samples")
     if fps <= 0 or speed <= 0 or max_frames < 2:
         raise ViewerInputError(
             _label(result), f"need fps > 0, speed > 0, max_frames >= 2 (got {fps}, {speed}, {max_frames})"
@@ -239,12 +240,16 @@ def _h_max(result: Result, robot: SpaceManipulator) -> float | None:
 
 
 def result_scene(
-    result: Result, vis: object = None, *, model: str | None = None, policy: MeshPolicy | None = None
+    result: Result,
+    vis: meshcat.Visualizer | None = None,
+    *,
+    model: str | None = None,
+    policy: MeshPolicy | None = None,
 ) -> Scene:
     """The scene a result is played in: its robot, its thrusters, arrows scaled to its momenta."""
     robot = robot_for(result, model)
     _configurations(result, robot)  # fail before drawing
-    return scene(robot, vis, thrusters=thrusters_for(result), policy=policy, h_max=_h_max(result, robot))  # type: ignore[arg-type]
+    return scene(robot, vis, thrusters=thrusters_for(result), policy=policy, h_max=_h_max(result, robot))
 
 
 def save_animation(

@@ -34,15 +34,13 @@ from smm_dynamics._checks import check_q
 from smm_dynamics.actuators.thrusters import ThrusterSet
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.model.space_manipulator import SpaceManipulator
-from smm_dynamics.viz.cluster_view import TINY, ClusterView, frame_towards, material
+from smm_dynamics.viz.cluster_view import ROOT, TINY, ClusterView, frame_towards, material
 from smm_dynamics.viz.cluster_view import pose as _pose
 from smm_dynamics.viz.mesh_paths import MeshPolicy
 from smm_dynamics.viz.meshcat_view import visual_model
 
 __all__ = ["ROOT", "Scene", "frame_towards", "scene"]
 
-#: meshcat path of everything the toolkit draws.
-ROOT = "smm"
 _COLORS = {"stick": 0x4A7BB7, "joint": 0x333333, "nozzle": 0x555555, "plume": 0xFF4500, "com": 0xFFD700}
 _TRIADS = {"base": 0.9, "ee": 0.45, "com": 0.5}  # axis lengths per base radius
 
@@ -102,7 +100,8 @@ class Scene:
             thrust: Thrusts [N], (m,); default zeros.
         """
         model, data = self.robot.model, self.data
-        pin.framesForwardKinematics(model, data, check_q(self.robot, q))
+        q = check_q(self.robot, q)
+        pin.framesForwardKinematics(model, data, q)
         pin.updateGeometryPlacements(model, data, self.geom, self.gdata)
         out: dict[str, np.ndarray] = {}
         for obj, M in zip(self.geom.geometryObjects, self.gdata.oMg, strict=True):
