@@ -180,3 +180,20 @@ def test_refused_mesh_is_a_cli_error_and_nothing_is_written(tree, capsys):
     assert "refused" in capsys.readouterr().err and not out.exists()
     assert main(["view", str(path), "--html", str(out), "--mesh-dir", str(tree)]) == 0
     assert out.read_text().startswith("<!DOCTYPE html>")
+
+
+def test_html_is_never_written_over_a_fifo_or_folder(tmp_path, capsys):
+    import stat
+
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    for target in (fifo, tmp_path):
+        assert main(["view", "titus_rr", "--html", str(target)]) == 2
+        assert "not a regular file" in capsys.readouterr().err
+    assert stat.S_ISFIFO(os.stat(fifo).st_mode)
+    from smm_dynamics.exceptions import OutputError
+    from smm_dynamics.result import Result
+    from smm_dynamics.viz import playback
+
+    with pytest.raises(OutputError):
+        playback.save_animation(Result([0.0], {}, parameters={"model": "titus_rr"}), fifo)

@@ -15,7 +15,6 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pinocchio as pin
 
-from smm_dynamics import _io
 from smm_dynamics._checks import check_q
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 from smm_dynamics.viz.mesh_paths import MeshPolicy, safe_visual_urdf
@@ -135,5 +134,7 @@ def frame_indices(t: np.ndarray, rate: float) -> np.ndarray:
 
 
 def save_html(viz: Any, path: str | os.PathLike[str]) -> Any:
-    """Write the current scene as a self-contained HTML page (atomic)."""
-    return _io.write_text(path, viz.viewer.static_html())
+    """Write the current scene as a self-contained HTML page (atomic; never over a device or FIFO)."""
+    from smm_dynamics.viz.recording import write_page
+
+    return write_page(path, viz.viewer.static_html())

@@ -24,7 +24,6 @@ import numpy as np
 import pinocchio as pin
 from scipy.spatial.transform import Rotation
 
-from smm_dynamics import _io
 from smm_dynamics.actuators.thrusters import ThrusterSet, seed003_thrusters
 from smm_dynamics.exceptions import ViewerInputError
 from smm_dynamics.model.space_manipulator import SpaceManipulator
@@ -32,7 +31,7 @@ from smm_dynamics.result import Result
 from smm_dynamics.viz.body_playback import KINDS, body_run, draw_body
 from smm_dynamics.viz.mesh_paths import MeshPolicy
 from smm_dynamics.viz.meshcat_view import frame_indices
-from smm_dynamics.viz.recording import recording_visualizer
+from smm_dynamics.viz.recording import check_page_path, recording_visualizer, write_page
 from smm_dynamics.viz.scenegraph import ROOT, Scene, frame_camera, scene
 
 __all__ = ["Playback", "play", "play_body", "robot_for", "save_animation", "thrusters_for"]
@@ -276,10 +275,11 @@ def save_animation(
     Returns:
         The path written.
     """
+    check_page_path(path)  # before the work
     if "q" not in result and result.kind in KINDS and model is None:
         vis = recording_visualizer()
         play_body(vis, result, fps=fps, speed=speed, max_frames=max_frames)
-        return _io.write_text(path, vis.static_html())
+        return write_page(path, vis.static_html())
     sc = result_scene(result, model=model, policy=policy)
     play(sc, result, fps=fps, speed=speed, max_frames=max_frames)
-    return _io.write_text(path, sc.vis.static_html())
+    return write_page(path, sc.vis.static_html())

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import base64
 import os
+from pathlib import Path
 from typing import Any
 
 import meshcat
@@ -19,7 +20,10 @@ import meshcat.servers.zmqserver as zmqserver
 import umsgpack
 from meshcat.servers.tree import SceneTree, find_node, walk
 
-__all__ = ["RecordingWindow", "recording_visualizer", "scene_html"]
+from smm_dynamics import _io
+from smm_dynamics.exceptions import OutputError
+
+__all__ = ["RecordingWindow", "check_page_path", "recording_visualizer", "scene_html", "write_page"]
 
 _PAGE = """<!DOCTYPE html>
 <html>
@@ -119,3 +123,20 @@ def scene_html(commands: list[bytes], title: str = "smm_dynamics scene") -> str:
 def recording_visualizer(forward: meshcat.Visualizer | None = None) -> meshcat.Visualizer:
     """A ``meshcat.Visualizer`` drawing into a :class:`RecordingWindow` (and into ``forward``'s window)."""
     return meshcat.Visualizer(window=RecordingWindow(None if forward is None else forward.window))
+
+
+def check_page_path(path: str | os.PathLike[str]) -> Path:
+    """``path`` as a Path if it is new or a regular file (a device, FIFO or folder is never replaced).
+
+    Raises:
+        OutputError: ``path`` exists and is not a regular file.
+    """
+    p = Path(path)
+    if p.exists() and not p.is_file():
+        raise OutputError(str(p), "exists and is not a regular file (device, FIFO or folder); not replaced")
+    return p
+
+
+def write_page(path: str | os.PathLike[str], html: str) -> Path:
+    """Write an HTML page atomically to a new path or over a regular file (:func:`check_page_path`)."""
+    return _io.write_text(check_page_path(path), html)

@@ -122,11 +122,12 @@ def _on_signal(signum: int, frame: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``smm view`` with parsed ``args``; returns the exit status."""
-    from smm_dynamics import _io
     from smm_dynamics.viz import recording, server
 
     if args.timeout <= 0:
         raise InvalidParameter("--timeout", args.timeout, "must be > 0 seconds")
+    if args.html:
+        recording.check_page_path(args.html)  # before any work
     live = not args.html or args.hold
     srv = None
     # SIGTERM, and SIGINT even where a launcher set it to "ignore" (background jobs), end the view
@@ -140,7 +141,7 @@ def run(args: argparse.Namespace) -> int:
         vis = recording.recording_visualizer(live_vis) if args.html else live_vis
         what = _draw(args, vis)
         if args.html:
-            print(f"wrote {_io.write_text(args.html, vis.static_html())}")
+            print(f"wrote {recording.write_page(args.html, vis.static_html())}")
         if live_vis is not None:
             print(f"meshcat {what}: {live_vis.url()}")
         if srv is not None:
