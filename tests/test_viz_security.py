@@ -197,3 +197,12 @@ def test_html_is_never_written_over_a_fifo_or_folder(tmp_path, capsys):
 
     with pytest.raises(OutputError):
         playback.save_animation(Result([0.0], {}, parameters={"model": "titus_rr"}), fifo)
+
+
+def test_oversized_mesh_is_refused_before_reading(tree):
+    big = tree / "robot" / "meshes" / "big.stl"
+    with open(big, "wb") as f:
+        f.truncate(mesh_paths.MAX_MESH_BYTES + 1)  # sparse: no disk used
+    robot = smm.load(_urdf_with_mesh(tree / "robot", "meshes/big.stl"))
+    with pytest.raises(UnsafeMeshPath, match="bytes, over"):
+        meshcat_view.visual_model(robot)

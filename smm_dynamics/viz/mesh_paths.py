@@ -15,9 +15,9 @@ resolved) lies inside an *allowed root*:
 
 Always refused: ``file://`` and other URI schemes, absolute paths in a user URDF, ``..`` that
 leaves the root, a package name that is not a plain name (``package://../..``), a file that is
-not a regular file, and in a ``.dae`` file an ``<init_from>`` image that is absolute, a URI, or
-outside the roots, or a DTD/entity declaration. ``allow_any=True``
-(``--allow-any-mesh-path``) turns the checks off.
+not a regular file or is larger than ``MAX_MESH_BYTES`` (64 MiB), and in a ``.dae`` file an
+``<init_from>`` image that is absolute, a URI, or outside the roots, or a DTD/entity declaration.
+``allow_any=True`` (``--allow-any-mesh-path``) turns the checks off.
 """
 
 from __future__ import annotations
@@ -35,8 +35,8 @@ from smm_dynamics.model.space_manipulator import SpaceManipulator
 
 __all__ = ["MeshPolicy", "safe_visual_urdf"]
 
-#: Largest ``.dae`` file scanned for ``<init_from>`` [bytes].
-MAX_DAE_BYTES = 64 * 1024 * 1024
+#: Largest mesh file read (and ``.dae`` file scanned for ``<init_from>``) [bytes].
+MAX_MESH_BYTES = 64 * 1024 * 1024
 
 _PACKAGE = re.compile(r"^package://([^/]*)/(.*)$", re.S)
 _SCHEME = re.compile(r"^[A-Za-z][A-Za-z0-9+.-]*:")
@@ -114,8 +114,6 @@ def _resolve(uri: str, where: str, urdf_dir: Path | None, roots: list[Path], pol
 
 def _check_dae(path: Path, roots: list[Path]) -> None:
     """Refuse a ``.dae`` file whose declarations or ``<init_from>`` images could read elsewhere."""
-    if path.stat().st_size > MAX_DAE_BYTES:
-        raise UnsafeMeshPath(str(path), str(path), f"larger than {MAX_DAE_BYTES} bytes")
     data = path.read_bytes()
     if _DECL.search(data):
         raise UnsafeMeshPath(str(path), str(path), "DTD or entity declarations are not read")
@@ -171,6 +169,8 @@ def safe_visual_urdf(robot: SpaceManipulator, policy: MeshPolicy | None = None) 
         if os.path.isabs(uri) and not mounted:
             raise UnsafeMeshPath(uri, robot.source or robot.name, "absolute paths are not read")
         real, where = _resolve(uri, robot.source or robot.name, urdf_dir, roots, policy)
+        if real.stat().st_size > MAX_MESH_BYTES:
+            raise UnsafeMeshPath(uri, robot.source or robot.name, f"{real.stat().st_size} bytes, over {MAX_MESH_BYTES}")
         if real.suffix.lower() == ".dae":
             _check_dae(real, [*roots, where])
         mesh.set("filename", str(real))
