@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 __all__ = [
+    "AmbiguousEndEffector",
     "InputError",
     "InvalidCluster",
     "InvalidInertia",
@@ -212,6 +213,24 @@ class UnknownFrame(_UnknownName, InvalidModel):
     def __init__(self, frame: str, available: Sequence[str]) -> None:
         self.frame = frame
         super().__init__(frame, available)
+
+
+class AmbiguousEndEffector(UnknownFrame):
+    """No end effector was given and the model's leaves do not single one out.
+
+    Attributes:
+        candidates: The tied leaf links (deepest chains of equal length).
+        source: Path or name of the model.
+    """
+
+    def __init__(self, source: str, candidates: Sequence[str]) -> None:
+        self.candidates = list(candidates)
+        self.source = str(source)
+        super().__init__("(none given)", self.candidates)
+        self.args = (
+            f"{self.source}: several candidate end effectors (leaves of equally long chains); "
+            f"pass ee_frame= one of: {', '.join(self.candidates)}",
+        )
 
 
 class UnknownJoint(_UnknownName, InputError):

@@ -28,10 +28,17 @@ from collections.abc import Mapping
 import numpy as np
 import pinocchio as pin
 
-from smm_dynamics.exceptions import InvalidModel, MalformedURDF
-from smm_dynamics.model.urdf import JointSpec, URDFTree
+from smm_dynamics.exceptions import InvalidInertia, InvalidModel, MalformedURDF
+from smm_dynamics.model.urdf import INERTIA_RTOL, JointSpec, URDFTree, check_mass_properties
 
-__all__ = ["ROOT_JOINT_NAME", "build_model", "root_joint_model"]
+__all__ = [
+    "ROOT_JOINT_NAME",
+    "body_links",
+    "build_model",
+    "check_body_inertias",
+    "check_depth_first",
+    "root_joint_model",
+]
 
 ROOT_JOINT_NAME = "root_joint"
 _AXES = {0: "X", 1: "Y", 2: "Z"}
@@ -64,7 +71,15 @@ def _inertia(tree: URDFTree, link: str) -> pin.Inertia:
     spec = tree.links[link].inertial
     if spec is None:
         return pin.Inertia.Zero()
-    return pin.Inertia(spec.mass, np.asarray(spec.com, dtype=float), np.asarray(spec.inertia, dtype=float))
+    m, c, I_c = float(spec.mass), np.asarray(spec.com, dtype=float), np.asarray(spec.inertia, dtype=float)
+    if m > 0.0:
+        # unchecked here: a single link may be unphysical alone; its merged body is checked (check_body_inertias)
+        I_o = I_c + m * (float(c @ c) * np.eye(3) - np.outer(c, c))
+        dyn = [m, *(m * c), I_o[0, 0], I_o[0, 1], I_o[1, 1], I_o[0, 2], I_o[1, 2], I_o[2, 2]]
+        return pin.Inertia.FromDynamicParameters(np.array(dyn))
+    if np.linalg.eigvalsh(I_c).min() < -INERTIA_RTOL * np.abs(I_c).max():
+        raise InvalidInertia(link, np.linalg.eigvalsh(I_c), "has rotational inertia without mass, not positive")
+    return pin.Inertia(m, c, 0.5 * (I_c + I_c.T))
 
 
 def build_model(
@@ -74,6 +89,10 @@ def build_model(
     locked: Mapping[str, float] | None = None,
 ) -> pin.Model:
     """Build the Pinocchio model of an SMM, zero gravity.
+
+    Joints are added in depth-first pre-order (a joint's whole subtree before its
+    next sibling), so every ``model.subtrees[i]`` is the contiguous index range
+    Pinocchio's CRBA and its other recursive algorithms assume; this is checked.
 
     Args:
         tree: Validated kinematic tree; its root link is the satellite base.
@@ -85,6 +104,10 @@ def build_model(
     Returns:
         The model; joint 1 is ``root_joint``, arm joints follow in depth-first
         document order.
+
+    Raises:
+        MalformedURDF: A ``floating`` or ``planar`` joint below the root that is not locked.
+        InvalidModel: The joint numbering is not depth first (an internal error).
     """
     locked = dict(locked or {})
     model = pin.Model()
@@ -95,41 +118,87 @@ def build_model(
     model.appendBodyToJoint(jid, _inertia(tree, tree.root), pin.SE3.Identity())
     body_frame = model.addBodyFrame(tree.root, jid, pin.SE3.Identity(), root_frame)
 
-    # depth-first, children in document order: (link, parent joint id, link placement in that joint, frame)
-    stack = [(tree.root, jid, pin.SE3.Identity(), body_frame)]
+    # depth-first pre-order over joints: (joint, parent joint id, parent link placement in it, parent link frame)
+    stack = [(j, jid, pin.SE3.Identity(), body_frame) for j in reversed(tree.child_joints[tree.root])]
     while stack:
-        link, parent_jid, link_in_joint, link_frame = stack.pop()
-        pending = []
-        for jname in tree.child_joints[link]:
-            js = tree.joints[jname]
-            placement = link_in_joint * pin.SE3(js.rotation, js.translation)
-            if js.movable and jname not in locked:
-                jmodel = _joint_model(js)
-                new_jid = model.addJoint(
-                    parent_jid,
-                    jmodel,
-                    placement,
-                    jname,
-                    np.array([js.effort]),
-                    np.array([js.velocity]),
-                    np.array([js.lower]),
-                    np.array([js.upper]),
-                )
-                jframe = model.addFrame(pin.Frame(jname, new_jid, link_frame, pin.SE3.Identity(), pin.FrameType.JOINT))
-                model.appendBodyToJoint(new_jid, _inertia(tree, js.child), pin.SE3.Identity())
-                cframe = model.addBodyFrame(js.child, new_jid, pin.SE3.Identity(), jframe)
-                pending.append((js.child, new_jid, pin.SE3.Identity(), cframe))
-            else:
-                if js.type in ("floating", "planar") and jname not in locked:
-                    raise MalformedURDF(tree.source, f"joint {jname!r} of type {js.type!r} is not supported in an arm")
-                if jname in locked:
-                    placement = placement * _locked_motion(js, locked[jname])
-                fframe = model.addFrame(pin.Frame(jname, parent_jid, link_frame, placement, pin.FrameType.FIXED_JOINT))
-                model.appendBodyToJoint(parent_jid, _inertia(tree, js.child), placement)
-                cframe = model.addBodyFrame(js.child, parent_jid, placement, fframe)
-                pending.append((js.child, parent_jid, placement, cframe))
-        stack.extend(reversed(pending))
+        jname, parent_jid, link_in_joint, link_frame = stack.pop()
+        js = tree.joints[jname]
+        placement = link_in_joint * pin.SE3(js.rotation, js.translation)
+        if js.movable and jname not in locked:
+            new_jid = model.addJoint(
+                parent_jid,
+                _joint_model(js),
+                placement,
+                jname,
+                np.array([js.effort]),
+                np.array([js.velocity]),
+                np.array([js.lower]),
+                np.array([js.upper]),
+            )
+            jframe = model.addFrame(pin.Frame(jname, new_jid, link_frame, pin.SE3.Identity(), pin.FrameType.JOINT))
+            model.appendBodyToJoint(new_jid, _inertia(tree, js.child), pin.SE3.Identity())
+            cframe = model.addBodyFrame(js.child, new_jid, pin.SE3.Identity(), jframe)
+            child = (new_jid, pin.SE3.Identity(), cframe)
+        else:
+            if js.type in ("floating", "planar") and jname not in locked:
+                raise MalformedURDF(tree.source, f"joint {jname!r} of type {js.type!r} is not supported in an arm")
+            if jname in locked:
+                placement = placement * _locked_motion(js, locked[jname])
+            fframe = model.addFrame(pin.Frame(jname, parent_jid, link_frame, placement, pin.FrameType.FIXED_JOINT))
+            model.appendBodyToJoint(parent_jid, _inertia(tree, js.child), placement)
+            cframe = model.addBodyFrame(js.child, parent_jid, placement, fframe)
+            child = (parent_jid, placement, cframe)
+        stack.extend((j, *child) for j in reversed(tree.child_joints[js.child]))
+    check_depth_first(model)
     return model
+
+
+def check_depth_first(model: pin.Model) -> None:
+    """Check that every joint's subtree is a contiguous index range starting at the joint.
+
+    Raises:
+        InvalidModel: A subtree is not contiguous (the CRBA would be wrong).
+    """
+    for i in range(1, model.njoints):
+        sub = list(model.subtrees[i])
+        if sub != list(range(i, i + len(sub))):
+            raise InvalidModel(
+                f"internal error: joint {model.names[i]!r} has a non-contiguous subtree {sub}; "
+                "joints must be added depth first"
+            )
+
+
+def body_links(model: pin.Model) -> dict[int, list[str]]:
+    """Links of each moving body: joint id -> link names, the moving link first, then the merged fixed ones."""
+    out: dict[int, list[str]] = {}
+    for f in model.frames:
+        if f.type == pin.FrameType.BODY:
+            out.setdefault(int(f.parentJoint), []).append(f.name)
+    return out
+
+
+def check_body_inertias(model: pin.Model, source: str) -> None:
+    """Check the mass properties of every moving body, after fixed links are merged into it.
+
+    Single links on fixed joints (sensor frames with zero inertia, 1e-6 kg dummy
+    roots, camera links whose own inertia breaks the triangle inequality) are
+    not checked alone: only the rigid body they are part of must be physical.
+
+    Args:
+        model: A model from :func:`build_model`.
+        source: Path or label of the URDF, for the message.
+
+    Raises:
+        InvalidMass: A body with inertia but mass <= 0.
+        InvalidInertia: A body with a negative principal moment or breaking the triangle inequality.
+    """
+    links = body_links(model)
+    for jid in range(1, model.njoints):
+        Y = model.inertias[jid]
+        names = links.get(jid, [model.names[jid]])
+        note = f" (in {source}; body of joint {model.names[jid]!r}"
+        note += f", with the fixed links {', '.join(names[1:])} merged into it)" if len(names) > 1 else ")"
+        check_mass_properties(names[0], float(Y.mass), np.asarray(Y.inertia), note)
 
 
 def _locked_motion(js: JointSpec, value: float) -> pin.SE3:

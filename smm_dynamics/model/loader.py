@@ -11,14 +11,21 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from smm_dynamics.exceptions import InvalidModel, MalformedURDF, NoActuatedJoint, UnknownFrame, UnknownModel
-from smm_dynamics.model.build import ROOT_JOINT_NAME, build_model
+from smm_dynamics.exceptions import (
+    AmbiguousEndEffector,
+    InvalidModel,
+    MalformedURDF,
+    NoActuatedJoint,
+    UnknownFrame,
+    UnknownModel,
+)
+from smm_dynamics.model.build import ROOT_JOINT_NAME, build_model, check_body_inertias
 from smm_dynamics.model.resources import bundled_dir
 from smm_dynamics.model.sidecar import SIDECAR_SUFFIX, read_sidecar, sidecar_path
 from smm_dynamics.model.space_manipulator import ArmJoint, SpaceManipulator
 from smm_dynamics.model.urdf import URDFTree, parse_urdf
 
-__all__ = ["assemble", "load", "load_string", "names"]
+__all__ = ["assemble", "ee_candidates", "load", "load_string", "names"]
 
 
 def names() -> list[str]:
@@ -102,19 +109,29 @@ def _read(path: Path) -> bytes:
         raise MalformedURDF(str(path), f"cannot read: {exc}") from None
 
 
-def _resolve_ee_link(tree: URDFTree, ee_frame: str | None) -> tuple[str, str]:
+def ee_candidates(tree: URDFTree) -> list[str]:
+    """Default end-effector candidates: the leaves of the longest chains.
+
+    Leaves are ranked by the number of movable joints from the root, ties broken by
+    the number of joints of any type (the longest chain); the best-ranked leaves are
+    returned in document order (one, unless several chains are equally long).
+    """
+    leaves = [ln for ln, js in tree.child_joints.items() if not js]
+    rank = {}
+    for ln in leaves:
+        path = tree.path_to(ln)
+        rank[ln] = (sum(tree.joints[j].movable for j in path), len(path))
+    best = max(rank.values())
+    return [ln for ln in leaves if rank[ln] == best]
+
+
+def _resolve_ee_link(tree: URDFTree, ee_frame: str | None, source: str = "") -> tuple[str, str]:
     """End-effector frame name and the link it is attached to."""
     if ee_frame is None:
-        leaves = [ln for ln, js in tree.child_joints.items() if not js]
-        depth = {ln: sum(tree.joints[j].movable for j in tree.path_to(ln)) for ln in leaves}
-        best = max(depth.values())
-        deepest = [ln for ln in leaves if depth[ln] == best]
-        if len(deepest) != 1:
-            raise UnknownFrame(
-                "(none given)",
-                [f"several candidate end effectors, pass ee_frame= one of: {', '.join(deepest)}"],
-            )
-        return deepest[0], deepest[0]
+        best = ee_candidates(tree)
+        if len(best) != 1:
+            raise AmbiguousEndEffector(source or tree.source, best)
+        return best[0], best[0]
     if ee_frame in tree.links:
         return ee_frame, ee_frame
     if ee_frame in tree.joints:
@@ -163,7 +180,7 @@ def assemble(
         )
     if base_link is not None and base_link != tree.root:
         raise InvalidModel(f"{source}: sidecar base_link {base_link!r} is not the URDF's root link {tree.root!r}")
-    ee_name, ee_link = _resolve_ee_link(tree, ee_frame)
+    ee_name, ee_link = _resolve_ee_link(tree, ee_frame, source)
     chain = set(tree.path_to(ee_link))
     locked: dict[str, float] = {}
     mimics = []
@@ -181,6 +198,7 @@ def assemble(
             stacklevel=3,
         )
     model = build_model(tree, root, locked=locked)
+    check_body_inertias(model, source or name)
     arm = []
     for jid in range(2, model.njoints):
         jname = model.names[jid]

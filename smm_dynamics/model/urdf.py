@@ -201,40 +201,52 @@ def _parse_inertial(link: str, elem: ET.Element | None) -> InertialSpec | None:
     v = {k: _float(in_el.get(k), f"{where} <inertia {k}>", 0.0) for k in names}
     I_in = np.array([[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]], [v["ixz"], v["iyz"], v["izz"]]])
     inertia = R @ I_in @ R.T
-    check_mass_properties(link, mass, inertia)
-    if mass == 0.0:
+    if mass < 0.0:
+        raise InvalidMass(link, mass)
+    if mass == 0.0 and not np.any(inertia):
         return None
+    # the full checks apply to each moving body after fixed links are merged (check_body_inertias)
     return InertialSpec(mass=mass, com=com, inertia=inertia)
 
 
-def check_mass_properties(link: str, mass: float, inertia: np.ndarray) -> None:
-    """Reject non-physical mass properties of ``link``: mass [kg], inertia about the CoM (3, 3) [kg m^2].
+def check_mass_properties(link: str, mass: float, inertia: np.ndarray, note: str = "") -> None:
+    """Reject non-physical mass properties of a body: mass [kg], inertia about the CoM (3, 3) [kg m^2].
+
+    A body of mass 0 with zero inertia is massless (accepted). With mass > 0 the
+    principal moments must be >= 0 (a thin rod or a point mass has zero moments)
+    and satisfy the triangle inequality, both to the relative tolerance
+    :data:`INERTIA_RTOL` of the largest moment.
+
+    Args:
+        link: Name of the link (the moving link of a merged body), for the message.
+        mass: Mass [kg].
+        inertia: Rotational inertia about the centre of mass [kg m^2], shape (3, 3).
+        note: Extra text for the message (e.g. the fixed links merged into the body).
 
     Raises:
-        InvalidMass: Inertia given with mass <= 0 (mass 0 with zero inertia is a massless link).
-        InvalidInertia: Not positive definite, or breaks the triangle inequality (rel. tol. 1e-6).
+        InvalidMass: Inertia given with mass <= 0, or a mass above 1e15 kg.
+        InvalidInertia: A negative principal moment, or one larger than the sum of the other two.
     """
     try:
         eig = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
     except np.linalg.LinAlgError:
-        raise InvalidInertia(link, [np.nan] * 3, "eigenvalues cannot be computed (overflow)") from None
+        raise InvalidInertia(link, [np.nan] * 3, "eigenvalues cannot be computed (overflow)" + note) from None
     if not np.all(np.isfinite(eig)) or not math.isfinite(mass * 1.0) or mass > 1e15:
-        raise InvalidMass(link, mass) if mass > 1e15 else InvalidInertia(link, eig, "not finite")
-    massless = mass == 0.0 and not np.any(inertia)
-    if massless:
+        raise InvalidMass(link, mass) if mass > 1e15 else InvalidInertia(link, eig, "not finite" + note)
+    if mass == 0.0 and not np.any(inertia):
         return
     if mass <= 0.0:
         raise InvalidMass(link, mass)
     scale = max(float(np.max(np.abs(eig))), 1e-300)
-    if np.min(eig) <= 0.0:
-        raise InvalidInertia(link, eig, "not positive definite")
+    if np.min(eig) < -INERTIA_RTOL * scale:
+        raise InvalidInertia(link, eig, "not positive definite (a principal moment is negative)" + note)
     s = float(np.sum(eig))
     for e in eig:
         if e > s - e + INERTIA_RTOL * scale:
             raise InvalidInertia(
                 link,
                 eig,
-                "violates the triangle inequality (a principal moment exceeds the sum of the other two)",
+                "violates the triangle inequality (a principal moment exceeds the sum of the other two)" + note,
             )
 
 
