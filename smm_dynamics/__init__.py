@@ -22,7 +22,7 @@ from smm_dynamics.jacobians import (
     generalized_jacobian,
     reduced_dynamics,
 )
-from smm_dynamics.model import SpaceManipulator, load, mount_arm
+from smm_dynamics.model import SpaceManipulator, load, mount_arm, mount_arms
 from smm_dynamics.model import names as _model_names
 from smm_dynamics.momentum import Momentum, com, ee_pose, free_floating_velocity, momentum
 from smm_dynamics.singularity import dynamic_singularity_measure, find_dynamic_singularities
@@ -78,6 +78,7 @@ __all__ = [
     "models",
     "momentum",
     "mount_arm",
+    "mount_arms",
     "nonlinear_effects",
     "reduced_dynamics",
     "scenarios",

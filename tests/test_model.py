@@ -48,6 +48,7 @@ def test_registry_names():
             "titus_rrp",
             "titus_elbow",
             "ur5_on_satellite",
+            "dual_ur5_on_satellite",
             "panda_on_satellite",
             "antonello2019_smm",
         ]

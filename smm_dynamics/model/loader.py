@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import os
+import stat
 import warnings
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -24,8 +25,9 @@ from smm_dynamics.model.resources import bundled_dir
 from smm_dynamics.model.sidecar import SIDECAR_SUFFIX, read_sidecar, sidecar_path
 from smm_dynamics.model.space_manipulator import ArmJoint, SpaceManipulator
 from smm_dynamics.model.urdf import URDFTree, parse_urdf
+from smm_dynamics.model.xml_safe import MAX_URDF_BYTES
 
-__all__ = ["assemble", "ee_candidates", "load", "load_string", "names"]
+__all__ = ["assemble", "ee_candidates", "load", "load_string", "names", "read_urdf_bytes"]
 
 
 def names() -> list[str]:
@@ -85,7 +87,7 @@ def load(
             raise UnknownModel(text, [*names(), "(or a path to an existing URDF file)"])
         side = sidecar_path(path)
         sidecar = read_sidecar(side) if side.is_file() else {}
-    tree = parse_urdf(_read(path), source=str(path), strict=strict)
+    tree = parse_urdf(read_urdf_bytes(path), source=str(path), strict=strict)
     meta = sidecar.get("model", {})
     return assemble(
         tree,
@@ -102,11 +104,25 @@ def load(
     )
 
 
-def _read(path: Path) -> bytes:
+def read_urdf_bytes(path: Path) -> bytes:
+    """The bytes of a URDF file, its size checked before anything is read.
+
+    Raises:
+        MalformedURDF: Not a regular file, larger than ``MAX_URDF_BYTES``, or unreadable.
+    """
     try:
-        return path.read_bytes()
+        with open(path, "rb") as fh:
+            st = os.fstat(fh.fileno())
+            if not stat.S_ISREG(st.st_mode):
+                raise MalformedURDF(str(path), "not a regular file")
+            if st.st_size > MAX_URDF_BYTES:
+                raise MalformedURDF(str(path), f"file is {st.st_size} bytes, larger than the {MAX_URDF_BYTES} accepted")
+            data = fh.read(MAX_URDF_BYTES + 1)
     except OSError as exc:
-        raise MalformedURDF(str(path), f"cannot read: {exc}") from None
+        raise MalformedURDF(str(path), f"cannot read: {exc.strerror or exc}") from None
+    if len(data) > MAX_URDF_BYTES:
+        raise MalformedURDF(str(path), f"file is larger than the {MAX_URDF_BYTES} bytes accepted")
+    return data
 
 
 def ee_candidates(tree: URDFTree) -> list[str]:
@@ -149,6 +165,7 @@ def assemble(
     name: str,
     root: str | None = "free-flyer",
     ee_frame: str | None = None,
+    ee_frames: Sequence[str] | None = None,
     keep_off_chain_joints: bool = False,
     base_link: str | None = None,
     cmg_spec: Mapping[str, Any] | None = None,
@@ -161,7 +178,9 @@ def assemble(
         tree: The kinematic tree; its root link is the base.
         name: Model name.
         root: ``"free-flyer"``, ``"planar"`` or None (see :func:`load`).
-        ee_frame: End-effector frame name, or None for the unique deepest leaf.
+        ee_frame: End-effector frame name, or None for the leaf of the longest chain.
+        ee_frames: Several end-effector frames (one per arm; replaces ``ee_frame``);
+            joints on the chain to any of them are arm joints.
         keep_off_chain_joints: See :func:`load`.
         base_link: If given, must equal the tree's root link.
         cmg_spec: The sidecar's ``[cmg]`` table, or None.
@@ -180,8 +199,9 @@ def assemble(
         )
     if base_link is not None and base_link != tree.root:
         raise InvalidModel(f"{source}: sidecar base_link {base_link!r} is not the URDF's root link {tree.root!r}")
-    ee_name, ee_link = _resolve_ee_link(tree, ee_frame, source)
-    chain = set(tree.path_to(ee_link))
+    resolved = [_resolve_ee_link(tree, e, source) for e in ee_frames] if ee_frames else []
+    resolved = resolved or [_resolve_ee_link(tree, ee_frame, source)]
+    chain = {j for _, link in resolved for j in tree.path_to(link)}
     locked: dict[str, float] = {}
     mimics = []
     for js in tree.joints.values():
@@ -226,7 +246,8 @@ def assemble(
         planar=root == "planar",
         root=root,
         base_frame=tree.root,
-        ee_frame=ee_name,
+        ee_frame=resolved[0][0],
+        ee_frames=tuple(n for n, _ in resolved),
         arm_joints=tuple(arm),
         cmg=cmg,
         source=source,

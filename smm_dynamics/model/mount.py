@@ -1,4 +1,4 @@
-"""``smm.mount_arm``: put a fixed-base arm on a box-shaped satellite base."""
+"""``smm.mount_arm`` and ``smm.mount_arms``: put one or several fixed-base arms on a box-shaped satellite base."""
 
 from __future__ import annotations
 
@@ -6,14 +6,15 @@ import os
 import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from smm_dynamics.exceptions import InvalidParameter, ShapeError
-from smm_dynamics.model.loader import assemble
+from smm_dynamics.exceptions import AmbiguousEndEffector, InvalidModel, InvalidParameter, ShapeError
+from smm_dynamics.model.loader import assemble, ee_candidates, read_urdf_bytes
 from smm_dynamics.model.resources import erd_robot, resolve_package_uri
 from smm_dynamics.model.space_manipulator import SpaceManipulator
 from smm_dynamics.model.urdf import (
@@ -25,7 +26,16 @@ from smm_dynamics.model.urdf import (
 )
 from smm_dynamics.model.xml_safe import parse_xml
 
-__all__ = ["BASE_LINK", "MOUNT_JOINT", "box_inertia", "mount_arm", "mount_from_sidecar"]
+__all__ = [
+    "BASE_LINK",
+    "MOUNT_JOINT",
+    "ArmMount",
+    "SatelliteBase",
+    "box_inertia",
+    "mount_arm",
+    "mount_arms",
+    "mount_from_sidecar",
+]
 
 #: Name of the satellite base link added by :func:`mount_arm`.
 BASE_LINK = "satellite_base"
@@ -83,15 +93,16 @@ def _base_inertia(value: Any, mass: float) -> np.ndarray:
     return inertia
 
 
-def _fixed_subtree_com(tree: URDFTree, link: str, placement: pin.SE3, base_mass: float) -> np.ndarray:
-    """CoM, in box axes, of the box (mass ``base_mass`` at its centre) and the links fixed to ``link``.
+def _fixed_subtree_com(parts: Sequence[tuple[URDFTree, pin.SE3]], base_mass: float) -> np.ndarray:
+    """CoM, in box axes, of the box (mass ``base_mass`` at its centre) and the arm links fixed to it.
 
-    ``placement`` is the pose of ``link`` in box axes; only ``fixed`` joints are followed.
+    ``parts`` holds each arm's tree and the pose of its root link in box axes; from
+    each root only ``fixed`` joints are followed.
     """
     total, moment = base_mass, np.zeros(3)
-    stack = [(link, placement)]
+    stack = [(tree, tree.root, M) for tree, M in parts]
     while stack:
-        ln, M = stack.pop()
+        tree, ln, M = stack.pop()
         spec = tree.links[ln].inertial
         if spec is not None:
             total += spec.mass
@@ -99,12 +110,242 @@ def _fixed_subtree_com(tree: URDFTree, link: str, placement: pin.SE3, base_mass:
         for jn in tree.child_joints[ln]:
             js = tree.joints[jn]
             if js.type == "fixed":
-                stack.append((js.child, M * pin.SE3(js.rotation, js.translation)))
+                stack.append((tree, js.child, M * pin.SE3(js.rotation, js.translation)))
     return moment / total
 
 
 def _fmt(v: np.ndarray) -> str:
     return " ".join(repr(float(x)) for x in v)
+
+
+@dataclass(frozen=True)
+class SatelliteBase:
+    """The box-shaped satellite base of :func:`mount_arms`.
+
+    Attributes:
+        mass: Base mass [kg], > 0.
+        size: Box edges [m]: a scalar (cube) or ``(a, b, c)``.
+        inertia: Base inertia about the box centre, box axes [kg m^2], (3,) diagonal
+            or (3, 3); None: a uniform box of ``size``.
+    """
+
+    mass: float
+    size: float | Sequence[float] = 1.0
+    inertia: Any = None
+
+
+@dataclass(frozen=True)
+class ArmMount:
+    """One arm of :func:`mount_arms` and where it sits on the base.
+
+    Attributes:
+        arm: example-robot-data robot name (``"ur5"``, ...) or a URDF path.
+        position: Arm root-link origin relative to the box centre, box axes [m], shape (3,).
+        rpy: Arm root-link orientation in box axes, URDF roll-pitch-yaw [rad], shape (3,).
+        ee_frame: End-effector frame in the arm's own names (before the prefix); None:
+            the robot's known tool frame, else the leaf of its longest chain.
+        prefix: Prepended to every link, joint and material name of this arm
+            (needed when two arms share names, e.g. two UR5s).
+    """
+
+    arm: str
+    position: Sequence[float] = (0.0, 0.0, 0.5)
+    rpy: Sequence[float] = (0.0, 0.0, 0.0)
+    ee_frame: str | None = None
+    prefix: str = ""
+
+
+def _base_params(base: SatelliteBase) -> tuple[float, np.ndarray, np.ndarray]:
+    """Checked base mass [kg], edges (3,) [m] and inertia about the box centre (3, 3) [kg m^2]."""
+    mass = _positive("base_mass", base.mass, "kg")
+    if np.ndim(base.size) == 0:
+        size = np.full(3, _positive("base_size", base.size, "m"))
+    else:
+        size = _vec3("base_size", base.size)
+        if np.any(size <= 0):
+            raise InvalidParameter("base_size", size.tolist(), "edges must be > 0 m")
+    inertia = box_inertia(mass, size) if base.inertia is None else _base_inertia(base.inertia, mass)
+    return mass, size, inertia
+
+
+def _prefixed(root_el: ET.Element, prefix: str) -> None:
+    """Prepend ``prefix`` to every link, joint and material name of a ``<robot>`` element, in place."""
+    if not prefix:
+        return
+    for el in root_el.iter():
+        if el.tag in ("link", "joint", "material") and el.get("name") is not None:
+            el.set("name", prefix + el.get("name"))
+        elif el.tag in ("parent", "child") and el.get("link") is not None:
+            el.set("link", prefix + el.get("link"))
+        elif el.tag == "mimic" and el.get("joint") is not None:
+            el.set("joint", prefix + el.get("joint"))
+
+
+def _read_arm(spec: ArmMount, strict: bool) -> tuple[ET.Element, URDFTree, str, str]:
+    """The arm's ``<robot>`` element (meshes resolved, names prefixed), its tree, a label and its end effector."""
+    arm_text = os.fspath(spec.arm)
+    if Path(arm_text).is_file():
+        path, default_ee, label = Path(arm_text), None, Path(arm_text).stem
+    else:
+        path, default_ee = erd_robot(arm_text)
+        label = arm_text
+    data = read_urdf_bytes(path)
+    parse_urdf(data, source=str(path), strict=strict)  # validates and warns once about deviations
+    root_el = parse_xml(data, str(path))
+    for mesh in root_el.iter("mesh"):
+        fn = mesh.get("filename")
+        if fn:
+            mesh.set("filename", resolve_package_uri(fn, near=path.parent))
+    _prefixed(root_el, spec.prefix)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", URDFDeviationWarning)  # already reported
+        tree = parse_urdf(ET.tostring(root_el), source=str(path), strict=strict)
+    ee = spec.ee_frame or default_ee
+    if ee is None:
+        best = ee_candidates(tree)
+        if len(best) != 1:
+            raise AmbiguousEndEffector(str(path), best)
+        return root_el, tree, label, best[0]
+    return root_el, tree, label, spec.prefix + ee
+
+
+def _as_arm(spec: ArmMount | Mapping[str, Any], i: int, n: int) -> ArmMount:
+    if isinstance(spec, Mapping):
+        unknown = sorted(set(spec) - {"arm", "position", "rpy", "ee_frame", "prefix"})
+        if unknown or "arm" not in spec:
+            raise InvalidParameter(
+                f"arms[{i}]", dict(spec), "needs 'arm'; allowed keys: arm, position, rpy, ee_frame, prefix"
+            )
+        spec = ArmMount(**spec)
+    if not isinstance(spec, ArmMount) or not isinstance(spec.arm, (str, os.PathLike)):
+        raise InvalidParameter(f"arms[{i}]", spec, "must be an ArmMount or a mapping with an 'arm' name or path")
+    if not isinstance(spec.prefix, str) or (n > 1 and not spec.prefix):
+        spec = ArmMount(spec.arm, spec.position, spec.rpy, spec.ee_frame, spec.prefix or f"arm{i}_")
+    return spec
+
+
+def mount_arms(
+    base: SatelliteBase | Mapping[str, Any],
+    arms: Sequence[ArmMount | Mapping[str, Any]],
+    *,
+    name: str | None = None,
+    keep_off_chain_joints: bool = False,
+    strict: bool = False,
+    cmg_spec: Mapping[str, Any] | None = None,
+) -> SpaceManipulator:
+    """Mount one or more fixed-base arms on a box-shaped satellite base with a free-flyer root.
+
+    The base body is the box plus every arm link rigidly fixed to it (each arm's
+    root link); the base frame is put at the CoM of that body, axes along the box
+    edges (``metadata["mount"]["base_frame_offset"]`` is the box centre's offset).
+    Arm ``i`` (its names prefixed, by default ``arm{i}_`` when there are several
+    arms) hangs off the fixed joint ``{prefix}satellite_mount``. ``robot.ee_frames``
+    lists the end effectors in arm order; ``robot.ee_frame`` is the first.
+
+    Args:
+        base: A :class:`SatelliteBase`, or a mapping with its fields (``mass``, ``size``, ``inertia``).
+        arms: One :class:`ArmMount` (or mapping of its fields) per arm, at least one.
+        name: Model name; default ``"<arm>_on_satellite"`` (one arm) or the arm names joined by ``"_"``.
+        keep_off_chain_joints: Keep joints off the base-to-end-effector chains (fingers) as arm joints.
+        strict: Reject deviations from urdfdom's rules in the arm URDFs.
+        cmg_spec: Optional ``[cmg]`` table declaring a CMG cluster on the base.
+
+    Returns:
+        The mounted SMM.
+
+    Raises:
+        InvalidParameter: Non-positive mass or size, non-finite values, bad arm specs, clashing names.
+        ShapeError: Wrong vector shapes.
+        UnknownModel: Unknown example-robot-data robot.
+        AmbiguousEndEffector: An arm without ``ee_frame`` whose longest chains tie.
+    """
+    if isinstance(base, Mapping):
+        unknown = sorted(set(base) - {"mass", "size", "inertia"})
+        if unknown or "mass" not in base:
+            raise InvalidParameter("base", dict(base), "needs 'mass'; allowed keys: mass, size, inertia")
+        base = SatelliteBase(**base)
+    if not isinstance(base, SatelliteBase):
+        raise InvalidParameter("base", base, "must be a SatelliteBase or a mapping of its fields")
+    if isinstance(arms, (str, bytes, Mapping, ArmMount)) or not isinstance(arms, Sequence) or not arms:
+        raise InvalidParameter("arms", arms, "must be a non-empty list of arm specs")
+    specs = [_as_arm(a, i, len(arms)) for i, a in enumerate(arms)]
+    return _mount(base, specs, name=name, keep=keep_off_chain_joints, strict=strict, cmg_spec=cmg_spec, single=False)
+
+
+def _mount(
+    base: SatelliteBase,
+    specs: Sequence[ArmMount],
+    *,
+    name: str | None,
+    keep: bool,
+    strict: bool,
+    cmg_spec: Mapping[str, Any] | None,
+    single: bool,
+) -> SpaceManipulator:
+    mass, size, inertia = _base_params(base)
+    poses = [(_vec3("mount_position", a.position), _vec3("mount_rpy", a.rpy)) for a in specs]
+    read = [_read_arm(a, strict) for a in specs]
+    # base frame at the CoM of the base body: box plus the arm links fixed to it (API.md)
+    c = _fixed_subtree_com(
+        [(tree, pin.SE3(rpy_to_matrix(r), p)) for (_, tree, _, _), (p, r) in zip(read, poses, strict=True)], mass
+    )
+    robot_el = ET.Element("robot")
+    robot_el.append(_base_link(mass, inertia, size, c))
+    seen: dict[str, int] = {BASE_LINK: -1}
+    for i, ((root_el, tree, _, _), (p, r), spec) in enumerate(zip(read, poses, specs, strict=True)):
+        for n in (*tree.links, *tree.joints, spec.prefix + MOUNT_JOINT):
+            if seen.setdefault(n, i) != i:
+                raise InvalidParameter(f"arms[{i}]", spec.arm, f"name {n!r} is also used by another arm; give a prefix")
+        joint = ET.SubElement(robot_el, "joint", name=spec.prefix + MOUNT_JOINT, type="fixed")
+        ET.SubElement(joint, "origin", xyz=_fmt(p - c), rpy=_fmt(r))
+        ET.SubElement(joint, "parent", link=BASE_LINK)
+        ET.SubElement(joint, "child", link=tree.root)
+        robot_el.extend(list(root_el))
+    labels = [label for _, _, label, _ in read]
+    model_name = name or (f"{labels[0]}_on_satellite" if single else "_".join(labels) + "_on_satellite")
+    robot_el.set("name", model_name)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", URDFDeviationWarning)  # already reported for the arm files
+        tree = parse_urdf(ET.tostring(robot_el, encoding="unicode"), source=f"{model_name} (mounted)", strict=strict)
+    ees = [ee for _, _, _, ee in read]
+    arms_meta = [
+        {
+            "arm": os.fspath(a.arm),
+            "prefix": a.prefix,
+            "mount_position": p.tolist(),
+            "mount_rpy": r.tolist(),
+            "ee_frame": ee,
+        }
+        for a, (p, r), ee in zip(specs, poses, ees, strict=True)
+    ]
+    meta: dict[str, Any] = {"base_mass": mass, "base_size": size.tolist(), "base_inertia": inertia.tolist()}
+    meta |= {"base_frame_offset": c.tolist()}
+    meta |= {k: arms_meta[0][k] for k in ("arm", "mount_position", "mount_rpy")} if single else {"arms": arms_meta}
+    return assemble(
+        tree,
+        name=model_name,
+        root="free-flyer",
+        ee_frames=ees,
+        keep_off_chain_joints=keep,
+        cmg_spec=cmg_spec,
+        metadata={"mount": meta},
+        source=str(read[0][1].source) if single else f"{model_name} (mounted)",
+    )
+
+
+def _base_link(mass: float, inertia: np.ndarray, size: np.ndarray, c: np.ndarray) -> ET.Element:
+    """The ``<link>`` of the box: mass at the box centre, which is at ``-c`` from the base frame."""
+    base = ET.Element("link", name=BASE_LINK)
+    inert = ET.SubElement(base, "inertial")
+    ET.SubElement(inert, "origin", xyz=_fmt(-c), rpy="0 0 0")
+    ET.SubElement(inert, "mass", value=repr(mass))
+    keys = {"ixx": (0, 0), "ixy": (0, 1), "ixz": (0, 2), "iyy": (1, 1), "iyz": (1, 2), "izz": (2, 2)}
+    ET.SubElement(inert, "inertia", **{k: repr(float(inertia[i, j])) for k, (i, j) in keys.items()})
+    vis = ET.SubElement(base, "visual")
+    ET.SubElement(vis, "origin", xyz=_fmt(-c), rpy="0 0 0")
+    geo = ET.SubElement(vis, "geometry")
+    ET.SubElement(geo, "box", size=_fmt(size))
+    return base
 
 
 def mount_arm(
@@ -126,7 +367,7 @@ def mount_arm(
     The base frame is at the centre (and centre of mass) of the box, axes along
     its edges. The arm's root link frame is placed at ``mount_position`` with
     orientation ``mount_rpy`` in base axes. Mesh URIs ``package://...`` are
-    resolved to absolute paths.
+    resolved to absolute paths. Several arms: :func:`mount_arms`.
 
     Args:
         arm: example-robot-data robot name (``"ur5"``, ``"panda"``, or any URDF stem
@@ -141,7 +382,7 @@ def mount_arm(
             which is offset from the box centre by ``metadata["mount"]["base_frame_offset"]``.
         mount_rpy: Arm root-link orientation, URDF roll-pitch-yaw [rad], shape (3,).
         ee_frame: End-effector frame; default: the robot's known tool frame, else
-            the unique deepest leaf link.
+            the leaf of the longest chain.
         name: Model name; default ``"<arm>_on_satellite"``.
         keep_off_chain_joints: Keep joints off the base-to-end-effector chain
             (e.g. the Panda's fingers) as arm joints instead of locking them.
@@ -156,79 +397,16 @@ def mount_arm(
         ShapeError: Wrong vector shapes.
         UnknownModel: Unknown example-robot-data robot.
     """
-    arm_text = os.fspath(arm)
-    if Path(arm_text).is_file():
-        path, default_ee = Path(arm_text), None
-        label = Path(arm_text).stem
-    else:
-        path, default_ee = erd_robot(arm_text)
-        label = arm_text
-    mass = _positive("base_mass", base_mass, "kg")
-    if np.ndim(base_size) == 0:
-        size = np.full(3, _positive("base_size", base_size, "m"))
-    else:
-        size = _vec3("base_size", base_size)
-        if np.any(size <= 0):
-            raise InvalidParameter("base_size", size.tolist(), "edges must be > 0 m")
-    if base_inertia is None:
-        inertia = box_inertia(mass, size)
-    else:
-        inertia = _base_inertia(base_inertia, mass)
-    pos = _vec3("mount_position", mount_position)
-    rpy = _vec3("mount_rpy", mount_rpy)
+    if not isinstance(arm, (str, os.PathLike)):
+        raise InvalidParameter("arm", arm, "must be an example-robot-data robot name or a URDF path")
+    if ee_frame is not None and not isinstance(ee_frame, str):
+        raise InvalidParameter("ee_frame", ee_frame, "must be a frame name")
+    spec = ArmMount(os.fspath(arm), mount_position, mount_rpy, ee_frame)
+    base = SatelliteBase(base_mass, base_size, base_inertia)
+    return _mount(base, [spec], name=name, keep=keep_off_chain_joints, strict=strict, cmg_spec=cmg_spec, single=True)
 
-    data = path.read_bytes()
-    arm_tree = parse_urdf(data, source=str(path), strict=strict)  # warns once about deviations
-    root_el = parse_xml(data, str(path))
-    for mesh in root_el.iter("mesh"):
-        fn = mesh.get("filename")
-        if fn:
-            mesh.set("filename", resolve_package_uri(fn, near=path.parent))
-    # The base body is the box plus every arm link rigidly fixed to it (the arm's root
-    # link): put the base frame at the CoM of that rigid body (API.md: base frame at base CoM).
-    c = _fixed_subtree_com(arm_tree, arm_tree.root, pin.SE3(rpy_to_matrix(rpy), pos), mass)
-    base = ET.Element("link", name=BASE_LINK)
-    inert = ET.SubElement(base, "inertial")
-    ET.SubElement(inert, "origin", xyz=_fmt(-c), rpy="0 0 0")
-    ET.SubElement(inert, "mass", value=repr(mass))
-    keys = {"ixx": (0, 0), "ixy": (0, 1), "ixz": (0, 2), "iyy": (1, 1), "iyz": (1, 2), "izz": (2, 2)}
-    ET.SubElement(inert, "inertia", **{k: repr(float(inertia[i, j])) for k, (i, j) in keys.items()})
-    vis = ET.SubElement(base, "visual")
-    ET.SubElement(vis, "origin", xyz=_fmt(-c), rpy="0 0 0")
-    geo = ET.SubElement(vis, "geometry")
-    ET.SubElement(geo, "box", size=_fmt(size))
-    joint = ET.Element("joint", name=MOUNT_JOINT, type="fixed")
-    ET.SubElement(joint, "origin", xyz=_fmt(pos - c), rpy=_fmt(rpy))
-    ET.SubElement(joint, "parent", link=BASE_LINK)
-    ET.SubElement(joint, "child", link=arm_tree.root)
-    root_el.insert(0, joint)
-    root_el.insert(0, base)
-    model_name = name or f"{label}_on_satellite"
-    root_el.set("name", model_name)
-    xml = ET.tostring(root_el, encoding="unicode")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", URDFDeviationWarning)  # already reported for the arm file
-        tree = parse_urdf(xml, source=f"{path} mounted on {BASE_LINK}", strict=strict)
-    return assemble(
-        tree,
-        name=model_name,
-        root="free-flyer",
-        ee_frame=ee_frame or default_ee,
-        keep_off_chain_joints=keep_off_chain_joints,
-        cmg_spec=cmg_spec,
-        metadata={
-            "mount": {
-                "arm": arm_text,
-                "base_mass": mass,
-                "base_size": size.tolist(),
-                "base_inertia": inertia.tolist(),
-                "mount_position": pos.tolist(),
-                "base_frame_offset": c.tolist(),
-                "mount_rpy": rpy.tolist(),
-            }
-        },
-        source=str(path),
-    )
+
+_MOUNT_ARM_KEYS = {"arm", "prefix", "mount_position", "mount_rpy", "ee_frame"}
 
 
 def mount_from_sidecar(
@@ -239,10 +417,41 @@ def mount_from_sidecar(
     strict: bool = False,
     keep_off_chain_joints: bool | None = None,
 ) -> SpaceManipulator:
-    """Build a bundled mounted model from its sidecar's ``[mount]`` table (arguments override it)."""
+    """Build a bundled mounted model from its sidecar's ``[mount]`` table (arguments override it).
+
+    ``[mount]`` has either ``arm`` (one arm, the keys of :func:`mount_arm`) or an
+    array of tables ``[[mount.arms]]`` (keys ``arm``, ``prefix``, ``mount_position``,
+    ``mount_rpy``, ``ee_frame``) for :func:`mount_arms`.
+
+    Raises:
+        InvalidModel: ``[mount]`` has neither ``arm`` nor ``arms``, or both.
+    """
     m = dict(sidecar["mount"])
     model_meta = sidecar.get("model", {})
     keep = model_meta.get("keep_off_chain_joints", False) if keep_off_chain_joints is None else keep_off_chain_joints
+    if ("arm" in m) == ("arms" in m):
+        raise InvalidModel(f"sidecar of {name}: [mount] needs exactly one of 'arm' (one arm) or [[mount.arms]]")
+    if "arms" in m:
+        base = SatelliteBase(m.get("base_mass"), m.get("base_size", 1.0), m.get("base_inertia"))
+        arms = [
+            ArmMount(
+                a["arm"],
+                a.get("mount_position", (0.0, 0.0, 0.5)),
+                a.get("mount_rpy", (0.0, 0.0, 0.0)),
+                a.get("ee_frame"),
+                a.get("prefix", ""),
+            )
+            for a in m["arms"]
+        ]
+        if ee_frame is not None:
+            raise InvalidParameter(
+                "ee_frame", ee_frame, f"{name} has several arms: set each arm's ee_frame in its sidecar"
+            )
+        return mount_arms(
+            base, arms, name=name, keep_off_chain_joints=bool(keep), strict=strict, cmg_spec=sidecar.get("cmg")
+        )
+    if "base_mass" not in m:
+        raise InvalidModel(f"sidecar of {name}: [mount] has no base_mass")
     return mount_arm(
         m.pop("arm"),
         name=name,

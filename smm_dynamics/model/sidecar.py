@@ -19,6 +19,13 @@ Schema (every table and key optional unless stated)::
     mount_rpy = [0, 0, 0]
     ee_frame = "tool0"
 
+    [[mount.arms]]             # several arms (smm.mount_arms), instead of arm/mount_position/...
+    arm = "ur5"
+    prefix = "left_"           # prepended to the arm's link and joint names
+    mount_position = [0, 0.3, 0.5]
+    mount_rpy = [0, 0, 0]
+    ee_frame = "tool0"         # in the arm's own names
+
     [cmg]                      # CMG cluster on the base; see smm_dynamics.cmg.Cluster.from_spec
     type = "orthogonal_triad"
     h = 15.71
@@ -42,7 +49,7 @@ __all__ = ["SIDECAR_SUFFIX", "read_sidecar", "sidecar_path"]
 SIDECAR_SUFFIX = ".smm.toml"
 _KEYS = {
     "model": {"root", "base_link", "ee_frame", "keep_off_chain_joints", "description", "reference", "name"},
-    "mount": {"arm", "base_mass", "base_size", "base_inertia", "mount_position", "mount_rpy", "ee_frame"},
+    "mount": {"arm", "arms", "base_mass", "base_size", "base_inertia", "mount_position", "mount_rpy", "ee_frame"},
     "cmg": None,  # validated by the cluster itself
 }
 
@@ -62,7 +69,16 @@ _TYPES = [
     ("mount", "mount_position", (list,)),
     ("mount", "mount_rpy", (list,)),
     ("mount", "ee_frame", (str,)),
+    ("mount", "arms", (list,)),
 ]
+#: Keys of one ``[[mount.arms]]`` table and their types.
+_ARM_TYPES = {
+    "arm": (str,),
+    "prefix": (str,),
+    "mount_position": (list,),
+    "mount_rpy": (list,),
+    "ee_frame": (str,),
+}
 
 
 def sidecar_path(urdf_path: Path) -> Path:
@@ -101,7 +117,30 @@ def read_sidecar(path: Path) -> dict[str, Any]:
         if value is not None and not isinstance(value, kinds):
             want = " or ".join(k.__name__ for k in kinds)
             raise InvalidModel(f"sidecar {path}: [{table}] {key} = {value!r} must be {want}")
+    _check_arms(path, data.get("mount", {}).get("arms"))
     root = data.get("model", {}).get("root")
     if root is not None and root not in ("free-flyer", "planar"):
         raise InvalidModel(f"sidecar {path}: [model] root = {root!r}; expected 'free-flyer' or 'planar'")
     return data
+
+
+def _check_arms(path: Path, arms: list[Any] | None) -> None:
+    """Check the ``[[mount.arms]]`` tables: known keys of the right types, ``arm`` present."""
+    if arms is None:
+        return
+    if not arms:
+        raise InvalidModel(f"sidecar {path}: [mount] arms is empty")
+    for i, arm in enumerate(arms):
+        if not isinstance(arm, dict):
+            raise InvalidModel(f"sidecar {path}: [mount] arms[{i}] must be a table")
+        unknown = sorted(set(arm) - set(_ARM_TYPES))
+        if unknown:
+            raise InvalidModel(
+                f"sidecar {path}: unknown key(s) {unknown} in [[mount.arms]] {i}; allowed: {sorted(_ARM_TYPES)}"
+            )
+        if "arm" not in arm:
+            raise InvalidModel(f"sidecar {path}: [[mount.arms]] {i} has no arm")
+        for key, kinds in _ARM_TYPES.items():
+            if key in arm and not isinstance(arm[key], kinds):
+                want = " or ".join(k.__name__ for k in kinds)
+                raise InvalidModel(f"sidecar {path}: [[mount.arms]] {i} {key} = {arm[key]!r} must be {want}")

@@ -62,12 +62,14 @@ class SpaceManipulator:
         planar: True for a planar root joint (motion in the world x-y plane).
         root: ``"free-flyer"`` or ``"planar"``.
         base_frame: Name of the base body frame (the root link).
-        ee_frame: Name of the end-effector frame.
+        ee_frame: Name of the end-effector frame (the first of :attr:`ee_frames`).
         arm_joints: The arm joints in model order.
         cmg: The CMG cluster on the base (a ``smm_dynamics.cmg.Cluster``), or None.
         source: Path or label the model came from.
         urdf: The URDF text the model was built from (for viewers).
         metadata: Sidecar metadata (free-form, read-only by convention).
+        ee_frames: Every end-effector frame (one per arm of a multi-arm model),
+            ``ee_frame`` first; default ``(ee_frame,)``.
     """
 
     name: str
@@ -81,11 +83,13 @@ class SpaceManipulator:
     source: str = ""
     urdf: str = field(default="", repr=False)
     metadata: dict[str, Any] = field(default_factory=dict, repr=False)
+    ee_frames: tuple[str, ...] = ()
     _nq: int = field(init=False, repr=False, default=0)
     _nv: int = field(init=False, repr=False, default=0)
     _total_mass: float = field(init=False, repr=False, default=0.0)
     _ee_frame_id: int = field(init=False, repr=False, default=-1)
     _base_frame_id: int = field(init=False, repr=False, default=-1)
+    _ee_frame_ids: tuple[int, ...] = field(init=False, repr=False, default=())
 
     def __post_init__(self) -> None:
         # plain-int copies of the model sizes: the argument checks read them on every call
@@ -93,6 +97,11 @@ class SpaceManipulator:
         object.__setattr__(self, "_nv", int(self.model.nv))
         object.__setattr__(self, "_total_mass", float(sum(inertia.mass for inertia in self.model.inertias)))
         object.__setattr__(self, "_ee_frame_id", frame_id(self.model, self.ee_frame))
+        frames = tuple(self.ee_frames) or (self.ee_frame,)
+        if frames[0] != self.ee_frame or len(set(frames)) != len(frames):
+            raise InvalidParameter("ee_frames", frames, f"must be distinct and start with ee_frame {self.ee_frame!r}")
+        object.__setattr__(self, "ee_frames", frames)
+        object.__setattr__(self, "_ee_frame_ids", tuple(frame_id(self.model, f) for f in frames))
         object.__setattr__(self, "_base_frame_id", frame_id(self.model, self.base_frame))
 
     # ------------------------------------------------------------------ sizes and indices
@@ -130,6 +139,11 @@ class SpaceManipulator:
     def ee_frame_id(self) -> int:
         """Pinocchio frame index of the end effector."""
         return self._ee_frame_id
+
+    @property
+    def ee_frame_ids(self) -> tuple[int, ...]:
+        """Pinocchio frame indices of :attr:`ee_frames`."""
+        return self._ee_frame_ids
 
     @property
     def base_frame_id(self) -> int:

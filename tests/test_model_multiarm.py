@@ -1,0 +1,167 @@
+"""Several arms on one satellite: ``mount_arms``, ``ee_frames``, the bundled ``dual_ur5_on_satellite`` (issue 9)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import smm_dynamics as smm
+from smm_dynamics.exceptions import AmbiguousEndEffector, InvalidModel, InvalidParameter
+from smm_dynamics.model import ArmMount, SatelliteBase, mount_arms
+from smm_dynamics.sim import simulate
+
+EMPTY = np.zeros(0)
+
+
+@pytest.fixture(scope="module")
+def dual():
+    return smm.load("dual_ur5_on_satellite")
+
+
+def _random_q(robot, rng):
+    x = rng.normal(size=4)
+    return robot.configuration(rng.normal(size=3), x / np.linalg.norm(x), rng.uniform(-2, 2, robot.n_arm))
+
+
+def _gjm(robot, q, frame_id):
+    """Position GJM of one frame from Pinocchio calls: J_m - J_b M_bb^-1 M_bm (zero momentum)."""
+    model, data = robot.model, robot.create_data()
+    M = pin.crba(model, data, q)
+    M = np.triu(M) + np.triu(M, 1).T
+    J = pin.computeFrameJacobian(model, data, q, frame_id, pin.LOCAL_WORLD_ALIGNED)[:3]
+    nb = robot.n_base_v
+    return J[:, nb:] - J[:, :nb] @ np.linalg.solve(M[:nb, :nb], M[:nb, nb:])
+
+
+def test_dual_ur5_structure(dual):
+    assert dual.ee_frames == ("left_tool0", "right_tool0") and dual.ee_frame == "left_tool0"
+    assert dual.ee_frame_ids == tuple(dual.model.getFrameId(f, pin.FrameType.BODY) for f in dual.ee_frames)
+    assert dual.n_arm == 12
+    assert dual.arm_joint_names[:6] == [f"left_{n}" for n in smm.load("ur5_on_satellite").arm_joint_names]
+    # the base body: the cube plus both UR5 base_links (4 kg each, 0.5 m up): base frame at its CoM
+    ur5 = smm.load("ur5_on_satellite")
+    assert dual.base_inertia.mass == pytest.approx(508.0)
+    np.testing.assert_allclose(dual.metadata["mount"]["base_frame_offset"], [0, 0, 8 * 0.5 / 508], atol=1e-15)
+    np.testing.assert_allclose(dual.base_inertia.lever, 0.0, atol=1e-15)
+    assert dual.total_mass == pytest.approx(2 * ur5.total_mass - 500.0, rel=1e-12)
+    # the right arm sits at y = -0.3 turned by pi about z: its tool frame mirrors the left one's through the x-z plane
+    # and the y axis, i.e. (x, y, z) -> (-x, -y, z) about the mount point
+    q = dual.neutral()
+    data = dual.create_data()
+    pin.framesForwardKinematics(dual.model, data, q)
+    left, right = (data.oMf[i].translation for i in dual.ee_frame_ids)
+    c = np.array(dual.metadata["mount"]["base_frame_offset"])
+    np.testing.assert_allclose(right + c - [0, -0.3, 0.5], -(left + c - [0, 0.3, 0.5]) * [1, 1, -1], atol=1e-12)
+
+
+def test_dual_ur5_matches_pinocchio_parse(dual):
+    """Our model of the composed URDF equals Pinocchio's own parse of it (mass matrix, momentum, both tools)."""
+    ref = pin.buildModelFromXML(dual.urdf, pin.JointModelFreeFlyer())
+    assert list(ref.names)[2:] == list(dual.model.names)[2:]  # same depth-first order: left arm, then right arm
+    rng = np.random.default_rng(3)
+    d, dr = dual.create_data(), ref.createData()
+    for _ in range(3):
+        q, v = _random_q(dual, rng), rng.normal(size=dual.nv)
+        np.testing.assert_allclose(pin.crba(dual.model, d, q), pin.crba(ref, dr, q), rtol=0, atol=1e-10)
+        h = pin.computeCentroidalMomentum(dual.model, d, q, v).vector
+        np.testing.assert_allclose(h, pin.computeCentroidalMomentum(ref, dr, q, v).vector, rtol=0, atol=1e-10)
+        pin.framesForwardKinematics(dual.model, d, q)
+        pin.framesForwardKinematics(ref, dr, q)
+        for f in dual.ee_frames:
+            np.testing.assert_allclose(
+                d.oMf[dual.model.getFrameId(f)].homogeneous, dr.oMf[ref.getFrameId(f)].homogeneous, atol=1e-12
+            )
+
+
+def test_dual_ur5_free_floating_conserves_momentum_and_energy(dual):
+    rng = np.random.default_rng(5)
+    q0, v0 = _random_q(dual, rng), 0.3 * rng.normal(size=dual.nv)
+    tau = np.zeros(dual.nv)
+    data = dual.create_data()
+    rhs = lambda t, q, v, x: (smm.forward_dynamics(dual, q, v, tau, data=data), EMPTY)  # noqa: E731
+    tr = simulate(dual.model, rhs, q0, v0, duration=0.5, dt=0.002)
+    m0, m1 = smm.momentum(dual, q0, v0), smm.momentum(dual, tr.q[-1], tr.v[-1])
+    E0, E1 = smm.kinetic_energy(dual, q0, v0), smm.kinetic_energy(dual, tr.q[-1], tr.v[-1])
+    # measured: |dp| 2.4e-13 of 121 kg m/s, |dL| 5.7e-14 of 16.7 N m s, |dE| 1.4e-14 of 28.3 J
+    assert np.abs(m1.linear - m0.linear).max() < 1e-11 * np.abs(m0.linear).max()
+    assert np.abs(m1.angular - m0.angular).max() < 1e-11 * np.abs(m0.angular).max()
+    assert abs(E1 - E0) < 1e-11 * E0
+    assert np.abs(tr.q[-1][7:] - q0[7:]).max() > 0.05  # the arms moved
+
+
+def test_dual_ur5_gjm_of_each_arm_against_free_floating_motion(dual):
+    """x_dot = J* theta_dot for each tool: central differences along the zero-momentum free-floating motion."""
+    rng = np.random.default_rng(11)
+    data = dual.create_data()
+    for _ in range(3):
+        q = _random_q(dual, rng)
+        th_dot = rng.normal(size=dual.n_arm)
+        v = smm.free_floating_velocity(dual, q, th_dot)
+        p = smm.momentum(dual, q, v)
+        assert np.abs(p.linear).max() < 1e-10 and np.abs(p.angular).max() < 1e-10
+        h = 1e-6
+        for fid in dual.ee_frame_ids:
+            pos = []
+            for s in (h, -h):
+                pin.framesForwardKinematics(dual.model, data, pin.integrate(dual.model, q, s * v))
+                pos.append(data.oMf[fid].translation.copy())
+            fd = (pos[0] - pos[1]) / (2 * h)
+            np.testing.assert_allclose(_gjm(dual, q, fid) @ th_dot, fd, rtol=0, atol=1e-8 * (1 + np.abs(fd).max()))
+        # the toolkit's GJM is the first arm's
+        np.testing.assert_allclose(smm.generalized_jacobian(dual, q), _gjm(dual, q, dual.ee_frame_ids[0]), atol=1e-12)
+        # each arm moves the other's tool only through the base: the left tool's GJM columns of the right arm
+        # equal minus the base's reaction, which is not zero
+        assert np.abs(_gjm(dual, q, dual.ee_frame_ids[0])[:, 6:]).max() > 1e-4
+
+
+def test_mount_arms_api_matches_sidecar_and_mount_arm(dual):
+    base = SatelliteBase(mass=500.0, size=1.0)
+    arms = [
+        ArmMount("ur5", (0.0, 0.3, 0.5), (0, 0, 0), "tool0", "left_"),
+        {"arm": "ur5", "position": (0.0, -0.3, 0.5), "rpy": (0, 0, np.pi), "ee_frame": "tool0", "prefix": "right_"},
+    ]
+    r = mount_arms(base, arms, name="dual_ur5_on_satellite")
+    q = _random_q(dual, np.random.default_rng(2))
+    np.testing.assert_array_equal(smm.mass_matrix(r, q), smm.mass_matrix(dual, q))
+    # one arm through mount_arms equals mount_arm
+    one = mount_arms({"mass": 500.0}, [ArmMount("ur5", ee_frame="tool0")])
+    single = smm.mount_arm("ur5", base_mass=500.0)
+    q1 = _random_q(single, np.random.default_rng(4))
+    np.testing.assert_array_equal(smm.mass_matrix(one, q1), smm.mass_matrix(single, q1))
+    assert one.ee_frames == ("tool0",) and single.ee_frames == ("tool0",)
+    # without prefixes, several arms get arm{i}_ prefixes
+    auto = mount_arms(base, [ArmMount("ur5", (0, 0.3, 0.5)), ArmMount("ur5", (0, -0.3, 0.5))])
+    assert auto.ee_frames == ("arm0_tool0", "arm1_tool0")
+
+
+def test_mount_arms_errors(tmp_path):
+    base = SatelliteBase(mass=500.0)
+    with pytest.raises(InvalidParameter, match="arms"):
+        mount_arms(base, [])
+    with pytest.raises(InvalidParameter, match="arms"):
+        mount_arms(base, "ur5")
+    with pytest.raises(InvalidParameter, match=r"arms\[0\]"):
+        mount_arms(base, [{"robot": "ur5"}])
+    with pytest.raises(InvalidParameter, match="also used"):
+        mount_arms(base, [ArmMount("ur5", prefix="a_"), ArmMount("ur5", prefix="a_")])
+    with pytest.raises(InvalidParameter, match="base"):
+        mount_arms({"weight": 3}, [ArmMount("ur5")])
+    with pytest.raises(InvalidParameter, match="base_mass"):
+        mount_arms(SatelliteBase(mass=-5.0), [ArmMount("ur5")])
+    with pytest.raises(AmbiguousEndEffector, match="panda_leftfinger, panda_rightfinger") as info:
+        from smm_dynamics.model.resources import erd_robots_dir
+
+        mount_arms(base, [ArmMount(str(erd_robots_dir() / "panda_description/urdf/panda.urdf"))])
+    assert info.value.candidates == ["panda_leftfinger", "panda_rightfinger"]
+
+
+def test_mount_sidecar_needs_arm(tmp_path, monkeypatch):
+    from smm_dynamics.model.mount import mount_from_sidecar
+
+    with pytest.raises(InvalidModel, match="exactly one of 'arm'"):
+        mount_from_sidecar("x", {"mount": {"base_mass": 5.0}})
+    with pytest.raises(InvalidModel, match="base_mass"):
+        mount_from_sidecar("x", {"mount": {"arm": "ur5"}})
+    with pytest.raises(InvalidParameter, match="base_mass"):
+        mount_from_sidecar("x", {"mount": {"arm": "ur5", "base_mass": -5.0}})
