@@ -52,6 +52,7 @@ def info_dict(robot: SpaceManipulator) -> dict[str, Any]:
             "base_com": np.asarray(base.lever),
             "base_inertia_about_com": np.asarray(base.inertia),
             "ee_frame": robot.ee_frame,
+            "ee_frames": list(robot.ee_frames),
             "cmg": cmg,
         }
     )
@@ -76,7 +77,10 @@ def _print_info(d: dict[str, Any]) -> None:
     print("             inertia about its CoM, base axes [kg m^2]:")
     for row in I:
         print("               " + "  ".join(f"{x:11.5g}" for x in row))
-    print(f"end effector {d['ee_frame']}")
+    if d.get("ee_candidates"):
+        print(f"end effector ambiguous: pass ee_frame= one of {', '.join(d['ee_candidates'])} (shown: the first)")
+    else:
+        print(f"end effector {', '.join(d['ee_frames'])}")
     cmg = d["cmg"]
     if cmg:
         print(f"CMG cluster  {cmg}")
@@ -86,9 +90,15 @@ def _print_info(d: dict[str, Any]) -> None:
 
 def _cmd_info(args: argparse.Namespace) -> int:
     import smm_dynamics as smm
+    from smm_dynamics.exceptions import AmbiguousEndEffector
 
-    robot = smm.load(args.model)
+    try:
+        robot, candidates = smm.load(args.model), []
+    except AmbiguousEndEffector as exc:  # describe the model anyway, and list the candidates
+        robot, candidates = smm.load(args.model, ee_frame=exc.candidates[0]), exc.candidates
     d = info_dict(robot)
+    if candidates:
+        d["ee_candidates"] = candidates
     if args.json:
         print(json.dumps(d, indent=2))
     else:

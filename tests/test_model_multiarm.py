@@ -165,3 +165,54 @@ def test_mount_sidecar_needs_arm(tmp_path, monkeypatch):
         mount_from_sidecar("x", {"mount": {"arm": "ur5"}})
     with pytest.raises(InvalidParameter, match="base_mass"):
         mount_from_sidecar("x", {"mount": {"arm": "ur5", "base_mass": -5.0}})
+
+
+# --------------------------------------------------------------------------- end-effector default
+
+_INERT = '<inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1"/></inertial>'
+
+
+def _branch(name: str, parent: str, n_moving: int, n_fixed: int) -> str:
+    s, p = "", parent
+    for i in range(n_moving + n_fixed):
+        kind = "revolute" if i < n_moving else "fixed"
+        lim = '<limit lower="-1" upper="1" effort="1" velocity="1"/>' if kind == "revolute" else ""
+        s += (
+            f'<joint name="{name}_j{i}" type="{kind}"><parent link="{p}"/><child link="{name}{i}"/>'
+            f'<origin xyz="0.1 0 0"/><axis xyz="0 0 1"/>{lim}</joint><link name="{name}{i}">{_INERT}</link>'
+        )
+        p = f"{name}{i}"
+    return s
+
+
+def test_ee_default_is_the_leaf_of_the_longest_chain():
+    from smm_dynamics.model import load_string
+
+    base = f'<link name="b">{_INERT}</link>'
+    # both chains have 2 movable joints; "a" has one more fixed joint: the longest chain, unique
+    text = f'<robot name="t">{base}{_branch("a", "b", 2, 2)}{_branch("c", "b", 2, 1)}</robot>'
+    assert load_string(text).ee_frame == "a3"
+    # movable joints count first: 3 movable beat 2 movable + 5 fixed
+    text = f'<robot name="t">{base}{_branch("a", "b", 2, 5)}{_branch("c", "b", 3, 0)}</robot>'
+    assert load_string(text).ee_frame == "c2"
+    # a tie lists the candidates
+    text = f'<robot name="t">{base}{_branch("a", "b", 2, 1)}{_branch("c", "b", 2, 1)}</robot>'
+    with pytest.raises(AmbiguousEndEffector, match="a2, c2") as info:
+        load_string(text)
+    assert info.value.candidates == ["a2", "c2"]
+
+
+def test_smm_info_shows_the_candidates(tmp_path, capsys):
+    from smm_dynamics.cli import main
+
+    base = f'<link name="b">{_INERT}</link>'
+    (tmp_path / "two.urdf").write_text(
+        f'<robot name="t">{base}{_branch("a", "b", 2, 1)}{_branch("c", "b", 2, 1)}</robot>'
+    )
+    assert main(["info", str(tmp_path / "two.urdf")]) == 0
+    assert "end effector ambiguous: pass ee_frame= one of a2, c2" in capsys.readouterr().out
+    assert main(["info", "dual_ur5_on_satellite", "--json"]) == 0
+    import json
+
+    d = json.loads(capsys.readouterr().out)
+    assert d["ee_frames"] == ["left_tool0", "right_tool0"] and d["n_arm"] == 12

@@ -63,6 +63,8 @@ _KNOWN_TYPES = (*_MOVABLE, "fixed", "floating", "planar")
 MAX_JOINTS = 2000
 #: Relative tolerance of the inertia checks (rounded table values sit on the bound).
 INERTIA_RTOL = 1e-6
+#: Absolute floor of the inertia checks per kg of mass [m^2]: a point mass at 1 micrometre.
+INERTIA_FLOOR_M2 = 1e-12
 
 
 class URDFDeviationWarning(UserWarning):
@@ -215,7 +217,7 @@ def check_mass_properties(link: str, mass: float, inertia: np.ndarray, note: str
     A body of mass 0 with zero inertia is massless (accepted). With mass > 0 the
     principal moments must be >= 0 (a thin rod or a point mass has zero moments)
     and satisfy the triangle inequality, both to the relative tolerance
-    :data:`INERTIA_RTOL` of the largest moment.
+    :data:`INERTIA_RTOL` of the largest moment plus ``mass * INERTIA_FLOOR_M2``.
 
     Args:
         link: Name of the link (the moving link of a merged body), for the message.
@@ -237,7 +239,9 @@ def check_mass_properties(link: str, mass: float, inertia: np.ndarray, note: str
         return
     if mass <= 0.0:
         raise InvalidMass(link, mass)
-    scale = max(float(np.max(np.abs(eig))), 1e-300)
+    # tolerance: INERTIA_RTOL of the largest moment, plus the inertia of the mass at 1 micrometre
+    # (the rounding of merged bodies whose moments are all zero, e.g. point masses: +-1e-20 kg m^2)
+    scale = float(np.max(np.abs(eig))) + mass * INERTIA_FLOOR_M2 / INERTIA_RTOL
     if np.min(eig) < -INERTIA_RTOL * scale:
         raise InvalidInertia(link, eig, "not positive definite (a principal moment is negative)" + note)
     s = float(np.sum(eig))
