@@ -1,7 +1,7 @@
-"""Regenerate the bundled Titus (1998) URDFs from the parameters of seed 002.
+"""Regenerate the bundled Titus (1998) URDFs from the parameters of Titus (1998), Tables 1-3 and 10.
 
 Run ``python urdf/generate.py`` from the repository root. The committed URDFs
-are this script's output; tests check them against the tables again.
+in ``smm_dynamics/model/bundled/`` (package data) are this script's output; tests check them against the tables again.
 
 Planar models: only the z moments of inertia enter the planar dynamics; the x
 and y moments are chosen to make each inertia physically valid in 3-D (a thin
@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
+HERE = Path(__file__).resolve().parents[1] / "smm_dynamics" / "model" / "bundled"
 
 
 def inertial(m: float, com: tuple[float, float, float], ixx: float, iyy: float, izz: float) -> str:

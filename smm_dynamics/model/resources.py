@@ -1,4 +1,4 @@
-"""Where model files live: the bundled ``urdf/`` folder and example-robot-data's share folder.
+"""Where model files live: the bundled models (package data) and example-robot-data's share folder.
 
 example-robot-data 6.x from PyPI ships its URDFs under
 ``<site-packages>/cmeel.prefix/share/example-robot-data/robots`` and has no
@@ -9,13 +9,13 @@ distribution's file list (no import of the package, no network), honouring the
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import sys
-import sysconfig
 import warnings
 from functools import lru_cache
-from importlib import metadata
+from importlib import metadata, resources
 from pathlib import Path
 
 from smm_dynamics.exceptions import UnknownModel
@@ -39,23 +39,29 @@ ERD_ROBOTS: dict[str, tuple[str, str]] = {
 
 @lru_cache(maxsize=1)
 def bundled_dir() -> Path:
-    """Folder of the bundled models (``urdf/`` of the source tree, or the installed copy)."""
+    """Folder of the bundled models: package data ``smm_dynamics/model/bundled``.
+
+    Found through :mod:`importlib.resources`, so it works for source checkouts,
+    editable, wheel and ``pip install --target`` installs alike;
+    ``SMM_DYNAMICS_URDF_DIR`` overrides it.
+
+    Raises:
+        UnknownModel: The folder is missing (a broken install), naming where it was looked for.
+    """
     env = os.environ.get("SMM_DYNAMICS_URDF_DIR")
-    candidates = [Path(env)] if env else []
-    candidates += [
-        Path(__file__).resolve().parents[2] / "urdf",
-        Path(sys.prefix) / "share" / "smm_dynamics" / "urdf",
-    ]
-    # data files of other install schemes (pip install --user, venvs with a different prefix)
-    for scheme in sysconfig.get_scheme_names():
-        try:
-            candidates.append(Path(sysconfig.get_path("data", scheme)) / "share" / "smm_dynamics" / "urdf")
-        except KeyError:
-            continue
-    for c in candidates:
-        if c.is_dir() and any(c.glob("*.smm.toml")):
-            return c
-    raise FileNotFoundError("bundled model folder not found; tried " + ", ".join(map(str, candidates)))
+    if env:
+        folder = Path(env)
+    else:
+        res = resources.files("smm_dynamics.model").joinpath("bundled")
+        if not isinstance(res, Path):  # e.g. a zip import: extract once, for the life of the process
+            res = _KEEP.enter_context(resources.as_file(res))
+        folder = Path(res)
+    if not folder.is_dir() or not any(folder.glob("*.smm.toml")):
+        raise UnknownModel("(bundled models)", [f"(no bundled model files in {folder}: reinstall smm_dynamics)"])
+    return folder
+
+
+_KEEP = contextlib.ExitStack()
 
 
 @lru_cache(maxsize=1)
