@@ -199,3 +199,17 @@ def test_invalid_moving_body_refused_after_merging(inertial, error, match):
     with pytest.raises(error, match=match) as info:
         load_string(text, ee_frame="c")
     assert "'c'" in str(info.value)
+
+
+def test_check_depth_first_catches_breadth_first_numbering():
+    """The order the old builder produced (children of a link before their descendants) is refused."""
+    from smm_dynamics.exceptions import InvalidModel
+
+    m = pin.Model()
+    a = m.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "r")
+    b = m.addJoint(a, pin.JointModelRX(), pin.SE3.Identity(), "b")
+    m.addJoint(a, pin.JointModelRX(), pin.SE3.Identity(), "c")
+    m.addJoint(b, pin.JointModelRX(), pin.SE3.Identity(), "d")
+    assert list(m.subtrees[2]) == [2, 4]
+    with pytest.raises(InvalidModel, match=r"'b' has a non-contiguous subtree \[2, 4\]"):
+        check_depth_first(m)

@@ -29,7 +29,7 @@ import numpy as np
 import pinocchio as pin
 
 from smm_dynamics.exceptions import InvalidInertia, InvalidModel, MalformedURDF
-from smm_dynamics.model.urdf import INERTIA_RTOL, JointSpec, URDFTree, check_mass_properties
+from smm_dynamics.model.urdf import INERTIA_FLOOR_M2, INERTIA_RTOL, JointSpec, URDFTree, check_mass_properties
 
 __all__ = [
     "ROOT_JOINT_NAME",
@@ -160,10 +160,10 @@ def check_depth_first(model: pin.Model) -> None:
         InvalidModel: A subtree is not contiguous (the CRBA would be wrong).
     """
     for i in range(1, model.njoints):
-        sub = list(model.subtrees[i])
-        if sub != list(range(i, i + len(sub))):
+        sub = model.subtrees[i]  # increasing joint ids
+        if sub[0] != i or sub[-1] - i + 1 != len(sub):
             raise InvalidModel(
-                f"internal error: joint {model.names[i]!r} has a non-contiguous subtree {sub}; "
+                f"internal error: joint {model.names[i]!r} has a non-contiguous subtree {list(sub)}; "
                 "joints must be added depth first"
             )
 
@@ -192,8 +192,25 @@ def check_body_inertias(model: pin.Model, source: str) -> None:
         InvalidMass: A body with inertia but mass <= 0.
         InvalidInertia: A body with a negative principal moment or breaking the triangle inequality.
     """
+    n = model.njoints - 1
+    masses = np.array([model.inertias[j].mass for j in range(1, n + 1)])
+    I = np.array([model.inertias[j].inertia for j in range(1, n + 1)]).reshape(n, 3, 3)
+    with np.errstate(all="ignore"):
+        eig = (
+            np.linalg.eigvalsh(0.5 * (I + np.swapaxes(I, 1, 2))) if np.all(np.isfinite(I)) else np.full((n, 3), np.nan)
+        )
+        tol = INERTIA_RTOL * np.abs(eig).max(axis=1) + masses * INERTIA_FLOOR_M2
+        massless = (masses == 0.0) & ~I.reshape(n, 9).any(axis=1)
+        ok = massless | (
+            (masses > 0.0)
+            & (masses <= 1e15)
+            & (eig.min(axis=1) >= -tol)
+            & (2.0 * eig.max(axis=1) <= eig.sum(axis=1) + tol)
+        )
+    if ok.all():
+        return
     links = body_links(model)
-    for jid in range(1, model.njoints):
+    for jid in (int(i) + 1 for i in np.flatnonzero(~ok)):  # the full check names what is wrong
         Y = model.inertias[jid]
         names = links.get(jid, [model.names[jid]])
         note = f" (in {source}; body of joint {model.names[jid]!r}"

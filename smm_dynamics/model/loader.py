@@ -6,6 +6,7 @@ import os
 import stat
 import warnings
 from collections.abc import Mapping, Sequence
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -32,7 +33,12 @@ __all__ = ["assemble", "ee_candidates", "load", "load_string", "names", "read_ur
 
 def names() -> list[str]:
     """Names of the bundled models, sorted."""
-    return sorted(p.name[: -len(SIDECAR_SUFFIX)] for p in bundled_dir().glob(f"*{SIDECAR_SUFFIX}"))
+    return list(_names(bundled_dir()))
+
+
+@lru_cache(maxsize=4)
+def _names(folder: Path) -> tuple[str, ...]:
+    return tuple(sorted(p.name[: -len(SIDECAR_SUFFIX)] for p in folder.glob(f"*{SIDECAR_SUFFIX}")))
 
 
 def load(

@@ -259,6 +259,8 @@ def frame_id(model: pin.Model, name: str) -> int:
     Raises:
         UnknownFrame: No frame of that name.
     """
+    if model.existFrame(name, pin.FrameType.BODY):  # fast path: a link
+        return int(model.getFrameId(name, pin.FrameType.BODY))
     ids = [i for i, f in enumerate(model.frames) if f.name == name]
     if not ids:
         raise UnknownFrame(name, [f.name for f in model.frames])

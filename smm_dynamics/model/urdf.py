@@ -350,6 +350,13 @@ def parse_urdf(text: str | bytes, *, source: str = "<string>", strict: bool = Fa
         raise
 
 
+def _text(root_el: ET.Element, data: bytes) -> str:
+    """The document as text: its bytes if ASCII (every supported encoding reads ASCII alike), else re-serialized."""
+    if data.isascii():
+        return data.decode("ascii")
+    return ET.tostring(root_el, encoding="unicode")
+
+
 def _build_tree(root_el: ET.Element, source: str, strict: bool, data: bytes) -> URDFTree:
     deviations: list[str] = []
     links: dict[str, LinkSpec] = {}
@@ -400,7 +407,7 @@ def _build_tree(root_el: ET.Element, source: str, strict: bool, data: bytes) -> 
         parent_joint=parent_joint,
         source=source,
         deviations=deviations,
-        xml=ET.tostring(root_el, encoding="unicode"),
+        xml=_text(root_el, data),
     )
     reached = set(tree.subtree_links(tree.root))
     if len(reached) != len(links):

@@ -44,12 +44,16 @@ def rpy_to_matrix(rpy: np.ndarray) -> np.ndarray:
     )
 
 
-# a decimal floating-point literal as C's strtod reads it (no Python-only "1_0", no "nan"/"inf")
-_NUMBER = re.compile(r"^[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?$")
+# a decimal floating-point literal as C's strtod reads it, ASCII digits only (no Python-only "1_0",
+# no "nan"/"inf", no Arabic-Indic or full-width digits, which Python's float() would accept)
+_LITERAL = r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?"
+_NUMBER = re.compile(_LITERAL)
+_SPACE = "[ \t\n\r]+"  # XML white space
+_VECTORS = {n: re.compile(f"[ \t\n\r]*{_LITERAL}(?:{_SPACE}{_LITERAL}){{{n - 1}}}[ \t\n\r]*") for n in (3,)}
 
 
 def _number(text: str, where: str) -> float:
-    if not _NUMBER.match(text):
+    if not _NUMBER.fullmatch(text):
         raise NonFiniteValue(where, text)
     val = float(text)
     if not math.isfinite(val):
@@ -62,6 +66,11 @@ def _floats(text: str | None, n: int, where: str, default: tuple[float, ...] | N
         if default is None:
             raise MalformedURDF("", f"missing attribute in {where}")
         return np.array(default, dtype=float)
+    pattern = _VECTORS.get(n)
+    if pattern is not None and pattern.fullmatch(text):  # fast path: n valid literals in one match
+        vals = [float(p) for p in text.split()]
+        if all(map(math.isfinite, vals)):
+            return np.array(vals)
     parts = text.split()
     if len(parts) != n:
         raise MalformedURDF("", f"{where}: expected {n} numbers, got {text!r}")
@@ -99,6 +108,25 @@ class _DeclarationFound(Exception):
     pass
 
 
+_ASCII_COMPATIBLE = {"utf-8", "utf8", "us-ascii", "ascii", "iso-8859-1", "latin-1", "latin1"}
+_DECLARED = re.compile(rb"<\?xml[^>]*?encoding[ \t\r\n]*=[ \t\r\n]*[\"']([A-Za-z0-9._-]+)")
+
+
+def _plainly_without_declarations(data: bytes) -> bool:
+    """True if ``data`` is in an ASCII-compatible encoding and has no ``<!DOCTYPE`` or ``<!ENTITY``.
+
+    A DTD or entity declaration needs those bytes literally in UTF-8, ASCII or
+    Latin-1; any other encoding (a UTF-16 BOM or NUL bytes at the start, another
+    declared encoding) goes through the expat check.
+    """
+    if b"\x00" in data[:4] or data[:2] in (b"\xff\xfe", b"\xfe\xff"):
+        return False
+    m = _DECLARED.match(data.removeprefix(b"\xef\xbb\xbf")[:400])
+    if m is not None and m.group(1).decode("ascii").lower() not in _ASCII_COMPATIBLE:
+        return False
+    return b"<!DOCTYPE" not in data and b"<!ENTITY" not in data
+
+
 def _refuse_declarations(data: bytes, source: str) -> None:
     """Raise if the document declares a DTD or an entity, whatever its encoding.
 
@@ -106,6 +134,8 @@ def _refuse_declarations(data: bytes, source: str) -> None:
     declaration to these handlers before any entity is expanded, in UTF-8,
     UTF-16 or any declared encoding, so nothing can be expanded or fetched.
     """
+    if _plainly_without_declarations(data):
+        return
 
     def refuse(*_: object) -> None:
         raise _DeclarationFound
