@@ -15,6 +15,7 @@ import numpy as np
 
 __all__ = [
     "AmbiguousEndEffector",
+    "ImplausibleValue",
     "InputError",
     "InvalidCluster",
     "InvalidInertia",
@@ -23,6 +24,7 @@ __all__ = [
     "InvalidParameter",
     "InvalidTree",
     "MalformedURDF",
+    "ModelTooLarge",
     "NoActuatedJoint",
     "NonFiniteValue",
     "OutputError",
@@ -215,24 +217,6 @@ class UnknownFrame(_UnknownName, InvalidModel):
         super().__init__(frame, available)
 
 
-class AmbiguousEndEffector(UnknownFrame):
-    """No end effector was given and the model's leaves do not single one out.
-
-    Attributes:
-        candidates: The tied leaf links (deepest chains of equal length).
-        source: Path or name of the model.
-    """
-
-    def __init__(self, source: str, candidates: Sequence[str]) -> None:
-        self.candidates = list(candidates)
-        self.source = str(source)
-        super().__init__("(none given)", self.candidates)
-        self.args = (
-            f"{self.source}: several candidate end effectors (leaves of equally long chains); "
-            f"pass ee_frame= one of: {', '.join(self.candidates)}",
-        )
-
-
 class UnknownJoint(_UnknownName, InputError):
     """A joint name does not exist in the model.
 
@@ -314,3 +298,63 @@ class OutputError(SMMError, OSError):
         self.path = str(path)
         self.reason = reason
         super().__init__(f"cannot write {self.path}: {reason}")
+
+
+# --------------------------------------------------------------------------- model layer (issues 9, 10)
+
+
+class AmbiguousEndEffector(UnknownFrame):
+    """No end effector was given and the model's leaves do not single one out.
+
+    Attributes:
+        candidates: The tied leaf links (deepest chains of equal length).
+        source: Path or name of the model.
+    """
+
+    def __init__(self, source: str, candidates: Sequence[str]) -> None:
+        self.candidates = list(candidates)
+        self.source = str(source)
+        super().__init__("(none given)", self.candidates)
+        self.args = (
+            f"{self.source}: several candidate end effectors (leaves of equally long chains); "
+            f"pass ee_frame= one of: {', '.join(self.candidates)}",
+        )
+
+
+class ImplausibleValue(InvalidModel):
+    """A finite number in a model description lies outside its physical plausibility bound.
+
+    The bounds (``smm_dynamics.model.bounds``) keep every downstream computation finite.
+
+    Attributes:
+        where: Element and attribute (or sidecar key) holding the value.
+        value: The number.
+        bound: The largest accepted magnitude (or the smallest non-zero one).
+        unit: Its unit.
+    """
+
+    def __init__(self, where: str, value: float, bound: float, unit: str, below: bool = False) -> None:
+        self.where = where
+        self.value = value
+        self.bound = bound
+        self.unit = unit
+        rule = f"non-zero magnitudes must be at least {bound:g} {unit}" if below else f"|x| <= {bound:g} {unit}"
+        super().__init__(f"implausible value {value!r} in {where}: {rule}")
+
+
+class ModelTooLarge(InvalidModel):
+    """A model would need more memory or elements than the accepted limit.
+
+    Attributes:
+        source: Path or name of the model.
+        what: What was counted.
+        estimate: The count or estimate.
+        limit: The limit (overridable where documented).
+    """
+
+    def __init__(self, source: str, what: str, estimate: float, limit: float) -> None:
+        self.source = str(source)
+        self.what = what
+        self.estimate = estimate
+        self.limit = limit
+        super().__init__(f"{self.source}: {what} is {estimate:.4g}, above the limit {limit:.4g}")

@@ -16,11 +16,13 @@ import pinocchio as pin
 from smm_dynamics.exceptions import (
     AmbiguousEndEffector,
     InvalidModel,
+    InvalidParameter,
     MalformedURDF,
     NoActuatedJoint,
     UnknownFrame,
     UnknownModel,
 )
+from smm_dynamics.model.bounds import check_data_size
 from smm_dynamics.model.build import ROOT_JOINT_NAME, build_model, check_body_inertias
 from smm_dynamics.model.resources import bundled_dir
 from smm_dynamics.model.sidecar import SIDECAR_SUFFIX, read_sidecar, sidecar_path
@@ -73,6 +75,7 @@ def load(
         MalformedURDF, InvalidTree, InvalidMass, InvalidInertia, NonFiniteValue,
         UnknownFrame, NoActuatedJoint, StrictModeViolation: see :mod:`smm_dynamics.model.urdf`.
     """
+    _check_load_args(source, root, ee_frame, strict, keep_off_chain_joints)
     text = os.fspath(source)
     bundled = text in names()
     if bundled:
@@ -80,6 +83,12 @@ def load(
         sidecar = read_sidecar(side_file)
         if "mount" in sidecar:
             from smm_dynamics.model.mount import mount_from_sidecar
+
+            ignored = sorted({"root", "base_link"} & set(sidecar.get("model", {})))
+            if ignored:
+                raise InvalidModel(
+                    f"sidecar {side_file}: [model] {', '.join(ignored)} would be ignored by a [mount] model"
+                )
 
             if root not in (None, "free-flyer"):
                 raise InvalidModel(f"bundled model {text!r} is a mounted arm with a free-flyer root, not {root!r}")
@@ -93,6 +102,11 @@ def load(
             raise UnknownModel(text, [*names(), "(or a path to an existing URDF file)"])
         side = sidecar_path(path)
         sidecar = read_sidecar(side) if side.is_file() else {}
+        if "mount" in sidecar:
+            raise InvalidModel(
+                f"sidecar {side}: a [mount] table describes a bundled mounted model without URDF;"
+                f" next to {path.name} it would be ignored (use smm.mount_arm)"
+            )
     tree = parse_urdf(read_urdf_bytes(path), source=str(path), strict=strict)
     meta = sidecar.get("model", {})
     return assemble(
@@ -108,6 +122,21 @@ def load(
         metadata=sidecar,
         source=str(path),
     )
+
+
+def _check_load_args(
+    source: object, root: object, ee_frame: object, strict: object, keep_off_chain_joints: object
+) -> None:
+    """Type checks of :func:`load`'s arguments (a wrong type is a named error, not a TypeError)."""
+    if not isinstance(source, (str, os.PathLike)) or isinstance(os.fspath(source), bytes):
+        raise InvalidParameter("source", source, "must be a bundled model name or a path (str or os.PathLike)")
+    for name, value in (("root", root), ("ee_frame", ee_frame)):
+        if value is not None and not isinstance(value, str):
+            raise InvalidParameter(name, value, "must be a string or None")
+    if not isinstance(strict, bool):
+        raise InvalidParameter("strict", strict, "must be True or False")
+    if keep_off_chain_joints is not None and not isinstance(keep_off_chain_joints, bool):
+        raise InvalidParameter("keep_off_chain_joints", keep_off_chain_joints, "must be True, False or None")
 
 
 def read_urdf_bytes(path: Path) -> bytes:
@@ -223,6 +252,8 @@ def assemble(
             UserWarning,
             stacklevel=3,
         )
+    n_kept = sum(1 for js in tree.joints.values() if js.movable and js.name not in locked)
+    check_data_size((3 if root == "planar" else 6) + n_kept, source or name)
     model = build_model(tree, root, locked=locked)
     check_body_inertias(model, source or name)
     arm = []
@@ -372,6 +403,7 @@ def load_string(
     name: str | None = None,
 ) -> SpaceManipulator:
     """Load an SMM from URDF text (no sidecar). Arguments as for :func:`load`."""
+    _check_load_args(name or "<string>", root, ee_frame, strict, keep_off_chain_joints)
     tree = parse_urdf(text, source=name or "<string>", strict=strict)
     return assemble(
         tree,

@@ -14,6 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from smm_dynamics.exceptions import AmbiguousEndEffector, InvalidModel, InvalidParameter, ShapeError
+from smm_dynamics.model.bounds import MAX_ANGLE, MAX_INERTIA, MAX_LENGTH, MAX_MASS
 from smm_dynamics.model.loader import assemble, ee_candidates, read_urdf_bytes
 from smm_dynamics.model.resources import erd_robot, resolve_package_uri
 from smm_dynamics.model.space_manipulator import SpaceManipulator
@@ -57,36 +58,48 @@ def box_inertia(mass: float, size: Sequence[float]) -> np.ndarray:
     return float(mass) / 12.0 * np.diag([b * b + c * c, a * a + c * c, a * a + b * b])
 
 
-def _vec3(name: str, value: Any) -> np.ndarray:
-    v = np.asarray(value, dtype=float)
+def _numbers(name: str, value: Any) -> np.ndarray:
+    """``value`` as a float array; strings and booleans are not numbers."""
+    if isinstance(value, (str, bytes, bool)) or (
+        isinstance(value, (list, tuple)) and any(isinstance(x, (str, bytes, bool)) for x in np.ravel(value))
+    ):
+        raise InvalidParameter(name, value, "must be numbers (not strings or booleans)")
+    try:
+        v = np.asarray(value, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise InvalidParameter(name, value, "must be numbers") from None
+    return v
+
+
+def _vec3(name: str, value: Any, bound: float = MAX_LENGTH, unit: str = "m") -> np.ndarray:
+    v = _numbers(name, value)
     if v.shape != (3,):
         raise ShapeError(name, "(3,)", v.shape)
     if not np.all(np.isfinite(v)):
         raise InvalidParameter(name, v.tolist(), "must be finite")
+    if np.abs(v).max() > bound:
+        raise InvalidParameter(name, v.tolist(), f"components must be within +-{bound:g} {unit}")
     return v
 
 
-def _positive(name: str, value: Any, unit: str) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise InvalidParameter(name, value, f"must be a number [{unit}]") from None
-    if not np.isfinite(x) or x <= 0:
-        raise InvalidParameter(name, value, f"must be finite and > 0 {unit}")
+def _positive(name: str, value: Any, unit: str, bound: float) -> float:
+    x = _numbers(name, value)
+    if x.shape != ():
+        raise InvalidParameter(name, value, f"must be a number [{unit}]")
+    x = float(x)
+    if not np.isfinite(x) or x <= 0 or x > bound:
+        raise InvalidParameter(name, value, f"must be finite, > 0 and <= {bound:g} {unit}")
     return x
 
 
 def _base_inertia(value: Any, mass: float) -> np.ndarray:
-    try:
-        inertia = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InvalidParameter("base_inertia", value, "must be numbers [kg m^2]") from None
+    inertia = _numbers("base_inertia", value)
     if inertia.shape == (3,):
         inertia = np.diag(inertia)
     if inertia.shape != (3, 3):
         raise ShapeError("base_inertia", "(3,) or (3, 3)", inertia.shape)
-    if not np.all(np.isfinite(inertia)):
-        raise InvalidParameter("base_inertia", inertia.tolist(), "must be finite")
+    if not np.all(np.isfinite(inertia)) or np.abs(inertia).max() > MAX_INERTIA:
+        raise InvalidParameter("base_inertia", inertia.tolist(), f"must be finite and within +-{MAX_INERTIA:g} kg m^2")
     if np.abs(inertia - inertia.T).max() > 1e-12 * max(np.abs(inertia).max(), 1.0):
         raise InvalidParameter("base_inertia", inertia.tolist(), "must be symmetric")
     check_mass_properties(BASE_LINK, mass, inertia)
@@ -157,9 +170,9 @@ class ArmMount:
 
 def _base_params(base: SatelliteBase) -> tuple[float, np.ndarray, np.ndarray]:
     """Checked base mass [kg], edges (3,) [m] and inertia about the box centre (3, 3) [kg m^2]."""
-    mass = _positive("base_mass", base.mass, "kg")
+    mass = _positive("base_mass", base.mass, "kg", MAX_MASS)
     if np.ndim(base.size) == 0:
-        size = np.full(3, _positive("base_size", base.size, "m"))
+        size = np.full(3, _positive("base_size", base.size, "m", MAX_LENGTH))
     else:
         size = _vec3("base_size", base.size)
         if np.any(size <= 0):
@@ -219,8 +232,10 @@ def _as_arm(spec: ArmMount | Mapping[str, Any], i: int, n: int) -> ArmMount:
         spec = ArmMount(**spec)
     if not isinstance(spec, ArmMount) or not isinstance(spec.arm, (str, os.PathLike)):
         raise InvalidParameter(f"arms[{i}]", spec, "must be an ArmMount or a mapping with an 'arm' name or path")
-    if not isinstance(spec.prefix, str) or (n > 1 and not spec.prefix):
-        spec = ArmMount(spec.arm, spec.position, spec.rpy, spec.ee_frame, spec.prefix or f"arm{i}_")
+    if not isinstance(spec.prefix, str) or (spec.ee_frame is not None and not isinstance(spec.ee_frame, str)):
+        raise InvalidParameter(f"arms[{i}]", spec, "prefix must be a string and ee_frame a string or None")
+    if n > 1 and not spec.prefix:
+        spec = ArmMount(spec.arm, spec.position, spec.rpy, spec.ee_frame, f"arm{i}_")
     return spec
 
 
@@ -283,7 +298,7 @@ def _mount(
     single: bool,
 ) -> SpaceManipulator:
     mass, size, inertia = _base_params(base)
-    poses = [(_vec3("mount_position", a.position), _vec3("mount_rpy", a.rpy)) for a in specs]
+    poses = [(_vec3("mount_position", a.position), _vec3("mount_rpy", a.rpy, MAX_ANGLE, "rad")) for a in specs]
     read = [_read_arm(a, strict) for a in specs]
     # base frame at the CoM of the base body: box plus the arm links fixed to it (API.md)
     c = _fixed_subtree_com(
@@ -432,6 +447,13 @@ def mount_from_sidecar(
     if ("arm" in m) == ("arms" in m):
         raise InvalidModel(f"sidecar of {name}: [mount] needs exactly one of 'arm' (one arm) or [[mount.arms]]")
     if "arms" in m:
+        clash = sorted(set(m) & {"mount_position", "mount_rpy", "ee_frame"}) + (
+            ["[model] ee_frame"] if "ee_frame" in model_meta else []
+        )
+        if clash:
+            raise InvalidModel(
+                f"sidecar of {name}: {', '.join(clash)} would be ignored with [[mount.arms]]; set them per arm"
+            )
         base = SatelliteBase(m.get("base_mass"), m.get("base_size", 1.0), m.get("base_inertia"))
         arms = [
             ArmMount(
@@ -452,6 +474,8 @@ def mount_from_sidecar(
         )
     if "base_mass" not in m:
         raise InvalidModel(f"sidecar of {name}: [mount] has no base_mass")
+    if "ee_frame" in m and "ee_frame" in model_meta and m["ee_frame"] != model_meta["ee_frame"]:
+        raise InvalidModel(f"sidecar of {name}: [mount] ee_frame and [model] ee_frame differ; give one")
     return mount_arm(
         m.pop("arm"),
         name=name,

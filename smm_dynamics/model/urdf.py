@@ -27,13 +27,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from smm_dynamics.exceptions import (
+    ImplausibleValue,
     InvalidInertia,
     InvalidMass,
+    InvalidParameter,
     InvalidTree,
     MalformedURDF,
     NonFiniteValue,
     StrictModeViolation,
 )
+from smm_dynamics.model.bounds import MAX_EFFORT, MAX_INERTIA, MAX_LIMIT, MAX_MASS, MIN_MASS, check_magnitude
 from smm_dynamics.model.xml_safe import (
     MAX_URDF_BYTES,
     _float,
@@ -195,12 +198,20 @@ def _parse_inertial(link: str, elem: ET.Element | None) -> InertialSpec | None:
     mass_el = _single(elem, "mass", f"{where} <inertial>")
     if mass_el is None:
         raise MalformedURDF("", f"{where}: <inertial> without <mass>")
-    mass = _float(mass_el.get("value"), f"{where} <mass value>")
+    mass = check_magnitude(
+        _float(mass_el.get("value"), f"{where} <mass value>"),
+        MAX_MASS,
+        f"{where} <mass value>",
+        "kg",
+        min_nonzero=MIN_MASS,
+    )
     in_el = _single(elem, "inertia", f"{where} <inertial>")
     if in_el is None:
         raise MalformedURDF("", f"{where}: <inertial> without <inertia>")
     names = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
     v = {k: _float(in_el.get(k), f"{where} <inertia {k}>", 0.0) for k in names}
+    for k, x in v.items():
+        check_magnitude(x, MAX_INERTIA, f"{where} <inertia {k}>", "kg m^2")
     I_in = np.array([[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]], [v["ixz"], v["iyz"], v["izz"]]])
     inertia = R @ I_in @ R.T
     if mass < 0.0:
@@ -272,10 +283,11 @@ def _parse_joint(elem: ET.Element, source: str, deviations: list[str]) -> JointS
     axis = _floats(None if axis_el is None else axis_el.get("xyz"), 3, f"{where} <axis xyz>", (1.0, 0.0, 0.0))
     lower, upper, effort, velocity = -math.inf, math.inf, 0.0, 0.0
     if jtype in _MOVABLE:
-        nrm = float(np.linalg.norm(axis))
-        if nrm < 1e-12:
+        big = float(np.abs(axis).max())
+        if big < 1e-12:
             raise MalformedURDF(source, f"{where} has a zero <axis>")
-        axis = axis / nrm
+        axis = axis / big  # scaled first: no overflow for huge components
+        axis = axis / float(np.linalg.norm(axis))
         lim = _single(elem, "limit", where)
         if jtype in ("revolute", "prismatic"):
             if lim is None:
@@ -285,6 +297,8 @@ def _parse_joint(elem: ET.Element, source: str, deviations: list[str]) -> JointS
             else:
                 lower = _float(lim.get("lower"), f"{where} <limit lower>", 0.0)
                 upper = _float(lim.get("upper"), f"{where} <limit upper>", 0.0)
+                for key, x in (("lower", lower), ("upper", upper)):
+                    check_magnitude(x, MAX_LIMIT, f"{where} <limit {key}>", "rad or m")
                 if lower > upper:
                     raise MalformedURDF(source, f"{where} has lower limit {lower} > upper limit {upper}")
         if lim is not None:
@@ -293,6 +307,8 @@ def _parse_joint(elem: ET.Element, source: str, deviations: list[str]) -> JointS
                     deviations.append(f"{where} <limit> has no {key}: taken as 0 (unknown)")
             effort = _float(lim.get("effort"), f"{where} <limit effort>", 0.0)
             velocity = _float(lim.get("velocity"), f"{where} <limit velocity>", 0.0)
+            check_magnitude(effort, MAX_EFFORT, f"{where} <limit effort>", "N m or N")
+            check_magnitude(velocity, MAX_EFFORT, f"{where} <limit velocity>", "rad/s or m/s")
             if effort < 0 or velocity < 0:
                 raise MalformedURDF(source, f"{where} has a negative effort or velocity limit ({effort}, {velocity})")
     mimic_el = _single(elem, "mimic", where)
@@ -339,12 +355,23 @@ def parse_urdf(text: str | bytes, *, source: str = "<string>", strict: bool = Fa
         InvalidMass: A link with inertia but non-positive mass.
         InvalidInertia: An inertia that is not positive definite or breaks the triangle inequality.
         InvalidTree: Dangling joint references, several parents, several roots or a cycle.
+        ImplausibleValue: A number outside its bound (:mod:`smm_dynamics.model.bounds`).
+        ModelTooLarge: Too many tags.
+        InvalidParameter: ``text`` is neither str nor bytes.
     """
-    data = text.encode("utf-8") if isinstance(text, str) else bytes(text)
+    if isinstance(text, str):
+        try:
+            data = text.encode("utf-8")
+        except UnicodeEncodeError as exc:  # lone surrogates
+            raise MalformedURDF(source, f"cannot encode the text as UTF-8: {exc.reason}") from None
+    elif isinstance(text, (bytes, bytearray, memoryview)):
+        data = bytes(text)
+    else:
+        raise InvalidParameter("text", type(text).__name__, "URDF text must be str or bytes")
     root_el = parse_xml(data, source)
     try:
         return _build_tree(root_el, source, strict, data)
-    except (MalformedURDF, NonFiniteValue, InvalidMass, InvalidInertia) as exc:
+    except (MalformedURDF, NonFiniteValue, InvalidMass, InvalidInertia, ImplausibleValue) as exc:
         if isinstance(exc, MalformedURDF) and not exc.source:
             raise MalformedURDF(source, exc.reason) from None
         raise
@@ -354,13 +381,22 @@ def _text(root_el: ET.Element, data: bytes) -> str:
     """The document as text: its bytes if ASCII (every supported encoding reads ASCII alike), else re-serialized."""
     if data.isascii():
         return data.decode("ascii")
-    return ET.tostring(root_el, encoding="unicode")
+    try:
+        return ET.tostring(root_el, encoding="unicode")
+    except RecursionError:
+        raise MalformedURDF("", "elements nested too deeply to re-serialize the document") from None
 
 
 def _build_tree(root_el: ET.Element, source: str, strict: bool, data: bytes) -> URDFTree:
     deviations: list[str] = []
+    joint_elements = root_el.findall("joint")
+    if len(joint_elements) > MAX_JOINTS:
+        raise MalformedURDF(source, f"{len(joint_elements)} joints, more than the {MAX_JOINTS} accepted")
     links: dict[str, LinkSpec] = {}
-    for el in root_el.findall("link"):
+    link_elements = root_el.findall("link")
+    if len(link_elements) > MAX_JOINTS + 1:
+        raise MalformedURDF(source, f"{len(link_elements)} links, more than the {MAX_JOINTS + 1} accepted")
+    for el in link_elements:
         name = el.get("name")
         if not name:
             raise MalformedURDF(source, "a <link> has no name")
@@ -370,9 +406,6 @@ def _build_tree(root_el: ET.Element, source: str, strict: bool, data: bytes) -> 
     if not links:
         raise MalformedURDF(source, "no <link> element")
     joints: dict[str, JointSpec] = {}
-    joint_elements = root_el.findall("joint")
-    if len(joint_elements) > MAX_JOINTS:
-        raise MalformedURDF(source, f"{len(joint_elements)} joints, more than the {MAX_JOINTS} accepted")
     for el in joint_elements:
         js = _parse_joint(el, source, deviations)
         if js.name in joints:

@@ -16,7 +16,8 @@ from xml.parsers import expat as pyexpat
 
 import numpy as np
 
-from smm_dynamics.exceptions import MalformedURDF, NonFiniteValue
+from smm_dynamics.exceptions import MalformedURDF, ModelTooLarge, NonFiniteValue
+from smm_dynamics.model.bounds import MAX_ANGLE, MAX_LENGTH, MAX_XML_TAGS, check_magnitude
 
 __all__ = ["MAX_URDF_BYTES", "parse_xml", "rpy_to_matrix"]
 
@@ -49,6 +50,7 @@ def rpy_to_matrix(rpy: np.ndarray) -> np.ndarray:
 _LITERAL = r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?"
 _NUMBER = re.compile(_LITERAL)
 _SPACE = "[ \t\n\r]+"  # XML white space
+_SPLIT = re.compile(_SPACE)
 _VECTORS = {n: re.compile(f"[ \t\n\r]*{_LITERAL}(?:{_SPACE}{_LITERAL}){{{n - 1}}}[ \t\n\r]*") for n in (3,)}
 
 
@@ -71,7 +73,7 @@ def _floats(text: str | None, n: int, where: str, default: tuple[float, ...] | N
         vals = [float(p) for p in text.split()]
         if all(map(math.isfinite, vals)):
             return np.array(vals)
-    parts = text.split()
+    parts = [p for p in _SPLIT.split(text) if p]  # XML white space only (no Unicode spaces)
     if len(parts) != n:
         raise MalformedURDF("", f"{where}: expected {n} numbers, got {text!r}")
     return np.array([_number(p, where) for p in parts])
@@ -82,7 +84,7 @@ def _float(text: str | None, where: str, default: float | None = None) -> float:
         if default is None:
             raise MalformedURDF("", f"missing attribute {where}")
         return default
-    return _number(text.strip(), where)
+    return _number(text.strip(" \t\n\r"), where)
 
 
 def _single(elem: ET.Element, tag: str, where: str) -> ET.Element | None:
@@ -98,6 +100,10 @@ def _origin(elem: ET.Element | None, where: str) -> tuple[np.ndarray, np.ndarray
         return np.eye(3), np.zeros(3)
     xyz = _floats(elem.get("xyz"), 3, f"{where} <origin xyz>", (0.0, 0.0, 0.0))
     rpy = _floats(elem.get("rpy"), 3, f"{where} <origin rpy>", (0.0, 0.0, 0.0))
+    if np.abs(xyz).max() > MAX_LENGTH:
+        check_magnitude(float(np.abs(xyz).max()), MAX_LENGTH, f"{where} <origin xyz>", "m")
+    if np.abs(rpy).max() > MAX_ANGLE:
+        check_magnitude(float(np.abs(rpy).max()), MAX_ANGLE, f"{where} <origin rpy>", "rad")
     return rpy_to_matrix(rpy), xyz
 
 
@@ -161,12 +167,18 @@ def parse_xml(data: bytes, source: str) -> ET.Element:
 
     Raises:
         MalformedURDF: Too large, a declaration, an XML or decoding error, or a root other than ``<robot>``.
+        ModelTooLarge: More than :data:`~smm_dynamics.model.bounds.MAX_XML_TAGS` tags.
     """
     if len(data) > MAX_URDF_BYTES:
         raise MalformedURDF(source, f"file is {len(data)} bytes, larger than the {MAX_URDF_BYTES} accepted")
+    tags = data.count(b"<")
+    if tags > MAX_XML_TAGS:
+        raise ModelTooLarge(source, "the number of '<' (tags and comments) in the document", tags, MAX_XML_TAGS)
     _refuse_declarations(data, source)
     try:
         root = ET.fromstring(data)
+    except RecursionError:  # the C parser is iterative; kept in case of a pure-Python ElementTree
+        raise MalformedURDF(source, "elements nested too deeply") from None
     except ET.ParseError as exc:
         raise MalformedURDF(source, f"XML error: {exc}") from None
     except ValueError as exc:
