@@ -146,7 +146,9 @@ def read_urdf_bytes(path: Path) -> bytes:
         MalformedURDF: Not a regular file, larger than ``MAX_URDF_BYTES``, or unreadable.
     """
     try:
-        with open(path, "rb") as fh:
+        # O_NONBLOCK: opening a FIFO does not wait for a writer; it is then refused as not regular
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+        with os.fdopen(fd, "rb") as fh:
             st = os.fstat(fh.fileno())
             if not stat.S_ISREG(st.st_mode):
                 raise MalformedURDF(str(path), "not a regular file")

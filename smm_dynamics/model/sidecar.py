@@ -34,6 +34,8 @@ Schema (every table and key optional unless stated)::
 from __future__ import annotations
 
 import math
+import os
+import stat
 import sys
 from pathlib import Path
 from typing import Any
@@ -134,7 +136,10 @@ def read_sidecar(path: Path) -> dict[str, Any]:
 
 def _parse(path: Path) -> dict[str, Any]:
     try:
-        with open(path, "rb") as fh:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))  # a FIFO never blocks
+        with os.fdopen(fd, "rb") as fh:
+            if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):
+                raise InvalidModel(f"sidecar {path}: not a regular file")
             raw = fh.read(MAX_SIDECAR_BYTES + 1)
     except OSError as exc:
         raise InvalidModel(f"sidecar {path}: cannot read: {exc.strerror or exc}") from None
