@@ -259,7 +259,7 @@ def test_vscmg_eq_40_is_momentum_balance():
 import smm_dynamics as smm  # noqa: E402
 from smm_dynamics.cmg.spec import cluster_from_spec  # noqa: E402
 
-URDF_DIR = Path(__file__).resolve().parents[1] / "smm_dynamics" / "model" / "bundled"  # package data
+URDF_DIR = Path(__file__).resolve().parents[1] / "urdf"
 
 
 def test_bundled_titus_elbow_declares_the_orthogonal_triad():

@@ -1,0 +1,1 @@
+../smm_dynamics/model/bundled/antonello2019_smm.urdf

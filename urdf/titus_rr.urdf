@@ -1,0 +1,1 @@
+../smm_dynamics/model/bundled/titus_rr.urdf
