@@ -72,6 +72,10 @@ def _inertia(tree: URDFTree, link: str) -> pin.Inertia:
     if spec is None:
         return pin.Inertia.Zero()
     m, c, I_c = float(spec.mass), np.asarray(spec.com, dtype=float), np.asarray(spec.inertia, dtype=float)
+    try:
+        return pin.Inertia(m, c, I_c)  # checks only that the 3-D inertia is positive
+    except RuntimeError:
+        pass
     if m > 0.0:
         # unchecked here: a single link may be unphysical alone; its merged body is checked (check_body_inertias)
         I_o = I_c + m * (float(c @ c) * np.eye(3) - np.outer(c, c))

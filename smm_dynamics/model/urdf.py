@@ -213,7 +213,7 @@ def _parse_inertial(link: str, elem: ET.Element | None) -> InertialSpec | None:
     for k, x in v.items():
         check_magnitude(x, MAX_INERTIA, f"{where} <inertia {k}>", "kg m^2")
     I_in = np.array([[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]], [v["ixz"], v["iyz"], v["izz"]]])
-    inertia = R @ I_in @ R.T
+    inertia = I_in if R[0, 0] == R[1, 1] == R[2, 2] == 1.0 else R @ I_in @ R.T  # identity: the common case
     if mass < 0.0:
         raise InvalidMass(link, mass)
     if mass == 0.0 and not np.any(inertia):

@@ -63,20 +63,34 @@ def _number(text: str, where: str) -> float:
     return val
 
 
-def _floats(text: str | None, n: int, where: str, default: tuple[float, ...] | None = None) -> np.ndarray:
+def _floats(
+    text: str | None,
+    n: int,
+    where: str,
+    default: tuple[float, ...] | None = None,
+    bound: float = math.inf,
+    unit: str = "",
+) -> np.ndarray:
+    """``n`` numbers of an attribute, each within ``+-bound`` (``ImplausibleValue`` outside)."""
     if text is None:
         if default is None:
             raise MalformedURDF("", f"missing attribute in {where}")
         return np.array(default, dtype=float)
     pattern = _VECTORS.get(n)
+    vals = None
     if pattern is not None and pattern.fullmatch(text):  # fast path: n valid literals in one match
         vals = [float(p) for p in text.split()]
-        if all(map(math.isfinite, vals)):
-            return np.array(vals)
-    parts = [p for p in _SPLIT.split(text) if p]  # XML white space only (no Unicode spaces)
-    if len(parts) != n:
-        raise MalformedURDF("", f"{where}: expected {n} numbers, got {text!r}")
-    return np.array([_number(p, where) for p in parts])
+        if not all(map(math.isfinite, vals)):
+            vals = None
+    if vals is None:
+        parts = [p for p in _SPLIT.split(text) if p]  # XML white space only (no Unicode spaces)
+        if len(parts) != n:
+            raise MalformedURDF("", f"{where}: expected {n} numbers, got {text!r}")
+        vals = [_number(p, where) for p in parts]
+    big = max(map(abs, vals))
+    if big > bound:
+        check_magnitude(big, bound, where, unit)
+    return np.array(vals)
 
 
 def _float(text: str | None, where: str, default: float | None = None) -> float:
@@ -98,13 +112,12 @@ def _single(elem: ET.Element, tag: str, where: str) -> ET.Element | None:
 def _origin(elem: ET.Element | None, where: str) -> tuple[np.ndarray, np.ndarray]:
     if elem is None:
         return np.eye(3), np.zeros(3)
-    xyz = _floats(elem.get("xyz"), 3, f"{where} <origin xyz>", (0.0, 0.0, 0.0))
-    rpy = _floats(elem.get("rpy"), 3, f"{where} <origin rpy>", (0.0, 0.0, 0.0))
-    if np.abs(xyz).max() > MAX_LENGTH:
-        check_magnitude(float(np.abs(xyz).max()), MAX_LENGTH, f"{where} <origin xyz>", "m")
-    if np.abs(rpy).max() > MAX_ANGLE:
-        check_magnitude(float(np.abs(rpy).max()), MAX_ANGLE, f"{where} <origin rpy>", "rad")
-    return rpy_to_matrix(rpy), xyz
+    xyz = _floats(elem.get("xyz"), 3, f"{where} <origin xyz>", (0.0, 0.0, 0.0), MAX_LENGTH, "m")
+    rpy_text = elem.get("rpy")
+    if rpy_text is None:
+        return np.eye(3), xyz
+    rpy = _floats(rpy_text, 3, f"{where} <origin rpy>", None, MAX_ANGLE, "rad")
+    return (rpy_to_matrix(rpy) if rpy.any() else np.eye(3)), xyz
 
 
 # --------------------------------------------------------------------------- elements
