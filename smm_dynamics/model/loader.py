@@ -238,41 +238,14 @@ def assemble(
         raise InvalidModel(f"{source}: sidecar base_link {base_link!r} is not the URDF's root link {tree.root!r}")
     resolved = [_resolve_ee_link(tree, e, source) for e in ee_frames] if ee_frames else []
     resolved = resolved or [_resolve_ee_link(tree, ee_frame, source)]
-    chain = {j for _, link in resolved for j in tree.path_to(link)}
-    locked: dict[str, float] = {}
-    mimics = []
-    for js in tree.joints.values():
-        if not js.movable:
-            continue
-        if js.name not in chain and not keep_off_chain_joints:
-            locked[js.name] = _lock_value(js.lower, js.upper)
-        elif js.mimic is not None:
-            mimics.append(js.name)
-    if mimics:
-        warnings.warn(
-            f"{source}: mimic joints {', '.join(mimics)} are kept as independent joints",
-            UserWarning,
-            stacklevel=3,
-        )
+    locked = _locked_joints(
+        tree, {j for _, link in resolved for j in tree.path_to(link)}, keep_off_chain_joints, source
+    )
     n_kept = sum(1 for js in tree.joints.values() if js.movable and js.name not in locked)
     check_data_size((3 if root == "planar" else 6) + n_kept, source or name)
     model = build_model(tree, root, locked=locked)
     check_body_inertias(model, source or name)
-    arm = []
-    for jid in range(2, model.njoints):
-        jname = model.names[jid]
-        js = tree.joints[jname]
-        arm.append(
-            ArmJoint(
-                name=jname,
-                type="prismatic" if js.type == "prismatic" else "revolute",
-                joint_id=jid,
-                idx_q=model.joints[jid].idx_q,
-                idx_v=model.joints[jid].idx_v,
-                lower=js.lower,
-                upper=js.upper,
-            )
-        )
+    arm = _arm_joints(model, tree)
     if not arm:
         raise NoActuatedJoint(source or name)
     if root == "planar":
@@ -293,6 +266,45 @@ def assemble(
         urdf=tree.xml,
         metadata=dict(metadata or {}),
     )
+
+
+def _locked_joints(tree: URDFTree, chain: set[str], keep: bool, source: str) -> dict[str, float]:
+    """Movable joints off the end-effector chains and their lock values (none if ``keep``); warns about mimics."""
+    locked: dict[str, float] = {}
+    mimics = []
+    for js in tree.joints.values():
+        if not js.movable:
+            continue
+        if js.name not in chain and not keep:
+            locked[js.name] = _lock_value(js.lower, js.upper)
+        elif js.mimic is not None:
+            mimics.append(js.name)
+    if mimics:
+        warnings.warn(
+            f"{source}: mimic joints {', '.join(mimics)} are kept as independent joints",
+            UserWarning,
+            stacklevel=4,
+        )
+    return locked
+
+
+def _arm_joints(model: pin.Model, tree: URDFTree) -> list[ArmJoint]:
+    """The arm joints of a built model, in model order."""
+    arm = []
+    for jid in range(2, model.njoints):
+        js = tree.joints[model.names[jid]]
+        arm.append(
+            ArmJoint(
+                name=js.name,
+                type="prismatic" if js.type == "prismatic" else "revolute",
+                joint_id=jid,
+                idx_q=model.joints[jid].idx_q,
+                idx_v=model.joints[jid].idx_v,
+                lower=js.lower,
+                upper=js.upper,
+            )
+        )
+    return arm
 
 
 def _strip_world_joint(tree: URDFTree) -> tuple[URDFTree, str | None]:

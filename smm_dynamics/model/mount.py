@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from smm_dynamics.exceptions import AmbiguousEndEffector, InvalidModel, InvalidParameter, ShapeError
+from smm_dynamics.exceptions import AmbiguousEndEffector, InvalidModel, InvalidParameter, MalformedURDF, ShapeError
 from smm_dynamics.model.bounds import MAX_ANGLE, MAX_INERTIA, MAX_LENGTH, MAX_MASS
 from smm_dynamics.model.loader import assemble, ee_candidates, read_urdf_bytes
 from smm_dynamics.model.resources import erd_robot, resolve_package_uri
@@ -212,7 +212,7 @@ def _read_arm(spec: ArmMount, strict: bool) -> tuple[ET.Element, URDFTree, str, 
     _prefixed(root_el, spec.prefix)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", URDFDeviationWarning)  # already reported
-        tree = parse_urdf(ET.tostring(root_el), source=str(path), strict=strict)
+        tree = parse_urdf(_serialize(root_el, str(path)), source=str(path), strict=strict)
     ee = spec.ee_frame or default_ee
     if ee is None:
         best = ee_candidates(tree)
@@ -306,22 +306,13 @@ def _mount(
     )
     robot_el = ET.Element("robot")
     robot_el.append(_base_link(mass, inertia, size, c))
-    seen: dict[str, int] = {BASE_LINK: -1}
-    for i, ((root_el, tree, _, _), (p, r), spec) in enumerate(zip(read, poses, specs, strict=True)):
-        for n in (*tree.links, *tree.joints, spec.prefix + MOUNT_JOINT):
-            if seen.setdefault(n, i) != i:
-                raise InvalidParameter(f"arms[{i}]", spec.arm, f"name {n!r} is also used by another arm; give a prefix")
-        joint = ET.SubElement(robot_el, "joint", name=spec.prefix + MOUNT_JOINT, type="fixed")
-        ET.SubElement(joint, "origin", xyz=_fmt(p - c), rpy=_fmt(r))
-        ET.SubElement(joint, "parent", link=BASE_LINK)
-        ET.SubElement(joint, "child", link=tree.root)
-        robot_el.extend(list(root_el))
+    _attach_arms(robot_el, read, poses, specs, c)
     labels = [label for _, _, label, _ in read]
     model_name = name or (f"{labels[0]}_on_satellite" if single else "_".join(labels) + "_on_satellite")
     robot_el.set("name", model_name)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", URDFDeviationWarning)  # already reported for the arm files
-        tree = parse_urdf(ET.tostring(robot_el, encoding="unicode"), source=f"{model_name} (mounted)", strict=strict)
+        tree = parse_urdf(_serialize(robot_el, model_name), source=f"{model_name} (mounted)", strict=strict)
     ees = [ee for _, _, _, ee in read]
     arms_meta = [
         {
@@ -346,6 +337,33 @@ def _mount(
         metadata={"mount": meta},
         source=str(read[0][1].source) if single else f"{model_name} (mounted)",
     )
+
+
+def _attach_arms(
+    robot_el: ET.Element,
+    read: Sequence[tuple[ET.Element, URDFTree, str, str]],
+    poses: Sequence[tuple[np.ndarray, np.ndarray]],
+    specs: Sequence[ArmMount],
+    c: np.ndarray,
+) -> None:
+    """Append each arm and its fixed mount joint (origin relative to the base frame, ``-c`` from the box centre)."""
+    seen: dict[str, int] = {BASE_LINK: -1}
+    for i, ((root_el, tree, _, _), (p, r), spec) in enumerate(zip(read, poses, specs, strict=True)):
+        for n in (*tree.links, *tree.joints, spec.prefix + MOUNT_JOINT):
+            if seen.setdefault(n, i) != i:
+                raise InvalidParameter(f"arms[{i}]", spec.arm, f"name {n!r} is also used by another arm; give a prefix")
+        joint = ET.SubElement(robot_el, "joint", name=spec.prefix + MOUNT_JOINT, type="fixed")
+        ET.SubElement(joint, "origin", xyz=_fmt(p - c), rpy=_fmt(r))
+        ET.SubElement(joint, "parent", link=BASE_LINK)
+        ET.SubElement(joint, "child", link=tree.root)
+        robot_el.extend(list(root_el))
+
+
+def _serialize(el: ET.Element, source: str) -> str:
+    try:
+        return ET.tostring(el, encoding="unicode")
+    except RecursionError:
+        raise MalformedURDF(source, "elements nested too deeply to compose the mounted model") from None
 
 
 def _base_link(mass: float, inertia: np.ndarray, size: np.ndarray, c: np.ndarray) -> ET.Element:
@@ -421,7 +439,10 @@ def mount_arm(
     return _mount(base, [spec], name=name, keep=keep_off_chain_joints, strict=strict, cmg_spec=cmg_spec, single=True)
 
 
-_MOUNT_ARM_KEYS = {"arm", "prefix", "mount_position", "mount_rpy", "ee_frame"}
+def _arm_from_table(a: Mapping[str, Any]) -> ArmMount:
+    """An :class:`ArmMount` from one ``[[mount.arms]]`` table (keys checked by the sidecar reader)."""
+    position, rpy = a.get("mount_position", (0.0, 0.0, 0.5)), a.get("mount_rpy", (0.0, 0.0, 0.0))
+    return ArmMount(a["arm"], position, rpy, a.get("ee_frame"), a.get("prefix", ""))
 
 
 def mount_from_sidecar(
@@ -455,16 +476,7 @@ def mount_from_sidecar(
                 f"sidecar of {name}: {', '.join(clash)} would be ignored with [[mount.arms]]; set them per arm"
             )
         base = SatelliteBase(m.get("base_mass"), m.get("base_size", 1.0), m.get("base_inertia"))
-        arms = [
-            ArmMount(
-                a["arm"],
-                a.get("mount_position", (0.0, 0.0, 0.5)),
-                a.get("mount_rpy", (0.0, 0.0, 0.0)),
-                a.get("ee_frame"),
-                a.get("prefix", ""),
-            )
-            for a in m["arms"]
-        ]
+        arms = [_arm_from_table(a) for a in m["arms"]]
         if ee_frame is not None:
             raise InvalidParameter(
                 "ee_frame", ee_frame, f"{name} has several arms: set each arm's ee_frame in its sidecar"
