@@ -26,6 +26,7 @@ from __future__ import annotations
 import copy
 import json
 import math
+import os
 import time
 import traceback
 import warnings
@@ -112,6 +113,11 @@ NASTY = [
     "<",
     "&amp;",
     "package://../../etc/passwd",
+    "-1e-14",
+    "1e-14",
+    "1e-300",
+    "2",
+    "0.001",
 ]
 ATTRS = [
     "xyz",
@@ -236,7 +242,11 @@ def _mutate(mutations, tail: str) -> str | bytes:
     return text
 
 
-_FUZZ = settings(max_examples=400, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck))
+#: Examples per target; ``SMM_FUZZ_EXAMPLES`` raises it for a longer run (the documented tally uses 400).
+EXAMPLES = int(os.environ.get("SMM_FUZZ_EXAMPLES", "400"))
+_FUZZ = settings(
+    max_examples=EXAMPLES, deadline=None, derandomize=True, database=None, suppress_health_check=list(HealthCheck)
+)
 
 
 @_FUZZ

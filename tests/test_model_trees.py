@@ -213,3 +213,12 @@ def test_check_depth_first_catches_breadth_first_numbering():
     assert list(m.subtrees[2]) == [2, 4]
     with pytest.raises(InvalidModel, match=r"'b' has a non-contiguous subtree \[2, 4\]"):
         check_depth_first(m)
+
+
+def test_massless_link_with_slightly_negative_inertia_merges():
+    """Mass 0 and a moment of -1e-14 kg m^2 on a fixed link: merged into a valid body (was a raw RuntimeError)."""
+    robot = load_string(
+        _with_fixed('<inertial><mass value="0"/><inertia ixx="1e-6" iyy="-1e-14" izz="1e-6"/></inertial>', "c"),
+        ee_frame="c",
+    )
+    assert robot.model.inertias[2].inertia[1, 1] == pytest.approx(0.1 - 1e-14, abs=1e-16)

@@ -28,7 +28,7 @@ from collections.abc import Mapping
 import numpy as np
 import pinocchio as pin
 
-from smm_dynamics.exceptions import InvalidInertia, InvalidModel, MalformedURDF
+from smm_dynamics.exceptions import InvalidModel, MalformedURDF
 from smm_dynamics.model.urdf import INERTIA_FLOOR_M2, INERTIA_RTOL, JointSpec, URDFTree, check_mass_properties
 
 __all__ = [
@@ -68,22 +68,21 @@ def _joint_model(js: JointSpec) -> pin.JointModel:
 
 
 def _inertia(tree: URDFTree, link: str) -> pin.Inertia:
+    """Spatial inertia of one link in its frame, unchecked.
+
+    A single link may be unphysical alone; only the merged body it belongs to is
+    checked (:func:`check_body_inertias`).
+    """
     spec = tree.links[link].inertial
     if spec is None:
         return pin.Inertia.Zero()
     m, c, I_c = float(spec.mass), np.asarray(spec.com, dtype=float), np.asarray(spec.inertia, dtype=float)
     try:
-        return pin.Inertia(m, c, I_c)  # checks only that the 3-D inertia is positive
+        return pin.Inertia(m, c, I_c)  # the constructor refuses a non-positive 3-D inertia
     except RuntimeError:
-        pass
-    if m > 0.0:
-        # unchecked here: a single link may be unphysical alone; its merged body is checked (check_body_inertias)
-        I_o = I_c + m * (float(c @ c) * np.eye(3) - np.outer(c, c))
-        dyn = [m, *(m * c), I_o[0, 0], I_o[0, 1], I_o[1, 1], I_o[0, 2], I_o[1, 2], I_o[2, 2]]
-        return pin.Inertia.FromDynamicParameters(np.array(dyn))
-    if np.linalg.eigvalsh(I_c).min() < -INERTIA_RTOL * np.abs(I_c).max():
-        raise InvalidInertia(link, np.linalg.eigvalsh(I_c), "has rotational inertia without mass, not positive")
-    return pin.Inertia(m, c, 0.5 * (I_c + I_c.T))
+        Y = pin.Inertia.Zero()  # the setters do not check
+        Y.mass, Y.lever, Y.inertia = m, c, 0.5 * (I_c + I_c.T)
+        return Y
 
 
 def build_model(
