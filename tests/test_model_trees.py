@@ -131,6 +131,13 @@ def test_branched_example_robots(rel, ee):
     _check_tree_dynamics(robot, np.random.default_rng(1), n_states=2)
 
 
+def test_dual_arm_model_mass_matrix_matches_rnea():
+    """Two arms on one base: a branched tree at the base body."""
+    robot = smm.load("dual_ur5_on_satellite")
+    assert [list(robot.model.subtrees[j]) for j in (2, 8)] == [list(range(2, 8)), list(range(8, 14))]
+    _check_tree_dynamics(robot, np.random.default_rng(3))
+
+
 def test_solo12_subtrees_are_contiguous():
     robot = smm.load(_erd("solo_description/robots/solo12.urdf"), ee_frame="FL_FOOT", keep_off_chain_joints=True)
     sub = [list(s) for s in robot.model.subtrees]
