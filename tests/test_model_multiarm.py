@@ -216,3 +216,15 @@ def test_smm_info_shows_the_candidates(tmp_path, capsys):
 
     d = json.loads(capsys.readouterr().out)
     assert d["ee_frames"] == ["left_tool0", "right_tool0"] and d["n_arm"] == 12
+
+
+def test_ee_frames_start_with_ee_frame(dual):
+    import dataclasses
+
+    right = dataclasses.replace(dual, ee_frame="right_tool0")
+    assert right.ee_frames == ("right_tool0", "left_tool0")
+    assert right.ee_frame_id == dual.ee_frame_ids[1]
+    q = _random_q(dual, np.random.default_rng(8))
+    np.testing.assert_allclose(smm.generalized_jacobian(right, q), _gjm(dual, q, dual.ee_frame_ids[1]), atol=1e-12)
+    with pytest.raises(InvalidParameter, match="distinct"):
+        dataclasses.replace(dual, ee_frames=("left_tool0", "right_tool0", "right_tool0"))

@@ -69,7 +69,7 @@ class SpaceManipulator:
         urdf: The URDF text the model was built from (for viewers).
         metadata: Sidecar metadata (free-form, read-only by convention).
         ee_frames: Every end-effector frame (one per arm of a multi-arm model),
-            ``ee_frame`` first; default ``(ee_frame,)``.
+            ``ee_frame`` first (it is moved or added there); default ``(ee_frame,)``.
     """
 
     name: str
@@ -97,9 +97,10 @@ class SpaceManipulator:
         object.__setattr__(self, "_nv", int(self.model.nv))
         object.__setattr__(self, "_total_mass", float(sum(inertia.mass for inertia in self.model.inertias)))
         object.__setattr__(self, "_ee_frame_id", frame_id(self.model, self.ee_frame))
-        frames = tuple(self.ee_frames) or (self.ee_frame,)
-        if frames[0] != self.ee_frame or len(set(frames)) != len(frames):
-            raise InvalidParameter("ee_frames", frames, f"must be distinct and start with ee_frame {self.ee_frame!r}")
+        # ee_frame always comes first (e.g. after dataclasses.replace(robot, ee_frame=...)), the others keep their order
+        frames = (self.ee_frame, *(f for f in self.ee_frames if f != self.ee_frame))
+        if len(set(frames)) != len(frames):
+            raise InvalidParameter("ee_frames", tuple(self.ee_frames), "must be distinct frame names")
         object.__setattr__(self, "ee_frames", frames)
         object.__setattr__(self, "_ee_frame_ids", tuple(frame_id(self.model, f) for f in frames))
         object.__setattr__(self, "_base_frame_id", frame_id(self.model, self.base_frame))
