@@ -29,9 +29,16 @@ import numpy as np
 import pinocchio as pin
 
 from smm_dynamics.exceptions import InvalidModel, MalformedURDF
-from smm_dynamics.model.urdf import JointSpec, URDFTree
+from smm_dynamics.model.urdf import INERTIA_FLOOR_M2, INERTIA_RTOL, JointSpec, URDFTree, check_mass_properties
 
-__all__ = ["ROOT_JOINT_NAME", "build_model", "root_joint_model"]
+__all__ = [
+    "ROOT_JOINT_NAME",
+    "body_links",
+    "build_model",
+    "check_body_inertias",
+    "check_depth_first",
+    "root_joint_model",
+]
 
 ROOT_JOINT_NAME = "root_joint"
 _AXES = {0: "X", 1: "Y", 2: "Z"}
@@ -61,10 +68,21 @@ def _joint_model(js: JointSpec) -> pin.JointModel:
 
 
 def _inertia(tree: URDFTree, link: str) -> pin.Inertia:
+    """Spatial inertia of one link in its frame, unchecked.
+
+    A single link may be unphysical alone; only the merged body it belongs to is
+    checked (:func:`check_body_inertias`).
+    """
     spec = tree.links[link].inertial
     if spec is None:
         return pin.Inertia.Zero()
-    return pin.Inertia(spec.mass, np.asarray(spec.com, dtype=float), np.asarray(spec.inertia, dtype=float))
+    m, c, I_c = float(spec.mass), np.asarray(spec.com, dtype=float), np.asarray(spec.inertia, dtype=float)
+    try:
+        return pin.Inertia(m, c, I_c)  # the constructor refuses a non-positive 3-D inertia
+    except RuntimeError:
+        Y = pin.Inertia.Zero()  # the setters do not check
+        Y.mass, Y.lever, Y.inertia = m, c, 0.5 * (I_c + I_c.T)
+        return Y
 
 
 def build_model(
@@ -74,6 +92,10 @@ def build_model(
     locked: Mapping[str, float] | None = None,
 ) -> pin.Model:
     """Build the Pinocchio model of an SMM, zero gravity.
+
+    Joints are added in depth-first pre-order (a joint's whole subtree before its
+    next sibling), so every ``model.subtrees[i]`` is the contiguous index range
+    Pinocchio's CRBA and its other recursive algorithms assume; this is checked.
 
     Args:
         tree: Validated kinematic tree; its root link is the satellite base.
@@ -85,6 +107,10 @@ def build_model(
     Returns:
         The model; joint 1 is ``root_joint``, arm joints follow in depth-first
         document order.
+
+    Raises:
+        MalformedURDF: A ``floating`` or ``planar`` joint below the root that is not locked.
+        InvalidModel: The joint numbering is not depth first (an internal error).
     """
     locked = dict(locked or {})
     model = pin.Model()
@@ -95,41 +121,104 @@ def build_model(
     model.appendBodyToJoint(jid, _inertia(tree, tree.root), pin.SE3.Identity())
     body_frame = model.addBodyFrame(tree.root, jid, pin.SE3.Identity(), root_frame)
 
-    # depth-first, children in document order: (link, parent joint id, link placement in that joint, frame)
-    stack = [(tree.root, jid, pin.SE3.Identity(), body_frame)]
+    # depth-first pre-order over joints: (joint, parent joint id, parent link placement in it, parent link frame)
+    stack = [(j, jid, pin.SE3.Identity(), body_frame) for j in reversed(tree.child_joints[tree.root])]
     while stack:
-        link, parent_jid, link_in_joint, link_frame = stack.pop()
-        pending = []
-        for jname in tree.child_joints[link]:
-            js = tree.joints[jname]
-            placement = link_in_joint * pin.SE3(js.rotation, js.translation)
-            if js.movable and jname not in locked:
-                jmodel = _joint_model(js)
-                new_jid = model.addJoint(
-                    parent_jid,
-                    jmodel,
-                    placement,
-                    jname,
-                    np.array([js.effort]),
-                    np.array([js.velocity]),
-                    np.array([js.lower]),
-                    np.array([js.upper]),
-                )
-                jframe = model.addFrame(pin.Frame(jname, new_jid, link_frame, pin.SE3.Identity(), pin.FrameType.JOINT))
-                model.appendBodyToJoint(new_jid, _inertia(tree, js.child), pin.SE3.Identity())
-                cframe = model.addBodyFrame(js.child, new_jid, pin.SE3.Identity(), jframe)
-                pending.append((js.child, new_jid, pin.SE3.Identity(), cframe))
-            else:
-                if js.type in ("floating", "planar") and jname not in locked:
-                    raise MalformedURDF(tree.source, f"joint {jname!r} of type {js.type!r} is not supported in an arm")
-                if jname in locked:
-                    placement = placement * _locked_motion(js, locked[jname])
-                fframe = model.addFrame(pin.Frame(jname, parent_jid, link_frame, placement, pin.FrameType.FIXED_JOINT))
-                model.appendBodyToJoint(parent_jid, _inertia(tree, js.child), placement)
-                cframe = model.addBodyFrame(js.child, parent_jid, placement, fframe)
-                pending.append((js.child, parent_jid, placement, cframe))
-        stack.extend(reversed(pending))
+        jname, parent_jid, link_in_joint, link_frame = stack.pop()
+        js = tree.joints[jname]
+        placement = link_in_joint * pin.SE3(js.rotation, js.translation)
+        if js.movable and jname not in locked:
+            new_jid = model.addJoint(
+                parent_jid,
+                _joint_model(js),
+                placement,
+                jname,
+                np.array([js.effort]),
+                np.array([js.velocity]),
+                np.array([js.lower]),
+                np.array([js.upper]),
+            )
+            jframe = model.addFrame(pin.Frame(jname, new_jid, link_frame, pin.SE3.Identity(), pin.FrameType.JOINT))
+            model.appendBodyToJoint(new_jid, _inertia(tree, js.child), pin.SE3.Identity())
+            cframe = model.addBodyFrame(js.child, new_jid, pin.SE3.Identity(), jframe)
+            child = (new_jid, pin.SE3.Identity(), cframe)
+        else:
+            if js.type in ("floating", "planar") and jname not in locked:
+                raise MalformedURDF(tree.source, f"joint {jname!r} of type {js.type!r} is not supported in an arm")
+            if jname in locked:
+                placement = placement * _locked_motion(js, locked[jname])
+            fframe = model.addFrame(pin.Frame(jname, parent_jid, link_frame, placement, pin.FrameType.FIXED_JOINT))
+            model.appendBodyToJoint(parent_jid, _inertia(tree, js.child), placement)
+            cframe = model.addBodyFrame(js.child, parent_jid, placement, fframe)
+            child = (parent_jid, placement, cframe)
+        stack.extend((j, *child) for j in reversed(tree.child_joints[js.child]))
+    check_depth_first(model)
     return model
+
+
+def check_depth_first(model: pin.Model) -> None:
+    """Check that every joint's subtree is a contiguous index range starting at the joint.
+
+    Raises:
+        InvalidModel: A subtree is not contiguous (the CRBA would be wrong).
+    """
+    for i in range(1, model.njoints):
+        sub = model.subtrees[i]  # increasing joint ids
+        if sub[0] != i or sub[-1] - i + 1 != len(sub):
+            raise InvalidModel(
+                f"internal error: joint {model.names[i]!r} has a non-contiguous subtree {list(sub)}; "
+                "joints must be added depth first"
+            )
+
+
+def body_links(model: pin.Model) -> dict[int, list[str]]:
+    """Links of each moving body: joint id -> link names, the moving link first, then the merged fixed ones."""
+    out: dict[int, list[str]] = {}
+    for f in model.frames:
+        if f.type == pin.FrameType.BODY:
+            out.setdefault(int(f.parentJoint), []).append(f.name)
+    return out
+
+
+def check_body_inertias(model: pin.Model, source: str) -> None:
+    """Check the mass properties of every moving body, after fixed links are merged into it.
+
+    Single links on fixed joints (sensor frames with zero inertia, 1e-6 kg dummy
+    roots, camera links whose own inertia breaks the triangle inequality) are
+    not checked alone: only the rigid body they are part of must be physical.
+
+    Args:
+        model: A model from :func:`build_model`.
+        source: Path or label of the URDF, for the message.
+
+    Raises:
+        InvalidMass: A body with inertia but mass <= 0.
+        InvalidInertia: A body with a negative principal moment or breaking the triangle inequality.
+    """
+    n = model.njoints - 1
+    masses = np.array([model.inertias[j].mass for j in range(1, n + 1)])
+    I = np.array([model.inertias[j].inertia for j in range(1, n + 1)]).reshape(n, 3, 3)
+    with np.errstate(all="ignore"):
+        eig = (
+            np.linalg.eigvalsh(0.5 * (I + np.swapaxes(I, 1, 2))) if np.all(np.isfinite(I)) else np.full((n, 3), np.nan)
+        )
+        tol = INERTIA_RTOL * np.abs(eig).max(axis=1) + masses * INERTIA_FLOOR_M2
+        massless = (masses == 0.0) & ~I.reshape(n, 9).any(axis=1)
+        ok = massless | (
+            (masses > 0.0)
+            & (masses <= 1e15)
+            & (eig.min(axis=1) >= -tol)
+            & (2.0 * eig.max(axis=1) <= eig.sum(axis=1) + tol)
+        )
+    if ok.all():
+        return
+    links = body_links(model)
+    for jid in (int(i) + 1 for i in np.flatnonzero(~ok)):  # the full check names what is wrong
+        Y = model.inertias[jid]
+        names = links.get(jid, [model.names[jid]])
+        note = f" (in {source}; body of joint {model.names[jid]!r}"
+        note += f", with the fixed links {', '.join(names[1:])} merged into it)" if len(names) > 1 else ")"
+        check_mass_properties(names[0], float(Y.mass), np.asarray(Y.inertia), note)
 
 
 def _locked_motion(js: JointSpec, value: float) -> pin.SE3:

@@ -3,27 +3,44 @@
 from __future__ import annotations
 
 import os
+import stat
 import warnings
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from smm_dynamics.exceptions import InvalidModel, MalformedURDF, NoActuatedJoint, UnknownFrame, UnknownModel
-from smm_dynamics.model.build import ROOT_JOINT_NAME, build_model
+from smm_dynamics.exceptions import (
+    AmbiguousEndEffector,
+    InvalidModel,
+    InvalidParameter,
+    MalformedURDF,
+    NoActuatedJoint,
+    UnknownFrame,
+    UnknownModel,
+)
+from smm_dynamics.model.bounds import check_data_size
+from smm_dynamics.model.build import ROOT_JOINT_NAME, build_model, check_body_inertias
 from smm_dynamics.model.resources import bundled_dir
 from smm_dynamics.model.sidecar import SIDECAR_SUFFIX, read_sidecar, sidecar_path
 from smm_dynamics.model.space_manipulator import ArmJoint, SpaceManipulator
 from smm_dynamics.model.urdf import URDFTree, parse_urdf
+from smm_dynamics.model.xml_safe import MAX_URDF_BYTES
 
-__all__ = ["assemble", "load", "load_string", "names"]
+__all__ = ["assemble", "ee_candidates", "load", "load_string", "names", "read_urdf_bytes"]
 
 
 def names() -> list[str]:
     """Names of the bundled models, sorted."""
-    return sorted(p.name[: -len(SIDECAR_SUFFIX)] for p in bundled_dir().glob(f"*{SIDECAR_SUFFIX}"))
+    return list(_names(bundled_dir()))
+
+
+@lru_cache(maxsize=4)
+def _names(folder: Path) -> tuple[str, ...]:
+    return tuple(sorted(p.name[: -len(SIDECAR_SUFFIX)] for p in folder.glob(f"*{SIDECAR_SUFFIX}")))
 
 
 def load(
@@ -58,6 +75,7 @@ def load(
         MalformedURDF, InvalidTree, InvalidMass, InvalidInertia, NonFiniteValue,
         UnknownFrame, NoActuatedJoint, StrictModeViolation: see :mod:`smm_dynamics.model.urdf`.
     """
+    _check_load_args(source, root, ee_frame, strict, keep_off_chain_joints)
     text = os.fspath(source)
     bundled = text in names()
     if bundled:
@@ -65,6 +83,12 @@ def load(
         sidecar = read_sidecar(side_file)
         if "mount" in sidecar:
             from smm_dynamics.model.mount import mount_from_sidecar
+
+            ignored = sorted({"root", "base_link"} & set(sidecar.get("model", {})))
+            if ignored:
+                raise InvalidModel(
+                    f"sidecar {side_file}: [model] {', '.join(ignored)} would be ignored by a [mount] model"
+                )
 
             if root not in (None, "free-flyer"):
                 raise InvalidModel(f"bundled model {text!r} is a mounted arm with a free-flyer root, not {root!r}")
@@ -78,7 +102,12 @@ def load(
             raise UnknownModel(text, [*names(), "(or a path to an existing URDF file)"])
         side = sidecar_path(path)
         sidecar = read_sidecar(side) if side.is_file() else {}
-    tree = parse_urdf(_read(path), source=str(path), strict=strict)
+        if "mount" in sidecar:
+            raise InvalidModel(
+                f"sidecar {side}: a [mount] table describes a bundled mounted model without URDF;"
+                f" next to {path.name} it would be ignored (use smm.mount_arm)"
+            )
+    tree = parse_urdf(read_urdf_bytes(path), source=str(path), strict=strict)
     meta = sidecar.get("model", {})
     return assemble(
         tree,
@@ -95,26 +124,67 @@ def load(
     )
 
 
-def _read(path: Path) -> bytes:
+def _check_load_args(
+    source: object, root: object, ee_frame: object, strict: object, keep_off_chain_joints: object
+) -> None:
+    """Type checks of :func:`load`'s arguments (a wrong type is a named error, not a TypeError)."""
+    if not isinstance(source, (str, os.PathLike)) or isinstance(os.fspath(source), bytes):
+        raise InvalidParameter("source", source, "must be a bundled model name or a path (str or os.PathLike)")
+    for name, value in (("root", root), ("ee_frame", ee_frame)):
+        if value is not None and not isinstance(value, str):
+            raise InvalidParameter(name, value, "must be a string or None")
+    if not isinstance(strict, bool):
+        raise InvalidParameter("strict", strict, "must be True or False")
+    if keep_off_chain_joints is not None and not isinstance(keep_off_chain_joints, bool):
+        raise InvalidParameter("keep_off_chain_joints", keep_off_chain_joints, "must be True, False or None")
+
+
+def read_urdf_bytes(path: Path) -> bytes:
+    """The bytes of a URDF file, its size checked before anything is read.
+
+    Raises:
+        MalformedURDF: Not a regular file, larger than ``MAX_URDF_BYTES``, or unreadable.
+    """
     try:
-        return path.read_bytes()
+        # O_NONBLOCK: opening a FIFO does not wait for a writer; it is then refused as not regular
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+        with os.fdopen(fd, "rb") as fh:
+            st = os.fstat(fh.fileno())
+            if not stat.S_ISREG(st.st_mode):
+                raise MalformedURDF(str(path), "not a regular file")
+            if st.st_size > MAX_URDF_BYTES:
+                raise MalformedURDF(str(path), f"file is {st.st_size} bytes, larger than the {MAX_URDF_BYTES} accepted")
+            data = fh.read(MAX_URDF_BYTES + 1)
     except OSError as exc:
-        raise MalformedURDF(str(path), f"cannot read: {exc}") from None
+        raise MalformedURDF(str(path), f"cannot read: {exc.strerror or exc}") from None
+    if len(data) > MAX_URDF_BYTES:
+        raise MalformedURDF(str(path), f"file is larger than the {MAX_URDF_BYTES} bytes accepted")
+    return data
 
 
-def _resolve_ee_link(tree: URDFTree, ee_frame: str | None) -> tuple[str, str]:
+def ee_candidates(tree: URDFTree) -> list[str]:
+    """Default end-effector candidates: the leaves of the longest chains.
+
+    Leaves are ranked by the number of movable joints from the root, ties broken by
+    the number of joints of any type (the longest chain); the best-ranked leaves are
+    returned in document order (one, unless several chains are equally long).
+    """
+    leaves = [ln for ln, js in tree.child_joints.items() if not js]
+    rank = {}
+    for ln in leaves:
+        path = tree.path_to(ln)
+        rank[ln] = (sum(tree.joints[j].movable for j in path), len(path))
+    best = max(rank.values())
+    return [ln for ln in leaves if rank[ln] == best]
+
+
+def _resolve_ee_link(tree: URDFTree, ee_frame: str | None, source: str = "") -> tuple[str, str]:
     """End-effector frame name and the link it is attached to."""
     if ee_frame is None:
-        leaves = [ln for ln, js in tree.child_joints.items() if not js]
-        depth = {ln: sum(tree.joints[j].movable for j in tree.path_to(ln)) for ln in leaves}
-        best = max(depth.values())
-        deepest = [ln for ln in leaves if depth[ln] == best]
-        if len(deepest) != 1:
-            raise UnknownFrame(
-                "(none given)",
-                [f"several candidate end effectors, pass ee_frame= one of: {', '.join(deepest)}"],
-            )
-        return deepest[0], deepest[0]
+        best = ee_candidates(tree)
+        if len(best) != 1:
+            raise AmbiguousEndEffector(source or tree.source, best)
+        return best[0], best[0]
     if ee_frame in tree.links:
         return ee_frame, ee_frame
     if ee_frame in tree.joints:
@@ -132,6 +202,7 @@ def assemble(
     name: str,
     root: str | None = "free-flyer",
     ee_frame: str | None = None,
+    ee_frames: Sequence[str] | None = None,
     keep_off_chain_joints: bool = False,
     base_link: str | None = None,
     cmg_spec: Mapping[str, Any] | None = None,
@@ -144,7 +215,9 @@ def assemble(
         tree: The kinematic tree; its root link is the base.
         name: Model name.
         root: ``"free-flyer"``, ``"planar"`` or None (see :func:`load`).
-        ee_frame: End-effector frame name, or None for the unique deepest leaf.
+        ee_frame: End-effector frame name, or None for the leaf of the longest chain.
+        ee_frames: Several end-effector frames (one per arm; replaces ``ee_frame``);
+            joints on the chain to any of them are arm joints.
         keep_off_chain_joints: See :func:`load`.
         base_link: If given, must equal the tree's root link.
         cmg_spec: The sidecar's ``[cmg]`` table, or None.
@@ -163,39 +236,16 @@ def assemble(
         )
     if base_link is not None and base_link != tree.root:
         raise InvalidModel(f"{source}: sidecar base_link {base_link!r} is not the URDF's root link {tree.root!r}")
-    ee_name, ee_link = _resolve_ee_link(tree, ee_frame)
-    chain = set(tree.path_to(ee_link))
-    locked: dict[str, float] = {}
-    mimics = []
-    for js in tree.joints.values():
-        if not js.movable:
-            continue
-        if js.name not in chain and not keep_off_chain_joints:
-            locked[js.name] = _lock_value(js.lower, js.upper)
-        elif js.mimic is not None:
-            mimics.append(js.name)
-    if mimics:
-        warnings.warn(
-            f"{source}: mimic joints {', '.join(mimics)} are kept as independent joints",
-            UserWarning,
-            stacklevel=3,
-        )
+    resolved = [_resolve_ee_link(tree, e, source) for e in ee_frames] if ee_frames else []
+    resolved = resolved or [_resolve_ee_link(tree, ee_frame, source)]
+    locked = _locked_joints(
+        tree, {j for _, link in resolved for j in tree.path_to(link)}, keep_off_chain_joints, source
+    )
+    n_kept = sum(1 for js in tree.joints.values() if js.movable and js.name not in locked)
+    check_data_size((3 if root == "planar" else 6) + n_kept, source or name)
     model = build_model(tree, root, locked=locked)
-    arm = []
-    for jid in range(2, model.njoints):
-        jname = model.names[jid]
-        js = tree.joints[jname]
-        arm.append(
-            ArmJoint(
-                name=jname,
-                type="prismatic" if js.type == "prismatic" else "revolute",
-                joint_id=jid,
-                idx_q=model.joints[jid].idx_q,
-                idx_v=model.joints[jid].idx_v,
-                lower=js.lower,
-                upper=js.upper,
-            )
-        )
+    check_body_inertias(model, source or name)
+    arm = _arm_joints(model, tree)
     if not arm:
         raise NoActuatedJoint(source or name)
     if root == "planar":
@@ -208,13 +258,53 @@ def assemble(
         planar=root == "planar",
         root=root,
         base_frame=tree.root,
-        ee_frame=ee_name,
+        ee_frame=resolved[0][0],
+        ee_frames=tuple(n for n, _ in resolved),
         arm_joints=tuple(arm),
         cmg=cmg,
         source=source,
         urdf=tree.xml,
         metadata=dict(metadata or {}),
     )
+
+
+def _locked_joints(tree: URDFTree, chain: set[str], keep: bool, source: str) -> dict[str, float]:
+    """Movable joints off the end-effector chains and their lock values (none if ``keep``); warns about mimics."""
+    locked: dict[str, float] = {}
+    mimics = []
+    for js in tree.joints.values():
+        if not js.movable:
+            continue
+        if js.name not in chain and not keep:
+            locked[js.name] = _lock_value(js.lower, js.upper)
+        elif js.mimic is not None:
+            mimics.append(js.name)
+    if mimics:
+        warnings.warn(
+            f"{source}: mimic joints {', '.join(mimics)} are kept as independent joints",
+            UserWarning,
+            stacklevel=4,
+        )
+    return locked
+
+
+def _arm_joints(model: pin.Model, tree: URDFTree) -> list[ArmJoint]:
+    """The arm joints of a built model, in model order."""
+    arm = []
+    for jid in range(2, model.njoints):
+        js = tree.joints[model.names[jid]]
+        arm.append(
+            ArmJoint(
+                name=js.name,
+                type="prismatic" if js.type == "prismatic" else "revolute",
+                joint_id=jid,
+                idx_q=model.joints[jid].idx_q,
+                idx_v=model.joints[jid].idx_v,
+                lower=js.lower,
+                upper=js.upper,
+            )
+        )
+    return arm
 
 
 def _strip_world_joint(tree: URDFTree) -> tuple[URDFTree, str | None]:
@@ -327,6 +417,7 @@ def load_string(
     name: str | None = None,
 ) -> SpaceManipulator:
     """Load an SMM from URDF text (no sidecar). Arguments as for :func:`load`."""
+    _check_load_args(name or "<string>", root, ee_frame, strict, keep_off_chain_joints)
     tree = parse_urdf(text, source=name or "<string>", strict=strict)
     return assemble(
         tree,

@@ -16,7 +16,8 @@ from xml.parsers import expat as pyexpat
 
 import numpy as np
 
-from smm_dynamics.exceptions import MalformedURDF, NonFiniteValue
+from smm_dynamics.exceptions import MalformedURDF, ModelTooLarge, NonFiniteValue
+from smm_dynamics.model.bounds import MAX_ANGLE, MAX_LENGTH, MAX_XML_TAGS, check_magnitude
 
 __all__ = ["MAX_URDF_BYTES", "parse_xml", "rpy_to_matrix"]
 
@@ -44,12 +45,17 @@ def rpy_to_matrix(rpy: np.ndarray) -> np.ndarray:
     )
 
 
-# a decimal floating-point literal as C's strtod reads it (no Python-only "1_0", no "nan"/"inf")
-_NUMBER = re.compile(r"^[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?$")
+# a decimal floating-point literal as C's strtod reads it, ASCII digits only (no Python-only "1_0",
+# no "nan"/"inf", no Arabic-Indic or full-width digits, which Python's float() would accept)
+_LITERAL = r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?"
+_NUMBER = re.compile(_LITERAL)
+_SPACE = "[ \t\n\r]+"  # XML white space
+_SPLIT = re.compile(_SPACE)
+_VECTORS = {n: re.compile(f"[ \t\n\r]*{_LITERAL}(?:{_SPACE}{_LITERAL}){{{n - 1}}}[ \t\n\r]*") for n in (3,)}
 
 
 def _number(text: str, where: str) -> float:
-    if not _NUMBER.match(text):
+    if not _NUMBER.fullmatch(text):
         raise NonFiniteValue(where, text)
     val = float(text)
     if not math.isfinite(val):
@@ -57,15 +63,34 @@ def _number(text: str, where: str) -> float:
     return val
 
 
-def _floats(text: str | None, n: int, where: str, default: tuple[float, ...] | None = None) -> np.ndarray:
+def _floats(
+    text: str | None,
+    n: int,
+    where: str,
+    default: tuple[float, ...] | None = None,
+    bound: float = math.inf,
+    unit: str = "",
+) -> np.ndarray:
+    """``n`` numbers of an attribute, each within ``+-bound`` (``ImplausibleValue`` outside)."""
     if text is None:
         if default is None:
             raise MalformedURDF("", f"missing attribute in {where}")
         return np.array(default, dtype=float)
-    parts = text.split()
-    if len(parts) != n:
-        raise MalformedURDF("", f"{where}: expected {n} numbers, got {text!r}")
-    return np.array([_number(p, where) for p in parts])
+    pattern = _VECTORS.get(n)
+    vals = None
+    if pattern is not None and pattern.fullmatch(text):  # fast path: n valid literals in one match
+        vals = [float(p) for p in text.split()]
+        if not all(map(math.isfinite, vals)):
+            vals = None
+    if vals is None:
+        parts = [p for p in _SPLIT.split(text) if p]  # XML white space only (no Unicode spaces)
+        if len(parts) != n:
+            raise MalformedURDF("", f"{where}: expected {n} numbers, got {text!r}")
+        vals = [_number(p, where) for p in parts]
+    big = max(map(abs, vals))
+    if big > bound:
+        check_magnitude(big, bound, where, unit)
+    return np.array(vals)
 
 
 def _float(text: str | None, where: str, default: float | None = None) -> float:
@@ -73,7 +98,7 @@ def _float(text: str | None, where: str, default: float | None = None) -> float:
         if default is None:
             raise MalformedURDF("", f"missing attribute {where}")
         return default
-    return _number(text.strip(), where)
+    return _number(text.strip(" \t\n\r"), where)
 
 
 def _single(elem: ET.Element, tag: str, where: str) -> ET.Element | None:
@@ -87,9 +112,12 @@ def _single(elem: ET.Element, tag: str, where: str) -> ET.Element | None:
 def _origin(elem: ET.Element | None, where: str) -> tuple[np.ndarray, np.ndarray]:
     if elem is None:
         return np.eye(3), np.zeros(3)
-    xyz = _floats(elem.get("xyz"), 3, f"{where} <origin xyz>", (0.0, 0.0, 0.0))
-    rpy = _floats(elem.get("rpy"), 3, f"{where} <origin rpy>", (0.0, 0.0, 0.0))
-    return rpy_to_matrix(rpy), xyz
+    xyz = _floats(elem.get("xyz"), 3, f"{where} <origin xyz>", (0.0, 0.0, 0.0), MAX_LENGTH, "m")
+    rpy_text = elem.get("rpy")
+    if rpy_text is None:
+        return np.eye(3), xyz
+    rpy = _floats(rpy_text, 3, f"{where} <origin rpy>", None, MAX_ANGLE, "rad")
+    return (rpy_to_matrix(rpy) if rpy.any() else np.eye(3)), xyz
 
 
 # --------------------------------------------------------------------------- elements
@@ -99,6 +127,25 @@ class _DeclarationFound(Exception):
     pass
 
 
+_ASCII_COMPATIBLE = {"utf-8", "utf8", "us-ascii", "ascii", "iso-8859-1", "latin-1", "latin1"}
+_DECLARED = re.compile(rb"<\?xml[^>]*?encoding[ \t\r\n]*=[ \t\r\n]*[\"']([A-Za-z0-9._-]+)")
+
+
+def _plainly_without_declarations(data: bytes) -> bool:
+    """True if ``data`` is in an ASCII-compatible encoding and has no ``<!DOCTYPE`` or ``<!ENTITY``.
+
+    A DTD or entity declaration needs those bytes literally in UTF-8, ASCII or
+    Latin-1; any other encoding (a UTF-16 BOM or NUL bytes at the start, another
+    declared encoding) goes through the expat check.
+    """
+    if b"\x00" in data[:4] or data[:2] in (b"\xff\xfe", b"\xfe\xff"):
+        return False
+    m = _DECLARED.match(data.removeprefix(b"\xef\xbb\xbf")[:400])
+    if m is not None and m.group(1).decode("ascii").lower() not in _ASCII_COMPATIBLE:
+        return False
+    return b"<!DOCTYPE" not in data and b"<!ENTITY" not in data
+
+
 def _refuse_declarations(data: bytes, source: str) -> None:
     """Raise if the document declares a DTD or an entity, whatever its encoding.
 
@@ -106,6 +153,8 @@ def _refuse_declarations(data: bytes, source: str) -> None:
     declaration to these handlers before any entity is expanded, in UTF-8,
     UTF-16 or any declared encoding, so nothing can be expanded or fetched.
     """
+    if _plainly_without_declarations(data):
+        return
 
     def refuse(*_: object) -> None:
         raise _DeclarationFound
@@ -131,12 +180,18 @@ def parse_xml(data: bytes, source: str) -> ET.Element:
 
     Raises:
         MalformedURDF: Too large, a declaration, an XML or decoding error, or a root other than ``<robot>``.
+        ModelTooLarge: More than :data:`~smm_dynamics.model.bounds.MAX_XML_TAGS` tags.
     """
     if len(data) > MAX_URDF_BYTES:
         raise MalformedURDF(source, f"file is {len(data)} bytes, larger than the {MAX_URDF_BYTES} accepted")
+    tags = data.count(b"<")
+    if tags > MAX_XML_TAGS:
+        raise ModelTooLarge(source, "the number of '<' (tags and comments) in the document", tags, MAX_XML_TAGS)
     _refuse_declarations(data, source)
     try:
         root = ET.fromstring(data)
+    except RecursionError:  # the C parser is iterative; kept in case of a pure-Python ElementTree
+        raise MalformedURDF(source, "elements nested too deeply") from None
     except ET.ParseError as exc:
         raise MalformedURDF(source, f"XML error: {exc}") from None
     except ValueError as exc:
