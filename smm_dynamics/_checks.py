@@ -3,14 +3,31 @@
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 
-from smm_dynamics.exceptions import InvalidParameter, ShapeError
+from smm_dynamics._work import buffer
+from smm_dynamics.exceptions import BatchTooLarge, InvalidParameter, ShapeError
 
-__all__ = ["as_shaped", "as_vector", "check_q", "finite_result", "is_batch", "stack"]
+__all__ = [
+    "DEFAULT_MEMORY_BUDGET",
+    "as_shaped",
+    "as_vector",
+    "check_batch_size",
+    "check_q",
+    "check_stack",
+    "finite_result",
+    "finite_rows",
+    "is_batch",
+    "memory_budget",
+    "row_name",
+    "set_memory_budget",
+    "stack",
+    "stack_rows",
+]
 
 #: Tolerance on the norm of the base attitude quaternion (or cos/sin pair).
 UNIT_TOL = 1e-6
@@ -30,39 +47,58 @@ def check_q(robot: Any, q: Any, name: str = "q") -> np.ndarray:
 
     The attitude part (quaternion ``q[3:7]``, or ``cos/sin`` pair ``q[2:4]`` of a
     planar root) must have unit norm to ``1e-6``; it is never renormalised silently.
+    Cost: about 0.3 µs for a float64 array of the right shape (one ``tolist``, one
+    sum, four products); the exact checks run only when that fast test fails.
     """
     if type(q) is not np.ndarray or q.dtype is not _F64:
         q = _real_array(q, name)
     if q.shape != (robot._nq,):
         raise ShapeError(name, f"({robot._nq},) for model {robot.name!r}", q.shape)
     vals = q.tolist()
-    if not _all_finite(vals):
-        raise InvalidParameter(name, vals, "must be finite")
     if robot.planar:
         c, s_ = vals[2], vals[3]
         n2 = c * c + s_ * s_
     else:
         x, y, z, w = vals[3:7]
         n2 = x * x + y * y + z * z + w * w
-    if abs(n2 - 1.0) > 2 * UNIT_TOL:
-        what = "cos/sin pair q[2:4]" if robot.planar else "quaternion q[3:7]"
-        raise InvalidParameter(name, vals, f"base attitude {what} has norm {math.sqrt(n2):.9g}, not 1")
+    total = sum(vals)  # NaN or inf iff an element is (or on overflow past 1e308: exact check below)
+    if total - total != 0.0 or abs(n2 - 1.0) > 2 * UNIT_TOL:
+        _q_error(robot, vals, n2, name)
     return q
 
 
+def _q_error(robot: Any, vals: list[float], n2: float, name: str) -> None:
+    """Raise the exact error for a ``q`` that failed the fast test (returns if it was a false alarm)."""
+    if not all(map(math.isfinite, vals)):
+        raise InvalidParameter(name, vals, "must be finite")
+    if abs(n2 - 1.0) > 2 * UNIT_TOL:
+        what = "cos/sin pair q[2:4]" if robot.planar else "quaternion q[3:7]"
+        raise InvalidParameter(name, vals, f"base attitude {what} has norm {math.sqrt(n2):.9g}, not 1")
+
+
 def _real_array(x: Any, name: str) -> np.ndarray:
+    """``x`` as a float64 array; InvalidParameter unless it holds real numbers (bool, int, float) in a regular shape."""
     try:
         a = np.asarray(x)
-    except (TypeError, ValueError) as exc:
-        raise InvalidParameter(name, x, f"not a numeric array ({exc})") from None
+    except (TypeError, ValueError, OverflowError, RecursionError) as exc:
+        raise InvalidParameter(name, _brief(x), f"not a numeric array ({_brief(exc)})") from None
     if a.dtype.kind not in "biuf":
-        raise InvalidParameter(name, x, f"must be real numbers, got dtype {a.dtype}")
+        raise InvalidParameter(name, _brief(x), f"must be real numbers, got dtype {a.dtype}")
     return a.astype(float)
+
+
+def _brief(x: Any) -> str:
+    """A short description of a value for error messages (never its whole text)."""
+    try:
+        s = repr(x)
+    except Exception:  # a hostile __repr__ must not replace the real error
+        s = f"<{type(x).__name__}>"
+    return s if len(s) <= 200 else s[:197] + "..."
 
 
 def as_vector(x: Any, n: int, name: str) -> np.ndarray:
     """Return ``x`` as a finite float array of shape (n,)."""
-    if type(x) is not np.ndarray or x.dtype != np.float64:
+    if type(x) is not np.ndarray or x.dtype is not _F64:
         x = _real_array(x, name)
     if x.shape != (n,):
         raise ShapeError(name, f"({n},)", x.shape)
@@ -86,8 +122,12 @@ def as_shaped(x: Any, n: int, name: str) -> np.ndarray:
 
 
 def finite_result(out: np.ndarray, **inputs: np.ndarray) -> np.ndarray:
-    """Return ``out`` if finite; otherwise raise naming the first non-finite input."""
-    if _all_finite(out.ravel().tolist()):
+    """Return ``out`` (a vector) if finite; otherwise raise naming the first non-finite input.
+
+    Fast test: ``out . out`` is finite (NaN or inf iff an entry is, or on overflow past
+    1e154 per entry, which the exact test then clears).
+    """
+    if math.isfinite(out.dot(out)) or np.isfinite(out).all():
         return out
     for name, x in inputs.items():
         if x is not None and not np.isfinite(x).all():
@@ -96,10 +136,127 @@ def finite_result(out: np.ndarray, **inputs: np.ndarray) -> np.ndarray:
 
 
 def is_batch(robot: Any, q: Any) -> bool:
-    """True if ``q`` is a stack of configurations (N, nq)."""
+    """True if ``q`` is a stack of configurations (N, nq); InvalidParameter if it is not an array at all."""
     if type(q) is np.ndarray:
         return q.ndim == 2
-    return np.ndim(q) == 2
+    try:
+        return np.ndim(q) == 2
+    except (TypeError, ValueError, OverflowError, RecursionError) as exc:
+        raise InvalidParameter("q", _brief(q), f"not a numeric array ({_brief(exc)})") from None
+
+
+# --------------------------------------------------------------------------- batches
+
+#: Default memory budget of one batch call [bytes] (4 GiB); override with
+#: :func:`set_memory_budget` or the environment variable ``SMM_MEMORY_BUDGET`` (bytes).
+DEFAULT_MEMORY_BUDGET = 4 * 2**30
+
+_budget: list[int | None] = [None]
+
+
+def set_memory_budget(nbytes: int | None) -> None:
+    """Set the memory budget of one batch call [bytes]; None restores the default (or ``SMM_MEMORY_BUDGET``).
+
+    Raises:
+        InvalidParameter: Not an integer >= 1.
+    """
+    if nbytes is not None and (isinstance(nbytes, bool) or not isinstance(nbytes, (int, np.integer)) or nbytes < 1):
+        raise InvalidParameter("nbytes", nbytes, "must be an integer number of bytes >= 1, or None")
+    _budget[0] = None if nbytes is None else int(nbytes)
+
+
+def memory_budget() -> int:
+    """The memory budget of one batch call [bytes] (see :func:`set_memory_budget`).
+
+    Raises:
+        InvalidParameter: ``SMM_MEMORY_BUDGET`` is set but not a positive integer.
+    """
+    if _budget[0] is not None:
+        return _budget[0]
+    env = os.environ.get("SMM_MEMORY_BUDGET")
+    if env is None:
+        return DEFAULT_MEMORY_BUDGET
+    if not (env.isascii() and env.strip().isdigit() and int(env) >= 1):
+        raise InvalidParameter("SMM_MEMORY_BUDGET", env, "must be a positive integer number of bytes")
+    return int(env)
+
+
+def check_batch_size(name: str, n: int, bytes_per_item: int) -> None:
+    """Refuse, before any work, a batch of ``n`` items needing ``bytes_per_item`` each beyond the budget.
+
+    Raises:
+        BatchTooLarge: ``n * bytes_per_item`` exceeds :func:`memory_budget`.
+    """
+    estimate = int(n) * int(bytes_per_item)
+    budget = memory_budget()
+    if estimate > budget:
+        raise BatchTooLarge(name, int(n), estimate, budget)
+
+
+def check_stack(robot: Any, q: Any, name: str = "q") -> tuple[np.ndarray, bool]:
+    """Validate one configuration (nq,) or a stack (N, nq), vectorised.
+
+    Returns:
+        ``(Q, batch)``: ``Q`` of shape (N, nq) (N = 1 for a single configuration),
+        and whether the input was a stack.
+
+    Raises:
+        ShapeError: Wrong shape (ragged nesting is an InvalidParameter).
+        InvalidParameter: Non-numeric or non-finite values, or a base attitude
+            (quaternion or cos/sin pair) whose norm differs from 1 by more than
+            1e-6; a stack's row is named (``q[3]``).
+    """
+    Q = q if type(q) is np.ndarray and q.dtype is _F64 else _real_array(q, name)
+    nq = robot._nq
+    batch = Q.ndim == 2
+    if Q.shape[-1:] != (nq,) or not 1 <= Q.ndim <= 2:
+        raise ShapeError(name, f"({nq},) or (N, {nq}) for model {robot.name!r}", Q.shape)
+    if Q.ndim == 1:
+        Q = Q[None, :]
+    if not np.isfinite(Q).all():
+        bad = int(np.argwhere(~np.isfinite(Q).all(axis=1))[0, 0])
+        raise InvalidParameter(row_name(name, bad, batch), Q[bad].tolist(), "must be finite")
+    att = Q[:, 2:4] if robot.planar else Q[:, 3:7]
+    n2 = np.einsum("ij,ij->i", att, att)
+    off = np.abs(n2 - 1.0) > 2 * UNIT_TOL
+    if off.any():
+        bad = int(np.argmax(off))
+        what = "cos/sin pair q[2:4]" if robot.planar else "quaternion q[3:7]"
+        raise InvalidParameter(
+            row_name(name, bad, batch), Q[bad].tolist(), f"base attitude {what} has norm {np.sqrt(n2[bad]):.9g}, not 1"
+        )
+    return Q, batch
+
+
+def row_name(name: str, i: int, batch: bool) -> str:
+    """Argument name for an error, with the row of a stack: ``q[3]``."""
+    return f"{name}[{i}]" if batch else name
+
+
+def stack_rows(x: Any, width: int, N: int, name: str) -> np.ndarray:
+    """Per-configuration vectors of a batch: (N, width), or (width,) broadcast; float64, finiteness not checked.
+
+    Raises:
+        ShapeError: Any other shape. InvalidParameter: not real numbers.
+    """
+    X = x if type(x) is np.ndarray and x.dtype is _F64 else _real_array(x, name)
+    if X.shape == (width,):
+        return np.broadcast_to(X, (N, width))
+    if X.shape != (N, width):
+        raise ShapeError(name, f"({N}, {width}) or ({width},) to go with q of {N} configurations", X.shape)
+    return X
+
+
+def finite_rows(out: np.ndarray, **inputs: np.ndarray | None) -> np.ndarray:
+    """Return the stacked result ``out`` (N, ...) if finite; otherwise raise naming the input and its row."""
+    if np.isfinite(out).all():
+        return out
+    for name, X in inputs.items():
+        if X is not None and not np.isfinite(X).all():
+            bad = int(np.argwhere(~np.isfinite(X).reshape(X.shape[0], -1).all(axis=1))[0, 0])
+            raise InvalidParameter(f"{name}[{bad}]", X[bad].tolist(), "must be finite")
+    bad = int(np.argwhere(~np.isfinite(out).reshape(out.shape[0], -1).all(axis=1))[0, 0])
+    raise InvalidParameter(f"result[{bad}]", out[bad].tolist(), "is not finite although the inputs are (overflow?)")
 
 
 def stack(
@@ -116,35 +273,31 @@ def stack(
         fn: Single-configuration function.
         q: Configurations, shape (N, nq).
         others: ``(array, width, name)`` per extra per-configuration argument of
-            shape (N, width) (or None, passed through).
+            shape (N, width) or (width,) (or None, passed through).
         **kwargs: Passed to ``fn``.
 
     Returns:
         Stacked results (arrays get a leading N axis; tuples are stacked element-wise).
+
+    Raises:
+        BatchTooLarge: The stacked results would exceed the memory budget
+            (estimated from the first result, before the others are computed).
     """
-    Q = np.asarray(q, dtype=float)
-    if Q.ndim != 2 or Q.shape[1] != robot.model.nq:
-        raise ShapeError("q", f"(N, {robot.model.nq})", Q.shape)
+    Q, _ = check_stack(robot, q)
     N = Q.shape[0]
-    arrays = []
-    for x, width, name in others:
-        if x is None:
-            arrays.append(None)
-            continue
-        X = np.asarray(x, dtype=float)
-        if X.shape == (width,):
-            X = np.broadcast_to(X, (N, width))
-        if X.shape != (N, width):
-            raise ShapeError(name, f"({N}, {width}) to go with q of shape {Q.shape}", X.shape)
-        arrays.append(X)
-    data = robot.create_data()
-    out = [fn(robot, Q[i], *(None if X is None else X[i] for X in arrays), data=data, **kwargs) for i in range(N)]
+    arrays = [None if x is None else stack_rows(x, width, N, name) for x, width, name in others]
+    data = buffer(robot, None)
     if N == 0:  # evaluate once at the neutral configuration for the result's type and shapes
         zeros = (None if X is None else np.zeros(width) for X, (_, width, _) in zip(arrays, others, strict=True))
         probe = fn(robot, robot.neutral(), *zeros, data=data, **kwargs)
         if isinstance(probe, tuple):
             return type(probe)(*(np.empty((0, *np.shape(p))) for p in probe))
         return np.empty((0, *np.shape(probe)))
-    if isinstance(out[0], tuple):
-        return type(out[0])(*(np.stack(parts) for parts in zip(*out, strict=True)))
+    first = fn(robot, Q[0], *(None if X is None else X[0] for X in arrays), data=data, **kwargs)
+    parts = first if isinstance(first, tuple) else (first,)
+    check_batch_size(getattr(fn, "__name__", "batch"), N, 2 * sum(np.asarray(p).nbytes for p in parts))
+    out = [first]
+    out += [fn(robot, Q[i], *(None if X is None else X[i] for X in arrays), data=data, **kwargs) for i in range(1, N)]
+    if isinstance(first, tuple):
+        return type(first)(*(np.stack(parts) for parts in zip(*out, strict=True)))
     return np.stack(out)

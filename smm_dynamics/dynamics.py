@@ -4,10 +4,23 @@ All functions take Pinocchio vectors of ``robot.model`` (see
 :mod:`smm_dynamics.model.space_manipulator`): ``q`` (nq,), ``v``, ``a``, ``tau`` (nv,).
 The equations of motion are ``M(q) a + c(q, v) = tau + J_B(q)^T w_B`` where
 ``w_B`` is an optional external wrench on the base. Each function also accepts
-stacks ``q`` (N, nq) with ``v``/``a``/``tau`` (N, nv) and returns a leading N axis.
+stacks ``q`` (N, nq) with ``v``/``a``/``tau`` (N, nv) (or (nv,), broadcast) and
+returns a leading N axis.
 
-Pass ``data=robot.create_data()`` to reuse a work buffer in loops (creating one
-costs about 20 µs); results are always fresh arrays.
+Work buffers: each thread keeps one ``pin.Data`` per robot (:mod:`smm_dynamics._work`),
+so calls without ``data=`` cost no allocation; ``data=robot.create_data()`` is
+still accepted for explicit control and is checked (once) to belong to the
+robot's model. Results are always fresh arrays (Pinocchio 4 returns copies).
+
+Batches: ``forward_dynamics``, ``inverse_dynamics`` and ``nonlinear_effects`` run
+Pinocchio's parallel kernels (``pin.abaInParallel``, ``pin.rneaInParallel`` on a
+``pin.ModelPool``) with ``threads=`` threads; Pinocchio 4.1 has no parallel CRBA,
+so a ``mass_matrix`` batch loops ``pin.crba`` into one preallocated array. The
+base wrench enters as the generalized force ``J_B^T w_B`` on the root joint (its
+motion subspace is the identity in base axes; planar: rows ``fx, fy, tau_z``),
+which is what Pinocchio's ``fext`` on the base body amounts to (tested to 1e-12).
+Every batch is checked against the memory budget before any work
+(:func:`set_memory_budget`, ``SMM_MEMORY_BUDGET``; default 4 GiB).
 """
 
 from __future__ import annotations
@@ -17,19 +30,45 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pinocchio as pin
 
-from smm_dynamics._checks import as_shaped, as_vector, check_q, finite_result, is_batch, stack
+from smm_dynamics._checks import (
+    as_shaped,
+    as_vector,
+    check_batch_size,
+    check_q,
+    check_stack,
+    finite_result,
+    finite_rows,
+    is_batch,
+    memory_budget,
+    set_memory_budget,
+    stack,
+    stack_rows,
+)
+from smm_dynamics._work import buffer, work
+from smm_dynamics.exceptions import InvalidParameter
 
 if TYPE_CHECKING:
+    from collections.abc import Callable
+
     from smm_dynamics.model.space_manipulator import SpaceManipulator
 
 __all__ = [
+    "MAX_THREADS",
     "base_wrench_forces",
     "forward_dynamics",
     "inverse_dynamics",
     "kinetic_energy",
     "mass_matrix",
+    "memory_budget",
     "nonlinear_effects",
+    "set_memory_budget",
 ]
+
+#: Largest ``threads=`` accepted by the batch kernels.
+MAX_THREADS = 256
+
+_ND = np.ndarray
+_ONE = 1  # the default of threads=: identity test, the exact check runs for any other value
 
 
 def base_wrench_forces(robot: SpaceManipulator, base_wrench: Any) -> pin.StdVec_Force:
@@ -53,20 +92,73 @@ def base_wrench_forces(robot: SpaceManipulator, base_wrench: Any) -> pin.StdVec_
     return fext
 
 
-def _with_wrench(
-    algorithm: Any,
+def check_threads(threads: Any) -> int:
+    """``threads`` as an int in ``[1, MAX_THREADS]``.
+
+    Raises:
+        InvalidParameter: Not an integer (bools are not), or out of range.
+    """
+    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or not 1 <= threads <= MAX_THREADS:
+        raise InvalidParameter("threads", threads, f"must be an integer in [1, {MAX_THREADS}]")
+    return int(threads)
+
+
+def _wrench_tau(robot: SpaceManipulator, w: np.ndarray) -> np.ndarray:
+    """Generalized force ``J_B^T w_B`` of base wrenches (..., 6): (..., nv), non-zero on the root rows only."""
+    out = np.zeros((*w.shape[:-1], robot._nv))
+    if robot.planar:
+        out[..., :3] = w[..., [0, 1, 5]]
+    else:
+        out[..., :6] = w
+    return out
+
+
+def _pool(robot: SpaceManipulator, threads: int) -> pin.ModelPool:
+    """This thread's ``pin.ModelPool`` for ``robot`` with at least ``threads`` model/data pairs."""
+    w = work(robot)
+    if w.pool is None:
+        w.pool = pin.ModelPool(robot.model, threads)
+    elif w.pool.size() < threads:
+        w.pool.resize(threads)
+    return w.pool
+
+
+def _parallel(
     robot: SpaceManipulator,
-    data: pin.Data | None,
-    q: np.ndarray,
-    v: np.ndarray,
-    x: np.ndarray,
+    kernel: Callable[..., np.ndarray],
+    name: str,
+    q: Any,
+    v: Any,
+    x: tuple[Any, str] | None,
     wrench: Any,
+    sign: float,
+    threads: Any,
 ) -> np.ndarray:
-    """``algorithm(model, data, q, v, x[, fext])`` (ABA or RNEA) with the optional base wrench, result copied."""
-    data = data if data is not None else robot.create_data()
-    if wrench is None:
-        return algorithm(robot.model, data, q, v, x).copy()
-    return algorithm(robot.model, data, q, v, x, base_wrench_forces(robot, wrench)).copy()
+    """``kernel(threads, pool, Q^T, V^T, X^T, out^T)`` (ABA or RNEA in parallel) on a checked batch.
+
+    Pinocchio's parallel ABA uses its ``WORLD`` convention, the single call the
+    ``LOCAL`` one: results agree to rounding (1e-14 relative, tested to 1e-12).
+
+    ``x`` is ``(array, name)`` of the third argument (``tau`` or ``a``), or None for zero
+    accelerations (nonlinear effects). ``sign`` is +1 when the base wrench adds to the
+    input (ABA), -1 when it is subtracted from the output (RNEA).
+    """
+    threads = check_threads(threads)
+    Q, _ = check_stack(robot, q)
+    N, nv = Q.shape[0], robot._nv
+    check_batch_size(name, N, 8 * (4 * nv + robot._nq))  # V, X, wrench term, result; Q^T
+    V = stack_rows(v, nv, N, "v")
+    X = np.zeros((N, nv)) if x is None else stack_rows(x[0], nv, N, x[1])
+    W = None if wrench is None else stack_rows(wrench, 6, N, "base_wrench")
+    if N == 0:
+        return np.empty((0, nv))
+    Xin = X + _wrench_tau(robot, W) if W is not None and sign > 0 else X
+    out = np.empty((N, nv))
+    kernel(threads, _pool(robot, threads), Q.T, V.T, Xin.T, out.T)  # column-major views: no copies
+    if W is not None and sign < 0:
+        out -= _wrench_tau(robot, W)
+    inputs = {"v": V, "base_wrench": W} if x is None else {"v": V, x[1]: X, "base_wrench": W}
+    return finite_rows(out, **inputs)
 
 
 def mass_matrix(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) -> np.ndarray:
@@ -80,15 +172,34 @@ def mass_matrix(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None
     Returns:
         ``M``, symmetric positive definite, shape (nv, nv) or (N, nv, nv), in
         Pinocchio's velocity layout (base linear and angular velocity in base axes first).
+
+    Raises:
+        ShapeError, InvalidParameter: Bad ``q`` (a stack's row is named).
+        DataMismatch: ``data`` belongs to another model.
+        BatchTooLarge: The stack of matrices would exceed the memory budget.
     """
-    if is_batch(robot, q):
-        return stack(robot, mass_matrix, q)
+    if type(q) is not _ND or q.ndim != 1:
+        if is_batch(robot, q):
+            return _mass_matrix_batch(robot, q, data)
     q = check_q(robot, q)
-    data = data if data is not None else robot.create_data()
-    return pin.crba(robot.model, data, q).copy()
+    return pin.crba(robot.model, buffer(robot, data), q)
 
 
-def nonlinear_effects(robot: SpaceManipulator, q: Any, v: Any, *, data: pin.Data | None = None) -> np.ndarray:
+def _mass_matrix_batch(robot: SpaceManipulator, q: Any, data: pin.Data | None) -> np.ndarray:
+    """CRBA over a checked stack into one preallocated (N, nv, nv) array (no parallel CRBA in Pinocchio 4.1)."""
+    Q, _ = check_stack(robot, q)
+    N, nv = Q.shape[0], robot._nv
+    check_batch_size("mass_matrix", N, 8 * nv * nv)
+    d, model, crba = buffer(robot, data), robot.model, pin.crba
+    out = np.empty((N, nv, nv))
+    for i, qi in enumerate(Q):
+        out[i] = crba(model, d, qi)
+    return out
+
+
+def nonlinear_effects(
+    robot: SpaceManipulator, q: Any, v: Any, *, data: pin.Data | None = None, threads: int = 1
+) -> np.ndarray:
     """Coriolis and centrifugal generalized forces ``c(q, v)`` (gravity is zero).
 
     Args:
@@ -96,20 +207,30 @@ def nonlinear_effects(robot: SpaceManipulator, q: Any, v: Any, *, data: pin.Data
         q: Configuration (nq,) or (N, nq).
         v: Velocity (nv,) or (N, nv).
         data: Optional work buffer.
+        threads: Threads of the batch kernel (``pin.rneaInParallel`` with ``a = 0``).
 
     Returns:
         ``c``, shape (nv,) or (N, nv).
     """
-    if is_batch(robot, q):
-        return stack(robot, nonlinear_effects, q, [(v, robot._nv, "v")])
+    if type(q) is not _ND or q.ndim != 1:
+        if is_batch(robot, q):
+            return _parallel(robot, pin.rneaInParallel, "nonlinear_effects", q, v, None, None, 1.0, threads)
+    if threads is not _ONE:
+        check_threads(threads)
     q = check_q(robot, q)
     v = as_shaped(v, robot._nv, "v")
-    data = data if data is not None else robot.create_data()
-    return finite_result(pin.nonLinearEffects(robot.model, data, q, v).copy(), v=v)
+    return finite_result(pin.nonLinearEffects(robot.model, buffer(robot, data), q, v), v=v)
 
 
 def forward_dynamics(
-    robot: SpaceManipulator, q: Any, v: Any, tau: Any, base_wrench: Any = None, *, data: pin.Data | None = None
+    robot: SpaceManipulator,
+    q: Any,
+    v: Any,
+    tau: Any,
+    base_wrench: Any = None,
+    *,
+    data: pin.Data | None = None,
+    threads: int = 1,
 ) -> np.ndarray:
     """Acceleration from efforts (ABA): solves ``M a + c = tau + J_B^T w_B``.
 
@@ -122,21 +243,42 @@ def forward_dynamics(
         base_wrench: Optional external wrench ``[force, torque]`` on the base, in
             base axes about the base frame origin, (6,) or (N, 6).
         data: Optional work buffer.
+        threads: Threads of the batch kernel (``pin.abaInParallel``); ignored for one configuration.
 
     Returns:
         ``a``, shape (nv,) or (N, nv).
+
+    Raises:
+        ShapeError, InvalidParameter: Bad shapes or non-finite values (a stack's row is named),
+            bad ``threads``.
+        DataMismatch: ``data`` belongs to another model.
+        BatchTooLarge: The batch would exceed the memory budget.
     """
-    nv = robot._nv
-    if is_batch(robot, q):
-        return stack(robot, forward_dynamics, q, [(v, nv, "v"), (tau, nv, "tau"), (base_wrench, 6, "base_wrench")])
+    if type(q) is not _ND or q.ndim != 1:
+        if is_batch(robot, q):
+            return _parallel(
+                robot, pin.abaInParallel, "forward_dynamics", q, v, (tau, "tau"), base_wrench, 1.0, threads
+            )
     q = check_q(robot, q)
+    nv = robot._nv
     v = as_shaped(v, nv, "v")
     tau = as_shaped(tau, nv, "tau")
-    return finite_result(_with_wrench(pin.aba, robot, data, q, v, tau, base_wrench), v=v, tau=tau)
+    if base_wrench is None:
+        return finite_result(pin.aba(robot.model, buffer(robot, data), q, v, tau), v=v, tau=tau)
+    w = as_shaped(base_wrench, 6, "base_wrench")
+    out = pin.aba(robot.model, buffer(robot, data), q, v, tau + _wrench_tau(robot, w))
+    return finite_result(out, v=v, tau=tau, base_wrench=w)
 
 
 def inverse_dynamics(
-    robot: SpaceManipulator, q: Any, v: Any, a: Any, base_wrench: Any = None, *, data: pin.Data | None = None
+    robot: SpaceManipulator,
+    q: Any,
+    v: Any,
+    a: Any,
+    base_wrench: Any = None,
+    *,
+    data: pin.Data | None = None,
+    threads: int = 1,
 ) -> np.ndarray:
     """Efforts from acceleration (RNEA): ``tau = M a + c - J_B^T w_B``.
 
@@ -147,18 +289,30 @@ def inverse_dynamics(
         a: Acceleration (nv,) or (N, nv).
         base_wrench: Optional external wrench on the base (see :func:`forward_dynamics`).
         data: Optional work buffer.
+        threads: Threads of the batch kernel (``pin.rneaInParallel``); ignored for one configuration.
 
     Returns:
         ``tau``, shape (nv,) or (N, nv). For a free-floating SMM (no base
         actuation) the base rows must vanish for ``a`` to be feasible.
+
+    Raises:
+        As :func:`forward_dynamics`.
     """
-    nv = robot._nv
-    if is_batch(robot, q):
-        return stack(robot, inverse_dynamics, q, [(v, nv, "v"), (a, nv, "a"), (base_wrench, 6, "base_wrench")])
+    if type(q) is not _ND or q.ndim != 1:
+        if is_batch(robot, q):
+            return _parallel(robot, pin.rneaInParallel, "inverse_dynamics", q, v, (a, "a"), base_wrench, -1.0, threads)
+    if threads is not _ONE:
+        check_threads(threads)
     q = check_q(robot, q)
+    nv = robot._nv
     v = as_shaped(v, nv, "v")
     a = as_shaped(a, nv, "a")
-    return finite_result(_with_wrench(pin.rnea, robot, data, q, v, a, base_wrench), v=v, a=a)
+    out = pin.rnea(robot.model, buffer(robot, data), q, v, a)
+    if base_wrench is None:
+        return finite_result(out, v=v, a=a)
+    w = as_shaped(base_wrench, 6, "base_wrench")
+    out -= _wrench_tau(robot, w)
+    return finite_result(out, v=v, a=a, base_wrench=w)
 
 
 def kinetic_energy(robot: SpaceManipulator, q: Any, v: Any, *, data: pin.Data | None = None) -> float | np.ndarray:
@@ -167,5 +321,4 @@ def kinetic_energy(robot: SpaceManipulator, q: Any, v: Any, *, data: pin.Data | 
         return stack(robot, kinetic_energy, q, [(v, robot._nv, "v")])
     q = check_q(robot, q)
     v = as_vector(v, robot._nv, "v")
-    data = data if data is not None else robot.create_data()
-    return float(pin.computeKineticEnergy(robot.model, data, q, v))
+    return float(pin.computeKineticEnergy(robot.model, buffer(robot, data), q, v))

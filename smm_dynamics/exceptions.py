@@ -14,6 +14,8 @@ from typing import Any
 import numpy as np
 
 __all__ = [
+    "BatchTooLarge",
+    "DataMismatch",
     "InputError",
     "InvalidCluster",
     "InvalidInertia",
@@ -295,3 +297,43 @@ class OutputError(SMMError, OSError):
         self.path = str(path)
         self.reason = reason
         super().__init__(f"cannot write {self.path}: {reason}")
+
+
+# --------------------------------------------------------------------------- work buffers and batch sizes
+
+
+class DataMismatch(InputError):
+    """A ``data=`` work buffer was not created for the robot's model (calling Pinocchio with it could crash).
+
+    Attributes:
+        model: Name of the robot's model.
+        reason: Which size or joint layout differs.
+    """
+
+    def __init__(self, model: str, reason: str) -> None:
+        self.model = model
+        self.reason = reason
+        super().__init__(f"data= does not belong to model {model!r} ({reason}); pass robot.create_data() of this robot")
+
+
+class BatchTooLarge(InputError):
+    """A batch would need more memory than the budget allows (checked before any work).
+
+    Attributes:
+        name: The function.
+        n: Number of configurations.
+        estimate: Estimated memory [bytes].
+        budget: The memory budget [bytes] (``smm_dynamics.dynamics.set_memory_budget``,
+            environment variable ``SMM_MEMORY_BUDGET``).
+    """
+
+    def __init__(self, name: str, n: int, estimate: int, budget: int) -> None:
+        self.name = name
+        self.n = n
+        self.estimate = estimate
+        self.budget = budget
+        super().__init__(
+            f"{name}: a batch of {n} configurations needs about {estimate / 2**20:.1f} MiB, over the memory "
+            f"budget of {budget / 2**20:.1f} MiB (split the batch, or raise the budget with "
+            "smm_dynamics.dynamics.set_memory_budget or SMM_MEMORY_BUDGET)"
+        )

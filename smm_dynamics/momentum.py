@@ -2,7 +2,7 @@
 
 Angular momentum is taken about the *system* centre of mass, in world axes;
 for zero linear momentum it equals the angular momentum about any point
-(seed 002 Eq. 106 with p = 0).
+(Titus 1998, Eq. 106 with p = 0).
 """
 
 from __future__ import annotations
@@ -13,7 +13,17 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from smm_dynamics._checks import _real_array, as_shaped, check_q, finite_result, is_batch, stack
+from smm_dynamics._checks import (
+    _real_array,
+    as_shaped,
+    check_batch_size,
+    check_q,
+    check_stack,
+    finite_result,
+    is_batch,
+    stack,
+)
+from smm_dynamics._work import buffer
 from smm_dynamics.exceptions import InvalidParameter, ShapeError, SingularConfiguration
 
 if TYPE_CHECKING:
@@ -47,12 +57,12 @@ def momentum(robot: SpaceManipulator, q: Any, v: Any, *, data: pin.Data | None =
     Returns:
         :class:`Momentum` with arrays (3,) or (N, 3).
     """
-    if is_batch(robot, q):
-        return stack(robot, momentum, q, [(v, robot.model.nv, "v")])
+    if type(q) is not np.ndarray or q.ndim != 1:
+        if is_batch(robot, q):
+            return stack(robot, momentum, q, [(v, robot._nv, "v")])
     q = check_q(robot, q)
     v = as_shaped(v, robot._nv, "v")
-    data = data if data is not None else robot.create_data()
-    h = finite_result(pin.computeCentroidalMomentum(robot.model, data, q, v).vector, v=v)
+    h = finite_result(pin.computeCentroidalMomentum(robot.model, buffer(robot, data), q, v).vector, v=v)
     return Momentum(h[:3], h[3:])
 
 
@@ -61,8 +71,7 @@ def com(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) -> np.
     if is_batch(robot, q):
         return stack(robot, com, q)
     q = check_q(robot, q)
-    data = data if data is not None else robot.create_data()
-    return pin.centerOfMass(robot.model, data, q, False).copy()
+    return pin.centerOfMass(robot.model, buffer(robot, data), q, False)
 
 
 def ee_pose(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) -> pin.SE3 | np.ndarray:
@@ -75,7 +84,7 @@ def ee_pose(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) ->
     if is_batch(robot, q):
         return stack(robot, lambda r, qi, data: ee_pose(r, qi, data=data).homogeneous, q)
     q = check_q(robot, q)
-    data = data if data is not None else robot.create_data()
+    data = buffer(robot, data)
     fid = robot.ee_frame_id
     pin.forwardKinematics(robot.model, data, q)
     return pin.updateFramePlacement(robot.model, data, fid).copy()
@@ -146,8 +155,8 @@ def free_floating_velocity(
     """Full velocity of a free-floating SMM from its joint rates and its (conserved) momentum.
 
     Solves the base rows of ``M v = h_B`` for the base velocity, where ``h_B`` is
-    the total spatial momentum at the base frame (zero by default: seed 002
-    Eqs. 113-120; a non-zero momentum is the case seed 002 leaves as future work).
+    the total spatial momentum at the base frame (zero by default: Titus 1998,
+    Eqs. 113-120; a non-zero momentum is the case Titus 1998 leaves as future work).
 
     Args:
         robot: The SpaceManipulator.
@@ -171,12 +180,9 @@ def free_floating_velocity(
         SingularConfiguration: The base block of the mass matrix is singular
             (impossible for a validated model).
     """
-    batch = is_batch(robot, q)
-    Q, TH = np.atleast_2d(_real_array(q, "q")), _real_array(theta_dot, "theta_dot")
-    if Q.ndim != 2 or Q.shape[1] != robot.model.nq:
-        raise ShapeError("q", f"({robot.model.nq},) or (N, {robot.model.nq})", np.shape(q))
+    Q, batch = check_stack(robot, q)
+    TH = _real_array(theta_dot, "theta_dot")
     N = Q.shape[0]
-    Q = np.stack([check_q(robot, qi) for qi in Q]) if N else Q
     n, nb = robot.n_arm, robot.n_base_v
     if TH.shape == (n,):
         TH = np.broadcast_to(TH, (N, n))
@@ -201,8 +207,9 @@ def free_floating_velocity(
                 "the requested momentum cannot be imposed and are ignored",
                 stacklevel=2,
             )
-    data = data if data is not None else robot.create_data()
+    data = buffer(robot, data)
     model = robot.model
+    check_batch_size("free_floating_velocity", N, 8 * (nb * model.nv + 2 * model.nv + 6))
     Mb = np.empty((N, nb, model.nv))
     C = np.empty((N, 3)) if momentum is not None else None
     for i in range(N):

@@ -15,8 +15,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pinocchio as pin
 
+from smm_dynamics._work import buffer
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 from smm_dynamics.jacobians._args import as_float, joint_box
+from smm_dynamics.jacobians._batch import Frames
 from smm_dynamics.jacobians._core import attitude_controlled_jacobian, generalized_jacobian
 
 if TYPE_CHECKING:
@@ -97,6 +99,7 @@ def jacobian_for_mode(
     *,
     mode: str = "free-floating",
     task: str = "position",
+    ee_frame: Frames = None,
     data: pin.Data | None = None,
 ) -> np.ndarray:
     """The arm Jacobian whose rank loss is a dynamic singularity in ``mode``.
@@ -114,18 +117,20 @@ def jacobian_for_mode(
             the base attitude held fixed (``omega_B = 0``); for a two-link arm its
             singular set is the lines ``theta_2 = const`` of Eq. 182.
         task: ``"position"`` or ``"pose"``.
+        ee_frame: End-effector frame name, or a sequence of names (stacked rows; see
+            :func:`~smm_dynamics.jacobians.generalized_jacobian`); default ``robot.ee_frame``.
         data: Optional work buffer.
 
     Returns:
         Shape (m, n_arm) or (N, m, n_arm).
     """
     if mode == "free-floating":
-        return generalized_jacobian(robot, q, task=task, data=data)
+        return generalized_jacobian(robot, q, task=task, ee_frame=ee_frame, data=data)
     if mode == "attitude-controlled":
-        return attitude_controlled_jacobian(robot, q, task=task, data=data)
+        return attitude_controlled_jacobian(robot, q, task=task, ee_frame=ee_frame, data=data)
     if mode == "attitude-held":
         k = 1 if robot.planar else 3
-        return attitude_controlled_jacobian(robot, q, task=task, data=data)[..., k:]
+        return attitude_controlled_jacobian(robot, q, task=task, ee_frame=ee_frame, data=data)[..., k:]
     raise InvalidParameter("mode", mode, f"expected one of {MODES}")
 
 
@@ -135,6 +140,7 @@ def dynamic_singularity_measure(
     *,
     mode: str = "free-floating",
     task: str = "position",
+    ee_frame: Frames = None,
     data: pin.Data | None = None,
 ) -> float | np.ndarray:
     """Smallest singular value of the GJM (or of the attitude-controlled arm Jacobian).
@@ -145,6 +151,7 @@ def dynamic_singularity_measure(
         mode: ``"free-floating"`` (default) or ``"attitude-controlled"``, see
             :func:`jacobian_for_mode`.
         task: ``"position"`` or ``"pose"``.
+        ee_frame: End-effector frame name(s), see :func:`jacobian_for_mode`.
         data: Optional work buffer.
 
     Returns:
@@ -153,8 +160,9 @@ def dynamic_singularity_measure(
 
     Raises:
         ShapeError, InvalidParameter: Bad ``q``, unknown ``mode`` or ``task``.
+        UnknownFrame: ``ee_frame`` is not a frame of the model.
     """
-    J = jacobian_for_mode(robot, q, mode=mode, task=task, data=data)
+    J = jacobian_for_mode(robot, q, mode=mode, task=task, ee_frame=ee_frame, data=data)
     s = np.linalg.svd(J, compute_uv=False)[..., -1]
     return float(s) if s.ndim == 0 else s
 
@@ -217,6 +225,7 @@ def find_dynamic_singularities(
     candidates: int = 32,
     tol: float = 1e-9,
     max_iter: int = 60,
+    ee_frame: Frames = None,
     data: pin.Data | None = None,
 ) -> DynamicSingularities:
     """Scan the arm joint space for dynamic singularities and refine each to ``sigma_min < tol``.
@@ -250,6 +259,7 @@ def find_dynamic_singularities(
         candidates: Number of scan samples to refine.
         tol: Acceptance threshold on ``sigma_min``.
         max_iter: Gauss-Newton iterations.
+        ee_frame: End-effector frame name(s), see :func:`jacobian_for_mode`.
         data: Optional work buffer.
 
     Returns:
@@ -274,12 +284,12 @@ def find_dynamic_singularities(
     rng = np.random.default_rng(seed)
     TH = rng.uniform(lo, hi, size=(int(samples), n))
     q0 = robot.neutral()
-    data = data if data is not None else robot.create_data()
+    data = buffer(robot, data)
 
     def jac(thetas: np.ndarray) -> np.ndarray:
         Q = np.tile(q0, (thetas.shape[0], 1))
         Q[:, nbq:] = thetas
-        return jacobian_for_mode(robot, Q, mode=mode, task=task, data=data)
+        return jacobian_for_mode(robot, Q, mode=mode, task=task, ee_frame=ee_frame, data=data)
 
     s0 = np.linalg.svd(jac(TH), compute_uv=False)[:, -1]
     order = np.argsort(s0)[: int(candidates)]

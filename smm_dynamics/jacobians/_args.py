@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from smm_dynamics._checks import UNIT_TOL, _real_array
+from smm_dynamics._checks import _real_array, check_stack, row_name
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 
 if TYPE_CHECKING:
@@ -27,12 +27,7 @@ def as_float(x: Any, name: str) -> np.ndarray:
 
 
 def check_configurations(robot: SpaceManipulator, q: Any, name: str = "q") -> tuple[np.ndarray, bool]:
-    """Validate one configuration (nq,) or a stack (N, nq), vectorised.
-
-    Args:
-        robot: The SpaceManipulator.
-        q: Configuration(s) in Pinocchio's layout.
-        name: Argument name for error messages.
+    """Validate one configuration (nq,) or a stack (N, nq), vectorised (:func:`smm_dynamics._checks.check_stack`).
 
     Returns:
         ``(Q, batch)``: ``Q`` of shape (N, nq) (N = 1 for a single configuration),
@@ -43,31 +38,10 @@ def check_configurations(robot: SpaceManipulator, q: Any, name: str = "q") -> tu
         InvalidParameter: Non-finite values, or a base attitude (quaternion or
             cos/sin pair) whose norm differs from 1 by more than 1e-6.
     """
-    Q = as_float(q, name)
-    nq = robot.model.nq
-    batch = Q.ndim == 2
-    if Q.ndim == 1:
-        Q = Q[None, :]
-    if Q.ndim != 2 or Q.shape[1] != nq:
-        raise ShapeError(name, f"({nq},) or (N, {nq}) for model {robot.name!r}", np.shape(q))
-    if not np.isfinite(Q).all():
-        bad = int(np.argwhere(~np.isfinite(Q).all(axis=1))[0, 0])
-        raise InvalidParameter(_row(name, bad, batch), Q[bad].tolist(), "must be finite")
-    att = Q[:, 2:4] if robot.planar else Q[:, 3:7]
-    n2 = np.einsum("ij,ij->i", att, att)
-    off = np.abs(n2 - 1.0) > 2 * UNIT_TOL
-    if off.any():
-        bad = int(np.argmax(off))
-        what = "cos/sin pair q[2:4]" if robot.planar else "quaternion q[3:7]"
-        raise InvalidParameter(
-            _row(name, bad, batch), Q[bad].tolist(), f"base attitude {what} has norm {np.sqrt(n2[bad]):.9g}, not 1"
-        )
-    return Q, batch
+    return check_stack(robot, q, name)
 
 
-def _row(name: str, i: int, batch: bool) -> str:
-    """Argument name for an error, with the row of a stack: ``q[3]``."""
-    return f"{name}[{i}]" if batch else name
+_row = row_name
 
 
 def check_rates(x: Any, n: int, N: int, batch: bool, name: str) -> np.ndarray:

@@ -7,20 +7,35 @@ stacks of small matrices, and the chunked single/batch dispatcher. Argument
 checks live in :mod:`._args`.
 
 Batch path: Pinocchio is called per configuration and its results are stacked;
-all linear algebra then runs once on the stack (leading N axis).
+all linear algebra then runs once on the stack (leading N axis). Single path: the
+same closed forms on 2-D arrays (a handful of NumPy calls, no Python loops), with
+this thread's work buffer (:mod:`smm_dynamics._work`).
+
+End-effector frames: every Jacobian takes ``ee_frame=`` (default: the model's
+end effector ``robot.ee_frame``), a frame name or a sequence of names; several
+names stack the task rows frame by frame (the multi-task form).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any
+import math
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
 
-from smm_dynamics._checks import check_q
-from smm_dynamics.exceptions import InvalidParameter, SingularConfiguration
+from smm_dynamics._checks import check_batch_size, check_q, is_batch
+from smm_dynamics._work import buffer, work
+from smm_dynamics.exceptions import InvalidParameter, NonFiniteValue, SingularConfiguration
 from smm_dynamics.jacobians._args import check_configurations
+from smm_dynamics.model.space_manipulator import frame_id
+
+if TYPE_CHECKING:
+    from smm_dynamics.model.space_manipulator import SpaceManipulator
+
+#: ``ee_frame=`` argument: None (the model's end effector), a frame name, or a sequence of names.
+Frames = str | Sequence[str] | None
 
 __all__ = [
     "CHUNK",
@@ -30,10 +45,14 @@ __all__ = [
     "collect",
     "collect_centroidal",
     "finish",
+    "frame_ids",
     "inverse_one",
     "inverse_small",
+    "linear_selector",
     "select_rows",
     "solve_batched",
+    "stacked_rows",
+    "task_layout",
     "task_rows",
 ]
 
@@ -48,7 +67,7 @@ _ROWS = {
 }
 
 
-def task_rows(robot: Any, task: str) -> list[int]:
+def task_rows(robot: SpaceManipulator, task: str) -> list[int]:
     """Rows of the 6-row ``LOCAL_WORLD_ALIGNED`` frame Jacobian that make up ``task``.
 
     Args:
@@ -67,7 +86,72 @@ def task_rows(robot: Any, task: str) -> list[int]:
     return list(_ROWS[key])
 
 
-def collect(robot: Any, Q: np.ndarray, *, data: pin.Data | None = None, n_rows: int | None = None) -> np.ndarray:
+def frame_ids(robot: SpaceManipulator, ee_frame: Frames) -> tuple[int, ...]:
+    """Pinocchio frame ids of ``ee_frame`` (None: ``robot.ee_frame``; a name; or a non-empty sequence of names).
+
+    Any frame of the model is accepted (a link wins over a joint of the same name);
+    ids are cached per robot and thread.
+
+    Raises:
+        InvalidParameter: Neither a name nor a non-empty sequence of names.
+        UnknownFrame: A name the model does not have (the message lists the frames).
+    """
+    if ee_frame is None:
+        return (robot.ee_frame_id,)
+    names = (ee_frame,) if isinstance(ee_frame, str) else ee_frame
+    if not isinstance(names, (list, tuple)) or not names or not all(isinstance(n, str) for n in names):
+        raise InvalidParameter("ee_frame", ee_frame, "expected a frame name or a non-empty list of frame names")
+    cache = work(robot).frames
+    out = []
+    for name in names:
+        fid = cache.get(name)
+        if fid is None:
+            fid = cache[name] = frame_id(robot.model, name)
+        out.append(fid)
+    return tuple(out)
+
+
+def task_layout(robot: SpaceManipulator, task: str, n_frames: int) -> tuple[slice | list[int], np.ndarray]:
+    """:func:`stacked_rows` and :func:`linear_selector` of ``task`` for ``n_frames`` frames, cached per thread.
+
+    Raises:
+        InvalidParameter: Unknown task.
+    """
+    scratch = work(robot).scratch
+    key = (task, n_frames)
+    out = scratch.get(key)
+    if out is None:
+        out = scratch[key] = (stacked_rows(robot, task, n_frames), linear_selector(robot, task, n_frames))
+    return out
+
+
+def linear_selector(robot: SpaceManipulator, task: str, n_frames: int) -> np.ndarray:
+    """``E`` (m, nl): ``E @ A[:nl]`` is the base-translation term ``J_v A_vv^-1 A_v,:`` of the stacked task rows.
+
+    ``A_vv = m_T R`` and the end effector translates with the base (``J_v = [R; 0]``
+    per frame), so ``J_v A_vv^-1 = [U / m_T; 0]``: ``1/m_T`` on the linear rows of
+    every frame block, zero on the angular rows (read-only array).
+    """
+    rows = task_rows(robot, task)
+    nl = robot.n_base_v - (1 if robot.planar else 3)
+    block = np.zeros((len(rows), nl))
+    block[:nl, :nl] = np.eye(nl) / robot.total_mass
+    E = np.tile(block, (n_frames, 1))
+    E.flags.writeable = False
+    return E
+
+
+def stacked_rows(robot: SpaceManipulator, task: str, n_frames: int) -> slice | list[int]:
+    """Rows of ``n_frames`` stacked 6-row Jacobians that make up ``task`` (a slice when contiguous)."""
+    rows = task_rows(robot, task)
+    if n_frames == 1 and rows == list(range(rows[0], rows[-1] + 1)):
+        return slice(rows[0], rows[-1] + 1)
+    return [6 * f + r for f in range(n_frames) for r in rows]
+
+
+def collect(
+    robot: SpaceManipulator, Q: np.ndarray, *, data: pin.Data | None = None, n_rows: int | None = None
+) -> np.ndarray:
     """Run ``pin.crba`` per configuration and stack the first rows of the mass matrix.
 
     Args:
@@ -79,10 +163,14 @@ def collect(robot: Any, Q: np.ndarray, *, data: pin.Data | None = None, n_rows: 
 
     Returns:
         Shape (N, n_rows, nv).
+
+    Raises:
+        BatchTooLarge: The stack would exceed the memory budget.
     """
     model = robot.model
-    data = data if data is not None else robot.create_data()
+    data = buffer(robot, data)
     nb = robot.n_base_v if n_rows is None else int(n_rows)
+    check_batch_size("mass-matrix rows", Q.shape[0], 8 * nb * model.nv)
     crba = pin.crba
     Ms = np.empty((Q.shape[0], nb, model.nv))
     for i in range(Q.shape[0]):
@@ -91,12 +179,17 @@ def collect(robot: Any, Q: np.ndarray, *, data: pin.Data | None = None, n_rows: 
 
 
 def collect_centroidal(
-    robot: Any, Q: np.ndarray, *, data: pin.Data | None = None, with_positions: bool = False
+    robot: SpaceManipulator,
+    Q: np.ndarray,
+    *,
+    data: pin.Data | None = None,
+    with_positions: bool = False,
+    fids: tuple[int, ...] | None = None,
 ) -> tuple[np.ndarray, ...]:
-    """Centroidal momentum map and 6-row end-effector Jacobian, stacked, from one kinematic pass each.
+    """Centroidal momentum map and 6-row end-effector Jacobians, stacked, from one kinematic pass each.
 
     ``pin.computeCentroidalMap`` fills the joint Jacobians ``data.J`` on its way,
-    so ``pin.getFrameJacobian`` reads the end-effector Jacobian without another
+    so ``pin.getFrameJacobian`` reads each end-effector Jacobian without another
     forward pass. The same two calls also leave the system CoM in
     ``data.com[0]`` (``computeCentroidalMap``) and the end-effector placement in
     ``data.oMf[fid]`` (``getFrameJacobian``), equal to ``pin.centerOfMass`` and
@@ -107,19 +200,23 @@ def collect_centroidal(
         robot: The SpaceManipulator.
         Q: Checked configurations, shape (N, nq).
         data: Optional work buffer.
-        with_positions: Also return the system CoM and the end-effector frame origin.
+        with_positions: Also return the system CoM and the end-effector frame origin
+            (one frame only).
+        fids: Frame ids (default: the model's end effector); several stack their rows.
 
     Returns:
         ``(A, J)``: ``A`` (N, nb, nv) maps ``v`` to ``[linear momentum, angular
         momentum about the system CoM]``, world axes (planar: rows ``x, y, wz``);
-        ``J`` (N, 6, nv) the ``LOCAL_WORLD_ALIGNED`` end-effector Jacobian.
+        ``J`` (N, 6 F, nv) the ``LOCAL_WORLD_ALIGNED`` Jacobians of the F frames, stacked.
         ``with_positions``: ``(A, J, c, p)`` with ``c`` the system CoM and ``p``
         the end-effector frame origin, world frame [m], each (N, 3).
     """
     model = robot.model
-    data = data if data is not None else robot.create_data()
+    data = buffer(robot, data)
     N, nv = Q.shape[0], model.nv
-    fid = robot.ee_frame_id
+    fids = (robot.ee_frame_id,) if fids is None else fids
+    F = len(fids)
+    check_batch_size("Jacobian stack", N, 8 * (6 + 6 * F) * nv * 3)  # A, J, and the algebra's temporaries
     ccm = pin.computeCentroidalMap
     gfj = pin.getFrameJacobian
     lwa = pin.LOCAL_WORLD_ALIGNED
@@ -127,33 +224,52 @@ def collect_centroidal(
     push = out.append
     if with_positions:
         CP = np.empty((N, 2, 3))
-        com, p_ee = _live_views(data, fid)
-        if com is not None:  # eigenpy views onto data's own storage: 3 floats copied per configuration
-            for i, qi in enumerate(Q):
-                push(ccm(model, data, qi))
-                push(gfj(model, data, fid, lwa))
-                CP[i, 0] = com
-                CP[i, 1] = p_ee
-        else:  # the bindings returned copies: read the fields per configuration
-            for i, qi in enumerate(Q):
-                push(ccm(model, data, qi))
-                push(gfj(model, data, fid, lwa))
-                CP[i, 0] = data.com[0]
-                CP[i, 1] = data.oMf[fid].translation
-    else:
+        _collect_with_positions(robot, Q, data, fids[0], out, CP)
+    elif F == 1:
+        fid = fids[0]
         for qi in Q:
             push(ccm(model, data, qi))
             push(gfj(model, data, fid, lwa))
-    if not out:
-        A, J = np.empty((0, 3 if robot.planar else 6, nv)), np.empty((0, 6, nv))
     else:
-        AJ = np.concatenate(out).reshape(N, 2, 6, nv)  # one copy for the whole stack
-        A, J = AJ[:, 0], AJ[:, 1]
+        for qi in Q:
+            push(ccm(model, data, qi))
+            out.extend(gfj(model, data, f, lwa) for f in fids)
+    if not out:
+        A, J = np.empty((0, 3 if robot.planar else 6, nv)), np.empty((0, 6 * F, nv))
+    else:
+        AJ = np.concatenate(out).reshape(N, 1 + F, 6, nv)  # one copy for the whole stack
+        A, J = AJ[:, 0], AJ[:, 1:].reshape(N, 6 * F, nv)
         if robot.planar:
             A = A[:, [0, 1, 5]]
     if with_positions:
         return A, J, CP[:, 0], CP[:, 1]
     return A, J
+
+
+def _collect_with_positions(
+    robot: SpaceManipulator, Q: np.ndarray, data: pin.Data, fid: int, out: list[np.ndarray], CP: np.ndarray
+) -> None:
+    """The loop of :func:`collect_centroidal` that also records the CoM and the frame origin into ``CP`` (N, 2, 3)."""
+    model, ccm, gfj, lwa, push = (
+        robot.model,
+        pin.computeCentroidalMap,
+        pin.getFrameJacobian,
+        pin.LOCAL_WORLD_ALIGNED,
+        out.append,
+    )
+    com, p_ee = _live_views(data, fid)
+    if com is not None:  # eigenpy views onto data's own storage: 3 floats copied per configuration
+        for i, qi in enumerate(Q):
+            push(ccm(model, data, qi))
+            push(gfj(model, data, fid, lwa))
+            CP[i, 0] = com
+            CP[i, 1] = p_ee
+    else:  # the bindings returned copies: read the fields per configuration
+        for i, qi in enumerate(Q):
+            push(ccm(model, data, qi))
+            push(gfj(model, data, fid, lwa))
+            CP[i, 0] = data.com[0]
+            CP[i, 1] = data.oMf[fid].translation
 
 
 def _live_views(data: pin.Data, fid: int) -> tuple[np.ndarray | None, np.ndarray | None]:
@@ -172,10 +288,31 @@ def _live_views(data: pin.Data, fid: int) -> tuple[np.ndarray | None, np.ndarray
     return None, None
 
 
+#: Magnitudes within which the closed-form 3x3 inverse cannot overflow or underflow (cube < 1e300).
+_SAFE = (1e-90, 1e90)
+
+
 def inverse_one(A: np.ndarray, q: np.ndarray, what: str) -> np.ndarray:
-    """Adjugate inverse of one 1x1, 2x2 or 3x3 matrix, in Python floats."""
+    """Adjugate inverse of one 1x1, 2x2 or 3x3 matrix, in Python floats.
+
+    Entries outside ``[1e-90, 1e90]`` in magnitude are scaled to 1 first (so the
+    determinant cannot overflow); a non-finite entry raises NonFiniteValue.
+
+    Raises:
+        SingularConfiguration: Determinant below 1e-14 times the scale.
+        NonFiniteValue: The matrix holds an infinity or NaN (overflow of the model quantities).
+    """
     k = A.shape[0]
     x = A.ravel().tolist()
+    mx = max(map(abs, x))
+    scale = 1.0
+    if not _SAFE[0] < mx < _SAFE[1]:
+        if not math.isfinite(mx):
+            raise NonFiniteValue(what, mx)
+        if mx == 0.0:
+            raise SingularConfiguration(q, 0.0, what)
+        scale, x = mx, [v / mx for v in x]
+        mx = 1.0
     if k == 1:
         det, adj = x[0], [1.0]
     elif k == 2:
@@ -186,51 +323,64 @@ def inverse_one(A: np.ndarray, q: np.ndarray, what: str) -> np.ndarray:
         adj = [e * i - f * h, c * h - b * i, b * f - c * e, f * g - d * i, a * i - c * g, c * d - a * f,
                d * h - e * g, b * g - a * h, a * e - b * d]  # fmt: skip
         det = a * adj[0] + b * adj[3] + c * adj[6]
-    if not abs(det) > 1e-14 * max(abs(v) for v in x) ** k:
-        raise SingularConfiguration(q, float(np.linalg.svd(A, compute_uv=False)[-1]), what)
-    return np.array(adj).reshape(k, k) / det
+    if not abs(det) > 1e-14 * mx**k:
+        raise SingularConfiguration(q, float(np.linalg.svd(A / scale, compute_uv=False)[-1] * scale), what)
+    inv = np.array(adj).reshape(k, k)
+    inv *= 1.0 / (det * scale)
+    return inv
 
 
 def inverse_small(A: np.ndarray, Q: np.ndarray, what: str) -> np.ndarray:
     """Closed-form inverse of a stack of 1x1, 2x2 or 3x3 matrices (adjugate over determinant).
 
+    Each matrix is scaled by its largest entry first, so no product can overflow.
+
     Raises:
         SingularConfiguration: A matrix is singular to working precision; names the
             first such configuration of ``Q``.
+        NonFiniteValue: A matrix holds an infinity or NaN.
     """
     k = A.shape[-1]
     if A.shape[0] == 1 and k <= 3:  # one configuration: plain floats beat ufuncs on 1-arrays
         return inverse_one(A[0], Q[0], what)[None]
-    if k == 1:
-        det = A[:, 0, 0]
-        adj = np.ones_like(A)
-    elif k == 2:
-        a, b, c, d = A[:, 0, 0], A[:, 0, 1], A[:, 1, 0], A[:, 1, 1]
-        det = a * d - b * c
-        adj = np.stack([np.stack([d, -b], -1), np.stack([-c, a], -1)], -2)
-    elif k == 3:
-        a, b, c = A[:, 0, 0], A[:, 0, 1], A[:, 0, 2]
-        d, e, f = A[:, 1, 0], A[:, 1, 1], A[:, 1, 2]
-        g, h, i = A[:, 2, 0], A[:, 2, 1], A[:, 2, 2]
-        adj = np.empty_like(A)
-        adj[:, 0, 0] = e * i - f * h
-        adj[:, 0, 1] = c * h - b * i
-        adj[:, 0, 2] = b * f - c * e
-        adj[:, 1, 0] = f * g - d * i
-        adj[:, 1, 1] = a * i - c * g
-        adj[:, 1, 2] = c * d - a * f
-        adj[:, 2, 0] = d * h - e * g
-        adj[:, 2, 1] = b * g - a * h
-        adj[:, 2, 2] = a * e - b * d
-        det = a * adj[:, 0, 0] + b * adj[:, 1, 0] + c * adj[:, 2, 0]
-    else:
+    if k > 3:
         return solve_batched(A, np.broadcast_to(np.eye(k), A.shape), Q, what)
-    scale = np.abs(A).reshape(A.shape[0], -1).max(axis=1) ** k
-    bad = ~(np.abs(det) > 1e-14 * scale)
+    scale = np.abs(A).reshape(A.shape[0], -1).max(axis=1)
+    if not np.isfinite(scale).all():
+        i = int(np.argmax(~np.isfinite(scale)))
+        raise NonFiniteValue(f"{what} (configuration {i})", float(scale[i]))
+    scale = np.where(scale > 0, scale, 1.0)
+    As = A / scale[:, None, None]
+    adj, det = _adjugate(As)
+    bad = ~(np.abs(det) > 1e-14)
     if bad.any():
         i = int(np.argmax(bad))
-        raise SingularConfiguration(Q[i], float(np.linalg.svd(A[i], compute_uv=False)[-1]), what)
-    return adj / det[:, None, None]
+        raise SingularConfiguration(Q[i], float(np.linalg.svd(As[i], compute_uv=False)[-1] * scale[i]), what)
+    return adj / (det * scale)[:, None, None]
+
+
+def _adjugate(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Adjugates and determinants of a stack (N, k, k), k = 1, 2, 3."""
+    k = A.shape[-1]
+    if k == 1:
+        return np.ones_like(A), A[:, 0, 0]
+    if k == 2:
+        a, b, c, d = A[:, 0, 0], A[:, 0, 1], A[:, 1, 0], A[:, 1, 1]
+        return np.stack([np.stack([d, -b], -1), np.stack([-c, a], -1)], -2), a * d - b * c
+    a, b, c = A[:, 0, 0], A[:, 0, 1], A[:, 0, 2]
+    d, e, f = A[:, 1, 0], A[:, 1, 1], A[:, 1, 2]
+    g, h, i = A[:, 2, 0], A[:, 2, 1], A[:, 2, 2]
+    adj = np.empty_like(A)
+    adj[:, 0, 0] = e * i - f * h
+    adj[:, 0, 1] = c * h - b * i
+    adj[:, 0, 2] = b * f - c * e
+    adj[:, 1, 0] = f * g - d * i
+    adj[:, 1, 1] = a * i - c * g
+    adj[:, 1, 2] = c * d - a * f
+    adj[:, 2, 0] = d * h - e * g
+    adj[:, 2, 1] = b * g - a * h
+    adj[:, 2, 2] = a * e - b * d
+    return adj, a * adj[:, 0, 0] + b * adj[:, 1, 0] + c * adj[:, 2, 0]
 
 
 def solve_batched(A: np.ndarray, B: np.ndarray, Q: np.ndarray, what: str) -> np.ndarray:
@@ -249,49 +399,64 @@ def solve_batched(A: np.ndarray, B: np.ndarray, Q: np.ndarray, what: str) -> np.
 #: Configurations per chunk of the batch path (keeps the stacked work arrays in cache).
 CHUNK = 1024
 
+#: ``fn(robot, A, J, E, Q, single)``: a Jacobian from the centroidal map ``A``, the stacked task rows
+#: ``J`` and the linear selector ``E`` (:func:`linear_selector`); 2-D arrays if ``single``, else 3-D.
+JacobianFrom = Callable[..., np.ndarray]
 
-def chunked(robot: Any, q: Any, task: str, data: pin.Data | None, fn: Callable[..., np.ndarray]) -> np.ndarray:
-    """Apply ``fn(robot, A, J, Q, single)`` to one configuration, or chunk by chunk to a stack."""
-    rows = task_rows(robot, task)
-    if np.ndim(q) == 1:
+
+def chunked(
+    robot: SpaceManipulator, q: Any, task: str, data: pin.Data | None, fn: JacobianFrom, ee_frame: Frames = None
+) -> np.ndarray:
+    """Apply ``fn`` to one configuration, or chunk by chunk to a stack."""
+    fids = frame_ids(robot, ee_frame)
+    rows, E = task_layout(robot, task, len(fids))
+    if (type(q) is np.ndarray and q.ndim == 1) or not is_batch(robot, q):
         q = check_q(robot, q)
-        data = data if data is not None else robot.create_data()
-        A = pin.computeCentroidalMap(robot.model, data, q)
-        J6 = pin.getFrameJacobian(robot.model, data, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)
+        d = buffer(robot, data)
+        model = robot.model
+        A = pin.computeCentroidalMap(model, d, q)
+        if len(fids) == 1:
+            J = pin.getFrameJacobian(model, d, fids[0], pin.LOCAL_WORLD_ALIGNED)[rows]
+        else:
+            J = np.concatenate([pin.getFrameJacobian(model, d, f, pin.LOCAL_WORLD_ALIGNED) for f in fids])[rows]
         if robot.planar:
             A = A[[0, 1, 5]]
-        return fn(robot, A, select_rows(J6, rows), q, True)
+        return fn(robot, A, J, E, q, True)
     Q, _ = check_configurations(robot, q)
     if Q.shape[0] == 0:
-        return np.empty((0, *chunked(robot, robot.neutral(), task, data, fn).shape))
-    data = data if data is not None else robot.create_data()
+        return np.empty((0, *chunked(robot, robot.neutral(), task, data, fn, ee_frame).shape))
     parts = []
     for s in range(0, Q.shape[0], CHUNK):
         Qc = Q[s : s + CHUNK]
-        A, J6 = collect_centroidal(robot, Qc, data=data)
-        parts.append(fn(robot, A, select_rows(J6, rows), Qc, False))
+        A, J6 = collect_centroidal(robot, Qc, data=data, fids=fids)
+        parts.append(fn(robot, A, J6[:, rows], E, Qc, False))
     return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
 
 def chunked_with_positions(
-    robot: Any, Q: np.ndarray, task: str, data: pin.Data | None, fn: Callable[..., np.ndarray]
+    robot: SpaceManipulator, Q: np.ndarray, task: str, data: pin.Data | None, fn: JacobianFrom, ee_frame: Frames = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``fn(robot, A, J, Q, False)`` chunk by chunk over a checked stack, with the CoM and end-effector position.
+    """``fn`` chunk by chunk over a checked stack, with the CoM and end-effector position (one frame).
 
     Returns:
         ``(out, c, p)``: the stacked ``fn`` results, the system CoM and the
         end-effector frame origin [m], world frame, each (N, 3), from the same
         Pinocchio pass as ``A`` and ``J``.
+
+    Raises:
+        InvalidParameter: ``ee_frame`` names more than one frame.
     """
-    rows = task_rows(robot, task)
-    data = data if data is not None else robot.create_data()
+    fids = frame_ids(robot, ee_frame)
+    if len(fids) != 1:
+        raise InvalidParameter("ee_frame", ee_frame, "one frame only (the offsets are of one end effector)")
+    rows, E = task_layout(robot, task, 1)
     if Q.shape[0] == 0:
-        return chunked(robot, Q, task, data, fn), np.empty((0, 3)), np.empty((0, 3))
+        return chunked(robot, Q, task, data, fn, ee_frame), np.empty((0, 3)), np.empty((0, 3))
     parts, cs, ps = [], [], []
     for s in range(0, Q.shape[0], CHUNK):
         Qc = Q[s : s + CHUNK]
-        A, J6, c, p = collect_centroidal(robot, Qc, data=data, with_positions=True)
-        parts.append(fn(robot, A, select_rows(J6, rows), Qc, False))
+        A, J6, c, p = collect_centroidal(robot, Qc, data=data, with_positions=True, fids=fids)
+        parts.append(fn(robot, A, J6[:, rows], E, Qc, False))
         cs.append(c)
         ps.append(p)
     if len(parts) == 1:
@@ -307,4 +472,5 @@ def select_rows(J6: np.ndarray, rows: list[int]) -> np.ndarray:
 
 
 def finish(out: np.ndarray, batch: bool) -> np.ndarray:
+    """``out`` (N, ...) for a batch, ``out[0]`` for a single configuration."""
     return out if batch else out[0]

@@ -1,4 +1,4 @@
-"""End-effector Jacobian split and the momentum-constrained Jacobians (seed 002 Sections 4.1, 4.6).
+"""End-effector Jacobian split and the momentum-constrained Jacobians (Titus 1998, Sections 4.1, 4.6).
 
 Conventions (``docs/jacobians.md``):
 
@@ -11,7 +11,7 @@ Conventions (``docs/jacobians.md``):
   rows ``x, y, z, wx, wy, wz`` (``x, y, phi`` planar).
 * In Pinocchio's layout the first ``n_base_v`` rows of ``M v`` are the total
   spatial momentum of the system expressed at the base frame (base axes), so
-  zero momentum is ``M_bb v_b + M_bm theta_dot = 0``. This is seed 002's
+  zero momentum is ``M_bb v_b + M_bm theta_dot = 0``. This is Titus 1998's
   Eq. 112-118 (``H_b`` = base block, ``H_bm`` = coupling block) written in
   Pinocchio's coordinates; the GJM is the coordinate-free object and does not
   depend on that choice (Eq. 119-122):
@@ -24,22 +24,29 @@ see :func:`generalized_jacobian`; batch machinery in :mod:`._batch`.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
 
+from smm_dynamics._work import buffer
 from smm_dynamics.jacobians._args import check_configurations
 from smm_dynamics.jacobians._batch import (
     CHUNK,
     TASKS,
+    Frames,
     chunked,
     chunked_with_positions,
     finish,
+    frame_ids,
     inverse_one,
     inverse_small,
+    stacked_rows,
     task_rows,
 )
+
+if TYPE_CHECKING:
+    from smm_dynamics.model.space_manipulator import SpaceManipulator
 
 __all__ = [
     "CHUNK",
@@ -53,10 +60,17 @@ __all__ = [
 ]
 
 
-def generalized_jacobian(robot: Any, q: Any, *, task: str = "position", data: pin.Data | None = None) -> np.ndarray:
+def generalized_jacobian(
+    robot: SpaceManipulator,
+    q: Any,
+    *,
+    task: str = "position",
+    ee_frame: Frames = None,
+    data: pin.Data | None = None,
+) -> np.ndarray:
     """Generalized Jacobian Matrix (GJM) of a free-floating SMM with zero momentum.
 
-    Seed 002 Eqs. 112-122: the base velocity is eliminated by conservation of the
+    Titus 1998, Eqs. 112-122: the base velocity is eliminated by conservation of the
     total linear and angular momentum (both zero), ``v_b = -M_bb^{-1} M_bm theta_dot``,
     so that ``x_dot = J* theta_dot`` with ``J* = J_m - J_b M_bb^{-1} M_bm``.
 
@@ -66,6 +80,10 @@ def generalized_jacobian(robot: Any, q: Any, *, task: str = "position", data: pi
         task: ``"position"`` (linear velocity of the end-effector frame origin,
             world axes, [m/s]) or ``"pose"`` (linear over angular velocity, world
             axes, [m/s, rad/s]); planar models keep rows ``x, y`` (and ``phi``).
+        ee_frame: End-effector frame: a frame name of ``robot.model`` (default:
+            the model's end effector ``robot.ee_frame``), or a sequence of names
+            for the multi-task form: the task rows of each frame, stacked in order
+            (m = rows per frame x number of frames).
         data: Optional work buffer from ``robot.create_data()``.
 
     Returns:
@@ -75,15 +93,22 @@ def generalized_jacobian(robot: Any, q: Any, *, task: str = "position", data: pi
 
     Raises:
         ShapeError, InvalidParameter: Bad ``q`` (shape, non-finite, non-unit
-            attitude; the row of a stack is named) or unknown ``task``.
+            attitude; the row of a stack is named), unknown ``task``, bad ``ee_frame``.
+        UnknownFrame: ``ee_frame`` names a frame the model does not have.
+        DataMismatch: ``data`` belongs to another model.
         SingularConfiguration: The locked rotational inertia about the system
             centre of mass is singular (never for a physically valid model).
     """
-    return chunked(robot, q, task, data, generalized_from)
+    return chunked(robot, q, task, data, generalized_from, ee_frame)
 
 
 def generalized_jacobian_with_offsets(
-    robot: Any, q: Any, *, task: str = "position", data: pin.Data | None = None
+    robot: SpaceManipulator,
+    q: Any,
+    *,
+    task: str = "position",
+    ee_frame: str | None = None,
+    data: pin.Data | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """GJM of a stack together with the end-effector offset from the system CoM, from one Pinocchio pass (private).
 
@@ -97,6 +122,7 @@ def generalized_jacobian_with_offsets(
         robot: The SpaceManipulator.
         q: Configurations, shape (N, nq) (a single (nq,) is taken as N = 1).
         task: ``"position"`` or ``"pose"``.
+        ee_frame: One end-effector frame name (default ``robot.ee_frame``).
         data: Optional work buffer.
 
     Returns:
@@ -107,40 +133,50 @@ def generalized_jacobian_with_offsets(
         As :func:`generalized_jacobian`.
     """
     Q, _ = check_configurations(robot, q)
-    J, c, p = chunked_with_positions(robot, Q, task, data, generalized_from)
+    J, c, p = chunked_with_positions(robot, Q, task, data, generalized_from, ee_frame)
     return J, p - c
 
 
-def generalized_from(robot: Any, A: np.ndarray, J: np.ndarray, Q: np.ndarray, single: bool) -> np.ndarray:
-    """GJM from the centroidal map rows ``A`` and task Jacobian ``J`` (2-D single, 3-D stacked)."""
+def generalized_from(
+    robot: SpaceManipulator, A: np.ndarray, J: np.ndarray, E: np.ndarray, Q: np.ndarray, single: bool
+) -> np.ndarray:
+    """GJM from the centroidal map rows ``A``, the stacked task rows ``J`` and the selector ``E`` (2-D or 3-D).
+
+    Centroidal map ``A``: ``[P; L_G] = A v`` (world axes). Two exact identities of a
+    rigid base translation make the elimination a closed form:
+
+    * ``L_G`` does not depend on the base linear velocity (``A``'s angular rows vanish
+      on ``v_B``), so zero momentum gives ``omega_B = -A_ww^-1 A_wm theta_dot``
+      (Eq. 120), then ``v_B = -A_vv^-1 (A_vm - A_vw A_ww^-1 A_wm) theta_dot`` (Eq. 115);
+    * ``A_vv = m_T R`` and ``J_v = [R; 0]`` (the end effector translates with the base),
+      so ``J_v A_vv^-1 = E`` (``U / m_T`` on the linear rows): the ``1/m_T`` terms of Eq. 121.
+
+    With ``G = J - E A_v`` (all columns): ``J* = G_m - G_w A_ww^-1 A_wm``; five NumPy
+    operations on the whole (stacked) arrays and a closed-form 3x3 (planar 1x1) inverse.
+    """
     k = 1 if robot.planar else 3
-    nl = robot.n_base_v - k
     nb = robot.n_base_v
-    # Centroidal map A: [P; L_G] = A v (world axes). Two exact identities of a rigid base
-    # translation make the elimination cheap:
-    # * L_G does not depend on the base linear velocity (A's angular rows vanish on v_B), so
-    #   zero momentum gives omega_B = -W theta_dot with W = A_ww^-1 A_wm (Eq. 120), then
-    #   v_B = -A_vv^-1 (A_vm - A_vw W) theta_dot (Eq. 115);
-    # * A_vv = m_T R and J_v = [R; 0] (the end effector translates with the base), so
-    #   J_v A_vv^-1 = [U / m_T; 0]: the 1/m_T J_v (P_omega ... - P_theta) terms of Eq. 121.
-    what = "locked inertia about the system CoM"
+    nl = nb - k
+    G = J - E @ A[..., :nl, :]
     A_ww = A[..., nl:, nl:nb]
+    what = "locked inertia about the system CoM"
     inv = inverse_one(A_ww, Q, what) if single else inverse_small(A_ww, Q, what)
-    W = inv @ A[..., nl:, nb:]
-    mT = robot.total_mass
-    B = J[..., nl:nb].copy()
-    B[..., :nl, :] -= A[..., :nl, nl:nb] / mT
-    out = J[..., nb:] - B @ W
-    out[..., :nl, :] -= A[..., :nl, nb:] / mT
+    out = G[..., nb:]
+    out -= (G[..., nl:nb] @ inv) @ A[..., nl:, nb:]
     return out
 
 
 def attitude_controlled_jacobian(
-    robot: Any, q: Any, *, task: str = "position", data: pin.Data | None = None
+    robot: SpaceManipulator,
+    q: Any,
+    *,
+    task: str = "position",
+    ee_frame: Frames = None,
+    data: pin.Data | None = None,
 ) -> np.ndarray:
     """Jacobian of an SMM whose base attitude is actuated and whose linear momentum is zero.
 
-    Seed 002 Section 4.6.2 (Eqs. 139-142; ``J1`` of Eq. 233): no external force
+    Titus 1998, Section 4.6.2 (Eqs. 139-142; ``J1`` of Eq. 233): no external force
     acts on the system, so the linear momentum (zero) eliminates the base
     translation, ``v_B = -(1/m) M_lin,rest [omega_B; theta_dot]``, while the base
     angular velocity stays an input (actuated by CMGs or reaction wheels).
@@ -149,6 +185,7 @@ def attitude_controlled_jacobian(
         robot: The SpaceManipulator.
         q: Configuration(s), shape (nq,) or (N, nq).
         task: ``"position"`` or ``"pose"`` (see :func:`generalized_jacobian`).
+        ee_frame: Frame name or sequence of names (see :func:`generalized_jacobian`).
         data: Optional work buffer.
 
     Returns:
@@ -158,30 +195,34 @@ def attitude_controlled_jacobian(
         entries [m/s per rad/s, m/s per m/s; rad/s per rad/s in the angular rows].
 
     Raises:
-        ShapeError, InvalidParameter: Bad ``q`` (shape, non-finite, non-unit
-            attitude; the row of a stack is named) or unknown ``task``.
+        ShapeError, InvalidParameter, UnknownFrame, DataMismatch: As :func:`generalized_jacobian`.
     """
-    return chunked(robot, q, task, data, attitude_controlled_from)
+    return chunked(robot, q, task, data, attitude_controlled_from, ee_frame)
 
 
-def attitude_controlled_from(robot: Any, A: np.ndarray, J: np.ndarray, Q: np.ndarray, single: bool) -> np.ndarray:
-    """Attitude-controlled Jacobian from ``A`` and ``J`` (2-D single, 3-D stacked)."""
-    k = 1 if robot.planar else 3
-    nl = robot.n_base_v - k  # linear base coordinates: 3 spatial, 2 planar
-    # zero linear momentum: v_B = -A_vv^-1 A_v,rest [omega_B; theta_dot] and J_v A_vv^-1 = [U / m_T; 0]
-    # (see generalized_from): Eq. 141 with P_v = m_T U.
-    out = J[..., nl:].copy()
-    out[..., :nl, :] -= A[..., :nl, nl:] / robot.total_mass
-    return out
+def attitude_controlled_from(
+    robot: SpaceManipulator, A: np.ndarray, J: np.ndarray, E: np.ndarray, Q: np.ndarray, single: bool
+) -> np.ndarray:
+    """Attitude-controlled Jacobian ``J_rest - E A_v,rest`` (Eq. 141 with ``P_v = m_T U``), 2-D or 3-D."""
+    nl = robot.n_base_v - (1 if robot.planar else 3)  # linear base coordinates: 3 spatial, 2 planar
+    return J[..., nl:] - E @ A[..., :nl, nl:]
 
 
-def base_controlled_jacobian(robot: Any, q: Any, *, task: str = "position", data: pin.Data | None = None) -> np.ndarray:
-    """End-effector Jacobian without momentum constraint (fully controlled base, seed 002 Eq. 134).
+def base_controlled_jacobian(
+    robot: SpaceManipulator,
+    q: Any,
+    *,
+    task: str = "position",
+    ee_frame: Frames = None,
+    data: pin.Data | None = None,
+) -> np.ndarray:
+    """End-effector Jacobian without momentum constraint (fully controlled base, Titus 1998, Eq. 134).
 
     Args:
         robot: The SpaceManipulator.
         q: Configuration(s), shape (nq,) or (N, nq).
         task: ``"position"`` or ``"pose"`` (see :func:`generalized_jacobian`).
+        ee_frame: Frame name or sequence of names (see :func:`generalized_jacobian`).
         data: Optional work buffer.
 
     Returns:
@@ -190,14 +231,22 @@ def base_controlled_jacobian(robot: Any, q: Any, *, task: str = "position", data
         velocity in world axes at the end-effector frame origin.
 
     Raises:
-        ShapeError, InvalidParameter: Bad ``q`` or unknown ``task``.
+        ShapeError, InvalidParameter, UnknownFrame, DataMismatch: As :func:`generalized_jacobian`.
     """
-    rows = task_rows(robot, task)
+    fids = frame_ids(robot, ee_frame)
+    rows = stacked_rows(robot, task, len(fids))
     Q, batch = check_configurations(robot, q)
     model = robot.model
-    data = data if data is not None else robot.create_data()
-    fid = robot.ee_frame_id
-    out = np.empty((Q.shape[0], len(rows), model.nv))
-    for i in range(Q.shape[0]):
-        out[i] = pin.computeFrameJacobian(model, data, Q[i], fid, pin.LOCAL_WORLD_ALIGNED)[rows]
-    return finish(out, batch)
+    data = buffer(robot, data)
+    cfj, gfj, lwa = pin.computeFrameJacobian, pin.getFrameJacobian, pin.LOCAL_WORLD_ALIGNED
+    out = []
+    for qi in Q:
+        if len(fids) == 1:
+            out.append(cfj(model, data, qi, fids[0], lwa)[rows])
+        else:
+            pin.computeJointJacobians(model, data, qi)
+            pin.updateFramePlacements(model, data)
+            out.append(np.concatenate([gfj(model, data, f, lwa) for f in fids])[rows])
+    if not out:
+        return np.empty((0, len(task_rows(robot, task)) * len(fids), model.nv))
+    return finish(np.stack(out), batch)

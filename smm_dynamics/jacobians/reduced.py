@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from smm_dynamics._work import buffer
 from smm_dynamics.jacobians._args import check_configurations, check_rates
 from smm_dynamics.jacobians._batch import collect, solve_batched
 from smm_dynamics.momentum import Momentum, free_floating_velocity
@@ -67,7 +68,7 @@ def _reduce(
         ``(M_tilde (N, n2, n2), c_tilde (N, n2))`` with ``n2 = nv - n1``.
     """
     model = robot.model
-    data = data if data is not None else robot.create_data()
+    data = buffer(robot, data)
     M = collect(robot, Q, data=data, n_rows=model.nv)
     c = np.empty((Q.shape[0], model.nv))
     for i in range(Q.shape[0]):  # assign at once: Pinocchio may return a view of its work buffer

@@ -1,4 +1,4 @@
-"""Task-priority matrices of Reduced Base Torque Control (seed 002 Section 5.3.2, Eqs. 231-249).
+"""Task-priority matrices of Reduced Base Torque Control (Titus 1998, Section 5.3.2, Eqs. 231-249).
 
 Inputs ``q_dot = [omega_B, theta_dot]`` (Eq. 231): base angular velocity in base
 axes [rad/s] (3 spatial, 1 planar) and the arm joint rates.
@@ -31,9 +31,10 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from smm_dynamics._work import buffer
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 from smm_dynamics.jacobians._args import as_float, check_configurations, joint_box
-from smm_dynamics.jacobians._batch import collect_centroidal, select_rows, task_rows
+from smm_dynamics.jacobians._batch import Frames, collect_centroidal, frame_ids, task_layout
 from smm_dynamics.jacobians._core import attitude_controlled_from
 
 if TYPE_CHECKING:
@@ -100,7 +101,9 @@ def _pinv(A: np.ndarray, scale: np.ndarray | None = None) -> np.ndarray:
     return np.swapaxes(Vt, -1, -2) @ (inv[..., :, None] * np.swapaxes(U, -1, -2))
 
 
-def _matrices(robot: SpaceManipulator, Q: np.ndarray, task: str, data: pin.Data | None) -> tuple[np.ndarray, ...]:
+def _matrices(
+    robot: SpaceManipulator, Q: np.ndarray, task: str, data: pin.Data | None, ee_frame: Frames = None
+) -> tuple[np.ndarray, ...]:
     """``J1``, ``J2``, ``J2_hat`` stacked (N, ., k + n_arm), from the centroidal momentum map.
 
     ``J1`` is the attitude-controlled Jacobian (the same computation as
@@ -109,11 +112,12 @@ def _matrices(robot: SpaceManipulator, Q: np.ndarray, task: str, data: pin.Data 
     angular momentum about the system CoM (world axes) with the linear momentum eliminated is
     ``A_w,rest [omega_B; theta_dot]``, i.e. Eq. 235 in world axes.
     """
-    rows = task_rows(robot, task)
-    A, J6 = collect_centroidal(robot, Q, data=data)
+    fids = frame_ids(robot, ee_frame)
+    rows, E = task_layout(robot, task, len(fids))
+    A, J6 = collect_centroidal(robot, Q, data=data, fids=fids)
     k = 1 if robot.planar else 3
     nl = robot.n_base_v - k
-    J1 = attitude_controlled_from(robot, A, select_rows(J6, rows), Q, False)
+    J1 = attitude_controlled_from(robot, A, J6[:, rows], E, Q, False)
     J2 = A[:, nl:, nl:]
     P = np.eye(J1.shape[-1]) - _pinv(J1) @ J1
     J2_hat = J2 @ P
@@ -126,6 +130,7 @@ def task_priority(
     *,
     task: str = "position",
     normaliser: float | None = None,
+    ee_frame: Frames = None,
     data: pin.Data | None = None,
 ) -> TaskPriority:
     """``J1``, ``J2``, ``J2_hat`` of Eqs. 233-236 and the scale factor ``k`` of Eq. 249.
@@ -138,16 +143,19 @@ def task_priority(
             SMM and task). Default: computed by :func:`task_priority_normaliser`
             with its defaults (a joint-space scan, tens of milliseconds), so pass
             it in loops.
+        ee_frame: End-effector frame name, or a sequence of names whose task rows
+            are stacked in ``J1`` (default ``robot.ee_frame``; see
+            :func:`~smm_dynamics.jacobians.generalized_jacobian`).
         data: Optional work buffer.
 
     Returns:
         :class:`TaskPriority`; ``k = min(1, sigma_min(J2_hat) / normaliser)``.
     """
     Q, batch = check_configurations(robot, q)
-    J1, J2, J2_hat = _matrices(robot, Q, task, data)
+    J1, J2, J2_hat = _matrices(robot, Q, task, data, ee_frame)
     s = np.linalg.svd(J2_hat, compute_uv=False)[:, -1]
     if normaliser is None:
-        normaliser = task_priority_normaliser(robot, task=task)
+        normaliser = task_priority_normaliser(robot, task=task, ee_frame=ee_frame)
     normaliser = float(normaliser)
     if not np.isfinite(normaliser) or normaliser <= 0:
         raise InvalidParameter("normaliser", normaliser, "must be finite and > 0")
@@ -165,6 +173,7 @@ def task_priority_normaliser(
     joint_limits: tuple[Any, Any] | None = None,
     seed: int = 0,
     statistic: str = "sigma_min",
+    ee_frame: Frames = None,
 ) -> float:
     """``max_theta sigma_min(J2_hat(theta))``, the denominator of Eq. 249 (or of Eq. 280).
 
@@ -182,6 +191,7 @@ def task_priority_normaliser(
         statistic: ``"sigma_min"`` (Eq. 249) or ``"product"``: the product of the
             singular values of ``J2_hat``, the denominator of Eq. 280 (pass it as
             ``normaliser`` to :func:`smm_dynamics.singularity.measures`).
+        ee_frame: End-effector frame name(s), as in :func:`task_priority`.
 
     Returns:
         The maximum found (a lower bound of the true maximum).
@@ -201,15 +211,15 @@ def task_priority_normaliser(
     TH = rng.uniform(lo, hi, size=(int(samples), robot.n_arm))
     Q = np.tile(robot.neutral(), (TH.shape[0], 1))
     Q[:, robot.n_base_q :] = TH
-    data = robot.create_data()
-    s = stat(np.linalg.svd(_matrices(robot, Q, task, data)[2], compute_uv=False))
+    data = buffer(robot, None)
+    s = stat(np.linalg.svd(_matrices(robot, Q, task, data, ee_frame)[2], compute_uv=False))
     best = int(np.argmax(s))
     q0 = robot.neutral()
 
     def neg(theta: np.ndarray) -> float:
         q = q0.copy()
         q[robot.n_base_q :] = theta
-        J2h = _matrices(robot, q[None], task, data)[2][0]
+        J2h = _matrices(robot, q[None], task, data, ee_frame)[2][0]
         return -float(stat(np.linalg.svd(J2h, compute_uv=False)))
 
     res = minimize(neg, TH[best], method="L-BFGS-B", bounds=list(zip(lo, hi, strict=True)))

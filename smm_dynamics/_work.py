@@ -1,0 +1,135 @@
+"""Per-thread, per-robot work buffers, and the check that a ``data=`` buffer belongs to the robot (private).
+
+Every state function needs a ``pin.Data``. Creating one costs about 20 µs (more
+than the algorithms themselves), so each thread keeps one per robot, created on
+first use and dropped with the robot (a weak reference) or the thread. The
+buffers are invisible to results: Pinocchio 4 returns fresh arrays, and no
+function keeps a reference into a buffer between calls (``tests/test_buffers.py``
+checks equality with and without ``data=`` and across threads).
+
+A ``data=`` buffer passed by the caller is checked once against the model's
+layout (sizes, joint types, tree) and then remembered for that robot in that
+thread, so the check costs one dictionary look-up per call afterwards. A buffer
+of another model would make Pinocchio read out of bounds (a crash) or raise a
+raw ``boost::bad_get``; it is refused with :class:`~smm_dynamics.exceptions.DataMismatch`.
+"""
+
+from __future__ import annotations
+
+import threading
+import weakref
+from typing import TYPE_CHECKING, Any
+
+import pinocchio as pin
+
+from smm_dynamics.exceptions import DataMismatch
+
+if TYPE_CHECKING:
+    from smm_dynamics.model.space_manipulator import SpaceManipulator
+
+__all__ = ["Work", "buffer", "layout", "work"]
+
+#: Caller buffers remembered per robot and thread (the oldest are forgotten beyond this).
+KNOWN_MAX = 16
+
+_tls = threading.local()
+
+
+class Work:
+    """This thread's work state for one robot.
+
+    Attributes:
+        robot_ref: Weak reference to the robot.
+        data: The thread's own ``pin.Data`` for ``robot.model``.
+        layout: :func:`layout` of ``data`` (the reference for caller buffers).
+        known: Caller buffers already checked, by ``id``.
+        frames: Frame ids by name (the Jacobians' ``ee_frame=``).
+        pool: ``pin.ModelPool`` for the parallel kernels, or None until first needed.
+        scratch: Small arrays reused by the Jacobians, by key.
+    """
+
+    __slots__ = ("data", "frames", "known", "layout", "pool", "robot_ref", "scratch")
+
+    def __init__(self, robot: SpaceManipulator, ref: weakref.ref) -> None:
+        self.robot_ref = ref
+        self.data = robot.model.createData()
+        self.layout = layout(self.data)
+        self.known: dict[int, pin.Data] = {}
+        self.frames: dict[str, int] = {}
+        self.pool: pin.ModelPool | None = None
+        self.scratch: dict[Any, Any] = {}
+
+
+def layout(data: pin.Data) -> tuple[Any, ...]:
+    """Sizes, joint types and tree arrays of a ``pin.Data``: equal layouts are interchangeable."""
+    return (
+        len(data.oMi),
+        len(data.oMf),
+        data.M.shape,
+        tuple(j.shortname() for j in data.joints),
+        tuple(data.lastChild),
+        tuple(data.nvSubtree),
+        tuple(data.parents_fromRow),
+    )
+
+
+def work(robot: SpaceManipulator) -> Work:
+    """This thread's :class:`Work` for ``robot`` (created on first use)."""
+    try:
+        w = _tls.works[id(robot)]
+    except AttributeError:
+        _tls.works = {}
+    except KeyError:
+        pass
+    else:
+        if w.robot_ref() is robot:
+            return w
+    return _new_work(robot)
+
+
+def _new_work(robot: SpaceManipulator) -> Work:
+    works: dict[int, Work] = _tls.works
+    key = id(robot)
+
+    def forget(ref: weakref.ref, works: dict[int, Work] = works, key: int = key) -> None:
+        entry = works.get(key)
+        if entry is not None and entry.robot_ref is ref:
+            works.pop(key, None)
+
+    w = Work(robot, weakref.ref(robot, forget))
+    works[key] = w
+    return w
+
+
+def buffer(robot: SpaceManipulator, data: pin.Data | None) -> pin.Data:
+    """The ``pin.Data`` to use: ``data`` once checked against ``robot.model``, else this thread's own.
+
+    Raises:
+        DataMismatch: ``data`` is not a ``pin.Data`` of ``robot.model``'s layout.
+    """
+    w = work(robot)
+    if data is None or data is w.data:
+        return w.data
+    if w.known.get(id(data)) is data:
+        return data
+    return _check_new(robot, w, data)
+
+
+def _check_new(robot: SpaceManipulator, w: Work, data: Any) -> pin.Data:
+    if not isinstance(data, pin.Data):
+        raise DataMismatch(robot.name, f"expected a pinocchio.Data, got {type(data).__name__}")
+    got = layout(data)
+    if got != w.layout:
+        names = ("joints", "frames", "mass-matrix shape", "joint types", "subtree ends", "subtree sizes", "parents")
+        i = next((k for k, (a, b) in enumerate(zip(got, w.layout, strict=False)) if a != b), 0)
+        mine = _short(got[i]) if i < len(got) else "nothing"
+        raise DataMismatch(robot.name, f"{names[i]}: {mine} in data, {_short(w.layout[i])} in the model")
+    if len(w.known) >= KNOWN_MAX:
+        w.known.pop(next(iter(w.known)))
+    w.known[id(data)] = data
+    return data
+
+
+def _short(x: Any) -> str:
+    s = str(x)
+    return s if len(s) <= 80 else s[:77] + "..."
