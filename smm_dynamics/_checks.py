@@ -193,14 +193,24 @@ def check_batch_size(name: str, n: int, bytes_per_item: int) -> None:
         raise BatchTooLarge(name, int(n), estimate, budget)
 
 
-def check_stack(robot: Any, q: Any, name: str = "q") -> tuple[np.ndarray, bool]:
+def check_stack(
+    robot: Any, q: Any, name: str = "q", *, budget: tuple[str, int] | None = None
+) -> tuple[np.ndarray, bool]:
     """Validate one configuration (nq,) or a stack (N, nq), vectorised.
+
+    Args:
+        robot: The SpaceManipulator.
+        q: Configuration(s).
+        name: Argument name for error messages.
+        budget: ``(function name, bytes per configuration)``: the memory budget is
+            checked right after the shape, before any other work.
 
     Returns:
         ``(Q, batch)``: ``Q`` of shape (N, nq) (N = 1 for a single configuration),
         and whether the input was a stack.
 
     Raises:
+        BatchTooLarge: Over the memory budget (with ``budget``).
         ShapeError: Wrong shape (ragged nesting is an InvalidParameter).
         InvalidParameter: Non-numeric or non-finite values, or a base attitude
             (quaternion or cos/sin pair) whose norm differs from 1 by more than
@@ -213,6 +223,8 @@ def check_stack(robot: Any, q: Any, name: str = "q") -> tuple[np.ndarray, bool]:
         raise ShapeError(name, f"({nq},) or (N, {nq}) for model {robot.name!r}", Q.shape)
     if Q.ndim == 1:
         Q = Q[None, :]
+    if budget is not None:
+        check_batch_size(budget[0], Q.shape[0], budget[1])
     if not np.isfinite(Q).all():
         bad = int(np.argwhere(~np.isfinite(Q).all(axis=1))[0, 0])
         raise InvalidParameter(row_name(name, bad, batch), Q[bad].tolist(), "must be finite")
@@ -283,7 +295,7 @@ def stack(
         BatchTooLarge: The stacked results would exceed the memory budget
             (estimated from the first result, before the others are computed).
     """
-    Q, _ = check_stack(robot, q)
+    Q, _ = check_stack(robot, q, budget=(getattr(fn, "__name__", "batch"), 8 * robot._nq))
     N = Q.shape[0]
     arrays = [None if x is None else stack_rows(x, width, N, name) for x, width, name in others]
     data = buffer(robot, None)

@@ -33,7 +33,6 @@ import pinocchio as pin
 from smm_dynamics._checks import (
     as_shaped,
     as_vector,
-    check_batch_size,
     check_q,
     check_stack,
     finite_result,
@@ -144,9 +143,9 @@ def _parallel(
     input (ABA), -1 when it is subtracted from the output (RNEA).
     """
     threads = check_threads(threads)
-    Q, _ = check_stack(robot, q)
-    N, nv = Q.shape[0], robot._nv
-    check_batch_size(name, N, 8 * (4 * nv + robot._nq))  # V, X, wrench term, result; Q^T
+    nv = robot._nv
+    Q, _ = check_stack(robot, q, budget=(name, 8 * (4 * nv + robot._nq)))  # V, X, wrench term, result
+    N = Q.shape[0]
     V = stack_rows(v, nv, N, "v")
     X = np.zeros((N, nv)) if x is None else stack_rows(x[0], nv, N, x[1])
     W = None if wrench is None else stack_rows(wrench, 6, N, "base_wrench")
@@ -187,9 +186,9 @@ def mass_matrix(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None
 
 def _mass_matrix_batch(robot: SpaceManipulator, q: Any, data: pin.Data | None) -> np.ndarray:
     """CRBA over a checked stack into one preallocated (N, nv, nv) array (no parallel CRBA in Pinocchio 4.1)."""
-    Q, _ = check_stack(robot, q)
-    N, nv = Q.shape[0], robot._nv
-    check_batch_size("mass_matrix", N, 8 * nv * nv)
+    nv = robot._nv
+    Q, _ = check_stack(robot, q, budget=("mass_matrix", 8 * nv * nv))
+    N = Q.shape[0]
     d, model, crba = buffer(robot, data), robot.model, pin.crba
     out = np.empty((N, nv, nv))
     for i, qi in enumerate(Q):

@@ -16,7 +16,6 @@ import pinocchio as pin
 from smm_dynamics._checks import (
     _real_array,
     as_shaped,
-    check_batch_size,
     check_q,
     check_stack,
     finite_result,
@@ -180,7 +179,8 @@ def free_floating_velocity(
         SingularConfiguration: The base block of the mass matrix is singular
             (impossible for a validated model).
     """
-    Q, batch = check_stack(robot, q)
+    nv = robot._nv
+    Q, batch = check_stack(robot, q, budget=("free_floating_velocity", 8 * (robot.n_base_v * nv + 2 * nv + 6)))
     TH = _real_array(theta_dot, "theta_dot")
     N = Q.shape[0]
     n, nb = robot.n_arm, robot.n_base_v
@@ -209,7 +209,6 @@ def free_floating_velocity(
             )
     data = buffer(robot, data)
     model = robot.model
-    check_batch_size("free_floating_velocity", N, 8 * (nb * model.nv + 2 * model.nv + 6))
     Mb = np.empty((N, nb, model.nv))
     C = np.empty((N, 3)) if momentum is not None else None
     for i in range(N):

@@ -355,3 +355,137 @@ def test_non_finite_velocity_or_effort_is_named(models):
         smm.inverse_dynamics(robot, q, v, np.full(robot.nv, np.nan))
     with pytest.raises(InvalidParameter, match="invalid v="):
         smm.momentum(robot, q, np.full(robot.nv, np.inf))
+
+
+# --------------------------------------------------------------------------- batches on Pinocchio's parallel kernels
+
+
+def _batch_states(robot, rng, n):
+    states = [random_state(robot, rng) for _ in range(n)]
+    Q = np.stack([s[0] for s in states])
+    V = np.stack([s[1] for s in states])
+    return Q, V, rng.normal(size=(n, robot.nv)), rng.normal(size=(n, 6))
+
+
+def _close(a, b, what):
+    """Equal to 1e-12 relative to the largest entry (the parallel ABA runs Pinocchio's WORLD convention)."""
+    scale = max(1.0, float(np.abs(b).max()))
+    np.testing.assert_allclose(a, b, rtol=0, atol=1e-12 * scale, err_msg=what)
+
+
+@pytest.mark.parametrize("name", ["ur5_on_satellite", "panda_on_satellite", "titus_rr", "titus_rrp"])
+def test_parallel_batches_equal_the_plain_loop(models, name):
+    """forward/inverse dynamics and nonlinear effects of a stack equal the single calls, any thread count."""
+    robot = models[name]
+    Q, V, T, W = _batch_states(robot, np.random.default_rng(12), 37)
+    loop_fd = np.stack([smm.forward_dynamics(robot, *x) for x in zip(Q, V, T, strict=True)])
+    loop_fdw = np.stack([smm.forward_dynamics(robot, *x) for x in zip(Q, V, T, W, strict=True)])
+    loop_id = np.stack([smm.inverse_dynamics(robot, *x) for x in zip(Q, V, T, W, strict=True)])
+    loop_c = np.stack([smm.nonlinear_effects(robot, q, v) for q, v in zip(Q, V, strict=True)])
+    loop_M = np.stack([smm.mass_matrix(robot, q) for q in Q])
+    for threads in (1, 2, 3):
+        _close(smm.forward_dynamics(robot, Q, V, T, threads=threads), loop_fd, f"fd {threads}")
+        _close(smm.forward_dynamics(robot, Q, V, T, W, threads=threads), loop_fdw, f"fd wrench {threads}")
+        _close(smm.inverse_dynamics(robot, Q, V, T, W, threads=threads), loop_id, f"id {threads}")
+        _close(smm.nonlinear_effects(robot, Q, V, threads=threads), loop_c, f"c {threads}")
+    np.testing.assert_array_equal(smm.mass_matrix(robot, Q), loop_M)
+    # the parallel ABA is Pinocchio's WORLD-convention ABA, bit for bit
+    d = robot.create_data()
+    world = np.stack([pin.aba(robot.model, d, *x, pin.Convention.WORLD) for x in zip(Q, V, T, strict=True)])
+    np.testing.assert_array_equal(smm.forward_dynamics(robot, Q, V, T, threads=2), world)
+    # broadcast rows and empty stacks
+    _close(
+        smm.forward_dynamics(robot, Q, V[0], T[0]),
+        np.stack([smm.forward_dynamics(robot, q, V[0], T[0]) for q in Q]),
+        "bc",
+    )
+    assert smm.forward_dynamics(robot, Q[:0], V[:0], T[:0]).shape == (0, robot.nv)
+    assert smm.mass_matrix(robot, Q[:0]).shape == (0, robot.nv, robot.nv)
+
+
+@pytest.mark.parametrize("name", ["ur5_on_satellite", "titus_rr"])
+def test_base_wrench_as_generalized_force_equals_fext(models, name):
+    """The base wrench enters as J_B^T w_B on the root rows: equal to Pinocchio's fext on the base body."""
+    robot = models[name]
+    Q, V, T, W = _batch_states(robot, np.random.default_rng(13), 10)
+    d = robot.create_data()
+    for q, v, t, w in zip(Q, V, T, W, strict=True):
+        fext = smm.dynamics.base_wrench_forces(robot, w)
+        _close(smm.forward_dynamics(robot, q, v, t, w), pin.aba(robot.model, d, q, v, t, fext), "aba")
+        _close(smm.inverse_dynamics(robot, q, v, t, w), pin.rnea(robot.model, d, q, v, t, fext), "rnea")
+
+
+def test_batch_errors_are_named(models):
+    robot = models["ur5_on_satellite"]
+    Q, V, T, W = _batch_states(robot, np.random.default_rng(14), 6)
+    V[3, 2] = np.nan
+    with pytest.raises(InvalidParameter, match=r"invalid v\[3\]="):
+        smm.forward_dynamics(robot, Q, V, T)
+    Q[4, 4] = 3.0
+    with pytest.raises(InvalidParameter, match=r"q\[4\].*quaternion"):
+        smm.inverse_dynamics(robot, Q, V, T)
+    Q[4], V[3] = Q[0], V[0]
+    with pytest.raises(ShapeError, match="tau"):
+        smm.forward_dynamics(robot, Q, V, T[:5])
+    W[1, 0] = np.inf
+    with pytest.raises(InvalidParameter, match=r"base_wrench\[1\]"):
+        smm.forward_dynamics(robot, Q, V, T, W)
+    for bad in (0, -1, True, 1.5, "2", 10**6, None):
+        with pytest.raises(InvalidParameter, match="threads"):
+            smm.forward_dynamics(robot, Q, V, T, threads=bad)
+        with pytest.raises(InvalidParameter, match="threads"):
+            smm.inverse_dynamics(robot, Q[0], V[0], T[0], threads=bad)
+    assert np.array_equal(
+        smm.forward_dynamics(robot, Q, V, T, threads=np.int64(2)), smm.forward_dynamics(robot, Q, V, T)
+    )
+    ragged = [list(Q[0]), list(Q[1][:-1])]
+    for fn in (smm.mass_matrix, smm.com):
+        with pytest.raises(InvalidParameter, match="not a numeric array"):
+            fn(robot, ragged)
+    with pytest.raises(InvalidParameter, match="not a numeric array"):
+        smm.forward_dynamics(robot, ragged, V[:2], T[:2])
+    with pytest.raises(InvalidParameter, match="real numbers"):
+        smm.mass_matrix(robot, np.array([str(x) for x in Q[0]]))
+
+
+def test_memory_budget_refuses_before_work(models, monkeypatch):
+    from smm_dynamics.exceptions import BatchTooLarge
+
+    robot = models["ur5_on_satellite"]
+    Q, V, T, _ = _batch_states(robot, np.random.default_rng(15), 100)
+    nbytes = 100 * robot.nv * robot.nv * 8
+    try:
+        smm.dynamics.set_memory_budget(nbytes - 1)
+        with pytest.raises(BatchTooLarge, match="100 configurations") as info:
+            smm.mass_matrix(robot, Q)
+        assert info.value.estimate == nbytes and info.value.budget == nbytes - 1
+        for call in (
+            lambda: smm.forward_dynamics(robot, Q, V, T),
+            lambda: smm.generalized_jacobian(robot, Q),
+            lambda: smm.free_floating_velocity(robot, Q, V[:, 6:]),
+            lambda: smm.kinetic_energy(robot, Q, V),
+        ):
+            smm.dynamics.set_memory_budget(1000)
+            with pytest.raises(BatchTooLarge):
+                call()
+        smm.dynamics.set_memory_budget(nbytes)
+        assert smm.mass_matrix(robot, Q).shape == (100, robot.nv, robot.nv)
+    finally:
+        smm.dynamics.set_memory_budget(None)
+    assert smm.dynamics.memory_budget() == 4 * 2**30
+    monkeypatch.setenv("SMM_MEMORY_BUDGET", "5000")
+    assert smm.dynamics.memory_budget() == 5000
+    with pytest.raises(BatchTooLarge):
+        smm.mass_matrix(robot, Q)
+    for bad in ("", "-3", "1e9", "١٠٠٠", "0"):
+        monkeypatch.setenv("SMM_MEMORY_BUDGET", bad)
+        with pytest.raises(InvalidParameter, match="SMM_MEMORY_BUDGET"):
+            smm.dynamics.memory_budget()
+    for bad in (0, -1, 1.5, True, "1"):
+        with pytest.raises(InvalidParameter, match="nbytes"):
+            smm.dynamics.set_memory_budget(bad)
+    # a 2e7-row batch is refused at once, before allocating anything
+    monkeypatch.delenv("SMM_MEMORY_BUDGET")
+    huge = np.broadcast_to(robot.neutral(), (20_000_000, robot.nq))
+    with pytest.raises(BatchTooLarge, match="20000000 configurations"):
+        smm.mass_matrix(robot, huge)

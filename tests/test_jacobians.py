@@ -637,3 +637,101 @@ def test_positions_without_live_views_read_per_configuration(monkeypatch):
     A, J = _batch.collect_centroidal(robot, Q)
     np.testing.assert_array_equal(A, ref[0])
     np.testing.assert_array_equal(J, ref[1])
+
+
+# --------------------------------------------------------------------------- ee_frame= and the multi-task form
+
+
+def _body_frames(robot):
+    """Names of the BODY frames on moving arm links (any frame the model has may be an end effector)."""
+    return [f.name for f in robot.model.frames if f.type == pin.FrameType.BODY and f.parentJoint >= 2]
+
+
+def _frame_velocity_fd(robot, q, v, name, h=1e-6):
+    """World-axes linear and angular velocity of frame ``name`` by central differences of its placement."""
+    fid = robot.model.getFrameId(name)
+    d = robot.create_data()
+
+    def pose(x):
+        pin.framesForwardKinematics(robot.model, d, x)
+        return d.oMf[fid].copy()
+
+    qp, qm = pin.integrate(robot.model, q, h * v), pin.integrate(robot.model, q, -h * v)
+    Mp, Mm = pose(qp), pose(qm)
+    lin = (Mp.translation - Mm.translation) / (2 * h)
+    ang = pin.log3(Mp.rotation @ Mm.rotation.T) / (2 * h)
+    return np.r_[lin, ang]
+
+
+@pytest.mark.parametrize("name", ["ur5_on_satellite", "panda_on_satellite", "titus_rrr"])
+def test_any_frame_gjm_against_finite_differences(robots, name):
+    """GJM of an intermediate link frame: J* theta_dot is the velocity of that frame under the zero-momentum motion."""
+    robot = robots[name]
+    rng = np.random.default_rng(50)
+    frames = _body_frames(robot)
+    assert len(frames) >= 2
+    for frame in (frames[1], frames[len(frames) // 2], robot.ee_frame):
+        q = random_q(robot, rng)
+        th = rng.normal(size=robot.n_arm)
+        v = free_floating_velocity(robot, q, th)
+        np.testing.assert_allclose(np.concatenate(smm.momentum(robot, q, v)), 0, atol=1e-10)
+        x = _frame_velocity_fd(robot, q, v, frame)
+        rows = [0, 1, 5] if robot.planar else list(range(6))
+        np.testing.assert_allclose(
+            generalized_jacobian(robot, q, task="pose", ee_frame=frame) @ th, x[rows], atol=1e-7, err_msg=frame
+        )
+        np.testing.assert_allclose(
+            base_controlled_jacobian(robot, q, task="pose", ee_frame=frame) @ v, x[rows], atol=1e-7, err_msg=frame
+        )
+        k = 1 if robot.planar else 3
+        rates = np.r_[v[robot.n_base_v - k : robot.n_base_v], th]
+        va = smm.jacobians.reduced.attitude_controlled_velocity(robot, q[None], rates[None])[0]
+        np.testing.assert_allclose(smm.momentum(robot, q, va).linear[: 2 if robot.planar else 3], 0, atol=1e-10)
+        np.testing.assert_allclose(
+            attitude_controlled_jacobian(robot, q, task="pose", ee_frame=frame) @ rates,
+            _frame_velocity_fd(robot, q, va, frame)[rows],
+            atol=1e-7,
+            err_msg=frame,
+        )
+
+
+@pytest.mark.parametrize("name", ["ur5_on_satellite", "titus_rr"])
+def test_multi_frame_rows_stack_the_single_frame_forms(robots, name):
+    robot = robots[name]
+    rng = np.random.default_rng(51)
+    frames = [robot.ee_frame, *_body_frames(robot)[:2]]
+    Q = random_q(robot, rng, 7)
+    for fn in (generalized_jacobian, attitude_controlled_jacobian, base_controlled_jacobian):
+        for task in ("position", "pose"):
+            one = [fn(robot, Q, task=task, ee_frame=f) for f in frames]
+            stacked = fn(robot, Q, task=task, ee_frame=frames)
+            np.testing.assert_allclose(stacked, np.concatenate(one, axis=1), rtol=0, atol=1e-13)
+            single = fn(robot, Q[2], task=task, ee_frame=tuple(frames))
+            np.testing.assert_allclose(single, stacked[2], rtol=0, atol=1e-13)
+            # the default is the model's end effector, by name or as a one-element list
+            np.testing.assert_array_equal(fn(robot, Q, task=task), one[0])
+            np.testing.assert_array_equal(fn(robot, Q, task=task, ee_frame=[robot.ee_frame]), one[0])
+            np.testing.assert_array_equal(
+                fn(robot, Q[1], task=task, ee_frame=robot.ee_frame), fn(robot, Q[1], task=task)
+            )
+    tp = smm.jacobians.task_priority(robot, Q, ee_frame=frames, normaliser=1.0)
+    np.testing.assert_allclose(tp.J1, attitude_controlled_jacobian(robot, Q, ee_frame=frames), atol=1e-13)
+    s = smm.singularity.dynamic_singularity_measure(robot, Q, ee_frame=frames[1])
+    np.testing.assert_allclose(
+        s, np.linalg.svd(generalized_jacobian(robot, Q, ee_frame=frames[1]), compute_uv=False)[:, -1]
+    )
+
+
+def test_bad_ee_frame_is_named(robots):
+    from smm_dynamics.exceptions import UnknownFrame
+
+    robot = robots["ur5_on_satellite"]
+    q = robot.neutral()
+    for fn in (generalized_jacobian, attitude_controlled_jacobian, base_controlled_jacobian):
+        with pytest.raises(UnknownFrame, match="no_such_frame"):
+            fn(robot, q, ee_frame="no_such_frame")
+        with pytest.raises(UnknownFrame):
+            fn(robot, np.stack([q, q]), ee_frame=[robot.ee_frame, "no_such_frame"])
+        for bad in (5, [], [3], {"a": 1}, b"ee"):
+            with pytest.raises(InvalidParameter, match="ee_frame"):
+                fn(robot, q, ee_frame=bad)

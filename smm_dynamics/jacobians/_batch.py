@@ -25,10 +25,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pinocchio as pin
 
-from smm_dynamics._checks import check_batch_size, check_q, is_batch
+from smm_dynamics._checks import check_batch_size, check_q, check_stack, is_batch
 from smm_dynamics._work import buffer, work
 from smm_dynamics.exceptions import InvalidParameter, NonFiniteValue, SingularConfiguration
-from smm_dynamics.jacobians._args import check_configurations
 from smm_dynamics.model.space_manipulator import frame_id
 
 if TYPE_CHECKING:
@@ -422,7 +421,7 @@ def chunked(
         if robot.planar:
             A = A[[0, 1, 5]]
         return fn(robot, A, J, E, q, True)
-    Q, _ = check_configurations(robot, q)
+    Q, _ = check_stack(robot, q, budget=("Jacobian batch", 16 * E.shape[0] * robot._nv))  # result + temporaries
     if Q.shape[0] == 0:
         return np.empty((0, *chunked(robot, robot.neutral(), task, data, fn, ee_frame).shape))
     parts = []
