@@ -107,10 +107,15 @@ def buffer(robot: SpaceManipulator, data: pin.Data | None) -> pin.Data:
     Raises:
         DataMismatch: ``data`` is not a ``pin.Data`` of ``robot.model``'s layout.
     """
-    w = work(robot)
-    if data is None or data is w.data:
+    try:  # work(robot), inlined: this runs on every call
+        w = _tls.works[id(robot)]
+        if w.robot_ref() is not robot:
+            w = _new_work(robot)
+    except (AttributeError, KeyError):
+        w = work(robot)
+    if data is None:
         return w.data
-    if w.known.get(id(data)) is data:
+    if w.known.get(id(data)) is data or data is w.data:
         return data
     return _check_new(robot, w, data)
 

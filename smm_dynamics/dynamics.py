@@ -25,6 +25,7 @@ Every batch is checked against the memory budget before any work
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -67,6 +68,7 @@ __all__ = [
 MAX_THREADS = 256
 
 _ND = np.ndarray
+_isfinite = math.isfinite  # fast path of finite_result: out . out is finite (exact check otherwise)
 _ONE = 1  # the default of threads=: identity test, the exact check runs for any other value
 
 
@@ -218,7 +220,8 @@ def nonlinear_effects(
         check_threads(threads)
     q = check_q(robot, q)
     v = as_shaped(v, robot._nv, "v")
-    return finite_result(pin.nonLinearEffects(robot.model, buffer(robot, data), q, v), v=v)
+    out = pin.nonLinearEffects(robot.model, buffer(robot, data), q, v)
+    return out if _isfinite(out.dot(out)) else finite_result(out, v=v)
 
 
 def forward_dynamics(
@@ -263,7 +266,8 @@ def forward_dynamics(
     v = as_shaped(v, nv, "v")
     tau = as_shaped(tau, nv, "tau")
     if base_wrench is None:
-        return finite_result(pin.aba(robot.model, buffer(robot, data), q, v, tau), v=v, tau=tau)
+        out = pin.aba(robot.model, buffer(robot, data), q, v, tau)
+        return out if _isfinite(out.dot(out)) else finite_result(out, v=v, tau=tau)
     w = as_shaped(base_wrench, 6, "base_wrench")
     out = pin.aba(robot.model, buffer(robot, data), q, v, tau + _wrench_tau(robot, w))
     return finite_result(out, v=v, tau=tau, base_wrench=w)
@@ -308,7 +312,7 @@ def inverse_dynamics(
     a = as_shaped(a, nv, "a")
     out = pin.rnea(robot.model, buffer(robot, data), q, v, a)
     if base_wrench is None:
-        return finite_result(out, v=v, a=a)
+        return out if _isfinite(out.dot(out)) else finite_result(out, v=v, a=a)
     w = as_shaped(base_wrench, 6, "base_wrench")
     out -= _wrench_tau(robot, w)
     return finite_result(out, v=v, a=a, base_wrench=w)

@@ -7,6 +7,7 @@ for zero linear momentum it equals the angular momentum about any point
 
 from __future__ import annotations
 
+import math
 import warnings
 from typing import TYPE_CHECKING, Any, NamedTuple
 
@@ -29,6 +30,9 @@ if TYPE_CHECKING:
     from smm_dynamics.model.space_manipulator import SpaceManipulator
 
 __all__ = ["Momentum", "base_rotations", "com", "ee_pose", "ee_position", "free_floating_velocity", "momentum"]
+
+
+_new_tuple = tuple.__new__
 
 
 class Momentum(NamedTuple):
@@ -61,8 +65,10 @@ def momentum(robot: SpaceManipulator, q: Any, v: Any, *, data: pin.Data | None =
             return stack(robot, momentum, q, [(v, robot._nv, "v")])
     q = check_q(robot, q)
     v = as_shaped(v, robot._nv, "v")
-    h = finite_result(pin.computeCentroidalMomentum(robot.model, buffer(robot, data), q, v).vector, v=v)
-    return Momentum(h[:3], h[3:])
+    h = pin.computeCentroidalMomentum(robot.model, buffer(robot, data), q, v).vector
+    if not math.isfinite(h.dot(h)):
+        finite_result(h, v=v)
+    return _new_tuple(Momentum, (h[:3], h[3:]))  # Momentum(...) without its Python-level __new__
 
 
 def com(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) -> np.ndarray:

@@ -110,6 +110,23 @@ def frame_ids(robot: SpaceManipulator, ee_frame: Frames) -> tuple[int, ...]:
     return tuple(out)
 
 
+_PLANAR_ROWS = [0, 1, 5]
+
+
+def _layout(robot: SpaceManipulator, task: str, ee_frame: Frames) -> tuple[tuple[int, ...], Any, np.ndarray]:
+    """``(frame ids, stacked rows, E)`` of a task and ``ee_frame``; one cache look-up for a name or None."""
+    if ee_frame is None or type(ee_frame) is str:
+        scratch = work(robot).scratch
+        key = (task, ee_frame)
+        out = scratch.get(key)
+        if out is None:
+            fids = frame_ids(robot, ee_frame)
+            out = scratch[key] = (fids, *task_layout(robot, task, len(fids)))
+        return out
+    fids = frame_ids(robot, ee_frame)
+    return (fids, *task_layout(robot, task, len(fids)))
+
+
 def task_layout(robot: SpaceManipulator, task: str, n_frames: int) -> tuple[slice | list[int], np.ndarray]:
     """:func:`stacked_rows` and :func:`linear_selector` of ``task`` for ``n_frames`` frames, cached per thread.
 
@@ -292,15 +309,39 @@ _SAFE = (1e-90, 1e90)
 
 
 def inverse_one(A: np.ndarray, q: np.ndarray, what: str) -> np.ndarray:
-    """Adjugate inverse of one 1x1, 2x2 or 3x3 matrix, in Python floats.
+    """Closed-form inverse of one 1x1, 2x2 or 3x3 matrix, in Python floats.
 
-    Entries outside ``[1e-90, 1e90]`` in magnitude are scaled to 1 first (so the
-    determinant cannot overflow); a non-finite entry raises NonFiniteValue.
+    3x3 fast path: adjugate over determinant, accepted when ``det^2 > 1e-28`` times the
+    product of the squared row norms (Hadamard's bound ``|det| <= prod |r_i|``: a
+    relative test, independent of the scale). Anything else (smaller matrices, a failed
+    test, overflow or underflow of the products) goes to :func:`_inverse_scaled`.
 
     Raises:
-        SingularConfiguration: Determinant below 1e-14 times the scale.
+        SingularConfiguration: Singular to working precision.
         NonFiniteValue: The matrix holds an infinity or NaN (overflow of the model quantities).
     """
+    if A.shape[0] == 3:
+        (a, b, c), (d, e, f), (g, h, i) = A.tolist()
+        c0, c1, c2 = e * i - f * h, f * g - d * i, d * h - e * g
+        det = a * c0 + b * c1 + c * c2
+        rows = (a * a + b * b + c * c) * (d * d + e * e + f * f) * (g * g + h * h + i * i)
+        if det * det > 1e-28 * rows and rows < _HUGE:
+            s = 1.0 / det
+            return np.array(
+                [
+                    [c0 * s, (c * h - b * i) * s, (b * f - c * e) * s],
+                    [c1 * s, (a * i - c * g) * s, (c * d - a * f) * s],
+                    [c2 * s, (b * g - a * h) * s, (a * e - b * d) * s],
+                ]
+            )
+    return _inverse_scaled(A, q, what)
+
+
+_HUGE = 1e300
+
+
+def _inverse_scaled(A: np.ndarray, q: np.ndarray, what: str) -> np.ndarray:
+    """Adjugate inverse of a 1x1, 2x2 or 3x3 matrix scaled to a largest entry of 1 when outside [1e-90, 1e90]."""
     k = A.shape[0]
     x = A.ravel().tolist()
     mx = max(map(abs, x))
@@ -324,9 +365,8 @@ def inverse_one(A: np.ndarray, q: np.ndarray, what: str) -> np.ndarray:
         det = a * adj[0] + b * adj[3] + c * adj[6]
     if not abs(det) > 1e-14 * mx**k:
         raise SingularConfiguration(q, float(np.linalg.svd(A / scale, compute_uv=False)[-1] * scale), what)
-    inv = np.array(adj).reshape(k, k)
-    inv *= 1.0 / (det * scale)
-    return inv
+    f = 1.0 / (det * scale)
+    return np.array([v * f for v in adj]).reshape(k, k)
 
 
 def inverse_small(A: np.ndarray, Q: np.ndarray, what: str) -> np.ndarray:
@@ -407,8 +447,7 @@ def chunked(
     robot: SpaceManipulator, q: Any, task: str, data: pin.Data | None, fn: JacobianFrom, ee_frame: Frames = None
 ) -> np.ndarray:
     """Apply ``fn`` to one configuration, or chunk by chunk to a stack."""
-    fids = frame_ids(robot, ee_frame)
-    rows, E = task_layout(robot, task, len(fids))
+    fids, rows, E = _layout(robot, task, ee_frame)
     if (type(q) is np.ndarray and q.ndim == 1) or not is_batch(robot, q):
         q = check_q(robot, q)
         d = buffer(robot, data)
@@ -419,7 +458,7 @@ def chunked(
         else:
             J = np.concatenate([pin.getFrameJacobian(model, d, f, pin.LOCAL_WORLD_ALIGNED) for f in fids])[rows]
         if robot.planar:
-            A = A[[0, 1, 5]]
+            A = A[_PLANAR_ROWS]
         return fn(robot, A, J, E, q, True)
     Q, _ = check_stack(robot, q, budget=("Jacobian batch", 16 * E.shape[0] * robot._nv))  # result + temporaries
     if Q.shape[0] == 0:

@@ -154,15 +154,20 @@ def generalized_from(
     With ``G = J - E A_v`` (all columns): ``J* = G_m - G_w A_ww^-1 A_wm``; five NumPy
     operations on the whole (stacked) arrays and a closed-form 3x3 (planar 1x1) inverse.
     """
+    what = "locked inertia about the system CoM"
+    if single:  # 2-D slices (cheaper than ellipsis indexing on one configuration)
+        nl, nb = (2, 3) if robot.planar else (3, 6)
+        G = J - A[:nl] * E[0, 0] if J.shape[0] == nl else J - E @ A[:nl]  # position task of one frame: E = U / m_T
+        out = G[:, nb:]
+        out -= (G[:, nl:nb] @ inverse_one(A[nl:, nl:nb], Q, what)) @ A[nl:, nb:]
+        return out
     k = 1 if robot.planar else 3
     nb = robot.n_base_v
     nl = nb - k
-    G = J - E @ A[..., :nl, :]
-    A_ww = A[..., nl:, nl:nb]
-    what = "locked inertia about the system CoM"
-    inv = inverse_one(A_ww, Q, what) if single else inverse_small(A_ww, Q, what)
-    out = G[..., nb:]
-    out -= (G[..., nl:nb] @ inv) @ A[..., nl:, nb:]
+    G = J - E @ A[:, :nl, :]
+    inv = inverse_small(A[:, nl:, nl:nb], Q, what)
+    out = G[:, :, nb:]
+    out -= (G[:, :, nl:nb] @ inv) @ A[:, nl:, nb:]
     return out
 
 
