@@ -11,7 +11,8 @@ ratios against the bare Pinocchio calls of the same process), table printed, JSO
 With ``--before SRC`` (a source tree of an earlier version of the package, e.g. from
 ``git worktree add /tmp/before <commit>``): ``K`` rounds, each running one short worker
 process on ``SRC`` and one on this tree, alternately, so both versions are timed in the
-same run under the same machine load. The workers use only the public API (``smm.load``,
+same run under the same machine load. Single calls are timed on the thread's CPU clock,
+batches on the wall clock. The workers use only the public API (``smm.load``,
 ``smm.mass_matrix``, ... with and without ``data=``) and time the bare Pinocchio calls
 next to them; the table gives, per call, the medians over rounds of the µs and of the
 ratio to bare Pinocchio, before and after.
@@ -114,10 +115,10 @@ def _worker(model: str, repeat: int, batch: int) -> dict[str, Any]:
         samples = [[], [], []]
         for _ in range(repeat):
             for k, f in enumerate(fns):
-                t0 = time.perf_counter()
+                t0 = time.thread_time()  # CPU time: on a loaded machine, waiting for a core is not cost
                 for _ in range(2000):
                     f()
-                samples[k].append((time.perf_counter() - t0) / 2000 * 1e6)
+                samples[k].append((time.thread_time() - t0) / 2000 * 1e6)
         res["single"][name] = [statistics.median(s) for s in samples]
     for name, fns in batches.items() if batch else ():
         for f in fns:

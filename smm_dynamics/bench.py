@@ -205,17 +205,19 @@ def _batch_cases(
     }
 
 
-def _rounds(variants: dict[str, Callable[[], Any]], rounds: int, number: int) -> dict[str, dict[str, float]]:
+def _rounds(
+    variants: dict[str, Callable[[], Any]], rounds: int, number: int, clock: Callable[[], float] = time.perf_counter
+) -> dict[str, dict[str, float]]:
     """Median and minimum µs per call of each variant over interleaved rounds of ``number`` calls."""
     for fn in variants.values():
         fn()  # warm-up (first-use buffers, pools)
     samples: dict[str, list[float]] = {k: [] for k in variants}
     for _ in range(rounds):
         for key, fn in variants.items():
-            t0 = time.perf_counter()
+            t0 = clock()
             for _ in range(number):
                 fn()
-            samples[key].append((time.perf_counter() - t0) / number * 1e6)
+            samples[key].append((clock() - t0) / number * 1e6)
     return {k: {"median_us": statistics.median(v), "min_us": min(v), "rounds": rounds} for k, v in samples.items()}
 
 
@@ -232,6 +234,7 @@ def bench_dynamics(
     seed: int = 0,
     batch: int = 10_000,
     threads: tuple[int, ...] = (1, 2),
+    cpu_time: bool = True,
 ) -> dict[str, Any]:
     """Single-call and batch timings of the state functions and the GJM against bare Pinocchio.
 
@@ -241,6 +244,10 @@ def bench_dynamics(
         seed: Seed of the random states.
         batch: Configurations per batch call (0: skip the batches).
         threads: Thread counts of the batch kernels.
+        cpu_time: Time single calls with the thread's CPU clock (``time.thread_time``)
+            instead of the wall clock: on a loaded machine the time a process waits for a
+            core is not the cost of the call. Batches always use the wall clock (the
+            kernels run several threads).
 
     Returns:
         A JSON-ready dict: ``results`` (single calls; per case ``bare_pinocchio``,
@@ -261,9 +268,16 @@ def bench_dynamics(
     threads = tuple(check_threads(t) for t in threads)
     robot = smm.load(model)
     rng = np.random.default_rng(seed)
-    out: dict[str, Any] = {"model": model, "machine": machine_info(), "results": {}, "batch": {}}
+    out: dict[str, Any] = {
+        "model": model,
+        "machine": machine_info(),
+        "clock": "thread CPU time" if cpu_time else "wall",
+        "results": {},
+        "batch": {},
+    }
+    clock = time.thread_time if cpu_time else time.perf_counter
     for name, variants in _single_cases(robot, rng).items():
-        t = _rounds(variants, repeat, 2000)
+        t = _rounds(variants, repeat, 2000, clock)
         tb, tw, tf = t["bare"], t["with_data"], t["without_data"]
         out["results"][name] = {
             "bare_pinocchio": tb,
@@ -297,7 +311,8 @@ def format_table(res: dict[str, Any]) -> str:
     m = res["machine"]
     load = m.get("load_average")
     lines = [
-        f"{res['model']}: µs per call (median of interleaved rounds); {m.get('processor', '')}, "
+        f"{res['model']}: µs per call (median of interleaved rounds, {res.get('clock', 'wall')} clock); "
+        f"{m.get('processor', '')}, "
         f"{m.get('cpu_count')} CPUs, load {', '.join(f'{x:.2f}' for x in load) if load else 'n/a'}",
         f"  {'call':<22s} {'bare pin':>9s} {'data=':>9s} {'no data':>9s} {'ratio':>7s} {'no data':>8s} "
         f"{'added':>7s} {'goal':>6s}",

@@ -98,22 +98,15 @@ def _cmd_info(args: argparse.Namespace) -> int:
 
 def _cmd_bench(args: argparse.Namespace) -> int:
     from smm_dynamics._io import write_json
-    from smm_dynamics.bench import bench_dynamics
+    from smm_dynamics.bench import bench_dynamics, format_table
 
-    res = bench_dynamics(args.model, repeat=args.repeat)
+    res = bench_dynamics(args.model, repeat=args.repeat, batch=args.batch, threads=tuple(args.threads))
     if args.out:
         write_json(args.out, res)
     if args.json:
         print(json.dumps(res, indent=2))
     else:
-        print(f"dynamics benchmark on {res['model']} (µs per call, median / min)")
-        for name, r in res["results"].items():
-            tw, tb, tf = r["toolkit_with_data"], r["bare_pinocchio"], r["toolkit_fresh_data"]
-            print(
-                f"  {name:<17s} toolkit {tw['median_us']:7.2f} / {tw['min_us']:7.2f}"
-                f"   bare pin {tb['median_us']:7.2f} / {tb['min_us']:7.2f}   ratio {r['overhead_ratio']:.2f}x"
-                f"   (fresh data: {tf['median_us']:.2f} µs)"
-            )
+        print(format_table(res))
         if args.out:
             print(f"written to {args.out}")
     return 0
@@ -184,7 +177,9 @@ def build_parser() -> argparse.ArgumentParser:
     pi.set_defaults(func=_cmd_info)
     pb = sub.add_parser("bench", help="time the dynamics hot paths against bare Pinocchio")
     pb.add_argument("--model", default="ur5_on_satellite")
-    pb.add_argument("--repeat", type=int, default=7)
+    pb.add_argument("--repeat", type=int, default=15, help="interleaved rounds")
+    pb.add_argument("--batch", type=int, default=10_000, help="configurations per batch call (0: no batches)")
+    pb.add_argument("--threads", type=int, nargs="+", default=[1, 2], help="thread counts of the batch kernels")
     pb.add_argument("--out", help="write the results as JSON to this file")
     pb.add_argument("--json", action="store_true")
     pb.set_defaults(func=_cmd_bench)

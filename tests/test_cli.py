@@ -37,9 +37,21 @@ def test_info_unknown_model_is_a_clear_error(capsys):
 
 def test_bench_writes_json(tmp_path, capsys):
     out = tmp_path / "bench.json"
-    assert main(["bench", "--model", "titus_rr", "--repeat", "2", "--out", str(out)]) == 0
+    assert main(["bench", "--model", "titus_rr", "--repeat", "2", "--batch", "50", "--out", str(out)]) == 0
     d = json.loads(out.read_text())
-    assert set(d["results"]) == {"mass_matrix", "forward_dynamics", "momentum"}
+    assert set(d["results"]) == {
+        "mass_matrix",
+        "forward_dynamics",
+        "inverse_dynamics",
+        "momentum",
+        "generalized_jacobian",
+    }
+    for r in d["batch"].values():
+        assert r["ratio"] == pytest.approx(
+            r["toolkit_us_per_config"]["median_us"] / r["floor_us_per_config"]["median_us"]
+        )
+    assert {(r["case"], r["threads"]) for r in d["batch"].values()} >= {("forward_dynamics", 2), ("mass_matrix", 1)}
+    assert main(["bench", "--repeat", "0"]) == 2 and "repeat" in capsys.readouterr().err
     for r in d["results"].values():
         assert r["overhead_ratio"] == pytest.approx(
             r["toolkit_with_data"]["median_us"] / r["bare_pinocchio"]["median_us"]

@@ -735,3 +735,35 @@ def test_bad_ee_frame_is_named(robots):
         for bad in (5, [], [3], {"a": 1}, b"ee"):
             with pytest.raises(InvalidParameter, match="ee_frame"):
                 fn(robot, q, ee_frame=bad)
+
+
+def test_small_inverses_never_overflow():
+    """Entries of 1e300 or 1e-200 (the OverflowError of the hardening issue): exact inverses or named errors."""
+    from smm_dynamics.exceptions import NonFiniteValue, SingularConfiguration
+    from smm_dynamics.jacobians._batch import inverse_one, inverse_small
+
+    rng = np.random.default_rng(45)
+    R = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    base = R @ np.diag([1.0, 2.0, 3.0])
+    q = np.zeros(5)
+    for scale in (1e300, 1e-200, 1e100, 1.0, 1e-95):
+        for k in (1, 2, 3):
+            A = base[:k, :k] + np.eye(k) * 4.0 if k < 3 else base
+            A = A * scale
+            ref = np.linalg.inv(A / scale) / scale
+            got = inverse_one(A, q, "A")
+            np.testing.assert_allclose(got, ref, rtol=1e-12, atol=0)
+            np.testing.assert_allclose(
+                inverse_small(np.stack([A, A]), np.stack([q, q]), "A")[1], ref, rtol=1e-12, atol=0
+            )
+    for bad in (np.inf, np.nan):
+        A = base.copy()
+        A[1, 2] = bad
+        with pytest.raises(NonFiniteValue):
+            inverse_one(A, q, "A")
+        with pytest.raises(NonFiniteValue):
+            inverse_small(np.stack([base, A]), np.stack([q, q]), "A")
+    with pytest.raises(SingularConfiguration):
+        inverse_one(np.zeros((3, 3)), q, "A")
+    with pytest.raises(SingularConfiguration):
+        inverse_one(np.diag([1e300, 1e300, 1e-300]), q, "A")  # relative rank loss at any scale

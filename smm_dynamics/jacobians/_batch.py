@@ -344,11 +344,11 @@ def _inverse_scaled(A: np.ndarray, q: np.ndarray, what: str) -> np.ndarray:
     """Adjugate inverse of a 1x1, 2x2 or 3x3 matrix scaled to a largest entry of 1 when outside [1e-90, 1e90]."""
     k = A.shape[0]
     x = A.ravel().tolist()
+    if not all(map(math.isfinite, x)):
+        raise NonFiniteValue(what, x)
     mx = max(map(abs, x))
     scale = 1.0
     if not _SAFE[0] < mx < _SAFE[1]:
-        if not math.isfinite(mx):
-            raise NonFiniteValue(what, mx)
         if mx == 0.0:
             raise SingularConfiguration(q, 0.0, what)
         scale, x = mx, [v / mx for v in x]
