@@ -11,8 +11,8 @@ ratios against the bare Pinocchio calls of the same process), table printed, JSO
 With ``--before SRC`` (a source tree of an earlier version of the package, e.g. from
 ``git worktree add /tmp/before <commit>``): ``K`` rounds, each running one short worker
 process on ``SRC`` and one on this tree, alternately, so both versions are timed in the
-same run under the same machine load. Single calls are timed on the thread's CPU clock,
-batches on the wall clock. The workers use only the public API (``smm.load``,
+same run under the same machine load. Everything runs on one thread and is timed on the
+thread's CPU clock (``time.thread_time``). The workers use only the public API (``smm.load``,
 ``smm.mass_matrix``, ... with and without ``data=``) and time the bare Pinocchio calls
 next to them; the table gives, per call, the medians over rounds of the µs and of the
 ratio to bare Pinocchio, before and after.
@@ -126,9 +126,9 @@ def _worker(model: str, repeat: int, batch: int) -> dict[str, Any]:
         samples = [[], []]
         for _ in range(max(1, repeat // 3)):
             for k, f in enumerate(fns):
-                t0 = time.perf_counter()
+                t0 = time.thread_time()  # one thread: the kernels and loops run in this thread
                 f()
-                samples[k].append((time.perf_counter() - t0) / batch * 1e6)
+                samples[k].append((time.thread_time() - t0) / batch * 1e6)
         res["batch"][name] = [statistics.median(s) for s in samples]
     return res
 

@@ -246,8 +246,8 @@ def bench_dynamics(
         threads: Thread counts of the batch kernels.
         cpu_time: Time single calls with the thread's CPU clock (``time.thread_time``)
             instead of the wall clock: on a loaded machine the time a process waits for a
-            core is not the cost of the call. Batches always use the wall clock (the
-            kernels run several threads).
+            core is not the cost of the call. Batches on one thread likewise; batches on
+            several threads use the wall clock.
 
     Returns:
         A JSON-ready dict: ``results`` (single calls; per case ``bare_pinocchio``,
@@ -292,7 +292,8 @@ def bench_dynamics(
         for name, variants in _batch_cases(robot, rng, batch, k).items():
             if k > 1 and name in ("mass_matrix", "generalized_jacobian"):
                 continue  # no parallel Pinocchio kernel: single-threaded loops only
-            t = _rounds(variants, max(3, repeat // 3), 1)
+            # one thread: both variants run in this thread, so its CPU clock applies; more: wall clock
+            t = _rounds(variants, max(3, repeat // 3), 1, clock if k == 1 else time.perf_counter)
             per = {key: {s: x / batch for s, x in v.items() if s != "rounds"} for key, v in t.items()}
             out["batch"][f"{name}@{k}"] = {
                 "case": name,

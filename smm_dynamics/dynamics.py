@@ -15,10 +15,11 @@ robot's model. Results are always fresh arrays (Pinocchio 4 returns copies).
 Batches: ``forward_dynamics``, ``inverse_dynamics`` and ``nonlinear_effects`` run
 Pinocchio's parallel kernels (``pin.abaInParallel``, ``pin.rneaInParallel`` on a
 ``pin.ModelPool``) with ``threads=`` threads; Pinocchio 4.1 has no parallel CRBA,
-so a ``mass_matrix`` batch loops ``pin.crba`` into one preallocated array. The
-base wrench enters as the generalized force ``J_B^T w_B`` on the root joint (its
-motion subspace is the identity in base axes; planar: rows ``fx, fy, tau_z``),
-which is what Pinocchio's ``fext`` on the base body amounts to (tested to 1e-12).
+so a ``mass_matrix`` batch loops ``pin.crba`` into one preallocated array. Single
+calls pass the base wrench to Pinocchio as ``fext`` on the base body; the parallel
+kernels take no ``fext``, so batches add it as the generalized force ``J_B^T w_B`` on
+the root joint (its motion subspace is the identity in base axes; planar: rows
+``fx, fy, tau_z``), equal to the ``fext`` route to 1e-12 (tested).
 Every batch is checked against the memory budget before any work
 (:func:`set_memory_budget`, ``SMM_MEMORY_BUDGET``; default 4 GiB).
 """
@@ -112,6 +113,20 @@ def _wrench_tau(robot: SpaceManipulator, w: np.ndarray) -> np.ndarray:
     else:
         out[..., :6] = w
     return out
+
+
+def _fext(robot: SpaceManipulator, w: np.ndarray) -> pin.StdVec_Force:
+    """This thread's ``fext`` for ``robot`` with the base wrench ``w`` (6,) on the base body (others zero).
+
+    Same content as :func:`base_wrench_forces`, without building the vector on every call.
+    """
+    scratch = work(robot).scratch
+    fext = scratch.get("fext")
+    if fext is None:
+        fext = scratch["fext"] = pin.StdVec_Force()
+        fext.extend(pin.Force.Zero() for _ in range(robot.model.njoints))
+    fext[1] = pin.Force(w[:3], w[3:])  # the base body frame is the root joint frame
+    return fext
 
 
 def _pool(robot: SpaceManipulator, threads: int) -> pin.ModelPool:
@@ -269,7 +284,7 @@ def forward_dynamics(
         out = pin.aba(robot.model, buffer(robot, data), q, v, tau)
         return out if _isfinite(out.dot(out)) else finite_result(out, v=v, tau=tau)
     w = as_shaped(base_wrench, 6, "base_wrench")
-    out = pin.aba(robot.model, buffer(robot, data), q, v, tau + _wrench_tau(robot, w))
+    out = pin.aba(robot.model, buffer(robot, data), q, v, tau, _fext(robot, w))
     return finite_result(out, v=v, tau=tau, base_wrench=w)
 
 
@@ -310,11 +325,11 @@ def inverse_dynamics(
     nv = robot._nv
     v = as_shaped(v, nv, "v")
     a = as_shaped(a, nv, "a")
-    out = pin.rnea(robot.model, buffer(robot, data), q, v, a)
     if base_wrench is None:
+        out = pin.rnea(robot.model, buffer(robot, data), q, v, a)
         return out if _isfinite(out.dot(out)) else finite_result(out, v=v, a=a)
     w = as_shaped(base_wrench, 6, "base_wrench")
-    out -= _wrench_tau(robot, w)
+    out = pin.rnea(robot.model, buffer(robot, data), q, v, a, _fext(robot, w))
     return finite_result(out, v=v, a=a, base_wrench=w)
 
 

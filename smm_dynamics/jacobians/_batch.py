@@ -142,19 +142,21 @@ def task_layout(robot: SpaceManipulator, task: str, n_frames: int) -> tuple[slic
 
 
 def linear_selector(robot: SpaceManipulator, task: str, n_frames: int) -> np.ndarray:
-    """``E`` (m, nl): ``E @ A[:nl]`` is the base-translation term ``J_v A_vv^-1 A_v,:`` of the stacked task rows.
+    """``S`` (m, nl) of zeros and ones: ``(S @ A[:nl]) / m_T`` is the base-translation term ``J_v A_vv^-1 A_v``.
 
     ``A_vv = m_T R`` and the end effector translates with the base (``J_v = [R; 0]``
-    per frame), so ``J_v A_vv^-1 = [U / m_T; 0]``: ``1/m_T`` on the linear rows of
-    every frame block, zero on the angular rows (read-only array).
+    per frame), so ``J_v A_vv^-1 = [U / m_T; 0]``: ``S`` picks the linear-momentum row
+    for the linear rows of every frame block and nothing for the angular rows
+    (read-only array). ``S @ A`` only copies rows (adding exact zeros), so the result
+    rounds as ``A / m_T`` itself.
     """
     rows = task_rows(robot, task)
     nl = robot.n_base_v - (1 if robot.planar else 3)
     block = np.zeros((len(rows), nl))
-    block[:nl, :nl] = np.eye(nl) / robot.total_mass
-    E = np.tile(block, (n_frames, 1))
-    E.flags.writeable = False
-    return E
+    block[:nl, :nl] = np.eye(nl)
+    S = np.tile(block, (n_frames, 1))
+    S.flags.writeable = False
+    return S
 
 
 def stacked_rows(robot: SpaceManipulator, task: str, n_frames: int) -> slice | list[int]:
@@ -326,12 +328,11 @@ def inverse_one(A: np.ndarray, q: np.ndarray, what: str) -> np.ndarray:
         det = a * c0 + b * c1 + c * c2
         rows = (a * a + b * b + c * c) * (d * d + e * e + f * f) * (g * g + h * h + i * i)
         if det * det > 1e-28 * rows and rows < _HUGE:
-            s = 1.0 / det
             return np.array(
                 [
-                    [c0 * s, (c * h - b * i) * s, (b * f - c * e) * s],
-                    [c1 * s, (a * i - c * g) * s, (c * d - a * f) * s],
-                    [c2 * s, (b * g - a * h) * s, (a * e - b * d) * s],
+                    [c0 / det, (c * h - b * i) / det, (b * f - c * e) / det],
+                    [c1 / det, (a * i - c * g) / det, (c * d - a * f) / det],
+                    [c2 / det, (b * g - a * h) / det, (a * e - b * d) / det],
                 ]
             )
     return _inverse_scaled(A, q, what)
@@ -365,8 +366,9 @@ def _inverse_scaled(A: np.ndarray, q: np.ndarray, what: str) -> np.ndarray:
         det = a * adj[0] + b * adj[3] + c * adj[6]
     if not abs(det) > 1e-14 * mx**k:
         raise SingularConfiguration(q, float(np.linalg.svd(A / scale, compute_uv=False)[-1] * scale), what)
-    f = 1.0 / (det * scale)
-    return np.array([v * f for v in adj]).reshape(k, k)
+    if scale == 1.0:
+        return np.array(adj).reshape(k, k) / det
+    return np.array(adj).reshape(k, k) / (det * scale)
 
 
 def inverse_small(A: np.ndarray, Q: np.ndarray, what: str) -> np.ndarray:
@@ -388,14 +390,23 @@ def inverse_small(A: np.ndarray, Q: np.ndarray, what: str) -> np.ndarray:
     if not np.isfinite(scale).all():
         i = int(np.argmax(~np.isfinite(scale)))
         raise NonFiniteValue(f"{what} (configuration {i})", float(scale[i]))
-    scale = np.where(scale > 0, scale, 1.0)
-    As = A / scale[:, None, None]
-    adj, det = _adjugate(As)
-    bad = ~(np.abs(det) > 1e-14)
+    if ((scale > _SAFE[0]) & (scale < _SAFE[1])).all():  # no product can overflow or underflow
+        adj, det = _adjugate(A)
+        bad = ~(np.abs(det) > 1e-14 * scale**k)
+        out_scale = None
+    else:  # scale every matrix to a largest entry of 1 first
+        scale = np.where(scale > 0, scale, 1.0)
+        A = A / scale[:, None, None]
+        adj, det = _adjugate(A)
+        bad = ~(np.abs(det) > 1e-14)
+        out_scale = scale
     if bad.any():
         i = int(np.argmax(bad))
-        raise SingularConfiguration(Q[i], float(np.linalg.svd(As[i], compute_uv=False)[-1] * scale[i]), what)
-    return adj / (det * scale)[:, None, None]
+        s_i = 1.0 if out_scale is None else float(out_scale[i])
+        raise SingularConfiguration(Q[i], float(np.linalg.svd(A[i], compute_uv=False)[-1] * s_i), what)
+    if out_scale is None:
+        return adj / det[:, None, None]
+    return adj / (det * out_scale)[:, None, None]
 
 
 def _adjugate(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -438,8 +449,8 @@ def solve_batched(A: np.ndarray, B: np.ndarray, Q: np.ndarray, what: str) -> np.
 #: Configurations per chunk of the batch path (keeps the stacked work arrays in cache).
 CHUNK = 1024
 
-#: ``fn(robot, A, J, E, Q, single)``: a Jacobian from the centroidal map ``A``, the stacked task rows
-#: ``J`` and the linear selector ``E`` (:func:`linear_selector`); 2-D arrays if ``single``, else 3-D.
+#: ``fn(robot, A, J, S, Q, single)``: a Jacobian from the centroidal map ``A``, the stacked task rows
+#: ``J`` and the linear selector ``S`` (:func:`linear_selector`); 2-D arrays if ``single``, else 3-D.
 JacobianFrom = Callable[..., np.ndarray]
 
 

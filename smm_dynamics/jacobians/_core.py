@@ -138,36 +138,38 @@ def generalized_jacobian_with_offsets(
 
 
 def generalized_from(
-    robot: SpaceManipulator, A: np.ndarray, J: np.ndarray, E: np.ndarray, Q: np.ndarray, single: bool
+    robot: SpaceManipulator, A: np.ndarray, J: np.ndarray, S: np.ndarray, Q: np.ndarray, single: bool
 ) -> np.ndarray:
-    """GJM from the centroidal map rows ``A``, the stacked task rows ``J`` and the selector ``E`` (2-D or 3-D).
+    """GJM from the centroidal map rows ``A``, the stacked task rows ``J`` and the selector ``S`` (2-D or 3-D).
 
     Centroidal map ``A``: ``[P; L_G] = A v`` (world axes). Two exact identities of a
     rigid base translation make the elimination a closed form:
 
     * ``L_G`` does not depend on the base linear velocity (``A``'s angular rows vanish
-      on ``v_B``), so zero momentum gives ``omega_B = -A_ww^-1 A_wm theta_dot``
-      (Eq. 120), then ``v_B = -A_vv^-1 (A_vm - A_vw A_ww^-1 A_wm) theta_dot`` (Eq. 115);
+      on ``v_B``), so zero momentum gives ``omega_B = -W theta_dot`` with
+      ``W = A_ww^-1 A_wm`` (Eq. 120), then ``v_B = -A_vv^-1 (A_vm - A_vw W) theta_dot`` (Eq. 115);
     * ``A_vv = m_T R`` and ``J_v = [R; 0]`` (the end effector translates with the base),
-      so ``J_v A_vv^-1 = E`` (``U / m_T`` on the linear rows): the ``1/m_T`` terms of Eq. 121.
+      so ``J_v A_vv^-1 = S / m_T`` (``U / m_T`` on the linear rows): the ``1/m_T`` terms of Eq. 121.
 
-    With ``G = J - E A_v`` (all columns): ``J* = G_m - G_w A_ww^-1 A_wm``; five NumPy
+    With ``L = (S A_v,rest) / m_T``: ``J* = J_m - (J_w - L_w) W - L_m``: six NumPy
     operations on the whole (stacked) arrays and a closed-form 3x3 (planar 1x1) inverse.
     """
     what = "locked inertia about the system CoM"
+    mT = robot.total_mass
     if single:  # 2-D slices (cheaper than ellipsis indexing on one configuration)
         nl, nb = (2, 3) if robot.planar else (3, 6)
-        G = J - A[:nl] * E[0, 0] if J.shape[0] == nl else J - E @ A[:nl]  # position task of one frame: E = U / m_T
-        out = G[:, nb:]
-        out -= (G[:, nl:nb] @ inverse_one(A[nl:, nl:nb], Q, what)) @ A[nl:, nb:]
+        L = (A[:nl, nl:] if J.shape[0] == nl else S @ A[:nl, nl:]) / mT  # position of one frame: S = U
+        W = inverse_one(A[nl:, nl:nb], Q, what) @ A[nl:, nb:]
+        out = J[:, nb:] - (J[:, nl:nb] - L[:, : nb - nl]) @ W
+        out -= L[:, nb - nl :]
         return out
     k = 1 if robot.planar else 3
     nb = robot.n_base_v
     nl = nb - k
-    G = J - E @ A[:, :nl, :]
-    inv = inverse_small(A[:, nl:, nl:nb], Q, what)
-    out = G[:, :, nb:]
-    out -= (G[:, :, nl:nb] @ inv) @ A[:, nl:, nb:]
+    L = (S @ A[:, :nl, nl:]) / mT
+    W = inverse_small(A[:, nl:, nl:nb], Q, what) @ A[:, nl:, nb:]
+    out = J[:, :, nb:] - (J[:, :, nl:nb] - L[:, :, :k]) @ W
+    out -= L[:, :, k:]
     return out
 
 
@@ -206,11 +208,13 @@ def attitude_controlled_jacobian(
 
 
 def attitude_controlled_from(
-    robot: SpaceManipulator, A: np.ndarray, J: np.ndarray, E: np.ndarray, Q: np.ndarray, single: bool
+    robot: SpaceManipulator, A: np.ndarray, J: np.ndarray, S: np.ndarray, Q: np.ndarray, single: bool
 ) -> np.ndarray:
-    """Attitude-controlled Jacobian ``J_rest - E A_v,rest`` (Eq. 141 with ``P_v = m_T U``), 2-D or 3-D."""
+    """Attitude-controlled Jacobian ``J_rest - (S A_v,rest) / m_T`` (Eq. 141 with ``P_v = m_T U``), 2-D or 3-D."""
     nl = robot.n_base_v - (1 if robot.planar else 3)  # linear base coordinates: 3 spatial, 2 planar
-    return J[..., nl:] - E @ A[..., :nl, nl:]
+    if single and J.shape[0] == nl:  # position of one frame: S = U
+        return J[:, nl:] - A[:nl, nl:] / robot.total_mass
+    return J[..., nl:] - (S @ A[..., :nl, nl:]) / robot.total_mass
 
 
 def base_controlled_jacobian(
