@@ -328,13 +328,8 @@ def inverse_one(A: np.ndarray, q: np.ndarray, what: str) -> np.ndarray:
         det = a * c0 + b * c1 + c * c2
         rows = (a * a + b * b + c * c) * (d * d + e * e + f * f) * (g * g + h * h + i * i)
         if det * det > 1e-28 * rows and rows < _HUGE:
-            return np.array(
-                [
-                    [c0 / det, (c * h - b * i) / det, (b * f - c * e) / det],
-                    [c1 / det, (a * i - c * g) / det, (c * d - a * f) / det],
-                    [c2 / det, (b * g - a * h) / det, (a * e - b * d) / det],
-                ]
-            )
+            adj = (c0, c * h - b * i, b * f - c * e, c1, a * i - c * g, c * d - a * f, c2, b * g - a * h, a * e - b * d)
+            return np.fromiter([x / det for x in adj], float, 9).reshape(3, 3)
     return _inverse_scaled(A, q, what)
 
 
