@@ -276,6 +276,7 @@ def stack(
     fn: Callable[..., Any],
     q: Any,
     others: Sequence[tuple[Any, int, str]] = (),
+    data: Any = None,
     **kwargs: Any,
 ) -> Any:
     """Apply ``fn(robot, q_i, *others_i, data=data, **kwargs)`` over a batch and stack the results.
@@ -286,6 +287,7 @@ def stack(
         q: Configurations, shape (N, nq).
         others: ``(array, width, name)`` per extra per-configuration argument of
             shape (N, width) or (width,) (or None, passed through).
+        data: The caller's work buffer (checked to belong to the robot), or None for the thread's.
         **kwargs: Passed to ``fn``.
 
     Returns:
@@ -298,7 +300,7 @@ def stack(
     Q, _ = check_stack(robot, q, budget=(getattr(fn, "__name__", "batch"), 8 * robot._nq))
     N = Q.shape[0]
     arrays = [None if x is None else stack_rows(x, width, N, name) for x, width, name in others]
-    data = buffer(robot, None)
+    data = buffer(robot, data)
     if N == 0:  # evaluate once at the neutral configuration for the result's type and shapes
         zeros = (None if X is None else np.zeros(width) for X, (_, width, _) in zip(arrays, others, strict=True))
         probe = fn(robot, robot.neutral(), *zeros, data=data, **kwargs)

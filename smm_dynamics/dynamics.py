@@ -69,6 +69,7 @@ __all__ = [
 MAX_THREADS = 256
 
 _ND = np.ndarray
+_F64 = np.dtype(np.float64)
 _isfinite = math.isfinite  # fast path of finite_result: out . out is finite (exact check otherwise)
 _ONE = 1  # the default of threads=: identity test, the exact check runs for any other value
 
@@ -276,10 +277,15 @@ def forward_dynamics(
             return _parallel(
                 robot, pin.abaInParallel, "forward_dynamics", q, v, (tau, "tau"), base_wrench, 1.0, threads
             )
+    if threads is not _ONE:
+        check_threads(threads)
     q = check_q(robot, q)
     nv = robot._nv
-    v = as_shaped(v, nv, "v")
-    tau = as_shaped(tau, nv, "tau")
+    shape = (nv,)  # as_shaped's fast path inlined: this runs on every call
+    if type(v) is not _ND or v.dtype is not _F64 or v.shape != shape:
+        v = as_shaped(v, nv, "v")
+    if type(tau) is not _ND or tau.dtype is not _F64 or tau.shape != shape:
+        tau = as_shaped(tau, nv, "tau")
     if base_wrench is None:
         out = pin.aba(robot.model, buffer(robot, data), q, v, tau)
         return out if _isfinite(out.dot(out)) else finite_result(out, v=v, tau=tau)
@@ -323,8 +329,11 @@ def inverse_dynamics(
         check_threads(threads)
     q = check_q(robot, q)
     nv = robot._nv
-    v = as_shaped(v, nv, "v")
-    a = as_shaped(a, nv, "a")
+    shape = (nv,)
+    if type(v) is not _ND or v.dtype is not _F64 or v.shape != shape:
+        v = as_shaped(v, nv, "v")
+    if type(a) is not _ND or a.dtype is not _F64 or a.shape != shape:
+        a = as_shaped(a, nv, "a")
     if base_wrench is None:
         out = pin.rnea(robot.model, buffer(robot, data), q, v, a)
         return out if _isfinite(out.dot(out)) else finite_result(out, v=v, a=a)
@@ -336,7 +345,7 @@ def inverse_dynamics(
 def kinetic_energy(robot: SpaceManipulator, q: Any, v: Any, *, data: pin.Data | None = None) -> float | np.ndarray:
     """Kinetic energy ``1/2 v^T M v`` [J]: a float, or shape (N,) for a batch."""
     if is_batch(robot, q):
-        return stack(robot, kinetic_energy, q, [(v, robot._nv, "v")])
+        return stack(robot, kinetic_energy, q, [(v, robot._nv, "v")], data=data)
     q = check_q(robot, q)
     v = as_vector(v, robot._nv, "v")
     return float(pin.computeKineticEnergy(robot.model, buffer(robot, data), q, v))

@@ -33,6 +33,7 @@ __all__ = ["Momentum", "base_rotations", "com", "ee_pose", "ee_position", "free_
 
 
 _new_tuple = tuple.__new__
+_F64 = np.dtype(np.float64)
 
 
 class Momentum(NamedTuple):
@@ -62,9 +63,10 @@ def momentum(robot: SpaceManipulator, q: Any, v: Any, *, data: pin.Data | None =
     """
     if type(q) is not np.ndarray or q.ndim != 1:
         if is_batch(robot, q):
-            return stack(robot, momentum, q, [(v, robot._nv, "v")])
+            return stack(robot, momentum, q, [(v, robot._nv, "v")], data=data)
     q = check_q(robot, q)
-    v = as_shaped(v, robot._nv, "v")
+    if type(v) is not np.ndarray or v.dtype is not _F64 or v.shape != (robot._nv,):
+        v = as_shaped(v, robot._nv, "v")
     h = pin.computeCentroidalMomentum(robot.model, buffer(robot, data), q, v).vector
     if not math.isfinite(h.dot(h)):
         finite_result(h, v=v)
@@ -74,7 +76,7 @@ def momentum(robot: SpaceManipulator, q: Any, v: Any, *, data: pin.Data | None =
 def com(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) -> np.ndarray:
     """System centre of mass in world [m], shape (3,) or (N, 3)."""
     if is_batch(robot, q):
-        return stack(robot, com, q)
+        return stack(robot, com, q, data=data)
     q = check_q(robot, q)
     return pin.centerOfMass(robot.model, buffer(robot, data), q, False)
 
@@ -87,7 +89,7 @@ def ee_pose(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) ->
         matrices, shape (N, 4, 4).
     """
     if is_batch(robot, q):
-        return stack(robot, lambda r, qi, data: ee_pose(r, qi, data=data).homogeneous, q)
+        return stack(robot, lambda r, qi, data: ee_pose(r, qi, data=data).homogeneous, q, data=data)
     q = check_q(robot, q)
     data = buffer(robot, data)
     fid = robot.ee_frame_id
@@ -98,7 +100,7 @@ def ee_pose(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) ->
 def ee_position(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) -> np.ndarray:
     """End-effector frame origin in world [m], shape (3,) or (N, 3)."""
     if is_batch(robot, q):
-        return stack(robot, ee_position, q)
+        return stack(robot, ee_position, q, data=data)
     return ee_pose(robot, q, data=data).translation.copy()
 
 

@@ -129,6 +129,14 @@ def test_data_of_another_model_is_refused_not_a_crash(models):
             lambda d=d: smm.generalized_jacobian(R3, q3, data=d),
             lambda d=d: smm.generalized_jacobian(R3, np.stack([q3, q3]), data=d),
             lambda d=d: smm.mass_matrix(R3, np.stack([q3, q3]), data=d),
+            lambda d=d: smm.momentum(R3, np.stack([q3, q3]), v3, data=d),
+            lambda d=d: smm.kinetic_energy(R3, np.stack([q3, q3]), v3, data=d),
+            lambda d=d: smm.com(R3, np.stack([q3, q3]), data=d),
+            lambda d=d: smm.ee_pose(R3, np.stack([q3, q3]), data=d),
+            lambda d=d: smm.free_floating_velocity(R3, q3, v3[3:], data=d),
+            lambda d=d: smm.reduced_dynamics(R3, q3, v3[3:], data=d),
+            lambda d=d: smm.base_controlled_jacobian(R3, q3, data=d),
+            lambda d=d: smm.jacobians.task_priority(R3, q3, normaliser=1.0, data=d),
         ]
         for call in calls:
             with pytest.raises(DataMismatch, match="titus_rrr") as info:

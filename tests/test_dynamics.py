@@ -435,6 +435,10 @@ def test_batch_errors_are_named(models):
             smm.forward_dynamics(robot, Q, V, T, threads=bad)
         with pytest.raises(InvalidParameter, match="threads"):
             smm.inverse_dynamics(robot, Q[0], V[0], T[0], threads=bad)
+        with pytest.raises(InvalidParameter, match="threads"):
+            smm.forward_dynamics(robot, Q[0], V[0], T[0], threads=bad)
+        with pytest.raises(InvalidParameter, match="threads"):
+            smm.nonlinear_effects(robot, Q[0], V[0], threads=bad)
     assert np.array_equal(
         smm.forward_dynamics(robot, Q, V, T, threads=np.int64(2)), smm.forward_dynamics(robot, Q, V, T)
     )

@@ -456,7 +456,7 @@ def chunked(
     fids, rows, E = _layout(robot, task, ee_frame)
     if (type(q) is np.ndarray and q.ndim == 1) or not is_batch(robot, q):
         q = check_q(robot, q)
-        d = buffer(robot, data)
+        d = work(robot).data if data is None else buffer(robot, data)
         model = robot.model
         A = pin.computeCentroidalMap(model, d, q)
         if len(fids) == 1:
