@@ -166,7 +166,7 @@ def generalized_from(
     k = 1 if robot.planar else 3
     nb = robot.n_base_v
     nl = nb - k
-    L = (S @ A[:, :nl, nl:]) / mT
+    L = (A[:, :nl, nl:] if J.shape[1] == nl else S @ A[:, :nl, nl:]) / mT  # position of one frame: S = U
     W = inverse_small(A[:, nl:, nl:nb], Q, what) @ A[:, nl:, nb:]
     out = J[:, :, nb:] - (J[:, :, nl:nb] - L[:, :, :k]) @ W
     out -= L[:, :, k:]
@@ -212,8 +212,8 @@ def attitude_controlled_from(
 ) -> np.ndarray:
     """Attitude-controlled Jacobian ``J_rest - (S A_v,rest) / m_T`` (Eq. 141 with ``P_v = m_T U``), 2-D or 3-D."""
     nl = robot.n_base_v - (1 if robot.planar else 3)  # linear base coordinates: 3 spatial, 2 planar
-    if single and J.shape[0] == nl:  # position of one frame: S = U
-        return J[:, nl:] - A[:nl, nl:] / robot.total_mass
+    if J.shape[-2] == nl:  # position of one frame: S = U
+        return J[..., nl:] - A[..., :nl, nl:] / robot.total_mass
     return J[..., nl:] - (S @ A[..., :nl, nl:]) / robot.total_mass
 
 
