@@ -18,8 +18,8 @@ import pinocchio as pin
 from smm_dynamics._work import buffer
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 from smm_dynamics.jacobians._args import as_float, joint_box
-from smm_dynamics.jacobians._batch import Frames
 from smm_dynamics.jacobians._core import attitude_controlled_jacobian, generalized_jacobian
+from smm_dynamics.jacobians._frames import Frames
 
 if TYPE_CHECKING:
     from smm_dynamics.model.space_manipulator import SpaceManipulator

@@ -31,19 +31,9 @@ import pinocchio as pin
 
 from smm_dynamics._work import buffer
 from smm_dynamics.jacobians._args import check_configurations
-from smm_dynamics.jacobians._batch import (
-    CHUNK,
-    TASKS,
-    Frames,
-    chunked,
-    chunked_with_positions,
-    finish,
-    frame_ids,
-    inverse_one,
-    inverse_small,
-    stacked_rows,
-    task_rows,
-)
+from smm_dynamics.jacobians._batch import CHUNK, chunked, chunked_with_positions, finish
+from smm_dynamics.jacobians._frames import TASKS, Frames, frame_ids, stacked_rows, task_rows
+from smm_dynamics.jacobians._inverse import inverse_one, inverse_small
 
 if TYPE_CHECKING:
     from smm_dynamics.model.space_manipulator import SpaceManipulator

@@ -30,7 +30,8 @@ import pinocchio as pin
 
 from smm_dynamics._work import buffer
 from smm_dynamics.jacobians._args import check_configurations, check_rates
-from smm_dynamics.jacobians._batch import collect, solve_batched
+from smm_dynamics.jacobians._batch import collect
+from smm_dynamics.jacobians._inverse import solve_batched
 from smm_dynamics.momentum import Momentum, free_floating_velocity
 
 if TYPE_CHECKING:

@@ -34,8 +34,9 @@ import pinocchio as pin
 from smm_dynamics._work import buffer
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 from smm_dynamics.jacobians._args import as_float, check_configurations, joint_box
-from smm_dynamics.jacobians._batch import Frames, collect_centroidal, frame_ids, task_layout
+from smm_dynamics.jacobians._batch import collect_centroidal
 from smm_dynamics.jacobians._core import attitude_controlled_from
+from smm_dynamics.jacobians._frames import Frames, frame_ids, task_layout
 
 if TYPE_CHECKING:
     from smm_dynamics.model.space_manipulator import SpaceManipulator

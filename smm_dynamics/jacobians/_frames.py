@@ -1,0 +1,148 @@
+"""End-effector frames and task rows of the Jacobians (private).
+
+Every Jacobian takes ``ee_frame=`` (default: the model's end effector
+``robot.ee_frame``), a frame name or a sequence of names; several names stack the
+task rows frame by frame (the multi-task form). Ids, row indices and the
+linear-row selector are cached per robot and thread (:mod:`smm_dynamics._work`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from smm_dynamics._work import work
+from smm_dynamics.exceptions import InvalidParameter
+from smm_dynamics.model.space_manipulator import frame_id
+
+if TYPE_CHECKING:
+    from smm_dynamics.model.space_manipulator import SpaceManipulator
+
+__all__ = [
+    "PLANAR_ROWS",
+    "TASKS",
+    "Frames",
+    "frame_ids",
+    "layout",
+    "linear_selector",
+    "stacked_rows",
+    "task_layout",
+    "task_rows",
+]
+
+#: ``ee_frame=`` argument: None (the model's end effector), a frame name, or a sequence of names.
+Frames = str | Sequence[str] | None
+
+#: Supported task names.
+TASKS = ("position", "pose")
+
+_ROWS = {
+    (False, "position"): (0, 1, 2),
+    (False, "pose"): (0, 1, 2, 3, 4, 5),
+    (True, "position"): (0, 1),
+    (True, "pose"): (0, 1, 5),
+}
+
+
+def task_rows(robot: SpaceManipulator, task: str) -> list[int]:
+    """Rows of the 6-row ``LOCAL_WORLD_ALIGNED`` frame Jacobian that make up ``task``.
+
+    Args:
+        robot: The SpaceManipulator.
+        task: ``"position"`` or ``"pose"``.
+
+    Returns:
+        Row indices (3 or 6 spatial; 2 or 3 planar).
+
+    Raises:
+        InvalidParameter: Unknown task.
+    """
+    key = (bool(robot.planar), task)
+    if key not in _ROWS:
+        raise InvalidParameter("task", task, f"expected one of {TASKS}")
+    return list(_ROWS[key])
+
+
+def frame_ids(robot: SpaceManipulator, ee_frame: Frames) -> tuple[int, ...]:
+    """Pinocchio frame ids of ``ee_frame`` (None: ``robot.ee_frame``; a name; or a non-empty sequence of names).
+
+    Any frame of the model is accepted (a link wins over a joint of the same name);
+    ids are cached per robot and thread.
+
+    Raises:
+        InvalidParameter: Neither a name nor a non-empty sequence of names.
+        UnknownFrame: A name the model does not have (the message lists the frames).
+    """
+    if ee_frame is None:
+        return (robot.ee_frame_id,)
+    names = (ee_frame,) if isinstance(ee_frame, str) else ee_frame
+    if not isinstance(names, (list, tuple)) or not names or not all(isinstance(n, str) for n in names):
+        raise InvalidParameter("ee_frame", ee_frame, "expected a frame name or a non-empty list of frame names")
+    cache = work(robot).frames
+    out = []
+    for name in names:
+        fid = cache.get(name)
+        if fid is None:
+            fid = cache[name] = frame_id(robot.model, name)
+        out.append(fid)
+    return tuple(out)
+
+
+#: Rows ``P_x, P_y, L_z`` of the 6-row centroidal map kept for a planar root.
+PLANAR_ROWS = [0, 1, 5]
+
+
+def layout(robot: SpaceManipulator, task: str, ee_frame: Frames) -> tuple[tuple[int, ...], Any, np.ndarray]:
+    """``(frame ids, stacked rows, E)`` of a task and ``ee_frame``; one cache look-up for a name or None."""
+    if ee_frame is None or type(ee_frame) is str:
+        scratch = work(robot).scratch
+        key = (task, ee_frame)
+        out = scratch.get(key)
+        if out is None:
+            fids = frame_ids(robot, ee_frame)
+            out = scratch[key] = (fids, *task_layout(robot, task, len(fids)))
+        return out
+    fids = frame_ids(robot, ee_frame)
+    return (fids, *task_layout(robot, task, len(fids)))
+
+
+def task_layout(robot: SpaceManipulator, task: str, n_frames: int) -> tuple[slice | list[int], np.ndarray]:
+    """:func:`stacked_rows` and :func:`linear_selector` of ``task`` for ``n_frames`` frames, cached per thread.
+
+    Raises:
+        InvalidParameter: Unknown task.
+    """
+    scratch = work(robot).scratch
+    key = (task, n_frames)
+    out = scratch.get(key)
+    if out is None:
+        out = scratch[key] = (stacked_rows(robot, task, n_frames), linear_selector(robot, task, n_frames))
+    return out
+
+
+def linear_selector(robot: SpaceManipulator, task: str, n_frames: int) -> np.ndarray:
+    """``S`` (m, nl) of zeros and ones: ``(S @ A[:nl]) / m_T`` is the base-translation term ``J_v A_vv^-1 A_v``.
+
+    ``A_vv = m_T R`` and the end effector translates with the base (``J_v = [R; 0]``
+    per frame), so ``J_v A_vv^-1 = [U / m_T; 0]``: ``S`` picks the linear-momentum row
+    for the linear rows of every frame block and nothing for the angular rows
+    (read-only array). ``S @ A`` only copies rows (adding exact zeros), so the result
+    rounds as ``A / m_T`` itself.
+    """
+    rows = task_rows(robot, task)
+    nl = robot.n_base_v - (1 if robot.planar else 3)
+    block = np.zeros((len(rows), nl))
+    block[:nl, :nl] = np.eye(nl)
+    S = np.tile(block, (n_frames, 1))
+    S.flags.writeable = False
+    return S
+
+
+def stacked_rows(robot: SpaceManipulator, task: str, n_frames: int) -> slice | list[int]:
+    """Rows of ``n_frames`` stacked 6-row Jacobians that make up ``task`` (a slice when contiguous)."""
+    rows = task_rows(robot, task)
+    if n_frames == 1 and rows == list(range(rows[0], rows[-1] + 1)):
+        return slice(rows[0], rows[-1] + 1)
+    return [6 * f + r for f in range(n_frames) for r in rows]
