@@ -27,6 +27,8 @@ Every batch is checked against the memory budget before any work
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -49,8 +51,6 @@ from smm_dynamics._work import buffer, work
 from smm_dynamics.exceptions import InvalidParameter
 
 if TYPE_CHECKING:
-    from collections.abc import Callable
-
     from smm_dynamics.model.space_manipulator import SpaceManipulator
 
 __all__ = [
@@ -140,41 +140,55 @@ def _pool(robot: SpaceManipulator, threads: int) -> pin.ModelPool:
     return w.pool
 
 
+@dataclass(frozen=True)
+class _Kernel:
+    """One of Pinocchio's parallel kernels as a batch of the toolkit uses it.
+
+    Attributes:
+        run: ``pin.abaInParallel`` or ``pin.rneaInParallel``.
+        name: The toolkit function (for error messages and the memory budget).
+        third: Name of the third per-configuration argument (``"tau"``, ``"a"``), or None
+            for zero accelerations (nonlinear effects).
+        wrench_sign: +1 if the base wrench adds to the input (ABA), -1 if it is subtracted
+            from the output (RNEA).
+    """
+
+    run: Callable[..., None]
+    name: str
+    third: str | None
+    wrench_sign: float
+
+
+_ABA = _Kernel(pin.abaInParallel, "forward_dynamics", "tau", 1.0)
+_RNEA = _Kernel(pin.rneaInParallel, "inverse_dynamics", "a", -1.0)
+_NLE = _Kernel(pin.rneaInParallel, "nonlinear_effects", None, 1.0)
+
+
 def _parallel(
-    robot: SpaceManipulator,
-    kernel: Callable[..., np.ndarray],
-    name: str,
-    q: Any,
-    v: Any,
-    x: tuple[Any, str] | None,
-    wrench: Any,
-    sign: float,
-    threads: Any,
+    robot: SpaceManipulator, kernel: _Kernel, q: Any, v: Any, x: Any, wrench: Any, threads: Any
 ) -> np.ndarray:
-    """``kernel(threads, pool, Q^T, V^T, X^T, out^T)`` (ABA or RNEA in parallel) on a checked batch.
+    """``kernel.run(threads, pool, Q^T, V^T, X^T, out^T)`` on a checked batch; ``x`` unused if ``kernel.third`` is None.
 
     Pinocchio's parallel ABA uses its ``WORLD`` convention, the single call the
     ``LOCAL`` one: results agree to rounding (1e-14 relative, tested to 1e-12).
-
-    ``x`` is ``(array, name)`` of the third argument (``tau`` or ``a``), or None for zero
-    accelerations (nonlinear effects). ``sign`` is +1 when the base wrench adds to the
-    input (ABA), -1 when it is subtracted from the output (RNEA).
     """
     threads = check_threads(threads)
     nv = robot._nv
-    Q, _ = check_stack(robot, q, budget=(name, 8 * (4 * nv + robot._nq)))  # V, X, wrench term, result
+    Q, _ = check_stack(robot, q, budget=(kernel.name, 8 * (4 * nv + robot._nq)))  # V, X, wrench term, result
     N = Q.shape[0]
     V = stack_rows(v, nv, N, "v")
-    X = np.zeros((N, nv)) if x is None else stack_rows(x[0], nv, N, x[1])
+    X = np.zeros((N, nv)) if kernel.third is None else stack_rows(x, nv, N, kernel.third)
     W = None if wrench is None else stack_rows(wrench, 6, N, "base_wrench")
     if N == 0:
         return np.empty((0, nv))
-    Xin = X + _wrench_tau(robot, W) if W is not None and sign > 0 else X
+    Xin = X + _wrench_tau(robot, W) if W is not None and kernel.wrench_sign > 0 else X
     out = np.empty((N, nv))
-    kernel(threads, _pool(robot, threads), Q.T, V.T, Xin.T, out.T)  # column-major views: no copies
-    if W is not None and sign < 0:
+    kernel.run(threads, _pool(robot, threads), Q.T, V.T, Xin.T, out.T)  # column-major views: no copies
+    if W is not None and kernel.wrench_sign < 0:
         out -= _wrench_tau(robot, W)
-    inputs = {"v": V, "base_wrench": W} if x is None else {"v": V, x[1]: X, "base_wrench": W}
+    inputs = {"v": V, "base_wrench": W}
+    if kernel.third is not None:
+        inputs[kernel.third] = X
     return finite_rows(out, **inputs)
 
 
@@ -231,7 +245,7 @@ def nonlinear_effects(
     """
     if type(q) is not _ND or q.ndim != 1:
         if is_batch(robot, q):
-            return _parallel(robot, pin.rneaInParallel, "nonlinear_effects", q, v, None, None, 1.0, threads)
+            return _parallel(robot, _NLE, q, v, None, None, threads)
     if threads is not _ONE:
         check_threads(threads)
     q = check_q(robot, q)
@@ -274,9 +288,7 @@ def forward_dynamics(
     """
     if type(q) is not _ND or q.ndim != 1:
         if is_batch(robot, q):
-            return _parallel(
-                robot, pin.abaInParallel, "forward_dynamics", q, v, (tau, "tau"), base_wrench, 1.0, threads
-            )
+            return _parallel(robot, _ABA, q, v, tau, base_wrench, threads)
     if threads is not _ONE:
         check_threads(threads)
     q = check_q(robot, q)
@@ -324,7 +336,7 @@ def inverse_dynamics(
     """
     if type(q) is not _ND or q.ndim != 1:
         if is_batch(robot, q):
-            return _parallel(robot, pin.rneaInParallel, "inverse_dynamics", q, v, (a, "a"), base_wrench, -1.0, threads)
+            return _parallel(robot, _RNEA, q, v, a, base_wrench, threads)
     if threads is not _ONE:
         check_threads(threads)
     q = check_q(robot, q)

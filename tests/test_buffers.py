@@ -183,3 +183,25 @@ def test_layout_equal_for_copies_and_fresh_buffers(models):
     ref = _work.layout(robot.create_data())
     assert _work.layout(robot.model.createData()) == ref
     assert _work.layout(pin.Data(robot.model)) == ref
+
+
+def test_parallel_kernels_from_several_threads(models):
+    """Each Python thread has its own pin.ModelPool: concurrent batches equal the serial ones, bit for bit."""
+    robot = models["ur5_on_satellite"]
+    rng = np.random.default_rng(7)
+    states = [random_state(robot, rng) for _ in range(64)]
+    Q = np.stack([s[0] for s in states])
+    V = np.stack([s[1] for s in states])
+    ref = smm.forward_dynamics(robot, Q, V, V, threads=2)
+    ref_id = smm.inverse_dynamics(robot, Q, V, V, threads=2)
+
+    def run(_):
+        return [
+            (smm.forward_dynamics(robot, Q, V, V, threads=2), smm.inverse_dynamics(robot, Q, V, V)) for _ in range(5)
+        ]
+
+    with ThreadPoolExecutor(3) as ex:
+        for part in ex.map(run, range(3)):
+            for a, tau in part:
+                np.testing.assert_array_equal(a, ref)
+                np.testing.assert_array_equal(tau, ref_id)
