@@ -2,24 +2,38 @@
 
 Angular momentum is taken about the *system* centre of mass, in world axes;
 for zero linear momentum it equals the angular momentum about any point
-(seed 002 Eq. 106 with p = 0).
+(Titus 1998, Eq. 106 with p = 0).
 """
 
 from __future__ import annotations
 
+import math
 import warnings
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
-from smm_dynamics._checks import _real_array, as_shaped, check_q, finite_result, is_batch, stack
+from smm_dynamics._checks import (
+    _real_array,
+    as_shaped,
+    check_q,
+    check_stack,
+    finite_result,
+    is_batch,
+    stack,
+)
+from smm_dynamics._work import buffer
 from smm_dynamics.exceptions import InvalidParameter, ShapeError, SingularConfiguration
 
 if TYPE_CHECKING:
     from smm_dynamics.model.space_manipulator import SpaceManipulator
 
 __all__ = ["Momentum", "base_rotations", "com", "ee_pose", "ee_position", "free_floating_velocity", "momentum"]
+
+
+_new_tuple = tuple.__new__
+_F64 = np.dtype(np.float64)
 
 
 class Momentum(NamedTuple):
@@ -47,22 +61,24 @@ def momentum(robot: SpaceManipulator, q: Any, v: Any, *, data: pin.Data | None =
     Returns:
         :class:`Momentum` with arrays (3,) or (N, 3).
     """
-    if is_batch(robot, q):
-        return stack(robot, momentum, q, [(v, robot.model.nv, "v")])
+    if type(q) is not np.ndarray or q.ndim != 1:
+        if is_batch(robot, q):
+            return stack(robot, momentum, q, [(v, robot._nv, "v")], data=data)
     q = check_q(robot, q)
-    v = as_shaped(v, robot._nv, "v")
-    data = data if data is not None else robot.create_data()
-    h = finite_result(pin.computeCentroidalMomentum(robot.model, data, q, v).vector, v=v)
-    return Momentum(h[:3], h[3:])
+    if type(v) is not np.ndarray or v.dtype is not _F64 or v.shape != (robot._nv,):
+        v = as_shaped(v, robot._nv, "v")
+    h = pin.computeCentroidalMomentum(robot.model, buffer(robot, data), q, v).vector
+    if not math.isfinite(h.dot(h)):
+        finite_result(h, v=v)
+    return _new_tuple(Momentum, (h[:3], h[3:]))  # Momentum(...) without its Python-level __new__
 
 
 def com(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) -> np.ndarray:
     """System centre of mass in world [m], shape (3,) or (N, 3)."""
     if is_batch(robot, q):
-        return stack(robot, com, q)
+        return stack(robot, com, q, data=data)
     q = check_q(robot, q)
-    data = data if data is not None else robot.create_data()
-    return pin.centerOfMass(robot.model, data, q, False).copy()
+    return pin.centerOfMass(robot.model, buffer(robot, data), q, False)
 
 
 def ee_pose(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) -> pin.SE3 | np.ndarray:
@@ -73,9 +89,9 @@ def ee_pose(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) ->
         matrices, shape (N, 4, 4).
     """
     if is_batch(robot, q):
-        return stack(robot, lambda r, qi, data: ee_pose(r, qi, data=data).homogeneous, q)
+        return stack(robot, lambda r, qi, data: ee_pose(r, qi, data=data).homogeneous, q, data=data)
     q = check_q(robot, q)
-    data = data if data is not None else robot.create_data()
+    data = buffer(robot, data)
     fid = robot.ee_frame_id
     pin.forwardKinematics(robot.model, data, q)
     return pin.updateFramePlacement(robot.model, data, fid).copy()
@@ -84,7 +100,7 @@ def ee_pose(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) ->
 def ee_position(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) -> np.ndarray:
     """End-effector frame origin in world [m], shape (3,) or (N, 3)."""
     if is_batch(robot, q):
-        return stack(robot, ee_position, q)
+        return stack(robot, ee_position, q, data=data)
     return ee_pose(robot, q, data=data).translation.copy()
 
 
@@ -146,8 +162,8 @@ def free_floating_velocity(
     """Full velocity of a free-floating SMM from its joint rates and its (conserved) momentum.
 
     Solves the base rows of ``M v = h_B`` for the base velocity, where ``h_B`` is
-    the total spatial momentum at the base frame (zero by default: seed 002
-    Eqs. 113-120; a non-zero momentum is the case seed 002 leaves as future work).
+    the total spatial momentum at the base frame (zero by default: Titus 1998,
+    Eqs. 113-120; a non-zero momentum is the case Titus 1998 leaves as future work).
 
     Args:
         robot: The SpaceManipulator.
@@ -171,12 +187,10 @@ def free_floating_velocity(
         SingularConfiguration: The base block of the mass matrix is singular
             (impossible for a validated model).
     """
-    batch = is_batch(robot, q)
-    Q, TH = np.atleast_2d(_real_array(q, "q")), _real_array(theta_dot, "theta_dot")
-    if Q.ndim != 2 or Q.shape[1] != robot.model.nq:
-        raise ShapeError("q", f"({robot.model.nq},) or (N, {robot.model.nq})", np.shape(q))
+    nv = robot._nv
+    Q, batch = check_stack(robot, q, budget=("free_floating_velocity", 8 * (robot.n_base_v * nv + 2 * nv + 6)))
+    TH = _real_array(theta_dot, "theta_dot")
     N = Q.shape[0]
-    Q = np.stack([check_q(robot, qi) for qi in Q]) if N else Q
     n, nb = robot.n_arm, robot.n_base_v
     if TH.shape == (n,):
         TH = np.broadcast_to(TH, (N, n))
@@ -201,7 +215,7 @@ def free_floating_velocity(
                 "the requested momentum cannot be imposed and are ignored",
                 stacklevel=2,
             )
-    data = data if data is not None else robot.create_data()
+    data = buffer(robot, data)
     model = robot.model
     Mb = np.empty((N, nb, model.nv))
     C = np.empty((N, 3)) if momentum is not None else None

@@ -1,6 +1,6 @@
 """Singularity measures on any Jacobian, and dynamic singularities of free-floating SMMs.
 
-Seed 002 Section 4.1: a *dynamic singularity* is a configuration where the
+Titus 1998 Section 4.1: a *dynamic singularity* is a configuration where the
 Generalized Jacobian Matrix loses rank; unlike kinematic singularities it
 depends on the mass properties. The measure used throughout is the smallest
 singular value of the (m, n) Jacobian, i.e. ``sqrt(lambda_min(J J^T))`` for a
@@ -15,9 +15,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pinocchio as pin
 
+from smm_dynamics._work import buffer
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 from smm_dynamics.jacobians._args import as_float, joint_box
 from smm_dynamics.jacobians._core import attitude_controlled_jacobian, generalized_jacobian
+from smm_dynamics.jacobians._frames import Frames
 
 if TYPE_CHECKING:
     from smm_dynamics.model.space_manipulator import SpaceManipulator
@@ -40,7 +42,7 @@ def measures(J: Any, normaliser: Any = None) -> dict[str, Any]:
 
     Args:
         J: Jacobian, shape (m, n) or (N, m, n); any units.
-        normaliser: Optional scale of Eq. 280 (seed 002): the product of the
+        normaliser: Optional scale of Eq. 280 (Titus 1998): the product of the
             singular values is divided by it, e.g. the value of that product at a
             reference configuration, or its maximum over the workspace. A float,
             or shape (N,) for a stack.
@@ -97,6 +99,7 @@ def jacobian_for_mode(
     *,
     mode: str = "free-floating",
     task: str = "position",
+    ee_frame: Frames = None,
     data: pin.Data | None = None,
 ) -> np.ndarray:
     """The arm Jacobian whose rank loss is a dynamic singularity in ``mode``.
@@ -104,9 +107,9 @@ def jacobian_for_mode(
     Args:
         robot: The SpaceManipulator.
         q: Configuration(s), shape (nq,) or (N, nq).
-        mode: ``"free-floating"``: the GJM (seed 002 Eq. 122), (m, n_arm).
+        mode: ``"free-floating"``: the GJM (Titus 1998 Eq. 122), (m, n_arm).
             ``"attitude-controlled"``: the whole attitude-controlled Jacobian
-            ``[omega_B, theta_dot]`` (seed 002 Eqs. 141-142, 166), (m, k + n_arm): the
+            ``[omega_B, theta_dot]`` (Titus 1998 Eqs. 141-142, 166), (m, k + n_arm): the
             base attitude is a controlled input, as in Sec. 4.6.2, whose rank loss
             happens at isolated arm configurations (for titus_rr all three
             "generalized link" vectors collinear: four points, p. 4.6.2).
@@ -114,18 +117,20 @@ def jacobian_for_mode(
             the base attitude held fixed (``omega_B = 0``); for a two-link arm its
             singular set is the lines ``theta_2 = const`` of Eq. 182.
         task: ``"position"`` or ``"pose"``.
+        ee_frame: End-effector frame name, or a sequence of names (stacked rows; see
+            :func:`~smm_dynamics.jacobians.generalized_jacobian`); default ``robot.ee_frame``.
         data: Optional work buffer.
 
     Returns:
         Shape (m, n_arm) or (N, m, n_arm).
     """
     if mode == "free-floating":
-        return generalized_jacobian(robot, q, task=task, data=data)
+        return generalized_jacobian(robot, q, task=task, ee_frame=ee_frame, data=data)
     if mode == "attitude-controlled":
-        return attitude_controlled_jacobian(robot, q, task=task, data=data)
+        return attitude_controlled_jacobian(robot, q, task=task, ee_frame=ee_frame, data=data)
     if mode == "attitude-held":
         k = 1 if robot.planar else 3
-        return attitude_controlled_jacobian(robot, q, task=task, data=data)[..., k:]
+        return attitude_controlled_jacobian(robot, q, task=task, ee_frame=ee_frame, data=data)[..., k:]
     raise InvalidParameter("mode", mode, f"expected one of {MODES}")
 
 
@@ -135,6 +140,7 @@ def dynamic_singularity_measure(
     *,
     mode: str = "free-floating",
     task: str = "position",
+    ee_frame: Frames = None,
     data: pin.Data | None = None,
 ) -> float | np.ndarray:
     """Smallest singular value of the GJM (or of the attitude-controlled arm Jacobian).
@@ -145,6 +151,7 @@ def dynamic_singularity_measure(
         mode: ``"free-floating"`` (default) or ``"attitude-controlled"``, see
             :func:`jacobian_for_mode`.
         task: ``"position"`` or ``"pose"``.
+        ee_frame: End-effector frame name(s), see :func:`jacobian_for_mode`.
         data: Optional work buffer.
 
     Returns:
@@ -153,8 +160,9 @@ def dynamic_singularity_measure(
 
     Raises:
         ShapeError, InvalidParameter: Bad ``q``, unknown ``mode`` or ``task``.
+        UnknownFrame: ``ee_frame`` is not a frame of the model.
     """
-    J = jacobian_for_mode(robot, q, mode=mode, task=task, data=data)
+    J = jacobian_for_mode(robot, q, mode=mode, task=task, ee_frame=ee_frame, data=data)
     s = np.linalg.svd(J, compute_uv=False)[..., -1]
     return float(s) if s.ndim == 0 else s
 
@@ -217,13 +225,14 @@ def find_dynamic_singularities(
     candidates: int = 32,
     tol: float = 1e-9,
     max_iter: int = 60,
+    ee_frame: Frames = None,
     data: pin.Data | None = None,
 ) -> DynamicSingularities:
     """Scan the arm joint space for dynamic singularities and refine each to ``sigma_min < tol``.
 
     1. Scan: ``samples`` seeded uniform arm configurations in the joint box
        (see :func:`smm_dynamics.jacobians._args.joint_box`), base at the neutral
-       pose (the singularities do not depend on the base pose, seed 002 Eq. 125).
+       pose (the singularities do not depend on the base pose, Titus 1998 Eq. 125).
     2. Refine the ``candidates`` samples of smallest ``sigma_min`` by root
        finding on the rank-deficiency equations ``J(theta)^T u = 0``,
        ``|u|^2 = 1`` (unknowns ``theta`` (n) and the task direction ``u`` (m),
@@ -250,6 +259,7 @@ def find_dynamic_singularities(
         candidates: Number of scan samples to refine.
         tol: Acceptance threshold on ``sigma_min``.
         max_iter: Gauss-Newton iterations.
+        ee_frame: End-effector frame name(s), see :func:`jacobian_for_mode`.
         data: Optional work buffer.
 
     Returns:
@@ -274,12 +284,12 @@ def find_dynamic_singularities(
     rng = np.random.default_rng(seed)
     TH = rng.uniform(lo, hi, size=(int(samples), n))
     q0 = robot.neutral()
-    data = data if data is not None else robot.create_data()
+    data = buffer(robot, data)
 
     def jac(thetas: np.ndarray) -> np.ndarray:
         Q = np.tile(q0, (thetas.shape[0], 1))
         Q[:, nbq:] = thetas
-        return jacobian_for_mode(robot, Q, mode=mode, task=task, data=data)
+        return jacobian_for_mode(robot, Q, mode=mode, task=task, ee_frame=ee_frame, data=data)
 
     s0 = np.linalg.svd(jac(TH), compute_uv=False)[:, -1]
     order = np.argsort(s0)[: int(candidates)]

@@ -1,26 +1,45 @@
 """Batch machinery shared by the Jacobian, task-priority and reduced-dynamics modules (private).
 
-Task rows, the per-configuration Pinocchio loops that
-stack their results (``collect``: mass-matrix rows; ``collect_centroidal``:
-centroidal momentum map and end-effector Jacobian), closed-form inverses of
-stacks of small matrices, and the chunked single/batch dispatcher. Argument
-checks live in :mod:`._args`.
+The per-configuration Pinocchio loops that stack their results (``collect``:
+mass-matrix rows; ``collect_centroidal``: centroidal momentum map and end-effector
+Jacobians) and the chunked single/batch dispatcher. Argument checks live in
+:mod:`._args`, frames and task rows in :mod:`._frames`, the small inverses in
+:mod:`._inverse` (re-exported here).
 
 Batch path: Pinocchio is called per configuration and its results are stacked;
-all linear algebra then runs once on the stack (leading N axis).
+all linear algebra then runs once on the stack (leading N axis). Single path: the
+same closed forms on 2-D arrays (a handful of NumPy calls, no Python loops), with
+this thread's work buffer (:mod:`smm_dynamics._work`).
+
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
 
-from smm_dynamics._checks import check_q
-from smm_dynamics.exceptions import InvalidParameter, SingularConfiguration
-from smm_dynamics.jacobians._args import check_configurations
+from smm_dynamics._checks import check_batch_size, check_q, check_stack, is_batch
+from smm_dynamics._work import buffer, work
+from smm_dynamics.exceptions import InvalidParameter
+from smm_dynamics.jacobians._frames import (
+    PLANAR_ROWS,
+    TASKS,
+    Frames,
+    frame_ids,
+    layout,
+    linear_selector,
+    stacked_rows,
+    task_layout,
+    task_rows,
+)
+from smm_dynamics.jacobians._inverse import inverse_one, inverse_small, solve_batched
+
+if TYPE_CHECKING:
+    from smm_dynamics.model.space_manipulator import SpaceManipulator
+
 
 __all__ = [
     "CHUNK",
@@ -30,44 +49,21 @@ __all__ = [
     "collect",
     "collect_centroidal",
     "finish",
+    "frame_ids",
     "inverse_one",
     "inverse_small",
+    "linear_selector",
     "select_rows",
     "solve_batched",
+    "stacked_rows",
+    "task_layout",
     "task_rows",
 ]
 
-#: Supported task names.
-TASKS = ("position", "pose")
 
-_ROWS = {
-    (False, "position"): (0, 1, 2),
-    (False, "pose"): (0, 1, 2, 3, 4, 5),
-    (True, "position"): (0, 1),
-    (True, "pose"): (0, 1, 5),
-}
-
-
-def task_rows(robot: Any, task: str) -> list[int]:
-    """Rows of the 6-row ``LOCAL_WORLD_ALIGNED`` frame Jacobian that make up ``task``.
-
-    Args:
-        robot: The SpaceManipulator.
-        task: ``"position"`` or ``"pose"``.
-
-    Returns:
-        Row indices (3 or 6 spatial; 2 or 3 planar).
-
-    Raises:
-        InvalidParameter: Unknown task.
-    """
-    key = (bool(robot.planar), task)
-    if key not in _ROWS:
-        raise InvalidParameter("task", task, f"expected one of {TASKS}")
-    return list(_ROWS[key])
-
-
-def collect(robot: Any, Q: np.ndarray, *, data: pin.Data | None = None, n_rows: int | None = None) -> np.ndarray:
+def collect(
+    robot: SpaceManipulator, Q: np.ndarray, *, data: pin.Data | None = None, n_rows: int | None = None
+) -> np.ndarray:
     """Run ``pin.crba`` per configuration and stack the first rows of the mass matrix.
 
     Args:
@@ -79,10 +75,14 @@ def collect(robot: Any, Q: np.ndarray, *, data: pin.Data | None = None, n_rows: 
 
     Returns:
         Shape (N, n_rows, nv).
+
+    Raises:
+        BatchTooLarge: The stack would exceed the memory budget.
     """
     model = robot.model
-    data = data if data is not None else robot.create_data()
+    data = buffer(robot, data)
     nb = robot.n_base_v if n_rows is None else int(n_rows)
+    check_batch_size("mass-matrix rows", Q.shape[0], 8 * nb * model.nv)
     crba = pin.crba
     Ms = np.empty((Q.shape[0], nb, model.nv))
     for i in range(Q.shape[0]):
@@ -91,12 +91,17 @@ def collect(robot: Any, Q: np.ndarray, *, data: pin.Data | None = None, n_rows: 
 
 
 def collect_centroidal(
-    robot: Any, Q: np.ndarray, *, data: pin.Data | None = None, with_positions: bool = False
+    robot: SpaceManipulator,
+    Q: np.ndarray,
+    *,
+    data: pin.Data | None = None,
+    with_positions: bool = False,
+    fids: tuple[int, ...] | None = None,
 ) -> tuple[np.ndarray, ...]:
-    """Centroidal momentum map and 6-row end-effector Jacobian, stacked, from one kinematic pass each.
+    """Centroidal momentum map and 6-row end-effector Jacobians, stacked, from one kinematic pass each.
 
     ``pin.computeCentroidalMap`` fills the joint Jacobians ``data.J`` on its way,
-    so ``pin.getFrameJacobian`` reads the end-effector Jacobian without another
+    so ``pin.getFrameJacobian`` reads each end-effector Jacobian without another
     forward pass. The same two calls also leave the system CoM in
     ``data.com[0]`` (``computeCentroidalMap``) and the end-effector placement in
     ``data.oMf[fid]`` (``getFrameJacobian``), equal to ``pin.centerOfMass`` and
@@ -107,19 +112,23 @@ def collect_centroidal(
         robot: The SpaceManipulator.
         Q: Checked configurations, shape (N, nq).
         data: Optional work buffer.
-        with_positions: Also return the system CoM and the end-effector frame origin.
+        with_positions: Also return the system CoM and the end-effector frame origin
+            (one frame only).
+        fids: Frame ids (default: the model's end effector); several stack their rows.
 
     Returns:
         ``(A, J)``: ``A`` (N, nb, nv) maps ``v`` to ``[linear momentum, angular
         momentum about the system CoM]``, world axes (planar: rows ``x, y, wz``);
-        ``J`` (N, 6, nv) the ``LOCAL_WORLD_ALIGNED`` end-effector Jacobian.
+        ``J`` (N, 6 F, nv) the ``LOCAL_WORLD_ALIGNED`` Jacobians of the F frames, stacked.
         ``with_positions``: ``(A, J, c, p)`` with ``c`` the system CoM and ``p``
         the end-effector frame origin, world frame [m], each (N, 3).
     """
     model = robot.model
-    data = data if data is not None else robot.create_data()
+    data = buffer(robot, data)
     N, nv = Q.shape[0], model.nv
-    fid = robot.ee_frame_id
+    fids = (robot.ee_frame_id,) if fids is None else fids
+    F = len(fids)
+    check_batch_size("Jacobian stack", N, 8 * (6 + 6 * F) * nv * 3)  # A, J, and the algebra's temporaries
     ccm = pin.computeCentroidalMap
     gfj = pin.getFrameJacobian
     lwa = pin.LOCAL_WORLD_ALIGNED
@@ -127,33 +136,52 @@ def collect_centroidal(
     push = out.append
     if with_positions:
         CP = np.empty((N, 2, 3))
-        com, p_ee = _live_views(data, fid)
-        if com is not None:  # eigenpy views onto data's own storage: 3 floats copied per configuration
-            for i, qi in enumerate(Q):
-                push(ccm(model, data, qi))
-                push(gfj(model, data, fid, lwa))
-                CP[i, 0] = com
-                CP[i, 1] = p_ee
-        else:  # the bindings returned copies: read the fields per configuration
-            for i, qi in enumerate(Q):
-                push(ccm(model, data, qi))
-                push(gfj(model, data, fid, lwa))
-                CP[i, 0] = data.com[0]
-                CP[i, 1] = data.oMf[fid].translation
-    else:
+        _collect_with_positions(robot, Q, data, fids[0], out, CP)
+    elif F == 1:
+        fid = fids[0]
         for qi in Q:
             push(ccm(model, data, qi))
             push(gfj(model, data, fid, lwa))
-    if not out:
-        A, J = np.empty((0, 3 if robot.planar else 6, nv)), np.empty((0, 6, nv))
     else:
-        AJ = np.concatenate(out).reshape(N, 2, 6, nv)  # one copy for the whole stack
-        A, J = AJ[:, 0], AJ[:, 1]
+        for qi in Q:
+            push(ccm(model, data, qi))
+            out.extend(gfj(model, data, f, lwa) for f in fids)
+    if not out:
+        A, J = np.empty((0, 3 if robot.planar else 6, nv)), np.empty((0, 6 * F, nv))
+    else:
+        AJ = np.concatenate(out).reshape(N, 1 + F, 6, nv)  # one copy for the whole stack
+        A, J = AJ[:, 0], AJ[:, 1:].reshape(N, 6 * F, nv)
         if robot.planar:
             A = A[:, [0, 1, 5]]
     if with_positions:
         return A, J, CP[:, 0], CP[:, 1]
     return A, J
+
+
+def _collect_with_positions(
+    robot: SpaceManipulator, Q: np.ndarray, data: pin.Data, fid: int, out: list[np.ndarray], CP: np.ndarray
+) -> None:
+    """The loop of :func:`collect_centroidal` that also records the CoM and the frame origin into ``CP`` (N, 2, 3)."""
+    model, ccm, gfj, lwa, push = (
+        robot.model,
+        pin.computeCentroidalMap,
+        pin.getFrameJacobian,
+        pin.LOCAL_WORLD_ALIGNED,
+        out.append,
+    )
+    com, p_ee = _live_views(data, fid)
+    if com is not None:  # eigenpy views onto data's own storage: 3 floats copied per configuration
+        for i, qi in enumerate(Q):
+            push(ccm(model, data, qi))
+            push(gfj(model, data, fid, lwa))
+            CP[i, 0] = com
+            CP[i, 1] = p_ee
+    else:  # the bindings returned copies: read the fields per configuration
+        for i, qi in enumerate(Q):
+            push(ccm(model, data, qi))
+            push(gfj(model, data, fid, lwa))
+            CP[i, 0] = data.com[0]
+            CP[i, 1] = data.oMf[fid].translation
 
 
 def _live_views(data: pin.Data, fid: int) -> tuple[np.ndarray | None, np.ndarray | None]:
@@ -172,126 +200,66 @@ def _live_views(data: pin.Data, fid: int) -> tuple[np.ndarray | None, np.ndarray
     return None, None
 
 
-def inverse_one(A: np.ndarray, q: np.ndarray, what: str) -> np.ndarray:
-    """Adjugate inverse of one 1x1, 2x2 or 3x3 matrix, in Python floats."""
-    k = A.shape[0]
-    x = A.ravel().tolist()
-    if k == 1:
-        det, adj = x[0], [1.0]
-    elif k == 2:
-        a, b, c, d = x
-        det, adj = a * d - b * c, [d, -b, -c, a]
-    else:
-        a, b, c, d, e, f, g, h, i = x
-        adj = [e * i - f * h, c * h - b * i, b * f - c * e, f * g - d * i, a * i - c * g, c * d - a * f,
-               d * h - e * g, b * g - a * h, a * e - b * d]  # fmt: skip
-        det = a * adj[0] + b * adj[3] + c * adj[6]
-    if not abs(det) > 1e-14 * max(abs(v) for v in x) ** k:
-        raise SingularConfiguration(q, float(np.linalg.svd(A, compute_uv=False)[-1]), what)
-    return np.array(adj).reshape(k, k) / det
-
-
-def inverse_small(A: np.ndarray, Q: np.ndarray, what: str) -> np.ndarray:
-    """Closed-form inverse of a stack of 1x1, 2x2 or 3x3 matrices (adjugate over determinant).
-
-    Raises:
-        SingularConfiguration: A matrix is singular to working precision; names the
-            first such configuration of ``Q``.
-    """
-    k = A.shape[-1]
-    if A.shape[0] == 1 and k <= 3:  # one configuration: plain floats beat ufuncs on 1-arrays
-        return inverse_one(A[0], Q[0], what)[None]
-    if k == 1:
-        det = A[:, 0, 0]
-        adj = np.ones_like(A)
-    elif k == 2:
-        a, b, c, d = A[:, 0, 0], A[:, 0, 1], A[:, 1, 0], A[:, 1, 1]
-        det = a * d - b * c
-        adj = np.stack([np.stack([d, -b], -1), np.stack([-c, a], -1)], -2)
-    elif k == 3:
-        a, b, c = A[:, 0, 0], A[:, 0, 1], A[:, 0, 2]
-        d, e, f = A[:, 1, 0], A[:, 1, 1], A[:, 1, 2]
-        g, h, i = A[:, 2, 0], A[:, 2, 1], A[:, 2, 2]
-        adj = np.empty_like(A)
-        adj[:, 0, 0] = e * i - f * h
-        adj[:, 0, 1] = c * h - b * i
-        adj[:, 0, 2] = b * f - c * e
-        adj[:, 1, 0] = f * g - d * i
-        adj[:, 1, 1] = a * i - c * g
-        adj[:, 1, 2] = c * d - a * f
-        adj[:, 2, 0] = d * h - e * g
-        adj[:, 2, 1] = b * g - a * h
-        adj[:, 2, 2] = a * e - b * d
-        det = a * adj[:, 0, 0] + b * adj[:, 1, 0] + c * adj[:, 2, 0]
-    else:
-        return solve_batched(A, np.broadcast_to(np.eye(k), A.shape), Q, what)
-    scale = np.abs(A).reshape(A.shape[0], -1).max(axis=1) ** k
-    bad = ~(np.abs(det) > 1e-14 * scale)
-    if bad.any():
-        i = int(np.argmax(bad))
-        raise SingularConfiguration(Q[i], float(np.linalg.svd(A[i], compute_uv=False)[-1]), what)
-    return adj / det[:, None, None]
-
-
-def solve_batched(A: np.ndarray, B: np.ndarray, Q: np.ndarray, what: str) -> np.ndarray:
-    """Batched ``A^{-1} B`` with a SingularConfiguration naming the first bad configuration."""
-    try:
-        X = np.linalg.solve(A, B)
-    except np.linalg.LinAlgError:
-        X = None
-    if X is None or not np.isfinite(X).all():
-        s = np.linalg.svd(A, compute_uv=False)
-        i = int(np.argmin(s[:, -1]))
-        raise SingularConfiguration(Q[i], float(s[i, -1]), what)
-    return X
-
-
 #: Configurations per chunk of the batch path (keeps the stacked work arrays in cache).
 CHUNK = 1024
 
+#: ``fn(robot, A, J, S, Q, single)``: a Jacobian from the centroidal map ``A``, the stacked task rows
+#: ``J`` and the linear selector ``S`` (:func:`linear_selector`); 2-D arrays if ``single``, else 3-D.
+JacobianFrom = Callable[..., np.ndarray]
 
-def chunked(robot: Any, q: Any, task: str, data: pin.Data | None, fn: Callable[..., np.ndarray]) -> np.ndarray:
-    """Apply ``fn(robot, A, J, Q, single)`` to one configuration, or chunk by chunk to a stack."""
-    rows = task_rows(robot, task)
-    if np.ndim(q) == 1:
+
+def chunked(
+    robot: SpaceManipulator, q: Any, task: str, data: pin.Data | None, fn: JacobianFrom, ee_frame: Frames = None
+) -> np.ndarray:
+    """Apply ``fn`` to one configuration, or chunk by chunk to a stack."""
+    fids, rows, E = layout(robot, task, ee_frame)
+    if (type(q) is np.ndarray and q.ndim == 1) or not is_batch(robot, q):
         q = check_q(robot, q)
-        data = data if data is not None else robot.create_data()
-        A = pin.computeCentroidalMap(robot.model, data, q)
-        J6 = pin.getFrameJacobian(robot.model, data, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)
+        d = work(robot).data if data is None else buffer(robot, data)
+        model = robot.model
+        A = pin.computeCentroidalMap(model, d, q)
+        if len(fids) == 1:
+            J = pin.getFrameJacobian(model, d, fids[0], pin.LOCAL_WORLD_ALIGNED)[rows]
+        else:
+            J = np.concatenate([pin.getFrameJacobian(model, d, f, pin.LOCAL_WORLD_ALIGNED) for f in fids])[rows]
         if robot.planar:
-            A = A[[0, 1, 5]]
-        return fn(robot, A, select_rows(J6, rows), q, True)
-    Q, _ = check_configurations(robot, q)
+            A = A[PLANAR_ROWS]
+        return fn(robot, A, J, E, q, True)
+    Q, _ = check_stack(robot, q, budget=("Jacobian batch", 16 * E.shape[0] * robot._nv))  # result + temporaries
     if Q.shape[0] == 0:
-        return np.empty((0, *chunked(robot, robot.neutral(), task, data, fn).shape))
-    data = data if data is not None else robot.create_data()
+        return np.empty((0, *chunked(robot, robot.neutral(), task, data, fn, ee_frame).shape))
     parts = []
     for s in range(0, Q.shape[0], CHUNK):
         Qc = Q[s : s + CHUNK]
-        A, J6 = collect_centroidal(robot, Qc, data=data)
-        parts.append(fn(robot, A, select_rows(J6, rows), Qc, False))
+        A, J6 = collect_centroidal(robot, Qc, data=data, fids=fids)
+        parts.append(fn(robot, A, J6[:, rows], E, Qc, False))
     return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
 
 def chunked_with_positions(
-    robot: Any, Q: np.ndarray, task: str, data: pin.Data | None, fn: Callable[..., np.ndarray]
+    robot: SpaceManipulator, Q: np.ndarray, task: str, data: pin.Data | None, fn: JacobianFrom, ee_frame: Frames = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``fn(robot, A, J, Q, False)`` chunk by chunk over a checked stack, with the CoM and end-effector position.
+    """``fn`` chunk by chunk over a checked stack, with the CoM and end-effector position (one frame).
 
     Returns:
         ``(out, c, p)``: the stacked ``fn`` results, the system CoM and the
         end-effector frame origin [m], world frame, each (N, 3), from the same
         Pinocchio pass as ``A`` and ``J``.
+
+    Raises:
+        InvalidParameter: ``ee_frame`` names more than one frame.
     """
-    rows = task_rows(robot, task)
-    data = data if data is not None else robot.create_data()
+    fids = frame_ids(robot, ee_frame)
+    if len(fids) != 1:
+        raise InvalidParameter("ee_frame", ee_frame, "one frame only (the offsets are of one end effector)")
+    rows, E = task_layout(robot, task, 1)
     if Q.shape[0] == 0:
-        return chunked(robot, Q, task, data, fn), np.empty((0, 3)), np.empty((0, 3))
+        return chunked(robot, Q, task, data, fn, ee_frame), np.empty((0, 3)), np.empty((0, 3))
     parts, cs, ps = [], [], []
     for s in range(0, Q.shape[0], CHUNK):
         Qc = Q[s : s + CHUNK]
-        A, J6, c, p = collect_centroidal(robot, Qc, data=data, with_positions=True)
-        parts.append(fn(robot, A, select_rows(J6, rows), Qc, False))
+        A, J6, c, p = collect_centroidal(robot, Qc, data=data, with_positions=True, fids=fids)
+        parts.append(fn(robot, A, J6[:, rows], E, Qc, False))
         cs.append(c)
         ps.append(p)
     if len(parts) == 1:
@@ -307,4 +275,5 @@ def select_rows(J6: np.ndarray, rows: list[int]) -> np.ndarray:
 
 
 def finish(out: np.ndarray, batch: bool) -> np.ndarray:
+    """``out`` (N, ...) for a batch, ``out[0]`` for a single configuration."""
     return out if batch else out[0]

@@ -1,4 +1,4 @@
-"""Reduced equations of motion in the actuated coordinates (seed 002 Appendix B.2, Eqs. 297-305).
+"""Reduced equations of motion in the actuated coordinates (Titus 1998 Appendix B.2, Eqs. 297-305).
 
 Partition Pinocchio's ``M a + c = tau`` into unactuated coordinates ``q1``
 (generalized force zero) and actuated ones ``q2``. Eliminating ``a1`` with the
@@ -28,8 +28,10 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from smm_dynamics._work import buffer
 from smm_dynamics.jacobians._args import check_configurations, check_rates
-from smm_dynamics.jacobians._batch import collect, solve_batched
+from smm_dynamics.jacobians._batch import collect
+from smm_dynamics.jacobians._inverse import solve_batched
 from smm_dynamics.momentum import Momentum, free_floating_velocity
 
 if TYPE_CHECKING:
@@ -67,7 +69,7 @@ def _reduce(
         ``(M_tilde (N, n2, n2), c_tilde (N, n2))`` with ``n2 = nv - n1``.
     """
     model = robot.model
-    data = data if data is not None else robot.create_data()
+    data = buffer(robot, data)
     M = collect(robot, Q, data=data, n_rows=model.nv)
     c = np.empty((Q.shape[0], model.nv))
     for i in range(Q.shape[0]):  # assign at once: Pinocchio may return a view of its work buffer
@@ -89,7 +91,7 @@ def reduced_dynamics(
     momentum: Momentum | None = None,
     data: pin.Data | None = None,
 ) -> ReducedDynamics:
-    """Free-floating equations of motion in the arm coordinates (seed 002 Eqs. 297-305).
+    """Free-floating equations of motion in the arm coordinates (Titus 1998 Eqs. 297-305).
 
     Args:
         robot: The SpaceManipulator.
@@ -132,7 +134,7 @@ def attitude_controlled_velocity(
 
     Returns:
         ``v`` (N, nv): the base linear velocity (base axes) [m/s] solved from the
-        linear-momentum rows of ``M v = 0`` (seed 002 Eq. 140 with ``p = 0``), then ``rates``.
+        linear-momentum rows of ``M v = 0`` (Titus 1998 Eq. 140 with ``p = 0``), then ``rates``.
     """
     nl = robot.n_base_v - (1 if robot.planar else 3)
     Ml = collect(robot, Q, data=data, n_rows=nl)
