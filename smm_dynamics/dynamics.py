@@ -360,4 +360,5 @@ def kinetic_energy(robot: SpaceManipulator, q: Any, v: Any, *, data: pin.Data | 
         return stack(robot, kinetic_energy, q, [(v, robot._nv, "v")], data=data)
     q = check_q(robot, q)
     v = as_vector(v, robot._nv, "v")
-    return float(pin.computeKineticEnergy(robot.model, buffer(robot, data), q, v))
+    T = float(pin.computeKineticEnergy(robot.model, buffer(robot, data), q, v))
+    return T if _isfinite(T) else float(finite_result(np.array([T]), v=v)[0])
