@@ -1,8 +1,20 @@
-"""The basic SMM controller of seed 002 Chapter 5 (Fig. 16/17) and its variants.
+"""The basic SMM controller of Titus 1998 Chapter 5 (Figs. 16-18) and its variants.
 
 Outer loop (Eq. 187, RMRC): ``r_dot_c = r_dot_d + K1 (r_d - r)``, with ``r`` the end-effector
 frame origin in world axes [m] (rows of ``task="position"``: ``x, y`` planar, ``x, y, z`` spatial).
+Two readings of the outer loop: Eq. 187 as derived (``velocity_feedforward=True``, the default
+here) and Fig. 17 / Eq. 208, ``r_dot_c = K1 (r_d - r)`` without the desired velocity
+(``velocity_feedforward=False``): the form the text says its examples used; on a ramp it leaves a
+lag ``|r_dot_d| / K1`` behind the reference.
 The end-effector velocity command becomes a rate command ``s_c`` by one of the variants:
+
+* ``"standard"`` (Sec. 5.2, the naive variation, Table 4 row 3): ``s = theta_dot``,
+  ``s_c = J_m^-1 r_dot_c`` with the fixed-base manipulator Jacobian ``J_m`` (the arm columns of
+  :func:`smm_dynamics.jacobians.base_controlled_jacobian`); the base motion is ignored.
+* ``"reaction"`` (Sec. 5.2, reaction compensation of Spofford and Akin, Fig. 18, Table 4 row 2):
+  ``s_c = J_m^-1 (r_dot_c - J_b v_B)``: the measured base velocity ``v_B`` (Pinocchio's base
+  rows of ``v``) is converted to the end-effector velocity it causes, ``J_b v_B``, and removed
+  from the command.
 
 * ``"free-floating"`` (Sec. 5.2, GJM variation): ``s = theta_dot``,
   ``s_c = J*^-1 r_dot_c`` with the Generalized Jacobian; no base actuation.
@@ -18,7 +30,8 @@ rounding, so rates blow up near a singularity as in Fig. 28) or the SR inverse o
 ``J2_hat`` (``J1`` has no dynamic singularities).
 
 Inner loop on the rates: ``e2 = s - s_c`` (Eq. 190) and ``tau2 = -K2 e2`` (Eq. 200), or with
-``feedforward=True`` ``tau2 = -K2 e2 + C~ s_c`` (Eq. 195). Reading of ``C~``: with the
+``feedforward=True`` ``tau2 = -K2 e2 + C~ s_c`` (Eq. 195), or the linearised law of Eq. 197,
+``tau2 = -K2 e2 + C_avg s_c`` with a constant matrix ``c_avg`` (Eq. 200 is ``C_avg = 0``). Reading of ``C~``: with the
 unactuated coordinates ``v1`` eliminated by the momentum constraint, ``v = S s``,
 ``S = [-M11^-1 M12; U]``, the reduced equations (App. B.2) are ``M~ s_dot + S^T C(q, v) S s =
 tau2`` with ``M~ = S^T M S`` and Pinocchio's Coriolis matrix ``C`` (``computeCoriolisMatrix``,
@@ -39,9 +52,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pinocchio as pin
 
-from smm_dynamics.exceptions import InvalidParameter
+from smm_dynamics.exceptions import InvalidParameter, ShapeError
 from smm_dynamics.jacobians import (
     attitude_controlled_jacobian,
+    base_controlled_jacobian,
     generalized_jacobian,
     sr_inverse,
     task_priority,
@@ -52,9 +66,12 @@ from smm_dynamics.jacobians import (
 if TYPE_CHECKING:
     from smm_dynamics.model.space_manipulator import SpaceManipulator
 
-__all__ = ["MODES", "RMRC", "Command", "ConstantRates", "Reference", "rate_layout"]
+__all__ = ["FREE_MODES", "MODES", "RMRC", "Command", "ConstantRates", "Reference", "rate_layout"]
 
-MODES = ("free-floating", "bac", "rbtc")
+MODES = ("free-floating", "standard", "reaction", "bac", "rbtc")
+
+#: Variants whose rates are the arm joint rates only (the whole base is unactuated).
+FREE_MODES = ("free-floating", "standard", "reaction")
 
 #: ``reference(t) -> (r_d, r_dot_d)``, world axes [m], [m/s].
 Reference = Callable[[float], tuple[np.ndarray, np.ndarray]]
@@ -83,13 +100,14 @@ class Command:
 def rate_layout(robot: SpaceManipulator, mode: str) -> tuple[int, int]:
     """``(n1, kb)``: number of eliminated velocity coordinates and of actuated base rates.
 
-    ``"free-floating"``: the whole base is eliminated, ``(n_base_v, 0)``; ``"bac"``/``"rbtc"``:
-    the base translation, ``(n_base_v - k, k)`` with ``k = 3`` spatial, 1 planar.
+    ``"free-floating"``, ``"standard"``, ``"reaction"``: the whole base is eliminated,
+    ``(n_base_v, 0)``; ``"bac"``/``"rbtc"``: the base translation, ``(n_base_v - k, k)`` with
+    ``k = 3`` spatial, 1 planar.
     """
     if mode not in MODES:
         raise InvalidParameter("mode", mode, f"expected one of {', '.join(MODES)}")
     k = 1 if robot.planar else 3
-    return (robot.n_base_v, 0) if mode == "free-floating" else (robot.n_base_v - k, k)
+    return (robot.n_base_v, 0) if mode in FREE_MODES else (robot.n_base_v - k, k)
 
 
 def base_couple(robot: SpaceManipulator, torque: np.ndarray) -> np.ndarray:
@@ -138,10 +156,18 @@ class ConstantRates:
         K2: Inner-loop gain (scalar, > 0) [N m s].
         mode: ``"free-floating"`` (``s = theta_dot``) or ``"bac"`` (``s = [omega_B, theta_dot]``).
         feedforward: Eq. 195 (``True``) or Eq. 200.
+        c_avg: Constant ``C_avg`` of Eq. 197 (with ``feedforward=False``), (nv - n1, nv - n1).
     """
 
     def __init__(
-        self, robot: SpaceManipulator, rates_c: Any, K2: float, *, mode: str = "free-floating", feedforward: bool = True
+        self,
+        robot: SpaceManipulator,
+        rates_c: Any,
+        K2: float,
+        *,
+        mode: str = "free-floating",
+        feedforward: bool = True,
+        c_avg: np.ndarray | None = None,
     ):
         self.robot = robot
         self.mode = mode
@@ -149,14 +175,17 @@ class ConstantRates:
         self.rates_c = np.asarray(rates_c, dtype=float)
         self.K2 = _gain("K2", K2)
         self.feedforward = bool(feedforward)
+        self.c_avg = _c_avg(c_avg, robot.model.nv - self.n1, self.feedforward)
         self.data = robot.create_data()
 
     def command(self, t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray) -> Command:
-        """Efforts ``tau2 = -K2 (s - s_c) [+ C~ s_c]`` as a :class:`Command`."""
+        """Efforts ``tau2 = -K2 (s - s_c) [+ C~ s_c | + C_avg s_c]`` as a :class:`Command`."""
         s = v[self.n1 :]
         tau2 = -self.K2 * (s - self.rates_c)
         if self.feedforward:
             tau2 = tau2 + reduced_terms(self.robot, self.data, q, v, self.n1, self.rates_c)[1]
+        elif self.c_avg is not None:
+            tau2 = tau2 + self.c_avg @ self.rates_c
         return _split(self.robot, tau2, self.kb, {"rates_c": self.rates_c})
 
     def lyapunov(self, q: np.ndarray, v: np.ndarray) -> float:
@@ -184,13 +213,13 @@ def _split(robot: SpaceManipulator, tau2: np.ndarray, kb: int, info: dict[str, A
 
 
 class RMRC:
-    """Basic SMM controller (seed 002 Fig. 17): RMRC outer loop, rate inner loop.
+    """Basic SMM controller (Titus 1998 Figs. 17-18): RMRC outer loop, rate inner loop.
 
     Args:
         robot: The SpaceManipulator.
         reference: ``reference(t) -> (r_d, r_dot_d)`` (see :mod:`smm_dynamics.control.references`),
             world axes, (2,) planar or (3,) spatial [m], [m/s].
-        mode: ``"free-floating"``, ``"bac"`` or ``"rbtc"`` (module docstring).
+        mode: One of :data:`MODES` (module docstring).
         K1: Outer-loop gain [1/s], > 0 (scalar multiple of the identity, Sec. 5.1.5).
         K2: Inner-loop gain [N m s / rad], > 0.
         inverse: ``"pinv"`` or ``"sr"`` (App. D.1).
@@ -198,6 +227,14 @@ class RMRC:
         feedforward: Eq. 195 instead of Eq. 200.
         normaliser: RBTC: ``max_theta sigma_min(J2_hat)`` of Eq. 249; default computed once by
             :func:`smm_dynamics.jacobians.task_priority_normaliser`.
+        velocity_feedforward: Eq. 187 with ``r_dot_d`` (``True``) or Fig. 17 / Eq. 208 without it.
+        c_avg: Constant ``C_avg`` of Eq. 197, (nv - n1, nv - n1) [N m s]; ``None``: Eq. 200 (or
+            Eq. 195 with ``feedforward``). Not together with ``feedforward=True``.
+
+    Raises:
+        InvalidParameter: unknown ``mode``/``inverse``, non-positive gains, negative damping,
+            ``c_avg`` together with ``feedforward``.
+        ShapeError: ``c_avg`` of the wrong shape.
     """
 
     def __init__(
@@ -212,6 +249,8 @@ class RMRC:
         damping: float = 0.01,
         feedforward: bool = False,
         normaliser: float | None = None,
+        velocity_feedforward: bool = True,
+        c_avg: np.ndarray | None = None,
     ) -> None:
         self.robot = robot
         self.reference = reference
@@ -226,6 +265,8 @@ class RMRC:
             raise InvalidParameter("damping", damping, "must be finite and >= 0")
         self.damping = float(damping)
         self.feedforward = bool(feedforward)
+        self.velocity_feedforward = bool(velocity_feedforward)
+        self.c_avg = _c_avg(c_avg, robot.model.nv - self.n1, self.feedforward)
         if mode == "rbtc" and normaliser is None:
             normaliser = task_priority_normaliser(robot)
         self.normaliser = normaliser
@@ -240,16 +281,26 @@ class RMRC:
     def _inv(self, J: np.ndarray) -> np.ndarray:
         return np.linalg.pinv(J) if self.inverse == "pinv" else sr_inverse(J, self.damping)
 
-    def rates_command(self, t: float, q: np.ndarray) -> tuple[np.ndarray, dict[str, Any]]:
+    def rates_command(self, t: float, q: np.ndarray, v: np.ndarray | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         """Outer loop and inversion: ``s_c`` and the record of this instant.
+
+        Args:
+            t: Time [s].
+            q: Configuration (nq,).
+            v: Velocity (nv,); needed by ``"reaction"`` only (the measured base velocity).
 
         Returns:
             ``(s_c (nv - n1,), info)`` with ``info`` holding ``r``, ``r_d``, ``r_dot_c`` [m, m/s],
             ``sigma_min`` of the inverted Jacobian (``J2_hat`` for RBTC) and ``k`` (RBTC).
+
+        Raises:
+            InvalidParameter: ``"reaction"`` without ``v``.
         """
         r_d, r_dot_d = self.reference(t)
         r = self.position(q)
-        r_dot_c = r_dot_d + self.K1 * (r_d - r)
+        r_dot_c = self.K1 * (np.asarray(r_d, dtype=float) - r)
+        if self.velocity_feedforward:
+            r_dot_c = r_dot_c + r_dot_d
         info: dict[str, Any] = {"r": r, "r_d": np.asarray(r_d, dtype=float), "r_dot_c": r_dot_c}
         if self.mode == "rbtc":
             tp = task_priority(self.robot, q, normaliser=self.normaliser, data=self.data)
@@ -259,23 +310,49 @@ class RMRC:
             return rates.q_dot, info
         if self.mode == "free-floating":
             J = generalized_jacobian(self.robot, q, data=self.data)
-        else:
+        elif self.mode == "bac":
             J = attitude_controlled_jacobian(self.robot, q, data=self.data)
+        else:
+            Jfull = base_controlled_jacobian(self.robot, q, data=self.data)
+            J = Jfull[:, self.n1 :]
+            if self.mode == "reaction":
+                if v is None:
+                    raise InvalidParameter("v", None, "the reaction-compensation variant needs the base velocity")
+                r_dot_c = r_dot_c - Jfull[:, : self.n1] @ v[: self.n1]
         info["sigma_min"] = float(np.linalg.svd(J, compute_uv=False)[-1])
         return self._inv(J) @ r_dot_c, info
 
     def command(self, t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray) -> Command:
         """Efforts at ``(t, q, v)``: joint torques in ``tau``, base torque in ``base_wrench``."""
-        s_c, info = self.rates_command(t, q)
+        s_c, info = self.rates_command(t, q, v)
         tau2 = -self.K2 * (v[self.n1 :] - s_c)
         if self.feedforward:
             tau2 = tau2 + reduced_terms(self.robot, self.data, q, v, self.n1, s_c)[1]
+        elif self.c_avg is not None:
+            tau2 = tau2 + self.c_avg @ s_c
         info["rates_c"] = s_c
         return _split(self.robot, tau2, self.kb, info)
 
     def lyapunov(self, t: float, q: np.ndarray, v: np.ndarray) -> float:
         """``V = e2^T M~ e2`` of Eq. 192 with the current command ``s_c(t, q)``."""
-        s_c, _ = self.rates_command(t, q)
+        s_c, _ = self.rates_command(t, q, v)
         Mt, _ = reduced_terms(self.robot, self.data, q, v, self.n1)
         e = v[self.n1 :] - s_c
         return float(e @ Mt @ e)
+
+
+def _c_avg(c_avg: Any, n: int, feedforward: bool) -> np.ndarray | None:
+    """Check the ``C_avg`` of Eq. 197: (n, n), finite, and not together with Eq. 195."""
+    if c_avg is None:
+        return None
+    if feedforward:
+        raise InvalidParameter("c_avg", "given", "Eq. 197 (c_avg) and Eq. 195 (feedforward=True) exclude each other")
+    try:
+        C = np.asarray(c_avg, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidParameter("c_avg", c_avg, "must be a real matrix") from None
+    if C.shape != (n, n):
+        raise ShapeError("c_avg", f"({n}, {n})", C.shape)
+    if not np.all(np.isfinite(C)):
+        raise InvalidParameter("c_avg", C.tolist(), "must be finite")
+    return C

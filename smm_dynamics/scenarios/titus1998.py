@@ -1,21 +1,42 @@
-"""Titus 1998 (seed 002), Chapters 5-6: the basic SMM controller and its variants, and the CMG-actuated SMM.
+"""Titus 1998, Chapters 5-6: the basic SMM controller and its variants, and the CMG-actuated SMM.
 
-Maneuvers on ``titus_rr`` (Table 1). The seed gives the maneuvers only as figures (points A, B, D
-of Figs. 19, 23, 27), so the geometry is ours, chosen to show what the text describes; the gains
-are those of Tables 4-6:
+Maneuvers on ``titus_rr`` (Table 1). The document gives the maneuvers only as figures (points A,
+B, D of Figs. 19, 23, 27, not printed in the text); the geometry here is chosen from what the text
+says of them, and the gains are those of Tables 4-6:
 
 * start A: arm ``theta = (60 deg, 90 deg)``, base at rest at the origin, end-effector at
   ``(0.134, 1.366)`` m;
-* Maneuver One (position step, Fig. 19): A to B = ``(0.8, 1.1)`` m, 0.72 m (the text: "about
-  0.7 meters"), clear of dynamic singularities; FF ``K1 = 0.75, K2 = 50`` (Table 4), BAC and
-  RBTC ``K1 = 0.6, K2 = 100`` (Table 6);
+* Maneuver One (position step, Fig. 19): A to B, "a straight line distance of about 0.7 meters",
+  and (Sec. 5.3.2) "all three controllers initially commanded positive joint velocities, which
+  induced a negative base rotation in the free-floating SMM", the simple BAC "demanded a positive
+  base rotation". At A the first commands are linear in the step direction ``u``; the five sign
+  conditions (GJM, BAC and RBTC joint rates > 0, free-floating base rate < 0, BAC base rate > 0)
+  hold for directions between 215.5 and 225.0 deg from the x axis (``tests``: ``MANEUVER1_ARC``);
+  B is A + 0.7 m at the middle of that arc, 220 deg: ``(-0.402, 0.916)``. Gains: GJM
+  ``K1 = 0.75, K2 = 50``, reaction compensation ``0.75 / 50``, standard Jacobian ``2.0 / 50``
+  (Table 4), BAC and RBTC ``0.6 / 100`` (Table 6);
 * Maneuver Two (Fig. 23): a half circle traversed at constant rate in 10 s (position ramp),
-  centre ``(0.5, 0.9)`` m through A, clockwise, ending with the arm folded (``theta_2`` near
-  2.3-2.7 rad); FF ``0.75 / 50``, BAC/RBTC ``1.0 / 200``;
+  centre ``(0.5, 0.9)`` m through A, clockwise, passing the arm folded (``theta_2`` near
+  2.3-2.7 rad); gains of Tables 5 and 6;
 * Maneuver Three (Fig. 27, position step): A to D = ``(-0.4, 1.9)`` m; the free-floating path
   crosses a dynamic singularity (the GJM with a pseudoinverse demands joint rates beyond any
   bound; with the SR inverse of App. D.1 the end-effector is trapped, Fig. 28); BAC/RBTC
-  ``K1 = 0.5, K2 = 200`` (Table 6), FF ``0.75 / 50``.
+  ``K1 = 0.5, K2 = 200`` (Table 6), FF ``0.75 / 50``; ``maneuver3-bac-ramp``: the BAC with a ramp
+  input (footnote 11, Figs. 30-31), A to D at constant speed in ``ramp_time = 10`` s (the
+  response time "in the neighborhood of ten seconds" the Table 6 gains were tuned to).
+
+Readings the text leaves open, as parameters (``smm scenario NAME --set KEY=VALUE``):
+
+* ``velocity_feedforward`` (default ``false``): Eq. 187 adds ``r_dot_d``; Fig. 17 and Eq. 208
+  ("from Figure 17, ``r_dot_c = -K1 e1``") do not, and the text says Fig. 17 "is the form of the
+  basic controller that was used in the examples". Only the ramp (Maneuver Two) sees the
+  difference: without it the end-effector lags ``|r_dot_d| / K1`` behind the reference.
+* ``normaliser_domain`` (default ``"collision-free"``): the domain of the Eq. 249 maximum
+  (:mod:`smm_dynamics.scenarios.titus1998_rbtc`): 25.35 over the collision-free configurations,
+  50.37 over the whole torus (at the folded arm).
+* ``c_avg`` (default ``false``): ``true`` runs the linearised law of Eq. 197 with ``C_avg`` the
+  mean of ``C~`` over the Eq. 200 run of the same maneuver ("the center value of ``C~`` for a
+  typical task").
 
 CMG scenarios on ``titus_elbow`` (Table 10, orthogonal triad Eq. 271, ``h_r = 15.71``): the step
 ``r_i = (1.414, 0, 1.0)`` to ``r_f = (1.0, 0, 1.5)`` m (Sec. 6.2, Figs. 45-48) with the basic
@@ -27,10 +48,10 @@ CSA meets a dynamic singularity (``c`` of Eq. 280 falls below 0.01 and the joint
 ``dt = 4 ms``: with ``K2 = 1000`` the outstretched arm's inner-loop pole (``K2 / lambda_min(M~)``,
 about 475 1/s) is beyond RK4's stability limit at 10 ms.
 The gimbals start at the zero-momentum state ``gamma = (-pi/4, -pi/4, -pi/4)``.
-The seed does not print ``K2`` for Chapter 6;
+Titus 1998 does not print ``K2`` for Chapter 6;
 ``K2 = 1000`` is ours (the inner loop must be fast, Sec. 5.1.5): with it the basic controller
 meets a CMG singularity for ``K1`` between 0.14 and 0.18 and for step sizes between 0.65 and
-0.81 m, close to the seed's 0.12 and 0.81 m.
+0.81 m, close to the document's 0.12 and 0.81 m.
 
 A run stops early when a joint rate exceeds ``rate_limit`` (rad/s) or the CMG measure
 ``d = |det D|`` falls below ``d_stop``; ``metrics["stop_reason"]`` says why.
@@ -43,13 +64,14 @@ from typing import Any
 
 import numpy as np
 
-from smm_dynamics.control import RMRC, Arc, Step
+from smm_dynamics.control import RMRC, Arc, Ramp, Step, rate_layout, reduced_terms
 from smm_dynamics.control.cmg_smm import CMGController, cluster_singularity, total_angular_momentum
 from smm_dynamics.exceptions import InvalidParameter
 from smm_dynamics.model import load
 from smm_dynamics.momentum import momentum
 from smm_dynamics.result import Result, register_plotter
 from smm_dynamics.scenarios.titus1998_plots import plot_result
+from smm_dynamics.scenarios.titus1998_rbtc import normaliser
 from smm_dynamics.sim import closed_loop, integral_norm, path_metric, settling_time, simulate
 
 __all__ = ["CMG_BASE", "RMRC_BASE", "plot_result", "run_cmg", "run_rmrc", "scenarios"]
@@ -62,11 +84,15 @@ RMRC_BASE: dict[str, Any] = {
     "mode": "free-floating",
     "inverse": "pinv",
     "damping": 0.01,  # SR inverse k (App. D.1)
-    "feedforward": False,  # Eq. 200 (the seed's simulations); True: Eq. 195
+    "feedforward": False,  # Eq. 200 (the document's simulations); True: Eq. 195
+    "velocity_feedforward": False,  # Fig. 17 / Eq. 208; True: Eq. 187 with r_dot_d
+    "normaliser_domain": "collision-free",  # Eq. 249: or "torus"
+    "c_avg": False,  # True: Eq. 197 with C_avg from the Eq. 200 run
     "K1": 0.75,
     "K2": 50.0,
-    "path": "step",  # "step" or "arc"
-    "target": [0.8, 1.1],  # step target [m], world axes
+    "path": "step",  # "step", "ramp" or "arc"
+    "target": [-0.402, 0.916],  # step target [m], world axes
+    "ramp_time": 10.0,  # [s], path "ramp"
     "arc_center": [0.5, 0.9],  # [m]
     "arc_sweep": -math.pi,  # [rad], negative: clockwise
     "arc_time": 10.0,  # [s]
@@ -77,27 +103,38 @@ RMRC_BASE: dict[str, Any] = {
 }
 
 _MANEUVERS: dict[str, dict[str, Any]] = {
-    "maneuver1": {"path": "step", "target": [0.8, 1.1], "duration": 12.0},
+    "maneuver1": {"path": "step", "target": [-0.402, 0.916], "duration": 12.0},
     "maneuver2": {"path": "arc", "duration": 15.0},
     "maneuver3": {"path": "step", "target": [-0.4, 1.9], "duration": 12.0},
 }
 _GAINS: dict[tuple[str, str], tuple[float, float]] = {
     ("maneuver1", "ff"): (0.75, 50.0),
+    ("maneuver1", "ff-cavg"): (0.75, 50.0),
+    ("maneuver1", "rc"): (0.75, 50.0),
+    ("maneuver1", "std"): (2.0, 50.0),
     ("maneuver1", "bac"): (0.6, 100.0),
     ("maneuver1", "rbtc"): (0.6, 100.0),
     ("maneuver2", "ff"): (0.75, 50.0),
+    ("maneuver2", "rc"): (0.75, 50.0),
+    ("maneuver2", "std"): (2.0, 50.0),
     ("maneuver2", "bac"): (1.0, 200.0),
     ("maneuver2", "rbtc"): (1.0, 200.0),
     ("maneuver3", "ff"): (0.75, 50.0),
     ("maneuver3", "ff-sr"): (0.75, 50.0),
     ("maneuver3", "bac"): (0.5, 200.0),
+    ("maneuver3", "bac-ramp"): (0.5, 200.0),
     ("maneuver3", "rbtc"): (0.5, 200.0),
 }
-_MODES = {
-    "ff": ("free-floating", "pinv"),
-    "ff-sr": ("free-floating", "sr"),
-    "bac": ("bac", "pinv"),
-    "rbtc": ("rbtc", "pinv"),
+#: variant: (mode, inverse, extra parameters, description)
+_MODES: dict[str, tuple[str, str, dict[str, Any], str]] = {
+    "ff": ("free-floating", "pinv", {}, "free-floating GJM"),
+    "ff-cavg": ("free-floating", "pinv", {"c_avg": True}, "free-floating GJM, linearised law Eq. 197"),
+    "ff-sr": ("free-floating", "sr", {}, "free-floating GJM, SR inverse"),
+    "rc": ("reaction", "pinv", {}, "free-floating, standard Jacobian with base-motion feedback"),
+    "std": ("standard", "pinv", {}, "free-floating, standard (fixed-base) Jacobian"),
+    "bac": ("bac", "pinv", {}, "simple BAC"),
+    "bac-ramp": ("bac", "pinv", {"path": "ramp", "duration": 20.0}, "simple BAC, ramp input (footnote 11)"),
+    "rbtc": ("rbtc", "pinv", {}, "RBTC"),
 }
 
 #: Parameters shared by the Chapter 6 scenarios (``titus_elbow``).
@@ -126,7 +163,7 @@ _LARGE: dict[str, Any] = {"K1": 0.2, "target": [1.5, 0.0, -1.0], "duration": 40.
 
 def _reference(p: dict[str, Any], start: np.ndarray) -> tuple[Any, Any]:
     """Reference and the distance of a point to the geometric path (for the path metric)."""
-    if p["path"] == "step":
+    if p["path"] in ("step", "ramp"):
         b = np.asarray(p["target"], dtype=float)
         if b.shape != start.shape:
             raise InvalidParameter("target", p["target"], f"needs {start.size} coordinates")
@@ -136,6 +173,8 @@ def _reference(p: dict[str, Any], start: np.ndarray) -> tuple[Any, Any]:
             s = np.clip(((r - start) @ ab) / (ab @ ab), 0.0, 1.0)
             return np.linalg.norm(r - (start + s[:, None] * ab), axis=1)
 
+        if p["path"] == "ramp":
+            return Ramp(start, b, float(p["ramp_time"])), dist
         return Step(b), dist
     if p["path"] == "arc":
         c = np.asarray(p["arc_center"], dtype=float)
@@ -143,7 +182,7 @@ def _reference(p: dict[str, Any], start: np.ndarray) -> tuple[Any, Any]:
         a0 = math.atan2(start[1] - c[1], start[0] - c[0])
         ref = Arc(c, radius, a0, a0 + float(p["arc_sweep"]), float(p["arc_time"]))
         return ref, lambda r: np.abs(np.linalg.norm(r - c, axis=1) - radius)
-    raise InvalidParameter("path", p["path"], "expected 'step' or 'arc'")
+    raise InvalidParameter("path", p["path"], "expected 'step', 'ramp' or 'arc'")
 
 
 def _rate_stop(limit: float, n1: int) -> Any:
@@ -154,11 +193,26 @@ def _rate_stop(limit: float, n1: int) -> Any:
     return stop
 
 
+def _c_avg(robot: Any, params: dict[str, Any], name: str) -> np.ndarray:
+    """``C_avg`` of Eq. 197: the mean of ``C~(q, v)`` (:func:`reduced_terms`) over the Eq. 200 run [N m s]."""
+    base = run_rmrc({**params, "c_avg": False}, name)
+    ctl_n1, _ = rate_layout(robot, params["mode"])
+    data = robot.create_data()
+    n2 = robot.model.nv - ctl_n1
+    cols = np.eye(n2)
+    mats = [
+        np.column_stack([reduced_terms(robot, data, q, v, ctl_n1, cols[i])[1] for i in range(n2)])
+        for q, v in zip(base.q, base.v, strict=True)
+    ]
+    return np.mean(mats, axis=0)
+
+
 def run_rmrc(params: dict[str, Any], name: str) -> Result:
     """Run a Chapter 5 maneuver.
 
     Returns:
         A :class:`Result` with arrays ``r``, ``r_d`` (end-effector and reference, world axes [m]),
+        ``base_angle`` (base rotation [rad]), ``rates`` (the actual ``s``),
         ``rates_c``, ``tau`` (arm efforts [N m]), ``base_torque`` (base axes [N m]),
         ``sigma_min`` (of the inverted Jacobian; ``J2_hat`` for RBTC) and ``angular_momentum``
         (world axes [N m s]); metrics of Eqs. 228-230 (:mod:`smm_dynamics.sim.metrics`), the path
@@ -170,6 +224,7 @@ def run_rmrc(params: dict[str, Any], name: str) -> Result:
     ctl0 = RMRC(robot, Step(np.zeros(2 if robot.planar else 3)), mode="free-floating")
     start = ctl0.position(q0)
     ref, dist = _reference(params, start)
+    norm = normaliser(robot, params["normaliser_domain"]) if params["mode"] == "rbtc" else None
     ctl = RMRC(
         robot,
         ref,
@@ -179,6 +234,9 @@ def run_rmrc(params: dict[str, Any], name: str) -> Result:
         inverse=params["inverse"],
         damping=params["damping"],
         feedforward=params["feedforward"],
+        normaliser=norm,
+        velocity_feedforward=params["velocity_feedforward"],
+        c_avg=_c_avg(robot, params, name) if params["c_avg"] else None,
     )
     nb = robot.n_base_v
 
@@ -189,6 +247,7 @@ def run_rmrc(params: dict[str, Any], name: str) -> Result:
             "r": c.info["r"],
             "r_d": c.info["r_d"],
             "rates_c": c.info["rates_c"],
+            "k": c.info.get("k", float("nan")),
             "tau": c.tau[nb:],
             "base_torque": w[3:],
             "sigma_min": c.info["sigma_min"],
@@ -223,8 +282,20 @@ def run_rmrc(params: dict[str, Any], name: str) -> Result:
         "peak_rate_command": float(np.abs(o["rates_c"]).max()),
         "min_sigma": float(o["sigma_min"].min()),
         "max_angular_momentum_N_m_s": float(np.abs(o["angular_momentum"]).max()),
+        "error_at_ramp_end_m": _error_at(
+            tr.t, o["r"], final, float(params["arc_time" if params["path"] == "arc" else "ramp_time"])
+        ),
+        "mean_k": float(np.nanmean(o["k"])) if params["mode"] == "rbtc" else None,
+        "reaches_target": bool(tr.stop_reason is None and float(np.linalg.norm(o["r"][-1] - final)) < 0.01),
     }
     return tr.to_result(name=name, kind="titus_rmrc", metrics=metrics, parameters=params)
+
+
+def _error_at(t: np.ndarray, r: np.ndarray, final: np.ndarray, when: float) -> float | None:
+    """Distance of ``r`` to ``final`` at the sample nearest ``when`` [s] (``None`` past the run's end)."""
+    if when > t[-1]:
+        return None
+    return float(np.linalg.norm(r[int(np.argmin(np.abs(t - when)))] - final))
 
 
 def run_cmg(params: dict[str, Any], name: str) -> Result:
@@ -312,14 +383,13 @@ def scenarios() -> list[Any]:
 
     out = []
     for (man, var), (K1, K2) in _GAINS.items():
-        mode, inverse = _MODES[var]
-        d = {**RMRC_BASE, **_MANEUVERS[man], "mode": mode, "inverse": inverse, "K1": K1, "K2": K2}
-        label = {"ff": "free-floating GJM", "ff-sr": "free-floating GJM, SR inverse", "bac": "simple BAC"}
+        mode, inverse, extra, label = _MODES[var]
+        d = {**RMRC_BASE, **_MANEUVERS[man], "mode": mode, "inverse": inverse, "K1": K1, "K2": K2, **extra}
         out.append(
             Scenario(
                 name=f"titus1998-{man}-{var}",
-                description=f"titus_rr {man.replace('maneuver', 'Maneuver ')}, {label.get(var, 'RBTC')} controller",
-                source="seed 002 (Titus 1998) Ch. 5, Figs. 19-40, Tables 4-9",
+                description=f"titus_rr {man.replace('maneuver', 'Maneuver ')}, {label} controller",
+                source="Titus 1998 Ch. 5, Figs. 19-40, Tables 4-9",
                 defaults=d,
                 runner=run_rmrc,
             )
@@ -341,7 +411,7 @@ def scenarios() -> list[Any]:
             Scenario(
                 name=f"titus1998-{key}",
                 description=f"titus_elbow with CMG triad: {text}",
-                source="seed 002 (Titus 1998) Ch. 6, Table 10, Eqs. 250-285",
+                source="Titus 1998 Ch. 6, Table 10, Eqs. 250-285",
                 defaults={**CMG_BASE, **extra},
                 runner=run_cmg,
             )
