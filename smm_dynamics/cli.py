@@ -1,4 +1,4 @@
-"""The ``smm`` command: ``info``, ``map``, ``scenario``, ``view``, ``bench``.
+"""The ``smm`` command: ``info``, ``map``, ``scenario``, ``sweep``, ``view``, ``bench``.
 
 Each subcommand prints a short human summary; ``--json`` prints machine-readable
 output instead. Errors of the toolkit (``SMMError``) are reported on stderr
@@ -119,6 +119,42 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _overrides(items: list[str]) -> dict[str, Any]:
+    """``--set KEY=VALUE`` items (VALUE in JSON) as a dict."""
+    overrides = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise InvalidParameter("--set", item, "expected KEY=VALUE, VALUE in JSON (e.g. duration=2.5)")
+        try:
+            overrides[key] = json.loads(value)
+        except json.JSONDecodeError:
+            raise InvalidParameter(f"--set {key}", value, "value is not valid JSON") from None
+    return overrides
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from smm_dynamics.sweep import parse_axis, sweep
+
+    res = sweep(
+        args.scenario,
+        [parse_axis(p) for p in args.param],
+        args.metric,
+        fixed=_overrides(args.set),
+        threshold=args.threshold,
+        workers=args.workers,
+        scheduler=args.scheduler,
+    )
+    written = res.save(args.out) if args.out else []
+    if args.json:
+        print(json.dumps(res.to_json(), indent=2))
+    else:
+        print(res.summary())
+        for p in written:
+            print(f"wrote {p}")
+    return 0
+
+
 def _cmd_scenario(args: argparse.Namespace) -> int:
     from smm_dynamics import scenarios
 
@@ -128,16 +164,7 @@ def _cmd_scenario(args: argparse.Namespace) -> int:
         return 0
     if not args.name:
         raise SystemExit("smm scenario: give a scenario NAME or --list")
-    overrides = {}
-    for item in args.set:
-        key, sep, value = item.partition("=")
-        if not sep or not key:
-            raise InvalidParameter("--set", item, "expected KEY=VALUE, VALUE in JSON (e.g. duration=2.5)")
-        try:
-            overrides[key] = json.loads(value)
-        except json.JSONDecodeError:
-            raise InvalidParameter(f"--set {key}", value, "value is not valid JSON") from None
-    result = scenarios.run(args.name, **overrides)
+    result = scenarios.run(args.name, **_overrides(args.set))
     written = []
     if args.out:
         written += list(result.save(args.out) or [])
@@ -201,6 +228,23 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ps.add_argument("--json", action="store_true")
     ps.set_defaults(func=_cmd_scenario)
+    pw = sub.add_parser("sweep", help="run a scenario over a parameter grid (table, plot, thresholds)")
+    pw.add_argument("scenario")
+    pw.add_argument(
+        "--param",
+        action="append",
+        required=True,
+        metavar="NAME=START:STOP:COUNT",
+        help="swept axis (or NAME=V1,V2,...), repeatable",
+    )
+    pw.add_argument("--metric", action="append", required=True, metavar="NAME", help="metric to collect, repeatable")
+    pw.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="fixed override (VALUE in JSON)")
+    pw.add_argument("--threshold", type=float, help="report where numeric metrics cross this value")
+    pw.add_argument("--workers", type=int, default=1, help="local processes (default 1)")
+    pw.add_argument("--scheduler", help="Dask scheduler address (tcp://host:8786); overrides --workers")
+    pw.add_argument("--out", help="folder for sweep.csv, sweep.json and sweep_<metric>.png")
+    pw.add_argument("--json", action="store_true")
+    pw.set_defaults(func=_cmd_sweep)
     pv = sub.add_parser("view", help="show a model in meshcat (browser)")
     pv.add_argument("model")
     pv.add_argument("--arm", nargs="+", metavar="X", help="arm joint positions [rad or m]; default: neutral")

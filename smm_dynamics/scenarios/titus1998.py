@@ -149,6 +149,7 @@ CMG_BASE: dict[str, Any] = {
     "eps": 1e-4,
     "feedforward": False,
     "target": [1.0, 0.0, 1.5],  # r_f [m]
+    "step_size": None,  # [m]: None, or move r_f along (r_f - r_i) to this distance from r_i (Fig. 47)
     "duration": 30.0,
     "dt": 0.01,
     "record_every": 5,
@@ -298,6 +299,23 @@ def _error_at(t: np.ndarray, r: np.ndarray, final: np.ndarray, when: float) -> f
     return float(np.linalg.norm(r[int(np.argmin(np.abs(t - when)))] - final))
 
 
+def _cmg_target(robot: Any, q0: np.ndarray, params: dict[str, Any]) -> np.ndarray:
+    """``r_f``, or with ``step_size`` the point at that distance from ``r_i`` towards ``r_f`` [m]."""
+    target = np.asarray(params["target"], dtype=float)
+    size = params["step_size"]
+    if size is None:
+        return target
+    if isinstance(size, bool) or not isinstance(size, (int, float)) or not (math.isfinite(size) and size > 0):
+        raise InvalidParameter("step_size", size, "must be a finite number > 0 [m] or null")
+    import pinocchio as pin
+
+    data = robot.create_data()
+    pin.framesForwardKinematics(robot.model, data, q0)
+    ri = data.oMf[robot.ee_frame_id].translation.copy()
+    u = target - ri
+    return ri + float(size) * u / np.linalg.norm(u)
+
+
 def run_cmg(params: dict[str, Any], name: str) -> Result:
     """Run a Chapter 6 scenario.
 
@@ -311,9 +329,10 @@ def run_cmg(params: dict[str, Any], name: str) -> Result:
     q0 = robot.configuration(arm=params["arm0"])
     v0 = np.zeros(robot.model.nv)
     g0 = np.asarray(params["gamma0"], dtype=float)
+    target = _cmg_target(robot, q0, params)
     ctl = CMGController(
         robot,
-        Step(params["target"]),
+        Step(target),
         law=params["law"],
         K1=params["K1"],
         K2=params["K2"],
@@ -357,7 +376,6 @@ def run_cmg(params: dict[str, Any], name: str) -> Result:
         stop=stop,
     )
     o = tr.outputs
-    target = np.asarray(params["target"], dtype=float)
     err = np.linalg.norm(o["r"] - target, axis=1)
     H = o["total_momentum"]
     metrics = {
@@ -373,6 +391,8 @@ def run_cmg(params: dict[str, Any], name: str) -> Result:
         "min_c": float(np.nanmin(o["c"])) if np.any(np.isfinite(o["c"])) else None,
         "total_momentum_drift_N_m_s": float(np.abs(H - H[0]).max()),
         "peak_gimbal_rate_rad_s": float(np.abs(o["gamma_dot"]).max()),
+        "cmg_singular": bool(tr.stop_reason is not None and tr.stop_reason.startswith("CMG singularity")),
+        "reaches_target": bool(tr.stop_reason is None and float(err[-1]) < 0.02 * float(err[0])),
     }
     return tr.to_result(name=name, kind="titus_cmg", metrics=metrics, parameters=params, x_name="gamma")
 
@@ -414,6 +434,7 @@ def scenarios() -> list[Any]:
                 source="Titus 1998 Ch. 6, Table 10, Eqs. 250-285",
                 defaults={**CMG_BASE, **extra},
                 runner=run_cmg,
+                nullable=frozenset({"step_size"}),
             )
         )
     return out
