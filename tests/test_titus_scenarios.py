@@ -32,7 +32,7 @@ def rr():
 
 def test_registered():
     names = [n for n in scenarios.names() if n.startswith("titus1998-")]
-    assert len(names) == 20
+    assert len(names) == 21
     assert "titus1998-cmg-step" in names and "titus1998-maneuver3-ff-sr" in names
     p = scenarios.parameters("titus1998-maneuver1-bac")
     assert (p["K1"], p["K2"]) == (0.6, 100.0)  # Table 6
@@ -393,3 +393,16 @@ def test_maneuver1_c_avg_scenario(runs):
     assert res.metrics["reaches_target"]
     base = runs["maneuver1-ff"].metrics["path_metric_m_s"]
     assert res.metrics["path_metric_m_s"] == pytest.approx(base, rel=0.1)  # measured 0.0531 vs 0.0514
+
+
+def test_rbtc_driving_cmgs_lowers_the_peak_here():
+    """Sec. 6.3.1 says RBTC does not lower the peak base torque (often raises it), so it cannot avoid CMG
+    singularities. Here (K2 = 1000, K1 = 0.12) RBTC's peak couple is 4.5x lower than the basic law's and
+    the cluster stays far from singular: a mismatch, listed in docs/fidelity.md."""
+    basic = scenarios.run("titus1998-cmg-step", duration=4.0)
+    rbtc = scenarios.run("titus1998-cmg-rbtc", duration=4.0)
+    assert rbtc.metrics["stop_reason"] is None
+    assert rbtc.metrics["peak_base_torque_N_m"] < 0.3 * basic.metrics["peak_base_torque_N_m"]  # 9.3 vs 41.6 N m
+    assert rbtc.metrics["min_det_D"] > 3 * basic.metrics["min_det_D"]  # 0.67 vs 0.19
+    assert 0.0 < rbtc.k2.min() and rbtc.k2.max() <= 1.0  # k of Eq. 249 recorded as k2
+    assert rbtc.metrics["total_momentum_drift_N_m_s"] < 1e-3  # measured 4e-4 (basic: 9e-6)

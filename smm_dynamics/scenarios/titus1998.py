@@ -70,6 +70,7 @@ from smm_dynamics.exceptions import InvalidParameter
 from smm_dynamics.model import load
 from smm_dynamics.momentum import momentum
 from smm_dynamics.result import Result, register_plotter
+from smm_dynamics.scenarios.titus1998_cmg import RBTCCMGController
 from smm_dynamics.scenarios.titus1998_plots import plot_result
 from smm_dynamics.scenarios.titus1998_rbtc import normaliser
 from smm_dynamics.sim import closed_loop, integral_norm, path_metric, settling_time, simulate
@@ -330,14 +331,13 @@ def run_cmg(params: dict[str, Any], name: str) -> Result:
     v0 = np.zeros(robot.model.nv)
     g0 = np.asarray(params["gamma0"], dtype=float)
     target = _cmg_target(robot, q0, params)
-    ctl = CMGController(
+    rbtc = params["law"] == "rbtc"
+    ctl = (RBTCCMGController if rbtc else CMGController)(
         robot,
         Step(target),
-        law=params["law"],
+        **({} if rbtc else {"law": params["law"], "a": params["a"], "eps": params["eps"]}),
         K1=params["K1"],
         K2=params["K2"],
-        a=params["a"],
-        eps=params["eps"],
         feedforward=params["feedforward"],
     )
     d_stop, limit = float(params["d_stop"]), float(params["rate_limit"])
@@ -391,6 +391,8 @@ def run_cmg(params: dict[str, Any], name: str) -> Result:
         "min_c": float(np.nanmin(o["c"])) if np.any(np.isfinite(o["c"])) else None,
         "total_momentum_drift_N_m_s": float(np.abs(H - H[0]).max()),
         "peak_gimbal_rate_rad_s": float(np.abs(o["gamma_dot"]).max()),
+        "peak_base_torque_N_m": float(np.linalg.norm(o["base_torque"], axis=1).max()),
+        "base_torque_metric_N_m_s": integral_norm(tr.t, o["base_torque"]),
         "cmg_singular": bool(tr.stop_reason is not None and tr.stop_reason.startswith("CMG singularity")),
         "reaches_target": bool(tr.stop_reason is None and float(err[-1]) < 0.02 * float(err[0])),
     }
@@ -421,6 +423,7 @@ def scenarios() -> list[Any]:
             {**_LARGE, "law": "csa"},
             "CSA controller on the large step through the PDW, K1 = 0.2: dynamic singularity (Figs. 53-54)",
         ),
+        "cmg-rbtc": ({"law": "rbtc", "K1": 0.12}, "RBTC (Eq. 237) driving the CMGs, position step (Sec. 6.3.1)"),
         "cmg-ssa": (
             {**_LARGE, "law": "ssa"},
             "SSA controller (Eqs. 280-285) on the large step, K1 = 0.2 (Figs. 55-56)",
