@@ -288,6 +288,17 @@ def _titus5() -> list[Claim]:
             reason="with r_dot_d (Eq. 187 as printed) the lag at 10 s is 0.011 m: the document's runs used Fig. 17",
         ),
         Claim(
+            "Titus 1998 Sec. 5.2, Fig. 25",
+            "M2 mid-maneuver critical point: arm folded, joint two near 180 deg",
+            "near 3.14 rad",
+            3.14,
+            _m("m2-ff", "max_elbow_angle_rad"),
+            "abs",
+            0.35,
+            "rad",
+            "our arc (not printed; centre (0.5, 0.9) m) never folds the arm: joint two rises to 2.14 rad at the end",
+        ),
+        Claim(
             "Titus 1998 Sec. 5.2",
             "M2 GJM / RC path errors",
             "about 0.02 m (0.04 at mid-point)",

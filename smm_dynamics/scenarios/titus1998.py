@@ -16,8 +16,9 @@ says of them, and the gains are those of Tables 4-6:
   ``K1 = 0.75, K2 = 50``, reaction compensation ``0.75 / 50``, standard Jacobian ``2.0 / 50``
   (Table 4), BAC and RBTC ``0.6 / 100`` (Table 6);
 * Maneuver Two (Fig. 23): a half circle traversed at constant rate in 10 s (position ramp),
-  centre ``(0.5, 0.9)`` m through A, clockwise, passing the arm folded (``theta_2`` near
-  2.3-2.7 rad); gains of Tables 5 and 6;
+  centre ``(0.5, 0.9)`` m through A, clockwise; gains of Tables 5 and 6. Not re-chosen from the
+  text: the document's critical mid-maneuver point with the arm folded ("joint two near 180 deg")
+  is not on this arc (``theta_2`` rises to 2.14 rad, 123 deg, at the end; ``docs/fidelity.md``);
 * Maneuver Three (Fig. 27, position step): A to D = ``(-0.4, 1.9)`` m; the free-floating path
   crosses a dynamic singularity (the GJM with a pseudoinverse demands joint rates beyond any
   bound; with the SR inverse of App. D.1 the end-effector is trapped, Fig. 28); BAC/RBTC
@@ -65,12 +66,11 @@ from typing import Any
 import numpy as np
 
 from smm_dynamics.control import RMRC, Arc, Ramp, Step, rate_layout, reduced_terms
-from smm_dynamics.control.cmg_smm import CMGController, cluster_singularity, total_angular_momentum
 from smm_dynamics.exceptions import InvalidParameter
 from smm_dynamics.model import load
 from smm_dynamics.momentum import momentum
 from smm_dynamics.result import Result, register_plotter
-from smm_dynamics.scenarios.titus1998_cmg import RBTCCMGController
+from smm_dynamics.scenarios.titus1998_cmg import CMG_BASE, LARGE, rate_stop, run_cmg
 from smm_dynamics.scenarios.titus1998_plots import plot_result
 from smm_dynamics.scenarios.titus1998_rbtc import normaliser
 from smm_dynamics.sim import closed_loop, integral_norm, path_metric, settling_time, simulate
@@ -138,30 +138,6 @@ _MODES: dict[str, tuple[str, str, dict[str, Any], str]] = {
     "rbtc": ("rbtc", "pinv", {}, "RBTC"),
 }
 
-#: Parameters shared by the Chapter 6 scenarios (``titus_elbow``).
-CMG_BASE: dict[str, Any] = {
-    "model": "titus_elbow",
-    "arm0": [0.0, -math.pi / 4, math.pi / 2],  # end-effector at r_i = (1.414, 0, 1.0)
-    "gamma0": [-math.pi / 4, -math.pi / 4, -math.pi / 4],  # zero cluster momentum
-    "law": "basic",
-    "K1": 0.12,
-    "K2": 1000.0,
-    "a": 50.0,  # Eq. 279
-    "eps": 1e-4,
-    "feedforward": False,
-    "target": [1.0, 0.0, 1.5],  # r_f [m]
-    "step_size": None,  # [m]: None, or move r_f along (r_f - r_i) to this distance from r_i (Fig. 47)
-    "duration": 30.0,
-    "dt": 0.01,
-    "record_every": 5,
-    "d_stop": 1e-3,  # stop when |det D| (unit rotors) falls below it
-    "rate_limit": 20.0,
-}
-
-
-#: The large step of Sec. 6.3.2 (to ``(1.5, 0, -1.0)``), 4 ms steps (see the module docstring).
-_LARGE: dict[str, Any] = {"K1": 0.2, "target": [1.5, 0.0, -1.0], "duration": 40.0, "dt": 0.004, "record_every": 5}
-
 
 def _reference(p: dict[str, Any], start: np.ndarray) -> tuple[Any, Any]:
     """Reference and the distance of a point to the geometric path (for the path metric)."""
@@ -185,14 +161,6 @@ def _reference(p: dict[str, Any], start: np.ndarray) -> tuple[Any, Any]:
         ref = Arc(c, radius, a0, a0 + float(p["arc_sweep"]), float(p["arc_time"]))
         return ref, lambda r: np.abs(np.linalg.norm(r - c, axis=1) - radius)
     raise InvalidParameter("path", p["path"], "expected 'step', 'ramp' or 'arc'")
-
-
-def _rate_stop(limit: float, n1: int) -> Any:
-    def stop(t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray) -> str | None:
-        peak = float(np.abs(v[n1:]).max())
-        return f"rate {peak:.3g} rad/s above rate_limit at t = {t:.3g} s" if peak > limit else None
-
-    return stop
 
 
 def _c_avg(robot: Any, params: dict[str, Any], name: str) -> np.ndarray:
@@ -265,7 +233,7 @@ def run_rmrc(params: dict[str, Any], name: str) -> Result:
         dt=params["dt"],
         record_every=params["record_every"],
         observe=observe,
-        stop=_rate_stop(float(params["rate_limit"]), ctl.n1),
+        stop=rate_stop(float(params["rate_limit"]), ctl.n1),
     )
     o = tr.outputs
     err = np.linalg.norm(o["r"] - o["r_d"], axis=1)
@@ -288,6 +256,8 @@ def run_rmrc(params: dict[str, Any], name: str) -> Result:
             tr.t, o["r"], final, float(params["arc_time" if params["path"] == "arc" else "ramp_time"])
         ),
         "mean_k": float(np.nanmean(o["k"])) if params["mode"] == "rbtc" else None,
+        "max_elbow_angle_rad": float(np.abs(tr.q[:, -1]).max()),
+        "t_max_elbow_angle_s": float(tr.t[int(np.argmax(np.abs(tr.q[:, -1])))]),
         "reaches_target": bool(tr.stop_reason is None and float(np.linalg.norm(o["r"][-1] - final)) < 0.01),
     }
     return tr.to_result(name=name, kind="titus_rmrc", metrics=metrics, parameters=params)
@@ -298,105 +268,6 @@ def _error_at(t: np.ndarray, r: np.ndarray, final: np.ndarray, when: float) -> f
     if when > t[-1]:
         return None
     return float(np.linalg.norm(r[int(np.argmin(np.abs(t - when)))] - final))
-
-
-def _cmg_target(robot: Any, q0: np.ndarray, params: dict[str, Any]) -> np.ndarray:
-    """``r_f``, or with ``step_size`` the point at that distance from ``r_i`` towards ``r_f`` [m]."""
-    target = np.asarray(params["target"], dtype=float)
-    size = params["step_size"]
-    if size is None:
-        return target
-    if isinstance(size, bool) or not isinstance(size, (int, float)) or not (math.isfinite(size) and size > 0):
-        raise InvalidParameter("step_size", size, "must be a finite number > 0 [m] or null")
-    import pinocchio as pin
-
-    data = robot.create_data()
-    pin.framesForwardKinematics(robot.model, data, q0)
-    ri = data.oMf[robot.ee_frame_id].translation.copy()
-    u = target - ri
-    return ri + float(size) * u / np.linalg.norm(u)
-
-
-def run_cmg(params: dict[str, Any], name: str) -> Result:
-    """Run a Chapter 6 scenario.
-
-    Returns:
-        A :class:`Result` with arrays ``r``, ``r_d`` [m], ``gamma`` [rad], ``gamma_dot`` [rad/s],
-        ``d`` (Eq. 278), ``c`` (Eq. 280), ``k1``, ``k2``, ``tau`` [N m], ``base_torque`` (the
-        cluster's couple, base axes [N m]) and ``total_momentum`` (SMM + rotors, world axes
-        [N m s]).
-    """
-    robot = load(params["model"])
-    q0 = robot.configuration(arm=params["arm0"])
-    v0 = np.zeros(robot.model.nv)
-    g0 = np.asarray(params["gamma0"], dtype=float)
-    target = _cmg_target(robot, q0, params)
-    rbtc = params["law"] == "rbtc"
-    ctl = (RBTCCMGController if rbtc else CMGController)(
-        robot,
-        Step(target),
-        **({} if rbtc else {"law": params["law"], "a": params["a"], "eps": params["eps"]}),
-        K1=params["K1"],
-        K2=params["K2"],
-        feedforward=params["feedforward"],
-    )
-    d_stop, limit = float(params["d_stop"]), float(params["rate_limit"])
-
-    def stop(t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray) -> str | None:
-        d = cluster_singularity(robot.cmg, x)
-        if d < d_stop:
-            return f"CMG singularity: |det D| = {d:.2e} at t = {t:.3g} s"
-        return _rate_stop(limit, ctl.n1)(t, q, v, x)
-
-    def observe(t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray) -> dict[str, Any]:
-        c = ctl.command(t, q, v, x)
-        return {
-            "r": c.info["r"],
-            "r_d": c.info["r_d"],
-            "d": c.info["d"],
-            "c": c.info["c"],
-            "k1": c.info["k1"],
-            "k2": c.info["k2"],
-            "gamma_dot": c.x_dot,
-            "tau": c.tau[robot.n_base_v :],
-            "base_torque": c.info["base_torque"],
-            "total_momentum": total_angular_momentum(robot, q, v, x),
-        }
-
-    tr = simulate(
-        robot.model,
-        closed_loop(robot, ctl),
-        q0,
-        v0,
-        x0=g0,
-        duration=params["duration"],
-        dt=params["dt"],
-        record_every=params["record_every"],
-        observe=observe,
-        stop=stop,
-    )
-    o = tr.outputs
-    err = np.linalg.norm(o["r"] - target, axis=1)
-    H = o["total_momentum"]
-    metrics = {
-        "stop_reason": tr.stop_reason,
-        "t_end_s": float(tr.t[-1]),
-        "step_size_m": float(err[0]),
-        "final_error_m": float(err[-1]),
-        "settling_time_s": settling_time(tr.t, err, 0.02 * float(err[0])),
-        "min_det_D": float(o["d"].min()),
-        "t_min_det_D_s": float(tr.t[int(np.argmin(o["d"]))]),
-        "max_k2": float(o["k2"].max()),
-        "min_k1": float(o["k1"].min()),
-        "min_c": float(np.nanmin(o["c"])) if np.any(np.isfinite(o["c"])) else None,
-        "total_momentum_drift_N_m_s": float(np.abs(H - H[0]).max()),
-        "peak_gimbal_rate_rad_s": float(np.abs(o["gamma_dot"]).max()),
-        "peak_base_torque_N_m": float(np.linalg.norm(o["base_torque"], axis=1).max()),
-        "base_torque_metric_N_m_s": integral_norm(tr.t, o["base_torque"]),
-        "cmg_singular": bool(tr.stop_reason is not None and tr.stop_reason.startswith("CMG singularity")),
-        "reaches_target": bool(tr.stop_reason is None and float(err[-1]) < 0.02 * float(err[0])),
-    }
-    return tr.to_result(name=name, kind="titus_cmg", metrics=metrics, parameters=params, x_name="gamma")
 
 
 def scenarios() -> list[Any]:
@@ -420,12 +291,12 @@ def scenarios() -> list[Any]:
         "cmg-step": ({"law": "basic", "K1": 0.12}, "basic controller, position step (Figs. 45-48)"),
         "cmg-csa": ({"law": "csa", "K1": 0.24}, "CSA controller (Eq. 279), K1 = 0.24 (Figs. 50-52)"),
         "cmg-csa-large": (
-            {**_LARGE, "law": "csa"},
+            {**LARGE, "law": "csa"},
             "CSA controller on the large step through the PDW, K1 = 0.2: dynamic singularity (Figs. 53-54)",
         ),
         "cmg-rbtc": ({"law": "rbtc", "K1": 0.12}, "RBTC (Eq. 237) driving the CMGs, position step (Sec. 6.3.1)"),
         "cmg-ssa": (
-            {**_LARGE, "law": "ssa"},
+            {**LARGE, "law": "ssa"},
             "SSA controller (Eqs. 280-285) on the large step, K1 = 0.2 (Figs. 55-56)",
         ),
     }
