@@ -209,7 +209,10 @@ def _titus5() -> list[Claim]:
             "abs",
             1.5,
             "s",
-            "2 % band of the 0.7 m step; with K1 = 0.75 the linear outer loop gives ln(50)/0.75 = 5.2 s",
+            (
+                "2 % band of the 0.7 m step; the linear outer loop alone would take ln(50)/0.75 = 5.2 s, the "
+                "inner-loop lag (K2 = 50) makes the response second order and faster after the start"
+            ),
         ),
         Claim(
             T5,

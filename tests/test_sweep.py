@@ -133,3 +133,26 @@ def test_cmg_threshold_moves_with_K2():
     )
     d = [r["min_det_D"] for r in res.rows]
     assert d == pytest.approx([0.244, 0.0622, 0.0162], abs=2e-3)
+
+
+def test_scheduler_address(tmp_path, capsys):
+    """``--scheduler tcp://...``: the CLI path through a Dask scheduler address gives the local table."""
+    from dask.distributed import LocalCluster
+
+    local = sweep(FAST, [Axis("duration", (0.1, 0.2))], ["t_end_s"])
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as cl:
+        args = [
+            "sweep",
+            FAST,
+            "--param",
+            "duration=0.1,0.2",
+            "--metric",
+            "t_end_s",
+            "--scheduler",
+            cl.scheduler_address,
+        ]
+        assert main([*args, "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)["rows"]
+    assert rows == [dict(r) for r in local.rows]
+    with pytest.raises(InvalidParameter, match="scheduler"):
+        sweep(FAST, [Axis("duration", (0.1,))], ["t_end_s"], scheduler="tcp://127.0.0.1:9")

@@ -406,3 +406,10 @@ def test_rbtc_driving_cmgs_lowers_the_peak_here():
     assert rbtc.metrics["min_det_D"] > 3 * basic.metrics["min_det_D"]  # 0.67 vs 0.19
     assert 0.0 < rbtc.k2.min() and rbtc.k2.max() <= 1.0  # k of Eq. 249 recorded as k2
     assert rbtc.metrics["total_momentum_drift_N_m_s"] < 1e-3  # measured 4e-4 (basic: 9e-6)
+
+
+def test_collision_model_rejects_other_models():
+    from smm_dynamics.scenarios.titus1998_rbtc import collision_free
+
+    with pytest.raises(InvalidParameter, match="planar two-link"):
+        collision_free(smm.load("titus_elbow"), np.zeros(3))
