@@ -100,8 +100,11 @@ _INT = f"integral metric; {_GEOM}"
 _K2 = "depends on the unprinted K2 (1000 here): min |det D| at K1 = 0.14 is 0.244 at K2 = 200, 0.016 at 2000"
 
 
-def _titus5() -> list[Claim]:
-    T4, T5, T7, T8, T9 = (f"Titus 1998 Table {n}" for n in (4, 5, 7, 8, 9))
+T4, T5, T7, T8, T9 = (f"Titus 1998 Table {n}" for n in (4, 5, 7, 8, 9))
+
+
+def _maneuver1_free() -> list[Claim]:
+    """Table 4 and the Sec. 5.2 text on Maneuver One (free-floating variants)."""
     return [
         Claim(
             T4,
@@ -214,6 +217,12 @@ def _titus5() -> list[Claim]:
                 "inner-loop lag (K2 = 50) makes the response second order and faster after the start"
             ),
         ),
+    ]
+
+
+def _maneuver2_free() -> list[Claim]:
+    """Table 5 and the Sec. 5.2 text on Maneuver Two."""
+    return [
         Claim(
             T5,
             "M2 GJM torque integral",
@@ -321,6 +330,12 @@ def _titus5() -> list[Claim]:
             0.025,
             "m",
         ),
+    ]
+
+
+def _base_control_1_2() -> list[Claim]:
+    """Tables 7-8 and the Sec. 5.3.2 text (BAC and RBTC, Maneuvers One and Two)."""
+    return [
         Claim(
             T7,
             "M1 RBTC total torque",
@@ -439,6 +454,12 @@ def _titus5() -> list[Claim]:
             12.06 / 22.57,
             _ratio("m2-rbtc", "m2-bac", "base_torque_metric_N_m_s"),
         ),
+    ]
+
+
+def _maneuver3() -> list[Claim]:
+    """Table 9, Figs. 28-31 and App. D."""
+    return [
         Claim(
             T9,
             "M3 RBTC total torque",
@@ -545,6 +566,11 @@ def _titus5() -> list[Claim]:
             "holds",
         ),
     ]
+
+
+def _titus5() -> list[Claim]:
+    """Chapter 5 and App. D."""
+    return [*_maneuver1_free(), *_maneuver2_free(), *_base_control_1_2(), *_maneuver3()]
 
 
 def _titus6() -> list[Claim]:
