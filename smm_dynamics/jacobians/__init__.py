@@ -13,6 +13,11 @@ from smm_dynamics.jacobians._core import (
     generalized_jacobian,
     task_rows,
 )
+from smm_dynamics.jacobians.derivatives import (
+    generalized_jacobian_derivative,
+    generalized_jacobian_dot,
+    sigma_min_derivative,
+)
 from smm_dynamics.jacobians.reduced import (
     ReducedDynamics,
     attitude_controlled_reduced_dynamics,
@@ -38,7 +43,10 @@ __all__ = [
     "base_controlled_jacobian",
     "free_floating_velocity",
     "generalized_jacobian",
+    "generalized_jacobian_derivative",
+    "generalized_jacobian_dot",
     "reduced_dynamics",
+    "sigma_min_derivative",
     "sr_inverse",
     "task_priority",
     "task_priority_normaliser",
