@@ -95,7 +95,7 @@ def test_evaluator_matches_independent_numpy_oracle(models, name):
 
 
 def test_evaluator_one_pass_rho_equals_two_pass_rho():
-    """Free-floating ``evaluate`` takes rho from the GJM's Pinocchio pass: equal to the two-pass ``ee_offsets``."""
+    """Free-floating ``evaluate`` reads rho off the Jacobians' base-rate columns: equal to two-pass ``ee_offsets``."""
     from smm_dynamics.workspace.kinematics import configurations, ee_offsets
 
     rng = np.random.default_rng(19)
@@ -107,6 +107,49 @@ def test_evaluator_one_pass_rho_equals_two_pass_rho():
         J, rho = evaluate(robot, th)
         np.testing.assert_array_equal(J, smm.generalized_jacobian(robot, Q), err_msg=name)
         np.testing.assert_allclose(rho, ee_offsets(robot, Q), atol=1e-12, rtol=0, err_msg=name)
+
+
+@pytest.mark.parametrize("mode", ["free-floating", "attitude-controlled"])
+def test_analytic_linearisation_matches_forward_differences(mode):
+    """Refinement derivatives (Pinocchio time variations) against the forward-difference reference."""
+    from smm_dynamics.workspace import refine
+
+    rng = np.random.default_rng(23)
+    for name in ("titus_rr", "titus_rrr", "titus_rp", "titus_elbow", "ur5_on_satellite"):
+        robot = smm.load(name)
+        lo, hi = resolve_limits(robot, None)
+        th = rng.uniform(lo, np.minimum(hi, lo + 2 * PI), size=(30, robot.n_arm))
+        F, D, rho, drho, J = refine.linearised(robot, mode, th)
+        Ff, Df, rhof, drhof, Jf = refine.fd_stencil(robot, mode, th)
+        np.testing.assert_allclose(J, Jf, atol=1e-14, rtol=0, err_msg=name)
+        np.testing.assert_allclose(rho, rhof, atol=1e-14, rtol=0, err_msg=name)
+        np.testing.assert_allclose(F, Ff, atol=1e-13, rtol=0, err_msg=name)
+        # forward differences with a 1e-7 step are accurate to ~1e-7 of the second derivative
+        np.testing.assert_allclose(D, Df, atol=2e-6 * max(1.0, np.abs(Df).max()), rtol=0, err_msg=name)
+        np.testing.assert_allclose(drho, drhof, atol=2e-6, rtol=0, err_msg=name)
+
+
+@pytest.mark.parametrize(
+    ("name", "kw", "tol"),
+    [
+        ("titus_rr", {"resolution": 96}, 1e-12),
+        ("titus_rr", {"resolution": 96, "mode": "attitude-controlled"}, 1e-12),
+        ("titus_rrr", {"resolution": 32}, 1e-12),
+        ("titus_elbow", {"resolution": 24}, 1e-12),
+        ("ur5_on_satellite", {"samples": 4096}, 5e-5),  # traced Sobol band ends: tracing's own stop tolerance
+    ],
+)
+def test_maps_with_analytic_and_finite_difference_refinement_agree(monkeypatch, name, kw, tol):
+    from smm_dynamics.workspace import refine
+
+    ana = workspace_map(name, workers=1, progress=False, **kw)
+    monkeypatch.setattr(refine, "DERIVATIVES", "fd")
+    fd = workspace_map(name, workers=1, progress=False, **kw)
+    assert len(ana.pdw) == len(fd.pdw) and len(ana.singular) == len(fd.singular)
+    np.testing.assert_allclose(ana.pdw, fd.pdw, atol=tol, rtol=0)
+    np.testing.assert_allclose(ana.reachable, fd.reachable, atol=1e-12, rtol=0)
+    assert abs(ana.pdw_fraction - fd.pdw_fraction) < 10 * tol
+    assert np.all(ana.singular_sigma < 1e-9)
 
 
 # --------------------------------------------------------------------------- seed 002 results

@@ -51,48 +51,18 @@ __all__ = [
 ]
 
 
-def _skew_rows(c: np.ndarray, A_lin: np.ndarray) -> np.ndarray:
-    """``[c]x A_lin`` for ``c`` (..., 3) and ``A_lin`` (..., 3, nv): rows of ``c x (column)``."""
-    out = np.empty_like(A_lin)
-    cx, cy, cz = c[..., 0, None], c[..., 1, None], c[..., 2, None]
-    ax, ay, az = A_lin[..., 0, :], A_lin[..., 1, :], A_lin[..., 2, :]
-    out[..., 0, :] = cy * az - cz * ay
-    out[..., 1, :] = cz * ax - cx * az
-    out[..., 2, :] = cx * ay - cy * ax
-    return out
+def _com_motion_term(A: np.ndarray, V: np.ndarray, total_mass: float) -> np.ndarray:
+    """``[c_dot]x A_lin`` per configuration and velocity: (K, P, 3, nv) for ``A`` (K, 6, nv), ``V`` (K, P, nv).
 
-
-def _passes(
-    robot: SpaceManipulator, data: pin.Data, q: np.ndarray, V: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Centroidal map, frame Jacobian and their time variations along each velocity of ``V``.
-
-    Args:
-        robot: The SpaceManipulator.
-        data: Work buffer of ``robot.model``.
-        q: One configuration (nq,).
-        V: Velocities (P, nv) (Pinocchio layout), P >= 1.
-
-    Returns:
-        ``(A, J, dA, dJ)``: ``A`` (6, nv) centroidal map (world axes, about the
-        system CoM), ``J`` (6, nv) ``LOCAL_WORLD_ALIGNED`` end-effector Jacobian,
-        ``dA`` (P, 6, nv) and ``dJ`` (P, 6, nv) their time derivatives along each
-        ``V[p]`` [per s, for unit rates].
+    ``c_dot = A_lin v / m_T`` is the CoM velocity along ``v``; subtracting the
+    term from the angular rows turns Pinocchio's ``dAg`` into the time
+    derivative of the centroidal map itself.
     """
-    model, fid, lwa = robot.model, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED
-    dccrba, gfjtv = pin.computeCentroidalMapTimeVariation, pin.getFrameJacobianTimeVariation
-    P, nv = V.shape[0], model.nv
-    dA = np.empty((P, 6, nv))
-    dJ = np.empty((P, 6, nv))
-    for p in range(P):
-        dA[p] = dccrba(model, data, q, V[p])
-        if p == 0:
-            A = np.array(data.Ag)
-            J = pin.getFrameJacobian(model, data, fid, lwa)
-        dJ[p] = gfjtv(model, data, fid, lwa)
-    c_dot = np.einsum("ij,pj->pi", A[:3], V) / robot.total_mass
-    dA[:, 3:] -= _skew_rows(c_dot, np.broadcast_to(A[:3], (P, 3, nv)))
-    return A, J, dA, dJ
+    L = A[:, :3]  # (K, 3, nv): linear rows = m_T times the CoM Jacobian
+    c = np.einsum("kij,kpj->kpi", L, V) / total_mass  # (K, P, 3)
+    cx, cy, cz = c[..., 0, None], c[..., 1, None], c[..., 2, None]
+    ax, ay, az = L[:, None, 0], L[:, None, 1], L[:, None, 2]
+    return np.stack((cy * az - cz * ay, cz * ax - cx * az, cx * ay - cy * ax), axis=2)
 
 
 def _planar_rows(robot: SpaceManipulator, A: np.ndarray) -> np.ndarray:
@@ -162,12 +132,25 @@ def stack_derivatives(
     """
     rows = task_rows(robot, task)
     data = data if data is not None else robot.create_data()
-    K, nv = Q.shape[0], robot.model.nv
-    Vs = np.broadcast_to(V, (K, *V.shape[-2:]))
+    model, fid, lwa = robot.model, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED
+    dccrba, gfj, gfjtv = (
+        pin.computeCentroidalMapTimeVariation,
+        pin.getFrameJacobian,
+        pin.getFrameJacobianTimeVariation,
+    )
+    K, nv = Q.shape[0], model.nv
+    Vs = np.ascontiguousarray(np.broadcast_to(V, (K, *V.shape[-2:])))
+    P = Vs.shape[1]
     A, J = np.empty((K, 6, nv)), np.empty((K, 6, nv))
-    dA, dJ = np.empty((K, Vs.shape[1], 6, nv)), np.empty((K, Vs.shape[1], 6, nv))
+    dA, dJ = np.empty((K, P, 6, nv)), np.empty((K, P, 6, nv))
     for i in range(K):
-        A[i], J[i], dA[i], dJ[i] = _passes(robot, data, Q[i], np.ascontiguousarray(Vs[i]))
+        qi, Vi, dAi, dJi = Q[i], Vs[i], dA[i], dJ[i]
+        for p in range(P):
+            dAi[p] = dccrba(model, data, qi, Vi[p])  # also fills data.Ag, data.J, data.dJ
+            dJi[p] = gfjtv(model, data, fid, lwa)
+        A[i] = data.Ag
+        J[i] = gfj(model, data, fid, lwa)
+    dA[:, :, 3:] -= _com_motion_term(A, Vs, robot.total_mass)
     return _planar_rows(robot, A), J[:, rows], _planar_rows(robot, dA), dJ[:, :, rows]
 
 

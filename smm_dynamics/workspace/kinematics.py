@@ -1,26 +1,28 @@
-"""The workspace map's Jacobians and radii, from the toolkit's Pinocchio-based batch path (private).
+"""The workspace map's Jacobians, radii and their derivatives, from Pinocchio (private).
 
 Every evaluation of the map (the sample sweep, root finding, Newton, tracing,
-band polishing) goes through :func:`evaluate`, which stacks the arm samples
-into Pinocchio configurations (base at the world origin, identity attitude)
-and calls
+band polishing) goes through :func:`evaluate` or, where derivatives are needed,
+:func:`linearise`, which stack the arm samples into Pinocchio configurations
+(base at the world origin, identity attitude) and use
 
-* the GJM of ``smm.generalized_jacobian`` (free-floating: seed 002 Eq. 121,
-  both momenta zero; through its private twin
-  ``jacobians._core.generalized_jacobian_with_offsets``) or
-  ``smm.attitude_controlled_jacobian(robot, Q)`` (seed 002 Eq. 141: linear
-  momentum zero, columns ``[omega_B, theta_dot]``), both built on
-  ``pin.computeCentroidalMap`` and the frame Jacobian;
+* the centroidal momentum map ``A`` (``pin.computeCentroidalMap``) and the
+  end-effector frame Jacobian ``J`` (``pin.getFrameJacobian``) of one kinematic
+  pass, assembled into the GJM (Titus 1998 Eq. 121, both momenta zero; by
+  ``jacobians._core.generalized_from``) or the attitude-controlled Jacobian
+  (Eq. 141: linear momentum zero, columns ``[omega_B, theta_dot]``);
 * for the end-effector offset from the system centre of mass,
-  ``rho = p_ee - c`` (world axes): in free-floating mode the CoM
-  (``data.com[0]``) and end-effector placement (``data.oMf``) that those two
-  Pinocchio calls leave in ``data``; in attitude-controlled mode the Jacobian's
-  base-rate columns (``-[rho]x``). Neither needs a second kinematic pass
+  ``rho = p_ee - c`` (world axes), the base-rate block
+  ``B = J_w - A_vw / m_T``, which equals ``-[rho]x`` at identity base attitude
+  (a base rotation about the fixed CoM moves the end effector by
+  ``omega x rho``): no position is read per configuration
   (:func:`ee_offsets`, ``pin.centerOfMass`` and ``pin.updateFramePlacement``,
-  is kept as the reference).
+  is kept as the reference);
+* for derivatives, the time variations of ``A`` and ``J`` along unit arm rates
+  (:mod:`smm_dynamics.jacobians.derivatives`), and
+  ``d rho / d theta = J_theta - A_v,theta / m_T`` (base held).
 
 The singular values of these Jacobians and ``|rho|`` do not depend on the base
-pose (seed 002 Eq. 125), so the identity base pose loses nothing. Only the
+pose (Titus 1998 Eq. 125), so the identity base pose loses nothing. Only the
 linear algebra on the stacks (smallest singular value, determinant) is done
 here, with NumPy. The robot (a :class:`~smm_dynamics.model.SpaceManipulator`,
 whose ``pin.Model`` pickles exactly) is what worker processes and Dask workers
@@ -35,13 +37,17 @@ import numpy as np
 import pinocchio as pin
 
 from smm_dynamics.jacobians import attitude_controlled_jacobian
-from smm_dynamics.jacobians._core import generalized_jacobian_with_offsets
+from smm_dynamics.jacobians._args import check_configurations
+from smm_dynamics.jacobians._batch import CHUNK, collect_centroidal
+from smm_dynamics.jacobians._core import generalized_from
+from smm_dynamics.jacobians.derivatives import gjm_and_derivative, stack_derivatives
 
 __all__ = [
     "base_dim",
     "configurations",
     "ee_offsets",
     "evaluate",
+    "linearise",
     "offsets_from_attitude_columns",
     "sigma_min",
     "signed_det",
@@ -125,6 +131,17 @@ def offsets_from_attitude_columns(robot: Any, J: np.ndarray) -> np.ndarray:
     return rho
 
 
+def _free_floating_block(robot: Any, Q: np.ndarray, data: pin.Data) -> tuple[np.ndarray, np.ndarray]:
+    """GJM and ``rho`` of one block of checked configurations at identity base attitude (private)."""
+    A, J6 = collect_centroidal(robot, Q, data=data)
+    J = J6[:, : task_dim(robot)]  # position rows x, y(, z): contiguous
+    k = base_dim(robot)
+    nl, nb = robot.n_base_v - k, robot.n_base_v
+    # the base-rate block B = J_w - A_vw / m_T (linear rows) is -[rho]x at identity base attitude (Eq. 141)
+    B = J[:, :, nl:nb] - A[:, :nl, nl:nb] / robot.total_mass
+    return generalized_from(robot, A, J, Q, False), offsets_from_attitude_columns(robot, B)
+
+
 def evaluate(robot: Any, theta: np.ndarray, mode: str = "free-floating") -> tuple[np.ndarray, np.ndarray]:
     """Momentum-constrained position Jacobian and end-effector offset from the system CoM.
 
@@ -139,14 +156,58 @@ def evaluate(robot: Any, theta: np.ndarray, mode: str = "free-floating") -> tupl
         (N, m, k + n_arm) (attitude-controlled, columns ``[omega_B, theta_dot]``),
         end-effector velocity in world axes [m/s per rad/s or per m/s],
         ``m = 2`` planar (rows x, y) or 3; ``rho`` the end-effector position
-        relative to the system CoM [m], world axes, shape (N, 3).
+        relative to the system CoM [m], world axes, shape (N, 3), read off the
+        base-rate columns of the same Jacobians (no second kinematic pass).
     """
     Q = configurations(robot, theta)
     data = robot.create_data()
     if mode == "attitude-controlled":  # the base-rate columns hold rho: no second kinematic pass
         J = attitude_controlled_jacobian(robot, Q, data=data)
         return J, offsets_from_attitude_columns(robot, J)
-    return generalized_jacobian_with_offsets(robot, Q, data=data)  # rho from the same Pinocchio pass
+    Q, _ = check_configurations(robot, Q)
+    if Q.shape[0] <= CHUNK:
+        return _free_floating_block(robot, Q, data)
+    parts = [_free_floating_block(robot, Q[s : s + CHUNK], data) for s in range(0, Q.shape[0], CHUNK)]
+    return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+
+
+def linearise(
+    robot: Any, theta: np.ndarray, mode: str = "free-floating"
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Jacobians and end-effector offsets with their analytic derivatives in the arm coordinates.
+
+    The derivatives are the time variations of Pinocchio's centroidal map and
+    frame Jacobian along each unit arm rate (base held at the origin, identity
+    attitude), combined by :func:`smm_dynamics.jacobians.derivatives.gjm_and_derivative`.
+
+    Args:
+        robot: The SpaceManipulator.
+        theta: Arm joint positions (N, n) [rad or m].
+        mode: ``"free-floating"`` or ``"attitude-controlled"``.
+
+    Returns:
+        ``(J, dJ, rho, drho)``: ``J`` as :func:`evaluate` (N, m, kc); ``dJ``
+        (N, m, kc, n) with ``dJ[..., l] = dJ/dtheta_l``; ``rho`` (N, 3) [m];
+        ``drho`` (N, 3, n) [m per rad or m per m], world axes.
+    """
+    Q = configurations(robot, theta)
+    N, n = theta.shape
+    V = np.zeros((n, robot.model.nv))
+    V[np.arange(n), robot.n_base_v + np.arange(n)] = 1.0
+    A, J, dA, dJ = stack_derivatives(robot, Q, V, "position")
+    k = base_dim(robot)
+    nl, nb, mT = robot.n_base_v - k, robot.n_base_v, robot.total_mass
+    drho = np.zeros((N, 3, n))
+    # base held: d rho / d theta = J_ee,theta - J_com,theta (A's linear rows are m_T J_com)
+    drho[:, :nl] = J[:, :nl, nb:] - A[:, :nl, nb:] / mT
+    if mode == "attitude-controlled":
+        Jc = J[:, :, nl:].copy()
+        Jc[:, :nl] -= A[:, :nl, nl:] / mT
+        dJc = dJ[:, :, :, nl:].copy()
+        dJc[:, :, :nl] -= dA[:, :, :nl, nl:] / mT
+        return Jc, np.moveaxis(dJc, 1, -1), offsets_from_attitude_columns(robot, Jc), drho
+    G, dG, B, _ = gjm_and_derivative(robot, A, J, dA, dJ, Q)
+    return G, np.moveaxis(dG, 1, -1), offsets_from_attitude_columns(robot, B), drho
 
 
 def sigma_min(J: np.ndarray) -> np.ndarray:

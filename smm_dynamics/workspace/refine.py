@@ -29,17 +29,31 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from smm_dynamics.workspace.kinematics import evaluate, sigma_min
+from smm_dynamics.workspace.kinematics import evaluate, linearise, sigma_min
 
 if TYPE_CHECKING:
     from smm_dynamics.model.space_manipulator import SpaceManipulator
 
-__all__ = ["FD_STEP", "SIGMA_TOL", "edge_roots", "fd_stencil", "minors", "newton", "polish_extreme", "slice_minima"]
+__all__ = [
+    "DERIVATIVES",
+    "FD_STEP",
+    "SIGMA_TOL",
+    "edge_roots",
+    "fd_stencil",
+    "linearised",
+    "minors",
+    "minors_derivative",
+    "newton",
+    "polish_extreme",
+    "slice_minima",
+]
 
 #: A configuration is singular when the smallest singular value of its Jacobian is below this.
 SIGMA_TOL = 1e-9
-#: Forward-difference step in joint space [rad or m].
+#: Forward-difference step in joint space [rad or m] (reference path only).
 FD_STEP = 1e-7
+#: ``"analytic"`` (Pinocchio time variations, the default) or ``"fd"`` (forward differences, the reference).
+DERIVATIVES = "analytic"
 
 
 def minors(J: np.ndarray, selection: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, Any]:
@@ -83,39 +97,119 @@ def minors(J: np.ndarray, selection: tuple[np.ndarray, np.ndarray] | None = None
     return out / scale[:, None], selection
 
 
-def fd_stencil(
+def _cofactors(S: np.ndarray) -> np.ndarray:
+    """Cofactor matrices of a stack of 1x1, 2x2 or 3x3 matrices (K, p, p): ``d det S = sum C * dS``."""
+    p = S.shape[-1]
+    if p == 1:
+        return np.ones_like(S)
+    if p == 2:
+        C = np.empty_like(S)
+        C[:, 0, 0], C[:, 0, 1], C[:, 1, 0], C[:, 1, 1] = S[:, 1, 1], -S[:, 1, 0], -S[:, 0, 1], S[:, 0, 0]
+        return C
+    a, b, c = S[:, 0, 0], S[:, 0, 1], S[:, 0, 2]
+    d, e, f = S[:, 1, 0], S[:, 1, 1], S[:, 1, 2]
+    g, h, i = S[:, 2, 0], S[:, 2, 1], S[:, 2, 2]
+    C = np.empty_like(S)
+    C[:, 0, 0], C[:, 0, 1], C[:, 0, 2] = e * i - f * h, f * g - d * i, d * h - e * g
+    C[:, 1, 0], C[:, 1, 1], C[:, 1, 2] = c * h - b * i, a * i - c * g, b * g - a * h
+    C[:, 2, 0], C[:, 2, 1], C[:, 2, 2] = b * f - c * e, c * d - a * f, a * e - b * d
+    return C
+
+
+def _det_and_gradient(S: np.ndarray, dS: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``det S`` (K,) and its derivatives ``sum_ij C_ij dS_ij`` (K, n) for S (K, p, p), dS (K, p, p, n)."""
+    C = _cofactors(S)
+    p = S.shape[-1]
+    det = np.einsum("kj,kj->k", S[:, 0], C[:, 0]) if p > 1 else S[:, 0, 0]
+    return det, np.einsum("kij,kijn->kn", C, dS)
+
+
+def minors_derivative(J: np.ndarray, dJ: np.ndarray, selection: Any) -> tuple[np.ndarray, np.ndarray]:
+    """The bordered minors of :func:`minors` and their exact derivatives.
+
+    Args:
+        J: Jacobians (K, m, k), m <= 3.
+        dJ: Their derivatives (K, m, k, n), ``dJ[..., l] = dJ/dtheta_l``.
+        selection: Pivot selection of :func:`minors` (None for square ``J``).
+
+    Returns:
+        ``(F, D)``: minors (K, c) as :func:`minors` and ``dF/dtheta`` (K, c, n).
+    """
+    K, m, k = J.shape
+    if m == k:
+        d, dd = _det_and_gradient(J, dJ)
+        return d[:, None], dd[:, None, :]
+    rows, cols = selection
+    others = np.array([[c for c in range(k) if c not in set(cs)] for cs in cols.tolist()])
+    idx = np.arange(K)
+    pr, pc = idx[:, None, None], rows[:, :, None]
+    pdet, dpdet = _det_and_gradient(J[pr, pc, cols[:, None, :]], dJ[pr, pc, cols[:, None, :]])
+    scale = np.where(np.abs(pdet) > 0, pdet, 1.0)
+    F = np.empty((K, others.shape[1]))
+    D = np.empty((K, others.shape[1], dJ.shape[-1]))
+    for t in range(others.shape[1]):
+        cc = np.concatenate((cols, others[:, t : t + 1]), axis=1)[:, None, :]
+        d, dd = _det_and_gradient(J[idx[:, None, None], np.arange(m)[None, :, None], cc],
+                                  dJ[idx[:, None, None], np.arange(m)[None, :, None], cc])  # fmt: skip
+        F[:, t] = d / scale
+        D[:, t] = (dd - (d / scale)[:, None] * dpdet) / scale[:, None]
+    return F, D
+
+
+def linearised(
     robot: SpaceManipulator, mode: str, theta: np.ndarray, singular: bool = True, selection: Any = None
-) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray, np.ndarray]:
-    """One batched evaluation at each configuration and its ``n`` forward-difference neighbours.
+) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray, np.ndarray, np.ndarray]:
+    """Minors, end-effector offsets and their derivatives at each configuration (one batched pass).
+
+    Analytic (:func:`~smm_dynamics.workspace.kinematics.linearise`, Pinocchio's
+    time variations) unless :data:`DERIVATIVES` is ``"fd"``, the forward-difference
+    reference (:func:`fd_stencil`).
 
     Args:
         robot: The SpaceManipulator.
         mode: Jacobian kind.
         theta: Configurations (K, n) [rad or m].
         singular: Also return the bordered minors and their derivative.
-        selection: Pivot selection of :func:`minors` ((K, m-1) arrays), or None to
-            choose it at ``theta``; it is held fixed across the stencil.
+        selection: Pivot selection of :func:`minors` ((K, m-1) arrays), or None to choose it at ``theta``.
 
     Returns:
-        ``(F, D, rho, J0)``: minors at ``theta`` (K, c) and their forward
-        differences ``dF/dtheta`` (K, c, n) (both None unless ``singular``), the
-        end-effector offsets at the stencil points (K, n + 1, 3) [m] (index 0 at
-        ``theta``, ``1 + i`` with coordinate ``i`` advanced by the step), and the
-        Jacobians at ``theta`` (K, m, k).
+        ``(F, D, rho, drho, J)``: minors (K, c) and ``dF/dtheta`` (K, c, n) (None
+        unless ``singular``), ``rho`` (K, 3) [m] and ``d rho / d theta`` (K, 3, n),
+        and the Jacobians (K, m, kc).
+    """
+    if DERIVATIVES == "fd":
+        return fd_stencil(robot, mode, theta, singular, selection)
+    J, dJ, rho, drho = linearise(robot, theta, mode)
+    if not singular:
+        return None, None, rho, drho, J
+    if selection is None:
+        selection = minors(J)[1]
+    F, D = minors_derivative(J, dJ, selection)
+    return F, D, rho, drho, J
+
+
+def fd_stencil(
+    robot: SpaceManipulator, mode: str, theta: np.ndarray, singular: bool = True, selection: Any = None
+) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`linearised` by forward differences (step :data:`FD_STEP`): the reference for the analytic path.
+
+    One batched evaluation at each configuration and its ``n`` neighbours, with
+    the pivot selection held fixed across the stencil. Same returns as :func:`linearised`.
     """
     K, n = theta.shape
     X = np.repeat(theta[:, None, :], n + 1, axis=1)
     X[:, 1:, :] += FD_STEP * np.eye(n)
     J, rho = evaluate(robot, X.reshape(-1, n), mode)
     rho = rho.reshape(K, n + 1, 3)
+    drho = np.swapaxes((rho[:, 1:] - rho[:, :1]) / FD_STEP, 1, 2)
     J = J.reshape(K, n + 1, *J.shape[1:])
     if not singular:
-        return None, None, rho, J[:, 0]
+        return None, None, rho[:, 0], drho, J[:, 0]
     if selection is None:
         selection = minors(J[:, 0])[1]
     rep = tuple(np.repeat(s_, n + 1, axis=0) for s_ in selection) if selection else None
     F = minors(J.reshape(-1, *J.shape[2:]), rep)[0].reshape(K, n + 1, -1)
-    return F[:, 0], np.swapaxes((F[:, 1:] - F[:, :1]) / FD_STEP, 1, 2), rho, J[:, 0]
+    return F[:, 0], np.swapaxes((F[:, 1:] - F[:, :1]) / FD_STEP, 1, 2), rho[:, 0], drho, J[:, 0]
 
 
 def newton(
@@ -160,7 +254,7 @@ def newton(
         ta = th[a]
         if it == iterations - 1:
             break
-        F, D, _, J = fd_stencil(robot, mode, ta)  # minors and their forward differences, pivots held fixed
+        F, D, _, _, J = linearised(robot, mode, ta)  # minors and their derivatives, pivots chosen at ta
         done = sigma_min(J) < 0.01 * SIGMA_TOL
         at_bound = fro[a] | (ta <= lo + 1e-13) | (ta >= hi - 1e-13)
         D[np.broadcast_to(at_bound[:, None, :], D.shape)] = 0.0
@@ -289,14 +383,14 @@ def polish_extreme(
     cache: dict[bytes, tuple[np.ndarray, ...]] = {}
 
     def stencil(x: np.ndarray) -> tuple[np.ndarray, ...]:
-        # objective, constraints and their forward differences from one batched evaluation
+        # objective, constraints and their derivatives from one batched evaluation
         key = x.tobytes()
         if key not in cache:
-            F, D, rho, _ = fd_stencil(robot, mode, x[None], singular, sel)
-            f = -sign * np.einsum("ni,ni->n", rho[0], rho[0])
-            g = (f[1:] - f[0]) / FD_STEP
+            F, D, rho, drho, _ = linearised(robot, mode, x[None], singular, sel)
+            f = -sign * float(rho[0] @ rho[0])
+            g = -sign * 2.0 * (rho[0] @ drho[0])  # gradient of -sign |rho|^2 (n,)
             cache.clear()
-            cache[key] = (f[0], g, None if F is None else F[0], None if D is None else D[0])
+            cache[key] = (f, g, None if F is None else F[0], None if D is None else D[0])
         return cache[key]
 
     cons = []
@@ -353,8 +447,8 @@ def _closest_to_com(
     sel = minors(J0)[1] if singular else None
     best, r_best = x, float(np.linalg.norm(rho[0]))
     for _ in range(20):
-        F, D, rho, _ = fd_stencil(robot, mode, best[None], singular, sel)
-        G, DG = rho[0, 0], ((rho[0, 1:] - rho[0, :1]) / FD_STEP).T  # rho and d rho / d theta (3, n)
+        F, D, rho, drho, _ = linearised(robot, mode, best[None], singular, sel)
+        G, DG = rho[0], drho[0]  # rho (3,) and d rho / d theta (3, n)
         if singular:
             G, DG = np.concatenate((G, F[0])), np.concatenate((DG, D[0]))
         cand = np.clip(best - np.linalg.lstsq(DG, G, rcond=None)[0], lo, hi)

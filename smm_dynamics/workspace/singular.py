@@ -18,7 +18,7 @@ import numpy as np
 from smm_dynamics.workspace import intervals as iv
 from smm_dynamics.workspace.kinematics import evaluate, sigma_min
 from smm_dynamics.workspace.parallel import Progress, run_calls
-from smm_dynamics.workspace.refine import FD_STEP, SIGMA_TOL, edge_roots, fd_stencil, newton, slice_minima
+from smm_dynamics.workspace.refine import SIGMA_TOL, edge_roots, linearised, newton, slice_minima
 from smm_dynamics.workspace.sampling import TWO_PI, Design
 
 if TYPE_CHECKING:
@@ -313,9 +313,8 @@ def trace_radius(
         if not len(a):
             break
         ta = th[a]
-        _, D, rho, _ = fd_stencil(robot, mode, ta)  # D: (Pa, c, n)
-        r2 = np.einsum("kji,kji->kj", rho, rho)
-        g = (r2[:, 1:] - r2[:, :1]) / FD_STEP  # gradient of |rho|^2 (Pa, n)
+        _, D, rho, drho, _ = linearised(robot, mode, ta)  # D: (Pa, c, n)
+        g = 2.0 * np.einsum("ki,kin->kn", rho, drho)  # gradient of |rho|^2 (Pa, n)
         t = g - np.einsum("kij,kj->ki", np.linalg.pinv(D, rcond=1e-10), np.einsum("kij,kj->ki", D, g))
         t *= sign
         t[((ta <= lo + 1e-12) & (t < 0)) | ((ta >= hi - 1e-12) & (t > 0))] = 0.0
