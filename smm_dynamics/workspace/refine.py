@@ -221,7 +221,9 @@ def newton(
     periodic: np.ndarray,
     frozen: np.ndarray | None = None,
     iterations: int = 40,
-) -> tuple[np.ndarray, np.ndarray]:
+    with_offsets: bool = False,
+    chord: bool = False,
+) -> tuple[np.ndarray, ...]:
     """Gauss-Newton (minimum-norm steps) from each seed onto the singular set, inside the joint box.
 
     Coordinates marked ``frozen`` (and non-periodic coordinates that reach a
@@ -237,9 +239,15 @@ def newton(
         periodic: Periodic axes (n,) (not clipped).
         frozen: Coordinates to hold per seed (K, n) bool, or None.
         iterations: Maximum Gauss-Newton iterations.
+        with_offsets: Also return the end-effector offsets there.
+        chord: Keep the first iterate's derivative (and pivots) for all steps
+            (chord method: one Pinocchio pass per step instead of ``n + 1``;
+            linear instead of quadratic convergence; for the corrector of a
+            continuation, which starts close to the set).
 
     Returns:
-        ``(theta, sigma)``: final configurations (K, n) and sigma_min there (K,).
+        ``(theta, sigma)``: final configurations (K, n) and sigma_min there (K,);
+        with ``with_offsets`` also ``rho`` (K, 3) [m].
     """
     th = np.array(theta0, dtype=float)
     K, n = th.shape
@@ -247,6 +255,7 @@ def newton(
     lo = np.where(periodic, -np.inf, lower)
     hi = np.where(periodic, np.inf, upper)
     active = np.ones(K, dtype=bool)
+    P = sel = None  # chord: pseudo-inverse of the first iterate's derivative, and its pivots
     for it in range(iterations):
         if not active.any():
             break
@@ -254,18 +263,28 @@ def newton(
         ta = th[a]
         if it == iterations - 1:
             break
-        F, D, _, _, J = linearised(robot, mode, ta)  # minors and their derivatives, pivots chosen at ta
+        if P is None:
+            F, D, _, _, J = linearised(robot, mode, ta)  # minors and their derivatives, pivots chosen at ta
+            at_bound = fro[a] | (ta <= lo + 1e-13) | (ta >= hi - 1e-13)
+            D[np.broadcast_to(at_bound[:, None, :], D.shape)] = 0.0
+            Pa = np.linalg.pinv(D, rcond=1e-8)
+            if chord:
+                P, sel = Pa, minors(J)[1]
+        else:  # chord step: new minors with the pivots and derivative of the first iterate
+            J, _ = evaluate(robot, ta, mode)
+            F = minors(J, None if sel is None else (sel[0][a], sel[1][a]))[0]
+            Pa = P[a]
         done = sigma_min(J) < 0.01 * SIGMA_TOL
-        at_bound = fro[a] | (ta <= lo + 1e-13) | (ta >= hi - 1e-13)
-        D[np.broadcast_to(at_bound[:, None, :], D.shape)] = 0.0
-        step = np.einsum("kij,kj->ki", np.linalg.pinv(D, rcond=1e-8), F)
+        step = np.einsum("kij,kj->ki", Pa, F)
         # limit step length to one radian-or-metre to stay local
         norm = np.linalg.norm(step, axis=1)
         step *= np.minimum(1.0, 0.5 / np.maximum(norm, 1e-300))[:, None]
         new = np.clip(ta - step, lo, hi)
         th[a] = np.where(done[:, None], ta, new)
         active[a[done]] = False
-    J, _ = evaluate(robot, th, mode)
+    J, rho = evaluate(robot, th, mode)
+    if with_offsets:
+        return th, sigma_min(J), rho
     return th, sigma_min(J)
 
 

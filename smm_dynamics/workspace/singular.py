@@ -38,8 +38,10 @@ __all__ = [
 TRACE_SEEDS = 48
 #: Seeds per refinement task (fixed: results do not depend on the worker count).
 SEED_CHUNK = 512
-#: Seeds per tracing task.
-TRACE_CHUNK = 24
+#: Traces (a seed and a direction) per tracing task: both directions of a round's 48 seeds make two tasks.
+TRACE_CHUNK = 48
+#: Corrector of the tracing continuation: chord Newton (one derivative per step).
+CORRECTOR = {"iterations": 8, "chord": True}
 #: Most seeds refined by Newton (the lowest-sigma ones are kept).
 MAX_SEEDS = 40000
 
@@ -74,14 +76,19 @@ def traced_bands(
             break
         idx = idx[np.argsort(s_rad[idx], kind="stable")]
         pick = np.unique(idx[np.linspace(0, len(idx) - 1, min(per_round, len(idx))).astype(int)])
-        chunks = [pick[a : a + TRACE_CHUNK] for a in range(0, len(pick), TRACE_CHUNK)]
-        calls = [(robot, mode, sing[c], sign, lo, hi, periodic) for sign in (1.0, -1.0) for c in chunks]
+        # both directions of every seed in one list of traces, cut into fixed tasks
+        seeds = np.concatenate((pick, pick))
+        signs = np.concatenate((np.ones(len(pick)), -np.ones(len(pick))))
+        calls = [
+            (robot, mode, sing[seeds[a : a + TRACE_CHUNK]], signs[a : a + TRACE_CHUNK], lo, hi, periodic)
+            for a in range(0, len(seeds), TRACE_CHUNK)
+        ]
         bar = Progress(len(calls), label=f"tracing, round {rnd + 1}", enabled=progress)
         res = run_calls(trace_radius, calls, workers=workers, scheduler=scheduler, progress=bar)
-        up_th = np.concatenate([r[0] for r in res[: len(chunks)]])
-        up_r = np.concatenate([r[1] for r in res[: len(chunks)]])
-        dn_th = np.concatenate([r[0] for r in res[len(chunks) :]])
-        dn_r = np.concatenate([r[1] for r in res[len(chunks) :]])
+        end_th = np.concatenate([r[0] for r in res])
+        end_r = np.concatenate([r[1] for r in res])
+        up_th, dn_th = end_th[: len(pick)], end_th[len(pick) :]
+        up_r, dn_r = end_r[: len(pick)], end_r[len(pick) :]
         for j in range(len(pick)):
             bands.append((float(dn_r[j]), float(up_r[j])))
             cfg.append((dn_th[j], up_th[j]))
@@ -268,7 +275,7 @@ def trace_radius(
     robot: SpaceManipulator,
     mode: str,
     theta: np.ndarray,
-    sign: float,
+    sign: float | np.ndarray,
     lower: np.ndarray,
     upper: np.ndarray,
     periodic: np.ndarray,
@@ -290,7 +297,7 @@ def trace_radius(
         robot: The SpaceManipulator.
         mode: Jacobian kind.
         theta: Singular seeds (P, n).
-        sign: +1 to trace outwards, -1 inwards.
+        sign: +1 to trace outwards, -1 inwards; a scalar or one per seed (P,).
         lower: Lower limits (n,).
         upper: Upper limits (n,).
         periodic: Periodic axes (n,).
@@ -302,6 +309,7 @@ def trace_radius(
     """
     th = np.array(theta, dtype=float)
     P = th.shape[0]
+    sgn = np.broadcast_to(np.asarray(sign, dtype=float), (P,))
     lo = np.where(periodic, -np.inf, lower)
     hi = np.where(periodic, np.inf, upper)
     _, rho = evaluate(robot, th, mode)
@@ -316,15 +324,14 @@ def trace_radius(
         _, D, rho, drho, _ = linearised(robot, mode, ta)  # D: (Pa, c, n)
         g = 2.0 * np.einsum("ki,kin->kn", rho, drho)  # gradient of |rho|^2 (Pa, n)
         t = g - np.einsum("kij,kj->ki", np.linalg.pinv(D, rcond=1e-10), np.einsum("kij,kj->ki", D, g))
-        t *= sign
+        t *= sgn[a, None]
         t[((ta <= lo + 1e-12) & (t < 0)) | ((ta >= hi - 1e-12) & (t > 0))] = 0.0
         norm = np.linalg.norm(t, axis=1)
         still = norm > 1e-6 * np.maximum(np.linalg.norm(g, axis=1), 1e-12)  # not yet stationary on the set
         cand = np.clip(ta + (alpha[a] / np.maximum(norm, 1e-300))[:, None] * t, lo, hi)
-        cand, s = newton(robot, mode, cand, lower, upper, periodic, iterations=6)
-        _, rc = evaluate(robot, cand, mode)
+        cand, s, rc = newton(robot, mode, cand, lower, upper, periodic, with_offsets=True, **CORRECTOR)
         rn = np.linalg.norm(rc, axis=1)
-        ok = still & (s < SIGMA_TOL) & (sign * (rn - r[a]) > 0) & (np.linalg.norm(cand - ta, axis=1) < 3 * alpha[a])
+        ok = still & (s < SIGMA_TOL) & (sgn[a] * (rn - r[a]) > 0) & (np.linalg.norm(cand - ta, axis=1) < 3 * alpha[a])
         th[a[ok]], r[a[ok]] = cand[ok], rn[ok]
         alpha[a] = np.where(ok, np.minimum(1.5 * alpha[a], 3 * step), 0.5 * alpha[a])
         active[a[~still | (alpha[a] < 1e-7)]] = False
