@@ -11,6 +11,7 @@ import io
 import json
 import math
 import os
+import stat
 import tempfile
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -20,7 +21,7 @@ import numpy as np
 
 from smm_dynamics.exceptions import OutputError
 
-__all__ = ["atomic_write", "save_figure", "write_bytes", "write_json", "write_npz", "write_text"]
+__all__ = ["atomic_write", "check_destination", "save_figure", "write_bytes", "write_json", "write_npz", "write_text"]
 
 
 def _read_umask() -> int:
@@ -38,11 +39,45 @@ def _default_mode() -> int:
     return 0o666 & ~_UMASK
 
 
+def check_destination(dest: Path) -> None:
+    """Refuse a destination that exists and is not a regular file (a folder, device node, FIFO, socket).
+
+    Such a path is never replaced: renaming a file over ``/dev/null`` or a FIFO
+    would swap the node for a regular file.
+
+    Raises:
+        OutputError: Naming the path and what it is.
+    """
+    try:
+        st = os.lstat(dest)
+    except FileNotFoundError:
+        return
+    except OSError as exc:
+        raise OutputError(str(dest), exc.strerror or str(exc)) from None
+    if stat.S_ISREG(st.st_mode):
+        return
+    kind = (
+        "a directory"
+        if stat.S_ISDIR(st.st_mode)
+        else "a symbolic link"
+        if stat.S_ISLNK(st.st_mode)
+        else "a FIFO"
+        if stat.S_ISFIFO(st.st_mode)
+        else "a device node"
+        if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode)
+        else "a socket"
+        if stat.S_ISSOCK(st.st_mode)
+        else "not a regular file"
+    )
+    raise OutputError(str(dest), f"it is {kind}; only regular files or new paths are written")
+
+
 def atomic_write(path: str | os.PathLike[str], writer: Callable[[IO[bytes]], None]) -> Path:
     """Write a file atomically.
 
     Args:
-        path: Destination path; its parent folder is created if missing.
+        path: Destination path; its parent folder is created if missing. It must
+            be new or a regular file (never a folder, symbolic link, device node, FIFO or socket).
         writer: Called with a binary file object open on a temporary file in the
             destination folder; it writes the whole content.
 
@@ -50,15 +85,17 @@ def atomic_write(path: str | os.PathLike[str], writer: Callable[[IO[bytes]], Non
         The destination path.
 
     Raises:
-        OutputError: The folder cannot be created (e.g. a file is in the way) or the
-            destination is a directory.
+        OutputError: The folder cannot be created (e.g. a file is in the way),
+            the destination is not a regular file, or writing fails (no space
+            left, no permission, read-only file system); the previous file is kept.
     """
     dest = Path(path)
     try:
         dest.parent.mkdir(parents=True, exist_ok=True)
-        if dest.is_dir():
-            raise IsADirectoryError(f"{dest} is a directory")
+        check_destination(dest)
         fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent)
+    except OutputError:
+        raise
     except OSError as exc:
         raise OutputError(str(dest), exc.strerror or str(exc)) from None
     try:
@@ -67,12 +104,15 @@ def atomic_write(path: str | os.PathLike[str], writer: Callable[[IO[bytes]], Non
             fh.flush()
             os.fsync(fh.fileno())
         os.chmod(tmp, _default_mode())
+        check_destination(dest)  # still not replaced by a special file meanwhile
         os.replace(tmp, dest)
-    except BaseException:
+    except BaseException as exc:
         try:
             os.unlink(tmp)
         except FileNotFoundError:
             pass
+        if isinstance(exc, OSError) and not isinstance(exc, OutputError):
+            raise OutputError(str(dest), exc.strerror or str(exc)) from None
         raise
     return dest
 

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 __all__ = [
+    "CorruptFile",
     "InputError",
     "InvalidCluster",
     "InvalidInertia",
@@ -25,6 +26,7 @@ __all__ = [
     "NoActuatedJoint",
     "NonFiniteValue",
     "OutputError",
+    "ResourceLimit",
     "SMMError",
     "ShapeError",
     "SingularConfiguration",
@@ -33,6 +35,7 @@ __all__ = [
     "UnknownJoint",
     "UnknownModel",
     "UnknownScenario",
+    "WorkerError",
 ]
 
 
@@ -295,3 +298,47 @@ class OutputError(SMMError, OSError):
         self.path = str(path)
         self.reason = reason
         super().__init__(f"cannot write {self.path}: {reason}")
+
+
+# --------------------------------------------------------------------------- workspace maps: workers, files, budgets
+
+
+class WorkerError(SMMError):
+    """A local worker process of a workspace map ended unexpectedly (killed, out of memory).
+
+    Attributes:
+        reason: What happened.
+    """
+
+    def __init__(self, reason: str) -> None:
+        self.reason = reason
+        super().__init__(f"workspace map worker failed: {reason}")
+
+
+class CorruptFile(InvalidParameter):
+    """A file that should hold saved toolkit data cannot be read as such.
+
+    Attributes:
+        path: The file.
+        reason: What is wrong (missing entry, wrong type or shape, too large, not an archive).
+    """
+
+    def __init__(self, path: str, reason: str) -> None:
+        self.path = str(path)
+        super().__init__("path", self.path, reason)
+
+
+class ResourceLimit(InvalidParameter):
+    """A request would need more memory than the budget allows (checked before any work).
+
+    Attributes:
+        name: The parameter that sets the size (e.g. ``"samples"``).
+        value: Its value.
+        need: The estimated need [bytes].
+        budget: The budget [bytes].
+    """
+
+    def __init__(self, name: str, value: Any, need: float, budget: float, hint: str = "") -> None:
+        self.need, self.budget = float(need), float(budget)
+        reason = f"needs about {need / 2**30:.3g} GiB of memory, more than the budget of {budget / 2**30:.3g} GiB"
+        super().__init__(name, value, reason + (f" ({hint})" if hint else ""))

@@ -14,14 +14,21 @@ from __future__ import annotations
 
 import argparse
 import ast
+import contextlib
+import errno
 import json
 import math
 import operator
+import os
+import signal
+import stat
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from smm_dynamics.exceptions import InvalidParameter
+from smm_dynamics._io import check_destination
+from smm_dynamics.exceptions import InvalidParameter, OutputError
 
 __all__ = ["add_map_parser", "parse_limit", "run_map"]
 
@@ -34,7 +41,7 @@ def _number(text: str) -> float:
     def ev(node: ast.AST) -> float:
         if isinstance(node, ast.Expression):
             return ev(node.body)
-        if isinstance(node, ast.Constant) and isinstance(node.value, int | float):
+        if isinstance(node, ast.Constant) and type(node.value) in (int, float):
             return float(node.value)
         if isinstance(node, ast.Name) and node.id == "pi":
             return math.pi
@@ -45,10 +52,15 @@ def _number(text: str) -> float:
             return _OPS[type(node.op)](ev(node.left), ev(node.right))
         raise ValueError(text)
 
+    if len(text) > 200 or not text.isascii():
+        raise InvalidParameter("--limit", text, "not a number (ASCII, at most 200 characters; e.g. 1.2, -pi/2)")
     try:
-        return ev(ast.parse(text.strip(), mode="eval"))
-    except (SyntaxError, ValueError, ZeroDivisionError):
+        value = ev(ast.parse(text.strip(), mode="eval"))
+    except (SyntaxError, ValueError, ZeroDivisionError, OverflowError, RecursionError, MemoryError, TypeError):
         raise InvalidParameter("--limit", text, "not a number (use e.g. 1.2, -pi/2, 3*pi/4)") from None
+    if not math.isfinite(value):
+        raise InvalidParameter("--limit", text, "must be a finite number")
+    return value
 
 
 def parse_limit(text: str) -> tuple[str, tuple[float, float]]:
@@ -57,7 +69,7 @@ def parse_limit(text: str) -> tuple[str, tuple[float, float]]:
     Raises:
         InvalidParameter: Malformed text.
     """
-    if "=" not in text or ":" not in text.split("=", 1)[1]:
+    if not isinstance(text, str) or "=" not in text or ":" not in text.split("=", 1)[1]:
         raise InvalidParameter("--limit", text, "expected JOINT=LO:HI, e.g. joint1=-pi/2:pi/2")
     name, rng = text.split("=", 1)
     lo, hi = rng.split(":", 1)
@@ -81,6 +93,13 @@ def add_map_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="Dask scheduler address (tcp://host:8786)")
     p.add_argument("--out", default=None, metavar="DIR", help="output folder (default map-MODEL)")
+    p.add_argument(
+        "--memory-budget",
+        type=float,
+        default=None,
+        metavar="GIB",
+        help="memory the samples may take [GiB] (default: half the available memory, or $SMM_MEMORY_BUDGET)",
+    )
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=run_map)
@@ -93,21 +112,150 @@ def _fmt(iv: list[tuple[float, float]]) -> str:
     return ", ".join(f"[{a:.4f}, {b:.4f}]" if b > a else f"{{{a:.4f}}}" for a, b in iv)
 
 
-def _write_outputs(wmap: Any, out: Path, *, plots: bool) -> tuple[list[Path], dict[str, Any]]:
-    """Write ``map.npz``, the figures and ``summary.json`` into ``out``, all or nothing.
+#: Files ``smm map`` writes; a folder holding anything else is never replaced.
+OUTPUT_NAMES = frozenset({"map.npz", "summary.json", "joint_space.png", "workspace.png", "radial_profile.png"})
 
-    The files are first written into a staging folder next to ``out`` and only
-    moved into ``out`` (``os.replace``, each atomic) once all of them exist, with
-    ``summary.json`` last; on any error or interruption the staging folder is removed.
+
+def check_output_folder(out: Path) -> None:
+    """Refuse, before any work, an output path that ``smm map`` must not replace.
+
+    The path must be new, or a folder holding only files of a previous ``smm
+    map`` run (:data:`OUTPUT_NAMES`); its parent must be a writable folder.
+
+    Raises:
+        OutputError: Naming the path: a file, device node, FIFO, socket or
+            symbolic link is in the way, the folder holds other files, or the
+            parent is missing, not a folder or not writable.
     """
-    import os
+    try:
+        st = os.lstat(out)
+    except FileNotFoundError:
+        st = None
+    except OSError as exc:
+        raise OutputError(str(out), exc.strerror or str(exc)) from None
+    if st is not None:
+        if not stat.S_ISDIR(st.st_mode):
+            check_destination(out)  # names what it is
+            raise OutputError(str(out), "a file is in the way; --out must be a folder")
+        try:
+            other = sorted(set(os.listdir(out)) - OUTPUT_NAMES)
+        except OSError as exc:
+            raise OutputError(str(out), exc.strerror or str(exc)) from None
+        if other:
+            raise OutputError(str(out), f"the folder holds files smm map did not write ({', '.join(other[:3])})")
+    parent = out.parent
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(str(parent), exc.strerror or str(exc)) from None
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise OutputError(str(parent), "the folder is not writable")
+
+
+def clean_stale_stages(out: Path) -> list[Path]:
+    """Remove staging folders ``.OUT.partial-PID-*`` next to ``out`` whose process has ended.
+
+    Folders of a process that still runs (a concurrent ``smm map``) are kept;
+    so are paths that are not folders of this user.
+
+    Returns:
+        The folders removed.
+    """
+    import shutil
+
+    removed = []
+    prefix = f".{out.name}.partial-"
+    try:
+        entries = list(os.scandir(out.parent))
+    except OSError:
+        return removed
+    for e in entries:
+        if not e.name.startswith(prefix) or not e.is_dir(follow_symlinks=False):
+            continue
+        pid = e.name[len(prefix) :].split("-", 1)[0]
+        try:
+            if e.stat(follow_symlinks=False).st_uid != os.getuid():
+                continue
+        except OSError:
+            continue
+        if pid.isdigit() and _pid_alive(int(pid)):
+            continue
+        shutil.rmtree(e.path, ignore_errors=True)
+        removed.append(Path(e.path))
+    return removed
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Atomically swap two paths (Linux ``renameat2(RENAME_EXCHANGE)``); False where unsupported."""
+    import ctypes
+    import ctypes.util
+
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        fn = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    at_fdcwd, rename_exchange = -100, 2
+    if fn(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange) == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP):
+        return False
+    raise OSError(err, os.strerror(err), str(b))
+
+
+def _commit(stage: Path, out: Path) -> None:
+    """Make ``stage`` the folder ``out`` with one rename; the previous ``out`` (if any) ends up at ``stage``."""
+    for _ in range(3):  # a concurrent run may create or replace ``out`` between the attempts
+        if os.path.lexists(out):
+            check_output_folder(out)
+            if _exchange(stage, out):
+                return
+            old = stage.with_name(stage.name + "-old")
+            os.rename(out, old)  # fallback without RENAME_EXCHANGE: two renames
+            os.rename(stage, out)
+            os.rename(old, stage)
+            return
+        try:
+            os.rename(stage, out)
+            os.mkdir(stage)  # the caller removes ``stage``; keep the invariant that it exists
+            return
+        except OSError as exc:
+            if exc.errno not in (errno.ENOTEMPTY, errno.EEXIST):
+                raise
+    raise OutputError(str(out), "another process keeps replacing the folder")
+
+
+def _write_outputs(wmap: Any, out: Path, *, plots: bool) -> tuple[list[Path], dict[str, Any]]:
+    """Write ``map.npz``, the figures and ``summary.json`` into a staging folder, then replace ``out`` with it.
+
+    The staging folder ``.OUT.partial-PID-XXXX`` lives next to ``out``; once
+    every file is in it, it becomes ``out`` by one atomic rename (an exchange
+    with the previous folder, which is then removed), so ``out`` always holds
+    one run's complete set, also when runs race. Interruptions are held off
+    during the rename; on any error or interruption the staging folder is
+    removed and the previous ``out`` is untouched.
+    """
     import shutil
     import tempfile
 
     from smm_dynamics._io import write_json
 
-    out.parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    check_output_folder(out)
+    try:
+        stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-{os.getpid()}-", dir=out.parent))
+    except OSError as exc:
+        raise OutputError(str(out.parent), exc.strerror or str(exc)) from None
     try:
         staged = [wmap.save(stage / "map.npz")]
         if plots:
@@ -115,18 +263,87 @@ def _write_outputs(wmap: Any, out: Path, *, plots: bool) -> tuple[list[Path], di
         summary = wmap.summary()
         summary["files"] = [str(out / p.name) for p in staged] + [str(out / "summary.json")]
         staged.append(write_json(stage / "summary.json", summary))
-        out.mkdir(parents=True, exist_ok=True)
-        written = []
-        for p in staged:  # summary.json last: its presence marks a complete output folder
-            os.replace(p, out / p.name)
-            written.append(out / p.name)
+        with _signals_held():
+            try:
+                _commit(stage, out)
+            except OSError as exc:
+                if isinstance(exc, OutputError):
+                    raise
+                raise OutputError(str(out), exc.strerror or str(exc)) from None
+            _STATE["committed"] = True
     finally:
         shutil.rmtree(stage, ignore_errors=True)
-    return written, summary
+    return [out / p.name for p in staged], summary
+
+
+@contextlib.contextmanager
+def _signals_held() -> Iterator[None]:
+    """Block SIGINT and SIGTERM (delivered after the block) where the platform allows it."""
+    sigs = {signal.SIGINT, signal.SIGTERM}
+    try:
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, sigs)
+    except (AttributeError, OSError, ValueError):
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, turned into an interruption of the main thread."""
+
+
+#: ``committed``: the output folder has been replaced (later signals no longer interrupt).
+_STATE = {"committed": False}
+
+
+def _on_signal(signum: int, frame: Any) -> None:
+    if _STATE["committed"]:
+        return  # the output is complete: finish normally
+    raise _Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+
+
+@contextlib.contextmanager
+def _interruptible() -> Iterator[None]:
+    """SIGINT and SIGTERM raise in the main thread while ``smm map`` runs (restored afterwards)."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    _STATE["committed"] = False
+    old = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
 
 
 def run_map(args: argparse.Namespace) -> int:
-    """Run ``smm map``; returns the exit status (0 ok, 130 interrupted). SMMErrors propagate."""
+    """Run ``smm map``; returns the exit status (0 ok, 130 SIGINT, 143 SIGTERM). SMMErrors propagate.
+
+    On an interruption at any moment every child process (workers, fork
+    server) is ended and the previous output folder is left as it was.
+    """
+    from smm_dynamics.workspace.parallel import end_workers
+
+    with _interruptible():
+        try:
+            return _run_map(args)
+        except KeyboardInterrupt as exc:
+            end_workers(helpers=True)
+            where = getattr(args, "out", None) or "the output folder"
+            print(f"smm map: interrupted; {where} was not changed", file=sys.stderr)
+            return 143 if isinstance(exc, _Terminated) else 130
+        except BaseException:
+            end_workers(helpers=True)
+            raise
+
+
+def _run_map(args: argparse.Namespace) -> int:
     from smm_dynamics.model import load
     from smm_dynamics.workspace import workspace_map
     from smm_dynamics.workspace.core import DEFAULT_RESOLUTION
@@ -137,25 +354,20 @@ def run_map(args: argparse.Namespace) -> int:
         limits[name] = rng
     robot = load(args.model)
     out = Path(args.out) if args.out else Path(f"map-{Path(str(args.model)).stem}")
-    try:
-        wmap = workspace_map(
-            robot,
-            resolution=args.resolution if args.resolution is not None else DEFAULT_RESOLUTION,
-            samples=args.samples,
-            mode=args.mode,
-            joint_limits=limits or None,
-            workers=args.workers,
-            scheduler=args.scheduler,
-            progress=not args.json or sys.stderr.isatty(),
-        )
-    except KeyboardInterrupt:
-        print("smm map: interrupted; nothing was written", file=sys.stderr)
-        return 130
-    try:
-        written, summary = _write_outputs(wmap, out, plots=not args.no_plots)
-    except KeyboardInterrupt:
-        print(f"smm map: interrupted while writing; nothing was written to {out}", file=sys.stderr)
-        return 130
+    check_output_folder(out)  # before any work
+    clean_stale_stages(out)
+    wmap = workspace_map(
+        robot,
+        resolution=args.resolution if args.resolution is not None else DEFAULT_RESOLUTION,
+        samples=args.samples,
+        mode=args.mode,
+        joint_limits=limits or None,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        progress=not args.json or sys.stderr.isatty(),
+        memory_budget=_budget(args),
+    )
+    written, summary = _write_outputs(wmap, out, plots=not args.no_plots)
     if args.json:
         print(json.dumps(summary, indent=2, default=str))
         return 0
@@ -173,3 +385,13 @@ def run_map(args: argparse.Namespace) -> int:
     for p in written:
         print(f"wrote {p}")
     return 0
+
+
+def _budget(args: argparse.Namespace) -> float | None:
+    """``--memory-budget`` in bytes (given in GiB), or None for the default."""
+    gib = getattr(args, "memory_budget", None)
+    if gib is None:
+        return None
+    if not (math.isfinite(gib) and 0 < gib <= 2**20):
+        raise InvalidParameter("--memory-budget", gib, "must be a positive number of GiB, at most 2**20")
+    return gib * 2**30

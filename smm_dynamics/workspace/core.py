@@ -91,6 +91,7 @@ def workspace_map(
     scheduler: Any = None,
     progress: bool = True,
     samples: int | None = None,
+    memory_budget: float | None = None,
 ) -> WorkspaceMap:
     """Map the reachable workspace, PDW and PIW of an SMM over its arm joint space.
 
@@ -110,6 +111,8 @@ def workspace_map(
             same chunks then run on that cluster.
         progress: Show a progress bar on stderr for runs longer than 2 s.
         samples: Force a Sobol design with this many samples.
+        memory_budget: Memory the sample arrays may take [bytes]; default
+            ``$SMM_MEMORY_BUDGET`` or half the memory available (checked before any work).
 
     Returns:
         The :class:`WorkspaceMap`. Identical for any ``workers``/``scheduler``.
@@ -122,11 +125,12 @@ def workspace_map(
         InvalidParameter: Bad mode, resolution, samples, workers, scheduler
             (including an address no Dask scheduler answers at within 10 s) or
             limits (all checked before any work starts).
+        ResourceLimit: The map would exceed the memory budget.
     """
     t0 = time.perf_counter()
     robot = _check_inputs(robot, mode, workers, scheduler)
     lower, upper = resolve_limits(robot, joint_limits)
-    design = make_design(robot, lower, upper, resolution, samples)
+    design = make_design(robot, lower, upper, resolution, samples, memory_budget)
     if not isinstance(scheduler, str):
         return _compute(robot, design, mode, workers, scheduler, progress, t0, resolution)
     client = connect(scheduler)  # once for all stages; an unreachable address fails here, before any work

@@ -5,10 +5,14 @@ chunk boundaries do not depend on the number of workers and every chunk is
 evaluated by the same top-level function :func:`evaluate_chunk`, so the result
 is bit-for-bit identical for one worker, many workers or a Dask cluster.
 
-Local workers are a ``concurrent.futures.ProcessPoolExecutor`` started with
-``forkserver`` (POSIX; the server preloads this module, so a pool starts in
-milliseconds after the first map) or ``spawn`` elsewhere; neither inherits
-threads or state from the caller. Dask is imported only when a scheduler is given.
+Local workers are one persistent ``concurrent.futures.ProcessPoolExecutor``
+per process (:func:`start_pool`; started on first use, or beforehand by the
+caller, e.g. outside a timed region), with ``forkserver`` (POSIX; the server
+preloads this module) or ``spawn`` elsewhere; neither inherits threads or
+state from the caller. Workers ignore SIGINT: the parent decides. On an
+interruption, :func:`end_workers` ends the workers and the fork server without
+waiting on locks the interrupted code may hold (multiprocessing's resource
+tracker then ends with the last process holding its pipe). Dask is imported only when a scheduler is given.
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ from __future__ import annotations
 import contextlib
 import multiprocessing
 import os
+import signal
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -31,7 +36,16 @@ from smm_dynamics.workspace.sampling import Design, points
 if TYPE_CHECKING:
     from smm_dynamics.model.space_manipulator import SpaceManipulator
 
-__all__ = ["CHUNK", "Progress", "connect", "evaluate_chunk", "evaluate_samples", "run_calls"]
+__all__ = [
+    "CHUNK",
+    "Progress",
+    "connect",
+    "end_workers",
+    "evaluate_chunk",
+    "evaluate_samples",
+    "run_calls",
+    "start_pool",
+]
 
 #: Samples per chunk (fixed: results must not depend on the worker count).
 CHUNK = 1 << 15
@@ -153,6 +167,131 @@ def _single_threaded_blas() -> Iterator[None]:
                 os.environ[k] = v
 
 
+#: The persistent local pool of this process and its size (see :func:`start_pool`).
+_POOL: ProcessPoolExecutor | None = None
+_POOL_SIZE = 0
+
+
+def _worker_init() -> None:
+    """Worker processes ignore SIGINT (a terminal's Ctrl-C reaches the whole group); the parent ends them."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def _ready() -> int:
+    return os.getpid()
+
+
+def start_pool(workers: int) -> ProcessPoolExecutor:
+    """The process-wide pool of ``workers`` local processes, started (all workers running) if needed.
+
+    A pool of another size is ended first. The fork server and the workers get
+    one BLAS/OpenMP thread each (the processes are the parallelism).
+
+    Args:
+        workers: Number of processes (>= 2).
+
+    Returns:
+        The pool (kept until :func:`end_workers` or interpreter exit).
+    """
+    global _POOL, _POOL_SIZE
+    if _POOL is not None and _POOL_SIZE == workers and not getattr(_POOL, "_broken", False):
+        return _POOL
+    end_workers(helpers=False)
+    with _single_threaded_blas():  # inherited by the fork server and the workers it forks
+        pool = ProcessPoolExecutor(max_workers=workers, mp_context=_context(), initializer=_worker_init)
+        _POOL, _POOL_SIZE = pool, workers
+        for f in [pool.submit(_ready) for _ in range(workers)]:  # start every worker now
+            f.result()
+    return pool
+
+
+def end_workers(helpers: bool = True, timeout: float = 2.0) -> None:
+    """End the local pool's processes and, with ``helpers``, the fork server.
+
+    Safe at any moment, including from an interruption of :func:`start_pool`:
+    processes are terminated (SIGTERM, then SIGKILL after ``timeout`` [s]) and
+    the fork server is stopped by closing its pipe, without taking the locks of
+    ``multiprocessing``, which the interrupted code may hold. The resource
+    tracker ends by itself once this process and the workers have ended.
+    """
+    global _POOL, _POOL_SIZE
+    pool, _POOL, _POOL_SIZE = _POOL, None, 0
+    procs = list((getattr(pool, "_processes", None) or {}).values()) if pool is not None else []
+    for p in procs:
+        with contextlib.suppress(Exception):
+            p.terminate()
+    if pool is not None:
+        with contextlib.suppress(Exception):
+            pool.shutdown(wait=False, cancel_futures=True)
+    pids = [p.pid for p in procs if p.pid]
+    if helpers:
+        pids += _stop_helpers()
+    _reap(pids, timeout)
+
+
+def _stop_helpers() -> list[int]:
+    """Close the pipe that keeps the fork server alive; its pid (or none).
+
+    multiprocessing's resource tracker is left alone: it ends by itself once
+    every process holding its pipe (this one, the workers) has ended, after
+    unlinking what they leaked; closing it earlier would unlink the semaphores
+    this process still finalises.
+    """
+    from multiprocessing import forkserver
+
+    pids = []
+    fs = forkserver._forkserver
+    if getattr(fs, "_forkserver_pid", None):
+        pids.append(fs._forkserver_pid)
+        with contextlib.suppress(OSError, TypeError):
+            os.close(fs._forkserver_alive_fd)
+        address = fs._forkserver_address
+        fs._forkserver_pid = fs._forkserver_alive_fd = fs._forkserver_address = None
+        with contextlib.suppress(OSError, TypeError, ValueError):
+            if isinstance(address, str) and not address.startswith("\0"):
+                os.unlink(address)
+    return pids
+
+
+def _reap(pids: list[int], timeout: float) -> None:
+    """Wait up to ``timeout`` [s] for ``pids`` to end (reaping our own children), then SIGKILL the rest."""
+    left = set(pids)
+    t_end = time.monotonic() + timeout
+    while left and time.monotonic() < t_end:
+        for pid in list(left):
+            if not _alive(pid):
+                left.discard(pid)
+        if left:
+            time.sleep(0.01)
+    for pid in left:
+        with contextlib.suppress(OSError):
+            os.kill(pid, signal.SIGKILL)
+    for pid in left:
+        _alive(pid)
+
+
+def _alive(pid: int) -> bool:
+    """Whether ``pid`` still runs; reaps it if it is a finished child of this process."""
+    try:
+        done, _ = os.waitpid(pid, os.WNOHANG)
+        return done == 0
+    except ChildProcessError:  # not our child (a worker forked by the fork server)
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return False
+        except PermissionError:
+            return True
+        try:
+            with open(f"/proc/{pid}/stat") as fh:
+                return fh.read().rsplit(")", 1)[1].split()[0] != "Z"
+        except OSError:
+            return True
+    except OSError:
+        return False
+
+
 def _chunks(size: int) -> Iterator[tuple[int, int]]:
     for a in range(0, size, CHUNK):
         yield a, min(a + CHUNK, size)
@@ -221,17 +360,9 @@ def evaluate_samples(
         for a, b in chunks:
             store(evaluate_chunk(robot, design, a, b, mode, arg(a, b)))
         return sig, rad, det
-    ctx = _context()
-    with ProcessPoolExecutor(max_workers=nw, mp_context=ctx) as pool:
-        with _single_threaded_blas():  # the worker processes inherit this environment
-            futs = [pool.submit(evaluate_chunk, robot, design, a, b, mode, arg(a, b)) for a, b in chunks]
-        try:
-            for f in as_completed(futs):
-                store(f.result())
-        except BaseException:
-            for f in futs:
-                f.cancel()
-            raise
+    calls = [(robot, design, a, b, mode, arg(a, b)) for a, b in chunks]
+    for res in _on_pool(evaluate_chunk, calls, nw):
+        store(res[1])
     return sig, rad, det
 
 
@@ -336,21 +467,37 @@ def run_calls(
                 out[i] = fn(*a)
                 _tick(progress)
             return out
-        with ProcessPoolExecutor(max_workers=nw, mp_context=_context()) as pool:
-            with _single_threaded_blas():
-                futs = {pool.submit(fn, *a): i for i, a in enumerate(calls)}
-            try:
-                for f in as_completed(futs):
-                    out[futs[f]] = f.result()
-                    _tick(progress)
-            except BaseException:
-                for f in futs:
-                    f.cancel()
-                raise
+        for i, res in _on_pool(fn, calls, nw):
+            out[i] = res
+            _tick(progress)
         return out
     finally:
         if progress is not None:
             progress.close()
+
+
+def _on_pool(fn: Callable[..., Any], calls: list[tuple[Any, ...]], workers: int) -> Iterator[tuple[int, Any]]:
+    """``(i, fn(*calls[i]))`` in completion order, on the persistent pool of ``workers`` processes.
+
+    On any exception or interruption the pool's processes are ended (the next
+    call starts a fresh pool) before it propagates; a pool whose worker died is
+    reported as :class:`~smm_dynamics.exceptions.WorkerError`.
+    """
+    from concurrent.futures.process import BrokenProcessPool
+
+    from smm_dynamics.exceptions import WorkerError
+
+    try:
+        pool = start_pool(workers)
+        futs = {pool.submit(fn, *a): i for i, a in enumerate(calls)}
+        for f in as_completed(futs):
+            yield futs[f], f.result()
+    except BrokenProcessPool as exc:
+        end_workers(helpers=False)
+        raise WorkerError(f"a worker process ended unexpectedly ({exc})") from None
+    except BaseException:
+        end_workers(helpers=False)
+        raise
 
 
 def _tick(progress: Progress | None) -> None:

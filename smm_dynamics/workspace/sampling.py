@@ -24,12 +24,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from smm_dynamics.exceptions import InvalidParameter, NoActuatedJoint, UnknownJoint
+from smm_dynamics.exceptions import InvalidParameter, NoActuatedJoint, ResourceLimit, UnknownJoint
 
 if TYPE_CHECKING:
     from smm_dynamics.model.space_manipulator import SpaceManipulator
 
-__all__ = ["Design", "make_design", "points", "resolve_limits"]
+__all__ = ["BUDGET_ENV", "Design", "make_design", "memory_budget", "points", "resolve_limits"]
 
 TWO_PI = 2.0 * math.pi
 #: Default span assigned to an unlimited revolute joint: one full turn starting here [rad].
@@ -145,11 +145,43 @@ def resolve_limits(robot: SpaceManipulator, joint_limits: Mapping[str, Any] | No
     return lo, hi
 
 
+#: Environment variable overriding the default memory budget of a map [bytes, or with a K/M/G/T suffix (binary)].
+BUDGET_ENV = "SMM_MEMORY_BUDGET"
+#: Bytes per sample held while a block is evaluated (Jacobian stacks of ``parallel.BLOCK`` samples excluded).
+_WORK_BYTES = 1 << 28
+
+
 def _available_memory() -> int:
     try:
         return int(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
     except (ValueError, OSError, AttributeError):  # pragma: no cover - non-POSIX
         return 8 << 30
+
+
+def memory_budget(budget: float | None = None) -> float:
+    """The memory a map's sample arrays may take [bytes].
+
+    ``budget`` if given (> 0), else ``$SMM_MEMORY_BUDGET`` (bytes, or a number
+    with a binary suffix: ``512M``, ``4G``), else half the memory available now.
+
+    Raises:
+        InvalidParameter: A budget (argument or variable) that is not a positive finite size.
+    """
+    if budget is None and os.environ.get(BUDGET_ENV):
+        text = os.environ[BUDGET_ENV].strip()
+        scale = {"K": 2**10, "M": 2**20, "G": 2**30, "T": 2**40}.get(text[-1:].upper(), 1)
+        try:
+            budget = float(text[:-1] if scale > 1 else text) * scale
+        except ValueError:
+            raise InvalidParameter(BUDGET_ENV, text, "must be a size in bytes, e.g. 4G or 536870912") from None
+        name = BUDGET_ENV
+    else:
+        name = "memory_budget"
+    if budget is None:
+        return _available_memory() / 2
+    if isinstance(budget, bool) or not isinstance(budget, int | float) or not (math.isfinite(budget) and budget > 0):
+        raise InvalidParameter(name, budget, "must be a positive, finite number of bytes")
+    return float(budget)
 
 
 def make_design(
@@ -158,6 +190,7 @@ def make_design(
     upper: np.ndarray,
     resolution: int,
     samples: int | None = None,
+    budget: float | None = None,
 ) -> Design:
     """The sample design for the given ranges.
 
@@ -168,10 +201,12 @@ def make_design(
         resolution: Points per axis (grid), >= 2; for more than three
             coordinates the Sobol set has ``resolution ** 3`` points unless ``samples`` is given.
         samples: Number of Sobol samples (forces a Sobol design), or None.
+        budget: Memory the sample arrays may take [bytes]; see :func:`memory_budget`.
 
     Raises:
-        InvalidParameter: ``resolution`` < 2 or not an integer, ``samples`` < 2,
-            or a sample set too large for the available memory.
+        InvalidParameter: ``resolution`` < 2 or not an integer, ``samples`` < 2
+            or not an integer.
+        ResourceLimit: The sample arrays would exceed the memory budget.
     """
     if isinstance(resolution, bool) or not isinstance(resolution, int | np.integer):
         raise InvalidParameter("resolution", resolution, "must be an integer >= 2")
@@ -187,19 +222,22 @@ def make_design(
         kind, shape = "grid", (int(resolution),) * n
         total = int(resolution) ** n
     else:
-        if samples is not None and (isinstance(samples, bool) or int(samples) != samples or samples < 2):
+        if samples is not None and (
+            isinstance(samples, bool) or not isinstance(samples, int | np.integer) or samples < 2
+        ):
             raise InvalidParameter("samples", samples, "must be an integer >= 2")
         total = int(samples) if samples is not None else int(resolution) ** MAX_GRID_DIM
         kind, shape = "sobol", (total,)
-    need = total * (_BYTES_PER_SAMPLE + (8 * n if kind == "sobol" else 0))
-    avail = _available_memory()
-    if need > avail // 2 or total > 2**40:
+    need = total * (_BYTES_PER_SAMPLE + (8 * n if kind == "sobol" else 0)) + _WORK_BYTES
+    limit = memory_budget(budget)
+    if need > limit or total > 2**40:
         what = "resolution" if samples is None else "samples"
-        raise InvalidParameter(
+        raise ResourceLimit(
             what,
             samples if samples is not None else resolution,
-            f"{total:.3g} samples need about {need / 2**30:.3g} GiB, more than half the available "
-            f"memory ({avail / 2**30:.3g} GiB)",
+            need,
+            limit,
+            f"{total:.3g} samples; raise it with memory_budget= / --memory-budget / ${BUDGET_ENV}",
         )
     return Design(kind, tuple(float(v) for v in lower), up, periodic, shape)
 
