@@ -173,9 +173,24 @@ _POOL_SIZE = 0
 
 
 def _worker_init() -> None:
-    """Worker processes ignore SIGINT (a terminal's Ctrl-C reaches the whole group); the parent ends them."""
+    """Worker set-up: ignore SIGINT, and die with the fork server.
+
+    A terminal's Ctrl-C reaches the whole process group; the parent decides and
+    ends the workers. On Linux each worker also asks the kernel for SIGKILL when
+    its parent (the fork server, which ends with the main process) ends
+    (``prctl(PR_SET_PDEATHSIG)``), so no worker outlives an interrupted map,
+    even one blocked while handing back a result nobody reads any more.
+    """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    parent = os.getppid()
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        with contextlib.suppress(OSError, AttributeError):
+            ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL), 0, 0, 0)  # PR_SET_PDEATHSIG = 1
+    if os.getppid() != parent:  # the parent ended before the request took effect
+        os._exit(1)
 
 
 def _ready() -> int:
