@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -10,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from smm_dynamics.exceptions import InvalidParameter
+from smm_dynamics.exceptions import CorruptFile
 
 __all__ = ["WorkspaceMap"]
 
@@ -158,50 +159,26 @@ class WorkspaceMap:
         return write_npz(path, arrays)
 
     @classmethod
-    def load(cls, path: str | os.PathLike[str]) -> WorkspaceMap:
-        """Read a map written by :meth:`save`.
+    def load(cls, path: str | os.PathLike[str], *, memory_budget: float | None = None) -> WorkspaceMap:
+        """Read a map written by :meth:`save`, checking every entry.
+
+        Args:
+            path: The ``.npz`` archive (a regular file).
+            memory_budget: Most bytes the decompressed arrays may take; default
+                as for :func:`~smm_dynamics.workspace_map` (``$SMM_MEMORY_BUDGET``
+                or half the available memory). Checked before decompressing.
 
         Raises:
-            InvalidParameter: The file is not a saved WorkspaceMap.
+            CorruptFile: (an ``InvalidParameter``) The file is not a saved
+                WorkspaceMap: not a regular file or ``.npz`` archive, truncated,
+                pickled (object) arrays, too large for the budget, or entries
+                missing or of the wrong type, dtype or shape (named).
         """
-        with np.load(path, allow_pickle=False) as z:
-            if "meta" not in z.files:
-                raise InvalidParameter("path", str(path), "not a saved WorkspaceMap (no 'meta' entry)")
-            meta = json.loads(str(z["meta"]))
-            if meta.get("format") != _FORMAT:
-                raise InvalidParameter("path", str(path), f"unknown format {meta.get('format')!r}")
-            n = len(meta["joints"])
-            axes = [z[f"axis{i}"] for i in range(n)] if meta["sampling"] == "grid" else []
-            sob = z["sobol_samples"] if "sobol_samples" in z.files else None
+        from smm_dynamics.workspace.archive import read_npz
+        from smm_dynamics.workspace.sampling import memory_budget as budget_of
 
-            def iv(key: str) -> list[tuple[float, float]]:
-                return [(float(a), float(b)) for a, b in meta[key]]
-
-            return cls(
-                model=meta["model"],
-                mode=meta["mode"],
-                planar=bool(meta["planar"]),
-                joint_names=[j["name"] for j in meta["joints"]],
-                joint_types=[j["type"] for j in meta["joints"]],
-                lower=z["lower"],
-                upper=z["upper"],
-                periodic=z["periodic"],
-                kind=meta["sampling"],
-                axes=axes,
-                sobol_samples=sob,
-                sigma_min=z["sigma_min"],
-                radius=z["radius"],
-                singular=z["singular"],
-                singular_sigma=z["singular_sigma"],
-                singular_radius=z["singular_radius"],
-                singular_component=z["singular_component"],
-                reachable=iv("reachable"),
-                pdw=iv("pdw"),
-                piw=iv("piw"),
-                pdw_fraction=float(meta["pdw_fraction"]),
-                band_configurations=z["band_configurations"],
-                info=meta.get("info", {}),
-            )
+        z = read_npz(path, budget_of(memory_budget))
+        return cls(**_fields(z, str(path)))
 
     def plot(self, path: str | os.PathLike[str]) -> list[Path]:
         """Write the figures (PNG, atomically) into the folder ``path``.
@@ -226,3 +203,105 @@ class WorkspaceMap:
             f"WorkspaceMap(model={self.model!r}, mode={self.mode!r}, reachable={fmt(self.reachable)}, "
             f"pdw={fmt(self.pdw)}, pdw_fraction={self.pdw_fraction:.4g})"
         )
+
+
+def _fields(z: dict[str, np.ndarray], path: str) -> dict[str, Any]:
+    """Constructor arguments of :class:`WorkspaceMap` from the arrays of a saved map, validated."""
+    meta = _meta(z, path)
+    n = len(meta["joints"])
+    grid = meta["sampling"] == "grid"
+
+    def arr(key: str, kind: str, shape: tuple[int | None, ...]) -> np.ndarray:
+        if key not in z:
+            raise CorruptFile(path, f"no {key!r} entry")
+        a = z[key]
+        ok = (
+            a.dtype.kind in kind
+            and a.ndim == len(shape)
+            and all(w is None or w == d for w, d in zip(shape, a.shape, strict=False))
+        )
+        if not ok:
+            want = "x".join("N" if w is None else str(w) for w in shape) or "scalar"
+            raise CorruptFile(path, f"entry {key!r} has dtype {a.dtype} and shape {a.shape}; expected {kind!r} {want}")
+        if a.dtype.kind == "f" and key not in ("sigma_min", "radius") and not np.isfinite(a).all():
+            raise CorruptFile(path, f"entry {key!r} holds non-finite values")
+        return a
+
+    axes = [arr(f"axis{i}", "f", (None,)) for i in range(n)] if grid else []
+    sob = arr("sobol_samples", "f", (None, n)) if not grid else None
+    shape = tuple(len(ax) for ax in axes) if grid else (sob.shape[0],)
+    sing = arr("singular", "f", (None, n))
+    K = sing.shape[0]
+    return {
+        "model": meta["model"],
+        "mode": meta["mode"],
+        "planar": meta["planar"],
+        "joint_names": [j["name"] for j in meta["joints"]],
+        "joint_types": [j["type"] for j in meta["joints"]],
+        "lower": arr("lower", "f", (n,)),
+        "upper": arr("upper", "f", (n,)),
+        "periodic": arr("periodic", "b", (n,)),
+        "kind": meta["sampling"],
+        "axes": axes,
+        "sobol_samples": sob,
+        "sigma_min": arr("sigma_min", "f", shape),
+        "radius": arr("radius", "f", shape),
+        "singular": sing,
+        "singular_sigma": arr("singular_sigma", "f", (K,)),
+        "singular_radius": arr("singular_radius", "f", (K,)),
+        "singular_component": arr("singular_component", "iu", (K,)),
+        "reachable": meta["reachable"],
+        "pdw": meta["pdw"],
+        "piw": meta["piw"],
+        "pdw_fraction": meta["pdw_fraction"],
+        "band_configurations": arr("band_configurations", "f", (None, 2, n)),
+        "info": meta["info"],
+    }
+
+
+def _meta(z: dict[str, np.ndarray], path: str) -> dict[str, Any]:
+    """The JSON metadata entry of a saved map, with types checked."""
+    if "meta" not in z:
+        raise CorruptFile(path, "not a saved WorkspaceMap (no 'meta' entry)")
+    m = z["meta"]
+    if m.dtype.kind != "U" or m.ndim != 0:
+        raise CorruptFile(path, f"entry 'meta' has dtype {m.dtype} and shape {m.shape}; expected a JSON string")
+    try:
+        meta = json.loads(str(m))
+    except (ValueError, RecursionError) as exc:
+        raise CorruptFile(path, f"entry 'meta' is not valid JSON ({type(exc).__name__})") from None
+    if not isinstance(meta, dict) or meta.get("format") != _FORMAT:
+        got = meta.get("format") if isinstance(meta, dict) else type(meta).__name__
+        raise CorruptFile(path, f"unknown format {got!r}")
+
+    def need(key: str, ok: Any, what: str) -> Any:
+        v = meta.get(key)
+        if not ok(v):
+            raise CorruptFile(path, f"meta[{key!r}] = {str(v)[:80]!r} is not {what}")
+        return v
+
+    def intervals(v: Any) -> bool:
+        return isinstance(v, list) and all(
+            isinstance(i, list) and len(i) == 2 and all(_real(x) for x in i) and i[0] <= i[1] for i in v
+        )
+
+    def joint(j: Any) -> bool:
+        return isinstance(j, dict) and isinstance(j.get("name"), str) and isinstance(j.get("type"), str)
+
+    return {
+        "model": need("model", lambda v: isinstance(v, str), "a string"),
+        "mode": need("mode", lambda v: v in ("free-floating", "attitude-controlled"), "a known mode"),
+        "planar": need("planar", lambda v: isinstance(v, bool), "true or false"),
+        "joints": need("joints", lambda v: isinstance(v, list) and 0 < len(v) <= 64 and all(map(joint, v)), "joints"),
+        "sampling": need("sampling", lambda v: v in ("grid", "sobol"), "'grid' or 'sobol'"),
+        "reachable": [tuple(i) for i in need("reachable", intervals, "a list of intervals")],
+        "pdw": [tuple(i) for i in need("pdw", intervals, "a list of intervals")],
+        "piw": [tuple(i) for i in need("piw", intervals, "a list of intervals")],
+        "pdw_fraction": float(need("pdw_fraction", lambda v: _real(v) and 0 <= v <= 1, "a fraction in [0, 1]")),
+        "info": meta.get("info") if isinstance(meta.get("info"), dict) else {},
+    }
+
+
+def _real(x: Any) -> bool:
+    """A finite JSON number (not a bool)."""
+    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)

@@ -147,8 +147,8 @@ def resolve_limits(robot: SpaceManipulator, joint_limits: Mapping[str, Any] | No
 
 #: Environment variable overriding the default memory budget of a map [bytes, or with a K/M/G/T suffix (binary)].
 BUDGET_ENV = "SMM_MEMORY_BUDGET"
-#: Bytes per sample held while a block is evaluated (Jacobian stacks of ``parallel.BLOCK`` samples excluded).
-_WORK_BYTES = 1 << 28
+#: Bytes of work arrays besides the per-sample ones (Jacobian stacks of ``parallel.BLOCK`` samples, refinement) [B].
+_WORK_BYTES = 1 << 25
 
 
 def _available_memory() -> int:
