@@ -52,7 +52,7 @@ def _number(text: str) -> float:
             return _OPS[type(node.op)](ev(node.left), ev(node.right))
         raise ValueError(text)
 
-    if len(text) > 200 or not text.isascii():
+    if len(text) > 200 or not text.isascii() or "_" in text:
         raise InvalidParameter("--limit", text, "not a number (ASCII, at most 200 characters; e.g. 1.2, -pi/2)")
     try:
         value = ev(ast.parse(text.strip(), mode="eval"))
@@ -60,6 +60,29 @@ def _number(text: str) -> float:
         raise InvalidParameter("--limit", text, "not a number (use e.g. 1.2, -pi/2, 3*pi/4)") from None
     if not math.isfinite(value):
         raise InvalidParameter("--limit", text, "must be a finite number")
+    return value
+
+
+def _ascii_int(text: str) -> int:
+    """An integer written in ASCII digits (``int()`` would also take e.g. Arabic-Indic digits), at most 30 of them."""
+    t = text.strip()
+    body = t[1:] if t[:1] in "+-" else t
+    if not (t.isascii() and body.isdigit() and len(body) <= 30):
+        raise argparse.ArgumentTypeError(f"not an integer (ASCII digits): {text!r}")
+    return int(t)
+
+
+def _ascii_float(text: str) -> float:
+    """A finite number in ASCII, as C's strtod reads it (no ``inf``/``nan``, digit separators or non-ASCII digits)."""
+    t = text.strip()
+    try:
+        if not t.isascii() or "_" in t or len(t) > 64:
+            raise ValueError(text)
+        value = float(t)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"not a finite number: {text!r}")
     return value
 
 
@@ -84,18 +107,18 @@ def add_map_parser(subparsers: Any) -> argparse.ArgumentParser:
         description="Map the reachable workspace, Path Dependent and Path Independent Workspace of an SMM.",
     )
     p.add_argument("model", help="bundled model name or URDF path")
-    p.add_argument("--resolution", type=int, default=None, help="grid points per arm joint (default 181)")
-    p.add_argument("--samples", type=int, default=None, help="use this many scrambled Sobol samples instead")
+    p.add_argument("--resolution", type=_ascii_int, default=None, help="grid points per arm joint (default 181)")
+    p.add_argument("--samples", type=_ascii_int, default=None, help="use this many scrambled Sobol samples instead")
     p.add_argument("--mode", choices=("free-floating", "attitude-controlled"), default="free-floating")
     p.add_argument(
         "--limit", action="append", default=[], metavar="JOINT=LO:HI", help="joint limit [rad or m]; repeatable"
     )
-    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
+    p.add_argument("--workers", type=_ascii_int, default=None, help="local worker processes (default: all cores)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="Dask scheduler address (tcp://host:8786)")
     p.add_argument("--out", default=None, metavar="DIR", help="output folder (default map-MODEL)")
     p.add_argument(
         "--memory-budget",
-        type=float,
+        type=_ascii_float,
         default=None,
         metavar="GIB",
         help="memory the samples may take [GiB] (default: half the available memory, or $SMM_MEMORY_BUDGET)",
