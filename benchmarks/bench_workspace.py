@@ -1,91 +1,177 @@
-"""Benchmark of the workspace map's hot loop: configurations per second.
+"""Benchmark of the workspace map: evaluation rate, full-map time, workers, Dask, against baselines in the same run.
 
-Cases (``--quick`` shrinks them for a smoke run):
+Cases (``--quick`` shrinks them): ``titus_rr`` on its 720 x 720 grid (518,400
+configurations) and ``ur5_on_satellite`` on 10^6 scrambled Sobol samples.
 
-* ``titus_rr`` on its 720 x 720 grid (518,400 configurations);
-* ``ur5_on_satellite`` on 10^6 scrambled Sobol samples.
+Measured in this process, interleaved rounds, medians (and minima):
 
-For each case and for 1 and 2 worker processes it times
+* ``evaluation``: the chunked evaluation of sigma_min and the radius of all
+  samples on 1 and 2 workers; the persistent pool (``start_pool``) is started
+  before timing, as a long-running process would; ratio 2 workers / 1 worker;
+* ``pinocchio_floor``: the bare loop of the two Pinocchio calls the evaluation
+  needs per configuration (``computeCentroidalMap`` + ``getFrameJacobian``) on
+  one block, against the evaluation of the same block (ratio >= 1);
+* ``rho_from_positions``: the previous evaluator (rho read from ``data.com`` /
+  ``data.oMf`` per configuration) against the current one (rho off the
+  Jacobians' base-rate columns), same block;
+* ``refinement``: the full map on one worker with analytic derivatives
+  against the forward-difference stencils (``refine.DERIVATIVES = "fd"``);
+* ``dask``: the evaluation on a ``dask.distributed.LocalCluster`` of 2 worker
+  processes (started before timing) against the local pool of 2;
+* ``baseline_tree`` (``--baseline-ref REF``): the full map of the same case with
+  the package of git revision ``REF`` (extracted to a temporary folder), run in
+  a subprocess interleaved with one of the current tree: the before/after ratio.
 
-* ``evaluation``: the chunked, vectorised evaluation of sigma_min of the GJM
-  and the end-effector radius over all samples (what scales with the map size);
-* ``full map``: the whole ``workspace_map`` call (evaluation plus singular-set
-  location, band polishing, process start-up),
+The machine's load average is recorded before and after (the machine may be
+shared). Results go to ``--out`` (JSON, written atomically).
 
-The evaluation runs on the toolkit's batched ``generalized_jacobian`` (Pinocchio
-centroidal map and frame Jacobian) plus ``pin.centerOfMass`` for the radius.
-Baselines in the same process, on a subset, in configurations per second:
-
-* ``per_configuration_loop``: the straightforward loop a researcher would
-  write, ``generalized_jacobian(robot, q)`` per configuration followed by
-  ``numpy.linalg.svd``;
-* ``numpy_rederivation``: the vectorised NumPy re-derivation of the GJM
-  (``tests/workspace_oracle.py``, the map's evaluator before it moved onto
-  Pinocchio) with the same sigma_min, one worker. Timings use ``time.perf_counter``
-after a warm-up; ``median`` and ``min`` over the repeats. Results go to
-``--out`` (JSON, written atomically).
-
-Run: ``.venv/bin/python benchmarks/bench_workspace.py [--quick] [--out FILE]``
+Run: ``.venv/bin/python benchmarks/bench_workspace.py [--quick] [--baseline-ref a126717] [--out FILE]``
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
 from typing import Any
 
 import numpy as np
 
+ROOT = os.path.abspath(os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir))
 
-def _timeit(fn: Any, repeat: int) -> dict[str, float]:
-    times = []
+
+def _rounds(fns: dict[str, Any], repeat: int) -> dict[str, dict[str, float]]:
+    """Time each function ``repeat`` times, interleaved; median and minimum [s]."""
+    times: dict[str, list[float]] = {k: [] for k in fns}
     for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return {"median_s": statistics.median(times), "min_s": min(times), "repeat": repeat}
+        for k, fn in fns.items():
+            t = time.perf_counter()
+            fn()
+            times[k].append(time.perf_counter() - t)
+    return {k: {"median_s": statistics.median(v), "min_s": min(v), "repeat": repeat} for k, v in times.items()}
 
 
-def _baseline(robot: Any, theta: np.ndarray) -> float:
-    """Configurations per second of the per-configuration loop (GJM + SVD)."""
-    from smm_dynamics.jacobians import generalized_jacobian
+def _floor_and_previous(robot: Any, theta: np.ndarray, repeat: int) -> dict[str, Any]:
+    """Evaluation of one block against the bare Pinocchio loop and the previous (positions) evaluator."""
+    import pinocchio as pin
 
-    data = robot.create_data()
-    qs = [robot.configuration(arm=t) for t in theta]
-    generalized_jacobian(robot, qs[0], data=data)  # warm-up
-    t = time.perf_counter()
-    for q in qs:
-        np.linalg.svd(generalized_jacobian(robot, q, data=data), compute_uv=False)[-1]
-    return len(qs) / (time.perf_counter() - t)
+    from smm_dynamics.jacobians._core import generalized_jacobian_with_offsets
+    from smm_dynamics.workspace.kinematics import configurations, evaluate, sigma_min
+
+    model, data, fid = robot.model, robot.create_data(), robot.ee_frame_id
+    Q = configurations(robot, theta)
+
+    def floor() -> None:
+        out: list[np.ndarray] = []
+        for q in Q:
+            out.append(pin.computeCentroidalMap(model, data, q))
+            out.append(pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED))
+        np.concatenate(out)
+
+    def now() -> None:
+        J, rho = evaluate(robot, theta)
+        sigma_min(J), np.sqrt(np.einsum("ni,ni->n", rho, rho))
+
+    def previous() -> None:
+        J, rho = generalized_jacobian_with_offsets(robot, configurations(robot, theta), data=robot.create_data())
+        sigma_min(J), np.sqrt(np.einsum("ni,ni->n", rho, rho))
+
+    now()
+    t = _rounds({"pinocchio_floor": floor, "now": now, "rho_from_positions": previous}, repeat)
+    n = len(theta)
+    return {
+        "n_block": n,
+        "configurations_per_second": {k: n / v["median_s"] for k, v in t.items()},
+        "ratio_now_over_floor": t["now"]["median_s"] / t["pinocchio_floor"]["median_s"],
+        "ratio_previous_over_now": t["rho_from_positions"]["median_s"] / t["now"]["median_s"],
+    }
 
 
-def _numpy_rederivation(robot: Any, theta: np.ndarray, repeat: int) -> float:
-    """Configurations per second of the hand-derived vectorised NumPy GJM (tests/workspace_oracle.py)."""
-    sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "tests"))
-    import workspace_oracle
-
-    from smm_dynamics.workspace.kinematics import sigma_min
-
-    chain = workspace_oracle.chain_from_robot(robot)
-
-    def run() -> None:
-        for a in range(0, len(theta), 4096):
-            J, rho = workspace_oracle.evaluate(chain, theta[a : a + 4096])
-            sigma_min(J), np.sqrt(np.einsum("ni,ni->n", rho, rho))
-
-    run()
-    return len(theta) / _timeit(run, repeat)["median_s"]
-
-
-def bench_case(name: str, *, resolution: int | None, samples: int | None, repeat: int, n_base: int) -> dict[str, Any]:
-    """Time one model: evaluation and full map for 1 and 2 workers, and the per-configuration baseline."""
-    import smm_dynamics as smm
-    from smm_dynamics.workspace import workspace_map
+def _dask(robot: Any, design: Any, pts: Any, repeat: int, local_s: float) -> dict[str, Any]:
+    """Evaluation on a 2-process LocalCluster (started before timing) against the local pool of 2."""
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError:  # pragma: no cover - optional dependency
+        return {"skipped": "dask.distributed not installed"}
     from smm_dynamics.workspace.parallel import evaluate_samples
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cl:
+        with Client(cl) as client:
+            evaluate_samples(robot, design, "free-floating", pts=pts, scheduler=client)  # warm-up
+            t = _rounds(
+                {"dask": lambda: evaluate_samples(robot, design, "free-floating", pts=pts, scheduler=client)}, repeat
+            )
+    return {
+        "evaluation": t["dask"],
+        "configurations_per_second": design.size / t["dask"]["median_s"],
+        "ratio_dask_over_local_pool": t["dask"]["median_s"] / local_s,
+    }
+
+
+_SUBPROCESS = """
+import json, sys, time
+import smm_dynamics as smm
+from smm_dynamics.workspace import workspace_map
+kw = json.loads(sys.argv[1])
+robot = smm.load(kw.pop("model"))
+w = kw["workers"]
+if w > 1:
+    try:
+        from smm_dynamics.workspace.parallel import start_pool
+        start_pool(w)  # a persistent pool where the revision has one
+    except ImportError:
+        pass
+workspace_map(robot, **dict(kw, progress=False, **({"resolution": 16} if "resolution" in kw else {"samples": 256})))
+t = time.perf_counter()
+m = workspace_map(robot, progress=False, **kw)
+print(json.dumps({"total_s": time.perf_counter() - t, "evaluation_s": m.info["evaluation_seconds"],
+                  "n_pdw": len(m.pdw), "pdw_fraction": m.pdw_fraction}))
+"""
+
+
+def _full_map_subprocess(tree: str, kw: dict[str, Any]) -> dict[str, Any]:
+    env = dict(os.environ, PYTHONPATH=tree, MPLBACKEND="Agg")
+    out = subprocess.run(
+        [sys.executable, "-c", _SUBPROCESS, json.dumps(kw)],
+        env=env,
+        cwd=tree,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def _baseline(ref: str, kws: list[dict[str, Any]], repeat: int) -> list[dict[str, Any]]:
+    """Full maps with the package at git revision ``ref`` and with the current tree, interleaved, in subprocesses."""
+    with tempfile.TemporaryDirectory(prefix="smm-baseline-") as tmp:
+        arch = subprocess.run(["git", "-C", ROOT, "archive", ref], capture_output=True, check=True).stdout
+        subprocess.run(["tar", "-x", "-C", tmp], input=arch, check=True)
+        rows = []
+        for kw in kws:
+            runs: dict[str, list[dict[str, Any]]] = {"before": [], "now": []}
+            for _ in range(repeat):
+                runs["before"].append(_full_map_subprocess(tmp, kw))
+                runs["now"].append(_full_map_subprocess(ROOT, kw))
+            med = {k: statistics.median(r["total_s"] for r in v) for k, v in runs.items()}
+            rows.append(
+                {"case": kw, "ref": ref, "runs": runs, "median_total_s": med, "speedup": med["before"] / med["now"]}
+            )
+            print(f"baseline {ref} {kw}: before {med['before']:.2f} s, now {med['now']:.2f} s", file=sys.stderr)
+    return rows
+
+
+def bench_case(name: str, *, resolution: int | None, samples: int | None, repeat: int) -> dict[str, Any]:
+    """Time one model (see the module docstring)."""
+    import smm_dynamics as smm
+    from smm_dynamics.workspace import refine, workspace_map
+    from smm_dynamics.workspace.parallel import evaluate_samples, start_pool
     from smm_dynamics.workspace.sampling import make_design, points, resolve_limits
 
     robot = smm.load(name)
@@ -93,47 +179,38 @@ def bench_case(name: str, *, resolution: int | None, samples: int | None, repeat
     design = make_design(robot, lo, hi, resolution or 2, samples)
     pts = points(design, 0, design.size) if design.kind == "sobol" else None
     n = design.size
-    out: dict[str, Any] = {"model": name, "design": design.kind, "n_configurations": n, "runs": {}}
-    from smm_dynamics.workspace.kinematics import evaluate
-
-    evaluate(robot, points(design, 0, 4096) if pts is None else pts[:4096])  # warm-up
-    evaluate_samples(robot, design, "free-floating", pts=pts, workers=2)  # warm-up, starts the fork server
+    block = points(design, 0, 4096) if pts is None else pts[:4096]
+    out: dict[str, Any] = {"model": name, "design": design.kind, "n_configurations": n}
+    out["block"] = _floor_and_previous(robot, block, 3 * repeat)
+    start_pool(2)  # outside the timed part
+    ev = _rounds(
+        {w: lambda w=w: evaluate_samples(robot, design, "free-floating", pts=pts, workers=w) for w in (1, 2)}, repeat
+    )
+    out["evaluation"] = {f"workers={w}": {**ev[w], "configurations_per_second": n / ev[w]["median_s"]} for w in (1, 2)}
+    out["evaluation"]["ratio_2_workers_over_1"] = ev[1]["median_s"] / ev[2]["median_s"]
     kw = {"resolution": resolution} if resolution else {"samples": samples}
+    full: dict[str, Any] = {}
     for w in (1, 2):
-        ev = _timeit(lambda w=w: evaluate_samples(robot, design, "free-floating", pts=pts, workers=w), repeat)
         t = time.perf_counter()
         m = workspace_map(robot, workers=w, progress=False, **kw)
-        full = time.perf_counter() - t
-        out["runs"][f"workers={w}"] = {
-            "evaluation": ev,
-            "evaluation_configurations_per_second": n / ev["median_s"],
-            "evaluation_configurations_per_second_best": n / ev["min_s"],
-            "full_map_s": full,
-            "full_map_configurations_per_second": n / full,
-            "pdw": m.pdw,
-            "pdw_fraction": m.pdw_fraction,
-            "n_singular": len(m.singular),
-        }
-        print(
-            f"{name:18s} workers={w}: evaluation {n / ev['median_s']:12,.0f} conf/s (median of {repeat}), "
-            f"full map {full:6.2f} s = {n / full:12,.0f} conf/s",
-            file=sys.stderr,
-        )
-    th = points(design, 0, n_base) if pts is None else pts[:n_base]
-    if design.kind == "grid":  # spread the subset over the whole grid
-        th = points(design, 0, n)[np.linspace(0, n - 1, n_base).astype(int)]
-    base = _baseline(robot, th)
-    out["baseline_per_configuration_loop"] = {"configurations_per_second": base, "n_timed": n_base}
-    th_np = points(design, 0, min(n, 1 << 17)) if pts is None else pts[: 1 << 17]
-    numpy_rate = _numpy_rederivation(robot, th_np, repeat)
-    out["baseline_numpy_rederivation_1_worker"] = {"configurations_per_second": numpy_rate, "n_timed": len(th_np)}
-    best = out["runs"]["workers=2"]["evaluation_configurations_per_second"]
-    out["speedup_vs_loop_2_workers"] = best / base
-    print(
-        f"{name:18s} per-configuration loop (GJM + SVD): {base:12,.0f} conf/s; speed-up {best / base:.0f}x",
-        file=sys.stderr,
+        full[f"workers={w}"] = {"total_s": time.perf_counter() - t, "evaluation_s": m.info["evaluation_seconds"]}
+    refine.DERIVATIVES = "fd"
+    try:
+        t = time.perf_counter()
+        m_fd = workspace_map(robot, workers=1, progress=False, **kw)
+        full["workers=1, finite-difference refinement"] = {"total_s": time.perf_counter() - t}
+    finally:
+        refine.DERIVATIVES = "analytic"
+    full["ratio_fd_over_analytic_1_worker"] = (
+        full["workers=1, finite-difference refinement"]["total_s"] / full["workers=1"]["total_s"]
     )
-    print(f"{name:18s} NumPy re-derivation, 1 worker: {numpy_rate:12,.0f} conf/s", file=sys.stderr)
+    full["ratio_2_workers_over_1"] = full["workers=1"]["total_s"] / full["workers=2"]["total_s"]
+    full["pdw"], full["pdw_fraction"], full["pdw_fraction_fd"] = m.pdw, m.pdw_fraction, m_fd.pdw_fraction
+    out["full_map"] = full
+    out["dask_local_cluster"] = _dask(robot, design, pts, repeat, ev[2]["median_s"])
+    print(json.dumps({k: v for k, v in out.items() if k != "full_map"} | {"full_map_s": {
+        k: v for k, v in full.items() if k.startswith("workers") or k.startswith("ratio")}}, default=str, indent=1),
+        file=sys.stderr)  # fmt: skip
     return out
 
 
@@ -143,21 +220,35 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--quick", action="store_true", help="small cases (titus_rr 240 x 240, ur5 10^5 samples)")
     p.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "results_workspace.json"))
     p.add_argument("--repeat", type=int, default=3)
+    p.add_argument("--baseline-ref", default=None, help="git revision to compare full-map times with (subprocesses)")
     args = p.parse_args(argv)
+    if args.repeat < 1:
+        p.error("--repeat must be at least 1")
     from smm_dynamics._io import write_json
 
     rr_res = 240 if args.quick else 720
     ur_n = 10**5 if args.quick else 10**6
-    results = {
-        "benchmark": "workspace map hot loop",
+    load0 = os.getloadavg()
+    results: dict[str, Any] = {
+        "benchmark": "workspace map",
         "machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "platform": platform.platform()},
+        "load_average_before": load0,
         "quick": args.quick,
-        "goal": ">= 100,000 configurations per second for titus_rr",
+        "goals": {
+            "titus_rr_720x720_configurations_per_second_1_worker": 600_000,
+            "ur5_sobol_1e6_speedup_vs_before": 2.0,
+            "ratio_2_workers_over_1_idle_machine": 1.7,
+        },
         "cases": [
-            bench_case("titus_rr", resolution=rr_res, samples=None, repeat=args.repeat, n_base=2000),
-            bench_case("ur5_on_satellite", resolution=None, samples=ur_n, repeat=max(1, args.repeat - 1), n_base=1000),
+            bench_case("titus_rr", resolution=rr_res, samples=None, repeat=args.repeat),
+            bench_case("ur5_on_satellite", resolution=None, samples=ur_n, repeat=max(1, args.repeat - 1)),
         ],
     }
+    if args.baseline_ref:
+        kws = [{"model": "ur5_on_satellite", "samples": ur_n, "workers": w} for w in (1, 2)]
+        kws.append({"model": "titus_rr", "resolution": rr_res, "workers": 1})
+        results["baseline_tree"] = _baseline(args.baseline_ref, kws, max(1, args.repeat - 1))
+    results["load_average_after"] = os.getloadavg()
     write_json(args.out, results)
     print(f"wrote {args.out}", file=sys.stderr)
     return 0

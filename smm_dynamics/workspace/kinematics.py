@@ -114,7 +114,7 @@ def offsets_from_attitude_columns(robot: Any, J: np.ndarray) -> np.ndarray:
     With the system CoM fixed (zero linear momentum), a base angular velocity
     ``omega`` (base axes = world axes here) moves the end effector by
     ``omega x rho``: the first ``k`` columns of ``J`` are ``-[rho]x`` (spatial,
-    3 x 3) or ``z x rho = (-rho_y, rho_x)`` (planar), seed 002 Eq. 141.
+    3 x 3) or ``z x rho = (-rho_y, rho_x)`` (planar), Titus 1998 Eq. 141.
 
     Args:
         robot: The SpaceManipulator.
