@@ -53,9 +53,7 @@ def _start(args: list[str]) -> subprocess.Popen:
 
     env = dict(os.environ, PYTHONPATH=str(ROOT), MPLBACKEND="Agg")
     err = tempfile.TemporaryFile(mode="w+")
-    p = subprocess.Popen(
-        CMD + args, env=env, cwd=ROOT, start_new_session=True, stdout=subprocess.DEVNULL, stderr=err
-    )
+    p = subprocess.Popen(CMD + args, env=env, cwd=ROOT, start_new_session=True, stdout=subprocess.DEVNULL, stderr=err)
     p.err = lambda: (err.seek(0), err.read())[1]
     return p
 

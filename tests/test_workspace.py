@@ -467,3 +467,14 @@ def test_interval_algebra():
     assert iv.measure([(0, 1)], 3) == pytest.approx(4 * PI / 3)
     assert iv.fraction([(0, 1)], [(0, 2)], 2) == pytest.approx(0.25)
     assert iv.fraction([(0, 1)], [(0, 2)], 3) == pytest.approx(0.125)
+
+
+def test_a_worker_that_dies_is_a_named_error_and_the_next_pool_is_fresh():
+    import os as _os
+
+    from smm_dynamics.exceptions import WorkerError
+    from smm_dynamics.workspace.parallel import run_calls
+
+    with pytest.raises(WorkerError, match="ended unexpectedly"):
+        run_calls(_os._exit, [(3,), (3,)], workers=2)
+    assert run_calls(abs, [(-1,), (-2,)], workers=2) == [1, 2]  # a new pool after the broken one
