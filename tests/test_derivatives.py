@@ -108,3 +108,19 @@ def test_bad_arguments_are_named_errors(models):
         generalized_jacobian_derivative(robot, q, task="orientation")
     with pytest.raises(ShapeError):
         sigma_min_derivative(robot, np.stack([q, q]))
+
+
+def test_closed_form_and_time_variation_derivatives_agree(models):
+    """Two derivations: n Pinocchio time variations against one pass and the subtree closed forms."""
+    from smm_dynamics.jacobians.derivatives import _tree_masks, arm_derivatives
+
+    rng = np.random.default_rng(16)
+    for name, robot in models.items():
+        if robot.n_arm == 0 or _tree_masks(robot) is None:
+            continue
+        Q = np.stack([random_state(robot, rng)[0] for _ in range(6)])
+        for task in ("position", "pose"):
+            tv = arm_derivatives(robot, Q, task)
+            cf = arm_derivatives(robot, Q, task, method="closed-form")
+            for a, b in zip(tv, cf, strict=True):
+                assert np.abs(a - b).max() < 1e-11 * max(1.0, float(np.abs(a).max())), name

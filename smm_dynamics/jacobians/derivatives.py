@@ -44,6 +44,7 @@ if TYPE_CHECKING:
     from smm_dynamics.model.space_manipulator import SpaceManipulator
 
 __all__ = [
+    "arm_derivatives",
     "generalized_jacobian_derivative",
     "generalized_jacobian_dot",
     "sigma_min_derivative",
@@ -154,6 +155,121 @@ def stack_derivatives(
     return _planar_rows(robot, A), J[:, rows], _planar_rows(robot, dA), dJ[:, :, rows]
 
 
+def _cross(a: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """``a x B[..., :, c]`` for every column: ``a`` (..., 3), ``B`` (..., 3, m) -> (..., 3, m)."""
+    ax, ay, az = a[..., 0, None], a[..., 1, None], a[..., 2, None]
+    bx, by, bz = B[..., 0, :], B[..., 1, :], B[..., 2, :]
+    return np.stack((ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx), axis=-2)
+
+
+def _crm(m: np.ndarray, M: np.ndarray) -> np.ndarray:
+    """Spatial motion cross product ``m x M`` (Pinocchio order: linear, angular): (..., 6) x (..., 6, c)."""
+    v, w = m[..., :3], m[..., 3:]
+    return np.concatenate((_cross(w, M[..., :3, :]) + _cross(v, M[..., 3:, :]), _cross(w, M[..., 3:, :])), axis=-2)
+
+
+def _crf(m: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """Spatial force cross product ``m x* F`` (linear, angular): (..., 6) x (..., 6, c)."""
+    v, w = m[..., :3], m[..., 3:]
+    return np.concatenate((_cross(w, F[..., :3, :]), _cross(w, F[..., 3:, :]) + _cross(v, F[..., :3, :])), axis=-2)
+
+
+def _tree_masks(robot: SpaceManipulator) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[int]] | None:
+    """Ancestry of the velocity columns relative to each arm joint, or None unless every arm joint has one dof.
+
+    Returns:
+        ``(anc, strict, ee, joints)``: ``anc[l, j]`` arm joint ``l`` supports column
+        ``j``'s joint (or is it); ``strict[l, j]`` column ``j``'s joint strictly
+        supports arm joint ``l``; ``ee[j]`` column ``j``'s joint supports the
+        end-effector frame; ``joints`` the arm joint ids.
+    """
+    model = robot.model
+    joints = [j.joint_id for j in robot.arm_joints]
+    if any(model.joints[j].nv != 1 or model.joints[j].nq != 1 for j in joints):
+        return None
+    col = np.empty(model.nv, dtype=int)
+    for i in range(1, model.njoints):
+        col[model.joints[i].idx_v : model.joints[i].idx_v + model.joints[i].nv] = i
+    sup = [set(model.supports[i]) for i in range(model.njoints)]
+    anc = np.array([[lj in sup[col[c]] for c in range(model.nv)] for lj in joints])
+    strict = np.array([[col[c] in sup[lj] and col[c] != lj for c in range(model.nv)] for lj in joints])
+    ee_joint = model.frames[robot.ee_frame_id].parentJoint
+    ee = np.array([col[c] in sup[ee_joint] for c in range(model.nv)])
+    return anc, strict, ee, joints
+
+
+def _arm_derivatives(
+    robot: SpaceManipulator, Q: np.ndarray, data: pin.Data, masks: tuple[np.ndarray, ...]
+) -> tuple[np.ndarray, ...]:
+    """``A``, ``J`` (6 rows each) and their partial derivatives in the arm joints, from one kinematic pass.
+
+    Closed forms on the world-frame motion subspaces ``S_j`` (``data.J``) and
+    composite inertias ``Ic`` (``data.oYcrb``) that ``pin.computeCentroidalMap``
+    leaves in ``data``. With ``A_O[:, j] = Ic_j S_j`` the momentum map about the
+    world origin, turning arm joint ``l`` moves its subtree rigidly, so
+    ``dA_O[:, j]/dq_l = S_l x* A_O[:, j]`` if ``l`` supports ``j``,
+    ``S_l x* (Ic_l S_j) - Ic_l (S_l x S_j)`` if ``j`` strictly supports ``l``,
+    else 0; ``dS_j/dq_l = S_l x S_j`` if ``l`` supports ``j``. The CoM-frame map
+    ``A = [P; L_O - c x P]`` and the end-effector Jacobian
+    ``[S_lin - p x S_ang; S_ang]`` follow by the product rule with
+    ``dc/dq_l = P_l / m_T`` and ``dp/dq_l = J_lin,l``.
+    """
+    anc, strict, ee, joints = masks
+    model, fid, lwa, mT = robot.model, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED, robot.total_mass
+    K, nv, n = Q.shape[0], model.nv, len(joints)
+    A, J, S = np.empty((K, 6, nv)), np.empty((K, 6, nv)), np.empty((K, 6, nv))
+    Ic, c, p = np.empty((K, n, 6, 6)), np.empty((K, 3)), np.empty((K, 3))
+    ccm, gfj, ycrb = pin.computeCentroidalMap, pin.getFrameJacobian, data.oYcrb
+    for i in range(K):
+        A[i] = ccm(model, data, Q[i])
+        J[i] = gfj(model, data, fid, lwa)
+        S[i] = data.J
+        c[i] = data.com[0]
+        p[i] = data.oMf[fid].translation
+        for a, lj in enumerate(joints):
+            Ic[i, a] = ycrb[lj].matrix()
+    cols = [model.joints[lj].idx_v for lj in joints]
+    Sl = np.moveaxis(S[:, :, cols], 2, 1)  # (K, n, 6)
+    P = A[:, :3]
+    AO = np.concatenate((P, A[:, 3:] + _cross(c, P)), axis=1)  # momentum map about the world origin
+    IS = Ic @ S[:, None]  # (K, n, 6, nv)
+    dAO = np.where(anc[None, :, None, :], _crf(Sl, np.broadcast_to(AO[:, None], IS.shape)), 0.0)
+    dAO += np.where(strict[None, :, None, :], _crf(Sl, IS) - Ic @ _crm(Sl, np.broadcast_to(S[:, None], IS.shape)), 0.0)
+    dc = np.moveaxis(P[:, :, cols], 2, 1) / mT  # (K, n, 3)
+    dA = np.concatenate((dAO[:, :, :3], dAO[:, :, 3:] - _cross(dc, P[:, None]) - _cross(c[:, None], dAO[:, :, :3])), 2)
+    dS = np.where(anc[None, :, None, :], _crm(Sl, np.broadcast_to(S[:, None], IS.shape)), 0.0)
+    dp = np.moveaxis(J[:, :3, cols], 2, 1)  # (K, n, 3): end-effector velocity per unit arm rate
+    lin = dS[:, :, :3] - _cross(p[:, None], dS[:, :, 3:]) - _cross(dp, S[:, None, 3:])
+    dJ = np.where(ee[None, None, None, :], np.concatenate((lin, dS[:, :, 3:]), axis=2), 0.0)
+    return A, J, dA, dJ
+
+
+def arm_derivatives(
+    robot: SpaceManipulator,
+    Q: np.ndarray,
+    task: str = "position",
+    data: pin.Data | None = None,
+    method: str = "time-variation",
+) -> tuple[np.ndarray, ...]:
+    """``(A, J, dA, dJ)`` as :func:`stack_derivatives` along the unit arm rates (base held), for a checked stack.
+
+    ``method="time-variation"`` (default): ``n`` passes of
+    ``pin.computeCentroidalMapTimeVariation`` per configuration.
+    ``"closed-form"``: one kinematic pass and the closed forms of
+    :func:`_arm_derivatives` (arm joints of one coordinate; otherwise the
+    default is used). Both agree to 1e-13 (tests); the closed form's NumPy
+    algebra on (K, n, 6, nv) stacks costs more than the ``n`` passes it saves
+    (2-4 times the default for ``ur5_on_satellite``), so it serves as the
+    independent cross-check.
+    """
+    masks = _tree_masks(robot) if method == "closed-form" else None
+    if masks is None:
+        return stack_derivatives(robot, Q, _arm_directions(robot), task, data)
+    rows = task_rows(robot, task)
+    A, J, dA, dJ = _arm_derivatives(robot, Q, data if data is not None else robot.create_data(), masks)
+    return _planar_rows(robot, A), J[:, rows], _planar_rows(robot, dA), dJ[:, :, rows]
+
+
 def _arm_directions(robot: SpaceManipulator) -> np.ndarray:
     """Unit velocities of the arm joints (n_arm, nv): base at rest."""
     V = np.zeros((robot.n_arm, robot.model.nv))
@@ -182,7 +298,7 @@ def generalized_jacobian_derivative(
         SingularConfiguration: Singular locked inertia (never for a physical model).
     """
     Q, batch = check_configurations(robot, q)
-    A, J, dA, dJ = stack_derivatives(robot, Q, _arm_directions(robot), task, data)
+    A, J, dA, dJ = arm_derivatives(robot, Q, task, data)
     _, dG, _, _ = gjm_and_derivative(robot, A, J, dA, dJ, Q)
     out = np.moveaxis(dG, 1, -1)
     return out if batch else out[0]
@@ -244,7 +360,7 @@ def sigma_min_derivative(
     Q, batch = check_configurations(robot, q)
     if batch:
         raise ShapeError("q", f"({robot.model.nq},)", np.shape(q))
-    A, J, dA, dJ = stack_derivatives(robot, Q, _arm_directions(robot), task, data)
+    A, J, dA, dJ = arm_derivatives(robot, Q, task, data)
     G, dG, _, _ = gjm_and_derivative(robot, A, J, dA, dJ, Q)
     U, s, Vt = np.linalg.svd(G[0])
     r = min(G.shape[1], G.shape[2]) - 1
