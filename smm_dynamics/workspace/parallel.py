@@ -189,7 +189,7 @@ def _worker_init() -> None:
 
         with contextlib.suppress(OSError, AttributeError):
             ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL), 0, 0, 0)  # PR_SET_PDEATHSIG = 1
-    if os.getppid() != parent:  # the parent ended before the request took effect
+    if os.getppid() != parent or parent == 1:  # the parent ended before the request took effect
         os._exit(1)
 
 
@@ -204,12 +204,17 @@ def start_pool(workers: int) -> ProcessPoolExecutor:
     one BLAS/OpenMP thread each (the processes are the parallelism).
 
     Args:
-        workers: Number of processes (>= 2).
+        workers: Number of processes (>= 1).
 
     Returns:
         The pool (kept until :func:`end_workers` or interpreter exit).
+
+    Raises:
+        InvalidParameter: ``workers`` is not a positive integer.
     """
     global _POOL, _POOL_SIZE
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise InvalidParameter("workers", workers, "must be a positive integer")
     if _POOL is not None and _POOL_SIZE == workers and not getattr(_POOL, "_broken", False):
         return _POOL
     end_workers(helpers=False)
