@@ -478,3 +478,19 @@ def test_a_worker_that_dies_is_a_named_error_and_the_next_pool_is_fresh():
     with pytest.raises(WorkerError, match="ended unexpectedly"):
         run_calls(_os._exit, [(3,), (3,)], workers=2)
     assert run_calls(abs, [(-1,), (-2,)], workers=2) == [1, 2]  # a new pool after the broken one
+
+
+def test_the_worker_pool_persists_across_maps():
+    """Started once per process: the same worker processes serve consecutive calls and maps."""
+    import os as _os
+
+    from smm_dynamics.workspace.parallel import end_workers, run_calls, start_pool
+
+    pool = start_pool(2)
+    first = set(run_calls(_os.getpid, [()] * 6, workers=2))
+    workspace_map("titus_rr", resolution=256, workers=2, progress=False)  # 2 chunks: on the pool
+    second = set(run_calls(_os.getpid, [()] * 6, workers=2))
+    assert start_pool(2) is pool and first | second <= {p.pid for p in pool._processes.values()}
+    assert _os.getpid() not in first and len(first | second) <= 2
+    end_workers(helpers=False)
+    assert not set(run_calls(_os.getpid, [()] * 4, workers=2)) & (first | second)  # a fresh pool
