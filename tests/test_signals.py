@@ -241,3 +241,16 @@ def test_unwritable_parent_is_an_output_error(tmp_path):
             run_map(_args(ro / "out"))
     finally:
         ro.chmod(0o700)
+
+
+def test_replacement_without_rename_exchange(previous, monkeypatch):
+    """Where renameat2(RENAME_EXCHANGE) is missing, two renames replace the folder; nothing is left over."""
+    from smm_dynamics import workspace_cli
+
+    monkeypatch.setattr(workspace_cli, "_exchange", lambda a, b: False)
+    before = _digest(previous)
+    assert workspace_cli.run_map(_args(previous, "--limit", "joint1=-1:1")) == 0
+    after = _digest(previous)
+    assert sorted(after) == ["map.npz", "summary.json"] and after != before
+    assert json.loads((previous / "summary.json").read_text())["joints"][0]["lower"] == -1.0
+    assert [p.name for p in previous.parent.iterdir()] == ["out"]
