@@ -21,7 +21,10 @@ reference point (the CoM): ``dA/dt = dAg - [c_dot]x A_lin`` in the angular rows,
 ``c_dot = A_lin v / m_T`` (the term vanishes on ``v`` itself, since
 ``c_dot x m_T c_dot = 0``). The partial derivative with respect to arm joint
 ``i`` is the time variation along ``v = e_i`` (base at rest), so
-:func:`generalized_jacobian_derivative` costs ``n`` Pinocchio passes.
+:func:`generalized_jacobian_derivative` costs ``n`` Pinocchio passes. An
+independent closed form from one pass (subtree rotations applied to the world
+motion subspaces and composite inertias, :func:`arm_derivatives` with
+``method="closed-form"``) cross-checks it to 1e-13.
 
 Conventions as :func:`smm_dynamics.generalized_jacobian`: ``q``, ``v`` in
 Pinocchio's layout of ``robot.model``; task rows in world axes at the
@@ -47,6 +50,7 @@ __all__ = [
     "arm_derivatives",
     "generalized_jacobian_derivative",
     "generalized_jacobian_dot",
+    "gjm_and_derivative",
     "sigma_min_derivative",
     "stack_derivatives",
 ]
