@@ -16,6 +16,7 @@ import numpy as np
 __all__ = [
     "AmbiguousEndEffector",
     "BatchTooLarge",
+    "CorruptFile",
     "DataMismatch",
     "ImplausibleValue",
     "InputError",
@@ -30,6 +31,7 @@ __all__ = [
     "NoActuatedJoint",
     "NonFiniteValue",
     "OutputError",
+    "ResourceLimit",
     "SMMError",
     "ShapeError",
     "SingularConfiguration",
@@ -42,6 +44,7 @@ __all__ = [
     "ViewerConnectionError",
     "ViewerError",
     "ViewerInputError",
+    "WorkerError",
 ]
 
 
@@ -457,3 +460,47 @@ class BatchTooLarge(InputError):
             f"budget of {budget / 2**20:.1f} MiB (split the batch, or raise the budget with "
             "smm_dynamics.dynamics.set_memory_budget or SMM_MEMORY_BUDGET)"
         )
+
+
+# --------------------------------------------------------------------------- workspace maps: workers, files, budgets
+
+
+class WorkerError(SMMError):
+    """A local worker process of a workspace map ended unexpectedly (killed, out of memory).
+
+    Attributes:
+        reason: What happened.
+    """
+
+    def __init__(self, reason: str) -> None:
+        self.reason = reason
+        super().__init__(f"workspace map worker failed: {reason}")
+
+
+class CorruptFile(InvalidParameter):
+    """A file that should hold saved toolkit data cannot be read as such.
+
+    Attributes:
+        path: The file.
+        reason: What is wrong (missing entry, wrong type or shape, too large, not an archive).
+    """
+
+    def __init__(self, path: str, reason: str) -> None:
+        self.path = str(path)
+        super().__init__("path", self.path, reason)
+
+
+class ResourceLimit(InvalidParameter):
+    """A request would need more memory than the budget allows (checked before any work).
+
+    Attributes:
+        name: The parameter that sets the size (e.g. ``"samples"``).
+        value: Its value.
+        need: The estimated need [bytes].
+        budget: The budget [bytes].
+    """
+
+    def __init__(self, name: str, value: Any, need: float, budget: float, hint: str = "") -> None:
+        self.need, self.budget = float(need), float(budget)
+        reason = f"needs about {need / 2**30:.3g} GiB of memory, more than the budget of {budget / 2**30:.3g} GiB"
+        super().__init__(name, value, reason + (f" ({hint})" if hint else ""))

@@ -1,11 +1,11 @@
-"""``workspace_map``: reachable workspace, PDW and PIW of a satellite-mounted manipulator (seed 002, Sec. 4).
+"""``workspace_map``: reachable workspace, PDW and PIW of a satellite-mounted manipulator (Titus 1998, Sec. 4).
 
 A dynamically singular arm configuration ``theta_s`` of a free-floating SMM
 (``sigma_min`` of the GJM is zero) maps, as the base attitude ranges over all
 values, to a circle (planar) or sphere (spatial) of end-effector positions about
 the system centre of mass, of radius ``|r_ee - r_com|(theta_s)``: the CoM does
 not move when the linear momentum is zero, and the base attitude only rotates
-the whole system about it (seed 002, Sec. 4.1 and Eq. 125). The union of these
+the whole system about it (Titus 1998, Sec. 4.1 and Eq. 125). The union of these
 circles over the singular set is the Path Dependent Workspace (PDW), the rest
 of the reachable workspace the Path Independent Workspace (PIW). Both, and the
 reachable workspace, are therefore unions of annuli/shells about the CoM,
@@ -91,6 +91,7 @@ def workspace_map(
     scheduler: Any = None,
     progress: bool = True,
     samples: int | None = None,
+    memory_budget: float | None = None,
 ) -> WorkspaceMap:
     """Map the reachable workspace, PDW and PIW of an SMM over its arm joint space.
 
@@ -110,6 +111,8 @@ def workspace_map(
             same chunks then run on that cluster.
         progress: Show a progress bar on stderr for runs longer than 2 s.
         samples: Force a Sobol design with this many samples.
+        memory_budget: Memory the sample arrays may take [bytes]; default
+            ``$SMM_MEMORY_BUDGET`` or half the memory available (checked before any work).
 
     Returns:
         The :class:`WorkspaceMap`. Identical for any ``workers``/``scheduler``.
@@ -122,11 +125,12 @@ def workspace_map(
         InvalidParameter: Bad mode, resolution, samples, workers, scheduler
             (including an address no Dask scheduler answers at within 10 s) or
             limits (all checked before any work starts).
+        ResourceLimit: The map would exceed the memory budget.
     """
     t0 = time.perf_counter()
     robot = _check_inputs(robot, mode, workers, scheduler)
     lower, upper = resolve_limits(robot, joint_limits)
-    design = make_design(robot, lower, upper, resolution, samples)
+    design = make_design(robot, lower, upper, resolution, samples, memory_budget)
     if not isinstance(scheduler, str):
         return _compute(robot, design, mode, workers, scheduler, progress, t0, resolution)
     client = connect(scheduler)  # once for all stages; an unreachable address fails here, before any work
