@@ -165,20 +165,35 @@ def set_memory_budget(nbytes: int | None) -> None:
     _budget[0] = None if nbytes is None else int(nbytes)
 
 
-def memory_budget() -> int:
-    """The memory budget of one batch call [bytes] (see :func:`set_memory_budget`).
+def _parse_size(text: str, name: str) -> int:
+    """Bytes from ``text``: ASCII digits, optionally with a binary suffix (``512M``, ``4G``)."""
+    scale = {"K": 2**10, "M": 2**20, "G": 2**30, "T": 2**40}.get(text[-1:].upper(), 1)
+    digits = text[:-1] if scale > 1 else text
+    if not (digits.isascii() and digits.isdigit() and int(digits) >= 1):
+        raise InvalidParameter(name, text, "must be a positive integer number of bytes, optionally with K/M/G/T")
+    return int(digits) * scale
+
+
+def memory_budget(budget: float | None = None, *, default: int = DEFAULT_MEMORY_BUDGET) -> int:
+    """The memory budget of one call [bytes]: the one reader of ``SMM_MEMORY_BUDGET``.
+
+    Order: ``budget`` if given, else :func:`set_memory_budget`'s value, else ``$SMM_MEMORY_BUDGET``
+    (bytes, or a number with a binary suffix: ``512M``, ``4G``), else ``default`` (batches: 4 GiB;
+    workspace maps pass half the memory available).
 
     Raises:
-        InvalidParameter: ``SMM_MEMORY_BUDGET`` is set but not a positive integer.
+        InvalidParameter: ``budget`` or ``SMM_MEMORY_BUDGET`` is not a positive finite size.
     """
+    if budget is not None:
+        if isinstance(budget, bool) or not isinstance(budget, int | float | np.integer | np.floating):
+            raise InvalidParameter("memory_budget", budget, "must be a positive, finite number of bytes")
+        if not (math.isfinite(budget) and budget >= 1):
+            raise InvalidParameter("memory_budget", budget, "must be a positive, finite number of bytes")
+        return int(budget)
     if _budget[0] is not None:
         return _budget[0]
     env = os.environ.get("SMM_MEMORY_BUDGET")
-    if env is None:
-        return DEFAULT_MEMORY_BUDGET
-    if not (env.isascii() and env.strip().isdigit() and int(env) >= 1):
-        raise InvalidParameter("SMM_MEMORY_BUDGET", env, "must be a positive integer number of bytes")
-    return int(env)
+    return int(default) if env is None else _parse_size(env, "SMM_MEMORY_BUDGET")
 
 
 def check_batch_size(name: str, n: int, bytes_per_item: int) -> None:

@@ -139,7 +139,8 @@ def _free_floating_block(robot: Any, Q: np.ndarray, data: pin.Data) -> tuple[np.
     nl, nb = robot.n_base_v - k, robot.n_base_v
     # the base-rate block B = J_w - A_vw / m_T (linear rows) is -[rho]x at identity base attitude (Eq. 141)
     B = J[:, :, nl:nb] - A[:, :nl, nl:nb] / robot.total_mass
-    return generalized_from(robot, A, J, Q, False), offsets_from_attitude_columns(robot, B)
+    # position rows of one frame: the selector S is the identity (generalized_from ignores it)
+    return generalized_from(robot, A, J, None, Q, False), offsets_from_attitude_columns(robot, B)
 
 
 def evaluate(robot: Any, theta: np.ndarray, mode: str = "free-floating") -> tuple[np.ndarray, np.ndarray]:

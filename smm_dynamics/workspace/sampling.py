@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from smm_dynamics._checks import memory_budget as _checks_budget
 from smm_dynamics.exceptions import InvalidParameter, NoActuatedJoint, ResourceLimit, UnknownJoint
 
 if TYPE_CHECKING:
@@ -163,25 +164,12 @@ def memory_budget(budget: float | None = None) -> float:
 
     ``budget`` if given (> 0), else ``$SMM_MEMORY_BUDGET`` (bytes, or a number
     with a binary suffix: ``512M``, ``4G``), else half the memory available now.
+    The one reader of the variable is :func:`smm_dynamics._checks.memory_budget`.
 
     Raises:
         InvalidParameter: A budget (argument or variable) that is not a positive finite size.
     """
-    if budget is None and os.environ.get(BUDGET_ENV):
-        text = os.environ[BUDGET_ENV].strip()
-        scale = {"K": 2**10, "M": 2**20, "G": 2**30, "T": 2**40}.get(text[-1:].upper(), 1)
-        try:
-            budget = float(text[:-1] if scale > 1 else text) * scale
-        except ValueError:
-            raise InvalidParameter(BUDGET_ENV, text, "must be a size in bytes, e.g. 4G or 536870912") from None
-        name = BUDGET_ENV
-    else:
-        name = "memory_budget"
-    if budget is None:
-        return _available_memory() / 2
-    if isinstance(budget, bool) or not isinstance(budget, int | float) or not (math.isfinite(budget) and budget > 0):
-        raise InvalidParameter(name, budget, "must be a positive, finite number of bytes")
-    return float(budget)
+    return float(_checks_budget(budget, default=_available_memory() // 2))
 
 
 def make_design(
