@@ -6,14 +6,14 @@ Timed in the same process:
   600 DSEA calls, measures over time, metrics);
 - ``simulate``: the simulator alone (no measures), unrolled right-hand side (the default);
 - ``simulate_loop``: the same with the loop reference right-hand side;
-- ``baseline_numpy``: what a researcher would write: the same equations (seed 000 Eqs. 6-10,
+- ``baseline_numpy``: what a researcher would write: the same equations (Valk et al. 2018, Eqs. 6-10,
   56-58) with numpy arrays, ``Phi`` assembled with ``np.block`` and solved with
   ``np.linalg.solve`` at every RK4 stage, the same DSEA law at 100 Hz.
 
 The baseline's final gimbal angles are compared with ours (``baseline_max_abs_gamma_diff``) to show
 that both integrate the same model.
 
-Also recorded: µs per ``command`` call of the DSR and static-weight allocations (seed 001, two
+Also recorded: µs per ``command`` call of the DSR and static-weight allocations (Berry et al. 2016, two
 parallel CMGs, Table I parameters) on seeded random states, with the motor bounds of Table I (so the
 3^N active-set enumeration of Eq. 19 runs on a share of the calls).
 

@@ -1,6 +1,6 @@
 """µs per ``command`` call of every CMG steering law, against a naive numpy pseudoinverse.
 
-The states are seeded random gimbal angles of the seed-000 pyramid (mu = 10 N m s), half of them
+The states are seeded random gimbal angles of the Valk et al. 2018 pyramid (mu = 10 N m s), half of them
 within 0.3 rad of the internal singularity (-pi/2, 0, pi/2, 0), with references of about 10 N m
 along x (the Fig. 5 situation, where DSEA's secondary task is active). The baseline, timed in the
 same process, is what a researcher would write: the Jacobian built column by column with a Python
@@ -107,7 +107,7 @@ def main() -> None:
     record = {
         "benchmark": "cmg_steering",
         "unit": "microseconds per command() call",
-        "cluster": "pyramid n=4, skew=acos(0.6), h=10 N m s (VSCMG: seed 003 Table 2, skew 54 deg)",
+        "cluster": "pyramid n=4, skew=acos(0.6), h=10 N m s (VSCMG: Antonello et al., Table 2, skew 54 deg)",
         "states": args.states,
         "baseline": {"name": "numpy pinv, Jacobian by python loop", **baseline},
         "results": results,

@@ -9,7 +9,7 @@ For each model (``titus_rr``, ``ur5_on_satellite``, ``panda_on_satellite``):
 
 against, in the same process,
 
-* (a) ``numpy``: ``benchmarks/gjm_numpy.py`` (seed 002 Eqs. 102, 110, 118-121 summed link by link),
+* (a) ``numpy``: ``benchmarks/gjm_numpy.py`` (Titus 1998, Eqs. 102, 110, 118-121 summed link by link),
   timed on ``min(N, 1000)`` configurations (it is linear in N) and reported per configuration;
 * (b) ``bare_crba``: the loop of ``pin.crba`` + ``pin.computeFrameJacobian`` (the calls a GJM
   built from the mass matrix needs), and ``bare_used``: the loop of ``pin.computeCentroidalMap`` +

@@ -1,4 +1,4 @@
-"""Numpy per-link Generalized Jacobian Matrix: seed 002 (Titus 1998) Eqs. 102, 110, 118-121.
+"""Numpy per-link Generalized Jacobian Matrix: Titus 1998, Eqs. 102, 110, 118-121.
 
 This is the baseline of ``benchmarks/bench_gjm.py`` and an oracle of the tests: the
 GJM written the way a researcher transcribes it from the dissertation, with a
@@ -6,7 +6,7 @@ plain forward-kinematics loop and sums over links, using no Pinocchio algorithm
 (only the model's *parameters* are read: joint placements, joint axes, link
 inertias, end-effector frame placement).
 
-Notation (seed 002, Sections 3.2, 3.6, 4.1):
+Notation (Titus 1998, Sections 3.2, 3.6, 4.1):
 
 * ``F_I`` inertial frame, ``F_0`` base frame, ``F_i`` frame of body ``i``.
 * ``R`` = ``R_I^0``: base-to-inertial rotation. ``R_0^i``: body-``i``-to-base

@@ -5,7 +5,7 @@ Pinocchio (the toolkit's one convention), free-flyer:
 frame origin and angular velocity of the base, **both in base axes**.
 Planar: ``v = [vx_B, vy_B, phi_dot, theta_dot]`` (base axes).
 
-Seed 002 (Titus 1998, Eqs. 95-111), free-flyer:
+Titus 1998 (Eqs. 95-111), free-flyer:
 ``u = [v_0 (3), omega_0 (3), theta_dot]``: velocity of the *base centre of
 mass* in **inertial** axes, base angular velocity in base axes.
 Planar: ``u = [x_dot, y_dot, phi_dot, theta_dot]`` with ``(x, y)`` the base

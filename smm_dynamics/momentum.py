@@ -2,7 +2,7 @@
 
 Angular momentum is taken about the *system* centre of mass, in world axes;
 for zero linear momentum it equals the angular momentum about any point
-(seed 002 Eq. 106 with p = 0).
+(Titus 1998, Eq. 106 with p = 0).
 """
 
 from __future__ import annotations
@@ -146,8 +146,8 @@ def free_floating_velocity(
     """Full velocity of a free-floating SMM from its joint rates and its (conserved) momentum.
 
     Solves the base rows of ``M v = h_B`` for the base velocity, where ``h_B`` is
-    the total spatial momentum at the base frame (zero by default: seed 002
-    Eqs. 113-120; a non-zero momentum is the case seed 002 leaves as future work).
+    the total spatial momentum at the base frame (zero by default: Titus 1998
+    Eqs. 113-120; a non-zero momentum is the case Titus 1998 leaves as future work).
 
     Args:
         robot: The SpaceManipulator.

@@ -1,6 +1,6 @@
 """Singularity measures on any Jacobian, and dynamic singularities of free-floating SMMs.
 
-Seed 002 Section 4.1: a *dynamic singularity* is a configuration where the
+Titus 1998, Section 4.1: a *dynamic singularity* is a configuration where the
 Generalized Jacobian Matrix loses rank; unlike kinematic singularities it
 depends on the mass properties. The measure used throughout is the smallest
 singular value of the (m, n) Jacobian, i.e. ``sqrt(lambda_min(J J^T))`` for a
@@ -40,7 +40,7 @@ def measures(J: Any, normaliser: Any = None) -> dict[str, Any]:
 
     Args:
         J: Jacobian, shape (m, n) or (N, m, n); any units.
-        normaliser: Optional scale of Eq. 280 (seed 002): the product of the
+        normaliser: Optional scale of Eq. 280 (Titus 1998): the product of the
             singular values is divided by it, e.g. the value of that product at a
             reference configuration, or its maximum over the workspace. A float,
             or shape (N,) for a stack.
@@ -104,9 +104,9 @@ def jacobian_for_mode(
     Args:
         robot: The SpaceManipulator.
         q: Configuration(s), shape (nq,) or (N, nq).
-        mode: ``"free-floating"``: the GJM (seed 002 Eq. 122), (m, n_arm).
+        mode: ``"free-floating"``: the GJM (Titus 1998, Eq. 122), (m, n_arm).
             ``"attitude-controlled"``: the whole attitude-controlled Jacobian
-            ``[omega_B, theta_dot]`` (seed 002 Eqs. 141-142, 166), (m, k + n_arm): the
+            ``[omega_B, theta_dot]`` (Titus 1998, Eqs. 141-142, 166), (m, k + n_arm): the
             base attitude is a controlled input, as in Sec. 4.6.2, whose rank loss
             happens at isolated arm configurations (for titus_rr all three
             "generalized link" vectors collinear: four points, p. 4.6.2).
@@ -223,7 +223,7 @@ def find_dynamic_singularities(
 
     1. Scan: ``samples`` seeded uniform arm configurations in the joint box
        (see :func:`smm_dynamics.jacobians._args.joint_box`), base at the neutral
-       pose (the singularities do not depend on the base pose, seed 002 Eq. 125).
+       pose (the singularities do not depend on the base pose, Titus 1998, Eq. 125).
     2. Refine the ``candidates`` samples of smallest ``sigma_min`` by root
        finding on the rank-deficiency equations ``J(theta)^T u = 0``,
        ``|u|^2 = 1`` (unknowns ``theta`` (n) and the task direction ``u`` (m),

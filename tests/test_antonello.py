@@ -1,4 +1,4 @@
-"""Seed 003 (Antonello, Valverde, Tsiotras): bundled model vs Tables 1-3 and the lemniscate scenarios."""
+"""Antonello et al. (Antonello, Valverde, Tsiotras): bundled model vs Tables 1-3 and the lemniscate scenarios."""
 
 from __future__ import annotations
 
@@ -121,7 +121,7 @@ def test_joint_error_obeys_the_computed_torque_dynamics(runs: dict[str, scenario
 
 def test_thrusters_keep_station_and_track(runs: dict[str, scenarios.Result]) -> None:
     r = runs["thrusters"]
-    # seed Sec. VII: with PWM firing the base centre of mass stays within +-1 cm
+    # Antonello et al., Sec. VII: with PWM firing the base centre of mass stays within +-1 cm
     assert r.metrics["base_position_error_max_m"] < 0.01
     assert r.metrics["base_attitude_error_max_deg"] < 0.5
     assert set(np.unique(r["thrust"]).tolist()) <= {0.0, 5.0}  # on/off jets at 5 N
@@ -153,7 +153,7 @@ def test_modes_compare_as_in_the_seed(runs: dict[str, scenarios.Result]) -> None
     # wheels give torque only: linear momentum, hence the system centre of mass, is conserved
     com = np.array([smm.com(ROBOT, q) for q in vs["q"][::50]])
     assert np.abs(com - com[0]).max() < 1e-6
-    # ... so the base translates (the seed's residual motion), unlike with thrusters
+    # ... so the base translates (Antonello et al.'s residual motion), unlike with thrusters
     assert vs.metrics["base_position_error_max_m"] > 5 * th.metrics["base_position_error_max_m"]
     # gimbal rates saturate at 25 deg/s at most
     assert vs.metrics["peak_gimbal_rate_rad_s"] <= math.radians(25.0) + 1e-12

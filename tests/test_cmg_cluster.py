@@ -57,7 +57,7 @@ def test_orthogonal_triad_is_eq_271_272():
         )
         assert np.allclose(c.momentum(p), hc, atol=1e-14)
         assert np.allclose(c.jacobian(p), D, atol=1e-14)
-    # seed 002: phi1 = pi/2, phi2 = 0, phi3 arbitrary is singular
+    # Titus 1998: phi1 = pi/2, phi2 = 0, phi3 arbitrary is singular
     assert abs(np.linalg.det(c.jacobian([np.pi / 2, 0.0, 0.7]))) < 1e-14
 
 
@@ -185,7 +185,7 @@ def test_bad_inputs():
     assert not c.gimbal_axes.flags.writeable
 
 
-# ----------------------------------------------------------------------------- VSCMG (seed 003)
+# ----------------------------------------------------------------------------- VSCMG (Antonello et al.)
 
 from smm_dynamics.cmg import VSCMGCluster  # noqa: E402
 

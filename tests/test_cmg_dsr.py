@@ -1,4 +1,4 @@
-"""DSR control allocation (seed 001 Eqs. 9-27) and the static-weight comparison law; the fall
+"""DSR control allocation (Berry et al. 2016, Eqs. 9-27) and the static-weight comparison law; the fall
 scenario of Sec. V-A."""
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ HUGE = 1e9
 
 
 def _terms(gamma, tau, gd, w, wd, k=500.0, I=INERTIA, cluster=CLUSTER):
-    """Independent transcription of seed 001 Eqs. 2, 13, 14, 17 (per gimbal loops)."""
+    """Independent transcription of Berry et al. 2016, Eqs. 2, 13, 14, 17 (per gimbal loops)."""
     n = cluster.n
     E_M = np.zeros((3, n))
     B = np.zeros((3, n))
@@ -191,7 +191,7 @@ def test_dsr_respects_motor_torque_and_power_limits_in_the_fall(falls):
 
 
 def test_dsr_escapes_faster_than_static_weight(falls):
-    """Seed 001 Sec. V-C: about 80 % shorter escape delay than Wie's method."""
+    """Berry et al. 2016, Sec. V-C: about 80 % shorter escape delay than Wie's method."""
     d_dsr = falls["dsr"].metrics["escape_delay_s"]
     d_sw = falls["sw"].metrics["escape_delay_s"]
     assert d_dsr < 0.5 * d_sw
@@ -199,7 +199,7 @@ def test_dsr_escapes_faster_than_static_weight(falls):
 
 
 def test_dsr_avoids_gimbal_overshoot_at_saturation(falls):
-    """Seed 001 Sec. V-C: the DSR damping arrests the gimbals at the saturation singularity,
+    """Berry et al. 2016, Sec. V-C: the DSR damping arrests the gimbals at the saturation singularity,
     while the static-weight law swings through it."""
     late_dsr = falls["dsr"].t > falls["dsr"].metrics["time_saturation_s"] + 0.05
     late_sw = falls["sw"].t > falls["sw"].metrics["time_saturation_s"] + 0.05

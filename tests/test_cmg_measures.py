@@ -30,7 +30,7 @@ INT_X = np.array([-np.pi / 2, 0.0, np.pi / 2, 0.0])  # internal singularity, u =
 EX, EY, EZ = np.eye(3)
 
 
-# ----------------------------------------------------------------------------- seed 000, pyramid
+# ----------------------------------------------------------------------------- Valk et al. 2018, pyramid
 
 
 def test_tracking_index_at_saturation_singularity():
@@ -128,7 +128,7 @@ def test_nearest_reference_aligned_singularity():
     assert np.all(np.isnan(ra.torque_axes[:, 0])) and not np.any(np.isnan(ra.torque_axes[:, 1]))
 
 
-# ----------------------------------------------------------------------------- seed 001, hand values
+# ----------------------------------------------------------------------------- Berry et al. 2016, hand values
 
 
 @pytest.mark.parametrize("h", [1.0, 2.0])
@@ -147,7 +147,7 @@ def test_parallel_pair_closed_forms(h):
         raw = h**2 * ((t1 @ tp) ** 2 + (t2 @ tp) ** 2) / (tp @ tp + 0.5)
         assert math.isclose(orthogonality_index(c, g, tau, k_o=0.5, normalized=False), raw, rel_tol=1e-12)
         assert math.isclose(orthogonality_index(c, g, tau, k_o=0.5), raw / (2 * h**2), rel_tol=1e-12)
-    # Fig. 2 of seed 001 with tau along +x: (a) saturation, (b) anti-saturation
+    # Fig. 2 of Berry et al. 2016 with tau along +x: (a) saturation, (b) anti-saturation
     sat, anti = np.zeros(2), np.array([np.pi, np.pi])
     assert delta_sat(c, sat, EX) == 0.0 and delta_uns(c, sat, EX) == 1.0
     assert delta_uns(c, anti, EX) < 1e-30 and delta_sat(c, anti, EX) == 1.0
@@ -174,7 +174,7 @@ def test_triad_closed_forms():
     tau = np.array([1.0, -2.0, 0.5])
     assert math.isclose(orthogonality_index(c, np.zeros(3), tau, normalized=False), h**2)
     assert math.isclose(orthogonality_index(c, np.zeros(3), tau), 1.0 / 3.0)
-    # seed 002's singular configuration phi = (pi/2, 0, any): no moment along y
+    # Titus's (1998) singular configuration phi = (pi/2, 0, any): no moment along y
     g = np.array([np.pi / 2, 0.0, 0.7])
     assert delta_sr(c, g) < 1e-12 and delta_sda(c, g) < 1e-24
     assert tracking_index(c, g, EY) < 1e-12

@@ -1,4 +1,4 @@
-"""Rigid satellite with SGCMGs (seed 000 Eqs. 6-11, 16, 56-59, 64): conservation, power balance,
+"""Rigid satellite with SGCMGs (Valk et al. 2018, Eqs. 6-11, 16, 56-59, 64): conservation, power balance,
 servo response, MRP kinematics and the shadow switch."""
 
 from __future__ import annotations
@@ -56,7 +56,7 @@ def _momentum(result, params=PARAMS, cluster=PYRAMID):
 
 @pytest.fixture(scope="module")
 def fig5_dsea():
-    """The 6 s scenario of seed 000 Fig. 5 with DSEA (6,000 RK4 steps, 600 steering calls)."""
+    """The 6 s scenario of Valk et al. 2018, Fig. 5 with DSEA (6,000 RK4 steps, 600 steering calls)."""
     return simulate(PYRAMID, DSEA(), np.array([10.0, 0.0, 0.0]), duration=6.0)
 
 

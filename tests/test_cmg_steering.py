@@ -106,7 +106,7 @@ def test_singularity_robust_formula_and_bound():
             J, mu = c.jacobian(g), c.h_nominal
             expected = J.T @ np.linalg.inv(J @ J.T + k * mu**2 * np.eye(3)) @ tau  # physical units
             assert np.allclose(law.command(c, g, tau, 0.0), expected, atol=1e-12)
-            F, U, S, V, _ = _svd_parts(c, g)  # seed 002 Eqs. 329-330
+            F, U, S, V, _ = _svd_parts(c, g)  # Titus 1998, Eqs. 329-330
             assert np.allclose(law.command(c, g, tau, 0.0), V[:, :3] @ (S / (S**2 + k) * (U.T @ tau)) / mu)
     # bounded at the singularity: ||gd|| <= ||tau|| / (2 mu sqrt(k))
     c = Cluster.pyramid(h=10.0)
@@ -115,7 +115,7 @@ def test_singularity_robust_formula_and_bound():
         tau = np.array([10.0, 0.0, 0.0])
         gd = law.command(c, INT_X + eps, tau, 0.0)
         assert np.linalg.norm(gd) <= 10.0 / (2 * 10.0 * 0.1) + 1e-12
-    # seed 002 App. D.1 example is a planar arm; the same trap: reference along the singular
+    # Titus 1998, App. D.1 example is a planar arm; the same trap: reference along the singular
     # direction gives zero rates
     assert np.allclose(law.command(c, INT_X, np.array([1.0, 0, 0]), 0.0), 0.0, atol=1e-15)
     # Nakamura-Hanafusa schedule: exact above the threshold, damped below
@@ -193,7 +193,7 @@ def test_odsr_formula():
 
 
 def _dsea_secondary_expected(c, g, tau, p):
-    """Independent transcription of seed 000 Eqs. 31, 45-47, 51-53 (Algorithm 1, fresh state)."""
+    """Independent transcription of Valk et al. 2018, Eqs. 31, 45-47, 51-53 (Algorithm 1, fresh state)."""
     _F, U, S, _V, mu = _svd_parts(c, g)
     H = c.spin_axes(g)
     tn = np.linalg.norm(tau)
@@ -359,7 +359,7 @@ def test_weighted_vscmg_modes():
             assert np.allclose(np.r_[gd, od], x, atol=1e-9)
             assert np.allclose(G @ np.r_[gd, od], tau, atol=1e-9)
             assert np.array_equal(law.command(c, g, tau, 0.0, wheel_speed=Om, omega_B=w), gd)
-            # the torque on the spacecraft realises the requested seed-003 tau_c
+            # the torque on the spacecraft realises the requested Antonello et al. tau_c
             tau_c = rng.normal(size=3)
             ref = c.reference_from_base_torque(g, tau_c, w, Om)
             gd, od = law.command_rates(c, g, ref, 0.0, wheel_speed=Om, omega_B=w)
@@ -430,7 +430,7 @@ def test_law_parameter_errors():
 
 
 def test_dsea_escapes_antisaturation_of_parallel_pair():
-    # seed 001 Fig. 2b: both rotors anti-aligned with the reference; seed 000 Sec. V.E (m = 2)
+    # Berry et al. 2016, Fig. 2b: both rotors anti-aligned with the reference; Valk et al. 2018, Sec. V.E (m = 2)
     c = Cluster.parallel(2, h=10.0)
     tau = np.array([10.0, 0.0, 0.0])
     g0 = np.array([np.pi, np.pi])
@@ -444,7 +444,7 @@ def test_dsea_escapes_antisaturation_of_parallel_pair():
 
 
 def test_sda_and_dsea_finite_when_rank_drops_by_two():
-    # custom array outside the seed's assumptions: two gimbals with the same axis and momentum
+    # custom array outside Valk et al.'s (2018) assumptions: two gimbals with the same axis and momentum
     G = np.array([[0.0, 0, 1], [0, 0, 1], [1, 0, 0]]).T
     S = np.array([[1.0, 0, 0], [1, 0, 0], [0, 1, 0]]).T
     c = Cluster(G, S, 1.0)
@@ -527,7 +527,7 @@ def test_api_names_are_exported_and_laws_share_the_interface():
         gd = law.command(cluster, g, tau, 0.0)
         assert gd.shape == (4,) and np.all(np.isfinite(gd))
         produced = cluster.jacobian(g) @ gd
-        if name == "WeightedVSCMG":  # the wheels contribute D Omega_dot (seed 003 Eq. 54)
+        if name == "WeightedVSCMG":  # the wheels contribute D Omega_dot (Antonello et al., Eq. 54)
             C, D, _ = vs.control_matrices(g, vs.wheel_speed)
             produced = C @ gd + D @ law.last_wheel_acceleration
         if name in ("Pseudoinverse", "GeneralizedSingularityRobust", "WeightedVSCMG"):

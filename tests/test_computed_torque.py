@@ -58,7 +58,7 @@ def test_base_reaction_wrench_equals_minus_arm_momentum_rate() -> None:
 
 
 def test_base_reaction_matches_base_body_newton_euler() -> None:
-    """Seed Eqs. 25-26: base body I a + v x* I v = (actuator wrench) + (arm reaction)."""
+    """Antonello et al., Eqs. 25-26: base body I a + v x* I v = (actuator wrench) + (arm reaction)."""
     q, v, a = _random_state(RNG)
     w_act = smm.inverse_dynamics(ROBOT, q, v, a)[:6]  # the wrench the base needs for this motion
     Ib = ROBOT.base_inertia
@@ -75,7 +75,7 @@ def test_computed_torque_produces_the_wanted_joint_accelerations() -> None:
     a_fd = smm.forward_dynamics(ROBOT, q, v, np.concatenate([np.zeros(6), tau]), w)
     np.testing.assert_allclose(a_fd, a, atol=1e-9)
     np.testing.assert_allclose(a_fd[6:], th, atol=1e-9)
-    # the seed's reading (base acceleration measured) gives the same torques
+    # Antonello et al.'s reading (base acceleration measured) gives the same torques
     tau2, _ = computed_torque(ROBOT, q, v, th, base_acceleration=a[:6])
     tau_w = smm.inverse_dynamics(ROBOT, q, v, a, w)[6:]
     np.testing.assert_allclose(tau2, tau_w, atol=1e-9)

@@ -1,4 +1,4 @@
-"""Controllers of seed 002 Ch. 5-6: inner-loop Lyapunov function, momentum, CMG conservation, scale factors."""
+"""Controllers of Titus 1998, Ch. 5-6: inner-loop Lyapunov function, momentum, CMG conservation, scale factors."""
 
 from __future__ import annotations
 
@@ -242,7 +242,7 @@ def test_ssa_table11():
 
 def test_cluster_measure(elbow):
     assert abs(cluster_singularity(elbow.cmg, np.full(3, -math.pi / 4)) - math.sqrt(0.5)) < 1e-12
-    assert cluster_singularity(elbow.cmg, np.array([math.pi / 2, 0.0, 0.3])) < 1e-15  # seed 002 Sec. 6.2
+    assert cluster_singularity(elbow.cmg, np.array([math.pi / 2, 0.0, 0.3])) < 1e-15  # Titus 1998, Sec. 6.2
 
 
 def test_cmg_smm_conserves_total_angular_momentum(elbow):

@@ -1,4 +1,4 @@
-"""Layout converters: seed 002 and SPART velocities, mass matrices and accelerations."""
+"""Layout converters: Titus 1998 and SPART velocities, mass matrices and accelerations."""
 
 from __future__ import annotations
 
@@ -29,7 +29,7 @@ OFFSET_COM = """<robot name="off"><link name="b"><inertial><origin xyz="0.2 -0.1
 
 @pytest.fixture(scope="module")
 def offset_robots():
-    """Models whose base frame is NOT at the base CoM (the seed layout then differs from a rotation)."""
+    """Models whose base frame is NOT at the base CoM (Titus 1998 layout then differs from a rotation)."""
     with pytest.warns(UserWarning, match="out of the x-y plane"):  # base CoM 5 cm above the plane
         planar = load_string(OFFSET_COM, ee_frame="c", root="planar")
     return [load_string(OFFSET_COM, ee_frame="c"), planar]

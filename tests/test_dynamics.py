@@ -44,7 +44,7 @@ def all_robots(models, chains):
 
 
 def appendix_c_mass_matrix(phi: float, t1: float, t2: float) -> np.ndarray:
-    """Seed 002 Appendix C, planar two-link SMM, layout [x_dot, y_dot, omega, theta1_dot, theta2_dot]."""
+    """Titus 1998, Appendix C, planar two-link SMM, layout [x_dot, y_dot, omega, theta1_dot, theta2_dot]."""
     m0, m1, m2, a0, a1, a2, I0, I1, I2 = 100, 20, 20, 0.5, 1.0, 1.0, 16.67, 1.733, 1.733
     s0, c0 = np.sin(phi), np.cos(phi)
     s01, c01 = np.sin(phi + t1), np.cos(phi + t1)
@@ -138,9 +138,9 @@ def _skew(w):
 
 
 def momentum_matrices_eq_102_110(robot, q, h=1e-6):
-    """P and H of seed 002 Eqs. 101-110 by per-link summation, link Jacobians by finite differences.
+    """P and H of Titus 1998, Eqs. 101-110 by per-link summation, link Jacobians by finite differences.
 
-    Velocity layout of the seed: [v_0 (base CoM, inertial axes), omega_0 (base axes), theta_dot].
+    Velocity layout of Titus 1998: [v_0 (base CoM, inertial axes), omega_0 (base axes), theta_dot].
     r_0^i: link i CoM relative to the base CoM, base axes; J_pi, J_ai: its linear and angular
     Jacobians with respect to theta relative to the base, base axes.
     """

@@ -1,4 +1,4 @@
-"""Loading, validation and the bundled models' parameters (issue 2, seed 002 Tables 1-3, 10)."""
+"""Loading, validation and the bundled models' parameters (issue 2, Titus 1998, Tables 1-3, 10)."""
 
 from __future__ import annotations
 

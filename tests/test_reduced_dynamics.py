@@ -1,4 +1,4 @@
-"""Tests of smm_dynamics.jacobians.reduced: seed 002 Appendix B.2 (Eqs. 297-305) and B.3 (passivity)."""
+"""Tests of smm_dynamics.jacobians.reduced: Titus 1998, Appendix B.2 (Eqs. 297-305) and B.3 (passivity)."""
 
 from __future__ import annotations
 

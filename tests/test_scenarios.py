@@ -1,4 +1,4 @@
-"""Scenario registry, Result persistence and plots, and the qualitative claims of seed 000 Sec. VI
+"""Scenario registry, Result persistence and plots, and the qualitative claims of Valk et al. 2018, Sec. VI
 in our runs of the Valk 2018 scenarios."""
 
 from __future__ import annotations
@@ -152,7 +152,7 @@ def test_result_checks_shapes():
         Result(np.zeros((2, 2)), {})
 
 
-# --------------------------------------------------------------------------- seed 000 Sec. VI claims
+# --------------------------------------------------------------------------- Valk et al. 2018, Sec. VI claims
 
 
 def test_fig4_unaligned_singularity_is_passed_while_tracking(runs):
@@ -176,7 +176,7 @@ def test_fig5_dsea_escapes_with_lower_peak_rate_and_no_oscillation(runs):
     assert ep["escaped"] and 0.8 < ep["t_enter_s"] < 1.1 and ep["escape_time_s"] < 1.0
     assert odsr.metrics["ra_singularities"] and all(e["escaped"] for e in odsr.metrics["ra_singularities"])
     assert dsea.metrics["peak_gimbal_rate_rad_s"] < 0.6 * odsr.metrics["peak_gimbal_rate_rad_s"]
-    # o-DSR: gimbals 2 and 4 reverse early (seed 000: "suddenly reverse at t = 0.4 s").
+    # o-DSR: gimbals 2 and 4 reverse early (Valk et al. 2018: "suddenly reverse at t = 0.4 s").
     early = odsr.t < 0.8
     for i in (1, 3):
         assert np.ptp(np.sign(odsr.gamma_dot_c[early & (np.abs(odsr.gamma_dot_c[:, i]) > 0.05), i])) == 2
@@ -187,7 +187,7 @@ def test_fig5_dsea_escapes_with_lower_peak_rate_and_no_oscillation(runs):
     late = dsea.t > t_sat + 1.0
     assert np.abs(dsea.gamma_dot[late]).max() < 0.05
     assert np.abs(np.diff(dsea.gamma_dot_c[late][::10], axis=0)).max() < 1e-3
-    # o-DSR keeps perturbing the gimbals in the saturation singularity (seed 000 Sec. VI-F).
+    # o-DSR keeps perturbing the gimbals in the saturation singularity (Valk et al. 2018, Sec. VI-F).
     assert odsr.metrics["post_saturation_rate_reversals"] > 2 * dsea.metrics["post_saturation_rate_reversals"]
 
 
@@ -265,7 +265,7 @@ def test_cli_scenario_reports_an_unknown_name(capsys):
 
 
 def test_total_momentum_conserved_in_the_scenarios_without_external_moment(runs):
-    """Seed 000 Eqs. 6-10 conserve the inertial angular momentum: 1e-9 relative over each run."""
+    """Valk et al. 2018, Eqs. 6-10 conserve the inertial angular momentum: 1e-9 relative over each run."""
     from smm_dynamics.cmg import Cluster
     from smm_dynamics.cmg.plant import SatelliteParameters, total_momentum_inertial
 

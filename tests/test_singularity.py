@@ -65,7 +65,7 @@ def test_dynamic_singularity_measure_is_gjm_sigma_min():
     assert dynamic_singularity_measure(robot, Q[0]) == pytest.approx(expected[0], rel=1e-10)
 
 
-# --------------------------------------------------------------------------- seed 002 Fig. 15, Eq. 182
+# --------------------------------------------------------------------------- Titus 1998, Fig. 15, Eq. 182
 
 TITUS_RR = Path(__file__).resolve().parents[1] / "urdf" / "titus_rr.urdf"
 OFFSET = 0.2  # lateral offset of the link-1 centre of mass from the joint line [m]
@@ -281,7 +281,7 @@ def test_attitude_held_mode_singularities_titus_rr():
 
 
 def test_attitude_controlled_mode_singularities_are_the_four_collinear_points():
-    """Seed 002 Sec. 4.6.2: with omega_B a controlled input the RR SMM is singular only where the
+    """Titus 1998, Sec. 4.6.2: with omega_B a controlled input the RR SMM is singular only where the
     vectors from the system CoM to joint 1, joint 2 and the end effector are collinear: theta_1 and
     theta_2 in {0, pi} (four points on the torus)."""
     robot = smm.load("titus_rr")

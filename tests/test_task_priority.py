@@ -1,4 +1,4 @@
-"""Task priority (seed 002 Eqs. 233-249) and the SR inverse (App. D.1)."""
+"""Task priority (Titus 1998, Eqs. 233-249) and the SR inverse (App. D.1)."""
 
 from __future__ import annotations
 

@@ -73,7 +73,7 @@ def test_allocation_is_exact_when_feasible_and_respects_bounds() -> None:
     # decoupled layout: the minimum total thrust of a pure force f_x is |f_x| (two jets)
     a = allocate(T, [3.0, 0, 0, 0, 0, 0])
     assert a.cost == pytest.approx(3.0)
-    # torque-free force with rows selected: H_t sigma = 0 enforced (seed Sec. VI, thrusters + wheels)
+    # torque-free force with rows selected: H_t sigma = 0 enforced (Antonello et al., Sec. VI, thrusters + wheels)
     a = allocate(T, [1.0, -2.0, 0.5, 0, 0, 0], rows=range(6))
     np.testing.assert_allclose(a.wrench, [1.0, -2.0, 0.5, 0, 0, 0], atol=1e-9)
     # only forces enforced: torques free, cost can only drop

@@ -1,4 +1,4 @@
-"""The Titus 1998 scenarios (seed 002 Ch. 5-6): tracking bounds from the gains, Fig. 28, Tables 7-9, Figs. 45-52."""
+"""The Titus 1998 scenarios (Titus 1998, Ch. 5-6): tracking bounds from the gains, Fig. 28, Tables 7-9, Figs. 45-52."""
 
 from __future__ import annotations
 
@@ -165,7 +165,7 @@ def test_cmg_larger_gain_drives_det_D_to_zero(cmg_gain_sweep):
     assert d[1] > 0.1
     assert cmg_gain_sweep[0.12].metrics["stop_reason"] is None
     assert cmg_gain_sweep[0.18].metrics["stop_reason"].startswith("CMG singularity")
-    # the peak demand comes early in the step (the seed: "initially demands high angular acceleration")
+    # the peak demand comes early in the step (Titus 1998: "initially demands high angular acceleration")
     assert cmg_gain_sweep[0.12].metrics["t_min_det_D_s"] < 2.0
     for res in cmg_gain_sweep.values():
         assert res.metrics["total_momentum_drift_N_m_s"] < 1e-4

@@ -1,4 +1,4 @@
-"""Workspace maps (seed 002, Sec. 4): reachable workspace, PDW and PIW.
+"""Workspace maps (Titus 1998, Sec. 4): reachable workspace, PDW and PIW.
 
 Geometry used below (titus_rr, Table 1: base CoM at the origin, joint 1 at
 x = 0.5 m, two 1 m links of 20 kg with centred CoMs, base 100 kg). In a
@@ -109,7 +109,7 @@ def test_evaluator_one_pass_rho_equals_two_pass_rho():
         np.testing.assert_allclose(rho, ee_offsets(robot, Q), atol=1e-12, rtol=0, err_msg=name)
 
 
-# --------------------------------------------------------------------------- seed 002 results
+# --------------------------------------------------------------------------- Titus 1998 results
 
 
 def _collinear_radius(robot, s1: float, s2: float) -> float:

@@ -8,7 +8,7 @@ two, and ``benchmarks/bench_workspace.py`` can time it as the vectorised-NumPy
 baseline. Not part of the package.
 
 Formulation (base frame = world, identity attitude; the singular values of the
-GJM do not depend on the base pose, seed 002 Eq. 125). With ``c`` the system
+GJM do not depend on the base pose, Titus 1998, Eq. 125). With ``c`` the system
 centre of mass, ``x_i = c_i - c`` the body CoMs relative to it, ``p_e`` the
 end-effector point and ``J_vi``, ``J_wi`` the fixed-base Jacobians of body ``i``
 (linear velocity of its CoM, angular velocity) per arm joint rate:
@@ -22,7 +22,7 @@ end-effector point and ``J_vi``, ``J_wi`` the fixed-base Jacobians of body ``i``
 
 Hence ``GJM = (J_ve - J_c) - [rho]x I_c^-1 H_t`` (free-floating) and, when the base
 attitude is controlled (angular momentum not conserved, linear momentum zero,
-seed 002 Eq. 141), ``J_ac = [-[rho]x, J_ve - J_c]`` with columns
+Titus 1998, Eq. 141), ``J_ac = [-[rho]x, J_ve - J_c]`` with columns
 ``[omega (k), theta_dot (n_arm)]``. Both equal the toolkit's
 ``generalized_jacobian`` / ``attitude_controlled_jacobian`` at identity base
 attitude (cross-checked in ``tests/test_workspace.py``).

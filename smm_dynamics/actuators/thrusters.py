@@ -1,6 +1,6 @@
 """Thrusters on the satellite base: mapping matrix, LP firing allocation, pulse-width modulation.
 
-Seed 003 (Antonello, Valverde, Tsiotras), Sec. V.A and VII. All vectors are in **base axes**;
+Antonello et al. (Antonello, Valverde, Tsiotras), Sec. V.A and VII. All vectors are in **base axes**;
 positions are measured from the **base frame origin** (the base centre of mass for the bundled
 models, the point ``{C, B}`` of Eq. 33), so that the wrench ``H sigma`` can be passed directly as
 ``base_wrench`` to :func:`smm_dynamics.forward_dynamics`.
@@ -12,7 +12,7 @@ models, the point ``{C, B}`` of Eq. 33), so that the wrench ``H sigma`` can be p
   ``sigma_min <= sigma <= sigma_max``, solved by :func:`scipy.optimize.linprog` (HiGHS). With
   ``c = 1`` this is the minimum total thrust, which is the minimum fuel for equal specific impulse;
   ``c_i = 1 / (g0 Isp_i)`` gives the propellant mass flow [kg/s]. ``rows`` selects the enforced
-  wrench components (seed Sec. VI: ``H_f sigma = f`` with ``H_t sigma = 0`` when the wheels do
+  wrench components (Antonello et al., Sec. VI: ``H_f sigma = f`` with ``H_t sigma = 0`` when the wheels do
   the attitude; pass ``rows=range(6)`` with a zero torque for that).
 * PWM (Sec. VII, Table 2): over each period ``T`` a thruster is either off or fully on
   (``sigma_max``) for ``t_on``; the ideal ``t_on = T sigma / sigma_max`` is rounded to the timer
@@ -76,7 +76,7 @@ def _array(name: str, x: Any, shape: tuple[int, ...] | None = None) -> np.ndarra
 
 
 def thruster_mapping(positions: Any, directions: Any) -> np.ndarray:
-    """Mapping matrix ``H = [H_f; H_t]`` of seed 003 Eq. 34.
+    """Mapping matrix ``H = [H_f; H_t]`` of Antonello et al., Eq. 34.
 
     Args:
         positions: Thruster positions ``r_i`` from the base frame origin, base axes [m], (m, 3).
@@ -162,9 +162,9 @@ class ThrusterSet:
 def seed003_thrusters(
     size: float = 0.8, offset: float = 0.3, max_thrust: float = 5.0, min_thrust: float = 0.0
 ) -> ThrusterSet:
-    """The twelve-jet, fully actuated layout used for seed 003 (Sec. VII, Table 2: 5 N).
+    """The twelve-jet, fully actuated layout used for Antonello et al. (Sec. VII, Table 2: 5 N).
 
-    Seed 003 shows its layout only in Fig. 4(a); this is our reading of "a fully actuated thruster
+    Antonello et al. show its layout only in Fig. 4(a); this is our reading of "a fully actuated thruster
     configuration such that it is always possible to generate a reaction force and torque along
     any direction" with twelve jets on a cube of edge ``size``: for each base axis ``k`` four jets
     push along ``+e_k`` and ``-e_k``, sitting on the face opposite to their push, offset by
@@ -219,7 +219,7 @@ def allocate(
     on_infeasible: str = "least-error",
     tol: float = 1e-7,
 ) -> Allocation:
-    """Firing allocation by linear programming, seed 003 Eqs. 36-39.
+    """Firing allocation by linear programming, Antonello et al., Eqs. 36-39.
 
     ``min c^T sigma`` s.t. ``H[rows] sigma = wrench[rows]``, ``sigma_min <= sigma <= sigma_max``.
     If that is infeasible (saturation) and ``on_infeasible == "least-error"``, a second LP first
@@ -310,7 +310,7 @@ def pwm_on_times(
 
 
 class PulseWidthModulator:
-    """PWM of continuous thrust commands with impulse error feedback (seed 003 Sec. VII).
+    """PWM of continuous thrust commands with impulse error feedback (Antonello et al., Sec. VII).
 
     Call :meth:`update` once per period with the commanded mean thrusts; thruster ``i`` is then on
     (at ``sigma_max``) during ``[t0, t0 + t_on_i)`` of the period starting at ``t0``

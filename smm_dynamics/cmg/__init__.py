@@ -6,7 +6,7 @@ axes [N m] (``tau`` of Valk et al. 2018, Eqs. 13-15); the torque on the spacecra
 
 Modules: ``geometry`` (axes of the standard arrays), ``cluster`` (:class:`Cluster`), ``spec`` (the
 ``[cmg]`` sidecar table, VSCMG included), ``vscmg`` (:class:`VSCMGCluster`), ``envelope``,
-``measures`` (seed 000 and seed 001 measures), ``steering`` (one law per module), ``attitude``,
+``measures`` (Valk et al. 2018 and Berry et al. 2016 measures), ``steering`` (one law per module), ``attitude``,
 ``plant``, ``servo`` and ``satellite`` (the rigid-satellite simulator). See ``docs/cmg.md``.
 """
 

@@ -1,18 +1,18 @@
 """Momentum envelope and singular surfaces of an SGCMG cluster, sampled.
 
 At a singular configuration every torque axis ``t_i`` is orthogonal to the singular direction
-``u`` (seed 000 Sec. II.D), so each spin axis lies in the plane of ``g_i`` and ``u``, at its largest
+``u`` (Valk et al. 2018, Sec. II.D), so each spin axis lies in the plane of ``g_i`` and ``u``, at its largest
 or smallest projection on ``u``:
 
     s_i = eps_i * (g_i x u) x g_i / ||g_i x u||,   eps_i in {-1, +1},
 
 (the vector ``(g_i x u) x g_i = u - (g_i^T u) g_i`` is the projection ``b_i`` of ``u`` on the gimbal
-plane, seed 000 Eq. 28). The singular momentum is ``H(u, eps) = sum_i h_i s_i``. Sweeping ``u``
+plane, Valk et al. 2018, Eq. 28). The singular momentum is ``H(u, eps) = sum_i h_i s_i``. Sweeping ``u``
 over the unit sphere (the unit circle of the output plane for a parallel array) with a fixed sign
 pattern ``eps`` traces one singular surface. The pattern with all ``eps_i = +1`` gives the momentum
 envelope (external singularities: every rotor maximally projected on ``u``; all ``-1`` is the same
-surface seen from ``-u``); mixed patterns give internal singular surfaces (seed 000 Sec. III.A,
-seed 001 Sec. III.A). Directions with ``g_i`` parallel to ``u`` leave ``s_i`` undefined and are
+surface seen from ``-u``); mixed patterns give internal singular surfaces (Valk et al. 2018, Sec. III.A,
+Berry et al. 2016, Sec. III.A). Directions with ``g_i`` parallel to ``u`` leave ``s_i`` undefined and are
 reported as NaN.
 """
 

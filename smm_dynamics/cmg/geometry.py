@@ -90,7 +90,7 @@ def finite_array(name: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
 
 
 def pyramid_geometry(n: int, skew: float) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
-    """Gimbal and zero-angle spin axes of the seed-000 pyramid (Eqs. 54-55), ``(3, n)`` each.
+    """Gimbal and zero-angle spin axes of the Valk et al. 2018 pyramid (Eqs. 54-55), ``(3, n)`` each.
 
     Args:
         n: Number of gimbals, integer ``>= 3``.
@@ -120,7 +120,7 @@ def pyramid_geometry(n: int, skew: float) -> tuple[np.ndarray, np.ndarray, dict[
 
 
 def orthogonal_triad_geometry() -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
-    """Gimbal axes ``(z, x, y)`` and zero-angle spin axes ``(x, y, z)`` of seed 002 Eq. 271."""
+    """Gimbal axes ``(z, x, y)`` and zero-angle spin axes ``(x, y, z)`` of Titus 1998, Eq. 271."""
     G = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
     return G, np.eye(3), {}
 

@@ -1,6 +1,6 @@
 """Closed-loop right-hand side of the SGCMG satellite: plant and gimbal-rate servo.
 
-The plant is seed 000 Eqs. 6-11; the servo is Eqs. 16 and 56-58.
+The plant is Valk et al. 2018, Eqs. 6-11; the servo is Eqs. 16 and 56-58.
 
 Two implementations of the same function, checked against each other in the tests:
 

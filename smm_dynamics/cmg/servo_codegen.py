@@ -1,7 +1,7 @@
 """Source generator of the unrolled closed-loop right-hand side of ``CompiledDynamics`` (servo.py).
 
 Kept apart from :mod:`smm_dynamics.cmg.servo` because it is code that writes code: the arithmetic
-it emits is that of :meth:`LoopDynamics.rhs` (seed 000 Eqs. 6-11, 16, 56-58), term by term.
+it emits is that of :meth:`LoopDynamics.rhs` (Valk et al. 2018, Eqs. 6-11, 16, 56-58), term by term.
 """
 
 from __future__ import annotations

@@ -15,7 +15,7 @@ back. Keys (all vectors in base axes, SI units):
 ``position``       optional cluster location in the base frame [m], informational
 =================  ==========================================================================
 
-A **variable-speed** cluster (:class:`~smm_dynamics.cmg.vscmg.VSCMGCluster`, seed 003) is declared
+A **variable-speed** cluster (:class:`~smm_dynamics.cmg.vscmg.VSCMGCluster`, Antonello et al.) is declared
 with the same geometry keys plus
 
 =================  ==========================================================================

@@ -1,4 +1,4 @@
-"""Controllers of seed 002 Chapters 5-6.
+"""Controllers of Titus 1998, Chapters 5-6.
 
 * :class:`RMRC`: the basic SMM controller (Eq. 187 outer loop, Eq. 195/200 inner loop) in its
   free-floating (GJM), simple BAC and RBTC variants;
@@ -7,7 +7,7 @@
 * references :class:`Step`, :class:`Ramp`, :class:`Arc`; :class:`ConstantRates` (inner loop alone).
 
 Controllers expose ``command(t, q, v, x) -> Command``; :func:`smm_dynamics.sim.closed_loop`
-turns one into dynamics for :func:`smm_dynamics.sim.simulate`. Readings of the seed: ``docs/control.md``.
+turns one into dynamics for :func:`smm_dynamics.sim.simulate`. Readings of Titus 1998: ``docs/control.md``.
 """
 
 from smm_dynamics.control.cmg_smm import (

@@ -1,9 +1,9 @@
 """Computed-torque arm control on the floating base, quaternion base attitude and station keeping.
 
-Seed 003 (Antonello, Valverde, Tsiotras), Sec. VI. State convention: Pinocchio's ``q``, ``v``
+Antonello et al. (Antonello, Valverde, Tsiotras), Sec. VI. State convention: Pinocchio's ``q``, ``v``
 of ``robot.model`` (free-flyer ``v = [v_B, omega_B, theta_dot]``, base axes).
 
-**Arm (Eqs. 44-48).** The seed's law ``tau = M (K_p e + K_d e_dot + theta_ddot_d) + C`` uses the arm
+**Arm (Eqs. 44-48).** Antonello et al.'s law ``tau = M (K_p e + K_d e_dot + theta_ddot_d) + C`` uses the arm
 equations with the base motion treated as known (recursive Newton-Euler with the base as a moving
 boundary, Eqs. 20-26). On the floating base the base acceleration is itself a result of ``tau``,
 so we solve the *coupled* equations exactly: with ``theta_ddot* = theta_ddot_d + K_d e_dot + K_p e``
@@ -16,7 +16,7 @@ and the base wrench the actuators apply, the full model ``M a + c = [w_B; tau]``
 on the base, ``-(f_0, t_0)`` carried to the base frame origin: the negated spatial force that
 Pinocchio's RNEA transmits through the first arm joint(s).
 
-**Base (Eqs. 61-67).** :class:`BaseController` is the seed's feedback with arm feedforward,
+**Base (Eqs. 61-67).** :class:`BaseController` is Antonello et al.'s feedback with arm feedforward,
 ``f = -K11 P_B/D - K12 v_B/D - F_0``, ``t = -K21 qbar_B/D - K22 omega_B/D - T_0``, with the quaternion
 error ``q_B/D = q_D^* (x) q_B`` (Eq. 62). The feedforward ``(F_0, T_0)`` depends on the base
 acceleration, which depends on the command (an algebraic loop); we close it exactly by asking the
@@ -82,7 +82,7 @@ def _free_flyer(robot: SpaceManipulator) -> None:
 def base_reaction_wrench(
     robot: SpaceManipulator, q: Any, v: Any, a: Any, *, data: pin.Data | None = None
 ) -> np.ndarray:
-    """Wrench the arm exerts on the base for the motion ``(q, v, a)`` (seed 003 ``-f_0, -t_0``).
+    """Wrench the arm exerts on the base for the motion ``(q, v, a)`` (Antonello et al. ``-f_0, -t_0``).
 
     Args:
         robot: The SpaceManipulator.
@@ -128,7 +128,7 @@ def computed_torque(
         base_wrench: Wrench the actuators apply to the base, base axes, about the base frame origin
             [N, N m], (6,); default zero (free-floating). Ignored if ``base_acceleration`` is given.
         base_acceleration: If given, the base spatial acceleration (``a[:n_base_v]``) to assume
-            instead (the seed's reading, with a measured base acceleration).
+            instead (Antonello et al.'s reading, with a measured base acceleration).
         data: Optional work buffer.
 
     Returns:
@@ -163,7 +163,7 @@ def quaternion_multiply(p: Any, q: Any) -> np.ndarray:
 
 
 def quaternion_error(q_base: Any, q_desired: Any) -> np.ndarray:
-    """Attitude error ``q_B/D = q_D^* (x) q_B`` (seed 003 Eq. 62), ``[x, y, z, w]`` with ``w >= 0``.
+    """Attitude error ``q_B/D = q_D^* (x) q_B`` (Antonello et al., Eq. 62), ``[x, y, z, w]`` with ``w >= 0``.
 
     Args:
         q_base: Base attitude (base-to-world), ``[qx, qy, qz, qw]``.
@@ -180,7 +180,7 @@ def quaternion_error(q_base: Any, q_desired: Any) -> np.ndarray:
 
 @dataclass(frozen=True)
 class BaseController:
-    """Seed 003 base feedback (Eqs. 61, 64-67): quaternion attitude law and station keeping.
+    """Antonello et al. base feedback (Eqs. 61, 64-67): quaternion attitude law and station keeping.
 
     Gains are scalars, diagonals (3,) or SPD (3, 3) matrices.
 
@@ -209,7 +209,7 @@ class BaseController:
         """Feedback wrench without the arm feedforward, base axes, about the base origin, (6,).
 
         ``[-K11 R^T (p - p_d) - K12 v_B ; -K21 qbar_B/D - K22 omega_B]`` (desired velocities zero:
-        station keeping and a stationary attitude reference, as in seed 003 Sec. VII); the force
+        station keeping and a stationary attitude reference, as in Antonello et al., Sec. VII); the force
         part is zero without station keeping.
         """
         _free_flyer(robot)
@@ -256,7 +256,7 @@ def coordinated_control(
     given_wrench: Any = None,
     data: pin.Data | None = None,
 ) -> ControlOutput:
-    """Computed torque for the arm plus the seed-003 base law with exact arm feedforward.
+    """Computed torque for the arm plus the Antonello et al. base law with exact arm feedforward.
 
     In the controlled blocks the base moves as the isolated rigid base body under the feedback
     wrench ``w_fb`` of ``controller``; the other blocks carry ``given_wrench`` (e.g. zero force

@@ -1,4 +1,4 @@
-"""Desired end-effector trajectories ``r_d(t)``, ``r_dot_d(t)`` for the RMRC outer loop (seed 002 Eq. 187).
+"""Desired end-effector trajectories ``r_d(t)``, ``r_dot_d(t)`` for the RMRC outer loop (Titus 1998, Eq. 187).
 
 Positions are of the end-effector frame origin in world axes [m]: ``(2,)`` ``x, y`` for planar
 models, ``(3,)`` spatial (the rows of ``task="position"``).
@@ -77,7 +77,7 @@ class Ramp:
 
 @dataclass(frozen=True)
 class Arc:
-    """Circular arc in the x-y plane at constant angular rate, then hold (Maneuver Two, seed 002 Fig. 23).
+    """Circular arc in the x-y plane at constant angular rate, then hold (Maneuver Two, Titus 1998, Fig. 23).
 
     ``r_d(t) = center + radius [cos a(t), sin a(t)]``, ``a`` from ``angle0`` to ``angle1`` [rad]
     linearly in ``duration`` [s].

@@ -1,4 +1,4 @@
-"""The basic SMM controller of seed 002 Chapter 5 (Fig. 16/17) and its variants.
+"""The basic SMM controller of Titus 1998, Chapter 5 (Fig. 16/17) and its variants.
 
 Outer loop (Eq. 187, RMRC): ``r_dot_c = r_dot_d + K1 (r_d - r)``, with ``r`` the end-effector
 frame origin in world axes [m] (rows of ``task="position"``: ``x, y`` planar, ``x, y, z`` spatial).
@@ -184,7 +184,7 @@ def _split(robot: SpaceManipulator, tau2: np.ndarray, kb: int, info: dict[str, A
 
 
 class RMRC:
-    """Basic SMM controller (seed 002 Fig. 17): RMRC outer loop, rate inner loop.
+    """Basic SMM controller (Titus 1998, Fig. 17): RMRC outer loop, rate inner loop.
 
     Args:
         robot: The SpaceManipulator.

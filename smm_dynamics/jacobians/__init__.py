@@ -1,4 +1,4 @@
-"""Momentum-constrained Jacobians, task priority and reduced dynamics (seed 002 Secs. 4, 5.3.2, App. B).
+"""Momentum-constrained Jacobians, task priority and reduced dynamics (Titus 1998, Secs. 4, 5.3.2, App. B).
 
 ``smm.generalized_jacobian`` (free-floating, both momenta zero),
 ``smm.attitude_controlled_jacobian`` (linear momentum only),

@@ -1,4 +1,4 @@
-"""End-effector Jacobian split and the momentum-constrained Jacobians (seed 002 Sections 4.1, 4.6).
+"""End-effector Jacobian split and the momentum-constrained Jacobians (Titus 1998, Sections 4.1, 4.6).
 
 Conventions (``docs/jacobians.md``):
 
@@ -11,7 +11,7 @@ Conventions (``docs/jacobians.md``):
   rows ``x, y, z, wx, wy, wz`` (``x, y, phi`` planar).
 * In Pinocchio's layout the first ``n_base_v`` rows of ``M v`` are the total
   spatial momentum of the system expressed at the base frame (base axes), so
-  zero momentum is ``M_bb v_b + M_bm theta_dot = 0``. This is seed 002's
+  zero momentum is ``M_bb v_b + M_bm theta_dot = 0``. This is Titus's (1998)
   Eq. 112-118 (``H_b`` = base block, ``H_bm`` = coupling block) written in
   Pinocchio's coordinates; the GJM is the coordinate-free object and does not
   depend on that choice (Eq. 119-122):
@@ -56,7 +56,7 @@ __all__ = [
 def generalized_jacobian(robot: Any, q: Any, *, task: str = "position", data: pin.Data | None = None) -> np.ndarray:
     """Generalized Jacobian Matrix (GJM) of a free-floating SMM with zero momentum.
 
-    Seed 002 Eqs. 112-122: the base velocity is eliminated by conservation of the
+    Titus 1998, Eqs. 112-122: the base velocity is eliminated by conservation of the
     total linear and angular momentum (both zero), ``v_b = -M_bb^{-1} M_bm theta_dot``,
     so that ``x_dot = J* theta_dot`` with ``J* = J_m - J_b M_bb^{-1} M_bm``.
 
@@ -140,7 +140,7 @@ def attitude_controlled_jacobian(
 ) -> np.ndarray:
     """Jacobian of an SMM whose base attitude is actuated and whose linear momentum is zero.
 
-    Seed 002 Section 4.6.2 (Eqs. 139-142; ``J1`` of Eq. 233): no external force
+    Titus 1998, Section 4.6.2 (Eqs. 139-142; ``J1`` of Eq. 233): no external force
     acts on the system, so the linear momentum (zero) eliminates the base
     translation, ``v_B = -(1/m) M_lin,rest [omega_B; theta_dot]``, while the base
     angular velocity stays an input (actuated by CMGs or reaction wheels).
@@ -176,7 +176,7 @@ def attitude_controlled_from(robot: Any, A: np.ndarray, J: np.ndarray, Q: np.nda
 
 
 def base_controlled_jacobian(robot: Any, q: Any, *, task: str = "position", data: pin.Data | None = None) -> np.ndarray:
-    """End-effector Jacobian without momentum constraint (fully controlled base, seed 002 Eq. 134).
+    """End-effector Jacobian without momentum constraint (fully controlled base, Titus 1998, Eq. 134).
 
     Args:
         robot: The SpaceManipulator.

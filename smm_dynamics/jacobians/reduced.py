@@ -1,4 +1,4 @@
-"""Reduced equations of motion in the actuated coordinates (seed 002 Appendix B.2, Eqs. 297-305).
+"""Reduced equations of motion in the actuated coordinates (Titus 1998, Appendix B.2, Eqs. 297-305).
 
 Partition Pinocchio's ``M a + c = tau`` into unactuated coordinates ``q1``
 (generalized force zero) and actuated ones ``q2``. Eliminating ``a1`` with the
@@ -89,7 +89,7 @@ def reduced_dynamics(
     momentum: Momentum | None = None,
     data: pin.Data | None = None,
 ) -> ReducedDynamics:
-    """Free-floating equations of motion in the arm coordinates (seed 002 Eqs. 297-305).
+    """Free-floating equations of motion in the arm coordinates (Titus 1998, Eqs. 297-305).
 
     Args:
         robot: The SpaceManipulator.
@@ -132,7 +132,7 @@ def attitude_controlled_velocity(
 
     Returns:
         ``v`` (N, nv): the base linear velocity (base axes) [m/s] solved from the
-        linear-momentum rows of ``M v = 0`` (seed 002 Eq. 140 with ``p = 0``), then ``rates``.
+        linear-momentum rows of ``M v = 0`` (Titus 1998, Eq. 140 with ``p = 0``), then ``rates``.
     """
     nl = robot.n_base_v - (1 if robot.planar else 3)
     Ml = collect(robot, Q, data=data, n_rows=nl)

@@ -1,4 +1,4 @@
-"""Task-priority matrices of Reduced Base Torque Control (seed 002 Section 5.3.2, Eqs. 231-249).
+"""Task-priority matrices of Reduced Base Torque Control (Titus 1998, Section 5.3.2, Eqs. 231-249).
 
 Inputs ``q_dot = [omega_B, theta_dot]`` (Eq. 231): base angular velocity in base
 axes [rad/s] (3 spatial, 1 planar) and the arm joint rates.
@@ -6,9 +6,9 @@ axes [rad/s] (3 spatial, 1 planar) and the arm joint rates.
 * ``J1`` (Eq. 233): end-effector velocity with zero linear momentum, i.e. the
   attitude-controlled Jacobian, task rows in world axes.
 * ``J2`` (Eq. 235): total angular momentum with zero linear momentum, so that
-  ``h = J2 q_dot``. Reading taken: seed 002 writes ``h`` in base-frame components;
+  ``h = J2 q_dot``. Reading taken: Titus 1998 writes ``h`` in base-frame components;
   here ``J2`` gives it in **world axes** (the convention of
-  :func:`smm_dynamics.momentum`), i.e. ``R_I^0`` times the seed's matrix. With
+  :func:`smm_dynamics.momentum`), i.e. ``R_I^0`` times Titus's (1998) matrix. With
   zero linear momentum the angular momentum is the same about every point
   (Eq. 106). Planar models: one row, the z component. Computed as the angular rows of
   Pinocchio's centroidal momentum map at the columns ``[omega_B, theta_dot]``: those rows do
@@ -85,7 +85,7 @@ class TaskPriorityRates(NamedTuple):
 
 #: Relative cutoff of the pseudoinverses: singular values below ``RCOND`` times the scale of the
 #: matrix (``J1``: its own largest singular value; ``J2_hat``: the largest of ``J2``) are treated
-#: as zero (seed 002 App. D.1: "some cutoff value must exist"). Without it a ``J2_hat`` that is zero
+#: as zero (Titus 1998, App. D.1: "some cutoff value must exist"). Without it a ``J2_hat`` that is zero
 #: up to rounding (no null space of ``J1`` left, e.g. a planar pose task of a 2-link arm) would be
 #: inverted as noise and wreck task one.
 RCOND = 1e-10
@@ -217,11 +217,11 @@ def task_priority_normaliser(
 
 
 def sr_inverse(J: Any, damping: float = 0.01) -> np.ndarray:
-    """Singularity-robust inverse ``J* = V Sigma* U^T``, ``Sigma*_i = sigma_i / (sigma_i^2 + k)`` (seed 002 App. D.1).
+    """SR inverse ``J* = V Sigma* U^T``, ``Sigma*_i = sigma_i / (sigma_i^2 + k)`` (Titus 1998, App. D.1).
 
     Args:
         J: Matrix (m, n) or stack (N, m, n).
-        damping: ``k >= 0`` of Eq. 330 (seed 002 uses 0.01); ``k = 0`` gives the
+        damping: ``k >= 0`` of Eq. 330 (Titus 1998 uses 0.01); ``k = 0`` gives the
             pseudoinverse for full-rank ``J``.
 
     Returns:

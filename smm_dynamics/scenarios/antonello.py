@@ -1,8 +1,8 @@
-"""Antonello, Valverde, Tsiotras (seed 003), Sec. VII: lemniscate tracking with base actuation modes.
+"""Antonello, Valverde, Tsiotras, Sec. VII: lemniscate tracking with base actuation modes.
 
 Model ``antonello2019_smm`` (Tables 1-3; readings in ``docs/actuators.md``). The end effector
 tracks ``x = r (1 + cos(zeta t + th)) + x0, y = r sin(zeta t + th) + y0, z = z0`` (the curve as
-printed in the seed, a circle of radius ``r``; the seed calls it a lemniscate) with a constant
+printed in Antonello et al., a circle of radius ``r``; Antonello et al. call it a lemniscate) with a constant
 orientation. The joint reference ``theta_d(t)`` is inverse kinematics (Eq. 45) for the nominal
 base pose on a 20 ms grid, differentiated by a cubic spline; the arm runs the computed-torque law
 (Eq. 47) on the coupled floating-base model (:mod:`smm_dynamics.control.computed_torque`).
@@ -57,7 +57,7 @@ __all__ = [
 
 MODES = ("uncontrolled", "vscmg", "cmg", "rw", "thrusters", "vscmg-thrusters")
 
-#: Parameters shared by the seed-003 scenarios (Sec. VII, Table 2).
+#: Parameters shared by the Antonello et al. scenarios (Sec. VII, Table 2).
 BASE: dict[str, Any] = {
     "mode": "thrusters",
     "duration": 4 * math.pi,  # one loop at zeta = 0.5 rad/s [s]
@@ -137,7 +137,7 @@ def _reference(robot: Any, q0: np.ndarray, p: dict[str, Any]) -> tuple[CubicSpli
     """Cubic spline of ``theta_d(t)`` over the run and the start configuration."""
     grid = np.arange(0.0, float(p["duration"]) + 0.04 + 1e-9, 0.02)
     pos, _, _ = lemniscate(grid, p)
-    q = inverse_kinematics(robot, q0, pos[0], None)  # from the seed's theta0: same elbow branch
+    q = inverse_kinematics(robot, q0, pos[0], None)  # from Antonello et al.'s theta0: same elbow branch
     data = robot.create_data()
     pin.framesForwardKinematics(robot.model, data, q)
     R0 = data.oMf[robot.ee_frame_id].rotation.copy()
@@ -180,7 +180,7 @@ _NO_STATE = np.zeros(0)
 
 
 def run_antonello(p: dict[str, Any], name: str = "") -> Result:
-    """Run one seed-003 scenario from its parameter dict (see :data:`BASE`)."""
+    """Run one Antonello et al. scenario from its parameter dict (see :data:`BASE`)."""
     from smm_dynamics.model.loader import load
 
     mode = str(p["mode"])
@@ -314,8 +314,8 @@ def scenarios() -> list[Any]:
     return [
         Scenario(
             name=f"antonello2019-lemniscate-{mode}",
-            description=f"six-DOF arm on a 120 kg satellite tracks the seed-003 curve; base: {mode}",
-            source="seed 003 (Antonello, Valverde, Tsiotras) Sec. VII, Figs. 5-10, Tables 1-3",
+            description=f"six-DOF arm on a 120 kg satellite tracks the Antonello et al. curve; base: {mode}",
+            source="Antonello et al. (Antonello, Valverde, Tsiotras) Sec. VII, Figs. 5-10, Tables 1-3",
             defaults={**BASE, "mode": mode},
             runner=run_antonello,
         )
@@ -324,7 +324,7 @@ def scenarios() -> list[Any]:
 
 
 def plot_antonello(result: Result, directory: str | os.PathLike[str]) -> list[Path]:
-    """Seed-003-style figures (Figs. 5, 7, 9) of a run as PNG files in ``directory``.
+    """Antonello et al.-style figures (Figs. 5, 7, 9) of a run as PNG files in ``directory``.
 
     ``joints.png`` (angles and torques), ``base.png`` (attitude error and position error),
     ``tracking.png`` (end-effector error and the desired vs actual path in the x-y plane) and, with

@@ -1,6 +1,6 @@
-"""Titus 1998 (seed 002), Chapters 5-6: the basic SMM controller and its variants, and the CMG-actuated SMM.
+"""Titus 1998, Chapters 5-6: the basic SMM controller and its variants, and the CMG-actuated SMM.
 
-Maneuvers on ``titus_rr`` (Table 1). The seed gives the maneuvers only as figures (points A, B, D
+Maneuvers on ``titus_rr`` (Table 1). Titus 1998 gives the maneuvers only as figures (points A, B, D
 of Figs. 19, 23, 27), so the geometry is ours, chosen to show what the text describes; the gains
 are those of Tables 4-6:
 
@@ -27,10 +27,10 @@ CSA meets a dynamic singularity (``c`` of Eq. 280 falls below 0.01 and the joint
 ``dt = 4 ms``: with ``K2 = 1000`` the outstretched arm's inner-loop pole (``K2 / lambda_min(M~)``,
 about 475 1/s) is beyond RK4's stability limit at 10 ms.
 The gimbals start at the zero-momentum state ``gamma = (-pi/4, -pi/4, -pi/4)``.
-The seed does not print ``K2`` for Chapter 6;
+Titus 1998 does not print ``K2`` for Chapter 6;
 ``K2 = 1000`` is ours (the inner loop must be fast, Sec. 5.1.5): with it the basic controller
 meets a CMG singularity for ``K1`` between 0.14 and 0.18 and for step sizes between 0.65 and
-0.81 m, close to the seed's 0.12 and 0.81 m.
+0.81 m, close to Titus's (1998) 0.12 and 0.81 m.
 
 A run stops early when a joint rate exceeds ``rate_limit`` (rad/s) or the CMG measure
 ``d = |det D|`` falls below ``d_stop``; ``metrics["stop_reason"]`` says why.
@@ -62,7 +62,7 @@ RMRC_BASE: dict[str, Any] = {
     "mode": "free-floating",
     "inverse": "pinv",
     "damping": 0.01,  # SR inverse k (App. D.1)
-    "feedforward": False,  # Eq. 200 (the seed's simulations); True: Eq. 195
+    "feedforward": False,  # Eq. 200 (Titus's (1998) simulations); True: Eq. 195
     "K1": 0.75,
     "K2": 50.0,
     "path": "step",  # "step" or "arc"
@@ -319,7 +319,7 @@ def scenarios() -> list[Any]:
             Scenario(
                 name=f"titus1998-{man}-{var}",
                 description=f"titus_rr {man.replace('maneuver', 'Maneuver ')}, {label.get(var, 'RBTC')} controller",
-                source="seed 002 (Titus 1998) Ch. 5, Figs. 19-40, Tables 4-9",
+                source="Titus 1998, Ch. 5, Figs. 19-40, Tables 4-9",
                 defaults=d,
                 runner=run_rmrc,
             )
@@ -341,7 +341,7 @@ def scenarios() -> list[Any]:
             Scenario(
                 name=f"titus1998-{key}",
                 description=f"titus_elbow with CMG triad: {text}",
-                source="seed 002 (Titus 1998) Ch. 6, Table 10, Eqs. 250-285",
+                source="Titus 1998, Ch. 6, Table 10, Eqs. 250-285",
                 defaults={**CMG_BASE, **extra},
                 runner=run_cmg,
             )

@@ -2,10 +2,10 @@
 
 ``plot_result(result, directory)`` dispatches on ``result.kind``:
 
-- ``"cmg_satellite"`` (seed 000 Figs. 4-7): internal moment vs reference; gimbal angles; gimbal
+- ``"cmg_satellite"`` (Valk et al. 2018, Figs. 4-7): internal moment vs reference; gimbal angles; gimbal
   rates with the commanded rates; singularity measures (manipulability, tracking index, gimbal
   potential); attitude error and body rate.
-- ``"cmg_fall"`` (seed 001 Fig. 5): moments in person axes; lean angle; gimbal angles and rates;
+- ``"cmg_fall"`` (Berry et al. 2016, Fig. 5): moments in person axes; lean angle; gimbal angles and rates;
   motor torques and powers with their bounds; ``delta_sat`` and ``delta_uns``.
 
 Every file is written atomically through :func:`smm_dynamics._io.save_figure`.

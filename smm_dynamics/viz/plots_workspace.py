@@ -9,7 +9,7 @@
   varies most, periodic axes closed over the full turn, with the singular
   configurations found drawn over it, one colour and radius range per
   connected piece;
-- ``workspace.png``: the inertial workspace about the system CoM as in seed 002
+- ``workspace.png``: the inertial workspace about the system CoM as in Titus 1998
   Figs. 6, 7, 10, 11: the reachable region outlined, the PDW bands shaded,
   isolated singular circles drawn as lines (a cross-section through the CoM for
   spatial models);

@@ -1,4 +1,4 @@
-"""Workspace maps of satellite-mounted manipulators: reachable workspace, PDW and PIW (seed 002, Sec. 4).
+"""Workspace maps of satellite-mounted manipulators: reachable workspace, PDW and PIW (Titus 1998, Sec. 4).
 
 ``smm.workspace_map(robot, ...)`` returns a :class:`WorkspaceMap`; see
 ``docs/workspace.md``. Submodules: ``core`` (the map), ``kinematics``

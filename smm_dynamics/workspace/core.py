@@ -1,11 +1,11 @@
-"""``workspace_map``: reachable workspace, PDW and PIW of a satellite-mounted manipulator (seed 002, Sec. 4).
+"""``workspace_map``: reachable workspace, PDW and PIW of a satellite-mounted manipulator (Titus 1998, Sec. 4).
 
 A dynamically singular arm configuration ``theta_s`` of a free-floating SMM
 (``sigma_min`` of the GJM is zero) maps, as the base attitude ranges over all
 values, to a circle (planar) or sphere (spatial) of end-effector positions about
 the system centre of mass, of radius ``|r_ee - r_com|(theta_s)``: the CoM does
 not move when the linear momentum is zero, and the base attitude only rotates
-the whole system about it (seed 002, Sec. 4.1 and Eq. 125). The union of these
+the whole system about it (Titus 1998, Sec. 4.1 and Eq. 125). The union of these
 circles over the singular set is the Path Dependent Workspace (PDW), the rest
 of the reachable workspace the Path Independent Workspace (PIW). Both, and the
 reachable workspace, are therefore unions of annuli/shells about the CoM,

@@ -5,10 +5,10 @@ band polishing) goes through :func:`evaluate`, which stacks the arm samples
 into Pinocchio configurations (base at the world origin, identity attitude)
 and calls
 
-* the GJM of ``smm.generalized_jacobian`` (free-floating: seed 002 Eq. 121,
+* the GJM of ``smm.generalized_jacobian`` (free-floating: Titus 1998, Eq. 121,
   both momenta zero; through its private twin
   ``jacobians._core.generalized_jacobian_with_offsets``) or
-  ``smm.attitude_controlled_jacobian(robot, Q)`` (seed 002 Eq. 141: linear
+  ``smm.attitude_controlled_jacobian(robot, Q)`` (Titus 1998, Eq. 141: linear
   momentum zero, columns ``[omega_B, theta_dot]``), both built on
   ``pin.computeCentroidalMap`` and the frame Jacobian;
 * for the end-effector offset from the system centre of mass,
@@ -20,7 +20,7 @@ and calls
   is kept as the reference).
 
 The singular values of these Jacobians and ``|rho|`` do not depend on the base
-pose (seed 002 Eq. 125), so the identity base pose loses nothing. Only the
+pose (Titus 1998, Eq. 125), so the identity base pose loses nothing. Only the
 linear algebra on the stacks (smallest singular value, determinant) is done
 here, with NumPy. The robot (a :class:`~smm_dynamics.model.SpaceManipulator`,
 whose ``pin.Model`` pickles exactly) is what worker processes and Dask workers
@@ -108,7 +108,7 @@ def offsets_from_attitude_columns(robot: Any, J: np.ndarray) -> np.ndarray:
     With the system CoM fixed (zero linear momentum), a base angular velocity
     ``omega`` (base axes = world axes here) moves the end effector by
     ``omega x rho``: the first ``k`` columns of ``J`` are ``-[rho]x`` (spatial,
-    3 x 3) or ``z x rho = (-rho_y, rho_x)`` (planar), seed 002 Eq. 141.
+    3 x 3) or ``z x rho = (-rho_y, rho_x)`` (planar), Titus 1998, Eq. 141.
 
     Args:
         robot: The SpaceManipulator.

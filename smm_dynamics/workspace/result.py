@@ -25,7 +25,7 @@ class WorkspaceMap:
     position is fixed for zero linear momentum, and the base attitude is free),
     so each is given as sorted, disjoint closed intervals ``(r_min, r_max)`` of
     end-effector distance from the CoM [m]: annuli for planar models, spherical
-    shells for spatial ones (seed 002, Sec. 4.1).
+    shells for spatial ones (Titus 1998, Sec. 4.1).
 
     Attributes:
         model: Model name.
@@ -208,7 +208,7 @@ class WorkspaceMap:
 
         Figures: ``joint_space.png`` (sigma_min over two joint coordinates with
         the singular configurations drawn over it), ``workspace.png`` (inertial
-        workspace with the PDW bands shaded about the CoM, as seed 002 Figs. 6,
+        workspace with the PDW bands shaded about the CoM, as Titus 1998, Figs. 6,
         7, 10, 11) and, for spatial models, ``radial_profile.png``.
 
         Returns:

@@ -1,4 +1,4 @@
-"""Singularity measures of SGCMG clusters (seed 000 Sec. III; seed 001 Sec. III.B).
+"""Singularity measures of SGCMG clusters (Valk et al. 2018, Sec. III; Berry et al. 2016, Sec. III.B).
 
 Every function takes ``(cluster, gamma, tau_ref=None, ...)``: gimbal angles ``gamma`` [rad] of shape
 ``(n,)`` or a batch ``(N, n)``, and, where the measure depends on the task, the moment reference on
@@ -8,13 +8,13 @@ leading ``N`` axis.
 
 Two Jacobians appear, as in the papers:
 
-* seed 000 works with ``F``, the matrix of unit torque axes (``J = mu F``). Here
+* Valk et al. 2018 work with ``F``, the matrix of unit torque axes (``J = mu F``). Here
   ``F = B^T J / mu`` with ``mu`` the mean rotor momentum and ``B`` the output basis (identity, or the
   plane of a parallel array), so the dimensionless thresholds ``sigma_acp``, ``sigma_min`` apply;
-* seed 001 works with the gyroscopic Jacobian ``A`` [N m s/rad]. At zero body rate its columns are
-  ``a_i = J_Ws Omega_i g_t,i`` (seed 001 Eq. 2), i.e. ``A = B^T J``; this is what is used.
+* Berry et al. 2016 work with the gyroscopic Jacobian ``A`` [N m s/rad]. At zero body rate its columns are
+  ``a_i = J_Ws Omega_i g_t,i`` (Berry et al. 2016, Eq. 2), i.e. ``A = B^T J``; this is what is used.
 
-Seed-000 measures live in :mod:`.valk2018`, seed-001 measures in :mod:`.berry2016`; this package
+Valk et al. 2018 measures live in :mod:`.valk2018`, Berry et al. 2016 measures in :mod:`.berry2016`; this package
 re-exports both.
 """
 

@@ -1,7 +1,7 @@
-"""Singularity measures of seed 001 (Berry et al. 2016, Sec. III.B, Eqs. 4-8).
+"""Singularity measures of Berry et al. 2016 (Sec. III.B, Eqs. 4-8).
 
 They use the gyroscopic Jacobian ``A`` [N m s/rad]: at zero body rate its columns are
-``a_i = J_Ws Omega_i g_t,i`` (seed 001 Eq. 2), i.e. ``A = B^T J`` with ``B`` the output basis of the
+``a_i = J_Ws Omega_i g_t,i`` (Berry et al. 2016, Eq. 2), i.e. ``A = B^T J`` with ``B`` the output basis of the
 cluster. Signatures and batch rules: see :mod:`smm_dynamics.cmg.measures`.
 """
 
@@ -18,7 +18,7 @@ __all__ = ["delta_sat", "delta_sda", "delta_sr", "delta_uns", "orthogonality_ind
 
 
 def delta_sr(cluster: Cluster, gamma: np.ndarray, tau_ref: np.ndarray | None = None) -> np.ndarray | float:
-    """Seed 001 Eq. 4: ``sqrt(det(A A^T))`` with ``A = B^T J`` [(N m s)^m].
+    """Berry et al. 2016, Eq. 4: ``sqrt(det(A A^T))`` with ``A = B^T J`` [(N m s)^m].
 
     Args:
         cluster: The cluster.
@@ -36,7 +36,7 @@ def delta_sr(cluster: Cluster, gamma: np.ndarray, tau_ref: np.ndarray | None = N
 
 
 def delta_sda(cluster: Cluster, gamma: np.ndarray, tau_ref: np.ndarray | None = None) -> np.ndarray | float:
-    """Seed 001 Eq. 5: ``sigma_min(A)^2`` with ``A = B^T J`` [(N m s)^2].
+    """Berry et al. 2016, Eq. 5: ``sigma_min(A)^2`` with ``A = B^T J`` [(N m s)^2].
 
     Args:
         cluster: The cluster.
@@ -61,9 +61,9 @@ def orthogonality_index(
     k_o: float = 0.0,
     normalized: bool = True,
 ) -> np.ndarray | float:
-    """Orthogonality index of Oh and Vadali, seed 001 Eq. 6.
+    """Orthogonality index of Oh and Vadali, Berry et al. 2016, Eq. 6.
 
-    ``delta_O = tau^T A A^T tau / (tau^T tau + k_O)``. Reading taken: seed 001 plots it
+    ``delta_O = tau^T A A^T tau / (tau^T tau + k_O)``. Reading taken: Berry et al. 2016 plot it
     *normalised* and feeds it into ``delta_sat = 1 + p (delta_O - 1)``, which only makes sense on
     ``[0, 1]``; with ``normalized=True`` (default) ``A A^T`` is divided by ``n mu^2``, its largest
     possible value along any unit direction (each ``(a_i^T tau_hat)^2 <= h_i^2``), so that
@@ -105,7 +105,7 @@ def _orthogonality(cluster: Cluster, g: np.ndarray, tau: np.ndarray, k_o: float,
 
 
 def _saturation_flag(cluster: Cluster, g: np.ndarray, tau: np.ndarray) -> Any:
-    """``p`` of seed 001 Eqs. 7-8 on validated inputs: 1.0 where every ``h_i^T tau_ref >= 0``."""
+    """``p`` of Berry et al. 2016, Eqs. 7-8 on validated inputs: 1.0 where every ``h_i^T tau_ref >= 0``."""
     S = cluster.spin_axes(g)
     if g.ndim == 1:
         return 1.0 if bool(np.all(tau @ S >= 0.0)) else 0.0
@@ -114,7 +114,7 @@ def _saturation_flag(cluster: Cluster, g: np.ndarray, tau: np.ndarray) -> Any:
 
 
 def _saturation_parts(cluster: Cluster, gamma: Any, tau_ref: Any, k_o: float) -> tuple[Any, Any]:
-    """``(delta_O, p)`` of seed 001 Eqs. 6-8 (normalised ``delta_O``), after checking the inputs."""
+    """``(delta_O, p)`` of Berry et al. 2016, Eqs. 6-8 (normalised ``delta_O``), after checking the inputs."""
     g = _gamma(cluster, gamma)
     tau = _tau(tau_ref, g)
     return _orthogonality(cluster, g, tau, _k_o(k_o), True), _saturation_flag(cluster, g, tau)
@@ -123,7 +123,7 @@ def _saturation_parts(cluster: Cluster, gamma: Any, tau_ref: Any, k_o: float) ->
 def delta_sat(
     cluster: Cluster, gamma: np.ndarray, tau_ref: np.ndarray | None = None, *, k_o: float = 0.0
 ) -> np.ndarray | float:
-    """Proximity to the RA saturation singularity, seed 001 Eq. 7: ``1 + p (delta_O - 1)``.
+    """Proximity to the RA saturation singularity, Berry et al. 2016, Eq. 7: ``1 + p (delta_O - 1)``.
 
     ``p = 1`` when all rotor momenta have a non-negative projection on ``tau_ref`` (the gimbals are
     on the saturated side), else 0; ``delta_O`` is :func:`orthogonality_index` (normalised).
@@ -144,7 +144,7 @@ def delta_sat(
 def delta_uns(
     cluster: Cluster, gamma: np.ndarray, tau_ref: np.ndarray | None = None, *, k_o: float = 0.0
 ) -> np.ndarray | float:
-    """Proximity to unsaturated RA singularities, seed 001 Eq. 8: ``1 + (1 - p)(delta_O - 1)``.
+    """Proximity to unsaturated RA singularities, Berry et al. 2016, Eq. 8: ``1 + (1 - p)(delta_O - 1)``.
 
     Args:
         cluster: The cluster.

@@ -1,4 +1,4 @@
-"""Singularity measures of seed 000 (Valk et al. 2018, Sec. III, Eqs. 22-35).
+"""Singularity measures of Valk et al. 2018 (Sec. III, Eqs. 22-35).
 
 They use ``F``, the matrix of unit torque axes (``J = mu F``): here ``F = B^T J / mu`` with ``mu``
 the mean rotor momentum and ``B`` the output basis, so the dimensionless thresholds
@@ -30,7 +30,7 @@ __all__ = [
 
 
 def manipulability(cluster: Cluster, gamma: np.ndarray, tau_ref: np.ndarray | None = None) -> np.ndarray | float:
-    """Normalised manipulability, seed 000 Eq. 22: ``(m/n)^(m/2) sqrt(det(F F^T))``.
+    """Normalised manipulability, Valk et al. 2018, Eq. 22: ``(m/n)^(m/2) sqrt(det(F F^T))``.
 
     Equals 1 when all singular values of ``F`` are equal (``sqrt(n/m)``) and 0 at a singularity.
 
@@ -51,7 +51,7 @@ def manipulability(cluster: Cluster, gamma: np.ndarray, tau_ref: np.ndarray | No
 
 
 def tracking_weights(sigma: np.ndarray, sigma_acp: float = 0.75, eta: float = 10.0) -> np.ndarray:
-    """``1 - z_j`` of seed 000 Eqs. 25-26 for singular values ``sigma`` of ``F``.
+    """``1 - z_j`` of Valk et al. 2018, Eqs. 25-26 for singular values ``sigma`` of ``F``.
 
     ``z_j = sigma_j^2 / (sigma_j^2 + kappa_j)``, ``kappa_j = sigma_acp^2 exp(eta (sigma_acp^2 -
     sigma_j^2))``, so ``1 - z_j = kappa_j / (sigma_j^2 + kappa_j)``.
@@ -78,7 +78,7 @@ def tracking_index(
     sigma_acp: float = 0.75,
     eta: float = 10.0,
 ) -> np.ndarray | float:
-    """Tracking index, seed 000 Eqs. 24-26.
+    """Tracking index, Valk et al. 2018, Eqs. 24-26.
 
     ``delta_track = 1 - sqrt(sum_j (1 - z_j)^2 (u_j^T tau_hat)^2)`` with ``u_j`` the left singular
     vectors of ``F`` and ``z_j`` from :func:`tracking_weights`. 0: the reference direction cannot be
@@ -94,7 +94,7 @@ def tracking_index(
         eta: See :func:`tracking_weights`.
 
     Returns:
-        Scalar or ``(N,)``; NaN where ``tau_ref`` is zero (the index is undefined there, seed 000
+        Scalar or ``(N,)``; NaN where ``tau_ref`` is zero (the index is undefined there, Valk et al. 2018
         Sec. III.B).
     """
     g = _gamma(cluster, gamma)
@@ -128,7 +128,7 @@ def _projections(cluster: Cluster, g: np.ndarray, tau_ref: Any) -> tuple[np.ndar
 
 
 def gimbal_potential(cluster: Cluster, gamma: np.ndarray, tau_ref: np.ndarray | None = None) -> np.ndarray:
-    """Per-gimbal potential, seed 000 Eq. 33: ``p_i = (||b_i|| - h_i^T tau_hat) / 2``.
+    """Per-gimbal potential, Valk et al. 2018, Eq. 33: ``p_i = (||b_i|| - h_i^T tau_hat) / 2``.
 
     ``||b_i|| = sqrt(1 - (g_i^T tau_hat)^2)`` (Eq. 28) is the largest projection of rotor ``i``'s
     unit momentum on ``tau_hat``. 0: saturated towards the reference; ``||b_i||``: anti-saturated.
@@ -151,7 +151,7 @@ def gimbal_potential(cluster: Cluster, gamma: np.ndarray, tau_ref: np.ndarray | 
 def total_gimbal_potential(
     cluster: Cluster, gamma: np.ndarray, tau_ref: np.ndarray | None = None
 ) -> np.ndarray | float:
-    """Total gimbal potential, seed 000 Eq. 34: ``delta_pot = (1/n) sum_i p_i``.
+    """Total gimbal potential, Valk et al. 2018, Eq. 34: ``delta_pot = (1/n) sum_i p_i``.
 
     0 at the saturation singularity with respect to ``tau_ref``.
 
@@ -163,7 +163,7 @@ def total_gimbal_potential(
 
 
 def escape_potential(cluster: Cluster, gamma: np.ndarray, tau_ref: np.ndarray | None = None) -> np.ndarray:
-    """Per-gimbal escape potential, seed 000 Eq. 35: ``d_i = min(h_i^T tau_hat, 0)^2``.
+    """Per-gimbal escape potential, Valk et al. 2018, Eq. 35: ``d_i = min(h_i^T tau_hat, 0)^2``.
 
     Args:
         cluster: The cluster.
@@ -179,7 +179,7 @@ def escape_potential(cluster: Cluster, gamma: np.ndarray, tau_ref: np.ndarray | 
 
 
 class ReferenceAlignedSingularity(NamedTuple):
-    """The nearest reference-aligned singularity (seed 000 Eqs. 31-32), base axes.
+    """The nearest reference-aligned singularity (Valk et al. 2018, Eqs. 31-32), base axes.
 
     Attributes:
         torque_axes: ``RA f_i``, shape ``(3, n)``; NaN columns where undefined
@@ -200,7 +200,7 @@ class ReferenceAlignedSingularity(NamedTuple):
 def nearest_reference_aligned_singularity(
     cluster: Cluster, gamma: np.ndarray, tau_ref: np.ndarray | None = None
 ) -> ReferenceAlignedSingularity:
-    """Nearest reference-aligned singularity, seed 000 Eqs. 31-32.
+    """Nearest reference-aligned singularity, Valk et al. 2018, Eqs. 31-32.
 
     ``RA f_i = +/- (g_i x tau_hat) / ||g_i x tau_hat||`` (``+`` if ``h_i^T tau_ref > 0``, ``-`` if
     ``< 0``) and ``RA h_i = RA f_i x g_i``: each rotor is rotated to its fully saturated

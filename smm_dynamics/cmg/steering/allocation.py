@@ -1,8 +1,8 @@
-"""Shared machinery of the seed-001 torque control allocations (DSR and static weight).
+"""Shared machinery of the Berry et al. 2016 torque control allocations (DSR and static weight).
 
 Both laws choose the reference gimbal rates ``gamma_dot_ref`` of ``N`` CMGs that minimise a
 weighted sum of squared moment-tracking error, gimbal motor torques and (linearised) gimbal motor
-powers (seed 001 Eqs. 10-17), with
+powers (Berry et al. 2016, Eqs. 10-17), with
 
 - the gimbal servo ``gamma_ddot = k_gd (gamma_dot_ref - gamma_dot)`` (Eq. 9) built into the
   prediction of the moment ``M = A gamma_dot_ref + B k_gd (gamma_dot_ref - gamma_dot) + d``
@@ -21,7 +21,7 @@ Readings taken where the PDF text is ambiguous (documented in ``docs/scenarios.m
   paper counts. Each is solved with Eq. (19); the feasible candidate of least cost is the optimum of
   the convex problem.
 - ``tau_ref`` (the steering interface's reference) is the parasitic-compensated reference
-  ``M_ref - d`` of seed 001 Sec. III-A, so ``f_M = tau_ref + B k_gd gamma_dot`` (Eq. 13).
+  ``M_ref - d`` of Berry et al. 2016, Sec. III-A, so ``f_M = tau_ref + B k_gd gamma_dot`` (Eq. 13).
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ __all__ = ["AllocationLaw", "GimbalInertia"]
 
 
 class GimbalInertia:
-    """Inertias of one gimbal assembly (identical for all gimbals), seed 001 Eq. 2.
+    """Inertias of one gimbal assembly (identical for all gimbals), Berry et al. 2016, Eq. 2.
 
     Args:
         J_Ws: Flywheel inertia about the spin axis [kg m^2].
@@ -67,7 +67,7 @@ def _vec(name: str, x: Any, n: int) -> np.ndarray:
 
 
 class AllocationLaw(SteeringLaw):
-    """Shared cost terms of seed 001 Eqs. 10-17 and the constrained solution of Eq. 19."""
+    """Shared cost terms of Berry et al. 2016, Eqs. 10-17 and the constrained solution of Eq. 19."""
 
     def __init__(
         self,

@@ -6,11 +6,11 @@ A steering law maps the current gimbal angles and a moment reference to commande
 
 Sign convention (one for all laws): ``tau_ref`` is the gyroscopic moment acting *on the array*,
 the rate of change of the cluster momentum relative to the base, base axes [N m] -- ``tau`` of
-seed 000 Eqs. 13-15 (``tau_ref = M_int,ref - M_d``). A law that tracks exactly returns
+Valk et al. 2018, Eqs. 13-15 (``tau_ref = M_int,ref - M_d``). A law that tracks exactly returns
 ``gamma_dot_c`` with ``cluster.jacobian(gamma) @ gamma_dot_c == tau_ref``; the spacecraft then
 feels ``-tau_ref`` (plus ``-omega x h``, see :meth:`Cluster.wrench_on_base`).
 
-Laws work in the normalised output space of seed 000: ``F = B^T J / mu`` with ``mu`` the mean
+Laws work in the normalised output space of Valk et al. 2018: ``F = B^T J / mu`` with ``mu`` the mean
 rotor momentum (:attr:`Cluster.h_nominal`) and ``B`` the output basis (identity for ``m = 3``, the
 plane normal to the common gimbal axis for parallel arrays), so that the dimensionless thresholds
 of the papers (singular values of ``F``) apply unchanged. For identical rotors ``F`` is exactly the

@@ -1,4 +1,4 @@
-"""Directional singularity escape and avoidance (DSEA) steering, seed 000 Secs. IV-V.
+"""Directional singularity escape and avoidance (DSEA) steering, Valk et al. 2018, Secs. IV-V.
 
 Primary task with SDA-type filtering and a secondary task projected through the filtered null space
 (Eq. 38, Chiaverini's task priority)::
@@ -30,7 +30,7 @@ Sec. V.D): with ``Delta = ||RA tau_s(theta~)|| - ||RA tau_s(theta*_{k-1})||`` (b
 current state), keep ``theta*_k = theta*_{k-1}`` if ``I_k = I_{k-1}`` and ``|Delta| < tau_min``;
 otherwise take ``theta~`` if ``||gamma_dot_s(theta~) - gamma_dot_s,k-1|| <
 ||gamma_dot_s(theta~) + gamma_dot_s,k-1||`` (strict) and ``-theta~`` if not. Readings taken, all
-consistent with the MATLAB implementation the authors released with seed 000 (its footnote a):
+consistent with the MATLAB implementation the authors released with Valk et al. 2018 (its footnote a):
 whenever Algorithm 1 returns zero rates the memory is cleared (previous ``theta*`` and rates set to
 zero, so ``I_{k-1}`` is empty and a later escape makes a fresh choice); on that fresh choice the
 previous rates are zero, the two norms tie and the strict comparison selects ``-theta~``; the
@@ -38,7 +38,7 @@ enumeration visits ``theta`` in lexicographic order ``(+1, ..., +1), (+1, ..., -
 the first strict minimiser, so only the ``2^(k-1)`` patterns with a leading +1 need to be evaluated
 (``theta`` and ``-theta`` give the same norm, Sec. V.D).
 
-The law is stateful: call :meth:`DSEA.command` once per control sample (the seed runs it at
+The law is stateful: call :meth:`DSEA.command` once per control sample (Valk et al. 2018 run it at
 100 Hz) and :meth:`DSEA.reset` before a new run.
 """
 
@@ -75,7 +75,7 @@ def _sign_patterns(k: int) -> tuple[tuple[float, ...], ...]:
 class DSEA(SteeringLaw):
     """DSEA steering law with Algorithms 1 and 2 (stateful).
 
-    Defaults are seed 000 Table 3.
+    Defaults are Valk et al. 2018, Table 3.
 
     Args:
         sigma_acp: Acceptable singular value of the tracking index (Eqs. 25-26), > 0.

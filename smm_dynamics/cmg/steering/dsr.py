@@ -1,13 +1,13 @@
-"""Directional singularity-robust (DSR) torque control allocation, seed 001 Eqs. 9-27.
+"""Directional singularity-robust (DSR) torque control allocation, Berry et al. 2016, Eqs. 9-27.
 
-For arrays of ``N`` CMGs (typically with parallel gimbal axes, seed 001). On top of the cost terms
+For arrays of ``N`` CMGs (typically with parallel gimbal axes, Berry et al. 2016). On top of the cost terms
 and motor bounds of :class:`~smm_dynamics.cmg.steering.allocation.AllocationLaw` (Eqs. 9-19):
 
 - a gimbal-rate damping penalty that grows near the reference-aligned saturation singularity
   (Eq. 21, through its analytic inverse ``w_sat# = delta_sat^k_sat2 / k_sat1``, Eqs. 26-27),
 - a deterministic escape from unsaturated aligned singularities (Eqs. 22-24).
 
-The static-weight (SW) comparison law of seed 001 Sec. V-A is
+The static-weight (SW) comparison law of Berry et al. 2016, Sec. V-A is
 :class:`~smm_dynamics.cmg.steering.static_weight.StaticWeight` (re-exported here).
 """
 
@@ -29,10 +29,10 @@ __all__ = ["DSR", "GimbalInertia", "StaticWeight"]
 
 
 class DSR(AllocationLaw):
-    """Directional singularity-robust control allocation (seed 001 Eqs. 9-27).
+    """Directional singularity-robust control allocation (Berry et al. 2016, Eqs. 9-27).
 
     Args:
-        inertia: Gimbal-assembly inertias (seed 001 Table I).
+        inertia: Gimbal-assembly inertias (Berry et al. 2016, Table I).
         k_gimbal: Gimbal-rate servo gain ``k_gd`` of Eq. 9 [1/s].
         w_M: Moment-error weight [1/(N m)] (Table I units).
         w_u: Motor-torque weight [1/(N m)].

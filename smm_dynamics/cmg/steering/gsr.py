@@ -1,13 +1,13 @@
 """Generalised singularity-robust steering with off-diagonal dithering: o-DSR of Wie.
 
-Seed 000 Eqs. 60-63 (o-DSR; "GSR" in seed 001 Sec. I):
+Valk et al. 2018, Eqs. 60-63 (o-DSR; "GSR" in Berry et al. 2016, Sec. I):
 
     gamma_dot_c = (1/mu) Q^-1 F^T (F Q^-1 F^T + P^-1)^-1 tau_ref
     P^-1 = lambda [[1, e3, e2], [e3, 1, e1], [e2, e1, 1]]
     Q^-1 = lambda (1 1^T) + diag(W - lambda)      (W_i on the diagonal, lambda off it)
     lambda = lambda1 exp(-lambda2 det(F F^T)),   e_i = e0 sin(phi0 t + phi_i)
 
-Defaults are seed 000 Table 3 (``lambda1 = 0.01``, ``lambda2 = 10``, ``phi0 = pi/2`` rad/s,
+Defaults are Valk et al. 2018, Table 3 (``lambda1 = 0.01``, ``lambda2 = 10``, ``phi0 = pi/2`` rad/s,
 ``phi = (0, pi/2, pi)``, ``e0 = 0.01``) with ``W_i = 1``; Fig. 5 uses ``W = (1e-3, 0.1, 0.1, 0.1)``.
 Readings taken: ``F`` is the normalised Jacobian, so ``det(F F^T)`` is dimensionless; ``Q^-1`` is
 ``n x n`` with every off-diagonal entry ``lambda`` for any ``n`` (Eq. 61 prints n = 4); for a planar

@@ -1,6 +1,6 @@
 """Moore-Penrose pseudoinverse steering: ``gamma_dot = J^+ tau_ref``.
 
-``gamma_dot_c = (1/mu) F^T (F F^T)^-1 tau_ref`` (seed 000 Eq. 23 with ``z_j = 1``; seed 001
+``gamma_dot_c = (1/mu) F^T (F F^T)^-1 tau_ref`` (Valk et al. 2018, Eq. 23 with ``z_j = 1``; Berry et al. 2016
 Sec. I), the minimum-norm rates that reproduce ``tau_ref`` exactly whenever ``F`` has full row rank.
 At (or numerically at) a singularity ``F F^T`` cannot be inverted; the law then returns the true
 Moore-Penrose solution ``V S^+ U^T tau / mu`` with singular values below ``rcond * sigma_1`` treated

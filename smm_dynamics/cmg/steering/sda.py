@@ -1,12 +1,12 @@
-"""Singular direction avoidance (SDA) steering of Ford and Hall (seed 000 Eqs. 23, 38-40).
+"""Singular direction avoidance (SDA) steering of Ford and Hall (Valk et al. 2018, Eqs. 23, 38-40).
 
 ``gamma_dot_c = (1/mu) F^T (F F^T + alpha u_m u_m^T)^-1 tau_ref``: only the component along the
 smallest singular direction ``u_m`` is damped (``z_j = 1`` for ``j < m``, ``z_m = sigma_m^2 /
 (sigma_m^2 + alpha)``), so the tracking error lies along ``u_m`` alone.
 
-Damping: by default the smooth schedule of seed 000 Eq. 40, ``alpha = sigma_min^2 exp(eta
+Damping: by default the smooth schedule of Valk et al. 2018, Eq. 40, ``alpha = sigma_min^2 exp(eta
 (sigma_min^2 - sigma_m^2))`` (Table 3: ``sigma_min = 0.25``, ``eta = 10``), which makes SDA exactly
-the DSEA law with zero secondary rates (seed 000 Sec. IV.B). Reading taken: Eq. 40 is applied as
+the DSEA law with zero secondary rates (Valk et al. 2018, Sec. IV.B). Reading taken: Eq. 40 is applied as
 printed at every ``sigma_m`` (it is tiny, not zero, far from singularities: ``alpha ~ 4e-7`` at
 ``sigma_m = 1.15``). ``damping=lambda`` replaces the schedule by a constant ``alpha = lambda``.
 """
@@ -29,7 +29,7 @@ __all__ = ["SingularDirectionAvoidance", "filtered_pseudoinverse", "sda_core", "
 
 
 def sda_damping(sigma_m: float, sigma_min: float, eta: float) -> float:
-    """Damping ``alpha`` of seed 000 Eq. 40 for the smallest singular value ``sigma_m`` of ``F``."""
+    """Damping ``alpha`` of Valk et al. 2018, Eq. 40 for the smallest singular value ``sigma_m`` of ``F``."""
     s2 = sigma_min * sigma_min
     return s2 * math.exp(eta * (s2 - sigma_m * sigma_m))
 
@@ -55,7 +55,7 @@ def sda_core(
     a = sda_damping(math.sqrt(w[0]), sigma_min, eta) if alpha is None else alpha
     d = [w[0] + a, *w[1:]]
     # (F F^T + a u_m u_m^T)^-1 = U diag(1 / (sigma^2 + a e_m)) U^T. sigma_j > 0 for j < m on the
-    # cluster types the seed considers (rank F >= m - 1, seed 000 Sec. II.E); outside them (a
+    # cluster types Valk et al. 2018 consider (rank F >= m - 1, Valk et al. 2018, Sec. II.E); outside them (a
     # custom array whose rank drops by two) the other vanishing directions get the same damping
     # instead of an infinite gain.
     for j in range(1, len(d)):
@@ -68,7 +68,7 @@ def sda_core(
 def filtered_pseudoinverse(
     F: np.ndarray, alpha: float | None, sigma_min: float, eta: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-    """Filtered right pseudoinverse ``F° = F^T (F F^T + alpha u_m u_m^T)^-1`` (seed 000 Eq. 39).
+    """Filtered right pseudoinverse ``F° = F^T (F F^T + alpha u_m u_m^T)^-1`` (Valk et al. 2018, Eq. 39).
 
     Args:
         F: Normalised Jacobian, shape ``(m, n)``.

@@ -1,10 +1,10 @@
-"""Singularity-robust (SR) inverse steering of Nakamura and Hanafusa (seed 002 App. D.1).
+"""Singularity-robust (SR) inverse steering of Nakamura and Hanafusa (Titus 1998, App. D.1).
 
 ``gamma_dot_c = (1/mu) F^T (F F^T + k I)^-1 tau_ref``, i.e. ``V S* U^T tau / mu`` with
-``S*_j = sigma_j / (sigma_j^2 + k)`` (seed 002 Eqs. 329-330; ``z_j = sigma_j^2 / (sigma_j^2 + k)`` in
-seed 000 Eq. 23). Every singular direction is damped; ``||gamma_dot_c|| <= ||tau|| / (2 mu sqrt(k))``.
+``S*_j = sigma_j / (sigma_j^2 + k)`` (Titus 1998, Eqs. 329-330; ``z_j = sigma_j^2 / (sigma_j^2 + k)`` in
+Valk et al. 2018, Eq. 23). Every singular direction is damped; ``||gamma_dot_c|| <= ||tau|| / (2 mu sqrt(k))``.
 
-Damping schedule: seed 002 uses a constant scale factor ``k = 0.01``
+Damping schedule: Titus 1998 uses a constant scale factor ``k = 0.01``
 (``manipulability_threshold=None``, default). With ``manipulability_threshold = w0`` the original
 Nakamura-Hanafusa schedule is used instead: ``k = damping (1 - w / w0)^2`` for ``w < w0`` and 0
 otherwise, ``w = sqrt(det(F F^T))`` (then the law is exact away from singularities). ``k`` is
@@ -34,7 +34,7 @@ class SingularityRobust(SteeringLaw):
     """SR-inverse steering law (stateless).
 
     Args:
-        damping: Scale factor ``k`` (or ``k0`` of the schedule), dimensionless, > 0; seed 002
+        damping: Scale factor ``k`` (or ``k0`` of the schedule), dimensionless, > 0; Titus 1998
             App. D.1 uses 0.01.
         manipulability_threshold: ``w0`` of the Nakamura-Hanafusa schedule, or None for constant
             damping.

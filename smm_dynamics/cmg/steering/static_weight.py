@@ -1,6 +1,6 @@
-"""Static-weight torque control allocation with Wie's weight modulation (seed 001 Eqs. 12, 18-20).
+"""Static-weight torque control allocation with Wie's weight modulation (Berry et al. 2016, Eqs. 12, 18-20).
 
-The comparison law of seed 001 Sec. V-A, on the cost terms and motor bounds of
+The comparison law of Berry et al. 2016, Sec. V-A, on the cost terms and motor bounds of
 :class:`~smm_dynamics.cmg.steering.allocation.AllocationLaw`. Table I gives ``omega_eps = 100 Hz``
 for Wie's modulation; we use ``2 pi 100 rad/s``.
 """
@@ -22,9 +22,9 @@ __all__ = ["StaticWeight"]
 
 
 class StaticWeight(AllocationLaw):
-    """Static-weight allocation with Wie's moment-weight modulation (seed 001 Eqs. 12, 18, 20).
+    """Static-weight allocation with Wie's moment-weight modulation (Berry et al. 2016, Eqs. 12, 18, 20).
 
-    The comparison law of seed 001 Sec. V-A: Eq. (18) with
+    The comparison law of Berry et al. 2016, Sec. V-A: Eq. (18) with
     ``W_M = w_M [[1, e3, e2], [e3, 1, e1], [e2, e1, 1]]^-1``, ``e_i = eps0 sin(omega_eps t + phi_i)``,
     ``phi_i = i 2 pi / 3`` and ``eps0 = exp(-eps_scale delta_uns)`` (perturbation only near
     unsaturated aligned singularities), and the same motor bounds (Eq. 19).

@@ -1,4 +1,4 @@
-"""Weighted-pseudoinverse steering of a VSCMG cluster, seed 003 Eqs. 51-60 (RW, CMG, VSCMG modes).
+"""Weighted-pseudoinverse steering of a VSCMG cluster, Antonello et al., Eqs. 51-60 (RW, CMG, VSCMG modes).
 
 With ``x = [gamma_dot; Omega_dot]`` and ``G = [C D]`` from :meth:`VSCMGCluster.control_matrices`
 (Eqs. 51-53), the cluster's torque on the spacecraft is ``tau_wh = -G x - tau_gy`` (Eq. 54). Seed
@@ -9,7 +9,7 @@ is RW mode and ``beta = 0`` CMG mode (Eq. 60).
 Sign convention (common to all laws): ``tau_ref`` is the moment acting on the array, here
 ``G x = -(tau_wh + tau_gy)``; at zero body rate it is the rate of change of the device momentum
 ``d/dt (A_s I_ws Omega)``, which reduces to ``J gamma_dot`` in CMG mode. So ``x = G^+ tau_ref``,
-and seed 003's ``tau_c`` corresponds to ``tau_ref = -tau_c - tau_gy``
+and Antonello et al.'s ``tau_c`` corresponds to ``tau_ref = -tau_c - tau_gy``
 (:meth:`VSCMGCluster.reference_from_base_torque`).
 """
 
