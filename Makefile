@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 
-.PHONY: demo test lint bench install install-dev clean
+.PHONY: demo test lint bench docs gallery install install-dev clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -22,11 +22,20 @@ test: install-dev
 	$(BIN)/python -m pytest -q
 
 lint: install-dev
-	$(BIN)/ruff check smm_dynamics tests benchmarks
-	$(BIN)/ruff format --check smm_dynamics tests benchmarks
+	$(BIN)/ruff check smm_dynamics tests benchmarks examples tools docs/gallery
+	$(BIN)/ruff format --check smm_dynamics tests benchmarks examples tools docs/gallery
 
 bench: install
 	$(BIN)/smm bench --out benchmarks/results.json
 
+docs: $(BIN)/python
+	$(BIN)/python -m pip install -e ".[docs]"
+	$(BIN)/python tools/gen_api_pages.py --check
+	$(BIN)/mkdocs build --strict --site-dir site
+
+# re-runs every scenario (minutes) and rewrites docs/gallery/ (pages and figures)
+gallery: install
+	MPLBACKEND=Agg $(BIN)/python docs/gallery/make_gallery.py
+
 clean:
-	rm -rf $(VENV) build *.egg-info
+	rm -rf $(VENV) build *.egg-info site

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from smm_dynamics import __version__
 from smm_dynamics._io import to_jsonable
 from smm_dynamics.exceptions import InvalidParameter, SMMError
 
@@ -177,6 +178,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``smm``."""
     p = argparse.ArgumentParser(prog="smm", description="Satellite-mounted manipulator toolkit")
+    p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
     pi = sub.add_parser("info", help="describe a model (bundled name or URDF path)")
     pi.add_argument("model")

@@ -38,6 +38,19 @@ MODES = ("free-floating", "attitude-controlled", "attitude-held")
 def measures(J: Any, normaliser: Any = None) -> dict[str, Any]:
     """Singularity measures of a Jacobian (or a stack of Jacobians).
 
+    The returned dict holds, each a float or shape (N,):
+
+    * ``sigma_min``: smallest of the ``min(m, n)`` singular values (for a wide
+      Jacobian: ``sqrt(lambda_min(J J^T))``, zero exactly at rank loss of the
+      task space);
+    * ``manipulability``: ``sqrt(det(J J^T))`` = product of the singular values
+      for ``m <= n`` (Yoshikawa); for a tall Jacobian ``sqrt(det(J^T J))``;
+    * ``condition``: ``sigma_max / sigma_min`` (``inf`` at a singularity);
+    * ``singular_values``: all singular values, descending, shape (min(m, n),)
+      or (N, min(m, n));
+    * ``normalised_product`` (only with ``normaliser``): product of the
+      singular values divided by ``normaliser`` (Eq. 280).
+
     Args:
         J: Jacobian, shape (m, n) or (N, m, n); any units.
         normaliser: Optional scale of Eq. 280 (Titus 1998): the product of the
@@ -46,18 +59,7 @@ def measures(J: Any, normaliser: Any = None) -> dict[str, Any]:
             or shape (N,) for a stack.
 
     Returns:
-        dict with, each a float or shape (N,):
-
-        * ``sigma_min``: smallest of the ``min(m, n)`` singular values (for a wide
-          Jacobian: ``sqrt(lambda_min(J J^T))``, zero exactly at rank loss of the
-          task space);
-        * ``manipulability``: ``sqrt(det(J J^T))`` = product of the singular values
-          for ``m <= n`` (Yoshikawa); for a tall Jacobian ``sqrt(det(J^T J))``;
-        * ``condition``: ``sigma_max / sigma_min`` (``inf`` at a singularity);
-        * ``singular_values``: all singular values, descending, shape (min(m, n),)
-          or (N, min(m, n));
-        * ``normalised_product`` (only with ``normaliser``): product of the
-          singular values divided by ``normaliser`` (Eq. 280).
+        The measures above, by name.
 
     Raises:
         ShapeError: ``J`` is not 2-D or 3-D.

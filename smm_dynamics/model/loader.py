@@ -55,8 +55,9 @@ def load(
 
     Raises:
         UnknownModel: ``source`` is neither a bundled name nor an existing file.
-        MalformedURDF, InvalidTree, InvalidMass, InvalidInertia, NonFiniteValue,
-        UnknownFrame, NoActuatedJoint, StrictModeViolation: see :mod:`smm_dynamics.model.urdf`.
+        InvalidModel: An invalid model, as one of ``MalformedURDF``, ``InvalidTree``, ``InvalidMass``,
+            ``InvalidInertia``, ``NonFiniteValue``, ``UnknownFrame``, ``NoActuatedJoint`` or
+            ``StrictModeViolation``: see :mod:`smm_dynamics.model.urdf`.
     """
     text = os.fspath(source)
     bundled = text in names()

@@ -38,7 +38,12 @@ class StaticWeight(AllocationLaw):
 
     Args:
         inertia: Gimbal-assembly inertias.
-        k_gimbal, w_M, w_u, w_p, u_max, p_max: As for :class:`DSR`.
+        k_gimbal: As for :class:`DSR`.
+        w_M: As for :class:`DSR`.
+        w_u: As for :class:`DSR`.
+        w_p: As for :class:`DSR`.
+        u_max: As for :class:`DSR`.
+        p_max: As for :class:`DSR`.
         omega_eps: Modulation frequency [rad/s] (Table: 100 Hz).
         phases: ``phi_1..3`` [rad].
         eps_scale: ``eps0 = eps_max exp(-eps_scale delta_uns)``.
