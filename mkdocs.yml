@@ -61,6 +61,10 @@ nav:
       - Benchmarks: benchmarks.md
   - Gallery:
       - gallery/index.md
+      - gallery/valk2018.md
+      - gallery/berry2016.md
+      - gallery/titus1998.md
+      - gallery/antonello2019.md
   - API reference:
       - api/index.md
       - api/dynamics.md

@@ -164,9 +164,8 @@ def dynamic_singularity_measure(
 class DynamicSingularities(np.ndarray):
     """Singular configurations found by :func:`find_dynamic_singularities`.
 
-    The object *is* the ``(K, nq)`` array of configurations (API.md: "returns
-    ``(K, nq)``"): base at the neutral pose (world origin, identity attitude),
-    arm at the singular joint values. It also carries, for the same K rows:
+    The object *is* the ``(K, nq)`` array of configurations: base at the neutral pose (world
+    origin, identity attitude), arm at the singular joint values. It also carries, for the same K rows:
 
     Attributes:
         configurations: ``(K, nq)`` plain ``np.ndarray`` view of the configurations.

@@ -43,6 +43,8 @@ def test_bare_phrasings_take_the_file_document() -> None:
     out = cite.rewrite(text, "docs/x.md")
     assert out == "See Titus 1998, Eq. 5. Titus's (1998) simulations; not printed in Titus 1998; Titus 1998, Sec. 4."
     assert cite.rewrite("The seed mentions a trigger", "docs/actuators.md") == "Antonello et al. mention a trigger"
+    # after a first pass the citations themselves decide the file's document
+    assert cite.rewrite("Titus 1998, Eq. 279 (seed: 50)", "smm_dynamics/x.py") == "Titus 1998, Eq. 279 (Titus 1998: 50)"
 
 
 def test_identifiers_and_random_seeds_are_left_alone() -> None:

@@ -495,7 +495,7 @@ def test_planar_array_laws_match_formulas():
 
 
 def test_api_names_are_exported_and_laws_share_the_interface():
-    """The names of API.md under smm.cmg and smm.cmg.steering; every law tracks a moment."""
+    """The documented names under smm.cmg and smm.cmg.steering; every law tracks a moment."""
     import smm_dynamics as smm
     from smm_dynamics.cmg.steering import SteeringLaw
 

@@ -1,21 +1,73 @@
-"""The Python examples in docs/*.md run and their assertions hold."""
+"""Every Python snippet of README.md and docs/ runs; the documentation site builds with no warning."""
 
 from __future__ import annotations
 
+import importlib.util
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
-DOCS = Path(__file__).resolve().parents[1] / "docs"
-BLOCKS = [
-    (path.name, i, code)
-    for path in sorted(DOCS.glob("*.md"))
-    for i, code in enumerate(re.findall(r"```python\n(.*?)```", path.read_text(), re.S))
-    if "assert" in code
-]
+ROOT = Path(__file__).resolve().parents[1]
+PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
+SNIPPETS = {
+    p.relative_to(ROOT).as_posix(): re.findall(r"^```python\n(.*?)^```", p.read_text(), re.S | re.M) for p in PAGES
+}
+WITH_CODE = [name for name, blocks in SNIPPETS.items() if blocks]
 
 
-@pytest.mark.parametrize(("doc", "index", "code"), BLOCKS, ids=[f"{d}[{i}]" for d, i, _ in BLOCKS])
-def test_doc_example(doc, index, code):
-    exec(compile(code, f"{doc}[{index}]", "exec"), {})
+def test_the_pages_have_snippets() -> None:
+    # the regular expression finds the blocks: README, and the guide pages with examples
+    assert {"README.md", "docs/models.md", "docs/actuators.md", "docs/cmg.md"} <= set(WITH_CODE)
+    assert sum(len(b) for b in SNIPPETS.values()) >= 11  # the 10 of README and the guide, and the home page
+
+
+@pytest.mark.parametrize("page", WITH_CODE)
+def test_page_snippets_run(page: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The blocks of one page run in order in one namespace (a reader's session), in a scratch folder."""
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    namespace: dict[str, object] = {"__name__": "__snippet__"}
+    for i, code in enumerate(SNIPPETS[page]):
+        exec(compile(code, f"{page}[{i}]", "exec"), namespace)
+
+
+def test_api_pages_match_the_package() -> None:
+    spec = importlib.util.spec_from_file_location("gen_api_pages", ROOT / "tools" / "gen_api_pages.py")
+    gen = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(gen)
+    pages = gen.pages()
+    assert "::: smm_dynamics.dynamics" in pages["dynamics.md"]
+    assert "::: smm_dynamics.cmg.steering.dsea" in pages["cmg.md"]
+    assert not any("._" in line for text in pages.values() for line in text.splitlines() if line.startswith(":::"))
+    assert gen.main(["--check"]) == 0, "docs/api/ is stale: run python tools/gen_api_pages.py"
+    nav = (ROOT / "mkdocs.yml").read_text()
+    assert all(f"api/{name}" in nav for name in pages)
+
+
+def test_gallery_pages_show_every_scenario() -> None:
+    from smm_dynamics import scenarios
+
+    gallery = ROOT / "docs" / "gallery"
+    text = "".join(p.read_text() for p in gallery.glob("*.md"))
+    for name in scenarios.names():
+        assert f"## `{name}`" in text, f"{name} missing from the gallery: run docs/gallery/make_gallery.py"
+    for link in re.findall(r"!\[[^\]]*\]\((img/[^)]+)\)", text):
+        assert (gallery / link).is_file(), link
+
+
+@pytest.mark.skipif(importlib.util.find_spec("mkdocs") is None, reason="mkdocs not installed (pip install -e .[docs])")
+def test_site_builds_strict(tmp_path: Path) -> None:
+    out = subprocess.run(
+        [sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir", str(tmp_path / "site")],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    warnings = [line for line in out.stderr.splitlines() if "WARNING" in line]
+    assert out.returncode == 0 and not warnings, out.stderr[-3000:]
+    html = (tmp_path / "site" / "api" / "dynamics" / "index.html").read_text()
+    assert "mass_matrix" in html and "forward_dynamics" in html  # rendered from the docstrings

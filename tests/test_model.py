@@ -142,7 +142,7 @@ def test_mounted_models(models):
         np.testing.assert_allclose(np.diag(sat.inertia), [500 / 6] * 3)
         # the arm's root link is rigidly attached: it is part of the base body
         assert r.base_inertia.mass == pytest.approx(500.0 + arm_base_mass)
-        # base frame at the CoM of the base body (API.md); the box centre is offset by -c
+        # base frame at the CoM of the base body (docs/conventions.md); the box centre is offset by -c
         np.testing.assert_allclose(r.base_inertia.lever, 0.0, atol=1e-15)
         c = np.asarray(r.metadata["mount"]["base_frame_offset"])
         np.testing.assert_allclose(sat.com, -c)

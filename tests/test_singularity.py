@@ -187,7 +187,7 @@ def test_titus_rr_free_floating_singularities_near_0_and_pi_on_curves():
     robot = smm.load("titus_rr")
     res = find_dynamic_singularities(robot, samples=3000, candidates=60, seed=3)
     assert len(res.sigma_min) >= 40
-    # API.md: the result is the (K, nq) array of configurations
+    # the result is the (K, nq) array of configurations
     assert isinstance(res, np.ndarray) and res.shape == (len(res.sigma_min), robot.nq)
     np.testing.assert_array_equal(res, res.configurations)
     assert (res.sigma_min < 1e-9).all()

@@ -89,7 +89,7 @@ def test_arc_maneuver_tracks(runs, rr, variant):
     p2 = _inner_pole(rr, res)
     bound = _bound(speed / p2, p["K1"], p2, res.t[-1] - p["arc_time"])
     assert res.metrics["final_error_m"] < bound, (res.metrics["final_error_m"], bound)
-    # the path is followed to a few centimetres (seed: about 0.02-0.04 m)
+    # the path is followed to a few centimetres (Titus 1998: about 0.02-0.04 m)
     assert res.metrics["max_path_deviation_m"] < 0.035
 
 

@@ -148,6 +148,7 @@ def _bare(text: str, num: str) -> str:
     text = re.sub(r"\b([Tt])he seed (papers|documents)\b", r"\1he source \2", text)
     text = re.sub(r"\bextracted seed text\b", "extracted text", text)
     text = re.sub(r"\bSeed document\b", "Source document", text)
+    text = re.sub(r"\(seed: ", f"({_cite(num)}: ", text)  # (seed: "below 1 cm"), (seed: 50)
     text = re.sub(r"\b[Tt]he seed(?:'s|’s) (?=\()", _cite(num) + " ", text)
     text = re.sub(r"\b[Tt]he seed(?:'s|’s)(?!\w)", _poss(num), text)
     text = re.sub(rf"\b[Ss]eed,?[ \t]+(?={_REF})", _cite(num) + ", ", text)
@@ -161,7 +162,10 @@ def document_of(rel: str, text: str) -> str | None:
     for key, num in NAME_DOCUMENT.items():
         if key in Path(rel).name:
             return num
-    counts = Counter(re.findall(_NUM, text)).most_common(2)
+    counts = Counter(re.findall(_NUM, text))
+    for num, (cite, _, _) in DOCUMENTS.items():
+        counts[num] += text.count(cite)
+    counts = counts.most_common(2)
     if counts and (len(counts) == 1 or counts[0][1] > counts[1][1]):
         return counts[0][0]
     return None

@@ -99,8 +99,8 @@ class CMGController:
         law: ``"basic"``, ``"csa"`` or ``"ssa"``.
         K1: Outer-loop gain [1/s].
         K2: Inner-loop gain [N m s / rad].
-        a: Shaping constant of Eqs. 279, 282-283 (seed: 50).
-        eps: Shaping constant (seed: 1e-4).
+        a: Shaping constant of Eqs. 279, 282-283 (Titus 1998: 50).
+        eps: Shaping constant (Titus 1998: 1e-4).
         feedforward: Eq. 195 instead of Eq. 200.
         c_normaliser: ``max_theta prod sigma_i(J2_hat)`` of Eq. 280 (used by SSA, recorded for CSA);
             default computed once (about 0.5 s) for CSA and SSA; ``c`` is NaN for the basic law.

@@ -185,7 +185,7 @@ def mount_arm(
         if fn:
             mesh.set("filename", resolve_package_uri(fn, near=path.parent))
     # The base body is the box plus every arm link rigidly fixed to it (the arm's root
-    # link): put the base frame at the CoM of that rigid body (API.md: base frame at base CoM).
+    # link): put the base frame at the CoM of that rigid body (the convention of every bundled model).
     c = _fixed_subtree_com(arm_tree, arm_tree.root, pin.SE3(rpy_to_matrix(rpy), pos), mass)
     base = ET.Element("link", name=BASE_LINK)
     inert = ET.SubElement(base, "inertial")
