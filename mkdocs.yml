@@ -2,10 +2,11 @@
 # gallery pages and figures: docs/gallery/make_gallery.py.
 site_name: smm_dynamics
 site_description: Dynamics, momentum-constrained Jacobians, singularities and CMG steering for satellite-mounted manipulators, on Pinocchio
-repo_url: ""
 docs_dir: docs
 site_dir: site
 strict: true
+exclude_docs: |
+  gallery/make_gallery.py
 theme:
   name: readthedocs
   navigation_depth: 3
@@ -16,6 +17,9 @@ markdown_extensions:
   - tables
   - admonition
   - pymdownx.superfences
+
+hooks:
+  - tools/mkdocs_hooks.py
 
 plugins:
   - search

@@ -71,3 +71,4 @@ def test_site_builds_strict(tmp_path: Path) -> None:
     assert out.returncode == 0 and not warnings, out.stderr[-3000:]
     html = (tmp_path / "site" / "api" / "dynamics" / "index.html").read_text()
     assert "mass_matrix" in html and "forward_dynamics" in html  # rendered from the docstrings
+    assert ":mod:" not in html and ":func:" not in html  # Sphinx roles rendered as code (tools/mkdocs_hooks.py)
