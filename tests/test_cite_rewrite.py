@@ -43,6 +43,7 @@ def test_bare_phrasings_take_the_file_document() -> None:
     out = cite.rewrite(text, "docs/x.md")
     assert out == "See Titus 1998, Eq. 5. Titus's (1998) simulations; not printed in Titus 1998; Titus 1998, Sec. 4."
     assert cite.rewrite("The seed mentions a trigger", "docs/actuators.md") == "Antonello et al. mention a trigger"
+    assert cite.rewrite("In the seed layout", "docs/conventions.md") == "In the Titus 1998 layout"
     # after a first pass the citations themselves decide the file's document
     assert cite.rewrite("Titus 1998, Eq. 279 (seed: 50)", "smm_dynamics/x.py") == "Titus 1998, Eq. 279 (Titus 1998: 50)"
 

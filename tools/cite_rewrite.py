@@ -55,6 +55,9 @@ FILE_DOCUMENT: dict[str, str] = {
     "tests/test_antonello.py": "003",
     "tests/test_cmg_steering.py": "000",
     "README.md": "002",
+    "docs/conventions.md": "002",
+    "smm_dynamics/conventions.py": "002",
+    "tests/test_conventions.py": "002",
 }
 
 #: File-name fragments that identify a document.
@@ -150,6 +153,8 @@ def _bare(text: str, num: str) -> str:
     text = re.sub(r"\bSeed document\b", "Source document", text)
     text = re.sub(r"\(seed: ", f"({_cite(num)}: ", text)  # (seed: "below 1 cm"), (seed: 50)
     text = re.sub(r"\b[Tt]he seed(?:'s|’s) (?=\()", _cite(num) + " ", text)
+    nouns = r"layout|conventions?|notation|model|pyramid|curve|scenarios?|values|parameters|figures?|array|cluster"
+    text = re.sub(rf"\b([Tt]he) seed (?=(?:{nouns})\b)", rf"\1 {_cite(num)} ", text)  # the seed layout
     text = re.sub(r"\b[Tt]he seed(?:'s|’s)(?!\w)", _poss(num), text)
     text = re.sub(rf"\b[Ss]eed,?[ \t]+(?={_REF})", _cite(num) + ", ", text)
     return re.sub(r"\b[Tt]he seed\b(?![-_'=(\w])", _cite(num), text)

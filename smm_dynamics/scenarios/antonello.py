@@ -315,7 +315,7 @@ def scenarios() -> list[Any]:
         Scenario(
             name=f"antonello2019-lemniscate-{mode}",
             description=f"six-DOF arm on a 120 kg satellite tracks the Antonello et al. curve; base: {mode}",
-            source="Antonello et al. (Antonello, Valverde, Tsiotras) Sec. VII, Figs. 5-10, Tables 1-3",
+            source="Antonello et al., Sec. VII, Figs. 5-10, Tables 1-3",
             defaults={**BASE, "mode": mode},
             runner=run_antonello,
         )
