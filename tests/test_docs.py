@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+import os
 import re
 import subprocess
 import sys
@@ -72,3 +73,47 @@ def test_site_builds_strict(tmp_path: Path) -> None:
     html = (tmp_path / "site" / "api" / "dynamics" / "index.html").read_text()
     assert "mass_matrix" in html and "forward_dynamics" in html  # rendered from the docstrings
     assert ":mod:" not in html and ":func:" not in html  # Sphinx roles rendered as code (tools/mkdocs_hooks.py)
+
+
+def test_gallery_script_writes_a_family(tmp_path: Path) -> None:
+    """make_gallery.py on one family: a page naming each scenario, palette PNGs it links, an index."""
+    from PIL import Image
+
+    out = subprocess.run(
+        [
+            sys.executable,
+            str(ROOT / "docs" / "gallery" / "make_gallery.py"),
+            "--family",
+            "berry2016",
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=240,
+        env={**os.environ, "MPLBACKEND": "Agg", "PYTHONPATH": str(ROOT)},
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    page = (tmp_path / "berry2016.md").read_text()
+    assert "## `berry2016-fall-dsr`" in page and "## `berry2016-fall-sw`" in page
+    links = re.findall(r"!\[[^\]]*\]\((img/[^)]+)\)", page)
+    assert len(links) == 8  # four figures per run
+    for link in links:
+        with Image.open(tmp_path / link) as im:
+            assert im.format == "PNG" and im.mode == "P" and im.size[0] > 300
+    assert "(berry2016.md)" in (tmp_path / "index.md").read_text()
+    assert not [p for p in (tmp_path / "img").iterdir() if p.name.startswith(".")]  # no temporary folders left
+
+
+def test_every_author_the_code_names_is_in_the_references() -> None:
+    refs = (ROOT / "docs" / "references.md").read_text()
+    for doc in ("Titus 1998", "Valk et al. 2018", "Berry et al. 2016", "Antonello et al."):
+        assert f"**{doc}.**" in refs
+    code = "".join(p.read_text() for p in (ROOT / "smm_dynamics").rglob("*.py"))
+    authors = ["Featherstone", "Umetani", "Nakamura", "Hanafusa", "Papadopoulos", "Dubowsky", "Wie", "Ford"]
+    authors += ["Chiaverini", "Maciejewski", "Schaub", "Junkins", "Vadali", "Yoshikawa", "Sobol", "SPART"]
+    authors += ["Bedrossian", "Margulies", "Whitney", "Pinocchio"]
+    named = [a for a in authors if re.search(rf"\b{a}\b", code)]
+    assert len(named) >= 10
+    missing = [a for a in named if not re.search(rf"\b{a}\b", refs)]
+    assert not missing, f"named in the code but not in docs/references.md: {missing}"

@@ -106,3 +106,14 @@ def test_license_file_matches_the_declared_license() -> None:
     text = (ROOT / "LICENSE").read_text()
     assert text.startswith("BSD 3-Clause License") and "smm_dynamics developers" in text and "2026" in text
     assert "license: BSD-3-Clause" in (ROOT / "CITATION.cff").read_text()
+
+
+def test_citation_file_is_valid_cff() -> None:
+    yaml = pytest.importorskip("yaml")  # PyYAML comes with the docs extra
+    cff = yaml.safe_load((ROOT / "CITATION.cff").read_text())
+    assert cff["cff-version"] == "1.2.0" and cff["type"] == "software"
+    assert cff["title"] and cff["message"] and cff["authors"] == [{"name": "smm_dynamics developers"}]
+    assert str(cff["version"]) == PYPROJECT["project"]["version"]
+    dois = {r.get("doi") for r in cff["references"]}
+    assert {"10.2514/1.G003132", "10.1109/TMECH.2016.2603601"} <= dois  # as the documents print them
+    assert {r["authors"][0]["family-names"] for r in cff["references"]} == {"Titus", "Valk", "Berry", "Antonello"}
