@@ -107,8 +107,8 @@ def test_gallery_script_writes_a_family(tmp_path: Path) -> None:
 
 def test_every_author_the_code_names_is_in_the_references() -> None:
     refs = (ROOT / "docs" / "references.md").read_text()
-    for doc in ("Titus 1998", "Valk et al. 2018", "Berry et al. 2016", "Antonello et al."):
-        assert f"**{doc}.**" in refs
+    for doc in ("Titus 1998.", "Valk et al. 2018.", "Berry et al. 2016.", "Antonello et al."):
+        assert f"**{doc}**" in refs
     code = "".join(p.read_text() for p in (ROOT / "smm_dynamics").rglob("*.py"))
     authors = ["Featherstone", "Umetani", "Nakamura", "Hanafusa", "Papadopoulos", "Dubowsky", "Wie", "Ford"]
     authors += ["Chiaverini", "Maciejewski", "Schaub", "Junkins", "Vadali", "Yoshikawa", "Sobol", "SPART"]
