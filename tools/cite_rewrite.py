@@ -119,7 +119,7 @@ def _self_named(text: str) -> str:
 
 
 #: Verbs that follow a rewritten "the seed" (singular) and must agree with "et al." (plural).
-_PLURAL = {"does": "do", "has": "have", "is": "is", "was": "was"}
+_PLURAL = {"does": "do", "has": "have", "is": "are", "was": "were"}
 
 
 def _agree(text: str) -> str:
@@ -131,8 +131,9 @@ def _agree(text: str) -> str:
             return m.group(1) + _PLURAL[word]
         return m.group(1) + (word[:-1] if word.endswith("s") and not word.endswith("ss") else word)
 
-    verbs = r"uses|works|does|has|writes|mentions|shows|calls|solves|considers|plots|gives|draws|describes|leaves"
-    return re.sub(rf"(et al\.(?: \d{{4}})? )({verbs}|runs|prints|reads|neglects|defines|states|lists)\b", verb, text)
+    verbs = "uses|works|does|has|writes|mentions|shows|calls|solves|considers|plots|gives|draws|describes|leaves"
+    verbs += "|runs|prints|reads|neglects|defines|states|lists|is|was"
+    return re.sub(rf"(et al\.(?: \d{{4}})? )({verbs})\b", verb, text)
 
 
 def _numbered(text: str) -> str:
