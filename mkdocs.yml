@@ -81,9 +81,9 @@ nav:
       - api/cmg.md
       - api/actuators.md
       - api/control.md
-      - api/sim.md
-      - api/scenarios.md
       - api/result.md
+      - api/scenarios.md
+      - api/sim.md
       - api/viz.md
       - api/exceptions.md
       - api/cli.md

@@ -2,8 +2,9 @@
 
 Each page holds a ``::: smm_dynamics.x`` directive (rendered by mkdocstrings from the docstrings) for
 the module, or for a subpackage its docstring followed by one directive per public submodule
-(recursively; modules whose name starts with ``_`` are private and left out). Re-run after adding,
-renaming or removing a module; ``tests/test_docs.py`` checks that the pages match the package.
+(recursively; modules whose name starts with ``_`` are private and left out). It also rewrites the
+"API reference" section of the ``nav`` in ``mkdocs.yml``. Re-run after adding, renaming or removing
+a module; ``tests/test_docs.py`` checks that the pages and the nav match the package.
 
 Usage::
 
@@ -15,12 +16,15 @@ from __future__ import annotations
 import argparse
 import ast
 import pkgutil
+import re
 import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "smm_dynamics"
 OUT = ROOT / "docs" / "api"
+MKDOCS = ROOT / "mkdocs.yml"
+_NAV = re.compile(r"(^  - API reference:\n)((?:      - api/.*\n)*)", re.M)
 
 
 def _public(path: Path, prefix: str) -> list[str]:
@@ -77,6 +81,27 @@ def pages() -> dict[str, str]:
     return out
 
 
+def nav(config: str, names: list[str]) -> str:
+    """``mkdocs.yml`` text with its API nav listing ``names`` (index first, then in package order)."""
+    order = ["index.md", *sorted((n for n in names if n != "index.md"), key=_rank)]
+    block = "".join(f"      - api/{n}\n" for n in order)
+    return _NAV.sub(lambda m: m.group(1) + block, config, count=1)
+
+
+#: Reading order of the API nav: the core first, the command line last; others alphabetically between.
+_FIRST = ["dynamics", "momentum", "conventions", "model", "jacobians", "singularity", "workspace", "cmg"]
+_LAST = ["exceptions", "cli", "workspace_cli", "bench"]
+
+
+def _rank(name: str) -> tuple[int, int | str]:
+    stem = name.removesuffix(".md")
+    if stem in _FIRST:
+        return (0, _FIRST.index(stem))
+    if stem in _LAST:
+        return (2, _LAST.index(stem))
+    return (1, stem)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Write the pages (or with ``--check`` exit 1 if they differ from the files)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -85,10 +110,18 @@ def main(argv: list[str] | None = None) -> int:
     want = pages()
     have = {p.name: p.read_text(encoding="utf-8") for p in OUT.glob("*.md")} if OUT.is_dir() else {}
     stale = sorted(n for n in set(want) | set(have) if want.get(n) != have.get(n))
+    config = MKDOCS.read_text(encoding="utf-8")
+    new_config = nav(config, list(want))
     if args.check:
         for name in stale:
             print(f"docs/api/{name} is stale", file=sys.stderr)
-        return 1 if stale else 0
+        if new_config != config:
+            print("the API nav of mkdocs.yml is stale", file=sys.stderr)
+        return 1 if stale or new_config != config else 0
+    if new_config != config:
+        tmp = MKDOCS.with_name(MKDOCS.name + ".tmp")
+        tmp.write_text(new_config, encoding="utf-8")
+        tmp.replace(MKDOCS)
     OUT.mkdir(parents=True, exist_ok=True)
     for name in stale:
         path = OUT / name
