@@ -1,4 +1,4 @@
-"""Fidelity table: each quantitative claim of Titus 1998 Ch. 5-6 / App. D and Antonello et al. vs the scenarios.
+"""Fidelity table: each quantitative claim of Titus 1998, Ch. 5-6 / App. D and Antonello et al. vs the scenarios.
 
 ``python -m smm_dynamics.fidelity docs/fidelity.md`` runs the scenarios the claims need (about a
 minute on two processes), measures each claim and writes the Markdown table; ``tests/test_fidelity.py``
@@ -56,7 +56,7 @@ class Claim:
     """One quantitative statement of a source document.
 
     Attributes:
-        where: Location (table, figure, section), e.g. ``"Titus 1998 Table 4"``.
+        where: Location (table, figure, section), e.g. ``"Titus 1998, Table 4"``.
         what: The claim in a few words.
         document: The document's number as printed, with its unit.
         value: The number compared with (``None`` for ``holds`` claims).
@@ -100,7 +100,7 @@ _INT = f"integral metric; {_GEOM}"
 _K2 = "depends on the unprinted K2 (1000 here): min |det D| at K1 = 0.14 is 0.244 at K2 = 200, 0.016 at 2000"
 
 
-T4, T5, T7, T8, T9 = (f"Titus 1998 Table {n}" for n in (4, 5, 7, 8, 9))
+T4, T5, T7, T8, T9 = (f"Titus 1998, Table {n}" for n in (4, 5, 7, 8, 9))
 
 
 def _maneuver1_free() -> list[Claim]:
@@ -161,7 +161,7 @@ def _maneuver1_free() -> list[Claim]:
             reason=_INT,
         ),
         Claim(
-            "Titus 1998 Sec. 5.2",
+            "Titus 1998, Sec. 5.2",
             "M1 GJM max path error",
             "< 0.02 m",
             0.02,
@@ -170,7 +170,7 @@ def _maneuver1_free() -> list[Claim]:
             unit="m",
         ),
         Claim(
-            "Titus 1998 Sec. 5.2",
+            "Titus 1998, Sec. 5.2",
             "M1 reaction-compensation max path error",
             "about 0.06 m",
             0.06,
@@ -179,7 +179,7 @@ def _maneuver1_free() -> list[Claim]:
             reason=_GEOM,
         ),
         Claim(
-            "Titus 1998 Sec. 5.2",
+            "Titus 1998, Sec. 5.2",
             "M1 standard-Jacobian max path error",
             "up to 0.2 m",
             0.2,
@@ -188,7 +188,7 @@ def _maneuver1_free() -> list[Claim]:
             reason=_GEOM,
         ),
         Claim(
-            "Titus 1998 Sec. 5.2",
+            "Titus 1998, Sec. 5.2",
             "M1 path error RC / GJM",
             "2 (twice as well)",
             2.0,
@@ -196,7 +196,7 @@ def _maneuver1_free() -> list[Claim]:
             reason=_GEOM,
         ),
         Claim(
-            "Titus 1998 Sec. 5.2",
+            "Titus 1998, Sec. 5.2",
             "M1 path error standard / GJM",
             "4 (four times)",
             4.0,
@@ -204,7 +204,7 @@ def _maneuver1_free() -> list[Claim]:
             reason=_GEOM,
         ),
         Claim(
-            "Titus 1998 Sec. 5.2",
+            "Titus 1998, Sec. 5.2",
             "M1 settling time, GJM",
             "about 7 s",
             7.0,
@@ -278,7 +278,7 @@ def _maneuver2_free() -> list[Claim]:
             reason=_INT,
         ),
         Claim(
-            "Titus 1998 Sec. 5.2",
+            "Titus 1998, Sec. 5.2",
             "M2 distance to the end point at t = 10 s (GJM)",
             "about 0.13 m",
             0.13,
@@ -290,7 +290,7 @@ def _maneuver2_free() -> list[Claim]:
             ),
         ),
         Claim(
-            "Titus 1998 Sec. 5.2",
+            "Titus 1998, Sec. 5.2",
             "M2 lag appears only without the Eq. 187 feedforward",
             "0.13 m (no r_dot_d)",
             0.02,
@@ -300,7 +300,7 @@ def _maneuver2_free() -> list[Claim]:
             reason="with r_dot_d (Eq. 187 as printed) the lag at 10 s is 0.011 m: the document's runs used Fig. 17",
         ),
         Claim(
-            "Titus 1998 Sec. 5.2, Fig. 25",
+            "Titus 1998, Sec. 5.2, Fig. 25",
             "M2 mid-maneuver critical point: arm folded, joint two near 180 deg",
             "near 3.14 rad",
             3.14,
@@ -311,7 +311,7 @@ def _maneuver2_free() -> list[Claim]:
             "our arc (not printed; centre (0.5, 0.9) m) never folds the arm: joint two rises to 2.14 rad at the end",
         ),
         Claim(
-            "Titus 1998 Sec. 5.2",
+            "Titus 1998, Sec. 5.2",
             "M2 GJM / RC path errors",
             "about 0.02 m (0.04 at mid-point)",
             0.04,
@@ -321,7 +321,7 @@ def _maneuver2_free() -> list[Claim]:
             "m",
         ),
         Claim(
-            "Titus 1998 Sec. 5.2",
+            "Titus 1998, Sec. 5.2",
             "M2 standard-Jacobian deviations",
             "0.05-0.1 m",
             0.075,
@@ -377,7 +377,7 @@ def _base_control_1_2() -> list[Claim]:
         ),
         Claim(T7, "M1 BAC path error", "0.1194 m s", 0.1194, _m("m1-bac", "path_metric_m_s"), unit="m s", reason=_INT),
         Claim(
-            "Titus 1998 Sec. 5.3.2",
+            "Titus 1998, Sec. 5.3.2",
             "M1 RBTC / BAC base torque",
             "< 1/3 (0.28)",
             0.28,
@@ -389,7 +389,7 @@ def _base_control_1_2() -> list[Claim]:
             ),
         ),
         Claim(
-            "Titus 1998 Sec. 5.3.2",
+            "Titus 1998, Sec. 5.3.2",
             "M1 RBTC / BAC base torque, torus normaliser",
             "0.28",
             0.28,
@@ -400,7 +400,7 @@ def _base_control_1_2() -> list[Claim]:
             ),
         ),
         Claim(
-            "Titus 1998 Sec. 5.3.2",
+            "Titus 1998, Sec. 5.3.2",
             "M1 BAC path error / GJM",
             "about 2",
             2.0,
@@ -501,7 +501,7 @@ def _maneuver3() -> list[Claim]:
         ),
         Claim(T9, "M3 BAC path error", "0.1433 m s", 0.1433, _m("m3-bac", "path_metric_m_s"), unit="m s", reason=_INT),
         Claim(
-            "Titus 1998 Sec. 5.3.2",
+            "Titus 1998, Sec. 5.3.2",
             "M3 RBTC / BAC base torque",
             "< 1/2 (0.43)",
             0.43,
@@ -512,7 +512,7 @@ def _maneuver3() -> list[Claim]:
             ),
         ),
         Claim(
-            "Titus 1998 Fig. 28",
+            "Titus 1998, Fig. 28",
             "M3 GJM + pseudoinverse: joint rates unbounded",
             "rates -> infinity",
             None,
@@ -520,7 +520,7 @@ def _maneuver3() -> list[Claim]:
             "holds",
         ),
         Claim(
-            "Titus 1998 Fig. 28",
+            "Titus 1998, Fig. 28",
             "M3 GJM + SR inverse: trapped, never reaches D",
             "trapped",
             None,
@@ -528,7 +528,7 @@ def _maneuver3() -> list[Claim]:
             "holds",
         ),
         Claim(
-            "Titus 1998 Fig. 30",
+            "Titus 1998, Fig. 30",
             "M3 simple BAC tracks the line to D",
             "tracks",
             None,
@@ -536,7 +536,7 @@ def _maneuver3() -> list[Claim]:
             "holds",
         ),
         Claim(
-            "Titus 1998 Figs. 30-31",
+            "Titus 1998, Figs. 30-31",
             "M3 BAC ramp: straight path, low torque",
             "(figures)",
             None,
@@ -544,7 +544,7 @@ def _maneuver3() -> list[Claim]:
             "holds",
         ),
         Claim(
-            "Titus 1998 Figs. 28, 30-31, App. D.2",
+            "Titus 1998, Figs. 28, 30-31, App. D.2",
             "bidirectional approach reaches D off the line",
             "(figures)",
             None,
@@ -558,7 +558,7 @@ def _maneuver3() -> list[Claim]:
             ),
         ),
         Claim(
-            "Titus 1998 App. D.1, Eqs. 331-339",
+            "Titus 1998, App. D.1, Eqs. 331-339",
             "SR inverse stops the arm in the singular direction",
             "theta_dot = 0",
             None,
@@ -574,7 +574,7 @@ def _titus5() -> list[Claim]:
 
 
 def _titus6() -> list[Claim]:
-    S = "Titus 1998 Sec. 6.2"
+    S = "Titus 1998, Sec. 6.2"
     return [
         Claim(
             S,
@@ -599,7 +599,7 @@ def _titus6() -> list[Claim]:
             f"threshold between 0.73 and 0.81 m here (0.81 m already saturates); {_K2}",
         ),
         Claim(
-            "Titus 1998 Sec. 6.3.1",
+            "Titus 1998, Sec. 6.3.1",
             "basic law at K1 = 0.14 meets a CMG singularity",
             "singular",
             None,
@@ -608,7 +608,7 @@ def _titus6() -> list[Claim]:
             reason=_K2,
         ),
         Claim(
-            "Titus 1998 Sec. 6.3.1",
+            "Titus 1998, Sec. 6.3.1",
             "basic law at K1 = 0.24 saturates the cluster, CSA does not",
             "(Figs. 50-51)",
             None,
@@ -616,7 +616,7 @@ def _titus6() -> list[Claim]:
             "holds",
         ),
         Claim(
-            "Titus 1998 Sec. 6.3.1",
+            "Titus 1998, Sec. 6.3.1",
             "RBTC on CMGs: peak base torque not lower than the basic law's",
             "not lower",
             1.0,
@@ -631,7 +631,7 @@ def _titus6() -> list[Claim]:
             ),
         ),
         Claim(
-            "Titus 1998 Sec. 6.3.2",
+            "Titus 1998, Sec. 6.3.2",
             "CSA on the large step: dynamic singularity for K1 > 0.185, at about t = 15 s",
             "15 s",
             15.0,
@@ -645,7 +645,7 @@ def _titus6() -> list[Claim]:
             ),
         ),
         Claim(
-            "Titus 1998 Sec. 6.3.2",
+            "Titus 1998, Sec. 6.3.2",
             "SSA passes the dynamic singularity with k1 lowered",
             "(Figs. 55-56)",
             None,
@@ -655,7 +655,7 @@ def _titus6() -> list[Claim]:
             "holds",
         ),
         Claim(
-            "Titus 1998 Table 10",
+            "Titus 1998, Table 10",
             "titus_elbow total mass",
             "1078.55 kg",
             1078.55,

@@ -1,6 +1,6 @@
 """Singularity measures on any Jacobian, and dynamic singularities of free-floating SMMs.
 
-Titus 1998 Section 4.1: a *dynamic singularity* is a configuration where the
+Titus 1998, Section 4.1: a *dynamic singularity* is a configuration where the
 Generalized Jacobian Matrix loses rank; unlike kinematic singularities it
 depends on the mass properties. The measure used throughout is the smallest
 singular value of the (m, n) Jacobian, i.e. ``sqrt(lambda_min(J J^T))`` for a
@@ -40,6 +40,19 @@ MODES = ("free-floating", "attitude-controlled", "attitude-held")
 def measures(J: Any, normaliser: Any = None) -> dict[str, Any]:
     """Singularity measures of a Jacobian (or a stack of Jacobians).
 
+    The returned dict holds, each a float or shape (N,):
+
+    * ``sigma_min``: smallest of the ``min(m, n)`` singular values (for a wide
+      Jacobian: ``sqrt(lambda_min(J J^T))``, zero exactly at rank loss of the
+      task space);
+    * ``manipulability``: ``sqrt(det(J J^T))`` = product of the singular values
+      for ``m <= n`` (Yoshikawa); for a tall Jacobian ``sqrt(det(J^T J))``;
+    * ``condition``: ``sigma_max / sigma_min`` (``inf`` at a singularity);
+    * ``singular_values``: all singular values, descending, shape (min(m, n),)
+      or (N, min(m, n));
+    * ``normalised_product`` (only with ``normaliser``): product of the
+      singular values divided by ``normaliser`` (Eq. 280).
+
     Args:
         J: Jacobian, shape (m, n) or (N, m, n); any units.
         normaliser: Optional scale of Eq. 280 (Titus 1998): the product of the
@@ -48,18 +61,7 @@ def measures(J: Any, normaliser: Any = None) -> dict[str, Any]:
             or shape (N,) for a stack.
 
     Returns:
-        dict with, each a float or shape (N,):
-
-        * ``sigma_min``: smallest of the ``min(m, n)`` singular values (for a wide
-          Jacobian: ``sqrt(lambda_min(J J^T))``, zero exactly at rank loss of the
-          task space);
-        * ``manipulability``: ``sqrt(det(J J^T))`` = product of the singular values
-          for ``m <= n`` (Yoshikawa); for a tall Jacobian ``sqrt(det(J^T J))``;
-        * ``condition``: ``sigma_max / sigma_min`` (``inf`` at a singularity);
-        * ``singular_values``: all singular values, descending, shape (min(m, n),)
-          or (N, min(m, n));
-        * ``normalised_product`` (only with ``normaliser``): product of the
-          singular values divided by ``normaliser`` (Eq. 280).
+        The measures above, by name.
 
     Raises:
         ShapeError: ``J`` is not 2-D or 3-D.
@@ -107,9 +109,9 @@ def jacobian_for_mode(
     Args:
         robot: The SpaceManipulator.
         q: Configuration(s), shape (nq,) or (N, nq).
-        mode: ``"free-floating"``: the GJM (Titus 1998 Eq. 122), (m, n_arm).
+        mode: ``"free-floating"``: the GJM (Titus 1998, Eq. 122), (m, n_arm).
             ``"attitude-controlled"``: the whole attitude-controlled Jacobian
-            ``[omega_B, theta_dot]`` (Titus 1998 Eqs. 141-142, 166), (m, k + n_arm): the
+            ``[omega_B, theta_dot]`` (Titus 1998, Eqs. 141-142, 166), (m, k + n_arm): the
             base attitude is a controlled input, as in Sec. 4.6.2, whose rank loss
             happens at isolated arm configurations (for titus_rr all three
             "generalized link" vectors collinear: four points, p. 4.6.2).
@@ -170,9 +172,8 @@ def dynamic_singularity_measure(
 class DynamicSingularities(np.ndarray):
     """Singular configurations found by :func:`find_dynamic_singularities`.
 
-    The object *is* the ``(K, nq)`` array of configurations (API.md: "returns
-    ``(K, nq)``"): base at the neutral pose (world origin, identity attitude),
-    arm at the singular joint values. It also carries, for the same K rows:
+    The object *is* the ``(K, nq)`` array of configurations: base at the neutral pose (world
+    origin, identity attitude), arm at the singular joint values. It also carries, for the same K rows:
 
     Attributes:
         configurations: ``(K, nq)`` plain ``np.ndarray`` view of the configurations.
@@ -232,7 +233,7 @@ def find_dynamic_singularities(
 
     1. Scan: ``samples`` seeded uniform arm configurations in the joint box
        (see :func:`smm_dynamics.jacobians._args.joint_box`), base at the neutral
-       pose (the singularities do not depend on the base pose, Titus 1998 Eq. 125).
+       pose (the singularities do not depend on the base pose, Titus 1998, Eq. 125).
     2. Refine the ``candidates`` samples of smallest ``sigma_min`` by root
        finding on the rank-deficiency equations ``J(theta)^T u = 0``,
        ``|u|^2 = 1`` (unknowns ``theta`` (n) and the task direction ``u`` (m),

@@ -65,7 +65,7 @@ def test_dynamic_singularity_measure_is_gjm_sigma_min():
     assert dynamic_singularity_measure(robot, Q[0]) == pytest.approx(expected[0], rel=1e-10)
 
 
-# --------------------------------------------------------------------------- Titus 1998 Fig. 15, Eq. 182
+# --------------------------------------------------------------------------- Titus 1998, Fig. 15, Eq. 182
 
 TITUS_RR = Path(__file__).resolve().parents[1] / "urdf" / "titus_rr.urdf"
 OFFSET = 0.2  # lateral offset of the link-1 centre of mass from the joint line [m]
@@ -187,7 +187,7 @@ def test_titus_rr_free_floating_singularities_near_0_and_pi_on_curves():
     robot = smm.load("titus_rr")
     res = find_dynamic_singularities(robot, samples=3000, candidates=60, seed=3)
     assert len(res.sigma_min) >= 40
-    # API.md: the result is the (K, nq) array of configurations
+    # the result is the (K, nq) array of configurations
     assert isinstance(res, np.ndarray) and res.shape == (len(res.sigma_min), robot.nq)
     np.testing.assert_array_equal(res, res.configurations)
     assert (res.sigma_min < 1e-9).all()
@@ -281,7 +281,7 @@ def test_attitude_held_mode_singularities_titus_rr():
 
 
 def test_attitude_controlled_mode_singularities_are_the_four_collinear_points():
-    """Titus 1998 Sec. 4.6.2: with omega_B a controlled input the RR SMM is singular only where the
+    """Titus 1998, Sec. 4.6.2: with omega_B a controlled input the RR SMM is singular only where the
     vectors from the system CoM to joint 1, joint 2 and the end effector are collinear: theta_1 and
     theta_2 in {0, pi} (four points on the torus)."""
     robot = smm.load("titus_rr")

@@ -1,4 +1,4 @@
-"""smm_dynamics.sweep and ``smm sweep``: grid, thresholds, parallel identity, files; Titus 1998 Figs. 45 and 47, K2."""
+"""smm_dynamics.sweep and ``smm sweep``: grid, thresholds, parallel identity, files; Titus 1998, Figs. 45 and 47, K2."""
 
 from __future__ import annotations
 
@@ -95,7 +95,7 @@ def test_cli(tmp_path, capsys):
     assert "reports" in capsys.readouterr().err
 
 
-# --------------------------------------------------------------------------- Titus 1998 Ch. 6 sweeps
+# --------------------------------------------------------------------------- Titus 1998, Ch. 6 sweeps
 
 
 @pytest.mark.parametrize(

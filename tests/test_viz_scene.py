@@ -10,7 +10,7 @@ import umsgpack
 
 import smm_dynamics as smm
 from smm_dynamics import scenarios
-from smm_dynamics.actuators.thrusters import seed003_thrusters
+from smm_dynamics.actuators.thrusters import antonello_thrusters
 from smm_dynamics.exceptions import ShapeError, ViewerInputError
 from smm_dynamics.result import Result
 from smm_dynamics.viz import overlay, playback, recording, scenegraph
@@ -120,7 +120,7 @@ def test_vscmg_arrows_scale_with_wheel_speed(models):
 
 def test_plumes_point_against_the_push_and_scale_with_thrust(models, rng):
     robot = models["antonello2019_smm"]
-    jets = seed003_thrusters()
+    jets = antonello_thrusters()
     sc = scenegraph.scene(robot, thrusters=jets)
     q, _ = random_state(robot, rng)
     sigma = np.linspace(0.0, 5.0, jets.n)

@@ -12,7 +12,7 @@ models, the point ``{C, B}`` of Eq. 33), so that the wrench ``H sigma`` can be p
   ``sigma_min <= sigma <= sigma_max``, solved by :func:`scipy.optimize.linprog` (HiGHS). With
   ``c = 1`` this is the minimum total thrust, which is the minimum fuel for equal specific impulse;
   ``c_i = 1 / (g0 Isp_i)`` gives the propellant mass flow [kg/s]. ``rows`` selects the enforced
-  wrench components (Antonello et al. Sec. VI: ``H_f sigma = f`` with ``H_t sigma = 0`` when the wheels do
+  wrench components (Antonello et al., Sec. VI: ``H_f sigma = f`` with ``H_t sigma = 0`` when the wheels do
   the attitude; pass ``rows=range(6)`` with a zero torque for that).
 * PWM (Sec. VII, Table 2): over each period ``T`` a thruster is either off or fully on
   (``sigma_max``) for ``t_on``; the ideal ``t_on = T sigma / sigma_max`` is rounded to the timer
@@ -77,7 +77,7 @@ def _array(name: str, x: Any, shape: tuple[int, ...] | None = None) -> np.ndarra
 
 
 def thruster_mapping(positions: Any, directions: Any) -> np.ndarray:
-    """Mapping matrix ``H = [H_f; H_t]`` of Antonello et al. Eq. 34.
+    """Mapping matrix ``H = [H_f; H_t]`` of Antonello et al., Eq. 34.
 
     Args:
         positions: Thruster positions ``r_i`` from the base frame origin, base axes [m], (m, 3).
@@ -224,7 +224,7 @@ def allocate(
     on_infeasible: str = "least-error",
     tol: float = 1e-7,
 ) -> Allocation:
-    """Firing allocation by linear programming, Antonello et al. Eqs. 36-39.
+    """Firing allocation by linear programming, Antonello et al., Eqs. 36-39.
 
     ``min c^T sigma`` s.t. ``H[rows] sigma = wrench[rows]``, ``sigma_min <= sigma <= sigma_max``.
     If that is infeasible (saturation) and ``on_infeasible == "least-error"``, a second LP first
@@ -315,7 +315,7 @@ def pwm_on_times(
 
 
 class PulseWidthModulator:
-    """PWM of continuous thrust commands with impulse error feedback (Antonello et al. Sec. VII).
+    """PWM of continuous thrust commands with impulse error feedback (Antonello et al., Sec. VII).
 
     Call :meth:`update` once per period with the commanded mean thrusts; thruster ``i`` is then on
     (at ``sigma_max``) during ``[t0, t0 + t_on_i)`` of the period starting at ``t0``

@@ -314,7 +314,7 @@ def generalized_jacobian_dot(
     """Time derivative of the GJM along the motion ``q_dot = v`` (one configuration).
 
     Equals ``sum_l dJ*/dtheta_l theta_dot_l`` plus, for a rotating base, the
-    rotation of the world-axes GJM (``J* = R J^(theta)``, Titus 1998 Eq. 125);
+    rotation of the world-axes GJM (``J* = R J^(theta)``, Titus 1998, Eq. 125);
     the base translation does not change it.
 
     Args:

@@ -282,7 +282,7 @@ def scenarios() -> list[Any]:
             Scenario(
                 name=f"titus1998-{man}-{var}",
                 description=f"titus_rr {man.replace('maneuver', 'Maneuver ')}, {label} controller",
-                source="Titus 1998 Ch. 5, Figs. 19-40, Tables 4-9",
+                source="Titus 1998, Ch. 5, Figs. 19-40, Tables 4-9",
                 defaults=d,
                 runner=run_rmrc,
             )
@@ -305,7 +305,7 @@ def scenarios() -> list[Any]:
             Scenario(
                 name=f"titus1998-{key}",
                 description=f"titus_elbow with CMG triad: {text}",
-                source="Titus 1998 Ch. 6, Table 10, Eqs. 250-285",
+                source="Titus 1998, Ch. 6, Table 10, Eqs. 250-285",
                 defaults={**CMG_BASE, **extra},
                 runner=run_cmg,
                 nullable=frozenset({"step_size"}),

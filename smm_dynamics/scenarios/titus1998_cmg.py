@@ -1,4 +1,4 @@
-"""Titus 1998 Chapter 6 scenarios: the SMM with a CMG cluster (basic, CSA, SSA and RBTC rate laws).
+"""Titus 1998, Chapter 6 scenarios: the SMM with a CMG cluster (basic, CSA, SSA and RBTC rate laws).
 
 The runner :func:`run_cmg` and the parameters :data:`CMG_BASE` of the ``titus1998-cmg-*`` scenarios
 (registered by :mod:`smm_dynamics.scenarios.titus1998`, whose docstring gives the choices).

@@ -24,7 +24,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.spatial.transform import Rotation
 
-from smm_dynamics.actuators.thrusters import ThrusterSet, seed003_thrusters
+from smm_dynamics.actuators.thrusters import ThrusterSet, antonello_thrusters
 from smm_dynamics.exceptions import ViewerInputError
 from smm_dynamics.model.space_manipulator import SpaceManipulator
 from smm_dynamics.result import Result
@@ -87,7 +87,7 @@ def thrusters_for(result: Result) -> ThrusterSet | None:
             _label(result), f"thrust recorded but the thruster layout of kind {result.kind!r} is unknown"
         )
     p = result.parameters.get("scenario", {})
-    return seed003_thrusters(max_thrust=float(p.get("max_thrust", 5.0)))
+    return antonello_thrusters(max_thrust=float(p.get("max_thrust", 5.0)))
 
 
 def _series(result: Result, key: str, width: int) -> np.ndarray | None:

@@ -7,7 +7,7 @@ band polishing) goes through :func:`evaluate` or, where derivatives are needed,
 
 * the centroidal momentum map ``A`` (``pin.computeCentroidalMap``) and the
   end-effector frame Jacobian ``J`` (``pin.getFrameJacobian``) of one kinematic
-  pass, assembled into the GJM (Titus 1998 Eq. 121, both momenta zero; by
+  pass, assembled into the GJM (Titus 1998, Eq. 121, both momenta zero; by
   ``jacobians._core.generalized_from``) or the attitude-controlled Jacobian
   (Eq. 141: linear momentum zero, columns ``[omega_B, theta_dot]``);
 * for the end-effector offset from the system centre of mass,
@@ -22,7 +22,7 @@ band polishing) goes through :func:`evaluate` or, where derivatives are needed,
   ``d rho / d theta = J_theta - A_v,theta / m_T`` (base held).
 
 The singular values of these Jacobians and ``|rho|`` do not depend on the base
-pose (Titus 1998 Eq. 125), so the identity base pose loses nothing. Only the
+pose (Titus 1998, Eq. 125), so the identity base pose loses nothing. Only the
 linear algebra on the stacks (smallest singular value, determinant) is done
 here, with NumPy. The robot (a :class:`~smm_dynamics.model.SpaceManipulator`,
 whose ``pin.Model`` pickles exactly) is what worker processes and Dask workers
@@ -114,7 +114,7 @@ def offsets_from_attitude_columns(robot: Any, J: np.ndarray) -> np.ndarray:
     With the system CoM fixed (zero linear momentum), a base angular velocity
     ``omega`` (base axes = world axes here) moves the end effector by
     ``omega x rho``: the first ``k`` columns of ``J`` are ``-[rho]x`` (spatial,
-    3 x 3) or ``z x rho = (-rho_y, rho_x)`` (planar), Titus 1998 Eq. 141.
+    3 x 3) or ``z x rho = (-rho_y, rho_x)`` (planar), Titus 1998, Eq. 141.
 
     Args:
         robot: The SpaceManipulator.

@@ -185,7 +185,7 @@ class WorkspaceMap:
 
         Figures: ``joint_space.png`` (sigma_min over two joint coordinates with
         the singular configurations drawn over it), ``workspace.png`` (inertial
-        workspace with the PDW bands shaded about the CoM, as Titus 1998 Figs. 6,
+        workspace with the PDW bands shaded about the CoM, as Titus 1998, Figs. 6,
         7, 10, 11) and, for spatial models, ``radial_profile.png``.
 
         Returns:
