@@ -1,0 +1,350 @@
+"""The one simulation engine: a :class:`Plant` protocol and one fixed-step RK4 driver with a ZOH controller.
+
+State layout of every plant: Pinocchio's ``q`` (nq,) and ``v`` (nv,) of ``plant.model`` (empty
+when ``plant.model`` is ``None``, e.g. the rigid CMG satellite, whose attitude is in ``x``) plus
+``x`` (nx,) in a vector space (gimbal angles and rates, wheel speeds, MRPs, body rates...).
+
+* ``plant.rhs(t, q, v, x, u) -> (a (nv,), x_dot (nx,))``: the coupled dynamics with the held input
+  ``u`` (any object the plant understands), evaluated at every RK4 stage;
+* ``plant.post_step(q, v, x) -> (q, v, x)``: normalisation after each step (MRP shadow switch).
+
+The controller ``controller(t, q, v, x) -> u`` runs at its own period ``control_period`` (an integer
+multiple of ``dt``) and its output is held (zero-order hold) until the next control instant.
+
+Configuration update (Runge-Kutta-Munthe-Kaas with Pinocchio's exp map): over one step
+``q(t) = integrate(q_n, w(t))`` with ``w`` in the tangent space at ``q_n``; then
+``v = dIntegrate_dv(q_n, w) w_dot``, so ``w_dot = dIntegrate_dv(q_n, w)^-1 v`` and the classical
+RK4 tableau is applied to ``(w, v, x)``, all in vector spaces. The exact inverse of the
+differential of the exponential keeps fourth order on the non-abelian base group;
+``q_{n+1} = integrate(q_n, w_{n+1})`` stays exactly on the manifold. Only the root joint's block
+of ``dIntegrate`` differs from the identity for the trees of this package (revolute and prismatic
+joints after a free-flyer or planar root), so only that block is solved.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+import pinocchio as pin
+
+from smm_dynamics.exceptions import InvalidParameter, ShapeError, SingularConfiguration
+from smm_dynamics.result import Result
+
+__all__ = ["Controller", "Plant", "Trajectory", "check_period", "positive", "rk4_step", "run"]
+
+
+class Plant(Protocol):
+    """What the engine integrates.
+
+    Attributes:
+        model: Pinocchio model of ``q`` and ``v``, or ``None`` (then ``q`` and ``v`` are empty).
+        nx: Number of vector-space states ``x``.
+    """
+
+    model: pin.Model | None
+    nx: int
+
+    def rhs(self, t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray, u: Any) -> tuple[np.ndarray, np.ndarray]:
+        """``(a (nv,), x_dot (nx,))`` at time ``t`` [s] with the held input ``u``."""
+        ...
+
+    def post_step(self, q: np.ndarray, v: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The state after a step, normalised (e.g. MRP shadow switch); may return its arguments."""
+        ...
+
+
+#: ``controller(t, q, v, x) -> u``: the input held over one control period.
+Controller = Callable[[float, np.ndarray, np.ndarray, np.ndarray], Any]
+#: ``observe(t, q, v, x, u) -> {name: array}``: quantities recorded at every kept sample.
+Observer = Callable[[float, np.ndarray, np.ndarray, np.ndarray, Any], Mapping[str, Any]]
+#: ``stop(t, q, v, x) -> reason or None``: end the run early (e.g. a singularity).
+StopRule = Callable[[float, np.ndarray, np.ndarray, np.ndarray], str | None]
+
+_EMPTY = np.zeros(0)
+_STOP_ON = (SingularConfiguration, np.linalg.LinAlgError, FloatingPointError)
+
+
+class _Tangent:
+    """``w_dot = dIntegrate_dv(q_n, w)^-1 v`` for one model, solving only the root joint's block."""
+
+    def __init__(self, model: pin.Model) -> None:
+        self.model = model
+        root = model.joints[1] if model.njoints > 1 else None
+        # Revolute/prismatic/helical-free trees: dIntegrate is the identity past the root block.
+        self.nb = root.nv if root is not None and root.nq != root.nv else 0
+        self.simple = all(model.joints[j].nq == model.joints[j].nv for j in range(2, model.njoints))
+
+    def rate(self, q: np.ndarray, w: np.ndarray, v: np.ndarray) -> np.ndarray:
+        if not np.any(w):
+            return v
+        J = pin.dIntegrate(self.model, q, w, pin.ArgumentPosition.ARG1)
+        if not self.simple:
+            return np.linalg.solve(J, v)
+        nb = self.nb
+        out = v.copy()
+        if nb:
+            out[:nb] = np.linalg.solve(J[:nb, :nb], v[:nb])
+        return out
+
+
+_TANGENTS: dict[int, _Tangent] = {}
+
+
+def _tangent(model: pin.Model) -> _Tangent:
+    key = id(model)
+    tg = _TANGENTS.get(key)
+    if tg is None or tg.model is not model:
+        tg = _TANGENTS[key] = _Tangent(model)
+    return tg
+
+
+def rk4_step(
+    plant: Plant, t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray, u: Any, dt: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One RK4 step of ``(q, v, x)`` (RKMK on the configuration manifold) with the input ``u`` held.
+
+    Args:
+        plant: The :class:`Plant`.
+        t: Time at the start of the step [s].
+        q: Configuration (nq,) (empty if ``plant.model`` is None).
+        v: Velocity (nv,), Pinocchio's layout (base twist in base axes first).
+        x: Vector-space states (nx,).
+        u: The held input.
+        dt: Step [s], > 0.
+
+    Returns:
+        ``(q, v, x)`` at ``t + dt``, after :meth:`Plant.post_step`.
+
+    Raises:
+        FloatingPointError: a stage state is non-finite (the step diverged).
+    """
+    model = plant.model
+    rhs = plant.rhs
+    h2 = 0.5 * dt
+    if model is None:
+
+        def check(xs: np.ndarray, ts: float) -> np.ndarray:
+            if not np.isfinite(xs.sum()):
+                raise FloatingPointError(f"RK4 stage at t = {ts:.6g} s has a non-finite state (the step diverged)")
+            return xs
+
+        k1 = rhs(t, q, v, x, u)[1]
+        k2 = rhs(t + h2, q, v, check(x + h2 * k1, t), u)[1]
+        k3 = rhs(t + h2, q, v, check(x + h2 * k2, t), u)[1]
+        k4 = rhs(t + dt, q, v, check(x + dt * k3, t), u)[1]
+        return plant.post_step(q, v, x + (dt / 6.0) * (k1 + 2.0 * (k2 + k3) + k4))
+    tg = _tangent(model)
+
+    def stage(w: np.ndarray, vs: np.ndarray, xs: np.ndarray, ts: float) -> tuple[np.ndarray, ...]:
+        if not np.isfinite(w.sum() + vs.sum() + xs.sum()):
+            raise FloatingPointError(f"RK4 stage at t = {ts:.6g} s has a non-finite state (the step diverged)")
+        a, xd = rhs(ts, pin.integrate(model, q, w) if w is not _W0 else q, vs, xs, u)
+        return tg.rate(q, w, vs), a, xd
+
+    k1 = stage(_W0, v, x, t)
+    k2 = stage(h2 * k1[0], v + h2 * k1[1], x + h2 * k1[2], t + h2)
+    k3 = stage(h2 * k2[0], v + h2 * k2[1], x + h2 * k2[2], t + h2)
+    k4 = stage(dt * k3[0], v + dt * k3[1], x + dt * k3[2], t + dt)
+    s = dt / 6.0
+    w = s * (k1[0] + 2.0 * (k2[0] + k3[0]) + k4[0])
+    v_new = v + s * (k1[1] + 2.0 * (k2[1] + k3[1]) + k4[1])
+    x_new = x + s * (k1[2] + 2.0 * (k2[2] + k3[2]) + k4[2])
+    return plant.post_step(pin.integrate(model, q, w), v_new, x_new)
+
+
+_W0 = np.zeros(0)  # sentinel "w = 0" (the first stage): q itself, w_dot = v
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Sampled states of a simulation.
+
+    Attributes:
+        t: Sample times [s], (T,).
+        q: Configurations, Pinocchio layout, (T, nq) (nq may be 0).
+        v: Velocities, Pinocchio layout, (T, nv).
+        x: Vector-space states, (T, nx) (nx may be 0).
+        outputs: Observed quantities, each (T, ...).
+        stop_reason: Why the run ended early, or ``None`` if it reached the duration.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    x: np.ndarray
+    outputs: dict[str, np.ndarray] = field(default_factory=dict)
+    stop_reason: str | None = None
+
+    def to_result(
+        self,
+        *,
+        name: str = "",
+        kind: str = "smm_control",
+        metrics: Mapping[str, Any] | None = None,
+        parameters: Mapping[str, Any] | None = None,
+        x_name: str = "x",
+    ) -> Result:
+        """The trajectory as a :class:`~smm_dynamics.result.Result` (arrays ``q``, ``v``, ``x_name``, outputs)."""
+        arrays: dict[str, np.ndarray] = {"q": self.q, "v": self.v}
+        if self.x.shape[1]:
+            arrays[x_name] = self.x
+        arrays.update(self.outputs)
+        m = dict(metrics or {})
+        m.setdefault("stop_reason", self.stop_reason)
+        return Result(self.t, arrays, m, name=name, kind=kind, parameters=parameters)
+
+
+def positive(name: str, value: Any) -> float:
+    """``value`` as a finite float > 0, else :class:`InvalidParameter` naming ``name``."""
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise InvalidParameter(name, value, "must be a number") from None
+    if not np.isfinite(out) or out <= 0:
+        raise InvalidParameter(name, value, "must be finite and > 0")
+    return out
+
+
+def check_period(control_period: float, dt: float) -> int:
+    """Steps per control period; :class:`InvalidParameter` unless ``control_period`` is a multiple of ``dt``."""
+    ratio = positive("control_period", control_period) / dt
+    m = round(ratio)
+    if m < 1 or abs(ratio - m) > 1e-9 * max(1.0, ratio):
+        raise InvalidParameter("control_period", control_period, f"must be a positive multiple of dt = {dt}")
+    return m
+
+
+def _initial(plant: Plant, q0: Any, v0: Any, x0: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    model = plant.model
+    nq, nv = (0, 0) if model is None else (model.nq, model.nv)
+    q = _EMPTY if q0 is None and nq == 0 else np.array(q0, dtype=float).reshape(-1)
+    v = _EMPTY if v0 is None and nv == 0 else np.array(v0, dtype=float).reshape(-1)
+    x = np.zeros(0) if x0 is None else np.array(x0, dtype=float).reshape(-1)
+    for name, arr, n in (("q0", q, nq), ("v0", v, nv), ("x0", x, plant.nx)):
+        if arr.shape != (n,):
+            raise ShapeError(name, f"({n},)", arr.shape)
+        if not np.all(np.isfinite(arr)):
+            raise InvalidParameter(name, arr.tolist(), "must be finite")
+    return q, v, x
+
+
+class _Recorder:
+    """Kept samples and observed outputs."""
+
+    def __init__(self, observe: Observer | None) -> None:
+        self.observe = observe
+        self.t: list[float] = []
+        self.q: list[np.ndarray] = []
+        self.v: list[np.ndarray] = []
+        self.x: list[np.ndarray] = []
+        self.obs: dict[str, list[np.ndarray]] = {}
+
+    def keep(self, t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray, u: Any) -> None:
+        sample = None if self.observe is None else self.observe(t, q, v, x, u)
+        self.t.append(t)
+        self.q.append(q)
+        self.v.append(v)
+        self.x.append(x)
+        for key, val in (sample or {}).items():
+            self.obs.setdefault(key, []).append(np.asarray(val, dtype=float))
+
+    def trajectory(self, reason: str | None) -> Trajectory:
+        n = len(self.t)
+        outputs = {k: np.array(vals) for k, vals in self.obs.items()}
+        return Trajectory(
+            np.array(self.t),
+            np.array(self.q).reshape(n, -1),
+            np.array(self.v).reshape(n, -1),
+            np.array(self.x).reshape(n, -1),
+            outputs,
+            reason,
+        )
+
+
+def run(
+    plant: Plant,
+    q0: Any = None,
+    v0: Any = None,
+    x0: Any = None,
+    *,
+    duration: float,
+    dt: float,
+    controller: Controller | None = None,
+    control_period: float | None = None,
+    u0: Any = None,
+    record_every: int = 1,
+    observe: Observer | None = None,
+    stop: StopRule | None = None,
+    stop_on: tuple[type[BaseException], ...] = _STOP_ON,
+) -> Trajectory:
+    """Integrate a plant with fixed-step RK4 (:func:`rk4_step`) from ``t = 0`` to ``duration``.
+
+    Args:
+        plant: The :class:`Plant`.
+        q0: Initial configuration (nq,) (``None`` for a plant without model).
+        v0: Initial velocity (nv,).
+        x0: Initial vector-space states (nx,), default none.
+        duration: Simulated time [s], > 0; the number of steps is ``round(duration / dt)``.
+        dt: Step [s], > 0.
+        controller: ``controller(t, q, v, x) -> u`` called at every control instant ``k *
+            control_period`` (including the last sample, whose output is recorded, not applied);
+            ``None`` holds ``u0`` throughout.
+        control_period: Controller period [s], a multiple of ``dt``; default ``dt``.
+        u0: Input when there is no controller.
+        record_every: Keep every ``record_every``-th step (the first and last state are always kept).
+        observe: ``observe(t, q, v, x, u)`` at every kept sample (``u`` the input held from there);
+            its arrays become :attr:`Trajectory.outputs`.
+        stop: Called after every step; a non-``None`` reason ends the run (kept as the last sample).
+        stop_on: Exceptions raised inside a step or the controller that end the run with the last
+            good state and the error as :attr:`Trajectory.stop_reason` instead of propagating.
+
+    Returns:
+        The :class:`Trajectory`.
+
+    Raises:
+        ShapeError: initial states of the wrong length.
+        InvalidParameter: non-positive ``duration``, ``dt`` or ``record_every``, a control period
+            that is not a multiple of ``dt``, or non-finite initial states.
+    """
+    T = positive("duration", duration)
+    h = positive("dt", dt)
+    if isinstance(record_every, bool) or not isinstance(record_every, (int, np.integer)) or record_every < 1:
+        raise InvalidParameter("record_every", record_every, "must be an integer >= 1")
+    per = 1 if control_period is None else check_period(control_period, h)
+    q, v, x = _initial(plant, q0, v0, x0)
+    n = max(1, round(T / h))
+    rec = _Recorder(observe)
+    u = u0 if controller is None else controller(0.0, q, v, x)
+    rec.keep(0.0, q, v, x, u)
+    reason: str | None = None
+    for i in range(1, n + 1):
+        tk = i * h
+        try:
+            q_new, v_new, x_new = rk4_step(plant, (i - 1) * h, q, v, x, u, h)
+            finite = np.isfinite(q_new.sum() + v_new.sum() + x_new.sum())
+            if finite and controller is not None and i % per == 0:
+                u_new = controller(tk, q_new, v_new, x_new)
+            else:
+                u_new = u
+        except stop_on as exc:
+            reason = f"{type(exc).__name__} at t = {tk - h:.6g} s: {exc}"
+            finite = False
+        if not finite:
+            reason = reason or f"non-finite state at t = {tk:.6g} s (last finite state kept)"
+            if rec.t[-1] != (i - 1) * h:
+                try:  # the observer may fail at the state where the controller failed
+                    rec.keep((i - 1) * h, q, v, x, u)
+                except stop_on:
+                    pass
+            break
+        q, v, x, u = q_new, v_new, x_new, u_new
+        if stop is not None:
+            reason = stop(tk, q, v, x)
+        if i % record_every == 0 or i == n or reason is not None:
+            rec.keep(tk, q, v, x, u)
+        if reason is not None:
+            break
+    return rec.trajectory(reason)
