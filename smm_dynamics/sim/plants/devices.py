@@ -1,0 +1,157 @@
+"""Momentum-exchange devices on the base of an SMM: gimbals and wheels as seen by the multibody.
+
+Model (all vectors in base axes; ``g_i`` gimbal axis, ``s_i(gamma_i)`` spin axis,
+``t_i = g_i x s_i`` torque axis, ``ds_i/dgamma_i = t_i``):
+
+* the gimbal frames and wheels are rigid bodies whose mass and *locked* inertia (at a nominal
+  gimbal angle) are part of the base body of the Pinocchio model;
+* their motion relative to the base carries the relative angular momentum (no linear momentum: the
+  rotors are balanced)::
+
+      h = sum_i I_cg,i gamma_dot_i g_i + sum_i h_w,i s_i(gamma_i),   h_w,i = I_ws,i Omega_i
+
+  (a constant-speed :class:`~smm_dynamics.cmg.Cluster` has ``I_cg = 0`` and ``h_w = h``, Titus
+  1998 Eq. 263); this is ``cluster.device_momentum(gamma, gamma_dot, wheel_speed)``;
+* the Lagrangian is ``L = 1/2 v^T M(q) v + omega . h + 1/2 sum_i (I_cg gamma_dot_i^2 + I_ws
+  Omega_i^2)`` (the cross terms of the gimbal-frame and wheel kinetic energies with the base rate
+  ``omega``; the wheel's absolute spin is ``Omega_i + s_i . omega``). Its base rows give the couple
+  on the base (the Euler-Poincare term of ``omega . h``)::
+
+      tau_dev = -(dh/dt|_B + omega x h)
+      dh/dt|_B = sum_i [I_cg gamma_ddot_i g_i + I_ws Omega_dot_i s_i + h_w,i gamma_dot_i t_i]
+
+  which contains the gimbal-acceleration reaction and the gyroscopic terms for any device motion
+  (commanded or idle), so ``L_SMM + R_B h`` is conserved without external wrench; the device rows
+  give the motor torques (:meth:`DeviceModel.motor_torques`) whose power balances the kinetic
+  energy.
+
+Neglected (written down with its size): the change of the locked inertia with the gimbal angles,
+``(I_cs - I_ct)`` per gimbal (0.057 kg m^2 for the Antonello cluster, 0.4 % of the 13 kg m^2 base),
+and the gimbal frames' and wheels' offsets from the base centre of mass beyond their locked mass.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from smm_dynamics.cmg.cluster import Cluster
+from smm_dynamics.cmg.vscmg import VSCMGCluster
+
+__all__ = ["DeviceModel", "WheelTorque"]
+
+#: ``wheel_torque(speed (n,)) -> torque (n,)`` [rad/s -> N m]: extra torque on the wheels (friction).
+WheelTorque = Callable[[np.ndarray], np.ndarray]
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
+class DeviceModel:
+    """Gimbal and wheel states of a cluster and their coupling to the base.
+
+    State layout ``x = [gamma (n), gamma_dot (n), Omega (n)]`` for a
+    :class:`~smm_dynamics.cmg.vscmg.VSCMGCluster`; ``[gamma (n), gamma_dot (n)]`` for a
+    constant-speed :class:`~smm_dynamics.cmg.Cluster` (rotor momenta fixed at ``cluster.h``).
+
+    Args:
+        cluster: The cluster (axes in base axes).
+        wheel_torque: Optional ``(speed (n,)) -> torque (n,)`` [N m] on the wheels beyond the
+            commanded acceleration (friction); VSCMG only.
+    """
+
+    def __init__(self, cluster: Cluster, wheel_torque: WheelTorque | None = None) -> None:
+        n = cluster.n
+        self.n = n
+        self.G = np.array(cluster.gimbal_axes)
+        self.H0 = np.array(cluster.spin_axes0)
+        self.F0 = np.array(cluster.torque_axes0)
+        self.variable_speed = isinstance(cluster, VSCMGCluster)
+        if self.variable_speed:
+            self.Icg = np.array(cluster.assembly_inertia[2])
+            self.Iws = np.array(cluster.wheel_spin_inertia)
+        else:
+            self.Icg = np.zeros(n)
+            self.Iws = np.zeros(n)
+        self.h = np.array(cluster.h)
+        self.nx = 3 * n if self.variable_speed else 2 * n
+        self.wheel_torque = wheel_torque
+
+    def split(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(gamma, gamma_dot, h_w)``: angles [rad], rates [rad/s], rotor momenta [N m s], each (n,)."""
+        n = self.n
+        hw = self.Iws * x[2 * n : 3 * n] if self.variable_speed else self.h
+        return x[:n], x[n : 2 * n], hw
+
+    def axes(self, gamma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Spin and torque axes ``(S, T)``, base axes, each (3, n)."""
+        c, s = np.cos(gamma), np.sin(gamma)
+        return self.H0 * c + self.F0 * s, self.F0 * c - self.H0 * s
+
+    def wheel_acceleration(self, x: np.ndarray, commanded: np.ndarray) -> np.ndarray:
+        """``Omega_dot = commanded + wheel_torque(Omega) / I_ws`` [rad/s^2], (n,) (zeros at constant speed)."""
+        if not self.variable_speed:
+            return np.zeros(self.n)
+        if self.wheel_torque is None:
+            return commanded
+        n = self.n
+        return commanded + np.asarray(self.wheel_torque(x[2 * n : 3 * n]), dtype=float) / self.Iws
+
+    def momentum(self, x: np.ndarray) -> np.ndarray:
+        """Relative momentum ``h`` of gimbals and wheels [N m s], base axes, (3,)."""
+        g, gd, hw = self.split(x)
+        S, _ = self.axes(g)
+        return self.G @ (self.Icg * gd) + S @ hw
+
+    def couple(
+        self, x: np.ndarray, omega: np.ndarray, gamma_ddot: np.ndarray, omega_dot_w: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Couple on the base ``-(dh/dt|_B + omega x h)`` [N m] and ``x_dot``.
+
+        Args:
+            x: Device states.
+            omega: Base angular velocity w.r.t. inertial, base axes [rad/s], (3,).
+            gamma_ddot: Gimbal accelerations [rad/s^2], (n,).
+            omega_dot_w: Wheel accelerations relative to the gimbals [rad/s^2], (n,).
+
+        Returns:
+            ``(couple (3,), x_dot (nx,))``.
+        """
+        g, gd, hw = self.split(x)
+        S, T = self.axes(g)
+        h = self.G @ (self.Icg * gd) + S @ hw
+        hdot = self.G @ (self.Icg * gamma_ddot) + T @ (hw * gd)
+        if self.variable_speed:
+            hdot = hdot + S @ (self.Iws * omega_dot_w)
+            xd = np.concatenate([gd, gamma_ddot, omega_dot_w])
+        else:
+            xd = np.concatenate([gd, gamma_ddot])
+        return -(hdot + _cross(omega, h)), xd
+
+    def motor_torques(
+        self, x: np.ndarray, omega: np.ndarray, omega_dot: np.ndarray, gamma_ddot: np.ndarray, omega_dot_w: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Gimbal and wheel motor torques [N m], each (n,): the device rows of the Lagrangian.
+
+        ``u_g = I_cg (gamma_ddot + g . omega_dot) - h_w (t . omega)``,
+        ``u_w = I_ws (Omega_dot + s . omega_dot + gamma_dot (t . omega))`` (zeros at constant speed).
+        """
+        g, gd, hw = self.split(x)
+        S, T = self.axes(g)
+        tw = T.T @ omega
+        u_g = self.Icg * (gamma_ddot + self.G.T @ omega_dot) - hw * tw
+        u_w = self.Iws * (omega_dot_w + S.T @ omega_dot + gd * tw)
+        return u_g, u_w
+
+    def kinetic_energy(self, x: np.ndarray, omega: np.ndarray) -> float:
+        """``omega . h + 1/2 sum (I_cg gamma_dot^2 + I_ws Omega^2)`` [J] (the devices' share)."""
+        n = self.n
+        _, gd, _ = self.split(x)
+        e = float(omega @ self.momentum(x)) + 0.5 * float(self.Icg @ gd**2)
+        if self.variable_speed:
+            e += 0.5 * float(self.Iws @ x[2 * n : 3 * n] ** 2)
+        return e

@@ -1,0 +1,158 @@
+"""The simulation engine (sim.engine) and the coupled SMM plant (sim.plants): conservation, order, ZOH."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from scipy.integrate import simpson
+
+import smm_dynamics as smm
+from smm_dynamics.exceptions import InvalidParameter, ShapeError
+from smm_dynamics.sim.engine import check_period, rk4_step, run
+from smm_dynamics.sim.plants import SMMPlant
+
+ROBOT = smm.load("antonello2019_smm")
+PLANT = SMMPlant(ROBOT)
+N = PLANT.n
+Q0 = ROBOT.configuration(base_position=[0.5, 0.5, 0.5], arm=[0.0, 0.5, -1.0, 0.2, 0.1, 0.0])
+V0 = np.r_[0.0, 0.0, 0.0, 0.01, -0.02, 0.015, 0.1 * np.ones(6)]
+X0 = np.concatenate([np.zeros(N), 0.05 * np.ones(N), ROBOT.cmg.wheel_speed])
+TAU_SCALE = np.array([2.0, 2.0, 1.0, 0.01, 0.01, 0.001])  # [N m], sized to the link inertias
+
+
+def _controller(t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray):
+    """Arm torques, gimbal and wheel accelerations varying with time; no external wrench."""
+    k = np.arange(N)
+    return PLANT.input(
+        tau=TAU_SCALE * np.sin(np.arange(6) + t),
+        gimbal_acceleration=0.2 * np.cos(k + 2 * t),
+        wheel_acceleration=3.0 * np.sin(k + t),
+    )
+
+
+class _Integrator:
+    """x_dot = u on a vector state (no manifold part), with an MRP-like post-step fold."""
+
+    model = None
+    nx = 1
+
+    def __init__(self, fold: float = np.inf) -> None:
+        self.fold = fold
+
+    def rhs(self, t, q, v, x, u):
+        return q, np.array([float(u)])
+
+    def post_step(self, q, v, x):
+        return q, v, (x - 2 * self.fold) if x[0] > self.fold else x
+
+
+def test_controller_is_sampled_and_held() -> None:
+    """ZOH: the controller runs at t = k T_c only, and x_dot = u integrates the held values exactly."""
+    calls: list[float] = []
+
+    def ctrl(t, q, v, x):
+        calls.append(t)
+        return t
+
+    tr = run(_Integrator(), x0=[0.0], duration=1.0, dt=0.01, controller=ctrl, control_period=0.1)
+    np.testing.assert_allclose(calls, np.arange(11) * 0.1, atol=1e-12)
+    # x(1) = sum_k (0.1 k) * 0.1 for k = 0..9 = 0.45 (a continuous u = t would give 0.5)
+    assert tr.x[-1, 0] == pytest.approx(0.45, abs=1e-12)
+    assert tr.t.size == 101
+    with pytest.raises(InvalidParameter):
+        run(_Integrator(), x0=[0.0], duration=1.0, dt=0.03, controller=ctrl, control_period=0.1)
+    assert check_period(0.05, 0.005) == 10
+
+
+def test_post_step_hook_and_bad_input() -> None:
+    tr = run(_Integrator(fold=1.0), x0=[0.0], duration=1.5, dt=0.1, u0=1.0)
+    assert tr.x[-1, 0] == pytest.approx(1.5 - 2.0)  # folded once at 1.1
+    with pytest.raises(ShapeError):
+        run(PLANT, Q0, V0, X0[:3], duration=0.1, dt=0.01, u0=PLANT.input())
+    with pytest.raises(InvalidParameter):
+        run(PLANT, Q0, V0, X0, duration=-1.0, dt=0.01, u0=PLANT.input())
+    with pytest.raises(ShapeError):
+        PLANT.input(tau=np.zeros(5))
+    with pytest.raises(InvalidParameter):
+        PLANT.input(gimbal_acceleration=[np.nan, 0, 0, 0])
+
+
+def test_plant_matches_forward_dynamics_with_the_device_couple() -> None:
+    """rhs = ABA with -(dh/dt|_B + omega x h) on the base; h_dot by finite differences of h(gamma, ...)."""
+    u = _controller(0.3, Q0, V0, X0)
+    a, xd = PLANT.rhs(0.0, Q0, V0, X0, u)
+    eps = 1e-6
+    dh = (
+        ROBOT.cmg.device_momentum(*np.split(X0 + eps * xd, 3)) - ROBOT.cmg.device_momentum(*np.split(X0 - eps * xd, 3))
+    ) / (2 * eps)
+    h = ROBOT.cmg.device_momentum(*np.split(X0, 3))
+    couple = -(dh + np.cross(V0[3:6], h))
+    tau = np.r_[np.zeros(6), u.tau]
+    np.testing.assert_allclose(
+        a, smm.forward_dynamics(ROBOT, Q0, V0, tau, np.r_[0, 0, 0, couple]), rtol=1e-7, atol=1e-9
+    )
+
+
+def _momentum_drift(dt: float) -> tuple[float, float, float]:
+    def obs(t, q, v, x, u):
+        p, L = PLANT.total_momentum(q, v, x)
+        return {"p": p, "L": L}
+
+    tr = run(PLANT, Q0, V0, X0, duration=4.0, dt=dt, controller=_controller, control_period=0.02, observe=obs)
+    L, p = tr.outputs["L"], tr.outputs["p"]
+    return float(np.abs(L - L[0]).max()), float(np.abs(p - p[0]).max()), float(np.linalg.norm(L[0]))
+
+
+def test_total_momentum_is_conserved_with_gimbal_and_wheel_accelerations() -> None:
+    """No external wrench: L_SMM + R_B h and p conserved, the drift falls as dt^4 (10.8 N m s stored)."""
+    dL1, _, _ = _momentum_drift(0.01)
+    dL2, dp2, _ = _momentum_drift(0.005)
+    h_stored = float(np.linalg.norm(ROBOT.cmg.device_momentum(*np.split(X0, 3))))
+    assert dL2 <= 1e-6 * h_stored and dp2 <= 1e-6 * h_stored
+    assert 10 < dL1 / dL2 < 24  # fourth order (16)
+
+
+def test_energy_balance() -> None:
+    """d/dt KE = power of arm, gimbal and wheel motor torques and of the base wrench, to RK4 order."""
+    u0 = PLANT.input(
+        tau=TAU_SCALE,
+        gimbal_acceleration=0.2 * np.cos(np.arange(N)),
+        wheel_acceleration=3.0 * np.sin(np.arange(N)),
+        base_wrench=[1.0, 2.0, 3.0, 0.4, 0.5, 0.6],
+    )
+
+    def obs(t, q, v, x, u):
+        return {"E": PLANT.kinetic_energy(q, v, x), "P": PLANT.internal_power(t, q, v, x, u)}
+
+    err = []
+    for dt in (0.02, 0.01):
+        tr = run(PLANT, Q0, V0, X0, duration=2.0, dt=dt, u0=u0, observe=obs)
+        E, P = tr.outputs["E"], tr.outputs["P"]
+        err.append(abs(E[-1] - E[0] - simpson(P, x=tr.t)))
+        assert abs(E[-1] - E[0]) > 100.0  # the balance is about a large energy change (133 J)
+    assert err[1] < 1e-7
+    assert err[0] / err[1] > 12  # fourth order in dt (Simpson is too)
+
+
+def test_fourth_order_convergence_on_the_smm_plant() -> None:
+    """Self-convergence of the final state, ZOH controller at 20 ms fixed: error ratio 16 per halving."""
+    finals = []
+    for dt in (0.02, 0.01, 0.005):
+        tr = run(PLANT, Q0, V0, X0, duration=1.0, dt=dt, controller=_controller, control_period=0.02)
+        finals.append((tr.q[-1], tr.v[-1], tr.x[-1]))
+
+    def dist(a, b) -> float:
+        return float(np.linalg.norm(np.r_[pin.difference(ROBOT.model, a[0], b[0]), a[1] - b[1], a[2] - b[2]]))
+
+    e1, e2 = dist(finals[0], finals[1]), dist(finals[1], finals[2])
+    assert 12 < e1 / e2 < 20
+
+
+def test_rk4_step_stays_on_the_manifold() -> None:
+    u = _controller(0, Q0, V0, X0)
+    q, v, x = rk4_step(PLANT, 0.0, Q0, V0 * 50, X0, u, 0.05)
+    assert np.linalg.norm(q[3:7]) == pytest.approx(1.0, abs=1e-14)
+    tr = run(PLANT, Q0, V0 * 50, X0, duration=0.05, dt=0.05, u0=u)  # the driver takes the same step
+    np.testing.assert_array_equal(tr.q[-1], q)
+    np.testing.assert_array_equal(np.r_[tr.v[-1], tr.x[-1]], np.r_[v, x])
