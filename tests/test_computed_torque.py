@@ -18,9 +18,17 @@ from smm_dynamics.control.computed_torque import (
     quaternion_multiply,
 )
 from smm_dynamics.exceptions import InvalidParameter
-from smm_dynamics.scenarios.antonello import rk4_step
+from smm_dynamics.sim.engine import rk4_step as _engine_step
+from smm_dynamics.sim.plants import SMMPlant
 
 ROBOT = smm.load("antonello2019_smm")
+PLANT = SMMPlant(ROBOT, cluster=False)  # the rigid SMM without its wheels
+
+
+def rk4_step(robot, q, v, tau, wrench, dt):
+    """One engine step of ``M a + c = tau + J_B^T w`` with ``tau`` and ``w`` held."""
+    q, v, _ = _engine_step(PLANT, 0.0, q, v, np.zeros(0), PLANT.input(tau=tau[6:], base_wrench=wrench), dt)
+    return q, v
 RNG = np.random.default_rng(2019)
 
 

@@ -36,7 +36,7 @@ Blocks of the base wrench that no actuator provides (e.g. the force with wheels 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -146,11 +146,12 @@ def computed_torque(
         tau = inverse_dynamics(robot, q, v, a, data=data)
     else:
         w = np.zeros(6) if base_wrench is None else as_shaped(base_wrench, 6, "base_wrench")
-        # base rows of M a + c - J_B^T w at a_base = 0, then M_bb a_b = -(those rows)
-        r = inverse_dynamics(robot, q, v, a, w, data=data)[:nb]
+        # r = M a + c - J_B^T w at a_base = 0; then M_bb a_b = -r_b and, RNEA being linear in a,
+        # tau = r + M[:, :nb] a_b (one RNEA and one CRBA)
+        r = inverse_dynamics(robot, q, v, a, w, data=data)
         M = mass_matrix(robot, q, data=data)
-        a[:nb] = np.linalg.solve(M[:nb, :nb], -r)
-        tau = inverse_dynamics(robot, q, v, a, w, data=data)
+        a[:nb] = np.linalg.solve(M[:nb, :nb], -r[:nb])
+        tau = r + M[:, :nb] @ a[:nb]
     return tau[nb:].copy(), a
 
 
@@ -158,8 +159,16 @@ def quaternion_multiply(p: Any, q: Any) -> np.ndarray:
     """Hamilton product ``p (x) q`` of quaternions in Pinocchio's order ``[x, y, z, w]``, (4,)."""
     p = np.asarray(p, dtype=float)
     q = np.asarray(q, dtype=float)
-    pv, pw, qv, qw = p[:3], p[3], q[:3], q[3]
-    return np.concatenate([pw * qv + qw * pv + np.cross(pv, qv), [pw * qw - pv @ qv]])
+    p0, p1, p2, pw = p.tolist()
+    q0, q1, q2, qw = q.tolist()
+    return np.array(
+        [
+            pw * q0 + qw * p0 + p1 * q2 - p2 * q1,
+            pw * q1 + qw * p1 + p2 * q0 - p0 * q2,
+            pw * q2 + qw * p2 + p0 * q1 - p1 * q0,
+            pw * qw - p0 * q0 - p1 * q1 - p2 * q2,
+        ]
+    )
 
 
 def quaternion_error(q_base: Any, q_desired: Any) -> np.ndarray:
@@ -182,7 +191,7 @@ def quaternion_error(q_base: Any, q_desired: Any) -> np.ndarray:
 class BaseController:
     """Seed 003 base feedback (Eqs. 61, 64-67): quaternion attitude law and station keeping.
 
-    Gains are scalars, diagonals (3,) or SPD (3, 3) matrices.
+    Gains are scalars, diagonals (3,) or SPD (3, 3) matrices, validated once at construction.
 
     Attributes:
         k_attitude: ``K21`` (``K1`` in Eq. 61) [N m].
@@ -199,6 +208,18 @@ class BaseController:
     k_velocity: Any = None
     orientation: Any = (0.0, 0.0, 0.0, 1.0)
     position: Any = (0.0, 0.0, 0.0)
+    _K: tuple[np.ndarray, ...] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        """Validate the gains and targets once (:class:`InvalidParameter`, :class:`ShapeError`)."""
+        K = [_gain("k_attitude", self.k_attitude, 3), _gain("k_rate", self.k_rate, 3)]
+        if self.station_keeping:
+            K += [_gain("k_position", self.k_position, 3), _gain("k_velocity", self.k_velocity, 3)]
+        qd = as_shaped(self.orientation, 4, "orientation")
+        K += [qd, as_shaped(self.position, 3, "position")]
+        if not (np.all(np.isfinite(K[-1])) and np.all(np.isfinite(qd))):
+            raise InvalidParameter("orientation/position", (self.orientation, self.position), "must be finite")
+        object.__setattr__(self, "_K", tuple(K))
 
     @property
     def station_keeping(self) -> bool:
@@ -215,13 +236,13 @@ class BaseController:
         _free_flyer(robot)
         q = check_q(robot, q)
         v = as_shaped(v, robot.nv, "v")
-        qe = quaternion_error(q[3:7], np.asarray(self.orientation, dtype=float))
-        t = -_gain("k_attitude", self.k_attitude, 3) @ qe[:3] - _gain("k_rate", self.k_rate, 3) @ v[3:6]
+        K = self._K
+        qe = quaternion_error(q[3:7], K[-2])
+        t = -K[0] @ qe[:3] - K[1] @ v[3:6]
         f = np.zeros(3)
         if self.station_keeping:
             R = robot.base_rotation(q)
-            dp = R.T @ (q[:3] - np.asarray(self.position, dtype=float))
-            f = -_gain("k_position", self.k_position, 3) @ dp - _gain("k_velocity", self.k_velocity, 3) @ v[:3]
+            f = -K[2] @ (R.T @ (q[:3] - K[-1])) - K[3] @ v[:3]
         return np.concatenate([f, t])
 
 
@@ -297,11 +318,11 @@ def coordinated_control(
     a[6:] = th
     a[:6] = np.where(ctrl, a_rigid, 0.0)
     free = np.flatnonzero(~ctrl)
-    if free.size:
-        r = inverse_dynamics(robot, q, v, a, np.where(ctrl, 0.0, given), data=data)
-        M = mass_matrix(robot, q, data=data)
-        a[free] = np.linalg.solve(M[np.ix_(free, free)], -r[free])
     tau = inverse_dynamics(robot, q, v, a, np.where(ctrl, 0.0, given), data=data)
+    if free.size:  # RNEA is linear in a: tau = r + M[:, free] a_free with M_ff a_free = -r_f
+        M = mass_matrix(robot, q, data=data)
+        a[free] = np.linalg.solve(M[np.ix_(free, free)], -tau[free])
+        tau = tau + M[:, free] @ a[free]
     wrench = np.where(ctrl, tau[:6], given)
     reaction = base_reaction_wrench(robot, q, v, a, data=data)
     return ControlOutput(tau[6:].copy(), wrench, w_fb, reaction, a)

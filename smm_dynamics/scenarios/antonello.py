@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 import os
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
@@ -39,10 +39,13 @@ from smm_dynamics.control.computed_torque import (
     coordinated_control,
     quaternion_error,
 )
-from smm_dynamics.dynamics import forward_dynamics
 from smm_dynamics.exceptions import InvalidParameter, SMMError
 from smm_dynamics.result import Result, register_plotter
-from smm_dynamics.sim.integrate import rk4_step as _rk4
+from smm_dynamics.sim.engine import run
+from smm_dynamics.sim.plants.smm import SMMInput, SMMPlant
+
+if TYPE_CHECKING:
+    from smm_dynamics.model.space_manipulator import SpaceManipulator
 
 __all__ = [
     "BASE",
@@ -50,7 +53,6 @@ __all__ = [
     "inverse_kinematics",
     "lemniscate",
     "plot_antonello",
-    "rk4_step",
     "run_antonello",
     "scenarios",
 ]
@@ -152,37 +154,8 @@ def _reference(robot: Any, q0: np.ndarray, p: dict[str, Any]) -> tuple[CubicSpli
     return spline, start
 
 
-def rk4_step(
-    robot: Any, q: np.ndarray, v: np.ndarray, tau: np.ndarray, wrench: np.ndarray, dt: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """One RK4 step (RKMK, :func:`smm_dynamics.sim.integrate.rk4_step`) of ``M a + c = tau + J_B^T w``.
-
-    Args:
-        robot: The SpaceManipulator.
-        q: Configuration (nq,).
-        v: Velocity (nv,).
-        tau: Generalized efforts (nv,), held over the step.
-        wrench: Base wrench, base axes, about the base origin (6,), held over the step.
-        dt: Step [s].
-
-    Returns:
-        ``(q, v)`` after the step.
-    """
-
-    def f(_t: float, qq: np.ndarray, vv: np.ndarray, _x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return forward_dynamics(robot, qq, vv, tau, wrench), _NO_STATE
-
-    q_new, v_new, _ = _rk4(robot.model, f, 0.0, q, v, _NO_STATE, dt)
-    return q_new, v_new
-
-
-_NO_STATE = np.zeros(0)
-
-
-def run_antonello(p: dict[str, Any], name: str = "") -> Result:
-    """Run one seed-003 scenario from its parameter dict (see :data:`BASE`)."""
-    from smm_dynamics.model.loader import load
-
+def _check(p: dict[str, Any]) -> str:
+    """Validate the scenario parameters once; returns the mode."""
     mode = str(p["mode"])
     if mode not in MODES:
         raise InvalidParameter("mode", mode, f"must be one of {', '.join(MODES)}")
@@ -195,102 +168,126 @@ def run_antonello(p: dict[str, Any], name: str = "") -> Result:
     for key in ("r", "arm_bandwidth", "k_attitude", "k_rate", "k_position", "k_velocity", "max_thrust", "duration"):
         if not float(p[key]) > 0:
             raise InvalidParameter(key, p[key], "must be > 0")
+    return mode
+
+
+class _Lemniscate:
+    """The sampled controller of one run: arm computed torque, base law, steering, LP + PWM.
+
+    Called by the engine every ``dt`` (zero-order hold); returns the :class:`SMMInput` of the step.
+    The gimbal rate servo reaches the steering law's rate at the end of the step with constant
+    acceleration (``gamma_ddot = (gamma_dot_c - gamma_dot) / dt``); the arm torques use the wrench
+    the actuators apply at the sample (devices' couple with that acceleration, PWM thrust).
+    """
+
+    def __init__(self, robot: SpaceManipulator, plant: SMMPlant, spline: CubicSpline, q0: np.ndarray, p: dict) -> None:
+        mode = str(p["mode"])
+        self.robot, self.plant, self.spline, self.dt = robot, plant, spline, float(p["dt"])
+        self.wheels = mode in ("vscmg", "cmg", "rw", "vscmg-thrusters")
+        self.jets = mode in ("thrusters", "vscmg-thrusters")
+        w_ = float(p["arm_bandwidth"])
+        self.kp, self.kd = w_ * w_, 2 * w_
+        self.base = None
+        if mode != "uncontrolled":
+            self.base = BaseController(
+                float(p["k_attitude"]),
+                float(p["k_rate"]),
+                float(p["k_position"]) if self.jets else None,
+                float(p["k_velocity"]) if self.jets else None,
+                orientation=q0[3:7].copy(),
+                position=q0[:3].copy(),
+            )
+        self.cluster: VSCMGCluster = robot.cmg
+        self.law = WeightedVSCMG(mode if mode in ("cmg", "rw") else "vscmg", float(p["alpha"]), float(p["beta"]))
+        self.limits = (float(p["max_gimbal_rate"]), float(p["max_wheel_acceleration"]), float(p["max_wheel_speed"]))
+        self.thrusters = seed003_thrusters(max_thrust=float(p["max_thrust"]))
+        self.pwm = PulseWidthModulator(
+            self.thrusters.max_thrust, float(p["pwm_period"]), float(p["pwm_min_pulse"]), float(p["pwm_resolution"])
+        )
+        self.per_period = max(1, round(float(p["pwm_period"]) / self.dt))
+        self.k = 0
+        self.data = robot.create_data()
+        self.n = self.cluster.n
+
+    def steering(self, x: np.ndarray, omega: np.ndarray, torque: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Commanded gimbal rates and wheel accelerations for a base torque (Eqs. 57-60, Table 2 limits)."""
+        n = self.n
+        gamma, Om = x[:n], x[2 * n :]
+        gd_max, od_max, om_max = self.limits
+        tau_ref = self.cluster.reference_from_base_torque(gamma, torque, omega, Om)
+        gd, od = self.law.command_rates(self.cluster, gamma, tau_ref, 0.0, wheel_speed=Om, omega_B=omega)
+        gd = np.clip(gd, -gd_max, gd_max)
+        od = np.clip(od, -od_max, od_max)
+        return gd, np.where(np.abs(Om + od * self.dt) > om_max, 0.0, od)
+
+    def __call__(self, t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray) -> SMMInput:
+        n, sp = self.n, self.spline
+        th_d = sp(t)
+        e, ed = th_d - q[7:], sp(t, 1) - v[6:]
+        th_star = sp(t, 2) + self.kd * ed + self.kp * e
+        out = coordinated_control(
+            self.robot, q, v, th_star, self.base, control_force=self.jets,
+            control_torque=self.base is not None, data=self.data,
+        )  # fmt: skip
+        w_cmd = out.base_wrench
+        gd_c = od = np.zeros(n)
+        if self.wheels:
+            gd_c, od = self.steering(x, v[3:6], w_cmd[3:])
+        w_jet = np.zeros(6)
+        sigma = np.zeros(self.thrusters.n)
+        if self.jets:
+            if self.k % self.per_period == 0:
+                w_alloc = w_cmd.copy()
+                if self.wheels:
+                    w_alloc[3:] = 0.0  # H_t sigma = 0: the wheels do the attitude
+                self.pwm.update(allocate(self.thrusters, w_alloc).sigma, t)
+            sigma = self.pwm.thrust(t)
+            w_jet = self.thrusters.wrench(sigma)
+        self.k += 1
+        gdd = (gd_c - x[n : 2 * n]) / self.dt
+        u = self.plant.input(gimbal_acceleration=gdd, wheel_acceleration=od, base_wrench=w_jet)
+        wrench, _ = self.plant.base_wrench(v, x, u)
+        tau_arm, _ = computed_torque(self.robot, q, v, th_star, base_wrench=wrench, data=self.data)
+        info = {
+            "theta_d": th_d, "joint_error": e, "tau_arm": tau_arm, "base_wrench": wrench, "base_command": w_cmd,
+            "arm_reaction": out.arm_reaction, "gamma_dot_c": gd_c, "wheel_acceleration": od, "thrust": sigma,
+        }  # fmt: skip
+        return SMMInput(tau_arm, u.gimbal_acceleration, od, w_jet, info)
+
+
+def run_antonello(p: dict[str, Any], name: str = "") -> Result:
+    """Run one seed-003 scenario from its parameter dict (see :data:`BASE`) on the coupled SMM plant."""
+    from smm_dynamics.model.loader import load
+
+    _check(p)
     robot = load("antonello2019_smm")
     q0 = robot.configuration(base_position=p["base_position"], arm=p["theta0"])
     spline, q = _reference(robot, q0, p)
-    v = np.zeros(robot.nv)
-    w_ = float(p["arm_bandwidth"])
-    kp, kd = w_ * w_, 2 * w_
-    wheels = mode in ("vscmg", "cmg", "rw", "vscmg-thrusters")
-    jets = mode in ("thrusters", "vscmg-thrusters")
-    ctrl = None
-    if mode != "uncontrolled":
-        ctrl = BaseController(
-            float(p["k_attitude"]),
-            float(p["k_rate"]),
-            float(p["k_position"]) if jets else None,
-            float(p["k_velocity"]) if jets else None,
-            orientation=q[3:7].copy(),
-            position=q[:3].copy(),
-        )
-    cluster: VSCMGCluster = robot.cmg
-    law = WeightedVSCMG(mode if mode in ("cmg", "rw") else "vscmg", float(p["alpha"]), float(p["beta"]))
-    gamma, Om = np.zeros(cluster.n), cluster.wheel_speed.copy()
-    T = seed003_thrusters(max_thrust=float(p["max_thrust"]))
-    pwm = PulseWidthModulator(
-        T.max_thrust, float(p["pwm_period"]), float(p["pwm_min_pulse"]), float(p["pwm_resolution"])
-    )
-    per_period = max(1, round(float(p["pwm_period"]) / dt))
-    steps = round(float(p["duration"]) / dt)
-    rec: dict[str, list[np.ndarray]] = {k: [] for k in _ARRAYS}
-    data = robot.create_data()
-    fid = robot.ee_frame_id
-    impulse = 0.0
-    for k in range(steps + 1):
-        t = k * dt
-        th_d, thd_d, thdd_d = spline(t), spline(t, 1), spline(t, 2)
-        e, ed = th_d - q[7:], thd_d - v[6:]
-        th_star = thdd_d + kd * ed + kp * e
-        out = coordinated_control(
-            robot, q, v, th_star, ctrl, control_force=jets, control_torque=ctrl is not None, data=data
-        )
-        w_cmd = out.base_wrench
-        wrench = np.zeros(6)
-        gd = od = np.zeros(cluster.n)
-        if wheels:
-            tau_ref = cluster.reference_from_base_torque(gamma, w_cmd[3:], v[3:6], Om)
-            gd, od = law.command_rates(cluster, gamma, tau_ref, t, wheel_speed=Om, omega_B=v[3:6])
-            gd = np.clip(gd, -p["max_gimbal_rate"], p["max_gimbal_rate"])
-            od = np.clip(od, -p["max_wheel_acceleration"], p["max_wheel_acceleration"])
-            od = np.where(np.abs(Om + od * dt) > p["max_wheel_speed"], 0.0, od)
-            wrench[3:] = cluster.torque_on_base(gamma, gd, Om, od, v[3:6])
-        if jets:
-            if k % per_period == 0:
-                w_jet = w_cmd.copy()
-                if wheels:
-                    w_jet[3:] = 0.0  # H_t sigma = 0: the wheels do the attitude
-                pwm.update(allocate(T, w_jet).sigma, t)
-            sigma = pwm.thrust(t)
-            impulse += float(sigma.sum()) * dt
-            wrench += T.wrench(sigma)
-        tau_arm, _ = computed_torque(robot, q, v, th_star, base_wrench=wrench, data=data)
-        pin.framesForwardKinematics(robot.model, data, q)
-        att = 2 * np.arcsin(min(1.0, float(np.linalg.norm(quaternion_error(q[3:7], q0[3:7])[:3]))))
-        x_d = lemniscate(np.array([t]), p)[0][0]
-        for key, val in (
-            ("q", q), ("v", v), ("theta_d", th_d), ("joint_error", e), ("tau_arm", tau_arm),
-            ("base_wrench", wrench), ("base_command", w_cmd), ("arm_reaction", out.arm_reaction),
-            ("ee_position", data.oMf[fid].translation.copy()), ("ee_desired", x_d),
-            ("base_position_error", q[:3] - q0[:3]), ("base_attitude_error", att),
-            ("gamma", gamma), ("gamma_dot", gd), ("wheel_speed", Om), ("wheel_acceleration", od),
-            ("thrust", pwm.thrust(t) if jets else np.zeros(T.n)),
-        ):  # fmt: skip
-            rec[key].append(np.array(val, dtype=float, copy=True))
-        if k == steps:
-            break
-        tau = np.concatenate([np.zeros(6), tau_arm])
-        q, v = rk4_step(robot, q, v, tau, wrench, dt)
-        gamma, Om = gamma + gd * dt, Om + od * dt
-    t_arr = np.arange(steps + 1) * dt
-    result = Result(
-        t_arr,
-        {k: np.array(x) for k, x in rec.items()},
-        name=name,
-        kind="antonello2019",
-        parameters={"scenario": dict(p)},
-    )
-    result.metrics.update(_metrics(result, impulse, w_))
+    plant = SMMPlant(robot)
+    ctrl = _Lemniscate(robot, plant, spline, q, p)
+    n = plant.n
+    x0 = np.concatenate([np.zeros(2 * n), robot.cmg.wheel_speed])
+    data, fid = robot.create_data(), robot.ee_frame_id
+
+    def observe(t: float, qq: np.ndarray, vv: np.ndarray, x: np.ndarray, u: SMMInput) -> dict[str, Any]:
+        pin.framesForwardKinematics(robot.model, data, qq)
+        att = 2 * np.arcsin(min(1.0, float(np.linalg.norm(quaternion_error(qq[3:7], q[3:7])[:3]))))
+        return {
+            **u.info, "ee_position": data.oMf[fid].translation.copy(), "ee_desired": lemniscate(np.array([t]), p)[0][0],
+            "base_position_error": qq[:3] - q[:3], "base_attitude_error": att,
+            "gamma": x[:n], "gamma_dot": x[n : 2 * n], "wheel_speed": x[2 * n :],
+        }  # fmt: skip
+
+    tr = run(plant, q, np.zeros(robot.nv), x0, duration=float(p["duration"]), dt=float(p["dt"]),
+             controller=ctrl, observe=observe, stop_on=())  # fmt: skip
+    arrays = {"q": tr.q, "v": tr.v, **tr.outputs}
+    result = Result(tr.t, arrays, name=name, kind="antonello2019", parameters={"scenario": dict(p)})
+    result.metrics.update(_metrics(result, float(p["arm_bandwidth"])))
     return result
 
 
-_ARRAYS = (
-    "q", "v", "theta_d", "joint_error", "tau_arm", "base_wrench", "base_command", "arm_reaction", "ee_position",
-    "ee_desired", "base_position_error", "base_attitude_error", "gamma", "gamma_dot", "wheel_speed",
-    "wheel_acceleration", "thrust",
-)  # fmt: skip
-
-
-def _metrics(r: Result, impulse: float, omega: float) -> dict[str, Any]:
+def _metrics(r: Result, omega: float) -> dict[str, Any]:
+    impulse = float(r["thrust"][:-1].sum() * (r.t[1] - r.t[0]))  # thrust held over each step
     ee_err = np.linalg.norm(r["ee_position"] - r["ee_desired"], axis=1)
     late = r.t >= 5.0 / omega  # after the CT transient (five time constants)
     return {

@@ -68,18 +68,25 @@ _STOP_ON = (SingularConfiguration, np.linalg.LinAlgError, FloatingPointError)
 
 
 class _Tangent:
-    """``w_dot = dIntegrate_dv(q_n, w)^-1 v`` for one model, solving only the root joint's block."""
+    """``w_dot = dIntegrate_dv(q_n, w)^-1 v`` for one model, solving only the root joint's block.
+
+    A free-flyer root's block is the SE(3) right Jacobian ``Jexp6(w)``, whose inverse is
+    ``Jlog6(exp6(w))`` (no linear solve); other roots solve their block of ``dIntegrate``.
+    """
 
     def __init__(self, model: pin.Model) -> None:
         self.model = model
         root = model.joints[1] if model.njoints > 1 else None
-        # Revolute/prismatic/helical-free trees: dIntegrate is the identity past the root block.
         self.nb = root.nv if root is not None and root.nq != root.nv else 0
+        self.free_flyer = root is not None and root.shortname() == "JointModelFreeFlyer"
+        # Revolute/prismatic trees: dIntegrate is the identity past the root block.
         self.simple = all(model.joints[j].nq == model.joints[j].nv for j in range(2, model.njoints))
 
     def rate(self, q: np.ndarray, w: np.ndarray, v: np.ndarray) -> np.ndarray:
-        if not np.any(w):
-            return v
+        if self.simple and self.free_flyer:
+            out = v.copy()
+            out[:6] = pin.Jlog6(pin.exp6(w[:6])) @ v[:6]
+            return out
         J = pin.dIntegrate(self.model, q, w, pin.ArgumentPosition.ARG1)
         if not self.simple:
             return np.linalg.solve(J, v)
@@ -141,7 +148,10 @@ def rk4_step(
     def stage(w: np.ndarray, vs: np.ndarray, xs: np.ndarray, ts: float) -> tuple[np.ndarray, ...]:
         if not np.isfinite(w.sum() + vs.sum() + xs.sum()):
             raise FloatingPointError(f"RK4 stage at t = {ts:.6g} s has a non-finite state (the step diverged)")
-        a, xd = rhs(ts, pin.integrate(model, q, w) if w is not _W0 else q, vs, xs, u)
+        if w is _W0:
+            a, xd = rhs(ts, q, vs, xs, u)
+            return vs, a, xd
+        a, xd = rhs(ts, pin.integrate(model, q, w), vs, xs, u)
         return tg.rate(q, w, vs), a, xd
 
     k1 = stage(_W0, v, x, t)

@@ -77,7 +77,7 @@ class SMMPlant:
         self._tau = np.zeros(robot.nv)
         self._fext = pin.StdVec_Force()
         self._fext.extend(pin.Force.Zero() for _ in range(robot.model.njoints))
-        self._zero_n = np.zeros(self.n)
+        self._f_base = self._fext[1]  # a reference into the vector, updated in place
 
     def input(
         self,
@@ -125,7 +125,7 @@ class SMMPlant:
     def rhs(self, t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray, u: SMMInput) -> tuple[np.ndarray, np.ndarray]:
         """``(a (nv,), x_dot (nx,))``: ABA with the devices' couple and the external base wrench."""
         w, xd = self.base_wrench(v, x, u)
-        self._fext[1] = pin.Force(w)
+        self._f_base.vector = w
         self._tau[6:] = u.tau
         return pin.aba(self.model, self.data, q, v, self._tau, self._fext).copy(), xd
 
