@@ -25,7 +25,7 @@ from smm_dynamics.cmg.satellite import (
     simulate,
     total_momentum_inertial,
 )
-from smm_dynamics.cmg.servo import CompiledDynamics, LoopDynamics
+from smm_dynamics.cmg.servo import LoopDynamics
 from smm_dynamics.cmg.steering.dsea import DSEA
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 
@@ -137,18 +137,6 @@ def _random_setup(rng):
     x = [*rng.normal(scale=0.3, size=3), *rng.normal(scale=0.2, size=3), *rng.uniform(-3, 3, 5)]
     x += [*rng.normal(size=5), *(400.0 + rng.normal(scale=5.0, size=5))]
     return params, cluster, [float(v) for v in x], rng.normal(size=5).tolist()
-
-
-def test_compiled_rhs_matches_loop_reference():
-    rng = np.random.default_rng(7)
-    for _ in range(5):
-        params, cluster, x, gdc = _random_setup(rng)
-        m_ext = rng.normal(size=3)
-        a, ea = LoopDynamics(params, cluster, m_ext).rhs(x, gdc, True)
-        b, eb = CompiledDynamics(params, cluster, m_ext).rhs(x, gdc, True)
-        np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(eb[0:3], ea[0:3], rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(eb[3] + eb[4], ea[3] + ea[4], rtol=1e-12, atol=1e-12)
 
 
 def _phi_and_energy(params, cluster, x):

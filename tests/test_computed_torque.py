@@ -29,6 +29,8 @@ def rk4_step(robot, q, v, tau, wrench, dt):
     """One engine step of ``M a + c = tau + J_B^T w`` with ``tau`` and ``w`` held."""
     q, v, _ = _engine_step(PLANT, 0.0, q, v, np.zeros(0), PLANT.input(tau=tau[6:], base_wrench=wrench), dt)
     return q, v
+
+
 RNG = np.random.default_rng(2019)
 
 

@@ -26,15 +26,17 @@ Eqs. (8)-(10). ``Phi`` is solved exactly through its Schur complement: the 3x3 s
 The motor torques come from the continuous-time gimbal-rate servo of Eqs. (56)-(58), which imposes
 ``gamma_ddot = k_gd (gamma_dot_c - gamma_dot)`` (Eq. 16) and ``Omega_dot = k_W (Omega_c - Omega)``.
 The steering law runs at ``1 / control_period`` (100 Hz) with a zero-order hold on
-``gamma_dot_c``; the state is integrated by fixed-step RK4 (1 ms).
+``gamma_dot_c``; the state is integrated by the engine's fixed-step RK4 (1 ms,
+:func:`smm_dynamics.sim.engine.run` on :class:`~smm_dynamics.sim.plants.satellite.SatellitePlant`).
 
 The internal moment is ``M_int = M_omega + J_Tg G gamma_ddot + J_Wh H Omega_dot`` (Eq. 11): the
 moment acting on the array, so the body feels ``M_ext - M_int``. The steering reference is
 ``tau_ref = M_int,ref - M_d`` (Eq. 15) with ``M_d = (F diag(J_Wh Omega) G^T - G diag(J_Wh Omega)
 F^T) omega`` (Eq. 14 with the measured wheel momenta in place of the constant ``mu``).
 
-The right-hand side is written with plain Python floats: for n = 4 it is several times faster than
-small numpy operations, which matters for the < 1 s goal of the 6 s scenario.
+The right-hand side (:class:`~smm_dynamics.cmg.servo.LoopDynamics`) is written with plain Python
+floats: for n = 4 it is several times faster than small numpy operations, which matters for the
+< 1 s goal of the 6 s scenario.
 """
 
 from __future__ import annotations
@@ -42,7 +44,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Callable, Sequence
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -51,10 +53,11 @@ from smm_dynamics.cmg.attitude import reference_moment
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.geometry import finite_array
 from smm_dynamics.cmg.plant import SatelliteParameters, StationKeeping, initial_body_rate, total_momentum_inertial
-from smm_dynamics.cmg.servo import CompiledDynamics, LoopDynamics
 from smm_dynamics.cmg.steering.base import check_positive
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 from smm_dynamics.result import Result
+from smm_dynamics.sim.engine import run
+from smm_dynamics.sim.plants.satellite import SatellitePlant
 
 __all__ = [
     "SatelliteParameters",
@@ -120,7 +123,6 @@ def simulate(
     control_period: float = 0.01,
     measures: Callable[[Cluster, np.ndarray, np.ndarray], dict[str, float]] | None = None,
     name: str = "",
-    compiled: bool = True,
     with_measures: bool = True,
 ) -> Result:
     """Simulate the satellite with the full SGCMG equations of motion under a steering law.
@@ -144,8 +146,6 @@ def simulate(
         measures: Optional ``(cluster, gamma, tau_ref) -> {name: value}`` evaluated at each control
             sample and recorded (zero-order hold) as arrays.
         name: Name stored in the result.
-        compiled: Use the unrolled right-hand side (:class:`~smm_dynamics.cmg.servo.CompiledDynamics`);
-            ``False`` uses the loop reference (same results to rounding, slower).
         with_measures: Add the singularity measures of :mod:`smm_dynamics.cmg.measures` over time
             (evaluated at every sample on ``gamma(t)`` and the held ``tau_ref``):
             ``manipulability`` (Eq. 22), ``tracking_index`` (Eqs. 24-26, Table 3 defaults),
@@ -200,80 +200,40 @@ def simulate(
         def ref_fn(t: float, rho: np.ndarray, omega: np.ndarray) -> np.ndarray:
             return m_const
 
-    dyn = CompiledDynamics(p, cluster, m_ext) if compiled else LoopDynamics(p, cluster, m_ext)
-    rhs = dyn.rhs
+    plant = SatellitePlant(p, cluster, m_ext)
+    dyn = plant.dynamics
     n_control = control_samples(duration, control_period)
-    n_steps = n_control * steps_per_control
-    T = n_steps + 1
-    rec_x: list[list[float]] = []
-    rec_mi: list[tuple[float, float, float]] = []
-    rec_mg: list[list[float]] = []
-    rec_mh: list[list[float]] = []
-    GDC = np.empty((T, n))
-    MREF = np.empty((T, 3))
-    TAU = np.empty((T, 3))
-    meas: dict[str, np.ndarray] = {}
-
-    x = [*r0.tolist(), *w0.tolist(), *g0.tolist(), *([0.0] * n), *([float(p.wheel_speed)] * n)]
+    T = n_control * steps_per_control + 1
+    ctrl: list[tuple[np.ndarray, np.ndarray, dict[str, float]]] = []
     law.reset()
-    h = dt
-    h2 = 0.5 * dt
-    h6 = dt / 6.0
-    k = 0
-    gdc: list[float] = [0.0] * n
-    for c in range(n_control):
-        t_c = c * control_period
-        xa = np.array(x)
-        m_ref = np.asarray(ref_fn(t_c, xa[0:3], xa[3:6]), dtype=float)
+
+    def controller(t_c: float, q: np.ndarray, v: np.ndarray, x: np.ndarray) -> list[float]:
+        m_ref = np.asarray(ref_fn(t_c, x[0:3], x[3:6]), dtype=float)
         if m_ref.shape != (3,) or not np.all(np.isfinite(m_ref)):
             raise ShapeError("reference(t, rho, omega)", "(3,) finite", m_ref.shape)
-        md = dyn.disturbance_moment(x)
-        tau_ref = np.array([m_ref[0] - md[0], m_ref[1] - md[1], m_ref[2] - md[2]])
-        gamma = xa[6 : 6 + n]
-        gdc_a = np.asarray(law.command(cluster, gamma, tau_ref, t_c), dtype=float)
-        if gdc_a.shape != (n,) or not np.all(np.isfinite(gdc_a)):
-            raise InvalidParameter("gamma_dot_c", gdc_a, f"the steering law must return {n} finite rates")
-        gdc = gdc_a.tolist()
-        k_end = k + steps_per_control
-        GDC[k:k_end] = gdc_a
-        MREF[k:k_end] = m_ref
-        TAU[k:k_end] = tau_ref
-        if measures is not None:
-            for key, val in measures(cluster, gamma, tau_ref).items():
-                if key not in meas:
-                    meas[key] = np.full(T, np.nan)
-                meas[key][k:k_end] = val
-        for _ in range(steps_per_control):
-            k1, extra = rhs(x, gdc, True)
-            rec_x.append(x)
-            rec_mi.append(extra[0:3])
-            rec_mg.append(extra[3])
-            rec_mh.append(extra[4])
-            k2 = rhs([a + h2 * b for a, b in zip(x, k1, strict=True)], gdc)[0]
-            k3 = rhs([a + h2 * b for a, b in zip(x, k2, strict=True)], gdc)[0]
-            k4 = rhs([a + h * b for a, b in zip(x, k3, strict=True)], gdc)[0]
-            x = [a + h6 * (b + 2.0 * (c2 + c3) + d) for a, b, c2, c3, d in zip(x, k1, k2, k3, k4, strict=True)]
-            # Shadow-set switch keeps |rho| <= 1.
-            s = x[0] * x[0] + x[1] * x[1] + x[2] * x[2]
-            if s > 1.0:
-                x[0], x[1], x[2] = -x[0] / s, -x[1] / s, -x[2] / s
-        k = k_end
-    # Last sample: the command of the last interval is held.
-    _, extra = rhs(x, gdc, True)
-    rec_x.append(x)
-    rec_mi.append(extra[0:3])
-    rec_mg.append(extra[3])
-    rec_mh.append(extra[4])
-    GDC[k] = GDC[k - 1]
-    MREF[k] = MREF[k - 1]
-    TAU[k] = TAU[k - 1]
-    for arr in meas.values():
-        arr[k] = arr[k - 1]
-    X = np.array(rec_x)
-    MI = np.array(rec_mi)
-    MG = np.array(rec_mg)
-    MH = np.array(rec_mh)
+        tau_ref = m_ref - np.array(dyn.disturbance_moment(x.tolist()))
+        gamma = x[6 : 6 + n]
+        gdc = np.asarray(law.command(cluster, gamma, tau_ref, t_c), dtype=float)
+        if gdc.shape != (n,) or not np.all(np.isfinite(gdc)):
+            raise InvalidParameter("gamma_dot_c", gdc, f"the steering law must return {n} finite rates")
+        ctrl.append((gdc, np.c_[m_ref, tau_ref], {} if measures is None else measures(cluster, gamma, tau_ref)))
+        return gdc.tolist()
 
+    def observe(t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray, u: list[float]) -> dict[str, Any]:
+        e = plant.outputs(x, u)
+        return {"M_int": e[0:3], "gimbal_torque": e[3], "wheel_torque": e[4]}
+
+    x0 = np.r_[r0, w0, g0, np.zeros(n), np.full(n, float(p.wheel_speed))]
+    tr = run(plant, None, None, x0, duration=n_control * control_period, dt=dt, controller=controller,
+             control_period=control_period, control_at_end=False, observe=observe, stop_on=())  # fmt: skip
+    # Controller signals: the command issued at each control instant, held over its period (the
+    # last sample keeps the command of the last interval).
+    per = np.minimum(np.arange(T) // steps_per_control, n_control - 1)
+    GDC = np.array([c[0] for c in ctrl])[per]
+    MREF = np.array([c[1][:, 0] for c in ctrl])[per]
+    TAU = np.array([c[1][:, 1] for c in ctrl])[per]
+    meas = {key: np.array([c[2][key] for c in ctrl], dtype=float)[per] for key in (ctrl[0][2] if ctrl else {})}
+    X, o = tr.x, tr.outputs
     t = np.arange(T) * dt
     arrays: dict[str, np.ndarray] = {
         "gamma": X[:, 6 : 6 + n],
@@ -281,12 +241,12 @@ def simulate(
         "gamma_dot_c": GDC,
         "wheel_speed": X[:, 6 + 2 * n :],
         "omega": X[:, 3:6],
-        "M_int": MI,
+        "M_int": o["M_int"],
         "M_ref": MREF,
         "tau_ref": TAU,
         "attitude_mrp": X[:, 0:3],
-        "gimbal_torque": MG,
-        "wheel_torque": MH,
+        "gimbal_torque": o["gimbal_torque"],
+        "wheel_torque": o["wheel_torque"],
         **meas,
     }
     if with_measures:

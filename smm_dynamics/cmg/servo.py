@@ -2,17 +2,13 @@
 
 The plant is seed 000 Eqs. 6-11; the servo is Eqs. 16 and 56-58.
 
-Two implementations of the same function, checked against each other in the tests:
-
-- :class:`LoopDynamics`: readable loops over the gimbals (the reference).
-- :class:`CompiledDynamics`: the same arithmetic unrolled for a given cluster and parameter set,
-  with every constant folded in, generated as Python source once per simulation. For n = 4 it is
-  about twice as fast as the loop version, which is what brings the 6 s scenario under 1 s.
-
-Both take the state ``x`` as a flat list ``[rho (3), omega (3), gamma (n), gamma_dot (n),
-Omega (n)]`` and the held command ``gdc`` (n) and return ``(x_dot, extra)`` where ``extra`` is
-``None`` or ``(M_int_x, M_int_y, M_int_z, [M_g_1..M_g_n], [M_h_1..M_h_n])`` (internal moment on
-the array in body axes [N m], Eq. 11, and the gimbal and flywheel motor torques [N m], Eqs. 56-57).
+:class:`LoopDynamics` evaluates it with loops over the gimbals on plain Python floats (for n = 4
+about 11 us per call, against about 7 us for the unrolled source that a run-time generator used to
+produce; the 6 s scenario stays well under 1 s without it). It takes the state ``x`` as a flat
+list ``[rho (3), omega (3), gamma (n), gamma_dot (n), Omega (n)]`` and the held command ``gdc``
+(n) and returns ``(x_dot, extra)`` where ``extra`` is ``None`` or ``(M_int_x, M_int_y, M_int_z,
+[M_g_1..M_g_n], [M_h_1..M_h_n])`` (internal moment on the array in body axes [N m], Eq. 11, and
+the gimbal and flywheel motor torques [N m], Eqs. 56-57).
 
 Equation reading (the PDF text of Eq. 6 lost its brackets): ``Phi acc = [M_ext - M_omega - omega x
 J_S omega; M_g + M_gamma; M_h + M_Omega]``, consistent with Eq. (11) and with our Newton-Euler
@@ -28,13 +24,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from smm_dynamics.cmg.servo_codegen import generate_rhs_source
-
 if TYPE_CHECKING:
     from smm_dynamics.cmg.cluster import Cluster
     from smm_dynamics.cmg.plant import SatelliteParameters
 
-__all__ = ["CompiledDynamics", "LoopDynamics"]
+__all__ = ["LoopDynamics"]
 
 RHS = Callable[[list[float], list[float], bool], tuple[list[float], Any]]
 
@@ -274,25 +268,3 @@ class LoopDynamics:
             m1 += jo * (f1 * wg - g1 * wf)
             m2 += jo * (f2 * wg - g2 * wf)
         return m0, m1, m2
-
-
-class CompiledDynamics(LoopDynamics):
-    """The closed-loop right-hand side unrolled for one cluster and parameter set.
-
-    Same arithmetic as :meth:`LoopDynamics.rhs` in the same order of operations, with every
-    constant folded into generated Python source (compiled once, by
-    :func:`~smm_dynamics.cmg.servo_codegen.generate_rhs_source`); the result matches the loop
-    version to rounding.
-
-    Args:
-        params: Satellite parameters.
-        cluster: The CMG array (axes in body axes).
-        external_moment: Constant external moment on the body, body axes [N m], shape ``(3,)``.
-    """
-
-    def __init__(self, params: SatelliteParameters, cluster: Cluster, external_moment: np.ndarray) -> None:
-        super().__init__(params, cluster, external_moment)
-        self.source = generate_rhs_source(self)
-        namespace: dict[str, Any] = {"cos": math.cos, "sin": math.sin}
-        exec(compile(self.source, f"<smm_dynamics.cmg.servo rhs n={self.n}>", "exec"), namespace)
-        self.rhs = namespace["rhs"]  # type: ignore[method-assign]

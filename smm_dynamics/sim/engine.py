@@ -285,6 +285,7 @@ def run(
     controller: Controller | None = None,
     control_period: float | None = None,
     u0: Any = None,
+    control_at_end: bool = True,
     record_every: int = 1,
     observe: Observer | None = None,
     stop: StopRule | None = None,
@@ -304,6 +305,8 @@ def run(
             ``None`` holds ``u0`` throughout.
         control_period: Controller period [s], a multiple of ``dt``; default ``dt``.
         u0: Input when there is no controller.
+        control_at_end: Call the controller at the final sample too (its output is only recorded);
+            ``False`` records the input of the last interval there.
         record_every: Keep every ``record_every``-th step (the first and last state are always kept).
         observe: ``observe(t, q, v, x, u)`` at every kept sample (``u`` the input held from there);
             its arrays become :attr:`Trajectory.outputs`.
@@ -335,7 +338,7 @@ def run(
         try:
             q_new, v_new, x_new = rk4_step(plant, (i - 1) * h, q, v, x, u, h)
             finite = np.isfinite(q_new.sum() + v_new.sum() + x_new.sum())
-            if finite and controller is not None and i % per == 0:
+            if finite and controller is not None and i % per == 0 and (control_at_end or i < n):
                 u_new = controller(tk, q_new, v_new, x_new)
             else:
                 u_new = u

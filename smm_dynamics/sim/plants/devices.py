@@ -80,6 +80,8 @@ class DeviceModel:
         self.h = np.array(cluster.h)
         self.nx = 3 * n if self.variable_speed else 2 * n
         self.wheel_torque = wheel_torque
+        self._B = np.hstack([self.G, self.H0, self.F0])
+        self._zeros = np.zeros(n)
 
     def split(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(gamma, gamma_dot, h_w)``: angles [rad], rates [rad/s], rotor momenta [N m s], each (n,)."""
@@ -121,12 +123,21 @@ class DeviceModel:
         Returns:
             ``(couple (3,), x_dot (nx,))``.
         """
+        n = self.n
         g, gd, hw = self.split(x)
-        S, T = self.axes(g)
-        h = self.G @ (self.Icg * gd) + S @ hw
-        hdot = self.G @ (self.Icg * gamma_ddot) + T @ (hw * gd)
+        c, s = np.cos(g), np.sin(g)
+        # h and dh/dt|_B as combinations of the constant columns [G, H0, F0] (one product)
+        hg = hw * gd
+        hs = self.Iws * omega_dot_w if self.variable_speed else self._zeros
+        K = np.empty((3 * n, 2))
+        K[:n, 0] = self.Icg * gd
+        K[:n, 1] = self.Icg * gamma_ddot
+        K[n : 2 * n, 0] = c * hw
+        K[n : 2 * n, 1] = c * hs - s * hg
+        K[2 * n :, 0] = s * hw
+        K[2 * n :, 1] = s * hs + c * hg
+        h, hdot = (self._B @ K).T
         if self.variable_speed:
-            hdot = hdot + S @ (self.Iws * omega_dot_w)
             xd = np.concatenate([gd, gamma_ddot, omega_dot_w])
         else:
             xd = np.concatenate([gd, gamma_ddot])
