@@ -13,7 +13,8 @@ tau_gravity - M`` with ``M = A gamma_dot + B gamma_ddot + d`` (Eqs. 1-2), the gi
 ``gamma_ddot = k_gd (gamma_dot_ref - gamma_dot)`` (Eq. 9), constant rotor speeds, and the gimbal motor
 torque ``u`` of Eq. (3) and power ``p = gamma_dot u`` as outputs. Attitude is integrated in MRPs (the
 Euler 3-2-3 angles of the paper are singular at the upright pose) and reported as Euler 3-2-3
-angles. The controller runs at 500 Hz with zero-order hold; RK4 at 0.2 ms stands in for ``ode45``.
+angles. The controller runs at 500 Hz with zero-order hold; the engine's RK4 at 0.2 ms
+(:func:`smm_dynamics.sim.engine.run`) stands in for ``ode45``.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from smm_dynamics.cmg.satellite import control_samples
 from smm_dynamics.cmg.steering.dsr import DSR, GimbalInertia, StaticWeight
 from smm_dynamics.exceptions import InvalidParameter
 from smm_dynamics.result import Result
+from smm_dynamics.sim.engine import run
 
 __all__ = ["DEFAULTS", "euler323_from_matrix", "run_fall", "scenarios", "simulate_fall"]
 
@@ -123,7 +125,13 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 class _FallPlant:
-    """Person (inverted pendulum) plus the CMG array; gamma_ddot from the servo of Eq. (9)."""
+    """Person (inverted pendulum) plus the CMG array; gamma_ddot from the servo of Eq. (9).
+
+    A plant of :mod:`smm_dynamics.sim.engine` (no Pinocchio model): ``x = [rho, omega, gamma,
+    gamma_dot]``.
+    """
+
+    model = None
 
     def __init__(self, p: dict[str, Any], cluster: Cluster) -> None:
         self.cluster = cluster
@@ -137,6 +145,7 @@ class _FallPlant:
         self.I = GimbalInertia(p["J_Ws"], p["J_Ts"], p["J_Tt"], p["J_Tg"])
         self.Om = cluster.h / self.I.J_Ws
         self.n = cluster.n
+        self.nx = 6 + 2 * cluster.n
 
     def forces(self, x: np.ndarray, gdr: np.ndarray) -> dict[str, np.ndarray]:
         n = self.n
@@ -158,10 +167,17 @@ class _FallPlant:
         u = I.J_Tg * (wd @ G + gdd) - (I.J_Ts - I.J_Tt) * w_s * w_t - I.J_Ws * self.Om * w_t  # Eq. (3)
         return {"M": M, "d": d, "wd": wd, "gdd": gdd, "u": u, "p": gd * u}
 
-    def rhs(self, x: np.ndarray, gdr: np.ndarray) -> np.ndarray:
+    def rhs(self, t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray, u: tuple) -> tuple[np.ndarray, np.ndarray]:
+        """Engine plant: ``(empty, x_dot)`` with the held ``u = (gamma_dot_ref, record)``."""
         n = self.n
-        f = self.forces(x, gdr)
-        return np.concatenate([mrp_derivative(x[0:3], x[3:6]), f["wd"], x[6 + n : 6 + 2 * n], f["gdd"]])
+        f = self.forces(x, u[0])
+        return q, np.concatenate([mrp_derivative(x[0:3], x[3:6]), f["wd"], x[6 + n : 6 + 2 * n], f["gdd"]])
+
+    def post_step(self, q: np.ndarray, v: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """MRP shadow switch (``|rho| <= 1``)."""
+        x = x.copy()
+        x[0:3] = mrp_shadow(x[0:3])
+        return q, v, x
 
 
 def simulate_fall(law: DSR | StaticWeight, p: dict[str, Any], *, name: str = "") -> Result:
@@ -200,50 +216,18 @@ def simulate_fall(law: DSR | StaticWeight, p: dict[str, Any], *, name: str = "")
             np.zeros(n),
         ]
     )
-    T = n_control * steps + 1
-    rec: dict[str, np.ndarray] = {
-        "theta": np.empty((T, 3)),
-        "omega": np.empty((T, 3)),
-        "gamma": np.empty((T, n)),
-        "gamma_dot": np.empty((T, n)),
-        "gamma_dot_c": np.empty((T, n)),
-        "u": np.empty((T, n)),
-        "p": np.empty((T, n)),
-        "u_pred": np.empty((T, n)),
-        "p_pred": np.empty((T, n)),
-        "M": np.empty((T, 3)),
-        "M_ref": np.empty((T, 3)),
-        "tau_ref": np.empty((T, 3)),
-        "delta_sat": np.empty(T),
-        "delta_uns": np.empty(T),
-    }
     law.reset()
     v_hat = np.array([0.0, 1.0, 0.0])
-    k = 0
-    gdr = np.zeros(n)
-    ctrl: dict[str, Any] = {}
+    held = [np.zeros(n)]  # the command of the last interval (the law sees the held command's forces)
 
-    def record(k: int, x: np.ndarray, gdr: np.ndarray) -> None:
-        f = plant.forces(x, gdr)
-        rec["theta"][k] = euler323_from_matrix(mrp_to_matrix(x[0:3]))
-        rec["omega"][k] = x[3:6]
-        rec["gamma"][k] = x[6 : 6 + n]
-        rec["gamma_dot"][k] = x[6 + n :]
-        rec["gamma_dot_c"][k] = gdr
-        rec["u"][k] = f["u"]
-        rec["p"][k] = f["p"]
-        rec["M"][k] = f["M"]
-        for key in ("M_ref", "tau_ref", "u_pred", "p_pred", "delta_sat", "delta_uns"):
-            rec[key][k] = ctrl[key]
-
-    for c in range(n_control):
-        t = c * Tc
+    def controller(t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, dict[str, Any]]:
         m_ref = min(float(p["ramp_rate"]) * t, float(p["moment_max"])) * v_hat
-        f = plant.forces(x, gdr)  # measured parasitic moment and body acceleration (held command)
+        f = plant.forces(x, held[0])  # measured parasitic moment and body acceleration (held command)
         tau_ref = m_ref - f["d"]
         g = x[6 : 6 + n]
         gdr = law.command(cluster, g, tau_ref, t, gamma_dot=x[6 + n :], omega=x[3:6], omega_dot=f["wd"])
-        ctrl = {
+        held[0] = gdr
+        info = {
             "M_ref": m_ref,
             "tau_ref": tau_ref,
             "u_pred": law.last["u"],
@@ -251,16 +235,20 @@ def simulate_fall(law: DSR | StaticWeight, p: dict[str, Any], *, name: str = "")
             "delta_sat": float(delta_sat(cluster, g, tau_ref)),
             "delta_uns": float(delta_uns(cluster, g, tau_ref)),
         }
-        for _ in range(steps):
-            record(k, x, gdr)
-            k1 = plant.rhs(x, gdr)
-            k2 = plant.rhs(x + 0.5 * dt * k1, gdr)
-            k3 = plant.rhs(x + 0.5 * dt * k2, gdr)
-            k4 = plant.rhs(x + dt * k3, gdr)
-            x = x + dt / 6.0 * (k1 + 2.0 * (k2 + k3) + k4)
-            x[0:3] = mrp_shadow(x[0:3])
-            k += 1
-    record(k, x, gdr)
+        return gdr, info
+
+    def observe(t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray, u: tuple) -> dict[str, Any]:
+        gdr, info = u
+        f = plant.forces(x, gdr)
+        return {
+            "theta": euler323_from_matrix(mrp_to_matrix(x[0:3])), "omega": x[3:6], "gamma": x[6 : 6 + n],
+            "gamma_dot": x[6 + n :], "gamma_dot_c": gdr, "u": f["u"], "p": f["p"], "M": f["M"], **info,
+        }  # fmt: skip
+
+    tr = run(plant, None, None, x, duration=n_control * Tc, dt=dt, controller=controller, control_period=Tc,
+             control_at_end=False, observe=observe, stop_on=())  # fmt: skip
+    rec = tr.outputs
+    T = tr.t.size
     t_arr = np.arange(T) * dt
     return Result(
         t_arr,
