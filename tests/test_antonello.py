@@ -178,19 +178,64 @@ def test_plots_and_parameter_checks(runs: dict[str, scenarios.Result], tmp_path)
 
 @pytest.mark.parametrize("mode", ["rw", "cmg", "vscmg-thrusters"])
 def test_wheel_modes_realise_the_commanded_torque(mode: str) -> None:
-    """Eq. 56: unsaturated steps apply exactly tau_c; RW mode never gimbals, CMG mode never spins up."""
+    """Eq. 56: unsaturated commands realise exactly tau_c; RW mode never gimbals, CMG mode never spins up.
+
+    The commanded rates realise the command (Eq. 52, ``steering_torque``); the torque the plant
+    applies (``base_wrench``) also carries the gimbal-acceleration reaction and uses the servoed
+    rates, so it equals the command only without gimballing (RW mode)."""
     r = scenarios.run(f"antonello2019-lemniscate-{mode}", duration=2.0)
     p = r.parameters["scenario"]
-    gd, od = r["gamma_dot"], r["wheel_acceleration"]
+    gd, od = r["gamma_dot_c"], r["wheel_acceleration"]
     free = (np.abs(gd).max(axis=1) < p["max_gimbal_rate"] - 1e-9) & (
         np.abs(od).max(axis=1) < p["max_wheel_acceleration"] - 1e-9
     )
     assert free.mean() > 0.5
-    jets = np.array([ROBOT_JETS.wrench(s)[3:] for s in r["thrust"][free]])
-    np.testing.assert_allclose(r["base_wrench"][free, 3:] - jets, r["base_command"][free, 3:], atol=1e-9)
+    np.testing.assert_allclose(r["steering_torque"][free], r["base_command"][free, 3:], atol=1e-9)
+    jets = np.array([ROBOT_JETS.wrench(s)[3:] for s in r["thrust"]])
+    applied = r["base_wrench"][:, 3:] - jets
+    if mode == "rw":
+        np.testing.assert_allclose(applied[free], r["base_command"][free, 3:], atol=1e-9)
+    else:  # after the first steps the servo lag and reaction are about 1 % of the command
+        err = np.linalg.norm(applied - r["steering_torque"], axis=1)[20:]
+        assert np.median(err) < 0.03 * np.median(np.linalg.norm(r["steering_torque"][20:], axis=1))
     if mode == "rw":
         assert np.all(gd == 0.0) and np.ptp(r["wheel_speed"]) > 1.0
     if mode == "cmg":
         assert np.all(od == 0.0) and np.ptp(r["wheel_speed"]) == 0.0
     if mode == "vscmg-thrusters":
         assert r.metrics["base_position_error_max_m"] < 0.01 and r.metrics["total_impulse_Ns"] > 0
+
+
+def _momentum(r: scenarios.Result) -> tuple[np.ndarray, np.ndarray]:
+    """Total linear and angular momentum (about the system CoM, world axes) along a saved run."""
+    data = ROBOT.create_data()
+    P, L = [], []
+    for q, v, g, gd, om in zip(r["q"], r["v"], r["gamma"], r["gamma_dot"], r["wheel_speed"], strict=True):
+        hg = pin.computeCentroidalMomentum(ROBOT.model, data, q, v)
+        P.append(hg.linear.copy())
+        L.append(hg.angular + ROBOT.base_rotation(q) @ ROBOT.cmg.device_momentum(g, gd, om))
+    return np.array(P), np.array(L)
+
+
+def _check_conserved(r: scenarios.Result) -> None:
+    P, L = _momentum(r)
+    stored = np.linalg.norm(ROBOT.cmg.device_momentum(r["gamma"][0], r["gamma_dot"][0], r["wheel_speed"][0]))
+    assert stored == pytest.approx(25.85, abs=0.01)  # four wheels at 2500 rpm
+    assert np.abs(L - L[0]).max() <= 1e-6 * stored
+    assert np.abs(P - P[0]).max() <= 1e-6 * stored
+
+
+def test_momentum_is_conserved_free_floating_and_with_wheels(runs: dict[str, scenarios.Result]) -> None:
+    """No external force: arm + base + spinning wheels conserve p and L over the whole loop.
+
+    Before the coupled plant the uncontrolled run drifted by 0.99 N m s (idle wheels uncoupled)
+    and the VSCMG run by 0.079 N m s (wrench held over the step, Euler device states)."""
+    for mode in ("uncontrolled", "vscmg"):
+        _check_conserved(runs[mode])
+    # the idle wheels' gyroscopic coupling turns the free base more than without it (3.84 deg)
+    assert runs["uncontrolled"].metrics["base_attitude_error_max_deg"] == pytest.approx(5.30, abs=0.01)
+
+
+@pytest.mark.parametrize("mode", ["rw", "cmg"])
+def test_momentum_is_conserved_in_rw_and_cmg_modes(mode: str) -> None:
+    _check_conserved(scenarios.run(f"antonello2019-lemniscate-{mode}", duration=3.0))

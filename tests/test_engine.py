@@ -156,3 +156,30 @@ def test_rk4_step_stays_on_the_manifold() -> None:
     tr = run(PLANT, Q0, V0 * 50, X0, duration=0.05, dt=0.05, u0=u)  # the driver takes the same step
     np.testing.assert_array_equal(tr.q[-1], q)
     np.testing.assert_array_equal(np.r_[tr.v[-1], tr.x[-1]], np.r_[v, x])
+
+
+@pytest.mark.parametrize("gamma0", [[-np.pi / 4] * 3, [0.0, 0.3, -0.2]])
+def test_titus_elbow_with_its_cmg_triad_conserves_momentum(gamma0: list[float]) -> None:
+    """20 s of arm motion (Titus 1998 Ch. 6 step, basic law) through the engine: L_SMM + R_B h constant.
+
+    The cluster's couple (Eq. 254) is evaluated at every RK4 stage; the rotors' momentum is
+    27 N m s for the second start (zero for the first, the scenario's)."""
+    from smm_dynamics.control.cmg_smm import CMGController, total_angular_momentum
+    from smm_dynamics.control.references import Step
+    from smm_dynamics.sim import closed_loop, simulate
+
+    robot = smm.load("titus_elbow")
+    ctl = CMGController(robot, Step([1.0, 0.0, 1.5]), law="basic", K1=0.12, K2=1000.0)
+    q0 = robot.configuration(arm=[0.0, -np.pi / 4, np.pi / 2])
+
+    def observe(t, q, v, x):
+        return {"L": total_angular_momentum(robot, q, v, x), "p": smm.momentum(robot, q, v).linear}
+
+    tr = simulate(robot.model, closed_loop(robot, ctl), q0, np.zeros(robot.nv), x0=gamma0, duration=20.0, dt=0.01,
+                  record_every=10, observe=observe)  # fmt: skip
+    assert tr.stop_reason is None and tr.t[-1] == pytest.approx(20.0)
+    assert np.ptp(tr.q[:, 7:], axis=0).max() > 0.1  # the arm moves (0.12 rad at the shoulder)
+    L, p = tr.outputs["L"], tr.outputs["p"]
+    h_r = float(robot.cmg.h[0])  # 15.71 N m s per rotor
+    assert np.abs(L - L[0]).max() <= 1e-6 * h_r
+    assert np.abs(p - p[0]).max() <= 1e-6 * h_r

@@ -374,6 +374,31 @@ class Cluster:
         """
         return self.spin_axes(gamma) @ self._h
 
+    def device_momentum(
+        self, gamma: np.ndarray, gamma_dot: np.ndarray | None = None, wheel_speed: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Momentum of the rotors relative to the base, ``sum_i h_i s_i`` [N m s], base axes.
+
+        The signature of :meth:`VSCMGCluster.device_momentum`; a constant-speed cluster has no
+        gimbal inertia (Titus 1998 Eq. 263) and fixed rotor momenta ``h``.
+
+        Args:
+            gamma: Gimbal angles [rad], shape ``(n,)`` or ``(N, n)``.
+            gamma_dot: Gimbal rates [rad/s] (checked, no contribution), same shape, or None.
+            wheel_speed: Must be None: the rotor momenta of a constant-speed cluster are ``h``.
+
+        Returns:
+            Shape ``(3,)``, or ``(N, 3)``.
+
+        Raises:
+            InvalidParameter: ``wheel_speed`` given.
+        """
+        if wheel_speed is not None:
+            raise InvalidParameter("wheel_speed", "given", "a constant-speed Cluster has fixed rotor momenta h")
+        if gamma_dot is not None:
+            self.check_angles(gamma_dot, "gamma_dot")
+        return self.momentum(gamma)
+
     def jacobian(self, gamma: np.ndarray) -> np.ndarray:
         """``d momentum / d gamma = [h_1 t_1 ... h_n t_n]`` [N m s / rad], base axes.
 

@@ -231,8 +231,10 @@ class _Lemniscate:
         )  # fmt: skip
         w_cmd = out.base_wrench
         gd_c = od = np.zeros(n)
+        realised = np.zeros(3)
         if self.wheels:
             gd_c, od = self.steering(x, v[3:6], w_cmd[3:])
+            realised = self.cluster.torque_on_base(x[:n], gd_c, x[2 * n :], od, v[3:6])
         w_jet = np.zeros(6)
         sigma = np.zeros(self.thrusters.n)
         if self.jets:
@@ -251,6 +253,7 @@ class _Lemniscate:
         info = {
             "theta_d": th_d, "joint_error": e, "tau_arm": tau_arm, "base_wrench": wrench, "base_command": w_cmd,
             "arm_reaction": out.arm_reaction, "gamma_dot_c": gd_c, "wheel_acceleration": od, "thrust": sigma,
+            "steering_torque": realised,
         }  # fmt: skip
         return SMMInput(tau_arm, u.gimbal_acceleration, od, w_jet, info)
 
