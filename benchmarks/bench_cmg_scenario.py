@@ -4,8 +4,7 @@ Timed in the same process:
 
 - ``scenario``: ``smm_dynamics.scenarios.run("valk2018-fig5-dsea")`` end to end (6,000 RK4 steps,
   600 DSEA calls, measures over time, metrics);
-- ``simulate``: the simulator alone (no measures), unrolled right-hand side (the default);
-- ``simulate_loop``: the same with the loop reference right-hand side;
+- ``simulate``: the simulator alone (no measures): the engine's RK4 on the loop right-hand side;
 - ``baseline_numpy``: what a researcher would write: the same equations (seed 000 Eqs. 6-10,
   56-58) with numpy arrays, ``Phi`` assembled with ``np.block`` and solved with
   ``np.linalg.solve`` at every RK4 stage, the same DSEA law at 100 Hz.
@@ -141,7 +140,7 @@ def allocation_us(repeat: int) -> dict[str, Any]:
 
 
 def wall(fn: Callable[[], Any], repeat: int) -> tuple[dict[str, float], Any]:
-    fn()  # warm-up (imports, code generation caches)
+    fn()  # warm-up (imports, caches)
     samples, out = [], None
     for _ in range(repeat):
         t0 = time.perf_counter()
@@ -161,9 +160,6 @@ def main() -> None:
     res: dict[str, Any] = {"scenario": "valk2018-fig5-dsea", "steps": 6000, "steering_calls": 600}
     res["scenario_run"], r = wall(lambda: run("valk2018-fig5-dsea"), args.repeat)
     res["simulate"], _ = wall(lambda: simulate(cluster, DSEA(), M_REF, duration=6.0, with_measures=False), args.repeat)
-    res["simulate_loop"], _ = wall(
-        lambda: simulate(cluster, DSEA(), M_REF, duration=6.0, with_measures=False, compiled=False), args.repeat
-    )
     res["baseline_numpy"], g_base = wall(baseline_numpy, args.baseline_repeat)
     res["baseline_max_abs_gamma_diff"] = float(np.abs(g_base - r.gamma[-1]).max())
     res["ratio_baseline_over_simulate"] = res["baseline_numpy"]["median_s"] / res["simulate"]["median_s"]
@@ -173,7 +169,7 @@ def main() -> None:
     res["machine"] = machine_info()
     write_json(args.out, res)
     print("valk2018-fig5-dsea (6 s, 6000 RK4 steps, 600 steering calls), wall time median / min [s]:")
-    for key in ("scenario_run", "simulate", "simulate_loop", "baseline_numpy"):
+    for key in ("scenario_run", "simulate", "baseline_numpy"):
         print(f"  {key:15s} {res[key]['median_s']:.3f} / {res[key]['min_s']:.3f}")
     for name, v in res["allocation_command_us"].items():
         print(f"  {name} command: {v['median_us']:.1f} / {v['min_us']:.1f} us per call (median / min)")

@@ -43,7 +43,7 @@ import numpy as np
 import pinocchio as pin
 
 from smm_dynamics._checks import as_shaped, check_q
-from smm_dynamics.dynamics import inverse_dynamics, mass_matrix
+from smm_dynamics.dynamics import inverse_dynamics
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 
 if TYPE_CHECKING:
@@ -72,6 +72,25 @@ def _gain(name: str, k: Any, n: int) -> np.ndarray:
     if not np.all(np.isfinite(K)) or not np.allclose(K, K.T) or np.linalg.eigvalsh(K).min() <= 0:
         raise InvalidParameter(name, k, "must be symmetric positive definite")
     return K
+
+
+_FEXT: dict[int, pin.StdVec_Force] = {}
+
+
+def _rnea(
+    robot: SpaceManipulator, data: pin.Data, q: np.ndarray, v: np.ndarray, a: np.ndarray, w: np.ndarray
+) -> np.ndarray:
+    """``M a + c - J_B^T w`` (RNEA) with one reused force vector per tree size (only entry 1 is set)."""
+    model = robot.model
+    fext = _FEXT.get(model.njoints)
+    if fext is None:
+        fext = _FEXT[model.njoints] = pin.StdVec_Force()
+        fext.extend(pin.Force.Zero() for _ in range(model.njoints))
+    fext[1].vector = w
+    out = pin.rnea(model, data, q, v, a, fext).copy()
+    if not np.isfinite(out.sum()):
+        raise InvalidParameter("q/v/theta_ddot/base_wrench", "non-finite", "inverse dynamics is not finite")
+    return out
 
 
 def _free_flyer(robot: SpaceManipulator) -> None:
@@ -148,8 +167,8 @@ def computed_torque(
         w = np.zeros(6) if base_wrench is None else as_shaped(base_wrench, 6, "base_wrench")
         # r = M a + c - J_B^T w at a_base = 0; then M_bb a_b = -r_b and, RNEA being linear in a,
         # tau = r + M[:, :nb] a_b (one RNEA and one CRBA)
-        r = inverse_dynamics(robot, q, v, a, w, data=data)
-        M = mass_matrix(robot, q, data=data)
+        r = _rnea(robot, data, q, v, a, w)
+        M = pin.crba(robot.model, data, q).copy()  # full symmetric matrix (as mass_matrix)
         a[:nb] = np.linalg.solve(M[:nb, :nb], -r[:nb])
         tau = r + M[:, :nb] @ a[:nb]
     return tau[nb:].copy(), a
@@ -318,9 +337,9 @@ def coordinated_control(
     a[6:] = th
     a[:6] = np.where(ctrl, a_rigid, 0.0)
     free = np.flatnonzero(~ctrl)
-    tau = inverse_dynamics(robot, q, v, a, np.where(ctrl, 0.0, given), data=data)
+    tau = _rnea(robot, data, q, v, a, np.where(ctrl, 0.0, given))
     if free.size:  # RNEA is linear in a: tau = r + M[:, free] a_free with M_ff a_free = -r_f
-        M = mass_matrix(robot, q, data=data)
+        M = pin.crba(robot.model, data, q).copy()  # full symmetric matrix (as mass_matrix)
         a[free] = np.linalg.solve(M[np.ix_(free, free)], -tau[free])
         tau = tau + M[:, free] @ a[free]
     wrench = np.where(ctrl, tau[:6], given)

@@ -174,15 +174,18 @@ def _check(p: dict[str, Any]) -> str:
 class _Lemniscate:
     """The sampled controller of one run: arm computed torque, base law, steering, LP + PWM.
 
-    Called by the engine every ``dt`` (zero-order hold); returns the :class:`SMMInput` of the step.
-    The gimbal rate servo reaches the steering law's rate at the end of the step with constant
+    Called by the engine every ``dt`` (zero-order hold), its ``k``-th call at ``t = k dt`` (the
+    joint reference is tabulated on that grid); returns the :class:`SMMInput` of the step. The
+    gimbal rate servo reaches the steering law's rate at the end of the step with constant
     acceleration (``gamma_ddot = (gamma_dot_c - gamma_dot) / dt``); the arm torques use the wrench
     the actuators apply at the sample (devices' couple with that acceleration, PWM thrust).
     """
 
     def __init__(self, robot: SpaceManipulator, plant: SMMPlant, spline: CubicSpline, q0: np.ndarray, p: dict) -> None:
         mode = str(p["mode"])
-        self.robot, self.plant, self.spline, self.dt = robot, plant, spline, float(p["dt"])
+        self.robot, self.plant, self.dt = robot, plant, float(p["dt"])
+        grid = np.arange(round(float(p["duration"]) / self.dt) + 1) * self.dt  # the control instants
+        self.ref = (spline(grid), spline(grid, 1), spline(grid, 2))
         self.wheels = mode in ("vscmg", "cmg", "rw", "vscmg-thrusters")
         self.jets = mode in ("thrusters", "vscmg-thrusters")
         w_ = float(p["arm_bandwidth"])
@@ -208,23 +211,33 @@ class _Lemniscate:
         self.k = 0
         self.data = robot.create_data()
         self.n = self.cluster.n
+        self.zero_tau = np.zeros(robot.n_arm)
 
-    def steering(self, x: np.ndarray, omega: np.ndarray, torque: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Commanded gimbal rates and wheel accelerations for a base torque (Eqs. 57-60, Table 2 limits)."""
+    def steering(
+        self, x: np.ndarray, omega: np.ndarray, torque: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Commanded gimbal rates and wheel accelerations for a base torque (Eqs. 57-60, Table 2 limits).
+
+        Returns:
+            ``(gamma_dot_c, Omega_dot_c, realised)``: the commands and the torque on the base they
+            realise by Eq. 52, ``-C gamma_dot_c - D Omega_dot_c - tau_gy`` [N m].
+        """
         n = self.n
         gamma, Om = x[:n], x[2 * n :]
         gd_max, od_max, om_max = self.limits
-        tau_ref = self.cluster.reference_from_base_torque(gamma, torque, omega, Om)
+        C, D, tau_gy = self.cluster.control_matrices(gamma, Om, omega)
+        tau_ref = -torque - tau_gy  # Eq. 57: G x = -(tau_c + tau_gy)
         gd, od = self.law.command_rates(self.cluster, gamma, tau_ref, 0.0, wheel_speed=Om, omega_B=omega)
         gd = np.clip(gd, -gd_max, gd_max)
         od = np.clip(od, -od_max, od_max)
-        return gd, np.where(np.abs(Om + od * self.dt) > om_max, 0.0, od)
+        od = np.where(np.abs(Om + od * self.dt) > om_max, 0.0, od)
+        return gd, od, -C @ gd - D @ od - tau_gy
 
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray) -> SMMInput:
-        n, sp = self.n, self.spline
-        th_d = sp(t)
-        e, ed = th_d - q[7:], sp(t, 1) - v[6:]
-        th_star = sp(t, 2) + self.kd * ed + self.kp * e
+        n, k = self.n, self.k
+        th_d = self.ref[0][k]
+        e, ed = th_d - q[7:], self.ref[1][k] - v[6:]
+        th_star = self.ref[2][k] + self.kd * ed + self.kp * e
         out = coordinated_control(
             self.robot, q, v, th_star, self.base, control_force=self.jets,
             control_torque=self.base is not None, data=self.data,
@@ -233,8 +246,7 @@ class _Lemniscate:
         gd_c = od = np.zeros(n)
         realised = np.zeros(3)
         if self.wheels:
-            gd_c, od = self.steering(x, v[3:6], w_cmd[3:])
-            realised = self.cluster.torque_on_base(x[:n], gd_c, x[2 * n :], od, v[3:6])
+            gd_c, od, realised = self.steering(x, v[3:6], w_cmd[3:])
         w_jet = np.zeros(6)
         sigma = np.zeros(self.thrusters.n)
         if self.jets:
@@ -246,8 +258,7 @@ class _Lemniscate:
             sigma = self.pwm.thrust(t)
             w_jet = self.thrusters.wrench(sigma)
         self.k += 1
-        gdd = (gd_c - x[n : 2 * n]) / self.dt
-        u = self.plant.input(gimbal_acceleration=gdd, wheel_acceleration=od, base_wrench=w_jet)
+        u = SMMInput(self.zero_tau, (gd_c - x[n : 2 * n]) / self.dt, od, w_jet)
         wrench, _ = self.plant.base_wrench(v, x, u)
         tau_arm, _ = computed_torque(self.robot, q, v, th_star, base_wrench=wrench, data=self.data)
         info = {
@@ -271,12 +282,14 @@ def run_antonello(p: dict[str, Any], name: str = "") -> Result:
     n = plant.n
     x0 = np.concatenate([np.zeros(2 * n), robot.cmg.wheel_speed])
     data, fid = robot.create_data(), robot.ee_frame_id
+    x_des = lemniscate(np.arange(round(float(p["duration"]) / float(p["dt"])) + 1) * float(p["dt"]), p)[0]
+    dt = float(p["dt"])
 
     def observe(t: float, qq: np.ndarray, vv: np.ndarray, x: np.ndarray, u: SMMInput) -> dict[str, Any]:
         pin.framesForwardKinematics(robot.model, data, qq)
         att = 2 * np.arcsin(min(1.0, float(np.linalg.norm(quaternion_error(qq[3:7], q[3:7])[:3]))))
         return {
-            **u.info, "ee_position": data.oMf[fid].translation.copy(), "ee_desired": lemniscate(np.array([t]), p)[0][0],
+            **u.info, "ee_position": data.oMf[fid].translation.copy(), "ee_desired": x_des[round(t / dt)],
             "base_position_error": qq[:3] - q[:3], "base_attitude_error": att,
             "gamma": x[:n], "gamma_dot": x[n : 2 * n], "wheel_speed": x[2 * n :],
         }  # fmt: skip
