@@ -93,6 +93,19 @@ def _rnea(
     return out
 
 
+_BASE: dict[int, tuple[pin.Model, pin.Inertia, np.ndarray, np.ndarray]] = {}
+
+
+def _base_inertia(robot: SpaceManipulator) -> tuple[pin.Inertia, np.ndarray, np.ndarray]:
+    """The base body's spatial inertia, its 6x6 matrix and that matrix's inverse, computed once per model."""
+    entry = _BASE.get(id(robot.model))
+    Ib = robot.base_inertia
+    if entry is None or entry[0] is not robot.model or entry[1] != Ib:  # (an edited model is recomputed)
+        m = Ib.matrix()
+        entry = _BASE[id(robot.model)] = (robot.model, Ib.copy(), m, np.linalg.inv(m))
+    return entry[1], entry[2], entry[3]
+
+
 def _free_flyer(robot: SpaceManipulator) -> None:
     if robot.planar:
         raise InvalidParameter("robot", robot.name, "base control needs a free-flyer (spatial) root")
@@ -330,18 +343,21 @@ def coordinated_control(
         ctrl = np.array([force] * 3 + [bool(control_torque)] * 3)
         w_fb = np.where(ctrl, controller.feedback(robot, q, v), 0.0)
     # controlled blocks: isolated rigid base, I a + v x* I v = w_fb
-    Ib = robot.base_inertia
+    Ib, Ib_mat, Ib_inv = _base_inertia(robot)
     vb = pin.Motion(v[:6])
-    a_rigid = np.linalg.solve(Ib.matrix(), w_fb - vb.cross(Ib * vb).vector)
+    gyro = vb.cross(Ib * vb).vector
+    a_rigid = Ib_inv @ (w_fb - gyro)
     a = np.zeros(robot.nv)
     a[6:] = th
     a[:6] = np.where(ctrl, a_rigid, 0.0)
     free = np.flatnonzero(~ctrl)
-    tau = _rnea(robot, data, q, v, a, np.where(ctrl, 0.0, given))
+    f_ext = np.where(ctrl, 0.0, given)
+    tau = _rnea(robot, data, q, v, a, f_ext)
     if free.size:  # RNEA is linear in a: tau = r + M[:, free] a_free with M_ff a_free = -r_f
         M = pin.crba(robot.model, data, q).copy()  # full symmetric matrix (as mass_matrix)
         a[free] = np.linalg.solve(M[np.ix_(free, free)], -tau[free])
         tau = tau + M[:, free] @ a[free]
     wrench = np.where(ctrl, tau[:6], given)
-    reaction = base_reaction_wrench(robot, q, v, a, data=data)
+    # base body: I_B a_B + v x* I_B v = tau_B + f_ext + (the arm's wrench), as base_reaction_wrench
+    reaction = Ib_mat @ a[:6] + gyro - tau[:6] - f_ext
     return ControlOutput(tau[6:].copy(), wrench, w_fb, reaction, a)

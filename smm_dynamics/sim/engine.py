@@ -259,7 +259,9 @@ class _Recorder:
         self.v.append(v)
         self.x.append(x)
         for key, val in (sample or {}).items():
-            self.obs.setdefault(key, []).append(np.asarray(val, dtype=float))
+            if type(val) is not np.ndarray or val.dtype != np.float64:
+                val = np.asarray(val, dtype=float)
+            self.obs.setdefault(key, []).append(val)
 
     def trajectory(self, reason: str | None) -> Trajectory:
         n = len(self.t)
