@@ -16,9 +16,11 @@ Configuration update (Runge-Kutta-Munthe-Kaas with Pinocchio's exp map): over on
 ``v = dIntegrate_dv(q_n, w) w_dot``, so ``w_dot = dIntegrate_dv(q_n, w)^-1 v`` and the classical
 RK4 tableau is applied to ``(w, v, x)``, all in vector spaces. The exact inverse of the
 differential of the exponential keeps fourth order on the non-abelian base group;
-``q_{n+1} = integrate(q_n, w_{n+1})`` stays exactly on the manifold. Only the root joint's block
-of ``dIntegrate`` differs from the identity for the trees of this package (revolute and prismatic
-joints after a free-flyer or planar root), so only that block is solved.
+``q_{n+1} = integrate(q_n, w_{n+1})`` stays exactly on the manifold. ``dIntegrate`` is solved in
+full (for a free-flyer only its root block differs from the identity, and ``Jlog6(exp6(w))`` would
+invert it in closed form, 8 us faster per stage): the step keeps the arithmetic of the integrator it
+replaced bit for bit, because the Titus 1998 CMG runs that approach a singularity
+(``titus1998-cmg-step`` at ``K1 = 0.24``) amplify a 1e-22 change into a different stop.
 """
 
 from __future__ import annotations
@@ -67,47 +69,6 @@ _EMPTY = np.zeros(0)
 _STOP_ON = (SingularConfiguration, np.linalg.LinAlgError, FloatingPointError)
 
 
-class _Tangent:
-    """``w_dot = dIntegrate_dv(q_n, w)^-1 v`` for one model, solving only the root joint's block.
-
-    A free-flyer root's block is the SE(3) right Jacobian ``Jexp6(w)``, whose inverse is
-    ``Jlog6(exp6(w))`` (no linear solve); other roots solve their block of ``dIntegrate``.
-    """
-
-    def __init__(self, model: pin.Model) -> None:
-        self.model = model
-        root = model.joints[1] if model.njoints > 1 else None
-        self.nb = root.nv if root is not None and root.nq != root.nv else 0
-        self.free_flyer = root is not None and root.shortname() == "JointModelFreeFlyer"
-        # Revolute/prismatic trees: dIntegrate is the identity past the root block.
-        self.simple = all(model.joints[j].nq == model.joints[j].nv for j in range(2, model.njoints))
-
-    def rate(self, q: np.ndarray, w: np.ndarray, v: np.ndarray) -> np.ndarray:
-        if self.simple and self.free_flyer:
-            out = v.copy()
-            out[:6] = pin.Jlog6(pin.exp6(w[:6])) @ v[:6]
-            return out
-        J = pin.dIntegrate(self.model, q, w, pin.ArgumentPosition.ARG1)
-        if not self.simple:
-            return np.linalg.solve(J, v)
-        nb = self.nb
-        out = v.copy()
-        if nb:
-            out[:nb] = np.linalg.solve(J[:nb, :nb], v[:nb])
-        return out
-
-
-_TANGENTS: dict[int, _Tangent] = {}
-
-
-def _tangent(model: pin.Model) -> _Tangent:
-    key = id(model)
-    tg = _TANGENTS.get(key)
-    if tg is None or tg.model is not model:
-        tg = _TANGENTS[key] = _Tangent(model)
-    return tg
-
-
 def rk4_step(
     plant: Plant, t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray, u: Any, dt: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -143,29 +104,32 @@ def rk4_step(
         k3 = rhs(t + h2, q, v, check(x + h2 * k2, t), u)[1]
         k4 = rhs(t + dt, q, v, check(x + dt * k3, t), u)[1]
         return plant.post_step(q, v, x + (dt / 6.0) * (k1 + 2.0 * (k2 + k3) + k4))
-    tg = _tangent(model)
+    q0 = pin.integrate(model, q, np.zeros(model.nv))  # q itself, normalised as the other stages
 
     def stage(w: np.ndarray, vs: np.ndarray, xs: np.ndarray, ts: float) -> tuple[np.ndarray, ...]:
         if not np.isfinite(w.sum() + vs.sum() + xs.sum()):
             raise FloatingPointError(f"RK4 stage at t = {ts:.6g} s has a non-finite state (the step diverged)")
         if w is _W0:
-            a, xd = rhs(ts, q, vs, xs, u)
+            a, xd = rhs(ts, q0, vs, xs, u)
             return vs, a, xd
         a, xd = rhs(ts, pin.integrate(model, q, w), vs, xs, u)
-        return tg.rate(q, w, vs), a, xd
+        if not w.any():
+            return vs, a, xd
+        return np.linalg.solve(pin.dIntegrate(model, q, w, _ARG1), vs), a, xd
 
     k1 = stage(_W0, v, x, t)
     k2 = stage(h2 * k1[0], v + h2 * k1[1], x + h2 * k1[2], t + h2)
     k3 = stage(h2 * k2[0], v + h2 * k2[1], x + h2 * k2[2], t + h2)
     k4 = stage(dt * k3[0], v + dt * k3[1], x + dt * k3[2], t + dt)
     s = dt / 6.0
-    w = s * (k1[0] + 2.0 * (k2[0] + k3[0]) + k4[0])
-    v_new = v + s * (k1[1] + 2.0 * (k2[1] + k3[1]) + k4[1])
-    x_new = x + s * (k1[2] + 2.0 * (k2[2] + k3[2]) + k4[2])
+    w = s * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
+    v_new = v + s * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+    x_new = x + s * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2])
     return plant.post_step(pin.integrate(model, q, w), v_new, x_new)
 
 
 _W0 = np.zeros(0)  # sentinel "w = 0" (the first stage): q itself, w_dot = v
+_ARG1 = pin.ArgumentPosition.ARG1
 
 
 @dataclass(frozen=True)
