@@ -183,3 +183,45 @@ def test_titus_elbow_with_its_cmg_triad_conserves_momentum(gamma0: list[float]) 
     h_r = float(robot.cmg.h[0])  # 15.71 N m s per rotor
     assert np.abs(L - L[0]).max() <= 1e-6 * h_r
     assert np.abs(p - p[0]).max() <= 1e-6 * h_r
+
+
+def test_pluggable_wheel_friction_decays_an_unpowered_wheel_and_conserves_momentum() -> None:
+    """Viscous + Coulomb friction on idle wheels: Omega(t) = (Omega0 + f/c) exp(-c t / I) - f/c.
+
+    The friction torque acts between wheel and base, so the total momentum stays constant while the
+    wheels' momentum goes into the base."""
+    c, f = 2e-3, 5e-3  # [N m s/rad], [N m]
+
+    def friction(speed: np.ndarray) -> np.ndarray:
+        return -c * speed - f * np.sign(speed)
+
+    plant = SMMPlant(ROBOT, wheel_torque=friction)
+    x0 = np.concatenate([np.zeros(2 * N), ROBOT.cmg.wheel_speed])
+
+    def obs(t, q, v, x, u):
+        return {"L": plant.total_momentum(q, v, x)[1]}
+
+    tr = run(plant, Q0, np.zeros(ROBOT.nv), x0, duration=5.0, dt=0.01, u0=plant.input(), observe=obs)
+    I_ws = ROBOT.cmg.wheel_spin_inertia
+    exact = (ROBOT.cmg.wheel_speed + f / c) * np.exp(-c * tr.t[:, None] / I_ws) - f / c
+    np.testing.assert_allclose(tr.x[:, 2 * N :], exact, rtol=1e-9)
+    assert tr.x[-1, 2 * N] < 0.8 * tr.x[0, 2 * N]  # a real decay (22 % in 5 s)
+    L = tr.outputs["L"]
+    assert np.abs(L - L[0]).max() <= 1e-6 * np.linalg.norm(L[0])
+    assert np.linalg.norm(tr.v[-1, 3:6]) > 0.05  # the base took the momentum
+
+
+def test_rk4_converges_to_the_adaptive_reference_at_fourth_order() -> None:
+    """The engine against scipy DOP853 on the same plant and the same held inputs (20 ms ZOH)."""
+    from smm_dynamics.sim.reference import reference_run
+
+    ref = reference_run(PLANT, Q0, V0, X0, duration=1.0, controller=_controller, control_period=0.02)
+    errors = []
+    for dt in (0.02, 0.01):
+        tr = run(PLANT, Q0, V0, X0, duration=1.0, dt=dt, controller=_controller, control_period=0.02)
+        dq = pin.difference(ROBOT.model, ref.q[-1], tr.q[-1])
+        errors.append(float(np.linalg.norm(np.r_[dq, tr.v[-1] - ref.v[-1], tr.x[-1] - ref.x[-1]])))
+    assert errors[1] < 1e-6
+    assert 12 < errors[0] / errors[1] < 20
+    with pytest.raises(InvalidParameter):
+        reference_run(PLANT, Q0, V0, X0, duration=1.01, controller=_controller, control_period=0.02)
