@@ -1,6 +1,6 @@
 """Attitude kinematics in modified Rodrigues parameters (MRPs) and the Eq. 64 reference.
 
-Conventions (seed 000, Sec. VI-A, after Schaub and Junkins):
+Conventions (Valk et al. 2018, Sec. VI-A, after Schaub and Junkins):
 
 - ``rho`` are the MRPs of the body frame B relative to the inertial frame N,
   ``rho = e tan(phi / 4)`` for the principal axis ``e`` and angle ``phi``; shape ``(3,)``.
@@ -139,7 +139,7 @@ def reference_moment(
     k_v: float,
     external_moment: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Internal reference moment for station keeping, seed 000 Eq. (64).
+    """Internal reference moment for station keeping, Valk et al. 2018 Eq. (64).
 
     ``M_int,ref = J_B (k_p rho + k_v omega) + M_ext``. The satellite body feels ``-M_int``, so with
     perfect tracking ``J_B omega_dot ~ -J_B (k_p rho + k_v omega)``: a stable second-order

@@ -5,16 +5,16 @@ Conventions (all vectors in base axes):
 * Gimbal ``i`` has a fixed unit gimbal axis ``g_i`` and a unit spin axis ``s_i(gamma_i)`` that
   rotates about ``g_i`` by the gimbal angle ``gamma_i`` [rad] (right-hand rule):
   ``s_i(gamma) = s_i(0) cos(gamma) + t_i(0) sin(gamma)`` with the torque (output) axis
-  ``t_i = g_i x s_i`` (seed 000 Eqs. 1-2, where ``h_hat = s``, ``f_hat = t``, ``g_hat = g``).
+  ``t_i = g_i x s_i`` (Valk et al. 2018 Eqs. 1-2, where ``h_hat = s``, ``f_hat = t``, ``g_hat = g``).
 * Rotor ``i`` carries the angular momentum ``h_i s_i`` [N m s] (``h_i > 0``).
-* Cluster momentum ``momentum(gamma) = sum_i h_i s_i(gamma)`` (seed 002 Eq. 263) and its Jacobian
-  ``jacobian(gamma) = d momentum / d gamma = [h_1 t_1, ..., h_n t_n]`` (seed 002 Eq. 265; equals
-  ``mu F`` of seed 000 Eq. 13 for identical rotors).
+* Cluster momentum ``momentum(gamma) = sum_i h_i s_i(gamma)`` (Titus 1998 Eq. 263) and its Jacobian
+  ``jacobian(gamma) = d momentum / d gamma = [h_1 t_1, ..., h_n t_n]`` (Titus 1998 Eq. 265; equals
+  ``mu F`` of Valk et al. 2018 Eq. 13 for identical rotors).
 
 Sign convention of steering references (used by every law in :mod:`smm_dynamics.cmg.steering`):
 ``tau_ref`` is the *gyroscopic moment acting on the array*, i.e. the rate of change of the cluster
 momentum relative to the base, ``tau = jacobian(gamma) @ gamma_dot`` [N m], base axes. It is
-``tau`` of seed 000 Eqs. 13-15 (``tau_ref = M_int,ref - M_d``, with ``M_int`` the moment acting on
+``tau`` of Valk et al. 2018 Eqs. 13-15 (``tau_ref = M_int,ref - M_d``, with ``M_int`` the moment acting on
 the array). The torque the cluster exerts on the base is the opposite, ``-tau`` (less the
 ``omega x h`` term, see :meth:`Cluster.wrench_on_base`).
 """
@@ -140,8 +140,8 @@ class Cluster:
         self._position = pos
         self._kind = str(kind)
         self._params = dict(_params or {})
-        # Output space: a plane when all gimbal axes are (anti)parallel (seed 000 Sec. II.A,
-        # collinear configurations; seed 001), else all of R^3.
+        # Output space: a plane when all gimbal axes are (anti)parallel (Valk et al. 2018 Sec. II.A,
+        # collinear configurations; Berry et al. 2016), else all of R^3.
         if np.all(np.abs(np.abs(G.T @ G[:, 0]) - 1.0) < UNIT_TOL):
             a = G[:, 0]
             e1 = unit_orthogonal_to(a)
@@ -157,7 +157,7 @@ class Cluster:
 
     @classmethod
     def pyramid(cls, n: int = 4, skew: float = math.acos(0.6), h: float | Sequence[float] = 1.0) -> Cluster:
-        """Pyramid cluster of seed 000 Eqs. 54-55.
+        """Pyramid cluster of Valk et al. 2018 Eqs. 54-55.
 
         Gimbal ``i`` (0-based) sits at azimuth ``a_i = 2 pi i / n`` about base z with
         ``g_i = (sin(skew) cos a_i, sin(skew) sin a_i, cos(skew))`` and
@@ -174,7 +174,7 @@ class Cluster:
 
     @classmethod
     def orthogonal_triad(cls, h: float | Sequence[float] = 1.0) -> Cluster:
-        """Orthogonally mounted three-CMG cluster of seed 002 Eqs. 271-272.
+        """Orthogonally mounted three-CMG cluster of Titus 1998 Eqs. 271-272.
 
         ``momentum = h (cos g1 + sin g3, sin g1 + cos g2, cos g3 + sin g2)``: gimbal axes z, x, y
         and zero-angle spin axes x, y, z, so that the Jacobian is Eq. 272.
@@ -192,7 +192,7 @@ class Cluster:
         h: float | Sequence[float] = 1.0,
         axis: Sequence[float] | np.ndarray = (0.0, 0.0, 1.0),
     ) -> Cluster:
-        """``n`` CMGs with a common gimbal axis (seed 001: collinear/parallel array).
+        """``n`` CMGs with a common gimbal axis (Berry et al. 2016: collinear/parallel array).
 
         The rotor momenta move in the plane normal to ``axis``. At zero gimbal angle every spin
         axis points along the same in-plane unit vector ``e1`` (base x projected onto the plane;
@@ -257,7 +257,7 @@ class Cluster:
 
     @property
     def gimbal_axes(self) -> np.ndarray:
-        """Unit gimbal axes, base axes, shape ``(3, n)`` (``G`` of seed 000 Eq. 4)."""
+        """Unit gimbal axes, base axes, shape ``(3, n)`` (``G`` of Valk et al. 2018 Eq. 4)."""
         return self._G
 
     @property
@@ -338,7 +338,7 @@ class Cluster:
         return g
 
     def spin_axes(self, gamma: np.ndarray) -> np.ndarray:
-        """Unit spin axes ``s_i(gamma_i)`` (``H`` of seed 000 Eq. 5), base axes.
+        """Unit spin axes ``s_i(gamma_i)`` (``H`` of Valk et al. 2018 Eq. 5), base axes.
 
         Args:
             gamma: Gimbal angles [rad], shape ``(n,)`` or ``(N, n)``.
@@ -350,7 +350,7 @@ class Cluster:
         return self._H0 * c + self._F0 * s
 
     def torque_axes(self, gamma: np.ndarray) -> np.ndarray:
-        """Unit torque axes ``t_i = g_i x s_i(gamma_i)`` (``F`` of seed 000 Eq. 3), base axes.
+        """Unit torque axes ``t_i = g_i x s_i(gamma_i)`` (``F`` of Valk et al. 2018 Eq. 3), base axes.
 
         ``d s_i / d gamma_i = t_i``, so ``d momentum / d gamma_i = h_i t_i``.
 
@@ -364,7 +364,7 @@ class Cluster:
         return self._F0 * c - self._H0 * s
 
     def momentum(self, gamma: np.ndarray) -> np.ndarray:
-        """Cluster angular momentum ``sum_i h_i s_i`` [N m s], base axes (seed 002 Eq. 263).
+        """Cluster angular momentum ``sum_i h_i s_i`` [N m s], base axes (Titus 1998 Eq. 263).
 
         Args:
             gamma: Gimbal angles [rad], shape ``(n,)`` or ``(N, n)``.
@@ -402,7 +402,7 @@ class Cluster:
     def jacobian(self, gamma: np.ndarray) -> np.ndarray:
         """``d momentum / d gamma = [h_1 t_1 ... h_n t_n]`` [N m s / rad], base axes.
 
-        Seed 002 Eq. 265 (``D``); ``mu F`` of seed 000 for identical rotors.
+        Titus 1998 Eq. 265 (``D``); ``mu F`` of Valk et al. 2018 for identical rotors.
 
         Args:
             gamma: Gimbal angles [rad], shape ``(n,)`` or ``(N, n)``.
@@ -413,15 +413,15 @@ class Cluster:
         return self.torque_axes(gamma) * self._h
 
     def wrench_on_base(self, gamma: np.ndarray, gamma_dot: np.ndarray, omega_B: np.ndarray) -> np.ndarray:
-        """Effective torque of the cluster on the base, seed 002 Eq. 254.
+        """Effective torque of the cluster on the base, Titus 1998 Eq. 254.
 
         ``tau_tilde = -J(gamma) gamma_dot - omega_B x h_cmg(gamma)`` [N m], base axes. Derivation:
         with zero external torque the total momentum ``h = h_SMM + h_cmg`` is inertially
         constant; its inertial derivative in base axes is
         ``dh_SMM/dt|_B + omega x h_SMM + dh_cmg/dt|_B + omega x h_cmg = 0``, so the base-plus-arm
         system feels ``tau_tilde = -(dh_cmg/dt|_B + omega x h_cmg)`` on the right-hand side of its
-        angular equations (seed 002 Eq. 253), with ``dh_cmg/dt|_B = J gamma_dot`` (Eq. 264).
-        Gimbal-frame and transverse rotor inertia are neglected (the simplified model of seed 002
+        angular equations (Titus 1998 Eq. 253), with ``dh_cmg/dt|_B = J gamma_dot`` (Eq. 264).
+        Gimbal-frame and transverse rotor inertia are neglected (the simplified model of Titus 1998
         Eq. 263). With ``omega_B = 0`` this is ``-tau`` of the steering convention.
 
         Args:
@@ -454,7 +454,7 @@ class Cluster:
     ) -> np.ndarray:
         """Steering reference ``tau_ref`` that realises a desired effective torque on the base.
 
-        Inverts Eq. 254 of seed 002 for ``J gamma_dot`` (the step behind Eq. 270):
+        Inverts Eq. 254 of Titus 1998 for ``J gamma_dot`` (the step behind Eq. 270):
         ``tau_ref = -torque_on_base - omega_B x h_cmg(gamma)``.
 
         Args:

@@ -1,4 +1,4 @@
-"""Physical model of the rigid satellite with identical SGCMG assemblies (seed 000 Sec. II, Table 2).
+"""Physical model of the rigid satellite with identical SGCMG assemblies (Valk et al. 2018 Sec. II, Table 2).
 
 Parameters (:class:`SatelliteParameters`), the attitude-hold reference generator of Eq. 64
 (:class:`StationKeeping`), the total inertia ``J_S`` and the total angular momentum, and the
@@ -31,7 +31,7 @@ __all__ = [
 class SatelliteParameters:
     """Physical and servo parameters of the satellite with identical gimbal assemblies.
 
-    Defaults are seed 000 Table 2 with the two corrections the published figures need: body
+    Defaults are Valk et al. 2018 Table 2 with the two corrections the published figures need: body
     z inertia 500 kg m^2 (the table prints 50) and massless gimbal frames (``J_T = J_W``).
 
     Attributes:
@@ -85,7 +85,7 @@ class SatelliteParameters:
 
 @dataclass(frozen=True)
 class StationKeeping:
-    """Attitude-hold reference generator of seed 000 Eq. (64).
+    """Attitude-hold reference generator of Valk et al. 2018 Eq. (64).
 
     ``M_int,ref = J_B (k_p rho + k_v omega) + M_ext,known``.
 
@@ -102,7 +102,7 @@ class StationKeeping:
 
 
 def body_inertia_total(params: SatelliteParameters, cluster: Cluster, gamma: np.ndarray) -> np.ndarray:
-    """``J_S`` of seed 000 (below Eq. 2), body axes [kg m^2], shape ``(3, 3)``."""
+    """``J_S`` of Valk et al. 2018 (below Eq. 2), body axes [kg m^2], shape ``(3, 3)``."""
     F = cluster.torque_axes(gamma)
     G = cluster.gimbal_axes
     H = cluster.spin_axes(gamma)

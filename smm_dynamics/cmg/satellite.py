@@ -1,4 +1,4 @@
-"""Rigid satellite with an array of single-gimbal CMGs: full equations of motion (seed 000).
+"""Rigid satellite with an array of single-gimbal CMGs: full equations of motion (Valk et al. 2018).
 
 State (all body-axes quantities in the body frame B, angles in radians):
 
@@ -7,7 +7,7 @@ State (all body-axes quantities in the body frame B, angles in radians):
 - ``gamma`` (n): gimbal angles [rad], ``gamma_dot`` (n) [rad/s],
 - ``Omega`` (n): flywheel spin rates relative to their gimbal frames [rad/s].
 
-Equations of motion (seed 000 Eqs. 6-10, after Schaub et al.). The PDF text of Eq. (6) reads
+Equations of motion (Valk et al. 2018 Eqs. 6-10, after Schaub et al.). The PDF text of Eq. (6) reads
 ``acc = Phi^-1 [M_ext; M_g; M_h] + [-M_omega - omega x J_S omega; M_gamma; M_Omega]``; the reading
 consistent with Eq. (11) and with a direct Newton-Euler derivation (we re-derived it; see
 ``docs/scenarios.md``) is that *both* brackets sit inside ``Phi^-1``::
@@ -136,7 +136,7 @@ def simulate(
             of shape ``(3,)``, a :class:`StationKeeping` (Eq. 64), or a callable
             ``(t, rho, omega) -> (3,)``.
         duration: Simulated time [s].
-        params: Satellite parameters (default: seed 000 Table 2 with the corrections).
+        params: Satellite parameters (default: Valk et al. 2018 Table 2 with the corrections).
         gamma0: Initial gimbal angles [rad], shape ``(n,)``; default zeros. Gimbals start at rest.
         omega0: Initial body rate, body axes [rad/s]; default Eq. (59) (zero total momentum).
         rho0: Initial MRPs, default zeros.

@@ -1,6 +1,6 @@
 """Closed-loop right-hand side of the SGCMG satellite: plant and gimbal-rate servo.
 
-The plant is seed 000 Eqs. 6-11; the servo is Eqs. 16 and 56-58.
+The plant is Valk et al. 2018 Eqs. 6-11; the servo is Eqs. 16 and 56-58.
 
 :class:`LoopDynamics` evaluates it with loops over the gimbals on plain Python floats (for n = 4
 about 11 us per call, against about 7 us for the unrolled source that a run-time generator used to

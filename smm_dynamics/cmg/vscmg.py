@@ -1,8 +1,8 @@
-"""Variable-speed CMG (VSCMG) clusters: seed 003 Eqs. 40-43 and 51-53.
+"""Variable-speed CMG (VSCMG) clusters: Antonello et al. 2019 Eqs. 40-43 and 51-53.
 
 A :class:`VSCMGCluster` is a :class:`~smm_dynamics.cmg.cluster.Cluster` (same gimbal geometry;
 its constant-speed momentum ``h = I_ws Omega_0`` uses the nominal wheel speeds) plus the wheel and
-gimbal inertias, so that the wheel speeds ``Omega`` become state. Notation of seed 003 (all vectors
+gimbal inertias, so that the wheel speeds ``Omega`` become state. Notation of Antonello et al. 2019 (all vectors
 in base axes, ``[x]^d`` the diagonal matrix of ``x``):
 
 * ``A_s``, ``A_t``, ``A_g``: spin, torque and gimbal unit axes, ``(3, n)``
@@ -21,7 +21,7 @@ It is exactly ``d/dt|_B H + w x H = M_ext`` for the body-frame momentum
 ``H = J w + A_g I_cg gd + A_s I_ws Omega`` (the first term is ``J_dot w``); CMG mode (Eq. 42) is
 ``Omega_dot = 0`` and RW mode (Eq. 43) ``gd = gdd = 0``.
 
-Torque of the wheels on the satellite, neglecting the gimbal acceleration term as seed 003 does
+Torque of the wheels on the satellite, neglecting the gimbal acceleration term as Antonello et al. 2019 does
 (Eqs. 51-53)::
 
     tau_wh = -C gd - D Omega_dot - tau_gy
@@ -244,7 +244,7 @@ class VSCMGCluster(Cluster):
     def control_matrices(
         self, gamma: np.ndarray, wheel_speed: np.ndarray, omega_B: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(C, D, tau_gy)`` of seed 003 Eqs. 51-53.
+        """``(C, D, tau_gy)`` of Antonello et al. 2019 Eqs. 51-53.
 
         Args:
             gamma: Gimbal angles [rad], ``(n,)``.
@@ -277,9 +277,9 @@ class VSCMGCluster(Cluster):
         wheel_acceleration: np.ndarray,
         omega_B: np.ndarray | None = None,
     ) -> np.ndarray:
-        """Torque of the cluster on the spacecraft, seed 003 Eq. 52: ``-C gd - D Omega_dot - tau_gy``.
+        """Torque of the cluster on the spacecraft, Antonello et al. 2019 Eq. 52: ``-C gd - D Omega_dot - tau_gy``.
 
-        Neglects the gimbal-acceleration term ``A_g I_cg gdd`` (as seed 003 does).
+        Neglects the gimbal-acceleration term ``A_g I_cg gdd`` (as Antonello et al. 2019 does).
 
         Args:
             gamma: Gimbal angles [rad], ``(n,)``.
@@ -305,7 +305,7 @@ class VSCMGCluster(Cluster):
     ) -> np.ndarray:
         """Steering reference ``tau_ref = -torque_on_base - tau_gy`` (so that ``G x = tau_ref``).
 
-        The VSCMG analogue of :meth:`Cluster.reference_from_base_torque` (seed 003 Eq. 57 reads
+        The VSCMG analogue of :meth:`Cluster.reference_from_base_torque` (Antonello et al. 2019 Eq. 57 reads
         ``x = -G^+ (tau_c + tau_gy) = G^+ tau_ref``).
 
         Args:

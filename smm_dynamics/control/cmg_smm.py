@@ -1,4 +1,4 @@
-"""SMM with a CMG cluster as base-attitude actuator (seed 002 Chapter 6, Fig. 42).
+"""SMM with a CMG cluster as base-attitude actuator (Titus 1998 Chapter 6, Fig. 42).
 
 Plant (Eqs. 262-266): the SMM equations of Pinocchio with the cluster's effective torque
 ``tau~_w = -D(gamma) gamma_dot - omega_B x h_cmg(gamma)`` (Eq. 254,

@@ -1,6 +1,6 @@
 """Computed-torque arm control on the floating base, quaternion base attitude and station keeping.
 
-Seed 003 (Antonello, Valverde, Tsiotras), Sec. VI. State convention: Pinocchio's ``q``, ``v``
+Antonello, Valverde and Tsiotras (2019), Sec. VI. State convention: Pinocchio's ``q``, ``v``
 of ``robot.model`` (free-flyer ``v = [v_B, omega_B, theta_dot]``, base axes).
 
 **Arm (Eqs. 44-48).** The seed's law ``tau = M (K_p e + K_d e_dot + theta_ddot_d) + C`` uses the arm
@@ -114,7 +114,7 @@ def _free_flyer(robot: SpaceManipulator) -> None:
 def base_reaction_wrench(
     robot: SpaceManipulator, q: Any, v: Any, a: Any, *, data: pin.Data | None = None
 ) -> np.ndarray:
-    """Wrench the arm exerts on the base for the motion ``(q, v, a)`` (seed 003 ``-f_0, -t_0``).
+    """Wrench the arm exerts on the base for the motion ``(q, v, a)`` (Antonello et al. 2019 ``-f_0, -t_0``).
 
     Args:
         robot: The SpaceManipulator.
@@ -204,7 +204,7 @@ def quaternion_multiply(p: Any, q: Any) -> np.ndarray:
 
 
 def quaternion_error(q_base: Any, q_desired: Any) -> np.ndarray:
-    """Attitude error ``q_B/D = q_D^* (x) q_B`` (seed 003 Eq. 62), ``[x, y, z, w]`` with ``w >= 0``.
+    """Attitude error ``q_B/D = q_D^* (x) q_B`` (Antonello et al. 2019 Eq. 62), ``[x, y, z, w]`` with ``w >= 0``.
 
     Args:
         q_base: Base attitude (base-to-world), ``[qx, qy, qz, qw]``.
@@ -221,7 +221,7 @@ def quaternion_error(q_base: Any, q_desired: Any) -> np.ndarray:
 
 @dataclass(frozen=True)
 class BaseController:
-    """Seed 003 base feedback (Eqs. 61, 64-67): quaternion attitude law and station keeping.
+    """Antonello et al. 2019 base feedback (Eqs. 61, 64-67): quaternion attitude law and station keeping.
 
     Gains are scalars, diagonals (3,) or SPD (3, 3) matrices, validated once at construction.
 
@@ -262,7 +262,7 @@ class BaseController:
         """Feedback wrench without the arm feedforward, base axes, about the base origin, (6,).
 
         ``[-K11 R^T (p - p_d) - K12 v_B ; -K21 qbar_B/D - K22 omega_B]`` (desired velocities zero:
-        station keeping and a stationary attitude reference, as in seed 003 Sec. VII); the force
+        station keeping and a stationary attitude reference, as in Antonello et al. 2019 Sec. VII); the force
         part is zero without station keeping.
         """
         _free_flyer(robot)
@@ -309,7 +309,7 @@ def coordinated_control(
     given_wrench: Any = None,
     data: pin.Data | None = None,
 ) -> ControlOutput:
-    """Computed torque for the arm plus the seed-003 base law with exact arm feedforward.
+    """Computed torque for the arm plus the Antonello et al. 2019 base law with exact arm feedforward.
 
     In the controlled blocks the base moves as the isolated rigid base body under the feedback
     wrench ``w_fb`` of ``controller``; the other blocks carry ``given_wrench`` (e.g. zero force

@@ -1,4 +1,4 @@
-"""Antonello, Valverde, Tsiotras (seed 003), Sec. VII: lemniscate tracking with base actuation modes.
+"""Antonello, Valverde and Tsiotras (2019), Sec. VII: lemniscate tracking with base actuation modes.
 
 Model ``antonello2019_smm`` (Tables 1-3; readings in ``docs/actuators.md``). The end effector
 tracks ``x = r (1 + cos(zeta t + th)) + x0, y = r sin(zeta t + th) + y0, z = z0`` (the curve as
@@ -59,7 +59,7 @@ __all__ = [
 
 MODES = ("uncontrolled", "vscmg", "cmg", "rw", "thrusters", "vscmg-thrusters")
 
-#: Parameters shared by the seed-003 scenarios (Sec. VII, Table 2).
+#: Parameters shared by the Antonello et al. 2019 scenarios (Sec. VII, Table 2).
 BASE: dict[str, Any] = {
     "mode": "thrusters",
     "duration": 4 * math.pi,  # one loop at zeta = 0.5 rad/s [s]
@@ -270,7 +270,7 @@ class _Lemniscate:
 
 
 def run_antonello(p: dict[str, Any], name: str = "") -> Result:
-    """Run one seed-003 scenario from its parameter dict (see :data:`BASE`) on the coupled SMM plant."""
+    """Run one Antonello et al. 2019 scenario from its parameter dict (see :data:`BASE`) on the coupled SMM plant."""
     from smm_dynamics.model.loader import load
 
     _check(p)
@@ -327,8 +327,8 @@ def scenarios() -> list[Any]:
     return [
         Scenario(
             name=f"antonello2019-lemniscate-{mode}",
-            description=f"six-DOF arm on a 120 kg satellite tracks the seed-003 curve; base: {mode}",
-            source="seed 003 (Antonello, Valverde, Tsiotras) Sec. VII, Figs. 5-10, Tables 1-3",
+            description=f"six-DOF arm on a 120 kg satellite tracks the Antonello et al. 2019 curve; base: {mode}",
+            source="Antonello, Valverde and Tsiotras (2019), Sec. VII, Figs. 5-10, Tables 1-3",
             defaults={**BASE, "mode": mode},
             runner=run_antonello,
         )
@@ -337,7 +337,7 @@ def scenarios() -> list[Any]:
 
 
 def plot_antonello(result: Result, directory: str | os.PathLike[str]) -> list[Path]:
-    """Seed-003-style figures (Figs. 5, 7, 9) of a run as PNG files in ``directory``.
+    """Antonello et al. 2019-style figures (Figs. 5, 7, 9) of a run as PNG files in ``directory``.
 
     ``joints.png`` (angles and torques), ``base.png`` (attitude error and position error),
     ``tracking.png`` (end-effector error and the desired vs actual path in the x-y plane) and, with

@@ -1,4 +1,4 @@
-"""Berry et al. 2016 (seed 001), Sec. V-A: fall prevention with two parallel CMGs.
+"""Berry et al. (2016), Sec. V-A: fall prevention with two parallel CMGs.
 
 A person falls rigidly about a fixed point under one foot: an inverted pendulum with three
 rotational degrees of freedom and inertia ``J_H = diag(J_Hu, J_Hv, J_Hw)`` about the pivot (Table I),
@@ -8,7 +8,7 @@ anti-saturation singularity (both rotor momenta along ``-v``) while the referenc
 array ramps at 2800 N m/s to 100 N m along ``+v`` (the person feels ``-M``, which opposes the forward
 fall), until the array saturates.
 
-Plant (seed 001 Sec. II, device mass lumped into the person): ``J_H omega_dot + omega x J_H omega =
+Plant (Berry et al. 2016 Sec. II, device mass lumped into the person): ``J_H omega_dot + omega x J_H omega =
 tau_gravity - M`` with ``M = A gamma_dot + B gamma_ddot + d`` (Eqs. 1-2), the gimbal servo
 ``gamma_ddot = k_gd (gamma_dot_ref - gamma_dot)`` (Eq. 9), constant rotor speeds, and the gimbal motor
 torque ``u`` of Eq. (3) and power ``p = gamma_dot u`` as outputs. Attitude is integrated in MRPs (the
@@ -38,7 +38,7 @@ __all__ = ["DEFAULTS", "euler323_from_matrix", "run_fall", "scenarios", "simulat
 
 GRAVITY = 9.81
 
-#: Seed 001 Table I (simulation column) and Sec. V-A.
+#: Berry et al. 2016 Table I (simulation column) and Sec. V-A.
 DEFAULTS: dict[str, Any] = {
     "n": 2,
     "rotor_speed": 1650.0,  # Omega [rad/s]
@@ -181,7 +181,7 @@ class _FallPlant:
 
 
 def simulate_fall(law: DSR | StaticWeight, p: dict[str, Any], *, name: str = "") -> Result:
-    """Run the fall scenario of seed 001 Sec. V-A with a given allocation law.
+    """Run the fall scenario of Berry et al. 2016 Sec. V-A with a given allocation law.
 
     Args:
         law: :class:`~smm_dynamics.cmg.steering.dsr.DSR` or ``StaticWeight``.
@@ -336,7 +336,7 @@ def scenarios() -> list[Any]:
         Scenario(
             name=f"berry2016-fall-{law}",
             description=f"fall prevention, two parallel CMGs from anti-saturation; {what}",
-            source="seed 001 (Berry et al. 2016) Sec. V-A, Table I, Fig. 5",
+            source="Berry et al. 2016 (Berry et al. 2016) Sec. V-A, Table I, Fig. 5",
             defaults=dict(DEFAULTS),
             runner=_runner(law),
         )

@@ -1,4 +1,4 @@
-"""Valk, Berry, Vallery 2018 (seed 000), Sec. VI: pyramid satellite scenarios of Figs. 4-7.
+"""Valk, Berry and Vallery (2018), Sec. VI: pyramid satellite scenarios of Figs. 4-7.
 
 Every scenario is the rigid satellite of :mod:`smm_dynamics.cmg.satellite` (full equations of
 motion, Eqs. 6-10; servo Eqs. 56-58; RK4 at 1 ms; steering at 100 Hz) with the four-CMG pyramid of
@@ -128,7 +128,7 @@ def metrics(result: Result, p: dict[str, Any]) -> dict[str, Any]:
 
     - ``ra_singularities``: episodes with ``tracking_index < escape_tracking_threshold`` while
       ``total_gimbal_potential > escape_potential_threshold`` (a reference-aligned singularity that
-      can be escaped, seed 000 Sec. III); each with entry/exit time, ``escape_time_s`` and the lowest
+      can be escaped, Valk et al. 2018 Sec. III); each with entry/exit time, ``escape_time_s`` and the lowest
       tracking index. An episode still open at the end has ``escaped = False``.
     - ``peak_gimbal_rate_rad_s``: ``max |gamma_dot_i|``; ``peak_commanded_rate_rad_s`` likewise.
     - ``moment_error_integral_Nms``: ``int |M_int - M_ref| dt``.
@@ -249,7 +249,7 @@ def scenarios() -> list[Any]:
                 Scenario(
                     name=f"valk2018-{fig}-{law}",
                     description=f"{_DESCRIPTIONS[fig]}; {'DSEA' if law == 'dsea' else 'o-DSR'} steering",
-                    source=f"seed 000 (Valk et al. 2018) Sec. VI, Fig. {fig[3:]}, Tables 2-3",
+                    source=f"Valk et al. 2018 (Valk et al. 2018) Sec. VI, Fig. {fig[3:]}, Tables 2-3",
                     defaults=d,
                     runner=run_valk,
                     nullable=frozenset({"M_ref"}),

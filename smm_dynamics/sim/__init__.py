@@ -1,21 +1,29 @@
-"""Simulation: RK4 on the configuration manifold, closed loops and run metrics.
+"""Simulation: one engine (fixed-step RK4 on the configuration manifold with a ZOH controller), plants, metrics.
 
-``simulate(model, f, q0, v0, duration=..., dt=...)`` integrates any dynamics
-``f(t, q, v, x) -> (a, x_dot)`` (Pinocchio's ``q``, ``v`` plus extra states ``x``);
-:func:`closed_loop` builds ``f`` from a robot and a controller of :mod:`smm_dynamics.control`;
-:mod:`smm_dynamics.sim.metrics` holds the integral metrics of seed 002 Eqs. 228-230.
+* :mod:`smm_dynamics.sim.engine`: the :class:`~smm_dynamics.sim.engine.Plant` protocol and the one
+  driver :func:`~smm_dynamics.sim.engine.run`;
+* :mod:`smm_dynamics.sim.plants`: the coupled SMM plant (multibody + CMG/VSCMG/wheel cluster + base
+  wrench) and the rigid SGCMG satellite;
+* :mod:`smm_dynamics.sim.reference`: adaptive ``solve_ivp`` reference runs of the same plants;
+* ``simulate(model, f, q0, v0, duration=..., dt=...)`` integrates any dynamics
+  ``f(t, q, v, x) -> (a, x_dot)`` through the engine; :func:`closed_loop` builds ``f`` from a robot
+  and a controller of :mod:`smm_dynamics.control`;
+* :mod:`smm_dynamics.sim.metrics`: the integral metrics of Titus 1998 Eqs. 228-230.
 """
 
+from smm_dynamics.sim.engine import Plant, run
 from smm_dynamics.sim.integrate import Dynamics, Trajectory, closed_loop, rk4_step, simulate
 from smm_dynamics.sim.metrics import integral_norm, path_metric, settling_time, torque_metric
 
 __all__ = [
     "Dynamics",
+    "Plant",
     "Trajectory",
     "closed_loop",
     "integral_norm",
     "path_metric",
     "rk4_step",
+    "run",
     "settling_time",
     "simulate",
     "torque_metric",

@@ -1,4 +1,4 @@
-"""Integral metrics of a maneuver (seed 002 Section 5.2, Eqs. 228-230).
+"""Integral metrics of a maneuver (Titus 1998 Section 5.2, Eqs. 228-230).
 
 * time metric (Eq. 228): here the settling time, the first time after which the end-effector
   error stays below a tolerance;
