@@ -225,3 +225,12 @@ def test_rk4_converges_to_the_adaptive_reference_at_fourth_order() -> None:
     assert 12 < errors[0] / errors[1] < 20
     with pytest.raises(InvalidParameter):
         reference_run(PLANT, Q0, V0, X0, duration=1.01, controller=_controller, control_period=0.02)
+
+
+def test_plant_outputs_of_the_wrong_shape_are_named() -> None:
+    class Bad(_Integrator):
+        def rhs(self, t, q, v, x, u):
+            return q, np.zeros(2)
+
+    with pytest.raises(ShapeError, match="x_dot"):
+        run(Bad(), x0=[0.0], duration=0.1, dt=0.01, u0=0.0)

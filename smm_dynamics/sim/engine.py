@@ -205,6 +205,17 @@ def _initial(plant: Plant, q0: Any, v0: Any, x0: Any) -> tuple[np.ndarray, np.nd
     return q, v, x
 
 
+def _check_rhs(plant: Plant, q: np.ndarray, v: np.ndarray, x: np.ndarray, u: Any) -> None:
+    """One evaluation at the initial state: the plant's outputs must have the state's shapes."""
+    out = plant.rhs(0.0, q, v, x, u)
+    if not (isinstance(out, tuple) and len(out) == 2):
+        raise ShapeError("plant.rhs(t, q, v, x, u)", "a pair (a, x_dot)", type(out).__name__)
+    for name, arr, n in (("a", out[0], v.size), ("x_dot", out[1], x.size)):
+        shape = np.shape(arr)
+        if shape != (n,):
+            raise ShapeError(f"plant.rhs(...) {name}", f"({n},)", shape)
+
+
 class _Recorder:
     """Kept samples and observed outputs."""
 
@@ -297,6 +308,10 @@ def run(
     n = max(1, round(T / h))
     rec = _Recorder(observe)
     u = u0 if controller is None else controller(0.0, q, v, x)
+    try:
+        _check_rhs(plant, q, v, x, u)
+    except stop_on:  # the first step meets it again and ends the run with the reason
+        pass
     rec.keep(0.0, q, v, x, u)
     reason: str | None = None
     for i in range(1, n + 1):

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pinocchio as pin
 
-from smm_dynamics.exceptions import SingularConfiguration
+from smm_dynamics.exceptions import ShapeError, SingularConfiguration
 from smm_dynamics.sim import engine
 from smm_dynamics.sim.engine import Trajectory
 
@@ -50,7 +50,10 @@ class FunctionPlant:
     def rhs(self, t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray, u: Any) -> tuple[np.ndarray, np.ndarray]:
         """``f(t, q, v, x)`` as float arrays ``(a (nv,), x_dot (nx,))``."""
         a, xd = self.f(t, q, v, x)
-        return np.asarray(a, dtype=float), np.asarray(xd, dtype=float).reshape(self.nx)
+        xd = np.asarray(xd, dtype=float)
+        if xd.size != self.nx:
+            raise ShapeError("f(t, q, v, x) x_dot", f"({self.nx},)", xd.shape)
+        return np.asarray(a, dtype=float), xd.reshape(self.nx)
 
     def post_step(self, q: np.ndarray, v: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """No normalisation (``q`` stays on its manifold by construction)."""
