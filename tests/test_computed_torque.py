@@ -196,3 +196,18 @@ def test_bad_gains_and_planar_models_raise() -> None:
     planar = smm.load("titus_rr")
     with pytest.raises(InvalidParameter):
         BaseController().feedback(planar, planar.neutral(), np.zeros(planar.nv))
+
+
+@pytest.mark.parametrize("force", [False, True])
+def test_retarget_equals_computed_torque_for_another_wrench(force: bool) -> None:
+    """ControlOutput.retarget (linearity of M a + c = [w; tau]) against a fresh computed_torque."""
+    rng = np.random.default_rng(5)
+    q, v, _ = _random_state(rng)
+    th = rng.normal(size=6)
+    ctrl = BaseController(2.0, 3.0, 4.0 if force else None, 5.0 if force else None)
+    out = coordinated_control(ROBOT, q, v, th, ctrl, control_force=force)
+    w = rng.normal(size=6)
+    tau, a = out.retarget(ROBOT, q, w)
+    tau_ref, a_ref = computed_torque(ROBOT, q, v, th, base_wrench=w)
+    np.testing.assert_allclose(tau, tau_ref, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(a, a_ref, rtol=1e-9, atol=1e-9)

@@ -288,6 +288,7 @@ class ControlOutput:
         feedback: The feedback part ``w_fb`` (6,) (zero in uncontrolled blocks).
         arm_reaction: The arm's wrench on the base ``(F_0, T_0)`` at the resulting motion, (6,).
         acceleration: The resulting ``a`` (nv,).
+        mass_matrix: ``M(q)`` (nv, nv) if it was computed (some base block free), else None.
     """
 
     tau_arm: np.ndarray
@@ -295,6 +296,33 @@ class ControlOutput:
     feedback: np.ndarray
     arm_reaction: np.ndarray
     acceleration: np.ndarray
+    mass_matrix: np.ndarray | None = None
+
+    def retarget(
+        self, robot: SpaceManipulator, q: np.ndarray, wrench: Any, data: pin.Data | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``computed_torque(robot, q, v, theta_ddot, base_wrench=wrench)`` at the same state, by linearity.
+
+        ``M a + c = [w; tau]`` is linear in ``(a, w, tau)``: with the joint accelerations kept,
+        ``a_B' = a_B + M_BB^-1 (w' - w)`` and ``tau' = tau + M_AB (a_B' - a_B)``.
+
+        Args:
+            robot: The SpaceManipulator of the call that made this output.
+            q: Its configuration (nq,) (used only if the mass matrix was not kept).
+            wrench: The base wrench actually applied, base axes, about the base origin (6,).
+            data: Optional work buffer.
+
+        Returns:
+            ``(tau_arm (n_arm,), a (nv,))``, as :func:`computed_torque`.
+        """
+        w = as_shaped(wrench, 6, "wrench")
+        M = self.mass_matrix
+        if M is None:
+            M = pin.crba(robot.model, data if data is not None else robot.create_data(), check_q(robot, q))
+        da = np.linalg.solve(M[:6, :6], w - self.base_wrench)
+        a = self.acceleration.copy()
+        a[:6] += da
+        return self.tau_arm + M[6:, :6] @ da, a
 
 
 def coordinated_control(
@@ -360,4 +388,4 @@ def coordinated_control(
     wrench = np.where(ctrl, tau[:6], given)
     # base body: I_B a_B + v x* I_B v = tau_B + f_ext + (the arm's wrench), as base_reaction_wrench
     reaction = Ib_mat @ a[:6] + gyro - tau[:6] - f_ext
-    return ControlOutput(tau[6:].copy(), wrench, w_fb, reaction, a)
+    return ControlOutput(tau[6:].copy(), wrench, w_fb, reaction, a, M if free.size else None)

@@ -33,12 +33,7 @@ from smm_dynamics import _io
 from smm_dynamics.actuators.thrusters import PulseWidthModulator, allocate, seed003_thrusters
 from smm_dynamics.cmg.steering.weighted_vscmg import WeightedVSCMG
 from smm_dynamics.cmg.vscmg import VSCMGCluster
-from smm_dynamics.control.computed_torque import (
-    BaseController,
-    computed_torque,
-    coordinated_control,
-    quaternion_error,
-)
+from smm_dynamics.control.computed_torque import BaseController, coordinated_control, quaternion_error
 from smm_dynamics.exceptions import InvalidParameter, SMMError
 from smm_dynamics.result import Result, register_plotter
 from smm_dynamics.sim.engine import run
@@ -260,7 +255,7 @@ class _Lemniscate:
         self.k += 1
         u = SMMInput(self.zero_tau, (gd_c - x[n : 2 * n]) / self.dt, od, w_jet)
         wrench, _ = self.plant.base_wrench(v, x, u)
-        tau_arm, _ = computed_torque(self.robot, q, v, th_star, base_wrench=wrench, data=self.data)
+        tau_arm, _ = out.retarget(self.robot, q, wrench, self.data)  # = computed_torque(..., base_wrench=wrench)
         info = {
             "theta_d": th_d, "joint_error": e, "tau_arm": tau_arm, "base_wrench": wrench, "base_command": w_cmd,
             "arm_reaction": out.arm_reaction, "gamma_dot_c": gd_c, "wheel_acceleration": od, "thrust": sigma,

@@ -20,7 +20,9 @@ differential of the exponential keeps fourth order on the non-abelian base group
 full (for a free-flyer only its root block differs from the identity, and ``Jlog6(exp6(w))`` would
 invert it in closed form, 8 us faster per stage): the step keeps the arithmetic of the integrator it
 replaced bit for bit, because the Titus 1998 CMG runs that approach a singularity
-(``titus1998-cmg-step`` at ``K1 = 0.24``) amplify a 1e-22 change into a different stop.
+(``titus1998-cmg-step`` at ``K1 = 0.24``) amplify a 1e-22 change into a different stop. A plant
+whose tree is a free-flyer followed by one-coordinate joints may set ``closed_form_tangent = True``
+(the SMM plant does) to use ``Jlog6(exp6(w))`` on the root block instead (same map to rounding).
 """
 
 from __future__ import annotations
@@ -105,6 +107,7 @@ def rk4_step(
         k4 = rhs(t + dt, q, v, check(x + dt * k3, t), u)[1]
         return plant.post_step(q, v, x + (dt / 6.0) * (k1 + 2.0 * (k2 + k3) + k4))
     q0 = pin.integrate(model, q, np.zeros(model.nv))  # q itself, normalised as the other stages
+    closed_form = getattr(plant, "closed_form_tangent", False)
 
     def stage(w: np.ndarray, vs: np.ndarray, xs: np.ndarray, ts: float) -> tuple[np.ndarray, ...]:
         if not np.isfinite(w.sum() + vs.sum() + xs.sum()):
@@ -115,6 +118,10 @@ def rk4_step(
         a, xd = rhs(ts, pin.integrate(model, q, w), vs, xs, u)
         if not w.any():
             return vs, a, xd
+        if closed_form:
+            wd = vs.copy()
+            wd[:6] = pin.Jlog6(pin.exp6(w[:6])) @ vs[:6]
+            return wd, a, xd
         return np.linalg.solve(pin.dIntegrate(model, q, w, _ARG1), vs), a, xd
 
     k1 = stage(_W0, v, x, t)

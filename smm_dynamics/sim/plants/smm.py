@@ -69,6 +69,11 @@ class SMMPlant:
         self.robot = robot
         self.model = robot.model
         self.data = robot.create_data()
+        # free-flyer root, one-coordinate joints after it: the engine may invert dIntegrate in closed form
+        m = robot.model
+        self.closed_form_tangent = m.joints[1].shortname() == "JointModelFreeFlyer" and all(
+            m.joints[j].nq == m.joints[j].nv for j in range(2, m.njoints)
+        )
         c = robot.cmg if cluster is None else (None if cluster is False else cluster)
         self.devices = None if c is None else DeviceModel(c, wheel_torque)
         self.n = 0 if c is None else c.n
