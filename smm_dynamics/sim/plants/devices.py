@@ -32,6 +32,7 @@ and the gimbal frames' and wheels' offsets from the base centre of mass beyond t
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -43,12 +44,6 @@ __all__ = ["DeviceModel", "WheelTorque"]
 
 #: ``wheel_torque(speed (n,)) -> torque (n,)`` [rad/s -> N m]: extra torque on the wheels (friction).
 WheelTorque = Callable[[np.ndarray], np.ndarray]
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    a0, a1, a2 = a.tolist()
-    b0, b1, b2 = b.tolist()
-    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 class DeviceModel:
@@ -80,8 +75,11 @@ class DeviceModel:
         self.h = np.array(cluster.h)
         self.nx = 3 * n if self.variable_speed else 2 * n
         self.wheel_torque = wheel_torque
-        self._B = np.hstack([self.G, self.H0, self.F0])
-        self._zeros = np.zeros(n)
+        self._cols = [
+            (tuple(self.G[:, i].tolist()), tuple(self.H0[:, i].tolist()), tuple(self.F0[:, i].tolist()),
+             float(self.Icg[i]), float(self.Iws[i]), float(self.h[i]))
+            for i in range(n)
+        ]  # fmt: skip
 
     def split(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(gamma, gamma_dot, h_w)``: angles [rad], rates [rad/s], rotor momenta [N m s], each (n,)."""
@@ -114,6 +112,9 @@ class DeviceModel:
     ) -> tuple[np.ndarray, np.ndarray]:
         """Couple on the base ``-(dh/dt|_B + omega x h)`` [N m] and ``x_dot``.
 
+        Evaluated at every RK4 stage, on plain floats (for n = 4 about a third faster than the
+        same sums with small numpy arrays; :meth:`momentum` is the array form of ``h``).
+
         Args:
             x: Device states.
             omega: Base angular velocity w.r.t. inertial, base axes [rad/s], (3,).
@@ -123,25 +124,27 @@ class DeviceModel:
         Returns:
             ``(couple (3,), x_dot (nx,))``.
         """
-        n = self.n
-        g, gd, hw = self.split(x)
-        c, s = np.cos(g), np.sin(g)
-        # h and dh/dt|_B as combinations of the constant columns [G, H0, F0] (one product)
-        hg = hw * gd
-        hs = self.Iws * omega_dot_w if self.variable_speed else self._zeros
-        K = np.empty((3 * n, 2))
-        K[:n, 0] = self.Icg * gd
-        K[:n, 1] = self.Icg * gamma_ddot
-        K[n : 2 * n, 0] = c * hw
-        K[n : 2 * n, 1] = c * hs - s * hg
-        K[2 * n :, 0] = s * hw
-        K[2 * n :, 1] = s * hs + c * hg
-        h, hdot = (self._B @ K).T
-        if self.variable_speed:
-            xd = np.concatenate([gd, gamma_ddot, omega_dot_w])
-        else:
-            xd = np.concatenate([gd, gamma_ddot])
-        return -(hdot + _cross(omega, h)), xd
+        n, vs = self.n, self.variable_speed
+        xl, gl = x.tolist(), gamma_ddot.tolist()
+        ol = omega_dot_w.tolist() if vs else None
+        w0, w1, w2 = omega.tolist()
+        h0 = h1 = h2 = d0 = d1 = d2 = 0.0
+        for i, (g, a, b, icg, iws, hfix) in enumerate(self._cols):
+            c, s = math.cos(xl[i]), math.sin(xl[i])
+            hw = iws * xl[2 * n + i] if vs else hfix
+            s0, s1, s2 = a[0] * c + b[0] * s, a[1] * c + b[1] * s, a[2] * c + b[2] * s  # spin axis
+            t0, t1, t2 = b[0] * c - a[0] * s, b[1] * c - a[1] * s, b[2] * c - a[2] * s  # torque axis
+            kg, kd, hg = icg * xl[n + i], icg * gl[i], hw * xl[n + i]
+            hs = iws * ol[i] if vs else 0.0
+            h0 += g[0] * kg + s0 * hw
+            h1 += g[1] * kg + s1 * hw
+            h2 += g[2] * kg + s2 * hw
+            d0 += g[0] * kd + s0 * hs + t0 * hg
+            d1 += g[1] * kd + s1 * hs + t1 * hg
+            d2 += g[2] * kd + s2 * hs + t2 * hg
+        couple = np.array([-(d0 + w1 * h2 - w2 * h1), -(d1 + w2 * h0 - w0 * h2), -(d2 + w0 * h1 - w1 * h0)])
+        xd = np.concatenate([x[n : 2 * n], gamma_ddot, omega_dot_w] if vs else [x[n : 2 * n], gamma_ddot])
+        return couple, xd
 
     def motor_torques(
         self, x: np.ndarray, omega: np.ndarray, omega_dot: np.ndarray, gamma_ddot: np.ndarray, omega_dot_w: np.ndarray
