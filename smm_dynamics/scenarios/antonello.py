@@ -12,10 +12,12 @@ weighted pseudoinverse Eqs. 57-60, Table 2 limits, base free to translate); ``th
 (attitude and station keeping by the twelve jets, LP allocation Eqs. 36-39, PWM 50 ms / 15 ms /
 5 ms); ``vscmg-thrusters`` (wheels for the attitude, jets for the force with ``H_t sigma = 0``).
 
-Integration: RK4 (RKMK, :mod:`smm_dynamics.sim.integrate`) on the configuration manifold at 5 ms
-(the PWM resolution) with all inputs held over the step; arm torques from the wrench the actuators
-actually apply in that step, so the joint error obeys Eq. 48 up to the hold. Wheel states are
-integrated with the held rates.
+Integration: the engine (:func:`smm_dynamics.sim.engine.run`, RKMK) at 5 ms (the PWM resolution)
+on the coupled plant :class:`~smm_dynamics.sim.plants.SMMPlant`: the cluster's couple on the base
+is evaluated at every RK4 stage in every mode (the wheels spin at 2500 rpm even when idle), gimbal
+and wheel states are integrated with the multibody. The controller (:class:`_Lemniscate`) is
+sampled every step with a zero-order hold; the arm torques use the wrench the actuators apply at
+the sample, so the joint error obeys Eq. 48 up to the hold.
 """
 
 from __future__ import annotations
