@@ -31,6 +31,7 @@ Torque of the wheels on the satellite, neglecting the gimbal acceleration term a
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -86,7 +87,7 @@ class VSCMGCluster(Cluster):
             the key (``wheel_speed``, ``wheel_inertia[spin]``, ...).
     """
 
-    __slots__ = ("_Icg", "_Ics", "_Ict", "_Iws", "_Omega0", "_gimbal_inertia", "_wheel_inertia")
+    __slots__ = ("_Icg", "_Ics", "_Ict", "_Iws", "_Omega0", "_cols", "_gimbal_inertia", "_wheel_inertia")
 
     def __init__(
         self,
@@ -122,6 +123,12 @@ class VSCMGCluster(Cluster):
         self._Omega0 = Omega0
         for a in (self._Ics, self._Ict, self._Icg):
             a.setflags(write=False)
+        G, H0, F0 = self.gimbal_axes, self.spin_axes0, self.torque_axes0
+        self._cols = tuple(
+            (tuple(G[:, i].tolist()), tuple(H0[:, i].tolist()), tuple(F0[:, i].tolist()),
+             float(Iws[i]), float(self._Ics[i] - self._Ict[i]), float(self._Icg[i]))
+            for i in range(self.n)
+        )  # fmt: skip
 
     @classmethod
     def from_cluster(
@@ -255,19 +262,32 @@ class VSCMGCluster(Cluster):
             ``C`` [N m s], ``(3, n)``; ``D = A_s I_ws`` [kg m^2], ``(3, n)``; ``tau_gy`` [N m],
             ``(3,)``.
         """
-        As, At, Ag = self._axes(gamma)
-        Om = finite_array("wheel_speed", wheel_speed, (self.n,))
-        Iws = self._Iws
-        C = At * (Iws * Om)
-        D = As * Iws
-        if omega_B is None:
-            return C, D, np.zeros(3)
-        w = finite_array("omega_B", omega_B, (3,))
-        Icst = self._Ics - self._Ict
-        W = _skew(w)
-        C = C + At * (Icst * (w @ As)) + As * (Icst * (w @ At)) + W @ (Ag * self._Icg)
-        tau_gy = W @ (As @ (Iws * Om))
-        return C, D, tau_gy
+        n = self.n
+        g = finite_array("gamma", gamma, (n,)).tolist()
+        Om = finite_array("wheel_speed", wheel_speed, (n,)).tolist()
+        w0, w1, w2 = (0.0, 0.0, 0.0) if omega_B is None else finite_array("omega_B", omega_B, (3,)).tolist()
+        # Per wheel on plain floats (about 3x faster than the same products of (3, n) arrays):
+        # C_i = t_i (I_ws Omega_i + I_cst s_i.w) + s_i I_cst t_i.w + I_cg w x g_i, D_i = I_ws s_i.
+        C, D = [], []
+        h0 = h1 = h2 = 0.0
+        for i, (G, A, B, iws, icst, icg) in enumerate(self._cols):
+            co, si = math.cos(g[i]), math.sin(g[i])
+            s0, s1, s2 = A[0] * co + B[0] * si, A[1] * co + B[1] * si, A[2] * co + B[2] * si
+            t0, t1, t2 = B[0] * co - A[0] * si, B[1] * co - A[1] * si, B[2] * co - A[2] * si
+            hw = iws * Om[i]
+            ka = hw + icst * (w0 * s0 + w1 * s1 + w2 * s2)
+            kb = icst * (w0 * t0 + w1 * t1 + w2 * t2)
+            C.append(
+                (
+                    t0 * ka + s0 * kb + icg * (w1 * G[2] - w2 * G[1]),
+                    t1 * ka + s1 * kb + icg * (w2 * G[0] - w0 * G[2]),
+                    t2 * ka + s2 * kb + icg * (w0 * G[1] - w1 * G[0]),
+                )
+            )
+            D.append((s0 * iws, s1 * iws, s2 * iws))
+            h0, h1, h2 = h0 + s0 * hw, h1 + s1 * hw, h2 + s2 * hw
+        tau_gy = np.array([w1 * h2 - w2 * h1, w2 * h0 - w0 * h2, w0 * h1 - w1 * h0])  # w x A_s I_ws Omega
+        return np.array(C).T, np.array(D).T, tau_gy
 
     def torque_on_base(
         self,
