@@ -77,6 +77,19 @@ def _gain(name: str, k: Any, n: int) -> np.ndarray:
 _FEXT: dict[int, pin.StdVec_Force] = {}
 
 
+def _blocks(force: bool, torque: bool) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray]]:
+    """``(controlled mask (6,), free rows, np.ix_ of the free block)`` of the base wrench."""
+    ctrl = np.array([force] * 3 + [torque] * 3)
+    free = np.flatnonzero(~ctrl)
+    ctrl.setflags(write=False)
+    free.setflags(write=False)
+    return ctrl, free, np.ix_(free, free)
+
+
+#: The four actuation patterns of the base (force controlled?, torque controlled?).
+_BLOCKS = {(f, t): _blocks(f, t) for f in (False, True) for t in (False, True)}
+
+
 def _rnea(
     robot: SpaceManipulator, data: pin.Data, q: np.ndarray, v: np.ndarray, a: np.ndarray, w: np.ndarray
 ) -> np.ndarray:
@@ -364,11 +377,11 @@ def coordinated_control(
     data = data if data is not None else robot.create_data()
     given = np.zeros(6) if given_wrench is None else as_shaped(given_wrench, 6, "given_wrench")
     if controller is None:
-        ctrl = np.zeros(6, dtype=bool)
+        ctrl, free, block = _BLOCKS[False, False]
         w_fb = np.zeros(6)
     else:
         force = controller.station_keeping if control_force is None else bool(control_force)
-        ctrl = np.array([force] * 3 + [bool(control_torque)] * 3)
+        ctrl, free, block = _BLOCKS[force, bool(control_torque)]
         w_fb = np.where(ctrl, controller.feedback(robot, q, v), 0.0)
     # controlled blocks: isolated rigid base, I a + v x* I v = w_fb
     Ib, Ib_mat, Ib_inv = _base_inertia(robot)
@@ -378,12 +391,11 @@ def coordinated_control(
     a = np.zeros(robot.nv)
     a[6:] = th
     a[:6] = np.where(ctrl, a_rigid, 0.0)
-    free = np.flatnonzero(~ctrl)
     f_ext = np.where(ctrl, 0.0, given)
     tau = _rnea(robot, data, q, v, a, f_ext)
     if free.size:  # RNEA is linear in a: tau = r + M[:, free] a_free with M_ff a_free = -r_f
         M = pin.crba(robot.model, data, q).copy()  # full symmetric matrix (as mass_matrix)
-        a[free] = np.linalg.solve(M[np.ix_(free, free)], -tau[free])
+        a[free] = np.linalg.solve(M[block], -tau[free])
         tau = tau + M[:, free] @ a[free]
     wrench = np.where(ctrl, tau[:6], given)
     # base body: I_B a_B + v x* I_B v = tau_B + f_ext + (the arm's wrench), as base_reaction_wrench

@@ -225,9 +225,12 @@ class _Lemniscate:
         C, D, tau_gy = self.cluster.control_matrices(gamma, Om, omega)
         tau_ref = -torque - tau_gy  # Eq. 57: G x = -(tau_c + tau_gy)
         gd, od = self.law.command_rates(self.cluster, gamma, tau_ref, 0.0, wheel_speed=Om, omega_B=omega)
-        gd = np.clip(gd, -gd_max, gd_max)
-        od = np.clip(od, -od_max, od_max)
-        od = np.where(np.abs(Om + od * self.dt) > om_max, 0.0, od)
+        if np.abs(gd).max() > gd_max:
+            gd = np.clip(gd, -gd_max, gd_max)
+        if np.abs(od).max() > od_max:
+            od = np.clip(od, -od_max, od_max)
+        if np.abs(Om + od * self.dt).max() > om_max:
+            od = np.where(np.abs(Om + od * self.dt) > om_max, 0.0, od)
         return gd, od, -C @ gd - D @ od - tau_gy
 
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray) -> SMMInput:
