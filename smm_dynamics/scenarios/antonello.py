@@ -127,7 +127,10 @@ def inverse_kinematics(
         if np.linalg.norm(err) < tol:
             return q
         J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)[: err.size, 6:]
-        dth = np.linalg.lstsq(J, err, rcond=None)[0]
+        if J.shape[0] == J.shape[1] and abs(np.linalg.det(J)) > 1e-9:  # pose IK: a square Newton step
+            dth = np.linalg.solve(J, err)
+        else:
+            dth = np.linalg.lstsq(J, err, rcond=None)[0]
         q[7:] += np.clip(dth, -0.3, 0.3)
     raise SMMError(f"inverse kinematics did not converge (error {np.linalg.norm(err):.3g})")
 
