@@ -279,8 +279,10 @@ class BaseController:
         part is zero without station keeping.
         """
         _free_flyer(robot)
-        q = check_q(robot, q)
-        v = as_shaped(v, robot.nv, "v")
+        return self._wrench(robot, check_q(robot, q), as_shaped(v, robot.nv, "v"))
+
+    def _wrench(self, robot: SpaceManipulator, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """:meth:`feedback` on checked arguments."""
         K = self._K
         qe = quaternion_error(q[3:7], K[-2])
         t = -K[0] @ qe[:3] - K[1] @ v[3:6]
@@ -382,7 +384,7 @@ def coordinated_control(
     else:
         force = controller.station_keeping if control_force is None else bool(control_force)
         ctrl, free, block = _BLOCKS[force, bool(control_torque)]
-        w_fb = np.where(ctrl, controller.feedback(robot, q, v), 0.0)
+        w_fb = np.where(ctrl, controller._wrench(robot, q, v), 0.0)
     # controlled blocks: isolated rigid base, I a + v x* I v = w_fb
     Ib, Ib_mat, Ib_inv = _base_inertia(robot)
     vb = pin.Motion(v[:6])

@@ -290,7 +290,8 @@ def run_antonello(p: dict[str, Any], name: str = "") -> Result:
 
     def observe(t: float, qq: np.ndarray, vv: np.ndarray, x: np.ndarray, u: SMMInput) -> dict[str, Any]:
         pin.framesForwardKinematics(robot.model, data, qq)
-        att = 2 * np.arcsin(min(1.0, float(np.linalg.norm(quaternion_error(qq[3:7], q[3:7])[:3]))))
+        e = quaternion_error(qq[3:7], q[3:7])
+        att = 2 * math.asin(min(1.0, math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])))
         return {
             **u.info, "ee_position": data.oMf[fid].translation.copy(), "ee_desired": x_des[round(t / dt)],
             "base_position_error": qq[:3] - q[:3], "base_attitude_error": att,

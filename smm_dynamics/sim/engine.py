@@ -27,6 +27,7 @@ whose tree is a free-flyer followed by one-coordinate joints may set ``closed_fo
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -97,7 +98,7 @@ def rk4_step(
     if model is None:
 
         def check(xs: np.ndarray, ts: float) -> np.ndarray:
-            if not np.isfinite(xs.sum()):
+            if not math.isfinite(xs.sum()):
                 raise FloatingPointError(f"RK4 stage at t = {ts:.6g} s has a non-finite state (the step diverged)")
             return xs
 
@@ -110,7 +111,7 @@ def rk4_step(
     closed_form = getattr(plant, "closed_form_tangent", False)
 
     def stage(w: np.ndarray, vs: np.ndarray, xs: np.ndarray, ts: float) -> tuple[np.ndarray, ...]:
-        if not np.isfinite(w.sum() + vs.sum() + xs.sum()):
+        if not math.isfinite(w.sum() + vs.sum() + xs.sum()):
             raise FloatingPointError(f"RK4 stage at t = {ts:.6g} s has a non-finite state (the step diverged)")
         if w is _W0:
             a, xd = rhs(ts, q0, vs, xs, u)
@@ -325,7 +326,7 @@ def run(
         tk = i * h
         try:
             q_new, v_new, x_new = rk4_step(plant, (i - 1) * h, q, v, x, u, h)
-            finite = np.isfinite(q_new.sum() + v_new.sum() + x_new.sum())
+            finite = math.isfinite(q_new.sum() + v_new.sum() + x_new.sum())
             if finite and controller is not None and i % per == 0 and (control_at_end or i < n):
                 u_new = controller(tk, q_new, v_new, x_new)
             else:

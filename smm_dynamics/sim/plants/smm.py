@@ -83,6 +83,7 @@ class SMMPlant:
         self._fext = pin.StdVec_Force()
         self._fext.extend(pin.Force.Zero() for _ in range(robot.model.njoints))
         self._f_base = self._fext[1]  # a reference into the vector, updated in place
+        self._last: SMMInput | None = None
 
     def input(
         self,
@@ -131,7 +132,9 @@ class SMMPlant:
         """``(a (nv,), x_dot (nx,))``: ABA with the devices' couple and the external base wrench."""
         w, xd = self.base_wrench(v, x, u)
         self._f_base.vector = w
-        self._tau[6:] = u.tau
+        if u is not self._last:  # the input is held over the stages of a step
+            self._tau[6:] = u.tau
+            self._last = u
         return pin.aba(self.model, self.data, q, v, self._tau, self._fext).copy(), xd
 
     def post_step(self, q: np.ndarray, v: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
