@@ -107,36 +107,36 @@ def rk4_step(
         k3 = rhs(t + h2, q, v, check(x + h2 * k2, t), u)[1]
         k4 = rhs(t + dt, q, v, check(x + dt * k3, t), u)[1]
         return plant.post_step(q, v, x + (dt / 6.0) * (k1 + 2.0 * (k2 + k3) + k4))
-    q0 = pin.integrate(model, q, np.zeros(model.nv))  # q itself, normalised as the other stages
+    nv = model.nv
+    q0 = pin.integrate(model, q, np.zeros(nv))  # q itself, normalised as the other stages
     closed_form = getattr(plant, "closed_form_tangent", False)
 
-    def stage(w: np.ndarray, vs: np.ndarray, xs: np.ndarray, ts: float) -> tuple[np.ndarray, ...]:
-        if not math.isfinite(w.sum() + vs.sum() + xs.sum()):
+    # The stages work on y = [w, v, x] and k = [w_dot, a, x_dot] in one vector (the same
+    # element-wise arithmetic as three vectors, with a third of the array operations).
+    def stage(y: np.ndarray, ts: float) -> np.ndarray:
+        if not math.isfinite(y.sum()):
             raise FloatingPointError(f"RK4 stage at t = {ts:.6g} s has a non-finite state (the step diverged)")
-        if w is _W0:
-            a, xd = rhs(ts, q0, vs, xs, u)
-            return vs, a, xd
-        a, xd = rhs(ts, pin.integrate(model, q, w), vs, xs, u)
+        w, vs, xs = y[:nv], y[nv : 2 * nv], y[2 * nv :]
         if not w.any():
-            return vs, a, xd
+            a, xd = rhs(ts, q0, vs, xs, u)
+            return np.concatenate([vs, a, xd])
+        a, xd = rhs(ts, pin.integrate(model, q, w), vs, xs, u)
         if closed_form:
             wd = vs.copy()
             wd[:6] = pin.Jlog6(pin.exp6(w[:6])) @ vs[:6]
-            return wd, a, xd
-        return np.linalg.solve(pin.dIntegrate(model, q, w, _ARG1), vs), a, xd
+        else:
+            wd = np.linalg.solve(pin.dIntegrate(model, q, w, _ARG1), vs)
+        return np.concatenate([wd, a, xd])
 
-    k1 = stage(_W0, v, x, t)
-    k2 = stage(h2 * k1[0], v + h2 * k1[1], x + h2 * k1[2], t + h2)
-    k3 = stage(h2 * k2[0], v + h2 * k2[1], x + h2 * k2[2], t + h2)
-    k4 = stage(dt * k3[0], v + dt * k3[1], x + dt * k3[2], t + dt)
-    s = dt / 6.0
-    w = s * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
-    v_new = v + s * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
-    x_new = x + s * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2])
-    return plant.post_step(pin.integrate(model, q, w), v_new, x_new)
+    y0 = np.concatenate([np.zeros(nv), v, x])
+    k1 = stage(y0, t)
+    k2 = stage(y0 + h2 * k1, t + h2)
+    k3 = stage(y0 + h2 * k2, t + h2)
+    k4 = stage(y0 + dt * k3, t + dt)
+    y = y0 + (dt / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+    return plant.post_step(pin.integrate(model, q, y[:nv]), y[nv : 2 * nv].copy(), y[2 * nv :].copy())
 
 
-_W0 = np.zeros(0)  # sentinel "w = 0" (the first stage): q itself, w_dot = v
 _ARG1 = pin.ArgumentPosition.ARG1
 
 
