@@ -207,7 +207,7 @@ def test_pluggable_wheel_friction_decays_an_unpowered_wheel_and_conserves_moment
     I_ws = ROBOT.cmg.wheel_spin_inertia
     exact = (ROBOT.cmg.wheel_speed + f / c) * np.exp(-c * tr.t[:, None] / I_ws) - f / c
     np.testing.assert_allclose(tr.x[:, 2 * N :], exact, rtol=1e-9)
-    assert tr.x[-1, 2 * N] < 0.8 * tr.x[0, 2 * N]  # a real decay (22 % in 5 s)
+    assert tr.x[-1, 2 * N] < 0.8 * tr.x[0, 2 * N]  # a real decay (21 % in 5 s)
     L = tr.outputs["L"]
     assert np.abs(L - L[0]).max() <= 1e-6 * np.linalg.norm(L[0])
     assert np.linalg.norm(tr.v[-1, 3:6]) > 0.05  # the base took the momentum
