@@ -211,6 +211,10 @@ def test_pluggable_wheel_friction_decays_an_unpowered_wheel_and_conserves_moment
     L = tr.outputs["L"]
     assert np.abs(L - L[0]).max() <= 1e-6 * np.linalg.norm(L[0])
     assert np.linalg.norm(tr.v[-1, 3:6]) > 0.05  # the base took the momentum
+    with pytest.raises(ShapeError):
+        SMMPlant(ROBOT, wheel_torque=lambda speed: np.zeros(3))
+    with pytest.raises(InvalidParameter):
+        SMMPlant(smm.load("titus_elbow"), wheel_torque=friction)
 
 
 def test_rk4_converges_to_the_adaptive_reference_at_fourth_order() -> None:

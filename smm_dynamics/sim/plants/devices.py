@@ -39,6 +39,7 @@ import numpy as np
 
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.vscmg import VSCMGCluster
+from smm_dynamics.exceptions import InvalidParameter, ShapeError
 
 __all__ = ["DeviceModel", "WheelTorque"]
 
@@ -57,6 +58,10 @@ class DeviceModel:
         cluster: The cluster (axes in base axes).
         wheel_torque: Optional ``(speed (n,)) -> torque (n,)`` [N m] on the wheels beyond the
             commanded acceleration (friction); VSCMG only.
+
+    Raises:
+        InvalidParameter: ``wheel_torque`` with a constant-speed cluster.
+        ShapeError: ``wheel_torque`` does not return ``(n,)``.
     """
 
     def __init__(self, cluster: Cluster, wheel_torque: WheelTorque | None = None) -> None:
@@ -74,6 +79,12 @@ class DeviceModel:
             self.Iws = np.zeros(n)
         self.h = np.array(cluster.h)
         self.nx = 3 * n if self.variable_speed else 2 * n
+        if wheel_torque is not None:  # checked once: a callable (n,) -> (n,) on a variable-speed cluster
+            if not self.variable_speed:
+                raise InvalidParameter("wheel_torque", "given", "a constant-speed Cluster has no wheel states")
+            shape = np.shape(wheel_torque(np.zeros(n)))
+            if shape != (n,):
+                raise ShapeError("wheel_torque(speed)", f"({n},)", shape)
         self.wheel_torque = wheel_torque
         self._cols = [
             (tuple(self.G[:, i].tolist()), tuple(self.H0[:, i].tolist()), tuple(self.F0[:, i].tolist()),
