@@ -119,6 +119,25 @@ def _base_inertia(robot: SpaceManipulator) -> tuple[pin.Inertia, np.ndarray, np.
     return entry[1], entry[2], entry[3]
 
 
+def _gyroscopic(twist: np.ndarray, momentum: np.ndarray) -> np.ndarray:
+    """``v x* (I v)``: the spatial cross product of a twist ``[v, w]`` with a momentum ``[p, L]``, (6,).
+
+    ``[w x p, w x L + v x p]`` on floats (Pinocchio's ``Motion.cross(Force)``, without two wrappers).
+    """
+    v0, v1, v2, w0, w1, w2 = twist.tolist()
+    p0, p1, p2, l0, l1, l2 = momentum.tolist()
+    return np.array(
+        [
+            w1 * p2 - w2 * p1,
+            w2 * p0 - w0 * p2,
+            w0 * p1 - w1 * p0,
+            w1 * l2 - w2 * l1 + v1 * p2 - v2 * p1,
+            w2 * l0 - w0 * l2 + v2 * p0 - v0 * p2,
+            w0 * l1 - w1 * l0 + v0 * p1 - v1 * p0,
+        ]
+    )
+
+
 def _free_flyer(robot: SpaceManipulator) -> None:
     if robot.planar:
         raise InvalidParameter("robot", robot.name, "base control needs a free-flyer (spatial) root")
@@ -386,9 +405,8 @@ def coordinated_control(
         ctrl, free, block = _BLOCKS[force, bool(control_torque)]
         w_fb = np.where(ctrl, controller._wrench(robot, q, v), 0.0)
     # controlled blocks: isolated rigid base, I a + v x* I v = w_fb
-    Ib, Ib_mat, Ib_inv = _base_inertia(robot)
-    vb = pin.Motion(v[:6])
-    gyro = vb.cross(Ib * vb).vector
+    _, Ib_mat, Ib_inv = _base_inertia(robot)
+    gyro = _gyroscopic(v[:6], Ib_mat @ v[:6])
     a_rigid = Ib_inv @ (w_fb - gyro)
     a = np.zeros(robot.nv)
     a[6:] = th
