@@ -42,7 +42,6 @@ __all__ = [
     "kinds",
     "pwm_on_times",
     "rigid_axis_limit_cycle",
-    "seed003_thrusters",
     "thruster_mapping",
 ]
 
@@ -102,7 +101,6 @@ REGISTRY: dict[str, ActuatorKind] = {
                 "allocate",
                 "antonello_thrusters",
                 "pwm_on_times",
-                "seed003_thrusters",
                 "thruster_mapping",
             ),
             _P + "schmitt_trigger": ("LimitCycle", "SchmittTrigger", "rigid_axis_limit_cycle"),

@@ -40,7 +40,6 @@ __all__ = [
     "allocate",
     "antonello_thrusters",
     "pwm_on_times",
-    "seed003_thrusters",
     "thruster_mapping",
 ]
 
@@ -191,10 +190,6 @@ def antonello_thrusters(
                 pos.append(-d * size / 2 + side * offset * eye[j])
                 dirs.append(d)
     return ThrusterSet(np.array(pos), np.array(dirs), np.full(12, max_thrust), np.full(12, min_thrust))
-
-
-#: Former name of :func:`antonello_thrusters`, kept for existing callers.
-seed003_thrusters = antonello_thrusters
 
 
 @dataclass(frozen=True, eq=False)

@@ -1,8 +1,8 @@
-"""Variable-speed CMG (VSCMG) clusters: Antonello et al., Eqs. 40-43 and 51-53.
+"""Variable-speed CMG (VSCMG) clusters: Antonello et al. 2019 Eqs. 40-43 and 51-53.
 
 A :class:`VSCMGCluster` is a :class:`~smm_dynamics.cmg.cluster.Cluster` (same gimbal geometry;
 its constant-speed momentum ``h = I_ws Omega_0`` uses the nominal wheel speeds) plus the wheel and
-gimbal inertias, so that the wheel speeds ``Omega`` become state. Notation of Antonello et al. (all vectors
+gimbal inertias, so that the wheel speeds ``Omega`` become state. Notation of Antonello et al. 2019 (all vectors
 in base axes, ``[x]^d`` the diagonal matrix of ``x``):
 
 * ``A_s``, ``A_t``, ``A_g``: spin, torque and gimbal unit axes, ``(3, n)``
@@ -21,7 +21,7 @@ It is exactly ``d/dt|_B H + w x H = M_ext`` for the body-frame momentum
 ``H = J w + A_g I_cg gd + A_s I_ws Omega`` (the first term is ``J_dot w``); CMG mode (Eq. 42) is
 ``Omega_dot = 0`` and RW mode (Eq. 43) ``gd = gdd = 0``.
 
-Torque of the wheels on the satellite, neglecting the gimbal acceleration term as Antonello et al. do
+Torque of the wheels on the satellite, neglecting the gimbal acceleration term as Antonello et al. 2019 do
 (Eqs. 51-53)::
 
     tau_wh = -C gd - D Omega_dot - tau_gy
@@ -31,6 +31,7 @@ Torque of the wheels on the satellite, neglecting the gimbal acceleration term a
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -86,7 +87,7 @@ class VSCMGCluster(Cluster):
             the key (``wheel_speed``, ``wheel_inertia[spin]``, ...).
     """
 
-    __slots__ = ("_Icg", "_Ics", "_Ict", "_Iws", "_Omega0", "_gimbal_inertia", "_wheel_inertia")
+    __slots__ = ("_Icg", "_Ics", "_Ict", "_Iws", "_Omega0", "_cols", "_gimbal_inertia", "_wheel_inertia")
 
     def __init__(
         self,
@@ -122,6 +123,12 @@ class VSCMGCluster(Cluster):
         self._Omega0 = Omega0
         for a in (self._Ics, self._Ict, self._Icg):
             a.setflags(write=False)
+        G, H0, F0 = self.gimbal_axes, self.spin_axes0, self.torque_axes0
+        self._cols = tuple(
+            (tuple(G[:, i].tolist()), tuple(H0[:, i].tolist()), tuple(F0[:, i].tolist()),
+             float(Iws[i]), float(self._Ics[i] - self._Ict[i]), float(self._Icg[i]))
+            for i in range(self.n)
+        )  # fmt: skip
 
     @classmethod
     def from_cluster(
@@ -244,7 +251,7 @@ class VSCMGCluster(Cluster):
     def control_matrices(
         self, gamma: np.ndarray, wheel_speed: np.ndarray, omega_B: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(C, D, tau_gy)`` of Antonello et al., Eqs. 51-53.
+        """``(C, D, tau_gy)`` of Antonello et al. 2019 Eqs. 51-53.
 
         Args:
             gamma: Gimbal angles [rad], ``(n,)``.
@@ -255,19 +262,32 @@ class VSCMGCluster(Cluster):
             ``C`` [N m s], ``(3, n)``; ``D = A_s I_ws`` [kg m^2], ``(3, n)``; ``tau_gy`` [N m],
             ``(3,)``.
         """
-        As, At, Ag = self._axes(gamma)
-        Om = finite_array("wheel_speed", wheel_speed, (self.n,))
-        Iws = self._Iws
-        C = At * (Iws * Om)
-        D = As * Iws
-        if omega_B is None:
-            return C, D, np.zeros(3)
-        w = finite_array("omega_B", omega_B, (3,))
-        Icst = self._Ics - self._Ict
-        W = _skew(w)
-        C = C + At * (Icst * (w @ As)) + As * (Icst * (w @ At)) + W @ (Ag * self._Icg)
-        tau_gy = W @ (As @ (Iws * Om))
-        return C, D, tau_gy
+        n = self.n
+        g = finite_array("gamma", gamma, (n,)).tolist()
+        Om = finite_array("wheel_speed", wheel_speed, (n,)).tolist()
+        w0, w1, w2 = (0.0, 0.0, 0.0) if omega_B is None else finite_array("omega_B", omega_B, (3,)).tolist()
+        # Per wheel on plain floats (about 3x faster than the same products of (3, n) arrays):
+        # C_i = t_i (I_ws Omega_i + I_cst s_i.w) + s_i I_cst t_i.w + I_cg w x g_i, D_i = I_ws s_i.
+        C, D = [], []
+        h0 = h1 = h2 = 0.0
+        for i, (G, A, B, iws, icst, icg) in enumerate(self._cols):
+            co, si = math.cos(g[i]), math.sin(g[i])
+            s0, s1, s2 = A[0] * co + B[0] * si, A[1] * co + B[1] * si, A[2] * co + B[2] * si
+            t0, t1, t2 = B[0] * co - A[0] * si, B[1] * co - A[1] * si, B[2] * co - A[2] * si
+            hw = iws * Om[i]
+            ka = hw + icst * (w0 * s0 + w1 * s1 + w2 * s2)
+            kb = icst * (w0 * t0 + w1 * t1 + w2 * t2)
+            C.append(
+                (
+                    t0 * ka + s0 * kb + icg * (w1 * G[2] - w2 * G[1]),
+                    t1 * ka + s1 * kb + icg * (w2 * G[0] - w0 * G[2]),
+                    t2 * ka + s2 * kb + icg * (w0 * G[1] - w1 * G[0]),
+                )
+            )
+            D.append((s0 * iws, s1 * iws, s2 * iws))
+            h0, h1, h2 = h0 + s0 * hw, h1 + s1 * hw, h2 + s2 * hw
+        tau_gy = np.array([w1 * h2 - w2 * h1, w2 * h0 - w0 * h2, w0 * h1 - w1 * h0])  # w x A_s I_ws Omega
+        return np.array(C).T, np.array(D).T, tau_gy
 
     def torque_on_base(
         self,
@@ -277,9 +297,9 @@ class VSCMGCluster(Cluster):
         wheel_acceleration: np.ndarray,
         omega_B: np.ndarray | None = None,
     ) -> np.ndarray:
-        """Torque of the cluster on the spacecraft, Antonello et al., Eq. 52: ``-C gd - D Omega_dot - tau_gy``.
+        """Torque of the cluster on the spacecraft, Antonello et al. 2019 Eq. 52: ``-C gd - D Omega_dot - tau_gy``.
 
-        Neglects the gimbal-acceleration term ``A_g I_cg gdd`` (as Antonello et al. do).
+        Neglects the gimbal-acceleration term ``A_g I_cg gdd`` (as Antonello et al. 2019 do).
 
         Args:
             gamma: Gimbal angles [rad], ``(n,)``.
@@ -305,7 +325,7 @@ class VSCMGCluster(Cluster):
     ) -> np.ndarray:
         """Steering reference ``tau_ref = -torque_on_base - tau_gy`` (so that ``G x = tau_ref``).
 
-        The VSCMG analogue of :meth:`Cluster.reference_from_base_torque` (Antonello et al., Eq. 57 reads
+        The VSCMG analogue of :meth:`Cluster.reference_from_base_torque` (Antonello et al. 2019 Eq. 57 reads
         ``x = -G^+ (tau_c + tau_gy) = G^+ tau_ref``).
 
         Args:

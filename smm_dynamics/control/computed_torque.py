@@ -1,6 +1,6 @@
 """Computed-torque arm control on the floating base, quaternion base attitude and station keeping.
 
-Antonello et al. (Antonello, Valverde, Tsiotras), Sec. VI. State convention: Pinocchio's ``q``, ``v``
+Antonello, Valverde and Tsiotras (2019), Sec. VI. State convention: Pinocchio's ``q``, ``v``
 of ``robot.model`` (free-flyer ``v = [v_B, omega_B, theta_dot]``, base axes).
 
 **Arm (Eqs. 44-48).** Antonello et al.'s law ``tau = M (K_p e + K_d e_dot + theta_ddot_d) + C`` uses the arm
@@ -36,14 +36,14 @@ Blocks of the base wrench that no actuator provides (e.g. the force with wheels 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
 
 from smm_dynamics._checks import as_shaped, check_q
-from smm_dynamics.dynamics import inverse_dynamics, mass_matrix
+from smm_dynamics.dynamics import inverse_dynamics
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 
 if TYPE_CHECKING:
@@ -74,6 +74,70 @@ def _gain(name: str, k: Any, n: int) -> np.ndarray:
     return K
 
 
+_FEXT: dict[int, pin.StdVec_Force] = {}
+
+
+def _blocks(force: bool, torque: bool) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray]]:
+    """``(controlled mask (6,), free rows, np.ix_ of the free block)`` of the base wrench."""
+    ctrl = np.array([force] * 3 + [torque] * 3)
+    free = np.flatnonzero(~ctrl)
+    ctrl.setflags(write=False)
+    free.setflags(write=False)
+    return ctrl, free, np.ix_(free, free)
+
+
+#: The four actuation patterns of the base (force controlled?, torque controlled?).
+_BLOCKS = {(f, t): _blocks(f, t) for f in (False, True) for t in (False, True)}
+
+
+def _rnea(
+    robot: SpaceManipulator, data: pin.Data, q: np.ndarray, v: np.ndarray, a: np.ndarray, w: np.ndarray
+) -> np.ndarray:
+    """``M a + c - J_B^T w`` (RNEA) with one reused force vector per tree size (only entry 1 is set)."""
+    model = robot.model
+    fext = _FEXT.get(model.njoints)
+    if fext is None:
+        fext = _FEXT[model.njoints] = pin.StdVec_Force()
+        fext.extend(pin.Force.Zero() for _ in range(model.njoints))
+    fext[1].vector = w
+    out = pin.rnea(model, data, q, v, a, fext).copy()
+    if not np.isfinite(out.sum()):
+        raise InvalidParameter("q/v/theta_ddot/base_wrench", "non-finite", "inverse dynamics is not finite")
+    return out
+
+
+_BASE: dict[int, tuple[pin.Model, pin.Inertia, np.ndarray, np.ndarray]] = {}
+
+
+def _base_inertia(robot: SpaceManipulator) -> tuple[pin.Inertia, np.ndarray, np.ndarray]:
+    """The base body's spatial inertia, its 6x6 matrix and that matrix's inverse, computed once per model."""
+    entry = _BASE.get(id(robot.model))
+    Ib = robot.base_inertia
+    if entry is None or entry[0] is not robot.model or entry[1] != Ib:  # (an edited model is recomputed)
+        m = Ib.matrix()
+        entry = _BASE[id(robot.model)] = (robot.model, Ib.copy(), m, np.linalg.inv(m))
+    return entry[1], entry[2], entry[3]
+
+
+def _gyroscopic(twist: np.ndarray, momentum: np.ndarray) -> np.ndarray:
+    """``v x* (I v)``: the spatial cross product of a twist ``[v, w]`` with a momentum ``[p, L]``, (6,).
+
+    ``[w x p, w x L + v x p]`` on floats (Pinocchio's ``Motion.cross(Force)``, without two wrappers).
+    """
+    v0, v1, v2, w0, w1, w2 = twist.tolist()
+    p0, p1, p2, l0, l1, l2 = momentum.tolist()
+    return np.array(
+        [
+            w1 * p2 - w2 * p1,
+            w2 * p0 - w0 * p2,
+            w0 * p1 - w1 * p0,
+            w1 * l2 - w2 * l1 + v1 * p2 - v2 * p1,
+            w2 * l0 - w0 * l2 + v2 * p0 - v0 * p2,
+            w0 * l1 - w1 * l0 + v0 * p1 - v1 * p0,
+        ]
+    )
+
+
 def _free_flyer(robot: SpaceManipulator) -> None:
     if robot.planar:
         raise InvalidParameter("robot", robot.name, "base control needs a free-flyer (spatial) root")
@@ -82,7 +146,7 @@ def _free_flyer(robot: SpaceManipulator) -> None:
 def base_reaction_wrench(
     robot: SpaceManipulator, q: Any, v: Any, a: Any, *, data: pin.Data | None = None
 ) -> np.ndarray:
-    """Wrench the arm exerts on the base for the motion ``(q, v, a)`` (Antonello et al. ``-f_0, -t_0``).
+    """Wrench the arm exerts on the base for the motion ``(q, v, a)`` (Antonello et al. 2019 ``-f_0, -t_0``).
 
     Args:
         robot: The SpaceManipulator.
@@ -146,11 +210,12 @@ def computed_torque(
         tau = inverse_dynamics(robot, q, v, a, data=data)
     else:
         w = np.zeros(6) if base_wrench is None else as_shaped(base_wrench, 6, "base_wrench")
-        # base rows of M a + c - J_B^T w at a_base = 0, then M_bb a_b = -(those rows)
-        r = inverse_dynamics(robot, q, v, a, w, data=data)[:nb]
-        M = mass_matrix(robot, q, data=data)
-        a[:nb] = np.linalg.solve(M[:nb, :nb], -r)
-        tau = inverse_dynamics(robot, q, v, a, w, data=data)
+        # r = M a + c - J_B^T w at a_base = 0; then M_bb a_b = -r_b and, RNEA being linear in a,
+        # tau = r + M[:, :nb] a_b (one RNEA and one CRBA)
+        r = _rnea(robot, data, q, v, a, w)
+        M = pin.crba(robot.model, data, q).copy()  # full symmetric matrix (as mass_matrix)
+        a[:nb] = np.linalg.solve(M[:nb, :nb], -r[:nb])
+        tau = r + M[:, :nb] @ a[:nb]
     return tau[nb:].copy(), a
 
 
@@ -158,12 +223,20 @@ def quaternion_multiply(p: Any, q: Any) -> np.ndarray:
     """Hamilton product ``p (x) q`` of quaternions in Pinocchio's order ``[x, y, z, w]``, (4,)."""
     p = np.asarray(p, dtype=float)
     q = np.asarray(q, dtype=float)
-    pv, pw, qv, qw = p[:3], p[3], q[:3], q[3]
-    return np.concatenate([pw * qv + qw * pv + np.cross(pv, qv), [pw * qw - pv @ qv]])
+    p0, p1, p2, pw = p.tolist()
+    q0, q1, q2, qw = q.tolist()
+    return np.array(
+        [
+            pw * q0 + qw * p0 + p1 * q2 - p2 * q1,
+            pw * q1 + qw * p1 + p2 * q0 - p0 * q2,
+            pw * q2 + qw * p2 + p0 * q1 - p1 * q0,
+            pw * qw - p0 * q0 - p1 * q1 - p2 * q2,
+        ]
+    )
 
 
 def quaternion_error(q_base: Any, q_desired: Any) -> np.ndarray:
-    """Attitude error ``q_B/D = q_D^* (x) q_B`` (Antonello et al., Eq. 62), ``[x, y, z, w]`` with ``w >= 0``.
+    """Attitude error ``q_B/D = q_D^* (x) q_B`` (Antonello et al. 2019 Eq. 62), ``[x, y, z, w]`` with ``w >= 0``.
 
     Args:
         q_base: Base attitude (base-to-world), ``[qx, qy, qz, qw]``.
@@ -180,9 +253,9 @@ def quaternion_error(q_base: Any, q_desired: Any) -> np.ndarray:
 
 @dataclass(frozen=True)
 class BaseController:
-    """Antonello et al. base feedback (Eqs. 61, 64-67): quaternion attitude law and station keeping.
+    """Antonello et al. 2019 base feedback (Eqs. 61, 64-67): quaternion attitude law and station keeping.
 
-    Gains are scalars, diagonals (3,) or SPD (3, 3) matrices.
+    Gains are scalars, diagonals (3,) or SPD (3, 3) matrices, validated once at construction.
 
     Attributes:
         k_attitude: ``K21`` (``K1`` in Eq. 61) [N m].
@@ -199,6 +272,18 @@ class BaseController:
     k_velocity: Any = None
     orientation: Any = (0.0, 0.0, 0.0, 1.0)
     position: Any = (0.0, 0.0, 0.0)
+    _K: tuple[np.ndarray, ...] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        """Validate the gains and targets once (:class:`InvalidParameter`, :class:`ShapeError`)."""
+        K = [_gain("k_attitude", self.k_attitude, 3), _gain("k_rate", self.k_rate, 3)]
+        if self.station_keeping:
+            K += [_gain("k_position", self.k_position, 3), _gain("k_velocity", self.k_velocity, 3)]
+        qd = as_shaped(self.orientation, 4, "orientation")
+        K += [qd, as_shaped(self.position, 3, "position")]
+        if not (np.all(np.isfinite(K[-1])) and np.all(np.isfinite(qd))):
+            raise InvalidParameter("orientation/position", (self.orientation, self.position), "must be finite")
+        object.__setattr__(self, "_K", tuple(K))
 
     @property
     def station_keeping(self) -> bool:
@@ -209,19 +294,21 @@ class BaseController:
         """Feedback wrench without the arm feedforward, base axes, about the base origin, (6,).
 
         ``[-K11 R^T (p - p_d) - K12 v_B ; -K21 qbar_B/D - K22 omega_B]`` (desired velocities zero:
-        station keeping and a stationary attitude reference, as in Antonello et al., Sec. VII); the force
+        station keeping and a stationary attitude reference, as in Antonello et al. 2019 Sec. VII); the force
         part is zero without station keeping.
         """
         _free_flyer(robot)
-        q = check_q(robot, q)
-        v = as_shaped(v, robot.nv, "v")
-        qe = quaternion_error(q[3:7], np.asarray(self.orientation, dtype=float))
-        t = -_gain("k_attitude", self.k_attitude, 3) @ qe[:3] - _gain("k_rate", self.k_rate, 3) @ v[3:6]
+        return self._wrench(robot, check_q(robot, q), as_shaped(v, robot.nv, "v"))
+
+    def _wrench(self, robot: SpaceManipulator, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """:meth:`feedback` on checked arguments."""
+        K = self._K
+        qe = quaternion_error(q[3:7], K[-2])
+        t = -K[0] @ qe[:3] - K[1] @ v[3:6]
         f = np.zeros(3)
         if self.station_keeping:
             R = robot.base_rotation(q)
-            dp = R.T @ (q[:3] - np.asarray(self.position, dtype=float))
-            f = -_gain("k_position", self.k_position, 3) @ dp - _gain("k_velocity", self.k_velocity, 3) @ v[:3]
+            f = -K[2] @ (R.T @ (q[:3] - K[-1])) - K[3] @ v[:3]
         return np.concatenate([f, t])
 
 
@@ -235,6 +322,7 @@ class ControlOutput:
         feedback: The feedback part ``w_fb`` (6,) (zero in uncontrolled blocks).
         arm_reaction: The arm's wrench on the base ``(F_0, T_0)`` at the resulting motion, (6,).
         acceleration: The resulting ``a`` (nv,).
+        mass_matrix: ``M(q)`` (nv, nv) if it was computed (some base block free), else None.
     """
 
     tau_arm: np.ndarray
@@ -242,6 +330,33 @@ class ControlOutput:
     feedback: np.ndarray
     arm_reaction: np.ndarray
     acceleration: np.ndarray
+    mass_matrix: np.ndarray | None = None
+
+    def retarget(
+        self, robot: SpaceManipulator, q: np.ndarray, wrench: Any, data: pin.Data | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``computed_torque(robot, q, v, theta_ddot, base_wrench=wrench)`` at the same state, by linearity.
+
+        ``M a + c = [w; tau]`` is linear in ``(a, w, tau)``: with the joint accelerations kept,
+        ``a_B' = a_B + M_BB^-1 (w' - w)`` and ``tau' = tau + M_AB (a_B' - a_B)``.
+
+        Args:
+            robot: The SpaceManipulator of the call that made this output.
+            q: Its configuration (nq,) (used only if the mass matrix was not kept).
+            wrench: The base wrench actually applied, base axes, about the base origin (6,).
+            data: Optional work buffer.
+
+        Returns:
+            ``(tau_arm (n_arm,), a (nv,))``, as :func:`computed_torque`.
+        """
+        w = as_shaped(wrench, 6, "wrench")
+        M = self.mass_matrix
+        if M is None:
+            M = pin.crba(robot.model, data if data is not None else robot.create_data(), check_q(robot, q))
+        da = np.linalg.solve(M[:6, :6], w - self.base_wrench)
+        a = self.acceleration.copy()
+        a[:6] += da
+        return self.tau_arm + M[6:, :6] @ da, a
 
 
 def coordinated_control(
@@ -256,7 +371,7 @@ def coordinated_control(
     given_wrench: Any = None,
     data: pin.Data | None = None,
 ) -> ControlOutput:
-    """Computed torque for the arm plus the Antonello et al. base law with exact arm feedforward.
+    """Computed torque for the arm plus the Antonello et al. 2019 base law with exact arm feedforward.
 
     In the controlled blocks the base moves as the isolated rigid base body under the feedback
     wrench ``w_fb`` of ``controller``; the other blocks carry ``given_wrench`` (e.g. zero force
@@ -283,25 +398,26 @@ def coordinated_control(
     data = data if data is not None else robot.create_data()
     given = np.zeros(6) if given_wrench is None else as_shaped(given_wrench, 6, "given_wrench")
     if controller is None:
-        ctrl = np.zeros(6, dtype=bool)
+        ctrl, free, block = _BLOCKS[False, False]
         w_fb = np.zeros(6)
     else:
         force = controller.station_keeping if control_force is None else bool(control_force)
-        ctrl = np.array([force] * 3 + [bool(control_torque)] * 3)
-        w_fb = np.where(ctrl, controller.feedback(robot, q, v), 0.0)
+        ctrl, free, block = _BLOCKS[force, bool(control_torque)]
+        w_fb = np.where(ctrl, controller._wrench(robot, q, v), 0.0)
     # controlled blocks: isolated rigid base, I a + v x* I v = w_fb
-    Ib = robot.base_inertia
-    vb = pin.Motion(v[:6])
-    a_rigid = np.linalg.solve(Ib.matrix(), w_fb - vb.cross(Ib * vb).vector)
+    _, Ib_mat, Ib_inv = _base_inertia(robot)
+    gyro = _gyroscopic(v[:6], Ib_mat @ v[:6])
+    a_rigid = Ib_inv @ (w_fb - gyro)
     a = np.zeros(robot.nv)
     a[6:] = th
     a[:6] = np.where(ctrl, a_rigid, 0.0)
-    free = np.flatnonzero(~ctrl)
-    if free.size:
-        r = inverse_dynamics(robot, q, v, a, np.where(ctrl, 0.0, given), data=data)
-        M = mass_matrix(robot, q, data=data)
-        a[free] = np.linalg.solve(M[np.ix_(free, free)], -r[free])
-    tau = inverse_dynamics(robot, q, v, a, np.where(ctrl, 0.0, given), data=data)
+    f_ext = np.where(ctrl, 0.0, given)
+    tau = _rnea(robot, data, q, v, a, f_ext)
+    if free.size:  # RNEA is linear in a: tau = r + M[:, free] a_free with M_ff a_free = -r_f
+        M = pin.crba(robot.model, data, q).copy()  # full symmetric matrix (as mass_matrix)
+        a[free] = np.linalg.solve(M[block], -tau[free])
+        tau = tau + M[:, free] @ a[free]
     wrench = np.where(ctrl, tau[:6], given)
-    reaction = base_reaction_wrench(robot, q, v, a, data=data)
-    return ControlOutput(tau[6:].copy(), wrench, w_fb, reaction, a)
+    # base body: I_B a_B + v x* I_B v = tau_B + f_ext + (the arm's wrench), as base_reaction_wrench
+    reaction = Ib_mat @ a[:6] + gyro - tau[:6] - f_ext
+    return ControlOutput(tau[6:].copy(), wrench, w_fb, reaction, a, M if free.size else None)

@@ -1,4 +1,4 @@
-"""Valk, Berry, Vallery 2018, Sec. VI: pyramid satellite scenarios of Figs. 4-7.
+"""Valk, Berry and Vallery (2018), Sec. VI: pyramid satellite scenarios of Figs. 4-7.
 
 Every scenario is the rigid satellite of :mod:`smm_dynamics.cmg.satellite` (full equations of
 motion, Eqs. 6-10; servo Eqs. 56-58; RK4 at 1 ms; steering at 100 Hz) with the four-CMG pyramid of
@@ -249,7 +249,7 @@ def scenarios() -> list[Any]:
                 Scenario(
                     name=f"valk2018-{fig}-{law}",
                     description=f"{_DESCRIPTIONS[fig]}; {'DSEA' if law == 'dsea' else 'o-DSR'} steering",
-                    source=f"Valk et al. 2018, Sec. VI, Fig. {fig[3:]}, Tables 2-3",
+                    source=f"Valk et al. 2018 (Valk et al. 2018) Sec. VI, Fig. {fig[3:]}, Tables 2-3",
                     defaults=d,
                     runner=run_valk,
                     nullable=frozenset({"M_ref"}),

@@ -1,0 +1,352 @@
+"""The one simulation engine: a :class:`Plant` protocol and one fixed-step RK4 driver with a ZOH controller.
+
+State layout of every plant: Pinocchio's ``q`` (nq,) and ``v`` (nv,) of ``plant.model`` (empty
+when ``plant.model`` is ``None``, e.g. the rigid CMG satellite, whose attitude is in ``x``) plus
+``x`` (nx,) in a vector space (gimbal angles and rates, wheel speeds, MRPs, body rates...).
+
+* ``plant.rhs(t, q, v, x, u) -> (a (nv,), x_dot (nx,))``: the coupled dynamics with the held input
+  ``u`` (any object the plant understands), evaluated at every RK4 stage;
+* ``plant.post_step(q, v, x) -> (q, v, x)``: normalisation after each step (MRP shadow switch).
+
+The controller ``controller(t, q, v, x) -> u`` runs at its own period ``control_period`` (an integer
+multiple of ``dt``) and its output is held (zero-order hold) until the next control instant.
+
+Configuration update (Runge-Kutta-Munthe-Kaas with Pinocchio's exp map): over one step
+``q(t) = integrate(q_n, w(t))`` with ``w`` in the tangent space at ``q_n``; then
+``v = dIntegrate_dv(q_n, w) w_dot``, so ``w_dot = dIntegrate_dv(q_n, w)^-1 v`` and the classical
+RK4 tableau is applied to ``(w, v, x)``, all in vector spaces. The exact inverse of the
+differential of the exponential keeps fourth order on the non-abelian base group;
+``q_{n+1} = integrate(q_n, w_{n+1})`` stays exactly on the manifold. ``dIntegrate`` is solved in
+full (for a free-flyer only its root block differs from the identity, and ``Jlog6(exp6(w))`` would
+invert it in closed form, 8 us faster per stage): the step keeps the arithmetic of the integrator it
+replaced bit for bit, because the Titus 1998 CMG runs that approach a singularity
+(``titus1998-cmg-step`` at ``K1 = 0.24``) amplify a 1e-22 change into a different stop. A plant
+whose tree is a free-flyer followed by one-coordinate joints may set ``closed_form_tangent = True``
+(the SMM plant does) to use ``Jlog6(exp6(w))`` on the root block instead (same map to rounding).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+import pinocchio as pin
+
+from smm_dynamics.exceptions import InvalidParameter, ShapeError, SingularConfiguration
+from smm_dynamics.result import Result
+
+__all__ = ["Controller", "Plant", "Trajectory", "check_period", "positive", "rk4_step", "run"]
+
+
+class Plant(Protocol):
+    """What the engine integrates.
+
+    Attributes:
+        model: Pinocchio model of ``q`` and ``v``, or ``None`` (then ``q`` and ``v`` are empty).
+        nx: Number of vector-space states ``x``.
+    """
+
+    model: pin.Model | None
+    nx: int
+
+    def rhs(self, t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray, u: Any) -> tuple[np.ndarray, np.ndarray]:
+        """``(a (nv,), x_dot (nx,))`` at time ``t`` [s] with the held input ``u``."""
+        ...
+
+    def post_step(self, q: np.ndarray, v: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The state after a step, normalised (e.g. MRP shadow switch); may return its arguments."""
+        ...
+
+
+#: ``controller(t, q, v, x) -> u``: the input held over one control period.
+Controller = Callable[[float, np.ndarray, np.ndarray, np.ndarray], Any]
+#: ``observe(t, q, v, x, u) -> {name: array}``: quantities recorded at every kept sample.
+Observer = Callable[[float, np.ndarray, np.ndarray, np.ndarray, Any], Mapping[str, Any]]
+#: ``stop(t, q, v, x) -> reason or None``: end the run early (e.g. a singularity).
+StopRule = Callable[[float, np.ndarray, np.ndarray, np.ndarray], str | None]
+
+_EMPTY = np.zeros(0)
+_STOP_ON = (SingularConfiguration, np.linalg.LinAlgError, FloatingPointError)
+
+
+def rk4_step(
+    plant: Plant, t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray, u: Any, dt: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One RK4 step of ``(q, v, x)`` (RKMK on the configuration manifold) with the input ``u`` held.
+
+    Args:
+        plant: The :class:`Plant`.
+        t: Time at the start of the step [s].
+        q: Configuration (nq,) (empty if ``plant.model`` is None).
+        v: Velocity (nv,), Pinocchio's layout (base twist in base axes first).
+        x: Vector-space states (nx,).
+        u: The held input.
+        dt: Step [s], > 0.
+
+    Returns:
+        ``(q, v, x)`` at ``t + dt``, after :meth:`Plant.post_step`.
+
+    Raises:
+        FloatingPointError: a stage state is non-finite (the step diverged).
+    """
+    model = plant.model
+    rhs = plant.rhs
+    h2 = 0.5 * dt
+    if model is None:
+
+        def check(xs: np.ndarray, ts: float) -> np.ndarray:
+            if not math.isfinite(xs.sum()):
+                raise FloatingPointError(f"RK4 stage at t = {ts:.6g} s has a non-finite state (the step diverged)")
+            return xs
+
+        k1 = rhs(t, q, v, x, u)[1]
+        k2 = rhs(t + h2, q, v, check(x + h2 * k1, t), u)[1]
+        k3 = rhs(t + h2, q, v, check(x + h2 * k2, t), u)[1]
+        k4 = rhs(t + dt, q, v, check(x + dt * k3, t), u)[1]
+        return plant.post_step(q, v, x + (dt / 6.0) * (k1 + 2.0 * (k2 + k3) + k4))
+    nv = model.nv
+    q0 = pin.integrate(model, q, np.zeros(nv))  # q itself, normalised as the other stages
+    closed_form = getattr(plant, "closed_form_tangent", False)
+
+    # The stages work on y = [w, v, x] and k = [w_dot, a, x_dot] in one vector (the same
+    # element-wise arithmetic as three vectors, with a third of the array operations).
+    def stage(y: np.ndarray, ts: float) -> np.ndarray:
+        if not math.isfinite(y.sum()):
+            raise FloatingPointError(f"RK4 stage at t = {ts:.6g} s has a non-finite state (the step diverged)")
+        w, vs, xs = y[:nv], y[nv : 2 * nv], y[2 * nv :]
+        if not w.any():
+            a, xd = rhs(ts, q0, vs, xs, u)
+            return np.concatenate([vs, a, xd])
+        a, xd = rhs(ts, pin.integrate(model, q, w), vs, xs, u)
+        if closed_form:
+            wd = vs.copy()
+            wd[:6] = pin.Jlog6(pin.exp6(w[:6])) @ vs[:6]
+        else:
+            wd = np.linalg.solve(pin.dIntegrate(model, q, w, _ARG1), vs)
+        return np.concatenate([wd, a, xd])
+
+    y0 = np.concatenate([np.zeros(nv), v, x])
+    k1 = stage(y0, t)
+    k2 = stage(y0 + h2 * k1, t + h2)
+    k3 = stage(y0 + h2 * k2, t + h2)
+    k4 = stage(y0 + dt * k3, t + dt)
+    y = y0 + (dt / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+    return plant.post_step(pin.integrate(model, q, y[:nv]), y[nv : 2 * nv].copy(), y[2 * nv :].copy())
+
+
+_ARG1 = pin.ArgumentPosition.ARG1
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Sampled states of a simulation.
+
+    Attributes:
+        t: Sample times [s], (T,).
+        q: Configurations, Pinocchio layout, (T, nq) (nq may be 0).
+        v: Velocities, Pinocchio layout, (T, nv).
+        x: Vector-space states, (T, nx) (nx may be 0).
+        outputs: Observed quantities, each (T, ...).
+        stop_reason: Why the run ended early, or ``None`` if it reached the duration.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    x: np.ndarray
+    outputs: dict[str, np.ndarray] = field(default_factory=dict)
+    stop_reason: str | None = None
+
+    def to_result(
+        self,
+        *,
+        name: str = "",
+        kind: str = "smm_control",
+        metrics: Mapping[str, Any] | None = None,
+        parameters: Mapping[str, Any] | None = None,
+        x_name: str = "x",
+    ) -> Result:
+        """The trajectory as a :class:`~smm_dynamics.result.Result` (arrays ``q``, ``v``, ``x_name``, outputs)."""
+        arrays: dict[str, np.ndarray] = {"q": self.q, "v": self.v}
+        if self.x.shape[1]:
+            arrays[x_name] = self.x
+        arrays.update(self.outputs)
+        m = dict(metrics or {})
+        m.setdefault("stop_reason", self.stop_reason)
+        return Result(self.t, arrays, m, name=name, kind=kind, parameters=parameters)
+
+
+def positive(name: str, value: Any) -> float:
+    """``value`` as a finite float > 0, else :class:`InvalidParameter` naming ``name``."""
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise InvalidParameter(name, value, "must be a number") from None
+    if not np.isfinite(out) or out <= 0:
+        raise InvalidParameter(name, value, "must be finite and > 0")
+    return out
+
+
+def check_period(control_period: float, dt: float) -> int:
+    """Steps per control period; :class:`InvalidParameter` unless ``control_period`` is a multiple of ``dt``."""
+    ratio = positive("control_period", control_period) / dt
+    m = round(ratio)
+    if m < 1 or abs(ratio - m) > 1e-9 * max(1.0, ratio):
+        raise InvalidParameter("control_period", control_period, f"must be a positive multiple of dt = {dt}")
+    return m
+
+
+def _initial(plant: Plant, q0: Any, v0: Any, x0: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    model = plant.model
+    nq, nv = (0, 0) if model is None else (model.nq, model.nv)
+    q = _EMPTY if q0 is None and nq == 0 else np.array(q0, dtype=float).reshape(-1)
+    v = _EMPTY if v0 is None and nv == 0 else np.array(v0, dtype=float).reshape(-1)
+    x = np.zeros(0) if x0 is None else np.array(x0, dtype=float).reshape(-1)
+    for name, arr, n in (("q0", q, nq), ("v0", v, nv), ("x0", x, plant.nx)):
+        if arr.shape != (n,):
+            raise ShapeError(name, f"({n},)", arr.shape)
+        if not np.all(np.isfinite(arr)):
+            raise InvalidParameter(name, arr.tolist(), "must be finite")
+    return q, v, x
+
+
+def _check_rhs(plant: Plant, q: np.ndarray, v: np.ndarray, x: np.ndarray, u: Any) -> None:
+    """One evaluation at the initial state: the plant's outputs must have the state's shapes."""
+    out = plant.rhs(0.0, q, v, x, u)
+    if not (isinstance(out, tuple) and len(out) == 2):
+        raise ShapeError("plant.rhs(t, q, v, x, u)", "a pair (a, x_dot)", type(out).__name__)
+    for name, arr, n in (("a", out[0], v.size), ("x_dot", out[1], x.size)):
+        shape = np.shape(arr)
+        if shape != (n,):
+            raise ShapeError(f"plant.rhs(...) {name}", f"({n},)", shape)
+
+
+class _Recorder:
+    """Kept samples and observed outputs."""
+
+    def __init__(self, observe: Observer | None) -> None:
+        self.observe = observe
+        self.t: list[float] = []
+        self.q: list[np.ndarray] = []
+        self.v: list[np.ndarray] = []
+        self.x: list[np.ndarray] = []
+        self.obs: dict[str, list[np.ndarray]] = {}
+
+    def keep(self, t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray, u: Any) -> None:
+        sample = None if self.observe is None else self.observe(t, q, v, x, u)
+        self.t.append(t)
+        self.q.append(q)
+        self.v.append(v)
+        self.x.append(x)
+        for key, val in (sample or {}).items():
+            if type(val) is not np.ndarray or val.dtype != np.float64:
+                val = np.asarray(val, dtype=float)
+            self.obs.setdefault(key, []).append(val)
+
+    def trajectory(self, reason: str | None) -> Trajectory:
+        n = len(self.t)
+        outputs = {k: np.array(vals) for k, vals in self.obs.items()}
+        return Trajectory(
+            np.array(self.t),
+            np.array(self.q).reshape(n, -1),
+            np.array(self.v).reshape(n, -1),
+            np.array(self.x).reshape(n, -1),
+            outputs,
+            reason,
+        )
+
+
+def run(
+    plant: Plant,
+    q0: Any = None,
+    v0: Any = None,
+    x0: Any = None,
+    *,
+    duration: float,
+    dt: float,
+    controller: Controller | None = None,
+    control_period: float | None = None,
+    u0: Any = None,
+    control_at_end: bool = True,
+    record_every: int = 1,
+    observe: Observer | None = None,
+    stop: StopRule | None = None,
+    stop_on: tuple[type[BaseException], ...] = _STOP_ON,
+) -> Trajectory:
+    """Integrate a plant with fixed-step RK4 (:func:`rk4_step`) from ``t = 0`` to ``duration``.
+
+    Args:
+        plant: The :class:`Plant`.
+        q0: Initial configuration (nq,) (``None`` for a plant without model).
+        v0: Initial velocity (nv,).
+        x0: Initial vector-space states (nx,), default none.
+        duration: Simulated time [s], > 0; the number of steps is ``round(duration / dt)``.
+        dt: Step [s], > 0.
+        controller: ``controller(t, q, v, x) -> u`` called at every control instant ``k *
+            control_period`` (including the last sample, whose output is recorded, not applied);
+            ``None`` holds ``u0`` throughout.
+        control_period: Controller period [s], a multiple of ``dt``; default ``dt``.
+        u0: Input when there is no controller.
+        control_at_end: Call the controller at the final sample too (its output is only recorded);
+            ``False`` records the input of the last interval there.
+        record_every: Keep every ``record_every``-th step (the first and last state are always kept).
+        observe: ``observe(t, q, v, x, u)`` at every kept sample (``u`` the input held from there);
+            its arrays become :attr:`Trajectory.outputs`.
+        stop: Called after every step; a non-``None`` reason ends the run (kept as the last sample).
+        stop_on: Exceptions raised inside a step or the controller that end the run with the last
+            good state and the error as :attr:`Trajectory.stop_reason` instead of propagating.
+
+    Returns:
+        The :class:`Trajectory`.
+
+    Raises:
+        ShapeError: initial states of the wrong length.
+        InvalidParameter: non-positive ``duration``, ``dt`` or ``record_every``, a control period
+            that is not a multiple of ``dt``, or non-finite initial states.
+    """
+    T = positive("duration", duration)
+    h = positive("dt", dt)
+    if isinstance(record_every, bool) or not isinstance(record_every, (int, np.integer)) or record_every < 1:
+        raise InvalidParameter("record_every", record_every, "must be an integer >= 1")
+    per = 1 if control_period is None else check_period(control_period, h)
+    q, v, x = _initial(plant, q0, v0, x0)
+    n = max(1, round(T / h))
+    rec = _Recorder(observe)
+    u = u0 if controller is None else controller(0.0, q, v, x)
+    try:
+        _check_rhs(plant, q, v, x, u)
+    except stop_on:  # the first step meets it again and ends the run with the reason
+        pass
+    rec.keep(0.0, q, v, x, u)
+    reason: str | None = None
+    for i in range(1, n + 1):
+        tk = i * h
+        try:
+            q_new, v_new, x_new = rk4_step(plant, (i - 1) * h, q, v, x, u, h)
+            finite = math.isfinite(q_new.sum() + v_new.sum() + x_new.sum())
+            if finite and controller is not None and i % per == 0 and (control_at_end or i < n):
+                u_new = controller(tk, q_new, v_new, x_new)
+            else:
+                u_new = u
+        except stop_on as exc:
+            reason = f"{type(exc).__name__} at t = {tk - h:.6g} s: {exc}"
+            finite = False
+        if not finite:
+            reason = reason or f"non-finite state at t = {tk:.6g} s (last finite state kept)"
+            if rec.t[-1] != (i - 1) * h:
+                try:  # the observer may fail at the state where the controller failed
+                    rec.keep((i - 1) * h, q, v, x, u)
+                except stop_on:
+                    pass
+            break
+        q, v, x, u = q_new, v_new, x_new, u_new
+        if stop is not None:
+            reason = stop(tk, q, v, x)
+        if i % record_every == 0 or i == n or reason is not None:
+            rec.keep(tk, q, v, x, u)
+        if reason is not None:
+            break
+    return rec.trajectory(reason)
