@@ -9,7 +9,7 @@ from scipy.integrate import solve_ivp
 
 from smm_dynamics.actuators.reaction_wheels import ReactionWheelArray
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
-from smm_dynamics.sim import simulate
+from smm_dynamics.sim import simulate_dynamics
 
 RPM = 2 * np.pi / 60
 
@@ -185,7 +185,7 @@ def _run_base_with_wheels(rw: ReactionWheelArray, offset: np.ndarray, dts: tuple
     x0 = np.array([2500 * RPM, 0.3, -1500 * RPM, 2590 * RPM, 0.0])
     out = []
     for dt in dts:
-        traj = simulate(rigid, f, q0, v0, x0=x0, duration=20.0, dt=dt)
+        traj = simulate_dynamics(rigid, f, q0, v0, x0=x0, duration=20.0, dt=dt)
         tot = np.array([totals(q, v, x) for q, v, x in zip(traj.q, traj.v, traj.x, strict=True)])
         out.append((traj, np.abs(tot[:, :6] - tot[0, :6]).max(), np.abs(tot[:, 6] - tot[0, 6]).max(), tot[0, 6]))
     return out

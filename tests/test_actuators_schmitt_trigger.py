@@ -11,7 +11,7 @@ import pytest
 from smm_dynamics.actuators.schmitt_trigger import SchmittTrigger, rigid_axis_limit_cycle
 from smm_dynamics.actuators.thrusters import allocate, antonello_thrusters
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
-from smm_dynamics.sim import Trajectory, simulate
+from smm_dynamics.sim import Trajectory, simulate_dynamics
 
 # rigid axis: J = 10 kg m^2, a jet pair giving 0.5 N m, lead 1 s, dead zone 10 mrad
 J, U, LEAD, E_ON = 10.0, 0.5, 1.0, 0.01
@@ -87,7 +87,7 @@ def test_bad_arguments_raise() -> None:
 def _attitude_hold(off: float, on_delay: float, off_delay: float, duration: float, w0: float = 0.0) -> Trajectory:
     """Single rigid axis (a Pinocchio revolute joint) held by a jet pair through the trigger on
     ``s = theta + LEAD omega``. The trigger is sampled at the controller period with the state accepted
-    by the project's RK4 (``simulate``'s post-step hook) and its output held over the next step (ZOH)."""
+    by the project's RK4 (``simulate_dynamics``'s post-step hook) and its output held over the next step (ZOH)."""
     model = pin.Model()
     model.gravity = pin.Motion.Zero()
     joint = model.addJoint(0, pin.JointModelRZ(), pin.SE3.Identity(), "axis")
@@ -102,7 +102,7 @@ def _attitude_hold(off: float, on_delay: float, off_delay: float, duration: floa
     def f(t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return pin.aba(model, data, q, v, np.array([held["torque"]])), np.array([abs(held["torque"])])
 
-    return simulate(
+    return simulate_dynamics(
         model, f, [0.05], [w0], x0=[0.0], duration=duration, dt=DT, stop=sample, observe=lambda *_: dict(held)
     )
 
@@ -196,7 +196,9 @@ def test_three_axis_hold_with_the_jet_layout_cycles_per_axis_as_the_closed_form(
 
     q0 = np.concatenate([np.zeros(3), pin.Quaternion(pin.exp3(np.array([0.03, -0.02, 0.04]))).coeffs()])
     sample(0.0, q0, np.zeros(6), np.zeros(0))
-    traj = simulate(model, f, q0, np.zeros(6), duration=40.0, dt=DT, stop=sample, observe=lambda *_: {"y": held["y"]})
+    traj = simulate_dynamics(
+        model, f, q0, np.zeros(6), duration=40.0, dt=DT, stop=sample, observe=lambda *_: {"y": held["y"]}
+    )
     attitude = 2 * traj.q[:, 3:6] * np.sign(traj.q[:, 6:7])
     for axis in range(3):
         alpha = 2 * 0.3 * 1.0 / inertia[axis]

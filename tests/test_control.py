@@ -22,7 +22,7 @@ from smm_dynamics.control import (
     total_angular_momentum,
 )
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
-from smm_dynamics.sim import closed_loop, simulate
+from smm_dynamics.sim import closed_loop, simulate_dynamics
 
 
 @pytest.fixture(scope="module")
@@ -76,7 +76,7 @@ def test_inner_loop_lyapunov_eq196(rr, mode, rates_c):
         e = v[ctl.n1 :] - ctl.rates_c
         return f(t, q, v, x)[0], np.array([e @ e])
 
-    tr = simulate(
+    tr = simulate_dynamics(
         rr.model, f_aug, q0, v0, x0=[0.0], duration=2.0, dt=0.002, observe=lambda t, q, v, x: {"V": ctl.lyapunov(q, v)}
     )
     V = tr.outputs["V"]
@@ -105,7 +105,7 @@ def test_inner_loop_eq200_braking_is_power_balance(rr):
     def observe(t, q, v, x):
         return {"V": ctl.lyapunov(q, v), "E": smm.kinetic_energy(rr, q, v)}
 
-    tr = simulate(
+    tr = simulate_dynamics(
         rr.model,
         lambda t, q, v, x: (f(t, q, v, x)[0], np.array([v[3:] @ v[3:]])),
         q0,
@@ -126,7 +126,7 @@ def test_free_floating_controller_keeps_momentum_zero(rr):
     ctl = RMRC(rr, Step([0.8, 1.1]), mode="free-floating", K1=0.75, K2=50.0)
     drift = []
     for dt in (0.01, 0.005):
-        tr = simulate(
+        tr = simulate_dynamics(
             rr.model,
             closed_loop(rr, ctl),
             q0,
@@ -261,7 +261,7 @@ def test_cmg_smm_conserves_total_angular_momentum(elbow):
             "commanded": -1000.0 * (v[3:6] - cmd.info["rates_c"][:3]),
         }
 
-    tr = simulate(
+    tr = simulate_dynamics(
         elbow.model,
         closed_loop(elbow, ctl),
         q0,
@@ -287,7 +287,7 @@ def test_cmg_feedforward_and_laws_conserve_momentum(elbow):
     target = np.array([1.0, 0.0, 1.5])
     for law in ("basic", "csa"):
         ctl = CMGController(elbow, Step(target), law=law, K1=0.12, K2=1000.0, feedforward=True)
-        tr = simulate(
+        tr = simulate_dynamics(
             elbow.model,
             closed_loop(elbow, ctl),
             q0,

@@ -168,7 +168,7 @@ def test_titus_elbow_with_its_cmg_triad_conserves_momentum(gamma0: list[float]) 
     27 N m s for the second start (zero for the first, the scenario's)."""
     from smm_dynamics.control.cmg_smm import CMGController, total_angular_momentum
     from smm_dynamics.control.references import Step
-    from smm_dynamics.sim import closed_loop, simulate
+    from smm_dynamics.sim import closed_loop, simulate_dynamics
 
     robot = smm.load("titus_elbow")
     ctl = CMGController(robot, Step([1.0, 0.0, 1.5]), law="basic", K1=0.12, K2=1000.0)
@@ -177,8 +177,10 @@ def test_titus_elbow_with_its_cmg_triad_conserves_momentum(gamma0: list[float]) 
     def observe(t, q, v, x):
         return {"L": total_angular_momentum(robot, q, v, x), "p": smm.momentum(robot, q, v).linear}
 
-    tr = simulate(robot.model, closed_loop(robot, ctl), q0, np.zeros(robot.nv), x0=gamma0, duration=20.0, dt=0.01,
-                  record_every=10, observe=observe)  # fmt: skip
+    f = closed_loop(robot, ctl)
+    tr = simulate_dynamics(
+        robot.model, f, q0, np.zeros(robot.nv), x0=gamma0, duration=20.0, dt=0.01, record_every=10, observe=observe
+    )
     assert tr.stop_reason is None and tr.t[-1] == pytest.approx(20.0)
     assert np.ptp(tr.q[:, 7:], axis=0).max() > 0.1  # the arm moves (0.12 rad at the shoulder)
     L, p = tr.outputs["L"], tr.outputs["p"]
@@ -240,3 +242,21 @@ def test_plant_outputs_of_the_wrong_shape_are_named() -> None:
 
     with pytest.raises(ShapeError, match="x_dot"):
         run(Bad(), x0=[0.0], duration=0.1, dt=0.01, u0=0.0)
+
+
+def test_simulate_front_end_equals_run_and_returns_a_result() -> None:
+    """``sim.simulate(plant, [q, v, x], ...)`` is ``run`` from the split state, as a Result; momentum conserved."""
+    from smm_dynamics.result import Result
+
+    y0 = np.concatenate([Q0, V0, X0])
+    res = smm.sim.simulate(PLANT, y0, duration=0.5, dt=0.005, controller=_controller, control_period=0.02, name="x")
+    tr = run(PLANT, Q0, V0, X0, duration=0.5, dt=0.005, controller=_controller, control_period=0.02)
+    assert isinstance(res, Result) and res.name == "x"
+    assert res.q.shape == (101, ROBOT.model.nq) and res.v.shape == (101, ROBOT.nv) and res.x.shape == (101, 3 * N)
+    assert np.array_equal(res.q, tr.q) and np.array_equal(res.v, tr.v) and np.array_equal(res.x, tr.x)
+    L = np.array([PLANT.total_momentum(q, v, x)[1] for q, v, x in zip(res.q, res.v, res.x, strict=True)])
+    assert np.abs(L - L[0]).max() <= 1e-6 * np.linalg.norm(L[0])
+    with pytest.raises(ShapeError, match="x0"):
+        smm.sim.simulate(PLANT, y0[:-1], duration=0.1, dt=0.01)
+    with pytest.raises(InvalidParameter, match="x0"):
+        smm.sim.simulate(PLANT, object(), duration=0.1, dt=0.01)

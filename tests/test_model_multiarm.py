@@ -9,7 +9,7 @@ import pytest
 import smm_dynamics as smm
 from smm_dynamics.exceptions import AmbiguousEndEffector, InvalidModel, InvalidParameter
 from smm_dynamics.model import ArmMount, SatelliteBase, mount_arms
-from smm_dynamics.sim import simulate
+from smm_dynamics.sim import simulate_dynamics
 
 EMPTY = np.zeros(0)
 
@@ -80,7 +80,7 @@ def test_dual_ur5_free_floating_conserves_momentum_and_energy(dual):
     tau = np.zeros(dual.nv)
     data = dual.create_data()
     rhs = lambda t, q, v, x: (smm.forward_dynamics(dual, q, v, tau, data=data), EMPTY)  # noqa: E731
-    tr = simulate(dual.model, rhs, q0, v0, duration=0.5, dt=0.002)
+    tr = simulate_dynamics(dual.model, rhs, q0, v0, duration=0.5, dt=0.002)
     m0, m1 = smm.momentum(dual, q0, v0), smm.momentum(dual, tr.q[-1], tr.v[-1])
     E0, E1 = smm.kinetic_energy(dual, q0, v0), smm.kinetic_energy(dual, tr.q[-1], tr.v[-1])
     # measured: |dp| 2.4e-13 of 121 kg m/s, |dL| 5.7e-14 of 16.7 N m s, |dE| 1.4e-14 of 28.3 J

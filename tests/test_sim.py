@@ -8,7 +8,7 @@ import pytest
 
 import smm_dynamics as smm
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
-from smm_dynamics.sim import integral_norm, path_metric, rk4_step, settling_time, simulate
+from smm_dynamics.sim import integral_norm, path_metric, rk4_step, settling_time, simulate_dynamics
 
 EMPTY = np.zeros(0)
 
@@ -47,7 +47,7 @@ def _free(robot, tau_arm=None):
 def test_free_floating_conserves_momentum_and_energy(name, rr, elbow):
     robot = rr if name == "titus_rr" else elbow
     q0, v0 = _initial(robot)
-    tr = simulate(robot.model, _free(robot), q0, v0, duration=2.0, dt=0.005)
+    tr = simulate_dynamics(robot.model, _free(robot), q0, v0, duration=2.0, dt=0.005)
     m0, m1 = smm.momentum(robot, q0, v0), smm.momentum(robot, tr.q[-1], tr.v[-1])
     E0, E1 = smm.kinetic_energy(robot, q0, v0), smm.kinetic_energy(robot, tr.q[-1], tr.v[-1])
     # measured: titus_rr 4e-10 / 8e-11 / 7e-11, titus_elbow 2e-11 / 2.5e-11 / 5e-12
@@ -63,7 +63,7 @@ def test_free_floating_conserves_momentum_and_energy(name, rr, elbow):
 
 def test_internal_torques_conserve_momentum(elbow):
     q0, v0 = _initial(elbow, seed=2)
-    tr = simulate(elbow.model, _free(elbow, [3.0, -2.0, 1.0]), q0, v0, duration=1.0, dt=0.005)
+    tr = simulate_dynamics(elbow.model, _free(elbow, [3.0, -2.0, 1.0]), q0, v0, duration=1.0, dt=0.005)
     m0, m1 = smm.momentum(elbow, q0, v0), smm.momentum(elbow, tr.q[-1], tr.v[-1])
     assert np.abs(m1.linear - m0.linear).max() < 1e-9
     assert np.abs(m1.angular - m0.angular).max() < 1e-9
@@ -76,10 +76,10 @@ def test_fourth_order(name, rr, elbow):
     robot = rr if name == "titus_rr" else elbow
     q0, v0 = _initial(robot)
     f = _free(robot)
-    ref = simulate(robot.model, f, q0, v0, duration=1.0, dt=0.0025)
+    ref = simulate_dynamics(robot.model, f, q0, v0, duration=1.0, dt=0.0025)
     errs = []
     for dt in (0.04, 0.02, 0.01):
-        tr = simulate(robot.model, f, q0, v0, duration=1.0, dt=dt)
+        tr = simulate_dynamics(robot.model, f, q0, v0, duration=1.0, dt=dt)
         dq = pin.difference(robot.model, ref.q[-1], tr.q[-1])
         errs.append(np.linalg.norm(np.concatenate([dq, tr.v[-1] - ref.v[-1]])))
     ratios = [errs[0] / errs[1], errs[1] / errs[2]]
@@ -102,7 +102,7 @@ def test_base_couple_changes_angular_momentum_by_its_integral(elbow):
     m0 = smm.momentum(elbow, q0, v0)
     errors = []
     for dt in (0.005, 0.0025):
-        tr = simulate(elbow.model, f, q0, v0, duration=T, dt=dt)
+        tr = simulate_dynamics(elbow.model, f, q0, v0, duration=T, dt=dt)
         m1 = smm.momentum(elbow, tr.q[-1], tr.v[-1])
         errors.append(max(np.abs(m1.angular - m0.angular - tau_W * T).max(), np.abs(m1.linear - m0.linear).max()))
     # the torque in base axes depends on the attitude, so this is integration error (measured
@@ -126,7 +126,7 @@ def test_base_force_changes_momentum_by_its_integral(elbow):
         return {"moment": np.cross(q[:3] - smm.com(elbow, q), f_W)}
 
     T = 1.0
-    tr = simulate(elbow.model, f, q0, v0, duration=T, dt=0.002, observe=observe)
+    tr = simulate_dynamics(elbow.model, f, q0, v0, duration=T, dt=0.002, observe=observe)
     m0, m1 = smm.momentum(elbow, q0, v0), smm.momentum(elbow, tr.q[-1], tr.v[-1])
     np.testing.assert_allclose(m1.linear - m0.linear, f_W * T, atol=1e-9)
     moment = tr.outputs["moment"]
@@ -140,7 +140,9 @@ def test_extra_states_integrate_exactly(rr):
     """x_dot = cos(t): x(T) = sin(T) to RK4 accuracy; q, v of a body at rest stay put."""
     q0 = rr.neutral()
     zero = np.zeros(rr.model.nv)
-    tr = simulate(rr.model, lambda t, q, v, x: (zero, np.array([np.cos(t)])), q0, zero, x0=[0.0], duration=2.0, dt=0.01)
+    tr = simulate_dynamics(
+        rr.model, lambda t, q, v, x: (zero, np.array([np.cos(t)])), q0, zero, x0=[0.0], duration=2.0, dt=0.01
+    )
     assert abs(tr.x[-1, 0] - np.sin(2.0)) < 1e-10
     np.testing.assert_allclose(tr.q[-1], q0, atol=0)
 
@@ -148,10 +150,12 @@ def test_extra_states_integrate_exactly(rr):
 def test_records_and_stop_rule(rr):
     q0, v0 = _initial(rr)
     f = _free(rr)
-    tr = simulate(rr.model, f, q0, v0, duration=1.0, dt=0.01, record_every=10)
+    tr = simulate_dynamics(rr.model, f, q0, v0, duration=1.0, dt=0.01, record_every=10)
     assert tr.t.shape == (11,) and tr.q.shape == (11, rr.model.nq) and tr.x.shape == (11, 0)
     np.testing.assert_allclose(tr.t, np.linspace(0.0, 1.0, 11), atol=1e-12)
-    tr = simulate(rr.model, f, q0, v0, duration=1.0, dt=0.01, stop=lambda t, q, v, x: "late" if t >= 0.3 else None)
+    tr = simulate_dynamics(
+        rr.model, f, q0, v0, duration=1.0, dt=0.01, stop=lambda t, q, v, x: "late" if t >= 0.3 else None
+    )
     assert tr.stop_reason == "late" and abs(tr.t[-1] - 0.3) < 1e-12
     res = tr.to_result(name="run", metrics={"a": 1.0})
     assert res.q.shape == tr.q.shape and res.metrics["stop_reason"] == "late"
@@ -166,7 +170,7 @@ def test_failures_end_the_run(rr):
             np.linalg.solve(np.zeros((2, 2)), np.ones(2))
         return zero, EMPTY
 
-    tr = simulate(rr.model, singular, q0, zero, duration=1.0, dt=0.01)
+    tr = simulate_dynamics(rr.model, singular, q0, zero, duration=1.0, dt=0.01)
     assert tr.stop_reason.startswith("LinAlgError") and tr.t[-1] < 0.1
     assert np.all(np.isfinite(tr.q))
 
@@ -175,15 +179,15 @@ def test_bad_arguments(rr):
     q0, v0 = rr.neutral(), np.zeros(rr.model.nv)
     f = _free(rr)
     with pytest.raises(InvalidParameter):
-        simulate(rr.model, f, q0, v0, duration=1.0, dt=0.0)
+        simulate_dynamics(rr.model, f, q0, v0, duration=1.0, dt=0.0)
     with pytest.raises(InvalidParameter):
-        simulate(rr.model, f, q0, v0, duration=-1.0, dt=0.1)
+        simulate_dynamics(rr.model, f, q0, v0, duration=-1.0, dt=0.1)
     with pytest.raises(InvalidParameter):
-        simulate(rr.model, f, q0, v0, duration=1.0, dt=0.1, record_every=0)
+        simulate_dynamics(rr.model, f, q0, v0, duration=1.0, dt=0.1, record_every=0)
     with pytest.raises(ShapeError):
-        simulate(rr.model, f, q0[:-1], v0, duration=1.0, dt=0.1)
+        simulate_dynamics(rr.model, f, q0[:-1], v0, duration=1.0, dt=0.1)
     with pytest.raises(InvalidParameter):
-        simulate(rr.model, f, q0, np.full(rr.model.nv, np.nan), duration=1.0, dt=0.1)
+        simulate_dynamics(rr.model, f, q0, np.full(rr.model.nv, np.nan), duration=1.0, dt=0.1)
 
 
 def test_rk4_step_single(rr):

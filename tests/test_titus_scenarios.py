@@ -365,13 +365,13 @@ def test_linearised_law_eq199(rr):
     """Eq. 199: with tau = -K2 e2 + C_avg s_c and constant s_c, V_dot = -2 e2^T K2 e2 + 2 e2^T (C_avg - C~) s_c
     (the factor 2 of Eq. 194 carried through), checked by central differences along a run."""
     from smm_dynamics.control import ConstantRates
-    from smm_dynamics.sim import closed_loop, simulate
+    from smm_dynamics.sim import closed_loop, simulate_dynamics
 
     rates = np.array([0.2, -0.3])
     C_avg = np.array([[0.5, -1.0], [2.0, 0.3]])
     ctl = ConstantRates(rr, rates, K2=5.0, feedforward=False, c_avg=C_avg)
     q0 = rr.configuration(arm=[0.8, 1.2])
-    tr = simulate(rr.model, closed_loop(rr, ctl), q0, np.zeros(rr.model.nv), duration=0.4, dt=1e-3)
+    tr = simulate_dynamics(rr.model, closed_loop(rr, ctl), q0, np.zeros(rr.model.nv), duration=0.4, dt=1e-3)
     V = np.array([ctl.lyapunov(q, v) for q, v in zip(tr.q, tr.v, strict=True)])
     data = rr.create_data()
     for i in (50, 150, 300):

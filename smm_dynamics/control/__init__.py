@@ -7,7 +7,7 @@
 * references :class:`Step`, :class:`Ramp`, :class:`Arc`; :class:`ConstantRates` (inner loop alone).
 
 Controllers expose ``command(t, q, v, x) -> Command``; :func:`smm_dynamics.sim.closed_loop`
-turns one into dynamics for :func:`smm_dynamics.sim.simulate`. Readings of Titus 1998: ``docs/control.md``.
+turns one into dynamics for :func:`smm_dynamics.sim.simulate_dynamics`. Readings of Titus 1998: ``docs/control.md``.
 """
 
 from smm_dynamics.control.cmg_smm import (

@@ -73,7 +73,7 @@ from smm_dynamics.result import Result, register_plotter
 from smm_dynamics.scenarios.titus1998_cmg import CMG_BASE, LARGE, rate_stop, run_cmg
 from smm_dynamics.scenarios.titus1998_plots import plot_result
 from smm_dynamics.scenarios.titus1998_rbtc import normaliser
-from smm_dynamics.sim import closed_loop, integral_norm, path_metric, settling_time, simulate
+from smm_dynamics.sim import closed_loop, integral_norm, path_metric, settling_time, simulate_dynamics
 
 __all__ = ["CMG_BASE", "RMRC_BASE", "plot_result", "run_cmg", "run_rmrc", "scenarios"]
 
@@ -224,7 +224,7 @@ def run_rmrc(params: dict[str, Any], name: str) -> Result:
             "angular_momentum": momentum(robot, q, v).angular,
         }
 
-    tr = simulate(
+    tr = simulate_dynamics(
         robot.model,
         closed_loop(robot, ctl),
         q0,

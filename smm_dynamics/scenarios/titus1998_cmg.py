@@ -33,7 +33,7 @@ from smm_dynamics.jacobians import task_priority, task_priority_normaliser, task
 from smm_dynamics.model import load
 from smm_dynamics.model.space_manipulator import SpaceManipulator
 from smm_dynamics.result import Result
-from smm_dynamics.sim import closed_loop, settling_time, simulate
+from smm_dynamics.sim import closed_loop, settling_time, simulate_dynamics
 from smm_dynamics.sim.metrics import integral_norm
 
 __all__ = ["CMG_BASE", "LARGE", "RBTCCMGController", "rate_stop", "run_cmg"]
@@ -162,7 +162,7 @@ def run_cmg(params: dict[str, Any], name: str) -> Result:
             "total_momentum": total_angular_momentum(robot, q, v, x),
         }
 
-    tr = simulate(
+    tr = simulate_dynamics(
         robot.model,
         closed_loop(robot, ctl),
         q0,

@@ -5,14 +5,17 @@
 * :mod:`smm_dynamics.sim.plants`: the coupled SMM plant (multibody + CMG/VSCMG/wheel cluster + base
   wrench) and the rigid SGCMG satellite;
 * :mod:`smm_dynamics.sim.reference`: adaptive ``solve_ivp`` reference runs of the same plants;
-* ``simulate(model, f, q0, v0, duration=..., dt=...)`` integrates any dynamics
+* :func:`~smm_dynamics.sim.engine.simulate` ``(plant, x0, *, duration, dt, controller=None,
+  control_period=None)`` runs any plant from its stacked initial state ``[q, v, x]`` and returns a
+  :class:`~smm_dynamics.result.Result`;
+* ``simulate_dynamics(model, f, q0, v0, duration=..., dt=...)`` integrates any dynamics
   ``f(t, q, v, x) -> (a, x_dot)`` through the engine; :func:`closed_loop` builds ``f`` from a robot
   and a controller of :mod:`smm_dynamics.control`;
 * :mod:`smm_dynamics.sim.metrics`: the integral metrics of Titus 1998, Eqs. 228-230.
 """
 
-from smm_dynamics.sim.engine import Plant, run
-from smm_dynamics.sim.integrate import Dynamics, Trajectory, closed_loop, rk4_step, simulate
+from smm_dynamics.sim.engine import Plant, run, simulate
+from smm_dynamics.sim.integrate import Dynamics, Trajectory, closed_loop, rk4_step, simulate_dynamics
 from smm_dynamics.sim.metrics import integral_norm, path_metric, settling_time, torque_metric
 
 __all__ = [
@@ -26,5 +29,6 @@ __all__ = [
     "run",
     "settling_time",
     "simulate",
+    "simulate_dynamics",
     "torque_metric",
 ]

@@ -38,7 +38,7 @@ import pinocchio as pin
 from smm_dynamics.exceptions import InvalidParameter, ShapeError, SingularConfiguration
 from smm_dynamics.result import Result
 
-__all__ = ["Controller", "Plant", "Trajectory", "check_period", "positive", "rk4_step", "run"]
+__all__ = ["Controller", "Plant", "Trajectory", "check_period", "positive", "rk4_step", "run", "simulate"]
 
 
 class Plant(Protocol):
@@ -350,3 +350,63 @@ def run(
         if reason is not None:
             break
     return rec.trajectory(reason)
+
+
+def simulate(
+    plant: Plant,
+    x0: Any,
+    *,
+    duration: float,
+    dt: float,
+    controller: Controller | None = None,
+    control_period: float | None = None,
+    name: str = "",
+    kind: str = "simulation",
+    **options: Any,
+) -> Result:
+    """Run ``plant`` from one stacked initial state and return the run as a :class:`Result`.
+
+    The public front end of :func:`run` (same driver, same arguments): ``x0`` is the plant's
+    whole initial state ``[q0 (nq), v0 (nv), x (nx)]`` stacked in that order (``nq = nv = 0``
+    for a plant without Pinocchio model), so any plant is started the same way.
+
+    Args:
+        plant: The :class:`Plant`.
+        x0: Stacked initial state, (nq + nv + nx,).
+        duration: Simulated time [s], > 0.
+        dt: RK4 step [s], > 0.
+        controller: ``controller(t, q, v, x) -> u`` sampled every ``control_period`` and held (ZOH).
+        control_period: Controller period [s], a multiple of ``dt``; default ``dt``.
+        name: ``Result.name``.
+        kind: ``Result.kind`` (selects the figures of :meth:`Result.plot`).
+        **options: Further keyword arguments of :func:`run` (``u0``, ``record_every``, ``observe``,
+            ``stop``, ``stop_on``, ``control_at_end``).
+
+    Returns:
+        A :class:`Result` with arrays ``q (T, nq)``, ``v (T, nv)``, ``x (T, nx)`` (if ``nx > 0``) and
+        the observed outputs; ``metrics["stop_reason"]``.
+
+    Raises:
+        ShapeError: ``x0`` is not a vector of length nq + nv + nx.
+        InvalidParameter: As :func:`run`.
+    """
+    nq, nv = (0, 0) if plant.model is None else (plant.model.nq, plant.model.nv)
+    n = nq + nv + int(plant.nx)
+    try:
+        y = np.asarray(x0, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidParameter("x0", type(x0).__name__, f"must be a numeric vector [q, v, x] of length {n}") from None
+    if y.shape != (n,):
+        raise ShapeError("x0", f"({n},) = [q ({nq}), v ({nv}), x ({plant.nx})]", y.shape)
+    tr = run(
+        plant,
+        y[:nq] if nq else None,
+        y[nq : nq + nv] if nv else None,
+        y[nq + nv :],
+        duration=duration,
+        dt=dt,
+        controller=controller,
+        control_period=control_period,
+        **options,
+    )
+    return tr.to_result(name=name, kind=kind)

@@ -23,7 +23,7 @@ from smm_dynamics.sim.engine import Trajectory
 if TYPE_CHECKING:
     from smm_dynamics.model.space_manipulator import SpaceManipulator
 
-__all__ = ["Dynamics", "FunctionPlant", "Trajectory", "closed_loop", "rk4_step", "simulate"]
+__all__ = ["Dynamics", "FunctionPlant", "Trajectory", "closed_loop", "rk4_step", "simulate_dynamics"]
 
 #: ``f(t, q, v, x) -> (a, x_dot)``: acceleration (nv,) and extra-state rate (nx,).
 Dynamics = Callable[[float, np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
@@ -84,7 +84,7 @@ def rk4_step(
     return engine.rk4_step(FunctionPlant(model, f, x.size), t, q, v, x, None, dt)
 
 
-def simulate(
+def simulate_dynamics(
     model: pin.Model,
     f: Dynamics,
     q0: Any,
@@ -139,7 +139,7 @@ def simulate(
 
 
 def closed_loop(robot: SpaceManipulator, controller: Any) -> Dynamics:
-    """Dynamics of an SMM driven by a controller evaluated at every stage, for :func:`simulate`.
+    """Dynamics of an SMM driven by a controller evaluated at every stage, for :func:`simulate_dynamics`.
 
     Args:
         robot: The SpaceManipulator.
