@@ -283,7 +283,7 @@ def _write_outputs(wmap: Any, out: Path, *, plots: bool) -> tuple[list[Path], di
         staged = [wmap.save(stage / "map.npz")]
         if plots:
             staged += wmap.plot(stage)
-        summary = wmap.summary()
+        summary = wmap.to_json()
         summary["files"] = [str(out / p.name) for p in staged] + [str(out / "summary.json")]
         staged.append(write_json(stage / "summary.json", summary))
         with _signals_held():

@@ -408,6 +408,23 @@ def test_save_load_round_trip(rr_map, tmp_path):
     assert not list(tmp_path.glob(".*.tmp"))  # atomic write left no temporary file
 
 
+def test_summary_is_text_and_metrics_the_numbers(rr_map, tmp_path):
+    """As ``Result``: ``summary()`` a string of lines, ``metrics`` the JSON-ready numbers (also in summary.json)."""
+    m = rr_map.metrics
+    assert m["n_samples"] == 120**2 and m["n_singular"] == len(rr_map.singular)
+    assert m["pdw"] == [list(b) for b in rr_map.pdw] and m["pdw_fraction"] == rr_map.pdw_fraction
+    assert m["max_singular_sigma"] == float(rr_map.singular_sigma.max()) < 1e-9
+    text = rr_map.summary()
+    lines = text.splitlines()
+    assert isinstance(text, str) and lines[0] == "titus_rr (free-floating): grid, 14400 samples"
+    assert [ln.split(":")[0].strip() for ln in lines[1:]] == list(m)
+    assert f"  pdw_fraction: {rr_map.pdw_fraction:.6g}" in lines
+    doc = rr_map.to_json()
+    assert {k: doc[k] for k in m} == m and doc["model"] == "titus_rr"
+    back = WorkspaceMap.load(rr_map.save(tmp_path / "m.npz"))
+    assert back.metrics == m and back.summary() == text
+
+
 def test_progress_bar_plain_text():
     buf = io.StringIO()
     bar = Progress(10, label="x", delay=0.0, stream=buf)

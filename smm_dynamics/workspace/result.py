@@ -101,8 +101,33 @@ class WorkspaceMap:
         """PDW intervals of positive width (two-dimensional regions of the planar workspace)."""
         return [(a, b) for a, b in self.pdw if b > a]
 
-    def summary(self) -> dict[str, Any]:
-        """JSON-ready summary (what ``summary.json`` holds)."""
+    @property
+    def metrics(self) -> dict[str, Any]:
+        """The scalar results, JSON-ready, as ``Result.metrics`` holds a run's.
+
+        Keys: ``n_samples``, ``n_singular``, ``max_singular_sigma`` (None without
+        singular configurations), ``pdw_fraction`` [-], and the interval lists
+        ``reachable``, ``pdw``, ``piw`` (``[r_min, r_max]`` pairs [m] from the system CoM).
+        """
+        return {
+            "n_samples": int(np.size(self.sigma_min)),
+            "n_singular": len(self.singular),
+            "max_singular_sigma": float(np.max(self.singular_sigma)) if len(self.singular_sigma) else None,
+            "reachable": [list(i) for i in self.reachable],
+            "pdw": [list(i) for i in self.pdw],
+            "piw": [list(i) for i in self.piw],
+            "pdw_fraction": float(self.pdw_fraction),
+        }
+
+    def summary(self) -> str:
+        """A few human-readable lines, as ``Result.summary``: model, mode, sampling, then each metric."""
+        lines = [f"{self.model} ({self.mode}): {self.kind}, {np.size(self.sigma_min)} samples"]
+        for key, value in self.metrics.items():
+            lines.append(f"  {key}: {_fmt(value)}")
+        return "\n".join(lines)
+
+    def to_json(self) -> dict[str, Any]:
+        """The JSON document ``summary.json`` and the archive's ``meta`` entry hold: metadata and :attr:`metrics`."""
         return {
             "format": _FORMAT,
             "model": self.model,
@@ -115,13 +140,7 @@ class WorkspaceMap:
                 )
             ],
             "sampling": self.kind,
-            "n_samples": int(np.size(self.sigma_min)),
-            "reachable": [list(i) for i in self.reachable],
-            "pdw": [list(i) for i in self.pdw],
-            "piw": [list(i) for i in self.piw],
-            "pdw_fraction": float(self.pdw_fraction),
-            "n_singular": len(self.singular),
-            "max_singular_sigma": float(np.max(self.singular_sigma)) if len(self.singular_sigma) else None,
+            **self.metrics,
             "band_configurations": np.asarray(self.band_configurations).tolist(),
             "info": self.info,
         }
@@ -138,7 +157,7 @@ class WorkspaceMap:
         """
         from smm_dynamics._io import write_npz
 
-        meta = self.summary()
+        meta = self.to_json()
         arrays: dict[str, Any] = {
             "meta": np.array(json.dumps(meta)),
             "lower": self.lower,
@@ -257,6 +276,15 @@ def _fields(z: dict[str, np.ndarray], path: str) -> dict[str, Any]:
         "band_configurations": arr("band_configurations", "f", (None, 2, n)),
         "info": meta["info"],
     }
+
+
+def _fmt(value: Any) -> str:
+    """A metric for :meth:`WorkspaceMap.summary`: floats to 6 significant digits, intervals as ``[a, b]``."""
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    if isinstance(value, list):
+        return ", ".join(f"[{a:.6g}, {b:.6g}]" for a, b in value) if value else "none"
+    return str(value)
 
 
 def _meta(z: dict[str, np.ndarray], path: str) -> dict[str, Any]:
