@@ -62,7 +62,8 @@ def _floor_and_previous(robot: Any, theta: np.ndarray, repeat: int) -> dict[str,
     import pinocchio as pin
 
     from smm_dynamics.jacobians._core import generalized_jacobian_with_offsets
-    from smm_dynamics.workspace.kinematics import configurations, evaluate, sigma_min
+    from smm_dynamics.workspace.kinematics import configurations, evaluate
+    from smm_dynamics.workspace.measure import sigma_min
 
     model, data, fid = robot.model, robot.create_data(), robot.ee_frame_id
     Q = configurations(robot, theta)

@@ -10,16 +10,19 @@ not spanned.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
 
-from smm_dynamics._work import buffer
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 from smm_dynamics.jacobians._args import as_float, joint_box
-from smm_dynamics.jacobians._core import attitude_controlled_jacobian, generalized_jacobian
 from smm_dynamics.jacobians._frames import Frames
+from smm_dynamics.workspace.kinematics import Spec, configurations, evaluate, jacobian_for_mode
+from smm_dynamics.workspace.measure import MODES, check_mode, sigma_min
+from smm_dynamics.workspace.refine import newton
+from smm_dynamics.workspace.singular import accept, canonical
 
 if TYPE_CHECKING:
     from smm_dynamics.model.space_manipulator import SpaceManipulator
@@ -27,14 +30,12 @@ if TYPE_CHECKING:
 __all__ = [
     "MODES",
     "DynamicSingularities",
+    "SearchSettings",
     "dynamic_singularity_measure",
     "find_dynamic_singularities",
     "jacobian_for_mode",
     "measures",
 ]
-
-#: Base-control modes for the dynamic-singularity measure.
-MODES = ("free-floating", "attitude-controlled", "attitude-held")
 
 
 def measures(J: Any, normaliser: Any = None) -> dict[str, Any]:
@@ -93,47 +94,6 @@ def _scalar(x: np.ndarray) -> Any:
     return float(x) if np.ndim(x) == 0 else x
 
 
-def jacobian_for_mode(
-    robot: SpaceManipulator,
-    q: Any,
-    *,
-    mode: str = "free-floating",
-    task: str = "position",
-    ee_frame: Frames = None,
-    data: pin.Data | None = None,
-) -> np.ndarray:
-    """The arm Jacobian whose rank loss is a dynamic singularity in ``mode``.
-
-    Args:
-        robot: The SpaceManipulator.
-        q: Configuration(s), shape (nq,) or (N, nq).
-        mode: ``"free-floating"``: the GJM (Titus 1998 Eq. 122), (m, n_arm).
-            ``"attitude-controlled"``: the whole attitude-controlled Jacobian
-            ``[omega_B, theta_dot]`` (Titus 1998 Eqs. 141-142, 166), (m, k + n_arm): the
-            base attitude is a controlled input, as in Sec. 4.6.2, whose rank loss
-            happens at isolated arm configurations (for titus_rr all three
-            "generalized link" vectors collinear: four points, p. 4.6.2).
-            ``"attitude-held"``: its arm columns only, (m, n_arm): joint rates with
-            the base attitude held fixed (``omega_B = 0``); for a two-link arm its
-            singular set is the lines ``theta_2 = const`` of Eq. 182.
-        task: ``"position"`` or ``"pose"``.
-        ee_frame: End-effector frame name, or a sequence of names (stacked rows; see
-            :func:`~smm_dynamics.jacobians.generalized_jacobian`); default ``robot.ee_frame``.
-        data: Optional work buffer.
-
-    Returns:
-        Shape (m, n_arm) or (N, m, n_arm).
-    """
-    if mode == "free-floating":
-        return generalized_jacobian(robot, q, task=task, ee_frame=ee_frame, data=data)
-    if mode == "attitude-controlled":
-        return attitude_controlled_jacobian(robot, q, task=task, ee_frame=ee_frame, data=data)
-    if mode == "attitude-held":
-        k = 1 if robot.planar else 3
-        return attitude_controlled_jacobian(robot, q, task=task, ee_frame=ee_frame, data=data)[..., k:]
-    raise InvalidParameter("mode", mode, f"expected one of {MODES}")
-
-
 def dynamic_singularity_measure(
     robot: SpaceManipulator,
     q: Any,
@@ -148,8 +108,7 @@ def dynamic_singularity_measure(
     Args:
         robot: The SpaceManipulator.
         q: Configuration(s), shape (nq,) or (N, nq).
-        mode: ``"free-floating"`` (default) or ``"attitude-controlled"``, see
-            :func:`jacobian_for_mode`.
+        mode: One of :data:`MODES` (default ``"free-floating"``), see :func:`jacobian_for_mode`.
         task: ``"position"`` or ``"pose"``.
         ee_frame: End-effector frame name(s), see :func:`jacobian_for_mode`.
         data: Optional work buffer.
@@ -163,8 +122,9 @@ def dynamic_singularity_measure(
         UnknownFrame: ``ee_frame`` is not a frame of the model.
     """
     J = jacobian_for_mode(robot, q, mode=mode, task=task, ee_frame=ee_frame, data=data)
-    s = np.linalg.svd(J, compute_uv=False)[..., -1]
-    return float(s) if s.ndim == 0 else s
+    if J.ndim == 2:
+        return float(sigma_min(J[None])[0])
+    return sigma_min(J)
 
 
 class DynamicSingularities(np.ndarray):
@@ -209,9 +169,33 @@ class DynamicSingularities(np.ndarray):
         return self.view(np.ndarray)
 
 
-def _svd_min(J: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    U, s, Vt = np.linalg.svd(J, full_matrices=False)
-    return s[:, -1], U[:, :, -1], Vt[:, -1, :]
+@dataclass(frozen=True)
+class SearchSettings:
+    """The scan and refinement settings of :func:`find_dynamic_singularities` (checked on construction).
+
+    Attributes:
+        samples: Number of seeded uniform scan samples (>= 1).
+        seed: Seed of the scan.
+        candidates: Number of scan samples of smallest ``sigma_min`` refined (>= 1).
+        tol: Acceptance threshold on ``sigma_min`` (> 0), units of the Jacobian.
+        max_iter: Gauss-Newton steps per candidate (>= 0).
+    """
+
+    samples: int = 2000
+    seed: int = 0
+    candidates: int = 32
+    tol: float = 1e-9
+    max_iter: int = 60
+
+    def __post_init__(self) -> None:
+        for name, low in (("samples", 1), ("candidates", 1), ("max_iter", 0)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+                raise InvalidParameter(name, value, f"must be an integer >= {low}")
+        tol = self.tol
+        number = isinstance(tol, (int, float, np.floating)) and not isinstance(tol, bool)
+        if not (number and np.isfinite(tol) and tol > 0):
+            raise InvalidParameter("tol", tol, "must be a finite number > 0")
 
 
 def find_dynamic_singularities(
@@ -230,22 +214,22 @@ def find_dynamic_singularities(
 ) -> DynamicSingularities:
     """Scan the arm joint space for dynamic singularities and refine each to ``sigma_min < tol``.
 
+    A front end over the singular-set core of the workspace maps
+    (:func:`smm_dynamics.workspace.refine.newton`, :func:`~smm_dynamics.workspace.singular.accept`):
+
     1. Scan: ``samples`` seeded uniform arm configurations in the joint box
        (see :func:`smm_dynamics.jacobians._args.joint_box`), base at the neutral
        pose (the singularities do not depend on the base pose, Titus 1998 Eq. 125).
-    2. Refine the ``candidates`` samples of smallest ``sigma_min`` by root
-       finding on the rank-deficiency equations ``J(theta)^T u = 0``,
-       ``|u|^2 = 1`` (unknowns ``theta`` (n) and the task direction ``u`` (m),
-       started at the left singular vector of the smallest singular value):
-       Gauss-Newton with minimum-norm steps (the system is underdetermined: the
-       singular set is a manifold), ``dJ/dtheta`` by central differences,
-       backtracking on the residual, and ``theta`` clipped to the joint limits.
-       This works unchanged for a wide (redundant) Jacobian, whose smallest
-       singular value is ``sqrt(lambda_min(J J^T))``; at a root
-       ``sigma_min <= |J^T u| / |u|``.
+    2. Refine the ``candidates`` samples of smallest ``sigma_min`` by Gauss-Newton
+       with minimum-norm steps on the bordered minors that vanish exactly where
+       ``rank J < m`` (``det J`` for a square Jacobian; ``k - m + 1`` minors for
+       a wide one, whose singular set is a manifold of that codimension), with
+       Pinocchio's analytic derivatives for the position task of the robot's end
+       effector and central differences otherwise; limited coordinates are
+       clipped to the box, unlimited revolute ones are periodic.
     3. Keep the refined configurations with ``sigma_min < tol`` inside the
-       limits, without duplicates (1e-6 rad apart, modulo 2 pi for unlimited
-       revolute joints).
+       limits, wrapped into ``[-pi, pi)`` on unlimited revolute joints, without
+       duplicates (rounded to 1e-6 rad or m).
 
     Args:
         robot: The SpaceManipulator.
@@ -253,14 +237,14 @@ def find_dynamic_singularities(
         joint_limits: ``(lower, upper)`` arm limits, each (n_arm,) [rad or m];
             default the model's.
         seed: Seed of the scan.
-        mode: ``"free-floating"`` (GJM) or ``"attitude-controlled"`` (see
-            :func:`jacobian_for_mode`).
+        mode: One of :data:`MODES` (see :func:`jacobian_for_mode`).
         task: ``"position"`` or ``"pose"``.
         candidates: Number of scan samples to refine.
-        tol: Acceptance threshold on ``sigma_min``.
-        max_iter: Gauss-Newton iterations.
+        tol: Acceptance threshold on ``sigma_min`` (the refinement stops at
+            1e-11; a smaller ``tol`` keeps only what reached it).
+        max_iter: Gauss-Newton steps.
         ee_frame: End-effector frame name(s), see :func:`jacobian_for_mode`.
-        data: Optional work buffer.
+        data: Not used (kept for existing calls): the core makes its own work buffers.
 
     Returns:
         :class:`DynamicSingularities` (K may be 0: no singularity found, e.g. a
@@ -271,75 +255,12 @@ def find_dynamic_singularities(
             ``max_iter``; non-positive ``tol``; unknown ``mode`` or ``task``;
             malformed ``joint_limits`` (see :func:`~smm_dynamics.jacobians._args.joint_box`).
         ShapeError: ``joint_limits`` of the wrong shape.
+        UnknownFrame: ``ee_frame`` is not a frame of the model.
     """
-    for name, value, low in (("samples", samples, 1), ("candidates", candidates, 1), ("max_iter", max_iter, 0)):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-            raise InvalidParameter(name, value, f"must be an integer >= {low}")
-    if not (isinstance(tol, (int, float, np.floating)) and np.isfinite(tol) and tol > 0):
-        raise InvalidParameter("tol", tol, "must be a finite number > 0")
-    if mode not in MODES:
-        raise InvalidParameter("mode", mode, f"expected one of {MODES}")
+    del data  # the core's evaluations make their own buffers
+    settings = SearchSettings(samples, seed, candidates, tol, max_iter)
+    check_mode(mode, MODES)
     lo, hi = joint_box(robot, joint_limits)
-    n, nbq = robot.n_arm, robot.n_base_q
-    rng = np.random.default_rng(seed)
-    TH = rng.uniform(lo, hi, size=(int(samples), n))
-    q0 = robot.neutral()
-    data = buffer(robot, data)
-
-    def jac(thetas: np.ndarray) -> np.ndarray:
-        Q = np.tile(q0, (thetas.shape[0], 1))
-        Q[:, nbq:] = thetas
-        return jacobian_for_mode(robot, Q, mode=mode, task=task, ee_frame=ee_frame, data=data)
-
-    s0 = np.linalg.svd(jac(TH), compute_uv=False)[:, -1]
-    order = np.argsort(s0)[: int(candidates)]
-    X = TH[order].copy()
-    s, Ul, _ = _svd_min(jac(X))
-    Uv = Ul.copy()  # left singular vector estimate, unknown of the root finding
-    m = Uv.shape[1]
-    h = 1e-6
-    E = np.eye(n) * h
-
-    def residual(Us: np.ndarray, Js: np.ndarray) -> np.ndarray:
-        return np.concatenate([np.einsum("kij,ki->kj", Js, Us), 0.5 * (np.einsum("ki,ki->k", Us, Us) - 1)[:, None]], 1)
-
-    for _ in range(int(max_iter)):
-        J = jac(X)
-        active = np.linalg.svd(J, compute_uv=False)[:, -1] >= 1e-3 * tol  # polish below tol
-        if not active.any():
-            break
-        Xa, Ua, Ja = X[active], Uv[active], J[active]
-        Ka = Xa.shape[0]
-        stencil = np.concatenate([(Xa[:, None, :] + E[None]), (Xa[:, None, :] - E[None])], 1).reshape(-1, n)
-        c = Ja.shape[-1]  # n_arm, or k + n_arm for the attitude-controlled Jacobian
-        Js = jac(stencil).reshape(Ka, 2 * n, m, c)
-        dJ = (Js[:, :n] - Js[:, n:]) / (2 * h)  # (Ka, n_k, m, c)
-        A = np.zeros((Ka, c + 1, n + m))
-        A[:, :c, :n] = np.einsum("kpij,ki->kjp", dJ, Ua)
-        A[:, :c, n:] = np.swapaxes(Ja, 1, 2)
-        A[:, c, n:] = Ua
-        r0 = residual(Ua, Ja)
-        dx = -(np.linalg.pinv(A) @ r0[:, :, None])[:, :, 0]
-        f0 = np.einsum("ki,ki->k", r0, r0)
-        t = np.ones(Ka)
-        newX, newU = Xa.copy(), Ua.copy()
-        pending = np.ones(Ka, dtype=bool)
-        for _halving in range(10):
-            Xt = np.clip(Xa + t[:, None] * dx[:, :n], lo, hi)
-            Ut = Ua + t[:, None] * dx[:, n:]
-            rt = residual(Ut, jac(Xt))
-            ok = pending & (np.einsum("ki,ki->k", rt, rt) < f0)
-            newX[ok], newU[ok] = Xt[ok], Ut[ok]
-            pending &= ~ok
-            if not pending.any():
-                break
-            t[pending] *= 0.5
-        X[active], Uv[active] = newX, newU
-    J = jac(X)
-    s, u, _ = _svd_min(J)
-    keep = s < tol
-    X, s, u = X[keep], s[keep], u[keep]
-    # duplicates, modulo 2 pi on unlimited revolute joints
     lim_lo, lim_hi = robot.joint_limits if joint_limits is None else joint_limits
     periodic = np.array(
         [
@@ -347,16 +268,23 @@ def find_dynamic_singularities(
             for j, a, b in zip(robot.arm_joints, lim_lo, lim_hi, strict=True)
         ]
     )
-    Xc = X.copy()
-    Xc[:, periodic] = (Xc[:, periodic] + np.pi) % (2 * np.pi) - np.pi
-    chosen: list[int] = []
-    for i in np.argsort(s):
-        d = Xc[chosen] - Xc[i] if chosen else np.empty((0, n))
-        if chosen:
-            d[:, periodic] = (d[:, periodic] + np.pi) % (2 * np.pi) - np.pi
-        if not chosen or np.abs(d).max(axis=1).min() > 1e-6:
-            chosen.append(int(i))
-    chosen.sort()
-    Q = np.tile(q0, (len(chosen), 1))
-    Q[:, nbq:] = X[chosen]
-    return DynamicSingularities(Q, u[chosen], s[chosen])
+    spec = Spec(mode, task, None if ee_frame == robot.ee_frame else ee_frame)
+    return _search(robot, spec, (lo, hi, periodic), settings)
+
+
+def _search(
+    robot: SpaceManipulator, spec: Spec, box: tuple[np.ndarray, np.ndarray, np.ndarray], settings: SearchSettings
+) -> DynamicSingularities:
+    """Scan, refine and accept (see :func:`find_dynamic_singularities`); ``box``: lower, upper, periodic (n,)."""
+    lo, hi, periodic = box
+    rng = np.random.default_rng(settings.seed)
+    TH = rng.uniform(lo, hi, size=(int(settings.samples), robot.n_arm))
+    J, _ = evaluate(robot, TH, spec)
+    X = TH[np.argsort(sigma_min(J), kind="stable")[: int(settings.candidates)]]
+    X, _ = newton(robot, spec, X, lo, hi, periodic, iterations=int(settings.max_iter) + 1)
+    X = canonical(accept(robot, spec, X, lo, hi, periodic, tol=settings.tol), lo, periodic, tol=1e-6)
+    if not len(X):
+        m = evaluate(robot, TH[:1], spec)[0].shape[1]
+        return DynamicSingularities(np.zeros((0, robot.model.nq)), np.zeros((0, m)), np.zeros(0))
+    U, s, _ = np.linalg.svd(evaluate(robot, X, spec)[0], full_matrices=False)
+    return DynamicSingularities(configurations(robot, X), U[:, :, -1], s[:, -1])

@@ -368,3 +368,61 @@ def test_bad_input_names_the_argument():
         measures(np.zeros((2, 2, 2, 2)))
     with pytest.raises(InvalidParameter, match=r"real numbers|numeric array"):
         measures([["a", "b"]])
+
+
+# --------------------------------------------------------------------------- one measure, one singular-set core
+
+
+def test_one_sigma_min_and_one_modes_for_measure_and_maps():
+    """singularity and the workspace maps import the same MODES and sigma_min: equal numbers, both = the SVD's."""
+    import smm_dynamics.workspace as ws
+    from smm_dynamics import singularity
+    from smm_dynamics.workspace import measure
+    from smm_dynamics.workspace.kinematics import configurations, evaluate
+
+    assert singularity.MODES is ws.MODES is measure.MODES and len(measure.MODES) == 3
+    assert ws.MAP_MODES == measure.MODES[:2]
+    assert singularity.sigma_min is measure.sigma_min
+    rng = np.random.default_rng(7)
+    for name in ("titus_rr", "titus_rrr", "ur5_on_satellite"):
+        robot = smm.load(name)
+        th = rng.uniform(-np.pi, np.pi, (16, robot.n_arm))
+        for mode in measure.MODES:
+            s_map = measure.sigma_min(evaluate(robot, th, mode)[0])  # the maps' path
+            s_api = dynamic_singularity_measure(robot, configurations(robot, th), mode=mode)
+            np.testing.assert_allclose(s_api, s_map, rtol=1e-12, atol=1e-15)
+            J = singularity.jacobian_for_mode(robot, configurations(robot, th), mode=mode)
+            np.testing.assert_allclose(s_map, np.linalg.svd(J, compute_uv=False)[:, -1], rtol=1e-10)
+    tall = rng.normal(size=(5, 3, 2))  # tall stacks: the smaller of the two singular values
+    np.testing.assert_allclose(measure.sigma_min(tall), np.linalg.svd(tall, compute_uv=False)[:, -1], rtol=1e-12)
+    with pytest.raises(InvalidParameter, match="attitude-controlled") as info:
+        ws.workspace_map("titus_rr", mode="attitude-held")
+    assert info.value.name == "mode"
+
+
+def test_core_derivatives_for_any_spec_agree_with_pinocchio_time_variations():
+    """The central-difference path (pose tasks, named frames) equals the analytic one where both apply."""
+    from smm_dynamics.workspace.kinematics import Spec, linearise
+
+    robot = smm.load("ur5_on_satellite")
+    th = np.random.default_rng(8).uniform(-np.pi, np.pi, (4, robot.n_arm))
+    for mode in ("free-floating", "attitude-controlled", "attitude-held"):
+        J, dJ, rho, drho = linearise(robot, th, mode)
+        Jf, dJf, rhof, drhof = linearise(robot, th, Spec(mode, "position", robot.ee_frame))  # by name: FD path
+        np.testing.assert_allclose(Jf, J, atol=1e-12)
+        np.testing.assert_allclose(dJf, dJ, atol=2e-8)
+        np.testing.assert_allclose(rhof, rho, atol=1e-12)
+        np.testing.assert_allclose(drhof, drho, atol=2e-8)
+
+
+def test_pose_task_singularities_through_the_shared_core():
+    robot = smm.load("ur5_on_satellite")
+    res = find_dynamic_singularities(robot, samples=300, candidates=6, task="pose", seed=5)
+    assert len(res.sigma_min) >= 3 and res.directions.shape == (len(res.sigma_min), 6)
+    s = dynamic_singularity_measure(robot, res.configurations, task="pose")
+    assert (s < 1e-9).all()
+    G = generalized_jacobian(robot, res.configurations, task="pose")
+    np.testing.assert_allclose(np.einsum("ki,kij->kj", res.directions, G), 0.0, atol=1e-8)  # null directions of G^T
+    # the search returns the arm in [-pi, pi) on unlimited joints, without duplicates
+    arm = res.configurations[:, robot.n_base_q :]
+    assert (arm >= -np.pi).all() and (arm < np.pi).all() and len(np.unique(np.round(arm, 6), axis=0)) == len(arm)

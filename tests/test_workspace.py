@@ -34,7 +34,8 @@ from smm_dynamics.exceptions import InvalidParameter, NoActuatedJoint, UnknownJo
 from smm_dynamics.momentum import ee_position
 from smm_dynamics.workspace import WorkspaceMap, workspace_map
 from smm_dynamics.workspace import intervals as iv
-from smm_dynamics.workspace.kinematics import evaluate, sigma_min
+from smm_dynamics.workspace.kinematics import evaluate
+from smm_dynamics.workspace.measure import sigma_min
 from smm_dynamics.workspace.parallel import CHUNK, Progress
 from smm_dynamics.workspace.sampling import make_design, points, resolve_limits
 

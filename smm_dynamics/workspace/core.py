@@ -37,7 +37,8 @@ import numpy as np
 
 from smm_dynamics.exceptions import InvalidModel, InvalidParameter
 from smm_dynamics.workspace import intervals as iv
-from smm_dynamics.workspace.kinematics import base_dim, evaluate, sigma_min, task_dim
+from smm_dynamics.workspace.kinematics import base_dim, evaluate, task_dim
+from smm_dynamics.workspace.measure import MAP_MODES, MODES, check_mode, sigma_min
 from smm_dynamics.workspace.parallel import Progress, connect, evaluate_samples
 from smm_dynamics.workspace.refine import (
     SIGMA_TOL,
@@ -56,9 +57,8 @@ from smm_dynamics.workspace.singular import (
 if TYPE_CHECKING:
     from smm_dynamics.model.space_manipulator import SpaceManipulator
 
-__all__ = ["MODES", "workspace_map"]
+__all__ = ["MAP_MODES", "MODES", "workspace_map"]
 
-MODES = ("free-floating", "attitude-controlled")
 #: Radii closer than this are the same circle or sphere [m].
 RADIUS_TOL = 1e-9
 #: Default grid resolution (points per axis).
@@ -72,8 +72,7 @@ def _check_inputs(robot: SpaceManipulator, mode: str, workers: Any, scheduler: A
         robot = load(robot)
     if robot.model.nq - robot.n_base_q != robot.n_arm:  # e.g. unbounded revolute joints (cos, sin)
         raise InvalidModel(f"{robot.name}: workspace maps need arm joints of one coordinate (revolute, prismatic)")
-    if mode not in MODES:
-        raise InvalidParameter("mode", mode, f"must be one of {', '.join(MODES)}")
+    check_mode(mode, MAP_MODES)  # "attitude-held": the base attitude does not sweep the singular circles
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int | np.integer) or workers < 1):
         raise InvalidParameter("workers", workers, "must be a positive integer (or None for all cores)")
     if scheduler is not None and not isinstance(scheduler, str) and not hasattr(scheduler, "submit"):

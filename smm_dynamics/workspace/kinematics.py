@@ -31,28 +31,114 @@ receive.
 
 from __future__ import annotations
 
-from typing import Any
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
 
-from smm_dynamics.jacobians import attitude_controlled_jacobian
+from smm_dynamics.jacobians import attitude_controlled_jacobian, generalized_jacobian
 from smm_dynamics.jacobians._args import check_configurations
 from smm_dynamics.jacobians._batch import CHUNK, collect_centroidal
 from smm_dynamics.jacobians._core import generalized_from
+from smm_dynamics.jacobians._frames import Frames
 from smm_dynamics.jacobians.derivatives import gjm_and_derivative, stack_derivatives
+from smm_dynamics.workspace.measure import MODES, check_mode
+
+if TYPE_CHECKING:
+    from smm_dynamics.model.space_manipulator import SpaceManipulator
 
 __all__ = [
+    "FD_JACOBIAN_STEP",
+    "Spec",
+    "as_spec",
     "base_dim",
     "configurations",
     "ee_offsets",
     "evaluate",
+    "jacobian_for_mode",
     "linearise",
     "offsets_from_attitude_columns",
-    "sigma_min",
     "signed_det",
     "task_dim",
 ]
+
+
+#: Central-difference step [rad or m] of the Jacobian derivative for tasks and frames Pinocchio's
+#: time variations are not assembled for (``task="pose"``, other end-effector frames).
+FD_JACOBIAN_STEP = 1e-6
+
+
+@dataclass(frozen=True)
+class Spec:
+    """Which Jacobian's rank loss is sought: the mode, the task rows and the end-effector frame(s).
+
+    Attributes:
+        mode: One of :data:`~smm_dynamics.workspace.measure.MODES`.
+        task: ``"position"`` (2 rows planar, 3 spatial) or ``"pose"``.
+        ee_frame: Frame name or names (stacked rows), None for the robot's end effector.
+    """
+
+    mode: str = "free-floating"
+    task: str = "position"
+    ee_frame: Frames = None
+
+    @property
+    def analytic(self) -> bool:
+        """Position rows of the robot's end effector: Pinocchio's centroidal map and its time variations."""
+        return self.task == "position" and self.ee_frame is None
+
+
+def as_spec(mode: str | Spec) -> Spec:
+    """A :class:`Spec` from a mode name (position task, the robot's end effector) or a Spec.
+
+    Raises:
+        InvalidParameter: An unknown mode.
+    """
+    spec = mode if isinstance(mode, Spec) else Spec(mode)
+    check_mode(spec.mode, MODES)
+    return spec
+
+
+def jacobian_for_mode(
+    robot: SpaceManipulator,
+    q: Any,
+    *,
+    mode: str = "free-floating",
+    task: str = "position",
+    ee_frame: Frames = None,
+    data: pin.Data | None = None,
+) -> np.ndarray:
+    """The arm Jacobian whose rank loss is a dynamic singularity in ``mode``.
+
+    Args:
+        robot: The SpaceManipulator.
+        q: Configuration(s), shape (nq,) or (N, nq).
+        mode: ``"free-floating"``: the GJM (Titus 1998 Eq. 122), (m, n_arm).
+            ``"attitude-controlled"``: the whole attitude-controlled Jacobian
+            ``[omega_B, theta_dot]`` (Titus 1998 Eqs. 141-142, 166), (m, k + n_arm): the
+            base attitude is a controlled input, as in Sec. 4.6.2, whose rank loss
+            happens at isolated arm configurations (for titus_rr all three
+            "generalized link" vectors collinear: four points, p. 4.6.2).
+            ``"attitude-held"``: its arm columns only, (m, n_arm): joint rates with
+            the base attitude held fixed (``omega_B = 0``); for a two-link arm its
+            singular set is the lines ``theta_2 = const`` of Eq. 182.
+        task: ``"position"`` or ``"pose"``.
+        ee_frame: End-effector frame name, or a sequence of names (stacked rows; see
+            :func:`~smm_dynamics.jacobians.generalized_jacobian`); default ``robot.ee_frame``.
+        data: Optional work buffer.
+
+    Returns:
+        Shape (m, n_arm) or (N, m, n_arm) (``k + n_arm`` columns when attitude-controlled).
+
+    Raises:
+        InvalidParameter: ``mode`` is not one of :data:`~smm_dynamics.workspace.measure.MODES`.
+    """
+    check_mode(mode, MODES)
+    if mode == "free-floating":
+        return generalized_jacobian(robot, q, task=task, ee_frame=ee_frame, data=data)
+    J = attitude_controlled_jacobian(robot, q, task=task, ee_frame=ee_frame, data=data)
+    return J if mode == "attitude-controlled" else J[..., base_dim(robot) :]
 
 
 def task_dim(robot: Any) -> int:
@@ -143,14 +229,16 @@ def _free_floating_block(robot: Any, Q: np.ndarray, data: pin.Data) -> tuple[np.
     return generalized_from(robot, A, J, None, Q, False), offsets_from_attitude_columns(robot, B)
 
 
-def evaluate(robot: Any, theta: np.ndarray, mode: str = "free-floating") -> tuple[np.ndarray, np.ndarray]:
+def evaluate(robot: Any, theta: np.ndarray, mode: str | Spec = "free-floating") -> tuple[np.ndarray, np.ndarray]:
     """Momentum-constrained position Jacobian and end-effector offset from the system CoM.
 
     Args:
         robot: The SpaceManipulator.
         theta: Arm joint positions [rad or m], shape (N, n_arm).
-        mode: ``"free-floating"`` (GJM, both momenta zero) or
-            ``"attitude-controlled"`` (linear momentum zero, base angular velocity an input).
+        mode: ``"free-floating"`` (GJM, both momenta zero),
+            ``"attitude-controlled"`` (linear momentum zero, base angular velocity an input),
+            ``"attitude-held"`` (its arm columns), or a :class:`Spec` (other tasks and
+            frames: :func:`jacobian_for_mode`, and ``rho`` by :func:`ee_offsets`).
 
     Returns:
         ``(J, rho)``: ``J`` of shape (N, m, n_arm) (free-floating) or
@@ -160,11 +248,16 @@ def evaluate(robot: Any, theta: np.ndarray, mode: str = "free-floating") -> tupl
         relative to the system CoM [m], world axes, shape (N, 3), read off the
         base-rate columns of the same Jacobians (no second kinematic pass).
     """
+    spec = as_spec(mode)
     Q = configurations(robot, theta)
     data = robot.create_data()
-    if mode == "attitude-controlled":  # the base-rate columns hold rho: no second kinematic pass
+    if not spec.analytic:
+        J = jacobian_for_mode(robot, Q, mode=spec.mode, task=spec.task, ee_frame=spec.ee_frame, data=data)
+        return J, ee_offsets(robot, Q, data)
+    if spec.mode != "free-floating":  # the base-rate columns hold rho: no second kinematic pass
         J = attitude_controlled_jacobian(robot, Q, data=data)
-        return J, offsets_from_attitude_columns(robot, J)
+        k = base_dim(robot) if spec.mode == "attitude-held" else 0
+        return J[:, :, k:], offsets_from_attitude_columns(robot, J)
     Q, _ = check_configurations(robot, Q)
     if Q.shape[0] <= CHUNK:
         return _free_floating_block(robot, Q, data)
@@ -173,7 +266,7 @@ def evaluate(robot: Any, theta: np.ndarray, mode: str = "free-floating") -> tupl
 
 
 def linearise(
-    robot: Any, theta: np.ndarray, mode: str = "free-floating"
+    robot: Any, theta: np.ndarray, mode: str | Spec = "free-floating"
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Jacobians and end-effector offsets with their analytic derivatives in the arm coordinates.
 
@@ -184,13 +277,18 @@ def linearise(
     Args:
         robot: The SpaceManipulator.
         theta: Arm joint positions (N, n) [rad or m].
-        mode: ``"free-floating"`` or ``"attitude-controlled"``.
+        mode: A mode name or :class:`Spec`, as :func:`evaluate`; a Spec that is
+            not :attr:`Spec.analytic` is differentiated by central differences
+            (step :data:`FD_JACOBIAN_STEP`, error ~1e-12 relative).
 
     Returns:
         ``(J, dJ, rho, drho)``: ``J`` as :func:`evaluate` (N, m, kc); ``dJ``
         (N, m, kc, n) with ``dJ[..., l] = dJ/dtheta_l``; ``rho`` (N, 3) [m];
         ``drho`` (N, 3, n) [m per rad or m per m], world axes.
     """
+    spec = as_spec(mode)
+    if not spec.analytic:
+        return _central_differences(robot, np.asarray(theta, dtype=float), spec)
     Q = configurations(robot, theta)
     N, n = theta.shape
     V = np.zeros((n, robot.model.nv))
@@ -201,45 +299,30 @@ def linearise(
     drho = np.zeros((N, 3, n))
     # base held: d rho / d theta = J_ee,theta - J_com,theta (A's linear rows are m_T J_com)
     drho[:, :nl] = J[:, :nl, nb:] - A[:, :nl, nb:] / mT
-    if mode == "attitude-controlled":
+    if spec.mode != "free-floating":
         Jc = J[:, :, nl:].copy()
         Jc[:, :nl] -= A[:, :nl, nl:] / mT
         dJc = dJ[:, :, :, nl:].copy()
         dJc[:, :, :nl] -= dA[:, :, :nl, nl:] / mT
-        return Jc, np.moveaxis(dJc, 1, -1), offsets_from_attitude_columns(robot, Jc), drho
+        c = k if spec.mode == "attitude-held" else 0  # held: the arm columns only
+        return Jc[:, :, c:], np.moveaxis(dJc, 1, -1)[:, :, c:], offsets_from_attitude_columns(robot, Jc), drho
     G, dG, B, _ = gjm_and_derivative(robot, A, J, dA, dJ, Q)
     return G, np.moveaxis(dG, 1, -1), offsets_from_attitude_columns(robot, B), drho
 
 
-def sigma_min(J: np.ndarray) -> np.ndarray:
-    """Smallest singular value of each matrix of a stack (N, m, k), m <= k; shape (N,).
-
-    For m = 2 the closed form ``sigma_min = sqrt(det(J J^T)) / sigma_max`` is used,
-    with ``det(J J^T)`` summed from the squared 2 x 2 minors (Cauchy-Binet), which
-    keeps it accurate to machine precision near zero; otherwise the smallest
-    eigenvalue of ``J J^T`` (``numpy.linalg.eigvalsh``), with ``numpy.linalg.svd``
-    for the near-singular matrices (``sigma_min < 1e-6 sigma_max``).
-    """
-    G = np.einsum("nik,njk->nij", J, J)
-    if J.shape[1] == 2:
-        a, d = G[:, 0, 0], G[:, 1, 1]
-        k = J.shape[2]
-        det = np.zeros(J.shape[0])
-        for i in range(k):
-            for j in range(i + 1, k):
-                det += (J[:, 0, i] * J[:, 1, j] - J[:, 0, j] * J[:, 1, i]) ** 2
-        tr = a + d
-        smax2 = 0.5 * (tr + np.sqrt(np.maximum(tr * tr - 4.0 * det, 0.0)))
-        with np.errstate(invalid="ignore", divide="ignore"):
-            s = np.sqrt(det / smax2)
-        return np.where(smax2 > 0, s, 0.0)
-    w = np.linalg.eigvalsh(G)  # ascending eigenvalues of J J^T = squared singular values
-    s = np.sqrt(np.maximum(w[:, 0], 0.0))
-    # eigvalsh resolves sigma_min only to ~1e-8 sigma_max; near-singular matrices get the SVD
-    near = s < 1e-6 * np.sqrt(np.maximum(w[:, -1], 0.0))
-    if near.any():
-        s[near] = np.linalg.svd(J[near], compute_uv=False)[:, -1]
-    return s
+def _central_differences(
+    robot: SpaceManipulator, theta: np.ndarray, spec: Spec
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`linearise` for any :class:`Spec`, by central differences of :func:`evaluate` (one batched pass)."""
+    N, n = theta.shape
+    h = FD_JACOBIAN_STEP
+    E = np.eye(n) * h
+    X = np.concatenate([theta[:, None, :], theta[:, None, :] + E, theta[:, None, :] - E], axis=1)
+    J, rho = evaluate(robot, X.reshape(-1, n), spec)
+    J, rho = J.reshape(N, 2 * n + 1, *J.shape[1:]), rho.reshape(N, 2 * n + 1, 3)
+    dJ = np.moveaxis((J[:, 1 : n + 1] - J[:, n + 1 :]) / (2 * h), 1, -1)
+    drho = np.moveaxis((rho[:, 1 : n + 1] - rho[:, n + 1 :]) / (2 * h), 1, -1)
+    return J[:, 0], dJ, rho[:, 0], drho
 
 
 def signed_det(J: np.ndarray) -> np.ndarray | None:

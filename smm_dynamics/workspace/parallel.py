@@ -30,7 +30,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from smm_dynamics.exceptions import InvalidParameter
-from smm_dynamics.workspace.kinematics import evaluate, sigma_min, signed_det
+from smm_dynamics.workspace.kinematics import evaluate, signed_det
+from smm_dynamics.workspace.measure import sigma_min
 from smm_dynamics.workspace.sampling import Design, points
 
 if TYPE_CHECKING:

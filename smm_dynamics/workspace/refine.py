@@ -29,7 +29,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from smm_dynamics.workspace.kinematics import evaluate, linearise, sigma_min
+from smm_dynamics.workspace.kinematics import evaluate, linearise
+from smm_dynamics.workspace.measure import sigma_min
 
 if TYPE_CHECKING:
     from smm_dynamics.model.space_manipulator import SpaceManipulator
@@ -79,7 +80,12 @@ def minors(J: np.ndarray, selection: tuple[np.ndarray, np.ndarray] | None = None
         R = np.array(rsets)  # (nr, m-1)
         C = np.array(csets)  # (nc, m-1)
         sub = J[:, R[:, None, :, None], C[None, :, None, :]]  # (K, nr, nc, m-1, m-1)
-        d = np.abs(sub[..., 0, 0] if m == 2 else sub[..., 0, 0] * sub[..., 1, 1] - sub[..., 0, 1] * sub[..., 1, 0])
+        if m == 2:
+            d = np.abs(sub[..., 0, 0])
+        elif m == 3:
+            d = np.abs(sub[..., 0, 0] * sub[..., 1, 1] - sub[..., 0, 1] * sub[..., 1, 0])
+        else:  # pose tasks, stacked frames
+            d = np.abs(np.linalg.det(sub))
         best = d.reshape(K, -1).argmax(axis=1)
         selection = (R[best // len(csets)], C[best % len(csets)])
     rows, cols = selection
@@ -98,10 +104,19 @@ def minors(J: np.ndarray, selection: tuple[np.ndarray, np.ndarray] | None = None
 
 
 def _cofactors(S: np.ndarray) -> np.ndarray:
-    """Cofactor matrices of a stack of 1x1, 2x2 or 3x3 matrices (K, p, p): ``d det S = sum C * dS``."""
+    """Cofactor matrices of a stack of square matrices (K, p, p): ``d det S = sum C * dS``.
+
+    Closed forms up to 3 x 3; beyond, from the SVD ``S = U diag(s) V^T``:
+    ``C = det(U) det(V) U diag(prod_{j != i} s_j) V^T``, defined also where ``S`` is singular.
+    """
     p = S.shape[-1]
     if p == 1:
         return np.ones_like(S)
+    if p > 3:
+        U, s, Vt = np.linalg.svd(S)
+        others = np.stack([np.prod(np.delete(s, i, axis=1), axis=1) for i in range(p)], axis=1)
+        sign = np.linalg.det(U) * np.linalg.det(Vt)
+        return sign[:, None, None] * np.einsum("kij,kj,kjl->kil", U, others, Vt)
     if p == 2:
         C = np.empty_like(S)
         C[:, 0, 0], C[:, 0, 1], C[:, 1, 0], C[:, 1, 1] = S[:, 1, 1], -S[:, 1, 0], -S[:, 0, 1], S[:, 0, 0]
@@ -128,7 +143,7 @@ def minors_derivative(J: np.ndarray, dJ: np.ndarray, selection: Any) -> tuple[np
     """The bordered minors of :func:`minors` and their exact derivatives.
 
     Args:
-        J: Jacobians (K, m, k), m <= 3.
+        J: Jacobians (K, m, k), m <= k.
         dJ: Their derivatives (K, m, k, n), ``dJ[..., l] = dJ/dtheta_l``.
         selection: Pivot selection of :func:`minors` (None for square ``J``).
 

@@ -16,7 +16,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from smm_dynamics.workspace import intervals as iv
-from smm_dynamics.workspace.kinematics import evaluate, sigma_min
+from smm_dynamics.workspace.kinematics import Spec, evaluate
+from smm_dynamics.workspace.measure import sigma_min
 from smm_dynamics.workspace.parallel import Progress, run_calls
 from smm_dynamics.workspace.refine import SIGMA_TOL, edge_roots, linearised, newton, slice_minima
 from smm_dynamics.workspace.sampling import TWO_PI, Design
@@ -224,26 +225,32 @@ def singular_from_samples(
 
 
 def accept(
-    robot: SpaceManipulator, mode: str, th: np.ndarray, lo: np.ndarray, hi: np.ndarray, periodic: np.ndarray
+    robot: SpaceManipulator,
+    mode: str | Spec,
+    th: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    periodic: np.ndarray,
+    tol: float = SIGMA_TOL,
 ) -> np.ndarray:
-    """Keep the configurations with sigma_min < 1e-9, finite and inside the joint box."""
+    """Keep the configurations with ``sigma_min < tol`` (default 1e-9), finite and inside the joint box."""
     if not len(th):
         return th
     J, _ = evaluate(robot, th, mode)
-    ok = sigma_min(J) < SIGMA_TOL
+    ok = sigma_min(J) < tol
     inside = np.all(periodic | ((th >= lo - 1e-12) & (th <= hi + 1e-12)), axis=1)
     return th[ok & inside & np.all(np.isfinite(th), axis=1)]
 
 
-def canonical(th: np.ndarray, lo: np.ndarray, periodic: np.ndarray) -> np.ndarray:
-    """Wrap periodic coordinates into ``[lo, lo + 2 pi)`` and drop duplicates (to 1e-9)."""
+def canonical(th: np.ndarray, lo: np.ndarray, periodic: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+    """Wrap periodic coordinates into ``[lo, lo + 2 pi)`` and drop duplicates (rounded to ``tol``, rad or m)."""
     if not len(th):
         return th.reshape(0, len(lo))
     th = th.copy()
     w = np.mod(th[:, periodic] - lo[periodic], TWO_PI)
     w[w > TWO_PI - 1e-9] = 0.0  # just below lo + 2 pi is lo
     th[:, periodic] = lo[periodic] + w
-    key = np.round(th / 1e-9).astype(np.int64)
+    key = np.round(th / tol).astype(np.int64)
     _, first = np.unique(key, axis=0, return_index=True)
     return th[np.sort(first)]
 

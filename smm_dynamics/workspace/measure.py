@@ -1,0 +1,76 @@
+"""The dynamic-singularity measure and base-control modes, shared by :mod:`smm_dynamics.singularity` and the maps.
+
+One definition of each, imported by :func:`smm_dynamics.singularity.dynamic_singularity_measure`,
+:func:`smm_dynamics.singularity.find_dynamic_singularities` and
+:func:`smm_dynamics.workspace.workspace_map`:
+
+* :data:`MODES`: the Jacobian whose rank loss is a dynamic singularity (Titus 1998
+  Sec. 4.1 and 4.6.2); the singular-set search takes all three, the maps the
+  two in which the base attitude is free to rotate about the system CoM
+  (:data:`MAP_MODES`: an end-effector position then sweeps a circle or sphere);
+* :func:`sigma_min`: the smallest of the ``min(m, k)`` singular values of each
+  Jacobian of a stack, accurate to machine precision near zero.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from smm_dynamics.exceptions import InvalidParameter
+
+__all__ = ["MAP_MODES", "MODES", "check_mode", "sigma_min"]
+
+#: ``"free-floating"``: the GJM (both momenta zero), (m, n_arm); ``"attitude-controlled"``:
+#: ``[omega_B, theta_dot]`` columns (linear momentum zero), (m, k + n_arm); ``"attitude-held"``:
+#: its arm columns (``omega_B = 0``), (m, n_arm).
+MODES = ("free-floating", "attitude-controlled", "attitude-held")
+#: The modes of a workspace map (base attitude free or an input, so singular radii are circles or spheres).
+MAP_MODES = MODES[:2]
+
+
+def check_mode(mode: str, allowed: Sequence[str] = MODES) -> str:
+    """``mode`` if it is one of ``allowed``.
+
+    Raises:
+        InvalidParameter: Otherwise, naming the argument ``mode`` and the allowed values.
+    """
+    if not isinstance(mode, str) or mode not in allowed:
+        raise InvalidParameter("mode", mode, f"expected one of {', '.join(allowed)}")
+    return mode
+
+
+def sigma_min(J: np.ndarray) -> np.ndarray:
+    """Smallest of the ``min(m, k)`` singular values of each matrix of a stack (N, m, k); shape (N,).
+
+    A tall stack (m > k) is transposed first (same singular values). For m = 2
+    the closed form ``sigma_min = sqrt(det(J J^T)) / sigma_max`` is used, with
+    ``det(J J^T)`` summed from the squared 2 x 2 minors (Cauchy-Binet), which
+    keeps it accurate to machine precision near zero; otherwise the smallest
+    eigenvalue of ``J J^T`` (``numpy.linalg.eigvalsh``), with ``numpy.linalg.svd``
+    for the near-singular matrices (``sigma_min < 1e-6 sigma_max``). Units those of ``J``.
+    """
+    J = np.asarray(J, dtype=float)
+    if J.shape[1] > J.shape[2]:
+        J = np.swapaxes(J, 1, 2)
+    G = np.einsum("nik,njk->nij", J, J)
+    if J.shape[1] == 2:
+        a, d = G[:, 0, 0], G[:, 1, 1]
+        k = J.shape[2]
+        det = np.zeros(J.shape[0])
+        for i in range(k):
+            for j in range(i + 1, k):
+                det += (J[:, 0, i] * J[:, 1, j] - J[:, 0, j] * J[:, 1, i]) ** 2
+        tr = a + d
+        smax2 = 0.5 * (tr + np.sqrt(np.maximum(tr * tr - 4.0 * det, 0.0)))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            s = np.sqrt(det / smax2)
+        return np.where(smax2 > 0, s, 0.0)
+    w = np.linalg.eigvalsh(G)  # ascending eigenvalues of J J^T = squared singular values
+    s = np.sqrt(np.maximum(w[:, 0], 0.0))
+    # eigvalsh resolves sigma_min only to ~1e-8 sigma_max; near-singular matrices get the SVD
+    near = s < 1e-6 * np.sqrt(np.maximum(w[:, -1], 0.0))
+    if near.any():
+        s[near] = np.linalg.svd(J[near], compute_uv=False)[:, -1]
+    return s
