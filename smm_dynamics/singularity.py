@@ -21,7 +21,7 @@ from smm_dynamics.jacobians._args import as_float, joint_box
 from smm_dynamics.jacobians._frames import Frames
 from smm_dynamics.workspace.kinematics import Spec, configurations, evaluate, jacobian_for_mode
 from smm_dynamics.workspace.measure import MODES, check_mode, sigma_min
-from smm_dynamics.workspace.refine import newton
+from smm_dynamics.workspace.refine import Search, newton
 from smm_dynamics.workspace.singular import accept, canonical
 
 if TYPE_CHECKING:
@@ -281,8 +281,9 @@ def _search(
     TH = rng.uniform(lo, hi, size=(int(settings.samples), robot.n_arm))
     J, _ = evaluate(robot, TH, spec)
     X = TH[np.argsort(sigma_min(J), kind="stable")[: int(settings.candidates)]]
-    X, _ = newton(robot, spec, X, lo, hi, periodic, iterations=int(settings.max_iter) + 1)
-    X = canonical(accept(robot, spec, X, lo, hi, periodic, tol=settings.tol), lo, periodic, tol=1e-6)
+    search = Search(robot, spec, lo, hi, periodic)
+    X, _ = newton(search, X, iterations=int(settings.max_iter) + 1)
+    X = canonical(accept(search, X, tol=settings.tol), lo, periodic, tol=1e-6)
     if not len(X):
         m = evaluate(robot, TH[:1], spec)[0].shape[1]
         return DynamicSingularities(np.zeros((0, robot.model.nq)), np.zeros((0, m)), np.zeros(0))

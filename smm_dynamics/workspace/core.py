@@ -39,11 +39,8 @@ from smm_dynamics.exceptions import InvalidModel, InvalidParameter
 from smm_dynamics.workspace import intervals as iv
 from smm_dynamics.workspace.kinematics import base_dim, evaluate, task_dim
 from smm_dynamics.workspace.measure import MAP_MODES, MODES, check_mode, sigma_min
-from smm_dynamics.workspace.parallel import Progress, connect, evaluate_samples
-from smm_dynamics.workspace.refine import (
-    SIGMA_TOL,
-    polish_extreme,
-)
+from smm_dynamics.workspace.parallel import Execution, Progress, connect, evaluate_samples
+from smm_dynamics.workspace.refine import SIGMA_TOL, Search, polish_extreme
 from smm_dynamics.workspace.result import WorkspaceMap
 from smm_dynamics.workspace.sampling import Design, make_design, points, resolve_limits
 from smm_dynamics.workspace.singular import (
@@ -131,28 +128,22 @@ def workspace_map(
     lower, upper = resolve_limits(robot, joint_limits)
     design = make_design(robot, lower, upper, resolution, samples, memory_budget)
     if not isinstance(scheduler, str):
-        return _compute(robot, design, mode, workers, scheduler, progress, t0, resolution)
+        return _compute(robot, design, mode, Execution(workers, scheduler, progress), t0, resolution)
     client = connect(scheduler)  # once for all stages; an unreachable address fails here, before any work
     try:
-        return _compute(robot, design, mode, workers, client, progress, t0, resolution, address=scheduler)
+        return _compute(robot, design, mode, Execution(workers, client, progress, scheduler), t0, resolution)
     finally:
         client.close()
 
 
 def _compute(
-    robot: SpaceManipulator,
-    design: Design,
-    mode: str,
-    workers: int | None,
-    scheduler: Any,
-    progress: bool,
-    t0: float,
-    resolution: int,
-    address: str | None = None,
+    robot: SpaceManipulator, design: Design, mode: str, run: Execution, t0: float, resolution: int
 ) -> WorkspaceMap:
-    """The map on a checked design (see :func:`workspace_map`); ``address``: the scheduler's, if given as one."""
+    """The map on a checked design (see :func:`workspace_map`), run as ``run`` says; ``t0``: start [s]."""
+    workers, scheduler, progress = run.workers, run.scheduler, run.progress
     periodic = np.array(design.periodic)
     lo, hi = np.array(design.lower), np.array(design.upper)
+    search = Search(robot, mode, lo, hi, periodic)
 
     pts = points(design, 0, design.size) if design.kind == "sobol" else None
     bar = Progress(design.size, label=f"{robot.name} map", enabled=progress)
@@ -174,9 +165,9 @@ def _compute(
     codim = k - m + 1
     if design.kind == "grid":
         sig_g, det_g = sig.reshape(design.shape), det.reshape(design.shape)
-        sing, seeds = singular_on_grid(robot, mode, design, sig_g, det_g, codim, lo, hi, periodic)
+        sing, seeds = singular_on_grid(search, design, sig_g, det_g, codim)
     else:
-        sing, seeds = singular_from_samples(robot, mode, pts, sig, lo, hi, periodic, workers, scheduler, progress)
+        sing, seeds = singular_from_samples(search, pts, sig, run)
     sing = canonical(sing, lo, periodic)
     J, rho = evaluate(robot, sing, mode) if len(sing) else (None, np.zeros((0, 3)))
     s_sig = sigma_min(J) if len(sing) else np.zeros(0)
@@ -187,9 +178,7 @@ def _compute(
     # radius ranges of the connected pieces, with polished ends (grids), or traced along the set (Sobol)
     bands, band_cfg = [], []
     if design.kind == "sobol":
-        bands, band_cfg = traced_bands(
-            robot, mode, sing, s_rad, lo, hi, periodic, workers, scheduler, progress=progress
-        )
+        bands, band_cfg = traced_bands(search, sing, s_rad, run)
         # pieces of a sparsely sampled set: label each configuration by the traced interval holding it
         merged = iv.union(bands, gap=1e-9)
         comp = np.array(
@@ -203,7 +192,7 @@ def _compute(
         if r_hi - r_lo > 1e-7:
             for sign in (-1.0, 1.0):
                 start = th_lo if sign < 0 else th_hi
-                res = polish_extreme(robot, mode, start, sign, lo, hi, periodic, singular=True)
+                res = polish_extreme(search, start, sign, singular=True)
                 if res is not None:
                     if sign < 0 and res[1] < r_lo:
                         th_lo, r_lo = res
@@ -219,7 +208,7 @@ def _compute(
     r_min, r_max = float(rad.min()), float(rad.max())
     th_min, th_max = _sample(design, pts, int(np.argmin(rad))), _sample(design, pts, int(np.argmax(rad)))
     for sign, start in ((-1.0, th_min), (1.0, th_max)):
-        res = polish_extreme(robot, mode, start, sign, lo, hi, periodic, singular=False)
+        res = polish_extreme(search, start, sign, singular=False)
         if res is not None:
             if sign < 0:
                 r_min = min(r_min, res[1])
@@ -251,7 +240,7 @@ def _compute(
         "resolution": int(resolution),
         "n_samples": int(design.size),
         "workers": workers,
-        "scheduler": address if address is not None else (None if scheduler is None else "client"),
+        "scheduler": run.address if run.address is not None else (None if scheduler is None else "client"),
         "jacobian_columns": int(k),
         "singular_set_codimension": int(max(codim, 0)),
         "n_seeds": int(seeds),

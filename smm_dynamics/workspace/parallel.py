@@ -25,6 +25,7 @@ import sys
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -91,6 +92,23 @@ def evaluate_chunk(
         if d is not None:
             det[a:b] = d
     return start, sig, rad, det
+
+
+@dataclass(frozen=True)
+class Execution:
+    """Where a map's chunks run and whether it reports progress.
+
+    Attributes:
+        workers: Local worker processes; None = all cores, 1 = this process.
+        scheduler: A ``dask.distributed.Client`` (or address), or None for local processes.
+        progress: Show progress bars and stage notes on stderr (runs longer than 2 s).
+        address: The scheduler address when the caller gave one (recorded in ``info``).
+    """
+
+    workers: int | None = None
+    scheduler: Any = None
+    progress: bool = False
+    address: str | None = None
 
 
 class Progress:

@@ -25,11 +25,12 @@ from __future__ import annotations
 
 import itertools
 import warnings
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from smm_dynamics.workspace.kinematics import evaluate, linearise
+from smm_dynamics.workspace.kinematics import Spec, evaluate, linearise
 from smm_dynamics.workspace.measure import sigma_min
 
 if TYPE_CHECKING:
@@ -39,6 +40,7 @@ __all__ = [
     "DERIVATIVES",
     "FD_STEP",
     "SIGMA_TOL",
+    "Search",
     "edge_roots",
     "fd_stencil",
     "linearised",
@@ -55,6 +57,31 @@ SIGMA_TOL = 1e-9
 FD_STEP = 1e-7
 #: ``"analytic"`` (Pinocchio time variations, the default) or ``"fd"`` (forward differences, the reference).
 DERIVATIVES = "analytic"
+
+
+@dataclass(frozen=True, eq=False)
+class Search:
+    """What every singular-set kernel searches: the robot, the Jacobian and the arm joint box.
+
+    Attributes:
+        robot: The SpaceManipulator (pickles exactly: worker processes and Dask receive it).
+        mode: A mode of :data:`~smm_dynamics.workspace.measure.MODES`, or a
+            :class:`~smm_dynamics.workspace.kinematics.Spec` (task rows, frames).
+        lower: Lower arm limits (n,) [rad or m].
+        upper: Upper arm limits (n,) [rad or m].
+        periodic: Axes that wrap (unlimited revolute joints; not clipped), (n,) bool.
+    """
+
+    robot: SpaceManipulator
+    mode: str | Spec
+    lower: np.ndarray
+    upper: np.ndarray
+    periodic: np.ndarray
+
+    @property
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(lo, hi)`` for clipping: the limits, infinite on periodic axes, each (n,)."""
+        return np.where(self.periodic, -np.inf, self.lower), np.where(self.periodic, np.inf, self.upper)
 
 
 def minors(J: np.ndarray, selection: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, Any]:
@@ -172,7 +199,7 @@ def minors_derivative(J: np.ndarray, dJ: np.ndarray, selection: Any) -> tuple[np
 
 
 def linearised(
-    robot: SpaceManipulator, mode: str, theta: np.ndarray, singular: bool = True, selection: Any = None
+    robot: SpaceManipulator, mode: str | Spec, theta: np.ndarray, singular: bool = True, selection: Any = None
 ) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray, np.ndarray, np.ndarray]:
     """Minors, end-effector offsets and their derivatives at each configuration (one batched pass).
 
@@ -204,7 +231,7 @@ def linearised(
 
 
 def fd_stencil(
-    robot: SpaceManipulator, mode: str, theta: np.ndarray, singular: bool = True, selection: Any = None
+    robot: SpaceManipulator, mode: str | Spec, theta: np.ndarray, singular: bool = True, selection: Any = None
 ) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray, np.ndarray, np.ndarray]:
     """:func:`linearised` by forward differences (step :data:`FD_STEP`): the reference for the analytic path.
 
@@ -228,12 +255,8 @@ def fd_stencil(
 
 
 def newton(
-    robot: SpaceManipulator,
-    mode: str,
+    search: Search,
     theta0: np.ndarray,
-    lower: np.ndarray,
-    upper: np.ndarray,
-    periodic: np.ndarray,
     frozen: np.ndarray | None = None,
     iterations: int = 40,
     with_offsets: bool = False,
@@ -246,12 +269,8 @@ def newton(
     the least-squares, minimum-norm sense over the free coordinates.
 
     Args:
-        robot: The SpaceManipulator.
-        mode: Jacobian kind.
+        search: Robot, Jacobian and joint box (periodic axes are not clipped).
         theta0: Seeds (K, n) [rad or m].
-        lower: Lower limits (n,).
-        upper: Upper limits (n,).
-        periodic: Periodic axes (n,) (not clipped).
         frozen: Coordinates to hold per seed (K, n) bool, or None.
         iterations: Maximum Gauss-Newton iterations.
         with_offsets: Also return the end-effector offsets there.
@@ -264,11 +283,11 @@ def newton(
         ``(theta, sigma)``: final configurations (K, n) and sigma_min there (K,);
         with ``with_offsets`` also ``rho`` (K, 3) [m].
     """
+    robot, mode = search.robot, search.mode
     th = np.array(theta0, dtype=float)
     K, n = th.shape
     fro = np.zeros((K, n), dtype=bool) if frozen is None else np.array(frozen, dtype=bool)
-    lo = np.where(periodic, -np.inf, lower)
-    hi = np.where(periodic, np.inf, upper)
+    lo, hi = search.bounds
     active = np.ones(K, dtype=bool)
     P = sel = None  # chord: pseudo-inverse of the first iterate's derivative, and its pivots
     for it in range(iterations):
@@ -305,7 +324,7 @@ def newton(
 
 def edge_roots(
     robot: SpaceManipulator,
-    mode: str,
+    mode: str | Spec,
     theta_a: np.ndarray,
     theta_b: np.ndarray,
     f_a: np.ndarray,
@@ -382,26 +401,13 @@ def slice_minima(
     return (sigma <= threshold) & (sigma <= minimum_filter(sigma, size=size, mode=modes))
 
 
-def polish_extreme(
-    robot: SpaceManipulator,
-    mode: str,
-    theta: np.ndarray,
-    sign: float,
-    lower: np.ndarray,
-    upper: np.ndarray,
-    periodic: np.ndarray,
-    singular: bool,
-) -> tuple[np.ndarray, float] | None:
+def polish_extreme(search: Search, theta: np.ndarray, sign: float, singular: bool) -> tuple[np.ndarray, float] | None:
     """Maximise ``sign * |rho|`` from ``theta``, on the singular set (``singular``) or over the box.
 
     Args:
-        robot: The SpaceManipulator.
-        mode: Jacobian kind.
+        search: Robot, Jacobian and joint box (periodic axes unbounded).
         theta: Start (n,) (on the singular set when ``singular``).
         sign: +1 to maximise the radius, -1 to minimise it.
-        lower: Lower limits (n,).
-        upper: Upper limits (n,).
-        periodic: Periodic axes (n,) (unbounded).
         singular: Constrain to the singular set (bordered minors = 0).
 
     Returns:
@@ -410,6 +416,7 @@ def polish_extreme(
     """
     from scipy.optimize import minimize
 
+    robot, mode, lower, upper, periodic = search.robot, search.mode, search.lower, search.upper, search.periodic
     th0 = np.asarray(theta, dtype=float)
     J0, rho0 = evaluate(robot, th0[None], mode)
     r0 = float(np.linalg.norm(rho0[0]))
@@ -444,13 +451,13 @@ def polish_extreme(
         )
     x = np.asarray(res.x, dtype=float)
     if singular:
-        x, s = newton(robot, mode, x[None], lower, upper, periodic, iterations=20)
+        x, s = newton(search, x[None], iterations=20)
         x = x[0]
         if not s[0] < SIGMA_TOL:
             return None
     x = np.where(periodic, x, np.clip(x, lower, upper))
     if sign < 0:
-        x = _closest_to_com(robot, mode, x, lower, upper, periodic, singular)
+        x = _closest_to_com(search, x, singular)
     _, rho = evaluate(robot, x[None], mode)
     r = float(np.linalg.norm(rho[0]))
     if sign * (r - r0) <= 0:
@@ -458,15 +465,7 @@ def polish_extreme(
     return x, r
 
 
-def _closest_to_com(
-    robot: SpaceManipulator,
-    mode: str,
-    x: np.ndarray,
-    lower: np.ndarray,
-    upper: np.ndarray,
-    periodic: np.ndarray,
-    singular: bool,
-) -> np.ndarray:
+def _closest_to_com(search: Search, x: np.ndarray, singular: bool) -> np.ndarray:
     """Gauss-Newton on the end-effector offset ``rho(theta) = 0`` (SLSQP on ``|rho|^2`` stalls near 0).
 
     ``|rho|^2`` is flat at its minimum, so SLSQP's tolerance on it leaves
@@ -475,8 +474,8 @@ def _closest_to_com(
     singular set) converges quadratically when the minimum is 0. A step is kept
     only if it decreases ``|rho|`` (and keeps ``sigma_min < 1e-9`` when ``singular``).
     """
-    lo = np.where(periodic, -np.inf, lower)
-    hi = np.where(periodic, np.inf, upper)
+    robot, mode = search.robot, search.mode
+    lo, hi = search.bounds
     J0, rho = evaluate(robot, x[None], mode)
     sel = minors(J0)[1] if singular else None
     best, r_best = x, float(np.linalg.norm(rho[0]))

@@ -11,19 +11,15 @@ from __future__ import annotations
 
 import itertools
 import math
-from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from smm_dynamics.workspace import intervals as iv
-from smm_dynamics.workspace.kinematics import Spec, evaluate
+from smm_dynamics.workspace.kinematics import evaluate
 from smm_dynamics.workspace.measure import sigma_min
-from smm_dynamics.workspace.parallel import Progress, run_calls
-from smm_dynamics.workspace.refine import SIGMA_TOL, edge_roots, linearised, newton, slice_minima
+from smm_dynamics.workspace.parallel import Execution, Progress, run_calls
+from smm_dynamics.workspace.refine import SIGMA_TOL, Search, edge_roots, linearised, newton, slice_minima
 from smm_dynamics.workspace.sampling import TWO_PI, Design
-
-if TYPE_CHECKING:
-    from smm_dynamics.model.space_manipulator import SpaceManipulator
 
 __all__ = [
     "accept",
@@ -45,21 +41,17 @@ TRACE_CHUNK = 48
 CORRECTOR = {"iterations": 8, "chord": True}
 #: Most seeds refined by Newton (the lowest-sigma ones are kept).
 MAX_SEEDS = 40000
+#: In this process, no progress output.
+_HERE = Execution()
 
 
 def traced_bands(
-    robot: SpaceManipulator,
-    mode: str,
+    search: Search,
     sing: np.ndarray,
     s_rad: np.ndarray,
-    lo: np.ndarray,
-    hi: np.ndarray,
-    periodic: np.ndarray,
-    workers: int | None = None,
-    scheduler: Any = None,
+    run: Execution = _HERE,
     per_round: int = TRACE_SEEDS,
     rounds: int = 3,
-    progress: bool = False,
 ) -> tuple[list[tuple[float, float]], list[tuple[np.ndarray, np.ndarray]]]:
     """Radius intervals traced along the singular set from seeds spread over the radii found.
 
@@ -67,6 +59,18 @@ def traced_bands(
     connectivity, so instead of linking pieces each interval is a verified path
     on the set (:func:`trace_radius`): an inner
     estimate. Configurations not covered after ``rounds`` rounds count as circles.
+
+    Args:
+        search: Robot, Jacobian and joint box.
+        sing: Singular configurations (K, n) [rad or m].
+        s_rad: Their radii (K,) [m].
+        run: Where the tracing tasks run.
+        per_round: Seeds traced (both directions) per round.
+        rounds: Rounds of seeding from the radii not yet covered.
+
+    Returns:
+        ``(bands, configurations)``: radius intervals [m] and, for each, the
+        configurations at its inner and outer end.
     """
     bands: list[tuple[float, float]] = []
     cfg: list[tuple[np.ndarray, np.ndarray]] = []
@@ -81,11 +85,11 @@ def traced_bands(
         seeds = np.concatenate((pick, pick))
         signs = np.concatenate((np.ones(len(pick)), -np.ones(len(pick))))
         calls = [
-            (robot, mode, sing[seeds[a : a + TRACE_CHUNK]], signs[a : a + TRACE_CHUNK], lo, hi, periodic)
+            (search, sing[seeds[a : a + TRACE_CHUNK]], signs[a : a + TRACE_CHUNK])
             for a in range(0, len(seeds), TRACE_CHUNK)
         ]
-        bar = Progress(len(calls), label=f"tracing, round {rnd + 1}", enabled=progress)
-        res = run_calls(trace_radius, calls, workers=workers, scheduler=scheduler, progress=bar)
+        bar = Progress(len(calls), label=f"tracing, round {rnd + 1}", enabled=run.progress)
+        res = run_calls(trace_radius, calls, workers=run.workers, scheduler=run.scheduler, progress=bar)
         end_th = np.concatenate([r[0] for r in res])
         end_r = np.concatenate([r[1] for r in res])
         up_th, dn_th = end_th[: len(pick)], end_th[len(pick) :]
@@ -115,32 +119,21 @@ def _step_threshold(sig: np.ndarray, periodic: np.ndarray) -> float:
 
 
 def singular_on_grid(
-    robot: SpaceManipulator,
-    mode: str,
-    design: Design,
-    sig: np.ndarray,
-    det: np.ndarray,
-    codim: int,
-    lo: np.ndarray,
-    hi: np.ndarray,
-    periodic: np.ndarray,
+    search: Search, design: Design, sig: np.ndarray, det: np.ndarray, codim: int
 ) -> tuple[np.ndarray, int]:
     """Singular configurations from a grid map (roots on edges, or Newton from slice minima).
 
     Args:
-        robot: The SpaceManipulator.
-        mode: Jacobian kind.
+        search: Robot, Jacobian and joint box.
         design: The grid design.
         sig: sigma_min on the grid (grid shape).
         det: det J on the grid (NaN unless square).
         codim: Codimension of the singular set (columns - rows + 1).
-        lo: Lower limits (n,).
-        hi: Upper limits (n,).
-        periodic: Periodic axes (n,).
 
     Returns:
         ``(configurations (K, n) with sigma_min < 1e-9, number of seeds)``.
     """
+    robot, mode, periodic = search.robot, search.mode, search.periodic
     axes = design.axes()
     h = design.spacing()
     n = sig.ndim
@@ -173,8 +166,8 @@ def singular_on_grid(
             J, _ = evaluate(robot, th, mode)
             bad = ~(sigma_min(J) < SIGMA_TOL)
             if bad.any():
-                th[bad], _ = newton(robot, mode, th[bad], lo, hi, periodic)
-        return accept(robot, mode, th, lo, hi, periodic), seeds
+                th[bad], _ = newton(search, th[bad])
+        return accept(search, th), seeds
     if codim <= 0:  # k < m: the Jacobian never has full row rank; nothing to locate
         return np.zeros((0, n)), 0
     c = min(codim, n)
@@ -191,54 +184,44 @@ def singular_on_grid(
         th0 = np.stack([axes[i][idx[:, i]] for i in range(n)], axis=1)
         frozen = np.zeros_like(th0, dtype=bool)
         frozen[:, [i for i in range(n) if i not in slice_axes]] = True
-        th, _ = newton(robot, mode, th0, lo, hi, periodic, frozen=frozen)
+        th, _ = newton(search, th0, frozen=frozen)
         found.append(th)
         if c == n:
             break
     th = np.concatenate(found) if found else np.zeros((0, n))
-    return accept(robot, mode, th, lo, hi, periodic), seeds
+    return accept(search, th), seeds
 
 
 def singular_from_samples(
-    robot: SpaceManipulator,
-    mode: str,
-    pts: np.ndarray,
-    sig: np.ndarray,
-    lo: np.ndarray,
-    hi: np.ndarray,
-    periodic: np.ndarray,
-    workers: int | None = None,
-    scheduler: Any = None,
-    progress: bool = False,
+    search: Search, pts: np.ndarray, sig: np.ndarray, run: Execution = _HERE
 ) -> tuple[np.ndarray, int]:
     """Singular configurations from a Sobol map: Gauss-Newton from the lowest-sigma 0.5 % of the samples.
+
+    Args:
+        search: Robot, Jacobian and joint box.
+        pts: The Sobol samples (N, n) [rad or m].
+        sig: sigma_min at each (N,).
+        run: Where the Newton tasks run.
 
     Returns:
         ``(configurations (K, n) with sigma_min < 1e-9, number of seeds)``.
     """
     K = int(min(max(64, len(sig) // 200), 5000, len(sig)))
     idx = np.argsort(sig, kind="stable")[:K]
-    calls = [(robot, mode, pts[idx[a : a + SEED_CHUNK]], lo, hi, periodic) for a in range(0, K, SEED_CHUNK)]
-    bar = Progress(len(calls), label="Newton from seeds", enabled=progress)
-    th = np.concatenate([r[0] for r in run_calls(newton, calls, workers=workers, scheduler=scheduler, progress=bar)])
-    return accept(robot, mode, th, lo, hi, periodic), K
+    calls = [(search, pts[idx[a : a + SEED_CHUNK]]) for a in range(0, K, SEED_CHUNK)]
+    bar = Progress(len(calls), label="Newton from seeds", enabled=run.progress)
+    res = run_calls(newton, calls, workers=run.workers, scheduler=run.scheduler, progress=bar)
+    return accept(search, np.concatenate([r[0] for r in res])), K
 
 
-def accept(
-    robot: SpaceManipulator,
-    mode: str | Spec,
-    th: np.ndarray,
-    lo: np.ndarray,
-    hi: np.ndarray,
-    periodic: np.ndarray,
-    tol: float = SIGMA_TOL,
-) -> np.ndarray:
-    """Keep the configurations with ``sigma_min < tol`` (default 1e-9), finite and inside the joint box."""
+def accept(search: Search, th: np.ndarray, tol: float = SIGMA_TOL) -> np.ndarray:
+    """Keep the configurations (K, n) with ``sigma_min < tol`` (default 1e-9), finite and inside the joint box."""
     if not len(th):
         return th
-    J, _ = evaluate(robot, th, mode)
+    J, _ = evaluate(search.robot, th, search.mode)
     ok = sigma_min(J) < tol
-    inside = np.all(periodic | ((th >= lo - 1e-12) & (th <= hi + 1e-12)), axis=1)
+    lo, hi = search.lower, search.upper
+    inside = np.all(search.periodic | ((th >= lo - 1e-12) & (th <= hi + 1e-12)), axis=1)
     return th[ok & inside & np.all(np.isfinite(th), axis=1)]
 
 
@@ -279,13 +262,9 @@ def components(th: np.ndarray, design: Design) -> np.ndarray:
 
 
 def trace_radius(
-    robot: SpaceManipulator,
-    mode: str,
+    search: Search,
     theta: np.ndarray,
     sign: float | np.ndarray,
-    lower: np.ndarray,
-    upper: np.ndarray,
-    periodic: np.ndarray,
     step: float = 0.1,
     max_steps: int = 80,
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -301,24 +280,20 @@ def trace_radius(
     singular configurations.
 
     Args:
-        robot: The SpaceManipulator.
-        mode: Jacobian kind.
+        search: Robot, Jacobian and joint box.
         theta: Singular seeds (P, n).
         sign: +1 to trace outwards, -1 inwards; a scalar or one per seed (P,).
-        lower: Lower limits (n,).
-        upper: Upper limits (n,).
-        periodic: Periodic axes (n,).
         step: Initial step [rad or m].
         max_steps: Maximum steps per seed.
 
     Returns:
         ``(theta_end, radius_end)``: (P, n) and (P,).
     """
+    robot, mode = search.robot, search.mode
     th = np.array(theta, dtype=float)
     P = th.shape[0]
     sgn = np.broadcast_to(np.asarray(sign, dtype=float), (P,))
-    lo = np.where(periodic, -np.inf, lower)
-    hi = np.where(periodic, np.inf, upper)
+    lo, hi = search.bounds
     _, rho = evaluate(robot, th, mode)
     r = np.linalg.norm(rho, axis=1)
     alpha = np.full(P, float(step))
@@ -336,7 +311,7 @@ def trace_radius(
         norm = np.linalg.norm(t, axis=1)
         still = norm > 1e-6 * np.maximum(np.linalg.norm(g, axis=1), 1e-12)  # not yet stationary on the set
         cand = np.clip(ta + (alpha[a] / np.maximum(norm, 1e-300))[:, None] * t, lo, hi)
-        cand, s, rc = newton(robot, mode, cand, lower, upper, periodic, with_offsets=True, **CORRECTOR)
+        cand, s, rc = newton(search, cand, with_offsets=True, **CORRECTOR)
         rn = np.linalg.norm(rc, axis=1)
         ok = still & (s < SIGMA_TOL) & (sgn[a] * (rn - r[a]) > 0) & (np.linalg.norm(cand - ta, axis=1) < 3 * alpha[a])
         th[a[ok]], r[a[ok]] = cand[ok], rn[ok]
