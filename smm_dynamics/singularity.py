@@ -6,6 +6,10 @@ depends on the mass properties. The measure used throughout is the smallest
 singular value of the (m, n) Jacobian, i.e. ``sqrt(lambda_min(J J^T))`` for a
 wide (redundant) Jacobian: it vanishes exactly when the task velocity space is
 not spanned.
+
+The measure, the modes and the singular-set search are those of the workspace
+maps (:mod:`smm_dynamics.workspace.measure`, :mod:`smm_dynamics.workspace.refine`,
+:mod:`smm_dynamics.workspace.singular`): this module is their public front end.
 """
 
 from __future__ import annotations
@@ -53,7 +57,8 @@ def measures(J: Any, normaliser: Any = None) -> dict[str, Any]:
 
         * ``sigma_min``: smallest of the ``min(m, n)`` singular values (for a wide
           Jacobian: ``sqrt(lambda_min(J J^T))``, zero exactly at rank loss of the
-          task space);
+          task space), by :func:`smm_dynamics.workspace.measure.sigma_min`, the
+          measure of the workspace maps and :func:`dynamic_singularity_measure`;
         * ``manipulability``: ``sqrt(det(J J^T))`` = product of the singular values
           for ``m <= n`` (Yoshikawa); for a tall Jacobian ``sqrt(det(J^T J))``;
         * ``condition``: ``sigma_max / sigma_min`` (``inf`` at a singularity);
@@ -72,7 +77,7 @@ def measures(J: Any, normaliser: Any = None) -> dict[str, Any]:
     if not np.isfinite(A).all():
         raise InvalidParameter("J", "non-finite entries", "must be finite")
     s = np.linalg.svd(A, compute_uv=False)
-    smin = s[..., -1]
+    smin = sigma_min(A if A.ndim == 3 else A[None]).reshape(A.shape[:-2])  # the one measure (module measure)
     prod = np.prod(s, axis=-1)
     with np.errstate(divide="ignore", invalid="ignore"):
         cond = np.where(smin > 0, s[..., 0] / np.where(smin > 0, smin, 1.0), np.inf)

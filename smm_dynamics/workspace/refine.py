@@ -19,6 +19,8 @@ into configurations with ``sigma_min < 1e-9``:
 Band edges (extremes of the end-effector radius over a connected piece of the
 singular set) are polished with SLSQP under the same minor constraints. Tracing
 along the set (Sobol designs) is in :mod:`smm_dynamics.workspace.singular`.
+:func:`smm_dynamics.singularity.find_dynamic_singularities` uses the same
+:func:`newton`, so the maps and the public search share one singular-set core.
 """
 
 from __future__ import annotations
