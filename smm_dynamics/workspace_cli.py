@@ -25,10 +25,13 @@ import stat
 import sys
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from smm_dynamics._io import check_destination
 from smm_dynamics.exceptions import InvalidParameter, OutputError
+
+if TYPE_CHECKING:
+    from smm_dynamics.workspace.result import WorkspaceMap
 
 __all__ = ["add_map_parser", "parse_limit", "run_map"]
 
@@ -259,7 +262,7 @@ def _commit(stage: Path, out: Path) -> None:
     raise OutputError(str(out), "another process keeps replacing the folder")
 
 
-def _write_outputs(wmap: Any, out: Path, *, plots: bool) -> tuple[list[Path], dict[str, Any]]:
+def _write_outputs(wmap: WorkspaceMap, out: Path, *, plots: bool) -> tuple[list[Path], dict[str, Any]]:
     """Write ``map.npz``, the figures and ``summary.json`` into a staging folder, then replace ``out`` with it.
 
     The staging folder ``.OUT.partial-PID-XXXX`` lives next to ``out``; once
