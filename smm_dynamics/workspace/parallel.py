@@ -25,12 +25,14 @@ import sys
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from smm_dynamics.exceptions import InvalidParameter
-from smm_dynamics.workspace.kinematics import evaluate, sigma_min, signed_det
+from smm_dynamics.workspace.kinematics import evaluate, signed_det
+from smm_dynamics.workspace.measure import sigma_min
 from smm_dynamics.workspace.sampling import Design, points
 
 if TYPE_CHECKING:
@@ -90,6 +92,23 @@ def evaluate_chunk(
         if d is not None:
             det[a:b] = d
     return start, sig, rad, det
+
+
+@dataclass(frozen=True)
+class Execution:
+    """Where a map's chunks run and whether it reports progress.
+
+    Attributes:
+        workers: Local worker processes; None = all cores, 1 = this process.
+        scheduler: A ``dask.distributed.Client`` (or address), or None for local processes.
+        progress: Show progress bars and stage notes on stderr (runs longer than 2 s).
+        address: The scheduler address when the caller gave one (recorded in ``info``).
+    """
+
+    workers: int | None = None
+    scheduler: Any = None
+    progress: bool = False
+    address: str | None = None
 
 
 class Progress:
