@@ -8,6 +8,7 @@ programmatically, and formats a message that names it.
 
 from __future__ import annotations
 
+import difflib
 from collections.abc import Sequence
 from typing import Any
 
@@ -196,13 +197,18 @@ class NonFiniteValue(InvalidModel):
 
 
 class _UnknownName(KeyError):
-    """Mixin: a name that does not exist, with the names that do (``.available``)."""
+    """Mixin: a name that does not exist, the names that do (``.available``) and the close ones (``.suggestions``)."""
 
     what = "name"
 
     def __init__(self, name: str, available: Sequence[str]) -> None:
         self.available = list(available)
-        super().__init__(f"unknown {self.what} {name!r}; available: {', '.join(self.available)}")
+        #: Up to three available names close to ``name`` (difflib ratio >= 0.5), best first.
+        self.suggestions = (
+            difflib.get_close_matches(name, self.available, n=3, cutoff=0.5) if isinstance(name, str) else []
+        )
+        hint = f" (did you mean {' or '.join(map(repr, self.suggestions))}?)" if self.suggestions else ""
+        super().__init__(f"unknown {self.what} {name!r}{hint}; available: {', '.join(self.available)}")
 
     def __str__(self) -> str:  # KeyError would quote the message otherwise
         return str(self.args[0])

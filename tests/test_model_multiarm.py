@@ -228,3 +228,28 @@ def test_ee_frames_start_with_ee_frame(dual):
     np.testing.assert_allclose(smm.generalized_jacobian(right, q), _gjm(dual, q, dual.ee_frame_ids[1]), atol=1e-12)
     with pytest.raises(InvalidParameter, match="distinct"):
         dataclasses.replace(dual, ee_frames=("left_tool0", "right_tool0", "right_tool0"))
+
+
+def test_unknown_arm_names_suggest_close_ones():
+    from smm_dynamics.exceptions import UnknownModel
+
+    with pytest.raises(UnknownModel, match=r"unknown model 'franka' \(did you mean 'panda'") as info:
+        smm.mount_arm("franka", base_mass=300.0)
+    assert info.value.suggestions[0] == "panda" and "panda" in info.value.available
+    with pytest.raises(UnknownModel, match=r"did you mean 'ur5'") as info:
+        mount_arms({"mass": 300.0}, [ArmMount("ur55")])
+    assert info.value.suggestions[0] == "ur5"
+    with pytest.raises(UnknownModel) as info:  # nothing close: no hint, the full list
+        smm.mount_arm("qqqqqqqq", base_mass=300.0)
+    assert info.value.suggestions == [] and "did you mean" not in str(info.value)
+
+
+def test_default_names_differ_from_the_bundled_models():
+    bundled = smm.load("panda_on_satellite")
+    heavy = smm.mount_arm("panda", base_mass=300.0)
+    assert heavy.name == "panda_on_300kg_satellite" != bundled.name
+    assert smm.mount_arm("panda", base_mass=500.0).name == "panda_on_500kg_satellite"
+    two = mount_arms({"mass": 800.0}, [ArmMount("ur5", (0, 0.3, 0.5)), ArmMount("ur5", (0, -0.3, 0.5))])
+    assert two.name == "ur5_ur5_on_800kg_satellite" != smm.load("dual_ur5_on_satellite").name
+    assert smm.mount_arm("ur5", base_mass=1e6).name == "ur5_on_1e06kg_satellite"
+    assert smm.mount_arm("ur5", base_mass=300.0, name="mine").name == "mine"

@@ -260,7 +260,8 @@ def mount_arms(
     Args:
         base: A :class:`SatelliteBase`, or a mapping with its fields (``mass``, ``size``, ``inertia``).
         arms: One :class:`ArmMount` (or mapping of its fields) per arm, at least one.
-        name: Model name; default ``"<arm>_on_satellite"`` (one arm) or the arm names joined by ``"_"``.
+        name: Model name; default ``"<arm>_on_<mass>kg_satellite"``, the arm names joined by
+            ``"_"`` (e.g. ``"ur5_ur5_on_800kg_satellite"``), distinct from the bundled models' names.
         keep_off_chain_joints: Keep joints off the base-to-end-effector chains (fingers) as arm joints.
         strict: Reject deviations from urdfdom's rules in the arm URDFs.
         cmg_spec: Optional ``[cmg]`` table declaring a CMG cluster on the base.
@@ -271,7 +272,7 @@ def mount_arms(
     Raises:
         InvalidParameter: Non-positive mass or size, non-finite values, bad arm specs, clashing names.
         ShapeError: Wrong vector shapes.
-        UnknownModel: Unknown example-robot-data robot.
+        UnknownModel: Unknown example-robot-data robot (the message suggests close names: "franka" -> "panda").
         AmbiguousEndEffector: An arm without ``ee_frame`` whose longest chains tie.
     """
     if isinstance(base, Mapping):
@@ -308,7 +309,7 @@ def _mount(
     robot_el.append(_base_link(mass, inertia, size, c))
     _attach_arms(robot_el, read, poses, specs, c)
     labels = [label for _, _, label, _ in read]
-    model_name = name or (f"{labels[0]}_on_satellite" if single else "_".join(labels) + "_on_satellite")
+    model_name = name or _default_name(labels, mass)
     robot_el.set("name", model_name)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", URDFDeviationWarning)  # already reported for the arm files
@@ -357,6 +358,15 @@ def _attach_arms(
         ET.SubElement(joint, "parent", link=BASE_LINK)
         ET.SubElement(joint, "child", link=tree.root)
         robot_el.extend(list(root_el))
+
+
+def _default_name(labels: Sequence[str], mass: float) -> str:
+    """``"<arm>_on_<mass>kg_satellite"`` (arm labels joined by ``"_"``): never a bundled model's name.
+
+    The bundled mounted models (``ur5_on_satellite``, ...) are named by their sidecars;
+    a user's mount with another base must not pass for one of them.
+    """
+    return f"{'_'.join(labels)}_on_{mass:g}kg_satellite".replace("+", "")
 
 
 def _serialize(el: ET.Element, source: str) -> str:
@@ -416,7 +426,8 @@ def mount_arm(
         mount_rpy: Arm root-link orientation, URDF roll-pitch-yaw [rad], shape (3,).
         ee_frame: End-effector frame; default: the robot's known tool frame, else
             the leaf of the longest chain.
-        name: Model name; default ``"<arm>_on_satellite"``.
+        name: Model name; default ``"<arm>_on_<base_mass>kg_satellite"`` (e.g.
+            ``"panda_on_300kg_satellite"``), distinct from the bundled ``panda_on_satellite``.
         keep_off_chain_joints: Keep joints off the base-to-end-effector chain
             (e.g. the Panda's fingers) as arm joints instead of locking them.
         strict: Reject deviations from urdfdom's rules in the arm URDF.
@@ -428,7 +439,7 @@ def mount_arm(
     Raises:
         InvalidParameter: Non-positive mass or size, non-finite values.
         ShapeError: Wrong vector shapes.
-        UnknownModel: Unknown example-robot-data robot.
+        UnknownModel: Unknown example-robot-data robot (the message suggests close names: "franka" -> "panda").
     """
     if not isinstance(arm, (str, os.PathLike)):
         raise InvalidParameter("arm", arm, "must be an example-robot-data robot name or a URDF path")
