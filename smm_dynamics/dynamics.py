@@ -29,7 +29,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -49,9 +49,7 @@ from smm_dynamics._checks import (
 )
 from smm_dynamics._work import buffer, work
 from smm_dynamics.exceptions import InvalidParameter
-
-if TYPE_CHECKING:
-    from smm_dynamics.model.space_manipulator import SpaceManipulator
+from smm_dynamics.model.space_manipulator import SpaceManipulator, as_robot
 
 __all__ = [
     "MAX_THREADS",
@@ -87,6 +85,8 @@ def base_wrench_forces(robot: SpaceManipulator, base_wrench: Any) -> pin.StdVec_
     Returns:
         ``fext`` of length ``model.njoints``, in joint-local frames.
     """
+    if type(robot) is not SpaceManipulator:
+        robot = as_robot(robot, "smm_dynamics.dynamics.base_wrench_forces")
     w = as_vector(base_wrench, 6, "base_wrench")
     fext = pin.StdVec_Force()
     fext.extend(pin.Force.Zero() for _ in range(robot.model.njoints))
@@ -209,6 +209,8 @@ def mass_matrix(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None
         DataMismatch: ``data`` belongs to another model.
         BatchTooLarge: The stack of matrices would exceed the memory budget.
     """
+    if type(robot) is not SpaceManipulator:
+        robot = as_robot(robot, "smm.mass_matrix")
     if type(q) is not _ND or q.ndim != 1:
         if is_batch(robot, q):
             return _mass_matrix_batch(robot, q, data)
@@ -243,6 +245,8 @@ def nonlinear_effects(
     Returns:
         ``c``, shape (nv,) or (N, nv).
     """
+    if type(robot) is not SpaceManipulator:
+        robot = as_robot(robot, "smm.nonlinear_effects")
     if type(q) is not _ND or q.ndim != 1:
         if is_batch(robot, q):
             return _parallel(robot, _NLE, q, v, None, None, threads)
@@ -286,6 +290,8 @@ def forward_dynamics(
         DataMismatch: ``data`` belongs to another model.
         BatchTooLarge: The batch would exceed the memory budget.
     """
+    if type(robot) is not SpaceManipulator:
+        robot = as_robot(robot, "smm.forward_dynamics")
     if type(q) is not _ND or q.ndim != 1:
         if is_batch(robot, q):
             return _parallel(robot, _ABA, q, v, tau, base_wrench, threads)
@@ -334,6 +340,8 @@ def inverse_dynamics(
     Raises:
         As :func:`forward_dynamics`.
     """
+    if type(robot) is not SpaceManipulator:
+        robot = as_robot(robot, "smm.inverse_dynamics")
     if type(q) is not _ND or q.ndim != 1:
         if is_batch(robot, q):
             return _parallel(robot, _RNEA, q, v, a, base_wrench, threads)
@@ -356,6 +364,8 @@ def inverse_dynamics(
 
 def kinetic_energy(robot: SpaceManipulator, q: Any, v: Any, *, data: pin.Data | None = None) -> float | np.ndarray:
     """Kinetic energy ``1/2 v^T M v`` [J]: a float, or shape (N,) for a batch."""
+    if type(robot) is not SpaceManipulator:
+        robot = as_robot(robot, "smm.kinetic_energy")
     if is_batch(robot, q):
         return stack(robot, kinetic_energy, q, [(v, robot._nv, "v")], data=data)
     q = check_q(robot, q)

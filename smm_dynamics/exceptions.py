@@ -30,6 +30,7 @@ __all__ = [
     "ModelTooLarge",
     "NoActuatedJoint",
     "NonFiniteValue",
+    "NotASpaceManipulator",
     "OutputError",
     "SMMError",
     "ShapeError",
@@ -462,4 +463,22 @@ class BatchTooLarge(InputError):
             f"{name}: a batch of {n} configurations needs about {estimate / 2**20:.1f} MiB, over the memory "
             f"budget of {budget / 2**20:.1f} MiB (split the batch, or raise the budget with "
             "smm_dynamics.dynamics.set_memory_budget or SMM_MEMORY_BUDGET)"
+        )
+
+
+class NotASpaceManipulator(InputError):
+    """A function that takes a robot got something else (often ``robot.model``, a ``pin.Model``).
+
+    Attributes:
+        where: The function (or argument) that wanted the robot.
+        got: Type name of what was passed.
+    """
+
+    def __init__(self, where: str, got: Any) -> None:
+        self.where = where
+        self.got = f"{type(got).__module__}.{type(got).__qualname__}"
+        hint = " (pass the robot itself, not robot.model)" if type(got).__name__ == "Model" else ""
+        super().__init__(
+            f"{where}: expected a SpaceManipulator, got {self.got}{hint}; get one with "
+            "smm.load(NAME or URDF path), smm.mount_arm(...) or smm.mount_arms(...)"
         )

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -25,9 +25,7 @@ from smm_dynamics._checks import (
 )
 from smm_dynamics._work import buffer
 from smm_dynamics.exceptions import InvalidParameter, ShapeError, SingularConfiguration
-
-if TYPE_CHECKING:
-    from smm_dynamics.model.space_manipulator import SpaceManipulator
+from smm_dynamics.model.space_manipulator import SpaceManipulator, as_robot
 
 __all__ = ["Momentum", "base_rotations", "com", "ee_pose", "ee_position", "free_floating_velocity", "momentum"]
 
@@ -61,6 +59,8 @@ def momentum(robot: SpaceManipulator, q: Any, v: Any, *, data: pin.Data | None =
     Returns:
         :class:`Momentum` with arrays (3,) or (N, 3).
     """
+    if type(robot) is not SpaceManipulator:
+        robot = as_robot(robot, "smm.momentum")
     if type(q) is not np.ndarray or q.ndim != 1:
         if is_batch(robot, q):
             return stack(robot, momentum, q, [(v, robot._nv, "v")], data=data)
@@ -75,6 +75,8 @@ def momentum(robot: SpaceManipulator, q: Any, v: Any, *, data: pin.Data | None =
 
 def com(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) -> np.ndarray:
     """System centre of mass in world [m], shape (3,) or (N, 3)."""
+    if type(robot) is not SpaceManipulator:
+        robot = as_robot(robot, "smm.com")
     if is_batch(robot, q):
         return stack(robot, com, q, data=data)
     q = check_q(robot, q)
@@ -88,6 +90,8 @@ def ee_pose(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) ->
         A ``pin.SE3`` for one configuration; for a batch (N, nq), the homogeneous
         matrices, shape (N, 4, 4).
     """
+    if type(robot) is not SpaceManipulator:
+        robot = as_robot(robot, "smm.ee_pose")
     if is_batch(robot, q):
         return stack(robot, lambda r, qi, data: ee_pose(r, qi, data=data).homogeneous, q, data=data)
     q = check_q(robot, q)
@@ -99,6 +103,8 @@ def ee_pose(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) ->
 
 def ee_position(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) -> np.ndarray:
     """End-effector frame origin in world [m], shape (3,) or (N, 3)."""
+    if type(robot) is not SpaceManipulator:
+        robot = as_robot(robot, "smm_dynamics.momentum.ee_position")
     if is_batch(robot, q):
         return stack(robot, ee_position, q, data=data)
     return ee_pose(robot, q, data=data).translation.copy()
@@ -187,6 +193,8 @@ def free_floating_velocity(
         SingularConfiguration: The base block of the mass matrix is singular
             (impossible for a validated model).
     """
+    if type(robot) is not SpaceManipulator:
+        robot = as_robot(robot, "smm.free_floating_velocity")
     nv = robot._nv
     Q, batch = check_stack(robot, q, budget=("free_floating_velocity", 8 * (robot.n_base_v * nv + 2 * nv + 6)))
     TH = _real_array(theta_dot, "theta_dot")

@@ -24,7 +24,7 @@ see :func:`generalized_jacobian`; batch machinery in :mod:`._batch`.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -34,9 +34,7 @@ from smm_dynamics.jacobians._args import check_configurations
 from smm_dynamics.jacobians._batch import CHUNK, chunked, chunked_with_positions, finish
 from smm_dynamics.jacobians._frames import TASKS, Frames, frame_ids, stacked_rows, task_rows
 from smm_dynamics.jacobians._inverse import inverse_one, inverse_small
-
-if TYPE_CHECKING:
-    from smm_dynamics.model.space_manipulator import SpaceManipulator
+from smm_dynamics.model.space_manipulator import SpaceManipulator, as_robot
 
 __all__ = [
     "CHUNK",
@@ -89,6 +87,8 @@ def generalized_jacobian(
         SingularConfiguration: The locked rotational inertia about the system
             centre of mass is singular (never for a physically valid model).
     """
+    if type(robot) is not SpaceManipulator:
+        robot = as_robot(robot, "smm.generalized_jacobian")
     return chunked(robot, q, task, data, generalized_from, ee_frame)
 
 
@@ -194,6 +194,8 @@ def attitude_controlled_jacobian(
     Raises:
         ShapeError, InvalidParameter, UnknownFrame, DataMismatch: As :func:`generalized_jacobian`.
     """
+    if type(robot) is not SpaceManipulator:
+        robot = as_robot(robot, "smm.attitude_controlled_jacobian")
     return chunked(robot, q, task, data, attitude_controlled_from, ee_frame)
 
 
@@ -232,6 +234,8 @@ def base_controlled_jacobian(
     Raises:
         ShapeError, InvalidParameter, UnknownFrame, DataMismatch: As :func:`generalized_jacobian`.
     """
+    if type(robot) is not SpaceManipulator:
+        robot = as_robot(robot, "smm.base_controlled_jacobian")
     fids = frame_ids(robot, ee_frame)
     rows = stacked_rows(robot, task, len(fids))
     Q, batch = check_configurations(robot, q)

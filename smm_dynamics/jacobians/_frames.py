@@ -9,16 +9,13 @@ linear-row selector are cached per robot and thread (:mod:`smm_dynamics._work`).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from smm_dynamics._work import work
 from smm_dynamics.exceptions import InvalidParameter
-from smm_dynamics.model.space_manipulator import frame_id
-
-if TYPE_CHECKING:
-    from smm_dynamics.model.space_manipulator import SpaceManipulator
+from smm_dynamics.model.space_manipulator import SpaceManipulator, as_robot, frame_id
 
 __all__ = [
     "PLANAR_ROWS",
@@ -59,6 +56,8 @@ def task_rows(robot: SpaceManipulator, task: str) -> list[int]:
     Raises:
         InvalidParameter: Unknown task.
     """
+    if type(robot) is not SpaceManipulator:
+        robot = as_robot(robot, "smm.jacobians.task_rows")
     key = (bool(robot.planar), task)
     if key not in _ROWS:
         raise InvalidParameter("task", task, f"expected one of {TASKS}")

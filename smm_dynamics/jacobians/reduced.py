@@ -23,7 +23,7 @@ non-zero conserved momentum once ``v`` is the velocity with that momentum.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -32,10 +32,8 @@ from smm_dynamics._work import buffer
 from smm_dynamics.jacobians._args import check_configurations, check_rates
 from smm_dynamics.jacobians._batch import collect
 from smm_dynamics.jacobians._inverse import solve_batched
+from smm_dynamics.model.space_manipulator import SpaceManipulator, as_robot
 from smm_dynamics.momentum import Momentum, free_floating_velocity
-
-if TYPE_CHECKING:
-    from smm_dynamics.model.space_manipulator import SpaceManipulator
 
 __all__ = ["ReducedDynamics", "attitude_controlled_reduced_dynamics", "reduced_dynamics"]
 
@@ -114,6 +112,8 @@ def reduced_dynamics(
         SingularConfiguration: The base block of the mass matrix is singular
             (impossible for a validated model).
     """
+    if type(robot) is not SpaceManipulator:
+        robot = as_robot(robot, "smm.reduced_dynamics")
     Q, batch = check_configurations(robot, q)
     TH = check_rates(theta_dot, robot.n_arm, Q.shape[0], batch, "theta_dot")
     V = free_floating_velocity(robot, Q, TH, momentum=momentum, data=data)
@@ -164,6 +164,8 @@ def attitude_controlled_reduced_dynamics(
     Raises:
         ShapeError, InvalidParameter, SingularConfiguration: As :func:`reduced_dynamics`.
     """
+    if type(robot) is not SpaceManipulator:
+        robot = as_robot(robot, "smm.jacobians.attitude_controlled_reduced_dynamics")
     Q, batch = check_configurations(robot, q)
     k = 1 if robot.planar else 3
     R = check_rates(rates, k + robot.n_arm, Q.shape[0], batch, "rates")

@@ -26,7 +26,7 @@ axes [rad/s] (3 spatial, 1 planar) and the arm joint rates.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -37,9 +37,7 @@ from smm_dynamics.jacobians._args import as_float, check_configurations, joint_b
 from smm_dynamics.jacobians._batch import collect_centroidal
 from smm_dynamics.jacobians._core import attitude_controlled_from
 from smm_dynamics.jacobians._frames import Frames, frame_ids, task_layout
-
-if TYPE_CHECKING:
-    from smm_dynamics.model.space_manipulator import SpaceManipulator
+from smm_dynamics.model.space_manipulator import SpaceManipulator, as_robot
 
 __all__ = [
     "RCOND",
@@ -152,6 +150,8 @@ def task_priority(
     Returns:
         :class:`TaskPriority`; ``k = min(1, sigma_min(J2_hat) / normaliser)``.
     """
+    if type(robot) is not SpaceManipulator:
+        robot = as_robot(robot, "smm.jacobians.task_priority")
     Q, batch = check_configurations(robot, q)
     J1, J2, J2_hat = _matrices(robot, Q, task, data, ee_frame)
     s = np.linalg.svd(J2_hat, compute_uv=False)[:, -1]
@@ -197,6 +197,8 @@ def task_priority_normaliser(
     Returns:
         The maximum found (a lower bound of the true maximum).
     """
+    if type(robot) is not SpaceManipulator:
+        robot = as_robot(robot, "smm.jacobians.task_priority_normaliser")
     from scipy.optimize import minimize
 
     if statistic not in ("sigma_min", "product"):

@@ -21,9 +21,9 @@ import numpy as np
 import pinocchio as pin
 
 from smm_dynamics._checks import _real_array
-from smm_dynamics.exceptions import InvalidParameter, ShapeError, UnknownFrame
+from smm_dynamics.exceptions import InvalidParameter, NotASpaceManipulator, ShapeError, UnknownFrame
 
-__all__ = ["ArmJoint", "SpaceManipulator"]
+__all__ = ["ArmJoint", "SpaceManipulator", "as_robot"]
 
 
 @dataclass(frozen=True)
@@ -252,6 +252,25 @@ class SpaceManipulator:
             f"SpaceManipulator(name={self.name!r}, root={self.root!r}, n_arm={self.n_arm}, "
             f"ee_frame={self.ee_frame!r}, total_mass={self.total_mass:.4g} kg)"
         )
+
+
+def as_robot(obj: object, where: str) -> SpaceManipulator:
+    """``obj`` if it is a :class:`SpaceManipulator` (or a subclass), else a named error.
+
+    Entry points call it only when the cheap test ``type(robot) is not SpaceManipulator``
+    fails, so the check costs one identity test (about 20 ns) on the normal path.
+
+    Args:
+        obj: What was passed as the robot.
+        where: The function name, for the message.
+
+    Raises:
+        NotASpaceManipulator: ``obj`` is anything else (a ``pin.Model``, a name string, None);
+            the message says how to get a robot (``smm.load``).
+    """
+    if isinstance(obj, SpaceManipulator):
+        return obj
+    raise NotASpaceManipulator(where, obj)
 
 
 def frame_id(model: pin.Model, name: str) -> int:

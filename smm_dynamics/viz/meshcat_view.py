@@ -10,17 +10,15 @@ from __future__ import annotations
 
 import os
 import time
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from smm_dynamics._checks import check_q
+from smm_dynamics._checks import _real_array, check_q
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
+from smm_dynamics.model.space_manipulator import SpaceManipulator, as_robot
 from smm_dynamics.viz.mesh_paths import MeshPolicy, safe_visual_urdf
-
-if TYPE_CHECKING:
-    from smm_dynamics.model.space_manipulator import SpaceManipulator
 
 __all__ = ["animate", "create_viewer", "save_html", "show", "visual_model"]
 
@@ -47,6 +45,7 @@ def visual_model(robot: SpaceManipulator, policy: MeshPolicy | None = None) -> p
     Raises:
         UnsafeMeshPath: A mesh lies outside the allowed folders.
     """
+    robot = as_robot(robot, "visual_model")
     urdf = safe_visual_urdf(robot, policy)
     return pin.buildGeomFromUrdfString(robot.model, urdf, pin.GeometryType.VISUAL, package_dirs=[])
 
@@ -72,6 +71,7 @@ def create_viewer(
     Returns:
         The visualizer; ``.viewer.url()`` is the page to open in a browser.
     """
+    robot = as_robot(robot, "create_viewer")
     _import_meshcat()
     from pinocchio.visualize import MeshcatVisualizer
 
@@ -87,7 +87,8 @@ def create_viewer(
 
 def show(viz: Any, robot: SpaceManipulator, q: Any) -> None:
     """Display configuration ``q`` (nq,) in the viewer."""
-    viz.display(check_q(robot, q))
+    q = check_q(as_robot(robot, "show"), q)
+    viz.display(q)
 
 
 def animate(viz: Any, robot: SpaceManipulator, t: Any, Q: Any, *, speed: float = 1.0, fps: float = 30.0) -> int:
@@ -104,8 +105,8 @@ def animate(viz: Any, robot: SpaceManipulator, t: Any, Q: Any, *, speed: float =
     Returns:
         The number of frames shown.
     """
-    t = np.asarray(t, dtype=float)
-    Q = np.asarray(Q, dtype=float)
+    robot = as_robot(robot, "animate")
+    t, Q = _real_array(t, "t"), _real_array(Q, "Q")
     if t.ndim != 1 or Q.shape != (t.size, robot.nq):
         raise ShapeError("Q", f"({t.size}, {robot.nq}) to go with t of shape {t.shape}", Q.shape)
     if t.size and np.any(np.diff(t) <= 0):

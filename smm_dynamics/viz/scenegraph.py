@@ -33,7 +33,7 @@ import pinocchio as pin
 from smm_dynamics._checks import check_q
 from smm_dynamics.actuators.thrusters import ThrusterSet
 from smm_dynamics.cmg.cluster import Cluster
-from smm_dynamics.model.space_manipulator import SpaceManipulator
+from smm_dynamics.model.space_manipulator import SpaceManipulator, as_robot
 from smm_dynamics.viz.cluster_view import ROOT, TINY, ClusterView, frame_towards, material
 from smm_dynamics.viz.cluster_view import pose as _pose
 from smm_dynamics.viz.mesh_paths import MeshPolicy
@@ -276,6 +276,8 @@ def scene(
     Returns:
         The :class:`Scene`; ``scene.vis`` is the visualizer.
     """
+    if type(robot) is not SpaceManipulator:
+        robot = as_robot(robot, "smm.viz.scene")
     if vis is None:
         from smm_dynamics.viz.recording import recording_visualizer
 
