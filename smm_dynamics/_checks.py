@@ -23,6 +23,7 @@ __all__ = [
     "finite_rows",
     "is_batch",
     "memory_budget",
+    "real_finite",
     "row_name",
     "set_memory_budget",
     "stack",
@@ -94,6 +95,18 @@ def _brief(x: Any) -> str:
     except Exception:  # a hostile __repr__ must not replace the real error
         s = f"<{type(x).__name__}>"
     return s if len(s) <= 200 else s[:197] + "..."
+
+
+def real_finite(x: Any, name: str) -> np.ndarray:
+    """``x`` as a new finite float64 array of any shape; InvalidParameter if it is not one.
+
+    Covers what ``np.array(x, dtype=float)`` lets escape: ragged or deep nesting, integers past
+    the float range (``10**400``), strings, objects, NaN and inf.
+    """
+    a = _real_array(x, name)
+    if not np.isfinite(a).all():
+        raise InvalidParameter(name, _brief(x), "must be finite")
+    return a
 
 
 def as_vector(x: Any, n: int, name: str) -> np.ndarray:

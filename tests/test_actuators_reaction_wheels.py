@@ -243,3 +243,29 @@ def test_bad_parameters_raise_named_errors() -> None:
     with pytest.raises(InvalidParameter):
         rw.friction_torque([np.nan, 0.0, 0.0])
     assert not rw.inertia.flags.writeable
+
+
+def test_hostile_parameters_and_overflowing_inputs_raise_named_errors() -> None:
+    ok = dict(axes=np.eye(3), inertia=0.05, max_torque=0.1, max_speed=300.0)
+    bad = {
+        "inertia": [10**400, "0.05", None, 1e-320, 1e18],  # past float, text, object, implausibly small or large
+        "max_speed": [1e308],
+        "axes": [[[1, 0], [0]], "x"],
+        "stiction_band": [[1e-2, 1e-2], 1e-13],
+    }
+    for name, values in bad.items():
+        for value in values:
+            with pytest.raises(InvalidParameter, match=name):
+                ReactionWheelArray(**{**ok, name: value})
+    lo = ReactionWheelArray(**{**ok, "inertia": 1e-12, "max_torque": 1e-12, "max_speed": 1e-12})  # the bounds pass
+    assert lo.inertia[0] == 1e-12 and lo.max_speed[0] == 1e-12
+    rw = ReactionWheelArray(**ok, viscous=1e16)
+    w = np.array([1e300, 0.0, 0.0])  # finite, but b w overflows: an error, never inf
+    for call in (
+        lambda: rw.friction_torque(w),
+        lambda: rw.speed_dot(np.zeros(3), w, np.zeros(3)),
+        lambda: rw.base_torque(np.zeros(3), w, np.zeros(3)),
+    ):
+        with pytest.raises(InvalidParameter, match="result"):
+            call()
+    np.testing.assert_array_equal(rw.friction_torque([1.0, 0.0, 0.0]), [-1e16, 0.0, 0.0])

@@ -205,3 +205,20 @@ def test_three_axis_hold_with_the_jet_layout_cycles_per_axis_as_the_closed_form(
         assert got["amplitude"] == pytest.approx(cycle.amplitude, rel=0.06)
         assert got["period"] == pytest.approx(cycle.period, rel=0.03)
     assert np.abs(traj.v[:, :3]).max() < 1e-12  # the couples are force-free: the base does not translate
+
+
+def test_times_and_hostile_numbers_raise_named_errors() -> None:
+    with pytest.raises(InvalidParameter, match="on_threshold"):
+        SchmittTrigger(10**400, 0.5, period=0.1, n=1)  # an int past the float range
+    with pytest.raises(InvalidParameter, match="on_delay"):
+        SchmittTrigger(1.0, 0.5, on_delay=None, period=0.1)
+    st = SchmittTrigger(1.0, 0.5, period=0.1, n=1)
+    for t in ("x", None, float("nan"), float("inf"), [0.0]):
+        with pytest.raises(InvalidParameter, match="invalid t="):
+            st.update([2.0], t)
+    assert st._last is None  # a rejected sample leaves the trigger untouched
+    np.testing.assert_array_equal(st.update([2.0], np.float64(0.0)), [1.0])
+    for t in ("x", float("nan")):
+        with pytest.raises(InvalidParameter, match="invalid t="):
+            st.output(t)
+    np.testing.assert_array_equal(st.output(0.05), [1.0])

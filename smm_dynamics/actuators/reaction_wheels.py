@@ -37,13 +37,25 @@ from typing import Any
 
 import numpy as np
 
-from smm_dynamics._checks import as_vector
+from smm_dynamics._checks import as_vector, finite_result, real_finite
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
+from smm_dynamics.model.bounds import MAX_EFFORT, MAX_INERTIA
 
 __all__ = ["ReactionWheelArray"]
 
 #: Tolerance on the norm of a spin axis.
 _UNIT_TOL = 1e-9
+#: Plausibility bounds (lower bound for the > 0 parameters, upper bound for all), the model's
+#: (:mod:`smm_dynamics.model.bounds`): a 1e-320 kg m^2 rotor or a 1e308 N m limit would turn
+#: ``(u + f) / I`` and the friction products into inf with finite inputs.
+_BOUNDS = {
+    "inertia": (1e-12, MAX_INERTIA),  # [kg m^2]
+    "max_torque": (1e-12, MAX_EFFORT),  # [N m]
+    "max_speed": (1e-12, MAX_EFFORT),  # [rad/s]
+    "viscous": (0.0, MAX_EFFORT),  # [N m s/rad]
+    "coulomb": (0.0, MAX_EFFORT),  # [N m]
+    "stiction_band": (1e-12, MAX_EFFORT),  # [rad/s]
+}
 
 
 @dataclass(frozen=True, eq=False)
@@ -63,7 +75,12 @@ class ReactionWheelArray:
 
     Raises:
         ShapeError: ``axes`` is not (3, n) or a parameter is not (n,) or scalar.
-        InvalidParameter: non-finite values, non-unit axes, or a parameter out of its range.
+        InvalidParameter: non-finite values, non-unit axes, or a parameter out of its range
+            (``_BOUNDS``: ``inertia`` in [1e-12, 1e17] kg m^2, limits and friction at most 1e16).
+
+    Every method checks its inputs (ShapeError, InvalidParameter naming the argument) and its
+    result: a non-finite result from finite inputs (speeds near the float range) is an
+    InvalidParameter on ``result``, never an inf returned.
     """
 
     axes: np.ndarray
@@ -75,7 +92,7 @@ class ReactionWheelArray:
     stiction_band: float = 1e-2
 
     def __post_init__(self) -> None:
-        A = _finite("axes", self.axes)
+        A = real_finite(self.axes, "axes")
         if A.ndim != 2 or A.shape[0] != 3 or A.shape[1] == 0:
             raise ShapeError("axes", "(3, n) with n >= 1", A.shape)
         norms = np.linalg.norm(A, axis=0)
@@ -88,9 +105,11 @@ class ReactionWheelArray:
             arrays[name] = _per_wheel(name, getattr(self, name), n, positive=True)
         for name in ("viscous", "coulomb"):
             arrays[name] = _per_wheel(name, getattr(self, name), n, positive=False)
-        eps = float(_finite("stiction_band", self.stiction_band))
-        if not eps > 0:
-            raise InvalidParameter("stiction_band", self.stiction_band, "must be > 0 [rad/s]")
+        eps_a = real_finite(self.stiction_band, "stiction_band")
+        lo, hi = _BOUNDS["stiction_band"]
+        if eps_a.shape != () or not lo <= float(eps_a) <= hi:
+            raise InvalidParameter("stiction_band", self.stiction_band, f"must be one number in [{lo:g}, {hi:g}] rad/s")
+        eps = float(eps_a)
         for name, value in arrays.items():
             value.setflags(write=False)
             object.__setattr__(self, name, value)
@@ -120,7 +139,8 @@ class ReactionWheelArray:
             Friction torques about the spin axes [N m], (n,); each opposes its rotor's spin
             relative to the base (zero at zero speed, linear inside the stiction band).
         """
-        return self._friction(as_vector(speed, self.n, "speed"))
+        w = as_vector(speed, self.n, "speed")
+        return finite_result(self._friction(w), speed=w)
 
     def motor_torque(self, command: Any, speed: Any) -> np.ndarray:
         """Motor torque delivered for a commanded one [N m], (n,).
@@ -136,8 +156,8 @@ class ReactionWheelArray:
         Returns:
             Motor torques on the rotors about their spin axes [N m], (n,).
         """
-        w = as_vector(speed, self.n, "speed")
-        return self._motor(as_vector(command, self.n, "command"), w, self._friction(w))
+        w, u = as_vector(speed, self.n, "speed"), as_vector(command, self.n, "command")
+        return finite_result(self._motor(u, w, self._friction(w)), speed=w, command=u)
 
     def axial_torque(self, command: Any, speed: Any) -> np.ndarray:
         """Net spin-axis torque on each rotor ``u + f`` [N m], (n,): motor (limited) plus friction.
@@ -146,9 +166,9 @@ class ReactionWheelArray:
             command: Commanded motor torques [N m], (n,).
             speed: Rotor speeds relative to the base [rad/s], (n,).
         """
-        w = as_vector(speed, self.n, "speed")
+        w, u = as_vector(speed, self.n, "speed"), as_vector(command, self.n, "command")
         f = self._friction(w)
-        return self._motor(as_vector(command, self.n, "command"), w, f) + f
+        return finite_result(self._motor(u, w, f) + f, speed=w, command=u)
 
     def speed_dot(self, command: Any, speed: Any, omega_dot_B: Any) -> np.ndarray:
         """Wheel equation ``Omega_dot = (u + f) / I - A^T omega_dot_B`` [rad/s^2], (n,).
@@ -163,7 +183,7 @@ class ReactionWheelArray:
             Rates of the rotor speeds relative to the base [rad/s^2], (n,).
         """
         wd = as_vector(omega_dot_B, 3, "omega_dot_B")
-        return self.axial_torque(command, speed) / self.inertia - self.axes.T @ wd
+        return finite_result(self.axial_torque(command, speed) / self.inertia - self.axes.T @ wd, omega_dot_B=wd)
 
     def momentum(self, speed: Any, omega_B: Any) -> np.ndarray:
         """Spin-axis angular momentum of the rotors ``A diag(I) (A^T omega_B + Omega)`` [N m s], (3,).
@@ -177,7 +197,7 @@ class ReactionWheelArray:
         """
         w = as_vector(speed, self.n, "speed")
         om = as_vector(omega_B, 3, "omega_B")
-        return self.axes @ (self.inertia * (self.axes.T @ om + w))
+        return finite_result(self.axes @ (self.inertia * (self.axes.T @ om + w)), speed=w, omega_B=om)
 
     def relative_momentum(self, speed: Any) -> np.ndarray:
         """``A diag(I) Omega`` [N m s], base axes, (3,): the momentum relative to the base.
@@ -187,7 +207,8 @@ class ReactionWheelArray:
         Args:
             speed: Rotor speeds relative to the base [rad/s], (n,).
         """
-        return self.axes @ (self.inertia * as_vector(speed, self.n, "speed"))
+        w = as_vector(speed, self.n, "speed")
+        return finite_result(self.axes @ (self.inertia * w), speed=w)
 
     def base_torque(self, command: Any, speed: Any, omega_B: Any) -> np.ndarray:
         """Torque of the array on the base body ``-A (u + f) - omega_B x h_w`` [N m], base axes, (3,).
@@ -208,7 +229,7 @@ class ReactionWheelArray:
         f = self._friction(w)
         axial = self._motor(as_vector(command, self.n, "command"), w, f) + f
         h = self.axes @ (self.inertia * (self.axes.T @ om + w))
-        return -self.axes @ axial - np.cross(om, h)
+        return finite_result(-self.axes @ axial - np.cross(om, h), speed=w, omega_B=om)
 
     def _friction(self, w: np.ndarray) -> np.ndarray:
         return -self.viscous * w - self.coulomb * np.clip(w / self.stiction_band, -1.0, 1.0)
@@ -220,18 +241,9 @@ class ReactionWheelArray:
         return np.where(w <= -self.max_speed, np.maximum(u, hold), u)
 
 
-def _finite(name: str, x: Any) -> np.ndarray:
-    try:
-        a = np.array(x, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidParameter(name, x, "must be real numbers") from exc
-    if not np.all(np.isfinite(a)):
-        raise InvalidParameter(name, x, "must be finite")
-    return a
-
-
 def _per_wheel(name: str, x: Any, n: int, *, positive: bool) -> np.ndarray:
-    a = _finite(name, x)
+    """``x`` (scalar or (n,)) as a finite (n,) array, > 0 (``positive``) or >= 0, at most its bound."""
+    a = real_finite(x, name)
     if a.ndim == 0:
         a = np.full(n, float(a))
     if a.shape != (n,):
@@ -240,4 +252,7 @@ def _per_wheel(name: str, x: Any, n: int, *, positive: bool) -> np.ndarray:
         raise InvalidParameter(name, a.tolist(), "must be > 0 for every wheel")
     if not positive and np.any(a < 0):
         raise InvalidParameter(name, a.tolist(), "must be >= 0 for every wheel")
+    lo, hi = _BOUNDS[name]
+    if np.any(a > hi) or (positive and np.any(a < lo)):
+        raise InvalidParameter(name, a.tolist(), f"must lie in [{lo:g}, {hi:g}] (plausibility bound)")
     return a.copy()

@@ -24,13 +24,14 @@ cycle for a rigid axis and the tests compare them with simulation.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from smm_dynamics._checks import as_vector
+from smm_dynamics._checks import as_vector, real_finite
 from smm_dynamics.exceptions import InvalidParameter
 
 __all__ = ["LimitCycle", "SchmittTrigger", "rigid_axis_limit_cycle"]
@@ -98,7 +99,7 @@ class SchmittTrigger:
             ShapeError, InvalidParameter: bad signal, or ``t`` less than one period after the last sample.
         """
         s = as_vector(signal, self.n, "signal")
-        t = float(t)
+        t = _time(t)
         if self._last is not None and not t >= self._last + self.period * (1 - 1e-9):
             raise InvalidParameter(
                 "t", t, f"samples must be >= one period ({self.period} s) apart; last at {self._last}"
@@ -120,6 +121,7 @@ class SchmittTrigger:
         Raises:
             InvalidParameter: ``t`` before the last sample (its events are already committed).
         """
+        t = _time(t)
         if self._last is not None and t < self._last - self._tol:
             raise InvalidParameter("t", t, f"must not precede the last sample at {self._last} s")
         v = self._valve.copy()
@@ -154,16 +156,6 @@ class SchmittTrigger:
         final = queue[-1][1] if queue else bool(self._valve[side, i])
         if final != want:
             queue.append((due, want))
-
-
-def _real(name: str, x: Any) -> np.ndarray:
-    try:
-        a = np.asarray(x, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidParameter(name, x, "must be real numbers") from exc
-    if not np.all(np.isfinite(a)):
-        raise InvalidParameter(name, x, "must be finite")
-    return a
 
 
 @dataclass(frozen=True)
@@ -230,8 +222,15 @@ def rigid_axis_limit_cycle(
     return LimitCycle(w1, th1, th1 + w1**2 / (2 * a), 4 * w1 / a + 4 * th1 / w1, pulse)
 
 
+def _time(t: Any) -> float:
+    """A sampling or output time [s] as a finite float (a plain finite float passes untouched)."""
+    if type(t) is float and math.isfinite(t):
+        return t
+    return _scalar("t", t, "must be a finite time [s]", math.isfinite)
+
+
 def _scalar(name: str, x: Any, reason: str, ok: Callable[[float], bool]) -> float:
-    a = _real(name, x)
+    a = real_finite(x, name)
     if a.ndim != 0 or not ok(float(a)):
         raise InvalidParameter(name, x, reason if a.ndim == 0 else "must be a scalar")
     return float(a)
@@ -239,7 +238,7 @@ def _scalar(name: str, x: Any, reason: str, ok: Callable[[float], bool]) -> floa
 
 def _thresholds(on: Any, off: Any, n: int | None) -> tuple[np.ndarray, np.ndarray]:
     """``e_on``, ``e_off`` as (n,) arrays with ``0 < e_on``, ``0 <= e_off <= e_on``."""
-    e_on, e_off = np.atleast_1d(_real("on_threshold", on)), np.atleast_1d(_real("off_threshold", off))
+    e_on, e_off = np.atleast_1d(real_finite(on, "on_threshold")), np.atleast_1d(real_finite(off, "off_threshold"))
     size = n if n is not None else max(e_on.size, e_off.size)
     if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or size < 1:
         raise InvalidParameter("n", n, "must be an integer >= 1")
