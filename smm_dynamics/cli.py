@@ -122,6 +122,24 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def parse_set(items: Sequence[str]) -> dict[str, Any]:
+    """Scenario overrides from ``--set KEY=VALUE`` items (VALUE in JSON), for ``scenario`` and ``view``.
+
+    Raises:
+        InvalidParameter: An item without ``=`` or a key, or a value that is not JSON.
+    """
+    overrides = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise InvalidParameter("--set", item, "expected KEY=VALUE, VALUE in JSON (e.g. duration=2.5)")
+        try:
+            overrides[key] = json.loads(value)
+        except json.JSONDecodeError:
+            raise InvalidParameter(f"--set {key}", value, "value is not valid JSON") from None
+    return overrides
+
+
 def _cmd_scenario(args: argparse.Namespace) -> int:
     from smm_dynamics import scenarios
 
@@ -131,16 +149,7 @@ def _cmd_scenario(args: argparse.Namespace) -> int:
         return 0
     if not args.name:
         raise SystemExit("smm scenario: give a scenario NAME or --list")
-    overrides = {}
-    for item in args.set:
-        key, sep, value = item.partition("=")
-        if not sep or not key:
-            raise InvalidParameter("--set", item, "expected KEY=VALUE, VALUE in JSON (e.g. duration=2.5)")
-        try:
-            overrides[key] = json.loads(value)
-        except json.JSONDecodeError:
-            raise InvalidParameter(f"--set {key}", value, "value is not valid JSON") from None
-    result = scenarios.run(args.name, **overrides)
+    result = scenarios.run(args.name, **parse_set(args.set))
     written = []
     if args.out:
         written += list(result.save(args.out) or [])

@@ -10,7 +10,7 @@ import umsgpack
 
 import smm_dynamics as smm
 from smm_dynamics import scenarios
-from smm_dynamics.actuators.thrusters import seed003_thrusters
+from smm_dynamics.actuators.thrusters import antonello_thrusters
 from smm_dynamics.exceptions import ShapeError, ViewerInputError
 from smm_dynamics.result import Result
 from smm_dynamics.viz import overlay, playback, recording, scenegraph
@@ -120,7 +120,7 @@ def test_vscmg_arrows_scale_with_wheel_speed(models):
 
 def test_plumes_point_against_the_push_and_scale_with_thrust(models, rng):
     robot = models["antonello2019_smm"]
-    jets = seed003_thrusters()
+    jets = antonello_thrusters()
     sc = scenegraph.scene(robot, thrusters=jets)
     q, _ = random_state(robot, rng)
     sigma = np.linspace(0.0, 5.0, jets.n)
@@ -350,3 +350,48 @@ def test_cli_result_folder_and_map(maneuver, rr_map, tmp_path):
         == 2
     )
     assert not (tmp_path / "x.html").exists()
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--fps", "0"], "--fps=0.0: must be a finite number > 0"),
+        (["--fps", "nan"], "--fps=nan"),
+        (["--speed", "-1"], "--speed=-1.0"),
+        (["--timeout", "inf"], "--timeout=inf"),
+        (["--singular", "3"], "give --map too"),
+        (["--set", "duration=1"], "applies to a scenario; 'titus_rr' is not one"),
+        (["--model", "titus_rrr"], "names the model of a run; 'titus_rr' is a model"),
+    ],
+)
+def test_cli_view_refuses_ignored_or_out_of_range_options(tmp_path, capsys, extra, message):
+    from smm_dynamics.cli import main
+
+    out = tmp_path / "v.html"
+    assert main(["view", "titus_rr", "--html", str(out), *extra]) == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()  # checked before any work
+
+
+def test_cli_view_empty_html_name_is_an_error_not_a_live_server(capsys):
+    from smm_dynamics.cli import main
+
+    assert main(["view", "titus_rr", "--html", ""]) == 2  # before: '' read as "no --html", served until Ctrl-C
+    assert "--html" in capsys.readouterr().err
+
+
+def test_cli_view_result_refuses_pose_and_scenario_options(maneuver, tmp_path, capsys):
+    from smm_dynamics.cli import main
+
+    maneuver.save(tmp_path / "run")
+    for extra in (["--arm", "0", "0"], ["--set", "duration=1"]):
+        assert main(["view", "--result", str(tmp_path / "run"), "--html", str(tmp_path / "r.html"), *extra]) == 2
+        assert "a --result plays its own saved run" in capsys.readouterr().err
+
+
+def test_play_refuses_nan_and_infinite_rates(maneuver):
+    sc = playback.result_scene(maneuver)
+    for fps, speed in ((float("nan"), 1.0), (30.0, float("nan")), (float("inf"), 1.0), (0.0, 1.0)):
+        with pytest.raises(ViewerInputError, match="need finite fps > 0"):
+            playback.play(sc, maneuver, fps=fps, speed=speed)
+    assert len(playback.play(sc, maneuver, fps=10.0).times) > 1

@@ -13,6 +13,7 @@ trace. Frames are the samples nearest to a uniform grid at ``fps`` frames per se
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,7 +25,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.spatial.transform import Rotation
 
-from smm_dynamics.actuators.thrusters import ThrusterSet, seed003_thrusters
+from smm_dynamics.actuators.thrusters import ThrusterSet, antonello_thrusters
 from smm_dynamics.exceptions import ViewerInputError
 from smm_dynamics.model.space_manipulator import SpaceManipulator
 from smm_dynamics.result import Result
@@ -87,7 +88,7 @@ def thrusters_for(result: Result) -> ThrusterSet | None:
             _label(result), f"thrust recorded but the thruster layout of kind {result.kind!r} is unknown"
         )
     p = result.parameters.get("scenario", {})
-    return seed003_thrusters(max_thrust=float(p.get("max_thrust", 5.0)))
+    return antonello_thrusters(max_thrust=float(p.get("max_thrust", 5.0)))
 
 
 def _series(result: Result, key: str, width: int) -> np.ndarray | None:
@@ -151,9 +152,9 @@ def _frame_grid(result: Result, fps: float, speed: float, max_frames: int) -> tu
     t = result.t
     if t.size == 0:
         raise ViewerInputError(_label(result), "it has no samples")
-    if fps <= 0 or speed <= 0 or max_frames < 2:
+    if not (0 < fps < math.inf and 0 < speed < math.inf) or max_frames < 2:  # NaN fails too
         raise ViewerInputError(
-            _label(result), f"need fps > 0, speed > 0, max_frames >= 2 (got {fps}, {speed}, {max_frames})"
+            _label(result), f"need finite fps > 0, speed > 0, max_frames >= 2 (got {fps}, {speed}, {max_frames})"
         )
     duration = float(t[-1] - t[0]) if t.size else 0.0
     rate = fps / speed  # frames per second of run time

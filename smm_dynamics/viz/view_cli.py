@@ -10,7 +10,7 @@ writes a self-contained page and exits (no server); otherwise a meshcat server i
 from __future__ import annotations
 
 import argparse
-import json
+import math
 import signal
 import time
 from pathlib import Path
@@ -68,17 +68,13 @@ def _load_result(args: argparse.Namespace) -> Any:
         except (OSError, ValueError, KeyError) as exc:
             raise ViewerInputError(f"result folder {d}", f"unreadable: {exc}") from None
     if args.target in scenarios.names():
-        overrides = {}
-        for item in args.set:
-            key, sep, value = item.partition("=")
-            if not sep or not key:
-                raise InvalidParameter("--set", item, "expected KEY=VALUE")
-            try:
-                overrides[key] = json.loads(value)
-            except json.JSONDecodeError:
-                raise InvalidParameter(f"--set {key}", value, "value is not valid JSON") from None
+        from smm_dynamics.cli import parse_set
+
+        overrides = parse_set(args.set)
         print(f"running scenario {args.target} ...")
         return scenarios.run(args.target, **overrides)
+    if args.set:
+        raise InvalidParameter("--set", args.set, f"applies to a scenario; {args.target!r} is not one")
     return None
 
 
@@ -101,6 +97,8 @@ def _draw(args: argparse.Namespace, vis: Any) -> str:
     else:
         if not args.target:
             raise InvalidParameter("target", None, "give a MODEL, a SCENARIO or --result DIR")
+        if args.model is not None:
+            raise InvalidParameter("--model", args.model, f"names the model of a run; {args.target!r} is a model")
         robot = smm.load(args.target)
         q = None if args.arm is None else robot.configuration(arm=args.arm)
         sc = scenegraph.scene(robot, vis, q=q, policy=policy)
@@ -116,6 +114,21 @@ def _draw(args: argparse.Namespace, vis: Any) -> str:
     return what
 
 
+def _check_args(args: argparse.Namespace) -> None:
+    """Numbers in range and no option that the rest of the command line would ignore, before any work."""
+    for name in ("timeout", "fps", "speed"):
+        value = getattr(args, name)
+        if not (math.isfinite(value) and value > 0):
+            raise InvalidParameter(f"--{name}", value, "must be a finite number > 0")
+    if args.html == "":
+        raise InvalidParameter("--html", "", "needs a file name")
+    if args.singular is not None and args.map is None:
+        raise InvalidParameter("--singular", args.singular, "picks a configuration of a --map DIR; give --map too")
+    if args.result is not None and (args.arm is not None or args.set):
+        opt, value = ("--arm", args.arm) if args.arm is not None else ("--set", args.set)
+        raise InvalidParameter(opt, value, "would be ignored: a --result plays its own saved run")
+
+
 def _on_signal(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt
 
@@ -124,11 +137,10 @@ def run(args: argparse.Namespace) -> int:
     """Run ``smm view`` with parsed ``args``; returns the exit status."""
     from smm_dynamics.viz import recording, server
 
-    if args.timeout <= 0:
-        raise InvalidParameter("--timeout", args.timeout, "must be > 0 seconds")
-    if args.html:
+    _check_args(args)
+    if args.html is not None:
         recording.check_page_path(args.html)  # before any work
-    live = not args.html or args.hold
+    live = args.html is None or args.hold
     srv = None
     # SIGTERM, and SIGINT even where a launcher set it to "ignore" (background jobs), end the view
     previous = {sig: signal.signal(sig, _on_signal) for sig in (signal.SIGTERM, signal.SIGINT)}
@@ -138,9 +150,9 @@ def run(args: argparse.Namespace) -> int:
             if args.zmq_url is None:
                 srv = server.start_server(args.timeout)
             live_vis = server.connect(args.zmq_url, timeout=args.timeout, server=srv)
-        vis = recording.recording_visualizer(live_vis) if args.html else live_vis
+        vis = recording.recording_visualizer(live_vis) if args.html is not None else live_vis
         what = _draw(args, vis)
-        if args.html:
+        if args.html is not None:
             print(f"wrote {recording.write_page(args.html, vis.static_html())}")
         if live_vis is not None:
             print(f"meshcat {what}: {live_vis.url()}")
