@@ -192,11 +192,21 @@ def _with_sidecar(tmp_path, side: str | bytes):
         ("[model]\nkeep_off_chain_joints = 1\n", "must be bool"),
         ('[mount]\narm = "ur5"\nbase_mass = -5\n', r"\[mount\] would be ignored|base_mass = -5 must be > 0"),
         ("[mount]\nbase_mass = 1" + "0" * 400 + "\n", "too large an integer"),
+        # an empty name read as "the default" and an empty [cmg] as "no cluster": silence before
+        ('[model]\nee_frame = ""\n', "ee_frame = '' must be a non-empty name"),
+        ('[model]\nname = "  "\n', "name = '  ' must be a non-empty name"),
     ],
 )
 def test_bad_sidecars_are_named(tmp_path, side, match):
     with pytest.raises(InvalidModel, match=match):
         smm.load(_with_sidecar(tmp_path, side))
+
+
+def test_empty_cmg_table_is_an_error_not_no_cluster(tmp_path):
+    from smm_dynamics.exceptions import InvalidCluster
+
+    with pytest.raises(InvalidCluster, match=r"\[cmg\] table: key 'type' is missing"):
+        smm.load(_with_sidecar(tmp_path, "[cmg]\n"))
 
 
 def test_mount_table_next_to_a_urdf_is_not_ignored(tmp_path):

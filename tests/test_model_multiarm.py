@@ -253,3 +253,24 @@ def test_default_names_differ_from_the_bundled_models():
     assert two.name == "ur5_ur5_on_800kg_satellite" != smm.load("dual_ur5_on_satellite").name
     assert smm.mount_arm("ur5", base_mass=1e6).name == "ur5_on_1e06kg_satellite"
     assert smm.mount_arm("ur5", base_mass=300.0, name="mine").name == "mine"
+
+
+def test_mount_options_and_ragged_numbers_raise_named_errors():
+    base = {"mass": 500.0}
+    cases = [
+        # each was a raw exception or a silent guess before
+        ("base_inertia", lambda: mount_arms({"mass": 5.0, "inertia": [[1, 2], [3]]}, [ArmMount("ur5")])),
+        ("name", lambda: mount_arms(base, [ArmMount("ur5")], name=5)),  # was TypeError in serialisation
+        ("name", lambda: smm.mount_arm("ur5", base_mass=5.0, name="")),
+        ("cmg_spec", lambda: mount_arms(base, [ArmMount("ur5")], cmg_spec="x")),  # was ValueError
+        ("cmg_spec", lambda: smm.mount_arm("ur5", base_mass=5.0, cmg_spec=[1])),  # was TypeError
+        ("strict", lambda: mount_arms(base, [ArmMount("ur5")], strict="no")),  # was truthy: strict mode
+        ("keep_off_chain_joints", lambda: smm.mount_arm("ur5", base_mass=5.0, keep_off_chain_joints="yes")),
+        ("mount_position", lambda: smm.mount_arm("ur5", base_mass=5.0, mount_position=[[0, 0], [0]])),
+    ]
+    for name, call in cases:
+        with pytest.raises(InvalidParameter, match=name):
+            call()
+    with pytest.raises(InvalidParameter, match="source") as info:
+        smm.load(smm.load("titus_rr").model)
+    assert len(str(info.value)) < 400  # the model's repr is cut, not dumped

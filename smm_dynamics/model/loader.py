@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from smm_dynamics._checks import _brief
 from smm_dynamics.exceptions import (
     AmbiguousEndEffector,
     InvalidModel,
@@ -129,7 +130,7 @@ def _check_load_args(
 ) -> None:
     """Type checks of :func:`load`'s arguments (a wrong type is a named error, not a TypeError)."""
     if not isinstance(source, (str, os.PathLike)) or isinstance(os.fspath(source), bytes):
-        raise InvalidParameter("source", source, "must be a bundled model name or a path (str or os.PathLike)")
+        raise InvalidParameter("source", _brief(source), "must be a bundled model name or a path (str or os.PathLike)")
     for name, value in (("root", root), ("ee_frame", ee_frame)):
         if value is not None and not isinstance(value, str):
             raise InvalidParameter(name, value, "must be a string or None")
@@ -251,7 +252,7 @@ def assemble(
     if root == "planar":
         _check_planar(model, arm, source or name)
     _check_mass_matrix(model, source or name)
-    cmg = _make_cluster(cmg_spec, source) if cmg_spec else None
+    cmg = None if cmg_spec is None else _make_cluster(cmg_spec, source)  # an empty [cmg] is an error, not "none"
     return SpaceManipulator(
         name=name,
         model=model,

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from smm_dynamics._checks import _brief
 from smm_dynamics.exceptions import AmbiguousEndEffector, InvalidModel, InvalidParameter, MalformedURDF, ShapeError
 from smm_dynamics.model.bounds import MAX_ANGLE, MAX_INERTIA, MAX_LENGTH, MAX_MASS
 from smm_dynamics.model.loader import assemble, ee_candidates, read_urdf_bytes
@@ -60,14 +61,15 @@ def box_inertia(mass: float, size: Sequence[float]) -> np.ndarray:
 
 def _numbers(name: str, value: Any) -> np.ndarray:
     """``value`` as a float array; strings and booleans are not numbers."""
-    if isinstance(value, (str, bytes, bool)) or (
-        isinstance(value, (list, tuple)) and any(isinstance(x, (str, bytes, bool)) for x in np.ravel(value))
-    ):
+    try:  # ragged or deep nesting fails in ravel already
+        texty = isinstance(value, (str, bytes, bool)) or (
+            isinstance(value, (list, tuple)) and any(isinstance(x, (str, bytes, bool)) for x in np.ravel(value))
+        )
+        v = None if texty else np.asarray(value, dtype=float)
+    except (TypeError, ValueError, OverflowError, RecursionError):
+        raise InvalidParameter(name, _brief(value), "must be numbers in a regular (3,) or (3, 3) shape") from None
+    if v is None:
         raise InvalidParameter(name, value, "must be numbers (not strings or booleans)")
-    try:
-        v = np.asarray(value, dtype=float)
-    except (TypeError, ValueError, OverflowError):
-        raise InvalidParameter(name, value, "must be numbers") from None
     return v
 
 
@@ -298,6 +300,7 @@ def _mount(
     cmg_spec: Mapping[str, Any] | None,
     single: bool,
 ) -> SpaceManipulator:
+    _check_options(name, keep, strict, cmg_spec)
     mass, size, inertia = _base_params(base)
     poses = [(_vec3("mount_position", a.position), _vec3("mount_rpy", a.rpy, MAX_ANGLE, "rad")) for a in specs]
     read = [_read_arm(a, strict) for a in specs]
@@ -338,6 +341,17 @@ def _mount(
         metadata={"mount": meta},
         source=str(read[0][1].source) if single else f"{model_name} (mounted)",
     )
+
+
+def _check_options(name: object, keep: object, strict: object, cmg_spec: object) -> None:
+    """Types of the options of :func:`mount_arm` / :func:`mount_arms` (as :func:`smm.load` checks its own)."""
+    if name is not None and (not isinstance(name, str) or not name):
+        raise InvalidParameter("name", name, "must be a non-empty string or None")
+    for opt, value in (("keep_off_chain_joints", keep), ("strict", strict)):
+        if not isinstance(value, bool):  # "no" would be truthy: never guess
+            raise InvalidParameter(opt, value, "must be True or False")
+    if cmg_spec is not None and not isinstance(cmg_spec, Mapping):
+        raise InvalidParameter("cmg_spec", _brief(cmg_spec), "must be a [cmg] table (a mapping) or None")
 
 
 def _attach_arms(

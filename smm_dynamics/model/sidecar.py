@@ -61,35 +61,36 @@ SIDECAR_SUFFIX = ".smm.toml"
 #: Largest magnitude of a ``[cmg]`` number (momenta, inertias, speeds, angles).
 MAX_CMG_VALUE = 1e12
 
-# key -> (kind, bound): kinds "str", "bool", "number", "vec3", "number|vec3", "inertia", "arms"
+# key -> (kind, bound): kinds "str", "name" (a non-empty str: "" would read as "the default"),
+# "bool", "number", "vec3", "number|vec3", "inertia", "arms"
 _SCHEMA: dict[str, dict[str, tuple[str, float]]] = {
     "model": {
-        "root": ("str", 0),
-        "base_link": ("str", 0),
-        "ee_frame": ("str", 0),
+        "root": ("name", 0),
+        "base_link": ("name", 0),
+        "ee_frame": ("name", 0),
         "keep_off_chain_joints": ("bool", 0),
         "description": ("str", 0),
         "reference": ("str", 0),
-        "name": ("str", 0),
+        "name": ("name", 0),
     },
     "mount": {
-        "arm": ("str", 0),
+        "arm": ("name", 0),
         "arms": ("arms", 0),
         "base_mass": ("number", MAX_MASS),
         "base_size": ("number|vec3", MAX_LENGTH),
         "base_inertia": ("inertia", MAX_INERTIA),
         "mount_position": ("vec3", MAX_LENGTH),
         "mount_rpy": ("vec3", MAX_ANGLE),
-        "ee_frame": ("str", 0),
+        "ee_frame": ("name", 0),
     },
 }
 #: Keys of one ``[[mount.arms]]`` table.
 _ARM_SCHEMA: dict[str, tuple[str, float]] = {
-    "arm": ("str", 0),
+    "arm": ("name", 0),
     "prefix": ("str", 0),
     "mount_position": ("vec3", MAX_LENGTH),
     "mount_rpy": ("vec3", MAX_ANGLE),
-    "ee_frame": ("str", 0),
+    "ee_frame": ("name", 0),
 }
 
 
@@ -176,10 +177,14 @@ def _vector(path: Path, where: str, x: Any, n: int, bound: float) -> None:
 
 
 def _check_value(path: Path, where: str, x: Any, kind: str, bound: float) -> None:
-    if kind in ("str", "bool"):
-        want = str if kind == "str" else bool
+    if kind in ("str", "name", "bool"):
+        want = bool if kind == "bool" else str
         if not isinstance(x, want):
             raise InvalidModel(f"sidecar {path}: {where} = {x!r} must be {want.__name__}")
+        if kind == "name" and not x.strip():
+            raise InvalidModel(
+                f"sidecar {path}: {where} = {x!r} must be a non-empty name (omit the key for the default)"
+            )
     elif kind == "number" or (kind == "number|vec3" and not isinstance(x, list)):
         _number(path, where, x, bound)
     elif kind in ("vec3", "number|vec3"):
