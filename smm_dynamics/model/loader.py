@@ -5,7 +5,8 @@ from __future__ import annotations
 import os
 import stat
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
+from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -110,19 +111,18 @@ def load(
             )
     tree = parse_urdf(read_urdf_bytes(path), source=str(path), strict=strict)
     meta = sidecar.get("model", {})
-    return assemble(
-        tree,
+    keep = meta.get("keep_off_chain_joints", False) if keep_off_chain_joints is None else keep_off_chain_joints
+    how = Assembly(
         name=meta.get("name", text if bundled else tree.name),
         root=root or meta.get("root"),
-        ee_frame=ee_frame or meta.get("ee_frame"),
-        keep_off_chain_joints=bool(
-            meta.get("keep_off_chain_joints", False) if keep_off_chain_joints is None else keep_off_chain_joints
-        ),
+        ee_frames=(ee_frame or meta.get("ee_frame"),),
+        keep_off_chain_joints=bool(keep),
         base_link=meta.get("base_link"),
         cmg_spec=sidecar.get("cmg"),
         metadata=sidecar,
         source=str(path),
     )
+    return assemble(tree, how)
 
 
 def _check_load_args(
@@ -197,35 +197,41 @@ def _lock_value(lower: float, upper: float) -> float:
     return float(np.clip(0.0, lower, upper))
 
 
-def assemble(
-    tree: URDFTree,
-    *,
-    name: str,
-    root: str | None = "free-flyer",
-    ee_frame: str | None = None,
-    ee_frames: Sequence[str] | None = None,
-    keep_off_chain_joints: bool = False,
-    base_link: str | None = None,
-    cmg_spec: Mapping[str, Any] | None = None,
-    metadata: Mapping[str, Any] | None = None,
-    source: str = "",
-) -> SpaceManipulator:
-    """Build the :class:`SpaceManipulator` of a validated tree (used by :func:`load` and ``mount_arm``).
+@dataclass(frozen=True)
+class Assembly:
+    """How :func:`assemble` turns a validated tree into a model (the options of ``load`` and ``mount_arms``).
+
+    Attributes:
+        name: Model name.
+        root: ``"free-flyer"``, ``"planar"`` or None (see :func:`load`).
+        ee_frames: End-effector frame names, one per arm, the first being ``ee_frame``; an entry
+            None is the leaf of the longest chain. Joints on the chain to any of them are arm joints.
+        keep_off_chain_joints: See :func:`load`.
+        base_link: If given, must equal the tree's root link.
+        cmg_spec: The sidecar's ``[cmg]`` table, or None (an empty table is an error).
+        metadata: Free-form metadata kept on the description.
+        source: Where the model came from (for messages).
+    """
+
+    name: str
+    root: str | None = "free-flyer"
+    ee_frames: tuple[str | None, ...] = (None,)
+    keep_off_chain_joints: bool = False
+    base_link: str | None = None
+    cmg_spec: Mapping[str, Any] | None = None
+    metadata: Mapping[str, Any] | None = None
+    source: str = ""
+
+
+def assemble(tree: URDFTree, how: Assembly) -> SpaceManipulator:
+    """Build the :class:`SpaceManipulator` of a validated tree (used by :func:`load` and ``mount_arms``).
 
     Args:
         tree: The kinematic tree; its root link is the base.
-        name: Model name.
-        root: ``"free-flyer"``, ``"planar"`` or None (see :func:`load`).
-        ee_frame: End-effector frame name, or None for the leaf of the longest chain.
-        ee_frames: Several end-effector frames (one per arm; replaces ``ee_frame``);
-            joints on the chain to any of them are arm joints.
-        keep_off_chain_joints: See :func:`load`.
-        base_link: If given, must equal the tree's root link.
-        cmg_spec: The sidecar's ``[cmg]`` table, or None.
-        metadata: Free-form metadata kept on the description.
-        source: Where the model came from.
+        how: Name, root, end effectors and the other options.
     """
     tree, world_joint = _strip_world_joint(tree)
+    name, root, source = how.name, how.root, how.source
     if root is None:
         root = {"planar": "planar"}.get(world_joint or "", "free-flyer")
     if root not in ("free-flyer", "planar"):
@@ -235,12 +241,11 @@ def assemble(
         raise InvalidModel(
             f"{source}: the name {ROOT_JOINT_NAME!r} is reserved for the root joint; rename that element"
         )
-    if base_link is not None and base_link != tree.root:
-        raise InvalidModel(f"{source}: sidecar base_link {base_link!r} is not the URDF's root link {tree.root!r}")
-    resolved = [_resolve_ee_link(tree, e, source) for e in ee_frames] if ee_frames else []
-    resolved = resolved or [_resolve_ee_link(tree, ee_frame, source)]
+    if how.base_link is not None and how.base_link != tree.root:
+        raise InvalidModel(f"{source}: sidecar base_link {how.base_link!r} is not the URDF's root link {tree.root!r}")
+    resolved = [_resolve_ee_link(tree, e, source) for e in how.ee_frames or (None,)]
     locked = _locked_joints(
-        tree, {j for _, link in resolved for j in tree.path_to(link)}, keep_off_chain_joints, source
+        tree, {j for _, link in resolved for j in tree.path_to(link)}, how.keep_off_chain_joints, source
     )
     n_kept = sum(1 for js in tree.joints.values() if js.movable and js.name not in locked)
     check_data_size((3 if root == "planar" else 6) + n_kept, source or name)
@@ -252,7 +257,8 @@ def assemble(
     if root == "planar":
         _check_planar(model, arm, source or name)
     _check_mass_matrix(model, source or name)
-    cmg = None if cmg_spec is None else _make_cluster(cmg_spec, source)  # an empty [cmg] is an error, not "none"
+    # an empty [cmg] table is an error, not "no cluster"
+    cmg = None if how.cmg_spec is None else _make_cluster(how.cmg_spec, source)
     return SpaceManipulator(
         name=name,
         model=model,
@@ -265,7 +271,7 @@ def assemble(
         cmg=cmg,
         source=source,
         urdf=tree.xml,
-        metadata=dict(metadata or {}),
+        metadata=dict(how.metadata or {}),
     )
 
 
@@ -420,11 +426,5 @@ def load_string(
     """Load an SMM from URDF text (no sidecar). Arguments as for :func:`load`."""
     _check_load_args(name or "<string>", root, ee_frame, strict, keep_off_chain_joints)
     tree = parse_urdf(text, source=name or "<string>", strict=strict)
-    return assemble(
-        tree,
-        name=name or tree.name,
-        root=root,
-        ee_frame=ee_frame,
-        keep_off_chain_joints=keep_off_chain_joints,
-        source=name or "<string>",
-    )
+    how = Assembly(name or tree.name, root, (ee_frame,), keep_off_chain_joints, source=name or "<string>")
+    return assemble(tree, how)

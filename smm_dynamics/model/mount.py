@@ -16,7 +16,7 @@ import pinocchio as pin
 from smm_dynamics._checks import _brief
 from smm_dynamics.exceptions import AmbiguousEndEffector, InvalidModel, InvalidParameter, MalformedURDF, ShapeError
 from smm_dynamics.model.bounds import MAX_ANGLE, MAX_INERTIA, MAX_LENGTH, MAX_MASS
-from smm_dynamics.model.loader import assemble, ee_candidates, read_urdf_bytes
+from smm_dynamics.model.loader import Assembly, assemble, ee_candidates, read_urdf_bytes
 from smm_dynamics.model.resources import erd_robot, resolve_package_uri
 from smm_dynamics.model.space_manipulator import SpaceManipulator
 from smm_dynamics.model.urdf import (
@@ -331,16 +331,11 @@ def _mount(
     meta: dict[str, Any] = {"base_mass": mass, "base_size": size.tolist(), "base_inertia": inertia.tolist()}
     meta |= {"base_frame_offset": c.tolist()}
     meta |= {k: arms_meta[0][k] for k in ("arm", "mount_position", "mount_rpy")} if single else {"arms": arms_meta}
-    return assemble(
-        tree,
-        name=model_name,
-        root="free-flyer",
-        ee_frames=ees,
-        keep_off_chain_joints=keep,
-        cmg_spec=cmg_spec,
-        metadata={"mount": meta},
-        source=str(read[0][1].source) if single else f"{model_name} (mounted)",
+    source = str(read[0][1].source) if single else f"{model_name} (mounted)"
+    how = Assembly(
+        model_name, "free-flyer", tuple(ees), keep, cmg_spec=cmg_spec, metadata={"mount": meta}, source=source
     )
+    return assemble(tree, how)
 
 
 def _check_options(name: object, keep: object, strict: object, cmg_spec: object) -> None:
