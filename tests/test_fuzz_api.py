@@ -18,7 +18,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import smm_dynamics as smm
-from smm_dynamics.exceptions import SMMError
+from smm_dynamics.exceptions import DataMismatch, InvalidParameter, NotASpaceManipulator, SMMError
 from smm_dynamics.jacobians import attitude_controlled_reduced_dynamics, task_priority
 from smm_dynamics.momentum import ee_position
 from smm_dynamics.singularity import dynamic_singularity_measure, measures
@@ -164,6 +164,23 @@ def test_known_reproducers(robot_name):
     ]
     for name, call in cases:
         _run(name, lambda call=call: call(), ())
+    # each reproducer is bad input, so each must be refused by its own named error
+    expected = {
+        "ragged q": (InvalidParameter, r"invalid q="),
+        "deep q": (InvalidParameter, r"not a numeric array"),
+        "400-digit q": (InvalidParameter, r"invalid q="),
+        "1e300 v": (InvalidParameter, r"invalid result=.*not finite"),
+        "other data": (DataMismatch, r"does not belong to model"),
+        "bad threads": (InvalidParameter, r"threads=0"),
+    }
+    for name, call in cases:
+        if name in expected:
+            with pytest.raises(expected[name][0], match=expected[name][1]):
+                call()
+    with pytest.raises(NotASpaceManipulator, match=r"not robot\.model"):
+        smm.mass_matrix(robot.model, q)
+    g = smm.generalized_jacobian(robot, np.r_[q[:-1], 1e300])  # a huge angle is still an angle
+    assert np.isfinite(g).all()
 
 
 def test_zz_tally():
