@@ -11,7 +11,7 @@ import umsgpack
 import smm_dynamics as smm
 from smm_dynamics import scenarios
 from smm_dynamics.actuators.thrusters import antonello_thrusters
-from smm_dynamics.exceptions import ShapeError, ViewerInputError
+from smm_dynamics.exceptions import InvalidParameter, ShapeError, ViewerInputError
 from smm_dynamics.result import Result
 from smm_dynamics.viz import overlay, playback, recording, scenegraph
 from tests.conftest import random_state
@@ -266,6 +266,15 @@ def test_overlay_refuses_another_model_and_bad_indices(models, rr_map, tmp_path)
     with pytest.raises(ViewerInputError, match=r"no map\.npz"):
         overlay.load_map(tmp_path)
     np.testing.assert_array_equal(overlay.singular_configuration(rr_map, -1), rr_map.singular[-1])
+    for index in (1.5, "0", True):  # raw TypeError (or the wrong row for True) before
+        with pytest.raises(ViewerInputError, match="is not an integer"):
+            overlay.singular_configuration(rr_map, index)
+    rr = scenegraph.scene(models["titus_rr"])
+    with pytest.raises(ShapeError, match="q"):  # a raw Boost error from centerOfMass before
+        overlay.overlay_map(rr, rr_map, q=np.zeros(3))
+    for points in (0, 2.5, 10**9):
+        with pytest.raises(InvalidParameter, match="points"):
+            overlay.overlay_map(rr, rr_map, points=points)
 
 
 def test_scene_rejects_a_bad_configuration(models):

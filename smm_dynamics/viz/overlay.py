@@ -20,7 +20,8 @@ import meshcat.geometry as mg
 import numpy as np
 import pinocchio as pin
 
-from smm_dynamics.exceptions import ViewerInputError
+from smm_dynamics._checks import check_q
+from smm_dynamics.exceptions import InvalidParameter, ViewerInputError
 from smm_dynamics.viz.scenegraph import ROOT, Scene
 from smm_dynamics.workspace.result import WorkspaceMap
 
@@ -29,6 +30,8 @@ __all__ = ["PDW_COLOR", "PIW_COLOR", "load_map", "overlay_map", "singular_config
 #: Colours of the Path Dependent (red) and Path Independent (grey) Workspace.
 PDW_COLOR = 0xE00000
 PIW_COLOR = 0x9A9A9A
+#: Most points of the spatial point clouds (each point is 12 bytes in the page).
+MAX_POINTS = 2_000_000
 
 
 def load_map(path: str | os.PathLike[str]) -> WorkspaceMap:
@@ -43,6 +46,8 @@ def load_map(path: str | os.PathLike[str]) -> WorkspaceMap:
 def singular_configuration(wmap: WorkspaceMap, index: int) -> np.ndarray:
     """Arm coordinates of singular configuration ``index`` of the map [rad or m], (n,)."""
     k = len(wmap.singular)
+    if isinstance(index, bool) or not isinstance(index, (int, np.integer)):
+        raise ViewerInputError(f"map of {wmap.model}", f"singular index {index!r} is not an integer")
     if not -k <= index < k:
         raise ViewerInputError(f"map of {wmap.model}", f"singular index {index} out of range ({k} configurations)")
     return np.asarray(wmap.singular[index], dtype=float)
@@ -94,10 +99,13 @@ def overlay_map(sc: Scene, wmap: WorkspaceMap, q: np.ndarray | None = None, *, p
 
     Raises:
         ViewerInputError: The map was computed for another model.
+        ShapeError, InvalidParameter: A bad ``q`` or ``points``.
     """
     if wmap.model != sc.robot.name:
         raise ViewerInputError(f"map of {wmap.model!r}", f"the scene shows {sc.robot.name!r}")
-    q0 = sc.robot.neutral() if q is None else q
+    q0 = sc.robot.neutral() if q is None else check_q(sc.robot, q)
+    if isinstance(points, bool) or not isinstance(points, (int, np.integer)) or not 0 < points <= MAX_POINTS:
+        raise InvalidParameter("points", points, f"must be an integer in [1, {MAX_POINTS}]")
     centre = pin.centerOfMass(sc.robot.model, sc.robot.create_data(), q0)
     rng = np.random.default_rng(0)
     sets = _sets(wmap)
