@@ -266,6 +266,6 @@ def test_hostile_parameters_and_overflowing_inputs_raise_named_errors() -> None:
         lambda: rw.speed_dot(np.zeros(3), w, np.zeros(3)),
         lambda: rw.base_torque(np.zeros(3), w, np.zeros(3)),
     ):
-        with pytest.raises(InvalidParameter, match="result"):
+        with pytest.raises(InvalidParameter, match="result"), np.errstate(over="ignore", invalid="ignore"):
             call()
     np.testing.assert_array_equal(rw.friction_torque([1.0, 0.0, 0.0]), [-1e16, 0.0, 0.0])

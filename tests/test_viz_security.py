@@ -206,3 +206,14 @@ def test_oversized_mesh_is_refused_before_reading(tree):
     robot = smm.load(_urdf_with_mesh(tree / "robot", "meshes/big.stl"))
     with pytest.raises(UnsafeMeshPath, match="bytes, over"):
         meshcat_view.visual_model(robot)
+
+
+def test_a_description_without_urdf_text_is_a_named_error():
+    import dataclasses
+
+    from smm_dynamics.exceptions import ViewerInputError
+    from smm_dynamics.viz import scene
+
+    bare = dataclasses.replace(smm.load("titus_rr"), urdf="")  # e.g. built by hand from a pin.Model
+    with pytest.raises(ViewerInputError, match=r"'titus_rr'.*URDF text cannot be drawn"):
+        scene(bare)

@@ -29,7 +29,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from smm_dynamics.exceptions import UnsafeMeshPath
+from smm_dynamics.exceptions import UnsafeMeshPath, ViewerInputError
 from smm_dynamics.model.resources import erd_robots_dir, resolve_package_uri
 from smm_dynamics.model.space_manipulator import SpaceManipulator
 
@@ -151,9 +151,13 @@ def safe_visual_urdf(robot: SpaceManipulator, policy: MeshPolicy | None = None) 
 
     Raises:
         UnsafeMeshPath: A mesh (or a ``.dae`` texture) breaks a rule of the module doc.
+        ViewerInputError: ``robot.urdf`` is not URDF text (a description made without ``smm.load``).
     """
     policy = policy or MeshPolicy()
-    root = ET.fromstring(robot.urdf)  # already validated (no DTD, size capped) when the model loaded
+    try:
+        root = ET.fromstring(robot.urdf)  # validated (no DTD, size capped) when smm.load built the model
+    except ET.ParseError as exc:  # e.g. a SpaceManipulator made by hand, with urdf="" (the default)
+        raise ViewerInputError(f"model {robot.name!r}", f"its URDF text cannot be drawn ({exc})") from None
     for link in root.iter("link"):
         for coll in link.findall("collision"):
             link.remove(coll)
