@@ -155,6 +155,9 @@ def test_load_keyword_types():
         smm.load("titus_rr", ee_frame=3)
     with pytest.raises(InvalidParameter, match="text"):
         load_string(5)
+    for name in (5, ""):  # was reported as a bad 'source'
+        with pytest.raises(InvalidParameter, match="invalid name="):
+            load_string(doc(), name=name)
     with pytest.raises(MalformedURDF, match="UTF-8"):
         load_string(doc().replace("<robot", "<robot a='\ud800'"))
 

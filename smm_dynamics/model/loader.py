@@ -424,6 +424,8 @@ def load_string(
     name: str | None = None,
 ) -> SpaceManipulator:
     """Load an SMM from URDF text (no sidecar). Arguments as for :func:`load`."""
+    if name is not None and (not isinstance(name, str) or not name):
+        raise InvalidParameter("name", _brief(name), "must be a non-empty string or None")
     _check_load_args(name or "<string>", root, ee_frame, strict, keep_off_chain_joints)
     tree = parse_urdf(text, source=name or "<string>", strict=strict)
     how = Assembly(name or tree.name, root, (ee_frame,), keep_off_chain_joints, source=name or "<string>")
