@@ -3,6 +3,7 @@ requests time out with a named error; mesh files are read only from the allowed 
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -97,6 +98,41 @@ def test_signal_ends_smm_view_and_its_server(sig):
     finally:
         proc.kill() if proc.poll() is None else None
         proc.stdout.close()
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/task"), reason="needs Linux /proc")
+def test_server_ends_itself_when_smm_view_is_killed():
+    """docs/viewer.md: a server whose parent dies, even by SIGKILL (no cleanup runs), ends within a second."""
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "smm_dynamics.cli", "view", "titus_rr"], stdout=subprocess.PIPE, text=True, env=env
+    )
+    kids: list[int] = []
+    try:
+        lines = []
+        while not any("serving" in x for x in lines):
+            line = proc.stdout.readline()
+            assert line, f"smm view ended early: {lines}"
+            lines.append(line)
+        web_port = int(next(x for x in lines if "http://127.0.0.1:" in x).rsplit(":", 1)[1].split("/")[0])
+        kids = _children(proc.pid)
+        assert kids and _listening(web_port) == ["0100007F"]
+        proc.kill()  # SIGKILL: smm view cannot stop its server
+        proc.wait(timeout=10)
+        deadline = time.monotonic() + 5.0
+        alive = kids
+        while alive and time.monotonic() < deadline:
+            time.sleep(0.1)
+            alive = [
+                k for k in kids if os.path.exists(f"/proc/{k}") and "zombie" not in open(f"/proc/{k}/status").read()
+            ]
+        assert alive == [] and _listening(web_port) == []
+    finally:
+        proc.kill() if proc.poll() is None else None
+        proc.stdout.close()
+        for k in kids:  # a failed check must not leave the server behind
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(k, signal.SIGKILL)
 
 
 # ------------------------------------------------------------------ mesh paths
