@@ -265,6 +265,39 @@ def check_mass_properties(link: str, mass: float, inertia: np.ndarray, note: str
             )
 
 
+def _limits(
+    lim: ET.Element | None, jtype: str, where: str, source: str, deviations: list[str]
+) -> tuple[float, float, float, float]:
+    """Limits of a movable joint: ``lower, upper`` [rad or m] (``-inf, inf`` when absent), ``effort``, ``velocity``.
+
+    Effort [N m or N] and velocity [rad/s or m/s] are 0 (unknown) when absent.
+    """
+    lower, upper, effort, velocity = -math.inf, math.inf, 0.0, 0.0
+    if jtype in ("revolute", "prismatic"):
+        if lim is None:
+            deviations.append(f"{where} ({jtype}) has no <limit>: treated as unlimited")
+        elif lim.get("lower") is None and lim.get("upper") is None:
+            deviations.append(f"{where} ({jtype}) <limit> has no lower/upper: treated as unlimited")
+        else:
+            lower = _float(lim.get("lower"), f"{where} <limit lower>", 0.0)
+            upper = _float(lim.get("upper"), f"{where} <limit upper>", 0.0)
+            for key, x in (("lower", lower), ("upper", upper)):
+                check_magnitude(x, MAX_LIMIT, f"{where} <limit {key}>", "rad or m")
+            if lower > upper:
+                raise MalformedURDF(source, f"{where} has lower limit {lower} > upper limit {upper}")
+    if lim is not None:
+        for key in ("effort", "velocity"):
+            if lim.get(key) is None:
+                deviations.append(f"{where} <limit> has no {key}: taken as 0 (unknown)")
+        effort = _float(lim.get("effort"), f"{where} <limit effort>", 0.0)
+        velocity = _float(lim.get("velocity"), f"{where} <limit velocity>", 0.0)
+        check_magnitude(effort, MAX_EFFORT, f"{where} <limit effort>", "N m or N")
+        check_magnitude(velocity, MAX_EFFORT, f"{where} <limit velocity>", "rad/s or m/s")
+        if effort < 0 or velocity < 0:
+            raise MalformedURDF(source, f"{where} has a negative effort or velocity limit ({effort}, {velocity})")
+    return lower, upper, effort, velocity
+
+
 def _parse_joint(elem: ET.Element, source: str, deviations: list[str]) -> JointSpec:
     name = elem.get("name")
     if not name:
@@ -288,29 +321,7 @@ def _parse_joint(elem: ET.Element, source: str, deviations: list[str]) -> JointS
             raise MalformedURDF(source, f"{where} has a zero <axis>")
         axis = axis / big  # scaled first: no overflow for huge components
         axis = axis / float(np.linalg.norm(axis))
-        lim = _single(elem, "limit", where)
-        if jtype in ("revolute", "prismatic"):
-            if lim is None:
-                deviations.append(f"{where} ({jtype}) has no <limit>: treated as unlimited")
-            elif lim.get("lower") is None and lim.get("upper") is None:
-                deviations.append(f"{where} ({jtype}) <limit> has no lower/upper: treated as unlimited")
-            else:
-                lower = _float(lim.get("lower"), f"{where} <limit lower>", 0.0)
-                upper = _float(lim.get("upper"), f"{where} <limit upper>", 0.0)
-                for key, x in (("lower", lower), ("upper", upper)):
-                    check_magnitude(x, MAX_LIMIT, f"{where} <limit {key}>", "rad or m")
-                if lower > upper:
-                    raise MalformedURDF(source, f"{where} has lower limit {lower} > upper limit {upper}")
-        if lim is not None:
-            for key in ("effort", "velocity"):
-                if lim.get(key) is None:
-                    deviations.append(f"{where} <limit> has no {key}: taken as 0 (unknown)")
-            effort = _float(lim.get("effort"), f"{where} <limit effort>", 0.0)
-            velocity = _float(lim.get("velocity"), f"{where} <limit velocity>", 0.0)
-            check_magnitude(effort, MAX_EFFORT, f"{where} <limit effort>", "N m or N")
-            check_magnitude(velocity, MAX_EFFORT, f"{where} <limit velocity>", "rad/s or m/s")
-            if effort < 0 or velocity < 0:
-                raise MalformedURDF(source, f"{where} has a negative effort or velocity limit ({effort}, {velocity})")
+        lower, upper, effort, velocity = _limits(_single(elem, "limit", where), jtype, where, source, deviations)
     mimic_el = _single(elem, "mimic", where)
     mimic = None if mimic_el is None else mimic_el.get("joint")
     if mimic_el is not None and not mimic:
@@ -387,11 +398,8 @@ def _text(root_el: ET.Element, data: bytes) -> str:
         raise MalformedURDF("", "elements nested too deeply to re-serialize the document") from None
 
 
-def _build_tree(root_el: ET.Element, source: str, strict: bool, data: bytes) -> URDFTree:
-    deviations: list[str] = []
-    joint_elements = root_el.findall("joint")
-    if len(joint_elements) > MAX_JOINTS:
-        raise MalformedURDF(source, f"{len(joint_elements)} joints, more than the {MAX_JOINTS} accepted")
+def _parse_links(root_el: ET.Element, source: str) -> dict[str, LinkSpec]:
+    """The ``<link>`` elements by name (at least one, names unique, at most ``MAX_JOINTS + 1``)."""
     links: dict[str, LinkSpec] = {}
     link_elements = root_el.findall("link")
     if len(link_elements) > MAX_JOINTS + 1:
@@ -405,12 +413,13 @@ def _build_tree(root_el: ET.Element, source: str, strict: bool, data: bytes) -> 
         links[name] = LinkSpec(name=name, inertial=_parse_inertial(name, _single(el, "inertial", f"link {name!r}")))
     if not links:
         raise MalformedURDF(source, "no <link> element")
-    joints: dict[str, JointSpec] = {}
-    for el in joint_elements:
-        js = _parse_joint(el, source, deviations)
-        if js.name in joints:
-            raise MalformedURDF(source, f"joint name {js.name!r} is used twice")
-        joints[js.name] = js
+    return links
+
+
+def _connect(
+    links: dict[str, LinkSpec], joints: dict[str, JointSpec], source: str
+) -> tuple[dict[str, list[str]], dict[str, str]]:
+    """Child joints of each link (document order) and the parent joint of each child link, checked."""
     child_joints: dict[str, list[str]] = {ln: [] for ln in links}
     parent_joint: dict[str, str] = {}
     for js in joints.values():
@@ -426,6 +435,35 @@ def _build_tree(root_el: ET.Element, source: str, strict: bool, data: bytes) -> 
             raise InvalidTree(source, f"joint {js.name!r} connects link {js.parent!r} to itself")
         parent_joint[js.child] = js.name
         child_joints[js.parent].append(js.name)
+    return child_joints, parent_joint
+
+
+def _check_mimics(joints: dict[str, JointSpec], source: str) -> None:
+    """Every ``<mimic>`` names an existing joint and the mimic chains have no cycle."""
+    for js in joints.values():
+        if js.mimic is not None and js.mimic not in joints:
+            raise MalformedURDF(source, f"joint {js.name!r} mimics unknown joint {js.mimic!r}")
+        seen, j = [js.name], js.mimic
+        while j is not None:
+            if j in seen:
+                raise MalformedURDF(source, f"mimic cycle: {' -> '.join([*seen, j])}")
+            seen.append(j)
+            j = joints[j].mimic
+
+
+def _build_tree(root_el: ET.Element, source: str, strict: bool, data: bytes) -> URDFTree:
+    deviations: list[str] = []
+    joint_elements = root_el.findall("joint")
+    if len(joint_elements) > MAX_JOINTS:
+        raise MalformedURDF(source, f"{len(joint_elements)} joints, more than the {MAX_JOINTS} accepted")
+    links = _parse_links(root_el, source)
+    joints: dict[str, JointSpec] = {}
+    for el in joint_elements:
+        js = _parse_joint(el, source, deviations)
+        if js.name in joints:
+            raise MalformedURDF(source, f"joint name {js.name!r} is used twice")
+        joints[js.name] = js
+    child_joints, parent_joint = _connect(links, joints, source)
     roots = [ln for ln in links if ln not in parent_joint]
     if not roots:
         raise InvalidTree(source, "every link has a parent: the joints form a cycle")
@@ -446,15 +484,7 @@ def _build_tree(root_el: ET.Element, source: str, strict: bool, data: bytes) -> 
     if len(reached) != len(links):
         lost = [ln for ln in links if ln not in reached]
         raise InvalidTree(source, f"links {', '.join(lost)} are not connected to root {tree.root!r} (cycle)")
-    for js in joints.values():
-        if js.mimic is not None and js.mimic not in joints:
-            raise MalformedURDF(source, f"joint {js.name!r} mimics unknown joint {js.mimic!r}")
-        seen, j = [js.name], js.mimic
-        while j is not None:
-            if j in seen:
-                raise MalformedURDF(source, f"mimic cycle: {' -> '.join([*seen, j])}")
-            seen.append(j)
-            j = joints[j].mimic
+    _check_mimics(joints, source)
     if deviations:
         if strict:
             raise StrictModeViolation(source, deviations)
