@@ -21,6 +21,7 @@ from smm_dynamics._checks import (
     check_stack,
     finite_result,
     is_batch,
+    real_finite,
     stack,
 )
 from smm_dynamics._work import buffer
@@ -157,6 +158,42 @@ def _base_momenta(
     return hb[:, [0, 1, 5]] if robot.planar else hb
 
 
+def _theta_dots(robot: SpaceManipulator, theta_dot: Any, Q: np.ndarray, batch: bool) -> np.ndarray:
+    """Joint rates (n_arm,) or (N, n_arm) as a finite (N, n_arm) array for the N configurations ``Q``."""
+    TH = _real_array(theta_dot, "theta_dot")
+    N, n = Q.shape[0], robot.n_arm
+    if TH.shape == (n,):
+        TH = np.broadcast_to(TH, (N, n))
+    if TH.shape != (N, n):
+        want = f"({n},) or ({N}, {n}) to go with q of shape {Q.shape}" if batch else f"({n},)"
+        raise ShapeError("theta_dot", want, np.shape(theta_dot))
+    if not np.isfinite(TH).all():
+        bad = int(np.argwhere(~np.isfinite(TH).all(axis=1))[0, 0])
+        raise InvalidParameter(f"theta_dot[{bad}]" if batch else "theta_dot", TH[bad].tolist(), "must be finite")
+    return TH
+
+
+def _requested(robot: SpaceManipulator, momentum: Momentum, N: int) -> tuple[np.ndarray, np.ndarray]:
+    """Linear and angular momenta of a requested :class:`Momentum`, each finite (N, 3), world axes."""
+    want = f"Momentum with linear, angular of shape (3,) or ({N}, 3)"
+    parts = []
+    for field in ("linear", "angular"):
+        if not hasattr(momentum, field):  # e.g. a plain (linear, angular) tuple
+            raise ShapeError("momentum", want, np.shape(real_finite(momentum, "momentum")))
+        x = real_finite(getattr(momentum, field), f"momentum.{field}")  # 10**400, text, NaN: named
+        if x.shape not in ((3,), (N, 3)):
+            raise ShapeError(f"momentum.{field}", f"(3,) or ({N}, 3)", x.shape)
+        parts.append(np.broadcast_to(x, (N, 3)))
+    lin, ang = parts
+    if robot.planar and (np.abs(lin[:, 2]).max(initial=0) > 0 or np.abs(ang[:, :2]).max(initial=0) > 0):
+        warnings.warn(
+            "free_floating_velocity: planar model, the components linear z and angular x, y of "
+            "the requested momentum cannot be imposed and are ignored",
+            stacklevel=3,
+        )
+    return lin, ang
+
+
 def free_floating_velocity(
     robot: SpaceManipulator,
     q: Any,
@@ -197,32 +234,11 @@ def free_floating_velocity(
         robot = as_robot(robot, "smm.free_floating_velocity")
     nv = robot._nv
     Q, batch = check_stack(robot, q, budget=("free_floating_velocity", 8 * (robot.n_base_v * nv + 2 * nv + 6)))
-    TH = _real_array(theta_dot, "theta_dot")
     N = Q.shape[0]
-    n, nb = robot.n_arm, robot.n_base_v
-    if TH.shape == (n,):
-        TH = np.broadcast_to(TH, (N, n))
-    if TH.shape != (N, n):
-        want = f"({n},) or ({N}, {n}) to go with q of shape {Q.shape}" if batch else f"({n},)"
-        raise ShapeError("theta_dot", want, np.shape(theta_dot))
-    if not np.isfinite(TH).all():
-        bad = int(np.argwhere(~np.isfinite(TH).all(axis=1))[0, 0])
-        raise InvalidParameter(f"theta_dot[{bad}]" if batch else "theta_dot", TH[bad].tolist(), "must be finite")
+    nb = robot.n_base_v
+    TH = _theta_dots(robot, theta_dot, Q, batch)
     if momentum is not None:
-        try:
-            lin = np.broadcast_to(np.asarray(momentum.linear, dtype=float), (N, 3))
-            ang = np.broadcast_to(np.asarray(momentum.angular, dtype=float), (N, 3))
-        except (ValueError, AttributeError) as exc:
-            got = np.shape(getattr(momentum, "linear", momentum))
-            raise ShapeError("momentum", f"Momentum with linear, angular of shape (3,) or ({N}, 3)", got) from exc
-        if not (np.isfinite(lin).all() and np.isfinite(ang).all()):
-            raise InvalidParameter("momentum", momentum, "must be finite")
-        if robot.planar and (np.abs(lin[:, 2]).max(initial=0) > 0 or np.abs(ang[:, :2]).max(initial=0) > 0):
-            warnings.warn(
-                "free_floating_velocity: planar model, the components linear z and angular x, y of "
-                "the requested momentum cannot be imposed and are ignored",
-                stacklevel=2,
-            )
+        lin, ang = _requested(robot, momentum, N)
     data = buffer(robot, data)
     model = robot.model
     Mb = np.empty((N, nb, model.nv))

@@ -539,6 +539,9 @@ def test_free_floating_velocity_bad_input(robots):
         free_floating_velocity(robot, robot.neutral(), [1.0, 2.0], momentum=(np.zeros(3), np.zeros(3)))
     with pytest.raises(InvalidParameter, match="momentum"):
         free_floating_velocity(robot, robot.neutral(), [1.0, 2.0], momentum=Momentum(np.zeros(3), [0, 0, np.nan]))
+    for bad_lin in ([0, 0, 10**400], ["a", 0, 0], None):  # a raw OverflowError / TypeError before
+        with pytest.raises(InvalidParameter, match=r"momentum\.linear"):
+            free_floating_velocity(robot, robot.neutral(), [1.0, 2.0], momentum=Momentum(bad_lin, np.zeros(3)))
     # batch size mismatch: theta_dot, momenta
     Q3 = np.tile(robot.neutral(), (3, 1))
     with pytest.raises(ShapeError, match=r"theta_dot.*\(2,\) or \(3, 2\) to go with q of shape \(3, 6\)"):
