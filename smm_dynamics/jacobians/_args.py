@@ -1,7 +1,8 @@
 """Argument checks of the Jacobian, task-priority, reduced-dynamics and singularity functions (private).
 
-Vectorised over stacks of configurations; every failure is an :class:`~smm_dynamics.exceptions.SMMError`
-subclass naming the argument and, for a stack, the row (``q[3]``) or, for joint limits, the joint.
+Configurations are checked by :func:`smm_dynamics._checks.check_stack`. The checks here are
+vectorised over stacks; every failure is an :class:`~smm_dynamics.exceptions.SMMError` subclass
+naming the argument and, for a stack, the row (``q[3]``) or, for joint limits, the joint.
 """
 
 from __future__ import annotations
@@ -10,13 +11,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from smm_dynamics._checks import _real_array, check_stack, row_name
+from smm_dynamics._checks import _real_array, row_name
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 
 if TYPE_CHECKING:
     from smm_dynamics.model.space_manipulator import SpaceManipulator
 
-__all__ = ["as_float", "check_configurations", "check_rates", "joint_box"]
+__all__ = ["as_float", "check_rates", "joint_box"]
 
 
 def as_float(x: Any, name: str) -> np.ndarray:
@@ -24,24 +25,6 @@ def as_float(x: Any, name: str) -> np.ndarray:
     if type(x) is np.ndarray and x.dtype == np.float64:
         return x
     return _real_array(x, name)
-
-
-def check_configurations(robot: SpaceManipulator, q: Any, name: str = "q") -> tuple[np.ndarray, bool]:
-    """Validate one configuration (nq,) or a stack (N, nq), vectorised (:func:`smm_dynamics._checks.check_stack`).
-
-    Returns:
-        ``(Q, batch)``: ``Q`` of shape (N, nq) (N = 1 for a single configuration),
-        and whether the input was a batch.
-
-    Raises:
-        ShapeError: Wrong shape.
-        InvalidParameter: Non-finite values, or a base attitude (quaternion or
-            cos/sin pair) whose norm differs from 1 by more than 1e-6.
-    """
-    return check_stack(robot, q, name)
-
-
-_row = row_name
 
 
 def check_rates(x: Any, n: int, N: int, batch: bool, name: str) -> np.ndarray:
@@ -71,7 +54,7 @@ def check_rates(x: Any, n: int, N: int, batch: bool, name: str) -> np.ndarray:
         raise ShapeError(name, want, np.shape(x))
     if not np.isfinite(X).all():
         bad = int(np.argwhere(~np.isfinite(X).all(axis=1))[0, 0])
-        raise InvalidParameter(_row(name, bad, batch and np.ndim(x) == 2), X[bad].tolist(), "must be finite")
+        raise InvalidParameter(row_name(name, bad, batch and np.ndim(x) == 2), X[bad].tolist(), "must be finite")
     return X
 
 

@@ -29,8 +29,8 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from smm_dynamics._checks import check_stack
 from smm_dynamics._work import buffer
-from smm_dynamics.jacobians._args import check_configurations
 from smm_dynamics.jacobians._batch import CHUNK, chunked, chunked_with_positions, finish
 from smm_dynamics.jacobians._frames import TASKS, Frames, frame_ids, stacked_rows, task_rows
 from smm_dynamics.jacobians._inverse import inverse_one, inverse_small
@@ -122,7 +122,7 @@ def generalized_jacobian_with_offsets(
     Raises:
         As :func:`generalized_jacobian`.
     """
-    Q, _ = check_configurations(robot, q)
+    Q, _ = check_stack(robot, q)
     J, c, p = chunked_with_positions(robot, Q, task, data, generalized_from, ee_frame)
     return J, p - c
 
@@ -238,7 +238,7 @@ def base_controlled_jacobian(
         robot = as_robot(robot, "smm.base_controlled_jacobian")
     fids = frame_ids(robot, ee_frame)
     rows = stacked_rows(robot, task, len(fids))
-    Q, batch = check_configurations(robot, q)
+    Q, batch = check_stack(robot, q)
     model = robot.model
     data = buffer(robot, data)
     cfj, gfj, lwa = pin.computeFrameJacobian, pin.getFrameJacobian, pin.LOCAL_WORLD_ALIGNED

@@ -28,8 +28,9 @@ from typing import Any, NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from smm_dynamics._checks import check_stack
 from smm_dynamics._work import buffer
-from smm_dynamics.jacobians._args import check_configurations, check_rates
+from smm_dynamics.jacobians._args import check_rates
 from smm_dynamics.jacobians._batch import collect
 from smm_dynamics.jacobians._inverse import solve_batched
 from smm_dynamics.model.space_manipulator import SpaceManipulator, as_robot
@@ -114,7 +115,7 @@ def reduced_dynamics(
     """
     if type(robot) is not SpaceManipulator:
         robot = as_robot(robot, "smm.reduced_dynamics")
-    Q, batch = check_configurations(robot, q)
+    Q, batch = check_stack(robot, q)
     TH = check_rates(theta_dot, robot.n_arm, Q.shape[0], batch, "theta_dot")
     V = free_floating_velocity(robot, Q, TH, momentum=momentum, data=data)
     Mt, ct = _reduce(robot, Q, V, robot.n_base_v, data)
@@ -166,7 +167,7 @@ def attitude_controlled_reduced_dynamics(
     """
     if type(robot) is not SpaceManipulator:
         robot = as_robot(robot, "smm.jacobians.attitude_controlled_reduced_dynamics")
-    Q, batch = check_configurations(robot, q)
+    Q, batch = check_stack(robot, q)
     k = 1 if robot.planar else 3
     R = check_rates(rates, k + robot.n_arm, Q.shape[0], batch, "rates")
     V = attitude_controlled_velocity(robot, Q, np.ascontiguousarray(R), data)

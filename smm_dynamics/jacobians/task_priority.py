@@ -31,9 +31,10 @@ from typing import Any, NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from smm_dynamics._checks import check_stack
 from smm_dynamics._work import buffer
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
-from smm_dynamics.jacobians._args import as_float, check_configurations, joint_box
+from smm_dynamics.jacobians._args import as_float, joint_box
 from smm_dynamics.jacobians._batch import collect_centroidal
 from smm_dynamics.jacobians._core import attitude_controlled_from
 from smm_dynamics.jacobians._frames import Frames, frame_ids, task_layout
@@ -152,7 +153,7 @@ def task_priority(
     """
     if type(robot) is not SpaceManipulator:
         robot = as_robot(robot, "smm.jacobians.task_priority")
-    Q, batch = check_configurations(robot, q)
+    Q, batch = check_stack(robot, q)
     J1, J2, J2_hat = _matrices(robot, Q, task, data, ee_frame)
     s = np.linalg.svd(J2_hat, compute_uv=False)[:, -1]
     if normaliser is None:
