@@ -73,36 +73,13 @@ def _children(pid: int) -> list[int]:
         return [int(x) for x in f.read().split()]
 
 
-@pytest.mark.skipif(not os.path.exists("/proc/self/task"), reason="needs Linux /proc")
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
-def test_signal_ends_smm_view_and_its_server(sig):
-    env = dict(os.environ, PYTHONPATH=str(REPO))
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "smm_dynamics.cli", "view", "titus_rr"], stdout=subprocess.PIPE, text=True, env=env
-    )
-    try:
-        lines = []
-        while not any("serving" in x for x in lines):
-            line = proc.stdout.readline()
-            assert line, f"smm view ended early: {lines}"
-            lines.append(line)
-        url = next(x for x in lines if "http://127.0.0.1:" in x)
-        web_port = int(url.rsplit(":", 1)[1].split("/")[0])
-        kids = _children(proc.pid)
-        assert kids and _listening(web_port) == ["0100007F"]
-        proc.send_signal(sig)
-        assert proc.wait(timeout=10) == 0
-        for k in kids:
-            assert not os.path.exists(f"/proc/{k}") or "zombie" in open(f"/proc/{k}/status").read()
-        assert _listening(web_port) == []
-    finally:
-        proc.kill() if proc.poll() is None else None
-        proc.stdout.close()
+def _alive(pids: list[int]) -> list[int]:
+    return [k for k in pids if os.path.exists(f"/proc/{k}") and "zombie" not in open(f"/proc/{k}/status").read()]
 
 
-@pytest.mark.skipif(not os.path.exists("/proc/self/task"), reason="needs Linux /proc")
-def test_server_ends_itself_when_smm_view_is_killed():
-    """docs/viewer.md: a server whose parent dies, even by SIGKILL (no cleanup runs), ends within a second."""
+@contextlib.contextmanager
+def _live_view():
+    """``smm view titus_rr`` in live mode, once it serves: ``(process, web port, its children)``; all ended after."""
     env = dict(os.environ, PYTHONPATH=str(REPO))
     proc = subprocess.Popen(
         [sys.executable, "-m", "smm_dynamics.cli", "view", "titus_rr"], stdout=subprocess.PIPE, text=True, env=env
@@ -117,22 +94,34 @@ def test_server_ends_itself_when_smm_view_is_killed():
         web_port = int(next(x for x in lines if "http://127.0.0.1:" in x).rsplit(":", 1)[1].split("/")[0])
         kids = _children(proc.pid)
         assert kids and _listening(web_port) == ["0100007F"]
-        proc.kill()  # SIGKILL: smm view cannot stop its server
-        proc.wait(timeout=10)
-        deadline = time.monotonic() + 5.0
-        alive = kids
-        while alive and time.monotonic() < deadline:
-            time.sleep(0.1)
-            alive = [
-                k for k in kids if os.path.exists(f"/proc/{k}") and "zombie" not in open(f"/proc/{k}/status").read()
-            ]
-        assert alive == [] and _listening(web_port) == []
+        yield proc, web_port, kids
     finally:
         proc.kill() if proc.poll() is None else None
         proc.stdout.close()
-        for k in kids:  # a failed check must not leave the server behind
+        for k in _alive(kids):  # a failed check must not leave the server behind
             with contextlib.suppress(ProcessLookupError):
                 os.kill(k, signal.SIGKILL)
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/task"), reason="needs Linux /proc")
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_signal_ends_smm_view_and_its_server(sig):
+    with _live_view() as (proc, web_port, kids):
+        proc.send_signal(sig)
+        assert proc.wait(timeout=10) == 0
+        assert _alive(kids) == [] and _listening(web_port) == []
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/task"), reason="needs Linux /proc")
+def test_server_ends_itself_when_smm_view_is_killed():
+    """docs/viewer.md: a server whose parent dies, even by SIGKILL (no cleanup runs), ends within a second."""
+    with _live_view() as (proc, web_port, kids):
+        proc.kill()  # SIGKILL: smm view cannot stop its server
+        proc.wait(timeout=10)
+        deadline = time.monotonic() + 5.0
+        while _alive(kids) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert _alive(kids) == [] and _listening(web_port) == []
 
 
 # ------------------------------------------------------------------ mesh paths
