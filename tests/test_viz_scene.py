@@ -404,3 +404,24 @@ def test_play_refuses_nan_and_infinite_rates(maneuver):
         with pytest.raises(ViewerInputError, match="need finite fps > 0"):
             playback.play(sc, maneuver, fps=fps, speed=speed)
     assert len(playback.play(sc, maneuver, fps=10.0).times) > 1
+
+
+def test_python_api_refuses_wrong_types_by_name(models, maneuver, tmp_path):
+    from smm_dynamics.viz import save_animation
+
+    robot = models["titus_rr"]
+    for path in (None, 5, ""):  # raw TypeError from Path() before
+        with pytest.raises(InvalidParameter, match="invalid path="):
+            save_animation(maneuver, path)
+    for result in ("run", None):  # raw AttributeError / TypeError before
+        with pytest.raises(ViewerInputError, match="expected a Result"):
+            save_animation(result, tmp_path / "a.html")
+        with pytest.raises(ViewerInputError, match="expected a Result"):
+            playback.play(scenegraph.scene(robot), result)
+    with pytest.raises(ViewerInputError, match="max_frames an integer"):
+        save_animation(maneuver, tmp_path / "a.html", max_frames="a")
+    for kw in ({"thrusters": "x"}, {"policy": "x"}, {"h_max": -1.0}, {"h_max": float("nan")}):
+        with pytest.raises(InvalidParameter, match=next(iter(kw))):
+            scenegraph.scene(robot, **kw)
+    assert not (tmp_path / "a.html").exists()
+    assert save_animation(maneuver, tmp_path / "b.html").stat().st_size > 100_000

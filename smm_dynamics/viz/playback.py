@@ -61,6 +61,13 @@ class Playback:
     base_com: np.ndarray | None
 
 
+def _check_result(result: object) -> None:
+    """``result`` must be a :class:`~smm_dynamics.result.Result` (``Result.load(DIR)``, ``scenarios.run(NAME)``)."""
+    if not isinstance(result, Result):
+        got = f"{type(result).__module__}.{type(result).__qualname__}"
+        raise ViewerInputError(got, "expected a Result (smm.scenarios.run(NAME) or Result.load(DIR))")
+
+
 def _label(result: Result) -> str:
     return f"Result {result.name or '(unnamed)'!r}"
 
@@ -73,6 +80,7 @@ def robot_for(result: Result, model: str | None = None) -> SpaceManipulator:
     """
     import smm_dynamics as smm
 
+    _check_result(result)
     name = model or result.parameters.get("model") or _KIND_MODELS.get(result.kind)
     if not name:
         raise ViewerInputError(_label(result), f"no model recorded (kind {result.kind!r}); pass --model NAME")
@@ -149,6 +157,14 @@ def _decompose(T: np.ndarray) -> tuple[list[float], list[float], list[float]]:
 
 
 def _frame_grid(result: Result, fps: float, speed: float, max_frames: int) -> tuple[np.ndarray, float]:
+    _check_result(result)
+    numbers = [
+        x for x in (fps, speed, max_frames) if not isinstance(x, bool) and isinstance(x, (int, float, np.number))
+    ]
+    if len(numbers) != 3 or not isinstance(max_frames, (int, np.integer)):
+        raise ViewerInputError(
+            _label(result), f"fps, speed must be numbers, max_frames an integer ({fps!r}, {speed!r}, {max_frames!r})"
+        )
     t = result.t
     if t.size == 0:
         raise ViewerInputError(_label(result), "it has no samples")
@@ -180,8 +196,10 @@ def play(
         The :class:`Playback` (frame times and traces).
 
     Raises:
-        ViewerInputError: ``q`` missing or of the wrong width, or another array of the wrong shape.
+        ViewerInputError: ``result`` is not a Result, ``q`` missing or of the wrong width, or another
+            array of the wrong shape.
     """
+    _check_result(result)
     Q = _configurations(result, sc.robot)
     n = sc.cluster.n if sc.cluster is not None else 0
     gamma = _series(result, "gamma", n) if n else None
@@ -236,7 +254,10 @@ def _h_max(result: Result, robot: SpaceManipulator) -> float | None:
     if c is None or "wheel_speed" not in result or not hasattr(c, "wheel_spin_inertia"):
         return None
     w = np.asarray(result["wheel_speed"], dtype=float)
-    return float(np.max(np.abs(w) @ np.asarray(c.wheel_spin_inertia))) if w.ndim == 2 else None
+    if w.ndim != 2 or w.size == 0:
+        return None
+    h = float(np.max(np.abs(w) @ np.asarray(c.wheel_spin_inertia)))
+    return h if 0 < h < math.inf else None  # resting wheels: the nominal scale of scene()
 
 
 def result_scene(
@@ -277,6 +298,7 @@ def save_animation(
         The path written.
     """
     check_page_path(path)  # before the work
+    _check_result(result)
     if "q" not in result and result.kind in KINDS and model is None:
         vis = recording_visualizer()
         play_body(vis, result, fps=fps, speed=speed, max_frames=max_frames)

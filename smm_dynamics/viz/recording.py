@@ -21,7 +21,7 @@ import umsgpack
 from meshcat.servers.tree import SceneTree, find_node, walk
 
 from smm_dynamics import _io
-from smm_dynamics.exceptions import OutputError
+from smm_dynamics.exceptions import InvalidParameter, OutputError
 
 __all__ = ["RecordingWindow", "check_page_path", "recording_visualizer", "scene_html", "write_page"]
 
@@ -129,8 +129,11 @@ def check_page_path(path: str | os.PathLike[str]) -> Path:
     """``path`` as a Path if it is new or a regular file (a device, FIFO or folder is never replaced).
 
     Raises:
+        InvalidParameter: ``path`` is not a non-empty str or os.PathLike.
         OutputError: ``path`` exists and is not a regular file.
     """
+    if not isinstance(path, (str, os.PathLike)) or isinstance(os.fspath(path), bytes) or not os.fspath(path):
+        raise InvalidParameter("path", path, "must be a file name (str or os.PathLike)")
     p = Path(path)
     if p.exists() and not p.is_file():
         raise OutputError(str(p), "exists and is not a regular file (device, FIFO or folder); not replaced")

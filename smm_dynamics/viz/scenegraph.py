@@ -23,6 +23,7 @@ of an animation come from the same function.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import meshcat
@@ -33,6 +34,7 @@ import pinocchio as pin
 from smm_dynamics._checks import check_q
 from smm_dynamics.actuators.thrusters import ThrusterSet
 from smm_dynamics.cmg.cluster import Cluster
+from smm_dynamics.exceptions import InvalidParameter
 from smm_dynamics.model.space_manipulator import SpaceManipulator, as_robot
 from smm_dynamics.viz.cluster_view import ROOT, TINY, ClusterView, frame_towards, material
 from smm_dynamics.viz.cluster_view import pose as _pose
@@ -252,6 +254,17 @@ def frame_camera(vis: meshcat.Visualizer, points: np.ndarray, *, planar: bool = 
     return centre
 
 
+def _check_scene_args(thrusters: object, policy: object, h_max: object) -> None:
+    """Types of :func:`scene`'s options (a wrong one is a named error, not an AttributeError while drawing)."""
+    if thrusters is not None and not isinstance(thrusters, ThrusterSet):
+        raise InvalidParameter("thrusters", thrusters, "must be a ThrusterSet or None")
+    if policy is not None and not isinstance(policy, MeshPolicy):
+        raise InvalidParameter("policy", policy, "must be a MeshPolicy or None")
+    ok = isinstance(h_max, (int, float, np.number)) and not isinstance(h_max, bool) and 0 < h_max < math.inf
+    if h_max is not None and not ok:
+        raise InvalidParameter("h_max", h_max, "must be a finite momentum > 0 [N m s] or None")
+
+
 def scene(
     robot: SpaceManipulator,
     vis: meshcat.Visualizer | None = None,
@@ -278,6 +291,7 @@ def scene(
     """
     if type(robot) is not SpaceManipulator:
         robot = as_robot(robot, "smm.viz.scene")
+    _check_scene_args(thrusters, policy, h_max)
     if vis is None:
         from smm_dynamics.viz.recording import recording_visualizer
 
