@@ -24,6 +24,7 @@ __all__ = [
     "is_batch",
     "memory_budget",
     "real_finite",
+    "real_scalar",
     "row_name",
     "set_memory_budget",
     "stack",
@@ -107,6 +108,16 @@ def real_finite(x: Any, name: str) -> np.ndarray:
     if not np.isfinite(a).all():
         raise InvalidParameter(name, _brief(x), "must be finite")
     return a
+
+
+def real_scalar(x: Any, name: str) -> float:
+    """``x`` as a finite float: one real number (a 0-d array too); InvalidParameter otherwise."""
+    if isinstance(x, float) and math.isfinite(x):  # fast path; numpy's float64 is a float
+        return float(x)
+    a = real_finite(x, name)
+    if a.shape != ():
+        raise InvalidParameter(name, _brief(x), "must be a scalar (one number)")
+    return float(a)
 
 
 def as_vector(x: Any, n: int, name: str) -> np.ndarray:

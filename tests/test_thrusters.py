@@ -186,3 +186,26 @@ def test_bad_inputs_raise() -> None:
         allocate(antonello_thrusters(), np.zeros(6), rows=[7])
     with pytest.raises(InvalidParameter):
         pwm_on_times([1.0], 5.0, 0.05, 0.1)
+
+
+def test_hostile_numbers_and_types_are_named_errors():
+    from smm_dynamics.actuators.thrusters import PulseWidthModulator, allocate, antonello_thrusters, pwm_on_times
+    from smm_dynamics.exceptions import InvalidParameter, ShapeError
+
+    jets = antonello_thrusters()
+    cases = [  # each raised a raw OverflowError, ValueError, TypeError or UFuncTypeError before
+        ("sigma", lambda: pwm_on_times([10**400], 1.0, 0.05)),
+        ("period", lambda: pwm_on_times([1.0], 1.0, "x")),
+        ("t0", lambda: PulseWidthModulator([1.0]).update([0.5], "x")),
+        ("invalid t=", lambda: PulseWidthModulator([1.0]).thrust("x")),
+        ("rows", lambda: allocate(jets, np.zeros(6), rows="ab")),
+        ("rows", lambda: allocate(jets, np.zeros(6), rows=[1.5])),
+        ("tol", lambda: allocate(jets, np.zeros(6), tol="x")),
+        ("max_thrust", lambda: antonello_thrusters(max_thrust="a")),
+    ]
+    for name, call in cases:
+        with pytest.raises(InvalidParameter, match=name):
+            call()
+    with pytest.raises(ShapeError, match="max_thrust"):
+        pwm_on_times([1.0, 2.0], [1.0, 2.0, 3.0], 0.05)
+    np.testing.assert_array_equal(pwm_on_times([2.5], 5.0, np.float64(0.05)), [0.025])  # numpy scalars pass

@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from smm_dynamics._checks import as_vector, real_finite
+from smm_dynamics._checks import as_vector, real_finite, real_scalar
 from smm_dynamics.exceptions import InvalidParameter
 
 __all__ = ["LimitCycle", "SchmittTrigger", "rigid_axis_limit_cycle"]
@@ -230,10 +230,10 @@ def _time(t: Any) -> float:
 
 
 def _scalar(name: str, x: Any, reason: str, ok: Callable[[float], bool]) -> float:
-    a = real_finite(x, name)
-    if a.ndim != 0 or not ok(float(a)):
-        raise InvalidParameter(name, x, reason if a.ndim == 0 else "must be a scalar")
-    return float(a)
+    value = real_scalar(x, name)
+    if not ok(value):
+        raise InvalidParameter(name, x, reason)
+    return value
 
 
 def _thresholds(on: Any, off: Any, n: int | None) -> tuple[np.ndarray, np.ndarray]:

@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import linprog
 
+from smm_dynamics._checks import _real_array, real_scalar
 from smm_dynamics.exceptions import InvalidParameter, ShapeError, SMMError
 
 __all__ = [
@@ -65,10 +66,8 @@ class AllocationInfeasible(SMMError):
 
 
 def _array(name: str, x: Any, shape: tuple[int, ...] | None = None) -> np.ndarray:
-    try:
-        a = np.array(x, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidParameter(name, x, "must be real numbers") from exc
+    """``x`` as a new finite float array (of ``shape`` if given); named errors for anything else."""
+    a = _real_array(x, name)  # also ragged, deep, 10**400, text
     if shape is not None and a.shape != shape:
         raise ShapeError(name, str(shape), a.shape)
     if not np.all(np.isfinite(a)):
@@ -179,6 +178,8 @@ def antonello_thrusters(
         max_thrust: ``sigma_max`` [N] (Table 2: 5 N).
         min_thrust: ``sigma_min`` [N].
     """
+    size, offset = real_scalar(size, "size"), real_scalar(offset, "offset")
+    max_thrust, min_thrust = real_scalar(max_thrust, "max_thrust"), real_scalar(min_thrust, "min_thrust")
     if not 0.0 < offset <= size / 2:
         raise InvalidParameter("offset", offset, f"must be in (0, size/2 = {size / 2}]")
     eye = np.eye(3)
@@ -247,9 +248,11 @@ def allocate(
         InvalidParameter, ShapeError: bad arguments.
     """
     w = _array("wrench", wrench, (6,))
-    idx = np.arange(6) if rows is None else np.unique(np.asarray(rows, dtype=int))
-    if idx.size == 0 or idx.min() < 0 or idx.max() > 5:
+    idx = np.arange(6) if rows is None else np.unique(_real_array(rows, "rows"))
+    if idx.size == 0 or idx.min() < 0 or idx.max() > 5 or np.any(idx != np.round(idx)):
         raise InvalidParameter("rows", rows, "must be indices in 0..5")
+    idx = idx.astype(int)
+    tol = real_scalar(tol, "tol")
     if on_infeasible not in ("least-error", "raise"):
         raise InvalidParameter("on_infeasible", on_infeasible, "must be 'least-error' or 'raise'")
     H = thrusters.mapping
@@ -305,7 +308,12 @@ def pwm_on_times(
         On-times [s], (m,), in ``[0, period]``.
     """
     s = _array("sigma", sigma)
-    smax = np.broadcast_to(_array("max_thrust", max_thrust), s.shape)
+    smax = _array("max_thrust", max_thrust)
+    if smax.shape not in ((), s.shape):
+        raise ShapeError("max_thrust", f"() or {s.shape} (one per thruster)", smax.shape)
+    smax = np.broadcast_to(smax, s.shape)
+    period, min_pulse = real_scalar(period, "period"), real_scalar(min_pulse, "min_pulse")
+    resolution = real_scalar(resolution, "resolution")
     if not period > 0 or min_pulse < 0 or resolution < 0 or min_pulse > period or resolution > period:
         raise InvalidParameter("period", period, "need period > 0 and 0 <= min_pulse, resolution <= period")
     t = np.clip(period * s / smax, 0.0, period)
@@ -374,9 +382,9 @@ class PulseWidthModulator:
         cap = self.max_thrust * self.period
         self.carry = np.clip(want - on * self.max_thrust, -cap, cap)
         self.on_times = on
-        self.t0 = float(t0)
+        self.t0 = real_scalar(t0, "t0")
         return on
 
     def thrust(self, t: float) -> np.ndarray:
         """Instantaneous thrusts [N], (m,), at time ``t`` within the current period."""
-        return np.where(t - self.t0 < self.on_times - 1e-12, self.max_thrust, 0.0)
+        return np.where(real_scalar(t, "t") - self.t0 < self.on_times - 1e-12, self.max_thrust, 0.0)
