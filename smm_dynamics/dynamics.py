@@ -370,4 +370,7 @@ def kinetic_energy(robot: SpaceManipulator, q: Any, v: Any, *, data: pin.Data | 
         return stack(robot, kinetic_energy, q, [(v, robot._nv, "v")], data=data)
     q = check_q(robot, q)
     v = as_vector(v, robot._nv, "v")
-    return float(pin.computeKineticEnergy(robot.model, buffer(robot, data), q, v))
+    energy = float(pin.computeKineticEnergy(robot.model, buffer(robot, data), q, v))
+    if not math.isfinite(energy):  # finite v past ~1e150 overflows v^T M v: an error, never inf
+        raise InvalidParameter("result", energy, "kinetic energy is not finite although v is (overflow)")
+    return energy

@@ -161,6 +161,7 @@ def test_known_reproducers(robot_name):
         ("1e300 v", lambda: smm.forward_dynamics(robot, q, np.full(robot.nv, 1e300), z)),
         ("other data", lambda: smm.mass_matrix(robot, q, data=smm.load("titus_rrr").create_data())),
         ("bad threads", lambda: smm.forward_dynamics(robot, q[None], z, z, threads=0)),
+        ("1e300 v energy", lambda: smm.kinetic_energy(robot, q[None], np.r_[1e300, z[1:]][None])),  # was inf
     ]
     for name, call in cases:
         _run(name, lambda call=call: call(), ())
@@ -172,6 +173,7 @@ def test_known_reproducers(robot_name):
         "1e300 v": (InvalidParameter, r"invalid result=.*not finite"),
         "other data": (DataMismatch, r"does not belong to model"),
         "bad threads": (InvalidParameter, r"threads=0"),
+        "1e300 v energy": (InvalidParameter, r"kinetic energy is not finite"),
     }
     for name, call in cases:
         if name in expected:
