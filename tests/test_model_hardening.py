@@ -103,6 +103,9 @@ def test_fifo_is_not_read(tmp_path):
     os.mkfifo(fifo)
     with pytest.raises(MalformedURDF, match="not a regular file"):
         read_urdf_bytes(fifo)  # no writer: a blocking open would hang here
+    for not_a_file in (fifo, tmp_path):  # was UnknownModel "unknown model" with the bundled names
+        with pytest.raises(InvalidParameter, match="exists but is not a regular file"):
+            smm.load(not_a_file)
 
 
 def _chain(n: int) -> str:

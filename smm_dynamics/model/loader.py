@@ -101,6 +101,8 @@ def load(
     else:
         path = Path(text)
         if not path.is_file():
+            if path.exists():  # a folder, device or FIFO: say so instead of "unknown model"
+                raise InvalidParameter("source", text, "exists but is not a regular file (a URDF file is needed)")
             raise UnknownModel(text, [*names(), "(or a path to an existing URDF file)"])
         side = sidecar_path(path)
         sidecar = read_sidecar(side) if side.is_file() else {}
