@@ -123,8 +123,12 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
-def _overrides(items: list[str]) -> dict[str, Any]:
-    """``--set KEY=VALUE`` items (VALUE in JSON) as a dict."""
+def parse_set(items: Sequence[str]) -> dict[str, Any]:
+    """Scenario overrides from ``--set KEY=VALUE`` items (VALUE in JSON), for ``scenario`` and ``view``.
+
+    Raises:
+        InvalidParameter: An item without ``=`` or a key, or a value that is not JSON.
+    """
     overrides = {}
     for item in items:
         key, sep, value = item.partition("=")
@@ -144,7 +148,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         args.scenario,
         [parse_axis(p) for p in args.param],
         args.metric,
-        fixed=_overrides(args.set),
+        fixed=parse_set(args.set),
         threshold=args.threshold,
         workers=args.workers,
         scheduler=args.scheduler,
@@ -168,7 +172,7 @@ def _cmd_scenario(args: argparse.Namespace) -> int:
         return 0
     if not args.name:
         raise SystemExit("smm scenario: give a scenario NAME or --list")
-    result = scenarios.run(args.name, **_overrides(args.set))
+    result = scenarios.run(args.name, **parse_set(args.set))
     written = []
     if args.out:
         written += list(result.save(args.out) or [])

@@ -8,6 +8,7 @@ programmatically, and formats a message that names it.
 
 from __future__ import annotations
 
+import difflib
 from collections.abc import Sequence
 from typing import Any
 
@@ -30,6 +31,7 @@ __all__ = [
     "ModelTooLarge",
     "NoActuatedJoint",
     "NonFiniteValue",
+    "NotASpaceManipulator",
     "OutputError",
     "ResourceLimit",
     "SMMError",
@@ -199,13 +201,18 @@ class NonFiniteValue(InvalidModel):
 
 
 class _UnknownName(KeyError):
-    """Mixin: a name that does not exist, with the names that do (``.available``)."""
+    """Mixin: a name that does not exist, the names that do (``.available``) and the close ones (``.suggestions``)."""
 
     what = "name"
 
     def __init__(self, name: str, available: Sequence[str]) -> None:
         self.available = list(available)
-        super().__init__(f"unknown {self.what} {name!r}; available: {', '.join(self.available)}")
+        #: Up to three available names close to ``name`` (difflib ratio >= 0.5), best first.
+        self.suggestions = (
+            difflib.get_close_matches(name, self.available, n=3, cutoff=0.5) if isinstance(name, str) else []
+        )
+        hint = f" (did you mean {' or '.join(map(repr, self.suggestions))}?)" if self.suggestions else ""
+        super().__init__(f"unknown {self.what} {name!r}{hint}; available: {', '.join(self.available)}")
 
     def __str__(self) -> str:  # KeyError would quote the message otherwise
         return str(self.args[0])
@@ -504,3 +511,21 @@ class ResourceLimit(InvalidParameter):
         self.need, self.budget = float(need), float(budget)
         reason = f"needs about {need / 2**30:.3g} GiB of memory, more than the budget of {budget / 2**30:.3g} GiB"
         super().__init__(name, value, reason + (f" ({hint})" if hint else ""))
+
+
+class NotASpaceManipulator(InputError):
+    """A function that takes a robot got something else (often ``robot.model``, a ``pin.Model``).
+
+    Attributes:
+        where: The function (or argument) that wanted the robot.
+        got: Type name of what was passed.
+    """
+
+    def __init__(self, where: str, got: Any) -> None:
+        self.where = where
+        self.got = f"{type(got).__module__}.{type(got).__qualname__}"
+        hint = " (pass the robot itself, not robot.model)" if type(got).__name__ == "Model" else ""
+        super().__init__(
+            f"{where}: expected a SpaceManipulator, got {self.got}{hint}; get one with "
+            "smm.load(NAME or URDF path), smm.mount_arm(...) or smm.mount_arms(...)"
+        )

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -21,13 +21,12 @@ from smm_dynamics._checks import (
     check_stack,
     finite_result,
     is_batch,
+    real_finite,
     stack,
 )
 from smm_dynamics._work import buffer
 from smm_dynamics.exceptions import InvalidParameter, ShapeError, SingularConfiguration
-
-if TYPE_CHECKING:
-    from smm_dynamics.model.space_manipulator import SpaceManipulator
+from smm_dynamics.model.space_manipulator import SpaceManipulator, as_robot
 
 __all__ = ["Momentum", "base_rotations", "com", "ee_pose", "ee_position", "free_floating_velocity", "momentum"]
 
@@ -61,6 +60,8 @@ def momentum(robot: SpaceManipulator, q: Any, v: Any, *, data: pin.Data | None =
     Returns:
         :class:`Momentum` with arrays (3,) or (N, 3).
     """
+    if type(robot) is not SpaceManipulator:
+        robot = as_robot(robot, "smm.momentum")
     if type(q) is not np.ndarray or q.ndim != 1:
         if is_batch(robot, q):
             return stack(robot, momentum, q, [(v, robot._nv, "v")], data=data)
@@ -75,6 +76,8 @@ def momentum(robot: SpaceManipulator, q: Any, v: Any, *, data: pin.Data | None =
 
 def com(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) -> np.ndarray:
     """System centre of mass in world [m], shape (3,) or (N, 3)."""
+    if type(robot) is not SpaceManipulator:
+        robot = as_robot(robot, "smm.com")
     if is_batch(robot, q):
         return stack(robot, com, q, data=data)
     q = check_q(robot, q)
@@ -88,6 +91,8 @@ def ee_pose(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) ->
         A ``pin.SE3`` for one configuration; for a batch (N, nq), the homogeneous
         matrices, shape (N, 4, 4).
     """
+    if type(robot) is not SpaceManipulator:
+        robot = as_robot(robot, "smm.ee_pose")
     if is_batch(robot, q):
         return stack(robot, lambda r, qi, data: ee_pose(r, qi, data=data).homogeneous, q, data=data)
     q = check_q(robot, q)
@@ -99,6 +104,8 @@ def ee_pose(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) ->
 
 def ee_position(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) -> np.ndarray:
     """End-effector frame origin in world [m], shape (3,) or (N, 3)."""
+    if type(robot) is not SpaceManipulator:
+        robot = as_robot(robot, "smm_dynamics.momentum.ee_position")
     if is_batch(robot, q):
         return stack(robot, ee_position, q, data=data)
     return ee_pose(robot, q, data=data).translation.copy()
@@ -151,6 +158,42 @@ def _base_momenta(
     return hb[:, [0, 1, 5]] if robot.planar else hb
 
 
+def _theta_dots(robot: SpaceManipulator, theta_dot: Any, Q: np.ndarray, batch: bool) -> np.ndarray:
+    """Joint rates (n_arm,) or (N, n_arm) as a finite (N, n_arm) array for the N configurations ``Q``."""
+    TH = _real_array(theta_dot, "theta_dot")
+    N, n = Q.shape[0], robot.n_arm
+    if TH.shape == (n,):
+        TH = np.broadcast_to(TH, (N, n))
+    if TH.shape != (N, n):
+        want = f"({n},) or ({N}, {n}) to go with q of shape {Q.shape}" if batch else f"({n},)"
+        raise ShapeError("theta_dot", want, np.shape(theta_dot))
+    if not np.isfinite(TH).all():
+        bad = int(np.argwhere(~np.isfinite(TH).all(axis=1))[0, 0])
+        raise InvalidParameter(f"theta_dot[{bad}]" if batch else "theta_dot", TH[bad].tolist(), "must be finite")
+    return TH
+
+
+def _requested(robot: SpaceManipulator, momentum: Momentum, N: int) -> tuple[np.ndarray, np.ndarray]:
+    """Linear and angular momenta of a requested :class:`Momentum`, each finite (N, 3), world axes."""
+    want = f"Momentum with linear, angular of shape (3,) or ({N}, 3)"
+    parts = []
+    for field in ("linear", "angular"):
+        if not hasattr(momentum, field):  # e.g. a plain (linear, angular) tuple
+            raise ShapeError("momentum", want, np.shape(real_finite(momentum, "momentum")))
+        x = real_finite(getattr(momentum, field), f"momentum.{field}")  # 10**400, text, NaN: named
+        if x.shape not in ((3,), (N, 3)):
+            raise ShapeError(f"momentum.{field}", f"(3,) or ({N}, 3)", x.shape)
+        parts.append(np.broadcast_to(x, (N, 3)))
+    lin, ang = parts
+    if robot.planar and (np.abs(lin[:, 2]).max(initial=0) > 0 or np.abs(ang[:, :2]).max(initial=0) > 0):
+        warnings.warn(
+            "free_floating_velocity: planar model, the components linear z and angular x, y of "
+            "the requested momentum cannot be imposed and are ignored",
+            stacklevel=3,
+        )
+    return lin, ang
+
+
 def free_floating_velocity(
     robot: SpaceManipulator,
     q: Any,
@@ -187,34 +230,15 @@ def free_floating_velocity(
         SingularConfiguration: The base block of the mass matrix is singular
             (impossible for a validated model).
     """
+    if type(robot) is not SpaceManipulator:
+        robot = as_robot(robot, "smm.free_floating_velocity")
     nv = robot._nv
     Q, batch = check_stack(robot, q, budget=("free_floating_velocity", 8 * (robot.n_base_v * nv + 2 * nv + 6)))
-    TH = _real_array(theta_dot, "theta_dot")
     N = Q.shape[0]
-    n, nb = robot.n_arm, robot.n_base_v
-    if TH.shape == (n,):
-        TH = np.broadcast_to(TH, (N, n))
-    if TH.shape != (N, n):
-        want = f"({n},) or ({N}, {n}) to go with q of shape {Q.shape}" if batch else f"({n},)"
-        raise ShapeError("theta_dot", want, np.shape(theta_dot))
-    if not np.isfinite(TH).all():
-        bad = int(np.argwhere(~np.isfinite(TH).all(axis=1))[0, 0])
-        raise InvalidParameter(f"theta_dot[{bad}]" if batch else "theta_dot", TH[bad].tolist(), "must be finite")
+    nb = robot.n_base_v
+    TH = _theta_dots(robot, theta_dot, Q, batch)
     if momentum is not None:
-        try:
-            lin = np.broadcast_to(np.asarray(momentum.linear, dtype=float), (N, 3))
-            ang = np.broadcast_to(np.asarray(momentum.angular, dtype=float), (N, 3))
-        except (ValueError, AttributeError) as exc:
-            got = np.shape(getattr(momentum, "linear", momentum))
-            raise ShapeError("momentum", f"Momentum with linear, angular of shape (3,) or ({N}, 3)", got) from exc
-        if not (np.isfinite(lin).all() and np.isfinite(ang).all()):
-            raise InvalidParameter("momentum", momentum, "must be finite")
-        if robot.planar and (np.abs(lin[:, 2]).max(initial=0) > 0 or np.abs(ang[:, :2]).max(initial=0) > 0):
-            warnings.warn(
-                "free_floating_velocity: planar model, the components linear z and angular x, y of "
-                "the requested momentum cannot be imposed and are ignored",
-                stacklevel=2,
-            )
+        lin, ang = _requested(robot, momentum, N)
     data = buffer(robot, data)
     model = robot.model
     Mb = np.empty((N, nb, model.nv))

@@ -11,7 +11,7 @@ import umsgpack
 import smm_dynamics as smm
 from smm_dynamics import scenarios
 from smm_dynamics.actuators.thrusters import antonello_thrusters
-from smm_dynamics.exceptions import ShapeError, ViewerInputError
+from smm_dynamics.exceptions import InvalidParameter, ShapeError, ViewerInputError
 from smm_dynamics.result import Result
 from smm_dynamics.viz import overlay, playback, recording, scenegraph
 from tests.conftest import random_state
@@ -266,6 +266,15 @@ def test_overlay_refuses_another_model_and_bad_indices(models, rr_map, tmp_path)
     with pytest.raises(ViewerInputError, match=r"no map\.npz"):
         overlay.load_map(tmp_path)
     np.testing.assert_array_equal(overlay.singular_configuration(rr_map, -1), rr_map.singular[-1])
+    for index in (1.5, "0", True):  # raw TypeError (or the wrong row for True) before
+        with pytest.raises(ViewerInputError, match="is not an integer"):
+            overlay.singular_configuration(rr_map, index)
+    rr = scenegraph.scene(models["titus_rr"])
+    with pytest.raises(ShapeError, match="q"):  # a raw Boost error from centerOfMass before
+        overlay.overlay_map(rr, rr_map, q=np.zeros(3))
+    for points in (0, 2.5, 10**9):
+        with pytest.raises(InvalidParameter, match="points"):
+            overlay.overlay_map(rr, rr_map, points=points)
 
 
 def test_scene_rejects_a_bad_configuration(models):
@@ -350,3 +359,69 @@ def test_cli_result_folder_and_map(maneuver, rr_map, tmp_path):
         == 2
     )
     assert not (tmp_path / "x.html").exists()
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--fps", "0"], "--fps=0.0: must be a finite number > 0"),
+        (["--fps", "nan"], "--fps=nan"),
+        (["--speed", "-1"], "--speed=-1.0"),
+        (["--timeout", "inf"], "--timeout=inf"),
+        (["--singular", "3"], "give --map too"),
+        (["--set", "duration=1"], "applies to a scenario; 'titus_rr' is not one"),
+        (["--model", "titus_rrr"], "names the model of a run; 'titus_rr' is a model"),
+    ],
+)
+def test_cli_view_refuses_ignored_or_out_of_range_options(tmp_path, capsys, extra, message):
+    from smm_dynamics.cli import main
+
+    out = tmp_path / "v.html"
+    assert main(["view", "titus_rr", "--html", str(out), *extra]) == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()  # checked before any work
+
+
+def test_cli_view_empty_html_name_is_an_error_not_a_live_server(capsys):
+    from smm_dynamics.cli import main
+
+    assert main(["view", "titus_rr", "--html", ""]) == 2  # before: '' read as "no --html", served until Ctrl-C
+    assert "--html" in capsys.readouterr().err
+
+
+def test_cli_view_result_refuses_pose_and_scenario_options(maneuver, tmp_path, capsys):
+    from smm_dynamics.cli import main
+
+    maneuver.save(tmp_path / "run")
+    for extra in (["--arm", "0", "0"], ["--set", "duration=1"]):
+        assert main(["view", "--result", str(tmp_path / "run"), "--html", str(tmp_path / "r.html"), *extra]) == 2
+        assert "a --result plays its own saved run" in capsys.readouterr().err
+
+
+def test_play_refuses_nan_and_infinite_rates(maneuver):
+    sc = playback.result_scene(maneuver)
+    for fps, speed in ((float("nan"), 1.0), (30.0, float("nan")), (float("inf"), 1.0), (0.0, 1.0)):
+        with pytest.raises(ViewerInputError, match="need finite fps > 0"):
+            playback.play(sc, maneuver, fps=fps, speed=speed)
+    assert len(playback.play(sc, maneuver, fps=10.0).times) > 1
+
+
+def test_python_api_refuses_wrong_types_by_name(models, maneuver, tmp_path):
+    from smm_dynamics.viz import save_animation
+
+    robot = models["titus_rr"]
+    for path in (None, 5, ""):  # raw TypeError from Path() before
+        with pytest.raises(InvalidParameter, match="invalid path="):
+            save_animation(maneuver, path)
+    for result in ("run", None):  # raw AttributeError / TypeError before
+        with pytest.raises(ViewerInputError, match="expected a Result"):
+            save_animation(result, tmp_path / "a.html")
+        with pytest.raises(ViewerInputError, match="expected a Result"):
+            playback.play(scenegraph.scene(robot), result)
+    with pytest.raises(ViewerInputError, match="max_frames an integer"):
+        save_animation(maneuver, tmp_path / "a.html", max_frames="a")
+    for kw in ({"thrusters": "x"}, {"policy": "x"}, {"h_max": -1.0}, {"h_max": float("nan")}):
+        with pytest.raises(InvalidParameter, match=next(iter(kw))):
+            scenegraph.scene(robot, **kw)
+    assert not (tmp_path / "a.html").exists()
+    assert save_animation(maneuver, tmp_path / "b.html").stat().st_size > 100_000

@@ -24,19 +24,17 @@ see :func:`generalized_jacobian`; batch machinery in :mod:`._batch`.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
+from smm_dynamics._checks import check_stack
 from smm_dynamics._work import buffer
-from smm_dynamics.jacobians._args import check_configurations
 from smm_dynamics.jacobians._batch import CHUNK, chunked, chunked_with_positions, finish
 from smm_dynamics.jacobians._frames import TASKS, Frames, frame_ids, stacked_rows, task_rows
 from smm_dynamics.jacobians._inverse import inverse_one, inverse_small
-
-if TYPE_CHECKING:
-    from smm_dynamics.model.space_manipulator import SpaceManipulator
+from smm_dynamics.model.space_manipulator import SpaceManipulator, as_robot
 
 __all__ = [
     "CHUNK",
@@ -89,6 +87,8 @@ def generalized_jacobian(
         SingularConfiguration: The locked rotational inertia about the system
             centre of mass is singular (never for a physically valid model).
     """
+    if type(robot) is not SpaceManipulator:
+        robot = as_robot(robot, "smm.generalized_jacobian")
     return chunked(robot, q, task, data, generalized_from, ee_frame)
 
 
@@ -122,7 +122,7 @@ def generalized_jacobian_with_offsets(
     Raises:
         As :func:`generalized_jacobian`.
     """
-    Q, _ = check_configurations(robot, q)
+    Q, _ = check_stack(robot, q)
     J, c, p = chunked_with_positions(robot, Q, task, data, generalized_from, ee_frame)
     return J, p - c
 
@@ -194,6 +194,8 @@ def attitude_controlled_jacobian(
     Raises:
         ShapeError, InvalidParameter, UnknownFrame, DataMismatch: As :func:`generalized_jacobian`.
     """
+    if type(robot) is not SpaceManipulator:
+        robot = as_robot(robot, "smm.attitude_controlled_jacobian")
     return chunked(robot, q, task, data, attitude_controlled_from, ee_frame)
 
 
@@ -232,9 +234,11 @@ def base_controlled_jacobian(
     Raises:
         ShapeError, InvalidParameter, UnknownFrame, DataMismatch: As :func:`generalized_jacobian`.
     """
+    if type(robot) is not SpaceManipulator:
+        robot = as_robot(robot, "smm.base_controlled_jacobian")
     fids = frame_ids(robot, ee_frame)
     rows = stacked_rows(robot, task, len(fids))
-    Q, batch = check_configurations(robot, q)
+    Q, batch = check_stack(robot, q)
     model = robot.model
     data = buffer(robot, data)
     cfj, gfj, lwa = pin.computeFrameJacobian, pin.getFrameJacobian, pin.LOCAL_WORLD_ALIGNED

@@ -38,9 +38,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pinocchio as pin
 
-from smm_dynamics._checks import as_vector
+from smm_dynamics._checks import as_vector, check_stack
 from smm_dynamics.exceptions import ShapeError, SingularConfiguration
-from smm_dynamics.jacobians._args import check_configurations
 from smm_dynamics.jacobians._batch import task_rows
 
 if TYPE_CHECKING:
@@ -301,7 +300,7 @@ def generalized_jacobian_derivative(
         ShapeError, InvalidParameter: Bad ``q`` or unknown ``task``.
         SingularConfiguration: Singular locked inertia (never for a physical model).
     """
-    Q, batch = check_configurations(robot, q)
+    Q, batch = check_stack(robot, q)
     A, J, dA, dJ = arm_derivatives(robot, Q, task, data)
     _, dG, _, _ = gjm_and_derivative(robot, A, J, dA, dJ, Q)
     out = np.moveaxis(dG, 1, -1)
@@ -331,7 +330,7 @@ def generalized_jacobian_dot(
     Raises:
         ShapeError, InvalidParameter: Bad ``q``, ``v`` or ``task``.
     """
-    Q, _ = check_configurations(robot, q)
+    Q, _ = check_stack(robot, q)
     if Q.shape[0] != 1 or np.ndim(q) != 1:
         raise ShapeError("q", f"({robot.model.nq},)", np.shape(q))
     vv = as_vector(v, robot.model.nv, "v")
@@ -361,7 +360,7 @@ def sigma_min_derivative(
     Raises:
         ShapeError, InvalidParameter: Bad ``q`` or ``task``.
     """
-    Q, batch = check_configurations(robot, q)
+    Q, batch = check_stack(robot, q)
     if batch:
         raise ShapeError("q", f"({robot.model.nq},)", np.shape(q))
     A, J, dA, dJ = arm_derivatives(robot, Q, task, data)

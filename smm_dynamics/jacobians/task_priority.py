@@ -26,20 +26,19 @@ axes [rad/s] (3 spatial, 1 planar) and the arm joint rates.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
+from smm_dynamics._checks import check_stack
 from smm_dynamics._work import buffer
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
-from smm_dynamics.jacobians._args import as_float, check_configurations, joint_box
+from smm_dynamics.jacobians._args import as_float, joint_box
 from smm_dynamics.jacobians._batch import collect_centroidal
 from smm_dynamics.jacobians._core import attitude_controlled_from
 from smm_dynamics.jacobians._frames import Frames, frame_ids, task_layout
-
-if TYPE_CHECKING:
-    from smm_dynamics.model.space_manipulator import SpaceManipulator
+from smm_dynamics.model.space_manipulator import SpaceManipulator, as_robot
 
 __all__ = [
     "RCOND",
@@ -152,7 +151,9 @@ def task_priority(
     Returns:
         :class:`TaskPriority`; ``k = min(1, sigma_min(J2_hat) / normaliser)``.
     """
-    Q, batch = check_configurations(robot, q)
+    if type(robot) is not SpaceManipulator:
+        robot = as_robot(robot, "smm.jacobians.task_priority")
+    Q, batch = check_stack(robot, q)
     J1, J2, J2_hat = _matrices(robot, Q, task, data, ee_frame)
     s = np.linalg.svd(J2_hat, compute_uv=False)[:, -1]
     if normaliser is None:
@@ -197,6 +198,8 @@ def task_priority_normaliser(
     Returns:
         The maximum found (a lower bound of the true maximum).
     """
+    if type(robot) is not SpaceManipulator:
+        robot = as_robot(robot, "smm.jacobians.task_priority_normaliser")
     from scipy.optimize import minimize
 
     if statistic not in ("sigma_min", "product"):

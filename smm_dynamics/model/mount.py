@@ -13,9 +13,10 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from smm_dynamics._checks import _brief
 from smm_dynamics.exceptions import AmbiguousEndEffector, InvalidModel, InvalidParameter, MalformedURDF, ShapeError
 from smm_dynamics.model.bounds import MAX_ANGLE, MAX_INERTIA, MAX_LENGTH, MAX_MASS
-from smm_dynamics.model.loader import assemble, ee_candidates, read_urdf_bytes
+from smm_dynamics.model.loader import Assembly, assemble, ee_candidates, read_urdf_bytes
 from smm_dynamics.model.resources import erd_robot, resolve_package_uri
 from smm_dynamics.model.space_manipulator import SpaceManipulator
 from smm_dynamics.model.urdf import (
@@ -60,14 +61,15 @@ def box_inertia(mass: float, size: Sequence[float]) -> np.ndarray:
 
 def _numbers(name: str, value: Any) -> np.ndarray:
     """``value`` as a float array; strings and booleans are not numbers."""
-    if isinstance(value, (str, bytes, bool)) or (
-        isinstance(value, (list, tuple)) and any(isinstance(x, (str, bytes, bool)) for x in np.ravel(value))
-    ):
+    try:  # ragged or deep nesting fails in ravel already
+        texty = isinstance(value, (str, bytes, bool)) or (
+            isinstance(value, (list, tuple)) and any(isinstance(x, (str, bytes, bool)) for x in np.ravel(value))
+        )
+        v = None if texty else np.asarray(value, dtype=float)
+    except (TypeError, ValueError, OverflowError, RecursionError):
+        raise InvalidParameter(name, _brief(value), "must be numbers in a regular (3,) or (3, 3) shape") from None
+    if v is None:
         raise InvalidParameter(name, value, "must be numbers (not strings or booleans)")
-    try:
-        v = np.asarray(value, dtype=float)
-    except (TypeError, ValueError, OverflowError):
-        raise InvalidParameter(name, value, "must be numbers") from None
     return v
 
 
@@ -260,7 +262,8 @@ def mount_arms(
     Args:
         base: A :class:`SatelliteBase`, or a mapping with its fields (``mass``, ``size``, ``inertia``).
         arms: One :class:`ArmMount` (or mapping of its fields) per arm, at least one.
-        name: Model name; default ``"<arm>_on_satellite"`` (one arm) or the arm names joined by ``"_"``.
+        name: Model name; default ``"<arm>_on_<mass>kg_satellite"``, the arm names joined by
+            ``"_"`` (e.g. ``"ur5_ur5_on_800kg_satellite"``), distinct from the bundled models' names.
         keep_off_chain_joints: Keep joints off the base-to-end-effector chains (fingers) as arm joints.
         strict: Reject deviations from urdfdom's rules in the arm URDFs.
         cmg_spec: Optional ``[cmg]`` table declaring a CMG cluster on the base.
@@ -271,7 +274,7 @@ def mount_arms(
     Raises:
         InvalidParameter: Non-positive mass or size, non-finite values, bad arm specs, clashing names.
         ShapeError: Wrong vector shapes.
-        UnknownModel: Unknown example-robot-data robot.
+        UnknownModel: Unknown example-robot-data robot (the message suggests close names: "franka" -> "panda").
         AmbiguousEndEffector: An arm without ``ee_frame`` whose longest chains tie.
     """
     if isinstance(base, Mapping):
@@ -297,6 +300,7 @@ def _mount(
     cmg_spec: Mapping[str, Any] | None,
     single: bool,
 ) -> SpaceManipulator:
+    _check_options(name, keep, strict, cmg_spec)
     mass, size, inertia = _base_params(base)
     poses = [(_vec3("mount_position", a.position), _vec3("mount_rpy", a.rpy, MAX_ANGLE, "rad")) for a in specs]
     read = [_read_arm(a, strict) for a in specs]
@@ -308,7 +312,7 @@ def _mount(
     robot_el.append(_base_link(mass, inertia, size, c))
     _attach_arms(robot_el, read, poses, specs, c)
     labels = [label for _, _, label, _ in read]
-    model_name = name or (f"{labels[0]}_on_satellite" if single else "_".join(labels) + "_on_satellite")
+    model_name = name or _default_name(labels, mass)
     robot_el.set("name", model_name)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", URDFDeviationWarning)  # already reported for the arm files
@@ -327,16 +331,22 @@ def _mount(
     meta: dict[str, Any] = {"base_mass": mass, "base_size": size.tolist(), "base_inertia": inertia.tolist()}
     meta |= {"base_frame_offset": c.tolist()}
     meta |= {k: arms_meta[0][k] for k in ("arm", "mount_position", "mount_rpy")} if single else {"arms": arms_meta}
-    return assemble(
-        tree,
-        name=model_name,
-        root="free-flyer",
-        ee_frames=ees,
-        keep_off_chain_joints=keep,
-        cmg_spec=cmg_spec,
-        metadata={"mount": meta},
-        source=str(read[0][1].source) if single else f"{model_name} (mounted)",
+    source = str(read[0][1].source) if single else f"{model_name} (mounted)"
+    how = Assembly(
+        model_name, "free-flyer", tuple(ees), keep, cmg_spec=cmg_spec, metadata={"mount": meta}, source=source
     )
+    return assemble(tree, how)
+
+
+def _check_options(name: object, keep: object, strict: object, cmg_spec: object) -> None:
+    """Types of the options of :func:`mount_arm` / :func:`mount_arms` (as :func:`smm.load` checks its own)."""
+    if name is not None and (not isinstance(name, str) or not name):
+        raise InvalidParameter("name", name, "must be a non-empty string or None")
+    for opt, value in (("keep_off_chain_joints", keep), ("strict", strict)):
+        if not isinstance(value, bool):  # "no" would be truthy: never guess
+            raise InvalidParameter(opt, value, "must be True or False")
+    if cmg_spec is not None and not isinstance(cmg_spec, Mapping):
+        raise InvalidParameter("cmg_spec", _brief(cmg_spec), "must be a [cmg] table (a mapping) or None")
 
 
 def _attach_arms(
@@ -357,6 +367,15 @@ def _attach_arms(
         ET.SubElement(joint, "parent", link=BASE_LINK)
         ET.SubElement(joint, "child", link=tree.root)
         robot_el.extend(list(root_el))
+
+
+def _default_name(labels: Sequence[str], mass: float) -> str:
+    """``"<arm>_on_<mass>kg_satellite"`` (arm labels joined by ``"_"``): never a bundled model's name.
+
+    The bundled mounted models (``ur5_on_satellite``, ...) are named by their sidecars;
+    a user's mount with another base must not pass for one of them.
+    """
+    return f"{'_'.join(labels)}_on_{mass:g}kg_satellite".replace("+", "")
 
 
 def _serialize(el: ET.Element, source: str) -> str:
@@ -416,7 +435,8 @@ def mount_arm(
         mount_rpy: Arm root-link orientation, URDF roll-pitch-yaw [rad], shape (3,).
         ee_frame: End-effector frame; default: the robot's known tool frame, else
             the leaf of the longest chain.
-        name: Model name; default ``"<arm>_on_satellite"``.
+        name: Model name; default ``"<arm>_on_<base_mass>kg_satellite"`` (e.g.
+            ``"panda_on_300kg_satellite"``), distinct from the bundled ``panda_on_satellite``.
         keep_off_chain_joints: Keep joints off the base-to-end-effector chain
             (e.g. the Panda's fingers) as arm joints instead of locking them.
         strict: Reject deviations from urdfdom's rules in the arm URDF.
@@ -428,7 +448,7 @@ def mount_arm(
     Raises:
         InvalidParameter: Non-positive mass or size, non-finite values.
         ShapeError: Wrong vector shapes.
-        UnknownModel: Unknown example-robot-data robot.
+        UnknownModel: Unknown example-robot-data robot (the message suggests close names: "franka" -> "panda").
     """
     if not isinstance(arm, (str, os.PathLike)):
         raise InvalidParameter("arm", arm, "must be an example-robot-data robot name or a URDF path")

@@ -37,8 +37,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pinocchio as pin
 
+from smm_dynamics._checks import check_stack
 from smm_dynamics.jacobians import attitude_controlled_jacobian, generalized_jacobian
-from smm_dynamics.jacobians._args import check_configurations
 from smm_dynamics.jacobians._batch import CHUNK, collect_centroidal
 from smm_dynamics.jacobians._core import generalized_from
 from smm_dynamics.jacobians._frames import Frames
@@ -258,7 +258,7 @@ def evaluate(robot: Any, theta: np.ndarray, mode: str | Spec = "free-floating") 
         J = attitude_controlled_jacobian(robot, Q, data=data)
         k = base_dim(robot) if spec.mode == "attitude-held" else 0
         return J[:, :, k:], offsets_from_attitude_columns(robot, J)
-    Q, _ = check_configurations(robot, Q)
+    Q, _ = check_stack(robot, Q)
     if Q.shape[0] <= CHUNK:
         return _free_floating_block(robot, Q, data)
     parts = [_free_floating_block(robot, Q[s : s + CHUNK], data) for s in range(0, Q.shape[0], CHUNK)]
