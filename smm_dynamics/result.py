@@ -1,14 +1,16 @@
 """The record of a simulation or scenario run: time series, metrics, plots and persistence.
 
-It sits at the bottom of the package (it imports only ``_io`` and ``exceptions``) so that
-every simulator (``cmg/``, ``sim/``) can return one; ``smm.scenarios.Result`` re-exports it.
+It sits at the bottom of the package (it imports only numpy, ``_io`` and ``exceptions``) so that
+every simulator (``cmg/``, ``sim/``) can return one; ``smm.scenarios.Result`` re-exports it. The
+figures live at the top, in :mod:`smm_dynamics.viz.figures`, which :meth:`Result.plot` imports
+only when it draws.
 """
 
 from __future__ import annotations
 
 import json
 import os
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -34,7 +36,8 @@ class Result:
         arrays: Named arrays, each with leading dimension ``T``.
         metrics: Scalar or small JSON-serialisable metrics of the run.
         name: Scenario (or run) name.
-        kind: Plot family, e.g. ``"cmg_satellite"`` or ``"cmg_fall"``; selects :meth:`plot`.
+        kind: Figure family, e.g. ``"cmg_satellite"`` or ``"cmg_fall"``; selects the writer of
+            :meth:`plot` (:data:`smm_dynamics.viz.figures.FIGURES`).
         parameters: The parameters the run used (JSON-serialisable), for the record.
 
     Raises:
@@ -170,38 +173,21 @@ class Result:
     def plot(self, directory: str | os.PathLike[str]) -> list[Path]:
         """Write the paper-style PNG figures of this run into ``directory``.
 
+        The figure writer is chosen by :attr:`kind` in :mod:`smm_dynamics.viz.figures` (imported
+        here, when a figure is drawn, so that this module depends on nothing above it).
+
         Args:
             directory: Destination folder (created if missing).
 
         Returns:
             Paths of the PNG files written.
+
+        Raises:
+            UnknownFigureKind: no figure writer for :attr:`kind` (the message lists the known kinds).
         """
-        plotter = _PLOTTERS.get(self.kind)
-        if plotter is None:
-            # the built-in plotters register themselves when their modules are imported
-            import smm_dynamics.viz.plots_cmg  # noqa: F401
-            from smm_dynamics import scenarios
+        from smm_dynamics.viz.figures import plot
 
-            scenarios.names()  # imports every scenario module
-            plotter = _PLOTTERS.get(self.kind)
-        if plotter is None:
-            raise InvalidParameter("result.kind", self.kind, f"no plotter registered; known: {', '.join(_PLOTTERS)}")
-        return list(plotter(self, Path(directory)))
-
-
-#: Figure writers by result kind: ``fn(result, directory) -> list[Path]``.
-_PLOTTERS: dict[str, Callable[[Result, Any], list[Path]]] = {}
-
-
-def register_plotter(kind: str, plotter: Callable[[Result, Any], list[Path]]) -> None:
-    """Register the figure writer of results of ``kind`` (used by :meth:`Result.plot`).
-
-    Args:
-        kind: The ``Result.kind`` it draws, e.g. ``"cmg_satellite"``.
-        plotter: ``plotter(result, directory) -> list[Path]``; it should import
-            matplotlib lazily and write through :mod:`smm_dynamics._io`.
-    """
-    _PLOTTERS[kind] = plotter
+        return plot(self, directory)
 
 
 def _fmt(value: Any) -> str:

@@ -161,7 +161,7 @@ def test_modes_compare_as_in_the_seed(runs: dict[str, scenarios.Result]) -> None
 
 def test_plots_and_parameter_checks(runs: dict[str, scenarios.Result], tmp_path) -> None:
     from smm_dynamics.exceptions import InvalidParameter
-    from smm_dynamics.scenarios.antonello import plot_antonello
+    from smm_dynamics.viz.plots_antonello import plot_antonello
 
     th = plot_antonello(runs["thrusters"], tmp_path / "th")
     vs = plot_antonello(runs["vscmg"], tmp_path / "vs")

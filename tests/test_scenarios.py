@@ -290,13 +290,3 @@ def test_total_momentum_conserved_in_the_scenarios_without_external_moment(runs)
         assert np.linalg.norm(h[0]) < 1e-12 * scale  # Eq. 59: zero total momentum at t0
         assert np.linalg.norm(h - h[0], axis=1).max() < 1e-9 * scale, name
         assert np.abs(r.omega).max() > 0.02  # the body does take up momentum
-
-
-def test_every_registered_scenario_kind_has_a_plotter():
-    """Result.plot dispatches on the kind; every scenario family registers its figure writer."""
-    import smm_dynamics.viz.plots_cmg  # noqa: F401  (registers the CMG kinds)
-    from smm_dynamics.result import _PLOTTERS
-
-    scenarios.names()  # imports every scenario module
-    kinds = {"cmg_satellite", "cmg_fall", "titus_rmrc", "titus_cmg", "antonello2019"}
-    assert kinds <= set(_PLOTTERS)

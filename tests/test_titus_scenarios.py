@@ -267,7 +267,7 @@ def test_large_step_csa_meets_dynamic_singularity_ssa_passes():
 
 def test_plots(runs, cmg_gain_sweep, tmp_path):
     from smm_dynamics.exceptions import InvalidParameter
-    from smm_dynamics.scenarios.titus1998 import plot_result
+    from smm_dynamics.viz.plots_titus import plot_result
 
     paths = plot_result(runs["maneuver2-rbtc"], tmp_path / "m2")
     assert sorted(p.name for p in paths) == ["error.png", "path.png", "torque.png"]

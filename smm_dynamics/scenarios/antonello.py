@@ -23,21 +23,18 @@ the sample, so the joint error obeys Eq. 48 up to the hold.
 from __future__ import annotations
 
 import math
-import os
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
 from scipy.interpolate import CubicSpline
 
-from smm_dynamics import _io
 from smm_dynamics.actuators.thrusters import PulseWidthModulator, allocate, antonello_thrusters
 from smm_dynamics.cmg.steering.weighted_vscmg import WeightedVSCMG
 from smm_dynamics.cmg.vscmg import VSCMGCluster
 from smm_dynamics.control.computed_torque import BaseController, coordinated_control, quaternion_error
 from smm_dynamics.exceptions import InvalidParameter, SMMError
-from smm_dynamics.result import Result, register_plotter
+from smm_dynamics.result import Result
 from smm_dynamics.sim.engine import run
 from smm_dynamics.sim.plants.smm import SMMInput, SMMPlant
 
@@ -49,7 +46,6 @@ __all__ = [
     "MODES",
     "inverse_kinematics",
     "lemniscate",
-    "plot_antonello",
     "run_antonello",
     "scenarios",
 ]
@@ -338,64 +334,3 @@ def scenarios() -> list[Any]:
         )
         for mode in MODES
     ]
-
-
-def plot_antonello(result: Result, directory: str | os.PathLike[str]) -> list[Path]:
-    """Antonello et al. 2019-style figures (Figs. 5, 7, 9) of a run as PNG files in ``directory``.
-
-    ``joints.png`` (angles and torques), ``base.png`` (attitude error and position error),
-    ``tracking.png`` (end-effector error and the desired vs actual path in the x-y plane) and, with
-    thrusters, ``thrusters.png`` (the PWM firing sequence).
-
-    Returns:
-        The paths written.
-    """
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg", force=False)
-        import matplotlib.pyplot as plt
-    except ImportError as exc:  # pragma: no cover
-        raise ImportError("plots need matplotlib: pip install matplotlib") from exc
-    d = Path(directory)
-    t, out = result.t, []
-
-    def save(fig: Any, name: str) -> None:
-        fig.tight_layout()
-        out.append(_io.save_figure(fig, d / name, dpi=110))
-        plt.close(fig)
-
-    fig, ax = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
-    ax[0].plot(t, result["q"][:, 7:])
-    ax[0].set_ylabel("joint angle [rad]")
-    ax[1].plot(t, result["tau_arm"])
-    ax[1].set(xlabel="t [s]", ylabel="joint torque [N m]")
-    ax[0].set_title(result.name)
-    save(fig, "joints.png")
-    fig, ax = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
-    ax[0].plot(t, np.degrees(result["base_attitude_error"]))
-    ax[0].set_ylabel("base attitude error [deg]")
-    ax[1].plot(t, 100 * result["base_position_error"], label=["x", "y", "z"])
-    ax[1].set(xlabel="t [s]", ylabel="base position error [cm]")
-    ax[1].legend()
-    save(fig, "base.png")
-    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
-    ax[0].plot(t, 1000 * np.linalg.norm(result["ee_position"] - result["ee_desired"], axis=1))
-    ax[0].set(xlabel="t [s]", ylabel="end-effector error [mm]")
-    ax[1].plot(result["ee_desired"][:, 0], result["ee_desired"][:, 1], label="desired")
-    ax[1].plot(result["ee_position"][:, 0], result["ee_position"][:, 1], "--", label="actual")
-    ax[1].set(xlabel="x [m]", ylabel="y [m]", aspect="equal")
-    ax[1].legend()
-    save(fig, "tracking.png")
-    if np.any(result["thrust"]):
-        fig, ax = plt.subplots(figsize=(7, 4))
-        on = result["thrust"] > 0
-        for i in range(on.shape[1]):
-            ax.fill_between(t, i, i + 0.8 * on[:, i], step="post", lw=0)
-        ax.set(xlabel="t [s]", ylabel="thruster", yticks=np.arange(on.shape[1]) + 0.4)
-        ax.set_yticklabels([str(i + 1) for i in range(on.shape[1])])
-        save(fig, "thrusters.png")
-    return out
-
-
-register_plotter("antonello2019", plot_antonello)

@@ -69,13 +69,12 @@ from smm_dynamics.control import RMRC, Arc, Ramp, Step, rate_layout, reduced_ter
 from smm_dynamics.exceptions import InvalidParameter
 from smm_dynamics.model import load
 from smm_dynamics.momentum import momentum
-from smm_dynamics.result import Result, register_plotter
+from smm_dynamics.result import Result
 from smm_dynamics.scenarios.titus1998_cmg import CMG_BASE, LARGE, rate_stop, run_cmg
-from smm_dynamics.scenarios.titus1998_plots import plot_result
 from smm_dynamics.scenarios.titus1998_rbtc import normaliser
 from smm_dynamics.sim import closed_loop, integral_norm, path_metric, settling_time, simulate_dynamics
 
-__all__ = ["CMG_BASE", "RMRC_BASE", "plot_result", "run_cmg", "run_rmrc", "scenarios"]
+__all__ = ["CMG_BASE", "RMRC_BASE", "run_cmg", "run_rmrc", "scenarios"]
 
 
 #: Parameters shared by the Chapter 5 scenarios (``titus_rr``).
@@ -312,7 +311,3 @@ def scenarios() -> list[Any]:
             )
         )
     return out
-
-
-register_plotter("titus_rmrc", plot_result)
-register_plotter("titus_cmg", plot_result)

@@ -1,6 +1,7 @@
 """Paper-style figures of CMG scenario results (matplotlib, Agg backend, imported lazily).
 
-``plot_result(result, directory)`` dispatches on ``result.kind``:
+One writer per kind (``Result.plot`` reaches them through :mod:`smm_dynamics.viz.figures`);
+``plot_result(result, directory)`` dispatches between the two on ``result.kind``:
 
 - ``"cmg_satellite"`` (Valk et al. 2018, Figs. 4-7): internal moment vs reference; gimbal angles; gimbal
   rates with the commanded rates; singularity measures (manipulability, tracking index, gimbal
@@ -21,12 +22,11 @@ import numpy as np
 
 from smm_dynamics import _io
 from smm_dynamics.exceptions import InvalidParameter
-from smm_dynamics.result import register_plotter
 
 if TYPE_CHECKING:
     from smm_dynamics.result import Result
 
-__all__ = ["plot_result"]
+__all__ = ["PLOTS", "plot_fall", "plot_result", "plot_satellite"]
 
 
 def _pyplot() -> Any:
@@ -85,8 +85,18 @@ def _plot_measures(plt: Any, result: Result, d: Path, items: tuple[tuple[str, st
     return _save(plt, fig, d / "measures.png")
 
 
-def _plot_satellite(result: Result, d: Path) -> list[Path]:
+def plot_satellite(result: Result, directory: str | os.PathLike[str]) -> list[Path]:
+    """Figures of a ``cmg_satellite`` run (Valk et al. 2018, Figs. 4-7) as PNG files in ``directory``.
+
+    ``moments.png`` (internal moment [N m] vs reference, body axes), ``gimbals.png`` (angles [deg],
+    rates [rad/s]), ``measures.png`` (manipulability, tracking index, gimbal potential) and
+    ``attitude.png`` (MRP principal angle [deg], body rate [deg/s]).
+
+    Returns:
+        The four paths written.
+    """
     plt = _pyplot()
+    d = Path(directory)
     t = result.t
     out: list[Path] = []
     axes_lbl = ("x", "y", "z")
@@ -128,8 +138,18 @@ def _plot_satellite(result: Result, d: Path) -> list[Path]:
     return out
 
 
-def _plot_fall(result: Result, d: Path) -> list[Path]:
+def plot_fall(result: Result, directory: str | os.PathLike[str]) -> list[Path]:
+    """Figures of a ``cmg_fall`` run (Berry et al. 2016, Fig. 5) as PNG files in ``directory``.
+
+    ``moments.png`` (moments on the array [N m], person axes, and the lean angle [deg]),
+    ``gimbals.png``, ``motors.png`` (motor torques [N m] and powers [W] with their bounds) and
+    ``measures.png`` (``delta_sat``, ``delta_uns``).
+
+    Returns:
+        The four paths written.
+    """
     plt = _pyplot()
+    d = Path(directory)
     t = result.t
     out: list[Path] = []
     lbl = ("u", "v", "w")
@@ -172,9 +192,8 @@ def _plot_fall(result: Result, d: Path) -> list[Path]:
     return out
 
 
-_PLOTTERS = {"cmg_satellite": _plot_satellite, "cmg_fall": _plot_fall}
-for _kind, _fn in _PLOTTERS.items():
-    register_plotter(_kind, _fn)
+#: The writer of each CMG result kind.
+PLOTS = {"cmg_satellite": plot_satellite, "cmg_fall": plot_fall}
 
 
 def plot_result(result: Result, directory: str | os.PathLike[str]) -> list[Path]:
@@ -190,6 +209,6 @@ def plot_result(result: Result, directory: str | os.PathLike[str]) -> list[Path]
     Raises:
         InvalidParameter: the result's kind has no plotter.
     """
-    if result.kind not in _PLOTTERS:
-        raise InvalidParameter("result.kind", result.kind, f"no plots for it; known: {', '.join(_PLOTTERS)}")
-    return _PLOTTERS[result.kind](result, Path(directory))
+    if result.kind not in PLOTS:
+        raise InvalidParameter("result.kind", result.kind, f"no CMG plots for it; known: {', '.join(PLOTS)}")
+    return PLOTS[result.kind](result, directory)
