@@ -62,6 +62,25 @@ def test_every_scenario_kind_has_figures(short_runs: dict[str, Result], tmp_path
             _assert_real_png(p)
 
 
+def test_each_writer_reads_only_the_arrays_it_declares(short_runs: dict[str, Result], tmp_path: Path) -> None:
+    """A result cut down to ``ARRAYS[kind]`` still draws; without any one of them, a named error and no file."""
+    first: dict[str, Result] = {}
+    for r in short_runs.values():
+        first.setdefault(r.kind, r)
+    for kind, r in first.items():
+        needed = figures.ARRAYS[kind]
+        cut = Result(r.t, {k: r[k] for k in needed}, kind=kind, name=r.name)
+        assert {p.name for p in cut.plot(tmp_path / kind)} == EXPECTED[kind], kind
+        for drop in needed:
+            bad = Result(r.t, {k: r[k] for k in needed if k != drop}, kind=kind, name=r.name)
+            with pytest.raises(InvalidParameter, match=f"needs the arrays {drop};"):
+                bad.plot(tmp_path / f"{kind}-{drop}")
+            assert not (tmp_path / f"{kind}-{drop}").exists()
+    empty = Result(np.zeros(0), {k: r[k][:0] for k in r.names}, kind=r.kind)
+    with pytest.raises(InvalidParameter, match="has no samples"):
+        empty.plot(tmp_path / "empty")
+
+
 def test_antonello_jets_add_the_firing_figure(tmp_path: Path) -> None:
     """With thrusters firing (0.2 s is four PWM periods), ``thrusters.png`` is written as well."""
     r = scenarios.run("antonello2019-lemniscate-thrusters", duration=0.2)

@@ -31,7 +31,7 @@ from smm_dynamics.exceptions import InvalidParameter
 if TYPE_CHECKING:
     from smm_dynamics.result import Result
 
-__all__ = ["FIGURES", "UnknownFigureKind", "kinds", "plot", "writer"]
+__all__ = ["ARRAYS", "FIGURES", "UnknownFigureKind", "kinds", "plot", "writer"]
 
 #: Figure writer of each ``Result.kind``, as ``"module:function"`` (imported when first used).
 FIGURES: dict[str, str] = {
@@ -43,6 +43,19 @@ FIGURES: dict[str, str] = {
     "titus_cmg": "smm_dynamics.viz.plots_titus:plot_cmg",
     "titus_rmrc": "smm_dynamics.viz.plots_titus:plot_rmrc",
 }
+
+#: Arrays each writer reads (beyond ``t``); :func:`plot` checks them before drawing anything.
+ARRAYS: dict[str, tuple[str, ...]] = {
+    "antonello2019": (
+        "q", "tau_arm", "base_attitude_error", "base_position_error", "ee_position", "ee_desired", "thrust",
+    ),
+    "cmg_fall": ("M", "M_ref", "theta", "gamma", "gamma_dot", "gamma_dot_c", "u", "p"),
+    "cmg_satellite": ("M_int", "M_ref", "gamma", "gamma_dot", "gamma_dot_c", "attitude_mrp", "omega"),
+    "simulation": (),
+    "smm_control": (),
+    "titus_cmg": ("d", "r", "r_d", "k1", "k2", "c"),
+    "titus_rmrc": ("r", "r_d", "tau", "base_torque"),
+}  # fmt: skip
 
 Writer = Callable[["Result", "str | os.PathLike[str]"], list[Path]]
 
@@ -98,5 +111,16 @@ def plot(result: Result, directory: str | os.PathLike[str]) -> list[Path]:
 
     Raises:
         UnknownFigureKind: ``result.kind`` has no figure writer (the message lists the known kinds).
+        InvalidParameter: the result has no samples, or lacks an array its writer reads
+            (:data:`ARRAYS`); nothing is written then.
     """
-    return list(writer(result.kind)(result, Path(directory)))
+    draw = writer(result.kind)
+    where = result.name or result.kind
+    if result.t.shape[0] == 0:
+        raise InvalidParameter("result", where, "has no samples to draw")
+    missing = [key for key in ARRAYS.get(result.kind, ()) if key not in result]
+    if missing:
+        raise InvalidParameter(
+            "result", where, f"a {result.kind!r} result needs the arrays {', '.join(missing)}; it has {result.names}"
+        )
+    return list(draw(result, Path(directory)))

@@ -80,7 +80,8 @@ def _plot_measures(plt: Any, result: Result, d: Path, items: tuple[tuple[str, st
     ax.set_ylim(-0.05, 1.05)
     ax.set_xlabel("t [s]")
     ax.set_title(f"{_title(result)}: singularity measures")
-    ax.legend(loc="best", fontsize=8)
+    if ax.get_legend_handles_labels()[0]:  # a result may hold none of them (the axes stay empty)
+        ax.legend(loc="best", fontsize=8)
     ax.grid(alpha=0.3)
     return _save(plt, fig, d / "measures.png")
 
