@@ -184,6 +184,8 @@ class Result:
 
         Raises:
             UnknownFigureKind: no figure writer for :attr:`kind` (the message lists the known kinds).
+            InvalidParameter: no samples, or an array the writer reads is missing (nothing written).
+            OutputError: ``directory`` cannot be created or written.
         """
         from smm_dynamics.viz.figures import plot
 
