@@ -93,8 +93,14 @@ def test_vscmg_cluster_of_table_2() -> None:
 
 @pytest.fixture(scope="module")
 def runs() -> dict[str, scenarios.Result]:
-    """Three of the six modes over one full loop (12.6 s simulated, about 12 s of test time)."""
+    """Three of the six modes over one full loop (12.6 s simulated), online IK (the default)."""
     return {m: scenarios.run(f"antonello2019-lemniscate-{m}") for m in ("uncontrolled", "vscmg", "thrusters")}
+
+
+@pytest.fixture(scope="module")
+def offline() -> dict[str, scenarios.Result]:
+    """The same loop with the joint reference solved offline for the nominal base pose (``ik=offline``)."""
+    return {m: scenarios.run(f"antonello2019-lemniscate-{m}", ik="offline") for m in ("uncontrolled", "vscmg")}
 
 
 def test_registry_has_every_mode() -> None:
@@ -103,12 +109,13 @@ def test_registry_has_every_mode() -> None:
     assert scenarios.parameters("antonello2019-lemniscate-rw")["mode"] == "rw"
 
 
-def test_joint_error_obeys_the_computed_torque_dynamics(runs: dict[str, scenarios.Result]) -> None:
+def test_joint_error_obeys_the_computed_torque_dynamics(offline: dict[str, scenarios.Result]) -> None:
     """Start on the curve at rest: e(0) = 0, e_dot(0) = theta_d_dot(0): e(t) = e_dot0 t exp(-omega t).
 
-    The controls are held over each 5 ms step, a perturbation of relative size ~ omega dt = 0.02;
-    we allow twice that of the peak. The base actuation does not enter (exact coupled CT)."""
-    for mode, r in runs.items():
+    Offline reference (a fixed function of time). The controls are held over each 5 ms step, a
+    perturbation of relative size ~ omega dt = 0.02; we allow twice that of the peak. The base
+    actuation does not enter (exact coupled CT)."""
+    for mode, r in offline.items():
         p = r.parameters["scenario"]
         t, e, thd = r.t, r["joint_error"], r["theta_d"]
         dt, w = t[1] - t[0], p["arm_bandwidth"]
@@ -125,31 +132,28 @@ def test_thrusters_keep_station_and_track(runs: dict[str, scenarios.Result]) -> 
     assert r.metrics["base_position_error_max_m"] < 0.01
     assert r.metrics["base_attitude_error_max_deg"] < 0.5
     assert set(np.unique(r["thrust"]).tolist()) <= {0.0, 5.0}  # on/off jets at 5 N
-    # end-effector error bound: |dp_B| + 2 sin(phi_B / 2) |p_ee - p_B| + sigma_max(J_p) |e| (+ IK)
+    # online IK (theta_d for the actual base pose): the end-effector error is J_m e to first order,
+    # |x_ee - x_d| <= sigma_max(J_p) |e| (5 % for the second-order term)
     data = ROBOT.create_data()
     for k in range(0, r.t.size, 25):
         q = r["q"][k]
         pin.computeJointJacobians(ROBOT.model, data, q)
         pin.framesForwardKinematics(ROBOT.model, data, q)
         J = pin.getFrameJacobian(ROBOT.model, data, ROBOT.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)[:3, 6:]
-        rho = np.linalg.norm(r["ee_position"][k] - q[:3])
-        phi = r["base_attitude_error"][k]
-        bound = (
-            np.linalg.norm(r["base_position_error"][k])
-            + 2 * math.sin(phi / 2) * rho
-            + np.linalg.norm(J, 2) * np.linalg.norm(r["joint_error"][k])
-        )
         err = np.linalg.norm(r["ee_position"][k] - r["ee_desired"][k])
-        assert err <= 1.05 * bound + 1e-6
-    assert r.metrics["ee_error_max_after_transient_m"] < 0.01
+        assert err <= 1.05 * np.linalg.norm(J, 2) * np.linalg.norm(r["joint_error"][k]) + 1e-9
+    assert r.metrics["ee_error_max_after_transient_m"] < 0.0015
 
 
-def test_modes_compare_as_in_the_seed(runs: dict[str, scenarios.Result]) -> None:
+def test_modes_compare_as_in_the_seed(runs: dict[str, scenarios.Result], offline: dict[str, scenarios.Result]) -> None:
     un, vs, th = runs["uncontrolled"], runs["vscmg"], runs["thrusters"]
     # attitude control by the wheels: more than ten times less base rotation than free floating
     assert vs.metrics["base_attitude_error_max_deg"] < 0.1 * un.metrics["base_attitude_error_max_deg"]
-    # the uncontrolled base loses the inertial tracking; thrusters restore it
-    assert un.metrics["ee_error_max_after_transient_m"] > 5 * th.metrics["ee_error_max_after_transient_m"]
+    # offline reference: the uncontrolled base loses the inertial tracking (Fig. 5); thrusters restore it
+    assert (
+        offline["uncontrolled"].metrics["ee_error_max_after_transient_m"]
+        > 5 * th.metrics["ee_error_max_after_transient_m"]
+    )
     # wheels give torque only: linear momentum, hence the system centre of mass, is conserved
     com = np.array([smm.com(ROBOT, q) for q in vs["q"][::50]])
     assert np.abs(com - com[0]).max() < 1e-6
@@ -225,17 +229,110 @@ def _check_conserved(r: scenarios.Result) -> None:
     assert np.abs(P - P[0]).max() <= 1e-6 * stored
 
 
-def test_momentum_is_conserved_free_floating_and_with_wheels(runs: dict[str, scenarios.Result]) -> None:
+def test_momentum_is_conserved_free_floating_and_with_wheels(
+    runs: dict[str, scenarios.Result], offline: dict[str, scenarios.Result]
+) -> None:
     """No external force: arm + base + spinning wheels conserve p and L over the whole loop.
 
     Before the coupled plant the uncontrolled run drifted by 0.99 N m s (idle wheels uncoupled)
     and the VSCMG run by 0.079 N m s (wrench held over the step, Euler device states)."""
     for mode in ("uncontrolled", "vscmg"):
         _check_conserved(runs[mode])
+        _check_conserved(offline[mode])
     # the idle wheels' gyroscopic coupling turns the free base more than without it (3.84 deg)
-    assert runs["uncontrolled"].metrics["base_attitude_error_max_deg"] == pytest.approx(5.30, abs=0.01)
+    assert offline["uncontrolled"].metrics["base_attitude_error_max_deg"] == pytest.approx(5.30, abs=0.01)
 
 
 @pytest.mark.parametrize("mode", ["rw", "cmg"])
 def test_momentum_is_conserved_in_rw_and_cmg_modes(mode: str) -> None:
     _check_conserved(scenarios.run(f"antonello2019-lemniscate-{mode}", duration=3.0))
+
+
+def test_online_ik_tracks_relative_to_the_actual_base(
+    runs: dict[str, scenarios.Result], offline: dict[str, scenarios.Result]
+) -> None:
+    """Eq. 45 read online: offline, the VSCMG-only end-effector error is the base drift (13 mm);
+    solved for the actual base pose every step it falls to the arm's own lag (about 1 mm)."""
+    off = offline["vscmg"].metrics
+    assert off["ee_error_max_after_transient_m"] == pytest.approx(off["base_position_error_max_m"], rel=0.03)
+    assert off["ee_error_max_after_transient_m"] > 0.012
+    for r in runs.values():
+        assert r.metrics["ee_error_max_after_transient_m"] < 0.0015, r.name
+        assert r.metrics["ee_velocity_error_max_after_transient_m_s"] < 0.005, r.name
+    assert offline["uncontrolled"].metrics["ee_error_max_after_transient_m"] > 0.15  # 173 mm
+
+
+def test_online_reference_is_ik_and_its_derivatives() -> None:
+    """theta_d reaches the target with the base where it is; theta_d' moves the EE at x_d' (FD, O(h^2))."""
+    from smm_dynamics.scenarios.antonello import online_reference
+
+    rng = np.random.default_rng(3)
+    q = ROBOT.configuration(base_position=[0.5, 0.5, 0.5], arm=[0.1, 0.6, -1.1, 0.2, 0.3, 0.1])
+    q[3:7] = pin.Quaternion(pin.rpy.rpyToMatrix(0.05, -0.03, 0.08)).coeffs()
+    v = np.concatenate([rng.normal(scale=0.02, size=6), np.zeros(6)])
+    data = ROBOT.create_data()
+    pin.framesForwardKinematics(ROBOT.model, data, q)
+    M = data.oMf[ROBOT.ee_frame_id]
+    x_d, R_d = M.translation + np.array([0.01, -0.02, 0.005]), M.rotation.copy()
+    xd_d = np.array([0.03, -0.05, 0.02])
+    th, thd, _ = online_reference(ROBOT, data, q, v, np.zeros(6), q[7:], (x_d, xd_d, np.zeros(3), R_d))
+    qd = q.copy()
+    qd[7:] = th
+    pin.framesForwardKinematics(ROBOT.model, data, qd)
+    np.testing.assert_allclose(data.oMf[ROBOT.ee_frame_id].translation, x_d, atol=1e-10)
+    np.testing.assert_allclose(data.oMf[ROBOT.ee_frame_id].rotation, R_d, atol=1e-10)
+    for h in (1e-4, -1e-4):
+        pin.framesForwardKinematics(ROBOT.model, data, pin.integrate(ROBOT.model, qd, h * np.concatenate([v[:6], thd])))
+        np.testing.assert_allclose(data.oMf[ROBOT.ee_frame_id].translation, x_d + h * xd_d, atol=1e-8)
+
+
+def test_vscmg_weights_are_the_limit_normalised_least_squares() -> None:
+    """Default W = diag(gamma_dot_max^2, Omega_dot_max^2): x = G^+ tau minimises the squared commands
+    as fractions of their Table 2 limits (a cross-check against lstsq on the scaled problem)."""
+    from smm_dynamics.cmg.steering.weighted_vscmg import WeightedVSCMG
+    from smm_dynamics.scenarios.antonello import BASE, vscmg_weights
+
+    alpha, beta = vscmg_weights(BASE)
+    assert alpha == pytest.approx(math.radians(25.0) ** 2) and beta == pytest.approx((700 * math.pi / 30) ** 2)
+    c = ROBOT.cmg
+    gamma, om, w = np.array([0.1, -0.2, 0.3, 0.05]), c.wheel_speed, np.array([0.01, -0.02, 0.03])
+    tau = np.array([0.8, -0.5, 1.2])
+    gd, od = WeightedVSCMG("vscmg", alpha, beta).command_rates(c, gamma, tau, 0.0, wheel_speed=om, omega_B=w)
+    C, D, _ = c.control_matrices(gamma, om, w)
+    S = np.concatenate([np.full(4, math.sqrt(alpha)), np.full(4, math.sqrt(beta))])
+    y = np.linalg.lstsq(np.hstack([C, D]) * S, tau, rcond=None)[0]  # min |y| s.t. G S y = tau
+    np.testing.assert_allclose(np.concatenate([gd, od]), S * y, rtol=1e-9, atol=1e-12)
+
+
+def test_vscmg_mode_uses_the_wheels(runs: dict[str, scenarios.Result]) -> None:
+    """With the limit-normalised weights the wheels take part (alpha = beta = 1: < 0.01 rpm, share 1e-5)."""
+    m = runs["vscmg"].metrics
+    assert m["wheel_speed_change_max_rpm"] > 100.0  # 132 rpm of 4000 max
+    assert 0.3 < m["wheel_torque_share"] < 0.5  # 0.40 of |tau| from D Omega_dot
+    old = scenarios.run("antonello2019-lemniscate-vscmg", alpha=1.0, beta=1.0, duration=3.0).metrics
+    assert old["wheel_speed_change_max_rpm"] < 0.01 and old["wheel_torque_share"] < 1e-3
+    cmg = scenarios.run("antonello2019-lemniscate-cmg", duration=3.0).metrics
+    rw = scenarios.run("antonello2019-lemniscate-rw", duration=3.0).metrics
+    assert cmg["wheel_torque_share"] == 0.0 and rw["wheel_torque_share"] == 1.0
+
+
+def test_both_curves() -> None:
+    """The circle as printed, and the lemniscate of Gerono: implicit equation, derivatives (FD), tracking."""
+    from smm_dynamics.scenarios.antonello import BASE, lemniscate
+
+    t = np.linspace(0.0, 4 * math.pi, 401)
+    for curve in ("circle", "lemniscate"):
+        p = {**BASE, "curve": curve}
+        pos, vel, acc = lemniscate(t, p)
+        h = 1e-5
+        np.testing.assert_allclose((lemniscate(t + h, p)[0] - lemniscate(t - h, p)[0]) / (2 * h), vel, atol=1e-8)
+        np.testing.assert_allclose((lemniscate(t + h, p)[1] - lemniscate(t - h, p)[1]) / (2 * h), acc, atol=1e-8)
+        X, Y = pos[:, 0] - 1.25 - 0.25, pos[:, 1] - 0.5
+        if curve == "circle":
+            np.testing.assert_allclose(X**2 + Y**2, 0.25**2, atol=1e-14)
+        else:
+            np.testing.assert_allclose(X**4, 0.25**2 * (X**2 - Y**2), atol=1e-14)
+            assert np.ptp(pos[:, 1]) == pytest.approx(0.25, abs=1e-4)  # y in +-r/2
+    r = scenarios.run("antonello2019-lemniscate-vscmg", curve="lemniscate")
+    assert r.metrics["ee_error_max_after_transient_m"] < 0.002
+    _check_conserved(r)

@@ -77,24 +77,48 @@ BASE: dict[str, Any] = {
     "pwm_min_pulse": 0.015,  # [s]
     "pwm_resolution": 0.005,  # [s]
     "dt": 0.005,  # integration and control step [s]
-    "alpha": 1.0,  # VSCMG weights (Eq. 59)
-    "beta": 1.0,
+    "alpha": None,  # VSCMG weights (Eq. 59); None: max_gimbal_rate^2 (see vscmg_weights)
+    "beta": None,  # None: max_wheel_acceleration^2
+    "ik": "online",  # joint reference: IK for the actual base pose every step, or "offline" (nominal base)
+    "curve": "circle",  # the curve as printed; "lemniscate": the figure-eight of Gerono
     "max_gimbal_rate": math.radians(25.0),  # [rad/s]
     "max_wheel_speed": 4000 * math.pi / 30,  # [rad/s]
     "max_wheel_acceleration": 700 * math.pi / 30,  # [rad/s^2]
 }
 
 
+CURVES = ("circle", "lemniscate")
+IK_MODES = ("online", "offline")
+
+
 def lemniscate(t: np.ndarray, p: dict[str, Any]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Desired end-effector position, velocity, acceleration (world) [m, m/s, m/s^2], each (T, 3)."""
+    """Desired end-effector position, velocity, acceleration (world) [m, m/s, m/s^2], each (T, 3).
+
+    With ``phi = zeta t + theta_in`` and ``P_0 = (x0, y0, z0)`` (``p["origin"]``):
+
+    - ``p["curve"] == "circle"`` (as printed in Antonello et al., Sec. VII):
+      ``x = r (1 + cos phi) + x0, y = r sin phi + y0, z = z0``;
+    - ``"lemniscate"``, the lemniscate of Gerono with the same ``x`` and the same bounding width:
+      ``x = r (1 + cos phi) + x0, y = r sin phi cos phi + y0, z = z0`` (a figure-eight, double
+      point at ``(x0 + r, y0)``, ``(x - x0 - r)^4 = r^2 ((x - x0 - r)^2 - (y - y0)^2)``).
+
+    Args:
+        t: Times [s], (T,).
+        p: Scenario parameters (``r``, ``zeta``, ``theta_in``, ``origin``, ``curve``).
+    """
     t = np.asarray(t, dtype=float)
     r, z, th = float(p["r"]), float(p["zeta"]), float(p["theta_in"])
     o = np.asarray(p["origin"], dtype=float)
     ph = z * t + th
     c, s, zero = np.cos(ph), np.sin(ph), np.zeros_like(ph)
-    pos = np.column_stack([r * (1 + c), r * s, zero]) + o
-    vel = np.column_stack([-r * z * s, r * z * c, zero])
-    acc = np.column_stack([-r * z * z * c, -r * z * z * s, zero])
+    if p.get("curve", "circle") == "lemniscate":  # y = (r / 2) sin 2 phi
+        s2, c2 = np.sin(2 * ph), np.cos(2 * ph)
+        y, yd, ydd = 0.5 * r * s2, r * z * c2, -2 * r * z * z * s2
+    else:
+        y, yd, ydd = r * s, r * z * c, -r * z * z * s
+    pos = np.column_stack([r * (1 + c), y, zero]) + o
+    vel = np.column_stack([-r * z * s, yd, zero])
+    acc = np.column_stack([-r * z * z * c, ydd, zero])
     return pos, vel, acc
 
 
@@ -135,8 +159,54 @@ def inverse_kinematics(
     raise SMMError(f"inverse kinematics did not converge (error {np.linalg.norm(err):.3g})")
 
 
-def _reference(robot: Any, q0: np.ndarray, p: dict[str, Any]) -> tuple[CubicSpline, np.ndarray]:
-    """Cubic spline of ``theta_d(t)`` over the run and the start configuration."""
+def online_reference(
+    robot: SpaceManipulator,
+    data: pin.Data,
+    q: np.ndarray,
+    v: np.ndarray,
+    base_acceleration: np.ndarray,
+    seed: np.ndarray,
+    target: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Joint reference relative to the actual base pose and twist (Eq. 45 read online).
+
+    ``theta_d`` is the pose IK of ``(x_d, R_d)`` with the base where it is (``q[:7]``), Newton from
+    ``seed``; with ``J = [J_B J_m]`` the end-effector frame Jacobian (world-aligned, 6 x nv),
+    ``theta_d' = J_m^-1 (xi_d' - J_B v_B)`` and
+    ``theta_d'' = J_m^-1 (xi_d'' - a_0 - J_B a_B)``, ``a_0`` the end effector's classical
+    acceleration at ``(v_B, theta_d')`` with zero ``v'``. The desired orientation is constant
+    (zero angular rate and acceleration).
+
+    Args:
+        robot: The SpaceManipulator.
+        data: Work buffer of ``robot.model``.
+        q: Actual configuration (nq,).
+        v: Actual velocity (nv,), base block in base axes.
+        base_acceleration: Estimate of the base's spatial acceleration, base axes (6,) [m/s^2, rad/s^2].
+        seed: Joint angles to start the Newton iteration from [rad], (n_arm,).
+        target: ``(x_d, xdot_d, xddot_d, R_d)``: position, velocity, acceleration (world) [m, m/s,
+            m/s^2], (3,) each, and orientation (3, 3).
+
+    Returns:
+        ``(theta_d, theta_dot_d, theta_ddot_d)`` [rad, rad/s, rad/s^2], (n_arm,) each.
+    """
+    x_d, xd_d, xdd_d, R_d = target
+    qd = q.copy()
+    qd[7:] = seed
+    qd = inverse_kinematics(robot, qd, x_d, R_d, tol=1e-10)
+    model, fid = robot.model, robot.ee_frame_id
+    J = pin.computeFrameJacobian(model, data, qd, fid, pin.LOCAL_WORLD_ALIGNED)
+    Jb, Jm = J[:, :6], J[:, 6:]
+    thd = np.linalg.solve(Jm, np.concatenate([xd_d, np.zeros(3)]) - Jb @ v[:6])
+    vd = np.concatenate([v[:6], thd])
+    pin.forwardKinematics(model, data, qd, vd, np.zeros(robot.nv))
+    a0 = pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED).vector
+    thdd = np.linalg.solve(Jm, np.concatenate([xdd_d, np.zeros(3)]) - a0 - Jb @ base_acceleration)
+    return qd[7:], thd, thdd
+
+
+def _reference(robot: Any, q0: np.ndarray, p: dict[str, Any]) -> tuple[CubicSpline, np.ndarray, np.ndarray]:
+    """Cubic spline of the offline ``theta_d(t)`` (nominal base), the start configuration, the EE orientation."""
     grid = np.arange(0.0, float(p["duration"]) + 0.04 + 1e-9, 0.02)
     pos, _, _ = lemniscate(grid, p)
     q = inverse_kinematics(robot, q0, pos[0], None)  # from Antonello et al.'s theta0: same elbow branch
@@ -151,7 +221,22 @@ def _reference(robot: Any, q0: np.ndarray, p: dict[str, Any]) -> tuple[CubicSpli
     start = q0.copy()
     if p["start_on_curve"]:
         start[7:] = thetas[0]
-    return spline, start
+    return spline, start, R0
+
+
+def vscmg_weights(p: dict[str, Any]) -> tuple[float, float]:
+    """The weights ``(alpha, beta)`` of Eq. 59: given, or the squared Table 2 limits.
+
+    ``W = diag(alpha 1, beta 1)`` in Eq. 58 gives the ``x`` of least ``x^T W^-1 x``; with
+    ``alpha = gamma_dot_max^2`` and ``beta = Omega_dot_max^2`` that is the least sum of squares of
+    each command as a fraction of its own limit (the dimensionless, unit-free choice), so gimbals
+    and wheels share the torque in proportion to their authority (``h gamma_dot_max`` against
+    ``I_ws Omega_dot_max``). ``alpha = beta = 1`` weighs rad/s against rad/s^2 and leaves the
+    wheels about ``(I_ws / h)^2 = 1.5e-5`` of the work.
+    """
+    alpha = p["max_gimbal_rate"] ** 2 if p["alpha"] is None else float(p["alpha"])
+    beta = p["max_wheel_acceleration"] ** 2 if p["beta"] is None else float(p["beta"])
+    return float(alpha), float(beta)
 
 
 def _check(p: dict[str, Any]) -> str:
@@ -168,6 +253,14 @@ def _check(p: dict[str, Any]) -> str:
     for key in ("r", "arm_bandwidth", "k_attitude", "k_rate", "k_position", "k_velocity", "max_thrust", "duration"):
         if not float(p[key]) > 0:
             raise InvalidParameter(key, p[key], "must be > 0")
+    for key, allowed in (("ik", IK_MODES), ("curve", CURVES)):
+        if p[key] not in allowed:
+            raise InvalidParameter(key, p[key], f"must be one of {', '.join(allowed)}")
+    for key in ("alpha", "beta"):
+        if p[key] is not None and not float(p[key]) >= 0:
+            raise InvalidParameter(key, p[key], "must be >= 0 (or None: the squared Table 2 limit)")
+    if p["alpha"] is not None and p["beta"] is not None and float(p["alpha"]) + float(p["beta"]) == 0:
+        raise InvalidParameter("alpha", p["alpha"], "alpha and beta cannot both be zero")
     return mode
 
 
@@ -181,11 +274,17 @@ class _Lemniscate:
     the actuators apply at the sample (devices' couple with that acceleration, PWM thrust).
     """
 
-    def __init__(self, robot: SpaceManipulator, plant: SMMPlant, spline: CubicSpline, q0: np.ndarray, p: dict) -> None:
+    def __init__(
+        self, robot: SpaceManipulator, plant: SMMPlant, ref: tuple[CubicSpline, np.ndarray], q0: np.ndarray, p: dict
+    ) -> None:
         mode = str(p["mode"])
         self.robot, self.plant, self.dt = robot, plant, float(p["dt"])
         grid = np.arange(round(float(p["duration"]) / self.dt) + 1) * self.dt  # the control instants
+        spline, self.R0 = ref
         self.ref = (spline(grid), spline(grid, 1), spline(grid, 2))
+        self.online = p["ik"] == "online"
+        self.curve = lemniscate(grid, p)
+        self.seed, self.a_base, self.ik_data = q0[7:].copy(), np.zeros(6), robot.create_data()
         self.wheels = mode in ("vscmg", "cmg", "rw", "vscmg-thrusters")
         self.jets = mode in ("thrusters", "vscmg-thrusters")
         w_ = float(p["arm_bandwidth"])
@@ -201,7 +300,8 @@ class _Lemniscate:
                 position=q0[:3].copy(),
             )
         self.cluster: VSCMGCluster = robot.cmg
-        self.law = WeightedVSCMG(mode if mode in ("cmg", "rw") else "vscmg", float(p["alpha"]), float(p["beta"]))
+        alpha, beta = vscmg_weights(p)
+        self.law = WeightedVSCMG(mode if mode in ("cmg", "rw") else "vscmg", alpha, beta)
         self.limits = (float(p["max_gimbal_rate"]), float(p["max_wheel_acceleration"]), float(p["max_wheel_speed"]))
         self.thrusters = antonello_thrusters(max_thrust=float(p["max_thrust"]))
         self.pwm = PulseWidthModulator(
@@ -234,20 +334,31 @@ class _Lemniscate:
             od = np.clip(od, -od_max, od_max)
         if np.abs(Om + od * self.dt).max() > om_max:
             od = np.where(np.abs(Om + od * self.dt) > om_max, 0.0, od)
+        self.wheel_torque, self.gimbal_torque = -D @ od, -C @ gd
         return gd, od, -C @ gd - D @ od - tau_gy
 
+    def reference(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(theta_d, theta_dot_d, theta_ddot_d)`` of the current sample: online IK or the offline table."""
+        k = self.k
+        if not self.online:
+            return self.ref[0][k], self.ref[1][k], self.ref[2][k]
+        target = (self.curve[0][k], self.curve[1][k], self.curve[2][k], self.R0)
+        out = online_reference(self.robot, self.ik_data, q, v, self.a_base, self.seed, target)
+        self.seed = out[0]
+        return out
+
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray) -> SMMInput:
-        n, k = self.n, self.k
-        th_d = self.ref[0][k]
-        e, ed = th_d - q[7:], self.ref[1][k] - v[6:]
-        th_star = self.ref[2][k] + self.kd * ed + self.kp * e
+        n = self.n
+        th_d, thd_d, thdd_d = self.reference(q, v)
+        e, ed = th_d - q[7:], thd_d - v[6:]
+        th_star = thdd_d + self.kd * ed + self.kp * e
         out = coordinated_control(
             self.robot, q, v, th_star, self.base, control_force=self.jets,
             control_torque=self.base is not None, data=self.data,
         )  # fmt: skip
         w_cmd = out.base_wrench
         gd_c = od = np.zeros(n)
-        realised = np.zeros(3)
+        realised = self.wheel_torque = self.gimbal_torque = np.zeros(3)
         if self.wheels:
             gd_c, od, realised = self.steering(x, v[3:6], w_cmd[3:])
         w_jet = np.zeros(6)
@@ -263,11 +374,12 @@ class _Lemniscate:
         self.k += 1
         u = SMMInput(self.zero_tau, (gd_c - x[n : 2 * n]) / self.dt, od, w_jet)
         wrench, _ = self.plant.base_wrench(v, x, u)
-        tau_arm, _ = out.retarget(self.robot, q, wrench, self.data)  # = computed_torque(..., base_wrench=wrench)
+        tau_arm, a = out.retarget(self.robot, q, wrench, self.data)  # = computed_torque(..., base_wrench=wrench)
+        self.a_base = a[:6]  # the base acceleration estimate of the next online IK sample
         info = {
             "theta_d": th_d, "joint_error": e, "tau_arm": tau_arm, "base_wrench": wrench, "base_command": w_cmd,
             "arm_reaction": out.arm_reaction, "gamma_dot_c": gd_c, "wheel_acceleration": od, "thrust": sigma,
-            "steering_torque": realised,
+            "steering_torque": realised, "wheel_torque": self.wheel_torque, "gimbal_torque": self.gimbal_torque,
         }  # fmt: skip
         return SMMInput(tau_arm, u.gimbal_acceleration, od, w_jet, info)
 
@@ -279,21 +391,24 @@ def run_antonello(p: dict[str, Any], name: str = "") -> Result:
     _check(p)
     robot = load("antonello2019_smm")
     q0 = robot.configuration(base_position=p["base_position"], arm=p["theta0"])
-    spline, q = _reference(robot, q0, p)
+    spline, q, R0 = _reference(robot, q0, p)
     plant = SMMPlant(robot)
-    ctrl = _Lemniscate(robot, plant, spline, q, p)
+    ctrl = _Lemniscate(robot, plant, (spline, R0), q, p)
     n = plant.n
     x0 = np.concatenate([np.zeros(2 * n), robot.cmg.wheel_speed])
     data, fid = robot.create_data(), robot.ee_frame_id
-    x_des = lemniscate(np.arange(round(float(p["duration"]) / float(p["dt"])) + 1) * float(p["dt"]), p)[0]
+    x_des, xd_des, _ = lemniscate(np.arange(round(float(p["duration"]) / float(p["dt"])) + 1) * float(p["dt"]), p)
     dt = float(p["dt"])
 
     def observe(t: float, qq: np.ndarray, vv: np.ndarray, x: np.ndarray, u: SMMInput) -> dict[str, Any]:
-        pin.framesForwardKinematics(robot.model, data, qq)
+        pin.forwardKinematics(robot.model, data, qq, vv)
+        pin.updateFramePlacements(robot.model, data)
+        ee_vel = pin.getFrameVelocity(robot.model, data, fid, pin.LOCAL_WORLD_ALIGNED).linear
         e = quaternion_error(qq[3:7], q[3:7])
         att = 2 * math.asin(min(1.0, math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])))
         return {
             **u.info, "ee_position": data.oMf[fid].translation.copy(), "ee_desired": x_des[round(t / dt)],
+            "ee_velocity": ee_vel.copy(), "ee_velocity_desired": xd_des[round(t / dt)],
             "base_position_error": qq[:3] - q[:3], "base_attitude_error": att,
             "gamma": x[:n], "gamma_dot": x[n : 2 * n], "wheel_speed": x[2 * n :],
         }  # fmt: skip
@@ -309,6 +424,10 @@ def run_antonello(p: dict[str, Any], name: str = "") -> Result:
 def _metrics(r: Result, omega: float) -> dict[str, Any]:
     impulse = float(r["thrust"][:-1].sum() * (r.t[1] - r.t[0]))  # thrust held over each step
     ee_err = np.linalg.norm(r["ee_position"] - r["ee_desired"], axis=1)
+    v_err = np.linalg.norm(r["ee_velocity"] - r["ee_velocity_desired"], axis=1)
+    wheel = np.linalg.norm(r["wheel_torque"], axis=1).sum()
+    total = wheel + np.linalg.norm(r["gimbal_torque"], axis=1).sum()
+    share = float(wheel / total) if total > 0 else 0.0  # |D Omega_dot| / (|C gamma_dot| + |D Omega_dot|), summed
     late = r.t >= 5.0 / omega  # after the CT transient (five time constants)
     return {
         "ee_error_max_m": float(ee_err.max()),
@@ -321,6 +440,9 @@ def _metrics(r: Result, omega: float) -> dict[str, Any]:
         "total_impulse_Ns": impulse,
         "peak_gimbal_rate_rad_s": float(np.abs(r["gamma_dot"]).max()),
         "wheel_speed_range_rad_s": [float(r["wheel_speed"].min()), float(r["wheel_speed"].max())],
+        "wheel_speed_change_max_rpm": float(np.abs(r["wheel_speed"] - r["wheel_speed"][0]).max() * 30 / math.pi),
+        "wheel_torque_share": share,
+        "ee_velocity_error_max_after_transient_m_s": float(v_err[late].max()) if late.any() else float("nan"),
     }
 
 
