@@ -336,3 +336,18 @@ def test_both_curves() -> None:
     r = scenarios.run("antonello2019-lemniscate-vscmg", curve="lemniscate")
     assert r.metrics["ee_error_max_after_transient_m"] < 0.002
     _check_conserved(r)
+
+
+def test_device_plots(runs: dict[str, scenarios.Result], tmp_path) -> None:
+    """Gimbal, wheel, velocity-error and 3-D path figures: non-trivial PNGs; bad input is refused."""
+    from smm_dynamics.exceptions import InvalidParameter
+    from smm_dynamics.viz.plots_antonello_devices import plot_devices
+
+    paths = plot_devices(runs["vscmg"], tmp_path / "dev")
+    assert [p.name for p in paths] == ["gimbals.png", "wheels.png", "velocity_error.png", "path3d.png"]
+    for p in paths:
+        data = p.read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 20_000, p.name
+        assert int.from_bytes(data[16:20], "big") > 500  # width [px]
+    with pytest.raises(InvalidParameter):
+        plot_devices(scenarios.Result(np.zeros(2), {}, kind="cmg_satellite"), tmp_path / "x")
