@@ -45,6 +45,7 @@ RUNS: dict[str, tuple[str, dict[str, Any]]] = {
     "cmg-csa-large": ("titus1998-cmg-csa-large", {"duration": 7.0}),
     "cmg-ssa": ("titus1998-cmg-ssa", {"duration": 11.0}),
     "cmg-rbtc": ("titus1998-cmg-rbtc", {"duration": 4.0}),
+    "a-uncontrolled": ("antonello2019-lemniscate-uncontrolled", {}),
     "a-vscmg": ("antonello2019-lemniscate-vscmg", {}),
     "a-cmg": ("antonello2019-lemniscate-cmg", {}),
     "a-thrusters": ("antonello2019-lemniscate-thrusters", {}),
@@ -713,8 +714,23 @@ def _antonello() -> list[Claim]:
             "below",
             unit="m",
             reason=(
-                "the inverse kinematics is solved offline for the nominal base pose, so the tracking "
-                "error equals the base drift (13 mm)"
+                "joint reference by inverse kinematics for the actual base pose at every step (Eq. 45 "
+                "online, the default); solved offline for the nominal base pose (ik=offline) the error "
+                "equals the base drift, 13 mm"
+            ),
+        ),
+        Claim(
+            f"{A} Sec. VII, Fig. 5",
+            "uncontrolled base lacks tracking accuracy (EE error / thrusters' > 5)",
+            "(figure)",
+            5.0,
+            _ratio("a-uncontrolled", "a-thrusters", "ee_error_max_after_transient_m"),
+            "above",
+            reason=(
+                "with the reference solved for the actual base pose (the reading of Fig. 8) the arm "
+                "compensates the free base (0.9 mm, the base turning 11.7 deg); the offline reading gives "
+                "173 mm as in Fig. 5 but then the VSCMG error is the 13 mm base drift: no one reading of "
+                "Eq. 45 gives both figures"
             ),
         ),
         Claim(
@@ -722,10 +738,14 @@ def _antonello() -> list[Claim]:
             "VSCMG mode differs from CMG mode: wheel speeds change (> 1 rpm)",
             "(modes)",
             1.0,
-            lambda M: float(np.ptp(M["a-vscmg"]["wheel_speed_range_rad_s"])) * 60 / (2 * np.pi),
+            _m("a-vscmg", "wheel_speed_change_max_rpm"),
             "above",
             unit="rpm",
-            reason="with alpha = beta = 1 the wheel speeds change by < 0.01 rpm: numerically the CMG mode",
+            reason=(
+                "weights alpha = (25 deg/s)^2, beta = (700 rpm/s)^2 of Eq. 59 (commands normalised by their "
+                "Table 2 limits; the wheels give 40 % of the torque); alpha = beta = 1 changes the wheel "
+                "speeds by < 0.01 rpm, numerically the CMG mode"
+            ),
         ),
         Claim(
             f"{A} Sec. VII",
