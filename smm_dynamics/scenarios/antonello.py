@@ -1,11 +1,15 @@
 """Antonello, Valverde and Tsiotras (2019), Sec. VII: lemniscate tracking with base actuation modes.
 
 Model ``antonello2019_smm`` (Tables 1-3; readings in ``docs/actuators.md``). The end effector
-tracks ``x = r (1 + cos(zeta t + th)) + x0, y = r sin(zeta t + th) + y0, z = z0`` (the curve as
-printed in Antonello et al., a circle of radius ``r``; Antonello et al. call it a lemniscate) with a constant
-orientation. The joint reference ``theta_d(t)`` is inverse kinematics (Eq. 45) for the nominal
-base pose on a 20 ms grid, differentiated by a cubic spline; the arm runs the computed-torque law
-(Eq. 47) on the coupled floating-base model (:mod:`smm_dynamics.control.computed_torque`).
+tracks, with a constant orientation, the curve as printed (``curve="circle"``):
+``x = r (1 + cos(zeta t + th)) + x0, y = r sin(zeta t + th) + y0, z = z0``, a circle of radius ``r``
+that Antonello et al. call a lemniscate, or (``curve="lemniscate"``) the lemniscate of Gerono with
+``y = r sin(zeta t + th) cos(zeta t + th) + y0`` (:func:`lemniscate`). The joint reference
+``theta_d`` is inverse kinematics (Eq. 45) for the actual base pose at every control step
+(``ik="online"``, :func:`online_reference`), or for the nominal base pose on a 20 ms grid
+differentiated by a cubic spline (``ik="offline"``); the arm runs the computed-torque law (Eq. 47) on
+the coupled floating-base model (:mod:`smm_dynamics.control.computed_torque`). The VSCMG weights of
+Eq. 59 default to the squared Table 2 limits (:func:`vscmg_weights`).
 
 Base modes (Sec. VI): ``uncontrolled``; ``vscmg``, ``cmg``, ``rw`` (attitude by the VSCMG cluster,
 weighted pseudoinverse Eqs. 57-60, Table 2 limits, base free to translate); ``thrusters``
@@ -46,12 +50,16 @@ if TYPE_CHECKING:
 
 __all__ = [
     "BASE",
+    "CURVES",
+    "IK_MODES",
     "MODES",
     "inverse_kinematics",
     "lemniscate",
+    "online_reference",
     "plot_antonello",
     "run_antonello",
     "scenarios",
+    "vscmg_weights",
 ]
 
 MODES = ("uncontrolled", "vscmg", "cmg", "rw", "thrusters", "vscmg-thrusters")
