@@ -124,7 +124,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 
 def _overrides(items: list[str]) -> dict[str, Any]:
-    """``--set KEY=VALUE`` items (VALUE in JSON) as a dict."""
+    """``--set KEY=VALUE`` items (VALUE in JSON, or a bare word taken as a string) as a dict."""
     overrides = {}
     for item in items:
         key, sep, value = item.partition("=")
@@ -133,7 +133,9 @@ def _overrides(items: list[str]) -> dict[str, Any]:
         try:
             overrides[key] = json.loads(value)
         except json.JSONDecodeError:
-            raise InvalidParameter(f"--set {key}", value, "value is not valid JSON") from None
+            if not value.isidentifier():  # a bare word (ik=offline) is a string; the scenario checks it
+                raise InvalidParameter(f"--set {key}", value, "value is not valid JSON") from None
+            overrides[key] = value
     return overrides
 
 

@@ -178,6 +178,23 @@ def test_plots_and_parameter_checks(runs: dict[str, scenarios.Result], tmp_path)
         scenarios.run("antonello2019-lemniscate-rw", mode="jets")
     with pytest.raises(InvalidParameter):
         scenarios.run("antonello2019-lemniscate-rw", k_rate=-1.0)
+    for bad in ({"ik": "sideways"}, {"curve": "spiral"}, {"alpha": -1.0}, {"alpha": 0.0, "beta": 0.0}, {"r": "abc"}):
+        with pytest.raises(InvalidParameter):
+            scenarios.run("antonello2019-lemniscate-vscmg", **bad)
+
+
+def test_cli_takes_bare_words(capsys) -> None:
+    """``--set ik=offline curve=lemniscate`` (bare words are strings; a bad word is refused by name)."""
+    import json
+
+    from smm_dynamics.cli import main
+
+    argv = ["scenario", "antonello2019-lemniscate-vscmg", "--set", "ik=offline", "--set", "curve=lemniscate"]
+    assert main([*argv, "--set", "duration=0.5", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["wheel_speed_change_max_rpm"] > 0
+    assert main([*argv, "--set", "ik=sideways", "--set", "duration=0.5"]) != 0
+    assert "ik" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("mode", ["rw", "cmg", "vscmg-thrusters"])

@@ -247,27 +247,45 @@ def vscmg_weights(p: dict[str, Any]) -> tuple[float, float]:
     return float(alpha), float(beta)
 
 
+_POSITIVE = ("r", "arm_bandwidth", "k_attitude", "k_rate", "k_position", "k_velocity", "max_thrust", "duration",
+             "pwm_period", "pwm_min_pulse", "pwm_resolution", "max_gimbal_rate", "max_wheel_speed",
+             "max_wheel_acceleration")  # fmt: skip
+
+
+def _number(p: dict[str, Any], key: str) -> float:
+    """``p[key]`` as a finite float, else :class:`InvalidParameter` naming the key."""
+    try:
+        x = float(p[key])
+    except (TypeError, ValueError):
+        raise InvalidParameter(key, p[key], "must be a number") from None
+    if not math.isfinite(x):
+        raise InvalidParameter(key, p[key], "must be finite")
+    return x
+
+
 def _check(p: dict[str, Any]) -> str:
     """Validate the scenario parameters once; returns the mode."""
     mode = str(p["mode"])
     if mode not in MODES:
         raise InvalidParameter("mode", mode, f"must be one of {', '.join(MODES)}")
-    dt = float(p["dt"])
+    dt = _number(p, "dt")
     if not 0 < dt <= 0.01:
         raise InvalidParameter("dt", dt, "must be in (0, 0.01] s")
     for key, n in (("origin", 3), ("base_position", 3), ("theta0", 6)):
         if np.shape(p[key]) != (n,):
             raise InvalidParameter(key, p[key], f"must be a list of {n} numbers")
-    for key in ("r", "arm_bandwidth", "k_attitude", "k_rate", "k_position", "k_velocity", "max_thrust", "duration"):
-        if not float(p[key]) > 0:
+    for key in _POSITIVE:
+        if not _number(p, key) > 0:
             raise InvalidParameter(key, p[key], "must be > 0")
+    for key in ("zeta", "theta_in"):
+        _number(p, key)
     for key, allowed in (("ik", IK_MODES), ("curve", CURVES)):
         if p[key] not in allowed:
             raise InvalidParameter(key, p[key], f"must be one of {', '.join(allowed)}")
-    for key in ("alpha", "beta"):
-        if p[key] is not None and not float(p[key]) >= 0:
-            raise InvalidParameter(key, p[key], "must be >= 0 (or None: the squared Table 2 limit)")
-    if p["alpha"] is not None and p["beta"] is not None and float(p["alpha"]) + float(p["beta"]) == 0:
+    weights = [_number(p, k) for k in ("alpha", "beta") if p[k] is not None]
+    if any(w < 0 for w in weights):
+        raise InvalidParameter("alpha/beta", weights, "must be >= 0 (or None: the squared Table 2 limit)")
+    if len(weights) == 2 and sum(weights) == 0:
         raise InvalidParameter("alpha", p["alpha"], "alpha and beta cannot both be zero")
     return mode
 
