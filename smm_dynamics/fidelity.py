@@ -672,7 +672,7 @@ def _antonello() -> list[Claim]:
     A = "Antonello et al."
     return [
         Claim(
-            f"{A} Tables 1, 3",
+            f"{A}, Tables 1, 3",
             "satellite + arm mass",
             "120 + 27.24 kg",
             147.24,
@@ -682,7 +682,7 @@ def _antonello() -> list[Claim]:
             "kg",
         ),
         Claim(
-            f"{A} Sec. VII, Fig. 7",
+            f"{A}, Sec. VII, Fig. 7",
             "base CoM drift with VSCMGs only",
             "+-40 cm",
             0.40,
@@ -697,7 +697,7 @@ def _antonello() -> list[Claim]:
             ),
         ),
         Claim(
-            f"{A} Sec. VII, Fig. 9",
+            f"{A}, Sec. VII, Fig. 9",
             "base CoM error with thrusters",
             "< +-1 cm",
             0.01,
@@ -706,7 +706,7 @@ def _antonello() -> list[Claim]:
             unit="m",
         ),
         Claim(
-            f"{A} Sec. VII, Fig. 8",
+            f"{A}, Sec. VII, Fig. 8",
             "excellent end-effector tracking with VSCMGs",
             "(figure)",
             0.005,
@@ -720,7 +720,7 @@ def _antonello() -> list[Claim]:
             ),
         ),
         Claim(
-            f"{A} Sec. VII, Fig. 5",
+            f"{A}, Sec. VII, Fig. 5",
             "uncontrolled base lacks tracking accuracy (EE error / thrusters' > 5)",
             "(figure)",
             5.0,
@@ -734,7 +734,7 @@ def _antonello() -> list[Claim]:
             ),
         ),
         Claim(
-            f"{A} Sec. V-VI",
+            f"{A}, Sec. V-VI",
             "VSCMG mode differs from CMG mode: wheel speeds change (> 1 rpm)",
             "(modes)",
             1.0,
@@ -748,7 +748,7 @@ def _antonello() -> list[Claim]:
             ),
         ),
         Claim(
-            f"{A} Sec. VII",
+            f"{A}, Sec. VII",
             "wheel idle speed",
             "2500 rpm",
             2500.0,
@@ -758,7 +758,7 @@ def _antonello() -> list[Claim]:
             "rpm",
         ),
         Claim(
-            f"{A} Table 2",
+            f"{A}, Table 2",
             "max gimbal rate (reached in the VSCMG run)",
             "25 deg/s",
             25.0,
