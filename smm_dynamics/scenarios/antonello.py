@@ -131,7 +131,13 @@ def lemniscate(t: np.ndarray, p: dict[str, Any]) -> tuple[np.ndarray, np.ndarray
 
 
 def inverse_kinematics(
-    robot: Any, q: np.ndarray, position: np.ndarray, rotation: np.ndarray | None, *, tol: float = 1e-11
+    robot: Any,
+    q: np.ndarray,
+    position: np.ndarray,
+    rotation: np.ndarray | None,
+    *,
+    tol: float = 1e-11,
+    data: pin.Data | None = None,
 ) -> np.ndarray:
     """Newton inverse kinematics of the end-effector frame for a fixed base (Eq. 45).
 
@@ -141,6 +147,7 @@ def inverse_kinematics(
         position: Desired end-effector position, world [m], (3,).
         rotation: Desired orientation (3, 3), world; None: position only.
         tol: Stop when the error norm is below this [m, rad].
+        data: Optional work buffer of ``robot.model`` (one is created otherwise).
 
     Returns:
         The configuration (nq,).
@@ -148,7 +155,8 @@ def inverse_kinematics(
     Raises:
         SMMError: no convergence in 100 iterations.
     """
-    model, data, fid = robot.model, robot.create_data(), robot.ee_frame_id
+    model, fid = robot.model, robot.ee_frame_id
+    data = robot.create_data() if data is None else data
     q = q.copy()
     for _ in range(100):
         pin.framesForwardKinematics(model, data, q)
@@ -201,7 +209,7 @@ def online_reference(
     x_d, xd_d, xdd_d, R_d = target
     qd = q.copy()
     qd[7:] = seed
-    qd = inverse_kinematics(robot, qd, x_d, R_d, tol=1e-10)
+    qd = inverse_kinematics(robot, qd, x_d, R_d, tol=1e-10, data=data)
     model, fid = robot.model, robot.ee_frame_id
     J = pin.computeFrameJacobian(model, data, qd, fid, pin.LOCAL_WORLD_ALIGNED)
     Jb, Jm = J[:, :6], J[:, 6:]
