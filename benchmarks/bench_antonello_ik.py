@@ -29,7 +29,7 @@ def _cpu(name: str, ik: str) -> tuple[float, float]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default="benchmarks/results/antonello_ik.json")
+    ap.add_argument("--out", default="benchmarks/results_antonello_ik.json")
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args(argv)
     scenarios.run("antonello2019-lemniscate-vscmg", duration=0.5)  # warm-up
