@@ -21,7 +21,8 @@ on the coupled plant :class:`~smm_dynamics.sim.plants.SMMPlant`: the cluster's c
 is evaluated at every RK4 stage in every mode (the wheels spin at 2500 rpm even when idle), gimbal
 and wheel states are integrated with the multibody. The controller (:class:`_Lemniscate`) is
 sampled every step with a zero-order hold; the arm torques use the wrench the actuators apply at
-the sample, so the joint error obeys Eq. 48 up to the hold.
+the sample, so with the offline reference the joint error obeys Eq. 48 up to the hold (online,
+``theta_d`` moves with the base and the end-effector error is ``J_m e`` to first order).
 """
 
 from __future__ import annotations
@@ -302,7 +303,7 @@ class _Lemniscate:
     """The sampled controller of one run: arm computed torque, base law, steering, LP + PWM.
 
     Called by the engine every ``dt`` (zero-order hold), its ``k``-th call at ``t = k dt`` (the
-    joint reference is tabulated on that grid); returns the :class:`SMMInput` of the step. The
+    curve and the offline joint reference are tabulated on that grid); returns the :class:`SMMInput` of the step. The
     gimbal rate servo reaches the steering law's rate at the end of the step with constant
     acceleration (``gamma_ddot = (gamma_dot_c - gamma_dot) / dt``); the arm torques use the wrench
     the actuators apply at the sample (devices' couple with that acceleration, PWM thrust).
