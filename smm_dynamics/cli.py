@@ -124,10 +124,12 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 
 def parse_set(items: Sequence[str]) -> dict[str, Any]:
-    """Scenario overrides from ``--set KEY=VALUE`` items (VALUE in JSON), for ``scenario`` and ``view``.
+    """Scenario overrides from ``--set KEY=VALUE`` items, for ``scenario``, ``sweep`` and ``view``.
+
+    VALUE is JSON, or a bare word (``ik=offline``) taken as a string that the scenario checks.
 
     Raises:
-        InvalidParameter: An item without ``=`` or a key, or a value that is not JSON.
+        InvalidParameter: An item without ``=`` or a key, or a value that is neither JSON nor a bare word.
     """
     overrides = {}
     for item in items:
@@ -137,7 +139,9 @@ def parse_set(items: Sequence[str]) -> dict[str, Any]:
         try:
             overrides[key] = json.loads(value)
         except json.JSONDecodeError:
-            raise InvalidParameter(f"--set {key}", value, "value is not valid JSON") from None
+            if not value.isidentifier():  # a bare word (ik=offline) is a string; the scenario checks it
+                raise InvalidParameter(f"--set {key}", value, "value is not valid JSON") from None
+            overrides[key] = value
     return overrides
 
 

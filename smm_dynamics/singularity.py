@@ -236,7 +236,7 @@ def find_dynamic_singularities(
 
     1. Scan: ``samples`` seeded uniform arm configurations in the joint box
        (see :func:`smm_dynamics.jacobians._args.joint_box`), base at the neutral
-       pose (the singularities do not depend on the base pose, Titus 1998 Eq. 125).
+       pose (the singularities do not depend on the base pose, Titus 1998, Eq. 125).
     2. Refine the ``candidates`` samples of smallest ``sigma_min`` by Gauss-Newton
        with minimum-norm steps on the bordered minors that vanish exactly where
        ``rank J < m`` (``det J`` for a square Jacobian; ``k - m + 1`` minors for

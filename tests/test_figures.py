@@ -39,12 +39,14 @@ def _assert_real_png(path: Path) -> np.ndarray:
 
 
 EXPECTED = {
-    "antonello2019": {"joints.png", "base.png", "tracking.png"},
+    "antonello2019": {
+        "joints.png", "base.png", "tracking.png", "gimbals.png", "wheels.png", "velocity_error.png", "path3d.png",
+    },
     "cmg_fall": {"moments.png", "gimbals.png", "motors.png", "measures.png"},
     "cmg_satellite": {"moments.png", "gimbals.png", "measures.png", "attitude.png"},
     "titus_cmg": {"det_D.png", "end_effector.png", "scale_factors.png"},
     "titus_rmrc": {"path.png", "error.png", "torque.png"},
-}
+}  # fmt: skip
 
 
 def test_every_scenario_kind_has_figures(short_runs: dict[str, Result], tmp_path: Path) -> None:

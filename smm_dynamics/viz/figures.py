@@ -35,7 +35,7 @@ __all__ = ["ARRAYS", "FIGURES", "UnknownFigureKind", "kinds", "plot", "writer"]
 
 #: Figure writer of each ``Result.kind``, as ``"module:function"`` (imported when first used).
 FIGURES: dict[str, str] = {
-    "antonello2019": "smm_dynamics.viz.plots_antonello:plot_antonello",
+    "antonello2019": "smm_dynamics.viz.plots_antonello:plot_run",
     "cmg_fall": "smm_dynamics.viz.plots_cmg:plot_fall",
     "cmg_satellite": "smm_dynamics.viz.plots_cmg:plot_satellite",
     "simulation": "smm_dynamics.viz.plots_simulation:plot_simulation",
@@ -48,6 +48,8 @@ FIGURES: dict[str, str] = {
 ARRAYS: dict[str, tuple[str, ...]] = {
     "antonello2019": (
         "q", "tau_arm", "base_attitude_error", "base_position_error", "ee_position", "ee_desired", "thrust",
+        "gamma", "gamma_dot", "gamma_dot_c", "wheel_speed", "wheel_torque", "gimbal_torque", "ee_velocity",
+        "ee_velocity_desired", "joint_error",
     ),
     "cmg_fall": ("M", "M_ref", "theta", "gamma", "gamma_dot", "gamma_dot_c", "u", "p"),
     "cmg_satellite": ("M_int", "M_ref", "gamma", "gamma_dot", "gamma_dot_c", "attitude_mrp", "omega"),

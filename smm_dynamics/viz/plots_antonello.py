@@ -18,7 +18,7 @@ from smm_dynamics import _io
 if TYPE_CHECKING:
     from smm_dynamics.result import Result
 
-__all__ = ["plot_antonello"]
+__all__ = ["plot_antonello", "plot_run"]
 
 
 def _pyplot() -> Any:
@@ -88,3 +88,23 @@ def plot_antonello(result: Result, directory: str | os.PathLike[str]) -> list[Pa
     if np.any(result["thrust"]):
         save(_thruster_figure(plt, t, result["thrust"]), "thrusters.png")
     return out
+
+
+def plot_run(result: Result, directory: str | os.PathLike[str]) -> list[Path]:
+    """Every figure of an Antonello et al. run: :func:`plot_antonello`'s and the device figures.
+
+    The device figures (:func:`smm_dynamics.viz.plots_antonello_devices.plot_devices`) are
+    ``gimbals.png`` (gimbal angles [deg] and rates [deg/s]), ``wheels.png`` (wheel speeds [rpm] and
+    torques [N m]), ``velocity_error.png`` (end-effector velocity error [mm/s]) and ``path3d.png``
+    (desired vs actual end-effector path in 3-D, inertial axes [m]).
+
+    Args:
+        result: A run of an ``antonello2019-lemniscate-*`` scenario (kind ``"antonello2019"``).
+        directory: Output directory (created if missing).
+
+    Returns:
+        The paths written, :func:`plot_antonello`'s first.
+    """
+    from smm_dynamics.viz.plots_antonello_devices import plot_devices
+
+    return plot_antonello(result, directory) + plot_devices(result, directory)

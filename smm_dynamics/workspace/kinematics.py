@@ -114,9 +114,9 @@ def jacobian_for_mode(
     Args:
         robot: The SpaceManipulator.
         q: Configuration(s), shape (nq,) or (N, nq).
-        mode: ``"free-floating"``: the GJM (Titus 1998 Eq. 122), (m, n_arm).
+        mode: ``"free-floating"``: the GJM (Titus 1998, Eq. 122), (m, n_arm).
             ``"attitude-controlled"``: the whole attitude-controlled Jacobian
-            ``[omega_B, theta_dot]`` (Titus 1998 Eqs. 141-142, 166), (m, k + n_arm): the
+            ``[omega_B, theta_dot]`` (Titus 1998, Eqs. 141-142, 166), (m, k + n_arm): the
             base attitude is a controlled input, as in Sec. 4.6.2, whose rank loss
             happens at isolated arm configurations (for titus_rr all three
             "generalized link" vectors collinear: four points, p. 4.6.2).
