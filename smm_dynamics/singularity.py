@@ -66,19 +66,9 @@ def measures(J: Any, normaliser: Any = None) -> dict[str, Any]:
             or shape (N,) for a stack.
 
     Returns:
-        dict with, each a float or shape (N,):
-
-        * ``sigma_min``: smallest of the ``min(m, n)`` singular values (for a wide
-          Jacobian: ``sqrt(lambda_min(J J^T))``, zero exactly at rank loss of the
-          task space), by :func:`smm_dynamics.workspace.measure.sigma_min`, the
-          measure of the workspace maps and :func:`dynamic_singularity_measure`;
-        * ``manipulability``: ``sqrt(det(J J^T))`` = product of the singular values
-          for ``m <= n`` (Yoshikawa); for a tall Jacobian ``sqrt(det(J^T J))``;
-        * ``condition``: ``sigma_max / sigma_min`` (``inf`` at a singularity);
-        * ``singular_values``: all singular values, descending, shape (min(m, n),)
-          or (N, min(m, n));
-        * ``normalised_product`` (only with ``normaliser``): product of the
-          singular values divided by ``normaliser`` (Eq. 280).
+        The measures above, by name (``sigma_min`` by
+        :func:`smm_dynamics.workspace.measure.sigma_min`, the measure of the workspace maps
+        and :func:`dynamic_singularity_measure`).
 
     Raises:
         ShapeError: ``J`` is not 2-D or 3-D.
