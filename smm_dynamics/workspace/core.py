@@ -37,7 +37,8 @@ import numpy as np
 
 from smm_dynamics.exceptions import InvalidModel, InvalidParameter
 from smm_dynamics.workspace import intervals as iv
-from smm_dynamics.workspace.kinematics import base_dim, evaluate, task_dim
+from smm_dynamics.workspace.arms import ArmSelection, Held, select_arm
+from smm_dynamics.workspace.kinematics import Spec, base_dim, evaluate, task_dim
 from smm_dynamics.workspace.measure import MAP_MODES, MODES, check_mode, sigma_min
 from smm_dynamics.workspace.parallel import Execution, Progress, connect, evaluate_samples
 from smm_dynamics.workspace.refine import SIGMA_TOL, Search, polish_extreme
@@ -88,8 +89,16 @@ def workspace_map(
     progress: bool = True,
     samples: int | None = None,
     memory_budget: float | None = None,
+    ee_frame: str | None = None,
+    held: Held = None,
 ) -> WorkspaceMap:
     """Map the reachable workspace, PDW and PIW of an SMM over its arm joint space.
+
+    On a multi-arm SMM the map is of one arm, the one carrying ``ee_frame``
+    (its joints: those supporting that frame); every other arm joint is held
+    fixed at ``held`` and moves with the base, counted in the system's mass,
+    CoM and inertia. The mapped Jacobian is that arm's columns of the
+    full-system one for ``ee_frame`` (the other arms' rates zero).
 
     Args:
         robot: A SpaceManipulator, or a bundled model name / URDF path for ``smm.load``.
@@ -109,6 +118,9 @@ def workspace_map(
         samples: Force a Sobol design with this many samples.
         memory_budget: Memory the sample arrays may take [bytes]; default
             ``$SMM_MEMORY_BUDGET`` or half the memory available (checked before any work).
+        ee_frame: End effector whose arm is mapped; default ``robot.ee_frame`` (the first).
+        held: Positions of the other arms' joints [rad or m]: ``{joint name: value}``
+            (the rest neutral) or a full configuration q (nq,); default the neutral configuration.
 
     Returns:
         The :class:`WorkspaceMap`. Identical for any ``workers``/``scheduler``.
@@ -117,40 +129,51 @@ def workspace_map(
         UnknownModel: ``robot`` names no model.
         NoActuatedJoint: The model has no arm joint.
         InvalidModel: An arm joint has more than one coordinate.
-        UnknownJoint: A limit names a joint that is not an arm joint.
-        InvalidParameter: Bad mode, resolution, samples, workers, scheduler
+        UnknownFrame: ``ee_frame`` is not a frame of the model.
+        UnknownJoint: A limit names a joint that is not a mapped arm joint, or
+            ``held`` one that is not an arm joint.
+        InvalidParameter: ``held`` names a mapped joint or a value outside its limits;
+            bad mode, resolution, samples, workers, scheduler
             (including an address no Dask scheduler answers at within 10 s) or
             limits (all checked before any work starts).
         ResourceLimit: The map would exceed the memory budget.
     """
     t0 = time.perf_counter()
     robot = _check_inputs(robot, mode, workers, scheduler)
-    lower, upper = resolve_limits(robot, joint_limits)
-    design = make_design(robot, lower, upper, resolution, samples, memory_budget)
+    arm = select_arm(robot, ee_frame, held)
+    cols = None if arm is None else arm.columns
+    lower, upper = resolve_limits(robot, joint_limits, cols)
+    design = make_design(robot, lower, upper, resolution, samples, memory_budget, cols)
+    spec: str | Spec = mode if arm is None else Spec(mode, "position", arm.ee_frame, arm)
     if not isinstance(scheduler, str):
-        return _compute(robot, design, mode, Execution(workers, scheduler, progress), t0, resolution)
+        return _compute(robot, design, spec, Execution(workers, scheduler, progress), t0, resolution)
     client = connect(scheduler)  # once for all stages; an unreachable address fails here, before any work
     try:
-        return _compute(robot, design, mode, Execution(workers, client, progress, scheduler), t0, resolution)
+        return _compute(robot, design, spec, Execution(workers, client, progress, scheduler), t0, resolution)
     finally:
         client.close()
 
 
 def _compute(
-    robot: SpaceManipulator, design: Design, mode: str, run: Execution, t0: float, resolution: int
+    robot: SpaceManipulator, design: Design, spec: str | Spec, run: Execution, t0: float, resolution: int
 ) -> WorkspaceMap:
-    """The map on a checked design (see :func:`workspace_map`), run as ``run`` says; ``t0``: start [s]."""
+    """The map on a checked design (see :func:`workspace_map`), run as ``run`` says; ``t0``: start [s].
+
+    ``spec``: the mode name (every arm joint mapped) or a :class:`Spec` with the mapped arm.
+    """
     workers, scheduler, progress = run.workers, run.scheduler, run.progress
+    mode, arm = (spec, None) if isinstance(spec, str) else (spec.mode, spec.arm)
+    joints = list(robot.arm_joints) if arm is None else [robot.arm_joints[i] for i in arm.columns]
     periodic = np.array(design.periodic)
     lo, hi = np.array(design.lower), np.array(design.upper)
-    search = Search(robot, mode, lo, hi, periodic)
+    search = Search(robot, spec, lo, hi, periodic)
 
     pts = points(design, 0, design.size) if design.kind == "sobol" else None
     bar = Progress(design.size, label=f"{robot.name} map", enabled=progress)
     t1 = time.perf_counter()
     try:
         sig, rad, det = evaluate_samples(
-            robot, design, mode, pts=pts, workers=workers, scheduler=scheduler, progress=bar
+            robot, design, spec, pts=pts, workers=workers, scheduler=scheduler, progress=bar
         )
     finally:
         bar.close()
@@ -161,7 +184,7 @@ def _compute(
     t_eval = time.perf_counter() - t1
 
     m = task_dim(robot)
-    k = robot.n_arm + (base_dim(robot) if mode == "attitude-controlled" else 0)
+    k = len(joints) + (base_dim(robot) if mode == "attitude-controlled" else 0)
     codim = k - m + 1
     if design.kind == "grid":
         sig_g, det_g = sig.reshape(design.shape), det.reshape(design.shape)
@@ -169,7 +192,7 @@ def _compute(
     else:
         sing, seeds = singular_from_samples(search, pts, sig, run)
     sing = canonical(sing, lo, periodic)
-    J, rho = evaluate(robot, sing, mode) if len(sing) else (None, np.zeros((0, 3)))
+    J, rho = evaluate(robot, sing, spec) if len(sing) else (None, np.zeros((0, 3)))
     s_sig = sigma_min(J) if len(sing) else np.zeros(0)
     s_rad = np.linalg.norm(rho, axis=1)
     comp = components(sing, design)
@@ -235,7 +258,7 @@ def _compute(
     dim = 2 if robot.planar else 3
     frac = iv.fraction([b for b in pdw if b[1] > b[0]], reachable, dim)
     order = np.argsort([b[0] for b in bands]) if bands else np.zeros(0, dtype=int)
-    bc = np.array([np.stack(band_cfg[i]) for i in order]) if bands else np.zeros((0, 2, robot.n_arm))
+    bc = np.array([np.stack(band_cfg[i]) for i in order]) if bands else np.zeros((0, 2, len(joints)))
     info = {
         "resolution": int(resolution),
         "n_samples": int(design.size),
@@ -248,13 +271,15 @@ def _compute(
         "evaluation_seconds": t_eval,
         "total_seconds": time.perf_counter() - t0,
         "configurations_per_second": design.size / t_eval if t_eval > 0 else None,
+        "ee_frame": robot.ee_frame if arm is None else arm.ee_frame,
+        "held": {} if arm is None else _held_joints(robot, arm),
     }
     return WorkspaceMap(
         model=robot.name,
         mode=mode,
         planar=bool(robot.planar),
-        joint_names=[j.name for j in robot.arm_joints],
-        joint_types=[j.type for j in robot.arm_joints],
+        joint_names=[j.name for j in joints],
+        joint_types=[j.type for j in joints],
         lower=lo,
         upper=hi,
         periodic=periodic,
@@ -286,6 +311,12 @@ class _Notes:
         el = time.perf_counter() - self.t0
         if self.enabled and el >= self.delay:
             print(f"  {el:7.1f} s  {text}", file=sys.stderr, flush=True)
+
+
+def _held_joints(robot: SpaceManipulator, arm: ArmSelection) -> dict[str, float]:
+    """``{joint name: held position}`` [rad or m] of the arm joints the map does not sweep."""
+    mapped = set(arm.columns)
+    return {j.name: arm.held[i] for i, j in enumerate(robot.arm_joints) if i not in mapped}
 
 
 def _sample(design: Design, pts: np.ndarray | None, i: int) -> np.ndarray:

@@ -43,6 +43,8 @@ from smm_dynamics.jacobians._batch import CHUNK, collect_centroidal
 from smm_dynamics.jacobians._core import generalized_from
 from smm_dynamics.jacobians._frames import Frames
 from smm_dynamics.jacobians.derivatives import gjm_and_derivative, stack_derivatives
+from smm_dynamics.model.space_manipulator import frame_id
+from smm_dynamics.workspace.arms import ArmSelection
 from smm_dynamics.workspace.measure import MODES, check_mode
 
 if TYPE_CHECKING:
@@ -77,16 +79,19 @@ class Spec:
         mode: One of :data:`~smm_dynamics.workspace.measure.MODES`.
         task: ``"position"`` (2 rows planar, 3 spatial) or ``"pose"``.
         ee_frame: Frame name or names (stacked rows), None for the robot's end effector.
+        arm: The mapped arm of a multi-arm SMM (its joints the coordinates, the others
+            held; :mod:`~smm_dynamics.workspace.arms`), None: every arm joint.
     """
 
     mode: str = "free-floating"
     task: str = "position"
     ee_frame: Frames = None
+    arm: ArmSelection | None = None
 
     @property
     def analytic(self) -> bool:
         """Position rows of the robot's end effector: Pinocchio's centroidal map and its time variations."""
-        return self.task == "position" and self.ee_frame is None
+        return self.task == "position" and self.ee_frame is None and self.arm is None
 
 
 def as_spec(mode: str | Spec) -> Spec:
@@ -168,20 +173,21 @@ def configurations(robot: Any, theta: np.ndarray) -> np.ndarray:
     return Q
 
 
-def ee_offsets(robot: Any, Q: np.ndarray, data: pin.Data | None = None) -> np.ndarray:
+def ee_offsets(robot: Any, Q: np.ndarray, data: pin.Data | None = None, frame: int | None = None) -> np.ndarray:
     """End-effector frame origin relative to the system centre of mass, world axes [m].
 
     Args:
         robot: The SpaceManipulator.
         Q: Configurations, shape (N, nq).
         data: Optional Pinocchio work buffer.
+        frame: Pinocchio frame index of the end effector; None: ``robot.ee_frame_id``.
 
     Returns:
         ``rho = p_ee - c``, shape (N, 3) (z = 0 for planar models).
     """
     model = robot.model
     data = data if data is not None else robot.create_data()
-    fid = robot.ee_frame_id
+    fid = robot.ee_frame_id if frame is None else frame
     com, ufp = pin.centerOfMass, pin.updateFramePlacement
     out: list[np.ndarray] = []
     push = out.append
@@ -249,11 +255,14 @@ def evaluate(robot: Any, theta: np.ndarray, mode: str | Spec = "free-floating") 
         base-rate columns of the same Jacobians (no second kinematic pass).
     """
     spec = as_spec(mode)
+    if spec.arm is not None:
+        return _arm_block(robot, theta, spec)
     Q = configurations(robot, theta)
     data = robot.create_data()
     if not spec.analytic:
         J = jacobian_for_mode(robot, Q, mode=spec.mode, task=spec.task, ee_frame=spec.ee_frame, data=data)
-        return J, ee_offsets(robot, Q, data)
+        fid = frame_id(robot.model, spec.ee_frame) if isinstance(spec.ee_frame, str) else None
+        return J, ee_offsets(robot, Q, data, fid)
     if spec.mode != "free-floating":  # the base-rate columns hold rho: no second kinematic pass
         J = attitude_controlled_jacobian(robot, Q, data=data)
         k = base_dim(robot) if spec.mode == "attitude-held" else 0
@@ -263,6 +272,21 @@ def evaluate(robot: Any, theta: np.ndarray, mode: str | Spec = "free-floating") 
         return _free_floating_block(robot, Q, data)
     parts = [_free_floating_block(robot, Q[s : s + CHUNK], data) for s in range(0, Q.shape[0], CHUNK)]
     return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+
+
+def _arm_block(robot: Any, theta: np.ndarray, spec: Spec) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`evaluate` for one arm of a multi-arm SMM, the other arms held (``spec.arm`` set).
+
+    The other arms' rates are zero, so the Jacobian is the mapped arm's columns
+    (after any base-rate columns) of the full-system one for ``spec.arm.ee_frame``.
+    """
+    arm = spec.arm
+    Q = configurations(robot, arm.expand(theta))
+    data = robot.create_data()
+    J = jacobian_for_mode(robot, Q, mode=spec.mode, task=spec.task, ee_frame=arm.ee_frame, data=data)
+    k = base_dim(robot) if spec.mode == "attitude-controlled" else 0
+    rho = ee_offsets(robot, Q, data, frame_id(robot.model, arm.ee_frame))
+    return J[..., arm.jacobian_columns(k)], rho
 
 
 def linearise(

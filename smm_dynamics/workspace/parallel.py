@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from smm_dynamics.exceptions import InvalidParameter
-from smm_dynamics.workspace.kinematics import evaluate, signed_det
+from smm_dynamics.workspace.kinematics import Spec, evaluate, signed_det
 from smm_dynamics.workspace.measure import sigma_min
 from smm_dynamics.workspace.sampling import Design, points
 
@@ -58,7 +58,7 @@ BLOCK = 4096
 
 
 def evaluate_chunk(
-    robot: SpaceManipulator, design: Design, start: int, stop: int, mode: str, pts: np.ndarray | None = None
+    robot: SpaceManipulator, design: Design, start: int, stop: int, mode: str | Spec, pts: np.ndarray | None = None
 ) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
     """Evaluate samples ``start..stop-1``: smallest singular value, end-effector radius, determinant.
 
@@ -69,7 +69,7 @@ def evaluate_chunk(
         design: The sample design.
         start: First sample index.
         stop: One past the last sample index.
-        mode: ``"free-floating"`` or ``"attitude-controlled"``.
+        mode: A mode name or a :class:`~smm_dynamics.workspace.kinematics.Spec` (e.g. one arm of several).
         pts: The samples themselves (stop - start, n) for designs that are not
             generated from indices (Sobol), else None.
 
@@ -347,7 +347,7 @@ def default_workers() -> int:
 def evaluate_samples(
     robot: SpaceManipulator,
     design: Design,
-    mode: str,
+    mode: str | Spec,
     *,
     pts: np.ndarray | None = None,
     workers: int | None = None,
@@ -433,7 +433,7 @@ def _run_dask(
     scheduler: Any,
     robot: SpaceManipulator,
     design: Design,
-    mode: str,
+    mode: str | Spec,
     chunks: list[tuple[int, int]],
     arg: Callable[[int, int], np.ndarray | None],
     store: Callable[[Any], None],

@@ -87,25 +87,29 @@ class Design:
         return np.where(self.periodic, (hi - lo) / k, (hi - lo) / np.maximum(k - 1, 1))
 
 
-def resolve_limits(robot: SpaceManipulator, joint_limits: Mapping[str, Any] | None) -> tuple[np.ndarray, np.ndarray]:
-    """Effective sampled range of every arm coordinate.
+def resolve_limits(
+    robot: SpaceManipulator, joint_limits: Mapping[str, Any] | None, columns: tuple[int, ...] | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Effective sampled range of every mapped arm coordinate.
 
     Args:
         robot: The SpaceManipulator.
         joint_limits: ``{joint_name: (lower, upper)}`` [rad or m], or None. Each
             must be finite, ``lower < upper`` and within the model's own limits.
+        columns: Indices into ``robot.arm_joints`` of the mapped joints (one arm of
+            several); None: every arm joint.
 
     Returns:
-        ``(lower, upper)``, each (n_arm,): user limits where given, else the
+        ``(lower, upper)``, each (n,) for the n mapped joints: user limits where given, else the
         model's; an unlimited revolute joint gets ``[-pi, pi)``.
 
     Raises:
         NoActuatedJoint: The model has no arm joint.
-        UnknownJoint: A limit names a joint that is not an arm joint.
+        UnknownJoint: A limit names a joint that is not a mapped arm joint.
         InvalidParameter: Malformed, inverted, non-finite or out-of-range limits,
             or a prismatic joint without finite limits.
     """
-    joints = list(robot.arm_joints)
+    joints = list(robot.arm_joints) if columns is None else [robot.arm_joints[i] for i in columns]
     if not joints or robot.n_arm == 0:
         raise NoActuatedJoint(robot.name)
     names = [j.name for j in joints]
@@ -179,6 +183,7 @@ def make_design(
     resolution: int,
     samples: int | None = None,
     budget: float | None = None,
+    columns: tuple[int, ...] | None = None,
 ) -> Design:
     """The sample design for the given ranges.
 
@@ -190,6 +195,7 @@ def make_design(
             coordinates the Sobol set has ``resolution ** 3`` points unless ``samples`` is given.
         samples: Number of Sobol samples (forces a Sobol design), or None.
         budget: Memory the sample arrays may take [bytes]; see :func:`memory_budget`.
+        columns: Indices into ``robot.arm_joints`` of the mapped joints; None: every arm joint.
 
     Raises:
         InvalidParameter: ``resolution`` < 2 or not an integer, ``samples`` < 2
@@ -201,9 +207,10 @@ def make_design(
     if resolution < 2:
         raise InvalidParameter("resolution", resolution, "must be at least 2 points per axis")
     n = len(lower)
+    joints = robot.arm_joints if columns is None else [robot.arm_joints[i] for i in columns]
     periodic = tuple(
         bool(j.type == "revolute" and (hi - lo) >= TWO_PI - 1e-9)
-        for j, lo, hi in zip(robot.arm_joints, lower, upper, strict=True)
+        for j, lo, hi in zip(joints, lower, upper, strict=True)
     )
     up = tuple(float(lo + TWO_PI) if per else float(hi) for lo, hi, per in zip(lower, upper, periodic, strict=True))
     if samples is None and n <= MAX_GRID_DIM:
