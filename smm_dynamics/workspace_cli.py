@@ -1,13 +1,18 @@
 """The ``smm map`` subcommand: workspace / PDW / PIW map of a model, written to a folder.
 
 ``smm map MODEL [--resolution N] [--mode free-floating|attitude-controlled]
-[--limit JOINT=LO:HI ...] [--workers K] [--scheduler ADDRESS] [--out DIR] [--json]``
+[--limit JOINT=LO:HI ...] [--ee-frame FRAME] [--hold JOINT=VALUE ...] [--workers K]
+[--scheduler ADDRESS] [--out DIR] [--json]``
+
+On a multi-arm model ``--ee-frame`` picks the arm mapped (default the first end
+effector); the other arms are held at ``--hold`` values (default neutral).
 
 Writes into ``DIR`` (default ``map-MODEL``): ``map.npz`` (reload with
 ``smm.WorkspaceMap.load``), the PNG figures, and ``summary.json`` last; each
 file atomically, and nothing at all before the computation has finished, so an
 interrupted run leaves no half-written output. Limits are in radians (metres for
-prismatic joints) and accept ``pi`` expressions: ``--limit joint1=-pi/2:pi/2``.
+prismatic joints) and accept ``pi`` expressions: ``--limit joint1=-pi/2:pi/2``,
+``--hold right_elbow_joint=pi/4``.
 """
 
 from __future__ import annotations
@@ -33,7 +38,7 @@ from smm_dynamics.exceptions import InvalidParameter, OutputError
 if TYPE_CHECKING:
     from smm_dynamics.workspace.result import WorkspaceMap
 
-__all__ = ["add_map_parser", "parse_limit", "run_map"]
+__all__ = ["add_map_parser", "parse_hold", "parse_limit", "run_map"]
 
 _OPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, ast.Div: operator.truediv}
 
@@ -102,6 +107,21 @@ def parse_limit(text: str) -> tuple[str, tuple[float, float]]:
     return name.strip(), (_number(lo), _number(hi))
 
 
+def parse_hold(text: str) -> tuple[str, float]:
+    """Parse ``JOINT=VALUE`` into ``(joint, value)`` [rad or m]; ``pi`` expressions allowed.
+
+    Raises:
+        InvalidParameter: Malformed text.
+    """
+    if not isinstance(text, str) or "=" not in text:
+        raise InvalidParameter("--hold", text, "expected JOINT=VALUE, e.g. right_elbow_joint=pi/4")
+    name, value = text.split("=", 1)
+    try:
+        return name.strip(), _number(value)
+    except InvalidParameter as exc:  # _number names --limit
+        raise InvalidParameter("--hold", text, exc.reason) from None
+
+
 def add_map_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Add the ``map`` subcommand to an argparse subparsers object; returns its parser."""
     p = subparsers.add_parser(
@@ -115,6 +135,10 @@ def add_map_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--mode", choices=("free-floating", "attitude-controlled"), default="free-floating")
     p.add_argument(
         "--limit", action="append", default=[], metavar="JOINT=LO:HI", help="joint limit [rad or m]; repeatable"
+    )
+    p.add_argument("--ee-frame", default=None, metavar="FRAME", help="end effector whose arm is mapped")
+    p.add_argument(
+        "--hold", action="append", default=[], metavar="JOINT=VALUE", help="held joint of another arm; repeatable"
     )
     p.add_argument("--workers", type=_ascii_int, default=None, help="local worker processes (default: all cores)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="Dask scheduler address (tcp://host:8786)")
@@ -378,6 +402,7 @@ def _run_map(args: argparse.Namespace) -> int:
     for text in args.limit or []:
         name, rng = parse_limit(text)
         limits[name] = rng
+    held = dict(parse_hold(text) for text in getattr(args, "hold", None) or [])
     robot = load(args.model)
     out = Path(args.out) if args.out else Path(f"map-{Path(str(args.model)).stem}")
     check_output_folder(out)  # before any work
@@ -392,6 +417,8 @@ def _run_map(args: argparse.Namespace) -> int:
         scheduler=args.scheduler,
         progress=not args.json or sys.stderr.isatty(),
         memory_budget=_budget(args),
+        ee_frame=getattr(args, "ee_frame", None),
+        held=held or None,
     )
     written, summary = _write_outputs(wmap, out, plots=not args.no_plots)
     if args.json:
@@ -399,6 +426,8 @@ def _run_map(args: argparse.Namespace) -> int:
         return 0
     kind = "area" if wmap.planar else "volume"
     print(f"model        {wmap.model}   ({wmap.mode})")
+    if wmap.info.get("held"):
+        print(f"arm          {wmap.info['ee_frame']}: {len(wmap.joint_names)} joints; {len(wmap.info['held'])} held")
     print(
         f"samples      {summary['n_samples']} ({wmap.kind}) in {wmap.info['evaluation_seconds']:.2f} s "
         f"({wmap.info['configurations_per_second']:.3g} configurations/s), total {wmap.info['total_seconds']:.2f} s"
