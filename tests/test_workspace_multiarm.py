@@ -194,3 +194,31 @@ def test_cli_maps_the_chosen_arm_with_held_joints(dual, tmp_path, capsys):
     np.testing.assert_allclose(np.array(summary["pdw"]), np.array(ref.pdw), rtol=0, atol=1e-12)
     with pytest.raises(InvalidParameter, match="--hold"):
         run_map(p.parse_args(["map", "dual_ur5_on_satellite", "--hold", "left_elbow_joint"]))
+
+
+def test_mapped_gjm_is_the_free_floating_motion_with_the_other_arm_held(dual):
+    """Central differences of the zero-momentum motion (other arm's rates zero) against the mapped GJM."""
+    from smm_dynamics.model.space_manipulator import frame_id
+    from smm_dynamics.momentum import free_floating_velocity
+
+    rng = np.random.default_rng(3)
+    arm = select_arm(dual, "right_tool0", _q_held(dual, HELD))
+    model, data, fid = dual.model, dual.create_data(), frame_id(dual.model, "right_tool0")
+    th = rng.uniform(-np.pi, np.pi, size=(3, len(arm.columns)))
+    G, _ = evaluate(dual, th, Spec("free-floating", "position", "right_tool0", arm))
+    h = 1e-6
+    for k in range(3):
+        q = configurations(dual, arm.expand(th[k : k + 1]))[0]
+        rate = np.zeros(dual.n_arm)
+        rate[list(arm.columns)] = rng.standard_normal(len(arm.columns))
+        v = free_floating_velocity(dual, q, rate, data=data)
+        pin.computeCentroidalMomentum(model, data, q, v)
+        assert np.linalg.norm(data.hg.vector) < 1e-10 * dual.total_mass  # bodies' momentum zero
+        ends = []
+        for s in (1.0, -1.0):
+            qs = pin.integrate(model, q, s * h * v)
+            pin.framesForwardKinematics(model, data, qs)
+            ends.append((data.oMf[fid].translation.copy(), pin.centerOfMass(model, data, qs).copy()))
+        x_dot = (ends[0][0] - ends[1][0]) / (2 * h)
+        np.testing.assert_allclose(x_dot, G[k] @ rate[list(arm.columns)], rtol=0, atol=1e-7)
+        np.testing.assert_allclose((ends[0][1] - ends[1][1]) / (2 * h), 0.0, atol=1e-8)  # CoM at rest
