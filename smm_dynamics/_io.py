@@ -3,6 +3,13 @@
 Every file the toolkit writes goes through these helpers: the content is
 written to a temporary file in the destination folder, flushed, and renamed
 over the destination, so an interrupted run never leaves a half-written file.
+
+Folder rule: only the final folder is ever created. A file goes into an existing
+folder, or into a new folder whose own parent exists (``Result.save("run1")``
+creates ``run1``); a missing grandparent (``/nonexistent/dir/x.html``) is refused,
+never created: it is far more often a typo than a request. The ``smm`` options that
+name a file (``--html``, ``bench --out``) are stricter, :func:`check_file_path`:
+the file's folder must exist. Nothing but a regular file is replaced.
 """
 
 from __future__ import annotations
@@ -21,7 +28,18 @@ import numpy as np
 
 from smm_dynamics.exceptions import OutputError
 
-__all__ = ["atomic_write", "check_destination", "save_figure", "write_bytes", "write_json", "write_npz", "write_text"]
+__all__ = [
+    "atomic_write",
+    "check_destination",
+    "check_file_path",
+    "check_folder_path",
+    "make_folder",
+    "save_figure",
+    "write_bytes",
+    "write_json",
+    "write_npz",
+    "write_text",
+]
 
 
 def _read_umask() -> int:
@@ -72,12 +90,88 @@ def check_destination(dest: Path) -> None:
     raise OutputError(str(dest), f"it is {kind}; only regular files or new paths are written")
 
 
+def _as_path(path: Any, what: str) -> Path:
+    if not isinstance(path, (str, os.PathLike)) or isinstance(os.fspath(path), bytes) or not os.fspath(path):
+        raise OutputError(repr(path), f"{what} must be a non-empty str or os.PathLike")
+    return Path(path)
+
+
+def _check_parent_folder(parent: Path, dest: Path) -> None:
+    """Refuse ``dest`` unless ``parent`` is an existing, writable folder."""
+    try:
+        st = os.stat(parent)
+    except FileNotFoundError:
+        raise OutputError(str(dest), f"the folder {parent} does not exist (only the final folder is created)") from None
+    except OSError as exc:
+        raise OutputError(str(dest), exc.strerror or str(exc)) from None
+    if not stat.S_ISDIR(st.st_mode):
+        raise OutputError(str(dest), f"{parent} is not a folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise OutputError(str(dest), f"the folder {parent} is not writable")
+
+
+def check_file_path(path: str | os.PathLike[str]) -> Path:
+    """Check, before any work, a file the user named: new or a regular file, in an existing writable folder.
+
+    Raises:
+        OutputError: Naming the path: not a path, a folder, device node, FIFO,
+            socket or symbolic link, or its folder is missing, not a folder or not writable.
+    """
+    dest = _as_path(path, "the output file")
+    check_destination(dest)
+    _check_parent_folder(dest.parent, dest)
+    return dest
+
+
+def check_folder_path(path: str | os.PathLike[str]) -> Path:
+    """Check, before any work, an output folder: an existing writable folder, or new with an existing parent.
+
+    Raises:
+        OutputError: Naming the path: not a path, a file (or device node, FIFO,
+            socket, symbolic link) is in the way, or the folder (or, if it is new,
+            its parent) is missing, not a folder or not writable.
+    """
+    d = _as_path(path, "the output folder")
+    try:
+        st = os.stat(d)  # a symbolic link to a folder is a folder to write into
+    except FileNotFoundError:
+        if os.path.lexists(d):
+            raise OutputError(str(d), "it is a dangling symbolic link") from None
+        _check_parent_folder(d.parent, d)
+        return d
+    except OSError as exc:
+        raise OutputError(str(d), exc.strerror or str(exc)) from None
+    if not stat.S_ISDIR(st.st_mode):
+        check_destination(d)  # names a device, FIFO, socket or link
+        raise OutputError(str(d), "a file is in the way; a folder is expected")
+    if not os.access(d, os.W_OK | os.X_OK):
+        raise OutputError(str(d), "the folder is not writable")
+    return d
+
+
+def make_folder(path: str | os.PathLike[str]) -> Path:
+    """Create the output folder ``path`` if missing (one level only: its parent must exist).
+
+    Raises:
+        OutputError: As :func:`check_folder_path`, or the folder cannot be created.
+    """
+    d = check_folder_path(path)
+    try:
+        os.mkdir(d)
+    except FileExistsError:
+        check_folder_path(d)  # created meanwhile: fine if it is a folder
+    except OSError as exc:
+        raise OutputError(str(d), exc.strerror or str(exc)) from None
+    return d
+
+
 def atomic_write(path: str | os.PathLike[str], writer: Callable[[IO[bytes]], None]) -> Path:
     """Write a file atomically.
 
     Args:
-        path: Destination path; its parent folder is created if missing. It must
-            be new or a regular file (never a folder, symbolic link, device node, FIFO or socket).
+        path: Destination path. It must be new or a regular file (never a folder,
+            symbolic link, device node, FIFO or socket); its folder is created if
+            missing, but only if that folder's parent exists (:func:`make_folder`).
         writer: Called with a binary file object open on a temporary file in the
             destination folder; it writes the whole content.
 
@@ -85,17 +179,15 @@ def atomic_write(path: str | os.PathLike[str], writer: Callable[[IO[bytes]], Non
         The destination path.
 
     Raises:
-        OutputError: The folder cannot be created (e.g. a file is in the way),
-            the destination is not a regular file, or writing fails (no space
+        OutputError: The folder cannot be created (a file is in the way, its
+            parent is missing), the destination is not a regular file, or writing fails (no space
             left, no permission, read-only file system); the previous file is kept.
     """
-    dest = Path(path)
+    dest = _as_path(path, "the output file")
+    check_destination(dest)
+    make_folder(dest.parent)
     try:
-        dest.parent.mkdir(parents=True, exist_ok=True)
-        check_destination(dest)
         fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent)
-    except OutputError:
-        raise
     except OSError as exc:
         raise OutputError(str(dest), exc.strerror or str(exc)) from None
     try:

@@ -221,9 +221,14 @@ def _rounds(
     return {k: {"median_us": statistics.median(v), "min_us": min(v), "rounds": rounds} for k, v in samples.items()}
 
 
-def _positive_int(name: str, value: Any) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise InvalidParameter(name, value, "must be an integer >= 1")
+#: Bounds of :func:`bench_dynamics` arguments: a few minutes of timing and about 50 MB of states at most.
+MAX_REPEAT = 1000
+MAX_BATCH = 100_000
+
+
+def _bounded_int(name: str, value: Any, low: int, high: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not low <= value <= high:
+        raise InvalidParameter(name, value, f"must be an integer in [{low}, {high:,}]")
     return int(value)
 
 
@@ -258,13 +263,14 @@ def bench_dynamics(
         ``goal_ratio``), and ``machine`` (versions, processor, load average).
 
     Raises:
-        InvalidParameter: ``repeat`` < 1, ``batch`` < 0 or bad ``threads``.
+        InvalidParameter: ``repeat`` not in [1, :data:`MAX_REPEAT`], ``batch`` not in
+            [0, :data:`MAX_BATCH`], or bad ``threads``.
     """
     import smm_dynamics as smm
     from smm_dynamics.dynamics import check_threads
 
-    repeat = _positive_int("repeat", repeat)
-    batch = 0 if batch == 0 else _positive_int("batch", batch)
+    repeat = _bounded_int("repeat", repeat, 1, MAX_REPEAT)
+    batch = _bounded_int("batch", batch, 0, MAX_BATCH)
     threads = tuple(check_threads(t) for t in threads)
     robot = smm.load(model)
     rng = np.random.default_rng(seed)

@@ -108,17 +108,19 @@ def _cmd_info(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from smm_dynamics._io import write_json
+    from smm_dynamics._io import check_file_path, write_json
     from smm_dynamics.bench import bench_dynamics, format_table
 
+    if args.out is not None:
+        check_file_path(args.out)  # before any work
     res = bench_dynamics(args.model, repeat=args.repeat, batch=args.batch, threads=tuple(args.threads))
-    if args.out:
+    if args.out is not None:
         write_json(args.out, res)
     if args.json:
         print(json.dumps(res, indent=2))
     else:
         print(format_table(res))
-        if args.out:
+        if args.out is not None:
             print(f"written to {args.out}")
     return 0
 
@@ -146,8 +148,11 @@ def parse_set(items: Sequence[str]) -> dict[str, Any]:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
+    from smm_dynamics._io import check_folder_path
     from smm_dynamics.sweep import parse_axis, sweep
 
+    if args.out is not None:
+        check_folder_path(args.out)  # before any work
     res = sweep(
         args.scenario,
         [parse_axis(p) for p in args.param],
@@ -157,7 +162,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         workers=args.workers,
         scheduler=args.scheduler,
     )
-    written = res.save(args.out) if args.out else []
+    written = res.save(args.out) if args.out is not None else []
     if args.json:
         print(json.dumps(res.to_json(), indent=2))
     else:
@@ -169,16 +174,19 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 def _cmd_scenario(args: argparse.Namespace) -> int:
     from smm_dynamics import scenarios
+    from smm_dynamics._io import check_folder_path
 
     if args.list:
         for n in scenarios.names():
             print(n)
         return 0
     if not args.name:
-        raise SystemExit("smm scenario: give a scenario NAME or --list")
+        raise InvalidParameter("NAME", None, "give a scenario NAME or --list")
+    if args.out is not None:
+        check_folder_path(args.out)  # before any work
     result = scenarios.run(args.name, **parse_set(args.set))
     written = []
-    if args.out:
+    if args.out is not None:
         written += list(result.save(args.out) or [])
         written += list(result.plot(args.out) or [])
     if args.json:

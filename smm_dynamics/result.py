@@ -139,12 +139,16 @@ class Result:
         """Write ``arrays.npz`` (``t`` and every array) and ``metrics.json`` atomically.
 
         Args:
-            directory: Destination folder (created if missing).
+            directory: Destination folder; created if missing, but only if its parent exists.
 
         Returns:
             The two paths written.
+
+        Raises:
+            OutputError: Naming the path: a file is in the way of ``directory``, its
+                parent is missing, a destination is not a regular file, or writing fails.
         """
-        d = Path(directory)
+        d = _io.make_folder(directory)
         p1 = _io.write_npz(d / _ARRAYS_FILE, {"t": self.t, **self._arrays})
         p2 = _io.write_json(d / _METRICS_FILE, self.to_json())
         return [p1, p2]

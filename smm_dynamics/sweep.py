@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from smm_dynamics._io import save_figure, to_jsonable, write_json, write_text
+from smm_dynamics._io import make_folder, save_figure, to_jsonable, write_json, write_text
 from smm_dynamics.exceptions import InvalidParameter, SMMError
 
 __all__ = ["Axis", "SweepResult", "Transition", "parse_axis", "run_point", "sweep"]
@@ -129,8 +129,16 @@ class SweepResult:
         return buf.getvalue()
 
     def save(self, directory: str | os.PathLike[str]) -> list[Path]:
-        """Write ``sweep.csv``, ``sweep.json`` and ``sweep_<metric>.png`` (atomic, regular files)."""
-        d = Path(directory)
+        """Write ``sweep.csv``, ``sweep.json`` and ``sweep_<metric>.png`` (atomic, regular files).
+
+        Args:
+            directory: Destination folder; created if missing, but only if its parent exists.
+
+        Raises:
+            OutputError: Naming the path: a file is in the way of ``directory``, its
+                parent is missing, a destination is not a regular file, or writing fails.
+        """
+        d = make_folder(directory)
         out = [write_text(d / "sweep.csv", self.to_csv()), write_json(d / "sweep.json", self.to_json())]
         return out + [self._plot(m, d / f"sweep_{m}.png") for m in self.metrics]
 

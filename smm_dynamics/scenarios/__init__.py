@@ -4,6 +4,11 @@
 :class:`~smm_dynamics.result.Result`. Every scenario's parameters live in one dict in its
 paper's module (``valk2018.py``, ``berry2016.py``); ``parameters(name)`` returns a copy, and
 ``run`` accepts exactly those keys as overrides.
+
+Before any work ``run`` checks, for every scenario, that ``duration`` and ``dt`` are finite
+and > 0 and that the run takes at most :data:`MAX_STEPS` steps of ``dt`` (and that
+``record_every`` is an integer >= 1); ranges particular to a family (e.g. ``dt`` dividing the
+control period) are checked by its runner.
 """
 
 from __future__ import annotations
@@ -19,7 +24,12 @@ import numpy as np
 from smm_dynamics.exceptions import InvalidParameter, UnknownScenario
 from smm_dynamics.result import Result
 
-__all__ = ["Result", "Scenario", "describe", "names", "parameters", "run"]
+__all__ = ["MAX_STEPS", "Result", "Scenario", "describe", "names", "parameters", "run"]
+
+#: Most integration steps ``duration / dt`` of one run: 25 times the longest default
+#: (40 s at 1 ms, Valk et al. 2018, Fig. 7); a step records a few hundred bytes, so the
+#: cap also bounds the memory of the recorded arrays (below about 1 GiB).
+MAX_STEPS = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -96,16 +106,40 @@ def run(name: str, **overrides: Any) -> Result:
 
     Raises:
         UnknownScenario: no scenario of that name.
-        InvalidParameter: an override key the scenario does not have.
+        InvalidParameter: an override key the scenario does not have, a value of another
+            kind than its default, ``duration`` or ``dt`` not > 0, ``record_every`` < 1, or
+            ``duration / dt`` above :data:`MAX_STEPS` (nothing is run).
     """
     sc = _get(name)
     params = copy.deepcopy(sc.defaults)
     for key, value in overrides.items():
-        if key not in params:
-            raise InvalidParameter(key, value, f"not a parameter of {name}; known: {', '.join(sorted(params))}")
+        if not isinstance(key, str) or key not in params:
+            raise InvalidParameter(str(key), value, f"not a parameter of {name}; known: {', '.join(sorted(params))}")
         _check_override(sc, key, value, params[key])
         params[key] = value
+    _check_time_grid(name, params)
     return sc.runner(params, name)
+
+
+def _check_time_grid(name: str, params: Mapping[str, Any]) -> None:
+    """Refuse a non-positive ``duration``/``dt``/``record_every`` or more than :data:`MAX_STEPS` steps.
+
+    Raises:
+        InvalidParameter: naming the key, the value and the scenario.
+    """
+    for key in ("duration", "dt"):
+        if key in params and not float(params[key]) > 0:
+            raise InvalidParameter(key, params[key], f"{name}: must be > 0 s")
+    if "record_every" in params and not int(params["record_every"]) >= 1:
+        raise InvalidParameter("record_every", params["record_every"], f"{name}: must be an integer >= 1")
+    if "duration" in params and "dt" in params:
+        steps = float(params["duration"]) / float(params["dt"])  # inf for 1e308 / 1e-3: refused too
+        if not steps <= MAX_STEPS:
+            raise InvalidParameter(
+                "duration",
+                params["duration"],
+                f"{name}: {steps:.3g} steps of dt = {params['dt']} s, more than MAX_STEPS = {MAX_STEPS:,}",
+            )
 
 
 def _is_real(x: Any) -> bool:

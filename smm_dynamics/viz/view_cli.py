@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from smm_dynamics import _io
 from smm_dynamics.exceptions import InvalidParameter, ViewerConnectionError, ViewerInputError
 
 __all__ = ["add_view_parser", "run"]
@@ -140,6 +141,7 @@ def run(args: argparse.Namespace) -> int:
     _check_args(args)
     if args.html is not None:
         recording.check_page_path(args.html)  # before any work
+        _io.check_file_path(args.html)  # and its folder exists: a missing one is never created
     live = args.html is None or args.hold
     srv = None
     # SIGTERM, and SIGINT even where a launcher set it to "ignore" (background jobs), end the view
