@@ -18,6 +18,7 @@ import numpy as np
 from smm_dynamics import __version__
 from smm_dynamics._io import to_jsonable
 from smm_dynamics.exceptions import InvalidParameter, SMMError
+from smm_dynamics.workspace_cli import _ascii_float, _ascii_int
 
 if TYPE_CHECKING:
     from smm_dynamics.model.space_manipulator import SpaceManipulator
@@ -140,7 +141,9 @@ def parse_set(items: Sequence[str]) -> dict[str, Any]:
             raise InvalidParameter("--set", item, "expected KEY=VALUE, VALUE in JSON (e.g. duration=2.5)")
         try:
             overrides[key] = json.loads(value)
-        except json.JSONDecodeError:
+        except RecursionError:
+            raise InvalidParameter(f"--set {key}", value[:40], "value nested too deeply") from None
+        except ValueError:  # not JSON, or an integer of more than 4300 digits
             if not value.isidentifier():  # a bare word (ik=offline) is a string; the scenario checks it
                 raise InvalidParameter(f"--set {key}", value, "value is not valid JSON") from None
             overrides[key] = value
@@ -209,9 +212,9 @@ def build_parser() -> argparse.ArgumentParser:
     pi.set_defaults(func=_cmd_info)
     pb = sub.add_parser("bench", help="time the dynamics hot paths against bare Pinocchio")
     pb.add_argument("--model", default="ur5_on_satellite")
-    pb.add_argument("--repeat", type=int, default=15, help="interleaved rounds")
-    pb.add_argument("--batch", type=int, default=10_000, help="configurations per batch call (0: no batches)")
-    pb.add_argument("--threads", type=int, nargs="+", default=[1, 2], help="thread counts of the batch kernels")
+    pb.add_argument("--repeat", type=_ascii_int, default=15, help="interleaved rounds")
+    pb.add_argument("--batch", type=_ascii_int, default=10_000, help="configurations per batch call (0: no batches)")
+    pb.add_argument("--threads", type=_ascii_int, nargs="+", default=[1, 2], help="thread counts of the batch kernels")
     pb.add_argument("--out", help="write the results as JSON to this file")
     pb.add_argument("--json", action="store_true")
     pb.set_defaults(func=_cmd_bench)
@@ -239,8 +242,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     pw.add_argument("--metric", action="append", required=True, metavar="NAME", help="metric to collect, repeatable")
     pw.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="fixed override (VALUE in JSON)")
-    pw.add_argument("--threshold", type=float, help="report where numeric metrics cross this value")
-    pw.add_argument("--workers", type=int, default=1, help="local processes (default 1)")
+    pw.add_argument("--threshold", type=_ascii_float, help="report where numeric metrics cross this value")
+    pw.add_argument("--workers", type=_ascii_int, default=1, help="local processes (default 1)")
     pw.add_argument("--scheduler", help="Dask scheduler address (tcp://host:8786); overrides --workers")
     pw.add_argument("--out", help="folder for sweep.csv, sweep.json and sweep_<metric>.png")
     pw.add_argument("--json", action="store_true")

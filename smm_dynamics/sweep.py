@@ -31,6 +31,9 @@ from smm_dynamics.exceptions import InvalidParameter, SMMError
 
 __all__ = ["Axis", "SweepResult", "Transition", "parse_axis", "run_point", "sweep"]
 
+#: Most grid points of one sweep (each is a scenario run).
+MAX_POINTS = 10_000
+
 
 @dataclass(frozen=True)
 class Axis:
@@ -197,19 +200,22 @@ def parse_axis(spec: str) -> Axis:
     name = name.strip()
     if not sep or not name or not rest:
         raise InvalidParameter("--param", spec, "expected NAME=START:STOP:COUNT or NAME=V1,V2,...")
+    if not rest.isascii() or "_" in rest or len(rest) > 10_000:
+        raise InvalidParameter("--param", spec, "numbers in ASCII as C's strtod reads them (no digit separators)")
     try:
         if ":" in rest:
             parts = rest.split(":")
             if len(parts) != 3:
                 raise ValueError
             start, stop, count = float(parts[0]), float(parts[1]), int(parts[2])
-            if count < 1:
-                raise InvalidParameter("--param", spec, "COUNT must be >= 1")
-            values = tuple(float(x) for x in np.linspace(start, stop, count))
         else:
             values = tuple(float(x) for x in rest.split(","))
     except ValueError:
         raise InvalidParameter("--param", spec, "numbers expected: NAME=START:STOP:COUNT or NAME=V1,V2,...") from None
+    if ":" in rest:
+        if not 1 <= count <= MAX_POINTS:
+            raise InvalidParameter("--param", spec, f"COUNT must be in [1, {MAX_POINTS:,}] (sweep.MAX_POINTS)")
+        values = tuple(float(x) for x in np.linspace(start, stop, count))
     if not all(math.isfinite(v) for v in values):
         raise InvalidParameter("--param", spec, "values must be finite")
     return Axis(name, values)
@@ -267,7 +273,8 @@ def sweep(
     Raises:
         UnknownScenario: no such scenario.
         InvalidParameter: no axes or metrics, an axis that is not a parameter or repeats, an axis
-            also in ``fixed``, a non-finite threshold, an unknown metric.
+            also in ``fixed``, a non-finite threshold, an unknown metric, more than
+            :data:`MAX_POINTS` grid points.
     """
     from smm_dynamics import scenarios
 
@@ -287,6 +294,9 @@ def sweep(
             raise InvalidParameter("--param", a.name, "given twice")
     if threshold is not None and not math.isfinite(threshold):
         raise InvalidParameter("threshold", threshold, "must be finite")
+    n = math.prod(len(a.values) for a in axes)
+    if n > MAX_POINTS:
+        raise InvalidParameter("--param", names, f"{n:,} grid points, more than MAX_POINTS = {MAX_POINTS:,}")
     points = list(itertools.product(*(a.values for a in axes)))
     calls = [(scenario, fixed | dict(zip(names, p, strict=True)), tuple(metrics)) for p in points]
     from smm_dynamics.workspace.parallel import run_calls

@@ -146,6 +146,14 @@ def _is_real(x: Any) -> bool:
     return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, (bool, np.bool_))
 
 
+def _is_finite(x: Any) -> bool:
+    """``x`` is a real number that converts to a finite float (a 400-digit integer does not)."""
+    try:
+        return _is_real(x) and math.isfinite(float(x))
+    except OverflowError:
+        return False
+
+
 def _check_override(sc: Scenario, key: str, value: Any, default: Any) -> None:
     """Reject an override whose kind differs from the default's (the runner checks shapes and ranges).
 
@@ -161,9 +169,9 @@ def _check_override(sc: Scenario, key: str, value: Any, default: Any) -> None:
     if isinstance(default, bool):
         ok, what = isinstance(value, (bool, np.bool_)), "a bool"
     elif isinstance(default, int):
-        ok, what = _is_real(value) and float(value) == int(value), "an integer"
+        ok, what = _is_finite(value) and float(value) == int(value), "an integer"
     elif isinstance(default, float):
-        ok, what = _is_real(value) and math.isfinite(float(value)), "a finite number"
+        ok, what = _is_finite(value), "a finite number"
     elif isinstance(default, str):
         ok, what = isinstance(value, str), "a string"
     elif isinstance(default, Mapping):
