@@ -87,7 +87,7 @@ def check_destination(dest: Path) -> None:
         if stat.S_ISSOCK(st.st_mode)
         else "not a regular file"
     )
-    raise OutputError(str(dest), f"it is {kind}; only regular files or new paths are written")
+    raise OutputError(str(dest), f"it is {kind}, not a regular file; only regular files or new paths are written")
 
 
 def _as_path(path: Any, what: str) -> Path:

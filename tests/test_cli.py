@@ -68,3 +68,121 @@ def test_scenario_overrides_from_the_command_line(tmp_path, capsys):
     assert "no_such_parameter" in capsys.readouterr().err
     assert main(["scenario", "valk2018-fig4-dsea", "--set", "duration"]) == 2
     assert "KEY=VALUE" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "cmd",
+    [
+        ["scenario", "titus1998-cmg-step", "--set", "duration=0.05"],
+        ["sweep", "titus1998-cmg-step", "--param", "K1=0.1,0.2", "--metric", "min_det_D", "--set", "duration=0.05"],
+    ],
+)
+def test_folder_outputs_refuse_files_nodes_and_missing_parents_before_any_work(tmp_path, capsys, cmd):
+    import os
+    import stat
+
+    (tmp_path / "file").write_text("keep")
+    os.mkfifo(tmp_path / "fifo")
+    for target, reason in [
+        (tmp_path / "file", "a file is in the way; a folder is expected"),
+        (tmp_path / "fifo", "it is a FIFO"),
+        ("/dev/null", "it is a device node"),
+        (tmp_path / "missing" / "out", f"the folder {tmp_path / 'missing'} does not exist"),
+    ]:
+        assert main([*cmd, "--out", str(target)]) == 2
+        err = capsys.readouterr().err
+        assert err == f"smm {cmd[0]}: error: cannot write {target}: {reason}" + err[err.index(reason) + len(reason) :]
+        assert err.count("\n") == 1
+    assert (tmp_path / "file").read_text() == "keep" and stat.S_ISFIFO(os.lstat(tmp_path / "fifo").st_mode)
+    assert not (tmp_path / "missing").exists()
+    assert main([*cmd, "--out", str(tmp_path / "out")]) == 0  # the final folder is created
+    assert (tmp_path / "out").is_dir()
+
+
+def test_file_outputs_of_bench_and_view_refuse_nodes_and_missing_folders(tmp_path, capsys):
+    import os
+
+    os.mkfifo(tmp_path / "fifo")
+    for cmd in (["bench", "--model", "titus_rr", "--out"], ["view", "titus_rr", "--html"]):
+        for target, reason in [
+            (str(tmp_path / "fifo"), "FIFO"),
+            ("/dev/null", "device"),
+            (str(tmp_path), "directory"),
+            (str(tmp_path / "nonexistent" / "x.out"), "does not exist"),
+        ]:
+            assert main([*cmd, target]) == 2, (cmd, target)
+            err = capsys.readouterr().err
+            assert err.startswith(f"smm {cmd[0]}: error: cannot write {target}") and reason in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fifo"]  # no folder created, no file left
+
+
+@pytest.mark.parametrize(
+    ("item", "message"),
+    [
+        ("duration=1e308", "inf steps of dt = 0.001 s, more than MAX_STEPS = 1,000,000"),
+        ("duration=2000", "2e+06 steps of dt = 0.001 s, more than MAX_STEPS = 1,000,000"),
+        ("dt=1e-300", "steps of dt = 1e-300 s, more than MAX_STEPS"),
+        ("dt=-0.001", "invalid dt=-0.001: valk2018-fig4-dsea: must be > 0 s"),
+        ("duration=0", "invalid duration=0: valk2018-fig4-dsea: must be > 0 s"),
+        ("duration=NaN", "expected a finite number"),
+        ("duration=Infinity", "expected a finite number"),
+        ("duration=" + "9" * 400, "expected a finite number"),
+        ('duration="5"', "expected a finite number"),
+        ("duration=true", "expected a finite number"),
+        ("duration=[" + "[" * 5000, "value nested too deeply"),
+        ("no_such=1", "not a parameter of valk2018-fig4-dsea"),
+    ],
+)
+def test_scenario_overrides_out_of_bounds_are_named_errors_before_any_work(capsys, item, message):
+    import time
+
+    t0 = time.monotonic()
+    assert main(["scenario", "valk2018-fig4-dsea", "--set", item]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("smm scenario: error: invalid ") and message in err and err.count("\n") == 1, err
+    assert time.monotonic() - t0 < 2.0  # refused before the run (the default run takes longer)
+
+
+def test_scenario_step_bound_admits_the_longest_default_and_record_every_is_checked():
+    from smm_dynamics import scenarios
+    from smm_dynamics.exceptions import InvalidParameter
+
+    steps = [p["duration"] / p["dt"] for p in map(scenarios.parameters, scenarios.names())]
+    assert max(steps) == pytest.approx(40_000) and scenarios.MAX_STEPS == 25 * max(steps)
+    with pytest.raises(InvalidParameter, match="record_every"):
+        scenarios.run("titus1998-cmg-step", record_every=0)
+    with pytest.raises(InvalidParameter, match="record_every"):
+        scenarios.run("titus1998-cmg-step", record_every=2.5)
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--repeat", "0"], "invalid repeat=0: must be an integer in [1, 1,000]"),
+        (["--repeat", "1001"], "invalid repeat=1001: must be an integer in [1, 1,000]"),
+        (["--batch", "-1"], "invalid batch=-1: must be an integer in [0, 100,000]"),
+        (["--batch", "100001"], "invalid batch=100001: must be an integer in [0, 100,000]"),
+        (["--threads", "0"], "invalid threads=0"),
+        (["--repeat", "\u0663"], "argument --repeat: not an integer (ASCII digits)"),
+        (["--batch", "1_0"], "argument --batch: not an integer (ASCII digits)"),
+    ],
+)
+def test_bench_numbers_out_of_range_are_named_errors(capsys, args, message):
+    code = main(["bench", "--model", "titus_rr", *args]) if "ASCII" not in message else None
+    if code is None:  # argparse usage error, exit status 2
+        with pytest.raises(SystemExit) as exc:
+            main(["bench", "--model", "titus_rr", *args])
+        code = exc.value.code
+    assert code == 2 and message in capsys.readouterr().err
+
+
+def test_sweep_grid_bounds(capsys):
+    base = ["sweep", "titus1998-cmg-step", "--metric", "min_det_D"]
+    assert main([*base, "--param", "K1=0:1:10001"]) == 2
+    assert "COUNT must be in [1, 10,000]" in capsys.readouterr().err
+    assert main([*base, "--param", "K1=0:1:0"]) == 2
+    assert "COUNT must be in [1, 10,000]" in capsys.readouterr().err
+    assert main([*base, "--param", "K1=0:1:200", "--param", "K2=0:1:51"]) == 2
+    assert "10,200 grid points, more than MAX_POINTS = 10,000" in capsys.readouterr().err
+    assert main([*base, "--param", "K1=\u0661,2"]) == 2
+    assert "ASCII" in capsys.readouterr().err

@@ -140,8 +140,7 @@ def run(args: argparse.Namespace) -> int:
 
     _check_args(args)
     if args.html is not None:
-        recording.check_page_path(args.html)  # before any work
-        _io.check_file_path(args.html)  # and its folder exists: a missing one is never created
+        _io.check_file_path(args.html)  # before any work: new or a regular file, in an existing folder
     live = args.html is None or args.hold
     srv = None
     # SIGTERM, and SIGINT even where a launcher set it to "ignore" (background jobs), end the view
