@@ -39,7 +39,7 @@ class Scenario:
     Attributes:
         name: Registry name, e.g. ``"valk2018-fig5-dsea"``.
         description: One line: what it reproduces.
-        source: Seed document and section/figure.
+        source: Source document and section/figure.
         defaults: The scenario's parameters (the only accepted override keys).
         runner: ``runner(params, name) -> Result``.
         nullable: Parameters that also accept ``None`` (e.g. ``M_ref``: station keeping).
