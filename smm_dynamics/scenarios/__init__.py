@@ -4,6 +4,11 @@
 :class:`~smm_dynamics.result.Result`. Every scenario's parameters live in one dict in its
 paper's module (``valk2018.py``, ``berry2016.py``); ``parameters(name)`` returns a copy, and
 ``run`` accepts exactly those keys as overrides.
+
+Before any work ``run`` checks, for every scenario, that ``duration`` and ``dt`` are finite
+and > 0 and that the run takes at most :data:`MAX_STEPS` steps of ``dt`` (and that
+``record_every`` is an integer >= 1); ranges particular to a family (e.g. ``dt`` dividing the
+control period) are checked by its runner.
 """
 
 from __future__ import annotations
@@ -19,7 +24,12 @@ import numpy as np
 from smm_dynamics.exceptions import InvalidParameter, UnknownScenario
 from smm_dynamics.result import Result
 
-__all__ = ["Result", "Scenario", "describe", "names", "parameters", "run"]
+__all__ = ["MAX_STEPS", "Result", "Scenario", "describe", "names", "parameters", "run"]
+
+#: Most integration steps ``duration / dt`` of one run: 25 times the longest default
+#: (40 s at 1 ms, Valk et al. 2018, Fig. 7); a step records a few hundred bytes, so the
+#: cap also bounds the memory of the recorded arrays (below about 1 GiB).
+MAX_STEPS = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -29,7 +39,7 @@ class Scenario:
     Attributes:
         name: Registry name, e.g. ``"valk2018-fig5-dsea"``.
         description: One line: what it reproduces.
-        source: Seed document and section/figure.
+        source: Source document and section/figure.
         defaults: The scenario's parameters (the only accepted override keys).
         runner: ``runner(params, name) -> Result``.
         nullable: Parameters that also accept ``None`` (e.g. ``M_ref``: station keeping).
@@ -96,20 +106,52 @@ def run(name: str, **overrides: Any) -> Result:
 
     Raises:
         UnknownScenario: no scenario of that name.
-        InvalidParameter: an override key the scenario does not have.
+        InvalidParameter: an override key the scenario does not have, a value of another
+            kind than its default, ``duration`` or ``dt`` not > 0, ``record_every`` < 1, or
+            ``duration / dt`` above :data:`MAX_STEPS` (nothing is run).
     """
     sc = _get(name)
     params = copy.deepcopy(sc.defaults)
     for key, value in overrides.items():
-        if key not in params:
-            raise InvalidParameter(key, value, f"not a parameter of {name}; known: {', '.join(sorted(params))}")
+        if not isinstance(key, str) or key not in params:
+            raise InvalidParameter(str(key), value, f"not a parameter of {name}; known: {', '.join(sorted(params))}")
         _check_override(sc, key, value, params[key])
         params[key] = value
+    _check_time_grid(name, params)
     return sc.runner(params, name)
+
+
+def _check_time_grid(name: str, params: Mapping[str, Any]) -> None:
+    """Refuse a non-positive ``duration``/``dt``/``record_every`` or more than :data:`MAX_STEPS` steps.
+
+    Raises:
+        InvalidParameter: naming the key, the value and the scenario.
+    """
+    for key in ("duration", "dt"):
+        if key in params and not float(params[key]) > 0:
+            raise InvalidParameter(key, params[key], f"{name}: must be > 0 s")
+    if "record_every" in params and not int(params["record_every"]) >= 1:
+        raise InvalidParameter("record_every", params["record_every"], f"{name}: must be an integer >= 1")
+    if "duration" in params and "dt" in params:
+        steps = float(params["duration"]) / float(params["dt"])  # inf for 1e308 / 1e-3: refused too
+        if not steps <= MAX_STEPS:
+            raise InvalidParameter(
+                "duration",
+                params["duration"],
+                f"{name}: {steps:.3g} steps of dt = {params['dt']} s, more than MAX_STEPS = {MAX_STEPS:,}",
+            )
 
 
 def _is_real(x: Any) -> bool:
     return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, (bool, np.bool_))
+
+
+def _is_finite(x: Any) -> bool:
+    """``x`` is a real number that converts to a finite float (a 400-digit integer does not)."""
+    try:
+        return _is_real(x) and math.isfinite(float(x))
+    except OverflowError:
+        return False
 
 
 def _check_override(sc: Scenario, key: str, value: Any, default: Any) -> None:
@@ -127,9 +169,9 @@ def _check_override(sc: Scenario, key: str, value: Any, default: Any) -> None:
     if isinstance(default, bool):
         ok, what = isinstance(value, (bool, np.bool_)), "a bool"
     elif isinstance(default, int):
-        ok, what = _is_real(value) and float(value) == int(value), "an integer"
+        ok, what = _is_finite(value) and float(value) == int(value), "an integer"
     elif isinstance(default, float):
-        ok, what = _is_real(value) and math.isfinite(float(value)), "a finite number"
+        ok, what = _is_finite(value), "a finite number"
     elif isinstance(default, str):
         ok, what = isinstance(value, str), "a string"
     elif isinstance(default, Mapping):
