@@ -109,6 +109,9 @@ def test_signal_ends_smm_view_and_its_server(sig):
     with _live_view() as (proc, web_port, kids):
         proc.send_signal(sig)
         assert proc.wait(timeout=10) == 0
+        deadline = time.monotonic() + 3.0  # the server was signalled by smm view; on a loaded machine it may
+        while (_alive(kids) or _listening(web_port)) and time.monotonic() < deadline:  # take a moment to exit
+            time.sleep(0.05)
         assert _alive(kids) == [] and _listening(web_port) == []
 
 
