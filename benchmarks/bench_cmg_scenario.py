@@ -34,6 +34,7 @@ from smm_dynamics._io import write_json
 from smm_dynamics.bench import machine_info, time_call
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.satellite import SatelliteParameters, simulate
+from smm_dynamics.cmg.steering.base import SteeringState
 from smm_dynamics.cmg.steering.dsea import DSEA
 from smm_dynamics.cmg.steering.dsr import DSR, GimbalInertia, StaticWeight
 from smm_dynamics.scenarios import run
@@ -131,8 +132,8 @@ def allocation_us(repeat: int) -> dict[str, Any]:
 
         def call(law: Any = law, it: Any = it, active: list[int] = active) -> None:
             g, tau, gd, w, wd = states[next(it) % len(states)]
-            law.command(cluster, g, tau, 0.002, gamma_dot=gd, omega=w, omega_dot=wd)
-            active[0] += int(any(law.last["active"]))
+            out = law.step(cluster, g, tau, 0.002, SteeringState(gd, w, wd))
+            active[0] += int(any(out.diagnostics["active"]))
 
         out[name] = time_call(call, repeat=repeat)
         out[name]["share_constrained"] = active[0] / max(1, out[name]["number"] * repeat + 3)

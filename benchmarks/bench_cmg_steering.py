@@ -26,6 +26,7 @@ from smm_dynamics.cmg.steering import (
     Pseudoinverse,
     SingularDirectionAvoidance,
     SingularityRobust,
+    SteeringState,
     WeightedVSCMG,
 )
 
@@ -93,10 +94,10 @@ def main() -> None:
         r = timed(lambda g, tau, t, law=law: law.command(c, g, tau, t))
         r["speedup_vs_baseline"] = baseline["median_us"] / r["median_us"]
         results[name] = r
-    w = np.array([0.01, -0.02, 0.005])
+    st = SteeringState(omega=np.array([0.01, -0.02, 0.005]), wheel_speed=vs.wheel_speed)
     for mode in ("vscmg", "cmg", "rw"):
         law = WeightedVSCMG(mode)
-        r = timed(lambda g, tau, t, law=law: law.command(vs, g, tau, t, wheel_speed=vs.wheel_speed, omega_B=w))
+        r = timed(lambda g, tau, t, law=law: law.command(vs, g, tau, t, st))
         r["speedup_vs_baseline"] = baseline["median_us"] / r["median_us"]
         results[f"weighted_vscmg_{mode}"] = r
     # Pseudoinverse agrees with the baseline on the timed states (sanity check of the comparison)

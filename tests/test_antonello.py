@@ -11,6 +11,7 @@ import pytest
 import smm_dynamics as smm
 from smm_dynamics import scenarios
 from smm_dynamics.actuators import antonello_thrusters
+from smm_dynamics.cmg.steering.base import SteeringState
 from smm_dynamics.cmg.vscmg import VSCMGCluster
 from smm_dynamics.scenarios.antonello import MODES
 
@@ -314,7 +315,7 @@ def test_vscmg_weights_are_the_limit_normalised_least_squares() -> None:
     c = ROBOT.cmg
     gamma, om, w = np.array([0.1, -0.2, 0.3, 0.05]), c.wheel_speed, np.array([0.01, -0.02, 0.03])
     tau = np.array([0.8, -0.5, 1.2])
-    gd, od = WeightedVSCMG("vscmg", alpha, beta).command_rates(c, gamma, tau, 0.0, wheel_speed=om, omega_B=w)
+    gd, od, _ = WeightedVSCMG("vscmg", alpha, beta).step(c, gamma, tau, 0.0, SteeringState(omega=w, wheel_speed=om))
     C, D, _ = c.control_matrices(gamma, om, w)
     S = np.concatenate([np.full(4, math.sqrt(alpha)), np.full(4, math.sqrt(beta))])
     y = np.linalg.lstsq(np.hstack([C, D]) * S, tau, rcond=None)[0]  # min |y| s.t. G S y = tau

@@ -12,6 +12,7 @@ from scipy.optimize import minimize
 import smm_dynamics.scenarios as scenarios
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.measures import delta_sat, delta_uns
+from smm_dynamics.cmg.steering.base import SteeringState
 from smm_dynamics.cmg.steering.dsr import DSR, GimbalInertia, StaticWeight
 from smm_dynamics.exceptions import InvalidParameter
 
@@ -58,7 +59,7 @@ def test_dsr_unconstrained_equals_weighted_least_squares_of_eq25():
     law = DSR(INERTIA, u_max=HUGE, p_max=HUGE, k_uns_delta=2.0, k_uns_gamma=0.01, k_sat1=0.3, k_sat2=1.5)
     for _ in range(20):
         gamma, tau, gd, w, wd = _random_state(rng)
-        x = law.command(CLUSTER, gamma, tau, 0.0, gamma_dot=gd, omega=w, omega_dot=wd)
+        x, _, diag = law.step(CLUSTER, gamma, tau, 0.0, SteeringState(gd, w, wd))
         E_M, f_M, E_u, f_u, E_p, f_p = _terms(gamma, tau, gd, w, wd)
         d_sat = delta_sat(CLUSTER, gamma, tau)
         d_uns = delta_uns(CLUSTER, gamma, tau)
@@ -72,8 +73,9 @@ def test_dsr_unconstrained_equals_weighted_least_squares_of_eq25():
         expected = np.linalg.lstsq(sw[:, None] * E, sw * f, rcond=None)[0]
         np.testing.assert_allclose(x, expected, rtol=1e-9, atol=1e-9)
         # Its predicted torques are u = E_u x - f_u (Eq. 14) and powers E_p x - f_p (Eq. 16).
-        np.testing.assert_allclose(law.last["u"], E_u * x - f_u, rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(law.last["p"], E_p * x - f_p, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(diag["u"], E_u * x - f_u, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(diag["p"], E_p * x - f_p, rtol=1e-12, atol=1e-12)
+        assert np.array_equal(law.command(CLUSTER, gamma, tau, 0.0, SteeringState(gd, w, wd)), x)
 
 
 def _box(E_u, f_u, E_p, f_p, u_max, p_max):
@@ -92,14 +94,14 @@ def test_motor_bounds_give_the_box_constrained_optimum(law_cls):
     active_seen = 0
     for _ in range(25):
         gamma, tau, gd, w, wd = _random_state(rng)
-        x = law.command(CLUSTER, gamma, tau, 0.013, gamma_dot=gd, omega=w, omega_dot=wd)
-        x_free = free.command(CLUSTER, gamma, tau, 0.013, gamma_dot=gd, omega=w, omega_dot=wd)
+        x, _, diag = law.step(CLUSTER, gamma, tau, 0.013, SteeringState(gd, w, wd))
+        x_free = free.command(CLUSTER, gamma, tau, 0.013, SteeringState(gd, w, wd))
         _, _, E_u, f_u, E_p, f_p = _terms(gamma, tau, gd, w, wd)
         lo, hi = _box(E_u, f_u, E_p, f_p, u_max, p_max)
         if np.any(lo > hi):
             continue  # bounds incompatible at this random state; covered by the clipping rule
-        assert np.all(np.abs(law.last["u"]) <= u_max * (1 + 1e-9))
-        assert np.all(np.abs(law.last["p"]) <= p_max * (1 + 1e-9))
+        assert np.all(np.abs(diag["u"]) <= u_max * (1 + 1e-9))
+        assert np.all(np.abs(diag["p"]) <= p_max * (1 + 1e-9))
         # The cost is (x - x_free)^T M (x - x_free): M = Q (+ (w_sat + W_uns) I for DSR).
         Q = _cost_matrix(law_cls, gamma, tau, gd, w, wd)
         res = minimize(
@@ -136,8 +138,8 @@ def test_dsr_damps_gimbals_at_the_saturation_singularity():
     """delta_sat = 0 (both rotors along tau_ref): w_sat -> infinity, the reference rates vanish."""
     law = DSR(INERTIA)
     gamma = np.array([np.pi / 2, np.pi / 2])  # spin axes along +y = tau direction
-    x = law.command(CLUSTER, gamma, np.array([0.0, 100.0, 0.0]), 0.0)
-    assert law.last["delta_sat"] == pytest.approx(0.0, abs=1e-12)
+    x, _, diag = law.step(CLUSTER, gamma, np.array([0.0, 100.0, 0.0]), 0.0)
+    assert diag["delta_sat"] == pytest.approx(0.0, abs=1e-12)
     np.testing.assert_allclose(x, 0.0, atol=1e-12)
 
 
@@ -148,9 +150,9 @@ def test_dsr_escapes_anti_saturation_in_the_alpha_directions():
     gamma = np.array([-np.pi / 2, -np.pi / 2])
     tau = np.array([0.0, 50.0, 0.0])
     law = DSR(INERTIA)
-    x = law.command(CLUSTER, gamma, tau, 0.0)
-    assert law.last["delta_uns"] == pytest.approx(0.0, abs=1e-12)
-    assert law.last["w_uns"] == pytest.approx(1.0)
+    x, _, diag = law.step(CLUSTER, gamma, tau, 0.0)
+    assert diag["delta_uns"] == pytest.approx(0.0, abs=1e-12)
+    assert diag["w_uns"] == pytest.approx(1.0)
     assert x[0] < -0.1 and x[1] > 0.1
     sw = StaticWeight(INERTIA, eps_scale=1e300)  # eps0 = 0: Eq. 18 alone
     y = sw.command(CLUSTER, gamma, tau, 0.0)
@@ -214,18 +216,17 @@ def test_unreachable_power_bound_is_reported_and_the_torque_bound_kept(law_cls):
     """A body rate of 3 rad/s along gimbal 1's torque axis asks that gimbal motor for a gyroscopic
     torque ``J_Ws Omega w_t ~ 17.8 N m`` (Eq. 3): within ``|u| <= 10 N m`` its rate must then exceed
     ``(17.8 - 10) / (k J_Tg)``, where the power ``|f_u x|`` is above 80 W. The law keeps the torque
-    bound and names the gimbal in ``last``."""
+    bound and names the gimbal in the diagnostics of ``step``."""
     law = law_cls(INERTIA)
     g = np.array([0.3, 2.0])
     omega = 3.0 * CLUSTER.torque_axes(g)[:, 0]
-    x = law.command(CLUSTER, g, np.array([20.0, 5.0, 0.0]), 0.0, omega=omega)
-    assert law.last["power_bound_relaxed"] == (0,)
-    assert np.all(np.abs(law.last["u"]) <= law.u_max * (1 + 1e-9))
-    assert abs(law.last["p"][1]) <= law.p_max * (1 + 1e-9)  # gimbal 2 meets both bounds
+    x, _, diag = law.step(CLUSTER, g, np.array([20.0, 5.0, 0.0]), 0.0, SteeringState(omega=omega))
+    assert diag["power_bound_relaxed"] == (0,)
+    assert np.all(np.abs(diag["u"]) <= law.u_max * (1 + 1e-9))
+    assert abs(diag["p"][1]) <= law.p_max * (1 + 1e-9)  # gimbal 2 meets both bounds
     assert np.all(np.isfinite(x))
     # a normal state relaxes nothing
-    law.command(CLUSTER, g, np.array([20.0, 5.0, 0.0]), 0.0)
-    assert law.last["power_bound_relaxed"] == ()
+    assert law.step(CLUSTER, g, np.array([20.0, 5.0, 0.0]), 0.0).diagnostics["power_bound_relaxed"] == ()
 
 
 def test_fall_duration_off_the_control_grid_warns():

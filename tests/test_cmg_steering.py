@@ -50,7 +50,9 @@ from smm_dynamics.cmg.steering import (  # noqa: E402
     Pseudoinverse,
     SingularDirectionAvoidance,
     SingularityRobust,
+    Steering,
     SteeringLaw,
+    SteeringState,
     WeightedVSCMG,
 )
 
@@ -245,8 +247,9 @@ def test_dsea_with_zero_secondary_rates_is_sda():
     law = DSEA()
     g = np.zeros(4)
     tau = np.array([0.0, 0.0, 1.0])  # all h_i orthogonal to z: no anti-saturated gimbal
-    assert np.array_equal(law.command(c, g, tau, 0.0), sda.command(c, g, tau, 0.0))
-    assert np.all(law.last_secondary_rates == 0.0)
+    out = law.step(c, g, tau, 0.0)
+    assert np.array_equal(out.rates, sda.command(c, g, tau, 0.0))
+    assert np.all(out.diagnostics["secondary_rates"] == 0.0)
 
 
 def test_dsea_matches_independent_transcription_and_eq_41():
@@ -257,9 +260,9 @@ def test_dsea_matches_independent_transcription_and_eq_41():
         g = INT_X + rng.normal(size=4) * 0.3  # near the Fig. 3b singularity: secondary task active
         tau = np.array([10.0, 0.0, 0.0]) + rng.normal(size=3)
         law = DSEA()
-        gd = law.command(c, g, tau, 0.0)
+        gd, _, diag = law.step(c, g, tau, 0.0)
         gs = _dsea_secondary_expected(c, g, tau, DSEA_P)
-        assert np.allclose(law.last_secondary_rates, gs, atol=1e-12)
+        assert np.allclose(diag["secondary_rates"], gs, atol=1e-12)
         F, U, S, V, mu = _svd_parts(c, g)
         a = 0.25**2 * math.exp(10 * (0.25**2 - S[-1] ** 2))
         Fo = F.T @ np.linalg.inv(F @ F.T + a * np.outer(U[:, -1], U[:, -1]))  # Eq. 39
@@ -277,12 +280,12 @@ def test_dsea_no_escape_at_saturation_or_small_reference():
     c = Cluster.pyramid(h=10.0)
     law = DSEA()
     sat = np.array([-np.pi / 2, np.pi, np.pi / 2, 0.0])
-    law.command(c, sat, np.array([10.0, 0, 0]), 0.0)
-    assert np.all(law.last_secondary_rates == 0.0)  # all h_i^T tau >= 0: I is empty
-    law.command(c, INT_X, np.array([5e-4, 0, 0]), 0.0)
-    assert np.all(law.last_secondary_rates == 0.0)  # ||tau|| < tau_min
-    law.command(c, INT_X, np.array([10.0, 0, 0]), 0.0)
-    assert law.last_secondary_rates[1] != 0.0 and np.count_nonzero(law.last_secondary_rates) == 1
+    gs = law.step(c, sat, np.array([10.0, 0, 0]), 0.0).diagnostics["secondary_rates"]
+    assert np.all(gs == 0.0)  # all h_i^T tau >= 0: I is empty
+    gs = law.step(c, INT_X, np.array([5e-4, 0, 0]), 0.0).diagnostics["secondary_rates"]
+    assert np.all(gs == 0.0)  # ||tau|| < tau_min
+    gs = law.step(c, INT_X, np.array([10.0, 0, 0]), 0.0).diagnostics["secondary_rates"]
+    assert gs[1] != 0.0 and np.count_nonzero(gs) == 1
 
 
 def test_dsea_chattering_prevention_and_reset():
@@ -290,27 +293,22 @@ def test_dsea_chattering_prevention_and_reset():
     g = np.array([np.pi / 2 + 0.1, 0.2, np.pi / 2 - 0.1, 0.1])  # gimbals 1, 2 anti-saturated along x
     tau = np.array([10.0, 0.0, 0.0])
     law = DSEA()
-    law.command(c, g, tau, 0.0)
-    assert np.count_nonzero(law.last_theta) == 2
-    first = law.last_secondary_rates.copy()
+    diag = law.step(c, g, tau, 0.0).diagnostics
+    assert np.count_nonzero(diag["theta"]) == 2
+    first = diag["secondary_rates"].copy()
     # same anti-saturated set, negligible change of ||RA tau_s||: the previous theta* is kept
     law._prev_theta = [-x for x in law._prev_theta]
-    law.command(c, g, tau, 0.01)
-    assert np.allclose(law.last_secondary_rates, -first)
+    assert np.allclose(law.step(c, g, tau, 0.01).diagnostics["secondary_rates"], -first)
     # a new set forces a fresh choice; the sign closest to the previous rates wins (Alg. 2)
     law._prev_set = None
     law._prev_rates = list(-first)
-    law.command(c, g, tau, 0.02)
-    assert np.allclose(law.last_secondary_rates, -first)
-    law.reset()
-    assert law.last_secondary_rates is None and law._prev_theta is None
-    law.command(c, g, tau, 0.0)
-    assert np.allclose(law.last_secondary_rates, first)
+    assert np.allclose(law.step(c, g, tau, 0.02).diagnostics["secondary_rates"], -first)
+    law.reset()  # back to the fresh choice of the first call
+    assert np.allclose(law.step(c, g, tau, 0.0).diagnostics["secondary_rates"], first)
     # without chattering prevention theta~ (leading +1) is always used; a fresh Algorithm 2 takes -theta~
-    raw = DSEA(prevent_chattering=False)
-    raw.command(c, g, tau, 0.0)
-    assert np.allclose(raw.last_secondary_rates, -first)
-    assert raw.last_theta[np.flatnonzero(raw.last_theta)[0]] == 1.0
+    raw = DSEA(prevent_chattering=False).step(c, g, tau, 0.0).diagnostics
+    assert np.allclose(raw["secondary_rates"], -first)
+    assert raw["theta"][np.flatnonzero(raw["theta"])[0]] == 1.0
 
 
 def _kinematic_run(law, c, g0, tau, steps=600, dt=0.01):
@@ -353,19 +351,20 @@ def test_weighted_vscmg_modes():
             (WeightedVSCMG("cmg"), np.r_[np.ones(4), np.zeros(4)]),
             (WeightedVSCMG("rw"), np.r_[np.zeros(4), np.ones(4)]),
         ):
-            gd, od = law.command_rates(c, g, tau, 0.0, wheel_speed=Om, omega_B=w)
+            st = SteeringState(omega=w, wheel_speed=Om)
+            gd, od, _ = law.step(c, g, tau, 0.0, st)
             W = np.diag(Wd)
             x = W @ G.T @ np.linalg.inv(G @ W @ G.T) @ tau  # Eqs. 58-59
             assert np.allclose(np.r_[gd, od], x, atol=1e-9)
             assert np.allclose(G @ np.r_[gd, od], tau, atol=1e-9)
-            assert np.array_equal(law.command(c, g, tau, 0.0, wheel_speed=Om, omega_B=w), gd)
+            assert np.array_equal(law.command(c, g, tau, 0.0, st), gd)
             # the torque on the spacecraft realises the requested Antonello et al. tau_c
             tau_c = rng.normal(size=3)
             ref = c.reference_from_base_torque(g, tau_c, w, Om)
-            gd, od = law.command_rates(c, g, ref, 0.0, wheel_speed=Om, omega_B=w)
+            gd, od, _ = law.step(c, g, ref, 0.0, st)
             assert np.allclose(c.torque_on_base(g, gd, Om, od, w), tau_c, atol=1e-9)
-        assert np.all(WeightedVSCMG("rw").command(c, g, tau, 0.0, wheel_speed=Om) == 0.0)
-        assert np.all(WeightedVSCMG("cmg").command_rates(c, g, tau, 0.0)[1] == 0.0)
+        assert np.all(WeightedVSCMG("rw").command(c, g, tau, 0.0, SteeringState(wheel_speed=Om)) == 0.0)
+        assert np.all(WeightedVSCMG("cmg").step(c, g, tau, 0.0).wheel_acceleration == 0.0)
     # CMG mode at nominal speed and zero body rate is the pseudoinverse of J = I_ws Omega_0 T
     g = rng.uniform(-np.pi, np.pi, 4)
     assert np.allclose(
@@ -424,9 +423,17 @@ def test_law_parameter_errors():
         WeightedVSCMG().command(Cluster.pyramid(), np.zeros(4), np.ones(3), 0.0)  # not a VSCMG cluster
     c = VSCMGCluster.from_cluster(Cluster.pyramid(), 100.0, (0.01, 0.005, 0.005))
     with pytest.raises(ShapeError):
-        WeightedVSCMG().command(c, np.zeros(4), np.ones(3), 0.0, wheel_speed=np.ones(3))
+        WeightedVSCMG().command(c, np.zeros(4), np.ones(3), 0.0, SteeringState(wheel_speed=np.ones(3)))
     with pytest.raises(ShapeError):
-        WeightedVSCMG().command(c, np.zeros(4), np.ones(3), 0.0, omega_B=np.ones(2))
+        SteeringState(omega=np.ones(2))
+    with pytest.raises(ShapeError):
+        SteeringState(gamma_dot=np.ones((2, 2)))
+    with pytest.raises(InvalidParameter):
+        SteeringState(wheel_speed=[1.0, np.nan, 1.0, 1.0])
+    with pytest.raises(InvalidParameter):
+        SteeringState(omega_dot=["a", 0.0, 0.0])
+    with pytest.raises(InvalidParameter):  # every law rejects a state that is not a SteeringState
+        Pseudoinverse().command(c, np.zeros(4), np.ones(3), 0.0, {"omega": np.zeros(3)})
 
 
 def test_dsea_escapes_antisaturation_of_parallel_pair():
@@ -437,8 +444,8 @@ def test_dsea_escapes_antisaturation_of_parallel_pair():
     g_sda, _, _ = _kinematic_run(SingularDirectionAvoidance(), c, g0, tau, steps=400)
     assert np.allclose(c.momentum(g_sda), [-20.0, 0, 0])  # SDA never leaves the unstable equilibrium
     law = DSEA()
-    law.command(c, g0, tau, 0.0)
-    assert np.allclose(np.abs(law.last_theta), 1.0) and law.last_theta[0] == -law.last_theta[1]  # opposite pushes
+    theta = law.step(c, g0, tau, 0.0).diagnostics["theta"]
+    assert np.allclose(np.abs(theta), 1.0) and theta[0] == -theta[1]  # opposite pushes
     g, _, _ = _kinematic_run(DSEA(), c, g0, tau, steps=400)
     assert c.momentum(g)[0] > 19.5 and total_gimbal_potential(c, g, tau) < 0.01  # reached saturation
 
@@ -524,12 +531,17 @@ def test_api_names_are_exported_and_laws_share_the_interface():
             law = cls()
         law.reset()
         cluster = vs if name == "WeightedVSCMG" else c
+        out = law.step(cluster, g, tau, 0.0)
         gd = law.command(cluster, g, tau, 0.0)
+        assert isinstance(out, Steering) and np.array_equal(out.rates, gd)  # command == step(...).rates
         assert gd.shape == (4,) and np.all(np.isfinite(gd))
+        assert (out.wheel_acceleration is None) == (name != "WeightedVSCMG")
+        with pytest.raises(TypeError):  # diagnostics are read-only
+            out.diagnostics["x"] = 1.0
         produced = cluster.jacobian(g) @ gd
         if name == "WeightedVSCMG":  # the wheels contribute D Omega_dot (Antonello et al., Eq. 54)
             C, D, _ = vs.control_matrices(g, vs.wheel_speed)
-            produced = C @ gd + D @ law.last_wheel_acceleration
+            produced = C @ gd + D @ out.wheel_acceleration
         if name in ("Pseudoinverse", "GeneralizedSingularityRobust", "WeightedVSCMG"):
             # far from singularities these reproduce tau_ref (o-DSR up to its small damping and dither)
             tol = 0.05 if name == "GeneralizedSingularityRobust" else 1e-6

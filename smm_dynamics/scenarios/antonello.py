@@ -35,6 +35,7 @@ import pinocchio as pin
 from scipy.interpolate import CubicSpline
 
 from smm_dynamics.actuators.thrusters import PulseWidthModulator, allocate, antonello_thrusters
+from smm_dynamics.cmg.steering.base import SteeringState
 from smm_dynamics.cmg.steering.weighted_vscmg import WeightedVSCMG
 from smm_dynamics.cmg.vscmg import VSCMGCluster
 from smm_dynamics.control.computed_torque import BaseController, coordinated_control, quaternion_error
@@ -358,7 +359,7 @@ class _Lemniscate:
         gd_max, od_max, om_max = self.limits
         C, D, tau_gy = self.cluster.control_matrices(gamma, Om, omega)
         tau_ref = -torque - tau_gy  # Eq. 57: G x = -(tau_c + tau_gy)
-        gd, od = self.law.command_rates(self.cluster, gamma, tau_ref, 0.0, wheel_speed=Om, omega_B=omega)
+        gd, od, _ = self.law.step(self.cluster, gamma, tau_ref, 0.0, SteeringState(omega=omega, wheel_speed=Om))
         if np.abs(gd).max() > gd_max:
             gd = np.clip(gd, -gd_max, gd_max)
         if np.abs(od).max() > od_max:

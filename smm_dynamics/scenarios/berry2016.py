@@ -29,6 +29,7 @@ from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.geometry import finite_array
 from smm_dynamics.cmg.measures import delta_sat, delta_uns
 from smm_dynamics.cmg.satellite import control_samples
+from smm_dynamics.cmg.steering.base import SteeringState
 from smm_dynamics.cmg.steering.dsr import DSR, GimbalInertia, StaticWeight
 from smm_dynamics.exceptions import InvalidParameter
 from smm_dynamics.result import Result
@@ -225,13 +226,14 @@ def simulate_fall(law: DSR | StaticWeight, p: dict[str, Any], *, name: str = "")
         f = plant.forces(x, held[0])  # measured parasitic moment and body acceleration (held command)
         tau_ref = m_ref - f["d"]
         g = x[6 : 6 + n]
-        gdr = law.command(cluster, g, tau_ref, t, gamma_dot=x[6 + n :], omega=x[3:6], omega_dot=f["wd"])
+        out = law.step(cluster, g, tau_ref, t, SteeringState(x[6 + n :], x[3:6], f["wd"]))
+        gdr = out.rates
         held[0] = gdr
         info = {
             "M_ref": m_ref,
             "tau_ref": tau_ref,
-            "u_pred": law.last["u"],
-            "p_pred": law.last["p"],
+            "u_pred": out.diagnostics["u"],
+            "p_pred": out.diagnostics["p"],
             "delta_sat": float(delta_sat(cluster, g, tau_ref)),
             "delta_uns": float(delta_uns(cluster, g, tau_ref)),
         }

@@ -1,12 +1,13 @@
 """Gimbal steering laws: one module per law, all behind :class:`SteeringLaw`.
 
-``law.command(cluster, gamma, tau_ref, t) -> gamma_dot_c`` and ``law.reset()``. ``tau_ref`` is the
-gyroscopic moment acting on the array (``J gamma_dot``), base axes [N m]; see
-:mod:`smm_dynamics.cmg.steering.base`.
+``law.command(cluster, gamma, tau_ref, t, state=None) -> gamma_dot_c``, ``law.step(...) ->
+Steering(rates, wheel_acceleration, diagnostics)`` and ``law.reset()``. ``tau_ref`` is the
+gyroscopic moment acting on the array (``J gamma_dot``), base axes [N m]; ``state`` an optional
+:class:`SteeringState` of measured rates; see :mod:`smm_dynamics.cmg.steering.base`.
 """
 
 from smm_dynamics.cmg.steering.allocation import GimbalInertia
-from smm_dynamics.cmg.steering.base import SteeringLaw
+from smm_dynamics.cmg.steering.base import Steering, SteeringLaw, SteeringState
 from smm_dynamics.cmg.steering.dsea import DSEA
 from smm_dynamics.cmg.steering.dsr import DSR
 from smm_dynamics.cmg.steering.gsr import GeneralizedSingularityRobust
@@ -25,6 +26,8 @@ __all__ = [
     "SingularDirectionAvoidance",
     "SingularityRobust",
     "StaticWeight",
+    "Steering",
     "SteeringLaw",
+    "SteeringState",
     "WeightedVSCMG",
 ]

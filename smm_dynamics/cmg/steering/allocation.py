@@ -32,8 +32,15 @@ from typing import Any
 import numpy as np
 
 from smm_dynamics.cmg.cluster import Cluster
-from smm_dynamics.cmg.geometry import finite_array
-from smm_dynamics.cmg.steering.base import SteeringLaw, check_positive, validate_command_inputs
+from smm_dynamics.cmg.steering.base import (
+    Steering,
+    SteeringLaw,
+    SteeringState,
+    check_positive,
+    diagnostics,
+    state_vector,
+    validate_command_inputs,
+)
 from smm_dynamics.exceptions import InvalidParameter
 
 __all__ = ["AllocationLaw", "GimbalInertia"]
@@ -61,9 +68,9 @@ class GimbalInertia:
         return f"GimbalInertia(J_Ws={self.J_Ws}, J_Ts={self.J_Ts}, J_Tt={self.J_Tt}, J_Tg={self.J_Tg})"
 
 
-def _vec(name: str, x: Any, n: int) -> np.ndarray:
-    """``x`` checked finite with shape ``(n,)``; zeros when None."""
-    return np.zeros(n) if x is None else finite_array(name, x, (n,))
+def _vec(x: np.ndarray | None, n: int) -> np.ndarray:
+    """``x`` (already checked), or zeros of shape ``(n,)`` when None."""
+    return np.zeros(n) if x is None else x
 
 
 class AllocationLaw(SteeringLaw):
@@ -89,46 +96,48 @@ class AllocationLaw(SteeringLaw):
         self.w_p = check_positive("w_p", w_p, allow_zero=True)
         self.u_max = check_positive("u_max", u_max)
         self.p_max = check_positive("p_max", p_max)
-        #: Diagnostics of the last call: predicted torques ``u`` and powers ``p`` (linearised,
-        #: Eq. 16), the active set, the gimbals whose power bound was unreachable
-        #: (``power_bound_relaxed``), and the singularity measures used.
-        self.last: dict[str, Any] = {}
 
-    def reset(self) -> None:
-        """Forget the diagnostics of the last call."""
-        self.last = {}
-
-    def _prepare(
+    def command(
         self,
         cluster: Cluster,
-        gamma: Any,
-        tau_ref: Any,
-        t: Any,
-        gamma_dot: Any,
-        omega: Any,
-        omega_dot: Any,
-    ) -> tuple[np.ndarray, np.ndarray, float, np.ndarray, dict[str, np.ndarray]]:
-        """Checked inputs of ``command`` and the cost terms: ``(gamma, tau_ref, t, gamma_dot, terms)``.
+        gamma: np.ndarray,
+        tau_ref: np.ndarray,
+        t: float,
+        state: SteeringState | None = None,
+    ) -> np.ndarray:
+        """Reference gimbal rates [rad/s], shape ``(N,)``: ``step(...).rates``."""
+        return self.step(cluster, gamma, tau_ref, t, state).rates
 
-        ``gamma_dot``, ``omega``, ``omega_dot`` default to zeros when None.
+    def _prepare(
+        self, cluster: Cluster, gamma: Any, tau_ref: Any, t: Any, state: SteeringState | None
+    ) -> tuple[np.ndarray, np.ndarray, float, np.ndarray, dict[str, np.ndarray]]:
+        """Checked inputs of ``step`` and the cost terms: ``(gamma, tau_ref, t, gamma_dot, terms)``.
+
+        ``state.gamma_dot``, ``state.omega``, ``state.omega_dot`` default to zeros when absent.
         """
-        g, tau, tf = validate_command_inputs(cluster, gamma, tau_ref, t)
+        g, tau, tf = validate_command_inputs(cluster, gamma, tau_ref, t, state)
         n = cluster.n
-        gd = _vec("gamma_dot", gamma_dot, n)
-        tm = self._terms(cluster, g, tau, gd, _vec("omega", omega, 3), _vec("omega_dot", omega_dot, 3))
+        gd = _vec(state_vector(state, "gamma_dot", n), n)
+        w = _vec(state_vector(state, "omega", 3), 3)
+        tm = self._terms(cluster, g, tau, gd, w, _vec(state_vector(state, "omega_dot", 3), 3))
         return g, tau, tf, gd, tm
 
-    def _record(
-        self, tm: dict[str, np.ndarray], x: np.ndarray, active: tuple[int, ...], x_star: np.ndarray, **extra: Any
-    ) -> None:
-        """Store the diagnostics of a call in :attr:`last` (predicted ``u``, ``p``, active set, ...)."""
-        self.last = {
-            "u": tm["E_u"] * x - tm["f_u"],
-            "p": tm["E_p"] * x - tm["f_p"],
-            "active": active,
-            **extra,
-            "unconstrained": x_star,
-        }
+    @staticmethod
+    def _result(
+        tm: dict[str, np.ndarray], x: np.ndarray, active: tuple[int, ...], x_star: np.ndarray, **extra: Any
+    ) -> Steering:
+        """The :class:`Steering` of a call: rates ``x`` and the diagnostics of :meth:`step`."""
+        return Steering(
+            x,
+            None,
+            diagnostics(
+                u=tm["E_u"] * x - tm["f_u"],
+                p=tm["E_p"] * x - tm["f_p"],
+                active=active,
+                **extra,
+                unconstrained=x_star,
+            ),
+        )
 
     # ----------------------------------------------------------------- model terms
 
@@ -174,7 +183,7 @@ class AllocationLaw(SteeringLaw):
         Returns:
             ``(lo, hi, relaxed)``: the bounds, and the gimbals whose power bound cannot be met
             within the torque bound (for them the torque bound is kept and the rate is pinned to
-            the point nearest the power interval; reported in :attr:`last`).
+            the point nearest the power interval; reported in the diagnostics of ``step``).
         """
         E_u, f_u, E_p, f_p = tm["E_u"], tm["f_u"], tm["E_p"], tm["f_p"]
         lo = (f_u - self.u_max) / E_u

@@ -1,8 +1,22 @@
 """Interface shared by every gimbal steering law, and the input checks they use.
 
-A steering law maps the current gimbal angles and a moment reference to commanded gimbal rates::
+The contract, one for every law in this package::
 
-    gamma_dot_c = law.command(cluster, gamma, tau_ref, t)
+    gamma_dot_c = law.command(cluster, gamma, tau_ref, t, state=None)   # (n,) [rad/s]
+    out = law.step(cluster, gamma, tau_ref, t, state=None)              # Steering NamedTuple
+    law.reset()                                                         # before a new run
+
+- ``command`` returns the commanded gimbal rates only; it equals ``step(...).rates`` exactly.
+- ``step`` returns a :class:`Steering`: the rates, the commanded wheel accelerations (VSCMG laws;
+  None otherwise) and a read-only mapping of the law's diagnostics for this call (DSEA: secondary
+  rates, escape directions, damping; SDA: damping; DSR / static weight: predicted motor torques and
+  powers, active set, singularity measures). Laws keep no ``last_*`` output attributes.
+- ``state`` is the measured state a law may need beyond the gimbal angles, a frozen
+  :class:`SteeringState` (gimbal rates, base rate and acceleration, wheel speeds). Every law accepts
+  it; laws that do not use a field ignore it, laws that do use one take the documented default
+  (zeros, or the cluster's nominal wheel speeds) when it is None.
+- Stateful laws (DSEA's chattering memory) update their memory in ``step``/``command``: call one of
+  them once per control sample.
 
 Sign convention (one for all laws): ``tau_ref`` is the gyroscopic moment acting *on the array*,
 the rate of change of the cluster momentum relative to the base, base axes [N m] -- ``tau`` of
@@ -21,23 +35,112 @@ from __future__ import annotations
 
 import abc
 import math
-from typing import Any
+from collections.abc import Mapping
+from dataclasses import dataclass
+from types import MappingProxyType
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from smm_dynamics.cmg.cluster import Cluster
+from smm_dynamics.cmg.geometry import finite_array
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 
 __all__ = [
+    "Steering",
     "SteeringLaw",
+    "SteeringState",
     "check_positive",
+    "diagnostics",
     "normalized_problem",
     "solve_small",
+    "state_vector",
     "validate_command_inputs",
 ]
 
+_NO_DIAGNOSTICS: Mapping[str, Any] = MappingProxyType({})
 
-def validate_command_inputs(cluster: Any, gamma: Any, tau_ref: Any, t: Any) -> tuple[np.ndarray, np.ndarray, float]:
+
+@dataclass(frozen=True, eq=False)
+class SteeringState:
+    """Measured state a steering law may use beyond the gimbal angles (every field optional).
+
+    Args:
+        gamma_dot: Measured gimbal rates [rad/s], shape ``(n,)``.
+        omega: Base angular velocity w.r.t. inertial, base axes [rad/s], shape ``(3,)``.
+        omega_dot: Base angular acceleration, base axes [rad/s^2], shape ``(3,)``.
+        wheel_speed: Rotor (wheel) speeds [rad/s], shape ``(n,)`` (VSCMG laws).
+
+    Raises:
+        ShapeError: ``omega`` or ``omega_dot`` not ``(3,)``, or a rate vector not 1-D.
+        InvalidParameter: a non-numeric or non-finite entry.
+
+    The ``(n,)`` fields are checked against the cluster by the law that reads them
+    (:func:`state_vector`).
+    """
+
+    gamma_dot: np.ndarray | None = None
+    omega: np.ndarray | None = None
+    omega_dot: np.ndarray | None = None
+    wheel_speed: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("gamma_dot", "omega", "omega_dot", "wheel_speed"):
+            v = getattr(self, name)
+            if v is None:
+                continue
+            if name.startswith("omega"):
+                object.__setattr__(self, name, finite_array(name, v, (3,)))
+                continue
+            try:
+                a = np.asarray(v, dtype=float)
+            except (TypeError, ValueError) as exc:
+                raise InvalidParameter(name, v, "must be numeric") from exc
+            if a.ndim != 1:
+                raise ShapeError(name, "(n,)", a.shape)
+            object.__setattr__(self, name, finite_array(name, a, a.shape))
+
+
+def state_vector(state: SteeringState | None, name: str, size: int) -> np.ndarray | None:
+    """Field ``name`` of ``state`` checked to have shape ``(size,)``; None when absent.
+
+    Raises:
+        InvalidParameter: ``state`` is neither None nor a :class:`SteeringState`.
+        ShapeError: the field has another shape.
+    """
+    if state is None:
+        return None
+    if not isinstance(state, SteeringState):
+        raise InvalidParameter("state", type(state).__name__, "must be a SteeringState or None")
+    v = getattr(state, name)
+    if v is not None and v.shape != (size,):
+        raise ShapeError(f"state.{name}", f"({size},)", v.shape)
+    return v
+
+
+class Steering(NamedTuple):
+    """Everything one call of a steering law produces (:meth:`SteeringLaw.step`).
+
+    Attributes:
+        rates: Commanded gimbal rates ``gamma_dot_c`` [rad/s], shape ``(n,)``.
+        wheel_acceleration: Commanded wheel accelerations [rad/s^2], shape ``(n,)`` (VSCMG laws),
+            None for laws that leave the rotor speeds alone.
+        diagnostics: Read-only law-specific values of this call (keys documented by each law).
+    """
+
+    rates: np.ndarray
+    wheel_acceleration: np.ndarray | None = None
+    diagnostics: Mapping[str, Any] = _NO_DIAGNOSTICS
+
+
+def diagnostics(**values: Any) -> Mapping[str, Any]:
+    """A read-only diagnostics mapping for :class:`Steering`."""
+    return MappingProxyType(values)
+
+
+def validate_command_inputs(
+    cluster: Any, gamma: Any, tau_ref: Any, t: Any, state: Any = None
+) -> tuple[np.ndarray, np.ndarray, float]:
     """Check the arguments of :meth:`SteeringLaw.command`.
 
     Args:
@@ -45,14 +148,18 @@ def validate_command_inputs(cluster: Any, gamma: Any, tau_ref: Any, t: Any) -> t
         gamma: Gimbal angles [rad], shape ``(n,)``.
         tau_ref: Moment reference on the array [N m], base axes, shape ``(3,)``.
         t: Time [s], finite scalar.
+        state: None or a :class:`SteeringState` (its fields are checked by the law reading them).
 
     Returns:
         ``(gamma, tau_ref, t)`` as float arrays / float.
 
     Raises:
-        InvalidParameter: ``cluster`` is not a Cluster, or a non-finite value.
+        InvalidParameter: ``cluster`` is not a Cluster, ``state`` not a SteeringState, or a
+            non-finite value.
         ShapeError: wrong shapes.
     """
+    if state is not None and not isinstance(state, SteeringState):
+        raise InvalidParameter("state", type(state).__name__, "must be a SteeringState or None")
     if not isinstance(cluster, Cluster):
         raise InvalidParameter("cluster", type(cluster).__name__, "must be a smm_dynamics.cmg.Cluster")
     g = np.asarray(gamma, dtype=float)
@@ -159,16 +266,24 @@ def solve_small(M: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
 
 
 class SteeringLaw(abc.ABC):
-    """A gimbal steering law: ``command(cluster, gamma, tau_ref, t) -> gamma_dot_c``.
+    """A gimbal steering law: ``command(cluster, gamma, tau_ref, t, state=None) -> gamma_dot_c``.
 
-    Subclasses implement :meth:`command`; stateful laws (DSEA) override :meth:`reset`.
+    Subclasses implement :meth:`command` (laws with extra outputs implement :meth:`step` and let
+    ``command`` return ``step(...).rates``); stateful laws (DSEA) override :meth:`reset`.
     """
 
     #: Short identifier used in benchmarks and scenario metrics.
     name: str = "steering"
 
     @abc.abstractmethod
-    def command(self, cluster: Cluster, gamma: np.ndarray, tau_ref: np.ndarray, t: float) -> np.ndarray:
+    def command(
+        self,
+        cluster: Cluster,
+        gamma: np.ndarray,
+        tau_ref: np.ndarray,
+        t: float,
+        state: SteeringState | None = None,
+    ) -> np.ndarray:
         """Commanded gimbal rates.
 
         Args:
@@ -177,16 +292,30 @@ class SteeringLaw(abc.ABC):
             tau_ref: Gyroscopic moment reference on the array [N m], base axes, shape ``(3,)``
                 (see the module docstring for the sign convention).
             t: Time [s] (used by time-varying laws such as o-DSR, and by stateful ones).
+            state: Measured state beyond ``gamma`` (ignored by laws that do not need it).
 
         Returns:
             Commanded gimbal rates ``gamma_dot_c`` [rad/s], shape ``(n,)``.
         """
 
+    def step(
+        self,
+        cluster: Cluster,
+        gamma: np.ndarray,
+        tau_ref: np.ndarray,
+        t: float,
+        state: SteeringState | None = None,
+    ) -> Steering:
+        """Rates and the law's extra outputs of one call; arguments as :meth:`command`.
+
+        Returns:
+            :class:`Steering` (the default: the rates of :meth:`command`, no extras).
+        """
+        return Steering(self.command(cluster, gamma, tau_ref, t, state))
+
     def reset(self) -> None:  # noqa: B027 - deliberately a no-op for stateless laws
         """Forget any internal state (no-op for stateless laws)."""
 
     def __repr__(self) -> str:
-        params = ", ".join(
-            f"{k}={v!r}" for k, v in vars(self).items() if not (k.startswith("_") or k.startswith("last_"))
-        )
+        params = ", ".join(f"{k}={v!r}" for k, v in vars(self).items() if not k.startswith("_"))
         return f"{type(self).__name__}({params})"

@@ -38,8 +38,8 @@ enumeration visits ``theta`` in lexicographic order ``(+1, ..., +1), (+1, ..., -
 the first strict minimiser, so only the ``2^(k-1)`` patterns with a leading +1 need to be evaluated
 (``theta`` and ``-theta`` give the same norm, Sec. V.D).
 
-The law is stateful: call :meth:`DSEA.command` once per control sample (Valk et al. 2018 run it at
-100 Hz) and :meth:`DSEA.reset` before a new run.
+The law is stateful: call :meth:`DSEA.command` (or :meth:`DSEA.step`) once per control sample
+(Valk et al. 2018 run it at 100 Hz) and :meth:`DSEA.reset` before a new run.
 """
 
 from __future__ import annotations
@@ -51,8 +51,11 @@ import numpy as np
 
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.steering.base import (
+    Steering,
     SteeringLaw,
+    SteeringState,
     check_positive,
+    diagnostics,
     normalized_problem,
     validate_command_inputs,
 )
@@ -112,16 +115,10 @@ class DSEA(SteeringLaw):
         self.reset()
 
     def reset(self) -> None:
-        """Clear the chattering memory and the diagnostics."""
+        """Clear the chattering memory (Algorithm 2)."""
         self._prev_set: list[int] | None = None
         self._prev_theta: list[float] | None = None
         self._prev_rates: list[float] | None = None
-        #: Secondary-task rates ``gamma_dot_s`` of the last call [rad/s], ``(n,)`` (diagnostic).
-        self.last_secondary_rates: np.ndarray | None = None
-        #: Escape directions ``theta*`` of the last call, ``(n,)`` (diagnostic).
-        self.last_theta: np.ndarray | None = None
-        #: Damping ``alpha`` of the last call (diagnostic).
-        self.last_alpha = float("nan")
 
     # ------------------------------------------------------------------ Algorithm 1
 
@@ -133,7 +130,8 @@ class DSEA(SteeringLaw):
         V: np.ndarray,
         w: list[float],
         mu: float,
-    ) -> np.ndarray:
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Secondary rates ``gamma_dot_s`` [rad/s] and escape directions ``theta*``, each ``(n,)``."""
         # Per-gimbal work is done on Python floats: for n <= ~8 this is several times faster
         # than chains of tiny numpy operations.
         n = cluster.n
@@ -190,15 +188,13 @@ class DSEA(SteeringLaw):
         self._prev_set = idx
         self._prev_theta = theta
         self._prev_rates = rates
-        self.last_theta = np.array(theta)
-        return np.array(rates)
+        return np.array(rates), np.array(theta)
 
-    def _no_escape(self, n: int) -> np.ndarray:
+    def _no_escape(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         self._prev_set = None
         self._prev_theta = None
         self._prev_rates = None
-        self.last_theta = np.zeros(n)
-        return np.zeros(n)
+        return np.zeros(n), np.zeros(n)
 
     # ------------------------------------------------------------------ Algorithm 2
 
@@ -242,18 +238,39 @@ class DSEA(SteeringLaw):
 
     # ------------------------------------------------------------------ law
 
-    def command(self, cluster: Cluster, gamma: np.ndarray, tau_ref: np.ndarray, t: float) -> np.ndarray:
-        """Commanded gimbal rates [rad/s], shape ``(n,)``; see :meth:`SteeringLaw.command`.
+    def step(
+        self,
+        cluster: Cluster,
+        gamma: np.ndarray,
+        tau_ref: np.ndarray,
+        t: float,
+        state: SteeringState | None = None,
+    ) -> Steering:
+        """Rates and secondary task of one call; arguments as :meth:`SteeringLaw.command` (``state`` unused).
 
         Updates the chattering memory (call once per control sample).
+
+        Returns:
+            :class:`Steering` with ``rates`` [rad/s] ``(n,)`` (Eq. 38) and ``diagnostics``
+            ``secondary_rates`` (``gamma_dot_s`` [rad/s], ``(n,)``), ``theta`` (``theta*``,
+            ``(n,)``, 0 outside the anti-saturated set) and ``alpha`` (Eq. 40 damping).
         """
-        g, tau, _ = validate_command_inputs(cluster, gamma, tau_ref, t)
+        g, tau, _ = validate_command_inputs(cluster, gamma, tau_ref, t, state)
         F, tau_m, mu = normalized_problem(cluster, g, tau)
         Minv, V, w, alpha = sda_core(F, None, self.sigma_min, self.eta)  # Eqs. 39-40
-        self.last_alpha = alpha
-        gs = self._secondary_rates(cluster, g, tau_m, V, w, mu)
-        self.last_secondary_rates = gs
+        gs, theta = self._secondary_rates(cluster, g, tau_m, V, w, mu)
         out = F.T @ (Minv @ tau_m) / mu
         if gs.any():
             out += gs - F.T @ (Minv @ (F @ gs))  # Eq. 38
-        return out
+        return Steering(out, None, diagnostics(secondary_rates=gs, theta=theta, alpha=alpha))
+
+    def command(
+        self,
+        cluster: Cluster,
+        gamma: np.ndarray,
+        tau_ref: np.ndarray,
+        t: float,
+        state: SteeringState | None = None,
+    ) -> np.ndarray:
+        """Commanded gimbal rates [rad/s], shape ``(n,)``: ``step(...).rates``."""
+        return self.step(cluster, gamma, tau_ref, t, state).rates

@@ -21,7 +21,7 @@ import numpy as np
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.measures import delta_sat, delta_uns
 from smm_dynamics.cmg.steering.allocation import AllocationLaw, GimbalInertia
-from smm_dynamics.cmg.steering.base import check_positive
+from smm_dynamics.cmg.steering.base import Steering, SteeringState, check_positive
 from smm_dynamics.cmg.steering.static_weight import StaticWeight
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 
@@ -47,8 +47,8 @@ class DSR(AllocationLaw):
         k_uns_gamma: Sensitivity ``k_uns,gamma`` to the gimbal rates [(s/rad)^2] (Eq. 24).
         k_o: Regularisation ``k_O`` of the orthogonality index (Eq. 6) [N^2 m^2].
 
-    ``command`` also takes the measured gimbal rates, body rate and body acceleration (keyword
-    arguments; zero if omitted) because the predicted moment and motor torques depend on them.
+    ``step``/``command`` read the measured gimbal rates, body rate and body acceleration from their
+    ``state`` argument (zero if absent) because the predicted moment and motor torques depend on them.
     """
 
     name = "dsr"
@@ -83,18 +83,15 @@ class DSR(AllocationLaw):
         self.k_uns_gamma = check_positive("k_uns_gamma", k_uns_gamma, allow_zero=True)
         self.k_o = check_positive("k_o", k_o, allow_zero=True)
 
-    def command(
+    def step(
         self,
         cluster: Cluster,
         gamma: np.ndarray,
         tau_ref: np.ndarray,
         t: float,
-        *,
-        gamma_dot: np.ndarray | None = None,
-        omega: np.ndarray | None = None,
-        omega_dot: np.ndarray | None = None,
-    ) -> np.ndarray:
-        """Reference gimbal rates ``gamma_dot_ref`` [rad/s], shape ``(N,)`` (Eq. 26 with Eq. 19).
+        state: SteeringState | None = None,
+    ) -> Steering:
+        """Reference gimbal rates ``gamma_dot_ref`` and diagnostics (Eq. 26 with Eq. 19).
 
         Args:
             cluster: The cluster (rotor momenta ``h_i = J_Ws Omega_i``).
@@ -102,11 +99,19 @@ class DSR(AllocationLaw):
             tau_ref: Parasitic-compensated moment reference ``M_ref - d`` on the array [N m], body
                 axes, shape ``(3,)``.
             t: Time [s] (unused: the law is static).
-            gamma_dot: Measured gimbal rates [rad/s], shape ``(N,)``.
-            omega: Body angular velocity w.r.t. inertial, body axes [rad/s], shape ``(3,)``.
-            omega_dot: Body angular acceleration, body axes [rad/s^2], shape ``(3,)``.
+            state: ``state.gamma_dot`` (measured gimbal rates [rad/s], ``(N,)``), ``state.omega``
+                (body angular velocity w.r.t. inertial, body axes [rad/s], ``(3,)``) and
+                ``state.omega_dot`` (body angular acceleration [rad/s^2], ``(3,)``); each zero if
+                absent (the predicted moment and motor torques depend on them).
+
+        Returns:
+            :class:`Steering` with ``rates`` [rad/s] ``(N,)`` and ``diagnostics``: predicted motor
+            torques ``u`` [N m] and (linearised, Eq. 16) powers ``p`` [W], ``(N,)``; ``active``
+            (0 free, -1 lower, +1 upper bound per gimbal); ``power_bound_relaxed`` (gimbals whose
+            power bound was unreachable); ``delta_sat``, ``delta_uns``, ``w_uns``, ``w_sat_inv``;
+            ``unconstrained`` (Eq. 26 before the bounds).
         """
-        g, tau, _, gd, tm = self._prepare(cluster, gamma, tau_ref, t, gamma_dot, omega, omega_dot)
+        g, tau, _, gd, tm = self._prepare(cluster, gamma, tau_ref, t, state)
         n = cluster.n
         if self.alpha.shape != (n,):
             raise ShapeError("alpha", f"({n},)", self.alpha.shape)
@@ -124,7 +129,7 @@ class DSR(AllocationLaw):
         lo, hi, relaxed = self._bounds(tm)
         # Eq. (19) with Lambda in place of (E^T W E)^-1; the scale of Lambda cancels.
         x, active = self._constrained(x_star, Lam_s, w_sharp * M0 + np.eye(n), lo, hi)
-        self._record(
+        return self._result(
             tm,
             x,
             active,
@@ -135,4 +140,3 @@ class DSR(AllocationLaw):
             w_uns=w_uns,
             w_sat_inv=w_sharp,
         )
-        return x

@@ -25,6 +25,7 @@ import numpy as np
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.steering.base import (
     SteeringLaw,
+    SteeringState,
     check_positive,
     normalized_problem,
     solve_small,
@@ -100,9 +101,16 @@ class GeneralizedSingularityRobust(SteeringLaw):
         Qinv.flat[:: n + 1] = self._weights(n)
         return Pinv, Qinv, lam
 
-    def command(self, cluster: Cluster, gamma: np.ndarray, tau_ref: np.ndarray, t: float) -> np.ndarray:
-        """Commanded gimbal rates [rad/s], shape ``(n,)``; see :meth:`SteeringLaw.command`."""
-        g, tau, tf = validate_command_inputs(cluster, gamma, tau_ref, t)
+    def command(
+        self,
+        cluster: Cluster,
+        gamma: np.ndarray,
+        tau_ref: np.ndarray,
+        t: float,
+        state: SteeringState | None = None,
+    ) -> np.ndarray:
+        """Commanded gimbal rates [rad/s], shape ``(n,)``; see :meth:`SteeringLaw.command` (``state`` unused)."""
+        g, tau, tf = validate_command_inputs(cluster, gamma, tau_ref, t, state)
         F, tau_m, mu = normalized_problem(cluster, g, tau)
         Pinv, Qinv, _ = self.matrices(F, tf)
         QF = Qinv @ F.T  # (n, m)

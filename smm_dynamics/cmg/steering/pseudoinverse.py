@@ -15,6 +15,7 @@ import numpy as np
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.steering.base import (
     SteeringLaw,
+    SteeringState,
     check_positive,
     normalized_problem,
     solve_small,
@@ -37,9 +38,16 @@ class Pseudoinverse(SteeringLaw):
     def __init__(self, rcond: float = 1e-10) -> None:
         self.rcond = check_positive("rcond", rcond)
 
-    def command(self, cluster: Cluster, gamma: np.ndarray, tau_ref: np.ndarray, t: float) -> np.ndarray:
-        """Commanded gimbal rates [rad/s], shape ``(n,)``; see :meth:`SteeringLaw.command`."""
-        g, tau, _ = validate_command_inputs(cluster, gamma, tau_ref, t)
+    def command(
+        self,
+        cluster: Cluster,
+        gamma: np.ndarray,
+        tau_ref: np.ndarray,
+        t: float,
+        state: SteeringState | None = None,
+    ) -> np.ndarray:
+        """Commanded gimbal rates [rad/s], shape ``(n,)``; see :meth:`SteeringLaw.command` (``state`` unused)."""
+        g, tau, _ = validate_command_inputs(cluster, gamma, tau_ref, t, state)
         F, tau_m, mu = normalized_problem(cluster, g, tau)
         M = F @ F.T
         y, det = solve_small(M, tau_m)

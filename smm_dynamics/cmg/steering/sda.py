@@ -19,8 +19,11 @@ import numpy as np
 
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.steering.base import (
+    Steering,
     SteeringLaw,
+    SteeringState,
     check_positive,
+    diagnostics,
     normalized_problem,
     validate_command_inputs,
 )
@@ -99,13 +102,33 @@ class SingularDirectionAvoidance(SteeringLaw):
         self.sigma_min = check_positive("sigma_min", sigma_min)
         self.eta = check_positive("eta", eta)
         self.damping = None if damping is None else check_positive("damping", damping, allow_zero=True)
-        #: Damping used at the last call (diagnostic).
-        self.last_alpha = float("nan")
 
-    def command(self, cluster: Cluster, gamma: np.ndarray, tau_ref: np.ndarray, t: float) -> np.ndarray:
-        """Commanded gimbal rates [rad/s], shape ``(n,)``; see :meth:`SteeringLaw.command`."""
-        g, tau, _ = validate_command_inputs(cluster, gamma, tau_ref, t)
+    def step(
+        self,
+        cluster: Cluster,
+        gamma: np.ndarray,
+        tau_ref: np.ndarray,
+        t: float,
+        state: SteeringState | None = None,
+    ) -> Steering:
+        """Rates and damping of one call; arguments as :meth:`SteeringLaw.command` (``state`` unused).
+
+        Returns:
+            :class:`Steering` with ``rates`` [rad/s] ``(n,)`` and ``diagnostics["alpha"]``, the
+            damping used (Eq. 40, or the constant ``damping``).
+        """
+        g, tau, _ = validate_command_inputs(cluster, gamma, tau_ref, t, state)
         F, tau_m, mu = normalized_problem(cluster, g, tau)
         Minv, _, _, a = sda_core(F, self.damping, self.sigma_min, self.eta)
-        self.last_alpha = a
-        return (F.T @ (Minv @ tau_m)) / mu
+        return Steering((F.T @ (Minv @ tau_m)) / mu, None, diagnostics(alpha=a))
+
+    def command(
+        self,
+        cluster: Cluster,
+        gamma: np.ndarray,
+        tau_ref: np.ndarray,
+        t: float,
+        state: SteeringState | None = None,
+    ) -> np.ndarray:
+        """Commanded gimbal rates [rad/s], shape ``(n,)``: ``step(...).rates``."""
+        return self.step(cluster, gamma, tau_ref, t, state).rates

@@ -21,6 +21,7 @@ import numpy as np
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.steering.base import (
     SteeringLaw,
+    SteeringState,
     check_positive,
     normalized_problem,
     solve_small,
@@ -58,9 +59,16 @@ class SingularityRobust(SteeringLaw):
         w0 = self.manipulability_threshold
         return self.damping * (1.0 - w / w0) ** 2 if w < w0 else 0.0
 
-    def command(self, cluster: Cluster, gamma: np.ndarray, tau_ref: np.ndarray, t: float) -> np.ndarray:
-        """Commanded gimbal rates [rad/s], shape ``(n,)``; see :meth:`SteeringLaw.command`."""
-        g, tau, _ = validate_command_inputs(cluster, gamma, tau_ref, t)
+    def command(
+        self,
+        cluster: Cluster,
+        gamma: np.ndarray,
+        tau_ref: np.ndarray,
+        t: float,
+        state: SteeringState | None = None,
+    ) -> np.ndarray:
+        """Commanded gimbal rates [rad/s], shape ``(n,)``; see :meth:`SteeringLaw.command` (``state`` unused)."""
+        g, tau, _ = validate_command_inputs(cluster, gamma, tau_ref, t, state)
         F, tau_m, mu = normalized_problem(cluster, g, tau)
         M = F @ F.T
         k = self.damping_at(F)

@@ -15,7 +15,7 @@ import numpy as np
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.measures import delta_uns
 from smm_dynamics.cmg.steering.allocation import AllocationLaw, GimbalInertia
-from smm_dynamics.cmg.steering.base import check_positive
+from smm_dynamics.cmg.steering.base import Steering, SteeringState, check_positive
 from smm_dynamics.exceptions import ShapeError
 
 __all__ = ["StaticWeight"]
@@ -79,19 +79,21 @@ class StaticWeight(AllocationLaw):
         self.eps_scale = check_positive("eps_scale", eps_scale, allow_zero=True)
         self.k_o = check_positive("k_o", k_o, allow_zero=True)
 
-    def command(
+    def step(
         self,
         cluster: Cluster,
         gamma: np.ndarray,
         tau_ref: np.ndarray,
         t: float,
-        *,
-        gamma_dot: np.ndarray | None = None,
-        omega: np.ndarray | None = None,
-        omega_dot: np.ndarray | None = None,
-    ) -> np.ndarray:
-        """Reference gimbal rates [rad/s], shape ``(N,)``; arguments as :meth:`DSR.command`."""
-        g, tau, tf, _, tm = self._prepare(cluster, gamma, tau_ref, t, gamma_dot, omega, omega_dot)
+        state: SteeringState | None = None,
+    ) -> Steering:
+        """Reference gimbal rates [rad/s] ``(N,)`` and diagnostics; arguments as :meth:`DSR.step`.
+
+        Returns:
+            :class:`Steering`; ``diagnostics`` as :meth:`DSR.step` with ``delta_uns`` and ``eps0``
+            (modulation amplitude) in place of the DSR measures.
+        """
+        g, tau, tf, _, tm = self._prepare(cluster, gamma, tau_ref, t, state)
         d_uns = float(delta_uns(cluster, g, tau, k_o=self.k_o))
         eps0 = self.eps_max * math.exp(-self.eps_scale * d_uns)
         e1, e2, e3 = eps0 * np.sin(self.omega_eps * tf + self.phases)
@@ -101,5 +103,4 @@ class StaticWeight(AllocationLaw):
         x_star = Q_inv @ r  # Eq. (18)
         lo, hi, relaxed = self._bounds(tm)
         x, active = self._constrained(x_star, Q_inv, Q, lo, hi)
-        self._record(tm, x, active, x_star, power_bound_relaxed=relaxed, delta_uns=d_uns, eps0=eps0)
-        return x
+        return self._result(tm, x, active, x_star, power_bound_relaxed=relaxed, delta_uns=d_uns, eps0=eps0)

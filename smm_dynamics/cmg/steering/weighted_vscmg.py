@@ -1,8 +1,8 @@
 """Weighted-pseudoinverse steering of a VSCMG cluster, Antonello et al., Eqs. 51-60 (RW, CMG, VSCMG modes).
 
 With ``x = [gamma_dot; Omega_dot]`` and ``G = [C D]`` from :meth:`VSCMGCluster.control_matrices`
-(Eqs. 51-53), the cluster's torque on the spacecraft is ``tau_wh = -G x - tau_gy`` (Eq. 54). Seed
-003 solves ``x = -G^+ (tau_c + tau_gy)`` (Eq. 57) with the weighted pseudoinverse
+(Eqs. 51-53), the cluster's torque on the spacecraft is ``tau_wh = -G x - tau_gy`` (Eq. 54).
+Antonello et al. solve ``x = -G^+ (tau_c + tau_gy)`` (Eq. 57) with the weighted pseudoinverse
 ``G^+ = W G^T (G W G^T)^-1`` (Eq. 58), ``W = diag(alpha 1_n, beta 1_n)`` (Eq. 59); ``alpha = 0``
 is RW mode and ``beta = 0`` CMG mode (Eq. 60).
 
@@ -18,11 +18,13 @@ from __future__ import annotations
 import numpy as np
 
 from smm_dynamics.cmg.cluster import Cluster
-from smm_dynamics.cmg.geometry import finite_array
 from smm_dynamics.cmg.steering.base import (
+    Steering,
     SteeringLaw,
+    SteeringState,
     check_positive,
     solve_small,
+    state_vector,
     validate_command_inputs,
 )
 from smm_dynamics.cmg.vscmg import VSCMGCluster
@@ -35,7 +37,7 @@ MODES = {"rw": (0.0, 1.0), "cmg": (1.0, 0.0), "vscmg": None}
 
 
 class WeightedVSCMG(SteeringLaw):
-    """Weighted pseudoinverse VSCMG steering (stateless apart from diagnostics).
+    """Weighted pseudoinverse VSCMG steering (stateless).
 
     Args:
         mode: ``"vscmg"`` (weights ``alpha``, ``beta``), ``"cmg"`` (``W_CMG``) or ``"rw"``
@@ -58,19 +60,15 @@ class WeightedVSCMG(SteeringLaw):
             raise InvalidParameter("alpha", alpha, "alpha and beta cannot both be zero")
         self.alpha, self.beta = (a, b) if MODES[mode] is None else MODES[mode]
         self.damping = check_positive("damping", damping, allow_zero=True)
-        #: Wheel accelerations of the last call [rad/s^2], ``(n,)`` (diagnostic).
-        self.last_wheel_acceleration: np.ndarray | None = None
 
-    def command_rates(
+    def step(
         self,
         cluster: Cluster,
         gamma: np.ndarray,
         tau_ref: np.ndarray,
         t: float,
-        *,
-        wheel_speed: np.ndarray | None = None,
-        omega_B: np.ndarray | None = None,
-    ) -> tuple[np.ndarray, np.ndarray]:
+        state: SteeringState | None = None,
+    ) -> Steering:
         """Gimbal rates and wheel accelerations, ``x = G^+ tau_ref`` (Eqs. 57-58).
 
         Args:
@@ -78,20 +76,21 @@ class WeightedVSCMG(SteeringLaw):
             gamma: Gimbal angles [rad], ``(n,)``.
             tau_ref: Moment reference on the array [N m], base axes, ``(3,)``.
             t: Time [s] (unused).
-            wheel_speed: Current wheel speeds [rad/s], ``(n,)``; default the nominal speeds.
-            omega_B: Base angular velocity w.r.t. inertial, base axes [rad/s], ``(3,)``;
-                default 0.
+            state: ``state.wheel_speed`` [rad/s] ``(n,)`` (default the nominal speeds) and
+                ``state.omega``, the base angular velocity w.r.t. inertial, base axes [rad/s]
+                ``(3,)`` (default 0); other fields unused.
 
         Returns:
-            ``(gamma_dot_c [rad/s] (n,), wheel_acceleration_c [rad/s^2] (n,))``.
+            :class:`Steering` with ``rates`` (``gamma_dot_c`` [rad/s], ``(n,)``) and
+            ``wheel_acceleration`` (``Omega_dot_c`` [rad/s^2], ``(n,)``).
         """
-        g, tau, _ = validate_command_inputs(cluster, gamma, tau_ref, t)
+        g, tau, _ = validate_command_inputs(cluster, gamma, tau_ref, t, state)
         if not isinstance(cluster, VSCMGCluster):
             raise InvalidParameter("cluster", type(cluster).__name__, "WeightedVSCMG needs a VSCMGCluster")
         n = cluster.n
-        Om = cluster.wheel_speed if wheel_speed is None else finite_array("wheel_speed", wheel_speed, (n,))
-        w = None if omega_B is None else finite_array("omega_B", omega_B, (3,))
-        C, D, _ = cluster.control_matrices(g, Om, w)
+        Om = state_vector(state, "wheel_speed", n)
+        w = state_vector(state, "omega", 3)
+        C, D, _ = cluster.control_matrices(g, cluster.wheel_speed if Om is None else Om, w)
         aC = self.alpha * C
         bD = self.beta * D
         M = C @ aC.T + D @ bD.T  # G W G^T
@@ -100,10 +99,7 @@ class WeightedVSCMG(SteeringLaw):
         y, det = solve_small(M, tau)
         if det == 0.0:
             y = np.linalg.lstsq(M, tau, rcond=None)[0]
-        gd = aC.T @ y
-        od = bD.T @ y
-        self.last_wheel_acceleration = od
-        return gd, od
+        return Steering(aC.T @ y, bD.T @ y)
 
     def command(
         self,
@@ -111,13 +107,7 @@ class WeightedVSCMG(SteeringLaw):
         gamma: np.ndarray,
         tau_ref: np.ndarray,
         t: float,
-        *,
-        wheel_speed: np.ndarray | None = None,
-        omega_B: np.ndarray | None = None,
+        state: SteeringState | None = None,
     ) -> np.ndarray:
-        """Commanded gimbal rates [rad/s], ``(n,)``.
-
-        The wheel accelerations are left in :attr:`last_wheel_acceleration`; use
-        :meth:`command_rates` to get both.
-        """
-        return self.command_rates(cluster, gamma, tau_ref, t, wheel_speed=wheel_speed, omega_B=omega_B)[0]
+        """Commanded gimbal rates [rad/s], shape ``(n,)``: ``step(...).rates`` (wheel accelerations dropped)."""
+        return self.step(cluster, gamma, tau_ref, t, state).rates
