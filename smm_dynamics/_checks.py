@@ -54,8 +54,8 @@ def check_q(robot: Any, q: Any, name: str = "q") -> np.ndarray:
     """
     if type(q) is not np.ndarray or q.dtype is not _F64:
         q = _real_array(q, name)
-    if q.shape != (robot._nq,):
-        raise ShapeError(name, f"({robot._nq},) for model {robot.name!r}", q.shape)
+    if q.shape != (robot._nq,):  # plain field (33 ns less than .nq): every single call
+        raise ShapeError(name, f"({robot.nq},) for model {robot.name!r}", q.shape)
     vals = q.tolist()
     if robot.planar:
         c, s_ = vals[2], vals[3]
@@ -256,7 +256,7 @@ def check_stack(
             1e-6; a stack's row is named (``q[3]``).
     """
     Q = q if type(q) is np.ndarray and q.dtype is _F64 else _real_array(q, name)
-    nq = robot._nq
+    nq = robot.nq
     batch = Q.ndim == 2
     if Q.shape[-1:] != (nq,) or not 1 <= Q.ndim <= 2:
         raise ShapeError(name, f"({nq},) or (N, {nq}) for model {robot.name!r}", Q.shape)
@@ -336,7 +336,7 @@ def stack(
         BatchTooLarge: The stacked results would exceed the memory budget
             (estimated from the first result, before the others are computed).
     """
-    Q, _ = check_stack(robot, q, budget=(getattr(fn, "__name__", "batch"), 8 * robot._nq))
+    Q, _ = check_stack(robot, q, budget=(getattr(fn, "__name__", "batch"), 8 * robot.nq))
     N = Q.shape[0]
     arrays = [None if x is None else stack_rows(x, width, N, name) for x, width, name in others]
     data = buffer(robot, data)

@@ -108,7 +108,7 @@ def check_threads(threads: Any) -> int:
 
 def _wrench_tau(robot: SpaceManipulator, w: np.ndarray) -> np.ndarray:
     """Generalized force ``J_B^T w_B`` of base wrenches (..., 6): (..., nv), non-zero on the root rows only."""
-    out = np.zeros((*w.shape[:-1], robot._nv))
+    out = np.zeros((*w.shape[:-1], robot.nv))
     if robot.planar:
         out[..., :3] = w[..., [0, 1, 5]]
     else:
@@ -173,8 +173,8 @@ def _parallel(
     ``LOCAL`` one: results agree to rounding (1e-14 relative, tested to 1e-12).
     """
     threads = check_threads(threads)
-    nv = robot._nv
-    Q, _ = check_stack(robot, q, budget=(kernel.name, 8 * (4 * nv + robot._nq)))  # V, X, wrench term, result
+    nv = robot.nv
+    Q, _ = check_stack(robot, q, budget=(kernel.name, 8 * (4 * nv + robot.nq)))  # V, X, wrench term, result
     N = Q.shape[0]
     V = stack_rows(v, nv, N, "v")
     X = np.zeros((N, nv)) if kernel.third is None else stack_rows(x, nv, N, kernel.third)
@@ -220,7 +220,7 @@ def mass_matrix(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None
 
 def _mass_matrix_batch(robot: SpaceManipulator, q: Any, data: pin.Data | None) -> np.ndarray:
     """CRBA over a checked stack into one preallocated (N, nv, nv) array (no parallel CRBA in Pinocchio 4.1)."""
-    nv = robot._nv
+    nv = robot.nv
     Q, _ = check_stack(robot, q, budget=("mass_matrix", 8 * nv * nv))
     N = Q.shape[0]
     d, model, crba = buffer(robot, data), robot.model, pin.crba
@@ -253,7 +253,7 @@ def nonlinear_effects(
     if threads is not _ONE:
         check_threads(threads)
     q = check_q(robot, q)
-    v = as_shaped(v, robot._nv, "v")
+    v = as_shaped(v, robot._nv, "v")  # plain field: single-call hot path
     out = pin.nonLinearEffects(robot.model, buffer(robot, data), q, v)
     return out if _isfinite(out.dot(out)) else finite_result(out, v=v)
 
@@ -298,7 +298,7 @@ def forward_dynamics(
     if threads is not _ONE:
         check_threads(threads)
     q = check_q(robot, q)
-    nv = robot._nv
+    nv = robot._nv  # plain field: single-call hot path
     shape = (nv,)  # as_shaped's fast path inlined: this runs on every call
     if type(v) is not _ND or v.dtype is not _F64 or v.shape != shape:
         v = as_shaped(v, nv, "v")
@@ -348,7 +348,7 @@ def inverse_dynamics(
     if threads is not _ONE:
         check_threads(threads)
     q = check_q(robot, q)
-    nv = robot._nv
+    nv = robot._nv  # plain field: single-call hot path
     shape = (nv,)
     if type(v) is not _ND or v.dtype is not _F64 or v.shape != shape:
         v = as_shaped(v, nv, "v")
@@ -367,9 +367,9 @@ def kinetic_energy(robot: SpaceManipulator, q: Any, v: Any, *, data: pin.Data | 
     if type(robot) is not SpaceManipulator:
         robot = as_robot(robot, "smm.kinetic_energy")
     if is_batch(robot, q):
-        return stack(robot, kinetic_energy, q, [(v, robot._nv, "v")], data=data)
+        return stack(robot, kinetic_energy, q, [(v, robot.nv, "v")], data=data)
     q = check_q(robot, q)
-    v = as_vector(v, robot._nv, "v")
+    v = as_vector(v, robot._nv, "v")  # plain field: single-call hot path
     energy = float(pin.computeKineticEnergy(robot.model, buffer(robot, data), q, v))
     if not math.isfinite(energy):  # finite v past ~1e150 overflows v^T M v: an error, never inf
         raise InvalidParameter("result", energy, "kinetic energy is not finite although v is (overflow)")

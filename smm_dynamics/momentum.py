@@ -64,10 +64,10 @@ def momentum(robot: SpaceManipulator, q: Any, v: Any, *, data: pin.Data | None =
         robot = as_robot(robot, "smm.momentum")
     if type(q) is not np.ndarray or q.ndim != 1:
         if is_batch(robot, q):
-            return stack(robot, momentum, q, [(v, robot._nv, "v")], data=data)
+            return stack(robot, momentum, q, [(v, robot.nv, "v")], data=data)
     q = check_q(robot, q)
-    if type(v) is not np.ndarray or v.dtype is not _F64 or v.shape != (robot._nv,):
-        v = as_shaped(v, robot._nv, "v")
+    if type(v) is not np.ndarray or v.dtype is not _F64 or v.shape != (robot._nv,):  # plain field: hot path
+        v = as_shaped(v, robot.nv, "v")
     h = pin.computeCentroidalMomentum(robot.model, buffer(robot, data), q, v).vector
     if not math.isfinite(h.dot(h)):
         finite_result(h, v=v)
@@ -232,7 +232,7 @@ def free_floating_velocity(
     """
     if type(robot) is not SpaceManipulator:
         robot = as_robot(robot, "smm.free_floating_velocity")
-    nv = robot._nv
+    nv = robot.nv
     Q, batch = check_stack(robot, q, budget=("free_floating_velocity", 8 * (robot.n_base_v * nv + 2 * nv + 6)))
     N = Q.shape[0]
     nb = robot.n_base_v

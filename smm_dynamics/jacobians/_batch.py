@@ -225,7 +225,7 @@ def chunked(
         if robot.planar:
             A = A[PLANAR_ROWS]
         return fn(robot, A, J, E, q, True)
-    Q, _ = check_stack(robot, q, budget=("Jacobian batch", 16 * E.shape[0] * robot._nv))  # result + temporaries
+    Q, _ = check_stack(robot, q, budget=("Jacobian batch", 16 * E.shape[0] * robot.nv))  # result + temporaries
     if Q.shape[0] == 0:
         return np.empty((0, *chunked(robot, robot.neutral(), task, data, fn, ee_frame).shape))
     parts = []
