@@ -26,6 +26,7 @@ Readings taken where the PDF text is ambiguous (documented in ``docs/scenarios.m
 
 from __future__ import annotations
 
+import abc
 import itertools
 from typing import Any
 
@@ -107,6 +108,17 @@ class AllocationLaw(SteeringLaw):
     ) -> np.ndarray:
         """Reference gimbal rates [rad/s], shape ``(N,)``: ``step(...).rates``."""
         return self.step(cluster, gamma, tau_ref, t, state).rates
+
+    @abc.abstractmethod
+    def step(
+        self,
+        cluster: Cluster,
+        gamma: np.ndarray,
+        tau_ref: np.ndarray,
+        t: float,
+        state: SteeringState | None = None,
+    ) -> Steering:
+        """Rates and diagnostics of one call (each allocation law implements it)."""
 
     def _prepare(
         self, cluster: Cluster, gamma: Any, tau_ref: Any, t: Any, state: SteeringState | None
