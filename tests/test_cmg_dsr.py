@@ -14,7 +14,7 @@ from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.measures import delta_sat, delta_uns
 from smm_dynamics.cmg.steering.base import SteeringState
 from smm_dynamics.cmg.steering.dsr import DSR, GimbalInertia, StaticWeight
-from smm_dynamics.exceptions import InvalidParameter
+from smm_dynamics.exceptions import InvalidParameter, ShapeError
 
 INERTIA = GimbalInertia(J_Ws=3.6e-3, J_Ts=3.6e-3, J_Tt=1.8e-3, J_Tg=1.8e-3)
 CLUSTER = Cluster.parallel(2, h=3.6e-3 * 1650.0, axis=(0.0, 0.0, 1.0))
@@ -168,6 +168,16 @@ def test_invalid_parameters():
         GimbalInertia(0.0, 1.0, 1.0, 1.0)
     with pytest.raises(InvalidParameter):
         DSR("not an inertia")  # type: ignore[arg-type]
+    g, tau = np.zeros(2), np.array([1.0, 0.0, 0.0])
+    with pytest.raises(ShapeError):  # 3 gimbal rates for a 2-gimbal cluster, named as state.gamma_dot
+        DSR(INERTIA).command(CLUSTER, g, tau, 0.0, SteeringState(gamma_dot=np.ones(3)))
+    with pytest.raises(InvalidParameter):  # the old keyword form is gone: state must be a SteeringState
+        StaticWeight(INERTIA).step(CLUSTER, g, tau, 0.0, {"gamma_dot": np.zeros(2)})
+    # zeros are the documented defaults of the absent fields
+    assert np.array_equal(
+        DSR(INERTIA).command(CLUSTER, g, tau, 0.0, SteeringState(omega=np.zeros(3))),
+        DSR(INERTIA).command(CLUSTER, g, tau, 0.0, SteeringState(np.zeros(2), np.zeros(3), np.zeros(3))),
+    )
 
 
 # --------------------------------------------------------------------------- fall scenario
