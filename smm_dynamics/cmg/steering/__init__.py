@@ -7,7 +7,7 @@ gyroscopic moment acting on the array (``J gamma_dot``), base axes [N m]; ``stat
 """
 
 from smm_dynamics.cmg.steering.allocation import GimbalInertia
-from smm_dynamics.cmg.steering.base import Steering, SteeringLaw, SteeringState
+from smm_dynamics.cmg.steering.base import Steering, SteeringLaw, SteeringState, SteppedLaw
 from smm_dynamics.cmg.steering.dsea import DSEA
 from smm_dynamics.cmg.steering.dsr import DSR
 from smm_dynamics.cmg.steering.gsr import GeneralizedSingularityRobust
@@ -29,5 +29,6 @@ __all__ = [
     "Steering",
     "SteeringLaw",
     "SteeringState",
+    "SteppedLaw",
     "WeightedVSCMG",
 ]

@@ -35,8 +35,8 @@ import numpy as np
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.steering.base import (
     Steering,
-    SteeringLaw,
     SteeringState,
+    SteppedLaw,
     check_positive,
     diagnostics,
     state_vector,
@@ -74,7 +74,7 @@ def _vec(x: np.ndarray | None, n: int) -> np.ndarray:
     return np.zeros(n) if x is None else x
 
 
-class AllocationLaw(SteeringLaw):
+class AllocationLaw(SteppedLaw):
     """Shared cost terms of Berry et al. 2016, Eqs. 10-17 and the constrained solution of Eq. 19."""
 
     def __init__(
@@ -97,17 +97,6 @@ class AllocationLaw(SteeringLaw):
         self.w_p = check_positive("w_p", w_p, allow_zero=True)
         self.u_max = check_positive("u_max", u_max)
         self.p_max = check_positive("p_max", p_max)
-
-    def command(
-        self,
-        cluster: Cluster,
-        gamma: np.ndarray,
-        tau_ref: np.ndarray,
-        t: float,
-        state: SteeringState | None = None,
-    ) -> np.ndarray:
-        """Reference gimbal rates [rad/s], shape ``(N,)``: ``step(...).rates``."""
-        return self.step(cluster, gamma, tau_ref, t, state).rates
 
     @abc.abstractmethod
     def step(

@@ -50,6 +50,7 @@ __all__ = [
     "Steering",
     "SteeringLaw",
     "SteeringState",
+    "SteppedLaw",
     "check_positive",
     "diagnostics",
     "normalized_problem",
@@ -268,8 +269,8 @@ def solve_small(M: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
 class SteeringLaw(abc.ABC):
     """A gimbal steering law: ``command(cluster, gamma, tau_ref, t, state=None) -> gamma_dot_c``.
 
-    Subclasses implement :meth:`command` (laws with extra outputs implement :meth:`step` and let
-    ``command`` return ``step(...).rates``); stateful laws (DSEA) override :meth:`reset`.
+    Subclasses implement :meth:`command`; laws with extra outputs derive from :class:`SteppedLaw`
+    and implement :meth:`step` instead. Stateful laws (DSEA) override :meth:`reset`.
     """
 
     #: Short identifier used in benchmarks and scenario metrics.
@@ -319,3 +320,32 @@ class SteeringLaw(abc.ABC):
     def __repr__(self) -> str:
         params = ", ".join(f"{k}={v!r}" for k, v in vars(self).items() if not k.startswith("_"))
         return f"{type(self).__name__}({params})"
+
+
+class SteppedLaw(SteeringLaw):
+    """A law whose one call has extra outputs: it implements :meth:`step`; ``command`` is ``step(...).rates``.
+
+    DSEA, SDA, the weighted VSCMG law and the allocation laws (DSR, static weight) are of this kind.
+    """
+
+    @abc.abstractmethod
+    def step(
+        self,
+        cluster: Cluster,
+        gamma: np.ndarray,
+        tau_ref: np.ndarray,
+        t: float,
+        state: SteeringState | None = None,
+    ) -> Steering:
+        """Rates and the law's extra outputs of one call; arguments as :meth:`SteeringLaw.command`."""
+
+    def command(
+        self,
+        cluster: Cluster,
+        gamma: np.ndarray,
+        tau_ref: np.ndarray,
+        t: float,
+        state: SteeringState | None = None,
+    ) -> np.ndarray:
+        """Commanded gimbal rates [rad/s], shape ``(n,)``: ``step(...).rates``."""
+        return self.step(cluster, gamma, tau_ref, t, state).rates

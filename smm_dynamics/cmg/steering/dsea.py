@@ -52,8 +52,8 @@ import numpy as np
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.steering.base import (
     Steering,
-    SteeringLaw,
     SteeringState,
+    SteppedLaw,
     check_positive,
     diagnostics,
     normalized_problem,
@@ -75,7 +75,7 @@ def _sign_patterns(k: int) -> tuple[tuple[float, ...], ...]:
     return pats
 
 
-class DSEA(SteeringLaw):
+class DSEA(SteppedLaw):
     """DSEA steering law with Algorithms 1 and 2 (stateful).
 
     Defaults are Valk et al. 2018, Table 3.
@@ -263,14 +263,3 @@ class DSEA(SteeringLaw):
         if gs.any():
             out += gs - F.T @ (Minv @ (F @ gs))  # Eq. 38
         return Steering(out, None, diagnostics(secondary_rates=gs, theta=theta, alpha=alpha))
-
-    def command(
-        self,
-        cluster: Cluster,
-        gamma: np.ndarray,
-        tau_ref: np.ndarray,
-        t: float,
-        state: SteeringState | None = None,
-    ) -> np.ndarray:
-        """Commanded gimbal rates [rad/s], shape ``(n,)``: ``step(...).rates``."""
-        return self.step(cluster, gamma, tau_ref, t, state).rates

@@ -20,8 +20,8 @@ import numpy as np
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.steering.base import (
     Steering,
-    SteeringLaw,
     SteeringState,
+    SteppedLaw,
     check_positive,
     diagnostics,
     normalized_problem,
@@ -87,7 +87,7 @@ def filtered_pseudoinverse(
     return F.T @ Minv, V[:, ::-1], np.sqrt(np.array(w[::-1])), a
 
 
-class SingularDirectionAvoidance(SteeringLaw):
+class SingularDirectionAvoidance(SteppedLaw):
     """SDA steering law (stateless).
 
     Args:
@@ -121,14 +121,3 @@ class SingularDirectionAvoidance(SteeringLaw):
         F, tau_m, mu = normalized_problem(cluster, g, tau)
         Minv, _, _, a = sda_core(F, self.damping, self.sigma_min, self.eta)
         return Steering((F.T @ (Minv @ tau_m)) / mu, None, diagnostics(alpha=a))
-
-    def command(
-        self,
-        cluster: Cluster,
-        gamma: np.ndarray,
-        tau_ref: np.ndarray,
-        t: float,
-        state: SteeringState | None = None,
-    ) -> np.ndarray:
-        """Commanded gimbal rates [rad/s], shape ``(n,)``: ``step(...).rates``."""
-        return self.step(cluster, gamma, tau_ref, t, state).rates

@@ -20,8 +20,8 @@ import numpy as np
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.steering.base import (
     Steering,
-    SteeringLaw,
     SteeringState,
+    SteppedLaw,
     check_positive,
     solve_small,
     state_vector,
@@ -36,7 +36,7 @@ __all__ = ["MODES", "WeightedVSCMG"]
 MODES = {"rw": (0.0, 1.0), "cmg": (1.0, 0.0), "vscmg": None}
 
 
-class WeightedVSCMG(SteeringLaw):
+class WeightedVSCMG(SteppedLaw):
     """Weighted pseudoinverse VSCMG steering (stateless).
 
     Args:
@@ -100,14 +100,3 @@ class WeightedVSCMG(SteeringLaw):
         if det == 0.0:
             y = np.linalg.lstsq(M, tau, rcond=None)[0]
         return Steering(aC.T @ y, bD.T @ y)
-
-    def command(
-        self,
-        cluster: Cluster,
-        gamma: np.ndarray,
-        tau_ref: np.ndarray,
-        t: float,
-        state: SteeringState | None = None,
-    ) -> np.ndarray:
-        """Commanded gimbal rates [rad/s], shape ``(n,)``: ``step(...).rates`` (wheel accelerations dropped)."""
-        return self.step(cluster, gamma, tau_ref, t, state).rates
