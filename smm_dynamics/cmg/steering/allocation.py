@@ -26,7 +26,6 @@ Readings taken where the PDF text is ambiguous (documented in ``docs/scenarios.m
 
 from __future__ import annotations
 
-import abc
 import itertools
 from typing import Any
 
@@ -97,17 +96,6 @@ class AllocationLaw(SteppedLaw):
         self.w_p = check_positive("w_p", w_p, allow_zero=True)
         self.u_max = check_positive("u_max", u_max)
         self.p_max = check_positive("p_max", p_max)
-
-    @abc.abstractmethod
-    def step(
-        self,
-        cluster: Cluster,
-        gamma: np.ndarray,
-        tau_ref: np.ndarray,
-        t: float,
-        state: SteeringState | None = None,
-    ) -> Steering:
-        """Rates and diagnostics of one call (each allocation law implements it)."""
 
     def _prepare(
         self, cluster: Cluster, gamma: Any, tau_ref: Any, t: Any, state: SteeringState | None
