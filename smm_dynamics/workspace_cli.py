@@ -382,7 +382,12 @@ def run_map(args: argparse.Namespace) -> int:
 
     with _interruptible():
         try:
-            return _run_map(args)
+            try:
+                return _run_map(args)
+            except ImportError as exc:  # a signal inside a C extension's init (lazy scipy import) comes
+                if isinstance(exc.__cause__, KeyboardInterrupt):  # back as ImportError from the interruption
+                    raise exc.__cause__ from None
+                raise
         except KeyboardInterrupt as exc:
             end_workers(helpers=True)
             where = getattr(args, "out", None) or "the output folder"

@@ -254,3 +254,29 @@ def test_replacement_without_rename_exchange(previous, monkeypatch):
     assert sorted(after) == ["map.npz", "summary.json"] and after != before
     assert json.loads((previous / "summary.json").read_text())["joints"][0]["lower"] == -1.0
     assert [p.name for p in previous.parent.iterdir()] == ["out"]
+
+
+def test_ctrl_c_inside_a_lazy_c_extension_import_is_an_interruption(monkeypatch, capsys):
+    """A SIGINT during a C extension's init (scipy's HiGHS under ``scipy.stats``) surfaces as an
+    ImportError caused by the KeyboardInterrupt: ``smm map`` reports the interruption (exit 130);
+    any other ImportError still propagates."""
+    import argparse
+
+    import smm_dynamics.workspace_cli as wc
+
+    def interrupted_import(args):
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as k:
+            raise ImportError("initialization failed") from k
+
+    monkeypatch.setattr(wc, "_run_map", interrupted_import)
+    assert wc.run_map(argparse.Namespace(out="x")) == 130
+    assert "interrupted" in capsys.readouterr().err
+
+    def broken_import(args):
+        raise ImportError("no such module")
+
+    monkeypatch.setattr(wc, "_run_map", broken_import)
+    with pytest.raises(ImportError, match="no such module"):
+        wc.run_map(argparse.Namespace(out="x"))
