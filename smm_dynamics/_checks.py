@@ -354,3 +354,81 @@ def stack(
     if isinstance(first, tuple):
         return type(first)(*(np.stack(parts) for parts in zip(*out, strict=True)))
     return np.stack(out)
+
+
+# --------------------------------------------------------------------------- parameter validators
+# The one family of validators for scalar and small-vector parameters (options, gains, geometry):
+# each returns the checked value as float / float array or raises InvalidParameter (ShapeError for
+# a wrong shape) naming the argument. Strings and booleans are never read as numbers.
+
+
+def numbers(name: str, value: Any) -> np.ndarray:
+    """``value`` as a float64 array; InvalidParameter for strings, booleans, objects or ragged nesting."""
+    if type(value) is np.ndarray and value.dtype is _F64:
+        return value
+    try:
+        a = np.asarray(value)
+    except (TypeError, ValueError, OverflowError, RecursionError) as exc:
+        raise InvalidParameter(name, _brief(value), f"not a numeric array ({_brief(exc)})") from None
+    if a.dtype.kind not in "iuf":
+        raise InvalidParameter(name, _brief(value), f"must be numbers (not strings or booleans), got dtype {a.dtype}")
+    if a.dtype.kind == "f" and isinstance(value, (list, tuple)) and _has_bool(value):
+        raise InvalidParameter(name, _brief(value), "must be numbers (not strings or booleans)")
+    return a.astype(float, copy=a.dtype is not _F64)
+
+
+def _has_bool(value: Sequence[Any]) -> bool:
+    """True if a (nested) list or tuple holds a bool (numpy would silently read it as 0 or 1)."""
+    return any(isinstance(x, bool) or (isinstance(x, (list, tuple)) and _has_bool(x)) for x in value)
+
+
+def finite_array(name: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
+    """``value`` as a float64 array of exactly ``shape`` with finite entries (a float64 array is not copied).
+
+    Raises:
+        ShapeError: Another shape (the message names ``name``).
+        InvalidParameter: Not numbers (strings, booleans, ragged nesting), or a NaN or infinite entry.
+    """
+    a = numbers(name, value)
+    if a.shape != shape:
+        raise ShapeError(name, str(shape), a.shape)
+    if not math.isfinite(a.sum()) and not np.isfinite(a).all():  # cheap test first
+        raise InvalidParameter(name, a.tolist(), "must be finite")
+    return a
+
+
+def vec3(name: str, value: Any, *, bound: float | None = None, unit: str = "m") -> np.ndarray:
+    """``value`` as a finite float64 3-vector, each component within ``+-bound`` [``unit``] if given.
+
+    Raises:
+        ShapeError: Not of shape (3,).
+        InvalidParameter: Not numbers, a non-finite entry, or a component beyond ``bound``.
+    """
+    v = finite_array(name, value, (3,))
+    if bound is not None and np.abs(v).max() > bound:
+        raise InvalidParameter(name, v.tolist(), f"components must be within +-{bound:g} {unit}")
+    return v
+
+
+def positive(name: str, value: Any, *, allow_zero: bool = False, bound: float | None = None, unit: str = "") -> float:
+    """``value`` as a finite float > 0 (>= 0 with ``allow_zero``), at most ``bound`` [``unit``] if given.
+
+    Raises:
+        InvalidParameter: Not one number (strings and booleans are not numbers), not finite,
+            below the lower limit or above ``bound``.
+    """
+    if type(value) is float:
+        v = value
+    else:
+        a = numbers(name, value)
+        if a.shape != ():
+            raise InvalidParameter(name, _brief(value), "must be a number" + (f" [{unit}]" if unit else ""))
+        v = float(a)
+    low = ">= 0" if allow_zero else "> 0"
+    if not math.isfinite(v) or v < 0.0 or (v == 0.0 and not allow_zero) or (bound is not None and v > bound):
+        limits = f"finite, {low} and <= {bound:g}" if bound is not None else f"finite and {low}"
+        raise InvalidParameter(name, value, f"must be {limits}" + (f" {unit}" if unit else ""))
+    return v
+
+
+__all__ += ["finite_array", "numbers", "positive", "vec3"]

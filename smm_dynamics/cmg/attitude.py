@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from smm_dynamics.cmg.geometry import finite_array
+from smm_dynamics._checks import vec3
 from smm_dynamics.exceptions import ShapeError
 
 __all__ = [
@@ -31,10 +31,6 @@ __all__ = [
 ]
 
 
-def _vec3(name: str, x: np.ndarray) -> np.ndarray:
-    return finite_array(name, x, (3,))
-
-
 def mrp_derivative(rho: np.ndarray, omega: np.ndarray) -> np.ndarray:
     """Time derivative of the MRPs.
 
@@ -46,8 +42,8 @@ def mrp_derivative(rho: np.ndarray, omega: np.ndarray) -> np.ndarray:
     Returns:
         ``rho_dot`` [1/s], shape ``(3,)``.
     """
-    r = _vec3("rho", rho)
-    w = _vec3("omega", omega)
+    r = vec3("rho", rho)
+    w = vec3("omega", omega)
     s = float(r @ r)
     rxw = np.array([r[1] * w[2] - r[2] * w[1], r[2] * w[0] - r[0] * w[2], r[0] * w[1] - r[1] * w[0]])
     return 0.25 * ((1.0 - s) * w + 2.0 * rxw + 2.0 * r * float(r @ w))
@@ -62,7 +58,7 @@ def mrp_shadow(rho: np.ndarray) -> np.ndarray:
     Returns:
         ``rho`` itself if ``|rho| <= 1``, else ``-rho / |rho|^2``; shape ``(3,)``.
     """
-    r = _vec3("rho", rho)
+    r = vec3("rho", rho)
     s = float(r @ r)
     return -r / s if s > 1.0 else r.copy()
 
@@ -76,7 +72,7 @@ def mrp_to_matrix(rho: np.ndarray) -> np.ndarray:
     Returns:
         Rotation matrix, shape ``(3, 3)``, with ``v_N = C_NB @ v_B``.
     """
-    r = _vec3("rho", rho)
+    r = vec3("rho", rho)
     s = float(r @ r)
     rx = np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
     # C_BN = I + (8 [r]^2 - 4 (1 - s) [r]) / (1 + s)^2  (Schaub and Junkins); C_NB is its transpose.
@@ -93,7 +89,7 @@ def quaternion_from_mrp(rho: np.ndarray) -> np.ndarray:
     Returns:
         Quaternion with scalar last, shape ``(4,)``; ``qw >= 0`` when ``|rho| <= 1``.
     """
-    r = _vec3("rho", rho)
+    r = vec3("rho", rho)
     s = float(r @ r)
     return np.concatenate([2.0 * r / (1.0 + s), [(1.0 - s) / (1.0 + s)]])
 
@@ -159,7 +155,7 @@ def reference_moment(
     j = np.asarray(inertia, dtype=float)
     if j.shape != (3, 3):
         raise ShapeError("inertia", "(3, 3)", j.shape)
-    m = j @ (k_p * _vec3("rho", rho) + k_v * _vec3("omega", omega))
+    m = j @ (k_p * vec3("rho", rho) + k_v * vec3("omega", omega))
     if external_moment is not None:
-        m = m + _vec3("external_moment", external_moment)
+        m = m + vec3("external_moment", external_moment)
     return m

@@ -27,11 +27,11 @@ from typing import Any
 
 import numpy as np
 
+from smm_dynamics._checks import finite_array
 from smm_dynamics.cmg.geometry import (
     CLUSTER_TYPES,
     UNIT_TOL,
     as_float_array,
-    finite_array,
     orthogonal_triad_geometry,
     parallel_geometry,
     pyramid_geometry,

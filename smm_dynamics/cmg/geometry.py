@@ -13,14 +13,13 @@ from typing import Any
 
 import numpy as np
 
-from smm_dynamics.exceptions import InvalidCluster, InvalidParameter, ShapeError
+from smm_dynamics.exceptions import InvalidCluster
 
 __all__ = [
     "CLUSTER_TYPES",
     "GEOMETRY_KEYS",
     "UNIT_TOL",
     "as_float_array",
-    "finite_array",
     "orthogonal_triad_geometry",
     "parallel_geometry",
     "pyramid_geometry",
@@ -69,24 +68,6 @@ def as_float_array(value: Any, key: str) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise InvalidCluster(f"key {key!r}: non-finite value {value!r}")
     return arr
-
-
-def finite_array(name: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
-    """``value`` as a float array of exactly ``shape`` with finite entries.
-
-    Raises:
-        ShapeError: another shape (the message names ``name``).
-        InvalidParameter: not numeric, or a NaN or infinite entry.
-    """
-    try:
-        a = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidParameter(name, value, "must be numeric") from exc
-    if a.shape != shape:
-        raise ShapeError(name, str(shape), a.shape)
-    if not math.isfinite(a.sum()) and not np.all(np.isfinite(a)):  # cheap test first
-        raise InvalidParameter(name, a.tolist(), "must be finite")
-    return a
 
 
 def pyramid_geometry(n: int, skew: float) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:

@@ -13,9 +13,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from smm_dynamics._checks import finite_array
 from smm_dynamics.cmg.attitude import mrp_to_matrix
 from smm_dynamics.cmg.cluster import Cluster
-from smm_dynamics.cmg.geometry import finite_array
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 
 __all__ = [

@@ -48,12 +48,11 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from smm_dynamics._checks import finite_array, positive
 from smm_dynamics.cmg import measures as ms
 from smm_dynamics.cmg.attitude import reference_moment
 from smm_dynamics.cmg.cluster import Cluster
-from smm_dynamics.cmg.geometry import finite_array
 from smm_dynamics.cmg.plant import SatelliteParameters, StationKeeping, initial_body_rate, total_momentum_inertial
-from smm_dynamics.cmg.steering.base import check_positive
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 from smm_dynamics.result import Result
 from smm_dynamics.sim.engine import run
@@ -167,9 +166,9 @@ def simulate(
     """
     p = params if params is not None else SatelliteParameters()
     n = cluster.n
-    duration = check_positive("duration", duration)
-    dt = check_positive("dt", dt)
-    control_period = check_positive("control_period", control_period)
+    duration = positive("duration", duration)
+    dt = positive("dt", dt)
+    control_period = positive("control_period", control_period)
     ratio = control_period / dt
     steps_per_control = round(ratio)
     if steps_per_control < 1 or abs(ratio - steps_per_control) > 1e-9 * max(1.0, ratio):

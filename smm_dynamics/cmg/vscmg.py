@@ -37,8 +37,8 @@ from typing import Any
 
 import numpy as np
 
+from smm_dynamics._checks import finite_array
 from smm_dynamics.cmg.cluster import Cluster
-from smm_dynamics.cmg.geometry import finite_array
 from smm_dynamics.exceptions import InvalidCluster
 
 __all__ = ["VSCMGCluster"]

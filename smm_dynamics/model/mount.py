@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from smm_dynamics._checks import _brief
+from smm_dynamics._checks import _brief, numbers, positive, vec3
 from smm_dynamics.exceptions import AmbiguousEndEffector, InvalidModel, InvalidParameter, MalformedURDF, ShapeError
 from smm_dynamics.model.bounds import MAX_ANGLE, MAX_INERTIA, MAX_LENGTH, MAX_MASS
 from smm_dynamics.model.loader import Assembly, assemble, ee_candidates, read_urdf_bytes
@@ -59,43 +59,8 @@ def box_inertia(mass: float, size: Sequence[float]) -> np.ndarray:
     return float(mass) / 12.0 * np.diag([b * b + c * c, a * a + c * c, a * a + b * b])
 
 
-def _numbers(name: str, value: Any) -> np.ndarray:
-    """``value`` as a float array; strings and booleans are not numbers."""
-    try:  # ragged or deep nesting fails in ravel already
-        texty = isinstance(value, (str, bytes, bool)) or (
-            isinstance(value, (list, tuple)) and any(isinstance(x, (str, bytes, bool)) for x in np.ravel(value))
-        )
-        v = None if texty else np.asarray(value, dtype=float)
-    except (TypeError, ValueError, OverflowError, RecursionError):
-        raise InvalidParameter(name, _brief(value), "must be numbers in a regular (3,) or (3, 3) shape") from None
-    if v is None:
-        raise InvalidParameter(name, value, "must be numbers (not strings or booleans)")
-    return v
-
-
-def _vec3(name: str, value: Any, bound: float = MAX_LENGTH, unit: str = "m") -> np.ndarray:
-    v = _numbers(name, value)
-    if v.shape != (3,):
-        raise ShapeError(name, "(3,)", v.shape)
-    if not np.all(np.isfinite(v)):
-        raise InvalidParameter(name, v.tolist(), "must be finite")
-    if np.abs(v).max() > bound:
-        raise InvalidParameter(name, v.tolist(), f"components must be within +-{bound:g} {unit}")
-    return v
-
-
-def _positive(name: str, value: Any, unit: str, bound: float) -> float:
-    x = _numbers(name, value)
-    if x.shape != ():
-        raise InvalidParameter(name, value, f"must be a number [{unit}]")
-    x = float(x)
-    if not np.isfinite(x) or x <= 0 or x > bound:
-        raise InvalidParameter(name, value, f"must be finite, > 0 and <= {bound:g} {unit}")
-    return x
-
-
 def _base_inertia(value: Any, mass: float) -> np.ndarray:
-    inertia = _numbers("base_inertia", value)
+    inertia = numbers("base_inertia", value)
     if inertia.shape == (3,):
         inertia = np.diag(inertia)
     if inertia.shape != (3, 3):
@@ -172,11 +137,11 @@ class ArmMount:
 
 def _base_params(base: SatelliteBase) -> tuple[float, np.ndarray, np.ndarray]:
     """Checked base mass [kg], edges (3,) [m] and inertia about the box centre (3, 3) [kg m^2]."""
-    mass = _positive("base_mass", base.mass, "kg", MAX_MASS)
+    mass = positive("base_mass", base.mass, bound=MAX_MASS, unit="kg")
     if np.ndim(base.size) == 0:
-        size = np.full(3, _positive("base_size", base.size, "m", MAX_LENGTH))
+        size = np.full(3, positive("base_size", base.size, bound=MAX_LENGTH, unit="m"))
     else:
-        size = _vec3("base_size", base.size)
+        size = vec3("base_size", base.size, bound=MAX_LENGTH)
         if np.any(size <= 0):
             raise InvalidParameter("base_size", size.tolist(), "edges must be > 0 m")
     inertia = box_inertia(mass, size) if base.inertia is None else _base_inertia(base.inertia, mass)
@@ -302,7 +267,10 @@ def _mount(
 ) -> SpaceManipulator:
     _check_options(name, keep, strict, cmg_spec)
     mass, size, inertia = _base_params(base)
-    poses = [(_vec3("mount_position", a.position), _vec3("mount_rpy", a.rpy, MAX_ANGLE, "rad")) for a in specs]
+    poses = [
+        (vec3("mount_position", a.position, bound=MAX_LENGTH), vec3("mount_rpy", a.rpy, bound=MAX_ANGLE, unit="rad"))
+        for a in specs
+    ]
     read = [_read_arm(a, strict) for a in specs]
     # base frame at the CoM of the base body: box plus the arm links fixed to it (API.md)
     c = _fixed_subtree_com(

@@ -24,9 +24,9 @@ from typing import Any
 
 import numpy as np
 
+from smm_dynamics._checks import finite_array
 from smm_dynamics.cmg.attitude import mrp_derivative, mrp_from_quaternion, mrp_shadow, mrp_to_matrix
 from smm_dynamics.cmg.cluster import Cluster
-from smm_dynamics.cmg.geometry import finite_array
 from smm_dynamics.cmg.measures import delta_sat, delta_uns
 from smm_dynamics.cmg.satellite import control_samples
 from smm_dynamics.cmg.steering.base import SteeringState

@@ -17,8 +17,8 @@ from typing import Any
 
 import numpy as np
 
+from smm_dynamics._checks import finite_array
 from smm_dynamics.cmg.cluster import Cluster
-from smm_dynamics.cmg.geometry import finite_array
 from smm_dynamics.cmg.satellite import SatelliteParameters, StationKeeping, simulate
 from smm_dynamics.cmg.steering.base import SteeringLaw
 from smm_dynamics.cmg.steering.dsea import DSEA

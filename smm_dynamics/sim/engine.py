@@ -35,10 +35,11 @@ from typing import Any, Protocol
 import numpy as np
 import pinocchio as pin
 
+from smm_dynamics._checks import positive
 from smm_dynamics.exceptions import InvalidParameter, ShapeError, SingularConfiguration
 from smm_dynamics.result import Result
 
-__all__ = ["Controller", "Plant", "Trajectory", "check_period", "positive", "rk4_step", "run", "simulate"]
+__all__ = ["Controller", "Plant", "Trajectory", "check_period", "rk4_step", "run", "simulate"]
 
 
 class Plant(Protocol):
@@ -177,17 +178,6 @@ class Trajectory:
         m = dict(metrics or {})
         m.setdefault("stop_reason", self.stop_reason)
         return Result(self.t, arrays, m, name=name, kind=kind, parameters=parameters)
-
-
-def positive(name: str, value: Any) -> float:
-    """``value`` as a finite float > 0, else :class:`InvalidParameter` naming ``name``."""
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise InvalidParameter(name, value, "must be a number") from None
-    if not np.isfinite(out) or out <= 0:
-        raise InvalidParameter(name, value, "must be finite and > 0")
-    return out
 
 
 def check_period(control_period: float, dt: float) -> int:

@@ -16,8 +16,9 @@ import numpy as np
 import pinocchio as pin
 from scipy.integrate import solve_ivp
 
+from smm_dynamics._checks import positive
 from smm_dynamics.exceptions import InvalidParameter, SMMError
-from smm_dynamics.sim.engine import Controller, Plant, Trajectory, _initial, positive
+from smm_dynamics.sim.engine import Controller, Plant, Trajectory, _initial
 
 __all__ = ["reference_run"]
 

@@ -31,12 +31,12 @@ from typing import Any
 
 import numpy as np
 
+from smm_dynamics._checks import positive
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.steering.base import (
     Steering,
     SteeringState,
     SteppedLaw,
-    check_positive,
     diagnostics,
     state_vector,
     validate_command_inputs,
@@ -59,10 +59,10 @@ class GimbalInertia:
     __slots__ = ("J_Tg", "J_Ts", "J_Tt", "J_Ws")
 
     def __init__(self, J_Ws: float, J_Ts: float, J_Tt: float, J_Tg: float) -> None:
-        self.J_Ws = check_positive("J_Ws", J_Ws)
-        self.J_Ts = check_positive("J_Ts", J_Ts)
-        self.J_Tt = check_positive("J_Tt", J_Tt)
-        self.J_Tg = check_positive("J_Tg", J_Tg)
+        self.J_Ws = positive("J_Ws", J_Ws)
+        self.J_Ts = positive("J_Ts", J_Ts)
+        self.J_Tt = positive("J_Tt", J_Tt)
+        self.J_Tg = positive("J_Tg", J_Tg)
 
     def __repr__(self) -> str:
         return f"GimbalInertia(J_Ws={self.J_Ws}, J_Ts={self.J_Ts}, J_Tt={self.J_Tt}, J_Tg={self.J_Tg})"
@@ -90,12 +90,12 @@ class AllocationLaw(SteppedLaw):
         if not isinstance(inertia, GimbalInertia):
             raise InvalidParameter("inertia", type(inertia).__name__, "must be a GimbalInertia")
         self.inertia = inertia
-        self.k_gimbal = check_positive("k_gimbal", k_gimbal)
-        self.w_M = check_positive("w_M", w_M, allow_zero=True)
-        self.w_u = check_positive("w_u", w_u, allow_zero=True)
-        self.w_p = check_positive("w_p", w_p, allow_zero=True)
-        self.u_max = check_positive("u_max", u_max)
-        self.p_max = check_positive("p_max", p_max)
+        self.k_gimbal = positive("k_gimbal", k_gimbal)
+        self.w_M = positive("w_M", w_M, allow_zero=True)
+        self.w_u = positive("w_u", w_u, allow_zero=True)
+        self.w_p = positive("w_p", w_p, allow_zero=True)
+        self.u_max = positive("u_max", u_max)
+        self.p_max = positive("p_max", p_max)
 
     def _prepare(
         self, cluster: Cluster, gamma: Any, tau_ref: Any, t: Any, state: SteeringState | None

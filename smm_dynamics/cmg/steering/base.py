@@ -42,8 +42,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from smm_dynamics._checks import finite_array, numbers
 from smm_dynamics.cmg.cluster import Cluster
-from smm_dynamics.cmg.geometry import finite_array
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 
 __all__ = [
@@ -51,7 +51,6 @@ __all__ = [
     "SteeringLaw",
     "SteeringState",
     "SteppedLaw",
-    "check_positive",
     "diagnostics",
     "normalized_problem",
     "solve_small",
@@ -93,10 +92,7 @@ class SteeringState:
             if name.startswith("omega"):
                 object.__setattr__(self, name, finite_array(name, v, (3,)))
                 continue
-            try:
-                a = np.asarray(v, dtype=float)
-            except (TypeError, ValueError) as exc:
-                raise InvalidParameter(name, v, "must be numeric") from exc
+            a = numbers(name, v)
             if a.ndim != 1:
                 raise ShapeError(name, "(n,)", a.shape)
             object.__setattr__(self, name, finite_array(name, a, a.shape))
@@ -182,21 +178,6 @@ def validate_command_inputs(
     if not math.isfinite(tau.sum()) and not np.all(np.isfinite(tau)):
         raise InvalidParameter("tau_ref", tau, "must be finite")
     return g, tau, tf
-
-
-def check_positive(name: str, value: Any, *, allow_zero: bool = False) -> float:
-    """Return ``value`` as a float after checking it is finite and > 0 (or >= 0).
-
-    Raises:
-        InvalidParameter: otherwise.
-    """
-    try:
-        v = float(value)
-    except (TypeError, ValueError) as exc:
-        raise InvalidParameter(name, value, "must be a real number") from exc
-    if not math.isfinite(v) or v < 0.0 or (v == 0.0 and not allow_zero):
-        raise InvalidParameter(name, value, "must be finite and " + (">= 0" if allow_zero else "> 0"))
-    return v
 
 
 def normalized_problem(

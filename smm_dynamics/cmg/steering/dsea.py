@@ -49,12 +49,12 @@ import math
 
 import numpy as np
 
+from smm_dynamics._checks import positive
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.steering.base import (
     Steering,
     SteeringState,
     SteppedLaw,
-    check_positive,
     diagnostics,
     normalized_problem,
     validate_command_inputs,
@@ -104,13 +104,13 @@ class DSEA(SteppedLaw):
         zeta: float = 0.5,
         prevent_chattering: bool = True,
     ) -> None:
-        self.sigma_acp = check_positive("sigma_acp", sigma_acp)
-        self.sigma_min = check_positive("sigma_min", sigma_min)
-        self.eta = check_positive("eta", eta)
-        self.d0 = check_positive("d0", d0, allow_zero=True)
-        self.tau_min = check_positive("tau_min", tau_min)
-        self.tau_max = check_positive("tau_max", tau_max)
-        self.zeta = check_positive("zeta", zeta, allow_zero=True)
+        self.sigma_acp = positive("sigma_acp", sigma_acp)
+        self.sigma_min = positive("sigma_min", sigma_min)
+        self.eta = positive("eta", eta)
+        self.d0 = positive("d0", d0, allow_zero=True)
+        self.tau_min = positive("tau_min", tau_min)
+        self.tau_max = positive("tau_max", tau_max)
+        self.zeta = positive("zeta", zeta, allow_zero=True)
         self.prevent_chattering = bool(prevent_chattering)
         self.reset()
 

@@ -18,10 +18,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from smm_dynamics._checks import positive
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.measures import delta_sat, delta_uns
 from smm_dynamics.cmg.steering.allocation import AllocationLaw, GimbalInertia
-from smm_dynamics.cmg.steering.base import Steering, SteeringState, check_positive
+from smm_dynamics.cmg.steering.base import Steering, SteeringState
 from smm_dynamics.cmg.steering.static_weight import StaticWeight
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 
@@ -72,16 +73,16 @@ class DSR(AllocationLaw):
         k_o: float = 0.0,
     ) -> None:
         super().__init__(inertia, k_gimbal=k_gimbal, w_M=w_M, w_u=w_u, w_p=w_p, u_max=u_max, p_max=p_max)
-        self.k_sat1 = check_positive("k_sat1", k_sat1)
-        self.k_sat2 = check_positive("k_sat2", k_sat2)
+        self.k_sat1 = positive("k_sat1", k_sat1)
+        self.k_sat2 = positive("k_sat2", k_sat2)
         a = np.asarray(alpha, dtype=float)
         if a.ndim != 1 or not np.all(np.isin(a, (-1.0, 0.0, 1.0))):
             raise InvalidParameter("alpha", list(np.ravel(a)), "must be a sequence of -1, 0 or 1")
         self.alpha = a
-        self.k_uns_tau = check_positive("k_uns_tau", k_uns_tau, allow_zero=True)
-        self.k_uns_delta = check_positive("k_uns_delta", k_uns_delta, allow_zero=True)
-        self.k_uns_gamma = check_positive("k_uns_gamma", k_uns_gamma, allow_zero=True)
-        self.k_o = check_positive("k_o", k_o, allow_zero=True)
+        self.k_uns_tau = positive("k_uns_tau", k_uns_tau, allow_zero=True)
+        self.k_uns_delta = positive("k_uns_delta", k_uns_delta, allow_zero=True)
+        self.k_uns_gamma = positive("k_uns_gamma", k_uns_gamma, allow_zero=True)
+        self.k_o = positive("k_o", k_o, allow_zero=True)
 
     def step(
         self,

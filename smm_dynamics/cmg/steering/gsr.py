@@ -22,11 +22,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from smm_dynamics._checks import positive
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.steering.base import (
     SteeringLaw,
     SteeringState,
-    check_positive,
     normalized_problem,
     solve_small,
     validate_command_inputs,
@@ -63,9 +63,9 @@ class GeneralizedSingularityRobust(SteeringLaw):
         if w.ndim > 1 or not np.all(np.isfinite(w)) or np.any(w < 0):
             raise InvalidParameter("weights", weights, "must be a finite scalar or (n,) vector, >= 0")
         self.weights = w
-        self.lambda1 = check_positive("lambda1", lambda1, allow_zero=True)
-        self.lambda2 = check_positive("lambda2", lambda2, allow_zero=True)
-        self.epsilon0 = check_positive("epsilon0", epsilon0, allow_zero=True)
+        self.lambda1 = positive("lambda1", lambda1, allow_zero=True)
+        self.lambda2 = positive("lambda2", lambda2, allow_zero=True)
+        self.epsilon0 = positive("epsilon0", epsilon0, allow_zero=True)
         p0 = float(phi0)
         if not math.isfinite(p0):
             raise InvalidParameter("phi0", phi0, "must be finite")

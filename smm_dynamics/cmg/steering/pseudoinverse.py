@@ -12,11 +12,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from smm_dynamics._checks import positive
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.steering.base import (
     SteeringLaw,
     SteeringState,
-    check_positive,
     normalized_problem,
     solve_small,
     validate_command_inputs,
@@ -36,7 +36,7 @@ class Pseudoinverse(SteeringLaw):
     name = "pseudoinverse"
 
     def __init__(self, rcond: float = 1e-10) -> None:
-        self.rcond = check_positive("rcond", rcond)
+        self.rcond = positive("rcond", rcond)
 
     def command(
         self,

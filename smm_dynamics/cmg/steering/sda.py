@@ -17,12 +17,12 @@ import math
 
 import numpy as np
 
+from smm_dynamics._checks import positive
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.steering.base import (
     Steering,
     SteeringState,
     SteppedLaw,
-    check_positive,
     diagnostics,
     normalized_problem,
     validate_command_inputs,
@@ -99,9 +99,9 @@ class SingularDirectionAvoidance(SteppedLaw):
     name = "sda"
 
     def __init__(self, sigma_min: float = 0.25, eta: float = 10.0, damping: float | None = None) -> None:
-        self.sigma_min = check_positive("sigma_min", sigma_min)
-        self.eta = check_positive("eta", eta)
-        self.damping = None if damping is None else check_positive("damping", damping, allow_zero=True)
+        self.sigma_min = positive("sigma_min", sigma_min)
+        self.eta = positive("eta", eta)
+        self.damping = None if damping is None else positive("damping", damping, allow_zero=True)
 
     def step(
         self,

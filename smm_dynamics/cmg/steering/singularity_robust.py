@@ -18,11 +18,11 @@ import math
 
 import numpy as np
 
+from smm_dynamics._checks import positive
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.steering.base import (
     SteeringLaw,
     SteeringState,
-    check_positive,
     normalized_problem,
     solve_small,
     validate_command_inputs,
@@ -44,11 +44,9 @@ class SingularityRobust(SteeringLaw):
     name = "singularity_robust"
 
     def __init__(self, damping: float = 0.01, manipulability_threshold: float | None = None) -> None:
-        self.damping = check_positive("damping", damping)
+        self.damping = positive("damping", damping)
         self.manipulability_threshold = (
-            None
-            if manipulability_threshold is None
-            else check_positive("manipulability_threshold", manipulability_threshold)
+            None if manipulability_threshold is None else positive("manipulability_threshold", manipulability_threshold)
         )
 
     def damping_at(self, F: np.ndarray) -> float:

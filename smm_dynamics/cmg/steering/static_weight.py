@@ -12,10 +12,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from smm_dynamics._checks import positive
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.measures import delta_uns
 from smm_dynamics.cmg.steering.allocation import AllocationLaw, GimbalInertia
-from smm_dynamics.cmg.steering.base import Steering, SteeringState, check_positive
+from smm_dynamics.cmg.steering.base import Steering, SteeringState
 from smm_dynamics.exceptions import ShapeError
 
 __all__ = ["StaticWeight"]
@@ -70,14 +71,14 @@ class StaticWeight(AllocationLaw):
         k_o: float = 0.0,
     ) -> None:
         super().__init__(inertia, k_gimbal=k_gimbal, w_M=w_M, w_u=w_u, w_p=w_p, u_max=u_max, p_max=p_max)
-        self.eps_max = check_positive("eps_max", eps_max, allow_zero=True)
-        self.omega_eps = check_positive("omega_eps", omega_eps, allow_zero=True)
+        self.eps_max = positive("eps_max", eps_max, allow_zero=True)
+        self.omega_eps = positive("omega_eps", omega_eps, allow_zero=True)
         ph = np.asarray(phases, dtype=float)
         if ph.shape != (3,):
             raise ShapeError("phases", "(3,)", ph.shape)
         self.phases = ph
-        self.eps_scale = check_positive("eps_scale", eps_scale, allow_zero=True)
-        self.k_o = check_positive("k_o", k_o, allow_zero=True)
+        self.eps_scale = positive("eps_scale", eps_scale, allow_zero=True)
+        self.k_o = positive("k_o", k_o, allow_zero=True)
 
     def step(
         self,

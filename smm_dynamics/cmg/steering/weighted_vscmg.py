@@ -17,12 +17,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from smm_dynamics._checks import positive
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.steering.base import (
     Steering,
     SteeringState,
     SteppedLaw,
-    check_positive,
     solve_small,
     state_vector,
     validate_command_inputs,
@@ -54,12 +54,12 @@ class WeightedVSCMG(SteppedLaw):
         if mode not in MODES:
             raise InvalidParameter("mode", mode, f"must be one of {', '.join(MODES)}")
         self.mode = mode
-        a = check_positive("alpha", alpha, allow_zero=True)
-        b = check_positive("beta", beta, allow_zero=True)
+        a = positive("alpha", alpha, allow_zero=True)
+        b = positive("beta", beta, allow_zero=True)
         if mode == "vscmg" and a + b == 0.0:
             raise InvalidParameter("alpha", alpha, "alpha and beta cannot both be zero")
         self.alpha, self.beta = (a, b) if MODES[mode] is None else MODES[mode]
-        self.damping = check_positive("damping", damping, allow_zero=True)
+        self.damping = positive("damping", damping, allow_zero=True)
 
     def step(
         self,
