@@ -432,3 +432,18 @@ def positive(name: str, value: Any, *, allow_zero: bool = False, bound: float | 
 
 
 __all__ += ["finite_array", "numbers", "positive", "vec3"]
+
+
+def positive_fields(obj: Any, **allow_zero: bool) -> None:
+    """Check, in ``__post_init__`` of a frozen dataclass, each named field with :func:`positive`.
+
+    ``allow_zero[name]`` says whether the field may be 0; each field is replaced by its float value.
+
+    Raises:
+        InvalidParameter: A field that is not a finite number > 0 (>= 0), named by the field.
+    """
+    for name, zero in allow_zero.items():
+        object.__setattr__(obj, name, positive(name, getattr(obj, name), allow_zero=zero))
+
+
+__all__ += ["positive_fields"]

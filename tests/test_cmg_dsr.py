@@ -13,7 +13,8 @@ import smm_dynamics.scenarios as scenarios
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.measures import delta_sat, delta_uns
 from smm_dynamics.cmg.steering.base import SteeringState
-from smm_dynamics.cmg.steering.dsr import DSR, GimbalInertia, StaticWeight
+from smm_dynamics.cmg.steering.dsr import DSR, DSRParameters, GimbalInertia, StaticWeight
+from smm_dynamics.cmg.steering.static_weight import StaticWeightParameters
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 
 INERTIA = GimbalInertia(J_Ws=3.6e-3, J_Ts=3.6e-3, J_Tt=1.8e-3, J_Tg=1.8e-3)
@@ -56,7 +57,7 @@ def _random_state(rng):
 def test_dsr_unconstrained_equals_weighted_least_squares_of_eq25():
     """Eqs. 26-27 (the Lambda form) equal the weighted least squares of the stacked Eq. 25."""
     rng = np.random.default_rng(5)
-    law = DSR(INERTIA, u_max=HUGE, p_max=HUGE, k_uns_delta=2.0, k_uns_gamma=0.01, k_sat1=0.3, k_sat2=1.5)
+    law = DSR(INERTIA, DSRParameters(u_max=HUGE, p_max=HUGE, k_uns_delta=2.0, k_uns_gamma=0.01, k_sat1=0.3, k_sat2=1.5))
     for _ in range(20):
         gamma, tau, gd, w, wd = _random_state(rng)
         x, _, diag = law.step(CLUSTER, gamma, tau, 0.0, SteeringState(gd, w, wd))
@@ -89,8 +90,9 @@ def test_motor_bounds_give_the_box_constrained_optimum(law_cls):
     """The 3^N KKT enumeration of Eq. 19 equals a numerical box-constrained minimisation."""
     rng = np.random.default_rng(17)
     u_max, p_max = 1.0, 5.0
-    law = law_cls(INERTIA, u_max=u_max, p_max=p_max)
-    free = law_cls(INERTIA, u_max=HUGE, p_max=HUGE)
+    params = DSRParameters if law_cls is DSR else StaticWeightParameters
+    law = law_cls(INERTIA, params(u_max=u_max, p_max=p_max))
+    free = law_cls(INERTIA, params(u_max=HUGE, p_max=HUGE))
     active_seen = 0
     for _ in range(25):
         gamma, tau, gd, w, wd = _random_state(rng)
@@ -154,16 +156,22 @@ def test_dsr_escapes_anti_saturation_in_the_alpha_directions():
     assert diag["delta_uns"] == pytest.approx(0.0, abs=1e-12)
     assert diag["w_uns"] == pytest.approx(1.0)
     assert x[0] < -0.1 and x[1] > 0.1
-    sw = StaticWeight(INERTIA, eps_scale=1e300)  # eps0 = 0: Eq. 18 alone
+    sw = StaticWeight(INERTIA, StaticWeightParameters(eps_scale=1e300))  # eps0 = 0: Eq. 18 alone
     y = sw.command(CLUSTER, gamma, tau, 0.0)
     assert y[0] == pytest.approx(y[1], abs=1e-12)
 
 
 def test_invalid_parameters():
-    with pytest.raises(InvalidParameter):
-        DSR(INERTIA, alpha=(0.5, 1.0))
-    with pytest.raises(InvalidParameter):
-        DSR(INERTIA, u_max=0.0)
+    with pytest.raises(InvalidParameter, match="alpha"):
+        DSRParameters(alpha=(0.5, 1.0))
+    with pytest.raises(InvalidParameter, match="u_max"):
+        DSRParameters(u_max=0.0)
+    with pytest.raises(InvalidParameter, match="eps_max"):
+        StaticWeightParameters(eps_max=-1.0)
+    with pytest.raises(ShapeError, match="phases"):
+        StaticWeightParameters(phases=(0.0, 1.0))
+    with pytest.raises(InvalidParameter, match="params"):
+        DSR(INERTIA, StaticWeightParameters())  # type: ignore[arg-type]
     with pytest.raises(InvalidParameter):
         GimbalInertia(0.0, 1.0, 1.0, 1.0)
     with pytest.raises(InvalidParameter):
@@ -232,8 +240,8 @@ def test_unreachable_power_bound_is_reported_and_the_torque_bound_kept(law_cls):
     omega = 3.0 * CLUSTER.torque_axes(g)[:, 0]
     x, _, diag = law.step(CLUSTER, g, np.array([20.0, 5.0, 0.0]), 0.0, SteeringState(omega=omega))
     assert diag["power_bound_relaxed"] == (0,)
-    assert np.all(np.abs(diag["u"]) <= law.u_max * (1 + 1e-9))
-    assert abs(diag["p"][1]) <= law.p_max * (1 + 1e-9)  # gimbal 2 meets both bounds
+    assert np.all(np.abs(diag["u"]) <= law.params.u_max * (1 + 1e-9))
+    assert abs(diag["p"][1]) <= law.params.p_max * (1 + 1e-9)  # gimbal 2 meets both bounds
     assert np.all(np.isfinite(x))
     # a normal state relaxes nothing
     assert law.step(CLUSTER, g, np.array([20.0, 5.0, 0.0]), 0.0).diagnostics["power_bound_relaxed"] == ()

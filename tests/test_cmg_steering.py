@@ -46,6 +46,8 @@ import math  # noqa: E402
 from smm_dynamics.cmg import VSCMGCluster, total_gimbal_potential, tracking_index  # noqa: E402
 from smm_dynamics.cmg.steering import (  # noqa: E402
     DSEA,
+    DSEAParameters,
+    DSRParameters,
     GeneralizedSingularityRobust,
     Pseudoinverse,
     SingularDirectionAvoidance,
@@ -236,7 +238,7 @@ DSEA_P = {"sigma_acp": 0.75, "sigma_min": 0.25, "eta": 10.0, "d0": 3.0, "tau_min
 
 def test_dsea_with_zero_secondary_rates_is_sda():
     rng = np.random.default_rng(14)
-    dsea, sda = DSEA(d0=0.0), SingularDirectionAvoidance()
+    dsea, sda = DSEA(DSEAParameters(d0=0.0)), SingularDirectionAvoidance()
     for c in _clusters(rng):
         for _ in range(4):
             g = rng.uniform(-np.pi, np.pi, c.n)
@@ -306,7 +308,7 @@ def test_dsea_chattering_prevention_and_reset():
     law.reset()  # back to the fresh choice of the first call
     assert np.allclose(law.step(c, g, tau, 0.0).diagnostics["secondary_rates"], first)
     # without chattering prevention theta~ (leading +1) is always used; a fresh Algorithm 2 takes -theta~
-    raw = DSEA(prevent_chattering=False).step(c, g, tau, 0.0).diagnostics
+    raw = DSEA(DSEAParameters(prevent_chattering=False)).step(c, g, tau, 0.0).diagnostics
     assert np.allclose(raw["secondary_rates"], -first)
     assert raw["theta"][np.flatnonzero(raw["theta"])[0]] == 1.0
 
@@ -403,13 +405,17 @@ def test_laws_validate_inputs(law):
 def test_law_parameter_errors():
     for make in (
         lambda: Pseudoinverse(rcond=0.0),
+        lambda: Pseudoinverse(rcond="1e-10"),  # a string is not a number (float() read it before)
+        lambda: SingularityRobust(damping=True),
         lambda: SingularityRobust(damping=-1.0),
         lambda: SingularityRobust(manipulability_threshold=float("nan")),
         lambda: SingularDirectionAvoidance(sigma_min=0.0),
         lambda: GeneralizedSingularityRobust(weights=[-1.0, 1, 1, 1]),
         lambda: GeneralizedSingularityRobust(lambda1=float("inf")),
-        lambda: DSEA(tau_min=0.0),
-        lambda: DSEA(d0=-1.0),
+        lambda: DSEAParameters(tau_min=0.0),
+        lambda: DSEAParameters(d0=-1.0),
+        lambda: DSEAParameters(prevent_chattering="yes"),
+        lambda: DSEA(DSRParameters()),
         lambda: WeightedVSCMG("wheels"),
         lambda: WeightedVSCMG("vscmg", alpha=0.0, beta=0.0),
     ):
@@ -526,7 +532,7 @@ def test_api_names_are_exported_and_laws_share_the_interface():
         cls = getattr(smm.cmg.steering, name)
         assert issubclass(cls, SteeringLaw)
         if name == "DSR":  # escape directions alpha_i (Eq. 22) for each of the 4 gimbals
-            law = cls(smm.cmg.steering.GimbalInertia(0.02, 0.02, 0.01, 0.01), alpha=(-1, 1, -1, 1))
+            law = cls(smm.cmg.steering.GimbalInertia(0.02, 0.02, 0.01, 0.01), DSRParameters(alpha=(-1, 1, -1, 1)))
         else:
             law = cls()
         law.reset()

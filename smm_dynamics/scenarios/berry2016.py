@@ -30,7 +30,8 @@ from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.measures import delta_sat, delta_uns
 from smm_dynamics.cmg.satellite import control_samples
 from smm_dynamics.cmg.steering.base import SteeringState
-from smm_dynamics.cmg.steering.dsr import DSR, GimbalInertia, StaticWeight
+from smm_dynamics.cmg.steering.dsr import DSR, DSRParameters, GimbalInertia, StaticWeight
+from smm_dynamics.cmg.steering.static_weight import StaticWeightParameters
 from smm_dynamics.exceptions import InvalidParameter
 from smm_dynamics.result import Result
 from smm_dynamics.sim.engine import run
@@ -302,8 +303,7 @@ def run_fall(law_name: str, p: dict[str, Any], *, name: str = "") -> Result:
     }
     law: DSR | StaticWeight
     if law_name == "dsr":
-        law = DSR(
-            inertia,
+        dsr = DSRParameters(
             **common,
             k_sat1=p["k_sat1"],
             k_sat2=p["k_sat2"],
@@ -312,8 +312,10 @@ def run_fall(law_name: str, p: dict[str, Any], *, name: str = "") -> Result:
             k_uns_delta=p["k_uns_delta"],
             k_uns_gamma=p["k_uns_gamma"],
         )
+        law = DSR(inertia, dsr)
     else:
-        law = StaticWeight(inertia, **common, omega_eps=p["sw_omega_eps"], eps_scale=p["sw_eps_scale"])
+        sw = StaticWeightParameters(**common, omega_eps=p["sw_omega_eps"], eps_scale=p["sw_eps_scale"])
+        law = StaticWeight(inertia, sw)
     return simulate_fall(law, p, name=name)
 
 

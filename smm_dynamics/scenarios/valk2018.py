@@ -21,7 +21,7 @@ from smm_dynamics._checks import finite_array
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.satellite import SatelliteParameters, StationKeeping, simulate
 from smm_dynamics.cmg.steering.base import SteeringLaw
-from smm_dynamics.cmg.steering.dsea import DSEA
+from smm_dynamics.cmg.steering.dsea import DSEA, DSEAParameters
 from smm_dynamics.cmg.steering.gsr import GeneralizedSingularityRobust
 from smm_dynamics.exceptions import InvalidParameter
 from smm_dynamics.result import Result
@@ -113,7 +113,7 @@ def build_law(name: str, parameters: dict[str, Any]) -> SteeringLaw:
         if key not in base:
             raise InvalidParameter("law_parameters", key, f"not a parameter of {name}: {', '.join(base)}")
     base.update(parameters)
-    return cls(**base)
+    return DSEA(DSEAParameters(**base)) if cls is DSEA else cls(**base)
 
 
 def _episodes(t: np.ndarray, mask: np.ndarray) -> list[tuple[int, int]]:

@@ -27,11 +27,12 @@ Readings taken where the PDF text is ambiguous (documented in ``docs/scenarios.m
 from __future__ import annotations
 
 import itertools
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from smm_dynamics._checks import positive
+from smm_dynamics._checks import positive, positive_fields
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.steering.base import (
     Steering,
@@ -43,7 +44,7 @@ from smm_dynamics.cmg.steering.base import (
 )
 from smm_dynamics.exceptions import InvalidParameter
 
-__all__ = ["AllocationLaw", "GimbalInertia"]
+__all__ = ["AllocationLaw", "AllocationParameters", "GimbalInertia"]
 
 
 class GimbalInertia:
@@ -73,29 +74,48 @@ def _vec(x: np.ndarray | None, n: int) -> np.ndarray:
     return np.zeros(n) if x is None else x
 
 
-class AllocationLaw(SteppedLaw):
-    """Shared cost terms of Berry et al. 2016, Eqs. 10-17 and the constrained solution of Eq. 19."""
+@dataclass(frozen=True)
+class AllocationParameters:
+    """Servo gain, cost weights and motor bounds shared by DSR and static weight (Berry et al. 2016, Table I).
 
-    def __init__(
-        self,
-        inertia: GimbalInertia,
-        *,
-        k_gimbal: float,
-        w_M: float,
-        w_u: float,
-        w_p: float,
-        u_max: float,
-        p_max: float,
-    ) -> None:
+    Attributes:
+        k_gimbal: Gimbal-rate servo gain ``k_gd`` of Eq. 9 [1/s], > 0.
+        w_M: Moment-error weight [1/(N m)] (Table I units), >= 0.
+        w_u: Motor-torque weight [1/(N m)], >= 0.
+        w_p: Motor-power weight [1/W], >= 0.
+        u_max: Gimbal motor torque bound [N m], > 0.
+        p_max: Gimbal motor power bound [W], > 0.
+
+    Raises:
+        InvalidParameter: A field outside its range (checked once, at construction).
+    """
+
+    k_gimbal: float = 500.0
+    w_M: float = 100.0
+    w_u: float = 10.0
+    w_p: float = 1.0
+    u_max: float = 10.0
+    p_max: float = 80.0
+
+    def __post_init__(self) -> None:
+        positive_fields(self, k_gimbal=False, w_M=True, w_u=True, w_p=True, u_max=False, p_max=False)
+
+
+class AllocationLaw(SteppedLaw):
+    """Shared cost terms of Berry et al. 2016, Eqs. 10-17 and the constrained solution of Eq. 19.
+
+    Args:
+        inertia: Gimbal-assembly inertias (Berry et al. 2016, Table I).
+        params: The law's parameters, checked at their construction; kept as ``self.params``.
+    """
+
+    def __init__(self, inertia: GimbalInertia, params: AllocationParameters) -> None:
         if not isinstance(inertia, GimbalInertia):
             raise InvalidParameter("inertia", type(inertia).__name__, "must be a GimbalInertia")
+        if not isinstance(params, AllocationParameters):
+            raise InvalidParameter("params", type(params).__name__, "must be the law's parameter dataclass")
         self.inertia = inertia
-        self.k_gimbal = positive("k_gimbal", k_gimbal)
-        self.w_M = positive("w_M", w_M, allow_zero=True)
-        self.w_u = positive("w_u", w_u, allow_zero=True)
-        self.w_p = positive("w_p", w_p, allow_zero=True)
-        self.u_max = positive("u_max", u_max)
-        self.p_max = positive("p_max", p_max)
+        self.params = params
 
     def _prepare(
         self, cluster: Cluster, gamma: Any, tau_ref: Any, t: Any, state: SteeringState | None
@@ -141,7 +161,7 @@ class AllocationLaw(SteppedLaw):
     ) -> dict[str, np.ndarray]:
         """``E_M, f_M, E_u, f_u, E_p, f_p`` of Eqs. 13-17 (3-row moment part, body axes)."""
         I = self.inertia
-        k = self.k_gimbal
+        k = self.params.k_gimbal
         S = cluster.spin_axes(gamma)  # g_s (spin)
         T = cluster.torque_axes(gamma)  # g_t (transverse / torque)
         G = cluster.gimbal_axes  # g_g
@@ -162,8 +182,9 @@ class AllocationLaw(SteppedLaw):
     def _normal_equations(self, tm: dict[str, np.ndarray], W_M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``E^T W E`` and ``E^T W f`` of Eq. 18 for the stacked system of Eq. 12."""
         E_M, f_M = tm["E_M"], tm["f_M"]
-        Q = E_M.T @ W_M @ E_M + np.diag(self.w_u * tm["E_u"] ** 2 + self.w_p * tm["E_p"] ** 2)
-        r = E_M.T @ W_M @ f_M + self.w_u * tm["E_u"] * tm["f_u"] + self.w_p * tm["E_p"] * tm["f_p"]
+        w_u, w_p = self.params.w_u, self.params.w_p
+        Q = E_M.T @ W_M @ E_M + np.diag(w_u * tm["E_u"] ** 2 + w_p * tm["E_p"] ** 2)
+        r = E_M.T @ W_M @ f_M + w_u * tm["E_u"] * tm["f_u"] + w_p * tm["E_p"] * tm["f_p"]
         return Q, r
 
     def _bounds(self, tm: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, tuple[int, ...]]:
@@ -175,11 +196,12 @@ class AllocationLaw(SteppedLaw):
             the point nearest the power interval; reported in the diagnostics of ``step``).
         """
         E_u, f_u, E_p, f_p = tm["E_u"], tm["f_u"], tm["E_p"], tm["f_p"]
-        lo = (f_u - self.u_max) / E_u
-        hi = (f_u + self.u_max) / E_u
+        u_max, p_max = self.params.u_max, self.params.p_max
+        lo = (f_u - u_max) / E_u
+        hi = (f_u + u_max) / E_u
         with np.errstate(divide="ignore", invalid="ignore"):
-            a = (f_p - self.p_max) / E_p
-            b = (f_p + self.p_max) / E_p
+            a = (f_p - p_max) / E_p
+            b = (f_p + p_max) / E_p
         plo = np.where(E_p > 0, a, np.where(E_p < 0, b, -np.inf))
         phi = np.where(E_p > 0, b, np.where(E_p < 0, a, np.inf))
         # |f_p| > p_max with E_p == 0 cannot be met; the bound is then ignored (never happens for

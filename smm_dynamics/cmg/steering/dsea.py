@@ -46,10 +46,11 @@ from __future__ import annotations
 
 import itertools
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
-from smm_dynamics._checks import positive
+from smm_dynamics._checks import positive_fields
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.steering.base import (
     Steering,
@@ -60,8 +61,9 @@ from smm_dynamics.cmg.steering.base import (
     validate_command_inputs,
 )
 from smm_dynamics.cmg.steering.sda import sda_core
+from smm_dynamics.exceptions import InvalidParameter
 
-__all__ = ["DSEA"]
+__all__ = ["DSEA", "DSEAParameters"]
 
 _SIGN_CACHE: dict[int, tuple[tuple[float, ...], ...]] = {}
 
@@ -75,12 +77,11 @@ def _sign_patterns(k: int) -> tuple[tuple[float, ...], ...]:
     return pats
 
 
-class DSEA(SteppedLaw):
-    """DSEA steering law with Algorithms 1 and 2 (stateful).
+@dataclass(frozen=True)
+class DSEAParameters:
+    """Parameters of :class:`DSEA`; defaults are Valk et al. 2018, Table 3.
 
-    Defaults are Valk et al. 2018, Table 3.
-
-    Args:
+    Attributes:
         sigma_acp: Acceptable singular value of the tracking index (Eqs. 25-26), > 0.
         sigma_min: Damping threshold of Eq. 40, > 0.
         eta: Steepness of Eqs. 26 and 40, > 0.
@@ -89,29 +90,42 @@ class DSEA(SteppedLaw):
         tau_max: Largest moment the array is asked for [N m], > 0.
         zeta: Sensitivity of the secondary rates to ``||tau_ref||``, >= 0.
         prevent_chattering: Apply Algorithm 2 (True) or use ``theta~`` directly (False).
+
+    Raises:
+        InvalidParameter: A field outside its range, or ``prevent_chattering`` not a bool.
+    """
+
+    sigma_acp: float = 0.75
+    sigma_min: float = 0.25
+    eta: float = 10.0
+    d0: float = 3.0
+    tau_min: float = 1e-3
+    tau_max: float = 10.0
+    zeta: float = 0.5
+    prevent_chattering: bool = True
+
+    def __post_init__(self) -> None:
+        positive_fields(self, sigma_acp=False, sigma_min=False, eta=False, d0=True, tau_min=False, tau_max=False)
+        positive_fields(self, zeta=True)
+        if not isinstance(self.prevent_chattering, (bool, np.bool_)):
+            raise InvalidParameter("prevent_chattering", self.prevent_chattering, "must be True or False")
+        object.__setattr__(self, "prevent_chattering", bool(self.prevent_chattering))
+
+
+class DSEA(SteppedLaw):
+    """DSEA steering law with Algorithms 1 and 2 (stateful).
+
+    Args:
+        params: :class:`DSEAParameters` (default: Valk et al. 2018, Table 3); kept as ``self.params``.
     """
 
     name = "dsea"
 
-    def __init__(
-        self,
-        sigma_acp: float = 0.75,
-        sigma_min: float = 0.25,
-        eta: float = 10.0,
-        d0: float = 3.0,
-        tau_min: float = 1e-3,
-        tau_max: float = 10.0,
-        zeta: float = 0.5,
-        prevent_chattering: bool = True,
-    ) -> None:
-        self.sigma_acp = positive("sigma_acp", sigma_acp)
-        self.sigma_min = positive("sigma_min", sigma_min)
-        self.eta = positive("eta", eta)
-        self.d0 = positive("d0", d0, allow_zero=True)
-        self.tau_min = positive("tau_min", tau_min)
-        self.tau_max = positive("tau_max", tau_max)
-        self.zeta = positive("zeta", zeta, allow_zero=True)
-        self.prevent_chattering = bool(prevent_chattering)
+    def __init__(self, params: DSEAParameters | None = None) -> None:
+        params = DSEAParameters() if params is None else params
+        if not isinstance(params, DSEAParameters):
+            raise InvalidParameter("params", type(params).__name__, "must be a DSEAParameters")
+        self.params = params
         self.reset()
 
     def reset(self) -> None:
@@ -134,11 +148,11 @@ class DSEA(SteppedLaw):
         """Secondary rates ``gamma_dot_s`` [rad/s] and escape directions ``theta*``, each ``(n,)``."""
         # Per-gimbal work is done on Python floats: for n <= ~8 this is several times faster
         # than chains of tiny numpy operations.
-        n = cluster.n
+        n, prm = cluster.n, self.params
         tau3 = tau_m if cluster.m == 3 else cluster.output_basis @ tau_m
         t0, t1, t2 = tau3.tolist()
         tn = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
-        if tn < self.tau_min or self.d0 == 0.0:
+        if tn < prm.tau_min or prm.d0 == 0.0:
             return self._no_escape(n)
         H = cluster.spin_axes0 * np.cos(gamma)
         H += cluster.torque_axes0 * np.sin(gamma)
@@ -146,13 +160,13 @@ class DSEA(SteppedLaw):
         idx = [i for i in range(n) if hp[i] < 0.0]  # Eq. 51
         if not idx:
             return self._no_escape(n)
-        scale = self.d0 * (tn / self.tau_max) ** self.zeta / (tn**3 + self.tau_min**3)
+        scale = prm.d0 * (tn / prm.tau_max) ** prm.zeta / (tn**3 + prm.tau_min**3)
         # Eq. 46: sqrt(sum_j (1 - z_j)^2 (u_j^T tau)^2) = ||tau|| (1 - delta_track), with
         # 1 - z_j = kappa_j / (sigma_j^2 + kappa_j) (Eqs. 25-26; measures.tracking_weights)
-        a2 = self.sigma_acp * self.sigma_acp
+        a2 = prm.sigma_acp * prm.sigma_acp
         r2 = 0.0
         for wj, pj in zip(w, (tau_m @ V).tolist(), strict=True):
-            kappa = a2 * math.exp(self.eta * (a2 - wj))
+            kappa = a2 * math.exp(prm.eta * (a2 - wj))
             r2 += (kappa / (wj + kappa) * pj) ** 2
         resid = math.sqrt(r2)
         mag = [0.0] * n
@@ -206,7 +220,7 @@ class DSEA(SteppedLaw):
         V: list[tuple[float, float, float]],
         mag: list[float],
     ) -> list[float]:
-        if not self.prevent_chattering:
+        if not self.params.prevent_chattering:
             return theta_t
         prev_theta = self._prev_theta
         if (
@@ -222,7 +236,7 @@ class DSEA(SteppedLaw):
                 y += p * v[1]
                 z += p * v[2]
             delta = norm_t - math.sqrt(x * x + y * y + z * z)
-            if abs(delta) < self.tau_min:
+            if abs(delta) < self.params.tau_min:
                 return prev_theta
         prev_rates = self._prev_rates
         if prev_rates is None or len(prev_rates) != len(theta_t):  # none yet, or another cluster
@@ -257,7 +271,7 @@ class DSEA(SteppedLaw):
         """
         g, tau, _ = validate_command_inputs(cluster, gamma, tau_ref, t, state)
         F, tau_m, mu = normalized_problem(cluster, g, tau)
-        Minv, V, w, alpha = sda_core(F, None, self.sigma_min, self.eta)  # Eqs. 39-40
+        Minv, V, w, alpha = sda_core(F, None, self.params.sigma_min, self.params.eta)  # Eqs. 39-40
         gs, theta = self._secondary_rates(cluster, g, tau_m, V, w, mu)
         out = F.T @ (Minv @ tau_m) / mu
         if gs.any():

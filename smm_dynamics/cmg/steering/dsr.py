@@ -15,18 +15,53 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
-from smm_dynamics._checks import positive
+from smm_dynamics._checks import numbers, positive_fields
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.measures import delta_sat, delta_uns
-from smm_dynamics.cmg.steering.allocation import AllocationLaw, GimbalInertia
+from smm_dynamics.cmg.steering.allocation import AllocationLaw, AllocationParameters, GimbalInertia
 from smm_dynamics.cmg.steering.base import Steering, SteeringState
 from smm_dynamics.cmg.steering.static_weight import StaticWeight
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 
-__all__ = ["DSR", "GimbalInertia", "StaticWeight"]
+__all__ = ["DSR", "DSRParameters", "GimbalInertia", "StaticWeight"]
+
+
+@dataclass(frozen=True)
+class DSRParameters(AllocationParameters):
+    """Parameters of :class:`DSR`: those of :class:`AllocationParameters` and the DSR terms (Table I defaults).
+
+    Attributes:
+        k_sat1: Saturation damping gain ``k_sat,1`` [s/rad] of Eq. 21, > 0.
+        k_sat2: Saturation damping exponent ``k_sat,2`` of Eq. 21, > 0.
+        alpha: Escape directions ``alpha_i`` in ``{-1, 0, 1}`` of Eq. 22, one per gimbal ``(N,)``.
+        k_uns_tau: Escape-rate gain ``k_uns,tau`` of Eq. 23 [rad/(N m s)] (Table I prints s/rad), >= 0.
+        k_uns_delta: Sensitivity ``k_uns,delta`` of the escape weight to ``delta_uns`` (Eq. 24), >= 0.
+        k_uns_gamma: Sensitivity ``k_uns,gamma`` to the gimbal rates [(s/rad)^2] (Eq. 24), >= 0.
+        k_o: Regularisation ``k_O`` of the orthogonality index (Eq. 6) [N^2 m^2], >= 0.
+
+    Raises:
+        InvalidParameter: A field outside its range, or ``alpha`` not a sequence of -1, 0 and 1.
+    """
+
+    k_sat1: float = 1.0
+    k_sat2: float = 2.0
+    alpha: Sequence[float] = (-1.0, 1.0)
+    k_uns_tau: float = 5.0
+    k_uns_delta: float = 1e4
+    k_uns_gamma: float = 0.0
+    k_o: float = 0.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        positive_fields(self, k_sat1=False, k_sat2=False, k_uns_tau=True, k_uns_delta=True, k_uns_gamma=True, k_o=True)
+        a = numbers("alpha", self.alpha)
+        if a.ndim != 1 or not np.all(np.isin(a, (-1.0, 0.0, 1.0))):
+            raise InvalidParameter("alpha", np.ravel(a).tolist(), "must be a sequence of -1, 0 or 1")
+        object.__setattr__(self, "alpha", tuple(a.tolist()))
 
 
 class DSR(AllocationLaw):
@@ -34,19 +69,7 @@ class DSR(AllocationLaw):
 
     Args:
         inertia: Gimbal-assembly inertias (Berry et al. 2016, Table I).
-        k_gimbal: Gimbal-rate servo gain ``k_gd`` of Eq. 9 [1/s].
-        w_M: Moment-error weight [1/(N m)] (Table I units).
-        w_u: Motor-torque weight [1/(N m)].
-        w_p: Motor-power weight [1/W].
-        u_max: Gimbal motor torque bound [N m].
-        p_max: Gimbal motor power bound [W].
-        k_sat1: Saturation damping gain ``k_sat,1`` [s/rad] of Eq. 21.
-        k_sat2: Saturation damping exponent ``k_sat,2`` of Eq. 21.
-        alpha: Escape directions ``alpha_i`` in ``{-1, 0, 1}`` of Eq. 22, shape ``(N,)``.
-        k_uns_tau: Escape-rate gain ``k_uns,tau`` of Eq. 23 [rad/(N m s)] (Table I prints s/rad).
-        k_uns_delta: Sensitivity ``k_uns,delta`` of the escape weight to ``delta_uns`` (Eq. 24).
-        k_uns_gamma: Sensitivity ``k_uns,gamma`` to the gimbal rates [(s/rad)^2] (Eq. 24).
-        k_o: Regularisation ``k_O`` of the orthogonality index (Eq. 6) [N^2 m^2].
+        params: :class:`DSRParameters` (default: Table I values).
 
     ``step``/``command`` read the measured gimbal rates, body rate and body acceleration from their
     ``state`` argument (zero if absent) because the predicted moment and motor torques depend on them.
@@ -54,35 +77,13 @@ class DSR(AllocationLaw):
 
     name = "dsr"
 
-    def __init__(
-        self,
-        inertia: GimbalInertia,
-        *,
-        k_gimbal: float = 500.0,
-        w_M: float = 100.0,
-        w_u: float = 10.0,
-        w_p: float = 1.0,
-        u_max: float = 10.0,
-        p_max: float = 80.0,
-        k_sat1: float = 1.0,
-        k_sat2: float = 2.0,
-        alpha: Sequence[float] = (-1.0, 1.0),
-        k_uns_tau: float = 5.0,
-        k_uns_delta: float = 1e4,
-        k_uns_gamma: float = 0.0,
-        k_o: float = 0.0,
-    ) -> None:
-        super().__init__(inertia, k_gimbal=k_gimbal, w_M=w_M, w_u=w_u, w_p=w_p, u_max=u_max, p_max=p_max)
-        self.k_sat1 = positive("k_sat1", k_sat1)
-        self.k_sat2 = positive("k_sat2", k_sat2)
-        a = np.asarray(alpha, dtype=float)
-        if a.ndim != 1 or not np.all(np.isin(a, (-1.0, 0.0, 1.0))):
-            raise InvalidParameter("alpha", list(np.ravel(a)), "must be a sequence of -1, 0 or 1")
-        self.alpha = a
-        self.k_uns_tau = positive("k_uns_tau", k_uns_tau, allow_zero=True)
-        self.k_uns_delta = positive("k_uns_delta", k_uns_delta, allow_zero=True)
-        self.k_uns_gamma = positive("k_uns_gamma", k_uns_gamma, allow_zero=True)
-        self.k_o = positive("k_o", k_o, allow_zero=True)
+    def __init__(self, inertia: GimbalInertia, params: DSRParameters | None = None) -> None:
+        params = DSRParameters() if params is None else params
+        if not isinstance(params, DSRParameters):
+            raise InvalidParameter("params", type(params).__name__, "must be a DSRParameters")
+        super().__init__(inertia, params)
+        self.params: DSRParameters = params
+        self._alpha = np.array(params.alpha)
 
     def step(
         self,
@@ -114,16 +115,17 @@ class DSR(AllocationLaw):
         """
         g, tau, _, gd, tm = self._prepare(cluster, gamma, tau_ref, t, state)
         n = cluster.n
-        if self.alpha.shape != (n,):
-            raise ShapeError("alpha", f"({n},)", self.alpha.shape)
-        Q, r = self._normal_equations(tm, self.w_M * np.eye(3))
-        d_sat = float(delta_sat(cluster, g, tau, k_o=self.k_o))
-        d_uns = float(delta_uns(cluster, g, tau, k_o=self.k_o))
+        p = self.params
+        if self._alpha.shape != (n,):
+            raise ShapeError("alpha", f"({n},)", self._alpha.shape)
+        Q, r = self._normal_equations(tm, p.w_M * np.eye(3))
+        d_sat = float(delta_sat(cluster, g, tau, k_o=p.k_o))
+        d_uns = float(delta_uns(cluster, g, tau, k_o=p.k_o))
         # Eq. (23)-(24): escape rates and their weight.
-        gd_uns = self.alpha * self.k_uns_tau * float(np.linalg.norm(tau))
-        w_uns = math.exp(-(self.k_uns_delta * d_uns + self.k_uns_gamma * float(gd @ gd)))
+        gd_uns = self._alpha * p.k_uns_tau * float(np.linalg.norm(tau))
+        w_uns = math.exp(-(p.k_uns_delta * d_uns + p.k_uns_gamma * float(gd @ gd)))
         # Eq. (27): Lambda = w# (w# (E^T W E + W_uns) + I)^-1 with w# = delta_sat^k2 / k1.
-        w_sharp = d_sat**self.k_sat2 / self.k_sat1
+        w_sharp = d_sat**p.k_sat2 / p.k_sat1
         M0 = Q + w_uns * np.eye(n)
         Lam_s = np.linalg.inv(w_sharp * M0 + np.eye(n))  # Lambda / w#
         x_star = w_sharp * (Lam_s @ (r + w_uns * gd_uns))  # Eq. (26)

@@ -9,17 +9,45 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
-from smm_dynamics._checks import positive
+from smm_dynamics._checks import finite_array, positive_fields
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.measures import delta_uns
-from smm_dynamics.cmg.steering.allocation import AllocationLaw, GimbalInertia
+from smm_dynamics.cmg.steering.allocation import AllocationLaw, AllocationParameters, GimbalInertia
 from smm_dynamics.cmg.steering.base import Steering, SteeringState
-from smm_dynamics.exceptions import ShapeError
+from smm_dynamics.exceptions import InvalidParameter
 
-__all__ = ["StaticWeight"]
+__all__ = ["StaticWeight", "StaticWeightParameters"]
+
+
+@dataclass(frozen=True)
+class StaticWeightParameters(AllocationParameters):
+    """Parameters of :class:`StaticWeight`: those of :class:`AllocationParameters` and Wie's modulation.
+
+    Attributes:
+        omega_eps: Modulation frequency [rad/s], >= 0 (Table I: 100 Hz, read as ``2 pi 100 rad/s``).
+        phases: ``phi_1..3`` [rad], shape ``(3,)``.
+        eps_scale: ``eps0 = eps_max exp(-eps_scale delta_uns)``, >= 0.
+        eps_max: Amplitude of the modulation at the singularity (paper: 1), >= 0.
+        k_o: Regularisation of the orthogonality index [N^2 m^2], >= 0.
+
+    Raises:
+        InvalidParameter: A field outside its range. ShapeError: ``phases`` not of shape (3,).
+    """
+
+    omega_eps: float = 2.0 * math.pi * 100.0
+    phases: Sequence[float] = (2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0, 2.0 * math.pi)
+    eps_scale: float = 1e4
+    eps_max: float = 1.0
+    k_o: float = 0.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        positive_fields(self, omega_eps=True, eps_scale=True, eps_max=True, k_o=True)
+        object.__setattr__(self, "phases", tuple(finite_array("phases", self.phases, (3,)).tolist()))
 
 
 class StaticWeight(AllocationLaw):
@@ -39,46 +67,18 @@ class StaticWeight(AllocationLaw):
 
     Args:
         inertia: Gimbal-assembly inertias.
-        k_gimbal: As for :class:`DSR`.
-        w_M: As for :class:`DSR`.
-        w_u: As for :class:`DSR`.
-        w_p: As for :class:`DSR`.
-        u_max: As for :class:`DSR`.
-        p_max: As for :class:`DSR`.
-        omega_eps: Modulation frequency [rad/s] (Table: 100 Hz).
-        phases: ``phi_1..3`` [rad].
-        eps_scale: ``eps0 = eps_max exp(-eps_scale delta_uns)``.
-        eps_max: Amplitude of the modulation at the singularity (paper: 1).
-        k_o: Regularisation of the orthogonality index [N^2 m^2].
+        params: :class:`StaticWeightParameters` (default: Table I values).
     """
 
     name = "sw"
 
-    def __init__(
-        self,
-        inertia: GimbalInertia,
-        *,
-        k_gimbal: float = 500.0,
-        w_M: float = 100.0,
-        w_u: float = 10.0,
-        w_p: float = 1.0,
-        u_max: float = 10.0,
-        p_max: float = 80.0,
-        omega_eps: float = 2.0 * math.pi * 100.0,
-        phases: Sequence[float] = (2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0, 2.0 * math.pi),
-        eps_scale: float = 1e4,
-        eps_max: float = 1.0,
-        k_o: float = 0.0,
-    ) -> None:
-        super().__init__(inertia, k_gimbal=k_gimbal, w_M=w_M, w_u=w_u, w_p=w_p, u_max=u_max, p_max=p_max)
-        self.eps_max = positive("eps_max", eps_max, allow_zero=True)
-        self.omega_eps = positive("omega_eps", omega_eps, allow_zero=True)
-        ph = np.asarray(phases, dtype=float)
-        if ph.shape != (3,):
-            raise ShapeError("phases", "(3,)", ph.shape)
-        self.phases = ph
-        self.eps_scale = positive("eps_scale", eps_scale, allow_zero=True)
-        self.k_o = positive("k_o", k_o, allow_zero=True)
+    def __init__(self, inertia: GimbalInertia, params: StaticWeightParameters | None = None) -> None:
+        params = StaticWeightParameters() if params is None else params
+        if not isinstance(params, StaticWeightParameters):
+            raise InvalidParameter("params", type(params).__name__, "must be a StaticWeightParameters")
+        super().__init__(inertia, params)
+        self.params: StaticWeightParameters = params
+        self._phases = np.array(params.phases)
 
     def step(
         self,
@@ -95,10 +95,11 @@ class StaticWeight(AllocationLaw):
             (modulation amplitude) in place of the DSR measures.
         """
         g, tau, tf, _, tm = self._prepare(cluster, gamma, tau_ref, t, state)
-        d_uns = float(delta_uns(cluster, g, tau, k_o=self.k_o))
-        eps0 = self.eps_max * math.exp(-self.eps_scale * d_uns)
-        e1, e2, e3 = eps0 * np.sin(self.omega_eps * tf + self.phases)
-        W_M = self.w_M * np.linalg.inv(np.array([[1.0, e3, e2], [e3, 1.0, e1], [e2, e1, 1.0]]))
+        p = self.params
+        d_uns = float(delta_uns(cluster, g, tau, k_o=p.k_o))
+        eps0 = p.eps_max * math.exp(-p.eps_scale * d_uns)
+        e1, e2, e3 = eps0 * np.sin(p.omega_eps * tf + self._phases)
+        W_M = p.w_M * np.linalg.inv(np.array([[1.0, e3, e2], [e3, 1.0, e1], [e2, e1, 1.0]]))
         Q, r = self._normal_equations(tm, W_M)
         Q_inv = np.linalg.inv(Q)
         x_star = Q_inv @ r  # Eq. (18)
