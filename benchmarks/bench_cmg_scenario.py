@@ -33,7 +33,7 @@ import numpy as np
 from smm_dynamics._io import write_json
 from smm_dynamics.bench import machine_info, time_call
 from smm_dynamics.cmg.cluster import Cluster
-from smm_dynamics.cmg.satellite import SatelliteParameters, simulate
+from smm_dynamics.cmg.satellite import SatelliteParameters, SimulationOptions, simulate
 from smm_dynamics.cmg.steering.base import SteeringState
 from smm_dynamics.cmg.steering.dsea import DSEA
 from smm_dynamics.cmg.steering.dsr import DSR, GimbalInertia, StaticWeight
@@ -160,7 +160,10 @@ def main() -> None:
     cluster = Cluster.pyramid(4, math.acos(0.6), h=10.0)
     res: dict[str, Any] = {"scenario": "valk2018-fig5-dsea", "steps": 6000, "steering_calls": 600}
     res["scenario_run"], r = wall(lambda: run("valk2018-fig5-dsea"), args.repeat)
-    res["simulate"], _ = wall(lambda: simulate(cluster, DSEA(), M_REF, duration=6.0, with_measures=False), args.repeat)
+    res["simulate"], _ = wall(
+        lambda: simulate(cluster, DSEA(), M_REF, duration=6.0, options=SimulationOptions(with_measures=False)),
+        args.repeat,
+    )
     res["baseline_numpy"], g_base = wall(baseline_numpy, args.baseline_repeat)
     res["baseline_max_abs_gamma_diff"] = float(np.abs(g_base - r.gamma[-1]).max())
     res["ratio_baseline_over_simulate"] = res["baseline_numpy"]["median_s"] / res["simulate"]["median_s"]

@@ -19,7 +19,9 @@ from smm_dynamics.cmg.attitude import (
 )
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.satellite import (
+    InitialState,
     SatelliteParameters,
+    SimulationOptions,
     StationKeeping,
     initial_body_rate,
     simulate,
@@ -78,7 +80,11 @@ def test_momentum_conserved_from_nonzero_momentum_and_saturated_start():
     g0 = np.array([-np.pi / 2, np.pi, np.pi / 2, 0.0])
     w0 = np.array([0.02, -0.03, 0.05])
     res = simulate(
-        PYRAMID, DSEA(), np.array([-10.0, 3.0, 1.0]), duration=2.0, gamma0=g0, omega0=w0, rho0=[0.1, -0.2, 0.3]
+        PYRAMID,
+        DSEA(),
+        np.array([-10.0, 3.0, 1.0]),
+        duration=2.0,
+        initial=InitialState(gamma0=g0, omega0=w0, rho0=[0.1, -0.2, 0.3]),
     )
     h = _momentum(res)
     assert np.linalg.norm(h[0]) > 10.0
@@ -92,8 +98,8 @@ def test_external_moment_changes_momentum_by_its_integral():
         DSEA(),
         np.array([0.0, 4.0, 2.0]),
         duration=3.0,
-        external_moment=m_ext,
-        omega0=[0.05, 0.02, -0.04],
+        initial=InitialState(omega0=[0.05, 0.02, -0.04]),
+        options=SimulationOptions(external_moment=m_ext),
     )
     h = _momentum(res)
     # Inertial-axes moment C_NB(t) M_ext, integrated with Simpson's rule on the 1 ms grid.
@@ -219,7 +225,13 @@ def test_measures_hook_is_sampled_with_the_controller():
         calls.append(gamma.copy())
         return {"gamma1": float(gamma[0]), "tau_x": float(tau_ref[0])}
 
-    res = simulate(PYRAMID, ConstantRates([0.2, 0, 0, 0]), np.array([3.0, 0, 0]), duration=0.1, measures=hook)
+    res = simulate(
+        PYRAMID,
+        ConstantRates([0.2, 0, 0, 0]),
+        np.array([3.0, 0, 0]),
+        duration=0.1,
+        options=SimulationOptions(measures=hook),
+    )
     assert len(calls) == 10
     # Sampled at the control instants, held in between (and over the last sample).
     np.testing.assert_allclose(res["gamma1"][:-1:10], res.gamma[:-1:10, 0])
@@ -300,7 +312,9 @@ def test_mrp_conventions_and_shadow_set():
 def test_simulator_shadow_switch_on_a_steady_spin():
     """A spin about the principal z axis of J_S with gimbals held: rho(t) is rotation z by w t."""
     w = 1.3
-    res = simulate(PYRAMID, ConstantRates(np.zeros(4)), np.zeros(3), duration=6.0, omega0=[0.0, 0.0, w])
+    res = simulate(
+        PYRAMID, ConstantRates(np.zeros(4)), np.zeros(3), duration=6.0, initial=InitialState(omega0=[0.0, 0.0, w])
+    )
     norms = np.linalg.norm(res.attitude_mrp, axis=1)
     assert norms.max() <= 1.0 + 1e-12
     # The angle passes 180 deg (|rho| = 1) at t = pi / w: the set switched.
@@ -325,8 +339,8 @@ def test_station_keeping_follows_linearised_closed_loop():
         DSEA(),
         StationKeeping(7.0, 3.0),
         duration=4.0,
-        external_moment=[0.05, -0.05, 0.02],
-        rho0=[0.01, 0.0, 0.0],
+        initial=InitialState(rho0=[0.01, 0.0, 0.0]),
+        options=SimulationOptions(external_moment=[0.05, -0.05, 0.02]),
     )
     s1, s2 = np.roots([1.0, 3.0, 7.0 / 4.0])
     # rho_x(0) = 0.01, rho_x'(0) = 0 (the body starts at rest: zero momentum at zero gimbal angles)
@@ -345,11 +359,11 @@ def test_station_keeping_follows_linearised_closed_loop():
 
 def test_invalid_inputs():
     with pytest.raises(InvalidParameter):
-        simulate(PYRAMID, DSEA(), np.zeros(3), duration=1.0, control_period=0.0105)
+        SimulationOptions(control_period=0.0105)
     with pytest.raises(InvalidParameter):
         simulate(PYRAMID, DSEA(), np.zeros(3), duration=-1.0)
     with pytest.raises(ShapeError):
-        simulate(PYRAMID, DSEA(), np.zeros(3), duration=1.0, gamma0=[0.0, 0.0])
+        simulate(PYRAMID, DSEA(), np.zeros(3), duration=1.0, initial=InitialState(gamma0=[0.0, 0.0]))
     with pytest.raises(ShapeError):
         simulate(PYRAMID, DSEA(), np.zeros(2), duration=1.0)
     with pytest.raises(ShapeError):
@@ -365,19 +379,29 @@ def test_invalid_inputs():
 
 
 @pytest.mark.parametrize(
-    ("kwargs", "name", "exc"),
+    ("make", "name", "exc"),
     [
-        ({"duration": "1 s"}, "duration", InvalidParameter),
-        ({"duration": 0.05, "dt": float("nan")}, "dt", InvalidParameter),
-        ({"duration": 0.05, "control_period": -0.01}, "control_period", InvalidParameter),
-        ({"duration": 0.05, "omega0": [0.0, float("nan"), 0.0]}, "omega0", InvalidParameter),
-        ({"duration": 0.05, "rho0": [0.0, 0.0]}, "rho0", ShapeError),
-        ({"duration": 0.05, "external_moment": "none"}, "external_moment", InvalidParameter),
+        (lambda: simulate(PYRAMID, DSEA(), np.zeros(3), duration="1 s"), "duration", InvalidParameter),
+        (lambda: SimulationOptions(dt=float("nan")), "dt", InvalidParameter),
+        (lambda: SimulationOptions(control_period=-0.01), "control_period", InvalidParameter),
+        (lambda: SimulationOptions(dt="1e-3"), "dt", InvalidParameter),  # a string is not a number
+        (lambda: InitialState(omega0=[0.0, float("nan"), 0.0]), "omega0", InvalidParameter),
+        (lambda: InitialState(rho0=[0.0, 0.0]), "rho0", ShapeError),
+        (lambda: InitialState(gamma0=np.zeros((2, 2))), "gamma0", ShapeError),
+        (lambda: SimulationOptions(external_moment="none"), "external_moment", InvalidParameter),
+        (lambda: SimulationOptions(measures=3), "measures", InvalidParameter),
+        (lambda: SimulationOptions(with_measures="no"), "with_measures", InvalidParameter),
+        (
+            lambda: simulate(PYRAMID, DSEA(), np.zeros(3), duration=0.05, options={"dt": 1e-3}),
+            "options",
+            InvalidParameter,
+        ),
+        (lambda: simulate(PYRAMID, DSEA(), np.zeros(3), duration=0.05, initial=[0.0]), "initial", InvalidParameter),
     ],
 )
-def test_simulator_errors_name_the_argument(kwargs, name, exc):
+def test_simulator_errors_name_the_argument(make, name, exc):
     with pytest.raises(exc) as info:
-        simulate(PYRAMID, DSEA(), np.zeros(3), **kwargs)
+        make()
     assert info.value.name == name
 
 

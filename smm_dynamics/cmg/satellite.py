@@ -44,22 +44,25 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
 
-from smm_dynamics._checks import finite_array, positive
+from smm_dynamics._checks import finite_array, numbers, positive
 from smm_dynamics.cmg import measures as ms
 from smm_dynamics.cmg.attitude import reference_moment
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.plant import SatelliteParameters, StationKeeping, initial_body_rate, total_momentum_inertial
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 from smm_dynamics.result import Result
-from smm_dynamics.sim.engine import run
+from smm_dynamics.sim.engine import check_period, run
 from smm_dynamics.sim.plants.satellite import SatellitePlant
 
 __all__ = [
+    "InitialState",
     "SatelliteParameters",
+    "SimulationOptions",
     "StationKeeping",
     "control_samples",
     "initial_body_rate",
@@ -107,6 +110,83 @@ def control_samples(duration: float, control_period: float) -> int:
     return n
 
 
+@dataclass(frozen=True, eq=False)
+class InitialState:
+    """Initial state of :func:`simulate` (gimbals start at rest, wheels at ``params.wheel_speed``).
+
+    Attributes:
+        gamma0: Initial gimbal angles [rad], shape ``(n,)`` (checked against the cluster by
+            :func:`simulate`); None: zeros.
+        omega0: Initial body rate w.r.t. inertial, body axes [rad/s], shape ``(3,)``; None: Eq. (59)
+            (zero total momentum).
+        rho0: Initial MRPs of the body w.r.t. inertial, shape ``(3,)``; None: zeros.
+
+    Raises:
+        ShapeError: ``omega0`` or ``rho0`` not of shape (3,), ``gamma0`` not 1-D.
+        InvalidParameter: Not numbers, or a non-finite entry.
+    """
+
+    gamma0: Sequence[float] | np.ndarray | None = None
+    omega0: Sequence[float] | np.ndarray | None = None
+    rho0: Sequence[float] | np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.gamma0 is not None:
+            g = numbers("gamma0", self.gamma0)
+            if g.ndim != 1:
+                raise ShapeError("gamma0", "(n,)", g.shape)
+            object.__setattr__(self, "gamma0", finite_array("gamma0", g, g.shape))
+        for name in ("omega0", "rho0"):
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, finite_array(name, getattr(self, name), (3,)))
+
+
+@dataclass(frozen=True, eq=False)
+class SimulationOptions:
+    """Time grid, disturbance and recording options of :func:`simulate`.
+
+    Attributes:
+        dt: RK4 step [s], > 0; ``control_period`` must be an integer multiple of it.
+        control_period: Steering-law sample period [s] (zero-order hold in between).
+        external_moment: Constant external moment on the body, body axes [N m], shape ``(3,)``;
+            None: zero.
+        measures: Optional ``(cluster, gamma, tau_ref) -> {name: value}`` evaluated at each control
+            sample and recorded (zero-order hold) as arrays.
+        with_measures: Add the singularity measures of :mod:`smm_dynamics.cmg.measures` over time
+            (evaluated at every sample on ``gamma(t)`` and the held ``tau_ref``):
+            ``manipulability`` (Eq. 22), ``tracking_index`` (Eqs. 24-26, Table 3 defaults),
+            ``total_gimbal_potential`` (Eq. 34), each ``(T,)``, and ``gimbal_potential (T, n)``
+            (Eq. 33).
+        name: Name stored in the result.
+
+    Raises:
+        InvalidParameter: Non-positive ``dt`` or ``control_period``, a control period that is not a
+            multiple of ``dt``, a non-finite moment, a ``measures`` that is not callable, or
+            ``with_measures`` / ``name`` of the wrong type.
+        ShapeError: ``external_moment`` not of shape (3,).
+    """
+
+    dt: float = 1e-3
+    control_period: float = 0.01
+    external_moment: Sequence[float] | np.ndarray | None = None
+    measures: Callable[[Cluster, np.ndarray, np.ndarray], dict[str, float]] | None = None
+    with_measures: bool = True
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "dt", positive("dt", self.dt))
+        check_period(self.control_period, self.dt)
+        object.__setattr__(self, "control_period", positive("control_period", self.control_period))
+        if self.external_moment is not None:
+            object.__setattr__(self, "external_moment", finite_array("external_moment", self.external_moment, (3,)))
+        if self.measures is not None and not callable(self.measures):
+            raise InvalidParameter("measures", type(self.measures).__name__, "must be a callable or None")
+        if not isinstance(self.with_measures, bool):
+            raise InvalidParameter("with_measures", self.with_measures, "must be True or False")
+        if not isinstance(self.name, str):
+            raise InvalidParameter("name", self.name, "must be a string")
+
+
 def simulate(
     cluster: Cluster,
     law: _LawLike,
@@ -114,15 +194,8 @@ def simulate(
     *,
     duration: float,
     params: SatelliteParameters | None = None,
-    gamma0: Sequence[float] | np.ndarray | None = None,
-    omega0: Sequence[float] | np.ndarray | None = None,
-    rho0: Sequence[float] | np.ndarray | None = None,
-    external_moment: Sequence[float] | np.ndarray | None = None,
-    dt: float = 1e-3,
-    control_period: float = 0.01,
-    measures: Callable[[Cluster, np.ndarray, np.ndarray], dict[str, float]] | None = None,
-    name: str = "",
-    with_measures: bool = True,
+    initial: InitialState | None = None,
+    options: SimulationOptions | None = None,
 ) -> Result:
     """Simulate the satellite with the full SGCMG equations of motion under a steering law.
 
@@ -130,26 +203,15 @@ def simulate(
         cluster: The CMG array, axes in body axes. Its rotor momentum should equal
             ``params.rotor_momentum`` (the law uses the cluster's; the plant uses ``J_Wh Omega``).
         law: Steering law with ``command(cluster, gamma, tau_ref, t) -> gamma_dot_c`` and
-            ``reset()``; called every ``control_period`` (zero-order hold in between).
+            ``reset()``; called every ``options.control_period`` (zero-order hold in between).
         reference: The internal reference moment ``M_int,ref``: a constant body-axes vector [N m]
             of shape ``(3,)``, a :class:`StationKeeping` (Eq. 64), or a callable
             ``(t, rho, omega) -> (3,)``.
-        duration: Simulated time [s].
+        duration: Simulated time [s], > 0.
         params: Satellite parameters (default: Valk et al. 2018, Table 2 with the corrections).
-        gamma0: Initial gimbal angles [rad], shape ``(n,)``; default zeros. Gimbals start at rest.
-        omega0: Initial body rate, body axes [rad/s]; default Eq. (59) (zero total momentum).
-        rho0: Initial MRPs, default zeros.
-        external_moment: Constant external moment on the body, body axes [N m], shape ``(3,)``.
-        dt: RK4 step [s]; ``control_period`` must be an integer multiple of it.
-        control_period: Steering-law sample period [s].
-        measures: Optional ``(cluster, gamma, tau_ref) -> {name: value}`` evaluated at each control
-            sample and recorded (zero-order hold) as arrays.
-        name: Name stored in the result.
-        with_measures: Add the singularity measures of :mod:`smm_dynamics.cmg.measures` over time
-            (evaluated at every sample on ``gamma(t)`` and the held ``tau_ref``):
-            ``manipulability`` (Eq. 22), ``tracking_index`` (Eqs. 24-26, Table 3 defaults),
-            ``total_gimbal_potential`` (Eq. 34), each ``(T,)``, and ``gimbal_potential (T, n)``
-            (Eq. 33).
+        initial: :class:`InitialState` (default: zero angles and attitude, Eq. (59) body rate).
+        options: :class:`SimulationOptions` (default: 1 ms RK4 step, 100 Hz control, no external
+            moment, singularity measures recorded).
 
     Returns:
         A :class:`~smm_dynamics.result.Result` sampled every ``dt`` with arrays
@@ -160,45 +222,27 @@ def simulate(
         over each control period.
 
     Raises:
-        InvalidParameter: non-positive duration or step, or a control period that is not a
-            multiple of ``dt``.
+        InvalidParameter: Non-positive duration, or ``initial`` / ``options`` of another type.
         ShapeError: wrongly shaped vectors.
     """
     p = params if params is not None else SatelliteParameters()
+    init, opt = _run_inputs(initial, options)
     n = cluster.n
     duration = positive("duration", duration)
-    dt = positive("dt", dt)
-    control_period = positive("control_period", control_period)
-    ratio = control_period / dt
-    steps_per_control = round(ratio)
-    if steps_per_control < 1 or abs(ratio - steps_per_control) > 1e-9 * max(1.0, ratio):
-        raise InvalidParameter("control_period", control_period, f"must be a positive multiple of dt = {dt}")
+    dt, control_period = opt.dt, opt.control_period
+    steps_per_control = check_period(control_period, dt)
     if not np.allclose(cluster.h, p.rotor_momentum, rtol=1e-9):
         warnings.warn(
             f"cluster rotor momentum {cluster.h.tolist()} differs from J_Wh * Omega_c = {p.rotor_momentum}; "
             "the steering law and the plant disagree",
             stacklevel=2,
         )
-    g0 = np.zeros(n) if gamma0 is None else finite_array("gamma0", gamma0, (n,))
-    m_ext = np.zeros(3) if external_moment is None else finite_array("external_moment", external_moment, (3,))
-    r0 = np.zeros(3) if rho0 is None else finite_array("rho0", rho0, (3,))
-    w0 = initial_body_rate(p, cluster, g0) if omega0 is None else finite_array("omega0", omega0, (3,))
+    g0 = np.zeros(n) if init.gamma0 is None else finite_array("gamma0", init.gamma0, (n,))
+    m_ext = np.zeros(3) if opt.external_moment is None else opt.external_moment
+    r0 = np.zeros(3) if init.rho0 is None else init.rho0
+    w0 = initial_body_rate(p, cluster, g0) if init.omega0 is None else init.omega0
 
-    if isinstance(reference, StationKeeping):
-        sk = reference
-        known = m_ext if sk.known_disturbance is None else finite_array("known_disturbance", sk.known_disturbance, (3,))
-
-        def ref_fn(t: float, rho: np.ndarray, omega: np.ndarray) -> np.ndarray:
-            return reference_moment(p.body_inertia, rho, omega, sk.k_p, sk.k_v, known)
-
-    elif callable(reference):
-        ref_fn = reference  # type: ignore[assignment]
-    else:
-        m_const = finite_array("reference", reference, (3,))
-
-        def ref_fn(t: float, rho: np.ndarray, omega: np.ndarray) -> np.ndarray:
-            return m_const
-
+    ref_fn = _reference_function(reference, p, m_ext)
     plant = SatellitePlant(p, cluster, m_ext)
     dyn = plant.dynamics
     n_control = control_samples(duration, control_period)
@@ -215,7 +259,7 @@ def simulate(
         gdc = np.asarray(law.command(cluster, gamma, tau_ref, t_c), dtype=float)
         if gdc.shape != (n,) or not np.all(np.isfinite(gdc)):
             raise InvalidParameter("gamma_dot_c", gdc, f"the steering law must return {n} finite rates")
-        ctrl.append((gdc, np.c_[m_ref, tau_ref], {} if measures is None else measures(cluster, gamma, tau_ref)))
+        ctrl.append((gdc, np.c_[m_ref, tau_ref], {} if opt.measures is None else opt.measures(cluster, gamma, tau_ref)))
         return gdc.tolist()
 
     def observe(t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray, u: list[float]) -> dict[str, Any]:
@@ -248,7 +292,7 @@ def simulate(
         "wheel_torque": o["wheel_torque"],
         **meas,
     }
-    if with_measures:
+    if opt.with_measures:
         g_t = arrays["gamma"]
         arrays["manipulability"] = np.asarray(ms.manipulability(cluster, g_t))
         arrays["tracking_index"] = np.asarray(ms.tracking_index(cluster, g_t, TAU))
@@ -257,7 +301,7 @@ def simulate(
     return Result(
         t,
         arrays,
-        name=name,
+        name=opt.name,
         kind="cmg_satellite",
         parameters={
             "duration": float(duration),
@@ -274,3 +318,37 @@ def simulate(
             "k_wheel": p.k_wheel,
         },
     )
+
+
+def _run_inputs(
+    initial: InitialState | None, options: SimulationOptions | None
+) -> tuple[InitialState, SimulationOptions]:
+    """``initial`` and ``options`` of :func:`simulate` (defaults for None); InvalidParameter for another type."""
+    init = InitialState() if initial is None else initial
+    opt = SimulationOptions() if options is None else options
+    if not isinstance(init, InitialState):
+        raise InvalidParameter("initial", type(initial).__name__, "must be an InitialState or None")
+    if not isinstance(opt, SimulationOptions):
+        raise InvalidParameter("options", type(options).__name__, "must be a SimulationOptions or None")
+    return init, opt
+
+
+def _reference_function(
+    reference: Reference, p: SatelliteParameters, m_ext: np.ndarray
+) -> Callable[[float, np.ndarray, np.ndarray], np.ndarray]:
+    """``M_int,ref(t, rho, omega)`` [N m], body axes, of a constant vector, a station keeping or a callable."""
+    if isinstance(reference, StationKeeping):
+        sk = reference
+        known = m_ext if sk.known_disturbance is None else finite_array("known_disturbance", sk.known_disturbance, (3,))
+
+        def ref_fn(t: float, rho: np.ndarray, omega: np.ndarray) -> np.ndarray:
+            return reference_moment(p.body_inertia, rho, omega, sk.k_p, sk.k_v, known)
+    elif callable(reference):
+        ref_fn = reference  # type: ignore[assignment]
+    else:
+        m_const = finite_array("reference", reference, (3,))
+
+        def ref_fn(t: float, rho: np.ndarray, omega: np.ndarray) -> np.ndarray:
+            return m_const
+
+    return ref_fn

@@ -19,7 +19,7 @@ import numpy as np
 
 from smm_dynamics._checks import finite_array
 from smm_dynamics.cmg.cluster import Cluster
-from smm_dynamics.cmg.satellite import SatelliteParameters, StationKeeping, simulate
+from smm_dynamics.cmg.satellite import InitialState, SatelliteParameters, SimulationOptions, StationKeeping, simulate
 from smm_dynamics.cmg.steering.base import SteeringLaw
 from smm_dynamics.cmg.steering.dsea import DSEA, DSEAParameters
 from smm_dynamics.cmg.steering.gsr import GeneralizedSingularityRobust
@@ -222,11 +222,13 @@ def run_valk(p: dict[str, Any], name: str = "") -> Result:
         reference,
         duration=float(p["duration"]),
         params=params,
-        gamma0=np.asarray(p["gamma0"], dtype=float),
-        external_moment=np.asarray(p["external_moment"], dtype=float),
-        dt=float(p["dt"]),
-        control_period=float(p["control_period"]),
-        name=name,
+        initial=InitialState(gamma0=np.asarray(p["gamma0"], dtype=float)),
+        options=SimulationOptions(
+            dt=float(p["dt"]),
+            control_period=float(p["control_period"]),
+            external_moment=np.asarray(p["external_moment"], dtype=float),
+            name=name,
+        ),
     )
     result.metrics.update(metrics(result, p))
     result.parameters.update({"scenario": dict(p)})
