@@ -19,7 +19,7 @@ import numpy as np
 
 from smm_dynamics._io import write_json
 from smm_dynamics.bench import machine_info, time_call
-from smm_dynamics.cmg import Cluster, VSCMGCluster
+from smm_dynamics.cmg import Cluster, VSCMGCluster, VSCMGRotors
 from smm_dynamics.cmg.steering import (
     DSEA,
     GeneralizedSingularityRobust,
@@ -64,7 +64,8 @@ def main() -> None:
 
     c = Cluster.pyramid(h=10.0)
     vs = VSCMGCluster.from_cluster(
-        Cluster.pyramid(skew=math.radians(54)), 2500 * 2 * math.pi / 60, (0.042, 0.024, 0.024), (0.093, 0.054, 0.054)
+        Cluster.pyramid(skew=math.radians(54)),
+        VSCMGRotors(2500 * 2 * math.pi / 60, (0.042, 0.024, 0.024), (0.093, 0.054, 0.054)),
     )
     data = states(args.states, args.seed)
 

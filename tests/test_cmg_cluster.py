@@ -187,12 +187,12 @@ def test_bad_inputs():
 
 # ----------------------------------------------------------------------------- VSCMG (Antonello et al.)
 
-from smm_dynamics.cmg import VSCMGCluster  # noqa: E402
+from smm_dynamics.cmg import DeviceMotion, VSCMGCluster, VSCMGRotors  # noqa: E402
 
 
 def _vscmg():
     base = Cluster.pyramid(skew=math.radians(54))
-    return VSCMGCluster.from_cluster(base, 261.8, (0.042, 0.024, 0.024), (0.093, 0.054, 0.054))
+    return VSCMGCluster.from_cluster(base, VSCMGRotors(261.8, (0.042, 0.024, 0.024), (0.093, 0.054, 0.054)))
 
 
 def test_vscmg_properties():
@@ -205,9 +205,15 @@ def test_vscmg_properties():
     J = As @ np.diag(Ics) @ As.T + At @ np.diag(Ict) @ At.T + Ag @ np.diag(Icg) @ Ag.T  # Eq. 41 - I_B
     assert np.allclose(c.inertia(g), J)
     with pytest.raises(InvalidCluster, match="wheel_inertia"):
-        VSCMGCluster.from_cluster(Cluster.pyramid(), 100.0, (0.0, 0.1, 0.1))
+        VSCMGCluster.from_cluster(Cluster.pyramid(), VSCMGRotors(100.0, (0.0, 0.1, 0.1)))
     with pytest.raises(InvalidCluster, match="wheel_speed"):
-        VSCMGCluster.from_cluster(Cluster.pyramid(), [1.0, 2.0], (0.1, 0.1, 0.1))
+        VSCMGCluster.from_cluster(Cluster.pyramid(), VSCMGRotors([1.0, 2.0], (0.1, 0.1, 0.1)))
+    with pytest.raises(InvalidCluster, match="triple"):
+        VSCMGRotors(100.0, (0.1, 0.1))
+    with pytest.raises(InvalidCluster, match="VSCMGRotors"):
+        VSCMGCluster(c.gimbal_axes, c.spin_axes0, 100.0)
+    with pytest.raises(InvalidParameter, match="motion"):
+        c.angular_acceleration(np.eye(3), (g, g, g), np.zeros(3))
 
 
 def test_vscmg_eq_40_is_momentum_balance():
@@ -232,7 +238,7 @@ def test_vscmg_eq_40_is_momentum_balance():
         g, gd, gdd, Om, Od, om, omd = state(t0)
         H = c.total_momentum(IB, g, gd, Om, om)
         M_ext = (Hp - Hm) / (2 * h) + np.cross(om, H)
-        wdot = c.angular_acceleration(IB, g, gd, gdd, Om, Od, om, M_ext)
+        wdot = c.angular_acceleration(IB, DeviceMotion(g, gd, Om, gdd, Od), om, M_ext)
         assert np.allclose(wdot, omd, atol=1e-6)
         # Eq. 51: J_dot w = W gamma_dot
         Jdot = (c.inertia(state(t0 + h)[0]) - c.inertia(state(t0 - h)[0])) / (2 * h)
@@ -243,13 +249,14 @@ def test_vscmg_eq_40_is_momentum_balance():
         assert np.allclose(D, c.spin_axes(g) * 0.042)
         assert np.allclose(tau_gy, np.cross(om, c.spin_axes(g) @ (0.042 * Om)))
         # Eq. 52: with gdd = 0 the body equation is J w_dot + w x J w = M_ext + tau_wh
-        wdot0 = c.angular_acceleration(IB, g, gd, np.zeros(4), Om, Od, om, M_ext)
+        wdot0 = c.angular_acceleration(IB, DeviceMotion(g, gd, Om, None, Od), om, M_ext)
+        assert np.array_equal(wdot0, c.angular_acceleration(IB, DeviceMotion(g, gd, Om, np.zeros(4), Od), om, M_ext))
         J = IB + c.inertia(g)
         tau_wh = c.torque_on_base(g, gd, Om, Od, om)
         assert np.allclose(J @ wdot0 + np.cross(om, J @ om), M_ext + tau_wh, atol=1e-9)
         # CMG mode (Eq. 42) and RW mode (Eq. 43) are special cases; RW: gd = gdd = 0
         z = np.zeros(4)
-        rw = c.angular_acceleration(IB, g, z, z, Om, Od, om, M_ext)
+        rw = c.angular_acceleration(IB, DeviceMotion(g, z, Om, z, Od), om, M_ext)
         Hrw = J @ om + c.spin_axes(g) @ (0.042 * Om)
         assert np.allclose(J @ rw + c.spin_axes(g) @ (0.042 * Od) + np.cross(om, Hrw), M_ext)
 
@@ -289,8 +296,7 @@ def test_vscmg_spec_round_trip_keeps_wheel_and_gimbal_inertias():
     custom = VSCMGCluster(
         np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]).T,
         np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]).T,
-        [100.0, 200.0],
-        ([0.01, 0.02], 0.005, 0.005),
+        VSCMGRotors([100.0, 200.0], ([0.01, 0.02], 0.005, 0.005)),
         position=[0.0, 0.1, 0.2],
     )
     spec2 = custom.to_spec()
@@ -335,7 +341,7 @@ def test_vscmg_declared_in_a_sidecar_is_loaded_into_robot_cmg(tmp_path):
     cmg = smm.load(str(urdf)).cmg
     assert isinstance(cmg, VSCMGCluster)
     expected = VSCMGCluster.from_cluster(
-        Cluster.pyramid(skew=0.9424777960769379), 261.8, (0.042, 0.024, 0.024), (0.093, 0.054, 0.054)
+        Cluster.pyramid(skew=0.9424777960769379), VSCMGRotors(261.8, (0.042, 0.024, 0.024), (0.093, 0.054, 0.054))
     )
     assert cmg == expected and cmg.kind == "pyramid"
     assert np.allclose(cmg.h, 0.042 * 261.8) and np.array_equal(cmg.position, [0.0, 0.0, 0.25])

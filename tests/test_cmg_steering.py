@@ -43,7 +43,7 @@ def test_normalized_problem_is_J_over_mu():
 import itertools  # noqa: E402
 import math  # noqa: E402
 
-from smm_dynamics.cmg import VSCMGCluster, total_gimbal_potential, tracking_index  # noqa: E402
+from smm_dynamics.cmg import VSCMGCluster, VSCMGRotors, total_gimbal_potential, tracking_index  # noqa: E402
 from smm_dynamics.cmg.steering import (  # noqa: E402
     DSEA,
     DSEAParameters,
@@ -340,7 +340,9 @@ def test_dsea_escapes_where_sda_locks():
 def test_weighted_vscmg_modes():
     rng = np.random.default_rng(16)
     base = Cluster.pyramid(skew=math.radians(54))
-    c = VSCMGCluster.from_cluster(base, 2500 * 2 * math.pi / 60, (0.042, 0.024, 0.024), (0.093, 0.054, 0.054))
+    c = VSCMGCluster.from_cluster(
+        base, VSCMGRotors(2500 * 2 * math.pi / 60, (0.042, 0.024, 0.024), (0.093, 0.054, 0.054))
+    )
     for _ in range(4):
         g = rng.uniform(-np.pi, np.pi, 4)
         Om = c.wheel_speed * rng.uniform(0.8, 1.2, 4)
@@ -427,7 +429,7 @@ def test_law_parameter_errors():
         GeneralizedSingularityRobust(weights=[1.0, 1.0]).command(Cluster.pyramid(), np.zeros(4), np.ones(3), 0.0)
     with pytest.raises(InvalidParameter):
         WeightedVSCMG().command(Cluster.pyramid(), np.zeros(4), np.ones(3), 0.0)  # not a VSCMG cluster
-    c = VSCMGCluster.from_cluster(Cluster.pyramid(), 100.0, (0.01, 0.005, 0.005))
+    c = VSCMGCluster.from_cluster(Cluster.pyramid(), VSCMGRotors(100.0, (0.01, 0.005, 0.005)))
     with pytest.raises(ShapeError):
         WeightedVSCMG().command(c, np.zeros(4), np.ones(3), 0.0, SteeringState(wheel_speed=np.ones(3)))
     with pytest.raises(ShapeError):
@@ -518,7 +520,7 @@ def test_api_names_are_exported_and_laws_share_the_interface():
     c = smm.cmg.Cluster.pyramid(h=10.0)
     g = np.array([0.3, -0.2, 0.5, 0.1])
     tau = np.array([1.0, -2.0, 0.5])
-    vs = VSCMGCluster.from_cluster(c, 500.0, (0.02, 0.01, 0.01))
+    vs = VSCMGCluster.from_cluster(c, VSCMGRotors(500.0, (0.02, 0.01, 0.01)))
     for name in (
         "Pseudoinverse",
         "SingularityRobust",

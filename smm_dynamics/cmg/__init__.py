@@ -33,14 +33,16 @@ from smm_dynamics.cmg.measures import (
     total_gimbal_potential,
     tracking_index,
 )
-from smm_dynamics.cmg.vscmg import VSCMGCluster
+from smm_dynamics.cmg.vscmg import DeviceMotion, VSCMGCluster, VSCMGRotors
 
 __all__ = [
     "CLUSTER_TYPES",
     "Cluster",
+    "DeviceMotion",
     "ReferenceAlignedSingularity",
     "SingularSurface",
     "VSCMGCluster",
+    "VSCMGRotors",
     "classify_singularity",
     "delta_sat",
     "delta_sda",

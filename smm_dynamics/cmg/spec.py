@@ -46,7 +46,7 @@ from smm_dynamics.cmg.geometry import (
     parallel_geometry,
     pyramid_geometry,
 )
-from smm_dynamics.cmg.vscmg import VSCMGCluster
+from smm_dynamics.cmg.vscmg import VSCMGCluster, VSCMGRotors
 from smm_dynamics.exceptions import InvalidCluster
 
 __all__ = ["GEOMETRY_KEYS", "VSCMG_KEYS", "cluster_from_spec", "cluster_to_spec"]
@@ -114,12 +114,11 @@ def cluster_from_spec(spec: Mapping[str, Any]) -> Cluster:
     for key in ("wheel_speed", "wheel_inertia"):
         if key not in spec:
             raise InvalidCluster(f"key {key!r} is missing: a variable-speed cluster needs both wheel keys")
+    rotors = VSCMGRotors(spec["wheel_speed"], spec["wheel_inertia"], spec.get("gimbal_inertia", (0.0, 0.0, 0.0)))
     return VSCMGCluster(
         G,
         H0,
-        spec["wheel_speed"],
-        spec["wheel_inertia"],
-        spec.get("gimbal_inertia", (0.0, 0.0, 0.0)),
+        rotors,
         position=position,
         kind=kind,
         _params=params,

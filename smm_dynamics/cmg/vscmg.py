@@ -33,15 +33,16 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from smm_dynamics._checks import finite_array
 from smm_dynamics.cmg.cluster import Cluster
-from smm_dynamics.exceptions import InvalidCluster
+from smm_dynamics.exceptions import InvalidCluster, InvalidParameter
 
-__all__ = ["VSCMGCluster"]
+__all__ = ["DeviceMotion", "VSCMGCluster", "VSCMGRotors"]
 
 _Vec = float | Sequence[float] | np.ndarray
 
@@ -61,6 +62,54 @@ def _per_wheel(value: _Vec, n: int, key: str, *, positive: bool) -> np.ndarray:
     return v
 
 
+@dataclass(frozen=True, eq=False)
+class VSCMGRotors:
+    """Wheel speeds and inertias of a :class:`VSCMGCluster` (each a scalar or one value per gimbal).
+
+    Attributes:
+        wheel_speed: Nominal wheel speeds ``Omega_0`` [rad/s], > 0, scalar or ``(n,)``; sets the
+            constant-speed momentum ``h = I_ws Omega_0`` of the underlying :class:`Cluster`.
+        wheel_inertia: ``(I_ws, I_wt, I_wg)`` wheel inertias about spin, torque and gimbal axes
+            [kg m^2], each a scalar or ``(n,)``; ``I_ws > 0``.
+        gimbal_inertia: ``(I_gs, I_gt, I_gg)`` gimbal-frame inertias [kg m^2], each >= 0.
+
+    Raises:
+        InvalidCluster: ``wheel_inertia`` or ``gimbal_inertia`` not a (spin, torque, gimbal) triple;
+            the values themselves are checked against the cluster's ``n`` by :class:`VSCMGCluster`.
+    """
+
+    wheel_speed: _Vec
+    wheel_inertia: tuple[_Vec, _Vec, _Vec]
+    gimbal_inertia: tuple[_Vec, _Vec, _Vec] = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        for key in ("wheel_inertia", "gimbal_inertia"):
+            triple = getattr(self, key)
+            if isinstance(triple, (str, bytes, Mapping)) or not hasattr(triple, "__len__") or len(triple) != 3:
+                raise InvalidCluster(f"key {key!r}: expected a (spin, torque, gimbal) triple, got {triple!r}")
+
+
+@dataclass(frozen=True, eq=False)
+class DeviceMotion:
+    """Gimbal and wheel motion of a VSCMG cluster at one instant (for :meth:`VSCMGCluster.angular_acceleration`).
+
+    Attributes:
+        gamma: Gimbal angles [rad], ``(n,)``.
+        gamma_dot: Gimbal rates [rad/s], ``(n,)``.
+        wheel_speed: Wheel speeds relative to the gimbals [rad/s], ``(n,)``.
+        gamma_ddot: Gimbal accelerations [rad/s^2], ``(n,)``; None: zeros.
+        wheel_acceleration: Wheel accelerations [rad/s^2], ``(n,)``; None: zeros (CMG mode, Eq. 42).
+
+    Shapes and finiteness are checked against the cluster by the method reading the motion.
+    """
+
+    gamma: np.ndarray | Sequence[float]
+    gamma_dot: np.ndarray | Sequence[float]
+    wheel_speed: np.ndarray | Sequence[float]
+    gamma_ddot: np.ndarray | Sequence[float] | None = None
+    wheel_acceleration: np.ndarray | Sequence[float] | None = None
+
+
 def _skew(w: np.ndarray) -> np.ndarray:
     """``[w x]``, the cross-product matrix of a 3-vector (cheaper than ``np.cross`` per call)."""
     w0, w1, w2 = w.tolist()
@@ -73,11 +122,7 @@ class VSCMGCluster(Cluster):
     Args:
         gimbal_axes: Unit gimbal axes, base axes, ``(3, n)``.
         spin_axes0: Unit spin axes at zero gimbal angle, base axes, ``(3, n)``.
-        wheel_speed: Nominal wheel speeds ``Omega_0`` [rad/s], > 0, scalar or ``(n,)``; sets the
-            constant-speed momentum ``h = I_ws Omega_0`` of the underlying :class:`Cluster`.
-        wheel_inertia: ``(I_ws, I_wt, I_wg)`` wheel inertias about spin, torque and gimbal axes
-            [kg m^2], each a scalar or ``(n,)``; ``I_ws > 0``.
-        gimbal_inertia: ``(I_gs, I_gt, I_gg)`` gimbal-frame inertias [kg m^2], each >= 0.
+        rotors: Wheel speeds and wheel and gimbal inertias (:class:`VSCMGRotors`).
         position: Optional cluster location in the base frame [m], informational.
         kind: Name of the geometry (``"pyramid"``, ``"parallel"``, ... or ``"custom"``), as for
             :class:`Cluster`; :meth:`from_cluster` keeps that of the source cluster.
@@ -93,18 +138,16 @@ class VSCMGCluster(Cluster):
         self,
         gimbal_axes: np.ndarray,
         spin_axes0: np.ndarray,
-        wheel_speed: _Vec,
-        wheel_inertia: tuple[_Vec, _Vec, _Vec],
-        gimbal_inertia: tuple[_Vec, _Vec, _Vec] = (0.0, 0.0, 0.0),
+        rotors: VSCMGRotors,
         *,
         position: Sequence[float] | np.ndarray | None = None,
         kind: str = "custom",
         _params: Mapping[str, Any] | None = None,
     ) -> None:
+        if not isinstance(rotors, VSCMGRotors):
+            raise InvalidCluster(f"rotors: expected a VSCMGRotors, got {type(rotors).__name__}")
         n = np.asarray(gimbal_axes).shape[-1] if np.ndim(gimbal_axes) == 2 else 0
-        for key, triple in (("wheel_inertia", wheel_inertia), ("gimbal_inertia", gimbal_inertia)):
-            if isinstance(triple, (str, bytes, Mapping)) or not hasattr(triple, "__len__") or len(triple) != 3:
-                raise InvalidCluster(f"key {key!r}: expected a (spin, torque, gimbal) triple, got {triple!r}")
+        wheel_inertia, gimbal_inertia = rotors.wheel_inertia, rotors.gimbal_inertia
         Iws = _per_wheel(wheel_inertia[0], n, "wheel_inertia[spin]", positive=True)
         Iwt = _per_wheel(wheel_inertia[1], n, "wheel_inertia[torque]", positive=False)
         Iwg = _per_wheel(wheel_inertia[2], n, "wheel_inertia[gimbal]", positive=False)
@@ -112,7 +155,7 @@ class VSCMGCluster(Cluster):
             _per_wheel(v, n, f"gimbal_inertia[{k}]", positive=False)
             for v, k in zip(gimbal_inertia, ("spin", "torque", "gimbal"), strict=True)
         )
-        Omega0 = _per_wheel(wheel_speed, n, "wheel_speed", positive=True)
+        Omega0 = _per_wheel(rotors.wheel_speed, n, "wheel_speed", positive=True)
         super().__init__(gimbal_axes, spin_axes0, Iws * Omega0, position=position, kind=kind, _params=_params)
         self._wheel_inertia = (Iws, Iwt, Iwg)
         self._gimbal_inertia = (Igs, Igt, Igg)
@@ -131,20 +174,12 @@ class VSCMGCluster(Cluster):
         )  # fmt: skip
 
     @classmethod
-    def from_cluster(
-        cls,
-        cluster: Cluster,
-        wheel_speed: _Vec,
-        wheel_inertia: tuple[_Vec, _Vec, _Vec],
-        gimbal_inertia: tuple[_Vec, _Vec, _Vec] = (0.0, 0.0, 0.0),
-    ) -> VSCMGCluster:
-        """A VSCMG cluster with the gimbal geometry of ``cluster`` (its ``h`` is replaced)."""
+    def from_cluster(cls, cluster: Cluster, rotors: VSCMGRotors) -> VSCMGCluster:
+        """A VSCMG cluster with the gimbal geometry of ``cluster`` and the given rotors (its ``h`` is replaced)."""
         return cls(
             cluster.gimbal_axes,
             cluster.spin_axes0,
-            wheel_speed,
-            wheel_inertia,
-            gimbal_inertia,
+            rotors,
             position=cluster.position,
             kind=cluster.kind,
             _params=cluster.geometry_parameters,
@@ -341,11 +376,7 @@ class VSCMGCluster(Cluster):
     def angular_acceleration(
         self,
         body_inertia: np.ndarray,
-        gamma: np.ndarray,
-        gamma_dot: np.ndarray,
-        gamma_ddot: np.ndarray,
-        wheel_speed: np.ndarray,
-        wheel_acceleration: np.ndarray,
+        motion: DeviceMotion,
         omega_B: np.ndarray,
         external_moment: np.ndarray | None = None,
     ) -> np.ndarray:
@@ -353,23 +384,27 @@ class VSCMGCluster(Cluster):
 
         Args:
             body_inertia: ``I_B`` [kg m^2], ``(3, 3)``, base axes.
-            gamma: Gimbal angles [rad], ``(n,)``.
-            gamma_dot: Gimbal rates [rad/s], ``(n,)``.
-            gamma_ddot: Gimbal accelerations [rad/s^2], ``(n,)``.
-            wheel_speed: Wheel speeds [rad/s], ``(n,)``.
-            wheel_acceleration: Wheel accelerations [rad/s^2], ``(n,)``.
+            motion: Gimbal angles, rates and accelerations and wheel speeds and accelerations,
+                each ``(n,)`` (:class:`DeviceMotion`).
             omega_B: Base angular velocity w.r.t. inertial, base axes [rad/s], ``(3,)``.
             external_moment: ``M_ext`` on the whole spacecraft [N m], base axes, ``(3,)``.
 
         Returns:
             ``w_dot`` [rad/s^2], base axes, ``(3,)``.
         """
+        if not isinstance(motion, DeviceMotion):
+            raise InvalidParameter("motion", type(motion).__name__, "must be a DeviceMotion")
+        n, mo = self.n, motion
         IB = finite_array("body_inertia", body_inertia, (3, 3))
-        As, At, Ag = self._axes(gamma)
-        gd = finite_array("gamma_dot", gamma_dot, (self.n,))
-        gdd = finite_array("gamma_ddot", gamma_ddot, (self.n,))
-        Om = finite_array("wheel_speed", wheel_speed, (self.n,))
-        Od = finite_array("wheel_acceleration", wheel_acceleration, (self.n,))
+        As, At, Ag = self._axes(mo.gamma)
+        gd = finite_array("gamma_dot", mo.gamma_dot, (n,))
+        gdd = np.zeros(n) if mo.gamma_ddot is None else finite_array("gamma_ddot", mo.gamma_ddot, (n,))
+        Om = finite_array("wheel_speed", mo.wheel_speed, (n,))
+        Od = (
+            np.zeros(n)
+            if mo.wheel_acceleration is None
+            else finite_array("wheel_acceleration", mo.wheel_acceleration, (n,))
+        )
         w = finite_array("omega_B", omega_B, (3,))
         M = np.zeros(3) if external_moment is None else finite_array("external_moment", external_moment, (3,))
         J = IB + (As * self._Ics) @ As.T + (At * self._Ict) @ At.T + (Ag * self._Icg) @ Ag.T
