@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pinocchio as pin
 
+from smm_dynamics._checks import positive
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 from smm_dynamics.jacobians._args import as_float, joint_box
 from smm_dynamics.jacobians._frames import Frames
@@ -199,23 +200,16 @@ class SearchSettings:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
                 raise InvalidParameter(name, value, f"must be an integer >= {low}")
-        tol = self.tol
-        number = isinstance(tol, (int, float, np.floating)) and not isinstance(tol, bool)
-        if not (number and np.isfinite(tol) and tol > 0):
-            raise InvalidParameter("tol", tol, "must be a finite number > 0")
+        object.__setattr__(self, "tol", positive("tol", self.tol))
 
 
 def find_dynamic_singularities(
     robot: SpaceManipulator,
+    settings: SearchSettings | None = None,
     *,
-    samples: int = 2000,
     joint_limits: tuple[Any, Any] | None = None,
-    seed: int = 0,
     mode: str = "free-floating",
     task: str = "position",
-    candidates: int = 32,
-    tol: float = 1e-9,
-    max_iter: int = 60,
     ee_frame: Frames = None,
     data: pin.Data | None = None,
 ) -> DynamicSingularities:
@@ -224,32 +218,29 @@ def find_dynamic_singularities(
     A front end over the singular-set core of the workspace maps
     (:func:`smm_dynamics.workspace.refine.newton`, :func:`~smm_dynamics.workspace.singular.accept`):
 
-    1. Scan: ``samples`` seeded uniform arm configurations in the joint box
+    1. Scan: ``settings.samples`` seeded uniform arm configurations in the joint box
        (see :func:`smm_dynamics.jacobians._args.joint_box`), base at the neutral
        pose (the singularities do not depend on the base pose, Titus 1998, Eq. 125).
-    2. Refine the ``candidates`` samples of smallest ``sigma_min`` by Gauss-Newton
+    2. Refine the ``settings.candidates`` samples of smallest ``sigma_min`` by Gauss-Newton
        with minimum-norm steps on the bordered minors that vanish exactly where
        ``rank J < m`` (``det J`` for a square Jacobian; ``k - m + 1`` minors for
        a wide one, whose singular set is a manifold of that codimension), with
        Pinocchio's analytic derivatives for the position task of the robot's end
        effector and central differences otherwise; limited coordinates are
        clipped to the box, unlimited revolute ones are periodic.
-    3. Keep the refined configurations with ``sigma_min < tol`` inside the
+    3. Keep the refined configurations with ``sigma_min < settings.tol`` inside the
        limits, wrapped into ``[-pi, pi)`` on unlimited revolute joints, without
        duplicates (rounded to 1e-6 rad or m).
 
     Args:
         robot: The SpaceManipulator.
-        samples: Number of scan samples.
+        settings: Scan and refinement settings (:class:`SearchSettings`: ``samples``, ``seed``,
+            ``candidates``, ``tol``, ``max_iter``); default ``SearchSettings()``. The refinement
+            stops at ``sigma_min`` 1e-11; a smaller ``tol`` keeps only what reached it.
         joint_limits: ``(lower, upper)`` arm limits, each (n_arm,) [rad or m];
             default the model's.
-        seed: Seed of the scan.
         mode: One of :data:`MODES` (see :func:`jacobian_for_mode`).
         task: ``"position"`` or ``"pose"``.
-        candidates: Number of scan samples to refine.
-        tol: Acceptance threshold on ``sigma_min`` (the refinement stops at
-            1e-11; a smaller ``tol`` keeps only what reached it).
-        max_iter: Gauss-Newton steps.
         ee_frame: End-effector frame name(s), see :func:`jacobian_for_mode`.
         data: Not used (kept for existing calls): the core makes its own work buffers.
 
@@ -258,14 +249,17 @@ def find_dynamic_singularities(
         singularity-free design such as ``titus_rrp`` within its limits).
 
     Raises:
-        InvalidParameter: Non-integer or too small ``samples``, ``candidates``,
-            ``max_iter``; non-positive ``tol``; unknown ``mode`` or ``task``;
+        InvalidParameter: ``settings`` not a :class:`SearchSettings` (whose construction refuses
+            non-integer or too small ``samples``, ``candidates``, ``max_iter`` and a non-positive
+            ``tol``); unknown ``mode`` or ``task``;
             malformed ``joint_limits`` (see :func:`~smm_dynamics.jacobians._args.joint_box`).
         ShapeError: ``joint_limits`` of the wrong shape.
         UnknownFrame: ``ee_frame`` is not a frame of the model.
     """
     del data  # the core's evaluations make their own buffers
-    settings = SearchSettings(samples, seed, candidates, tol, max_iter)
+    settings = SearchSettings() if settings is None else settings
+    if not isinstance(settings, SearchSettings):
+        raise InvalidParameter("settings", type(settings).__name__, "must be a SearchSettings or None")
     check_mode(mode, MODES)
     lo, hi = joint_box(robot, joint_limits)
     lim_lo, lim_hi = robot.joint_limits if joint_limits is None else joint_limits

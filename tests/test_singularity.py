@@ -14,7 +14,12 @@ import smm_dynamics as smm
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 from smm_dynamics.jacobians import attitude_controlled_jacobian, generalized_jacobian
 from smm_dynamics.model.loader import load_string
-from smm_dynamics.singularity import dynamic_singularity_measure, find_dynamic_singularities, measures
+from smm_dynamics.singularity import (
+    SearchSettings,
+    dynamic_singularity_measure,
+    find_dynamic_singularities,
+    measures,
+)
 
 
 def _load_oracle():
@@ -185,7 +190,7 @@ def test_full_bac_jacobian_singularities_are_points():
 
 def test_titus_rr_free_floating_singularities_near_0_and_pi_on_curves():
     robot = smm.load("titus_rr")
-    res = find_dynamic_singularities(robot, samples=3000, candidates=60, seed=3)
+    res = find_dynamic_singularities(robot, SearchSettings(samples=3000, candidates=60, seed=3))
     assert len(res.sigma_min) >= 40
     # the result is the (K, nq) array of configurations
     assert isinstance(res, np.ndarray) and res.shape == (len(res.sigma_min), robot.nq)
@@ -231,7 +236,7 @@ def test_titus_rr_free_floating_singularities_near_0_and_pi_on_curves():
 
 def test_redundant_arm_singularities_wide_jacobian():
     robot = smm.load("titus_rrr")
-    res = find_dynamic_singularities(robot, samples=1500, candidates=24, seed=1)
+    res = find_dynamic_singularities(robot, SearchSettings(samples=1500, candidates=24, seed=1))
     assert len(res.sigma_min) >= 10
     oracle = NumpyGJM(robot)
     for q in res.configurations:
@@ -243,7 +248,7 @@ def test_redundant_arm_singularities_wide_jacobian():
 
 def test_spatial_arm_singularities():
     robot = smm.load("ur5_on_satellite")
-    res = find_dynamic_singularities(robot, samples=600, candidates=12, seed=2)
+    res = find_dynamic_singularities(robot, SearchSettings(samples=600, candidates=12, seed=2))
     assert len(res.sigma_min) >= 3 and (res.sigma_min < 1e-9).all()
     G = generalized_jacobian(robot, res.configurations)
     assert (np.linalg.svd(G, compute_uv=False)[:, -1] < 1e-9).all()
@@ -252,13 +257,13 @@ def test_spatial_arm_singularities():
 def test_joint_limits_and_singularity_free_design():
     robot = smm.load("titus_rr")
     limits = (np.array([-np.pi / 2, -np.pi]), np.array([np.pi / 2, np.pi]))  # Sec. 4.4
-    res = find_dynamic_singularities(robot, samples=1000, candidates=20, joint_limits=limits)
+    res = find_dynamic_singularities(robot, SearchSettings(samples=1000, candidates=20), joint_limits=limits)
     assert len(res.sigma_min) >= 10
     arm = robot.arm_angles(res.configurations)
     assert (arm[:, 0] >= -np.pi / 2).all() and (arm[:, 0] <= np.pi / 2).all()
     # Sec. 4.5: the RRP design is free of dynamic singularities within its prismatic limits
     rrp = smm.load("titus_rrp")
-    assert len(find_dynamic_singularities(rrp, samples=1000, candidates=16).sigma_min) == 0
+    assert len(find_dynamic_singularities(rrp, SearchSettings(samples=1000, candidates=16)).sigma_min) == 0
     rng = np.random.default_rng(4)
     lo, hi = np.array([-np.pi, -np.pi, 0.6667]), np.array([np.pi, np.pi, 1.3333])
     Q = np.tile(rrp.neutral(), (2000, 1))
@@ -273,7 +278,7 @@ def test_joint_limits_and_singularity_free_design():
 def test_attitude_held_mode_singularities_titus_rr():
     """Base attitude held: the arm columns lose rank on the lines sin(theta_2) = 0 (any theta_1)."""
     robot = smm.load("titus_rr")
-    res = find_dynamic_singularities(robot, samples=500, candidates=10, mode="attitude-held")
+    res = find_dynamic_singularities(robot, SearchSettings(samples=500, candidates=10), mode="attitude-held")
     assert len(res.sigma_min) >= 5
     arm = robot.arm_angles(res.configurations)
     np.testing.assert_allclose(np.sin(arm[:, 1]), 0.0, atol=1e-9)
@@ -285,7 +290,7 @@ def test_attitude_controlled_mode_singularities_are_the_four_collinear_points():
     vectors from the system CoM to joint 1, joint 2 and the end effector are collinear: theta_1 and
     theta_2 in {0, pi} (four points on the torus)."""
     robot = smm.load("titus_rr")
-    res = find_dynamic_singularities(robot, samples=2000, candidates=40, mode="attitude-controlled")
+    res = find_dynamic_singularities(robot, SearchSettings(samples=2000, candidates=40), mode="attitude-controlled")
     assert len(res.sigma_min) >= 4
     arm = robot.arm_angles(res.configurations)
     np.testing.assert_allclose(np.sin(arm), 0.0, atol=1e-7)
@@ -337,12 +342,12 @@ def test_bad_input_names_the_argument():
     ]
     for exc, match, limits in cases:
         with pytest.raises(exc, match=match) as info:
-            find_dynamic_singularities(robot, samples=10, candidates=2, joint_limits=limits)
+            find_dynamic_singularities(robot, SearchSettings(samples=10, candidates=2), joint_limits=limits)
         assert info.value.name == "joint_limits"
     rrp = smm.load("titus_rrp")
     inf = (np.array([-1.0, -1.0, -np.inf]), np.array([1.0, 1.0, 2.0]))
     with pytest.raises(InvalidParameter, match=r"prismatic joint 2 \('joint3'\) needs finite limits"):
-        find_dynamic_singularities(rrp, samples=10, candidates=2, joint_limits=inf)
+        find_dynamic_singularities(rrp, SearchSettings(samples=10, candidates=2), joint_limits=inf)
     for kwargs, name in (
         ({"samples": 0}, "samples"),
         ({"samples": 2.5}, "samples"),
@@ -350,12 +355,19 @@ def test_bad_input_names_the_argument():
         ({"max_iter": -1}, "max_iter"),
         ({"tol": 0.0}, "tol"),
         ({"tol": np.nan}, "tol"),
-        ({"mode": "thrusters"}, "mode"),
-        ({"task": "orientation"}, "task"),
+        ({"tol": "1e-9"}, "tol"),  # a string is not a number
     ):
         with pytest.raises(InvalidParameter) as info:
-            find_dynamic_singularities(robot, **{"samples": 10, "candidates": 2, **kwargs})
+            SearchSettings(**{"samples": 10, "candidates": 2, **kwargs})
         assert info.value.name == name
+    small = SearchSettings(samples=10, candidates=2)
+    for kwargs, name in (({"mode": "thrusters"}, "mode"), ({"task": "orientation"}, "task")):
+        with pytest.raises(InvalidParameter) as info:
+            find_dynamic_singularities(robot, small, **kwargs)
+        assert info.value.name == name
+    with pytest.raises(InvalidParameter) as info:
+        find_dynamic_singularities(robot, {"samples": 10})
+    assert info.value.name == "settings"
     for kwargs, name in (({"mode": "thrusters"}, "mode"), ({"task": "wrench"}, "task")):
         with pytest.raises(InvalidParameter) as info:
             dynamic_singularity_measure(robot, robot.neutral(), **kwargs)
@@ -417,7 +429,7 @@ def test_core_derivatives_for_any_spec_agree_with_pinocchio_time_variations():
 
 def test_pose_task_singularities_through_the_shared_core():
     robot = smm.load("ur5_on_satellite")
-    res = find_dynamic_singularities(robot, samples=300, candidates=6, task="pose", seed=5)
+    res = find_dynamic_singularities(robot, SearchSettings(samples=300, candidates=6, seed=5), task="pose")
     assert len(res.sigma_min) >= 3 and res.directions.shape == (len(res.sigma_min), 6)
     s = dynamic_singularity_measure(robot, res.configurations, task="pose")
     assert (s < 1e-9).all()

@@ -16,7 +16,7 @@ from smm_dynamics.jacobians import (
     task_priority_rates,
 )
 from smm_dynamics.model.loader import load_string
-from smm_dynamics.singularity import find_dynamic_singularities
+from smm_dynamics.singularity import SearchSettings, find_dynamic_singularities
 
 
 @pytest.fixture(scope="module")
@@ -83,7 +83,7 @@ def test_scale_factor_near_dynamic_singularity(robots):
     """Planar titus_rr at a dynamic singularity: k (Eq. 249) vanishes, and |h(k)| is still non-increasing."""
     robot = robots["titus_rr"]
     nrm = task_priority_normaliser(robot, samples=256)
-    q_sing = find_dynamic_singularities(robot, samples=200, candidates=1).configurations[0]
+    q_sing = find_dynamic_singularities(robot, SearchSettings(samples=200, candidates=1)).configurations[0]
     tp = task_priority(robot, q_sing, normaliser=nrm)
     assert tp.sigma_min_J2_hat < 1e-6 and tp.k < 1e-6
     r_dot = np.array([0.3, -0.2])
@@ -161,7 +161,7 @@ def test_sr_inverse_appendix_d1_example():
 
 def test_task_priority_sr_damping_bounds_rates_near_singularity(robots):
     robot = robots["titus_rr"]
-    q = find_dynamic_singularities(robot, samples=200, candidates=1).configurations[0]
+    q = find_dynamic_singularities(robot, SearchSettings(samples=200, candidates=1)).configurations[0]
     q[robot.n_base_q + 1] += 1e-4  # just off the singular curve
     tp = task_priority(robot, q, normaliser=1.0)
     r_dot = np.array([0.3, -0.2])
