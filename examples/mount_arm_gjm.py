@@ -18,7 +18,7 @@ import smm_dynamics as smm
 
 def main() -> None:
     """Mount the arm, compute the GJM, check it with Pinocchio and print the numbers."""
-    robot = smm.mount_arm("ur5", base_mass=500.0, base_size=1.0)  # UR5 on the top face of a 1 m cube
+    robot = smm.mount_arm("ur5", smm.model.SatelliteBase(500.0, size=1.0))  # UR5 on the top face of a 1 m cube
     q = robot.configuration(arm=[0.3, -1.2, 1.5, -0.4, 1.0, 0.2])
     J = smm.generalized_jacobian(robot, q, task="pose")  # (6, n_arm): [linear; angular], world axes
 

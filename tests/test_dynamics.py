@@ -25,12 +25,10 @@ def chains(tmp_path_factory):
     path.write_text(random_chain_urdf(rng, 4))
     out.append(
         smm.mount_arm(
-            path,
-            base_mass=300.0,
-            base_size=(1.2, 0.8, 0.6),
-            mount_position=rng.uniform(-0.5, 0.5, 3),
-            mount_rpy=rng.uniform(-np.pi, np.pi, 3),
-            ee_frame="ee",
+            smm.model.ArmMount(
+                path, position=rng.uniform(-0.5, 0.5, 3), rpy=rng.uniform(-np.pi, np.pi, 3), ee_frame="ee"
+            ),
+            smm.model.SatelliteBase(300.0, size=(1.2, 0.8, 0.6)),
         )
     )
     return out

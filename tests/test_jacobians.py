@@ -418,7 +418,7 @@ def test_gjm_tends_to_fixed_base_jacobian_spatial():
     quat = random_quaternion(rng)
     errs = []
     for mass in (500.0, 5e3, 5e4, 5e5, 5e6):
-        robot = smm.mount_arm("ur5", base_mass=mass, base_size=1.0, mount_position=(0, 0, 0.5))
+        robot = smm.mount_arm(smm.model.ArmMount("ur5", position=(0, 0, 0.5)), smm.model.SatelliteBase(mass, size=1.0))
         q = robot.configuration([1.0, 2.0, -1.0], quat, arm)
         J_fixed = base_controlled_jacobian(robot, q, task="pose")[:, 6:]
         errs.append(np.abs(generalized_jacobian(robot, q, task="pose") - J_fixed).max())

@@ -157,12 +157,9 @@ def test_mounted_models(models):
     assert panda.total_mass == pytest.approx(500 + 17.5, abs=0.1)
     with pytest.warns(UserWarning, match="mimic joints panda_finger_joint2"):
         kept = smm.mount_arm(
-            "panda",
-            base_mass=500,
-            base_size=1.0,
-            mount_position=(0, 0, 0.5),
+            smm.model.ArmMount("panda", position=(0, 0, 0.5), ee_frame="panda_hand_tcp"),
+            smm.model.SatelliteBase(500, size=1.0),
             keep_off_chain_joints=True,
-            ee_frame="panda_hand_tcp",
         )
     assert kept.n_arm == 9 and "panda_finger_joint1" in kept.arm_joint_names
     # the locked fingers' mass stays in the model
@@ -174,33 +171,36 @@ def test_mounted_models(models):
 
 def test_mount_arm_bad_inertia_and_types():
     with pytest.raises(InvalidParameter, match="symmetric"):
-        smm.mount_arm("ur5", base_mass=10.0, base_inertia=[[1, 0.5, 0], [0, 1, 0], [0, 0, 1]])
+        smm.mount_arm("ur5", smm.model.SatelliteBase(10.0, inertia=[[1, 0.5, 0], [0, 1, 0], [0, 0, 1]]))
     with pytest.raises(InvalidInertia, match="triangle"):
-        smm.mount_arm("ur5", base_mass=10.0, base_inertia=[1, 1, 5])
+        smm.mount_arm("ur5", smm.model.SatelliteBase(10.0, inertia=[1, 1, 5]))
     with pytest.raises(InvalidParameter, match="base_mass"):
-        smm.mount_arm("ur5", base_mass="heavy")
+        smm.mount_arm("ur5", smm.model.SatelliteBase("heavy"))
+    with pytest.raises(InvalidParameter, match="invalid base="):
+        smm.mount_arm("ur5", "heavy")
+    with pytest.raises(InvalidParameter, match="invalid base="):
+        smm.mount_arm("ur5", True)  # a bool is not a mass
+    with pytest.raises(InvalidParameter, match="invalid arm="):
+        smm.mount_arm(5, 1.0)
     with pytest.raises(InvalidParameter, match="base_size"):
-        smm.mount_arm("ur5", base_mass=1.0, base_size="big")
+        smm.mount_arm("ur5", smm.model.SatelliteBase(1.0, size="big"))
 
 
 def test_mount_arm_parameters_and_errors():
     r = smm.mount_arm(
-        "ur5",
-        base_mass=200.0,
-        base_size=(2.0, 1.0, 0.5),
-        mount_position=(0.1, 0.2, 0.25),
-        mount_rpy=(0, 0, np.pi / 2),
+        smm.model.ArmMount("ur5", position=(0.1, 0.2, 0.25), rpy=(0, 0, np.pi / 2)),
+        smm.model.SatelliteBase(200.0, size=(2.0, 1.0, 0.5)),
     )
     sat = parse_urdf(r.urdf).links["satellite_base"].inertial
     np.testing.assert_allclose(np.diag(sat.inertia), 200 / 12 * np.array([1.25, 4.25, 5.0]))
     with pytest.raises(InvalidParameter, match="base_mass"):
-        smm.mount_arm("ur5", base_mass=-1.0)
+        smm.mount_arm("ur5", -1.0)
     with pytest.raises(InvalidParameter, match="base_size"):
-        smm.mount_arm("ur5", base_mass=1.0, base_size=0.0)
+        smm.mount_arm("ur5", smm.model.SatelliteBase(1.0, size=0.0))
     with pytest.raises(UnknownModel, match="no_such_robot"):
-        smm.mount_arm("no_such_robot", base_mass=1.0)
+        smm.mount_arm("no_such_robot", 1.0)
     with pytest.raises(UnknownFrame, match="nope"):
-        smm.mount_arm("ur5", base_mass=1.0, ee_frame="nope")
+        smm.mount_arm(smm.model.ArmMount("ur5", ee_frame="nope"), 1.0)
 
 
 def test_load_from_path_reads_sidecar(tmp_path, models):
@@ -484,7 +484,7 @@ def test_sidecar_types_are_checked(tmp_path):
 
 def test_robot_names_are_not_patterns():
     with pytest.raises(UnknownModel, match=r"'\*'"):
-        smm.mount_arm("*", base_mass=1.0)
+        smm.mount_arm("*", 1.0)
 
 
 def test_planar_out_of_plane_mass_warns():

@@ -126,9 +126,13 @@ def test_mount_arms_api_matches_sidecar_and_mount_arm(dual):
     np.testing.assert_array_equal(smm.mass_matrix(r, q), smm.mass_matrix(dual, q))
     # one arm through mount_arms equals mount_arm
     one = mount_arms({"mass": 500.0}, [ArmMount("ur5", ee_frame="tool0")])
-    single = smm.mount_arm("ur5", base_mass=500.0)
+    single = smm.mount_arm("ur5", 500.0)
     q1 = _random_q(single, np.random.default_rng(4))
     np.testing.assert_array_equal(smm.mass_matrix(one, q1), smm.mass_matrix(single, q1))
+    # the arm and the base as dataclasses or mappings: the same model
+    spelled = smm.mount_arm({"arm": "ur5", "position": (0.0, 0.0, 0.5)}, SatelliteBase(500.0, size=1.0))
+    np.testing.assert_array_equal(smm.mass_matrix(spelled, q1), smm.mass_matrix(single, q1))
+    assert spelled.name == single.name == "ur5_on_500kg_satellite"
     assert one.ee_frames == ("tool0",) and single.ee_frames == ("tool0",)
     # without prefixes, several arms get arm{i}_ prefixes
     auto = mount_arms(base, [ArmMount("ur5", (0, 0.3, 0.5)), ArmMount("ur5", (0, -0.3, 0.5))])
@@ -234,25 +238,25 @@ def test_unknown_arm_names_suggest_close_ones():
     from smm_dynamics.exceptions import UnknownModel
 
     with pytest.raises(UnknownModel, match=r"unknown model 'franka' \(did you mean 'panda'") as info:
-        smm.mount_arm("franka", base_mass=300.0)
+        smm.mount_arm("franka", 300.0)
     assert info.value.suggestions[0] == "panda" and "panda" in info.value.available
     with pytest.raises(UnknownModel, match=r"did you mean 'ur5'") as info:
         mount_arms({"mass": 300.0}, [ArmMount("ur55")])
     assert info.value.suggestions[0] == "ur5"
     with pytest.raises(UnknownModel) as info:  # nothing close: no hint, the full list
-        smm.mount_arm("qqqqqqqq", base_mass=300.0)
+        smm.mount_arm("qqqqqqqq", 300.0)
     assert info.value.suggestions == [] and "did you mean" not in str(info.value)
 
 
 def test_default_names_differ_from_the_bundled_models():
     bundled = smm.load("panda_on_satellite")
-    heavy = smm.mount_arm("panda", base_mass=300.0)
+    heavy = smm.mount_arm("panda", 300.0)
     assert heavy.name == "panda_on_300kg_satellite" != bundled.name
-    assert smm.mount_arm("panda", base_mass=500.0).name == "panda_on_500kg_satellite"
+    assert smm.mount_arm("panda", 500.0).name == "panda_on_500kg_satellite"
     two = mount_arms({"mass": 800.0}, [ArmMount("ur5", (0, 0.3, 0.5)), ArmMount("ur5", (0, -0.3, 0.5))])
     assert two.name == "ur5_ur5_on_800kg_satellite" != smm.load("dual_ur5_on_satellite").name
-    assert smm.mount_arm("ur5", base_mass=1e6).name == "ur5_on_1e06kg_satellite"
-    assert smm.mount_arm("ur5", base_mass=300.0, name="mine").name == "mine"
+    assert smm.mount_arm("ur5", 1e6).name == "ur5_on_1e06kg_satellite"
+    assert smm.mount_arm("ur5", 300.0, name="mine").name == "mine"
 
 
 def test_mount_options_and_ragged_numbers_raise_named_errors():
@@ -261,12 +265,12 @@ def test_mount_options_and_ragged_numbers_raise_named_errors():
         # each was a raw exception or a silent guess before
         ("base_inertia", lambda: mount_arms({"mass": 5.0, "inertia": [[1, 2], [3]]}, [ArmMount("ur5")])),
         ("name", lambda: mount_arms(base, [ArmMount("ur5")], name=5)),  # was TypeError in serialisation
-        ("name", lambda: smm.mount_arm("ur5", base_mass=5.0, name="")),
+        ("name", lambda: smm.mount_arm("ur5", 5.0, name="")),
         ("cmg_spec", lambda: mount_arms(base, [ArmMount("ur5")], cmg_spec="x")),  # was ValueError
-        ("cmg_spec", lambda: smm.mount_arm("ur5", base_mass=5.0, cmg_spec=[1])),  # was TypeError
+        ("cmg_spec", lambda: smm.mount_arm("ur5", 5.0, cmg_spec=[1])),  # was TypeError
         ("strict", lambda: mount_arms(base, [ArmMount("ur5")], strict="no")),  # was truthy: strict mode
-        ("keep_off_chain_joints", lambda: smm.mount_arm("ur5", base_mass=5.0, keep_off_chain_joints="yes")),
-        ("mount_position", lambda: smm.mount_arm("ur5", base_mass=5.0, mount_position=[[0, 0], [0]])),
+        ("keep_off_chain_joints", lambda: smm.mount_arm("ur5", 5.0, keep_off_chain_joints="yes")),
+        ("mount_position", lambda: smm.mount_arm(smm.model.ArmMount("ur5", position=[[0, 0], [0]]), 5.0)),
     ]
     for name, call in cases:
         with pytest.raises(InvalidParameter, match=name):

@@ -6,7 +6,7 @@ import os
 import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -189,18 +189,18 @@ def _read_arm(spec: ArmMount, strict: bool) -> tuple[ET.Element, URDFTree, str, 
     return root_el, tree, label, spec.prefix + ee
 
 
-def _as_arm(spec: ArmMount | Mapping[str, Any], i: int, n: int) -> ArmMount:
+def _as_arm(spec: ArmMount | Mapping[str, Any], i: int, n: int, label: str | None = None) -> ArmMount:
+    """Arm ``i`` of ``n`` as a checked :class:`ArmMount`; errors name ``label`` (default ``arms[i]``)."""
+    label = f"arms[{i}]" if label is None else label
     if isinstance(spec, Mapping):
         unknown = sorted(set(spec) - {"arm", "position", "rpy", "ee_frame", "prefix"})
         if unknown or "arm" not in spec:
-            raise InvalidParameter(
-                f"arms[{i}]", dict(spec), "needs 'arm'; allowed keys: arm, position, rpy, ee_frame, prefix"
-            )
+            raise InvalidParameter(label, dict(spec), "needs 'arm'; allowed keys: arm, position, rpy, ee_frame, prefix")
         spec = ArmMount(**spec)
     if not isinstance(spec, ArmMount) or not isinstance(spec.arm, (str, os.PathLike)):
-        raise InvalidParameter(f"arms[{i}]", spec, "must be an ArmMount or a mapping with an 'arm' name or path")
+        raise InvalidParameter(label, spec, "must be an ArmMount or a mapping with an 'arm' name or path")
     if not isinstance(spec.prefix, str) or (spec.ee_frame is not None and not isinstance(spec.ee_frame, str)):
-        raise InvalidParameter(f"arms[{i}]", spec, "prefix must be a string and ee_frame a string or None")
+        raise InvalidParameter(label, spec, "prefix must be a string and ee_frame a string or None")
     if n > 1 and not spec.prefix:
         spec = ArmMount(spec.arm, spec.position, spec.rpy, spec.ee_frame, f"arm{i}_")
     return spec
@@ -242,17 +242,25 @@ def mount_arms(
         UnknownModel: Unknown example-robot-data robot (the message suggests close names: "franka" -> "panda").
         AmbiguousEndEffector: An arm without ``ee_frame`` whose longest chains tie.
     """
-    if isinstance(base, Mapping):
-        unknown = sorted(set(base) - {"mass", "size", "inertia"})
-        if unknown or "mass" not in base:
-            raise InvalidParameter("base", dict(base), "needs 'mass'; allowed keys: mass, size, inertia")
-        base = SatelliteBase(**base)
-    if not isinstance(base, SatelliteBase):
-        raise InvalidParameter("base", base, "must be a SatelliteBase or a mapping of its fields")
+    base = _as_base(base)
     if isinstance(arms, (str, bytes, Mapping, ArmMount)) or not isinstance(arms, Sequence) or not arms:
         raise InvalidParameter("arms", arms, "must be a non-empty list of arm specs")
     specs = [_as_arm(a, i, len(arms)) for i, a in enumerate(arms)]
     return _mount(base, specs, name=name, keep=keep_off_chain_joints, strict=strict, cmg_spec=cmg_spec, single=False)
+
+
+def _as_base(base: SatelliteBase | Mapping[str, Any] | float) -> SatelliteBase:
+    """``base`` as a :class:`SatelliteBase`: as is, from a mapping of its fields, or a number (mass of a 1 m cube)."""
+    if isinstance(base, Mapping):
+        unknown = sorted(set(base) - {"mass", "size", "inertia"})
+        if unknown or "mass" not in base:
+            raise InvalidParameter("base", dict(base), "needs 'mass'; allowed keys: mass, size, inertia")
+        return SatelliteBase(**base)
+    if isinstance(base, (int, float, np.integer, np.floating)) and not isinstance(base, (bool, np.bool_)):
+        return SatelliteBase(float(base))
+    if not isinstance(base, SatelliteBase):
+        raise InvalidParameter("base", base, "must be a SatelliteBase, a mapping of its fields or a base mass [kg]")
+    return base
 
 
 def _mount(
@@ -369,14 +377,9 @@ def _base_link(mass: float, inertia: np.ndarray, size: np.ndarray, c: np.ndarray
 
 
 def mount_arm(
-    arm: str | os.PathLike[str],
+    arm: str | os.PathLike[str] | ArmMount | Mapping[str, Any],
+    base: SatelliteBase | Mapping[str, Any] | float,
     *,
-    base_mass: float,
-    base_inertia: Any = None,
-    base_size: float | Sequence[float] = 1.0,
-    mount_position: Sequence[float] = (0.0, 0.0, 0.5),
-    mount_rpy: Sequence[float] = (0.0, 0.0, 0.0),
-    ee_frame: str | None = None,
     name: str | None = None,
     keep_off_chain_joints: bool = False,
     strict: bool = False,
@@ -384,25 +387,25 @@ def mount_arm(
 ) -> SpaceManipulator:
     """Mount a fixed-base arm on a box-shaped satellite base with a free-flyer root.
 
-    The base frame is at the centre (and centre of mass) of the box, axes along
-    its edges. The arm's root link frame is placed at ``mount_position`` with
-    orientation ``mount_rpy`` in base axes. Mesh URIs ``package://...`` are
-    resolved to absolute paths. Several arms: :func:`mount_arms`.
+    The base frame is put at the CoM of the base body (box plus the arm links fixed
+    to it), axes along the box edges; it is offset from the box centre by
+    ``metadata["mount"]["base_frame_offset"]``. The arm's root link frame is placed at
+    ``ArmMount.position`` with orientation ``ArmMount.rpy`` in box axes. Mesh URIs
+    ``package://...`` are resolved to absolute paths. Several arms: :func:`mount_arms`.
+
+    ``mount_arm("ur5", 500.0)`` mounts a UR5 on the top-face centre of a 1 m, 500 kg cube;
+    ``mount_arm(ArmMount("ur5", position=(0, 0, 0.25)), SatelliteBase(200.0, size=(2, 1, 0.5)))``
+    sets the rest.
 
     Args:
         arm: example-robot-data robot name (``"ur5"``, ``"panda"``, or any URDF stem
-            under its ``robots/*/urdf/``) or a URDF path.
-        base_mass: Base mass [kg], > 0.
-        base_inertia: Base inertia about its centre, base axes [kg m^2], (3,) diagonal
-            or (3, 3); default: uniform box of ``base_size``.
-        base_size: Box edges [m]: a scalar (cube) or ``(a, b, c)``.
-        mount_position: Arm root-link origin relative to the box centre, box axes [m],
-            shape (3,). Default: top-face centre of a 1 m cube. The base frame itself
-            is put at the CoM of the base body (box plus the arm links fixed to it),
-            which is offset from the box centre by ``metadata["mount"]["base_frame_offset"]``.
-        mount_rpy: Arm root-link orientation, URDF roll-pitch-yaw [rad], shape (3,).
-        ee_frame: End-effector frame; default: the robot's known tool frame, else
-            the leaf of the longest chain.
+            under its ``robots/*/urdf/``) or a URDF path, or an :class:`ArmMount` (or a
+            mapping of its fields) with the mount pose and end-effector frame. Default
+            pose: top-face centre of a 1 m cube; default end effector: the robot's known
+            tool frame, else the leaf of the longest chain.
+        base: A :class:`SatelliteBase` (mass [kg], box edges [m], inertia about the box
+            centre [kg m^2]), a mapping of its fields, or a number: the mass [kg] of a
+            uniform 1 m cube.
         name: Model name; default ``"<arm>_on_<base_mass>kg_satellite"`` (e.g.
             ``"panda_on_300kg_satellite"``), distinct from the bundled ``panda_on_satellite``.
         keep_off_chain_joints: Keep joints off the base-to-end-effector chain
@@ -414,17 +417,19 @@ def mount_arm(
         The mounted SMM.
 
     Raises:
-        InvalidParameter: Non-positive mass or size, non-finite values.
+        InvalidParameter: Non-positive mass or size, non-finite values, an ``arm`` or ``base``
+            of another type.
         ShapeError: Wrong vector shapes.
         UnknownModel: Unknown example-robot-data robot (the message suggests close names: "franka" -> "panda").
     """
-    if not isinstance(arm, (str, os.PathLike)):
-        raise InvalidParameter("arm", arm, "must be an example-robot-data robot name or a URDF path")
-    if ee_frame is not None and not isinstance(ee_frame, str):
-        raise InvalidParameter("ee_frame", ee_frame, "must be a frame name")
-    spec = ArmMount(os.fspath(arm), mount_position, mount_rpy, ee_frame)
-    base = SatelliteBase(base_mass, base_size, base_inertia)
-    return _mount(base, [spec], name=name, keep=keep_off_chain_joints, strict=strict, cmg_spec=cmg_spec, single=True)
+    if isinstance(arm, (str, os.PathLike)):
+        arm = ArmMount(os.fspath(arm))
+    if not isinstance(arm, (ArmMount, Mapping)):
+        raise InvalidParameter("arm", arm, "must be an example-robot-data robot name, a URDF path or an ArmMount")
+    spec = _as_arm(arm, 0, 1, label="arm")
+    return _mount(
+        _as_base(base), [spec], name=name, keep=keep_off_chain_joints, strict=strict, cmg_spec=cmg_spec, single=True
+    )
 
 
 def _arm_from_table(a: Mapping[str, Any]) -> ArmMount:
@@ -476,12 +481,7 @@ def mount_from_sidecar(
         raise InvalidModel(f"sidecar of {name}: [mount] has no base_mass")
     if "ee_frame" in m and "ee_frame" in model_meta and m["ee_frame"] != model_meta["ee_frame"]:
         raise InvalidModel(f"sidecar of {name}: [mount] ee_frame and [model] ee_frame differ; give one")
-    return mount_arm(
-        m.pop("arm"),
-        name=name,
-        ee_frame=ee_frame or m.pop("ee_frame", None) or model_meta.get("ee_frame"),
-        strict=strict,
-        keep_off_chain_joints=bool(keep),
-        cmg_spec=sidecar.get("cmg"),
-        **{k: v for k, v in m.items() if k != "ee_frame"},
-    )
+    ee = ee_frame or m.get("ee_frame") or model_meta.get("ee_frame")
+    arm = replace(_arm_from_table(m), ee_frame=ee)
+    base = SatelliteBase(m["base_mass"], m.get("base_size", 1.0), m.get("base_inertia"))
+    return mount_arm(arm, base, name=name, strict=strict, keep_off_chain_joints=bool(keep), cmg_spec=sidecar.get("cmg"))
