@@ -366,20 +366,16 @@ def numbers(name: str, value: Any) -> np.ndarray:
     """``value`` as a float64 array; InvalidParameter for strings, booleans, objects or ragged nesting."""
     if type(value) is np.ndarray and value.dtype is _F64:
         return value
-    try:
-        a = np.asarray(value)
-    except (TypeError, ValueError, OverflowError, RecursionError) as exc:
-        raise InvalidParameter(name, _brief(value), f"not a numeric array ({_brief(exc)})") from None
-    if a.dtype.kind not in "iuf":
-        raise InvalidParameter(name, _brief(value), f"must be numbers (not strings or booleans), got dtype {a.dtype}")
-    if a.dtype.kind == "f" and isinstance(value, (list, tuple)) and _has_bool(value):
+    if isinstance(value, (bool, np.bool_, np.ndarray)) and np.asarray(value).dtype.kind == "b":
         raise InvalidParameter(name, _brief(value), "must be numbers (not strings or booleans)")
-    return a.astype(float, copy=a.dtype is not _F64)
+    if isinstance(value, (list, tuple)) and _has_bool(value):
+        raise InvalidParameter(name, _brief(value), "must be numbers (not strings or booleans)")
+    return _real_array(value, name)
 
 
 def _has_bool(value: Sequence[Any]) -> bool:
     """True if a (nested) list or tuple holds a bool (numpy would silently read it as 0 or 1)."""
-    return any(isinstance(x, bool) or (isinstance(x, (list, tuple)) and _has_bool(x)) for x in value)
+    return any(isinstance(x, (bool, np.bool_)) or (isinstance(x, (list, tuple)) and _has_bool(x)) for x in value)
 
 
 def finite_array(name: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:

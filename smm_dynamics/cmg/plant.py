@@ -8,12 +8,11 @@ initial body rate of Eq. 59. The equations of motion that use them are in
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from smm_dynamics._checks import finite_array
+from smm_dynamics._checks import finite_array, numbers, positive_fields
 from smm_dynamics.cmg.attitude import mrp_to_matrix
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
@@ -54,7 +53,7 @@ class SatelliteParameters:
     k_wheel: float = 1e-5
 
     def __post_init__(self) -> None:
-        j = np.asarray(self.body_inertia, dtype=float)
+        j = numbers("body_inertia", self.body_inertia)
         if j.shape == (3,):
             j = np.diag(j)
         if j.shape != (3, 3):
@@ -62,20 +61,11 @@ class SatelliteParameters:
         if not np.allclose(j, j.T, atol=1e-12) or np.linalg.eigvalsh(j).min() <= 0.0:
             raise InvalidParameter("body_inertia", j.tolist(), "must be symmetric positive definite")
         object.__setattr__(self, "body_inertia", j)
-        for name in ("J_Tf", "J_Th"):
-            v = float(getattr(self, name))
-            if not (math.isfinite(v) and v >= 0.0):
-                raise InvalidParameter(name, v, "must be finite and >= 0 kg m^2")
-        for name in ("J_Tg", "J_Wh", "k_gimbal"):
-            v = float(getattr(self, name))
-            if not (math.isfinite(v) and v > 0.0):
-                raise InvalidParameter(name, v, "must be finite and > 0 (Phi must be invertible)")
+        # J_Tg, J_Wh > 0: Phi must be invertible
+        positive_fields(self, J_Tf=True, J_Tg=False, J_Th=True, J_Wh=False, k_gimbal=False)
+        positive_fields(self, wheel_speed=True, k_wheel=True)
         if self.J_Th < self.J_Wh:
             raise InvalidParameter("J_Th", self.J_Th, f"the assembly spin inertia must be >= J_Wh = {self.J_Wh}")
-        for name in ("wheel_speed", "k_wheel"):
-            v = float(getattr(self, name))
-            if not (math.isfinite(v) and v >= 0.0):
-                raise InvalidParameter(name, v, "must be finite and >= 0")
 
     @property
     def rotor_momentum(self) -> float:

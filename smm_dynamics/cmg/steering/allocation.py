@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from smm_dynamics._checks import positive, positive_fields
+from smm_dynamics._checks import positive_fields
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.steering.base import (
     Steering,
@@ -47,26 +47,27 @@ from smm_dynamics.exceptions import InvalidParameter
 __all__ = ["AllocationLaw", "AllocationParameters", "GimbalInertia"]
 
 
+@dataclass(frozen=True)
 class GimbalInertia:
     """Inertias of one gimbal assembly (identical for all gimbals), Berry et al. 2016, Eq. 2.
 
-    Args:
-        J_Ws: Flywheel inertia about the spin axis [kg m^2].
-        J_Ts: Assembly (gimbal + flywheel) inertia about the spin axis [kg m^2].
-        J_Tt: Assembly inertia about the transverse (torque) axis [kg m^2].
-        J_Tg: Assembly inertia about the gimbal axis [kg m^2].
+    Attributes:
+        J_Ws: Flywheel inertia about the spin axis [kg m^2], > 0.
+        J_Ts: Assembly (gimbal + flywheel) inertia about the spin axis [kg m^2], > 0.
+        J_Tt: Assembly inertia about the transverse (torque) axis [kg m^2], > 0.
+        J_Tg: Assembly inertia about the gimbal axis [kg m^2], > 0.
+
+    Raises:
+        InvalidParameter: An inertia that is not a finite number > 0.
     """
 
-    __slots__ = ("J_Tg", "J_Ts", "J_Tt", "J_Ws")
+    J_Ws: float
+    J_Ts: float
+    J_Tt: float
+    J_Tg: float
 
-    def __init__(self, J_Ws: float, J_Ts: float, J_Tt: float, J_Tg: float) -> None:
-        self.J_Ws = positive("J_Ws", J_Ws)
-        self.J_Ts = positive("J_Ts", J_Ts)
-        self.J_Tt = positive("J_Tt", J_Tt)
-        self.J_Tg = positive("J_Tg", J_Tg)
-
-    def __repr__(self) -> str:
-        return f"GimbalInertia(J_Ws={self.J_Ws}, J_Ts={self.J_Ts}, J_Tt={self.J_Tt}, J_Tg={self.J_Tg})"
+    def __post_init__(self) -> None:
+        positive_fields(self, J_Ws=False, J_Ts=False, J_Tt=False, J_Tg=False)
 
 
 def _vec(x: np.ndarray | None, n: int) -> np.ndarray:
@@ -106,14 +107,19 @@ class AllocationLaw(SteppedLaw):
 
     Args:
         inertia: Gimbal-assembly inertias (Berry et al. 2016, Table I).
-        params: The law's parameters, checked at their construction; kept as ``self.params``.
+        params: The law's parameters (an instance of :attr:`params_type`, checked at its
+            construction; None: its defaults), kept as ``self.params``.
     """
 
-    def __init__(self, inertia: GimbalInertia, params: AllocationParameters) -> None:
+    #: The parameter dataclass of the law (a subclass sets its own).
+    params_type: type[AllocationParameters] = AllocationParameters
+
+    def __init__(self, inertia: GimbalInertia, params: AllocationParameters | None = None) -> None:
         if not isinstance(inertia, GimbalInertia):
             raise InvalidParameter("inertia", type(inertia).__name__, "must be a GimbalInertia")
-        if not isinstance(params, AllocationParameters):
-            raise InvalidParameter("params", type(params).__name__, "must be the law's parameter dataclass")
+        params = self.params_type() if params is None else params
+        if not isinstance(params, self.params_type):
+            raise InvalidParameter("params", type(params).__name__, f"must be a {self.params_type.__name__} or None")
         self.inertia = inertia
         self.params = params
 

@@ -76,14 +76,12 @@ class DSR(AllocationLaw):
     """
 
     name = "dsr"
+    params_type = DSRParameters
+    params: DSRParameters
 
     def __init__(self, inertia: GimbalInertia, params: DSRParameters | None = None) -> None:
-        params = DSRParameters() if params is None else params
-        if not isinstance(params, DSRParameters):
-            raise InvalidParameter("params", type(params).__name__, "must be a DSRParameters")
         super().__init__(inertia, params)
-        self.params: DSRParameters = params
-        self._alpha = np.array(params.alpha)
+        self._alpha = np.array(self.params.alpha)
 
     def step(
         self,

@@ -18,7 +18,6 @@ from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.measures import delta_uns
 from smm_dynamics.cmg.steering.allocation import AllocationLaw, AllocationParameters, GimbalInertia
 from smm_dynamics.cmg.steering.base import Steering, SteeringState
-from smm_dynamics.exceptions import InvalidParameter
 
 __all__ = ["StaticWeight", "StaticWeightParameters"]
 
@@ -71,14 +70,12 @@ class StaticWeight(AllocationLaw):
     """
 
     name = "sw"
+    params_type = StaticWeightParameters
+    params: StaticWeightParameters
 
     def __init__(self, inertia: GimbalInertia, params: StaticWeightParameters | None = None) -> None:
-        params = StaticWeightParameters() if params is None else params
-        if not isinstance(params, StaticWeightParameters):
-            raise InvalidParameter("params", type(params).__name__, "must be a StaticWeightParameters")
         super().__init__(inertia, params)
-        self.params: StaticWeightParameters = params
-        self._phases = np.array(params.phases)
+        self._phases = np.array(self.params.phases)
 
     def step(
         self,
