@@ -81,7 +81,12 @@ def measures(J: Any, normaliser: Any = None) -> dict[str, Any]:
     if not np.isfinite(A).all():
         raise InvalidParameter("J", "non-finite entries", "must be finite")
     s = np.linalg.svd(A, compute_uv=False)
-    smin = sigma_min(A if A.ndim == 3 else A[None]).reshape(A.shape[:-2])  # the one measure (module measure)
+    with np.errstate(over="ignore", under="ignore", invalid="ignore"):
+        smin = sigma_min(A if A.ndim == 3 else A[None]).reshape(A.shape[:-2])  # the one measure (module measure)
+    # Its J J^T over- or underflows for entries beyond 1e+-154: there the SVD's smallest value (the same
+    # quantity) stands in.
+    mx = np.abs(A).max(axis=(-2, -1))
+    smin = np.where((mx > 1e150) | ((mx < 1e-150) & (mx > 0)), s[..., -1], smin)
     prod = np.prod(s, axis=-1)
     with np.errstate(divide="ignore", invalid="ignore"):
         cond = np.where(smin > 0, s[..., 0] / np.where(smin > 0, smin, 1.0), np.inf)

@@ -438,3 +438,17 @@ def test_pose_task_singularities_through_the_shared_core():
     # the search returns the arm in [-pi, pi) on unlimited joints, without duplicates
     arm = res.configurations[:, robot.n_base_q :]
     assert (arm >= -np.pi).all() and (arm < np.pi).all() and len(np.unique(np.round(arm, 6), axis=0)) == len(arm)
+
+
+def test_measures_of_huge_entries_are_finite():
+    """J J^T overflows past 1e154 per entry; sigma_min then comes from the SVD (found by test_fuzz_api)."""
+    J = np.zeros((6, 1))
+    J[5, 0] = 1e300
+    m = measures(J)
+    assert m["sigma_min"] == 1e300 and m["condition"] == 1.0
+    m2 = measures(np.array([[3e200, 0.0], [0.0, 4e200]]))
+    assert m2["sigma_min"] == pytest.approx(3e200, rel=1e-15) and m2["condition"] == pytest.approx(4 / 3, rel=1e-15)
+    m3 = measures(np.array([[3e-200, 0.0], [0.0, 4e-200]]))  # J J^T underflows to 0: not a singularity
+    assert m3["sigma_min"] == pytest.approx(3e-200, rel=1e-15)
+    normal = np.array([[1.0, 2.0, 0.5], [0.3, -1.0, 2.0]])  # ordinary entries: the module measure, unchanged
+    assert measures(normal)["sigma_min"] == smm.workspace.measure.sigma_min(normal[None])[0]

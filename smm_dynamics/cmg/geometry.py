@@ -13,7 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from smm_dynamics.exceptions import InvalidCluster
+from smm_dynamics._checks import numbers
+from smm_dynamics.exceptions import InvalidCluster, InvalidParameter
 
 __all__ = [
     "CLUSTER_TYPES",
@@ -58,13 +59,16 @@ def unit_orthogonal_to(axis: np.ndarray) -> np.ndarray:
 def as_float_array(value: Any, key: str) -> np.ndarray:
     """``value`` as a float array (any shape) with finite entries, for cluster declarations.
 
+    The reading is :func:`smm_dynamics._checks.numbers` (strings and booleans are not numbers); a
+    declaration's error is an :class:`InvalidCluster` naming the key.
+
     Raises:
         InvalidCluster: not numeric, or a NaN or infinite entry; the message names ``key``.
     """
     try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidCluster(f"key {key!r}: not numeric ({value!r})") from exc
+        arr = numbers(key, value)
+    except InvalidParameter as exc:
+        raise InvalidCluster(f"key {key!r}: not numeric ({exc.reason}: {exc.value})") from None
     if not np.all(np.isfinite(arr)):
         raise InvalidCluster(f"key {key!r}: non-finite value {value!r}")
     return arr

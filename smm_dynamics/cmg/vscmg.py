@@ -40,6 +40,7 @@ import numpy as np
 
 from smm_dynamics._checks import finite_array
 from smm_dynamics.cmg.cluster import Cluster
+from smm_dynamics.cmg.geometry import as_float_array
 from smm_dynamics.exceptions import InvalidCluster, InvalidParameter
 
 __all__ = ["DeviceMotion", "VSCMGCluster", "VSCMGRotors"]
@@ -48,15 +49,13 @@ _Vec = float | Sequence[float] | np.ndarray
 
 
 def _per_wheel(value: _Vec, n: int, key: str, *, positive: bool) -> np.ndarray:
-    try:
-        v = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidCluster(f"key {key!r}: not numeric ({value!r})") from exc
+    """``value`` (scalar or ``(n,)``) as a read-only finite ``(n,)`` array, > 0 (``positive``) or >= 0."""
+    v = as_float_array(value, key).copy()
     if v.ndim == 0:
         v = np.full(n, float(v))
     if v.shape != (n,):
         raise InvalidCluster(f"key {key!r}: expected a scalar or shape ({n},), got {v.shape}")
-    if not np.all(np.isfinite(v)) or (np.any(v <= 0) if positive else np.any(v < 0)):
+    if np.any(v <= 0) if positive else np.any(v < 0):
         raise InvalidCluster(f"key {key!r}: must be finite and {'> 0' if positive else '>= 0'}, got {v.tolist()}")
     v.setflags(write=False)
     return v
