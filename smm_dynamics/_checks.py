@@ -368,14 +368,20 @@ def numbers(name: str, value: Any) -> np.ndarray:
         return value
     if isinstance(value, (bool, np.bool_, np.ndarray)) and np.asarray(value).dtype.kind == "b":
         raise InvalidParameter(name, _brief(value), "must be numbers (not strings or booleans)")
-    if isinstance(value, (list, tuple)) and _has_bool(value):
+    if type(value) in (list, tuple) and _has_bool(value):
         raise InvalidParameter(name, _brief(value), "must be numbers (not strings or booleans)")
     return _real_array(value, name)
 
 
 def _has_bool(value: Sequence[Any]) -> bool:
     """True if a (nested) list or tuple holds a bool (numpy would silently read it as 0 or 1)."""
-    return any(isinstance(x, (bool, np.bool_)) or (isinstance(x, (list, tuple)) and _has_bool(x)) for x in value)
+    for x in value:
+        t = type(x)
+        if t is float or t is int:
+            continue
+        if t is bool or t is np.bool_ or (t in (list, tuple) and _has_bool(x)):
+            return True
+    return False
 
 
 def finite_array(name: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
@@ -415,6 +421,8 @@ def positive(name: str, value: Any, *, allow_zero: bool = False, bound: float | 
     """
     if type(value) is float:
         v = value
+    elif type(value) is int and -(2**53) <= value <= 2**53:  # exactly a float
+        v = float(value)
     else:
         a = numbers(name, value)
         if a.shape != ():
