@@ -13,14 +13,14 @@ from typing import Any
 
 import numpy as np
 
-from smm_dynamics.exceptions import InvalidCluster, InvalidParameter, ShapeError
+from smm_dynamics._checks import numbers
+from smm_dynamics.exceptions import InvalidCluster, InvalidParameter
 
 __all__ = [
     "CLUSTER_TYPES",
     "GEOMETRY_KEYS",
     "UNIT_TOL",
     "as_float_array",
-    "finite_array",
     "orthogonal_triad_geometry",
     "parallel_geometry",
     "pyramid_geometry",
@@ -59,34 +59,19 @@ def unit_orthogonal_to(axis: np.ndarray) -> np.ndarray:
 def as_float_array(value: Any, key: str) -> np.ndarray:
     """``value`` as a float array (any shape) with finite entries, for cluster declarations.
 
+    The reading is :func:`smm_dynamics._checks.numbers` (strings and booleans are not numbers); a
+    declaration's error is an :class:`InvalidCluster` naming the key.
+
     Raises:
         InvalidCluster: not numeric, or a NaN or infinite entry; the message names ``key``.
     """
     try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidCluster(f"key {key!r}: not numeric ({value!r})") from exc
+        arr = numbers(key, value)
+    except InvalidParameter as exc:
+        raise InvalidCluster(f"key {key!r}: not numeric ({exc.reason}: {exc.value})") from None
     if not np.all(np.isfinite(arr)):
         raise InvalidCluster(f"key {key!r}: non-finite value {value!r}")
     return arr
-
-
-def finite_array(name: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
-    """``value`` as a float array of exactly ``shape`` with finite entries.
-
-    Raises:
-        ShapeError: another shape (the message names ``name``).
-        InvalidParameter: not numeric, or a NaN or infinite entry.
-    """
-    try:
-        a = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidParameter(name, value, "must be numeric") from exc
-    if a.shape != shape:
-        raise ShapeError(name, str(shape), a.shape)
-    if not math.isfinite(a.sum()) and not np.all(np.isfinite(a)):  # cheap test first
-        raise InvalidParameter(name, a.tolist(), "must be finite")
-    return a
 
 
 def pyramid_geometry(n: int, skew: float) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:

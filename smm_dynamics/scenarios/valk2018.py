@@ -17,11 +17,11 @@ from typing import Any
 
 import numpy as np
 
+from smm_dynamics._checks import finite_array
 from smm_dynamics.cmg.cluster import Cluster
-from smm_dynamics.cmg.geometry import finite_array
-from smm_dynamics.cmg.satellite import SatelliteParameters, StationKeeping, simulate
+from smm_dynamics.cmg.satellite import InitialState, SatelliteParameters, SimulationOptions, StationKeeping, simulate
 from smm_dynamics.cmg.steering.base import SteeringLaw
-from smm_dynamics.cmg.steering.dsea import DSEA
+from smm_dynamics.cmg.steering.dsea import DSEA, DSEAParameters
 from smm_dynamics.cmg.steering.gsr import GeneralizedSingularityRobust
 from smm_dynamics.exceptions import InvalidParameter
 from smm_dynamics.result import Result
@@ -113,7 +113,7 @@ def build_law(name: str, parameters: dict[str, Any]) -> SteeringLaw:
         if key not in base:
             raise InvalidParameter("law_parameters", key, f"not a parameter of {name}: {', '.join(base)}")
     base.update(parameters)
-    return cls(**base)
+    return DSEA(DSEAParameters(**base)) if cls is DSEA else cls(**base)
 
 
 def _episodes(t: np.ndarray, mask: np.ndarray) -> list[tuple[int, int]]:
@@ -222,11 +222,13 @@ def run_valk(p: dict[str, Any], name: str = "") -> Result:
         reference,
         duration=float(p["duration"]),
         params=params,
-        gamma0=np.asarray(p["gamma0"], dtype=float),
-        external_moment=np.asarray(p["external_moment"], dtype=float),
-        dt=float(p["dt"]),
-        control_period=float(p["control_period"]),
-        name=name,
+        initial=InitialState(gamma0=np.asarray(p["gamma0"], dtype=float)),
+        options=SimulationOptions(
+            dt=float(p["dt"]),
+            control_period=float(p["control_period"]),
+            external_moment=np.asarray(p["external_moment"], dtype=float),
+            name=name,
+        ),
     )
     result.metrics.update(metrics(result, p))
     result.parameters.update({"scenario": dict(p)})

@@ -27,45 +27,47 @@ Readings taken where the PDF text is ambiguous (documented in ``docs/scenarios.m
 from __future__ import annotations
 
 import itertools
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from smm_dynamics._checks import positive_fields
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.steering.base import (
     Steering,
     SteeringState,
     SteppedLaw,
-    check_positive,
     diagnostics,
     state_vector,
     validate_command_inputs,
 )
 from smm_dynamics.exceptions import InvalidParameter
 
-__all__ = ["AllocationLaw", "GimbalInertia"]
+__all__ = ["AllocationLaw", "AllocationParameters", "GimbalInertia"]
 
 
+@dataclass(frozen=True)
 class GimbalInertia:
     """Inertias of one gimbal assembly (identical for all gimbals), Berry et al. 2016, Eq. 2.
 
-    Args:
-        J_Ws: Flywheel inertia about the spin axis [kg m^2].
-        J_Ts: Assembly (gimbal + flywheel) inertia about the spin axis [kg m^2].
-        J_Tt: Assembly inertia about the transverse (torque) axis [kg m^2].
-        J_Tg: Assembly inertia about the gimbal axis [kg m^2].
+    Attributes:
+        J_Ws: Flywheel inertia about the spin axis [kg m^2], > 0.
+        J_Ts: Assembly (gimbal + flywheel) inertia about the spin axis [kg m^2], > 0.
+        J_Tt: Assembly inertia about the transverse (torque) axis [kg m^2], > 0.
+        J_Tg: Assembly inertia about the gimbal axis [kg m^2], > 0.
+
+    Raises:
+        InvalidParameter: An inertia that is not a finite number > 0.
     """
 
-    __slots__ = ("J_Tg", "J_Ts", "J_Tt", "J_Ws")
+    J_Ws: float
+    J_Ts: float
+    J_Tt: float
+    J_Tg: float
 
-    def __init__(self, J_Ws: float, J_Ts: float, J_Tt: float, J_Tg: float) -> None:
-        self.J_Ws = check_positive("J_Ws", J_Ws)
-        self.J_Ts = check_positive("J_Ts", J_Ts)
-        self.J_Tt = check_positive("J_Tt", J_Tt)
-        self.J_Tg = check_positive("J_Tg", J_Tg)
-
-    def __repr__(self) -> str:
-        return f"GimbalInertia(J_Ws={self.J_Ws}, J_Ts={self.J_Ts}, J_Tt={self.J_Tt}, J_Tg={self.J_Tg})"
+    def __post_init__(self) -> None:
+        positive_fields(self, J_Ws=False, J_Ts=False, J_Tt=False, J_Tg=False)
 
 
 def _vec(x: np.ndarray | None, n: int) -> np.ndarray:
@@ -73,29 +75,53 @@ def _vec(x: np.ndarray | None, n: int) -> np.ndarray:
     return np.zeros(n) if x is None else x
 
 
-class AllocationLaw(SteppedLaw):
-    """Shared cost terms of Berry et al. 2016, Eqs. 10-17 and the constrained solution of Eq. 19."""
+@dataclass(frozen=True)
+class AllocationParameters:
+    """Servo gain, cost weights and motor bounds shared by DSR and static weight (Berry et al. 2016, Table I).
 
-    def __init__(
-        self,
-        inertia: GimbalInertia,
-        *,
-        k_gimbal: float,
-        w_M: float,
-        w_u: float,
-        w_p: float,
-        u_max: float,
-        p_max: float,
-    ) -> None:
+    Attributes:
+        k_gimbal: Gimbal-rate servo gain ``k_gd`` of Eq. 9 [1/s], > 0.
+        w_M: Moment-error weight [1/(N m)] (Table I units), >= 0.
+        w_u: Motor-torque weight [1/(N m)], >= 0.
+        w_p: Motor-power weight [1/W], >= 0.
+        u_max: Gimbal motor torque bound [N m], > 0.
+        p_max: Gimbal motor power bound [W], > 0.
+
+    Raises:
+        InvalidParameter: A field outside its range (checked once, at construction).
+    """
+
+    k_gimbal: float = 500.0
+    w_M: float = 100.0
+    w_u: float = 10.0
+    w_p: float = 1.0
+    u_max: float = 10.0
+    p_max: float = 80.0
+
+    def __post_init__(self) -> None:
+        positive_fields(self, k_gimbal=False, w_M=True, w_u=True, w_p=True, u_max=False, p_max=False)
+
+
+class AllocationLaw(SteppedLaw):
+    """Shared cost terms of Berry et al. 2016, Eqs. 10-17 and the constrained solution of Eq. 19.
+
+    Args:
+        inertia: Gimbal-assembly inertias (Berry et al. 2016, Table I).
+        params: The law's parameters (an instance of :attr:`params_type`, checked at its
+            construction; None: its defaults), kept as ``self.params``.
+    """
+
+    #: The parameter dataclass of the law (a subclass sets its own).
+    params_type: type[AllocationParameters] = AllocationParameters
+
+    def __init__(self, inertia: GimbalInertia, params: AllocationParameters | None = None) -> None:
         if not isinstance(inertia, GimbalInertia):
             raise InvalidParameter("inertia", type(inertia).__name__, "must be a GimbalInertia")
+        params = self.params_type() if params is None else params
+        if not isinstance(params, self.params_type):
+            raise InvalidParameter("params", type(params).__name__, f"must be a {self.params_type.__name__} or None")
         self.inertia = inertia
-        self.k_gimbal = check_positive("k_gimbal", k_gimbal)
-        self.w_M = check_positive("w_M", w_M, allow_zero=True)
-        self.w_u = check_positive("w_u", w_u, allow_zero=True)
-        self.w_p = check_positive("w_p", w_p, allow_zero=True)
-        self.u_max = check_positive("u_max", u_max)
-        self.p_max = check_positive("p_max", p_max)
+        self.params = params
 
     def _prepare(
         self, cluster: Cluster, gamma: Any, tau_ref: Any, t: Any, state: SteeringState | None
@@ -141,7 +167,7 @@ class AllocationLaw(SteppedLaw):
     ) -> dict[str, np.ndarray]:
         """``E_M, f_M, E_u, f_u, E_p, f_p`` of Eqs. 13-17 (3-row moment part, body axes)."""
         I = self.inertia
-        k = self.k_gimbal
+        k = self.params.k_gimbal
         S = cluster.spin_axes(gamma)  # g_s (spin)
         T = cluster.torque_axes(gamma)  # g_t (transverse / torque)
         G = cluster.gimbal_axes  # g_g
@@ -162,8 +188,9 @@ class AllocationLaw(SteppedLaw):
     def _normal_equations(self, tm: dict[str, np.ndarray], W_M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``E^T W E`` and ``E^T W f`` of Eq. 18 for the stacked system of Eq. 12."""
         E_M, f_M = tm["E_M"], tm["f_M"]
-        Q = E_M.T @ W_M @ E_M + np.diag(self.w_u * tm["E_u"] ** 2 + self.w_p * tm["E_p"] ** 2)
-        r = E_M.T @ W_M @ f_M + self.w_u * tm["E_u"] * tm["f_u"] + self.w_p * tm["E_p"] * tm["f_p"]
+        w_u, w_p = self.params.w_u, self.params.w_p
+        Q = E_M.T @ W_M @ E_M + np.diag(w_u * tm["E_u"] ** 2 + w_p * tm["E_p"] ** 2)
+        r = E_M.T @ W_M @ f_M + w_u * tm["E_u"] * tm["f_u"] + w_p * tm["E_p"] * tm["f_p"]
         return Q, r
 
     def _bounds(self, tm: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, tuple[int, ...]]:
@@ -175,11 +202,12 @@ class AllocationLaw(SteppedLaw):
             the point nearest the power interval; reported in the diagnostics of ``step``).
         """
         E_u, f_u, E_p, f_p = tm["E_u"], tm["f_u"], tm["E_p"], tm["f_p"]
-        lo = (f_u - self.u_max) / E_u
-        hi = (f_u + self.u_max) / E_u
+        u_max, p_max = self.params.u_max, self.params.p_max
+        lo = (f_u - u_max) / E_u
+        hi = (f_u + u_max) / E_u
         with np.errstate(divide="ignore", invalid="ignore"):
-            a = (f_p - self.p_max) / E_p
-            b = (f_p + self.p_max) / E_p
+            a = (f_p - p_max) / E_p
+            b = (f_p + p_max) / E_p
         plo = np.where(E_p > 0, a, np.where(E_p < 0, b, -np.inf))
         phi = np.where(E_p > 0, b, np.where(E_p < 0, a, np.inf))
         # |f_p| > p_max with E_p == 0 cannot be met; the bound is then ignored (never happens for
