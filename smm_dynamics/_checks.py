@@ -16,8 +16,10 @@ __all__ = [
     "DEFAULT_MEMORY_BUDGET",
     "as_shaped",
     "as_vector",
+    "blame_inputs",
     "check_batch_size",
     "check_q",
+    "check_q_base",
     "check_stack",
     "finite_result",
     "finite_rows",
@@ -33,6 +35,8 @@ __all__ = [
 
 #: Tolerance on the norm of the base attitude quaternion (or cos/sin pair).
 UNIT_TOL = 1e-6
+#: Bound on ``|n2 - 1|`` for the squared norm ``n2`` of the attitude (norm within 1e-6 of 1).
+_TOL2 = 2 * UNIT_TOL
 
 
 def _all_finite(vals: list[float]) -> bool:
@@ -49,12 +53,12 @@ def check_q(robot: Any, q: Any, name: str = "q") -> np.ndarray:
 
     The attitude part (quaternion ``q[3:7]``, or ``cos/sin`` pair ``q[2:4]`` of a
     planar root) must have unit norm to ``1e-6``; it is never renormalised silently.
-    Cost: about 0.3 µs for a float64 array of the right shape (one ``tolist``, one
+    Cost: about 0.4 µs for a float64 array of the right shape (one ``tolist``, one
     sum, four products); the exact checks run only when that fast test fails.
     """
     if type(q) is not np.ndarray or q.dtype is not _F64:
         q = _real_array(q, name)
-    if q.shape != (robot._nq,):  # plain field (33 ns less than .nq): every single call
+    if q.shape != (robot.nq,):
         raise ShapeError(name, f"({robot.nq},) for model {robot.name!r}", q.shape)
     vals = q.tolist()
     if robot.planar:
@@ -64,7 +68,39 @@ def check_q(robot: Any, q: Any, name: str = "q") -> np.ndarray:
         x, y, z, w = vals[3:7]
         n2 = x * x + y * y + z * z + w * w
     total = sum(vals)  # NaN or inf iff an element is (or on overflow past 1e308: exact check below)
-    if total - total != 0.0 or abs(n2 - 1.0) > 2 * UNIT_TOL:
+    if not abs(n2 + (total - total) - 1.0) <= _TOL2:  # `not <=`: a NaN fails it
+        _q_error(robot, vals, n2, name)
+    return q
+
+
+def check_q_base(robot: Any, q: Any, name: str = "q") -> np.ndarray:
+    """:func:`check_q` for callers whose result reads every arm coordinate: those are left to the result test.
+
+    Checks the shape, the finiteness of the base position and the unit attitude (which
+    also refuses a non-finite attitude); the arm coordinates ``q[n_base_q:]`` are *not*
+    tested here. Only for the recursive algorithms whose output is non-finite whenever
+    an arm coordinate is (ABA, RNEA, the centroidal momentum): there ``q_k`` enters the
+    joint placement ``liMi`` of joint ``k``, whose action carries it, through general
+    3x3 products (``0 * nan`` and ``0 * inf`` are NaN), into the root's quantities
+    (bias force, articulated inertia, total momentum) and from there into every
+    output row; the caller then tests the result with :func:`finite_result`, naming
+    ``q`` first, so the error is the one :func:`check_q` raises. The base pose does not
+    go through a parent's ``liMi`` (the root's placement is the world frame), hence
+    its explicit test. ``tests/test_dynamics.py`` puts NaN, inf and -inf at every
+    coordinate of every bundled model. Cost: about 0.15 µs less than :func:`check_q`.
+    """
+    if type(q) is not np.ndarray or q.dtype is not _F64:
+        q = _real_array(q, name)
+    if q.shape != (robot.nq,):
+        raise ShapeError(name, f"({robot.nq},) for model {robot.name!r}", q.shape)
+    vals = q.tolist()
+    if robot.planar:
+        x, y, c, s_ = vals[:4]
+        n2, p = c * c + s_ * s_, x + y
+    else:
+        x, y, z, qx, qy, qz, qw = vals[:7]
+        n2, p = qx * qx + qy * qy + qz * qz + qw * qw, x + y + z
+    if not abs(n2 + (p - p) - 1.0) <= _TOL2:  # p - p is 0 unless the position is not finite (or overflows)
         _q_error(robot, vals, n2, name)
     return q
 
@@ -73,7 +109,7 @@ def _q_error(robot: Any, vals: list[float], n2: float, name: str) -> None:
     """Raise the exact error for a ``q`` that failed the fast test (returns if it was a false alarm)."""
     if not all(map(math.isfinite, vals)):
         raise InvalidParameter(name, vals, "must be finite")
-    if abs(n2 - 1.0) > 2 * UNIT_TOL:
+    if not abs(n2 - 1.0) <= _TOL2:
         what = "cos/sin pair q[2:4]" if robot.planar else "quaternion q[3:7]"
         raise InvalidParameter(name, vals, f"base attitude {what} has norm {math.sqrt(n2):.9g}, not 1")
 
@@ -153,10 +189,15 @@ def finite_result(out: np.ndarray, **inputs: np.ndarray) -> np.ndarray:
     """
     if math.isfinite(out.dot(out)) or np.isfinite(out).all():
         return out
+    blame_inputs(**inputs)
+    raise InvalidParameter("result", out.tolist(), "is not finite although the inputs are (overflow?)")
+
+
+def blame_inputs(**inputs: np.ndarray | None) -> None:
+    """Raise InvalidParameter naming the first non-finite input (in argument order); return if all are finite."""
     for name, x in inputs.items():
         if x is not None and not np.isfinite(x).all():
             raise InvalidParameter(name, x.tolist(), "must be finite")
-    raise InvalidParameter("result", out.tolist(), "is not finite although the inputs are (overflow?)")
 
 
 def is_batch(robot: Any, q: Any) -> bool:

@@ -27,7 +27,7 @@ from smm_dynamics.exceptions import DataMismatch
 if TYPE_CHECKING:
     from smm_dynamics.model.space_manipulator import SpaceManipulator
 
-__all__ = ["Work", "buffer", "layout", "work"]
+__all__ = ["Work", "buffer", "layout", "thread_data", "work"]
 
 #: Caller buffers remembered per robot and thread (the oldest are forgotten beyond this).
 KNOWN_MAX = 16
@@ -99,6 +99,17 @@ def _new_work(robot: SpaceManipulator) -> Work:
     w = Work(robot, weakref.ref(robot, forget))
     works[key] = w
     return w
+
+
+def thread_data(robot: SpaceManipulator) -> pin.Data:
+    """This thread's own ``pin.Data`` for ``robot``: :func:`buffer` with ``data=None``, one look-up on the hot path."""
+    try:
+        w = _tls.works[id(robot)]
+        if w.robot_ref() is robot:  # not a dead robot whose id was reused
+            return w.data
+    except (AttributeError, KeyError):  # first use in this thread, or of this robot
+        pass
+    return work(robot).data
 
 
 def buffer(robot: SpaceManipulator, data: pin.Data | None) -> pin.Data:

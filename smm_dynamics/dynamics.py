@@ -37,7 +37,9 @@ import pinocchio as pin
 from smm_dynamics._checks import (
     as_shaped,
     as_vector,
+    blame_inputs,
     check_q,
+    check_q_base,
     check_stack,
     finite_result,
     finite_rows,
@@ -47,7 +49,7 @@ from smm_dynamics._checks import (
     stack,
     stack_rows,
 )
-from smm_dynamics._work import buffer, work
+from smm_dynamics._work import buffer, thread_data, work
 from smm_dynamics.exceptions import InvalidParameter
 from smm_dynamics.model.space_manipulator import SpaceManipulator, as_robot
 
@@ -214,8 +216,8 @@ def mass_matrix(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None
     if type(q) is not _ND or q.ndim != 1:
         if is_batch(robot, q):
             return _mass_matrix_batch(robot, q, data)
-    q = check_q(robot, q)
-    return pin.crba(robot.model, buffer(robot, data), q)
+    q = check_q(robot, q)  # exact: M does not read the last joint's coordinate through every row
+    return pin.crba(robot.model, thread_data(robot) if data is None else buffer(robot, data), q)
 
 
 def _mass_matrix_batch(robot: SpaceManipulator, q: Any, data: pin.Data | None) -> np.ndarray:
@@ -252,10 +254,10 @@ def nonlinear_effects(
             return _parallel(robot, _NLE, q, v, None, None, threads)
     if threads is not _ONE:
         check_threads(threads)
-    q = check_q(robot, q)
-    v = as_shaped(v, robot._nv, "v")  # plain field: single-call hot path
-    out = pin.nonLinearEffects(robot.model, buffer(robot, data), q, v)
-    return out if _isfinite(out.dot(out)) else finite_result(out, v=v)
+    q = check_q_base(robot, q)  # arm coordinates: through the result test (RNEA reads them into the root row)
+    v = as_shaped(v, robot.nv, "v")
+    out = pin.nonLinearEffects(robot.model, thread_data(robot) if data is None else buffer(robot, data), q, v)
+    return out if _isfinite(out.dot(out)) else finite_result(out, q=q, v=v)
 
 
 def forward_dynamics(
@@ -297,19 +299,20 @@ def forward_dynamics(
             return _parallel(robot, _ABA, q, v, tau, base_wrench, threads)
     if threads is not _ONE:
         check_threads(threads)
-    q = check_q(robot, q)
-    nv = robot._nv  # plain field: single-call hot path
+    q = check_q_base(robot, q)  # arm coordinates: through the result test (ABA reads them into the root row)
+    nv = robot.nv
     shape = (nv,)  # as_shaped's fast path inlined: this runs on every call
     if type(v) is not _ND or v.dtype is not _F64 or v.shape != shape:
         v = as_shaped(v, nv, "v")
     if type(tau) is not _ND or tau.dtype is not _F64 or tau.shape != shape:
         tau = as_shaped(tau, nv, "tau")
+    d = thread_data(robot) if data is None else buffer(robot, data)
     if base_wrench is None:
-        out = pin.aba(robot.model, buffer(robot, data), q, v, tau)
-        return out if _isfinite(out.dot(out)) else finite_result(out, v=v, tau=tau)
+        out = pin.aba(robot.model, d, q, v, tau)
+        return out if _isfinite(out.dot(out)) else finite_result(out, q=q, v=v, tau=tau)
     w = as_shaped(base_wrench, 6, "base_wrench")
-    out = pin.aba(robot.model, buffer(robot, data), q, v, tau, _fext(robot, w))
-    return finite_result(out, v=v, tau=tau, base_wrench=w)
+    out = pin.aba(robot.model, d, q, v, tau, _fext(robot, w))
+    return finite_result(out, q=q, v=v, tau=tau, base_wrench=w)
 
 
 def inverse_dynamics(
@@ -347,19 +350,20 @@ def inverse_dynamics(
             return _parallel(robot, _RNEA, q, v, a, base_wrench, threads)
     if threads is not _ONE:
         check_threads(threads)
-    q = check_q(robot, q)
-    nv = robot._nv  # plain field: single-call hot path
+    q = check_q_base(robot, q)  # arm coordinates: through the result test (RNEA reads them into the root row)
+    nv = robot.nv
     shape = (nv,)
     if type(v) is not _ND or v.dtype is not _F64 or v.shape != shape:
         v = as_shaped(v, nv, "v")
     if type(a) is not _ND or a.dtype is not _F64 or a.shape != shape:
         a = as_shaped(a, nv, "a")
+    d = thread_data(robot) if data is None else buffer(robot, data)
     if base_wrench is None:
-        out = pin.rnea(robot.model, buffer(robot, data), q, v, a)
-        return out if _isfinite(out.dot(out)) else finite_result(out, v=v, a=a)
+        out = pin.rnea(robot.model, d, q, v, a)
+        return out if _isfinite(out.dot(out)) else finite_result(out, q=q, v=v, a=a)
     w = as_shaped(base_wrench, 6, "base_wrench")
-    out = pin.rnea(robot.model, buffer(robot, data), q, v, a, _fext(robot, w))
-    return finite_result(out, v=v, a=a, base_wrench=w)
+    out = pin.rnea(robot.model, d, q, v, a, _fext(robot, w))
+    return finite_result(out, q=q, v=v, a=a, base_wrench=w)
 
 
 def kinetic_energy(robot: SpaceManipulator, q: Any, v: Any, *, data: pin.Data | None = None) -> float | np.ndarray:
@@ -368,9 +372,11 @@ def kinetic_energy(robot: SpaceManipulator, q: Any, v: Any, *, data: pin.Data | 
         robot = as_robot(robot, "smm.kinetic_energy")
     if is_batch(robot, q):
         return stack(robot, kinetic_energy, q, [(v, robot.nv, "v")], data=data)
-    q = check_q(robot, q)
-    v = as_vector(v, robot._nv, "v")  # plain field: single-call hot path
-    energy = float(pin.computeKineticEnergy(robot.model, buffer(robot, data), q, v))
-    if not math.isfinite(energy):  # finite v past ~1e150 overflows v^T M v: an error, never inf
+    q = check_q_base(robot, q)  # arm coordinates and v: through the energy (every body's velocity reads them)
+    v = as_shaped(v, robot.nv, "v")
+    d = thread_data(robot) if data is None else buffer(robot, data)
+    energy = float(pin.computeKineticEnergy(robot.model, d, q, v))
+    if not math.isfinite(energy):  # a non-finite input, or finite v past ~1e150 overflowing v^T M v: never inf
+        blame_inputs(q=q, v=v)
         raise InvalidParameter("result", energy, "kinetic energy is not finite although v is (overflow)")
     return energy

@@ -18,13 +18,14 @@ from smm_dynamics._checks import (
     _real_array,
     as_shaped,
     check_q,
+    check_q_base,
     check_stack,
     finite_result,
     is_batch,
     real_finite,
     stack,
 )
-from smm_dynamics._work import buffer
+from smm_dynamics._work import buffer, thread_data
 from smm_dynamics.exceptions import InvalidParameter, ShapeError, SingularConfiguration
 from smm_dynamics.model.space_manipulator import SpaceManipulator, as_robot
 
@@ -65,12 +66,13 @@ def momentum(robot: SpaceManipulator, q: Any, v: Any, *, data: pin.Data | None =
     if type(q) is not np.ndarray or q.ndim != 1:
         if is_batch(robot, q):
             return stack(robot, momentum, q, [(v, robot.nv, "v")], data=data)
-    q = check_q(robot, q)
-    if type(v) is not np.ndarray or v.dtype is not _F64 or v.shape != (robot._nv,):  # plain field: hot path
+    q = check_q_base(robot, q)  # arm coordinates: through the result test (every body's momentum reads them)
+    if type(v) is not np.ndarray or v.dtype is not _F64 or v.shape != (robot.nv,):
         v = as_shaped(v, robot.nv, "v")
-    h = pin.computeCentroidalMomentum(robot.model, buffer(robot, data), q, v).vector
+    d = thread_data(robot) if data is None else buffer(robot, data)
+    h = pin.computeCentroidalMomentum(robot.model, d, q, v).vector  # a fresh Force's (6,), kept alive by h
     if not math.isfinite(h.dot(h)):
-        finite_result(h, v=v)
+        finite_result(h, q=q, v=v)
     return _new_tuple(Momentum, (h[:3], h[3:]))  # Momentum(...) without its Python-level __new__
 
 

@@ -70,6 +70,8 @@ class SpaceManipulator:
         metadata: Sidecar metadata (free-form, read-only by convention).
         ee_frames: Every end-effector frame (one per arm of a multi-arm model),
             ``ee_frame`` first (it is moved or added there); default ``(ee_frame,)``.
+        nq: Size of ``q`` (``model.nq``), a plain ``int`` set at construction.
+        nv: Size of ``v`` (``model.nv``), a plain ``int`` set at construction.
     """
 
     name: str
@@ -84,17 +86,17 @@ class SpaceManipulator:
     urdf: str = field(default="", repr=False)
     metadata: dict[str, Any] = field(default_factory=dict, repr=False)
     ee_frames: tuple[str, ...] = ()
-    _nq: int = field(init=False, repr=False, default=0)
-    _nv: int = field(init=False, repr=False, default=0)
+    nq: int = field(init=False, repr=False, default=0)
+    nv: int = field(init=False, repr=False, default=0)
     _total_mass: float = field(init=False, repr=False, default=0.0)
     _ee_frame_id: int = field(init=False, repr=False, default=-1)
     _base_frame_id: int = field(init=False, repr=False, default=-1)
     _ee_frame_ids: tuple[int, ...] = field(init=False, repr=False, default=())
 
     def __post_init__(self) -> None:
-        # plain-int copies of the model sizes: the argument checks read them on every call
-        object.__setattr__(self, "_nq", int(self.model.nq))
-        object.__setattr__(self, "_nv", int(self.model.nv))
+        # plain-int copies of the model sizes (fields, not properties): the argument checks read them on every call
+        object.__setattr__(self, "nq", int(self.model.nq))
+        object.__setattr__(self, "nv", int(self.model.nv))
         object.__setattr__(self, "_total_mass", float(sum(inertia.mass for inertia in self.model.inertias)))
         object.__setattr__(self, "_ee_frame_id", frame_id(self.model, self.ee_frame))
         # ee_frame always comes first (e.g. after dataclasses.replace(robot, ee_frame=...)), the others keep their order
@@ -106,16 +108,6 @@ class SpaceManipulator:
         object.__setattr__(self, "_base_frame_id", frame_id(self.model, self.base_frame))
 
     # ------------------------------------------------------------------ sizes and indices
-    @property
-    def nq(self) -> int:
-        """Size of ``q``."""
-        return self._nq
-
-    @property
-    def nv(self) -> int:
-        """Size of ``v``."""
-        return self._nv
-
     @property
     def n_base_q(self) -> int:
         """Number of base coordinates in ``q`` (7 free-flyer, 4 planar)."""
