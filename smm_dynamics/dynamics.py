@@ -181,6 +181,8 @@ def _parallel(
     V = stack_rows(v, nv, N, "v")
     X = np.zeros((N, nv)) if kernel.third is None else stack_rows(x, nv, N, kernel.third)
     W = None if wrench is None else stack_rows(wrench, 6, N, "base_wrench")
+    if W is not None:  # exact: a planar root never reads fz, tau_x, tau_y (the result would not show them)
+        finite_rows(W, base_wrench=W)
     if N == 0:
         return np.empty((0, nv))
     Xin = X + _wrench_tau(robot, W) if W is not None and kernel.wrench_sign > 0 else X
@@ -310,7 +312,7 @@ def forward_dynamics(
     if base_wrench is None:
         out = pin.aba(robot.model, d, q, v, tau)
         return out if _isfinite(out.dot(out)) else finite_result(out, q=q, v=v, tau=tau)
-    w = as_shaped(base_wrench, 6, "base_wrench")
+    w = as_vector(base_wrench, 6, "base_wrench")  # exact: a planar root never reads fz, tau_x, tau_y
     out = pin.aba(robot.model, d, q, v, tau, _fext(robot, w))
     return finite_result(out, q=q, v=v, tau=tau, base_wrench=w)
 
@@ -361,7 +363,7 @@ def inverse_dynamics(
     if base_wrench is None:
         out = pin.rnea(robot.model, d, q, v, a)
         return out if _isfinite(out.dot(out)) else finite_result(out, q=q, v=v, a=a)
-    w = as_shaped(base_wrench, 6, "base_wrench")
+    w = as_vector(base_wrench, 6, "base_wrench")  # exact: a planar root never reads fz, tau_x, tau_y
     out = pin.rnea(robot.model, d, q, v, a, _fext(robot, w))
     return finite_result(out, q=q, v=v, a=a, base_wrench=w)
 

@@ -493,3 +493,112 @@ def test_memory_budget_refuses_before_work(models, monkeypatch):
     huge = np.broadcast_to(robot.neutral(), (20_000_000, robot.nq))
     with pytest.raises(BatchTooLarge, match="20000000 configurations"):
         smm.mass_matrix(robot, huge)
+
+
+# --------------------------------------------------------------------------- fast paths keep every refusal
+
+#: Single calls whose arm coordinates (and v, tau, a) are checked through the finiteness of the result.
+FAST = {
+    "forward_dynamics": lambda r, q, v, x, w: smm.forward_dynamics(r, q, v, x),
+    "forward_dynamics+w": lambda r, q, v, x, w: smm.forward_dynamics(r, q, v, x, w),
+    "inverse_dynamics": lambda r, q, v, x, w: smm.inverse_dynamics(r, q, v, x),
+    "inverse_dynamics+w": lambda r, q, v, x, w: smm.inverse_dynamics(r, q, v, x, w),
+    "nonlinear_effects": lambda r, q, v, x, w: smm.nonlinear_effects(r, q, v),
+    "kinetic_energy": lambda r, q, v, x, w: smm.kinetic_energy(r, q, v),
+    "momentum": lambda r, q, v, x, w: smm.momentum(r, q, v),
+    "mass_matrix": lambda r, q, v, x, w: smm.mass_matrix(r, q),
+}
+#: The arguments each call reads, in the order the error names them (the third is tau or a).
+READS = {
+    "forward_dynamics": ("q", "v", "tau"),
+    "forward_dynamics+w": ("q", "v", "tau", "base_wrench"),
+    "inverse_dynamics": ("q", "v", "a"),
+    "inverse_dynamics+w": ("q", "v", "a", "base_wrench"),
+    "nonlinear_effects": ("q", "v"),
+    "kinetic_energy": ("q", "v"),
+    "momentum": ("q", "v"),
+    "mass_matrix": ("q",),
+}
+
+
+def _exact_error(robot, arg, x):
+    """The error of the exact checks (check_q / as_vector) for argument ``arg`` = ``x``."""
+    from smm_dynamics._checks import as_vector, check_q
+
+    with pytest.raises(InvalidParameter) as exc:
+        check_q(robot, x) if arg == "q" else as_vector(x, x.shape[0], arg)
+    return str(exc.value)
+
+
+@pytest.mark.parametrize("call", sorted(FAST))
+def test_every_non_finite_entry_is_refused_by_name(models, chains, call):
+    """NaN, inf or -inf at any position of any argument: the named error of the exact check, for every model.
+
+    The fast paths leave the arm coordinates of ``q`` (and ``v``, ``tau``, ``a``, the wrench) to the
+    finiteness of Pinocchio's result; this is the test that each one propagates there.
+    """
+    fn = FAST[call]
+    for robot in [models[n] for n in smm.models.names()] + list(chains):
+        rng = np.random.default_rng(7)
+        q, v = random_state(robot, rng)
+        good = {"q": q, "v": v, "tau": rng.normal(size=robot.nv), "base_wrench": rng.normal(size=6)}
+        good["a"] = good["tau"]
+        for arg in READS[call]:
+            for i in range(good[arg].shape[0]):
+                for bad in (np.nan, np.inf, -np.inf):
+                    args = dict(good)
+                    args[arg] = good[arg].copy()
+                    args[arg][i] = bad
+                    third = args["a"] if call.startswith("inverse") else args["tau"]
+                    with pytest.raises(InvalidParameter) as exc:
+                        fn(robot, args["q"], args["v"], third, args["base_wrench"])
+                    assert exc.value.name == arg, (call, robot.name, arg, i, bad)
+                    assert str(exc.value) == _exact_error(robot, arg, args[arg]), (call, robot.name, arg, i, bad)
+
+
+@pytest.mark.parametrize("call", sorted(FAST))
+def test_non_unit_attitude_is_refused_after_fast_paths(models, call):
+    """A base quaternion (or cos/sin pair) off unit norm by 2e-6 is refused, by 5e-7 accepted, as by check_q."""
+    fn = FAST[call]
+    for name in ("ur5_on_satellite", "titus_rrp"):
+        robot = models[name]
+        q, v = random_state(robot, np.random.default_rng(1))
+        att = slice(2, 4) if robot.planar else slice(3, 7)
+        for scale, refused in ((1 + 2e-6, True), (1 - 2e-6, True), (1 + 5e-7, False), (0.0, True)):
+            qs = q.copy()
+            qs[att] *= scale
+            if refused:
+                with pytest.raises(InvalidParameter, match=r"base attitude .* has norm") as exc:
+                    fn(robot, qs, v, v, np.zeros(6))
+                assert str(exc.value) == _exact_error(robot, "q", qs)
+            else:
+                fn(robot, qs, v, v, np.zeros(6))
+
+
+def test_false_alarm_of_the_base_test_is_cleared(models):
+    """A finite base position whose sum overflows (3 x 1e308) passes: ABA and RNEA do not read it."""
+    robot = models["ur5_on_satellite"]
+    q, v = random_state(robot, np.random.default_rng(2))
+    far = q.copy()
+    far[:3] = 1e308
+    tau = np.arange(robot.nv, dtype=float)
+    np.testing.assert_array_equal(smm.forward_dynamics(robot, far, v, tau), smm.forward_dynamics(robot, q, v, tau))
+    np.testing.assert_array_equal(smm.inverse_dynamics(robot, far, v, tau), smm.inverse_dynamics(robot, q, v, tau))
+
+
+@pytest.mark.parametrize("name", ["titus_rp", "ur5_on_satellite"])
+def test_non_finite_wrench_component_the_model_does_not_read_is_refused(models, name):
+    """A planar root carries fz, tau_x, tau_y by its constraint: NaN there is still an error, single and batch."""
+    robot = models[name]
+    q, v = random_state(robot, np.random.default_rng(4))
+    Q, V = np.stack([q, q]), np.stack([v, v])
+    for i in range(6):
+        w = np.zeros(6)
+        w[i] = np.nan
+        W = np.zeros((2, 6))
+        W[1, i] = np.inf
+        for fn in (smm.forward_dynamics, smm.inverse_dynamics):
+            with pytest.raises(InvalidParameter, match=r"invalid base_wrench=\["):
+                fn(robot, q, v, v, w)
+            with pytest.raises(InvalidParameter, match=r"invalid base_wrench\[1\]="):
+                fn(robot, Q, V, V, W)
