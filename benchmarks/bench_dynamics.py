@@ -51,7 +51,7 @@ def _worker(model: str, repeat: int, batch: int) -> dict[str, Any]:
         return q, rng.normal(size=robot.nv), rng.normal(size=robot.nv)
 
     q, v, tau = state()
-    S = [state() for _ in range(batch)]
+    S = [state() for _ in range(max(batch, 1))]  # --batch 0: single calls only (one state for the unused closures)
     Q, V, T = (np.stack(x) for x in zip(*S, strict=True))
     pool = pin.ModelPool(m, 1)
     out = np.empty((batch, robot.nv))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+import struct
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -46,6 +47,9 @@ def _all_finite(vals: list[float]) -> bool:
 
 
 _F64 = np.dtype(np.float64)
+#: Readers of the base coordinates of a C-contiguous float64 ``q``: free-flyer (7) and planar (4) roots.
+_BASE7 = struct.Struct("7d").unpack_from
+_BASE4 = struct.Struct("4d").unpack_from
 
 
 def check_q(robot: Any, q: Any, name: str = "q") -> np.ndarray:
@@ -93,15 +97,17 @@ def check_q_base(robot: Any, q: Any, name: str = "q") -> np.ndarray:
         q = _real_array(q, name)
     if q.shape != (robot.nq,):
         raise ShapeError(name, f"({robot.nq},) for model {robot.name!r}", q.shape)
-    vals = q.tolist()
-    if robot.planar:
-        x, y, c, s_ = vals[:4]
-        n2, p = c * c + s_ * s_, x + y
-    else:
-        x, y, z, qx, qy, qz, qw = vals[:7]
-        n2, p = qx * qx + qy * qy + qz * qz + qw * qw, x + y + z
+    try:  # the base coordinates straight from the buffer: half the cost of q.tolist()[:7]
+        if robot.planar:
+            x, y, c, s_ = _BASE4(q)
+            n2, p = c * c + s_ * s_, x + y
+        else:
+            x, y, z, qx, qy, qz, qw = _BASE7(q)
+            n2, p = qx * qx + qy * qy + qz * qz + qw * qw, x + y + z
+    except ValueError:  # not C-contiguous (a strided view): the same test on a contiguous copy
+        return check_q_base(robot, np.ascontiguousarray(q), name)
     if not abs(n2 + (p - p) - 1.0) <= _TOL2:  # p - p is 0 unless the position is not finite (or overflows)
-        _q_error(robot, vals, n2, name)
+        _q_error(robot, q.tolist(), n2, name)
     return q
 
 

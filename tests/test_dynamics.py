@@ -602,3 +602,27 @@ def test_non_finite_wrench_component_the_model_does_not_read_is_refused(models, 
                 fn(robot, q, v, v, w)
             with pytest.raises(InvalidParameter, match=r"invalid base_wrench\[1\]="):
                 fn(robot, Q, V, V, W)
+
+
+def test_strided_and_read_only_configurations_equal_contiguous(models):
+    """A strided view or a read-only q (the fast base test reads the buffer) gives the contiguous result."""
+    for name in ("ur5_on_satellite", "titus_rrp"):
+        robot = models[name]
+        q, v = random_state(robot, np.random.default_rng(5))
+        strided = np.repeat(q, 2)[::2]
+        assert not strided.flags.c_contiguous
+        frozen = q.copy()
+        frozen.flags.writeable = False
+        for qq in (strided, frozen):
+            np.testing.assert_array_equal(smm.forward_dynamics(robot, qq, v, v), smm.forward_dynamics(robot, q, v, v))
+            np.testing.assert_array_equal(
+                np.concatenate(smm.momentum(robot, qq, v)), np.concatenate(smm.momentum(robot, q, v))
+            )
+        bad = np.repeat(q, 2)[::2]
+        bad[-1] = np.nan
+        with pytest.raises(InvalidParameter, match="invalid q="):
+            smm.inverse_dynamics(robot, bad, v, v)
+        bad = np.repeat(q, 2)[::2]
+        bad[2] = np.inf  # base position (planar: the cos of the attitude)
+        with pytest.raises(InvalidParameter, match=r"invalid q=.*must be finite"):
+            smm.kinetic_energy(robot, bad, v)
