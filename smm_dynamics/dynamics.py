@@ -70,7 +70,7 @@ MAX_THREADS = 256
 
 _ND = np.ndarray
 _F64 = np.dtype(np.float64)
-_isfinite = math.isfinite  # fast path of finite_result: out . out is finite (exact check otherwise)
+_isfinite = math.isfinite  # fast result test: sum(out.tolist()) is finite (finite_result's exact test otherwise)
 _ONE = 1  # the default of threads=: identity test, the exact check runs for any other value
 
 
@@ -259,7 +259,7 @@ def nonlinear_effects(
     q = check_q_base(robot, q)  # arm coordinates: through the result test (RNEA reads them into the root row)
     v = as_shaped(v, robot.nv, "v")
     out = pin.nonLinearEffects(robot.model, thread_data(robot) if data is None else buffer(robot, data), q, v)
-    return out if _isfinite(out.dot(out)) else finite_result(out, q=q, v=v)
+    return out if _isfinite(sum(out.tolist())) else finite_result(out, q=q, v=v)
 
 
 def forward_dynamics(
@@ -311,7 +311,7 @@ def forward_dynamics(
     d = thread_data(robot) if data is None else buffer(robot, data)
     if base_wrench is None:
         out = pin.aba(robot.model, d, q, v, tau)
-        return out if _isfinite(out.dot(out)) else finite_result(out, q=q, v=v, tau=tau)
+        return out if _isfinite(sum(out.tolist())) else finite_result(out, q=q, v=v, tau=tau)
     w = as_vector(base_wrench, 6, "base_wrench")  # exact: a planar root never reads fz, tau_x, tau_y
     out = pin.aba(robot.model, d, q, v, tau, _fext(robot, w))
     return finite_result(out, q=q, v=v, tau=tau, base_wrench=w)
@@ -362,7 +362,7 @@ def inverse_dynamics(
     d = thread_data(robot) if data is None else buffer(robot, data)
     if base_wrench is None:
         out = pin.rnea(robot.model, d, q, v, a)
-        return out if _isfinite(out.dot(out)) else finite_result(out, q=q, v=v, a=a)
+        return out if _isfinite(sum(out.tolist())) else finite_result(out, q=q, v=v, a=a)
     w = as_vector(base_wrench, 6, "base_wrench")  # exact: a planar root never reads fz, tau_x, tau_y
     out = pin.rnea(robot.model, d, q, v, a, _fext(robot, w))
     return finite_result(out, q=q, v=v, a=a, base_wrench=w)

@@ -71,7 +71,7 @@ def momentum(robot: SpaceManipulator, q: Any, v: Any, *, data: pin.Data | None =
         v = as_shaped(v, robot.nv, "v")
     d = thread_data(robot) if data is None else buffer(robot, data)
     h = pin.computeCentroidalMomentum(robot.model, d, q, v).vector  # a fresh Force's (6,), kept alive by h
-    if not math.isfinite(h.dot(h)):
+    if not math.isfinite(sum(h.tolist())):  # NaN or inf iff an entry is (or on overflow: exact test)
         finite_result(h, q=q, v=v)
     return _new_tuple(Momentum, (h[:3], h[3:]))  # Momentum(...) without its Python-level __new__
 
