@@ -57,8 +57,9 @@ def check_q(robot: Any, q: Any, name: str = "q") -> np.ndarray:
 
     The attitude part (quaternion ``q[3:7]``, or ``cos/sin`` pair ``q[2:4]`` of a
     planar root) must have unit norm to ``1e-6``; it is never renormalised silently.
-    Cost: about 0.4 µs for a float64 array of the right shape (one ``tolist``, one
-    sum, four products); the exact checks run only when that fast test fails.
+    Cost: about 0.5 µs for a float64 array of the right shape (one ``tolist``, one
+    sum, four products; more when measured inside a call, after Pinocchio has run);
+    the exact checks run only when that fast test fails.
     """
     if type(q) is not np.ndarray or q.dtype is not _F64:
         q = _real_array(q, name)
@@ -66,10 +67,14 @@ def check_q(robot: Any, q: Any, name: str = "q") -> np.ndarray:
         raise ShapeError(name, f"({robot.nq},) for model {robot.name!r}", q.shape)
     vals = q.tolist()
     if robot.planar:
-        c, s_ = vals[2], vals[3]
+        c = vals[2]
+        s_ = vals[3]
         n2 = c * c + s_ * s_
-    else:
-        x, y, z, w = vals[3:7]
+    else:  # indexing, not vals[3:7] unpacked: 0.1 µs less
+        x = vals[3]
+        y = vals[4]
+        z = vals[5]
+        w = vals[6]
         n2 = x * x + y * y + z * z + w * w
     total = sum(vals)  # NaN or inf iff an element is (or on overflow past 1e308: exact check below)
     if not abs(n2 + (total - total) - 1.0) <= _TOL2:  # `not <=`: a NaN fails it
@@ -91,7 +96,8 @@ def check_q_base(robot: Any, q: Any, name: str = "q") -> np.ndarray:
     ``q`` first, so the error is the one :func:`check_q` raises. The base pose does not
     go through a parent's ``liMi`` (the root's placement is the world frame), hence
     its explicit test. ``tests/test_dynamics.py`` puts NaN, inf and -inf at every
-    coordinate of every bundled model. Cost: about 0.15 µs less than :func:`check_q`.
+    coordinate of every bundled model. Cost: about 0.2 µs less than :func:`check_q` (no
+    ``tolist`` and no sum over ``q``; the base coordinates are read with ``struct``).
     """
     if type(q) is not np.ndarray or q.dtype is not _F64:
         q = _real_array(q, name)
