@@ -47,6 +47,7 @@ def _all_finite(vals: list[float]) -> bool:
 
 
 _F64 = np.dtype(np.float64)
+_ND = np.ndarray  # one global look-up instead of two on the single-call paths
 #: Readers of the base coordinates of a C-contiguous float64 ``q``: free-flyer (7) and planar (4) roots.
 _BASE7 = struct.Struct("7d").unpack_from
 _BASE4 = struct.Struct("4d").unpack_from
@@ -61,7 +62,7 @@ def check_q(robot: Any, q: Any, name: str = "q") -> np.ndarray:
     sum, four products; more when measured inside a call, after Pinocchio has run);
     the exact checks run only when that fast test fails.
     """
-    if type(q) is not np.ndarray or q.dtype is not _F64:
+    if type(q) is not _ND or q.dtype is not _F64:
         q = _real_array(q, name)
     if q.shape != (robot.nq,):
         raise ShapeError(name, f"({robot.nq},) for model {robot.name!r}", q.shape)
@@ -99,7 +100,7 @@ def check_q_base(robot: Any, q: Any, name: str = "q") -> np.ndarray:
     coordinate of every bundled model. Cost: about 0.2 µs less than :func:`check_q` (no
     ``tolist`` and no sum over ``q``; the base coordinates are read with ``struct``).
     """
-    if type(q) is not np.ndarray or q.dtype is not _F64:
+    if type(q) is not _ND or q.dtype is not _F64:
         q = _real_array(q, name)
     if q.shape != (robot.nq,):
         raise ShapeError(name, f"({robot.nq},) for model {robot.name!r}", q.shape)

@@ -12,6 +12,17 @@ so calls without ``data=`` cost no allocation; ``data=robot.create_data()`` is
 still accepted for explicit control and is checked (once) to belong to the
 robot's model. Results are always fresh arrays (Pinocchio 4 returns copies).
 
+Argument checks: every argument is checked on every call, and a bad one raises a named
+error. On single calls the checks that cost most are folded into one test of the result:
+the base pose and attitude of ``q`` (:func:`~smm_dynamics._checks.check_q_base`), the shapes
+and dtypes of ``v``, ``tau``, ``a`` are checked first; the finiteness of the arm coordinates,
+``v``, ``tau`` and ``a`` is that of Pinocchio's result (ABA and RNEA carry every input into
+the root joint's rows, and from there into every row; ``tests/test_dynamics.py`` puts NaN,
+inf and -inf at each entry of each argument on every bundled model), and only when the
+result is not finite are the inputs tested one by one, so the error names the argument
+(``q`` first) exactly as the separate checks did. ``mass_matrix`` keeps the exact check of
+``q``; the base wrench is checked exactly (a planar root never reads ``fz, tau_x, tau_y``).
+
 Batches: ``forward_dynamics``, ``inverse_dynamics`` and ``nonlinear_effects`` run
 Pinocchio's parallel kernels (``pin.abaInParallel``, ``pin.rneaInParallel`` on a
 ``pin.ModelPool``) with ``threads=`` threads; Pinocchio 4.1 has no parallel CRBA,

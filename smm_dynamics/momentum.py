@@ -34,6 +34,7 @@ __all__ = ["Momentum", "base_rotations", "com", "ee_pose", "ee_position", "free_
 
 _new_tuple = tuple.__new__
 _F64 = np.dtype(np.float64)
+_ND = np.ndarray
 
 
 class Momentum(NamedTuple):
@@ -63,11 +64,11 @@ def momentum(robot: SpaceManipulator, q: Any, v: Any, *, data: pin.Data | None =
     """
     if type(robot) is not SpaceManipulator:
         robot = as_robot(robot, "smm.momentum")
-    if type(q) is not np.ndarray or q.ndim != 1:
+    if type(q) is not _ND or q.ndim != 1:
         if is_batch(robot, q):
             return stack(robot, momentum, q, [(v, robot.nv, "v")], data=data)
     q = check_q_base(robot, q)  # arm coordinates: through the result test (every body's momentum reads them)
-    if type(v) is not np.ndarray or v.dtype is not _F64 or v.shape != (robot.nv,):
+    if type(v) is not _ND or v.dtype is not _F64 or v.shape != (robot.nv,):
         v = as_shaped(v, robot.nv, "v")
     d = thread_data(robot) if data is None else buffer(robot, data)
     h = pin.computeCentroidalMomentum(robot.model, d, q, v).vector  # a fresh Force's (6,), kept alive by h
