@@ -83,8 +83,8 @@ def com(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) -> np.
         robot = as_robot(robot, "smm.com")
     if is_batch(robot, q):
         return stack(robot, com, q, data=data)
-    q = check_q(robot, q)
-    return pin.centerOfMass(robot.model, buffer(robot, data), q, False)
+    q = check_q(robot, q)  # exact: a test of the result would cost more than the sum over q it saves
+    return pin.centerOfMass(robot.model, thread_data(robot) if data is None else buffer(robot, data), q, False)
 
 
 def ee_pose(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) -> pin.SE3 | np.ndarray:
@@ -98,8 +98,8 @@ def ee_pose(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) ->
         robot = as_robot(robot, "smm.ee_pose")
     if is_batch(robot, q):
         return stack(robot, lambda r, qi, data: ee_pose(r, qi, data=data).homogeneous, q, data=data)
-    q = check_q(robot, q)
-    data = buffer(robot, data)
+    q = check_q(robot, q)  # exact: the pose does not read the coordinates of another arm
+    data = thread_data(robot) if data is None else buffer(robot, data)
     fid = robot.ee_frame_id
     pin.forwardKinematics(robot.model, data, q)
     return pin.updateFramePlacement(robot.model, data, fid).copy()
