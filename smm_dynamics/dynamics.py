@@ -12,6 +12,17 @@ so calls without ``data=`` cost no allocation; ``data=robot.create_data()`` is
 still accepted for explicit control and is checked (once) to belong to the
 robot's model. Results are always fresh arrays (Pinocchio 4 returns copies).
 
+Argument checks: every argument is checked on every call, and a bad one raises a named
+error. On single calls the checks that cost most are folded into one test of the result:
+the base pose and attitude of ``q`` (:func:`~smm_dynamics._checks.check_q_base`), the shapes
+and dtypes of ``v``, ``tau``, ``a`` are checked first; the finiteness of the arm coordinates,
+``v``, ``tau`` and ``a`` is that of Pinocchio's result (ABA and RNEA carry every input into
+the root joint's rows, and from there into every row; ``tests/test_dynamics.py`` puts NaN,
+inf and -inf at each entry of each argument on every bundled model), and only when the
+result is not finite are the inputs tested one by one, so the error names the argument
+(``q`` first) exactly as the separate checks did. ``mass_matrix`` keeps the exact check of
+``q``; the base wrench is checked exactly (a planar root never reads ``fz, tau_x, tau_y``).
+
 Batches: ``forward_dynamics``, ``inverse_dynamics`` and ``nonlinear_effects`` run
 Pinocchio's parallel kernels (``pin.abaInParallel``, ``pin.rneaInParallel`` on a
 ``pin.ModelPool``) with ``threads=`` threads; Pinocchio 4.1 has no parallel CRBA,
@@ -37,7 +48,9 @@ import pinocchio as pin
 from smm_dynamics._checks import (
     as_shaped,
     as_vector,
+    blame_inputs,
     check_q,
+    check_q_base,
     check_stack,
     finite_result,
     finite_rows,
@@ -47,7 +60,7 @@ from smm_dynamics._checks import (
     stack,
     stack_rows,
 )
-from smm_dynamics._work import buffer, work
+from smm_dynamics._work import buffer, thread_data, work
 from smm_dynamics.exceptions import InvalidParameter
 from smm_dynamics.model.space_manipulator import SpaceManipulator, as_robot
 
@@ -68,7 +81,7 @@ MAX_THREADS = 256
 
 _ND = np.ndarray
 _F64 = np.dtype(np.float64)
-_isfinite = math.isfinite  # fast path of finite_result: out . out is finite (exact check otherwise)
+_isfinite = math.isfinite  # fast result test: sum(out.tolist()) is finite (finite_result's exact test otherwise)
 _ONE = 1  # the default of threads=: identity test, the exact check runs for any other value
 
 
@@ -179,6 +192,8 @@ def _parallel(
     V = stack_rows(v, nv, N, "v")
     X = np.zeros((N, nv)) if kernel.third is None else stack_rows(x, nv, N, kernel.third)
     W = None if wrench is None else stack_rows(wrench, 6, N, "base_wrench")
+    if W is not None:  # exact: a planar root never reads fz, tau_x, tau_y (the result would not show them)
+        finite_rows(W, base_wrench=W)
     if N == 0:
         return np.empty((0, nv))
     Xin = X + _wrench_tau(robot, W) if W is not None and kernel.wrench_sign > 0 else X
@@ -214,8 +229,8 @@ def mass_matrix(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None
     if type(q) is not _ND or q.ndim != 1:
         if is_batch(robot, q):
             return _mass_matrix_batch(robot, q, data)
-    q = check_q(robot, q)
-    return pin.crba(robot.model, buffer(robot, data), q)
+    q = check_q(robot, q)  # exact: M does not read the last joint's coordinate through every row
+    return pin.crba(robot.model, thread_data(robot) if data is None else buffer(robot, data), q)
 
 
 def _mass_matrix_batch(robot: SpaceManipulator, q: Any, data: pin.Data | None) -> np.ndarray:
@@ -252,10 +267,10 @@ def nonlinear_effects(
             return _parallel(robot, _NLE, q, v, None, None, threads)
     if threads is not _ONE:
         check_threads(threads)
-    q = check_q(robot, q)
-    v = as_shaped(v, robot._nv, "v")  # plain field: single-call hot path
-    out = pin.nonLinearEffects(robot.model, buffer(robot, data), q, v)
-    return out if _isfinite(out.dot(out)) else finite_result(out, v=v)
+    q = check_q_base(robot, q)  # arm coordinates: through the result test (RNEA reads them into the root row)
+    v = as_shaped(v, robot.nv, "v")
+    out = pin.nonLinearEffects(robot.model, thread_data(robot) if data is None else buffer(robot, data), q, v)
+    return out if _isfinite(sum(out.tolist())) else finite_result(out, q=q, v=v)
 
 
 def forward_dynamics(
@@ -297,19 +312,20 @@ def forward_dynamics(
             return _parallel(robot, _ABA, q, v, tau, base_wrench, threads)
     if threads is not _ONE:
         check_threads(threads)
-    q = check_q(robot, q)
-    nv = robot._nv  # plain field: single-call hot path
+    q = check_q_base(robot, q)  # arm coordinates: through the result test (ABA reads them into the root row)
+    nv = robot.nv
     shape = (nv,)  # as_shaped's fast path inlined: this runs on every call
     if type(v) is not _ND or v.dtype is not _F64 or v.shape != shape:
         v = as_shaped(v, nv, "v")
     if type(tau) is not _ND or tau.dtype is not _F64 or tau.shape != shape:
         tau = as_shaped(tau, nv, "tau")
+    d = thread_data(robot) if data is None else buffer(robot, data)
     if base_wrench is None:
-        out = pin.aba(robot.model, buffer(robot, data), q, v, tau)
-        return out if _isfinite(out.dot(out)) else finite_result(out, v=v, tau=tau)
-    w = as_shaped(base_wrench, 6, "base_wrench")
-    out = pin.aba(robot.model, buffer(robot, data), q, v, tau, _fext(robot, w))
-    return finite_result(out, v=v, tau=tau, base_wrench=w)
+        out = pin.aba(robot.model, d, q, v, tau)
+        return out if _isfinite(sum(out.tolist())) else finite_result(out, q=q, v=v, tau=tau)
+    w = as_vector(base_wrench, 6, "base_wrench")  # exact: a planar root never reads fz, tau_x, tau_y
+    out = pin.aba(robot.model, d, q, v, tau, _fext(robot, w))
+    return finite_result(out, q=q, v=v, tau=tau, base_wrench=w)
 
 
 def inverse_dynamics(
@@ -347,19 +363,20 @@ def inverse_dynamics(
             return _parallel(robot, _RNEA, q, v, a, base_wrench, threads)
     if threads is not _ONE:
         check_threads(threads)
-    q = check_q(robot, q)
-    nv = robot._nv  # plain field: single-call hot path
+    q = check_q_base(robot, q)  # arm coordinates: through the result test (RNEA reads them into the root row)
+    nv = robot.nv
     shape = (nv,)
     if type(v) is not _ND or v.dtype is not _F64 or v.shape != shape:
         v = as_shaped(v, nv, "v")
     if type(a) is not _ND or a.dtype is not _F64 or a.shape != shape:
         a = as_shaped(a, nv, "a")
+    d = thread_data(robot) if data is None else buffer(robot, data)
     if base_wrench is None:
-        out = pin.rnea(robot.model, buffer(robot, data), q, v, a)
-        return out if _isfinite(out.dot(out)) else finite_result(out, v=v, a=a)
-    w = as_shaped(base_wrench, 6, "base_wrench")
-    out = pin.rnea(robot.model, buffer(robot, data), q, v, a, _fext(robot, w))
-    return finite_result(out, v=v, a=a, base_wrench=w)
+        out = pin.rnea(robot.model, d, q, v, a)
+        return out if _isfinite(sum(out.tolist())) else finite_result(out, q=q, v=v, a=a)
+    w = as_vector(base_wrench, 6, "base_wrench")  # exact: a planar root never reads fz, tau_x, tau_y
+    out = pin.rnea(robot.model, d, q, v, a, _fext(robot, w))
+    return finite_result(out, q=q, v=v, a=a, base_wrench=w)
 
 
 def kinetic_energy(robot: SpaceManipulator, q: Any, v: Any, *, data: pin.Data | None = None) -> float | np.ndarray:
@@ -368,9 +385,11 @@ def kinetic_energy(robot: SpaceManipulator, q: Any, v: Any, *, data: pin.Data | 
         robot = as_robot(robot, "smm.kinetic_energy")
     if is_batch(robot, q):
         return stack(robot, kinetic_energy, q, [(v, robot.nv, "v")], data=data)
-    q = check_q(robot, q)
-    v = as_vector(v, robot._nv, "v")  # plain field: single-call hot path
-    energy = float(pin.computeKineticEnergy(robot.model, buffer(robot, data), q, v))
-    if not math.isfinite(energy):  # finite v past ~1e150 overflows v^T M v: an error, never inf
+    q = check_q_base(robot, q)  # arm coordinates and v: through the energy (every body's velocity reads them)
+    v = as_shaped(v, robot.nv, "v")
+    d = thread_data(robot) if data is None else buffer(robot, data)
+    energy = float(pin.computeKineticEnergy(robot.model, d, q, v))
+    if not math.isfinite(energy):  # a non-finite input, or finite v past ~1e150 overflowing v^T M v: never inf
+        blame_inputs(q=q, v=v)
         raise InvalidParameter("result", energy, "kinetic energy is not finite although v is (overflow)")
     return energy

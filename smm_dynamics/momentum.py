@@ -18,13 +18,14 @@ from smm_dynamics._checks import (
     _real_array,
     as_shaped,
     check_q,
+    check_q_base,
     check_stack,
     finite_result,
     is_batch,
     real_finite,
     stack,
 )
-from smm_dynamics._work import buffer
+from smm_dynamics._work import buffer, thread_data
 from smm_dynamics.exceptions import InvalidParameter, ShapeError, SingularConfiguration
 from smm_dynamics.model.space_manipulator import SpaceManipulator, as_robot
 
@@ -33,6 +34,7 @@ __all__ = ["Momentum", "base_rotations", "com", "ee_pose", "ee_position", "free_
 
 _new_tuple = tuple.__new__
 _F64 = np.dtype(np.float64)
+_ND = np.ndarray
 
 
 class Momentum(NamedTuple):
@@ -62,15 +64,16 @@ def momentum(robot: SpaceManipulator, q: Any, v: Any, *, data: pin.Data | None =
     """
     if type(robot) is not SpaceManipulator:
         robot = as_robot(robot, "smm.momentum")
-    if type(q) is not np.ndarray or q.ndim != 1:
+    if type(q) is not _ND or q.ndim != 1:
         if is_batch(robot, q):
             return stack(robot, momentum, q, [(v, robot.nv, "v")], data=data)
-    q = check_q(robot, q)
-    if type(v) is not np.ndarray or v.dtype is not _F64 or v.shape != (robot._nv,):  # plain field: hot path
+    q = check_q_base(robot, q)  # arm coordinates: through the result test (every body's momentum reads them)
+    if type(v) is not _ND or v.dtype is not _F64 or v.shape != (robot.nv,):
         v = as_shaped(v, robot.nv, "v")
-    h = pin.computeCentroidalMomentum(robot.model, buffer(robot, data), q, v).vector
-    if not math.isfinite(h.dot(h)):
-        finite_result(h, v=v)
+    d = thread_data(robot) if data is None else buffer(robot, data)
+    h = pin.computeCentroidalMomentum(robot.model, d, q, v).vector  # a fresh Force's (6,), kept alive by h
+    if not math.isfinite(sum(h.tolist())):  # NaN or inf iff an entry is (or on overflow: exact test)
+        finite_result(h, q=q, v=v)
     return _new_tuple(Momentum, (h[:3], h[3:]))  # Momentum(...) without its Python-level __new__
 
 
@@ -80,8 +83,8 @@ def com(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) -> np.
         robot = as_robot(robot, "smm.com")
     if is_batch(robot, q):
         return stack(robot, com, q, data=data)
-    q = check_q(robot, q)
-    return pin.centerOfMass(robot.model, buffer(robot, data), q, False)
+    q = check_q(robot, q)  # exact: a test of the result would cost more than the sum over q it saves
+    return pin.centerOfMass(robot.model, thread_data(robot) if data is None else buffer(robot, data), q, False)
 
 
 def ee_pose(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) -> pin.SE3 | np.ndarray:
@@ -95,8 +98,8 @@ def ee_pose(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) ->
         robot = as_robot(robot, "smm.ee_pose")
     if is_batch(robot, q):
         return stack(robot, lambda r, qi, data: ee_pose(r, qi, data=data).homogeneous, q, data=data)
-    q = check_q(robot, q)
-    data = buffer(robot, data)
+    q = check_q(robot, q)  # exact: the pose does not read the coordinates of another arm
+    data = thread_data(robot) if data is None else buffer(robot, data)
     fid = robot.ee_frame_id
     pin.forwardKinematics(robot.model, data, q)
     return pin.updateFramePlacement(robot.model, data, fid).copy()
