@@ -24,6 +24,7 @@ import pinocchio as pin
 from smm_dynamics._checks import check_batch_size, check_q, check_stack, is_batch
 from smm_dynamics._work import buffer, work
 from smm_dynamics.exceptions import InvalidParameter
+from smm_dynamics.jacobians._accel import kernels
 from smm_dynamics.jacobians._frames import (
     PLANAR_ROWS,
     TASKS,
@@ -54,6 +55,7 @@ __all__ = [
     "inverse_small",
     "linear_selector",
     "select_rows",
+    "single",
     "solve_batched",
     "stacked_rows",
     "task_layout",
@@ -97,6 +99,7 @@ def collect_centroidal(
     data: pin.Data | None = None,
     with_positions: bool = False,
     fids: tuple[int, ...] | None = None,
+    planar_rows: bool = True,
 ) -> tuple[np.ndarray, ...]:
     """Centroidal momentum map and 6-row end-effector Jacobians, stacked, from one kinematic pass each.
 
@@ -115,6 +118,8 @@ def collect_centroidal(
         with_positions: Also return the system CoM and the end-effector frame origin
             (one frame only).
         fids: Frame ids (default: the model's end effector); several stack their rows.
+        planar_rows: For a planar model, keep only the rows ``x, y, wz`` of ``A``
+            (False: all 6 rows, as Pinocchio returns them).
 
     Returns:
         ``(A, J)``: ``A`` (N, nb, nv) maps ``v`` to ``[linear momentum, angular
@@ -147,12 +152,12 @@ def collect_centroidal(
             push(ccm(model, data, qi))
             out.extend(gfj(model, data, f, lwa) for f in fids)
     if not out:
-        A, J = np.empty((0, 3 if robot.planar else 6, nv)), np.empty((0, 6 * F, nv))
+        A, J = np.empty((0, 3 if robot.planar and planar_rows else 6, nv)), np.empty((0, 6 * F, nv))
     else:
         AJ = np.concatenate(out).reshape(N, 1 + F, 6, nv)  # one copy for the whole stack
         A, J = AJ[:, 0], AJ[:, 1:].reshape(N, 6 * F, nv)
-        if robot.planar:
-            A = A[:, [0, 1, 5]]
+        if robot.planar and planar_rows:
+            A = A[:, PLANAR_ROWS]
     if with_positions:
         return A, J, CP[:, 0], CP[:, 1]
     return A, J
@@ -209,31 +214,68 @@ JacobianFrom = Callable[..., np.ndarray]
 
 
 def chunked(
-    robot: SpaceManipulator, q: Any, task: str, data: pin.Data | None, fn: JacobianFrom, ee_frame: Frames = None
+    robot: SpaceManipulator,
+    q: Any,
+    task: str,
+    data: pin.Data | None,
+    fn: JacobianFrom,
+    ee_frame: Frames = None,
+    kernel: str | None = None,
 ) -> np.ndarray:
-    """Apply ``fn`` to one configuration, or chunk by chunk to a stack."""
-    fids, rows, E = layout(robot, task, ee_frame)
+    """Apply ``fn`` to one configuration (:func:`single`), or chunk by chunk to a stack.
+
+    ``kernel``: name of the compiled equivalent of ``fn`` in :func:`._accel.kernels`
+    (``"gjm"`` or ``"attitude"``) for a single configuration, used when numba is
+    available; a configuration the kernel declines (locked inertia outside its
+    fast-path test) goes to ``fn``. On a stack ``fn`` runs per chunk (and uses the
+    kernels itself where it has them, :func:`._core.generalized_from`).
+    """
     if (type(q) is np.ndarray and q.ndim == 1) or not is_batch(robot, q):
-        q = check_q(robot, q)
-        d = work(robot).data if data is None else buffer(robot, data)
-        model = robot.model
-        A = pin.computeCentroidalMap(model, d, q)
-        if len(fids) == 1:
-            J = pin.getFrameJacobian(model, d, fids[0], pin.LOCAL_WORLD_ALIGNED)[rows]
-        else:
-            J = np.concatenate([pin.getFrameJacobian(model, d, f, pin.LOCAL_WORLD_ALIGNED) for f in fids])[rows]
-        if robot.planar:
-            A = A[PLANAR_ROWS]
-        return fn(robot, A, J, E, q, True)
+        return single(robot, q, task, data, fn, ee_frame, kernel)
+    fids, rows, E, _ = layout(robot, task, ee_frame)
     Q, _ = check_stack(robot, q, budget=("Jacobian batch", 16 * E.shape[0] * robot.nv))  # result + temporaries
     if Q.shape[0] == 0:
-        return np.empty((0, *chunked(robot, robot.neutral(), task, data, fn, ee_frame).shape))
+        return np.empty((0, *single(robot, robot.neutral(), task, data, fn, ee_frame, None).shape))
     parts = []
     for s in range(0, Q.shape[0], CHUNK):
         Qc = Q[s : s + CHUNK]
         A, J6 = collect_centroidal(robot, Qc, data=data, fids=fids)
         parts.append(fn(robot, A, J6[:, rows], E, Qc, False))
     return parts[0] if len(parts) == 1 else np.concatenate(parts)
+
+
+def single(
+    robot: SpaceManipulator,
+    q: Any,
+    task: str,
+    data: pin.Data | None,
+    fn: JacobianFrom,
+    ee_frame: Frames = None,
+    kernel: str | None = None,
+) -> np.ndarray:
+    """``fn`` (or its compiled ``kernel``) on one configuration: the two Pinocchio calls, then the closed form.
+
+    The layout look-up, the check of ``q`` and of ``data`` and the two Pinocchio calls are
+    the same as for a stack; the task and frame are checked before ``q`` (as for a stack).
+    """
+    w = work(robot)
+    lay = w.scratch.get((task, ee_frame)) if ee_frame is None or type(ee_frame) is str else None
+    fids, rows, E, meta = layout(robot, task, ee_frame) if lay is None else lay
+    q = check_q(robot, q)
+    d = w.data if data is None else buffer(robot, data)
+    model = robot.model
+    A = pin.computeCentroidalMap(model, d, q)
+    if len(fids) == 1:
+        J6 = pin.getFrameJacobian(model, d, fids[0], pin.LOCAL_WORLD_ALIGNED)
+    else:
+        J6 = np.concatenate([pin.getFrameJacobian(model, d, f, pin.LOCAL_WORLD_ALIGNED) for f in fids])
+    if kernel is not None:
+        K = kernels()
+        if K is not None:
+            out = K.gjm(A, J6, meta) if kernel == "gjm" else K.attitude(A, J6, meta)
+            if out.shape[0]:
+                return out
+    return fn(robot, A[PLANAR_ROWS] if robot.planar else A, J6[rows], E, q, True)
 
 
 def chunked_with_positions(

@@ -31,8 +31,9 @@ import pinocchio as pin
 
 from smm_dynamics._checks import check_stack
 from smm_dynamics._work import buffer
+from smm_dynamics.jacobians._accel import kernels
 from smm_dynamics.jacobians._batch import CHUNK, chunked, chunked_with_positions, finish
-from smm_dynamics.jacobians._frames import TASKS, Frames, frame_ids, stacked_rows, task_rows
+from smm_dynamics.jacobians._frames import TASKS, Frames, frame_ids, selected_plan, stacked_rows, task_rows
 from smm_dynamics.jacobians._inverse import inverse_one, inverse_small
 from smm_dynamics.model.space_manipulator import SpaceManipulator, as_robot
 
@@ -89,7 +90,7 @@ def generalized_jacobian(
     """
     if type(robot) is not SpaceManipulator:
         robot = as_robot(robot, "smm.generalized_jacobian")
-    return chunked(robot, q, task, data, generalized_from, ee_frame)
+    return chunked(robot, q, task, data, generalized_from, ee_frame, "gjm")
 
 
 def generalized_jacobian_with_offsets(
@@ -143,6 +144,9 @@ def generalized_from(
 
     With ``L = (S A_v,rest) / m_T``: ``J* = J_m - (J_w - L_w) W - L_m``: six NumPy
     operations on the whole (stacked) arrays and a closed-form 3x3 (planar 1x1) inverse.
+    On a stack, the compiled kernel of :mod:`._accel` computes the same formulas in one
+    pass when numba is available (equal to rounding); the NumPy code is the reference
+    and handles what the kernel declines.
     """
     what = "locked inertia about the system CoM"
     mT = robot.total_mass
@@ -156,6 +160,11 @@ def generalized_from(
     k = 1 if robot.planar else 3
     nb = robot.n_base_v
     nl = nb - k
+    K = kernels()
+    if K is not None:  # the compiled closed form; a declined configuration is named or scaled below
+        out, bad = K.gjm_stack(A, J, selected_plan(robot, None if J.shape[1] == nl else S, J.shape[1]))
+        if bad < 0:
+            return out
     L = (A[:, :nl, nl:] if J.shape[1] == nl else S @ A[:, :nl, nl:]) / mT  # position of one frame: S = U
     W = inverse_small(A[:, nl:, nl:nb], Q, what) @ A[:, nl:, nb:]
     out = J[:, :, nb:] - (J[:, :, nl:nb] - L[:, :, :k]) @ W
@@ -196,7 +205,7 @@ def attitude_controlled_jacobian(
     """
     if type(robot) is not SpaceManipulator:
         robot = as_robot(robot, "smm.attitude_controlled_jacobian")
-    return chunked(robot, q, task, data, attitude_controlled_from, ee_frame)
+    return chunked(robot, q, task, data, attitude_controlled_from, ee_frame, "attitude")
 
 
 def attitude_controlled_from(

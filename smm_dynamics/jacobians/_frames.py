@@ -22,8 +22,11 @@ __all__ = [
     "TASKS",
     "Frames",
     "frame_ids",
+    "kernel_plan",
     "layout",
     "linear_selector",
+    "plan_array",
+    "selected_plan",
     "stacked_rows",
     "task_layout",
     "task_rows",
@@ -93,18 +96,21 @@ def frame_ids(robot: SpaceManipulator, ee_frame: Frames) -> tuple[int, ...]:
 PLANAR_ROWS = [0, 1, 5]
 
 
-def layout(robot: SpaceManipulator, task: str, ee_frame: Frames) -> tuple[tuple[int, ...], Any, np.ndarray]:
-    """``(frame ids, stacked rows, E)`` of a task and ``ee_frame``; one cache look-up for a name or None."""
+def layout(robot: SpaceManipulator, task: str, ee_frame: Frames) -> tuple[tuple[int, ...], Any, np.ndarray, np.ndarray]:
+    """``(frame ids, stacked rows, E, plan)`` of a task and ``ee_frame``; one cache look-up for a name or None.
+
+    ``plan`` is :func:`kernel_plan` (the same rows and selector for the compiled kernels).
+    """
     if ee_frame is None or type(ee_frame) is str:
         scratch = work(robot).scratch
         key = (task, ee_frame)
         out = scratch.get(key)
         if out is None:
             fids = frame_ids(robot, ee_frame)
-            out = scratch[key] = (fids, *task_layout(robot, task, len(fids)))
+            out = scratch[key] = (fids, *task_layout(robot, task, len(fids)), kernel_plan(robot, task, len(fids)))
         return out
     fids = frame_ids(robot, ee_frame)
-    return (fids, *task_layout(robot, task, len(fids)))
+    return (fids, *task_layout(robot, task, len(fids)), kernel_plan(robot, task, len(fids)))
 
 
 def task_layout(robot: SpaceManipulator, task: str, n_frames: int) -> tuple[slice | list[int], np.ndarray]:
@@ -137,6 +143,51 @@ def linear_selector(robot: SpaceManipulator, task: str, n_frames: int) -> np.nda
     S = np.tile(block, (n_frames, 1))
     S.flags.writeable = False
     return S
+
+
+def kernel_plan(robot: SpaceManipulator, task: str, n_frames: int) -> np.ndarray:
+    """``meta`` of the compiled kernels (:mod:`._accel`) for Pinocchio's arrays as returned, float64.
+
+    ``[m_T, planar, arow, rows (m), lin (m)]``: output row ``r`` is row ``rows[r]`` of the
+    stacked 6-row frame Jacobians; ``lin[r]`` is the row of the 6-row centroidal map
+    (linear momentum, world axes) that the selector ``S`` of :func:`linear_selector` picks
+    for it, or -1 for an angular row; ``arow`` is the first angular-momentum row of the map
+    (3; planar 5, ``L_z``). Indices are small integers, exact in float64. Cached per
+    thread; private (the kernels' dispatch is cheaper for one writable array than for
+    several or read-only ones).
+
+    Raises:
+        InvalidParameter: Unknown task.
+    """
+    scratch = work(robot).scratch
+    key = ("plan", task, n_frames)
+    out = scratch.get(key)
+    if out is None:
+        rows = task_rows(robot, task)
+        nl = robot.n_base_v - (1 if robot.planar else 3)
+        idx = [6 * f + r for f in range(n_frames) for r in rows]
+        lin = [r if r < nl else -1 for _ in range(n_frames) for r in rows]
+        out = scratch[key] = plan_array(robot, 5 if robot.planar else 3, idx, lin)
+    return out
+
+
+def selected_plan(robot: SpaceManipulator, S: np.ndarray | None, m: int) -> np.ndarray:
+    """:func:`kernel_plan` for arrays already cut to the task: ``A`` (nb rows, planar ``x, y, wz``), ``J`` (m rows).
+
+    ``S`` is the selector of :func:`linear_selector`, or None for the position rows of
+    one frame (``S = U``, ``m = nl``).
+    """
+    nl = robot.n_base_v - (1 if robot.planar else 3)
+    if S is None:
+        lin = list(range(nl))
+    else:
+        lin = [int(np.argmax(row)) if row.any() else -1 for row in np.asarray(S)]
+    return plan_array(robot, nl, list(range(m)), lin)
+
+
+def plan_array(robot: SpaceManipulator, arow: int, rows: list[int], lin: list[int]) -> np.ndarray:
+    """``[m_T, planar, arow, rows, lin]`` as one float64 array (see :func:`kernel_plan`)."""
+    return np.array([robot.total_mass, float(robot.planar), float(arow), *rows, *lin])
 
 
 def stacked_rows(robot: SpaceManipulator, task: str, n_frames: int) -> slice | list[int]:
