@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib.util
 import re
 import sys
+import warnings
 from pathlib import Path
 
 import chains
@@ -770,3 +771,129 @@ def test_small_inverses_never_overflow():
         inverse_one(np.zeros((3, 3)), q, "A")
     with pytest.raises(SingularConfiguration):
         inverse_one(np.diag([1e300, 1e300, 1e-300]), q, "A")  # relative rank loss at any scale
+
+
+# --------------------------------------------------------------------------- optional numba kernels (_accel)
+
+
+@pytest.fixture
+def pure_path(monkeypatch):
+    """The NumPy reference path: numba disabled through SMM_NO_NUMBA for the test."""
+    from smm_dynamics.jacobians import _accel
+
+    monkeypatch.setenv("SMM_NO_NUMBA", "1")
+    _accel.reset()
+    assert _accel.kernels() is None
+    yield
+    monkeypatch.delenv("SMM_NO_NUMBA")
+    _accel.reset()
+
+
+def _all_paths(robot, Q, task, ee_frame):
+    """GJM and attitude-controlled Jacobian: batch, then each single call with and without data=."""
+    d = robot.create_data()
+    out = {}
+    for name, fn in (("gjm", generalized_jacobian), ("att", attitude_controlled_jacobian)):
+        batch = fn(robot, Q, task=task, ee_frame=ee_frame)
+        singles = np.stack([fn(robot, q, task=task, ee_frame=ee_frame) for q in Q])
+        with_data = np.stack([fn(robot, q, task=task, ee_frame=ee_frame, data=d) for q in Q])
+        np.testing.assert_array_equal(singles, batch)  # single == batch, bit for bit, on either path
+        np.testing.assert_array_equal(with_data, batch)
+        out[name] = batch
+    return out
+
+
+def _crba_gjm(robot, q, task, ee_frame):
+    """Titus 1998, Eq. 122 from the mass matrix: J* = J_m - J_b M_bb^-1 M_bm (plain NumPy, pin.crba)."""
+    M = pin.crba(robot.model, robot.create_data(), q)
+    nb = robot.n_base_v
+    Jb = base_controlled_jacobian(robot, q, task=task, ee_frame=ee_frame)
+    return Jb[:, nb:] - Jb[:, :nb] @ np.linalg.solve(M[:nb, :nb], M[:nb, nb:])
+
+
+@pytest.mark.parametrize("name", ["ur5_on_satellite", "panda_on_satellite", "titus_elbow", "titus_rr", "titus_rrp"])
+def test_numba_and_pure_paths_agree(robots, name, monkeypatch):
+    pytest.importorskip("numba")
+    from smm_dynamics.jacobians import _accel
+
+    monkeypatch.delenv("SMM_NO_NUMBA", raising=False)
+    _accel.reset()
+    assert _accel.kernels() is not None
+    robot = robots[name]
+    Q = random_q(robot, np.random.default_rng(31), 12)
+    frames = (None, [robot.model.frames[robot.ee_frame_id].name, robot.model.frames[2].name])
+    fast = {(t, str(f)): _all_paths(robot, Q, t, f) for t in ("position", "pose") for f in frames}
+    monkeypatch.setenv("SMM_NO_NUMBA", "1")
+    _accel.reset()
+    assert _accel.kernels() is None
+    for t in ("position", "pose"):
+        for f in frames:
+            pure = _all_paths(robot, Q, t, f)
+            got = fast[(t, str(f))]
+            scale = np.abs(pure["gjm"]).max()
+            np.testing.assert_allclose(got["gjm"], pure["gjm"], rtol=0, atol=1e-12 * scale, err_msg=f"{t} {f}")
+            np.testing.assert_array_equal(got["att"], pure["att"])  # the same divisions and subtractions
+            ref = np.stack([_crba_gjm(robot, q, t, f) for q in Q])  # the mass-matrix form of both
+            np.testing.assert_allclose(pure["gjm"], ref, rtol=0, atol=1e-10 * scale, err_msg=f"{t} {f}")
+    _accel.reset()
+
+
+def test_pure_path_with_numba_disabled(robots, pure_path):
+    robot = robots["ur5_on_satellite"]
+    Q = random_q(robot, np.random.default_rng(32), 6)
+    out = _all_paths(robot, Q, "pose", None)
+    ref = np.stack([_crba_gjm(robot, q, "pose", None) for q in Q])
+    np.testing.assert_allclose(out["gjm"], ref, rtol=0, atol=1e-10 * np.abs(ref).max())
+    oracle = NumpyGJM(robot)
+    np.testing.assert_allclose(
+        generalized_jacobian(robot, Q), oracle.gjm_batch(Q), rtol=0, atol=1e-10 * np.abs(ref).max()
+    )
+
+
+def test_declined_configuration_goes_to_the_reference_path(robots):
+    # angular-momentum rows scaled by 1e100: W = A_ww^-1 A_wm is unchanged, but the kernel's products
+    # would overflow, so it declines and the scaled NumPy inverse answers; a singular locked inertia
+    # is named by the NumPy path (SingularConfiguration with the configuration) on either path
+    from smm_dynamics.exceptions import SingularConfiguration
+    from smm_dynamics.jacobians import _batch
+    from smm_dynamics.jacobians._core import generalized_from
+
+    robot = robots["ur5_on_satellite"]
+    Q = random_q(robot, np.random.default_rng(33), 5)
+    A, J6 = _batch.collect_centroidal(robot, Q)
+    J = J6[:, :3]
+    ref = generalized_from(robot, A, J, None, Q, False)
+    big = A.copy()
+    big[:, 3:] *= 1e100
+    np.testing.assert_allclose(generalized_from(robot, big, J, None, Q, False), ref, rtol=0, atol=1e-12)
+    sing = A.copy()
+    sing[2, 3:, 3:6] = 0.0
+    with pytest.raises(SingularConfiguration) as info:
+        generalized_from(robot, sing, J, None, Q, False)
+    np.testing.assert_array_equal(info.value.q, Q[2])
+    assert info.value.sigma_min == 0.0
+
+
+def test_broken_numba_warns_once_and_uses_the_pure_path(robots, monkeypatch):
+    import types
+
+    from smm_dynamics.jacobians import _accel
+
+    robot = robots["titus_rr"]
+    q = random_q(robot, np.random.default_rng(34))
+    monkeypatch.delenv("SMM_NO_NUMBA", raising=False)
+    monkeypatch.setitem(sys.modules, "smm_dynamics.jacobians._accel_kernels", types.ModuleType("broken"))
+    monkeypatch.setattr(smm.jacobians, "_accel_kernels", types.ModuleType("broken"), raising=False)
+    _accel.reset()
+    with pytest.warns(RuntimeWarning, match="numba kernels"):
+        assert _accel.kernels() is None
+    got = generalized_jacobian(robot, q)
+    np.testing.assert_allclose(got, _crba_gjm(robot, q, "position", None), rtol=0, atol=1e-10)
+    monkeypatch.setitem(sys.modules, "smm_dynamics.jacobians._accel_kernels", None)  # not installed: silent
+    monkeypatch.delattr(smm.jacobians, "_accel_kernels")
+    _accel.reset()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert _accel.kernels() is None
+    monkeypatch.undo()
+    _accel.reset()

@@ -82,9 +82,11 @@ def _build() -> SimpleNamespace | None:
     """Import numba and the kernels; None on any failure (the pure path is always there)."""
     try:
         from smm_dynamics.jacobians import _accel_kernels as k
+
+        return SimpleNamespace(gjm=k.gjm, gjm_stack=k.gjm_stack, attitude=k.attitude)
     except ImportError:  # numba (or llvmlite) not installed: the optional accelerator is simply absent
         return None
     except Exception as exc:  # a broken numba / llvmlite install: say so once, then the pure path runs (tested)
-        warnings.warn(f"numba kernels of smm_dynamics.jacobians unavailable ({exc!r}); pure NumPy path", stacklevel=3)
+        msg = f"numba kernels of smm_dynamics.jacobians unavailable ({exc!r}); using the NumPy path"
+        warnings.warn(msg, RuntimeWarning, stacklevel=3)
         return None
-    return SimpleNamespace(gjm=k.gjm, gjm_stack=k.gjm_stack, attitude=k.attitude)
