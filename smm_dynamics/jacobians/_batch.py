@@ -99,7 +99,6 @@ def collect_centroidal(
     data: pin.Data | None = None,
     with_positions: bool = False,
     fids: tuple[int, ...] | None = None,
-    planar_rows: bool = True,
 ) -> tuple[np.ndarray, ...]:
     """Centroidal momentum map and 6-row end-effector Jacobians, stacked, from one kinematic pass each.
 
@@ -118,8 +117,6 @@ def collect_centroidal(
         with_positions: Also return the system CoM and the end-effector frame origin
             (one frame only).
         fids: Frame ids (default: the model's end effector); several stack their rows.
-        planar_rows: For a planar model, keep only the rows ``x, y, wz`` of ``A``
-            (False: all 6 rows, as Pinocchio returns them).
 
     Returns:
         ``(A, J)``: ``A`` (N, nb, nv) maps ``v`` to ``[linear momentum, angular
@@ -137,54 +134,45 @@ def collect_centroidal(
     ccm = pin.computeCentroidalMap
     gfj = pin.getFrameJacobian
     lwa = pin.LOCAL_WORLD_ALIGNED
-    out: list[np.ndarray] = []
-    push = out.append
+    A = np.empty((N, 6, nv))  # Pinocchio's results are written into the stacks (no list of N arrays)
+    J = np.empty((N, 6 * F, nv))
     if with_positions:
         CP = np.empty((N, 2, 3))
-        _collect_with_positions(robot, Q, data, fids[0], out, CP)
+        _collect_with_positions(robot, Q, data, fids[0], A, J, CP)
     elif F == 1:
         fid = fids[0]
-        for qi in Q:
-            push(ccm(model, data, qi))
-            push(gfj(model, data, fid, lwa))
+        for i, qi in enumerate(Q):
+            A[i] = ccm(model, data, qi)
+            J[i] = gfj(model, data, fid, lwa)
     else:
-        for qi in Q:
-            push(ccm(model, data, qi))
-            out.extend(gfj(model, data, f, lwa) for f in fids)
-    if not out:
-        A, J = np.empty((0, 3 if robot.planar and planar_rows else 6, nv)), np.empty((0, 6 * F, nv))
-    else:
-        AJ = np.concatenate(out).reshape(N, 1 + F, 6, nv)  # one copy for the whole stack
-        A, J = AJ[:, 0], AJ[:, 1:].reshape(N, 6 * F, nv)
-        if robot.planar and planar_rows:
-            A = A[:, PLANAR_ROWS]
+        for i, qi in enumerate(Q):
+            A[i] = ccm(model, data, qi)
+            Ji = J[i]
+            for k, f in enumerate(fids):
+                Ji[6 * k : 6 * k + 6] = gfj(model, data, f, lwa)
+    if robot.planar:
+        A = A[:, PLANAR_ROWS]
     if with_positions:
         return A, J, CP[:, 0], CP[:, 1]
     return A, J
 
 
 def _collect_with_positions(
-    robot: SpaceManipulator, Q: np.ndarray, data: pin.Data, fid: int, out: list[np.ndarray], CP: np.ndarray
+    robot: SpaceManipulator, Q: np.ndarray, data: pin.Data, fid: int, A: np.ndarray, J: np.ndarray, CP: np.ndarray
 ) -> None:
     """The loop of :func:`collect_centroidal` that also records the CoM and the frame origin into ``CP`` (N, 2, 3)."""
-    model, ccm, gfj, lwa, push = (
-        robot.model,
-        pin.computeCentroidalMap,
-        pin.getFrameJacobian,
-        pin.LOCAL_WORLD_ALIGNED,
-        out.append,
-    )
+    model, ccm, gfj, lwa = robot.model, pin.computeCentroidalMap, pin.getFrameJacobian, pin.LOCAL_WORLD_ALIGNED
     com, p_ee = _live_views(data, fid)
     if com is not None:  # eigenpy views onto data's own storage: 3 floats copied per configuration
         for i, qi in enumerate(Q):
-            push(ccm(model, data, qi))
-            push(gfj(model, data, fid, lwa))
+            A[i] = ccm(model, data, qi)
+            J[i] = gfj(model, data, fid, lwa)
             CP[i, 0] = com
             CP[i, 1] = p_ee
     else:  # the bindings returned copies: read the fields per configuration
         for i, qi in enumerate(Q):
-            push(ccm(model, data, qi))
-            push(gfj(model, data, fid, lwa))
+            A[i] = ccm(model, data, qi)
+            J[i] = gfj(model, data, fid, lwa)
             CP[i, 0] = data.com[0]
             CP[i, 1] = data.oMf[fid].translation
 
