@@ -16,7 +16,9 @@ against, in the same process,
   ``pin.getFrameJacobian`` (the calls ``generalized_jacobian`` actually makes).
 
 Timings: ``time.perf_counter``, warm-up, median and minimum over repeats (see
-:func:`smm_dynamics.bench.time_call`). Ratios use the medians. Results go to ``--out`` as JSON.
+:func:`smm_dynamics.bench.time_call`). Ratios use the medians. Results go to ``--out`` as JSON,
+with ``"numba"``: the numba version whose kernels ran (``smm_dynamics/jacobians/_accel.py``), or
+None for the NumPy path (numba absent or ``SMM_NO_NUMBA=1``).
 """
 
 from __future__ import annotations
@@ -152,6 +154,17 @@ def bench_model(name: str, *, n: int, repeat: int, seed: int = 0) -> dict[str, A
     }
 
 
+def _accelerator() -> str | None:
+    """The numba version if the compiled kernels ran, else None."""
+    from smm_dynamics.jacobians._accel import kernels
+
+    if kernels() is None:
+        return None
+    import numba
+
+    return numba.__version__
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="N = 500 and 3 repeats")
@@ -163,7 +176,9 @@ def main() -> None:
     n = args.n or (500 if args.quick else 10_000)
     repeat = args.repeat or (3 if args.quick else 7)
     results = [bench_model(m, n=n, repeat=repeat) for m in args.models]
-    write_json(args.out, {"benchmark": "gjm", "machine": machine_info(), "results": results})
+    accel = _accelerator()
+    write_json(args.out, {"benchmark": "gjm", "machine": machine_info(), "numba": accel, "results": results})
+    print(f"post-Pinocchio algebra: {'numba ' + accel if accel else 'NumPy'}")
     for r in results:
         b, s, t = r["ratios_batched"], r["ratios_single"], r["batched"]
         print(

@@ -36,7 +36,7 @@ from __future__ import annotations
 import os
 import threading
 import warnings
-from types import SimpleNamespace
+from types import ModuleType, SimpleNamespace
 from typing import Any
 
 __all__ = ["disabled", "kernels", "reset"]
@@ -83,6 +83,7 @@ def _build() -> SimpleNamespace | None:
     try:
         from smm_dynamics.jacobians import _accel_kernels as k
 
+        _warm_up(k)  # compile (or load from the cache) now: a cache or compiler error surfaces here
         return SimpleNamespace(gjm=k.gjm, gjm_stack=k.gjm_stack, attitude=k.attitude)
     except ImportError:  # numba (or llvmlite) not installed: the optional accelerator is simply absent
         return None
@@ -90,3 +91,20 @@ def _build() -> SimpleNamespace | None:
         msg = f"numba kernels of smm_dynamics.jacobians unavailable ({exc!r}); using the NumPy path"
         warnings.warn(msg, RuntimeWarning, stacklevel=3)
         return None
+
+
+def _warm_up(k: ModuleType) -> None:
+    """Call every kernel once on a unit locked inertia, with the array types the Jacobians pass.
+
+    Every caller passes C-contiguous float64 arrays (Pinocchio's results; stacks made
+    contiguous first), so each kernel has one compiled signature.
+    """
+    import numpy as np
+
+    A = np.zeros((6, 7))
+    A[3:, 3:6] = np.eye(3)
+    J = np.zeros((6, 7))
+    meta = np.array([1.0, 0.0, 3.0, 0.0, 1.0, 2.0, 0.0, 1.0, 2.0])
+    k.gjm(A, J, meta)
+    k.attitude(A, J, meta)
+    k.gjm_stack(np.stack([A, A]), np.stack([J, J]), meta)

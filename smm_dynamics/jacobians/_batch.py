@@ -232,6 +232,10 @@ def chunked(
     return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
 
+#: The two Pinocchio calls of every Jacobian (module constants: one look-up less per single call).
+_CCM, _GFJ, _LWA = pin.computeCentroidalMap, pin.getFrameJacobian, pin.LOCAL_WORLD_ALIGNED
+
+
 def single(
     robot: SpaceManipulator,
     q: Any,
@@ -250,19 +254,23 @@ def single(
     lay = w.scratch.get((task, ee_frame)) if ee_frame is None or type(ee_frame) is str else None
     fids, rows, E, meta = layout(robot, task, ee_frame) if lay is None else lay
     q = check_q(robot, q)
-    d = w.data if data is None else buffer(robot, data)
-    model = robot.model
-    A = pin.computeCentroidalMap(model, d, q)
-    if len(fids) == 1:
-        J6 = pin.getFrameJacobian(model, d, fids[0], pin.LOCAL_WORLD_ALIGNED)
+    if data is None:
+        d = w.data
+    elif data is w.data or w.known.get(id(data)) is data:  # buffer(robot, data) without a second work() look-up
+        d = data
     else:
-        J6 = np.concatenate([pin.getFrameJacobian(model, d, f, pin.LOCAL_WORLD_ALIGNED) for f in fids])
-    if kernel is not None:
-        K = kernels()
-        if K is not None:
-            out = K.gjm(A, J6, meta) if kernel == "gjm" else K.attitude(A, J6, meta)
-            if out.shape[0]:
-                return out
+        d = buffer(robot, data)
+    model = robot.model
+    A = _CCM(model, d, q)
+    if len(fids) == 1:
+        J6 = _GFJ(model, d, fids[0], _LWA)
+    else:
+        J6 = np.concatenate([_GFJ(model, d, f, _LWA) for f in fids])
+    K = kernels() if kernel is not None else None
+    if K is not None:
+        out = K.gjm(A, J6, meta) if kernel == "gjm" else K.attitude(A, J6, meta)
+        if out.shape[0]:
+            return out
     return fn(robot, A[PLANAR_ROWS] if robot.planar else A, J6[rows], E, q, True)
 
 

@@ -32,7 +32,7 @@ import pinocchio as pin
 from smm_dynamics._checks import check_stack
 from smm_dynamics._work import buffer
 from smm_dynamics.jacobians._accel import kernels
-from smm_dynamics.jacobians._batch import CHUNK, chunked, chunked_with_positions, finish
+from smm_dynamics.jacobians._batch import CHUNK, chunked, chunked_with_positions, finish, single
 from smm_dynamics.jacobians._frames import TASKS, Frames, frame_ids, selected_plan, stacked_rows, task_rows
 from smm_dynamics.jacobians._inverse import inverse_one, inverse_small
 from smm_dynamics.model.space_manipulator import SpaceManipulator, as_robot
@@ -90,6 +90,8 @@ def generalized_jacobian(
     """
     if type(robot) is not SpaceManipulator:
         robot = as_robot(robot, "smm.generalized_jacobian")
+    if type(q) is np.ndarray and q.ndim == 1:  # one configuration: straight to the single path
+        return single(robot, q, task, data, generalized_from, ee_frame, "gjm")
     return chunked(robot, q, task, data, generalized_from, ee_frame, "gjm")
 
 
@@ -162,7 +164,8 @@ def generalized_from(
     nl = nb - k
     K = kernels()
     if K is not None:  # the compiled closed form; a declined configuration is named or scaled below
-        out, bad = K.gjm_stack(A, J, selected_plan(robot, None if J.shape[1] == nl else S, J.shape[1]))
+        plan = selected_plan(robot, None if J.shape[1] == nl else S, J.shape[1])
+        out, bad = K.gjm_stack(np.ascontiguousarray(A), np.ascontiguousarray(J), plan)  # one compiled layout
         if bad < 0:
             return out
     L = (A[:, :nl, nl:] if J.shape[1] == nl else S @ A[:, :nl, nl:]) / mT  # position of one frame: S = U
@@ -205,6 +208,8 @@ def attitude_controlled_jacobian(
     """
     if type(robot) is not SpaceManipulator:
         robot = as_robot(robot, "smm.attitude_controlled_jacobian")
+    if type(q) is np.ndarray and q.ndim == 1:
+        return single(robot, q, task, data, attitude_controlled_from, ee_frame, "attitude")
     return chunked(robot, q, task, data, attitude_controlled_from, ee_frame, "attitude")
 
 
