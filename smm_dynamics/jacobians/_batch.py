@@ -6,11 +6,11 @@ Jacobians) and the chunked single/batch dispatcher. Argument checks live in
 :mod:`._args`, frames and task rows in :mod:`._frames`, the small inverses in
 :mod:`._inverse` (re-exported here).
 
-Batch path: Pinocchio is called per configuration and its results are stacked;
-all linear algebra then runs once on the stack (leading N axis). Single path: the
-same closed forms on 2-D arrays (a handful of NumPy calls, no Python loops), with
-this thread's work buffer (:mod:`smm_dynamics._work`).
-
+Batch path: Pinocchio is called per configuration and its results are written into
+preallocated stacks; all linear algebra then runs once on the stack (leading N axis).
+Single path (:func:`single`): the same closed forms on 2-D arrays (a handful of NumPy
+calls, no Python loops), with this thread's work buffer (:mod:`smm_dynamics._work`).
+Both use the optional compiled kernels of :mod:`._accel` when numba is available.
 """
 
 from __future__ import annotations
