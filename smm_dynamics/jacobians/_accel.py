@@ -23,12 +23,14 @@ array ``meta`` says which rows to read (:func:`._frames.kernel_plan`,
 row of ``A`` (linear momentum) it subtracts, or -1 for an angular row (the
 selector ``S`` of :func:`._frames.linear_selector`).
 
-Compilation: ``cache=True`` (numba's on-disk cache next to this file, or its
-user-wide cache directory). The first use in a process costs the import of
-numba (about 0.3 s) and, with an empty cache, the compilation of the kernels
-(about 2 s per kernel and argument layout, once per machine); both are
-measured in ``docs/jacobians.md``. If numba is missing, disabled or fails to
-compile, :func:`kernels` returns None and the pure path runs.
+Compilation: ``cache=True`` (numba's on-disk cache next to
+:mod:`._accel_kernels`, or its user-wide cache directory); :func:`kernels` calls each
+kernel once (:func:`_warm_up`), so compilation or cache loading happens there, once
+per process: importing numba and loading the cached kernels took 2-5 s on the
+loaded 2-core test machine, a compilation with an empty cache about 5 s more
+(``docs/jacobians.md``). If numba is missing, disabled or fails to compile,
+:func:`kernels` returns None (with one ``RuntimeWarning`` if it is installed but
+broken) and the pure path runs.
 """
 
 from __future__ import annotations
