@@ -24,7 +24,8 @@ jit = numba.njit(cache=True, nogil=True)
 def gjm_into(A: np.ndarray, J: np.ndarray, meta: np.ndarray, out: np.ndarray) -> bool:
     """One GJM into ``out`` (m, n_arm); False if the locked inertia fails the fast-path test.
 
-    No temporaries: the inverse is nine scalars, ``W`` is formed column by column.
+    No temporaries: the inverse is nine scalars, ``W`` is formed column by column within each row
+    (rows outer, so that the divisions of ``L_w`` by ``m_T`` happen once per row).
     """
     if meta[1] != 0.0:
         return _planar_into(A, J, meta, out)
@@ -40,19 +41,19 @@ def gjm_into(A: np.ndarray, J: np.ndarray, meta: np.ndarray, out: np.ndarray) ->
     i00, i01, i02 = k0 / det, (c * h - b * i) / det, (b * f - c * e) / det
     i10, i11, i12 = k1 / det, (a * i - c * g) / det, (c * d - a * f) / det
     i20, i21, i22 = k2 / det, (b * g - a * h) / det, (a * e - b * d) / det
-    for j in range(A.shape[1] - 6):
-        x0, x1, x2 = A[o, 6 + j], A[o + 1, 6 + j], A[o + 2, 6 + j]
-        w0 = i00 * x0 + i01 * x1 + i02 * x2  # W = A_ww^-1 A_wm, column j
-        w1 = i10 * x0 + i11 * x1 + i12 * x2
-        w2 = i20 * x0 + i21 * x1 + i22 * x2
-        for r in range(m):
-            jr, lr = int(meta[3 + r]), int(meta[3 + m + r])
-            if lr >= 0:
-                cw = (J[jr, 3] - A[lr, 3] / mT) * w0 + (J[jr, 4] - A[lr, 4] / mT) * w1
-                cw += (J[jr, 5] - A[lr, 5] / mT) * w2
-                out[r, j] = (J[jr, 6 + j] - cw) - A[lr, 6 + j] / mT
-            else:
-                out[r, j] = J[jr, 6 + j] - (J[jr, 3] * w0 + J[jr, 4] * w1 + J[jr, 5] * w2)
+    for r in range(m):  # rows outer: the three divisions of L_w once per row, not per column
+        jr, lr = int(meta[3 + r]), int(meta[3 + m + r])
+        if lr >= 0:
+            c0, c1, c2 = J[jr, 3] - A[lr, 3] / mT, J[jr, 4] - A[lr, 4] / mT, J[jr, 5] - A[lr, 5] / mT
+        else:
+            c0, c1, c2 = J[jr, 3], J[jr, 4], J[jr, 5]
+        for j in range(A.shape[1] - 6):
+            x0, x1, x2 = A[o, 6 + j], A[o + 1, 6 + j], A[o + 2, 6 + j]
+            w0 = i00 * x0 + i01 * x1 + i02 * x2  # W = A_ww^-1 A_wm, column j
+            w1 = i10 * x0 + i11 * x1 + i12 * x2
+            w2 = i20 * x0 + i21 * x1 + i22 * x2
+            y = J[jr, 6 + j] - (c0 * w0 + c1 * w1 + c2 * w2)
+            out[r, j] = y - A[lr, 6 + j] / mT if lr >= 0 else y
     return True
 
 
@@ -64,14 +65,12 @@ def _planar_into(A: np.ndarray, J: np.ndarray, meta: np.ndarray, out: np.ndarray
     if not (a != 0.0 and 1e-90 < abs(a) < 1e90):  # the 1x1 case of _inverse.inverse_one, unscaled
         return False
     inv = 1.0 / a
-    for j in range(A.shape[1] - 3):
-        w = inv * A[o, 3 + j]
-        for r in range(m):
-            jr, lr = int(meta[3 + r]), int(meta[3 + m + r])
-            if lr >= 0:
-                out[r, j] = (J[jr, 3 + j] - (J[jr, 2] - A[lr, 2] / mT) * w) - A[lr, 3 + j] / mT
-            else:
-                out[r, j] = J[jr, 3 + j] - J[jr, 2] * w
+    for r in range(m):
+        jr, lr = int(meta[3 + r]), int(meta[3 + m + r])
+        c = J[jr, 2] - A[lr, 2] / mT if lr >= 0 else J[jr, 2]
+        for j in range(A.shape[1] - 3):
+            y = J[jr, 3 + j] - c * (inv * A[o, 3 + j])
+            out[r, j] = y - A[lr, 3 + j] / mT if lr >= 0 else y
     return True
 
 
