@@ -6,11 +6,11 @@ Jacobians) and the chunked single/batch dispatcher. Argument checks live in
 :mod:`._args`, frames and task rows in :mod:`._frames`, the small inverses in
 :mod:`._inverse` (re-exported here).
 
-Batch path: Pinocchio is called per configuration and its results are stacked;
-all linear algebra then runs once on the stack (leading N axis). Single path: the
-same closed forms on 2-D arrays (a handful of NumPy calls, no Python loops), with
-this thread's work buffer (:mod:`smm_dynamics._work`).
-
+Batch path: Pinocchio is called per configuration and its results are written into
+preallocated stacks; all linear algebra then runs once on the stack (leading N axis).
+Single path (:func:`single`): the same closed forms on 2-D arrays (a handful of NumPy
+calls, no Python loops), with this thread's work buffer (:mod:`smm_dynamics._work`).
+Both use the optional compiled kernels of :mod:`._accel` when numba is available.
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ import pinocchio as pin
 from smm_dynamics._checks import check_batch_size, check_q, check_stack, is_batch
 from smm_dynamics._work import buffer, work
 from smm_dynamics.exceptions import InvalidParameter
+from smm_dynamics.jacobians._accel import kernels
 from smm_dynamics.jacobians._frames import (
     PLANAR_ROWS,
     TASKS,
@@ -54,6 +55,7 @@ __all__ = [
     "inverse_small",
     "linear_selector",
     "select_rows",
+    "single",
     "solve_batched",
     "stacked_rows",
     "task_layout",
@@ -132,54 +134,45 @@ def collect_centroidal(
     ccm = pin.computeCentroidalMap
     gfj = pin.getFrameJacobian
     lwa = pin.LOCAL_WORLD_ALIGNED
-    out: list[np.ndarray] = []
-    push = out.append
+    A = np.empty((N, 6, nv))  # Pinocchio's results are written into the stacks (no list of N arrays)
+    J = np.empty((N, 6 * F, nv))
     if with_positions:
         CP = np.empty((N, 2, 3))
-        _collect_with_positions(robot, Q, data, fids[0], out, CP)
+        _collect_with_positions(robot, Q, data, fids[0], A, J, CP)
     elif F == 1:
         fid = fids[0]
-        for qi in Q:
-            push(ccm(model, data, qi))
-            push(gfj(model, data, fid, lwa))
+        for i, qi in enumerate(Q):
+            A[i] = ccm(model, data, qi)
+            J[i] = gfj(model, data, fid, lwa)
     else:
-        for qi in Q:
-            push(ccm(model, data, qi))
-            out.extend(gfj(model, data, f, lwa) for f in fids)
-    if not out:
-        A, J = np.empty((0, 3 if robot.planar else 6, nv)), np.empty((0, 6 * F, nv))
-    else:
-        AJ = np.concatenate(out).reshape(N, 1 + F, 6, nv)  # one copy for the whole stack
-        A, J = AJ[:, 0], AJ[:, 1:].reshape(N, 6 * F, nv)
-        if robot.planar:
-            A = A[:, [0, 1, 5]]
+        for i, qi in enumerate(Q):
+            A[i] = ccm(model, data, qi)
+            Ji = J[i]
+            for k, f in enumerate(fids):
+                Ji[6 * k : 6 * k + 6] = gfj(model, data, f, lwa)
+    if robot.planar:
+        A = A[:, PLANAR_ROWS]
     if with_positions:
         return A, J, CP[:, 0], CP[:, 1]
     return A, J
 
 
 def _collect_with_positions(
-    robot: SpaceManipulator, Q: np.ndarray, data: pin.Data, fid: int, out: list[np.ndarray], CP: np.ndarray
+    robot: SpaceManipulator, Q: np.ndarray, data: pin.Data, fid: int, A: np.ndarray, J: np.ndarray, CP: np.ndarray
 ) -> None:
     """The loop of :func:`collect_centroidal` that also records the CoM and the frame origin into ``CP`` (N, 2, 3)."""
-    model, ccm, gfj, lwa, push = (
-        robot.model,
-        pin.computeCentroidalMap,
-        pin.getFrameJacobian,
-        pin.LOCAL_WORLD_ALIGNED,
-        out.append,
-    )
+    model, ccm, gfj, lwa = robot.model, pin.computeCentroidalMap, pin.getFrameJacobian, pin.LOCAL_WORLD_ALIGNED
     com, p_ee = _live_views(data, fid)
     if com is not None:  # eigenpy views onto data's own storage: 3 floats copied per configuration
         for i, qi in enumerate(Q):
-            push(ccm(model, data, qi))
-            push(gfj(model, data, fid, lwa))
+            A[i] = ccm(model, data, qi)
+            J[i] = gfj(model, data, fid, lwa)
             CP[i, 0] = com
             CP[i, 1] = p_ee
     else:  # the bindings returned copies: read the fields per configuration
         for i, qi in enumerate(Q):
-            push(ccm(model, data, qi))
-            push(gfj(model, data, fid, lwa))
+            A[i] = ccm(model, data, qi)
+            J[i] = gfj(model, data, fid, lwa)
             CP[i, 0] = data.com[0]
             CP[i, 1] = data.oMf[fid].translation
 
@@ -209,31 +202,76 @@ JacobianFrom = Callable[..., np.ndarray]
 
 
 def chunked(
-    robot: SpaceManipulator, q: Any, task: str, data: pin.Data | None, fn: JacobianFrom, ee_frame: Frames = None
+    robot: SpaceManipulator,
+    q: Any,
+    task: str,
+    data: pin.Data | None,
+    fn: JacobianFrom,
+    ee_frame: Frames = None,
+    kernel: str | None = None,
 ) -> np.ndarray:
-    """Apply ``fn`` to one configuration, or chunk by chunk to a stack."""
-    fids, rows, E = layout(robot, task, ee_frame)
+    """Apply ``fn`` to one configuration (:func:`single`), or chunk by chunk to a stack.
+
+    ``kernel``: name of the compiled equivalent of ``fn`` in :func:`._accel.kernels`
+    (``"gjm"`` or ``"attitude"``) for a single configuration, used when numba is
+    available; a configuration the kernel declines (locked inertia outside its
+    fast-path test) goes to ``fn``. On a stack ``fn`` runs per chunk (and uses the
+    kernels itself where it has them, :func:`._core.generalized_from`).
+    """
     if (type(q) is np.ndarray and q.ndim == 1) or not is_batch(robot, q):
-        q = check_q(robot, q)
-        d = work(robot).data if data is None else buffer(robot, data)
-        model = robot.model
-        A = pin.computeCentroidalMap(model, d, q)
-        if len(fids) == 1:
-            J = pin.getFrameJacobian(model, d, fids[0], pin.LOCAL_WORLD_ALIGNED)[rows]
-        else:
-            J = np.concatenate([pin.getFrameJacobian(model, d, f, pin.LOCAL_WORLD_ALIGNED) for f in fids])[rows]
-        if robot.planar:
-            A = A[PLANAR_ROWS]
-        return fn(robot, A, J, E, q, True)
+        return single(robot, q, task, data, fn, ee_frame, kernel)
+    fids, rows, E, _ = layout(robot, task, ee_frame)
     Q, _ = check_stack(robot, q, budget=("Jacobian batch", 16 * E.shape[0] * robot.nv))  # result + temporaries
     if Q.shape[0] == 0:
-        return np.empty((0, *chunked(robot, robot.neutral(), task, data, fn, ee_frame).shape))
+        return np.empty((0, *single(robot, robot.neutral(), task, data, fn, ee_frame, None).shape))
     parts = []
     for s in range(0, Q.shape[0], CHUNK):
         Qc = Q[s : s + CHUNK]
         A, J6 = collect_centroidal(robot, Qc, data=data, fids=fids)
         parts.append(fn(robot, A, J6[:, rows], E, Qc, False))
     return parts[0] if len(parts) == 1 else np.concatenate(parts)
+
+
+#: The two Pinocchio calls of every Jacobian (module constants: one look-up less per single call).
+_CCM, _GFJ, _LWA = pin.computeCentroidalMap, pin.getFrameJacobian, pin.LOCAL_WORLD_ALIGNED
+
+
+def single(
+    robot: SpaceManipulator,
+    q: Any,
+    task: str,
+    data: pin.Data | None,
+    fn: JacobianFrom,
+    ee_frame: Frames = None,
+    kernel: str | None = None,
+) -> np.ndarray:
+    """``fn`` (or its compiled ``kernel``) on one configuration: the two Pinocchio calls, then the closed form.
+
+    The layout look-up, the check of ``q`` and of ``data`` and the two Pinocchio calls are
+    the same as for a stack; the task and frame are checked before ``q`` (as for a stack).
+    """
+    w = work(robot)
+    lay = w.scratch.get((task, ee_frame)) if ee_frame is None or type(ee_frame) is str else None
+    fids, rows, E, meta = layout(robot, task, ee_frame) if lay is None else lay
+    q = check_q(robot, q)
+    if data is None:
+        d = w.data
+    elif data is w.data or w.known.get(id(data)) is data:  # buffer(robot, data) without a second work() look-up
+        d = data
+    else:
+        d = buffer(robot, data)
+    model = robot.model
+    A = _CCM(model, d, q)
+    if len(fids) == 1:
+        J6 = _GFJ(model, d, fids[0], _LWA)
+    else:
+        J6 = np.concatenate([_GFJ(model, d, f, _LWA) for f in fids])
+    K = kernels() if kernel is not None else None
+    if K is not None:
+        out = K.gjm(A, J6, meta) if kernel == "gjm" else K.attitude(A, J6, meta)
+        if out.shape[0]:
+            return out
+    return fn(robot, A[PLANAR_ROWS] if robot.planar else A, J6[rows], E, q, True)
 
 
 def chunked_with_positions(
