@@ -18,7 +18,8 @@ against, in the same process,
 Timings: ``time.perf_counter``, warm-up, median and minimum over repeats (see
 :func:`smm_dynamics.bench.time_call`). Ratios use the medians. Results go to ``--out`` as JSON,
 with ``"numba"``: the numba version whose kernels ran (``smm_dynamics/jacobians/_accel.py``), or
-None for the NumPy path (numba absent or ``SMM_NO_NUMBA=1``).
+None for the NumPy path (numba absent or ``SMM_NUMBA=0``). The script sets
+``SMM_NUMBA=1`` (the opt-in accelerator) unless the environment sets it already.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import json
+import os
 import statistics
 import sys
 import time
@@ -39,6 +41,9 @@ import smm_dynamics as smm
 from smm_dynamics._io import write_json
 from smm_dynamics.bench import machine_info, time_call
 from smm_dynamics.jacobians import generalized_jacobian
+
+# the opt-in numba accelerator of the Jacobians (docs/jacobians.md); SMM_NUMBA=0 measures the default path
+os.environ.setdefault("SMM_NUMBA", "1")
 
 MODELS = ("titus_rr", "ur5_on_satellite", "panda_on_satellite")
 

@@ -778,14 +778,13 @@ def test_small_inverses_never_overflow():
 
 @pytest.fixture
 def pure_path(monkeypatch):
-    """The NumPy reference path: numba disabled through SMM_NO_NUMBA for the test."""
+    """The NumPy reference path (the default: SMM_NUMBA unset)."""
     from smm_dynamics.jacobians import _accel
 
-    monkeypatch.setenv("SMM_NO_NUMBA", "1")
+    monkeypatch.delenv("SMM_NUMBA", raising=False)
     _accel.reset()
     assert _accel.kernels() is None
     yield
-    monkeypatch.delenv("SMM_NO_NUMBA")
     _accel.reset()
 
 
@@ -816,14 +815,14 @@ def test_numba_and_pure_paths_agree(robots, name, monkeypatch):
     pytest.importorskip("numba")
     from smm_dynamics.jacobians import _accel
 
-    monkeypatch.delenv("SMM_NO_NUMBA", raising=False)
+    monkeypatch.setenv("SMM_NUMBA", "1")
     _accel.reset()
     assert _accel.kernels() is not None
     robot = robots[name]
     Q = random_q(robot, np.random.default_rng(31), 12)
     frames = (None, [robot.model.frames[robot.ee_frame_id].name, robot.model.frames[2].name])
     fast = {(t, str(f)): _all_paths(robot, Q, t, f) for t in ("position", "pose") for f in frames}
-    monkeypatch.setenv("SMM_NO_NUMBA", "1")
+    monkeypatch.delenv("SMM_NUMBA")
     _accel.reset()
     assert _accel.kernels() is None
     for t in ("position", "pose"):
@@ -881,7 +880,7 @@ def test_broken_numba_warns_once_and_uses_the_pure_path(robots, monkeypatch):
 
     robot = robots["titus_rr"]
     q = random_q(robot, np.random.default_rng(34))
-    monkeypatch.delenv("SMM_NO_NUMBA", raising=False)
+    monkeypatch.setenv("SMM_NUMBA", "1")
     monkeypatch.setitem(sys.modules, "smm_dynamics.jacobians._accel_kernels", types.ModuleType("broken"))
     monkeypatch.setattr(smm.jacobians, "_accel_kernels", types.ModuleType("broken"), raising=False)
     _accel.reset()

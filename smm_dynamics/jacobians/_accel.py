@@ -1,8 +1,12 @@
 """Optional numba kernels for the algebra the momentum-constrained Jacobians do after Pinocchio (private).
 
-The pure NumPy closed forms of :mod:`._core` are the reference. When numba
-imports and the environment variable ``SMM_NO_NUMBA`` is unset (or empty or ``0``),
-:func:`kernels` returns compiled versions of the same formulas:
+The pure NumPy closed forms of :mod:`._core` are the reference and the default. The
+accelerator is opt-in: when the environment variable ``SMM_NUMBA`` is set (to anything
+but ``""`` or ``"0"``) and numba imports, :func:`kernels` returns compiled versions of
+the same formulas. It is opt-in because its first use costs every process 0.6-1.3 s
+(importing numba, loading the cached kernels) against about 8 µs saved per single
+call: it pays off beyond roughly 10^5 single calls in one process, not for a command
+line run, a sweep worker or a short script.
 
 * the same 3x3 adjugate-over-determinant inverse as :func:`._inverse.inverse_one`, with
   the same acceptance test (``det^2 > 1e-28 prod |r_i|^2`` and no overflow); a
@@ -49,8 +53,8 @@ _lock = threading.Lock()
 
 
 def disabled() -> bool:
-    """True if ``SMM_NO_NUMBA`` is set to anything but ``""`` or ``"0"``."""
-    return os.environ.get("SMM_NO_NUMBA", "") not in ("", "0")
+    """True unless ``SMM_NUMBA`` is set to anything but ``""`` or ``"0"`` (the accelerator is opt-in)."""
+    return os.environ.get("SMM_NUMBA", "") in ("", "0")
 
 
 def kernels() -> SimpleNamespace | None:
@@ -74,7 +78,7 @@ def kernels() -> SimpleNamespace | None:
 
 
 def reset() -> None:
-    """Forget the kernels so that the next :func:`kernels` call re-reads ``SMM_NO_NUMBA`` (tests)."""
+    """Forget the kernels so that the next :func:`kernels` call re-reads ``SMM_NUMBA`` (tests)."""
     global _state
     with _lock:
         _state = _UNSET
