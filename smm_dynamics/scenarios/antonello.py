@@ -148,7 +148,8 @@ def inverse_kinematics(
         data: Optional work buffer of ``robot.model`` (one is created otherwise).
 
     Returns:
-        The configuration (nq,).
+        The configuration (nq,); ``data`` then holds its placements and joint Jacobians
+        (``pin.computeJointJacobians``), so ``pin.getFrameJacobian`` needs no further pass.
 
     Raises:
         SMMError: no convergence in 100 iterations.
@@ -157,14 +158,14 @@ def inverse_kinematics(
     data = robot.create_data() if data is None else data
     q = q.copy()
     for _ in range(100):
-        pin.framesForwardKinematics(model, data, q)
-        M = data.oMf[fid]
+        pin.computeJointJacobians(model, data, q)  # one pass: placements and joint Jacobians
+        M = pin.updateFramePlacement(model, data, fid)
         err = position - M.translation
         if rotation is not None:
             err = np.concatenate([err, pin.log3(rotation @ M.rotation.T)])
-        if np.linalg.norm(err) < tol:
+        if math.sqrt(float(err @ err)) < tol:
             return q
-        J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)[: err.size, 6:]
+        J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[: err.size, 6:]
         if J.shape[0] == J.shape[1] and abs(np.linalg.det(J)) > 1e-9:  # pose IK: a square Newton step
             dth = np.linalg.solve(J, err)
         else:
@@ -209,7 +210,7 @@ def online_reference(
     qd[7:] = seed
     qd = inverse_kinematics(robot, qd, x_d, R_d, tol=1e-10, data=data)
     model, fid = robot.model, robot.ee_frame_id
-    J = pin.computeFrameJacobian(model, data, qd, fid, pin.LOCAL_WORLD_ALIGNED)
+    J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)  # at qd, left in data by the IK
     Jb, Jm = J[:, :6], J[:, 6:]
     thd = np.linalg.solve(Jm, np.concatenate([xd_d, np.zeros(3)]) - Jb @ v[:6])
     vd = np.concatenate([v[:6], thd])
@@ -219,9 +220,14 @@ def online_reference(
     return qd[7:], thd, thdd
 
 
-def _reference(robot: Any, q0: np.ndarray, p: dict[str, Any]) -> tuple[CubicSpline, np.ndarray, np.ndarray]:
-    """Cubic spline of the offline ``theta_d(t)`` (nominal base), the start configuration, the EE orientation."""
+def _reference(robot: Any, q0: np.ndarray, p: dict[str, Any]) -> tuple[CubicSpline | None, np.ndarray, np.ndarray]:
+    """Cubic spline of the offline ``theta_d(t)`` (nominal base), the start configuration, the EE orientation.
+
+    With ``p["ik"] == "online"`` the spline is not needed (``None``): only the first curve point is solved.
+    """
     grid = np.arange(0.0, float(p["duration"]) + 0.04 + 1e-9, 0.02)
+    if p["ik"] == "online":
+        grid = grid[:1]
     pos, _, _ = lemniscate(grid, p)
     q = inverse_kinematics(robot, q0, pos[0], None)  # from Antonello et al.'s theta0: same elbow branch
     data = robot.create_data()
@@ -231,7 +237,7 @@ def _reference(robot: Any, q0: np.ndarray, p: dict[str, Any]) -> tuple[CubicSpli
     for x in pos:
         q = inverse_kinematics(robot, q, x, R0)
         thetas.append(q[7:].copy())
-    spline = CubicSpline(grid, np.array(thetas), axis=0)
+    spline = CubicSpline(grid, np.array(thetas), axis=0) if grid.size > 1 else None
     start = q0.copy()
     if p["start_on_curve"]:
         start[7:] = thetas[0]
@@ -307,14 +313,14 @@ class _Lemniscate:
     """
 
     def __init__(
-        self, robot: SpaceManipulator, plant: SMMPlant, ref: tuple[CubicSpline, np.ndarray], q0: np.ndarray, p: dict
+        self, robot: SpaceManipulator, plant: SMMPlant, ref: tuple[CubicSpline | None, np.ndarray], q0: np.ndarray, p: dict
     ) -> None:
         mode = str(p["mode"])
         self.robot, self.plant, self.dt = robot, plant, float(p["dt"])
         grid = np.arange(round(float(p["duration"]) / self.dt) + 1) * self.dt  # the control instants
         spline, self.R0 = ref
-        self.ref = (spline(grid), spline(grid, 1), spline(grid, 2))
         self.online = p["ik"] == "online"
+        self.ref = None if spline is None else (spline(grid), spline(grid, 1), spline(grid, 2))
         self.curve = lemniscate(grid, p)
         self.seed, self.a_base, self.ik_data = q0[7:].copy(), np.zeros(6), robot.create_data()
         self.wheels = mode in ("vscmg", "cmg", "rw", "vscmg-thrusters")
