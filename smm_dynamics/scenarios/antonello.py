@@ -313,7 +313,12 @@ class _Lemniscate:
     """
 
     def __init__(
-        self, robot: SpaceManipulator, plant: SMMPlant, ref: tuple[CubicSpline | None, np.ndarray], q0: np.ndarray, p: dict
+        self,
+        robot: SpaceManipulator,
+        plant: SMMPlant,
+        ref: tuple[CubicSpline | None, np.ndarray],
+        q0: np.ndarray,
+        p: dict,
     ) -> None:
         mode = str(p["mode"])
         self.robot, self.plant, self.dt = robot, plant, float(p["dt"])
