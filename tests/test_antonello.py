@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -369,3 +370,43 @@ def test_device_plots(runs: dict[str, scenarios.Result], tmp_path) -> None:
         assert int.from_bytes(data[16:20], "big") > 500  # width [px]
     with pytest.raises(InvalidParameter):
         plot_devices(scenarios.Result(np.zeros(2), {}, kind="cmg_satellite"), tmp_path / "x")
+
+
+def test_station_keeping_limit_cycle_appears_with_delays_and_matches_the_closed_form() -> None:
+    """Delayed Schmitt trigger on the SMM's principal axes: a limit cycle per axis, as the rigid-axis closed form."""
+    from smm_dynamics.actuators import rigid_axis_limit_cycle
+
+    r = scenarios.run("antonello2019-station-keeping")
+    m = r.metrics
+    p = r.parameters["scenario"]
+    for i in range(3):  # the closed form from the measured alpha_i = U_i / J_i
+        c = rigid_axis_limit_cycle(m["alpha_rad_s2"][i], p["lead"], p["on_threshold"], p["off_threshold"],
+                                   p["on_delay"], p["off_delay"])  # fmt: skip
+        assert c is not None and abs(1e3 * c.amplitude - m["closed_amplitude_mrad"][i]) < 1e-9
+        assert m["firings_last_10s"][i] >= 2  # still cycling at the end
+    # the two slow axes (alpha dt / omega_1 < 2 %): amplitude and period within 3 %
+    for i in (1, 2):
+        assert abs(m["amplitude_mrad"][i] / m["closed_amplitude_mrad"][i] - 1) < 0.03
+        assert abs(m["period_s"][i] / m["closed_period_s"][i] - 1) < 0.03
+    # the fast axis: the 5 ms sampling moves each switching by up to one step (alpha dt / omega_1 ~ 0.2)
+    assert abs(m["period_s"][0] / m["closed_period_s"][0] - 1) < 0.12
+    assert 1.0 < m["amplitude_mrad"][0] / m["closed_amplitude_mrad"][0] < 1.5
+    # couples are force-free: linear momentum constant, the centre of mass moves uniformly
+    assert m["com_deviation_m"] < 1e-9 and m["linear_momentum_drift_Ns"] < 1e-9
+    assert m["joint_error_max_rad"] < 1e-5  # the arm is held (one rigid body)
+
+
+def test_station_keeping_without_delays_or_hysteresis_has_no_cycle() -> None:
+    r = scenarios.run("antonello2019-station-keeping", on_delay=0.0, off_delay=0.0, off_threshold=0.01)
+    m = r.metrics
+    assert m["firings_last_10s"] == [0, 0, 0]
+    late = r.t >= r.t[-1] - 10.0
+    assert np.abs(r["attitude_error"][late]).max() <= 0.01 + 1e-9  # at rest inside the dead zone
+    assert np.all(np.isnan(m["closed_amplitude_mrad"]))
+
+
+def test_station_keeping_figures(tmp_path: Path) -> None:
+    r = scenarios.run("antonello2019-station-keeping", duration=3.0)
+    paths = r.plot(tmp_path)
+    assert sorted(p.name for p in paths) == ["limit_cycle.png", "thrusters.png"]
+    assert all(p.stat().st_size > 1000 for p in paths)

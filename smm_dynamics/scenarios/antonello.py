@@ -490,16 +490,20 @@ def _metrics(r: Result, omega: float) -> dict[str, Any]:
 
 
 def scenarios() -> list[Any]:
-    """The registry entries of this paper: one per base mode."""
+    """The registry entries of this paper: one per base mode, and the trigger's limit cycle (:mod:`.antonello_station`)."""
     from smm_dynamics.scenarios import Scenario
+    from smm_dynamics.scenarios.antonello_station import scenario as station_keeping
 
     return [
-        Scenario(
-            name=f"antonello2019-lemniscate-{mode}",
-            description=f"six-DOF arm on a 120 kg satellite tracks the Antonello et al. 2019 curve; base: {mode}",
-            source="Antonello, Valverde and Tsiotras (2019), Sec. VII, Figs. 5-10, Tables 1-3",
-            defaults={**BASE, "mode": mode},
-            runner=run_antonello,
-        )
-        for mode in MODES
+        station_keeping(),
+        *(
+            Scenario(
+                name=f"antonello2019-lemniscate-{mode}",
+                description=f"six-DOF arm on a 120 kg satellite tracks the Antonello et al. 2019 curve; base: {mode}",
+                source="Antonello, Valverde and Tsiotras (2019), Sec. VII, Figs. 5-10, Tables 1-3",
+                defaults={**BASE, "mode": mode},
+                runner=run_antonello,
+            )
+            for mode in MODES
+        ),
     ]

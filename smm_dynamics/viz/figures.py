@@ -10,6 +10,7 @@ by the writer that runs. One module per figure family:
 - :mod:`smm_dynamics.viz.plots_titus`: ``titus_rmrc`` (Titus 1998, Ch. 5) and ``titus_cmg``
   (Titus 1998, Ch. 6);
 - :mod:`smm_dynamics.viz.plots_antonello`: ``antonello2019`` (Antonello et al. 2019, Figs. 5, 7, 9);
+- :mod:`smm_dynamics.viz.plots_antonello_station`: ``antonello2019_station`` (the trigger's limit cycle);
 - :mod:`smm_dynamics.viz.plots_simulation`: ``simulation`` and ``smm_control``, the generic runs
   of :func:`smm_dynamics.sim.simulate` and :meth:`smm_dynamics.sim.engine.Trajectory.to_result`.
 
@@ -36,6 +37,7 @@ __all__ = ["ARRAYS", "FIGURES", "UnknownFigureKind", "kinds", "plot", "writer"]
 #: Figure writer of each ``Result.kind``, as ``"module:function"`` (imported when first used).
 FIGURES: dict[str, str] = {
     "antonello2019": "smm_dynamics.viz.plots_antonello:plot_run",
+    "antonello2019_station": "smm_dynamics.viz.plots_antonello_station:plot_station",
     "cmg_fall": "smm_dynamics.viz.plots_cmg:plot_fall",
     "cmg_satellite": "smm_dynamics.viz.plots_cmg:plot_satellite",
     "simulation": "smm_dynamics.viz.plots_simulation:plot_simulation",
@@ -51,6 +53,7 @@ ARRAYS: dict[str, tuple[str, ...]] = {
         "gamma", "gamma_dot", "gamma_dot_c", "wheel_speed", "wheel_torque", "gimbal_torque", "ee_velocity",
         "ee_velocity_desired", "joint_error",
     ),
+    "antonello2019_station": ("attitude_error", "trigger", "thrust"),
     "cmg_fall": ("M", "M_ref", "theta", "gamma", "gamma_dot", "gamma_dot_c", "u", "p"),
     "cmg_satellite": ("M_int", "M_ref", "gamma", "gamma_dot", "gamma_dot_c", "attitude_mrp", "omega"),
     "simulation": (),
