@@ -490,7 +490,10 @@ def _metrics(r: Result, omega: float) -> dict[str, Any]:
 
 
 def scenarios() -> list[Any]:
-    """The registry entries of this paper: one per base mode, and the trigger's limit cycle (:mod:`.antonello_station`)."""
+    """The registry entries of this paper: one per base mode, and the trigger's limit cycle.
+
+    The last is :func:`smm_dynamics.scenarios.antonello_station.scenario`.
+    """
     from smm_dynamics.scenarios import Scenario
     from smm_dynamics.scenarios.antonello_station import scenario as station_keeping
 

@@ -164,8 +164,9 @@ def run_station_keeping(p: dict[str, Any], name: str = "") -> Result:
         e = quaternion_error(q[3:7], q_ref[3:7])
         pin.centerOfMass(robot.model, data, q, v)
         h = pin.computeCentroidalMomentum(robot.model, data, q, v)
-        return {**u.info, "attitude_error": ctrl.axes.T @ (2 * e[:3]), "omega": v[3:6], "com": data.com[0].copy(), "com_velocity": data.vcom[0].copy(),
-                "linear_momentum": h.linear.copy(), "joint_error": q[7:] - q_ref[7:]}  # fmt: skip
+        return {**u.info, "attitude_error": ctrl.axes.T @ (2 * e[:3]), "omega": v[3:6], "com": data.com[0].copy(),
+                "com_velocity": data.vcom[0].copy(), "linear_momentum": h.linear.copy(),
+                "joint_error": q[7:] - q_ref[7:]}  # fmt: skip
 
     v0 = np.zeros(robot.nv)
     v0[3:6] = ctrl.axes @ np.asarray(p["initial_rate"], dtype=float)
@@ -196,8 +197,8 @@ def _metrics(r: Result, alpha: np.ndarray, p: dict[str, Any]) -> dict[str, Any]:
             out["period_s"].append(float("nan"))
             out["amplitude_mrad"].append(1e3 * float(np.abs(th[late, i]).max()))
         try:
-            c = rigid_axis_limit_cycle(float(alpha[i]), float(p["lead"]), float(p["on_threshold"]),
-                                       float(p["off_threshold"]), float(p["on_delay"]), float(p["off_delay"]))  # fmt: skip
+            args = [float(p[k]) for k in ("lead", "on_threshold", "off_threshold", "on_delay", "off_delay")]
+            c = rigid_axis_limit_cycle(float(alpha[i]), *args)
         except InvalidParameter:
             c = None
         out["closed_amplitude_mrad"].append(float("nan") if c is None else 1e3 * c.amplitude)
