@@ -14,6 +14,7 @@ from smm_dynamics import scenarios
 from smm_dynamics.actuators import antonello_thrusters
 from smm_dynamics.cmg.steering.base import SteeringState
 from smm_dynamics.cmg.vscmg import VSCMGCluster
+from smm_dynamics.exceptions import InvalidParameter
 from smm_dynamics.scenarios.antonello import MODES
 
 ROBOT = smm.load("antonello2019_smm")
@@ -384,13 +385,15 @@ def test_station_keeping_limit_cycle_appears_with_delays_and_matches_the_closed_
                                    p["on_delay"], p["off_delay"])  # fmt: skip
         assert c is not None and abs(1e3 * c.amplitude - m["closed_amplitude_mrad"][i]) < 1e-9
         assert m["firings_last_10s"][i] >= 2  # still cycling at the end
-    # the two slow axes (alpha dt / omega_1 < 2 %): amplitude and period within 3 %
+    # the two slow axes (alpha dt / omega_1 = 6 %, 5 %): amplitude and period within 2 %, centred
     for i in (1, 2):
-        assert abs(m["amplitude_mrad"][i] / m["closed_amplitude_mrad"][i] - 1) < 0.03
-        assert abs(m["period_s"][i] / m["closed_period_s"][i] - 1) < 0.03
-    # the fast axis: the 5 ms sampling moves each switching by up to one step (alpha dt / omega_1 ~ 0.2)
-    assert abs(m["period_s"][0] / m["closed_period_s"][0] - 1) < 0.12
-    assert 1.0 < m["amplitude_mrad"][0] / m["closed_amplitude_mrad"][0] < 1.5
+        assert abs(m["amplitude_mrad"][i] / m["closed_amplitude_mrad"][i] - 1) < 0.02
+        assert abs(m["period_s"][i] / m["closed_period_s"][i] - 1) < 0.02
+        assert abs(m["offset_mrad"][i]) < 0.2
+    # the fast axis (alpha dt / omega_1 = 8 %: each switching moves by up to one 5 ms step): within 10 %,
+    # on a cycle shifted by about 1 mrad (the sampled trigger's asymmetric cycle)
+    assert abs(m["amplitude_mrad"][0] / m["closed_amplitude_mrad"][0] - 1) < 0.10
+    assert abs(m["period_s"][0] / m["closed_period_s"][0] - 1) < 0.10
     # couples are force-free: linear momentum constant, the centre of mass moves uniformly
     assert m["com_deviation_m"] < 1e-9 and m["linear_momentum_drift_Ns"] < 1e-9
     assert m["joint_error_max_rad"] < 1e-5  # the arm is held (one rigid body)
@@ -410,3 +413,33 @@ def test_station_keeping_figures(tmp_path: Path) -> None:
     paths = r.plot(tmp_path)
     assert sorted(p.name for p in paths) == ["limit_cycle.png", "thrusters.png"]
     assert all(p.stat().st_size > 1000 for p in paths)
+
+
+def test_wheel_friction_decays_unpowered_wheels_as_the_closed_form_and_keeps_momentum() -> None:
+    """``--set wheel_viscous=... wheel_coulomb=...``: the idle wheels of the uncontrolled run decay as
+    ``Omega(t) = (Omega_0 + c/b) exp(-b t / I) - c/b`` (outside the stiction band); friction is internal,
+    so the total momentum stays constant; the default (Antonello et al. print no friction) is zero."""
+    b, c = 2e-3, 5e-3  # [N m s/rad], [N m]
+    r = scenarios.run("antonello2019-lemniscate-uncontrolled", duration=3.0, wheel_viscous=b, wheel_coulomb=c)
+    I_ws = ROBOT.cmg.wheel_spin_inertia
+    w0 = ROBOT.cmg.wheel_speed
+    exact = (w0 + c / b) * np.exp(-b * r.t[:, None] / I_ws) - c / b
+    np.testing.assert_allclose(r["wheel_speed"], exact, rtol=1e-10)
+    assert r["wheel_speed"][-1, 0] < w0[0] - 30.0  # a real decay (about 45 rad/s in 3 s)
+    _check_conserved(r)
+    assert scenarios.parameters("antonello2019-lemniscate-rw")["wheel_coulomb"] == 0.0
+    with pytest.raises(InvalidParameter, match="viscous"):
+        scenarios.run("antonello2019-lemniscate-rw", duration=0.1, wheel_viscous=-1.0)
+
+
+def test_wheel_motor_limits_come_from_the_wheel_array() -> None:
+    """The rw-mode steering delivers at most ``I_ws Omega_dot_max`` per motor and holds a wheel at ``Omega_max``."""
+    from smm_dynamics.scenarios.antonello import BASE, wheel_array
+
+    rw = wheel_array(ROBOT.cmg, BASE)
+    assert np.allclose(rw.max_torque, ROBOT.cmg.wheel_spin_inertia * BASE["max_wheel_acceleration"])
+    top = np.full(4, BASE["max_wheel_speed"])
+    assert np.all(rw.motor_torque(np.full(4, 1.0), top) == 0.0)  # no friction: held with zero torque
+    assert np.all(rw.motor_torque(np.full(4, -10.0), top) == -rw.max_torque)  # slowing passes, clipped
+    r = scenarios.run("antonello2019-lemniscate-rw", duration=2.0, max_wheel_acceleration=1.0)
+    assert np.abs(r["wheel_acceleration"]).max() <= 1.0 + 1e-12

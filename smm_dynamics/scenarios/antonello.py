@@ -34,6 +34,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.interpolate import CubicSpline
 
+from smm_dynamics.actuators.reaction_wheels import ReactionWheelArray
 from smm_dynamics.actuators.thrusters import PulseWidthModulator, allocate, antonello_thrusters
 from smm_dynamics.cmg.steering.base import SteeringState
 from smm_dynamics.cmg.steering.weighted_vscmg import WeightedVSCMG
@@ -58,6 +59,7 @@ __all__ = [
     "run_antonello",
     "scenarios",
     "vscmg_weights",
+    "wheel_array",
 ]
 
 MODES = ("uncontrolled", "vscmg", "cmg", "rw", "thrusters", "vscmg-thrusters")
@@ -90,6 +92,9 @@ BASE: dict[str, Any] = {
     "max_gimbal_rate": math.radians(25.0),  # [rad/s]
     "max_wheel_speed": 4000 * math.pi / 30,  # [rad/s]
     "max_wheel_acceleration": 700 * math.pi / 30,  # [rad/s^2]
+    "wheel_viscous": 0.0,  # bearing friction b [N m s/rad] (not printed by Antonello et al.: zero)
+    "wheel_coulomb": 0.0,  # Coulomb friction c [N m] (not printed: zero)
+    "wheel_stiction_band": 0.01,  # regularisation eps of the Coulomb sign [rad/s]
 }
 
 
@@ -244,6 +249,23 @@ def _reference(robot: Any, q0: np.ndarray, p: dict[str, Any]) -> tuple[CubicSpli
     return spline, start, R0
 
 
+def wheel_array(cluster: VSCMGCluster, p: dict[str, Any]) -> ReactionWheelArray:
+    """The cluster's rotors as a :class:`~smm_dynamics.actuators.ReactionWheelArray` with the scenario's limits.
+
+    Spin axes at zero gimbal angle (base axes), spin inertia ``I_ws`` of the cluster, motor torque
+    limit ``I_ws Omega_dot_max`` and speed limit ``Omega_max`` (Table 2), bearing friction
+    ``wheel_viscous``, ``wheel_coulomb``, ``wheel_stiction_band`` (zero friction by default:
+    Antonello et al. print none). The plant takes its friction (relative to the gimbal, so valid at
+    any gimbal angle); the steering takes its motor limits.
+    """
+    Iws = np.asarray(cluster.wheel_spin_inertia, dtype=float)
+    return ReactionWheelArray(
+        np.asarray(cluster.spin_axes0, dtype=float), Iws, Iws * float(p["max_wheel_acceleration"]),
+        float(p["max_wheel_speed"]), viscous=float(p["wheel_viscous"]), coulomb=float(p["wheel_coulomb"]),
+        stiction_band=float(p["wheel_stiction_band"]),
+    )  # fmt: skip
+
+
 def vscmg_weights(p: dict[str, Any]) -> tuple[float, float]:
     """The weights ``(alpha, beta)`` of Eq. 59: given, or the squared Table 2 limits.
 
@@ -291,6 +313,8 @@ def _check(p: dict[str, Any]) -> str:
             raise InvalidParameter(key, p[key], "must be > 0")
     for key in ("zeta", "theta_in"):
         _number(p, key)
+    for key in ("wheel_viscous", "wheel_coulomb", "wheel_stiction_band"):
+        _number(p, key)  # ranges: ReactionWheelArray (InvalidParameter naming the key)
     for key, allowed in (("ik", IK_MODES), ("curve", CURVES)):
         if p[key] not in allowed:
             raise InvalidParameter(key, p[key], f"must be one of {', '.join(allowed)}")
@@ -346,6 +370,7 @@ class _Lemniscate:
         alpha, beta = vscmg_weights(p)
         self.law = WeightedVSCMG(mode if mode in ("cmg", "rw") else "vscmg", alpha, beta)
         self.limits = (float(p["max_gimbal_rate"]), float(p["max_wheel_acceleration"]), float(p["max_wheel_speed"]))
+        self.wheels_rw = wheel_array(self.cluster, p)
         self.thrusters = antonello_thrusters(max_thrust=float(p["max_thrust"]))
         self.pwm = PulseWidthModulator(
             self.thrusters.max_thrust, float(p["pwm_period"]), float(p["pwm_min_pulse"]), float(p["pwm_resolution"])
@@ -367,16 +392,14 @@ class _Lemniscate:
         """
         n = self.n
         gamma, Om = x[:n], x[2 * n :]
-        gd_max, od_max, om_max = self.limits
+        gd_max = self.limits[0]
         C, D, tau_gy = self.cluster.control_matrices(gamma, Om, omega)
         tau_ref = -torque - tau_gy  # Eq. 57: G x = -(tau_c + tau_gy)
         gd, od, _ = self.law.step(self.cluster, gamma, tau_ref, 0.0, SteeringState(omega=omega, wheel_speed=Om))
         if np.abs(gd).max() > gd_max:
             gd = np.clip(gd, -gd_max, gd_max)
-        if np.abs(od).max() > od_max:
-            od = np.clip(od, -od_max, od_max)
-        if np.abs(Om + od * self.dt).max() > om_max:
-            od = np.where(np.abs(Om + od * self.dt) > om_max, 0.0, od)
+        Iws = self.wheels_rw.inertia
+        od = self.wheels_rw.motor_torque(Iws * od, Om) / Iws  # torque and speed limits of the motors
         self.wheel_torque, self.gimbal_torque = -D @ od, -C @ gd
         return gd, od, -C @ gd - D @ od - tau_gy
 
@@ -435,7 +458,9 @@ def run_antonello(p: dict[str, Any], name: str = "") -> Result:
     robot = load("antonello2019_smm")
     q0 = robot.configuration(base_position=p["base_position"], arm=p["theta0"])
     spline, q, R0 = _reference(robot, q0, p)
-    plant = SMMPlant(robot)
+    rw = wheel_array(robot.cmg, p)
+    friction = rw.friction_torque if np.any(rw.viscous) or np.any(rw.coulomb) else None
+    plant = SMMPlant(robot, wheel_torque=friction)
     ctrl = _Lemniscate(robot, plant, (spline, R0), q, p)
     n = plant.n
     x0 = np.concatenate([np.zeros(2 * n), robot.cmg.wheel_speed])

@@ -182,7 +182,7 @@ def run_station_keeping(p: dict[str, Any], name: str = "") -> Result:
 def _metrics(r: Result, alpha: np.ndarray, p: dict[str, Any]) -> dict[str, Any]:
     """Per-axis limit cycle of the last ``p["cycles"]`` cycles against the closed form."""
     t, y, th = r.t, r["trigger"], r["attitude_error"]
-    out: dict[str, Any] = {"alpha_rad_s2": alpha.tolist(), "amplitude_mrad": [], "period_s": [],
+    out: dict[str, Any] = {"alpha_rad_s2": alpha.tolist(), "amplitude_mrad": [], "offset_mrad": [], "period_s": [],
                            "closed_amplitude_mrad": [], "closed_period_s": [], "firings_last_10s": []}  # fmt: skip
     k = int(p["cycles"])
     for i in range(3):
@@ -192,10 +192,13 @@ def _metrics(r: Result, alpha: np.ndarray, p: dict[str, Any]) -> dict[str, Any]:
         if onset.size > k:
             w = t >= onset[-k - 1]
             out["period_s"].append(float(np.mean(np.diff(onset[-k - 1 :]))))
-            out["amplitude_mrad"].append(1e3 * float(np.abs(th[w, i]).max()))
+            hi, lo = float(th[w, i].max()), float(th[w, i].min())
+            out["amplitude_mrad"].append(500 * (hi - lo))  # half the peak-to-peak excursion
+            out["offset_mrad"].append(500 * (hi + lo))  # centre of the cycle (0: symmetric)
         else:
             out["period_s"].append(float("nan"))
             out["amplitude_mrad"].append(1e3 * float(np.abs(th[late, i]).max()))
+            out["offset_mrad"].append(float("nan"))
         try:
             args = [float(p[k]) for k in ("lead", "on_threshold", "off_threshold", "on_delay", "off_delay")]
             c = rigid_axis_limit_cycle(float(alpha[i]), *args)
