@@ -11,7 +11,7 @@ import pytest
 from smm_dynamics.actuators.schmitt_trigger import SchmittTrigger, rigid_axis_limit_cycle
 from smm_dynamics.actuators.thrusters import allocate, antonello_thrusters
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
-from smm_dynamics.sim import Trajectory, simulate_dynamics
+from smm_dynamics.sim import RunOptions, Trajectory, simulate_dynamics
 
 # rigid axis: J = 10 kg m^2, a jet pair giving 0.5 N m, lead 1 s, dead zone 10 mrad
 J, U, LEAD, E_ON = 10.0, 0.5, 1.0, 0.01
@@ -103,8 +103,9 @@ def _attitude_hold(off: float, on_delay: float, off_delay: float, duration: floa
         return pin.aba(model, data, q, v, np.array([held["torque"]])), np.array([abs(held["torque"])])
 
     return simulate_dynamics(
-        model, f, [0.05], [w0], x0=[0.0], duration=duration, dt=DT, stop=sample, observe=lambda *_: dict(held)
-    )
+        model, f, [0.05], [w0], x0=[0.0], duration=duration, dt=DT,
+        options=RunOptions(stop=sample, observe=lambda *_: dict(held)),
+    )  # fmt: skip
 
 
 def _late_cycle(traj: Trajectory, cycles: int = 3) -> dict[str, float]:
@@ -197,8 +198,9 @@ def test_three_axis_hold_with_the_jet_layout_cycles_per_axis_as_the_closed_form(
     q0 = np.concatenate([np.zeros(3), pin.Quaternion(pin.exp3(np.array([0.03, -0.02, 0.04]))).coeffs()])
     sample(0.0, q0, np.zeros(6), np.zeros(0))
     traj = simulate_dynamics(
-        model, f, q0, np.zeros(6), duration=40.0, dt=DT, stop=sample, observe=lambda *_: {"y": held["y"]}
-    )
+        model, f, q0, np.zeros(6), duration=40.0, dt=DT,
+        options=RunOptions(stop=sample, observe=lambda *_: {"y": held["y"]}),
+    )  # fmt: skip
     attitude = 2 * traj.q[:, 3:6] * np.sign(traj.q[:, 6:7])
     for axis in range(3):
         alpha = 2 * 0.3 * 1.0 / inertia[axis]

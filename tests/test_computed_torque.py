@@ -10,6 +10,7 @@ from scipy.optimize import minimize_scalar
 
 import smm_dynamics as smm
 from smm_dynamics.control.computed_torque import (
+    Actuation,
     BaseController,
     base_reaction_wrench,
     computed_torque,
@@ -205,7 +206,7 @@ def test_retarget_equals_computed_torque_for_another_wrench(force: bool) -> None
     q, v, _ = _random_state(rng)
     th = rng.normal(size=6)
     ctrl = BaseController(2.0, 3.0, 4.0 if force else None, 5.0 if force else None)
-    out = coordinated_control(ROBOT, q, v, th, ctrl, control_force=force)
+    out = coordinated_control(ROBOT, q, v, th, ctrl, actuation=Actuation(force=force))
     w = rng.normal(size=6)
     tau, a = out.retarget(ROBOT, q, w)
     tau_ref, a_ref = computed_torque(ROBOT, q, v, th, base_wrench=w)

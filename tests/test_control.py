@@ -22,7 +22,7 @@ from smm_dynamics.control import (
     total_angular_momentum,
 )
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
-from smm_dynamics.sim import closed_loop, simulate_dynamics
+from smm_dynamics.sim import RunOptions, closed_loop, simulate_dynamics
 
 
 @pytest.fixture(scope="module")
@@ -77,8 +77,9 @@ def test_inner_loop_lyapunov_eq196(rr, mode, rates_c):
         return f(t, q, v, x)[0], np.array([e @ e])
 
     tr = simulate_dynamics(
-        rr.model, f_aug, q0, v0, x0=[0.0], duration=2.0, dt=0.002, observe=lambda t, q, v, x: {"V": ctl.lyapunov(q, v)}
-    )
+        rr.model, f_aug, q0, v0, x0=[0.0], duration=2.0, dt=0.002,
+        options=RunOptions(observe=lambda t, q, v, x, _u: {"V": ctl.lyapunov(q, v)}),
+    )  # fmt: skip
     V = tr.outputs["V"]
     assert V[0] > 0.1
     assert np.all(np.diff(V) < 1e-12)  # monotone
@@ -102,7 +103,7 @@ def test_inner_loop_eq200_braking_is_power_balance(rr):
 
     f = closed_loop(rr, ctl)
 
-    def observe(t, q, v, x):
+    def observe(t, q, v, x, _u):
         return {"V": ctl.lyapunov(q, v), "E": smm.kinetic_energy(rr, q, v)}
 
     tr = simulate_dynamics(
@@ -113,7 +114,7 @@ def test_inner_loop_eq200_braking_is_power_balance(rr):
         x0=[0.0],
         duration=1.0,
         dt=0.002,
-        observe=observe,
+        options=RunOptions(observe=observe),
     )
     o = tr.outputs
     np.testing.assert_allclose(o["V"], 2 * o["E"], rtol=1e-9)
@@ -133,7 +134,9 @@ def test_free_floating_controller_keeps_momentum_zero(rr):
             np.zeros(rr.model.nv),
             duration=3.0,
             dt=dt,
-            observe=lambda t, q, v, x: dict(zip(("P", "L"), smm.momentum(rr, q, v), strict=True)),
+            options=RunOptions(
+                observe=lambda t, q, v, x, _u: dict(zip(("P", "L"), smm.momentum(rr, q, v), strict=True))
+            ),
         )
         drift.append(max(np.abs(tr.outputs["P"]).max(), np.abs(tr.outputs["L"]).max()))
     # zero up to the RK4 error of the initial transient (measured 1.2e-5 at 10 ms), 4th order in dt
@@ -251,7 +254,7 @@ def test_cmg_smm_conserves_total_angular_momentum(elbow):
     g0 = np.full(3, -math.pi / 4)
     ctl = CMGController(elbow, Step([1.0, 0.0, 1.5]), law="basic", K1=0.12, K2=1000.0)
 
-    def observe(t, q, v, x):
+    def observe(t, q, v, x, _u):
         cmd = ctl.command(t, q, v, x)
         return {
             "H": total_angular_momentum(elbow, q, v, x),
@@ -269,7 +272,7 @@ def test_cmg_smm_conserves_total_angular_momentum(elbow):
         x0=g0,
         duration=3.0,
         dt=0.01,
-        observe=observe,
+        options=RunOptions(observe=observe),
     )
     o = tr.outputs
     assert np.abs(o["L"]).max() > 5.0  # the SMM (base + arm) took up momentum from the rotors
@@ -295,11 +298,13 @@ def test_cmg_feedforward_and_laws_conserve_momentum(elbow):
             x0=g0,
             duration=2.0,
             dt=0.01,
-            record_every=10,
-            observe=lambda t, q, v, x, ctl=ctl: {
-                "H": total_angular_momentum(elbow, q, v, x),
-                "r": ctl.rates_command(t, q, x)[1]["r"],
-            },
+            options=RunOptions(
+                record_every=10,
+                observe=lambda t, q, v, x, _u, ctl=ctl: {
+                    "H": total_angular_momentum(elbow, q, v, x),
+                    "r": ctl.rates_command(t, q, x)[1]["r"],
+                },
+            ),
         )
         H = tr.outputs["H"]
         assert tr.stop_reason is None

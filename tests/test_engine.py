@@ -9,7 +9,7 @@ from scipy.integrate import simpson
 
 import smm_dynamics as smm
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
-from smm_dynamics.sim.engine import check_period, rk4_step, run
+from smm_dynamics.sim.engine import RunOptions, check_period, rk4_step, run
 from smm_dynamics.sim.plants import SMMPlant
 
 ROBOT = smm.load("antonello2019_smm")
@@ -66,12 +66,12 @@ def test_controller_is_sampled_and_held() -> None:
 
 
 def test_post_step_hook_and_bad_input() -> None:
-    tr = run(_Integrator(fold=1.0), x0=[0.0], duration=1.5, dt=0.1, u0=1.0)
+    tr = run(_Integrator(fold=1.0), x0=[0.0], duration=1.5, dt=0.1, options=RunOptions(u0=1.0))
     assert tr.x[-1, 0] == pytest.approx(1.5 - 2.0)  # folded once at 1.1
     with pytest.raises(ShapeError):
-        run(PLANT, Q0, V0, X0[:3], duration=0.1, dt=0.01, u0=PLANT.input())
+        run(PLANT, Q0, V0, X0[:3], duration=0.1, dt=0.01, options=RunOptions(u0=PLANT.input()))
     with pytest.raises(InvalidParameter):
-        run(PLANT, Q0, V0, X0, duration=-1.0, dt=0.01, u0=PLANT.input())
+        run(PLANT, Q0, V0, X0, duration=-1.0, dt=0.01, options=RunOptions(u0=PLANT.input()))
     with pytest.raises(ShapeError):
         PLANT.input(tau=np.zeros(5))
     with pytest.raises(InvalidParameter):
@@ -99,7 +99,10 @@ def _momentum_drift(dt: float) -> tuple[float, float, float]:
         p, L = PLANT.total_momentum(q, v, x)
         return {"p": p, "L": L}
 
-    tr = run(PLANT, Q0, V0, X0, duration=4.0, dt=dt, controller=_controller, control_period=0.02, observe=obs)
+    tr = run(
+        PLANT, Q0, V0, X0, duration=4.0, dt=dt, controller=_controller, control_period=0.02,
+        options=RunOptions(observe=obs),
+    )  # fmt: skip
     L, p = tr.outputs["L"], tr.outputs["p"]
     return float(np.abs(L - L[0]).max()), float(np.abs(p - p[0]).max()), float(np.linalg.norm(L[0]))
 
@@ -129,7 +132,7 @@ def test_energy_balance() -> None:
 
     err = []
     for dt in (0.02, 0.01):
-        tr = run(PLANT, Q0, V0, X0, duration=2.0, dt=dt, u0=u0, observe=obs)
+        tr = run(PLANT, Q0, V0, X0, duration=2.0, dt=dt, options=RunOptions(u0=u0, observe=obs))
         E, P = tr.outputs["E"], tr.outputs["P"]
         err.append(abs(E[-1] - E[0] - simpson(P, x=tr.t)))
         assert abs(E[-1] - E[0]) > 100.0  # the balance is about a large energy change (133 J)
@@ -155,7 +158,7 @@ def test_rk4_step_stays_on_the_manifold() -> None:
     u = _controller(0, Q0, V0, X0)
     q, v, x = rk4_step(PLANT, 0.0, Q0, V0 * 50, X0, u, 0.05)
     assert np.linalg.norm(q[3:7]) == pytest.approx(1.0, abs=1e-14)
-    tr = run(PLANT, Q0, V0 * 50, X0, duration=0.05, dt=0.05, u0=u)  # the driver takes the same step
+    tr = run(PLANT, Q0, V0 * 50, X0, duration=0.05, dt=0.05, options=RunOptions(u0=u))  # the driver takes the same step
     np.testing.assert_array_equal(tr.q[-1], q)
     np.testing.assert_array_equal(np.r_[tr.v[-1], tr.x[-1]], np.r_[v, x])
 
@@ -174,13 +177,14 @@ def test_titus_elbow_with_its_cmg_triad_conserves_momentum(gamma0: list[float]) 
     ctl = CMGController(robot, Step([1.0, 0.0, 1.5]), law="basic", K1=0.12, K2=1000.0)
     q0 = robot.configuration(arm=[0.0, -np.pi / 4, np.pi / 2])
 
-    def observe(t, q, v, x):
+    def observe(t, q, v, x, _u):
         return {"L": total_angular_momentum(robot, q, v, x), "p": smm.momentum(robot, q, v).linear}
 
     f = closed_loop(robot, ctl)
     tr = simulate_dynamics(
-        robot.model, f, q0, np.zeros(robot.nv), x0=gamma0, duration=20.0, dt=0.01, record_every=10, observe=observe
-    )
+        robot.model, f, q0, np.zeros(robot.nv), x0=gamma0, duration=20.0, dt=0.01,
+        options=RunOptions(record_every=10, observe=observe),
+    )  # fmt: skip
     assert tr.stop_reason is None and tr.t[-1] == pytest.approx(20.0)
     assert np.ptp(tr.q[:, 7:], axis=0).max() > 0.1  # the arm moves (0.12 rad at the shoulder)
     L, p = tr.outputs["L"], tr.outputs["p"]
@@ -205,7 +209,9 @@ def test_pluggable_wheel_friction_decays_an_unpowered_wheel_and_conserves_moment
     def obs(t, q, v, x, u):
         return {"L": plant.total_momentum(q, v, x)[1]}
 
-    tr = run(plant, Q0, np.zeros(ROBOT.nv), x0, duration=5.0, dt=0.01, u0=plant.input(), observe=obs)
+    tr = run(
+        plant, Q0, np.zeros(ROBOT.nv), x0, duration=5.0, dt=0.01, options=RunOptions(u0=plant.input(), observe=obs)
+    )
     I_ws = ROBOT.cmg.wheel_spin_inertia
     exact = (ROBOT.cmg.wheel_speed + f / c) * np.exp(-c * tr.t[:, None] / I_ws) - f / c
     np.testing.assert_allclose(tr.x[:, 2 * N :], exact, rtol=1e-9)
@@ -241,7 +247,7 @@ def test_plant_outputs_of_the_wrong_shape_are_named() -> None:
             return q, np.zeros(2)
 
     with pytest.raises(ShapeError, match="x_dot"):
-        run(Bad(), x0=[0.0], duration=0.1, dt=0.01, u0=0.0)
+        run(Bad(), x0=[0.0], duration=0.1, dt=0.01, options=RunOptions(u0=0.0))
 
 
 def test_simulate_front_end_equals_run_and_returns_a_result() -> None:

@@ -42,6 +42,7 @@ EXPECTED = {
     "antonello2019": {
         "joints.png", "base.png", "tracking.png", "gimbals.png", "wheels.png", "velocity_error.png", "path3d.png",
     },
+    "antonello2019_station": {"limit_cycle.png", "thrusters.png"},
     "cmg_fall": {"moments.png", "gimbals.png", "motors.png", "measures.png"},
     "cmg_satellite": {"moments.png", "gimbals.png", "measures.png", "attitude.png"},
     "titus_cmg": {"det_D.png", "end_effector.png", "scale_factors.png"},
@@ -54,7 +55,7 @@ def test_every_scenario_kind_has_figures(short_runs: dict[str, Result], tmp_path
     first: dict[str, Result] = {}
     for r in short_runs.values():
         first.setdefault(r.kind, r)
-    assert set(first) == set(EXPECTED)  # the five families of the 35 scenarios
+    assert set(first) == set(EXPECTED)  # the six kinds of the 36 scenarios
     assert set(first) <= set(figures.kinds())
     for kind, r in first.items():
         paths = r.plot(tmp_path / kind)
@@ -117,7 +118,9 @@ def test_engine_results_have_a_state_figure(tmp_path: Path) -> None:
     q0 = robot.configuration(arm=[0.0, 0.5, -1.0, 0.2, 0.1, 0.0])
     v0 = np.r_[0.0, 0.0, 0.0, 0.01, -0.02, 0.015, 0.1 * np.ones(6)]
     x0 = np.concatenate([np.zeros(plant.n), np.zeros(plant.n), robot.cmg.wheel_speed])
-    res = smm.sim.simulate(plant, np.concatenate([q0, v0, x0]), duration=0.05, dt=0.005, u0=plant.input())
+    res = smm.sim.simulate(
+        plant, np.concatenate([q0, v0, x0]), duration=0.05, dt=0.005, options=smm.sim.RunOptions(u0=plant.input())
+    )
     assert res.kind == "simulation"
     (path,) = res.plot(tmp_path / "sim")
     assert path.name == "states.png"

@@ -8,7 +8,7 @@ import pytest
 
 import smm_dynamics as smm
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
-from smm_dynamics.sim import integral_norm, path_metric, rk4_step, settling_time, simulate_dynamics
+from smm_dynamics.sim import RunOptions, integral_norm, path_metric, rk4_step, settling_time, simulate_dynamics
 
 EMPTY = np.zeros(0)
 
@@ -122,11 +122,11 @@ def test_base_force_changes_momentum_by_its_integral(elbow):
         w = np.concatenate([elbow.base_rotation(q).T @ f_W, np.zeros(3)])
         return smm.forward_dynamics(elbow, q, v, zero, w, data=data), EMPTY
 
-    def observe(t, q, v, x):
+    def observe(t, q, v, x, _u):
         return {"moment": np.cross(q[:3] - smm.com(elbow, q), f_W)}
 
     T = 1.0
-    tr = simulate_dynamics(elbow.model, f, q0, v0, duration=T, dt=0.002, observe=observe)
+    tr = simulate_dynamics(elbow.model, f, q0, v0, duration=T, dt=0.002, options=RunOptions(observe=observe))
     m0, m1 = smm.momentum(elbow, q0, v0), smm.momentum(elbow, tr.q[-1], tr.v[-1])
     np.testing.assert_allclose(m1.linear - m0.linear, f_W * T, atol=1e-9)
     moment = tr.outputs["moment"]
@@ -150,12 +150,13 @@ def test_extra_states_integrate_exactly(rr):
 def test_records_and_stop_rule(rr):
     q0, v0 = _initial(rr)
     f = _free(rr)
-    tr = simulate_dynamics(rr.model, f, q0, v0, duration=1.0, dt=0.01, record_every=10)
+    tr = simulate_dynamics(rr.model, f, q0, v0, duration=1.0, dt=0.01, options=RunOptions(record_every=10))
     assert tr.t.shape == (11,) and tr.q.shape == (11, rr.model.nq) and tr.x.shape == (11, 0)
     np.testing.assert_allclose(tr.t, np.linspace(0.0, 1.0, 11), atol=1e-12)
     tr = simulate_dynamics(
-        rr.model, f, q0, v0, duration=1.0, dt=0.01, stop=lambda t, q, v, x: "late" if t >= 0.3 else None
-    )
+        rr.model, f, q0, v0, duration=1.0, dt=0.01,
+        options=RunOptions(stop=lambda t, q, v, x: "late" if t >= 0.3 else None),
+    )  # fmt: skip
     assert tr.stop_reason == "late" and abs(tr.t[-1] - 0.3) < 1e-12
     res = tr.to_result(name="run", metrics={"a": 1.0})
     assert res.q.shape == tr.q.shape and res.metrics["stop_reason"] == "late"
@@ -183,7 +184,7 @@ def test_bad_arguments(rr):
     with pytest.raises(InvalidParameter):
         simulate_dynamics(rr.model, f, q0, v0, duration=-1.0, dt=0.1)
     with pytest.raises(InvalidParameter):
-        simulate_dynamics(rr.model, f, q0, v0, duration=1.0, dt=0.1, record_every=0)
+        simulate_dynamics(rr.model, f, q0, v0, duration=1.0, dt=0.1, options=RunOptions(record_every=0))
     with pytest.raises(ShapeError):
         simulate_dynamics(rr.model, f, q0[:-1], v0, duration=1.0, dt=0.1)
     with pytest.raises(InvalidParameter):

@@ -56,7 +56,7 @@ from smm_dynamics.cmg.plant import SatelliteParameters, StationKeeping, initial_
 from smm_dynamics.cmg.steering.base import check_positive
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 from smm_dynamics.result import Result
-from smm_dynamics.sim.engine import run
+from smm_dynamics.sim.engine import RunOptions, run
 from smm_dynamics.sim.plants.satellite import SatellitePlant
 
 __all__ = [
@@ -225,7 +225,8 @@ def simulate(
 
     x0 = np.r_[r0, w0, g0, np.zeros(n), np.full(n, float(p.wheel_speed))]
     tr = run(plant, None, None, x0, duration=n_control * control_period, dt=dt, controller=controller,
-             control_period=control_period, control_at_end=False, observe=observe, stop_on=())  # fmt: skip
+             control_period=control_period,
+             options=RunOptions(control_at_end=False, observe=observe, stop_on=()))  # fmt: skip
     # Controller signals: the command issued at each control instant, held over its period (the
     # last sample keeps the command of the last interval).
     per = np.minimum(np.arange(T) // steps_per_control, n_control - 1)

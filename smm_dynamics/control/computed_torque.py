@@ -50,6 +50,7 @@ if TYPE_CHECKING:
     from smm_dynamics.model.space_manipulator import SpaceManipulator
 
 __all__ = [
+    "Actuation",
     "BaseController",
     "ControlOutput",
     "base_reaction_wrench",
@@ -359,6 +360,38 @@ class ControlOutput:
         return self.tau_arm + M[6:, :6] @ da, a
 
 
+@dataclass(frozen=True)
+class Actuation:
+    """Which blocks of the base wrench the actuators provide (:func:`coordinated_control`).
+
+    Attributes:
+        force: Actuate the base force; ``None``: exactly when the controller keeps station
+            (``controller.station_keeping``).
+        torque: Actuate the base torque.
+        given_wrench: Wrench on the blocks no actuator provides [N, N m], base axes, about the base
+            origin, (6,) (only those blocks are used); ``None``: zero.
+
+    Raises:
+        ShapeError, InvalidParameter: ``given_wrench`` not 6 finite numbers.
+    """
+
+    force: bool | None = None
+    torque: bool = True
+    given_wrench: Any = None
+
+    def __post_init__(self) -> None:
+        """Check ``given_wrench`` once (stored as a read-only (6,) array)."""
+        if self.given_wrench is not None:
+            w = as_shaped(self.given_wrench, 6, "given_wrench").copy()
+            if not np.all(np.isfinite(w)):
+                raise InvalidParameter("given_wrench", w.tolist(), "must be finite")
+            w.setflags(write=False)
+            object.__setattr__(self, "given_wrench", w)
+
+
+_ACTUATION = Actuation()
+
+
 def coordinated_control(
     robot: SpaceManipulator,
     q: Any,
@@ -366,16 +399,14 @@ def coordinated_control(
     theta_ddot: Any,
     controller: BaseController | None,
     *,
-    control_force: bool | None = None,
-    control_torque: bool = True,
-    given_wrench: Any = None,
+    actuation: Actuation = _ACTUATION,
     data: pin.Data | None = None,
 ) -> ControlOutput:
     """Computed torque for the arm plus the Antonello et al. 2019 base law with exact arm feedforward.
 
     In the controlled blocks the base moves as the isolated rigid base body under the feedback
-    wrench ``w_fb`` of ``controller``; the other blocks carry ``given_wrench`` (e.g. zero force
-    with wheels only, Sec. VI "Momentum exchange devices"). The joints get ``theta_ddot``.
+    wrench ``w_fb`` of ``controller``; the other blocks carry ``actuation.given_wrench`` (e.g. zero
+    force with wheels only, Sec. VI "Momentum exchange devices"). The joints get ``theta_ddot``.
 
     Args:
         robot: A free-flyer SpaceManipulator.
@@ -383,20 +414,26 @@ def coordinated_control(
         v: Velocity (nv,).
         theta_ddot: Wanted joint accelerations [rad/s^2], (n_arm,).
         controller: The :class:`BaseController`; None: free-floating (nothing controlled).
-        control_force: Actuate the base force (default: ``controller.station_keeping``).
-        control_torque: Actuate the base torque.
-        given_wrench: Wrench on the uncontrolled blocks [N, N m], (6,); default zero.
+        actuation: :class:`Actuation`: the actuated blocks (force, torque) and the wrench on the
+            others; default: torque actuated, force exactly with station keeping, zero elsewhere.
         data: Optional work buffer.
 
     Returns:
         The :class:`ControlOutput`; ``base_wrench = feedback - arm_reaction`` on controlled blocks.
+
+    Raises:
+        InvalidParameter: ``actuation`` not an :class:`Actuation`; bad states (as
+            :func:`computed_torque`).
     """
+    if not isinstance(actuation, Actuation):
+        raise InvalidParameter("actuation", type(actuation).__name__, "must be an Actuation")
+    control_force, control_torque, given_wrench = actuation.force, actuation.torque, actuation.given_wrench
     _free_flyer(robot)
     q = check_q(robot, q)
     v = as_shaped(v, robot.nv, "v")
     th = as_shaped(theta_ddot, robot.n_arm, "theta_ddot")
     data = data if data is not None else robot.create_data()
-    given = np.zeros(6) if given_wrench is None else as_shaped(given_wrench, 6, "given_wrench")
+    given = np.zeros(6) if given_wrench is None else given_wrench
     if controller is None:
         ctrl, free, block = _BLOCKS[False, False]
         w_fb = np.zeros(6)

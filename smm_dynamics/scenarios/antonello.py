@@ -39,10 +39,10 @@ from smm_dynamics.actuators.thrusters import PulseWidthModulator, allocate, anto
 from smm_dynamics.cmg.steering.base import SteeringState
 from smm_dynamics.cmg.steering.weighted_vscmg import WeightedVSCMG
 from smm_dynamics.cmg.vscmg import VSCMGCluster
-from smm_dynamics.control.computed_torque import BaseController, coordinated_control, quaternion_error
+from smm_dynamics.control.computed_torque import Actuation, BaseController, coordinated_control, quaternion_error
 from smm_dynamics.exceptions import InvalidParameter, SMMError
 from smm_dynamics.result import Result
-from smm_dynamics.sim.engine import run
+from smm_dynamics.sim.engine import RunOptions, run
 from smm_dynamics.sim.plants.smm import SMMInput, SMMPlant
 
 if TYPE_CHECKING:
@@ -366,6 +366,7 @@ class _Lemniscate:
                 orientation=q0[3:7].copy(),
                 position=q0[:3].copy(),
             )
+        self.actuation = Actuation(force=self.jets, torque=self.base is not None)
         self.cluster: VSCMGCluster = robot.cmg
         alpha, beta = vscmg_weights(p)
         self.law = WeightedVSCMG(mode if mode in ("cmg", "rw") else "vscmg", alpha, beta)
@@ -418,10 +419,7 @@ class _Lemniscate:
         th_d, thd_d, thdd_d = self.reference(q, v)
         e, ed = th_d - q[7:], thd_d - v[6:]
         th_star = thdd_d + self.kd * ed + self.kp * e
-        out = coordinated_control(
-            self.robot, q, v, th_star, self.base, control_force=self.jets,
-            control_torque=self.base is not None, data=self.data,
-        )  # fmt: skip
+        out = coordinated_control(self.robot, q, v, th_star, self.base, actuation=self.actuation, data=self.data)
         w_cmd = out.base_wrench
         gd_c = od = np.zeros(n)
         realised = self.wheel_torque = self.gimbal_torque = np.zeros(3)
@@ -482,7 +480,7 @@ def run_antonello(p: dict[str, Any], name: str = "") -> Result:
         }  # fmt: skip
 
     tr = run(plant, q, np.zeros(robot.nv), x0, duration=float(p["duration"]), dt=float(p["dt"]),
-             controller=ctrl, observe=observe, stop_on=())  # fmt: skip
+             controller=ctrl, options=RunOptions(observe=observe, stop_on=()))  # fmt: skip
     arrays = {"q": tr.q, "v": tr.v, **tr.outputs}
     result = Result(tr.t, arrays, name=name, kind="antonello2019", parameters={"scenario": dict(p)})
     result.metrics.update(_metrics(result, float(p["arm_bandwidth"])))

@@ -34,10 +34,10 @@ import pinocchio as pin
 
 from smm_dynamics.actuators.schmitt_trigger import SchmittTrigger, rigid_axis_limit_cycle
 from smm_dynamics.actuators.thrusters import allocate, antonello_thrusters
-from smm_dynamics.control.computed_torque import coordinated_control, quaternion_error, quaternion_multiply
+from smm_dynamics.control.computed_torque import Actuation, coordinated_control, quaternion_error, quaternion_multiply
 from smm_dynamics.exceptions import InvalidParameter
 from smm_dynamics.result import Result
-from smm_dynamics.sim.engine import run
+from smm_dynamics.sim.engine import RunOptions, run
 from smm_dynamics.sim.plants.smm import SMMInput, SMMPlant
 
 if TYPE_CHECKING:
@@ -133,7 +133,8 @@ class _Hold:
         sigma = np.clip(y, 0, None) @ self.minus + np.clip(-y, 0, None) @ self.plus
         wrench = self.thrusters.wrench(sigma)
         th_star = self.kp * (self.th0 - q[7:]) - self.kd * v[6:]
-        out = coordinated_control(self.robot, q, v, th_star, None, given_wrench=wrench, data=self.data)
+        act = Actuation(given_wrench=wrench)
+        out = coordinated_control(self.robot, q, v, th_star, None, actuation=act, data=self.data)
         info = {"switching": s, "trigger": y, "thrust": sigma, "base_wrench": wrench}
         return SMMInput(out.tau_arm, np.zeros(0), np.zeros(0), wrench, info)
 
@@ -171,7 +172,7 @@ def run_station_keeping(p: dict[str, Any], name: str = "") -> Result:
     v0 = np.zeros(robot.nv)
     v0[3:6] = ctrl.axes @ np.asarray(p["initial_rate"], dtype=float)
     tr = run(plant, q0, v0, None, duration=float(p["duration"]), dt=float(p["dt"]),
-             controller=ctrl, observe=observe, stop_on=())  # fmt: skip
+             controller=ctrl, options=RunOptions(observe=observe, stop_on=()))  # fmt: skip
     result = Result(tr.t, {"q": tr.q, "v": tr.v, **tr.outputs}, name=name, kind="antonello2019_station",
                     parameters={"scenario": dict(p)})  # fmt: skip
     alpha = ctrl.torque / ctrl.inertia

@@ -33,7 +33,7 @@ from smm_dynamics.cmg.steering.base import SteeringState
 from smm_dynamics.cmg.steering.dsr import DSR, GimbalInertia, StaticWeight
 from smm_dynamics.exceptions import InvalidParameter
 from smm_dynamics.result import Result
-from smm_dynamics.sim.engine import run
+from smm_dynamics.sim.engine import RunOptions, run
 
 __all__ = ["DEFAULTS", "euler323_from_matrix", "run_fall", "scenarios", "simulate_fall"]
 
@@ -248,7 +248,7 @@ def simulate_fall(law: DSR | StaticWeight, p: dict[str, Any], *, name: str = "")
         }  # fmt: skip
 
     tr = run(plant, None, None, x, duration=n_control * Tc, dt=dt, controller=controller, control_period=Tc,
-             control_at_end=False, observe=observe, stop_on=())  # fmt: skip
+             options=RunOptions(control_at_end=False, observe=observe, stop_on=()))  # fmt: skip
     rec = tr.outputs
     T = tr.t.size
     t_arr = np.arange(T) * dt

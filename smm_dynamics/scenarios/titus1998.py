@@ -72,7 +72,7 @@ from smm_dynamics.momentum import momentum
 from smm_dynamics.result import Result
 from smm_dynamics.scenarios.titus1998_cmg import CMG_BASE, LARGE, rate_stop, run_cmg
 from smm_dynamics.scenarios.titus1998_rbtc import normaliser
-from smm_dynamics.sim import closed_loop, integral_norm, path_metric, settling_time, simulate_dynamics
+from smm_dynamics.sim import RunOptions, closed_loop, integral_norm, path_metric, settling_time, simulate_dynamics
 
 __all__ = ["CMG_BASE", "RMRC_BASE", "run_cmg", "run_rmrc", "scenarios"]
 
@@ -209,7 +209,7 @@ def run_rmrc(params: dict[str, Any], name: str) -> Result:
     )
     nb = robot.n_base_v
 
-    def observe(t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray) -> dict[str, Any]:
+    def observe(t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray, _u: None = None) -> dict[str, Any]:
         c = ctl.command(t, q, v, x)
         w = np.zeros(6) if c.base_wrench is None else c.base_wrench
         return {
@@ -230,9 +230,9 @@ def run_rmrc(params: dict[str, Any], name: str) -> Result:
         v0,
         duration=params["duration"],
         dt=params["dt"],
-        record_every=params["record_every"],
-        observe=observe,
-        stop=rate_stop(float(params["rate_limit"]), ctl.n1),
+        options=RunOptions(
+            record_every=params["record_every"], observe=observe, stop=rate_stop(float(params["rate_limit"]), ctl.n1)
+        ),
     )
     o = tr.outputs
     err = np.linalg.norm(o["r"] - o["r_d"], axis=1)

@@ -33,7 +33,7 @@ from smm_dynamics.jacobians import task_priority, task_priority_normaliser, task
 from smm_dynamics.model import load
 from smm_dynamics.model.space_manipulator import SpaceManipulator
 from smm_dynamics.result import Result
-from smm_dynamics.sim import closed_loop, settling_time, simulate_dynamics
+from smm_dynamics.sim import RunOptions, closed_loop, settling_time, simulate_dynamics
 from smm_dynamics.sim.metrics import integral_norm
 
 __all__ = ["CMG_BASE", "LARGE", "RBTCCMGController", "rate_stop", "run_cmg"]
@@ -147,7 +147,7 @@ def run_cmg(params: dict[str, Any], name: str) -> Result:
             return f"CMG singularity: |det D| = {d:.2e} at t = {t:.3g} s"
         return rate_stop(limit, ctl.n1)(t, q, v, x)
 
-    def observe(t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray) -> dict[str, Any]:
+    def observe(t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray, _u: None = None) -> dict[str, Any]:
         c = ctl.command(t, q, v, x)
         return {
             "r": c.info["r"],
@@ -170,9 +170,7 @@ def run_cmg(params: dict[str, Any], name: str) -> Result:
         x0=g0,
         duration=params["duration"],
         dt=params["dt"],
-        record_every=params["record_every"],
-        observe=observe,
-        stop=stop,
+        options=RunOptions(record_every=params["record_every"], observe=observe, stop=stop),
     )
     o = tr.outputs
     err = np.linalg.norm(o["r"] - target, axis=1)

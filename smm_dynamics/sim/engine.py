@@ -38,7 +38,7 @@ import pinocchio as pin
 from smm_dynamics.exceptions import InvalidParameter, ShapeError, SingularConfiguration
 from smm_dynamics.result import Result
 
-__all__ = ["Controller", "Plant", "Trajectory", "check_period", "positive", "rk4_step", "run", "simulate"]
+__all__ = ["Controller", "Plant", "RunOptions", "Trajectory", "check_period", "positive", "rk4_step", "run", "simulate"]
 
 
 class Plant(Protocol):
@@ -70,6 +70,47 @@ StopRule = Callable[[float, np.ndarray, np.ndarray, np.ndarray], str | None]
 
 _EMPTY = np.zeros(0)
 _STOP_ON = (SingularConfiguration, np.linalg.LinAlgError, FloatingPointError)
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """What a run records and when it stops (the options of :func:`run` and :func:`simulate`).
+
+    Attributes:
+        u0: Input held throughout when there is no controller.
+        control_at_end: Call the controller at the final sample too (its output is only recorded);
+            ``False`` records the input of the last interval there.
+        record_every: Keep every ``record_every``-th step (the first and last state are always kept), >= 1.
+        observe: ``observe(t, q, v, x, u)`` at every kept sample (``u`` the input held from there);
+            its arrays become :attr:`Trajectory.outputs`.
+        stop: ``stop(t, q, v, x) -> reason or None`` after every step; a reason ends the run (kept
+            as the last sample).
+        stop_on: Exceptions raised inside a step or the controller that end the run with the last
+            good state and the error as :attr:`Trajectory.stop_reason` instead of propagating.
+
+    Raises:
+        InvalidParameter: ``record_every`` not an integer >= 1, or ``stop_on`` not a tuple of
+            exception classes.
+    """
+
+    u0: Any = None
+    control_at_end: bool = True
+    record_every: int = 1
+    observe: Observer | None = None
+    stop: StopRule | None = None
+    stop_on: tuple[type[BaseException], ...] = _STOP_ON
+
+    def __post_init__(self) -> None:
+        """Check ``record_every`` and ``stop_on`` once."""
+        k = self.record_every
+        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 1:
+            raise InvalidParameter("record_every", k, "must be an integer >= 1")
+        if not (isinstance(self.stop_on, tuple) and all(isinstance(e, type) and issubclass(e, BaseException)
+                                                        for e in self.stop_on)):  # fmt: skip
+            raise InvalidParameter("stop_on", self.stop_on, "must be a tuple of exception classes")
+
+
+_DEFAULT = RunOptions()
 
 
 def rk4_step(
@@ -269,12 +310,7 @@ def run(
     dt: float,
     controller: Controller | None = None,
     control_period: float | None = None,
-    u0: Any = None,
-    control_at_end: bool = True,
-    record_every: int = 1,
-    observe: Observer | None = None,
-    stop: StopRule | None = None,
-    stop_on: tuple[type[BaseException], ...] = _STOP_ON,
+    options: RunOptions = _DEFAULT,
 ) -> Trajectory:
     """Integrate a plant with fixed-step RK4 (:func:`rk4_step`) from ``t = 0`` to ``duration``.
 
@@ -286,31 +322,26 @@ def run(
         duration: Simulated time [s], > 0; the number of steps is ``round(duration / dt)``.
         dt: Step [s], > 0.
         controller: ``controller(t, q, v, x) -> u`` called at every control instant ``k *
-            control_period`` (including the last sample, whose output is recorded, not applied);
-            ``None`` holds ``u0`` throughout.
+            control_period`` (including the last sample, whose output is recorded, not applied,
+            unless ``options.control_at_end`` is False); ``None`` holds ``options.u0`` throughout.
         control_period: Controller period [s], a multiple of ``dt``; default ``dt``.
-        u0: Input when there is no controller.
-        control_at_end: Call the controller at the final sample too (its output is only recorded);
-            ``False`` records the input of the last interval there.
-        record_every: Keep every ``record_every``-th step (the first and last state are always kept).
-        observe: ``observe(t, q, v, x, u)`` at every kept sample (``u`` the input held from there);
-            its arrays become :attr:`Trajectory.outputs`.
-        stop: Called after every step; a non-``None`` reason ends the run (kept as the last sample).
-        stop_on: Exceptions raised inside a step or the controller that end the run with the last
-            good state and the error as :attr:`Trajectory.stop_reason` instead of propagating.
+        options: Recording and stopping (:class:`RunOptions`: ``u0``, ``control_at_end``,
+            ``record_every``, ``observe``, ``stop``, ``stop_on``).
 
     Returns:
         The :class:`Trajectory`.
 
     Raises:
         ShapeError: initial states of the wrong length.
-        InvalidParameter: non-positive ``duration``, ``dt`` or ``record_every``, a control period
-            that is not a multiple of ``dt``, or non-finite initial states.
+        InvalidParameter: non-positive ``duration`` or ``dt``, a control period that is not a
+            multiple of ``dt``, non-finite initial states, or ``options`` not a :class:`RunOptions`.
     """
+    if not isinstance(options, RunOptions):
+        raise InvalidParameter("options", type(options).__name__, "must be a RunOptions")
+    u0, control_at_end, record_every = options.u0, options.control_at_end, options.record_every
+    observe, stop, stop_on = options.observe, options.stop, options.stop_on
     T = positive("duration", duration)
     h = positive("dt", dt)
-    if isinstance(record_every, bool) or not isinstance(record_every, (int, np.integer)) or record_every < 1:
-        raise InvalidParameter("record_every", record_every, "must be an integer >= 1")
     per = 1 if control_period is None else check_period(control_period, h)
     q, v, x = _initial(plant, q0, v0, x0)
     n = max(1, round(T / h))
@@ -362,7 +393,7 @@ def simulate(
     control_period: float | None = None,
     name: str = "",
     kind: str = "simulation",
-    **options: Any,
+    options: RunOptions = _DEFAULT,
 ) -> Result:
     """Run ``plant`` from one stacked initial state and return the run as a :class:`Result`.
 
@@ -379,8 +410,8 @@ def simulate(
         control_period: Controller period [s], a multiple of ``dt``; default ``dt``.
         name: ``Result.name``.
         kind: ``Result.kind`` (selects the figures of :meth:`Result.plot`).
-        **options: Further keyword arguments of :func:`run` (``u0``, ``record_every``, ``observe``,
-            ``stop``, ``stop_on``, ``control_at_end``).
+        options: :class:`RunOptions` of :func:`run` (``u0``, ``record_every``, ``observe``, ``stop``,
+            ``stop_on``, ``control_at_end``).
 
     Returns:
         A :class:`Result` with arrays ``q (T, nq)``, ``v (T, nv)``, ``x (T, nx)`` (if ``nx > 0``) and
@@ -407,6 +438,6 @@ def simulate(
         dt=dt,
         controller=controller,
         control_period=control_period,
-        **options,
+        options=options,
     )
     return tr.to_result(name=name, kind=kind)

@@ -10,15 +10,17 @@ there). :func:`closed_loop` builds ``f`` from a robot and a controller evaluated
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
 
-from smm_dynamics.exceptions import ShapeError, SingularConfiguration
+from smm_dynamics.exceptions import InvalidParameter, ShapeError
 from smm_dynamics.sim import engine
 from smm_dynamics.sim.engine import Trajectory
+
+_DEFAULT = engine.RunOptions()
 
 if TYPE_CHECKING:
     from smm_dynamics.model.space_manipulator import SpaceManipulator
@@ -27,10 +29,6 @@ __all__ = ["Dynamics", "FunctionPlant", "Trajectory", "closed_loop", "rk4_step",
 
 #: ``f(t, q, v, x) -> (a, x_dot)``: acceleration (nv,) and extra-state rate (nx,).
 Dynamics = Callable[[float, np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
-#: ``observe(t, q, v, x) -> {name: array}``: quantities recorded at every sample.
-Observer = Callable[[float, np.ndarray, np.ndarray, np.ndarray], Mapping[str, Any]]
-#: ``stop(t, q, v, x) -> reason or None``: end the run early (e.g. a singularity).
-StopRule = Callable[[float, np.ndarray, np.ndarray, np.ndarray], str | None]
 
 
 class FunctionPlant:
@@ -93,10 +91,7 @@ def simulate_dynamics(
     duration: float,
     dt: float,
     x0: Any = None,
-    record_every: int = 1,
-    observe: Observer | None = None,
-    stop: StopRule | None = None,
-    stop_on: tuple[type[BaseException], ...] = (SingularConfiguration, np.linalg.LinAlgError, FloatingPointError),
+    options: engine.RunOptions = _DEFAULT,
 ) -> Trajectory:
     """Integrate ``f`` with the engine's fixed-step RK4 from ``t = 0`` to ``duration``.
 
@@ -108,34 +103,23 @@ def simulate_dynamics(
         duration: Simulated time [s], > 0; the number of steps is ``round(duration / dt)``.
         dt: Step [s], > 0.
         x0: Initial extra states (nx,), default none.
-        record_every: Keep every ``record_every``-th step (the first and last state are always kept).
-        observe: Called at every kept sample; its arrays become :attr:`Trajectory.outputs`.
-        stop: Called after every step; a non-``None`` reason ends the run (kept as the last sample).
-        stop_on: Exceptions raised inside a step (a singular matrix in the controller or a
-            diverging step) that end the run with the last good state and the error as
-            :attr:`Trajectory.stop_reason` instead of propagating.
+        options: :class:`~smm_dynamics.sim.engine.RunOptions`: ``record_every``, ``observe`` (called
+            as ``observe(t, q, v, x, None)`` at every kept sample: there is no input), ``stop``,
+            ``stop_on`` (by default a singular matrix or a diverging step ends the run with the last
+            good state and the error as :attr:`Trajectory.stop_reason`). ``u0`` must stay ``None``:
+            ``f`` takes no input.
 
     Returns:
         The :class:`Trajectory`.
 
     Raises:
         ShapeError: ``q0``, ``v0`` of the wrong length.
-        InvalidParameter: non-positive ``duration``, ``dt`` or ``record_every``, or non-finite states.
+        InvalidParameter: non-positive ``duration`` or ``dt``, non-finite states, or ``options.u0`` set.
     """
+    if isinstance(options, engine.RunOptions) and options.u0 is not None:
+        raise InvalidParameter("options.u0", type(options.u0).__name__, "simulate_dynamics has no input (f ignores it)")
     nx = 0 if x0 is None else int(np.size(x0))
-    obs = None if observe is None else (lambda t, q, v, x, _u: observe(t, q, v, x))
-    return engine.run(
-        FunctionPlant(model, f, nx),
-        q0,
-        v0,
-        x0,
-        duration=duration,
-        dt=dt,
-        record_every=record_every,
-        observe=obs,
-        stop=stop,
-        stop_on=stop_on,
-    )
+    return engine.run(FunctionPlant(model, f, nx), q0, v0, x0, duration=duration, dt=dt, options=options)
 
 
 def closed_loop(robot: SpaceManipulator, controller: Any) -> Dynamics:

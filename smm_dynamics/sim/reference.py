@@ -10,6 +10,7 @@ configuration manifold around its initial point: ``q(t) = integrate(q_k, w(t))``
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -19,7 +20,7 @@ from scipy.integrate import solve_ivp
 from smm_dynamics.exceptions import InvalidParameter, SMMError
 from smm_dynamics.sim.engine import Controller, Plant, Trajectory, _initial, positive
 
-__all__ = ["reference_run"]
+__all__ = ["Tolerance", "reference_run"]
 
 
 def _interval(
@@ -47,6 +48,32 @@ def _interval(
     return plant.post_step(q1, y[nv : 2 * nv], y[2 * nv : 2 * nv + nx])
 
 
+@dataclass(frozen=True)
+class Tolerance:
+    """Accuracy of :func:`reference_run`.
+
+    Attributes:
+        rtol: Relative tolerance of ``solve_ivp``, > 0.
+        atol: Absolute tolerance of ``solve_ivp``, > 0 (in the units of each state).
+        chart_period: Length of one chart (one ``solve_ivp`` call) without a controller [s], > 0.
+
+    Raises:
+        InvalidParameter: a value that is not finite and > 0.
+    """
+
+    rtol: float = 1e-11
+    atol: float = 1e-12
+    chart_period: float = 0.1
+
+    def __post_init__(self) -> None:
+        """Check the three values once."""
+        for name in ("rtol", "atol", "chart_period"):
+            object.__setattr__(self, name, positive(name, getattr(self, name)))
+
+
+_TOL = Tolerance()
+
+
 def reference_run(
     plant: Plant,
     q0: Any = None,
@@ -57,9 +84,7 @@ def reference_run(
     controller: Controller | None = None,
     control_period: float | None = None,
     u0: Any = None,
-    chart_period: float = 0.1,
-    rtol: float = 1e-11,
-    atol: float = 1e-12,
+    tolerance: Tolerance = _TOL,
 ) -> Trajectory:
     """Integrate ``plant`` adaptively (DOP853) with the controller sampled as in the engine.
 
@@ -68,22 +93,24 @@ def reference_run(
         q0: Initial configuration (nq,) (``None`` for a plant without model).
         v0: Initial velocity (nv,).
         x0: Initial vector-space states (nx,).
-        duration: Simulated time [s], a multiple of ``control_period`` (or of ``chart_period``).
+        duration: Simulated time [s], a multiple of ``control_period`` (or of ``tolerance.chart_period``).
         controller: ``controller(t, q, v, x) -> u`` at every control instant; ``None`` holds ``u0``.
         control_period: Controller period [s] (required with a controller).
         u0: Input without controller.
-        chart_period: Length of one chart [s] without a controller.
-        rtol: Relative tolerance of ``solve_ivp``.
-        atol: Absolute tolerance of ``solve_ivp``.
+        tolerance: :class:`Tolerance` (``rtol``, ``atol``, ``chart_period``).
 
     Returns:
         A :class:`~smm_dynamics.sim.engine.Trajectory` sampled at the control instants (or every
         ``chart_period``).
 
     Raises:
-        InvalidParameter: non-positive periods, or a duration that is not a multiple of the period.
+        InvalidParameter: non-positive periods, a duration that is not a multiple of the period, or
+            ``tolerance`` not a :class:`Tolerance`.
         SMMError: ``solve_ivp`` failed.
     """
+    if not isinstance(tolerance, Tolerance):
+        raise InvalidParameter("tolerance", type(tolerance).__name__, "must be a Tolerance")
+    rtol, atol, chart_period = tolerance.rtol, tolerance.atol, tolerance.chart_period
     T = positive("duration", duration)
     period = positive("control_period" if controller is not None else "chart_period",
                       control_period if controller is not None else chart_period)  # fmt: skip
