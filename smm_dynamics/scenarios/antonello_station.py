@@ -73,7 +73,7 @@ def couples(thrust: float, axes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np
 
     Returns:
         ``(plus (3, m), minus (3, m), torque (3,))``: row ``i`` of ``plus`` / ``minus`` the thrusts
-        [N] of the couple ``+U_i p_i`` / ``-U_i p_i`` (LP of Antonello et al. Eqs. 36-39 at 1 N m,
+        [N] of the couple ``+U_i p_i`` / ``-U_i p_i`` (LP of Antonello et al., Eqs. 36-39 at 1 N m,
         scaled by the same factor for both signs), and ``U_i`` [N m].
     """
     thrusters = antonello_thrusters(max_thrust=100.0)  # bounds that do not bind at 1 N m
