@@ -209,3 +209,29 @@ def test_hostile_numbers_and_types_are_named_errors():
     with pytest.raises(ShapeError, match="max_thrust"):
         pwm_on_times([1.0, 2.0], [1.0, 2.0, 3.0], 0.05)
     np.testing.assert_array_equal(pwm_on_times([2.5], 5.0, np.float64(0.05)), [0.025])  # numpy scalars pass
+
+
+def test_warm_allocator_equals_the_lp_and_mostly_skips_it() -> None:
+    """WarmAllocator: the same optimal thrusts as allocate() on a slowly varying wrench, including
+    saturated (least-error) commands, with most calls solved from the previous optimal dual."""
+    from smm_dynamics.actuators.thrusters import allocate, antonello_thrusters
+    from smm_dynamics.actuators.warm_start import WarmAllocator
+
+    ts = antonello_thrusters()
+    warm = WarmAllocator(ts)
+    rng = np.random.default_rng(3)
+    w = rng.normal(size=6)
+    for _ in range(200):
+        w = w + 0.05 * rng.normal(size=6)
+        a, b = warm(w), allocate(ts, w)
+        np.testing.assert_allclose(a.sigma, b.sigma, atol=1e-12)
+        assert a.exact == b.exact and abs(a.cost - b.cost) < 1e-12
+    assert warm.calls == 200 and warm.warm > 150  # measured 190
+    big = np.array([40.0, 0, 0, 0, 0, 0])  # beyond the jets: least-error fallback, as allocate
+    a, b = warm(big), allocate(ts, big)
+    np.testing.assert_allclose(a.sigma, b.sigma, atol=1e-12)
+    assert not a.exact
+    with pytest.raises(InvalidParameter):
+        WarmAllocator(ts, rows=[7])
+    with pytest.raises(ShapeError):
+        warm(np.zeros(5))

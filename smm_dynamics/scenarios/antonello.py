@@ -35,7 +35,8 @@ import pinocchio as pin
 from scipy.interpolate import CubicSpline
 
 from smm_dynamics.actuators.reaction_wheels import ReactionWheelArray
-from smm_dynamics.actuators.thrusters import PulseWidthModulator, allocate, antonello_thrusters
+from smm_dynamics.actuators.thrusters import PulseWidthModulator, antonello_thrusters
+from smm_dynamics.actuators.warm_start import WarmAllocator
 from smm_dynamics.cmg.steering.base import SteeringState
 from smm_dynamics.cmg.steering.weighted_vscmg import WeightedVSCMG
 from smm_dynamics.cmg.vscmg import VSCMGCluster
@@ -373,6 +374,7 @@ class _Lemniscate:
         self.limits = (float(p["max_gimbal_rate"]), float(p["max_wheel_acceleration"]), float(p["max_wheel_speed"]))
         self.wheels_rw = wheel_array(self.cluster, p)
         self.thrusters = antonello_thrusters(max_thrust=float(p["max_thrust"]))
+        self.allocator = WarmAllocator(self.thrusters)  # the LP of Eqs. 36-39, warm-started (exact)
         self.pwm = PulseWidthModulator(
             self.thrusters.max_thrust, float(p["pwm_period"]), float(p["pwm_min_pulse"]), float(p["pwm_resolution"])
         )
@@ -432,7 +434,7 @@ class _Lemniscate:
                 w_alloc = w_cmd.copy()
                 if self.wheels:
                     w_alloc[3:] = 0.0  # H_t sigma = 0: the wheels do the attitude
-                self.pwm.update(allocate(self.thrusters, w_alloc).sigma, t)
+                self.pwm.update(self.allocator(w_alloc).sigma, t)
             sigma = self.pwm.thrust(t)
             w_jet = self.thrusters.wrench(sigma)
         self.k += 1
