@@ -401,8 +401,9 @@ class _Lemniscate:
         gd, od, _ = self.law.step(self.cluster, gamma, tau_ref, 0.0, SteeringState(omega=omega, wheel_speed=Om))
         if np.abs(gd).max() > gd_max:
             gd = np.clip(gd, -gd_max, gd_max)
-        Iws = self.wheels_rw.inertia
-        od = self.wheels_rw.motor_torque(Iws * od, Om) / Iws  # torque and speed limits of the motors
+        if np.abs(od).max() > self.limits[1] or np.abs(Om).max() >= self.limits[2]:  # else no limit binds
+            Iws = self.wheels_rw.inertia
+            od = self.wheels_rw.motor_torque(Iws * od, Om) / Iws  # torque and speed limits of the motors
         self.wheel_torque, self.gimbal_torque = -D @ od, -C @ gd
         return gd, od, -C @ gd - D @ od - tau_gy
 
