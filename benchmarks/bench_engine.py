@@ -12,7 +12,11 @@ Also recorded per Antonello mode: the drift of the total angular momentum (Pinoc
 momentum + ``R_B @ robot.cmg.device_momentum(...)``) and linear momentum along the saved run,
 old and new.
 
-Usage: ``python benchmarks/bench_engine.py [--out FILE] [--repeat R] [--scenarios NAME ...]``.
+CPU times are the thread CPU clock of the child (``time.thread_time``), with the 1-minute load
+average at the end of each timed run. ``--before REV`` compares against another commit (e.g. the
+main branch before a performance change) instead of ``a126717``.
+
+Usage: ``python benchmarks/bench_engine.py [--out FILE] [--repeat R] [--before REV] [--scenarios NAME ...]``.
 """
 
 from __future__ import annotations
@@ -44,9 +48,10 @@ import numpy as np, pinocchio as pin
 from smm_dynamics import scenarios
 name = sys.argv[1]
 scenarios.run(name, duration=0.1)
-w0, c0 = time.perf_counter(), time.process_time()
+w0, c0 = time.perf_counter(), time.thread_time()
 r = scenarios.run(name)
-out = {"wall_s": time.perf_counter() - w0, "cpu_s": time.process_time() - c0, "simulated_s": float(r.t[-1])}
+out = {"wall_s": time.perf_counter() - w0, "cpu_s": time.thread_time() - c0, "simulated_s": float(r.t[-1])}
+out["loadavg"] = open("/proc/loadavg").read().split()[0] if sys.platform.startswith("linux") else None
 if name.startswith("antonello"):
     import smm_dynamics as smm
     robot = smm.load("antonello2019_smm"); data = robot.create_data()
@@ -73,10 +78,10 @@ def child(path: str, name: str) -> dict[str, Any]:
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
-def old_tree(directory: str) -> str:
-    """The package (and its models) at commit :data:`BEFORE`, extracted into ``directory``."""
+def old_tree(directory: str, rev: str = BEFORE) -> str:
+    """The package (and its models) at commit ``rev`` (default :data:`BEFORE`), extracted into ``directory``."""
     archive = subprocess.run(
-        ["git", "-C", str(ROOT), "archive", BEFORE, "smm_dynamics", "urdf"], capture_output=True, check=True
+        ["git", "-C", str(ROOT), "archive", rev, "smm_dynamics", "urdf"], capture_output=True, check=True
     ).stdout
     subprocess.run(["tar", "-x", "-C", directory], input=archive, check=True)
     return directory
@@ -87,10 +92,11 @@ def main() -> None:
     ap.add_argument("--out", default="benchmarks/results_engine.json")
     ap.add_argument("--repeat", type=int, default=2)
     ap.add_argument("--scenarios", nargs="*", default=SCENARIOS)
+    ap.add_argument("--before", default=BEFORE, help=f"commit of the 'old' side (default {BEFORE}, pre-engine)")
     args = ap.parse_args()
-    res: dict[str, Any] = {"before": BEFORE, "repeat": args.repeat, "scenarios": {}}
+    res: dict[str, Any] = {"before": args.before, "repeat": args.repeat, "scenarios": {}}
     with tempfile.TemporaryDirectory() as tmp:
-        paths = {"old": old_tree(tmp), "new": str(ROOT)}
+        paths = {"old": old_tree(tmp, args.before), "new": str(ROOT)}
         for name in args.scenarios:
             runs: dict[str, list[dict[str, Any]]] = {"old": [], "new": []}
             for _ in range(args.repeat):
@@ -107,7 +113,7 @@ def main() -> None:
             print(
                 f"{name:40s} RTF old {entry['old']['real_time_factor_cpu']:6.1f}  new "
                 f"{entry['new']['real_time_factor_cpu']:6.1f}  speed-up {entry['speedup_cpu']:.2f}x  "
-                f"(cpu {entry['old']['cpu_s']:.2f} -> {entry['new']['cpu_s']:.2f} s)",
+                f"(cpu {entry['old']['cpu_s']:.2f} -> {entry['new']['cpu_s']:.2f} s, load {entry['new']['loadavg']})",
                 flush=True,
             )
     res["machine"] = machine_info()
