@@ -2,7 +2,7 @@
 
 Every ``antonello2019-lemniscate-*`` mode (one loop, 12.57 s simulated) runs with the joint reference
 solved offline for the nominal base pose and online for the actual base pose, alternating, in this
-process (the imports and a warm-up run excluded); the minimum CPU time of ``--repeat`` runs is kept
+process (the imports and a warm-up run excluded); the minimum thread CPU time of ``--repeat`` runs is kept
 and reported with the real-time factor and the ratio online / offline (same run, same machine).
 
 Usage: ``python benchmarks/bench_antonello_ik.py [--out FILE] [--repeat R]``.
@@ -11,6 +11,7 @@ Usage: ``python benchmarks/bench_antonello_ik.py [--out FILE] [--repeat R]``.
 from __future__ import annotations
 
 import argparse
+import os
 import time
 from pathlib import Path
 
@@ -22,9 +23,9 @@ from smm_dynamics.scenarios.antonello import MODES
 
 def _cpu(name: str, ik: str) -> tuple[float, float]:
     """CPU time [s] of one run and its simulated duration [s]."""
-    t0 = time.process_time()
+    t0 = time.thread_time()
     r = scenarios.run(name, ik=ik)
-    return time.process_time() - t0, float(r.t[-1])
+    return time.thread_time() - t0, float(r.t[-1])
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -45,10 +46,11 @@ def main(argv: list[str] | None = None) -> int:
         row["realtime_offline"] = sim / best["offline"]
         row["realtime_online"] = sim / best["online"]
         row["ratio_online_offline"] = best["online"] / best["offline"]
+        row["loadavg"] = os.getloadavg()[0]
         rows.append(row)
         print(
             f"{name}: offline {best['offline']:.2f} s, online {best['online']:.2f} s",
-            f"({row['ratio_online_offline']:.2f}x)",
+            f"({row['ratio_online_offline']:.2f}x, load {row['loadavg']:.2f})",
         )
     write_json(Path(args.out), {"machine": machine_info(), "repeat": args.repeat, "runs": rows})
     return 0
