@@ -471,7 +471,7 @@ def run_antonello(p: dict[str, Any], name: str = "") -> Result:
 
     def observe(t: float, qq: np.ndarray, vv: np.ndarray, x: np.ndarray, u: SMMInput) -> dict[str, Any]:
         pin.forwardKinematics(robot.model, data, qq, vv)
-        pin.updateFramePlacements(robot.model, data)
+        pin.updateFramePlacement(robot.model, data, fid)  # the end-effector frame only
         ee_vel = pin.getFrameVelocity(robot.model, data, fid, pin.LOCAL_WORLD_ALIGNED).linear
         e = quaternion_error(qq[3:7], q[3:7])
         att = 2 * math.asin(min(1.0, math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])))
