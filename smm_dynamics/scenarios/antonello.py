@@ -414,7 +414,8 @@ class _Lemniscate:
             return self.ref[0][k], self.ref[1][k], self.ref[2][k]
         target = (self.curve[0][k], self.curve[1][k], self.curve[2][k], self.R0)
         out = online_reference(self.robot, self.ik_data, q, v, self.a_base, self.seed, target)
-        self.seed = out[0]
+        th, thd, thdd = out
+        self.seed = th + self.dt * (thd + 0.5 * self.dt * thdd)  # Taylor predictor: Newton converges in one step
         return out
 
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray) -> SMMInput:
