@@ -5,23 +5,24 @@ characteristic of the on-off Schmitt trigger" and that the valve delays and the 
 "in a limit cycle around the desired satellite pose". This scenario makes that cycle appear on the
 coupled SMM: the ``antonello2019_smm`` arm is held at its start configuration by computed torque
 (Eq. 47, so the spacecraft and arm move as one rigid body) and the base attitude is held by three
-channels of :class:`~smm_dynamics.actuators.SchmittTrigger`, one per base axis ``i``, on the
-switching function ``s_i = 2 q_i + lead omega_i`` (``q_i`` the vector part of the attitude error
-quaternion, Eq. 62, so ``2 q_i`` is the small-angle error [rad]; ``omega_i`` the base rate, base
-axes). Channel ``i`` fires the force-free couple of the twelve-jet layout about axis ``i`` (found
-once by the LP of Eqs. 36-39 and scaled to the jet thrust), so the composite centre of mass does
-not move.
+channels of :class:`~smm_dynamics.actuators.SchmittTrigger`, one per principal axis ``p_i`` of the
+composite inertia ``J`` (about the centre of mass, base axes), on the switching function
+``s_i = p_i . (2 q + lead omega)`` (``q`` the vector part of the attitude error quaternion, Eq. 62,
+so ``2 q`` is the small-angle error [rad]; ``omega`` the base rate, base axes). Channel ``i`` fires
+the force-free couple ``-+U_i p_i`` of the twelve-jet layout (found once by the LP of Eqs. 36-39
+and scaled to the jet thrust), so each principal axis is the rigid axis ``J_i theta'' = -U_i y`` of
+:func:`~smm_dynamics.actuators.rigid_axis_limit_cycle` (``alpha_i = U_i / J_i``; the gyroscopic
+coupling ``omega x J omega`` is second order in the mrad/s rates) and the linear momentum stays
+constant.
 
-Readings (the paper prints no trigger parameters): thresholds 10 / 8 mrad, delays 0.2 s, lead 1 s
-and 1 N per jet are the values of the trigger's verification case (``docs/actuators.md``), chosen
-so the cycle (period about 3 s, firings about 0.3 s) is resolved by the 5 ms step: the rate quantum
-``alpha dt`` is about 3 % of the firing rate ``omega_1``. The cluster is switched off
-(``SMMPlant(robot, cluster=False)``): the lemniscate runs' 2500 rpm wheels store 25.9 N m s along the
-base ``z`` axis, which would couple the axes gyroscopically (nutation) instead of giving one cycle
-per axis. Metrics: per axis, amplitude and period of the last cycles against
-:func:`~smm_dynamics.actuators.rigid_axis_limit_cycle` with ``alpha_i = U_i (J^-1)_ii`` (``J`` the
-composite rotational inertia about the centre of mass, base axes; its products of inertia couple
-the axes weakly).
+Readings (the paper prints no trigger parameters; stated, not fitted): thresholds 10 / 8 mrad and
+lead 1 s as in the trigger's verification case (``docs/actuators.md``), 5 N per jet (Table 2),
+valve delays 0.1 s (0.2 s would violate the cycle's ``theta_1 > 0`` on the fastest axis), engine
+and trigger at 5 ms. The cluster is switched off (``SMMPlant(robot, cluster=False)``): the
+lemniscate runs' 2500 rpm wheels store 25.9 N m s along the base ``z`` axis, which would couple the
+axes gyroscopically (nutation) instead of giving one cycle per axis. Metrics: per axis, half the
+peak-to-peak excursion (amplitude), its centre (offset) and the period of the last ``cycles``
+cycles against the closed form.
 """
 
 from __future__ import annotations
