@@ -266,3 +266,30 @@ def test_simulate_front_end_equals_run_and_returns_a_result() -> None:
         smm.sim.simulate(PLANT, y0[:-1], duration=0.1, dt=0.01)
     with pytest.raises(InvalidParameter, match="x0"):
         smm.sim.simulate(PLANT, object(), duration=0.1, dt=0.01)
+
+
+def test_run_options_tolerance_and_actuation_are_checked_once() -> None:
+    """The frozen option records reject bad values at construction with named errors."""
+    from smm_dynamics.control.computed_torque import Actuation
+    from smm_dynamics.sim.reference import Tolerance, reference_run
+
+    for bad in (0, 2.5, True):
+        with pytest.raises(InvalidParameter, match="record_every"):
+            RunOptions(record_every=bad)
+    with pytest.raises(InvalidParameter, match="stop_on"):
+        RunOptions(stop_on=(ValueError, "x"))
+    with pytest.raises(InvalidParameter, match="options"):
+        run(_Integrator(), x0=[0.0], duration=0.1, dt=0.01, options={"u0": 1.0})
+    with pytest.raises(InvalidParameter, match="rtol"):
+        Tolerance(rtol=0.0)
+    with pytest.raises(InvalidParameter, match="tolerance"):
+        reference_run(PLANT, Q0, V0, X0, duration=0.02, controller=_controller, control_period=0.02, tolerance=1e-9)
+    with pytest.raises(InvalidParameter, match="given_wrench"):
+        Actuation(given_wrench=[np.nan] * 6)
+    with pytest.raises(ShapeError):
+        Actuation(given_wrench=np.zeros(5))
+    assert Actuation(given_wrench=np.ones(6)).given_wrench.flags.writeable is False
+    # the same run with default and explicit default options: identical trajectories
+    a = run(_Integrator(fold=1.0), x0=[0.0], duration=0.5, dt=0.1, options=RunOptions(u0=1.0))
+    b = run(_Integrator(fold=1.0), x0=[0.0], duration=0.5, dt=0.1, options=RunOptions(u0=1.0, record_every=1))
+    np.testing.assert_array_equal(a.x, b.x)
