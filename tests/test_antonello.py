@@ -428,8 +428,9 @@ def test_wheel_friction_decays_unpowered_wheels_as_the_closed_form_and_keeps_mom
     assert r["wheel_speed"][-1, 0] < w0[0] - 30.0  # a real decay (about 45 rad/s in 3 s)
     _check_conserved(r)
     assert scenarios.parameters("antonello2019-lemniscate-rw")["wheel_coulomb"] == 0.0
-    with pytest.raises(InvalidParameter, match="viscous"):
-        scenarios.run("antonello2019-lemniscate-rw", duration=0.1, wheel_viscous=-1.0)
+    for key in ("wheel_viscous", "wheel_coulomb", "wheel_stiction_band"):
+        with pytest.raises(InvalidParameter, match=key):
+            scenarios.run("antonello2019-lemniscate-rw", duration=0.1, **{key: -1.0})
 
 
 def test_wheel_motor_limits_come_from_the_wheel_array() -> None:

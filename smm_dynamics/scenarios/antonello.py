@@ -314,8 +314,11 @@ def _check(p: dict[str, Any]) -> str:
             raise InvalidParameter(key, p[key], "must be > 0")
     for key in ("zeta", "theta_in"):
         _number(p, key)
-    for key in ("wheel_viscous", "wheel_coulomb", "wheel_stiction_band"):
-        _number(p, key)  # ranges: ReactionWheelArray (InvalidParameter naming the key)
+    for key in ("wheel_viscous", "wheel_coulomb"):
+        if not _number(p, key) >= 0:
+            raise InvalidParameter(key, p[key], "must be >= 0 (wheel bearing friction)")
+    if not _number(p, "wheel_stiction_band") > 0:
+        raise InvalidParameter("wheel_stiction_band", p["wheel_stiction_band"], "must be > 0 [rad/s]")
     for key, allowed in (("ik", IK_MODES), ("curve", CURVES)):
         if p[key] not in allowed:
             raise InvalidParameter(key, p[key], f"must be one of {', '.join(allowed)}")
