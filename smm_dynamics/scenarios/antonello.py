@@ -34,14 +34,16 @@ import numpy as np
 import pinocchio as pin
 from scipy.interpolate import CubicSpline
 
-from smm_dynamics.actuators.thrusters import PulseWidthModulator, allocate, antonello_thrusters
+from smm_dynamics.actuators.reaction_wheels import ReactionWheelArray
+from smm_dynamics.actuators.thrusters import PulseWidthModulator, antonello_thrusters
+from smm_dynamics.actuators.warm_start import WarmAllocator
 from smm_dynamics.cmg.steering.base import SteeringState
 from smm_dynamics.cmg.steering.weighted_vscmg import WeightedVSCMG
 from smm_dynamics.cmg.vscmg import VSCMGCluster
-from smm_dynamics.control.computed_torque import BaseController, coordinated_control, quaternion_error
+from smm_dynamics.control.computed_torque import Actuation, BaseController, coordinated_control, quaternion_error
 from smm_dynamics.exceptions import InvalidParameter, SMMError
 from smm_dynamics.result import Result
-from smm_dynamics.sim.engine import run
+from smm_dynamics.sim.engine import RunOptions, run
 from smm_dynamics.sim.plants.smm import SMMInput, SMMPlant
 
 if TYPE_CHECKING:
@@ -58,6 +60,7 @@ __all__ = [
     "run_antonello",
     "scenarios",
     "vscmg_weights",
+    "wheel_array",
 ]
 
 MODES = ("uncontrolled", "vscmg", "cmg", "rw", "thrusters", "vscmg-thrusters")
@@ -90,6 +93,9 @@ BASE: dict[str, Any] = {
     "max_gimbal_rate": math.radians(25.0),  # [rad/s]
     "max_wheel_speed": 4000 * math.pi / 30,  # [rad/s]
     "max_wheel_acceleration": 700 * math.pi / 30,  # [rad/s^2]
+    "wheel_viscous": 0.0,  # bearing friction b [N m s/rad] (not printed by Antonello et al.: zero)
+    "wheel_coulomb": 0.0,  # Coulomb friction c [N m] (not printed: zero)
+    "wheel_stiction_band": 0.01,  # regularisation eps of the Coulomb sign [rad/s]
 }
 
 
@@ -148,7 +154,8 @@ def inverse_kinematics(
         data: Optional work buffer of ``robot.model`` (one is created otherwise).
 
     Returns:
-        The configuration (nq,).
+        The configuration (nq,); ``data`` then holds its placements and joint Jacobians
+        (``pin.computeJointJacobians``), so ``pin.getFrameJacobian`` needs no further pass.
 
     Raises:
         SMMError: no convergence in 100 iterations.
@@ -157,14 +164,14 @@ def inverse_kinematics(
     data = robot.create_data() if data is None else data
     q = q.copy()
     for _ in range(100):
-        pin.framesForwardKinematics(model, data, q)
-        M = data.oMf[fid]
+        pin.computeJointJacobians(model, data, q)  # one pass: placements and joint Jacobians
+        M = pin.updateFramePlacement(model, data, fid)
         err = position - M.translation
         if rotation is not None:
             err = np.concatenate([err, pin.log3(rotation @ M.rotation.T)])
-        if np.linalg.norm(err) < tol:
+        if math.sqrt(float(err @ err)) < tol:
             return q
-        J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)[: err.size, 6:]
+        J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[: err.size, 6:]
         if J.shape[0] == J.shape[1] and abs(np.linalg.det(J)) > 1e-9:  # pose IK: a square Newton step
             dth = np.linalg.solve(J, err)
         else:
@@ -209,7 +216,7 @@ def online_reference(
     qd[7:] = seed
     qd = inverse_kinematics(robot, qd, x_d, R_d, tol=1e-10, data=data)
     model, fid = robot.model, robot.ee_frame_id
-    J = pin.computeFrameJacobian(model, data, qd, fid, pin.LOCAL_WORLD_ALIGNED)
+    J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)  # at qd, left in data by the IK
     Jb, Jm = J[:, :6], J[:, 6:]
     thd = np.linalg.solve(Jm, np.concatenate([xd_d, np.zeros(3)]) - Jb @ v[:6])
     vd = np.concatenate([v[:6], thd])
@@ -219,9 +226,14 @@ def online_reference(
     return qd[7:], thd, thdd
 
 
-def _reference(robot: Any, q0: np.ndarray, p: dict[str, Any]) -> tuple[CubicSpline, np.ndarray, np.ndarray]:
-    """Cubic spline of the offline ``theta_d(t)`` (nominal base), the start configuration, the EE orientation."""
+def _reference(robot: Any, q0: np.ndarray, p: dict[str, Any]) -> tuple[CubicSpline | None, np.ndarray, np.ndarray]:
+    """Cubic spline of the offline ``theta_d(t)`` (nominal base), the start configuration, the EE orientation.
+
+    With ``p["ik"] == "online"`` the spline is not needed (``None``): only the first curve point is solved.
+    """
     grid = np.arange(0.0, float(p["duration"]) + 0.04 + 1e-9, 0.02)
+    if p["ik"] == "online":
+        grid = grid[:1]
     pos, _, _ = lemniscate(grid, p)
     q = inverse_kinematics(robot, q0, pos[0], None)  # from Antonello et al.'s theta0: same elbow branch
     data = robot.create_data()
@@ -231,11 +243,28 @@ def _reference(robot: Any, q0: np.ndarray, p: dict[str, Any]) -> tuple[CubicSpli
     for x in pos:
         q = inverse_kinematics(robot, q, x, R0)
         thetas.append(q[7:].copy())
-    spline = CubicSpline(grid, np.array(thetas), axis=0)
+    spline = CubicSpline(grid, np.array(thetas), axis=0) if grid.size > 1 else None
     start = q0.copy()
     if p["start_on_curve"]:
         start[7:] = thetas[0]
     return spline, start, R0
+
+
+def wheel_array(cluster: VSCMGCluster, p: dict[str, Any]) -> ReactionWheelArray:
+    """The cluster's rotors as a :class:`~smm_dynamics.actuators.ReactionWheelArray` with the scenario's limits.
+
+    Spin axes at zero gimbal angle (base axes), spin inertia ``I_ws`` of the cluster, motor torque
+    limit ``I_ws Omega_dot_max`` and speed limit ``Omega_max`` (Table 2), bearing friction
+    ``wheel_viscous``, ``wheel_coulomb``, ``wheel_stiction_band`` (zero friction by default:
+    Antonello et al. print none). The plant takes its friction (relative to the gimbal, so valid at
+    any gimbal angle); the steering takes its motor limits.
+    """
+    Iws = np.asarray(cluster.wheel_spin_inertia, dtype=float)
+    return ReactionWheelArray(
+        np.asarray(cluster.spin_axes0, dtype=float), Iws, Iws * float(p["max_wheel_acceleration"]),
+        float(p["max_wheel_speed"]), viscous=float(p["wheel_viscous"]), coulomb=float(p["wheel_coulomb"]),
+        stiction_band=float(p["wheel_stiction_band"]),
+    )  # fmt: skip
 
 
 def vscmg_weights(p: dict[str, Any]) -> tuple[float, float]:
@@ -285,6 +314,11 @@ def _check(p: dict[str, Any]) -> str:
             raise InvalidParameter(key, p[key], "must be > 0")
     for key in ("zeta", "theta_in"):
         _number(p, key)
+    for key in ("wheel_viscous", "wheel_coulomb"):
+        if not _number(p, key) >= 0:
+            raise InvalidParameter(key, p[key], "must be >= 0 (wheel bearing friction)")
+    if not _number(p, "wheel_stiction_band") > 0:
+        raise InvalidParameter("wheel_stiction_band", p["wheel_stiction_band"], "must be > 0 [rad/s]")
     for key, allowed in (("ik", IK_MODES), ("curve", CURVES)):
         if p[key] not in allowed:
             raise InvalidParameter(key, p[key], f"must be one of {', '.join(allowed)}")
@@ -307,14 +341,19 @@ class _Lemniscate:
     """
 
     def __init__(
-        self, robot: SpaceManipulator, plant: SMMPlant, ref: tuple[CubicSpline, np.ndarray], q0: np.ndarray, p: dict
+        self,
+        robot: SpaceManipulator,
+        plant: SMMPlant,
+        ref: tuple[CubicSpline | None, np.ndarray],
+        q0: np.ndarray,
+        p: dict,
     ) -> None:
         mode = str(p["mode"])
         self.robot, self.plant, self.dt = robot, plant, float(p["dt"])
         grid = np.arange(round(float(p["duration"]) / self.dt) + 1) * self.dt  # the control instants
         spline, self.R0 = ref
-        self.ref = (spline(grid), spline(grid, 1), spline(grid, 2))
         self.online = p["ik"] == "online"
+        self.ref = None if spline is None else (spline(grid), spline(grid, 1), spline(grid, 2))
         self.curve = lemniscate(grid, p)
         self.seed, self.a_base, self.ik_data = q0[7:].copy(), np.zeros(6), robot.create_data()
         self.wheels = mode in ("vscmg", "cmg", "rw", "vscmg-thrusters")
@@ -331,11 +370,14 @@ class _Lemniscate:
                 orientation=q0[3:7].copy(),
                 position=q0[:3].copy(),
             )
+        self.actuation = Actuation(force=self.jets, torque=self.base is not None)
         self.cluster: VSCMGCluster = robot.cmg
         alpha, beta = vscmg_weights(p)
         self.law = WeightedVSCMG(mode if mode in ("cmg", "rw") else "vscmg", alpha, beta)
         self.limits = (float(p["max_gimbal_rate"]), float(p["max_wheel_acceleration"]), float(p["max_wheel_speed"]))
+        self.wheels_rw = wheel_array(self.cluster, p)
         self.thrusters = antonello_thrusters(max_thrust=float(p["max_thrust"]))
+        self.allocator = WarmAllocator(self.thrusters)  # the LP of Eqs. 36-39, warm-started (exact)
         self.pwm = PulseWidthModulator(
             self.thrusters.max_thrust, float(p["pwm_period"]), float(p["pwm_min_pulse"]), float(p["pwm_resolution"])
         )
@@ -356,16 +398,15 @@ class _Lemniscate:
         """
         n = self.n
         gamma, Om = x[:n], x[2 * n :]
-        gd_max, od_max, om_max = self.limits
+        gd_max = self.limits[0]
         C, D, tau_gy = self.cluster.control_matrices(gamma, Om, omega)
         tau_ref = -torque - tau_gy  # Eq. 57: G x = -(tau_c + tau_gy)
         gd, od, _ = self.law.step(self.cluster, gamma, tau_ref, 0.0, SteeringState(omega=omega, wheel_speed=Om))
         if np.abs(gd).max() > gd_max:
             gd = np.clip(gd, -gd_max, gd_max)
-        if np.abs(od).max() > od_max:
-            od = np.clip(od, -od_max, od_max)
-        if np.abs(Om + od * self.dt).max() > om_max:
-            od = np.where(np.abs(Om + od * self.dt) > om_max, 0.0, od)
+        if np.abs(od).max() > self.limits[1] or np.abs(Om).max() >= self.limits[2]:  # else no limit binds
+            Iws = self.wheels_rw.inertia
+            od = self.wheels_rw.motor_torque(Iws * od, Om) / Iws  # torque and speed limits of the motors
         self.wheel_torque, self.gimbal_torque = -D @ od, -C @ gd
         return gd, od, -C @ gd - D @ od - tau_gy
 
@@ -376,7 +417,8 @@ class _Lemniscate:
             return self.ref[0][k], self.ref[1][k], self.ref[2][k]
         target = (self.curve[0][k], self.curve[1][k], self.curve[2][k], self.R0)
         out = online_reference(self.robot, self.ik_data, q, v, self.a_base, self.seed, target)
-        self.seed = out[0]
+        th, thd, thdd = out
+        self.seed = th + self.dt * (thd + 0.5 * self.dt * thdd)  # Taylor predictor: Newton converges in one step
         return out
 
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray) -> SMMInput:
@@ -384,10 +426,7 @@ class _Lemniscate:
         th_d, thd_d, thdd_d = self.reference(q, v)
         e, ed = th_d - q[7:], thd_d - v[6:]
         th_star = thdd_d + self.kd * ed + self.kp * e
-        out = coordinated_control(
-            self.robot, q, v, th_star, self.base, control_force=self.jets,
-            control_torque=self.base is not None, data=self.data,
-        )  # fmt: skip
+        out = coordinated_control(self.robot, q, v, th_star, self.base, actuation=self.actuation, data=self.data)
         w_cmd = out.base_wrench
         gd_c = od = np.zeros(n)
         realised = self.wheel_torque = self.gimbal_torque = np.zeros(3)
@@ -400,7 +439,7 @@ class _Lemniscate:
                 w_alloc = w_cmd.copy()
                 if self.wheels:
                     w_alloc[3:] = 0.0  # H_t sigma = 0: the wheels do the attitude
-                self.pwm.update(allocate(self.thrusters, w_alloc).sigma, t)
+                self.pwm.update(self.allocator(w_alloc).sigma, t)
             sigma = self.pwm.thrust(t)
             w_jet = self.thrusters.wrench(sigma)
         self.k += 1
@@ -424,7 +463,9 @@ def run_antonello(p: dict[str, Any], name: str = "") -> Result:
     robot = load("antonello2019_smm")
     q0 = robot.configuration(base_position=p["base_position"], arm=p["theta0"])
     spline, q, R0 = _reference(robot, q0, p)
-    plant = SMMPlant(robot)
+    rw = wheel_array(robot.cmg, p)
+    friction = rw.friction_torque if np.any(rw.viscous) or np.any(rw.coulomb) else None
+    plant = SMMPlant(robot, wheel_torque=friction)
     ctrl = _Lemniscate(robot, plant, (spline, R0), q, p)
     n = plant.n
     x0 = np.concatenate([np.zeros(2 * n), robot.cmg.wheel_speed])
@@ -434,7 +475,7 @@ def run_antonello(p: dict[str, Any], name: str = "") -> Result:
 
     def observe(t: float, qq: np.ndarray, vv: np.ndarray, x: np.ndarray, u: SMMInput) -> dict[str, Any]:
         pin.forwardKinematics(robot.model, data, qq, vv)
-        pin.updateFramePlacements(robot.model, data)
+        pin.updateFramePlacement(robot.model, data, fid)  # the end-effector frame only
         ee_vel = pin.getFrameVelocity(robot.model, data, fid, pin.LOCAL_WORLD_ALIGNED).linear
         e = quaternion_error(qq[3:7], q[3:7])
         att = 2 * math.asin(min(1.0, math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])))
@@ -446,7 +487,7 @@ def run_antonello(p: dict[str, Any], name: str = "") -> Result:
         }  # fmt: skip
 
     tr = run(plant, q, np.zeros(robot.nv), x0, duration=float(p["duration"]), dt=float(p["dt"]),
-             controller=ctrl, observe=observe, stop_on=())  # fmt: skip
+             controller=ctrl, options=RunOptions(observe=observe, stop_on=()))  # fmt: skip
     arrays = {"q": tr.q, "v": tr.v, **tr.outputs}
     result = Result(tr.t, arrays, name=name, kind="antonello2019", parameters={"scenario": dict(p)})
     result.metrics.update(_metrics(result, float(p["arm_bandwidth"])))
@@ -479,16 +520,23 @@ def _metrics(r: Result, omega: float) -> dict[str, Any]:
 
 
 def scenarios() -> list[Any]:
-    """The registry entries of this paper: one per base mode."""
+    """The registry entries of this paper: one per base mode, and the trigger's limit cycle.
+
+    The last is :func:`smm_dynamics.scenarios.antonello_station.scenario`.
+    """
     from smm_dynamics.scenarios import Scenario
+    from smm_dynamics.scenarios.antonello_station import scenario as station_keeping
 
     return [
-        Scenario(
-            name=f"antonello2019-lemniscate-{mode}",
-            description=f"six-DOF arm on a 120 kg satellite tracks the Antonello et al. 2019 curve; base: {mode}",
-            source="Antonello, Valverde and Tsiotras (2019), Sec. VII, Figs. 5-10, Tables 1-3",
-            defaults={**BASE, "mode": mode},
-            runner=run_antonello,
-        )
-        for mode in MODES
+        station_keeping(),
+        *(
+            Scenario(
+                name=f"antonello2019-lemniscate-{mode}",
+                description=f"six-DOF arm on a 120 kg satellite tracks the Antonello et al. 2019 curve; base: {mode}",
+                source="Antonello, Valverde and Tsiotras (2019), Sec. VII, Figs. 5-10, Tables 1-3",
+                defaults={**BASE, "mode": mode},
+                runner=run_antonello,
+            )
+            for mode in MODES
+        ),
     ]

@@ -34,7 +34,7 @@ from smm_dynamics.cmg.steering.dsr import DSR, DSRParameters, GimbalInertia, Sta
 from smm_dynamics.cmg.steering.static_weight import StaticWeightParameters
 from smm_dynamics.exceptions import InvalidParameter
 from smm_dynamics.result import Result
-from smm_dynamics.sim.engine import run
+from smm_dynamics.sim.engine import RunOptions, run
 
 __all__ = ["DEFAULTS", "euler323_from_matrix", "run_fall", "scenarios", "simulate_fall"]
 
@@ -249,7 +249,7 @@ def simulate_fall(law: DSR | StaticWeight, p: dict[str, Any], *, name: str = "")
         }  # fmt: skip
 
     tr = run(plant, None, None, x, duration=n_control * Tc, dt=dt, controller=controller, control_period=Tc,
-             control_at_end=False, observe=observe, stop_on=())  # fmt: skip
+             options=RunOptions(control_at_end=False, observe=observe, stop_on=()))  # fmt: skip
     rec = tr.outputs
     T = tr.t.size
     t_arr = np.arange(T) * dt
