@@ -42,6 +42,8 @@ from smm_dynamics.model.xml_safe import (
     _float,
     _floats,
     _origin,
+    _plain_float,
+    _plain_floats,
     _single,
     parse_xml,
     rpy_to_matrix,
@@ -190,33 +192,50 @@ class URDFTree:
 # --------------------------------------------------------------------------- number parsing
 
 
+_INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+
+
+def _mass(mass_el: ET.Element, where: str) -> float:
+    """The ``<mass value>`` [kg], within the bounds of :mod:`smm_dynamics.model.bounds`."""
+    text = mass_el.get("value")
+    mass = _plain_float(text, MAX_MASS)
+    if mass is None or 0.0 < abs(mass) < MIN_MASS:  # the checked path says what is wrong
+        mass = check_magnitude(
+            _float(text, f"{where} <mass value>"), MAX_MASS, f"{where} <mass value>", "kg", min_nonzero=MIN_MASS
+        )
+    return mass
+
+
+def _inertia_values(in_el: ET.Element, where: str) -> list[float]:
+    """``ixx, ixy, ixz, iyy, iyz, izz`` [kg m^2] of an ``<inertia>`` element (0 when absent)."""
+    texts = [in_el.get(k) for k in _INERTIA_KEYS]
+    vals = [_plain_float(t, MAX_INERTIA) for t in texts]
+    if None in vals:  # an absent or not plain number: the checked path
+        vals = [_float(t, f"{where} <inertia {k}>", 0.0) for k, t in zip(_INERTIA_KEYS, texts, strict=True)]
+        for k, x in zip(_INERTIA_KEYS, vals, strict=True):
+            check_magnitude(x, MAX_INERTIA, f"{where} <inertia {k}>", "kg m^2")
+    return vals
+
+
 def _parse_inertial(link: str, elem: ET.Element | None) -> InertialSpec | None:
     if elem is None:
         return None
     where = f"link {link!r}"
-    R, com = _origin(_single(elem, "origin", f"{where} <inertial>"), f"{where} <inertial>")
-    mass_el = _single(elem, "mass", f"{where} <inertial>")
+    in_where = f"{where} <inertial>"
+    R, com = _origin(_single(elem, "origin", in_where), in_where)
+    mass_el = _single(elem, "mass", in_where)
     if mass_el is None:
         raise MalformedURDF("", f"{where}: <inertial> without <mass>")
-    mass = check_magnitude(
-        _float(mass_el.get("value"), f"{where} <mass value>"),
-        MAX_MASS,
-        f"{where} <mass value>",
-        "kg",
-        min_nonzero=MIN_MASS,
-    )
-    in_el = _single(elem, "inertia", f"{where} <inertial>")
+    mass = _mass(mass_el, where)
+    in_el = _single(elem, "inertia", in_where)
     if in_el is None:
         raise MalformedURDF("", f"{where}: <inertial> without <inertia>")
-    names = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
-    v = {k: _float(in_el.get(k), f"{where} <inertia {k}>", 0.0) for k in names}
-    for k, x in v.items():
-        check_magnitude(x, MAX_INERTIA, f"{where} <inertia {k}>", "kg m^2")
-    I_in = np.array([[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]], [v["ixz"], v["iyz"], v["izz"]]])
+    xx, xy, xz, yy, yz, zz = _inertia_values(in_el, where)
+    I_in = np.array((xx, xy, xz, xy, yy, yz, xz, yz, zz)).reshape(3, 3)
     inertia = I_in if R[0, 0] == R[1, 1] == R[2, 2] == 1.0 else R @ I_in @ R.T  # identity: the common case
     if mass < 0.0:
         raise InvalidMass(link, mass)
-    if mass == 0.0 and not np.any(inertia):
+    if mass == 0.0 and not inertia.any():
         return None
     # the full checks apply to each moving body after fixed links are merged (check_body_inertias)
     return InertialSpec(mass=mass, com=com, inertia=inertia)
@@ -279,23 +298,48 @@ def _limits(
         elif lim.get("lower") is None and lim.get("upper") is None:
             deviations.append(f"{where} ({jtype}) <limit> has no lower/upper: treated as unlimited")
         else:
-            lower = _float(lim.get("lower"), f"{where} <limit lower>", 0.0)
-            upper = _float(lim.get("upper"), f"{where} <limit upper>", 0.0)
-            for key, x in (("lower", lower), ("upper", upper)):
-                check_magnitude(x, MAX_LIMIT, f"{where} <limit {key}>", "rad or m")
+            lower, upper = _plain_float(lim.get("lower"), MAX_LIMIT), _plain_float(lim.get("upper"), MAX_LIMIT)
+            if lower is None or upper is None:  # absent or not plain: the checked path
+                lower = _float(lim.get("lower"), f"{where} <limit lower>", 0.0)
+                upper = _float(lim.get("upper"), f"{where} <limit upper>", 0.0)
+                for key, x in (("lower", lower), ("upper", upper)):
+                    check_magnitude(x, MAX_LIMIT, f"{where} <limit {key}>", "rad or m")
             if lower > upper:
                 raise MalformedURDF(source, f"{where} has lower limit {lower} > upper limit {upper}")
     if lim is not None:
-        for key in ("effort", "velocity"):
-            if lim.get(key) is None:
+        e_text, v_text = lim.get("effort"), lim.get("velocity")
+        for key, text in (("effort", e_text), ("velocity", v_text)):
+            if text is None:
                 deviations.append(f"{where} <limit> has no {key}: taken as 0 (unknown)")
-        effort = _float(lim.get("effort"), f"{where} <limit effort>", 0.0)
-        velocity = _float(lim.get("velocity"), f"{where} <limit velocity>", 0.0)
-        check_magnitude(effort, MAX_EFFORT, f"{where} <limit effort>", "N m or N")
-        check_magnitude(velocity, MAX_EFFORT, f"{where} <limit velocity>", "rad/s or m/s")
+        effort, velocity = _plain_float(e_text, MAX_EFFORT), _plain_float(v_text, MAX_EFFORT)
+        if effort is None or velocity is None:  # absent or not plain: the checked path
+            effort = _float(e_text, f"{where} <limit effort>", 0.0)
+            velocity = _float(v_text, f"{where} <limit velocity>", 0.0)
+            check_magnitude(effort, MAX_EFFORT, f"{where} <limit effort>", "N m or N")
+            check_magnitude(velocity, MAX_EFFORT, f"{where} <limit velocity>", "rad/s or m/s")
         if effort < 0 or velocity < 0:
             raise MalformedURDF(source, f"{where} has a negative effort or velocity limit ({effort}, {velocity})")
     return lower, upper, effort, velocity
+
+
+def _axis(axis_el: ET.Element | None, where: str) -> np.ndarray:
+    """The ``<axis xyz>`` of a joint, shape (3,); ``(1, 0, 0)`` when absent."""
+    text = None if axis_el is None else axis_el.get("xyz")
+    vals = _plain_floats(text, 3, math.inf)
+    if vals is None:
+        return _floats(text, 3, f"{where} <axis xyz>", (1.0, 0.0, 0.0))
+    return np.array(vals)
+
+
+def _unit_axis(axis: np.ndarray, where: str, source: str) -> np.ndarray:
+    """``axis`` scaled to unit length (a copy), shape (3,); a (near) zero axis is refused."""
+    big = float(np.abs(axis).max())
+    if big < 1e-12:
+        raise MalformedURDF(source, f"{where} has a zero <axis>")
+    if big == 1.0 and np.count_nonzero(axis) == 1:  # +-e_i, the common case: already unit
+        return axis
+    axis = axis / big  # scaled first: no overflow for huge components
+    return axis / float(np.linalg.norm(axis))
 
 
 def _parse_joint(elem: ET.Element, source: str, deviations: list[str]) -> JointSpec:
@@ -312,15 +356,10 @@ def _parse_joint(elem: ET.Element, source: str, deviations: list[str]) -> JointS
     if child_el is None or not child_el.get("link"):
         raise MalformedURDF(source, f"{where} has no <child link=...>")
     R, p = _origin(_single(elem, "origin", where), where)
-    axis_el = _single(elem, "axis", where)
-    axis = _floats(None if axis_el is None else axis_el.get("xyz"), 3, f"{where} <axis xyz>", (1.0, 0.0, 0.0))
+    axis = _axis(_single(elem, "axis", where), where)
     lower, upper, effort, velocity = -math.inf, math.inf, 0.0, 0.0
     if jtype in _MOVABLE:
-        big = float(np.abs(axis).max())
-        if big < 1e-12:
-            raise MalformedURDF(source, f"{where} has a zero <axis>")
-        axis = axis / big  # scaled first: no overflow for huge components
-        axis = axis / float(np.linalg.norm(axis))
+        axis = _unit_axis(axis, where, source)
         lower, upper, effort, velocity = _limits(_single(elem, "limit", where), jtype, where, source, deviations)
     mimic_el = _single(elem, "mimic", where)
     mimic = None if mimic_el is None else mimic_el.get("joint")

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import re
+import sys
 import xml.etree.ElementTree as ET
 from xml.parsers import expat as pyexpat
 
@@ -37,12 +38,18 @@ def rpy_to_matrix(rpy: np.ndarray) -> np.ndarray:
     r, p, y = (float(a) for a in rpy)
     cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
     return np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
+        (
+            cy * cp,
+            cy * sp * sr - sy * cr,
+            cy * sp * cr + sy * sr,
+            sy * cp,
+            sy * sp * sr + cy * cr,
+            sy * sp * cr - cy * sr,
+            -sp,
+            cp * sr,
+            cp * cr,
+        )
+    ).reshape(3, 3)
 
 
 # a decimal floating-point literal as C's strtod reads it, ASCII digits only (no Python-only "1_0",
@@ -51,7 +58,6 @@ _LITERAL = r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?"
 _NUMBER = re.compile(_LITERAL)
 _SPACE = "[ \t\n\r]+"  # XML white space
 _SPLIT = re.compile(_SPACE)
-_VECTORS = {n: re.compile(f"[ \t\n\r]*{_LITERAL}(?:{_SPACE}{_LITERAL}){{{n - 1}}}[ \t\n\r]*") for n in (3,)}
 
 
 def _number(text: str, where: str) -> float:
@@ -61,6 +67,46 @@ def _number(text: str, where: str) -> float:
     if not math.isfinite(val):
         raise NonFiniteValue(where, text)
     return val
+
+
+# Fast path. Over these characters Python's float() reads exactly the _LITERAL grammar (its other forms
+# need "_", letters other than e/E, or non-ASCII), and XML white space is all the white space left.
+_PLAIN = "0123456789+-.eE \t\n\r"
+_FINITE = sys.float_info.max
+
+
+def _plain_floats(text: str | None, n: int, bound: float) -> list[float] | None:
+    """``n`` numbers of ``text`` if each is a plain literal within ``+-bound``, else None.
+
+    None (absent, another character, a wrong count, a malformed literal, a value
+    out of bounds or not finite) sends the caller to :func:`_floats`, which says what is wrong.
+    """
+    if text is None or text.strip(_PLAIN):
+        return None
+    parts = text.split()
+    if len(parts) != n:
+        return None
+    try:
+        vals = [float(p) for p in parts]
+    except ValueError:
+        return None
+    b = min(bound, _FINITE)
+    for v in vals:
+        if not -b <= v <= b:  # NaN fails too
+            return None
+    return vals
+
+
+def _plain_float(text: str | None, bound: float = math.inf) -> float | None:
+    """One number of ``text`` if it is a plain literal within ``+-bound``, else None (see :func:`_plain_floats`)."""
+    if text is None or text.strip(_PLAIN):
+        return None
+    try:
+        v = float(text)  # strips XML white space; refuses "1 2"
+    except ValueError:
+        return None
+    b = min(bound, _FINITE)
+    return v if -b <= v <= b else None
 
 
 def _floats(
@@ -76,20 +122,15 @@ def _floats(
         if default is None:
             raise MalformedURDF("", f"missing attribute in {where}")
         return np.array(default, dtype=float)
-    pattern = _VECTORS.get(n)
-    vals = None
-    if pattern is not None and pattern.fullmatch(text):  # fast path: n valid literals in one match
-        vals = [float(p) for p in text.split()]
-        if not all(map(math.isfinite, vals)):
-            vals = None
+    vals = _plain_floats(text, n, bound)
     if vals is None:
         parts = [p for p in _SPLIT.split(text) if p]  # XML white space only (no Unicode spaces)
         if len(parts) != n:
             raise MalformedURDF("", f"{where}: expected {n} numbers, got {text!r}")
         vals = [_number(p, where) for p in parts]
-    big = max(map(abs, vals))
-    if big > bound:
-        check_magnitude(big, bound, where, unit)
+        big = max(map(abs, vals))
+        if big > bound:
+            check_magnitude(big, bound, where, unit)
     return np.array(vals)
 
 
@@ -98,7 +139,8 @@ def _float(text: str | None, where: str, default: float | None = None) -> float:
         if default is None:
             raise MalformedURDF("", f"missing attribute {where}")
         return default
-    return _number(text.strip(" \t\n\r"), where)
+    val = _plain_float(text)
+    return _number(text.strip(" \t\n\r"), where) if val is None else val
 
 
 def _single(elem: ET.Element, tag: str, where: str) -> ET.Element | None:
@@ -109,15 +151,24 @@ def _single(elem: ET.Element, tag: str, where: str) -> ET.Element | None:
     return found[0] if found else None
 
 
+_EYE3 = np.eye(3)
+
+
 def _origin(elem: ET.Element | None, where: str) -> tuple[np.ndarray, np.ndarray]:
+    """Rotation (3, 3) and translation (3,) [m] of an ``<origin>`` element (identity if None)."""
     if elem is None:
-        return np.eye(3), np.zeros(3)
-    xyz = _floats(elem.get("xyz"), 3, f"{where} <origin xyz>", (0.0, 0.0, 0.0), MAX_LENGTH, "m")
-    rpy_text = elem.get("rpy")
+        return _EYE3.copy(), np.zeros(3)
+    xyz_text, rpy_text = elem.get("xyz"), elem.get("rpy")
+    xyz = [0.0, 0.0, 0.0] if xyz_text is None else _plain_floats(xyz_text, 3, MAX_LENGTH)
+    if xyz is None:
+        xyz = _floats(xyz_text, 3, f"{where} <origin xyz>", None, MAX_LENGTH, "m")
     if rpy_text is None:
-        return np.eye(3), xyz
-    rpy = _floats(rpy_text, 3, f"{where} <origin rpy>", None, MAX_ANGLE, "rad")
-    return (rpy_to_matrix(rpy) if rpy.any() else np.eye(3)), xyz
+        return _EYE3.copy(), np.array(xyz, dtype=float)
+    rpy = _plain_floats(rpy_text, 3, MAX_ANGLE)
+    if rpy is None:
+        rpy = _floats(rpy_text, 3, f"{where} <origin rpy>", None, MAX_ANGLE, "rad")
+    R = rpy_to_matrix(rpy) if any(rpy) else _EYE3.copy()
+    return R, np.array(xyz, dtype=float)
 
 
 # --------------------------------------------------------------------------- elements
