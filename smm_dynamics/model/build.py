@@ -53,16 +53,19 @@ def root_joint_model(root: str) -> pin.JointModel:
     raise InvalidModel(f"unknown root joint type {root!r}; expected 'free-flyer' or 'planar'")
 
 
+_ALIGNED = {(kind, i): getattr(pin, f"JointModel{kind}{_AXES[i]}") for kind in ("R", "P") for i in range(3)}
+
+
 def _joint_model(js: JointSpec) -> pin.JointModel:
     axis = js.axis
     aligned = [i for i in range(3) if abs(abs(axis[i]) - 1.0) < 1e-12]
     if js.type in ("revolute", "continuous"):
         if aligned and axis[aligned[0]] > 0:
-            return getattr(pin, f"JointModelR{_AXES[aligned[0]]}")()
+            return _ALIGNED["R", aligned[0]]()
         return pin.JointModelRevoluteUnaligned(np.asarray(axis, dtype=float))
     if js.type == "prismatic":
         if aligned and axis[aligned[0]] > 0:
-            return getattr(pin, f"JointModelP{_AXES[aligned[0]]}")()
+            return _ALIGNED["P", aligned[0]]()
         return pin.JointModelPrismaticUnaligned(np.asarray(axis, dtype=float))
     raise MalformedURDF("", f"joint {js.name!r} of type {js.type!r} is not supported in an arm")
 
@@ -121,27 +124,25 @@ def build_model(
     model.appendBodyToJoint(jid, _inertia(tree, tree.root), pin.SE3.Identity())
     body_frame = model.addBodyFrame(tree.root, jid, pin.SE3.Identity(), root_frame)
 
-    # depth-first pre-order over joints: (joint, parent joint id, parent link placement in it, parent link frame)
-    stack = [(j, jid, pin.SE3.Identity(), body_frame) for j in reversed(tree.child_joints[tree.root])]
+    # depth-first pre-order over joints: (joint, parent joint id, parent link placement in it or None for the
+    # identity, parent link frame)
+    stack = [(j, jid, None, body_frame) for j in reversed(tree.child_joints[tree.root])]
+    identity = pin.SE3.Identity()  # Pinocchio copies every placement it is given
     while stack:
         jname, parent_jid, link_in_joint, link_frame = stack.pop()
         js = tree.joints[jname]
-        placement = link_in_joint * pin.SE3(js.rotation, js.translation)
+        placement = pin.SE3(js.rotation, js.translation)
+        if link_in_joint is not None:
+            placement = link_in_joint * placement
         if js.movable and jname not in locked:
+            limits = np.array([js.effort, js.velocity, js.lower, js.upper])
             new_jid = model.addJoint(
-                parent_jid,
-                _joint_model(js),
-                placement,
-                jname,
-                np.array([js.effort]),
-                np.array([js.velocity]),
-                np.array([js.lower]),
-                np.array([js.upper]),
+                parent_jid, _joint_model(js), placement, jname, limits[0:1], limits[1:2], limits[2:3], limits[3:4]
             )
-            jframe = model.addFrame(pin.Frame(jname, new_jid, link_frame, pin.SE3.Identity(), pin.FrameType.JOINT))
-            model.appendBodyToJoint(new_jid, _inertia(tree, js.child), pin.SE3.Identity())
-            cframe = model.addBodyFrame(js.child, new_jid, pin.SE3.Identity(), jframe)
-            child = (new_jid, pin.SE3.Identity(), cframe)
+            jframe = model.addFrame(pin.Frame(jname, new_jid, link_frame, identity, pin.FrameType.JOINT))
+            model.appendBodyToJoint(new_jid, _inertia(tree, js.child), identity)
+            cframe = model.addBodyFrame(js.child, new_jid, identity, jframe)
+            child = (new_jid, None, cframe)
         else:
             if js.type in ("floating", "planar") and jname not in locked:
                 raise MalformedURDF(tree.source, f"joint {jname!r} of type {js.type!r} is not supported in an arm")
@@ -159,16 +160,31 @@ def build_model(
 def check_depth_first(model: pin.Model) -> None:
     """Check that every joint's subtree is a contiguous index range starting at the joint.
 
+    That holds exactly when the numbering is a depth-first pre-order: the parent of
+    each joint ``i`` is joint ``i - 1`` or one of its ancestors (the joints on
+    the path to ``i - 1`` that are still open). This is checked in one pass over
+    ``model.parents``.
+
     Raises:
         InvalidModel: A subtree is not contiguous (the CRBA would be wrong).
     """
+    parents = list(model.parents)
+    open_path = [0]  # the path from the universe to joint i - 1
     for i in range(1, model.njoints):
-        sub = model.subtrees[i]  # increasing joint ids
-        if sub[0] != i or sub[-1] - i + 1 != len(sub):
+        while open_path and open_path[-1] != parents[i]:
+            open_path.pop()
+        if not open_path:
+            bad = next(j for j in range(1, model.njoints) if _subtree_broken(model, j))
             raise InvalidModel(
-                f"internal error: joint {model.names[i]!r} has a non-contiguous subtree {list(sub)}; "
+                f"internal error: joint {model.names[bad]!r} has a non-contiguous subtree {list(model.subtrees[bad])}; "
                 "joints must be added depth first"
             )
+        open_path.append(i)
+
+
+def _subtree_broken(model: pin.Model, i: int) -> bool:
+    sub = model.subtrees[i]  # increasing joint ids
+    return sub[0] != i or sub[-1] - i + 1 != len(sub)
 
 
 def body_links(model: pin.Model) -> dict[int, list[str]]:
@@ -196,8 +212,9 @@ def check_body_inertias(model: pin.Model, source: str) -> None:
         InvalidInertia: A body with a negative principal moment or breaking the triangle inequality.
     """
     n = model.njoints - 1
-    masses = np.array([model.inertias[j].mass for j in range(1, n + 1)])
-    I = np.array([model.inertias[j].inertia for j in range(1, n + 1)]).reshape(n, 3, 3)
+    bodies = list(model.inertias)[1:]  # one copy of the vector (indexing copies one element per call)
+    masses = np.array([Y.mass for Y in bodies])
+    I = np.array([Y.inertia for Y in bodies]).reshape(n, 3, 3)
     with np.errstate(all="ignore"):
         eig = (
             np.linalg.eigvalsh(0.5 * (I + np.swapaxes(I, 1, 2))) if np.all(np.isfinite(I)) else np.full((n, 3), np.nan)

@@ -301,15 +301,16 @@ def _locked_joints(tree: URDFTree, chain: set[str], keep: bool, source: str) -> 
 def _arm_joints(model: pin.Model, tree: URDFTree) -> list[ArmJoint]:
     """The arm joints of a built model, in model order."""
     arm = []
+    names, idx_qs, idx_vs = list(model.names), list(model.idx_qs), list(model.idx_vs)  # one copy of each
     for jid in range(2, model.njoints):
-        js = tree.joints[model.names[jid]]
+        js = tree.joints[names[jid]]
         arm.append(
             ArmJoint(
                 name=js.name,
                 type="prismatic" if js.type == "prismatic" else "revolute",
                 joint_id=jid,
-                idx_q=model.joints[jid].idx_q,
-                idx_v=model.joints[jid].idx_v,
+                idx_q=idx_qs[jid],
+                idx_v=idx_vs[jid],
                 lower=js.lower,
                 upper=js.upper,
             )
@@ -350,7 +351,7 @@ def _strip_world_joint(tree: URDFTree) -> tuple[URDFTree, str | None]:
 
 def _check_mass_matrix(model: pin.Model, source: str) -> None:
     """Reject models whose mass matrix is singular (a degree of freedom that moves no inertia)."""
-    data = model.createData()
+    data = pin.Data(model)  # the constructor: model.createData() costs several times more
     M = pin.crba(model, data, pin.neutral(model))
     try:
         np.linalg.cholesky(M)
