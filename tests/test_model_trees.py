@@ -222,6 +222,24 @@ def test_check_depth_first_catches_breadth_first_numbering():
         check_depth_first(m)
 
 
+@pytest.mark.parametrize("seed", range(40))
+def test_check_depth_first_agrees_with_the_subtree_rule(seed):
+    """The one-pass check over ``model.parents`` refuses exactly the numberings with a non-contiguous subtree."""
+    from smm_dynamics.exceptions import InvalidModel
+
+    rng = np.random.default_rng(seed)
+    m = pin.Model()
+    m.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "r")
+    for i in range(2, int(rng.integers(2, 12))):
+        m.addJoint(int(rng.integers(1, i)), pin.JointModelRX(), pin.SE3.Identity(), f"j{i}")
+    broken = [i for i in range(1, m.njoints) if list(m.subtrees[i]) != list(range(i, i + len(m.subtrees[i])))]
+    if broken:
+        with pytest.raises(InvalidModel, match=f"{m.names[broken[0]]!r} has a non-contiguous subtree"):
+            check_depth_first(m)
+    else:
+        check_depth_first(m)
+
+
 def test_massless_link_with_slightly_negative_inertia_merges():
     """Mass 0 and a moment of -1e-14 kg m^2 on a fixed link: merged into a valid body (was a raw RuntimeError)."""
     robot = load_string(
