@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import random
 import re
+import sys
 
 import numpy as np
 import pytest
@@ -115,7 +116,7 @@ def test_plain_float_refuses_exactly_what_the_checked_path_refuses(text):
 def test_plain_floats_refuses_exactly_what_the_checked_path_refuses(text):
     for vec in (f"{text} 0 0", f"0 {text} 0", f"0\t0\n{text}", text):
         ref = _reference(vec, 3)
-        fast = _plain_floats(vec, 3, math.inf)
+        fast = _plain_floats(vec, 3, sys.float_info.max)
         assert (fast is None) == (ref is None), vec
         if ref is not None:
             assert fast == ref
@@ -132,7 +133,7 @@ def test_random_strings_agree_with_the_checked_path():
         text = "".join(rng.choice(alphabet) for _ in range(rng.randint(0, 7)))
         ref1, fast1 = _reference(text, None), _plain_float(text)
         assert (fast1 is None) == (ref1 is None) and (ref1 is None or fast1 == ref1[0]), repr(text)
-        ref3, fast3 = _reference(text, 3), _plain_floats(text, 3, math.inf)
+        ref3, fast3 = _reference(text, 3), _plain_floats(text, 3, sys.float_info.max)
         assert (fast3 is None) == (ref3 is None) and (ref3 is None or fast3 == ref3), repr(text)
 
 

@@ -247,3 +247,42 @@ def test_massless_link_with_slightly_negative_inertia_merges():
         ee_frame="c",
     )
     assert robot.model.inertias[2].inertia[1, 1] == pytest.approx(0.1 - 1e-14, abs=1e-16)
+
+
+def _old_body_check(mass: float, inertia: np.ndarray) -> bool:
+    """The eigenvalue rule of ``check_body_inertias`` for one body (the code before the fast path)."""
+    from smm_dynamics.model.urdf import INERTIA_FLOOR_M2, INERTIA_RTOL
+
+    with np.errstate(all="ignore"):
+        if not np.all(np.isfinite(inertia)):
+            return False
+        eig = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
+        tol = INERTIA_RTOL * np.abs(eig).max() + mass * INERTIA_FLOOR_M2
+        if mass == 0.0 and not inertia.any():
+            return True
+        return bool(0.0 < mass <= 1e15 and eig.min() >= -tol and 2.0 * eig.max() <= eig.sum() + tol)
+
+
+def test_plainly_physical_is_sufficient_for_the_eigenvalue_rule():
+    """Every body the scalar fast path accepts, the eigenvalue rule accepts (near its boundaries too)."""
+    from scipy.spatial.transform import Rotation
+
+    from smm_dynamics.model.build import _plainly_physical
+
+    rng = np.random.default_rng(7)
+    accepted = refused_by_both = 0
+    for k in range(4000):
+        a, b = rng.uniform(0.0, 1.0, 2) * 10.0 ** rng.uniform(-12, 6)
+        c = (a + b) * (1.0 + rng.choice([-1e-3, -1e-6, -1e-9, 0.0, 1e-9, 1e-6, 1e-3]))  # on the triangle bound
+        lam = rng.permutation([a, b, c] if k % 3 else [a, b, rng.choice([0.0, -1e-9 * a, -1e-3 * a])])
+        R = np.eye(3) if k % 5 == 0 else Rotation.random(random_state=int(rng.integers(1 << 31))).as_matrix()
+        inertia = R @ np.diag(lam) @ R.T
+        inertia = 0.5 * (inertia + inertia.T)
+        mass = float(rng.choice([0.0, 1e-12, 1.0, 1e3, 2e15]))
+        fast, old = _plainly_physical(mass, inertia.tolist()), _old_body_check(mass, inertia)
+        assert old or not fast, (mass, lam, R)
+        accepted += fast
+        refused_by_both += not old
+    assert accepted > 300 and refused_by_both > 500  # both sides of the boundary were sampled
+    assert _plainly_physical(0.0, np.zeros((3, 3)).tolist()) and not _plainly_physical(0.0, np.eye(3).tolist())
+    assert not _plainly_physical(1.0, np.full((3, 3), np.nan).tolist())

@@ -23,6 +23,7 @@ Frames: every link has a ``BODY`` frame of its name, every joint a ``JOINT``
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 
 import numpy as np
@@ -196,6 +197,38 @@ def body_links(model: pin.Model) -> dict[int, list[str]]:
     return out
 
 
+#: Relative error bound of LAPACK's eigenvalues of a symmetric 3 x 3 matrix, with room to spare
+#: (backward stable: a few machine epsilons of the matrix norm; this is about 450).
+_EIG_RTOL = 1e-13
+
+
+def _plainly_physical(mass: float, inertia: list[list[float]]) -> bool:
+    """True if a body passes the checks of :func:`check_body_inertias` by a margin, without eigenvalues.
+
+    A sufficient condition only (False means: decide with the eigenvalues). By Weyl's
+    inequality the sorted principal moments lie within ``e = ||off-diagonal part||_F``
+    of the sorted diagonal; the conditions ``min >= -tol`` and ``2 max <= sum + tol``
+    are required with ``e`` and a margin :data:`_EIG_RTOL` times the norm bound for the
+    rounding of the eigenvalue solver, and ``tol`` at its smallest possible value.
+
+    Args:
+        mass: Mass [kg].
+        inertia: Rotational inertia about the centre of mass, symmetric [kg m^2], nested lists (3, 3).
+    """
+    (xx, xy, xz), (_, yy, yz), (_, _, zz) = inertia
+    if mass == 0.0:
+        return not (xx or xy or xz or yy or yz or zz)  # massless
+    if not 0.0 < mass <= 1e15:
+        return False
+    e = math.sqrt(2.0 * (xy * xy + xz * xz + yz * yz)) * (1.0 + 1e-12)
+    dmax = max(abs(xx), abs(yy), abs(zz))
+    if not dmax + e <= 1e150:  # also NaN
+        return False
+    margin = _EIG_RTOL * (dmax + e)
+    tol = INERTIA_RTOL * max(dmax - e - margin, 0.0) + mass * INERTIA_FLOOR_M2
+    return min(xx, yy, zz) - e >= margin - tol and 2.0 * (max(xx, yy, zz) + e) <= xx + yy + zz + tol - 6.0 * margin
+
+
 def check_body_inertias(model: pin.Model, source: str) -> None:
     """Check the mass properties of every moving body, after fixed links are merged into it.
 
@@ -213,6 +246,8 @@ def check_body_inertias(model: pin.Model, source: str) -> None:
     """
     n = model.njoints - 1
     bodies = list(model.inertias)[1:]  # one copy of the vector (indexing copies one element per call)
+    if all(_plainly_physical(Y.mass, Y.inertia.tolist()) for Y in bodies):
+        return
     masses = np.array([Y.mass for Y in bodies])
     I = np.array([Y.inertia for Y in bodies]).reshape(n, 3, 3)
     with np.errstate(all="ignore"):

@@ -38,6 +38,7 @@ from smm_dynamics.exceptions import (
 )
 from smm_dynamics.model.bounds import MAX_EFFORT, MAX_INERTIA, MAX_LIMIT, MAX_MASS, MIN_MASS, check_magnitude
 from smm_dynamics.model.xml_safe import (
+    _FINITE,
     MAX_URDF_BYTES,
     _float,
     _floats,
@@ -325,7 +326,7 @@ def _limits(
 def _axis(axis_el: ET.Element | None, where: str) -> np.ndarray:
     """The ``<axis xyz>`` of a joint, shape (3,); ``(1, 0, 0)`` when absent."""
     text = None if axis_el is None else axis_el.get("xyz")
-    vals = _plain_floats(text, 3, math.inf)
+    vals = _plain_floats(text, 3, _FINITE)
     if vals is None:
         return _floats(text, 3, f"{where} <axis xyz>", (1.0, 0.0, 0.0))
     return np.array(vals)

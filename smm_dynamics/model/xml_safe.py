@@ -80,6 +80,7 @@ def _plain_floats(text: str | None, n: int, bound: float) -> list[float] | None:
 
     None (absent, another character, a wrong count, a malformed literal, a value
     out of bounds or not finite) sends the caller to :func:`_floats`, which says what is wrong.
+    ``bound`` must be finite (``_FINITE``, the largest float, for no bound).
     """
     if text is None or text.strip(_PLAIN):
         return None
@@ -90,23 +91,24 @@ def _plain_floats(text: str | None, n: int, bound: float) -> list[float] | None:
         vals = [float(p) for p in parts]
     except ValueError:
         return None
-    b = min(bound, _FINITE)
     for v in vals:
-        if not -b <= v <= b:  # NaN fails too
+        if not -bound <= v <= bound:  # NaN fails too
             return None
     return vals
 
 
-def _plain_float(text: str | None, bound: float = math.inf) -> float | None:
-    """One number of ``text`` if it is a plain literal within ``+-bound``, else None (see :func:`_plain_floats`)."""
+def _plain_float(text: str | None, bound: float = _FINITE) -> float | None:
+    """One number of ``text`` if it is a plain literal within ``+-bound``, else None (see :func:`_plain_floats`).
+
+    ``bound`` must be finite (the default is the largest float): infinity is not a number here.
+    """
     if text is None or text.strip(_PLAIN):
         return None
     try:
         v = float(text)  # strips XML white space; refuses "1 2"
     except ValueError:
         return None
-    b = min(bound, _FINITE)
-    return v if -b <= v <= b else None
+    return v if -bound <= v <= bound else None
 
 
 def _floats(
@@ -122,7 +124,7 @@ def _floats(
         if default is None:
             raise MalformedURDF("", f"missing attribute in {where}")
         return np.array(default, dtype=float)
-    vals = _plain_floats(text, n, bound)
+    vals = _plain_floats(text, n, min(bound, _FINITE))
     if vals is None:
         parts = [p for p in _SPLIT.split(text) if p]  # XML white space only (no Unicode spaces)
         if len(parts) != n:
