@@ -54,21 +54,23 @@ def root_joint_model(root: str) -> pin.JointModel:
     raise InvalidModel(f"unknown root joint type {root!r}; expected 'free-flyer' or 'planar'")
 
 
-_ALIGNED = {(kind, i): getattr(pin, f"JointModel{kind}{_AXES[i]}") for kind in ("R", "P") for i in range(3)}
+# one instance per aligned joint type: Pinocchio copies the joint model it is given
+_ALIGNED = {(kind, i): getattr(pin, f"JointModel{kind}{_AXES[i]}")() for kind in ("R", "P") for i in range(3)}
 
 
 def _joint_model(js: JointSpec) -> pin.JointModel:
-    axis = js.axis
+    axis = np.asarray(js.axis, dtype=float).tolist()
     aligned = [i for i in range(3) if abs(abs(axis[i]) - 1.0) < 1e-12]
-    if js.type in ("revolute", "continuous"):
-        if aligned and axis[aligned[0]] > 0:
-            return _ALIGNED["R", aligned[0]]()
-        return pin.JointModelRevoluteUnaligned(np.asarray(axis, dtype=float))
-    if js.type == "prismatic":
-        if aligned and axis[aligned[0]] > 0:
-            return _ALIGNED["P", aligned[0]]()
-        return pin.JointModelPrismaticUnaligned(np.asarray(axis, dtype=float))
-    raise MalformedURDF("", f"joint {js.name!r} of type {js.type!r} is not supported in an arm")
+    kind = "R" if js.type in ("revolute", "continuous") else "P" if js.type == "prismatic" else None
+    if kind is None:
+        raise MalformedURDF("", f"joint {js.name!r} of type {js.type!r} is not supported in an arm")
+    if aligned and axis[aligned[0]] > 0:
+        return _ALIGNED[kind, aligned[0]]
+    unaligned = pin.JointModelRevoluteUnaligned if kind == "R" else pin.JointModelPrismaticUnaligned
+    return unaligned(np.asarray(js.axis, dtype=float))
+
+
+_ZERO_INERTIA = pin.Inertia.Zero()
 
 
 def _inertia(tree: URDFTree, link: str) -> pin.Inertia:
@@ -79,7 +81,7 @@ def _inertia(tree: URDFTree, link: str) -> pin.Inertia:
     """
     spec = tree.links[link].inertial
     if spec is None:
-        return pin.Inertia.Zero()
+        return _ZERO_INERTIA  # copied by appendBodyToJoint
     m, c, I_c = float(spec.mass), np.asarray(spec.com, dtype=float), np.asarray(spec.inertia, dtype=float)
     try:
         return pin.Inertia(m, c, I_c)  # the constructor refuses a non-positive 3-D inertia
