@@ -239,8 +239,7 @@ def assemble(tree: URDFTree, how: Assembly) -> SpaceManipulator:
         root = {"planar": "planar"}.get(world_joint or "", "free-flyer")
     if root not in ("free-flyer", "planar"):
         raise InvalidModel(f"{source}: unknown root {root!r}; expected 'free-flyer' or 'planar'")
-    clash = [n for n in (*tree.links, *tree.joints) if n == ROOT_JOINT_NAME]
-    if clash:
+    if ROOT_JOINT_NAME in tree.links or ROOT_JOINT_NAME in tree.joints:
         raise InvalidModel(
             f"{source}: the name {ROOT_JOINT_NAME!r} is reserved for the root joint; rename that element"
         )

@@ -323,24 +323,24 @@ def _limits(
     return lower, upper, effort, velocity
 
 
-def _axis(axis_el: ET.Element | None, where: str) -> np.ndarray:
-    """The ``<axis xyz>`` of a joint, shape (3,); ``(1, 0, 0)`` when absent."""
+def _axis(axis_el: ET.Element | None, where: str) -> list[float] | np.ndarray:
+    """The ``<axis xyz>`` of a joint, 3 numbers; ``(1, 0, 0)`` when absent."""
     text = None if axis_el is None else axis_el.get("xyz")
     vals = _plain_floats(text, 3, _FINITE)
-    if vals is None:
-        return _floats(text, 3, f"{where} <axis xyz>", (1.0, 0.0, 0.0))
-    return np.array(vals)
+    return _floats(text, 3, f"{where} <axis xyz>", (1.0, 0.0, 0.0)) if vals is None else vals
 
 
-def _unit_axis(axis: np.ndarray, where: str, source: str) -> np.ndarray:
-    """``axis`` scaled to unit length (a copy), shape (3,); a (near) zero axis is refused."""
-    big = float(np.abs(axis).max())
+def _unit_axis(axis: list[float] | np.ndarray, where: str, source: str) -> np.ndarray:
+    """``axis`` (3 numbers) scaled to unit length, shape (3,); a (near) zero axis is refused."""
+    vals = [float(v) for v in axis]
+    mags = [abs(v) for v in vals]
+    big = max(mags)
     if big < 1e-12:
         raise MalformedURDF(source, f"{where} has a zero <axis>")
-    if big == 1.0 and np.count_nonzero(axis) == 1:  # +-e_i, the common case: already unit
-        return axis
-    axis = axis / big  # scaled first: no overflow for huge components
-    return axis / float(np.linalg.norm(axis))
+    if big == 1.0 and mags.count(0.0) == 2:  # +-e_i, the common case: already unit
+        return np.array(vals)
+    unit = np.array(vals) / big  # scaled first: no overflow for huge components
+    return unit / float(np.linalg.norm(unit))
 
 
 def _parse_joint(elem: ET.Element, source: str, deviations: list[str]) -> JointSpec:
@@ -357,10 +357,12 @@ def _parse_joint(elem: ET.Element, source: str, deviations: list[str]) -> JointS
     if child_el is None or not child_el.get("link"):
         raise MalformedURDF(source, f"{where} has no <child link=...>")
     R, p = _origin(_single(elem, "origin", where), where)
-    axis = _axis(_single(elem, "axis", where), where)
+    xyz = _axis(_single(elem, "axis", where), where)
     lower, upper, effort, velocity = -math.inf, math.inf, 0.0, 0.0
-    if jtype in _MOVABLE:
-        axis = _unit_axis(axis, where, source)
+    if jtype not in _MOVABLE:
+        axis = np.array(xyz, dtype=float)
+    else:
+        axis = _unit_axis(xyz, where, source)
         lower, upper, effort, velocity = _limits(_single(elem, "limit", where), jtype, where, source, deviations)
     mimic_el = _single(elem, "mimic", where)
     mimic = None if mimic_el is None else mimic_el.get("joint")
