@@ -199,19 +199,37 @@ def body_links(model: pin.Model) -> dict[int, list[str]]:
     return out
 
 
-#: Relative error bound of LAPACK's eigenvalues of a symmetric 3 x 3 matrix, with room to spare
-#: (backward stable: a few machine epsilons of the matrix norm; this is about 450).
+#: Bound on the error of LAPACK's eigenvalues of a symmetric 3 x 3 matrix, relative to its
+#: Frobenius norm, with room to spare (backward stable: a few machine epsilons).
 _EIG_RTOL = 1e-13
+_EPS = 2.0**-52
+
+
+def _proven_pd(a: float, b: float, c: float, d: float, e: float, f: float) -> bool:
+    """True if ``[[a, b, c], [b, d, e], [c, e, f]]`` is positive definite, proven despite rounding.
+
+    Sylvester's criterion, each leading minor required to exceed a bound on its rounding error.
+    """
+    if not a > 0.0:
+        return False
+    ad, bb = a * d, b * b
+    if not ad - bb > 8.0 * _EPS * (abs(ad) + bb):
+        return False
+    df, ee, bf, ce, be, cd = d * f, e * e, b * f, c * e, b * e, c * d
+    det = a * (df - ee) - b * (bf - ce) + c * (be - cd)
+    err = abs(a) * (abs(df) + ee) + abs(b) * (abs(bf) + abs(ce)) + abs(c) * (abs(be) + abs(cd))
+    return det > 16.0 * _EPS * err
 
 
 def _plainly_physical(mass: float, inertia: list[list[float]]) -> bool:
-    """True if a body passes the checks of :func:`check_body_inertias` by a margin, without eigenvalues.
+    """True if a body passes the checks of :func:`check_body_inertias`, proven without eigenvalues.
 
-    A sufficient condition only (False means: decide with the eigenvalues). By Weyl's
-    inequality the sorted principal moments lie within ``e = ||off-diagonal part||_F``
-    of the sorted diagonal; the conditions ``min >= -tol`` and ``2 max <= sum + tol``
-    are required with ``e`` and a margin :data:`_EIG_RTOL` times the norm bound for the
-    rounding of the eigenvalue solver, and ``tol`` at its smallest possible value.
+    A sufficient condition only (False means: decide with the eigenvalues). With
+    ``F`` the Frobenius norm of the inertia ``I``, ``s`` its trace and ``tol`` the
+    smallest tolerance the eigenvalue rule can use (``INERTIA_RTOL * F / sqrt(3)`` plus
+    the mass floor), the rule ``min eig >= -tol``, ``2 max eig <= s + tol`` holds if
+    ``I + (tol - m) E`` and ``(s / 2 + tol / 2 - 3 m) E - I`` are positive definite,
+    where ``m = 2 _EIG_RTOL F`` covers the rounding of the eigenvalue solver.
 
     Args:
         mass: Mass [kg].
@@ -222,13 +240,16 @@ def _plainly_physical(mass: float, inertia: list[list[float]]) -> bool:
         return not (xx or xy or xz or yy or yz or zz)  # massless
     if not 0.0 < mass <= 1e15:
         return False
-    e = math.sqrt(2.0 * (xy * xy + xz * xz + yz * yz)) * (1.0 + 1e-12)
-    dmax = max(abs(xx), abs(yy), abs(zz))
-    if not dmax + e <= 1e150:  # also NaN
+    F = math.sqrt(xx * xx + yy * yy + zz * zz + 2.0 * (xy * xy + xz * xz + yz * yz))
+    if not F <= 1e150:  # also NaN
         return False
-    margin = _EIG_RTOL * (dmax + e)
-    tol = INERTIA_RTOL * max(dmax - e - margin, 0.0) + mass * INERTIA_FLOOR_M2
-    return min(xx, yy, zz) - e >= margin - tol and 2.0 * (max(xx, yy, zz) + e) <= xx + yy + zz + tol - 6.0 * margin
+    margin = 2.0 * _EIG_RTOL * F
+    tol = (INERTIA_RTOL * F * (1.0 / math.sqrt(3.0) - 1e-12) + mass * INERTIA_FLOOR_M2) * (1.0 - 1e-12)
+    lo = tol - margin  # I + lo E positive definite: min eig > -lo
+    if not _proven_pd(xx + lo, xy, xz, yy + lo, yz, zz + lo):
+        return False
+    hi = 0.5 * (xx + yy + zz) + 0.5 * tol - 3.0 * margin  # hi E - I positive definite: max eig < hi
+    return _proven_pd(hi - xx, -xy, -xz, hi - yy, -yz, hi - zz)
 
 
 def check_body_inertias(model: pin.Model, source: str) -> None:
