@@ -261,3 +261,24 @@ def test_every_refusal_is_an_smm_error():
             warnings.simplefilter("ignore")
             with pytest.raises(SMMError):
                 load_string(text)
+
+
+def test_read_urdf_bytes_reads_whole_files_and_refuses_larger_than_the_limit(tmp_path, monkeypatch):
+    """Two reads for a regular file (its size, then EOF); unknown sizes (0 in /proc) in pieces; the cap holds."""
+    from pathlib import Path
+
+    from smm_dynamics.model import loader
+
+    big = tmp_path / "big.urdf"
+    big.write_bytes(bytes(range(256)) * 1000)  # 256 kB, more than one 64 kB piece
+    assert loader.read_urdf_bytes(big) == big.read_bytes()
+    proc = Path("/proc/self/cmdline")  # size reported as 0
+    if proc.is_file():
+        assert loader.read_urdf_bytes(proc) == proc.read_bytes()
+    monkeypatch.setattr(loader, "MAX_URDF_BYTES", 100)
+    ok, over = tmp_path / "ok.urdf", tmp_path / "over.urdf"
+    ok.write_bytes(b"x" * 100)
+    over.write_bytes(b"x" * 101)
+    assert loader.read_urdf_bytes(ok) == b"x" * 100
+    with pytest.raises(MalformedURDF, match="file is 101 bytes, larger than the 100 accepted"):
+        loader.read_urdf_bytes(over)

@@ -152,18 +152,33 @@ def read_urdf_bytes(path: Path) -> bytes:
     try:
         # O_NONBLOCK: opening a FIFO does not wait for a writer; it is then refused as not regular
         fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
-        with os.fdopen(fd, "rb") as fh:
-            st = os.fstat(fh.fileno())
-            if not stat.S_ISREG(st.st_mode):
-                raise MalformedURDF(str(path), "not a regular file")
-            if st.st_size > MAX_URDF_BYTES:
-                raise MalformedURDF(str(path), f"file is {st.st_size} bytes, larger than the {MAX_URDF_BYTES} accepted")
-            data = fh.read(MAX_URDF_BYTES + 1)
+        try:
+            data = _read_regular(fd, str(path))
+        finally:
+            os.close(fd)
     except OSError as exc:
         raise MalformedURDF(str(path), f"cannot read: {exc.strerror or exc}") from None
     if len(data) > MAX_URDF_BYTES:
         raise MalformedURDF(str(path), f"file is larger than the {MAX_URDF_BYTES} bytes accepted")
     return data
+
+
+def _read_regular(fd: int, source: str) -> bytes:
+    """The bytes of an open regular file, at most ``MAX_URDF_BYTES + 1`` (a file may grow while read)."""
+    st = os.fstat(fd)
+    if not stat.S_ISREG(st.st_mode):
+        raise MalformedURDF(source, "not a regular file")
+    if st.st_size > MAX_URDF_BYTES:
+        raise MalformedURDF(source, f"file is {st.st_size} bytes, larger than the {MAX_URDF_BYTES} accepted")
+    chunks, total = [], 0
+    while total <= MAX_URDF_BYTES:
+        # the whole file and EOF in two reads; files whose size is not known in advance (0) in 64 kB pieces
+        chunk = os.read(fd, min(max(st.st_size + 1, 65536), MAX_URDF_BYTES + 1 - total))
+        if not chunk:
+            break
+        chunks.append(chunk)
+        total += len(chunk)
+    return chunks[0] if len(chunks) == 1 else b"".join(chunks)
 
 
 def ee_candidates(tree: URDFTree) -> list[str]:
