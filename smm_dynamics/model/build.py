@@ -171,7 +171,7 @@ def check_depth_first(model: pin.Model) -> None:
     Raises:
         InvalidModel: A subtree is not contiguous (the CRBA would be wrong).
     """
-    parents = list(model.parents)
+    parents = model.parents  # indexing the bound vector: list() of it costs more for small models
     open_path = [0]  # the path from the universe to joint i - 1
     for i in range(1, model.njoints):
         while open_path and open_path[-1] != parents[i]:
@@ -268,7 +268,8 @@ def check_body_inertias(model: pin.Model, source: str) -> None:
         InvalidInertia: A body with a negative principal moment or breaking the triangle inequality.
     """
     n = model.njoints - 1
-    bodies = list(model.inertias)[1:]  # one copy of the vector (indexing copies one element per call)
+    inertias = model.inertias  # indexing the bound vector: list() of it costs more for small models
+    bodies = [inertias[j] for j in range(1, n + 1)]
     if all(_plainly_physical(Y.mass, Y.inertia.tolist()) for Y in bodies):
         return
     masses = np.array([Y.mass for Y in bodies])

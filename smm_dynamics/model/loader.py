@@ -315,7 +315,7 @@ def _locked_joints(tree: URDFTree, chain: set[str], keep: bool, source: str) -> 
 def _arm_joints(model: pin.Model, tree: URDFTree) -> list[ArmJoint]:
     """The arm joints of a built model, in model order."""
     arm = []
-    names, idx_qs, idx_vs = list(model.names), list(model.idx_qs), list(model.idx_vs)  # one copy of each
+    names, idx_qs, idx_vs = model.names, model.idx_qs, model.idx_vs  # each read once (model.names copies)
     for jid in range(2, model.njoints):
         js = tree.joints[names[jid]]
         arm.append(
