@@ -142,7 +142,7 @@ def build_model(
             new_jid = model.addJoint(
                 parent_jid, _joint_model(js), placement, jname, limits[0:1], limits[1:2], limits[2:3], limits[3:4]
             )
-            jframe = model.addFrame(pin.Frame(jname, new_jid, link_frame, identity, pin.FrameType.JOINT))
+            jframe = model.addJointFrame(new_jid, link_frame)  # JOINT frame of its name, identity placement
             model.appendBodyToJoint(new_jid, _inertia(tree, js.child), identity)
             cframe = model.addBodyFrame(js.child, new_jid, identity, jframe)
             child = (new_jid, None, cframe)
