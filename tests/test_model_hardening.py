@@ -282,3 +282,18 @@ def test_read_urdf_bytes_reads_whole_files_and_refuses_larger_than_the_limit(tmp
     assert loader.read_urdf_bytes(ok) == b"x" * 100
     with pytest.raises(MalformedURDF, match="file is 101 bytes, larger than the 100 accepted"):
         loader.read_urdf_bytes(over)
+
+
+def test_tag_count_limit_is_exact_at_the_boundary(monkeypatch):
+    """The '<' count is skipped only for documents with fewer bytes than the limit (they cannot exceed it)."""
+    from smm_dynamics.model import xml_safe
+
+    text = b'<robot name="r"><link name="a"/></robot>'
+    tags = text.count(b"<")
+    monkeypatch.setattr(xml_safe, "MAX_XML_TAGS", tags)
+    assert xml_safe.parse_xml(text, "s").tag == "robot"  # len(text) > limit: counted, at the limit
+    monkeypatch.setattr(xml_safe, "MAX_XML_TAGS", tags - 1)
+    with pytest.raises(ModelTooLarge, match="tags"):
+        xml_safe.parse_xml(text, "s")
+    monkeypatch.setattr(xml_safe, "MAX_XML_TAGS", len(text))  # not counted: cannot hold more '<' than bytes
+    assert xml_safe.parse_xml(text, "s").tag == "robot"

@@ -237,7 +237,7 @@ def parse_xml(data: bytes, source: str) -> ET.Element:
     """
     if len(data) > MAX_URDF_BYTES:
         raise MalformedURDF(source, f"file is {len(data)} bytes, larger than the {MAX_URDF_BYTES} accepted")
-    tags = data.count(b"<")
+    tags = data.count(b"<") if len(data) > MAX_XML_TAGS else 0  # no more '<' than bytes: no scan needed
     if tags > MAX_XML_TAGS:
         raise ModelTooLarge(source, "the number of '<' (tags and comments) in the document", tags, MAX_XML_TAGS)
     _refuse_declarations(data, source)
