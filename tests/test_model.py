@@ -511,3 +511,17 @@ def test_empty_batches_keep_their_types(models):
     assert isinstance(mom, smm.Momentum) and mom.linear.shape == (0, 3)
     assert smm.mass_matrix(robot, Q).shape == (0, robot.nv, robot.nv)
     assert smm.ee_pose(robot, Q).shape == (0, 4, 4)
+
+
+def test_lock_value_is_zero_clipped_to_the_limits_as_np_clip():
+    """Off-chain joints are locked at 0 or the nearest limit; the plain-float clip equals np.clip."""
+    import itertools
+    import math
+
+    from smm_dynamics.model.loader import _lock_value
+
+    vals = [-math.inf, -2.0, -0.0, 0.0, 1e-300, 3.0, math.inf]
+    for lo, hi in itertools.product(vals, vals):
+        if lo <= hi:
+            assert _lock_value(lo, hi) == float(np.clip(0.0, lo, hi))
+    assert _lock_value(0.5, 2.0) == 0.5 and _lock_value(-3.0, -1.0) == -1.0 and _lock_value(-1.0, 1.0) == 0.0

@@ -212,7 +212,8 @@ def _resolve_ee_link(tree: URDFTree, ee_frame: str | None, source: str = "") -> 
 
 
 def _lock_value(lower: float, upper: float) -> float:
-    return float(np.clip(0.0, lower, upper))
+    """0 clipped to ``[lower, upper]`` (``lower <= upper``, validated); plain floats, as ``np.clip`` gives."""
+    return float(min(max(0.0, lower), upper))
 
 
 @dataclass(frozen=True)
