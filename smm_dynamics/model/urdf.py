@@ -343,6 +343,16 @@ def _unit_axis(axis: list[float] | np.ndarray, where: str, source: str) -> np.nd
     return unit / float(np.linalg.norm(unit))
 
 
+def _one(kids: dict[str, list[ET.Element]], tag: str, where: str) -> ET.Element | None:
+    """The one child ``tag`` among an element's children by tag (None if absent); several are ambiguous."""
+    found = kids.get(tag)
+    if found is None:
+        return None
+    if len(found) > 1:
+        raise MalformedURDF("", f"{where} has {len(found)} <{tag}> elements; one is allowed")
+    return found[0]
+
+
 def _parse_joint(elem: ET.Element, source: str, deviations: list[str]) -> JointSpec:
     name = elem.get("name")
     if not name:
@@ -351,20 +361,23 @@ def _parse_joint(elem: ET.Element, source: str, deviations: list[str]) -> JointS
     if jtype not in _KNOWN_TYPES:
         raise MalformedURDF(source, f"joint {name!r} has unknown type {jtype!r}")
     where = f"joint {name!r}"
-    parent_el, child_el = elem.find("parent"), elem.find("child")
+    kids: dict[str, list[ET.Element]] = {}
+    for kid in elem:  # one pass over the children instead of a search per tag
+        kids.setdefault(kid.tag, []).append(kid)
+    parent_el, child_el = kids.get("parent", (None,))[0], kids.get("child", (None,))[0]  # the first, as find()
     if parent_el is None or not parent_el.get("link"):
         raise MalformedURDF(source, f"{where} has no <parent link=...>")
     if child_el is None or not child_el.get("link"):
         raise MalformedURDF(source, f"{where} has no <child link=...>")
-    R, p = _origin(_single(elem, "origin", where), where)
-    xyz = _axis(_single(elem, "axis", where), where)
+    R, p = _origin(_one(kids, "origin", where), where)
+    xyz = _axis(_one(kids, "axis", where), where)
     lower, upper, effort, velocity = -math.inf, math.inf, 0.0, 0.0
     if jtype not in _MOVABLE:
         axis = np.array(xyz, dtype=float)
     else:
         axis = _unit_axis(xyz, where, source)
-        lower, upper, effort, velocity = _limits(_single(elem, "limit", where), jtype, where, source, deviations)
-    mimic_el = _single(elem, "mimic", where)
+        lower, upper, effort, velocity = _limits(_one(kids, "limit", where), jtype, where, source, deviations)
+    mimic_el = _one(kids, "mimic", where)
     mimic = None if mimic_el is None else mimic_el.get("joint")
     if mimic_el is not None and not mimic:
         raise MalformedURDF(source, f"{where} has a <mimic> without a joint attribute")
