@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import time
 import warnings
 
@@ -297,3 +298,19 @@ def test_tag_count_limit_is_exact_at_the_boundary(monkeypatch):
         xml_safe.parse_xml(text, "s")
     monkeypatch.setattr(xml_safe, "MAX_XML_TAGS", len(text))  # not counted: cannot hold more '<' than bytes
     assert xml_safe.parse_xml(text, "s").tag == "robot"
+
+
+def test_comments_and_processing_instructions_are_dropped_as_elementtree_does():
+    """The parser's builtin comment factory gives the tree ``ET.fromstring`` gives, and the same XML errors."""
+    import xml.etree.ElementTree as ET
+
+    from smm_dynamics.model import xml_safe
+
+    doc = b'<?xml version="1.0"?><!-- a --><?pi x?><robot name="r"><!-- b -->'
+    doc += b'<link name="l"><?p q?></link>t<!--c--></robot>'
+    assert ET.tostring(xml_safe.parse_xml(doc, "s")) == ET.tostring(ET.fromstring(doc))
+    for bad in (b"<robot><a></robot>", b"<robot>&e;</robot>", b"", b"<robot", b"<robot><!-- -- --></robot>"):
+        with pytest.raises(ET.ParseError) as ref:
+            ET.fromstring(bad)
+        with pytest.raises(MalformedURDF, match=re.escape(f"XML error: {ref.value}")):
+            xml_safe.parse_xml(bad, "s")

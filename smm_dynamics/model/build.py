@@ -149,7 +149,7 @@ def build_model(
         else:
             if js.type in ("floating", "planar") and jname not in locked:
                 raise MalformedURDF(tree.source, f"joint {jname!r} of type {js.type!r} is not supported in an arm")
-            if jname in locked:
+            if jname in locked and locked[jname] != 0.0:  # at 0 the joint motion is the identity
                 placement = placement * _locked_motion(js, locked[jname])
             fframe = model.addFrame(pin.Frame(jname, parent_jid, link_frame, placement, pin.FrameType.FIXED_JOINT))
             model.appendBodyToJoint(parent_jid, _inertia(tree, js.child), placement)

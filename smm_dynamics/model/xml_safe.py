@@ -228,6 +228,10 @@ def _refuse_declarations(data: bytes, source: str) -> None:
         raise MalformedURDF(source, f"cannot decode the document: {exc}") from None
 
 
+def _pi_dropped(target: str, text: str | None = None) -> None:
+    """Processing-instruction factory: nothing to build, the instruction is dropped."""
+
+
 def parse_xml(data: bytes, source: str) -> ET.Element:
     """Parse URDF bytes into an ElementTree root ``<robot>`` element, refusing DTDs and entities.
 
@@ -241,8 +245,13 @@ def parse_xml(data: bytes, source: str) -> ET.Element:
     if tags > MAX_XML_TAGS:
         raise ModelTooLarge(source, "the number of '<' (tags and comments) in the document", tags, MAX_XML_TAGS)
     _refuse_declarations(data, source)
+    # comments and processing instructions are dropped (insert_comments/insert_pis are False); the factory only
+    # builds the object that is then dropped, so a builtin (str of a str is itself) instead of ET.Comment saves a
+    # Python call per comment (xacro output has many)
+    parser = ET.XMLParser(target=ET.TreeBuilder(comment_factory=str, pi_factory=_pi_dropped))
     try:
-        root = ET.fromstring(data)
+        parser.feed(data)
+        root = parser.close()
     except RecursionError:  # the C parser is iterative; kept in case of a pure-Python ElementTree
         raise MalformedURDF(source, "elements nested too deeply") from None
     except ET.ParseError as exc:
