@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import time
 import warnings
 
@@ -261,3 +262,55 @@ def test_every_refusal_is_an_smm_error():
             warnings.simplefilter("ignore")
             with pytest.raises(SMMError):
                 load_string(text)
+
+
+def test_read_urdf_bytes_reads_whole_files_and_refuses_larger_than_the_limit(tmp_path, monkeypatch):
+    """Two reads for a regular file (its size, then EOF); unknown sizes (0 in /proc) in pieces; the cap holds."""
+    from pathlib import Path
+
+    from smm_dynamics.model import loader
+
+    big = tmp_path / "big.urdf"
+    big.write_bytes(bytes(range(256)) * 1000)  # 256 kB, more than one 64 kB piece
+    assert loader.read_urdf_bytes(big) == big.read_bytes()
+    proc = Path("/proc/self/cmdline")  # size reported as 0
+    if proc.is_file():
+        assert loader.read_urdf_bytes(proc) == proc.read_bytes()
+    monkeypatch.setattr(loader, "MAX_URDF_BYTES", 100)
+    ok, over = tmp_path / "ok.urdf", tmp_path / "over.urdf"
+    ok.write_bytes(b"x" * 100)
+    over.write_bytes(b"x" * 101)
+    assert loader.read_urdf_bytes(ok) == b"x" * 100
+    with pytest.raises(MalformedURDF, match="file is 101 bytes, larger than the 100 accepted"):
+        loader.read_urdf_bytes(over)
+
+
+def test_tag_count_limit_is_exact_at_the_boundary(monkeypatch):
+    """The '<' count is skipped only for documents with fewer bytes than the limit (they cannot exceed it)."""
+    from smm_dynamics.model import xml_safe
+
+    text = b'<robot name="r"><link name="a"/></robot>'
+    tags = text.count(b"<")
+    monkeypatch.setattr(xml_safe, "MAX_XML_TAGS", tags)
+    assert xml_safe.parse_xml(text, "s").tag == "robot"  # len(text) > limit: counted, at the limit
+    monkeypatch.setattr(xml_safe, "MAX_XML_TAGS", tags - 1)
+    with pytest.raises(ModelTooLarge, match="tags"):
+        xml_safe.parse_xml(text, "s")
+    monkeypatch.setattr(xml_safe, "MAX_XML_TAGS", len(text))  # not counted: cannot hold more '<' than bytes
+    assert xml_safe.parse_xml(text, "s").tag == "robot"
+
+
+def test_comments_and_processing_instructions_are_dropped_as_elementtree_does():
+    """The parser's builtin comment factory gives the tree ``ET.fromstring`` gives, and the same XML errors."""
+    import xml.etree.ElementTree as ET
+
+    from smm_dynamics.model import xml_safe
+
+    doc = b'<?xml version="1.0"?><!-- a --><?pi x?><robot name="r"><!-- b -->'
+    doc += b'<link name="l"><?p q?></link>t<!--c--></robot>'
+    assert ET.tostring(xml_safe.parse_xml(doc, "s")) == ET.tostring(ET.fromstring(doc))
+    for bad in (b"<robot><a></robot>", b"<robot>&e;</robot>", b"", b"<robot", b"<robot><!-- -- --></robot>"):
+        with pytest.raises(ET.ParseError) as ref:
+            ET.fromstring(bad)
+        with pytest.raises(MalformedURDF, match=re.escape(f"XML error: {ref.value}")):
+            xml_safe.parse_xml(bad, "s")

@@ -23,6 +23,7 @@ Frames: every link has a ``BODY`` frame of its name, every joint a ``JOINT``
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 
 import numpy as np
@@ -53,18 +54,23 @@ def root_joint_model(root: str) -> pin.JointModel:
     raise InvalidModel(f"unknown root joint type {root!r}; expected 'free-flyer' or 'planar'")
 
 
+# one instance per aligned joint type: Pinocchio copies the joint model it is given
+_ALIGNED = {(kind, i): getattr(pin, f"JointModel{kind}{_AXES[i]}")() for kind in ("R", "P") for i in range(3)}
+
+
 def _joint_model(js: JointSpec) -> pin.JointModel:
-    axis = js.axis
+    axis = np.asarray(js.axis, dtype=float).tolist()
     aligned = [i for i in range(3) if abs(abs(axis[i]) - 1.0) < 1e-12]
-    if js.type in ("revolute", "continuous"):
-        if aligned and axis[aligned[0]] > 0:
-            return getattr(pin, f"JointModelR{_AXES[aligned[0]]}")()
-        return pin.JointModelRevoluteUnaligned(np.asarray(axis, dtype=float))
-    if js.type == "prismatic":
-        if aligned and axis[aligned[0]] > 0:
-            return getattr(pin, f"JointModelP{_AXES[aligned[0]]}")()
-        return pin.JointModelPrismaticUnaligned(np.asarray(axis, dtype=float))
-    raise MalformedURDF("", f"joint {js.name!r} of type {js.type!r} is not supported in an arm")
+    kind = "R" if js.type in ("revolute", "continuous") else "P" if js.type == "prismatic" else None
+    if kind is None:
+        raise MalformedURDF("", f"joint {js.name!r} of type {js.type!r} is not supported in an arm")
+    if aligned and axis[aligned[0]] > 0:
+        return _ALIGNED[kind, aligned[0]]
+    unaligned = pin.JointModelRevoluteUnaligned if kind == "R" else pin.JointModelPrismaticUnaligned
+    return unaligned(np.asarray(js.axis, dtype=float))
+
+
+_ZERO_INERTIA = pin.Inertia.Zero()
 
 
 def _inertia(tree: URDFTree, link: str) -> pin.Inertia:
@@ -75,7 +81,7 @@ def _inertia(tree: URDFTree, link: str) -> pin.Inertia:
     """
     spec = tree.links[link].inertial
     if spec is None:
-        return pin.Inertia.Zero()
+        return _ZERO_INERTIA  # copied by appendBodyToJoint
     m, c, I_c = float(spec.mass), np.asarray(spec.com, dtype=float), np.asarray(spec.inertia, dtype=float)
     try:
         return pin.Inertia(m, c, I_c)  # the constructor refuses a non-positive 3-D inertia
@@ -121,31 +127,29 @@ def build_model(
     model.appendBodyToJoint(jid, _inertia(tree, tree.root), pin.SE3.Identity())
     body_frame = model.addBodyFrame(tree.root, jid, pin.SE3.Identity(), root_frame)
 
-    # depth-first pre-order over joints: (joint, parent joint id, parent link placement in it, parent link frame)
-    stack = [(j, jid, pin.SE3.Identity(), body_frame) for j in reversed(tree.child_joints[tree.root])]
+    # depth-first pre-order over joints: (joint, parent joint id, parent link placement in it or None for the
+    # identity, parent link frame)
+    stack = [(j, jid, None, body_frame) for j in reversed(tree.child_joints[tree.root])]
+    identity = pin.SE3.Identity()  # Pinocchio copies every placement it is given
     while stack:
         jname, parent_jid, link_in_joint, link_frame = stack.pop()
         js = tree.joints[jname]
-        placement = link_in_joint * pin.SE3(js.rotation, js.translation)
+        placement = pin.SE3(js.rotation, js.translation)
+        if link_in_joint is not None:
+            placement = link_in_joint * placement
         if js.movable and jname not in locked:
+            limits = np.array([js.effort, js.velocity, js.lower, js.upper])
             new_jid = model.addJoint(
-                parent_jid,
-                _joint_model(js),
-                placement,
-                jname,
-                np.array([js.effort]),
-                np.array([js.velocity]),
-                np.array([js.lower]),
-                np.array([js.upper]),
+                parent_jid, _joint_model(js), placement, jname, limits[0:1], limits[1:2], limits[2:3], limits[3:4]
             )
-            jframe = model.addFrame(pin.Frame(jname, new_jid, link_frame, pin.SE3.Identity(), pin.FrameType.JOINT))
-            model.appendBodyToJoint(new_jid, _inertia(tree, js.child), pin.SE3.Identity())
-            cframe = model.addBodyFrame(js.child, new_jid, pin.SE3.Identity(), jframe)
-            child = (new_jid, pin.SE3.Identity(), cframe)
+            jframe = model.addJointFrame(new_jid, link_frame)  # JOINT frame of its name, identity placement
+            model.appendBodyToJoint(new_jid, _inertia(tree, js.child), identity)
+            cframe = model.addBodyFrame(js.child, new_jid, identity, jframe)
+            child = (new_jid, None, cframe)
         else:
             if js.type in ("floating", "planar") and jname not in locked:
                 raise MalformedURDF(tree.source, f"joint {jname!r} of type {js.type!r} is not supported in an arm")
-            if jname in locked:
+            if jname in locked and locked[jname] != 0.0:  # at 0 the joint motion is the identity
                 placement = placement * _locked_motion(js, locked[jname])
             fframe = model.addFrame(pin.Frame(jname, parent_jid, link_frame, placement, pin.FrameType.FIXED_JOINT))
             model.appendBodyToJoint(parent_jid, _inertia(tree, js.child), placement)
@@ -159,16 +163,31 @@ def build_model(
 def check_depth_first(model: pin.Model) -> None:
     """Check that every joint's subtree is a contiguous index range starting at the joint.
 
+    That holds exactly when the numbering is a depth-first pre-order: the parent of
+    each joint ``i`` is joint ``i - 1`` or one of its ancestors (the joints on
+    the path to ``i - 1`` that are still open). This is checked in one pass over
+    ``model.parents``.
+
     Raises:
         InvalidModel: A subtree is not contiguous (the CRBA would be wrong).
     """
+    parents = model.parents  # indexing the bound vector: list() of it costs more for small models
+    open_path = [0]  # the path from the universe to joint i - 1
     for i in range(1, model.njoints):
-        sub = model.subtrees[i]  # increasing joint ids
-        if sub[0] != i or sub[-1] - i + 1 != len(sub):
+        while open_path and open_path[-1] != parents[i]:
+            open_path.pop()
+        if not open_path:
+            bad = next(j for j in range(1, model.njoints) if _subtree_broken(model, j))
             raise InvalidModel(
-                f"internal error: joint {model.names[i]!r} has a non-contiguous subtree {list(sub)}; "
+                f"internal error: joint {model.names[bad]!r} has a non-contiguous subtree {list(model.subtrees[bad])}; "
                 "joints must be added depth first"
             )
+        open_path.append(i)
+
+
+def _subtree_broken(model: pin.Model, i: int) -> bool:
+    sub = model.subtrees[i]  # increasing joint ids
+    return sub[0] != i or sub[-1] - i + 1 != len(sub)
 
 
 def body_links(model: pin.Model) -> dict[int, list[str]]:
@@ -178,6 +197,59 @@ def body_links(model: pin.Model) -> dict[int, list[str]]:
         if f.type == pin.FrameType.BODY:
             out.setdefault(int(f.parentJoint), []).append(f.name)
     return out
+
+
+#: Bound on the error of LAPACK's eigenvalues of a symmetric 3 x 3 matrix, relative to its
+#: Frobenius norm, with room to spare (backward stable: a few machine epsilons).
+_EIG_RTOL = 1e-13
+_EPS = 2.0**-52
+
+
+def _proven_pd(a: float, b: float, c: float, d: float, e: float, f: float) -> bool:
+    """True if ``[[a, b, c], [b, d, e], [c, e, f]]`` is positive definite, proven despite rounding.
+
+    Sylvester's criterion, each leading minor required to exceed a bound on its rounding error.
+    """
+    if not a > 0.0:
+        return False
+    ad, bb = a * d, b * b
+    if not ad - bb > 8.0 * _EPS * (abs(ad) + bb):
+        return False
+    df, ee, bf, ce, be, cd = d * f, e * e, b * f, c * e, b * e, c * d
+    det = a * (df - ee) - b * (bf - ce) + c * (be - cd)
+    err = abs(a) * (abs(df) + ee) + abs(b) * (abs(bf) + abs(ce)) + abs(c) * (abs(be) + abs(cd))
+    return det > 16.0 * _EPS * err
+
+
+def _plainly_physical(mass: float, inertia: list[list[float]]) -> bool:
+    """True if a body passes the checks of :func:`check_body_inertias`, proven without eigenvalues.
+
+    A sufficient condition only (False means: decide with the eigenvalues). With
+    ``F`` the Frobenius norm of the inertia ``I``, ``s`` its trace and ``tol`` the
+    smallest tolerance the eigenvalue rule can use (``INERTIA_RTOL * F / sqrt(3)`` plus
+    the mass floor), the rule ``min eig >= -tol``, ``2 max eig <= s + tol`` holds if
+    ``I + (tol - m) E`` and ``(s / 2 + tol / 2 - 3 m) E - I`` are positive definite,
+    where ``m = 2 _EIG_RTOL F`` covers the rounding of the eigenvalue solver.
+
+    Args:
+        mass: Mass [kg].
+        inertia: Rotational inertia about the centre of mass, symmetric [kg m^2], nested lists (3, 3).
+    """
+    (xx, xy, xz), (_, yy, yz), (_, _, zz) = inertia
+    if mass == 0.0:
+        return not (xx or xy or xz or yy or yz or zz)  # massless
+    if not 0.0 < mass <= 1e15:
+        return False
+    F = math.sqrt(xx * xx + yy * yy + zz * zz + 2.0 * (xy * xy + xz * xz + yz * yz))
+    if not F <= 1e150:  # also NaN
+        return False
+    margin = 2.0 * _EIG_RTOL * F
+    tol = (INERTIA_RTOL * F * (1.0 / math.sqrt(3.0) - 1e-12) + mass * INERTIA_FLOOR_M2) * (1.0 - 1e-12)
+    lo = tol - margin  # I + lo E positive definite: min eig > -lo
+    if not _proven_pd(xx + lo, xy, xz, yy + lo, yz, zz + lo):
+        return False
+    hi = 0.5 * (xx + yy + zz) + 0.5 * tol - 3.0 * margin  # hi E - I positive definite: max eig < hi
+    return _proven_pd(hi - xx, -xy, -xz, hi - yy, -yz, hi - zz)
 
 
 def check_body_inertias(model: pin.Model, source: str) -> None:
@@ -196,8 +268,12 @@ def check_body_inertias(model: pin.Model, source: str) -> None:
         InvalidInertia: A body with a negative principal moment or breaking the triangle inequality.
     """
     n = model.njoints - 1
-    masses = np.array([model.inertias[j].mass for j in range(1, n + 1)])
-    I = np.array([model.inertias[j].inertia for j in range(1, n + 1)]).reshape(n, 3, 3)
+    inertias = model.inertias  # indexing the bound vector: list() of it costs more for small models
+    bodies = [inertias[j] for j in range(1, n + 1)]
+    if all(_plainly_physical(Y.mass, Y.inertia.tolist()) for Y in bodies):
+        return
+    masses = np.array([Y.mass for Y in bodies])
+    I = np.array([Y.inertia for Y in bodies]).reshape(n, 3, 3)
     with np.errstate(all="ignore"):
         eig = (
             np.linalg.eigvalsh(0.5 * (I + np.swapaxes(I, 1, 2))) if np.all(np.isfinite(I)) else np.full((n, 3), np.nan)

@@ -152,18 +152,33 @@ def read_urdf_bytes(path: Path) -> bytes:
     try:
         # O_NONBLOCK: opening a FIFO does not wait for a writer; it is then refused as not regular
         fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
-        with os.fdopen(fd, "rb") as fh:
-            st = os.fstat(fh.fileno())
-            if not stat.S_ISREG(st.st_mode):
-                raise MalformedURDF(str(path), "not a regular file")
-            if st.st_size > MAX_URDF_BYTES:
-                raise MalformedURDF(str(path), f"file is {st.st_size} bytes, larger than the {MAX_URDF_BYTES} accepted")
-            data = fh.read(MAX_URDF_BYTES + 1)
+        try:
+            data = _read_regular(fd, str(path))
+        finally:
+            os.close(fd)
     except OSError as exc:
         raise MalformedURDF(str(path), f"cannot read: {exc.strerror or exc}") from None
     if len(data) > MAX_URDF_BYTES:
         raise MalformedURDF(str(path), f"file is larger than the {MAX_URDF_BYTES} bytes accepted")
     return data
+
+
+def _read_regular(fd: int, source: str) -> bytes:
+    """The bytes of an open regular file, at most ``MAX_URDF_BYTES + 1`` (a file may grow while read)."""
+    st = os.fstat(fd)
+    if not stat.S_ISREG(st.st_mode):
+        raise MalformedURDF(source, "not a regular file")
+    if st.st_size > MAX_URDF_BYTES:
+        raise MalformedURDF(source, f"file is {st.st_size} bytes, larger than the {MAX_URDF_BYTES} accepted")
+    chunks, total = [], 0
+    while total <= MAX_URDF_BYTES:
+        # the whole file and EOF in two reads; files whose size is not known in advance (0) in 64 kB pieces
+        chunk = os.read(fd, min(max(st.st_size + 1, 65536), MAX_URDF_BYTES + 1 - total))
+        if not chunk:
+            break
+        chunks.append(chunk)
+        total += len(chunk)
+    return chunks[0] if len(chunks) == 1 else b"".join(chunks)
 
 
 def ee_candidates(tree: URDFTree) -> list[str]:
@@ -197,7 +212,8 @@ def _resolve_ee_link(tree: URDFTree, ee_frame: str | None, source: str = "") -> 
 
 
 def _lock_value(lower: float, upper: float) -> float:
-    return float(np.clip(0.0, lower, upper))
+    """0 clipped to ``[lower, upper]`` (``lower <= upper``, validated); plain floats, as ``np.clip`` gives."""
+    return float(min(max(0.0, lower), upper))
 
 
 @dataclass(frozen=True)
@@ -239,8 +255,7 @@ def assemble(tree: URDFTree, how: Assembly) -> SpaceManipulator:
         root = {"planar": "planar"}.get(world_joint or "", "free-flyer")
     if root not in ("free-flyer", "planar"):
         raise InvalidModel(f"{source}: unknown root {root!r}; expected 'free-flyer' or 'planar'")
-    clash = [n for n in (*tree.links, *tree.joints) if n == ROOT_JOINT_NAME]
-    if clash:
+    if ROOT_JOINT_NAME in tree.links or ROOT_JOINT_NAME in tree.joints:
         raise InvalidModel(
             f"{source}: the name {ROOT_JOINT_NAME!r} is reserved for the root joint; rename that element"
         )
@@ -301,15 +316,16 @@ def _locked_joints(tree: URDFTree, chain: set[str], keep: bool, source: str) -> 
 def _arm_joints(model: pin.Model, tree: URDFTree) -> list[ArmJoint]:
     """The arm joints of a built model, in model order."""
     arm = []
+    names, idx_qs, idx_vs = model.names, model.idx_qs, model.idx_vs  # each read once (model.names copies)
     for jid in range(2, model.njoints):
-        js = tree.joints[model.names[jid]]
+        js = tree.joints[names[jid]]
         arm.append(
             ArmJoint(
                 name=js.name,
                 type="prismatic" if js.type == "prismatic" else "revolute",
                 joint_id=jid,
-                idx_q=model.joints[jid].idx_q,
-                idx_v=model.joints[jid].idx_v,
+                idx_q=idx_qs[jid],
+                idx_v=idx_vs[jid],
                 lower=js.lower,
                 upper=js.upper,
             )
@@ -350,7 +366,7 @@ def _strip_world_joint(tree: URDFTree) -> tuple[URDFTree, str | None]:
 
 def _check_mass_matrix(model: pin.Model, source: str) -> None:
     """Reject models whose mass matrix is singular (a degree of freedom that moves no inertia)."""
-    data = model.createData()
+    data = pin.Data(model)  # the constructor: model.createData() costs several times more
     M = pin.crba(model, data, pin.neutral(model))
     try:
         np.linalg.cholesky(M)
