@@ -52,7 +52,7 @@ class Work:
 
     def __init__(self, robot: SpaceManipulator, ref: weakref.ref) -> None:
         self.robot_ref = ref
-        self.data = robot.model.createData()
+        self.data = pin.Data(robot.model)  # = createData(), cheaper
         self.layout = layout(self.data)
         self.known: dict[int, pin.Data] = {}
         self.frames: dict[str, int] = {}
