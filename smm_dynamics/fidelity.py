@@ -36,6 +36,7 @@ Metrics = dict[str, dict[str, Any]]
 RUNS: dict[str, tuple[str, dict[str, Any]]] = {
     **{f"m{i}-{v}": (f"titus1998-maneuver{i}-{v}", {}) for i in (1, 2) for v in ("ff", "rc", "std", "bac", "rbtc")},
     **{f"m3-{v}": (f"titus1998-maneuver3-{v}", {}) for v in ("ff", "ff-sr", "bac", "bac-ramp", "rbtc")},
+    "m3-bidir": ("titus1998-maneuver3-bidirectional", {}),
     "m1-rbtc-torus": ("titus1998-maneuver1-rbtc", {"normaliser_domain": "torus"}),
     "m2-ff-vff": ("titus1998-maneuver2-ff", {"velocity_feedforward": True}),
     **{f"cmg-K1-{k}": ("titus1998-cmg-step", {"K1": k, "duration": 4.0}) for k in (0.12, 0.14, 0.16)},
@@ -544,20 +545,7 @@ def _maneuver3() -> list[Claim]:
             lambda M: M["m3-bac-ramp"]["reaches_target"] and M["m3-bac-ramp"]["max_path_deviation_m"] < 0.02,
             "holds",
         ),
-        Claim(
-            "Titus 1998, Figs. 28, 30-31, App. D.2",
-            "bidirectional approach reaches D off the line",
-            "(figures)",
-            None,
-            lambda M: None,
-            reason=(
-                "not reproduced: the App. D.2 end-state recipe (base attitude at the singularity) has no "
-                "solution for our D (reachable only with a base angle > 0.61 rad, the GJM run stops at "
-                "-0.45 rad); with the BAC end state the Eq. 354 halves stall 1.3 cm/rad apart and the "
-                "plan crosses near-singular K_hat, where fixed-step RK4 drifts the centre of mass and "
-                "adaptive integration does not finish"
-            ),
-        ),
+        *_bidirectional(),
         Claim(
             "Titus 1998, App. D.1, Eqs. 331-339",
             "SR inverse stops the arm in the singular direction",
@@ -565,6 +553,82 @@ def _maneuver3() -> list[Claim]:
             None,
             _sr_example,
             "holds",
+        ),
+    ]
+
+
+def _fallback_gap(M: Metrics) -> float:
+    """App. D.2 fallback end state: distance of D to the reachable set at the GJM run's final base angle [m]."""
+    from smm_dynamics.scenarios import parameters
+    from smm_dynamics.scenarios.titus1998_bidirectional import reach_at, start_com
+
+    p = parameters("titus1998-maneuver3-bidirectional")
+    robot, com = start_com(p)
+    return reach_at(robot, M["m3-ff"]["final_base_angle_rad"], com, np.asarray(p["target"], dtype=float))
+
+
+def _bidirectional() -> list[Claim]:
+    """App. D.2 and Figs. 28, 30-31: the bidirectional approach on Maneuver Three."""
+    D2 = "Titus 1998, App. D.2"
+    return [
+        Claim(
+            f"{D2}, Eqs. 355-358",
+            "the two halves meet (|dx| <= 1e-4) with V never rising",
+            "converges",
+            None,
+            lambda M: M["m3-bidir"]["plan_converged"] and M["m3-bidir"]["plan_V_increase"] == 0.0,
+            "holds",
+        ),
+        Claim(
+            "Titus 1998, Figs. 28, 30",
+            "the bidirectional path reaches D (plan end within 1 cm)",
+            "reaches D",
+            None,
+            lambda M: M["m3-bidir"]["plan_end_error_m"] < 0.01,
+            "holds",
+        ),
+        Claim(
+            "Titus 1998, Figs. 28, 30",
+            "it does not follow the line A-D (plan deviation above 0.1 m)",
+            "off the line",
+            0.1,
+            _m("m3-bidir", "plan_max_path_deviation_m"),
+            "above",
+            unit="m",
+        ),
+        Claim(
+            D2,
+            "end state from the base attitude at the singularity: D reachable (gap to the reach)",
+            "solvable (0 m)",
+            0.01,
+            _fallback_gap,
+            "below",
+            unit="m",
+            reason=(
+                "our D (not printed) is out of reach at the base angle where the GJM run stops; the end "
+                "state is the simple BAC ramp run's instead (scenarios/titus1998_bidirectional.py)"
+            ),
+        ),
+        Claim(
+            D2,
+            "the free-floating GJM controller tracks the plan to D",
+            "performed well",
+            None,
+            lambda M: M["m3-bidir"]["reaches_target"],
+            "holds",
+            reason=(
+                "with K = I the plan swings the arm through the folded configuration (theta_2 near pi) at "
+                "up to 5.5 m/s of end-effector speed and crosses a GJM singularity (sigma_min 3e-5 at 6.1 s); "
+                "the Fig. 17 loop (K1 = 0.75, K2 = 50) falls behind and stops at the rate limit at 21.3 s"
+            ),
+        ),
+        Claim(
+            "Titus 1998, Fig. 31",
+            "BAC (ramp) total torque / bidirectional run's",
+            "< 1 (significantly lower)",
+            1.0,
+            _ratio("m3-bac-ramp", "m3-bidir", "torque_metric_N_m_s"),
+            "below",
         ),
     ]
 

@@ -12,8 +12,10 @@ from smm_dynamics.control import (
     RMRC,
     Arc,
     CMGController,
+    CMGSettings,
     ConstantRates,
     Ramp,
+    RMRCSettings,
     Step,
     cluster_singularity,
     reduced_terms,
@@ -123,7 +125,7 @@ def test_inner_loop_eq200_braking_is_power_balance(rr):
 
 def test_free_floating_controller_keeps_momentum_zero(rr):
     q0 = rr.configuration(arm=[math.pi / 3, math.pi / 2])
-    ctl = RMRC(rr, Step([0.8, 1.1]), mode="free-floating", K1=0.75, K2=50.0)
+    ctl = RMRC(rr, Step([0.8, 1.1]), RMRCSettings(mode="free-floating", K1=0.75, K2=50.0))
     drift = []
     for dt in (0.01, 0.005):
         tr = simulate_dynamics(
@@ -149,20 +151,20 @@ def test_bac_and_rbtc_commands_realise_r_dot_c(rr):
     q = rr.configuration(arm=[0.7, 1.4])
     J1 = smm.attitude_controlled_jacobian(rr, q)
     for mode in ("bac", "rbtc"):
-        ctl = RMRC(rr, Step([0.5, 1.5]), mode=mode, K1=0.6, K2=100.0)
+        ctl = RMRC(rr, Step([0.5, 1.5]), RMRCSettings(mode=mode, K1=0.6, K2=100.0))
         s_c, info = ctl.rates_command(0.0, q)
         np.testing.assert_allclose(J1 @ s_c, info["r_dot_c"], atol=1e-12)
     # RBTC with k = 1 away from singularities: the free-floating (zero angular momentum) solution
     tp = smm.jacobians.task_priority(rr, q, normaliser=1e-9)
     assert tp.k == 1.0
-    ctl = RMRC(rr, Step([0.5, 1.5]), mode="rbtc", normaliser=1e-9)
+    ctl = RMRC(rr, Step([0.5, 1.5]), RMRCSettings(mode="rbtc", normaliser=1e-9))
     s_c, _ = ctl.rates_command(0.0, q)
     assert abs(tp.J2 @ s_c).max() < 1e-10
 
 
 def test_bac_couple_is_external_torque_only(rr):
     q = rr.configuration(arm=[0.7, 1.4])
-    ctl = RMRC(rr, Step([0.5, 1.5]), mode="bac", K1=0.6, K2=100.0)
+    ctl = RMRC(rr, Step([0.5, 1.5]), RMRCSettings(mode="bac", K1=0.6, K2=100.0))
     cmd = ctl.command(0.0, q, np.zeros(rr.model.nv), np.zeros(0))
     assert np.all(cmd.tau[: rr.n_base_v] == 0.0)
     assert np.all(cmd.base_wrench[:5] == 0.0) and cmd.base_wrench[5] != 0.0
@@ -191,15 +193,49 @@ def test_references():
 
 def test_bad_controller_arguments(rr, elbow):
     with pytest.raises(InvalidParameter):
-        RMRC(rr, Step([0.5, 1.5]), mode="thrusters")
+        RMRCSettings(mode="thrusters")
     with pytest.raises(InvalidParameter):
-        RMRC(rr, Step([0.5, 1.5]), K1=-1.0)
+        RMRCSettings(K1=-1.0)
     with pytest.raises(InvalidParameter):
-        RMRC(rr, Step([0.5, 1.5]), inverse="qr")
+        RMRCSettings(inverse="qr")
     with pytest.raises(InvalidParameter):
         CMGController(rr, Step([0.5, 1.5]))
     with pytest.raises(InvalidParameter):
-        CMGController(elbow, Step([1.0, 0.0, 1.5]), law="gsr")
+        CMGSettings(law="gsr")
+
+
+def test_settings_are_checked_once_at_construction(rr):
+    """Every field of RMRCSettings / CMGSettings is checked when the frozen settings are built; the
+    controller reads the checked values and refuses anything that is not a settings object."""
+    import dataclasses
+
+    for bad in (
+        {"K2": 0.0},
+        {"K1": float("nan")},
+        {"damping": -0.1},
+        {"damping": True},
+        {"feedforward": "yes"},
+        {"normaliser": 0.0},
+        {"c_avg": np.eye(3), "feedforward": True},
+        {"c_avg": [[1.0, float("inf")], [0.0, 1.0]]},
+    ):
+        with pytest.raises(InvalidParameter):
+            RMRCSettings(**bad)
+    with pytest.raises(ShapeError):
+        RMRCSettings(c_avg=np.ones((2, 3)))
+    with pytest.raises(ShapeError):  # the size against the robot: free-floating titus_rr has 2 rates
+        RMRC(rr, Step([0.5, 1.5]), RMRCSettings(c_avg=np.eye(3)))
+    for bad in ({"a": 0.0}, {"eps": -1.0}, {"K2": "big"}, {"c_normaliser": -1.0}, {"feedforward": 1}):
+        with pytest.raises(InvalidParameter):
+            CMGSettings(**bad)
+    with pytest.raises(InvalidParameter, match="RMRCSettings"):
+        RMRC(rr, Step([0.5, 1.5]), {"K1": 1.0})
+    st = RMRCSettings(mode="bac", K1=1, K2=200)
+    assert isinstance(st.K1, float) and (st.K1, st.K2) == (1.0, 200.0)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        st.K1 = 2.0  # type: ignore[misc]
+    ctl = RMRC(rr, Step([0.5, 1.5]), st)
+    assert (ctl.mode, ctl.K1, ctl.K2, ctl.kb) == ("bac", 1.0, 200.0, 1)
 
 
 # --------------------------------------------------------------------------- CMG (Ch. 6)
@@ -249,7 +285,7 @@ def test_cmg_smm_conserves_total_angular_momentum(elbow):
     """No external wrench: L_SMM + R_B h_cmg is constant while the SMM's own momentum changes a lot."""
     q0 = elbow.configuration(arm=[0.0, -math.pi / 4, math.pi / 2])
     g0 = np.full(3, -math.pi / 4)
-    ctl = CMGController(elbow, Step([1.0, 0.0, 1.5]), law="basic", K1=0.12, K2=1000.0)
+    ctl = CMGController(elbow, Step([1.0, 0.0, 1.5]), CMGSettings(law="basic", K1=0.12, K2=1000.0))
 
     def observe(t, q, v, x):
         cmd = ctl.command(t, q, v, x)
@@ -286,7 +322,7 @@ def test_cmg_feedforward_and_laws_conserve_momentum(elbow):
     g0 = np.full(3, -math.pi / 4)
     target = np.array([1.0, 0.0, 1.5])
     for law in ("basic", "csa"):
-        ctl = CMGController(elbow, Step(target), law=law, K1=0.12, K2=1000.0, feedforward=True)
+        ctl = CMGController(elbow, Step(target), CMGSettings(law=law, K1=0.12, K2=1000.0, feedforward=True))
         tr = simulate_dynamics(
             elbow.model,
             closed_loop(elbow, ctl),
@@ -306,3 +342,74 @@ def test_cmg_feedforward_and_laws_conserve_momentum(elbow):
         assert np.abs(H - H[0]).max() < 3e-5  # measured 1.0e-5 (RK4 error of the initial transient)
         err = np.linalg.norm(tr.outputs["r"] - target, axis=1)
         assert err[-1] < 0.85 * err[0]  # e^(-0.12 * 2) = 0.79 for the ideal outer loop
+
+
+# ---------------------------------------------------------------- App. D.2: bidirectional planner
+
+
+@pytest.fixture(scope="module")
+def planner_rr():
+    import pinocchio as pin
+
+    from smm_dynamics.control.bidirectional import Planner, PlannerSettings
+
+    robot = smm.load("titus_rr")
+    com = pin.centerOfMass(robot.model, robot.create_data(), robot.configuration(arm=[1.0, 1.5])).copy()
+    return {tr: Planner(robot, com, PlannerSettings(translation=tr)) for tr in (True, False)}
+
+
+def test_bidirectional_G_is_the_zero_momentum_velocity(planner_rr):
+    """Eq. 345: G theta_dot is the free-floating state velocity (momentum relations), and r_0 from the
+    fixed centre of mass moves as the linear-momentum relation says (central differences, 1e-6)."""
+    from smm_dynamics.momentum import free_floating_velocity
+
+    p = planner_rr[True]
+    z, th_dot = np.array([0.3, 1.0, 1.5]), np.array([0.4, -0.7])
+    q = p.configuration(z)
+    v = free_floating_velocity(p.robot, q, th_dot)
+    R = p.robot.base_rotation(q)[:2, :2]
+    np.testing.assert_allclose(p.G(z) @ th_dot, np.concatenate([R @ v[:2], [v[2]], th_dot]), atol=1e-12)
+    z_dot, h = np.concatenate([[v[2]], th_dot]), 1e-6
+    fd = (p.state(z + h * z_dot) - p.state(z - h * z_dot)) / (2 * h)
+    np.testing.assert_allclose(fd, p.G(z) @ th_dot, atol=1e-7)
+    assert planner_rr[False].G(z).shape == (3, 2)
+
+
+@pytest.mark.parametrize("translation", [True, False])
+def test_bidirectional_plan_meets_in_the_middle(planner_rr, translation):
+    """Eqs. 355-359: V never rises, the halves meet within tol, the trajectory runs X_0 -> X_d, and
+    every plan step keeps the angular momentum zero (base angle rate = V_ang theta_dot, to RK4 order)."""
+    from smm_dynamics.momentum import momentum
+
+    p = planner_rr[translation]
+    a, b = np.array([0.0, 1.0, 1.5]), np.array([0.3, 0.6, 1.2])
+    plan = p.plan(a, b)
+    assert plan.converged and plan.stop_reason.startswith("converged")
+    assert np.all(np.diff(plan.lyapunov) <= 1e-12)
+    assert plan.lyapunov[0] == pytest.approx(p.lyapunov(a, b), rel=1e-12)
+    assert np.linalg.norm(p.state(plan.z1[-1]) - p.state(plan.z2[-1])) <= 1e-4
+    t, z = plan.trajectory()
+    assert t[0] == 0.0 and t[-1] == pytest.approx(2 * plan.t_f) and np.all(np.diff(t) > 0)
+    np.testing.assert_array_equal(z[0], a)
+    np.testing.assert_array_equal(z[-1], b)
+    i, h = 3, plan.t[4] - plan.t[3]  # the plan's velocity by central differences at a sample
+    q_m, q, q_p = (p.configuration(plan.z1[k]) for k in (i - 1, i, i + 1))
+    R = p.robot.base_rotation(q)[:2, :2]
+    v = np.concatenate([R.T @ (q_p[:2] - q_m[:2]), (plan.z1[i + 1] - plan.z1[i - 1])]) / (2 * h)
+    m = momentum(p.robot, q, v)
+    scale = np.abs(v).max() * p.robot.total_mass
+    assert abs(m.angular[2]) < 1e-3 * scale and np.abs(m.linear[:2]).max() < 1e-3 * scale
+
+
+def test_bidirectional_settings_are_checked(planner_rr):
+    from smm_dynamics.control.bidirectional import Planner, PlannerSettings
+
+    for bad in ({"gain": 0.0}, {"tol": float("nan")}, {"dt": -1.0}, {"max_time": True}, {"translation": 1}):
+        with pytest.raises(InvalidParameter):
+            PlannerSettings(**bad)
+    with pytest.raises(InvalidParameter, match="planar"):
+        Planner(smm.load("titus_elbow"), np.zeros(3))
+    with pytest.raises(ShapeError):
+        planner_rr[True].plan([0.0, 1.0], [0.0, 1.0, 1.0])
+    with pytest.raises(InvalidParameter):
+        planner_rr[True].plan([0.0, 1.0, float("inf")], [0.0, 1.0, 1.0])

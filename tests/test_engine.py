@@ -166,12 +166,12 @@ def test_titus_elbow_with_its_cmg_triad_conserves_momentum(gamma0: list[float]) 
 
     The cluster's couple (Eq. 254) is evaluated at every RK4 stage; the rotors' momentum is
     27 N m s for the second start (zero for the first, the scenario's)."""
-    from smm_dynamics.control.cmg_smm import CMGController, total_angular_momentum
+    from smm_dynamics.control.cmg_smm import CMGController, CMGSettings, total_angular_momentum
     from smm_dynamics.control.references import Step
     from smm_dynamics.sim import closed_loop, simulate_dynamics
 
     robot = smm.load("titus_elbow")
-    ctl = CMGController(robot, Step([1.0, 0.0, 1.5]), law="basic", K1=0.12, K2=1000.0)
+    ctl = CMGController(robot, Step([1.0, 0.0, 1.5]), CMGSettings(law="basic", K1=0.12, K2=1000.0))
     q0 = robot.configuration(arm=[0.0, -np.pi / 4, np.pi / 2])
 
     def observe(t, q, v, x):

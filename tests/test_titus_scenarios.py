@@ -9,7 +9,7 @@ import pytest
 
 import smm_dynamics as smm
 import smm_dynamics.scenarios as scenarios
-from smm_dynamics.control import rate_layout, reduced_terms
+from smm_dynamics.control import RMRC, RMRCSettings, Step, rate_layout, reduced_terms
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 
 MANEUVERS = {
@@ -32,7 +32,7 @@ def rr():
 
 def test_registered():
     names = [n for n in scenarios.names() if n.startswith("titus1998-")]
-    assert len(names) == 21
+    assert len(names) == 22
     assert "titus1998-cmg-step" in names and "titus1998-maneuver3-ff-sr" in names
     p = scenarios.parameters("titus1998-maneuver1-bac")
     assert (p["K1"], p["K2"]) == (0.6, 100.0)  # Table 6
@@ -112,7 +112,6 @@ def test_maneuver1_geometry_satisfies_the_text(rr):
     turns negative and the simple BAC commands a positive base rate; B lies in the middle of the arc
     of step directions where all five signs hold (215.5-225.0 deg), 0.7 m from A.
     """
-    from smm_dynamics.control import RMRC, Step
     from smm_dynamics.momentum import free_floating_velocity
 
     p = scenarios.parameters("titus1998-maneuver1-ff")
@@ -121,7 +120,10 @@ def test_maneuver1_geometry_satisfies_the_text(rr):
 
     def signs(direction_deg):
         u = np.array([math.cos(math.radians(direction_deg)), math.sin(math.radians(direction_deg))])
-        s = {m: RMRC(rr, Step(A + 0.7 * u), mode=m).rates_command(0.0, q0)[0] for m in ("free-floating", "bac", "rbtc")}
+        s = {
+            m: RMRC(rr, Step(A + 0.7 * u), RMRCSettings(mode=m)).rates_command(0.0, q0)[0]
+            for m in ("free-floating", "bac", "rbtc")
+        }
         base = free_floating_velocity(rr, q0, s["free-floating"])[2]
         return [
             s["free-floating"].min() > 0,
@@ -311,13 +313,12 @@ def test_momentum_constrained_jacobian_tracks_better(runs):
 
 def test_reaction_compensation_removes_the_base_induced_velocity(rr):
     """Fig. 18: r_dot_c(reaction) = r_dot_c(standard) - J_b v_B for the same state."""
-    from smm_dynamics.control import RMRC, Step
     from smm_dynamics.jacobians import base_controlled_jacobian
 
     q = rr.configuration(arm=[0.9, 1.4])
     v = np.array([0.02, -0.01, 0.05, 0.3, -0.2])
-    std = RMRC(rr, Step([0.2, 1.0]), mode="standard")
-    rc = RMRC(rr, Step([0.2, 1.0]), mode="reaction")
+    std = RMRC(rr, Step([0.2, 1.0]), RMRCSettings(mode="standard"))
+    rc = RMRC(rr, Step([0.2, 1.0]), RMRCSettings(mode="reaction"))
     J = base_controlled_jacobian(rr, q)
     s_std, _ = std.rates_command(0.0, q)
     s_rc, _ = rc.rates_command(0.0, q, v)
@@ -413,3 +414,53 @@ def test_collision_model_rejects_other_models():
 
     with pytest.raises(InvalidParameter, match="planar two-link"):
         collision_free(smm.load("titus_elbow"), np.zeros(3))
+
+
+@pytest.fixture(scope="module")
+def bidirectional():
+    return scenarios.run("titus1998-maneuver3-bidirectional")
+
+
+def test_bidirectional_plan_reaches_D_off_the_line(bidirectional, rr):
+    """App. D.2, Figs. 28/30: the plan converges, starts at A, ends at D (end state of the BAC ramp run),
+    and leaves the straight line; the tracking run conserves momentum until the GJM loop fails."""
+    m = bidirectional.metrics
+    assert m["plan_converged"] and m["plan_V_increase"] == 0.0
+    assert m["plan_t_f_s"] < 15.0  # measured 9.7 s
+    np.testing.assert_allclose(bidirectional["r_d"][0], [0.1339746, 1.3660254], atol=1e-6)  # A
+    assert m["plan_end_error_m"] < 0.01  # measured 1.5 mm (the BAC ramp run's final error)
+    assert m["plan_max_path_deviation_m"] > 0.5  # measured 1.73 m: "does not satisfy the path following"
+    assert m["end_state_rad"][0] > 0.61  # D is reachable only with such a base angle
+    assert m["base_torque_metric_N_m_s"] == 0.0
+    L = np.abs(bidirectional["angular_momentum"][bidirectional.t <= 20.0]).max()
+    assert L < 1e-3  # RK4 truncation at 10 ms (measured 2.5e-4 N m s); no external torque acts
+    # the Fig. 17 loop loses the plan: the plan crosses a GJM singularity and runs at K = I speed
+    assert not m["reaches_target"] and m["stop_reason"].startswith("rate")
+
+
+def test_bidirectional_fallback_end_state_has_no_solution(runs, rr):
+    """App. D.2 fallback (base attitude at the singularity): our D is out of reach there, in reach above 0.61 rad."""
+    from smm_dynamics.scenarios.titus1998_bidirectional import reach_at, start_com
+
+    p = scenarios.parameters("titus1998-maneuver3-bidirectional")
+    robot, com = start_com(p)
+    phi_stop = runs["maneuver3-ff"].metrics["final_base_angle_rad"]
+    assert phi_stop == pytest.approx(-0.453, abs=0.01)
+    D = np.asarray(p["target"])
+    assert reach_at(robot, phi_stop, com, D) > 0.3  # measured 0.334 m
+    assert reach_at(robot, 0.62, com, D) < 1e-6
+
+
+def test_bidirectional_bac_end_state_keeps_the_centre_of_mass(runs, rr):
+    """The BAC acts by a pure couple: its final state has the centre of mass of A (so X_d is a free-floating state)."""
+    import pinocchio as pin
+
+    d = rr.create_data()
+    r = runs["maneuver3-bac-ramp"]
+    c0 = pin.centerOfMass(rr.model, d, r.q[0]).copy()
+    np.testing.assert_allclose(pin.centerOfMass(rr.model, d, r.q[-1]), c0, atol=1e-9)
+
+
+def test_bidirectional_bad_end_state_source():
+    with pytest.raises(InvalidParameter, match="end_state_source"):
+        scenarios.run("titus1998-maneuver3-bidirectional", end_state_source="gjm")

@@ -29,6 +29,7 @@ end-effector speed; the table it implements (Table 11) has only LOW/HIGH, so ``k
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -40,7 +41,15 @@ from smm_dynamics.jacobians import task_priority, task_priority_normaliser, task
 if TYPE_CHECKING:
     from smm_dynamics.model.space_manipulator import SpaceManipulator
 
-__all__ = ["LAWS", "CMGController", "cluster_singularity", "scale_factors", "shaped", "total_angular_momentum"]
+__all__ = [
+    "LAWS",
+    "CMGController",
+    "CMGSettings",
+    "cluster_singularity",
+    "scale_factors",
+    "shaped",
+    "total_angular_momentum",
+]
 
 LAWS = ("basic", "csa", "ssa")
 
@@ -90,51 +99,76 @@ def total_angular_momentum(robot: SpaceManipulator, q: np.ndarray, v: np.ndarray
     return L + robot.base_rotation(q) @ robot.cmg.momentum(gamma)
 
 
+@dataclass(frozen=True)
+class CMGSettings:
+    """Rate law and gains of :class:`CMGController`, checked once at construction.
+
+    Attributes:
+        law: ``"basic"``, ``"csa"`` or ``"ssa"``.
+        K1: Outer-loop gain [1/s], > 0.
+        K2: Inner-loop gain [N m s / rad], > 0.
+        a: Shaping constant of Eqs. 279, 282-283 (Titus 1998: 50), > 0.
+        eps: Shaping constant (Titus 1998: 1e-4), > 0.
+        feedforward: Eq. 195 instead of Eq. 200.
+        c_normaliser: ``max_theta prod sigma_i(J2_hat)`` of Eq. 280 (used by SSA, recorded for CSA),
+            > 0; ``None``: computed once (about 0.5 s) for CSA and SSA when the controller is built;
+            ``c`` is NaN for the basic law.
+
+    Raises:
+        InvalidParameter: unknown ``law``, a non-positive gain, constant or normaliser, a
+            non-boolean ``feedforward``.
+    """
+
+    law: str = "basic"
+    K1: float = 0.12
+    K2: float = 500.0
+    a: float = 50.0
+    eps: float = 1e-4
+    feedforward: bool = False
+    c_normaliser: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.law not in LAWS:
+            raise InvalidParameter("law", self.law, f"expected one of {', '.join(LAWS)}")
+        for name in ("K1", "K2", "a", "eps"):
+            object.__setattr__(self, name, _gain(name, getattr(self, name)))
+        if not isinstance(self.feedforward, (bool, np.bool_)):
+            raise InvalidParameter("feedforward", self.feedforward, "must be true or false")
+        object.__setattr__(self, "feedforward", bool(self.feedforward))
+        if self.c_normaliser is not None:
+            object.__setattr__(self, "c_normaliser", _gain("c_normaliser", self.c_normaliser))
+
+
 class CMGController:
     """Basic / CSA / SSA controller of an SMM whose base attitude is actuated by its CMG cluster.
 
     Args:
         robot: A spatial SpaceManipulator with a three-CMG ``robot.cmg`` (e.g. ``titus_elbow``).
         reference: ``reference(t) -> (r_d, r_dot_d)``, world axes (3,) [m], [m/s].
-        law: ``"basic"``, ``"csa"`` or ``"ssa"``.
-        K1: Outer-loop gain [1/s].
-        K2: Inner-loop gain [N m s / rad].
-        a: Shaping constant of Eqs. 279, 282-283 (Titus 1998: 50).
-        eps: Shaping constant (Titus 1998: 1e-4).
-        feedforward: Eq. 195 instead of Eq. 200.
-        c_normaliser: ``max_theta prod sigma_i(J2_hat)`` of Eq. 280 (used by SSA, recorded for CSA);
-            default computed once (about 0.5 s) for CSA and SSA; ``c`` is NaN for the basic law.
+        settings: :class:`CMGSettings` (default: the basic law, ``K1 = 0.12``, ``K2 = 500``).
 
     The extra state ``x`` of the simulation is ``gamma`` (3,) [rad].
+
+    Raises:
+        InvalidParameter: a planar model or one without a three-CMG cluster; ``settings`` not a
+            :class:`CMGSettings`.
     """
 
-    def __init__(
-        self,
-        robot: SpaceManipulator,
-        reference: Reference,
-        *,
-        law: str = "basic",
-        K1: float = 0.12,
-        K2: float = 500.0,
-        a: float = 50.0,
-        eps: float = 1e-4,
-        feedforward: bool = False,
-        c_normaliser: float | None = None,
-    ) -> None:
+    def __init__(self, robot: SpaceManipulator, reference: Reference, settings: CMGSettings | None = None) -> None:
         if robot.planar or robot.cmg is None or robot.cmg.n != 3:
             raise InvalidParameter("robot", robot.name, "needs a spatial model with a three-CMG cluster")
-        if law not in LAWS:
-            raise InvalidParameter("law", law, f"expected one of {', '.join(LAWS)}")
+        st = CMGSettings() if settings is None else settings
+        if not isinstance(st, CMGSettings):
+            raise InvalidParameter("settings", type(st).__name__, "expected a CMGSettings")
         self.robot = robot
         self.cluster = robot.cmg
         self.reference = reference
-        self.law = law
-        self.K1 = _gain("K1", K1)
-        self.K2 = _gain("K2", K2)
-        self.a = _gain("a", a)
-        self.eps = _gain("eps", eps)
-        self.feedforward = bool(feedforward)
-        if law in ("csa", "ssa") and c_normaliser is None:
+        self.settings = st
+        self.law = st.law
+        self.K1, self.K2, self.a, self.eps = st.K1, st.K2, st.a, st.eps
+        self.feedforward = st.feedforward
+        c_normaliser = st.c_normaliser
+        if st.law in ("csa", "ssa") and c_normaliser is None:
             c_normaliser = task_priority_normaliser(robot, statistic="product")
         self.c_normaliser = c_normaliser
         self.data = robot.create_data()

@@ -66,7 +66,7 @@ from smm_dynamics.jacobians import (
 if TYPE_CHECKING:
     from smm_dynamics.model.space_manipulator import SpaceManipulator
 
-__all__ = ["FREE_MODES", "MODES", "RMRC", "Command", "ConstantRates", "Reference", "rate_layout"]
+__all__ = ["FREE_MODES", "MODES", "RMRC", "Command", "ConstantRates", "RMRCSettings", "Reference", "rate_layout"]
 
 MODES = ("free-floating", "standard", "reaction", "bac", "rbtc")
 
@@ -212,6 +212,59 @@ def _split(robot: SpaceManipulator, tau2: np.ndarray, kb: int, info: dict[str, A
     return Command(tau, wrench, np.zeros(0), info)
 
 
+@dataclass(frozen=True)
+class RMRCSettings:
+    """Variant and gains of the basic SMM controller, checked once at construction.
+
+    Attributes:
+        mode: One of :data:`MODES` (module docstring).
+        K1: Outer-loop gain [1/s], > 0 (scalar multiple of the identity, Sec. 5.1.5).
+        K2: Inner-loop gain [N m s / rad], > 0.
+        inverse: ``"pinv"`` or ``"sr"`` (App. D.1).
+        damping: SR-inverse ``k`` of Eq. 330, finite and >= 0.
+        feedforward: Eq. 195 instead of Eq. 200.
+        velocity_feedforward: Eq. 187 with ``r_dot_d`` (``True``) or Fig. 17 / Eq. 208 without it.
+        normaliser: RBTC: ``max_theta sigma_min(J2_hat)`` of Eq. 249 (> 0); ``None``: computed once
+            by :func:`smm_dynamics.jacobians.task_priority_normaliser` when the controller is built.
+        c_avg: Constant ``C_avg`` of Eq. 197, a finite square matrix (nv - n1, nv - n1) [N m s];
+            ``None``: Eq. 200 (or Eq. 195 with ``feedforward``). Not together with ``feedforward``.
+            Its size is checked against the robot by :class:`RMRC`.
+
+    Raises:
+        InvalidParameter: unknown ``mode``/``inverse``, non-positive gains or normaliser, negative
+            damping, non-boolean switches, ``c_avg`` together with ``feedforward`` or not finite.
+        ShapeError: ``c_avg`` not a square matrix.
+    """
+
+    mode: str = "free-floating"
+    K1: float = 0.75
+    K2: float = 50.0
+    inverse: str = "pinv"
+    damping: float = 0.01
+    feedforward: bool = False
+    velocity_feedforward: bool = True
+    normaliser: float | None = None
+    c_avg: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.mode not in MODES:
+            raise InvalidParameter("mode", self.mode, f"expected one of {', '.join(MODES)}")
+        if self.inverse not in ("pinv", "sr"):
+            raise InvalidParameter("inverse", self.inverse, "expected 'pinv' or 'sr'")
+        object.__setattr__(self, "K1", _gain("K1", self.K1))
+        object.__setattr__(self, "K2", _gain("K2", self.K2))
+        if isinstance(self.damping, bool) or not (np.isfinite(self.damping) and self.damping >= 0):
+            raise InvalidParameter("damping", self.damping, "must be finite and >= 0")
+        object.__setattr__(self, "damping", float(self.damping))
+        for name in ("feedforward", "velocity_feedforward"):
+            if not isinstance(getattr(self, name), (bool, np.bool_)):
+                raise InvalidParameter(name, getattr(self, name), "must be true or false")
+            object.__setattr__(self, name, bool(getattr(self, name)))
+        if self.normaliser is not None:
+            object.__setattr__(self, "normaliser", _gain("normaliser", self.normaliser))
+        object.__setattr__(self, "c_avg", _c_avg(self.c_avg, None, self.feedforward))
+
+
 class RMRC:
     """Basic SMM controller (Titus 1998, Figs. 17-18): RMRC outer loop, rate inner loop.
 
@@ -219,55 +272,28 @@ class RMRC:
         robot: The SpaceManipulator.
         reference: ``reference(t) -> (r_d, r_dot_d)`` (see :mod:`smm_dynamics.control.references`),
             world axes, (2,) planar or (3,) spatial [m], [m/s].
-        mode: One of :data:`MODES` (module docstring).
-        K1: Outer-loop gain [1/s], > 0 (scalar multiple of the identity, Sec. 5.1.5).
-        K2: Inner-loop gain [N m s / rad], > 0.
-        inverse: ``"pinv"`` or ``"sr"`` (App. D.1).
-        damping: SR-inverse ``k`` of Eq. 330.
-        feedforward: Eq. 195 instead of Eq. 200.
-        normaliser: RBTC: ``max_theta sigma_min(J2_hat)`` of Eq. 249; default computed once by
-            :func:`smm_dynamics.jacobians.task_priority_normaliser`.
-        velocity_feedforward: Eq. 187 with ``r_dot_d`` (``True``) or Fig. 17 / Eq. 208 without it.
-        c_avg: Constant ``C_avg`` of Eq. 197, (nv - n1, nv - n1) [N m s]; ``None``: Eq. 200 (or
-            Eq. 195 with ``feedforward``). Not together with ``feedforward=True``.
+        settings: :class:`RMRCSettings` (default: the free-floating GJM at ``K1 = 0.75``, ``K2 = 50``).
 
     Raises:
-        InvalidParameter: unknown ``mode``/``inverse``, non-positive gains, negative damping,
-            ``c_avg`` together with ``feedforward``.
-        ShapeError: ``c_avg`` of the wrong shape.
+        InvalidParameter: ``settings`` not an :class:`RMRCSettings`.
+        ShapeError: ``settings.c_avg`` of the wrong size for ``robot`` and ``mode``.
     """
 
-    def __init__(
-        self,
-        robot: SpaceManipulator,
-        reference: Reference,
-        *,
-        mode: str = "free-floating",
-        K1: float = 0.75,
-        K2: float = 50.0,
-        inverse: str = "pinv",
-        damping: float = 0.01,
-        feedforward: bool = False,
-        normaliser: float | None = None,
-        velocity_feedforward: bool = True,
-        c_avg: np.ndarray | None = None,
-    ) -> None:
+    def __init__(self, robot: SpaceManipulator, reference: Reference, settings: RMRCSettings | None = None) -> None:
+        st = RMRCSettings() if settings is None else settings
+        if not isinstance(st, RMRCSettings):
+            raise InvalidParameter("settings", type(st).__name__, "expected an RMRCSettings")
         self.robot = robot
         self.reference = reference
-        self.mode = mode
-        self.n1, self.kb = rate_layout(robot, mode)
-        self.K1 = _gain("K1", K1)
-        self.K2 = _gain("K2", K2)
-        if inverse not in ("pinv", "sr"):
-            raise InvalidParameter("inverse", inverse, "expected 'pinv' or 'sr'")
-        self.inverse = inverse
-        if not (np.isfinite(damping) and damping >= 0):
-            raise InvalidParameter("damping", damping, "must be finite and >= 0")
-        self.damping = float(damping)
-        self.feedforward = bool(feedforward)
-        self.velocity_feedforward = bool(velocity_feedforward)
-        self.c_avg = _c_avg(c_avg, robot.model.nv - self.n1, self.feedforward)
-        if mode == "rbtc" and normaliser is None:
+        self.settings = st
+        self.mode = st.mode
+        self.n1, self.kb = rate_layout(robot, st.mode)
+        self.K1, self.K2 = st.K1, st.K2
+        self.inverse, self.damping = st.inverse, st.damping
+        self.feedforward, self.velocity_feedforward = st.feedforward, st.velocity_feedforward
+        self.c_avg = _c_avg(st.c_avg, robot.model.nv - self.n1, st.feedforward)
+        normaliser = st.normaliser
+        if st.mode == "rbtc" and normaliser is None:
             normaliser = task_priority_normaliser(robot)
         self.normaliser = normaliser
         self.data = robot.create_data()
@@ -341,8 +367,8 @@ class RMRC:
         return float(e @ Mt @ e)
 
 
-def _c_avg(c_avg: Any, n: int, feedforward: bool) -> np.ndarray | None:
-    """Check the ``C_avg`` of Eq. 197: (n, n), finite, and not together with Eq. 195."""
+def _c_avg(c_avg: Any, n: int | None, feedforward: bool) -> np.ndarray | None:
+    """Check the ``C_avg`` of Eq. 197: (n, n) (square if ``n`` is ``None``), finite, and not with Eq. 195."""
     if c_avg is None:
         return None
     if feedforward:
@@ -351,8 +377,8 @@ def _c_avg(c_avg: Any, n: int, feedforward: bool) -> np.ndarray | None:
         C = np.asarray(c_avg, dtype=float)
     except (TypeError, ValueError):
         raise InvalidParameter("c_avg", c_avg, "must be a real matrix") from None
-    if C.shape != (n, n):
-        raise ShapeError("c_avg", f"({n}, {n})", C.shape)
+    if C.ndim != 2 or C.shape[0] != C.shape[1] or (n is not None and C.shape != (n, n)):
+        raise ShapeError("c_avg", "(n, n)" if n is None else f"({n}, {n})", C.shape)
     if not np.all(np.isfinite(C)):
         raise InvalidParameter("c_avg", C.tolist(), "must be finite")
     return C

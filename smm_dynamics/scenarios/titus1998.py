@@ -24,7 +24,9 @@ says of them, and the gains are those of Tables 4-6:
   bound; with the SR inverse of App. D.1 the end-effector is trapped, Fig. 28); BAC/RBTC
   ``K1 = 0.5, K2 = 200`` (Table 6), FF ``0.75 / 50``; ``maneuver3-bac-ramp``: the BAC with a ramp
   input (footnote 11, Figs. 30-31), A to D at constant speed in ``ramp_time = 10`` s (the
-  response time "in the neighborhood of ten seconds" the Table 6 gains were tuned to).
+  response time "in the neighborhood of ten seconds" the Table 6 gains were tuned to);
+  ``maneuver3-bidirectional``: the App. D.2 plan (Nakamura and Mukherjee's bidirectional
+  approach) tracked by the free-floating GJM (:mod:`smm_dynamics.scenarios.titus1998_bidirectional`).
 
 Readings the text leaves open, as parameters (``smm scenario NAME --set KEY=VALUE``):
 
@@ -65,7 +67,7 @@ from typing import Any
 
 import numpy as np
 
-from smm_dynamics.control import RMRC, Arc, Ramp, Step, rate_layout, reduced_terms
+from smm_dynamics.control import RMRC, Arc, Ramp, RMRCSettings, Step, rate_layout, reduced_terms
 from smm_dynamics.exceptions import InvalidParameter
 from smm_dynamics.model import load
 from smm_dynamics.momentum import momentum
@@ -189,14 +191,31 @@ def run_rmrc(params: dict[str, Any], name: str) -> Result:
     """
     robot = load(params["model"])
     q0 = robot.configuration(arm=params["arm0"])
-    v0 = np.zeros(robot.model.nv)
-    ctl0 = RMRC(robot, Step(np.zeros(2 if robot.planar else 3)), mode="free-floating")
-    start = ctl0.position(q0)
+    start = RMRC(robot, Step(np.zeros(2 if robot.planar else 3))).position(q0)
     ref, dist = _reference(params, start)
+    final = np.asarray(ref(float(params["duration"]))[0])
+    return simulate_rmrc(params, name, ref, dist, final)
+
+
+def simulate_rmrc(params: dict[str, Any], name: str, ref: Any, dist: Any, final: np.ndarray) -> Result:
+    """Run the basic SMM controller of ``params`` on ``ref`` from ``params["arm0"]`` (base at the origin, at rest).
+
+    Args:
+        params: Scenario parameters (:data:`RMRC_BASE` keys).
+        name: ``Result.name``.
+        ref: ``ref(t) -> (r_d, r_dot_d)``, world axes [m, m/s].
+        dist: ``dist(r (T, 2 or 3)) -> (T,)``: distance to the geometric path [m].
+        final: The target the final error is measured to [m].
+
+    Returns:
+        The :class:`Result` of :func:`run_rmrc`.
+    """
+    robot = load(params["model"])
+    q0 = robot.configuration(arm=params["arm0"])
+    v0 = np.zeros(robot.model.nv)
+    start = RMRC(robot, Step(np.zeros(2 if robot.planar else 3))).position(q0)
     norm = normaliser(robot, params["normaliser_domain"]) if params["mode"] == "rbtc" else None
-    ctl = RMRC(
-        robot,
-        ref,
+    settings = RMRCSettings(
         mode=params["mode"],
         K1=params["K1"],
         K2=params["K2"],
@@ -207,6 +226,7 @@ def run_rmrc(params: dict[str, Any], name: str) -> Result:
         velocity_feedforward=params["velocity_feedforward"],
         c_avg=_c_avg(robot, params, name) if params["c_avg"] else None,
     )
+    ctl = RMRC(robot, ref, settings)
     nb = robot.n_base_v
 
     def observe(t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray) -> dict[str, Any]:
@@ -237,7 +257,6 @@ def run_rmrc(params: dict[str, Any], name: str) -> Result:
     o = tr.outputs
     err = np.linalg.norm(o["r"] - o["r_d"], axis=1)
     tau_all = np.concatenate([o["tau"], o["base_torque"]], axis=1)
-    final = np.asarray(ref(float(params["duration"]))[0])
     metrics = {
         "stop_reason": tr.stop_reason,
         "t_end_s": float(tr.t[-1]),
@@ -255,11 +274,17 @@ def run_rmrc(params: dict[str, Any], name: str) -> Result:
             tr.t, o["r"], final, float(params["arc_time" if params["path"] == "arc" else "ramp_time"])
         ),
         "mean_k": float(np.nanmean(o["k"])) if params["mode"] == "rbtc" else None,
+        "final_base_angle_rad": _base_angle(robot, tr.q[-1]),
         "max_elbow_angle_rad": float(np.abs(tr.q[:, -1]).max()),
         "t_max_elbow_angle_s": float(tr.t[int(np.argmax(np.abs(tr.q[:, -1])))]),
         "reaches_target": bool(tr.stop_reason is None and float(np.linalg.norm(o["r"][-1] - final)) < 0.01),
     }
     return tr.to_result(name=name, kind="titus_rmrc", metrics=metrics, parameters=params)
+
+
+def _base_angle(robot: Any, q: np.ndarray) -> float | None:
+    """Planar base angle ``phi`` [rad] of ``q`` (``None`` for a spatial model)."""
+    return float(math.atan2(q[3], q[2])) if robot.planar else None
 
 
 def _error_at(t: np.ndarray, r: np.ndarray, final: np.ndarray, when: float) -> float | None:
@@ -286,6 +311,17 @@ def scenarios() -> list[Any]:
                 runner=run_rmrc,
             )
         )
+    from smm_dynamics.scenarios.titus1998_bidirectional import BIDIRECTIONAL, run_bidirectional
+
+    out.append(
+        Scenario(
+            name="titus1998-maneuver3-bidirectional",
+            description="titus_rr Maneuver Three: App. D.2 bidirectional plan tracked by the free-floating GJM",
+            source="Titus 1998, App. D.2, Eqs. 340-360, Figs. 28, 30-31",
+            defaults={**RMRC_BASE, **_MANEUVERS["maneuver3"], "K1": 0.75, "K2": 50.0, **BIDIRECTIONAL},
+            runner=run_bidirectional,
+        )
+    )
     cmg = {
         "cmg-step": ({"law": "basic", "K1": 0.12}, "basic controller, position step (Figs. 45-48)"),
         "cmg-csa": ({"law": "csa", "K1": 0.24}, "CSA controller (Eq. 279), K1 = 0.24 (Figs. 50-52)"),

@@ -27,7 +27,7 @@ import numpy as np
 import pinocchio as pin
 
 from smm_dynamics.control import Step
-from smm_dynamics.control.cmg_smm import CMGController, cluster_singularity, total_angular_momentum
+from smm_dynamics.control.cmg_smm import CMGController, CMGSettings, cluster_singularity, total_angular_momentum
 from smm_dynamics.exceptions import InvalidParameter
 from smm_dynamics.jacobians import task_priority, task_priority_normaliser, task_priority_rates
 from smm_dynamics.model import load
@@ -79,13 +79,26 @@ class RBTCCMGController(CMGController):
     Args:
         robot: A spatial SpaceManipulator with a three-CMG cluster (``titus_elbow``).
         reference: ``reference(t) -> (r_d, r_dot_d)``, world axes (3,) [m], [m/s].
+        settings: ``K1``, ``K2``, ``feedforward`` of the :class:`CMGSettings`; its ``law`` must be
+            ``"basic"`` (its ``k1 = 1, k2 = 0`` are replaced by ``k1 = 1, k2 = k``).
         normaliser: ``max sigma_min(J2_hat)`` of Eq. 249; default computed once.
-        **kwargs: ``K1``, ``K2``, ``feedforward`` of :class:`CMGController` (``law`` is ``"basic"``:
-            its ``k1 = 1, k2 = 0`` are replaced by ``k1 = 1, k2 = k``).
+
+    Raises:
+        InvalidParameter: ``settings.law`` is not ``"basic"``, or as :class:`CMGController`.
     """
 
-    def __init__(self, robot: SpaceManipulator, reference: Any, *, normaliser: float | None = None, **kwargs: Any):
-        super().__init__(robot, reference, law="basic", **kwargs)
+    def __init__(
+        self,
+        robot: SpaceManipulator,
+        reference: Any,
+        settings: CMGSettings | None = None,
+        *,
+        normaliser: float | None = None,
+    ) -> None:
+        st = CMGSettings() if settings is None else settings
+        if isinstance(st, CMGSettings) and st.law != "basic":
+            raise InvalidParameter("law", st.law, "the RBTC rate law replaces the basic law only")
+        super().__init__(robot, reference, st)
         self.normaliser = task_priority_normaliser(robot) if normaliser is None else float(normaliser)
 
     def rates_command(self, t: float, q: np.ndarray, gamma: np.ndarray) -> tuple[np.ndarray, dict[str, Any]]:
@@ -131,14 +144,15 @@ def run_cmg(params: dict[str, Any], name: str) -> Result:
     g0 = np.asarray(params["gamma0"], dtype=float)
     target = _cmg_target(robot, q0, params)
     rbtc = params["law"] == "rbtc"
-    ctl = (RBTCCMGController if rbtc else CMGController)(
-        robot,
-        Step(target),
-        **({} if rbtc else {"law": params["law"], "a": params["a"], "eps": params["eps"]}),
+    settings = CMGSettings(
+        law="basic" if rbtc else params["law"],
         K1=params["K1"],
         K2=params["K2"],
+        a=params["a"],
+        eps=params["eps"],
         feedforward=params["feedforward"],
     )
+    ctl = RBTCCMGController(robot, Step(target), settings) if rbtc else CMGController(robot, Step(target), settings)
     d_stop, limit = float(params["d_stop"]), float(params["rate_limit"])
 
     def stop(t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray) -> str | None:
