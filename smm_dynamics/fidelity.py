@@ -281,15 +281,15 @@ def _maneuver2_free() -> list[Claim]:
         ),
         Claim(
             "Titus 1998, Sec. 5.2",
-            "M2 distance to the end point at t = 10 s (GJM)",
+            (
+                "M2 distance to the end point at t = 10 s (GJM; our radius is derived from it, so this "
+                "checks the lag reading)"
+            ),
             "about 0.13 m",
             0.13,
             _m("m2-ff", "error_at_ramp_end_m"),
             unit="m",
-            reason=(
-                "without r_dot_d the lag is |r_dot_d|/K1 = 0.25 m for our 0.59 m radius; the document's "
-                "0.13 m implies a smaller or slower arc"
-            ),
+            reason="the lag (speed / K1) of Fig. 17 is along the arc; the chord to the end point is a little shorter",
         ),
         Claim(
             "Titus 1998, Sec. 5.2",
@@ -299,7 +299,7 @@ def _maneuver2_free() -> list[Claim]:
             _m("m2-ff-vff", "error_at_ramp_end_m"),
             "below",
             unit="m",
-            reason="with r_dot_d (Eq. 187 as printed) the lag at 10 s is 0.011 m: the document's runs used Fig. 17",
+            reason="with r_dot_d (Eq. 187 as printed) the lag at 10 s is 0.006 m: the document's runs used Fig. 17",
         ),
         Claim(
             "Titus 1998, Sec. 5.2, Fig. 25",
@@ -310,17 +310,34 @@ def _maneuver2_free() -> list[Claim]:
             "abs",
             0.35,
             "rad",
-            "our arc (not printed; centre (0.5, 0.9) m) never folds the arm: joint two rises to 2.14 rad at the end",
+            (
+                "the 0.31 m half circle from A (radius from the 0.13 m lag) brings the end-effector no nearer "
+                "the shoulder: joint two peaks at 2.44 rad (140 deg) at 7 s"
+            ),
         ),
         Claim(
             "Titus 1998, Sec. 5.2",
-            "M2 GJM / RC path errors",
-            "about 0.02 m (0.04 at mid-point)",
-            0.04,
+            "M2 GJM path error (largest deviation from the circle)",
+            "about 0.02 m",
+            0.02,
             _m("m2-ff", "max_path_deviation_m"),
             "abs",
             0.01,
             "m",
+        ),
+        Claim(
+            "Titus 1998, Sec. 5.2",
+            "M2 reaction-compensation deviation at the critical mid-point",
+            "about 0.04 m",
+            0.04,
+            _m("m2-rc", "max_path_deviation_m"),
+            "abs",
+            0.01,
+            "m",
+            (
+                "on our arc the arm folds to 130 deg at the mid-point only (not near 180), so the base-motion "
+                "conflict there is milder and RC stays as close as the GJM"
+            ),
         ),
         Claim(
             "Titus 1998, Sec. 5.2",
@@ -573,7 +590,7 @@ def _bidirectional() -> list[Claim]:
     return [
         Claim(
             f"{D2}, Eqs. 355-358",
-            "the two halves meet (|dx| <= 1e-4) with V never rising",
+            "the two halves meet (norm of dx at most 1e-4) with V never rising",
             "converges",
             None,
             lambda M: M["m3-bidir"]["plan_converged"] and M["m3-bidir"]["plan_V_increase"] == 0.0,

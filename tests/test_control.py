@@ -386,6 +386,15 @@ def test_bidirectional_plan_meets_in_the_middle(planner_rr, translation):
     plan = p.plan(a, b)
     assert plan.converged and plan.stop_reason.startswith("converged")
     assert np.all(np.diff(plan.lyapunov) <= 1e-12)
+    # Eq. 355 with K = I: V_dot = -|P dx|^2 >= -2 V (P the projection on range K_hat), so
+    # V >= V0 exp(-2 t); without translation K_hat (3 x 4) has full row rank, P = I and V = V0 exp(-2 t)
+    V0, tol = plan.lyapunov[0], p.settings.tol
+    decay = V0 * np.exp(-2.0 * plan.t)
+    if translation:
+        assert np.all(plan.lyapunov >= decay * (1 - 1e-6))
+    else:
+        np.testing.assert_allclose(plan.lyapunov, decay, rtol=1e-5)
+        assert plan.t_f == pytest.approx(0.5 * math.log(2 * V0 / tol**2), abs=p.settings.dt)
     assert plan.lyapunov[0] == pytest.approx(p.lyapunov(a, b), rel=1e-12)
     assert np.linalg.norm(p.state(plan.z1[-1]) - p.state(plan.z2[-1])) <= 1e-4
     t, z = plan.trajectory()

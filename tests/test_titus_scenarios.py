@@ -92,19 +92,51 @@ def test_arc_maneuver_tracks(runs, rr, variant):
     radius = float(np.linalg.norm(res.r[0] - np.asarray(p["arc_center"])))
     speed = radius * abs(p["arc_sweep"]) / p["arc_time"]
     lag = speed / p["K1"]
-    # measured 0.229 / 0.248 (GJM), 0.177 / 0.186 (BAC, RBTC): the chord is shorter than the arc
+    # measured 0.121 / 0.130 (GJM), 0.094 / 0.098 (BAC, RBTC): the chord is shorter than the arc
     assert 0.85 * lag < res.metrics["error_at_ramp_end_m"] < lag
     p2 = _inner_pole(rr, res)
     bound = _bound(lag, p["K1"], p2, res.t[-1] - p["arc_time"])
     assert res.metrics["final_error_m"] < bound, (res.metrics["final_error_m"], bound)
-    # the path is followed to a few centimetres (Titus 1998: about 0.02-0.04 m); measured 0.027-0.037
+    # the path is followed to a few centimetres (Titus 1998: about 0.02-0.04 m); measured 0.013-0.023
     assert res.metrics["max_path_deviation_m"] < 0.04
 
 
+def _mid_arc(rr, **overrides):
+    """``(theta_2, cosine)`` at t = 5 s of the Maneuver Two GJM run: the elbow angle [rad] and the cosine
+    between the base-induced end-effector velocity and the required one."""
+    from smm_dynamics.jacobians import base_controlled_jacobian
+
+    res = scenarios.run("titus1998-maneuver2-ff", record_every=1, duration=5.0, **overrides)
+    p = res.parameters
+    q, v = res.q[-1], res.v[-1]
+    vb = base_controlled_jacobian(rr, q)[:, :3] @ v[:3]
+    c = np.asarray(p["arc_center"])
+    a0 = math.atan2(res.r[0][1] - c[1], res.r[0][0] - c[0])
+    a = a0 + 0.5 * p["arc_sweep"]
+    need = math.copysign(1.0, p["arc_sweep"]) * np.array([-math.sin(a), math.cos(a)])
+    return float(q[-1]), float(vb @ need / np.linalg.norm(vb))
+
+
+def test_maneuver2_geometry_satisfies_the_text(runs, rr):
+    """Sec. 5.2: a half circle from A whose radius gives the 0.13 m lag at t = 10 s (u / K1 with
+    K1 = 0.75), and whose mid-point is the most folded arm among the neighbouring directions and the
+    other sense, with the base pushing the end-effector nearly against the required direction."""
+    p = scenarios.parameters("titus1998-maneuver2-ff")
+    A = np.array([0.1339746, 1.3660254])
+    R = 0.13 * 0.75 * p["arc_time"] / math.pi
+    assert np.linalg.norm(np.asarray(p["arc_center"]) - A) == pytest.approx(R, abs=1e-3)
+    assert runs["maneuver2-ff"].metrics["error_at_ramp_end_m"] == pytest.approx(0.13, rel=0.1)  # measured 0.121
+    th, cos = _mid_arc(rr)
+    assert th == pytest.approx(2.267, abs=0.01) and cos < -0.9  # 130 deg, cosine -0.93
+    for psi, sweep in ((math.radians(15), math.pi), (math.radians(-15), math.pi), (0.0, -math.pi)):
+        c = A + R * np.array([math.cos(psi), math.sin(psi)])
+        assert _mid_arc(rr, arc_center=c.tolist(), arc_sweep=sweep)[0] < th
+
+
 def test_arc_with_velocity_feedforward_has_no_lag():
-    """Eq. 187 as printed (with r_dot_d): the lag at t = 10 s is the inner loop's only (mm, not 0.23 m)."""
+    """Eq. 187 as printed (with r_dot_d): the lag at t = 10 s is the inner loop's only (mm, not 0.12 m)."""
     res = scenarios.run("titus1998-maneuver2-ff", velocity_feedforward=True)
-    assert res.metrics["error_at_ramp_end_m"] < 0.02  # measured 0.011 (inner-loop lag and curvature)
+    assert res.metrics["error_at_ramp_end_m"] < 0.02  # measured 0.006 (inner-loop lag and curvature)
 
 
 def test_maneuver1_geometry_satisfies_the_text(rr):

@@ -55,7 +55,9 @@ class PlannerSettings:
     """Parameters of the App. D.2 planner.
 
     Attributes:
-        gain: ``K = gain * I`` of Eq. 347 [1/s] (the document: the identity, 1), > 0.
+        gain: ``K = gain * I`` of Eq. 347 (the document: the identity, 1), > 0. As printed,
+            Eq. 354 divides the rates by it (``K_hat^# = [G_1, -G_2]^# / gain``): ``|dx|^2``
+            decays as ``exp(-2 t / gain)`` at best.
         translation: Keep ``r_0`` in the state (the document's form, Eq. 340) or not.
         tol: Convergence test ``|dx| <= tol`` of Eq. 358 (mixed units: m and rad), > 0.
         dt: RK4 step of the virtual system [s], > 0.

@@ -15,10 +15,19 @@ says of them, and the gains are those of Tables 4-6:
   B is A + 0.7 m at the middle of that arc, 220 deg: ``(-0.402, 0.916)``. Gains: GJM
   ``K1 = 0.75, K2 = 50``, reaction compensation ``0.75 / 50``, standard Jacobian ``2.0 / 50``
   (Table 4), BAC and RBTC ``0.6 / 100`` (Table 6);
-* Maneuver Two (Fig. 23): a half circle traversed at constant rate in 10 s (position ramp),
-  centre ``(0.5, 0.9)`` m through A, clockwise; gains of Tables 5 and 6. Not re-chosen from the
-  text: the document's critical mid-maneuver point with the arm folded ("joint two near 180 deg")
-  is not on this arc (``theta_2`` rises to 2.14 rad, 123 deg, at the end; ``docs/fidelity.md``);
+* Maneuver Two (Fig. 23): a half circle ("Semi-Circular Trajectory", Table 5) from A traversed at
+  constant rate in 10 s (position ramp). Radius from the text: "each controller guides the
+  end-effector to a point about 0.13 meters away from the desired final point at t = 10 seconds";
+  with the Fig. 17 outer loop (no ``r_dot_d``) a ramp of speed ``u`` leaves a lag ``u / K1``, so
+  ``u = 0.13 * 0.75`` m/s for the GJM (``K1 = 0.75``) and ``R = 10 u / pi = 0.310`` m. Direction:
+  the critical point "in the middle of the maneuver where the arm is folded back on itself
+  (joint two near 180 deg)" where "the base velocity caus[es] the end-effector to move in nearly
+  the opposite direction to what is required": over the centre directions (3 deg grid) and both
+  senses, ``theta_2`` at t = 5 s of the GJM run is largest (2.27 rad) for the centre straight to
+  the +x side of A, counter-clockwise, where the base-induced end-effector velocity is at 157 deg
+  (cosine -0.93) to the required one: centre ``(0.444, 1.366)`` m, end ``(0.755, 1.366)`` m. The arm
+  does not fold fully on our model (``theta_2`` peaks at 2.44 rad, 140 deg, at 7 s; a larger
+  fold needs an end-effector nearer the shoulder than a 0.31 m half circle from A reaches);
 * Maneuver Three (Fig. 27, position step): A to D = ``(-0.4, 1.9)`` m; the free-floating path
   crosses a dynamic singularity (the GJM with a pseudoinverse demands joint rates beyond any
   bound; with the SR inverse of App. D.1 the end-effector is trapped, Fig. 28); BAC/RBTC
@@ -95,8 +104,8 @@ RMRC_BASE: dict[str, Any] = {
     "path": "step",  # "step", "ramp" or "arc"
     "target": [-0.402, 0.916],  # step target [m], world axes
     "ramp_time": 10.0,  # [s], path "ramp"
-    "arc_center": [0.5, 0.9],  # [m]
-    "arc_sweep": -math.pi,  # [rad], negative: clockwise
+    "arc_center": [0.444, 1.366],  # [m]: A + (0.310, 0), module docstring
+    "arc_sweep": math.pi,  # [rad], positive: counter-clockwise
     "arc_time": 10.0,  # [s]
     "duration": 12.0,
     "dt": 0.01,

@@ -18,6 +18,11 @@ input of Fig. 30, the run the document draws next to the bidirectional path. ``"
 ``end_state`` = ``[phi, theta_1, theta_2]`` [rad] instead. The BAC acts by a pure couple, so
 its centre of mass stays where A's is, as the free-floater's does (tested): ``X_d`` is a state of
 the free-floating system with zero momentum.
+
+Measured (``docs/scenarios.md``, Sec. 4): the plan meets at ``t_f = 9.7`` s and leaves the line A-D
+by 1.7 m; the GJM loop does not follow it (the plan crosses a GJM singularity and moves at up to
+5.5 m/s) and stops at the rate limit. ``K_hat`` is near-singular along the plan, so its path (not
+its ``V(t)`` or ``t_f``) changes with ``plan_dt``.
 """
 
 from __future__ import annotations

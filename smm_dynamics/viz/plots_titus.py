@@ -45,7 +45,8 @@ def _save_all(plt: Any, figs: list[tuple[str, Any]], directory: str | os.PathLik
 def plot_rmrc(result: Result, directory: str | os.PathLike[str]) -> list[Path]:
     """PNG figures of a ``titus_rmrc`` result (Titus 1998, Ch. 5) in ``directory``.
 
-    ``path.png`` (end-effector path in the inertial x-y plane [m], Figs. 22, 26, 28, 32),
+    ``path.png`` (end-effector path in the inertial x-y plane [m], Figs. 22, 26, 28, 32; for the
+    App. D.2 run the plan's path and the line A-D, Figs. 28, 30),
     ``error.png`` (distance to the reference [m], Fig. 20), ``torque.png`` (total and base
     torque magnitude [N m], Figs. 21, 33-34).
 
@@ -57,7 +58,11 @@ def plot_rmrc(result: Result, directory: str | os.PathLike[str]) -> list[Path]:
     figs: list[tuple[str, Any]] = []
     fig, ax = plt.subplots(figsize=(5, 5))
     ideal = np.vstack([result.r[:1], result.r_d])  # a step: the segment from the start to the target
-    ax.plot(ideal[:, 0], ideal[:, 1], "k--", label="reference")
+    planned = "plan_z" in result  # App. D.2: the reference is the bidirectional plan's path
+    ax.plot(ideal[:, 0], ideal[:, 1], "k--", label="bidirectional plan (Eq. 360)" if planned else "reference")
+    if planned:
+        line = np.array([result.r_d[0], result.parameters["target"]], dtype=float)
+        ax.plot(line[:, 0], line[:, 1], "g:", label="line A-D (Fig. 30)")
     ax.plot(result.r[:, 0], result.r[:, 1], label="end-effector")
     ax.set(xlabel="x [m]", ylabel="y [m]", aspect="equal", title=result.name)
     ax.legend()
