@@ -99,7 +99,7 @@ def _sr_example(M: Metrics) -> bool:
 
 _GEOM = "the maneuver geometry is not printed (ours: see the scenario docstring)"
 _INT = f"integral metric; {_GEOM}"
-_K2 = "depends on the unprinted K2 (1000 here): min |det D| at K1 = 0.14 is 0.244 at K2 = 200, 0.016 at 2000"
+_K2 = "depends on the unprinted K2 (1000 here): min abs(det D) at K1 = 0.14 is 0.244 at K2 = 200, 0.016 at 2000"
 
 
 T4, T5, T7, T8, T9 = (f"Titus 1998, Table {n}" for n in (4, 5, 7, 8, 9))
