@@ -9,7 +9,7 @@ import pytest
 
 import smm_dynamics as smm
 import smm_dynamics.scenarios as scenarios
-from smm_dynamics.control import rate_layout, reduced_terms
+from smm_dynamics.control import RMRC, RMRCSettings, Step, rate_layout, reduced_terms
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 
 MANEUVERS = {
@@ -32,7 +32,7 @@ def rr():
 
 def test_registered():
     names = [n for n in scenarios.names() if n.startswith("titus1998-")]
-    assert len(names) == 21
+    assert len(names) == 22
     assert "titus1998-cmg-step" in names and "titus1998-maneuver3-ff-sr" in names
     p = scenarios.parameters("titus1998-maneuver1-bac")
     assert (p["K1"], p["K2"]) == (0.6, 100.0)  # Table 6
@@ -92,19 +92,51 @@ def test_arc_maneuver_tracks(runs, rr, variant):
     radius = float(np.linalg.norm(res.r[0] - np.asarray(p["arc_center"])))
     speed = radius * abs(p["arc_sweep"]) / p["arc_time"]
     lag = speed / p["K1"]
-    # measured 0.229 / 0.248 (GJM), 0.177 / 0.186 (BAC, RBTC): the chord is shorter than the arc
+    # measured 0.121 / 0.130 (GJM), 0.094 / 0.098 (BAC, RBTC): the chord is shorter than the arc
     assert 0.85 * lag < res.metrics["error_at_ramp_end_m"] < lag
     p2 = _inner_pole(rr, res)
     bound = _bound(lag, p["K1"], p2, res.t[-1] - p["arc_time"])
     assert res.metrics["final_error_m"] < bound, (res.metrics["final_error_m"], bound)
-    # the path is followed to a few centimetres (Titus 1998: about 0.02-0.04 m); measured 0.027-0.037
+    # the path is followed to a few centimetres (Titus 1998: about 0.02-0.04 m); measured 0.013-0.023
     assert res.metrics["max_path_deviation_m"] < 0.04
 
 
+def _mid_arc(rr, **overrides):
+    """``(theta_2, cosine)`` at t = 5 s of the Maneuver Two GJM run: the elbow angle [rad] and the cosine
+    between the base-induced end-effector velocity and the required one."""
+    from smm_dynamics.jacobians import base_controlled_jacobian
+
+    res = scenarios.run("titus1998-maneuver2-ff", record_every=1, duration=5.0, **overrides)
+    p = res.parameters
+    q, v = res.q[-1], res.v[-1]
+    vb = base_controlled_jacobian(rr, q)[:, :3] @ v[:3]
+    c = np.asarray(p["arc_center"])
+    a0 = math.atan2(res.r[0][1] - c[1], res.r[0][0] - c[0])
+    a = a0 + 0.5 * p["arc_sweep"]
+    need = math.copysign(1.0, p["arc_sweep"]) * np.array([-math.sin(a), math.cos(a)])
+    return float(q[-1]), float(vb @ need / np.linalg.norm(vb))
+
+
+def test_maneuver2_geometry_satisfies_the_text(runs, rr):
+    """Sec. 5.2: a half circle from A whose radius gives the 0.13 m lag at t = 10 s (u / K1 with
+    K1 = 0.75), and whose mid-point is the most folded arm among the neighbouring directions and the
+    other sense, with the base pushing the end-effector nearly against the required direction."""
+    p = scenarios.parameters("titus1998-maneuver2-ff")
+    A = np.array([0.1339746, 1.3660254])
+    R = 0.13 * 0.75 * p["arc_time"] / math.pi
+    assert np.linalg.norm(np.asarray(p["arc_center"]) - A) == pytest.approx(R, abs=1e-3)
+    assert runs["maneuver2-ff"].metrics["error_at_ramp_end_m"] == pytest.approx(0.13, rel=0.1)  # measured 0.121
+    th, cos = _mid_arc(rr)
+    assert th == pytest.approx(2.267, abs=0.01) and cos < -0.9  # 130 deg, cosine -0.93
+    for psi, sweep in ((math.radians(15), math.pi), (math.radians(-15), math.pi), (0.0, -math.pi)):
+        c = A + R * np.array([math.cos(psi), math.sin(psi)])
+        assert _mid_arc(rr, arc_center=c.tolist(), arc_sweep=sweep)[0] < th
+
+
 def test_arc_with_velocity_feedforward_has_no_lag():
-    """Eq. 187 as printed (with r_dot_d): the lag at t = 10 s is the inner loop's only (mm, not 0.23 m)."""
+    """Eq. 187 as printed (with r_dot_d): the lag at t = 10 s is the inner loop's only (mm, not 0.12 m)."""
     res = scenarios.run("titus1998-maneuver2-ff", velocity_feedforward=True)
-    assert res.metrics["error_at_ramp_end_m"] < 0.02  # measured 0.011 (inner-loop lag and curvature)
+    assert res.metrics["error_at_ramp_end_m"] < 0.02  # measured 0.006 (inner-loop lag and curvature)
 
 
 def test_maneuver1_geometry_satisfies_the_text(rr):
@@ -112,7 +144,6 @@ def test_maneuver1_geometry_satisfies_the_text(rr):
     turns negative and the simple BAC commands a positive base rate; B lies in the middle of the arc
     of step directions where all five signs hold (215.5-225.0 deg), 0.7 m from A.
     """
-    from smm_dynamics.control import RMRC, Step
     from smm_dynamics.momentum import free_floating_velocity
 
     p = scenarios.parameters("titus1998-maneuver1-ff")
@@ -121,7 +152,10 @@ def test_maneuver1_geometry_satisfies_the_text(rr):
 
     def signs(direction_deg):
         u = np.array([math.cos(math.radians(direction_deg)), math.sin(math.radians(direction_deg))])
-        s = {m: RMRC(rr, Step(A + 0.7 * u), mode=m).rates_command(0.0, q0)[0] for m in ("free-floating", "bac", "rbtc")}
+        s = {
+            m: RMRC(rr, Step(A + 0.7 * u), RMRCSettings(mode=m)).rates_command(0.0, q0)[0]
+            for m in ("free-floating", "bac", "rbtc")
+        }
         base = free_floating_velocity(rr, q0, s["free-floating"])[2]
         return [
             s["free-floating"].min() > 0,
@@ -311,13 +345,12 @@ def test_momentum_constrained_jacobian_tracks_better(runs):
 
 def test_reaction_compensation_removes_the_base_induced_velocity(rr):
     """Fig. 18: r_dot_c(reaction) = r_dot_c(standard) - J_b v_B for the same state."""
-    from smm_dynamics.control import RMRC, Step
     from smm_dynamics.jacobians import base_controlled_jacobian
 
     q = rr.configuration(arm=[0.9, 1.4])
     v = np.array([0.02, -0.01, 0.05, 0.3, -0.2])
-    std = RMRC(rr, Step([0.2, 1.0]), mode="standard")
-    rc = RMRC(rr, Step([0.2, 1.0]), mode="reaction")
+    std = RMRC(rr, Step([0.2, 1.0]), RMRCSettings(mode="standard"))
+    rc = RMRC(rr, Step([0.2, 1.0]), RMRCSettings(mode="reaction"))
     J = base_controlled_jacobian(rr, q)
     s_std, _ = std.rates_command(0.0, q)
     s_rc, _ = rc.rates_command(0.0, q, v)
@@ -413,3 +446,53 @@ def test_collision_model_rejects_other_models():
 
     with pytest.raises(InvalidParameter, match="planar two-link"):
         collision_free(smm.load("titus_elbow"), np.zeros(3))
+
+
+@pytest.fixture(scope="module")
+def bidirectional():
+    return scenarios.run("titus1998-maneuver3-bidirectional")
+
+
+def test_bidirectional_plan_reaches_D_off_the_line(bidirectional, rr):
+    """App. D.2, Figs. 28/30: the plan converges, starts at A, ends at D (end state of the BAC ramp run),
+    and leaves the straight line; the tracking run conserves momentum until the GJM loop fails."""
+    m = bidirectional.metrics
+    assert m["plan_converged"] and m["plan_V_increase"] == 0.0
+    assert m["plan_t_f_s"] < 15.0  # measured 9.7 s
+    np.testing.assert_allclose(bidirectional["r_d"][0], [0.1339746, 1.3660254], atol=1e-6)  # A
+    assert m["plan_end_error_m"] < 0.01  # measured 1.5 mm (the BAC ramp run's final error)
+    assert m["plan_max_path_deviation_m"] > 0.5  # measured 1.73 m: "does not satisfy the path following"
+    assert m["end_state_rad"][0] > 0.61  # D is reachable only with such a base angle
+    assert m["base_torque_metric_N_m_s"] == 0.0
+    L = np.abs(bidirectional["angular_momentum"][bidirectional.t <= 20.0]).max()
+    assert L < 1e-3  # RK4 truncation at 10 ms (measured 2.5e-4 N m s); no external torque acts
+    # the Fig. 17 loop loses the plan: the plan crosses a GJM singularity and runs at K = I speed
+    assert not m["reaches_target"] and m["stop_reason"].startswith("rate")
+
+
+def test_bidirectional_fallback_end_state_has_no_solution(runs, rr):
+    """App. D.2 fallback (base attitude at the singularity): our D is out of reach there, in reach above 0.61 rad."""
+    from smm_dynamics.scenarios.titus1998_bidirectional import reach_at, start_com
+
+    p = scenarios.parameters("titus1998-maneuver3-bidirectional")
+    robot, com = start_com(p)
+    phi_stop = runs["maneuver3-ff"].metrics["final_base_angle_rad"]
+    assert phi_stop == pytest.approx(-0.453, abs=0.01)
+    D = np.asarray(p["target"])
+    assert reach_at(robot, phi_stop, com, D) > 0.3  # measured 0.334 m
+    assert reach_at(robot, 0.62, com, D) < 1e-6
+
+
+def test_bidirectional_bac_end_state_keeps_the_centre_of_mass(runs, rr):
+    """The BAC acts by a pure couple: its final state has the centre of mass of A (so X_d is a free-floating state)."""
+    import pinocchio as pin
+
+    d = rr.create_data()
+    r = runs["maneuver3-bac-ramp"]
+    c0 = pin.centerOfMass(rr.model, d, r.q[0]).copy()
+    np.testing.assert_allclose(pin.centerOfMass(rr.model, d, r.q[-1]), c0, atol=1e-9)
+
+
+def test_bidirectional_bad_end_state_source():
+    with pytest.raises(InvalidParameter, match="end_state_source"):
+        scenarios.run("titus1998-maneuver3-bidirectional", end_state_source="gjm")

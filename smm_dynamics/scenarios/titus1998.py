@@ -15,16 +15,27 @@ says of them, and the gains are those of Tables 4-6:
   B is A + 0.7 m at the middle of that arc, 220 deg: ``(-0.402, 0.916)``. Gains: GJM
   ``K1 = 0.75, K2 = 50``, reaction compensation ``0.75 / 50``, standard Jacobian ``2.0 / 50``
   (Table 4), BAC and RBTC ``0.6 / 100`` (Table 6);
-* Maneuver Two (Fig. 23): a half circle traversed at constant rate in 10 s (position ramp),
-  centre ``(0.5, 0.9)`` m through A, clockwise; gains of Tables 5 and 6. Not re-chosen from the
-  text: the document's critical mid-maneuver point with the arm folded ("joint two near 180 deg")
-  is not on this arc (``theta_2`` rises to 2.14 rad, 123 deg, at the end; ``docs/fidelity.md``);
+* Maneuver Two (Fig. 23): a half circle ("Semi-Circular Trajectory", Table 5) from A traversed at
+  constant rate in 10 s (position ramp). Radius from the text: "each controller guides the
+  end-effector to a point about 0.13 meters away from the desired final point at t = 10 seconds";
+  with the Fig. 17 outer loop (no ``r_dot_d``) a ramp of speed ``u`` leaves a lag ``u / K1``, so
+  ``u = 0.13 * 0.75`` m/s for the GJM (``K1 = 0.75``) and ``R = 10 u / pi = 0.310`` m. Direction:
+  the critical point "in the middle of the maneuver where the arm is folded back on itself
+  (joint two near 180 deg)" where "the base velocity caus[es] the end-effector to move in nearly
+  the opposite direction to what is required": over the centre directions (3 deg grid) and both
+  senses, ``theta_2`` at t = 5 s of the GJM run is largest (2.27 rad) for the centre straight to
+  the +x side of A, counter-clockwise, where the base-induced end-effector velocity is at 157 deg
+  (cosine -0.93) to the required one: centre ``(0.444, 1.366)`` m, end ``(0.755, 1.366)`` m. The arm
+  does not fold fully on our model (``theta_2`` peaks at 2.44 rad, 140 deg, at 7 s; a larger
+  fold needs an end-effector nearer the shoulder than a 0.31 m half circle from A reaches);
 * Maneuver Three (Fig. 27, position step): A to D = ``(-0.4, 1.9)`` m; the free-floating path
   crosses a dynamic singularity (the GJM with a pseudoinverse demands joint rates beyond any
   bound; with the SR inverse of App. D.1 the end-effector is trapped, Fig. 28); BAC/RBTC
   ``K1 = 0.5, K2 = 200`` (Table 6), FF ``0.75 / 50``; ``maneuver3-bac-ramp``: the BAC with a ramp
   input (footnote 11, Figs. 30-31), A to D at constant speed in ``ramp_time = 10`` s (the
-  response time "in the neighborhood of ten seconds" the Table 6 gains were tuned to).
+  response time "in the neighborhood of ten seconds" the Table 6 gains were tuned to);
+  ``maneuver3-bidirectional``: the App. D.2 plan (Nakamura and Mukherjee's bidirectional
+  approach) tracked by the free-floating GJM (:mod:`smm_dynamics.scenarios.titus1998_bidirectional`).
 
 Readings the text leaves open, as parameters (``smm scenario NAME --set KEY=VALUE``):
 
@@ -65,7 +76,7 @@ from typing import Any
 
 import numpy as np
 
-from smm_dynamics.control import RMRC, Arc, Ramp, Step, rate_layout, reduced_terms
+from smm_dynamics.control import RMRC, Arc, Ramp, RMRCSettings, Step, rate_layout, reduced_terms
 from smm_dynamics.exceptions import InvalidParameter
 from smm_dynamics.model import load
 from smm_dynamics.momentum import momentum
@@ -93,8 +104,8 @@ RMRC_BASE: dict[str, Any] = {
     "path": "step",  # "step", "ramp" or "arc"
     "target": [-0.402, 0.916],  # step target [m], world axes
     "ramp_time": 10.0,  # [s], path "ramp"
-    "arc_center": [0.5, 0.9],  # [m]
-    "arc_sweep": -math.pi,  # [rad], negative: clockwise
+    "arc_center": [0.444, 1.366],  # [m]: A + (0.310, 0), module docstring
+    "arc_sweep": math.pi,  # [rad], positive: counter-clockwise
     "arc_time": 10.0,  # [s]
     "duration": 12.0,
     "dt": 0.01,
@@ -189,14 +200,31 @@ def run_rmrc(params: dict[str, Any], name: str) -> Result:
     """
     robot = load(params["model"])
     q0 = robot.configuration(arm=params["arm0"])
-    v0 = np.zeros(robot.model.nv)
-    ctl0 = RMRC(robot, Step(np.zeros(2 if robot.planar else 3)), mode="free-floating")
-    start = ctl0.position(q0)
+    start = RMRC(robot, Step(np.zeros(2 if robot.planar else 3))).position(q0)
     ref, dist = _reference(params, start)
+    final = np.asarray(ref(float(params["duration"]))[0])
+    return simulate_rmrc(params, name, ref, dist, final)
+
+
+def simulate_rmrc(params: dict[str, Any], name: str, ref: Any, dist: Any, final: np.ndarray) -> Result:
+    """Run the basic SMM controller of ``params`` on ``ref`` from ``params["arm0"]`` (base at the origin, at rest).
+
+    Args:
+        params: Scenario parameters (:data:`RMRC_BASE` keys).
+        name: ``Result.name``.
+        ref: ``ref(t) -> (r_d, r_dot_d)``, world axes [m, m/s].
+        dist: ``dist(r (T, 2 or 3)) -> (T,)``: distance to the geometric path [m].
+        final: The target the final error is measured to [m].
+
+    Returns:
+        The :class:`Result` of :func:`run_rmrc`.
+    """
+    robot = load(params["model"])
+    q0 = robot.configuration(arm=params["arm0"])
+    v0 = np.zeros(robot.model.nv)
+    start = RMRC(robot, Step(np.zeros(2 if robot.planar else 3))).position(q0)
     norm = normaliser(robot, params["normaliser_domain"]) if params["mode"] == "rbtc" else None
-    ctl = RMRC(
-        robot,
-        ref,
+    settings = RMRCSettings(
         mode=params["mode"],
         K1=params["K1"],
         K2=params["K2"],
@@ -207,6 +235,7 @@ def run_rmrc(params: dict[str, Any], name: str) -> Result:
         velocity_feedforward=params["velocity_feedforward"],
         c_avg=_c_avg(robot, params, name) if params["c_avg"] else None,
     )
+    ctl = RMRC(robot, ref, settings)
     nb = robot.n_base_v
 
     def observe(t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray, _u: None = None) -> dict[str, Any]:
@@ -237,7 +266,6 @@ def run_rmrc(params: dict[str, Any], name: str) -> Result:
     o = tr.outputs
     err = np.linalg.norm(o["r"] - o["r_d"], axis=1)
     tau_all = np.concatenate([o["tau"], o["base_torque"]], axis=1)
-    final = np.asarray(ref(float(params["duration"]))[0])
     metrics = {
         "stop_reason": tr.stop_reason,
         "t_end_s": float(tr.t[-1]),
@@ -255,11 +283,17 @@ def run_rmrc(params: dict[str, Any], name: str) -> Result:
             tr.t, o["r"], final, float(params["arc_time" if params["path"] == "arc" else "ramp_time"])
         ),
         "mean_k": float(np.nanmean(o["k"])) if params["mode"] == "rbtc" else None,
+        "final_base_angle_rad": _base_angle(robot, tr.q[-1]),
         "max_elbow_angle_rad": float(np.abs(tr.q[:, -1]).max()),
         "t_max_elbow_angle_s": float(tr.t[int(np.argmax(np.abs(tr.q[:, -1])))]),
         "reaches_target": bool(tr.stop_reason is None and float(np.linalg.norm(o["r"][-1] - final)) < 0.01),
     }
     return tr.to_result(name=name, kind="titus_rmrc", metrics=metrics, parameters=params)
+
+
+def _base_angle(robot: Any, q: np.ndarray) -> float | None:
+    """Planar base angle ``phi`` [rad] of ``q`` (``None`` for a spatial model)."""
+    return float(math.atan2(q[3], q[2])) if robot.planar else None
 
 
 def _error_at(t: np.ndarray, r: np.ndarray, final: np.ndarray, when: float) -> float | None:
@@ -286,6 +320,17 @@ def scenarios() -> list[Any]:
                 runner=run_rmrc,
             )
         )
+    from smm_dynamics.scenarios.titus1998_bidirectional import BIDIRECTIONAL, run_bidirectional
+
+    out.append(
+        Scenario(
+            name="titus1998-maneuver3-bidirectional",
+            description="titus_rr Maneuver Three: App. D.2 bidirectional plan tracked by the free-floating GJM",
+            source="Titus 1998, App. D.2, Eqs. 340-360, Figs. 28, 30-31",
+            defaults={**RMRC_BASE, **_MANEUVERS["maneuver3"], "K1": 0.75, "K2": 50.0, **BIDIRECTIONAL},
+            runner=run_bidirectional,
+        )
+    )
     cmg = {
         "cmg-step": ({"law": "basic", "K1": 0.12}, "basic controller, position step (Figs. 45-48)"),
         "cmg-csa": ({"law": "csa", "K1": 0.24}, "CSA controller (Eq. 279), K1 = 0.24 (Figs. 50-52)"),
