@@ -222,3 +222,31 @@ def test_mapped_gjm_is_the_free_floating_motion_with_the_other_arm_held(dual):
         x_dot = (ends[0][0] - ends[1][0]) / (2 * h)
         np.testing.assert_allclose(x_dot, G[k] @ rate[list(arm.columns)], rtol=0, atol=1e-7)
         np.testing.assert_allclose((ends[0][1] - ends[1][1]) / (2 * h), 0.0, atol=1e-8)  # CoM at rest
+
+
+@pytest.mark.parametrize("mode", ["free-floating", "attitude-controlled", "attitude-held"])
+@pytest.mark.parametrize(("frame", "held"), [("left_tool0", HELD), ("right_tool0", {"left_elbow_joint": 0.7})])
+def test_analytic_arm_derivatives_match_central_differences(dual, mode, frame, held):
+    """One arm of several, the other held: Pinocchio time variations against central differences of evaluate."""
+    from smm_dynamics.workspace.kinematics import FD_JACOBIAN_STEP, _central_differences, linearise
+
+    arm = select_arm(dual, frame, held)
+    spec = Spec(mode, "position", frame, arm)
+    th = np.random.default_rng(5).uniform(-np.pi, np.pi, size=(12, len(arm.columns)))
+    J, dJ, rho, drho = linearise(dual, th, spec)
+    Jf, dJf, rhof, drhof = _central_differences(dual, th, spec)  # Jf, rhof: evaluate's at th
+    Je, rhoe = evaluate(dual, th, spec)
+    np.testing.assert_allclose(J, Je, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(rho, rhoe, rtol=0, atol=1e-13)  # off the base-rate columns vs positions
+    assert np.array_equal(Jf, Je) and np.array_equal(rhof, rhoe)
+    assert dJ.shape == (12, 3, J.shape[2], 6) and drho.shape == (12, 3, 6)
+    # central differences (step 1e-6) are accurate to ~h^2 |d3J| + eps |J| / h ~ 1e-10
+    err = 1e-9 * max(1.0, np.abs(dJf).max())
+    assert FD_JACOBIAN_STEP == 1e-6
+    np.testing.assert_allclose(dJ, dJf, rtol=0, atol=err)
+    np.testing.assert_allclose(drho, drhof, rtol=0, atol=1e-9)
+    # the held arm matters through the system inertia (free-floating) and the CoM (rho, every mode)
+    _, dJ0, rho0, _ = linearise(dual, th, Spec(mode, "position", frame, select_arm(dual, frame, None)))
+    assert np.abs(rho0 - rho).max() > 1e-3
+    if mode == "free-floating":
+        assert np.abs(dJ0 - dJ).max() > 1e-4

@@ -119,7 +119,12 @@ def gjm_and_derivative(
 
 
 def stack_derivatives(
-    robot: SpaceManipulator, Q: np.ndarray, V: np.ndarray, task: str = "position", data: pin.Data | None = None
+    robot: SpaceManipulator,
+    Q: np.ndarray,
+    V: np.ndarray,
+    task: str = "position",
+    data: pin.Data | None = None,
+    frame: int | None = None,
 ) -> tuple[np.ndarray, ...]:
     """Centroidal maps, task Jacobians and their derivatives along ``V`` for a checked stack (private).
 
@@ -129,6 +134,8 @@ def stack_derivatives(
         V: Velocities (P, nv) shared by all configurations, or (K, P, nv).
         task: ``"position"`` or ``"pose"``.
         data: Optional work buffer.
+        frame: Pinocchio frame index of the task frame (e.g. another arm's end
+            effector); None: ``robot.ee_frame_id``.
 
     Returns:
         ``(A, J, dA, dJ)``: (K, nb, nv), (K, m, nv), (K, P, nb, nv), (K, P, m, nv);
@@ -136,7 +143,8 @@ def stack_derivatives(
     """
     rows = task_rows(robot, task)
     data = data if data is not None else robot.create_data()
-    model, fid, lwa = robot.model, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED
+    model, lwa = robot.model, pin.LOCAL_WORLD_ALIGNED
+    fid = robot.ee_frame_id if frame is None else frame
     dccrba, gfj, gfjtv = (
         pin.computeCentroidalMapTimeVariation,
         pin.getFrameJacobian,

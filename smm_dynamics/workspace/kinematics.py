@@ -66,8 +66,8 @@ __all__ = [
 ]
 
 
-#: Central-difference step [rad or m] of the Jacobian derivative for tasks and frames Pinocchio's
-#: time variations are not assembled for (``task="pose"``, other end-effector frames).
+#: Central-difference step [rad or m] of the Jacobian derivative for the tasks Pinocchio's time
+#: variations are not assembled for here (``task="pose"``, an ``ee_frame`` given without an arm).
 FD_JACOBIAN_STEP = 1e-6
 
 
@@ -292,18 +292,23 @@ def _arm_block(robot: Any, theta: np.ndarray, spec: Spec) -> tuple[np.ndarray, n
 def linearise(
     robot: Any, theta: np.ndarray, mode: str | Spec = "free-floating"
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Jacobians and end-effector offsets with their analytic derivatives in the arm coordinates.
+    """Jacobians and end-effector offsets with their analytic derivatives in the mapped arm coordinates.
 
     The derivatives are the time variations of Pinocchio's centroidal map and
-    frame Jacobian along each unit arm rate (base held at the origin, identity
-    attitude), combined by :func:`smm_dynamics.jacobians.derivatives.gjm_and_derivative`.
+    frame Jacobian along each unit rate of a mapped arm joint (base held at the
+    origin, identity attitude, other arms held), combined by
+    :func:`smm_dynamics.jacobians.derivatives.gjm_and_derivative`. For one arm
+    of several (``Spec.arm``) the full-system derivatives are taken for that
+    arm's end effector and the mapped arm's columns kept, as :func:`evaluate`
+    keeps its Jacobian's: the held arms' rates are zero, so their columns never
+    enter, and differentiating in a mapped coordinate commutes with selecting columns.
 
     Args:
         robot: The SpaceManipulator.
-        theta: Arm joint positions (N, n) [rad or m].
-        mode: A mode name or :class:`Spec`, as :func:`evaluate`; a Spec that is
-            not :attr:`Spec.analytic` is differentiated by central differences
-            (step :data:`FD_JACOBIAN_STEP`, error ~1e-12 relative).
+        theta: Mapped arm joint positions (N, n) [rad or m].
+        mode: A mode name or :class:`Spec`, as :func:`evaluate`; a Spec with
+            pose rows or an ``ee_frame`` but no ``arm`` is differentiated by
+            central differences (step :data:`FD_JACOBIAN_STEP`, error ~1e-12 relative).
 
     Returns:
         ``(J, dJ, rho, drho)``: ``J`` as :func:`evaluate` (N, m, kc); ``dJ``
@@ -311,27 +316,31 @@ def linearise(
         ``drho`` (N, 3, n) [m per rad or m per m], world axes.
     """
     spec = as_spec(mode)
-    if not spec.analytic:
-        return _central_differences(robot, np.asarray(theta, dtype=float), spec)
-    Q = configurations(robot, theta)
+    theta = np.asarray(theta, dtype=float)
+    if not (spec.analytic or (spec.task == "position" and spec.arm is not None)):
+        return _central_differences(robot, theta, spec)
+    arm = spec.arm
+    Q = configurations(robot, theta if arm is None else arm.expand(theta))
     N, n = theta.shape
+    cols = np.arange(n) if arm is None else np.array(arm.columns)  # mapped columns of the arm joints
     V = np.zeros((n, robot.model.nv))
-    V[np.arange(n), robot.n_base_v + np.arange(n)] = 1.0
-    A, J, dA, dJ = stack_derivatives(robot, Q, V, "position")
+    V[np.arange(n), robot.n_base_v + cols] = 1.0
+    fid = None if arm is None else frame_id(robot.model, arm.ee_frame)
+    A, J, dA, dJ = stack_derivatives(robot, Q, V, "position", frame=fid)
     k = base_dim(robot)
     nl, nb, mT = robot.n_base_v - k, robot.n_base_v, robot.total_mass
     drho = np.zeros((N, 3, n))
     # base held: d rho / d theta = J_ee,theta - J_com,theta (A's linear rows are m_T J_com)
-    drho[:, :nl] = J[:, :nl, nb:] - A[:, :nl, nb:] / mT
+    drho[:, :nl] = J[:, :nl, nb + cols] - A[:, :nl, nb + cols] / mT
     if spec.mode != "free-floating":
         Jc = J[:, :, nl:].copy()
         Jc[:, :nl] -= A[:, :nl, nl:] / mT
         dJc = dJ[:, :, :, nl:].copy()
         dJc[:, :, :nl] -= dA[:, :, :nl, nl:] / mT
-        c = k if spec.mode == "attitude-held" else 0  # held: the arm columns only
-        return Jc[:, :, c:], np.moveaxis(dJc, 1, -1)[:, :, c:], offsets_from_attitude_columns(robot, Jc), drho
+        keep = list(range(0 if spec.mode == "attitude-controlled" else k, k)) + [k + c for c in cols]
+        return Jc[:, :, keep], np.moveaxis(dJc, 1, -1)[:, :, keep], offsets_from_attitude_columns(robot, Jc), drho
     G, dG, B, _ = gjm_and_derivative(robot, A, J, dA, dJ, Q)
-    return G, np.moveaxis(dG, 1, -1), offsets_from_attitude_columns(robot, B), drho
+    return G[..., cols], np.moveaxis(dG, 1, -1)[:, :, cols], offsets_from_attitude_columns(robot, B), drho
 
 
 def _central_differences(
