@@ -400,8 +400,8 @@ def run_map(args: argparse.Namespace) -> int:
 
 def _run_map(args: argparse.Namespace) -> int:
     from smm_dynamics.model import load
-    from smm_dynamics.workspace import workspace_map
-    from smm_dynamics.workspace.core import DEFAULT_RESOLUTION
+    from smm_dynamics.workspace import MapOptions, workspace_map
+    from smm_dynamics.workspace.options import DEFAULT_RESOLUTION
 
     limits: dict[str, tuple[float, float]] = {}
     for text in args.limit or []:
@@ -412,8 +412,7 @@ def _run_map(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path(f"map-{Path(str(args.model)).stem}")
     check_output_folder(out)  # before any work
     clean_stale_stages(out)
-    wmap = workspace_map(
-        robot,
+    options = MapOptions(
         resolution=args.resolution if args.resolution is not None else DEFAULT_RESOLUTION,
         samples=args.samples,
         mode=args.mode,
@@ -425,6 +424,7 @@ def _run_map(args: argparse.Namespace) -> int:
         ee_frame=getattr(args, "ee_frame", None),
         held=held or None,
     )
+    wmap = workspace_map(robot, options)
     written, summary = _write_outputs(wmap, out, plots=not args.no_plots)
     if args.json:
         print(json.dumps(summary, indent=2, default=str))

@@ -512,3 +512,30 @@ def test_the_worker_pool_persists_across_maps():
     assert _os.getpid() not in first and len(first | second) <= 2
     end_workers(helpers=False)
     assert not set(run_calls(_os.getpid, [()] * 4, workers=2)) & (first | second)  # a fresh pool
+
+
+def test_map_options_record_equals_keyword_shorthand():
+    """``workspace_map(robot, MapOptions(...))``, the keywords and a replaced record give the same map."""
+    from smm_dynamics.workspace import MapOptions
+
+    opts = MapOptions(resolution=48, workers=1, progress=False, joint_limits={"joint1": (-1.0, 1.0)})
+    a = workspace_map("titus_rr", opts)
+    b = workspace_map("titus_rr", resolution=48, workers=1, progress=False, joint_limits={"joint1": (-1.0, 1.0)})
+    c = workspace_map("titus_rr", dataclasses.replace(opts, resolution=12), resolution=48)  # keywords win
+    for m in (b, c):
+        assert np.array_equal(a.sigma_min, m.sigma_min) and np.array_equal(a.radius, m.radius)
+        assert a.pdw == m.pdw and a.reachable == m.reachable and a.info["resolution"] == 48
+    assert MapOptions().resolution == 181 and MapOptions().mode == "free-floating"
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        opts.resolution = 3  # type: ignore[misc]
+
+
+def test_map_options_bad_record_or_keyword_is_named():
+    from smm_dynamics.workspace import MapOptions
+
+    with pytest.raises(InvalidParameter, match="resolutoin"):
+        workspace_map("titus_rr", resolutoin=48)
+    with pytest.raises(InvalidParameter, match="options"):
+        workspace_map("titus_rr", {"resolution": 48})
+    with pytest.raises(InvalidParameter, match="resolution"):
+        workspace_map("titus_rr", MapOptions(resolution=1))

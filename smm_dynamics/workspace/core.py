@@ -30,16 +30,16 @@ from __future__ import annotations
 
 import sys
 import time
-from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from smm_dynamics.exceptions import InvalidModel, InvalidParameter
 from smm_dynamics.workspace import intervals as iv
-from smm_dynamics.workspace.arms import ArmSelection, Held, select_arm
+from smm_dynamics.workspace.arms import ArmSelection, select_arm
 from smm_dynamics.workspace.kinematics import Spec, base_dim, evaluate, task_dim
 from smm_dynamics.workspace.measure import MAP_MODES, MODES, check_mode, sigma_min
+from smm_dynamics.workspace.options import DEFAULT_RESOLUTION, MapOptions, with_changes
 from smm_dynamics.workspace.parallel import Execution, Progress, connect, evaluate_samples
 from smm_dynamics.workspace.refine import SIGMA_TOL, Search, polish_extreme
 from smm_dynamics.workspace.result import WorkspaceMap
@@ -55,12 +55,10 @@ from smm_dynamics.workspace.singular import (
 if TYPE_CHECKING:
     from smm_dynamics.model.space_manipulator import SpaceManipulator
 
-__all__ = ["MAP_MODES", "MODES", "workspace_map"]
+__all__ = ["DEFAULT_RESOLUTION", "MAP_MODES", "MODES", "MapOptions", "workspace_map"]
 
 #: Radii closer than this are the same circle or sphere [m].
 RADIUS_TOL = 1e-9
-#: Default grid resolution (points per axis).
-DEFAULT_RESOLUTION = 181
 
 
 def _check_inputs(robot: SpaceManipulator, mode: str, workers: Any, scheduler: Any) -> Any:
@@ -78,20 +76,7 @@ def _check_inputs(robot: SpaceManipulator, mode: str, workers: Any, scheduler: A
     return robot
 
 
-def workspace_map(
-    robot: SpaceManipulator,
-    *,
-    resolution: int = DEFAULT_RESOLUTION,
-    mode: str = "free-floating",
-    joint_limits: Mapping[str, Any] | None = None,
-    workers: int | None = None,
-    scheduler: Any = None,
-    progress: bool = True,
-    samples: int | None = None,
-    memory_budget: float | None = None,
-    ee_frame: str | None = None,
-    held: Held = None,
-) -> WorkspaceMap:
+def workspace_map(robot: SpaceManipulator | str, options: MapOptions | None = None, /, **changes: Any) -> WorkspaceMap:
     """Map the reachable workspace, PDW and PIW of an SMM over its arm joint space.
 
     On a multi-arm SMM the map is of one arm, the one carrying ``ee_frame``
@@ -102,25 +87,11 @@ def workspace_map(
 
     Args:
         robot: A SpaceManipulator, or a bundled model name / URDF path for ``smm.load``.
-        resolution: Grid points per arm coordinate (models with up to three arm
-            coordinates); beyond, the scrambled Sobol set has ``resolution ** 3`` samples.
-        mode: ``"free-floating"``: singularities of the Generalized Jacobian
-            (both momenta zero); ``"attitude-controlled"``: of the
-            attitude-controlled Jacobian ``[omega_B, theta_dot]`` (linear momentum
-            zero), whose singular set is isolated configurations (no 2-D PDW).
-        joint_limits: ``{joint name: (lower, upper)}`` [rad or m] restricting
-            arm joints; others keep the model's limits (unlimited revolute joints:
-            a full turn; prismatic joints: their URDF limits).
-        workers: Local worker processes; None = all cores, 1 = this process.
-        scheduler: A Dask scheduler address or ``dask.distributed.Client``; the
-            same chunks then run on that cluster.
-        progress: Show a progress bar on stderr for runs longer than 2 s.
-        samples: Force a Sobol design with this many samples.
-        memory_budget: Memory the sample arrays may take [bytes]; default
-            ``$SMM_MEMORY_BUDGET`` or half the memory available (checked before any work).
-        ee_frame: End effector whose arm is mapped; default ``robot.ee_frame`` (the first).
-        held: Positions of the other arms' joints [rad or m]: ``{joint name: value}``
-            (the rest neutral) or a full configuration q (nq,); default the neutral configuration.
+        options: A :class:`~smm_dynamics.workspace.options.MapOptions` (resolution or
+            samples, mode, joint limits, end effector and held arms, workers, Dask
+            scheduler, progress, memory budget); None: the defaults.
+        **changes: Fields of ``options`` to replace, by name
+            (``workspace_map(robot, samples=10**6, workers=2)``).
 
     Returns:
         The :class:`WorkspaceMap`. Identical for any ``workers``/``scheduler``.
@@ -132,18 +103,21 @@ def workspace_map(
         UnknownFrame: ``ee_frame`` is not a frame of the model.
         UnknownJoint: A limit names a joint that is not a mapped arm joint, or
             ``held`` one that is not an arm joint.
-        InvalidParameter: ``held`` names a mapped joint or a value outside its limits;
+        InvalidParameter: ``options`` is not a MapOptions or a keyword names no
+            field of it; ``held`` names a mapped joint or a value outside its limits;
             bad mode, resolution, samples, workers, scheduler
             (including an address no Dask scheduler answers at within 10 s) or
             limits (all checked before any work starts).
         ResourceLimit: The map would exceed the memory budget.
     """
+    o = with_changes(options, changes)
+    mode, workers, scheduler, progress, resolution = o.mode, o.workers, o.scheduler, o.progress, o.resolution
     t0 = time.perf_counter()
     robot = _check_inputs(robot, mode, workers, scheduler)
-    arm = select_arm(robot, ee_frame, held)
+    arm = select_arm(robot, o.ee_frame, o.held)
     cols = None if arm is None else arm.columns
-    lower, upper = resolve_limits(robot, joint_limits, cols)
-    design = make_design(robot, lower, upper, resolution, samples, memory_budget, cols)
+    lower, upper = resolve_limits(robot, o.joint_limits, cols)
+    design = make_design(robot, lower, upper, resolution, o.samples, o.memory_budget, cols)
     spec: str | Spec = mode if arm is None else Spec(mode, "position", arm.ee_frame, arm)
     if not isinstance(scheduler, str):
         return _compute(robot, design, spec, Execution(workers, scheduler, progress), t0, resolution)
