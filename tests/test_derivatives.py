@@ -124,3 +124,36 @@ def test_closed_form_and_time_variation_derivatives_agree(models):
             cf = arm_derivatives(robot, Q, task, method="closed-form")
             for a, b in zip(tv, cf, strict=True):
                 assert np.abs(a - b).max() < 1e-11 * max(1.0, float(np.abs(a).max())), name
+
+
+@pytest.mark.parametrize(
+    ("name", "columns", "frame"),
+    [
+        ("ur5_on_satellite", None, None),
+        ("titus_rr", None, None),  # planar base
+        ("titus_rp", None, None),  # prismatic joint
+        ("titus_rrp", None, None),
+        ("dual_ur5_on_satellite", range(6, 12), "right_tool0"),  # one arm of two, the other held
+        ("dual_ur5_on_satellite", range(6), "left_tool0"),
+    ],
+)
+def test_closed_form_frame_jacobian_partials_equal_pinocchio_time_variations(name, columns, frame):
+    """arm_rate_derivatives (dJ from J itself) against stack_derivatives (getFrameJacobianTimeVariation)."""
+    from smm_dynamics.jacobians.derivatives import arm_rate_derivatives, stack_derivatives
+    from smm_dynamics.model.space_manipulator import frame_id
+
+    robot = smm.load(name)
+    cols = np.arange(robot.n_arm) if columns is None else np.array(list(columns))
+    lo, hi = robot.joint_limits
+    th = np.clip(np.random.default_rng(1).uniform(-2.5, 2.5, (40, robot.n_arm)), lo, hi)
+    Q = np.repeat(robot.neutral()[None], len(th), axis=0)
+    Q[:, robot.n_base_q :] = th
+    fid = None if frame is None else frame_id(robot.model, frame)
+    V = np.zeros((len(cols), robot.nv))
+    V[np.arange(len(cols)), robot.n_base_v + cols] = 1.0
+    ref = stack_derivatives(robot, Q, V, "position", frame=fid)
+    new = arm_rate_derivatives(robot, Q, cols, fid)
+    for a, b in zip(ref[:3], new[:3], strict=True):  # A, J, dA: the same Pinocchio calls
+        assert np.array_equal(a, b)
+    assert np.abs(ref[3]).max() > 0.1
+    np.testing.assert_allclose(new[3], ref[3], rtol=0, atol=1e-13)

@@ -39,6 +39,7 @@ import numpy as np
 import pinocchio as pin
 
 from smm_dynamics._checks import as_vector, check_stack
+from smm_dynamics._work import buffer
 from smm_dynamics.exceptions import ShapeError, SingularConfiguration
 from smm_dynamics.jacobians._batch import task_rows
 
@@ -47,6 +48,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "arm_derivatives",
+    "arm_rate_derivatives",
     "generalized_jacobian_derivative",
     "generalized_jacobian_dot",
     "gjm_and_derivative",
@@ -142,7 +144,7 @@ def stack_derivatives(
         ``nb`` = 3 planar (rows ``x, y, wz``) or 6; ``m`` the task rows.
     """
     rows = task_rows(robot, task)
-    data = data if data is not None else robot.create_data()
+    data = buffer(robot, data)  # this thread's work buffer unless one is given
     model, lwa = robot.model, pin.LOCAL_WORLD_ALIGNED
     fid = robot.ee_frame_id if frame is None else frame
     dccrba, gfj, gfjtv = (
@@ -153,17 +155,115 @@ def stack_derivatives(
     K, nv = Q.shape[0], model.nv
     Vs = np.ascontiguousarray(np.broadcast_to(V, (K, *V.shape[-2:])))
     P = Vs.shape[1]
-    A, J = np.empty((K, 6, nv)), np.empty((K, 6, nv))
-    dA, dJ = np.empty((K, P, 6, nv)), np.empty((K, P, 6, nv))
+    shared = list(Vs[0]) if V.ndim == 2 else None  # one list of directions for every configuration
+    out: list[np.ndarray] = []  # per configuration: dA, dJ per direction, then A, J (6 x nv each)
+    push = out.append
     for i in range(K):
-        qi, Vi, dAi, dJi = Q[i], Vs[i], dA[i], dJ[i]
-        for p in range(P):
-            dAi[p] = dccrba(model, data, qi, Vi[p])  # also fills data.Ag, data.J, data.dJ
-            dJi[p] = gfjtv(model, data, fid, lwa)
-        A[i] = data.Ag
-        J[i] = gfj(model, data, fid, lwa)
+        qi = Q[i]
+        for v in shared if shared is not None else list(Vs[i]):
+            push(dccrba(model, data, qi, v))  # a new array; also fills data.Ag, data.J, data.dJ
+            push(gfjtv(model, data, fid, lwa))
+        push(data.Ag.copy())  # data.Ag is a view of the work buffer
+        push(gfj(model, data, fid, lwa))
+    M = np.concatenate(out).reshape(K, 2 * P + 2, 6, nv) if K else np.zeros((0, 2 * P + 2, 6, nv))
+    A, J = M[:, 2 * P], M[:, 2 * P + 1]
+    dA, dJ = M[:, 0 : 2 * P : 2], M[:, 1 : 2 * P : 2]
     dA[:, :, 3:] -= _com_motion_term(A, Vs, robot.total_mass)
     return _planar_rows(robot, A), J[:, rows], _planar_rows(robot, dA), dJ[:, :, rows]
+
+
+def arm_rate_derivatives(
+    robot: SpaceManipulator, Q: np.ndarray, columns: Any = None, frame: int | None = None
+) -> tuple[np.ndarray, ...]:
+    """``(A, J, dA, dJ)`` of :func:`stack_derivatives` along unit rates of arm joints, with ``dJ`` in closed form.
+
+    ``dA`` comes from ``pin.computeCentroidalMapTimeVariation`` (one pass per
+    joint); the frame Jacobian's derivative from the Jacobian itself
+    (:func:`_frame_jacobian_partials`) instead of ``n`` calls of
+    ``pin.getFrameJacobianTimeVariation`` (equal to 1e-13, ``tests/test_derivatives.py``).
+    Arm joints of one coordinate (what the workspace maps accept).
+
+    Args:
+        robot: The SpaceManipulator.
+        Q: Checked configurations (K, nq).
+        columns: Indices into ``robot.arm_joints`` of the joints differentiated (n,); None: all.
+        frame: Pinocchio frame index of the task frame; None: ``robot.ee_frame_id``.
+
+    Returns:
+        ``(A, J, dA, dJ)``: (K, nb, nv), (K, 3, nv) position rows (2 planar),
+        (K, n, nb, nv), (K, n, 3 or 2, nv); world axes, frame origin.
+    """
+    model, lwa = robot.model, pin.LOCAL_WORLD_ALIGNED
+    fid = robot.ee_frame_id if frame is None else frame
+    cols = np.arange(robot.n_arm) if columns is None else np.asarray(columns, dtype=int)
+    V = np.zeros((len(cols), model.nv))
+    V[np.arange(len(cols)), robot.n_base_v + cols] = 1.0
+    data = buffer(robot, None)
+    dccrba, gfj = pin.computeCentroidalMapTimeVariation, pin.getFrameJacobian
+    K, nv, n, vs = Q.shape[0], model.nv, len(cols), list(V)
+    out: list[np.ndarray] = []  # per configuration: dA per direction, then A, J (6 x nv each)
+    push = out.append
+    for i in range(K):
+        qi = Q[i]
+        for v in vs:
+            push(dccrba(model, data, qi, v))
+        push(data.Ag.copy())  # a view of the work buffer
+        push(gfj(model, data, fid, lwa))
+    M = np.concatenate(out).reshape(K, n + 2, 6, nv) if K else np.zeros((0, n + 2, 6, nv))
+    A, J = M[:, n], M[:, n + 1]
+    dA = M[:, :n]
+    dA[:, :, 3:] -= _com_motion_term(A, np.ascontiguousarray(np.broadcast_to(V, (K, n, nv))), robot.total_mass)
+    dJ = _frame_jacobian_partials(J, robot.n_base_v + cols, _supports_columns(robot, cols))
+    rows = task_rows(robot, "position")  # linear rows x, y(, z)
+    return _planar_rows(robot, A), J[:, rows], _planar_rows(robot, dA), dJ[:, :, rows]
+
+
+def _supports_columns(robot: SpaceManipulator, cols: np.ndarray) -> np.ndarray:
+    """``out[l, c]``: arm joint ``cols[l]`` supports (or is) the joint of velocity column ``c``, (n, nv) bool."""
+    model = robot.model
+    owner = np.empty(model.nv, dtype=int)
+    for i in range(1, model.njoints):
+        owner[model.joints[i].idx_v : model.joints[i].idx_v + model.joints[i].nv] = i
+    sup = [set(model.supports[int(owner[c])]) for c in range(model.nv)]
+    ids = [robot.arm_joints[int(c)].joint_id for c in cols]
+    return np.array([[lj in sup[c] for c in range(model.nv)] for lj in ids], dtype=bool)
+
+
+def _frame_jacobian_partials(J: np.ndarray, vcols: np.ndarray, after: np.ndarray) -> np.ndarray:
+    """Partial derivatives of the linear rows of frame Jacobians (``LOCAL_WORLD_ALIGNED``), from J itself.
+
+    Column ``j`` of the Jacobian of a frame at ``p`` is ``(v_j + w_j x p, w_j)``
+    for the world motion ``(v_j, w_j)`` of joint ``j``. Turning a one-coordinate
+    joint ``l`` (motion ``(v_l, w_l)``) moves its subtree rigidly: for ``j`` in
+    that subtree ``d(v_j, w_j) = (w_l x v_j + v_l x w_j, w_l x w_j)``, and the
+    frame moves by ``dp = J_lin,l``; with the Jacobi identity the linear part
+    reduces to ``w_l x J_lin,j``. For any other ``j`` only ``p`` moves:
+    ``w_j x J_lin,l``. Columns of joints not supporting the frame are zero and stay zero.
+
+    Args:
+        J: Frame Jacobians (K, 6, nv), rows linear then angular, world axes.
+        vcols: Velocity columns of the joints differentiated (n,).
+        after: ``after[l, c]``: joint ``l`` supports column ``c``'s joint, (n, nv).
+
+    Returns:
+        ``d J_lin / d q_l`` (K, n, 3, nv).
+    """
+    lin, ang = J[:, None, :3, :], J[:, None, 3:, :]  # (K, 1, 3, nv)
+    wl = np.swapaxes(J[:, 3:, vcols], 1, 2)[..., None]  # (K, n, 3, 1)
+    vl = np.swapaxes(J[:, :3, vcols], 1, 2)[..., None]
+    # inside l's subtree w_l x J_lin,j; elsewhere w_j x J_lin,l = -(J_lin,l x w_j): one cross product of blends
+    inside = after[None, :, None, :]
+    x = np.where(inside, wl, vl)
+    y = np.where(inside, lin, ang)
+    sign = np.where(after, 1.0, -1.0)[None, :, None, :]
+    return sign * _cross3(x, y)
+
+
+def _cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a x b`` along axis 2 (length 3) of broadcastable (K, n, 3, c) stacks."""
+    a0, a1, a2 = a[:, :, 0], a[:, :, 1], a[:, :, 2]
+    b0, b1, b2 = b[:, :, 0], b[:, :, 1], b[:, :, 2]
+    return np.stack((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), axis=2)
 
 
 def _cross(a: np.ndarray, B: np.ndarray) -> np.ndarray:

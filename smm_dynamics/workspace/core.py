@@ -169,7 +169,7 @@ def _compute(
     J, rho = evaluate(robot, sing, spec) if len(sing) else (None, np.zeros((0, 3)))
     s_sig = sigma_min(J) if len(sing) else np.zeros(0)
     s_rad = np.linalg.norm(rho, axis=1)
-    comp = components(sing, design)
+    comp = components(sing, design) if design.kind == "grid" else None  # Sobol: labelled by the traced bands
     note(f"{len(sing)} singular configurations (sigma_min < {SIGMA_TOL:g}); radius intervals")
 
     # radius ranges of the connected pieces, with polished ends (grids), or traced along the set (Sobol)

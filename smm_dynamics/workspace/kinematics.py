@@ -17,8 +17,8 @@ band polishing) goes through :func:`evaluate` or, where derivatives are needed,
   ``omega x rho``): no position is read per configuration
   (:func:`ee_offsets`, ``pin.centerOfMass`` and ``pin.updateFramePlacement``,
   is kept as the reference);
-* for derivatives, the time variations of ``A`` and ``J`` along unit arm rates
-  (:mod:`smm_dynamics.jacobians.derivatives`), and
+* for derivatives, the time variations of ``A`` along unit arm rates and the
+  closed-form partials of ``J`` (:func:`smm_dynamics.jacobians.derivatives.arm_rate_derivatives`), and
   ``d rho / d theta = J_theta - A_v,theta / m_T`` (base held).
 
 The singular values of these Jacobians and ``|rho|`` do not depend on the base
@@ -38,11 +38,12 @@ import numpy as np
 import pinocchio as pin
 
 from smm_dynamics._checks import check_stack
+from smm_dynamics._work import buffer
 from smm_dynamics.jacobians import attitude_controlled_jacobian, generalized_jacobian
 from smm_dynamics.jacobians._batch import CHUNK, collect_centroidal
 from smm_dynamics.jacobians._core import generalized_from
 from smm_dynamics.jacobians._frames import Frames
-from smm_dynamics.jacobians.derivatives import gjm_and_derivative, stack_derivatives
+from smm_dynamics.jacobians.derivatives import arm_rate_derivatives, gjm_and_derivative
 from smm_dynamics.model.space_manipulator import frame_id
 from smm_dynamics.workspace.arms import ArmSelection
 from smm_dynamics.workspace.measure import MODES, check_mode
@@ -186,7 +187,7 @@ def ee_offsets(robot: Any, Q: np.ndarray, data: pin.Data | None = None, frame: i
         ``rho = p_ee - c``, shape (N, 3) (z = 0 for planar models).
     """
     model = robot.model
-    data = data if data is not None else robot.create_data()
+    data = buffer(robot, data)
     fid = robot.ee_frame_id if frame is None else frame
     com, ufp = pin.centerOfMass, pin.updateFramePlacement
     out: list[np.ndarray] = []
@@ -258,7 +259,7 @@ def evaluate(robot: Any, theta: np.ndarray, mode: str | Spec = "free-floating") 
     if spec.arm is not None:
         return _arm_block(robot, theta, spec)
     Q = configurations(robot, theta)
-    data = robot.create_data()
+    data = buffer(robot, None)  # this thread's work buffer (smm_dynamics._work)
     if not spec.analytic:
         J = jacobian_for_mode(robot, Q, mode=spec.mode, task=spec.task, ee_frame=spec.ee_frame, data=data)
         fid = frame_id(robot.model, spec.ee_frame) if isinstance(spec.ee_frame, str) else None
@@ -282,7 +283,7 @@ def _arm_block(robot: Any, theta: np.ndarray, spec: Spec) -> tuple[np.ndarray, n
     """
     arm = spec.arm
     Q = configurations(robot, arm.expand(theta))
-    data = robot.create_data()
+    data = buffer(robot, None)  # this thread's work buffer (smm_dynamics._work)
     J = jacobian_for_mode(robot, Q, mode=spec.mode, task=spec.task, ee_frame=arm.ee_frame, data=data)
     k = base_dim(robot) if spec.mode == "attitude-controlled" else 0
     rho = ee_offsets(robot, Q, data, frame_id(robot.model, arm.ee_frame))
@@ -294,9 +295,10 @@ def linearise(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Jacobians and end-effector offsets with their analytic derivatives in the mapped arm coordinates.
 
-    The derivatives are the time variations of Pinocchio's centroidal map and
-    frame Jacobian along each unit rate of a mapped arm joint (base held at the
-    origin, identity attitude, other arms held), combined by
+    The derivatives are the time variations of Pinocchio's centroidal map along
+    each unit rate of a mapped arm joint (base held at the origin, identity
+    attitude, other arms held) and the frame Jacobian's partials in closed form
+    (:func:`~smm_dynamics.jacobians.derivatives.arm_rate_derivatives`), combined by
     :func:`smm_dynamics.jacobians.derivatives.gjm_and_derivative`. For one arm
     of several (``Spec.arm``) the full-system derivatives are taken for that
     arm's end effector and the mapped arm's columns kept, as :func:`evaluate`
@@ -323,10 +325,8 @@ def linearise(
     Q = configurations(robot, theta if arm is None else arm.expand(theta))
     N, n = theta.shape
     cols = np.arange(n) if arm is None else np.array(arm.columns)  # mapped columns of the arm joints
-    V = np.zeros((n, robot.model.nv))
-    V[np.arange(n), robot.n_base_v + cols] = 1.0
     fid = None if arm is None else frame_id(robot.model, arm.ee_frame)
-    A, J, dA, dJ = stack_derivatives(robot, Q, V, "position", frame=fid)
+    A, J, dA, dJ = arm_rate_derivatives(robot, Q, cols, fid)
     k = base_dim(robot)
     nl, nb, mT = robot.n_base_v - k, robot.n_base_v, robot.total_mass
     drho = np.zeros((N, 3, n))

@@ -34,7 +34,7 @@ __all__ = [
 #: Seeds traced along the singular set per round (Sobol designs).
 TRACE_SEEDS = 48
 #: Seeds per refinement task (fixed: results do not depend on the worker count).
-SEED_CHUNK = 512
+SEED_CHUNK = 1250
 #: Traces (a seed and a direction) per tracing task: both directions of a round's 48 seeds make two tasks.
 TRACE_CHUNK = 48
 #: Corrector of the tracing continuation: chord Newton (one derivative per step).
