@@ -39,7 +39,7 @@ import numpy as np
 import pinocchio as pin
 
 from smm_dynamics._checks import as_vector, check_stack
-from smm_dynamics._work import buffer
+from smm_dynamics._work import buffer, work
 from smm_dynamics.exceptions import ShapeError, SingularConfiguration
 from smm_dynamics.jacobians._batch import task_rows
 
@@ -219,7 +219,18 @@ def arm_rate_derivatives(
 
 
 def _supports_columns(robot: SpaceManipulator, cols: np.ndarray) -> np.ndarray:
-    """``out[l, c]``: arm joint ``cols[l]`` supports (or is) the joint of velocity column ``c``, (n, nv) bool."""
+    """``out[l, c]``: arm joint ``cols[l]`` supports (or is) the joint of velocity column ``c``, (n, nv) bool.
+
+    Cached per robot and thread (:mod:`smm_dynamics._work`): the refinement asks for it on every step.
+    """
+    scratch = work(robot).scratch
+    key = ("supports_columns", tuple(int(c) for c in cols))
+    if key not in scratch:
+        scratch[key] = _supports_table(robot, cols)
+    return scratch[key]
+
+
+def _supports_table(robot: SpaceManipulator, cols: np.ndarray) -> np.ndarray:
     model = robot.model
     owner = np.empty(model.nv, dtype=int)
     for i in range(1, model.njoints):

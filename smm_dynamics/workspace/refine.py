@@ -25,6 +25,7 @@ along the set (Sobol designs) is in :mod:`smm_dynamics.workspace.singular`.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import warnings
 from dataclasses import dataclass
@@ -49,6 +50,7 @@ __all__ = [
     "minors",
     "minors_derivative",
     "newton",
+    "pivots",
     "polish_extreme",
     "slice_minima",
 ]
@@ -103,22 +105,9 @@ def minors(J: np.ndarray, selection: tuple[np.ndarray, np.ndarray] | None = None
         d = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0] if m == 2 else np.linalg.det(J)
         return d[:, None], selection
     if selection is None:
-        # all (m-1) x (m-1) sub-determinants at once; pick the largest per matrix
-        rsets = list(itertools.combinations(range(m), m - 1))
-        csets = list(itertools.combinations(range(k), m - 1))
-        R = np.array(rsets)  # (nr, m-1)
-        C = np.array(csets)  # (nc, m-1)
-        sub = J[:, R[:, None, :, None], C[None, :, None, :]]  # (K, nr, nc, m-1, m-1)
-        if m == 2:
-            d = np.abs(sub[..., 0, 0])
-        elif m == 3:
-            d = np.abs(sub[..., 0, 0] * sub[..., 1, 1] - sub[..., 0, 1] * sub[..., 1, 0])
-        else:  # pose tasks, stacked frames
-            d = np.abs(np.linalg.det(sub))
-        best = d.reshape(K, -1).argmax(axis=1)
-        selection = (R[best // len(csets)], C[best % len(csets)])
+        selection = pivots(J)
     rows, cols = selection
-    others = np.array([[c for c in range(k) if c not in set(cs)] for cs in cols.tolist()])  # (K, k-m+1)
+    others = _others(cols, k)  # (K, k-m+1)
     idx = np.arange(K)
     piv = J[idx[:, None, None], rows[:, :, None], cols[:, None, :]]
     pdet = piv[:, 0, 0] if m == 2 else np.linalg.det(piv)
@@ -130,6 +119,40 @@ def minors(J: np.ndarray, selection: tuple[np.ndarray, np.ndarray] | None = None
         out[:, t] = d
     scale = np.where(np.abs(pdet) > 0, pdet, 1.0)
     return out / scale[:, None], selection
+
+
+@functools.lru_cache(maxsize=32)
+def _blocks(m: int, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Row sets (nr, m-1) and column sets (nc, m-1) of every (m-1) x (m-1) block of an m x k matrix."""
+    R = np.array(list(itertools.combinations(range(m), m - 1)), dtype=int).reshape(-1, m - 1)
+    C = np.array(list(itertools.combinations(range(k), m - 1)), dtype=int).reshape(-1, m - 1)
+    return R, C
+
+
+def pivots(J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pivot selection of :func:`minors`: the (m-1) x (m-1) block of largest |det| of each J (K, m, k), m < k.
+
+    Returns:
+        ``(rows, cols)``, each (K, m-1) int.
+    """
+    K, m, k = J.shape
+    R, C = _blocks(m, k)
+    sub = J[:, R[:, None, :, None], C[None, :, None, :]]  # (K, nr, nc, m-1, m-1)
+    if m == 2:
+        d = np.abs(sub[..., 0, 0])
+    elif m == 3:
+        d = np.abs(sub[..., 0, 0] * sub[..., 1, 1] - sub[..., 0, 1] * sub[..., 1, 0])
+    else:  # pose tasks, stacked frames
+        d = np.abs(np.linalg.det(sub))
+    best = d.reshape(K, -1).argmax(axis=1)
+    return R[best // len(C)], C[best % len(C)]
+
+
+def _others(cols: np.ndarray, k: int) -> np.ndarray:
+    """The columns of ``range(k)`` not in each row of ``cols`` (K, p), ascending, (K, k - p)."""
+    keep = np.ones((cols.shape[0], k), dtype=bool)
+    keep[np.arange(cols.shape[0])[:, None], cols] = False
+    return np.nonzero(keep)[1].reshape(cols.shape[0], k - cols.shape[1])
 
 
 def _cofactors(S: np.ndarray) -> np.ndarray:
@@ -184,7 +207,7 @@ def minors_derivative(J: np.ndarray, dJ: np.ndarray, selection: Any) -> tuple[np
         d, dd = _det_and_gradient(J, dJ)
         return d[:, None], dd[:, None, :]
     rows, cols = selection
-    others = np.array([[c for c in range(k) if c not in set(cs)] for cs in cols.tolist()])
+    others = _others(cols, k)
     idx = np.arange(K)
     pr, pc = idx[:, None, None], rows[:, :, None]
     pdet, dpdet = _det_and_gradient(J[pr, pc, cols[:, None, :]], dJ[pr, pc, cols[:, None, :]])
@@ -227,7 +250,7 @@ def linearised(
     if not singular:
         return None, None, rho, drho, J
     if selection is None:
-        selection = minors(J)[1]
+        selection = pivots(J) if J.shape[1] < J.shape[2] else None
     F, D = minors_derivative(J, dJ, selection)
     return F, D, rho, drho, J
 
