@@ -539,3 +539,19 @@ def test_map_options_bad_record_or_keyword_is_named():
         workspace_map("titus_rr", {"resolution": 48})
     with pytest.raises(InvalidParameter, match="resolution"):
         workspace_map("titus_rr", MapOptions(resolution=1))
+
+
+def test_interval_locate_equals_a_scan_in_order():
+    """intervals.locate (searchsorted) finds the interval a Python scan of the list finds, tolerance included."""
+    from smm_dynamics.workspace import intervals as iv
+
+    rng = np.random.default_rng(4)
+    for _ in range(50):
+        ends = np.sort(rng.uniform(0, 1, 2 * rng.integers(1, 8)))
+        ends[1::2] = np.where(rng.random(len(ends) // 2) < 0.3, ends[::2], ends[1::2])  # some circles
+        merged = iv.union(zip(ends[::2], ends[1::2], strict=True), gap=1e-9)
+        r = np.concatenate((rng.uniform(-0.1, 1.1, 200), [a for a, _ in merged], [b + 1e-9 for _, b in merged]))
+        tol = rng.choice([0.0, 1e-9, 0.02])
+        scan = [next((i for i, (a, b) in enumerate(merged) if a - tol <= x <= b + tol), -1) for x in r]
+        assert iv.locate(merged, r, tol).tolist() == scan
+    assert iv.locate([], np.array([0.5]), 1e-9).tolist() == [-1]

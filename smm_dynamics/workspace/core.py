@@ -178,9 +178,7 @@ def _compute(
         bands, band_cfg = traced_bands(search, sing, s_rad, run)
         # pieces of a sparsely sampled set: label each configuration by the traced interval holding it
         merged = iv.union(bands, gap=1e-9)
-        comp = np.array(
-            [next(i for i, (a, b) in enumerate(merged) if a - 1e-9 <= r <= b + 1e-9) for r in s_rad], dtype=int
-        )
+        comp = iv.locate(merged, s_rad, 1e-9)  # every configuration is covered (circles included)
     for c in np.unique(comp) if design.kind == "grid" else []:
         idx = np.flatnonzero(comp == c)
         i_lo, i_hi = idx[np.argmin(s_rad[idx])], idx[np.argmax(s_rad[idx])]

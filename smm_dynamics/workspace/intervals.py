@@ -10,7 +10,9 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 
-__all__ = ["Interval", "fraction", "intersect", "measure", "subtract", "union"]
+import numpy as np
+
+__all__ = ["Interval", "fraction", "intersect", "locate", "measure", "subtract", "union"]
 
 Interval = tuple[float, float]
 
@@ -27,6 +29,28 @@ def union(intervals: Iterable[Sequence[float]], gap: float = 0.0) -> list[Interv
         else:
             out.append([a, b])
     return [(a, b) for a, b in out]
+
+
+def locate(intervals: Sequence[Interval], r: np.ndarray, tol: float) -> np.ndarray:
+    """Index of the first interval ``(a, b)`` of a sorted, disjoint set with ``a - tol <= r <= b + tol``, or -1.
+
+    Args:
+        intervals: Sorted, disjoint intervals (as :func:`union` returns) [m].
+        r: Radii (N,) [m].
+        tol: Widening of every interval at both ends [m].
+
+    Returns:
+        (N,) int: the same index a scan of the list in order finds (the widened
+        intervals may overlap; the first whose widened end reaches ``r`` decides).
+    """
+    r = np.asarray(r, dtype=float)
+    if not len(intervals):
+        return np.full(r.shape, -1, dtype=int)
+    lo = np.array([a for a, _ in intervals]) - tol
+    hi = np.array([b for _, b in intervals]) + tol
+    i = np.searchsorted(hi, r, side="left")  # first interval whose widened end is >= r
+    j = np.minimum(i, len(hi) - 1)
+    return np.where((i < len(hi)) & (lo[j] <= r), j, -1)
 
 
 def intersect(a: Sequence[Interval], b: Sequence[Interval]) -> list[Interval]:

@@ -98,7 +98,7 @@ def traced_bands(
             bands.append((float(dn_r[j]), float(up_r[j])))
             cfg.append((dn_th[j], up_th[j]))
         merged = iv.union(bands, gap=1e-9)
-        covered = np.array([any(a - 1e-9 <= r <= b + 1e-9 for a, b in merged) for r in s_rad])
+        covered = iv.locate(merged, s_rad, 1e-9) >= 0
     for i in np.flatnonzero(~covered):
         bands.append((float(s_rad[i]), float(s_rad[i])))
         cfg.append((sing[i], sing[i]))
