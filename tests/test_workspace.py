@@ -555,3 +555,28 @@ def test_interval_locate_equals_a_scan_in_order():
         scan = [next((i for i, (a, b) in enumerate(merged) if a - tol <= x <= b + tol), -1) for x in r]
         assert iv.locate(merged, r, tol).tolist() == scan
     assert iv.locate([], np.array([0.5]), 1e-9).tolist() == [-1]
+
+
+def test_sigma_min_of_three_rows_matches_the_svd():
+    """The closed-form 3 x 3 eigenvalues (polished) give sigma_min as accurately as eigvalsh did, near zero too."""
+    from smm_dynamics.workspace.measure import sigma_min
+
+    rng = np.random.default_rng(9)
+    for k in (3, 6, 9):
+        J = rng.normal(size=(4000, 3, k))
+        U, S, Vt = np.linalg.svd(J, full_matrices=False)
+        S[:, -1] *= np.logspace(-14, 0, 4000)  # from nearly singular to well conditioned
+        S[:1000, 1] = S[:1000, 2] * (1 + 1e-9)  # a double eigenvalue (the closed form's delicate case)
+        S[3000:3500, 1] = S[3000:3500, 2] * 1e-7  # rank <= 1 nearly: two small eigenvalues
+        J = np.einsum("nij,nj,njk->nik", U, S, Vt)
+        sv = np.linalg.svd(J, compute_uv=False)
+        ref = sv[:, -1]
+        s = sigma_min(J)
+        eig = np.sqrt(np.maximum(np.linalg.eigvalsh(np.einsum("nik,njk->nij", J, J))[:, 0], 0.0))
+        big, near = ref > 2e-6 * sv[:, 0], ref < 0.5e-6 * sv[:, 0]  # either side of the SVD switch at 1e-6
+        # absolute error on the scale of |J|: no worse than eigvalsh's, and the SVD's near zero
+        err, err_eig = np.abs(s - ref)[big], np.abs(eig - ref)[big]
+        assert err.max() <= max(err_eig.max(), 1e-14), k
+        np.testing.assert_allclose(s[near], ref[near], rtol=1e-12, atol=0)
+    assert sigma_min(np.zeros((2, 3, 6))).tolist() == [0.0, 0.0]
+    assert sigma_min(np.tile(np.eye(3), (1, 1, 1))).tolist() == [1.0]

@@ -48,8 +48,9 @@ def sigma_min(J: np.ndarray) -> np.ndarray:
     the closed form ``sigma_min = sqrt(det(J J^T)) / sigma_max`` is used, with
     ``det(J J^T)`` summed from the squared 2 x 2 minors (Cauchy-Binet), which
     keeps it accurate to machine precision near zero; otherwise the smallest
-    eigenvalue of ``J J^T`` (``numpy.linalg.eigvalsh``), with ``numpy.linalg.svd``
-    for the near-singular matrices (``sigma_min < 1e-6 sigma_max``). Units those of ``J``.
+    eigenvalue of ``J J^T`` (for m = 3 in closed form, :func:`_extreme_eigenvalues_3`;
+    beyond, ``numpy.linalg.eigvalsh``), with ``numpy.linalg.svd`` for the
+    near-singular matrices (``sigma_min < 1e-6 sigma_max``). Units those of ``J``.
     """
     J = np.asarray(J, dtype=float)
     if J.shape[1] > J.shape[2]:
@@ -67,10 +68,57 @@ def sigma_min(J: np.ndarray) -> np.ndarray:
         with np.errstate(invalid="ignore", divide="ignore"):
             s = np.sqrt(det / smax2)
         return np.where(smax2 > 0, s, 0.0)
-    w = np.linalg.eigvalsh(G)  # ascending eigenvalues of J J^T = squared singular values
-    s = np.sqrt(np.maximum(w[:, 0], 0.0))
-    # eigvalsh resolves sigma_min only to ~1e-8 sigma_max; near-singular matrices get the SVD
-    near = s < 1e-6 * np.sqrt(np.maximum(w[:, -1], 0.0))
+    if J.shape[1] == 3:
+        lo, hi, delicate = _extreme_eigenvalues_3(G)
+        if delicate.any():  # two nearly equal smallest eigenvalues: the closed form is ill-conditioned there
+            w = np.linalg.eigvalsh(G[delicate])
+            lo[delicate], hi[delicate] = w[:, 0], w[:, -1]
+    else:
+        w = np.linalg.eigvalsh(G)  # ascending eigenvalues of J J^T = squared singular values
+        lo, hi = w[:, 0], w[:, -1]
+    s = np.sqrt(np.maximum(lo, 0.0))
+    # the eigenvalues resolve sigma_min only to ~1e-8 sigma_max; near-singular matrices get the SVD
+    near = s < 1e-6 * np.sqrt(np.maximum(hi, 0.0))
     if near.any():
         s[near] = np.linalg.svd(J[near], compute_uv=False)[:, -1]
     return s
+
+
+def _extreme_eigenvalues_3(G: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Smallest and largest eigenvalue of each symmetric 3 x 3 matrix of a stack (N, 3, 3), and where to distrust them.
+
+    The trigonometric closed form of the roots of the characteristic cubic
+    (Smith 1961, "Eigenvalues of a symmetric 3 x 3 matrix", Commun. ACM 4(4)):
+    with ``q = tr G / 3``, ``p^2 = |G - q I|_F^2 / 6`` and
+    ``r = det((G - q I) / p) / 2 = cos(3 phi)``, the eigenvalues are
+    ``q + 2 p cos(phi + 2 pi k / 3)``. Its smallest root loses digits to
+    cancellation (absolute error ~1e2 eps |G|), so it is polished by one Newton
+    step on ``det(G - lambda I)`` (derivative ``-tr adj(G - lambda I)``), which
+    brings it to the accuracy of ``numpy.linalg.eigvalsh`` (~1e-14 absolute on
+    unit-scale Jacobians; tests/test_workspace.py compares both with the SVD) at a
+    third of its cost on stacks. Where the two smallest roots nearly coincide
+    (``r > 1 - 1e-3``: ``phi`` is then ill-conditioned, error ~sqrt(eps) |G|, and
+    Newton converges only linearly) the third output flags the matrix for ``eigvalsh``.
+
+    Returns:
+        ``(lo, hi, delicate)``: (N,), (N,) and (N,) bool.
+    """
+    a, b, c = G[:, 0, 0], G[:, 1, 1], G[:, 2, 2]
+    d, e, f = G[:, 0, 1], G[:, 0, 2], G[:, 1, 2]
+    q = (a + b + c) / 3.0
+    aq, bq, cq = a - q, b - q, c - q
+    p2 = (aq * aq + bq * bq + cq * cq + 2.0 * (d * d + e * e + f * f)) / 6.0
+    p = np.sqrt(p2)
+    det_b = aq * (bq * cq - f * f) - d * (d * cq - f * e) + e * (d * f - bq * e)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        r = np.where(p2 > 0, np.clip(det_b / (2.0 * p2 * p), -1.0, 1.0), 0.0)
+    phi = np.arccos(r) / 3.0
+    hi = q + 2.0 * p * np.cos(phi)
+    lo = q + 2.0 * p * np.cos(phi + 2.0 * np.pi / 3.0)
+    A, B, C = a - lo, b - lo, c - lo
+    m1, m2, m3 = B * C - f * f, A * C - e * e, A * B - d * d
+    value = A * m1 - d * (d * C - f * e) + e * (d * f - B * e)
+    slope = -(m1 + m2 + m3)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        lo = np.where(slope < 0, lo - value / slope, lo)
+    return lo, hi, ~(r <= 1.0 - 1e-3)
