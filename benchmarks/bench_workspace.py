@@ -20,7 +20,9 @@ Measured in this process, interleaved rounds, medians (and minima):
   processes (started before timing) against the local pool of 2;
 * ``baseline_tree`` (``--baseline-ref REF``): the full map of the same case with
   the package of git revision ``REF`` (extracted to a temporary folder), run in
-  a subprocess interleaved with one of the current tree: the before/after ratio.
+  a subprocess interleaved with one of the current tree: the before/after ratio,
+  on the wall clock and on the subprocess's CPU clock (``time.process_time``; for
+  one worker the whole map, without the time spent waiting for a core on a shared machine).
 
 The machine's load average is recorded before and after (the machine may be
 shared). Results go to ``--out`` (JSON, written atomically).
@@ -129,10 +131,10 @@ if w > 1:
     except ImportError:
         pass
 workspace_map(robot, **dict(kw, progress=False, **({"resolution": 16} if "resolution" in kw else {"samples": 256})))
-t = time.perf_counter()
+t, c = time.perf_counter(), time.process_time()
 m = workspace_map(robot, progress=False, **kw)
-print(json.dumps({"total_s": time.perf_counter() - t, "evaluation_s": m.info["evaluation_seconds"],
-                  "n_pdw": len(m.pdw), "pdw_fraction": m.pdw_fraction}))
+print(json.dumps({"total_s": time.perf_counter() - t, "cpu_s": time.process_time() - c,
+                  "evaluation_s": m.info["evaluation_seconds"], "n_pdw": len(m.pdw), "pdw_fraction": m.pdw_fraction}))
 """
 
 
@@ -161,10 +163,24 @@ def _baseline(ref: str, kws: list[dict[str, Any]], repeat: int) -> list[dict[str
                 runs["before"].append(_full_map_subprocess(tmp, kw))
                 runs["now"].append(_full_map_subprocess(ROOT, kw))
             med = {k: statistics.median(r["total_s"] for r in v) for k, v in runs.items()}
+            cpu = {k: statistics.median(r["cpu_s"] for r in v) for k, v in runs.items()}
             rows.append(
-                {"case": kw, "ref": ref, "runs": runs, "median_total_s": med, "speedup": med["before"] / med["now"]}
+                {
+                    "case": kw,
+                    "ref": ref,
+                    "runs": runs,
+                    "median_total_s": med,
+                    "speedup": med["before"] / med["now"],
+                    # this process's CPU clock: the whole map for workers=1 (not the waiting for a core)
+                    "median_cpu_s": cpu,
+                    "speedup_cpu": cpu["before"] / cpu["now"],
+                }
             )
-            print(f"baseline {ref} {kw}: before {med['before']:.2f} s, now {med['now']:.2f} s", file=sys.stderr)
+            print(
+                f"baseline {ref} {kw}: before {med['before']:.2f} s, now {med['now']:.2f} s "
+                f"(CPU {cpu['before']:.2f} / {cpu['now']:.2f} s)",
+                file=sys.stderr,
+            )
     return rows
 
 
