@@ -157,3 +157,21 @@ def test_closed_form_frame_jacobian_partials_equal_pinocchio_time_variations(nam
         assert np.array_equal(a, b)
     assert np.abs(ref[3]).max() > 0.1
     np.testing.assert_allclose(new[3], ref[3], rtol=0, atol=1e-13)
+
+
+def test_derivatives_do_not_depend_on_the_threads_buffer_history():
+    """computeCentroidalMapTimeVariation keeps state from earlier calls with a base velocity: a fresh buffer is used."""
+    from smm_dynamics._work import buffer
+    from smm_dynamics.jacobians.derivatives import arm_rate_derivatives
+    from smm_dynamics.workspace.kinematics import configurations
+
+    for name in ("titus_rp", "ur5_on_satellite"):
+        robot = smm.load(name)
+        Q = configurations(robot, np.full((3, robot.n_arm), 0.5))
+        ref = generalized_jacobian_derivative(robot, Q[0]), arm_rate_derivatives(robot, Q)[2]
+        shared = buffer(robot, None)
+        v = np.random.default_rng(2).normal(size=robot.nv)  # base velocity included
+        pin.computeAllTerms(robot.model, shared, Q[1], v)
+        pin.computeCentroidalMapTimeVariation(robot.model, shared, Q[2], v)
+        assert np.array_equal(generalized_jacobian_derivative(robot, Q[0]), ref[0])
+        assert np.array_equal(arm_rate_derivatives(robot, Q)[2], ref[1])

@@ -39,7 +39,7 @@ import numpy as np
 import pinocchio as pin
 
 from smm_dynamics._checks import as_vector, check_stack
-from smm_dynamics._work import buffer, work
+from smm_dynamics._work import work
 from smm_dynamics.exceptions import ShapeError, SingularConfiguration
 from smm_dynamics.jacobians._batch import task_rows
 
@@ -144,7 +144,7 @@ def stack_derivatives(
         ``nb`` = 3 planar (rows ``x, y, wz``) or 6; ``m`` the task rows.
     """
     rows = task_rows(robot, task)
-    data = buffer(robot, data)  # this thread's work buffer unless one is given
+    data = data if data is not None else robot.create_data()  # fresh: see the note above _supports_columns
     model, lwa = robot.model, pin.LOCAL_WORLD_ALIGNED
     fid = robot.ee_frame_id if frame is None else frame
     dccrba, gfj, gfjtv = (
@@ -198,7 +198,7 @@ def arm_rate_derivatives(
     cols = np.arange(robot.n_arm) if columns is None else np.asarray(columns, dtype=int)
     V = np.zeros((len(cols), model.nv))
     V[np.arange(len(cols)), robot.n_base_v + cols] = 1.0
-    data = buffer(robot, None)
+    data = robot.create_data()  # fresh: see the note above _supports_columns
     dccrba, gfj = pin.computeCentroidalMapTimeVariation, pin.getFrameJacobian
     K, nv, n, vs = Q.shape[0], model.nv, len(cols), list(V)
     out: list[np.ndarray] = []  # per configuration: dA per direction, then A, J (6 x nv each)
@@ -216,6 +216,13 @@ def arm_rate_derivatives(
     dJ = _frame_jacobian_partials(J, robot.n_base_v + cols, _supports_columns(robot, cols))
     rows = task_rows(robot, "position")  # linear rows x, y(, z)
     return _planar_rows(robot, A), J[:, rows], _planar_rows(robot, dA), dJ[:, :, rows]
+
+
+# ``pin.computeCentroidalMapTimeVariation`` reads state a buffer keeps from earlier calls: after
+# ``computeAllTerms``, ``computeCentroidalMomentum`` or itself with a nonzero base velocity, the
+# same call on the same buffer returns a different ``dAg`` (Pinocchio 4.1; found when the
+# thread's shared buffer was tried here, tests/test_derivatives.py). The derivative stacks
+# therefore use a fresh ``pin.Data`` per call (about 20 us), never the thread's shared one.
 
 
 def _supports_columns(robot: SpaceManipulator, cols: np.ndarray) -> np.ndarray:
