@@ -522,7 +522,8 @@ def test_map_options_record_equals_keyword_shorthand():
     a = workspace_map("titus_rr", opts)
     b = workspace_map("titus_rr", resolution=48, workers=1, progress=False, joint_limits={"joint1": (-1.0, 1.0)})
     c = workspace_map("titus_rr", dataclasses.replace(opts, resolution=12), resolution=48)  # keywords win
-    for m in (b, c):
+    d = workspace_map("titus_rr", options=opts)
+    for m in (b, c, d):
         assert np.array_equal(a.sigma_min, m.sigma_min) and np.array_equal(a.radius, m.radius)
         assert a.pdw == m.pdw and a.reachable == m.reachable and a.info["resolution"] == 48
     assert MapOptions().resolution == 181 and MapOptions().mode == "free-floating"

@@ -76,7 +76,7 @@ def _check_inputs(robot: SpaceManipulator, mode: str, workers: Any, scheduler: A
     return robot
 
 
-def workspace_map(robot: SpaceManipulator | str, options: MapOptions | None = None, /, **changes: Any) -> WorkspaceMap:
+def workspace_map(robot: SpaceManipulator | str, options: MapOptions | None = None, **changes: Any) -> WorkspaceMap:
     """Map the reachable workspace, PDW and PIW of an SMM over its arm joint space.
 
     On a multi-arm SMM the map is of one arm, the one carrying ``ee_frame``
