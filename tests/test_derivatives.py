@@ -175,3 +175,19 @@ def test_derivatives_do_not_depend_on_the_threads_buffer_history():
         pin.computeCentroidalMapTimeVariation(robot.model, shared, Q[2], v)
         assert np.array_equal(generalized_jacobian_derivative(robot, Q[0]), ref[0])
         assert np.array_equal(arm_rate_derivatives(robot, Q)[2], ref[1])
+
+
+def test_a_used_caller_buffer_gives_the_same_derivatives():
+    """data= after smm.momentum on that buffer (computeCentroidalMomentum state): same derivative, dot and gradient."""
+    robot = smm.load("ur5_on_satellite")
+    q = robot.neutral()
+    q[robot.n_base_q :] = 0.5
+    v = np.random.default_rng(0).normal(size=robot.nv)
+    ref = (generalized_jacobian_derivative(robot, q), generalized_jacobian_dot(robot, q, v))
+    ref += (sigma_min_derivative(robot, q),)
+    d = robot.create_data()
+    smm.momentum(robot, q, v, data=d)
+    assert np.array_equal(generalized_jacobian_derivative(robot, q, data=d), ref[0])
+    assert np.array_equal(generalized_jacobian_dot(robot, q, v, data=d), ref[1])
+    s, g = sigma_min_derivative(robot, q, data=d)
+    assert s == ref[2][0] and np.array_equal(g, ref[2][1])

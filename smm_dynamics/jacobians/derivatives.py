@@ -39,7 +39,7 @@ import numpy as np
 import pinocchio as pin
 
 from smm_dynamics._checks import as_vector, check_stack
-from smm_dynamics._work import work
+from smm_dynamics._work import buffer, work
 from smm_dynamics.exceptions import ShapeError, SingularConfiguration
 from smm_dynamics.jacobians._batch import task_rows
 
@@ -135,7 +135,8 @@ def stack_derivatives(
         Q: Checked configurations (K, nq).
         V: Velocities (P, nv) shared by all configurations, or (K, P, nv).
         task: ``"position"`` or ``"pose"``.
-        data: Optional work buffer.
+        data: A caller's work buffer: checked against the model, but the time
+            variations run on a fresh one (they depend on a used buffer's history).
         frame: Pinocchio frame index of the task frame (e.g. another arm's end
             effector); None: ``robot.ee_frame_id``.
 
@@ -144,7 +145,9 @@ def stack_derivatives(
         ``nb`` = 3 planar (rows ``x, y, wz``) or 6; ``m`` the task rows.
     """
     rows = task_rows(robot, task)
-    data = data if data is not None else robot.create_data()  # fresh: see the note above _supports_columns
+    if data is not None:
+        buffer(robot, data)  # checked like every data= (DataMismatch), but not used:
+    data = robot.create_data()  # the time variations need a fresh buffer (note above _supports_columns)
     model, lwa = robot.model, pin.LOCAL_WORLD_ALIGNED
     fid = robot.ee_frame_id if frame is None else frame
     dccrba, gfj, gfjtv = (
@@ -221,8 +224,10 @@ def arm_rate_derivatives(
 # ``pin.computeCentroidalMapTimeVariation`` reads state a buffer keeps from earlier calls: after
 # ``computeAllTerms``, ``computeCentroidalMomentum`` or itself with a nonzero base velocity, the
 # same call on the same buffer returns a different ``dAg`` (Pinocchio 4.1; found when the
-# thread's shared buffer was tried here, tests/test_derivatives.py). The derivative stacks
-# therefore use a fresh ``pin.Data`` per call (about 20 us), never the thread's shared one.
+# thread's shared buffer was tried here, tests/test_derivatives.py; e.g. after
+# ``smm.momentum(robot, q, v, data=d)`` the GJM derivative with ``data=d`` was off by 1e-2). The
+# derivative stacks therefore use a fresh ``pin.Data`` per call (about 20 us), never the thread's
+# shared one nor a caller's.
 
 
 def _supports_columns(robot: SpaceManipulator, cols: np.ndarray) -> np.ndarray:
