@@ -124,3 +124,70 @@ def test_closed_form_and_time_variation_derivatives_agree(models):
             cf = arm_derivatives(robot, Q, task, method="closed-form")
             for a, b in zip(tv, cf, strict=True):
                 assert np.abs(a - b).max() < 1e-11 * max(1.0, float(np.abs(a).max())), name
+
+
+@pytest.mark.parametrize(
+    ("name", "columns", "frame"),
+    [
+        ("ur5_on_satellite", None, None),
+        ("titus_rr", None, None),  # planar base
+        ("titus_rp", None, None),  # prismatic joint
+        ("titus_rrp", None, None),
+        ("dual_ur5_on_satellite", range(6, 12), "right_tool0"),  # one arm of two, the other held
+        ("dual_ur5_on_satellite", range(6), "left_tool0"),
+    ],
+)
+def test_closed_form_frame_jacobian_partials_equal_pinocchio_time_variations(name, columns, frame):
+    """arm_rate_derivatives (dJ from J itself) against stack_derivatives (getFrameJacobianTimeVariation)."""
+    from smm_dynamics.jacobians.derivatives import arm_rate_derivatives, stack_derivatives
+    from smm_dynamics.model.space_manipulator import frame_id
+
+    robot = smm.load(name)
+    cols = np.arange(robot.n_arm) if columns is None else np.array(list(columns))
+    lo, hi = robot.joint_limits
+    th = np.clip(np.random.default_rng(1).uniform(-2.5, 2.5, (40, robot.n_arm)), lo, hi)
+    Q = np.repeat(robot.neutral()[None], len(th), axis=0)
+    Q[:, robot.n_base_q :] = th
+    fid = None if frame is None else frame_id(robot.model, frame)
+    V = np.zeros((len(cols), robot.nv))
+    V[np.arange(len(cols)), robot.n_base_v + cols] = 1.0
+    ref = stack_derivatives(robot, Q, V, "position", frame=fid)
+    new = arm_rate_derivatives(robot, Q, cols, fid)
+    for a, b in zip(ref[:3], new[:3], strict=True):  # A, J, dA: the same Pinocchio calls
+        assert np.array_equal(a, b)
+    assert np.abs(ref[3]).max() > 0.1
+    np.testing.assert_allclose(new[3], ref[3], rtol=0, atol=1e-13)
+
+
+def test_derivatives_do_not_depend_on_the_threads_buffer_history():
+    """computeCentroidalMapTimeVariation keeps state from earlier calls with a base velocity: a fresh buffer is used."""
+    from smm_dynamics._work import buffer
+    from smm_dynamics.jacobians.derivatives import arm_rate_derivatives
+    from smm_dynamics.workspace.kinematics import configurations
+
+    for name in ("titus_rp", "ur5_on_satellite"):
+        robot = smm.load(name)
+        Q = configurations(robot, np.full((3, robot.n_arm), 0.5))
+        ref = generalized_jacobian_derivative(robot, Q[0]), arm_rate_derivatives(robot, Q)[2]
+        shared = buffer(robot, None)
+        v = np.random.default_rng(2).normal(size=robot.nv)  # base velocity included
+        pin.computeAllTerms(robot.model, shared, Q[1], v)
+        pin.computeCentroidalMapTimeVariation(robot.model, shared, Q[2], v)
+        assert np.array_equal(generalized_jacobian_derivative(robot, Q[0]), ref[0])
+        assert np.array_equal(arm_rate_derivatives(robot, Q)[2], ref[1])
+
+
+def test_a_used_caller_buffer_gives_the_same_derivatives():
+    """data= after smm.momentum on that buffer (computeCentroidalMomentum state): same derivative, dot and gradient."""
+    robot = smm.load("ur5_on_satellite")
+    q = robot.neutral()
+    q[robot.n_base_q :] = 0.5
+    v = np.random.default_rng(0).normal(size=robot.nv)
+    ref = (generalized_jacobian_derivative(robot, q), generalized_jacobian_dot(robot, q, v))
+    ref += (sigma_min_derivative(robot, q),)
+    d = robot.create_data()
+    smm.momentum(robot, q, v, data=d)
+    assert np.array_equal(generalized_jacobian_derivative(robot, q, data=d), ref[0])
+    assert np.array_equal(generalized_jacobian_dot(robot, q, v, data=d), ref[1])
+    s, g = sigma_min_derivative(robot, q, data=d)
+    assert s == ref[2][0] and np.array_equal(g, ref[2][1])

@@ -512,3 +512,72 @@ def test_the_worker_pool_persists_across_maps():
     assert _os.getpid() not in first and len(first | second) <= 2
     end_workers(helpers=False)
     assert not set(run_calls(_os.getpid, [()] * 4, workers=2)) & (first | second)  # a fresh pool
+
+
+def test_map_options_record_equals_keyword_shorthand():
+    """``workspace_map(robot, MapOptions(...))``, the keywords and a replaced record give the same map."""
+    from smm_dynamics.workspace import MapOptions
+
+    opts = MapOptions(resolution=48, workers=1, progress=False, joint_limits={"joint1": (-1.0, 1.0)})
+    a = workspace_map("titus_rr", opts)
+    b = workspace_map("titus_rr", resolution=48, workers=1, progress=False, joint_limits={"joint1": (-1.0, 1.0)})
+    c = workspace_map("titus_rr", dataclasses.replace(opts, resolution=12), resolution=48)  # keywords win
+    d = workspace_map("titus_rr", options=opts)
+    for m in (b, c, d):
+        assert np.array_equal(a.sigma_min, m.sigma_min) and np.array_equal(a.radius, m.radius)
+        assert a.pdw == m.pdw and a.reachable == m.reachable and a.info["resolution"] == 48
+    assert MapOptions().resolution == 181 and MapOptions().mode == "free-floating"
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        opts.resolution = 3  # type: ignore[misc]
+
+
+def test_map_options_bad_record_or_keyword_is_named():
+    from smm_dynamics.workspace import MapOptions
+
+    with pytest.raises(InvalidParameter, match="resolutoin"):
+        workspace_map("titus_rr", resolutoin=48)
+    with pytest.raises(InvalidParameter, match="options"):
+        workspace_map("titus_rr", {"resolution": 48})
+    with pytest.raises(InvalidParameter, match="resolution"):
+        workspace_map("titus_rr", MapOptions(resolution=1))
+
+
+def test_interval_locate_equals_a_scan_in_order():
+    """intervals.locate (searchsorted) finds the interval a Python scan of the list finds, tolerance included."""
+    from smm_dynamics.workspace import intervals as iv
+
+    rng = np.random.default_rng(4)
+    for _ in range(50):
+        ends = np.sort(rng.uniform(0, 1, 2 * rng.integers(1, 8)))
+        ends[1::2] = np.where(rng.random(len(ends) // 2) < 0.3, ends[::2], ends[1::2])  # some circles
+        merged = iv.union(zip(ends[::2], ends[1::2], strict=True), gap=1e-9)
+        r = np.concatenate((rng.uniform(-0.1, 1.1, 200), [a for a, _ in merged], [b + 1e-9 for _, b in merged]))
+        tol = rng.choice([0.0, 1e-9, 0.02])
+        scan = [next((i for i, (a, b) in enumerate(merged) if a - tol <= x <= b + tol), -1) for x in r]
+        assert iv.locate(merged, r, tol).tolist() == scan
+    assert iv.locate([], np.array([0.5]), 1e-9).tolist() == [-1]
+
+
+def test_sigma_min_of_three_rows_matches_the_svd():
+    """The closed-form 3 x 3 eigenvalues (polished) give sigma_min as accurately as eigvalsh did, near zero too."""
+    from smm_dynamics.workspace.measure import sigma_min
+
+    rng = np.random.default_rng(9)
+    for k in (3, 6, 9):
+        J = rng.normal(size=(4000, 3, k))
+        U, S, Vt = np.linalg.svd(J, full_matrices=False)
+        S[:, -1] *= np.logspace(-14, 0, 4000)  # from nearly singular to well conditioned
+        S[:1000, 1] = S[:1000, 2] * (1 + 1e-9)  # a double eigenvalue (the closed form's delicate case)
+        S[3000:3500, 1] = S[3000:3500, 2] * 1e-7  # rank <= 1 nearly: two small eigenvalues
+        J = np.einsum("nij,nj,njk->nik", U, S, Vt)
+        sv = np.linalg.svd(J, compute_uv=False)
+        ref = sv[:, -1]
+        s = sigma_min(J)
+        eig = np.sqrt(np.maximum(np.linalg.eigvalsh(np.einsum("nik,njk->nij", J, J))[:, 0], 0.0))
+        big, near = ref > 2e-6 * sv[:, 0], ref < 0.5e-6 * sv[:, 0]  # either side of the SVD switch at 1e-6
+        # absolute error on the scale of |J|: no worse than eigvalsh's, and the SVD's near zero
+        err, err_eig = np.abs(s - ref)[big], np.abs(eig - ref)[big]
+        assert err.max() <= max(err_eig.max(), 1e-14), k
+        np.testing.assert_allclose(s[near], ref[near], rtol=1e-12, atol=0)
+    assert sigma_min(np.zeros((2, 3, 6))).tolist() == [0.0, 0.0]
+    assert sigma_min(np.tile(np.eye(3), (1, 1, 1))).tolist() == [1.0]

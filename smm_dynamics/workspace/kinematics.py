@@ -17,8 +17,8 @@ band polishing) goes through :func:`evaluate` or, where derivatives are needed,
   ``omega x rho``): no position is read per configuration
   (:func:`ee_offsets`, ``pin.centerOfMass`` and ``pin.updateFramePlacement``,
   is kept as the reference);
-* for derivatives, the time variations of ``A`` and ``J`` along unit arm rates
-  (:mod:`smm_dynamics.jacobians.derivatives`), and
+* for derivatives, the time variations of ``A`` along unit arm rates and the
+  closed-form partials of ``J`` (:func:`smm_dynamics.jacobians.derivatives.arm_rate_derivatives`), and
   ``d rho / d theta = J_theta - A_v,theta / m_T`` (base held).
 
 The singular values of these Jacobians and ``|rho|`` do not depend on the base
@@ -38,11 +38,12 @@ import numpy as np
 import pinocchio as pin
 
 from smm_dynamics._checks import check_stack
+from smm_dynamics._work import buffer
 from smm_dynamics.jacobians import attitude_controlled_jacobian, generalized_jacobian
 from smm_dynamics.jacobians._batch import CHUNK, collect_centroidal
 from smm_dynamics.jacobians._core import generalized_from
 from smm_dynamics.jacobians._frames import Frames
-from smm_dynamics.jacobians.derivatives import gjm_and_derivative, stack_derivatives
+from smm_dynamics.jacobians.derivatives import arm_rate_derivatives, gjm_and_derivative
 from smm_dynamics.model.space_manipulator import frame_id
 from smm_dynamics.workspace.arms import ArmSelection
 from smm_dynamics.workspace.measure import MODES, check_mode
@@ -66,8 +67,8 @@ __all__ = [
 ]
 
 
-#: Central-difference step [rad or m] of the Jacobian derivative for tasks and frames Pinocchio's
-#: time variations are not assembled for (``task="pose"``, other end-effector frames).
+#: Central-difference step [rad or m] of the Jacobian derivative for the tasks Pinocchio's time
+#: variations are not assembled for here (``task="pose"``, an ``ee_frame`` given without an arm).
 FD_JACOBIAN_STEP = 1e-6
 
 
@@ -186,7 +187,7 @@ def ee_offsets(robot: Any, Q: np.ndarray, data: pin.Data | None = None, frame: i
         ``rho = p_ee - c``, shape (N, 3) (z = 0 for planar models).
     """
     model = robot.model
-    data = data if data is not None else robot.create_data()
+    data = buffer(robot, data)
     fid = robot.ee_frame_id if frame is None else frame
     com, ufp = pin.centerOfMass, pin.updateFramePlacement
     out: list[np.ndarray] = []
@@ -258,7 +259,7 @@ def evaluate(robot: Any, theta: np.ndarray, mode: str | Spec = "free-floating") 
     if spec.arm is not None:
         return _arm_block(robot, theta, spec)
     Q = configurations(robot, theta)
-    data = robot.create_data()
+    data = buffer(robot, None)  # this thread's work buffer (smm_dynamics._work)
     if not spec.analytic:
         J = jacobian_for_mode(robot, Q, mode=spec.mode, task=spec.task, ee_frame=spec.ee_frame, data=data)
         fid = frame_id(robot.model, spec.ee_frame) if isinstance(spec.ee_frame, str) else None
@@ -282,7 +283,7 @@ def _arm_block(robot: Any, theta: np.ndarray, spec: Spec) -> tuple[np.ndarray, n
     """
     arm = spec.arm
     Q = configurations(robot, arm.expand(theta))
-    data = robot.create_data()
+    data = buffer(robot, None)  # this thread's work buffer (smm_dynamics._work)
     J = jacobian_for_mode(robot, Q, mode=spec.mode, task=spec.task, ee_frame=arm.ee_frame, data=data)
     k = base_dim(robot) if spec.mode == "attitude-controlled" else 0
     rho = ee_offsets(robot, Q, data, frame_id(robot.model, arm.ee_frame))
@@ -292,18 +293,24 @@ def _arm_block(robot: Any, theta: np.ndarray, spec: Spec) -> tuple[np.ndarray, n
 def linearise(
     robot: Any, theta: np.ndarray, mode: str | Spec = "free-floating"
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Jacobians and end-effector offsets with their analytic derivatives in the arm coordinates.
+    """Jacobians and end-effector offsets with their analytic derivatives in the mapped arm coordinates.
 
-    The derivatives are the time variations of Pinocchio's centroidal map and
-    frame Jacobian along each unit arm rate (base held at the origin, identity
-    attitude), combined by :func:`smm_dynamics.jacobians.derivatives.gjm_and_derivative`.
+    The derivatives are the time variations of Pinocchio's centroidal map along
+    each unit rate of a mapped arm joint (base held at the origin, identity
+    attitude, other arms held) and the frame Jacobian's partials in closed form
+    (:func:`~smm_dynamics.jacobians.derivatives.arm_rate_derivatives`), combined by
+    :func:`smm_dynamics.jacobians.derivatives.gjm_and_derivative`. For one arm
+    of several (``Spec.arm``) the full-system derivatives are taken for that
+    arm's end effector and the mapped arm's columns kept, as :func:`evaluate`
+    keeps its Jacobian's: the held arms' rates are zero, so their columns never
+    enter, and differentiating in a mapped coordinate commutes with selecting columns.
 
     Args:
         robot: The SpaceManipulator.
-        theta: Arm joint positions (N, n) [rad or m].
-        mode: A mode name or :class:`Spec`, as :func:`evaluate`; a Spec that is
-            not :attr:`Spec.analytic` is differentiated by central differences
-            (step :data:`FD_JACOBIAN_STEP`, error ~1e-12 relative).
+        theta: Mapped arm joint positions (N, n) [rad or m].
+        mode: A mode name or :class:`Spec`, as :func:`evaluate`; a Spec with
+            pose rows or an ``ee_frame`` but no ``arm`` is differentiated by
+            central differences (step :data:`FD_JACOBIAN_STEP`, error ~1e-12 relative).
 
     Returns:
         ``(J, dJ, rho, drho)``: ``J`` as :func:`evaluate` (N, m, kc); ``dJ``
@@ -311,27 +318,29 @@ def linearise(
         ``drho`` (N, 3, n) [m per rad or m per m], world axes.
     """
     spec = as_spec(mode)
-    if not spec.analytic:
-        return _central_differences(robot, np.asarray(theta, dtype=float), spec)
-    Q = configurations(robot, theta)
+    theta = np.asarray(theta, dtype=float)
+    if not (spec.analytic or (spec.task == "position" and spec.arm is not None)):
+        return _central_differences(robot, theta, spec)
+    arm = spec.arm
+    Q = configurations(robot, theta if arm is None else arm.expand(theta))
     N, n = theta.shape
-    V = np.zeros((n, robot.model.nv))
-    V[np.arange(n), robot.n_base_v + np.arange(n)] = 1.0
-    A, J, dA, dJ = stack_derivatives(robot, Q, V, "position")
+    cols = np.arange(n) if arm is None else np.array(arm.columns)  # mapped columns of the arm joints
+    fid = None if arm is None else frame_id(robot.model, arm.ee_frame)
+    A, J, dA, dJ = arm_rate_derivatives(robot, Q, cols, fid)
     k = base_dim(robot)
     nl, nb, mT = robot.n_base_v - k, robot.n_base_v, robot.total_mass
     drho = np.zeros((N, 3, n))
     # base held: d rho / d theta = J_ee,theta - J_com,theta (A's linear rows are m_T J_com)
-    drho[:, :nl] = J[:, :nl, nb:] - A[:, :nl, nb:] / mT
+    drho[:, :nl] = J[:, :nl, nb + cols] - A[:, :nl, nb + cols] / mT
     if spec.mode != "free-floating":
         Jc = J[:, :, nl:].copy()
         Jc[:, :nl] -= A[:, :nl, nl:] / mT
         dJc = dJ[:, :, :, nl:].copy()
         dJc[:, :, :nl] -= dA[:, :, :nl, nl:] / mT
-        c = k if spec.mode == "attitude-held" else 0  # held: the arm columns only
-        return Jc[:, :, c:], np.moveaxis(dJc, 1, -1)[:, :, c:], offsets_from_attitude_columns(robot, Jc), drho
+        keep = list(range(0 if spec.mode == "attitude-controlled" else k, k)) + [k + c for c in cols]
+        return Jc[:, :, keep], np.moveaxis(dJc, 1, -1)[:, :, keep], offsets_from_attitude_columns(robot, Jc), drho
     G, dG, B, _ = gjm_and_derivative(robot, A, J, dA, dJ, Q)
-    return G, np.moveaxis(dG, 1, -1), offsets_from_attitude_columns(robot, B), drho
+    return G[..., cols], np.moveaxis(dG, 1, -1)[:, :, cols], offsets_from_attitude_columns(robot, B), drho
 
 
 def _central_differences(

@@ -34,7 +34,7 @@ __all__ = [
 #: Seeds traced along the singular set per round (Sobol designs).
 TRACE_SEEDS = 48
 #: Seeds per refinement task (fixed: results do not depend on the worker count).
-SEED_CHUNK = 512
+SEED_CHUNK = 1250
 #: Traces (a seed and a direction) per tracing task: both directions of a round's 48 seeds make two tasks.
 TRACE_CHUNK = 48
 #: Corrector of the tracing continuation: chord Newton (one derivative per step).
@@ -98,7 +98,7 @@ def traced_bands(
             bands.append((float(dn_r[j]), float(up_r[j])))
             cfg.append((dn_th[j], up_th[j]))
         merged = iv.union(bands, gap=1e-9)
-        covered = np.array([any(a - 1e-9 <= r <= b + 1e-9 for a, b in merged) for r in s_rad])
+        covered = iv.locate(merged, s_rad, 1e-9) >= 0
     for i in np.flatnonzero(~covered):
         bands.append((float(s_rad[i]), float(s_rad[i])))
         cfg.append((sing[i], sing[i]))
