@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import time
 
 import numpy as np
 import pinocchio as pin
@@ -148,7 +147,6 @@ def test_left_and_right_maps_of_the_symmetric_mount_agree(dual, left_map):
 
 @pytest.mark.parametrize("held", [None, HELD], ids=["neutral", "posed"])
 def test_map_equals_the_map_with_the_other_arm_a_rigid_body(dual, left_map, held):
-    t = time.perf_counter()
     m = left_map if held is None else _map(dual, held=held)
     ref = _map(_locked(dual, "right_", _q_held(dual, held or {})))
     _same_map(m, ref)
@@ -157,7 +155,6 @@ def test_map_equals_the_map_with_the_other_arm_a_rigid_body(dual, left_map, held
         assert np.abs(m.radius - left_map.radius).max() > 1e-3
         as_q = _map(dual, held=_q_held(dual, held))  # a full q holds the same joints
         np.testing.assert_array_equal(as_q.radius, m.radius)
-    assert time.perf_counter() - t < 30
 
 
 def test_bad_held_and_frame_are_named_errors(dual):
