@@ -73,23 +73,37 @@ def measures(J: Any, normaliser: Any = None) -> dict[str, Any]:
 
     Raises:
         ShapeError: ``J`` is not 2-D or 3-D.
-        InvalidParameter: Non-finite entries, or a non-positive normaliser.
+        InvalidParameter: Non-finite entries, a product of the singular values beyond the
+            double range (entries near 1e308), or a non-positive normaliser.
+
+    Huge or tiny finite entries are handled exactly: each matrix is scaled by the power of two
+    nearest its largest entry before the SVD and ``J J^T`` (which would over- or underflow
+    beyond entries of 1e+-154), and the measures are scaled back.
     """
     A = as_float(J, "J")
     if A.ndim not in (2, 3) or min(A.shape[-2:]) == 0:
         raise ShapeError("J", "(m, n) or (N, m, n) with m, n >= 1", A.shape)
     if not np.isfinite(A).all():
         raise InvalidParameter("J", "non-finite entries", "must be finite")
-    s = np.linalg.svd(A, compute_uv=False)
-    with np.errstate(over="ignore", under="ignore", invalid="ignore"):
-        smin = sigma_min(A if A.ndim == 3 else A[None]).reshape(A.shape[:-2])  # the one measure (module measure)
-    # Its J J^T over- or underflows for entries beyond 1e+-154: there the SVD's smallest value (the same
-    # quantity) stands in.
+    # Exact scaling by a power of two near the largest entry of each matrix, so that neither J J^T
+    # (entries beyond 1e+-154) nor the SVD over- or underflows: sigma scales linearly, the
+    # manipulability by the product, the condition number not at all.
     mx = np.abs(A).max(axis=(-2, -1))
-    smin = np.where((mx > 1e150) | ((mx < 1e-150) & (mx > 0)), s[..., -1], smin)
-    prod = np.prod(s, axis=-1)
+    exponent = np.frexp(np.where(mx > 0, mx, 1.0))[1]
+    B = np.ldexp(A, -exponent[..., None, None])
+    s_unit = np.linalg.svd(B, compute_uv=False)
+    smin_unit = sigma_min(B if B.ndim == 3 else B[None]).reshape(A.shape[:-2])  # the one measure (module measure)
+    s = np.ldexp(s_unit, exponent[..., None])
+    smin = np.ldexp(smin_unit, exponent)
+    mant, expo = np.frexp(s_unit)  # product of mantissas and sum of exponents: no intermediate under/overflow
+    with np.errstate(over="ignore", under="ignore"):
+        prod = np.ldexp(np.prod(mant, axis=-1), expo.sum(axis=-1) + exponent * s.shape[-1])
+    if not np.isfinite(prod).all():
+        raise InvalidParameter(
+            "J", f"largest entry {np.max(mx):.3g}", "the product of its singular values overflows double precision"
+        )
     with np.errstate(divide="ignore", invalid="ignore"):
-        cond = np.where(smin > 0, s[..., 0] / np.where(smin > 0, smin, 1.0), np.inf)
+        cond = np.where(smin_unit > 0, s_unit[..., 0] / np.where(smin_unit > 0, smin_unit, 1.0), np.inf)
     out: dict[str, Any] = {
         "sigma_min": _scalar(smin),
         "manipulability": _scalar(prod),

@@ -441,14 +441,34 @@ def test_pose_task_singularities_through_the_shared_core():
 
 
 def test_measures_of_huge_entries_are_finite():
-    """J J^T overflows past 1e154 per entry; sigma_min then comes from the SVD (found by test_fuzz_api)."""
+    """J J^T overflows past 1e154 per entry: the measures come from J scaled by a power of two (test_fuzz_api)."""
     J = np.zeros((6, 1))
     J[5, 0] = 1e300
     m = measures(J)
     assert m["sigma_min"] == 1e300 and m["condition"] == 1.0
-    m2 = measures(np.array([[3e200, 0.0], [0.0, 4e200]]))
-    assert m2["sigma_min"] == pytest.approx(3e200, rel=1e-15) and m2["condition"] == pytest.approx(4 / 3, rel=1e-15)
+    m2 = measures(np.array([[3e200, 0.0], [0.0, 4e100]]))
+    assert m2["sigma_min"] == pytest.approx(4e100, rel=1e-15) and m2["condition"] == pytest.approx(7.5e99, rel=1e-15)
+    assert m2["manipulability"] == pytest.approx(1.2e301, rel=1e-15)
+    with pytest.raises(InvalidParameter, match="product of its singular values overflows"):
+        measures(np.array([[3e200, 0.0], [0.0, 4e200]]))  # 1.2e401 is beyond the double range
     m3 = measures(np.array([[3e-200, 0.0], [0.0, 4e-200]]))  # J J^T underflows to 0: not a singularity
     assert m3["sigma_min"] == pytest.approx(3e-200, rel=1e-15)
     normal = np.array([[1.0, 2.0, 0.5], [0.3, -1.0, 2.0]])  # ordinary entries: the module measure, unchanged
     assert measures(normal)["sigma_min"] == smm.workspace.measure.sigma_min(normal[None])[0]
+
+
+def test_measures_scale_exactly_with_a_power_of_two():
+    """measures(2^e J): sigma and its values scale by 2^e bit for bit, the product by 2^(3e), cond not at all."""
+    J = np.random.default_rng(1).normal(size=(4, 3, 6))
+    a = measures(J)
+    for e in (90, -90, 300, -300):
+        b = measures(np.ldexp(J, e))
+        assert np.array_equal(b["sigma_min"], np.ldexp(a["sigma_min"], e))
+        assert np.array_equal(b["singular_values"], np.ldexp(a["singular_values"], e))
+        assert np.array_equal(b["condition"], a["condition"])
+        np.testing.assert_allclose(b["manipulability"], np.ldexp(a["manipulability"], 3 * e), rtol=1e-15, atol=0)
+    np.testing.assert_allclose(a["manipulability"], np.sqrt(np.linalg.det(J @ J.transpose(0, 2, 1))), rtol=1e-13)
+    big = np.eye(3, 6)
+    big[0, 0] = 1e300  # J J^T overflows; the product 1e300 does not
+    m = measures(big)
+    assert m["sigma_min"] == 1.0 and m["manipulability"] == 1e300 and m["condition"] == 1e300
