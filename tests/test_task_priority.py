@@ -172,3 +172,66 @@ def test_task_priority_sr_damping_bounds_rates_near_singularity(robots):
     assert ratio == pytest.approx((sigma**2 + 0.01) / sigma**2, rel=1e-9)  # Eq. 330 vs Eq. 328
     assert ratio > 10 and np.linalg.norm(plain.q_dot_2) > 1e3
     np.testing.assert_allclose(tp.J1 @ damped.q_dot, r_dot, atol=1e-9)  # task one still exact
+
+
+# --------------------------------------------------------------------------- extreme finite input
+
+
+@pytest.mark.parametrize("name", ["titus_rr", "ur5_on_satellite"])
+def test_task_priority_ignores_the_base_position(robots, name):
+    """A base 1e300 m away (once a raw LinAlgError) gives the matrices of the base at the origin, bit for bit."""
+    robot = robots[name]
+    q0 = random_q(robot, np.random.default_rng(3))
+    npos = robot.n_base_v - (1 if robot.planar else 3)
+    q0[:npos] = 0.0
+    ref = task_priority(robot, q0, normaliser=1.0)
+    for x in (1e300, -1e300, 3e200, 1e155, 1e-300, 1.7):
+        q = q0.copy()
+        q[:npos] = x
+        tp = task_priority(robot, q, normaliser=1.0)
+        for a, b in zip(tp, ref, strict=True):
+            assert np.array_equal(a, b)
+    # the plain computation at an ordinary base position agrees: the translation is exact
+    q = q0.copy()
+    q[:npos] = 1.7
+    np.testing.assert_allclose(
+        task_priority(robot, q, normaliser=1.0).J1[: robot.n_base_v - npos],
+        smm.attitude_controlled_jacobian(robot, q)[: robot.n_base_v - npos],
+        rtol=1e-12,
+        atol=1e-12,
+    )
+
+
+def test_task_priority_refuses_an_overflowing_prismatic_joint():
+    """A prismatic joint 1e155 m out overflows the momentum map: a named error naming q (was a raw LinAlgError)."""
+    robot = smm.load("titus_rrp")
+    q = robot.neutral()
+    q[-1] = 1e155
+    with pytest.raises(InvalidParameter, match=r"invalid q=.*non-finite task-priority matrices"):
+        task_priority(robot, q, normaliser=1.0)
+    Q = np.tile(robot.neutral(), (3, 1))
+    Q[2, -1] = 1e300
+    with pytest.raises(InvalidParameter, match=r"invalid q\[2\]="):
+        task_priority(robot, Q, normaliser=1.0)
+    q[-1] = 1e100  # large but representable: finite matrices
+    assert all(np.isfinite(np.asarray(x)).all() for x in task_priority(robot, q, normaliser=1.0))
+
+
+def test_sr_inverse_and_rates_at_extreme_scales():
+    """Huge singular values invert to 1 / sigma (sigma^2 would overflow); NaN or overflowing rates are named."""
+    J = np.eye(3, 6) * 1e300
+    np.testing.assert_allclose(sr_inverse(J), np.eye(6, 3) * 1e-300, rtol=1e-15)
+    np.testing.assert_allclose(sr_inverse(np.eye(3, 6) * 2.0), np.eye(6, 3) * 2.0 / 4.01, rtol=1e-15)
+    with pytest.raises(InvalidParameter, match="invalid J="):
+        sr_inverse(np.full((3, 6), np.nan))
+    with pytest.raises(InvalidParameter, match="inverse overflows"):
+        sr_inverse(np.eye(3, 6) * 1e-320, damping=0.0)
+    tp = smm.jacobians.TaskPriority(J, J, J, 0.0, 0.5)
+    rates = task_priority_rates(tp, np.ones(3))
+    np.testing.assert_allclose(rates.q_dot_1, np.r_[np.ones(3), np.zeros(3)] * 1e-300, rtol=1e-15)
+    with pytest.raises(InvalidParameter, match=r"invalid tp\.J2="):
+        task_priority_rates(tp._replace(J2=np.full((3, 6), np.inf)), np.ones(3))
+    T = np.eye(3, 6) * 1e-320
+    tiny = smm.jacobians.TaskPriority(T, T, T, 0.0, 0.5)  # its pseudoinverse, 1e320, overflows
+    with pytest.raises(InvalidParameter, match=r"invalid r_dot=.*beyond the double range"):
+        task_priority_rates(tiny, np.ones(3))

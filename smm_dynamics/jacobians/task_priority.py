@@ -22,6 +22,8 @@ axes [rad/s] (3 spatial, 1 planar) and the arm joint rates.
   follows (Eq. 239) uses ``J2 J1^#``, which is the reading taken:
   ``q_dot = q_dot_1 + k q_dot_2``.
 * Eq. 249: ``k = sigma_min(J2_hat(theta)) / max_theta sigma_min(J2_hat(theta))``.
+* The matrices do not depend on the base position (translation of the whole system), so they are
+  evaluated with the base at the origin: huge base positions lose no digits and cannot overflow.
 """
 
 from __future__ import annotations
@@ -114,14 +116,35 @@ def _matrices(
     """
     fids = frame_ids(robot, ee_frame)
     rows, E = task_layout(robot, task, len(fids))
-    A, J6 = collect_centroidal(robot, Q, data=data, fids=fids)
     k = 1 if robot.planar else 3
     nl = robot.n_base_v - k
-    J1 = attitude_controlled_from(robot, A, J6[:, rows], E, Q, False)
+    Q0 = Q.copy()
+    Q0[:, :nl] = 0.0  # base at the origin: exact, see _check_finite
+    A, J6 = collect_centroidal(robot, Q0, data=data, fids=fids)
+    J1 = attitude_controlled_from(robot, A, J6[:, rows], E, Q0, False)
     J2 = A[:, nl:, nl:]
+    _check_finite(Q, J1, J2)
     P = np.eye(J1.shape[-1]) - _pinv(J1) @ J1
     J2_hat = J2 @ P
+    _check_finite(Q, J2_hat)
     return J1, J2, J2_hat
+
+
+def _check_finite(Q: np.ndarray, *mats: np.ndarray) -> None:
+    """InvalidParameter naming the first configuration (row of ``Q``) whose matrices ``mats`` are not all finite.
+
+    ``J1``, ``J2`` and ``J2_hat`` do not depend on the base position (a rigid translation of the
+    whole system changes neither the end-effector velocity in world axes nor the angular momentum
+    about the CoM), so :func:`_matrices` evaluates them with the base at the origin: a base 1e300 m
+    away loses no digits and does not overflow. What is left non-finite comes from other coordinates
+    (a prismatic joint extended beyond the double range) and is refused here, before the SVDs.
+    """
+    bad = ~np.logical_and.reduce([np.isfinite(M).all(axis=(1, 2)) for M in mats])
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise InvalidParameter(
+            f"q[{i}]" if len(Q) > 1 else "q", Q[i].tolist(), "gives non-finite task-priority matrices (overflow)"
+        )
 
 
 def task_priority(
@@ -149,7 +172,15 @@ def task_priority(
         data: Optional work buffer.
 
     Returns:
-        :class:`TaskPriority`; ``k = min(1, sigma_min(J2_hat) / normaliser)``.
+        :class:`TaskPriority`; ``k = min(1, sigma_min(J2_hat) / normaliser)``. The matrices are
+        evaluated with the base at the origin (they do not depend on the base position), so any
+        finite base position, 1e300 m included, gives the same matrices.
+
+    Raises:
+        ShapeError, InvalidParameter: Bad ``q`` (wrong shape, non-finite, attitude not unit); a
+            configuration whose matrices overflow (e.g. a prismatic joint beyond the double
+            range), naming the row of a stack; a non-positive or non-finite ``normaliser``.
+        UnknownFrame: ``ee_frame`` is not a frame of the model.
     """
     if type(robot) is not SpaceManipulator:
         robot = as_robot(robot, "smm.jacobians.task_priority")
@@ -239,17 +270,27 @@ def sr_inverse(J: Any, damping: float = 0.01) -> np.ndarray:
             pseudoinverse for full-rank ``J``.
 
     Returns:
-        ``J*``, shape (n, m) or (N, n, m).
+        ``J*``, shape (n, m) or (N, n, m); computed as ``1 / (sigma_i + k / sigma_i)``, which
+        neither overflows for huge ``sigma_i`` nor differs from ``sigma_i / (sigma_i^2 + k)``.
+
+    Raises:
+        ShapeError: ``J`` not 2-D or 3-D. InvalidParameter: negative or non-finite ``damping``,
+            non-finite ``J``, or an inverse beyond the double range (``sigma_i`` below ~1e-308).
     """
     if not np.isfinite(damping) or damping < 0:
         raise InvalidParameter("damping", damping, "must be finite and >= 0")
     A = as_float(J, "J")
     if A.ndim not in (2, 3) or min(A.shape[-2:]) == 0:
         raise ShapeError("J", "(m, n) or (N, m, n) with m, n >= 1", A.shape)
+    if not np.isfinite(A).all():
+        raise InvalidParameter("J", "non-finite entries", "must be finite")
     U, sv, Vt = np.linalg.svd(A, full_matrices=False)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inv = np.where(sv > 0, sv / (sv * sv + damping), 0.0)
-    return np.swapaxes(Vt, -1, -2) @ (inv[..., :, None] * np.swapaxes(U, -1, -2))
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # 1 / (sigma + k / sigma): sigma^2 may overflow
+        inv = np.where(sv > 0, 1.0 / (sv + damping / np.where(sv > 0, sv, 1.0)), 0.0)
+        out = np.swapaxes(Vt, -1, -2) @ (inv[..., :, None] * np.swapaxes(U, -1, -2))
+    if not np.isfinite(out).all():
+        raise InvalidParameter("J", f"smallest singular value {sv.min():.3g}", "its inverse overflows double precision")
+    return out
 
 
 def task_priority_rates(
@@ -270,8 +311,17 @@ def task_priority_rates(
 
     Returns:
         :class:`TaskPriorityRates`.
+
+    Raises:
+        ShapeError: ``r_dot`` does not match ``tp.J1``.
+        InvalidParameter: Non-finite matrices in ``tp`` or ``r_dot``, ``k`` outside ``[0, 1]``,
+            bad ``damping``, or rates that overflow (huge ``r_dot`` or a nearly singular matrix
+            of tiny scale).
     """
-    J1, J2, J2h = (np.asarray(a) for a in (tp.J1, tp.J2, tp.J2_hat))
+    J1, J2, J2h = (as_float(a, f"tp.{n}") for a, n in ((tp.J1, "J1"), (tp.J2, "J2"), (tp.J2_hat, "J2_hat")))
+    for name, M in (("tp.J1", J1), ("tp.J2", J2), ("tp.J2_hat", J2h)):
+        if M.ndim not in (2, 3) or not np.isfinite(M).all():
+            raise InvalidParameter(name, f"shape {M.shape}", "must be a finite (m, n) matrix or (N, m, n) stack")
     r = as_float(r_dot, "r_dot")
     if r.shape[-1:] != J1.shape[-2:-1] or r.ndim != J1.ndim - 1:
         raise ShapeError("r_dot", f"{J1.shape[:-1]}", r.shape)
@@ -280,10 +330,18 @@ def task_priority_rates(
     kk = np.asarray(tp.k if k is None else k, dtype=float)
     if not np.isfinite(kk).all() or (kk < 0).any() or (kk > 1).any():
         raise InvalidParameter("k", kk.tolist(), "must lie in [0, 1]")
-    qd1 = (_pinv(J1) @ r[..., None])[..., 0]
-    if damping is None:
-        J2h_inv = _pinv(J2h, np.linalg.svd(J2, compute_uv=False)[..., 0])
-    else:
-        J2h_inv = sr_inverse(J2h, damping)
-    qd2 = -(J2h_inv @ (J2 @ qd1[..., None]))[..., 0]
-    return TaskPriorityRates(qd1, qd2, qd1 + kk[..., None] * qd2 if kk.ndim else qd1 + float(kk) * qd2)
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # tested below
+        qd1 = (_pinv(J1) @ r[..., None])[..., 0]
+        if damping is None:
+            J2h_inv = _pinv(J2h, np.linalg.svd(J2, compute_uv=False)[..., 0])
+        else:
+            J2h_inv = sr_inverse(J2h, damping)
+        qd2 = -(J2h_inv @ (J2 @ qd1[..., None]))[..., 0]
+        qd = qd1 + kk[..., None] * qd2 if kk.ndim else qd1 + float(kk) * qd2
+    if not (np.isfinite(qd1).all() and np.isfinite(qd2).all() and np.isfinite(qd).all()):
+        raise InvalidParameter(
+            "r_dot",
+            r.tolist(),
+            "gives input rates beyond the double range (r_dot too large for tp, or tp of scale below ~1e-300)",
+        )
+    return TaskPriorityRates(qd1, qd2, qd)
