@@ -2,7 +2,10 @@
 
 The only outcomes allowed are a result that is finite and of the documented shape,
 or a named :class:`~smm_dynamics.exceptions.SMMError`, within a time limit: no raw
-NumPy, Python or Boost exception, no crash, no hang, no silent NaN. The tally
+NumPy, Python or Boost exception, no crash, no hang, no silent NaN. Hypothesis draws the
+inputs at random (no fixed seed, so each run explores new ones); the extreme-value test is
+deterministic: 1e300, -1e300, 3e200, 1e155, 1e-300 and a -1e300 / 1e-300 mixture at every entry
+of every array argument of every call of ``_calls`` on every robot of ``ROBOTS``. The tally
 (tried / named error / accepted / raw exception / slow / silent-wrong) is printed
 by the last test (``pytest -s tests/test_fuzz_api.py``).
 """
@@ -114,6 +117,11 @@ def _finite(out) -> bool:
 
 
 def _run(name, fn, args):
+    """Call ``fn(*args)``: raise AssertionError on a raw exception, a non-finite result or a slow call.
+
+    Returns:
+        ``"named"`` (an SMMError) or ``"accepted"`` (a finite result).
+    """
     TALLY["tried"] += 1
     t0 = time.perf_counter()
     try:
@@ -133,6 +141,7 @@ def _run(name, fn, args):
     if time.perf_counter() - t0 > LIMIT_S:
         TALLY["slow"] += 1
         raise AssertionError(f"{name}: {outcome} after more than {LIMIT_S} s")
+    return outcome
 
 
 @pytest.mark.parametrize("robot_name", sorted(ROBOTS))
@@ -185,8 +194,45 @@ def test_known_reproducers(robot_name):
     assert np.isfinite(g).all()
 
 
+#: Extreme finite values put at every position of every array argument (``"mixed"``: -1e300 there
+#: and 1e-300 added to every other entry of that argument).
+EXTREMES = {"1e300": 1e300, "-1e300": -1e300, "3e200": 3e200, "1e155": 1e155, "1e-300": 1e-300, "mixed": None}
+EXTREME_TALLY: Counter[str] = Counter()
+
+
+def _base_arg(robot, name, width):
+    """A valid argument: the neutral configuration, zeros, or for ``measures`` a (3, 6) Jacobian of rank 3."""
+    if name == "measures":
+        return np.eye(3, 6) + 0.25 * np.arange(18.0).reshape(3, 6) / 18.0
+    return robot.neutral() if width == robot.nq else np.zeros(width)
+
+
+@pytest.mark.parametrize("call", range(len(_calls(ROBOTS["titus_rr"]))), ids=[c[0] for c in _calls(ROBOTS["titus_rr"])])
+@pytest.mark.parametrize("robot_name", sorted(ROBOTS))
+def test_extreme_finite_values_at_every_position(robot_name, call):
+    """Every extreme value of EXTREMES at every entry of every array argument: finite result or named error."""
+    robot = ROBOTS[robot_name]
+    name, widths, fn = _calls(robot)[call]
+    base = [_base_arg(robot, name, w) for w in widths]
+    tried = 0
+    for j, arg in enumerate(base):
+        for i in range(arg.size):
+            for label, value in EXTREMES.items():
+                x = arg.copy()
+                if value is None:
+                    x = x + 1e-300
+                    x.flat[i] = -1e300
+                else:
+                    x.flat[i] = value
+                args = [*base[:j], x, *base[j + 1 :]]
+                EXTREME_TALLY[_run(f"{name} arg {j}[{i}] = {label} on {robot_name}", fn, args)] += 1
+                tried += 1
+    assert tried == len(EXTREMES) * sum(a.size for a in base)
+
+
 def test_zz_tally():
     """Print the tally of the fuzz runs above (runs last in this module)."""
     print("\nfuzz tally (API arrays):", dict(TALLY))
+    print("extreme finite values (named / accepted):", dict(EXTREME_TALLY))
     assert TALLY["tried"] > 0
     assert TALLY["raw exception"] == TALLY["silent-wrong"] == TALLY["slow"] == 0
