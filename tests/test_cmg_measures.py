@@ -261,3 +261,29 @@ def test_singular_configuration_names_the_bad_direction():
     assert info.value.value == [0.0, 0.0, 0.0]
     with pytest.raises(InvalidParameter, match="epsilon"):
         singular_configuration(PYR, EX, [1.0, 0.5, 1.0, 1.0])
+
+
+def test_measures_at_extreme_finite_scales():
+    """A reference 2^+-900 times larger gives the same tau_hat measures bit for bit (tau . tau once overflowed);
+    a cluster of rotor momentum 1e100 gives delta_sr (~1e300) scaled exactly, 1e300 a named overflow."""
+    g = np.array([0.1, 0.2, 0.3, 0.4])
+    tau = np.array([0.3, -0.2, 0.5])
+    for name in ("orthogonality_index", "delta_sat", "delta_uns", "tracking_index"):
+        f = globals()[name]
+        ref = f(PYR, g, tau)
+        for e in (900, -900):
+            assert f(PYR, g, np.ldexp(tau, e)) == ref, name
+    ras = nearest_reference_aligned_singularity(PYR, g, tau)
+    big = nearest_reference_aligned_singularity(PYR, g, np.ldexp(tau, 900))
+    assert np.array_equal(ras.gamma, big.gamma) and np.isfinite(big.gamma).all()
+    huge = Cluster.pyramid(h=1e100)
+    np.testing.assert_allclose(delta_sr(huge, g), 1e300 * delta_sr(PYR, g), rtol=1e-14)
+    np.testing.assert_allclose(delta_sda(huge, g), 1e200 * delta_sda(PYR, g), rtol=1e-14)
+    np.testing.assert_allclose(
+        orthogonality_index(huge, g, tau, normalized=False),
+        1e200 * orthogonality_index(PYR, g, tau, normalized=False),
+        rtol=1e-14,
+    )
+    assert orthogonality_index(huge, g, tau) == pytest.approx(orthogonality_index(PYR, g, tau), rel=1e-14)
+    with pytest.raises(InvalidParameter, match="delta_sr overflows double precision"):
+        delta_sr(Cluster.pyramid(h=1e300), g)

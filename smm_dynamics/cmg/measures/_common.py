@@ -44,10 +44,24 @@ def _output_vector(cluster: Cluster, v: np.ndarray) -> np.ndarray:
     return v if cluster.m == 3 else v @ cluster.output_basis
 
 
+def _pow2(tau: np.ndarray) -> np.ndarray:
+    """Per vector (last axis) of ``tau``: the exponent ``e`` with ``max |tau| / 2^e`` in ``[0.5, 1)`` (0 for zero).
+
+    Dividing by ``2^e`` is exact and keeps ``tau . tau`` from over- or underflowing (entries
+    beyond 1e+-154); the measures built on ``tau_hat`` or on ratios of squares do not change.
+    """
+    mx = np.abs(tau).max(axis=-1)
+    return np.frexp(np.where(mx > 0, mx, 1.0))[1]
+
+
 def _unit(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    norm = np.linalg.norm(tau, axis=-1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        unit = tau / norm[..., None]
+    """``(tau / |tau|, |tau|)`` per vector, on ``tau`` scaled by :func:`_pow2` (exact; inf beyond 1.8e308)."""
+    e = _pow2(tau)
+    ts = np.ldexp(tau, -e[..., None])
+    ns = np.sqrt(np.einsum("...k,...k->...", ts, ts))
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        unit = ts / ns[..., None]
+        norm = np.ldexp(ns, e)
     return unit, norm
 
 

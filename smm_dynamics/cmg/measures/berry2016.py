@@ -12,7 +12,8 @@ from typing import Any
 import numpy as np
 
 from smm_dynamics.cmg.cluster import Cluster
-from smm_dynamics.cmg.measures._common import _gamma, _k_o, _output_jacobian, _output_vector, _tau
+from smm_dynamics.cmg.measures._common import _gamma, _k_o, _output_jacobian, _output_vector, _pow2, _tau
+from smm_dynamics.exceptions import InvalidParameter
 
 __all__ = ["delta_sat", "delta_sda", "delta_sr", "delta_uns", "orthogonality_index"]
 
@@ -29,10 +30,23 @@ def delta_sr(cluster: Cluster, gamma: np.ndarray, tau_ref: np.ndarray | None = N
         Scalar or ``(N,)``.
     """
     g = _gamma(cluster, gamma)
-    A = _output_jacobian(cluster, g, normalized=False)
-    det = np.linalg.det(A @ np.swapaxes(A, -1, -2))
-    out = np.sqrt(np.maximum(det, 0.0))
+    F = _output_jacobian(cluster, g, normalized=True)  # A / mu: A A^T would overflow for mu beyond ~1e100
+    det = np.linalg.det(F @ np.swapaxes(F, -1, -2))
+    out = _rescale(np.sqrt(np.maximum(det, 0.0)), cluster.h_nominal, cluster.m, "delta_sr")
     return float(out) if g.ndim == 1 else out
+
+
+def _rescale(x: Any, mu: float, power: int, what: str) -> Any:
+    """``x mu^power``, a measure computed on ``F = A / mu`` brought back to units of ``A``.
+
+    Raises:
+        InvalidParameter: The product is beyond the double range (``mu`` of the cluster huge).
+    """
+    with np.errstate(over="ignore", under="ignore"):
+        out = x * np.float64(mu) ** power
+    if not np.isfinite(out).all():
+        raise InvalidParameter("cluster", f"h_nominal {mu:.3g} N m s", f"{what} overflows double precision")
+    return out
 
 
 def delta_sda(cluster: Cluster, gamma: np.ndarray, tau_ref: np.ndarray | None = None) -> np.ndarray | float:
@@ -47,9 +61,9 @@ def delta_sda(cluster: Cluster, gamma: np.ndarray, tau_ref: np.ndarray | None = 
         Scalar or ``(N,)``.
     """
     g = _gamma(cluster, gamma)
-    A = _output_jacobian(cluster, g, normalized=False)
-    s = np.linalg.svd(A, compute_uv=False)[..., -1]
-    out = s**2
+    F = _output_jacobian(cluster, g, normalized=True)
+    s = np.linalg.svd(F, compute_uv=False)[..., -1]
+    out = _rescale(s**2, cluster.h_nominal, 2, "delta_sda")
     return float(out) if g.ndim == 1 else out
 
 
@@ -89,19 +103,23 @@ def orthogonality_index(
 
 def _orthogonality(cluster: Cluster, g: np.ndarray, tau: np.ndarray, k_o: float, normalized: bool) -> Any:
     """Eq. 6 on validated inputs; float for one configuration, ``(N,)`` for a batch."""
-    A = _output_jacobian(cluster, g, normalized=False)
-    tau_m = _output_vector(cluster, tau)
-    scale = cluster.n * cluster.h_nominal**2 if normalized else 1.0
+    A = _output_jacobian(cluster, g, normalized=True)  # A / mu; mu^2 restored below unless normalised
+    e = _pow2(tau)  # num and den are quadratic in tau: scale it by 2^-e (exact), k_o by 2^-2e
+    tau_m = _output_vector(cluster, np.ldexp(tau, -e[..., None]))
+    with np.errstate(over="ignore", under="ignore"):
+        k_o = np.ldexp(k_o, -2 * e)
     if g.ndim == 1:
         At = tau_m @ A
-        num = float(At @ At) / scale
-        den = float(tau_m @ tau_m) + k_o
-        return num / den if den > 0 else 1.0
-    At = np.matmul(np.broadcast_to(tau_m, (g.shape[0], tau_m.shape[-1]))[:, None, :], A)[:, 0, :]
-    num = np.sum(At * At, axis=-1) / scale
-    den = np.broadcast_to(np.sum(tau_m * tau_m, axis=-1) + k_o, num.shape)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(den > 0, num / np.where(den > 0, den, 1.0), 1.0)
+        num = float(At @ At) / cluster.n
+        den = float(tau_m @ tau_m) + float(k_o)
+        out = num / den if den > 0 else 1.0
+    else:
+        At = np.matmul(np.broadcast_to(tau_m, (g.shape[0], tau_m.shape[-1]))[:, None, :], A)[:, 0, :]
+        num = np.sum(At * At, axis=-1) / cluster.n
+        den = np.broadcast_to(np.sum(tau_m * tau_m, axis=-1) + k_o, num.shape)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out = np.where(den > 0, num / np.where(den > 0, den, 1.0), 1.0)
+    return out if normalized else _rescale(out * cluster.n, cluster.h_nominal, 2, "orthogonality_index")
 
 
 def _saturation_flag(cluster: Cluster, g: np.ndarray, tau: np.ndarray) -> Any:

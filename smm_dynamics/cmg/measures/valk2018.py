@@ -14,7 +14,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from smm_dynamics.cmg.cluster import Cluster
-from smm_dynamics.cmg.measures._common import _gamma, _output_jacobian, _output_vector, _sdecomp, _tau, _unit
+from smm_dynamics.cmg.measures._common import _gamma, _output_jacobian, _output_vector, _pow2, _sdecomp, _tau, _unit
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 
 __all__ = [
@@ -107,6 +107,7 @@ def tracking_index(
     U, S = _sdecomp(F)
     w = tracking_weights(S, sigma_acp, eta)
     if g.ndim == 1 and tau.ndim == 1:
+        tau = np.ldexp(tau, -_pow2(tau))  # exact scaling: tau @ tau must not overflow
         tn = math.sqrt(float(tau @ tau))
         if tn == 0.0:
             return math.nan
@@ -219,10 +220,9 @@ def nearest_reference_aligned_singularity(
     if g.ndim != 1:
         raise ShapeError("gamma", f"({cluster.n},)", g.shape)
     tau = _tau(tau_ref, g)
-    norm = float(np.linalg.norm(tau))
+    that, norm = _unit(tau)
     if norm == 0.0:
         raise InvalidParameter("tau_ref", tau, "the reference-aligned singularity needs a non-zero reference")
-    that = tau / norm
     G = cluster.gimbal_axes
     hproj = that @ cluster.spin_axes(g)
     cross = np.cross(G.T, that).T
