@@ -554,3 +554,13 @@ def test_api_names_are_exported_and_laws_share_the_interface():
             # far from singularities these reproduce tau_ref (o-DSR up to its small damping and dither)
             tol = 0.05 if name == "GeneralizedSingularityRobust" else 1e-6
             np.testing.assert_allclose(produced, tau, atol=tol * np.linalg.norm(tau))
+
+
+def test_dsea_refuses_an_overflowing_reference():
+    """|tau_ref| 1e155 .. 1e300 overflows DSEA's escape term (was a raw OverflowError or NaN rates): a named error;
+    a 1e-300 component gives finite rates."""
+    law, c, g = DSEA(), Cluster.pyramid(), np.array([0.1, 0.2, 0.3, 0.4])
+    for v in (1e300, -1e300, 3e200, 1e155):
+        with pytest.raises(InvalidParameter, match=r"invalid tau_ref=.*DSEA rates beyond the double range"):
+            law.command(c, g, np.array([v, -0.2, 0.5]), 0.0)
+    assert np.isfinite(law.command(c, g, np.array([1e-300, -0.2, 0.5]), 0.0)).all()

@@ -272,8 +272,14 @@ class DSEA(SteppedLaw):
         g, tau, _ = validate_command_inputs(cluster, gamma, tau_ref, t, state)
         F, tau_m, mu = normalized_problem(cluster, g, tau)
         Minv, V, w, alpha = sda_core(F, None, self.params.sigma_min, self.params.eta)  # Eqs. 39-40
-        gs, theta = self._secondary_rates(cluster, g, tau_m, V, w, mu)
-        out = F.T @ (Minv @ tau_m) / mu
-        if gs.any():
-            out += gs - F.T @ (Minv @ (F @ gs))  # Eq. 38
+        try:
+            gs, theta = self._secondary_rates(cluster, g, tau_m, V, w, mu)
+        except OverflowError:  # Python-float arithmetic of the escape term past 1e308
+            gs = np.full(cluster.n, np.inf)
+        with np.errstate(over="ignore", invalid="ignore"):
+            out = F.T @ (Minv @ tau_m) / mu
+            if gs.any():
+                out += gs - F.T @ (Minv @ (F @ gs))  # Eq. 38
+        if not np.isfinite(out).all():
+            raise InvalidParameter("tau_ref", tau.tolist(), "gives DSEA rates beyond the double range (overflow)")
         return Steering(out, None, diagnostics(secondary_rates=gs, theta=theta, alpha=alpha))
