@@ -85,25 +85,23 @@ def measures(J: Any, normaliser: Any = None) -> dict[str, Any]:
         raise ShapeError("J", "(m, n) or (N, m, n) with m, n >= 1", A.shape)
     if not np.isfinite(A).all():
         raise InvalidParameter("J", "non-finite entries", "must be finite")
-    # Exact scaling by a power of two near the largest entry of each matrix, so that neither J J^T
-    # (entries beyond 1e+-154) nor the SVD over- or underflows: sigma scales linearly, the
-    # manipulability by the product, the condition number not at all.
+    # Entries beyond 1e+-154 would over- or underflow J J^T and the product, and beyond ~1e+-73
+    # LAPACK rescales J J^T inexactly (dsyevd's rmin/rmax): outside 1e+-60 each matrix is scaled
+    # exactly by a power of two near its largest entry (sigma scales linearly, the manipulability
+    # by the product, the condition number not at all), so measures(2^k J) is 2^k measures(J).
     mx = np.abs(A).max(axis=(-2, -1))
-    exponent = np.frexp(np.where(mx > 0, mx, 1.0))[1]
-    B = np.ldexp(A, -exponent[..., None, None])
-    s_unit = np.linalg.svd(B, compute_uv=False)
-    smin_unit = sigma_min(B if B.ndim == 3 else B[None]).reshape(A.shape[:-2])  # the one measure (module measure)
-    s = np.ldexp(s_unit, exponent[..., None])
-    smin = np.ldexp(smin_unit, exponent)
-    mant, expo = np.frexp(s_unit)  # product of mantissas and sum of exponents: no intermediate under/overflow
-    with np.errstate(over="ignore", under="ignore"):
-        prod = np.ldexp(np.prod(mant, axis=-1), expo.sum(axis=-1) + exponent * s.shape[-1])
+    if ((mx > 1e-60) & (mx < 1e60)).all():
+        s = np.linalg.svd(A, compute_uv=False)
+        smin = sigma_min(A if A.ndim == 3 else A[None]).reshape(A.shape[:-2])  # the one measure (module measure)
+        prod = np.prod(s, axis=-1)
+    else:
+        s, smin, prod = _scaled_measures(A, mx)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cond = np.where(smin > 0, s[..., 0] / np.where(smin > 0, smin, 1.0), np.inf)
     if not np.isfinite(prod).all():
         raise InvalidParameter(
             "J", f"largest entry {np.max(mx):.3g}", "the product of its singular values overflows double precision"
         )
-    with np.errstate(divide="ignore", invalid="ignore"):
-        cond = np.where(smin_unit > 0, s_unit[..., 0] / np.where(smin_unit > 0, smin_unit, 1.0), np.inf)
     out: dict[str, Any] = {
         "sigma_min": _scalar(smin),
         "manipulability": _scalar(prod),
@@ -116,6 +114,25 @@ def measures(J: Any, normaliser: Any = None) -> dict[str, Any]:
             raise InvalidParameter("normaliser", nrm.tolist(), "must be finite and > 0")
         out["normalised_product"] = _scalar(prod / nrm)
     return out
+
+
+def _scaled_measures(A: np.ndarray, mx: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Singular values, ``sigma_min`` and their product of ``A`` (m, n) or (N, m, n), via ``A / 2^e`` (exact).
+
+    ``mx``: largest absolute entry per matrix. The product is taken as the product of the mantissas
+    times 2 to the sum of the exponents: no intermediate over- or underflow (inf when the product
+    itself exceeds the double range).
+    """
+    exponent = np.frexp(np.where(mx > 0, mx, 1.0))[1]
+    B = np.ldexp(A, -exponent[..., None, None])
+    s_unit = np.linalg.svd(B, compute_uv=False)
+    smin_unit = sigma_min(B if B.ndim == 3 else B[None]).reshape(A.shape[:-2])
+    mant, expo = np.frexp(s_unit)
+    with np.errstate(over="ignore", under="ignore"):
+        s = np.ldexp(s_unit, exponent[..., None])
+        smin = np.ldexp(smin_unit, exponent)
+        prod = np.ldexp(np.prod(mant, axis=-1), expo.sum(axis=-1) + exponent * s.shape[-1])
+    return s, smin, prod
 
 
 def _scalar(x: np.ndarray) -> Any:

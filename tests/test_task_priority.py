@@ -217,6 +217,7 @@ def test_task_priority_refuses_an_overflowing_prismatic_joint():
     assert all(np.isfinite(np.asarray(x)).all() for x in task_priority(robot, q, normaliser=1.0))
 
 
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # the overflows that the named errors report
 def test_sr_inverse_and_rates_at_extreme_scales():
     """Huge singular values invert to 1 / sigma (sigma^2 would overflow); NaN or overflowing rates are named."""
     J = np.eye(3, 6) * 1e300

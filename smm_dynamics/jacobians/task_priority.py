@@ -28,6 +28,7 @@ axes [rad/s] (3 spatial, 1 planar) and the arm joint rates.
 
 from __future__ import annotations
 
+import math
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -139,6 +140,8 @@ def _check_finite(Q: np.ndarray, *mats: np.ndarray) -> None:
     away loses no digits and does not overflow. What is left non-finite comes from other coordinates
     (a prismatic joint extended beyond the double range) and is refused here, before the SVDs.
     """
+    if math.isfinite(sum(M.sum() for M in mats)):  # cheap test first (a finite sum can only be finite entries)
+        return
     bad = ~np.logical_and.reduce([np.isfinite(M).all(axis=(1, 2)) for M in mats])
     if bad.any():
         i = int(np.argmax(bad))
@@ -285,10 +288,9 @@ def sr_inverse(J: Any, damping: float = 0.01) -> np.ndarray:
     if not np.isfinite(A).all():
         raise InvalidParameter("J", "non-finite entries", "must be finite")
     U, sv, Vt = np.linalg.svd(A, full_matrices=False)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # 1 / (sigma + k / sigma): sigma^2 may overflow
-        inv = np.where(sv > 0, 1.0 / (sv + damping / np.where(sv > 0, sv, 1.0)), 0.0)
-        out = np.swapaxes(Vt, -1, -2) @ (inv[..., :, None] * np.swapaxes(U, -1, -2))
-    if not np.isfinite(out).all():
+    inv = np.where(sv > 0, 1.0 / (sv + damping / np.where(sv > 0, sv, 1.0)), 0.0)  # sigma^2 may overflow: not formed
+    out = np.swapaxes(Vt, -1, -2) @ (inv[..., :, None] * np.swapaxes(U, -1, -2))
+    if not math.isfinite(out.sum()) and not np.isfinite(out).all():
         raise InvalidParameter("J", f"smallest singular value {sv.min():.3g}", "its inverse overflows double precision")
     return out
 
@@ -318,10 +320,11 @@ def task_priority_rates(
             bad ``damping``, or rates that overflow (huge ``r_dot`` or a nearly singular matrix
             of tiny scale).
     """
-    J1, J2, J2h = (as_float(a, f"tp.{n}") for a, n in ((tp.J1, "J1"), (tp.J2, "J2"), (tp.J2_hat, "J2_hat")))
-    for name, M in (("tp.J1", J1), ("tp.J2", J2), ("tp.J2_hat", J2h)):
-        if M.ndim not in (2, 3) or not np.isfinite(M).all():
-            raise InvalidParameter(name, f"shape {M.shape}", "must be a finite (m, n) matrix or (N, m, n) stack")
+    J1, J2, J2h = as_float(tp.J1, "tp.J1"), as_float(tp.J2, "tp.J2"), as_float(tp.J2_hat, "tp.J2_hat")
+    if not (J1.ndim == J2.ndim == J2h.ndim and 2 <= J1.ndim <= 3 and math.isfinite(J1.sum() + J2.sum() + J2h.sum())):
+        for name, M in (("tp.J1", J1), ("tp.J2", J2), ("tp.J2_hat", J2h)):  # the exact test, naming the matrix
+            if M.ndim not in (2, 3) or M.ndim != J1.ndim or not np.isfinite(M).all():
+                raise InvalidParameter(name, f"shape {M.shape}", "must be a finite (m, n) matrix or (N, m, n) stack")
     r = as_float(r_dot, "r_dot")
     if r.shape[-1:] != J1.shape[-2:-1] or r.ndim != J1.ndim - 1:
         raise ShapeError("r_dot", f"{J1.shape[:-1]}", r.shape)
@@ -330,15 +333,14 @@ def task_priority_rates(
     kk = np.asarray(tp.k if k is None else k, dtype=float)
     if not np.isfinite(kk).all() or (kk < 0).any() or (kk > 1).any():
         raise InvalidParameter("k", kk.tolist(), "must lie in [0, 1]")
-    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # tested below
-        qd1 = (_pinv(J1) @ r[..., None])[..., 0]
-        if damping is None:
-            J2h_inv = _pinv(J2h, np.linalg.svd(J2, compute_uv=False)[..., 0])
-        else:
-            J2h_inv = sr_inverse(J2h, damping)
-        qd2 = -(J2h_inv @ (J2 @ qd1[..., None]))[..., 0]
-        qd = qd1 + kk[..., None] * qd2 if kk.ndim else qd1 + float(kk) * qd2
-    if not (np.isfinite(qd1).all() and np.isfinite(qd2).all() and np.isfinite(qd).all()):
+    qd1 = (_pinv(J1) @ r[..., None])[..., 0]
+    if damping is None:
+        J2h_inv = _pinv(J2h, np.linalg.svd(J2, compute_uv=False)[..., 0])
+    else:
+        J2h_inv = sr_inverse(J2h, damping)
+    qd2 = -(J2h_inv @ (J2 @ qd1[..., None]))[..., 0]
+    qd = qd1 + kk[..., None] * qd2 if kk.ndim else qd1 + float(kk) * qd2
+    if not math.isfinite(qd1.sum() + qd2.sum() + qd.sum()) and not all(np.isfinite(x).all() for x in (qd1, qd2, qd)):
         raise InvalidParameter(
             "r_dot",
             r.tolist(),

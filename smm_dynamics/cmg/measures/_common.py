@@ -44,24 +44,30 @@ def _output_vector(cluster: Cluster, v: np.ndarray) -> np.ndarray:
     return v if cluster.m == 3 else v @ cluster.output_basis
 
 
-def _pow2(tau: np.ndarray) -> np.ndarray:
-    """Per vector (last axis) of ``tau``: the exponent ``e`` with ``max |tau| / 2^e`` in ``[0.5, 1)`` (0 for zero).
+def _scaled(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    """``(tau / 2^e, e)``, ``e`` per vector (last axis) with ``max |tau| / 2^e`` in ``[0.5, 1)``.
 
     Dividing by ``2^e`` is exact and keeps ``tau . tau`` from over- or underflowing (entries
     beyond 1e+-154); the measures built on ``tau_hat`` or on ratios of squares do not change.
+    ``(tau, None)`` (no scaling) when every vector's largest entry is within 1e+-150.
     """
     mx = np.abs(tau).max(axis=-1)
-    return np.frexp(np.where(mx > 0, mx, 1.0))[1]
+    if tau.ndim == 1:
+        if 1e-150 < mx < 1e150:
+            return tau, None
+    elif ((mx > 1e-150) & (mx < 1e150)).all():
+        return tau, None
+    e = np.frexp(np.where(mx > 0, mx, 1.0))[1]
+    return np.ldexp(tau, -e[..., None]), e
 
 
 def _unit(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(tau / |tau|, |tau|)`` per vector, on ``tau`` scaled by :func:`_pow2` (exact; inf beyond 1.8e308)."""
-    e = _pow2(tau)
-    ts = np.ldexp(tau, -e[..., None])
+    """``(tau / |tau|, |tau|)`` per vector, on ``tau`` scaled by :func:`_scaled` (exact; inf beyond 1.8e308)."""
+    ts, e = _scaled(tau)
     ns = np.sqrt(np.einsum("...k,...k->...", ts, ts))
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         unit = ts / ns[..., None]
-        norm = np.ldexp(ns, e)
+        norm = ns if e is None else np.ldexp(ns, e)
     return unit, norm
 
 

@@ -7,12 +7,13 @@ cluster. Signatures and batch rules: see :mod:`smm_dynamics.cmg.measures`.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 
 from smm_dynamics.cmg.cluster import Cluster
-from smm_dynamics.cmg.measures._common import _gamma, _k_o, _output_jacobian, _output_vector, _pow2, _tau
+from smm_dynamics.cmg.measures._common import _gamma, _k_o, _output_jacobian, _output_vector, _scaled, _tau
 from smm_dynamics.exceptions import InvalidParameter
 
 __all__ = ["delta_sat", "delta_sda", "delta_sr", "delta_uns", "orthogonality_index"]
@@ -42,9 +43,12 @@ def _rescale(x: Any, mu: float, power: int, what: str) -> Any:
     Raises:
         InvalidParameter: The product is beyond the double range (``mu`` of the cluster huge).
     """
-    with np.errstate(over="ignore", under="ignore"):
-        out = x * np.float64(mu) ** power
-    if not np.isfinite(out).all():
+    try:
+        f = mu**power  # a Python float: OverflowError past 1e308
+    except OverflowError:
+        f = math.inf
+    out = x * f if f < math.inf else np.where(x == 0, 0.0, math.inf)
+    if not (math.isfinite(out) if np.ndim(out) == 0 else np.isfinite(out).all()):
         raise InvalidParameter("cluster", f"h_nominal {mu:.3g} N m s", f"{what} overflows double precision")
     return out
 
@@ -104,10 +108,11 @@ def orthogonality_index(
 def _orthogonality(cluster: Cluster, g: np.ndarray, tau: np.ndarray, k_o: float, normalized: bool) -> Any:
     """Eq. 6 on validated inputs; float for one configuration, ``(N,)`` for a batch."""
     A = _output_jacobian(cluster, g, normalized=True)  # A / mu; mu^2 restored below unless normalised
-    e = _pow2(tau)  # num and den are quadratic in tau: scale it by 2^-e (exact), k_o by 2^-2e
-    tau_m = _output_vector(cluster, np.ldexp(tau, -e[..., None]))
-    with np.errstate(over="ignore", under="ignore"):
-        k_o = np.ldexp(k_o, -2 * e)
+    tau, e = _scaled(tau)  # num and den are quadratic in tau: scaled by 2^-e (exact), k_o by 2^-2e
+    tau_m = _output_vector(cluster, tau)
+    if e is not None:
+        with np.errstate(over="ignore", under="ignore"):
+            k_o = np.ldexp(k_o, -2 * e)
     if g.ndim == 1:
         At = tau_m @ A
         num = float(At @ At) / cluster.n

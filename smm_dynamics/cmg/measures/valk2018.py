@@ -14,7 +14,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from smm_dynamics.cmg.cluster import Cluster
-from smm_dynamics.cmg.measures._common import _gamma, _output_jacobian, _output_vector, _pow2, _sdecomp, _tau, _unit
+from smm_dynamics.cmg.measures._common import _gamma, _output_jacobian, _output_vector, _scaled, _sdecomp, _tau, _unit
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 
 __all__ = [
@@ -107,7 +107,7 @@ def tracking_index(
     U, S = _sdecomp(F)
     w = tracking_weights(S, sigma_acp, eta)
     if g.ndim == 1 and tau.ndim == 1:
-        tau = np.ldexp(tau, -_pow2(tau))  # exact scaling: tau @ tau must not overflow
+        tau = _scaled(tau)[0]  # exact scaling by a power of two: tau @ tau must not overflow
         tn = math.sqrt(float(tau @ tau))
         if tn == 0.0:
             return math.nan
