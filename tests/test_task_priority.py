@@ -179,19 +179,19 @@ def test_task_priority_sr_damping_bounds_rates_near_singularity(robots):
 
 @pytest.mark.parametrize("name", ["titus_rr", "ur5_on_satellite"])
 def test_task_priority_ignores_the_base_position(robots, name):
-    """A base 1e300 m away (once a raw LinAlgError) gives the matrices of the base at the origin, bit for bit."""
+    """A base beyond FAR, up to 1e300 m away (once a raw LinAlgError), gives the matrices at the origin bit for bit."""
     robot = robots[name]
     q0 = random_q(robot, np.random.default_rng(3))
     npos = robot.n_base_v - (1 if robot.planar else 3)
     q0[:npos] = 0.0
     ref = task_priority(robot, q0, normaliser=1.0)
-    for x in (1e300, -1e300, 3e200, 1e155, 1e-300, 1.7):
+    for x in (1e300, -1e300, 3e200, 1e155, -1e4, 1e-300):
         q = q0.copy()
         q[:npos] = x
         tp = task_priority(robot, q, normaliser=1.0)
         for a, b in zip(tp, ref, strict=True):
             assert np.array_equal(a, b)
-    # the plain computation at an ordinary base position agrees: the translation is exact
+    # the plain computation at an ordinary base position (not moved) agrees: the translation is exact
     q = q0.copy()
     q[:npos] = 1.7
     np.testing.assert_allclose(

@@ -22,8 +22,11 @@ axes [rad/s] (3 spatial, 1 planar) and the arm joint rates.
   follows (Eq. 239) uses ``J2 J1^#``, which is the reading taken:
   ``q_dot = q_dot_1 + k q_dot_2``.
 * Eq. 249: ``k = sigma_min(J2_hat(theta)) / max_theta sigma_min(J2_hat(theta))``.
-* The matrices do not depend on the base position (translation of the whole system), so they are
-  evaluated with the base at the origin: huge base positions lose no digits and cannot overflow.
+* The matrices do not depend on the base position (translation of the whole system). A base
+  farther than :data:`FAR` (1 km) from the origin is moved to it before evaluation (exact), so that
+  huge base positions (1e300 m) lose no digits and cannot overflow; nearer bases are evaluated where
+  they are (their rounding, ``|p| eps <= 2.2e-13`` m, stays below the 1e-12 at which Jacobians are
+  compared), which keeps every ordinary result bit for bit as before.
 """
 
 from __future__ import annotations
@@ -44,6 +47,7 @@ from smm_dynamics.jacobians._frames import Frames, frame_ids, task_layout
 from smm_dynamics.model.space_manipulator import SpaceManipulator, as_robot
 
 __all__ = [
+    "FAR",
     "RCOND",
     "TaskPriority",
     "TaskPriorityRates",
@@ -95,6 +99,11 @@ class TaskPriorityRates(NamedTuple):
 RCOND = 1e-10
 
 
+#: Base distance [m] (largest coordinate) beyond which :func:`task_priority` evaluates its matrices
+#: with the base moved to the origin (exact: they do not depend on the base position).
+FAR = 1e3
+
+
 def _pinv(A: np.ndarray, scale: np.ndarray | None = None) -> np.ndarray:
     """Pseudoinverse of a matrix or stack, cutoff :data:`RCOND` times ``scale`` (default sigma_max(A))."""
     U, sv, Vt = np.linalg.svd(A, full_matrices=False)
@@ -119,8 +128,10 @@ def _matrices(
     rows, E = task_layout(robot, task, len(fids))
     k = 1 if robot.planar else 3
     nl = robot.n_base_v - k
-    Q0 = Q.copy()
-    Q0[:, :nl] = 0.0  # base at the origin: exact, see _check_finite
+    Q0 = Q
+    if np.abs(Q[:, :nl]).max(initial=0.0) > FAR:
+        Q0 = Q.copy()
+        Q0[:, :nl] = 0.0  # base at the origin: exact, see _check_finite
     A, J6 = collect_centroidal(robot, Q0, data=data, fids=fids)
     J1 = attitude_controlled_from(robot, A, J6[:, rows], E, Q0, False)
     J2 = A[:, nl:, nl:]
@@ -136,9 +147,10 @@ def _check_finite(Q: np.ndarray, *mats: np.ndarray) -> None:
 
     ``J1``, ``J2`` and ``J2_hat`` do not depend on the base position (a rigid translation of the
     whole system changes neither the end-effector velocity in world axes nor the angular momentum
-    about the CoM), so :func:`_matrices` evaluates them with the base at the origin: a base 1e300 m
-    away loses no digits and does not overflow. What is left non-finite comes from other coordinates
-    (a prismatic joint extended beyond the double range) and is refused here, before the SVDs.
+    about the CoM), so :func:`_matrices` evaluates them with the base at the origin when it is
+    farther than :data:`FAR`: a base 1e300 m away loses no digits and does not overflow. What is
+    left non-finite comes from other coordinates (a prismatic joint extended beyond the double
+    range) and is refused here, before the SVDs.
     """
     if math.isfinite(sum(M.sum() for M in mats)):  # cheap test first (a finite sum can only be finite entries)
         return
@@ -176,8 +188,9 @@ def task_priority(
 
     Returns:
         :class:`TaskPriority`; ``k = min(1, sigma_min(J2_hat) / normaliser)``. The matrices are
-        evaluated with the base at the origin (they do not depend on the base position), so any
-        finite base position, 1e300 m included, gives the same matrices.
+        evaluated with the base at the origin when it is farther than :data:`FAR` (they do not
+        depend on the base position), so any finite base position, 1e300 m included, gives the
+        matrices of the base at the origin up to rounding.
 
     Raises:
         ShapeError, InvalidParameter: Bad ``q`` (wrong shape, non-finite, attitude not unit); a
