@@ -135,10 +135,12 @@ def _matrices(
     A, J6 = collect_centroidal(robot, Q0, data=data, fids=fids)
     J1 = attitude_controlled_from(robot, A, J6[:, rows], E, Q0, False)
     J2 = A[:, nl:, nl:]
-    _check_finite(Q, J1, J2)
+    if not math.isfinite(J1.sum() + J2.sum()):  # cheap test first (a finite sum means finite entries)
+        _check_finite(Q, J1, J2)
     P = np.eye(J1.shape[-1]) - _pinv(J1) @ J1
     J2_hat = J2 @ P
-    _check_finite(Q, J2_hat)
+    if not math.isfinite(J2_hat.sum()):
+        _check_finite(Q, J2_hat)
     return J1, J2, J2_hat
 
 
@@ -152,8 +154,6 @@ def _check_finite(Q: np.ndarray, *mats: np.ndarray) -> None:
     left non-finite comes from other coordinates (a prismatic joint extended beyond the double
     range) and is refused here, before the SVDs.
     """
-    if math.isfinite(sum(M.sum() for M in mats)):  # cheap test first (a finite sum can only be finite entries)
-        return
     bad = ~np.logical_and.reduce([np.isfinite(M).all(axis=(1, 2)) for M in mats])
     if bad.any():
         i = int(np.argmax(bad))
