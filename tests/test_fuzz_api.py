@@ -209,6 +209,7 @@ def _base_arg(robot, name, width):
 
 @pytest.mark.parametrize("call", range(len(_calls(ROBOTS["titus_rr"]))), ids=[c[0] for c in _calls(ROBOTS["titus_rr"])])
 @pytest.mark.parametrize("robot_name", sorted(ROBOTS))
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")  # the fast result tests overflow first
 def test_extreme_finite_values_at_every_position(robot_name, call):
     """Every extreme value of EXTREMES at every entry of every array argument: finite result or named error."""
     robot = ROBOTS[robot_name]
