@@ -6,12 +6,15 @@ import math
 import os
 import struct
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from smm_dynamics._work import buffer
 from smm_dynamics.exceptions import BatchTooLarge, InvalidParameter, ShapeError
+
+if TYPE_CHECKING:
+    from smm_dynamics.model.space_manipulator import SpaceManipulator
 
 __all__ = [
     "DEFAULT_MEMORY_BUDGET",
@@ -53,7 +56,7 @@ _BASE7 = struct.Struct("7d").unpack_from
 _BASE4 = struct.Struct("4d").unpack_from
 
 
-def check_q(robot: Any, q: Any, name: str = "q") -> np.ndarray:
+def check_q(robot: SpaceManipulator, q: Any, name: str = "q") -> np.ndarray:
     """Return ``q`` as a float array (nq,) after checking shape, finiteness and the unit attitude.
 
     The attitude part (quaternion ``q[3:7]``, or ``cos/sin`` pair ``q[2:4]`` of a
@@ -83,7 +86,7 @@ def check_q(robot: Any, q: Any, name: str = "q") -> np.ndarray:
     return q
 
 
-def check_q_base(robot: Any, q: Any, name: str = "q") -> np.ndarray:
+def check_q_base(robot: SpaceManipulator, q: Any, name: str = "q") -> np.ndarray:
     """:func:`check_q` for callers whose result reads every arm coordinate: those are left to the result test.
 
     Checks the shape, the finiteness of the base position and the unit attitude (which
@@ -118,7 +121,7 @@ def check_q_base(robot: Any, q: Any, name: str = "q") -> np.ndarray:
     return q
 
 
-def _q_error(robot: Any, vals: list[float], n2: float, name: str) -> None:
+def _q_error(robot: SpaceManipulator, vals: list[float], n2: float, name: str) -> None:
     """Raise the exact error for a ``q`` that failed the fast test (returns if it was a false alarm)."""
     if not all(map(math.isfinite, vals)):
         raise InvalidParameter(name, vals, "must be finite")
@@ -213,7 +216,7 @@ def blame_inputs(**inputs: np.ndarray | None) -> None:
             raise InvalidParameter(name, x.tolist(), "must be finite")
 
 
-def is_batch(robot: Any, q: Any) -> bool:
+def is_batch(robot: SpaceManipulator, q: Any) -> bool:
     """True if ``q`` is a stack of configurations (N, nq); InvalidParameter if it is not an array at all."""
     if type(q) is np.ndarray:
         return q.ndim == 2
@@ -287,7 +290,7 @@ def check_batch_size(name: str, n: int, bytes_per_item: int) -> None:
 
 
 def check_stack(
-    robot: Any, q: Any, name: str = "q", *, budget: tuple[str, int] | None = None
+    robot: SpaceManipulator, q: Any, name: str = "q", *, budget: tuple[str, int] | None = None
 ) -> tuple[np.ndarray, bool]:
     """Validate one configuration (nq,) or a stack (N, nq), vectorised.
 
@@ -365,7 +368,7 @@ def finite_rows(out: np.ndarray, **inputs: np.ndarray | None) -> np.ndarray:
 
 
 def stack(
-    robot: Any,
+    robot: SpaceManipulator,
     fn: Callable[..., Any],
     q: Any,
     others: Sequence[tuple[Any, int, str]] = (),

@@ -135,7 +135,7 @@ def lemniscate(t: np.ndarray, p: dict[str, Any]) -> tuple[np.ndarray, np.ndarray
 
 
 def inverse_kinematics(
-    robot: Any,
+    robot: SpaceManipulator,
     q: np.ndarray,
     position: np.ndarray,
     rotation: np.ndarray | None,
@@ -226,7 +226,9 @@ def online_reference(
     return qd[7:], thd, thdd
 
 
-def _reference(robot: Any, q0: np.ndarray, p: dict[str, Any]) -> tuple[CubicSpline | None, np.ndarray, np.ndarray]:
+def _reference(
+    robot: SpaceManipulator, q0: np.ndarray, p: dict[str, Any]
+) -> tuple[CubicSpline | None, np.ndarray, np.ndarray]:
     """Cubic spline of the offline ``theta_d(t)`` (nominal base), the start configuration, the EE orientation.
 
     With ``p["ik"] == "online"`` the spline is not needed (``None``): only the first curve point is solved.

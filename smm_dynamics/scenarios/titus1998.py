@@ -72,7 +72,7 @@ A run stops early when a joint rate exceeds ``rate_limit`` (rad/s) or the CMG me
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -84,6 +84,9 @@ from smm_dynamics.result import Result
 from smm_dynamics.scenarios.titus1998_cmg import CMG_BASE, LARGE, rate_stop, run_cmg
 from smm_dynamics.scenarios.titus1998_rbtc import normaliser
 from smm_dynamics.sim import RunOptions, closed_loop, integral_norm, path_metric, settling_time, simulate_dynamics
+
+if TYPE_CHECKING:
+    from smm_dynamics.model.space_manipulator import SpaceManipulator
 
 __all__ = ["CMG_BASE", "RMRC_BASE", "run_cmg", "run_rmrc", "scenarios"]
 
@@ -173,7 +176,7 @@ def _reference(p: dict[str, Any], start: np.ndarray) -> tuple[Any, Any]:
     raise InvalidParameter("path", p["path"], "expected 'step', 'ramp' or 'arc'")
 
 
-def _c_avg(robot: Any, params: dict[str, Any], name: str) -> np.ndarray:
+def _c_avg(robot: SpaceManipulator, params: dict[str, Any], name: str) -> np.ndarray:
     """``C_avg`` of Eq. 197: the mean of ``C~(q, v)`` (:func:`reduced_terms`) over the Eq. 200 run [N m s]."""
     base = run_rmrc({**params, "c_avg": False}, name)
     ctl_n1, _ = rate_layout(robot, params["mode"])
@@ -291,7 +294,7 @@ def simulate_rmrc(params: dict[str, Any], name: str, ref: Any, dist: Any, final:
     return tr.to_result(name=name, kind="titus_rmrc", metrics=metrics, parameters=params)
 
 
-def _base_angle(robot: Any, q: np.ndarray) -> float | None:
+def _base_angle(robot: SpaceManipulator, q: np.ndarray) -> float | None:
     """Planar base angle ``phi`` [rad] of ``q`` (``None`` for a spatial model)."""
     return float(math.atan2(q[3], q[2])) if robot.planar else None
 

@@ -28,7 +28,7 @@ its ``V(t)`` or ``t_f``) changes with ``plan_dt``.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
@@ -38,6 +38,9 @@ from smm_dynamics.control.bidirectional import Planner, PlannerSettings, PlanRef
 from smm_dynamics.exceptions import InvalidParameter
 from smm_dynamics.model import load
 from smm_dynamics.result import Result
+
+if TYPE_CHECKING:
+    from smm_dynamics.model.space_manipulator import SpaceManipulator
 
 __all__ = ["BIDIRECTIONAL", "reach_at", "run_bidirectional", "start_com"]
 
@@ -56,7 +59,7 @@ BIDIRECTIONAL: dict[str, Any] = {
 }
 
 
-def reach_at(robot: Any, phi: float, com: np.ndarray, target: np.ndarray, n: int = 73) -> float:
+def reach_at(robot: SpaceManipulator, phi: float, com: np.ndarray, target: np.ndarray, n: int = 73) -> float:
     """Shortest distance from ``target`` to the end-effector over the joint torus at base angle ``phi``.
 
     The base position follows from the centre of mass ``com`` (world axes [m]). An ``n x n`` grid

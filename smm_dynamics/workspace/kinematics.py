@@ -147,17 +147,17 @@ def jacobian_for_mode(
     return J if mode == "attitude-controlled" else J[..., base_dim(robot) :]
 
 
-def task_dim(robot: Any) -> int:
+def task_dim(robot: SpaceManipulator) -> int:
     """Rows of the position Jacobian: 2 planar (x, y), 3 spatial."""
     return 2 if robot.planar else 3
 
 
-def base_dim(robot: Any) -> int:
+def base_dim(robot: SpaceManipulator) -> int:
     """Columns of base angular velocity in the attitude-controlled Jacobian: 1 planar, 3 spatial."""
     return 1 if robot.planar else 3
 
 
-def configurations(robot: Any, theta: np.ndarray) -> np.ndarray:
+def configurations(robot: SpaceManipulator, theta: np.ndarray) -> np.ndarray:
     """Pinocchio configurations with the base at the world origin, identity attitude.
 
     Args:
@@ -174,7 +174,9 @@ def configurations(robot: Any, theta: np.ndarray) -> np.ndarray:
     return Q
 
 
-def ee_offsets(robot: Any, Q: np.ndarray, data: pin.Data | None = None, frame: int | None = None) -> np.ndarray:
+def ee_offsets(
+    robot: SpaceManipulator, Q: np.ndarray, data: pin.Data | None = None, frame: int | None = None
+) -> np.ndarray:
     """End-effector frame origin relative to the system centre of mass, world axes [m].
 
     Args:
@@ -201,7 +203,7 @@ def ee_offsets(robot: Any, Q: np.ndarray, data: pin.Data | None = None, frame: i
     return P[:, 1] - P[:, 0]
 
 
-def offsets_from_attitude_columns(robot: Any, J: np.ndarray) -> np.ndarray:
+def offsets_from_attitude_columns(robot: SpaceManipulator, J: np.ndarray) -> np.ndarray:
     """``rho`` read off the base-rate columns of attitude-controlled Jacobians at identity base attitude.
 
     With the system CoM fixed (zero linear momentum), a base angular velocity
@@ -224,7 +226,7 @@ def offsets_from_attitude_columns(robot: Any, J: np.ndarray) -> np.ndarray:
     return rho
 
 
-def _free_floating_block(robot: Any, Q: np.ndarray, data: pin.Data) -> tuple[np.ndarray, np.ndarray]:
+def _free_floating_block(robot: SpaceManipulator, Q: np.ndarray, data: pin.Data) -> tuple[np.ndarray, np.ndarray]:
     """GJM and ``rho`` of one block of checked configurations at identity base attitude (private)."""
     A, J6 = collect_centroidal(robot, Q, data=data)
     J = J6[:, : task_dim(robot)]  # position rows x, y(, z): contiguous
@@ -236,7 +238,9 @@ def _free_floating_block(robot: Any, Q: np.ndarray, data: pin.Data) -> tuple[np.
     return generalized_from(robot, A, J, None, Q, False), offsets_from_attitude_columns(robot, B)
 
 
-def evaluate(robot: Any, theta: np.ndarray, mode: str | Spec = "free-floating") -> tuple[np.ndarray, np.ndarray]:
+def evaluate(
+    robot: SpaceManipulator, theta: np.ndarray, mode: str | Spec = "free-floating"
+) -> tuple[np.ndarray, np.ndarray]:
     """Momentum-constrained position Jacobian and end-effector offset from the system CoM.
 
     Args:
@@ -275,7 +279,7 @@ def evaluate(robot: Any, theta: np.ndarray, mode: str | Spec = "free-floating") 
     return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 
 
-def _arm_block(robot: Any, theta: np.ndarray, spec: Spec) -> tuple[np.ndarray, np.ndarray]:
+def _arm_block(robot: SpaceManipulator, theta: np.ndarray, spec: Spec) -> tuple[np.ndarray, np.ndarray]:
     """:func:`evaluate` for one arm of a multi-arm SMM, the other arms held (``spec.arm`` set).
 
     The other arms' rates are zero, so the Jacobian is the mapped arm's columns
@@ -291,7 +295,7 @@ def _arm_block(robot: Any, theta: np.ndarray, spec: Spec) -> tuple[np.ndarray, n
 
 
 def linearise(
-    robot: Any, theta: np.ndarray, mode: str | Spec = "free-floating"
+    robot: SpaceManipulator, theta: np.ndarray, mode: str | Spec = "free-floating"
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Jacobians and end-effector offsets with their analytic derivatives in the mapped arm coordinates.
 
