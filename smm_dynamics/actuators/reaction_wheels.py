@@ -37,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from smm_dynamics._checks import as_vector, finite_result, real_finite
+from smm_dynamics._checks import as_vector, finite_array, finite_result, numbers, real_finite
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 from smm_dynamics.model.bounds import MAX_EFFORT, MAX_INERTIA
 
@@ -242,12 +242,18 @@ class ReactionWheelArray:
 
 
 def _per_wheel(name: str, x: Any, n: int, *, positive: bool) -> np.ndarray:
-    """``x`` (scalar or (n,)) as a finite (n,) array, > 0 (``positive``) or >= 0, at most its bound."""
-    a = real_finite(x, name)
+    """``x`` (scalar or (n,)) as a finite (n,) array, > 0 (``positive``) or >= 0, at most its bound.
+
+    The shape and finiteness checks are :func:`~smm_dynamics._checks.finite_array`'s; this helper
+    stays for what no shared validator does: broadcasting a scalar to every wheel and the per-wheel
+    sign and plausibility bounds of ``_BOUNDS`` (messages name the wheel parameter).
+    """
+    a = numbers(name, x)
     if a.ndim == 0:
         a = np.full(n, float(a))
     if a.shape != (n,):
         raise ShapeError(name, f"({n},) or a scalar (one per wheel)", a.shape)
+    a = finite_array(name, a, (n,))
     if positive and np.any(a <= 0):
         raise InvalidParameter(name, a.tolist(), "must be > 0 for every wheel")
     if not positive and np.any(a < 0):

@@ -34,7 +34,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from smm_dynamics.control.rmrc import Command, Reference, _gain, base_couple, reduced_terms
+from smm_dynamics._checks import positive, positive_fields
+from smm_dynamics.control.rmrc import Command, Reference, base_couple, reduced_terms
 from smm_dynamics.exceptions import InvalidParameter, SingularConfiguration
 from smm_dynamics.jacobians import task_priority, task_priority_normaliser, task_priority_rates
 
@@ -130,13 +131,12 @@ class CMGSettings:
     def __post_init__(self) -> None:
         if self.law not in LAWS:
             raise InvalidParameter("law", self.law, f"expected one of {', '.join(LAWS)}")
-        for name in ("K1", "K2", "a", "eps"):
-            object.__setattr__(self, name, _gain(name, getattr(self, name)))
+        positive_fields(self, K1=False, K2=False, a=False, eps=False)
         if not isinstance(self.feedforward, (bool, np.bool_)):
             raise InvalidParameter("feedforward", self.feedforward, "must be true or false")
         object.__setattr__(self, "feedforward", bool(self.feedforward))
         if self.c_normaliser is not None:
-            object.__setattr__(self, "c_normaliser", _gain("c_normaliser", self.c_normaliser))
+            object.__setattr__(self, "c_normaliser", positive("c_normaliser", self.c_normaliser))
 
 
 class CMGController:

@@ -52,6 +52,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pinocchio as pin
 
+from smm_dynamics._checks import positive, positive_fields
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 from smm_dynamics.jacobians import (
     attitude_controlled_jacobian,
@@ -173,7 +174,7 @@ class ConstantRates:
         self.mode = mode
         self.n1, self.kb = rate_layout(robot, mode)
         self.rates_c = np.asarray(rates_c, dtype=float)
-        self.K2 = _gain("K2", K2)
+        self.K2 = positive("K2", K2)
         self.feedforward = bool(feedforward)
         self.c_avg = _c_avg(c_avg, robot.model.nv - self.n1, self.feedforward)
         self.data = robot.create_data()
@@ -193,16 +194,6 @@ class ConstantRates:
         Mt, _ = reduced_terms(self.robot, self.data, q, v, self.n1)
         e = v[self.n1 :] - self.rates_c
         return float(e @ Mt @ e)
-
-
-def _gain(name: str, value: Any) -> float:
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise InvalidParameter(name, value, "must be a positive number") from None
-    if not np.isfinite(out) or out <= 0:
-        raise InvalidParameter(name, value, "must be finite and > 0")
-    return out
 
 
 def _split(robot: SpaceManipulator, tau2: np.ndarray, kb: int, info: dict[str, Any]) -> Command:
@@ -251,17 +242,13 @@ class RMRCSettings:
             raise InvalidParameter("mode", self.mode, f"expected one of {', '.join(MODES)}")
         if self.inverse not in ("pinv", "sr"):
             raise InvalidParameter("inverse", self.inverse, "expected 'pinv' or 'sr'")
-        object.__setattr__(self, "K1", _gain("K1", self.K1))
-        object.__setattr__(self, "K2", _gain("K2", self.K2))
-        if isinstance(self.damping, bool) or not (np.isfinite(self.damping) and self.damping >= 0):
-            raise InvalidParameter("damping", self.damping, "must be finite and >= 0")
-        object.__setattr__(self, "damping", float(self.damping))
+        positive_fields(self, K1=False, K2=False, damping=True)
         for name in ("feedforward", "velocity_feedforward"):
             if not isinstance(getattr(self, name), (bool, np.bool_)):
                 raise InvalidParameter(name, getattr(self, name), "must be true or false")
             object.__setattr__(self, name, bool(getattr(self, name)))
         if self.normaliser is not None:
-            object.__setattr__(self, "normaliser", _gain("normaliser", self.normaliser))
+            object.__setattr__(self, "normaliser", positive("normaliser", self.normaliser))
         object.__setattr__(self, "c_avg", _c_avg(self.c_avg, None, self.feedforward))
 
 

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from smm_dynamics._checks import _real_array
+from smm_dynamics._checks import _real_array, finite_array, numbers
 from smm_dynamics.exceptions import InvalidParameter, NotASpaceManipulator, ShapeError, UnknownFrame
 
 __all__ = ["ArmJoint", "SpaceManipulator", "as_robot"]
@@ -207,27 +207,19 @@ class SpaceManipulator:
         """
         q = self.neutral()
         if base_position is not None:
-            p = _real_array(base_position, "base_position")
             want = 2 if self.planar else 3
-            if p.shape != (want,):
-                raise ShapeError("base_position", f"({want},)", p.shape)
-            _finite("base_position", p)
-            q[:want] = p
+            q[:want] = finite_array("base_position", base_position, (want,))
         if base_orientation is not None:
             if self.planar:
-                phi = _real_array(base_orientation, "base_orientation")
+                phi = numbers("base_orientation", base_orientation)
                 if phi.shape != ():
                     raise ShapeError("base_orientation", "() (an angle) for a planar model", phi.shape)
-                _finite("base_orientation", phi)
+                phi = finite_array("base_orientation", phi, ())
                 q[2:4] = np.cos(phi), np.sin(phi)
             else:
                 q[3:7] = _quaternion(base_orientation)
         if arm is not None:
-            th = _real_array(arm, "arm")
-            if th.shape != (self.n_arm,):
-                raise ShapeError("arm", f"({self.n_arm},)", th.shape)
-            _finite("arm", th)
-            q[self.n_base_q :] = th
+            q[self.n_base_q :] = finite_array("arm", arm, (self.n_arm,))
         return q
 
     def arm_angles(self, q: np.ndarray) -> np.ndarray:
@@ -285,14 +277,9 @@ def frame_id(model: pin.Model, name: str) -> int:
     return (bodies or ids)[0]
 
 
-def _finite(name: str, x: np.ndarray) -> None:
-    if not np.all(np.isfinite(x)):
-        raise InvalidParameter(name, x.tolist(), "must be finite")
-
-
 def _quaternion(orientation: Any) -> np.ndarray:
-    o = _real_array(orientation, "base_orientation")
-    _finite("base_orientation", o)
+    o = numbers("base_orientation", orientation)
+    o = finite_array("base_orientation", o, o.shape)  # the shape is checked below: (4,) or (3, 3)
     if o.shape == (4,):
         n = float(np.linalg.norm(o))
         if abs(n - 1.0) > 1e-6:
