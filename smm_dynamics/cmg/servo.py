@@ -36,7 +36,13 @@ RHS = Callable[[list[float], list[float], bool], tuple[list[float], Any]]
 def _solve_sym3(
     a00: float, a01: float, a02: float, a11: float, a12: float, a22: float, b0: float, b1: float, b2: float
 ) -> tuple[float, float, float]:
-    """Solve a symmetric 3x3 system by cofactors (plain floats)."""
+    """Solve a symmetric 3x3 system by cofactors (plain floats).
+
+    Nine scalar parameters on purpose (the long-parameter-list rule's exception): this runs in
+    every right-hand-side evaluation of the servo loop (twice), where packing the entries into two
+    tuples adds about 30 % to the call (0.49 vs 0.63 us, thread CPU) and ``np.linalg.solve`` on a
+    3x3 array takes about 8 times as long (4.0 us).
+    """
     c00 = a11 * a22 - a12 * a12
     c01 = a02 * a12 - a01 * a22
     c02 = a01 * a12 - a02 * a11

@@ -25,9 +25,10 @@ __all__ = ["Tolerance", "reference_run"]
 
 
 def _interval(
-    plant: Plant, t0: float, t1: float, q: np.ndarray, v: np.ndarray, x: np.ndarray, u: Any, tol: tuple[float, float]
+    plant: Plant, span: tuple[float, float], state: tuple[np.ndarray, np.ndarray, np.ndarray], u: Any, tol: Tolerance
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(q, v, x)`` at ``t1`` from ``t0`` with ``u`` held (one chart of the manifold)."""
+    """``(q, v, x)`` at ``t1`` from ``state = (q, v, x)`` at ``t0``, ``span = (t0, t1)`` [s], ``u`` held (one chart)."""
+    (t0, t1), (q, v, x) = span, state
     model = plant.model
     nv = 0 if model is None else model.nv
     nx = plant.nx
@@ -41,7 +42,7 @@ def _interval(
         return np.concatenate([wd, a, xd])
 
     y0 = np.concatenate([np.zeros(nv), v, x])
-    sol = solve_ivp(f, (t0, t1), y0, method="DOP853", rtol=tol[0], atol=tol[1])
+    sol = solve_ivp(f, span, y0, method="DOP853", rtol=tol.rtol, atol=tol.atol)
     if not sol.success:
         raise SMMError(f"reference integration failed on [{t0:.6g}, {t1:.6g}] s: {sol.message}")
     y = sol.y[:, -1]
@@ -111,7 +112,7 @@ def reference_run(
     """
     if not isinstance(tolerance, Tolerance):
         raise InvalidParameter("tolerance", type(tolerance).__name__, "must be a Tolerance")
-    rtol, atol, chart_period = tolerance.rtol, tolerance.atol, tolerance.chart_period
+    chart_period = tolerance.chart_period
     T = positive("duration", duration)
     period = positive("control_period" if controller is not None else "chart_period",
                       control_period if controller is not None else chart_period)  # fmt: skip
@@ -122,7 +123,7 @@ def reference_run(
     ts, qs, vs, xs = [0.0], [q], [v], [x]
     for k in range(n):
         u = u0 if controller is None else controller(k * period, q, v, x)
-        q, v, x = _interval(plant, k * period, (k + 1) * period, q, v, x, u, (rtol, atol))
+        q, v, x = _interval(plant, (k * period, (k + 1) * period), (q, v, x), u, tolerance)
         ts.append((k + 1) * period)
         qs.append(q)
         vs.append(v)
