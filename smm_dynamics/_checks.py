@@ -9,6 +9,7 @@ from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 
 from smm_dynamics._work import buffer
 from smm_dynamics.exceptions import BatchTooLarge, InvalidParameter, ShapeError
@@ -56,7 +57,7 @@ _BASE7 = struct.Struct("7d").unpack_from
 _BASE4 = struct.Struct("4d").unpack_from
 
 
-def check_q(robot: SpaceManipulator, q: Any, name: str = "q") -> np.ndarray:
+def check_q(robot: SpaceManipulator, q: npt.ArrayLike, name: str = "q") -> np.ndarray:
     """Return ``q`` as a float array (nq,) after checking shape, finiteness and the unit attitude.
 
     The attitude part (quaternion ``q[3:7]``, or ``cos/sin`` pair ``q[2:4]`` of a
@@ -86,7 +87,7 @@ def check_q(robot: SpaceManipulator, q: Any, name: str = "q") -> np.ndarray:
     return q
 
 
-def check_q_base(robot: SpaceManipulator, q: Any, name: str = "q") -> np.ndarray:
+def check_q_base(robot: SpaceManipulator, q: npt.ArrayLike, name: str = "q") -> np.ndarray:
     """:func:`check_q` for callers whose result reads every arm coordinate: those are left to the result test.
 
     Checks the shape, the finiteness of the base position and the unit attitude (which
@@ -130,7 +131,7 @@ def _q_error(robot: SpaceManipulator, vals: list[float], n2: float, name: str) -
         raise InvalidParameter(name, vals, f"base attitude {what} has norm {math.sqrt(n2):.9g}, not 1")
 
 
-def _real_array(x: Any, name: str) -> np.ndarray:
+def _real_array(x: npt.ArrayLike, name: str) -> np.ndarray:
     """``x`` as a float64 array; InvalidParameter unless it holds real numbers (bool, int, float) in a regular shape."""
     try:
         a = np.asarray(x)
@@ -150,7 +151,7 @@ def _brief(x: Any) -> str:
     return s if len(s) <= 200 else s[:197] + "..."
 
 
-def real_finite(x: Any, name: str) -> np.ndarray:
+def real_finite(x: npt.ArrayLike, name: str) -> np.ndarray:
     """``x`` as a new finite float64 array of any shape; InvalidParameter if it is not one.
 
     Covers what ``np.array(x, dtype=float)`` lets escape: ragged or deep nesting, integers past
@@ -162,7 +163,7 @@ def real_finite(x: Any, name: str) -> np.ndarray:
     return a
 
 
-def real_scalar(x: Any, name: str) -> float:
+def real_scalar(x: npt.ArrayLike, name: str) -> float:
     """``x`` as a finite float: one real number (a 0-d array too); InvalidParameter otherwise."""
     if isinstance(x, float) and math.isfinite(x):  # fast path; numpy's float64 is a float
         return float(x)
@@ -172,7 +173,7 @@ def real_scalar(x: Any, name: str) -> float:
     return float(a)
 
 
-def as_vector(x: Any, n: int, name: str) -> np.ndarray:
+def as_vector(x: npt.ArrayLike, n: int, name: str) -> np.ndarray:
     """Return ``x`` as a finite float array of shape (n,)."""
     if type(x) is not np.ndarray or x.dtype is not _F64:
         x = _real_array(x, name)
@@ -183,7 +184,7 @@ def as_vector(x: Any, n: int, name: str) -> np.ndarray:
     return x
 
 
-def as_shaped(x: Any, n: int, name: str) -> np.ndarray:
+def as_shaped(x: npt.ArrayLike, n: int, name: str) -> np.ndarray:
     """Return ``x`` as a float array of shape (n,), *without* the finiteness check.
 
     For arguments whose non-finite values always propagate to the result (linear
@@ -216,7 +217,7 @@ def blame_inputs(**inputs: np.ndarray | None) -> None:
             raise InvalidParameter(name, x.tolist(), "must be finite")
 
 
-def is_batch(robot: SpaceManipulator, q: Any) -> bool:
+def is_batch(robot: SpaceManipulator, q: npt.ArrayLike) -> bool:
     """True if ``q`` is a stack of configurations (N, nq); InvalidParameter if it is not an array at all."""
     if type(q) is np.ndarray:
         return q.ndim == 2
@@ -290,7 +291,7 @@ def check_batch_size(name: str, n: int, bytes_per_item: int) -> None:
 
 
 def check_stack(
-    robot: SpaceManipulator, q: Any, name: str = "q", *, budget: tuple[str, int] | None = None
+    robot: SpaceManipulator, q: npt.ArrayLike, name: str = "q", *, budget: tuple[str, int] | None = None
 ) -> tuple[np.ndarray, bool]:
     """Validate one configuration (nq,) or a stack (N, nq), vectorised.
 
@@ -341,7 +342,7 @@ def row_name(name: str, i: int, batch: bool) -> str:
     return f"{name}[{i}]" if batch else name
 
 
-def stack_rows(x: Any, width: int, N: int, name: str) -> np.ndarray:
+def stack_rows(x: npt.ArrayLike, width: int, N: int, name: str) -> np.ndarray:
     """Per-configuration vectors of a batch: (N, width), or (width,) broadcast; float64, finiteness not checked.
 
     Raises:
@@ -370,7 +371,7 @@ def finite_rows(out: np.ndarray, **inputs: np.ndarray | None) -> np.ndarray:
 def stack(
     robot: SpaceManipulator,
     fn: Callable[..., Any],
-    q: Any,
+    q: npt.ArrayLike,
     others: Sequence[tuple[Any, int, str]] = (),
     data: Any = None,
     **kwargs: Any,
@@ -441,7 +442,7 @@ def _has_bool(value: Sequence[Any]) -> bool:
     return False
 
 
-def finite_array(name: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
+def finite_array(name: str, value: npt.ArrayLike, shape: tuple[int, ...]) -> np.ndarray:
     """``value`` as a float64 array of exactly ``shape`` with finite entries (a float64 array is not copied).
 
     Raises:
@@ -456,7 +457,7 @@ def finite_array(name: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
     return a
 
 
-def vec3(name: str, value: Any, *, bound: float | None = None, unit: str = "m") -> np.ndarray:
+def vec3(name: str, value: npt.ArrayLike, *, bound: float | None = None, unit: str = "m") -> np.ndarray:
     """``value`` as a finite float64 3-vector, each component within ``+-bound`` [``unit``] if given.
 
     Raises:

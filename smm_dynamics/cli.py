@@ -201,7 +201,7 @@ def _cmd_scenario(args: argparse.Namespace) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
+def _build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``smm``."""
     p = argparse.ArgumentParser(prog="smm", description="Satellite-mounted manipulator toolkit")
     p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
@@ -262,7 +262,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``smm`` console script; returns the exit status."""
-    parser = build_parser()
+    parser = _build_parser()
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)

@@ -29,6 +29,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 
 from smm_dynamics._checks import as_vector, check_q
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
@@ -60,7 +61,9 @@ def _base_com(robot: SpaceManipulator) -> np.ndarray:
     return np.asarray(robot.base_inertia.lever, dtype=float)
 
 
-def transform(robot: SpaceManipulator, q: Any, layout: str, v: Any = None) -> tuple[np.ndarray, np.ndarray | None]:
+def transform(
+    robot: SpaceManipulator, q: npt.ArrayLike, layout: str, v: npt.ArrayLike | None = None
+) -> tuple[np.ndarray, np.ndarray | None]:
     """The map ``u = T(q) v`` of a layout, and ``T_dot v`` if ``v`` is given.
 
     Args:
@@ -119,7 +122,7 @@ def _batched(fn: Callable[..., np.ndarray]) -> Callable[..., np.ndarray]:
     """Let ``fn(robot, q, *arrays, layout)`` take stacks: ``q`` (N, nq) and arrays with a leading N axis."""
 
     @functools.wraps(fn)
-    def wrapper(robot: SpaceManipulator, q: Any, *args: Any, **kwargs: Any) -> np.ndarray:
+    def wrapper(robot: SpaceManipulator, q: npt.ArrayLike, *args: Any, **kwargs: Any) -> np.ndarray:
         if np.ndim(q) != 2:
             return fn(robot, q, *args, **kwargs)
         Q = np.asarray(q, dtype=float)
@@ -138,21 +141,23 @@ def _batched(fn: Callable[..., np.ndarray]) -> Callable[..., np.ndarray]:
 
 
 @_batched
-def to_layout_velocity(robot: SpaceManipulator, q: Any, v: Any, layout: str = "seed") -> np.ndarray:
+def to_layout_velocity(robot: SpaceManipulator, q: npt.ArrayLike, v: npt.ArrayLike, layout: str = "seed") -> np.ndarray:
     """Pinocchio velocity ``v`` (nv,) to the layout's ``u`` (nv,)."""
     T, _ = transform(robot, q, layout)
     return T @ as_vector(v, robot.model.nv, "v")
 
 
 @_batched
-def from_layout_velocity(robot: SpaceManipulator, q: Any, u: Any, layout: str = "seed") -> np.ndarray:
+def from_layout_velocity(
+    robot: SpaceManipulator, q: npt.ArrayLike, u: npt.ArrayLike, layout: str = "seed"
+) -> np.ndarray:
     """The layout's velocity ``u`` (nv,) to Pinocchio's ``v`` (nv,)."""
     T, _ = transform(robot, q, layout)
     return np.linalg.solve(T, as_vector(u, robot.model.nv, "u"))
 
 
 @_batched
-def layout_mass_matrix(robot: SpaceManipulator, q: Any, M: Any, layout: str = "seed") -> np.ndarray:
+def layout_mass_matrix(robot: SpaceManipulator, q: npt.ArrayLike, M: npt.ArrayLike, layout: str = "seed") -> np.ndarray:
     """Pinocchio mass matrix ``M`` (nv, nv) to the layout's: ``T^{-T} M T^{-1}``."""
     T, _ = transform(robot, q, layout)
     Ti = np.linalg.inv(T)
@@ -160,21 +165,27 @@ def layout_mass_matrix(robot: SpaceManipulator, q: Any, M: Any, layout: str = "s
 
 
 @_batched
-def pinocchio_mass_matrix(robot: SpaceManipulator, q: Any, M_u: Any, layout: str = "seed") -> np.ndarray:
+def pinocchio_mass_matrix(
+    robot: SpaceManipulator, q: npt.ArrayLike, M_u: npt.ArrayLike, layout: str = "seed"
+) -> np.ndarray:
     """The layout's mass matrix (nv, nv) back to Pinocchio's: ``T^T M_u T``."""
     T, _ = transform(robot, q, layout)
     return T.T @ np.asarray(M_u, dtype=float) @ T
 
 
 @_batched
-def to_layout_acceleration(robot: SpaceManipulator, q: Any, v: Any, a: Any, layout: str = "seed") -> np.ndarray:
+def to_layout_acceleration(
+    robot: SpaceManipulator, q: npt.ArrayLike, v: npt.ArrayLike, a: npt.ArrayLike, layout: str = "seed"
+) -> np.ndarray:
     """Pinocchio acceleration ``a`` (nv,) at velocity ``v`` to the layout's ``u_dot = T a + T_dot v``."""
     T, Tdv = transform(robot, q, layout, v)
     return T @ as_vector(a, robot.model.nv, "a") + Tdv
 
 
 @_batched
-def from_layout_acceleration(robot: SpaceManipulator, q: Any, v: Any, u_dot: Any, layout: str = "seed") -> np.ndarray:
+def from_layout_acceleration(
+    robot: SpaceManipulator, q: npt.ArrayLike, v: npt.ArrayLike, u_dot: npt.ArrayLike, layout: str = "seed"
+) -> np.ndarray:
     """The layout's acceleration ``u_dot`` (nv,) to Pinocchio's ``a``, at Pinocchio velocity ``v``."""
     T, Tdv = transform(robot, q, layout, v)
     return np.linalg.solve(T, as_vector(u_dot, robot.model.nv, "u_dot") - Tdv)

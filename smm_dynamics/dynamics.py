@@ -43,6 +43,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 import pinocchio as pin
 
 from smm_dynamics._checks import (
@@ -85,7 +86,7 @@ _isfinite = math.isfinite  # fast result test: sum(out.tolist()) is finite (fini
 _ONE = 1  # the default of threads=: identity test, the exact check runs for any other value
 
 
-def base_wrench_forces(robot: SpaceManipulator, base_wrench: Any) -> pin.StdVec_Force:
+def base_wrench_forces(robot: SpaceManipulator, base_wrench: npt.ArrayLike) -> pin.StdVec_Force:
     """Pinocchio ``fext`` vector holding a wrench on the base.
 
     Args:
@@ -178,7 +179,13 @@ _NLE = _Kernel(pin.rneaInParallel, "nonlinear_effects", None, 1.0)
 
 
 def _parallel(
-    robot: SpaceManipulator, kernel: _Kernel, q: Any, v: Any, x: Any, wrench: Any, threads: Any
+    robot: SpaceManipulator,
+    kernel: _Kernel,
+    q: npt.ArrayLike,
+    v: npt.ArrayLike,
+    x: npt.ArrayLike,
+    wrench: Any,
+    threads: Any,
 ) -> np.ndarray:
     """``kernel.run(threads, pool, Q^T, V^T, X^T, out^T)`` on a checked batch; ``x`` unused if ``kernel.third`` is None.
 
@@ -207,7 +214,7 @@ def _parallel(
     return finite_rows(out, **inputs)
 
 
-def mass_matrix(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) -> np.ndarray:
+def mass_matrix(robot: SpaceManipulator, q: npt.ArrayLike, *, data: pin.Data | None = None) -> np.ndarray:
     """Joint-space mass matrix ``M(q)``.
 
     Args:
@@ -233,7 +240,7 @@ def mass_matrix(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None
     return pin.crba(robot.model, thread_data(robot) if data is None else buffer(robot, data), q)
 
 
-def _mass_matrix_batch(robot: SpaceManipulator, q: Any, data: pin.Data | None) -> np.ndarray:
+def _mass_matrix_batch(robot: SpaceManipulator, q: npt.ArrayLike, data: pin.Data | None) -> np.ndarray:
     """CRBA over a checked stack into one preallocated (N, nv, nv) array (no parallel CRBA in Pinocchio 4.1)."""
     nv = robot.nv
     Q, _ = check_stack(robot, q, budget=("mass_matrix", 8 * nv * nv))
@@ -246,7 +253,7 @@ def _mass_matrix_batch(robot: SpaceManipulator, q: Any, data: pin.Data | None) -
 
 
 def nonlinear_effects(
-    robot: SpaceManipulator, q: Any, v: Any, *, data: pin.Data | None = None, threads: int = 1
+    robot: SpaceManipulator, q: npt.ArrayLike, v: npt.ArrayLike, *, data: pin.Data | None = None, threads: int = 1
 ) -> np.ndarray:
     """Coriolis and centrifugal generalized forces ``c(q, v)`` (gravity is zero).
 
@@ -275,10 +282,10 @@ def nonlinear_effects(
 
 def forward_dynamics(
     robot: SpaceManipulator,
-    q: Any,
-    v: Any,
-    tau: Any,
-    base_wrench: Any = None,
+    q: npt.ArrayLike,
+    v: npt.ArrayLike,
+    tau: npt.ArrayLike,
+    base_wrench: npt.ArrayLike | None = None,
     *,
     data: pin.Data | None = None,
     threads: int = 1,
@@ -330,10 +337,10 @@ def forward_dynamics(
 
 def inverse_dynamics(
     robot: SpaceManipulator,
-    q: Any,
-    v: Any,
-    a: Any,
-    base_wrench: Any = None,
+    q: npt.ArrayLike,
+    v: npt.ArrayLike,
+    a: npt.ArrayLike,
+    base_wrench: npt.ArrayLike | None = None,
     *,
     data: pin.Data | None = None,
     threads: int = 1,
@@ -379,7 +386,9 @@ def inverse_dynamics(
     return finite_result(out, q=q, v=v, a=a, base_wrench=w)
 
 
-def kinetic_energy(robot: SpaceManipulator, q: Any, v: Any, *, data: pin.Data | None = None) -> float | np.ndarray:
+def kinetic_energy(
+    robot: SpaceManipulator, q: npt.ArrayLike, v: npt.ArrayLike, *, data: pin.Data | None = None
+) -> float | np.ndarray:
     """Kinetic energy ``1/2 v^T M v`` [J]: a float, or shape (N,) for a batch."""
     if type(robot) is not SpaceManipulator:
         robot = as_robot(robot, "smm.kinetic_energy")

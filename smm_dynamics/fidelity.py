@@ -950,7 +950,7 @@ def generate(metrics: Metrics) -> str:
     return "\n".join(head + rows) + "\n"
 
 
-def main(argv: list[str] | None = None) -> int:
+def _main(argv: list[str] | None = None) -> int:
     """``python -m smm_dynamics.fidelity [OUT.md]``: write (or print) the table."""
     from smm_dynamics._io import write_text
 
@@ -964,4 +964,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    sys.exit(_main())

@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import math
 import warnings
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
+import numpy.typing as npt
 import pinocchio as pin
 
 from smm_dynamics._checks import (
@@ -50,7 +51,7 @@ class Momentum(NamedTuple):
     angular: np.ndarray
 
 
-def momentum(robot: SpaceManipulator, q: Any, v: Any, *, data: pin.Data | None = None) -> Momentum:
+def momentum(robot: SpaceManipulator, q: npt.ArrayLike, v: npt.ArrayLike, *, data: pin.Data | None = None) -> Momentum:
     """Linear and angular (about the system CoM) momentum, world axes.
 
     Args:
@@ -77,7 +78,7 @@ def momentum(robot: SpaceManipulator, q: Any, v: Any, *, data: pin.Data | None =
     return _new_tuple(Momentum, (h[:3], h[3:]))  # Momentum(...) without its Python-level __new__
 
 
-def com(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) -> np.ndarray:
+def com(robot: SpaceManipulator, q: npt.ArrayLike, *, data: pin.Data | None = None) -> np.ndarray:
     """System centre of mass in world [m], shape (3,) or (N, 3)."""
     if type(robot) is not SpaceManipulator:
         robot = as_robot(robot, "smm.com")
@@ -87,7 +88,7 @@ def com(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) -> np.
     return pin.centerOfMass(robot.model, thread_data(robot) if data is None else buffer(robot, data), q, False)
 
 
-def ee_pose(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) -> pin.SE3 | np.ndarray:
+def ee_pose(robot: SpaceManipulator, q: npt.ArrayLike, *, data: pin.Data | None = None) -> pin.SE3 | np.ndarray:
     """Pose of the end-effector frame in world.
 
     Returns:
@@ -105,7 +106,7 @@ def ee_pose(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) ->
     return pin.updateFramePlacement(robot.model, data, fid).copy()
 
 
-def ee_position(robot: SpaceManipulator, q: Any, *, data: pin.Data | None = None) -> np.ndarray:
+def ee_position(robot: SpaceManipulator, q: npt.ArrayLike, *, data: pin.Data | None = None) -> np.ndarray:
     """End-effector frame origin in world [m], shape (3,) or (N, 3)."""
     if type(robot) is not SpaceManipulator:
         robot = as_robot(robot, "smm_dynamics.momentum.ee_position")
@@ -161,7 +162,7 @@ def _base_momenta(
     return hb[:, [0, 1, 5]] if robot.planar else hb
 
 
-def _theta_dots(robot: SpaceManipulator, theta_dot: Any, Q: np.ndarray, batch: bool) -> np.ndarray:
+def _theta_dots(robot: SpaceManipulator, theta_dot: npt.ArrayLike, Q: np.ndarray, batch: bool) -> np.ndarray:
     """Joint rates (n_arm,) or (N, n_arm) as a finite (N, n_arm) array for the N configurations ``Q``."""
     TH = _real_array(theta_dot, "theta_dot")
     N, n = Q.shape[0], robot.n_arm
@@ -199,8 +200,8 @@ def _requested(robot: SpaceManipulator, momentum: Momentum, N: int) -> tuple[np.
 
 def free_floating_velocity(
     robot: SpaceManipulator,
-    q: Any,
-    theta_dot: Any,
+    q: npt.ArrayLike,
+    theta_dot: npt.ArrayLike,
     *,
     momentum: Momentum | None = None,
     data: pin.Data | None = None,

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 import pinocchio as pin
 
 from smm_dynamics._checks import positive
@@ -110,7 +111,7 @@ def _scalar(x: np.ndarray) -> Any:
 
 def dynamic_singularity_measure(
     robot: SpaceManipulator,
-    q: Any,
+    q: npt.ArrayLike,
     *,
     mode: str = "free-floating",
     task: str = "position",
@@ -160,7 +161,9 @@ class DynamicSingularities(np.ndarray):
     directions: np.ndarray
     sigma_min: np.ndarray
 
-    def __new__(cls, configurations: Any, directions: Any, sigma_min: Any) -> DynamicSingularities:  # noqa: D102
+    def __new__(  # noqa: D102
+        cls, configurations: npt.ArrayLike, directions: npt.ArrayLike, sigma_min: npt.ArrayLike
+    ) -> DynamicSingularities:
         obj = np.asarray(configurations, dtype=float).view(cls)
         obj.directions = np.asarray(directions, dtype=float)
         obj.sigma_min = np.asarray(sigma_min, dtype=float)

@@ -166,7 +166,7 @@ def _fmt(iv: list[tuple[float, float]]) -> str:
 OUTPUT_NAMES = frozenset({"map.npz", "summary.json", "joint_space.png", "workspace.png", "radial_profile.png"})
 
 
-def check_output_folder(out: Path) -> None:
+def _check_output_folder(out: Path) -> None:
     """Refuse, before any work, an output path that ``smm map`` must not replace.
 
     The path must be new, or a folder holding only files of a previous ``smm
@@ -202,7 +202,7 @@ def check_output_folder(out: Path) -> None:
         raise OutputError(str(parent), "the folder is not writable")
 
 
-def clean_stale_stages(out: Path) -> list[Path]:
+def _clean_stale_stages(out: Path) -> list[Path]:
     """Remove staging folders ``.OUT.partial-PID-*`` next to ``out`` whose process has ended.
 
     Folders of a process that still runs (a concurrent ``smm map``) are kept;
@@ -268,7 +268,7 @@ def _commit(stage: Path, out: Path) -> None:
     """Make ``stage`` the folder ``out`` with one rename; the previous ``out`` (if any) ends up at ``stage``."""
     for _ in range(3):  # a concurrent run may create or replace ``out`` between the attempts
         if os.path.lexists(out):
-            check_output_folder(out)
+            _check_output_folder(out)
             if _exchange(stage, out):
                 return
             old = stage.with_name(stage.name + "-old")
@@ -301,7 +301,7 @@ def _write_outputs(wmap: WorkspaceMap, out: Path, *, plots: bool) -> tuple[list[
 
     from smm_dynamics._io import write_json
 
-    check_output_folder(out)
+    _check_output_folder(out)
     try:
         stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-{os.getpid()}-", dir=out.parent))
     except OSError as exc:
@@ -410,8 +410,8 @@ def _run_map(args: argparse.Namespace) -> int:
     held = dict(parse_hold(text) for text in getattr(args, "hold", None) or [])
     robot = load(args.model)
     out = Path(args.out) if args.out else Path(f"map-{Path(str(args.model)).stem}")
-    check_output_folder(out)  # before any work
-    clean_stale_stages(out)
+    _check_output_folder(out)  # before any work
+    _clean_stale_stages(out)
     options = MapOptions(
         resolution=args.resolution if args.resolution is not None else DEFAULT_RESOLUTION,
         samples=args.samples,

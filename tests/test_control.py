@@ -52,9 +52,9 @@ def test_reduced_terms_match_reduced_dynamics(rr, elbow):
         k = 1 if robot.planar else 3
         rates = rng.normal(size=k + robot.n_arm)
         from smm_dynamics.jacobians import attitude_controlled_reduced_dynamics
-        from smm_dynamics.jacobians.reduced import attitude_controlled_velocity
+        from smm_dynamics.jacobians.reduced import _attitude_controlled_velocity
 
-        v = attitude_controlled_velocity(robot, q[None], rates[None])[0]
+        v = _attitude_controlled_velocity(robot, q[None], rates[None])[0]
         Mt, ct = reduced_terms(robot, robot.create_data(), q, v, robot.n_base_v - k, rates)
         ref = attitude_controlled_reduced_dynamics(robot, q, rates)
         np.testing.assert_allclose(Mt, ref.M_tilde, atol=1e-9)

@@ -689,7 +689,7 @@ def test_any_frame_gjm_against_finite_differences(robots, name):
         )
         k = 1 if robot.planar else 3
         rates = np.r_[v[robot.n_base_v - k : robot.n_base_v], th]
-        va = smm.jacobians.reduced.attitude_controlled_velocity(robot, q[None], rates[None])[0]
+        va = smm.jacobians.reduced._attitude_controlled_velocity(robot, q[None], rates[None])[0]
         np.testing.assert_allclose(smm.momentum(robot, q, va).linear[: 2 if robot.planar else 3], 0, atol=1e-10)
         np.testing.assert_allclose(
             attitude_controlled_jacobian(robot, q, task="pose", ee_frame=frame) @ rates,

@@ -10,7 +10,7 @@ import pytest
 import smm_dynamics as smm
 from smm_dynamics.exceptions import InvalidParameter, ShapeError, SMMError
 from smm_dynamics.jacobians import attitude_controlled_reduced_dynamics, free_floating_velocity, reduced_dynamics
-from smm_dynamics.jacobians.reduced import attitude_controlled_velocity
+from smm_dynamics.jacobians.reduced import _attitude_controlled_velocity
 from smm_dynamics.model.loader import load_string
 from smm_dynamics.momentum import Momentum
 
@@ -134,7 +134,7 @@ def test_attitude_controlled_reduction(robots, name):
         Mt, ct = attitude_controlled_reduced_dynamics(robot, q, rates)
         assert Mt.shape == (k + robot.n_arm,) * 2
         assert np.linalg.eigvalsh(Mt).min() > 0
-        v = attitude_controlled_velocity(robot, q[None], rates[None])[0]
+        v = _attitude_controlled_velocity(robot, q[None], rates[None])[0]
         h = smm.momentum(robot, q, v)
         np.testing.assert_allclose(h.linear, 0.0, atol=1e-10)
         assert 0.5 * rates @ Mt @ rates == pytest.approx(smm.kinetic_energy(robot, q, v), rel=1e-12)

@@ -36,6 +36,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from smm_dynamics._checks import as_vector, finite_array, finite_result, numbers, real_finite
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
@@ -129,7 +130,7 @@ class ReactionWheelArray:
         """``A diag(I) A^T`` [kg m^2], base axes, (3, 3): the rotors' spin-axis inertia on the base."""
         return (self.axes * self.inertia) @ self.axes.T
 
-    def friction_torque(self, speed: Any) -> np.ndarray:
+    def friction_torque(self, speed: npt.ArrayLike) -> np.ndarray:
         """Bearing friction on each rotor ``-b Omega - c sat(Omega / eps)`` [N m], (n,).
 
         Args:
@@ -142,7 +143,7 @@ class ReactionWheelArray:
         w = as_vector(speed, self.n, "speed")
         return finite_result(self._friction(w), speed=w)
 
-    def motor_torque(self, command: Any, speed: Any) -> np.ndarray:
+    def motor_torque(self, command: npt.ArrayLike, speed: npt.ArrayLike) -> np.ndarray:
         """Motor torque delivered for a commanded one [N m], (n,).
 
         The command is clipped to ``+-max_torque``. At or past the speed limit
@@ -159,7 +160,7 @@ class ReactionWheelArray:
         w, u = as_vector(speed, self.n, "speed"), as_vector(command, self.n, "command")
         return finite_result(self._motor(u, w, self._friction(w)), speed=w, command=u)
 
-    def axial_torque(self, command: Any, speed: Any) -> np.ndarray:
+    def axial_torque(self, command: npt.ArrayLike, speed: npt.ArrayLike) -> np.ndarray:
         """Net spin-axis torque on each rotor ``u + f`` [N m], (n,): motor (limited) plus friction.
 
         Args:
@@ -170,7 +171,7 @@ class ReactionWheelArray:
         f = self._friction(w)
         return finite_result(self._motor(u, w, f) + f, speed=w, command=u)
 
-    def speed_dot(self, command: Any, speed: Any, omega_dot_B: Any) -> np.ndarray:
+    def speed_dot(self, command: Any, speed: Any, omega_dot_B: npt.ArrayLike) -> np.ndarray:
         """Wheel equation ``Omega_dot = (u + f) / I - A^T omega_dot_B`` [rad/s^2], (n,).
 
         Args:
@@ -185,7 +186,7 @@ class ReactionWheelArray:
         wd = as_vector(omega_dot_B, 3, "omega_dot_B")
         return finite_result(self.axial_torque(command, speed) / self.inertia - self.axes.T @ wd, omega_dot_B=wd)
 
-    def momentum(self, speed: Any, omega_B: Any) -> np.ndarray:
+    def momentum(self, speed: npt.ArrayLike, omega_B: npt.ArrayLike) -> np.ndarray:
         """Spin-axis angular momentum of the rotors ``A diag(I) (A^T omega_B + Omega)`` [N m s], (3,).
 
         The rotors' absolute spin momentum, base axes; it completes the momentum of a base whose
@@ -199,7 +200,7 @@ class ReactionWheelArray:
         om = as_vector(omega_B, 3, "omega_B")
         return finite_result(self.axes @ (self.inertia * (self.axes.T @ om + w)), speed=w, omega_B=om)
 
-    def relative_momentum(self, speed: Any) -> np.ndarray:
+    def relative_momentum(self, speed: npt.ArrayLike) -> np.ndarray:
         """``A diag(I) Omega`` [N m s], base axes, (3,): the momentum relative to the base.
 
         It completes the momentum of a base whose rigid-body inertia includes the locked rotors.
@@ -210,7 +211,7 @@ class ReactionWheelArray:
         w = as_vector(speed, self.n, "speed")
         return finite_result(self.axes @ (self.inertia * w), speed=w)
 
-    def base_torque(self, command: Any, speed: Any, omega_B: Any) -> np.ndarray:
+    def base_torque(self, command: npt.ArrayLike, speed: npt.ArrayLike, omega_B: npt.ArrayLike) -> np.ndarray:
         """Torque of the array on the base body ``-A (u + f) - omega_B x h_w`` [N m], base axes, (3,).
 
         For a base whose rigid-body inertia excludes :meth:`spin_inertia`: the motor and friction
@@ -241,7 +242,7 @@ class ReactionWheelArray:
         return np.where(w <= -self.max_speed, np.maximum(u, hold), u)
 
 
-def _per_wheel(name: str, x: Any, n: int, *, positive: bool) -> np.ndarray:
+def _per_wheel(name: str, x: npt.ArrayLike, n: int, *, positive: bool) -> np.ndarray:
     """``x`` (scalar or (n,)) as a finite (n,) array, > 0 (``positive``) or >= 0, at most its bound.
 
     The shape and finiteness checks are :func:`~smm_dynamics._checks.finite_array`'s; this helper

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from smm_dynamics._checks import as_vector, real_finite, real_scalar
 from smm_dynamics.exceptions import InvalidParameter
@@ -85,7 +86,7 @@ class SchmittTrigger:
         self._pending: list[list[list[tuple[float, bool]]]] = [[[] for _ in range(self.n)] for _ in range(2)]
         self._last: float | None = None
 
-    def update(self, signal: Any, t: float) -> np.ndarray:
+    def update(self, signal: npt.ArrayLike, t: float) -> np.ndarray:
         """Sample the inputs at time ``t`` [s]: new requests, valve events scheduled after their delays.
 
         Args:

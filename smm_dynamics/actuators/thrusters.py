@@ -25,9 +25,9 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 from scipy.optimize import linprog
 
 from smm_dynamics._checks import _real_array, real_scalar
@@ -64,7 +64,7 @@ class AllocationInfeasible(SMMError):
         )
 
 
-def _array(name: str, x: Any, shape: tuple[int, ...] | None = None) -> np.ndarray:
+def _array(name: str, x: npt.ArrayLike, shape: tuple[int, ...] | None = None) -> np.ndarray:
     """``x`` as a new finite float array (of ``shape`` if given); named errors for anything else."""
     a = _real_array(x, name)  # also ragged, deep, 10**400, text
     if shape is not None and a.shape != shape:
@@ -74,7 +74,7 @@ def _array(name: str, x: Any, shape: tuple[int, ...] | None = None) -> np.ndarra
     return a
 
 
-def thruster_mapping(positions: Any, directions: Any) -> np.ndarray:
+def thruster_mapping(positions: npt.ArrayLike, directions: npt.ArrayLike) -> np.ndarray:
     """Mapping matrix ``H = [H_f; H_t]`` of Antonello et al., Eq. 34.
 
     Args:
@@ -153,7 +153,7 @@ class ThrusterSet:
         """``H`` (6, m), see :func:`thruster_mapping` (read-only)."""
         return self._H  # type: ignore[attr-defined]
 
-    def wrench(self, sigma: Any) -> np.ndarray:
+    def wrench(self, sigma: npt.ArrayLike) -> np.ndarray:
         """Wrench ``[f, t]`` on the base of thrusts ``sigma`` [N], (m,) -> [N, N m], base axes, (6,)."""
         return self.mapping @ _array("sigma", sigma, (self.n,))
 
@@ -214,7 +214,7 @@ class Allocation:
 
 def allocate(
     thrusters: ThrusterSet,
-    wrench: Any,
+    wrench: npt.ArrayLike,
     *,
     rows: Sequence[int] | None = None,
     on_infeasible: str = "least-error",
@@ -285,7 +285,7 @@ def _least_error(thrusters: ThrusterSet, A: np.ndarray, b: np.ndarray, bounds: l
 
 
 def pwm_on_times(
-    sigma: Any, max_thrust: Any, period: float, min_pulse: float = 0.0, resolution: float = 0.0
+    sigma: npt.ArrayLike, max_thrust: npt.ArrayLike, period: float, min_pulse: float = 0.0, resolution: float = 0.0
 ) -> np.ndarray:
     """On-times of one PWM period for continuous thrust commands (no memory).
 
@@ -336,7 +336,7 @@ class PulseWidthModulator:
 
     def __init__(
         self,
-        max_thrust: Any,
+        max_thrust: npt.ArrayLike,
         period: float = 0.05,
         min_pulse: float = 0.015,
         resolution: float = 0.005,
@@ -364,7 +364,7 @@ class PulseWidthModulator:
         """Largest per-period impulse error ``sigma_max * max(min_pulse, resolution / 2)`` [N s], (m,)."""
         return self.max_thrust * max(self.min_pulse, self.resolution / 2)
 
-    def update(self, sigma: Any, t0: float) -> np.ndarray:
+    def update(self, sigma: npt.ArrayLike, t0: float) -> np.ndarray:
         """Start a period at ``t0`` [s] for commanded mean thrusts ``sigma`` [N], (m,).
 
         Returns:

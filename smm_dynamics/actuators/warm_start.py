@@ -20,9 +20,9 @@ vertices (equal total thrust).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 from scipy.optimize import linprog
 
 from smm_dynamics._checks import _real_array
@@ -63,7 +63,7 @@ class WarmAllocator:
         self._basis: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
         self.calls = self.warm = 0
 
-    def __call__(self, wrench: Any) -> Allocation:
+    def __call__(self, wrench: npt.ArrayLike) -> Allocation:
         """The optimal :class:`Allocation` for ``wrench`` [N, N m], base axes, (6,) (least-error if saturated)."""
         w = _array("wrench", wrench, (6,))
         b = w[self.rows]

@@ -26,6 +26,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from smm_dynamics._checks import finite_array
 from smm_dynamics.cmg.geometry import (
@@ -323,7 +324,7 @@ class Cluster:
 
     # ------------------------------------------------------------------ kinematics
 
-    def check_angles(self, gamma: Any, name: str = "gamma") -> np.ndarray:
+    def check_angles(self, gamma: npt.ArrayLike, name: str = "gamma") -> np.ndarray:
         """Validate gimbal angles: finite, shape ``(n,)`` or ``(N, n)``; returned as float array.
 
         Raises:

@@ -20,9 +20,9 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
@@ -63,7 +63,7 @@ def sample_directions(cluster: Cluster, count: int) -> np.ndarray:
     return np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
 
 
-def _check_eps(cluster: Cluster, epsilon: Any) -> np.ndarray:
+def _check_eps(cluster: Cluster, epsilon: npt.ArrayLike) -> np.ndarray:
     eps = np.asarray(epsilon, dtype=float)
     if eps.shape != (cluster.n,):
         raise ShapeError("epsilon", f"({cluster.n},)", eps.shape)
@@ -72,7 +72,7 @@ def _check_eps(cluster: Cluster, epsilon: Any) -> np.ndarray:
     return eps
 
 
-def _check_dirs(directions: Any) -> tuple[np.ndarray, bool]:
+def _check_dirs(directions: npt.ArrayLike) -> tuple[np.ndarray, bool]:
     u = np.asarray(directions, dtype=float)
     single = u.ndim == 1
     u = np.atleast_2d(u)

@@ -37,6 +37,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from smm_dynamics._checks import finite_array
 from smm_dynamics.cmg.cluster import Cluster
@@ -226,7 +227,7 @@ class VSCMGCluster(Cluster):
 
     # ------------------------------------------------------------------ model
 
-    def _axes(self, gamma: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _axes(self, gamma: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         g = finite_array("gamma", gamma, (self.n,))
         c, s = np.cos(g), np.sin(g)
         As = self.spin_axes0 * c + self.torque_axes0 * s

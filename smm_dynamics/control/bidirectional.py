@@ -39,6 +39,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 import pinocchio as pin
 
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
@@ -151,7 +152,7 @@ class Planner:
         ShapeError: ``com`` not of 2 or 3 coordinates.
     """
 
-    def __init__(self, robot: SpaceManipulator, com: Any, settings: PlannerSettings | None = None) -> None:
+    def __init__(self, robot: SpaceManipulator, com: npt.ArrayLike, settings: PlannerSettings | None = None) -> None:
         if not robot.planar:
             raise InvalidParameter("robot", robot.name, "the bidirectional planner is implemented for planar models")
         c = np.asarray(com, dtype=float).reshape(-1)
@@ -164,7 +165,7 @@ class Planner:
         self.nz = 1 + robot.n_arm
         self.data = robot.create_data()
 
-    def _check_z(self, z: Any, name: str) -> np.ndarray:
+    def _check_z(self, z: npt.ArrayLike, name: str) -> np.ndarray:
         a = np.asarray(z, dtype=float)
         if a.shape != (self.nz,):
             raise ShapeError(name, f"({self.nz},) = [phi, theta]", a.shape)

@@ -40,6 +40,7 @@ from smm_dynamics.exceptions import InvalidParameter, SingularConfiguration
 from smm_dynamics.jacobians import task_priority, task_priority_normaliser, task_priority_rates
 
 if TYPE_CHECKING:
+    from smm_dynamics.cmg.cluster import Cluster
     from smm_dynamics.model.space_manipulator import SpaceManipulator
 
 __all__ = [
@@ -81,7 +82,7 @@ def scale_factors(law: str, c: float, d: float, a: float = 50.0, eps: float = 1e
     raise InvalidParameter("law", law, f"expected one of {', '.join(LAWS)}")
 
 
-def cluster_singularity(cluster: Any, gamma: np.ndarray) -> float:
+def cluster_singularity(cluster: Cluster, gamma: np.ndarray) -> float:
     """``d = |det D(gamma)|`` of Eq. 278 for unit rotor momenta (Eq. 272): 1 orthogonal, 0 singular.
 
     Args:

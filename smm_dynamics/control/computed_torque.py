@@ -40,6 +40,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 import pinocchio as pin
 
 from smm_dynamics._checks import as_shaped, check_q
@@ -145,7 +146,7 @@ def _free_flyer(robot: SpaceManipulator) -> None:
 
 
 def base_reaction_wrench(
-    robot: SpaceManipulator, q: Any, v: Any, a: Any, *, data: pin.Data | None = None
+    robot: SpaceManipulator, q: npt.ArrayLike, v: npt.ArrayLike, a: npt.ArrayLike, *, data: pin.Data | None = None
 ) -> np.ndarray:
     """Wrench the arm exerts on the base for the motion ``(q, v, a)`` (Antonello et al. 2019 ``-f_0, -t_0``).
 
@@ -175,11 +176,11 @@ def base_reaction_wrench(
 
 def computed_torque(
     robot: SpaceManipulator,
-    q: Any,
-    v: Any,
-    theta_ddot: Any,
+    q: npt.ArrayLike,
+    v: npt.ArrayLike,
+    theta_ddot: npt.ArrayLike,
     *,
-    base_wrench: Any = None,
+    base_wrench: npt.ArrayLike | None = None,
     base_acceleration: Any = None,
     data: pin.Data | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -220,7 +221,7 @@ def computed_torque(
     return tau[nb:].copy(), a
 
 
-def quaternion_multiply(p: Any, q: Any) -> np.ndarray:
+def quaternion_multiply(p: npt.ArrayLike, q: npt.ArrayLike) -> np.ndarray:
     """Hamilton product ``p (x) q`` of quaternions in Pinocchio's order ``[x, y, z, w]``, (4,)."""
     p = np.asarray(p, dtype=float)
     q = np.asarray(q, dtype=float)
@@ -236,7 +237,7 @@ def quaternion_multiply(p: Any, q: Any) -> np.ndarray:
     )
 
 
-def quaternion_error(q_base: Any, q_desired: Any) -> np.ndarray:
+def quaternion_error(q_base: Any, q_desired: npt.ArrayLike) -> np.ndarray:
     """Attitude error ``q_B/D = q_D^* (x) q_B`` (Antonello et al. 2019 Eq. 62), ``[x, y, z, w]`` with ``w >= 0``.
 
     Args:
@@ -291,7 +292,7 @@ class BaseController:
         """True if the position gains are set."""
         return self.k_position is not None and self.k_velocity is not None
 
-    def feedback(self, robot: SpaceManipulator, q: Any, v: Any) -> np.ndarray:
+    def feedback(self, robot: SpaceManipulator, q: npt.ArrayLike, v: npt.ArrayLike) -> np.ndarray:
         """Feedback wrench without the arm feedforward, base axes, about the base origin, (6,).
 
         ``[-K11 R^T (p - p_d) - K12 v_B ; -K21 qbar_B/D - K22 omega_B]`` (desired velocities zero:
@@ -334,7 +335,7 @@ class ControlOutput:
     mass_matrix: np.ndarray | None = None
 
     def retarget(
-        self, robot: SpaceManipulator, q: np.ndarray, wrench: Any, data: pin.Data | None = None
+        self, robot: SpaceManipulator, q: np.ndarray, wrench: npt.ArrayLike, data: pin.Data | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
         """``computed_torque(robot, q, v, theta_ddot, base_wrench=wrench)`` at the same state, by linearity.
 
@@ -394,9 +395,9 @@ _ACTUATION = Actuation()
 
 def coordinated_control(
     robot: SpaceManipulator,
-    q: Any,
-    v: Any,
-    theta_ddot: Any,
+    q: npt.ArrayLike,
+    v: npt.ArrayLike,
+    theta_ddot: npt.ArrayLike,
     controller: BaseController | None,
     *,
     actuation: Actuation = _ACTUATION,

@@ -8,16 +8,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 
 __all__ = ["Arc", "Ramp", "Step"]
 
 
-def _point(name: str, x: Any) -> np.ndarray:
+def _point(name: str, x: npt.ArrayLike) -> np.ndarray:
     a = np.asarray(x, dtype=float)
     if a.ndim != 1 or a.size not in (2, 3):
         raise ShapeError(name, "(2,) or (3,)", a.shape)

@@ -50,6 +50,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 import pinocchio as pin
 
 from smm_dynamics._checks import positive, positive_fields
@@ -163,7 +164,7 @@ class ConstantRates:
     def __init__(
         self,
         robot: SpaceManipulator,
-        rates_c: Any,
+        rates_c: npt.ArrayLike,
         K2: float,
         *,
         mode: str = "free-floating",

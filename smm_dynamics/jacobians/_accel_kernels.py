@@ -21,7 +21,7 @@ jit = numba.njit(cache=True, nogil=True)
 
 
 @jit
-def gjm_into(A: np.ndarray, J: np.ndarray, meta: np.ndarray, out: np.ndarray) -> bool:
+def _gjm_into(A: np.ndarray, J: np.ndarray, meta: np.ndarray, out: np.ndarray) -> bool:
     """One GJM into ``out`` (m, n_arm); False if the locked inertia fails the fast-path test.
 
     No temporaries: the inverse is nine scalars, ``W`` is formed column by column within each row
@@ -78,7 +78,7 @@ def _planar_into(A: np.ndarray, J: np.ndarray, meta: np.ndarray, out: np.ndarray
 def gjm(A: np.ndarray, J: np.ndarray, meta: np.ndarray) -> np.ndarray:
     """GJM of one configuration, (m, n_arm); shape (0, 0) if the locked inertia failed the fast-path test."""
     out = np.empty(((meta.shape[0] - 3) // 2, A.shape[1] - (3 if meta[1] != 0.0 else 6)))
-    if gjm_into(A, J, meta, out):
+    if _gjm_into(A, J, meta, out):
         return out
     return np.empty((0, 0))
 
@@ -89,13 +89,13 @@ def gjm_stack(A: np.ndarray, J: np.ndarray, meta: np.ndarray) -> tuple[np.ndarra
     N = A.shape[0]
     out = np.empty((N, (meta.shape[0] - 3) // 2, A.shape[2] - (3 if meta[1] != 0.0 else 6)))
     for i in range(N):
-        if not gjm_into(A[i], J[i], meta, out[i]):
+        if not _gjm_into(A[i], J[i], meta, out[i]):
             return out, i
     return out, -1
 
 
 @jit
-def attitude_into(A: np.ndarray, J: np.ndarray, meta: np.ndarray, out: np.ndarray) -> None:
+def _attitude_into(A: np.ndarray, J: np.ndarray, meta: np.ndarray, out: np.ndarray) -> None:
     """``J_rest - L`` of one configuration into ``out`` (m, k + n_arm)."""
     mT, m = meta[0], (meta.shape[0] - 3) // 2
     nl = 2 if meta[1] != 0.0 else 3
@@ -109,5 +109,5 @@ def attitude_into(A: np.ndarray, J: np.ndarray, meta: np.ndarray, out: np.ndarra
 def attitude(A: np.ndarray, J: np.ndarray, meta: np.ndarray) -> np.ndarray:
     """Attitude-controlled Jacobian of one configuration, (m, k + n_arm): ``J_rest - L`` (Eq. 141)."""
     out = np.empty(((meta.shape[0] - 3) // 2, A.shape[1] - (2 if meta[1] != 0.0 else 3)))
-    attitude_into(A, J, meta, out)
+    _attitude_into(A, J, meta, out)
     return out

@@ -10,6 +10,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 
 from smm_dynamics._checks import _real_array, row_name
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
@@ -20,14 +21,14 @@ if TYPE_CHECKING:
 __all__ = ["as_float", "check_rates", "joint_box"]
 
 
-def as_float(x: Any, name: str) -> np.ndarray:
+def as_float(x: npt.ArrayLike, name: str) -> np.ndarray:
     """``x`` as a float array; InvalidParameter naming ``name`` unless it holds real numbers (bool, int, float)."""
     if type(x) is np.ndarray and x.dtype == np.float64:
         return x
     return _real_array(x, name)
 
 
-def check_rates(x: Any, n: int, N: int, batch: bool, name: str) -> np.ndarray:
+def check_rates(x: npt.ArrayLike, n: int, N: int, batch: bool, name: str) -> np.ndarray:
     """Validate per-configuration vectors: (n,) single, or (N, n) / (n,) broadcast for a batch.
 
     Args:

@@ -16,9 +16,10 @@ Both use the optional compiled kernels of :mod:`._accel` when numba is available
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
 import pinocchio as pin
 
 from smm_dynamics._checks import check_batch_size, check_q, check_stack, is_batch
@@ -203,7 +204,7 @@ JacobianFrom = Callable[..., np.ndarray]
 
 def chunked(
     robot: SpaceManipulator,
-    q: Any,
+    q: npt.ArrayLike,
     task: str,
     data: pin.Data | None,
     fn: JacobianFrom,
@@ -238,7 +239,7 @@ _CCM, _GFJ, _LWA = pin.computeCentroidalMap, pin.getFrameJacobian, pin.LOCAL_WOR
 
 def single(
     robot: SpaceManipulator,
-    q: Any,
+    q: npt.ArrayLike,
     task: str,
     data: pin.Data | None,
     fn: JacobianFrom,

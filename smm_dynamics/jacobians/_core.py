@@ -24,9 +24,8 @@ see :func:`generalized_jacobian`; batch machinery in :mod:`._batch`.
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
+import numpy.typing as npt
 import pinocchio as pin
 
 from smm_dynamics._checks import check_stack
@@ -51,7 +50,7 @@ __all__ = [
 
 def generalized_jacobian(
     robot: SpaceManipulator,
-    q: Any,
+    q: npt.ArrayLike,
     *,
     task: str = "position",
     ee_frame: Frames = None,
@@ -97,7 +96,7 @@ def generalized_jacobian(
 
 def generalized_jacobian_with_offsets(
     robot: SpaceManipulator,
-    q: Any,
+    q: npt.ArrayLike,
     *,
     task: str = "position",
     ee_frame: str | None = None,
@@ -177,7 +176,7 @@ def generalized_from(
 
 def attitude_controlled_jacobian(
     robot: SpaceManipulator,
-    q: Any,
+    q: npt.ArrayLike,
     *,
     task: str = "position",
     ee_frame: Frames = None,
@@ -225,7 +224,7 @@ def attitude_controlled_from(
 
 def base_controlled_jacobian(
     robot: SpaceManipulator,
-    q: Any,
+    q: npt.ArrayLike,
     *,
     task: str = "position",
     ee_frame: Frames = None,

@@ -36,6 +36,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 import pinocchio as pin
 
 from smm_dynamics._checks import as_vector, check_stack
@@ -412,7 +413,7 @@ def _arm_directions(robot: SpaceManipulator) -> np.ndarray:
 
 
 def generalized_jacobian_derivative(
-    robot: SpaceManipulator, q: Any, *, task: str = "position", data: pin.Data | None = None
+    robot: SpaceManipulator, q: npt.ArrayLike, *, task: str = "position", data: pin.Data | None = None
 ) -> np.ndarray:
     """Partial derivatives of the GJM with respect to the arm joint coordinates (base pose held).
 
@@ -439,7 +440,7 @@ def generalized_jacobian_derivative(
 
 
 def generalized_jacobian_dot(
-    robot: SpaceManipulator, q: Any, v: Any, *, task: str = "position", data: pin.Data | None = None
+    robot: SpaceManipulator, q: npt.ArrayLike, v: npt.ArrayLike, *, task: str = "position", data: pin.Data | None = None
 ) -> np.ndarray:
     """Time derivative of the GJM along the motion ``q_dot = v`` (one configuration).
 
@@ -470,7 +471,7 @@ def generalized_jacobian_dot(
 
 
 def sigma_min_derivative(
-    robot: SpaceManipulator, q: Any, *, task: str = "position", data: pin.Data | None = None
+    robot: SpaceManipulator, q: npt.ArrayLike, *, task: str = "position", data: pin.Data | None = None
 ) -> tuple[float, np.ndarray]:
     """Smallest singular value of the GJM and its gradient with respect to the arm joints.
 

@@ -26,6 +26,7 @@ from __future__ import annotations
 from typing import Any, NamedTuple
 
 import numpy as np
+import numpy.typing as npt
 import pinocchio as pin
 
 from smm_dynamics._checks import check_stack
@@ -84,8 +85,8 @@ def _reduce(
 
 def reduced_dynamics(
     robot: SpaceManipulator,
-    q: Any,
-    theta_dot: Any,
+    q: npt.ArrayLike,
+    theta_dot: npt.ArrayLike,
     *,
     momentum: Momentum | None = None,
     data: pin.Data | None = None,
@@ -122,7 +123,7 @@ def reduced_dynamics(
     return ReducedDynamics(Mt, ct) if batch else ReducedDynamics(Mt[0], ct[0])
 
 
-def attitude_controlled_velocity(
+def _attitude_controlled_velocity(
     robot: SpaceManipulator, Q: np.ndarray, rates: np.ndarray, data: pin.Data | None = None
 ) -> np.ndarray:
     """Full velocity with zero linear momentum from the attitude-controlled inputs.
@@ -144,7 +145,7 @@ def attitude_controlled_velocity(
 
 
 def attitude_controlled_reduced_dynamics(
-    robot: SpaceManipulator, q: Any, rates: Any, *, data: pin.Data | None = None
+    robot: SpaceManipulator, q: npt.ArrayLike, rates: Any, *, data: pin.Data | None = None
 ) -> ReducedDynamics:
     """Equations of motion with the base translation eliminated (zero linear momentum).
 
@@ -170,6 +171,6 @@ def attitude_controlled_reduced_dynamics(
     Q, batch = check_stack(robot, q)
     k = 1 if robot.planar else 3
     R = check_rates(rates, k + robot.n_arm, Q.shape[0], batch, "rates")
-    V = attitude_controlled_velocity(robot, Q, np.ascontiguousarray(R), data)
+    V = _attitude_controlled_velocity(robot, Q, np.ascontiguousarray(R), data)
     Mt, ct = _reduce(robot, Q, V, robot.n_base_v - k, data)
     return ReducedDynamics(Mt, ct) if batch else ReducedDynamics(Mt[0], ct[0])

@@ -29,6 +29,7 @@ from __future__ import annotations
 from typing import Any, NamedTuple
 
 import numpy as np
+import numpy.typing as npt
 import pinocchio as pin
 
 from smm_dynamics._checks import check_stack
@@ -126,7 +127,7 @@ def _matrices(
 
 def task_priority(
     robot: SpaceManipulator,
-    q: Any,
+    q: npt.ArrayLike,
     *,
     task: str = "position",
     normaliser: float | None = None,
@@ -253,7 +254,7 @@ def sr_inverse(J: Any, damping: float = 0.01) -> np.ndarray:
 
 
 def task_priority_rates(
-    tp: TaskPriority, r_dot: Any, k: Any = None, *, damping: float | None = None
+    tp: TaskPriority, r_dot: npt.ArrayLike, k: npt.ArrayLike | None = None, *, damping: float | None = None
 ) -> TaskPriorityRates:
     """Inputs of Eqs. 236-238 for a commanded end-effector velocity.
 

@@ -84,7 +84,7 @@ def data_bytes_estimate(nv: int) -> float:
     return 8.0 * (8.5 * nv**3 + 150.0 * nv**2)
 
 
-def data_budget() -> float:
+def _data_budget() -> float:
     """The ``pin.Data`` memory budget [bytes]: ``SMM_DYNAMICS_MAX_DATA_BYTES`` or :data:`MAX_DATA_BYTES`."""
     env = os.environ.get("SMM_DYNAMICS_MAX_DATA_BYTES")
     if env is None:
@@ -102,9 +102,9 @@ def check_data_size(nv: int, source: str) -> None:
     """Refuse a model whose ``pin.Data`` would exceed the memory budget, before building it.
 
     Raises:
-        ModelTooLarge: The estimate exceeds :func:`data_budget`.
+        ModelTooLarge: The estimate exceeds the budget (``SMM_DYNAMICS_MAX_DATA_BYTES`` or :data:`MAX_DATA_BYTES`).
     """
-    estimate, budget = data_bytes_estimate(nv), data_budget()
+    estimate, budget = data_bytes_estimate(nv), _data_budget()
     if estimate > budget:
         raise ModelTooLarge(
             source,

@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 import pinocchio as pin
 
 from smm_dynamics._checks import _brief, numbers, positive, vec3
@@ -59,7 +60,7 @@ def box_inertia(mass: float, size: Sequence[float]) -> np.ndarray:
     return float(mass) / 12.0 * np.diag([b * b + c * c, a * a + c * c, a * a + b * b])
 
 
-def _base_inertia(value: Any, mass: float) -> np.ndarray:
+def _base_inertia(value: npt.ArrayLike, mass: float) -> np.ndarray:
     inertia = numbers("base_inertia", value)
     if inertia.shape == (3,):
         inertia = np.diag(inertia)

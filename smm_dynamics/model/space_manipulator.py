@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 import pinocchio as pin
 
 from smm_dynamics._checks import _real_array, finite_array, numbers
@@ -277,7 +278,7 @@ def frame_id(model: pin.Model, name: str) -> int:
     return (bodies or ids)[0]
 
 
-def _quaternion(orientation: Any) -> np.ndarray:
+def _quaternion(orientation: npt.ArrayLike) -> np.ndarray:
     o = numbers("base_orientation", orientation)
     o = finite_array("base_orientation", o, o.shape)  # the shape is checked below: (4,) or (3, 3)
     if o.shape == (4,):

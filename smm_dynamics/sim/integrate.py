@@ -14,6 +14,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 import pinocchio as pin
 
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
@@ -85,12 +86,12 @@ def rk4_step(
 def simulate_dynamics(
     model: pin.Model,
     f: Dynamics,
-    q0: Any,
-    v0: Any,
+    q0: npt.ArrayLike,
+    v0: npt.ArrayLike,
     *,
     duration: float,
     dt: float,
-    x0: Any = None,
+    x0: npt.ArrayLike | None = None,
     options: engine.RunOptions = _DEFAULT,
 ) -> Trajectory:
     """Integrate ``f`` with the engine's fixed-step RK4 from ``t = 0`` to ``duration``.

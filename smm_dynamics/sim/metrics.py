@@ -10,16 +10,15 @@ Integrals use the trapezoidal rule on the recorded samples.
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
+import numpy.typing as npt
 
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
 
 __all__ = ["integral_norm", "path_metric", "settling_time", "torque_metric"]
 
 
-def _series(t: Any, y: Any, name: str) -> tuple[np.ndarray, np.ndarray]:
+def _series(t: npt.ArrayLike, y: npt.ArrayLike, name: str) -> tuple[np.ndarray, np.ndarray]:
     tt = np.asarray(t, dtype=float)
     yy = np.asarray(y, dtype=float)
     if tt.ndim != 1 or yy.shape[:1] != tt.shape:
@@ -29,7 +28,7 @@ def _series(t: Any, y: Any, name: str) -> tuple[np.ndarray, np.ndarray]:
     return tt, yy.reshape(tt.shape[0], -1)
 
 
-def integral_norm(t: Any, y: Any) -> float:
+def integral_norm(t: npt.ArrayLike, y: npt.ArrayLike) -> float:
     """``int ||y(t)|| dt`` (trapezoidal rule).
 
     Args:
@@ -44,12 +43,12 @@ def integral_norm(t: Any, y: Any) -> float:
     return float(np.sum(0.5 * (n[1:] + n[:-1]) * np.diff(tt))) if tt.size > 1 else 0.0
 
 
-def torque_metric(t: Any, tau: Any) -> float:
+def torque_metric(t: npt.ArrayLike, tau: npt.ArrayLike) -> float:
     """Eq. 229: ``int ||tau|| dt`` [N m s]; ``tau`` (T, m): the actuated efforts (joints and base torque)."""
     return integral_norm(t, tau)
 
 
-def path_metric(t: Any, r_desired: Any, r: Any) -> float:
+def path_metric(t: npt.ArrayLike, r_desired: npt.ArrayLike, r: npt.ArrayLike) -> float:
     """Eq. 230: ``int ||r_d(t) - r(t)|| dt`` [m s]; both (T, m), world axes [m]."""
     _, rd = _series(t, r_desired, "r_desired")
     _, rr = _series(t, r, "r")
@@ -58,7 +57,7 @@ def path_metric(t: Any, r_desired: Any, r: Any) -> float:
     return integral_norm(t, rd - rr)
 
 
-def settling_time(t: Any, error: Any, tolerance: float) -> float:
+def settling_time(t: npt.ArrayLike, error: npt.ArrayLike, tolerance: float) -> float:
     """First time after which ``||error||`` stays below ``tolerance`` [s]; ``inf`` if it never settles.
 
     Args:

@@ -64,7 +64,7 @@ def arrow(name: str, start: np.ndarray, vec: np.ndarray, radius: float) -> dict[
     }
 
 
-def draw_arrow(vis: meshcat.Visualizer, name: str, radius: float, color: int) -> None:
+def _draw_arrow(vis: meshcat.Visualizer, name: str, radius: float, color: int) -> None:
     """Create the shaft and head objects of arrow ``name`` (see :func:`arrow`)."""
     vis[f"{ROOT}/{name}"].set_object(mg.Cylinder(1.0, 0.8 * radius), material(color))
     vis[f"{ROOT}/{name}_head"].set_object(
@@ -132,8 +132,8 @@ class ClusterView:
             vis[f"{ROOT}/cmg/gimbal_{i}"].set_object(
                 mg.Cylinder(2.6 * self.rotor, 0.4 * self.radius), material(_GIMBAL)
             )
-            draw_arrow(vis, f"cmg/h_{i}", self.radius, _H)
-        draw_arrow(vis, "cmg/h_total", self.radius, _H_TOTAL)
+            _draw_arrow(vis, f"cmg/h_{i}", self.radius, _H)
+        _draw_arrow(vis, "cmg/h_total", self.radius, _H_TOTAL)
 
     def poses(
         self, base: pin.SE3, gamma: np.ndarray | None = None, wheel_speed: np.ndarray | None = None

@@ -128,7 +128,7 @@ def _check_dae(path: Path, roots: list[Path]) -> None:
             raise UnsafeMeshPath(ref, str(path), f"<init_from> resolves to {real}, outside the allowed folders")
 
 
-def allowed_roots(robot: SpaceManipulator, policy: MeshPolicy) -> list[Path]:
+def _allowed_roots(robot: SpaceManipulator, policy: MeshPolicy) -> list[Path]:
     """The folders meshes of ``robot`` may come from (before ``package://`` roots), see the module doc."""
     roots = [Path(d) for d in policy.mesh_dirs] + [Path(p) for p in policy.packages.values()]
     if robot.source and os.path.isfile(robot.source):
@@ -163,7 +163,7 @@ def safe_visual_urdf(robot: SpaceManipulator, policy: MeshPolicy | None = None) 
             link.remove(coll)
     src = robot.source if robot.source and os.path.isfile(robot.source) else None
     urdf_dir = Path(src).parent if src else None
-    roots = allowed_roots(robot, policy)
+    roots = _allowed_roots(robot, policy)
     mounted = "mount" in robot.metadata
     for mesh in root.iter("mesh"):
         uri = mesh.get("filename", "")

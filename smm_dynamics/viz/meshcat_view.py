@@ -13,6 +13,7 @@ import time
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 import pinocchio as pin
 
 from smm_dynamics._checks import _real_array, check_q
@@ -85,13 +86,15 @@ def create_viewer(
     return viz
 
 
-def show(viz: Any, robot: SpaceManipulator, q: Any) -> None:
+def show(viz: Any, robot: SpaceManipulator, q: npt.ArrayLike) -> None:
     """Display configuration ``q`` (nq,) in the viewer."""
     q = check_q(as_robot(robot, "show"), q)
     viz.display(q)
 
 
-def animate(viz: Any, robot: SpaceManipulator, t: Any, Q: Any, *, speed: float = 1.0, fps: float = 30.0) -> int:
+def animate(
+    viz: Any, robot: SpaceManipulator, t: Any, Q: npt.ArrayLike, *, speed: float = 1.0, fps: float = 30.0
+) -> int:
     """Play a trajectory in real time (times ``speed``), resampled at ``fps`` frames per second.
 
     Args:

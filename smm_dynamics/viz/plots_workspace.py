@@ -22,11 +22,14 @@ from __future__ import annotations
 import itertools
 import os
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from smm_dynamics import _io
+
+if TYPE_CHECKING:
+    from smm_dynamics.workspace.result import WorkspaceMap
 
 __all__ = ["plot_workspace_map"]
 
@@ -48,12 +51,12 @@ def _save(plt: Any, fig: Any, path: Path) -> Path:
     return out
 
 
-def _label(wmap: Any, i: int) -> str:
+def _label(wmap: WorkspaceMap, i: int) -> str:
     unit = "m" if wmap.joint_types[i] == "prismatic" else "rad"
     return f"{wmap.joint_names[i]} [{unit}]"
 
 
-def _projection(wmap: Any, pair: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _projection(wmap: WorkspaceMap, pair: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``log10 sigma_min`` over the coordinates ``pair``, minimised over the others: the projected map.
 
     Grids: the minimum over the other grid axes; a periodic axis holds
@@ -92,7 +95,7 @@ def _projection(wmap: Any, pair: tuple[int, int]) -> tuple[np.ndarray, np.ndarra
         return x, y, np.log10(np.maximum(proj, 1e-12))
 
 
-def _pair(wmap: Any) -> tuple[int, int]:
+def _pair(wmap: WorkspaceMap) -> tuple[int, int]:
     """The two coordinates to show: the pair whose projected map is least dark (largest median of log10 sigma_min).
 
     Minimising over a coordinate that sweeps the end effector through the
@@ -111,7 +114,7 @@ def _pair(wmap: Any) -> tuple[int, int]:
     return best
 
 
-def _singular_pieces(ax: Any, wmap: Any, pair: tuple[int, int]) -> None:
+def _singular_pieces(ax: Any, wmap: WorkspaceMap, pair: tuple[int, int]) -> None:
     """Scatter the singular configurations over ``pair``, one colour and legend entry per connected piece."""
     S = np.asarray(wmap.singular)
     comp = np.asarray(wmap.singular_component)
@@ -128,7 +131,7 @@ def _singular_pieces(ax: Any, wmap: Any, pair: tuple[int, int]) -> None:
         ax.scatter([], [], s=3, color="tab:red", label=f"singular ({len(labels)} pieces)")
 
 
-def _joint_space(wmap: Any, path: Path) -> Path:
+def _joint_space(wmap: WorkspaceMap, path: Path) -> Path:
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6.6, 5.2))
     n = len(wmap.joint_names)
@@ -162,7 +165,7 @@ def _joint_space(wmap: Any, path: Path) -> Path:
     return _save(plt, fig, path)
 
 
-def _workspace(wmap: Any, path: Path) -> Path:
+def _workspace(wmap: WorkspaceMap, path: Path) -> Path:
     plt = _plt()
     from matplotlib.patches import Circle, Wedge
 
@@ -216,7 +219,7 @@ def _workspace(wmap: Any, path: Path) -> Path:
     return _save(plt, fig, path)
 
 
-def _radial(wmap: Any, path: Path) -> Path:
+def _radial(wmap: WorkspaceMap, path: Path) -> Path:
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     r = np.asarray(wmap.radius).ravel()
@@ -237,7 +240,7 @@ def _radial(wmap: Any, path: Path) -> Path:
     return _save(plt, fig, path)
 
 
-def plot_workspace_map(wmap: Any, directory: str | os.PathLike[str]) -> list[Path]:
+def plot_workspace_map(wmap: WorkspaceMap, directory: str | os.PathLike[str]) -> list[Path]:
     """Write the figures of ``wmap`` into ``directory`` (created if missing); returns the files written."""
     d = Path(directory)
     d.mkdir(parents=True, exist_ok=True)

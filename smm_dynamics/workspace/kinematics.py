@@ -32,9 +32,10 @@ receive.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
 import pinocchio as pin
 
 from smm_dynamics._checks import check_stack
@@ -108,7 +109,7 @@ def as_spec(mode: str | Spec) -> Spec:
 
 def jacobian_for_mode(
     robot: SpaceManipulator,
-    q: Any,
+    q: npt.ArrayLike,
     *,
     mode: str = "free-floating",
     task: str = "position",

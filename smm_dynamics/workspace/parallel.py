@@ -336,7 +336,7 @@ def _chunks(size: int) -> Iterator[tuple[int, int]]:
         yield a, min(a + CHUNK, size)
 
 
-def default_workers() -> int:
+def _default_workers() -> int:
     """All local cores (``os.cpu_count()``, at least 1)."""
     try:
         return max(len(os.sched_getaffinity(0)), 1)
@@ -391,7 +391,7 @@ def evaluate_samples(
         raise InvalidParameter("workers", workers, "must be a positive integer")
     if workers is None:
         # all cores, but small maps are not worth starting processes for (same result either way)
-        nw = default_workers() if len(chunks) >= AUTO_MIN_CHUNKS else 1
+        nw = _default_workers() if len(chunks) >= AUTO_MIN_CHUNKS else 1
     else:
         nw = int(workers)
     nw = min(nw, len(chunks))
@@ -499,7 +499,7 @@ def run_calls(
                 if own:
                     client.close()
             return out
-        nw = (default_workers() if len(calls) > 1 else 1) if workers is None else int(workers)
+        nw = (_default_workers() if len(calls) > 1 else 1) if workers is None else int(workers)
         nw = min(nw, len(calls))
         if nw <= 1:
             for i, a in enumerate(calls):

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
@@ -13,13 +13,13 @@ from smm_dynamics.exceptions import InvalidParameter, ShapeError
 __all__: list[str] = []
 
 
-def _gamma(cluster: Cluster, gamma: Any) -> np.ndarray:
+def _gamma(cluster: Cluster, gamma: npt.ArrayLike) -> np.ndarray:
     if not isinstance(cluster, Cluster):
         raise InvalidParameter("cluster", type(cluster).__name__, "must be a smm_dynamics.cmg.Cluster")
     return cluster.check_angles(gamma)
 
 
-def _tau(tau_ref: Any, gamma: np.ndarray) -> np.ndarray:
+def _tau(tau_ref: npt.ArrayLike, gamma: np.ndarray) -> np.ndarray:
     if tau_ref is None:
         raise InvalidParameter("tau_ref", None, "this measure depends on the moment reference")
     tau = np.asarray(tau_ref, dtype=float)

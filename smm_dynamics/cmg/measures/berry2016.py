@@ -10,6 +10,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.measures._common import _gamma, _k_o, _output_jacobian, _output_vector, _tau
@@ -113,7 +114,7 @@ def _saturation_flag(cluster: Cluster, g: np.ndarray, tau: np.ndarray) -> Any:
     return np.all(proj >= 0.0, axis=-1).astype(float)
 
 
-def _saturation_parts(cluster: Cluster, gamma: Any, tau_ref: Any, k_o: float) -> tuple[Any, Any]:
+def _saturation_parts(cluster: Cluster, gamma: npt.ArrayLike, tau_ref: npt.ArrayLike, k_o: float) -> tuple[Any, Any]:
     """``(delta_O, p)`` of Berry et al. 2016, Eqs. 6-8 (normalised ``delta_O``), after checking the inputs."""
     g = _gamma(cluster, gamma)
     tau = _tau(tau_ref, g)

@@ -9,9 +9,10 @@ the mean rotor momentum and ``B`` the output basis, so the dimensionless thresho
 from __future__ import annotations
 
 import math
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
+import numpy.typing as npt
 
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.measures._common import _gamma, _output_jacobian, _output_vector, _sdecomp, _tau, _unit
@@ -118,7 +119,7 @@ def tracking_index(
     return np.where(np.broadcast_to(norm, out.shape) > 0, out, np.nan)
 
 
-def _projections(cluster: Cluster, g: np.ndarray, tau_ref: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _projections(cluster: Cluster, g: np.ndarray, tau_ref: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(h_i^T tau_hat, g_i^T tau_hat, |tau|)`` with shapes ``(..., n)``, ``(..., n)``, ``(...)``."""
     tau = _tau(tau_ref, g)
     that, norm = _unit(tau)

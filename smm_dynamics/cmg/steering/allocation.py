@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from smm_dynamics._checks import positive_fields
 from smm_dynamics.cmg.cluster import Cluster
@@ -124,7 +125,7 @@ class AllocationLaw(SteppedLaw):
         self.params = params
 
     def _prepare(
-        self, cluster: Cluster, gamma: Any, tau_ref: Any, t: Any, state: SteeringState | None
+        self, cluster: Cluster, gamma: npt.ArrayLike, tau_ref: npt.ArrayLike, t: Any, state: SteeringState | None
     ) -> tuple[np.ndarray, np.ndarray, float, np.ndarray, dict[str, np.ndarray]]:
         """Checked inputs of ``step`` and the cost terms: ``(gamma, tau_ref, t, gamma_dot, terms)``.
 

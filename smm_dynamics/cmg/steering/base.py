@@ -41,6 +41,7 @@ from types import MappingProxyType
 from typing import Any, NamedTuple
 
 import numpy as np
+import numpy.typing as npt
 
 from smm_dynamics._checks import finite_array, numbers
 from smm_dynamics.cmg.cluster import Cluster
@@ -136,7 +137,7 @@ def diagnostics(**values: Any) -> Mapping[str, Any]:
 
 
 def validate_command_inputs(
-    cluster: Any, gamma: Any, tau_ref: Any, t: Any, state: Any = None
+    cluster: Cluster, gamma: npt.ArrayLike, tau_ref: npt.ArrayLike, t: float, state: SteeringState | None = None
 ) -> tuple[np.ndarray, np.ndarray, float]:
     """Check the arguments of :meth:`SteeringLaw.command`.
 
