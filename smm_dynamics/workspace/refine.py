@@ -29,7 +29,7 @@ import functools
 import itertools
 import warnings
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -44,6 +44,7 @@ __all__ = [
     "FD_STEP",
     "SIGMA_TOL",
     "Search",
+    "Selection",
     "edge_roots",
     "fd_stencil",
     "linearised",
@@ -61,6 +62,9 @@ SIGMA_TOL = 1e-9
 FD_STEP = 1e-7
 #: ``"analytic"`` (Pinocchio time variations, the default) or ``"fd"`` (forward differences, the reference).
 DERIVATIVES = "analytic"
+
+#: Pivot selection of :func:`minors`: ``(rows, cols)`` index arrays of the pivot block per matrix.
+Selection = tuple[np.ndarray, np.ndarray]
 
 
 @dataclass(frozen=True, eq=False)
@@ -88,7 +92,7 @@ class Search:
         return np.where(self.periodic, -np.inf, self.lower), np.where(self.periodic, np.inf, self.upper)
 
 
-def minors(J: np.ndarray, selection: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, Any]:
+def minors(J: np.ndarray, selection: Selection | None = None) -> tuple[np.ndarray, Selection | None]:
     """Bordered minors that vanish exactly where ``rank J < m``.
 
     Args:
@@ -191,7 +195,7 @@ def _det_and_gradient(S: np.ndarray, dS: np.ndarray) -> tuple[np.ndarray, np.nda
     return det, np.einsum("kij,kijn->kn", C, dS)
 
 
-def minors_derivative(J: np.ndarray, dJ: np.ndarray, selection: Any) -> tuple[np.ndarray, np.ndarray]:
+def minors_derivative(J: np.ndarray, dJ: np.ndarray, selection: Selection | None) -> tuple[np.ndarray, np.ndarray]:
     """The bordered minors of :func:`minors` and their exact derivatives.
 
     Args:
@@ -224,7 +228,11 @@ def minors_derivative(J: np.ndarray, dJ: np.ndarray, selection: Any) -> tuple[np
 
 
 def linearised(
-    robot: SpaceManipulator, mode: str | Spec, theta: np.ndarray, singular: bool = True, selection: Any = None
+    robot: SpaceManipulator,
+    mode: str | Spec,
+    theta: np.ndarray,
+    singular: bool = True,
+    selection: Selection | None = None,
 ) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray, np.ndarray, np.ndarray]:
     """Minors, end-effector offsets and their derivatives at each configuration (one batched pass).
 
@@ -256,7 +264,11 @@ def linearised(
 
 
 def fd_stencil(
-    robot: SpaceManipulator, mode: str | Spec, theta: np.ndarray, singular: bool = True, selection: Any = None
+    robot: SpaceManipulator,
+    mode: str | Spec,
+    theta: np.ndarray,
+    singular: bool = True,
+    selection: Selection | None = None,
 ) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray, np.ndarray, np.ndarray]:
     """:func:`linearised` by forward differences (step :data:`FD_STEP`): the reference for the analytic path.
 
