@@ -275,8 +275,8 @@ def trace_radius(
     minors' derivative), is pulled back onto the set by Gauss-Newton, and is
     kept only if it stays on the set (``sigma_min < 1e-9``), within three step
     lengths of the previous point and improves the radius; the step grows after
-    a success and halves after a failure. Every radius between the seed's and
-    the end point's is therefore attained along a robot of nearby verified
+    a success and halves after a failure. Every radius between the starting point's and
+    the end point's is therefore attained along a path of nearby verified
     singular configurations.
 
     Args:
