@@ -37,7 +37,6 @@ from scipy.interpolate import CubicSpline
 from smm_dynamics.actuators.reaction_wheels import ReactionWheelArray
 from smm_dynamics.actuators.thrusters import PulseWidthModulator, antonello_thrusters
 from smm_dynamics.actuators.warm_start import WarmAllocator
-from smm_dynamics.cmg.steering.base import SteeringState
 from smm_dynamics.cmg.steering.weighted_vscmg import WeightedVSCMG
 from smm_dynamics.cmg.vscmg import VSCMGCluster
 from smm_dynamics.control.computed_torque import Actuation, BaseController, coordinated_control, quaternion_error
@@ -401,7 +400,7 @@ class _Lemniscate:
         gd_max = self.limits[0]
         C, D, tau_gy = self.cluster.control_matrices(gamma, Om, omega)
         tau_ref = -torque - tau_gy  # Eq. 57: G x = -(tau_c + tau_gy)
-        gd, od, _ = self.law.step(self.cluster, gamma, tau_ref, 0.0, SteeringState(omega=omega, wheel_speed=Om))
+        gd, od, _ = self.law.solve(C, D, tau_ref)  # = law.step(...) on the same (C, D), computed once
         if np.abs(gd).max() > gd_max:
             gd = np.clip(gd, -gd_max, gd_max)
         if np.abs(od).max() > self.limits[1] or np.abs(Om).max() >= self.limits[2]:  # else no limit binds

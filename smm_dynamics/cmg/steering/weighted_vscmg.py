@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from smm_dynamics._checks import positive
+from smm_dynamics._checks import finite_array, positive
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.steering.base import (
     Steering,
@@ -28,7 +28,7 @@ from smm_dynamics.cmg.steering.base import (
     validate_command_inputs,
 )
 from smm_dynamics.cmg.vscmg import VSCMGCluster
-from smm_dynamics.exceptions import InvalidParameter
+from smm_dynamics.exceptions import InvalidParameter, ShapeError
 
 __all__ = ["MODES", "WeightedVSCMG"]
 
@@ -91,6 +91,29 @@ class WeightedVSCMG(SteppedLaw):
         Om = state_vector(state, "wheel_speed", n)
         w = state_vector(state, "omega", 3)
         C, D, _ = cluster.control_matrices(g, cluster.wheel_speed if Om is None else Om, w)
+        return self.solve(C, D, tau)
+
+    def solve(self, C: np.ndarray, D: np.ndarray, tau_ref: np.ndarray) -> Steering:
+        """``x = W G^T (G W G^T)^-1 tau_ref`` for given ``G = [C D]`` (Eqs. 58-59).
+
+        The step of :meth:`step` after :meth:`VSCMGCluster.control_matrices`, for a caller that
+        already has ``(C, D)`` (it needs ``tau_gy`` too), so the matrices are computed once.
+
+        Args:
+            C: Gimbal columns of ``G`` [N m s], base axes, ``(3, n)``.
+            D: Wheel columns of ``G``, ``A_s I_ws`` [kg m^2], base axes, ``(3, n)``.
+            tau_ref: Moment reference on the array [N m], base axes, ``(3,)``, finite.
+
+        Returns:
+            :class:`Steering` as :meth:`step`.
+
+        Raises:
+            InvalidParameter: ``tau_ref`` is not a finite (3,) vector.
+            ShapeError: ``C`` and ``D`` are not both ``(3, n)``.
+        """
+        tau = finite_array("tau_ref", tau_ref, (3,))
+        if C.shape != D.shape or C.shape[0] != 3:
+            raise ShapeError("C", f"(3, n) and equal to D.shape {D.shape}", C.shape)
         aC = self.alpha * C
         bD = self.beta * D
         M = C @ aC.T + D @ bD.T  # G W G^T
