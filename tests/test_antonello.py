@@ -324,6 +324,41 @@ def test_vscmg_weights_are_the_limit_normalised_least_squares() -> None:
     np.testing.assert_allclose(np.concatenate([gd, od]), S * y, rtol=1e-9, atol=1e-12)
 
 
+def test_weighted_vscmg_solve_on_given_matrices_equals_step() -> None:
+    """``law.solve(C, D, tau)`` (the scenario's path, ``control_matrices`` computed once) is ``law.step``
+    exactly, solves ``G x = tau`` and refuses a bad reference or mismatched matrices by name."""
+    from smm_dynamics.cmg.steering.weighted_vscmg import WeightedVSCMG
+    from smm_dynamics.exceptions import ShapeError
+
+    c = ROBOT.cmg
+    gamma, om, w = np.array([0.1, -0.2, 0.3, 0.05]), c.wheel_speed * 1.1, np.array([0.01, -0.02, 0.03])
+    tau = np.array([0.8, -0.5, 1.2])
+    law = WeightedVSCMG("vscmg", 2.0, 0.5)
+    C, D, _ = c.control_matrices(gamma, om, w)
+    a = law.step(c, gamma, tau, 0.0, SteeringState(omega=w, wheel_speed=om))
+    b = law.solve(C, D, tau)
+    assert np.array_equal(a.rates, b.rates) and np.array_equal(a.wheel_acceleration, b.wheel_acceleration)
+    np.testing.assert_allclose(C @ b.rates + D @ b.wheel_acceleration, tau, atol=1e-12)
+    with pytest.raises(InvalidParameter, match="tau_ref"):
+        law.solve(C, D, np.array([0.0, np.nan, 0.0]))
+    with pytest.raises(ShapeError, match="C"):
+        law.solve(C[:, :3], D, tau)
+
+
+def test_solve_square_is_lapack_solve_and_names_a_singular_matrix() -> None:
+    """``solve_square`` (dgesv) equals ``np.linalg.solve`` to rounding and raises SingularConfiguration."""
+    from smm_dynamics.control.computed_torque import solve_square
+    from smm_dynamics.exceptions import SingularConfiguration
+
+    rng = np.random.default_rng(3)
+    A, b = rng.normal(size=(6, 6)), rng.normal(size=6)
+    x = solve_square(A, b, "A")
+    np.testing.assert_allclose(x, np.linalg.solve(A, b), rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(A @ x, b, atol=1e-12)
+    with pytest.raises(SingularConfiguration, match="J_m"):
+        solve_square(np.ones((3, 3)), np.ones(3), "J_m")
+
+
 def test_vscmg_mode_uses_the_wheels(runs: dict[str, scenarios.Result]) -> None:
     """With the limit-normalised weights the wheels take part (alpha = beta = 1: < 0.01 rpm, share 1e-5)."""
     m = runs["vscmg"].metrics

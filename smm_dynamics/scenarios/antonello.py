@@ -33,13 +33,20 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pinocchio as pin
 from scipy.interpolate import CubicSpline
+from scipy.linalg.lapack import dgesv
 
 from smm_dynamics.actuators.reaction_wheels import ReactionWheelArray
 from smm_dynamics.actuators.thrusters import PulseWidthModulator, antonello_thrusters
 from smm_dynamics.actuators.warm_start import WarmAllocator
 from smm_dynamics.cmg.steering.weighted_vscmg import WeightedVSCMG
 from smm_dynamics.cmg.vscmg import VSCMGCluster
-from smm_dynamics.control.computed_torque import Actuation, BaseController, coordinated_control, quaternion_error
+from smm_dynamics.control.computed_torque import (
+    Actuation,
+    BaseController,
+    coordinated_control,
+    quaternion_error,
+    solve_square,
+)
 from smm_dynamics.exceptions import InvalidParameter, SMMError
 from smm_dynamics.result import Result
 from smm_dynamics.sim.engine import RunOptions, run
@@ -171,9 +178,12 @@ def inverse_kinematics(
         if math.sqrt(float(err @ err)) < tol:
             return q
         J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[: err.size, 6:]
-        if J.shape[0] == J.shape[1] and abs(np.linalg.det(J)) > 1e-9:  # pose IK: a square Newton step
-            dth = np.linalg.solve(J, err)
-        else:
+        dth = None
+        if J.shape[0] == J.shape[1]:  # pose IK: a square Newton step, |det J| > 1e-9 from the LU
+            lu, _, dth, info = dgesv(J, err)
+            if info != 0 or abs(lu.diagonal().prod()) <= 1e-9:
+                dth = None
+        if dth is None:
             dth = np.linalg.lstsq(J, err, rcond=None)[0]
         q[7:] += np.clip(dth, -0.3, 0.3)
     raise SMMError(f"inverse kinematics did not converge (error {np.linalg.norm(err):.3g})")
@@ -217,11 +227,11 @@ def online_reference(
     model, fid = robot.model, robot.ee_frame_id
     J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)  # at qd, left in data by the IK
     Jb, Jm = J[:, :6], J[:, 6:]
-    thd = np.linalg.solve(Jm, np.concatenate([xd_d, np.zeros(3)]) - Jb @ v[:6])
+    thd = solve_square(Jm, np.concatenate([xd_d, np.zeros(3)]) - Jb @ v[:6], "J_m", qd)
     vd = np.concatenate([v[:6], thd])
     pin.forwardKinematics(model, data, qd, vd, np.zeros(robot.nv))
     a0 = pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED).vector
-    thdd = np.linalg.solve(Jm, np.concatenate([xdd_d, np.zeros(3)]) - a0 - Jb @ base_acceleration)
+    thdd = solve_square(Jm, np.concatenate([xdd_d, np.zeros(3)]) - a0 - Jb @ base_acceleration, "J_m", qd)
     return qd[7:], thd, thdd
 
 
