@@ -81,8 +81,9 @@ def solve_square(A: np.ndarray, b: np.ndarray, what: str, q: np.ndarray | None =
     """``A^-1 b`` for a small square matrix by LAPACK ``dgesv`` (LU with partial pivoting).
 
     The routine behind ``np.linalg.solve``, called through scipy's LAPACK wrapper (about 1 us
-    for 6 x 6 against 7 us for ``np.linalg.solve``'s type dispatch; the solutions were equal to
-    the bit on the Antonello et al. 2019 runs). Used on the per-sample solves of the controllers.
+    for 6 x 6 against 7 us for ``np.linalg.solve``'s type dispatch; the two agree to rounding:
+    the lemniscate scenarios' saved arrays moved by at most 3e-13 relative). Used on the
+    per-sample solves of the controllers.
 
     Args:
         A: Square float64 matrix ``(m, m)`` (not modified).
