@@ -236,8 +236,7 @@ class Planner:
             np.concatenate([a, b]),
             duration=st.max_time,
             dt=st.dt,
-            observe=observe,
-            stop=stop,
+            options=engine.RunOptions(observe=observe, stop=stop),
         )
         reason = tr.stop_reason
         return BidirectionalPlan(
