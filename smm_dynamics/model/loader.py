@@ -80,7 +80,7 @@ def load(
     """
     _check_load_args(source, root, ee_frame, strict, keep_off_chain_joints)
     text = os.fspath(source)
-    bundled = text in names()
+    bundled = text in _names(bundled_dir())
     if bundled:
         side_file = bundled_dir() / f"{text}{SIDECAR_SUFFIX}"
         sidecar = read_sidecar(side_file)
@@ -101,12 +101,12 @@ def load(
         path = bundled_dir() / f"{text}.urdf"
     else:
         path = Path(text)
-        if not path.is_file():
-            if path.exists():  # a folder, device or FIFO: say so instead of "unknown model"
+        if not _is_file(text):
+            if os.path.exists(text):  # a folder, device or FIFO: say so instead of "unknown model"
                 raise InvalidParameter("source", text, "exists but is not a regular file (a URDF file is needed)")
             raise UnknownModel(text, [*names(), "(or a path to an existing URDF file)"])
         side = sidecar_path(path)
-        sidecar = read_sidecar(side) if side.is_file() else {}
+        sidecar = read_sidecar(side) if _is_file(side) else {}
         if "mount" in sidecar:
             raise InvalidModel(
                 f"sidecar {side}: a [mount] table describes a bundled mounted model without URDF;"
@@ -126,6 +126,14 @@ def load(
         source=str(path),
     )
     return assemble(tree, how)
+
+
+def _is_file(path: str | os.PathLike[str]) -> bool:
+    """``Path(path).is_file()`` with one ``os.stat`` (pathlib's wrapper costs several times the system call)."""
+    try:
+        return stat.S_ISREG(os.stat(path).st_mode)
+    except (OSError, ValueError):  # missing, unreadable, a NUL byte in the name: not a file, as is_file says
+        return False
 
 
 def _check_load_args(
@@ -364,10 +372,26 @@ def _strip_world_joint(tree: URDFTree) -> tuple[URDFTree, str | None]:
     return new, js.type
 
 
+#: Smallest ``U D U^T`` pivot of the mass matrix, relative to the largest, accepted without numpy's Cholesky.
+_PIVOT_RTOL = 1e-9
+
+
 def _check_mass_matrix(model: pin.Model, source: str) -> None:
-    """Reject models whose mass matrix is singular (a degree of freedom that moves no inertia)."""
+    """Reject models whose mass matrix is singular (a degree of freedom that moves no inertia).
+
+    Fast path: Pinocchio's sparse ``M = U D U^T`` factorisation of the CRBA matrix, in the same
+    buffer (about 1 us, numpy's Cholesky with its wrappers about 5 us). ``M`` is positive definite
+    exactly when every pivot ``D_i`` is positive, in any elimination order; a model is accepted
+    there only when the smallest pivot exceeds ``_PIVOT_RTOL`` of the largest, far above rounding.
+    Anything else (a singular or nearly singular matrix) is decided by numpy's Cholesky of ``M``,
+    as before, and named through the eigenvectors of its null space.
+    """
     data = pin.Data(model)  # the constructor: model.createData() costs several times more
     M = pin.crba(model, data, pin.neutral(model))
+    pin.cholesky.decompose(model, data)
+    D = data.D
+    if D.min() > _PIVOT_RTOL * D.max():  # False for NaN too
+        return
     try:
         np.linalg.cholesky(M)
         return
@@ -388,7 +412,7 @@ def _check_mass_matrix(model: pin.Model, source: str) -> None:
 
 def _check_planar(model: pin.Model, arm: list[ArmJoint], source: str) -> None:
     """Every arm joint must move in the base x-y plane at the neutral configuration."""
-    data = model.createData()
+    data = pin.Data(model)  # the same buffer as model.createData(), cheaper to build
     J = pin.computeJointJacobians(model, data, pin.neutral(model))
     bad = []
     for j in arm:
