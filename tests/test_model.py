@@ -525,3 +525,85 @@ def test_lock_value_is_zero_clipped_to_the_limits_as_np_clip():
         if lo <= hi:
             assert _lock_value(lo, hi) == float(np.clip(0.0, lo, hi))
     assert _lock_value(0.5, 2.0) == 0.5 and _lock_value(-3.0, -1.0) == -1.0 and _lock_value(-1.0, 1.0) == 0.0
+
+
+def _erd_models() -> list[smm.SpaceManipulator]:
+    """Every example-robot-data URDF we load (first candidate for an ambiguous end effector)."""
+    from smm_dynamics.exceptions import AmbiguousEndEffector
+
+    root = erd_robots_dir()
+    out = []
+    for path in sorted(root.rglob("*.urdf")) if root is not None else []:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            try:
+                try:
+                    out.append(smm.load(path))
+                except AmbiguousEndEffector as exc:
+                    out.append(smm.load(path, ee_frame=exc.candidates[0]))
+            except SMMError:
+                continue
+    return out
+
+
+def test_mass_matrix_pivots_decide_as_numpy_cholesky(models):
+    """The U D U^T pivot rule accepts only matrices numpy's Cholesky accepts; D is the factorisation of M."""
+    from smm_dynamics.model.loader import _PIVOT_RTOL, _check_mass_matrix
+
+    robots = [*models.values(), *_erd_models()]
+    assert len(robots) > 20
+    for robot in robots:
+        model = robot.model
+        data = pin.Data(model)
+        M = pin.crba(model, data, pin.neutral(model)).copy()
+        pin.cholesky.decompose(model, data)
+        U, D = data.U, data.D
+        np.testing.assert_allclose(U @ np.diag(D) @ U.T, M, rtol=0, atol=1e-12 * np.abs(M).max())
+        assert D.min() > _PIVOT_RTOL * D.max()  # the fast path decides every accepted model
+        np.linalg.cholesky(M)  # and numpy's Cholesky agrees
+        _check_mass_matrix(model, robot.name)
+
+
+def test_mass_matrix_check_falls_back_to_numpy_for_small_pivots(monkeypatch):
+    """With the fast path disabled, the same models are accepted and the singular one refused."""
+    import smm_dynamics.model.loader as loader
+
+    monkeypatch.setattr(loader, "_PIVOT_RTOL", np.inf)
+    robot = load_string(_two_links(), ee_frame="c")
+    assert robot.n_arm == 1
+    text = _two_links().replace(f'<link name="b">{INERTIAL}</link>', '<link name="b"/>')
+    with pytest.raises(InvalidModel, match=r"singular.*moves no mass"):
+        load_string(text, ee_frame="c")
+
+
+def test_total_mass_equals_the_python_sum(models):
+    """``computeTotalMass`` makes the additions of the plain loop (bit for bit); a massive universe is counted."""
+    from smm_dynamics.model.space_manipulator import _total_mass
+
+    for robot in [*models.values(), *_erd_models()]:
+        m = robot.model
+        assert robot.total_mass == float(sum(m.inertias[i].mass for i in range(m.njoints)))
+    m = pin.buildSampleModelHumanoid()
+    Y = m.inertias[0]
+    Y.mass = 5.0
+    m.inertias[0] = Y
+    assert _total_mass(m) == sum(m.inertias[i].mass for i in range(m.njoints))
+    assert _total_mass(m) == pytest.approx(pin.computeTotalMass(m) + 5.0, rel=1e-15)
+
+
+def test_file_check_is_pathlib_is_file(tmp_path):
+    """The one-stat file check answers as ``Path.is_file`` (file, folder, missing, NUL byte, symlink)."""
+    from pathlib import Path
+
+    from smm_dynamics.model.loader import _is_file
+
+    f = tmp_path / "a.urdf"
+    f.write_text("<robot/>")
+    (tmp_path / "link").symlink_to(f)
+    (tmp_path / "dangling").symlink_to(tmp_path / "missing")
+    for p in (f, tmp_path, tmp_path / "missing", tmp_path / "link", tmp_path / "dangling", tmp_path / "a\0b"):
+        assert _is_file(str(p)) == Path(p).is_file()
+    with pytest.raises(InvalidParameter, match="not a regular file"):
+        smm.load(tmp_path)
+    with pytest.raises(UnknownModel):
+        smm.load(tmp_path / "missing")

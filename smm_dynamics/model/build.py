@@ -60,12 +60,14 @@ _ALIGNED = {(kind, i): getattr(pin, f"JointModel{kind}{_AXES[i]}")() for kind in
 
 def _joint_model(js: JointSpec) -> pin.JointModel:
     axis = np.asarray(js.axis, dtype=float).tolist()
-    aligned = [i for i in range(3) if abs(abs(axis[i]) - 1.0) < 1e-12]
     kind = "R" if js.type in ("revolute", "continuous") else "P" if js.type == "prismatic" else None
     if kind is None:
         raise MalformedURDF("", f"joint {js.name!r} of type {js.type!r} is not supported in an arm")
-    if aligned and axis[aligned[0]] > 0:
-        return _ALIGNED[kind, aligned[0]]
+    for i, a in enumerate(axis):  # the first axis-aligned component decides
+        if abs(abs(a) - 1.0) < 1e-12:
+            if a > 0:
+                return _ALIGNED[kind, i]
+            break
     unaligned = pin.JointModelRevoluteUnaligned if kind == "R" else pin.JointModelPrismaticUnaligned
     return unaligned(np.asarray(js.axis, dtype=float))
 

@@ -97,15 +97,15 @@ class SpaceManipulator:
         # plain-int copies of the model sizes (fields, not properties): the argument checks read them on every call
         object.__setattr__(self, "nq", int(self.model.nq))
         object.__setattr__(self, "nv", int(self.model.nv))
-        inertias = self.model.inertias  # indexed in place: iterating a Pinocchio vector copies it
-        object.__setattr__(self, "_total_mass", float(sum(inertias[i].mass for i in range(self.model.njoints))))
-        object.__setattr__(self, "_ee_frame_id", frame_id(self.model, self.ee_frame))
+        object.__setattr__(self, "_total_mass", _total_mass(self.model))
+        ee_id = frame_id(self.model, self.ee_frame)
+        object.__setattr__(self, "_ee_frame_id", ee_id)
         # ee_frame always comes first (e.g. after dataclasses.replace(robot, ee_frame=...)), the others keep their order
         frames = (self.ee_frame, *(f for f in self.ee_frames if f != self.ee_frame))
         if len(set(frames)) != len(frames):
             raise InvalidParameter("ee_frames", tuple(self.ee_frames), "must be distinct frame names")
         object.__setattr__(self, "ee_frames", frames)
-        object.__setattr__(self, "_ee_frame_ids", tuple(frame_id(self.model, f) for f in frames))
+        object.__setattr__(self, "_ee_frame_ids", (ee_id, *(frame_id(self.model, f) for f in frames[1:])))
         object.__setattr__(self, "_base_frame_id", frame_id(self.model, self.base_frame))
 
     # ------------------------------------------------------------------ sizes and indices
@@ -283,6 +283,18 @@ def frame_id(model: pin.Model, name: str) -> int:
         raise UnknownFrame(name, [f.name for f in model.frames])
     bodies = [i for i in ids if model.frames[i].type == pin.FrameType.BODY]
     return (bodies or ids)[0]
+
+
+def _total_mass(model: pin.Model) -> float:
+    """Sum of the masses of ``model.inertias`` [kg], universe (index 0) included, added in index order.
+
+    Pinocchio's ``computeTotalMass`` makes the same additions over joints ``1..n``, from 0.0, in one
+    call; it is used when the universe is massless (every model ``smm.load`` builds), else a plain loop.
+    """
+    inertias = model.inertias  # indexed in place: iterating a Pinocchio vector copies it
+    if inertias[0].mass == 0.0:
+        return float(pin.computeTotalMass(model))
+    return float(sum(inertias[i].mass for i in range(model.njoints)))
 
 
 def _finite(name: str, x: np.ndarray) -> None:
