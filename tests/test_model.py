@@ -607,3 +607,17 @@ def test_file_check_is_pathlib_is_file(tmp_path):
         smm.load(tmp_path)
     with pytest.raises(UnknownModel):
         smm.load(tmp_path / "missing")
+
+
+def test_sidecar_name_is_pathlibs():
+    """The sidecar path string equals ``str(sidecar_path(Path(p)))`` for every kind of name."""
+    from pathlib import Path
+
+    from smm_dynamics.model.loader import _sidecar_text
+    from smm_dynamics.model.sidecar import sidecar_path
+
+    names = ["r.urdf", "/a/r.urdf", "a/b/r.x.urdf", ".urdf", "r.", "r", "/r.urdf", "a/.hidden", "a..b", "./r.urdf"]
+    names += ["a//b/r.urdf", "a/./r.urdf", "../r.urdf", "r .urdf", "é/ü.URDF", "..", "a/..b"]
+    for name in names:
+        p = str(Path(name))
+        assert _sidecar_text(p) == str(sidecar_path(Path(p))), name

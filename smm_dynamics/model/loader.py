@@ -105,8 +105,8 @@ def load(
             if os.path.exists(text):  # a folder, device or FIFO: say so instead of "unknown model"
                 raise InvalidParameter("source", text, "exists but is not a regular file (a URDF file is needed)")
             raise UnknownModel(text, [*names(), "(or a path to an existing URDF file)"])
-        side = sidecar_path(path)
-        sidecar = read_sidecar(side) if _is_file(side) else {}
+        side = _sidecar_text(str(path))
+        sidecar = read_sidecar(sidecar_path(path)) if _is_file(side) else {}
         if "mount" in sidecar:
             raise InvalidModel(
                 f"sidecar {side}: a [mount] table describes a bundled mounted model without URDF;"
@@ -134,6 +134,16 @@ def _is_file(path: str | os.PathLike[str]) -> bool:
         return stat.S_ISREG(os.stat(path).st_mode)
     except (OSError, ValueError):  # missing, unreadable, a NUL byte in the name: not a file, as is_file says
         return False
+
+
+def _sidecar_text(path: str) -> str:
+    """``str(sidecar_path(Path(path)))`` for a normalised path string, without building two Paths."""
+    if os.sep != "/" or os.altsep:  # other separators: pathlib's rules
+        return str(sidecar_path(Path(path)))
+    head, sep, name = path.rpartition("/")
+    i = name.rfind(".")
+    stem = name[:i] if 0 < i < len(name) - 1 else name  # pathlib's stem: the name without its last suffix
+    return f"{head}{sep}{stem}{SIDECAR_SUFFIX}"
 
 
 def _check_load_args(
