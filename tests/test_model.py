@@ -621,3 +621,18 @@ def test_sidecar_name_is_pathlibs():
     for name in names:
         p = str(Path(name))
         assert _sidecar_text(p) == str(sidecar_path(Path(p))), name
+
+
+def test_normalised_source_is_pathlibs():
+    """The source string equals ``str(Path(text))`` (fuzzed over path-like strings)."""
+    import random
+    from pathlib import Path
+
+    from smm_dynamics.model.loader import _normalised
+
+    rng = random.Random(0)
+    pieces = ["a", "b.urdf", ".", "..", "", "/", "//", "///", ".hidden", "x.", " ", "é"]
+    cases = ["", ".", "..", "/", "//", "///", "./a", "a/.", "a/./b", "a//b", "//a", "/a/", "a/b/", ".a", "a."]
+    cases += ["".join(rng.choice(pieces) for _ in range(rng.randint(1, 6))) for _ in range(5000)]
+    for text in cases:
+        assert _normalised(text) == str(Path(text)), repr(text)

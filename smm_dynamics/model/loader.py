@@ -98,21 +98,21 @@ def load(
             return mount_from_sidecar(
                 text, sidecar, ee_frame=ee_frame, strict=strict, keep_off_chain_joints=keep_off_chain_joints
             )
-        path = bundled_dir() / f"{text}.urdf"
+        path = str(bundled_dir() / f"{text}.urdf")
     else:
-        path = Path(text)
+        path = _normalised(text)  # str(Path(text)), the source named in messages and on the robot
         if not _is_file(text):
             if os.path.exists(text):  # a folder, device or FIFO: say so instead of "unknown model"
                 raise InvalidParameter("source", text, "exists but is not a regular file (a URDF file is needed)")
             raise UnknownModel(text, [*names(), "(or a path to an existing URDF file)"])
-        side = _sidecar_text(str(path))
-        sidecar = read_sidecar(sidecar_path(path)) if _is_file(side) else {}
+        side = _sidecar_text(path)
+        sidecar = read_sidecar(Path(side)) if _is_file(side) else {}
         if "mount" in sidecar:
             raise InvalidModel(
                 f"sidecar {side}: a [mount] table describes a bundled mounted model without URDF;"
-                f" next to {path.name} it would be ignored (use smm.mount_arm)"
+                f" next to {os.path.basename(path)} it would be ignored (use smm.mount_arm)"
             )
-    tree = parse_urdf(read_urdf_bytes(path), source=str(path), strict=strict)
+    tree = parse_urdf(_read_file(path), source=path, strict=strict)
     meta = sidecar.get("model", {})
     keep = meta.get("keep_off_chain_joints", False) if keep_off_chain_joints is None else keep_off_chain_joints
     how = Assembly(
@@ -123,9 +123,16 @@ def load(
         base_link=meta.get("base_link"),
         cmg_spec=sidecar.get("cmg"),
         metadata=sidecar,
-        source=str(path),
+        source=path,
     )
     return assemble(tree, how)
+
+
+def _normalised(text: str) -> str:
+    """``str(Path(text))``: ``text`` itself unless pathlib would rewrite it (``//``, a ``.`` part, a final ``/``)."""
+    if text and "//" not in text and not text.endswith("/") and "." not in text.split("/"):
+        return text
+    return str(Path(text))
 
 
 def _is_file(path: str | os.PathLike[str]) -> bool:
@@ -167,17 +174,22 @@ def read_urdf_bytes(path: Path) -> bytes:
     Raises:
         MalformedURDF: Not a regular file, larger than ``MAX_URDF_BYTES``, or unreadable.
     """
+    return _read_file(str(path))
+
+
+def _read_file(path: str) -> bytes:
+    """:func:`read_urdf_bytes` of a path string (messages name ``path`` as given)."""
     try:
         # O_NONBLOCK: opening a FIFO does not wait for a writer; it is then refused as not regular
         fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
         try:
-            data = _read_regular(fd, str(path))
+            data = _read_regular(fd, path)
         finally:
             os.close(fd)
     except OSError as exc:
-        raise MalformedURDF(str(path), f"cannot read: {exc.strerror or exc}") from None
+        raise MalformedURDF(path, f"cannot read: {exc.strerror or exc}") from None
     if len(data) > MAX_URDF_BYTES:
-        raise MalformedURDF(str(path), f"file is larger than the {MAX_URDF_BYTES} bytes accepted")
+        raise MalformedURDF(path, f"file is larger than the {MAX_URDF_BYTES} bytes accepted")
     return data
 
 
@@ -189,9 +201,11 @@ def _read_regular(fd: int, source: str) -> bytes:
     if st.st_size > MAX_URDF_BYTES:
         raise MalformedURDF(source, f"file is {st.st_size} bytes, larger than the {MAX_URDF_BYTES} accepted")
     chunks, total = [], 0
+    # the whole file and EOF in two reads; files whose size is not known in advance (0) in 64 kB pieces. A read
+    # allocates the size it asks for: 64 kB for a 2 kB file cost 3x the rest of the read
+    piece = st.st_size + 1 if st.st_size else 65536
     while total <= MAX_URDF_BYTES:
-        # the whole file and EOF in two reads; files whose size is not known in advance (0) in 64 kB pieces
-        chunk = os.read(fd, min(max(st.st_size + 1, 65536), MAX_URDF_BYTES + 1 - total))
+        chunk = os.read(fd, min(piece, MAX_URDF_BYTES + 1 - total))
         if not chunk:
             break
         chunks.append(chunk)
