@@ -223,12 +223,13 @@ def _parse_inertial(link: str, elem: ET.Element | None) -> InertialSpec | None:
         return None
     where = f"link {link!r}"
     in_where = f"{where} <inertial>"
-    R, com = _origin(_single(elem, "origin", in_where), in_where)
-    mass_el = _single(elem, "mass", in_where)
+    kids = _by_tag(elem)
+    R, com = _origin(_one(kids, "origin", in_where), in_where)
+    mass_el = _one(kids, "mass", in_where)
     if mass_el is None:
         raise MalformedURDF("", f"{where}: <inertial> without <mass>")
     mass = _mass(mass_el, where)
-    in_el = _single(elem, "inertia", in_where)
+    in_el = _one(kids, "inertia", in_where)
     if in_el is None:
         raise MalformedURDF("", f"{where}: <inertial> without <inertia>")
     xx, xy, xz, yy, yz, zz = _inertia_values(in_el, where)
@@ -343,14 +344,30 @@ def _unit_axis(axis: list[float] | np.ndarray, where: str, source: str) -> np.nd
     return unit / float(np.linalg.norm(unit))
 
 
-def _one(kids: dict[str, list[ET.Element]], tag: str, where: str) -> ET.Element | None:
+_Children = tuple[dict[str, ET.Element], dict[str, int] | None]
+
+
+def _by_tag(elem: ET.Element) -> _Children:
+    """An element's children in one pass: the first child of each tag, and the count of each repeated tag (or None)."""
+    first: dict[str, ET.Element] = {}
+    counts: dict[str, int] | None = None
+    for kid in elem:
+        tag = kid.tag
+        if tag in first:
+            if counts is None:
+                counts = {}
+            counts[tag] = counts.get(tag, 1) + 1
+        else:
+            first[tag] = kid
+    return first, counts
+
+
+def _one(kids: _Children, tag: str, where: str) -> ET.Element | None:
     """The one child ``tag`` among an element's children by tag (None if absent); several are ambiguous."""
-    found = kids.get(tag)
-    if found is None:
-        return None
-    if len(found) > 1:
-        raise MalformedURDF("", f"{where} has {len(found)} <{tag}> elements; one is allowed")
-    return found[0]
+    first, counts = kids
+    if counts is not None and tag in counts:
+        raise MalformedURDF("", f"{where} has {counts[tag]} <{tag}> elements; one is allowed")
+    return first.get(tag)
 
 
 def _parse_joint(elem: ET.Element, source: str, deviations: list[str]) -> JointSpec:
@@ -361,10 +378,8 @@ def _parse_joint(elem: ET.Element, source: str, deviations: list[str]) -> JointS
     if jtype not in _KNOWN_TYPES:
         raise MalformedURDF(source, f"joint {name!r} has unknown type {jtype!r}")
     where = f"joint {name!r}"
-    kids: dict[str, list[ET.Element]] = {}
-    for kid in elem:  # one pass over the children instead of a search per tag
-        kids.setdefault(kid.tag, []).append(kid)
-    parent_el, child_el = kids.get("parent", (None,))[0], kids.get("child", (None,))[0]  # the first, as find()
+    kids = _by_tag(elem)  # one pass over the children instead of a search per tag
+    parent_el, child_el = kids[0].get("parent"), kids[0].get("child")  # the first, as find()
     if parent_el is None or not parent_el.get("link"):
         raise MalformedURDF(source, f"{where} has no <parent link=...>")
     if child_el is None or not child_el.get("link"):
