@@ -405,10 +405,12 @@ def _check_mass_matrix(model: pin.Model, source: str) -> None:
 
     Fast path: Pinocchio's sparse ``M = U D U^T`` factorisation of the CRBA matrix, in the same
     buffer (about 1 us, numpy's Cholesky with its wrappers about 5 us). ``M`` is positive definite
-    exactly when every pivot ``D_i`` is positive, in any elimination order; a model is accepted
-    there only when the smallest pivot exceeds ``_PIVOT_RTOL`` of the largest, far above rounding.
-    Anything else (a singular or nearly singular matrix) is decided by numpy's Cholesky of ``M``,
-    as before, and named through the eigenvectors of its null space.
+    exactly when every pivot ``D_i`` is positive, in any elimination order, and the factorisation is
+    backward stable, as numpy's Cholesky is: either success shows ``M`` is within rounding of a
+    positive definite matrix. The two orders can disagree only on matrices within rounding of
+    singular; to keep the previous decisions there, the fast path accepts only when the smallest
+    pivot exceeds ``_PIVOT_RTOL`` of the largest, and anything else is decided by numpy's Cholesky
+    of ``M``, as before, and named through the eigenvectors of its null space.
     """
     data = pin.Data(model)  # the constructor: model.createData() costs several times more
     M = pin.crba(model, data, pin.neutral(model))
