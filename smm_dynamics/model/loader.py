@@ -80,7 +80,7 @@ def load(
     """
     _check_load_args(source, root, ee_frame, strict, keep_off_chain_joints)
     text = os.fspath(source)
-    bundled = text in names()
+    bundled = text in _names(bundled_dir())
     if bundled:
         side_file = bundled_dir() / f"{text}{SIDECAR_SUFFIX}"
         sidecar = read_sidecar(side_file)
@@ -98,21 +98,21 @@ def load(
             return mount_from_sidecar(
                 text, sidecar, ee_frame=ee_frame, strict=strict, keep_off_chain_joints=keep_off_chain_joints
             )
-        path = bundled_dir() / f"{text}.urdf"
+        path = str(bundled_dir() / f"{text}.urdf")
     else:
-        path = Path(text)
-        if not path.is_file():
-            if path.exists():  # a folder, device or FIFO: say so instead of "unknown model"
+        path = _normalised(text)  # str(Path(text)), the source named in messages and on the robot
+        if not _is_file(text):
+            if os.path.exists(text):  # a folder, device or FIFO: say so instead of "unknown model"
                 raise InvalidParameter("source", text, "exists but is not a regular file (a URDF file is needed)")
             raise UnknownModel(text, [*names(), "(or a path to an existing URDF file)"])
-        side = sidecar_path(path)
-        sidecar = read_sidecar(side) if side.is_file() else {}
+        side = _sidecar_text(path)
+        sidecar = read_sidecar(Path(side)) if _is_file(side) else {}
         if "mount" in sidecar:
             raise InvalidModel(
                 f"sidecar {side}: a [mount] table describes a bundled mounted model without URDF;"
-                f" next to {path.name} it would be ignored (use smm.mount_arm)"
+                f" next to {os.path.basename(path)} it would be ignored (use smm.mount_arm)"
             )
-    tree = parse_urdf(read_urdf_bytes(path), source=str(path), strict=strict)
+    tree = parse_urdf(_read_file(path), source=path, strict=strict)
     meta = sidecar.get("model", {})
     keep = meta.get("keep_off_chain_joints", False) if keep_off_chain_joints is None else keep_off_chain_joints
     how = Assembly(
@@ -123,9 +123,34 @@ def load(
         base_link=meta.get("base_link"),
         cmg_spec=sidecar.get("cmg"),
         metadata=sidecar,
-        source=str(path),
+        source=path,
     )
     return assemble(tree, how)
+
+
+def _normalised(text: str) -> str:
+    """``str(Path(text))``: ``text`` itself unless pathlib would rewrite it (``//``, a ``.`` part, a final ``/``)."""
+    if text and "//" not in text and not text.endswith("/") and "." not in text.split("/"):
+        return text
+    return str(Path(text))
+
+
+def _is_file(path: str | os.PathLike[str]) -> bool:
+    """``Path(path).is_file()`` with one ``os.stat`` (pathlib's wrapper costs several times the system call)."""
+    try:
+        return stat.S_ISREG(os.stat(path).st_mode)
+    except (OSError, ValueError):  # missing, unreadable, a NUL byte in the name: not a file, as is_file says
+        return False
+
+
+def _sidecar_text(path: str) -> str:
+    """``str(sidecar_path(Path(path)))`` for a normalised path string, without building two Paths."""
+    if os.sep != "/" or os.altsep:  # other separators: pathlib's rules
+        return str(sidecar_path(Path(path)))
+    head, sep, name = path.rpartition("/")
+    i = name.rfind(".")
+    stem = name[:i] if 0 < i < len(name) - 1 else name  # pathlib's stem: the name without its last suffix
+    return f"{head}{sep}{stem}{SIDECAR_SUFFIX}"
 
 
 def _check_load_args(
@@ -149,17 +174,22 @@ def read_urdf_bytes(path: Path) -> bytes:
     Raises:
         MalformedURDF: Not a regular file, larger than ``MAX_URDF_BYTES``, or unreadable.
     """
+    return _read_file(str(path))
+
+
+def _read_file(path: str) -> bytes:
+    """:func:`read_urdf_bytes` of a path string (messages name ``path`` as given)."""
     try:
         # O_NONBLOCK: opening a FIFO does not wait for a writer; it is then refused as not regular
         fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
         try:
-            data = _read_regular(fd, str(path))
+            data = _read_regular(fd, path)
         finally:
             os.close(fd)
     except OSError as exc:
-        raise MalformedURDF(str(path), f"cannot read: {exc.strerror or exc}") from None
+        raise MalformedURDF(path, f"cannot read: {exc.strerror or exc}") from None
     if len(data) > MAX_URDF_BYTES:
-        raise MalformedURDF(str(path), f"file is larger than the {MAX_URDF_BYTES} bytes accepted")
+        raise MalformedURDF(path, f"file is larger than the {MAX_URDF_BYTES} bytes accepted")
     return data
 
 
@@ -171,9 +201,11 @@ def _read_regular(fd: int, source: str) -> bytes:
     if st.st_size > MAX_URDF_BYTES:
         raise MalformedURDF(source, f"file is {st.st_size} bytes, larger than the {MAX_URDF_BYTES} accepted")
     chunks, total = [], 0
+    # the whole file and EOF in two reads; files whose size is not known in advance (0) in 64 kB pieces. A read
+    # allocates the size it asks for: 64 kB for a 2 kB file cost 3x the rest of the read
+    piece = st.st_size + 1 if st.st_size else 65536
     while total <= MAX_URDF_BYTES:
-        # the whole file and EOF in two reads; files whose size is not known in advance (0) in 64 kB pieces
-        chunk = os.read(fd, min(max(st.st_size + 1, 65536), MAX_URDF_BYTES + 1 - total))
+        chunk = os.read(fd, min(piece, MAX_URDF_BYTES + 1 - total))
         if not chunk:
             break
         chunks.append(chunk)
@@ -364,10 +396,28 @@ def _strip_world_joint(tree: URDFTree) -> tuple[URDFTree, str | None]:
     return new, js.type
 
 
+#: Smallest ``U D U^T`` pivot of the mass matrix, relative to the largest, accepted without numpy's Cholesky.
+_PIVOT_RTOL = 1e-9
+
+
 def _check_mass_matrix(model: pin.Model, source: str) -> None:
-    """Reject models whose mass matrix is singular (a degree of freedom that moves no inertia)."""
+    """Reject models whose mass matrix is singular (a degree of freedom that moves no inertia).
+
+    Fast path: Pinocchio's sparse ``M = U D U^T`` factorisation of the CRBA matrix, in the same
+    buffer (about 1 us, numpy's Cholesky with its wrappers about 5 us). ``M`` is positive definite
+    exactly when every pivot ``D_i`` is positive, in any elimination order, and the factorisation is
+    backward stable, as numpy's Cholesky is: either success shows ``M`` is within rounding of a
+    positive definite matrix. The two orders can disagree only on matrices within rounding of
+    singular; to keep the previous decisions there, the fast path accepts only when the smallest
+    pivot exceeds ``_PIVOT_RTOL`` of the largest, and anything else is decided by numpy's Cholesky
+    of ``M``, as before, and named through the eigenvectors of its null space.
+    """
     data = pin.Data(model)  # the constructor: model.createData() costs several times more
     M = pin.crba(model, data, pin.neutral(model))
+    pin.cholesky.decompose(model, data)
+    D = data.D
+    if D.min() > _PIVOT_RTOL * D.max():  # False for NaN too
+        return
     try:
         np.linalg.cholesky(M)
         return
@@ -388,7 +438,7 @@ def _check_mass_matrix(model: pin.Model, source: str) -> None:
 
 def _check_planar(model: pin.Model, arm: list[ArmJoint], source: str) -> None:
     """Every arm joint must move in the base x-y plane at the neutral configuration."""
-    data = model.createData()
+    data = pin.Data(model)  # the same buffer as model.createData(), cheaper to build
     J = pin.computeJointJacobians(model, data, pin.neutral(model))
     bad = []
     for j in arm:
