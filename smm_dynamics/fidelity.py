@@ -635,8 +635,9 @@ def _bidirectional() -> list[Claim]:
             "holds",
             reason=(
                 "with K = I the plan swings the arm through the folded configuration (theta_2 near pi) at "
-                "up to 5.5 m/s of end-effector speed and crosses a GJM singularity (sigma_min 3e-5 at 6.1 s); "
-                "the Fig. 17 loop (K1 = 0.75, K2 = 50) falls behind and stops at the rate limit at 21.3 s"
+                "up to 5.5 m/s of end-effector speed, with K_hat near-singular on the way (smallest singular value "
+                "2.5e-7); the Fig. 17 loop (K1 = 0.75, K2 = 50) falls behind, its GJM sigma_min drops to 0.016, "
+                "and it stops at the rate limit at 21.3 s"
             ),
         ),
         Claim(

@@ -849,11 +849,21 @@ def test_pure_path_with_numba_disabled(robots, pure_path):
     )
 
 
-def test_declined_configuration_goes_to_the_reference_path(robots):
+@pytest.mark.parametrize("accelerated", [False, True], ids=["numpy", "numba"])
+def test_declined_configuration_goes_to_the_reference_path(robots, monkeypatch, accelerated):
     # angular-momentum rows scaled by 1e100: W = A_ww^-1 A_wm is unchanged, but the kernel's products
     # would overflow, so it declines and the scaled NumPy inverse answers; a singular locked inertia
     # is named by the NumPy path (SingularConfiguration with the configuration) on either path
     from smm_dynamics.exceptions import SingularConfiguration
+    from smm_dynamics.jacobians import _accel
+
+    if accelerated:
+        pytest.importorskip("numba")
+        monkeypatch.setenv("SMM_NUMBA", "1")
+    else:
+        monkeypatch.delenv("SMM_NUMBA", raising=False)
+    _accel.reset()
+    assert (_accel.kernels() is not None) is accelerated
     from smm_dynamics.jacobians import _batch
     from smm_dynamics.jacobians._core import generalized_from
 

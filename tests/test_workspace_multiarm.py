@@ -125,7 +125,7 @@ def test_single_arm_map_with_its_own_end_effector_is_identical():
 
 
 def test_column_path_on_a_single_arm_agrees_with_the_analytic_map(monkeypatch):
-    """The multi-arm route (full-system GJM columns, central-difference refinement) forced on titus_rr."""
+    """The multi-arm route (full-system GJM columns, analytic refinement derivatives) forced on titus_rr."""
     from smm_dynamics.workspace import core
 
     robot = load("titus_rr")

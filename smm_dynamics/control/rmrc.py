@@ -236,7 +236,7 @@ class RMRCSettings:
     feedforward: bool = False
     velocity_feedforward: bool = True
     normaliser: float | None = None
-    c_avg: np.ndarray | None = None
+    c_avg: np.ndarray | None = field(default=None, compare=False)  # an array: not part of == or hash
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:

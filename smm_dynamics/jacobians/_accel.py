@@ -1,12 +1,13 @@
 """Optional numba kernels for the algebra the momentum-constrained Jacobians do after Pinocchio (private).
 
 The pure NumPy closed forms of :mod:`._core` are the reference and the default. The
-accelerator is opt-in: when the environment variable ``SMM_NUMBA`` is set (to anything
-but ``""`` or ``"0"``) and numba imports, :func:`kernels` returns compiled versions of
-the same formulas. It is opt-in because its first use costs every process 0.6-1.3 s
-(importing numba, loading the cached kernels) against about 8 µs saved per single
-call: it pays off beyond roughly 10^5 single calls in one process, not for a command
-line run, a sweep worker or a short script.
+accelerator is opt-in: when the environment variable ``SMM_NUMBA`` is ``1``, ``true``,
+``yes`` or ``on`` (any case) and numba imports, :func:`kernels` returns compiled versions
+of the same formulas. It is opt-in because its first use costs every process about 0.6 s
+on an idle core and 2-5 s on a loaded one (importing numba, loading the cached kernels;
+details below) against about 8 µs saved per single call: it pays off beyond roughly
+10^5 single calls in one process, not for a command line run, a sweep worker or a
+short script.
 
 * the same 3x3 adjugate-over-determinant inverse as :func:`._inverse.inverse_one`, with
   the same acceptance test (``det^2 > 1e-28 prod |r_i|^2`` and no overflow); a
@@ -52,9 +53,13 @@ _state: Any = _UNSET
 _lock = threading.Lock()
 
 
+#: Values of ``SMM_NUMBA`` that switch the accelerator on (lower-cased); anything else leaves it off.
+_ON = frozenset({"1", "true", "yes", "on"})
+
+
 def disabled() -> bool:
-    """True unless ``SMM_NUMBA`` is set to anything but ``""`` or ``"0"`` (the accelerator is opt-in)."""
-    return os.environ.get("SMM_NUMBA", "") in ("", "0")
+    """True unless ``SMM_NUMBA`` is ``1``, ``true``, ``yes`` or ``on`` (any case): the accelerator is opt-in."""
+    return os.environ.get("SMM_NUMBA", "").strip().lower() not in _ON
 
 
 def kernels() -> SimpleNamespace | None:
