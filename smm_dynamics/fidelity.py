@@ -97,7 +97,7 @@ def _sr_example(M: Metrics) -> bool:
     return bool(np.allclose(sr_inverse(J, 0.01) @ [1.0, 0.0], 0.0) and abs(np.linalg.svd(J)[1][0] - 2.236) < 1e-3)
 
 
-_GEOM = "the maneuver geometry is not printed (ours: see the scenario docstring)"
+_GEOM = "the maneuver geometry is not printed (ours is derived from the text: see the scenario docstring)"
 _INT = f"integral metric; {_GEOM}"
 _K2 = "depends on the unprinted K2 (1000 here): min abs(det D) at K1 = 0.14 is 0.244 at K2 = 200, 0.016 at 2000"
 
