@@ -118,14 +118,9 @@ def buffer(robot: SpaceManipulator, data: pin.Data | None) -> pin.Data:
     Raises:
         DataMismatch: ``data`` is not a ``pin.Data`` of ``robot.model``'s layout.
     """
-    try:  # work(robot), inlined: this runs on every call
-        w = _tls.works[id(robot)]
-        if w.robot_ref() is not robot:
-            w = _new_work(robot)
-    except (AttributeError, KeyError):
-        w = work(robot)
     if data is None:
-        return w.data
+        return thread_data(robot)
+    w = work(robot)
     if w.known.get(id(data)) is data or data is w.data:
         return data
     return _check_new(robot, w, data)
