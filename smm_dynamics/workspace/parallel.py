@@ -465,6 +465,7 @@ def run_calls(
     workers: int | None = None,
     scheduler: Any = None,
     progress: Progress | None = None,
+    batch: Callable[[list[tuple[Any, ...]]], list[Any]] | None = None,
 ) -> list[Any]:
     """``[fn(*args) for args in calls]``, on local processes or a Dask cluster; results in call order.
 
@@ -478,6 +479,9 @@ def run_calls(
         workers: Local processes; None = all cores (in process for a single call); 1 = this process.
         scheduler: Dask scheduler address or client, or None.
         progress: Advanced by one per finished call (closed at the end), or None.
+        batch: When the calls run in this process, ``batch(calls)`` instead of one
+            call after the other: the same results (each call's rows are computed
+            independently of the others') from fewer, larger vectorised passes. None: call by call.
     """
     out: list[Any] = [None] * len(calls)
     try:
@@ -501,6 +505,11 @@ def run_calls(
             return out
         nw = (_default_workers() if len(calls) > 1 else 1) if workers is None else int(workers)
         nw = min(nw, len(calls))
+        if nw <= 1 and batch is not None and len(calls) > 1:
+            out = list(batch(calls))
+            for _ in calls:
+                _tick(progress)
+            return out
         if nw <= 1:
             for i, a in enumerate(calls):
                 out[i] = fn(*a)

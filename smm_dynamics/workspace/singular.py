@@ -27,6 +27,7 @@ __all__ = [
     "components",
     "singular_from_samples",
     "singular_on_grid",
+    "trace_batch",
     "trace_radius",
     "traced_bands",
 ]
@@ -89,7 +90,9 @@ def traced_bands(
             for a in range(0, len(seeds), TRACE_CHUNK)
         ]
         bar = Progress(len(calls), label=f"tracing, round {rnd + 1}", enabled=run.progress)
-        res = run_calls(trace_radius, calls, workers=run.workers, scheduler=run.scheduler, progress=bar)
+        res = run_calls(
+            trace_radius, calls, workers=run.workers, scheduler=run.scheduler, progress=bar, batch=trace_batch
+        )
         end_th = np.concatenate([r[0] for r in res])
         end_r = np.concatenate([r[1] for r in res])
         up_th, dn_th = end_th[: len(pick)], end_th[len(pick) :]
@@ -103,6 +106,29 @@ def traced_bands(
         bands.append((float(s_rad[i]), float(s_rad[i])))
         cfg.append((sing[i], sing[i]))
     return bands, cfg
+
+
+def trace_batch(calls: list[tuple[Search, np.ndarray, np.ndarray]]) -> list[tuple[np.ndarray, np.ndarray]]:
+    """``[trace_radius(*c) for c in calls]`` as one :func:`trace_radius` over all their seeds (one search).
+
+    Every trace is advanced by row-wise operations only (its own step length,
+    acceptance and stopping), so a trace ends at the same configuration whatever
+    other traces share its batch (``tests/test_workspace.py`` checks it bit for
+    bit); one batch takes one Pinocchio and NumPy pass per step instead of one
+    per task, which is what the steps of a few dozen traces cost.
+
+    Args:
+        calls: ``(search, seeds (P_i, n), signs (P_i,))`` per task, the same ``search`` in all.
+
+    Returns:
+        ``(theta_end (P_i, n), radius_end (P_i,))`` per task.
+    """
+    search = calls[0][0]
+    th = np.concatenate([c[1] for c in calls])
+    sg = np.concatenate([np.broadcast_to(np.asarray(c[2], dtype=float), (len(c[1]),)) for c in calls])
+    end_th, end_r = trace_radius(search, th, sg)
+    cut = np.cumsum([len(c[1]) for c in calls])[:-1]
+    return list(zip(np.split(end_th, cut), np.split(end_r, cut), strict=True))
 
 
 def _step_threshold(sig: np.ndarray, periodic: np.ndarray) -> float:
