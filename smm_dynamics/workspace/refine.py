@@ -340,7 +340,7 @@ def newton(
             D[np.broadcast_to(at_bound[:, None, :], D.shape)] = 0.0
             Pa = np.linalg.pinv(D, rcond=1e-8)
             if chord:
-                P, sel = Pa, minors(J)[1]
+                P, sel = Pa, (pivots(J) if J.shape[1] < J.shape[2] else None)  # the selection of minors(J)
         else:  # chord step: new minors with the pivots and derivative of the first iterate
             J, _ = evaluate(robot, ta, mode)
             F = minors(J, None if sel is None else (sel[0][a], sel[1][a]))[0]

@@ -257,4 +257,6 @@ def points(design: Design, start: int, stop: int) -> np.ndarray:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)  # balance warning for non-power-of-2 counts
         u = eng.random(stop - start)
-    return lo + (hi - lo) * u
+    u *= hi - lo  # in place: the same rounding as lo + (hi - lo) * u, without two more (N, n) arrays
+    u += lo
+    return u

@@ -25,6 +25,7 @@ __all__ = [
     "accept",
     "canonical",
     "components",
+    "lowest",
     "singular_from_samples",
     "singular_on_grid",
     "trace_batch",
@@ -233,11 +234,27 @@ def singular_from_samples(
         ``(configurations (K, n) with sigma_min < 1e-9, number of seeds)``.
     """
     K = int(min(max(64, len(sig) // 200), 5000, len(sig)))
-    idx = np.argsort(sig, kind="stable")[:K]
+    idx = lowest(sig, K)
     calls = [(search, pts[idx[a : a + SEED_CHUNK]]) for a in range(0, K, SEED_CHUNK)]
     bar = Progress(len(calls), label="Newton from seeds", enabled=run.progress)
     res = run_calls(newton, calls, workers=run.workers, scheduler=run.scheduler, progress=bar)
     return accept(search, np.concatenate([r[0] for r in res])), K
+
+
+def lowest(values: np.ndarray, k: int) -> np.ndarray:
+    """``np.argsort(values, kind="stable")[:k]`` without sorting all of ``values`` (N,): the ``k`` smallest.
+
+    A partition finds the ``k``-th smallest value ``v``; only the entries ``<= v``
+    (in index order) are sorted, stably, so ties keep index order and the
+    result is the same index array as the full stable sort (NaN, sorted last by
+    NumPy, falls back to it).
+    """
+    values = np.asarray(values)
+    if k >= len(values) or k < 1 or np.isnan(values).any():
+        return np.argsort(values, kind="stable")[: max(k, 0)]
+    v = np.partition(values, k - 1)[k - 1]
+    cand = np.flatnonzero(values <= v)
+    return cand[np.argsort(values[cand], kind="stable")][:k]
 
 
 def accept(search: Search, th: np.ndarray, tol: float = SIGMA_TOL) -> np.ndarray:
