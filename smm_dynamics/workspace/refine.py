@@ -212,18 +212,17 @@ def minors_derivative(J: np.ndarray, dJ: np.ndarray, selection: Selection | None
         return d[:, None], dd[:, None, :]
     rows, cols = selection
     others = _others(cols, k)
+    c, n = others.shape[1], dJ.shape[-1]
     idx = np.arange(K)
     pr, pc = idx[:, None, None], rows[:, :, None]
     pdet, dpdet = _det_and_gradient(J[pr, pc, cols[:, None, :]], dJ[pr, pc, cols[:, None, :]])
     scale = np.where(np.abs(pdet) > 0, pdet, 1.0)
-    F = np.empty((K, others.shape[1]))
-    D = np.empty((K, others.shape[1], dJ.shape[-1]))
-    for t in range(others.shape[1]):
-        cc = np.concatenate((cols, others[:, t : t + 1]), axis=1)[:, None, :]
-        d, dd = _det_and_gradient(J[idx[:, None, None], np.arange(m)[None, :, None], cc],
-                                  dJ[idx[:, None, None], np.arange(m)[None, :, None], cc])  # fmt: skip
-        F[:, t] = d / scale
-        D[:, t] = (dd - (d / scale)[:, None] * dpdet) / scale[:, None]
+    # all c bordered blocks at once, (K, c, m, m): the pivot columns and one other column each
+    cc = np.concatenate((np.broadcast_to(cols[:, None, :], (K, c, m - 1)), others[:, :, None]), axis=2)
+    at = (idx[:, None, None, None], np.arange(m)[None, None, :, None], cc[:, :, None, :])
+    d, dd = _det_and_gradient(J[at].reshape(K * c, m, m), dJ[at].reshape(K * c, m, m, n))
+    F = d.reshape(K, c) / scale[:, None]
+    D = (dd.reshape(K, c, n) - F[:, :, None] * dpdet[:, None, :]) / scale[:, None, None]
     return F, D
 
 
