@@ -217,10 +217,15 @@ def minors_derivative(J: np.ndarray, dJ: np.ndarray, selection: Selection | None
     pr, pc = idx[:, None, None], rows[:, :, None]
     pdet, dpdet = _det_and_gradient(J[pr, pc, cols[:, None, :]], dJ[pr, pc, cols[:, None, :]])
     scale = np.where(np.abs(pdet) > 0, pdet, 1.0)
-    # all c bordered blocks at once, (K, c, m, m): the pivot columns and one other column each
+    # the c bordered blocks (K, c, m, m): the pivot columns and one other column each
     cc = np.concatenate((np.broadcast_to(cols[:, None, :], (K, c, m - 1)), others[:, :, None]), axis=2)
     at = (idx[:, None, None, None], np.arange(m)[None, None, :, None], cc[:, :, None, :])
-    d, dd = _det_and_gradient(J[at].reshape(K * c, m, m), dJ[at].reshape(K * c, m, m, n))
+    S, dS = J[at], dJ[at]
+    if K > 1:  # one pass over all K c blocks
+        d, dd = _det_and_gradient(S.reshape(K * c, m, m), dS.reshape(K * c, m, m, n))
+    else:  # one block per pass: einsum adds a stack of one matrix in another order (last bit) than longer stacks
+        parts = [_det_and_gradient(np.ascontiguousarray(S[:, t]), np.ascontiguousarray(dS[:, t])) for t in range(c)]
+        d, dd = np.stack([p[0] for p in parts], axis=1), np.stack([p[1] for p in parts], axis=1)
     F = d.reshape(K, c) / scale[:, None]
     D = (dd.reshape(K, c, n) - F[:, :, None] * dpdet[:, None, :]) / scale[:, None, None]
     return F, D
