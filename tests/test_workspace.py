@@ -581,3 +581,122 @@ def test_sigma_min_of_three_rows_matches_the_svd():
         np.testing.assert_allclose(s[near], ref[near], rtol=1e-12, atol=0)
     assert sigma_min(np.zeros((2, 3, 6))).tolist() == [0.0, 0.0]
     assert sigma_min(np.tile(np.eye(3), (1, 1, 1))).tolist() == [1.0]
+
+
+# --------------------------------------------------------------------------- fast paths equal the plain ones
+
+
+def test_gram_by_row_pairs_equals_the_einsum_bit_for_bit():
+    """measure.gram (row pairs on large stacks) is the three-index einsum to the last bit, wide and tall stacks."""
+    from smm_dynamics.workspace.measure import GRAM_PAIRS_FROM, gram
+
+    rng = np.random.default_rng(3)
+    shapes = [(4096, 3, 6), (GRAM_PAIRS_FROM, 2, 2), (1000, 3, 9), (300, 2, 7), (17, 3, 6), (1, 2, 6), (600, 6, 7)]
+    for shape in shapes:
+        J = rng.standard_normal(shape) * 10.0 ** rng.uniform(-8, 3, (shape[0], 1, shape[2]))
+        np.testing.assert_array_equal(gram(J), np.einsum("nik,njk->nij", J, J))
+        Jt = np.swapaxes(J, 1, 2)[..., : shape[1]]  # a non-contiguous stack
+        np.testing.assert_array_equal(gram(Jt), np.einsum("nik,njk->nij", Jt, Jt))
+    # sigma_min of a stack equals sigma_min of each matrix alone (the small-stack branch)
+    J = rng.standard_normal((GRAM_PAIRS_FROM + 3, 3, 6))
+    whole = sigma_min(J)
+    assert all(sigma_min(J[i : i + 1])[0] == whole[i] for i in range(0, len(J), 37))
+
+
+def test_lowest_equals_the_stable_argsort_prefix():
+    """singular.lowest (partition, then a sort of the candidates) is np.argsort(kind='stable')[:k], ties and NaN too."""
+    from smm_dynamics.workspace.singular import lowest
+
+    rng = np.random.default_rng(11)
+    for t in range(120):
+        n = int(rng.integers(1, 2000))
+        x = rng.integers(0, 15, n).astype(float) if t % 2 else rng.random(n)  # many ties, or none
+        if t % 5 == 0:
+            x[rng.integers(0, n)] = np.nan
+        for k in (0, 1, 7, n // 3, n - 1, n, n + 2):
+            np.testing.assert_array_equal(lowest(x, k), np.argsort(x, kind="stable")[:k])
+
+
+def test_sobol_points_scaled_in_place_equal_the_plain_scaling():
+    """points() scales the unit Sobol samples in place: the same values as lo + (hi - lo) * u."""
+    from scipy.stats import qmc
+
+    from smm_dynamics.workspace.sampling import SOBOL_SEED
+
+    robot = smm.load("ur5_on_satellite")
+    lo, hi = resolve_limits(robot, None)
+    design = make_design(robot, lo, hi, 2, 3000)
+    eng = qmc.Sobol(d=design.n, scramble=True, seed=SOBOL_SEED)
+    eng.fast_forward(100)
+    u = eng.random(2900)
+    a, b = np.array(design.lower), np.array(design.upper)
+    np.testing.assert_array_equal(points(design, 100, 3000), a + (b - a) * u)
+
+
+def _minors_derivative_per_border(J, dJ, selection):
+    """The plain form of refine.minors_derivative: one bordered block per pass."""
+    from smm_dynamics.workspace.refine import _det_and_gradient, _others
+
+    K, m, k = J.shape
+    rows, cols = selection
+    others, idx = _others(cols, k), np.arange(K)
+    pdet, dpdet = _det_and_gradient(J[idx[:, None, None], rows[:, :, None], cols[:, None, :]],
+                                    dJ[idx[:, None, None], rows[:, :, None], cols[:, None, :]])  # fmt: skip
+    scale = np.where(np.abs(pdet) > 0, pdet, 1.0)
+    F, D = np.empty((K, others.shape[1])), np.empty((K, others.shape[1], dJ.shape[-1]))
+    for t in range(others.shape[1]):
+        cc = np.concatenate((cols, others[:, t : t + 1]), axis=1)[:, None, :]
+        at = (idx[:, None, None], np.arange(m)[None, :, None], cc)
+        d, dd = _det_and_gradient(J[at], dJ[at])
+        F[:, t] = d / scale
+        D[:, t] = (dd - (d / scale)[:, None] * dpdet) / scale[:, None]
+    return F, D
+
+
+def test_batched_minors_derivative_equals_one_border_per_pass():
+    """All bordered blocks in one pass give the per-border minors and derivatives to the last bit (K = 1 too)."""
+    from smm_dynamics.workspace.refine import minors_derivative, pivots
+
+    rng = np.random.default_rng(5)
+    for K, m, k, n in ((500, 3, 6, 6), (50, 3, 7, 7), (300, 2, 4, 4), (200, 3, 9, 6), (40, 6, 8, 8), (1, 3, 6, 6)):
+        J, dJ = rng.standard_normal((K, m, k)), rng.standard_normal((K, m, k, n))
+        sel = pivots(J)
+        for got, want in zip(minors_derivative(J, dJ, sel), _minors_derivative_per_border(J, dJ, sel), strict=True):
+            np.testing.assert_array_equal(got, want)
+    robot = smm.load("ur5_on_satellite")  # real Jacobians and derivatives, one at a time and stacked
+    from smm_dynamics.workspace.kinematics import linearise
+
+    lo, hi = resolve_limits(robot, None)
+    th = points(make_design(robot, lo, hi, 2, 64), 0, 64)
+    J, dJ, _, _ = linearise(robot, th)
+    sel = pivots(J)
+    whole = minors_derivative(J, dJ, sel)
+    for got, want in zip(whole, _minors_derivative_per_border(J, dJ, sel), strict=True):
+        np.testing.assert_array_equal(got, want)
+    for i in (0, 17, 63):
+        one = minors_derivative(J[i : i + 1], dJ[i : i + 1], (sel[0][i : i + 1], sel[1][i : i + 1]))
+        np.testing.assert_array_equal(one[0], whole[0][i : i + 1])
+        np.testing.assert_array_equal(one[1], whole[1][i : i + 1])
+
+
+def test_traces_batched_in_process_equal_the_traces_task_by_task():
+    """trace_batch (one batch of all tasks, the in-process path) ends every trace where its own task does."""
+    from smm_dynamics.workspace.parallel import run_calls
+    from smm_dynamics.workspace.refine import Search, newton
+    from smm_dynamics.workspace.singular import accept, trace_batch, trace_radius
+
+    robot = smm.load("ur5_on_satellite")
+    lo, hi = resolve_limits(robot, None)
+    design = make_design(robot, lo, hi, 2, 4096)
+    search = Search(robot, "free-floating", np.array(design.lower), np.array(design.upper), np.array(design.periodic))
+    pts = points(design, 0, design.size)
+    J, _ = evaluate(robot, pts)
+    sing = accept(search, newton(search, pts[np.argsort(sigma_min(J))[:40]])[0])
+    assert len(sing) >= 12
+    calls = [(search, sing[:5], np.ones(5)), (search, sing[5:6], -1.0), (search, sing[6:12], -np.ones(6))]
+    plain = [trace_radius(*c) for c in calls]
+    for got in (trace_batch(calls), run_calls(trace_radius, calls, workers=1, batch=trace_batch)):
+        for (th_g, r_g), (th_p, r_p) in zip(got, plain, strict=True):
+            np.testing.assert_array_equal(th_g, th_p)
+            np.testing.assert_array_equal(r_g, r_p)
+    assert run_calls(trace_radius, calls[:1], workers=1, batch=trace_batch)[0][0].shape == (5, 6)
