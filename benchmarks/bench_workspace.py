@@ -16,18 +16,21 @@ Measured in this process, interleaved rounds, medians (and minima):
   Jacobians' base-rate columns), same block;
 * ``refinement``: the full map on one worker with analytic derivatives
   against the forward-difference stencils (``refine.DERIVATIVES = "fd"``);
+* ``stages``: this process's CPU clock per stage of a 1-worker full map
+  (sample generation, evaluation, Newton from seeds or grid roots, tracing,
+  band polishing, the rest: intervals and result assembly);
 * ``dask``: the evaluation on a ``dask.distributed.LocalCluster`` of 2 worker
   processes (started before timing) against the local pool of 2;
-* ``baseline_tree`` (``--baseline-ref REF``): the full map of the same case with
-  the package of git revision ``REF`` (extracted to a temporary folder), run in
-  a subprocess interleaved with one of the current tree: the before/after ratio,
+* ``baseline_tree`` (``--baseline-ref REF``, repeatable): the full map of the same case with
+  the package of each git revision ``REF`` (extracted to a temporary folder), run in
+  subprocesses interleaved with one of the current tree: the before/after ratios,
   on the wall clock and on the subprocess's CPU clock (``time.process_time``; for
   one worker the whole map, without the time spent waiting for a core on a shared machine).
 
 The machine's load average is recorded before and after (the machine may be
 shared). Results go to ``--out`` (JSON, written atomically).
 
-Run: ``.venv/bin/python benchmarks/bench_workspace.py [--quick] [--baseline-ref a126717] [--out FILE]``
+Run: ``.venv/bin/python benchmarks/bench_workspace.py [--quick] [--baseline-ref a126717 ...] [--out FILE]``
 """
 
 from __future__ import annotations
@@ -117,6 +120,38 @@ def _dask(robot: Any, design: Any, pts: Any, repeat: int, local_s: float) -> dic
     }
 
 
+_STAGES = ("points", "evaluate_samples", "singular_from_samples", "singular_on_grid", "traced_bands", "polish_extreme")
+
+
+def _stages(robot: Any, kw: dict[str, Any]) -> dict[str, float]:
+    """CPU seconds of each stage of a 1-worker full map (the stage functions ``core`` calls, wrapped)."""
+    from smm_dynamics.workspace import core
+
+    saved = {n: getattr(core, n) for n in _STAGES}
+    cpu = dict.fromkeys(_STAGES, 0.0)
+
+    def timed(name: str, fn: Any) -> Any:
+        def call(*a: Any, **k: Any) -> Any:
+            c = time.process_time()
+            try:
+                return fn(*a, **k)
+            finally:
+                cpu[name] += time.process_time() - c
+
+        return call
+
+    for n, fn in saved.items():
+        setattr(core, n, timed(n, fn))
+    try:
+        c = time.process_time()
+        core.workspace_map(robot, workers=1, progress=False, **kw)
+        total = time.process_time() - c
+    finally:
+        for n, fn in saved.items():
+            setattr(core, n, fn)
+    return {"total_cpu_s": total, **{f"{n}_cpu_s": v for n, v in cpu.items()}, "rest_cpu_s": total - sum(cpu.values())}
+
+
 _SUBPROCESS = """
 import json, sys, time
 import smm_dynamics as smm
@@ -151,34 +186,45 @@ def _full_map_subprocess(tree: str, kw: dict[str, Any]) -> dict[str, Any]:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def _baseline(ref: str, kws: list[dict[str, Any]], repeat: int) -> list[dict[str, Any]]:
-    """Full maps with the package at git revision ``ref`` and with the current tree, interleaved, in subprocesses."""
+def _baseline(refs: list[str], kws: list[dict[str, Any]], repeat: int) -> list[dict[str, Any]]:
+    """Full maps with the package at each git revision of ``refs`` and with the current tree, in subprocesses.
+
+    Per case and round the trees run one after the other (the revisions, then the current tree),
+    so every ratio compares maps timed minutes apart at most, under the same load.
+    """
     with tempfile.TemporaryDirectory(prefix="smm-baseline-") as tmp:
-        arch = subprocess.run(["git", "-C", ROOT, "archive", ref], capture_output=True, check=True).stdout
-        subprocess.run(["tar", "-x", "-C", tmp], input=arch, check=True)
+        trees = {}
+        for ref in refs:
+            trees[ref] = os.path.join(tmp, ref.replace("/", "_"))
+            os.makedirs(trees[ref])
+            arch = subprocess.run(["git", "-C", ROOT, "archive", ref], capture_output=True, check=True).stdout
+            subprocess.run(["tar", "-x", "-C", trees[ref]], input=arch, check=True)
+        trees["now"] = ROOT
         rows = []
         for kw in kws:
-            runs: dict[str, list[dict[str, Any]]] = {"before": [], "now": []}
+            runs: dict[str, list[dict[str, Any]]] = {k: [] for k in trees}
             for _ in range(repeat):
-                runs["before"].append(_full_map_subprocess(tmp, kw))
-                runs["now"].append(_full_map_subprocess(ROOT, kw))
+                for k, tree in trees.items():
+                    runs[k].append(_full_map_subprocess(tree, kw) | {"load_average": os.getloadavg()})
             med = {k: statistics.median(r["total_s"] for r in v) for k, v in runs.items()}
             cpu = {k: statistics.median(r["cpu_s"] for r in v) for k, v in runs.items()}
             rows.append(
                 {
                     "case": kw,
-                    "ref": ref,
+                    "refs": refs,
                     "runs": runs,
                     "median_total_s": med,
-                    "speedup": med["before"] / med["now"],
+                    "speedup": {ref: med[ref] / med["now"] for ref in refs},
                     # this process's CPU clock: the whole map for workers=1 (not the waiting for a core)
                     "median_cpu_s": cpu,
-                    "speedup_cpu": cpu["before"] / cpu["now"],
+                    "speedup_cpu": {ref: cpu[ref] / cpu["now"] for ref in refs},
+                    "same_pdw": all(r["n_pdw"] == runs["now"][0]["n_pdw"] for v in runs.values() for r in v),
                 }
             )
             print(
-                f"baseline {ref} {kw}: before {med['before']:.2f} s, now {med['now']:.2f} s "
-                f"(CPU {cpu['before']:.2f} / {cpu['now']:.2f} s)",
+                f"baseline {kw}: "
+                + ", ".join(f"{k} {med[k]:.2f} s (CPU {cpu[k]:.2f} s)" for k in trees)
+                + f", load {os.getloadavg()[0]:.2f}",
                 file=sys.stderr,
             )
     return rows
@@ -224,10 +270,12 @@ def bench_case(name: str, *, resolution: int | None, samples: int | None, repeat
     full["ratio_2_workers_over_1"] = full["workers=1"]["total_s"] / full["workers=2"]["total_s"]
     full["pdw"], full["pdw_fraction"], full["pdw_fraction_fd"] = m.pdw, m.pdw_fraction, m_fd.pdw_fraction
     out["full_map"] = full
+    out["stages_1_worker"] = _stages(robot, kw)
     out["dask_local_cluster"] = _dask(robot, design, pts, repeat, ev[2]["median_s"])
-    print(json.dumps({k: v for k, v in out.items() if k != "full_map"} | {"full_map_s": {
-        k: v for k, v in full.items() if k.startswith("workers") or k.startswith("ratio")}}, default=str, indent=1),
-        file=sys.stderr)  # fmt: skip
+    brief = {k: v for k, v in out.items() if k not in ("full_map", "stages_1_worker")}
+    brief["full_map_s"] = {k: v for k, v in full.items() if k.startswith(("workers", "ratio"))}
+    brief["stages_cpu_s"] = {k: round(v, 3) for k, v in out["stages_1_worker"].items()}
+    print(json.dumps(brief, default=str, indent=1), file=sys.stderr)
     return out
 
 
@@ -237,10 +285,18 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--quick", action="store_true", help="small cases (titus_rr 240 x 240, ur5 10^5 samples)")
     p.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "results_workspace.json"))
     p.add_argument("--repeat", type=int, default=3)
-    p.add_argument("--baseline-ref", default=None, help="git revision to compare full-map times with (subprocesses)")
+    p.add_argument(
+        "--baseline-ref",
+        action="append",
+        default=None,
+        help="git revision to compare full-map times with (subprocesses); repeat for several",
+    )
+    p.add_argument("--only-baseline", action="store_true", help="only the --baseline-ref comparison")
     args = p.parse_args(argv)
     if args.repeat < 1:
         p.error("--repeat must be at least 1")
+    if args.only_baseline and not args.baseline_ref:
+        p.error("--only-baseline needs --baseline-ref")
     from smm_dynamics._io import write_json
 
     rr_res = 240 if args.quick else 720
@@ -256,11 +312,12 @@ def main(argv: list[str] | None = None) -> int:
             "ur5_sobol_1e6_speedup_vs_before": 2.0,
             "ratio_2_workers_over_1_idle_machine": 1.7,
         },
-        "cases": [
+    }
+    if not args.only_baseline:
+        results["cases"] = [
             bench_case("titus_rr", resolution=rr_res, samples=None, repeat=args.repeat),
             bench_case("ur5_on_satellite", resolution=None, samples=ur_n, repeat=max(1, args.repeat - 1)),
-        ],
-    }
+        ]
     if args.baseline_ref:
         kws = [{"model": "ur5_on_satellite", "samples": ur_n, "workers": w} for w in (1, 2)]
         kws.append({"model": "titus_rr", "resolution": rr_res, "workers": 1})
