@@ -8,6 +8,8 @@ Measured in this process, interleaved rounds, medians (and minima):
 * ``evaluation``: the chunked evaluation of sigma_min and the radius of all
   samples on 1 and 2 workers; the persistent pool (``start_pool``) is started
   before timing, as a long-running process would; ratio 2 workers / 1 worker;
+  and the CPU seconds both workers and the parent spend against one worker
+  (``/proc``: the cost of the parallel path, whatever the load);
 * ``pinocchio_floor``: the bare loop of the two Pinocchio calls the evaluation
   needs per configuration (``computeCentroidalMap`` + ``getFrameJacobian``) on
   one block, against the evaluation of the same block (ratio >= 1);
@@ -117,6 +119,49 @@ def _dask(robot: Any, design: Any, pts: Any, repeat: int, local_s: float) -> dic
         "evaluation": t["dask"],
         "configurations_per_second": design.size / t["dask"]["median_s"],
         "ratio_dask_over_local_pool": t["dask"]["median_s"] / local_s,
+    }
+
+
+def _process_cpu(pids: list[int]) -> float | None:
+    """User + system CPU seconds of processes ``pids`` so far (Linux ``/proc``), or None elsewhere."""
+    try:
+        tot = 0
+        for pid in pids:
+            with open(f"/proc/{pid}/stat") as fh:
+                f = fh.read().rsplit(")", 1)[1].split()
+            tot += int(f[11]) + int(f[12])  # utime, stime [clock ticks]
+        return tot / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+def _cpu_accounting(pool: Any, run: Any, repeat: int) -> dict[str, Any]:
+    """CPU seconds of ``run(1)`` (this process) against ``run(2)`` (both pool workers and this process), medians.
+
+    Independent of how busy the machine is: the extra CPU two workers spend over one is the cost of
+    the parallel path (dispatch, pickling, transfer, per-chunk set-up), the rest of a missing 2x is
+    waiting for a core.
+    """
+    pids = list(getattr(pool, "_processes", {}) or {})
+    one, two, parent = [], [], []
+    for _ in range(repeat):
+        c = time.process_time()
+        run(1)
+        one.append(time.process_time() - c)
+        w0, c = _process_cpu(pids), time.process_time()
+        run(2)
+        parent.append(time.process_time() - c)
+        w1 = _process_cpu(pids)
+        if w0 is None or w1 is None:
+            return {"skipped": "no /proc CPU accounting here"}
+        two.append(w1 - w0 + parent[-1])
+    med = statistics.median
+    return {
+        "cpu_1_worker_s": med(one),
+        "cpu_2_workers_total_s": med(two),
+        "cpu_parent_with_2_workers_s": med(parent),
+        "ratio_cpu_2_workers_over_1": med(two) / med(one),
+        "clock_resolution_s": 1.0 / os.sysconf("SC_CLK_TCK"),
     }
 
 
@@ -251,6 +296,9 @@ def bench_case(name: str, *, resolution: int | None, samples: int | None, repeat
     )
     out["evaluation"] = {f"workers={w}": {**ev[w], "configurations_per_second": n / ev[w]["median_s"]} for w in (1, 2)}
     out["evaluation"]["ratio_2_workers_over_1"] = ev[1]["median_s"] / ev[2]["median_s"]
+    out["evaluation"]["cpu_accounting"] = _cpu_accounting(
+        start_pool(2), lambda w: evaluate_samples(robot, design, "free-floating", pts=pts, workers=w), repeat
+    )
     kw = {"resolution": resolution} if resolution else {"samples": samples}
     full: dict[str, Any] = {}
     for w in (1, 2):
