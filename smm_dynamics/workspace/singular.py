@@ -341,23 +341,56 @@ def trace_radius(
     r = np.linalg.norm(rho, axis=1)
     alpha = np.full(P, float(step))
     active = np.ones(P, dtype=bool)
+    tangent = _Tangents(P, th.shape[1])
     for _ in range(max_steps):
         a = np.flatnonzero(active)
         if not len(a):
             break
         ta = th[a]
-        _, D, rho, drho, _ = linearised(robot, mode, ta)  # D: (Pa, c, n)
-        g = 2.0 * np.einsum("ki,kin->kn", rho, drho)  # gradient of |rho|^2 (Pa, n)
-        t = g - np.einsum("kij,kj->ki", np.linalg.pinv(D, rcond=1e-10), np.einsum("kij,kj->ki", D, g))
-        t *= sgn[a, None]
-        t[((ta <= lo + 1e-12) & (t < 0)) | ((ta >= hi - 1e-12) & (t > 0))] = 0.0
-        norm = np.linalg.norm(t, axis=1)
-        still = norm > 1e-6 * np.maximum(np.linalg.norm(g, axis=1), 1e-12)  # not yet stationary on the set
+        t, norm, still = tangent(search, th, sgn, a)
         cand = np.clip(ta + (alpha[a] / np.maximum(norm, 1e-300))[:, None] * t, lo, hi)
         cand, s, rc = newton(search, cand, with_offsets=True, **CORRECTOR)
         rn = np.linalg.norm(rc, axis=1)
         ok = still & (s < SIGMA_TOL) & (sgn[a] * (rn - r[a]) > 0) & (np.linalg.norm(cand - ta, axis=1) < 3 * alpha[a])
         th[a[ok]], r[a[ok]] = cand[ok], rn[ok]
+        tangent.moved(a[ok])
         alpha[a] = np.where(ok, np.minimum(1.5 * alpha[a], 3 * step), 0.5 * alpha[a])
         active[a[~still | (alpha[a] < 1e-7)]] = False
     return th, r
+
+
+class _Tangents:
+    """Projected radius gradients of :func:`trace_radius`, computed again only for the traces that moved.
+
+    A rejected step leaves its trace where it was, so its tangent (a function of the
+    configuration alone, computed row by row) is the one already computed: it is kept
+    instead of taking the derivative at the same configuration again (about half the
+    steps near the end of a trace, where the step length halves down to 1e-7).
+    """
+
+    def __init__(self, P: int, n: int) -> None:
+        self.t, self.norm = np.zeros((P, n)), np.zeros(P)
+        self.still, self.stale = np.zeros(P, dtype=bool), np.ones(P, dtype=bool)
+
+    def moved(self, rows: np.ndarray) -> None:
+        """Mark the traces ``rows`` (indices) as moved: their tangent is computed at the next call."""
+        self.stale[rows] = True
+
+    def __call__(
+        self, search: Search, th: np.ndarray, sgn: np.ndarray, a: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(t, |t|, still)`` of the traces ``a`` at ``th[a]``: direction (Pa, n), its norm (Pa,), not stationary."""
+        b = a[self.stale[a]]
+        if len(b):
+            lo, hi = search.bounds
+            tb = th[b]
+            _, D, rho, drho, _ = linearised(search.robot, search.mode, tb)  # D: (Pb, c, n)
+            g = 2.0 * np.einsum("ki,kin->kn", rho, drho)  # gradient of |rho|^2 (Pb, n)
+            t = g - np.einsum("kij,kj->ki", np.linalg.pinv(D, rcond=1e-10), np.einsum("kij,kj->ki", D, g))
+            t *= sgn[b, None]
+            t[((tb <= lo + 1e-12) & (t < 0)) | ((tb >= hi - 1e-12) & (t > 0))] = 0.0
+            norm = np.linalg.norm(t, axis=1)
+            self.t[b], self.norm[b] = t, norm
+            self.still[b] = norm > 1e-6 * np.maximum(np.linalg.norm(g, axis=1), 1e-12)  # not yet stationary
+            self.stale[b] = False
+        return self.t[a], self.norm[a], self.still[a]
