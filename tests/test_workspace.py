@@ -700,3 +700,66 @@ def test_traces_batched_in_process_equal_the_traces_task_by_task():
             np.testing.assert_array_equal(th_g, th_p)
             np.testing.assert_array_equal(r_g, r_p)
     assert run_calls(trace_radius, calls[:1], workers=1, batch=trace_batch)[0][0].shape == (5, 6)
+
+
+def _trace_radius_plain(search, theta, sign, step=0.1, max_steps=80):
+    """singular.trace_radius as first written: the tangent taken again at every step, moved or not."""
+    from smm_dynamics.workspace import singular
+    from smm_dynamics.workspace.refine import SIGMA_TOL, newton
+    from smm_dynamics.workspace.singular import CORRECTOR
+
+    robot, mode = search.robot, search.mode
+    th = np.array(theta, dtype=float)
+    P = th.shape[0]
+    sgn = np.broadcast_to(np.asarray(sign, dtype=float), (P,))
+    lo, hi = search.bounds
+    r = np.linalg.norm(evaluate(robot, th, mode)[1], axis=1)
+    alpha, active = np.full(P, float(step)), np.ones(P, dtype=bool)
+    for _ in range(max_steps):
+        a = np.flatnonzero(active)
+        if not len(a):
+            break
+        ta = th[a]
+        _, D, rho, drho, _ = singular.linearised(robot, mode, ta)
+        g = 2.0 * np.einsum("ki,kin->kn", rho, drho)
+        t = g - np.einsum("kij,kj->ki", np.linalg.pinv(D, rcond=1e-10), np.einsum("kij,kj->ki", D, g))
+        t *= sgn[a, None]
+        t[((ta <= lo + 1e-12) & (t < 0)) | ((ta >= hi - 1e-12) & (t > 0))] = 0.0
+        norm = np.linalg.norm(t, axis=1)
+        still = norm > 1e-6 * np.maximum(np.linalg.norm(g, axis=1), 1e-12)
+        cand = np.clip(ta + (alpha[a] / np.maximum(norm, 1e-300))[:, None] * t, lo, hi)
+        cand, s, rc = newton(search, cand, with_offsets=True, **CORRECTOR)
+        rn = np.linalg.norm(rc, axis=1)
+        ok = still & (s < SIGMA_TOL) & (sgn[a] * (rn - r[a]) > 0) & (np.linalg.norm(cand - ta, axis=1) < 3 * alpha[a])
+        th[a[ok]], r[a[ok]] = cand[ok], rn[ok]
+        alpha[a] = np.where(ok, np.minimum(1.5 * alpha[a], 3 * step), 0.5 * alpha[a])
+        active[a[~still | (alpha[a] < 1e-7)]] = False
+    return th, r
+
+
+def test_trace_keeping_the_tangent_of_rejected_steps_equals_the_plain_trace(monkeypatch):
+    """trace_radius reuses a trace's tangent after a rejected step: the same end points, with fewer derivatives."""
+    from smm_dynamics.workspace import singular
+    from smm_dynamics.workspace.refine import Search, newton
+
+    robot = smm.load("ur5_on_satellite")
+    lo, hi = resolve_limits(robot, None)
+    design = make_design(robot, lo, hi, 2, 4096)
+    search = Search(robot, "free-floating", np.array(design.lower), np.array(design.upper), np.array(design.periodic))
+    pts = points(design, 0, design.size)
+    sing = singular.accept(search, newton(search, pts[np.argsort(sigma_min(evaluate(robot, pts)[0]))[:24]])[0])
+    sign = np.where(np.arange(len(sing)) % 2, 1.0, -1.0)
+    rows, real = [], singular.linearised
+
+    def counted(r, m, th, *a, **k):
+        rows.append(len(th))
+        return real(r, m, th, *a, **k)
+
+    monkeypatch.setattr(singular, "linearised", counted)
+    th, rad = singular.trace_radius(search, sing, sign)
+    n_fast, rows[:] = sum(rows), []
+    th_p, rad_p = _trace_radius_plain(search, sing, sign)
+    np.testing.assert_array_equal(th, th_p)
+    np.testing.assert_array_equal(rad, rad_p)
+    assert np.any(rad != np.linalg.norm(evaluate(robot, sing)[1], axis=1))  # the traces moved
+    assert n_fast < 0.7 * sum(rows)  # tangent derivatives (the corrector's are counted in refine, not here)
