@@ -223,7 +223,7 @@ def minors_derivative(J: np.ndarray, dJ: np.ndarray, selection: Selection | None
     S, dS = J[at], dJ[at]
     if K > 1:  # one pass over all K c blocks
         d, dd = _det_and_gradient(S.reshape(K * c, m, m), dS.reshape(K * c, m, m, n))
-    else:  # one block per pass: einsum adds a stack of one matrix in another order (last bit) than longer stacks
+    else:  # one block per pass, as before: the c blocks of one matrix in one pass differed in the last bit
         parts = [_det_and_gradient(np.ascontiguousarray(S[:, t]), np.ascontiguousarray(dS[:, t])) for t in range(c)]
         d, dd = np.stack([p[0] for p in parts], axis=1), np.stack([p[1] for p in parts], axis=1)
     F = d.reshape(K, c) / scale[:, None]

@@ -364,8 +364,9 @@ class _Tangents:
 
     A rejected step leaves its trace where it was, so its tangent (a function of the
     configuration alone, computed row by row) is the one already computed: it is kept
-    instead of taking the derivative at the same configuration again (about half the
-    steps near the end of a trace, where the step length halves down to 1e-7).
+    instead of taking the derivative at the same configuration again. Rejections are
+    most of the steps near the end of a trace, where the step length halves down to
+    1e-7 (the ``ur5_on_satellite`` 10^6 map: 2,628 tangent rows instead of 6,995).
     """
 
     def __init__(self, P: int, n: int) -> None:
@@ -379,7 +380,13 @@ class _Tangents:
     def __call__(
         self, search: Search, th: np.ndarray, sgn: np.ndarray, a: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(t, |t|, still)`` of the traces ``a`` at ``th[a]``: direction (Pa, n), its norm (Pa,), not stationary."""
+        """Tangents of the traces ``a`` (indices into ``th`` (P, n) [rad or m]; signs ``sgn`` (P,)).
+
+        Returns:
+            ``(t, |t|, still)``: ``sgn`` times the gradient of ``|rho|^2`` projected onto the
+            singular set's tangent space, zeroed towards a joint limit reached, (Pa, n)
+            [m^2 per rad or per m]; its norm (Pa,); not yet stationary (Pa,) bool.
+        """
         b = a[self.stale[a]]
         if len(b):
             lo, hi = search.bounds
