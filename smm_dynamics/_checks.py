@@ -30,6 +30,7 @@ __all__ = [
     "finite_rows",
     "is_batch",
     "memory_budget",
+    "native",
     "real_finite",
     "real_scalar",
     "row_name",
@@ -42,6 +43,31 @@ __all__ = [
 UNIT_TOL = 1e-6
 #: Bound on ``|n2 - 1|`` for the squared norm ``n2`` of the attitude (norm within 1e-6 of 1).
 _TOL2 = 2 * UNIT_TOL
+
+# --------------------------------------------------------------------------- compiled fast path
+# smm_dynamics/_native_checks.c (built by setup.py where a C compiler exists) answers in one call
+# what the pure fast tests below answer: True only for arguments the pure checks accept unchanged;
+# on False the pure checks run and convert, or raise their named error. The pure path is the reference.
+
+#: Values of ``SMM_PURE`` that force the pure-Python checks (lower-cased); anything else leaves the choice to the build.
+_ON = ("1", "true", "yes", "on")
+
+try:
+    from smm_dynamics import _native_checks as _compiled
+except ImportError:  # built without a compiler (or from a source tree without build_ext): the pure path
+    _compiled = None
+
+#: The compiled checks (``q_ok``, ``vec_ok``, ``state_ok``, ``finite``), or None for the pure path: read once,
+#: at import (``SMM_PURE`` set to 1/true/yes/on, or the extension not built, gives None).
+native = None if os.environ.get("SMM_PURE", "").strip().lower() in _ON else _compiled
+
+
+def _use_native(on: bool) -> bool:
+    """Switch the compiled fast path on (if built) or off for this process; return whether it was on (tests)."""
+    global native
+    was = native is not None
+    native = _compiled if on else None
+    return was
 
 
 def _all_finite(vals: list[float]) -> bool:
@@ -64,8 +90,12 @@ def check_q(robot: SpaceManipulator, q: npt.ArrayLike, name: str = "q") -> np.nd
     planar root) must have unit norm to ``1e-6``; it is never renormalised silently.
     Cost: about 0.5 µs for a float64 array of the right shape (one ``tolist``, one
     sum, four products; more when measured inside a call, after Pinocchio has run);
-    the exact checks run only when that fast test fails.
+    the exact checks run only when that fast test fails. With the compiled checks
+    (:data:`native`) one C call answers the fast test first (about 0.1 µs).
     """
+    nc = native
+    if nc is not None and nc.q_ok(q, robot.nq, robot.planar, _TOL2):
+        return q
     if type(q) is not _ND or q.dtype is not _F64:
         q = _real_array(q, name)
     if q.shape != (robot.nq,):
@@ -102,8 +132,13 @@ def check_q_base(robot: SpaceManipulator, q: npt.ArrayLike, name: str = "q") -> 
     go through a parent's ``liMi`` (the root's placement is the world frame), hence
     its explicit test. ``tests/test_dynamics.py`` puts NaN, inf and -inf at every
     coordinate of every bundled model. Cost: about 0.2 µs less than :func:`check_q` (no
-    ``tolist`` and no sum over ``q``; the base coordinates are read with ``struct``).
+    ``tolist`` and no sum over ``q``; the base coordinates are read with ``struct``). The
+    compiled :func:`check_q` test, when built, answers first (it also tests the arm coordinates:
+    on a non-finite one it says False and the test below runs, as without it).
     """
+    nc = native
+    if nc is not None and nc.q_ok(q, robot.nq, robot.planar, _TOL2):
+        return q
     if type(q) is not _ND or q.dtype is not _F64:
         q = _real_array(q, name)
     if q.shape != (robot.nq,):
@@ -175,6 +210,9 @@ def real_scalar(x: npt.ArrayLike, name: str) -> float:
 
 def as_vector(x: npt.ArrayLike, n: int, name: str) -> np.ndarray:
     """Return ``x`` as a finite float array of shape (n,)."""
+    nc = native
+    if nc is not None and nc.vec_ok(x, n):
+        return x
     if type(x) is not np.ndarray or x.dtype is not _F64:
         x = _real_array(x, name)
     if x.shape != (n,):
@@ -202,8 +240,11 @@ def finite_result(out: np.ndarray, **inputs: np.ndarray) -> np.ndarray:
     """Return ``out`` (a vector) if finite; otherwise raise naming the first non-finite input.
 
     Fast test: ``out . out`` is finite (NaN or inf iff an entry is, or on overflow past
-    1e154 per entry, which the exact test then clears).
+    1e154 per entry, which the exact test then clears); the compiled test first when built.
     """
+    nc = native
+    if nc is not None and nc.finite(out):
+        return out
     if math.isfinite(out.dot(out)) or np.isfinite(out).all():
         return out
     blame_inputs(**inputs)

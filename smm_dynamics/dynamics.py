@@ -46,7 +46,9 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
+from smm_dynamics import _checks
 from smm_dynamics._checks import (
+    _TOL2,
     as_shaped,
     as_vector,
     blame_inputs,
@@ -214,6 +216,24 @@ def _parallel(
     return finite_rows(out, **inputs)
 
 
+def _pure_qvx(
+    robot: SpaceManipulator, q: npt.ArrayLike, v: npt.ArrayLike, x: npt.ArrayLike, xname: str
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The pure checks of a single call's ``q`` (nq,), ``v`` and ``x`` (nv,) (``tau`` or ``a``): the reference.
+
+    ``q``: :func:`~smm_dynamics._checks.check_q_base` (arm coordinates through the result test);
+    ``v``, ``x``: type, dtype and shape (finiteness through the result test).
+    """
+    q = check_q_base(robot, q)
+    nv = robot.nv
+    shape = (nv,)  # as_shaped's fast path inlined
+    if type(v) is not _ND or v.dtype is not _F64 or v.shape != shape:
+        v = as_shaped(v, nv, "v")
+    if type(x) is not _ND or x.dtype is not _F64 or x.shape != shape:
+        x = as_shaped(x, nv, xname)
+    return q, v, x
+
+
 def mass_matrix(robot: SpaceManipulator, q: npt.ArrayLike, *, data: pin.Data | None = None) -> np.ndarray:
     """Joint-space mass matrix ``M(q)``.
 
@@ -236,7 +256,9 @@ def mass_matrix(robot: SpaceManipulator, q: npt.ArrayLike, *, data: pin.Data | N
     if type(q) is not _ND or q.ndim != 1:
         if is_batch(robot, q):
             return _mass_matrix_batch(robot, q, data)
-    q = check_q(robot, q)  # exact: M does not read the last joint's coordinate through every row
+    nc = _checks.native
+    if nc is None or not nc.q_ok(q, robot.nq, robot.planar, _TOL2):  # the compiled check_q test, when built
+        q = check_q(robot, q)  # exact: M does not read the last joint's coordinate through every row
     return pin.crba(robot.model, thread_data(robot) if data is None else buffer(robot, data), q)
 
 
@@ -319,17 +341,15 @@ def forward_dynamics(
             return _parallel(robot, _ABA, q, v, tau, base_wrench, threads)
     if threads is not _ONE:
         check_threads(threads)
-    q = check_q_base(robot, q)  # arm coordinates: through the result test (ABA reads them into the root row)
-    nv = robot.nv
-    shape = (nv,)  # as_shaped's fast path inlined: this runs on every call
-    if type(v) is not _ND or v.dtype is not _F64 or v.shape != shape:
-        v = as_shaped(v, nv, "v")
-    if type(tau) is not _ND or tau.dtype is not _F64 or tau.shape != shape:
-        tau = as_shaped(tau, nv, "tau")
+    nc = _checks.native  # the compiled checks (one call for q, v, tau), or None: the pure checks
+    if nc is None or not nc.state_ok(q, robot.nq, robot.planar, _TOL2, robot.nv, v, tau):
+        q, v, tau = _pure_qvx(robot, q, v, tau, "tau")
     d = thread_data(robot) if data is None else buffer(robot, data)
     if base_wrench is None:
         out = pin.aba(robot.model, d, q, v, tau)
-        return out if _isfinite(sum(out.tolist())) else finite_result(out, q=q, v=v, tau=tau)
+        if nc.finite(out) if nc is not None else _isfinite(sum(out.tolist())):
+            return out
+        return finite_result(out, q=q, v=v, tau=tau)
     w = as_vector(base_wrench, 6, "base_wrench")  # exact: a planar root never reads fz, tau_x, tau_y
     out = pin.aba(robot.model, d, q, v, tau, _fext(robot, w))
     return finite_result(out, q=q, v=v, tau=tau, base_wrench=w)
@@ -370,17 +390,15 @@ def inverse_dynamics(
             return _parallel(robot, _RNEA, q, v, a, base_wrench, threads)
     if threads is not _ONE:
         check_threads(threads)
-    q = check_q_base(robot, q)  # arm coordinates: through the result test (RNEA reads them into the root row)
-    nv = robot.nv
-    shape = (nv,)
-    if type(v) is not _ND or v.dtype is not _F64 or v.shape != shape:
-        v = as_shaped(v, nv, "v")
-    if type(a) is not _ND or a.dtype is not _F64 or a.shape != shape:
-        a = as_shaped(a, nv, "a")
+    nc = _checks.native  # the compiled checks (one call for q, v, a), or None: the pure checks
+    if nc is None or not nc.state_ok(q, robot.nq, robot.planar, _TOL2, robot.nv, v, a):
+        q, v, a = _pure_qvx(robot, q, v, a, "a")
     d = thread_data(robot) if data is None else buffer(robot, data)
     if base_wrench is None:
         out = pin.rnea(robot.model, d, q, v, a)
-        return out if _isfinite(sum(out.tolist())) else finite_result(out, q=q, v=v, a=a)
+        if nc.finite(out) if nc is not None else _isfinite(sum(out.tolist())):
+            return out
+        return finite_result(out, q=q, v=v, a=a)
     w = as_vector(base_wrench, 6, "base_wrench")  # exact: a planar root never reads fz, tau_x, tau_y
     out = pin.rnea(robot.model, d, q, v, a, _fext(robot, w))
     return finite_result(out, q=q, v=v, a=a, base_wrench=w)

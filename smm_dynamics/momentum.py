@@ -15,7 +15,9 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
+from smm_dynamics import _checks
 from smm_dynamics._checks import (
+    _TOL2,
     _real_array,
     as_shaped,
     check_q,
@@ -68,13 +70,15 @@ def momentum(robot: SpaceManipulator, q: npt.ArrayLike, v: npt.ArrayLike, *, dat
     if type(q) is not _ND or q.ndim != 1:
         if is_batch(robot, q):
             return stack(robot, momentum, q, [(v, robot.nv, "v")], data=data)
-    q = check_q_base(robot, q)  # arm coordinates: through the result test (every body's momentum reads them)
-    if type(v) is not _ND or v.dtype is not _F64 or v.shape != (robot.nv,):
-        v = as_shaped(v, robot.nv, "v")
+    nc = _checks.native  # the compiled checks (one call for q and v), or None: the pure checks
+    if nc is None or not nc.state_ok(q, robot.nq, robot.planar, _TOL2, robot.nv, v):
+        q = check_q_base(robot, q)  # arm coordinates: through the result test (every body's momentum reads them)
+        if type(v) is not _ND or v.dtype is not _F64 or v.shape != (robot.nv,):
+            v = as_shaped(v, robot.nv, "v")
     d = thread_data(robot) if data is None else buffer(robot, data)
     h = pin.computeCentroidalMomentum(robot.model, d, q, v).vector  # a fresh Force's (6,), kept alive by h
-    if not math.isfinite(sum(h.tolist())):  # NaN or inf iff an entry is (or on overflow: exact test)
-        finite_result(h, q=q, v=v)
+    if not (nc.finite(h) if nc is not None else math.isfinite(sum(h.tolist()))):  # sum: NaN/inf iff an entry is
+        finite_result(h, q=q, v=v)  # (or on overflow: the exact test)
     return _new_tuple(Momentum, (h[:3], h[3:]))  # Momentum(...) without its Python-level __new__
 
 

@@ -1,0 +1,24 @@
+"""Optional C extensions (metadata is in pyproject.toml): each is skipped, with a warning, where it cannot be built.
+
+A machine without a C compiler still installs the package and runs the pure-Python paths, which are
+the reference; the extensions only make the same decisions faster.
+"""
+
+import sys
+
+from setuptools import Extension, setup
+
+# -ffp-contract=off: no fused multiply-add, so floating-point results equal those of the Python reference
+_FLAGS = [] if sys.platform == "win32" else ["-O2", "-ffp-contract=off"]  # MSVC does not contract by default
+
+EXTENSIONS = [
+    # argument checks of the single-call paths (smm_dynamics/_checks.py)
+    Extension(
+        "smm_dynamics._native_checks",
+        ["smm_dynamics/_native_checks.c"],
+        extra_compile_args=_FLAGS,
+        optional=True,
+    ),
+]
+
+setup(ext_modules=EXTENSIONS)

@@ -1,0 +1,239 @@
+/*
+ * Optional compiled fast path of the argument checks of smm_dynamics/_checks.py (private).
+ *
+ * Each function answers, in one call, the question the pure-Python fast path answers: "is this
+ * argument exactly what the call accepts without conversion?". It returns True or False and never
+ * raises for a bad argument: on False the caller runs the pure-Python checks (the reference),
+ * which convert what they accept and raise the named SMMError with its message for what they
+ * refuse. True is returned only for inputs the pure path accepts unchanged, so the two paths
+ * accept the same inputs and raise the same errors (tests/test_native_checks.py).
+ *
+ * True requires: an object of type numpy.ndarray exactly (no subclass), whose dtype is the
+ * canonical float64 dtype object (as the pure test `x.dtype is _F64`), exported through the
+ * buffer protocol as C-contiguous with format "d" (native float64), of the stated ndim and
+ * shape, every entry finite. For a configuration, also the unit base attitude: with n2 the
+ * squared norm of the quaternion q[3:7] (free-flyer root) or of the cos/sin pair q[2:4] (planar
+ * root), summed left to right as the Python code does, |n2 - 1| <= tol2. Built with
+ * -ffp-contract=off (setup.py): no fused multiply-add, so n2 is the same double as in Python.
+ *
+ * Only the Python C API and the buffer protocol: no build dependency on the NumPy headers.
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+
+#include <math.h>
+#include <string.h>
+
+static PyTypeObject *ndarray_type; /* numpy.ndarray */
+static PyObject *float64_dtype;    /* numpy.dtype("float64") */
+static PyObject *dtype_name;       /* interned "dtype" */
+
+/* 1 if x is an ndarray (exact type) with the canonical float64 dtype, else 0 (no exception set). */
+static int
+is_f64_ndarray(PyObject *x)
+{
+    if (Py_TYPE(x) != ndarray_type) {
+        return 0;
+    }
+    PyObject *dt = PyObject_GetAttr(x, dtype_name);
+    if (dt == NULL) {
+        PyErr_Clear();
+        return 0;
+    }
+    int same = dt == float64_dtype;
+    Py_DECREF(dt);
+    return same;
+}
+
+/* 1 if every one of the n doubles at p is finite. */
+static int
+all_finite(const double *p, Py_ssize_t n)
+{
+    for (Py_ssize_t i = 0; i < n; i++) {
+        if (!isfinite(p[i])) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+/*
+ * 1 if x is a C-contiguous float64 ndarray of shape (n,), all finite, and (att_len > 0) the squared
+ * norm of x[att_off:att_off + att_len] is within tol2 of 1; 0 otherwise (no exception set).
+ */
+static int
+vector_ok(PyObject *x, Py_ssize_t n, Py_ssize_t att_off, Py_ssize_t att_len, double tol2)
+{
+    if (!is_f64_ndarray(x)) {
+        return 0;
+    }
+    Py_buffer view;
+    if (PyObject_GetBuffer(x, &view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) != 0) {
+        PyErr_Clear();
+        return 0;
+    }
+    const double *p = (const double *)view.buf;
+    int ok = view.ndim == 1 && view.shape[0] == n && view.itemsize == 8 && view.format != NULL &&
+             strcmp(view.format, "d") == 0 && att_off + att_len <= n && all_finite(p, n);
+    if (ok && att_len > 0) {
+        double n2 = p[att_off] * p[att_off];
+        for (Py_ssize_t k = 1; k < att_len; k++) {
+            n2 = n2 + p[att_off + k] * p[att_off + k];
+        }
+        ok = fabs(n2 - 1.0) <= tol2; /* false for NaN (cannot happen here) and for an overflow to inf */
+    }
+    PyBuffer_Release(&view);
+    return ok;
+}
+
+/* Parse (q, nq, planar, tol2) at args[0:4]: -1 with an exception for wrong argument types. */
+static int
+q_args(PyObject *const *args, Py_ssize_t *nq, Py_ssize_t *off, Py_ssize_t *len, double *tol2)
+{
+    *nq = PyLong_AsSsize_t(args[1]);
+    if (*nq == -1 && PyErr_Occurred()) {
+        return -1;
+    }
+    int planar = PyObject_IsTrue(args[2]);
+    if (planar < 0) {
+        return -1;
+    }
+    *off = planar ? 2 : 3;
+    *len = planar ? 2 : 4;
+    *tol2 = PyFloat_AsDouble(args[3]);
+    if (*tol2 == -1.0 && PyErr_Occurred()) {
+        return -1;
+    }
+    return 0;
+}
+
+PyDoc_STRVAR(q_ok_doc,
+             "q_ok(q, nq, planar, tol2, /) -> bool\n\n"
+             "True if q is a C-contiguous float64 ndarray of shape (nq,), every entry finite, whose base attitude\n"
+             "(quaternion q[3:7], or cos/sin pair q[2:4] if planar) has squared norm n2 with |n2 - 1| <= tol2.");
+
+static PyObject *
+q_ok(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_ssize_t nq, off, len;
+    double tol2;
+    if (nargs != 4) {
+        PyErr_Format(PyExc_TypeError, "q_ok takes 4 arguments (%zd given)", nargs);
+        return NULL;
+    }
+    if (q_args(args, &nq, &off, &len, &tol2) < 0) {
+        return NULL;
+    }
+    return PyBool_FromLong(vector_ok(args[0], nq, off, len, tol2));
+}
+
+PyDoc_STRVAR(vec_ok_doc,
+             "vec_ok(x, n, /) -> bool\n\n"
+             "True if x is a C-contiguous float64 ndarray of shape (n,) with every entry finite.");
+
+static PyObject *
+vec_ok(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs != 2) {
+        PyErr_Format(PyExc_TypeError, "vec_ok takes 2 arguments (%zd given)", nargs);
+        return NULL;
+    }
+    Py_ssize_t n = PyLong_AsSsize_t(args[1]);
+    if (n == -1 && PyErr_Occurred()) {
+        return NULL;
+    }
+    return PyBool_FromLong(vector_ok(args[0], n, 0, 0, 0.0));
+}
+
+PyDoc_STRVAR(state_ok_doc,
+             "state_ok(q, nq, planar, tol2, n, *vectors) -> bool\n\n"
+             "q_ok(q, nq, planar, tol2) and vec_ok(x, n) for every x of vectors, in one call.");
+
+static PyObject *
+state_ok(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_ssize_t nq, off, len;
+    double tol2;
+    if (nargs < 5) {
+        PyErr_Format(PyExc_TypeError, "state_ok takes at least 5 arguments (%zd given)", nargs);
+        return NULL;
+    }
+    if (q_args(args, &nq, &off, &len, &tol2) < 0) {
+        return NULL;
+    }
+    Py_ssize_t n = PyLong_AsSsize_t(args[4]);
+    if (n == -1 && PyErr_Occurred()) {
+        return NULL;
+    }
+    if (!vector_ok(args[0], nq, off, len, tol2)) {
+        Py_RETURN_FALSE;
+    }
+    for (Py_ssize_t i = 5; i < nargs; i++) {
+        if (!vector_ok(args[i], n, 0, 0, 0.0)) {
+            Py_RETURN_FALSE;
+        }
+    }
+    Py_RETURN_TRUE;
+}
+
+PyDoc_STRVAR(finite_doc,
+             "finite(*arrays) -> bool\n\n"
+             "True if every argument exports a contiguous (C or Fortran order) float64 buffer of any shape with\n"
+             "every entry finite; False otherwise (also for any other object: the caller then tests it exactly).");
+
+static PyObject *
+finite_all(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    for (Py_ssize_t i = 0; i < nargs; i++) {
+        Py_buffer view;
+        if (PyObject_GetBuffer(args[i], &view, PyBUF_ANY_CONTIGUOUS | PyBUF_FORMAT) != 0) {
+            PyErr_Clear();
+            Py_RETURN_FALSE;
+        }
+        int ok = view.itemsize == 8 && view.format != NULL && strcmp(view.format, "d") == 0 &&
+                 all_finite((const double *)view.buf, view.len / 8);
+        PyBuffer_Release(&view);
+        if (!ok) {
+            Py_RETURN_FALSE;
+        }
+    }
+    Py_RETURN_TRUE;
+}
+
+static PyMethodDef methods[] = {
+    {"q_ok", (PyCFunction)(void (*)(void))q_ok, METH_FASTCALL, q_ok_doc},
+    {"vec_ok", (PyCFunction)(void (*)(void))vec_ok, METH_FASTCALL, vec_ok_doc},
+    {"state_ok", (PyCFunction)(void (*)(void))state_ok, METH_FASTCALL, state_ok_doc},
+    {"finite", (PyCFunction)(void (*)(void))finite_all, METH_FASTCALL, finite_doc},
+    {NULL, NULL, 0, NULL},
+};
+
+static struct PyModuleDef moduledef = {
+    PyModuleDef_HEAD_INIT,
+    "smm_dynamics._native_checks",
+    "Compiled fast path of the argument checks (private; the pure-Python checks are the reference).",
+    -1,
+    methods,
+};
+
+PyMODINIT_FUNC
+PyInit__native_checks(void)
+{
+    PyObject *np = PyImport_ImportModule("numpy");
+    if (np == NULL) {
+        return NULL;
+    }
+    ndarray_type = (PyTypeObject *)PyObject_GetAttrString(np, "ndarray");
+    PyObject *dtype = PyObject_GetAttrString(np, "dtype");
+    float64_dtype = dtype == NULL ? NULL : PyObject_CallFunction(dtype, "s", "float64");
+    Py_XDECREF(dtype);
+    Py_DECREF(np);
+    dtype_name = PyUnicode_InternFromString("dtype");
+    if (ndarray_type == NULL || float64_dtype == NULL || dtype_name == NULL || !PyType_Check(ndarray_type)) {
+        if (!PyErr_Occurred()) {
+            PyErr_SetString(PyExc_ImportError, "numpy.ndarray is not a type");
+        }
+        return NULL;
+    }
+    return PyModule_Create(&moduledef); /* the three references above live as long as the process */
+}
