@@ -200,7 +200,114 @@ finite_all(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     Py_RETURN_TRUE;
 }
 
+PyDoc_STRVAR(finite_halves_doc,
+             "finite_halves(h, cls, /) -> cls | None\n\n"
+             "cls(h[:3], h[3:]) (views of h, as tuple.__new__(cls, ...) builds it; cls a subclass of tuple) if h\n"
+             "exports a C-contiguous float64 buffer of shape (6,) with every entry finite; None otherwise.");
+
+static PyObject *slice_lo; /* slice(None, 3) */
+static PyObject *slice_hi; /* slice(3, None) */
+
+static PyObject *
+finite_halves(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs != 2 || !PyType_Check(args[1]) || !PyType_IsSubtype((PyTypeObject *)args[1], &PyTuple_Type)) {
+        PyErr_SetString(PyExc_TypeError, "finite_halves(h, cls): cls must be a subclass of tuple");
+        return NULL;
+    }
+    Py_buffer view;
+    if (PyObject_GetBuffer(args[0], &view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) != 0) {
+        PyErr_Clear();
+        Py_RETURN_NONE;
+    }
+    int ok = view.ndim == 1 && view.shape[0] == 6 && view.itemsize == 8 && view.format != NULL &&
+             strcmp(view.format, "d") == 0 && all_finite((const double *)view.buf, 6);
+    PyBuffer_Release(&view);
+    if (!ok) {
+        Py_RETURN_NONE;
+    }
+    PyTypeObject *cls = (PyTypeObject *)args[1];
+    PyObject *lo = PyObject_GetItem(args[0], slice_lo);
+    PyObject *hi = lo == NULL ? NULL : PyObject_GetItem(args[0], slice_hi);
+    PyObject *out = hi == NULL ? NULL : cls->tp_alloc(cls, 2);
+    if (out == NULL) {
+        Py_XDECREF(lo);
+        Py_XDECREF(hi);
+        return NULL;
+    }
+    PyTuple_SET_ITEM(out, 0, lo); /* steals the references */
+    PyTuple_SET_ITEM(out, 1, hi);
+    return out;
+}
+
+PyDoc_STRVAR(thread_data_doc,
+             "thread_data(robot, work, /) -> pin.Data\n\n"
+             "This thread's work buffer for robot: work(robot).data (smm_dynamics._work.work), from a one-entry\n"
+             "cache in the thread's state dict (a weak reference to the last Work of this thread; dropped with the\n"
+             "robot, whose Work goes with it, and with the thread). A miss calls work(robot) and caches its result.");
+
+static PyObject *cache_key;    /* interned "smm_dynamics._native_checks.work" */
+static PyObject *robot_ref_name; /* interned "robot_ref" */
+static PyObject *data_name;    /* interned "data" */
+
+/* The cached Work's data if that Work belongs to robot (new reference); NULL without exception otherwise. */
+static PyObject *
+cached_data(PyObject *tsd, PyObject *robot)
+{
+    PyObject *wref = PyDict_GetItemWithError(tsd, cache_key); /* borrowed */
+    if (wref == NULL || !PyWeakref_CheckRef(wref)) {
+        return NULL;
+    }
+    PyObject *w = PyWeakref_GetObject(wref); /* borrowed; Py_None once the Work is gone */
+    if (w == Py_None) {
+        return NULL;
+    }
+    Py_INCREF(w);
+    PyObject *rref = PyObject_GetAttr(w, robot_ref_name);
+    PyObject *out = NULL;
+    if (rref != NULL && PyWeakref_CheckRef(rref) && PyWeakref_GetObject(rref) == robot) {
+        out = PyObject_GetAttr(w, data_name);
+    }
+    Py_XDECREF(rref);
+    Py_DECREF(w);
+    return out;
+}
+
+static PyObject *
+thread_data(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs != 2) {
+        PyErr_Format(PyExc_TypeError, "thread_data takes 2 arguments (%zd given)", nargs);
+        return NULL;
+    }
+    PyObject *tsd = PyThreadState_GetDict(); /* borrowed */
+    if (tsd == NULL) {
+        PyErr_SetString(PyExc_RuntimeError, "thread_data: no thread state dict");
+        return NULL;
+    }
+    PyObject *out = cached_data(tsd, args[0]);
+    if (out != NULL || PyErr_Occurred()) {
+        return out;
+    }
+    PyObject *w = PyObject_CallOneArg(args[1], args[0]);
+    if (w == NULL) {
+        return NULL;
+    }
+    PyObject *wref = PyWeakref_NewRef(w, NULL);
+    if (wref == NULL || PyDict_SetItem(tsd, cache_key, wref) < 0) {
+        Py_XDECREF(wref);
+        Py_DECREF(w);
+        return NULL;
+    }
+    Py_DECREF(wref);
+    out = PyObject_GetAttr(w, data_name);
+    Py_DECREF(w);
+    return out;
+}
+
 static PyMethodDef methods[] = {
+    {"thread_data", (PyCFunction)(void (*)(void))thread_data, METH_FASTCALL, thread_data_doc},
+    {"finite_halves", (PyCFunction)(void (*)(void))finite_halves, METH_FASTCALL, finite_halves_doc},
     {"q_ok", (PyCFunction)(void (*)(void))q_ok, METH_FASTCALL, q_ok_doc},
     {"vec_ok", (PyCFunction)(void (*)(void))vec_ok, METH_FASTCALL, vec_ok_doc},
     {"state_ok", (PyCFunction)(void (*)(void))state_ok, METH_FASTCALL, state_ok_doc},
@@ -229,11 +336,24 @@ PyInit__native_checks(void)
     Py_XDECREF(dtype);
     Py_DECREF(np);
     dtype_name = PyUnicode_InternFromString("dtype");
+    cache_key = PyUnicode_InternFromString("smm_dynamics._native_checks.work");
+    robot_ref_name = PyUnicode_InternFromString("robot_ref");
+    data_name = PyUnicode_InternFromString("data");
+    if (cache_key == NULL || robot_ref_name == NULL || data_name == NULL) {
+        return NULL;
+    }
+    PyObject *three = PyLong_FromLong(3);
+    slice_lo = three == NULL ? NULL : PySlice_New(NULL, three, NULL);
+    slice_hi = three == NULL ? NULL : PySlice_New(three, NULL, NULL);
+    Py_XDECREF(three);
+    if (slice_lo == NULL || slice_hi == NULL) {
+        return NULL;
+    }
     if (ndarray_type == NULL || float64_dtype == NULL || dtype_name == NULL || !PyType_Check(ndarray_type)) {
         if (!PyErr_Occurred()) {
             PyErr_SetString(PyExc_ImportError, "numpy.ndarray is not a type");
         }
         return NULL;
     }
-    return PyModule_Create(&moduledef); /* the three references above live as long as the process */
+    return PyModule_Create(&moduledef); /* the references above live as long as the process */
 }

@@ -48,7 +48,7 @@ class Work:
         scratch: Small arrays reused by the Jacobians, by key.
     """
 
-    __slots__ = ("data", "frames", "known", "layout", "pool", "robot_ref", "scratch")
+    __slots__ = ("__weakref__", "data", "frames", "known", "layout", "pool", "robot_ref", "scratch")
 
     def __init__(self, robot: SpaceManipulator, ref: weakref.ref) -> None:
         self.robot_ref = ref

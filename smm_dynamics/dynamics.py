@@ -259,7 +259,8 @@ def mass_matrix(robot: SpaceManipulator, q: npt.ArrayLike, *, data: pin.Data | N
     nc = _checks.native
     if nc is None or not nc.q_ok(q, robot.nq, robot.planar, _TOL2):  # the compiled check_q test, when built
         q = check_q(robot, q)  # exact: M does not read the last joint's coordinate through every row
-    return pin.crba(robot.model, thread_data(robot) if data is None else buffer(robot, data), q)
+    d = buffer(robot, data) if data is not None else thread_data(robot) if nc is None else nc.thread_data(robot, work)
+    return pin.crba(robot.model, d, q)
 
 
 def _mass_matrix_batch(robot: SpaceManipulator, q: npt.ArrayLike, data: pin.Data | None) -> np.ndarray:
@@ -344,7 +345,7 @@ def forward_dynamics(
     nc = _checks.native  # the compiled checks (one call for q, v, tau), or None: the pure checks
     if nc is None or not nc.state_ok(q, robot.nq, robot.planar, _TOL2, robot.nv, v, tau):
         q, v, tau = _pure_qvx(robot, q, v, tau, "tau")
-    d = thread_data(robot) if data is None else buffer(robot, data)
+    d = buffer(robot, data) if data is not None else thread_data(robot) if nc is None else nc.thread_data(robot, work)
     if base_wrench is None:
         out = pin.aba(robot.model, d, q, v, tau)
         if nc.finite(out) if nc is not None else _isfinite(sum(out.tolist())):
@@ -393,7 +394,7 @@ def inverse_dynamics(
     nc = _checks.native  # the compiled checks (one call for q, v, a), or None: the pure checks
     if nc is None or not nc.state_ok(q, robot.nq, robot.planar, _TOL2, robot.nv, v, a):
         q, v, a = _pure_qvx(robot, q, v, a, "a")
-    d = thread_data(robot) if data is None else buffer(robot, data)
+    d = buffer(robot, data) if data is not None else thread_data(robot) if nc is None else nc.thread_data(robot, work)
     if base_wrench is None:
         out = pin.rnea(robot.model, d, q, v, a)
         if nc.finite(out) if nc is not None else _isfinite(sum(out.tolist())):

@@ -28,7 +28,7 @@ from smm_dynamics._checks import (
     real_finite,
     stack,
 )
-from smm_dynamics._work import buffer, thread_data
+from smm_dynamics._work import buffer, thread_data, work
 from smm_dynamics.exceptions import InvalidParameter, ShapeError, SingularConfiguration
 from smm_dynamics.model.space_manipulator import SpaceManipulator, as_robot
 
@@ -75,10 +75,14 @@ def momentum(robot: SpaceManipulator, q: npt.ArrayLike, v: npt.ArrayLike, *, dat
         q = check_q_base(robot, q)  # arm coordinates: through the result test (every body's momentum reads them)
         if type(v) is not _ND or v.dtype is not _F64 or v.shape != (robot.nv,):
             v = as_shaped(v, robot.nv, "v")
-    d = thread_data(robot) if data is None else buffer(robot, data)
+    d = buffer(robot, data) if data is not None else thread_data(robot) if nc is None else nc.thread_data(robot, work)
     h = pin.computeCentroidalMomentum(robot.model, d, q, v).vector  # a fresh Force's (6,), kept alive by h
-    if not (nc.finite(h) if nc is not None else math.isfinite(sum(h.tolist()))):  # sum: NaN/inf iff an entry is
-        finite_result(h, q=q, v=v)  # (or on overflow: the exact test)
+    if nc is not None:  # the result test and Momentum(h[:3], h[3:]) in one C call; None if h is not finite
+        out = nc.finite_halves(h, Momentum)
+        if out is not None:
+            return out
+    if not math.isfinite(sum(h.tolist())):  # NaN or inf iff an entry is (or on overflow: the exact test)
+        finite_result(h, q=q, v=v)
     return _new_tuple(Momentum, (h[:3], h[3:]))  # Momentum(...) without its Python-level __new__
 
 

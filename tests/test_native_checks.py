@@ -1,0 +1,393 @@
+"""The compiled fast path of the argument checks (``smm_dynamics/_native_checks.c``) against the pure reference.
+
+Every public function whose checks have a compiled fast test is called on the same inputs with the
+compiled path on and off (``_checks._use_native``): the same inputs are accepted with bit-identical
+results, the same inputs are refused with the same error class and message. The C functions are
+also tested one by one against the pure decisions they stand for.
+"""
+
+from __future__ import annotations
+
+import gc
+import os
+import subprocess
+import sys
+import threading
+import weakref
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from conftest import random_state
+
+import smm_dynamics as smm
+from smm_dynamics import _checks, _work
+from smm_dynamics.exceptions import SMMError
+from smm_dynamics.momentum import Momentum
+
+NC = _checks._compiled
+needs_native = pytest.mark.skipif(NC is None, reason="smm_dynamics._native_checks not built (pure path only)")
+ROOT = Path(__file__).resolve().parents[1]
+NAMES = ["ur5_on_satellite", "titus_rrp", "titus_elbow"]
+
+
+@contextmanager
+def checks(native: bool):
+    """Run the block with the compiled checks on (if built) or off, then restore the previous state."""
+    was = _checks._use_native(native)
+    try:
+        yield
+    finally:
+        _checks._use_native(was)
+
+
+def _bits(x):
+    """A comparable, bit-exact image of a result (arrays by dtype, shape and bytes)."""
+    if isinstance(x, tuple):
+        return (type(x).__name__, *(_bits(p) for p in x))
+    if isinstance(x, pin.SE3):
+        return _bits(x.homogeneous)
+    if isinstance(x, np.ndarray):
+        return (x.dtype.str, x.shape, x.tobytes())
+    if isinstance(x, float):
+        return ("float", x.hex())
+    raise AssertionError(f"unexpected result type {type(x)}")
+
+
+def outcome(fn, *args):
+    """``("ok", bits)`` or ``("error", class, message)``; any exception other than an SMMError fails the test."""
+    try:
+        out = fn(*args)
+    except SMMError as exc:
+        return ("error", type(exc), str(exc))
+    return ("ok", _bits(out), tuple(out is a for a in args))  # the argument itself, or a converted copy
+
+
+def both(fn, *args):
+    """The outcome of ``fn(*args)`` with the compiled checks and with the pure ones: asserted equal."""
+    with checks(True):
+        fast = outcome(fn, *args)
+    with checks(False):
+        ref = outcome(fn, *args)
+    assert fast == ref, (getattr(fn, "__name__", fn), args)
+    return ref
+
+
+class Sub(np.ndarray):
+    """An ndarray subclass: the pure checks convert it, so the compiled test must say False."""
+
+
+def _att(robot):
+    return slice(2, 4) if robot.planar else slice(3, 7)
+
+
+def near_unit(robot, q):
+    """``q`` with its attitude scaled so that ``|n2 - 1|`` straddles the tolerance 2e-6 on both sides."""
+    att = _att(robot)
+    out = []
+    edge = 2e-6 * (1 + np.array([-1e-2, -1e-4, -1e-7, 0.0, 1e-7, 1e-4, 1e-2]))
+    for k in np.concatenate([np.linspace(-2.4e-6, 2.4e-6, 25), edge, -edge]):
+        for ulps in range(-3, 4):
+            s = np.sqrt(1.0 + k)
+            s = s + ulps * np.spacing(s)
+            x = q.copy()
+            x[att] = q[att] * s
+            out.append(x)
+    return out
+
+
+def bad_vectors(x):
+    """Variants of a good float64 vector ``x`` (n,): non-finite entries, wrong dtypes, shapes, layouts, containers."""
+    n = x.shape[0]
+    out = []
+    for i in range(n):
+        for bad in (np.nan, np.inf, -np.inf):
+            y = x.copy()
+            y[i] = bad
+            out.append(y)
+    strided = np.repeat(x, 2)[::2]
+    frozen = x.copy()
+    frozen.flags.writeable = False
+    meta = x.astype(np.dtype(np.float64, metadata={"unit": "m"}))
+    huge = np.full(n, 1e308)
+    out += [
+        x.copy(),
+        strided,
+        x[::-1].copy(),
+        x[::-1],
+        frozen,
+        x.view(Sub),
+        meta,
+        x.astype(">f8"),
+        x.astype(np.float32),
+        x.astype(np.float16),
+        x.astype(np.complex128),
+        x.astype(object),
+        np.round(x).astype(np.int64),
+        np.round(x).astype(np.int32),
+        x > 0,
+        x.astype(str),
+        x.tolist(),
+        tuple(x.tolist()),
+        [str(t) for t in x],
+        [*x.tolist()[:-1], [1.0, 2.0]],
+        np.float64(1.0),
+        np.array(1.0),
+        x[:-1].copy(),
+        np.append(x, 0.0),
+        x[None, :].copy(),
+        x[:, None].copy(),
+        np.empty(0),
+        huge,
+        -huge,
+        np.where(np.arange(n) % 2 == 0, 1e308, -1e308),
+        None,
+        "q",
+        object(),
+        [10**400] * n,
+    ]
+    return out
+
+
+def q_inputs(robot, q):
+    """Configurations to try: :func:`bad_vectors`, attitudes near the tolerance, far positions, zero attitude."""
+    out = bad_vectors(q) + near_unit(robot, q)
+    att = _att(robot)
+    for base in (1e308, -1e308, 1e200):
+        y = q.copy()
+        y[: att.start] = base
+        out.append(y)
+    y = q.copy()
+    y[att] = 0.0
+    out.append(y)
+    y = q.copy()
+    y[att.stop :] = 1e308  # arm coordinates whose sum overflows
+    out.append(y)
+    return out
+
+
+STATE_CALLS = {
+    "mass_matrix": lambda r, q, v, x: smm.mass_matrix(r, q),
+    "forward_dynamics": lambda r, q, v, x: smm.forward_dynamics(r, q, v, x),
+    "inverse_dynamics": lambda r, q, v, x: smm.inverse_dynamics(r, q, v, x),
+    "momentum": lambda r, q, v, x: smm.momentum(r, q, v),
+    "nonlinear_effects": lambda r, q, v, x: smm.nonlinear_effects(r, q, v),
+    "kinetic_energy": lambda r, q, v, x: smm.kinetic_energy(r, q, v),
+    "com": lambda r, q, v, x: smm.com(r, q),
+    "ee_pose": lambda r, q, v, x: smm.ee_pose(r, q),
+    "generalized_jacobian": lambda r, q, v, x: smm.generalized_jacobian(r, q),
+    "forward_dynamics+w": lambda r, q, v, x: smm.forward_dynamics(r, q, v, x, x[:6]),
+}
+
+
+@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("call", sorted(STATE_CALLS))
+def test_public_calls_agree_on_bad_configurations(models, name, call):
+    robot = models[name]
+    q, v = random_state(robot, np.random.default_rng(11))
+    tau = np.random.default_rng(12).normal(size=robot.nv)
+    fn = STATE_CALLS[call]
+    kinds = set()
+    for qq in q_inputs(robot, q):
+        kinds.add(both(lambda qq: fn(robot, qq, v, tau), qq)[0])
+    assert kinds == {"ok", "error"}
+
+
+@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("call", sorted(set(STATE_CALLS) - {"mass_matrix", "com", "ee_pose", "generalized_jacobian"}))
+def test_public_calls_agree_on_bad_velocities_and_efforts(models, name, call):
+    robot = models[name]
+    q, v = random_state(robot, np.random.default_rng(13))
+    tau = np.random.default_rng(14).normal(size=robot.nv)
+    fn = STATE_CALLS[call]
+    for bad in bad_vectors(v):
+        both(lambda b: fn(robot, q, b, tau), bad)
+        if call in ("forward_dynamics", "inverse_dynamics"):
+            both(lambda b: fn(robot, q, v, b), bad)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_check_functions_agree_and_return_the_same_object(models, name):
+    """check_q, check_q_base, as_vector: same errors, bit-identical results, and the argument itself iff pure does."""
+    robot = models[name]
+    q, v = random_state(robot, np.random.default_rng(15))
+    for qq in q_inputs(robot, q):
+        both(lambda r, x: _checks.check_q(r, x), robot, qq)
+        both(lambda r, x: _checks.check_q_base(r, x), robot, qq)
+    for vv in bad_vectors(v):
+        both(lambda n, x: _checks.as_vector(x, n, "v"), robot.nv, vv)
+        both(lambda n, x: _checks.as_shaped(x, n, "v"), robot.nv, vv)
+
+
+def test_finite_result_agrees(models):
+    robot = models["ur5_on_satellite"]
+    q, v = random_state(robot, np.random.default_rng(16))
+    outs = [np.arange(12.0), np.full(12, 1e200), np.repeat(np.arange(12.0), 2)[::2]]
+    for i in range(12):
+        for bad in (np.nan, np.inf, -np.inf):
+            o = np.arange(12.0)
+            o[i] = bad
+            outs.append(o)
+    for out in outs:
+        for vv in (v, np.full(robot.nv, np.nan)):
+            both(lambda o, x: _checks.finite_result(o, q=q, v=x), out, vv)
+
+
+@needs_native
+@pytest.mark.parametrize("name", NAMES)
+def test_q_ok_is_true_only_where_the_pure_check_returns_its_argument(models, name):
+    robot = models[name]
+    q, _ = random_state(robot, np.random.default_rng(17))
+    seen = set()
+    with checks(False):
+        for x in q_inputs(robot, q):
+            fast = NC.q_ok(x, robot.nq, robot.planar, _checks._TOL2)
+            assert type(fast) is bool
+            seen.add(fast)
+            try:
+                same = _checks.check_q(robot, x) is x
+            except SMMError:
+                same = False
+            finite = isinstance(x, np.ndarray) and x.dtype.kind == "f" and np.isfinite(x).all()
+            assert fast == (same and finite and x.flags.c_contiguous and type(x) is np.ndarray), x
+    assert seen == {True, False}
+
+
+@needs_native
+def test_vec_ok_and_state_ok(models):
+    robot = models["ur5_on_satellite"]
+    q, v = random_state(robot, np.random.default_rng(18))
+    n, T = robot.nv, _checks._TOL2
+    assert NC.vec_ok(v, n) and NC.state_ok(q, robot.nq, False, T, n, v, v) and NC.state_ok(q, robot.nq, False, T, n)
+    for bad in bad_vectors(v):
+        with checks(False):
+            try:
+                same = _checks.as_vector(bad, n, "v") is bad
+            except SMMError:
+                same = False
+        ok = same and type(bad) is np.ndarray and bad.flags.c_contiguous
+        assert NC.vec_ok(bad, n) == ok
+        assert NC.state_ok(q, robot.nq, False, T, n, v, bad) == ok
+        assert NC.state_ok(q, robot.nq, False, T, n, bad, v) == ok
+    assert not NC.state_ok(q, robot.nq, True, T, n, v)  # the planar reading of q[2:4] is not a unit pair here
+    with pytest.raises(TypeError):
+        NC.state_ok(q, robot.nq, False, T)
+    with pytest.raises(TypeError):
+        NC.q_ok(q, robot.nq, False)
+    with pytest.raises(TypeError):
+        NC.vec_ok(v, "12")
+
+
+@needs_native
+def test_finite_and_finite_halves():
+    x = np.arange(1.0, 7.0)
+    assert NC.finite(x) and NC.finite(x, x.reshape(2, 3), x.reshape(2, 3).T, np.empty(0)) and NC.finite()
+    for i in range(6):
+        for bad in (np.nan, np.inf, -np.inf):
+            y = x.copy()
+            y[i] = bad
+            assert not NC.finite(y) and not NC.finite(x, y.reshape(3, 2, order="F"))
+            assert NC.finite_halves(y, Momentum) is None
+    for other in (x.astype(np.float32), x.astype(np.int64), np.repeat(x, 2)[::2], x.tolist(), None, x.astype(">f8")):
+        assert not NC.finite(other)
+        assert NC.finite_halves(other, Momentum) is None
+    h = NC.finite_halves(x, Momentum)
+    assert type(h) is Momentum and _bits(h) == _bits(Momentum(x[:3], x[3:]))
+    assert np.shares_memory(h.linear, x) and np.shares_memory(h.angular, x)
+    assert NC.finite_halves(np.arange(7.0), Momentum) is None
+    with pytest.raises(TypeError):
+        NC.finite_halves(x, list)
+
+
+@needs_native
+def test_thread_data_is_the_threads_buffer(models):
+    """The C one-entry cache gives each thread its own Work's buffer, and follows a change of robot."""
+    a, b = models["ur5_on_satellite"], models["titus_rr"]
+    for _ in range(3):
+        for r in (a, b, b, a):
+            assert NC.thread_data(r, _work.work) is _work.thread_data(r)
+    got = {}
+
+    def run(k):
+        got[k] = (NC.thread_data(a, _work.work), _work.thread_data(a))
+
+    threads = [threading.Thread(target=run, args=(k,)) for k in range(3)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert all(x is y for x, y in got.values())
+    assert len({id(x) for x, _ in got.values()} | {id(_work.thread_data(a))}) == 4
+
+
+@needs_native
+def test_cached_buffer_dies_with_the_robot():
+    robot = smm.load("titus_rr")
+    with checks(True):
+        smm.mass_matrix(robot, robot.neutral())
+    w = weakref.ref(_work.work(robot))
+    assert NC.thread_data(robot, _work.work) is w().data
+    del robot
+    gc.collect()
+    assert w() is None  # the cache holds a weak reference to the Work only
+
+
+def test_pure_path_without_the_module(models, monkeypatch):
+    """With the extension missing (simulated), the switch cannot turn it on and every call runs the pure checks."""
+    robot = models["ur5_on_satellite"]
+    q, v = random_state(robot, np.random.default_rng(19))
+    monkeypatch.setattr(_checks, "native", _checks.native)  # restored after _compiled at teardown
+    with checks(False):
+        ref = {k: _bits(f(robot, q, v, v)) for k, f in STATE_CALLS.items()}
+    monkeypatch.setattr(_checks, "_compiled", None)
+    with checks(True):
+        assert _checks.native is None
+        assert {k: _bits(f(robot, q, v, v)) for k, f in STATE_CALLS.items()} == ref
+        bad = q.copy()
+        bad[-1] = np.nan
+        with pytest.raises(SMMError, match="invalid q="):
+            smm.forward_dynamics(robot, bad, v, v)
+
+
+def _python(code: str, **env: str) -> str:
+    full = {k: x for k, x in os.environ.items() if k != "SMM_PURE"}
+    full.update(env, PYTHONPATH=str(ROOT))
+    return subprocess.run(
+        [sys.executable, "-c", code], env=full, capture_output=True, text=True, check=True, timeout=300
+    ).stdout.strip()
+
+
+PROBE = (
+    "import numpy as np, smm_dynamics as smm\n"
+    "from smm_dynamics import _checks\n"
+    "r = smm.load('titus_rr')\n"
+    "a = smm.forward_dynamics(r, r.neutral(), np.ones(r.nv), np.ones(r.nv))\n"
+    "print(_checks.native is not None, _checks._compiled is not None, a.tobytes().hex())\n"
+)
+BLOCK = (
+    "import sys\n"
+    "class Block:\n"
+    "    def find_spec(self, name, path=None, target=None):\n"
+    "        if name == 'smm_dynamics._native_checks':\n"
+    "            raise ModuleNotFoundError(name)\n"
+    "sys.meta_path.insert(0, Block())\n"
+)
+
+
+def test_switch_is_read_from_the_environment_and_a_missing_module_gives_the_pure_path():
+    default = _python(PROBE).split()
+    assert default[:2] == ([str(NC is not None)] * 2)
+    for value in ("1", "true", "YES", " on "):
+        assert _python(PROBE, SMM_PURE=value).split() == ["False", str(NC is not None), default[2]]
+    assert _python(PROBE, SMM_PURE="0").split() == default
+    assert _python(BLOCK + PROBE).split() == ["False", "False", default[2]]
+
+
+def test_extension_is_built_in_ci():
+    if os.environ.get("CI", "").strip().lower() != "true":
+        pytest.skip("asserted only in CI (CI=true): elsewhere a machine without a compiler runs the pure path")
+    from smm_dynamics import _native_checks
+
+    assert _checks._compiled is _native_checks and _checks.native is _native_checks
