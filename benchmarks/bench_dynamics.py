@@ -21,6 +21,7 @@ ratio to bare Pinocchio, before and after.
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import os
 import statistics
@@ -111,7 +112,8 @@ def _worker(model: str, repeat: int, batch: int) -> dict[str, Any]:
         "mass_matrix": (crba_loop, lambda: smm.mass_matrix(robot, Q)),
         "generalized_jacobian": (gjm_loop, lambda: smm.generalized_jacobian(robot, Q)),
     }
-    res: dict[str, Any] = {"single": {}, "batch": {}}
+    checks = getattr(importlib.import_module("smm_dynamics._checks"), "native", None)  # absent in older trees
+    res: dict[str, Any] = {"checks": "pure" if checks is None else "native", "single": {}, "batch": {}}
     for name, fns in single.items():
         for f in fns:
             f()
@@ -146,10 +148,12 @@ def _run_worker(src: Path, model: str, repeat: int, batch: int) -> dict[str, Any
 def compare(before: Path, model: str, rounds: int, repeat: int, batch: int) -> dict[str, Any]:
     """Alternate worker runs on the ``before`` tree and on this tree; medians over rounds."""
     runs: dict[str, list[dict[str, Any]]] = {"before": [], "after": []}
+    load_start = list(os.getloadavg())
     for _ in range(rounds):
         runs["before"].append(_run_worker(before, model, repeat, batch))
         runs["after"].append(_run_worker(ROOT, model, repeat, batch))
-    table: dict[str, Any] = {"single": {}, "batch": {}}
+    table: dict[str, Any] = {"checks": {tag: sorted({r.get("checks", "pure") for r in rs}) for tag, rs in runs.items()}}
+    table.update(single={}, batch={})
     for name in runs["after"][0]["single"]:
         row = {}
         for tag, rs in runs.items():
@@ -171,14 +175,18 @@ def compare(before: Path, model: str, rounds: int, repeat: int, batch: int) -> d
             }
             for tag, rs in runs.items()
         }
-    return {"model": model, "rounds": rounds, "repeat": repeat, "batch_n": batch, "table": table, "runs": runs}
+    loads = {"load_start": load_start, "load_end": list(os.getloadavg())}
+    return {"model": model, "rounds": rounds, "repeat": repeat, "batch_n": batch, "table": table, "runs": runs, **loads}
 
 
 def _print_compare(res: dict[str, Any]) -> None:
     from smm_dynamics.bench import machine_info
 
     m = machine_info()
-    print(f"{res['model']}, {m['processor']}, {m['cpu_count']} CPUs, load {m['load_average']}")
+    load = " -> ".join(", ".join(f"{x:.2f}" for x in res[k]) for k in ("load_start", "load_end"))
+    print(f"{res['model']}, {m['processor']}, {m['cpu_count']} CPUs, load average (1, 5, 15 min) {load}")
+    checks = res["table"]["checks"]
+    print(f"checks: before {'/'.join(checks['before'])}, after {'/'.join(checks['after'])}")
     print("single calls: ratio to bare Pinocchio (median over rounds), before -> after")
     for name, row in res["table"]["single"].items():
         b, a = row["before"], row["after"]

@@ -11,7 +11,9 @@ load during the run affects them alike; the reported value is the median over
 rounds. Single calls: bare, toolkit with ``data=``, toolkit without. Batches
 (N configurations): the toolkit's stacked call against Pinocchio's parallel
 kernel (``abaInParallel`` / ``rneaInParallel``, same threads) or, where
-Pinocchio has none, the bare loop of its calls.
+Pinocchio has none, the bare loop of its calls. Every record states which argument
+checks ran (:func:`check_path`): ``"native"`` (the compiled fast test of
+``smm_dynamics/_native_checks.c``) or ``"pure"`` (not built, or ``SMM_PURE=1``).
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ from smm_dynamics.exceptions import InvalidParameter
 if TYPE_CHECKING:
     from smm_dynamics.model.space_manipulator import SpaceManipulator
 
-__all__ = ["GOALS", "bench_dynamics", "format_table", "machine_info", "time_call"]
+__all__ = ["GOALS", "bench_dynamics", "check_path", "format_table", "machine_info", "time_call"]
 
 #: Goal ratios of the performance issue (toolkit over the bare Pinocchio calls; batches over the kernel).
 GOALS = {
@@ -98,6 +100,13 @@ def machine_info() -> dict[str, Any]:
         "cpu_count": os.cpu_count(),
         "load_average": load,
     }
+
+
+def check_path() -> str:
+    """Which argument checks this process runs: ``"native"`` (compiled fast test) or ``"pure"`` (Python only)."""
+    from smm_dynamics import _checks
+
+    return "pure" if _checks.native is None else "native"
 
 
 def _cpu_model() -> str:
@@ -258,7 +267,7 @@ def bench_dynamics(
         A JSON-ready dict: ``results`` (single calls; per case ``bare_pinocchio``,
         ``toolkit_with_data``, ``toolkit_fresh_data`` as ``{"median_us", "min_us"}``,
         ``overhead_ratio`` (with ``data=``), ``overhead_ratio_fresh_data``,
-        ``added_us_fresh_data`` and ``goal_ratio``), ``batch`` (per case and thread
+        ``added_us_fresh_data`` and ``goal_ratio``), ``checks`` (:func:`check_path`), ``batch`` (per case and thread
         count: µs per configuration of ``floor`` and ``toolkit``, ``ratio``,
         ``goal_ratio``), and ``machine`` (versions, processor, load average).
 
@@ -278,6 +287,7 @@ def bench_dynamics(
         "model": model,
         "machine": machine_info(),
         "clock": "thread CPU time" if cpu_time else "wall",
+        "checks": check_path(),
         "results": {},
         "batch": {},
     }
@@ -318,8 +328,8 @@ def format_table(res: dict[str, Any]) -> str:
     m = res["machine"]
     load = m.get("load_average")
     lines = [
-        f"{res['model']}: µs per call (median of interleaved rounds, {res.get('clock', 'wall')} clock); "
-        f"{m.get('processor', '')}, "
+        f"{res['model']}: µs per call (median of interleaved rounds, {res.get('clock', 'wall')} clock, "
+        f"{res.get('checks', 'pure')} checks); {m.get('processor', '')}, "
         f"{m.get('cpu_count')} CPUs, load {', '.join(f'{x:.2f}' for x in load) if load else 'n/a'}",
         f"  {'call':<22s} {'bare pin':>9s} {'data=':>9s} {'no data':>9s} {'ratio':>7s} {'no data':>8s} "
         f"{'added':>7s} {'goal':>6s}",

@@ -391,3 +391,14 @@ def test_extension_is_built_in_ci():
     from smm_dynamics import _native_checks
 
     assert _checks._compiled is _native_checks and _checks.native is _native_checks
+
+
+@pytest.mark.parametrize("native", [True, False])
+def test_bench_states_the_check_path(native):
+    from smm_dynamics.bench import bench_dynamics, check_path, format_table
+
+    with checks(native):
+        res = bench_dynamics("titus_rr", repeat=1, batch=0)
+        path = "native" if native and NC is not None else "pure"
+        assert check_path() == res["checks"] == path
+    assert f"{path} checks" in format_table(res).splitlines()[0]
