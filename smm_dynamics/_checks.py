@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import os
 import struct
+import warnings
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
@@ -52,9 +53,21 @@ _TOL2 = 2 * UNIT_TOL
 #: Values of ``SMM_PURE`` that force the pure-Python checks (lower-cased); anything else leaves the choice to the build.
 _ON = ("1", "true", "yes", "on")
 
+#: Interface version of the extension this module calls (its ``VERSION``); another (a stale build) is not used.
+NATIVE_VERSION = 1
+
 try:
     from smm_dynamics import _native_checks as _compiled
 except ImportError:  # built without a compiler (or from a source tree without build_ext): the pure path
+    _compiled = None
+if _compiled is not None and getattr(_compiled, "VERSION", None) != NATIVE_VERSION:
+    warnings.warn(
+        f"smm_dynamics._native_checks ({_compiled.__file__}) is a stale build (interface version "
+        f"{getattr(_compiled, 'VERSION', None)}, not {NATIVE_VERSION}): using the pure-Python checks; "
+        "rebuild it with `pip install -e .` or `python setup.py build_ext --inplace`",
+        RuntimeWarning,
+        stacklevel=1,
+    )
     _compiled = None
 
 #: The compiled checks (``q_ok``, ``vec_ok``, ``state_ok``, ``finite``), or None for the pure path: read once,

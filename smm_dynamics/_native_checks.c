@@ -355,5 +355,11 @@ PyInit__native_checks(void)
         }
         return NULL;
     }
-    return PyModule_Create(&moduledef); /* the references above live as long as the process */
+    PyObject *module = PyModule_Create(&moduledef); /* the references above live as long as the process */
+    /* the interface version _checks.py expects (NATIVE_VERSION there): a stale build is not used */
+    if (module != NULL && PyModule_AddIntConstant(module, "VERSION", 1) < 0) {
+        Py_DECREF(module);
+        return NULL;
+    }
+    return module;
 }

@@ -22,6 +22,12 @@ inf and -inf at each entry of each argument on every bundled model), and only wh
 result is not finite are the inputs tested one by one, so the error names the argument
 (``q`` first) exactly as the separate checks did. ``mass_matrix`` keeps the exact check of
 ``q``; the base wrench is checked exactly (a planar root never reads ``fz, tau_x, tau_y``).
+Where the optional extension ``smm_dynamics._native_checks`` is built (and ``SMM_PURE`` is not
+set), one C call (``state_ok``) first tests ``q`` (every entry finite, unit attitude), ``v`` and
+``tau`` / ``a`` (float64 arrays of the right shape, finite), and one (``finite``) the result: True
+only for what the pure checks accept unchanged, False runs the pure checks above, which convert or
+raise as before (:data:`smm_dynamics._checks.native`; ``tests/test_native_checks.py``). The same
+module looks up the thread's buffer (``thread_data``) in a one-entry cache.
 
 Batches: ``forward_dynamics``, ``inverse_dynamics`` and ``nonlinear_effects`` run
 Pinocchio's parallel kernels (``pin.abaInParallel``, ``pin.rneaInParallel`` on a

@@ -376,6 +376,18 @@ BLOCK = (
 )
 
 
+STALE = (
+    "import sys, types, warnings\n"
+    "stale = types.ModuleType('smm_dynamics._native_checks')\n"
+    "stale.__file__ = 'stale.so'\n"
+    "sys.modules['smm_dynamics._native_checks'] = stale\n"
+    "with warnings.catch_warnings(record=True) as caught:\n"
+    "    warnings.simplefilter('always')\n"
+    "    import smm_dynamics\n"
+    "assert any('stale build' in str(w.message) for w in caught), caught\n"
+)
+
+
 def test_switch_is_read_from_the_environment_and_a_missing_module_gives_the_pure_path():
     default = _python(PROBE).split()
     assert default[:2] == ([str(NC is not None)] * 2)
@@ -383,6 +395,7 @@ def test_switch_is_read_from_the_environment_and_a_missing_module_gives_the_pure
         assert _python(PROBE, SMM_PURE=value).split() == ["False", str(NC is not None), default[2]]
     assert _python(PROBE, SMM_PURE="0").split() == default
     assert _python(BLOCK + PROBE).split() == ["False", "False", default[2]]
+    assert _python(STALE + PROBE).split() == ["False", "False", default[2]]
 
 
 def test_extension_is_built_in_ci():
