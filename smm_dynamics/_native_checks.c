@@ -24,6 +24,25 @@
 #include <math.h>
 #include <string.h>
 
+#if PY_VERSION_HEX >= 0x030D0000
+/* PyWeakref_GetObject is deprecated from 3.13: the same borrowed-reference reading through PyWeakref_GetRef */
+static PyObject *
+weak_target(PyObject *ref)
+{
+    PyObject *obj = NULL;
+    if (PyWeakref_GetRef(ref, &obj) < 0) {
+        PyErr_Clear();
+    }
+    if (obj == NULL) {
+        return Py_None;
+    }
+    Py_DECREF(obj); /* still alive: the caller holds a strong reference to its owner (see cached_data) */
+    return obj;
+}
+#else
+#define weak_target PyWeakref_GetObject
+#endif
+
 static PyTypeObject *ndarray_type; /* numpy.ndarray */
 static PyObject *float64_dtype;    /* numpy.dtype("float64") */
 static PyObject *dtype_name;       /* interned "dtype" */
@@ -258,14 +277,14 @@ cached_data(PyObject *tsd, PyObject *robot)
     if (wref == NULL || !PyWeakref_CheckRef(wref)) {
         return NULL;
     }
-    PyObject *w = PyWeakref_GetObject(wref); /* borrowed; Py_None once the Work is gone */
+    PyObject *w = weak_target(wref); /* borrowed; Py_None once the Work is gone */
     if (w == Py_None) {
         return NULL;
     }
     Py_INCREF(w);
     PyObject *rref = PyObject_GetAttr(w, robot_ref_name);
     PyObject *out = NULL;
-    if (rref != NULL && PyWeakref_CheckRef(rref) && PyWeakref_GetObject(rref) == robot) {
+    if (rref != NULL && PyWeakref_CheckRef(rref) && weak_target(rref) == robot) {
         out = PyObject_GetAttr(w, data_name);
     }
     Py_XDECREF(rref);
