@@ -5,7 +5,11 @@ than the algorithms themselves), so each thread keeps one per robot, created on
 first use and dropped with the robot (a weak reference) or the thread. The
 buffers are invisible to results: Pinocchio 4 returns fresh arrays, and no
 function keeps a reference into a buffer between calls (``tests/test_buffers.py``
-checks equality with and without ``data=`` and across threads).
+checks equality with and without ``data=`` and across threads). With the compiled checks
+(``smm_dynamics._native_checks``), the single-call paths get this thread's buffer from its
+``thread_data(robot, work)``: a one-entry cache in the thread's state dict holding a weak
+reference to the thread's last :class:`Work` (hence ``__weakref__`` in its slots), so it is the
+same buffer, and it still goes with the robot (whose ``Work`` is then dropped) or the thread.
 
 A ``data=`` buffer passed by the caller is checked once against the model's
 layout (sizes, joint types, tree) and then remembered for that robot in that
