@@ -265,13 +265,14 @@ PyDoc_STRVAR(thread_data_doc,
              "cache in the thread's state dict (a weak reference to the last Work of this thread; dropped with the\n"
              "robot, whose Work goes with it, and with the thread). A miss calls work(robot) and caches its result.");
 
-static PyObject *cache_key;    /* interned "smm_dynamics._native_checks.work" */
+static PyObject *cache_key;      /* interned "smm_dynamics._native_checks.work" */
 static PyObject *robot_ref_name; /* interned "robot_ref" */
-static PyObject *data_name;    /* interned "data" */
+static PyObject *data_name;      /* interned "data" */
+static PyObject *known_name;     /* interned "known" */
 
-/* The cached Work's data if that Work belongs to robot (new reference); NULL without exception otherwise. */
+/* The cached Work if it belongs to robot (new reference); NULL without exception otherwise. */
 static PyObject *
-cached_data(PyObject *tsd, PyObject *robot)
+cached_work(PyObject *tsd, PyObject *robot)
 {
     PyObject *wref = PyDict_GetItemWithError(tsd, cache_key); /* borrowed */
     if (wref == NULL || !PyWeakref_CheckRef(wref)) {
@@ -283,32 +284,29 @@ cached_data(PyObject *tsd, PyObject *robot)
     }
     Py_INCREF(w);
     PyObject *rref = PyObject_GetAttr(w, robot_ref_name);
-    PyObject *out = NULL;
-    if (rref != NULL && PyWeakref_CheckRef(rref) && weak_target(rref) == robot) {
-        out = PyObject_GetAttr(w, data_name);
-    }
+    int mine = rref != NULL && PyWeakref_CheckRef(rref) && weak_target(rref) == robot;
     Py_XDECREF(rref);
-    Py_DECREF(w);
-    return out;
-}
-
-static PyObject *
-thread_data(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
-{
-    if (nargs != 2) {
-        PyErr_Format(PyExc_TypeError, "thread_data takes 2 arguments (%zd given)", nargs);
+    if (!mine) {
+        Py_DECREF(w);
         return NULL;
     }
+    return w;
+}
+
+/* This thread's Work for robot (new reference): the cached one, else work(robot), then cached; NULL on error. */
+static PyObject *
+thread_work(PyObject *robot, PyObject *work)
+{
     PyObject *tsd = PyThreadState_GetDict(); /* borrowed */
     if (tsd == NULL) {
         PyErr_SetString(PyExc_RuntimeError, "thread_data: no thread state dict");
         return NULL;
     }
-    PyObject *out = cached_data(tsd, args[0]);
-    if (out != NULL || PyErr_Occurred()) {
-        return out;
+    PyObject *w = cached_work(tsd, robot);
+    if (w != NULL || PyErr_Occurred()) {
+        return w;
     }
-    PyObject *w = PyObject_CallOneArg(args[1], args[0]);
+    w = PyObject_CallOneArg(work, robot);
     if (w == NULL) {
         return NULL;
     }
@@ -319,13 +317,74 @@ thread_data(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
         return NULL;
     }
     Py_DECREF(wref);
-    out = PyObject_GetAttr(w, data_name);
+    return w;
+}
+
+static PyObject *
+thread_data(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs != 2) {
+        PyErr_Format(PyExc_TypeError, "thread_data takes 2 arguments (%zd given)", nargs);
+        return NULL;
+    }
+    PyObject *w = thread_work(args[0], args[1]);
+    if (w == NULL) {
+        return NULL;
+    }
+    PyObject *out = PyObject_GetAttr(w, data_name);
     Py_DECREF(w);
     return out;
 }
 
+PyDoc_STRVAR(buffer_doc,
+             "buffer(robot, data, work, check, /) -> pin.Data\n\n"
+             "smm_dynamics._work.buffer(robot, data) with the Work from thread_data's cache: data None gives the\n"
+             "thread's buffer; data that is the thread's buffer or one already checked for robot in this thread\n"
+             "(Work.known[id(data)] is data) is returned as it is; any other data goes to check(robot, data)\n"
+             "(the Python buffer: the full layout check, DataMismatch if it belongs to another model).");
+
+static PyObject *
+buffer(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs != 4) {
+        PyErr_Format(PyExc_TypeError, "buffer takes 4 arguments (%zd given)", nargs);
+        return NULL;
+    }
+    PyObject *robot = args[0], *data = args[1];
+    PyObject *w = thread_work(robot, args[2]);
+    if (w == NULL) {
+        return NULL;
+    }
+    PyObject *mine = PyObject_GetAttr(w, data_name);
+    if (mine == NULL || data == Py_None || mine == data) {
+        Py_DECREF(w);
+        return mine;
+    }
+    Py_DECREF(mine);
+    PyObject *known = PyObject_GetAttr(w, known_name);
+    Py_DECREF(w);
+    if (known == NULL) {
+        return NULL;
+    }
+    PyObject *key = PyLong_FromVoidPtr(data); /* id(data) */
+    PyObject *seen = key == NULL || !PyDict_Check(known) ? NULL : PyDict_GetItemWithError(known, key); /* borrowed */
+    int ok = seen == data;
+    Py_XDECREF(key);
+    Py_DECREF(known);
+    if (PyErr_Occurred()) {
+        return NULL;
+    }
+    if (ok) {
+        Py_INCREF(data);
+        return data;
+    }
+    PyObject *pair[2] = {robot, data};
+    return PyObject_Vectorcall(args[3], pair, 2, NULL);
+}
+
 static PyMethodDef methods[] = {
     {"thread_data", (PyCFunction)(void (*)(void))thread_data, METH_FASTCALL, thread_data_doc},
+    {"buffer", (PyCFunction)(void (*)(void))buffer, METH_FASTCALL, buffer_doc},
     {"finite_halves", (PyCFunction)(void (*)(void))finite_halves, METH_FASTCALL, finite_halves_doc},
     {"q_ok", (PyCFunction)(void (*)(void))q_ok, METH_FASTCALL, q_ok_doc},
     {"vec_ok", (PyCFunction)(void (*)(void))vec_ok, METH_FASTCALL, vec_ok_doc},
@@ -358,7 +417,8 @@ PyInit__native_checks(void)
     cache_key = PyUnicode_InternFromString("smm_dynamics._native_checks.work");
     robot_ref_name = PyUnicode_InternFromString("robot_ref");
     data_name = PyUnicode_InternFromString("data");
-    if (cache_key == NULL || robot_ref_name == NULL || data_name == NULL) {
+    known_name = PyUnicode_InternFromString("known");
+    if (cache_key == NULL || robot_ref_name == NULL || data_name == NULL || known_name == NULL) {
         return NULL;
     }
     PyObject *three = PyLong_FromLong(3);

@@ -6,8 +6,9 @@ first use and dropped with the robot (a weak reference) or the thread. The
 buffers are invisible to results: Pinocchio 4 returns fresh arrays, and no
 function keeps a reference into a buffer between calls (``tests/test_buffers.py``
 checks equality with and without ``data=`` and across threads). With the compiled checks
-(``smm_dynamics._native_checks``), the single-call paths get this thread's buffer from its
-``thread_data(robot, work)``: a one-entry cache in the thread's state dict holding a weak
+(``smm_dynamics._native_checks``), the single-call paths get their buffer from its
+``buffer(robot, data, work, buffer)`` (the same decisions as :func:`buffer`: a ``data=`` not yet
+remembered goes to :func:`buffer` for the full check): a one-entry cache in the thread's state dict holding a weak
 reference to the thread's last :class:`Work` (hence ``__weakref__`` in its slots), so it is the
 same buffer, and it still goes with the robot (whose ``Work`` is then dropped) or the thread.
 

@@ -27,7 +27,8 @@ set), one C call (``state_ok``) first tests ``q`` (every entry finite, unit atti
 ``tau`` / ``a`` (float64 arrays of the right shape, finite), and one (``finite``) the result: True
 only for what the pure checks accept unchanged, False runs the pure checks above, which convert or
 raise as before (:data:`smm_dynamics._checks.native`; ``tests/test_native_checks.py``). The same
-module looks up the thread's buffer (``thread_data``) in a one-entry cache.
+module finds the buffer (``buffer``: the thread's own, or a ``data=`` already checked for the
+robot in this thread) through a one-entry cache of this thread's ``Work``.
 
 Batches: ``forward_dynamics``, ``inverse_dynamics`` and ``nonlinear_effects`` run
 Pinocchio's parallel kernels (``pin.abaInParallel``, ``pin.rneaInParallel`` on a
@@ -265,7 +266,10 @@ def mass_matrix(robot: SpaceManipulator, q: npt.ArrayLike, *, data: pin.Data | N
     nc = _checks.native
     if nc is None or not nc.q_ok(q, robot.nq, robot.planar, _TOL2):  # the compiled check_q test, when built
         q = check_q(robot, q)  # exact: M does not read the last joint's coordinate through every row
-    d = buffer(robot, data) if data is not None else thread_data(robot) if nc is None else nc.thread_data(robot, work)
+    if nc is None:
+        d = thread_data(robot) if data is None else buffer(robot, data)
+    else:  # the thread's buffer, or data= once checked, through the C cache of this thread's Work
+        d = nc.buffer(robot, data, work, buffer)
     return pin.crba(robot.model, d, q)
 
 
@@ -351,7 +355,10 @@ def forward_dynamics(
     nc = _checks.native  # the compiled checks (one call for q, v, tau), or None: the pure checks
     if nc is None or not nc.state_ok(q, robot.nq, robot.planar, _TOL2, robot.nv, v, tau):
         q, v, tau = _pure_qvx(robot, q, v, tau, "tau")
-    d = buffer(robot, data) if data is not None else thread_data(robot) if nc is None else nc.thread_data(robot, work)
+    if nc is None:
+        d = thread_data(robot) if data is None else buffer(robot, data)
+    else:  # the thread's buffer, or data= once checked, through the C cache of this thread's Work
+        d = nc.buffer(robot, data, work, buffer)
     if base_wrench is None:
         out = pin.aba(robot.model, d, q, v, tau)
         if nc.finite(out) if nc is not None else _isfinite(sum(out.tolist())):
@@ -400,7 +407,10 @@ def inverse_dynamics(
     nc = _checks.native  # the compiled checks (one call for q, v, a), or None: the pure checks
     if nc is None or not nc.state_ok(q, robot.nq, robot.planar, _TOL2, robot.nv, v, a):
         q, v, a = _pure_qvx(robot, q, v, a, "a")
-    d = buffer(robot, data) if data is not None else thread_data(robot) if nc is None else nc.thread_data(robot, work)
+    if nc is None:
+        d = thread_data(robot) if data is None else buffer(robot, data)
+    else:  # the thread's buffer, or data= once checked, through the C cache of this thread's Work
+        d = nc.buffer(robot, data, work, buffer)
     if base_wrench is None:
         out = pin.rnea(robot.model, d, q, v, a)
         if nc.finite(out) if nc is not None else _isfinite(sum(out.tolist())):

@@ -75,7 +75,10 @@ def momentum(robot: SpaceManipulator, q: npt.ArrayLike, v: npt.ArrayLike, *, dat
         q = check_q_base(robot, q)  # arm coordinates: through the result test (every body's momentum reads them)
         if type(v) is not _ND or v.dtype is not _F64 or v.shape != (robot.nv,):
             v = as_shaped(v, robot.nv, "v")
-    d = buffer(robot, data) if data is not None else thread_data(robot) if nc is None else nc.thread_data(robot, work)
+    if nc is None:
+        d = thread_data(robot) if data is None else buffer(robot, data)
+    else:  # the thread's buffer, or data= once checked, through the C cache of this thread's Work
+        d = nc.buffer(robot, data, work, buffer)
     h = pin.computeCentroidalMomentum(robot.model, d, q, v).vector  # a fresh Force's (6,), kept alive by h
     if nc is not None:  # the result test and Momentum(h[:3], h[3:]) in one C call; None if h is not finite
         out = nc.finite_halves(h, Momentum)

@@ -323,6 +323,46 @@ def test_thread_data_is_the_threads_buffer(models):
 
 
 @needs_native
+def test_buffer_makes_the_decisions_of_the_python_buffer(models):
+    """nc.buffer: the thread's buffer for None, a checked data= as it is, anything else through _work.buffer."""
+    a, b = models["ur5_on_satellite"], models["titus_rr"]
+    calls = []
+
+    def check(robot, data):
+        calls.append(data)
+        return _work.buffer(robot, data)
+
+    assert NC.buffer(a, None, _work.work, check) is _work.thread_data(a) and not calls
+    assert NC.buffer(a, _work.thread_data(a), _work.work, check) is _work.thread_data(a) and not calls
+    mine = a.create_data()
+    assert NC.buffer(a, mine, _work.work, check) is mine and calls == [mine]  # first use: the full check
+    assert NC.buffer(b, None, _work.work, check) is _work.thread_data(b)  # another robot: cache replaced
+    assert NC.buffer(a, mine, _work.work, check) is mine and calls == [mine]  # remembered: no second check
+    for bad in (b.create_data(), "data", 3.0, pin.Model()):
+        with pytest.raises(SMMError) as fast:
+            NC.buffer(a, bad, _work.work, check)
+        with pytest.raises(SMMError) as ref:
+            _work.buffer(a, bad)
+        assert (type(fast.value), str(fast.value)) == (type(ref.value), str(ref.value))
+
+
+@pytest.mark.parametrize("call", ["mass_matrix", "forward_dynamics", "inverse_dynamics", "momentum"])
+def test_data_argument_agrees(models, call):
+    """data= of this robot (fresh, then remembered), of another model, or not a buffer: same outcome on both paths."""
+    robot, other = models["ur5_on_satellite"], models["panda_on_satellite"]
+    q, v = random_state(robot, np.random.default_rng(20))
+    fn = {
+        "mass_matrix": lambda d: smm.mass_matrix(robot, q, data=d),
+        "forward_dynamics": lambda d: smm.forward_dynamics(robot, q, v, v, data=d),
+        "inverse_dynamics": lambda d: smm.inverse_dynamics(robot, q, v, v, data=d),
+        "momentum": lambda d: smm.momentum(robot, q, v, data=d),
+    }[call]
+    mine = robot.create_data()
+    kinds = {both(fn, d)[0] for d in (None, mine, mine, robot.create_data(), other.create_data(), "data", 1.0)}
+    assert kinds == {"ok", "error"}
+
+
+@needs_native
 def test_cached_buffer_dies_with_the_robot():
     robot = smm.load("titus_rr")
     with checks(True):
