@@ -70,7 +70,8 @@ if _compiled is not None and getattr(_compiled, "VERSION", None) != NATIVE_VERSI
     )
     _compiled = None
 
-#: The compiled checks (``q_ok``, ``vec_ok``, ``state_ok``, ``finite``), or None for the pure path: read once,
+#: The compiled checks (``q_ok``, ``vec_ok``, ``state_ok``, ``finite``; with ``finite_halves`` for ``momentum``'s
+#: result and ``buffer`` for the work buffer of the single calls), or None for the pure path: read once,
 #: at import (``SMM_PURE`` set to 1/true/yes/on, or the extension not built, gives None).
 native = None if os.environ.get("SMM_PURE", "").strip().lower() in _ON else _compiled
 

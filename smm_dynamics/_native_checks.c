@@ -16,6 +16,10 @@
  * root), summed left to right as the Python code does, |n2 - 1| <= tol2. Built with
  * -ffp-contract=off (setup.py): no fused multiply-add, so n2 is the same double as in Python.
  *
+ * Two helpers of the same single-call paths: finite_halves (momentum's result test and its
+ * Momentum(h[:3], h[3:]) in one call) and buffer (the decisions of smm_dynamics._work.buffer, with
+ * this thread's Work found in a one-entry cache of the thread's state dict).
+ *
  * Only the Python C API and the buffer protocol: no build dependency on the NumPy headers.
  */
 #define PY_SSIZE_T_CLEAN
@@ -259,12 +263,6 @@ finite_halves(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     return out;
 }
 
-PyDoc_STRVAR(thread_data_doc,
-             "thread_data(robot, work, /) -> pin.Data\n\n"
-             "This thread's work buffer for robot: work(robot).data (smm_dynamics._work.work), from a one-entry\n"
-             "cache in the thread's state dict (a weak reference to the last Work of this thread; dropped with the\n"
-             "robot, whose Work goes with it, and with the thread). A miss calls work(robot) and caches its result.");
-
 static PyObject *cache_key;      /* interned "smm_dynamics._native_checks.work" */
 static PyObject *robot_ref_name; /* interned "robot_ref" */
 static PyObject *data_name;      /* interned "data" */
@@ -299,7 +297,7 @@ thread_work(PyObject *robot, PyObject *work)
 {
     PyObject *tsd = PyThreadState_GetDict(); /* borrowed */
     if (tsd == NULL) {
-        PyErr_SetString(PyExc_RuntimeError, "thread_data: no thread state dict");
+        PyErr_SetString(PyExc_RuntimeError, "buffer: no thread state dict");
         return NULL;
     }
     PyObject *w = cached_work(tsd, robot);
@@ -320,25 +318,11 @@ thread_work(PyObject *robot, PyObject *work)
     return w;
 }
 
-static PyObject *
-thread_data(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
-{
-    if (nargs != 2) {
-        PyErr_Format(PyExc_TypeError, "thread_data takes 2 arguments (%zd given)", nargs);
-        return NULL;
-    }
-    PyObject *w = thread_work(args[0], args[1]);
-    if (w == NULL) {
-        return NULL;
-    }
-    PyObject *out = PyObject_GetAttr(w, data_name);
-    Py_DECREF(w);
-    return out;
-}
-
 PyDoc_STRVAR(buffer_doc,
              "buffer(robot, data, work, check, /) -> pin.Data\n\n"
-             "smm_dynamics._work.buffer(robot, data) with the Work from thread_data's cache: data None gives the\n"
+             "smm_dynamics._work.buffer(robot, data), with this thread's Work for robot (work(robot)) found in a\n"
+             "one-entry cache in the thread's state dict: a weak reference to the last Work of this thread, so the\n"
+             "buffer still goes with the robot (whose Work goes with it) and with the thread. data None gives the\n"
              "thread's buffer; data that is the thread's buffer or one already checked for robot in this thread\n"
              "(Work.known[id(data)] is data) is returned as it is; any other data goes to check(robot, data)\n"
              "(the Python buffer: the full layout check, DataMismatch if it belongs to another model).");
@@ -383,7 +367,6 @@ buffer(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 }
 
 static PyMethodDef methods[] = {
-    {"thread_data", (PyCFunction)(void (*)(void))thread_data, METH_FASTCALL, thread_data_doc},
     {"buffer", (PyCFunction)(void (*)(void))buffer, METH_FASTCALL, buffer_doc},
     {"finite_halves", (PyCFunction)(void (*)(void))finite_halves, METH_FASTCALL, finite_halves_doc},
     {"q_ok", (PyCFunction)(void (*)(void))q_ok, METH_FASTCALL, q_ok_doc},

@@ -302,16 +302,16 @@ def test_finite_and_finite_halves():
 
 
 @needs_native
-def test_thread_data_is_the_threads_buffer(models):
+def test_buffer_is_the_threads_own(models):
     """The C one-entry cache gives each thread its own Work's buffer, and follows a change of robot."""
     a, b = models["ur5_on_satellite"], models["titus_rr"]
     for _ in range(3):
         for r in (a, b, b, a):
-            assert NC.thread_data(r, _work.work) is _work.thread_data(r)
+            assert NC.buffer(r, None, _work.work, _work.buffer) is _work.thread_data(r)
     got = {}
 
     def run(k):
-        got[k] = (NC.thread_data(a, _work.work), _work.thread_data(a))
+        got[k] = (NC.buffer(a, None, _work.work, _work.buffer), _work.thread_data(a))
 
     threads = [threading.Thread(target=run, args=(k,)) for k in range(3)]
     for t in threads:
@@ -368,7 +368,7 @@ def test_cached_buffer_dies_with_the_robot():
     with checks(True):
         smm.mass_matrix(robot, robot.neutral())
     w = weakref.ref(_work.work(robot))
-    assert NC.thread_data(robot, _work.work) is w().data
+    assert NC.buffer(robot, None, _work.work, _work.buffer) is w().data
     del robot
     gc.collect()
     assert w() is None  # the cache holds a weak reference to the Work only
