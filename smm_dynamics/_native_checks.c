@@ -40,7 +40,7 @@ weak_target(PyObject *ref)
     if (obj == NULL) {
         return Py_None;
     }
-    Py_DECREF(obj); /* still alive: the caller holds a strong reference to its owner (see cached_data) */
+    Py_DECREF(obj); /* still alive: the Work is held by the thread's works dict, the robot by the caller */
     return obj;
 }
 #else
