@@ -10,7 +10,7 @@ Batch path: Pinocchio is called per configuration and its results are written in
 preallocated stacks; all linear algebra then runs once on the stack (leading N axis).
 Single path (:func:`single`): the same closed forms on 2-D arrays (a handful of NumPy
 calls, no Python loops), with this thread's work buffer (:mod:`smm_dynamics._work`).
-Both use the optional compiled kernels of :mod:`._accel` when numba is available.
+Both use the compiled C kernels of :mod:`._accel` when the extension is built.
 """
 
 from __future__ import annotations
@@ -25,6 +25,7 @@ import pinocchio as pin
 from smm_dynamics._checks import check_batch_size, check_q, check_stack, is_batch
 from smm_dynamics._work import buffer, work
 from smm_dynamics.exceptions import InvalidParameter
+from smm_dynamics.jacobians import _accel
 from smm_dynamics.jacobians._accel import kernels
 from smm_dynamics.jacobians._frames import (
     PLANAR_ROWS,
@@ -100,6 +101,7 @@ def collect_centroidal(
     data: pin.Data | None = None,
     with_positions: bool = False,
     fids: tuple[int, ...] | None = None,
+    planar_rows: bool = True,
 ) -> tuple[np.ndarray, ...]:
     """Centroidal momentum map and 6-row end-effector Jacobians, stacked, from one kinematic pass each.
 
@@ -118,6 +120,8 @@ def collect_centroidal(
         with_positions: Also return the system CoM and the end-effector frame origin
             (one frame only).
         fids: Frame ids (default: the model's end effector); several stack their rows.
+        planar_rows: Cut a planar model's ``A`` to its rows ``x, y, wz``; False keeps
+            Pinocchio's six rows (the C kernels read rows 0, 1, 5 themselves).
 
     Returns:
         ``(A, J)``: ``A`` (N, nb, nv) maps ``v`` to ``[linear momentum, angular
@@ -151,7 +155,7 @@ def collect_centroidal(
             Ji = J[i]
             for k, f in enumerate(fids):
                 Ji[6 * k : 6 * k + 6] = gfj(model, data, f, lwa)
-    if robot.planar:
+    if robot.planar and planar_rows:
         A = A[:, PLANAR_ROWS]
     if with_positions:
         return A, J, CP[:, 0], CP[:, 1]
@@ -214,27 +218,41 @@ def chunked(
     """Apply ``fn`` to one configuration (:func:`single`), or chunk by chunk to a stack.
 
     ``kernel``: name of the compiled equivalent of ``fn`` in :func:`._accel.kernels`
-    (``"gjm"`` or ``"attitude"``) for a single configuration, used when numba is
-    available; a configuration the kernel declines (locked inertia outside its
-    fast-path test) goes to ``fn``. On a stack ``fn`` runs per chunk (and uses the
-    kernels itself where it has them, :func:`._core.generalized_from`).
+    (``"gjm"`` or ``"attitude"``), used when the C extension is built: on a stack its
+    ``_stack`` form runs per chunk on Pinocchio's 6-row arrays as collected (no copy of the
+    task rows); a chunk with a configuration the kernel declines (locked inertia outside its
+    fast-path test) goes to ``fn``, which scales the inverse or raises the named error.
     """
     if (type(q) is np.ndarray and q.ndim == 1) or not is_batch(robot, q):
         return single(robot, q, task, data, fn, ee_frame, kernel)
-    fids, rows, E, _ = layout(robot, task, ee_frame)
+    fids, rows, E, meta, shapes = layout(robot, task, ee_frame)
     Q, _ = check_stack(robot, q, budget=("Jacobian batch", 16 * E.shape[0] * robot.nv))  # result + temporaries
     if Q.shape[0] == 0:
-        return np.empty((0, *single(robot, robot.neutral(), task, data, fn, ee_frame, None).shape))
+        return np.empty((0, *shapes[kernel or "gjm"])) if kernel else _empty(robot, task, data, fn, ee_frame)
+    K = kernels() if kernel is not None else None
+    stacked = None if K is None else (K.gjm_stack if kernel == "gjm" else K.attitude_stack)
     parts = []
     for s in range(0, Q.shape[0], CHUNK):
         Qc = Q[s : s + CHUNK]
-        A, J6 = collect_centroidal(robot, Qc, data=data, fids=fids)
+        A, J6 = collect_centroidal(robot, Qc, data=data, fids=fids, planar_rows=stacked is None)
+        if stacked is not None:
+            out = np.empty((Qc.shape[0], *shapes[kernel]))
+            if stacked(A, J6, meta, out) < 0:
+                parts.append(out)
+                continue
+            A = A[:, PLANAR_ROWS] if robot.planar else A
         parts.append(fn(robot, A, J6[:, rows], E, Qc, False))
     return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
 
+def _empty(robot: SpaceManipulator, task: str, data: pin.Data | None, fn: JacobianFrom, ee_frame: Frames) -> np.ndarray:
+    """``fn``'s result for an empty stack: shape (0, m, k) from one call on the neutral configuration."""
+    return np.empty((0, *single(robot, robot.neutral(), task, data, fn, ee_frame, None).shape))
+
+
 #: The two Pinocchio calls of every Jacobian (module constants: one look-up less per single call).
 _CCM, _GFJ, _LWA = pin.computeCentroidalMap, pin.getFrameJacobian, pin.LOCAL_WORLD_ALIGNED
+_EMPTY = np.empty
 
 
 def single(
@@ -250,10 +268,12 @@ def single(
 
     The layout look-up, the check of ``q`` and of ``data`` and the two Pinocchio calls are
     the same as for a stack; the task and frame are checked before ``q`` (as for a stack).
+    With the C kernels (:func:`._accel.kernels`) the result is written into a fresh
+    ``np.empty`` array; a configuration the kernel declines goes to ``fn``.
     """
     w = work(robot)
     lay = w.scratch.get((task, ee_frame)) if ee_frame is None or type(ee_frame) is str else None
-    fids, rows, E, meta = layout(robot, task, ee_frame) if lay is None else lay
+    fids, rows, E, meta, shapes = layout(robot, task, ee_frame) if lay is None else lay
     q = check_q(robot, q)
     if data is None:
         d = w.data
@@ -267,11 +287,14 @@ def single(
         J6 = _GFJ(model, d, fids[0], _LWA)
     else:
         J6 = np.concatenate([_GFJ(model, d, f, _LWA) for f in fids])
-    K = kernels() if kernel is not None else None
-    if K is not None:
-        out = K.gjm(A, J6, meta) if kernel == "gjm" else K.attitude(A, J6, meta)
-        if out.shape[0]:
-            return out
+    if kernel is not None:
+        K = _accel._state
+        if K is _accel._UNSET:
+            K = kernels()
+        if K is not None:
+            out = _EMPTY(shapes[kernel])
+            if (K.gjm if kernel == "gjm" else K.attitude)(A, J6, meta, out):
+                return out
     return fn(robot, A[PLANAR_ROWS] if robot.planar else A, J6[rows], E, q, True)
 
 

@@ -145,9 +145,9 @@ def generalized_from(
 
     With ``L = (S A_v,rest) / m_T``: ``J* = J_m - (J_w - L_w) W - L_m``: six NumPy
     operations on the whole (stacked) arrays and a closed-form 3x3 (planar 1x1) inverse.
-    On a stack, the compiled kernel of :mod:`._accel` computes the same formulas in one
-    pass when numba is available (equal to rounding); the NumPy code is the reference
-    and handles what the kernel declines.
+    On a stack, the C kernel of :mod:`._accel` computes the same formulas in one pass
+    when the extension is built (equal to rounding); the NumPy code is the reference and
+    handles what the kernel declines.
     """
     what = "locked inertia about the system CoM"
     mT = robot.total_mass
@@ -164,8 +164,8 @@ def generalized_from(
     K = kernels()
     if K is not None:  # the compiled closed form; a declined configuration is named or scaled below
         plan = selected_plan(robot, None if J.shape[1] == nl else S, J.shape[1])
-        out, bad = K.gjm_stack(np.ascontiguousarray(A), np.ascontiguousarray(J), plan)  # one compiled layout
-        if bad < 0:
+        out = np.empty((J.shape[0], J.shape[1], J.shape[2] - nb))
+        if K.gjm_stack(np.ascontiguousarray(A), np.ascontiguousarray(J), plan, out) < 0:  # C-contiguous float64
             return out
     L = (A[:, :nl, nl:] if J.shape[1] == nl else S @ A[:, :nl, nl:]) / mT  # position of one frame: S = U
     W = inverse_small(A[:, nl:, nl:nb], Q, what) @ A[:, nl:, nb:]

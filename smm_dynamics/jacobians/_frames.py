@@ -21,6 +21,7 @@ __all__ = [
     "PLANAR_ROWS",
     "TASKS",
     "Frames",
+    "Layout",
     "frame_ids",
     "kernel_plan",
     "layout",
@@ -96,21 +97,37 @@ def frame_ids(robot: SpaceManipulator, ee_frame: Frames) -> tuple[int, ...]:
 PLANAR_ROWS = [0, 1, 5]
 
 
-def layout(robot: SpaceManipulator, task: str, ee_frame: Frames) -> tuple[tuple[int, ...], Any, np.ndarray, np.ndarray]:
-    """``(frame ids, stacked rows, E, plan)`` of a task and ``ee_frame``; one cache look-up for a name or None.
+#: ``layout(...)``: frame ids, stacked rows, ``E``, kernel plan, output shapes by kernel name.
+Layout = tuple[tuple[int, ...], Any, np.ndarray, np.ndarray, dict[str, tuple[int, int]]]
 
-    ``plan`` is :func:`kernel_plan` (the same rows and selector for the compiled kernels).
+
+def layout(robot: SpaceManipulator, task: str, ee_frame: Frames) -> Layout:
+    """``(frame ids, stacked rows, E, plan, shapes)`` of a task and ``ee_frame``; one cache look-up for a name or None.
+
+    ``plan`` is :func:`kernel_plan` (the same rows and selector for the compiled kernels);
+    ``shapes`` the output shape of one configuration by kernel name: ``"gjm"`` (m, n_arm),
+    ``"attitude"`` (m, k + n_arm) (k = 3; planar 1).
+
+    Raises:
+        InvalidParameter: Unknown task or bad ``ee_frame``.
+        UnknownFrame: A frame name the model does not have.
     """
     if ee_frame is None or type(ee_frame) is str:
         scratch = work(robot).scratch
         key = (task, ee_frame)
         out = scratch.get(key)
         if out is None:
-            fids = frame_ids(robot, ee_frame)
-            out = scratch[key] = (fids, *task_layout(robot, task, len(fids)), kernel_plan(robot, task, len(fids)))
+            out = scratch[key] = _layout(robot, task, ee_frame)
         return out
+    return _layout(robot, task, ee_frame)
+
+
+def _layout(robot: SpaceManipulator, task: str, ee_frame: Frames) -> Layout:
     fids = frame_ids(robot, ee_frame)
-    return (fids, *task_layout(robot, task, len(fids)), kernel_plan(robot, task, len(fids)))
+    rows, E = task_layout(robot, task, len(fids))
+    nl = robot.n_base_v - (1 if robot.planar else 3)
+    shapes = {"gjm": (E.shape[0], robot.nv - robot.n_base_v), "attitude": (E.shape[0], robot.nv - nl)}
+    return fids, rows, E, kernel_plan(robot, task, len(fids)), shapes
 
 
 def task_layout(robot: SpaceManipulator, task: str, n_frames: int) -> tuple[slice | list[int], np.ndarray]:
