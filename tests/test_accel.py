@@ -250,25 +250,31 @@ def test_singular_locked_inertia_is_named_on_either_path(bundled, use, monkeypat
         generalized_from(robot, A, J6[:, :3], None, Q, False)
 
 
-@needs_c
-def test_declined_chunk_of_a_batch_goes_to_the_numpy_path(bundled, use, monkeypatch):
-    # one configuration of the second chunk declines: that chunk is answered by the NumPy path
+@pytest.mark.parametrize("task", ["position", "pose"])
+def test_declined_configuration_of_a_batch_goes_to_the_numpy_path(bundled, use, monkeypatch, task):
+    # configurations 3 and CHUNK + 2 decline (angular rows of A times 1e100): the NumPy path answers them
     robot = bundled["titus_rrp"]
-    use(True)
     Q = random_q(robot, np.random.default_rng(47), _batch.CHUNK + 5)
-    ref = gjm(robot, Q)
-    collect = _batch.collect_centroidal
+    use(False)
+    ref = gjm(robot, Q, task=task)
+    ccm = _batch._CCM
+    bad = {Q[3].tobytes(), Q[_batch.CHUNK + 2].tobytes()}
 
-    def scaled_once(robot_, Qc, **kw):
-        A, J6 = collect(robot_, Qc, **kw)
-        if Qc.shape[0] == 5:
-            A[3] = _scaled(A[3], robot_.planar, 1e100)
-        return A, J6
+    def scaled_there(model, data, q):
+        A = ccm(model, data, q)
+        return _scaled(A, robot.planar, 1e100) if q.tobytes() in bad else A
 
-    monkeypatch.setattr(_batch, "collect_centroidal", scaled_once)
-    got = gjm(robot, Q)
-    np.testing.assert_array_equal(got[: _batch.CHUNK], ref[: _batch.CHUNK])
-    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+    for c in (True, False):
+        use(c)
+        monkeypatch.setattr(_batch, "_CCM", scaled_there)
+        got = gjm(robot, Q, task=task)
+        one = gjm(robot, Q[3], task=task)
+        monkeypatch.setattr(_batch, "_CCM", ccm)
+        np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+        np.testing.assert_allclose(one, ref[3], rtol=0, atol=1e-12 * np.abs(ref).max())
+        if c:  # the batch hands a declined configuration to the single call's NumPy path: bit for bit
+            np.testing.assert_array_equal(got[3], one)
+            np.testing.assert_array_equal(got[4:], gjm(robot, Q[4:], task=task))  # the others: the kernel's
 
 
 # --------------------------------------------------------------------------- the extension's own checks
@@ -309,8 +315,21 @@ def test_kernel_refuses_bad_arrays_and_plans(bundled):
     ro.flags.writeable = False
     with pytest.raises(ValueError, match="writable"):
         native.gjm(A, J, meta, ro)
-    with pytest.raises(TypeError, match="4 arguments"):
+    with pytest.raises(TypeError, match="4 or 5 arguments"):
         native.gjm(A, J, meta)
+    with pytest.raises(TypeError, match="4 arguments"):
+        native.gjm_stack(A[None], J[None], meta)
+    stack = np.zeros((3, 3, robot.n_arm))
+    assert native.gjm(A, J, meta, stack, 1) is True  # the index form writes out[i] only
+    np.testing.assert_array_equal(stack[1], out)
+    assert not stack[0].any() and not stack[2].any()
+    for i in (-1, 3):
+        with pytest.raises(ValueError, match="index"):
+            native.gjm(A, J, meta, stack, i)
+    with pytest.raises(TypeError):
+        native.gjm(A, J, meta, stack, 1.0)
+    with pytest.raises(ValueError, match="3-D"):
+        native.gjm(A, J, meta, out, 0)
     with pytest.raises(ValueError, match="stacks"):
         native.gjm_stack(np.stack([A, A]), J[None], meta, np.empty((2, 3, robot.n_arm)))
     assert native.gjm_stack(np.empty((0, 6, robot.nv)), np.empty((0, 6, robot.nv)), meta, np.empty((0, 3, 6))) == -1

@@ -53,6 +53,7 @@ __all__ = [
     "collect_centroidal",
     "finish",
     "frame_ids",
+    "fused",
     "inverse_one",
     "inverse_small",
     "linear_selector",
@@ -101,7 +102,6 @@ def collect_centroidal(
     data: pin.Data | None = None,
     with_positions: bool = False,
     fids: tuple[int, ...] | None = None,
-    planar_rows: bool = True,
 ) -> tuple[np.ndarray, ...]:
     """Centroidal momentum map and 6-row end-effector Jacobians, stacked, from one kinematic pass each.
 
@@ -120,8 +120,6 @@ def collect_centroidal(
         with_positions: Also return the system CoM and the end-effector frame origin
             (one frame only).
         fids: Frame ids (default: the model's end effector); several stack their rows.
-        planar_rows: Cut a planar model's ``A`` to its rows ``x, y, wz``; False keeps
-            Pinocchio's six rows (the C kernels read rows 0, 1, 5 themselves).
 
     Returns:
         ``(A, J)``: ``A`` (N, nb, nv) maps ``v`` to ``[linear momentum, angular
@@ -155,7 +153,7 @@ def collect_centroidal(
             Ji = J[i]
             for k, f in enumerate(fids):
                 Ji[6 * k : 6 * k + 6] = gfj(model, data, f, lwa)
-    if robot.planar and planar_rows:
+    if robot.planar:
         A = A[:, PLANAR_ROWS]
     if with_positions:
         return A, J, CP[:, 0], CP[:, 1]
@@ -201,6 +199,9 @@ def _live_views(data: pin.Data, fid: int) -> tuple[np.ndarray | None, np.ndarray
 #: Configurations per chunk of the batch path (keeps the stacked work arrays in cache).
 CHUNK = 1024
 
+#: The two Pinocchio calls of every Jacobian (module constants: one look-up less per single call).
+_CCM, _GFJ, _LWA = pin.computeCentroidalMap, pin.getFrameJacobian, pin.LOCAL_WORLD_ALIGNED
+
 #: ``fn(robot, A, J, S, Q, single)``: a Jacobian from the centroidal map ``A``, the stacked task rows
 #: ``J`` and the linear selector ``S`` (:func:`linear_selector`); 2-D arrays if ``single``, else 3-D.
 JacobianFrom = Callable[..., np.ndarray]
@@ -215,34 +216,76 @@ def chunked(
     ee_frame: Frames = None,
     kernel: str | None = None,
 ) -> np.ndarray:
-    """Apply ``fn`` to one configuration (:func:`single`), or chunk by chunk to a stack.
+    """Apply ``fn`` to one configuration (:func:`single`), or to a stack (:func:`fused`, or chunk by chunk).
 
     ``kernel``: name of the compiled equivalent of ``fn`` in :func:`._accel.kernels`
-    (``"gjm"`` or ``"attitude"``), used when the C extension is built: on a stack its
-    ``_stack`` form runs per chunk on Pinocchio's 6-row arrays as collected (no copy of the
-    task rows); a chunk with a configuration the kernel declines (locked inertia outside its
-    fast-path test) goes to ``fn``, which scales the inverse or raises the named error.
+    (``"gjm"`` or ``"attitude"``). When the C extension is built, a stack goes through
+    :func:`fused` (each configuration's result written straight into the output);
+    otherwise ``fn`` runs once per chunk of :data:`CHUNK` configurations on the stacked
+    Pinocchio results.
     """
     if (type(q) is np.ndarray and q.ndim == 1) or not is_batch(robot, q):
         return single(robot, q, task, data, fn, ee_frame, kernel)
     fids, rows, E, meta, shapes = layout(robot, task, ee_frame)
     Q, _ = check_stack(robot, q, budget=("Jacobian batch", 16 * E.shape[0] * robot.nv))  # result + temporaries
     if Q.shape[0] == 0:
-        return np.empty((0, *shapes[kernel or "gjm"])) if kernel else _empty(robot, task, data, fn, ee_frame)
+        return np.empty((0, *shapes[kernel])) if kernel else _empty(robot, task, data, fn, ee_frame)
     K = kernels() if kernel is not None else None
-    stacked = None if K is None else (K.gjm_stack if kernel == "gjm" else K.attitude_stack)
+    if K is not None:
+        out = np.empty((Q.shape[0], *shapes[kernel]))
+        for i in fused(robot, Q, buffer(robot, data), fids, meta, getattr(K, kernel), out):
+            out[i] = single(robot, Q[i], task, data, fn, ee_frame, None)  # declined: scaled inverse or named error
+        return out
     parts = []
     for s in range(0, Q.shape[0], CHUNK):
         Qc = Q[s : s + CHUNK]
-        A, J6 = collect_centroidal(robot, Qc, data=data, fids=fids, planar_rows=stacked is None)
-        if stacked is not None:
-            out = np.empty((Qc.shape[0], *shapes[kernel]))
-            if stacked(A, J6, meta, out) < 0:
-                parts.append(out)
-                continue
-            A = A[:, PLANAR_ROWS] if robot.planar else A
+        A, J6 = collect_centroidal(robot, Qc, data=data, fids=fids)
         parts.append(fn(robot, A, J6[:, rows], E, Qc, False))
     return parts[0] if len(parts) == 1 else np.concatenate(parts)
+
+
+def fused(
+    robot: SpaceManipulator,
+    Q: np.ndarray,
+    data: pin.Data,
+    fids: tuple[int, ...],
+    meta: object,
+    kern: Callable[..., bool],
+    out: np.ndarray,
+) -> list[int]:
+    """The Pinocchio loop with the C kernel ``kern`` per configuration, into ``out[i]``; the declined indices.
+
+    ``kern(A, J, meta, out, i)`` (:mod:`._native_gjm`) reads Pinocchio's fresh 6-row arrays
+    and writes row ``i`` of ``out`` (N, m, k): no stacks of ``A`` and ``J``, no copies, no
+    views. ``computeCentroidalMap`` runs before ``getFrameJacobian`` (arguments are
+    evaluated left to right), which reads the joint Jacobians it leaves in ``data``.
+
+    Args:
+        robot: The SpaceManipulator.
+        Q: Checked configurations (N, nq).
+        data: The checked work buffer.
+        fids: Frame ids (their 6-row Jacobians stacked in order).
+        meta: :func:`._frames.kernel_plan` of the task and frames.
+        kern: ``gjm`` or ``attitude`` of :func:`._accel.kernels`.
+        out: Output (N, m, k), written in place.
+
+    Returns:
+        The indices the kernel declined (their rows of ``out`` are not written).
+    """
+    model, ccm, gfj, lwa = robot.model, _CCM, _GFJ, _LWA
+    declined = []
+    if len(fids) == 1:
+        fid = fids[0]
+        for i, qi in enumerate(Q):
+            if not kern(ccm(model, data, qi), gfj(model, data, fid, lwa), meta, out, i):
+                declined.append(i)
+    else:
+        cat = np.concatenate
+        for i, qi in enumerate(Q):
+            A = ccm(model, data, qi)
+            if not kern(A, cat([gfj(model, data, f, lwa) for f in fids]), meta, out, i):
+                declined.append(i)
+    return declined
 
 
 def _empty(robot: SpaceManipulator, task: str, data: pin.Data | None, fn: JacobianFrom, ee_frame: Frames) -> np.ndarray:
@@ -250,8 +293,6 @@ def _empty(robot: SpaceManipulator, task: str, data: pin.Data | None, fn: Jacobi
     return np.empty((0, *single(robot, robot.neutral(), task, data, fn, ee_frame, None).shape))
 
 
-#: The two Pinocchio calls of every Jacobian (module constants: one look-up less per single call).
-_CCM, _GFJ, _LWA = pin.computeCentroidalMap, pin.getFrameJacobian, pin.LOCAL_WORLD_ALIGNED
 _EMPTY = np.empty
 
 

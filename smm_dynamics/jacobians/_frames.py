@@ -8,6 +8,7 @@ linear-row selector are cached per robot and thread (:mod:`smm_dynamics._work`).
 
 from __future__ import annotations
 
+from array import array
 from collections.abc import Sequence
 from typing import Any
 
@@ -98,7 +99,7 @@ PLANAR_ROWS = [0, 1, 5]
 
 
 #: ``layout(...)``: frame ids, stacked rows, ``E``, kernel plan, output shapes by kernel name.
-Layout = tuple[tuple[int, ...], Any, np.ndarray, np.ndarray, dict[str, tuple[int, int]]]
+Layout = tuple[tuple[int, ...], Any, np.ndarray, array, dict[str, tuple[int, int]]]
 
 
 def layout(robot: SpaceManipulator, task: str, ee_frame: Frames) -> Layout:
@@ -162,16 +163,15 @@ def linear_selector(robot: SpaceManipulator, task: str, n_frames: int) -> np.nda
     return S
 
 
-def kernel_plan(robot: SpaceManipulator, task: str, n_frames: int) -> np.ndarray:
-    """``meta`` of the compiled kernels (:mod:`._accel`) for Pinocchio's arrays as returned, float64.
+def kernel_plan(robot: SpaceManipulator, task: str, n_frames: int) -> array:
+    """``meta`` of the C kernels (:mod:`._accel`) for Pinocchio's arrays as returned, float64 (:func:`plan_array`).
 
     ``[m_T, planar, arow, rows (m), lin (m)]``: output row ``r`` is row ``rows[r]`` of the
     stacked 6-row frame Jacobians; ``lin[r]`` is the row of the 6-row centroidal map
     (linear momentum, world axes) that the selector ``S`` of :func:`linear_selector` picks
     for it, or -1 for an angular row; ``arow`` is the first angular-momentum row of the map
     (3; planar 5, ``L_z``). Indices are small integers, exact in float64. Cached per
-    thread; private (the kernels' dispatch is cheaper for one writable array than for
-    several or read-only ones).
+    thread; private (one array argument is cheaper to pass to the kernels than four).
 
     Raises:
         InvalidParameter: Unknown task.
@@ -188,7 +188,7 @@ def kernel_plan(robot: SpaceManipulator, task: str, n_frames: int) -> np.ndarray
     return out
 
 
-def selected_plan(robot: SpaceManipulator, S: np.ndarray | None, m: int) -> np.ndarray:
+def selected_plan(robot: SpaceManipulator, S: np.ndarray | None, m: int) -> array:
     """:func:`kernel_plan` for arrays already cut to the task: ``A`` (nb rows, planar ``x, y, wz``), ``J`` (m rows).
 
     ``S`` is the selector of :func:`linear_selector`, or None for the position rows of
@@ -202,9 +202,13 @@ def selected_plan(robot: SpaceManipulator, S: np.ndarray | None, m: int) -> np.n
     return plan_array(robot, nl, list(range(m)), lin)
 
 
-def plan_array(robot: SpaceManipulator, arow: int, rows: list[int], lin: list[int]) -> np.ndarray:
-    """``[m_T, planar, arow, rows, lin]`` as one float64 array (see :func:`kernel_plan`)."""
-    return np.array([robot.total_mass, float(robot.planar), float(arow), *rows, *lin])
+def plan_array(robot: SpaceManipulator, arow: int, rows: list[int], lin: list[int]) -> array:
+    """``[m_T, planar, arow, rows, lin]`` as one ``array.array("d")`` (see :func:`kernel_plan`).
+
+    A standard-library float64 array rather than an ``np.ndarray``: the C kernels read it
+    through the buffer protocol, and its export costs about 40 ns less per call.
+    """
+    return array("d", [robot.total_mass, float(robot.planar), float(arow), *rows, *lin])
 
 
 def stacked_rows(robot: SpaceManipulator, task: str, n_frames: int) -> slice | list[int]:

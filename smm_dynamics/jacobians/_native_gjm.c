@@ -6,10 +6,13 @@
  * Pinocchio returns, written into a caller-supplied output array. Python C API only: arrays are
  * read through the buffer protocol (float64, C-contiguous, shapes checked), so no NumPy headers.
  *
- *   gjm(A, J, meta, out) -> bool            one configuration; False: declined (see below)
+ *   gjm(A, J, meta, out[, i]) -> bool       one configuration; False: declined (see below)
  *   gjm_stack(A, J, meta, out) -> int       a stack (leading N axis); first declined index, or -1
- *   attitude(A, J, meta, out) -> bool       J_rest - L of one configuration (always True)
+ *   attitude(A, J, meta, out[, i]) -> bool  J_rest - L of one configuration (always True)
  *   attitude_stack(A, J, meta, out) -> int  the same on a stack (always -1)
+ *
+ * With the index i, out is a stack (N, m, k) and the result goes to out[i] (the batch loop writes
+ * each configuration straight into its row, from Pinocchio's fresh arrays, with no copy or view).
  *
  * Titus 1998, Eqs. 115, 120-121 (GJM) and Eq. 141 (attitude-controlled Jacobian):
  *   W  = A_ww^-1 A_wm           (angular-momentum rows of the centroidal map, world axes)
@@ -87,35 +90,36 @@ static int index_ok(double x, Py_ssize_t lo, Py_ssize_t hi)
 }
 
 /*
- * Check meta against the shapes of A (rA, n), J (rJ, n) and out (mo, no); `att`: attitude output
- * (no = n - nl) instead of the GJM (no = n - nb). Fills p; ValueError naming the mismatch otherwise.
+ * Check meta against the shapes of A (rA, n), J (rJ, n) and out (mo, no) after `la` leading axes of A
+ * and J and `lo` of out (0 or 1); `att`: attitude output (no = n - nl) instead of the GJM (no = n - nb).
+ * Fills p; ValueError naming the mismatch otherwise.
  */
-static int plan(const Bufs *s, int lead, int att, Plan *p)
+static int plan(const Bufs *s, int la, int lo, int att, Plan *p)
 {
     const Py_buffer *A = &s->b[0], *J = &s->b[1], *M = &s->b[2], *O = &s->b[3];
     const double *meta = (const double *)M->buf;
     Py_ssize_t L = M->shape[0];
     if (L < 3 || (L - 3) % 2 != 0)
         return PyErr_Format(PyExc_ValueError, "_native_gjm: meta has length %zd, expected 3 + 2 m", L), -1;
-    if (lead && (J->shape[0] != A->shape[0] || O->shape[0] != A->shape[0]))
+    if (la && (J->shape[0] != A->shape[0] || O->shape[0] != A->shape[0]))
         return PyErr_Format(PyExc_ValueError, "_native_gjm: stacks of %zd (A), %zd (J), %zd (out) configurations",
                             A->shape[0], J->shape[0], O->shape[0]), -1;
     p->mT = meta[0];
     p->planar = meta[1] != 0.0;
     p->m = (L - 3) / 2;
-    p->rA = A->shape[lead];
-    p->rJ = J->shape[lead];
-    p->n = A->shape[lead + 1];
+    p->rA = A->shape[la];
+    p->rJ = J->shape[la];
+    p->n = A->shape[la + 1];
     p->nb = p->planar ? 3 : 6;
     p->rows = meta + 3;
     p->lin = meta + 3 + p->m;
     Py_ssize_t nl = p->planar ? 2 : 3, no = p->n - (att ? nl : p->nb);
     if (!(p->mT > 0.0 && p->mT < HUGE_VAL))
         return PyErr_SetString(PyExc_ValueError, "_native_gjm: total mass meta[0] must be > 0 and finite"), -1;
-    if (J->shape[lead + 1] != p->n || p->n < p->nb || O->shape[lead] != p->m || O->shape[lead + 1] != no)
+    if (J->shape[la + 1] != p->n || p->n < p->nb || O->shape[lo] != p->m || O->shape[lo + 1] != no)
         return PyErr_Format(PyExc_ValueError, "_native_gjm: shapes A (%zd, %zd), J (%zd, %zd), out (%zd, %zd) "
-                            "do not fit a plan of %zd rows (%s)", p->rA, p->n, p->rJ, J->shape[lead + 1],
-                            O->shape[lead], O->shape[lead + 1], p->m, p->planar ? "planar" : "spatial"), -1;
+                            "do not fit a plan of %zd rows (%s)", p->rA, p->n, p->rJ, J->shape[la + 1],
+                            O->shape[lo], O->shape[lo + 1], p->m, p->planar ? "planar" : "spatial"), -1;
     if (!index_ok(meta[2], 0, p->rA - (p->planar ? 0 : 2)))
         return PyErr_Format(PyExc_ValueError, "_native_gjm: angular row meta[2] outside the %zd rows of A", p->rA), -1;
     p->arow = (Py_ssize_t)meta[2];
@@ -214,19 +218,43 @@ static void attitude_one(const Plan *p, const double *A, const double *J, double
     }
 }
 
-/* Parse (A, J, meta, out), export the buffers with `lead` leading stack axes (0 or 1) and check the plan. */
-static int setup(PyObject *const *args, Py_ssize_t nargs, const char *fname, int lead, int att, Bufs *s, Plan *p)
+/* Parse (A, J, meta, out), export the buffers with `la` leading axes of A and J, `lo` of out (0 or 1),
+ * and check the plan. */
+static int setup(PyObject *const *args, int la, int lo, int att, Bufs *s, Plan *p)
 {
     s->held = 0;
-    if (nargs != 4) {
-        PyErr_Format(PyExc_TypeError, "%s(A, J, meta, out) takes 4 arguments, got %zd", fname, nargs);
-        return -1;
-    }
-    if (get(args[0], s, 0, 2 + lead) < 0 || get(args[1], s, 1, 2 + lead) < 0 || get(args[2], s, 2, 1) < 0 ||
-        get(args[3], s, 3, 2 + lead) < 0 || plan(s, lead, att, p) < 0) {
+    if (get(args[0], s, 0, 2 + la) < 0 || get(args[1], s, 1, 2 + la) < 0 || get(args[2], s, 2, 1) < 0 ||
+        get(args[3], s, 3, 2 + lo) < 0 || plan(s, la, lo, att, p) < 0) {
         release(s);
         return -1;
     }
+    return 0;
+}
+
+/* One configuration: (A, J, meta, out) into out (2-D), or (A, J, meta, out, i) into out[i] (3-D).
+ * Sets *dst to the output block; -1 on error (buffers released). */
+static int setup_one(PyObject *const *args, Py_ssize_t nargs, const char *fname, int att, Bufs *s, Plan *p,
+                     double **dst)
+{
+    if (nargs != 4 && nargs != 5) {
+        PyErr_Format(PyExc_TypeError, "%s(A, J, meta, out[, i]) takes 4 or 5 arguments, got %zd", fname, nargs);
+        return -1;
+    }
+    Py_ssize_t i = 0;
+    if (nargs == 5) {
+        i = PyLong_AsSsize_t(args[4]);
+        if (i == -1 && PyErr_Occurred())
+            return -1;
+    }
+    if (setup(args, 0, nargs == 5, att, s, p) < 0)
+        return -1;
+    Py_ssize_t N = nargs == 5 ? s->b[3].shape[0] : 1;
+    if (i < 0 || i >= N) {
+        release(s);
+        PyErr_Format(PyExc_ValueError, "_native_gjm: index %zd outside a stack of %zd", i, N);
+        return -1;
+    }
+    *dst = (double *)s->b[3].buf + i * p->m * s->b[3].shape[nargs == 5 ? 2 : 1];
     return 0;
 }
 
@@ -234,9 +262,10 @@ static PyObject *py_gjm(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ssi
 {
     Bufs s;
     Plan p;
-    if (setup(args, nargs, "gjm", 0, 0, &s, &p) < 0)
+    double *out;
+    if (setup_one(args, nargs, "gjm", 0, &s, &p, &out) < 0)
         return NULL;
-    int ok = gjm_one(&p, s.b[0].buf, s.b[1].buf, s.b[3].buf);
+    int ok = gjm_one(&p, s.b[0].buf, s.b[1].buf, out);
     release(&s);
     return PyBool_FromLong(ok);
 }
@@ -245,9 +274,10 @@ static PyObject *py_attitude(PyObject *Py_UNUSED(self), PyObject *const *args, P
 {
     Bufs s;
     Plan p;
-    if (setup(args, nargs, "attitude", 0, 1, &s, &p) < 0)
+    double *out;
+    if (setup_one(args, nargs, "attitude", 1, &s, &p, &out) < 0)
         return NULL;
-    attitude_one(&p, s.b[0].buf, s.b[1].buf, s.b[3].buf);
+    attitude_one(&p, s.b[0].buf, s.b[1].buf, out);
     release(&s);
     Py_RETURN_TRUE;
 }
@@ -257,7 +287,11 @@ static PyObject *stack(PyObject *const *args, Py_ssize_t nargs, const char *fnam
 {
     Bufs s;
     Plan p;
-    if (setup(args, nargs, fname, 1, att, &s, &p) < 0)
+    if (nargs != 4) {
+        PyErr_Format(PyExc_TypeError, "%s(A, J, meta, out) takes 4 arguments, got %zd", fname, nargs);
+        return NULL;
+    }
+    if (setup(args, 1, 1, att, &s, &p) < 0)
         return NULL;
     Py_ssize_t N = s.b[0].shape[0], bad = -1;
     Py_ssize_t sA = p.rA * p.n, sJ = p.rJ * p.n, sO = s.b[3].shape[1] * s.b[3].shape[2];
@@ -289,11 +323,13 @@ static PyObject *py_attitude_stack(PyObject *Py_UNUSED(self), PyObject *const *a
 
 static PyMethodDef methods[] = {
     {"gjm", (PyCFunction)(void (*)(void))py_gjm, METH_FASTCALL,
-     "gjm(A, J, meta, out) -> bool: GJM of one configuration into out (m, n - nb); False if declined."},
+     "gjm(A, J, meta, out[, i]) -> bool: GJM of one configuration into out (m, n - nb), or into out[i] of a\n"
+     "stack (N, m, n - nb); False if declined."},
     {"gjm_stack", (PyCFunction)(void (*)(void))py_gjm_stack, METH_FASTCALL,
      "gjm_stack(A, J, meta, out) -> int: GJMs of a stack into out (N, m, n - nb); first declined index or -1."},
     {"attitude", (PyCFunction)(void (*)(void))py_attitude, METH_FASTCALL,
-     "attitude(A, J, meta, out) -> True: J_rest - L of one configuration into out (m, n - nl)."},
+     "attitude(A, J, meta, out[, i]) -> True: J_rest - L of one configuration into out (m, n - nl), or into\n"
+     "out[i] of a stack (N, m, n - nl)."},
     {"attitude_stack", (PyCFunction)(void (*)(void))py_attitude_stack, METH_FASTCALL,
      "attitude_stack(A, J, meta, out) -> -1: J_rest - L of a stack into out (N, m, n - nl)."},
     {NULL, NULL, 0, NULL},
