@@ -30,9 +30,6 @@ import time
 from pathlib import Path
 from typing import Any
 
-# the opt-in numba accelerator of the Jacobians (docs/jacobians.md); SMM_NUMBA=0 measures the default path
-os.environ.setdefault("SMM_NUMBA", "1")
-
 HERE = Path(__file__).resolve()
 ROOT = HERE.parents[1]
 
