@@ -182,6 +182,25 @@ def test_pure_path_is_forced_by_smm_pure(bundled, monkeypatch):
     _accel.reset()
 
 
+def test_without_the_extension_the_pure_path_runs(bundled, monkeypatch):
+    # a machine without a C compiler: setup.py skips the optional extension, the import fails
+    import sys
+
+    monkeypatch.delenv("SMM_PURE", raising=False)
+    monkeypatch.setitem(sys.modules, "smm_dynamics.jacobians._native_gjm", None)  # import raises ImportError
+    monkeypatch.delattr(smm.jacobians, "_native_gjm", raising=False)  # (from-import reads the attribute first)
+    _accel.reset()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # silently: the pure path is a supported configuration
+        assert _accel.kernels() is None and _accel.backend() == "NumPy"
+    robot = bundled["titus_rrr"]
+    Q = random_q(robot, np.random.default_rng(50), 3)
+    ref = np.stack([crba_gjm(robot, q, "pose", None) for q in Q])
+    np.testing.assert_allclose(gjm(robot, Q, task="pose"), ref, rtol=0, atol=1e-10 * np.abs(ref).max())
+    monkeypatch.undo()
+    _accel.reset()
+
+
 # --------------------------------------------------------------------------- declined configurations
 
 
