@@ -137,7 +137,10 @@ def test_analytic_linearisation_matches_forward_differences(mode):
         ("titus_rr", {"resolution": 96, "mode": "attitude-controlled"}, 1e-12),
         ("titus_rrr", {"resolution": 32}, 1e-12),
         ("titus_elbow", {"resolution": 24}, 1e-12),
-        ("ur5_on_satellite", {"samples": 4096}, 5e-5),  # traced Sobol band ends: tracing's own stop tolerance
+        # traced Sobol band ends are inner estimates where a continuation stopped: with the GJM from the C
+        # kernels instead of NumPy (equal to 2e-17 relative), the forward differences (step 1e-7) change by
+        # 1e-9 relative and one band end of the fd map by 7.1e-5 (the analytic map by 1e-14)
+        ("ur5_on_satellite", {"samples": 4096}, 1e-4),
     ],
 )
 def test_maps_with_analytic_and_finite_difference_refinement_agree(monkeypatch, name, kw, tol):

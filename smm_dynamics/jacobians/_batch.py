@@ -6,15 +6,18 @@ Jacobians) and the chunked single/batch dispatcher. Argument checks live in
 :mod:`._args`, frames and task rows in :mod:`._frames`, the small inverses in
 :mod:`._inverse` (re-exported here).
 
-Batch path: Pinocchio is called per configuration and its results are written into
-preallocated stacks; all linear algebra then runs once on the stack (leading N axis).
-Single path (:func:`single`): the same closed forms on 2-D arrays (a handful of NumPy
-calls, no Python loops), with this thread's work buffer (:mod:`smm_dynamics._work`).
-Both use the compiled C kernels of :mod:`._accel` when the extension is built.
+Batch path: Pinocchio is called per configuration. With the C kernels of :mod:`._accel`
+(the default when the extension is built) each configuration's two fresh arrays go straight
+to the kernel, which writes its row of the result (:func:`fused`); on the pure path the
+results are written into preallocated stacks and the NumPy closed forms run once per chunk
+on the stack (leading N axis). Single path (:func:`single`): the C kernel, or the same
+closed forms on 2-D arrays (a handful of NumPy calls, no Python loops), with this thread's
+work buffer (:mod:`smm_dynamics._work`).
 """
 
 from __future__ import annotations
 
+from array import array
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
@@ -249,7 +252,7 @@ def fused(
     Q: np.ndarray,
     data: pin.Data,
     fids: tuple[int, ...],
-    meta: object,
+    meta: array,
     kern: Callable[..., bool],
     out: np.ndarray,
 ) -> list[int]:
