@@ -161,8 +161,12 @@ def test_stacked_kernels_on_arrays_cut_to_the_task(bundled, use, name):
             got[c] = generalized_from(robot, A, J6[:, rows], E, Q, False)
         np.testing.assert_allclose(got[True], got[False], rtol=0, atol=1e-12 * np.abs(got[False]).max())
         np.testing.assert_array_equal(got[False], gjm(robot, Q, task=task, ee_frame=ee))  # both pure here
-        att = attitude_controlled_from(robot, A, J6[:, rows], E, Q, False)
-        np.testing.assert_array_equal(att, attitude_controlled_jacobian(robot, Q, task=task, ee_frame=ee))
+        att = {}
+        for c in (True, False):
+            use(c)
+            att[c] = attitude_controlled_from(robot, A, J6[:, rows], E, Q, False)
+        np.testing.assert_array_equal(att[True], att[False])
+        np.testing.assert_array_equal(att[False], attitude_controlled_jacobian(robot, Q, task=task, ee_frame=ee))
 
 
 def test_pure_path_is_forced_by_smm_pure(bundled, monkeypatch):

@@ -215,8 +215,18 @@ def attitude_controlled_jacobian(
 def attitude_controlled_from(
     robot: SpaceManipulator, A: np.ndarray, J: np.ndarray, S: np.ndarray, Q: np.ndarray, single: bool
 ) -> np.ndarray:
-    """Attitude-controlled Jacobian ``J_rest - (S A_v,rest) / m_T`` (Eq. 141 with ``P_v = m_T U``), 2-D or 3-D."""
+    """Attitude-controlled Jacobian ``J_rest - (S A_v,rest) / m_T`` (Eq. 141 with ``P_v = m_T U``), 2-D or 3-D.
+
+    On a stack the C kernel of :mod:`._accel` (when built) computes the same divisions and
+    subtractions (equal bit for bit: ``S`` only copies rows).
+    """
     nl = robot.n_base_v - (1 if robot.planar else 3)  # linear base coordinates: 3 spatial, 2 planar
+    K = None if single else kernels()
+    if K is not None:
+        plan = selected_plan(robot, None if J.shape[1] == nl else S, J.shape[1])
+        out = np.empty((J.shape[0], J.shape[1], J.shape[2] - nl))
+        K.attitude_stack(np.ascontiguousarray(A), np.ascontiguousarray(J), plan, out)  # C-contiguous float64
+        return out
     if J.shape[-2] == nl:  # position of one frame: S = U
         return J[..., nl:] - A[..., :nl, nl:] / robot.total_mass
     return J[..., nl:] - (S @ A[..., :nl, nl:]) / robot.total_mass
