@@ -19,11 +19,12 @@ first needed, and again after :func:`reset`).
   ``W`` and ``(J_w - L_w) W`` have three terms, added in another order than BLAS may
   use (``tests/test_jacobians.py`` checks 1e-12 relative on several robots).
 
-Calls: ``gjm(A, J, meta, out) -> bool``, ``attitude(A, J, meta, out) -> True``,
+Calls: ``gjm(A, J, meta, out[, i]) -> bool``, ``attitude(A, J, meta, out[, i]) -> True``,
 ``gjm_stack(A, J, meta, out) -> int`` (first declined index, -1 if none) and
 ``attitude_stack(A, J, meta, out) -> -1``, each writing into the caller's ``out``
 (``np.empty``; (m, n_arm) for the GJM, (m, k + n_arm) for the attitude-controlled
-Jacobian, with a leading N axis on a stack). Inputs are C-contiguous float64 arrays
+Jacobian, with a leading N axis on a stack; with the index ``i``, one configuration
+into ``out[i]`` of a stack, the batch loop of :func:`._batch.fused`). Inputs are C-contiguous float64 arrays
 (checked through the buffer protocol, ``ValueError`` otherwise: a programming error,
 never reached from the public functions): single calls pass Pinocchio's arrays as
 returned, the 6-row centroidal map ``A`` (rows ``P``, ``L_G``, world axes; planar models
