@@ -54,7 +54,7 @@ _TOL2 = 2 * UNIT_TOL
 _ON = ("1", "true", "yes", "on")
 
 #: Interface version of the extension this module calls (its ``VERSION``); another (a stale build) is not used.
-NATIVE_VERSION = 2
+NATIVE_VERSION = 1
 
 try:
     from smm_dynamics import _native_checks as _compiled

@@ -16,9 +16,9 @@
  * root), summed left to right as the Python code does, |n2 - 1| <= tol2. Built with
  * -ffp-contract=off (setup.py): no fused multiply-add, so n2 is the same double as in Python.
  *
- * Three helpers of the same single-call paths: finite_halves (momentum's result test and its
- * Momentum(h[:3], h[3:]) in one call), buffer (the decisions of smm_dynamics._work.buffer, with
- * this thread's Work found in a one-entry cache of the thread's state dict) and work (that Work).
+ * Two helpers of the same single-call paths: finite_halves (momentum's result test and its
+ * Momentum(h[:3], h[3:]) in one call) and buffer (the decisions of smm_dynamics._work.buffer, with
+ * this thread's Work found in a one-entry cache of the thread's state dict).
  *
  * Only the Python C API and the buffer protocol: no build dependency on the NumPy headers.
  */
@@ -366,24 +366,8 @@ buffer(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     return PyObject_Vectorcall(args[3], pair, 2, NULL);
 }
 
-PyDoc_STRVAR(work_doc,
-             "work(robot, work, /) -> Work\n\n"
-             "This thread's Work for robot, found as buffer() finds it (the one-entry cache of the thread's state\n"
-             "dict, else work(robot)).");
-
-static PyObject *
-work_of(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
-{
-    if (nargs != 2) {
-        PyErr_Format(PyExc_TypeError, "work takes 2 arguments (%zd given)", nargs);
-        return NULL;
-    }
-    return thread_work(args[0], args[1]);
-}
-
 static PyMethodDef methods[] = {
     {"buffer", (PyCFunction)(void (*)(void))buffer, METH_FASTCALL, buffer_doc},
-    {"work", (PyCFunction)(void (*)(void))work_of, METH_FASTCALL, work_doc},
     {"finite_halves", (PyCFunction)(void (*)(void))finite_halves, METH_FASTCALL, finite_halves_doc},
     {"q_ok", (PyCFunction)(void (*)(void))q_ok, METH_FASTCALL, q_ok_doc},
     {"vec_ok", (PyCFunction)(void (*)(void))vec_ok, METH_FASTCALL, vec_ok_doc},
@@ -435,7 +419,7 @@ PyInit__native_checks(void)
     }
     PyObject *module = PyModule_Create(&moduledef); /* the references above live as long as the process */
     /* the interface version _checks.py expects (NATIVE_VERSION there): a stale build is not used */
-    if (module != NULL && PyModule_AddIntConstant(module, "VERSION", 2) < 0) {
+    if (module != NULL && PyModule_AddIntConstant(module, "VERSION", 1) < 0) {
         Py_DECREF(module);
         return NULL;
     }

@@ -25,7 +25,6 @@ import threading
 import weakref
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
 import pinocchio as pin
 
 from smm_dynamics.exceptions import DataMismatch
@@ -52,11 +51,9 @@ class Work:
         frames: Frame ids by name (the Jacobians' ``ee_frame=``).
         pool: ``pin.ModelPool`` for the parallel kernels, or None until first needed.
         scratch: Small arrays reused by the Jacobians, by key.
-        hg: ``(linear, angular)``: live (3,) views of ``data.hg`` (the centroidal momentum
-            that ``pin.computeCentroidalMomentum`` writes), or None if the bindings give copies.
     """
 
-    __slots__ = ("__weakref__", "data", "frames", "hg", "known", "layout", "pool", "robot_ref", "scratch")
+    __slots__ = ("__weakref__", "data", "frames", "known", "layout", "pool", "robot_ref", "scratch")
 
     def __init__(self, robot: SpaceManipulator, ref: weakref.ref) -> None:
         self.robot_ref = ref
@@ -66,22 +63,6 @@ class Work:
         self.frames: dict[str, int] = {}
         self.pool: pin.ModelPool | None = None
         self.scratch: dict[Any, Any] = {}
-        self.hg = live_momentum(self.data)
-
-
-def live_momentum(data: pin.Data) -> tuple[np.ndarray, np.ndarray] | None:
-    """``data.hg.linear`` and ``data.hg.angular`` as (3,) arrays that alias ``data``, or None.
-
-    eigenpy returns them as NumPy views onto the storage of ``data`` (a fixed member, never
-    reallocated), so they follow every later ``pin.computeCentroidalMomentum`` on ``data``.
-    Two reads alive together that share an address are such views (two copies could not);
-    the views keep ``data`` alive. Callers copy them before returning (no aliasing of a buffer).
-    """
-    a, b = data.hg.linear, data.hg.linear
-    c, d = data.hg.angular, data.hg.angular
-    if a.ctypes.data == b.ctypes.data and c.ctypes.data == d.ctypes.data:
-        return a, c
-    return None
 
 
 def layout(data: pin.Data) -> tuple[Any, ...]:

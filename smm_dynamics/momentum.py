@@ -77,13 +77,7 @@ def momentum(robot: SpaceManipulator, q: npt.ArrayLike, v: npt.ArrayLike, *, dat
             v = as_shaped(v, robot.nv, "v")
     if nc is None:
         d = thread_data(robot) if data is None else buffer(robot, data)
-    elif data is None and (w := nc.work(robot, work)).hg is not None:  # the thread's buffer and its live views
-        pin.computeCentroidalMomentum(robot.model, w.data, q, v)  # writes data.hg, which the views alias
-        lin, ang = w.hg[0].copy(), w.hg[1].copy()  # two fresh (3,) arrays: cheaper than Force.vector + slices
-        if nc.finite(lin, ang):
-            return _new_tuple(Momentum, (lin, ang))
-        finite_result(np.concatenate((lin, ang)), q=q, v=v)  # raises: the exact test names the input
-    else:  # data= once checked, through the C cache of this thread's Work
+    else:  # the thread's buffer, or data= once checked, through the C cache of this thread's Work
         d = nc.buffer(robot, data, work, buffer)
     h = pin.computeCentroidalMomentum(robot.model, d, q, v).vector  # a fresh Force's (6,), kept alive by h
     if nc is not None:  # the result test and Momentum(h[:3], h[3:]) in one C call; None if h is not finite

@@ -323,29 +323,6 @@ def test_buffer_is_the_threads_own(models):
 
 
 @needs_native
-def test_momentum_reads_live_views_and_returns_fresh_arrays(models):
-    """The native momentum path copies data.hg's live views: equal to Pinocchio's Force, never aliased."""
-    robot = models["ur5_on_satellite"]
-    w = NC.work(robot, _work.work)
-    assert w is _work.work(robot) and w.hg is not None  # this Pinocchio's bindings give views (the fast path runs)
-    rng = np.random.default_rng(3)
-    q, v1 = random_state(robot, rng)[:2]
-    v2 = 2.0 * v1 + 1.0
-    m1 = smm.momentum(robot, q, v1)
-    keep = (m1.linear.copy(), m1.angular.copy())
-    m2 = smm.momentum(robot, q, v2)
-    assert np.array_equal(m1.linear, keep[0]) and np.array_equal(m1.angular, keep[1])  # not overwritten by m2
-    for mom, v in ((m1, v1), (m2, v2)):
-        h = pin.computeCentroidalMomentum(robot.model, robot.create_data(), q, v).vector
-        assert np.array_equal(mom.linear, h[:3]) and np.array_equal(mom.angular, h[3:])
-        assert not np.shares_memory(mom.linear, w.hg[0]) and not np.shares_memory(mom.angular, w.hg[1])
-    bad = v1.copy()
-    bad[-1] = np.nan
-    with pytest.raises(SMMError, match="v"):
-        smm.momentum(robot, q, bad)
-
-
-@needs_native
 def test_buffer_makes_the_decisions_of_the_python_buffer(models):
     """nc.buffer: the thread's buffer for None, a checked data= as it is, anything else through _work.buffer."""
     a, b = models["ur5_on_satellite"], models["titus_rr"]
