@@ -22,6 +22,13 @@ inf and -inf at each entry of each argument on every bundled model), and only wh
 result is not finite are the inputs tested one by one, so the error names the argument
 (``q`` first) exactly as the separate checks did. ``mass_matrix`` keeps the exact check of
 ``q``; the base wrench is checked exactly (a planar root never reads ``fz, tau_x, tau_y``).
+Where the optional extension ``smm_dynamics._native_checks`` is built (and ``SMM_PURE`` is not
+set), one C call (``state_ok``) first tests ``q`` (every entry finite, unit attitude), ``v`` and
+``tau`` / ``a`` (float64 arrays of the right shape, finite), and one (``finite``) the result: True
+only for what the pure checks accept unchanged, False runs the pure checks above, which convert or
+raise as before (:data:`smm_dynamics._checks.native`; ``tests/test_native_checks.py``). The same
+module finds the buffer (``buffer``: the thread's own, or a ``data=`` already checked for the
+robot in this thread) through a one-entry cache of this thread's ``Work``.
 
 Batches: ``forward_dynamics``, ``inverse_dynamics`` and ``nonlinear_effects`` run
 Pinocchio's parallel kernels (``pin.abaInParallel``, ``pin.rneaInParallel`` on a
@@ -46,7 +53,9 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
+from smm_dynamics import _checks
 from smm_dynamics._checks import (
+    _TOL2,
     as_shaped,
     as_vector,
     blame_inputs,
@@ -214,6 +223,24 @@ def _parallel(
     return finite_rows(out, **inputs)
 
 
+def _pure_qvx(
+    robot: SpaceManipulator, q: npt.ArrayLike, v: npt.ArrayLike, x: npt.ArrayLike, xname: str
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The pure checks of a single call's ``q`` (nq,), ``v`` and ``x`` (nv,) (``tau`` or ``a``): the reference.
+
+    ``q``: :func:`~smm_dynamics._checks.check_q_base` (arm coordinates through the result test);
+    ``v``, ``x``: type, dtype and shape (finiteness through the result test).
+    """
+    q = check_q_base(robot, q)
+    nv = robot.nv
+    shape = (nv,)  # as_shaped's fast path inlined
+    if type(v) is not _ND or v.dtype is not _F64 or v.shape != shape:
+        v = as_shaped(v, nv, "v")
+    if type(x) is not _ND or x.dtype is not _F64 or x.shape != shape:
+        x = as_shaped(x, nv, xname)
+    return q, v, x
+
+
 def mass_matrix(robot: SpaceManipulator, q: npt.ArrayLike, *, data: pin.Data | None = None) -> np.ndarray:
     """Joint-space mass matrix ``M(q)``.
 
@@ -236,8 +263,14 @@ def mass_matrix(robot: SpaceManipulator, q: npt.ArrayLike, *, data: pin.Data | N
     if type(q) is not _ND or q.ndim != 1:
         if is_batch(robot, q):
             return _mass_matrix_batch(robot, q, data)
-    q = check_q(robot, q)  # exact: M does not read the last joint's coordinate through every row
-    return pin.crba(robot.model, thread_data(robot) if data is None else buffer(robot, data), q)
+    nc = _checks.native
+    if nc is None or not nc.q_ok(q, robot.nq, robot.planar, _TOL2):  # the compiled check_q test, when built
+        q = check_q(robot, q)  # exact: M does not read the last joint's coordinate through every row
+    if nc is None:
+        d = thread_data(robot) if data is None else buffer(robot, data)
+    else:  # the thread's buffer, or data= once checked, through the C cache of this thread's Work
+        d = nc.buffer(robot, data, work, buffer)
+    return pin.crba(robot.model, d, q)
 
 
 def _mass_matrix_batch(robot: SpaceManipulator, q: npt.ArrayLike, data: pin.Data | None) -> np.ndarray:
@@ -319,17 +352,18 @@ def forward_dynamics(
             return _parallel(robot, _ABA, q, v, tau, base_wrench, threads)
     if threads is not _ONE:
         check_threads(threads)
-    q = check_q_base(robot, q)  # arm coordinates: through the result test (ABA reads them into the root row)
-    nv = robot.nv
-    shape = (nv,)  # as_shaped's fast path inlined: this runs on every call
-    if type(v) is not _ND or v.dtype is not _F64 or v.shape != shape:
-        v = as_shaped(v, nv, "v")
-    if type(tau) is not _ND or tau.dtype is not _F64 or tau.shape != shape:
-        tau = as_shaped(tau, nv, "tau")
-    d = thread_data(robot) if data is None else buffer(robot, data)
+    nc = _checks.native  # the compiled checks (one call for q, v, tau), or None: the pure checks
+    if nc is None or not nc.state_ok(q, robot.nq, robot.planar, _TOL2, robot.nv, v, tau):
+        q, v, tau = _pure_qvx(robot, q, v, tau, "tau")
+    if nc is None:
+        d = thread_data(robot) if data is None else buffer(robot, data)
+    else:  # the thread's buffer, or data= once checked, through the C cache of this thread's Work
+        d = nc.buffer(robot, data, work, buffer)
     if base_wrench is None:
         out = pin.aba(robot.model, d, q, v, tau)
-        return out if _isfinite(sum(out.tolist())) else finite_result(out, q=q, v=v, tau=tau)
+        if nc.finite(out) if nc is not None else _isfinite(sum(out.tolist())):
+            return out
+        return finite_result(out, q=q, v=v, tau=tau)
     w = as_vector(base_wrench, 6, "base_wrench")  # exact: a planar root never reads fz, tau_x, tau_y
     out = pin.aba(robot.model, d, q, v, tau, _fext(robot, w))
     return finite_result(out, q=q, v=v, tau=tau, base_wrench=w)
@@ -370,17 +404,18 @@ def inverse_dynamics(
             return _parallel(robot, _RNEA, q, v, a, base_wrench, threads)
     if threads is not _ONE:
         check_threads(threads)
-    q = check_q_base(robot, q)  # arm coordinates: through the result test (RNEA reads them into the root row)
-    nv = robot.nv
-    shape = (nv,)
-    if type(v) is not _ND or v.dtype is not _F64 or v.shape != shape:
-        v = as_shaped(v, nv, "v")
-    if type(a) is not _ND or a.dtype is not _F64 or a.shape != shape:
-        a = as_shaped(a, nv, "a")
-    d = thread_data(robot) if data is None else buffer(robot, data)
+    nc = _checks.native  # the compiled checks (one call for q, v, a), or None: the pure checks
+    if nc is None or not nc.state_ok(q, robot.nq, robot.planar, _TOL2, robot.nv, v, a):
+        q, v, a = _pure_qvx(robot, q, v, a, "a")
+    if nc is None:
+        d = thread_data(robot) if data is None else buffer(robot, data)
+    else:  # the thread's buffer, or data= once checked, through the C cache of this thread's Work
+        d = nc.buffer(robot, data, work, buffer)
     if base_wrench is None:
         out = pin.rnea(robot.model, d, q, v, a)
-        return out if _isfinite(sum(out.tolist())) else finite_result(out, q=q, v=v, a=a)
+        if nc.finite(out) if nc is not None else _isfinite(sum(out.tolist())):
+            return out
+        return finite_result(out, q=q, v=v, a=a)
     w = as_vector(base_wrench, 6, "base_wrench")  # exact: a planar root never reads fz, tau_x, tau_y
     out = pin.rnea(robot.model, d, q, v, a, _fext(robot, w))
     return finite_result(out, q=q, v=v, a=a, base_wrench=w)

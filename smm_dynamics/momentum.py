@@ -15,7 +15,9 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
+from smm_dynamics import _checks
 from smm_dynamics._checks import (
+    _TOL2,
     _real_array,
     as_shaped,
     check_q,
@@ -26,7 +28,7 @@ from smm_dynamics._checks import (
     real_finite,
     stack,
 )
-from smm_dynamics._work import buffer, thread_data
+from smm_dynamics._work import buffer, thread_data, work
 from smm_dynamics.exceptions import InvalidParameter, ShapeError, SingularConfiguration
 from smm_dynamics.model.space_manipulator import SpaceManipulator, as_robot
 
@@ -68,12 +70,21 @@ def momentum(robot: SpaceManipulator, q: npt.ArrayLike, v: npt.ArrayLike, *, dat
     if type(q) is not _ND or q.ndim != 1:
         if is_batch(robot, q):
             return stack(robot, momentum, q, [(v, robot.nv, "v")], data=data)
-    q = check_q_base(robot, q)  # arm coordinates: through the result test (every body's momentum reads them)
-    if type(v) is not _ND or v.dtype is not _F64 or v.shape != (robot.nv,):
-        v = as_shaped(v, robot.nv, "v")
-    d = thread_data(robot) if data is None else buffer(robot, data)
+    nc = _checks.native  # the compiled checks (one call for q and v), or None: the pure checks
+    if nc is None or not nc.state_ok(q, robot.nq, robot.planar, _TOL2, robot.nv, v):
+        q = check_q_base(robot, q)  # arm coordinates: through the result test (every body's momentum reads them)
+        if type(v) is not _ND or v.dtype is not _F64 or v.shape != (robot.nv,):
+            v = as_shaped(v, robot.nv, "v")
+    if nc is None:
+        d = thread_data(robot) if data is None else buffer(robot, data)
+    else:  # the thread's buffer, or data= once checked, through the C cache of this thread's Work
+        d = nc.buffer(robot, data, work, buffer)
     h = pin.computeCentroidalMomentum(robot.model, d, q, v).vector  # a fresh Force's (6,), kept alive by h
-    if not math.isfinite(sum(h.tolist())):  # NaN or inf iff an entry is (or on overflow: exact test)
+    if nc is not None:  # the result test and Momentum(h[:3], h[3:]) in one C call; None if h is not finite
+        out = nc.finite_halves(h, Momentum)
+        if out is not None:
+            return out
+    if not math.isfinite(sum(h.tolist())):  # NaN or inf iff an entry is (or on overflow: the exact test)
         finite_result(h, q=q, v=v)
     return _new_tuple(Momentum, (h[:3], h[3:]))  # Momentum(...) without its Python-level __new__
 

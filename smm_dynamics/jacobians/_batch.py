@@ -6,15 +6,18 @@ Jacobians) and the chunked single/batch dispatcher. Argument checks live in
 :mod:`._args`, frames and task rows in :mod:`._frames`, the small inverses in
 :mod:`._inverse` (re-exported here).
 
-Batch path: Pinocchio is called per configuration and its results are written into
-preallocated stacks; all linear algebra then runs once on the stack (leading N axis).
-Single path (:func:`single`): the same closed forms on 2-D arrays (a handful of NumPy
-calls, no Python loops), with this thread's work buffer (:mod:`smm_dynamics._work`).
-Both use the optional compiled kernels of :mod:`._accel` when numba is available.
+Batch path: Pinocchio is called per configuration. With the C kernels of :mod:`._accel`
+(the default when the extension is built) each configuration's two fresh arrays go straight
+to the kernel, which writes its row of the result (:func:`fused`); on the pure path the
+results are written into preallocated stacks and the NumPy closed forms run once per chunk
+on the stack (leading N axis). Single path (:func:`single`): the C kernel, or the same
+closed forms on 2-D arrays (a handful of NumPy calls, no Python loops), with this thread's
+work buffer (:mod:`smm_dynamics._work`).
 """
 
 from __future__ import annotations
 
+from array import array
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
@@ -25,6 +28,7 @@ import pinocchio as pin
 from smm_dynamics._checks import check_batch_size, check_q, check_stack, is_batch
 from smm_dynamics._work import buffer, work
 from smm_dynamics.exceptions import InvalidParameter
+from smm_dynamics.jacobians import _accel
 from smm_dynamics.jacobians._accel import kernels
 from smm_dynamics.jacobians._frames import (
     PLANAR_ROWS,
@@ -52,6 +56,7 @@ __all__ = [
     "collect_centroidal",
     "finish",
     "frame_ids",
+    "fused",
     "inverse_one",
     "inverse_small",
     "linear_selector",
@@ -197,6 +202,9 @@ def _live_views(data: pin.Data, fid: int) -> tuple[np.ndarray | None, np.ndarray
 #: Configurations per chunk of the batch path (keeps the stacked work arrays in cache).
 CHUNK = 1024
 
+#: The two Pinocchio calls of every Jacobian (module constants: one look-up less per single call).
+_CCM, _GFJ, _LWA = pin.computeCentroidalMap, pin.getFrameJacobian, pin.LOCAL_WORLD_ALIGNED
+
 #: ``fn(robot, A, J, S, Q, single)``: a Jacobian from the centroidal map ``A``, the stacked task rows
 #: ``J`` and the linear selector ``S`` (:func:`linear_selector`); 2-D arrays if ``single``, else 3-D.
 JacobianFrom = Callable[..., np.ndarray]
@@ -211,20 +219,26 @@ def chunked(
     ee_frame: Frames = None,
     kernel: str | None = None,
 ) -> np.ndarray:
-    """Apply ``fn`` to one configuration (:func:`single`), or chunk by chunk to a stack.
+    """Apply ``fn`` to one configuration (:func:`single`), or to a stack (:func:`fused`, or chunk by chunk).
 
     ``kernel``: name of the compiled equivalent of ``fn`` in :func:`._accel.kernels`
-    (``"gjm"`` or ``"attitude"``) for a single configuration, used when numba is
-    available; a configuration the kernel declines (locked inertia outside its
-    fast-path test) goes to ``fn``. On a stack ``fn`` runs per chunk (and uses the
-    kernels itself where it has them, :func:`._core.generalized_from`).
+    (``"gjm"`` or ``"attitude"``). When the C extension is built, a stack goes through
+    :func:`fused` (each configuration's result written straight into the output);
+    otherwise ``fn`` runs once per chunk of :data:`CHUNK` configurations on the stacked
+    Pinocchio results.
     """
     if (type(q) is np.ndarray and q.ndim == 1) or not is_batch(robot, q):
         return single(robot, q, task, data, fn, ee_frame, kernel)
-    fids, rows, E, _ = layout(robot, task, ee_frame)
+    fids, rows, E, meta, shapes = layout(robot, task, ee_frame)
     Q, _ = check_stack(robot, q, budget=("Jacobian batch", 16 * E.shape[0] * robot.nv))  # result + temporaries
     if Q.shape[0] == 0:
-        return np.empty((0, *single(robot, robot.neutral(), task, data, fn, ee_frame, None).shape))
+        return np.empty((0, *shapes[kernel])) if kernel else _empty(robot, task, data, fn, ee_frame)
+    K = kernels() if kernel is not None else None
+    if K is not None:
+        out = np.empty((Q.shape[0], *shapes[kernel]))
+        for i in fused(robot, Q, buffer(robot, data), fids, meta, getattr(K, kernel), out):
+            out[i] = single(robot, Q[i], task, data, fn, ee_frame, None)  # declined: scaled inverse or named error
+        return out
     parts = []
     for s in range(0, Q.shape[0], CHUNK):
         Qc = Q[s : s + CHUNK]
@@ -233,8 +247,56 @@ def chunked(
     return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
 
-#: The two Pinocchio calls of every Jacobian (module constants: one look-up less per single call).
-_CCM, _GFJ, _LWA = pin.computeCentroidalMap, pin.getFrameJacobian, pin.LOCAL_WORLD_ALIGNED
+def fused(
+    robot: SpaceManipulator,
+    Q: np.ndarray,
+    data: pin.Data,
+    fids: tuple[int, ...],
+    meta: array,
+    kern: Callable[..., bool],
+    out: np.ndarray,
+) -> list[int]:
+    """The Pinocchio loop with the C kernel ``kern`` per configuration, into ``out[i]``; the declined indices.
+
+    ``kern(A, J, meta, out, i)`` (:mod:`._native_gjm`) reads Pinocchio's fresh 6-row arrays
+    and writes row ``i`` of ``out`` (N, m, k): no stacks of ``A`` and ``J``, no copies, no
+    views. ``computeCentroidalMap`` runs before ``getFrameJacobian`` (arguments are
+    evaluated left to right), which reads the joint Jacobians it leaves in ``data``.
+
+    Args:
+        robot: The SpaceManipulator.
+        Q: Checked configurations (N, nq).
+        data: The checked work buffer.
+        fids: Frame ids (their 6-row Jacobians stacked in order).
+        meta: :func:`._frames.kernel_plan` of the task and frames.
+        kern: ``gjm`` or ``attitude`` of :func:`._accel.kernels`.
+        out: Output (N, m, k), written in place.
+
+    Returns:
+        The indices the kernel declined (their rows of ``out`` are not written).
+    """
+    model, ccm, gfj, lwa = robot.model, _CCM, _GFJ, _LWA
+    declined = []
+    if len(fids) == 1:
+        fid = fids[0]
+        for i, qi in enumerate(Q):
+            if not kern(ccm(model, data, qi), gfj(model, data, fid, lwa), meta, out, i):
+                declined.append(i)
+    else:
+        cat = np.concatenate
+        for i, qi in enumerate(Q):
+            A = ccm(model, data, qi)
+            if not kern(A, cat([gfj(model, data, f, lwa) for f in fids]), meta, out, i):
+                declined.append(i)
+    return declined
+
+
+def _empty(robot: SpaceManipulator, task: str, data: pin.Data | None, fn: JacobianFrom, ee_frame: Frames) -> np.ndarray:
+    """``fn``'s result for an empty stack: shape (0, m, k) from one call on the neutral configuration."""
+    return np.empty((0, *single(robot, robot.neutral(), task, data, fn, ee_frame, None).shape))
+
+
+_EMPTY = np.empty
 
 
 def single(
@@ -250,10 +312,12 @@ def single(
 
     The layout look-up, the check of ``q`` and of ``data`` and the two Pinocchio calls are
     the same as for a stack; the task and frame are checked before ``q`` (as for a stack).
+    With the C kernels (:func:`._accel.kernels`) the result is written into a fresh
+    ``np.empty`` array; a configuration the kernel declines goes to ``fn``.
     """
     w = work(robot)
     lay = w.scratch.get((task, ee_frame)) if ee_frame is None or type(ee_frame) is str else None
-    fids, rows, E, meta = layout(robot, task, ee_frame) if lay is None else lay
+    fids, rows, E, meta, shapes = layout(robot, task, ee_frame) if lay is None else lay
     q = check_q(robot, q)
     if data is None:
         d = w.data
@@ -267,11 +331,14 @@ def single(
         J6 = _GFJ(model, d, fids[0], _LWA)
     else:
         J6 = np.concatenate([_GFJ(model, d, f, _LWA) for f in fids])
-    K = kernels() if kernel is not None else None
-    if K is not None:
-        out = K.gjm(A, J6, meta) if kernel == "gjm" else K.attitude(A, J6, meta)
-        if out.shape[0]:
-            return out
+    if kernel is not None:
+        K = _accel._state
+        if K is _accel._UNSET:
+            K = kernels()
+        if K is not None:
+            out = _EMPTY(shapes[kernel])
+            if (K.gjm if kernel == "gjm" else K.attitude)(A, J6, meta, out):
+                return out
     return fn(robot, A[PLANAR_ROWS] if robot.planar else A, J6[rows], E, q, True)
 
 

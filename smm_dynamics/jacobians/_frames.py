@@ -8,6 +8,7 @@ linear-row selector are cached per robot and thread (:mod:`smm_dynamics._work`).
 
 from __future__ import annotations
 
+from array import array
 from collections.abc import Sequence
 from typing import Any
 
@@ -21,6 +22,7 @@ __all__ = [
     "PLANAR_ROWS",
     "TASKS",
     "Frames",
+    "Layout",
     "frame_ids",
     "kernel_plan",
     "layout",
@@ -96,21 +98,37 @@ def frame_ids(robot: SpaceManipulator, ee_frame: Frames) -> tuple[int, ...]:
 PLANAR_ROWS = [0, 1, 5]
 
 
-def layout(robot: SpaceManipulator, task: str, ee_frame: Frames) -> tuple[tuple[int, ...], Any, np.ndarray, np.ndarray]:
-    """``(frame ids, stacked rows, E, plan)`` of a task and ``ee_frame``; one cache look-up for a name or None.
+#: ``layout(...)``: frame ids, stacked rows, ``E``, kernel plan, output shapes by kernel name.
+Layout = tuple[tuple[int, ...], Any, np.ndarray, array, dict[str, tuple[int, int]]]
 
-    ``plan`` is :func:`kernel_plan` (the same rows and selector for the compiled kernels).
+
+def layout(robot: SpaceManipulator, task: str, ee_frame: Frames) -> Layout:
+    """``(frame ids, stacked rows, E, plan, shapes)`` of a task and ``ee_frame``; one cache look-up for a name or None.
+
+    ``plan`` is :func:`kernel_plan` (the same rows and selector for the compiled kernels);
+    ``shapes`` the output shape of one configuration by kernel name: ``"gjm"`` (m, n_arm),
+    ``"attitude"`` (m, k + n_arm) (k = 3; planar 1).
+
+    Raises:
+        InvalidParameter: Unknown task or bad ``ee_frame``.
+        UnknownFrame: A frame name the model does not have.
     """
     if ee_frame is None or type(ee_frame) is str:
         scratch = work(robot).scratch
         key = (task, ee_frame)
         out = scratch.get(key)
         if out is None:
-            fids = frame_ids(robot, ee_frame)
-            out = scratch[key] = (fids, *task_layout(robot, task, len(fids)), kernel_plan(robot, task, len(fids)))
+            out = scratch[key] = _layout(robot, task, ee_frame)
         return out
+    return _layout(robot, task, ee_frame)
+
+
+def _layout(robot: SpaceManipulator, task: str, ee_frame: Frames) -> Layout:
     fids = frame_ids(robot, ee_frame)
-    return (fids, *task_layout(robot, task, len(fids)), kernel_plan(robot, task, len(fids)))
+    rows, E = task_layout(robot, task, len(fids))
+    nl = robot.n_base_v - (1 if robot.planar else 3)
+    shapes = {"gjm": (E.shape[0], robot.nv - robot.n_base_v), "attitude": (E.shape[0], robot.nv - nl)}
+    return fids, rows, E, kernel_plan(robot, task, len(fids)), shapes
 
 
 def task_layout(robot: SpaceManipulator, task: str, n_frames: int) -> tuple[slice | list[int], np.ndarray]:
@@ -145,16 +163,15 @@ def linear_selector(robot: SpaceManipulator, task: str, n_frames: int) -> np.nda
     return S
 
 
-def kernel_plan(robot: SpaceManipulator, task: str, n_frames: int) -> np.ndarray:
-    """``meta`` of the compiled kernels (:mod:`._accel`) for Pinocchio's arrays as returned, float64.
+def kernel_plan(robot: SpaceManipulator, task: str, n_frames: int) -> array:
+    """``meta`` of the C kernels (:mod:`._accel`) for Pinocchio's arrays as returned, float64 (:func:`plan_array`).
 
     ``[m_T, planar, arow, rows (m), lin (m)]``: output row ``r`` is row ``rows[r]`` of the
     stacked 6-row frame Jacobians; ``lin[r]`` is the row of the 6-row centroidal map
     (linear momentum, world axes) that the selector ``S`` of :func:`linear_selector` picks
     for it, or -1 for an angular row; ``arow`` is the first angular-momentum row of the map
     (3; planar 5, ``L_z``). Indices are small integers, exact in float64. Cached per
-    thread; private (the kernels' dispatch is cheaper for one writable array than for
-    several or read-only ones).
+    thread; private (one array argument is cheaper to pass to the kernels than four).
 
     Raises:
         InvalidParameter: Unknown task.
@@ -171,7 +188,7 @@ def kernel_plan(robot: SpaceManipulator, task: str, n_frames: int) -> np.ndarray
     return out
 
 
-def selected_plan(robot: SpaceManipulator, S: np.ndarray | None, m: int) -> np.ndarray:
+def selected_plan(robot: SpaceManipulator, S: np.ndarray | None, m: int) -> array:
     """:func:`kernel_plan` for arrays already cut to the task: ``A`` (nb rows, planar ``x, y, wz``), ``J`` (m rows).
 
     ``S`` is the selector of :func:`linear_selector`, or None for the position rows of
@@ -185,9 +202,13 @@ def selected_plan(robot: SpaceManipulator, S: np.ndarray | None, m: int) -> np.n
     return plan_array(robot, nl, list(range(m)), lin)
 
 
-def plan_array(robot: SpaceManipulator, arow: int, rows: list[int], lin: list[int]) -> np.ndarray:
-    """``[m_T, planar, arow, rows, lin]`` as one float64 array (see :func:`kernel_plan`)."""
-    return np.array([robot.total_mass, float(robot.planar), float(arow), *rows, *lin])
+def plan_array(robot: SpaceManipulator, arow: int, rows: list[int], lin: list[int]) -> array:
+    """``[m_T, planar, arow, rows, lin]`` as one ``array.array("d")`` (see :func:`kernel_plan`).
+
+    A standard-library float64 array rather than an ``np.ndarray``: the C kernels read it
+    through the buffer protocol, and its export costs about 40 ns less per call.
+    """
+    return array("d", [robot.total_mass, float(robot.planar), float(arow), *rows, *lin])
 
 
 def stacked_rows(robot: SpaceManipulator, task: str, n_frames: int) -> slice | list[int]:
