@@ -212,18 +212,22 @@ def minors_derivative(J: np.ndarray, dJ: np.ndarray, selection: Selection | None
         return d[:, None], dd[:, None, :]
     rows, cols = selection
     others = _others(cols, k)
+    c, n = others.shape[1], dJ.shape[-1]
     idx = np.arange(K)
     pr, pc = idx[:, None, None], rows[:, :, None]
     pdet, dpdet = _det_and_gradient(J[pr, pc, cols[:, None, :]], dJ[pr, pc, cols[:, None, :]])
     scale = np.where(np.abs(pdet) > 0, pdet, 1.0)
-    F = np.empty((K, others.shape[1]))
-    D = np.empty((K, others.shape[1], dJ.shape[-1]))
-    for t in range(others.shape[1]):
-        cc = np.concatenate((cols, others[:, t : t + 1]), axis=1)[:, None, :]
-        d, dd = _det_and_gradient(J[idx[:, None, None], np.arange(m)[None, :, None], cc],
-                                  dJ[idx[:, None, None], np.arange(m)[None, :, None], cc])  # fmt: skip
-        F[:, t] = d / scale
-        D[:, t] = (dd - (d / scale)[:, None] * dpdet) / scale[:, None]
+    # the c bordered blocks (K, c, m, m): the pivot columns and one other column each
+    cc = np.concatenate((np.broadcast_to(cols[:, None, :], (K, c, m - 1)), others[:, :, None]), axis=2)
+    at = (idx[:, None, None, None], np.arange(m)[None, None, :, None], cc[:, :, None, :])
+    S, dS = J[at], dJ[at]
+    if K > 1:  # one pass over all K c blocks
+        d, dd = _det_and_gradient(S.reshape(K * c, m, m), dS.reshape(K * c, m, m, n))
+    else:  # one block per pass, as before: the c blocks of one matrix in one pass differed in the last bit
+        parts = [_det_and_gradient(np.ascontiguousarray(S[:, t]), np.ascontiguousarray(dS[:, t])) for t in range(c)]
+        d, dd = np.stack([p[0] for p in parts], axis=1), np.stack([p[1] for p in parts], axis=1)
+    F = d.reshape(K, c) / scale[:, None]
+    D = (dd.reshape(K, c, n) - F[:, :, None] * dpdet[:, None, :]) / scale[:, None, None]
     return F, D
 
 
@@ -340,7 +344,7 @@ def newton(
             D[np.broadcast_to(at_bound[:, None, :], D.shape)] = 0.0
             Pa = np.linalg.pinv(D, rcond=1e-8)
             if chord:
-                P, sel = Pa, minors(J)[1]
+                P, sel = Pa, (pivots(J) if J.shape[1] < J.shape[2] else None)  # the selection of minors(J)
         else:  # chord step: new minors with the pivots and derivative of the first iterate
             J, _ = evaluate(robot, ta, mode)
             F = minors(J, None if sel is None else (sel[0][a], sel[1][a]))[0]
