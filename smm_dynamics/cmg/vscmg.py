@@ -300,7 +300,14 @@ class VSCMGCluster(Cluster):
         n = self.n
         g = finite_array("gamma", gamma, (n,)).tolist()
         Om = finite_array("wheel_speed", wheel_speed, (n,)).tolist()
-        w0, w1, w2 = (0.0, 0.0, 0.0) if omega_B is None else finite_array("omega_B", omega_B, (3,)).tolist()
+        w = [0.0, 0.0, 0.0] if omega_B is None else finite_array("omega_B", omega_B, (3,)).tolist()
+        return self._control_matrices(g, Om, w)
+
+    def _control_matrices(
+        self, g: list[float], Om: list[float], w: list[float]
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`control_matrices` on checked values: ``g``, ``Om`` (n floats each), ``w`` (3 floats)."""
+        w0, w1, w2 = w
         # Per wheel on plain floats (about 3x faster than the same products of (3, n) arrays):
         # C_i = t_i (I_ws Omega_i + I_cst s_i.w) + s_i I_cst t_i.w + I_cg w x g_i, D_i = I_ws s_i.
         C, D = [], []

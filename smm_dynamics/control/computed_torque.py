@@ -107,19 +107,6 @@ def solve_square(A: np.ndarray, b: np.ndarray, what: str, q: np.ndarray | None =
 _FEXT: dict[int, pin.StdVec_Force] = {}
 
 
-def _blocks(force: bool, torque: bool) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray]]:
-    """``(controlled mask (6,), free rows, np.ix_ of the free block)`` of the base wrench."""
-    ctrl = np.array([force] * 3 + [torque] * 3)
-    free = np.flatnonzero(~ctrl)
-    ctrl.setflags(write=False)
-    free.setflags(write=False)
-    return ctrl, free, np.ix_(free, free)
-
-
-#: The four actuation patterns of the base (force controlled?, torque controlled?).
-_BLOCKS = {(f, t): _blocks(f, t) for f in (False, True) for t in (False, True)}
-
-
 def _rnea(
     robot: SpaceManipulator, data: pin.Data, q: np.ndarray, v: np.ndarray, a: np.ndarray, w: np.ndarray
 ) -> np.ndarray:
@@ -281,6 +268,21 @@ def quaternion_error(q_base: Any, q_desired: npt.ArrayLike) -> np.ndarray:
     return e if e[3] >= 0 else -e
 
 
+def _error_vector(q: np.ndarray, q_desired: np.ndarray) -> np.ndarray:
+    """Vector part of :func:`quaternion_error` ``(q[3:7], q_desired)``, (3,): the same products on floats."""
+    _, _, _, q0, q1, q2, qw = q[:7].tolist()
+    d0, d1, d2, pw = q_desired.tolist()
+    p0, p1, p2 = -d0, -d1, -d2
+    e = [
+        pw * q0 + qw * p0 + p1 * q2 - p2 * q1,
+        pw * q1 + qw * p1 + p2 * q0 - p0 * q2,
+        pw * q2 + qw * p2 + p0 * q1 - p1 * q0,
+    ]
+    if not pw * qw - p0 * q0 - p1 * q1 - p2 * q2 >= 0:  # quaternion_error's sign flip (also on NaN)
+        e = [-e[0], -e[1], -e[2]]
+    return np.array(e)
+
+
 @dataclass(frozen=True)
 class BaseController:
     """Antonello et al. 2019 base feedback (Eqs. 61, 64-67): quaternion attitude law and station keeping.
@@ -333,8 +335,7 @@ class BaseController:
     def _wrench(self, robot: SpaceManipulator, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """:meth:`feedback` on checked arguments."""
         K = self._K
-        qe = quaternion_error(q[3:7], K[-2])
-        t = -K[0] @ qe[:3] - K[1] @ v[3:6]
+        t = -K[0] @ _error_vector(q, K[-2]) - K[1] @ v[3:6]
         f = np.zeros(3)
         if self.station_keeping:
             R = robot.base_rotation(q)
@@ -456,34 +457,88 @@ def coordinated_control(
     """
     if not isinstance(actuation, Actuation):
         raise InvalidParameter("actuation", type(actuation).__name__, "must be an Actuation")
-    control_force, control_torque, given_wrench = actuation.force, actuation.torque, actuation.given_wrench
     _free_flyer(robot)
     q = check_q(robot, q)
     v = as_shaped(v, robot.nv, "v")
     th = as_shaped(theta_ddot, robot.n_arm, "theta_ddot")
     data = data if data is not None else robot.create_data()
-    given = np.zeros(6) if given_wrench is None else given_wrench
-    if controller is None:
-        ctrl, free, block = _BLOCKS[False, False]
-        w_fb = np.zeros(6)
-    else:
-        force = controller.station_keeping if control_force is None else bool(control_force)
-        ctrl, free, block = _BLOCKS[force, bool(control_torque)]
-        w_fb = np.where(ctrl, controller._wrench(robot, q, v), 0.0)
-    # controlled blocks: isolated rigid base, I a + v x* I v = w_fb
+    rows = actuated_rows(controller, actuation)
     _, Ib_mat, Ib_inv = _base_inertia(robot)
+    return _coordinated(robot, q, v, th, controller, rows, actuation.given_wrench, data, (Ib_mat, Ib_inv))
+
+
+def actuated_rows(controller: BaseController | None, actuation: Actuation = _ACTUATION) -> tuple[slice, slice]:
+    """``(controlled, free)``: the rows of the base wrench the actuators provide and the others, as slices.
+
+    The force block is rows ``0:3`` and the torque block ``3:6``, so both sets are contiguous
+    (either may be empty). Without controller nothing is controlled; the force block is controlled
+    when ``actuation.force`` says so (``None``: exactly with station keeping).
+    """
+    if controller is None:
+        return _ROWS[False, False]
+    force = controller.station_keeping if actuation.force is None else bool(actuation.force)
+    return _ROWS[force, bool(actuation.torque)]
+
+
+#: (controlled rows, free rows) of the base wrench for (force controlled?, torque controlled?).
+_ROWS = {
+    (False, False): (slice(0, 0), slice(0, 6)),
+    (True, False): (slice(0, 3), slice(3, 6)),
+    (False, True): (slice(3, 6), slice(0, 3)),
+    (True, True): (slice(0, 6), slice(6, 6)),
+}
+
+
+def _coordinated(
+    robot: SpaceManipulator,
+    q: np.ndarray,
+    v: np.ndarray,
+    th: np.ndarray,
+    controller: BaseController | None,
+    rows: tuple[slice, slice],
+    given: np.ndarray | None,
+    data: pin.Data,
+    inertia: tuple[np.ndarray, np.ndarray],
+) -> ControlOutput:
+    """:func:`coordinated_control` on checked arguments.
+
+    Args:
+        robot: A free-flyer SpaceManipulator.
+        q: Configuration (nq,), checked (:func:`check_q`).
+        v: Velocity (nv,), float64.
+        th: Wanted joint accelerations [rad/s^2], (n_arm,), float64.
+        controller: The :class:`BaseController` or None.
+        rows: ``(controlled, free)`` row slices of the base wrench (:func:`actuated_rows`).
+        given: Wrench on the free rows [N, N m], base axes, about the base origin (6,), or None (zero).
+        data: Work buffer of ``robot.model``.
+        inertia: The base body's spatial inertia matrix (6, 6) and its inverse (:func:`_base_inertia`).
+
+    Returns:
+        The :class:`ControlOutput` (same arithmetic as the masked form of the docstring of
+        :func:`coordinated_control`: controlled rows of ``w_fb`` and ``a_B`` kept, the others zero).
+    """
+    cs, fs = rows
+    Ib_mat, Ib_inv = inertia
+    w_fb = np.zeros(6)
+    if controller is not None and cs.stop > cs.start:
+        w_fb[cs] = controller._wrench(robot, q, v)[cs]
+    # controlled blocks: isolated rigid base, I a + v x* I v = w_fb
     gyro = _gyroscopic(v[:6], Ib_mat @ v[:6])
     a_rigid = Ib_inv @ (w_fb - gyro)
     a = np.zeros(robot.nv)
     a[6:] = th
-    a[:6] = np.where(ctrl, a_rigid, 0.0)
-    f_ext = np.where(ctrl, 0.0, given)
+    a[cs] = a_rigid[cs]
+    f_ext = np.zeros(6)
+    if given is not None:
+        f_ext[fs] = given[fs]
     tau = _rnea(robot, data, q, v, a, f_ext)
-    if free.size:  # RNEA is linear in a: tau = r + M[:, free] a_free with M_ff a_free = -r_f
+    M = None
+    if fs.stop > fs.start:  # RNEA is linear in a: tau = r + M[:, free] a_free with M_ff a_free = -r_f
         M = pin.crba(robot.model, data, q).copy()  # full symmetric matrix (as mass_matrix)
-        a[free] = solve_square(M[block], -tau[free], "M of the free base block", q)
-        tau = tau + M[:, free] @ a[free]
-    wrench = np.where(ctrl, tau[:6], given)
+        a[fs] = solve_square(M[fs, fs], -tau[fs], "M of the free base block", q)
+        tau = tau + np.asfortranarray(M[:, fs]) @ a[fs]  # the layout M[:, index array] had: same BLAS path
+    wrench = f_ext.copy()
+    wrench[cs] = tau[cs]
     # base body: I_B a_B + v x* I_B v = tau_B + f_ext + (the arm's wrench), as base_reaction_wrench
     reaction = Ib_mat @ a[:6] + gyro - tau[:6] - f_ext
-    return ControlOutput(tau[6:].copy(), wrench, w_fb, reaction, a, M if free.size else None)
+    return ControlOutput(tau[6:].copy(), wrench, w_fb, reaction, a, M)

@@ -43,7 +43,9 @@ from smm_dynamics.cmg.vscmg import VSCMGCluster
 from smm_dynamics.control.computed_torque import (
     Actuation,
     BaseController,
-    coordinated_control,
+    _base_inertia,
+    _coordinated,
+    actuated_rows,
     quaternion_error,
     solve_square,
 )
@@ -185,7 +187,7 @@ def inverse_kinematics(
                 dth = None
         if dth is None:
             dth = np.linalg.lstsq(J, err, rcond=None)[0]
-        q[7:] += np.clip(dth, -0.3, 0.3)
+        q[7:] += dth.clip(-0.3, 0.3)
     raise SMMError(f"inverse kinematics did not converge (error {np.linalg.norm(err):.3g})")
 
 
@@ -221,17 +223,37 @@ def online_reference(
         ``(theta_d, theta_dot_d, theta_ddot_d)`` [rad, rad/s, rad/s^2], (n_arm,) each.
     """
     x_d, xd_d, xdd_d, R_d = target
+    z = np.zeros(3)
+    xi = (np.concatenate([xd_d, z]), np.concatenate([xdd_d, z]))
+    return _online_reference(robot, data, q, v, base_acceleration, seed, (x_d, xi[0], xi[1], R_d))
+
+
+def _online_reference(
+    robot: SpaceManipulator,
+    data: pin.Data,
+    q: np.ndarray,
+    v: np.ndarray,
+    base_acceleration: np.ndarray,
+    seed: np.ndarray,
+    target: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`online_reference` with the target's rates as end-effector twists ``(x_d, xi_d', xi_d'', R_d)``.
+
+    ``xi_d' = [xdot_d, 0]`` and ``xi_d'' = [xddot_d, 0]`` (world-aligned, (6,) each: constant
+    orientation), tabulated once per run by the controller.
+    """
+    x_d, xi_d, xi_dd, R_d = target
     qd = q.copy()
     qd[7:] = seed
     qd = inverse_kinematics(robot, qd, x_d, R_d, tol=1e-10, data=data)
     model, fid = robot.model, robot.ee_frame_id
     J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)  # at qd, left in data by the IK
     Jb, Jm = J[:, :6], J[:, 6:]
-    thd = solve_square(Jm, np.concatenate([xd_d, np.zeros(3)]) - Jb @ v[:6], "J_m", qd)
+    thd = solve_square(Jm, xi_d - Jb @ v[:6], "J_m", qd)
     vd = np.concatenate([v[:6], thd])
     pin.forwardKinematics(model, data, qd, vd, np.zeros(robot.nv))
     a0 = pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED).vector
-    thdd = solve_square(Jm, np.concatenate([xdd_d, np.zeros(3)]) - a0 - Jb @ base_acceleration, "J_m", qd)
+    thdd = solve_square(Jm, xi_dd - a0 - Jb @ base_acceleration, "J_m", qd)
     return qd[7:], thd, thdd
 
 
@@ -349,6 +371,11 @@ class _Lemniscate:
     gimbal rate servo reaches the steering law's rate at the end of the step with constant
     acceleration (``gamma_ddot = (gamma_dot_c - gamma_dot) / dt``); the arm torques use the wrench
     the actuators apply at the sample (devices' couple with that acceleration, PWM thrust).
+
+    The state comes from the engine, which has checked it finite after every step, so the
+    per-sample calls go to the checked-argument cores (:func:`_coordinated`,
+    ``VSCMGCluster._control_matrices``, ``WeightedVSCMG._solve``), the same arithmetic as the
+    public functions without their argument checks (tests/test_antonello.py compares the two).
     """
 
     def __init__(
@@ -366,6 +393,9 @@ class _Lemniscate:
         self.online = p["ik"] == "online"
         self.ref = None if spline is None else (spline(grid), spline(grid, 1), spline(grid, 2))
         self.curve = lemniscate(grid, p)
+        zero = np.zeros((grid.size, 3))
+        # end-effector twist rates [xdot_d, 0], [xddot_d, 0] (constant orientation), one row per sample
+        self.twists = (np.hstack([self.curve[1], zero]), np.hstack([self.curve[2], zero]))
         self.seed, self.a_base, self.ik_data = q0[7:].copy(), np.zeros(6), robot.create_data()
         self.wheels = mode in ("vscmg", "cmg", "rw", "vscmg-thrusters")
         self.jets = mode in ("thrusters", "vscmg-thrusters")
@@ -382,6 +412,9 @@ class _Lemniscate:
                 position=q0[:3].copy(),
             )
         self.actuation = Actuation(force=self.jets, torque=self.base is not None)
+        self.rows = actuated_rows(self.base, self.actuation)
+        _, Ib_mat, Ib_inv = _base_inertia(robot)
+        self.inertia = (Ib_mat, Ib_inv)
         self.cluster: VSCMGCluster = robot.cmg
         alpha, beta = vscmg_weights(p)
         self.law = WeightedVSCMG(mode if mode in ("cmg", "rw") else "vscmg", alpha, beta)
@@ -408,26 +441,28 @@ class _Lemniscate:
             realise by Eq. 52, ``-C gamma_dot_c - D Omega_dot_c - tau_gy`` [N m].
         """
         n = self.n
-        gamma, Om = x[:n], x[2 * n :]
+        xl = x.tolist()
+        Om = xl[2 * n :]
         gd_max = self.limits[0]
-        C, D, tau_gy = self.cluster.control_matrices(gamma, Om, omega)
+        C, D, tau_gy = self.cluster._control_matrices(xl[:n], Om, omega.tolist())
         tau_ref = -torque - tau_gy  # Eq. 57: G x = -(tau_c + tau_gy)
-        gd, od, _ = self.law.solve(C, D, tau_ref)  # = law.step(...) on the same (C, D), computed once
-        if np.abs(gd).max() > gd_max:
-            gd = np.clip(gd, -gd_max, gd_max)
-        if np.abs(od).max() > self.limits[1] or np.abs(Om).max() >= self.limits[2]:  # else no limit binds
+        gd, od = self.law._solve(C, D, tau_ref)  # = law.step(...) on the same (C, D), computed once
+        if max(map(abs, gd.tolist())) > gd_max:
+            gd = gd.clip(-gd_max, gd_max)
+        if max(map(abs, od.tolist())) > self.limits[1] or max(map(abs, Om)) >= self.limits[2]:  # else no limit binds
             Iws = self.wheels_rw.inertia
-            od = self.wheels_rw.motor_torque(Iws * od, Om) / Iws  # torque and speed limits of the motors
+            od = self.wheels_rw.motor_torque(Iws * od, x[2 * n :]) / Iws  # torque and speed limits of the motors
+        # (-C) gd - D od = (-C) gd + (-D) od exactly (negation commutes with rounding)
         self.wheel_torque, self.gimbal_torque = -D @ od, -C @ gd
-        return gd, od, -C @ gd - D @ od - tau_gy
+        return gd, od, self.gimbal_torque + self.wheel_torque - tau_gy
 
     def reference(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(theta_d, theta_dot_d, theta_ddot_d)`` of the current sample: online IK or the offline table."""
         k = self.k
         if not self.online:
             return self.ref[0][k], self.ref[1][k], self.ref[2][k]
-        target = (self.curve[0][k], self.curve[1][k], self.curve[2][k], self.R0)
-        out = online_reference(self.robot, self.ik_data, q, v, self.a_base, self.seed, target)
+        target = (self.curve[0][k], self.twists[0][k], self.twists[1][k], self.R0)
+        out = _online_reference(self.robot, self.ik_data, q, v, self.a_base, self.seed, target)
         th, thd, thdd = out
         self.seed = th + self.dt * (thd + 0.5 * self.dt * thdd)  # Taylor predictor: Newton converges in one step
         return out
@@ -437,7 +472,7 @@ class _Lemniscate:
         th_d, thd_d, thdd_d = self.reference(q, v)
         e, ed = th_d - q[7:], thd_d - v[6:]
         th_star = thdd_d + self.kd * ed + self.kp * e
-        out = coordinated_control(self.robot, q, v, th_star, self.base, actuation=self.actuation, data=self.data)
+        out = _coordinated(self.robot, q, v, th_star, self.base, self.rows, None, self.data, self.inertia)
         w_cmd = out.base_wrench
         gd_c = od = np.zeros(n)
         realised = self.wheel_torque = self.gimbal_torque = np.zeros(3)
@@ -452,10 +487,10 @@ class _Lemniscate:
                     w_alloc[3:] = 0.0  # H_t sigma = 0: the wheels do the attitude
                 self.pwm.update(self.allocator(w_alloc).sigma, t)
             sigma = self.pwm.thrust(t)
-            w_jet = self.thrusters.wrench(sigma)
+            w_jet = self.thrusters.mapping @ sigma  # = thrusters.wrench(sigma): sigma is the PWM's (m,) output
         self.k += 1
-        u = SMMInput(self.zero_tau, (gd_c - x[n : 2 * n]) / self.dt, od, w_jet)
-        wrench, _ = self.plant.base_wrench(v, x, u)
+        gdd = (gd_c - x[n : 2 * n]) / self.dt
+        wrench, _ = self.plant.wrench(v, x, gdd, od, w_jet)
         tau_arm, a = out.retarget(self.robot, q, wrench, self.data)  # = computed_torque(..., base_wrench=wrench)
         self.a_base = a[:6]  # the base acceleration estimate of the next online IK sample
         info = {
@@ -463,7 +498,7 @@ class _Lemniscate:
             "arm_reaction": out.arm_reaction, "gamma_dot_c": gd_c, "wheel_acceleration": od, "thrust": sigma,
             "steering_torque": realised, "wheel_torque": self.wheel_torque, "gimbal_torque": self.gimbal_torque,
         }  # fmt: skip
-        return SMMInput(tau_arm, u.gimbal_acceleration, od, w_jet, info)
+        return SMMInput(tau_arm, gdd, od, w_jet, info)
 
 
 def run_antonello(p: dict[str, Any], name: str = "") -> Result:

@@ -114,6 +114,10 @@ class WeightedVSCMG(SteppedLaw):
         tau = finite_array("tau_ref", tau_ref, (3,))
         if C.shape != D.shape or C.shape[0] != 3:
             raise ShapeError("C", f"(3, n) and equal to D.shape {D.shape}", C.shape)
+        return Steering(*self._solve(C, D, tau))
+
+    def _solve(self, C: np.ndarray, D: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(gamma_dot_c (n,), Omega_dot_c (n,))`` of :meth:`solve` on checked arguments."""
         aC = self.alpha * C
         bD = self.beta * D
         M = C @ aC.T + D @ bD.T  # G W G^T
@@ -122,4 +126,4 @@ class WeightedVSCMG(SteppedLaw):
         y, det = solve_small(M, tau)
         if det == 0.0:
             y = np.linalg.lstsq(M, tau, rcond=None)[0]
-        return Steering(aC.T @ y, bD.T @ y)
+        return aC.T @ y, bD.T @ y

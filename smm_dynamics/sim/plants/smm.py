@@ -120,11 +120,29 @@ class SMMPlant:
 
     def base_wrench(self, v: np.ndarray, x: np.ndarray, u: SMMInput) -> tuple[np.ndarray, np.ndarray]:
         """Total wrench on the base (devices + external), base axes, about the base origin (6,), and ``x_dot``."""
-        w = u.base_wrench.copy()
+        return self.wrench(v, x, u.gimbal_acceleration, u.wheel_acceleration, u.base_wrench)
+
+    def wrench(
+        self, v: np.ndarray, x: np.ndarray, gimbal_acceleration: np.ndarray, wheel_acceleration: np.ndarray,
+        external: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+        """:meth:`base_wrench` from the components of an input (no :class:`SMMInput` built).
+
+        Args:
+            v: Velocity (nv,), base twist in base axes first.
+            x: Device states (nx,).
+            gimbal_acceleration: ``gamma_ddot`` [rad/s^2], (n,).
+            wheel_acceleration: Commanded wheel accelerations [rad/s^2], (n,).
+            external: External base wrench ``[f, t]`` [N, N m], base axes, about the base origin, (6,).
+
+        Returns:
+            ``(wrench (6,), x_dot (nx,))`` as :meth:`base_wrench`.
+        """
+        w = external.copy()
         if self.devices is None:
             return w, x[:0]
-        od = self.devices.wheel_acceleration(x, u.wheel_acceleration)
-        c, xd = self.devices.couple(x, v[3:6], u.gimbal_acceleration, od)
+        od = self.devices.wheel_acceleration(x, wheel_acceleration)
+        c, xd = self.devices.couple(x, v[3:6], gimbal_acceleration, od)
         w[3:] += c
         return w, xd
 
