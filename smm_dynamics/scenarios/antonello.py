@@ -45,8 +45,8 @@ from smm_dynamics.control.computed_torque import (
     BaseController,
     _base_inertia,
     _coordinated,
+    _error_vector,
     actuated_rows,
-    quaternion_error,
     solve_square,
 )
 from smm_dynamics.exceptions import InvalidParameter, SMMError
@@ -518,16 +518,18 @@ def run_antonello(p: dict[str, Any], name: str = "") -> Result:
     data, fid = robot.create_data(), robot.ee_frame_id
     x_des, xd_des, _ = lemniscate(np.arange(round(float(p["duration"]) / float(p["dt"])) + 1) * float(p["dt"]), p)
     dt = float(p["dt"])
+    q0_base = q[3:7].copy()
 
     def observe(t: float, qq: np.ndarray, vv: np.ndarray, x: np.ndarray, u: SMMInput) -> dict[str, Any]:
         pin.forwardKinematics(robot.model, data, qq, vv)
-        pin.updateFramePlacement(robot.model, data, fid)  # the end-effector frame only
+        ee = pin.updateFramePlacement(robot.model, data, fid)  # the end-effector frame only
         ee_vel = pin.getFrameVelocity(robot.model, data, fid, pin.LOCAL_WORLD_ALIGNED).linear
-        e = quaternion_error(qq[3:7], q[3:7])
-        att = 2 * math.asin(min(1.0, math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])))
+        e0, e1, e2 = _error_vector(qq, q0_base).tolist()  # = quaternion_error(qq[3:7], q[3:7])[:3]
+        att = 2 * math.asin(min(1.0, math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)))
+        k = round(t / dt)
         return {
-            **u.info, "ee_position": data.oMf[fid].translation.copy(), "ee_desired": x_des[round(t / dt)],
-            "ee_velocity": ee_vel.copy(), "ee_velocity_desired": xd_des[round(t / dt)],
+            **u.info, "ee_position": ee.translation.copy(), "ee_desired": x_des[k],
+            "ee_velocity": ee_vel.copy(), "ee_velocity_desired": xd_des[k],
             "base_position_error": qq[:3] - q[:3], "base_attitude_error": att,
             "gamma": x[:n], "gamma_dot": x[n : 2 * n], "wheel_speed": x[2 * n :],
         }  # fmt: skip

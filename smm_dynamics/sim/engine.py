@@ -150,33 +150,39 @@ def rk4_step(
         k4 = rhs(t + dt, q, v, check(x + dt * k3, t), u)[1]
         return plant.post_step(q, v, x + (dt / 6.0) * (k1 + 2.0 * (k2 + k3) + k4))
     nv = model.nv
+    n2 = 2 * nv
     q0 = pin.integrate(model, q, np.zeros(nv))  # q itself, normalised as the other stages
     closed_form = getattr(plant, "closed_form_tangent", False)
 
     # The stages work on y = [w, v, x] and k = [w_dot, a, x_dot] in one vector (the same
     # element-wise arithmetic as three vectors, with a third of the array operations).
-    def stage(y: np.ndarray, ts: float) -> np.ndarray:
-        if not math.isfinite(y.sum()):
+    def stage(y: np.ndarray, ts: float, first: bool = False) -> np.ndarray:
+        if not _finite(y):
             raise FloatingPointError(f"RK4 stage at t = {ts:.6g} s has a non-finite state (the step diverged)")
-        w, vs, xs = y[:nv], y[nv : 2 * nv], y[2 * nv :]
-        if not w.any():
+        w, vs, xs = y[:nv], y[nv:n2], y[n2:]
+        if first or not w.any():
             a, xd = rhs(ts, q0, vs, xs, u)
-            return np.concatenate([vs, a, xd])
+            return np.concatenate((vs, a, xd))
         a, xd = rhs(ts, pin.integrate(model, q, w), vs, xs, u)
         if closed_form:
             wd = vs.copy()
             wd[:6] = pin.Jlog6(pin.exp6(w[:6])) @ vs[:6]
         else:
             wd = np.linalg.solve(pin.dIntegrate(model, q, w, _ARG1), vs)
-        return np.concatenate([wd, a, xd])
+        return np.concatenate((wd, a, xd))
 
-    y0 = np.concatenate([np.zeros(nv), v, x])
-    k1 = stage(y0, t)
+    y0 = np.concatenate((np.zeros(nv), v, x))
+    k1 = stage(y0, t, True)
     k2 = stage(y0 + h2 * k1, t + h2)
     k3 = stage(y0 + h2 * k2, t + h2)
     k4 = stage(y0 + dt * k3, t + dt)
     y = y0 + (dt / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-    return plant.post_step(pin.integrate(model, q, y[:nv]), y[nv : 2 * nv].copy(), y[2 * nv :].copy())
+    return plant.post_step(pin.integrate(model, q, y[:nv]), y[nv:n2].copy(), y[n2:].copy())
+
+
+def _finite(y: np.ndarray) -> bool:
+    """All entries of the vector ``y`` finite: ``y . y`` is (about 0.5 us), else the exact test (past 1e154)."""
+    return math.isfinite(y @ y) or bool(np.isfinite(y).all())
 
 
 _ARG1 = pin.ArgumentPosition.ARG1
@@ -256,7 +262,12 @@ def _check_rhs(plant: Plant, q: np.ndarray, v: np.ndarray, x: np.ndarray, u: Any
 
 
 class _Recorder:
-    """Kept samples and observed outputs."""
+    """Kept samples and observed outputs.
+
+    Observed values are appended as they come and stacked as float arrays once, at the end
+    (``np.array(values, dtype=float)``: the values an element-wise ``np.asarray(value, float)``
+    per sample would give, without a conversion per value and sample).
+    """
 
     def __init__(self, observe: Observer | None) -> None:
         self.observe = observe
@@ -264,7 +275,7 @@ class _Recorder:
         self.q: list[np.ndarray] = []
         self.v: list[np.ndarray] = []
         self.x: list[np.ndarray] = []
-        self.obs: dict[str, list[np.ndarray]] = {}
+        self.obs: dict[str, list[Any]] = {}
 
     def keep(self, t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray, u: Any) -> None:
         sample = None if self.observe is None else self.observe(t, q, v, x, u)
@@ -272,14 +283,17 @@ class _Recorder:
         self.q.append(q)
         self.v.append(v)
         self.x.append(x)
-        for key, val in (sample or {}).items():
-            if type(val) is not np.ndarray or val.dtype != np.float64:
-                val = np.asarray(val, dtype=float)
-            self.obs.setdefault(key, []).append(val)
+        if sample:
+            obs = self.obs
+            for key, val in sample.items():
+                vals = obs.get(key)
+                if vals is None:
+                    vals = obs[key] = []
+                vals.append(val)
 
     def trajectory(self, reason: str | None) -> Trajectory:
         n = len(self.t)
-        outputs = {k: np.array(vals) for k, vals in self.obs.items()}
+        outputs = {k: np.array(vals, dtype=float) for k, vals in self.obs.items()}
         return Trajectory(
             np.array(self.t),
             np.array(self.q).reshape(n, -1),
@@ -347,7 +361,7 @@ def run(
         tk = i * h
         try:
             q_new, v_new, x_new = rk4_step(plant, (i - 1) * h, q, v, x, u, h)
-            finite = math.isfinite(q_new.sum() + v_new.sum() + x_new.sum())
+            finite = _finite(q_new) and _finite(v_new) and _finite(x_new)
             if finite and controller is not None and i % per == 0 and (control_at_end or i < n):
                 u_new = controller(tk, q_new, v_new, x_new)
             else:

@@ -148,7 +148,14 @@ class SMMPlant:
 
     def rhs(self, t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray, u: SMMInput) -> tuple[np.ndarray, np.ndarray]:
         """``(a (nv,), x_dot (nx,))``: ABA with the devices' couple and the external base wrench."""
-        w, xd = self.base_wrench(v, x, u)
+        d = self.devices
+        if d is None:
+            w, xd = u.base_wrench, x[:0]
+        else:  # = self.wrench(...) inlined: this runs at every RK4 stage
+            od = u.wheel_acceleration if d.wheel_torque is None else d.wheel_acceleration(x, u.wheel_acceleration)
+            c, xd = d.couple(x, v[3:6], u.gimbal_acceleration, od)
+            w = u.base_wrench.copy()
+            w[3:] += c
         self._f_base.vector = w
         if u is not self._last:  # the input is held over the stages of a step
             self._tau[6:] = u.tau
