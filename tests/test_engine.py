@@ -293,3 +293,53 @@ def test_run_options_tolerance_and_actuation_are_checked_once() -> None:
     a = run(_Integrator(fold=1.0), x0=[0.0], duration=0.5, dt=0.1, options=RunOptions(u0=1.0))
     b = run(_Integrator(fold=1.0), x0=[0.0], duration=0.5, dt=0.1, options=RunOptions(u0=1.0, record_every=1))
     np.testing.assert_array_equal(a.x, b.x)
+
+
+def _couple_cases():
+    """(DeviceModel, x, v, gdd, odw) for the VSCMG cluster and a constant-speed pyramid, random states."""
+    from smm_dynamics.cmg import Cluster
+    from smm_dynamics.sim.plants.devices import DeviceModel
+
+    rng = np.random.default_rng(7)
+    for cluster in (ROBOT.cmg, Cluster.pyramid(4, h=2.5)):
+        dev = DeviceModel(cluster)
+        for _ in range(200):
+            x = rng.normal(size=dev.nx) * np.r_[10.0 * np.ones(N), np.ones(N), 300.0 * np.ones(dev.nx - 2 * N)]
+            yield dev, x, rng.normal(size=12), rng.normal(size=N), rng.normal(size=N)
+
+
+def test_native_couple_equals_reference() -> None:
+    """The C kernel adds the same couple, bit for bit, and returns the same x_dot as DeviceModel.couple."""
+    from smm_dynamics.sim.plants.devices import native_kernel
+
+    if native_kernel() is None:
+        pytest.skip("the optional C extension _native_couple is not built")
+    for dev, x, v, gdd, odw in _couple_cases():
+        assert dev._kernel is not None
+        w = np.arange(6.0)
+        xd = dev.add_couple(x, v, gdd, odw, w)
+        c, xd_ref = dev.couple(x, v[3:6], gdd, odw)
+        w_ref = np.arange(6.0)
+        w_ref[3:] += c
+        assert np.array_equal(w, w_ref) and np.array_equal(xd, xd_ref)
+        # a strided argument is not taken by the kernel: the reference path, the same numbers
+        w2, x2 = np.arange(6.0), np.repeat(x, 2)[::2]
+        assert np.array_equal(dev.add_couple(x2, v, gdd, odw, w2), xd_ref) and np.array_equal(w2, w_ref)
+
+
+def test_smm_pure_forces_the_reference_couple(monkeypatch: pytest.MonkeyPatch) -> None:
+    """SMM_PURE=1 gives a DeviceModel without kernel; its couple conserves the same momentum (reference path)."""
+    from smm_dynamics.sim.plants.devices import DeviceModel, native_kernel
+
+    monkeypatch.setenv("SMM_PURE", "yes")
+    assert native_kernel() is None and DeviceModel(ROBOT.cmg)._kernel is None
+    dev, x, v, gdd, odw = next(_couple_cases())
+    c, xd = dev.couple(x, v[3:6], gdd, odw)
+    pure = DeviceModel(ROBOT.cmg)
+    w = np.zeros(6)
+    assert np.array_equal(pure.add_couple(x, v, gdd, odw, w), xd) and np.array_equal(w[3:], c)
+    # the couple is -(dh/dt + omega x h): finite differences of h along the device motion
+    eps = 1e-6
+    xp = x + eps * xd
+    dh = (dev.momentum(xp) - dev.momentum(x - eps * xd)) / (2 * eps)
+    assert np.allclose(-(dh + np.cross(v[3:6], dev.momentum(x))), c, rtol=1e-6, atol=1e-6)

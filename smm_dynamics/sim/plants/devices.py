@@ -33,7 +33,9 @@ and the gimbal frames' and wheels' offsets from the base centre of mass beyond t
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Callable
+from types import ModuleType
 
 import numpy as np
 
@@ -45,6 +47,24 @@ __all__ = ["DeviceModel", "WheelTorque"]
 
 #: ``wheel_torque(speed (n,)) -> torque (n,)`` [rad/s -> N m]: extra torque on the wheels (friction).
 WheelTorque = Callable[[np.ndarray], np.ndarray]
+
+#: Values of ``SMM_PURE`` (lower-cased) that force the pure-Python couple; anything else uses the C kernel if built.
+_ON = ("1", "true", "yes", "on")
+
+
+def native_kernel() -> ModuleType | None:
+    """The compiled couple (:mod:`._native_couple`), or None if it is not built or ``SMM_PURE`` forces pure Python.
+
+    Read when a :class:`DeviceModel` is made. The kernel repeats :meth:`DeviceModel.couple`'s
+    arithmetic operation for operation (no fused multiply-add), so both give the same bits.
+    """
+    if os.environ.get("SMM_PURE", "").strip().lower() in _ON:
+        return None
+    try:
+        from smm_dynamics.sim.plants import _native_couple
+    except ImportError:
+        return None
+    return _native_couple
 
 
 class DeviceModel:
@@ -91,6 +111,9 @@ class DeviceModel:
              float(self.Icg[i]), float(self.Iws[i]), float(self.h[i]))
             for i in range(n)
         ]  # fmt: skip
+        # the same constants for the C kernel, one row per device: [g (3), a (3), b (3), I_cg, I_ws, h]
+        self._consts = np.array([[*g, *a, *b, icg, iws, hf] for g, a, b, icg, iws, hf in self._cols]).reshape(n, 12)
+        self._kernel = native_kernel()
 
     def split(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(gamma, gamma_dot, h_w)``: angles [rad], rates [rad/s], rotor momenta [N m s], each (n,)."""
@@ -156,6 +179,36 @@ class DeviceModel:
         couple = np.array([-(d0 + w1 * h2 - w2 * h1), -(d1 + w2 * h0 - w0 * h2), -(d2 + w0 * h1 - w1 * h0)])
         xd = np.concatenate([x[n : 2 * n], gamma_ddot, omega_dot_w] if vs else [x[n : 2 * n], gamma_ddot])
         return couple, xd
+
+    def add_couple(
+        self, x: np.ndarray, v: np.ndarray, gamma_ddot: np.ndarray, omega_dot_w: np.ndarray, wrench: np.ndarray
+    ) -> np.ndarray:
+        """Add the couple of :meth:`couple` to ``wrench[3:]`` in place and return ``x_dot``.
+
+        The C kernel when it is built (:func:`native_kernel`), else :meth:`couple` (the reference;
+        also for arguments the kernel does not take, e.g. non-contiguous arrays): same bits.
+
+        Args:
+            x: Device states (nx,).
+            v: The velocity (>= 6,), base rate ``omega = v[3:6]`` [rad/s] in base axes.
+            gamma_ddot: Gimbal accelerations [rad/s^2], (n,).
+            omega_dot_w: Wheel accelerations relative to the gimbals [rad/s^2], (n,) (read at variable speed).
+            wrench: Base wrench ``[f, t]`` [N, N m], (6,), float64; its torque rows are incremented.
+
+        Returns:
+            ``x_dot`` (nx,).
+        """
+        k = self._kernel
+        if k is not None:
+            xd = np.empty(self.nx)
+            try:
+                k.couple(self._consts, x, v, gamma_ddot, omega_dot_w, wrench, xd, self.variable_speed)
+                return xd
+            except ValueError:  # a buffer the kernel does not take (checked before any write): the reference
+                pass
+        c, xd = self.couple(x, v[3:6], gamma_ddot, omega_dot_w)
+        wrench[3:] += c
+        return xd
 
     def motor_torques(
         self, x: np.ndarray, omega: np.ndarray, omega_dot: np.ndarray, gamma_ddot: np.ndarray, omega_dot_w: np.ndarray

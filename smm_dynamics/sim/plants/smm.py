@@ -142,9 +142,7 @@ class SMMPlant:
         if self.devices is None:
             return w, x[:0]
         od = self.devices.wheel_acceleration(x, wheel_acceleration)
-        c, xd = self.devices.couple(x, v[3:6], gimbal_acceleration, od)
-        w[3:] += c
-        return w, xd
+        return w, self.devices.add_couple(x, v, gimbal_acceleration, od, w)
 
     def rhs(self, t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray, u: SMMInput) -> tuple[np.ndarray, np.ndarray]:
         """``(a (nv,), x_dot (nx,))``: ABA with the devices' couple and the external base wrench."""
@@ -153,9 +151,8 @@ class SMMPlant:
             w, xd = u.base_wrench, x[:0]
         else:  # = self.wrench(...) inlined: this runs at every RK4 stage
             od = u.wheel_acceleration if d.wheel_torque is None else d.wheel_acceleration(x, u.wheel_acceleration)
-            c, xd = d.couple(x, v[3:6], u.gimbal_acceleration, od)
             w = u.base_wrench.copy()
-            w[3:] += c
+            xd = d.add_couple(x, v, u.gimbal_acceleration, od, w)
         self._f_base.vector = w
         if u is not self._last:  # the input is held over the stages of a step
             self._tau[6:] = u.tau
