@@ -15,8 +15,8 @@ _FLAGS = [] if sys.platform == "win32" else ["-O2", "-ffp-contract=off"]  # MSVC
 EXTENSIONS = [
     # the devices' couple on the base at every RK4 stage (smm_dynamics/sim/plants/devices.py)
     Extension(
-        "smm_dynamics.sim.plants._native_couple",
-        ["smm_dynamics/sim/plants/_native_couple.c"],
+        "smm_dynamics.sim.plants._native_devices",
+        ["smm_dynamics/sim/plants/_native_devices.c"],
         extra_compile_args=_FLAGS,
         optional=True,
     ),

@@ -479,3 +479,46 @@ def test_wheel_motor_limits_come_from_the_wheel_array() -> None:
     assert np.all(rw.motor_torque(np.full(4, -10.0), top) == -rw.max_torque)  # slowing passes, clipped
     r = scenarios.run("antonello2019-lemniscate-rw", duration=2.0, max_wheel_acceleration=1.0)
     assert np.abs(r["wheel_acceleration"]).max() <= 1.0 + 1e-12
+
+
+def test_native_control_matrices_equal_reference() -> None:
+    """The controller's (C, D, tau_gy) of Eqs. 51-53 equal VSCMGCluster.control_matrices bit for bit and in
+    layout (C kernel when built, else the Python loop), and the per-sample cores equal the public functions."""
+    from smm_dynamics.control.computed_torque import Actuation, BaseController, coordinated_control
+    from smm_dynamics.scenarios.antonello import BASE, _Lemniscate, _reference
+    from smm_dynamics.sim.plants import SMMPlant
+
+    p = {**BASE, "mode": "vscmg-thrusters", "duration": 0.05}
+    q0 = ROBOT.configuration(base_position=p["base_position"], arm=p["theta0"])
+    spline, q, R0 = _reference(ROBOT, q0, p)
+    ctrl = _Lemniscate(ROBOT, SMMPlant(ROBOT), (spline, R0), q, p)
+    rng = np.random.default_rng(5)
+    n = ROBOT.cmg.n
+    for _ in range(100):
+        x = np.r_[rng.uniform(-3, 3, n), rng.normal(size=n), rng.uniform(100, 400, n)]
+        v = rng.normal(size=ROBOT.nv)
+        C, D, tg = ctrl.control_matrices(x, v)
+        C0, D0, tg0 = ROBOT.cmg.control_matrices(x[:n], x[2 * n :], v[3:6])
+        for a, b in ((C, C0), (D, D0), (tg, tg0)):
+            assert np.array_equal(a, b) and a.strides == b.strides
+    # the checked-argument core of coordinated_control, for every actuation pattern: the equations of
+    # motion M a + c = [w; tau] hold with the returned wrench and torques (RNEA), and the free rows
+    # of the wrench carry the given one
+    from smm_dynamics.control.computed_torque import _base_inertia, _coordinated, actuated_rows
+
+    base = BaseController(50.0, 30.0, 240.0, 340.0, orientation=q[3:7], position=q[:3])
+    qq = q.copy()
+    qq[7:] += rng.normal(size=6) * 0.1
+    v, th = rng.normal(size=ROBOT.nv) * 0.2, rng.normal(size=6)
+    for force in (False, True):
+        for torque in (False, True):
+            act = Actuation(force=force, torque=torque, given_wrench=rng.normal(size=6))
+            rows = actuated_rows(base, act)
+            out = _coordinated(ROBOT, qq, v, th, base, rows, act.given_wrench, ROBOT.create_data(),
+                               _base_inertia(ROBOT)[1:])  # fmt: skip
+            ref = coordinated_control(ROBOT, qq, v, th, base, actuation=act)
+            assert np.array_equal(out.tau_arm, ref.tau_arm) and np.array_equal(out.base_wrench, ref.base_wrench)
+            r = pin.rnea(ROBOT.model, ROBOT.create_data(), qq, v, out.acceleration)
+            np.testing.assert_allclose(r, np.r_[out.base_wrench, out.tau_arm], atol=1e-10)
+            np.testing.assert_array_equal(out.acceleration[6:], th)
+            assert np.array_equal(out.base_wrench[rows[1]], act.given_wrench[rows[1]])

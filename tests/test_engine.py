@@ -308,12 +308,12 @@ def _couple_cases():
             yield dev, x, rng.normal(size=12), rng.normal(size=N), rng.normal(size=N)
 
 
-def test_native_couple_equals_reference() -> None:
+def test_native_devices_equals_reference() -> None:
     """The C kernel adds the same couple, bit for bit, and returns the same x_dot as DeviceModel.couple."""
     from smm_dynamics.sim.plants.devices import native_kernel
 
     if native_kernel() is None:
-        pytest.skip("the optional C extension _native_couple is not built")
+        pytest.skip("the optional C extension _native_devices is not built")
     for dev, x, v, gdd, odw in _couple_cases():
         assert dev._kernel is not None
         w = np.arange(6.0)

@@ -303,6 +303,15 @@ class VSCMGCluster(Cluster):
         w = [0.0, 0.0, 0.0] if omega_B is None else finite_array("omega_B", omega_B, (3,)).tolist()
         return self._control_matrices(g, Om, w)
 
+    def _native_constants(self) -> np.ndarray:
+        """The constants of :meth:`_control_matrices` for the C kernel, (n, 12).
+
+        One row per gimbal: ``[g (3), a (3), b (3), I_ws, I_cs - I_ct, I_cg]`` (gimbal, spin and
+        torque axes at zero angle in base axes, inertias [kg m^2]), the layout of
+        ``smm_dynamics.sim.plants._native_devices.control_matrices``.
+        """
+        return np.array([[*G, *A, *B, iws, icst, icg] for G, A, B, iws, icst, icg in self._cols]).reshape(self.n, 12)
+
     def _control_matrices(
         self, g: list[float], Om: list[float], w: list[float]
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

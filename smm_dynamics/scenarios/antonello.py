@@ -52,6 +52,7 @@ from smm_dynamics.control.computed_torque import (
 from smm_dynamics.exceptions import InvalidParameter, SMMError
 from smm_dynamics.result import Result
 from smm_dynamics.sim.engine import RunOptions, run
+from smm_dynamics.sim.plants.devices import native_kernel
 from smm_dynamics.sim.plants.smm import SMMInput, SMMPlant
 
 if TYPE_CHECKING:
@@ -171,23 +172,27 @@ def inverse_kinematics(
     model, fid = robot.model, robot.ee_frame_id
     data = robot.create_data() if data is None else data
     q = q.copy()
+    arm = q[7:]  # a view: the Newton steps update q in place
+    m = 3 if rotation is None else 6
+    square = m == arm.size
+    err = np.empty(m)
     for _ in range(100):
         pin.computeJointJacobians(model, data, q)  # one pass: placements and joint Jacobians
         M = pin.updateFramePlacement(model, data, fid)
-        err = position - M.translation
+        err[:3] = position - M.translation
         if rotation is not None:
-            err = np.concatenate([err, pin.log3(rotation @ M.rotation.T)])
-        if math.sqrt(float(err @ err)) < tol:
+            err[3:] = pin.log3(rotation @ M.rotation.T)
+        if math.sqrt(err @ err) < tol:
             return q
-        J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[: err.size, 6:]
+        J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:m, 6:]
         dth = None
-        if J.shape[0] == J.shape[1]:  # pose IK: a square Newton step, |det J| > 1e-9 from the LU
+        if square:  # pose IK: a square Newton step, |det J| > 1e-9 from the LU (product in LAPACK's order)
             lu, _, dth, info = dgesv(J, err)
-            if info != 0 or abs(lu.diagonal().prod()) <= 1e-9:
+            if info != 0 or abs(math.prod(lu.diagonal().tolist())) <= 1e-9:
                 dth = None
         if dth is None:
             dth = np.linalg.lstsq(J, err, rcond=None)[0]
-        q[7:] += dth.clip(-0.3, 0.3)
+        arm += dth.clip(-0.3, 0.3)
     raise SMMError(f"inverse kinematics did not converge (error {np.linalg.norm(err):.3g})")
 
 
@@ -430,21 +435,42 @@ class _Lemniscate:
         self.data = robot.create_data()
         self.n = self.cluster.n
         self.zero_tau = np.zeros(robot.n_arm)
+        self.kernel = native_kernel()  # the C kernel of Eqs. 51-53 if built (same bits as the Python loop)
+        self.cm_consts = self.cluster._native_constants()
 
-    def steering(
-        self, x: np.ndarray, omega: np.ndarray, torque: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def control_matrices(self, x: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(C, D, tau_gy)`` of Eqs. 51-53 at the device state ``x`` and base rate ``v[3:6]`` (base axes).
+
+        The C kernel when built, else ``VSCMGCluster._control_matrices``: the same bits, and the
+        same memory layout (``C``, ``D`` are transposes of (n, 3) arrays), so the products that
+        follow take the same BLAS path.
+        """
+        k = self.kernel
+        if k is not None:
+            n = self.n
+            Ct, Dt, tau_gy = np.empty((n, 3)), np.empty((n, 3)), np.empty(3)
+            k.control_matrices(self.cm_consts, x, v, Ct, Dt, tau_gy)
+            return Ct.T, Dt.T, tau_gy
+        n = self.n
+        xl = x.tolist()
+        return self.cluster._control_matrices(xl[:n], xl[2 * n :], v[3:6].tolist())
+
+    def steering(self, x: np.ndarray, v: np.ndarray, torque: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Commanded gimbal rates and wheel accelerations for a base torque (Eqs. 57-60, Table 2 limits).
+
+        Args:
+            x: Device states ``[gamma, gamma_dot, Omega]`` [rad, rad/s, rad/s], (3 n,).
+            v: Velocity (nv,); the base rate ``v[3:6]`` [rad/s], base axes.
+            torque: Commanded torque on the base ``tau_c`` [N m], base axes, (3,).
 
         Returns:
             ``(gamma_dot_c, Omega_dot_c, realised)``: the commands and the torque on the base they
             realise by Eq. 52, ``-C gamma_dot_c - D Omega_dot_c - tau_gy`` [N m].
         """
         n = self.n
-        xl = x.tolist()
-        Om = xl[2 * n :]
+        Om = x[2 * n :].tolist()
         gd_max = self.limits[0]
-        C, D, tau_gy = self.cluster._control_matrices(xl[:n], Om, omega.tolist())
+        C, D, tau_gy = self.control_matrices(x, v)
         tau_ref = -torque - tau_gy  # Eq. 57: G x = -(tau_c + tau_gy)
         gd, od = self.law._solve(C, D, tau_ref)  # = law.step(...) on the same (C, D), computed once
         if max(map(abs, gd.tolist())) > gd_max:
@@ -477,7 +503,7 @@ class _Lemniscate:
         gd_c = od = np.zeros(n)
         realised = self.wheel_torque = self.gimbal_torque = np.zeros(3)
         if self.wheels:
-            gd_c, od, realised = self.steering(x, v[3:6], w_cmd[3:])
+            gd_c, od, realised = self.steering(x, v, w_cmd[3:])
         w_jet = np.zeros(6)
         sigma = np.zeros(self.thrusters.n)
         if self.jets:

@@ -53,7 +53,7 @@ _ON = ("1", "true", "yes", "on")
 
 
 def native_kernel() -> ModuleType | None:
-    """The compiled couple (:mod:`._native_couple`), or None if it is not built or ``SMM_PURE`` forces pure Python.
+    """The compiled couple (:mod:`._native_devices`), or None if it is not built or ``SMM_PURE`` forces pure Python.
 
     Read when a :class:`DeviceModel` is made. The kernel repeats :meth:`DeviceModel.couple`'s
     arithmetic operation for operation (no fused multiply-add), so both give the same bits.
@@ -61,10 +61,10 @@ def native_kernel() -> ModuleType | None:
     if os.environ.get("SMM_PURE", "").strip().lower() in _ON:
         return None
     try:
-        from smm_dynamics.sim.plants import _native_couple
+        from smm_dynamics.sim.plants import _native_devices
     except ImportError:
         return None
-    return _native_couple
+    return _native_devices
 
 
 class DeviceModel:
