@@ -14,9 +14,12 @@ old and new.
 
 CPU times are the thread CPU clock of the child (``time.thread_time``), with the 1-minute load
 average at the end of each timed run. ``--before REV`` compares against another commit (e.g. the
-main branch before a performance change) instead of ``a126717``.
+main branch before a performance change) instead of ``a126717``. ``--pure`` adds a third side,
+this tree with ``SMM_PURE=1`` (the pure-Python reference paths instead of the optional C kernels of
+``smm_dynamics/sim/plants/_native_devices.c``; build those with ``python setup.py build_ext
+--inplace``), interleaved with the other two.
 
-Usage: ``python benchmarks/bench_engine.py [--out FILE] [--repeat R] [--before REV] [--scenarios NAME ...]``.
+Usage: ``python benchmarks/bench_engine.py [--out FILE] [--repeat R] [--before REV] [--pure] [--scenarios NAME ...]``.
 """
 
 from __future__ import annotations
@@ -69,9 +72,10 @@ print(json.dumps(out))
 """
 
 
-def child(path: str, name: str) -> dict[str, Any]:
-    """One timed run of ``name`` with the package at ``path`` first on ``sys.path``."""
+def child(path: str, name: str, pure: bool = False) -> dict[str, Any]:
+    """One timed run of ``name`` with the package at ``path`` first on ``sys.path`` (``pure``: ``SMM_PURE=1``)."""
     env = {**os.environ, "PYTHONPATH": path, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+    env["SMM_PURE"] = "1" if pure else ""
     # cwd = path too: ``python -c`` puts the working directory first on sys.path
     cmd = [sys.executable, "-c", CHILD, name]
     proc = subprocess.run(cmd, env=env, cwd=path, capture_output=True, text=True, check=True)
@@ -93,15 +97,17 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=2)
     ap.add_argument("--scenarios", nargs="*", default=SCENARIOS)
     ap.add_argument("--before", default=BEFORE, help=f"commit of the 'old' side (default {BEFORE}, pre-engine)")
+    ap.add_argument("--pure", action="store_true", help="also time this tree with SMM_PURE=1 (no C kernels)")
     args = ap.parse_args()
     res: dict[str, Any] = {"before": args.before, "repeat": args.repeat, "scenarios": {}}
     with tempfile.TemporaryDirectory() as tmp:
-        paths = {"old": old_tree(tmp, args.before), "new": str(ROOT)}
+        paths = {"old": old_tree(tmp, args.before), "new": str(ROOT), "new_pure": str(ROOT)}
+        keys = ("old", "new", "new_pure") if args.pure else ("old", "new")
         for name in args.scenarios:
-            runs: dict[str, list[dict[str, Any]]] = {"old": [], "new": []}
+            runs: dict[str, list[dict[str, Any]]] = {k: [] for k in keys}
             for _ in range(args.repeat):
-                for key in ("old", "new"):
-                    runs[key].append(child(paths[key], name))
+                for key in keys:
+                    runs[key].append(child(paths[key], name, pure=key == "new_pure"))
             entry: dict[str, Any] = {}
             for key, rs in runs.items():
                 best = min(rs, key=lambda r: r["wall_s"])
@@ -110,9 +116,10 @@ def main() -> None:
             entry["speedup_cpu"] = entry["old"]["cpu_s"] / entry["new"]["cpu_s"]
             entry["speedup_wall"] = entry["old"]["wall_s"] / entry["new"]["wall_s"]
             res["scenarios"][name] = entry
+            pure = f"  pure {entry['new_pure']['real_time_factor_cpu']:6.1f}" if args.pure else ""
             print(
                 f"{name:40s} RTF old {entry['old']['real_time_factor_cpu']:6.1f}  new "
-                f"{entry['new']['real_time_factor_cpu']:6.1f}  speed-up {entry['speedup_cpu']:.2f}x  "
+                f"{entry['new']['real_time_factor_cpu']:6.1f}{pure}  speed-up {entry['speedup_cpu']:.2f}x  "
                 f"(cpu {entry['old']['cpu_s']:.2f} -> {entry['new']['cpu_s']:.2f} s, load {entry['new']['loadavg']})",
                 flush=True,
             )
