@@ -36,6 +36,7 @@ Blocks of the base wrench that no actuator provides (e.g. the force with wheels 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -118,7 +119,7 @@ def _rnea(
         fext.extend(pin.Force.Zero() for _ in range(model.njoints))
     fext[1].vector = w
     out = pin.rnea(model, data, q, v, a, fext).copy()
-    if not np.isfinite(out.sum()):
+    if not (math.isfinite(out @ out) or np.isfinite(out).all()):  # the dot product first (0.5 us)
         raise InvalidParameter("q/v/theta_ddot/base_wrench", "non-finite", "inverse dynamics is not finite")
     return out
 
