@@ -24,8 +24,9 @@ a fresh solve returns (to rounding). A violated row that no jet can move towards
 certificate that no thrusts within the bounds meet the wrench (saturation): then it goes straight
 to :func:`~smm_dynamics.actuators.thrusters.allocate`'s least-error LP, keeping the basis (still
 dual feasible). Otherwise (a degenerate dual, a singular basis, more than :data:`_MAX_PIVOTS`
-pivots, no basis yet) it calls ``linprog`` as ``allocate`` does (and ``allocate`` itself when
-saturated) and keeps that solve's dual. When the optimum is not unique the two may pick different
+pivots, no basis yet) it calls ``linprog`` as ``allocate`` does (and, if that LP is infeasible,
+``allocate``'s least-error LP on the same matrices, without repeating the failed solve) and keeps
+that solve's dual. When the optimum is not unique the two may pick different
 optimal vertices (equal total thrust).
 
 Inside the PWM of the lemniscate scenarios the thrusts from a basis and from HiGHS differ only at
@@ -42,7 +43,7 @@ import numpy.typing as npt
 from scipy.optimize import linprog
 
 from smm_dynamics._checks import _real_array
-from smm_dynamics.actuators.thrusters import Allocation, ThrusterSet, _array, allocate
+from smm_dynamics.actuators.thrusters import Allocation, ThrusterSet, _array, _least_error
 from smm_dynamics.exceptions import InvalidParameter
 
 __all__ = ["WarmAllocator"]
@@ -93,18 +94,19 @@ class WarmAllocator:
             if sigma is None:
                 found = self._pivot(b)
                 if found is False:  # a certificate that no thrusts meet b: allocate's least-error LP
-                    return allocate(ts, w, rows=self.rows.tolist(), tol=self.tol)
+                    return self._allocation(w, _least_error(ts, self._A, b, self._bounds))
                 sigma = self._from_basis(b) if found else None
         if sigma is not None:
             self.warm += 1
             return self._allocation(w, sigma)
         res = linprog(ts.cost, A_eq=self._A, b_eq=b, bounds=self._bounds, method="highs")  # as allocate
         if res.status != 0:  # saturated: allocate's least-error LP (a stored basis stays dual feasible)
-            return allocate(ts, w, rows=self.rows.tolist(), tol=self.tol)
+            return self._allocation(w, _least_error(ts, self._A, b, self._bounds))
         self._remember(np.asarray(res.eqlin.marginals, dtype=float))
         return self._allocation(w, np.clip(res.x, ts.min_thrust, ts.max_thrust))
 
     def _allocation(self, w: np.ndarray, sigma: np.ndarray) -> Allocation:
+        """The :class:`Allocation` of ``sigma`` for ``w``: the same fields as :func:`allocate` computes."""
         achieved = self.thrusters.mapping @ sigma
         error = np.zeros(6)
         error[self.rows] = achieved[self.rows] - w[self.rows]
