@@ -164,12 +164,11 @@ def rk4_step(
             a, xd = rhs(ts, q0, vs, xs, u)
             return np.concatenate((vs, a, xd))
         a, xd = rhs(ts, pin.integrate(model, q, w), vs, xs, u)
-        if closed_form:
-            wd = vs.copy()
-            wd[:6] = pin.Jlog6(pin.exp6(w[:6])) @ vs[:6]
-        else:
-            wd = np.linalg.solve(pin.dIntegrate(model, q, w, _ARG1), vs)
-        return np.concatenate((wd, a, xd))
+        if closed_form:  # w_dot = v off the root block: k starts as [v, a, x_dot]
+            k = np.concatenate((vs, a, xd))
+            k[:6] = pin.Jlog6(pin.exp6(w[:6])) @ vs[:6]
+            return k
+        return np.concatenate((np.linalg.solve(pin.dIntegrate(model, q, w, _ARG1), vs), a, xd))
 
     y0 = np.concatenate((np.zeros(nv), v, x))
     k1 = stage(y0, t, True)
