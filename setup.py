@@ -13,6 +13,13 @@ from setuptools import Extension, setup
 _FLAGS = [] if sys.platform == "win32" else ["-O2", "-ffp-contract=off"]  # MSVC does not contract by default
 
 EXTENSIONS = [
+    # the element-wise vector arithmetic of the RK4 step (smm_dynamics/sim/engine.py)
+    Extension(
+        "smm_dynamics.sim._native_rk4",
+        ["smm_dynamics/sim/_native_rk4.c"],
+        extra_compile_args=_FLAGS,
+        optional=True,
+    ),
     # the devices' couple on the base at every RK4 stage (smm_dynamics/sim/plants/devices.py)
     Extension(
         "smm_dynamics.sim.plants._native_devices",

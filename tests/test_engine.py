@@ -343,3 +343,43 @@ def test_smm_pure_forces_the_reference_couple(monkeypatch: pytest.MonkeyPatch) -
     xp = x + eps * xd
     dh = (dev.momentum(xp) - dev.momentum(x - eps * xd)) / (2 * eps)
     assert np.allclose(-(dh + np.cross(v[3:6], dev.momentum(x))), c, rtol=1e-6, atol=1e-6)
+
+
+def test_native_rk4_equals_numpy(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The C kernel of the RK4 vector arithmetic gives NumPy's bits and finite test, and a coupled run
+    with it equals the NumPy reference run array for array; a non-finite stage still ends the step."""
+    from smm_dynamics.sim import engine
+
+    kern = engine.native_kernel()
+    if kern is None:
+        pytest.skip("the optional C extension _native_rk4 is not built")
+    rng = np.random.default_rng(11)
+    for _ in range(200):
+        y0, k1, k2, k3, k4 = rng.normal(size=(5, 36)) * rng.uniform(1e-3, 1e3, size=(5, 1))
+        h = float(rng.uniform(1e-4, 1e-1))
+        out = np.empty(36)
+        assert kern.stage(y0, h, k1, out) is True and np.array_equal(out, y0 + h * k1)
+        kern.combine(y0, k1, k2, k3, k4, h / 6.0, out)
+        assert np.array_equal(out, y0 + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4))
+    for bad in (np.nan, np.inf, -np.inf):
+        k = np.zeros(36)
+        k[7] = bad
+        assert kern.stage(np.zeros(36), 0.1, k, np.empty(36)) is False
+    with pytest.raises(ValueError, match="k has length"):
+        kern.stage(np.zeros(3), 0.1, np.zeros(4), np.empty(3))
+
+    def go() -> engine.Trajectory:
+        return run(PLANT, Q0, V0, X0, duration=0.2, dt=0.005, controller=_controller)
+
+    fast = go()
+    monkeypatch.setattr(engine, "_RK4", None)
+    ref = go()
+    for name in ("t", "q", "v", "x"):
+        assert np.array_equal(getattr(fast, name), getattr(ref, name))
+    monkeypatch.setattr(engine, "_RK4", kern)
+    from smm_dynamics.sim.plants import SMMInput
+
+    z = np.zeros(N)  # an input the plant's checks would refuse, built directly: the stage test catches it
+    nan = SMMInput(np.full(6, np.nan), z, z, np.zeros(6))
+    with pytest.raises(FloatingPointError, match="non-finite state"):
+        rk4_step(PLANT, 0.0, Q0, V0, X0, nan, 0.005)

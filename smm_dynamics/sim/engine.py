@@ -28,8 +28,10 @@ whose tree is a free-flyer followed by one-coordinate joints may set ``closed_fo
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from types import ModuleType
 from typing import Any, Protocol
 
 import numpy as np
@@ -156,8 +158,8 @@ def rk4_step(
 
     # The stages work on y = [w, v, x] and k = [w_dot, a, x_dot] in one vector (the same
     # element-wise arithmetic as three vectors, with a third of the array operations).
-    def stage(y: np.ndarray, ts: float, first: bool = False) -> np.ndarray:
-        if not _finite(y):
+    def stage(y: np.ndarray, ts: float, first: bool = False, finite: bool | None = None) -> np.ndarray:
+        if not (_finite(y) if finite is None else finite):
             raise FloatingPointError(f"RK4 stage at t = {ts:.6g} s has a non-finite state (the step diverged)")
         w, vs, xs = y[:nv], y[nv:n2], y[n2:]
         if first or not w.any():
@@ -172,11 +174,38 @@ def rk4_step(
 
     y0 = np.concatenate((np.zeros(nv), v, x))
     k1 = stage(y0, t, True)
-    k2 = stage(y0 + h2 * k1, t + h2)
-    k3 = stage(y0 + h2 * k2, t + h2)
-    k4 = stage(y0 + dt * k3, t + dt)
-    y = y0 + (dt / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+    kern = _RK4
+    if kern is None:  # the NumPy reference
+        k2 = stage(y0 + h2 * k1, t + h2)
+        k3 = stage(y0 + h2 * k2, t + h2)
+        k4 = stage(y0 + dt * k3, t + dt)
+        y = y0 + (dt / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+    else:  # the same element-wise arithmetic in C (same bits), the finite test with it
+        y2, y3, y4, y = (np.empty(y0.size) for _ in range(4))
+        k2 = stage(y2, t + h2, finite=kern.stage(y0, h2, k1, y2))
+        k3 = stage(y3, t + h2, finite=kern.stage(y0, h2, k2, y3))
+        k4 = stage(y4, t + dt, finite=kern.stage(y0, dt, k3, y4))
+        kern.combine(y0, k1, k2, k3, k4, dt / 6.0, y)
     return plant.post_step(pin.integrate(model, q, y[:nv]), y[nv:n2].copy(), y[n2:].copy())
+
+
+#: Values of ``SMM_PURE`` (lower-cased) that force the NumPy reference; anything else uses the C kernel if built.
+_ON = ("1", "true", "yes", "on")
+
+
+def native_kernel() -> ModuleType | None:
+    """The compiled RK4 vector arithmetic (:mod:`._native_rk4`), or None if not built or ``SMM_PURE`` is set.
+
+    Read once, when this module is imported (:data:`_RK4`). The kernel repeats the NumPy
+    expressions of :func:`rk4_step` element by element in NumPy's order, so both give the same bits.
+    """
+    if os.environ.get("SMM_PURE", "").strip().lower() in _ON:
+        return None
+    try:
+        from smm_dynamics.sim import _native_rk4
+    except ImportError:
+        return None
+    return _native_rk4
 
 
 def _finite(y: np.ndarray) -> bool:
@@ -185,6 +214,7 @@ def _finite(y: np.ndarray) -> bool:
 
 
 _ARG1 = pin.ArgumentPosition.ARG1
+_RK4 = native_kernel()
 
 
 @dataclass(frozen=True)
