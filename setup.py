@@ -12,21 +12,21 @@ from setuptools import Extension, setup
 # -ffp-contract=off: no fused multiply-add, so floating-point results equal those of the Python reference
 _FLAGS = [] if sys.platform == "win32" else ["-O2", "-ffp-contract=off"]  # MSVC does not contract by default
 
+
+def _ext(name: str, source: str) -> Extension:
+    """One optional extension module from one C file."""
+    return Extension(name, [source], extra_compile_args=_FLAGS, optional=True)
+
+
 EXTENSIONS = [
     # argument checks of the single-call paths (smm_dynamics/_checks.py)
-    Extension(
-        "smm_dynamics._native_checks",
-        ["smm_dynamics/_native_checks.c"],
-        extra_compile_args=_FLAGS,
-        optional=True,
-    ),
+    _ext("smm_dynamics._native_checks", "smm_dynamics/_native_checks.c"),
     # the momentum-constrained Jacobians' algebra after Pinocchio (smm_dynamics/jacobians/_accel.py)
-    Extension(
-        "smm_dynamics.jacobians._native_gjm",
-        ["smm_dynamics/jacobians/_native_gjm.c"],
-        extra_compile_args=_FLAGS,
-        optional=True,
-    ),
+    _ext("smm_dynamics.jacobians._native_gjm", "smm_dynamics/jacobians/_native_gjm.c"),
+    # the element-wise vector arithmetic of the RK4 step (smm_dynamics/sim/engine.py)
+    _ext("smm_dynamics.sim._native_rk4", "smm_dynamics/sim/_native_rk4.c"),
+    # the devices' couple on the base at every RK4 stage (smm_dynamics/sim/plants/devices.py)
+    _ext("smm_dynamics.sim.plants._native_devices", "smm_dynamics/sim/plants/_native_devices.c"),
 ]
 
 setup(ext_modules=EXTENSIONS)

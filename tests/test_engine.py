@@ -293,3 +293,93 @@ def test_run_options_tolerance_and_actuation_are_checked_once() -> None:
     a = run(_Integrator(fold=1.0), x0=[0.0], duration=0.5, dt=0.1, options=RunOptions(u0=1.0))
     b = run(_Integrator(fold=1.0), x0=[0.0], duration=0.5, dt=0.1, options=RunOptions(u0=1.0, record_every=1))
     np.testing.assert_array_equal(a.x, b.x)
+
+
+def _couple_cases():
+    """(DeviceModel, x, v, gdd, odw) for the VSCMG cluster and a constant-speed pyramid, random states."""
+    from smm_dynamics.cmg import Cluster
+    from smm_dynamics.sim.plants.devices import DeviceModel
+
+    rng = np.random.default_rng(7)
+    for cluster in (ROBOT.cmg, Cluster.pyramid(4, h=2.5)):
+        dev = DeviceModel(cluster)
+        for _ in range(200):
+            x = rng.normal(size=dev.nx) * np.r_[10.0 * np.ones(N), np.ones(N), 300.0 * np.ones(dev.nx - 2 * N)]
+            yield dev, x, rng.normal(size=12), rng.normal(size=N), rng.normal(size=N)
+
+
+def test_native_devices_equals_reference() -> None:
+    """The C kernel adds the same couple, bit for bit, and returns the same x_dot as DeviceModel.couple."""
+    from smm_dynamics.sim.plants.devices import native_kernel
+
+    if native_kernel() is None:
+        pytest.skip("the optional C extension _native_devices is not built")
+    for dev, x, v, gdd, odw in _couple_cases():
+        assert dev._kernel is not None
+        w = np.arange(6.0)
+        xd = dev.add_couple(x, v, gdd, odw, w)
+        c, xd_ref = dev.couple(x, v[3:6], gdd, odw)
+        w_ref = np.arange(6.0)
+        w_ref[3:] += c
+        assert np.array_equal(w, w_ref) and np.array_equal(xd, xd_ref)
+        # a strided argument is not taken by the kernel: the reference path, the same numbers
+        w2, x2 = np.arange(6.0), np.repeat(x, 2)[::2]
+        assert np.array_equal(dev.add_couple(x2, v, gdd, odw, w2), xd_ref) and np.array_equal(w2, w_ref)
+
+
+def test_smm_pure_forces_the_reference_couple(monkeypatch: pytest.MonkeyPatch) -> None:
+    """SMM_PURE=1 gives a DeviceModel without kernel; its couple conserves the same momentum (reference path)."""
+    from smm_dynamics.sim.plants.devices import DeviceModel, native_kernel
+
+    monkeypatch.setenv("SMM_PURE", "yes")
+    assert native_kernel() is None and DeviceModel(ROBOT.cmg)._kernel is None
+    dev, x, v, gdd, odw = next(_couple_cases())
+    c, xd = dev.couple(x, v[3:6], gdd, odw)
+    pure = DeviceModel(ROBOT.cmg)
+    w = np.zeros(6)
+    assert np.array_equal(pure.add_couple(x, v, gdd, odw, w), xd) and np.array_equal(w[3:], c)
+    # the couple is -(dh/dt + omega x h): finite differences of h along the device motion
+    eps = 1e-6
+    xp = x + eps * xd
+    dh = (dev.momentum(xp) - dev.momentum(x - eps * xd)) / (2 * eps)
+    assert np.allclose(-(dh + np.cross(v[3:6], dev.momentum(x))), c, rtol=1e-6, atol=1e-6)
+
+
+def test_native_rk4_equals_numpy(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The C kernel of the RK4 vector arithmetic gives NumPy's bits and finite test, and a coupled run
+    with it equals the NumPy reference run array for array; a non-finite stage still ends the step."""
+    from smm_dynamics.sim import engine
+
+    kern = engine.native_kernel()
+    if kern is None:
+        pytest.skip("the optional C extension _native_rk4 is not built")
+    rng = np.random.default_rng(11)
+    for _ in range(200):
+        y0, k1, k2, k3, k4 = rng.normal(size=(5, 36)) * rng.uniform(1e-3, 1e3, size=(5, 1))
+        h = float(rng.uniform(1e-4, 1e-1))
+        out = np.empty(36)
+        assert kern.stage(y0, h, k1, out) is True and np.array_equal(out, y0 + h * k1)
+        kern.combine(y0, k1, k2, k3, k4, h / 6.0, out)
+        assert np.array_equal(out, y0 + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4))
+    for bad in (np.nan, np.inf, -np.inf):
+        k = np.zeros(36)
+        k[7] = bad
+        assert kern.stage(np.zeros(36), 0.1, k, np.empty(36)) is False
+    with pytest.raises(ValueError, match="k has length"):
+        kern.stage(np.zeros(3), 0.1, np.zeros(4), np.empty(3))
+
+    def go() -> engine.Trajectory:
+        return run(PLANT, Q0, V0, X0, duration=0.2, dt=0.005, controller=_controller)
+
+    fast = go()
+    monkeypatch.setattr(engine, "_RK4", None)
+    ref = go()
+    for name in ("t", "q", "v", "x"):
+        assert np.array_equal(getattr(fast, name), getattr(ref, name))
+    monkeypatch.setattr(engine, "_RK4", kern)
+    from smm_dynamics.sim.plants import SMMInput
+
+    z = np.zeros(N)  # an input the plant's checks would refuse, built directly: the stage test catches it
+    nan = SMMInput(np.full(6, np.nan), z, z, np.zeros(6))
+    with pytest.raises(FloatingPointError, match="non-finite state"):
+        rk4_step(PLANT, 0.0, Q0, V0, X0, nan, 0.005)

@@ -300,7 +300,23 @@ class VSCMGCluster(Cluster):
         n = self.n
         g = finite_array("gamma", gamma, (n,)).tolist()
         Om = finite_array("wheel_speed", wheel_speed, (n,)).tolist()
-        w0, w1, w2 = (0.0, 0.0, 0.0) if omega_B is None else finite_array("omega_B", omega_B, (3,)).tolist()
+        w = [0.0, 0.0, 0.0] if omega_B is None else finite_array("omega_B", omega_B, (3,)).tolist()
+        return self._control_matrices(g, Om, w)
+
+    def _native_constants(self) -> np.ndarray:
+        """The constants of :meth:`_control_matrices` for the C kernel, (n, 12).
+
+        One row per gimbal: ``[g (3), a (3), b (3), I_ws, I_cs - I_ct, I_cg]`` (gimbal, spin and
+        torque axes at zero angle in base axes, inertias [kg m^2]), the layout of
+        ``smm_dynamics.sim.plants._native_devices.control_matrices``.
+        """
+        return np.array([[*G, *A, *B, iws, icst, icg] for G, A, B, iws, icst, icg in self._cols]).reshape(self.n, 12)
+
+    def _control_matrices(
+        self, g: list[float], Om: list[float], w: list[float]
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`control_matrices` on checked values: ``g``, ``Om`` (n floats each), ``w`` (3 floats)."""
+        w0, w1, w2 = w
         # Per wheel on plain floats (about 3x faster than the same products of (3, n) arrays):
         # C_i = t_i (I_ws Omega_i + I_cst s_i.w) + s_i I_cst t_i.w + I_cg w x g_i, D_i = I_ws s_i.
         C, D = [], []

@@ -28,8 +28,10 @@ whose tree is a free-flyer followed by one-coordinate joints may set ``closed_fo
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from types import ModuleType
 from typing import Any, Protocol
 
 import numpy as np
@@ -150,36 +152,69 @@ def rk4_step(
         k4 = rhs(t + dt, q, v, check(x + dt * k3, t), u)[1]
         return plant.post_step(q, v, x + (dt / 6.0) * (k1 + 2.0 * (k2 + k3) + k4))
     nv = model.nv
+    n2 = 2 * nv
     q0 = pin.integrate(model, q, np.zeros(nv))  # q itself, normalised as the other stages
     closed_form = getattr(plant, "closed_form_tangent", False)
 
     # The stages work on y = [w, v, x] and k = [w_dot, a, x_dot] in one vector (the same
     # element-wise arithmetic as three vectors, with a third of the array operations).
-    def stage(y: np.ndarray, ts: float) -> np.ndarray:
-        if not math.isfinite(y.sum()):
+    def stage(y: np.ndarray, ts: float, first: bool = False, finite: bool | None = None) -> np.ndarray:
+        if not (_finite(y) if finite is None else finite):
             raise FloatingPointError(f"RK4 stage at t = {ts:.6g} s has a non-finite state (the step diverged)")
-        w, vs, xs = y[:nv], y[nv : 2 * nv], y[2 * nv :]
-        if not w.any():
+        w, vs, xs = y[:nv], y[nv:n2], y[n2:]
+        if first or not w.any():
             a, xd = rhs(ts, q0, vs, xs, u)
-            return np.concatenate([vs, a, xd])
+            return np.concatenate((vs, a, xd))
         a, xd = rhs(ts, pin.integrate(model, q, w), vs, xs, u)
-        if closed_form:
-            wd = vs.copy()
-            wd[:6] = pin.Jlog6(pin.exp6(w[:6])) @ vs[:6]
-        else:
-            wd = np.linalg.solve(pin.dIntegrate(model, q, w, _ARG1), vs)
-        return np.concatenate([wd, a, xd])
+        if closed_form:  # w_dot = v off the root block: k starts as [v, a, x_dot]
+            k = np.concatenate((vs, a, xd))
+            k[:6] = pin.Jlog6(pin.exp6(w[:6])) @ vs[:6]
+            return k
+        return np.concatenate((np.linalg.solve(pin.dIntegrate(model, q, w, _ARG1), vs), a, xd))
 
-    y0 = np.concatenate([np.zeros(nv), v, x])
-    k1 = stage(y0, t)
-    k2 = stage(y0 + h2 * k1, t + h2)
-    k3 = stage(y0 + h2 * k2, t + h2)
-    k4 = stage(y0 + dt * k3, t + dt)
-    y = y0 + (dt / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-    return plant.post_step(pin.integrate(model, q, y[:nv]), y[nv : 2 * nv].copy(), y[2 * nv :].copy())
+    y0 = np.concatenate((np.zeros(nv), v, x))
+    k1 = stage(y0, t, True)
+    kern = _RK4
+    if kern is None:  # the NumPy reference
+        k2 = stage(y0 + h2 * k1, t + h2)
+        k3 = stage(y0 + h2 * k2, t + h2)
+        k4 = stage(y0 + dt * k3, t + dt)
+        y = y0 + (dt / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+    else:  # the same element-wise arithmetic in C (same bits), the finite test with it
+        y2, y3, y4, y = (np.empty(y0.size) for _ in range(4))
+        k2 = stage(y2, t + h2, finite=kern.stage(y0, h2, k1, y2))
+        k3 = stage(y3, t + h2, finite=kern.stage(y0, h2, k2, y3))
+        k4 = stage(y4, t + dt, finite=kern.stage(y0, dt, k3, y4))
+        kern.combine(y0, k1, k2, k3, k4, dt / 6.0, y)
+    return plant.post_step(pin.integrate(model, q, y[:nv]), y[nv:n2].copy(), y[n2:].copy())
+
+
+#: Values of ``SMM_PURE`` (lower-cased) that force the NumPy reference; anything else uses the C kernel if built.
+_ON = ("1", "true", "yes", "on")
+
+
+def native_kernel() -> ModuleType | None:
+    """The compiled RK4 vector arithmetic (:mod:`._native_rk4`), or None if not built or ``SMM_PURE`` is set.
+
+    Read once, when this module is imported (:data:`_RK4`). The kernel repeats the NumPy
+    expressions of :func:`rk4_step` element by element in NumPy's order, so both give the same bits.
+    """
+    if os.environ.get("SMM_PURE", "").strip().lower() in _ON:
+        return None
+    try:
+        from smm_dynamics.sim import _native_rk4
+    except ImportError:
+        return None
+    return _native_rk4
+
+
+def _finite(y: np.ndarray) -> bool:
+    """All entries of the vector ``y`` finite: ``y . y`` is (about 0.5 us), else the exact test (past 1e154)."""
+    return math.isfinite(y @ y) or bool(np.isfinite(y).all())
 
 
 _ARG1 = pin.ArgumentPosition.ARG1
+_RK4 = native_kernel()
 
 
 @dataclass(frozen=True)
@@ -256,7 +291,12 @@ def _check_rhs(plant: Plant, q: np.ndarray, v: np.ndarray, x: np.ndarray, u: Any
 
 
 class _Recorder:
-    """Kept samples and observed outputs."""
+    """Kept samples and observed outputs.
+
+    Observed values are appended as they come and stacked as float arrays once, at the end
+    (``np.array(values, dtype=float)``: the values an element-wise ``np.asarray(value, float)``
+    per sample would give, without a conversion per value and sample).
+    """
 
     def __init__(self, observe: Observer | None) -> None:
         self.observe = observe
@@ -264,7 +304,7 @@ class _Recorder:
         self.q: list[np.ndarray] = []
         self.v: list[np.ndarray] = []
         self.x: list[np.ndarray] = []
-        self.obs: dict[str, list[np.ndarray]] = {}
+        self.obs: dict[str, list[Any]] = {}
 
     def keep(self, t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray, u: Any) -> None:
         sample = None if self.observe is None else self.observe(t, q, v, x, u)
@@ -272,14 +312,17 @@ class _Recorder:
         self.q.append(q)
         self.v.append(v)
         self.x.append(x)
-        for key, val in (sample or {}).items():
-            if type(val) is not np.ndarray or val.dtype != np.float64:
-                val = np.asarray(val, dtype=float)
-            self.obs.setdefault(key, []).append(val)
+        if sample:
+            obs = self.obs
+            for key, val in sample.items():
+                vals = obs.get(key)
+                if vals is None:
+                    vals = obs[key] = []
+                vals.append(val)
 
     def trajectory(self, reason: str | None) -> Trajectory:
         n = len(self.t)
-        outputs = {k: np.array(vals) for k, vals in self.obs.items()}
+        outputs = {k: np.array(vals, dtype=float) for k, vals in self.obs.items()}
         return Trajectory(
             np.array(self.t),
             np.array(self.q).reshape(n, -1),
@@ -347,7 +390,7 @@ def run(
         tk = i * h
         try:
             q_new, v_new, x_new = rk4_step(plant, (i - 1) * h, q, v, x, u, h)
-            finite = math.isfinite(q_new.sum() + v_new.sum() + x_new.sum())
+            finite = _finite(q_new) and _finite(v_new) and _finite(x_new)
             if finite and controller is not None and i % per == 0 and (control_at_end or i < n):
                 u_new = controller(tk, q_new, v_new, x_new)
             else:

@@ -120,17 +120,39 @@ class SMMPlant:
 
     def base_wrench(self, v: np.ndarray, x: np.ndarray, u: SMMInput) -> tuple[np.ndarray, np.ndarray]:
         """Total wrench on the base (devices + external), base axes, about the base origin (6,), and ``x_dot``."""
-        w = u.base_wrench.copy()
+        return self.wrench(v, x, u.gimbal_acceleration, u.wheel_acceleration, u.base_wrench)
+
+    def wrench(
+        self, v: np.ndarray, x: np.ndarray, gimbal_acceleration: np.ndarray, wheel_acceleration: np.ndarray,
+        external: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+        """:meth:`base_wrench` from the components of an input (no :class:`SMMInput` built).
+
+        Args:
+            v: Velocity (nv,), base twist in base axes first.
+            x: Device states (nx,).
+            gimbal_acceleration: ``gamma_ddot`` [rad/s^2], (n,).
+            wheel_acceleration: Commanded wheel accelerations [rad/s^2], (n,).
+            external: External base wrench ``[f, t]`` [N, N m], base axes, about the base origin, (6,).
+
+        Returns:
+            ``(wrench (6,), x_dot (nx,))`` as :meth:`base_wrench`.
+        """
+        w = external.copy()
         if self.devices is None:
             return w, x[:0]
-        od = self.devices.wheel_acceleration(x, u.wheel_acceleration)
-        c, xd = self.devices.couple(x, v[3:6], u.gimbal_acceleration, od)
-        w[3:] += c
-        return w, xd
+        od = self.devices.wheel_acceleration(x, wheel_acceleration)
+        return w, self.devices.add_couple(x, v, gimbal_acceleration, od, w)
 
     def rhs(self, t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray, u: SMMInput) -> tuple[np.ndarray, np.ndarray]:
         """``(a (nv,), x_dot (nx,))``: ABA with the devices' couple and the external base wrench."""
-        w, xd = self.base_wrench(v, x, u)
+        d = self.devices
+        if d is None:
+            w, xd = u.base_wrench, x[:0]
+        else:  # = self.wrench(...) inlined: this runs at every RK4 stage
+            od = u.wheel_acceleration if d.wheel_torque is None else d.wheel_acceleration(x, u.wheel_acceleration)
+            w = u.base_wrench.copy()
+            xd = d.add_couple(x, v, u.gimbal_acceleration, od, w)
         self._f_base.vector = w
         if u is not self._last:  # the input is held over the stages of a step
             self._tau[6:] = u.tau
