@@ -5,13 +5,13 @@ from __future__ import annotations
 import math
 import os
 import struct
-import warnings
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
 
+from smm_dynamics._native import extension, pure_forced
 from smm_dynamics._work import buffer
 from smm_dynamics.exceptions import BatchTooLarge, InvalidParameter, ShapeError
 
@@ -50,30 +50,15 @@ _TOL2 = 2 * UNIT_TOL
 # what the pure fast tests below answer: True only for arguments the pure checks accept unchanged;
 # on False the pure checks run and convert, or raise their named error. The pure path is the reference.
 
-#: Values of ``SMM_PURE`` that force the pure-Python checks (lower-cased); anything else leaves the choice to the build.
-_ON = ("1", "true", "yes", "on")
-
 #: Interface version of the extension this module calls (its ``VERSION``); another (a stale build) is not used.
 NATIVE_VERSION = 1
 
-try:
-    from smm_dynamics import _native_checks as _compiled
-except ImportError:  # built without a compiler (or from a source tree without build_ext): the pure path
-    _compiled = None
-if _compiled is not None and getattr(_compiled, "VERSION", None) != NATIVE_VERSION:
-    warnings.warn(
-        f"smm_dynamics._native_checks ({_compiled.__file__}) is a stale build (interface version "
-        f"{getattr(_compiled, 'VERSION', None)}, not {NATIVE_VERSION}): using the pure-Python checks; "
-        "rebuild it with `pip install -e .` or `python setup.py build_ext --inplace`",
-        RuntimeWarning,
-        stacklevel=1,
-    )
-    _compiled = None
+_compiled = extension("smm_dynamics._native_checks", NATIVE_VERSION)
 
 #: The compiled checks (``q_ok``, ``vec_ok``, ``state_ok``, ``finite``; with ``finite_halves`` for ``momentum``'s
 #: result and ``buffer`` for the work buffer of the single calls), or None for the pure path: read once,
 #: at import (``SMM_PURE`` set to 1/true/yes/on, or the extension not built, gives None).
-native = None if os.environ.get("SMM_PURE", "").strip().lower() in _ON else _compiled
+native = None if pure_forced() else _compiled
 
 
 def _use_native(on: bool) -> bool:

@@ -39,9 +39,10 @@ against the shapes in C before any read.
 
 from __future__ import annotations
 
-import os
 import threading
 from types import ModuleType
+
+from smm_dynamics._native import extension, pure_forced
 
 __all__ = ["backend", "disabled", "kernels", "reset"]
 
@@ -49,13 +50,10 @@ _UNSET = object()
 _state: ModuleType | object | None = _UNSET
 _lock = threading.Lock()
 
-#: Values of ``SMM_PURE`` (lower-cased) that force the pure NumPy path; anything else leaves the kernels on.
-_ON = frozenset({"1", "true", "yes", "on"})
-
 
 def disabled() -> bool:
     """True if ``SMM_PURE`` is ``1``, ``true``, ``yes`` or ``on`` (any case): the pure NumPy path is forced."""
-    return os.environ.get("SMM_PURE", "").strip().lower() in _ON
+    return pure_forced()
 
 
 def kernels() -> ModuleType | None:
@@ -94,8 +92,4 @@ def _load() -> ModuleType | None:
 
 
 def _import() -> ModuleType | None:
-    try:
-        from smm_dynamics.jacobians import _native_gjm
-    except ImportError:  # not built (no compiler at install time): the pure path runs
-        return None
-    return _native_gjm
+    return extension("smm_dynamics.jacobians._native_gjm")  # None if not built: the pure path runs

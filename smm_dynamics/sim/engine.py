@@ -28,7 +28,6 @@ whose tree is a free-flyer followed by one-coordinate joints may set ``closed_fo
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from types import ModuleType
@@ -38,6 +37,7 @@ import numpy as np
 import pinocchio as pin
 
 from smm_dynamics._checks import positive
+from smm_dynamics._native import extension, pure_forced
 from smm_dynamics.exceptions import InvalidParameter, ShapeError, SingularConfiguration
 from smm_dynamics.result import Result
 
@@ -189,23 +189,13 @@ def rk4_step(
     return plant.post_step(pin.integrate(model, q, y[:nv]), y[nv:n2].copy(), y[n2:].copy())
 
 
-#: Values of ``SMM_PURE`` (lower-cased) that force the NumPy reference; anything else uses the C kernel if built.
-_ON = ("1", "true", "yes", "on")
-
-
 def native_kernel() -> ModuleType | None:
     """The compiled RK4 vector arithmetic (:mod:`._native_rk4`), or None if not built or ``SMM_PURE`` is set.
 
     Read once, when this module is imported (:data:`_RK4`). The kernel repeats the NumPy
     expressions of :func:`rk4_step` element by element in NumPy's order, so both give the same bits.
     """
-    if os.environ.get("SMM_PURE", "").strip().lower() in _ON:
-        return None
-    try:
-        from smm_dynamics.sim import _native_rk4
-    except ImportError:
-        return None
-    return _native_rk4
+    return None if pure_forced() else extension("smm_dynamics.sim._native_rk4")
 
 
 def _finite(y: np.ndarray) -> bool:

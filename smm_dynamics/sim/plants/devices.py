@@ -33,12 +33,12 @@ and the gimbal frames' and wheels' offsets from the base centre of mass beyond t
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Callable
 from types import ModuleType
 
 import numpy as np
 
+from smm_dynamics._native import extension, pure_forced
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.vscmg import VSCMGCluster
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
@@ -48,9 +48,6 @@ __all__ = ["DeviceModel", "WheelTorque"]
 #: ``wheel_torque(speed (n,)) -> torque (n,)`` [rad/s -> N m]: extra torque on the wheels (friction).
 WheelTorque = Callable[[np.ndarray], np.ndarray]
 
-#: Values of ``SMM_PURE`` (lower-cased) that force the pure-Python couple; anything else uses the C kernel if built.
-_ON = ("1", "true", "yes", "on")
-
 
 def native_kernel() -> ModuleType | None:
     """The compiled couple (:mod:`._native_devices`), or None if it is not built or ``SMM_PURE`` forces pure Python.
@@ -58,13 +55,7 @@ def native_kernel() -> ModuleType | None:
     Read when a :class:`DeviceModel` is made. The kernel repeats :meth:`DeviceModel.couple`'s
     arithmetic operation for operation (no fused multiply-add), so both give the same bits.
     """
-    if os.environ.get("SMM_PURE", "").strip().lower() in _ON:
-        return None
-    try:
-        from smm_dynamics.sim.plants import _native_devices
-    except ImportError:
-        return None
-    return _native_devices
+    return None if pure_forced() else extension("smm_dynamics.sim.plants._native_devices")
 
 
 class DeviceModel:
