@@ -54,7 +54,14 @@ ROOT = os.path.abspath(os.path.join(os.path.dirname(os.path.abspath(__file__)), 
 
 
 def _rounds(fns: dict[str, Any], repeat: int) -> dict[str, dict[str, float]]:
-    """Time each function ``repeat`` times, interleaved; median and minimum [s]."""
+    """Time each function ``repeat`` times, interleaved, after one untimed warm-up call each; median and minimum [s].
+
+    The warm-up keeps first-use costs (a worker's first imports and per-thread buffers) out of
+    the timings, as in a long-running process; on titus_rr the first 2-worker call measured within
+    the run-to-run spread of the later ones (0.46-0.54 s against 0.44-0.61 s, idle machine).
+    """
+    for fn in fns.values():
+        fn()
     times: dict[str, list[float]] = {k: [] for k in fns}
     for _ in range(repeat):
         for k, fn in fns.items():
