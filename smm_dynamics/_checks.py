@@ -238,13 +238,14 @@ def as_shaped(x: npt.ArrayLike, n: int, name: str) -> np.ndarray:
 def finite_result(out: np.ndarray, **inputs: np.ndarray) -> np.ndarray:
     """Return ``out`` (a vector) if finite; otherwise raise naming the first non-finite input.
 
-    Fast test: ``out . out`` is finite (NaN or inf iff an entry is, or on overflow past
-    1e154 per entry, which the exact test then clears); the compiled test first when built.
+    Fast test: the sum of the entries as Python floats is finite (NaN or inf iff an entry is,
+    or on overflow past 1e308, which the exact test then clears; Python floats overflow without
+    NumPy's RuntimeWarning); the compiled test first when built.
     """
     nc = native
     if nc is not None and nc.finite(out):
         return out
-    if math.isfinite(out.dot(out)) or np.isfinite(out).all():
+    if math.isfinite(sum(out.tolist())) or np.isfinite(out).all():
         return out
     blame_inputs(**inputs)
     raise InvalidParameter("result", out.tolist(), "is not finite although the inputs are (overflow?)")
@@ -492,7 +493,7 @@ def finite_array(name: str, value: npt.ArrayLike, shape: tuple[int, ...]) -> np.
     a = numbers(name, value)
     if a.shape != shape:
         raise ShapeError(name, str(shape), a.shape)
-    if not math.isfinite(a.sum()) and not np.isfinite(a).all():  # cheap test first
+    if not np.isfinite(a).all():  # exact (a.sum() is no cheaper, and warns on overflow)
         raise InvalidParameter(name, a.tolist(), "must be finite")
     return a
 
