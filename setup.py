@@ -13,9 +13,13 @@ from setuptools import Extension, setup
 _FLAGS = [] if sys.platform == "win32" else ["-O2", "-ffp-contract=off"]  # MSVC does not contract by default
 
 
+#: The buffer-protocol helpers every extension includes (smm_dynamics/_native_buffers.h).
+_HEADER = "smm_dynamics/_native_buffers.h"
+
+
 def _ext(name: str, source: str) -> Extension:
-    """One optional extension module from one C file."""
-    return Extension(name, [source], extra_compile_args=_FLAGS, optional=True)
+    """One optional extension module from one C file (rebuilt when it or the shared header changes)."""
+    return Extension(name, [source], depends=[_HEADER], extra_compile_args=_FLAGS, optional=True)
 
 
 EXTENSIONS = [

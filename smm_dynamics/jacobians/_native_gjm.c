@@ -35,8 +35,7 @@
  * numbered formulas (built with -ffp-contract=off where the compiler takes it: no fused multiply-add),
  * so a single call and the same configuration in a stack agree bit for bit.
  */
-#define PY_SSIZE_T_CLEAN
-#include <Python.h>
+#include "../_native_buffers.h"
 #include <math.h>
 #include <string.h>
 
@@ -48,39 +47,13 @@ typedef struct {
     const double *rows, *lin;
 } Plan;
 
-/* Exported buffers of one call: A, J, meta, out. */
-typedef struct {
-    Py_buffer b[4];
-    int held;
-} Bufs;
-
-static void release(Bufs *s)
-{
-    for (int k = 0; k < s->held; k++)
-        PyBuffer_Release(&s->b[k]);
-    s->held = 0;
-}
-
 static const char *const NAMES[4] = {"A", "J", "meta", "out"};
 
-/* Export argument k as a C-contiguous float64 buffer of ndim dimensions (out: writable). */
+/* Export argument k (A, J, meta, out: exported in this order) as a C-contiguous float64 buffer of ndim
+ * dimensions (out: writable). */
 static int get(PyObject *o, Bufs *s, int k, int ndim)
 {
-    Py_buffer *b = &s->b[k];
-    int flags = PyBUF_FORMAT | PyBUF_C_CONTIGUOUS | (k == 3 ? PyBUF_WRITABLE : 0);
-    if (PyObject_GetBuffer(o, b, flags) < 0) {
-        PyErr_Clear();
-        PyErr_Format(PyExc_ValueError, "_native_gjm: %s must be a C-contiguous%s float64 array, got %.80s",
-                     NAMES[k], k == 3 ? " writable" : "", Py_TYPE(o)->tp_name);
-        return -1;
-    }
-    s->held = k + 1;
-    if (b->ndim != ndim || b->itemsize != 8 || b->format == NULL || strcmp(b->format, "d") != 0) {
-        PyErr_Format(PyExc_ValueError, "_native_gjm: %s must be a %d-D float64 array, got %d-D of format '%s'",
-                     NAMES[k], ndim, b->ndim, b->format ? b->format : "B");
-        return -1;
-    }
-    return 0;
+    return export_f64(s, o, "_native_gjm", NAMES[k], ndim, k == 3);
 }
 
 /* True if x is an integer in [lo, hi). */

@@ -14,41 +14,15 @@
  * -ffp-contract=off: no fused multiply-add), so the results equal NumPy's bit for bit
  * (tests/test_engine.py::test_native_rk4_equals_numpy).
  */
-#define PY_SSIZE_T_CLEAN
-#include <Python.h>
+#include "../_native_buffers.h"
 #include <math.h>
 
-#define NMAX 6
-
-typedef struct {
-    Py_buffer b[NMAX];
-    int held;
-} Bufs;
-
-static void release(Bufs *s)
-{
-    for (int k = 0; k < s->held; k++)
-        PyBuffer_Release(&s->b[k]);
-    s->held = 0;
-}
-
-/* Export obj as a 1-D C-contiguous float64 buffer of length n (n < 0: any; writable if asked). */
+/* Export obj as the next buffer of s: a 1-D C-contiguous float64 array of length n (n < 0: any). */
 static int get(Bufs *s, PyObject *obj, const char *name, Py_ssize_t n, int writable)
 {
-    Py_buffer *b = &s->b[s->held];
-    int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
-    if (PyObject_GetBuffer(obj, b, flags) < 0) {
-        PyErr_Clear();
-        PyErr_Format(PyExc_ValueError, "_native_rk4: %s must be a C-contiguous%s float64 array, got %.80s", name,
-                     writable ? " writable" : "", Py_TYPE(obj)->tp_name);
+    if (export_f64(s, obj, "_native_rk4", name, 1, writable) < 0)
         return -1;
-    }
-    s->held++;
-    if (b->itemsize != 8 || b->format == NULL || b->format[0] != 'd' || b->format[1] != '\0' || b->ndim != 1) {
-        PyErr_Format(PyExc_ValueError, "_native_rk4: %s must be a 1-D float64 array, got %d-D of format '%s'", name,
-                     b->ndim, b->format ? b->format : "?");
-        return -1;
-    }
+    const Py_buffer *b = &s->b[s->held - 1];
     if (n >= 0 && b->shape[0] != n) {
         PyErr_Format(PyExc_ValueError, "_native_rk4: %s has length %zd, expected %zd", name, b->shape[0], n);
         return -1;

@@ -38,42 +38,15 @@
  * (tests/test_engine.py::test_native_couple_equals_reference,
  * tests/test_antonello.py::test_native_control_matrices_equal_reference).
  */
-#define PY_SSIZE_T_CLEAN
-#include <Python.h>
+#include "../../_native_buffers.h"
 #include <math.h>
 
 #define NBUF 7
 
-typedef struct {
-    Py_buffer b[NBUF];
-    int held;
-} Bufs;
-
-static void release(Bufs *s)
-{
-    for (int k = 0; k < s->held; k++)
-        PyBuffer_Release(&s->b[k]);
-    s->held = 0;
-}
-
-/* Export obj as a C-contiguous float64 buffer of ndim dimensions (writable if asked). */
+/* Export obj as the next buffer of s: a C-contiguous float64 array of ndim dimensions (writable if asked). */
 static int get(Bufs *s, PyObject *obj, const char *name, int ndim, int writable)
 {
-    Py_buffer *b = &s->b[s->held];
-    int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
-    if (PyObject_GetBuffer(obj, b, flags) < 0) {
-        PyErr_Clear();
-        PyErr_Format(PyExc_ValueError, "_native_devices: %s must be a C-contiguous%s float64 array, got %.80s",
-                     name, writable ? " writable" : "", Py_TYPE(obj)->tp_name);
-        return -1;
-    }
-    s->held++;
-    if (b->itemsize != 8 || b->format == NULL || b->format[0] != 'd' || b->format[1] != '\0' || b->ndim != ndim) {
-        PyErr_Format(PyExc_ValueError, "_native_devices: %s must be a %d-D float64 array, got %d-D of format '%s'",
-                     name, ndim, b->ndim, b->format ? b->format : "?");
-        return -1;
-    }
-    return 0;
+    return export_f64(s, obj, "_native_devices", name, ndim, writable);
 }
 
 static Py_ssize_t length(const Py_buffer *b) { return b->ndim ? b->shape[0] : 1; }
