@@ -192,7 +192,9 @@ def inverse_kinematics(
                 dth = None
         if dth is None:
             dth = np.linalg.lstsq(J, err, rcond=None)[0]
-        arm += dth.clip(-0.3, 0.3)
+        if max(map(abs, dth.tolist())) > 0.3:  # clip only a long step (the same bits: clip is exact)
+            dth = dth.clip(-0.3, 0.3)
+        arm += dth
     raise SMMError(f"inverse kinematics did not converge (error {np.linalg.norm(err):.3g})")
 
 
