@@ -309,9 +309,10 @@ class BaseController:
 
     def __post_init__(self) -> None:
         """Validate the gains and targets once (:class:`InvalidParameter`, :class:`ShapeError`)."""
-        K = [_gain("k_attitude", self.k_attitude, 3), _gain("k_rate", self.k_rate, 3)]
+        # the stiffness gains stored negated (-K1, -K11): (-K) @ e = -(K @ e) exactly, one negation less per sample
+        K = [-_gain("k_attitude", self.k_attitude, 3), _gain("k_rate", self.k_rate, 3)]
         if self.station_keeping:
-            K += [_gain("k_position", self.k_position, 3), _gain("k_velocity", self.k_velocity, 3)]
+            K += [-_gain("k_position", self.k_position, 3), _gain("k_velocity", self.k_velocity, 3)]
         qd = as_shaped(self.orientation, 4, "orientation")
         K += [qd, as_shaped(self.position, 3, "position")]
         if not (np.all(np.isfinite(K[-1])) and np.all(np.isfinite(qd))):
@@ -336,11 +337,11 @@ class BaseController:
     def _wrench(self, robot: SpaceManipulator, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """:meth:`feedback` on checked arguments."""
         K = self._K
-        t = -K[0] @ _error_vector(q, K[-2]) - K[1] @ v[3:6]
+        t = K[0] @ _error_vector(q, K[-2]) - K[1] @ v[3:6]  # K[0] = -K1
         f = np.zeros(3)
         if self.station_keeping:
             R = robot.base_rotation(q)
-            f = -K[2] @ (R.T @ (q[:3] - K[-1])) - K[3] @ v[:3]
+            f = K[2] @ (R.T @ (q[:3] - K[-1])) - K[3] @ v[:3]  # K[2] = -K11
         return np.concatenate([f, t])
 
 

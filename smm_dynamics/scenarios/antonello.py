@@ -502,13 +502,14 @@ class _Lemniscate:
         th_star = thdd_d + self.kd * ed + self.kp * e
         out = _coordinated(self.robot, q, v, th_star, self.base, self.rows, None, self.data, self.inertia)
         w_cmd = out.base_wrench
-        gd_c = od = np.zeros(n)
-        realised = self.wheel_torque = self.gimbal_torque = np.zeros(3)
         if self.wheels:
             gd_c, od, realised = self.steering(x, v, w_cmd[3:])
-        w_jet = np.zeros(6)
-        sigma = np.zeros(self.thrusters.n)
-        if self.jets:
+        else:
+            gd_c = od = np.zeros(n)
+            realised = self.wheel_torque = self.gimbal_torque = np.zeros(3)
+        if not self.jets:
+            w_jet, sigma = np.zeros(6), np.zeros(self.thrusters.n)
+        else:
             if self.k % self.per_period == 0:
                 w_alloc = w_cmd.copy()
                 if self.wheels:

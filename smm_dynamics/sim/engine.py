@@ -162,7 +162,7 @@ def rk4_step(
         if not (_finite(y) if finite is None else finite):
             raise FloatingPointError(f"RK4 stage at t = {ts:.6g} s has a non-finite state (the step diverged)")
         w, vs, xs = y[:nv], y[nv:n2], y[n2:]
-        if first or not w.any():
+        if first or not any(w.tolist()):  # = not w.any() (NaN is true in both), without NumPy's reduction
             a, xd = rhs(ts, q0, vs, xs, u)
             return np.concatenate((vs, a, xd))
         a, xd = rhs(ts, pin.integrate(model, q, w), vs, xs, u)
@@ -181,7 +181,7 @@ def rk4_step(
         k4 = stage(y0 + dt * k3, t + dt)
         y = y0 + (dt / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
     else:  # the same element-wise arithmetic in C (same bits), the finite test with it
-        y2, y3, y4, y = (np.empty(y0.size) for _ in range(4))
+        y2, y3, y4, y = np.empty((4, y0.size))  # four contiguous rows, one allocation
         k2 = stage(y2, t + h2, finite=kern.stage(y0, h2, k1, y2))
         k3 = stage(y3, t + h2, finite=kern.stage(y0, h2, k2, y3))
         k4 = stage(y4, t + dt, finite=kern.stage(y0, dt, k3, y4))
