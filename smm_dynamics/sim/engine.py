@@ -294,7 +294,7 @@ class _Recorder:
         self.q: list[np.ndarray] = []
         self.v: list[np.ndarray] = []
         self.x: list[np.ndarray] = []
-        self.samples: list[Mapping[str, Any]] = []
+        self.obs: dict[str, list[Any]] = {}
 
     def keep(self, t: float, q: np.ndarray, v: np.ndarray, x: np.ndarray, u: Any) -> None:
         sample = None if self.observe is None else self.observe(t, q, v, x, u)
@@ -303,29 +303,16 @@ class _Recorder:
         self.v.append(v)
         self.x.append(x)
         if sample:
-            self.samples.append(dict(sample))  # a copy: an observer may reuse its mapping
-
-    def outputs(self) -> dict[str, np.ndarray]:
-        """The observed values per key, in the order the keys first appeared, each stacked as a float array.
-
-        Samples with the first one's keys (the usual case) are transposed key by key; otherwise each
-        key collects the values of the samples that have it, in sample order.
-        """
-        samples = self.samples
-        if not samples:
-            return {}
-        first = samples[0].keys()
-        if all(s.keys() == first for s in samples):
-            return {k: np.array([s[k] for s in samples], dtype=float) for k in first}
-        obs: dict[str, list[Any]] = {}
-        for sample in samples:
+            obs = self.obs
             for key, val in sample.items():
-                obs.setdefault(key, []).append(val)
-        return {k: np.array(vals, dtype=float) for k, vals in obs.items()}
+                vals = obs.get(key)
+                if vals is None:
+                    vals = obs[key] = []
+                vals.append(val)
 
     def trajectory(self, reason: str | None) -> Trajectory:
         n = len(self.t)
-        outputs = self.outputs()
+        outputs = {k: np.array(vals, dtype=float) for k, vals in self.obs.items()}
         return Trajectory(
             np.array(self.t),
             np.array(self.q).reshape(n, -1),
