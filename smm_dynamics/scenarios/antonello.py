@@ -192,7 +192,9 @@ def inverse_kinematics(
                 dth = None
         if dth is None:
             dth = np.linalg.lstsq(J, err, rcond=None)[0]
-        arm += dth.clip(-0.3, 0.3)
+        if max(map(abs, dth.tolist())) > 0.3:  # clip only a long step (the same bits: clip is exact)
+            dth = dth.clip(-0.3, 0.3)
+        arm += dth
     raise SMMError(f"inverse kinematics did not converge (error {np.linalg.norm(err):.3g})")
 
 
@@ -500,13 +502,14 @@ class _Lemniscate:
         th_star = thdd_d + self.kd * ed + self.kp * e
         out = _coordinated(self.robot, q, v, th_star, self.base, self.rows, None, self.data, self.inertia)
         w_cmd = out.base_wrench
-        gd_c = od = np.zeros(n)
-        realised = self.wheel_torque = self.gimbal_torque = np.zeros(3)
         if self.wheels:
             gd_c, od, realised = self.steering(x, v, w_cmd[3:])
-        w_jet = np.zeros(6)
-        sigma = np.zeros(self.thrusters.n)
-        if self.jets:
+        else:
+            gd_c = od = np.zeros(n)
+            realised = self.wheel_torque = self.gimbal_torque = np.zeros(3)
+        if not self.jets:
+            w_jet, sigma = np.zeros(6), np.zeros(self.thrusters.n)
+        else:
             if self.k % self.per_period == 0:
                 w_alloc = w_cmd.copy()
                 if self.wheels:
