@@ -1,8 +1,10 @@
 """Optional C extensions (metadata is in pyproject.toml): each is skipped, with a warning, where it cannot be built.
 
 A machine without a C compiler still installs the package and runs the pure-Python paths, which are
-the reference; the extensions only make the same decisions and compute the same numbers faster
-(``SMM_PURE=1`` forces the pure paths). In a source tree: ``python setup.py build_ext --inplace``.
+the reference; the extensions make the same decisions and compute the same numbers faster (bit for
+bit, except the GJM's sums of three products, which may round differently from BLAS: equal to
+1e-12 relative, measured 1.6e-18 absolute on ur5_on_satellite). ``SMM_PURE=1`` forces the pure paths.
+In a source tree: ``python setup.py build_ext --inplace``.
 """
 
 import sys
@@ -13,7 +15,7 @@ from setuptools import Extension, setup
 _FLAGS = [] if sys.platform == "win32" else ["-O2", "-ffp-contract=off"]  # MSVC does not contract by default
 
 
-#: The buffer-protocol helpers every extension includes (smm_dynamics/_native_buffers.h).
+#: The buffer-protocol helpers that _native_gjm, _native_rk4 and _native_devices include (_native_checks does not).
 _HEADER = "smm_dynamics/_native_buffers.h"
 
 

@@ -235,6 +235,11 @@ def as_shaped(x: npt.ArrayLike, n: int, name: str) -> np.ndarray:
     return x
 
 
+def finite_vector(y: np.ndarray) -> bool:
+    """All entries of the float vector ``y`` finite: ``y . y`` is (about 0.5 µs), else the exact test (past 1e154)."""
+    return math.isfinite(y @ y) or bool(np.isfinite(y).all())
+
+
 def finite_result(out: np.ndarray, **inputs: np.ndarray) -> np.ndarray:
     """Return ``out`` (a vector) if finite; otherwise raise naming the first non-finite input.
 

@@ -258,6 +258,9 @@ finite_halves(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
         Py_XDECREF(hi);
         return NULL;
     }
+#if PY_VERSION_HEX >= 0x030E0000
+    ((PyTupleObject *)out)->ob_hash = -1; /* 3.14 caches a tuple's hash: mark it not computed, as tuple.__new__ does */
+#endif
     PyTuple_SET_ITEM(out, 0, lo); /* steals the references */
     PyTuple_SET_ITEM(out, 1, hi);
     return out;

@@ -157,8 +157,8 @@ class WarmAllocator:
                 off[basic] = False
                 if not np.all(np.where(at_hi, -red, red)[off] > _DUAL_TOL):
                     return None
-                self._remember(y)
-                return True if self._basis is not None and sorted(basic) == self._basis[0].tolist() else None
+                self._remember(y)  # its free set is `basic`: every other reduced cost exceeds _DUAL_TOL (just tested)
+                return True if self._basis is not None else None
             below = xb[r] < lo[basic[r]]
             alpha = inv[r] @ A  # row r of B^-1 A
             # entering jets: those whose move from their bound pushes basic r towards the violated bound

@@ -36,7 +36,6 @@ Blocks of the base wrench that no actuator provides (e.g. the force with wheels 
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -45,7 +44,7 @@ import numpy.typing as npt
 import pinocchio as pin
 from scipy.linalg.lapack import dgesv
 
-from smm_dynamics._checks import as_shaped, check_q
+from smm_dynamics._checks import as_shaped, check_q, finite_vector
 from smm_dynamics.dynamics import inverse_dynamics
 from smm_dynamics.exceptions import InvalidParameter, ShapeError, SingularConfiguration
 
@@ -119,7 +118,7 @@ def _rnea(
         fext.extend(pin.Force.Zero() for _ in range(model.njoints))
     fext[1].vector = w
     out = pin.rnea(model, data, q, v, a, fext).copy()
-    if not (math.isfinite(out @ out) or np.isfinite(out).all()):  # the dot product first (0.5 us)
+    if not finite_vector(out):
         raise InvalidParameter("q/v/theta_ddot/base_wrench", "non-finite", "inverse dynamics is not finite")
     return out
 
@@ -516,8 +515,7 @@ def _coordinated(
         inertia: The base body's spatial inertia matrix (6, 6) and its inverse (:func:`_base_inertia`).
 
     Returns:
-        The :class:`ControlOutput` (same arithmetic as the masked form of the docstring of
-        :func:`coordinated_control`: controlled rows of ``w_fb`` and ``a_B`` kept, the others zero).
+        The :class:`ControlOutput` (controlled rows of ``w_fb`` and ``a_B`` kept, the others zero).
     """
     cs, fs = rows
     Ib_mat, Ib_inv = inertia

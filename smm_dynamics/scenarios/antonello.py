@@ -447,13 +447,11 @@ class _Lemniscate:
         same memory layout (``C``, ``D`` are transposes of (n, 3) arrays), so the products that
         follow take the same BLAS path.
         """
-        k = self.kernel
-        if k is not None:
-            n = self.n
+        k, n = self.kernel, self.n
+        if k is not None:  # x, v: the engine's C-contiguous float64 state vectors
             Ct, Dt, tau_gy = np.empty((n, 3)), np.empty((n, 3)), np.empty(3)
             k.control_matrices(self.cm_consts, x, v, Ct, Dt, tau_gy)
             return Ct.T, Dt.T, tau_gy
-        n = self.n
         xl = x.tolist()
         return self.cluster._control_matrices(xl[:n], xl[2 * n :], v[3:6].tolist())
 

@@ -36,8 +36,8 @@ from typing import Any, Protocol
 import numpy as np
 import pinocchio as pin
 
-from smm_dynamics._checks import positive
-from smm_dynamics._native import extension, pure_forced
+from smm_dynamics._checks import finite_vector, positive
+from smm_dynamics._native import kernel
 from smm_dynamics.exceptions import InvalidParameter, ShapeError, SingularConfiguration
 from smm_dynamics.result import Result
 
@@ -158,11 +158,11 @@ def rk4_step(
 
     # The stages work on y = [w, v, x] and k = [w_dot, a, x_dot] in one vector (the same
     # element-wise arithmetic as three vectors, with a third of the array operations).
-    def stage(y: np.ndarray, ts: float, first: bool = False, finite: bool | None = None) -> np.ndarray:
-        if not (_finite(y) if finite is None else finite):
+    def stage(y: np.ndarray, ts: float, finite: bool | None = None) -> np.ndarray:
+        if not (finite_vector(y) if finite is None else finite):
             raise FloatingPointError(f"RK4 stage at t = {ts:.6g} s has a non-finite state (the step diverged)")
         w, vs, xs = y[:nv], y[nv:n2], y[n2:]
-        if first or not any(w.tolist()):  # = not w.any() (NaN is true in both), without NumPy's reduction
+        if not any(w.tolist()):  # = not w.any() (NaN is true in both), without NumPy's reduction; k1's w is 0
             a, xd = rhs(ts, q0, vs, xs, u)
             return np.concatenate((vs, a, xd))
         a, xd = rhs(ts, pin.integrate(model, q, w), vs, xs, u)
@@ -173,7 +173,7 @@ def rk4_step(
         return np.concatenate((np.linalg.solve(pin.dIntegrate(model, q, w, _ARG1), vs), a, xd))
 
     y0 = np.concatenate((np.zeros(nv), v, x))
-    k1 = stage(y0, t, True)
+    k1 = stage(y0, t)
     kern = _RK4
     if kern is None:  # the NumPy reference
         k2 = stage(y0 + h2 * k1, t + h2)
@@ -195,12 +195,7 @@ def native_kernel() -> ModuleType | None:
     Read once, when this module is imported (:data:`_RK4`). The kernel repeats the NumPy
     expressions of :func:`rk4_step` element by element in NumPy's order, so both give the same bits.
     """
-    return None if pure_forced() else extension("smm_dynamics.sim._native_rk4")
-
-
-def _finite(y: np.ndarray) -> bool:
-    """All entries of the vector ``y`` finite: ``y . y`` is (about 0.5 us), else the exact test (past 1e154)."""
-    return math.isfinite(y @ y) or bool(np.isfinite(y).all())
+    return kernel("smm_dynamics.sim._native_rk4")
 
 
 _ARG1 = pin.ArgumentPosition.ARG1
@@ -380,7 +375,7 @@ def run(
         tk = i * h
         try:
             q_new, v_new, x_new = rk4_step(plant, (i - 1) * h, q, v, x, u, h)
-            finite = _finite(q_new) and _finite(v_new) and _finite(x_new)
+            finite = finite_vector(q_new) and finite_vector(v_new) and finite_vector(x_new)
             if finite and controller is not None and i % per == 0 and (control_at_end or i < n):
                 u_new = controller(tk, q_new, v_new, x_new)
             else:

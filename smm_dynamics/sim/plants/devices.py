@@ -38,7 +38,7 @@ from types import ModuleType
 
 import numpy as np
 
-from smm_dynamics._native import extension, pure_forced
+from smm_dynamics._native import kernel
 from smm_dynamics.cmg.cluster import Cluster
 from smm_dynamics.cmg.vscmg import VSCMGCluster
 from smm_dynamics.exceptions import InvalidParameter, ShapeError
@@ -50,12 +50,14 @@ WheelTorque = Callable[[np.ndarray], np.ndarray]
 
 
 def native_kernel() -> ModuleType | None:
-    """The compiled couple (:mod:`._native_devices`), or None if it is not built or ``SMM_PURE`` forces pure Python.
+    """The compiled couple and VSCMG control matrices (:mod:`._native_devices`), or None (not built, or ``SMM_PURE``).
 
-    Read when a :class:`DeviceModel` is made. The kernel repeats :meth:`DeviceModel.couple`'s
-    arithmetic operation for operation (no fused multiply-add), so both give the same bits.
+    Read when a :class:`DeviceModel` is made, and by the lemniscate controller of
+    :mod:`smm_dynamics.scenarios.antonello` (Eqs. 51-53). The kernel repeats
+    :meth:`DeviceModel.couple`'s and ``VSCMGCluster._control_matrices``' arithmetic operation for
+    operation (no fused multiply-add), so both give the same bits.
     """
-    return None if pure_forced() else extension("smm_dynamics.sim.plants._native_devices")
+    return kernel("smm_dynamics.sim.plants._native_devices")
 
 
 class DeviceModel:
