@@ -19,14 +19,26 @@ _FLAGS = [] if sys.platform == "win32" else ["-O2", "-ffp-contract=off"]  # MSVC
 _HEADER = "smm_dynamics/_native_buffers.h"
 
 
-def _ext(name: str, source: str) -> Extension:
+def _ext(name: str, source: str, include_dirs: tuple[str, ...] = ()) -> Extension:
     """One optional extension module from one C file (rebuilt when it or the shared header changes)."""
-    return Extension(name, [source], depends=[_HEADER], extra_compile_args=_FLAGS, optional=True)
+    return Extension(
+        name, [source], include_dirs=list(include_dirs), depends=[_HEADER], extra_compile_args=_FLAGS, optional=True
+    )
 
 
+def _numpy_include() -> tuple[str, ...] | None:
+    """The NumPy headers' folder (a build requirement in pyproject.toml), or None where NumPy is missing."""
+    try:
+        import numpy
+    except ImportError:
+        return None
+    return (numpy.get_include(),)
+
+
+_NUMPY = _numpy_include()
 EXTENSIONS = [
-    # argument checks of the single-call paths (smm_dynamics/_checks.py)
-    _ext("smm_dynamics._native_checks", "smm_dynamics/_native_checks.c"),
+    # argument checks and whole single calls (smm_dynamics/_checks.py): reads the arrays' fields (NumPy C API)
+    *([_ext("smm_dynamics._native_checks", "smm_dynamics/_native_checks.c", _NUMPY)] if _NUMPY else []),
     # the momentum-constrained Jacobians' algebra after Pinocchio (smm_dynamics/jacobians/_accel.py)
     _ext("smm_dynamics.jacobians._native_gjm", "smm_dynamics/jacobians/_native_gjm.c"),
     # the element-wise vector arithmetic of the RK4 step (smm_dynamics/sim/engine.py)

@@ -12,7 +12,7 @@ import numpy as np
 import numpy.typing as npt
 
 from smm_dynamics._native import extension, pure_forced
-from smm_dynamics._work import buffer
+from smm_dynamics._work import buffer, work
 from smm_dynamics.exceptions import BatchTooLarge, InvalidParameter, ShapeError
 
 if TYPE_CHECKING:
@@ -51,14 +51,28 @@ _TOL2 = 2 * UNIT_TOL
 # on False the pure checks run and convert, or raise their named error. The pure path is the reference.
 
 #: Interface version of the extension this module calls (its ``VERSION``); another (a stale build) is not used.
-NATIVE_VERSION = 1
+NATIVE_VERSION = 2
 
 _compiled = extension("smm_dynamics._native_checks", NATIVE_VERSION)
 
 #: The compiled checks (``q_ok``, ``vec_ok``, ``state_ok``, ``finite``; with ``finite_halves`` for ``momentum``'s
-#: result and ``buffer`` for the work buffer of the single calls), or None for the pure path: read once,
-#: at import (``SMM_PURE`` set to 1/true/yes/on, or the extension not built, gives None).
+#: result, ``buffer`` for the work buffer of the single calls, and ``call`` / ``call_halves`` for a whole
+#: single call), or None for the pure path: read once, at import (``SMM_PURE`` set to 1/true/yes/on, or the
+#: extension not built, gives None).
 native = None if pure_forced() else _compiled
+
+
+def bind_robot_type(robot_type: type) -> None:
+    """Give the compiled whole-call path the one robot type it accepts (``SpaceManipulator``, at its definition).
+
+    ``native.call(fn, robot, data, q, *vectors)`` runs ``fn(robot.model, buffer, q, *vectors)`` for a
+    robot of exactly this type whose arguments pass the fast tests of :func:`check_q` and
+    :func:`as_shaped` unchanged, with the buffer :func:`~smm_dynamics._work.buffer` gives, and
+    returns the result if it is finite; it answers None for anything else (another type, a batch,
+    an argument to convert or refuse, a non-finite result), and the caller's Python path decides.
+    """
+    if _compiled is not None:
+        _compiled.bind(robot_type, work, buffer, _TOL2)
 
 
 def _use_native(on: bool) -> bool:

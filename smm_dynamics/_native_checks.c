@@ -16,14 +16,23 @@
  * root), summed left to right as the Python code does, |n2 - 1| <= tol2. Built with
  * -ffp-contract=off (setup.py): no fused multiply-add, so n2 is the same double as in Python.
  *
- * Two helpers of the same single-call paths: finite_halves (momentum's result test and its
- * Momentum(h[:3], h[3:]) in one call) and buffer (the decisions of smm_dynamics._work.buffer, with
- * this thread's Work found in a one-entry cache of the thread's state dict).
+ * Helpers of the same single-call paths: finite_halves (momentum's result test and its
+ * Momentum(h[:3], h[3:]) in one call), buffer (the decisions of smm_dynamics._work.buffer, with
+ * this thread's Work found in a one-entry cache of the thread's state dict), and call /
+ * call_halves: a whole single call (checks, buffer, the Pinocchio function, result test) in one C
+ * call, which answers None wherever the Python path would have to convert or raise, so that the
+ * Python path (the reference) then runs and decides.
  *
- * Only the Python C API and the buffer protocol: no build dependency on the NumPy headers.
+ * The Python C API, the buffer protocol, and the NumPy C API's array fields (type, dtype, shape,
+ * flags, data) and views: reading them directly costs a few ns where the buffer protocol and
+ * attribute look-ups cost 30-100 ns each. Whatever is not an exact ndarray with the canonical
+ * float64 dtype takes the buffer-protocol test, which decides the same way.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
+
+#define NPY_NO_DEPRECATED_API NPY_1_7_API_VERSION
+#include <numpy/arrayobject.h>
 
 #include <math.h>
 #include <string.h>
@@ -47,25 +56,13 @@ weak_target(PyObject *ref)
 #define weak_target PyWeakref_GetObject
 #endif
 
-static PyTypeObject *ndarray_type; /* numpy.ndarray */
-static PyObject *float64_dtype;    /* numpy.dtype("float64") */
-static PyObject *dtype_name;       /* interned "dtype" */
+static PyArray_Descr *float64_dtype; /* numpy.dtype("float64"), the canonical instance */
 
-/* 1 if x is an ndarray (exact type) with the canonical float64 dtype, else 0 (no exception set). */
+/* 1 if x is an ndarray (exact type) with the canonical float64 dtype, else 0. */
 static int
 is_f64_ndarray(PyObject *x)
 {
-    if (Py_TYPE(x) != ndarray_type) {
-        return 0;
-    }
-    PyObject *dt = PyObject_GetAttr(x, dtype_name);
-    if (dt == NULL) {
-        PyErr_Clear();
-        return 0;
-    }
-    int same = dt == float64_dtype;
-    Py_DECREF(dt);
-    return same;
+    return Py_TYPE(x) == &PyArray_Type && PyArray_DESCR((PyArrayObject *)x) == float64_dtype;
 }
 
 /* 1 if every one of the n doubles at p is finite. */
@@ -90,23 +87,24 @@ vector_ok(PyObject *x, Py_ssize_t n, Py_ssize_t att_off, Py_ssize_t att_len, dou
     if (!is_f64_ndarray(x)) {
         return 0;
     }
-    Py_buffer view;
-    if (PyObject_GetBuffer(x, &view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) != 0) {
-        PyErr_Clear();
+    PyArrayObject *a = (PyArrayObject *)x;
+    /* what a C-contiguous buffer request of the array gives: the "d" format follows from the dtype */
+    if (PyArray_NDIM(a) != 1 || PyArray_DIM(a, 0) != n || !PyArray_IS_C_CONTIGUOUS(a) || !PyArray_ISALIGNED(a) ||
+        att_off + att_len > n) {
         return 0;
     }
-    const double *p = (const double *)view.buf;
-    int ok = view.ndim == 1 && view.shape[0] == n && view.itemsize == 8 && view.format != NULL &&
-             strcmp(view.format, "d") == 0 && att_off + att_len <= n && all_finite(p, n);
-    if (ok && att_len > 0) {
+    const double *p = (const double *)PyArray_DATA(a);
+    if (!all_finite(p, n)) {
+        return 0;
+    }
+    if (att_len > 0) {
         double n2 = p[att_off] * p[att_off];
         for (Py_ssize_t k = 1; k < att_len; k++) {
             n2 = n2 + p[att_off + k] * p[att_off + k];
         }
-        ok = fabs(n2 - 1.0) <= tol2; /* false for NaN (cannot happen here) and for an overflow to inf */
+        return fabs(n2 - 1.0) <= tol2; /* false for NaN (cannot happen here) and for an overflow to inf */
     }
-    PyBuffer_Release(&view);
-    return ok;
+    return 1;
 }
 
 /* Parse (q, nq, planar, tol2) at args[0:4]: -1 with an exception for wrong argument types. */
@@ -204,19 +202,13 @@ PyDoc_STRVAR(finite_doc,
              "True if every argument exports a contiguous (C or Fortran order) float64 buffer of any shape with\n"
              "every entry finite; False otherwise (also for any other object: the caller then tests it exactly).");
 
+static int finite_buffer(PyObject *x, Py_ssize_t n);
+
 static PyObject *
 finite_all(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
     for (Py_ssize_t i = 0; i < nargs; i++) {
-        Py_buffer view;
-        if (PyObject_GetBuffer(args[i], &view, PyBUF_ANY_CONTIGUOUS | PyBUF_FORMAT) != 0) {
-            PyErr_Clear();
-            Py_RETURN_FALSE;
-        }
-        int ok = view.itemsize == 8 && view.format != NULL && strcmp(view.format, "d") == 0 &&
-                 all_finite((const double *)view.buf, view.len / 8);
-        PyBuffer_Release(&view);
-        if (!ok) {
+        if (!finite_buffer(args[i], -1)) {
             Py_RETURN_FALSE;
         }
     }
@@ -228,30 +220,43 @@ PyDoc_STRVAR(finite_halves_doc,
              "cls(h[:3], h[3:]) (views of h, as tuple.__new__(cls, ...) builds it; cls a subclass of tuple) if h\n"
              "exports a C-contiguous float64 buffer of shape (6,) with every entry finite; None otherwise.");
 
-static PyObject *slice_lo; /* slice(None, 3) */
-static PyObject *slice_hi; /* slice(3, None) */
 
+/* x[a:b] of a 1-D array x (new reference; NULL on error): a view, as the slice gives, built from the fields. */
 static PyObject *
-finite_halves(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+view(PyObject *x, Py_ssize_t a, Py_ssize_t b)
 {
-    if (nargs != 2 || !PyType_Check(args[1]) || !PyType_IsSubtype((PyTypeObject *)args[1], &PyTuple_Type)) {
-        PyErr_SetString(PyExc_TypeError, "finite_halves(h, cls): cls must be a subclass of tuple");
+    PyArrayObject *arr = (PyArrayObject *)x;
+    if (Py_TYPE(x) != &PyArray_Type || PyArray_NDIM(arr) != 1 || a < 0 || b > PyArray_DIM(arr, 0) || a > b) {
+        PyObject *ends[2] = {PyLong_FromSsize_t(a), PyLong_FromSsize_t(b)};
+        PyObject *sl = ends[0] == NULL || ends[1] == NULL ? NULL : PySlice_New(ends[0], ends[1], NULL);
+        Py_XDECREF(ends[0]);
+        Py_XDECREF(ends[1]);
+        PyObject *out = sl == NULL ? NULL : PyObject_GetItem(x, sl);
+        Py_XDECREF(sl);
+        return out;
+    }
+    PyArray_Descr *descr = PyArray_DESCR(arr);
+    npy_intp dims[1] = {b - a}, strides[1] = {PyArray_STRIDE(arr, 0)};
+    int flags = PyArray_FLAGS(arr) & NPY_ARRAY_WRITEABLE;
+    Py_INCREF(descr); /* stolen by PyArray_NewFromDescr */
+    PyObject *out = PyArray_NewFromDescr(&PyArray_Type, descr, 1, dims, strides,
+                                         PyArray_BYTES(arr) + a * PyArray_STRIDE(arr, 0), flags, NULL);
+    if (out == NULL) {
         return NULL;
     }
-    Py_buffer view;
-    if (PyObject_GetBuffer(args[0], &view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) != 0) {
-        PyErr_Clear();
-        Py_RETURN_NONE;
+    Py_INCREF(x);
+    if (PyArray_SetBaseObject((PyArrayObject *)out, x) < 0) { /* steals the reference to x */
+        Py_DECREF(out);
+        return NULL;
     }
-    int ok = view.ndim == 1 && view.shape[0] == 6 && view.itemsize == 8 && view.format != NULL &&
-             strcmp(view.format, "d") == 0 && all_finite((const double *)view.buf, 6);
-    PyBuffer_Release(&view);
-    if (!ok) {
-        Py_RETURN_NONE;
-    }
-    PyTypeObject *cls = (PyTypeObject *)args[1];
-    PyObject *lo = PyObject_GetItem(args[0], slice_lo);
-    PyObject *hi = lo == NULL ? NULL : PyObject_GetItem(args[0], slice_hi);
+    return out;
+}
+
+static PyObject *
+halves(PyObject *h, PyTypeObject *cls)
+{
+    PyObject *lo = view(h, 0, 3);
+    PyObject *hi = lo == NULL ? NULL : view(h, 3, 6);
     PyObject *out = hi == NULL ? NULL : cls->tp_alloc(cls, 2);
     if (out == NULL) {
         Py_XDECREF(lo);
@@ -264,6 +269,19 @@ finite_halves(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     PyTuple_SET_ITEM(out, 0, lo); /* steals the references */
     PyTuple_SET_ITEM(out, 1, hi);
     return out;
+}
+
+static PyObject *
+finite_halves(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs != 2 || !PyType_Check(args[1]) || !PyType_IsSubtype((PyTypeObject *)args[1], &PyTuple_Type)) {
+        PyErr_SetString(PyExc_TypeError, "finite_halves(h, cls): cls must be a subclass of tuple");
+        return NULL;
+    }
+    if (!finite_buffer(args[0], 6)) {
+        Py_RETURN_NONE;
+    }
+    return halves(args[0], (PyTypeObject *)args[1]);
 }
 
 static PyObject *cache_key;      /* interned "smm_dynamics._native_checks.work" */
@@ -330,15 +348,11 @@ PyDoc_STRVAR(buffer_doc,
              "(Work.known[id(data)] is data) is returned as it is; any other data goes to check(robot, data)\n"
              "(the Python buffer: the full layout check, DataMismatch if it belongs to another model).");
 
+/* The buffer for (robot, data), as smm_dynamics._work.buffer decides (new reference; NULL on error). */
 static PyObject *
-buffer(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+resolve_buffer(PyObject *robot, PyObject *data, PyObject *work, PyObject *check)
 {
-    if (nargs != 4) {
-        PyErr_Format(PyExc_TypeError, "buffer takes 4 arguments (%zd given)", nargs);
-        return NULL;
-    }
-    PyObject *robot = args[0], *data = args[1];
-    PyObject *w = thread_work(robot, args[2]);
+    PyObject *w = thread_work(robot, work);
     if (w == NULL) {
         return NULL;
     }
@@ -366,11 +380,222 @@ buffer(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
         return data;
     }
     PyObject *pair[2] = {robot, data};
-    return PyObject_Vectorcall(args[3], pair, 2, NULL);
+    return PyObject_Vectorcall(check, pair, 2, NULL);
+}
+
+static PyObject *
+buffer(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs != 4) {
+        PyErr_Format(PyExc_TypeError, "buffer takes 4 arguments (%zd given)", nargs);
+        return NULL;
+    }
+    return resolve_buffer(args[0], args[1], args[2], args[3]);
+}
+
+/* What bind() stored: the robot type, smm_dynamics._work.work and smm_dynamics._work.buffer. */
+static PyObject *bound_type, *bound_work, *bound_check;
+static PyObject *nq_name, *nv_name, *planar_name, *model_name, *vector_name; /* interned */
+static double unit_tol2;
+
+PyDoc_STRVAR(bind_doc,
+             "bind(robot_type, work, check, tol2, /) -> None\n\n"
+             "Store what call() and call_halves() use: the exact robot type they accept, the two functions of\n"
+             "buffer(), and the attitude tolerance of q_ok.");
+
+static PyObject *
+bind(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs != 4 || !PyType_Check(args[0])) {
+        PyErr_SetString(PyExc_TypeError, "bind(robot_type, work, check, tol2)");
+        return NULL;
+    }
+    double tol2 = PyFloat_AsDouble(args[3]);
+    if (tol2 == -1.0 && PyErr_Occurred()) {
+        return NULL;
+    }
+    Py_INCREF(args[0]);
+    Py_INCREF(args[1]);
+    Py_INCREF(args[2]);
+    Py_XSETREF(bound_type, args[0]);
+    Py_XSETREF(bound_work, args[1]);
+    Py_XSETREF(bound_check, args[2]);
+    unit_tol2 = tol2;
+    Py_RETURN_NONE;
+}
+
+/* robot.<name> as a Py_ssize_t; -1 (no exception set) if it is missing or not an int. */
+static Py_ssize_t
+size_attr(PyObject *robot, PyObject *name)
+{
+    PyObject *x = PyObject_GetAttr(robot, name);
+    Py_ssize_t n = x != NULL && PyLong_CheckExact(x) ? PyLong_AsSsize_t(x) : -1;
+    Py_XDECREF(x);
+    PyErr_Clear();
+    return n;
+}
+
+/*
+ * The fields of the last robot call() saw: a weak reference to it, and its nq, nv, planar and model
+ * (borrowed: the robot, a frozen dataclass, holds it, and it is read only while the weak reference
+ * gives this robot back). One entry: another robot replaces it.
+ */
+static PyObject *spec_ref;
+static Py_ssize_t spec_nq, spec_nv;
+static int spec_planar;
+static PyObject *spec_model;
+
+/* 1 with spec_* describing robot; 0 (no exception set) if its fields are not plain int/bool/present. */
+static int
+robot_spec(PyObject *robot)
+{
+    if (spec_ref != NULL && weak_target(spec_ref) == robot) {
+        return 1;
+    }
+    Py_ssize_t nq = size_attr(robot, nq_name), nv = size_attr(robot, nv_name);
+    PyObject *pl = PyObject_GetAttr(robot, planar_name);
+    int planar = pl == Py_True ? 1 : pl == Py_False ? 0 : -1;
+    Py_XDECREF(pl);
+    PyObject *model = PyObject_GetAttr(robot, model_name);
+    PyObject *ref = model == NULL ? NULL : PyWeakref_NewRef(robot, NULL);
+    Py_XDECREF(model); /* borrowed from here on: robot.model holds it */
+    PyErr_Clear();
+    if (nq < 0 || nv < 0 || planar < 0 || ref == NULL) {
+        Py_XDECREF(ref);
+        return 0;
+    }
+    Py_XSETREF(spec_ref, ref);
+    spec_nq = nq, spec_nv = nv, spec_planar = planar, spec_model = model;
+    return 1;
+}
+
+/*
+ * The shared part of call() and call_halves(): with args = (robot, data, q, *vectors), checks q and
+ * the vectors as state_ok(q, robot.nq, robot.planar, tol2, robot.nv, *vectors) does, finds the
+ * buffer as buffer() does, and returns fn(robot.model, buffer, q, *vectors) (new reference).
+ * Returns NULL without exception (the caller's None: use the Python path) where a check fails or
+ * the robot is not of the bound type; NULL with the exception of buffer()'s check or of fn.
+ */
+static PyObject *
+checked(PyObject *fn, PyObject *const *args, Py_ssize_t nargs)
+{
+    if (bound_type == NULL || nargs < 3 || nargs > 6 || (PyObject *)Py_TYPE(args[0]) != bound_type) {
+        return NULL;
+    }
+    PyObject *robot = args[0];
+    if (!robot_spec(robot) || !vector_ok(args[2], spec_nq, spec_planar ? 2 : 3, spec_planar ? 2 : 4, unit_tol2)) {
+        return NULL;
+    }
+    for (Py_ssize_t i = 3; i < nargs; i++) {
+        if (!vector_ok(args[i], spec_nv, 0, 0, 0.0)) {
+            return NULL;
+        }
+    }
+    PyObject *model = spec_model;
+    Py_INCREF(model); /* held through the calls below, which may run Python code (buffer's check, fn) */
+    PyObject *d = resolve_buffer(robot, args[1], bound_work, bound_check);
+    if (d == NULL) {
+        Py_DECREF(model);
+        return NULL;
+    }
+    PyObject *call_args[6] = {model, d};
+    for (Py_ssize_t i = 2; i < nargs; i++) {
+        call_args[i] = args[i];
+    }
+    PyObject *out = PyObject_Vectorcall(fn, call_args, (size_t)nargs, NULL);
+    Py_DECREF(model);
+    Py_DECREF(d);
+    return out;
+}
+
+/* 1 if x exports a float64 buffer, every entry finite: of shape (n,) (C-contiguous), or (n < 0) of any
+ * shape, C or Fortran order. */
+static int
+finite_buffer(PyObject *x, Py_ssize_t n)
+{
+    if (is_f64_ndarray(x)) { /* the fields directly; any other layout takes the buffer request below */
+        PyArrayObject *a = (PyArrayObject *)x;
+        int layout = n < 0 ? PyArray_ISONESEGMENT(a) : PyArray_NDIM(a) == 1 && PyArray_DIM(a, 0) == n &&
+                                                             PyArray_IS_C_CONTIGUOUS(a);
+        if (layout && PyArray_ISALIGNED(a)) {
+            return all_finite((const double *)PyArray_DATA(a), PyArray_SIZE(a));
+        }
+    }
+    Py_buffer view;
+    if (PyObject_GetBuffer(x, &view, (n < 0 ? PyBUF_ANY_CONTIGUOUS : PyBUF_C_CONTIGUOUS) | PyBUF_FORMAT) != 0) {
+        PyErr_Clear();
+        return 0;
+    }
+    int ok = view.itemsize == 8 && view.format != NULL && strcmp(view.format, "d") == 0 &&
+             (n < 0 || (view.ndim == 1 && view.shape[0] == n)) && all_finite((const double *)view.buf, view.len / 8);
+    PyBuffer_Release(&view);
+    return ok;
+}
+
+PyDoc_STRVAR(call_doc,
+             "call(fn, robot, data, q, *vectors) -> result | None\n\n"
+             "fn(robot.model, buffer, q, *vectors) (at most three vectors) when robot is of the bound type, q and\n"
+             "every vector pass state_ok(q, robot.nq, robot.planar, tol2, robot.nv, *vectors), buffer is\n"
+             "buffer(robot, data, work, check), and the result exports a float64 buffer with every entry\n"
+             "finite; None otherwise (the caller then runs its Python path, which checks and raises). Raises\n"
+             "what check (DataMismatch) or fn raises.");
+
+static PyObject *
+call(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs < 1) {
+        PyErr_SetString(PyExc_TypeError, "call(fn, robot, data, q, *vectors)");
+        return NULL;
+    }
+    PyObject *out = checked(args[0], args + 1, nargs - 1);
+    if (out == NULL) {
+        if (PyErr_Occurred()) {
+            return NULL;
+        }
+        Py_RETURN_NONE;
+    }
+    if (!finite_buffer(out, -1)) {
+        Py_DECREF(out);
+        Py_RETURN_NONE;
+    }
+    return out;
+}
+
+/* cls(h[:3], h[3:]) as tuple.__new__(cls, ...) builds it (new reference; NULL on error). */
+PyDoc_STRVAR(call_halves_doc,
+             "call_halves(fn, cls, robot, data, q, *vectors) -> cls | None\n\n"
+             "As call(fn, robot, data, q, *vectors), then with h = result.vector: cls(h[:3], h[3:]) (as\n"
+             "finite_halves(h, cls)) if h is a finite float64 vector of shape (6,); None otherwise.");
+
+static PyObject *
+call_halves(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs < 2 || !PyType_Check(args[1]) || !PyType_IsSubtype((PyTypeObject *)args[1], &PyTuple_Type)) {
+        PyErr_SetString(PyExc_TypeError, "call_halves(fn, cls, robot, data, q, *vectors): cls a subclass of tuple");
+        return NULL;
+    }
+    PyObject *r = checked(args[0], args + 2, nargs - 2);
+    if (r == NULL) {
+        if (PyErr_Occurred()) {
+            return NULL;
+        }
+        Py_RETURN_NONE;
+    }
+    PyObject *h = PyObject_GetAttr(r, vector_name);
+    Py_DECREF(r);
+    if (h == NULL) {
+        return NULL;
+    }
+    PyObject *out = finite_buffer(h, 6) ? halves(h, (PyTypeObject *)args[1]) : (Py_INCREF(Py_None), Py_None);
+    Py_DECREF(h);
+    return out;
 }
 
 static PyMethodDef methods[] = {
+    {"bind", (PyCFunction)(void (*)(void))bind, METH_FASTCALL, bind_doc},
     {"buffer", (PyCFunction)(void (*)(void))buffer, METH_FASTCALL, buffer_doc},
+    {"call", (PyCFunction)(void (*)(void))call, METH_FASTCALL, call_doc},
+    {"call_halves", (PyCFunction)(void (*)(void))call_halves, METH_FASTCALL, call_halves_doc},
     {"finite_halves", (PyCFunction)(void (*)(void))finite_halves, METH_FASTCALL, finite_halves_doc},
     {"q_ok", (PyCFunction)(void (*)(void))q_ok, METH_FASTCALL, q_ok_doc},
     {"vec_ok", (PyCFunction)(void (*)(void))vec_ok, METH_FASTCALL, vec_ok_doc},
@@ -390,39 +615,27 @@ static struct PyModuleDef moduledef = {
 PyMODINIT_FUNC
 PyInit__native_checks(void)
 {
-    PyObject *np = PyImport_ImportModule("numpy");
-    if (np == NULL) {
+    import_array(); /* the NumPy C API (returns NULL with ImportError if numpy cannot be imported) */
+    float64_dtype = PyArray_DescrFromType(NPY_DOUBLE);
+    if (float64_dtype == NULL) {
         return NULL;
     }
-    ndarray_type = (PyTypeObject *)PyObject_GetAttrString(np, "ndarray");
-    PyObject *dtype = PyObject_GetAttrString(np, "dtype");
-    float64_dtype = dtype == NULL ? NULL : PyObject_CallFunction(dtype, "s", "float64");
-    Py_XDECREF(dtype);
-    Py_DECREF(np);
-    dtype_name = PyUnicode_InternFromString("dtype");
     cache_key = PyUnicode_InternFromString("smm_dynamics._native_checks.work");
     robot_ref_name = PyUnicode_InternFromString("robot_ref");
     data_name = PyUnicode_InternFromString("data");
     known_name = PyUnicode_InternFromString("known");
-    if (cache_key == NULL || robot_ref_name == NULL || data_name == NULL || known_name == NULL) {
-        return NULL;
-    }
-    PyObject *three = PyLong_FromLong(3);
-    slice_lo = three == NULL ? NULL : PySlice_New(NULL, three, NULL);
-    slice_hi = three == NULL ? NULL : PySlice_New(three, NULL, NULL);
-    Py_XDECREF(three);
-    if (slice_lo == NULL || slice_hi == NULL) {
-        return NULL;
-    }
-    if (ndarray_type == NULL || float64_dtype == NULL || dtype_name == NULL || !PyType_Check(ndarray_type)) {
-        if (!PyErr_Occurred()) {
-            PyErr_SetString(PyExc_ImportError, "numpy.ndarray is not a type");
-        }
+    nq_name = PyUnicode_InternFromString("nq");
+    nv_name = PyUnicode_InternFromString("nv");
+    planar_name = PyUnicode_InternFromString("planar");
+    model_name = PyUnicode_InternFromString("model");
+    vector_name = PyUnicode_InternFromString("vector");
+    if (cache_key == NULL || robot_ref_name == NULL || data_name == NULL || known_name == NULL || nq_name == NULL ||
+        nv_name == NULL || planar_name == NULL || model_name == NULL || vector_name == NULL) {
         return NULL;
     }
     PyObject *module = PyModule_Create(&moduledef); /* the references above live as long as the process */
     /* the interface version _checks.py expects (NATIVE_VERSION there): a stale build is not used */
-    if (module != NULL && PyModule_AddIntConstant(module, "VERSION", 1) < 0) {
+    if (module != NULL && PyModule_AddIntConstant(module, "VERSION", 2) < 0) {
         Py_DECREF(module);
         return NULL;
     }

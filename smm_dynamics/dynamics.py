@@ -93,6 +93,8 @@ _ND = np.ndarray
 _F64 = np.dtype(np.float64)
 _isfinite = math.isfinite  # fast result test: sum(out.tolist()) is finite (finite_result's exact test otherwise)
 _ONE = 1  # the default of threads=: identity test, the exact check runs for any other value
+#: The single-call Pinocchio functions (one global look-up each on the compiled whole-call path).
+_CRBA, _ABA_ONE, _RNEA_ONE = pin.crba, pin.aba, pin.rnea
 
 
 def base_wrench_forces(robot: SpaceManipulator, base_wrench: npt.ArrayLike) -> pin.StdVec_Force:
@@ -258,12 +260,16 @@ def mass_matrix(robot: SpaceManipulator, q: npt.ArrayLike, *, data: pin.Data | N
         DataMismatch: ``data`` belongs to another model.
         BatchTooLarge: The stack of matrices would exceed the memory budget.
     """
+    nc = _checks.native
+    if nc is not None:  # the whole call in one C call; None for anything the path below must convert or refuse
+        out = nc.call(_CRBA, robot, data, q)
+        if out is not None:
+            return out
     if type(robot) is not SpaceManipulator:
         robot = as_robot(robot, "smm.mass_matrix")
     if type(q) is not _ND or q.ndim != 1:
         if is_batch(robot, q):
             return _mass_matrix_batch(robot, q, data)
-    nc = _checks.native
     if nc is None or not nc.q_ok(q, robot.nq, robot.planar, _TOL2):  # the compiled check_q test, when built
         q = check_q(robot, q)  # exact: M does not read the last joint's coordinate through every row
     if nc is None:
@@ -345,6 +351,11 @@ def forward_dynamics(
         DataMismatch: ``data`` belongs to another model.
         BatchTooLarge: The batch would exceed the memory budget.
     """
+    nc = _checks.native
+    if nc is not None and base_wrench is None and threads is _ONE:  # the whole call in one C call, or None
+        out = nc.call(_ABA_ONE, robot, data, q, v, tau)
+        if out is not None:
+            return out
     if type(robot) is not SpaceManipulator:
         robot = as_robot(robot, "smm.forward_dynamics")
     if type(q) is not _ND or q.ndim != 1:
@@ -352,7 +363,6 @@ def forward_dynamics(
             return _parallel(robot, _ABA, q, v, tau, base_wrench, threads)
     if threads is not _ONE:
         check_threads(threads)
-    nc = _checks.native  # the compiled checks (one call for q, v, tau), or None: the pure checks
     if nc is None or not nc.state_ok(q, robot.nq, robot.planar, _TOL2, robot.nv, v, tau):
         q, v, tau = _pure_qvx(robot, q, v, tau, "tau")
     if nc is None:
@@ -397,6 +407,11 @@ def inverse_dynamics(
     Raises:
         As :func:`forward_dynamics`.
     """
+    nc = _checks.native
+    if nc is not None and base_wrench is None and threads is _ONE:  # the whole call in one C call, or None
+        out = nc.call(_RNEA_ONE, robot, data, q, v, a)
+        if out is not None:
+            return out
     if type(robot) is not SpaceManipulator:
         robot = as_robot(robot, "smm.inverse_dynamics")
     if type(q) is not _ND or q.ndim != 1:
@@ -404,7 +419,6 @@ def inverse_dynamics(
             return _parallel(robot, _RNEA, q, v, a, base_wrench, threads)
     if threads is not _ONE:
         check_threads(threads)
-    nc = _checks.native  # the compiled checks (one call for q, v, a), or None: the pure checks
     if nc is None or not nc.state_ok(q, robot.nq, robot.planar, _TOL2, robot.nv, v, a):
         q, v, a = _pure_qvx(robot, q, v, a, "a")
     if nc is None:

@@ -38,6 +38,7 @@ __all__ = ["Momentum", "base_rotations", "com", "ee_pose", "ee_position", "free_
 _new_tuple = tuple.__new__
 _F64 = np.dtype(np.float64)
 _ND = np.ndarray
+_CCM = pin.computeCentroidalMomentum  # one global look-up on the single-call path
 
 
 class Momentum(NamedTuple):
@@ -65,12 +66,16 @@ def momentum(robot: SpaceManipulator, q: npt.ArrayLike, v: npt.ArrayLike, *, dat
     Returns:
         :class:`Momentum` with arrays (3,) or (N, 3).
     """
+    nc = _checks.native  # the compiled checks, or None: the pure checks
+    if nc is not None:  # the whole call in one C call; None for anything the path below must convert or refuse
+        out = nc.call_halves(_CCM, Momentum, robot, data, q, v)
+        if out is not None:
+            return out
     if type(robot) is not SpaceManipulator:
         robot = as_robot(robot, "smm.momentum")
     if type(q) is not _ND or q.ndim != 1:
         if is_batch(robot, q):
             return stack(robot, momentum, q, [(v, robot.nv, "v")], data=data)
-    nc = _checks.native  # the compiled checks (one call for q and v), or None: the pure checks
     if nc is None or not nc.state_ok(q, robot.nq, robot.planar, _TOL2, robot.nv, v):
         q = check_q_base(robot, q)  # arm coordinates: through the result test (every body's momentum reads them)
         if type(v) is not _ND or v.dtype is not _F64 or v.shape != (robot.nv,):
@@ -79,7 +84,7 @@ def momentum(robot: SpaceManipulator, q: npt.ArrayLike, v: npt.ArrayLike, *, dat
         d = thread_data(robot) if data is None else buffer(robot, data)
     else:  # the thread's buffer, or data= once checked, through the C cache of this thread's Work
         d = nc.buffer(robot, data, work, buffer)
-    h = pin.computeCentroidalMomentum(robot.model, d, q, v).vector  # a fresh Force's (6,), kept alive by h
+    h = _CCM(robot.model, d, q, v).vector  # a fresh Force's (6,), kept alive by h
     if nc is not None:  # the result test and Momentum(h[:3], h[3:]) in one C call; None if h is not finite
         out = nc.finite_halves(h, Momentum)
         if out is not None:

@@ -111,6 +111,8 @@ def bad_vectors(x):
     frozen = x.copy()
     frozen.flags.writeable = False
     meta = x.astype(np.dtype(np.float64, metadata={"unit": "m"}))
+    unaligned = np.frombuffer(bytearray(8 * n + 1), dtype=np.float64, count=n, offset=1)
+    unaligned[:] = x  # a float64 vector at an odd address: the pure checks take it as it is, C leaves it to them
     huge = np.full(n, 1e308)
     out += [
         x.copy(),
@@ -118,6 +120,7 @@ def bad_vectors(x):
         x[::-1].copy(),
         x[::-1],
         frozen,
+        unaligned,
         x.view(Sub),
         meta,
         x.astype(">f8"),
@@ -251,7 +254,8 @@ def test_q_ok_is_true_only_where_the_pure_check_returns_its_argument(models, nam
             except SMMError:
                 same = False
             finite = isinstance(x, np.ndarray) and x.dtype.kind == "f" and np.isfinite(x).all()
-            assert fast == (same and finite and x.flags.c_contiguous and type(x) is np.ndarray), x
+            layout = x.flags.c_contiguous and x.flags.aligned if isinstance(x, np.ndarray) else False
+            assert fast == (same and finite and layout and type(x) is np.ndarray), x
     assert seen == {True, False}
 
 
@@ -267,7 +271,7 @@ def test_vec_ok_and_state_ok(models):
                 same = _checks.as_vector(bad, n, "v") is bad
             except SMMError:
                 same = False
-        ok = same and type(bad) is np.ndarray and bad.flags.c_contiguous
+        ok = same and type(bad) is np.ndarray and bad.flags.c_contiguous and bad.flags.aligned
         assert NC.vec_ok(bad, n) == ok
         assert NC.state_ok(q, robot.nq, False, T, n, v, bad) == ok
         assert NC.state_ok(q, robot.nq, False, T, n, bad, v) == ok
@@ -299,6 +303,54 @@ def test_finite_and_finite_halves():
     assert NC.finite_halves(np.arange(7.0), Momentum) is None
     with pytest.raises(TypeError):
         NC.finite_halves(x, list)
+
+
+@needs_native
+@pytest.mark.parametrize("name", NAMES)
+def test_whole_call_answers_only_what_the_python_path_returns_unchanged(models, name):
+    """call / call_halves: Pinocchio's result (bit for bit) for good arguments, None for all the others."""
+    robot = models[name]
+    q, v = random_state(robot, np.random.default_rng(21))
+    tau = np.random.default_rng(22).normal(size=robot.nv)
+    CCM = pin.computeCentroidalMomentum
+    d = _work.thread_data(robot)
+    h = NC.call_halves(CCM, Momentum, robot, None, q, v)
+    assert type(h) is Momentum and np.shares_memory(h.linear, h.angular.base)
+    with checks(False):
+        assert _bits(h) == _bits(smm.momentum(robot, q, v))
+        a = NC.call(pin.aba, robot, None, q, v, tau)
+        assert _bits(a) == _bits(smm.forward_dynamics(robot, q, v, tau)) == _bits(pin.aba(robot.model, d, q, v, tau))
+        assert _bits(NC.call(pin.crba, robot, None, q)) == _bits(pin.crba(robot.model, d, q))
+        for qq in q_inputs(robot, q):
+            try:
+                same = _checks.check_q(robot, qq) is qq
+            except SMMError:
+                same = False
+            fine = same and type(qq) is np.ndarray and qq.flags.c_contiguous and qq.flags.aligned
+            ref = outcome(smm.momentum, robot, qq, v)  # "error" also for finite arguments whose result overflows
+            res = NC.call_halves(CCM, Momentum, robot, None, qq, v)
+            assert (res is not None) == (fine and ref[0] == "ok")
+            assert res is None or _bits(res) == ref[1]
+        for bad in bad_vectors(v):
+            try:
+                same = _checks.as_vector(bad, robot.nv, "v") is bad
+            except SMMError:
+                same = False
+            fine = same and type(bad) is np.ndarray and bad.flags.c_contiguous and bad.flags.aligned
+            ok = outcome(smm.momentum, robot, q, bad)[0] == "ok", outcome(smm.inverse_dynamics, robot, q, v, bad)
+            assert (NC.call_halves(CCM, Momentum, robot, None, q, bad) is not None) == (fine and ok[0])
+            res = NC.call(pin.rnea, robot, None, q, v, bad)
+            assert (res is not None) == (fine and ok[1][0] == "ok") and (res is None or _bits(res) == ok[1][1])
+    huge = np.full(robot.nv, 1e307)  # finite arguments whose result overflows: the Python path raises
+    assert NC.call_halves(CCM, Momentum, robot, None, q, huge) is None
+    assert NC.call(pin.rnea, robot, None, q, huge, v) is None
+    assert NC.call_halves(CCM, Momentum, "robot", None, q, v) is None  # not the bound type
+    assert NC.call_halves(CCM, Momentum, robot, None, np.stack([q, q]), np.stack([v, v])) is None  # a batch
+    assert NC.call(lambda m, dd, qq: [1.0], robot, None, q) is None  # not a float64 buffer
+    with pytest.raises(SMMError):  # data= of another model: the Python buffer's DataMismatch
+        NC.call_halves(CCM, Momentum, robot, models["panda_on_satellite"].create_data(), q, v)
+    with pytest.raises(TypeError):
+        NC.call_halves(CCM, list, robot, None, q, v)
 
 
 @needs_native

@@ -21,7 +21,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from smm_dynamics._checks import _real_array, finite_array, numbers
+from smm_dynamics._checks import _real_array, bind_robot_type, finite_array, numbers
 from smm_dynamics.exceptions import InvalidParameter, NotASpaceManipulator, ShapeError, UnknownFrame
 
 __all__ = ["ArmJoint", "SpaceManipulator", "as_robot"]
@@ -242,6 +242,9 @@ class SpaceManipulator:
             f"SpaceManipulator(name={self.name!r}, root={self.root!r}, n_arm={self.n_arm}, "
             f"ee_frame={self.ee_frame!r}, total_mass={self.total_mass:.4g} kg)"
         )
+
+
+bind_robot_type(SpaceManipulator)  # the type the compiled whole-call path of the single calls accepts
 
 
 def as_robot(obj: object, where: str) -> SpaceManipulator:
