@@ -82,6 +82,7 @@ nav:
       - api/workspace.md
       - api/cmg.md
       - api/actuators.md
+      - api/bench_maps.md
       - api/control.md
       - api/fidelity.md
       - api/result.md

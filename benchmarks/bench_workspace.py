@@ -6,10 +6,12 @@ configurations) and ``ur5_on_satellite`` on 10^6 scrambled Sobol samples.
 Measured in this process, interleaved rounds, medians (and minima):
 
 * ``evaluation``: the chunked evaluation of sigma_min and the radius of all
-  samples on 1 and 2 workers; the persistent pool (``start_pool``) is started
-  before timing, as a long-running process would; ratio 2 workers / 1 worker;
-  and the CPU seconds both workers and the parent spend against one worker
-  (``/proc``: the cost of the parallel path, whatever the load);
+  samples on 1 and 2 workers (at least 7 interleaved rounds); the persistent pool
+  (``start_pool``) is started before timing, as a long-running process would; ratio
+  2 workers / 1 worker; the CPU seconds both workers and the parent spend against one
+  worker (``/proc``: the cost of the parallel path, whatever the load); and the
+  2-worker timeline (each chunk timed in its worker): how far apart the workers
+  finish and how long they are not evaluating;
 * ``pinocchio_floor``: the bare loop of the two Pinocchio calls the evaluation
   needs per configuration (``computeCentroidalMap`` + ``getFrameJacobian``) on
   one block, against the evaluation of the same block (ratio >= 1);
@@ -175,6 +177,50 @@ def _cpu_accounting(pool: Any, run: Any, repeat: int) -> dict[str, Any]:
 _STAGES = ("points", "evaluate_samples", "singular_from_samples", "singular_on_grid", "traced_bands", "polish_extreme")
 
 
+def _timed_chunk(*args: Any) -> tuple[int, float, float]:
+    """A worker's chunk evaluation with its pid and its start and end on the shared monotonic clock [s]."""
+    from smm_dynamics.workspace.parallel import evaluate_chunk
+
+    t0 = time.perf_counter()
+    evaluate_chunk(*args)
+    return os.getpid(), t0, time.perf_counter()
+
+
+def _timeline(robot: Any, design: Any, pts: Any, repeat: int) -> dict[str, Any]:
+    """How the 2 workers share the evaluation: wall time, gap between their last chunk ends, idle time.
+
+    Per round: the gap is how long one worker waited while the other finished; the idle time is
+    twice the wall time minus the time both spent evaluating. The chunks (``parallel._chunks``)
+    and the pool are the evaluation's own; each chunk is timed inside its worker
+    (``time.perf_counter``, the same monotonic clock in every process on Linux).
+    """
+    from smm_dynamics.workspace import parallel
+
+    calls = [
+        (robot, design, a, b, "free-floating", None if pts is None else pts[a:b])
+        for a, b in parallel._chunks(design.size)
+    ]
+    rounds = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        spans = [r for _, r in parallel._on_pool(_timed_chunk, calls, 2)]
+        wall = time.perf_counter() - t0
+        ends = {}
+        busy = 0.0
+        for pid, a, b in spans:
+            ends[pid] = max(ends.get(pid, 0.0), b - t0)
+            busy += b - a
+        rounds.append({"wall_s": wall, "end_gap_s": max(ends.values()) - min(ends.values()), "idle_s": 2 * wall - busy})
+    med = statistics.median
+    return {
+        "chunks": len(calls),
+        "wall_s_median": med(r["wall_s"] for r in rounds),
+        "end_gap_s_median": med(r["end_gap_s"] for r in rounds),
+        "idle_s_median": med(r["idle_s"] for r in rounds),
+        "rounds": rounds,
+    }
+
+
 def _stages(robot: Any, kw: dict[str, Any]) -> dict[str, float]:
     """CPU seconds of each stage of a 1-worker full map (the stage functions ``core`` calls, wrapped)."""
     from smm_dynamics.workspace import core
@@ -298,11 +344,16 @@ def bench_case(name: str, *, resolution: int | None, samples: int | None, repeat
     out: dict[str, Any] = {"model": name, "design": design.kind, "n_configurations": n}
     out["block"] = _floor_and_previous(robot, block, 3 * repeat)
     start_pool(2)  # outside the timed part
+    evaluation_rounds = max(
+        repeat, 7
+    )  # cheap next to the full maps, and the 2-worker ratio is a ratio of two noisy times
     ev = _rounds(
-        {w: lambda w=w: evaluate_samples(robot, design, "free-floating", pts=pts, workers=w) for w in (1, 2)}, repeat
+        {w: lambda w=w: evaluate_samples(robot, design, "free-floating", pts=pts, workers=w) for w in (1, 2)},
+        evaluation_rounds,
     )
     out["evaluation"] = {f"workers={w}": {**ev[w], "configurations_per_second": n / ev[w]["median_s"]} for w in (1, 2)}
     out["evaluation"]["ratio_2_workers_over_1"] = ev[1]["median_s"] / ev[2]["median_s"]
+    out["evaluation"]["timeline_2_workers"] = _timeline(robot, design, pts, evaluation_rounds)
     out["evaluation"]["cpu_accounting"] = _cpu_accounting(
         start_pool(2), lambda w: evaluate_samples(robot, design, "free-floating", pts=pts, workers=w), repeat
     )

@@ -115,12 +115,20 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     if args.out is not None:
         check_file_path(args.out)  # before any work
     res = bench_dynamics(args.model, repeat=args.repeat, batch=args.batch, threads=tuple(args.threads))
+    if args.maps is not None:
+        from smm_dynamics.bench_maps import bench_maps
+
+        res["maps"] = bench_maps(quick=args.maps == "quick", rounds=max(1, min(args.repeat, 7)))
     if args.out is not None:
         write_json(args.out, res)
     if args.json:
         print(json.dumps(res, indent=2))
     else:
         print(format_table(res))
+        if "maps" in res:
+            from smm_dynamics.bench_maps import format_maps_table
+
+            print(format_maps_table(res["maps"]))
         if args.out is not None:
             print(f"written to {args.out}")
     return 0
@@ -215,6 +223,13 @@ def _build_parser() -> argparse.ArgumentParser:
     pb.add_argument("--repeat", type=_ascii_int, default=15, help="interleaved rounds")
     pb.add_argument("--batch", type=_ascii_int, default=10_000, help="configurations per batch call (0: no batches)")
     pb.add_argument("--threads", type=_ascii_int, nargs="+", default=[1, 2], help="thread counts of the batch kernels")
+    pb.add_argument(
+        "--maps",
+        nargs="?",
+        const="full",
+        choices=["full", "quick"],
+        help="also the workspace-map goals (titus_rr 720 x 720, ur5 10^6 Sobol: about a minute; quick: small sizes)",
+    )
     pb.add_argument("--out", help="write the results as JSON to this file")
     pb.add_argument("--json", action="store_true")
     pb.set_defaults(func=_cmd_bench)

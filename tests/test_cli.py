@@ -29,6 +29,27 @@ def test_info_human(capsys):
     assert "[-inf, inf]" in out  # the continuous joint 1
 
 
+def test_bench_maps_quick_states_the_map_ratios(tmp_path, capsys):
+    """smm bench --maps: the map goals' numbers, and ratios that are the ratios of the stated times and rates."""
+    out = tmp_path / "bench.json"
+    args = ["bench", "--model", "titus_rr", "--repeat", "1", "--batch", "0", "--maps", "quick", "--out", str(out)]
+    assert main(args) == 0
+    text = capsys.readouterr().out
+    assert "titus_rr 57,600 configurations, 1 worker" in text and "2 workers / 1" in text
+    m = json.loads(out.read_text())["maps"]
+    rr, ur = m["titus_rr"], m["ur5_on_satellite"]
+    assert rr["n_configurations"] == 240 * 240 and ur["n_samples"] == 20_000 and m["quick"] is True
+    assert rr["ratio_2_workers_over_1"] == pytest.approx(
+        rr["configurations_per_second_2_workers"] / rr["configurations_per_second_1_worker"]
+    )
+    assert ur["ratio_fd_over_analytic"] == pytest.approx(ur["seconds_1_worker_fd_refinement"] / ur["seconds_1_worker"])
+    assert ur["same_map_on_2_workers"] is True and 0 < ur["pdw_fraction"] < 1
+    assert m["goals"]["titus_rr_configurations_per_second_1_worker"] == 600_000
+    with pytest.raises(SystemExit) as exc:  # argparse's usage error
+        main(["bench", "--maps", "huge"])
+    assert exc.value.code == 2 and "invalid choice: 'huge'" in capsys.readouterr().err
+
+
 def test_info_unknown_model_is_a_clear_error(capsys):
     assert main(["info", "no_such_model"]) == 2
     err = capsys.readouterr().err

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import io
+import itertools
 import math
 import pickle
 
@@ -374,7 +375,7 @@ def test_one_link_arm_is_always_singular_when_free_floating(models, tmp_path):
 def test_identical_for_any_worker_count():
     from dask.distributed import Client, LocalCluster
 
-    kw = dict(resolution=256, progress=False)  # 65536 samples = 2 chunks
+    kw = dict(resolution=256, progress=False)  # 65536 samples = 8 tail chunks
     assert 256 * 256 > CHUNK
     one = workspace_map("titus_rr", workers=1, **kw)
     two = workspace_map("titus_rr", workers=2, **kw)
@@ -387,6 +388,36 @@ def test_identical_for_any_worker_count():
         np.testing.assert_array_equal(one.radius, other.radius)
         np.testing.assert_array_equal(one.singular, other.singular)
         assert one.pdw == other.pdw and one.reachable == other.reachable and one.piw == other.piw
+
+
+@pytest.mark.parametrize("size", [1, 4095, 4096, 8193, 4 * CHUNK, 4 * CHUNK + 1, 5 * CHUNK - 1, 518_400, 10**6])
+def test_chunks_cover_the_samples_in_blocks_with_a_tail_of_small_chunks(size):
+    from smm_dynamics.workspace import parallel as par
+
+    chunks = list(par._chunks(size))
+    assert chunks[0][0] == 0 and chunks[-1][1] == size
+    assert all(b == c for (_, b), (c, _) in itertools.pairwise(chunks))
+    assert all(a % par.BLOCK == 0 for a, _ in chunks)
+    sizes = [b - a for a, b in chunks]
+    big = [n for n in sizes if n == CHUNK]
+    assert sizes[: len(big)] == big and all(0 < n <= par.TAIL_CHUNK for n in sizes[len(big) :])
+    assert size - len(big) * CHUNK < (par.TAIL + 1) * CHUNK  # only the tail is in small chunks
+
+
+def test_tail_chunks_give_the_samples_of_uniform_chunks_bit_for_bit():
+    """Chunk boundaries are block boundaries: the new tail changes no sample's value."""
+    from smm_dynamics.workspace import parallel as par
+
+    robot = smm.load("titus_rr")
+    lo, hi = resolve_limits(robot, None)
+    design = make_design(robot, lo, hi, 400)  # 160,000 samples: 4 large chunks' worth of tail, then the rest
+    sig, rad, det = par.evaluate_samples(robot, design, "free-floating", workers=1)
+    parts = [
+        par.evaluate_chunk(robot, design, a, min(a + CHUNK, design.size), "free-floating")
+        for a in range(0, design.size, CHUNK)
+    ]
+    for k, got in enumerate((sig, rad, det), start=1):
+        np.testing.assert_array_equal(got, np.concatenate([p[k] for p in parts]))
 
 
 def test_sobol_refinement_identical_for_any_worker_count():

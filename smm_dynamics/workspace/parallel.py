@@ -51,7 +51,12 @@ __all__ = [
 
 #: Samples per chunk (fixed: results must not depend on the worker count).
 CHUNK = 1 << 15
-#: With ``workers=None``, maps of fewer chunks than this run in this process.
+#: The last :data:`TAIL` x :data:`CHUNK` samples go in chunks of :data:`TAIL_CHUNK`, so that workers
+#: finish together (the boundaries still depend on the sample count only).
+TAIL = 4
+#: Samples per chunk in the tail: a multiple of :data:`BLOCK`, so every block boundary stays where it was.
+TAIL_CHUNK = 1 << 13
+#: With ``workers=None``, maps of fewer than this many times :data:`CHUNK` samples run in this process.
 AUTO_MIN_CHUNKS = 4
 #: Sub-block evaluated at once inside a chunk (keeps the work arrays in cache).
 BLOCK = 4096
@@ -332,8 +337,19 @@ def _alive(pid: int) -> bool:
 
 
 def _chunks(size: int) -> Iterator[tuple[int, int]]:
-    for a in range(0, size, CHUNK):
-        yield a, min(a + CHUNK, size)
+    """``(start, stop)`` of each chunk: :data:`CHUNK` samples, then :data:`TAIL_CHUNK` for the last ones.
+
+    Chunks are handed to the workers in this order, so the small ones come last and the workers end
+    within about one small chunk of each other (measured on ``titus_rr`` 720 x 720, 16 chunks of
+    50 ms: the two workers ended up to one large chunk apart). Every start is a multiple of
+    :data:`BLOCK`, so the blocks :func:`evaluate_chunk` evaluates, and so the results, are the same.
+    """
+    tail = max(size - TAIL * CHUNK, 0)
+    tail -= tail % CHUNK  # the large chunks end at a multiple of CHUNK
+    for a in range(0, tail, CHUNK):
+        yield a, a + CHUNK
+    for a in range(tail, size, TAIL_CHUNK):
+        yield a, min(a + TAIL_CHUNK, size)
 
 
 def _default_workers() -> int:
@@ -391,7 +407,7 @@ def evaluate_samples(
         raise InvalidParameter("workers", workers, "must be a positive integer")
     if workers is None:
         # all cores, but small maps are not worth starting processes for (same result either way)
-        nw = _default_workers() if len(chunks) >= AUTO_MIN_CHUNKS else 1
+        nw = _default_workers() if size >= AUTO_MIN_CHUNKS * CHUNK else 1
     else:
         nw = int(workers)
     nw = min(nw, len(chunks))
