@@ -221,7 +221,29 @@ PyDoc_STRVAR(finite_halves_doc,
              "exports a C-contiguous float64 buffer of shape (6,) with every entry finite; None otherwise.");
 
 
-/* x[a:b] of a 1-D array x (new reference; NULL on error): a view, as the slice gives, built from the fields. */
+/* The 1-D view of n entries of x, stride bytes apart from byte off of its data, with base x, as NumPy's
+ * slices and indexing build them (new reference; NULL on error). */
+static PyObject *
+view_1d(PyObject *x, npy_intp n, npy_intp stride, npy_intp off)
+{
+    PyArrayObject *arr = (PyArrayObject *)x;
+    PyArray_Descr *descr = PyArray_DESCR(arr);
+    npy_intp dims[1] = {n}, strides[1] = {stride};
+    Py_INCREF(descr); /* stolen by PyArray_NewFromDescr */
+    PyObject *out = PyArray_NewFromDescr(&PyArray_Type, descr, 1, dims, strides, PyArray_BYTES(arr) + off,
+                                         PyArray_FLAGS(arr) & NPY_ARRAY_WRITEABLE, NULL);
+    if (out == NULL) {
+        return NULL;
+    }
+    Py_INCREF(x);
+    if (PyArray_SetBaseObject((PyArrayObject *)out, x) < 0) { /* steals the reference to x */
+        Py_DECREF(out);
+        return NULL;
+    }
+    return out;
+}
+
+/* x[a:b] (new reference; NULL on error): from the fields for a 1-D ndarray x, else through x's own slicing. */
 static PyObject *
 view(PyObject *x, Py_ssize_t a, Py_ssize_t b)
 {
@@ -235,21 +257,7 @@ view(PyObject *x, Py_ssize_t a, Py_ssize_t b)
         Py_XDECREF(sl);
         return out;
     }
-    PyArray_Descr *descr = PyArray_DESCR(arr);
-    npy_intp dims[1] = {b - a}, strides[1] = {PyArray_STRIDE(arr, 0)};
-    int flags = PyArray_FLAGS(arr) & NPY_ARRAY_WRITEABLE;
-    Py_INCREF(descr); /* stolen by PyArray_NewFromDescr */
-    PyObject *out = PyArray_NewFromDescr(&PyArray_Type, descr, 1, dims, strides,
-                                         PyArray_BYTES(arr) + a * PyArray_STRIDE(arr, 0), flags, NULL);
-    if (out == NULL) {
-        return NULL;
-    }
-    Py_INCREF(x);
-    if (PyArray_SetBaseObject((PyArrayObject *)out, x) < 0) { /* steals the reference to x */
-        Py_DECREF(out);
-        return NULL;
-    }
-    return out;
+    return view_1d(x, b - a, PyArray_STRIDE(arr, 0), a * PyArray_STRIDE(arr, 0));
 }
 
 static PyObject *
@@ -591,6 +599,62 @@ call_halves(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     return out;
 }
 
+PyDoc_STRVAR(rows_into_doc,
+             "rows_into(fn, model, data, Q, out, /) -> None\n\n"
+             "out[i] = fn(model, data, Q[i]) for every row of Q, in order: Q a C-contiguous float64 ndarray (N, nq),\n"
+             "out a writable C-contiguous float64 ndarray whose first dimension is N; each result must export a\n"
+             "contiguous float64 buffer of out[i]'s size (copied in C order, as out[i] = result does). Q[i] is a\n"
+             "row view, as iteration over Q gives. Raises ValueError for arguments of another layout, and what fn\n"
+             "raises (rows before it are written).");
+
+static PyObject *
+rows_into(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs != 5 || !is_f64_ndarray(args[3]) || !is_f64_ndarray(args[4])) {
+        PyErr_SetString(PyExc_ValueError, "rows_into(fn, model, data, Q, out): Q and out float64 ndarrays");
+        return NULL;
+    }
+    PyArrayObject *Q = (PyArrayObject *)args[3], *out = (PyArrayObject *)args[4];
+    if (PyArray_NDIM(Q) != 2 || !PyArray_IS_C_CONTIGUOUS(Q) || PyArray_NDIM(out) < 1 ||
+        !PyArray_IS_C_CONTIGUOUS(out) || !PyArray_ISWRITEABLE(out) || PyArray_DIM(out, 0) != PyArray_DIM(Q, 0)) {
+        PyErr_SetString(PyExc_ValueError, "rows_into: Q (N, nq) and out (N, ...) C-contiguous, out writable");
+        return NULL;
+    }
+    npy_intp n = PyArray_DIM(Q, 0);
+    Py_ssize_t row_bytes = n == 0 ? 0 : (Py_ssize_t)(PyArray_NBYTES(out) / n);
+    for (npy_intp i = 0; i < n; i++) {
+        PyObject *qi = view_1d(args[3], PyArray_DIM(Q, 1), PyArray_STRIDE(Q, 1), i * PyArray_STRIDE(Q, 0)); /* Q[i] */
+        if (qi == NULL) {
+            return NULL;
+        }
+        PyObject *call_args[3] = {args[1], args[2], qi};
+        PyObject *r = PyObject_Vectorcall(args[0], call_args, 3, NULL);
+        Py_DECREF(qi);
+        if (r == NULL) {
+            return NULL;
+        }
+        Py_buffer b;
+        int ok = PyObject_GetBuffer(r, &b, PyBUF_ANY_CONTIGUOUS | PyBUF_FORMAT) == 0;
+        if (ok) {
+            ok = b.itemsize == 8 && b.format != NULL && strcmp(b.format, "d") == 0 && b.len == row_bytes &&
+                 PyBuffer_ToContiguous(PyArray_BYTES(out) + i * row_bytes, &b, b.len, 'C') == 0;
+            PyBuffer_Release(&b);
+        }
+        else {
+            PyErr_Clear(); /* not a buffer: the ValueError below says so */
+        }
+        Py_DECREF(r);
+        if (!ok) {
+            if (!PyErr_Occurred()) {
+                PyErr_Format(PyExc_ValueError,
+                             "rows_into: the result of row %zd is not a float64 array of out[i]'s size", (Py_ssize_t)i);
+            }
+            return NULL;
+        }
+    }
+    Py_RETURN_NONE;
+}
+
 static PyMethodDef methods[] = {
     {"bind", (PyCFunction)(void (*)(void))bind, METH_FASTCALL, bind_doc},
     {"buffer", (PyCFunction)(void (*)(void))buffer, METH_FASTCALL, buffer_doc},
@@ -600,6 +664,7 @@ static PyMethodDef methods[] = {
     {"q_ok", (PyCFunction)(void (*)(void))q_ok, METH_FASTCALL, q_ok_doc},
     {"vec_ok", (PyCFunction)(void (*)(void))vec_ok, METH_FASTCALL, vec_ok_doc},
     {"state_ok", (PyCFunction)(void (*)(void))state_ok, METH_FASTCALL, state_ok_doc},
+    {"rows_into", (PyCFunction)(void (*)(void))rows_into, METH_FASTCALL, rows_into_doc},
     {"finite", (PyCFunction)(void (*)(void))finite_all, METH_FASTCALL, finite_doc},
     {NULL, NULL, 0, NULL},
 };

@@ -286,6 +286,10 @@ def _mass_matrix_batch(robot: SpaceManipulator, q: npt.ArrayLike, data: pin.Data
     N = Q.shape[0]
     d, model, crba = buffer(robot, data), robot.model, pin.crba
     out = np.empty((N, nv, nv))
+    nc = _checks.native
+    if nc is not None and type(Q) is _ND and Q.dtype is _F64 and Q.flags.c_contiguous:  # the loop below, in C
+        nc.rows_into(crba, model, d, Q, out)
+        return out
     for i, qi in enumerate(Q):
         out[i] = crba(model, d, qi)
     return out

@@ -354,6 +354,48 @@ def test_whole_call_answers_only_what_the_python_path_returns_unchanged(models, 
 
 
 @needs_native
+@pytest.mark.parametrize("name", NAMES)
+def test_rows_into_is_the_python_loop(models, name):
+    """rows_into(crba, ...) writes out[i] = crba(model, d, Q[i]); mass_matrix batches agree on both paths."""
+    robot = models[name]
+    Q = np.stack([random_state(robot, np.random.default_rng(30 + k))[0] for k in range(7)])
+    d = robot.create_data()
+    ref = np.stack([pin.crba(robot.model, d, qi).copy() for qi in Q])
+    out = np.full_like(ref, np.nan)
+    assert NC.rows_into(pin.crba, robot.model, d, Q, out) is None
+    assert out.tobytes() == ref.tobytes()
+    assert both(lambda x: smm.mass_matrix(robot, x), Q)[0] == "ok"
+    with checks(True):
+        assert smm.mass_matrix(robot, Q).tobytes() == ref.tobytes()
+        for other in (np.asfortranarray(Q), Q.astype(np.dtype(np.float64, metadata={"u": 1})), Q.view(Sub)):
+            assert smm.mass_matrix(robot, other).tobytes() == ref.tobytes()  # the Python loop (or a converted Q)
+    assert NC.rows_into(pin.crba, robot.model, d, Q[:0], out[:0]) is None  # no rows: nothing called
+    F = np.asfortranarray(Q)
+    for bad in ((F, out), (Q, out[:-1]), (Q.astype(np.float32), out), (Q, out.astype(np.float32)), (Q[0], out)):
+        with pytest.raises(ValueError):
+            NC.rows_into(pin.crba, robot.model, d, *bad)
+    frozen = out.copy()
+    frozen.flags.writeable = False
+    with pytest.raises(ValueError):
+        NC.rows_into(pin.crba, robot.model, d, Q, frozen)
+    with pytest.raises(ValueError, match="row 0"):  # a result of another size
+        NC.rows_into(lambda m, dd, q: np.zeros(3), robot.model, d, Q, out)
+    with pytest.raises(ValueError, match="row 0"):  # not a float64 buffer
+        NC.rows_into(lambda m, dd, q: [0.0] * robot.nv**2, robot.model, d, Q, out)
+    seen = []
+
+    def fails_at_2(m, dd, q):
+        seen.append(q.copy())
+        if len(seen) == 3:
+            raise RuntimeError("third row")
+        return pin.crba(m, dd, q)
+
+    with pytest.raises(RuntimeError, match="third row"):
+        NC.rows_into(fails_at_2, robot.model, d, Q, out)
+    assert np.array_equal(np.stack(seen), Q[:3])  # rows in order, each the row Q[i]
+
+
+@needs_native
 def test_buffer_is_the_threads_own(models):
     """The C one-entry cache gives each thread its own Work's buffer, and follows a change of robot."""
     a, b = models["ur5_on_satellite"], models["titus_rr"]
