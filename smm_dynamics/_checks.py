@@ -156,15 +156,18 @@ def check_q_base(robot: SpaceManipulator, q: npt.ArrayLike, name: str = "q") -> 
         q = _real_array(q, name)
     if q.shape != (robot.nq,):
         raise ShapeError(name, f"({robot.nq},) for model {robot.name!r}", q.shape)
-    try:  # the base coordinates straight from the buffer: half the cost of q.tolist()[:7]
-        if robot.planar:
-            x, y, c, s_ = _BASE4(q)
-            n2, p = c * c + s_ * s_, x + y
-        else:
-            x, y, z, qx, qy, qz, qw = _BASE7(q)
-            n2, p = qx * qx + qy * qy + qz * qz + qw * qw, x + y + z
+    read = _BASE4 if robot.planar else _BASE7  # the base coordinates from the buffer: half the cost of tolist()
+    try:
+        base = read(q)
     except ValueError:  # not C-contiguous (a strided view): the same test on a contiguous copy
-        return check_q_base(robot, np.ascontiguousarray(q), name)
+        q = np.ascontiguousarray(q)
+        base = read(q)
+    if robot.planar:
+        x, y, c, s_ = base
+        n2, p = c * c + s_ * s_, x + y
+    else:
+        x, y, z, qx, qy, qz, qw = base
+        n2, p = qx * qx + qy * qy + qz * qz + qw * qw, x + y + z
     if not abs(n2 + (p - p) - 1.0) <= _TOL2:  # p - p is 0 unless the position is not finite (or overflows)
         _q_error(robot, q.tolist(), n2, name)
     return q

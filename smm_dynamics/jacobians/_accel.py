@@ -5,8 +5,8 @@ The kernels are the optional C extension :mod:`smm_dynamics.jacobians._native_gj
 they are the default; :func:`kernels` returns None, and the pure NumPy closed forms of
 :mod:`._core` (the reference) run, when the extension is not built (a machine without a
 C compiler installs and runs the pure path) or when the environment variable
-``SMM_PURE`` is ``1``, ``true``, ``yes`` or ``on`` (any case; read when the kernels are
-first needed, and again after :func:`reset`).
+``SMM_PURE`` is ``1``, ``true``, ``yes`` or ``on`` (any case; read at import, and again by
+:func:`reset`).
 
 * the same 3x3 adjugate-over-determinant inverse as :func:`._inverse.inverse_one`, with
   the same acceptance test (``det^2 > 1e-28 prod |r_i|^2`` and no overflow); a
@@ -39,21 +39,25 @@ against the shapes in C before any read.
 
 from __future__ import annotations
 
-import threading
 from types import ModuleType
 
 from smm_dynamics._native import extension, pure_forced
 
-__all__ = ["backend", "disabled", "kernels", "reset"]
-
-_UNSET = object()
-_state: ModuleType | object | None = _UNSET
-_lock = threading.Lock()
+__all__ = ["backend", "disabled", "kernels", "native", "reset"]
 
 
 def disabled() -> bool:
     """True if ``SMM_PURE`` is ``1``, ``true``, ``yes`` or ``on`` (any case): the pure NumPy path is forced."""
     return pure_forced()
+
+
+def _load() -> ModuleType | None:
+    """The extension, or None if it is not built (the pure path runs) or ``SMM_PURE`` forces the pure path."""
+    return None if disabled() else extension("smm_dynamics.jacobians._native_gjm")
+
+
+#: The C kernels, or None: read once, at import (and again by :func:`reset`); one global look-up on the hot paths.
+native: ModuleType | None = _load()
 
 
 def kernels() -> ModuleType | None:
@@ -64,32 +68,15 @@ def kernels() -> ModuleType | None:
         ``attitude_stack`` (see the module docstring), ``meta`` from
         :func:`._frames.kernel_plan` or :func:`._frames.selected_plan`; or None.
     """
-    state = _state
-    if state is _UNSET:
-        state = _load()
-    return state  # type: ignore[return-value]
+    return native
 
 
 def backend() -> str:
     """``"C"`` if :func:`kernels` returns the extension, else ``"NumPy"`` (benchmark records)."""
-    return "NumPy" if kernels() is None else "C"
+    return "NumPy" if native is None else "C"
 
 
 def reset() -> None:
-    """Forget the kernels so that the next :func:`kernels` call re-reads ``SMM_PURE`` (tests)."""
-    global _state
-    with _lock:
-        _state = _UNSET
-
-
-def _load() -> ModuleType | None:
-    """Import the extension once (None if it is not built or disabled); the pure path is always there."""
-    global _state
-    with _lock:
-        if _state is _UNSET:
-            _state = None if disabled() else _import()
-        return _state  # type: ignore[return-value]
-
-
-def _import() -> ModuleType | None:
-    return extension("smm_dynamics.jacobians._native_gjm")  # None if not built: the pure path runs
+    """Read ``SMM_PURE`` again and load or drop the kernels accordingly (tests)."""
+    global native
+    native = _load()

@@ -332,9 +332,7 @@ def single(
     else:
         J6 = np.concatenate([_GFJ(model, d, f, _LWA) for f in fids])
     if kernel is not None:
-        K = _accel._state
-        if K is _accel._UNSET:
-            K = kernels()
+        K = _accel.native
         if K is not None:
             out = _EMPTY(shapes[kernel])
             if (K.gjm if kernel == "gjm" else K.attitude)(A, J6, meta, out):
