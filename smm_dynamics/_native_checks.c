@@ -356,9 +356,15 @@ PyDoc_STRVAR(buffer_doc,
              "(Work.known[id(data)] is data) is returned as it is; any other data goes to check(robot, data)\n"
              "(the Python buffer: the full layout check, DataMismatch if it belongs to another model).");
 
-/* The buffer for (robot, data), as smm_dynamics._work.buffer decides (new reference; NULL on error). */
+static PyObject *hg_name; /* interned "hg" */
+
+/*
+ * The buffer for (robot, data), as smm_dynamics._work.buffer decides (new reference; NULL on error).
+ * With live != NULL and the buffer the thread's own (Work.data), *live is set to Work.hg (new
+ * reference; NULL if it is None), the live view of that buffer's centroidal momentum.
+ */
 static PyObject *
-resolve_buffer(PyObject *robot, PyObject *data, PyObject *work, PyObject *check)
+resolve_buffer(PyObject *robot, PyObject *data, PyObject *work, PyObject *check, PyObject **live)
 {
     PyObject *w = thread_work(robot, work);
     if (w == NULL) {
@@ -366,6 +372,11 @@ resolve_buffer(PyObject *robot, PyObject *data, PyObject *work, PyObject *check)
     }
     PyObject *mine = PyObject_GetAttr(w, data_name);
     if (mine == NULL || data == Py_None || mine == data) {
+        if (mine != NULL && live != NULL) {
+            PyObject *hg = PyObject_GetAttr(w, hg_name);
+            *live = hg == Py_None ? (Py_DECREF(hg), NULL) : hg;
+            PyErr_Clear(); /* a Work without the view: read Force.vector instead */
+        }
         Py_DECREF(w);
         return mine;
     }
@@ -398,7 +409,7 @@ buffer(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
         PyErr_Format(PyExc_TypeError, "buffer takes 4 arguments (%zd given)", nargs);
         return NULL;
     }
-    return resolve_buffer(args[0], args[1], args[2], args[3]);
+    return resolve_buffer(args[0], args[1], args[2], args[3], NULL);
 }
 
 /* What bind() stored: the robot type, smm_dynamics._work.work and smm_dynamics._work.buffer. */
@@ -480,12 +491,13 @@ robot_spec(PyObject *robot)
 /*
  * The shared part of call() and call_halves(): with args = (robot, data, q, *vectors), checks q and
  * the vectors as state_ok(q, robot.nq, robot.planar, tol2, robot.nv, *vectors) does, finds the
- * buffer as buffer() does, and returns fn(robot.model, buffer, q, *vectors) (new reference).
- * Returns NULL without exception (the caller's None: use the Python path) where a check fails or
- * the robot is not of the bound type; NULL with the exception of buffer()'s check or of fn.
+ * buffer as buffer() does, and returns fn(robot.model, buffer, q, *vectors) (new reference); live
+ * as in resolve_buffer (set only when the buffer is found). Returns NULL without exception (the
+ * caller's None: use the Python path) where a check fails or the robot is not of the bound type;
+ * NULL with the exception of buffer()'s check or of fn.
  */
 static PyObject *
-checked(PyObject *fn, PyObject *const *args, Py_ssize_t nargs)
+checked(PyObject *fn, PyObject *const *args, Py_ssize_t nargs, PyObject **live)
 {
     if (bound_type == NULL || nargs < 3 || nargs > 6 || (PyObject *)Py_TYPE(args[0]) != bound_type) {
         return NULL;
@@ -501,7 +513,7 @@ checked(PyObject *fn, PyObject *const *args, Py_ssize_t nargs)
     }
     PyObject *model = spec_model;
     Py_INCREF(model); /* held through the calls below, which may run Python code (buffer's check, fn) */
-    PyObject *d = resolve_buffer(robot, args[1], bound_work, bound_check);
+    PyObject *d = resolve_buffer(robot, args[1], bound_work, bound_check, live);
     if (d == NULL) {
         Py_DECREF(model);
         return NULL;
@@ -555,7 +567,7 @@ call(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
         PyErr_SetString(PyExc_TypeError, "call(fn, robot, data, q, *vectors)");
         return NULL;
     }
-    PyObject *out = checked(args[0], args + 1, nargs - 1);
+    PyObject *out = checked(args[0], args + 1, nargs - 1, NULL);
     if (out == NULL) {
         if (PyErr_Occurred()) {
             return NULL;
@@ -569,11 +581,36 @@ call(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     return out;
 }
 
-/* cls(h[:3], h[3:]) as tuple.__new__(cls, ...) builds it (new reference; NULL on error). */
+/* cls(h[:3].copy(), h[3:].copy()) of a C-contiguous float64 (6,) ndarray h (new reference; NULL on error). */
+static PyObject *
+copied_halves(PyObject *h, PyTypeObject *cls)
+{
+    npy_intp dims[1] = {3};
+    PyObject *lo = PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+    PyObject *hi = lo == NULL ? NULL : PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+    PyObject *out = hi == NULL ? NULL : cls->tp_alloc(cls, 2);
+    if (out == NULL) {
+        Py_XDECREF(lo);
+        Py_XDECREF(hi);
+        return NULL;
+    }
+    const double *p = (const double *)PyArray_DATA((PyArrayObject *)h);
+    memcpy(PyArray_DATA((PyArrayObject *)lo), p, 3 * sizeof(double));
+    memcpy(PyArray_DATA((PyArrayObject *)hi), p + 3, 3 * sizeof(double));
+#if PY_VERSION_HEX >= 0x030E0000
+    ((PyTupleObject *)out)->ob_hash = -1; /* 3.14 caches a tuple's hash: mark it not computed, as tuple.__new__ does */
+#endif
+    PyTuple_SET_ITEM(out, 0, lo); /* steals the references */
+    PyTuple_SET_ITEM(out, 1, hi);
+    return out;
+}
+
 PyDoc_STRVAR(call_halves_doc,
              "call_halves(fn, cls, robot, data, q, *vectors) -> cls | None\n\n"
-             "As call(fn, robot, data, q, *vectors), then with h = result.vector: cls(h[:3], h[3:]) (as\n"
-             "finite_halves(h, cls)) if h is a finite float64 vector of shape (6,); None otherwise.");
+             "As call(fn, robot, data, q, *vectors), then with h the (6,) result (result.vector, or with the\n"
+             "thread's own buffer the live view Work.hg of its centroidal momentum, which fn has just written):\n"
+             "cls(h[:3], h[3:]) (views of result.vector, as finite_halves(h, cls); copies of the live view) if\n"
+             "h is a finite float64 vector of shape (6,); None otherwise.");
 
 static PyObject *
 call_halves(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
@@ -582,12 +619,21 @@ call_halves(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
         PyErr_SetString(PyExc_TypeError, "call_halves(fn, cls, robot, data, q, *vectors): cls a subclass of tuple");
         return NULL;
     }
-    PyObject *r = checked(args[0], args + 2, nargs - 2);
+    PyObject *live = NULL;
+    PyObject *r = checked(args[0], args + 2, nargs - 2, &live);
     if (r == NULL) {
+        Py_XDECREF(live);
         if (PyErr_Occurred()) {
             return NULL;
         }
         Py_RETURN_NONE;
+    }
+    if (live != NULL) { /* fn wrote the thread buffer's hg: copy its halves (no Force.vector conversion) */
+        Py_DECREF(r);
+        PyObject *res = is_f64_ndarray(live) && finite_buffer(live, 6) ? copied_halves(live, (PyTypeObject *)args[1])
+                                                                        : (Py_INCREF(Py_None), Py_None);
+        Py_DECREF(live);
+        return res;
     }
     PyObject *h = PyObject_GetAttr(r, vector_name);
     Py_DECREF(r);
@@ -694,8 +740,9 @@ PyInit__native_checks(void)
     planar_name = PyUnicode_InternFromString("planar");
     model_name = PyUnicode_InternFromString("model");
     vector_name = PyUnicode_InternFromString("vector");
+    hg_name = PyUnicode_InternFromString("hg");
     if (cache_key == NULL || robot_ref_name == NULL || data_name == NULL || known_name == NULL || nq_name == NULL ||
-        nv_name == NULL || planar_name == NULL || model_name == NULL || vector_name == NULL) {
+        nv_name == NULL || planar_name == NULL || model_name == NULL || vector_name == NULL || hg_name == NULL) {
         return NULL;
     }
     PyObject *module = PyModule_Create(&moduledef); /* the references above live as long as the process */

@@ -25,6 +25,7 @@ import threading
 import weakref
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
 import pinocchio as pin
 
 from smm_dynamics.exceptions import DataMismatch
@@ -32,7 +33,7 @@ from smm_dynamics.exceptions import DataMismatch
 if TYPE_CHECKING:
     from smm_dynamics.model.space_manipulator import SpaceManipulator
 
-__all__ = ["Work", "buffer", "layout", "thread_data", "work"]
+__all__ = ["Work", "buffer", "layout", "live_momentum_view", "thread_data", "work"]
 
 #: Caller buffers remembered per robot and thread (the oldest are forgotten beyond this).
 KNOWN_MAX = 16
@@ -51,18 +52,39 @@ class Work:
         frames: Frame ids by name (the Jacobians' ``ee_frame=``).
         pool: ``pin.ModelPool`` for the parallel kernels, or None until first needed.
         scratch: Small arrays reused by the Jacobians, by key.
+        hg: A live (6,) view of ``data.hg`` (the centroidal momentum ``[p, L]``, world axes), read
+            by the compiled ``momentum`` right after Pinocchio has written it; None if this
+            Pinocchio's binding gives a copy (then ``Force.vector`` is read). Never handed out:
+            the view does not keep ``data`` alive; this Work does.
     """
 
-    __slots__ = ("__weakref__", "data", "frames", "known", "layout", "pool", "robot_ref", "scratch")
+    __slots__ = ("__weakref__", "data", "frames", "hg", "known", "layout", "pool", "robot_ref", "scratch")
 
     def __init__(self, robot: SpaceManipulator, ref: weakref.ref) -> None:
         self.robot_ref = ref
         self.data = pin.Data(robot.model)  # = createData(), cheaper
+        self.hg = live_momentum_view(self.data)
         self.layout = layout(self.data)
         self.known: dict[int, pin.Data] = {}
         self.frames: dict[str, int] = {}
         self.pool: pin.ModelPool | None = None
         self.scratch: dict[Any, Any] = {}
+
+
+def live_momentum_view(data: pin.Data) -> np.ndarray | None:
+    """``data.hg.vector`` if it is a view of ``data``'s own ``hg`` (written through and read back), else None.
+
+    Pinocchio 4's binding returns ``data.hg`` by internal reference and its ``vector`` as a view
+    without a base: the caller must keep ``data`` alive as long as it uses the view.
+    """
+    view = data.hg.vector
+    if type(view) is not np.ndarray or view.shape != (6,) or view.dtype != np.float64 or view.flags.owndata:
+        return None
+    saved = view.copy()
+    view[:] = np.arange(1.0, 7.0)
+    live = data.hg.vector.tolist() == [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]
+    view[:] = saved
+    return view if live else None
 
 
 def layout(data: pin.Data) -> tuple[Any, ...]:

@@ -314,8 +314,17 @@ def test_whole_call_answers_only_what_the_python_path_returns_unchanged(models, 
     tau = np.random.default_rng(22).normal(size=robot.nv)
     CCM = pin.computeCentroidalMomentum
     d = _work.thread_data(robot)
-    h = NC.call_halves(CCM, Momentum, robot, None, q, v)
-    assert type(h) is Momentum and np.shares_memory(h.linear, h.angular.base)
+    h = NC.call_halves(CCM, Momentum, robot, None, q, v)  # the thread's buffer: copies of the live view Work.hg
+    assert type(h) is Momentum and not np.shares_memory(h.linear, h.angular)
+    assert all(p.flags.owndata and p.flags.writeable and p.shape == (3,) for p in h)
+    mine = robot.create_data()
+    hm = NC.call_halves(CCM, Momentum, robot, mine, q, v)  # a caller's buffer: views of Force.vector
+    assert hm is not None or _work.work(robot).known.get(id(mine)) is None  # first use: checked, then remembered
+    hm = NC.call_halves(CCM, Momentum, robot, mine, q, v)
+    assert np.shares_memory(hm.linear, hm.angular.base) and _bits(hm) == _bits(h)
+    h_before = _bits(h)
+    NC.call_halves(CCM, Momentum, robot, None, q, 2.0 * v)  # the next call writes the same buffer
+    assert _bits(h) == h_before  # results never depend on the work buffer
     with checks(False):
         assert _bits(h) == _bits(smm.momentum(robot, q, v))
         a = NC.call(pin.aba, robot, None, q, v, tau)
@@ -393,6 +402,31 @@ def test_rows_into_is_the_python_loop(models, name):
     with pytest.raises(RuntimeError, match="third row"):
         NC.rows_into(fails_at_2, robot.model, d, Q, out)
     assert np.array_equal(np.stack(seen), Q[:3])  # rows in order, each the row Q[i]
+
+
+def test_live_momentum_view_is_the_buffers_own_hg(models):
+    """Work.hg: a live view of data.hg in this Pinocchio (so the compiled momentum reads what it wrote)."""
+    robot = models["ur5_on_satellite"]
+    w = _work.work(robot)
+    assert w.hg is not None and w.hg.shape == (6,) and not w.hg.flags.owndata
+    q, v = random_state(robot, np.random.default_rng(23))
+    pin.computeCentroidalMomentum(robot.model, w.data, q, v)
+    assert w.hg.tobytes() == w.data.hg.vector.tobytes()
+    assert _work.live_momentum_view(robot.create_data()) is not None
+
+    class Force:
+        def __init__(self, fresh):
+            self.fresh = fresh
+
+        @property
+        def vector(self):
+            return np.zeros(12)[:6] if self.fresh else np.zeros(6)  # a new view each time, or an owning copy
+
+    class Data:  # a binding that returns copies of hg: no live view
+        def __init__(self, fresh):
+            self.hg = Force(fresh)
+
+    assert _work.live_momentum_view(Data(True)) is None and _work.live_momentum_view(Data(False)) is None
 
 
 @needs_native
