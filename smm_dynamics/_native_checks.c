@@ -645,29 +645,70 @@ call_halves(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     return out;
 }
 
+/* Copy the result r (a contiguous float64 buffer of nbytes) into dst in C order: 0, or -1 with ValueError
+ * naming row i; steals the reference to r. */
+static int
+store_row(PyObject *r, char *dst, Py_ssize_t nbytes, npy_intp i)
+{
+    Py_buffer b;
+    int ok = PyObject_GetBuffer(r, &b, PyBUF_ANY_CONTIGUOUS | PyBUF_FORMAT) == 0;
+    if (ok) {
+        ok = b.itemsize == 8 && b.format != NULL && strcmp(b.format, "d") == 0 && b.len == nbytes &&
+             PyBuffer_ToContiguous(dst, &b, b.len, 'C') == 0;
+        PyBuffer_Release(&b);
+    }
+    Py_DECREF(r);
+    if (!ok) {
+        PyErr_Clear(); /* not a buffer, or a failed copy: the ValueError says so */
+        PyErr_Format(PyExc_ValueError, "rows_into: the result of row %zd is not a float64 array of out[i]'s size",
+                     (Py_ssize_t)i);
+        return -1;
+    }
+    return 0;
+}
+
+/* 1 if out is a writable C-contiguous float64 ndarray with n rows. */
+static int
+rows_out(PyObject *out, npy_intp n)
+{
+    PyArrayObject *o = (PyArrayObject *)out;
+    return is_f64_ndarray(out) && PyArray_NDIM(o) >= 1 && PyArray_IS_C_CONTIGUOUS(o) && PyArray_ISWRITEABLE(o) &&
+           PyArray_DIM(o, 0) == n;
+}
+
 PyDoc_STRVAR(rows_into_doc,
-             "rows_into(fn, model, data, Q, out, /) -> None\n\n"
-             "out[i] = fn(model, data, Q[i]) for every row of Q, in order: Q a C-contiguous float64 ndarray (N, nq),\n"
-             "out a writable C-contiguous float64 ndarray whose first dimension is N; each result must export a\n"
-             "contiguous float64 buffer of out[i]'s size (copied in C order, as out[i] = result does). Q[i] is a\n"
-             "row view, as iteration over Q gives. Raises ValueError for arguments of another layout, and what fn\n"
-             "raises (rows before it are written).");
+             "rows_into(fn, model, data, Q, out, then=None, then_args=(), then_out=None, /) -> None\n\n"
+             "For every row of Q, in order: out[i] = fn(model, data, Q[i]), then (with then) then_out[i] =\n"
+             "then(model, data, *then_args). Q a C-contiguous float64 ndarray (N, nq); out and then_out writable\n"
+             "C-contiguous float64 ndarrays with N rows; each result must export a contiguous float64 buffer of\n"
+             "out[i]'s size (copied in C order, as out[i] = result does). Q[i] is a row view, as iteration over Q\n"
+             "gives. Raises ValueError for arguments of another layout or a result of another size, and what\n"
+             "the functions raise (rows before it are written).");
 
 static PyObject *
 rows_into(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
-    if (nargs != 5 || !is_f64_ndarray(args[3]) || !is_f64_ndarray(args[4])) {
-        PyErr_SetString(PyExc_ValueError, "rows_into(fn, model, data, Q, out): Q and out float64 ndarrays");
+    PyObject *then = nargs > 5 ? args[5] : Py_None;
+    PyObject *then_args = nargs > 6 ? args[6] : NULL;
+    PyObject *then_out = nargs > 7 ? args[7] : Py_None;
+    if (nargs < 5 || nargs > 8 || !is_f64_ndarray(args[3]) ||
+        (then != Py_None && (then_args == NULL || !PyTuple_Check(then_args) || PyTuple_GET_SIZE(then_args) > 4))) {
+        PyErr_SetString(PyExc_ValueError, "rows_into(fn, model, data, Q, out[, then, then_args, then_out])");
         return NULL;
     }
-    PyArrayObject *Q = (PyArrayObject *)args[3], *out = (PyArrayObject *)args[4];
-    if (PyArray_NDIM(Q) != 2 || !PyArray_IS_C_CONTIGUOUS(Q) || PyArray_NDIM(out) < 1 ||
-        !PyArray_IS_C_CONTIGUOUS(out) || !PyArray_ISWRITEABLE(out) || PyArray_DIM(out, 0) != PyArray_DIM(Q, 0)) {
-        PyErr_SetString(PyExc_ValueError, "rows_into: Q (N, nq) and out (N, ...) C-contiguous, out writable");
+    PyArrayObject *Q = (PyArrayObject *)args[3];
+    npy_intp n = PyArray_NDIM(Q) == 2 ? PyArray_DIM(Q, 0) : -1;
+    if (n < 0 || !PyArray_IS_C_CONTIGUOUS(Q) || !rows_out(args[4], n) || (then != Py_None && !rows_out(then_out, n))) {
+        PyErr_SetString(PyExc_ValueError, "rows_into: Q (N, nq) and the outputs (N, ...) C-contiguous, writable");
         return NULL;
     }
-    npy_intp n = PyArray_DIM(Q, 0);
-    Py_ssize_t row_bytes = n == 0 ? 0 : (Py_ssize_t)(PyArray_NBYTES(out) / n);
+    Py_ssize_t row = n == 0 ? 0 : (Py_ssize_t)(PyArray_NBYTES((PyArrayObject *)args[4]) / n);
+    Py_ssize_t then_row = n == 0 || then == Py_None ? 0 : (Py_ssize_t)(PyArray_NBYTES((PyArrayObject *)then_out) / n);
+    PyObject *targs[6] = {args[1], args[2]};
+    Py_ssize_t nt = 2 + (then == Py_None ? 0 : PyTuple_GET_SIZE(then_args));
+    for (Py_ssize_t k = 2; k < nt; k++) {
+        targs[k] = PyTuple_GET_ITEM(then_args, k - 2);
+    }
     for (npy_intp i = 0; i < n; i++) {
         PyObject *qi = view_1d(args[3], PyArray_DIM(Q, 1), PyArray_STRIDE(Q, 1), i * PyArray_STRIDE(Q, 0)); /* Q[i] */
         if (qi == NULL) {
@@ -676,26 +717,14 @@ rows_into(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
         PyObject *call_args[3] = {args[1], args[2], qi};
         PyObject *r = PyObject_Vectorcall(args[0], call_args, 3, NULL);
         Py_DECREF(qi);
-        if (r == NULL) {
+        if (r == NULL || store_row(r, PyArray_BYTES((PyArrayObject *)args[4]) + i * row, row, i) < 0) {
             return NULL;
         }
-        Py_buffer b;
-        int ok = PyObject_GetBuffer(r, &b, PyBUF_ANY_CONTIGUOUS | PyBUF_FORMAT) == 0;
-        if (ok) {
-            ok = b.itemsize == 8 && b.format != NULL && strcmp(b.format, "d") == 0 && b.len == row_bytes &&
-                 PyBuffer_ToContiguous(PyArray_BYTES(out) + i * row_bytes, &b, b.len, 'C') == 0;
-            PyBuffer_Release(&b);
-        }
-        else {
-            PyErr_Clear(); /* not a buffer: the ValueError below says so */
-        }
-        Py_DECREF(r);
-        if (!ok) {
-            if (!PyErr_Occurred()) {
-                PyErr_Format(PyExc_ValueError,
-                             "rows_into: the result of row %zd is not a float64 array of out[i]'s size", (Py_ssize_t)i);
+        if (then != Py_None) {
+            r = PyObject_Vectorcall(then, targs, (size_t)nt, NULL);
+            if (r == NULL || store_row(r, PyArray_BYTES((PyArrayObject *)then_out) + i * then_row, then_row, i) < 0) {
+                return NULL;
             }
-            return NULL;
         }
     }
     Py_RETURN_NONE;

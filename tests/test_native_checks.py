@@ -404,6 +404,33 @@ def test_rows_into_is_the_python_loop(models, name):
     assert np.array_equal(np.stack(seen), Q[:3])  # rows in order, each the row Q[i]
 
 
+@needs_native
+@pytest.mark.parametrize("name", NAMES)
+def test_rows_into_with_a_second_call_is_the_centroidal_loop(models, name):
+    """rows_into(ccm, ..., A, gfj, (fid, LWA), J): the loop of collect_centroidal, bit for bit, on both paths."""
+    from smm_dynamics.jacobians._batch import collect_centroidal
+
+    robot = models[name]
+    Q = np.stack([random_state(robot, np.random.default_rng(40 + k))[0] for k in range(9)])
+    m, d, fid, lwa = robot.model, robot.create_data(), robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED
+    A_ref = np.stack([pin.computeCentroidalMap(m, d, q).copy() for q in Q])
+    J_ref = np.stack([(pin.computeCentroidalMap(m, d, q), pin.getFrameJacobian(m, d, fid, lwa))[1] for q in Q])
+    A, J = np.empty_like(A_ref), np.empty_like(J_ref)
+    assert NC.rows_into(pin.computeCentroidalMap, m, d, Q, A, pin.getFrameJacobian, (fid, lwa), J) is None
+    assert A.tobytes() == A_ref.tobytes() and J.tobytes() == J_ref.tobytes()
+    out = {}
+    for native in (True, False):
+        with checks(native):
+            out[native] = [x.tobytes() for x in collect_centroidal(robot, Q)]
+    assert out[True] == out[False]
+    for bad in ((pin.getFrameJacobian, [fid, lwa], J), (pin.getFrameJacobian, (fid, lwa), J[:-1]),
+                (pin.getFrameJacobian, (fid, lwa), None), (pin.getFrameJacobian, (1, 2, 3, 4, 5), J)):  # fmt: skip
+        with pytest.raises(ValueError):
+            NC.rows_into(pin.computeCentroidalMap, m, d, Q, A, *bad)
+    with pytest.raises(ValueError, match="row 0"):  # the second result of another size
+        NC.rows_into(pin.computeCentroidalMap, m, d, Q, A, lambda mm, dd, f: np.zeros(2), (fid,), J)
+
+
 def test_live_momentum_view_is_the_buffers_own_hg(models):
     """Work.hg: a live view of data.hg in this Pinocchio (so the compiled momentum reads what it wrote)."""
     robot = models["ur5_on_satellite"]

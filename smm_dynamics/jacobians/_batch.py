@@ -25,6 +25,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
+from smm_dynamics import _checks
 from smm_dynamics._checks import check_batch_size, check_q, check_stack, is_batch
 from smm_dynamics._work import buffer, work
 from smm_dynamics.exceptions import InvalidParameter
@@ -46,6 +47,8 @@ from smm_dynamics.jacobians._inverse import inverse_one, inverse_small, solve_ba
 if TYPE_CHECKING:
     from smm_dynamics.model.space_manipulator import SpaceManipulator
 
+
+_F64 = np.dtype(np.float64)  # the canonical float64 dtype: the compiled loop takes exactly it
 
 __all__ = [
     "CHUNK",
@@ -147,9 +150,13 @@ def collect_centroidal(
         _collect_with_positions(robot, Q, data, fids[0], A, J, CP)
     elif F == 1:
         fid = fids[0]
-        for i, qi in enumerate(Q):
-            A[i] = ccm(model, data, qi)
-            J[i] = gfj(model, data, fid, lwa)
+        nc = _checks.native
+        if nc is not None and type(Q) is np.ndarray and Q.dtype is _F64 and Q.flags.c_contiguous:
+            nc.rows_into(ccm, model, data, Q, A, gfj, (fid, lwa), J)  # the loop below, in C
+        else:
+            for i, qi in enumerate(Q):
+                A[i] = ccm(model, data, qi)
+                J[i] = gfj(model, data, fid, lwa)
     else:
         for i, qi in enumerate(Q):
             A[i] = ccm(model, data, qi)
