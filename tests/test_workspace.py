@@ -420,6 +420,29 @@ def test_tail_chunks_give_the_samples_of_uniform_chunks_bit_for_bit():
         np.testing.assert_array_equal(got, np.concatenate([p[k] for p in parts]))
 
 
+def test_packed_chunks_unpickle_the_map_once_per_worker_and_give_evaluate_chunk():
+    from smm_dynamics.workspace import parallel as par
+
+    rr, rrr = smm.load("titus_rr"), smm.load("titus_rrr")
+    d_rr = make_design(rr, *resolve_limits(rr, None), 64)
+    d_rrr = make_design(rrr, *resolve_limits(rrr, None), 16)
+    key, blob = par._pack(rr, d_rr, "free-floating")
+    first = par._evaluate_packed(key, blob, 0, 1000, None)
+    cached = par._UNPACKED
+    second = par._evaluate_packed(key, blob, 1000, 2000, None)
+    assert par._UNPACKED is cached  # the same map: unpickled once
+    for got, (a, b) in ((first, (0, 1000)), (second, (1000, 2000))):
+        ref = par.evaluate_chunk(rr, d_rr, a, b, "free-floating")
+        assert got[0] == ref[0] and all(
+            np.array_equal(x, y, equal_nan=True) for x, y in zip(got[1:], ref[1:], strict=True)
+        )
+    key2, blob2 = par._pack(rrr, d_rrr, "free-floating")
+    assert key2 != key and par._pack(rr, d_rr, "attitude-controlled")[0] != key  # another robot, another mode
+    other = par._evaluate_packed(key2, blob2, 0, 100, None)
+    assert par._UNPACKED is not cached and par._UNPACKED[1][0].name == "titus_rrr"
+    assert np.array_equal(other[1], par.evaluate_chunk(rrr, d_rrr, 0, 100, "free-floating")[1])
+
+
 def test_sobol_refinement_identical_for_any_worker_count():
     """The Newton and tracing stages of Sobol maps run as fixed tasks on the workers too."""
     one = workspace_map("titus_rrr", samples=4096, workers=1, progress=False)

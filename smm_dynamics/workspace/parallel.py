@@ -3,7 +3,9 @@
 The sample set is cut into chunks of :data:`CHUNK` consecutive samples; the
 chunk boundaries do not depend on the number of workers and every chunk is
 evaluated by the same top-level function :func:`evaluate_chunk`, so the result
-is bit-for-bit identical for one worker, many workers or a Dask cluster.
+is bit-for-bit identical for one worker, many workers or a Dask cluster. Local
+workers receive the map's robot, design and mode as one pickle with each chunk and
+unpickle it once per map (:func:`_evaluate_packed`).
 
 Local workers are one persistent ``concurrent.futures.ProcessPoolExecutor``
 per process (:func:`start_pool`; started on first use, or beforehand by the
@@ -18,8 +20,10 @@ tracker then ends with the last process holding its pipe). Dask is imported only
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import multiprocessing
 import os
+import pickle
 import signal
 import sys
 import time
@@ -97,6 +101,32 @@ def evaluate_chunk(
         if d is not None:
             det[a:b] = d
     return start, sig, rad, det
+
+
+#: In a worker: the last map's ``(digest, (robot, design, mode))``, unpickled once (see :func:`_evaluate_packed`).
+_UNPACKED: tuple[bytes, tuple[Any, ...]] | None = None
+
+
+def _pack(robot: SpaceManipulator, design: Design, mode: str | Spec) -> tuple[bytes, bytes]:
+    """``(digest, pickle)`` of what every chunk of one map shares, for :func:`_evaluate_packed`."""
+    blob = pickle.dumps((robot, design, mode), protocol=pickle.HIGHEST_PROTOCOL)
+    return hashlib.blake2b(blob, digest_size=16).digest(), blob
+
+
+def _evaluate_packed(
+    digest: bytes, blob: bytes, start: int, stop: int, pts: np.ndarray | None
+) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`evaluate_chunk` in a pool worker, the map's robot, design and mode unpickled once per map.
+
+    A fresh robot per chunk costs its buffers anew (measured 0.8 ms on a 10 ms ``titus_rr`` chunk
+    of 8192 samples); the pickle is keyed by its BLAKE2 digest, so another map (or another robot)
+    is never mistaken for the last one.
+    """
+    global _UNPACKED
+    if _UNPACKED is None or _UNPACKED[0] != digest:
+        _UNPACKED = (digest, pickle.loads(blob))
+    robot, design, mode = _UNPACKED[1]
+    return evaluate_chunk(robot, design, start, stop, mode, pts)
 
 
 @dataclass(frozen=True)
@@ -415,8 +445,9 @@ def evaluate_samples(
         for a, b in chunks:
             store(evaluate_chunk(robot, design, a, b, mode, arg(a, b)))
         return sig, rad, det
-    calls = [(robot, design, a, b, mode, arg(a, b)) for a, b in chunks]
-    for res in _on_pool(evaluate_chunk, calls, nw):
+    digest, blob = _pack(robot, design, mode)
+    calls = [(digest, blob, a, b, arg(a, b)) for a, b in chunks]
+    for res in _on_pool(_evaluate_packed, calls, nw):
         store(res[1])
     return sig, rad, det
 
