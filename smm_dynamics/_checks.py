@@ -72,7 +72,9 @@ def bind_robot_type(robot_type: type) -> None:
     an argument to convert or refuse, a non-finite result), and the caller's Python path decides.
     """
     if _compiled is not None:
-        _compiled.bind(robot_type, work, buffer, _TOL2)
+        import pinocchio as pin
+
+        _compiled.bind(robot_type, work, buffer, _TOL2, pin.computeCentroidalMomentum)
 
 
 def _use_native(on: bool) -> bool:

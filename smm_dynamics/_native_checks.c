@@ -35,6 +35,7 @@
 #include <numpy/arrayobject.h>
 
 #include <math.h>
+#include <stdint.h>
 #include <string.h>
 
 #if PY_VERSION_HEX >= 0x030D0000
@@ -412,21 +413,23 @@ buffer(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     return resolve_buffer(args[0], args[1], args[2], args[3], NULL);
 }
 
-/* What bind() stored: the robot type, smm_dynamics._work.work and smm_dynamics._work.buffer. */
-static PyObject *bound_type, *bound_work, *bound_check;
+/* What bind() stored: the robot type, smm_dynamics._work.work and smm_dynamics._work.buffer, and the one
+ * function whose result call_halves may read from Work.hg (pinocchio.computeCentroidalMomentum). */
+static PyObject *bound_type, *bound_work, *bound_check, *bound_hg_fn;
 static PyObject *nq_name, *nv_name, *planar_name, *model_name, *vector_name; /* interned */
 static double unit_tol2;
 
 PyDoc_STRVAR(bind_doc,
-             "bind(robot_type, work, check, tol2, /) -> None\n\n"
+             "bind(robot_type, work, check, tol2, hg_fn, /) -> None\n\n"
              "Store what call() and call_halves() use: the exact robot type they accept, the two functions of\n"
-             "buffer(), and the attitude tolerance of q_ok.");
+             "buffer(), the attitude tolerance of q_ok, and the function (pinocchio.computeCentroidalMomentum)\n"
+             "that writes data.hg, the only one whose result call_halves reads from the live view Work.hg.");
 
 static PyObject *
 bind(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
-    if (nargs != 4 || !PyType_Check(args[0])) {
-        PyErr_SetString(PyExc_TypeError, "bind(robot_type, work, check, tol2)");
+    if (nargs != 5 || !PyType_Check(args[0])) {
+        PyErr_SetString(PyExc_TypeError, "bind(robot_type, work, check, tol2, hg_fn)");
         return NULL;
     }
     double tol2 = PyFloat_AsDouble(args[3]);
@@ -439,6 +442,8 @@ bind(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     Py_XSETREF(bound_type, args[0]);
     Py_XSETREF(bound_work, args[1]);
     Py_XSETREF(bound_check, args[2]);
+    Py_INCREF(args[4]);
+    Py_XSETREF(bound_hg_fn, args[4]);
     unit_tol2 = tol2;
     Py_RETURN_NONE;
 }
@@ -455,36 +460,37 @@ size_attr(PyObject *robot, PyObject *name)
 }
 
 /*
- * The fields of the last robot call() saw: a weak reference to it, and its nq, nv, planar and model
- * (borrowed: the robot, a frozen dataclass, holds it, and it is read only while the weak reference
- * gives this robot back). One entry: another robot replaces it.
+ * The fields of the last robot call() saw: a weak reference to it, its model (a strong reference:
+ * compared with robot.model on every call, so a robot whose model was swapped behind the frozen
+ * dataclass's back is read anew) and the nq, nv and planar read with that model. One entry:
+ * another robot replaces it.
  */
-static PyObject *spec_ref;
+static PyObject *spec_ref, *spec_model;
 static Py_ssize_t spec_nq, spec_nv;
 static int spec_planar;
-static PyObject *spec_model;
 
-/* 1 with spec_* describing robot; 0 (no exception set) if its fields are not plain int/bool/present. */
+/* 1 with spec_* describing (robot, model = robot.model); 0 (no exception set) if its fields are not
+ * plain int/bool. */
 static int
-robot_spec(PyObject *robot)
+robot_spec(PyObject *robot, PyObject *model)
 {
-    if (spec_ref != NULL && weak_target(spec_ref) == robot) {
+    if (spec_ref != NULL && spec_model == model && weak_target(spec_ref) == robot) {
         return 1;
     }
     Py_ssize_t nq = size_attr(robot, nq_name), nv = size_attr(robot, nv_name);
     PyObject *pl = PyObject_GetAttr(robot, planar_name);
     int planar = pl == Py_True ? 1 : pl == Py_False ? 0 : -1;
     Py_XDECREF(pl);
-    PyObject *model = PyObject_GetAttr(robot, model_name);
-    PyObject *ref = model == NULL ? NULL : PyWeakref_NewRef(robot, NULL);
-    Py_XDECREF(model); /* borrowed from here on: robot.model holds it */
     PyErr_Clear();
-    if (nq < 0 || nv < 0 || planar < 0 || ref == NULL) {
-        Py_XDECREF(ref);
+    PyObject *ref = nq < 0 || nv < 0 || planar < 0 ? NULL : PyWeakref_NewRef(robot, NULL);
+    if (ref == NULL) {
+        PyErr_Clear();
         return 0;
     }
+    Py_INCREF(model);
     Py_XSETREF(spec_ref, ref);
-    spec_nq = nq, spec_nv = nv, spec_planar = planar, spec_model = model;
+    Py_XSETREF(spec_model, model);
+    spec_nq = nq, spec_nv = nv, spec_planar = planar;
     return 1;
 }
 
@@ -503,16 +509,20 @@ checked(PyObject *fn, PyObject *const *args, Py_ssize_t nargs, PyObject **live)
         return NULL;
     }
     PyObject *robot = args[0];
-    if (!robot_spec(robot) || !vector_ok(args[2], spec_nq, spec_planar ? 2 : 3, spec_planar ? 2 : 4, unit_tol2)) {
+    PyObject *model = PyObject_GetAttr(robot, model_name); /* held through the calls below (Python code) */
+    if (model == NULL) {
+        PyErr_Clear();
         return NULL;
     }
-    for (Py_ssize_t i = 3; i < nargs; i++) {
-        if (!vector_ok(args[i], spec_nv, 0, 0, 0.0)) {
-            return NULL;
-        }
+    int ok = robot_spec(robot, model) &&
+             vector_ok(args[2], spec_nq, spec_planar ? 2 : 3, spec_planar ? 2 : 4, unit_tol2);
+    for (Py_ssize_t i = 3; ok && i < nargs; i++) {
+        ok = vector_ok(args[i], spec_nv, 0, 0, 0.0);
     }
-    PyObject *model = spec_model;
-    Py_INCREF(model); /* held through the calls below, which may run Python code (buffer's check, fn) */
+    if (!ok) {
+        Py_DECREF(model);
+        return NULL;
+    }
     PyObject *d = resolve_buffer(robot, args[1], bound_work, bound_check, live);
     if (d == NULL) {
         Py_DECREF(model);
@@ -547,6 +557,7 @@ finite_buffer(PyObject *x, Py_ssize_t n)
         return 0;
     }
     int ok = view.itemsize == 8 && view.format != NULL && strcmp(view.format, "d") == 0 &&
+             (uintptr_t)view.buf % sizeof(double) == 0 && /* unaligned: the caller's exact test decides */
              (n < 0 || (view.ndim == 1 && view.shape[0] == n)) && all_finite((const double *)view.buf, view.len / 8);
     PyBuffer_Release(&view);
     return ok;
@@ -607,8 +618,8 @@ copied_halves(PyObject *h, PyTypeObject *cls)
 
 PyDoc_STRVAR(call_halves_doc,
              "call_halves(fn, cls, robot, data, q, *vectors) -> cls | None\n\n"
-             "As call(fn, robot, data, q, *vectors), then with h the (6,) result (result.vector, or with the\n"
-             "thread's own buffer the live view Work.hg of its centroidal momentum, which fn has just written):\n"
+             "As call(fn, robot, data, q, *vectors), then with h the (6,) result (result.vector, or, for fn the\n"
+             "bound hg_fn and the thread's own buffer, the live view Work.hg that fn has just written):\n"
              "cls(h[:3], h[3:]) (views of result.vector, as finite_halves(h, cls); copies of the live view) if\n"
              "h is a finite float64 vector of shape (6,); None otherwise.");
 
@@ -619,8 +630,8 @@ call_halves(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
         PyErr_SetString(PyExc_TypeError, "call_halves(fn, cls, robot, data, q, *vectors): cls a subclass of tuple");
         return NULL;
     }
-    PyObject *live = NULL;
-    PyObject *r = checked(args[0], args + 2, nargs - 2, &live);
+    PyObject *live = NULL; /* only for the function known to write data.hg */
+    PyObject *r = checked(args[0], args + 2, nargs - 2, args[0] == bound_hg_fn ? &live : NULL);
     if (r == NULL) {
         Py_XDECREF(live);
         if (PyErr_Occurred()) {
@@ -645,22 +656,29 @@ call_halves(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     return out;
 }
 
-/* Copy the result r (a contiguous float64 buffer of nbytes) into dst in C order: 0, or -1 with ValueError
- * naming row i; steals the reference to r. */
+/* Copy the result r into row i of out, in C order: 0, or -1 with ValueError naming row i if r is not a
+ * contiguous float64 buffer of out[i]'s shape (out = result would cast or broadcast; this copies only
+ * what needs neither); steals the reference to r. */
 static int
-store_row(PyObject *r, char *dst, Py_ssize_t nbytes, npy_intp i)
+store_row(PyObject *r, PyArrayObject *out, npy_intp i)
 {
     Py_buffer b;
-    int ok = PyObject_GetBuffer(r, &b, PyBUF_ANY_CONTIGUOUS | PyBUF_FORMAT) == 0;
+    int nd = PyArray_NDIM(out) - 1;
+    int ok = PyObject_GetBuffer(r, &b, PyBUF_ANY_CONTIGUOUS | PyBUF_FORMAT | PyBUF_ND) == 0;
     if (ok) {
-        ok = b.itemsize == 8 && b.format != NULL && strcmp(b.format, "d") == 0 && b.len == nbytes &&
-             PyBuffer_ToContiguous(dst, &b, b.len, 'C') == 0;
+        ok = b.itemsize == 8 && b.format != NULL && strcmp(b.format, "d") == 0 && b.ndim == nd;
+        for (int k = 0; ok && k < nd; k++) {
+            ok = b.shape[k] == PyArray_DIM(out, k + 1);
+        }
+        npy_intp per_row = nd == 0 ? 1 : PyArray_MultiplyList(PyArray_DIMS(out) + 1, nd);
+        Py_ssize_t row = (Py_ssize_t)(PyArray_ITEMSIZE(out) * per_row);
+        ok = ok && b.len == row && PyBuffer_ToContiguous(PyArray_BYTES(out) + i * row, &b, b.len, 'C') == 0;
         PyBuffer_Release(&b);
     }
     Py_DECREF(r);
     if (!ok) {
         PyErr_Clear(); /* not a buffer, or a failed copy: the ValueError says so */
-        PyErr_Format(PyExc_ValueError, "rows_into: the result of row %zd is not a float64 array of out[i]'s size",
+        PyErr_Format(PyExc_ValueError, "rows_into: the result of row %zd is not a float64 array of out[i]'s shape",
                      (Py_ssize_t)i);
         return -1;
     }
@@ -681,8 +699,9 @@ PyDoc_STRVAR(rows_into_doc,
              "For every row of Q, in order: out[i] = fn(model, data, Q[i]), then (with then) then_out[i] =\n"
              "then(model, data, *then_args). Q a C-contiguous float64 ndarray (N, nq); out and then_out writable\n"
              "C-contiguous float64 ndarrays with N rows; each result must export a contiguous float64 buffer of\n"
-             "out[i]'s size (copied in C order, as out[i] = result does). Q[i] is a row view, as iteration over Q\n"
-             "gives. Raises ValueError for arguments of another layout or a result of another size, and what\n"
+             "out[i]'s shape (copied in C order, as out[i] = result does). Q[i] is a row view, as iteration over Q\n"
+             "gives. Raises ValueError for arguments of another layout or a result of another shape or dtype (which\n"
+             "out[i] = result would cast or broadcast), and what\n"
              "the functions raise (rows before it are written).");
 
 static PyObject *
@@ -702,8 +721,6 @@ rows_into(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
         PyErr_SetString(PyExc_ValueError, "rows_into: Q (N, nq) and the outputs (N, ...) C-contiguous, writable");
         return NULL;
     }
-    Py_ssize_t row = n == 0 ? 0 : (Py_ssize_t)(PyArray_NBYTES((PyArrayObject *)args[4]) / n);
-    Py_ssize_t then_row = n == 0 || then == Py_None ? 0 : (Py_ssize_t)(PyArray_NBYTES((PyArrayObject *)then_out) / n);
     PyObject *targs[6] = {args[1], args[2]};
     Py_ssize_t nt = 2 + (then == Py_None ? 0 : PyTuple_GET_SIZE(then_args));
     for (Py_ssize_t k = 2; k < nt; k++) {
@@ -717,12 +734,12 @@ rows_into(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
         PyObject *call_args[3] = {args[1], args[2], qi};
         PyObject *r = PyObject_Vectorcall(args[0], call_args, 3, NULL);
         Py_DECREF(qi);
-        if (r == NULL || store_row(r, PyArray_BYTES((PyArrayObject *)args[4]) + i * row, row, i) < 0) {
+        if (r == NULL || store_row(r, (PyArrayObject *)args[4], i) < 0) {
             return NULL;
         }
         if (then != Py_None) {
             r = PyObject_Vectorcall(then, targs, (size_t)nt, NULL);
-            if (r == NULL || store_row(r, PyArray_BYTES((PyArrayObject *)then_out) + i * then_row, then_row, i) < 0) {
+            if (r == NULL || store_row(r, (PyArrayObject *)then_out, i) < 0) {
                 return NULL;
             }
         }

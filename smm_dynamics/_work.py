@@ -53,9 +53,9 @@ class Work:
         pool: ``pin.ModelPool`` for the parallel kernels, or None until first needed.
         scratch: Small arrays reused by the Jacobians, by key.
         hg: A live (6,) view of ``data.hg`` (the centroidal momentum ``[p, L]``, world axes), read
-            by the compiled ``momentum`` right after Pinocchio has written it; None if this
-            Pinocchio's binding gives a copy (then ``Force.vector`` is read). Never handed out:
-            the view does not keep ``data`` alive; this Work does.
+            by the compiled ``momentum`` right after ``pin.computeCentroidalMomentum`` has written
+            it; None if this Pinocchio's binding gives a copy or that function does not write
+            ``data.hg`` (then ``Force.vector`` is read). Never handed out: only copies of it are.
     """
 
     __slots__ = ("__weakref__", "data", "frames", "hg", "known", "layout", "pool", "robot_ref", "scratch")
@@ -63,7 +63,7 @@ class Work:
     def __init__(self, robot: SpaceManipulator, ref: weakref.ref) -> None:
         self.robot_ref = ref
         self.data = pin.Data(robot.model)  # = createData(), cheaper
-        self.hg = live_momentum_view(self.data)
+        self.hg = live_momentum_view(robot.model, self.data)
         self.layout = layout(self.data)
         self.known: dict[int, pin.Data] = {}
         self.frames: dict[str, int] = {}
@@ -71,20 +71,22 @@ class Work:
         self.scratch: dict[Any, Any] = {}
 
 
-def live_momentum_view(data: pin.Data) -> np.ndarray | None:
-    """``data.hg.vector`` if it is a view of ``data``'s own ``hg`` (written through and read back), else None.
+def live_momentum_view(model: pin.Model, data: pin.Data) -> np.ndarray | None:
+    """``data.hg.vector`` if it is a live view of ``data``'s own ``hg`` that Pinocchio writes, else None.
 
-    Pinocchio 4's binding returns ``data.hg`` by internal reference and its ``vector`` as a view
-    without a base: the caller must keep ``data`` alive as long as it uses the view.
+    Two probes: a write through the view must read back through ``data.hg``, and
+    ``pin.computeCentroidalMomentum`` (at the neutral configuration, unit rates) must leave in the
+    view the momentum it returns. Pinocchio 4's binding returns ``data.hg`` by internal reference,
+    which ties ``data``'s lifetime to the view; the Work holds both anyway.
     """
     view = data.hg.vector
     if type(view) is not np.ndarray or view.shape != (6,) or view.dtype != np.float64 or view.flags.owndata:
         return None
-    saved = view.copy()
     view[:] = np.arange(1.0, 7.0)
-    live = data.hg.vector.tolist() == [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]
-    view[:] = saved
-    return view if live else None
+    if data.hg.vector.tolist() != [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]:
+        return None
+    h = pin.computeCentroidalMomentum(model, data, pin.neutral(model), np.ones(model.nv)).vector
+    return view if view.tobytes() == h.tobytes() else None
 
 
 def layout(data: pin.Data) -> tuple[Any, ...]:

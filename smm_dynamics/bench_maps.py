@@ -37,7 +37,7 @@ __all__ = ["MAP_GOALS", "bench_maps", "format_maps_table"]
 MAP_GOALS = {
     "titus_rr_configurations_per_second_1_worker": 600_000,
     "ratio_2_workers_over_1": 1.7,
-    "ur5_sobol_speedup": 2.0,
+    "ur5_sobol_1e6_speedup_vs_an_earlier_tree": 2.0,  # benchmarks/bench_workspace.py --baseline-ref REV
 }
 
 
@@ -142,7 +142,7 @@ def _sobol_map(samples: int, rounds: int) -> dict[str, Any]:
 
     start_pool(2)  # outside the timed part
     for key, w, how in (("analytic", 1, "analytic"), ("fd", 1, "fd"), ("2", 2, "analytic")):
-        run(key, w, how, 4096)()  # first-use costs (imports, buffers, the workers' first maps) on a small map
+        run(key, w, how, 32768)()  # first-use costs (imports, buffers, the workers' first maps): 4 chunks
     variants = {"analytic": run("analytic", 1, "analytic"), "fd": run("fd", 1, "fd"), "2": run("2", 2, "analytic")}
     t = _medians(variants, rounds, warmup=False)
     return {
@@ -153,7 +153,7 @@ def _sobol_map(samples: int, rounds: int) -> dict[str, Any]:
         "ratio_fd_over_analytic": t["fd"] / t["analytic"],
         "ratio_2_workers_over_1": t["analytic"] / t["2"],
         "pdw_fraction": maps["analytic"].pdw_fraction,
-        "same_map_on_2_workers": bool(np.array_equal(maps["analytic"].sigma_min, maps["2"].sigma_min)),
+        "same_map_on_2_workers": bool(np.array_equal(maps["analytic"].sigma_min, maps["2"].sigma_min, equal_nan=True)),
     }
 
 

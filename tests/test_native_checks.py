@@ -391,6 +391,12 @@ def test_rows_into_is_the_python_loop(models, name):
         NC.rows_into(lambda m, dd, q: np.zeros(3), robot.model, d, Q, out)
     with pytest.raises(ValueError, match="row 0"):  # not a float64 buffer
         NC.rows_into(lambda m, dd, q: [0.0] * robot.nv**2, robot.model, d, Q, out)
+    nv = robot.nv
+    for other in (np.zeros(nv * nv), np.zeros((nv * nv // 2, 2)), np.zeros((nv, nv), np.float32)):
+        with pytest.raises(ValueError, match="row 0"):  # the size of out[i] in another shape or dtype
+            NC.rows_into(lambda m, dd, q, o=other: o, robot.model, d, Q, out)
+    NC.rows_into(lambda m, dd, q: np.asfortranarray(pin.crba(m, dd, q)), robot.model, d, Q, out)
+    assert out.tobytes() == ref.tobytes()  # a Fortran-order result is copied in C order
     seen = []
 
     def fails_at_2(m, dd, q):
@@ -439,7 +445,7 @@ def test_live_momentum_view_is_the_buffers_own_hg(models):
     q, v = random_state(robot, np.random.default_rng(23))
     pin.computeCentroidalMomentum(robot.model, w.data, q, v)
     assert w.hg.tobytes() == w.data.hg.vector.tobytes()
-    assert _work.live_momentum_view(robot.create_data()) is not None
+    assert _work.live_momentum_view(robot.model, robot.create_data()) is not None
 
     class Force:
         def __init__(self, fresh):
@@ -453,7 +459,49 @@ def test_live_momentum_view_is_the_buffers_own_hg(models):
         def __init__(self, fresh):
             self.hg = Force(fresh)
 
-    assert _work.live_momentum_view(Data(True)) is None and _work.live_momentum_view(Data(False)) is None
+    assert _work.live_momentum_view(None, Data(True)) is None and _work.live_momentum_view(None, Data(False)) is None
+
+
+def test_live_momentum_view_needs_pinocchio_to_write_hg(models, monkeypatch):
+    """A computeCentroidalMomentum that returns its result without writing data.hg: no live view."""
+    robot = models["titus_rr"]
+    real = pin.computeCentroidalMomentum
+    monkeypatch.setattr(pin, "computeCentroidalMomentum", lambda m, d, q, v: pin.Force(real(m, d, q, v).vector + 1.0))
+    assert _work.live_momentum_view(robot.model, robot.create_data()) is None
+    monkeypatch.undo()
+    assert _work.live_momentum_view(robot.model, robot.create_data()) is not None
+
+
+@needs_native
+def test_whole_call_follows_a_model_swapped_behind_the_frozen_dataclass(models):
+    """The cached robot fields are keyed by robot.model too: a swapped model is used, never a stale or freed one."""
+    import dataclasses
+
+    base = models["ur5_on_satellite"]
+    r = dataclasses.replace(base, model=pin.Model(base.model))
+    q, _ = random_state(r, np.random.default_rng(25))
+    before = smm.mass_matrix(r, q)
+    m2 = pin.Model(base.model)
+    m2.inertias[3] = pin.Inertia(50.0, np.zeros(3), np.eye(3))  # another mass in the first arm link
+    object.__setattr__(r, "model", m2)
+    gc.collect()
+    with checks(False):
+        ref = smm.mass_matrix(r, q)
+    got = smm.mass_matrix(r, q)
+    assert got.tobytes() == ref.tobytes() and not np.allclose(got, before)
+
+
+@needs_native
+def test_call_halves_reads_the_live_view_only_after_the_bound_function(models):
+    """Another function (even one computing the same momentum) gets Force.vector's views, not Work.hg."""
+    robot = models["ur5_on_satellite"]
+    q, v = random_state(robot, np.random.default_rng(24))
+    same = NC.call_halves(lambda m, d, qq, vv: pin.computeCentroidalMomentum(m, d, qq, vv), Momentum, robot, None, q, v)
+    live = NC.call_halves(pin.computeCentroidalMomentum, Momentum, robot, None, q, v)
+    assert np.shares_memory(same.linear, same.angular.base) and not np.shares_memory(live.linear, live.angular)
+    assert _bits(same) == _bits(live)
+    stale = NC.call_halves(lambda m, d, qq, vv: pin.Force(np.zeros(6)), Momentum, robot, None, q, 2 * v)
+    assert _bits(stale) == _bits(Momentum(np.zeros(3), np.zeros(3)))  # what fn returned, not data.hg
 
 
 @needs_native

@@ -55,12 +55,12 @@ __all__ = [
 
 #: Samples per chunk (fixed: results must not depend on the worker count).
 CHUNK = 1 << 15
-#: The last :data:`TAIL` x :data:`CHUNK` samples go in chunks of :data:`TAIL_CHUNK`, so that workers
-#: finish together (the boundaries still depend on the sample count only).
+#: The last :data:`TAIL` to ``TAIL + 1`` times :data:`CHUNK` samples go in chunks of :data:`TAIL_CHUNK`, so
+#: that workers finish together (the boundaries still depend on the sample count only).
 TAIL = 4
 #: Samples per chunk in the tail: a multiple of :data:`BLOCK`, so every block boundary stays where it was.
 TAIL_CHUNK = 1 << 13
-#: With ``workers=None``, maps of fewer than this many times :data:`CHUNK` samples run in this process.
+#: With ``workers=None``, maps of at most ``AUTO_MIN_CHUNKS - 1`` times :data:`CHUNK` samples run in this process.
 AUTO_MIN_CHUNKS = 4
 #: Sub-block evaluated at once inside a chunk (keeps the work arrays in cache).
 BLOCK = 4096
@@ -369,6 +369,10 @@ def _alive(pid: int) -> bool:
 def _chunks(size: int) -> Iterator[tuple[int, int]]:
     """``(start, stop)`` of each chunk: :data:`CHUNK` samples, then :data:`TAIL_CHUNK` for the last ones.
 
+    The large chunks stop at the largest multiple of :data:`CHUNK` that leaves at least
+    :data:`TAIL` x :data:`CHUNK` samples (all of them for a map of fewer); those, between
+    :data:`TAIL` and ``TAIL + 1`` times :data:`CHUNK`, go in chunks of :data:`TAIL_CHUNK`.
+
     Chunks are handed to the workers in this order, so the small ones come last and the workers end
     within about one small chunk of each other (measured on ``titus_rr`` 720 x 720, 16 chunks of
     50 ms: the two workers ended up to one large chunk apart). Every start is a multiple of
@@ -437,7 +441,7 @@ def evaluate_samples(
         raise InvalidParameter("workers", workers, "must be a positive integer")
     if workers is None:
         # all cores, but small maps are not worth starting processes for (same result either way)
-        nw = _default_workers() if size >= AUTO_MIN_CHUNKS * CHUNK else 1
+        nw = _default_workers() if size > (AUTO_MIN_CHUNKS - 1) * CHUNK else 1  # as with 4 chunks of CHUNK
     else:
         nw = int(workers)
     nw = min(nw, len(chunks))
