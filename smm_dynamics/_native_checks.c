@@ -261,12 +261,12 @@ view(PyObject *x, Py_ssize_t a, Py_ssize_t b)
     return view_1d(x, b - a, PyArray_STRIDE(arr, 0), a * PyArray_STRIDE(arr, 0));
 }
 
+/* cls(lo, hi) as tuple.__new__(cls, (lo, hi)) builds it, stealing both references (new reference; NULL
+ * on error, or if lo or hi is NULL). */
 static PyObject *
-halves(PyObject *h, PyTypeObject *cls)
+pair(PyTypeObject *cls, PyObject *lo, PyObject *hi)
 {
-    PyObject *lo = view(h, 0, 3);
-    PyObject *hi = lo == NULL ? NULL : view(h, 3, 6);
-    PyObject *out = hi == NULL ? NULL : cls->tp_alloc(cls, 2);
+    PyObject *out = lo == NULL || hi == NULL ? NULL : cls->tp_alloc(cls, 2);
     if (out == NULL) {
         Py_XDECREF(lo);
         Py_XDECREF(hi);
@@ -275,9 +275,16 @@ halves(PyObject *h, PyTypeObject *cls)
 #if PY_VERSION_HEX >= 0x030E0000
     ((PyTupleObject *)out)->ob_hash = -1; /* 3.14 caches a tuple's hash: mark it not computed, as tuple.__new__ does */
 #endif
-    PyTuple_SET_ITEM(out, 0, lo); /* steals the references */
+    PyTuple_SET_ITEM(out, 0, lo);
     PyTuple_SET_ITEM(out, 1, hi);
     return out;
+}
+
+static PyObject *
+halves(PyObject *h, PyTypeObject *cls)
+{
+    PyObject *lo = view(h, 0, 3);
+    return pair(cls, lo, lo == NULL ? NULL : view(h, 3, 6));
 }
 
 static PyObject *
@@ -599,21 +606,12 @@ copied_halves(PyObject *h, PyTypeObject *cls)
     npy_intp dims[1] = {3};
     PyObject *lo = PyArray_SimpleNew(1, dims, NPY_DOUBLE);
     PyObject *hi = lo == NULL ? NULL : PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    PyObject *out = hi == NULL ? NULL : cls->tp_alloc(cls, 2);
-    if (out == NULL) {
-        Py_XDECREF(lo);
-        Py_XDECREF(hi);
-        return NULL;
+    if (hi != NULL) {
+        const double *p = (const double *)PyArray_DATA((PyArrayObject *)h);
+        memcpy(PyArray_DATA((PyArrayObject *)lo), p, 3 * sizeof(double));
+        memcpy(PyArray_DATA((PyArrayObject *)hi), p + 3, 3 * sizeof(double));
     }
-    const double *p = (const double *)PyArray_DATA((PyArrayObject *)h);
-    memcpy(PyArray_DATA((PyArrayObject *)lo), p, 3 * sizeof(double));
-    memcpy(PyArray_DATA((PyArrayObject *)hi), p + 3, 3 * sizeof(double));
-#if PY_VERSION_HEX >= 0x030E0000
-    ((PyTupleObject *)out)->ob_hash = -1; /* 3.14 caches a tuple's hash: mark it not computed, as tuple.__new__ does */
-#endif
-    PyTuple_SET_ITEM(out, 0, lo); /* steals the references */
-    PyTuple_SET_ITEM(out, 1, hi);
-    return out;
+    return pair(cls, lo, hi);
 }
 
 PyDoc_STRVAR(call_halves_doc,
