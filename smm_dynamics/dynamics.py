@@ -176,16 +176,18 @@ class _Kernel:
             for zero accelerations (nonlinear effects).
         wrench_sign: +1 if the base wrench adds to the input (ABA), -1 if it is subtracted
             from the output (RNEA).
+        single: The single-configuration call (``pin.aba``, ``pin.rnea``), or None.
     """
 
     run: Callable[..., None]
     name: str
     third: str | None
     wrench_sign: float
+    single: Callable[..., np.ndarray] | None = None
 
 
-_ABA = _Kernel(pin.abaInParallel, "forward_dynamics", "tau", 1.0)
-_RNEA = _Kernel(pin.rneaInParallel, "inverse_dynamics", "a", -1.0)
+_ABA = _Kernel(pin.abaInParallel, "forward_dynamics", "tau", 1.0, pin.aba)
+_RNEA = _Kernel(pin.rneaInParallel, "inverse_dynamics", "a", -1.0, pin.rnea)
 _NLE = _Kernel(pin.rneaInParallel, "nonlinear_effects", None, 1.0)
 
 
@@ -241,6 +243,46 @@ def _pure_qvx(
     if type(x) is not _ND or x.dtype is not _F64 or x.shape != shape:
         x = as_shaped(x, nv, xname)
     return q, v, x
+
+
+def _dynamics(
+    robot: SpaceManipulator,
+    kernel: _Kernel,
+    q: npt.ArrayLike,
+    v: npt.ArrayLike,
+    x: npt.ArrayLike,
+    base_wrench: npt.ArrayLike | None,
+    data: pin.Data | None,
+    threads: int,
+) -> np.ndarray:
+    """:func:`forward_dynamics` or :func:`inverse_dynamics` past the compiled whole call.
+
+    ``kernel`` is ``_ABA`` (``x`` = ``tau``) or ``_RNEA`` (``x`` = ``a``): the batch through
+    Pinocchio's parallel kernel, or the single call with the pure checks (the reference).
+    """
+    if type(robot) is not SpaceManipulator:
+        robot = as_robot(robot, f"smm.{kernel.name}")
+    if type(q) is not _ND or q.ndim != 1:
+        if is_batch(robot, q):
+            return _parallel(robot, kernel, q, v, x, base_wrench, threads)
+    if threads is not _ONE:
+        check_threads(threads)
+    nc = _checks.native
+    if nc is None or not nc.state_ok(q, robot.nq, robot.planar, _TOL2, robot.nv, v, x):
+        q, v, x = _pure_qvx(robot, q, v, x, kernel.third)
+    if nc is None:
+        d = thread_data(robot) if data is None else buffer(robot, data)
+    else:  # the thread's buffer, or data= once checked, through the C cache of this thread's Work
+        d = nc.buffer(robot, data, work, buffer)
+    inputs = {"q": q, "v": v, kernel.third: x}  # blamed in this order by finite_result
+    if base_wrench is None:
+        out = kernel.single(robot.model, d, q, v, x)
+        if nc.finite(out) if nc is not None else _isfinite(sum(out.tolist())):
+            return out
+        return finite_result(out, **inputs)
+    w = as_vector(base_wrench, 6, "base_wrench")  # exact: a planar root never reads fz, tau_x, tau_y
+    out = kernel.single(robot.model, d, q, v, x, _fext(robot, w))
+    return finite_result(out, **inputs, base_wrench=w)
 
 
 def mass_matrix(robot: SpaceManipulator, q: npt.ArrayLike, *, data: pin.Data | None = None) -> np.ndarray:
@@ -360,27 +402,7 @@ def forward_dynamics(
         out = nc.call(_ABA_ONE, robot, data, q, v, tau)
         if out is not None:
             return out
-    if type(robot) is not SpaceManipulator:
-        robot = as_robot(robot, "smm.forward_dynamics")
-    if type(q) is not _ND or q.ndim != 1:
-        if is_batch(robot, q):
-            return _parallel(robot, _ABA, q, v, tau, base_wrench, threads)
-    if threads is not _ONE:
-        check_threads(threads)
-    if nc is None or not nc.state_ok(q, robot.nq, robot.planar, _TOL2, robot.nv, v, tau):
-        q, v, tau = _pure_qvx(robot, q, v, tau, "tau")
-    if nc is None:
-        d = thread_data(robot) if data is None else buffer(robot, data)
-    else:  # the thread's buffer, or data= once checked, through the C cache of this thread's Work
-        d = nc.buffer(robot, data, work, buffer)
-    if base_wrench is None:
-        out = pin.aba(robot.model, d, q, v, tau)
-        if nc.finite(out) if nc is not None else _isfinite(sum(out.tolist())):
-            return out
-        return finite_result(out, q=q, v=v, tau=tau)
-    w = as_vector(base_wrench, 6, "base_wrench")  # exact: a planar root never reads fz, tau_x, tau_y
-    out = pin.aba(robot.model, d, q, v, tau, _fext(robot, w))
-    return finite_result(out, q=q, v=v, tau=tau, base_wrench=w)
+    return _dynamics(robot, _ABA, q, v, tau, base_wrench, data, threads)
 
 
 def inverse_dynamics(
@@ -416,27 +438,7 @@ def inverse_dynamics(
         out = nc.call(_RNEA_ONE, robot, data, q, v, a)
         if out is not None:
             return out
-    if type(robot) is not SpaceManipulator:
-        robot = as_robot(robot, "smm.inverse_dynamics")
-    if type(q) is not _ND or q.ndim != 1:
-        if is_batch(robot, q):
-            return _parallel(robot, _RNEA, q, v, a, base_wrench, threads)
-    if threads is not _ONE:
-        check_threads(threads)
-    if nc is None or not nc.state_ok(q, robot.nq, robot.planar, _TOL2, robot.nv, v, a):
-        q, v, a = _pure_qvx(robot, q, v, a, "a")
-    if nc is None:
-        d = thread_data(robot) if data is None else buffer(robot, data)
-    else:  # the thread's buffer, or data= once checked, through the C cache of this thread's Work
-        d = nc.buffer(robot, data, work, buffer)
-    if base_wrench is None:
-        out = pin.rnea(robot.model, d, q, v, a)
-        if nc.finite(out) if nc is not None else _isfinite(sum(out.tolist())):
-            return out
-        return finite_result(out, q=q, v=v, a=a)
-    w = as_vector(base_wrench, 6, "base_wrench")  # exact: a planar root never reads fz, tau_x, tau_y
-    out = pin.rnea(robot.model, d, q, v, a, _fext(robot, w))
-    return finite_result(out, q=q, v=v, a=a, base_wrench=w)
+    return _dynamics(robot, _RNEA, q, v, a, base_wrench, data, threads)
 
 
 def kinetic_energy(
