@@ -443,6 +443,29 @@ def test_packed_chunks_unpickle_the_map_once_per_worker_and_give_evaluate_chunk(
     assert np.array_equal(other[1], par.evaluate_chunk(rrr, d_rrr, 0, 100, "free-floating")[1])
 
 
+def _hook_name() -> str:
+    import sys
+
+    return getattr(sys.excepthook, "__name__", "")
+
+
+def test_fork_server_processes_drop_only_the_parent_gone_tracebacks():
+    """A worker forked while the main process is interrupted reads EOF: no traceback; other errors print."""
+    import subprocess
+    import sys
+
+    from smm_dynamics.workspace import parallel as par
+
+    pool = par.start_pool(1)
+    assert pool.submit(_hook_name).result() == "quiet_parent_gone"  # preloaded by the fork server
+    assert _hook_name() != "quiet_parent_gone"  # never in the main process
+    for error, shown in (("EOFError", False), ("BrokenPipeError", False), ("ConnectionResetError", False),
+                         ("ValueError", True), ("KeyError", True)):  # fmt: skip
+        code = f"import smm_dynamics.workspace._forkserver\nraise {error}('boom')"
+        err = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60).stderr
+        assert ("Traceback" in err and error in err) is shown, (error, err)
+
+
 def test_sobol_refinement_identical_for_any_worker_count():
     """The Newton and tracing stages of Sobol maps run as fixed tasks on the workers too."""
     one = workspace_map("titus_rrr", samples=4096, workers=1, progress=False)

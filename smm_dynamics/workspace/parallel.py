@@ -200,7 +200,8 @@ def _context() -> Any:
     """
     if "forkserver" in multiprocessing.get_all_start_methods():
         ctx = multiprocessing.get_context("forkserver")
-        ctx.set_forkserver_preload(["smm_dynamics.workspace.parallel"])
+        # _forkserver: no traceback from a worker forked while this process is being interrupted
+        ctx.set_forkserver_preload(["smm_dynamics.workspace.parallel", "smm_dynamics.workspace._forkserver"])
         return ctx
     return multiprocessing.get_context("spawn")
 
